@@ -1,0 +1,3 @@
+from splatscan.cli import main
+
+main()

@@ -1,0 +1,1 @@
+"""Capture: 360° video and panoramas to perspective views (ingestion)."""
