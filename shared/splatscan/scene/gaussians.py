@@ -14,10 +14,12 @@ _BASE_HEAD = ["x", "y", "z", "nx", "ny", "nz", "f_dc_0", "f_dc_1", "f_dc_2"]
 _BASE_TAIL = ["opacity", "scale_0", "scale_1", "scale_2", "rot_0", "rot_1", "rot_2", "rot_3"]
 
 
-def inria_property_names(sh_degree: int) -> list[str]:
-    """The exact INRIA property order for SH degree ``sh_degree``."""
+def inria_property_names(sh_degree: int, normals: bool = True) -> list[str]:
+    """The exact INRIA property order for SH degree ``sh_degree``. gsplat's exporter writes
+    the same order without ``nx ny nz`` (``normals=False``); both are read, INRIA's is written."""
     n_rest = 3 * ((sh_degree + 1) ** 2 - 1)
-    return _BASE_HEAD + [f"f_rest_{i}" for i in range(n_rest)] + _BASE_TAIL
+    head = _BASE_HEAD if normals else [p for p in _BASE_HEAD if p not in ("nx", "ny", "nz")]
+    return head + [f"f_rest_{i}" for i in range(n_rest)] + _BASE_TAIL
 
 
 @dataclass
@@ -150,7 +152,7 @@ def read_ply(path: str | Path) -> GaussianScene:
     if degree is None:
         raise FormatError(path, f"{n_rest} f_rest_* properties", field="f_rest",
                           expected="0, 9, 24 or 45 (SH degree 0-3)")
-    expected = inria_property_names(degree)
+    expected = inria_property_names(degree, normals="nx" in props[3:6])
     head = props[: len(expected)]
     if head != expected:
         bad = next(i for i, (a, b) in enumerate(zip(head + [None] * len(expected), expected)) if a != b)

@@ -100,8 +100,10 @@ class ViewMasks:
 
     @classmethod
     def read(cls, path: str | Path, *, classes: list[str] | None = None, need_score: bool = True,
-             expect_view: str | None = None, expect_size: tuple[int, int] | None = None) -> "ViewMasks":
-        """Read and validate a mask file. ``expect_size`` is (width, height)."""
+             expect_view: str | None = None, expect_size: tuple[int, int] | None = None,
+             unique_ids: bool = True) -> "ViewMasks":
+        """Read and validate a mask file. ``expect_size`` is (width, height). ``unique_ids=False``
+        accepts an id on several masks (relabelled files: two input masks of one object)."""
         path = Path(path)
         try:
             doc = json.loads(path.read_text())
@@ -134,7 +136,7 @@ class ViewMasks:
             mid = m.get("id")
             if not isinstance(mid, int) or isinstance(mid, bool):
                 raise FormatError(path, f"id is {mid!r}", field=f"{where}.id", expected="an integer")
-            if mid in seen:
+            if unique_ids and mid in seen:
                 raise FormatError(path, f"id {mid} appears twice", field=f"{where}.id",
                                   expected="ids unique within the view")
             seen.add(mid)

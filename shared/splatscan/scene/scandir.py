@@ -246,6 +246,34 @@ class ScanDir:
         np.save(tmp, np.asarray(depth, np.float32))
         tmp.replace(path)
 
+    # -- whole-scan validation ------------------------------------------------------------------
+    def validate(self, *, gaussians: bool = True) -> dict:
+        """Read every file of the scan through its reader; raises FormatError on the first
+        problem. Returns counts of what was found."""
+        cams = self.cameras
+        report = {"views": len(cams), "masks": 0, "mask_files": 0, "depth_files": 0, "gaussians": None}
+        mask_dir = self.root / "masks"
+        if mask_dir.is_dir():
+            for path in sorted(mask_dir.rglob("*.json")):
+                view = path.relative_to(mask_dir).as_posix()[: -len(".json")]
+                if view not in cams:
+                    raise FormatError(path, f"masks for view '{view}', which is not in the COLMAP model "
+                                      f"{self.path_sparse}", field="view",
+                                      expected="one mask file per registered image")
+                report["masks"] += len(self.read_masks(view).masks)
+                report["mask_files"] += 1
+        depth_dir = self.root / "depth"
+        if depth_dir.is_dir():
+            for path in sorted(depth_dir.rglob("*.npy")):
+                view = path.relative_to(depth_dir).as_posix()[: -len(".npy")]
+                if view not in cams:
+                    raise FormatError(path, f"depth for view '{view}', which is not in the COLMAP model")
+                self.read_depth(view)
+                report["depth_files"] += 1
+        if gaussians:
+            report["gaussians"] = len(self.gaussians())
+        return report
+
     # -- ground truth ---------------------------------------------------------------------------
     @property
     def has_gt(self) -> bool:

@@ -1,0 +1,1 @@
+"""2D detection: per-view labelled masks with confidences (the paper's step 1)."""

@@ -1,0 +1,58 @@
+"""One pydantic-settings ``Settings`` for the API, the workers and the embedded mode.
+
+Environment variables use the ``SPLATSCAN_`` prefix and ``__`` for nesting, e.g.
+``SPLATSCAN_STORAGE__BACKEND=s3`` or ``SPLATSCAN_DATABASE_URL=postgresql+psycopg://…``."""
+
+from __future__ import annotations
+
+from functools import lru_cache
+from pathlib import Path
+from typing import Literal
+
+from pydantic import BaseModel, Field, model_validator
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+DEFAULT_HOME = Path.home() / ".cache" / "splatscan" / "home"
+DEV_PEPPER = "dev-pepper-change-me"
+
+
+class StorageSettings(BaseModel):
+    backend: Literal["local", "s3"] = "local"
+    root: Path = DEFAULT_HOME / "objects"  # local backend: the folder holding the objects
+    endpoint: str = "127.0.0.1:9000"       # s3 backend: host:port of MinIO / S3
+    access_key: str = "minioadmin"
+    secret_key: str = "minioadmin"
+    bucket: str = "splatscan"
+    secure: bool = False
+    region: str | None = None
+    public_endpoint: str | None = None     # host:port clients reach for pre-signed URLs
+
+
+class Settings(BaseSettings):
+    model_config = SettingsConfigDict(env_prefix="SPLATSCAN_", env_nested_delimiter="__",
+                                      env_file=".env", extra="ignore")
+
+    environment: Literal["development", "production", "test"] = "development"
+    database_url: str = f"sqlite:///{DEFAULT_HOME / 'splatscan.db'}"
+    database_schema: str | None = None       # PostgreSQL schema (search_path); tests use one per run
+    storage: StorageSettings = Field(default_factory=StorageSettings)
+    broker_url: str = "redis://127.0.0.1:6379/0"
+    queue_prefix: str = "splatscan"          # queue names are "<prefix>.<stage>"
+    visibility_timeout_s: int = 12 * 3600    # > the longest stage (3DGS training runs hours)
+    work_dir: Path = DEFAULT_HOME / "work"   # workers' local copies of scans
+    api_key_pepper: str = DEV_PEPPER         # HMAC key for stored API-key hashes
+    max_upload_bytes: int = 20 * 1024**3     # video / archive upload limit
+    upload_chunk_bytes: int = 1024 * 1024
+    presign_expiry_s: int = 3600
+    task_max_retries: int = 5
+
+    @model_validator(mode="after")
+    def _no_dev_secrets_in_production(self) -> "Settings":
+        if self.environment == "production" and self.api_key_pepper == DEV_PEPPER:
+            raise ValueError("SPLATSCAN_API_KEY_PEPPER must be set to a secret in production")
+        return self
+
+
+@lru_cache
+def get_settings() -> Settings:
+    return Settings()
