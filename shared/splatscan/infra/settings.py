@@ -41,9 +41,15 @@ class Settings(BaseSettings):
     visibility_timeout_s: int = 12 * 3600    # > the longest stage (3DGS training runs hours)
     work_dir: Path = DEFAULT_HOME / "work"   # workers' local copies of scans
     api_key_pepper: str = DEV_PEPPER         # HMAC key for stored API-key hashes
+    api_key_cache_s: float = 30.0            # a verified key is trusted this long without a lookup
     max_upload_bytes: int = 20 * 1024**3     # video / archive upload limit
     upload_chunk_bytes: int = 1024 * 1024
-    presign_expiry_s: int = 3600
+    presign_expiry_s: int = Field(3600, ge=1, le=7 * 24 * 3600)  # S3 caps pre-signed URLs at 7 days
+    max_request_bytes: int = 1024 * 1024     # non-upload (JSON) request bodies
+    rate_limit_per_s: float = 20.0           # per API key: sustained requests per second…
+    rate_limit_burst: int = 60               # …and the burst above it
+    watchdog_stale_s: float = 600.0          # a running stage without a heartbeat this long is lost
+    heartbeat_s: float = 30.0                # how often a running stage proves it is alive
     task_max_retries: int = 5
 
     @model_validator(mode="after")

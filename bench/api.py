@@ -1,0 +1,194 @@
+"""Inventory-query throughput and latency of the API: a scan with 10,000 assets in
+PostgreSQL (loopback), uvicorn serving ``services.api.app:app``, 32 concurrent clients.
+
+    python bench/api.py [--assets 10000] [--clients 32] [--seconds 15] [--workers 2]
+
+Queries mix the inventory's filters: label, minimum confidence, 3D box, each sort order and
+cursor pages (limit 50). The baseline, measured in the same run, is GET /health (no
+database). Targets: p99 < 100 ms and >= 300 requests/s. Writes bench/results/api.json."""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import json
+import os
+import random
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+import uuid
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).parents[1]
+PG_URL = "postgresql+psycopg://postgres@127.0.0.1:5432/test"
+CLASSES = ["door", "window", "fire extinguisher", "exit sign", "lamp", "fire alarm", "television", "chair"]
+
+
+def seed_database(schema: str, n_assets: int) -> tuple[str, str]:
+    """A scan with ``n_assets`` assets (and two sightings each). Returns (scan id, API key)."""
+    from sqlalchemy import insert
+
+    from splatscan.infra.db import Asset, Job, Observation, Scan, make_engine, make_session_factory, migrate
+    from splatscan.infra.keys import create_key
+
+    engine = make_engine(PG_URL, schema)
+    migrate(engine)
+    rng = np.random.default_rng(0)
+    with make_session_factory(engine).begin() as s:
+        key, token = create_key(s, "bench", "bench-pepper")
+        scan = Scan(org_id=key.org_id, name="bench", classes=CLASSES)
+        s.add(scan)
+        s.flush()
+        job = Job(scan_id=scan.id, stages=["codebook"], params={}, status="succeeded")
+        s.add(job)
+        s.flush()
+        centre = rng.uniform([0, 0, 0], [200, 100, 3], (n_assets, 3))
+        half = rng.uniform(0.05, 1.0, (n_assets, 3))
+        rows = [dict(scan_id=scan.id, job_id=job.id, object_id=i + 1, label=CLASSES[i % len(CLASSES)],
+                     confidence=float(rng.uniform(0, 3)), label_scores={}, n_masks=3, n_gaussians=500,
+                     cx=c[0], cy=c[1], cz=c[2], min_x=c[0] - h[0], min_y=c[1] - h[1], min_z=c[2] - h[2],
+                     max_x=c[0] + h[0], max_y=c[1] + h[1], max_z=c[2] + h[2])
+                for i, (c, h) in enumerate(zip(centre.tolist(), half.tolist()))]
+        s.execute(insert(Asset), rows)
+        ids = [r[0] for r in s.execute(Asset.__table__.select().with_only_columns(Asset.id)
+                                       .where(Asset.scan_id == scan.id))]
+        s.execute(insert(Observation), [dict(asset_id=a, view=f"f{k:04d}_c{k % 8}", x=10.0, y=20.0, w=30.0, h=40.0,
+                                             score=0.8, source="mask") for a in ids for k in (a % 97, a % 89)])
+        scan.inventory_job_id = job.id
+        sid = scan.id
+    engine.dispose()
+    return sid, token
+
+
+def queries(sid: str, rng: random.Random):
+    """An endless mix of inventory queries (path, params)."""
+    base = f"/v1/scans/{sid}/assets"
+    while True:
+        k = rng.randrange(6)
+        sort = rng.choice(["-confidence", "confidence", "id", "label"])
+        if k == 0:
+            yield base, {"limit": 50, "sort": sort}
+        elif k == 1:
+            yield base, {"limit": 50, "label": rng.choice(CLASSES), "sort": "-confidence"}
+        elif k == 2:
+            yield base, {"limit": 50, "min_confidence": round(rng.uniform(0, 2.5), 2)}
+        elif k == 3:
+            x, y = rng.uniform(0, 180), rng.uniform(0, 80)
+            yield base, {"limit": 50, "box": f"{x},{y},0,{x + 20},{y + 20},3"}
+        elif k == 4:
+            yield base, {"limit": 50, "label": rng.choice(CLASSES), "min_confidence": 1.0, "sort": "id"}
+        else:
+            yield f"{base}/{rng.randrange(1, 10001)}", {}
+
+
+async def load(url: str, headers: dict, make_queries, clients: int, seconds: float, follow_cursor: bool):
+    import httpx
+
+    latencies: list[float] = []
+    errors = 0
+    deadline = time.perf_counter() + seconds
+
+    async def client(i: int):
+        nonlocal errors
+        gen = make_queries(random.Random(i))
+        async with httpx.AsyncClient(base_url=url, headers=headers, timeout=30) as c:
+            while time.perf_counter() < deadline:
+                path, params = next(gen)
+                t0 = time.perf_counter()
+                r = await c.get(path, params=params)
+                latencies.append(time.perf_counter() - t0)
+                if r.status_code != 200:
+                    errors += 1
+                elif follow_cursor and r.headers.get("content-type", "").startswith("application/json"):
+                    cur = r.json().get("next_cursor") if path.endswith("/assets") else None
+                    if cur and random.random() < 0.5:  # a second page through the cursor
+                        t0 = time.perf_counter()
+                        r2 = await c.get(path, params={**params, "cursor": cur})
+                        latencies.append(time.perf_counter() - t0)
+                        errors += r2.status_code != 200
+
+    t0 = time.perf_counter()
+    await asyncio.gather(*(client(i) for i in range(clients)))
+    wall = time.perf_counter() - t0
+    lat = np.array(latencies) * 1000
+    return {"requests": len(lat), "errors": errors, "seconds": wall, "rps": len(lat) / wall,
+            "p50_ms": float(np.percentile(lat, 50)), "p99_ms": float(np.percentile(lat, 99)),
+            "mean_ms": float(lat.mean())}
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def wait_up(url: str, timeout: float = 60) -> None:
+    import httpx
+
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        try:
+            if httpx.get(f"{url}/health", timeout=1).status_code == 200:
+                return
+        except httpx.HTTPError:
+            time.sleep(0.3)
+    raise RuntimeError("uvicorn did not come up")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--assets", type=int, default=10_000)
+    ap.add_argument("--clients", type=int, default=32)
+    ap.add_argument("--seconds", type=float, default=15.0)
+    ap.add_argument("--workers", type=int, default=2, help="uvicorn worker processes")
+    args = ap.parse_args()
+
+    from splatscan.infra.db import drop_schema, make_engine
+
+    schema = f"bench_{uuid.uuid4().hex[:8]}"
+    sid, token = seed_database(schema, args.assets)
+    port = free_port()
+    url = f"http://127.0.0.1:{port}"
+    tmp = tempfile.mkdtemp(prefix="bench-api-")
+    env = {**os.environ, "SPLATSCAN_DATABASE_URL": PG_URL, "SPLATSCAN_DATABASE_SCHEMA": schema,
+           "SPLATSCAN_API_KEY_PEPPER": "bench-pepper", "SPLATSCAN_STORAGE__ROOT": f"{tmp}/objects",
+           "SPLATSCAN_WORK_DIR": f"{tmp}/work"}
+    server = subprocess.Popen([sys.executable, "-m", "uvicorn", "services.api.app:app", "--host", "127.0.0.1",
+                               "--port", str(port), "--workers", str(args.workers), "--log-level", "warning",
+                               "--no-access-log"], cwd=ROOT, env=env)
+    try:
+        wait_up(url)
+        headers = {"Authorization": f"Bearer {token}"}
+        asyncio.run(load(url, headers, lambda r: queries(sid, r), args.clients, 2.0, True))  # warm up
+        health = asyncio.run(load(url, {}, lambda r: iter(lambda: ("/health", {}), None), args.clients,
+                                  args.seconds / 3, False))
+        inv = asyncio.run(load(url, headers, lambda r: queries(sid, r), args.clients, args.seconds, True))
+    finally:
+        server.terminate()
+        server.wait(timeout=20)
+        admin = make_engine(PG_URL)
+        drop_schema(admin, schema)
+        admin.dispose()
+    result = {"assets": args.assets, "clients": args.clients, "uvicorn_workers": args.workers,
+              "cpus": os.cpu_count(), "inventory": inv, "baseline_health": health,
+              "ratio_rps_vs_health": inv["rps"] / health["rps"],
+              "targets": {"p99_ms": 100, "rps": 300},
+              "meets_targets": inv["p99_ms"] < 100 and inv["rps"] >= 300 and inv["errors"] == 0}
+    out = ROOT / "bench" / "results" / "api.json"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(result, indent=1))
+    print(f"{'query':<22}{'req/s':>9}{'p50 ms':>9}{'p99 ms':>9}{'errors':>8}")
+    for name, r in (("GET /health (base)", health), ("inventory queries", inv)):
+        print(f"{name:<22}{r['rps']:>9.0f}{r['p50_ms']:>9.1f}{r['p99_ms']:>9.1f}{r['errors']:>8}")
+    print(f"inventory/health throughput ratio {result['ratio_rps_vs_health']:.2f}; "
+          f"targets p99 < 100 ms and >= 300 req/s: {'met' if result['meets_targets'] else 'NOT met'}")
+    print(f"wrote {out}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,254 @@
+"""Request guards of the API: body size limits, per-key rate limiting, and a logging filter
+that keeps API keys and server secrets out of every log record.
+
+``install(app, settings)`` adds all three; ``create_app`` calls it."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import re
+import threading
+import time
+from collections import OrderedDict
+from dataclasses import dataclass
+
+log = logging.getLogger(__name__)
+
+# `ssk_<key id>_<secret>` (splatscan.infra.keys) and any bearer credential in a header dump
+_TOKEN_RE = re.compile(r"ssk_[0-9a-fA-F]+_[A-Za-z0-9_\-]+")
+_BEARER_RE = re.compile(r"(?i)(bearer\s+)[^\s'\",]+")
+_URL_PASSWORD_RE = re.compile(r"(://[^:/@\s]+:)[^@\s]+@")
+REDACTED = "[redacted]"
+
+
+@dataclass(frozen=True)
+class GuardConfig:
+    """Limits of the request guards. Bodies of PUT routes (uploads) may be up to
+    ``max_upload_bytes``; every other body up to ``max_body_bytes``. Each API key (or, without
+    one, each client address) gets a token bucket of ``rate_burst`` requests refilled at
+    ``rate_per_s``."""
+    max_body_bytes: int = 1024 * 1024
+    max_upload_bytes: int = 20 * 1024**3
+    rate_per_s: float = 20.0
+    rate_burst: int = 60
+    max_tracked_clients: int = 100_000
+
+    @classmethod
+    def from_settings(cls, settings) -> "GuardConfig":
+        return cls(max_body_bytes=getattr(settings, "max_request_bytes", cls.max_body_bytes),
+                   max_upload_bytes=settings.max_upload_bytes,
+                   rate_per_s=getattr(settings, "rate_limit_per_s", cls.rate_per_s),
+                   rate_burst=getattr(settings, "rate_limit_burst", cls.rate_burst))
+
+
+async def _send_json(send, status: int, detail: str, headers: dict[str, str] | None = None) -> None:
+    body = json.dumps({"detail": detail}).encode()
+    hdrs = [(b"content-type", b"application/json"), (b"content-length", str(len(body)).encode())]
+    hdrs += [(k.encode(), v.encode()) for k, v in (headers or {}).items()]
+    await send({"type": "http.response.start", "status": status, "headers": hdrs})
+    await send({"type": "http.response.body", "body": body})
+
+
+class _BodyTooLarge(Exception):
+    pass
+
+
+class BodySizeLimit:
+    """413 for a body over the limit: at once when Content-Length says so, else as soon as
+    the streamed body passes it (chunked uploads cannot slip through)."""
+
+    def __init__(self, app, config: GuardConfig):
+        self.app, self.config = app, config
+
+    def limit_for(self, scope) -> int:
+        return self.config.max_upload_bytes if scope["method"] == "PUT" else self.config.max_body_bytes
+
+    async def __call__(self, scope, receive, send):
+        if scope["type"] != "http":
+            return await self.app(scope, receive, send)
+        limit = self.limit_for(scope)
+        declared = dict(scope.get("headers") or []).get(b"content-length")
+        if declared is not None:
+            try:
+                n = int(declared)
+            except ValueError:
+                return await _send_json(send, 400, f"Content-Length {declared.decode(errors='replace')!r} "
+                                                   "is not a number")
+            if n > limit:
+                return await _send_json(send, 413, f"request body of {n} bytes exceeds the {limit}-byte limit "
+                                                   f"of {scope['method']} requests")
+        seen, started = 0, False
+
+        async def limited_receive():
+            nonlocal seen
+            message = await receive()
+            if message["type"] == "http.request":
+                seen += len(message.get("body", b""))
+                if seen > limit:
+                    raise _BodyTooLarge()
+            return message
+
+        async def tracking_send(message):
+            nonlocal started
+            if message["type"] == "http.response.start":
+                started = True
+            await send(message)
+
+        try:
+            await self.app(scope, limited_receive, tracking_send)
+        except _BodyTooLarge:
+            if started:
+                raise
+            await _send_json(send, 413, f"request body exceeds the {limit}-byte limit of "
+                                        f"{scope['method']} requests")
+
+
+class TokenBuckets:
+    """Token buckets by client id (thread-safe, least recently used ones forgotten)."""
+
+    def __init__(self, rate_per_s: float, burst: int, max_clients: int = 100_000, clock=time.monotonic):
+        self.rate, self.burst, self.max_clients, self.clock = rate_per_s, burst, max_clients, clock
+        self._buckets: OrderedDict[str, tuple[float, float]] = OrderedDict()  # id -> (tokens, last time)
+        self._lock = threading.Lock()
+
+    def take(self, client: str) -> float:
+        """0.0 when a request may go ahead (and takes a token), else the seconds to wait."""
+        now = self.clock()
+        with self._lock:
+            tokens, last = self._buckets.pop(client, (float(self.burst), now))
+            tokens = min(float(self.burst), tokens + (now - last) * self.rate)
+            wait = 0.0
+            if tokens >= 1.0:
+                tokens -= 1.0
+            else:
+                wait = (1.0 - tokens) / self.rate if self.rate > 0 else float("inf")
+            self._buckets[client] = (tokens, now)
+            while len(self._buckets) > self.max_clients:
+                self._buckets.popitem(last=False)
+        return wait
+
+
+def client_id(scope) -> str:
+    """Who a request counts against: a digest of its bearer credential (so a guessed key id
+    with a wrong secret cannot drain the real key's bucket, and no secret is kept), else the
+    client address."""
+    auth = dict(scope.get("headers") or []).get(b"authorization", b"")
+    if auth[:7].lower() == b"bearer " and len(auth) > 7:
+        return "key:" + hashlib.sha256(auth[7:].strip()).hexdigest()[:32]
+    client = scope.get("client") or ("unknown", 0)
+    return f"addr:{client[0]}"
+
+
+class RateLimit:
+    """429 with Retry-After once a client's bucket is empty. /health is not limited."""
+
+    EXEMPT = ("/health",)
+
+    def __init__(self, app, config: GuardConfig):
+        self.app = app
+        self.buckets = TokenBuckets(config.rate_per_s, config.rate_burst, config.max_tracked_clients)
+
+    async def __call__(self, scope, receive, send):
+        if scope["type"] != "http" or scope["path"] in self.EXEMPT:
+            return await self.app(scope, receive, send)
+        wait = self.buckets.take(client_id(scope))
+        if wait > 0:
+            retry = max(1, int(wait + 0.999))
+            return await _send_json(send, 429, f"rate limit exceeded: try again in {retry} s",
+                                    {"Retry-After": str(retry)})
+        return await self.app(scope, receive, send)
+
+
+# -- secret-free logs ----------------------------------------------------------------------------
+
+class SecretRedactor:
+    """Replaces API keys, bearer credentials, URL passwords and the given secret strings."""
+
+    def __init__(self, secrets: list[str] | tuple[str, ...] = ()):
+        # only strings long enough to be secrets: a 3-letter "secret" would redact words
+        self.secrets = sorted({s for s in secrets if s and len(s) >= 6}, key=len, reverse=True)
+
+    def __call__(self, text: str) -> str:
+        for s in self.secrets:
+            if s in text:
+                text = text.replace(s, REDACTED)
+        text = _TOKEN_RE.sub(REDACTED, text)
+        text = _BEARER_RE.sub(lambda m: m.group(1) + REDACTED, text)
+        return _URL_PASSWORD_RE.sub(lambda m: m.group(1) + REDACTED + "@", text)
+
+
+class RedactingFilter(logging.Filter):
+    """A handler/logger filter: formats the record's message (and traceback) once, redacted."""
+
+    def __init__(self, redact: SecretRedactor):
+        super().__init__()
+        self.redact = redact
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        redact_record(record, self.redact)
+        return True
+
+
+def redact_record(record: logging.LogRecord, redact: SecretRedactor) -> None:
+    if getattr(record, "_splatscan_redacted", False):
+        return
+    try:
+        message = record.getMessage()
+    except Exception:  # a broken format string: keep what is there, but redacted
+        message = f"{record.msg} {record.args}"
+    record.msg, record.args = redact(message), None
+    if record.exc_info and not record.exc_text:
+        record.exc_text = redact(logging.Formatter().formatException(record.exc_info))
+    elif record.exc_text:
+        record.exc_text = redact(record.exc_text)
+    if record.stack_info:
+        record.stack_info = redact(record.stack_info)
+    record._splatscan_redacted = True
+
+
+_installed_lock = threading.Lock()
+_installed: SecretRedactor | None = None
+
+
+def settings_secrets(settings) -> list[str]:
+    s = settings.storage
+    return [settings.api_key_pepper, s.secret_key, s.access_key if s.access_key != "minioadmin" else "",
+            _password(settings.database_url), _password(settings.broker_url)]
+
+
+def _password(url: str) -> str:
+    m = re.search(r"://[^:/@\s]+:([^@\s]+)@", url or "")
+    return m.group(1) if m else ""
+
+
+def install_log_redaction(secrets: list[str] | tuple[str, ...] = ()) -> SecretRedactor:
+    """Redact every log record of this process, whichever logger or handler it goes to: the
+    record factory formats and redacts each record as it is made. Idempotent; later calls add
+    their secrets."""
+    global _installed
+    with _installed_lock:
+        if _installed is not None:
+            merged = SecretRedactor([*_installed.secrets, *secrets])
+            _installed.secrets = merged.secrets
+            return _installed
+        redact = _installed = SecretRedactor(secrets)
+        previous = logging.getLogRecordFactory()
+
+        def factory(*args, **kwargs):
+            record = previous(*args, **kwargs)
+            redact_record(record, redact)
+            return record
+
+        logging.setLogRecordFactory(factory)
+        return redact
+
+
+def install(app, settings) -> GuardConfig:
+    """Add the body size limit and the rate limit to ``app``; redact secrets from logs."""
+    config = GuardConfig.from_settings(settings)
+    app.add_middleware(RateLimit, config=config)
+    app.add_middleware(BodySizeLimit, config=config)  # outermost: refuse big bodies first
+    install_log_redaction(settings_secrets(settings))
+    return config

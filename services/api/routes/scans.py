@@ -1,0 +1,192 @@
+"""/v1/scans: create and list scans, upload the video (streamed or pre-signed), import a
+reconstruction or ground truth as an archive."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import tempfile
+from pathlib import Path
+from typing import Annotated
+
+from fastapi import APIRouter, Header, HTTPException, Query, Request, status
+from fastapi.concurrency import run_in_threadpool
+from sqlalchemy import select
+
+from services.api import schemas
+from services.api.deps import CurrentOrg, ScanDep, SessionDep, SettingsDep, StorageDep
+from services.api.uploads import check_checksum, extract_archive, receive_to_file, remove
+from splatscan.errors import SplatScanError
+from splatscan.infra import layout
+from splatscan.infra.db import Scan
+from splatscan.infra.storage import get_tree, put_tree
+from splatscan.scene.scandir import SCAN_FORMAT, ScanDir
+
+router = APIRouter(prefix="/scans", tags=["scans"])
+VIDEO_SUFFIXES = (".mp4", ".mov", ".mkv", ".avi", ".insv", ".360")
+Sha256Header = Annotated[str | None, Header(alias="X-Content-SHA256", pattern="^[0-9a-fA-F]{64}$",
+                                            description="optional: the body's SHA-256; a mismatch is refused")]
+
+
+@router.post("", status_code=status.HTTP_201_CREATED, response_model=schemas.ScanPublic)
+def create_scan(body: schemas.ScanCreate, session: SessionDep, org: CurrentOrg) -> Scan:
+    scan = Scan(org_id=org.id, name=body.name, classes=body.classes)
+    session.add(scan)
+    session.commit()
+    return scan
+
+
+@router.get("", response_model=schemas.ScansPublic)
+def list_scans(session: SessionDep, org: CurrentOrg, limit: Annotated[int, Query(ge=1, le=500)] = 100):
+    rows = session.scalars(select(Scan).where(Scan.org_id == org.id)
+                           .order_by(Scan.created_at.desc()).limit(limit)).all()
+    return {"items": rows}
+
+
+@router.get("/{scan_id}", response_model=schemas.ScanPublic)
+def get_scan(scan: ScanDep) -> Scan:
+    return scan
+
+
+def _video_name(filename: str) -> str:
+    suffix = Path(filename).suffix.lower()
+    if suffix not in VIDEO_SUFFIXES:
+        raise HTTPException(422, f"filename '{filename}': expected a video ({', '.join(VIDEO_SUFFIXES)})")
+    return f"video{suffix}"
+
+
+def _probe_video(path: Path, filename: str) -> None:
+    """422 unless the file opens as a 2:1 equirectangular video whose first frame decodes
+    (the ingestion stage's own reader, so what passes here ingests)."""
+    from splatscan.capture.sources import VideoSource
+
+    try:
+        source = VideoSource(path, fps=1.0)
+        try:
+            next(iter(source))
+        finally:
+            source._container.close()
+    except StopIteration:
+        raise HTTPException(422, f"video '{filename}': no decodable frame") from None
+    except SplatScanError as exc:
+        raise HTTPException(422, f"video '{filename}': {str(exc).replace(f'{path}: ', '').replace(str(path), filename)}") from None
+
+
+@router.put("/{scan_id}/video", response_model=schemas.UploadPublic,
+            summary="Upload the 360° video as the raw request body (streamed to the object store)")
+async def upload_video(scan: ScanDep, request: Request, session: SessionDep, storage: StorageDep,
+                       settings: SettingsDep, sha256: Sha256Header = None,
+                       filename: Annotated[str, Query(description="original name; its suffix is kept")] = "video.mp4"):
+    key = layout.source_key(scan.id, _video_name(filename))
+    path, n, digest = await receive_to_file(request, settings.max_upload_bytes, settings.work_dir / "uploads")
+    try:
+        check_checksum(sha256, digest)
+        await run_in_threadpool(_probe_video, path, filename)  # refuse a broken video before storing it
+        await run_in_threadpool(storage.put_file, key, path)
+    finally:
+        remove(path)
+    scan.video_key, scan.video_bytes, scan.video_sha256 = key, n, digest
+    session.commit()
+    return {"key": key, "bytes": n, "sha256": digest}
+
+
+@router.post("/{scan_id}/video/upload-url", response_model=schemas.UploadUrlPublic,
+             summary="A pre-signed PUT URL to upload the video straight to the object store")
+def video_upload_url(scan: ScanDep, storage: StorageDep, settings: SettingsDep, filename: str = "video.mp4"):
+    key = layout.source_key(scan.id, _video_name(filename))
+    url = storage.presigned_put_url(key, settings.presign_expiry_s)
+    if url is None:
+        raise HTTPException(status.HTTP_501_NOT_IMPLEMENTED,
+                            "this server stores objects in a local folder: use PUT /v1/scans/{id}/video")
+    return {"url": url, "key": key, "expires_s": settings.presign_expiry_s}
+
+
+@router.post("/{scan_id}/video/complete", response_model=schemas.UploadPublic,
+             summary="Register a video uploaded through a pre-signed URL (checksum verified)")
+def video_upload_complete(scan: ScanDep, body: schemas.UploadComplete, session: SessionDep, storage: StorageDep,
+                          filename: str = "video.mp4"):
+    import hashlib
+
+    key = layout.source_key(scan.id, _video_name(filename))
+    info = storage.stat(key)
+    if info is None:
+        raise HTTPException(409, f"no object at {key}: upload to the pre-signed URL first")
+    digest = hashlib.sha256()
+    with storage.open(key) as f:
+        while chunk := f.read(1024 * 1024):
+            digest.update(chunk)
+    check_checksum(body.sha256, digest.hexdigest())
+    scan.video_key, scan.video_bytes, scan.video_sha256 = key, info.size, digest.hexdigest()
+    session.commit()
+    return {"key": key, "bytes": info.size, "sha256": scan.video_sha256}
+
+
+def _import_tree(scan: Scan, root: Path, storage, *, want: str) -> dict:
+    """Validate an unpacked archive with the library's readers and upload it."""
+    (root / "scan.json").write_text(json.dumps(
+        {"format": SCAN_FORMAT, "name": scan.name, "classes": list(scan.classes)}))
+    try:
+        sd = ScanDir(root)
+        views = sd.view_names
+        n_gauss = len(sd.gaussians()) if want == "reconstruction" else 0
+        n_masks = sum(len(sd.read_masks(v).masks) for v in views if sd.has_masks(v))
+        sd.validate(gaussians=False)  # every file, e.g. masks of a view the model does not have
+        if sd.has_gt:
+            _ = sd.gt.objects, sd.gt.test_views
+    except SplatScanError as exc:
+        # name files by their path inside the archive, not the server's temporary folder
+        raise HTTPException(422, f"archive rejected: {str(exc).replace(f'{root}/', '').replace(str(root), '.')}") \
+            from None
+    keep = {p.relative_to(root).as_posix() for p in root.rglob("*") if p.is_file()}
+    if want == "ground-truth":
+        keep = {k for k in keep if k.startswith("gt/")}
+    put_tree(storage, layout.scan_prefix(scan.id), root, only=keep)
+    return {"views": len(views), "gaussians": n_gauss, "masks": n_masks, "has_gt": sd.has_gt}
+
+
+@router.put("/{scan_id}/reconstruction", response_model=schemas.ImportPublic,
+            summary="Import a reconstruction: an archive with sparse/0 (COLMAP) and gaussians.ply, "
+                    "optionally images/, masks/ and gt/")
+async def import_reconstruction(scan: ScanDep, request: Request, session: SessionDep, storage: StorageDep,
+                                settings: SettingsDep, sha256: Sha256Header = None):
+    path, _, digest = await receive_to_file(request, settings.max_upload_bytes, settings.work_dir / "uploads")
+    tmp = Path(tempfile.mkdtemp(prefix="import-", dir=path.parent))
+    try:
+        check_checksum(sha256, digest)
+        root = await run_in_threadpool(extract_archive, path, tmp)
+        if not (root / "sparse" / "0").is_dir() or not (root / "gaussians.ply").is_file():
+            raise HTTPException(422, "archive rejected: it needs sparse/0/ (COLMAP model) and gaussians.ply")
+        out = await run_in_threadpool(_import_tree, scan, root, storage, want="reconstruction")
+    finally:
+        remove(path)
+        remove(tmp)
+    scan.has_reconstruction, scan.has_masks = True, out["masks"] > 0
+    scan.has_gt = scan.has_gt or out["has_gt"]
+    session.commit()
+    return out
+
+
+@router.put("/{scan_id}/ground-truth", response_model=schemas.ImportPublic,
+            summary="Upload ground truth: an archive holding gt/ (objects.json, test_views.txt, …)")
+async def upload_ground_truth(scan: ScanDep, request: Request, session: SessionDep, storage: StorageDep,
+                              settings: SettingsDep):
+    if not scan.has_reconstruction:
+        raise HTTPException(409, "import or reconstruct the scan before uploading ground truth")
+    path, _, _ = await receive_to_file(request, settings.max_upload_bytes, settings.work_dir / "uploads")
+    tmp = Path(tempfile.mkdtemp(prefix="gt-", dir=path.parent))
+    try:
+        root = await run_in_threadpool(extract_archive, path, tmp / "archive")
+        gt_dir = root / "gt" if (root / "gt" / "objects.json").is_file() else root
+        if not (gt_dir / "objects.json").is_file():
+            raise HTTPException(422, "archive rejected: no gt/objects.json in it")
+        staging = tmp / "scan"
+        await run_in_threadpool(shutil.copytree, gt_dir, staging / "gt")
+        await run_in_threadpool(get_tree, storage, f"{layout.scan_prefix(scan.id)}/sparse", staging / "sparse")
+        out = await run_in_threadpool(_import_tree, scan, staging, storage, want="ground-truth")
+    finally:
+        remove(path)
+        remove(tmp)
+    scan.has_gt = True
+    session.commit()
+    return out
+

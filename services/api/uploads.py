@@ -1,0 +1,84 @@
+"""Receiving request bodies without holding them in memory: chunks go to a temporary file
+(size limit enforced while reading, SHA-256 computed on the way), archives are unpacked
+safely (no absolute paths, no '..', no links)."""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import tarfile
+import tempfile
+import zipfile
+from pathlib import Path
+
+from fastapi import HTTPException, Request, status
+
+
+async def receive_to_file(request: Request, limit: int, tmp_dir: Path | None = None) -> tuple[Path, int, str]:
+    """Stream the body to a temporary file. Returns (path, bytes, sha256 hex). The caller
+    deletes the file."""
+    declared = request.headers.get("content-length")
+    if declared is not None and declared.isdigit() and int(declared) > limit:
+        raise HTTPException(status.HTTP_413_CONTENT_TOO_LARGE, f"body of {declared} bytes exceeds the {limit}-byte limit")
+    if tmp_dir is not None:
+        tmp_dir.mkdir(parents=True, exist_ok=True)
+    fd, name = tempfile.mkstemp(prefix="upload-", dir=tmp_dir)
+    digest, n = hashlib.sha256(), 0
+    try:
+        with os.fdopen(fd, "wb") as f:
+            async for chunk in request.stream():
+                n += len(chunk)
+                if n > limit:
+                    raise HTTPException(status.HTTP_413_CONTENT_TOO_LARGE, f"body exceeds the {limit}-byte limit")
+                digest.update(chunk)
+                f.write(chunk)
+    except BaseException:
+        os.unlink(name)
+        raise
+    if n == 0:
+        os.unlink(name)
+        raise HTTPException(status.HTTP_422_UNPROCESSABLE_CONTENT, "empty body: send the file as the request body")
+    return Path(name), n, digest.hexdigest()
+
+
+def check_checksum(expected: str | None, actual: str) -> None:
+    if expected is not None and expected.lower() != actual:
+        raise HTTPException(status.HTTP_422_UNPROCESSABLE_CONTENT,
+                            f"checksum mismatch: the body's SHA-256 is {actual}, the request said {expected}")
+
+
+def _safe_member(name: str) -> bool:
+    parts = Path(name).parts
+    return bool(parts) and not Path(name).is_absolute() and ".." not in parts
+
+
+def extract_archive(archive: Path, dest: Path) -> Path:
+    """Unpack a .tar / .tar.gz / .zip into ``dest``; returns the folder holding the content
+    (the single top-level folder when the archive has one)."""
+    dest.mkdir(parents=True, exist_ok=True)
+    if zipfile.is_zipfile(archive):
+        with zipfile.ZipFile(archive) as z:
+            bad = [n for n in z.namelist() if not _safe_member(n)]
+            if bad:
+                raise HTTPException(422, f"archive member '{bad[0]}' has an unsafe path")
+            z.extractall(dest)
+    elif tarfile.is_tarfile(archive):
+        with tarfile.open(archive) as t:
+            bad = [m.name for m in t.getmembers() if not _safe_member(m.name) or not (m.isfile() or m.isdir())]
+            if bad:
+                raise HTTPException(422, f"archive member '{bad[0]}' is not a plain file with a safe path")
+            t.extractall(dest, filter="data")
+    else:
+        raise HTTPException(422, "the body is not a .tar, .tar.gz or .zip archive")
+    entries = [p for p in dest.iterdir() if not p.name.startswith(".")]
+    if len(entries) == 1 and entries[0].is_dir():
+        return entries[0]
+    return dest
+
+
+def remove(path: Path) -> None:
+    if path.is_dir():
+        shutil.rmtree(path, ignore_errors=True)
+    else:
+        path.unlink(missing_ok=True)

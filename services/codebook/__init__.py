@@ -1,0 +1,1 @@
+"""The codebook worker service: consumes the codebook queue (`python -m services.codebook`)."""

@@ -1,0 +1,1 @@
+"""The detection worker service: consumes the detection queue (`python -m services.detection`)."""

@@ -1,0 +1,1 @@
+"""The evaluation worker service: consumes the evaluation queue (`python -m services.evaluation`)."""

@@ -1,0 +1,1 @@
+"""The ingestion worker service: consumes the ingestion queue (`python -m services.ingestion`)."""

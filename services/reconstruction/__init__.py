@@ -1,0 +1,1 @@
+"""The reconstruction worker service: consumes the reconstruction queue (`python -m services.reconstruction`)."""

@@ -1,0 +1,46 @@
+"""``splatscan bench ...``: quality benchmarks. Other modules may add commands to ``bench_app``."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+
+from splatscan.cli.app import app
+
+bench_app = typer.Typer(help="Benchmarks that reproduce the paper's tables on synthetic scans.", no_args_is_help=True)
+app.add_typer(bench_app, name="bench")
+
+
+@bench_app.command("paper")
+def paper(
+    out: Path = typer.Option(..., "--out", help="folder for scans, results, tables and figures"),
+    preset: str = typer.Option("corridor", help="synthetic preset: corridor | office"),
+    size: str = typer.Option("medium", help="synthetic size: small | medium (| full where the generator has it)"),
+    seeds: str = typer.Option("0,1,2", help="comma-separated seeds; each gets a fresh scan"),
+    ablations: str = typer.Option("all", help="comma-separated steps to ablate (depth,semantic,filter1,spatial,"
+                                  "filter2,object_filter,outliers), 'all' or 'none'"),
+    gaga: bool = typer.Option(True, help="run the GAGA baseline"),
+    noise: str = typer.Option("paper", help="synthetic detector noise: clean | paper | harsh"),
+) -> None:
+    """Ours, GAGA, the per-view baseline and every ablation on fresh synthetic seeds: the paper's
+    Tables 4-7 (OUT/paper.md, OUT/paper.json), the temporal F1 plot and qualitative PNGs."""
+    from rich.console import Console
+
+    from splatscan.errors import InputError
+    from splatscan.evaluate.paper import PaperBenchParams, parse_seeds, run_paper_bench
+    from splatscan.evaluate.tables import ABLATION_STEPS
+
+    if preset not in ("corridor", "office"):
+        raise InputError(f"--preset: '{preset}' is not one of corridor, office")
+    steps = {"all": ABLATION_STEPS, "none": ()}.get(ablations)
+    if steps is None:
+        steps = tuple(s.strip() for s in ablations.split(",") if s.strip())
+        bad = [s for s in steps if s not in ABLATION_STEPS]
+        if bad:
+            raise InputError(f"--ablations: unknown step(s) {bad}; choose from {list(ABLATION_STEPS)}")
+    params = PaperBenchParams(preset=preset, size=size, seeds=parse_seeds(seeds), ablations=steps, with_gaga=gaga,
+                              noise=noise)
+    console = Console()
+    run_paper_bench(out, params, log=lambda msg: console.print(msg, highlight=False))
+    print((out / "paper.md").read_text())  # plain markdown: wide tables stay readable and copyable

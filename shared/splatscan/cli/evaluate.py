@@ -1,0 +1,92 @@
+"""``splatscan evaluate``: score a result directory (or the per-view baseline) against gt/."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+from splatscan.cli.app import app
+from splatscan.errors import InputError
+
+
+def _pct(x) -> str:
+    return "—" if x is None else f"{100 * x:.2f}"
+
+
+def print_metrics(metrics: dict) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    console = Console()
+    assoc = metrics.get("association")
+    if assoc:
+        t = Table(title=f"Mask association ({metrics['n_test_views']} test views)")
+        for col in ("variant", "mIoU", "Precision", "Recall", "F1", "TP", "#GT ids", "#pred ids"):
+            t.add_column(col, justify="right" if col != "variant" else "left")
+        for key, name in (("pooled", "pooled IoU (primary)"), ("gaga_per_view_mean", "GAGA per-view mean IoU"),
+                          ("pooled_ignoring_off_gt_ids", "pooled, off-GT ids ignored (diagnostic)")):
+            s = assoc.get(key)
+            if s is None:
+                continue
+            t.add_row(name, _pct(s["miou"]), _pct(s["precision"]), _pct(s["recall"]), _pct(s["f1"]),
+                      str(s["tp"]), str(s["n_gt"]), str(s["n_pred"]))
+        console.print(t)
+        tf = Table(title="Temporal F1 (mean over windows)")
+        tf.add_column("batch size")
+        tf.add_column("windows", justify="right")
+        tf.add_column("mean F1", justify="right")
+        for size, d in assoc["temporal_f1"].items():
+            tf.add_row(size, str(len(d["windows"])), _pct(d["mean_f1"]))
+        console.print(tf)
+    det = metrics["detection"]
+    t = Table(title=f"Detection ({det['n_views']} test views, {det['n_gt']} GT boxes, {det['n_det']} detections)")
+    for col in ("class", "AP@0.5", "LAMR", "COCO AP", "COCO AP50", "#GT", "#det", "#TP"):
+        t.add_column(col, justify="right" if col != "class" else "left")
+    coco = det.get("coco") or {"per_class": {}}
+    for c in det["classes"]:
+        p = det["per_class"][c]
+        cc = coco["per_class"].get(c, {})
+        t.add_row(c, _pct(p["ap50"]), _pct(p["lamr"]), _pct(cc.get("ap")), _pct(cc.get("ap50")),
+                  str(p["n_gt"]), str(p["n_det"]), str(p["n_tp"]))
+    t.add_section()
+    t.add_row("mean", _pct(det["map50"]), _pct(det["mlamr"]), _pct(coco.get("ap")), _pct(coco.get("ap50")),
+              str(det["n_gt"]), str(det["n_det"]), "")
+    console.print(t)
+    if det.get("ignored_classes"):
+        console.print(f"[yellow]not scored (no ground truth in the test views):[/] {det['ignored_classes']}")
+
+
+@app.command()
+def evaluate(
+    scan: Path = typer.Argument(..., help="scan directory with gt/"),
+    out: Optional[Path] = typer.Argument(None, help="result directory of `splatscan codebook` (omit with --per-view)"),
+    json_path: Optional[Path] = typer.Option(None, "--json", help="also write the metrics to this file"),
+    per_view: bool = typer.Option(False, "--per-view", help="score the per-view detector baseline: the input "
+                                  "masks' own boxes and scores (masks/<view>.json) on the test views"),
+    plot: bool = typer.Option(True, help="write OUT/temporal_f1.png"),
+) -> None:
+    """Mask association (mIoU, P, R, F1, temporal F1) and detection (AP@0.5, LAMR, COCO AP)
+    against gt/; writes OUT/metrics.json."""
+    from rich.progress import Progress
+
+    from splatscan.evaluate.run import run_evaluation, run_per_view_evaluation
+
+    if per_view and out is not None:
+        raise InputError("--per-view scores the scan's own masks; give no result directory with it")
+    if not per_view and out is None:
+        raise InputError("give the result directory OUT (or --per-view for the per-view detector baseline)")
+    with Progress(transient=True) as bar:
+        task = bar.add_task("evaluating", total=1.0)
+
+        def progress(f: float, msg: str = "") -> None:
+            bar.update(task, completed=f, description=msg or "evaluating")
+
+        metrics = run_per_view_evaluation(scan, progress) if per_view else run_evaluation(scan, out, progress,
+                                                                                          plot=plot)
+    print_metrics(metrics)
+    if json_path is not None:
+        json_path.parent.mkdir(parents=True, exist_ok=True)
+        json_path.write_text(json.dumps(metrics, indent=1))

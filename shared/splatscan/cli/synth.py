@@ -1,0 +1,59 @@
+"""``splatscan synth``: procedural indoor scans with exact ground truth."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+
+from splatscan.cli.app import app
+
+
+@app.command()
+def synth(
+    out: Path = typer.Option(..., "--out", help="Scan directory to create."),
+    preset: str = typer.Option("corridor", help="corridor (Cory 3rd Floor, 8 classes) or office (Cory 307, 29 classes)."),
+    size: str = typer.Option("small", help="tiny | small (~160 views, 192 px) | medium (~800, 384 px) | full (paper scale, 768 px)."),
+    seed: int = typer.Option(0, help="Seed of the layout, trajectory, Gaussians and detector noise."),
+    noise: str = typer.Option("paper", help="Simulated detector strength: clean | paper | harsh."),
+    overwrite: bool = typer.Option(False, help="Write into a folder that already holds a scan."),
+    contact_sheet: bool = typer.Option(True, help="Write contact_sheet.png (RGB, gt masks, noisy masks)."),
+) -> None:
+    """Generate a synthetic scan: views, COLMAP model, Gaussians, noisy masks and gt/."""
+    from rich.console import Console
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+    from rich.table import Table
+
+    from splatscan.synthetic import generate_scan
+
+    console = Console()
+    with Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.percentage:>3.0f}%"),
+                  TimeElapsedColumn(), console=console, transient=True) as bar:
+        task = bar.add_task("synth", total=1.0)
+        summary = generate_scan(out, preset=preset, size=size, seed=seed, noise=noise, overwrite=overwrite,
+                                contact_sheet=contact_sheet,
+                                progress=lambda f, m="": bar.update(task, completed=f, description=m or "synth"))
+    t = Table(title=f"{summary['name']} -> {summary['scan']}", show_header=False)
+    t.add_column(style="bold")
+    t.add_column()
+    t.add_row("views", f"{summary['views']} ({summary['frames']} timesteps x 8, {summary['image_size']} px), "
+                       f"{summary['test_views']} test views")
+    t.add_row("trajectory", f"{summary['path_length_m']:.1f} m, {summary['mean_step_m']:.2f} m per step")
+    t.add_row("objects", f"{summary['objects']} ({summary['objects_seen']} seen)")
+    t.add_row("gaussians", f"{summary['gaussians']:,} ({summary['floaters']:,} floaters)")
+    t.add_row("masks", f"{summary['masks']} noisy masks for {summary['gt_instances']} true instances "
+                       f"(noise '{summary['noise']}')")
+    t.add_row("miss rate", f"{summary['miss_rate']:.1%}")
+    t.add_row("false positives", f"{summary['false_positive_rate']:.1%} of masks "
+                                 f"({summary['false_positives_per_view']:.2f} per view)")
+    t.add_row("label confusions", f"{summary['confusion_rate']:.1%} of detections")
+    t.add_row("time", ", ".join(f"{k} {v:.1f}s" for k, v in summary["timings_s"].items()))
+    console.print(t)
+    per = Table(title="objects per class")
+    per.add_column("class")
+    per.add_column("objects", justify="right")
+    for c, k in summary["objects_per_class"].items():
+        per.add_row(c, str(k))
+    console.print(per)
+    if contact_sheet:
+        console.print(f"contact sheet: {Path(summary['scan']) / 'contact_sheet.png'}")

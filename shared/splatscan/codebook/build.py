@@ -1,0 +1,319 @@
+"""The codebook stage: scan (Gaussians, cameras, masks, depth) -> result directory.
+
+``run_codebook`` runs, in order: 2A inliers per mask (``inliers``), 2B semantic-constrained
+merging (``semantic_merge``), 2C first low-weight filtering, 2D spatial merging, 2E second
+low-weight filtering (``weights``, ``spatial_merge``), 2F label voting (``voting``), then 3A
+object filtering (``object_filter``, automatic above 10 classes) and 3B spatial outlier
+removal (``outliers``), and writes codebook.json, object_gaussians.npz, relabelled masks and
+detections.json (``result``).
+
+Ablations (``without``), as the rows of the paper's ablation table:
+- ``depth``: step 2A replaced by GAGA's depth processing (per-patch front 20 % of the
+  centres in the mask, reference/gaga.md §1), the rest unchanged;
+- ``semantic``: 2B compares a mask with every object, whatever its label;
+- ``filter1`` / ``spatial`` / ``filter2`` / ``object_filter`` / ``outliers``: that step skipped.
+``method="gaga"`` runs GAGA's association instead of 2A-2E (see ``gaga``), then labels each
+group by 2F voting.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import inspect
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from splatscan.codebook import gaga as gaga_mod
+from splatscan.codebook.inliers import depth_adaptive_inliers, front_percentage_inliers, mask_mean_depth
+from splatscan.codebook.object_filter import filter_objects, object_filter_applies, with_confidence
+from splatscan.codebook.objects import CodebookObject, MaskEntry
+from splatscan.codebook.outliers import OutlierParams, remove_spatial_outliers
+from splatscan.codebook.projection import GaussianIndex, project_centres
+from splatscan.codebook.semantic_merge import semantic_merge
+from splatscan.codebook.spatial_merge import spatial_merge
+from splatscan.codebook.voting import vote_labels
+from splatscan.codebook.weights import filter_low_weight
+from splatscan.errors import InputError
+from splatscan.progress import ProgressFn, no_progress, scaled
+from splatscan.scene import ScanDir
+
+STEPS = ("depth", "semantic", "filter1", "spatial", "filter2", "object_filter", "outliers")
+METHODS = ("ours", "gaga")
+
+
+@dataclass(frozen=True)
+class CodebookParams:
+    """Codebook parameters; defaults are the paper's (Table 3 and §3.2-3.3)."""
+
+    method: str = "ours"  # "ours" or "gaga"
+    without: tuple[str, ...] = ()  # ablations, names from STEPS
+    tau_overlap: float = 0.2  # 2B
+    tau_filter1: float = 0.4  # 2C
+    tau_spatial: float = 0.3  # 2D
+    tau_filter2: float = 0.3  # 2E
+    tau_object: float = 0.8  # 3A
+    depth_window: int = 7  # 2A neighbourhood window
+    depth_cap: float = 0.5  # 2A T, metres
+    depth_floor: float = 0.0  # 2A lower bound on delta, metres (the paper has none)
+    object_filter: str = "auto"  # 3A: "auto" (when > object_filter_classes classes), "on", "off"
+    object_filter_classes: int = 10
+    min_pts: int = 6  # 3B minPts
+    min_membership: float = 0.05  # 3B: drop points with lower HDBSCAN membership
+    knee_sensitivity: float = 1.0  # 3B kneed S
+    outlier_max_points: int = 8000  # 3B: HDBSCAN fits on at most this many centres per object
+    outlier_min_cluster_fraction: float = 0.1  # 3B: drop clusters < this x the largest (ours; 0 = paper)
+    gaga_patches: int = 32  # GAGA (and --without depth): patch grid
+    gaga_front: float = 0.2  # GAGA (and --without depth): front fraction
+    gaga_tau: float = 0.1  # GAGA overlap threshold
+    box_visibility_tol: float = 0.1  # detections: metres behind median depth still visible
+    box_min_pixels: int = 1
+    box_source: str = "depth"  # detections: "depth" (centres vs median depth) or "index" (rendered median_index)
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):  # strings from a command line or a job's JSON
+            v, default = getattr(self, f.name), f.default
+            if isinstance(v, str) and not isinstance(default, str) and f.name != "without":
+                try:
+                    v = (v.lower() in ("1", "true", "yes")) if isinstance(default, bool) else type(default)(v)
+                except ValueError as exc:
+                    raise InputError(f"codebook parameter {f.name}={v!r}: expected a {type(default).__name__}") from exc
+                object.__setattr__(self, f.name, v)
+            elif isinstance(default, float) and isinstance(v, int) and not isinstance(v, bool):
+                object.__setattr__(self, f.name, float(v))
+        if isinstance(self.without, str):
+            object.__setattr__(self, "without", tuple(s for s in self.without.split(",") if s))
+        if self.method not in METHODS:
+            raise InputError(f"codebook method '{self.method}' is unknown; choose one of {list(METHODS)}")
+        object.__setattr__(self, "without", tuple(self.without))
+        bad = [s for s in self.without if s not in STEPS]
+        if bad:
+            raise InputError(f"--without {bad[0]}: unknown step; choose from {list(STEPS)}")
+        if self.method == "gaga" and self.without:
+            raise InputError("--without applies to method 'ours' only")
+        for name in ("tau_overlap", "tau_filter1", "tau_spatial", "tau_filter2", "gaga_front", "gaga_tau",
+                     "min_membership"):
+            v = getattr(self, name)
+            if not 0.0 <= v <= 1.0:
+                raise InputError(f"{name} = {v}: must be in [0, 1]")
+        if self.depth_window < 1 or self.depth_window % 2 == 0:
+            raise InputError(f"depth_window = {self.depth_window}: must be an odd positive integer")
+        if self.depth_cap < 0 or self.depth_floor < 0:
+            raise InputError("depth_cap and depth_floor must be >= 0")
+        if self.object_filter not in ("auto", "on", "off"):
+            raise InputError(f"object_filter = {self.object_filter!r}: choose 'auto', 'on' or 'off'")
+        if self.box_source not in ("depth", "index"):
+            raise InputError(f"box_source = {self.box_source!r}: choose 'depth' or 'index'")
+        if self.min_pts < 1 or self.gaga_patches < 1:
+            raise InputError("min_pts and gaga_patches must be >= 1")
+
+    @property
+    def method_name(self) -> str:
+        if self.method == "gaga":
+            return "gaga"
+        return "ours" if not self.without else "ours-without-" + "+".join(s for s in STEPS if s in self.without)
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d["without"] = list(self.without)
+        return d
+
+    @classmethod
+    def from_overrides(cls, base: "CodebookParams | None" = None, **overrides: str) -> "CodebookParams":
+        """Parameters with ``--set key=value`` strings converted to the fields' types."""
+        base = base or cls()
+        fields = {f.name: f for f in dataclasses.fields(cls)}
+        values = {}
+        for key, raw in overrides.items():
+            if key not in fields or key in ("method", "without"):
+                raise InputError(f"--set {key}=...: unknown codebook parameter; known: "
+                                 f"{sorted(k for k in fields if k not in ('method', 'without'))}")
+            values[key] = raw  # converted by __post_init__
+        return dataclasses.replace(base, **values)
+
+
+# ---- inputs ---------------------------------------------------------------------------------
+
+def test_views_of(scan: ScanDir) -> list[str]:
+    """The views detections are written for: gt/test_views.txt when present, else all views."""
+    path = scan.root / "gt" / "test_views.txt"
+    if not path.is_file():
+        return scan.view_names
+    known = set(scan.view_names)
+    views = [ln.strip() for ln in path.read_text().splitlines() if ln.strip()]
+    return [v for v in views if v in known]
+
+
+def ensure_depth(scan: ScanDir, views: list[str], progress: ProgressFn = no_progress) -> int:
+    """Render median depth for the ``views`` lacking depth/<view>.npy; returns how many."""
+    missing = [v for v in views if not scan.depth_path(v).is_file()]
+    if not missing:
+        return 0
+    try:
+        from splatscan.render import render_depth_files
+    except ImportError as exc:
+        raise InputError(f"{scan.root}: depth/<view>.npy is missing for {len(missing)} view(s) (e.g. "
+                         f"'{missing[0]}') and the renderer (splatscan.render) is not available") from exc
+    kwargs = {}
+    sig = inspect.signature(render_depth_files)
+    if "views" in sig.parameters:
+        kwargs["views"] = missing
+    if "progress" in sig.parameters:
+        kwargs["progress"] = progress
+    render_depth_files(scan, **kwargs)
+    still = [v for v in missing if not scan.depth_path(v).is_file()]
+    if still:
+        raise InputError(f"{scan.root}: the renderer wrote no depth for view '{still[0]}'")
+    return len(missing)
+
+
+Selector = Callable[..., np.ndarray]
+
+
+def _union_bbox(masks: list[np.ndarray]) -> tuple[int, int, int, int]:
+    """(y0, y1, x0, x1), half-open, of the union of the masks' pixels."""
+    rows = np.zeros(masks[0].shape[0], bool)
+    cols = np.zeros(masks[0].shape[1], bool)
+    for m in masks:
+        rows |= m.any(axis=1)
+        cols |= m.any(axis=0)
+    r, c = np.flatnonzero(rows), np.flatnonzero(cols)
+    if r.size == 0:
+        return 0, 0, 0, 0
+    return int(r[0]), int(r[-1]) + 1, int(c[0]), int(c[-1]) + 1
+
+
+def collect_masks(scan: ScanDir, means: np.ndarray, params: CodebookParams,
+                  progress: ProgressFn = no_progress, timings: dict | None = None) -> list[MaskEntry]:
+    """Step 2A (or GAGA's selection) for every mask of every view, in view then mask-id order."""
+    timings = timings if timings is not None else {}
+    gaga_style = params.method == "gaga" or "depth" in params.without
+    znear = gaga_mod.GagaParams().znear if params.method == "gaga" else 1e-6
+    rounding = "gaga" if params.method == "gaga" else "floor"
+    entries: list[MaskEntry] = []
+    t0 = time.perf_counter()
+    index = GaussianIndex(means)
+    t_load = t_sel = time.perf_counter() - t0
+    views = scan.view_names
+    for k, view in enumerate(views):
+        t0 = time.perf_counter()
+        if not scan.has_masks(view):
+            continue
+        vm = scan.read_masks(view)
+        records = sorted(vm.masks, key=lambda m: m.id)
+        if not records:
+            continue
+        depth = scan.read_depth(view)
+        if depth is None:
+            raise InputError(f"{scan.root}: depth/{view}.npy is missing")
+        decoded = [m.decode() for m in records]
+        t1 = time.perf_counter()
+        region = _union_bbox(decoded)
+        proj = project_centres(index, scan.cameras[view], znear=znear, rounding=rounding, region=region)
+        for m, mask in zip(records, decoded):
+            if gaga_style:
+                g = front_percentage_inliers(proj, mask, n_patch=params.gaga_patches, fraction=params.gaga_front)
+                mean_d = mask_mean_depth(mask, depth)
+            else:
+                g, mean_d = depth_adaptive_inliers(proj, mask, depth, window=params.depth_window,
+                                                   cap=params.depth_cap, floor=params.depth_floor)
+            entries.append(MaskEntry(view, m.id, m.label, float(m.score), mean_d, g, m.rle))
+        t_sel += time.perf_counter() - t1
+        t_load += t1 - t0
+        if k % 20 == 0:
+            progress((k + 1) / len(views), f"2A inliers: view {k + 1}/{len(views)}")
+    timings["load_masks"] = t_load
+    timings["inliers"] = t_sel
+    return entries
+
+
+# ---- the pipeline ----------------------------------------------------------------------------
+
+def build_objects(entries: list[MaskEntry], means: np.ndarray, n_classes: int, params: CodebookParams,
+                  timings: dict) -> list[CodebookObject]:
+    """Steps 2B-3B (or GAGA's association + 2F) on the collected masks."""
+    n = means.shape[0]
+
+    def timed(name, fn, *a, **kw):
+        t0 = time.perf_counter()
+        out = fn(*a, **kw)
+        timings[name] = timings.get(name, 0.0) + time.perf_counter() - t0
+        return out
+
+    if params.method == "gaga":
+        objs = timed("merge", gaga_mod.gaga_associate, entries, n, tau=params.gaga_tau)
+        objs = timed("voting", vote_labels, objs, entries)
+        return with_confidence(objs, entries)
+    skip = set(params.without)
+    objs = timed("merge", semantic_merge, entries, n, tau_overlap=params.tau_overlap,
+                 semantic="semantic" not in skip)
+    if "filter1" not in skip:
+        objs = timed("filter1", filter_low_weight, objs, entries, tau=params.tau_filter1)
+    if "spatial" not in skip:
+        objs = timed("spatial", spatial_merge, objs, n, tau_spatial=params.tau_spatial)
+    if "filter2" not in skip:
+        objs = timed("filter2", filter_low_weight, objs, entries, tau=params.tau_filter2)
+    objs = timed("voting", vote_labels, objs, entries)
+    objs = with_confidence(objs, entries)
+    if "object_filter" not in skip and object_filter_applies(params.object_filter, n_classes,
+                                                              params.object_filter_classes):
+        objs = timed("object_filter", filter_objects, objs, entries, tau_object=params.tau_object)
+    if "outliers" not in skip:
+        op = OutlierParams(min_pts=params.min_pts, min_membership=params.min_membership,
+                           knee_sensitivity=params.knee_sensitivity, max_points=params.outlier_max_points,
+                           min_cluster_fraction=params.outlier_min_cluster_fraction, seed=params.seed)
+        objs = timed("outliers", remove_spatial_outliers, objs, means, op)
+    return [o for o in objs if o.gaussians.size > 0]
+
+
+def run_codebook(scan_root: str | Path, out_root: str | Path, params: CodebookParams = CodebookParams(),
+                 progress: ProgressFn = no_progress) -> dict:
+    """Build the codebook of ``scan_root`` and write the result directory ``out_root``
+    (FORMATS.md "A result directory"). Returns a JSON-serialisable summary."""
+    from splatscan.codebook.result import compute_detections, update_timings, write_result
+
+    t_start = time.perf_counter()
+    timings: dict[str, float] = {}
+    scan = ScanDir(scan_root)
+    out_root = Path(out_root)
+    if out_root.resolve() == scan.root.resolve():
+        raise InputError("--out must differ from the scan folder")
+    views = scan.view_names
+    test_views = test_views_of(scan)
+    need_depth = sorted(set(v for v in views if scan.has_masks(v)) | set(test_views))
+    t0 = time.perf_counter()
+    n_rendered = ensure_depth(scan, need_depth, scaled(progress, 0.0, 0.3))
+    timings["depth"] = time.perf_counter() - t0
+    means = scan.gaussians().means  # [N, 3]
+    entries = collect_masks(scan, means, params, scaled(progress, 0.3, 0.7), timings)
+    objects = build_objects(entries, means, len(scan.classes), params, timings)
+    timings["association"] = timings.get("inliers", 0.0) + timings.get("merge", 0.0)
+    progress(0.85, "rendering objects into the test views")
+    t0 = time.perf_counter()
+    detections = compute_detections(scan, test_views, objects, means, params)
+    timings["detections"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    write_result(out_root, scan, params, entries, objects, means, detections, timings)
+    timings["write"] = time.perf_counter() - t0
+    timings["total"] = time.perf_counter() - t_start
+    update_timings(out_root, timings)
+    n_views = sum(1 for v in views if scan.has_masks(v))
+    steps_2a_2f = sum(timings.get(k, 0.0) for k in ("inliers", "merge", "filter1", "spatial", "filter2", "voting"))
+    progress(1.0, f"{len(objects)} objects")
+    return {
+        "method": params.method_name,
+        "n_views": len(views),
+        "n_views_with_masks": n_views,
+        "n_masks": len(entries),
+        "n_masks_without_inliers": int(sum(1 for e in entries if e.gaussians.size == 0)),
+        "n_objects": len(objects),
+        "n_depth_rendered": n_rendered,
+        "n_detection_views": len(test_views),
+        "views_per_s_2a_2f": n_views / steps_2a_2f if steps_2a_2f > 0 else None,
+        "timings_s": timings,
+        "out": str(out_root),
+    }

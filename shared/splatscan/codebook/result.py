@@ -1,0 +1,119 @@
+"""Writing the result directory (FORMATS.md "A result directory")."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from splatscan.codebook.objects import CodebookObject, MaskEntry
+from splatscan.evaluate.boxes import BoxParams, boxes_from_depth, boxes_from_index
+from splatscan.scene import MaskRecord, ScanDir, ViewMasks
+
+CODEBOOK_FORMAT = "splatscan-codebook/1"
+
+
+def _write_json(path: Path, doc) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(doc, indent=1))
+    tmp.replace(path)
+
+
+def compute_detections(scan: ScanDir, views: Sequence[str], objects: Sequence[CodebookObject],
+                       means: np.ndarray, params) -> dict[str, list[dict]]:
+    """Each object rendered into each view: {view: [{label, bbox, score, object}]}, object ids
+    being positions + 1 (the ids written to codebook.json)."""
+    bp = BoxParams(params.box_visibility_tol, params.box_min_pixels)
+    sets = [o.gaussians for o in objects]
+    out: dict[str, list[dict]] = {}
+    index_maps = None
+    if getattr(params, "box_source", "depth") == "index":
+        from splatscan.render import rasterize_batch
+
+        index_maps = rasterize_batch(scan.gaussians(), [scan.cameras[v] for v in views], outputs=("median_index",))
+    for view in views:
+        if index_maps is not None:
+            boxes = boxes_from_index(next(index_maps)["median_index"], sets, means.shape[0], bp)
+        else:
+            depth = scan.read_depth(view)
+            if depth is None:
+                out[view] = []
+                continue
+            boxes = boxes_from_depth(scan.cameras[view], depth, sets, means, bp)
+        out[view] = [{"label": objects[k].label, "bbox": [round(v, 2) for v in box],
+                      "score": round(float(objects[k].confidence), 6), "object": k + 1}
+                     for k, box in sorted(boxes.items())]
+    return out
+
+
+def relabelled_masks(entries: Sequence[MaskEntry], objects: Sequence[CodebookObject],
+                     sizes: dict[str, tuple[int, int]]) -> dict[str, ViewMasks]:
+    """Every kept input mask with ``id`` = its codebook object id. When several masks of one
+    view belong to the same object they become one mask (their union, the best score and that
+    mask's label), because ids must stay unique within a view."""
+    from pycocotools import mask as mask_utils
+
+    owner: dict[int, int] = {}
+    for k, o in enumerate(objects):
+        for mi in o.masks:
+            owner[mi] = k + 1
+    by_view: dict[str, dict[int, list[int]]] = {}
+    for mi, e in enumerate(entries):
+        if mi in owner:
+            by_view.setdefault(e.view, {}).setdefault(owner[mi], []).append(mi)
+    out: dict[str, ViewMasks] = {}
+    for view, groups in by_view.items():
+        w, h = sizes[view]
+        recs = []
+        for oid, mis in sorted(groups.items()):
+            best = max(mis, key=lambda i: entries[i].score)
+            if len(mis) == 1:
+                rle = entries[best].rle
+            else:
+                rles = [{"size": entries[i].rle["size"], "counts": entries[i].rle["counts"].encode()} for i in mis]
+                merged = mask_utils.merge(rles, intersect=False)
+                rle = {"size": [int(v) for v in merged["size"]], "counts": merged["counts"].decode()}
+            recs.append(MaskRecord(oid, entries[best].label, rle, float(entries[best].score)))
+        out[view] = ViewMasks(view, w, h, recs)
+    return out
+
+
+def object_doc(k: int, o: CodebookObject, means: np.ndarray, n_masks: int) -> dict:
+    pts = means[o.gaussians].astype(np.float64)
+    return {"id": k + 1, "label": o.label,
+            "label_scores": {lab: round(v, 6) for lab, v in o.label_scores.items()},
+            "confidence": round(float(o.confidence), 6), "n_masks": n_masks, "n_gaussians": int(o.gaussians.size),
+            "center": [round(float(v), 5) for v in pts.mean(axis=0)],
+            "bbox_min": [round(float(v), 5) for v in pts.min(axis=0)],
+            "bbox_max": [round(float(v), 5) for v in pts.max(axis=0)]}
+
+
+def write_result(out_root: Path, scan: ScanDir, params, entries: Sequence[MaskEntry],
+                 objects: Sequence[CodebookObject], means: np.ndarray, detections: dict, timings: dict) -> None:
+    out_root = Path(out_root)
+    out_root.mkdir(parents=True, exist_ok=True)
+    doc = {"format": CODEBOOK_FORMAT, "method": params.method_name, "params": params.to_dict(),
+           "objects": [object_doc(k, o, means, len(o.masks)) for k, o in enumerate(objects)],
+           "timings_s": {k: round(v, 4) for k, v in timings.items()}}
+    _write_json(out_root / "codebook.json", doc)
+    tmp = out_root / "object_gaussians.tmp.npz"
+    np.savez_compressed(tmp, **{str(k + 1): np.asarray(o.gaussians, np.int64) for k, o in enumerate(objects)})
+    tmp.replace(out_root / "object_gaussians.npz")
+    sizes = {v: (c.width, c.height) for v, c in scan.cameras.items()}
+    mask_dir = out_root / "masks"
+    if mask_dir.is_dir():  # a re-run must not leave masks of an earlier run behind
+        for old in mask_dir.rglob("*.json"):
+            old.unlink()
+    for view, vm in relabelled_masks(entries, objects, sizes).items():
+        vm.write(mask_dir / f"{view}.json")
+    _write_json(out_root / "detections.json", detections)
+
+
+def update_timings(out_root: Path, timings: dict) -> None:
+    path = Path(out_root) / "codebook.json"
+    doc = json.loads(path.read_text())
+    doc["timings_s"] = {k: round(v, 4) for k, v in timings.items()}
+    _write_json(path, doc)

@@ -1,0 +1,91 @@
+"""3D codebook objects -> 2D boxes in a view (the detections the paper scores, §4.2).
+
+Occlusion is handled in one of two ways:
+- with a rendered ``median_index`` map ([H, W] int, the Gaussian at the median-depth crossing,
+  -1 where none): a pixel shows object o when its median Gaussian belongs to o; o's box
+  encloses those pixels (the rendered, visible extent);
+- without it, from median depth alone: a Gaussian is visible when its centre lies in front of,
+  or within ``visibility_tol`` behind, the median depth at its pixel; o's box encloses the
+  pixels of its visible centres.
+Boxes are COCO ``[x, y, w, h]`` in pixels, each pixel counting as a 1 x 1 square.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from splatscan.scene import Camera
+
+
+@dataclass(frozen=True)
+class BoxParams:
+    visibility_tol: float = 0.1  # metres behind the median depth still counted visible
+    min_pixels: int = 1  # fewer visible pixels than this: no box
+
+
+def _group_boxes(obj: np.ndarray, x: np.ndarray, y: np.ndarray, min_pixels: int) -> dict[int, list[float]]:
+    if obj.size == 0:
+        return {}
+    order = np.argsort(obj, kind="stable")
+    obj, x, y = obj[order], x[order], y[order]
+    starts = np.flatnonzero(np.r_[True, obj[1:] != obj[:-1]])
+    counts = np.diff(np.r_[starts, obj.size])
+    x0, x1 = np.minimum.reduceat(x, starts), np.maximum.reduceat(x, starts)
+    y0, y1 = np.minimum.reduceat(y, starts), np.maximum.reduceat(y, starts)
+    out = {}
+    for k, s in enumerate(starts):
+        if counts[k] >= min_pixels:
+            out[int(obj[s])] = [float(x0[k]), float(y0[k]), float(x1[k] - x0[k] + 1), float(y1[k] - y0[k] + 1)]
+    return out
+
+
+def _membership(objects: Sequence[np.ndarray], n_gaussians: int) -> tuple[np.ndarray, np.ndarray]:
+    """CSR Gaussian -> objects: (start [N+1], object ids sorted by Gaussian)."""
+    sizes = np.array([len(o) for o in objects], np.int64)
+    g = np.concatenate([np.asarray(o, np.int64) for o in objects]) if objects else np.zeros(0, np.int64)
+    oid = np.repeat(np.arange(len(objects)), sizes)
+    order = np.argsort(g, kind="stable")
+    start = np.zeros(n_gaussians + 1, np.int64)
+    np.cumsum(np.bincount(g, minlength=n_gaussians), out=start[1:])
+    return start, oid[order]
+
+
+def boxes_from_index(index_map: np.ndarray, objects: Sequence[np.ndarray], n_gaussians: int,
+                     params: BoxParams = BoxParams()) -> dict[int, list[float]]:
+    """Object position in ``objects`` -> box, from a median-index map [H, W]."""
+    start, oid = _membership(objects, n_gaussians)
+    flat = index_map.ravel()
+    pix = np.flatnonzero((flat >= 0) & (flat < n_gaussians))
+    g = flat[pix].astype(np.int64)
+    cnt = start[g + 1] - start[g]
+    has = cnt > 0
+    pix, g, cnt = pix[has], g[has], cnt[has]
+    rep_pix = np.repeat(pix, cnt)
+    offs = np.arange(rep_pix.size) - np.repeat(np.cumsum(cnt) - cnt, cnt) + np.repeat(start[g], cnt)
+    w = index_map.shape[1]
+    return _group_boxes(oid[offs], rep_pix % w, rep_pix // w, params.min_pixels)
+
+
+def boxes_from_depth(camera: Camera, depth: np.ndarray, objects: Sequence[np.ndarray], means: np.ndarray,
+                     params: BoxParams = BoxParams()) -> dict[int, list[float]]:
+    """Object position in ``objects`` -> box, from projected centres and median depth [H, W]."""
+    from splatscan.codebook.projection import project_centres
+
+    proj = project_centres(means, camera)
+    n = means.shape[0]
+    flat = proj.flat
+    gx, gy = flat % proj.width, flat // proj.width
+    d = depth[gy, gx]
+    vis = proj.z <= np.where(np.isfinite(d) & (d > 0), d, np.inf) + params.visibility_tol
+    px = np.full(n, -1, np.int64)
+    py = np.full(n, -1, np.int64)
+    px[proj.gid[vis]] = gx[vis]
+    py[proj.gid[vis]] = gy[vis]
+    sizes = np.array([len(o) for o in objects], np.int64)
+    g = np.concatenate([np.asarray(o, np.int64) for o in objects]) if objects else np.zeros(0, np.int64)
+    oid = np.repeat(np.arange(len(objects)), sizes)
+    ok = px[g] >= 0
+    return _group_boxes(oid[ok], px[g[ok]], py[g[ok]], params.min_pixels)

@@ -1,0 +1,224 @@
+"""SQLAlchemy 2 models of the service state, the engine/session factory and migrations.
+
+PostgreSQL in deployment, SQLite in the embedded mode. The schema is created by Alembic
+(``splatscan/infra/migrations``); ``migrate()`` upgrades a database to the latest revision."""
+
+from __future__ import annotations
+
+import uuid
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any
+
+from sqlalchemy import (JSON, BigInteger, Boolean, DateTime, Float, ForeignKey, Index, Integer, String, Text,
+                        UniqueConstraint, create_engine, event, text)
+from sqlalchemy.engine import Engine
+from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, relationship, sessionmaker
+
+MIGRATIONS_DIR = Path(__file__).with_name("migrations")
+
+
+def utcnow() -> datetime:
+    return datetime.now(timezone.utc)
+
+
+def new_id() -> str:
+    return uuid.uuid4().hex
+
+
+class Base(DeclarativeBase):
+    type_annotation_map = {dict[str, Any]: JSON, list[Any]: JSON}
+
+
+class Organisation(Base):
+    __tablename__ = "organisations"
+    id: Mapped[int] = mapped_column(primary_key=True)
+    name: Mapped[str] = mapped_column(String(128), unique=True)
+    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
+
+
+class ApiKey(Base):
+    """A bearer key. Only its HMAC-SHA256 (server pepper) is stored; ``key_id`` is the public
+    part shown in listings."""
+    __tablename__ = "api_keys"
+    id: Mapped[int] = mapped_column(primary_key=True)
+    org_id: Mapped[int] = mapped_column(ForeignKey("organisations.id", ondelete="CASCADE"), index=True)
+    key_id: Mapped[str] = mapped_column(String(32), unique=True)
+    key_hash: Mapped[str] = mapped_column(String(64), unique=True)
+    name: Mapped[str] = mapped_column(String(128), default="")
+    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
+    revoked_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True))
+    organisation: Mapped[Organisation] = relationship()
+
+
+class Scan(Base):
+    __tablename__ = "scans"
+    id: Mapped[str] = mapped_column(String(32), primary_key=True, default=new_id)
+    org_id: Mapped[int] = mapped_column(ForeignKey("organisations.id", ondelete="CASCADE"))
+    name: Mapped[str] = mapped_column(String(256))
+    classes: Mapped[list[Any]] = mapped_column(JSON)
+    video_key: Mapped[str | None] = mapped_column(String(512))
+    video_bytes: Mapped[int | None] = mapped_column(BigInteger)
+    video_sha256: Mapped[str | None] = mapped_column(String(64))
+    has_reconstruction: Mapped[bool] = mapped_column(Boolean, default=False)
+    has_masks: Mapped[bool] = mapped_column(Boolean, default=False)
+    has_gt: Mapped[bool] = mapped_column(Boolean, default=False)
+    inventory_job_id: Mapped[str | None] = mapped_column(String(32))  # the job whose assets are listed
+    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
+    __table_args__ = (Index("ix_scans_org_created", "org_id", "created_at"),)
+
+
+class Job(Base):
+    __tablename__ = "jobs"
+    id: Mapped[str] = mapped_column(String(32), primary_key=True, default=new_id)
+    scan_id: Mapped[str] = mapped_column(ForeignKey("scans.id", ondelete="CASCADE"), index=True)
+    status: Mapped[str] = mapped_column(String(16), default="queued")
+    stages: Mapped[list[Any]] = mapped_column(JSON)          # the stages this job runs, in order
+    params: Mapped[dict[str, Any]] = mapped_column(JSON, default=dict)  # stage -> params dict
+    reproducibility: Mapped[dict[str, Any]] = mapped_column(JSON, default=dict)
+    error: Mapped[str | None] = mapped_column(Text)
+    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
+    started_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True))
+    finished_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True))
+    stage_runs: Mapped[list["StageRun"]] = relationship(order_by="StageRun.position",
+                                                        cascade="all, delete-orphan")
+
+
+class StageRun(Base):
+    __tablename__ = "stage_runs"
+    id: Mapped[int] = mapped_column(primary_key=True)
+    job_id: Mapped[str] = mapped_column(ForeignKey("jobs.id", ondelete="CASCADE"))
+    stage: Mapped[str] = mapped_column(String(32))
+    position: Mapped[int] = mapped_column(Integer)
+    status: Mapped[str] = mapped_column(String(16), default="pending")
+    progress: Mapped[float] = mapped_column(Float, default=0.0)
+    message: Mapped[str] = mapped_column(Text, default="")
+    attempts: Mapped[int] = mapped_column(Integer, default=0)
+    task_id: Mapped[str | None] = mapped_column(String(64))
+    started_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True))
+    finished_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True))
+    duration_s: Mapped[float | None] = mapped_column(Float)
+    summary: Mapped[dict[str, Any]] = mapped_column(JSON, default=dict)
+    error: Mapped[str | None] = mapped_column(Text)
+    heartbeat_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True))  # watchdog.py
+    requeues: Mapped[int] = mapped_column(Integer, default=0)  # re-sent by the watchdog
+    __table_args__ = (UniqueConstraint("job_id", "stage", name="uq_stage_runs_job_stage"),)
+
+
+class View(Base):
+    __tablename__ = "views"
+    id: Mapped[int] = mapped_column(primary_key=True)
+    scan_id: Mapped[str] = mapped_column(ForeignKey("scans.id", ondelete="CASCADE"))
+    name: Mapped[str] = mapped_column(String(512))
+    width: Mapped[int] = mapped_column(Integer)
+    height: Mapped[int] = mapped_column(Integer)
+    image_key: Mapped[str | None] = mapped_column(String(1024))
+    __table_args__ = (UniqueConstraint("scan_id", "name", name="uq_views_scan_name"),)
+
+
+class Asset(Base):
+    """One object of the codebook: the inventory's row. (scan, object id) is unique, so
+    re-importing a result replaces rather than duplicates."""
+    __tablename__ = "assets"
+    id: Mapped[int] = mapped_column(primary_key=True)
+    scan_id: Mapped[str] = mapped_column(ForeignKey("scans.id", ondelete="CASCADE"))
+    job_id: Mapped[str] = mapped_column(String(32))
+    object_id: Mapped[int] = mapped_column(Integer)
+    label: Mapped[str] = mapped_column(String(64))
+    confidence: Mapped[float] = mapped_column(Float)
+    label_scores: Mapped[dict[str, Any]] = mapped_column(JSON, default=dict)
+    n_masks: Mapped[int] = mapped_column(Integer, default=0)
+    n_gaussians: Mapped[int] = mapped_column(Integer, default=0)
+    cx: Mapped[float] = mapped_column(Float)
+    cy: Mapped[float] = mapped_column(Float)
+    cz: Mapped[float] = mapped_column(Float)
+    min_x: Mapped[float] = mapped_column(Float)
+    min_y: Mapped[float] = mapped_column(Float)
+    min_z: Mapped[float] = mapped_column(Float)
+    max_x: Mapped[float] = mapped_column(Float)
+    max_y: Mapped[float] = mapped_column(Float)
+    max_z: Mapped[float] = mapped_column(Float)
+    thumbnail_key: Mapped[str | None] = mapped_column(String(1024))
+    observations: Mapped[list["Observation"]] = relationship(cascade="all, delete-orphan",
+                                                             order_by="Observation.id")
+    __table_args__ = (
+        UniqueConstraint("scan_id", "object_id", name="uq_assets_scan_object"),
+        Index("ix_assets_scan_conf", "scan_id", "confidence", "object_id"),
+        Index("ix_assets_scan_label_conf", "scan_id", "label", "confidence", "object_id"),
+        Index("ix_assets_scan_centre", "scan_id", "cx", "cy", "cz"),
+    )
+
+
+class Observation(Base):
+    """A view that sees an asset, with its 2D box ([x, y, w, h], COCO)."""
+    __tablename__ = "observations"
+    id: Mapped[int] = mapped_column(primary_key=True)
+    asset_id: Mapped[int] = mapped_column(ForeignKey("assets.id", ondelete="CASCADE"), index=True)
+    view: Mapped[str] = mapped_column(String(512))
+    x: Mapped[float] = mapped_column(Float)
+    y: Mapped[float] = mapped_column(Float)
+    w: Mapped[float] = mapped_column(Float)
+    h: Mapped[float] = mapped_column(Float)
+    score: Mapped[float | None] = mapped_column(Float)
+    source: Mapped[str] = mapped_column(String(16))  # "mask" (a relabelled input mask) or "render"
+
+
+class Evaluation(Base):
+    __tablename__ = "evaluations"
+    id: Mapped[int] = mapped_column(primary_key=True)
+    scan_id: Mapped[str] = mapped_column(ForeignKey("scans.id", ondelete="CASCADE"), index=True)
+    job_id: Mapped[str] = mapped_column(String(32))
+    metrics: Mapped[dict[str, Any]] = mapped_column(JSON)
+    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
+    __table_args__ = (UniqueConstraint("scan_id", "job_id", name="uq_evaluations_scan_job"),)
+
+
+# -- engine, sessions, migrations ---------------------------------------------------------------
+
+def make_engine(url: str, schema: str | None = None, **kwargs) -> Engine:
+    """An engine; on PostgreSQL ``schema`` becomes the search_path (created when missing)."""
+    if url.startswith("sqlite"):
+        path = url.split("///", 1)[-1]
+        if path and path != ":memory:":
+            Path(path).parent.mkdir(parents=True, exist_ok=True)
+        engine = create_engine(url, connect_args={"check_same_thread": False, "timeout": 30}, **kwargs)
+
+        @event.listens_for(engine, "connect")
+        def _sqlite_pragmas(dbapi_conn, _record):
+            cur = dbapi_conn.cursor()
+            cur.execute("PRAGMA foreign_keys=ON")
+            cur.execute("PRAGMA journal_mode=WAL")
+            cur.close()
+        return engine
+    connect_args = {"options": f"-csearch_path={schema}"} if schema else {}
+    kwargs.setdefault("pool_pre_ping", True)
+    engine = create_engine(url, connect_args=connect_args, **kwargs)
+    if schema:
+        with engine.begin() as conn:
+            conn.execute(text(f'CREATE SCHEMA IF NOT EXISTS "{schema}"'))
+    return engine
+
+
+def make_session_factory(engine: Engine) -> sessionmaker:
+    return sessionmaker(engine, expire_on_commit=False)
+
+
+def alembic_config(engine: Engine):
+    from alembic.config import Config
+
+    cfg = Config()
+    cfg.set_main_option("script_location", str(MIGRATIONS_DIR))
+    cfg.attributes["engine"] = engine
+    return cfg
+
+
+def migrate(engine: Engine, revision: str = "head") -> None:
+    """Upgrade the database behind ``engine`` to ``revision`` (Alembic)."""
+    from alembic import command
+
+    command.upgrade(alembic_config(engine), revision)
+
+
+def drop_schema(engine: Engine, schema: str) -> None:
+    with engine.begin() as conn:
+        conn.execute(text(f'DROP SCHEMA IF EXISTS "{schema}" CASCADE'))

@@ -1,0 +1,63 @@
+"""Creating and cancelling jobs (the API's side; the workers' side is ``worker.py``)."""
+
+from __future__ import annotations
+
+from sqlalchemy.orm import Session
+
+from splatscan.errors import InputError
+from splatscan.infra.db import Job, Scan, StageRun, utcnow
+from splatscan.infra.queue import STAGES
+
+
+def plan_stages(scan: Scan, first: str | None, last: str | None) -> list[str]:
+    """The stages a job runs. ``first`` defaults to the first stage whose inputs the scan has
+    not yet produced; evaluation is included only when the scan has ground truth."""
+    if first is None:
+        first = "detection" if scan.has_reconstruction and not scan.has_masks else (
+            "codebook" if scan.has_masks else "ingestion")
+    last = last or "evaluation"
+    for s in (first, last):
+        if s not in STAGES:
+            raise InputError(f"unknown stage '{s}'; stages are {', '.join(STAGES)}")
+    i, j = STAGES.index(first), STAGES.index(last)
+    if i > j:
+        raise InputError(f"from_stage '{first}' comes after to_stage '{last}'")
+    stages = list(STAGES[i:j + 1])
+    if stages[-1] == "evaluation" and not scan.has_gt:
+        if len(stages) == 1:
+            raise InputError("the scan has no ground truth: upload it first (PUT .../ground-truth)")
+        stages.pop()
+    needs = {"ingestion": (scan.video_key, "an uploaded video"),
+             "reconstruction": (scan.video_key or scan.has_reconstruction, "a video or ingested images"),
+             "detection": (scan.has_reconstruction, "a reconstruction (import one or start from ingestion)"),
+             "codebook": (scan.has_masks or scan.has_reconstruction, "a reconstruction with masks"),
+             "evaluation": (scan.inventory_job_id, "a codebook result")}
+    ok, what = needs[stages[0]]
+    if not ok:
+        raise InputError(f"cannot start at '{stages[0]}': the scan needs {what}")
+    return stages
+
+
+def create_job(session: Session, scan: Scan, stages: list[str], params: dict[str, dict]) -> Job:
+    unknown = sorted(set(params) - set(STAGES))
+    if unknown:
+        raise InputError(f"params for unknown stage(s) {unknown}; stages are {list(STAGES)}")
+    job = Job(scan_id=scan.id, stages=stages, params=params,
+              reproducibility={"requested": {"stages": stages, "params": params}})
+    job.stage_runs = [StageRun(stage=s, position=i) for i, s in enumerate(stages)]
+    session.add(job)
+    session.flush()
+    return job
+
+
+def cancel_job(session: Session, job: Job) -> list[str]:
+    """Mark the job cancelled; returns the task ids of stages that may still be queued/running."""
+    if job.status in ("succeeded", "failed", "cancelled"):
+        return []
+    job.status, job.finished_at, job.error = "cancelled", utcnow(), "cancelled by the user"
+    tasks = []
+    for r in job.stage_runs:
+        if r.status == "pending":
+            r.status = "cancelled"
+            tasks.append(f"{job.id}-{r.stage}")
+    return tasks

@@ -1,0 +1,174 @@
+"""No job stays "running" forever: running stages prove they are alive with a heartbeat,
+and a sweep fails the ones whose worker is gone, with a message that says how to resume.
+
+- ``Heartbeat``: while a worker runs a stage, a thread stamps ``stage_runs.heartbeat_at``
+  every ``every_s`` seconds. A worker killed with SIGKILL, or cut off from the database, stops
+  stamping.
+- ``sweep()``: one pass over the active jobs.
+  * a *running* stage whose last heartbeat is older than ``stale_after_s`` lost its worker:
+    the stage and the job become "failed" and the error names the stage to resume from
+    (``POST /v1/scans/{id}/jobs`` with ``from_stage``). Its outputs were never published (a
+    stage publishes only when it finished), so nothing half-made is visible as finished.
+  * a *pending* stage that nothing picked up for ``queued_after_s`` (its queue message was
+    lost, e.g. the broker restarted without persistence) is sent again, up to
+    ``max_requeues`` times; then the job fails the same resumable way.
+  A redelivered message of a job the sweep failed is dropped by the worker (the job is no
+  longer active), so a late worker cannot resurrect it.
+- ``run_forever()``: the sweep every ``interval_s`` (``splatscan watchdog``)."""
+
+from __future__ import annotations
+
+import logging
+import threading
+from dataclasses import dataclass, field
+from datetime import datetime, timezone
+
+from sqlalchemy import select
+from sqlalchemy.orm import selectinload, sessionmaker
+
+from splatscan.infra.db import Job, StageRun, utcnow
+
+log = logging.getLogger(__name__)
+
+ACTIVE = ("queued", "running")
+
+
+@dataclass(frozen=True)
+class WatchdogConfig:
+    stale_after_s: float = 600.0    # running stage without a heartbeat this long: its worker is gone
+    queued_after_s: float = 1800.0  # pending stage not started this long: its message was lost
+    max_requeues: int = 2
+    interval_s: float = 60.0
+
+    @classmethod
+    def from_settings(cls, settings) -> "WatchdogConfig":
+        stale = float(getattr(settings, "watchdog_stale_s", cls.stale_after_s))
+        return cls(stale_after_s=stale, queued_after_s=max(stale, cls.queued_after_s * stale / cls.stale_after_s),
+                   interval_s=max(1.0, min(cls.interval_s, stale / 4)))
+
+
+@dataclass
+class SweepReport:
+    failed: list[tuple[str, str]] = field(default_factory=list)    # (job id, stage)
+    requeued: list[tuple[str, str]] = field(default_factory=list)  # (job id, stage)
+
+
+def _aware(t: datetime | None) -> datetime | None:
+    return t.replace(tzinfo=timezone.utc) if t is not None and t.tzinfo is None else t
+
+
+def resume_hint(job: Job, stage: str) -> str:
+    return (f"resume with POST /v1/scans/{job.scan_id}/jobs {{\"from_stage\": \"{stage}\"}} "
+            f"(or `splatscan run --from {stage}`)")
+
+
+def _fail(job: Job, run: StageRun, reason: str, now: datetime) -> None:
+    message = f"{run.stage} {reason}; nothing of this attempt was published; {resume_hint(job, run.stage)}"
+    run.status, run.error, run.finished_at = "failed", message, now
+    job.status, job.error, job.finished_at = "failed", message, now
+    for r in job.stage_runs:
+        if r.status == "pending":
+            r.status = "skipped"
+
+
+def sweep(sessions: sessionmaker, enqueuer=None, config: WatchdogConfig = WatchdogConfig(),
+          now: datetime | None = None) -> SweepReport:
+    """One pass; see the module doc. ``enqueuer`` (``splatscan.infra.queue.Enqueuer``) re-sends
+    lost stages; without one, lost stages fail at once."""
+    now = now or utcnow()
+    report, resend = SweepReport(), []
+    with sessions.begin() as s:
+        jobs = s.scalars(select(Job).options(selectinload(Job.stage_runs))
+                         .where(Job.status.in_(ACTIVE)).with_for_update(of=Job, skip_locked=True)).all()
+        for job in jobs:
+            runs = list(job.stage_runs)
+            running = [r for r in runs if r.status == "running"]
+            for r in running:
+                beat = _aware(r.heartbeat_at or r.started_at)
+                age = (now - beat).total_seconds() if beat else float("inf")
+                if age > config.stale_after_s:
+                    _fail(job, r, f"lost its worker: no heartbeat for {age:.0f} s (attempt {r.attempts})", now)
+                    report.failed.append((job.id, r.stage))
+                    log.warning("watchdog: job %s stage %s stale for %.0f s: failed (resumable)", job.id, r.stage, age)
+            if running or job.status not in ACTIVE:
+                continue
+            waiting = next((r for r in runs if r.status == "pending"), None)
+            if waiting is None:
+                continue
+            previous = [r for r in runs if r.position < waiting.position]
+            since = max([t for t in (_aware(job.created_at), _aware(waiting.heartbeat_at),
+                                     *(_aware(r.finished_at) for r in previous)) if t is not None])
+            age = (now - since).total_seconds()
+            if age <= config.queued_after_s:
+                continue
+            if enqueuer is not None and (waiting.requeues or 0) < config.max_requeues:
+                waiting.requeues = (waiting.requeues or 0) + 1
+                waiting.heartbeat_at = now
+                waiting.message = f"re-sent by the watchdog ({waiting.requeues}): not started after {age:.0f} s"
+                resend.append((waiting.stage, job.id))
+                report.requeued.append((job.id, waiting.stage))
+            else:
+                _fail(job, waiting, f"was never started: its queue message was lost ({age:.0f} s, "
+                                    f"{waiting.requeues or 0} re-send(s))", now)
+                report.failed.append((job.id, waiting.stage))
+    for stage, job_id in resend:  # after the commit: a fast worker must see the updated row
+        try:
+            enqueuer.enqueue(stage, job_id)
+            log.warning("watchdog: re-sent %s of job %s", stage, job_id)
+        except Exception as exc:  # the broker is down: the next sweep tries again
+            log.warning("watchdog: could not re-send %s of job %s: %s", stage, job_id, exc)
+    return report
+
+
+def run_forever(sessions: sessionmaker, enqueuer, config: WatchdogConfig,
+                stop: threading.Event | None = None) -> None:
+    stop = stop or threading.Event()
+    while not stop.is_set():
+        try:
+            rep = sweep(sessions, enqueuer, config)
+            if rep.failed or rep.requeued:
+                log.info("watchdog: failed %s, re-sent %s", rep.failed, rep.requeued)
+        except Exception as exc:  # the database is unreachable: try again next interval
+            log.warning("watchdog sweep failed: %s: %s", type(exc).__name__, exc)
+        stop.wait(config.interval_s)
+
+
+class Heartbeat:
+    """Stamps a stage run's ``heartbeat_at`` from a daemon thread while the stage runs.
+    Database errors are logged and retried at the next beat (the stage itself decides
+    whether they are fatal)."""
+
+    def __init__(self, sessions: sessionmaker, run_id: int, every_s: float = 30.0):
+        self.sessions, self.run_id, self.every_s = sessions, run_id, every_s
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._loop, name=f"heartbeat-{run_id}", daemon=True)
+
+    def beat(self) -> None:
+        with self.sessions.begin() as s:
+            run = s.get(StageRun, self.run_id)
+            if run is not None:
+                run.heartbeat_at = utcnow()
+
+    def _loop(self) -> None:
+        while True:
+            try:
+                self.beat()
+            except Exception as exc:
+                log.warning("heartbeat of stage run %s failed: %s: %s", self.run_id, type(exc).__name__, exc)
+            if self._stop.wait(self.every_s):
+                return
+
+    def start(self) -> "Heartbeat":
+        self._thread.start()
+        return self
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=max(5.0, self.every_s))
+
+    def __enter__(self) -> "Heartbeat":
+        return self.start()
+
+    def __exit__(self, *exc) -> None:
+        self.stop()
+

@@ -1,0 +1,211 @@
+"""The asset inventory of a result directory: codebook objects as asset records with the
+views that see them, thumbnails, and CSV / JSON / COCO exports.
+
+Reads the result directory of FORMATS.md (codebook.json, masks/, detections.json)."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from splatscan.errors import FormatError
+from splatscan.scene.masks import ViewMasks
+
+CODEBOOK_FORMAT = "splatscan-codebook/1"
+
+
+@dataclass(frozen=True)
+class Sighting:
+    """One view that sees an asset: a COCO box [x, y, w, h] in pixels."""
+    view: str
+    bbox: tuple[float, float, float, float]
+    score: float | None
+    source: str  # "mask" (an input mask relabelled to the object) or "render" (detections.json)
+
+
+@dataclass(frozen=True)
+class AssetRecord:
+    object_id: int
+    label: str
+    confidence: float
+    label_scores: dict[str, float]
+    n_masks: int
+    n_gaussians: int
+    center: tuple[float, float, float]
+    bbox_min: tuple[float, float, float]
+    bbox_max: tuple[float, float, float]
+    sightings: tuple[Sighting, ...] = field(default=())
+
+    def best_sighting(self) -> Sighting | None:
+        """The largest box among the masks' sightings (else the rendered ones)."""
+        pool = [s for s in self.sightings if s.source == "mask"] or list(self.sightings)
+        return max(pool, key=lambda s: s.bbox[2] * s.bbox[3], default=None)
+
+
+def _vec3(obj: dict, key: str, path: Path, i: int) -> tuple[float, float, float]:
+    v = obj.get(key)
+    if not isinstance(v, list) or len(v) != 3 or not all(isinstance(x, (int, float)) for x in v):
+        raise FormatError(path, f"{v!r}", field=f"objects[{i}].{key}", expected="[x, y, z]")
+    return (float(v[0]), float(v[1]), float(v[2]))
+
+
+def read_codebook(result_dir: str | Path) -> dict:
+    """codebook.json, validated for the fields the inventory uses."""
+    path = Path(result_dir) / "codebook.json"
+    try:
+        doc = json.loads(path.read_text())
+    except FileNotFoundError as exc:
+        raise FormatError(path, "file not found", hint="run the codebook stage first") from exc
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise FormatError(path, f"not valid JSON ({exc})") from exc
+    if not isinstance(doc, dict) or doc.get("format") != CODEBOOK_FORMAT:
+        raise FormatError(path, f"format is {doc.get('format') if isinstance(doc, dict) else doc!r}",
+                          field="format", expected=f"'{CODEBOOK_FORMAT}'")
+    if not isinstance(doc.get("objects"), list):
+        raise FormatError(path, "missing or not a list", field="objects")
+    return doc
+
+
+def _sightings(result_dir: Path) -> dict[int, list[Sighting]]:
+    out: dict[int, list[Sighting]] = {}
+    masks_dir = result_dir / "masks"
+    for p in sorted(masks_dir.rglob("*.json")) if masks_dir.is_dir() else []:
+        vm = ViewMasks.read(p, unique_ids=False)
+        for m in vm.masks:
+            out.setdefault(m.id, []).append(Sighting(vm.view, tuple(m.bbox), m.score, "mask"))
+    det_path = result_dir / "detections.json"
+    if det_path.is_file():
+        try:
+            dets = json.loads(det_path.read_text())
+        except json.JSONDecodeError as exc:
+            raise FormatError(det_path, f"not valid JSON ({exc})") from exc
+        if not isinstance(dets, dict):
+            raise FormatError(det_path, "not an object", expected='{"<view>": [{"label", "bbox", "score", "object"}]}')
+        for view, items in dets.items():
+            for i, d in enumerate(items):
+                bbox, obj = d.get("bbox"), d.get("object")
+                if not isinstance(bbox, list) or len(bbox) != 4 or not isinstance(obj, int):
+                    raise FormatError(det_path, f"entry {d!r}", field=f"{view}[{i}]",
+                                      expected='{"bbox": [x, y, w, h], "object": int, ...}')
+                out.setdefault(obj, []).append(
+                    Sighting(view, tuple(float(v) for v in bbox), d.get("score"), "render"))
+    return out
+
+
+def read_inventory(result_dir: str | Path) -> list[AssetRecord]:
+    """Every codebook object as an asset record, in codebook order."""
+    result_dir = Path(result_dir)
+    doc = read_codebook(result_dir)
+    path = result_dir / "codebook.json"
+    sightings = _sightings(result_dir)
+    records = []
+    for i, o in enumerate(doc["objects"]):
+        if not isinstance(o, dict) or not isinstance(o.get("id"), int) or not isinstance(o.get("label"), str):
+            raise FormatError(path, f"entry {i} lacks an integer id or a string label", field=f"objects[{i}]")
+        records.append(AssetRecord(
+            object_id=o["id"], label=o["label"], confidence=float(o.get("confidence", 0.0)),
+            label_scores={str(k): float(v) for k, v in (o.get("label_scores") or {}).items()},
+            n_masks=int(o.get("n_masks", 0)), n_gaussians=int(o.get("n_gaussians", 0)),
+            center=_vec3(o, "center", path, i), bbox_min=_vec3(o, "bbox_min", path, i),
+            bbox_max=_vec3(o, "bbox_max", path, i), sightings=tuple(sightings.get(o["id"], ()))))
+    return records
+
+
+# -- thumbnails --------------------------------------------------------------------------------
+
+def crop_thumbnail(image: np.ndarray, bbox, size: int = 160, margin: float = 0.15) -> np.ndarray:
+    """A square-ish crop of ``image`` (uint8 [H, W, 3]) around ``bbox`` [x, y, w, h], resized so
+    its longer side is ``size``."""
+    from PIL import Image
+
+    h_img, w_img = image.shape[:2]
+    x, y, w, h = bbox
+    pad = margin * max(w, h)
+    x0, y0 = int(max(0, np.floor(x - pad))), int(max(0, np.floor(y - pad)))
+    x1, y1 = int(min(w_img, np.ceil(x + w + pad))), int(min(h_img, np.ceil(y + h + pad)))
+    crop = Image.fromarray(image[y0:max(y1, y0 + 1), x0:max(x1, x0 + 1)])
+    scale = size / max(crop.size)  # small objects are enlarged too, so every thumbnail is legible
+    crop = crop.resize((max(1, round(crop.width * scale)), max(1, round(crop.height * scale))), Image.LANCZOS)
+    return np.asarray(crop)
+
+
+def write_thumbnails(scan, result_dir: str | Path, assets: list[AssetRecord], size: int = 160) -> dict[int, Path]:
+    """thumbnails/<object id>.jpg in ``result_dir`` from each asset's best sighting; assets whose
+    view has no image get none. ``scan`` is a ``splatscan.scene.ScanDir``."""
+    from PIL import Image
+
+    out_dir = Path(result_dir) / "thumbnails"
+    out: dict[int, Path] = {}
+    cache: dict[str, np.ndarray | None] = {}
+    for a in assets:
+        s = a.best_sighting()
+        if s is None:
+            continue
+        if s.view not in cache:
+            p = scan.image_path(s.view)
+            cache[s.view] = np.asarray(Image.open(p).convert("RGB")) if p else None
+        img = cache[s.view]
+        if img is None:
+            continue
+        out_dir.mkdir(parents=True, exist_ok=True)
+        path = out_dir / f"{a.object_id}.jpg"
+        Image.fromarray(crop_thumbnail(img, s.bbox, size)).save(path, quality=88)
+        out[a.object_id] = path
+    return out
+
+
+# -- exports -------------------------------------------------------------------------------------
+
+CSV_COLUMNS = ["asset_id", "label", "confidence", "x", "y", "z", "size_x", "size_y", "size_z",
+               "min_x", "min_y", "min_z", "max_x", "max_y", "max_z", "n_views", "n_gaussians"]
+
+
+def asset_row(a: AssetRecord) -> dict:
+    """The CSV row: centre X, Y, Z and box size in metres (the layout FM tools import)."""
+    size = [hi - lo for lo, hi in zip(a.bbox_min, a.bbox_max)]
+    return {"asset_id": a.object_id, "label": a.label, "confidence": round(a.confidence, 6),
+            "x": a.center[0], "y": a.center[1], "z": a.center[2],
+            "size_x": size[0], "size_y": size[1], "size_z": size[2],
+            "min_x": a.bbox_min[0], "min_y": a.bbox_min[1], "min_z": a.bbox_min[2],
+            "max_x": a.bbox_max[0], "max_y": a.bbox_max[1], "max_z": a.bbox_max[2],
+            "n_views": len({s.view for s in a.sightings}), "n_gaussians": a.n_gaussians}
+
+
+def to_csv(assets: list[AssetRecord]) -> str:
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, CSV_COLUMNS, lineterminator="\n")
+    w.writeheader()
+    for a in assets:
+        w.writerow(asset_row(a))
+    return buf.getvalue()
+
+
+def to_json(assets: list[AssetRecord]) -> list[dict]:
+    return [asdict(a) for a in assets]
+
+
+def to_coco(assets: list[AssetRecord], classes: list[str], image_sizes: dict[str, tuple[int, int]]) -> dict:
+    """COCO detections: images (views), categories (scan classes), one annotation per asset
+    sighting with ``score`` and ``asset_id``. Rendered boxes are used when the result has
+    them, else the relabelled masks' boxes. ``image_sizes``: view → (width, height)."""
+    cat = {c: i + 1 for i, c in enumerate(classes)}
+    img = {v: i + 1 for i, v in enumerate(sorted(image_sizes))}
+    anns = []
+    for a in assets:
+        rendered = [s for s in a.sightings if s.source == "render"]
+        for s in rendered or [s for s in a.sightings if s.source == "mask"]:
+            if s.view not in img or a.label not in cat:
+                continue
+            anns.append({"id": len(anns) + 1, "image_id": img[s.view], "category_id": cat[a.label],
+                         "bbox": [float(v) for v in s.bbox], "area": float(s.bbox[2] * s.bbox[3]),
+                         "score": float(a.confidence if s.score is None else s.score),
+                         "iscrowd": 0, "asset_id": a.object_id})
+    return {"images": [{"id": i, "file_name": v, "width": image_sizes[v][0], "height": image_sizes[v][1]}
+                       for v, i in img.items()],
+            "categories": [{"id": i, "name": c} for c, i in cat.items()],
+            "annotations": anns}

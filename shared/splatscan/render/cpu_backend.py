@@ -1,0 +1,324 @@
+"""The numba CPU backend: EWA projection, tile binning with a counting sort, and front-to-back
+compositing with early termination, parallel over 16x16 tiles. float32 throughout.
+
+Per view: project every Gaussian (parallel), sort the visible ones by view-space depth once,
+then a counting sort by tile (stable, so every tile's list stays depth-ordered) gives the
+per-tile lists through prefix sums. Each tile walks its list Gaussian by Gaussian, touching
+only the pixels inside that Gaussian's 3-sigma square, and stops once all its pixels are done.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+from splatscan.render.config import DEFAULT_CONFIG, RasterConfig
+from splatscan.render.prepare import PreparedScene
+from splatscan.render.sh import sh_to_rgb
+from splatscan.scene import Camera
+
+
+@nb.njit(parallel=True, cache=True)
+def _project(means, cov3d, R, t, fx, fy, cx, cy, width, height, tan_fovx, tan_fovy,
+             near, clamp, lowpass, extent):
+    """-> depth [N], mean2d [N, 2], conic [N, 3], bbox [N, 4] int32 (pixel x0 x1 y0 y1,
+    inclusive; x0 > x1 where the Gaussian is not drawn)."""
+    n = means.shape[0]
+    depth = np.empty(n, np.float32)
+    mean2d = np.empty((n, 2), np.float32)
+    conic = np.empty((n, 3), np.float32)
+    bbox = np.empty((n, 4), np.int32)
+    limx = np.float32(clamp * tan_fovx)
+    limy = np.float32(clamp * tan_fovy)
+    for g in nb.prange(n):
+        bbox[g, 0] = 1
+        bbox[g, 1] = 0
+        bbox[g, 2] = 1
+        bbox[g, 3] = 0
+        mx, my, mz = means[g, 0], means[g, 1], means[g, 2]
+        vx = R[0, 0] * mx + R[0, 1] * my + R[0, 2] * mz + t[0]
+        vy = R[1, 0] * mx + R[1, 1] * my + R[1, 2] * mz + t[1]
+        vz = R[2, 0] * mx + R[2, 1] * my + R[2, 2] * mz + t[2]
+        depth[g] = vz
+        if vz <= near:
+            continue
+        inv_z = np.float32(1.0) / vz
+        txc = min(limx, max(-limx, vx * inv_z)) * vz
+        tyc = min(limy, max(-limy, vy * inv_z)) * vz
+        # J (2x3) = [[fx/z, 0, -fx tx/z^2], [0, fy/z, -fy ty/z^2]];  T = J R  (2x3)
+        j00 = fx * inv_z
+        j02 = -fx * txc * inv_z * inv_z
+        j11 = fy * inv_z
+        j12 = -fy * tyc * inv_z * inv_z
+        t00 = j00 * R[0, 0] + j02 * R[2, 0]
+        t01 = j00 * R[0, 1] + j02 * R[2, 1]
+        t02 = j00 * R[0, 2] + j02 * R[2, 2]
+        t10 = j11 * R[1, 0] + j12 * R[2, 0]
+        t11 = j11 * R[1, 1] + j12 * R[2, 1]
+        t12 = j11 * R[1, 2] + j12 * R[2, 2]
+        s00, s01, s02 = cov3d[g, 0], cov3d[g, 1], cov3d[g, 2]
+        s11, s12, s22 = cov3d[g, 3], cov3d[g, 4], cov3d[g, 5]
+        # rows of T Sigma
+        u0 = t00 * s00 + t01 * s01 + t02 * s02
+        u1 = t00 * s01 + t01 * s11 + t02 * s12
+        u2 = t00 * s02 + t01 * s12 + t02 * s22
+        w0 = t10 * s00 + t11 * s01 + t12 * s02
+        w1 = t10 * s01 + t11 * s11 + t12 * s12
+        w2 = t10 * s02 + t11 * s12 + t12 * s22
+        a = u0 * t00 + u1 * t01 + u2 * t02 + lowpass
+        b = u0 * t10 + u1 * t11 + u2 * t12
+        c = w0 * t10 + w1 * t11 + w2 * t12 + lowpass
+        det = a * c - b * b
+        if not det > 0:
+            continue
+        inv_det = np.float32(1.0) / det
+        mid = np.float32(0.5) * (a + c)
+        lam = mid + math.sqrt(max(np.float32(0.1), mid * mid - det))
+        r = math.ceil(extent * math.sqrt(lam))
+        u = fx * vx * inv_z + cx
+        v = fy * vy * inv_z + cy
+        # pixel i is drawn iff |i + 0.5 - u| <= r
+        x0 = math.ceil(max(-1.0, min(width + 1.0, u - r - 0.5)))
+        x1 = math.floor(max(-1.0, min(width + 1.0, u + r - 0.5)))
+        y0 = math.ceil(max(-1.0, min(height + 1.0, v - r - 0.5)))
+        y1 = math.floor(max(-1.0, min(height + 1.0, v + r - 0.5)))
+        x0 = max(x0, 0)
+        x1 = min(x1, width - 1)
+        y0 = max(y0, 0)
+        y1 = min(y1, height - 1)
+        if x0 > x1 or y0 > y1:
+            continue
+        mean2d[g, 0] = u
+        mean2d[g, 1] = v
+        conic[g, 0] = c * inv_det
+        conic[g, 1] = -b * inv_det
+        conic[g, 2] = a * inv_det
+        bbox[g, 0] = x0
+        bbox[g, 1] = x1
+        bbox[g, 2] = y0
+        bbox[g, 3] = y1
+    return depth, mean2d, conic, bbox
+
+
+# one visible Gaussian's record, packed in depth order so that every tile walks its list
+# through one 64-byte cache line per Gaussian
+_MX, _MY, _CA, _CB, _CC, _OP, _Z, _X0, _X1, _Y0, _Y1, _LIM, _INVCA, _CDET = range(14)
+_REC = 16
+
+
+@nb.njit(parallel=True, cache=True)
+def _pack(order, mean2d, conic, opac, depth, bbox, alpha_min):
+    """-> rec [M, 16] float32, one row per Gaussian of ``order`` (depth-sorted visible ids)."""
+    m = order.shape[0]
+    rec = np.zeros((m, _REC), np.float32)
+    for k in nb.prange(m):
+        g = order[k]
+        ca = conic[g, 0]
+        rec[k, _MX] = mean2d[g, 0]
+        rec[k, _MY] = mean2d[g, 1]
+        rec[k, _CA] = ca
+        rec[k, _CB] = conic[g, 1]
+        rec[k, _CC] = conic[g, 2]
+        rec[k, _OP] = opac[g]
+        rec[k, _Z] = depth[g]
+        rec[k, _X0] = bbox[g, 0]
+        rec[k, _X1] = bbox[g, 1]
+        rec[k, _Y0] = bbox[g, 2]
+        rec[k, _Y1] = bbox[g, 3]
+        # alpha >= alpha_min needs power >= lim
+        rec[k, _LIM] = math.log(alpha_min / opac[g]) if opac[g] > 0 else np.float32(-1e30)
+        rec[k, _INVCA] = np.float32(1.0) / ca
+        rec[k, _CDET] = ca * conic[g, 2] - conic[g, 1] * conic[g, 1]
+    return rec
+
+
+@nb.njit(parallel=True, cache=True)
+def _bin_tiles(rec, tile, ntx, nty, n_chunks):
+    """Counting sort of (Gaussian, tile) pairs by tile, in parallel over ``n_chunks`` slices of
+    the depth-sorted records; chunk-major offsets keep each tile's list depth-sorted.
+    -> offsets [ntiles + 1] int64, ids [M] int32 (rows of ``rec``)."""
+    m = rec.shape[0]
+    nt = ntx * nty
+    counts = np.zeros((n_chunks, nt), np.int64)
+    step = (m + n_chunks - 1) // n_chunks
+    for c in nb.prange(n_chunks):
+        for k in range(c * step, min(m, (c + 1) * step)):
+            for ty in range(int(rec[k, _Y0]) // tile, int(rec[k, _Y1]) // tile + 1):
+                for tx in range(int(rec[k, _X0]) // tile, int(rec[k, _X1]) // tile + 1):
+                    counts[c, ty * ntx + tx] += 1
+    offsets = np.zeros(nt + 1, np.int64)
+    cursor = np.empty((n_chunks, nt), np.int64)
+    run = 0
+    for t in range(nt):
+        offsets[t] = run
+        for c in range(n_chunks):
+            cursor[c, t] = run
+            run += counts[c, t]
+    offsets[nt] = run
+    ids = np.empty(run, np.int32)
+    for c in nb.prange(n_chunks):
+        for k in range(c * step, min(m, (c + 1) * step)):
+            for ty in range(int(rec[k, _Y0]) // tile, int(rec[k, _Y1]) // tile + 1):
+                for tx in range(int(rec[k, _X0]) // tile, int(rec[k, _X1]) // tile + 1):
+                    ti = ty * ntx + tx
+                    ids[cursor[c, ti]] = k
+                    cursor[c, ti] += 1
+    return offsets, ids
+
+
+@nb.njit(parallel=True, cache=True, fastmath=True)
+def _composite(offsets, ids, tile_order, rec, colors, want_rgb,
+               width, height, tile, ntx, alpha_min, alpha_max, t_min, t_med,
+               out_t, out_rgb, out_wz, out_md, out_mi):
+    """Writes T [H, W], accumulated colour [H, W, 3] (if want_rgb; ``colors`` [M, 3] by record
+    row), sum w z [H, W], median depth [H, W] and the record row of the median Gaussian [H, W]
+    for every tile in ``tile_order``."""
+    npix_max = tile * tile
+    for k in nb.prange(tile_order.shape[0]):
+        ti = tile_order[k]
+        tx0 = (ti % ntx) * tile
+        ty0 = (ti // ntx) * tile
+        tx1 = min(tx0 + tile, width) - 1
+        ty1 = min(ty0 + tile, height) - 1
+        tw = tx1 - tx0 + 1
+        npix = tw * (ty1 - ty0 + 1)
+        T = np.ones(npix_max, np.float32)
+        done = np.zeros(npix_max, np.bool_)
+        rgb = np.zeros((npix_max, 3), np.float32)
+        wz = np.zeros(npix_max, np.float32)
+        md = np.full(npix_max, np.nan, np.float32)
+        mi = np.full(npix_max, -1, np.int32)
+        ndone = 0
+        for s in range(offsets[ti], offsets[ti + 1]):
+            r = ids[s]
+            x0 = max(int(rec[r, _X0]), tx0)
+            x1 = min(int(rec[r, _X1]), tx1)
+            y0 = max(int(rec[r, _Y0]), ty0)
+            y1 = min(int(rec[r, _Y1]), ty1)
+            mx = rec[r, _MX]
+            my = rec[r, _MY]
+            ca = rec[r, _CA]
+            cb = rec[r, _CB]
+            cc = rec[r, _CC]
+            o = rec[r, _OP]
+            z = rec[r, _Z]
+            lim = rec[r, _LIM]
+            inv_ca = rec[r, _INVCA]
+            cdet = rec[r, _CDET]
+            for py in range(y0, y1 + 1):
+                dy = my - (np.float32(py) + np.float32(0.5))
+                # the pixels of this row with power >= lim form an interval in dx (roots of a
+                # quadratic); the others fail the alpha_min test anyway: skip them (1 px margin)
+                disc = -cdet * dy * dy - np.float32(2.0) * ca * lim
+                if disc < 0:
+                    continue
+                sq = math.sqrt(disc)
+                lo = int(math.floor(mx - (sq - cb * dy) * inv_ca - np.float32(0.5))) - 1
+                hi = int(math.ceil(mx + (sq + cb * dy) * inv_ca - np.float32(0.5))) + 1
+                row = (py - ty0) * tw - tx0
+                for px in range(max(x0, lo), min(x1, hi) + 1):
+                    p = row + px
+                    if done[p]:
+                        continue
+                    dx = mx - (np.float32(px) + np.float32(0.5))
+                    power = np.float32(-0.5) * (ca * dx * dx + cc * dy * dy) - cb * dx * dy
+                    if power > 0 or power < lim:  # power < lim: alpha < alpha_min, no exp needed
+                        continue
+                    alpha = min(alpha_max, o * math.exp(power))
+                    if alpha < alpha_min:
+                        continue
+                    tp = T[p]
+                    test_t = tp * (np.float32(1.0) - alpha)
+                    if test_t < t_min:
+                        done[p] = True
+                        ndone += 1
+                        continue
+                    w = alpha * tp
+                    if want_rgb:
+                        rgb[p, 0] += w * colors[r, 0]
+                        rgb[p, 1] += w * colors[r, 1]
+                        rgb[p, 2] += w * colors[r, 2]
+                    wz[p] += w * z
+                    if tp > t_med and test_t < t_med:
+                        md[p] = z
+                        mi[p] = r
+                    T[p] = test_t
+            if ndone == npix:
+                break
+        for py in range(ty0, ty1 + 1):
+            for px in range(tx0, tx1 + 1):
+                p = (py - ty0) * tw + px - tx0
+                out_t[py, px] = T[p]
+                out_wz[py, px] = wz[p]
+                out_md[py, px] = md[p]
+                out_mi[py, px] = mi[p]
+                if want_rgb:
+                    out_rgb[py, px, 0] = rgb[p, 0]
+                    out_rgb[py, px, 1] = rgb[p, 1]
+                    out_rgb[py, px, 2] = rgb[p, 2]
+
+
+def camera_arrays(camera: Camera):
+    R = np.ascontiguousarray(camera.R, np.float32)
+    t = np.ascontiguousarray(camera.t, np.float32).reshape(3)
+    tan_fovx = camera.width / (2.0 * camera.fx)
+    tan_fovy = camera.height / (2.0 * camera.fy)
+    return R, t, tan_fovx, tan_fovy
+
+
+def rasterize_cpu(prep: PreparedScene, camera: Camera, outputs, background=None,
+                  config: RasterConfig = DEFAULT_CONFIG) -> dict[str, np.ndarray]:
+    """One view through the numba kernels. See ``splatscan.render.rasterize`` for the outputs."""
+    W, H, ts = int(camera.width), int(camera.height), int(config.tile_size)
+    R, t, tan_fovx, tan_fovy = camera_arrays(camera)
+    f32 = np.float32
+    depth, mean2d, conic, bbox = _project(
+        prep.means, prep.cov3d, R, t, f32(camera.fx), f32(camera.fy), f32(camera.cx), f32(camera.cy),
+        W, H, f32(tan_fovx), f32(tan_fovy), f32(config.near), f32(config.jacobian_clamp),
+        f32(config.lowpass), f32(config.sigma_extent))
+    visible = np.flatnonzero(bbox[:, 0] <= bbox[:, 1]).astype(np.int32)
+    order = visible[np.argsort(depth[visible], kind="stable")]
+    rec = _pack(order, mean2d, conic, prep.opacities, depth, bbox, f32(config.alpha_min))
+    ntx, nty = (W + ts - 1) // ts, (H + ts - 1) // ts
+    n_chunks = max(1, min(4 * nb.get_num_threads(), len(order) // 4096 + 1))
+    offsets, ids = _bin_tiles(rec, ts, ntx, nty, n_chunks)
+    want_rgb = "rgb" in outputs
+    if want_rgb and len(order):
+        colors = sh_to_rgb(prep.sh[order], prep.means[order], camera.center.astype(np.float32)).astype(np.float32)
+    else:
+        colors = np.zeros((1, 3), np.float32)
+    # longest lists first: the parallel loop hands out work in order, so stragglers come last
+    tile_order = np.argsort(-np.diff(offsets), kind="stable").astype(np.int32)
+    out_t = np.empty((H, W), np.float32)
+    out_rgb = np.empty((H, W, 3) if want_rgb else (1, 1, 3), np.float32)
+    out_wz = np.empty((H, W), np.float32)
+    out_md = np.empty((H, W), np.float32)
+    out_mi = np.empty((H, W), np.int32)
+    with nb.parallel_chunksize(1):
+        _composite(offsets, ids, tile_order, rec, colors, want_rgb, W, H, ts, ntx,
+                   f32(config.alpha_min), f32(config.alpha_max), f32(config.transmittance_min), f32(config.median_transmittance),
+                   out_t, out_rgb, out_wz, out_md, out_mi)
+    if "median_index" in outputs and len(order):  # record rows -> the Gaussians' rows in the scene
+        out_mi = np.where(out_mi >= 0, order[np.maximum(out_mi, 0)], -1).astype(np.int32)
+    return finish_outputs(outputs, out_t, out_rgb, out_wz, out_md, out_mi, background)
+
+
+def finish_outputs(outputs, T, rgb, wz, md, mi, background) -> dict[str, np.ndarray]:
+    out: dict[str, np.ndarray] = {}
+    alpha = (1.0 - T).astype(np.float32)
+    for name in outputs:
+        if name == "alpha":
+            out[name] = alpha
+        elif name == "rgb":
+            bg = np.zeros(3, np.float32) if background is None else np.asarray(background, np.float32).reshape(3)
+            out[name] = (rgb + T[..., None] * bg).astype(np.float32)
+        elif name == "expected_depth":
+            with np.errstate(divide="ignore", invalid="ignore"):
+                out[name] = np.where(alpha > 0, wz / alpha, np.nan).astype(np.float32)
+        elif name == "median_depth":
+            out[name] = md
+        elif name == "median_index":
+            out[name] = mi
+    return out

@@ -1,0 +1,117 @@
+"""The one rasterizer entry point: ``rasterize`` (one view) and ``rasterize_batch`` (many views
+of one scene, sharing the view-independent preprocessing), over the cpu / torch / gsplat backends.
+
+Outputs (any subset, each a numpy array):
+- ``rgb`` [H, W, 3] float32: composited SH colour plus T * background (black by default).
+- ``alpha`` [H, W] float32: 1 - final transmittance.
+- ``median_depth`` [H, W] float32: view-space z of the Gaussian at which the transmittance first
+  falls below 0.5 (Luiten et al.). NaN where it never does (Luiten's CUDA writes 15.0 there; a
+  made-up depth would be mistaken for a surface, so we return NaN).
+- ``expected_depth`` [H, W] float32: sum(w z) / sum(w) with w the compositing weights; NaN where
+  alpha is 0.
+- ``median_index`` [H, W] int32: row of the Gaussian that gave the median depth, -1 where none.
+
+Rules (INRIA 3DGS + Luiten, gaga.md §5, §6, §8; constants in ``RasterConfig``): Gaussians with
+view-space z <= 0.2 are culled; EWA projection with x/z, y/z clamped to 1.3 tan(fov/2) in the
+Jacobian and 0.3 px^2 added to the 2D covariance; a Gaussian reaches the pixels whose centres lie
+in the square of half-side ceil(3 sqrt(lambda_max)) around its mean (INRIA rounds this out to
+16x16 tiles; we cut at the square so results do not depend on the tile size); front to back by
+view-space z, alpha = min(0.99, o exp(-d^T Sigma^-1 d / 2)), skipped below 1/255, and a pixel stops
+before T would fall below 1e-4. SH colour: INRIA's eval_sh, + 0.5, clamped at 0.
+
+Backends: "cpu" (numba, parallel over tiles; the default without CUDA), "torch" (the dense
+PyTorch compositor, CPU or CUDA), "gsplat" (CUDA; median depth through the torch compositor on
+the GPU), "auto" (gsplat, else torch with CUDA, else cpu). The float outputs of cpu and torch
+agree with the float64 reference in tests/render to 1e-4 on all but 0.2% of pixels.
+"""
+
+from __future__ import annotations
+
+from typing import Iterable, Iterator
+
+import numpy as np
+
+from splatscan.errors import InputError
+from splatscan.render.config import DEFAULT_CONFIG, RasterConfig, check_outputs
+from splatscan.render.prepare import PreparedScene, prepare_scene
+from splatscan.scene import Camera, GaussianScene
+
+BACKENDS = ("auto", "cpu", "torch", "gsplat")
+
+
+def cuda_available() -> bool:
+    try:
+        import torch
+    except ImportError:
+        return False
+    return bool(torch.cuda.is_available())
+
+
+def resolve_backend(backend: str) -> str:
+    if backend not in BACKENDS:
+        raise InputError(f"rasterize: unknown backend '{backend}'; choose from {list(BACKENDS)}")
+    if backend == "auto":
+        if cuda_available():
+            try:
+                import gsplat  # noqa: F401
+                return "gsplat"
+            except ImportError:
+                return "torch"
+        return "cpu"
+    if backend == "gsplat" and not cuda_available():
+        raise InputError("rasterize: backend 'gsplat' needs a CUDA GPU; use backend='cpu' or 'torch'")
+    return backend
+
+
+def _check_camera(camera: Camera) -> None:
+    if camera.width <= 0 or camera.height <= 0 or not (camera.fx > 0 and camera.fy > 0):
+        raise InputError(f"rasterize: camera '{camera.name}' needs width, height, fx, fy > 0 "
+                         f"(got {camera.width}x{camera.height}, fx={camera.fx}, fy={camera.fy})")
+
+
+def _render_one(prep: PreparedScene | None, scene: GaussianScene, camera: Camera, outputs, backend: str,
+                background, config, tensors=None) -> dict[str, np.ndarray]:
+    _check_camera(camera)
+    if len(scene) == 0:
+        from splatscan.render.cpu_backend import finish_outputs
+        H, W = camera.height, camera.width
+        return finish_outputs(outputs, np.ones((H, W), np.float32), np.zeros((H, W, 3), np.float32),
+                              np.zeros((H, W), np.float32), np.full((H, W), np.nan, np.float32),
+                              np.full((H, W), -1, np.int32), background)
+    if backend == "cpu":
+        from splatscan.render.cpu_backend import rasterize_cpu
+        return rasterize_cpu(prep if prep is not None else prepare_scene(scene), camera, outputs,
+                             background, config)
+    if backend == "torch":
+        from splatscan.render.torch_backend import rasterize_scene_torch
+        return rasterize_scene_torch(tensors if tensors is not None else scene, camera, outputs,
+                                     background, config)
+    from splatscan.render.gsplat_backend import rasterize_gsplat
+    return rasterize_gsplat(tensors if tensors is not None else scene, camera, outputs, background, config)
+
+
+def rasterize(scene: GaussianScene, camera: Camera, outputs: Iterable[str] = ("rgb", "alpha"),
+              backend: str = "auto", background=None, config: RasterConfig = DEFAULT_CONFIG,
+              ) -> dict[str, np.ndarray]:
+    """Render one view of ``scene`` (see the module docstring for the outputs).
+    ``background``: [3] colour behind the Gaussians (black when None)."""
+    outputs = check_outputs(outputs)
+    backend = resolve_backend(backend)
+    return _render_one(None, scene, camera, outputs, backend, background, config)
+
+
+def rasterize_batch(scene: GaussianScene, cameras: Iterable[Camera], outputs: Iterable[str] = ("rgb", "alpha"),
+                    backend: str = "auto", background=None, config: RasterConfig = DEFAULT_CONFIG,
+                    ) -> Iterator[dict[str, np.ndarray]]:
+    """Render many views, yielding one output dict per camera in order. The view-independent
+    work is done once: activations and 3D covariances (cpu), the device copy (torch, gsplat)."""
+    outputs = check_outputs(outputs)
+    backend = resolve_backend(backend)
+    prep, tensors = None, None
+    if len(scene) and backend == "cpu":
+        prep = prepare_scene(scene)
+    elif len(scene):
+        from splatscan.render.torch_backend import SceneTensors
+        tensors = SceneTensors.from_scene(scene, "cuda" if backend == "gsplat" else None)
+    for cam in cameras:
+        yield _render_one(prep, scene, cam, outputs, backend, background, config, tensors)

@@ -1,0 +1,124 @@
+"""A self-contained HTML report (images inlined): per-class counts, metrics, the floor plan,
+the asset table with thumbnails, views with their boxes."""
+
+from __future__ import annotations
+
+import html
+import json
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+
+from splatscan import inventory
+from splatscan.report.figures import class_colors, floor_plan, png_data_uri, view_with_boxes
+from splatscan.scene import ScanDir
+
+CSS = """body{font-family:system-ui,sans-serif;margin:2em;color:#222;max-width:1200px}
+table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #ddd;padding:4px 8px;font-size:13px}
+th{background:#f3f3f3;text-align:left}td.n{text-align:right;font-variant-numeric:tabular-nums}
+.sw{display:inline-block;width:10px;height:10px;margin-right:6px;border-radius:2px}
+.views{display:flex;flex-wrap:wrap;gap:12px}.views figure{margin:0}figcaption{font-size:12px;color:#555}
+img.thumb{max-width:96px;max-height:96px}h1{margin-bottom:0}.sub{color:#666;margin-top:4px}"""
+
+
+def metrics_summary(metrics: dict) -> list[tuple[str, float]]:
+    """The headline numbers of metrics.json (association and detection), as (name, value)."""
+    out: list[tuple[str, float]] = []
+    pooled = metrics.get("association", {}).get("pooled", {})
+    for k in ("miou", "precision", "recall", "f1"):
+        if isinstance(pooled.get(k), (int, float)):
+            out.append((f"association {k}", float(pooled[k])))
+    det = metrics.get("detection", {})
+    for k, name in (("map50", "detection mAP@50"), ("mlamr", "detection mLAMR")):
+        if isinstance(det.get(k), (int, float)):
+            out.append((name, float(det[k])))
+    for cls, v in sorted((det.get("per_class") or {}).items()):
+        if isinstance(v, dict) and isinstance(v.get("ap50"), (int, float)):
+            out.append((f"AP@50 {cls}", float(v["ap50"])))
+    if not out:  # an unknown layout: every top-level number
+        out = [(k, float(v)) for k, v in metrics.items() if isinstance(v, (int, float)) and not isinstance(v, bool)]
+    return out
+
+
+def _e(x) -> str:
+    return html.escape(str(x))
+
+
+def _class_table(scan: ScanDir, assets, colors) -> str:
+    counts = Counter(a.label for a in assets)
+    gt = Counter(scan.gt.objects.values()) if scan.has_gt else None
+    head = "<tr><th>class</th><th>assets</th>" + ("<th>ground truth objects</th>" if gt is not None else "") + "</tr>"
+    rows = "".join(
+        f"<tr><td><span class=sw style='background:{colors[c]}'></span>{_e(c)}</td><td class=n>{counts.get(c, 0)}</td>"
+        + (f"<td class=n>{gt.get(c, 0)}</td>" if gt is not None else "") + "</tr>" for c in scan.classes)
+    return f"<table>{head}{rows}<tr><th>total</th><th class=n>{len(assets)}</th>" + (
+        f"<th class=n>{sum(gt.values())}</th>" if gt is not None else "") + "</tr></table>"
+
+
+def _asset_table(assets, thumbs: dict[int, Path], colors) -> str:
+    rows = []
+    for a in sorted(assets, key=lambda a: -a.confidence):
+        t = thumbs.get(a.object_id)
+        img = f"<img class=thumb src='{png_data_uri(t.read_bytes(), 'image/jpeg')}'>" if t else ""
+        size = [hi - lo for lo, hi in zip(a.bbox_min, a.bbox_max)]
+        rows.append(
+            f"<tr><td>{img}</td><td class=n>{a.object_id}</td><td><span class=sw style='background:"
+            f"{colors.get(a.label, '#000')}'></span>{_e(a.label)}</td><td class=n>{a.confidence:.3f}</td>"
+            f"<td class=n>{a.center[0]:.2f}, {a.center[1]:.2f}, {a.center[2]:.2f}</td>"
+            f"<td class=n>{size[0]:.2f} × {size[1]:.2f} × {size[2]:.2f}</td>"
+            f"<td class=n>{len({s.view for s in a.sightings})}</td><td class=n>{a.n_gaussians}</td></tr>")
+    return ("<table><tr><th>thumbnail</th><th>id</th><th>label</th><th>confidence</th><th>centre (m)</th>"
+            "<th>box size (m)</th><th>views</th><th>Gaussians</th></tr>" + "".join(rows) + "</table>")
+
+
+def _views(scan: ScanDir, assets, colors, n: int) -> str:
+    from PIL import Image
+
+    per_view: dict[str, list] = {}
+    label = {a.object_id: a.label for a in assets}
+    for a in assets:
+        for s in a.sightings:
+            if s.source == "render" or not any(t.source == "render" for t in a.sightings):
+                per_view.setdefault(s.view, []).append((list(s.bbox), label[a.object_id], a.object_id))
+    figs = []
+    for view in sorted(per_view, key=lambda v: -len(per_view[v]))[:n]:
+        p = scan.image_path(view)
+        if p is None:
+            continue
+        jpg = view_with_boxes(np.asarray(Image.open(p).convert("RGB")), per_view[view], colors)
+        figs.append(f"<figure><img src='{png_data_uri(jpg, 'image/jpeg')}'><figcaption>{_e(view)}: "
+                    f"{len(per_view[view])} assets</figcaption></figure>")
+    return "<div class=views>" + "".join(figs) + "</div>" if figs else "<p>No view images in this scan.</p>"
+
+
+def build_report(scan_root: str | Path, result_dir: str | Path, out_html: str | Path, *,
+                 metrics: dict | None = None, timings: dict[str, float] | None = None, n_views: int = 6) -> Path:
+    """Write the report of ``result_dir`` (a codebook result of ``scan_root``) to ``out_html``."""
+    scan, result_dir, out_html = ScanDir(scan_root), Path(result_dir), Path(out_html)
+    assets = inventory.read_inventory(result_dir)
+    thumbs = inventory.write_thumbnails(scan, result_dir, assets)
+    colors = class_colors(scan.classes)
+    means = scan.gaussians().means
+    centers = np.array([c.center for c in scan.cameras.values()]).reshape(-1, 3)
+    plan = floor_plan(np.asarray(means, np.float64), centers, assets, colors)
+    parts = [f"<!doctype html><html><head><meta charset=utf-8><title>SplatScan report: {_e(scan.name)}</title>"
+             f"<style>{CSS}</style></head><body>",
+             f"<h1>{_e(scan.name)}</h1><p class=sub>{len(assets)} assets in {len(scan.view_names)} views · "
+             f"result {_e(result_dir)}</p>", "<h2>Assets per class</h2>", _class_table(scan, assets, colors)]
+    if metrics:
+        parts += ["<h2>Metrics against ground truth</h2><table><tr><th>metric</th><th>value</th></tr>",
+                  "".join(f"<tr><td>{_e(k)}</td><td class=n>{v:.3f}</td></tr>" for k, v in metrics_summary(metrics)),
+                  "</table>"]
+    if timings:
+        parts += ["<h2>Stages</h2><table><tr><th>stage</th><th>seconds</th></tr>",
+                  "".join(f"<tr><td>{_e(k)}</td><td class=n>{v:.1f}</td></tr>" for k, v in timings.items()),
+                  "</table>"]
+    parts += ["<h2>Floor plan</h2>", f"<img src='{png_data_uri(plan)}' style='max-width:100%'>",
+              "<h2>Asset inventory</h2>", _asset_table(assets, thumbs, colors),
+              f"<h2>Views with boxes</h2>", _views(scan, assets, colors, n_views),
+              f"<script type='application/json' id=inventory>{html.escape(json.dumps(inventory.to_json(assets)))}"
+              "</script></body></html>"]
+    out_html.parent.mkdir(parents=True, exist_ok=True)
+    out_html.write_text("".join(parts), encoding="utf-8")
+    return out_html

@@ -1,0 +1,94 @@
+"""``build_scene(preset, size, seed)``: a seeded synthetic indoor scene with its cameras."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from splatscan.capture.rig import panorama_rotations, pinhole_intrinsics, view_name
+from splatscan.errors import InputError
+from splatscan.scene import Camera
+from splatscan.synthetic.builder import SceneObject
+from splatscan.synthetic.layouts import CORRIDOR_CLASSES, OFFICE_CLASSES, corridor_layout, office_layout
+from splatscan.synthetic.raycast import RayCaster
+from splatscan.synthetic.structure import FloorPlan
+from splatscan.synthetic.trajectory import Frame, TrajectoryConfig, make_trajectory
+
+PRESETS = ("corridor", "office")
+
+
+@dataclass(frozen=True)
+class SizeSpec:
+    name: str
+    frames: dict  # preset -> number of timesteps (8 views each)
+    image_size: int  # square views
+    gaussian_spacing: float  # metres between surface samples
+    floater_fraction: float = 0.02
+
+
+SIZES = {
+    "tiny": SizeSpec("tiny", {"corridor": 6, "office": 6}, 96, 0.05),
+    "small": SizeSpec("small", {"corridor": 20, "office": 20}, 192, 0.03),
+    "medium": SizeSpec("medium", {"corridor": 100, "office": 100}, 384, 0.022),
+    "full": SizeSpec("full", {"corridor": 279, "office": 817}, 768, 0.017),
+}
+
+
+@dataclass
+class SyntheticScene:
+    preset: str
+    size: SizeSpec
+    seed: int
+    classes: list[str]
+    objects: list[SceneObject]  # id >= 1, label, parent, prims
+    frames: list[Frame]
+    cameras: list[Camera]  # 8 per frame, named "<frame>_c<k>"
+    plan: FloorPlan
+    caster: RayCaster
+    extra: dict = field(default_factory=dict)
+
+    def cast_rays(self, origins: np.ndarray, dirs: np.ndarray) -> dict:
+        """Nearest surface along each ray. ``origins`` [M, 3] (or [3]), ``dirs`` [M, 3] unit.
+        Returns rgb float32 [M, 3] in 0..1 (shaded, textured), t [M] ray distance (inf: miss),
+        object_id int [M] (-1: walls/floor/ceiling or miss), prim int [M] (-1: miss)."""
+        return self.caster.cast(origins, dirs)
+
+    @property
+    def object_labels(self) -> dict[int, str]:
+        return {o.id: o.label for o in self.objects}
+
+    @property
+    def parents(self) -> dict[int, int]:
+        return {o.id: o.parent for o in self.objects if o.parent is not None}
+
+
+def build_scene(preset: str = "corridor", size: str = "small", seed: int = 0,
+                traj: TrajectoryConfig = TrajectoryConfig()) -> SyntheticScene:
+    if preset not in PRESETS:
+        raise InputError(f"preset '{preset}' is not one of {list(PRESETS)}")
+    if size not in SIZES:
+        raise InputError(f"size '{size}' is not one of {list(SIZES)}")
+    spec = SIZES[size]
+    n_frames = spec.frames[preset]
+    rng = np.random.default_rng([int(seed), 0 if preset == "corridor" else 1])
+    path_length = traj.step * (n_frames - 1)
+    if preset == "corridor":
+        layout, classes = corridor_layout(path_length, rng), CORRIDOR_CLASSES
+    else:
+        layout, classes = office_layout(path_length, rng), OFFICE_CLASSES
+    prims, prim_obj, prim_mat, mats = layout.builder.arrays()
+    caster = RayCaster(prims, prim_obj, prim_mat, mats, salt=int(seed))
+    frames = make_trajectory(layout.waypoints, n_frames, rng, cfg=traj,
+                             is_free=lambda p: layout.plan.is_free(p, 0.2) & (layout.plan.clearance(p[:, :2]) > 0.4))
+    f, cx, cy = pinhole_intrinsics(spec.image_size)
+    rig = panorama_rotations()
+    cams = []
+    for fr in frames:
+        for v in rig:
+            R = v.cam_from_pano @ fr.pano_from_world
+            name = view_name(fr.name, v.index)
+            cams.append(Camera(name, spec.image_size, spec.image_size, f, f, cx, cy, R, -R @ fr.position,
+                               f"{name}.png"))
+    return SyntheticScene(preset, spec, int(seed), list(classes), layout.builder.objects, frames, cams,
+                          layout.plan, caster)

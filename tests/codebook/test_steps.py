@@ -1,0 +1,224 @@
+"""Unit tests of the codebook steps on hand-made arrays."""
+
+import numpy as np
+import pytest
+
+from splatscan.codebook.bank import SetBank
+from splatscan.codebook.gaga import gaga_associate
+from splatscan.codebook.inliers import depth_adaptive_inliers, front_percentage_inliers
+from splatscan.codebook.object_filter import filter_objects, object_confidence, object_filter_applies
+from splatscan.codebook.objects import CodebookObject, MaskEntry
+from splatscan.codebook.outliers import OutlierParams, elbow_epsilon, inlier_mask
+from splatscan.codebook.projection import project_centres
+from splatscan.codebook.semantic_merge import semantic_merge
+from splatscan.codebook.spatial_merge import spatial_merge
+from splatscan.codebook.voting import vote_label
+from splatscan.codebook.weights import filter_low_weight, gaussian_weights
+from splatscan.scene import Camera
+
+
+def cam(w=8, h=8, f=8.0):
+    return Camera("v", w, h, f, f, w / 2, h / 2, np.eye(3), np.zeros(3))
+
+
+def points_at_pixels(camera, px, py, z):
+    """World points (camera at origin looking +z) whose centres fall in pixels (px, py) at depth z."""
+    px, py, z = (np.asarray(a, np.float64) for a in (px, py, z))
+    x = (px + 0.5 - camera.cx) / camera.fx * z
+    y = (py + 0.5 - camera.cy) / camera.fy * z
+    return np.stack([x, y, z], 1).astype(np.float32)
+
+
+def entry(view, mid, label, g, score=0.9, depth=2.0):
+    return MaskEntry(view, mid, label, score, depth, np.asarray(sorted(set(g)), np.int32))
+
+
+# ---- 2A -----------------------------------------------------------------------------------
+
+def test_projection_groups_centres_by_pixel():
+    c = cam()
+    pts = points_at_pixels(c, [0, 7, 3, 3], [0, 7, 2, 2], [1, 2, 3, 4])
+    pts = np.vstack([pts, [[0, 0, -1]], [[100, 0, 1]]]).astype(np.float32)  # behind, outside
+    p = project_centres(pts, c)
+    assert sorted(p.gid.tolist()) == [0, 1, 2, 3]
+    pix = 2 * 8 + 3
+    assert sorted(p.order[p.start[pix]:p.start[pix + 1]].tolist()) == [2, 3]
+
+
+def test_depth_adaptive_tolerance_follows_local_depth_variation():
+    c = cam()
+    depth = np.full((8, 8), 2.0, np.float32)
+    depth[:, 4:] = 2.3  # a step of 0.3 m inside the mask: delta = 0.3 near it
+    depth[:, 7] = 5.0  # a jump of 2.7 m > T: ignored
+    mask = np.ones((8, 8), bool)
+    mask[0, :] = False
+    # pixel (1, 4) (x=1): neighbours x<=4 -> delta 0.3; pixel (x=0): neighbours x<=3 -> delta 0
+    pts = points_at_pixels(c, [1, 1, 0, 0, 6, 6, 3],
+                           [4, 4, 4, 4, 4, 4, 0], [2.25, 2.4, 2.0, 2.05, 2.3 + 0.29, 2.3 + 0.31, 2.0])
+    p = project_centres(pts, c)
+    ids, mean = depth_adaptive_inliers(p, mask, depth, window=7, cap=0.5)
+    # 0: |2.25-2| = .25 <= .3 ; 1: .4 > .3 ; 2: exact ; 3: .05 > 0 ; 4: |2.59-2.3| = .29 <= .3 ;
+    # 5: .31 > .3 (the 2.7 m jump to x=7 is ignored); 6: pixel outside the mask
+    assert ids.tolist() == [0, 2, 4]
+    assert mean == pytest.approx(depth[mask].mean(), rel=1e-5)
+    ids_floor, _ = depth_adaptive_inliers(p, mask, depth, floor=0.1)
+    assert ids_floor.tolist() == [0, 2, 3, 4]
+    ids_cap, _ = depth_adaptive_inliers(p, mask, depth, cap=3.0)  # the jump now counts
+    assert 5 in ids_cap.tolist()
+
+
+def test_depth_adaptive_neighbours_must_lie_in_the_mask():
+    c = cam()
+    depth = np.full((8, 8), 2.0, np.float32)
+    depth[:, 5:] = 2.4
+    mask = np.zeros((8, 8), bool)
+    mask[:, :5] = True  # the 2.4 region is outside: delta 0 everywhere in the mask
+    p = project_centres(points_at_pixels(c, [4], [4], [2.2]), c)
+    assert depth_adaptive_inliers(p, mask, depth)[0].size == 0
+    mask[:, :] = True
+    assert depth_adaptive_inliers(p, mask, depth)[0].tolist() == [0]
+
+
+def test_empty_mask_and_invalid_depth_give_no_inliers():
+    c = cam()
+    p = project_centres(points_at_pixels(c, [2], [2], [2.0]), c)
+    depth = np.zeros((8, 8), np.float32)
+    ids, mean = depth_adaptive_inliers(p, np.ones((8, 8), bool), depth)
+    assert ids.size == 0 and np.isnan(mean)
+    ids, _ = depth_adaptive_inliers(p, np.zeros((8, 8), bool), np.ones((8, 8), np.float32))
+    assert ids.size == 0
+
+
+def test_front_percentage_keeps_nearest_fifth_per_patch():
+    c = cam(64, 64, 64.0)
+    # 10 centres in patch (0,0) and 3 in patch (1,0) (patch size 2 px for a 32-grid on 64 px)
+    z = np.arange(1, 11, dtype=np.float64)
+    pts = np.vstack([points_at_pixels(c, [0] * 10, [0] * 10, z), points_at_pixels(c, [2, 3, 3], [0, 1, 1], [5, 4, 6])])
+    p = project_centres(pts, c)
+    mask = np.zeros((64, 64), bool)
+    mask[:2, :4] = True
+    ids = front_percentage_inliers(p, mask, n_patch=32, fraction=0.2)
+    assert ids.tolist() == [0, 1, 11]  # 2 of 10 nearest; max(floor(0.6), 1) = 1 of 3
+
+
+# ---- bank, 2B, GAGA -----------------------------------------------------------------------
+
+def test_set_bank_overlaps_and_growth():
+    b = SetBank(20, width=1)
+    a = b.new(np.arange(0, 10))
+    c = b.new(np.arange(5, 15))
+    b.add(a, np.arange(8, 12))
+    assert b.overlaps(np.arange(0, 20)).tolist() == [12, 10]
+    assert b.sizes == [12, 10]
+    sets = b.sets()
+    assert sets[0].tolist() == list(range(12)) and sets[1].tolist() == list(range(5, 15))
+
+
+def test_semantic_merge_keeps_a_window_out_of_its_door():
+    door = list(range(0, 100))
+    window = list(range(10, 30))  # a subset of the door's Gaussians
+    masks = [entry("a", 1, "door", door), entry("a", 2, "window", window),
+             entry("b", 1, "door", range(5, 100)), entry("b", 2, "window", range(12, 30)),
+             entry("b", 3, "door", [])]
+    objs = semantic_merge(masks, 200, tau_overlap=0.2)
+    assert [(o.label, o.masks) for o in objs] == [("door", [0, 2]), ("window", [1, 3])]
+    merged = semantic_merge(masks, 200, tau_overlap=0.2, semantic=False)
+    assert [o.masks for o in merged] == [[0, 1, 2, 3]]
+
+
+def test_semantic_merge_threshold_is_gagas_score():
+    obj = list(range(100))
+    # I/|G| = 0.25 -> score = 0.2 (not above); 0.3 -> 0.23 (above)
+    at = [entry("a", 1, "door", obj), entry("b", 1, "door", list(range(75, 100)) + list(range(200, 275)))]
+    assert len(semantic_merge(at, 400, tau_overlap=0.2)) == 2
+    above = [entry("a", 1, "door", obj), entry("b", 1, "door", list(range(70, 100)) + list(range(200, 270)))]
+    objs = semantic_merge(above, 400, tau_overlap=0.2)
+    assert len(objs) == 1 and objs[0].gaussians.size == 170
+
+
+def test_gaga_bank_update_rules():
+    masks = [entry("a", 1, "x", range(0, 10)), entry("a", 2, "x", range(5, 15)),  # seed view: 2 groups
+             entry("b", 1, "x", range(12, 30)),  # joins group 1 (I=3 -> 3/21 >= .1), adds only 15..29
+             entry("b", 2, "x", range(100, 110)),  # new group with all of G
+             entry("c", 1, "x", list(range(0, 2)) + list(range(200, 218)))]  # I/|G| = .1 -> .09 < .1: new
+    objs = gaga_associate(masks, 300, tau=0.1)
+    assert [o.masks for o in objs] == [[0], [1, 2], [3], [4]]
+    assert objs[1].gaussians.tolist() == list(range(5, 30))
+    assert objs[0].gaussians.tolist() == list(range(0, 10))
+    assert objs[3].gaussians.tolist() == [0, 1] + list(range(200, 218))  # new group: all of G
+
+
+# ---- 2C/2E, 2D, 2F, 3A, 3B ------------------------------------------------------------------
+
+def test_low_weight_filtering_relative_to_object_max():
+    masks = [entry("a", 1, "door", range(0, 10), score=0.9, depth=1.0),  # w = 0.9
+             entry("b", 1, "door", range(0, 5), score=0.9, depth=3.0),  # w = 0.3
+             entry("c", 1, "door", range(8, 20), score=0.5, depth=5.0)]  # w = 0.1
+    obj = CodebookObject("door", [0, 1, 2], np.arange(20))
+    w = gaussian_weights(obj, masks)
+    assert w[0] == pytest.approx(1.2) and w[9] == pytest.approx(1.0) and w[15] == pytest.approx(0.1)
+    kept = filter_low_weight([obj], masks, tau=0.4)[0].gaussians
+    assert kept.tolist() == list(range(0, 10))  # 1.2 * .4 = .48 > .1
+    assert filter_low_weight([obj], masks, tau=0.05)[0].gaussians.size == 20
+
+
+def test_spatial_merge_needs_overlap_both_ways():
+    objs = [CodebookObject("door", [0], np.arange(0, 100)), CodebookObject("window", [1], np.arange(40, 140)),
+            CodebookObject("door", [2], np.arange(130, 1000)),  # 10/870 of itself: no edge
+            CodebookObject("chair", [3], np.arange(2000, 2050))]
+    out = spatial_merge(objs, 3000, tau_spatial=0.3)
+    assert [o.masks for o in out] == [[0, 1], [2], [3]]
+    assert out[0].gaussians.tolist() == list(range(0, 140))
+
+
+def test_label_voting_and_object_confidence():
+    masks = [entry("a", 1, "door", [1], 0.5), entry("b", 1, "window", [1], 0.9), entry("c", 1, "door", [1], 0.5)]
+    label, sums = vote_label([0, 1, 2], masks)
+    assert label == "door" and sums == {"door": 1.0, "window": 0.9}
+    assert object_confidence([0.9]) == 0.0
+    assert object_confidence([0.6, 0.6, 0.9]) == pytest.approx(np.log(3) * 0.7)
+    objs = [CodebookObject("door", [0, 1, 2], np.arange(3)), CodebookObject("door", [0], np.arange(3))]
+    kept = filter_objects(objs, masks, tau_object=0.6)
+    assert len(kept) == 1 and kept[0].confidence == pytest.approx(np.log(3) * 1.9 / 3)
+    assert object_filter_applies("auto", 11) and not object_filter_applies("auto", 10)
+    assert object_filter_applies("on", 3) and not object_filter_applies("off", 30)
+
+
+def test_outlier_removal_drops_floaters_and_keeps_the_object():
+    rng = np.random.default_rng(0)
+    blob = rng.random((1500, 3)) * [1.0, 1.0, 0.05]  # a flat panel
+    floaters = rng.random((12, 3)) * 8 + [3, 3, 3]
+    pts = np.vstack([blob, floaters])
+    eps = elbow_epsilon(pts, 6)
+    assert 0.0 < eps < 0.5
+    keep = inlier_mask(pts, OutlierParams())
+    assert keep[:1500].mean() > 0.95
+    assert keep[1500:].mean() < 0.2
+    clump = np.vstack([blob, rng.normal(0, 0.05, (40, 3)) + [4, 4, 4]])  # a far clump: its own cluster
+    assert inlier_mask(clump, OutlierParams(min_cluster_fraction=0.0))[1500:].all()
+    assert not inlier_mask(clump, OutlierParams(min_cluster_fraction=0.1))[1500:].any()
+    sub = inlier_mask(pts, OutlierParams(max_points=800))  # subsampled fit, the rest by nearest
+    assert sub[:1500].mean() > 0.9 and sub[1500:].mean() < 0.4
+    assert inlier_mask(pts[:10], OutlierParams()).all()  # too few points: kept as they are
+
+
+def test_block_culling_keeps_every_centre_of_the_region():
+    from splatscan.codebook.projection import GaussianIndex
+    from tests.codebook.scenes import look_camera
+
+    rng = np.random.default_rng(1)
+    pts = (rng.random((20000, 3)) * [8, 4, 12] - [4, 2, -0.5]).astype(np.float32)
+    pts[:50] = [0, 0, -3]  # behind the camera
+    idx = GaussianIndex(pts, points_per_block=64)
+    for k, c in enumerate([look_camera("a", (0, 0, 0), 0.0, 64), look_camera("b", (0.5, 0.2, 1.0), 25.0, 64)]):
+        full = project_centres(pts, c)
+        region = (10, 30, 20, 50)
+        part = project_centres(idx, c, region=region)
+        assert part.order.size < full.order.size
+        for p in (full, part):
+            assert np.all(np.diff(p.start) >= 0)
+        inside = lambda p: sorted(g for g, f in zip(p.gid.tolist(), p.flat.tolist())
+                                  if 10 <= f // 64 < 30 and 20 <= f % 64 < 50)
+        assert inside(part) == inside(full) and len(inside(full)) > 0
+        whole = project_centres(idx, c)  # no region: the whole image
+        assert sorted(whole.gid.tolist()) == sorted(full.gid.tolist())

@@ -1,0 +1,70 @@
+import json
+
+import pytest
+
+from splatscan.evaluate import paper
+from splatscan.evaluate.tables import fmt, stat
+
+from .helpers import CLASSES, make_scan, rect, view_masks, write_gt, write_result
+
+
+def test_stat_and_format():
+    s = stat([0.5, 0.7, None])
+    assert s["n"] == 2 and s["mean"] == pytest.approx(0.6) and s["spread"] == pytest.approx(0.1414, abs=1e-3)
+    assert fmt(s) == "60.00 ± 14.14"
+    assert fmt(stat([0.25])) == "25.00"
+    assert fmt(stat([])) == "—"
+
+
+def _fake_synth(scan_root, preset, size, seed, noise="paper"):
+    scan = make_scan(scan_root, n_views=6)
+    objs = {1: "door", 2: "window", 3: "door"}
+    masks = {1: rect(1, 1, 8, 14), 2: rect(12, 2, 6, 6), 3: rect(20, 2 + seed, 9, 14)}
+    assoc = {v: [(i, objs[i], masks[i]) for i in objs] for v in scan.view_names}
+    boxes = {v: [(objs[i], (float(m.any(0).argmax()), float(m.any(1).argmax()), float(m.any(0).sum()),
+                            float(m.any(1).sum())), i) for i, m in masks.items()] for v in scan.view_names}
+    write_gt(scan, objs, assoc, boxes, scan.view_names)
+    for v in scan.view_names:  # the detector misses the window in odd views
+        items = [(i, objs[i], masks[i]) for i in objs if not (i == 2 and int(v[1:]) % 2)]
+        scan.write_masks(view_masks(v, items))
+    return {"views": 6}
+
+
+def _fake_codebook(scan_root, out_root, method, without=()):
+    from splatscan.scene import ScanDir
+
+    scan = ScanDir(scan_root)
+    assoc = {v: [(m.id, m.label, m.decode()) for m in scan.gt.association(v).masks] for v in scan.view_names}
+    if method == "gaga":  # over-merges the window and the second door
+        masks = {v: [(2 if i == 3 else i, lab, m) for i, lab, m in items] for v, items in assoc.items()}
+    elif "semantic" in without:  # merges the two doors
+        masks = {v: [(1 if i == 3 else i, lab, m) for i, lab, m in items] for v, items in assoc.items()}
+    else:
+        masks = assoc
+    boxes = json.loads((scan.root / "gt" / "boxes.json").read_text())
+    dets = {v: [(b["label"], b["bbox"], 0.9) for b in bs] for v, bs in boxes.items()}
+    write_result(out_root, masks, dets)
+    return {"method": method}
+
+
+def test_paper_bench_tables_and_figures(tmp_path, monkeypatch):
+    monkeypatch.setattr(paper, "synthesize", _fake_synth)
+    monkeypatch.setattr(paper, "build_codebook", _fake_codebook)
+    monkeypatch.setattr(paper, "prepare_depth", lambda root: 0)
+    params = paper.PaperBenchParams(seeds=(0, 1), ablations=("semantic", "depth"), n_qualitative_views=2, warmup=False)
+    doc = paper.run_paper_bench(tmp_path / "bench", params, log=lambda m: None)
+    t4 = doc["tables"]["table4_association"]
+    assert t4["ours"]["f1"]["mean"] == 1.0 and t4["gaga"]["f1"]["mean"] == pytest.approx(0.8)  # door 3 (126 px) + window (36 px): IoU 0.78
+    assert doc["tables"]["table5_unique_ids"]["gaga"]["mean"] == 2.0
+    assert doc["tables"]["table5_unique_ids"]["ground_truth"]["mean"] == 3.0
+    t6 = doc["tables"]["table6_detection"]
+    assert t6["ours"]["map50"]["mean"] == 1.0 and t6["per-view"]["map50"]["mean"] < 1.0
+    t7 = doc["tables"]["table7_ablation"]
+    assert t7["ours-without-semantic"]["f1"]["mean"] < t7["ours"]["f1"]["mean"]
+    md = (tmp_path / "bench" / "paper.md").read_text()
+    for title in ("Table 4", "Table 5", "Table 6", "Table 7", "w/o semantic constraint", "± 0.00"):
+        assert title in md
+    for name in ("temporal_f1_seed0.png", "qualitative_masks_seed0.png", "qualitative_boxes_seed1.png"):
+        assert (tmp_path / "bench" / name).stat().st_size > 2000
+    assert doc["ratios"]["per_seed"][0]["f1_ours_over_gaga"] == pytest.approx(1.25)
+    assert all("qualitative_error" not in r for r in [doc["runs"][0]["figures"]])

@@ -1,0 +1,74 @@
+"""Fuzzing: schemathesis generates requests from the API's OpenAPI spec, for every operation,
+bounded (a few examples each, no per-example deadline, a wall-clock cap on the whole run),
+authenticated with a real key and with paths that name a real scan half of the time. No
+request may produce a 5xx."""
+
+from __future__ import annotations
+
+import time
+import uuid
+
+import pytest
+import schemathesis
+from hypothesis import HealthCheck, settings as hsettings
+
+from fixtures import RecordingEnqueuer, new_key
+from stack import fabricated_archive, new_scan
+
+MAX_EXAMPLES = 6
+BUDGET_S = 60.0   # the whole fuzzing run, all operations together
+
+
+@pytest.fixture(scope="module")
+def fuzz_world(pg_schema, tmp_path_factory):
+    from fastapi.testclient import TestClient
+
+    from services.api.app import create_app
+    from splatscan.infra.db import make_session_factory
+    from splatscan.infra.settings import Settings, StorageSettings
+
+    from fixtures import PG_URL
+
+    tmp = tmp_path_factory.mktemp("fuzz")
+    sessions = make_session_factory(pg_schema[0])
+    settings = Settings(environment="test", database_url=PG_URL, database_schema=pg_schema[1],
+                        storage=StorageSettings(backend="local", root=tmp / "objects"), work_dir=tmp / "work",
+                        api_key_pepper="test-pepper", max_upload_bytes=1024 * 1024,
+                        rate_limit_per_s=10_000, rate_limit_burst=10_000)
+    app = create_app(settings, enqueuer=RecordingEnqueuer(), sessions=sessions)
+    auth = new_key(sessions, f"fuzz-{uuid.uuid4().hex[:6]}")
+    sid = new_scan(TestClient(app), auth, fabricated_archive(tmp), name="fuzz")
+    return {"app": app, "auth": auth, "scan": sid}
+
+
+def test_no_generated_request_makes_the_api_fail(fuzz_world):
+    """Every operation of the spec, MAX_EXAMPLES generated requests each (schemathesis +
+    hypothesis, derandomized so a failure reproduces); stops sending when BUDGET_S is spent."""
+    from hypothesis import given
+
+    schema = schemathesis.openapi.from_asgi("/openapi.json", fuzz_world["app"])
+    started, sent, failures, operations = time.monotonic(), [0], [], []
+    for result in schema.get_all_operations():
+        op = result.ok()
+        operations.append(f"{op.method.upper()} {op.path}")
+
+        @given(case=op.as_strategy())
+        @hsettings(max_examples=MAX_EXAMPLES, deadline=None, derandomize=True, database=None,
+                   suppress_health_check=list(HealthCheck))
+        def run(case):
+            if time.monotonic() - started > BUDGET_S:
+                return
+            if case.path_parameters and "scan_id" in case.path_parameters and sent[0] % 2 == 0:
+                case.path_parameters["scan_id"] = fuzz_world["scan"]
+            sent[0] += 1
+            response = case.call(headers=fuzz_world["auth"])
+            # 501 is the local store's deliberate answer to "give me a pre-signed URL"
+            deliberate = response.status_code == 501 and op.path.endswith("/upload-url")
+            if response.status_code >= 500 and not deliberate:
+                failures.append((case.method, case.formatted_path, case.query, response.status_code,
+                                 response.text[:300]))
+
+        run()
+    assert len(operations) >= 15, operations
+    assert sent[0] >= len(operations), f"only {sent[0]} requests were sent in {BUDGET_S} s"
+    assert not failures, failures[:5]

@@ -1,0 +1,257 @@
+"""Security: hashed keys compared in constant time, organisation isolation of every route
+(generated from the OpenAPI route list), pre-signed URL expiry, request size limits, per-key
+rate limits, no keys or secrets in logs."""
+
+from __future__ import annotations
+
+import hashlib
+import hmac
+import logging
+import re
+import time
+import uuid
+from datetime import datetime, timezone
+from urllib.parse import parse_qs, urlparse
+
+import pytest
+from fastapi.routing import APIRoute
+from fastapi.testclient import TestClient
+
+from fixtures import RecordingEnqueuer, new_key
+from stack import fabricated_archive, new_scan
+
+PUBLIC_ROUTES = {("GET", "/health")}  # the only routes that need no key
+# how the isolation test fills each path parameter; a route with a parameter not listed
+# here fails the test until it is added (so no new route escapes the check)
+PATH_PARAMS = {"scan_id": "scan", "job_id": "job", "object_id": "object", "fmt": "csv"}
+JSON_BODIES = {("POST", "/v1/scans"): {"name": "b-scan", "classes": ["door"]},
+               ("POST", "/v1/scans/{scan_id}/jobs"): {"to_stage": "codebook"},
+               ("POST", "/v1/scans/{scan_id}/video/complete"): {}}
+
+
+def _app(settings, sessions, **overrides):
+    from services.api.app import create_app
+
+    return create_app(settings.model_copy(update=overrides), enqueuer=RecordingEnqueuer(), sessions=sessions)
+
+
+# -- keys -------------------------------------------------------------------------------------
+
+def test_keys_are_stored_as_hmac_and_checked_in_constant_time(sessions, monkeypatch):
+    from splatscan.infra import keys
+    from splatscan.infra.db import ApiKey
+
+    with sessions.begin() as s:
+        row, token = keys.create_key(s, f"org-{uuid.uuid4().hex[:6]}", "pepper-1")
+        row_id = row.id
+    with sessions() as s:
+        stored = s.get(ApiKey, row_id)
+        assert stored.key_hash == hmac.new(b"pepper-1", token.encode(), hashlib.sha256).hexdigest()
+        assert token.split("_", 2)[2] not in (stored.key_hash + stored.key_id + stored.name)
+        calls = []
+        real = hmac.compare_digest
+        monkeypatch.setattr(keys.hmac, "compare_digest", lambda a, b: calls.append((a, b)) or real(a, b))
+        assert keys.authenticate(s, token, "pepper-1").id == row_id
+        wrong = token[:-2] + ("AA" if not token.endswith("AA") else "BB")
+        assert keys.authenticate(s, wrong, "pepper-1") is None
+        assert len(calls) == 2, "the stored hash must be compared with hmac.compare_digest"
+        assert all(len(a) == len(b) == 64 for a, b in calls)  # digests, never raw tokens
+
+
+# -- organisation isolation, from the OpenAPI route list ----------------------------------------
+
+@pytest.fixture
+def org_a_world(settings, sessions, tmp_path):
+    """Org A with one of everything: a scan with an imported reconstruction, a job, an
+    inventory with a thumbnail, a result directory and an evaluation."""
+    from fabricate import make_result
+
+    from splatscan import inventory
+    from splatscan.infra import layout, records
+    from splatscan.infra.storage import put_tree
+    from splatscan.scene import ScanDir
+
+    app = _app(settings, sessions)
+    client = TestClient(app)
+    auth_a = new_key(sessions, f"org-a-{uuid.uuid4().hex[:6]}")
+    sid = new_scan(client, auth_a, fabricated_archive(tmp_path, with_gt=True), name="secret-scan-of-org-a")
+    job = client.post(f"/v1/scans/{sid}/jobs", json={"to_stage": "codebook"}, headers=auth_a).json()["id"]
+    root = tmp_path / "a-scan"
+    from fabricate import make_scan
+    make_scan(root)
+    out = tmp_path / "a-result"
+    make_result(ScanDir(root), out)
+    storage = app.state.storage
+    put_tree(storage, layout.result_prefix(sid, job), out)
+    thumb = f"{layout.result_prefix(sid, job)}/thumbnails/1.jpg"
+    storage.put_stream(thumb, __import__("io").BytesIO(b"\xff\xd8jpeg"))
+    with sessions.begin() as s:
+        records.replace_inventory(s, sid, job, inventory.read_inventory(out), {1: thumb})
+        records.record_evaluation(s, sid, job, {"format": "splatscan-metrics/1", "secret": "org-a-metric"})
+    return {"app": app, "client": client, "auth_a": auth_a, "scan": sid, "job": job, "object": 1, "csv": "csv"}
+
+
+def _routes(app):
+    spec = app.openapi()
+    documented = {(m.upper(), p) for p, ops in spec["paths"].items() for m in ops}
+    real = {(m, r.path) for r in app.routes if isinstance(r, APIRoute) for m in r.methods if m != "HEAD"}
+    assert real <= documented, f"routes missing from the OpenAPI spec (and from this test): {real - documented}"
+    return sorted(documented), spec
+
+
+def _call(client, method, template, world, headers):
+    names = re.findall(r"{(\w+)}", template)
+    unknown = [n for n in names if n not in PATH_PARAMS]
+    assert not unknown, f"{method} {template}: path parameter(s) {unknown} unknown to the isolation test; " \
+                        "add them to PATH_PARAMS with a value that names org A's resource"
+    path = template
+    for n in names:
+        path = path.replace("{" + n + "}", str(world[PATH_PARAMS[n]]))
+    kwargs = {}
+    if method in ("POST", "PUT", "PATCH"):
+        if (method, template) in JSON_BODIES:
+            kwargs["json"] = JSON_BODIES[(method, template)]
+        elif method == "PUT":
+            kwargs["content"] = b"not really a file"
+        else:
+            kwargs["json"] = {}
+    return client.request(method, path, headers=headers, **kwargs)
+
+
+def test_every_route_is_isolated_between_organisations(org_a_world, sessions):
+    world, client = org_a_world, org_a_world["client"]
+    routes, _ = _routes(world["app"])
+    auth_b = new_key(sessions, f"org-b-{uuid.uuid4().hex[:6]}")
+    before = client.get(f"/v1/scans/{world['scan']}", headers=world["auth_a"]).json()
+    checked = []
+    for method, template in routes:
+        if (method, template) in PUBLIC_ROUTES:
+            continue
+        # no key, and a key of another organisation
+        assert _call(client, method, template, world, {}).status_code == 401, (method, template)
+        r = _call(client, method, template, world, auth_b)
+        text = r.text
+        assert "secret-scan-of-org-a" not in text and "org-a-metric" not in text, (method, template, text[:300])
+        if "{" in template:
+            assert r.status_code == 404, (method, template, r.status_code, text[:300])
+        else:
+            assert r.status_code < 500 and world["scan"] not in text, (method, template, r.status_code)
+        if method == "GET":  # the same request with A's key reaches the resource: the test can fail
+            ra = _call(client, method, template, world, world["auth_a"])
+            assert ra.status_code == 200, (method, template, ra.status_code, ra.text[:300])
+        checked.append((method, template))
+    assert len(checked) >= 15, checked
+    # nothing B sent changed A's data
+    assert client.get(f"/v1/scans/{world['scan']}", headers=world["auth_a"]).json() == before
+    job = client.get(f"/v1/jobs/{world['job']}", headers=world["auth_a"]).json()
+    assert job["status"] == "queued"
+
+
+# -- pre-signed URLs ----------------------------------------------------------------------------
+
+def test_presigned_upload_urls_expire(settings, sessions, s3_settings, auth):
+    """The URL's validity is signed into it (SigV4 X-Amz-Date + X-Amz-Expires, enforced by
+    S3/MinIO; moto does not check it, so the signed fields are asserted)."""
+    from services.api.app import create_app
+    from splatscan.infra.settings import Settings
+
+    app = create_app(settings.model_copy(update={"storage": s3_settings, "presign_expiry_s": 120}),
+                     enqueuer=RecordingEnqueuer(), sessions=sessions)
+    client = TestClient(app)
+    sid = client.post("/v1/scans", json={"name": "p", "classes": ["door"]}, headers=auth).json()["id"]
+    body = client.post(f"/v1/scans/{sid}/video/upload-url", headers=auth).json()
+    q = parse_qs(urlparse(body["url"]).query)
+    assert body["expires_s"] == 120 and q["X-Amz-Expires"] == ["120"]
+    signed_at = datetime.strptime(q["X-Amz-Date"][0], "%Y%m%dT%H%M%SZ").replace(tzinfo=timezone.utc)
+    assert abs((datetime.now(timezone.utc) - signed_at).total_seconds()) < 60
+    assert "X-Amz-Expires" in q["X-Amz-SignedHeaders"][0] or "X-Amz-Signature" in q
+    for bad in (0, 8 * 24 * 3600):  # S3 refuses URLs valid longer than 7 days; 0 is never valid
+        with pytest.raises(ValueError):
+            Settings(presign_expiry_s=bad)
+
+
+# -- size limits --------------------------------------------------------------------------------
+
+def test_request_bodies_over_the_limits_are_refused_and_nothing_is_stored(settings, sessions, auth):
+    app = _app(settings, sessions, max_request_bytes=4096, max_upload_bytes=64 * 1024)
+    client = TestClient(app)
+    sid = client.post("/v1/scans", json={"name": "s", "classes": ["door"]}, headers=auth).json()["id"]
+    r = client.post("/v1/scans", json={"name": "x" * 10_000, "classes": ["door"]}, headers=auth)
+    assert r.status_code == 413 and "4096-byte limit" in r.json()["detail"]
+    big = b"\0" * (65 * 1024)
+    r = client.put(f"/v1/scans/{sid}/video", content=big, headers=auth)
+    assert r.status_code == 413, r.text
+
+    def chunks():  # no Content-Length: the limit applies while the body streams
+        for _ in range(20):
+            yield b"\0" * 8192
+
+    r = client.put(f"/v1/scans/{sid}/video", content=chunks(), headers=auth)
+    assert r.status_code == 413, r.text
+    scan = client.get(f"/v1/scans/{sid}", headers=auth).json()
+    assert scan["video_bytes"] is None
+    assert list(app.state.storage.list(f"scans/{sid}")) == []
+    assert not list((settings.work_dir / "uploads").glob("upload-*"))  # temporary files removed
+
+
+# -- rate limits --------------------------------------------------------------------------------
+
+def test_each_key_is_rate_limited_on_its_own(settings, sessions, auth):
+    app = _app(settings, sessions, rate_limit_per_s=0.5, rate_limit_burst=5)
+    client = TestClient(app)
+    other = new_key(sessions, f"org-{uuid.uuid4().hex[:6]}")
+    codes = [client.get("/v1/scans", headers=auth).status_code for _ in range(6)]
+    assert codes == [200] * 5 + [429]
+    r = client.get("/v1/scans", headers=auth)
+    assert r.status_code == 429 and int(r.headers["Retry-After"]) >= 1 and "rate limit" in r.json()["detail"]
+    assert client.get("/v1/scans", headers=other).status_code == 200  # another key has its own bucket
+    # a forged key with A's key id but a wrong secret does not drain A's bucket (nor reach data)
+    key_id = auth["Authorization"].split("_")[1]
+    forged = {"Authorization": f"Bearer ssk_{key_id}_forged"}
+    assert [client.get("/v1/scans", headers=forged).status_code for _ in range(5)] == [401] * 5
+    assert client.get("/v1/scans", headers=other).status_code == 200
+    assert client.get("/health").status_code == 200  # health checks are not limited
+
+
+def test_token_buckets_refill():
+    from services.api.middleware import TokenBuckets
+
+    now = [0.0]
+    b = TokenBuckets(rate_per_s=2.0, burst=2, clock=lambda: now[0])
+    assert [b.take("k") for _ in range(2)] == [0.0, 0.0]
+    assert b.take("k") == pytest.approx(0.5)
+    now[0] += 0.5
+    assert b.take("k") == 0.0
+
+
+# -- logs ---------------------------------------------------------------------------------------
+
+def test_no_keys_or_secrets_reach_the_logs(settings, sessions, caplog, tmp_path):
+    secret_pepper = f"pepper-{uuid.uuid4().hex}"
+    db_password = f"pw{uuid.uuid4().hex[:12]}"
+    app = _app(settings, sessions, api_key_pepper=secret_pepper)
+    client = TestClient(app)
+    auth = new_key(sessions, f"org-{uuid.uuid4().hex[:6]}", pepper=secret_pepper)
+    token = auth["Authorization"].split()[1]
+    caplog.set_level(logging.DEBUG)
+    with caplog.at_level(logging.DEBUG):
+        sid = client.post("/v1/scans", json={"name": "logs", "classes": ["door"]}, headers=auth).json()["id"]
+        client.get("/v1/scans", headers={"Authorization": token[:-3] + "xyz"})
+        client.put(f"/v1/scans/{sid}/reconstruction", content=b"garbage", headers=auth)
+        client.get(f"/v1/scans/{sid}/assets", headers=auth, params={"box": "1,2"})
+        # code that carelessly logs a credential, a secret, a URL with a password, a traceback
+        log = logging.getLogger("splatscan.careless")
+        log.info("request with key %s", token)
+        log.warning("headers: {'authorization': 'Bearer %s'}", token)
+        log.info(f"pepper is {secret_pepper}")
+        from services.api.middleware import install_log_redaction
+        install_log_redaction([db_password])
+        log.error("connecting to postgresql://splat:%s@db:5432/x", db_password)
+        try:
+            raise RuntimeError(f"failed with {token}")
+        except RuntimeError:
+            log.exception("boom")
+    text = caplog.text + "\n".join(r.getMessage() + (r.exc_text or "") for r in caplog.records)
+    assert caplog.records and "[redacted]" in text
+    for secret in (token, token.split("_", 2)[2], secret_pepper, db_password):
+        assert secret not in text

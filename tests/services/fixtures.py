@@ -1,0 +1,109 @@
+"""Fixtures of the service and infra tests (tests/infra imports them too): a PostgreSQL schema of their own (migrated with Alembic,
+dropped at the end), an S3 endpoint (moto's server over HTTP, reached through minio), a
+local object store, an API client with an API key."""
+
+from __future__ import annotations
+
+import socket
+import sys
+import uuid
+from pathlib import Path
+
+import pytest
+
+sys.path.insert(0, str(Path(__file__).parent))
+
+from splatscan.infra.db import drop_schema, make_engine, make_session_factory, migrate  # noqa: E402
+from splatscan.infra.settings import Settings, StorageSettings  # noqa: E402
+
+PG_URL = "postgresql+psycopg://postgres@127.0.0.1:5432/test"
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture(scope="session")
+def pg_schema():
+    """A fresh schema in the `test` database, migrated to head; dropped afterwards."""
+    schema = f"t_{uuid.uuid4().hex[:10]}"
+    engine = make_engine(PG_URL, schema)
+    migrate(engine)
+    yield engine, schema
+    engine.dispose()
+    admin = make_engine(PG_URL)
+    drop_schema(admin, schema)
+    admin.dispose()
+
+
+@pytest.fixture(scope="session")
+def sessions(pg_schema):
+    return make_session_factory(pg_schema[0])
+
+
+@pytest.fixture(scope="session")
+def s3_endpoint():
+    """moto in server mode on a free loopback port: a real HTTP S3 endpoint."""
+    from moto.server import ThreadedMotoServer
+
+    import logging
+
+    logging.getLogger("werkzeug").setLevel(logging.WARNING)
+    port = free_port()
+    server = ThreadedMotoServer(ip_address="127.0.0.1", port=port, verbose=False)
+    server.start()
+    yield f"127.0.0.1:{port}"
+    server.stop()
+
+
+@pytest.fixture
+def s3_settings(s3_endpoint) -> StorageSettings:
+    return StorageSettings(backend="s3", endpoint=s3_endpoint, access_key="testing", secret_key="testing",
+                           bucket=f"b-{uuid.uuid4().hex[:8]}", region="us-east-1")
+
+
+class RecordingEnqueuer:
+    def __init__(self):
+        self.sent: list[tuple[str, str]] = []
+        self.revoked: list[str] = []
+
+    def enqueue(self, stage: str, job_id: str) -> str:
+        self.sent.append((stage, job_id))
+        return f"{job_id}-{stage}"
+
+    def revoke(self, task_id: str) -> None:
+        self.revoked.append(task_id)
+
+
+@pytest.fixture
+def settings(pg_schema, tmp_path) -> Settings:
+    return Settings(environment="test", database_url=PG_URL, database_schema=pg_schema[1],
+                    storage=StorageSettings(backend="local", root=tmp_path / "objects"),
+                    work_dir=tmp_path / "work", api_key_pepper="test-pepper", max_upload_bytes=4 * 1024 * 1024)
+
+
+@pytest.fixture
+def api(settings, sessions):
+    """(TestClient, app) with a recording enqueuer, on the test schema and a local store."""
+    from fastapi.testclient import TestClient
+
+    from services.api.app import create_app
+
+    app = create_app(settings, enqueuer=RecordingEnqueuer(), sessions=sessions)
+    with TestClient(app) as client:
+        yield client, app
+
+
+def new_key(sessions, org: str, pepper: str = "test-pepper") -> dict:
+    from splatscan.infra.keys import create_key
+
+    with sessions.begin() as s:
+        _, token = create_key(s, org, pepper)
+    return {"Authorization": f"Bearer {token}"}
+
+
+@pytest.fixture
+def auth(sessions) -> dict:
+    return new_key(sessions, f"org-{uuid.uuid4().hex[:6]}")

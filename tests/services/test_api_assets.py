@@ -1,0 +1,115 @@
+import csv
+import io
+import json
+import tarfile
+
+import pytest
+
+import fabricate
+from splatscan import inventory
+from splatscan.infra import layout, records
+from splatscan.infra.db import Job, Scan
+from splatscan.infra.storage import put_tree
+from splatscan.inventory import AssetRecord
+
+
+@pytest.fixture
+def published(api, auth, tmp_path):
+    """A scan whose inventory is a fabricated codebook result plus 250 generated assets."""
+    client, app = api
+    sid = client.post("/v1/scans", json={"name": "inv", "classes": fabricate.CLASSES}, headers=auth).json()["id"]
+    scan = fabricate.make_scan(tmp_path / "scan")
+    fabricate.make_result(scan, tmp_path / "out")
+    recs = inventory.read_inventory(tmp_path / "out")
+    thumbs = inventory.write_thumbnails(scan, tmp_path / "out", recs)
+    labels = fabricate.CLASSES
+    recs += [AssetRecord(100 + i, labels[i % 3], round((i * 37 % 100) / 100, 2), {}, 1, 10,
+                         (i * 0.1, 0.0, 1.0), (i * 0.1 - 0.1, -0.1, 0.9), (i * 0.1 + 0.1, 0.1, 1.1))
+             for i in range(250)]
+    with app.state.sessions.begin() as s:
+        job = Job(scan_id=sid, stages=["codebook"], params={}, status="succeeded")
+        s.add(job)
+        s.flush()
+        prefix = layout.result_prefix(sid, job.id)
+        put_tree(app.state.storage, prefix, tmp_path / "out")
+        records.replace_views(s, sid, [(v, 96, 72, None) for v in scan.view_names])
+        records.replace_inventory(s, sid, job.id, recs, {i: f"{prefix}/thumbnails/{p.name}" for i, p in thumbs.items()})
+    return sid, recs
+
+
+def _all_pages(client, url, auth, **params):
+    items, cursor, pages = [], None, 0
+    while True:
+        r = client.get(url, params={**params, **({"cursor": cursor} if cursor else {})}, headers=auth)
+        assert r.status_code == 200, r.text
+        items += r.json()["items"]
+        pages += 1
+        cursor = r.json()["next_cursor"]
+        if cursor is None:
+            return items, pages
+
+
+@pytest.mark.parametrize("sort", ["-confidence", "confidence", "id", "-id", "label", "-label"])
+def test_cursor_pages_cover_everything_once_in_order(api, auth, published, sort):
+    client, _ = api
+    sid, recs = published
+    items, pages = _all_pages(client, f"/v1/scans/{sid}/assets", auth, sort=sort, limit=37)
+    assert pages == 7
+    field = {"confidence": "confidence", "id": "object_id", "label": "label"}[sort.lstrip("-")]
+    by_id = sorted(recs, key=lambda r: r.object_id)  # ties: id ascending in both directions
+    expected = sorted(by_id, key=lambda r: getattr(r, field), reverse=sort.startswith("-"))
+    assert [a["id"] for a in items] == [r.object_id for r in expected]
+
+
+def test_filters(api, auth, published):
+    client, _ = api
+    sid, recs = published
+    url = f"/v1/scans/{sid}/assets"
+    got = client.get(url, params={"label": ["door", "window"], "min_confidence": 0.5, "limit": 1000},
+                     headers=auth).json()["items"]
+    want = {r.object_id for r in recs if r.label in ("door", "window") and r.confidence >= 0.5}
+    assert {a["id"] for a in got} == want and want
+    boxed = client.get(url, params={"box": "-1.5,-1.5,3,0,1.5,5", "limit": 1000}, headers=auth).json()["items"]
+    assert {a["id"] for a in boxed} == {r.object_id for r in recs if r.center[0] <= 0 and 3 <= r.center[2] <= 5}
+    assert client.get(url, params={"box": "1,2,3"}, headers=auth).status_code == 422
+    assert client.get(url, params={"cursor": "garbage"}, headers=auth).status_code == 422
+    summary = client.get(f"/v1/scans/{sid}/assets/summary", headers=auth).json()
+    assert summary["total"] == len(recs)
+    assert {c["label"]: c["count"] for c in summary["by_label"]} == {c: sum(r.label == c for r in recs)
+                                                                       for c in fabricate.CLASSES}
+
+
+def test_asset_details_thumbnail_exports_archive(api, auth, published):
+    client, _ = api
+    sid, recs = published
+    d = client.get(f"/v1/scans/{sid}/assets/1", headers=auth).json()
+    assert d["label"] == "door" and d["label_scores"] == {"door": 5.0}
+    assert d["box"] == {"min": [-1.0, -1.0, 4.0], "max": [-0.4, 1.0, 4.3]}
+    assert {v["view"] for v in d["views"]} == {"v00", "v01", "v02", "v03"}
+    assert {v["source"] for v in d["views"]} == {"mask", "render"}
+    assert client.get(d["thumbnail_url"], headers=auth).headers["content-type"] == "image/jpeg"
+    assert client.get(f"/v1/scans/{sid}/assets/100", headers=auth).json()["thumbnail_url"] is None
+    assert client.get(f"/v1/scans/{sid}/assets/99999", headers=auth).status_code == 404
+
+    rows = list(csv.DictReader(io.StringIO(client.get(f"/v1/scans/{sid}/exports/csv", headers=auth).text)))
+    assert len(rows) == len(recs) and rows[0]["label"] == "door"
+    js = client.get(f"/v1/scans/{sid}/exports/json", headers=auth).json()
+    assert [a["object_id"] for a in js] == sorted(r.object_id for r in recs)
+    coco = client.get(f"/v1/scans/{sid}/exports/coco", headers=auth).json()
+    assert len(coco["images"]) == 4 and {a["asset_id"] for a in coco["annotations"]} == {1, 2, 3}
+
+    r = client.get(f"/v1/scans/{sid}/result", headers=auth)
+    assert r.status_code == 200
+    with tarfile.open(fileobj=io.BytesIO(r.content)) as t:
+        names = set(t.getnames())
+        assert {"result/codebook.json", "result/detections.json", "result/object_gaussians.npz"} <= names
+        assert json.load(t.extractfile("result/codebook.json"))["format"] == "splatscan-codebook/1"
+
+
+def test_evaluation_endpoint(api, auth, published):
+    client, app = api
+    sid, _ = published
+    assert client.get(f"/v1/scans/{sid}/evaluation", headers=auth).status_code == 404
+    with app.state.sessions.begin() as s:
+        records.record_evaluation(s, sid, s.get(Scan, sid).inventory_job_id, {"AP50": 0.5})
+    assert client.get(f"/v1/scans/{sid}/evaluation", headers=auth).json()["metrics"] == {"AP50": 0.5}
