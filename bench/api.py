@@ -157,7 +157,10 @@ def main() -> None:
     tmp = tempfile.mkdtemp(prefix="bench-api-")
     env = {**os.environ, "SPLATSCAN_DATABASE_URL": PG_URL, "SPLATSCAN_DATABASE_SCHEMA": schema,
            "SPLATSCAN_API_KEY_PEPPER": "bench-pepper", "SPLATSCAN_STORAGE__ROOT": f"{tmp}/objects",
-           "SPLATSCAN_WORK_DIR": f"{tmp}/work"}
+           "SPLATSCAN_WORK_DIR": f"{tmp}/work",
+           # the per-key rate limit (services/api/middleware.py) would cap one key at 20 req/s:
+           # this measures the query path, so it is lifted
+           "SPLATSCAN_RATE_LIMIT_PER_S": "1000000", "SPLATSCAN_RATE_LIMIT_BURST": "1000000"}
     server = subprocess.Popen([sys.executable, "-m", "uvicorn", "services.api.app:app", "--host", "127.0.0.1",
                                "--port", str(port), "--workers", str(args.workers), "--log-level", "warning",
                                "--no-access-log"], cwd=ROOT, env=env)

@@ -9,7 +9,7 @@ depth-tolerance floor and of the ablations on the quality metrics.
 "Depth given": when SCAN/depth/ is incomplete and gt/depth/ exists (synthetic scans), the
 ground-truth depth is copied to depth/ so that only association is timed; --render uses the
 renderer instead (its time is reported as "depth").
-Writes bench/results/codebook.json and prints a table.
+Writes bench/results/codebook.json ({"runs": {scan name: report}}) and prints a table.
 """
 
 from __future__ import annotations
@@ -17,7 +17,6 @@ from __future__ import annotations
 import argparse
 import json
 import resource
-import shutil
 import sys
 import time
 from pathlib import Path
@@ -153,11 +152,24 @@ def main() -> None:
             variants.append((f"without {step}", CodebookParams(**{**base.to_dict(), "without": (step,)})))
         for name, p in variants:
             rows.append({"variant": name, **quality(args.scan, args.work / f"out-{name.replace(' ', '-')}", p)})
+        try:
+            from splatscan.evaluate.run import run_per_view_evaluation
+            rows.append({"variant": "per-view detector", "objects": "-", "metrics": run_per_view_evaluation(args.scan)})
+        except Exception as exc:
+            rows.append({"variant": "per-view detector", "objects": "-", "metrics_error": str(exc)})
     report["quality"] = rows
     report["peak_rss_mb"] = round(peak_mb(), 1)
 
     RESULTS.parent.mkdir(parents=True, exist_ok=True)
-    RESULTS.write_text(json.dumps(report, indent=1, default=str))
+    try:  # one entry per scan, so corridor and office runs sit side by side
+        doc = json.loads(RESULTS.read_text())
+        if not isinstance(doc.get("runs"), dict):
+            doc = {"runs": {}}
+    except (OSError, ValueError):
+        doc = {"runs": {}}
+    doc["runs"][scan.name] = report
+    doc["latest"] = scan.name
+    RESULTS.write_text(json.dumps(doc, indent=1, default=str))
     print(f"scan {report['scan']}: {report['gaussians']} Gaussians, {report['views']} views, depth: {depth_source}")
     if "speed" in report:
         print(f"{'method':<10}{'views/s 2A-2F':>16}{'views/s +load':>16}{'views/cpu-s +load':>19}{'2A-2F s':>10}{'objects':>9}")

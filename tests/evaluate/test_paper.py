@@ -5,7 +5,7 @@ import pytest
 from splatscan.evaluate import paper
 from splatscan.evaluate.tables import fmt, stat
 
-from .helpers import CLASSES, make_scan, rect, view_masks, write_gt, write_result
+from .helpers import make_scan, rect, view_masks, write_gt, write_result
 
 
 def test_stat_and_format():

@@ -95,3 +95,20 @@ def test_detector_needs_ground_truth(tmp_path):
     with pytest.raises(InputError, match="noise level"):
         from splatscan.synthetic.detector_noise import noise_config
         noise_config("medium")
+
+
+def test_per_view_map_orders_with_noise(office_scan):
+    detection = pytest.importorskip("splatscan.evaluate.detection")
+    root, _ = office_scan
+    scan = ScanDir(root)
+    views = scan.view_names
+    gts = {v: [detection.Box(m.label, tuple(m.bbox)) for m in scan.gt.instances(v).masks] for v in views}
+    maps = {}
+    for level in ("clean", "paper", "harsh"):
+        det = SimulatedDetector(scan, level, 0)
+        dets = {v: [detection.Box(m.label, tuple(m.bbox), m.score) for m in det.detect(v, None, scan.classes).masks]
+                for v in views}
+        maps[level] = detection.detection_scores(views, dets, gts, with_coco=False)["map50"]
+    assert maps["clean"] == pytest.approx(1.0)
+    assert 0.1 < maps["paper"] < 0.6  # bench/synth.py measures ~0.3 on small/medium scans
+    assert maps["harsh"] < maps["paper"]

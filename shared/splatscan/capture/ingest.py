@@ -49,6 +49,8 @@ class IngestParams:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "classes", tuple(self.classes))  # lists from JSON params
+        if isinstance(self.drone_mask, str) and self.drone_mask.strip().lower() in ("", "none"):
+            object.__setattr__(self, "drone_mask", None)
 
     def to_dict(self) -> dict:
         d = asdict(self)

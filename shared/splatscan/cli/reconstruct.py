@@ -26,8 +26,11 @@ def reconstruct(
     downscale: int = typer.Option(1, "--downscale", help="Train 3DGS on images downscaled by this factor."),
     max_gaussians: int = typer.Option(200_000, "--max-gaussians", help="CPU densification budget."),
     seed: int = typer.Option(0, "--seed"),
+    verbose: bool = typer.Option(False, "--verbose", help="Show COLMAP's log."),
 ) -> None:
     """Write sparse/0 (SfM) and gaussians.ply (3DGS); print registration and held-out PSNR/SSIM."""
+    import pycolmap
+
     from splatscan.cli.ingest import bar_progress
     from splatscan.reconstruct.run import ReconstructParams, run_reconstruction
 
@@ -35,6 +38,8 @@ def reconstruct(
                                max_num_features=features, peak_threshold=peak_threshold,
                                iterations=iterations, device=device,
                                downscale=downscale, max_gaussians=max_gaussians, seed=seed)
+    if not verbose:
+        pycolmap.logging.minloglevel = 2  # errors only: COLMAP's INFO log would bury the progress bar
     bar, progress = bar_progress("reconstruct")
     with bar:
         summary = run_reconstruction(scan, params, progress)

@@ -78,5 +78,6 @@ def _render_depth(sd, backend: str, resume: bool) -> None:
                 bar.update(task, completed=round(fraction * state["total"]), description=message[6:])
 
         summary = render_depth_files(sd, backend=backend, resume=resume, progress=progress)
+    rate = f", {summary['s_per_view']:.3f} s/view" if summary["rendered"] else ""
     typer.echo(f"median depth: {summary['rendered']} view(s) rendered, {summary['skipped']} already present "
-               f"({summary['backend']} backend, {summary['s_per_view']:.3f} s/view) -> {sd.root / 'depth'}")
+               f"({summary['backend']} backend{rate}) -> {sd.root / 'depth'}")

@@ -21,7 +21,6 @@ from __future__ import annotations
 import dataclasses
 import inspect
 import time
-from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -169,9 +168,6 @@ def ensure_depth(scan: ScanDir, views: list[str], progress: ProgressFn = no_prog
     if still:
         raise InputError(f"{scan.root}: the renderer wrote no depth for view '{still[0]}'")
     return len(missing)
-
-
-Selector = Callable[..., np.ndarray]
 
 
 def _union_bbox(masks: list[np.ndarray]) -> tuple[int, int, int, int]:

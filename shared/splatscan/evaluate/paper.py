@@ -257,7 +257,11 @@ def _qualitative(scan_root: Path, seed_dir: Path, runs: dict, out_dir: Path, see
     scan = ScanDir(scan_root)
     pos = {v: i for i, v in enumerate(scan.view_names)}
     test = sorted(scan.gt.test_views, key=pos.__getitem__)
-    views = [test[int(i)] for i in np.linspace(0, len(test) - 1, min(k, len(test)))]
+    # from each of k stretches of the sequence (early ... late), the view with most GT objects
+    counts = {v: len(json.loads((scan.root / "gt" / "association" / f"{v}.json").read_text())["masks"])
+              for v in test}
+    views = [max(chunk, key=lambda v: counts[v]) for chunk in np.array_split(np.array(test, dtype=object),
+                                                                               min(k, len(test))) if len(chunk)]
 
     def base(v):
         p = scan.image_path(v)

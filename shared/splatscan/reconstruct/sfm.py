@@ -169,7 +169,7 @@ def run_sfm(scan: ScanDir, params: SfmParams = SfmParams(), progress: ProgressFn
     extraction.sift.max_num_features = params.max_num_features
     extraction.sift.peak_threshold = params.peak_threshold
     pycolmap.extract_features(str(db_path), str(image_dir),
-                              camera_mode=pycolmap.CameraMode.PER_FOLDER if rig else pycolmap.CameraMode.SINGLE,
+                              camera_mode=pycolmap.CameraMode.PER_FOLDER if rig else pycolmap.CameraMode.AUTO,
                               reader_options=reader, extraction_options=extraction, device=pycolmap.Device.cpu)
     if rig is not None:
         with pycolmap.Database.open(str(db_path)) as db:

@@ -34,4 +34,4 @@ def render_depth_files(scan: ScanDir, *, backend: str = "auto", resume: bool = T
     seconds = time.perf_counter() - t0
     progress(1.0, "median depth done")
     return {"views": len(names), "rendered": len(todo), "skipped": skipped, "backend": backend,
-            "seconds": round(seconds, 3), "s_per_view": round(seconds / max(len(todo), 1), 4)}
+            "seconds": round(seconds, 3), "s_per_view": round(seconds / len(todo), 4) if todo else 0.0}

@@ -58,44 +58,52 @@ def quat_to_rotmat(quats: torch.Tensor) -> torch.Tensor:  # [N, 4] -> [N, 3, 3]
 
 def project_torch(means, quats, log_scales, camera: Camera, config: RasterConfig = DEFAULT_CONFIG):
     """EWA projection. -> depth [N], mean2d [N, 2], conic [N, 3] (a, b, c of the inverse 2D
-    covariance), bbox [N, 4] long (pixel x0 x1 y0 y1 inclusive, detached), drawn [N] bool."""
+    covariance), bbox [N, 4] long (pixel x0 x1 y0 y1 inclusive, detached), drawn [N] bool.
+    Only the Gaussians in front of the near plane are projected (zeros elsewhere)."""
     dev, dt = means.device, means.dtype  # float32 normally; float64 works too (gradcheck)
+    n = means.shape[0]
     R = torch.as_tensor(np.asarray(camera.R), dtype=dt, device=dev)
     t = torch.as_tensor(np.asarray(camera.t).reshape(3), dtype=dt, device=dev)
-    pv = means @ R.T + t  # [N, 3]
-    z = pv[:, 2]
-    drawn = z > config.near
-    zs = torch.where(drawn, z, torch.ones_like(z))
+    z = means @ R[2] + t[2]  # [N]
+    front = torch.nonzero(z.detach() > config.near).squeeze(1)  # [F]
+    pv = means[front] @ R.T + t  # [F, 3]
+    zs = pv[:, 2]
     limx = config.jacobian_clamp * camera.width / (2.0 * camera.fx)
     limy = config.jacobian_clamp * camera.height / (2.0 * camera.fy)
     tx = (pv[:, 0] / zs).clamp(-limx, limx) * zs
     ty = (pv[:, 1] / zs).clamp(-limy, limy) * zs
-    zero = torch.zeros_like(z)
+    zero = torch.zeros_like(zs)
     J = torch.stack([camera.fx / zs, zero, -camera.fx * tx / zs**2,
                      zero, camera.fy / zs, -camera.fy * ty / zs**2], -1).reshape(-1, 2, 3)
-    M = quat_to_rotmat(quats) * torch.exp(log_scales)[:, None, :]  # R S, [N, 3, 3]
-    TM = (J @ R) @ M  # [N, 2, 3]
-    cov = TM @ TM.transpose(1, 2)  # J W Sigma W^T J^T, [N, 2, 2]
+    M = quat_to_rotmat(quats[front]) * torch.exp(log_scales[front])[:, None, :]  # R S, [F, 3, 3]
+    TM = (J @ R) @ M  # [F, 2, 3]
+    cov = TM @ TM.transpose(1, 2)  # J W Sigma W^T J^T, [F, 2, 2]
     a = cov[:, 0, 0] + config.lowpass
     b = cov[:, 0, 1]
     c = cov[:, 1, 1] + config.lowpass
     det = a * c - b * b
-    drawn = drawn & (det > 0)
-    det_s = torch.where(drawn, det, torch.ones_like(det))
-    conic = torch.stack([c / det_s, -b / det_s, a / det_s], -1)
-    mean2d = torch.stack([camera.fx * pv[:, 0] / zs + camera.cx, camera.fy * pv[:, 1] / zs + camera.cy], -1)
+    ok = det > 0
+    det_s = torch.where(ok, det, torch.ones_like(det))
+    conic_f = torch.stack([c / det_s, -b / det_s, a / det_s], -1)
+    mean2d_f = torch.stack([camera.fx * pv[:, 0] / zs + camera.cx, camera.fy * pv[:, 1] / zs + camera.cy], -1)
+    # back to all N rows (out of place, so autograd flows to the front rows)
+    conic = torch.zeros(n, 3, dtype=dt, device=dev).index_put((front,), conic_f)
+    mean2d = torch.zeros(n, 2, dtype=dt, device=dev).index_put((front,), mean2d_f)
     with torch.no_grad():
         mid = 0.5 * (a + c)
         lam = mid + torch.sqrt(torch.clamp_min(mid * mid - det, 0.1))
         r = torch.ceil(config.sigma_extent * torch.sqrt(lam))
-        u, v = mean2d[:, 0], mean2d[:, 1]
+        u, v = mean2d_f[:, 0], mean2d_f[:, 1]
         W, H = float(camera.width), float(camera.height)
         x0 = torch.ceil((u - r - 0.5).clamp(-1.0, W + 1)).clamp_min(0)
         x1 = torch.floor((u + r - 0.5).clamp(-1.0, W + 1)).clamp_max(W - 1)
         y0 = torch.ceil((v - r - 0.5).clamp(-1.0, H + 1)).clamp_min(0)
         y1 = torch.floor((v + r - 0.5).clamp(-1.0, H + 1)).clamp_max(H - 1)
-        drawn = drawn & (x0 <= x1) & (y0 <= y1) & torch.isfinite(u) & torch.isfinite(v)
-        bbox = torch.stack([x0, x1, y0, y1], -1).long()
+        ok = ok & (x0 <= x1) & (y0 <= y1) & torch.isfinite(u) & torch.isfinite(v)
+        drawn = torch.zeros(n, dtype=torch.bool, device=dev)
+        drawn[front] = ok
+        bbox = torch.zeros(n, 4, dtype=torch.long, device=dev)
+        bbox[front] = torch.stack([x0, x1, y0, y1], -1).long()
     return z, mean2d, conic, bbox, drawn
 
 

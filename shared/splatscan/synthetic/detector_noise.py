@@ -88,7 +88,7 @@ NOISE_LEVELS: dict[str, NoiseConfig] = {
                          confusion=0.0, random_label=0.0, boundary_shift=0.0, jitter=0.0, bleed_prob=0.0,
                          bleed=0.0, bleed_depth_gap=0.3, fp_per_view=0.0, fp_score=(0.05, 0.3),
                          score_bias=3.0, score_area=0.0, score_distance=0.0, score_noise=0.0, confused_score=1.0),
-    "paper": NoiseConfig("paper", recall=0.85, miss_distance=7.0, occlusion_miss=0.5, small_area=0.0015,
+    "paper": NoiseConfig("paper", recall=0.85, miss_distance=7.0, occlusion_miss=0.5, small_area=0.001,
                          confusion=0.15, random_label=0.04, boundary_shift=0.006, jitter=0.004, bleed_prob=0.35,
                          bleed=0.03, bleed_depth_gap=0.3, fp_per_view=1.2, fp_score=(0.05, 0.55),
                          score_bias=0.4, score_area=0.8, score_distance=0.8, score_noise=0.6, confused_score=0.75),
