@@ -83,6 +83,15 @@ services:
     image: splatscan/worker-cpu:latest
     command: ["python", "-m", "services.evaluation"]
 
+  watchdog:
+    # marks stage runs whose worker died as failed (resumable) and re-sends lost queue messages
+    <<: *settings
+    image: splatscan/api:latest
+    command: ["python", "-m", "splatscan", "watchdog"]
+    depends_on:
+      migrate: {condition: service_completed_successfully}
+      redis: {condition: service_healthy}
+
   flower:
     <<: *settings
     image: splatscan/api:latest

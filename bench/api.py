@@ -178,7 +178,7 @@ def main() -> None:
         drop_schema(admin, schema)
         admin.dispose()
     result = {"assets": args.assets, "clients": args.clients, "uvicorn_workers": args.workers,
-              "cpus": os.cpu_count(), "inventory": inv, "baseline_health": health,
+              "cpus": os.cpu_count(), "load_average_1m": os.getloadavg()[0], "inventory": inv, "baseline_health": health,
               "ratio_rps_vs_health": inv["rps"] / health["rps"],
               "targets": {"p99_ms": 100, "rps": 300},
               "meets_targets": inv["p99_ms"] < 100 and inv["rps"] >= 300 and inv["errors"] == 0}

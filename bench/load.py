@@ -98,8 +98,12 @@ def main() -> None:
     ap.add_argument("--timeout", type=float, default=900.0)
     args = ap.parse_args()
 
+    import logging
+
     import httpx
     import uvicorn
+
+    logging.getLogger("werkzeug").setLevel(logging.WARNING)  # moto's request lines
 
     import stack as st
     from fabricate import OBJECTS
@@ -155,10 +159,14 @@ def main() -> None:
         print(f"idle: {len(idle.ms)} requests", flush=True)
 
         t0 = time.monotonic()
+        def submit(sid):
+            t = time.perf_counter()
+            r = client.post(f"/v1/scans/{sid}/jobs", json={"to_stage": "codebook"})
+            return (time.perf_counter() - t) * 1000, r
+
         with ThreadPoolExecutor(args.scans) as pool:  # all at once
-            submits = list(pool.map(lambda s: (time.perf_counter(), client.post(f"/v1/scans/{s}/jobs",
-                                                                                  json={"to_stage": "codebook"})), sids))
-        submit_ms = [(time.perf_counter() - t) * 1000 for t, _ in submits]  # upper bound per submit
+            submits = list(pool.map(submit, sids))
+        submit_ms = [ms for ms, _ in submits]
         jobs = [r.json()["id"] for _, r in submits]
         assert all(r.status_code == 202 for _, r in submits), [r.text for _, r in submits if r.status_code != 202]
         loaded = Prober(base, auth, list(zip(sids, jobs)), args.probe_clients).run_for()

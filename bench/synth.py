@@ -108,7 +108,11 @@ def main() -> None:
         r["time_per_view_ratio_vs_small"] = (r["wall_s"] / r["views"]) / (b["wall_s"] / b["views"])
     out = Path(__file__).parent / "results" / "synth.json"
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps({"runs": results}, indent=1))
+    kept = []  # runs of other presets/sizes from earlier invocations stay in the file
+    if out.is_file():
+        done = {(r["preset"], r["size"]) for r in results}
+        kept = [r for r in json.loads(out.read_text()).get("runs", []) if (r["preset"], r["size"]) not in done]
+    out.write_text(json.dumps({"runs": kept + results}, indent=1))
     hdr = f"{'preset':9} {'size':7} {'views':>6} {'px':>4} {'objects':>7} {'gaussians':>10} {'time s':>8} {'x small':>8} {'peak GiB':>8} {'disk GiB':>8}"
     print(hdr)
     for r in results:

@@ -11,3 +11,4 @@ resources:
   - worker-detection.yaml
   - worker-codebook.yaml
   - worker-evaluation.yaml
+  - watchdog.yaml

@@ -22,10 +22,16 @@ def create_app(settings: Settings | None = None, *, enqueuer: Enqueuer | None = 
     app = FastAPI(title="SplatScan", version="1", description="Indoor asset inventories from 360° drone video. "
                   "Authenticate with `Authorization: Bearer <key>` (`splatscan keys create --org NAME`).")
     app.state.settings = settings
-    app.state.sessions = sessions or make_session_factory(make_engine(settings.database_url, settings.database_schema))
+    if sessions is None:
+        sessions = make_session_factory(make_engine(settings.database_url, settings.database_schema,
+                                                    **_pool_options(settings.database_url)))
+    app.state.sessions = sessions
+    # the inventory routes run single read-only Core statements: no BEGIN/ROLLBACK round trips
+    app.state.engine = sessions.kw["bind"].execution_options(isolation_level="AUTOCOMMIT")
     app.state.storage = storage or make_storage(settings)
     app.state.enqueuer = enqueuer or CeleryEnqueuer(make_celery(settings), settings.queue_prefix)
     app.state.key_cache = _KeyCache(ttl_s=settings.api_key_cache_s)
+    app.state.scan_cache = _KeyCache(ttl_s=settings.api_key_cache_s)
 
     v1 = APIRouter(prefix="/v1")
     for r in (scans.router, jobs.router, assets.router, evaluations.router):
@@ -42,6 +48,14 @@ def create_app(settings: Settings | None = None, *, enqueuer: Enqueuer | None = 
         return JSONResponse(status_code=422, content={"detail": str(exc)})
 
     return app
+
+
+def _pool_options(url: str) -> dict:
+    """Enough pooled connections for the threadpool (anyio's default: 40 threads), so that
+    concurrent requests do not queue for a connection."""
+    if url.startswith("sqlite"):
+        return {}
+    return {"pool_size": 20, "max_overflow": 20}
 
 
 def __getattr__(name: str):

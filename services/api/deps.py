@@ -9,6 +9,7 @@ from dataclasses import dataclass
 from typing import Annotated
 
 from fastapi import Depends, HTTPException, Request, status
+from fastapi.concurrency import run_in_threadpool
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 from sqlalchemy import select
 from sqlalchemy.orm import Session
@@ -55,7 +56,8 @@ class OrgRef:
 
 class _KeyCache:
     """Recently verified tokens → organisation id, for ``ttl_s`` seconds (a revoked key stops
-    working within that time). Keyed by the token's HMAC, never the token itself."""
+    working within that time). Keyed by the token's HMAC, never the token itself. (Also
+    confirmed scan ownership, keyed "org/scan".) Used from the event loop only."""
 
     def __init__(self, ttl_s: float = 30.0, size: int = 4096):
         self.ttl_s, self.size, self._items = ttl_s, size, {}
@@ -70,20 +72,30 @@ class _KeyCache:
         self._items[digest] = (org_id, time.monotonic() + self.ttl_s)
 
 
-def current_org(request: Request, session: SessionDep, settings: SettingsDep,
-                creds: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)]) -> OrgRef:
-    cache: _KeyCache = request.app.state.key_cache
-    digest = hash_key(creds.credentials, settings.api_key_pepper) if creds else None
-    org_id = cache.get(digest) if digest else None
-    if org_id is None:
-        key = authenticate(session, creds.credentials, settings.api_key_pepper) if creds else None
-        if key is None:
-            raise HTTPException(status.HTTP_401_UNAUTHORIZED,
-                                "a valid API key is required (Authorization: Bearer …)",
-                                headers={"WWW-Authenticate": "Bearer"})
-        org_id = key.org_id
-        cache.put(digest, org_id)
-    return OrgRef(org_id)
+def _verify_key(sessions, token: str, pepper: str) -> int | None:
+    with sessions() as session:
+        key = authenticate(session, token, pepper)
+        return key.org_id if key is not None else None
+
+
+async def current_org(request: Request,
+                      creds: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)]) -> OrgRef:
+    """The caller's organisation. Async, so that a cached key costs no threadpool hop; only a
+    cache miss goes to the database (on a worker thread)."""
+    if creds is not None:
+        settings: Settings = request.app.state.settings
+        cache: _KeyCache = request.app.state.key_cache
+        digest = hash_key(creds.credentials, settings.api_key_pepper)
+        org_id = cache.get(digest)
+        if org_id is None:
+            org_id = await run_in_threadpool(_verify_key, request.app.state.sessions, creds.credentials,
+                                             settings.api_key_pepper)
+            if org_id is not None:
+                cache.put(digest, org_id)
+        if org_id is not None:
+            return OrgRef(org_id)
+    raise HTTPException(status.HTTP_401_UNAUTHORIZED, "a valid API key is required (Authorization: Bearer …)",
+                        headers={"WWW-Authenticate": "Bearer"})
 
 
 CurrentOrg = Annotated[OrgRef, Depends(current_org)]
@@ -99,6 +111,28 @@ def org_scan(scan_id: str, session: SessionDep, org: CurrentOrg) -> Scan:
 
 
 ScanDep = Annotated[Scan, Depends(org_scan)]
+
+
+def _owns_scan(sessions, scan_id: str, org_id: int) -> bool:
+    with sessions() as session:
+        return session.scalar(select(Scan.id).where(Scan.id == scan_id, Scan.org_id == org_id)) is not None
+
+
+async def owned_scan_id(scan_id: str, request: Request, org: CurrentOrg) -> str:
+    """``scan_id`` when the scan belongs to the caller's organisation, else 404 (like
+    ``org_scan``, without loading the row). A scan never changes organisation, so a confirmed
+    (scan, organisation) pair is remembered for the key cache's time; the hot routes then
+    reach the database once per request."""
+    cache: _KeyCache = request.app.state.scan_cache
+    ref = f"{org.id}/{scan_id}"
+    if cache.get(ref) is None:
+        if not await run_in_threadpool(_owns_scan, request.app.state.sessions, scan_id, org.id):
+            raise HTTPException(status.HTTP_404_NOT_FOUND, f"scan {scan_id} not found")
+        cache.put(ref, org.id)
+    return scan_id
+
+
+OwnedScanId = Annotated[str, Depends(owned_scan_id)]
 
 
 def org_job(job_id: str, session: SessionDep, org: CurrentOrg) -> Job:

@@ -192,13 +192,25 @@ class RedactingFilter(logging.Filter):
 
 
 def redact_record(record: logging.LogRecord, redact: SecretRedactor) -> None:
+    """Make the record secret-free, keeping ``msg``/``args`` usable by any formatter.
+
+    A clean record is left as it is (uvicorn's access formatter unpacks ``record.args``). One
+    whose message holds a secret gets redacted arguments when that suffices (so it keeps its
+    shape); otherwise its message is formatted, redacted, and stored with ``args = ()``."""
     if getattr(record, "_splatscan_redacted", False):
         return
     try:
         message = record.getMessage()
-    except Exception:  # a broken format string: keep what is there, but redacted
-        message = f"{record.msg} {record.args}"
-    record.msg, record.args = redact(message), None
+        broken = False
+    except Exception:  # a broken format string: logging would print the raw args, so collapse
+        message, broken = f"{record.msg} {record.args}", True
+    clean = redact(message)
+    if broken or clean != message:
+        redacted_args = _redact_args(record.args, redact) if not broken else None
+        if redacted_args is not None and _formats_clean(record.msg, redacted_args, redact):
+            record.args = redacted_args
+        else:
+            record.msg, record.args = clean, ()
     if record.exc_info and not record.exc_text:
         record.exc_text = redact(logging.Formatter().formatException(record.exc_info))
     elif record.exc_text:
@@ -206,6 +218,31 @@ def redact_record(record: logging.LogRecord, redact: SecretRedactor) -> None:
     if record.stack_info:
         record.stack_info = redact(record.stack_info)
     record._splatscan_redacted = True
+
+
+def _redact_arg(value, redact: SecretRedactor):
+    text = value if isinstance(value, str) else str(value)
+    clean = redact(text)
+    return value if clean == text else clean
+
+
+def _redact_args(args, redact: SecretRedactor):
+    """``args`` with each secret-bearing argument replaced by its redacted text; None when
+    there are no arguments to redact (the secret is in the format string itself)."""
+    if isinstance(args, tuple) and args:
+        return tuple(_redact_arg(a, redact) for a in args)
+    if isinstance(args, dict) and args:
+        return {k: _redact_arg(v, redact) for k, v in args.items()}
+    return None
+
+
+def _formats_clean(msg, args, redact: SecretRedactor) -> bool:
+    """Whether ``msg % args`` formats and is secret-free."""
+    try:
+        text = str(msg) % args
+    except Exception:
+        return False
+    return redact(text) == text
 
 
 _installed_lock = threading.Lock()

@@ -54,3 +54,29 @@ def test_exhaustive_matching_and_global_mapper(room_sfm, tmp_path):
     assert summary["registered_views"] >= 29
     err = compare_to_true_poses(list(g.cameras.values()), poses, read_rig(g))
     assert err["rotation_error_deg_max"] < 2.0 and err["position_error_max_rel"] < 0.05
+
+
+def test_workspace_links_rig_views_and_inverts_the_drone_mask(tmp_path):
+    import cv2
+
+    from splatscan.capture.ingest import IngestParams, run_ingestion
+    from splatscan.capture.synthetic_video import write_video
+    from splatscan.reconstruct.sfm import prepare_workspace
+
+    rng = np.random.default_rng(0)
+    video = write_video((rng.integers(0, 255, (64, 128, 3), dtype=np.uint8) for _ in range(2)), tmp_path / "v.mp4",
+                        fps=3)
+    body = np.zeros((64, 128), np.uint8)
+    body[56:] = 255
+    cv2.imwrite(str(tmp_path / "drone.png"), body)
+    run_ingestion(video, tmp_path / "s", IngestParams(size=32, drone_mask=str(tmp_path / "drone.png")))
+    scan = ScanDir(tmp_path / "s")
+    ws, names, mask_dir = prepare_workspace(scan, read_rig(scan))
+    assert names["c3/f00001.png"] == "f00001_c3.png" and len(names) == 16
+    assert (ws / "images" / "c3" / "f00001.png").resolve() == (scan.images_dir / "f00001_c3.png").resolve()
+    sift_mask = cv2.imread(str(mask_dir / "c1" / "f00000.png.png"), cv2.IMREAD_GRAYSCALE)
+    drone = cv2.imread(str(scan.root / "drone_mask" / "c1.png"), cv2.IMREAD_GRAYSCALE)
+    assert drone.any() and np.array_equal(sift_mask == 0, drone > 0)  # no features on the drone
+    with pytest.raises(InputError, match="rig view name"):
+        cv2.imwrite(str(scan.images_dir / "stray.png"), np.zeros((32, 32, 3), np.uint8))
+        prepare_workspace(scan, read_rig(scan))

@@ -223,6 +223,11 @@ class Stack:
             r = redis.Redis.from_url(self.settings.broker_url)
             for key in r.scan_iter(f"*{self.settings.queue_prefix}*"):
                 r.delete(key)
+            for key in r.scan_iter("_kombu.binding*"):  # the exchange tables name our queues too
+                if r.type(key) == b"set":
+                    gone = [m for m in r.smembers(key) if self.settings.queue_prefix.encode() in m]
+                    if gone:
+                        r.srem(key, *gone)
         except redis.RedisError:
             pass
 

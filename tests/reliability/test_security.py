@@ -255,3 +255,25 @@ def test_no_keys_or_secrets_reach_the_logs(settings, sessions, caplog, tmp_path)
     assert caplog.records and "[redacted]" in text
     for secret in (token, token.split("_", 2)[2], secret_pepper, db_password):
         assert secret not in text
+
+
+def test_redaction_keeps_uvicorn_access_log_working():
+    """A redacted record keeps its args' shape: uvicorn's access formatter unpacks them."""
+    import io
+
+    from uvicorn.logging import AccessFormatter
+
+    from services.api.middleware import install_log_redaction
+
+    install_log_redaction()
+    stream = io.StringIO()
+    handler = logging.StreamHandler(stream)
+    handler.setFormatter(AccessFormatter('%(client_addr)s - "%(request_line)s" %(status_code)s'))
+    log = logging.getLogger(f"uvicorn.access.test-{uuid.uuid4().hex[:6]}")
+    log.addHandler(handler)
+    log.propagate, log.level = False, logging.INFO
+    log.info('%s - "%s %s HTTP/%s" %d', "127.0.0.1:5000", "GET", "/v1/scans?k=ssk_0a1b_S3cr3t-x", "1.1", 200)
+    log.info('%s - "%s %s HTTP/%s" %d', "127.0.0.1:5000", "GET", "/health", "1.1", 200)
+    lines = stream.getvalue().splitlines()
+    assert lines == ['127.0.0.1:5000 - "GET /v1/scans?k=[redacted] HTTP/1.1" 200 OK',
+                     '127.0.0.1:5000 - "GET /health HTTP/1.1" 200 OK']

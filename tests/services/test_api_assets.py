@@ -6,6 +6,7 @@ import tarfile
 import pytest
 
 import fabricate
+from services.api import schemas
 from splatscan import inventory
 from splatscan.infra import layout, records
 from splatscan.infra.db import Job, Scan
@@ -42,6 +43,7 @@ def _all_pages(client, url, auth, **params):
     while True:
         r = client.get(url, params={**params, **({"cursor": cursor} if cursor else {})}, headers=auth)
         assert r.status_code == 200, r.text
+        schemas.AssetsPublic.model_validate(r.json())  # the hand-built body keeps the documented shape
         items += r.json()["items"]
         pages += 1
         cursor = r.json()["next_cursor"]

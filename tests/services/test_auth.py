@@ -40,7 +40,7 @@ def test_keys_cli_prints_a_working_key_once(settings, sessions, monkeypatch, cap
     monkeypatch.setenv("SPLATSCAN_DATABASE_URL", settings.database_url)
     monkeypatch.setenv("SPLATSCAN_DATABASE_SCHEMA", settings.database_schema)
     monkeypatch.setenv("SPLATSCAN_API_KEY_PEPPER", "test-pepper")
-    create(org="cli-org", name="ci")
+    create(org="cli-org", name="ci", home=None)
     token = [ln for ln in capsys.readouterr().out.split() if ln.startswith("ssk_")]
     assert len(token) == 1
     with sessions() as s:

@@ -24,7 +24,10 @@ def _module_of(command: list[str]) -> str:
 
 def _check_command(command: list[str]) -> None:
     module = _module_of(command)
-    assert importlib.util.find_spec(module) is not None, f"{command}: no module {module}"
+    spec = importlib.util.find_spec(module)
+    assert spec is not None, f"{command}: no module {module}"
+    if command[:2] == ["python", "-m"] and spec.submodule_search_locations is not None:
+        assert importlib.util.find_spec(f"{module}.__main__") is not None, f"{command}: package without __main__"
     if command[0] == "uvicorn" or command[0] == "celery":
         mod, attr = command[1 if command[0] == "uvicorn" else command.index("-A") + 1].split(":")
         assert attr in ("app", "celery_app")
@@ -33,7 +36,8 @@ def _check_command(command: list[str]) -> None:
 def test_compose_services_commands_and_gpus():
     doc = yaml.safe_load((ROOT / "docker-compose.yml").read_text())
     services = doc["services"]
-    assert set(STAGES) | {"api", "redis", "postgres", "minio", "minio-init", "flower"} <= set(services)
+    assert set(STAGES) | {"api", "redis", "postgres", "minio", "minio-init", "flower", "watchdog"} <= set(services)
+    assert services["watchdog"]["command"][-1] == "watchdog"
     for name, svc in services.items():
         if "command" in svc and svc.get("image", "").startswith("splatscan/"):
             _check_command(svc["command"])
@@ -77,6 +81,7 @@ def test_manifests_one_deployment_per_worker_scaled_on_its_queue():
     deployments = {d["metadata"]["name"]: d for _, d in docs if d["kind"] == "Deployment"}
     scaled = {d["spec"]["scaleTargetRef"]["name"]: d for _, d in docs if d["kind"] == "ScaledObject"}
     prefix = yaml.safe_load((ROOT / "deploy/config.yaml").read_text())["data"]["SPLATSCAN_QUEUE_PREFIX"]
+    assert deployments["watchdog"]["spec"]["replicas"] == 1
     for stage in STAGES:
         dep = deployments[f"worker-{stage}"]
         (container,) = dep["spec"]["template"]["spec"]["containers"]

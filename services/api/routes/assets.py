@@ -10,21 +10,22 @@ import tarfile
 import tempfile
 from typing import Annotated, Literal
 
+import orjson
 from fastapi import APIRouter, HTTPException, Query, Request
+from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import Response, StreamingResponse
-from sqlalchemy import and_, func, or_, select
+from sqlalchemy import and_, bindparam, func, or_, select
 from sqlalchemy.orm import selectinload
 
 from services.api import schemas
-from services.api.deps import ScanDep, SessionDep, StorageDep
+from services.api.deps import OwnedScanId, ScanDep, SessionDep, StorageDep
 from splatscan import inventory
 from splatscan.infra import layout
-from splatscan.infra.db import Asset, Scan, View
+from splatscan.infra.db import Asset, Observation, Scan, View
 from splatscan.infra.records import asset_record
 
 router = APIRouter(prefix="/scans/{scan_id}", tags=["assets"])
 Sort = Literal["-confidence", "confidence", "id", "-id", "label", "-label"]
-_SORT_COLUMNS = {"confidence": Asset.confidence, "id": Asset.object_id, "label": Asset.label}
 
 
 def _encode_cursor(value, object_id: int) -> str:
@@ -52,42 +53,55 @@ def _parse_box(box: str | None):
     return v
 
 
-def _asset_public(a: Asset) -> dict:
+_A = Asset.__table__
+_O = Observation.__table__
+# Core columns (not ORM attributes): the hot path runs plain statements on a connection
+_LIST_COLUMNS = (_A.c.object_id, _A.c.label, _A.c.confidence, _A.c.cx, _A.c.cy, _A.c.cz, _A.c.min_x,
+                 _A.c.min_y, _A.c.min_z, _A.c.max_x, _A.c.max_y, _A.c.max_z, _A.c.n_gaussians)
+_SORT_KEYS = {"confidence": _A.c.confidence, "id": _A.c.object_id, "label": _A.c.label}
+
+
+def _asset_public(a) -> dict:
+    """An Asset row (ORM object or plain row of _LIST_COLUMNS) as AssetPublic's dict."""
     return {"id": a.object_id, "label": a.label, "confidence": a.confidence, "center": (a.cx, a.cy, a.cz),
             "box": {"min": (a.min_x, a.min_y, a.min_z), "max": (a.max_x, a.max_y, a.max_z)},
             "n_gaussians": a.n_gaussians}
 
 
-@router.get("/assets", response_model=schemas.AssetsPublic)
-def list_assets(scan: ScanDep, session: SessionDep,
-                label: Annotated[list[str] | None, Query(description="keep these labels (repeatable)")] = None,
-                min_confidence: Annotated[float | None, Query(allow_inf_nan=False)] = None,
-                box: Annotated[str | None, Query(description="min_x,min_y,min_z,max_x,max_y,max_z: "
-                                                             "assets whose centre lies inside")] = None,
-                sort: Sort = "-confidence",
-                limit: Annotated[int, Query(ge=1, le=1000)] = 100,
-                cursor: str | None = None):
-    col = _SORT_COLUMNS[sort.lstrip("-")]
-    desc = sort.startswith("-")
-    q = select(Asset).where(Asset.scan_id == scan.id)
+def _json(body) -> Response:
+    # bodies built here have the documented response model's shape: validating them through
+    # pydantic again would cost more than the query
+    return Response(orjson.dumps(body), media_type="application/json")
+
+
+def _inventory_query(label, min_confidence, box, sort: str, limit: int, cursor):
+    """One keyset-paginated statement over the scan's assets (indexes ix_assets_scan_*)."""
+    key = sort.lstrip("-")
+    col, desc = _SORT_KEYS[key], sort.startswith("-")
+    q = select(*_LIST_COLUMNS).where(_A.c.scan_id == bindparam("scan_id"))
     if label:
-        q = q.where(Asset.label.in_(label))
+        q = q.where(_A.c.label.in_(label))
     if min_confidence is not None:
-        q = q.where(Asset.confidence >= min_confidence)
-    b = _parse_box(box)
-    if b is not None:
-        q = q.where(Asset.cx.between(b[0], b[3]), Asset.cy.between(b[1], b[4]), Asset.cz.between(b[2], b[5]))
-    if cursor:
-        value, oid = _decode_cursor(cursor)
-        if col is Asset.object_id:
-            q = q.where(Asset.object_id < oid if desc else Asset.object_id > oid)
+        q = q.where(_A.c.confidence >= min_confidence)
+    if box is not None:
+        q = q.where(_A.c.cx.between(box[0], box[3]), _A.c.cy.between(box[1], box[4]),
+                    _A.c.cz.between(box[2], box[5]))
+    if cursor is not None:
+        value, oid = cursor
+        if key == "id":
+            q = q.where(_A.c.object_id < oid if desc else _A.c.object_id > oid)
         else:
             beyond = col < value if desc else col > value
-            q = q.where(or_(beyond, and_(col == value, Asset.object_id > oid)))
+            q = q.where(or_(beyond, and_(col == value, _A.c.object_id > oid)))
     order = [col.desc() if desc else col.asc()]
-    if col is not Asset.object_id:
-        order.append(Asset.object_id.asc())
-    rows = session.scalars(q.order_by(*order).limit(limit + 1)).all()
+    if key != "id":
+        order.append(_A.c.object_id.asc())
+    return q.order_by(*order).limit(limit + 1)
+
+
+def _inventory_page(engine, scan_id: str, q, sort: str, limit: int) -> dict:
+    with engine.connect() as conn:
+        rows = conn.execute(q, {"scan_id": scan_id}).all()
     more = len(rows) > limit
     rows = rows[:limit]
     next_cursor = None
@@ -96,6 +110,22 @@ def list_assets(scan: ScanDep, session: SessionDep,
         key = {"confidence": last.confidence, "id": last.object_id, "label": last.label}[sort.lstrip("-")]
         next_cursor = _encode_cursor(key, last.object_id)
     return {"items": [_asset_public(a) for a in rows], "next_cursor": next_cursor}
+
+
+@router.get("/assets", response_model=schemas.AssetsPublic)
+async def list_assets(scan_id: OwnedScanId, request: Request,
+                      label: Annotated[list[str] | None, Query(description="keep these labels (repeatable)")] = None,
+                      min_confidence: Annotated[float | None, Query(allow_inf_nan=False)] = None,
+                      box: Annotated[str | None, Query(description="min_x,min_y,min_z,max_x,max_y,max_z: "
+                                                                   "assets whose centre lies inside")] = None,
+                      sort: Sort = "-confidence",
+                      limit: Annotated[int, Query(ge=1, le=1000)] = 100,
+                      cursor: str | None = None):
+    # async, with one threadpool hop for the query (the key and the scan's owner are cached):
+    # the inventory is the API's busiest route
+    q = _inventory_query(label, min_confidence, _parse_box(box), sort, limit,
+                         _decode_cursor(cursor) if cursor else None)
+    return _json(await run_in_threadpool(_inventory_page, request.app.state.engine, scan_id, q, sort, limit))
 
 
 @router.get("/assets/summary", response_model=schemas.InventorySummary)
@@ -114,14 +144,32 @@ def _get_asset(session, scan: Scan, object_id: int) -> Asset:
     return a
 
 
-@router.get("/assets/{object_id}", response_model=schemas.AssetDetail)
-def get_asset(scan: ScanDep, object_id: int, session: SessionDep, request: Request):
-    a = _get_asset(session, scan, object_id)
-    thumb = str(request.url_for("asset_thumbnail", scan_id=scan.id, object_id=object_id)) if a.thumbnail_key else None
-    return {**_asset_public(a), "label_scores": a.label_scores, "n_masks": a.n_masks, "job_id": a.job_id,
+_DETAIL_COLUMNS = (_A.c.id, *_LIST_COLUMNS, _A.c.label_scores, _A.c.n_masks, _A.c.job_id, _A.c.thumbnail_key)
+_DETAIL = select(*_DETAIL_COLUMNS).where(_A.c.scan_id == bindparam("scan_id"),
+                                         _A.c.object_id == bindparam("object_id"))
+_SIGHTINGS = (select(_O.c.view, _O.c.x, _O.c.y, _O.c.w, _O.c.h, _O.c.score, _O.c.source)
+              .where(_O.c.asset_id == bindparam("asset_id")).order_by(_O.c.id))
+
+
+def _asset_detail(engine, scan_id: str, object_id: int) -> tuple[dict, bool]:
+    with engine.connect() as conn:
+        a = conn.execute(_DETAIL, {"scan_id": scan_id, "object_id": object_id}).first()
+        if a is None:
+            raise HTTPException(404, f"asset {object_id} not found in scan {scan_id}")
+        views = conn.execute(_SIGHTINGS, {"asset_id": a.id}).all()
+    body = {**_asset_public(a), "label_scores": {k: float(v) for k, v in (a.label_scores or {}).items()},
+            "n_masks": a.n_masks, "job_id": a.job_id,
             "views": [{"view": o.view, "bbox": (o.x, o.y, o.w, o.h), "score": o.score, "source": o.source}
-                      for o in a.observations],
-            "thumbnail_url": thumb}
+                      for o in views]}
+    return body, bool(a.thumbnail_key)
+
+
+@router.get("/assets/{object_id}", response_model=schemas.AssetDetail)
+async def get_asset(scan_id: OwnedScanId, object_id: int, request: Request):
+    body, has_thumb = await run_in_threadpool(_asset_detail, request.app.state.engine, scan_id, object_id)
+    body["thumbnail_url"] = (str(request.url_for("asset_thumbnail", scan_id=scan_id, object_id=object_id))
+                             if has_thumb else None)
+    return _json(body)
 
 
 @router.get("/assets/{object_id}/thumbnail", name="asset_thumbnail",

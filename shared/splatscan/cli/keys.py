@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import typer
 
 from splatscan.cli.app import app
@@ -12,13 +14,18 @@ app.add_typer(keys_app, name="keys")
 
 @keys_app.command("create")
 def create(org: str = typer.Option(..., "--org", help="the organisation the key belongs to (created when new)"),
-           name: str = typer.Option("", "--name", help="a note to recognise the key by")) -> None:
+           name: str = typer.Option("", "--name", help="a note to recognise the key by"),
+           home: Path = typer.Option(None, help="the folder of `splatscan serve --home` (its SQLite database); "
+                                                "default: SPLATSCAN_DATABASE_URL")) -> None:
     """Create an API key for ORG and print it. It is shown this once: store it now."""
     from splatscan.infra.db import make_engine, make_session_factory, migrate
     from splatscan.infra.keys import create_key
     from splatscan.infra.settings import Settings
 
     settings = Settings()
+    if home is not None:
+        settings = settings.model_copy(update={"database_url": f"sqlite:///{home / 'splatscan.db'}",
+                                               "database_schema": None})
     engine = make_engine(settings.database_url, settings.database_schema)
     migrate(engine)
     with make_session_factory(engine).begin() as session:

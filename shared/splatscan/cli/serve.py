@@ -36,7 +36,7 @@ def serve(host: str = typer.Option("127.0.0.1", help="address to listen on"),
     typer.echo(f"database {engine.url.render_as_string(hide_password=True)}; objects in "
                f"{settings.storage.root if settings.storage.backend == 'local' else settings.storage.endpoint}\n"
                f"create a key with: splatscan keys create --org NAME"
-               + (f"  (with SPLATSCAN_DATABASE_URL=sqlite:///{home / 'splatscan.db'})" if home else ""))
+               + (f" --home {home}" if home else ""))
     try:
         import pycolmap  # noqa: F401  (before uvicorn's signal handlers: see services.worker)
     except ImportError:

@@ -104,6 +104,16 @@ def prepare_workspace(scan: ScanDir, rig: Rig | None) -> tuple[Path, dict[str, s
     return ws, names, mask_dir
 
 
+def _image_sizes(image_dir: Path, names) -> set[tuple[int, int]]:
+    from PIL import Image
+
+    sizes = set()
+    for n in names:
+        with Image.open(image_dir / n) as im:
+            sizes.add(im.size)
+    return sizes
+
+
 def rig_config(rig: Rig):
     import pycolmap
 
@@ -168,8 +178,11 @@ def run_sfm(scan: ScanDir, params: SfmParams = SfmParams(), progress: ProgressFn
     extraction.max_image_size = params.max_image_size
     extraction.sift.max_num_features = params.max_num_features
     extraction.sift.peak_threshold = params.peak_threshold
-    pycolmap.extract_features(str(db_path), str(image_dir),
-                              camera_mode=pycolmap.CameraMode.PER_FOLDER if rig else pycolmap.CameraMode.AUTO,
+    if rig is not None:
+        mode = pycolmap.CameraMode.PER_FOLDER  # one camera per rig view (c<k>/)
+    else:  # perspective images: one shared camera when they all have one size
+        mode = pycolmap.CameraMode.SINGLE if len(_image_sizes(image_dir, names)) == 1 else pycolmap.CameraMode.AUTO
+    pycolmap.extract_features(str(db_path), str(image_dir), camera_mode=mode,
                               reader_options=reader, extraction_options=extraction, device=pycolmap.Device.cpu)
     if rig is not None:
         with pycolmap.Database.open(str(db_path)) as db:

@@ -77,9 +77,11 @@ def _views(scan: ScanDir, assets, colors, n: int) -> str:
 
     per_view: dict[str, list] = {}
     label = {a.object_id: a.label for a in assets}
+    # the detector's masks that the codebook assigned to each asset (rendered boxes of every
+    # object, however unlikely, would bury them)
     for a in assets:
         for s in a.sightings:
-            if s.source == "render" or not any(t.source == "render" for t in a.sightings):
+            if s.source == "mask":
                 per_view.setdefault(s.view, []).append((list(s.bbox), label[a.object_id], a.object_id))
     figs = []
     for view in sorted(per_view, key=lambda v: -len(per_view[v]))[:n]:
@@ -115,8 +117,8 @@ def build_report(scan_root: str | Path, result_dir: str | Path, out_html: str | 
                   "".join(f"<tr><td>{_e(k)}</td><td class=n>{v:.1f}</td></tr>" for k, v in timings.items()),
                   "</table>"]
     parts += ["<h2>Floor plan</h2>", f"<img src='{png_data_uri(plan)}' style='max-width:100%'>",
+              "<h2>Views with boxes</h2>", _views(scan, assets, colors, n_views),
               "<h2>Asset inventory</h2>", _asset_table(assets, thumbs, colors),
-              f"<h2>Views with boxes</h2>", _views(scan, assets, colors, n_views),
               f"<script type='application/json' id=inventory>{html.escape(json.dumps(inventory.to_json(assets)))}"
               "</script></body></html>"]
     out_html.parent.mkdir(parents=True, exist_ok=True)

@@ -20,7 +20,10 @@ Failure modes (each a field of ``NoiseConfig``):
 - **Bleeding at occlusion edges.** With probability ``bleed_prob`` the mask spills up to
   ``bleed`` x image width onto background pixels that lie behind the object (depth more than
   ``bleed_depth_gap`` m farther), as SAM does across depth edges.
-- **False positives with low scores.** Poisson(``fp_per_view``) blobs (rectangles or ellipses
+- **False positives with low scores, more with a longer class list.** The paper (§3.3) observes
+  that more candidate classes raise the false-positive rate, so the expected count per view is
+  ``fp_per_view * len(classes) / FP_REFERENCE_CLASSES`` (``fp_per_view`` is the rate for the
+  paper's 29-class office prompt; an 8-class prompt gets 8/29 of it). Poisson-many blobs (rectangles or ellipses
   of 2-25% of the image width) with a random scan class and a score in ``fp_score``; half of
   them sit on a true object's pixels with a wrong label.
 - **Scores falling with distance and small area.** score = sigmoid(``score_bias`` +
@@ -82,6 +85,8 @@ class NoiseConfig:
     def to_dict(self) -> dict:
         return asdict(self)
 
+
+FP_REFERENCE_CLASSES = 29  # the class count at which a level's fp_per_view applies as is
 
 NOISE_LEVELS: dict[str, NoiseConfig] = {
     "clean": NoiseConfig("clean", recall=1.0, miss_distance=1e6, occlusion_miss=0.0, small_area=1e-9,
@@ -234,7 +239,8 @@ def noisy_masks(view: str, instances: list[Instance], depth: np.ndarray, classes
             score *= cfg.confused_score
             confused += 1
         dets.append((inst.id, label, float(np.clip(score, 0.01, 0.99)), mask))
-    n_fp = int(rng.poisson(cfg.fp_per_view)) if cfg.fp_per_view > 0 else 0
+    fp_rate = cfg.fp_per_view * len(classes) / FP_REFERENCE_CLASSES
+    n_fp = int(rng.poisson(fp_rate)) if fp_rate > 0 else 0
     for _ in range(n_fp):
         visible = [i for i in instances if i.mask.any()]
         if visible and rng.random() < 0.5:
