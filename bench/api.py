@@ -2,10 +2,14 @@
 PostgreSQL (loopback), uvicorn serving ``services.api.app:app``, 32 concurrent clients.
 
     python bench/api.py [--assets 10000] [--clients 32] [--seconds 15] [--workers 2]
+                        [--server-tree OLD_CHECKOUT] [--out PATH]
 
 Queries mix the inventory's filters: label, minimum confidence, 3D box, each sort order and
 cursor pages (limit 50). The baseline, measured in the same run, is GET /health (no
-database). Targets: p99 < 100 ms and >= 300 requests/s. Writes bench/results/api.json."""
+database). The database is ANALYZEd after seeding (as autovacuum would soon do), and the
+clients are plain keep-alive HTTP/1.1 connections (see HttpConnection). ``--server-tree``
+serves an older checkout (e.g. ``git archive`` of a commit) for before/after runs under the
+same conditions. Targets: p99 < 100 ms and >= 300 requests/s. Writes bench/results/api.json."""
 
 from __future__ import annotations
 
@@ -21,6 +25,7 @@ import tempfile
 import time
 import uuid
 from pathlib import Path
+from urllib.parse import urlencode
 
 import numpy as np
 
@@ -31,7 +36,7 @@ CLASSES = ["door", "window", "fire extinguisher", "exit sign", "lamp", "fire ala
 
 def seed_database(schema: str, n_assets: int) -> tuple[str, str]:
     """A scan with ``n_assets`` assets (and two sightings each). Returns (scan id, API key)."""
-    from sqlalchemy import insert
+    from sqlalchemy import insert, text
 
     from splatscan.infra.db import Asset, Job, Observation, Scan, make_engine, make_session_factory, migrate
     from splatscan.infra.keys import create_key
@@ -61,6 +66,8 @@ def seed_database(schema: str, n_assets: int) -> tuple[str, str]:
                                              score=0.8, source="mask") for a in ids for k in (a % 97, a % 89)])
         scan.inventory_job_id = job.id
         sid = scan.id
+    with engine.begin() as conn:  # what autovacuum does soon after a bulk import: plans need row counts
+        conn.execute(text("ANALYZE"))
     engine.dispose()
     return sid, token
 
@@ -86,9 +93,43 @@ def queries(sid: str, rng: random.Random):
             yield f"{base}/{rng.randrange(1, 10001)}", {}
 
 
-async def load(url: str, headers: dict, make_queries, clients: int, seconds: float, follow_cursor: bool):
-    import httpx
+class HttpConnection:
+    """One keep-alive HTTP/1.1 connection, GET only. The load generator shares two cores with
+    the server: a general client (httpx) spends more CPU per request than the API route does,
+    which would measure the client. This one only frames requests and responses."""
 
+    def __init__(self, host: str, port: int, headers: dict[str, str]):
+        self.host, self.port = host, port
+        self.head = "".join(f"{k}: {v}\r\n" for k, v in {"Host": f"{host}:{port}", **headers}.items())
+        self.reader = self.writer = None
+
+    async def get(self, path: str, params: dict) -> tuple[int, dict, bytes]:
+        if self.writer is None:
+            self.reader, self.writer = await asyncio.open_connection(self.host, self.port)
+        target = f"{path}?{urlencode(params, doseq=True)}" if params else path
+        self.writer.write(f"GET {target} HTTP/1.1\r\n{self.head}\r\n".encode())
+        head = (await self.reader.readuntil(b"\r\n\r\n")).decode("latin-1").split("\r\n")
+        status = int(head[0].split()[1])
+        headers = {k.strip().lower(): v.strip() for k, _, v in (h.partition(":") for h in head[1:] if h)}
+        if headers.get("transfer-encoding", "").lower() == "chunked":
+            body = b""
+            while size := int((await self.reader.readuntil(b"\r\n")).split(b";")[0], 16):
+                body += (await self.reader.readexactly(size + 2))[:-2]
+            await self.reader.readuntil(b"\r\n")
+        else:
+            body = await self.reader.readexactly(int(headers.get("content-length", 0)))
+        if headers.get("connection", "").lower() == "close":
+            await self.close()
+        return status, headers, body
+
+    async def close(self) -> None:
+        if self.writer is not None:
+            self.writer.close()
+            self.reader = self.writer = None
+
+
+async def load(url: str, headers: dict, make_queries, clients: int, seconds: float, follow_cursor: bool):
+    host, port = url.split("//")[1].split(":")
     latencies: list[float] = []
     errors = 0
     deadline = time.perf_counter() + seconds
@@ -96,21 +137,24 @@ async def load(url: str, headers: dict, make_queries, clients: int, seconds: flo
     async def client(i: int):
         nonlocal errors
         gen = make_queries(random.Random(i))
-        async with httpx.AsyncClient(base_url=url, headers=headers, timeout=30) as c:
+        c = HttpConnection(host, int(port), headers)
+        try:
             while time.perf_counter() < deadline:
                 path, params = next(gen)
                 t0 = time.perf_counter()
-                r = await c.get(path, params=params)
+                status, hdrs, body = await c.get(path, params)
                 latencies.append(time.perf_counter() - t0)
-                if r.status_code != 200:
+                if status != 200:
                     errors += 1
-                elif follow_cursor and r.headers.get("content-type", "").startswith("application/json"):
-                    cur = r.json().get("next_cursor") if path.endswith("/assets") else None
+                elif follow_cursor and path.endswith("/assets"):
+                    cur = json.loads(body).get("next_cursor")
                     if cur and random.random() < 0.5:  # a second page through the cursor
                         t0 = time.perf_counter()
-                        r2 = await c.get(path, params={**params, "cursor": cur})
+                        status, _, _ = await c.get(path, {**params, "cursor": cur})
                         latencies.append(time.perf_counter() - t0)
-                        errors += r2.status_code != 200
+                        errors += status != 200
+        finally:
+            await c.close()
 
     t0 = time.perf_counter()
     await asyncio.gather(*(client(i) for i in range(clients)))
@@ -146,6 +190,9 @@ def main() -> None:
     ap.add_argument("--clients", type=int, default=32)
     ap.add_argument("--seconds", type=float, default=15.0)
     ap.add_argument("--workers", type=int, default=2, help="uvicorn worker processes")
+    ap.add_argument("--server-tree", type=Path, default=ROOT,
+                    help="serve the API from this source tree (an older checkout, for before/after runs)")
+    ap.add_argument("--out", type=Path, default=ROOT / "bench" / "results" / "api.json")
     args = ap.parse_args()
 
     from splatscan.infra.db import drop_schema, make_engine
@@ -158,12 +205,13 @@ def main() -> None:
     env = {**os.environ, "SPLATSCAN_DATABASE_URL": PG_URL, "SPLATSCAN_DATABASE_SCHEMA": schema,
            "SPLATSCAN_API_KEY_PEPPER": "bench-pepper", "SPLATSCAN_STORAGE__ROOT": f"{tmp}/objects",
            "SPLATSCAN_WORK_DIR": f"{tmp}/work",
+           "PYTHONPATH": os.pathsep.join([str(args.server_tree), str(args.server_tree / "shared")]),
            # the per-key rate limit (services/api/middleware.py) would cap one key at 20 req/s:
            # this measures the query path, so it is lifted
            "SPLATSCAN_RATE_LIMIT_PER_S": "1000000", "SPLATSCAN_RATE_LIMIT_BURST": "1000000"}
     server = subprocess.Popen([sys.executable, "-m", "uvicorn", "services.api.app:app", "--host", "127.0.0.1",
                                "--port", str(port), "--workers", str(args.workers), "--log-level", "warning",
-                               "--no-access-log"], cwd=ROOT, env=env)
+                               "--no-access-log", "--loop", "uvloop", "--http", "httptools"], cwd=args.server_tree, env=env)
     try:
         wait_up(url)
         headers = {"Authorization": f"Bearer {token}"}
@@ -177,12 +225,12 @@ def main() -> None:
         admin = make_engine(PG_URL)
         drop_schema(admin, schema)
         admin.dispose()
-    result = {"assets": args.assets, "clients": args.clients, "uvicorn_workers": args.workers,
+    result = {"server_tree": str(args.server_tree), "assets": args.assets, "clients": args.clients, "uvicorn_workers": args.workers,
               "cpus": os.cpu_count(), "load_average_1m": os.getloadavg()[0], "inventory": inv, "baseline_health": health,
               "ratio_rps_vs_health": inv["rps"] / health["rps"],
               "targets": {"p99_ms": 100, "rps": 300},
               "meets_targets": inv["p99_ms"] < 100 and inv["rps"] >= 300 and inv["errors"] == 0}
-    out = ROOT / "bench" / "results" / "api.json"
+    out = args.out
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(result, indent=1))
     print(f"{'query':<22}{'req/s':>9}{'p50 ms':>9}{'p99 ms':>9}{'errors':>8}")

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import anyio
 from fastapi import APIRouter, FastAPI
 from fastapi.responses import JSONResponse
 
@@ -23,11 +24,17 @@ def create_app(settings: Settings | None = None, *, enqueuer: Enqueuer | None = 
                   "Authenticate with `Authorization: Bearer <key>` (`splatscan keys create --org NAME`).")
     app.state.settings = settings
     if sessions is None:
-        sessions = make_session_factory(make_engine(settings.database_url, settings.database_schema,
-                                                    **_pool_options(settings.database_url)))
+        engine = make_engine(settings.database_url, settings.database_schema)
+        sessions = make_session_factory(engine)
+        read_engine = (engine if engine.dialect.name == "sqlite" else  # one file (or memory): one engine
+                       make_engine(settings.database_url, settings.database_schema, **_READ_POOL))
+    else:
+        read_engine = sessions.kw["bind"]
     app.state.sessions = sessions
-    # the inventory routes run single read-only Core statements: no BEGIN/ROLLBACK round trips
-    app.state.engine = sessions.kw["bind"].execution_options(isolation_level="AUTOCOMMIT")
+    # the inventory routes run single read-only Core statements: autocommit, so no
+    # BEGIN/ROLLBACK round trips
+    app.state.read_engine = read_engine.execution_options(isolation_level="AUTOCOMMIT")
+    app.state.read_limiter = anyio.CapacityLimiter(READ_THREADS)
     app.state.storage = storage or make_storage(settings)
     app.state.enqueuer = enqueuer or CeleryEnqueuer(make_celery(settings), settings.queue_prefix)
     app.state.key_cache = _KeyCache(ttl_s=settings.api_key_cache_s)
@@ -50,12 +57,11 @@ def create_app(settings: Settings | None = None, *, enqueuer: Enqueuer | None = 
     return app
 
 
-def _pool_options(url: str) -> dict:
-    """Enough pooled connections for the threadpool (anyio's default: 40 threads), so that
-    concurrent requests do not queue for a connection."""
-    if url.startswith("sqlite"):
-        return {}
-    return {"pool_size": 20, "max_overflow": 20}
+# The inventory routes' threads (services.api.routes.assets._in_read_thread) and their pool:
+# one connection per thread, so no request queues for a connection, and no ping on each
+# checkout (a read is retried once on a dead connection).
+READ_THREADS = 2
+_READ_POOL = {"pool_size": READ_THREADS, "max_overflow": 0, "pool_pre_ping": False}
 
 
 def __getattr__(name: str):

@@ -115,3 +115,40 @@ def test_evaluation_endpoint(api, auth, published):
     with app.state.sessions.begin() as s:
         records.record_evaluation(s, sid, s.get(Scan, sid).inventory_job_id, {"AP50": 0.5})
     assert client.get(f"/v1/scans/{sid}/evaluation", headers=auth).json()["metrics"] == {"AP50": 0.5}
+
+
+def test_hand_built_bodies_keep_their_schemas_and_cursors_their_type(api, auth, published):
+    client, _ = api
+    sid, _ = published
+    d = client.get(f"/v1/scans/{sid}/assets/1", headers=auth).json()
+    schemas.AssetDetail.model_validate(d)
+    import base64
+
+    label_cursor = base64.urlsafe_b64encode(json.dumps(["door", 5]).encode()).decode()
+    r = client.get(f"/v1/scans/{sid}/assets", params={"sort": "-confidence", "cursor": label_cursor}, headers=auth)
+    assert r.status_code == 422 and "cursor" in r.json()["detail"]
+
+
+def test_inventory_read_survives_a_dropped_database_connection(api, auth, published):
+    """The inventory's pool does not ping each checkout: a dead connection costs one retry."""
+    from sqlalchemy import text
+
+    from splatscan.infra.db import make_engine
+
+    client, app = api
+    sid, _ = published
+    settings = app.state.settings
+    engine = make_engine(settings.database_url, settings.database_schema, pool_pre_ping=False, pool_size=1,
+                         max_overflow=0)
+    app.state.read_engine = engine.execution_options(isolation_level="AUTOCOMMIT")
+    try:
+        url = f"/v1/scans/{sid}/assets"
+        first = client.get(url, headers=auth).json()
+        with engine.connect() as conn:  # the one pooled connection
+            pid = conn.execute(text("SELECT pg_backend_pid()")).scalar()
+        with app.state.sessions() as s:
+            assert s.execute(text("SELECT pg_terminate_backend(:pid)"), {"pid": pid}).scalar()
+        again = client.get(url, headers=auth)
+        assert again.status_code == 200 and again.json() == first
+    finally:
+        engine.dispose()

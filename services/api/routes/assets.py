@@ -4,6 +4,7 @@ thumbnail, exports (CSV, JSON, COCO) and the result archive."""
 from __future__ import annotations
 
 import base64
+import functools
 import math
 import json
 import tarfile
@@ -12,9 +13,10 @@ from typing import Annotated, Literal
 
 import orjson
 from fastapi import APIRouter, HTTPException, Query, Request
-from fastapi.concurrency import run_in_threadpool
+import anyio.to_thread
 from fastapi.responses import Response, StreamingResponse
 from sqlalchemy import and_, bindparam, func, or_, select
+from sqlalchemy.exc import DBAPIError
 from sqlalchemy.orm import selectinload
 
 from services.api import schemas
@@ -74,34 +76,81 @@ def _json(body) -> Response:
     return Response(orjson.dumps(body), media_type="application/json")
 
 
-def _inventory_query(label, min_confidence, box, sort: str, limit: int, cursor):
-    """One keyset-paginated statement over the scan's assets (indexes ix_assets_scan_*)."""
+@functools.lru_cache(maxsize=256)
+def _inventory_statement(n_labels: int, min_confidence: bool, box: bool, sort: str, cursor: bool):
+    """The keyset-paginated statement of one query shape, built once (values are bound
+    parameters: scan_id, labels, min_confidence, box_*, cursor_value, cursor_id, limit).
+    It is served by the indexes ix_assets_scan_*."""
     key = sort.lstrip("-")
     col, desc = _SORT_KEYS[key], sort.startswith("-")
     q = select(*_LIST_COLUMNS).where(_A.c.scan_id == bindparam("scan_id"))
-    if label:
-        q = q.where(_A.c.label.in_(label))
-    if min_confidence is not None:
-        q = q.where(_A.c.confidence >= min_confidence)
-    if box is not None:
-        q = q.where(_A.c.cx.between(box[0], box[3]), _A.c.cy.between(box[1], box[4]),
-                    _A.c.cz.between(box[2], box[5]))
-    if cursor is not None:
-        value, oid = cursor
+    if n_labels:
+        q = q.where(_A.c.label.in_(bindparam("labels", expanding=True)))
+    if min_confidence:
+        q = q.where(_A.c.confidence >= bindparam("min_confidence"))
+    if box:
+        q = q.where(*(c.between(bindparam(f"box_lo{i}"), bindparam(f"box_hi{i}"))
+                      for i, c in enumerate((_A.c.cx, _A.c.cy, _A.c.cz))))
+    if cursor:
+        value, oid = bindparam("cursor_value", type_=col.type), bindparam("cursor_id")
         if key == "id":
             q = q.where(_A.c.object_id < oid if desc else _A.c.object_id > oid)
         else:
             beyond = col < value if desc else col > value
-            q = q.where(or_(beyond, and_(col == value, _A.c.object_id > oid)))
+            # the first bound is implied by the second; it lets the index range-scan from the cursor
+            q = q.where(col <= value if desc else col >= value,
+                        or_(beyond, and_(col == value, _A.c.object_id > oid)))
     order = [col.desc() if desc else col.asc()]
     if key != "id":
         order.append(_A.c.object_id.asc())
-    return q.order_by(*order).limit(limit + 1)
+    return q.order_by(*order).limit(bindparam("limit"))
 
 
-def _inventory_page(engine, scan_id: str, q, sort: str, limit: int) -> dict:
-    with engine.connect() as conn:
-        rows = conn.execute(q, {"scan_id": scan_id}).all()
+def _inventory_query(scan_id: str, label, min_confidence, box, sort: str, limit: int, cursor):
+    """(statement, parameters) of one inventory page (``limit + 1`` rows: one tells whether
+    there is a next page)."""
+    params = {"scan_id": scan_id, "limit": limit + 1}
+    if label:
+        params["labels"] = list(label)
+    if min_confidence is not None:
+        params["min_confidence"] = min_confidence
+    if box is not None:
+        params.update({f"box_lo{i}": box[i] for i in range(3)} | {f"box_hi{i}": box[i + 3] for i in range(3)})
+    if cursor is not None:
+        value, params["cursor_id"] = cursor
+        kind = {"confidence": (int, float), "label": (str,), "id": (object,)}[sort.lstrip("-")]
+        if not isinstance(value, kind) or isinstance(value, bool):
+            raise HTTPException(422, "cursor: not a cursor this API returned for this sort order")
+        params["cursor_value"] = value
+    stmt = _inventory_statement(len(label or ()), min_confidence is not None, box is not None, sort,
+                                cursor is not None)
+    return stmt, params
+
+
+def _read(engine, statement, params: dict, one: bool = False):
+    """Run a read-only statement; once more on a fresh connection when the pooled one turns
+    out dead (the read engine does not ping each checkout: a database restart costs one retry
+    rather than a round trip on every request)."""
+    for attempt in (0, 1):
+        try:
+            with engine.connect() as conn:
+                result = conn.execute(statement, params)
+                return result.first() if one else result.all()
+        except DBAPIError as exc:
+            if attempt or not exc.connection_invalidated:
+                raise
+    raise AssertionError("unreachable")
+
+
+async def _in_read_thread(request: Request, fn, *args):
+    """``fn(*args)`` on a worker thread, at most ``app.state.read_limiter`` of them at once:
+    dozens of threads contending for the GIL while waiting on the database turn a few
+    milliseconds of work into a long latency tail; waiting here (FIFO) does not."""
+    return await anyio.to_thread.run_sync(fn, *args, limiter=request.app.state.read_limiter)
+
+
+def _inventory_page(engine, q, params: dict, sort: str, limit: int) -> dict:
+    rows = _read(engine, q, params)
     more = len(rows) > limit
     rows = rows[:limit]
     next_cursor = None
@@ -123,9 +172,9 @@ async def list_assets(scan_id: OwnedScanId, request: Request,
                       cursor: str | None = None):
     # async, with one threadpool hop for the query (the key and the scan's owner are cached):
     # the inventory is the API's busiest route
-    q = _inventory_query(label, min_confidence, _parse_box(box), sort, limit,
-                         _decode_cursor(cursor) if cursor else None)
-    return _json(await run_in_threadpool(_inventory_page, request.app.state.engine, scan_id, q, sort, limit))
+    q, params = _inventory_query(scan_id, label, min_confidence, _parse_box(box), sort, limit,
+                                 _decode_cursor(cursor) if cursor else None)
+    return _json(await _in_read_thread(request, _inventory_page, request.app.state.read_engine, q, params, sort, limit))
 
 
 @router.get("/assets/summary", response_model=schemas.InventorySummary)
@@ -152,11 +201,10 @@ _SIGHTINGS = (select(_O.c.view, _O.c.x, _O.c.y, _O.c.w, _O.c.h, _O.c.score, _O.c
 
 
 def _asset_detail(engine, scan_id: str, object_id: int) -> tuple[dict, bool]:
-    with engine.connect() as conn:
-        a = conn.execute(_DETAIL, {"scan_id": scan_id, "object_id": object_id}).first()
-        if a is None:
-            raise HTTPException(404, f"asset {object_id} not found in scan {scan_id}")
-        views = conn.execute(_SIGHTINGS, {"asset_id": a.id}).all()
+    a = _read(engine, _DETAIL, {"scan_id": scan_id, "object_id": object_id}, one=True)
+    if a is None:
+        raise HTTPException(404, f"asset {object_id} not found in scan {scan_id}")
+    views = _read(engine, _SIGHTINGS, {"asset_id": a.id})
     body = {**_asset_public(a), "label_scores": {k: float(v) for k, v in (a.label_scores or {}).items()},
             "n_masks": a.n_masks, "job_id": a.job_id,
             "views": [{"view": o.view, "bbox": (o.x, o.y, o.w, o.h), "score": o.score, "source": o.source}
@@ -166,7 +214,7 @@ def _asset_detail(engine, scan_id: str, object_id: int) -> tuple[dict, bool]:
 
 @router.get("/assets/{object_id}", response_model=schemas.AssetDetail)
 async def get_asset(scan_id: OwnedScanId, object_id: int, request: Request):
-    body, has_thumb = await run_in_threadpool(_asset_detail, request.app.state.engine, scan_id, object_id)
+    body, has_thumb = await _in_read_thread(request, _asset_detail, request.app.state.read_engine, scan_id, object_id)
     body["thumbnail_url"] = (str(request.url_for("asset_thumbnail", scan_id=scan_id, object_id=object_id))
                              if has_thumb else None)
     return _json(body)
