@@ -20,6 +20,21 @@ from splatscan.render.sh import sh_to_rgb
 from splatscan.scene import Camera
 
 
+
+@nb.njit(cache=True, inline="always")
+def row_span(py, mx, my, ca, cb, cdet, lim, inv_ca):
+    """(dy, lo, hi): the pixels of row ``py`` where a Gaussian's power can reach ``lim`` form an
+    interval in x (the roots of a quadratic), widened by 1 px; the other pixels fail the
+    alpha_min test anyway. ``lo > hi`` when the row has none."""
+    dy = my - (np.float32(py) + np.float32(0.5))
+    disc = -cdet * dy * dy - np.float32(2.0) * ca * lim
+    if disc < 0:
+        return dy, 1, 0
+    sq = math.sqrt(disc)
+    lo = int(math.floor(mx - (sq - cb * dy) * inv_ca - np.float32(0.5))) - 1
+    hi = int(math.ceil(mx + (sq + cb * dy) * inv_ca - np.float32(0.5))) + 1
+    return dy, lo, hi
+
 @nb.njit(parallel=True, cache=True)
 def _project(means, cov3d, R, t, fx, fy, cx, cy, width, height, tan_fovx, tan_fovy,
              near, clamp, lowpass, extent):
@@ -208,15 +223,9 @@ def _composite(offsets, ids, tile_order, rec, colors, want_rgb,
             inv_ca = rec[r, _INVCA]
             cdet = rec[r, _CDET]
             for py in range(y0, y1 + 1):
-                dy = my - (np.float32(py) + np.float32(0.5))
-                # the pixels of this row with power >= lim form an interval in dx (roots of a
-                # quadratic); the others fail the alpha_min test anyway: skip them (1 px margin)
-                disc = -cdet * dy * dy - np.float32(2.0) * ca * lim
-                if disc < 0:
+                dy, lo, hi = row_span(py, mx, my, ca, cb, cdet, lim, inv_ca)
+                if lo > hi:
                     continue
-                sq = math.sqrt(disc)
-                lo = int(math.floor(mx - (sq - cb * dy) * inv_ca - np.float32(0.5))) - 1
-                hi = int(math.ceil(mx + (sq + cb * dy) * inv_ca - np.float32(0.5))) + 1
                 row = (py - ty0) * tw - tx0
                 for px in range(max(x0, lo), min(x1, hi) + 1):
                     p = row + px

@@ -19,7 +19,7 @@ import numpy as np
 import torch
 
 from splatscan.render.config import RasterConfig
-from splatscan.render.cpu_backend import _CA, _CB, _CC, _CDET, _INVCA, _LIM, _MX, _MY, _OP, _X0, _X1, _Y0, _Y1
+from splatscan.render.cpu_backend import row_span, _CA, _CB, _CC, _CDET, _INVCA, _LIM, _MX, _MY, _OP, _X0, _X1, _Y0, _Y1
 
 
 @nb.njit(parallel=True, cache=True)
@@ -51,13 +51,9 @@ def _forward(offsets, ids, tile_order, rec, colors, bg, width, height, tile, ntx
             ca, cb, cc = rec[r, _CA], rec[r, _CB], rec[r, _CC]
             o, lim, inv_ca, cdet = rec[r, _OP], rec[r, _LIM], rec[r, _INVCA], rec[r, _CDET]
             for py in range(y0, y1 + 1):
-                dy = my - (np.float32(py) + np.float32(0.5))
-                disc = -cdet * dy * dy - np.float32(2.0) * ca * lim
-                if disc < 0:
+                dy, lo, hi = row_span(py, mx, my, ca, cb, cdet, lim, inv_ca)
+                if lo > hi:
                     continue
-                sq = math.sqrt(disc)
-                lo = int(math.floor(mx - (sq - cb * dy) * inv_ca - np.float32(0.5))) - 1
-                hi = int(math.ceil(mx + (sq + cb * dy) * inv_ca - np.float32(0.5))) + 1
                 row = (py - ty0) * tw - tx0
                 for px in range(max(x0, lo), min(x1, hi) + 1):
                     p = row + px
@@ -134,13 +130,9 @@ def _backward(offsets, ids, tile_order, rec, colors, bg, width, height, tile, nt
             o, lim, inv_ca, cdet = rec[r, _OP], rec[r, _LIM], rec[r, _INVCA], rec[r, _CDET]
             acc = np.zeros(9, np.float32)
             for py in range(y0, y1 + 1):
-                dy = my - (np.float32(py) + np.float32(0.5))
-                disc = -cdet * dy * dy - np.float32(2.0) * ca * lim
-                if disc < 0:
+                dy, lo, hi = row_span(py, mx, my, ca, cb, cdet, lim, inv_ca)
+                if lo > hi:
                     continue
-                sq = math.sqrt(disc)
-                lo = int(math.floor(mx - (sq - cb * dy) * inv_ca - np.float32(0.5))) - 1
-                hi = int(math.ceil(mx + (sq + cb * dy) * inv_ca - np.float32(0.5))) + 1
                 row = (py - ty0) * tw - tx0
                 for px in range(max(x0, lo), min(x1, hi) + 1):
                     p = row + px
