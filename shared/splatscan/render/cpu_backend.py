@@ -22,6 +22,17 @@ from splatscan.scene import Camera
 
 
 @nb.njit(cache=True, inline="always")
+def tile_bounds(ti, ntx, tile, width, height):
+    """(x0, y0, x1, y1, width) of tile ``ti`` in a grid ``ntx`` tiles wide, clipped to the image
+    (x1, y1 inclusive)."""
+    tx0 = (ti % ntx) * tile
+    ty0 = (ti // ntx) * tile
+    tx1 = min(tx0 + tile, width) - 1
+    ty1 = min(ty0 + tile, height) - 1
+    return tx0, ty0, tx1, ty1, tx1 - tx0 + 1
+
+
+@nb.njit(cache=True, inline="always")
 def row_span(py, mx, my, ca, cb, cdet, lim, inv_ca):
     """(dy, lo, hi): the pixels of row ``py`` where a Gaussian's power can reach ``lim`` form an
     interval in x (the roots of a quadratic), widened by 1 px; the other pixels fail the
@@ -193,11 +204,7 @@ def _composite(offsets, ids, tile_order, rec, colors, want_rgb,
     npix_max = tile * tile
     for k in nb.prange(tile_order.shape[0]):
         ti = tile_order[k]
-        tx0 = (ti % ntx) * tile
-        ty0 = (ti // ntx) * tile
-        tx1 = min(tx0 + tile, width) - 1
-        ty1 = min(ty0 + tile, height) - 1
-        tw = tx1 - tx0 + 1
+        tx0, ty0, tx1, ty1, tw = tile_bounds(ti, ntx, tile, width, height)
         npix = tw * (ty1 - ty0 + 1)
         T = np.ones(npix_max, np.float32)
         done = np.zeros(npix_max, np.bool_)

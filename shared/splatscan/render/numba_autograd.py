@@ -19,7 +19,7 @@ import numpy as np
 import torch
 
 from splatscan.render.config import RasterConfig
-from splatscan.render.cpu_backend import row_span, _CA, _CB, _CC, _CDET, _INVCA, _LIM, _MX, _MY, _OP, _X0, _X1, _Y0, _Y1
+from splatscan.render.cpu_backend import row_span, tile_bounds, _CA, _CB, _CC, _CDET, _INVCA, _LIM, _MX, _MY, _OP, _X0, _X1, _Y0, _Y1
 
 
 @nb.njit(parallel=True, cache=True)
@@ -30,11 +30,7 @@ def _forward(offsets, ids, tile_order, rec, colors, bg, width, height, tile, ntx
     npix_max = tile * tile
     for k in nb.prange(tile_order.shape[0]):
         ti = tile_order[k]
-        tx0 = (ti % ntx) * tile
-        ty0 = (ti // ntx) * tile
-        tx1 = min(tx0 + tile, width) - 1
-        ty1 = min(ty0 + tile, height) - 1
-        tw = tx1 - tx0 + 1
+        tx0, ty0, tx1, ty1, tw = tile_bounds(ti, ntx, tile, width, height)
         npix = tw * (ty1 - ty0 + 1)
         T = np.ones(npix_max, np.float32)
         done = np.zeros(npix_max, np.bool_)
@@ -96,11 +92,7 @@ def _backward(offsets, ids, tile_order, rec, colors, bg, width, height, tile, nt
     npix_max = tile * tile
     for k in nb.prange(tile_order.shape[0]):
         ti = tile_order[k]
-        tx0 = (ti % ntx) * tile
-        ty0 = (ti // ntx) * tile
-        tx1 = min(tx0 + tile, width) - 1
-        ty1 = min(ty0 + tile, height) - 1
-        tw = tx1 - tx0 + 1
+        tx0, ty0, tx1, ty1, tw = tile_bounds(ti, ntx, tile, width, height)
         T = np.empty(npix_max, np.float32)
         R = np.empty((npix_max, 3), np.float32)
         last = np.zeros(npix_max, np.int64)
