@@ -17,6 +17,7 @@ import numpy as np
 from splatscan.detect.base import Detector
 from splatscan.detect.classes import ClassSpec, class_specs
 from splatscan.detect.drone import DroneMasks
+from splatscan.detect.provenance import checkpoint_hashes
 from splatscan.errors import FormatError, InputError
 from splatscan.progress import ProgressFn, no_progress
 from splatscan.scene.masks import MaskRecord, ViewMasks
@@ -159,6 +160,9 @@ def run_detection(scan_root: str | Path, params: DetectParams = DetectParams(),
                              f"({scan.path_scan_json} '{RECORD_KEY}'); pass --overwrite to redo every view")
     summary = {"detector": params.detector, "views": len(views), "skipped": len(views) - len(todo),
                "processed": 0, "masks": 0, "per_class": {}, "seconds": 0.0, "views_per_s": None}
+    if params.detector == "owlv2-sam" and Path(params.owlv2).is_dir() and Path(params.sam).is_file():
+        # missing files are reported by the loaders, with the file named, when the models load
+        summary["checkpoints"] = checkpoint_hashes(params.owlv2, params.sam)
     if not todo:
         progress(1.0, f"all {len(views)} views already have masks")
         summary["seconds"] = time.perf_counter() - t0
