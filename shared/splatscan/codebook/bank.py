@@ -21,29 +21,26 @@ def _overlaps(slots, fill, g, n_obj):  # pragma: no cover - jit
     return out
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def _row_has(slots, fill, r, oid):  # pragma: no cover - jit
+    for k in range(fill[r]):
+        if slots[r, k] == oid:
+            return True
+    return False
+
+
 @numba.njit(cache=True, nogil=True)
 def _add(slots, fill, g, oid):  # pragma: no cover - jit
     """Add oid to the rows of g lacking it; returns (added, -1) or (0, row needing more width)."""
     width = slots.shape[1]
     for i in range(g.shape[0]):
-        if fill[g[i]] >= width:
-            r = g[i]
-            has = False
-            for k in range(fill[r]):
-                if slots[r, k] == oid:
-                    has = True
-                    break
-            if not has:
-                return 0, r
+        r = g[i]
+        if fill[r] >= width and not _row_has(slots, fill, r, oid):
+            return 0, r
     added = 0
     for i in range(g.shape[0]):
         r = g[i]
-        has = False
-        for k in range(fill[r]):
-            if slots[r, k] == oid:
-                has = True
-                break
-        if not has:
+        if not _row_has(slots, fill, r, oid):
             slots[r, fill[r]] = oid
             fill[r] += 1
             added += 1

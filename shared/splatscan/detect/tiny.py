@@ -10,7 +10,7 @@ vocabulary made on the spot (every byte is a token, plus whole-word merges for `
 from __future__ import annotations
 
 import json
-from dataclasses import asdict, dataclass
+from dataclasses import asdict
 from pathlib import Path
 
 from splatscan.detect.loading import SAM_CONFIG_FORMAT, SamArch
@@ -83,26 +83,13 @@ def make_tiny_owlv2(out_dir: str | Path, *, image_size: int = 96, patch_size: in
     return out
 
 
-@dataclass(frozen=True)
-class TinySam:
-    """Small SAM dimensions (the real ViT-B is 768 wide, 12 deep, 1024 px, prompt dim 256)."""
-
-    encoder_embed_dim: int = 32
-    encoder_depth: int = 2
-    encoder_num_heads: int = 2
-    encoder_global_attn_indexes: tuple[int, ...] = (1,)
-    image_size: int = 128
-    prompt_embed_dim: int = 32
-    window_size: int = 4
-    decoder_mlp_dim: int = 64
-    decoder_num_heads: int = 2
-    iou_head_hidden_dim: int = 32
-
-    def arch(self) -> SamArch:
-        return SamArch(**{k: v for k, v in asdict(self).items()})
+# small SAM dimensions (the real ViT-B is 768 wide, 12 deep, 1024 px, prompt dim 256)
+TINY_SAM = SamArch(encoder_embed_dim=32, encoder_depth=2, encoder_num_heads=2, encoder_global_attn_indexes=(1,),
+                   image_size=128, prompt_embed_dim=32, window_size=4, decoder_mlp_dim=64, decoder_num_heads=2,
+                   iou_head_hidden_dim=32)
 
 
-def make_tiny_sam(checkpoint: str | Path, dims: TinySam = TinySam(), *, seed: int = 0) -> Path:
+def make_tiny_sam(checkpoint: str | Path, arch: SamArch = TINY_SAM, *, seed: int = 0) -> Path:
     """A random-weight SAM saved as ``torch.save(model.state_dict(), checkpoint)`` (the layout of
     sam_vit_h_4b8939.pth) plus the sidecar ``<checkpoint stem>.json`` that tells the loader its
     dimensions (real checkpoints need none: their type is read from the weights)."""
@@ -113,7 +100,6 @@ def make_tiny_sam(checkpoint: str | Path, dims: TinySam = TinySam(), *, seed: in
     checkpoint = Path(checkpoint)
     checkpoint.parent.mkdir(parents=True, exist_ok=True)
     torch.manual_seed(seed)
-    arch = dims.arch()
     sam = build_sam(arch)
     with torch.no_grad():  # predicted IoUs near 0.7 (random heads give values far outside [0, 1])
         last = sam.mask_decoder.iou_prediction_head.layers[-1]
