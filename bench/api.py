@@ -1,7 +1,7 @@
 """Inventory-query throughput and latency of the API: a scan with 10,000 assets in
 PostgreSQL (loopback), uvicorn serving ``services.api.app:app``, 32 concurrent clients.
 
-    python bench/api.py [--assets 10000] [--clients 32] [--seconds 15] [--workers 2]
+    python bench/api.py [--assets 10000] [--clients 32] [--seconds 15] [--workers 1 2]
                         [--server-tree OLD_CHECKOUT] [--out PATH]
 
 Queries mix the inventory's filters: label, minimum confidence, 3D box, each sort order and
@@ -9,7 +9,11 @@ cursor pages (limit 50). The baseline, measured in the same run, is GET /health 
 database). The database is ANALYZEd after seeding (as autovacuum would soon do), and the
 clients are plain keep-alive HTTP/1.1 connections (see HttpConnection). ``--server-tree``
 serves an older checkout (e.g. ``git archive`` of a commit) for before/after runs under the
-same conditions. Targets: p99 < 100 ms and >= 300 requests/s. Writes bench/results/api.json."""
+same conditions; ``SPLATSCAN_API_ASYNC_READS=false`` serves the inventory through worker threads
+instead of the async engine. Each worker count is one run. "per-conn req" is the fewest and
+most requests one client connection completed: with several uvicorn workers the kernel hands
+a burst of new connections to whichever worker accepts first, so some workers serve more
+connections than others, which shows as skew there and as a longer latency tail. Targets: p99 < 100 ms and >= 300 requests/s. Writes bench/results/api.json."""
 
 from __future__ import annotations
 
@@ -131,6 +135,7 @@ class HttpConnection:
 async def load(url: str, headers: dict, make_queries, clients: int, seconds: float, follow_cursor: bool):
     host, port = url.split("//")[1].split(":")
     latencies: list[float] = []
+    per_client = [0] * clients  # requests each connection completed: a skew shows uneven serving
     errors = 0
     deadline = time.perf_counter() + seconds
 
@@ -144,6 +149,7 @@ async def load(url: str, headers: dict, make_queries, clients: int, seconds: flo
                 t0 = time.perf_counter()
                 status, hdrs, body = await c.get(path, params)
                 latencies.append(time.perf_counter() - t0)
+                per_client[i] += 1
                 if status != 200:
                     errors += 1
                 elif follow_cursor and path.endswith("/assets"):
@@ -161,8 +167,10 @@ async def load(url: str, headers: dict, make_queries, clients: int, seconds: flo
     wall = time.perf_counter() - t0
     lat = np.array(latencies) * 1000
     return {"requests": len(lat), "errors": errors, "seconds": wall, "rps": len(lat) / wall,
-            "p50_ms": float(np.percentile(lat, 50)), "p99_ms": float(np.percentile(lat, 99)),
-            "mean_ms": float(lat.mean())}
+            "p50_ms": float(np.percentile(lat, 50)), "p90_ms": float(np.percentile(lat, 90)),
+            "p99_ms": float(np.percentile(lat, 99)), "max_ms": float(lat.max()),
+            "mean_ms": float(lat.mean()), "client_requests_min": min(per_client),
+            "client_requests_max": max(per_client)}
 
 
 def free_port() -> int:
@@ -184,34 +192,14 @@ def wait_up(url: str, timeout: float = 60) -> None:
     raise RuntimeError("uvicorn did not come up")
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--assets", type=int, default=10_000)
-    ap.add_argument("--clients", type=int, default=32)
-    ap.add_argument("--seconds", type=float, default=15.0)
-    ap.add_argument("--workers", type=int, default=2, help="uvicorn worker processes")
-    ap.add_argument("--server-tree", type=Path, default=ROOT,
-                    help="serve the API from this source tree (an older checkout, for before/after runs)")
-    ap.add_argument("--out", type=Path, default=ROOT / "bench" / "results" / "api.json")
-    args = ap.parse_args()
-
-    from splatscan.infra.db import drop_schema, make_engine
-
-    schema = f"bench_{uuid.uuid4().hex[:8]}"
-    sid, token = seed_database(schema, args.assets)
+def serve_and_load(args, env: dict, workers: int, sid: str, token: str) -> dict:
+    """One uvicorn with ``workers`` processes: the /health baseline, then the inventory mix."""
     port = free_port()
     url = f"http://127.0.0.1:{port}"
-    tmp = tempfile.mkdtemp(prefix="bench-api-")
-    env = {**os.environ, "SPLATSCAN_DATABASE_URL": PG_URL, "SPLATSCAN_DATABASE_SCHEMA": schema,
-           "SPLATSCAN_API_KEY_PEPPER": "bench-pepper", "SPLATSCAN_STORAGE__ROOT": f"{tmp}/objects",
-           "SPLATSCAN_WORK_DIR": f"{tmp}/work",
-           "PYTHONPATH": os.pathsep.join([str(args.server_tree), str(args.server_tree / "shared")]),
-           # the per-key rate limit (services/api/middleware.py) would cap one key at 20 req/s:
-           # this measures the query path, so it is lifted
-           "SPLATSCAN_RATE_LIMIT_PER_S": "1000000", "SPLATSCAN_RATE_LIMIT_BURST": "1000000"}
     server = subprocess.Popen([sys.executable, "-m", "uvicorn", "services.api.app:app", "--host", "127.0.0.1",
-                               "--port", str(port), "--workers", str(args.workers), "--log-level", "warning",
-                               "--no-access-log", "--loop", "uvloop", "--http", "httptools"], cwd=args.server_tree, env=env)
+                               "--port", str(port), "--workers", str(workers), "--log-level", "warning",
+                               "--no-access-log", "--loop", "uvloop", "--http", "httptools"],
+                              cwd=args.server_tree, env=env)
     try:
         wait_up(url)
         headers = {"Authorization": f"Bearer {token}"}
@@ -222,22 +210,58 @@ def main() -> None:
     finally:
         server.terminate()
         server.wait(timeout=20)
+    return {"uvicorn_workers": workers, "inventory": inv, "baseline_health": health,
+            "ratio_rps_vs_health": inv["rps"] / health["rps"],
+            "meets_targets": inv["p99_ms"] < 100 and inv["rps"] >= 300 and inv["errors"] == 0}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--assets", type=int, default=10_000)
+    ap.add_argument("--clients", type=int, default=32)
+    ap.add_argument("--seconds", type=float, default=15.0)
+    ap.add_argument("--workers", type=int, nargs="+", default=[1, 2],
+                    help="uvicorn worker process counts, one run each")
+    ap.add_argument("--server-tree", type=Path, default=ROOT,
+                    help="serve the API from this source tree (an older checkout, for before/after runs)")
+    ap.add_argument("--out", type=Path, default=ROOT / "bench" / "results" / "api.json")
+    args = ap.parse_args()
+
+    from splatscan.infra.db import drop_schema, make_engine
+
+    schema = f"bench_{uuid.uuid4().hex[:8]}"
+    sid, token = seed_database(schema, args.assets)
+    tmp = tempfile.mkdtemp(prefix="bench-api-")
+    env = {**os.environ, "SPLATSCAN_DATABASE_URL": PG_URL, "SPLATSCAN_DATABASE_SCHEMA": schema,
+           "SPLATSCAN_API_KEY_PEPPER": "bench-pepper", "SPLATSCAN_STORAGE__ROOT": f"{tmp}/objects",
+           "SPLATSCAN_WORK_DIR": f"{tmp}/work",
+           "PYTHONPATH": os.pathsep.join([str(args.server_tree), str(args.server_tree / "shared")]),
+           # the per-key rate limit (services/api/middleware.py) would cap one key at 20 req/s:
+           # this measures the query path, so it is lifted
+           "SPLATSCAN_RATE_LIMIT_PER_S": "1000000", "SPLATSCAN_RATE_LIMIT_BURST": "1000000"}
+    runs = []
+    try:
+        for workers in args.workers:
+            runs.append(serve_and_load(args, env, workers, sid, token))
+    finally:
         admin = make_engine(PG_URL)
         drop_schema(admin, schema)
         admin.dispose()
-    result = {"server_tree": str(args.server_tree), "assets": args.assets, "clients": args.clients, "uvicorn_workers": args.workers,
-              "cpus": os.cpu_count(), "load_average_1m": os.getloadavg()[0], "inventory": inv, "baseline_health": health,
-              "ratio_rps_vs_health": inv["rps"] / health["rps"],
-              "targets": {"p99_ms": 100, "rps": 300},
-              "meets_targets": inv["p99_ms"] < 100 and inv["rps"] >= 300 and inv["errors"] == 0}
+    result = {"server_tree": str(args.server_tree), "assets": args.assets, "clients": args.clients,
+              "cpus": os.cpu_count(), "load_average_1m": os.getloadavg()[0], "runs": runs,
+              "targets": {"p99_ms": 100, "rps": 300}}
     out = args.out
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(result, indent=1))
-    print(f"{'query':<22}{'req/s':>9}{'p50 ms':>9}{'p99 ms':>9}{'errors':>8}")
-    for name, r in (("GET /health (base)", health), ("inventory queries", inv)):
-        print(f"{name:<22}{r['rps']:>9.0f}{r['p50_ms']:>9.1f}{r['p99_ms']:>9.1f}{r['errors']:>8}")
-    print(f"inventory/health throughput ratio {result['ratio_rps_vs_health']:.2f}; "
-          f"targets p99 < 100 ms and >= 300 req/s: {'met' if result['meets_targets'] else 'NOT met'}")
+    print(f"{'workers':>7} {'query':<20}{'req/s':>8}{'p50 ms':>8}{'p90 ms':>8}{'p99 ms':>8}{'max ms':>8}"
+          f"{'per-conn req':>14}{'errors':>7}")
+    for run in runs:
+        for name, r in (("GET /health (base)", run["baseline_health"]), ("inventory queries", run["inventory"])):
+            print(f"{run['uvicorn_workers']:>7} {name:<20}{r['rps']:>8.0f}{r['p50_ms']:>8.1f}{r['p90_ms']:>8.1f}"
+                  f"{r['p99_ms']:>8.1f}{r['max_ms']:>8.1f}{r['client_requests_min']:>7}-{r['client_requests_max']:<6}"
+                  f"{r['errors']:>7}")
+        print(f"{'':>8}targets p99 < 100 ms and >= 300 req/s: {'met' if run['meets_targets'] else 'NOT met'} "
+              f"(inventory/health throughput {run['ratio_rps_vs_health']:.2f})")
     print(f"wrote {out}")
 
 

@@ -20,7 +20,7 @@ spec:
       containers:
         - name: api
           image: splatscan/api:latest
-          command: ["uvicorn", "services.api.app:app", "--host", "0.0.0.0", "--port", "8000", "--workers", "2"]
+          command: ["uvicorn", "services.api.app:app", "--host", "0.0.0.0", "--port", "8000", "--workers", "1"]
           ports: [{containerPort: 8000, name: http}]
           envFrom: [{configMapRef: {name: splatscan-config}}, {secretRef: {name: splatscan-secrets}}]
           readinessProbe:

@@ -3,12 +3,14 @@
 
 from __future__ import annotations
 
-import anyio
+from contextlib import asynccontextmanager
+
 from fastapi import APIRouter, FastAPI
 from fastapi.responses import JSONResponse
 
 from services.api.deps import _KeyCache
 from services.api.middleware import install as install_guards
+from services.api.reads import AsyncReads, ThreadReads
 from services.api.routes import assets, evaluations, jobs, scans
 from splatscan.errors import SplatScanError
 from splatscan.infra.db import make_engine, make_session_factory
@@ -21,7 +23,8 @@ def create_app(settings: Settings | None = None, *, enqueuer: Enqueuer | None = 
                storage: Storage | None = None, sessions=None) -> FastAPI:
     settings = settings or get_settings()
     app = FastAPI(title="SplatScan", version="1", description="Indoor asset inventories from 360° drone video. "
-                  "Authenticate with `Authorization: Bearer <key>` (`splatscan keys create --org NAME`).")
+                  "Authenticate with `Authorization: Bearer <key>` (`splatscan keys create --org NAME`).",
+                  lifespan=_lifespan)
     app.state.settings = settings
     if sessions is None:
         engine = make_engine(settings.database_url, settings.database_schema)
@@ -31,17 +34,16 @@ def create_app(settings: Settings | None = None, *, enqueuer: Enqueuer | None = 
     else:
         read_engine = sessions.kw["bind"]
     app.state.sessions = sessions
-    # the inventory routes run single read-only Core statements: autocommit, so no
-    # BEGIN/ROLLBACK round trips
-    app.state.read_engine = read_engine.execution_options(isolation_level="AUTOCOMMIT")
-    app.state.read_limiter = anyio.CapacityLimiter(READ_THREADS)
+    # the hot read routes (services.api.reads): worker threads until the lifespan, on
+    # PostgreSQL, swaps in the async engine
+    app.state.reads = ThreadReads(read_engine, READ_THREADS)
     app.state.storage = storage or make_storage(settings)
     app.state.enqueuer = enqueuer or CeleryEnqueuer(make_celery(settings), settings.queue_prefix)
     app.state.key_cache = _KeyCache(ttl_s=settings.api_key_cache_s)
     app.state.scan_cache = _KeyCache(ttl_s=settings.api_key_cache_s)
 
     v1 = APIRouter(prefix="/v1")
-    for r in (scans.router, jobs.router, assets.router, evaluations.router):
+    for r in (assets.router, scans.router, jobs.router, evaluations.router):
         v1.include_router(r)
     app.include_router(v1)
     install_guards(app, settings)  # body size limits, per-key rate limits, secret-free logs
@@ -57,11 +59,27 @@ def create_app(settings: Settings | None = None, *, enqueuer: Enqueuer | None = 
     return app
 
 
-# The inventory routes' threads (services.api.routes.assets._in_read_thread) and their pool:
-# one connection per thread, so no request queues for a connection, and no ping on each
-# checkout (a read is retried once on a dead connection).
+# The hot read routes' worker threads (without the async engine) and their pool: one
+# connection per thread, so no request queues for a connection, and no ping on each checkout
+# (a read is retried once on a dead connection).
 READ_THREADS = 2
 _READ_POOL = {"pool_size": READ_THREADS, "max_overflow": 0, "pool_pre_ping": False}
+
+
+@asynccontextmanager
+async def _lifespan(app: FastAPI):
+    settings: Settings = app.state.settings
+    threads: ThreadReads = app.state.reads
+    url = threads.engine.url
+    if settings.api_async_reads and url.get_backend_name() == "postgresql":
+        # opened here, in the serving event loop, which its connections then belong to
+        app.state.reads = AsyncReads(url.render_as_string(hide_password=False), settings.database_schema,
+                                     settings.api_read_connections)
+    try:
+        yield
+    finally:
+        await app.state.reads.close()
+        app.state.reads = threads
 
 
 def __getattr__(name: str):

@@ -129,26 +129,40 @@ def test_hand_built_bodies_keep_their_schemas_and_cursors_their_type(api, auth, 
     assert r.status_code == 422 and "cursor" in r.json()["detail"]
 
 
-def test_inventory_read_survives_a_dropped_database_connection(api, auth, published):
-    """The inventory's pool does not ping each checkout: a dead connection costs one retry."""
+@pytest.mark.parametrize("reads", ["async", "threads"])
+def test_inventory_read_survives_a_dropped_database_connection(api, auth, published, reads):
+    """Neither read pool pings each checkout: a dead connection costs one retry, not an error.
+    "async" is the pool the lifespan opens on PostgreSQL; "threads" the fallback's."""
     from sqlalchemy import text
 
+    from services.api.reads import AsyncReads, ThreadReads, application_name
     from splatscan.infra.db import make_engine
 
     client, app = api
     sid, _ = published
     settings = app.state.settings
-    engine = make_engine(settings.database_url, settings.database_schema, pool_pre_ping=False, pool_size=1,
-                         max_overflow=0)
-    app.state.read_engine = engine.execution_options(isolation_level="AUTOCOMMIT")
+    url = f"/v1/scans/{sid}/assets"
+    engine = None
+    if reads == "threads":
+        engine = make_engine(settings.database_url, settings.database_schema, pool_pre_ping=False, pool_size=1,
+                             max_overflow=0)
+        app.state.reads = ThreadReads(engine, threads=1)
+    else:
+        assert isinstance(app.state.reads, AsyncReads)
     try:
-        url = f"/v1/scans/{sid}/assets"
         first = client.get(url, headers=auth).json()
-        with engine.connect() as conn:  # the one pooled connection
-            pid = conn.execute(text("SELECT pg_backend_pid()")).scalar()
         with app.state.sessions() as s:
-            assert s.execute(text("SELECT pg_terminate_backend(:pid)"), {"pid": pid}).scalar()
+            if engine is not None:
+                with engine.connect() as conn:  # the one pooled connection
+                    pids = [conn.execute(text("SELECT pg_backend_pid()")).scalar()]
+            else:
+                pids = s.execute(text("SELECT pid FROM pg_stat_activity WHERE application_name = :n"),
+                                 {"n": application_name(settings.database_schema)}).scalars().all()
+            assert pids
+            for pid in pids:
+                assert s.execute(text("SELECT pg_terminate_backend(:pid)"), {"pid": pid}).scalar()
         again = client.get(url, headers=auth)
         assert again.status_code == 200 and again.json() == first
     finally:
-        engine.dispose()
+        if engine is not None:
+            engine.dispose()

@@ -13,10 +13,8 @@ from typing import Annotated, Literal
 
 import orjson
 from fastapi import APIRouter, HTTPException, Query, Request
-import anyio.to_thread
 from fastapi.responses import Response, StreamingResponse
 from sqlalchemy import and_, bindparam, func, or_, select
-from sqlalchemy.exc import DBAPIError
 from sqlalchemy.orm import selectinload
 
 from services.api import schemas
@@ -63,11 +61,12 @@ _LIST_COLUMNS = (_A.c.object_id, _A.c.label, _A.c.confidence, _A.c.cx, _A.c.cy, 
 _SORT_KEYS = {"confidence": _A.c.confidence, "id": _A.c.object_id, "label": _A.c.label}
 
 
-def _asset_public(a) -> dict:
-    """An Asset row (ORM object or plain row of _LIST_COLUMNS) as AssetPublic's dict."""
-    return {"id": a.object_id, "label": a.label, "confidence": a.confidence, "center": (a.cx, a.cy, a.cz),
-            "box": {"min": (a.min_x, a.min_y, a.min_z), "max": (a.max_x, a.max_y, a.max_z)},
-            "n_gaussians": a.n_gaussians}
+def _asset_public(row) -> dict:
+    """A row starting with _LIST_COLUMNS as AssetPublic's dict. (Rows are unpacked as tuples:
+    attribute access on a Row costs more than the rest of building the page.)"""
+    oid, label, conf, cx, cy, cz, x0, y0, z0, x1, y1, z1, n_gaussians = row[:13]
+    return {"id": oid, "label": label, "confidence": conf, "center": (cx, cy, cz),
+            "box": {"min": (x0, y0, z0), "max": (x1, y1, z1)}, "n_gaussians": n_gaussians}
 
 
 def _json(body) -> Response:
@@ -127,30 +126,7 @@ def _inventory_query(scan_id: str, label, min_confidence, box, sort: str, limit:
     return stmt, params
 
 
-def _read(engine, statement, params: dict, one: bool = False):
-    """Run a read-only statement; once more on a fresh connection when the pooled one turns
-    out dead (the read engine does not ping each checkout: a database restart costs one retry
-    rather than a round trip on every request)."""
-    for attempt in (0, 1):
-        try:
-            with engine.connect() as conn:
-                result = conn.execute(statement, params)
-                return result.first() if one else result.all()
-        except DBAPIError as exc:
-            if attempt or not exc.connection_invalidated:
-                raise
-    raise AssertionError("unreachable")
-
-
-async def _in_read_thread(request: Request, fn, *args):
-    """``fn(*args)`` on a worker thread, at most ``app.state.read_limiter`` of them at once:
-    dozens of threads contending for the GIL while waiting on the database turn a few
-    milliseconds of work into a long latency tail; waiting here (FIFO) does not."""
-    return await anyio.to_thread.run_sync(fn, *args, limiter=request.app.state.read_limiter)
-
-
-def _inventory_page(engine, q, params: dict, sort: str, limit: int) -> dict:
-    rows = _read(engine, q, params)
+def _inventory_page(rows, sort: str, limit: int) -> dict:
     more = len(rows) > limit
     rows = rows[:limit]
     next_cursor = None
@@ -170,11 +146,12 @@ async def list_assets(scan_id: OwnedScanId, request: Request,
                       sort: Sort = "-confidence",
                       limit: Annotated[int, Query(ge=1, le=1000)] = 100,
                       cursor: str | None = None):
-    # async, with one threadpool hop for the query (the key and the scan's owner are cached):
-    # the inventory is the API's busiest route
+    # the API's busiest route: async, the key and the scan's owner cached, one statement
+    # through app.state.reads (services/api/reads.py)
     q, params = _inventory_query(scan_id, label, min_confidence, _parse_box(box), sort, limit,
                                  _decode_cursor(cursor) if cursor else None)
-    return _json(await _in_read_thread(request, _inventory_page, request.app.state.read_engine, q, params, sort, limit))
+    [rows] = await request.app.state.reads.fetch((q, params))
+    return _json(_inventory_page(rows, sort, limit))
 
 
 @router.get("/assets/summary", response_model=schemas.InventorySummary)
@@ -193,18 +170,20 @@ def _get_asset(session, scan: Scan, object_id: int) -> Asset:
     return a
 
 
-_DETAIL_COLUMNS = (_A.c.id, *_LIST_COLUMNS, _A.c.label_scores, _A.c.n_masks, _A.c.job_id, _A.c.thumbnail_key)
+_DETAIL_COLUMNS = (*_LIST_COLUMNS, _A.c.id, _A.c.label_scores, _A.c.n_masks, _A.c.job_id, _A.c.thumbnail_key)
 _DETAIL = select(*_DETAIL_COLUMNS).where(_A.c.scan_id == bindparam("scan_id"),
                                          _A.c.object_id == bindparam("object_id"))
+# the asset's sightings, found by the same parameters (both statements go out together)
 _SIGHTINGS = (select(_O.c.view, _O.c.x, _O.c.y, _O.c.w, _O.c.h, _O.c.score, _O.c.source)
-              .where(_O.c.asset_id == bindparam("asset_id")).order_by(_O.c.id))
+              .join(_A, _A.c.id == _O.c.asset_id)
+              .where(_A.c.scan_id == bindparam("scan_id"), _A.c.object_id == bindparam("object_id"))
+              .order_by(_O.c.id))
 
 
-def _asset_detail(engine, scan_id: str, object_id: int) -> tuple[dict, bool]:
-    a = _read(engine, _DETAIL, {"scan_id": scan_id, "object_id": object_id}, one=True)
-    if a is None:
+def _asset_detail(found, views, scan_id: str, object_id: int) -> tuple[dict, bool]:
+    if not found:
         raise HTTPException(404, f"asset {object_id} not found in scan {scan_id}")
-    views = _read(engine, _SIGHTINGS, {"asset_id": a.id})
+    a = found[0]
     body = {**_asset_public(a), "label_scores": {k: float(v) for k, v in (a.label_scores or {}).items()},
             "n_masks": a.n_masks, "job_id": a.job_id,
             "views": [{"view": o.view, "bbox": (o.x, o.y, o.w, o.h), "score": o.score, "source": o.source}
@@ -214,7 +193,9 @@ def _asset_detail(engine, scan_id: str, object_id: int) -> tuple[dict, bool]:
 
 @router.get("/assets/{object_id}", response_model=schemas.AssetDetail)
 async def get_asset(scan_id: OwnedScanId, object_id: int, request: Request):
-    body, has_thumb = await _in_read_thread(request, _asset_detail, request.app.state.read_engine, scan_id, object_id)
+    params = {"scan_id": scan_id, "object_id": object_id}
+    found, views = await request.app.state.reads.fetch((_DETAIL, params), (_SIGHTINGS, params))
+    body, has_thumb = _asset_detail(found, views, scan_id, object_id)
     body["thumbnail_url"] = (str(request.url_for("asset_thumbnail", scan_id=scan_id, object_id=object_id))
                              if has_thumb else None)
     return _json(body)

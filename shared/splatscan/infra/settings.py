@@ -42,6 +42,8 @@ class Settings(BaseSettings):
     work_dir: Path = DEFAULT_HOME / "work"   # workers' local copies of scans
     api_key_pepper: str = DEV_PEPPER         # HMAC key for stored API-key hashes
     api_key_cache_s: float = 30.0            # a verified key is trusted this long without a lookup
+    api_async_reads: bool = True             # PostgreSQL: the inventory routes read through an async engine
+    api_read_connections: int = Field(4, ge=1, le=64)  # …whose pool per API process has this many
     max_upload_bytes: int = 20 * 1024**3     # video / archive upload limit
     upload_chunk_bytes: int = 1024 * 1024
     presign_expiry_s: int = Field(3600, ge=1, le=7 * 24 * 3600)  # S3 caps pre-signed URLs at 7 days
