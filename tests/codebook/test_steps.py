@@ -6,7 +6,8 @@ import pytest
 from splatscan.codebook.bank import SetBank
 from splatscan.codebook.gaga import gaga_associate
 from splatscan.codebook.inliers import depth_adaptive_inliers, front_percentage_inliers
-from splatscan.codebook.object_filter import filter_objects, object_confidence, object_filter_applies
+from splatscan.codebook.object_filter import (drop_single_mask_objects, filter_objects, object_confidence,
+                                               object_filter_applies, object_filter_rule)
 from splatscan.codebook.objects import CodebookObject, MaskEntry
 from splatscan.codebook.outliers import OutlierParams, elbow_epsilon, inlier_mask
 from splatscan.codebook.projection import project_centres
@@ -182,6 +183,17 @@ def test_label_voting_and_object_confidence():
     assert len(kept) == 1 and kept[0].confidence == pytest.approx(np.log(3) * 1.9 / 3)
     assert object_filter_applies("auto", 11) and not object_filter_applies("auto", 10)
     assert object_filter_applies("on", 3) and not object_filter_applies("off", 30)
+
+
+def test_object_filter_rule_keeps_the_papers_threshold_and_drops_single_mask_objects_below_it():
+    assert [object_filter_rule(m, 29) for m in ("auto", "paper", "on", "off")] == \
+        ["tau_object", "tau_object", "tau_object", "none"]
+    assert [object_filter_rule(m, 8) for m in ("auto", "paper", "on", "off")] == \
+        ["single_mask", "none", "tau_object", "none"]
+    with pytest.raises(ValueError, match="object_filter"):
+        object_filter_rule("sometimes", 8)
+    objs = [CodebookObject("door", [0, 1], np.arange(3)), CodebookObject("lamp", [2], np.arange(2))]
+    assert [o.label for o in drop_single_mask_objects(objs)] == ["door"]
 
 
 def test_outlier_removal_drops_floaters_and_keeps_the_object():

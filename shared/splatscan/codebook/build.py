@@ -3,7 +3,8 @@
 ``run_codebook`` runs, in order: 2A inliers per mask (``inliers``), 2B semantic-constrained
 merging (``semantic_merge``), 2C first low-weight filtering, 2D spatial merging, 2E second
 low-weight filtering (``weights``, ``spatial_merge``), 2F label voting (``voting``), then 3A
-object filtering (``object_filter``, automatic above 10 classes) and 3B spatial outlier
+object filtering (``object_filter``: the paper's tau_object above 10 classes, otherwise only
+single-mask objects dropped) and 3B spatial outlier
 removal (``outliers``), and writes codebook.json, object_gaussians.npz, relabelled masks and
 detections.json (``result``).
 
@@ -28,7 +29,8 @@ import numpy as np
 
 from splatscan.codebook import gaga as gaga_mod
 from splatscan.codebook.inliers import depth_adaptive_inliers, front_percentage_inliers, mask_mean_depth
-from splatscan.codebook.object_filter import filter_objects, object_filter_applies, with_confidence
+from splatscan.codebook.object_filter import (MODES as OBJECT_FILTER_MODES, drop_single_mask_objects,
+                                               filter_objects, object_filter_rule, with_confidence)
 from splatscan.codebook.objects import CodebookObject, MaskEntry
 from splatscan.codebook.outliers import OutlierParams, remove_spatial_outliers
 from splatscan.codebook.projection import GaussianIndex, project_centres
@@ -58,7 +60,9 @@ class CodebookParams:
     depth_window: int = 7  # 2A neighbourhood window
     depth_cap: float = 0.5  # 2A T, metres
     depth_floor: float = 0.0  # 2A lower bound on delta, metres (the paper has none)
-    object_filter: str = "auto"  # 3A: "auto" (when > object_filter_classes classes), "on", "off"
+    # 3A: "auto" (tau_object above object_filter_classes classes, else only single-mask objects
+    # removed), "paper" (tau_object above that, nothing otherwise), "on", "off"
+    object_filter: str = "auto"
     object_filter_classes: int = 10
     min_pts: int = 6  # 3B minPts
     min_membership: float = 0.05  # 3B: drop points with lower HDBSCAN membership
@@ -103,8 +107,9 @@ class CodebookParams:
             raise InputError(f"depth_window = {self.depth_window}: must be an odd positive integer")
         if self.depth_cap < 0 or self.depth_floor < 0:
             raise InputError("depth_cap and depth_floor must be >= 0")
-        if self.object_filter not in ("auto", "on", "off"):
-            raise InputError(f"object_filter = {self.object_filter!r}: choose 'auto', 'on' or 'off'")
+        if self.object_filter not in OBJECT_FILTER_MODES:
+            raise InputError(f"object_filter = {self.object_filter!r}: choose one of "
+                             f"{', '.join(OBJECT_FILTER_MODES)}")
         if self.box_source not in ("depth", "index"):
             raise InputError(f"box_source = {self.box_source!r}: choose 'depth' or 'index'")
         if self.min_pts < 1 or self.gaga_patches < 1:
@@ -255,9 +260,12 @@ def build_objects(entries: list[MaskEntry], means: np.ndarray, n_classes: int, p
         objs = timed("filter2", filter_low_weight, objs, entries, tau=params.tau_filter2)
     objs = timed("voting", vote_labels, objs, entries)
     objs = with_confidence(objs, entries)
-    if "object_filter" not in skip and object_filter_applies(params.object_filter, n_classes,
-                                                              params.object_filter_classes):
+    rule = "none" if "object_filter" in skip else object_filter_rule(params.object_filter, n_classes,
+                                                                      params.object_filter_classes)
+    if rule == "tau_object":
         objs = timed("object_filter", filter_objects, objs, entries, tau_object=params.tau_object)
+    elif rule == "single_mask":
+        objs = timed("object_filter", drop_single_mask_objects, objs)
     if "outliers" not in skip:
         op = OutlierParams(min_pts=params.min_pts, min_membership=params.min_membership,
                            knee_sensitivity=params.knee_sensitivity, max_points=params.outlier_max_points,
@@ -307,6 +315,8 @@ def run_codebook(scan_root: str | Path, out_root: str | Path, params: CodebookPa
         "n_masks": len(entries),
         "n_masks_without_inliers": int(sum(1 for e in entries if e.gaussians.size == 0)),
         "n_objects": len(objects),
+        "object_filter_rule": ("none" if params.method == "gaga" or "object_filter" in params.without else
+                               object_filter_rule(params.object_filter, len(scan.classes), params.object_filter_classes)),
         "n_depth_rendered": n_rendered,
         "n_detection_views": len(test_views),
         "views_per_s_2a_2f": n_views / steps_2a_2f if steps_2a_2f > 0 else None,

@@ -1,4 +1,11 @@
-"""Step 3A: low-confidence object filtering."""
+"""Step 3A: low-confidence object filtering.
+
+The paper applies 3A (c_O < tau_object removed) only to scans with many classes (more than
+10), where the detector's false positives abound. Below that, mode "auto" still removes the
+objects that rest on a single mask: c_O is 0 for them by the paper's own formula (log 1), and
+a 360-degree capture sees every real object from several views, so such an object is one
+unconfirmed detection. Mode "paper" keeps the paper's rule exactly (nothing removed below
+the class threshold), "on" applies tau_object always, "off" never."""
 
 from __future__ import annotations
 
@@ -30,12 +37,24 @@ def filter_objects(objects: Sequence[CodebookObject], masks: Sequence[MaskEntry]
     return [o for o in with_confidence(objects, masks) if o.confidence >= tau_object]
 
 
+def drop_single_mask_objects(objects: Sequence[CodebookObject]) -> list[CodebookObject]:
+    """The objects supported by at least two masks."""
+    return [o for o in objects if len(o.masks) >= 2]
+
+
+MODES = ("auto", "paper", "on", "off")
+
+
+def object_filter_rule(mode: str, n_classes: int, auto_above: int = 10) -> str:
+    """Which filter 3A applies: "tau_object" (the paper's c_O threshold), "single_mask" (only
+    objects of one mask removed) or "none"."""
+    if mode not in MODES:
+        raise ValueError(f"object_filter must be one of {', '.join(MODES)}, got {mode!r}")
+    if mode == "on" or (mode in ("auto", "paper") and n_classes > auto_above):
+        return "tau_object"
+    return "single_mask" if mode == "auto" else "none"
+
+
 def object_filter_applies(mode: str, n_classes: int, auto_above: int = 10) -> bool:
-    """3A runs when ``mode`` is 'on', or 'auto' and the scan has more than ``auto_above`` classes."""
-    if mode == "on":
-        return True
-    if mode == "off":
-        return False
-    if mode == "auto":
-        return n_classes > auto_above
-    raise ValueError(f"object_filter must be 'auto', 'on' or 'off', got {mode!r}")
+    """Whether the paper's c_O threshold runs."""
+    return object_filter_rule(mode, n_classes, auto_above) == "tau_object"
