@@ -68,3 +68,5 @@ def test_paper_bench_tables_and_figures(tmp_path, monkeypatch):
         assert (tmp_path / "bench" / name).stat().st_size > 2000
     assert doc["ratios"]["per_seed"][0]["f1_ours_over_gaga"] == pytest.approx(1.25)
     assert all("qualitative_error" not in r for r in [doc["runs"][0]["figures"]])
+    assert doc["runs"][0]["figures"]["temporal_f1"] == "temporal_f1_seed0.png"  # relative: the folder can move
+    assert "`temporal_f1_seed0.png`" in md

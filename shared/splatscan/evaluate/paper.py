@@ -156,7 +156,9 @@ def run_paper_bench(out_dir: str | Path, params: PaperBenchParams = PaperBenchPa
         step += 1
         runs.append(per_seed)
         figures = _figures(scan_root, seed_dir, per_seed, out_dir, seed, params)
-        per_seed["figures"] = figures
+        # relative to OUT_DIR, so that paper.md's links survive moving or committing the folder
+        per_seed["figures"] = {k: (str(Path(v).relative_to(out_dir)) if k != "qualitative_error" else v)
+                               for k, v in figures.items()}
     tables = paper_tables([{k: v for k, v in r.items() if k != "figures"} for r in runs])
     doc = {"format": "splatscan-paper-bench/1", "params": params.to_dict(), "synthetic": synth_info,
            "tables": {k: v["json"] for k, v in tables.items()},
