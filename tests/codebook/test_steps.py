@@ -1,5 +1,7 @@
 """Unit tests of the codebook steps on hand-made arrays."""
 
+import os
+
 import numpy as np
 import pytest
 
@@ -100,6 +102,30 @@ def test_front_percentage_keeps_nearest_fifth_per_patch():
     mask[:2, :4] = True
     ids = front_percentage_inliers(p, mask, n_patch=32, fraction=0.2)
     assert ids.tolist() == [0, 1, 11]  # 2 of 10 nearest; max(floor(0.6), 1) = 1 of 3
+
+
+def test_inlier_arrays_do_not_pin_the_views_buffers():
+    """Each mask's inlier array must own a buffer of its own size: a slice of the view-sized
+    scratch buffer kept 12 GB alive over a full-size scan's 8,769 masks. Here 60 small masks
+    of a view with 1M projected centres would pin 60 x 4 MB per method."""
+    def mapped_mb():  # virtual size: a pinned buffer counts whether or not its pages were touched
+        with open("/proc/self/statm") as f:
+            return int(f.read().split()[0]) * os.sysconf("SC_PAGE_SIZE") / 2**20
+
+    c = cam(64, 64, 64.0)
+    rng = np.random.default_rng(0)
+    n = 1_000_000
+    p = project_centres(points_at_pixels(c, rng.integers(0, 64, n), rng.integers(0, 64, n), np.full(n, 1.5)), c)
+    mask = np.zeros((64, 64), bool)
+    mask[:2, :2] = True
+    depth = np.full((64, 64), 1.5, np.float32)
+    depth_adaptive_inliers(p, mask, depth)  # compiled before measuring
+    front_percentage_inliers(p, mask, n_patch=32, fraction=0.2)
+    before = mapped_mb()
+    kept = [depth_adaptive_inliers(p, mask, depth)[0] for _ in range(60)]
+    kept += [front_percentage_inliers(p, mask, n_patch=32, fraction=0.2) for _ in range(60)]
+    assert all(k.size > 0 for k in kept)
+    assert mapped_mb() - before < 60
 
 
 # ---- bank, 2B, GAGA -----------------------------------------------------------------------

@@ -64,7 +64,8 @@ def _depth_inliers(mask, depth, start, order, z_sorted, half, cap, floor, y0, y1
                     out[n] = order[k]
                     n += 1
     mean = dsum / dcount if dcount > 0 else np.nan
-    return out[:n], mean
+    # a copy: the slice would keep the whole view-sized buffer alive with every mask's entry
+    return out[:n].copy(), mean
 
 
 def _bbox(mask: np.ndarray) -> tuple[int, int, int, int]:
@@ -131,7 +132,7 @@ def _front_percentage(mask, start, order, z_sorted, n_patch, fraction, y0, y1, x
             for j in range(keep):
                 out[n] = buf_id[idx[j]]
                 n += 1
-    return out[:n]
+    return out[:n].copy()  # not a view of the view-sized buffer (see _depth_inliers)
 
 
 def front_percentage_inliers(proj: ViewProjection, mask: np.ndarray, *, n_patch: int = 32,
