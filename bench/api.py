@@ -13,7 +13,8 @@ same conditions; ``SPLATSCAN_API_ASYNC_READS=false`` serves the inventory throug
 instead of the async engine. Each worker count is one run. "per-conn req" is the fewest and
 most requests one client connection completed: with several uvicorn workers the kernel hands
 a burst of new connections to whichever worker accepts first, so some workers serve more
-connections than others, which shows as skew there and as a longer latency tail. Targets: p99 < 100 ms and >= 300 requests/s. Writes bench/results/api.json."""
+connections than others, which shows as skew there and as a longer latency tail.
+Targets: p99 < 100 ms and >= 300 requests/s. Writes bench/results/api.json."""
 
 from __future__ import annotations
 

@@ -9,7 +9,7 @@ from splatscan.codebook.bank import SetBank
 from splatscan.codebook.gaga import gaga_associate
 from splatscan.codebook.inliers import depth_adaptive_inliers, front_percentage_inliers
 from splatscan.codebook.object_filter import (drop_single_mask_objects, filter_objects, object_confidence,
-                                               object_filter_applies, object_filter_rule)
+                                               object_filter_rule)
 from splatscan.codebook.objects import CodebookObject, MaskEntry
 from splatscan.codebook.outliers import OutlierParams, elbow_epsilon, inlier_mask
 from splatscan.codebook.projection import project_centres
@@ -207,8 +207,8 @@ def test_label_voting_and_object_confidence():
     objs = [CodebookObject("door", [0, 1, 2], np.arange(3)), CodebookObject("door", [0], np.arange(3))]
     kept = filter_objects(objs, masks, tau_object=0.6)
     assert len(kept) == 1 and kept[0].confidence == pytest.approx(np.log(3) * 1.9 / 3)
-    assert object_filter_applies("auto", 11) and not object_filter_applies("auto", 10)
-    assert object_filter_applies("on", 3) and not object_filter_applies("off", 30)
+    assert object_filter_rule("auto", 11) == "tau_object" and object_filter_rule("auto", 10) != "tau_object"
+    assert object_filter_rule("on", 3) == "tau_object" and object_filter_rule("off", 30) != "tau_object"
 
 
 def test_object_filter_rule_keeps_the_papers_threshold_and_drops_single_mask_objects_below_it():

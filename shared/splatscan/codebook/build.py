@@ -121,6 +121,13 @@ class CodebookParams:
             return "gaga"
         return "ours" if not self.without else "ours-without-" + "+".join(s for s in STEPS if s in self.without)
 
+    def object_filter_rule(self, n_classes: int) -> str:
+        """The 3A filter these parameters apply to a scan of ``n_classes`` classes:
+        "tau_object", "single_mask" or "none" (GAGA and ``--without object_filter``: none)."""
+        if self.method == "gaga" or "object_filter" in self.without:
+            return "none"
+        return object_filter_rule(self.object_filter, n_classes, self.object_filter_classes)
+
     def to_dict(self) -> dict:
         d = asdict(self)
         d["without"] = list(self.without)
@@ -260,8 +267,7 @@ def build_objects(entries: list[MaskEntry], means: np.ndarray, n_classes: int, p
         objs = timed("filter2", filter_low_weight, objs, entries, tau=params.tau_filter2)
     objs = timed("voting", vote_labels, objs, entries)
     objs = with_confidence(objs, entries)
-    rule = "none" if "object_filter" in skip else object_filter_rule(params.object_filter, n_classes,
-                                                                      params.object_filter_classes)
+    rule = params.object_filter_rule(n_classes)
     if rule == "tau_object":
         objs = timed("object_filter", filter_objects, objs, entries, tau_object=params.tau_object)
     elif rule == "single_mask":
@@ -315,8 +321,7 @@ def run_codebook(scan_root: str | Path, out_root: str | Path, params: CodebookPa
         "n_masks": len(entries),
         "n_masks_without_inliers": int(sum(1 for e in entries if e.gaussians.size == 0)),
         "n_objects": len(objects),
-        "object_filter_rule": ("none" if params.method == "gaga" or "object_filter" in params.without else
-                               object_filter_rule(params.object_filter, len(scan.classes), params.object_filter_classes)),
+        "object_filter_rule": params.object_filter_rule(len(scan.classes)),
         "n_depth_rendered": n_rendered,
         "n_detection_views": len(test_views),
         "views_per_s_2a_2f": n_views / steps_2a_2f if steps_2a_2f > 0 else None,

@@ -54,7 +54,3 @@ def object_filter_rule(mode: str, n_classes: int, auto_above: int = 10) -> str:
         return "tau_object"
     return "single_mask" if mode == "auto" else "none"
 
-
-def object_filter_applies(mode: str, n_classes: int, auto_above: int = 10) -> bool:
-    """Whether the paper's c_O threshold runs."""
-    return object_filter_rule(mode, n_classes, auto_above) == "tau_object"
