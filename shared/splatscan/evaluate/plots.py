@@ -42,10 +42,17 @@ def plot_temporal(series: dict[str, dict], full_f1: dict[str, float], path: str 
     ax.set_title(title)
     ax.legend(fontsize=7, ncol=2, loc="lower left")
     ax.grid(alpha=0.3)
+    return _save(fig, path, dpi=110)
+
+
+def _save(fig, path: str | Path, *, dpi: int) -> Path:
+    """Lay out ``fig``, write it to ``path`` (creating its folder) and close it."""
+    import matplotlib.pyplot as plt
+
     fig.tight_layout()
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=dpi)
     plt.close(fig)
     return path
 
@@ -102,9 +109,4 @@ def save_panels(panels: list[tuple[str, np.ndarray]], path: str | Path, *, ncols
     for ax, (title, img) in zip(axes.ravel(), panels):
         ax.imshow(img)
         ax.set_title(title, fontsize=8)
-    fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return path
+    return _save(fig, path, dpi=100)
