@@ -109,6 +109,9 @@ def test_params_validation_and_overrides():
         CodebookParams(method="magic")
     with pytest.raises(InputError):
         CodebookParams(depth_window=4)
+    assert CodebookParams.from_overrides(depth_min_opacity="0.3").depth_min_opacity == 0.3
+    with pytest.raises(InputError, match="depth_min_opacity"):
+        CodebookParams(depth_min_opacity=1.5)
     assert CodebookParams(without=("semantic", "depth")).method_name == "ours-without-depth+semantic"
 
 
@@ -195,3 +198,23 @@ def test_thousands_of_masks_in_one_view(tmp_path, scene):
     res = json.loads((tmp_path / "out" / "masks" / "v01.json").read_text())
     ids = [m["id"] for m in res["masks"]]
     assert len(ids) == len(set(ids))  # masks of one object in one view are merged into one
+
+
+def test_codebook_refuses_depth_made_with_another_min_opacity(tmp_path, scene):
+    scan = write_scan(tmp_path / "scan", scene, default_cameras(2))  # supplied depth, no record
+    with pytest.raises(InputError, match="depth/render.json"):
+        run_codebook(tmp_path / "scan", tmp_path / "out", CodebookParams(depth_min_opacity=0.3))
+    assert not (tmp_path / "out").exists()
+    for v in scan.view_names:
+        scan.depth_path(v).unlink()
+    s = run_codebook(tmp_path / "scan", tmp_path / "out", CodebookParams(depth_min_opacity=0.3))
+    assert s["n_depth_rendered"] == 2
+    assert json.loads((tmp_path / "out" / "codebook.json").read_text())["params"]["depth_min_opacity"] == 0.3
+
+
+def test_a_codebook_with_no_object_left_is_still_a_readable_result(scan_root, tmp_path):
+    out = tmp_path / "none"
+    s = run_codebook(scan_root, out, CodebookParams(object_filter="on", tau_object=1e6))
+    assert s["n_objects"] == 0
+    assert (out / "masks").is_dir() and not list((out / "masks").iterdir())
+    assert json.loads((out / "codebook.json").read_text())["objects"] == []

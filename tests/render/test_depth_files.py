@@ -70,3 +70,69 @@ def test_bad_arguments_are_clear(scan):
     if not torch.cuda.is_available():
         with pytest.raises(InputError, match="needs a CUDA GPU"):
             rasterize(scan.gaussians(), cam, backend="gsplat")
+
+
+def _add_haze(scan, layers: int = 3, opacity: float = 0.25):
+    """Translucent sheets at z = 1 in front of the opaque plane at z = 2: together they take the
+    transmittance below 0.5 (0.75^3 = 0.42), each alone does not. Fewer, wider Gaussians than
+    the plane, as haze is: a third of the scene."""
+    gs = scan.gaussians()
+    g = np.stack(np.meshgrid(np.linspace(-1.5, 1.5, 10), np.linspace(-1, 1, 8)), -1).reshape(-1, 2)
+    sheets = [np.column_stack([g, np.full(len(g), 1.0 + 0.01 * k)]) for k in range(layers)]
+    haze = np.concatenate(sheets)
+    n = len(haze)
+    extra = GaussianScene.from_activated(haze, np.tile([0.25, 0.25, 0.005], (n, 1)), np.tile([1.0, 0, 0, 0], (n, 1)),
+                                         np.full(n, opacity), np.full((n, 3), 0.8))
+    scan.write_gaussians(GaussianScene(np.concatenate([gs.means, extra.means]), np.concatenate([gs.quats, extra.quats]),
+                                       np.concatenate([gs.log_scales, extra.log_scales]),
+                                       np.concatenate([gs.opacity_logits, extra.opacity_logits]),
+                                       np.concatenate([gs.sh, extra.sh])))
+
+
+def test_min_opacity_keeps_the_depth_on_the_surface_behind_haze(scan):
+    from splatscan.scene.depth_record import read_depth_record
+
+    _add_haze(scan)
+    render_depth_files(scan, backend="cpu")
+    centre = scan.read_depth("v0")[10:14, 14:18]
+    assert np.allclose(centre, 1.0, atol=0.05)  # Luiten's median depth stops in the haze
+    assert read_depth_record(scan)["min_opacity"] == 0.0
+    out = render_depth_files(scan, backend="cpu", resume=False, min_opacity=0.3)
+    assert out["rendered"] == 3 and out["min_opacity"] == 0.3
+    assert np.allclose(scan.read_depth("v0")[10:14, 14:18], 2.0, atol=1e-4)
+    assert read_depth_record(scan)["min_opacity"] == 0.3
+
+
+def test_depth_of_another_min_opacity_is_refused_not_mixed(scan):
+    from splatscan.codebook.build import ensure_depth
+    from splatscan.errors import InputError
+
+    render_depth_files(scan, backend="cpu", views=["v0"], min_opacity=0.3)
+    with pytest.raises(InputError, match=r"rendered with min_opacity 0.3 .*--no-resume --min-opacity 0"):
+        render_depth_files(scan, backend="cpu")  # resuming would mix 0.3 and 0 depth
+    with pytest.raises(InputError, match="min_opacity 0.3"):
+        ensure_depth(scan, scan.view_names)  # the codebook would read 0.3 depth as Luiten's
+    assert ensure_depth(scan, scan.view_names, min_opacity=0.3) == 2
+    with pytest.raises(InputError, match=r"must be in \[0, 1\)"):
+        render_depth_files(scan, backend="cpu", min_opacity=1.0)
+
+
+def test_supplied_depth_without_record_counts_as_luitens(scan):
+    from splatscan.codebook.build import ensure_depth
+    from splatscan.errors import InputError
+
+    for v in scan.view_names:
+        scan.write_depth(v, np.full((24, 32), 2.0, np.float32))
+    assert ensure_depth(scan, scan.view_names) == 0
+    with pytest.raises(InputError, match=r"has no depth/render.json \(supplied depth"):
+        ensure_depth(scan, scan.view_names, min_opacity=0.2)
+    assert np.all(scan.read_depth("v1") == 2.0)  # nothing overwritten
+
+
+def test_min_opacity_that_would_remove_most_of_the_scene_is_refused(scan):
+    from splatscan.errors import InputError
+    from splatscan.scene.depth_record import record_path
+
+    with pytest.raises(InputError, match=r"would leave out 100% of the Gaussians.*translucent"):
+        render_depth_files(scan, backend="cpu", min_opacity=0.95)
+    assert not scan.depth_path("v0").is_file() and not record_path(scan).is_file()

@@ -19,6 +19,9 @@ def render(
     depth: bool = typer.Option(False, "--depth", help="Write depth/<view>.npy (median depth) for every view."),
     backend: str = typer.Option("auto", "--backend", help="auto | cpu | torch | gsplat."),
     resume: bool = typer.Option(True, "--resume/--no-resume", help="--depth: skip views whose file exists."),
+    min_opacity: float = typer.Option(0.0, "--min-opacity",
+                                      help="--depth: leave Gaussians below this opacity out of the median depth "
+                                           "(translucent haze, floaters); 0 = Luiten's median depth."),
     background: str = typer.Option("0,0,0", "--background", help="--view: background colour r,g,b in [0, 1]."),
 ) -> None:
     """Render one view as a preview PNG (--view NAME --out PNG) or every view's median depth (--depth)."""
@@ -29,7 +32,7 @@ def render(
         raise InputError("splatscan render: give either --view NAME --out PNG or --depth")
     sd = ScanDir(scan)
     if depth:
-        _render_depth(sd, backend, resume)
+        _render_depth(sd, backend, resume, min_opacity)
         return
     if out is None:
         raise InputError("splatscan render --view: --out PNG is required")
@@ -60,7 +63,7 @@ def render(
                f"{finite.mean():.1%} of pixels have a median depth)")
 
 
-def _render_depth(sd, backend: str, resume: bool) -> None:
+def _render_depth(sd, backend: str, resume: bool, min_opacity: float) -> None:
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
     from splatscan.render import render_depth_files
@@ -77,7 +80,9 @@ def _render_depth(sd, backend: str, resume: bool) -> None:
             elif message.startswith("depth ") and state["total"]:
                 bar.update(task, completed=round(fraction * state["total"]), description=message[6:])
 
-        summary = render_depth_files(sd, backend=backend, resume=resume, progress=progress)
+        summary = render_depth_files(sd, backend=backend, resume=resume, progress=progress, min_opacity=min_opacity)
     rate = f", {summary['s_per_view']:.3f} s/view" if summary["rendered"] else ""
+    if summary["min_opacity"]:
+        rate += f", opacity >= {summary['min_opacity']:g}"
     typer.echo(f"median depth: {summary['rendered']} view(s) rendered, {summary['skipped']} already present "
                f"({summary['backend']} backend{rate}) -> {sd.root / 'depth'}")

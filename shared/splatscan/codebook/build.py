@@ -41,6 +41,7 @@ from splatscan.codebook.weights import filter_low_weight
 from splatscan.errors import InputError
 from splatscan.progress import ProgressFn, no_progress, scaled
 from splatscan.scene import ScanDir
+from splatscan.scene.depth_record import check_depth_record
 
 STEPS = ("depth", "semantic", "filter1", "spatial", "filter2", "object_filter", "outliers")
 METHODS = ("ours", "gaga")
@@ -60,6 +61,7 @@ class CodebookParams:
     depth_window: int = 7  # 2A neighbourhood window
     depth_cap: float = 0.5  # 2A T, metres
     depth_floor: float = 0.0  # 2A lower bound on delta, metres (the paper has none)
+    depth_min_opacity: float = 0.0  # depth pass: leave out Gaussians below this opacity (0 = Luiten's, the paper's)
     # 3A: "auto" (tau_object above object_filter_classes classes, else only single-mask objects
     # removed), "paper" (tau_object above that, nothing otherwise), "on", "off"
     object_filter: str = "auto"
@@ -107,6 +109,8 @@ class CodebookParams:
             raise InputError(f"depth_window = {self.depth_window}: must be an odd positive integer")
         if self.depth_cap < 0 or self.depth_floor < 0:
             raise InputError("depth_cap and depth_floor must be >= 0")
+        if not 0.0 <= self.depth_min_opacity < 1.0:
+            raise InputError(f"depth_min_opacity = {self.depth_min_opacity}: must be in [0, 1)")
         if self.object_filter not in OBJECT_FILTER_MODES:
             raise InputError(f"object_filter = {self.object_filter!r}: choose one of "
                              f"{', '.join(OBJECT_FILTER_MODES)}")
@@ -159,8 +163,11 @@ def test_views_of(scan: ScanDir) -> list[str]:
     return [v for v in views if v in known]
 
 
-def ensure_depth(scan: ScanDir, views: list[str], progress: ProgressFn = no_progress) -> int:
-    """Render median depth for the ``views`` lacking depth/<view>.npy; returns how many."""
+def ensure_depth(scan: ScanDir, views: list[str], progress: ProgressFn = no_progress, *,
+                 min_opacity: float = 0.0) -> int:
+    """Render median depth for the ``views`` lacking depth/<view>.npy; returns how many. Refuses
+    a depth/ made with another ``min_opacity`` (depth/render.json) rather than mix or misuse it."""
+    check_depth_record(scan, min_opacity, list(scan.view_names))
     missing = [v for v in views if not scan.depth_path(v).is_file()]
     if not missing:
         return 0
@@ -175,6 +182,8 @@ def ensure_depth(scan: ScanDir, views: list[str], progress: ProgressFn = no_prog
         kwargs["views"] = missing
     if "progress" in sig.parameters:
         kwargs["progress"] = progress
+    if min_opacity:
+        kwargs["min_opacity"] = min_opacity
     render_depth_files(scan, **kwargs)
     still = [v for v in missing if not scan.depth_path(v).is_file()]
     if still:
@@ -296,7 +305,7 @@ def run_codebook(scan_root: str | Path, out_root: str | Path, params: CodebookPa
     test_views = test_views_of(scan)
     need_depth = sorted(set(v for v in views if scan.has_masks(v)) | set(test_views))
     t0 = time.perf_counter()
-    n_rendered = ensure_depth(scan, need_depth, scaled(progress, 0.0, 0.3))
+    n_rendered = ensure_depth(scan, need_depth, scaled(progress, 0.0, 0.3), min_opacity=params.depth_min_opacity)
     timings["depth"] = time.perf_counter() - t0
     means = scan.gaussians().means  # [N, 3]
     entries = collect_masks(scan, means, params, scaled(progress, 0.3, 0.7), timings)

@@ -107,6 +107,7 @@ def write_result(out_root: Path, scan: ScanDir, params, entries: Sequence[MaskEn
     if mask_dir.is_dir():  # a re-run must not leave masks of an earlier run behind
         for old in mask_dir.rglob("*.json"):
             old.unlink()
+    mask_dir.mkdir(exist_ok=True)  # present even when no object survived, so the result stays readable
     for view, vm in relabelled_masks(entries, objects, sizes).items():
         vm.write(mask_dir / f"{view}.json")
     _write_json(out_root / "detections.json", detections)

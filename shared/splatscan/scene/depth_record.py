@@ -1,0 +1,61 @@
+"""How SCAN/depth/ was made: depth/render.json, written by our depth pass next to the .npy files.
+
+Depth rendered with one ``min_opacity`` must not be mixed with depth of another, nor taken for
+it: the codebook checks the record before it reads or completes depth/. A depth/ folder
+without a record holds supplied depth (FORMATS.md) or depth from Luiten's rule as is, i.e.
+``min_opacity`` 0.
+"""
+
+from __future__ import annotations
+
+import json
+
+from splatscan.errors import FormatError, InputError
+from splatscan.scene.scandir import ScanDir
+
+RECORD_NAME = "render.json"
+RECORD_FORMAT = "splatscan-depth/1"
+
+
+def record_path(scan: ScanDir):
+    return scan.root / "depth" / RECORD_NAME
+
+
+def read_depth_record(scan: ScanDir) -> dict | None:
+    path = record_path(scan)
+    if not path.is_file():
+        return None
+    try:
+        doc = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise FormatError(path, f"not readable JSON ({exc})", hint="delete it and render depth again") from exc
+    if not isinstance(doc, dict) or doc.get("format") != RECORD_FORMAT or \
+            not isinstance(doc.get("min_opacity"), (int, float)):
+        raise FormatError(path, "not a depth render record", field="format",
+                          expected=f'{{"format": "{RECORD_FORMAT}", "min_opacity": <number>}}')
+    return doc
+
+
+def write_depth_record(scan: ScanDir, min_opacity: float, backend: str) -> None:
+    path = record_path(scan)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".json.part")
+    tmp.write_text(json.dumps({"format": RECORD_FORMAT, "depth": "median (transmittance crosses 0.5)",
+                               "min_opacity": float(min_opacity), "backend": backend}, indent=1))
+    tmp.replace(path)
+
+
+def check_depth_record(scan: ScanDir, min_opacity: float, views: list[str]) -> None:
+    """Refuse when depth/ already holds depth for ``views`` made with another min_opacity."""
+    present = [v for v in views if scan.depth_path(v).is_file()]
+    if not present:
+        return
+    record = read_depth_record(scan)
+    have = 0.0 if record is None else float(record["min_opacity"])
+    if abs(have - float(min_opacity)) <= 1e-9:
+        return
+    made = ("has no depth/render.json (supplied depth, or rendered with min_opacity 0)" if record is None
+            else f"was rendered with min_opacity {have:g} (depth/render.json)")
+    raise InputError(f"{scan.root / 'depth'}: its depth for {len(present)} view(s) {made}, but min_opacity "
+                     f"{min_opacity:g} was asked for. Render it again with `splatscan render {scan.root} --depth "
+                     f"--no-resume --min-opacity {min_opacity:g}`, or ask for min_opacity {have:g}.")
