@@ -118,7 +118,7 @@ def with_own_depth(scan: ScanDir, min_opacity: float) -> ScanDir:
     """A sibling of ``scan`` linking all but depth/, for depth made with another min_opacity."""
     if not min_opacity:
         return scan
-    root = scan.root.parent / f"{scan.root.name}_op{min_opacity:g}"
+    root = scan.root.parent / f"{scan.root.name}_op{min_opacity}"
     root.mkdir(exist_ok=True)
     for part in (*SHARED_PARTS, "gaussians.ply"):
         if (scan.root / part).exists() and not (root / part).exists():

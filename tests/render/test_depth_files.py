@@ -72,12 +72,12 @@ def test_bad_arguments_are_clear(scan):
             rasterize(scan.gaussians(), cam, backend="gsplat")
 
 
-def _add_haze(scan, layers: int = 3, opacity: float = 0.25):
+def _add_haze(scan, layers: int = 3, opacity: float = 0.25, grid: tuple[int, int] = (10, 8)):
     """Translucent sheets at z = 1 in front of the opaque plane at z = 2: together they take the
     transmittance below 0.5 (0.75^3 = 0.42), each alone does not. Fewer, wider Gaussians than
     the plane, as haze is: a third of the scene."""
     gs = scan.gaussians()
-    g = np.stack(np.meshgrid(np.linspace(-1.5, 1.5, 10), np.linspace(-1, 1, 8)), -1).reshape(-1, 2)
+    g = np.stack(np.meshgrid(np.linspace(-1.5, 1.5, grid[0]), np.linspace(-1, 1, grid[1])), -1).reshape(-1, 2)
     sheets = [np.column_stack([g, np.full(len(g), 1.0 + 0.01 * k)]) for k in range(layers)]
     haze = np.concatenate(sheets)
     n = len(haze)
@@ -113,7 +113,7 @@ def test_depth_of_another_min_opacity_is_refused_not_mixed(scan):
     with pytest.raises(InputError, match="min_opacity 0.3"):
         ensure_depth(scan, scan.view_names)  # the codebook would read 0.3 depth as Luiten's
     assert ensure_depth(scan, scan.view_names, min_opacity=0.3) == 2
-    with pytest.raises(InputError, match=r"must be in \[0, 1\)"):
+    with pytest.raises(InputError, match=r"must be .auto. or in \[0, 1\)"):
         render_depth_files(scan, backend="cpu", min_opacity=1.0)
 
 
@@ -136,3 +136,24 @@ def test_min_opacity_that_would_remove_most_of_the_scene_is_refused(scan):
     with pytest.raises(InputError, match=r"would leave out 100% of the Gaussians.*translucent"):
         render_depth_files(scan, backend="cpu", min_opacity=0.95)
     assert not scan.depth_path("v0").is_file() and not record_path(scan).is_file()
+
+
+def test_auto_leaves_out_haze_only_when_it_is_a_small_minority(scan):
+    from splatscan.scene.depth_record import haze_threshold, read_depth_record
+
+    assert haze_threshold(np.r_[np.full(95, 0.9), np.full(5, 0.1)]) == 0.3  # haze among opaque surfaces
+    assert haze_threshold(np.r_[np.full(60, 0.9), np.full(40, 0.2)]) == 0.0  # translucent surfaces
+    assert haze_threshold(np.full(10, 0.9)) == 0.0  # nothing to leave out
+    _add_haze(scan, layers=3, opacity=0.28, grid=(5, 5))  # 75 haze Gaussians among 720 opaque ones
+    render_depth_files(scan, backend="cpu", min_opacity="auto")
+    assert read_depth_record(scan)["min_opacity"] == 0.3
+    assert np.allclose(scan.read_depth("v0")[10:14, 14:18], 2.0, atol=1e-4)
+
+
+def test_auto_uses_supplied_depth_as_it_is(scan):
+    from splatscan.codebook.build import ensure_depth
+
+    _add_haze(scan, layers=1, opacity=0.2)
+    scan.write_depth("v0", np.full((24, 32), 2.5, np.float32))  # supplied, no record
+    assert ensure_depth(scan, scan.view_names, min_opacity="auto") == 2
+    assert np.all(scan.read_depth("v0") == 2.5)

@@ -19,9 +19,10 @@ def render(
     depth: bool = typer.Option(False, "--depth", help="Write depth/<view>.npy (median depth) for every view."),
     backend: str = typer.Option("auto", "--backend", help="auto | cpu | torch | gsplat."),
     resume: bool = typer.Option(True, "--resume/--no-resume", help="--depth: skip views whose file exists."),
-    min_opacity: float = typer.Option(0.0, "--min-opacity",
-                                      help="--depth: leave Gaussians below this opacity out of the median depth "
-                                           "(translucent haze, floaters); 0 = Luiten's median depth."),
+    min_opacity: str = typer.Option("auto", "--min-opacity",
+                                    help="--depth: leave Gaussians below this opacity out of the median depth "
+                                         "(translucent haze, floaters); 0 = Luiten's median depth; auto = 0.3 "
+                                         "when at most 10% of the Gaussians are below it, else 0."),
     background: str = typer.Option("0,0,0", "--background", help="--view: background colour r,g,b in [0, 1]."),
 ) -> None:
     """Render one view as a preview PNG (--view NAME --out PNG) or every view's median depth (--depth)."""
@@ -63,7 +64,7 @@ def render(
                f"{finite.mean():.1%} of pixels have a median depth)")
 
 
-def _render_depth(sd, backend: str, resume: bool, min_opacity: float) -> None:
+def _render_depth(sd, backend: str, resume: bool, min_opacity: str) -> None:
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
     from splatscan.render import render_depth_files

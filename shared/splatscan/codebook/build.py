@@ -41,7 +41,7 @@ from splatscan.codebook.weights import filter_low_weight
 from splatscan.errors import InputError
 from splatscan.progress import ProgressFn, no_progress, scaled
 from splatscan.scene import ScanDir
-from splatscan.scene.depth_record import check_depth_record
+from splatscan.scene.depth_record import depth_opacity_to_render, parse_min_opacity, read_depth_record
 
 STEPS = ("depth", "semantic", "filter1", "spatial", "filter2", "object_filter", "outliers")
 METHODS = ("ours", "gaga")
@@ -61,7 +61,9 @@ class CodebookParams:
     depth_window: int = 7  # 2A neighbourhood window
     depth_cap: float = 0.5  # 2A T, metres
     depth_floor: float = 0.0  # 2A lower bound on delta, metres (the paper has none)
-    depth_min_opacity: float = 0.0  # depth pass: leave out Gaussians below this opacity (0 = Luiten's, the paper's)
+    # depth pass: leave out Gaussians below this opacity. "auto": 0.3 when at most 10 % of the
+    # Gaussians are below it (haze among opaque surfaces), else 0 = Luiten's median depth, the paper's
+    depth_min_opacity: float | str = "auto"
     # 3A: "auto" (tau_object above object_filter_classes classes, else only single-mask objects
     # removed), "paper" (tau_object above that, nothing otherwise), "on", "off"
     object_filter: str = "auto"
@@ -82,7 +84,7 @@ class CodebookParams:
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):  # strings from a command line or a job's JSON
             v, default = getattr(self, f.name), f.default
-            if isinstance(v, str) and not isinstance(default, str) and f.name != "without":
+            if isinstance(v, str) and not isinstance(default, str) and f.name not in ("without", "depth_min_opacity"):
                 try:
                     v = (v.lower() in ("1", "true", "yes")) if isinstance(default, bool) else type(default)(v)
                 except ValueError as exc:
@@ -109,8 +111,10 @@ class CodebookParams:
             raise InputError(f"depth_window = {self.depth_window}: must be an odd positive integer")
         if self.depth_cap < 0 or self.depth_floor < 0:
             raise InputError("depth_cap and depth_floor must be >= 0")
-        if not 0.0 <= self.depth_min_opacity < 1.0:
-            raise InputError(f"depth_min_opacity = {self.depth_min_opacity}: must be in [0, 1)")
+        try:
+            object.__setattr__(self, "depth_min_opacity", parse_min_opacity(self.depth_min_opacity))
+        except InputError as exc:
+            raise InputError(f"depth_min_opacity: {exc}") from None
         if self.object_filter not in OBJECT_FILTER_MODES:
             raise InputError(f"object_filter = {self.object_filter!r}: choose one of "
                              f"{', '.join(OBJECT_FILTER_MODES)}")
@@ -164,10 +168,10 @@ def test_views_of(scan: ScanDir) -> list[str]:
 
 
 def ensure_depth(scan: ScanDir, views: list[str], progress: ProgressFn = no_progress, *,
-                 min_opacity: float = 0.0) -> int:
+                 min_opacity: float | str = "auto") -> int:
     """Render median depth for the ``views`` lacking depth/<view>.npy; returns how many. Refuses
     a depth/ made with another ``min_opacity`` (depth/render.json) rather than mix or misuse it."""
-    check_depth_record(scan, min_opacity, list(scan.view_names))
+    min_opacity = depth_opacity_to_render(scan, min_opacity, list(scan.view_names))
     missing = [v for v in views if not scan.depth_path(v).is_file()]
     if not missing:
         return 0
@@ -182,7 +186,7 @@ def ensure_depth(scan: ScanDir, views: list[str], progress: ProgressFn = no_prog
         kwargs["views"] = missing
     if "progress" in sig.parameters:
         kwargs["progress"] = progress
-    if min_opacity:
+    if "min_opacity" in sig.parameters:
         kwargs["min_opacity"] = min_opacity
     render_depth_files(scan, **kwargs)
     still = [v for v in missing if not scan.depth_path(v).is_file()]
@@ -307,6 +311,7 @@ def run_codebook(scan_root: str | Path, out_root: str | Path, params: CodebookPa
     t0 = time.perf_counter()
     n_rendered = ensure_depth(scan, need_depth, scaled(progress, 0.0, 0.3), min_opacity=params.depth_min_opacity)
     timings["depth"] = time.perf_counter() - t0
+    depth_record = read_depth_record(scan)  # None: supplied depth, used as is
     means = scan.gaussians().means  # [N, 3]
     entries = collect_masks(scan, means, params, scaled(progress, 0.3, 0.7), timings)
     objects = build_objects(entries, means, len(scan.classes), params, timings)
@@ -332,6 +337,7 @@ def run_codebook(scan_root: str | Path, out_root: str | Path, params: CodebookPa
         "n_objects": len(objects),
         "object_filter_rule": params.object_filter_rule(len(scan.classes)),
         "n_depth_rendered": n_rendered,
+        "depth_min_opacity_applied": depth_record["min_opacity"] if depth_record else None,
         "n_detection_views": len(test_views),
         "views_per_s_2a_2f": n_views / steps_2a_2f if steps_2a_2f > 0 else None,
         "timings_s": timings,

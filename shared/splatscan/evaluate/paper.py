@@ -87,12 +87,12 @@ class PeakRSS:
 def prepare_depth(scan_root: Path) -> int:
     """Render the median depth every codebook run needs once, so that the methods' runtimes
     compare association and merging with depth given."""
-    from splatscan.codebook.build import ensure_depth, test_views_of
+    from splatscan.codebook.build import CodebookParams, ensure_depth, test_views_of
     from splatscan.scene import ScanDir
 
     scan = ScanDir(scan_root)
     views = sorted(set(v for v in scan.view_names if scan.has_masks(v)) | set(test_views_of(scan)))
-    return ensure_depth(scan, views)
+    return ensure_depth(scan, views, min_opacity=CodebookParams().depth_min_opacity)
 
 
 def _timed(fn, *args) -> tuple[dict, float]:

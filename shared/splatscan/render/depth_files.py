@@ -1,8 +1,8 @@
 """Median depth for every view of a scan: SCAN/depth/<view>.npy (FORMATS.md), resumable.
 Pixels where the transmittance never falls below 0.5 are NaN (no surface there).
 
-``min_opacity`` leaves the Gaussians below that opacity out of the depth pass (0, the default,
-is Luiten's median depth as the paper uses it). Translucent haze (floaters in front of glass
+``min_opacity`` leaves the Gaussians below that opacity out of the depth pass (0 is Luiten's
+median depth as the paper uses it; "auto", the default, decides from the scene's opacities). Translucent haze (floaters in front of glass
 and screens, the fog a trained 3DGS leaves near the camera path) can add up past half the
 transmittance and pull the median depth in front of the surface the masks show; leaving it
 out keeps the depth on the surfaces. depth/render.json records the setting."""
@@ -16,26 +16,28 @@ from splatscan.progress import ProgressFn, no_progress
 from splatscan.render.config import DEFAULT_CONFIG, RasterConfig
 from splatscan.render.rasterize import rasterize_batch, resolve_backend
 from splatscan.scene import ScanDir
-from splatscan.scene.depth_record import check_depth_record, write_depth_record
+from splatscan.scene.depth_record import (AUTO, depth_opacity_to_render, haze_threshold, parse_min_opacity,
+                                          write_depth_record)
 
 MIN_KEPT_SHARE = 0.5  # min_opacity is for haze: refuse a value that removes most of the scene
 
 
 def render_depth_files(scan: ScanDir, *, backend: str = "auto", resume: bool = True,
                        progress: ProgressFn | None = None, views: list[str] | None = None,
-                       config: RasterConfig = DEFAULT_CONFIG, min_opacity: float = 0.0) -> dict:
+                       config: RasterConfig = DEFAULT_CONFIG, min_opacity: float | str = AUTO) -> dict:
     """Write depth/<view>.npy for every view (or ``views``), skipping views whose file exists
-    when ``resume`` (which refuses depth/ made with another ``min_opacity``).
+    when ``resume`` (which refuses depth/ made with another ``min_opacity``; "auto": see
+    ``splatscan.scene.depth_record``).
     Returns {"views", "rendered", "skipped", "backend", "min_opacity", "seconds", "s_per_view"}."""
     progress = progress or no_progress
     t0 = time.perf_counter()
     backend = resolve_backend(backend)
     cams = scan.cameras
     names = list(cams) if views is None else list(views)
-    if not 0.0 <= min_opacity < 1.0:
-        raise InputError(f"min_opacity = {min_opacity}: must be in [0, 1)")
     if resume or views is not None:  # only a full re-render may change how depth/ is made
-        check_depth_record(scan, min_opacity, list(cams))
+        min_opacity = depth_opacity_to_render(scan, min_opacity, list(cams))
+    elif (min_opacity := parse_min_opacity(min_opacity)) == AUTO:
+        min_opacity = haze_threshold(scan.gaussians().opacities)
     todo = [v for v in names if not (resume and scan.depth_path(v).is_file())]
     skipped = len(names) - len(todo)
     progress(0.0, f"median depth: {len(todo)} view(s) to render, {skipped} already on disk")

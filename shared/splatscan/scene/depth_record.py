@@ -4,17 +4,47 @@ Depth rendered with one ``min_opacity`` must not be mixed with depth of another,
 it: the codebook checks the record before it reads or completes depth/. A depth/ folder
 without a record holds supplied depth (FORMATS.md) or depth from Luiten's rule as is, i.e.
 ``min_opacity`` 0.
+
+``min_opacity = "auto"`` decides from the scene: translucent Gaussians (opacity below
+``HAZE_OPACITY``) are left out of the depth when they are a small minority
+(at most ``HAZE_MAX_SHARE``) among opaque surfaces, which is what haze and floaters are;
+when more of the scene is translucent its surfaces are too, and the depth is Luiten's as is.
+Under "auto", supplied depth is used as it is.
 """
 
 from __future__ import annotations
 
 import json
 
+import numpy as np
+
 from splatscan.errors import FormatError, InputError
 from splatscan.scene.scandir import ScanDir
 
 RECORD_NAME = "render.json"
 RECORD_FORMAT = "splatscan-depth/1"
+AUTO = "auto"
+HAZE_OPACITY = 0.3
+HAZE_MAX_SHARE = 0.1
+
+
+def parse_min_opacity(value) -> float | str:
+    """"auto" or a float in [0, 1); anything else is refused."""
+    if isinstance(value, str) and value.strip().lower() == AUTO:
+        return AUTO
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise InputError(f"min_opacity = {value!r}: expected 'auto' or a number in [0, 1)") from None
+    if not 0.0 <= v < 1.0:
+        raise InputError(f"min_opacity = {v}: must be 'auto' or in [0, 1)")
+    return v
+
+
+def haze_threshold(opacities: np.ndarray) -> float:
+    """The "auto" min_opacity for a scene with these Gaussian opacities."""
+    share = float(np.mean(np.asarray(opacities) < HAZE_OPACITY)) if len(opacities) else 0.0
+    return HAZE_OPACITY if 0.0 < share <= HAZE_MAX_SHARE else 0.0
 
 
 def record_path(scan: ScanDir):
@@ -43,6 +73,22 @@ def write_depth_record(scan: ScanDir, min_opacity: float, backend: str) -> None:
     tmp.write_text(json.dumps({"format": RECORD_FORMAT, "depth": "median (transmittance crosses 0.5)",
                                "min_opacity": float(min_opacity), "backend": backend}, indent=1))
     tmp.replace(path)
+
+
+def depth_opacity_to_render(scan: ScanDir, min_opacity, views: list[str]) -> float:
+    """The min_opacity to render the missing depth of ``views`` with: "auto" resolved from the
+    scene's Gaussians (supplied depth without a record counts as Luiten's), after checking that
+    the depth already there was made the same way."""
+    requested = parse_min_opacity(min_opacity)
+    if requested != AUTO:
+        check_depth_record(scan, requested, views)
+        return requested
+    present = any(scan.depth_path(v).is_file() for v in views)
+    if present and read_depth_record(scan) is None:
+        return 0.0
+    value = haze_threshold(scan.gaussians().opacities)
+    check_depth_record(scan, value, views)
+    return value
 
 
 def check_depth_record(scan: ScanDir, min_opacity: float, views: list[str]) -> None:
