@@ -27,6 +27,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "shared"))
 
 from splatscan.codebook.build import CodebookParams, build_objects, collect_masks, run_codebook  # noqa: E402
 from splatscan.scene import ScanDir  # noqa: E402
+from _scan_args import add_scan_arguments, scan_from_arguments  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results" / "codebook.json"
 
@@ -101,11 +102,7 @@ def pick(m: dict, *path, default=None):
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--scan", type=Path)
-    ap.add_argument("--preset", default="corridor")
-    ap.add_argument("--size", default="medium")
-    ap.add_argument("--seed", type=int, default=1)
-    ap.add_argument("--work", type=Path, default=Path("/tmp/splatscan-bench-codebook"))
+    add_scan_arguments(ap, seed=1, work="/tmp/splatscan-bench-codebook")
     ap.add_argument("--render", action="store_true", help="render missing depth instead of copying gt/depth")
     ap.add_argument("--floors", default="", help="comma-separated depth_floor values to compare (quality)")
     ap.add_argument("--ablations", action="store_true", help="also run every --without row and GAGA (quality)")
@@ -113,11 +110,7 @@ def main() -> None:
     ap.add_argument("--set", action="append", default=[], help="key=value codebook parameter, repeatable")
     args = ap.parse_args()
 
-    if args.scan is None:
-        from splatscan.synthetic.generate import generate_scan
-        args.scan = args.work / f"{args.preset}-{args.size}-s{args.seed}"
-        if not (args.scan / "scan.json").is_file():
-            generate_scan(args.scan, preset=args.preset, size=args.size, seed=args.seed)
+    args.scan = scan_from_arguments(args)
     scan = ScanDir(args.scan)
     depth_source = "render (timed in the full run)" if args.render else give_depth(scan)
     overrides = dict(s.split("=", 1) for s in args.set)

@@ -41,6 +41,7 @@ from splatscan.errors import InputError  # noqa: E402
 from splatscan.evaluate.run import run_evaluation  # noqa: E402
 from splatscan.scene import GaussianScene, ScanDir  # noqa: E402
 from splatscan.scene.gaussians import write_ply  # noqa: E402
+from _scan_args import add_scan_arguments, scan_from_arguments  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results" / "robustness.json"
 SHARED_PARTS = ("scan.json", "sparse", "masks", "images", "gt")
@@ -153,11 +154,7 @@ def score(scan: ScanDir, out: Path, params: CodebookParams) -> dict:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--scan", type=Path)
-    ap.add_argument("--preset", default="corridor")
-    ap.add_argument("--size", default="medium")
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--work", type=Path, default=Path("/tmp/splatscan-bench-robustness"))
+    add_scan_arguments(ap, seed=0, work="/tmp/splatscan-bench-robustness")
     ap.add_argument("--perturb", action="append", default=[],
                     help="a perturbation (repeatable); the unperturbed scan runs first")
     ap.add_argument("--skip-unperturbed", action="store_true", help="do not rerun the unperturbed scan")
@@ -166,12 +163,7 @@ def main() -> None:
                          "default ours and gaga")
     args = ap.parse_args()
 
-    if args.scan is None:
-        from splatscan.synthetic.generate import generate_scan
-        args.scan = args.work / f"{args.preset}-{args.size}-s{args.seed}"
-        if not (args.scan / "scan.json").is_file():
-            generate_scan(args.scan, preset=args.preset, size=args.size, seed=args.seed, contact_sheet=False)
-    scan = ScanDir(args.scan)
+    scan = ScanDir(scan_from_arguments(args))
     if not scan.has_gt:
         raise SystemExit(f"{scan.root}: no gt/ folder; this bench needs ground truth to score")
     variants = {"ours": CodebookParams(), "gaga": CodebookParams(method="gaga")}
