@@ -160,13 +160,14 @@ def main() -> None:
     ap.add_argument("--skip-unperturbed", action="store_true", help="do not rerun the unperturbed scan")
     ap.add_argument("--variant", action="append", default=[],
                     help="NAME:method[,k=v...] a codebook variant to run (repeatable), e.g. 'floor2cm:ours,depth_floor=0.02'; "
-                         "default ours and gaga")
+                         "default: ours (defaults), ours with Luiten's depth, gaga")
     args = ap.parse_args()
 
     scan = ScanDir(scan_from_arguments(args))
     if not scan.has_gt:
         raise SystemExit(f"{scan.root}: no gt/ folder; this bench needs ground truth to score")
-    variants = {"ours": CodebookParams(), "gaga": CodebookParams(method="gaga")}
+    variants = {"ours": CodebookParams(), "ours, Luiten depth (min_opacity 0)": CodebookParams(depth_min_opacity=0.0),
+                "gaga": CodebookParams(method="gaga")}
     if args.variant:
         variants = {}
         for v in args.variant:
@@ -202,13 +203,13 @@ def main() -> None:
     RESULTS.parent.mkdir(parents=True, exist_ok=True)
     RESULTS.write_text(json.dumps(doc, indent=1))
 
-    print(f"\n{'perturbation':<26} {'depth<5cm':>9} {'variant':<12} {'F1':>6} {'ids':>9} {'mAP50':>6} {'s':>6}")
+    print(f"\n{'perturbation':<26} {'depth<5cm':>9} {'variant':<36} {'F1':>6} {'ids':>9} {'mAP50':>6} {'s':>6}")
     for r in rows:
         if "refused" in r:
-            print(f"{r['perturbation']:<26} {'-':>9} {r['variant']:<12} refused (see the JSON)")
+            print(f"{r['perturbation']:<26} {'-':>9} {r['variant']:<36} refused (see the JSON)")
             continue
         agree = f"{100 * r['depth_vs_gt']['within_5cm']:8.1f}%" if r["depth_vs_gt"] else f"{'-':>9}"
-        print(f"{r['perturbation']:<26} {agree} {r['variant']:<12} {100 * r['f1']:6.1f} "
+        print(f"{r['perturbation']:<26} {agree} {r['variant']:<36} {100 * r['f1']:6.1f} "
               f"{r['ids_predicted']:>4}/{r['ids_ground_truth']:<4} {100 * r['map50']:6.1f} {r['seconds']:6.1f}")
     for p in perturbations:
         o = next((r for r in rows if r["perturbation"] == p and r["variant"] == "ours" and "f1" in r), None)
