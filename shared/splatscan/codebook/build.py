@@ -168,10 +168,11 @@ def test_views_of(scan: ScanDir) -> list[str]:
 
 
 def ensure_depth(scan: ScanDir, views: list[str], progress: ProgressFn = no_progress, *,
-                 min_opacity: float | str = "auto") -> int:
+                 min_opacity: float | str = "auto", opacities: np.ndarray | None = None) -> int:
     """Render median depth for the ``views`` lacking depth/<view>.npy; returns how many. Refuses
-    a depth/ made with another ``min_opacity`` (depth/render.json) rather than mix or misuse it."""
-    min_opacity = depth_opacity_to_render(scan, min_opacity, list(scan.view_names))
+    a depth/ made with another ``min_opacity`` (depth/render.json) rather than mix or misuse it;
+    ``opacities`` (the Gaussians', when the caller has them) spare "auto" reading the PLY."""
+    min_opacity = depth_opacity_to_render(scan, min_opacity, list(scan.view_names), opacities)
     missing = [v for v in views if not scan.depth_path(v).is_file()]
     if not missing:
         return 0
@@ -308,11 +309,14 @@ def run_codebook(scan_root: str | Path, out_root: str | Path, params: CodebookPa
     views = scan.view_names
     test_views = test_views_of(scan)
     need_depth = sorted(set(v for v in views if scan.has_masks(v)) | set(test_views))
+    gaussians = scan.gaussians()
+    means, opacities = gaussians.means, gaussians.opacities  # [N, 3], [N]
+    del gaussians  # the depth pass reads its own copy, only when depth is missing
     t0 = time.perf_counter()
-    n_rendered = ensure_depth(scan, need_depth, scaled(progress, 0.0, 0.3), min_opacity=params.depth_min_opacity)
+    n_rendered = ensure_depth(scan, need_depth, scaled(progress, 0.0, 0.3), min_opacity=params.depth_min_opacity,
+                              opacities=opacities)
     timings["depth"] = time.perf_counter() - t0
     depth_record = read_depth_record(scan)  # None: supplied depth, used as is
-    means = scan.gaussians().means  # [N, 3]
     entries = collect_masks(scan, means, params, scaled(progress, 0.3, 0.7), timings)
     objects = build_objects(entries, means, len(scan.classes), params, timings)
     timings["association"] = timings.get("inliers", 0.0) + timings.get("merge", 0.0)

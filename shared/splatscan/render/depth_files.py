@@ -2,10 +2,11 @@
 Pixels where the transmittance never falls below 0.5 are NaN (no surface there).
 
 ``min_opacity`` leaves the Gaussians below that opacity out of the depth pass (0 is Luiten's
-median depth as the paper uses it; "auto", the default, decides from the scene's opacities). Translucent haze (floaters in front of glass
-and screens, the fog a trained 3DGS leaves near the camera path) can add up past half the
-transmittance and pull the median depth in front of the surface the masks show; leaving it
-out keeps the depth on the surfaces. depth/render.json records the setting."""
+median depth as the paper uses it; "auto", the default, decides from the scene's opacities).
+Translucent haze (floaters in front of glass and screens, the fog a trained 3DGS leaves near
+the camera path) can add up past half the transmittance and pull the median depth in front of
+the surface the masks show; leaving it out keeps the depth on the surfaces. depth/render.json
+records the setting."""
 
 from __future__ import annotations
 

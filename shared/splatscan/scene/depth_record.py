@@ -75,10 +75,12 @@ def write_depth_record(scan: ScanDir, min_opacity: float, backend: str) -> None:
     tmp.replace(path)
 
 
-def depth_opacity_to_render(scan: ScanDir, min_opacity, views: list[str]) -> float:
+def depth_opacity_to_render(scan: ScanDir, min_opacity, views: list[str],
+                            opacities: np.ndarray | None = None) -> float:
     """The min_opacity to render the missing depth of ``views`` with: "auto" resolved from the
-    scene's Gaussians (supplied depth without a record counts as Luiten's), after checking that
-    the depth already there was made the same way."""
+    scene's Gaussian ``opacities`` (read from gaussians.ply when not given; supplied depth
+    without a record counts as Luiten's), after checking that the depth already there was made
+    the same way."""
     requested = parse_min_opacity(min_opacity)
     if requested != AUTO:
         check_depth_record(scan, requested, views)
@@ -86,7 +88,7 @@ def depth_opacity_to_render(scan: ScanDir, min_opacity, views: list[str]) -> flo
     present = any(scan.depth_path(v).is_file() for v in views)
     if present and read_depth_record(scan) is None:
         return 0.0
-    value = haze_threshold(scan.gaussians().opacities)
+    value = haze_threshold(scan.gaussians().opacities if opacities is None else opacities)
     check_depth_record(scan, value, views)
     return value
 
