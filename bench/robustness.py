@@ -160,13 +160,13 @@ def main() -> None:
     ap.add_argument("--skip-unperturbed", action="store_true", help="do not rerun the unperturbed scan")
     ap.add_argument("--variant", action="append", default=[],
                     help="NAME:method[,k=v...] a codebook variant to run (repeatable), e.g. 'floor2cm:ours,depth_floor=0.02'; "
-                         "default: ours (defaults), ours with Luiten's depth, gaga")
+                         "default: ours (defaults: Luiten's depth), ours with depth_min_opacity=auto, gaga")
     args = ap.parse_args()
 
     scan = ScanDir(scan_from_arguments(args))
     if not scan.has_gt:
         raise SystemExit(f"{scan.root}: no gt/ folder; this bench needs ground truth to score")
-    variants = {"ours": CodebookParams(), "ours, Luiten depth (min_opacity 0)": CodebookParams(depth_min_opacity=0.0),
+    variants = {"ours": CodebookParams(), "ours, depth_min_opacity=auto": CodebookParams(depth_min_opacity="auto"),
                 "gaga": CodebookParams(method="gaga")}
     if args.variant:
         variants = {}

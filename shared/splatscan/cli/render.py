@@ -19,7 +19,7 @@ def render(
     depth: bool = typer.Option(False, "--depth", help="Write depth/<view>.npy (median depth) for every view."),
     backend: str = typer.Option("auto", "--backend", help="auto | cpu | torch | gsplat."),
     resume: bool = typer.Option(True, "--resume/--no-resume", help="--depth: skip views whose file exists."),
-    min_opacity: str = typer.Option("auto", "--min-opacity",
+    min_opacity: str = typer.Option("0", "--min-opacity",
                                     help="--depth: leave Gaussians below this opacity out of the median depth "
                                          "(translucent haze, floaters); 0 = Luiten's median depth; auto = 0.3 "
                                          "when at most 10% of the Gaussians are below it, else 0."),

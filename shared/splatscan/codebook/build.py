@@ -61,9 +61,9 @@ class CodebookParams:
     depth_window: int = 7  # 2A neighbourhood window
     depth_cap: float = 0.5  # 2A T, metres
     depth_floor: float = 0.0  # 2A lower bound on delta, metres (the paper has none)
-    # depth pass: leave out Gaussians below this opacity. "auto": 0.3 when at most 10 % of the
-    # Gaussians are below it (haze among opaque surfaces), else 0 = Luiten's median depth, the paper's
-    depth_min_opacity: float | str = "auto"
+    # depth pass: leave out Gaussians below this opacity; 0 = Luiten's median depth, the paper's.
+    # "auto": 0.3 when at most 10 % of the Gaussians are below it (haze among opaque surfaces), else 0
+    depth_min_opacity: float | str = 0.0
     # 3A: "auto" (tau_object above object_filter_classes classes, else only single-mask objects
     # removed), "paper" (tau_object above that, nothing otherwise), "on", "off"
     object_filter: str = "auto"
@@ -168,7 +168,7 @@ def test_views_of(scan: ScanDir) -> list[str]:
 
 
 def ensure_depth(scan: ScanDir, views: list[str], progress: ProgressFn = no_progress, *,
-                 min_opacity: float | str = "auto", opacities: np.ndarray | None = None) -> int:
+                 min_opacity: float | str = 0.0, opacities: np.ndarray | None = None) -> int:
     """Render median depth for the ``views`` lacking depth/<view>.npy; returns how many. Refuses
     a depth/ made with another ``min_opacity`` (depth/render.json) rather than mix or misuse it;
     ``opacities`` (the Gaussians', when the caller has them) spare "auto" reading the PLY."""

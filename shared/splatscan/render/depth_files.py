@@ -1,8 +1,8 @@
 """Median depth for every view of a scan: SCAN/depth/<view>.npy (FORMATS.md), resumable.
 Pixels where the transmittance never falls below 0.5 are NaN (no surface there).
 
-``min_opacity`` leaves the Gaussians below that opacity out of the depth pass (0 is Luiten's
-median depth as the paper uses it; "auto", the default, decides from the scene's opacities).
+``min_opacity`` leaves the Gaussians below that opacity out of the depth pass (0, the default,
+is Luiten's median depth as the paper uses it; "auto" decides from the scene's opacities).
 Translucent haze (floaters in front of glass and screens, the fog a trained 3DGS leaves near
 the camera path) can add up past half the transmittance and pull the median depth in front of
 the surface the masks show; leaving it out keeps the depth on the surfaces. depth/render.json
@@ -25,7 +25,7 @@ MIN_KEPT_SHARE = 0.5  # min_opacity is for haze: refuse a value that removes mos
 
 def render_depth_files(scan: ScanDir, *, backend: str = "auto", resume: bool = True,
                        progress: ProgressFn | None = None, views: list[str] | None = None,
-                       config: RasterConfig = DEFAULT_CONFIG, min_opacity: float | str = AUTO) -> dict:
+                       config: RasterConfig = DEFAULT_CONFIG, min_opacity: float | str = 0.0) -> dict:
     """Write depth/<view>.npy for every view (or ``views``), skipping views whose file exists
     when ``resume`` (which refuses depth/ made with another ``min_opacity``; "auto": see
     ``splatscan.scene.depth_record``).
