@@ -157,3 +157,19 @@ def test_auto_uses_supplied_depth_as_it_is(scan):
     scan.write_depth("v0", np.full((24, 32), 2.5, np.float32))  # supplied, no record
     assert ensure_depth(scan, scan.view_names, min_opacity="auto") == 2
     assert np.all(scan.read_depth("v0") == 2.5)
+
+
+def test_cli_min_opacity(scan):
+    from splatscan.cli import _load_commands
+    from splatscan.cli.app import app
+    from splatscan.scene.depth_record import read_depth_record
+
+    _load_commands()
+    runner = CliRunner()
+    _add_haze(scan, layers=3, opacity=0.28, grid=(5, 5))
+    res = runner.invoke(app, ["render", str(scan.root), "--depth", "--backend", "cpu", "--min-opacity", "auto"])
+    assert res.exit_code == 0, res.output
+    assert "opacity >= 0.3" in res.output and read_depth_record(scan)["min_opacity"] == 0.3
+    res = runner.invoke(app, ["render", str(scan.root), "--depth", "--backend", "cpu", "--min-opacity", "lots"])
+    assert res.exit_code != 0 and "expected 'auto' or a number" in str(res.exception)
+    assert "depth" not in res.output  # refused before any rendering started

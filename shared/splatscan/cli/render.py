@@ -33,7 +33,9 @@ def render(
         raise InputError("splatscan render: give either --view NAME --out PNG or --depth")
     sd = ScanDir(scan)
     if depth:
-        _render_depth(sd, backend, resume, min_opacity)
+        from splatscan.scene.depth_record import parse_min_opacity
+
+        _render_depth(sd, backend, resume, parse_min_opacity(min_opacity))  # a bad value fails before the bar
         return
     if out is None:
         raise InputError("splatscan render --view: --out PNG is required")
@@ -64,7 +66,7 @@ def render(
                f"{finite.mean():.1%} of pixels have a median depth)")
 
 
-def _render_depth(sd, backend: str, resume: bool, min_opacity: str) -> None:
+def _render_depth(sd, backend: str, resume: bool, min_opacity: float | str) -> None:
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
     from splatscan.render import render_depth_files
