@@ -89,11 +89,7 @@ def perturb(gs: GaussianScene, cam_centres: np.ndarray, spec: dict[str, float], 
             pts, np.repeat(rng.uniform(0.01, 0.05, (n_float, 1)), 3, axis=1),
             np.tile([1.0, 0.0, 0.0, 0.0], (n_float, 1)), rng.uniform(0.05, 0.5, n_float), grey,
             sh_degree=gs.sh_degree)
-        extra = {k: np.concatenate([v, np.zeros(n_float, v.dtype)]) for k, v in gs.extra.items()}
-        out = GaussianScene(np.concatenate([out.means, floaters.means]), np.concatenate([out.quats, floaters.quats]),
-                            np.concatenate([out.log_scales, floaters.log_scales]),
-                            np.concatenate([out.opacity_logits, floaters.opacity_logits]),
-                            np.concatenate([out.sh, floaters.sh]), extra=extra)
+        out = out.concatenated(floaters)
     return out
 
 

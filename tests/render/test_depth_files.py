@@ -83,10 +83,7 @@ def _add_haze(scan, layers: int = 3, opacity: float = 0.25, grid: tuple[int, int
     n = len(haze)
     extra = GaussianScene.from_activated(haze, np.tile([0.25, 0.25, 0.005], (n, 1)), np.tile([1.0, 0, 0, 0], (n, 1)),
                                          np.full(n, opacity), np.full((n, 3), 0.8))
-    scan.write_gaussians(GaussianScene(np.concatenate([gs.means, extra.means]), np.concatenate([gs.quats, extra.quats]),
-                                       np.concatenate([gs.log_scales, extra.log_scales]),
-                                       np.concatenate([gs.opacity_logits, extra.opacity_logits]),
-                                       np.concatenate([gs.sh, extra.sh])))
+    scan.write_gaussians(gs.concatenated(extra))
 
 
 def test_min_opacity_keeps_the_depth_on_the_surface_behind_haze(scan):

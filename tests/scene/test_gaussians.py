@@ -77,6 +77,20 @@ def test_activations():
     assert scene.sh[1, 0, 0] == pytest.approx(0.5 / SH_C0)
 
 
+def test_concatenated_keeps_order_and_pads_extras():
+    a = GaussianScene.from_activated(np.zeros((2, 3)), np.full((2, 3), 0.1), [[1, 0, 0, 0]] * 2, [0.5, 0.6],
+                                     [[0.5, 0.5, 0.5]] * 2)
+    a.extra["obj_dc_0"] = np.array([3.0, 4.0], np.float32)
+    b = GaussianScene.from_activated(np.ones((1, 3)), np.full((1, 3), 0.2), [[1, 0, 0, 0]], [0.9], [[1, 0, 0]])
+    c = a.concatenated(b)
+    assert len(c) == 3 and np.allclose(c.means[2], 1.0)
+    np.testing.assert_allclose(c.opacities, [0.5, 0.6, 0.9], rtol=1e-5)
+    assert c.extra["obj_dc_0"].tolist() == [3.0, 4.0, 0.0] and c.extra["obj_dc_0"].dtype == np.float32
+    deg1 = GaussianScene(np.zeros((1, 3)), [[1, 0, 0, 0]], np.zeros((1, 3)), [0.0], np.zeros((1, 4, 3)))
+    with pytest.raises(ValueError, match="SH degree"):
+        a.concatenated(deg1)
+
+
 def test_refuses_truncated(tmp_path):
     write_ply(random_scene(200), tmp_path / "g.ply")
     data = (tmp_path / "g.ply").read_bytes()

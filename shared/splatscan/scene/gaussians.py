@@ -80,6 +80,21 @@ class GaussianScene:
                              self.opacity_logits[index], self.sh[index],
                              {k: v[index] for k, v in self.extra.items()})
 
+    def concatenated(self, other: "GaussianScene") -> "GaussianScene":
+        """These Gaussians followed by ``other``'s (same SH degree); an extra property only one
+        side has is 0 for the other side's rows."""
+        if other.sh.shape[1] != self.sh.shape[1]:
+            raise ValueError(f"SH degree {other.sh_degree} cannot follow degree {self.sh_degree}")
+        extra = {}
+        for k in list(self.extra) + [k for k in other.extra if k not in self.extra]:
+            dtype = (self.extra.get(k) if k in self.extra else other.extra[k]).dtype
+            extra[k] = np.concatenate([self.extra.get(k, np.zeros(len(self), dtype)),
+                                       other.extra.get(k, np.zeros(len(other), dtype))])
+        return GaussianScene(np.concatenate([self.means, other.means]), np.concatenate([self.quats, other.quats]),
+                             np.concatenate([self.log_scales, other.log_scales]),
+                             np.concatenate([self.opacity_logits, other.opacity_logits]),
+                             np.concatenate([self.sh, other.sh]), extra)
+
     @classmethod
     def from_activated(cls, means, scales, rotations, opacities, colors, sh_degree: int = 0,
                        ) -> "GaussianScene":
