@@ -35,15 +35,16 @@ def render_depth_files(scan: ScanDir, *, backend: str = "auto", resume: bool = T
     backend = resolve_backend(backend)
     cams = scan.cameras
     names = list(cams) if views is None else list(views)
-    if resume or views is not None:  # only a full re-render may change how depth/ is made
-        min_opacity = depth_opacity_to_render(scan, min_opacity, list(cams))
-    elif (min_opacity := parse_min_opacity(min_opacity)) == AUTO:
-        min_opacity = haze_threshold(scan.gaussians().opacities)
     todo = [v for v in names if not (resume and scan.depth_path(v).is_file())]
+    scene = scan.gaussians() if todo else None  # read once: "auto" resolves from its opacities
+    opacities = None if scene is None else scene.opacities
+    if resume or views is not None:  # only a full re-render may change how depth/ is made
+        min_opacity = depth_opacity_to_render(scan, min_opacity, list(cams), opacities)
+    elif (min_opacity := parse_min_opacity(min_opacity)) == AUTO:
+        min_opacity = haze_threshold(opacities) if opacities is not None else 0.0  # nothing to render
     skipped = len(names) - len(todo)
     progress(0.0, f"median depth: {len(todo)} view(s) to render, {skipped} already on disk")
     if todo:
-        scene = scan.gaussians()
         if min_opacity > 0:
             keep = scene.opacities >= min_opacity
             if keep.mean() < MIN_KEPT_SHARE:
