@@ -57,6 +57,9 @@ def test_paper_bench_tables_and_figures(tmp_path, monkeypatch):
     assert t4["ours"]["f1"]["mean"] == 1.0 and t4["gaga"]["f1"]["mean"] == pytest.approx(0.8)  # door 3 (126 px) + window (36 px): IoU 0.78
     assert doc["tables"]["table5_unique_ids"]["gaga"]["mean"] == 2.0
     assert doc["tables"]["table5_unique_ids"]["ground_truth"]["mean"] == 3.0
+    # GAGA's id 2 holds the window and the second door; ours merges nothing
+    assert doc["tables"]["association_errors"]["gaga"]["merging_ids"]["mean"] == 1.0
+    assert doc["tables"]["association_errors"]["ours"]["gt_merged"]["mean"] == 0.0
     t6 = doc["tables"]["table6_detection"]
     assert t6["ours"]["map50"]["mean"] == 1.0 and t6["per-view"]["map50"]["mean"] < 1.0
     t7 = doc["tables"]["table7_ablation"]

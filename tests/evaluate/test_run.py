@@ -22,6 +22,7 @@ def test_perfect_result_directory(tmp_path):
     m = run_evaluation(scan.root, out)
     assert m["association"]["pooled"]["f1"] == 1.0 and m["association"]["gaga_per_view_mean"]["f1"] == 1.0
     assert m["association"]["unique_ids"] == {"ground_truth": 2, "predicted": 2}
+    assert m["association"]["errors"]["gt"]["matched"] == 2 and m["association"]["errors"]["merging_ids"] == 0
     assert m["detection"]["map50"] == 1.0 and m["detection"]["mlamr"] < 1e-9
     assert json.loads((out / "metrics.json").read_text())["association"]["pooled"]["tp"] == 2
     assert (out / "temporal_f1.png").stat().st_size > 1000

@@ -16,6 +16,30 @@ def _pct(x) -> str:
     return "—" if x is None else f"{100 * x:.2f}"
 
 
+def print_association_errors(console, errors: dict) -> None:
+    from rich.table import Table
+
+    t = Table(title="Association errors (why ids are unmatched)")
+    t.add_column("ground-truth objects")
+    t.add_column("#", justify="right")
+    t.add_column("predicted ids")
+    t.add_column("#", justify="right")
+    gt_rows = [("matched", "matched"), ("merged into a larger id", "merged"), ("split over several ids", "split"),
+               ("missed (no id on most pixels)", "missed"), ("other", "other")]
+    pred_rows = [("matched", "matched"), ("holding an object, too large", "merge"),
+                 ("fragment of an object", "fragment"),
+                 ("off every GT object (false-positive masks)", "off_gt"), ("mixed", "mixed")]
+    for k in range(max(len(gt_rows), len(pred_rows))):
+        g = gt_rows[k] if k < len(gt_rows) else ("", None)
+        p = pred_rows[k] if k < len(pred_rows) else ("", None)
+        t.add_row(g[0], "" if g[1] is None else str(errors["gt"][g[1]]),
+                  p[0], "" if p[1] is None else str(errors["predicted"][p[1]]))
+    console.print(t)
+    big = errors.get("largest_merge")
+    console.print(f"ids holding most of 2+ objects: {errors['merging_ids']} (holding {errors['gt_in_merging_ids']} "
+                  f"objects)" + (f"; the largest holds {big['n_gt']} ({', '.join(big['gt_labels'])})" if big else ""))
+
+
 def print_metrics(metrics: dict) -> None:
     from rich.console import Console
     from rich.table import Table
@@ -34,6 +58,8 @@ def print_metrics(metrics: dict) -> None:
             t.add_row(name, _pct(s["miou"]), _pct(s["precision"]), _pct(s["recall"]), _pct(s["f1"]),
                       str(s["tp"]), str(s["n_gt"]), str(s["n_pred"]))
         console.print(t)
+        if assoc.get("errors"):
+            print_association_errors(console, assoc["errors"])
         tf = Table(title="Temporal F1 (mean over windows)")
         tf.add_column("batch size")
         tf.add_column("windows", justify="right")

@@ -23,6 +23,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from splatscan.errors import InputError
+from splatscan.evaluate.association_errors import association_errors
 from splatscan.scene.masks import ViewMasks
 
 IOU_THRESHOLD = 0.5
@@ -41,6 +42,8 @@ class ViewOverlap:
     pair_pred: np.ndarray  # [K] index into pred_ids
     pair_inter: np.ndarray  # [K] int64 intersection pixels
     pred_on_gt: np.ndarray | None = None  # [nP] int64 pixels of each predicted id inside any GT mask
+    gt_labels: dict[int, str] = field(default_factory=dict)  # id -> label of its first mask
+    pred_labels: dict[int, str] = field(default_factory=dict)
 
 
 @dataclass
@@ -67,16 +70,18 @@ def _to_bytes(rle: dict) -> dict:
     return {"size": list(rle["size"]), "counts": counts.encode("utf-8") if isinstance(counts, str) else counts}
 
 
-def _rles_by_id(vm: ViewMasks) -> tuple[np.ndarray, list[dict]]:
-    """(ids [n], one RLE per id: the union of that id's masks)."""
+def _rles_by_id(vm: ViewMasks) -> tuple[np.ndarray, list[dict], dict[int, str]]:
+    """(ids [n], one RLE per id: the union of that id's masks, id -> label of its first mask)."""
     from pycocotools import mask as mask_utils
 
     groups: dict[int, list[dict]] = {}
+    labels: dict[int, str] = {}
     for m in vm.masks:
         groups.setdefault(int(m.id), []).append(_to_bytes(m.rle))
+        labels.setdefault(int(m.id), m.label)
     ids = sorted(groups)
     rles = [g[0] if len(g) == 1 else mask_utils.merge(g, intersect=False) for g in (groups[i] for i in ids)]
-    return np.asarray(ids, np.int64), rles
+    return np.asarray(ids, np.int64), rles, labels
 
 
 def view_overlap(gt: ViewMasks, pred: ViewMasks) -> ViewOverlap:
@@ -86,8 +91,8 @@ def view_overlap(gt: ViewMasks, pred: ViewMasks) -> ViewOverlap:
     if (gt.width, gt.height) != (pred.width, pred.height):
         raise InputError(f"view '{gt.view}': ground truth is {gt.width}x{gt.height} but the prediction is "
                          f"{pred.width}x{pred.height}")
-    gids, grles = _rles_by_id(gt)
-    pids, prles = _rles_by_id(pred)
+    gids, grles, glabels = _rles_by_id(gt)
+    pids, prles, plabels = _rles_by_id(pred)
     garea = np.asarray(mask_utils.area(grles), np.int64) if grles else np.zeros(0, np.int64)
     parea = np.asarray(mask_utils.area(prles), np.int64) if prles else np.zeros(0, np.int64)
     gkeep, pkeep = garea > 0, parea > 0  # an empty mask is no id
@@ -105,7 +110,8 @@ def view_overlap(gt: ViewMasks, pred: ViewMasks) -> ViewOverlap:
     else:
         pi = gi = inter = np.zeros(0, np.int64)
         on_gt = np.zeros(len(pids), np.int64)
-    return ViewOverlap(gt.view, gids, garea, pids, parea, gi.astype(np.int64), pi.astype(np.int64), inter, on_gt)
+    return ViewOverlap(gt.view, gids, garea, pids, parea, gi.astype(np.int64), pi.astype(np.int64), inter, on_gt,
+                       {int(g): glabels[int(g)] for g in gids}, {int(p): plabels[int(p)] for p in pids})
 
 
 @dataclass(frozen=True)
@@ -118,6 +124,8 @@ class _Pooled:
     gaga_iou_sum: np.ndarray  # [nG, nP] Σ_v per-view IoU
     gt_views: np.ndarray  # [nG] number of views where g is present
     pred_on_gt: np.ndarray  # [nP] pixels inside any GT mask
+    gt_labels: dict[int, str]  # first seen, in view order
+    pred_labels: dict[int, str]
 
 
 def _pool(overlaps: list[ViewOverlap]) -> _Pooled:
@@ -130,7 +138,13 @@ def _pool(overlaps: list[ViewOverlap]) -> _Pooled:
     parea = np.zeros(nP, np.int64)
     gviews = np.zeros(nG, np.int64)
     on_gt = np.zeros(nP, np.int64)
+    glabels: dict[int, str] = {}
+    plabels: dict[int, str] = {}
     for o in overlaps:
+        for i, lab in o.gt_labels.items():
+            glabels.setdefault(i, lab)
+        for i, lab in o.pred_labels.items():
+            plabels.setdefault(i, lab)
         g = np.searchsorted(gt_ids, o.gt_ids)
         p = np.searchsorted(pred_ids, o.pred_ids)
         np.add.at(garea, g, o.gt_area)
@@ -143,7 +157,8 @@ def _pool(overlaps: list[ViewOverlap]) -> _Pooled:
             np.add.at(inter, flat, o.pair_inter)
             union = o.gt_area[o.pair_gt] + o.pred_area[o.pair_pred] - o.pair_inter
             np.add.at(gaga, flat, o.pair_inter / union)
-    return _Pooled(gt_ids, pred_ids, inter.reshape(nG, nP), garea, parea, gaga.reshape(nG, nP), gviews, on_gt)
+    return _Pooled(gt_ids, pred_ids, inter.reshape(nG, nP), garea, parea, gaga.reshape(nG, nP), gviews, on_gt,
+                   glabels, plabels)
 
 
 def _match(iou: np.ndarray, gt_ids: np.ndarray, pred_ids: np.ndarray, n_pred: int,
@@ -198,3 +213,12 @@ def unique_ids(overlaps: list[ViewOverlap]) -> dict[str, int]:
     """Number of distinct ids that appear in the evaluated views (paper Table 5)."""
     pooled = _pool(overlaps)
     return {"ground_truth": int(len(pooled.gt_ids)), "predicted": int(len(pooled.pred_ids))}
+
+
+def error_breakdown(overlaps: list[ViewOverlap], scores: AssociationScores) -> dict:
+    """Why the ids of ``scores`` (the pooled variant) are unmatched: merged, split, missed,
+    fragment, off-GT (``association_errors``)."""
+    pooled = _pool(overlaps)
+    return association_errors(pooled.gt_ids, pooled.pred_ids, pooled.inter, pooled.gt_area, pooled.pred_area,
+                              pooled.pred_on_gt, scores.matches, iou_threshold=IOU_THRESHOLD,
+                              gt_labels=pooled.gt_labels, pred_labels=pooled.pred_labels)

@@ -188,12 +188,15 @@ def _ratios(runs: list[dict]) -> dict:
 
 
 def _slim(run):
-    """A run record without the bulky per-id match lists."""
+    """A run record without the bulky per-id lists (matches, unmatched ids)."""
     if not isinstance(run, dict) or "metrics" not in run:
         return run
     m = dict(run["metrics"])
     if "association" in m:
         m["association"] = {k: v for k, v in m["association"].items() if k != "matches"}
+        if isinstance(m["association"].get("errors"), dict):
+            m["association"]["errors"] = {k: v for k, v in m["association"]["errors"].items()
+                                          if k not in ("unmatched_gt", "unmatched_predicted")}
     return {**run, "metrics": m}
 
 
@@ -220,6 +223,9 @@ def render_markdown(tables: dict, params: PaperBenchParams, ratios: dict, runs: 
              "ground-truth mask (objects of false-positive masks) left out of |P|:", "",
              tables["table4_association_ignoring_off_gt"]["markdown"], "",
              "## Table 5 — unique ids in the association test views", "", tables["table5_unique_ids"]["markdown"], "",
+             "Why ids are unmatched (counts; merged = most of an object under one larger id, split = an "
+             "object spread over ids lying inside it, missed = most of it under no id; off-GT = an id of "
+             "false-positive masks):", "", tables["association_errors"]["markdown"], "",
              "## Table 6 — object detection", "", tables["table6_detection"]["markdown"], "",
              "## Table 7 — pipeline ablation", "", tables["table7_ablation"]["markdown"], "",
              "## Ratios against the baselines (same run)", ""]

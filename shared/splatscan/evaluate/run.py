@@ -7,7 +7,9 @@ import time
 from pathlib import Path
 
 from splatscan.errors import FormatError, InputError
-from splatscan.evaluate.association import ViewOverlap, association_scores, unique_ids, view_overlap
+from splatscan.evaluate.association import (ViewOverlap, association_scores, error_breakdown, unique_ids,
+                                            view_overlap)
+from splatscan.evaluate.association_errors import RULE as ASSOCIATION_ERROR_RULE
 from splatscan.evaluate.detection import Box, boxes_from_json, detection_scores
 from splatscan.evaluate.temporal import PARTIAL_WINDOW_RULE, WINDOW_SIZES, temporal_f1
 from splatscan.progress import ProgressFn, no_progress
@@ -21,6 +23,7 @@ CONVENTIONS = {
                    "F1 = 2TP/(|P|+|G|). 'gaga' = GAGA eval.py's per-view-mean IoU (background excluded). "
                    "'ignoring_off_gt_ids' (diagnostic) leaves out of |P| the unmatched predicted ids with "
                    ">= 50% of their pixels outside every GT mask (objects of false-positive masks).",
+    "association_errors": ASSOCIATION_ERROR_RULE,
     "temporal": PARTIAL_WINDOW_RULE,
     "detection": "per-class VOC all-point AP at IoU >= 0.5 (greedy best-unmatched matching), mAP = mean over "
                  "classes with GT; LAMR per Dollár 2012 (9 FPPI points in [1e-2, 1], FPPI over all test views, "
@@ -91,6 +94,7 @@ def association_metrics(overlaps: list[ViewOverlap]) -> dict:
     return {"pooled": scores["pooled"].to_dict(), "gaga_per_view_mean": scores["gaga"].to_dict(),
             "pooled_ignoring_off_gt_ids": scores["ignore_off_gt"].to_dict(),
             "unique_ids": unique_ids(overlaps), "temporal_f1": temporal_f1(overlaps, WINDOW_SIZES),
+            "errors": error_breakdown(overlaps, scores["pooled"]),
             "matches": [list(m) for m in scores["pooled"].matches]}
 
 

@@ -102,6 +102,25 @@ def table_unique_ids(runs: list[dict], methods=("ours", "gaga")) -> dict:
     return {"json": data, "markdown": markdown(["", "unique ids"], rows)}
 
 
+ERROR_COLS = [("GT merged", "gt", "merged"), ("GT split", "gt", "split"), ("GT missed", "gt", "missed"),
+              ("GT other", "gt", "other"), ("pred merges", "predicted", "merge"),
+              ("pred fragments", "predicted", "fragment"),
+              ("pred off-GT", "predicted", "off_gt"), ("pred mixed", "predicted", "mixed"),
+              ("ids holding 2+ objects", "merging_ids"), ("objects in them", "gt_in_merging_ids")]
+
+
+def table_association_errors(runs: list[dict], methods=("ours", "gaga")) -> dict:
+    """Why ids are unmatched (evaluate/association_errors.py), counts per method."""
+    data, rows = {}, []
+    for m in methods:
+        if not any(m in r for r in runs):
+            continue
+        d = {"_".join(path): _collect(runs, m, "metrics", "association", "errors", *path) for _, *path in ERROR_COLS}
+        data[m] = d
+        rows.append([METHOD_NAMES.get(m, m)] + [fmt(d["_".join(path)], scale=1, digits=1) for _, *path in ERROR_COLS])
+    return {"json": data, "markdown": markdown(["Method"] + [c for c, *_ in ERROR_COLS], rows)}
+
+
 def table_detection(runs: list[dict], methods=("ours", "per-view", "gaga")) -> dict:
     """Table 6: mAP@0.5 and mLAMR (and COCO AP@[.5:.95] as a second figure)."""
     data, rows = {}, []
@@ -137,6 +156,7 @@ def paper_tables(runs: list[dict]) -> dict:
         "table4_association_gaga_iou": table_association(runs, variant="gaga_per_view_mean"),
         "table4_association_ignoring_off_gt": table_association(runs, variant="pooled_ignoring_off_gt_ids"),
         "table5_unique_ids": table_unique_ids(runs),
+        "association_errors": table_association_errors(runs),
         "table6_detection": table_detection(runs),
         "table7_ablation": table_ablation(runs),
     }
