@@ -22,7 +22,8 @@ def test_each_kind_of_error_is_named():
              (14, "door", NOWHERE)]] * 2  # door E: no id; 14: a false-positive object
     e = breakdown(gt, pred)
     assert e["gt"] == {"matched": 1, "merged": 2, "split": 1, "missed": 1, "other": 0}
-    assert e["predicted"] == {"matched": 1, "merge": 1, "fragment": 2, "off_gt": 1, "mixed": 0}
+    assert e["predicted"] == {"matched": 1, "merge": 1, "fragment": 2, "wrong_label": 0, "off_gt": 1,
+                              "mixed": 0}
     assert (e["merging_ids"], e["gt_in_merging_ids"]) == (1, 2)
     assert e["largest_merge"] == {"pred_id": 10, "label": "door", "n_gt": 2, "gt_labels": ["door"]}
     kinds = {r["id"]: r["kind"] for r in e["unmatched_gt"]}
@@ -38,7 +39,8 @@ def test_a_merge_that_still_matches_is_counted_as_merging():
     gt = [[(1, "door", A), (2, "exit sign", sign)]]
     e = breakdown(gt, [[(10, "door", A), (10, "door", sign)]])
     assert e["gt"]["matched"] == 1 and e["gt"]["merged"] == 1
-    assert e["predicted"] == {"matched": 1, "merge": 0, "fragment": 0, "off_gt": 0, "mixed": 0}
+    assert e["predicted"] == {"matched": 1, "merge": 0, "fragment": 0, "wrong_label": 0, "off_gt": 0,
+                              "mixed": 0}
     assert (e["merging_ids"], e["gt_in_merging_ids"]) == (1, 2)
     assert [r["id"] for r in e["unmatched_predicted"]] == [10]  # listed for holding two objects
 
@@ -61,3 +63,11 @@ def test_a_nested_object_with_its_own_id_is_no_merge():
     e = breakdown(gt, [[(7, "door", door), (7, "window", window)]] * 2)  # the window took the door's id
     assert e["gt"] == {"matched": 1, "merged": 1, "split": 0, "missed": 0, "other": 0}
     assert (e["merging_ids"], e["gt_in_merging_ids"]) == (1, 2)
+
+
+def test_a_false_positive_on_an_object_is_a_wrong_label_not_a_fragment():
+    gt = [[(1, "door", A)]] * 2
+    e = breakdown(gt, [[(5, "door", A), (6, "window", rect(1, 1, 3, 3))]] * 2)
+    assert e["predicted"]["wrong_label"] == 1 and e["predicted"]["fragment"] == 0
+    e = breakdown(gt, [[(5, "door", A), (6, "door", rect(1, 1, 3, 3))]] * 2)
+    assert e["predicted"]["fragment"] == 1

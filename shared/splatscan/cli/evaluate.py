@@ -27,7 +27,7 @@ def print_association_errors(console, errors: dict) -> None:
     gt_rows = [("matched", "matched"), ("merged into a larger id", "merged"), ("split over several ids", "split"),
                ("missed (no id on most pixels)", "missed"), ("other", "other")]
     pred_rows = [("matched", "matched"), ("holding an object, too large", "merge"),
-                 ("fragment of an object", "fragment"),
+                 ("fragment of an object", "fragment"), ("inside an object of another label", "wrong_label"),
                  ("off every GT object (false-positive masks)", "off_gt"), ("mixed", "mixed")]
     for k in range(max(len(gt_rows), len(pred_rows))):
         g = gt_rows[k] if k < len(gt_rows) else ("", None)

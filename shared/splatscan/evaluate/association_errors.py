@@ -19,8 +19,10 @@ Predicted ids
 - ``matched``.
 - ``merge``: holds most of at least one ground-truth object but is much larger than it (other
   objects, false-positive masks).
-- ``fragment``: lies mostly inside one ground-truth object that another id (or nothing) is
-  matched to.
+- ``fragment``: lies mostly inside one ground-truth object of its label that another id (or
+  nothing) is matched to.
+- ``wrong_label``: lies mostly inside one ground-truth object of another label (a
+  false-positive or confused mask on a true object that kept an id of its own).
 - ``off_gt``: lies mostly outside every ground-truth mask, i.e. an object made of
   false-positive masks.
 - ``mixed``: none of these: its pixels are spread over several objects.
@@ -39,11 +41,12 @@ MAJORITY = 0.5
 RULE = ("share(g in p) = |g∩p|/|g|, share(p in g) = |g∩p|/|p|, pooled over the test views. GT: merged = an id "
         "holds > 50% of g but IoU <= 0.5; split = no id holds > 50% of g, the ids lying > 50% inside g hold "
         "> 50% together; missed = > 50% of g carries no id. Predicted: merge = unmatched, holds > 50% of a GT "
-        "object; fragment = > 50% inside one GT object it is not matched to; off_gt = >= 50% outside every "
-        "GT mask; mixed = the rest. merging_ids = ids holding > 50% of two or more GT objects not matched to another id.")
+        "object; fragment = > 50% inside one GT object of its label it is not matched to; wrong_label = the "
+        "same, of another label; off_gt = >= 50% outside every GT mask; mixed = the rest. merging_ids = ids "
+        "holding > 50% of two or more GT objects not matched to another id.")
 
 GT_KINDS = ("matched", "merged", "split", "missed", "other")
-PRED_KINDS = ("matched", "merge", "fragment", "off_gt", "mixed")
+PRED_KINDS = ("matched", "merge", "fragment", "wrong_label", "off_gt", "mixed")
 
 
 def association_errors(gt_ids: np.ndarray, pred_ids: np.ndarray, inter: np.ndarray, gt_area: np.ndarray,
@@ -98,7 +101,8 @@ def association_errors(gt_ids: np.ndarray, pred_ids: np.ndarray, inter: np.ndarr
         elif nG and holds[:, j].any():
             kind = "merge"
         elif best >= 0 and p_in_g[best, j] > MAJORITY:
-            kind = "fragment"
+            g_label, p_label = gt_labels.get(int(gt_ids[best])), pred_labels.get(p)
+            kind = "wrong_label" if g_label and p_label and g_label != p_label else "fragment"
         elif 2 * pred_on_gt[j] < pred_area[j]:
             kind = "off_gt"
         else:

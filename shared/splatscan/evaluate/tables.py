@@ -104,7 +104,7 @@ def table_unique_ids(runs: list[dict], methods=("ours", "gaga")) -> dict:
 
 ERROR_COLS = [("GT merged", "gt", "merged"), ("GT split", "gt", "split"), ("GT missed", "gt", "missed"),
               ("GT other", "gt", "other"), ("pred merges", "predicted", "merge"),
-              ("pred fragments", "predicted", "fragment"),
+              ("pred fragments", "predicted", "fragment"), ("pred wrong label", "predicted", "wrong_label"),
               ("pred off-GT", "predicted", "off_gt"), ("pred mixed", "predicted", "mixed"),
               ("ids holding 2+ objects", "merging_ids"), ("objects in them", "gt_in_merging_ids")]
 
