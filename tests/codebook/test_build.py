@@ -198,6 +198,11 @@ def test_thousands_of_masks_in_one_view(tmp_path, scene):
     res = json.loads((tmp_path / "out" / "masks" / "v01.json").read_text())
     ids = [m["id"] for m in res["masks"]]
     assert len(ids) == len(set(ids))  # masks of one object in one view are merged into one
+    # with separate detections kept apart, each view's same-label masks that barely overlap in
+    # 2D never share an object
+    s = run_codebook(tmp_path / "scan", tmp_path / "sep", CodebookParams(without=("outliers",), separate_in_view=True))
+    res = json.loads((tmp_path / "sep" / "masks" / "v01.json").read_text())
+    assert s["n_masks"] == 1500 + 3 and len(res["masks"]) > len(ids)
 
 
 def test_codebook_refuses_depth_made_with_another_min_opacity(tmp_path, scene):

@@ -30,14 +30,14 @@ def _fake_synth(scan_root, preset, size, seed, noise="paper"):
     return {"views": 6}
 
 
-def _fake_codebook(scan_root, out_root, method, without=()):
+def _fake_codebook(scan_root, out_root, method, without=(), overrides=None):
     from splatscan.scene import ScanDir
 
     scan = ScanDir(scan_root)
     assoc = {v: [(m.id, m.label, m.decode()) for m in scan.gt.association(v).masks] for v in scan.view_names}
     if method == "gaga":  # over-merges the window and the second door
         masks = {v: [(2 if i == 3 else i, lab, m) for i, lab, m in items] for v, items in assoc.items()}
-    elif "semantic" in without:  # merges the two doors
+    elif "semantic" in without or (overrides or {}).get("tau_overlap") == "0":  # merges the two doors
         masks = {v: [(1 if i == 3 else i, lab, m) for i, lab, m in items] for v, items in assoc.items()}
     else:
         masks = assoc
@@ -51,11 +51,14 @@ def test_paper_bench_tables_and_figures(tmp_path, monkeypatch):
     monkeypatch.setattr(paper, "synthesize", _fake_synth)
     monkeypatch.setattr(paper, "build_codebook", _fake_codebook)
     monkeypatch.setattr(paper, "prepare_depth", lambda root: 0)
-    params = paper.PaperBenchParams(seeds=(0, 1), ablations=("semantic", "depth"), n_qualitative_views=2, warmup=False)
+    params = paper.PaperBenchParams(seeds=(0, 1), ablations=("semantic", "depth"), n_qualitative_views=2, warmup=False,
+                                    variants=(paper.parse_variant("loose:tau_overlap=0"),))
     doc = paper.run_paper_bench(tmp_path / "bench", params, log=lambda m: None)
     t4 = doc["tables"]["table4_association"]
     assert t4["ours"]["f1"]["mean"] == 1.0 and t4["gaga"]["f1"]["mean"] == pytest.approx(0.8)  # door 3 (126 px) + window (36 px): IoU 0.78
     assert doc["tables"]["table5_unique_ids"]["gaga"]["mean"] == 2.0
+    assert t4["loose"]["f1"]["mean"] < 1.0 and doc["tables"]["table5_unique_ids"]["loose"]["mean"] == 2.0
+    assert doc["params"]["variants"] == {"loose": {"tau_overlap": "0"}}
     assert doc["tables"]["table5_unique_ids"]["ground_truth"]["mean"] == 3.0
     # GAGA's id 2 holds the window and the second door; ours merges nothing
     assert doc["tables"]["association_errors"]["gaga"]["merging_ids"]["mean"] == 1.0
@@ -65,7 +68,8 @@ def test_paper_bench_tables_and_figures(tmp_path, monkeypatch):
     t7 = doc["tables"]["table7_ablation"]
     assert t7["ours-without-semantic"]["f1"]["mean"] < t7["ours"]["f1"]["mean"]
     md = (tmp_path / "bench" / "paper.md").read_text()
-    for title in ("Table 4", "Table 5", "Table 6", "Table 7", "w/o semantic constraint", "± 0.00"):
+    for title in ("Table 4", "Table 5", "Table 6", "Table 7", "w/o semantic constraint", "± 0.00",
+                  "loose = tau_overlap=0"):
         assert title in md
     for name in ("temporal_f1_seed0.png", "qualitative_masks_seed0.png", "qualitative_boxes_seed1.png"):
         assert (tmp_path / "bench" / name).stat().st_size > 2000
@@ -73,3 +77,14 @@ def test_paper_bench_tables_and_figures(tmp_path, monkeypatch):
     assert all("qualitative_error" not in r for r in [doc["runs"][0]["figures"]])
     assert doc["runs"][0]["figures"]["temporal_f1"] == "temporal_f1_seed0.png"  # relative: the folder can move
     assert "`temporal_f1_seed0.png`" in md
+
+
+def test_variants_are_checked_before_any_work():
+    from splatscan.errors import InputError
+
+    assert paper.parse_variant("sep:separate_in_view=on, tau_spatial=0.4") == \
+        ("sep", (("separate_in_view", "on"), ("tau_spatial", "0.4")))
+    for bad, msg in (("sep", "NAME:key=value"), ("sep:oops", "NAME:key=value"), ("gaga:tau_spatial=0.4", "taken"),
+                     ("x:no_such=1", "unknown codebook parameter"), ("x:tau_spatial=2", r"tau_spatial = 2.0")):
+        with pytest.raises(InputError, match=msg):
+            paper.parse_variant(bad)

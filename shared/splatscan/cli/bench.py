@@ -22,13 +22,15 @@ def paper(
                                   "filter2,object_filter,outliers), 'all' or 'none'"),
     gaga: bool = typer.Option(True, help="run the GAGA baseline"),
     noise: str = typer.Option("paper", help="synthetic detector noise: clean | paper | harsh"),
+    variant: list[str] = typer.Option([], "--variant", help="an extra run of ours with other codebook parameters, "
+                                      "NAME:key=value[,key=value]; repeatable (e.g. sep:separate_in_view=on)"),
 ) -> None:
     """Ours, GAGA, the per-view baseline and every ablation on fresh synthetic seeds: the paper's
     Tables 4-7 (OUT/paper.md, OUT/paper.json), the temporal F1 plot and qualitative PNGs."""
     from rich.console import Console
 
     from splatscan.errors import InputError
-    from splatscan.evaluate.paper import PaperBenchParams, parse_seeds, run_paper_bench
+    from splatscan.evaluate.paper import PaperBenchParams, parse_seeds, parse_variant, run_paper_bench
     from splatscan.evaluate.tables import ABLATION_STEPS
 
     if preset not in ("corridor", "office"):
@@ -39,8 +41,11 @@ def paper(
         bad = [s for s in steps if s not in ABLATION_STEPS]
         if bad:
             raise InputError(f"--ablations: unknown step(s) {bad}; choose from {list(ABLATION_STEPS)}")
+    variants = tuple(parse_variant(v) for v in variant)
+    if len({n for n, _ in variants}) != len(variants):
+        raise InputError("--variant: each variant needs its own name")
     params = PaperBenchParams(preset=preset, size=size, seeds=parse_seeds(seeds), ablations=steps, with_gaga=gaga,
-                              noise=noise)
+                              noise=noise, variants=variants)
     console = Console()
     run_paper_bench(out, params, log=lambda msg: console.print(msg, highlight=False))
     print((out / "paper.md").read_text())  # plain markdown: wide tables stay readable and copyable

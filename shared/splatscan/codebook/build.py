@@ -35,6 +35,7 @@ from splatscan.codebook.objects import CodebookObject, MaskEntry
 from splatscan.codebook.outliers import OutlierParams, remove_spatial_outliers
 from splatscan.codebook.projection import GaussianIndex, project_centres
 from splatscan.codebook.semantic_merge import semantic_merge
+from splatscan.codebook.separation import separate_masks
 from splatscan.codebook.spatial_merge import spatial_merge
 from splatscan.codebook.voting import vote_labels
 from splatscan.codebook.weights import filter_low_weight
@@ -45,6 +46,15 @@ from splatscan.scene.depth_record import depth_opacity_to_render, parse_min_opac
 
 STEPS = ("depth", "semantic", "filter1", "spatial", "filter2", "object_filter", "outliers")
 METHODS = ("ours", "gaga")
+
+
+def _parse_bool(text: str) -> bool:
+    t = text.strip().lower()
+    if t in ("1", "true", "yes", "on"):
+        return True
+    if t in ("0", "false", "no", "off"):
+        return False
+    raise ValueError(text)
 
 
 @dataclass(frozen=True)
@@ -76,6 +86,9 @@ class CodebookParams:
     gaga_patches: int = 32  # GAGA (and --without depth): patch grid
     gaga_front: float = 0.2  # GAGA (and --without depth): front fraction
     gaga_tau: float = 0.1  # GAGA overlap threshold
+    # 2B/2D: masks of one view with 2D IoU below separate_max_iou are different objects (ours; off = paper)
+    separate_in_view: bool = False
+    separate_max_iou: float = 0.5
     box_visibility_tol: float = 0.1  # detections: metres behind median depth still visible
     box_min_pixels: int = 1
     box_source: str = "depth"  # detections: "depth" (centres vs median depth) or "index" (rendered median_index)
@@ -86,9 +99,10 @@ class CodebookParams:
             v, default = getattr(self, f.name), f.default
             if isinstance(v, str) and not isinstance(default, str) and f.name not in ("without", "depth_min_opacity"):
                 try:
-                    v = (v.lower() in ("1", "true", "yes")) if isinstance(default, bool) else type(default)(v)
+                    v = _parse_bool(v) if isinstance(default, bool) else type(default)(v)
                 except ValueError as exc:
-                    raise InputError(f"codebook parameter {f.name}={v!r}: expected a {type(default).__name__}") from exc
+                    want = "on or off" if isinstance(default, bool) else f"a {type(default).__name__}"
+                    raise InputError(f"codebook parameter {f.name}={v!r}: expected {want}") from exc
                 object.__setattr__(self, f.name, v)
             elif isinstance(default, float) and isinstance(v, int) and not isinstance(v, bool):
                 object.__setattr__(self, f.name, float(v))
@@ -103,7 +117,7 @@ class CodebookParams:
         if self.method == "gaga" and self.without:
             raise InputError("--without applies to method 'ours' only")
         for name in ("tau_overlap", "tau_filter1", "tau_spatial", "tau_filter2", "gaga_front", "gaga_tau",
-                     "min_membership"):
+                     "min_membership", "separate_max_iou"):
             v = getattr(self, name)
             if not 0.0 <= v <= 1.0:
                 raise InputError(f"{name} = {v}: must be in [0, 1]")
@@ -271,12 +285,14 @@ def build_objects(entries: list[MaskEntry], means: np.ndarray, n_classes: int, p
         objs = timed("voting", vote_labels, objs, entries)
         return with_confidence(objs, entries)
     skip = set(params.without)
+    separate = timed("separation", separate_masks, entries, max_iou=params.separate_max_iou) \
+        if params.separate_in_view else None
     objs = timed("merge", semantic_merge, entries, n, tau_overlap=params.tau_overlap,
-                 semantic="semantic" not in skip)
+                 semantic="semantic" not in skip, separate=separate)
     if "filter1" not in skip:
         objs = timed("filter1", filter_low_weight, objs, entries, tau=params.tau_filter1)
     if "spatial" not in skip:
-        objs = timed("spatial", spatial_merge, objs, n, tau_spatial=params.tau_spatial)
+        objs = timed("spatial", spatial_merge, objs, n, tau_spatial=params.tau_spatial, separate=separate)
     if "filter2" not in skip:
         objs = timed("filter2", filter_low_weight, objs, entries, tau=params.tau_filter2)
     objs = timed("voting", vote_labels, objs, entries)

@@ -17,7 +17,7 @@ def gaga_overlap(intersection: np.ndarray, query_size: int) -> np.ndarray:
 
 
 def semantic_merge(masks: Sequence[MaskEntry], n_gaussians: int, *, tau_overlap: float = 0.2,
-                   semantic: bool = True) -> list[CodebookObject]:
+                   semantic: bool = True, separate: Sequence[np.ndarray] | None = None) -> list[CodebookObject]:
     """Build the codebook from masks given in processing order (view order, then mask id).
 
     For mask m, G(m) is compared with every object of the same label (every object when
@@ -27,32 +27,64 @@ def semantic_merge(masks: Sequence[MaskEntry], n_gaussians: int, *, tau_overlap:
     object with m's label. The codebook is updated after every mask, so masks later in the
     same view see objects created by earlier ones (as in GAGA; no one-to-one constraint).
     A mask without inlier Gaussians cannot be placed in 3D and joins no object.
+
+    ``separate`` (``separation.separate_masks``; None: the paper's rule) gives each mask the
+    masks of its view that are separate detections: then a view's masks go strongest claim
+    first, and no mask joins an object holding a mask separate from it.
     """
     bank = SetBank(n_gaussians)
     labels: list[str] = []
     members: list[list[int]] = []
     codes: dict[str, int] = {}
     label_of = np.zeros(64, np.int32)  # [capacity] label code per object
-    for mi, m in enumerate(masks):
-        g = m.gaussians
-        if g.size == 0:
-            continue
-        best = -1
-        if len(bank):
-            inter = bank.overlaps(g)
-            if semantic:
-                inter[label_of[: inter.size] != codes.get(m.label, -1)] = 0
-            cand = int(np.argmax(inter))  # the largest I (first on ties) has the best score
-            if gaga_overlap(inter[cand], g.size) > tau_overlap:
-                best = cand
-        if best < 0:
-            bank.new(g)
-            if len(labels) >= label_of.size:
-                label_of = np.concatenate([label_of, np.zeros_like(label_of)])
-            label_of[len(labels)] = codes.setdefault(m.label, len(codes))
-            labels.append(m.label)
-            members.append([mi])
+    owner = np.full(len(masks), -1, np.int64)  # object of each mask
+
+    def candidates(m: MaskEntry, mi: int) -> np.ndarray:
+        inter = bank.overlaps(m.gaussians)
+        if semantic:
+            inter[label_of[: inter.size] != codes.get(m.label, -1)] = 0
+        if separate is not None and separate[mi].size:
+            taken = owner[separate[mi]]
+            inter[taken[taken >= 0]] = 0
+        return inter
+
+    for order in _view_batches(masks):
+        if separate is not None and len(bank) and len(order) > 1:
+            claim = {mi: float(gaga_overlap(candidates(masks[mi], mi).max(initial=0), masks[mi].gaussians.size))
+                     for mi in order if masks[mi].gaussians.size}
+            order = sorted(order, key=lambda mi: -claim.get(mi, 0.0))  # stable: mask-id order on ties
+        for mi in order:
+            m = masks[mi]
+            g = m.gaussians
+            if g.size == 0:
+                continue
+            best = -1
+            if len(bank):
+                inter = candidates(m, mi)
+                cand = int(np.argmax(inter))  # the largest I (first on ties) has the best score
+                if gaga_overlap(inter[cand], g.size) > tau_overlap:
+                    best = cand
+            if best < 0:
+                best = len(labels)
+                bank.new(g)
+                if len(labels) >= label_of.size:
+                    label_of = np.concatenate([label_of, np.zeros_like(label_of)])
+                label_of[len(labels)] = codes.setdefault(m.label, len(codes))
+                labels.append(m.label)
+                members.append([mi])
+            else:
+                bank.add(best, g)
+                members[best].append(mi)
+            owner[mi] = best
+    return [CodebookObject(lab, sorted(mem), gs) for lab, mem, gs in zip(labels, members, bank.sets())]
+
+
+def _view_batches(masks: Sequence[MaskEntry]) -> list[list[int]]:
+    """Mask indices grouped by consecutive view."""
+    out: list[list[int]] = []
+    for i, m in enumerate(masks):
+        if out and masks[out[-1][0]].view == m.view:
+            out[-1].append(i)
         else:
-            bank.add(best, g)
-            members[best].append(mi)
-    return [CodebookObject(lab, mem, gs) for lab, mem, gs in zip(labels, members, bank.sets())]
+            out.append([i])
+    return out

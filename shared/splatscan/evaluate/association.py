@@ -24,7 +24,7 @@ import numpy as np
 
 from splatscan.errors import InputError
 from splatscan.evaluate.association_errors import association_errors
-from splatscan.scene.masks import ViewMasks
+from splatscan.scene.masks import ViewMasks, coco_rle
 
 IOU_THRESHOLD = 0.5
 
@@ -65,11 +65,6 @@ class AssociationScores:
         return d
 
 
-def _to_bytes(rle: dict) -> dict:
-    counts = rle["counts"]
-    return {"size": list(rle["size"]), "counts": counts.encode("utf-8") if isinstance(counts, str) else counts}
-
-
 def _rles_by_id(vm: ViewMasks) -> tuple[np.ndarray, list[dict], dict[int, str]]:
     """(ids [n], one RLE per id: the union of that id's masks, id -> label of its first mask)."""
     from pycocotools import mask as mask_utils
@@ -77,7 +72,7 @@ def _rles_by_id(vm: ViewMasks) -> tuple[np.ndarray, list[dict], dict[int, str]]:
     groups: dict[int, list[dict]] = {}
     labels: dict[int, str] = {}
     for m in vm.masks:
-        groups.setdefault(int(m.id), []).append(_to_bytes(m.rle))
+        groups.setdefault(int(m.id), []).append(coco_rle(m.rle))
         labels.setdefault(int(m.id), m.label)
     ids = sorted(groups)
     rles = [g[0] if len(g) == 1 else mask_utils.merge(g, intersect=False) for g in (groups[i] for i in ids)]

@@ -26,11 +26,13 @@ class PaperBenchParams:
     n_qualitative_views: int = 3
     noise: str = "paper"  # the synthetic detector's strength: clean | paper | harsh
     warmup: bool = True  # an untimed codebook build before the timed ones (numba JIT)
+    # extra runs of ours with other codebook parameters: (name, {key: value}), on the same scans
+    variants: tuple[tuple[str, tuple[tuple[str, str], ...]], ...] = ()
 
     def to_dict(self) -> dict:
         return {"preset": self.preset, "size": self.size, "seeds": list(self.seeds),
                 "ablations": list(self.ablations), "with_gaga": self.with_gaga,
-                "noise": self.noise}
+                "noise": self.noise, "variants": {name: dict(kv) for name, kv in self.variants}}
 
 
 def synthesize(scan_root: Path, preset: str, size: str, seed: int, noise: str = "paper") -> dict:
@@ -40,10 +42,33 @@ def synthesize(scan_root: Path, preset: str, size: str, seed: int, noise: str = 
     return generate_scan(scan_root, preset=preset, size=size, seed=seed, noise=noise, contact_sheet=False) or {}
 
 
-def build_codebook(scan_root: Path, out_root: Path, method: str, without: tuple[str, ...] = ()) -> dict:
+def build_codebook(scan_root: Path, out_root: Path, method: str, without: tuple[str, ...] = (),
+                   overrides: dict[str, str] | None = None) -> dict:
     from splatscan.codebook.build import CodebookParams, run_codebook
 
-    return run_codebook(scan_root, out_root, CodebookParams(method=method, without=tuple(without))) or {}
+    params = CodebookParams.from_overrides(CodebookParams(method=method, without=tuple(without)), **(overrides or {}))
+    return run_codebook(scan_root, out_root, params) or {}
+
+
+def parse_variant(text: str) -> tuple[str, tuple[tuple[str, str], ...]]:
+    """'NAME:key=value,key=value' -> (NAME, ((key, value), ...)); the values are checked."""
+    from splatscan.codebook.build import CodebookParams
+    from splatscan.errors import InputError
+
+    name, sep, rest = text.partition(":")
+    name = name.strip()
+    pairs = [p.strip() for p in rest.split(",") if p.strip()]
+    if not sep or not name or not pairs or any("=" not in p for p in pairs):
+        raise InputError(f"--variant '{text}': write NAME:key=value[,key=value...], e.g. "
+                         "sep:separate_in_view=on")
+    if name in RESERVED_RUN_NAMES or name.startswith("ours-without-"):
+        raise InputError(f"--variant '{text}': the name '{name}' is taken by a built-in run")
+    kv = tuple((k.strip(), v.strip()) for k, v in (p.split("=", 1) for p in pairs))
+    CodebookParams.from_overrides(**dict(kv))  # refuse unknown keys and bad values before any work
+    return name, kv
+
+
+RESERVED_RUN_NAMES = ("ours", "gaga", "per-view", "figures", "warmup", "scan")
 
 
 class PeakRSS:
@@ -109,8 +134,9 @@ def run_paper_bench(out_dir: str | Path, params: PaperBenchParams = PaperBenchPa
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    methods = [("ours", "ours", ())] + ([("gaga", "gaga", ())] if params.with_gaga else [])
-    methods += [(ablation_key(s), "ours", (s,)) for s in params.ablations]
+    methods = [("ours", "ours", (), {})] + ([("gaga", "gaga", (), {})] if params.with_gaga else [])
+    methods += [(name, "ours", (), dict(kv)) for name, kv in params.variants]
+    methods += [(ablation_key(s), "ours", (s,), {}) for s in params.ablations]
     runs: list[dict] = []
     synth_info: list[dict] = []
     n_steps = len(params.seeds) * (len(methods) + 2)
@@ -134,11 +160,11 @@ def run_paper_bench(out_dir: str | Path, params: PaperBenchParams = PaperBenchPa
             _, t_warm = _timed(build_codebook, scan_root, seed_dir / "warmup", "ours", ())
             synth_info[-1]["warmup_s"] = t_warm
         per_seed: dict[str, dict] = {}
-        for name, method, without in methods:
+        for name, method, without, overrides in methods:
             progress(step / n_steps, f"seed {seed}: {name}")
             res_dir = seed_dir / name
             with PeakRSS() as rss:
-                summary, runtime = _timed(build_codebook, scan_root, res_dir, method, without)
+                summary, runtime = _timed(build_codebook, scan_root, res_dir, method, without, overrides)
             metrics = run_evaluation(scan_root, res_dir, plot=False)
             per_seed[name] = {"metrics": metrics, "runtime_s": runtime, "peak_rss_mib": rss.peak_mib,
                               "summary": _jsonable(summary)}
@@ -159,7 +185,8 @@ def run_paper_bench(out_dir: str | Path, params: PaperBenchParams = PaperBenchPa
         # relative to OUT_DIR, so that paper.md's links survive moving or committing the folder
         per_seed["figures"] = {k: (str(Path(v).relative_to(out_dir)) if k != "qualitative_error" else v)
                                for k, v in figures.items()}
-    tables = paper_tables([{k: v for k, v in r.items() if k != "figures"} for r in runs])
+    tables = paper_tables([{k: v for k, v in r.items() if k != "figures"} for r in runs],
+                          variants=tuple(name for name, _ in params.variants))
     doc = {"format": "splatscan-paper-bench/1", "params": params.to_dict(), "synthetic": synth_info,
            "tables": {k: v["json"] for k, v in tables.items()},
            "ratios": _ratios(runs),
@@ -215,6 +242,9 @@ def render_markdown(tables: dict, params: PaperBenchParams, ratios: dict, runs: 
     parts = [f"# Paper evaluation — synthetic {params.preset}, size {params.size}", "",
              f"Values in %, {spread}. Association IoU is pooled over all test views' pixels with one global "
              "Hungarian matching (IoU > 0.5). Detection: VOC all-point AP@0.5, Dollár LAMR over all test views.", "",
+             *([("Variants (ours with other codebook parameters, same scans and depth): "
+                 + "; ".join(f"{name} = " + ", ".join(f"{k}={v}" for k, v in kv) for name, kv in params.variants)),
+                ""] if params.variants else []),
              "## Table 4 — 2D mask association", "", tables["table4_association"]["markdown"], "",
              "Runtime: the codebook stage's wall time with median depth already rendered; the shared "
              "depth pass took " + ", ".join(f"{d.get('depth_s', 0):.1f} s" for d in synth) + " (per seed).", "",

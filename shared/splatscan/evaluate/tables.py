@@ -149,14 +149,16 @@ def table_ablation(runs: list[dict], steps=ABLATION_STEPS) -> dict:
     return {"json": data, "markdown": markdown(["Pipeline", "mIoU", "Prec.", "Rec.", "F1", "mAP", "mLAMR ↓"], rows)}
 
 
-def paper_tables(runs: list[dict]) -> dict:
-    """All four tables plus GAGA's per-view-mean association variant."""
+def paper_tables(runs: list[dict], variants: tuple[str, ...] = ()) -> dict:
+    """All four tables plus GAGA's per-view-mean association variant; ``variants`` (extra runs
+    of ours with other parameters) appear after ours."""
+    assoc = ("ours", *variants, "gaga")
     return {
-        "table4_association": table_association(runs),
-        "table4_association_gaga_iou": table_association(runs, variant="gaga_per_view_mean"),
-        "table4_association_ignoring_off_gt": table_association(runs, variant="pooled_ignoring_off_gt_ids"),
-        "table5_unique_ids": table_unique_ids(runs),
-        "association_errors": table_association_errors(runs),
-        "table6_detection": table_detection(runs),
+        "table4_association": table_association(runs, assoc),
+        "table4_association_gaga_iou": table_association(runs, assoc, variant="gaga_per_view_mean"),
+        "table4_association_ignoring_off_gt": table_association(runs, assoc, variant="pooled_ignoring_off_gt_ids"),
+        "table5_unique_ids": table_unique_ids(runs, assoc),
+        "association_errors": table_association_errors(runs, assoc),
+        "table6_detection": table_detection(runs, ("ours", *variants, "per-view", "gaga")),
         "table7_ablation": table_ablation(runs),
     }

@@ -19,29 +19,30 @@ def encode_rle(mask: np.ndarray) -> dict:
     return {"size": [int(rle["size"][0]), int(rle["size"][1])], "counts": rle["counts"].decode("utf-8")}
 
 
+def coco_rle(rle: dict) -> dict:
+    """The RLE as pycocotools takes it (``counts`` as bytes)."""
+    counts = rle["counts"]
+    return {"size": list(rle["size"]), "counts": counts.encode("utf-8") if isinstance(counts, str) else counts}
+
+
 def decode_rle(rle: dict) -> np.ndarray:
     """Boolean [H, W] mask from a COCO RLE dict (string or bytes counts)."""
     from pycocotools import mask as mask_utils
 
-    counts = rle["counts"]
-    if isinstance(counts, str):
-        counts = counts.encode("utf-8")
-    return mask_utils.decode({"size": list(rle["size"]), "counts": counts}).astype(bool)
+    return mask_utils.decode(coco_rle(rle)).astype(bool)
 
 
 def rle_area(rle: dict) -> int:
     from pycocotools import mask as mask_utils
 
-    counts = rle["counts"].encode("utf-8") if isinstance(rle["counts"], str) else rle["counts"]
-    return int(mask_utils.area({"size": list(rle["size"]), "counts": counts}))
+    return int(mask_utils.area(coco_rle(rle)))
 
 
 def rle_bbox(rle: dict) -> list[float]:
     """COCO [x, y, w, h] box of an RLE mask."""
     from pycocotools import mask as mask_utils
 
-    counts = rle["counts"].encode("utf-8") if isinstance(rle["counts"], str) else rle["counts"]
-    return [float(v) for v in mask_utils.toBbox({"size": list(rle["size"]), "counts": counts})]
+    return [float(v) for v in mask_utils.toBbox(coco_rle(rle))]
 
 
 @dataclass
