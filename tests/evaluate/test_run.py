@@ -23,10 +23,21 @@ def test_perfect_result_directory(tmp_path):
     assert m["association"]["pooled"]["f1"] == 1.0 and m["association"]["gaga_per_view_mean"]["f1"] == 1.0
     assert m["association"]["unique_ids"] == {"ground_truth": 2, "predicted": 2}
     assert m["association"]["errors"]["gt"]["matched"] == 2 and m["association"]["errors"]["merging_ids"] == 0
+    assert "association_errors_plot" not in m  # nothing wrong to show
     assert m["detection"]["map50"] == 1.0 and m["detection"]["mlamr"] < 1e-9
     assert json.loads((out / "metrics.json").read_text())["association"]["pooled"]["tp"] == 2
     assert (out / "temporal_f1.png").stat().st_size > 1000
     assert m["association"]["temporal_f1"]["10"]["windows"][0]["partial"] is True
+
+
+def test_merged_ids_are_shown_in_the_error_figure(tmp_path):
+    scan, assoc, boxes = standard_scene(tmp_path)
+    out = tmp_path / "out"
+    write_result(out, {v: [(7, lab, m) for _, lab, m in items] for v, items in assoc.items()}, {})  # one id for all
+    m = run_evaluation(scan.root, out)
+    assert m["association"]["errors"]["merging_ids"] == 1
+    assert m["association_errors_plot"] == str(out / "association_errors.png")
+    assert (out / "association_errors.png").stat().st_size > 1000
 
 
 def test_per_view_baseline_scores_input_masks(tmp_path):

@@ -81,6 +81,8 @@ def print_metrics(metrics: dict) -> None:
     t.add_row("mean", _pct(det["map50"]), _pct(det["mlamr"]), _pct(coco.get("ap")), _pct(coco.get("ap50")),
               str(det["n_gt"]), str(det["n_det"]), "")
     console.print(t)
+    if metrics.get("association_errors_plot"):
+        console.print(f"where ids go wrong: {metrics['association_errors_plot']}")
     if det.get("ignored_classes"):
         console.print(f"[yellow]not scored (no ground truth in the test views):[/] {det['ignored_classes']}")
 

@@ -134,11 +134,30 @@ def run_evaluation(scan_root: str | Path, out_root: str | Path, progress: Progre
         plot_temporal({name: assoc["temporal_f1"]}, {name: assoc["pooled"]["f1"]}, out_root / "temporal_f1.png",
                       title=f"Temporal F1 — {scan.name}")
         metrics["temporal_plot"] = str(out_root / "temporal_f1.png")
+        try:
+            figure = _error_figure(scan, out_root, overlaps, assoc["errors"])
+        except Exception as exc:  # a picture is a by-product: report it, keep the metrics
+            metrics["association_errors_plot_error"] = f"{type(exc).__name__}: {exc}"
+        else:
+            if figure is not None:
+                metrics["association_errors_plot"] = str(figure)
     tmp = out_root / "metrics.json.tmp"
     tmp.write_text(json.dumps(metrics, indent=1))
     tmp.replace(out_root / "metrics.json")
     progress(1.0, "done")
     return metrics
+
+
+def _error_figure(scan: ScanDir, out_root: Path, overlaps: list[ViewOverlap], errors: dict) -> Path | None:
+    from splatscan.evaluate.error_figure import plot_association_errors
+
+    def read_view(v: str) -> tuple[ViewMasks, ViewMasks]:
+        gt = _read_relabelled(scan, scan.root / "gt" / "association" / f"{v}.json", v, what="gt/association/")
+        path = out_root / "masks" / f"{v}.json"
+        pred = _read_relabelled(scan, path, v, what="masks/") if path.is_file() else ViewMasks(v, gt.width, gt.height, [])
+        return gt, pred
+
+    return plot_association_errors(scan, overlaps, errors, read_view, out_root / "association_errors.png")
 
 
 def per_view_boxes(scan: ScanDir, views: list[str]) -> dict[str, list[Box]]:
