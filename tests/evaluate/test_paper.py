@@ -71,7 +71,8 @@ def test_paper_bench_tables_and_figures(tmp_path, monkeypatch):
     for title in ("Table 4", "Table 5", "Table 6", "Table 7", "w/o semantic constraint", "± 0.00",
                   "loose = tau_overlap=0"):
         assert title in md
-    for name in ("temporal_f1_seed0.png", "qualitative_masks_seed0.png", "qualitative_boxes_seed1.png"):
+    for name in ("temporal_f1_seed0.png", "qualitative_masks_seed0.png", "qualitative_boxes_seed1.png",
+                 "association_errors_gaga_seed0.png"):
         assert (tmp_path / "bench" / name).stat().st_size > 2000
     assert doc["ratios"]["per_seed"][0]["f1_ours_over_gaga"] == pytest.approx(1.25)
     assert all("qualitative_error" not in r for r in [doc["runs"][0]["figures"]])

@@ -281,8 +281,26 @@ def _figures(scan_root: Path, seed_dir: Path, runs: dict, out_dir: Path, seed: i
                                             title=f"Temporal F1 — {params.preset} seed {seed}"))
     try:
         figs.update(_qualitative(scan_root, seed_dir, runs, out_dir, seed, params.n_qualitative_views))
+        figs.update(_error_figures(scan_root, seed_dir, runs, out_dir, seed))
     except Exception as exc:  # figures are a by-product: report, do not lose the tables
         figs["qualitative_error"] = f"{type(exc).__name__}: {exc}"
+    return figs
+
+
+def _error_figures(scan_root: Path, seed_dir: Path, runs: dict, out_dir: Path, seed: int) -> dict:
+    """Where ours and GAGA go wrong (evaluate/error_figure.py), one figure each."""
+    from splatscan.evaluate.run import error_figure
+    from splatscan.scene import ScanDir
+
+    scan = ScanDir(scan_root)
+    figs = {}
+    for name in ("ours", "gaga"):
+        errors = (runs.get(name) or {}).get("metrics", {}).get("association", {}).get("errors")
+        if errors is None:
+            continue
+        path = error_figure(scan, seed_dir / name, errors, out_dir / f"association_errors_{name}_seed{seed}.png")
+        if path is not None:
+            figs[f"association_errors_{name}"] = str(path)
     return figs
 
 

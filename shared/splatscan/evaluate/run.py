@@ -135,7 +135,7 @@ def run_evaluation(scan_root: str | Path, out_root: str | Path, progress: Progre
                       title=f"Temporal F1 — {scan.name}")
         metrics["temporal_plot"] = str(out_root / "temporal_f1.png")
         try:
-            figure = _error_figure(scan, out_root, overlaps, assoc["errors"])
+            figure = error_figure(scan, out_root, assoc["errors"], out_root / "association_errors.png", overlaps)
         except Exception as exc:  # a picture is a by-product: report it, keep the metrics
             metrics["association_errors_plot_error"] = f"{type(exc).__name__}: {exc}"
         else:
@@ -148,8 +148,14 @@ def run_evaluation(scan_root: str | Path, out_root: str | Path, progress: Progre
     return metrics
 
 
-def _error_figure(scan: ScanDir, out_root: Path, overlaps: list[ViewOverlap], errors: dict) -> Path | None:
+def error_figure(scan: ScanDir, out_root: Path, errors: dict, path: Path,
+                 overlaps: list[ViewOverlap] | None = None) -> Path | None:
+    """Write the association error figure of the result ``out_root`` (its metrics' ``errors``)
+    to ``path``; the overlaps are recomputed when not given. None: nothing wrong to show."""
     from splatscan.evaluate.error_figure import plot_association_errors
+
+    if overlaps is None:
+        overlaps, _ = association_overlaps(scan, out_root, _ordered_test_views(scan))
 
     def read_view(v: str) -> tuple[ViewMasks, ViewMasks]:
         gt = _read_relabelled(scan, scan.root / "gt" / "association" / f"{v}.json", v, what="gt/association/")
@@ -157,7 +163,7 @@ def _error_figure(scan: ScanDir, out_root: Path, overlaps: list[ViewOverlap], er
         pred = _read_relabelled(scan, path, v, what="masks/") if path.is_file() else ViewMasks(v, gt.width, gt.height, [])
         return gt, pred
 
-    return plot_association_errors(scan, overlaps, errors, read_view, out_root / "association_errors.png")
+    return plot_association_errors(scan, overlaps, errors, read_view, path)
 
 
 def per_view_boxes(scan: ScanDir, views: list[str]) -> dict[str, list[Box]]:
