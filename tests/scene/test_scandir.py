@@ -147,3 +147,14 @@ def test_view_masks_write_is_atomic_json(tmp_path):
     vm = ViewMasks("v", 4, 4, [])
     vm.write(tmp_path / "v.json")
     assert json.loads((tmp_path / "v.json").read_text()) == {"view": "v", "width": 4, "height": 4, "masks": []}
+
+
+def test_image_rgb_reads_the_views_image_or_gives_none(tmp_path):
+    from PIL import Image
+
+    scan = tiny_scan(tmp_path / "s")
+    scan.images_dir.mkdir(parents=True, exist_ok=True)
+    Image.fromarray(np.full((24, 32), 200, np.uint8), "L").save(scan.images_dir / "f0000_c0.png")
+    rgb = scan.image_rgb("f0000_c0")
+    assert rgb.shape == (24, 32, 3) and rgb.dtype == np.uint8 and int(rgb[0, 0, 1]) == 200
+    assert scan.image_rgb("f0001_c0") is None

@@ -43,13 +43,8 @@ def pred_kinds(errors: dict, pred_ids) -> dict[int, str]:
     return out
 
 
-def colour_by_kind(vm: ViewMasks, kinds: dict[int, str], base: np.ndarray | None, alpha: float = 0.65) -> np.ndarray:
-    img = np.full((vm.height, vm.width, 3), 40, np.uint8) if base is None else np.array(base[..., :3], np.uint8)
-    out = img.astype(np.float32)
-    for m in sorted(vm.masks, key=lambda m: -m.area):
-        mask = m.decode()
-        out[mask] = (1 - alpha) * out[mask] + alpha * np.array(KIND_COLOURS[kinds.get(m.id, "mixed")], np.float32)
-    return out.clip(0, 255).astype(np.uint8)
+def colour_by_kind(vm: ViewMasks, kinds: dict[int, str], base: np.ndarray | None) -> np.ndarray:
+    return colour_masks(vm, base, alpha=0.65, colour_of=lambda i: np.array(KIND_COLOURS[kinds.get(i, "mixed")]))
 
 
 def plot_association_errors(scan: ScanDir, overlaps: list[ViewOverlap], errors: dict,
@@ -68,21 +63,12 @@ def plot_association_errors(scan: ScanDir, overlaps: list[ViewOverlap], errors: 
     panels = []
     for v in sorted(views, key=order.__getitem__):
         gt, pred = read_view(v)
-        base = _image(scan, v)
+        base = scan.image_rgb(v)
         panels.append((f"ground truth {v}", colour_masks(gt, base)))
         panels.append((f"prediction {v}: {wrong[v]} px wrong", colour_by_kind(pred, kinds, base)))
     out = save_panels(panels, path, ncols=2)
     _caption(out, LEGEND)
     return out
-
-
-def _image(scan: ScanDir, view: str) -> np.ndarray | None:
-    p = scan.image_path(view)
-    if p is None:
-        return None
-    from PIL import Image
-
-    return np.asarray(Image.open(p).convert("RGB"))
 
 
 def _caption(path: Path, text: str) -> None:

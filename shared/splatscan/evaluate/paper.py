@@ -319,14 +319,6 @@ def _qualitative(scan_root: Path, seed_dir: Path, runs: dict, out_dir: Path, see
     views = [max(chunk, key=lambda v: counts[v]) for chunk in np.array_split(np.array(test, dtype=object),
                                                                                min(k, len(test))) if len(chunk)]
 
-    def base(v):
-        p = scan.image_path(v)
-        if p is None:
-            return None
-        from PIL import Image
-
-        return np.asarray(Image.open(p).convert("RGB"))
-
     def read(path, v):
         cam = scan.cameras[v]
         return ViewMasks.read(path, classes=scan.classes, need_score=False, expect_view=v,
@@ -340,7 +332,7 @@ def _qualitative(scan_root: Path, seed_dir: Path, runs: dict, out_dir: Path, see
     cut_pv = best_f1_threshold(test, per_view_boxes(scan, test), gtb)
     cut_ours = best_f1_threshold(test, oursb, gtb)
     for v in views:
-        img = base(v)
+        img = scan.image_rgb(v)
         mask_panels.append((f"ground truth {v}", colour_masks(read(scan.root / "gt" / "association" / f"{v}.json", v),
                                                               img)))
         for name in ("ours", "gaga"):

@@ -67,15 +67,19 @@ def id_colour(i: int) -> np.ndarray:
 
 
 def colour_masks(vm: ViewMasks, base: np.ndarray | None = None, *, id_map: dict[int, int] | None = None,
-                 alpha: float = 0.6) -> np.ndarray:
+                 alpha: float = 0.6, colour_of=None) -> np.ndarray:
     """[H, W, 3] uint8: each mask filled with its id's colour (larger masks first, so a window
-    inside a door stays visible). ``id_map`` recolours ids (e.g. predicted -> matched GT id)."""
+    inside a door stays visible). ``id_map`` recolours ids (e.g. predicted -> matched GT id);
+    ``colour_of(id)`` (an RGB array) replaces the per-id colours altogether."""
     img = np.full((vm.height, vm.width, 3), 40, np.uint8) if base is None else np.array(base[..., :3], np.uint8)
     out = img.astype(np.float32)
     for m in sorted(vm.masks, key=lambda m: -m.area):
-        key = id_map.get(m.id, 100000 + m.id) if id_map is not None else m.id
+        if colour_of is not None:
+            colour = colour_of(m.id)
+        else:
+            colour = id_colour(id_map.get(m.id, 100000 + m.id) if id_map is not None else m.id)
         mask = m.decode()
-        out[mask] = (1 - alpha) * out[mask] + alpha * id_colour(key)
+        out[mask] = (1 - alpha) * out[mask] + alpha * colour
     return out.clip(0, 255).astype(np.uint8)
 
 

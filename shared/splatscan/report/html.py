@@ -73,8 +73,6 @@ def _asset_table(assets, thumbs: dict[int, Path], colors) -> str:
 
 
 def _views(scan: ScanDir, assets, colors, n: int) -> str:
-    from PIL import Image
-
     per_view: dict[str, list] = {}
     label = {a.object_id: a.label for a in assets}
     # the detector's masks that the codebook assigned to each asset (rendered boxes of every
@@ -85,10 +83,10 @@ def _views(scan: ScanDir, assets, colors, n: int) -> str:
                 per_view.setdefault(s.view, []).append((list(s.bbox), label[a.object_id], a.object_id))
     figs = []
     for view in sorted(per_view, key=lambda v: -len(per_view[v]))[:n]:
-        p = scan.image_path(view)
-        if p is None:
+        image = scan.image_rgb(view)
+        if image is None:
             continue
-        jpg = view_with_boxes(np.asarray(Image.open(p).convert("RGB")), per_view[view], colors)
+        jpg = view_with_boxes(image, per_view[view], colors)
         figs.append(f"<figure><img src='{png_data_uri(jpg, 'image/jpeg')}'><figcaption>{_e(view)}: "
                     f"{len(per_view[view])} assets</figcaption></figure>")
     return "<div class=views>" + "".join(figs) + "</div>" if figs else "<p>No view images in this scan.</p>"

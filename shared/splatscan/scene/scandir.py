@@ -135,6 +135,17 @@ class ScanDir:
                 return p
         return None
 
+    def image_rgb(self, view: str) -> np.ndarray | None:
+        """uint8 [H, W, 3] RGB of the view's image, or None when images/ has none for it (for
+        pictures drawn over it; the detector checks sizes through detect.run.read_view_image)."""
+        path = self.image_path(view)
+        if path is None:
+            return None
+        from PIL import Image
+
+        with Image.open(path) as im:
+            return np.asarray(im.convert("RGB"))
+
     # -- metadata ---------------------------------------------------------------------------
     def _read_meta(self) -> ScanMeta:
         path = self.root / "scan.json"
