@@ -81,7 +81,7 @@ def time_association(scan: ScanDir, means: np.ndarray, params: CodebookParams) -
 
 
 def quality(scan_root: Path, out: Path, params: CodebookParams) -> dict:
-    summary = run_codebook(scan_root, out, params)
+    summary = run_codebook(scan_root, out, params, detection_views=ScanDir(scan_root).detection_views())
     row = {"method": summary["method"], "objects": summary["n_objects"], "total_s": round(summary["timings_s"]["total"], 2)}
     try:
         from splatscan.evaluate.run import run_evaluation
@@ -131,7 +131,7 @@ def main() -> None:
     if not args.no_full:
         out = args.work / "out-ours"
         t0 = time.perf_counter()
-        full = run_codebook(args.scan, out, base)
+        full = run_codebook(args.scan, out, base, detection_views=ScanDir(args.scan).detection_views())
         report["full_run"] = {"wall_s": round(time.perf_counter() - t0, 2), "summary": full}
 
     rows = []

@@ -1,26 +1,25 @@
-"""Robustness of the codebook to messier Gaussians than our generator makes: ours vs GAGA.
+"""Robustness of the codebook to the artifacts of a trained 3DGS: ours (default and paper
+presets) vs GAGA, on synthetic scans with their splat made messier.
 
-Synthetic scans put every surface Gaussian exactly on its surface, while a trained 3DGS
-spreads centres around surfaces, blurs them, and leaves floaters near the camera path. This
-bench rebuilds a scan's 3D side in those ways (the images, masks and ground truth stay as
-they are, since they come from the true geometry) and reruns both methods with the median
-depth rendered from the perturbed Gaussians, as the pipeline would.
+    python bench/robustness.py --presets corridor,office --size medium --seeds 0,1,2 \\
+        --artifacts none,trained,heavy --work /tmp/rob
+    python bench/robustness.py --scan SCAN --artifacts trained        # an existing scan
+    python bench/robustness.py --scan SCAN --perturb floaters=0.05   # the older perturbations
 
-    python bench/robustness.py --scan SCAN [--perturb thickness=0.01 --perturb floaters=0.05 ...]
-    python bench/robustness.py --preset corridor --size medium --seed 0 --work /tmp/rob
+``--artifacts LEVEL`` adds to each scan's Gaussians exactly what ``splatscan synth --artifacts
+LEVEL`` adds (``splatscan.synthetic.artifacts``, docs/artifacts.md); images, masks and ground
+truth stay as they are (they come from the true geometry), and each method renders its own
+median depth from the splat it is given, as the pipeline would. Variants (``--variant``,
+repeatable): ``default`` and ``paper`` (the codebook presets), ``gaga``, or
+``NAME:preset=P,method=M,k=v,...`` for any other parameters.
 
-A variant with ``depth_min_opacity`` gets its own depth/ (a linked sibling folder).
+``--perturb`` (``name=value`` joined by ``+``) is the earlier bench's set: ``thickness=S``
+(centres moved along the normal by N(0, S) m), ``scale=K``, ``opacity=K``, ``floaters=F``.
 
-Perturbations (``name=value``, combine with ``+``, e.g. ``thickness=0.01+scale=1.5``):
-- ``thickness=S``: each centre moves along its Gaussian's shortest axis (its surface normal)
-  by N(0, S) metres.
-- ``scale=K``: every Gaussian's scales are multiplied by K (a blurrier reconstruction).
-- ``opacity=K``: every opacity is multiplied by K (surfaces made of translucent stacks, as
-  trained 3DGS often builds them).
-- ``floaters=F``: F x N extra Gaussians (1-5 cm, opacity 0.05-0.5, grey) within 0.2-1.5 m of
-  random camera centres, where trained 3DGS leaves its floaters.
-Writes bench/results/robustness.json ({"runs": {scan: report}}; rows of earlier runs on the same scan
-are kept unless rerun) and prints a table of this run.
+Writes bench/results/robustness.json: "artifact_runs" ({scan: rows}), "summary" (mean and
+spread over seeds per preset, artifact level and variant, with the per-view detector's mAP),
+"criteria" (the targets of the codebook-robustness issue, each with its figure and whether it
+is met); the "runs" of the perturbation bench are kept. Prints the summary table.
 """
 
 from __future__ import annotations
@@ -38,13 +37,27 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "shared"))
 
 from splatscan.codebook.build import CodebookParams, run_codebook  # noqa: E402
 from splatscan.errors import InputError  # noqa: E402
-from splatscan.evaluate.run import run_evaluation  # noqa: E402
+from splatscan.evaluate.run import run_evaluation, run_per_view_evaluation  # noqa: E402
 from splatscan.scene import GaussianScene, ScanDir  # noqa: E402
 from splatscan.scene.gaussians import write_ply  # noqa: E402
-from _scan_args import add_scan_arguments, scan_from_arguments  # noqa: E402
+from splatscan.synthetic.artifacts import add_artifacts, artifact_spec  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results" / "robustness.json"
 SHARED_PARTS = ("scan.json", "sparse", "masks", "images", "gt")
+NAMED_VARIANTS = {
+    "default": lambda: CodebookParams.from_preset("default"),
+    "paper": lambda: CodebookParams.from_preset("paper"),
+    "gaga": lambda: CodebookParams(method="gaga"),
+}
+
+
+def parse_variant(text: str) -> tuple[str, CodebookParams]:
+    if text in NAMED_VARIANTS:
+        return text, NAMED_VARIANTS[text]()
+    name, _, rest = text.partition(":")
+    kv = dict(s.split("=", 1) for s in rest.split(",") if "=" in s)
+    base = CodebookParams.from_preset(kv.pop("preset", "default"), method=kv.pop("method", "ours"))
+    return name, CodebookParams.from_overrides(base, **kv)
 
 
 def parse_perturbation(text: str) -> dict[str, float]:
@@ -57,20 +70,14 @@ def parse_perturbation(text: str) -> dict[str, float]:
     return out
 
 
-def normals_of(gs: GaussianScene) -> np.ndarray:
-    """Each Gaussian's shortest axis in world coordinates (its surface normal for a flat disc)."""
-    from scipy.spatial.transform import Rotation
-
-    rot = Rotation.from_quat(gs.rotations[:, [1, 2, 3, 0]]).as_matrix()  # [N, 3, 3], columns = axes
-    axis = np.argmin(gs.scales, axis=1)
-    return rot[np.arange(len(gs)), :, axis]
-
-
 def perturb(gs: GaussianScene, cam_centres: np.ndarray, spec: dict[str, float], seed: int) -> GaussianScene:
+    """The earlier bench's perturbations (see the module docstring)."""
+    from splatscan.synthetic.artifacts import _normals
+
     rng = np.random.default_rng(seed)
     means, log_scales = gs.means.astype(np.float64), gs.log_scales.copy()
     if spec.get("thickness"):
-        means = means + normals_of(gs) * rng.normal(0.0, spec["thickness"], (len(gs), 1))
+        means = means + _normals(gs) * rng.normal(0.0, spec["thickness"], (len(gs), 1))
     if spec.get("scale"):
         log_scales = log_scales + np.float32(np.log(spec["scale"]))
     logits = gs.opacity_logits
@@ -93,9 +100,8 @@ def perturb(gs: GaussianScene, cam_centres: np.ndarray, spec: dict[str, float], 
     return out
 
 
-def perturbed_copy(scan: ScanDir, work: Path, name: str, spec: dict[str, float], seed: int) -> ScanDir:
-    """WORK/NAME: links to the scan's 2D side and ground truth, the perturbed gaussians.ply, no depth/."""
-    root = work / name
+def linked_copy(scan: ScanDir, root: Path, make_splat) -> ScanDir:
+    """ROOT: links to the scan's 2D side and ground truth, ``make_splat()``'s gaussians.ply, no depth/."""
     if (root / "gaussians.ply").is_file():
         return ScanDir(root)
     root.mkdir(parents=True, exist_ok=True)
@@ -103,19 +109,31 @@ def perturbed_copy(scan: ScanDir, work: Path, name: str, spec: dict[str, float],
         src = scan.root / part
         if src.exists() and not (root / part).exists():
             os.symlink(src.resolve(), root / part)
-    centres = np.array([c.center for c in scan.cameras.values()])
-    gs = perturb(scan.gaussians(), centres, spec, seed) if spec else scan.gaussians()
     tmp = root / "gaussians.ply.part"
-    write_ply(gs, tmp)
+    write_ply(make_splat(), tmp)
     tmp.replace(root / "gaussians.ply")
     return ScanDir(root)
 
 
-def with_own_depth(scan: ScanDir, min_opacity: float) -> ScanDir:
-    """A sibling of ``scan`` linking all but depth/, for depth made with another min_opacity."""
-    if not min_opacity:
+def with_artifacts(scan: ScanDir, work: Path, level: str) -> ScanDir:
+    if level == "none":
         return scan
-    root = scan.root.parent / f"{scan.root.name}_op{min_opacity}"
+    spec = artifact_spec(level)
+    seed = int(json.loads((scan.root / "scan.json").read_text()).get("synthetic", {}).get("seed", 0))
+
+    def make():
+        centres = np.array([c.center for c in scan.cameras.values()])
+        gs, _, counts = add_artifacts(scan.gaussians(), centres, spec, np.random.default_rng([seed, 31]))
+        print(f"{scan.root.name} + {level}: {counts}", flush=True)
+        return gs
+    return linked_copy(scan, work / f"{scan.root.name}+{level}", make)
+
+
+def variant_scan(scan: ScanDir, params: CodebookParams) -> ScanDir:
+    """A sibling linking all but depth/, one per way of making depth (cleaned or not, min
+    opacity): variants that render the same depth share it."""
+    recipe = f"{'clean' if params.cleans else 'raw'}-op{params.depth_min_opacity}"
+    root = scan.root.parent / f"{scan.root.name}.depth-{recipe}"
     root.mkdir(exist_ok=True)
     for part in (*SHARED_PARTS, "gaussians.ply"):
         if (scan.root / part).exists() and not (root / part).exists():
@@ -123,95 +141,185 @@ def with_own_depth(scan: ScanDir, min_opacity: float) -> ScanDir:
     return ScanDir(root)
 
 
-def depth_agreement(scan: ScanDir, n_views: int = 40) -> dict:
+def depth_agreement(scan: ScanDir, n_views: int = 40) -> dict | None:
     """How far the rendered median depth strays from gt/depth on evenly spread views: the share
     of valid pixels within 5 cm, and the share pulled in front by over 20 % (floaters)."""
+    if not (scan.root / "gt" / "depth").is_dir():
+        return None
     views = scan.view_names[:: max(1, len(scan.view_names) // n_views)][:n_views]
     near, close = [], []
     for v in views:
         d, g = scan.read_depth(v), np.load(scan.root / "gt" / "depth" / f"{v}.npy")
+        if d is None:
+            continue
         ok = np.isfinite(d) & np.isfinite(g)
         if ok.any():
             close.append(float(np.mean(np.abs(d[ok] - g[ok]) < 0.05)))
             near.append(float(np.mean(d[ok] < 0.8 * g[ok])))
-    return {"views": len(views), "within_5cm": round(float(np.mean(close)), 4),
+    if not close:
+        return None
+    return {"views": len(close), "within_5cm": round(float(np.mean(close)), 4),
             "pulled_in_front": round(float(np.mean(near)), 4)}
 
 
 def score(scan: ScanDir, out: Path, params: CodebookParams) -> dict:
     t0 = time.perf_counter()
-    summary = run_codebook(scan.root, out, params)
+    summary = run_codebook(scan.root, out, params, detection_views=scan.detection_views())
     m = run_evaluation(scan.root, out)
     a, ids, d = m["association"]["pooled"], m["association"]["unique_ids"], m["detection"]
     return {"method": summary["method"], "f1": a["f1"], "precision": a["precision"], "recall": a["recall"],
             "miou": a["miou"], "ids_predicted": ids["predicted"], "ids_ground_truth": ids["ground_truth"],
-            "map50": d["map50"], "mlamr": d.get("mlamr"), "seconds": round(time.perf_counter() - t0, 1)}
+            "map50": d["map50"], "mlamr": d.get("mlamr"), "clean": summary.get("clean"),
+            "object_filter_rule": summary.get("object_filter_rule"), "seconds": round(time.perf_counter() - t0, 1)}
+
+
+def run_scan(scan: ScanDir, work: Path, levels: dict[str, object], variants: dict[str, CodebookParams]) -> list[dict]:
+    """Every variant on every artifact level (or perturbation) of one scan."""
+    rows = []
+    per_view = run_per_view_evaluation(scan.root)["detection"]["map50"]
+    for level, make in levels.items():
+        lscan = make()
+        for vname, params in variants.items():
+            vscan = variant_scan(lscan, params)
+            try:
+                result = score(vscan, vscan.root.parent / f"{lscan.root.name}.{vname}.out", params)
+            except InputError as exc:  # e.g. a min_opacity the depth pass refuses for this scene
+                print(f"{scan.root.name} {level} / {vname}: refused: {exc}", flush=True)
+                rows.append({"artifacts": level, "variant": vname, "refused": str(exc)})
+                continue
+            row = {"artifacts": level, "variant": vname, **result, "per_view_map50": per_view,
+                   "depth_vs_gt": depth_agreement(vscan)}
+            rows.append(row)
+            print(f"{scan.root.name:>24} {level:<10} {vname:<10} F1 {100 * row['f1']:5.1f}  ids "
+                  f"{row['ids_predicted']}/{row['ids_ground_truth']}  mAP {100 * row['map50']:5.1f} "
+                  f"(per-view {100 * per_view:.1f})  {row['seconds']} s", flush=True)
+    return rows
+
+
+def summarise(runs: dict[str, list[dict]]) -> list[dict]:
+    """Mean and std over the scans (seeds) of each (scene preset, artifacts, variant)."""
+    groups: dict[tuple, list[dict]] = {}
+    for scan_name, rows in runs.items():
+        preset = scan_name.rsplit("-s", 1)[0]  # corridor-medium-s0 -> corridor-medium
+        for r in rows:
+            if "f1" in r:
+                groups.setdefault((preset, r["artifacts"], r["variant"]), []).append(r)
+    out = []
+    for (preset, level, variant), rows in sorted(groups.items()):
+        def stat(key):
+            v = np.array([r[key] for r in rows], float)
+            return round(float(v.mean()), 4), round(float(v.std()), 4)
+        out.append({"preset": preset, "artifacts": level, "variant": variant, "scans": len(rows),
+                    "f1": stat("f1"), "miou": stat("miou"), "map50": stat("map50"),
+                    "per_view_map50": stat("per_view_map50"), "ids_predicted": stat("ids_predicted"),
+                    "ids_ground_truth": stat("ids_ground_truth")})
+    return out
+
+
+def criteria(summary: list[dict]) -> list[dict]:
+    """The codebook-robustness issue's targets, where the summary holds what they need."""
+    row = {(s["preset"], s["artifacts"], s["variant"]): s for s in summary}
+    out = []
+
+    def add(what, value, target, ok):
+        out.append({"criterion": what, "value": value, "target": target, "met": bool(ok)})
+
+    for preset, f1_min, map_gain, gaga_gain in (("corridor-medium", 0.90, 0.40, ("points", 0.25)),
+                                                ("office-medium", 0.85, 0.35, ("ratio", 2.0))):
+        none = row.get((preset, "none", "default"))
+        if none:
+            add(f"{preset} none: F1", none["f1"][0], f">= {f1_min}", none["f1"][0] >= f1_min)
+            gt = none["ids_ground_truth"][0]
+            add(f"{preset} none: ids vs ground truth", round(none["ids_predicted"][0] / gt - 1, 4), "within ±10 %",
+                abs(none["ids_predicted"][0] / gt - 1) <= 0.10)
+            gain = none["map50"][0] - none["per_view_map50"][0]
+            add(f"{preset} none: mAP@0.5 - per-view", round(gain, 4), f">= {map_gain}", gain >= map_gain)
+        for level, slack in (("trained", 0.03), ("heavy", 0.10)):
+            r = row.get((preset, level, "default"))
+            if none and r:
+                drop = none["f1"][0] - r["f1"][0]
+                add(f"{preset} {level}: F1 drop from none", round(drop, 4), f"<= {slack}", drop <= slack)
+        r, g = row.get((preset, "trained", "default")), row.get((preset, "trained", "gaga"))
+        if r and g:
+            if gaga_gain[0] == "points":
+                lead = r["f1"][0] - g["f1"][0]
+                add(f"{preset} trained: F1 ahead of GAGA", round(lead, 4), f">= {gaga_gain[1]}", lead >= gaga_gain[1])
+            else:
+                ratio = r["f1"][0] / max(g["f1"][0], 1e-9)
+                add(f"{preset} trained: F1 / GAGA's", round(ratio, 3), f">= {gaga_gain[1]}x", ratio >= gaga_gain[1])
+    for level, f1_min in (("none", 0.85), ("trained", 0.82)):
+        r = row.get(("corridor-full", level, "default"))
+        if r:
+            add(f"corridor-full {level}: F1", r["f1"][0], f">= {f1_min}", r["f1"][0] >= f1_min)
+    return out
+
+
+def print_table(summary: list[dict], checks: list[dict]) -> None:
+    print(f"\n{'scans':<16} {'artifacts':<9} {'variant':<10} {'n':>2} {'F1':>12} {'mIoU':>6} {'ids':>11} "
+          f"{'mAP50':>12} {'per-view':>8}")
+    for s in summary:
+        print(f"{s['preset']:<16} {s['artifacts']:<9} {s['variant']:<10} {s['scans']:>2} "
+              f"{100 * s['f1'][0]:6.1f} ±{100 * s['f1'][1]:4.1f} {100 * s['miou'][0]:6.1f} "
+              f"{s['ids_predicted'][0]:5.1f}/{s['ids_ground_truth'][0]:<5.1f} "
+              f"{100 * s['map50'][0]:6.1f} ±{100 * s['map50'][1]:4.1f} {100 * s['per_view_map50'][0]:8.1f}")
+    if checks:
+        print()
+        for c in checks:
+            print(f"{'met ' if c['met'] else 'MISS'} {c['criterion']:<40} {c['value']:>8} (target {c['target']})")
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    add_scan_arguments(ap, seed=0, work="/tmp/splatscan-bench-robustness")
-    ap.add_argument("--perturb", action="append", default=[],
-                    help="a perturbation (repeatable); the unperturbed scan runs first")
-    ap.add_argument("--skip-unperturbed", action="store_true", help="do not rerun the unperturbed scan")
-    ap.add_argument("--variant", action="append", default=[],
-                    help="NAME:method[,k=v...] a codebook variant to run (repeatable), e.g. 'floor2cm:ours,depth_floor=0.02'; "
-                         "default: ours (defaults: Luiten's depth), ours with depth_min_opacity=auto, gaga")
+    ap.add_argument("--scan", type=Path, action="append", default=[], help="existing scan(s); else synthetic ones")
+    ap.add_argument("--presets", default="corridor", help="scene presets of the synthetic scans, comma-separated")
+    ap.add_argument("--size", default="medium")
+    ap.add_argument("--seeds", default="0", help="comma-separated")
+    ap.add_argument("--noise", default="paper")
+    ap.add_argument("--work", type=Path, default=Path("/tmp/splatscan-bench-robustness"))
+    ap.add_argument("--artifacts", default="none,trained,heavy", help="artifact levels, comma-separated")
+    ap.add_argument("--perturb", action="append", default=[], help="an earlier-bench perturbation instead (repeatable)")
+    ap.add_argument("--variant", action="append", default=[], help="default | paper | gaga | NAME:k=v,... (repeatable; "
+                    "default: default, paper, gaga)")
+    ap.add_argument("--results", type=Path, default=RESULTS)
     args = ap.parse_args()
 
-    scan = ScanDir(scan_from_arguments(args))
-    if not scan.has_gt:
-        raise SystemExit(f"{scan.root}: no gt/ folder; this bench needs ground truth to score")
-    variants = {"ours": CodebookParams(), "ours, depth_min_opacity=auto": CodebookParams(depth_min_opacity="auto"),
-                "gaga": CodebookParams(method="gaga")}
-    if args.variant:
-        variants = {}
-        for v in args.variant:
-            name, _, rest = v.partition(":")
-            method, *sets = rest.split(",")
-            variants[name] = CodebookParams.from_overrides(CodebookParams(method=method or "ours"),
-                                                           **dict(s.split("=", 1) for s in sets))
-    perturbations = ({} if args.skip_unperturbed else {"none": {}}) | {p: parse_perturbation(p) for p in args.perturb}
-    rows = []
-    for k, (pname, spec) in enumerate(perturbations.items()):
-        pscan = perturbed_copy(scan, args.work / "perturbed", pname.replace("=", "").replace("+", "_"), spec, 1000 + k)
-        for vname, params in variants.items():
-            vscan = with_own_depth(pscan, params.depth_min_opacity)
-            try:
-                result = score(vscan, pscan.root.parent / f"{pscan.root.name}.{vname}", params)
-            except InputError as exc:  # e.g. a min_opacity the depth pass refuses for this scene
-                print(f"{pname} / {vname}: refused: {exc}", flush=True)
-                rows.append({"perturbation": pname, "variant": vname, "refused": str(exc)})
-                continue
-            row = {"perturbation": pname, "variant": vname, **result}
-            row["depth_vs_gt"] = depth_agreement(vscan) if (scan.root / "gt" / "depth").is_dir() else None
-            rows.append(row)
-            print(json.dumps(row), flush=True)
+    variants = dict(parse_variant(v) for v in (args.variant or ["default", "paper", "gaga"]))
+    scans = [ScanDir(s) for s in args.scan]
+    if not scans:
+        from splatscan.synthetic.generate import generate_scan
 
-    report = {"scan": str(scan.root), "views": len(scan.view_names), "gaussians": len(scan.gaussians()),
-              "variants": {k: v.to_dict() for k, v in variants.items()}, "rows": rows}
-    doc = json.loads(RESULTS.read_text()) if RESULTS.is_file() else {"runs": {}}
-    earlier = doc["runs"].get(scan.root.name, {})
-    fresh = {(r["perturbation"], r["variant"]) for r in rows}
-    report["rows"] = [r for r in earlier.get("rows", []) if (r["perturbation"], r["variant"]) not in fresh] + rows
-    report["variants"] = {**earlier.get("variants", {}), **report["variants"]}
-    doc["runs"][scan.root.name] = report
-    RESULTS.parent.mkdir(parents=True, exist_ok=True)
-    RESULTS.write_text(json.dumps(doc, indent=1))
-
-    print(f"\n{'perturbation':<26} {'depth<5cm':>9} {'variant':<36} {'F1':>6} {'ids':>9} {'mAP50':>6} {'s':>6}")
-    for r in rows:
-        if "refused" in r:
-            print(f"{r['perturbation']:<26} {'-':>9} {r['variant']:<36} refused (see the JSON)")
-            continue
-        agree = f"{100 * r['depth_vs_gt']['within_5cm']:8.1f}%" if r["depth_vs_gt"] else f"{'-':>9}"
-        print(f"{r['perturbation']:<26} {agree} {r['variant']:<36} {100 * r['f1']:6.1f} "
-              f"{r['ids_predicted']:>4}/{r['ids_ground_truth']:<4} {100 * r['map50']:6.1f} {r['seconds']:6.1f}")
-    for p in perturbations:
-        o = next((r for r in rows if r["perturbation"] == p and r["variant"] == "ours" and "f1" in r), None)
-        g = next((r for r in rows if r["perturbation"] == p and r["variant"] == "gaga" and "f1" in r), None)
-        if o and g and g["f1"] > 0:
-            print(f"{p}: ours / GAGA F1 = {o['f1'] / g['f1']:.2f}")
+        for preset in args.presets.split(","):
+            for seed in (int(s) for s in args.seeds.split(",")):
+                root = args.work / f"{preset}-{args.size}-s{seed}"
+                if not (root / "scan.json").is_file():
+                    print(f"generating {root}", flush=True)
+                    generate_scan(root, preset=preset, size=args.size, seed=seed, noise=args.noise, contact_sheet=False)
+                scans.append(ScanDir(root))
+    doc = json.loads(args.results.read_text()) if args.results.is_file() else {}
+    doc.setdefault("runs", {})
+    doc.setdefault("artifact_runs", {})
+    for scan in scans:
+        if not scan.has_gt:
+            raise SystemExit(f"{scan.root}: no gt/ folder; this bench needs ground truth to score")
+        if args.perturb:
+            levels = {p: (lambda p=p, k=k: linked_copy(scan, args.work / f"{scan.root.name}+{p}",
+                          lambda: perturb(scan.gaussians(), np.array([c.center for c in scan.cameras.values()]),
+                                          parse_perturbation(p), 1000 + k)))
+                      for k, p in enumerate(args.perturb)}
+        else:
+            levels = {lv: (lambda lv=lv: with_artifacts(scan, args.work, lv)) for lv in args.artifacts.split(",")}
+        rows = run_scan(scan, args.work, levels, variants)
+        key = "runs" if args.perturb else "artifact_runs"
+        earlier = doc[key].get(scan.root.name, {}).get("rows", [])
+        fresh = {(r["artifacts"], r["variant"]) for r in rows}
+        kept = [r for r in earlier if (r.get("artifacts", r.get("perturbation")), r["variant"]) not in fresh]
+        doc[key][scan.root.name] = {"scan": str(scan.root), "views": len(scan.view_names),
+                                    "variants": {k: v.to_dict() for k, v in variants.items()}, "rows": kept + rows}
+        doc["summary"] = summarise({k: v["rows"] for k, v in doc["artifact_runs"].items()})
+        doc["criteria"] = criteria(doc["summary"])
+        args.results.parent.mkdir(parents=True, exist_ok=True)
+        args.results.write_text(json.dumps(doc, indent=1))  # after every scan: a long run loses nothing
+    print_table(doc.get("summary", []), doc.get("criteria", []))
 
 
 if __name__ == "__main__":

@@ -2,11 +2,7 @@
 workers call. Each stage is exactly its entry function (docs/CONVENTIONS.md); nothing here
 re-implements stage logic.
 
-    ingestion      splatscan.capture.ingest.run_ingestion(source, scan_root, params, progress)
-    reconstruction splatscan.reconstruct.run.run_reconstruction(scan_root, params, progress)
-    detection      splatscan.detect.run.run_detection(scan_root, params, progress)
-    codebook       splatscan.codebook.build.run_codebook(scan_root, out_root, params, progress)
-    evaluation     splatscan.evaluate.run.run_evaluation(scan_root, out_root, progress)
+The stages, their entry functions and call signatures are declared in ``splatscan.stages``.
 """
 
 from __future__ import annotations
@@ -20,23 +16,11 @@ from typing import Callable
 
 from splatscan.errors import InputError
 from splatscan.progress import ProgressFn, no_progress
-
-STAGES = ("ingestion", "reconstruction", "detection", "codebook", "evaluation")
-
-# stage -> (module, entry function, params class or None)
-_ENTRIES = {
-    "ingestion": ("splatscan.capture.ingest", "run_ingestion", "IngestParams"),
-    "reconstruction": ("splatscan.reconstruct.run", "run_reconstruction", "ReconstructParams"),
-    "detection": ("splatscan.detect.run", "run_detection", "DetectParams"),
-    "codebook": ("splatscan.codebook.build", "run_codebook", "CodebookParams"),
-    "evaluation": ("splatscan.evaluate.run", "run_evaluation", None),
-}
+from splatscan.stages import SPECS, STAGES, spec
 
 
 def check_stage(stage: str) -> str:
-    if stage not in STAGES:
-        raise InputError(f"unknown stage '{stage}'; stages are {', '.join(STAGES)}")
-    return stage
+    return spec(stage).name
 
 
 def stages_between(first: str, last: str = "evaluation") -> list[str]:
@@ -47,9 +31,10 @@ def stages_between(first: str, last: str = "evaluation") -> list[str]:
 
 
 def _entry(stage: str):
-    module, fn, params_cls = _ENTRIES[check_stage(stage)]
+    s = spec(stage)
+    module, fn = s.entry.split(":")
     mod = importlib.import_module(module)
-    return getattr(mod, fn), (getattr(mod, params_cls) if params_cls else None)
+    return getattr(mod, fn), (getattr(mod, s.params) if s.params else None)
 
 
 def make_params(stage: str, overrides: dict | None = None):
@@ -65,6 +50,8 @@ def make_params(stage: str, overrides: dict | None = None):
     if unknown:
         raise InputError(f"{stage} parameters: unknown {unknown}; known are {sorted(names)}")
     try:
+        if "preset" in overrides and hasattr(cls, "from_preset"):  # a preset, then the fields on top
+            return cls.from_preset(overrides.pop("preset"), **overrides)
         return cls(**overrides)
     except (TypeError, ValueError) as exc:
         raise InputError(f"{stage} parameters: {exc}") from exc
@@ -83,13 +70,14 @@ def run_stage(stage: str, *, scan_root: Path, out_root: Path, params=None, sourc
     if params is None or isinstance(params, dict):
         params = make_params(stage, params)
     scan_root, out_root = Path(scan_root), Path(out_root)
-    if stage == "ingestion":
+    signature = spec(stage).signature
+    if signature == "source":
         if source is None:
-            raise InputError("ingestion needs a source (a 360° video or a folder of frames)")
+            raise InputError(f"{stage} needs a source (a 360° video or a folder of frames)")
         result = fn(Path(source), scan_root, params, progress)
-    elif stage in ("reconstruction", "detection"):
+    elif signature == "scan":
         result = fn(scan_root, params, progress)
-    elif stage == "codebook":
+    elif signature == "scan_out":
         result = fn(scan_root, out_root, params, progress)
     else:
         result = fn(scan_root, out_root, progress)
@@ -97,15 +85,13 @@ def run_stage(stage: str, *, scan_root: Path, out_root: Path, params=None, sourc
 
 
 def first_missing_stage(scan_root: Path) -> str:
-    """Where a scan directory's pipeline resumes: the first stage whose outputs are missing."""
+    """Where a scan directory's pipeline resumes: the first stage whose outputs are missing
+    (the first without an outputs test always runs)."""
     scan_root = Path(scan_root)
-    if not (scan_root / "scan.json").is_file():
-        return "ingestion"
-    if not (scan_root / "gaussians.ply").is_file() or not (scan_root / "sparse" / "0").is_dir():
-        return "reconstruction"
-    if not (scan_root / "masks").is_dir() or not any((scan_root / "masks").rglob("*.json")):
-        return "detection"
-    return "codebook"
+    for s in SPECS:
+        if s.done is None or not s.done(scan_root):
+            return s.name
+    return STAGES[-1]
 
 
 @dataclass(frozen=True)

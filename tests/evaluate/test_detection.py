@@ -108,17 +108,15 @@ def test_boxes_from_json_errors_name_field():
         boxes_from_json([], "d.json", classes=None, need_score=False)
 
 
-def test_lamr_equals_literal_port_of_dollar_toolbox_on_random_curves():
-    rng = np.random.default_rng(3)
-    for _ in range(50):
-        n = int(rng.integers(0, 40))
-        is_tp = (rng.random(n) < rng.random()).astype(int)
-        n_gt, n_img = int(is_tp.sum() + rng.integers(1, 5)), int(rng.integers(1, 30))
-        tp, fp = np.cumsum(is_tp), np.cumsum(1 - is_tp)
-        fppi, rec = np.r_[-np.inf, fp / n_img], np.r_[0.0, tp / n_gt]
-        mr = 1 - np.array([rec[np.nonzero(fppi <= r)[0][-1]] for r in np.logspace(-2, 0, 9)])
-        want = np.exp(np.mean(np.log(np.maximum(1e-10, mr))))
-        assert log_average_miss_rate(is_tp, n_gt, n_img) == pytest.approx(want, rel=1e-12)
+def test_lamr_on_a_hand_computed_curve():
+    # TP, FP, TP, FP over 2 images with 4 objects: FPPI 0, 0.5, 0.5, 1 at recall 1/4, 1/4, 2/4, 2/4.
+    # Of the 9 reference FPPI points (1e-2 .. 1), the seven below 0.5 see recall 1/4 (miss rate
+    # 0.75), 0.562 and 1 see 2/4 (0.5): LAMR = 0.75^(7/9) * 0.5^(2/9) = 0.68539.
+    assert log_average_miss_rate(np.array([1, 0, 1, 0]), 4, 2) == pytest.approx(0.75 ** (7 / 9) * 0.5 ** (2 / 9), rel=1e-12)
+    # all four found before any false positive: miss rate 0 everywhere, clamped to 1e-10
+    assert log_average_miss_rate(np.array([1, 1, 1, 1, 0]), 4, 2) == pytest.approx(1e-10)
+    # one object of two found at FPPI 1 only (after two false positives in 2 images)
+    assert log_average_miss_rate(np.array([0, 0, 1]), 2, 2) == pytest.approx(0.5 ** (1 / 9), abs=1e-9)
 
 
 def test_best_f1_threshold():

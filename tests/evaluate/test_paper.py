@@ -30,14 +30,16 @@ def _fake_synth(scan_root, preset, size, seed, noise="paper"):
     return {"views": 6}
 
 
-def _fake_codebook(scan_root, out_root, method, without=(), overrides=None):
+def _fake_codebook(scan_root, out_root, params):
     from splatscan.scene import ScanDir
+
+    method, without = params.method, params.without
 
     scan = ScanDir(scan_root)
     assoc = {v: [(m.id, m.label, m.decode()) for m in scan.gt.association(v).masks] for v in scan.view_names}
     if method == "gaga":  # over-merges the window and the second door
         masks = {v: [(2 if i == 3 else i, lab, m) for i, lab, m in items] for v, items in assoc.items()}
-    elif "semantic" in without or (overrides or {}).get("tau_overlap") == "0":  # merges the two doors
+    elif "semantic" in without or params.tau_overlap == 0:  # merges the two doors
         masks = {v: [(1 if i == 3 else i, lab, m) for i, lab, m in items] for v, items in assoc.items()}
     else:
         masks = assoc
@@ -50,7 +52,7 @@ def _fake_codebook(scan_root, out_root, method, without=(), overrides=None):
 def test_paper_bench_tables_and_figures(tmp_path, monkeypatch):
     monkeypatch.setattr(paper, "synthesize", _fake_synth)
     monkeypatch.setattr(paper, "build_codebook", _fake_codebook)
-    monkeypatch.setattr(paper, "prepare_depth", lambda root: 0)
+    monkeypatch.setattr(paper, "prepare_depth", lambda root, params: 0)
     params = paper.PaperBenchParams(seeds=(0, 1), ablations=("semantic", "depth"), n_qualitative_views=2, warmup=False,
                                     variants=(paper.parse_variant("loose:tau_overlap=0"),))
     doc = paper.run_paper_bench(tmp_path / "bench", params, log=lambda m: None)

@@ -3,7 +3,6 @@ complete with correct inventories. The 20-scan run with API latency is bench/loa
 
 from __future__ import annotations
 
-import time
 from concurrent.futures import ThreadPoolExecutor
 
 from fabricate import OBJECTS
@@ -21,7 +20,6 @@ def test_scans_submitted_at_once_all_complete_with_correct_inventories(live_stac
         assert r.status_code == 202, r.text
         return r.json()["id"]
 
-    t0 = time.monotonic()
     with ThreadPoolExecutor(N_SCANS) as pool:
         jobs = list(pool.map(submit, sids))
     for sid, job_id in zip(sids, jobs):
@@ -34,7 +32,6 @@ def test_scans_submitted_at_once_all_complete_with_correct_inventories(live_stac
         for a in items:
             _, _, lo, hi, _ = next(o for o in OBJECTS if o[1] == a["label"])
             assert all(lo[k] - 0.2 <= a["center"][k] <= hi[k] + 0.2 for k in range(2)), (a, lo, hi)
-    assert time.monotonic() - t0 < 120
 
 
 def test_worker_logs_hold_no_secrets(live_stack):

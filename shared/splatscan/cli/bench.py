@@ -24,6 +24,10 @@ def paper(
     noise: str = typer.Option("paper", help="synthetic detector noise: clean | paper | harsh"),
     variant: list[str] = typer.Option([], "--variant", help="an extra run of ours with other codebook parameters, "
                                       "NAME:key=value[,key=value]; repeatable (e.g. sep:separate_in_view=on)"),
+    codebook_preset: str = typer.Option("paper", "--codebook-preset", help="the codebook preset of every run: paper "
+                                        "(the paper's method exactly, for its tables) | default (ours as shipped)"),
+    set_: list[str] = typer.Option([], "--set", help="a codebook parameter for every run of ours (ablations and "
+                                   "variants too), key=value; repeatable"),
 ) -> None:
     """Ours, GAGA, the per-view baseline and every ablation on fresh synthetic seeds: the paper's
     Tables 4-7 (OUT/paper.md, OUT/paper.json), the temporal F1 plot and qualitative PNGs."""
@@ -44,8 +48,17 @@ def paper(
     variants = tuple(parse_variant(v) for v in variant)
     if len({n for n, _ in variants}) != len(variants):
         raise InputError("--variant: each variant needs its own name")
+    from splatscan.codebook.build import CodebookParams
+
+    sets = []
+    for item in set_:
+        if "=" not in item:
+            raise InputError(f"--set {item}: expected key=value")
+        sets.append(tuple(p.strip() for p in item.split("=", 1)))
+    CodebookParams.from_overrides(CodebookParams.from_preset(codebook_preset), **dict(sets))  # fail before work
     params = PaperBenchParams(preset=preset, size=size, seeds=parse_seeds(seeds), ablations=steps, with_gaga=gaga,
-                              noise=noise, variants=variants)
+                              noise=noise, variants=variants, codebook_preset=codebook_preset,
+                              codebook_set=tuple(sets))
     console = Console()
     run_paper_bench(out, params, log=lambda msg: console.print(msg, highlight=False))
     print((out / "paper.md").read_text())  # plain markdown: wide tables stay readable and copyable

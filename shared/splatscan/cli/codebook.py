@@ -16,6 +16,8 @@ def codebook(
     scan: Path = typer.Argument(..., help="Scan directory (gaussians.ply, sparse/0, masks/, optional depth/)."),
     out: Path = typer.Option(..., "--out", help="Result directory to write (codebook.json, masks/, ...)."),
     method: str = typer.Option("ours", "--method", help="ours | gaga (the GAGA association baseline)."),
+    preset: str = typer.Option("default", "--preset", help="default (the best measured: the splat cleaned of "
+                               "haze and floaters, ...) | paper (the paper's method exactly)."),
     without: Optional[List[str]] = typer.Option(None, "--without", help="Ablation: skip or replace a step "
                                                 "(depth | semantic | filter1 | spatial | filter2 | "
                                                 "object_filter | outliers); repeatable."),
@@ -27,6 +29,7 @@ def codebook(
 
     from splatscan.codebook.build import CodebookParams, run_codebook
     from splatscan.errors import InputError
+    from splatscan.scene import ScanDir
 
     overrides = {}
     for item in set_ or []:
@@ -34,7 +37,7 @@ def codebook(
             raise InputError(f"--set {item}: expected key=value")
         k, v = item.split("=", 1)
         overrides[k.strip()] = v.strip()
-    base = CodebookParams(method=method, without=tuple(without or ()))
+    base = CodebookParams.from_preset(preset, method=method, without=tuple(without or ()))
     params = CodebookParams.from_overrides(base, **overrides)
     with Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.percentage:>3.0f}%"),
                   TimeElapsedColumn(), transient=True) as bar:
@@ -43,5 +46,5 @@ def codebook(
         def progress(fraction: float, message: str = "") -> None:
             bar.update(task, completed=fraction, description=message or "codebook")
 
-        summary = run_codebook(scan, out, params, progress)
+        summary = run_codebook(scan, out, params, progress, detection_views=ScanDir(scan).detection_views())
     typer.echo(json.dumps(summary, indent=1))

@@ -23,6 +23,9 @@ def render(
                                     help="--depth: leave Gaussians below this opacity out of the median depth "
                                          "(translucent haze, floaters); 0 = Luiten's median depth; auto = 0.3 "
                                          "when at most 10% of the Gaussians are below it, else 0."),
+    clean: str = typer.Option("on", "--clean", help="--depth: on = render from the splat's surface Gaussians "
+                              "only (haze and floaters left out, as the codebook's default preset does); off = "
+                              "every Gaussian (the paper's preset)."),
     background: str = typer.Option("0,0,0", "--background", help="--view: background colour r,g,b in [0, 1]."),
 ) -> None:
     """Render one view as a preview PNG (--view NAME --out PNG) or every view's median depth (--depth)."""
@@ -35,7 +38,10 @@ def render(
     if depth:
         from splatscan.scene.depth_record import parse_min_opacity
 
-        _render_depth(sd, backend, resume, parse_min_opacity(min_opacity))  # a bad value fails before the bar
+        if clean not in ("on", "off"):
+            raise InputError(f"--clean {clean!r}: choose on or off")
+        # a bad value fails before the bar
+        _render_depth(sd, backend, resume, parse_min_opacity(min_opacity), clean == "on")
         return
     if out is None:
         raise InputError("splatscan render --view: --out PNG is required")
@@ -66,10 +72,11 @@ def render(
                f"{finite.mean():.1%} of pixels have a median depth)")
 
 
-def _render_depth(sd, backend: str, resume: bool, min_opacity: float | str) -> None:
+def _render_depth(sd, backend: str, resume: bool, min_opacity: float | str, clean: bool) -> None:
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
     from splatscan.render import render_depth_files
+    from splatscan.scene.cleaning import CleanParams
 
     with Progress(TextColumn("[bold]depth[/]"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.description}"),
                   TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn()) as bar:
@@ -83,9 +90,12 @@ def _render_depth(sd, backend: str, resume: bool, min_opacity: float | str) -> N
             elif message.startswith("depth ") and state["total"]:
                 bar.update(task, completed=round(fraction * state["total"]), description=message[6:])
 
-        summary = render_depth_files(sd, backend=backend, resume=resume, progress=progress, min_opacity=min_opacity)
+        summary = render_depth_files(sd, backend=backend, resume=resume, progress=progress, min_opacity=min_opacity,
+                                     clean=CleanParams() if clean else None)
     rate = f", {summary['s_per_view']:.3f} s/view" if summary["rendered"] else ""
     if summary["min_opacity"]:
         rate += f", opacity >= {summary['min_opacity']:g}"
+    if summary["clean"]:
+        rate += ", haze and floaters left out (--clean on)"
     typer.echo(f"median depth: {summary['rendered']} view(s) rendered, {summary['skipped']} already present "
                f"({summary['backend']} backend{rate}) -> {sd.root / 'depth'}")

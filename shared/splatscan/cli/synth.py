@@ -16,6 +16,9 @@ def synth(
     size: str = typer.Option("small", help="tiny | small (~160 views, 192 px) | medium (~800, 384 px) | full (paper scale, 768 px)."),
     seed: int = typer.Option(0, help="Seed of the layout, trajectory, Gaussians and detector noise."),
     noise: str = typer.Option("paper", help="Simulated detector strength: clean | paper | harsh."),
+    artifacts: str = typer.Option("none", help="Artifacts of a trained 3DGS in the Gaussians: none | trained "
+                                  "(floaters, haze, doubled surfaces, oversized blobs, fringes at realistic rates) | "
+                                  "heavy (a stress level); docs/artifacts.md."),
     overwrite: bool = typer.Option(False, help="Write into a folder that already holds a scan."),
     contact_sheet: bool = typer.Option(True, help="Write contact_sheet.png (RGB, gt masks, noisy masks)."),
 ) -> None:
@@ -31,6 +34,7 @@ def synth(
                   TimeElapsedColumn(), console=console, transient=True) as bar:
         task = bar.add_task("synth", total=1.0)
         summary = generate_scan(out, preset=preset, size=size, seed=seed, noise=noise, overwrite=overwrite,
+                                artifacts=artifacts,
                                 contact_sheet=contact_sheet,
                                 progress=lambda f, m="": bar.update(task, completed=f, description=m or "synth"))
     t = Table(title=f"{summary['name']} -> {summary['scan']}", show_header=False)
@@ -41,6 +45,8 @@ def synth(
     t.add_row("trajectory", f"{summary['path_length_m']:.1f} m, {summary['mean_step_m']:.2f} m per step")
     t.add_row("objects", f"{summary['objects']} ({summary['objects_seen']} seen)")
     t.add_row("gaussians", f"{summary['gaussians']:,} ({summary['floaters']:,} floaters)")
+    if summary["artifacts_added"]:
+        t.add_row("artifacts", f"'{artifacts}': " + ", ".join(f"{v:,} {k}" for k, v in summary["artifacts_added"].items()))
     t.add_row("masks", f"{summary['masks']} noisy masks for {summary['gt_instances']} true instances "
                        f"(noise '{summary['noise']}')")
     t.add_row("miss rate", f"{summary['miss_rate']:.1%}")

@@ -20,8 +20,8 @@ group by 2F voting.
 from __future__ import annotations
 
 import dataclasses
-import inspect
 import time
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -30,7 +30,7 @@ import numpy as np
 from splatscan.codebook import gaga as gaga_mod
 from splatscan.codebook.inliers import depth_adaptive_inliers, front_percentage_inliers, mask_mean_depth
 from splatscan.codebook.object_filter import (MODES as OBJECT_FILTER_MODES, drop_single_mask_objects,
-                                               filter_objects, object_filter_rule, with_confidence)
+                                               filter_objects, median_masks, object_filter_rule, with_confidence)
 from splatscan.codebook.objects import CodebookObject, MaskEntry
 from splatscan.codebook.outliers import OutlierParams, remove_spatial_outliers
 from splatscan.codebook.projection import GaussianIndex, project_centres
@@ -42,10 +42,21 @@ from splatscan.codebook.weights import filter_low_weight
 from splatscan.errors import InputError
 from splatscan.progress import ProgressFn, no_progress, scaled
 from splatscan.scene import ScanDir
+from splatscan.scene.cleaning import CleanParams, surface_gaussians
 from splatscan.scene.depth_record import depth_opacity_to_render, parse_min_opacity, read_depth_record
 
 STEPS = ("depth", "semantic", "filter1", "spatial", "filter2", "object_filter", "outliers")
 METHODS = ("ours", "gaga")
+
+# Named parameter sets (``--preset``). "default" is the dataclass's defaults (the best we have
+# measured, bench/results/robustness.json); "paper" is the paper's method exactly: Luiten's
+# depth, no cleaning, 3A only above 10 classes, 3B on all points without the cluster drop, no
+# in-view separation.
+PRESETS: dict[str, dict] = {
+    "default": {},
+    "paper": {"depth_min_opacity": 0.0, "clean": "off", "object_filter": "paper", "separate_in_view": False,
+              "outlier_min_cluster_fraction": 0.0, "outlier_max_points": 0},
+}
 
 
 def _parse_bool(text: str) -> bool:
@@ -59,8 +70,11 @@ def _parse_bool(text: str) -> bool:
 
 @dataclass(frozen=True)
 class CodebookParams:
-    """Codebook parameters; defaults are the paper's (Table 3 and §3.2-3.3)."""
+    """Codebook parameters. The defaults are the "default" preset: the paper's thresholds (Table 3
+    and §3.2-3.3) with our additions on (cleaning, in-view separation, the data-dependent 3A
+    rule, 3B's cluster drop); ``from_preset("paper")`` is the paper's method exactly."""
 
+    preset: str = "default"  # the preset these parameters started from (PRESETS); a record only
     method: str = "ours"  # "ours" or "gaga"
     without: tuple[str, ...] = ()  # ablations, names from STEPS
     tau_overlap: float = 0.2  # 2B
@@ -74,24 +88,29 @@ class CodebookParams:
     # depth pass: leave out Gaussians below this opacity; 0 = Luiten's median depth, the paper's.
     # "auto": 0.3 when at most 10 % of the Gaussians are below it (haze among opaque surfaces), else 0
     depth_min_opacity: float | str = 0.0
-    # 3A: "auto" (tau_object above object_filter_classes classes, else only single-mask objects
-    # removed), "paper" (tau_object above that, nothing otherwise), "on", "off"
+    # 3A: "auto" (tau_object above object_filter_classes classes or when the median multi-mask
+    # object has >= object_filter_min_masks masks, else only single-mask objects removed),
+    # "paper" (tau_object above object_filter_classes classes, nothing otherwise), "on", "off"
     object_filter: str = "auto"
     object_filter_classes: int = 10
+    object_filter_min_masks: int = 20
     min_pts: int = 6  # 3B minPts
     min_membership: float = 0.05  # 3B: drop points with lower HDBSCAN membership
     knee_sensitivity: float = 1.0  # 3B kneed S
-    outlier_max_points: int = 8000  # 3B: HDBSCAN fits on at most this many centres per object
+    outlier_max_points: int = 8000  # 3B: HDBSCAN fits on at most this many centres per object (0: all)
     outlier_min_cluster_fraction: float = 0.1  # 3B: drop clusters < this x the largest (ours; 0 = paper)
     gaga_patches: int = 32  # GAGA (and --without depth): patch grid
     gaga_front: float = 0.2  # GAGA (and --without depth): front fraction
     gaga_tau: float = 0.1  # GAGA overlap threshold
     # 2B/2D: masks of one view with 2D IoU below separate_max_iou are different objects (ours; off = paper)
-    separate_in_view: bool = False
+    separate_in_view: bool = True
     separate_max_iou: float = 0.5
     box_visibility_tol: float = 0.1  # detections: metres behind median depth still visible
     box_min_pixels: int = 1
     box_source: str = "depth"  # detections: "depth" (centres vs median depth) or "index" (rendered median_index)
+    # before 2A: the splat's haze and floaters left out of the depth pass and of the inliers
+    # (splatscan.scene.cleaning); "auto" = on for ours, off for GAGA (its published method)
+    clean: str = "auto"
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -108,6 +127,8 @@ class CodebookParams:
                 object.__setattr__(self, f.name, float(v))
         if isinstance(self.without, str):
             object.__setattr__(self, "without", tuple(s for s in self.without.split(",") if s))
+        if self.preset not in PRESETS:
+            raise InputError(f"codebook preset {self.preset!r} is unknown; choose one of {list(PRESETS)}")
         if self.method not in METHODS:
             raise InputError(f"codebook method '{self.method}' is unknown; choose one of {list(METHODS)}")
         object.__setattr__(self, "without", tuple(self.without))
@@ -132,9 +153,11 @@ class CodebookParams:
         if self.object_filter not in OBJECT_FILTER_MODES:
             raise InputError(f"object_filter = {self.object_filter!r}: choose one of "
                              f"{', '.join(OBJECT_FILTER_MODES)}")
+        if self.clean not in ("auto", "on", "off"):
+            raise InputError(f"clean = {self.clean!r}: choose auto, on or off")
         if self.box_source not in ("depth", "index"):
             raise InputError(f"box_source = {self.box_source!r}: choose 'depth' or 'index'")
-        if self.min_pts < 1 or self.gaga_patches < 1:
+        if self.min_pts < 1 or self.gaga_patches < 1 or self.object_filter_min_masks < 1:
             raise InputError("min_pts and gaga_patches must be >= 1")
 
     @property
@@ -143,17 +166,31 @@ class CodebookParams:
             return "gaga"
         return "ours" if not self.without else "ours-without-" + "+".join(s for s in STEPS if s in self.without)
 
-    def object_filter_rule(self, n_classes: int) -> str:
-        """The 3A filter these parameters apply to a scan of ``n_classes`` classes:
-        "tau_object", "single_mask" or "none" (GAGA and ``--without object_filter``: none)."""
+    @property
+    def cleans(self) -> bool:
+        """Whether the splat is cleaned before 2A (``clean``, "auto" resolved)."""
+        return self.clean == "on" or (self.clean == "auto" and self.method == "ours")
+
+    def object_filter_rule(self, n_classes: int, masks_per_object: float | None = None) -> str:
+        """The 3A filter these parameters apply to a scan of ``n_classes`` classes whose objects
+        have a median of ``masks_per_object`` masks: "tau_object", "single_mask" or "none"
+        (GAGA and ``--without object_filter``: none)."""
         if self.method == "gaga" or "object_filter" in self.without:
             return "none"
-        return object_filter_rule(self.object_filter, n_classes, self.object_filter_classes)
+        return object_filter_rule(self.object_filter, n_classes, self.object_filter_classes, masks_per_object,
+                                  self.object_filter_min_masks)
 
     def to_dict(self) -> dict:
         d = asdict(self)
         d["without"] = list(self.without)
         return d
+
+    @classmethod
+    def from_preset(cls, preset: str = "default", **fields) -> "CodebookParams":
+        """The ``preset``'s parameters (PRESETS) with ``fields`` on top (e.g. method, without)."""
+        if preset not in PRESETS:
+            raise InputError(f"codebook preset {preset!r} is unknown; choose one of {list(PRESETS)}")
+        return cls(**{**PRESETS[preset], **fields, "preset": preset})
 
     @classmethod
     def from_overrides(cls, base: "CodebookParams | None" = None, **overrides: str) -> "CodebookParams":
@@ -162,31 +199,24 @@ class CodebookParams:
         fields = {f.name: f for f in dataclasses.fields(cls)}
         values = {}
         for key, raw in overrides.items():
-            if key not in fields or key in ("method", "without"):
+            if key not in fields or key in ("method", "without", "preset"):
                 raise InputError(f"--set {key}=...: unknown codebook parameter; known: "
-                                 f"{sorted(k for k in fields if k not in ('method', 'without'))}")
+                                 f"{sorted(k for k in fields if k not in ('method', 'without', 'preset'))}")
             values[key] = raw  # converted by __post_init__
         return dataclasses.replace(base, **values)
 
 
 # ---- inputs ---------------------------------------------------------------------------------
 
-def test_views_of(scan: ScanDir) -> list[str]:
-    """The views detections are written for: gt/test_views.txt when present, else all views."""
-    path = scan.root / "gt" / "test_views.txt"
-    if not path.is_file():
-        return scan.view_names
-    known = set(scan.view_names)
-    views = [ln.strip() for ln in path.read_text().splitlines() if ln.strip()]
-    return [v for v in views if v in known]
-
-
 def ensure_depth(scan: ScanDir, views: list[str], progress: ProgressFn = no_progress, *,
-                 min_opacity: float | str = 0.0, opacities: np.ndarray | None = None) -> int:
+                 min_opacity: float | str = 0.0, opacities: np.ndarray | None = None,
+                 clean: CleanParams | None = None, keep: np.ndarray | None = None) -> int:
     """Render median depth for the ``views`` lacking depth/<view>.npy; returns how many. Refuses
-    a depth/ made with another ``min_opacity`` (depth/render.json) rather than mix or misuse it;
-    ``opacities`` (the Gaussians', when the caller has them) spare "auto" reading the PLY."""
-    min_opacity = depth_opacity_to_render(scan, min_opacity, list(scan.view_names), opacities)
+    a depth/ made with another ``min_opacity`` or ``clean`` (depth/render.json) rather than mix or
+    misuse it; ``opacities`` (the Gaussians', when the caller has them) spare "auto" reading the
+    PLY, ``keep`` (the cleaning's result) spares the renderer computing it again."""
+    min_opacity = depth_opacity_to_render(scan, min_opacity, list(scan.view_names), opacities,
+                                          None if clean is None else clean.to_dict())
     missing = [v for v in views if not scan.depth_path(v).is_file()]
     if not missing:
         return 0
@@ -195,15 +225,7 @@ def ensure_depth(scan: ScanDir, views: list[str], progress: ProgressFn = no_prog
     except ImportError as exc:
         raise InputError(f"{scan.root}: depth/<view>.npy is missing for {len(missing)} view(s) (e.g. "
                          f"'{missing[0]}') and the renderer (splatscan.render) is not available") from exc
-    kwargs = {}
-    sig = inspect.signature(render_depth_files)
-    if "views" in sig.parameters:
-        kwargs["views"] = missing
-    if "progress" in sig.parameters:
-        kwargs["progress"] = progress
-    if "min_opacity" in sig.parameters:
-        kwargs["min_opacity"] = min_opacity
-    render_depth_files(scan, **kwargs)
+    render_depth_files(scan, views=missing, progress=progress, min_opacity=min_opacity, clean=clean, keep=keep)
     still = [v for v in missing if not scan.depth_path(v).is_file()]
     if still:
         raise InputError(f"{scan.root}: the renderer wrote no depth for view '{still[0]}'")
@@ -224,15 +246,17 @@ def _union_bbox(masks: list[np.ndarray]) -> tuple[int, int, int, int]:
 
 
 def collect_masks(scan: ScanDir, means: np.ndarray, params: CodebookParams,
-                  progress: ProgressFn = no_progress, timings: dict | None = None) -> list[MaskEntry]:
-    """Step 2A (or GAGA's selection) for every mask of every view, in view then mask-id order."""
+                  progress: ProgressFn = no_progress, timings: dict | None = None,
+                  keep: np.ndarray | None = None) -> list[MaskEntry]:
+    """Step 2A (or GAGA's selection) for every mask of every view, in view then mask-id order;
+    with ``keep`` ([N] bool, the cleaning's result) only those Gaussians can be inliers."""
     timings = timings if timings is not None else {}
     gaga_style = params.method == "gaga" or "depth" in params.without
     znear = gaga_mod.GagaParams().znear if params.method == "gaga" else 1e-6
     rounding = "gaga" if params.method == "gaga" else "floor"
     entries: list[MaskEntry] = []
     t0 = time.perf_counter()
-    index = GaussianIndex(means)
+    index = GaussianIndex(means, rows=None if keep is None else np.flatnonzero(keep))
     t_load = t_sel = time.perf_counter() - t0
     views = scan.view_names
     for k, view in enumerate(views):
@@ -270,8 +294,10 @@ def collect_masks(scan: ScanDir, means: np.ndarray, params: CodebookParams,
 # ---- the pipeline ----------------------------------------------------------------------------
 
 def build_objects(entries: list[MaskEntry], means: np.ndarray, n_classes: int, params: CodebookParams,
-                  timings: dict) -> list[CodebookObject]:
-    """Steps 2B-3B (or GAGA's association + 2F) on the collected masks."""
+                  timings: dict, choices: dict | None = None) -> list[CodebookObject]:
+    """Steps 2B-3B (or GAGA's association + 2F) on the collected masks; ``choices`` receives
+    what the data-dependent settings resolved to ("object_filter")."""
+    choices = choices if choices is not None else {}
     n = means.shape[0]
 
     def timed(name, fn, *a, **kw):
@@ -297,7 +323,10 @@ def build_objects(entries: list[MaskEntry], means: np.ndarray, n_classes: int, p
         objs = timed("filter2", filter_low_weight, objs, entries, tau=params.tau_filter2)
     objs = timed("voting", vote_labels, objs, entries)
     objs = with_confidence(objs, entries)
-    rule = params.object_filter_rule(n_classes)
+    per_object = median_masks(objs)
+    rule = params.object_filter_rule(n_classes, per_object)
+    choices["object_filter"] = {"mode": params.object_filter, "rule": rule, "classes": n_classes,
+                                "median_masks_per_object": per_object}
     if rule == "tau_object":
         objs = timed("object_filter", filter_objects, objs, entries, tau_object=params.tau_object)
     elif rule == "single_mask":
@@ -311,9 +340,11 @@ def build_objects(entries: list[MaskEntry], means: np.ndarray, n_classes: int, p
 
 
 def run_codebook(scan_root: str | Path, out_root: str | Path, params: CodebookParams = CodebookParams(),
-                 progress: ProgressFn = no_progress) -> dict:
+                 progress: ProgressFn = no_progress, *, detection_views: Sequence[str] | None = None) -> dict:
     """Build the codebook of ``scan_root`` and write the result directory ``out_root``
-    (FORMATS.md "A result directory"). Returns a JSON-serialisable summary."""
+    (FORMATS.md "A result directory"). ``detection_views``: the views detections.json covers
+    (callers pass ``ScanDir.detection_views()``, the test views where the scan has them; the
+    codebook itself never reads gt/); None: every view. Returns a JSON-serialisable summary."""
     from splatscan.codebook.result import compute_detections, update_timings, write_result
 
     t_start = time.perf_counter()
@@ -323,25 +354,38 @@ def run_codebook(scan_root: str | Path, out_root: str | Path, params: CodebookPa
     if out_root.resolve() == scan.root.resolve():
         raise InputError("--out must differ from the scan folder")
     views = scan.view_names
-    test_views = test_views_of(scan)
+    test_views = list(views if detection_views is None else detection_views)
+    unknown = sorted(set(test_views) - set(views))
+    if unknown:
+        raise InputError(f"detection views {unknown[:3]} are not views of {scan.root} (sparse/0)")
     need_depth = sorted(set(v for v in views if scan.has_masks(v)) | set(test_views))
     gaussians = scan.gaussians()
     means, opacities = gaussians.means, gaussians.opacities  # [N, 3], [N]
+    keep, clean_report, clean = None, None, None
+    if params.cleans:
+        t0 = time.perf_counter()
+        clean = CleanParams()
+        keep, clean_report = surface_gaussians(gaussians, clean)
+        timings["clean"] = time.perf_counter() - t0
+        progress(0.01, f"cleaning: {clean_report['faint']} faint and {clean_report['isolated']} isolated "
+                       f"Gaussians left out of {len(gaussians)}")
     del gaussians  # the depth pass reads its own copy, only when depth is missing
     t0 = time.perf_counter()
     n_rendered = ensure_depth(scan, need_depth, scaled(progress, 0.0, 0.3), min_opacity=params.depth_min_opacity,
-                              opacities=opacities)
+                              opacities=opacities, clean=clean, keep=keep)
     timings["depth"] = time.perf_counter() - t0
     depth_record = read_depth_record(scan)  # None: supplied depth, used as is
-    entries = collect_masks(scan, means, params, scaled(progress, 0.3, 0.7), timings)
-    objects = build_objects(entries, means, len(scan.classes), params, timings)
+    entries = collect_masks(scan, means, params, scaled(progress, 0.3, 0.7), timings, keep=keep)
+    choices: dict = {"clean": clean_report}
+    objects = build_objects(entries, means, len(scan.classes), params, timings, choices)
     timings["association"] = timings.get("inliers", 0.0) + timings.get("merge", 0.0)
     progress(0.85, "rendering objects into the test views")
     t0 = time.perf_counter()
     detections = compute_detections(scan, test_views, objects, means, params)
     timings["detections"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    write_result(out_root, scan, params, entries, objects, means, detections, timings)
+    write_result(out_root, scan, params, entries, objects, means, detections, timings,
+                 choices=choices)
     timings["write"] = time.perf_counter() - t0
     timings["total"] = time.perf_counter() - t_start
     update_timings(out_root, timings)
@@ -355,9 +399,10 @@ def run_codebook(scan_root: str | Path, out_root: str | Path, params: CodebookPa
         "n_masks": len(entries),
         "n_masks_without_inliers": int(sum(1 for e in entries if e.gaussians.size == 0)),
         "n_objects": len(objects),
-        "object_filter_rule": params.object_filter_rule(len(scan.classes)),
+        "object_filter_rule": choices.get("object_filter", {}).get("rule", "none"),
         "n_depth_rendered": n_rendered,
         "depth_min_opacity_applied": depth_record["min_opacity"] if depth_record else None,
+        "clean": clean_report,
         "n_detection_views": len(test_views),
         "views_per_s_2a_2f": n_views / steps_2a_2f if steps_2a_2f > 0 else None,
         "timings_s": timings,

@@ -4,7 +4,12 @@ The paper applies 3A (c_O < tau_object removed) only to scans with many classes 
 10), where the detector's false positives abound. Below that, mode "auto" still removes the
 objects that rest on a single mask: c_O is 0 for them by the paper's own formula (log 1), and
 a 360-degree capture sees every real object from several views, so such an object is one
-unconfirmed detection. Mode "paper" keeps the paper's rule exactly (nothing removed below
+unconfirmed detection. "auto" also applies tau_object below 10 classes when the scan's
+objects are seen by many masks (the median multi-mask object has at least ``auto_min_masks``):
+then a real object clears tau_object easily and what falls below it is a stray detection,
+while on a short capture real objects rest on a few masks and tau_object would drop them
+(measured: corridor small, median 8 masks, mAP 0.88 -> 0.68 with tau_object; medium, median
+27-36, F1 +2.6 with it). Mode "paper" keeps the paper's rule exactly (nothing removed below
 the class threshold), "on" applies tau_object always, "off" never."""
 
 from __future__ import annotations
@@ -45,12 +50,28 @@ def drop_single_mask_objects(objects: Sequence[CodebookObject]) -> list[Codebook
 MODES = ("auto", "paper", "on", "off")
 
 
-def object_filter_rule(mode: str, n_classes: int, auto_above: int = 10) -> str:
+AUTO_MIN_MASKS = 20
+
+
+def median_masks(objects: Sequence[CodebookObject]) -> float:
+    """The median mask count of the objects resting on two masks or more (0 when none)."""
+    counts = sorted(len(o.masks) for o in objects if len(o.masks) >= 2)
+    if not counts:
+        return 0.0
+    mid = len(counts) // 2
+    return float(counts[mid]) if len(counts) % 2 else (counts[mid - 1] + counts[mid]) / 2
+
+
+def object_filter_rule(mode: str, n_classes: int, auto_above: int = 10, masks_per_object: float | None = None,
+                       auto_min_masks: int = AUTO_MIN_MASKS) -> str:
     """Which filter 3A applies: "tau_object" (the paper's c_O threshold), "single_mask" (only
-    objects of one mask removed) or "none"."""
+    objects of one mask removed) or "none". ``masks_per_object``: ``median_masks`` of the
+    scan's objects before 3A, which "auto" reads (None: not known yet, taken as few)."""
     if mode not in MODES:
         raise ValueError(f"object_filter must be one of {', '.join(MODES)}, got {mode!r}")
     if mode == "on" or (mode in ("auto", "paper") and n_classes > auto_above):
+        return "tau_object"
+    if mode == "auto" and masks_per_object is not None and masks_per_object >= auto_min_masks:
         return "tau_object"
     return "single_mask" if mode == "auto" else "none"
 

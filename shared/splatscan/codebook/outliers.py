@@ -23,7 +23,7 @@ class OutlierParams:
     min_pts: int = 6  # the paper's minPts for 3D data
     min_membership: float = 0.05  # drop points with HDBSCAN membership probability below this
     knee_sensitivity: float = 1.0  # kneed's S (its default)
-    max_points: int = 8000  # fit on a random subsample above this; the rest take their nearest
+    max_points: int = 8000  # fit on a random subsample above this (0: all); the rest take their nearest
     # not in the paper: HDBSCAN makes any >= minPts group of floaters its own cluster; clusters
     # smaller than this fraction of the object's largest one are dropped as outliers too (0: keep all)
     min_cluster_fraction: float = 0.1
@@ -62,7 +62,7 @@ def inlier_mask(points: np.ndarray, params: OutlierParams = OutlierParams()) -> 
     if n <= 2 * params.min_pts:
         return np.ones(n, bool)
     rng = np.random.default_rng(params.seed)
-    fit_idx = np.sort(rng.choice(n, params.max_points, replace=False)) if n > params.max_points else np.arange(n)
+    fit_idx = np.sort(rng.choice(n, params.max_points, replace=False)) if 0 < params.max_points < n else np.arange(n)
     fit = points[fit_idx].astype(np.float64)
     eps = elbow_epsilon(fit, params.min_pts, sensitivity=params.knee_sensitivity)
     clusterer = hdbscan.HDBSCAN(min_cluster_size=params.min_pts, min_samples=params.min_pts,

@@ -49,8 +49,9 @@ class GaussianIndex:
     """Gaussian centres bucketed into a regular grid of blocks, so that a view projects only
     the blocks whose bounding box can reach its region of interest (built once per scene)."""
 
-    def __init__(self, means: np.ndarray, points_per_block: int = 256):
-        means = np.ascontiguousarray(means, np.float32)  # [N, 3]
+    def __init__(self, means: np.ndarray, points_per_block: int = 256, rows: np.ndarray | None = None):
+        """``rows``: index only these rows of ``means`` (projections still name original rows)."""
+        means = np.ascontiguousarray(means if rows is None else means[rows], np.float32)  # [N, 3]
         n = means.shape[0]
         self.n = n
         if n == 0:
@@ -68,7 +69,7 @@ class GaussianIndex:
         order = np.argsort(key, kind="stable")
         key = key[order]
         self.means = means[order]  # [N, 3] sorted by block
-        self.ids = order.astype(np.int32)  # [N] original index of each sorted row
+        self.ids = (order if rows is None else np.asarray(rows)[order]).astype(np.int32)  # [N] original row
         starts = np.flatnonzero(np.r_[True, key[1:] != key[:-1]])
         self.block_start = np.r_[starts, n].astype(np.int64)  # [B + 1]
         self.lo = np.minimum.reduceat(self.means, starts, axis=0)  # [B, 3] tight block boxes

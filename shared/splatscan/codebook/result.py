@@ -92,10 +92,14 @@ def object_doc(k: int, o: CodebookObject, means: np.ndarray, n_masks: int) -> di
 
 
 def write_result(out_root: Path, scan: ScanDir, params, entries: Sequence[MaskEntry],
-                 objects: Sequence[CodebookObject], means: np.ndarray, detections: dict, timings: dict) -> None:
+                 objects: Sequence[CodebookObject], means: np.ndarray, detections: dict, timings: dict,
+                 choices: dict | None = None) -> None:
+    """``choices``: what the parameters resolved to on this scan (e.g. the cleaning's report),
+    written to codebook.json under "choices"."""
     out_root = Path(out_root)
     out_root.mkdir(parents=True, exist_ok=True)
     doc = {"format": CODEBOOK_FORMAT, "method": params.method_name, "params": params.to_dict(),
+           "choices": choices or {},
            "objects": [object_doc(k, o, means, len(o.masks)) for k, o in enumerate(objects)],
            "timings_s": {k: round(v, 4) for k, v in timings.items()}}
     _write_json(out_root / "codebook.json", doc)

@@ -28,11 +28,30 @@ class PaperBenchParams:
     warmup: bool = True  # an untimed codebook build before the timed ones (numba JIT)
     # extra runs of ours with other codebook parameters: (name, {key: value}), on the same scans
     variants: tuple[tuple[str, tuple[tuple[str, str], ...]], ...] = ()
+    # the codebook preset every run starts from ("paper": the paper's method exactly), and
+    # overrides for all of them (ours, its ablations and variants; GAGA takes only "clean")
+    codebook_preset: str = "paper"
+    codebook_set: tuple[tuple[str, str], ...] = ()
 
     def to_dict(self) -> dict:
         return {"preset": self.preset, "size": self.size, "seeds": list(self.seeds),
                 "ablations": list(self.ablations), "with_gaga": self.with_gaga,
-                "noise": self.noise, "variants": {name: dict(kv) for name, kv in self.variants}}
+                "noise": self.noise, "variants": {name: dict(kv) for name, kv in self.variants},
+                "codebook_preset": self.codebook_preset, "codebook_set": dict(self.codebook_set)}
+
+    def codebook_params(self, method: str, without: tuple[str, ...] = (), overrides: dict | None = None):
+        """One run's codebook parameters. All runs share the scan's depth/, so GAGA renders
+        it the way ours does: with the preset's cleaning (documented in the tables' notes)."""
+        from splatscan.codebook.build import CodebookParams
+
+        base = CodebookParams.from_preset(self.codebook_preset)
+        sets = dict(self.codebook_set)
+        if method == "gaga":
+            sets = {"clean": sets.get("clean", "on" if base.cleans else "off")}
+        else:
+            sets.update(overrides or {})
+        return CodebookParams.from_overrides(
+            CodebookParams.from_preset(self.codebook_preset, method=method, without=tuple(without)), **sets)
 
 
 def synthesize(scan_root: Path, preset: str, size: str, seed: int, noise: str = "paper") -> dict:
@@ -42,12 +61,11 @@ def synthesize(scan_root: Path, preset: str, size: str, seed: int, noise: str = 
     return generate_scan(scan_root, preset=preset, size=size, seed=seed, noise=noise, contact_sheet=False) or {}
 
 
-def build_codebook(scan_root: Path, out_root: Path, method: str, without: tuple[str, ...] = (),
-                   overrides: dict[str, str] | None = None) -> dict:
-    from splatscan.codebook.build import CodebookParams, run_codebook
+def build_codebook(scan_root: Path, out_root: Path, params) -> dict:
+    from splatscan.codebook.build import run_codebook
+    from splatscan.scene import ScanDir
 
-    params = CodebookParams.from_overrides(CodebookParams(method=method, without=tuple(without)), **(overrides or {}))
-    return run_codebook(scan_root, out_root, params) or {}
+    return run_codebook(scan_root, out_root, params, detection_views=ScanDir(scan_root).detection_views()) or {}
 
 
 def parse_variant(text: str) -> tuple[str, tuple[tuple[str, str], ...]]:
@@ -109,15 +127,17 @@ class PeakRSS:
             self.peak_mib = max(self.peak_mib, r)
 
 
-def prepare_depth(scan_root: Path) -> int:
-    """Render the median depth every codebook run needs once, so that the methods' runtimes
-    compare association and merging with depth given."""
-    from splatscan.codebook.build import CodebookParams, ensure_depth, test_views_of
+def prepare_depth(scan_root: Path, params) -> int:
+    """Render the median depth every codebook run needs once (as ``params``, a CodebookParams,
+    asks for it), so that the methods' runtimes compare association and merging with depth given."""
+    from splatscan.codebook.build import ensure_depth
     from splatscan.scene import ScanDir
+    from splatscan.scene.cleaning import CleanParams
 
     scan = ScanDir(scan_root)
-    views = sorted(set(v for v in scan.view_names if scan.has_masks(v)) | set(test_views_of(scan)))
-    return ensure_depth(scan, views, min_opacity=CodebookParams().depth_min_opacity)
+    views = sorted(set(v for v in scan.view_names if scan.has_masks(v)) | set(scan.detection_views()))
+    return ensure_depth(scan, views, min_opacity=params.depth_min_opacity,
+                        clean=CleanParams() if params.cleans else None)
 
 
 def _timed(fn, *args) -> tuple[dict, float]:
@@ -151,20 +171,21 @@ def run_paper_bench(out_dir: str | Path, params: PaperBenchParams = PaperBenchPa
         progress(step / n_steps, f"seed {seed}: synthesizing")
         info, t_synth = _timed(synthesize, scan_root, params.preset, params.size, seed, params.noise)
         synth_info.append({"seed": seed, "time_s": t_synth, "summary": _jsonable(info)})
-        n_depth, t_depth = _timed(prepare_depth, scan_root)
+        n_depth, t_depth = _timed(prepare_depth, scan_root, params.codebook_params("ours"))
         synth_info[-1].update(depth_s=t_depth, depth_views=n_depth)
         log(f"seed {seed}: synthetic scan in {t_synth:.1f} s, median depth of {n_depth} views in {t_depth:.1f} s")
         step += 1
         if seed == params.seeds[0] and params.warmup:
             # one untimed build first, so that no method's runtime carries the JIT compilation
-            _, t_warm = _timed(build_codebook, scan_root, seed_dir / "warmup", "ours", ())
+            _, t_warm = _timed(build_codebook, scan_root, seed_dir / "warmup", params.codebook_params("ours"))
             synth_info[-1]["warmup_s"] = t_warm
         per_seed: dict[str, dict] = {}
         for name, method, without, overrides in methods:
             progress(step / n_steps, f"seed {seed}: {name}")
             res_dir = seed_dir / name
             with PeakRSS() as rss:
-                summary, runtime = _timed(build_codebook, scan_root, res_dir, method, without, overrides)
+                summary, runtime = _timed(build_codebook, scan_root, res_dir,
+                                          params.codebook_params(method, without, overrides))
             metrics = run_evaluation(scan_root, res_dir, plot=False)
             per_seed[name] = {"metrics": metrics, "runtime_s": runtime, "peak_rss_mib": rss.peak_mib,
                               "summary": _jsonable(summary)}

@@ -6,7 +6,7 @@ from sqlalchemy.orm import Session
 
 from splatscan.errors import InputError
 from splatscan.infra.db import Job, Scan, StageRun, utcnow
-from splatscan.infra.queue import STAGES
+from splatscan.stages import STAGES
 
 
 def plan_stages(scan: Scan, first: str | None, last: str | None) -> list[str]:

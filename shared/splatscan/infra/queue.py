@@ -10,7 +10,7 @@ from typing import Protocol
 from celery import Celery
 from kombu import Queue
 
-STAGES = ("ingestion", "reconstruction", "detection", "codebook", "evaluation")
+from splatscan.stages import STAGES, spec
 
 
 def task_name(stage: str) -> str:
@@ -18,7 +18,7 @@ def task_name(stage: str) -> str:
 
 
 def queue_name(stage: str, prefix: str) -> str:
-    return f"{prefix}.{stage}"
+    return f"{prefix}.{spec(stage).queue}"
 
 
 def make_celery(settings) -> Celery:

@@ -18,7 +18,7 @@ from pathlib import Path
 from sqlalchemy.exc import DBAPIError, OperationalError
 from sqlalchemy.orm import sessionmaker
 
-from splatscan import inventory, pipeline
+from splatscan import inventory, pipeline, stages
 from splatscan.errors import InputError
 from splatscan.infra import layout, records
 from splatscan.infra.db import Job, Scan, StageRun, utcnow
@@ -117,11 +117,14 @@ def _snapshot(root: Path) -> dict[str, tuple[int, int]]:
 
 def _fetch_inputs(ctx: WorkerContext, scan: Scan, job_id: str, stage: str, scan_root: Path,
                   out_root: Path) -> Path | None:
-    if stage != "ingestion":
+    """Download what the stage's declaration names; returns the video's local path for a
+    stage that takes it."""
+    inputs = stages.spec(stage).inputs
+    if "scan" in inputs:
         get_tree(ctx.storage, layout.scan_prefix(scan.id), scan_root)
-    if stage == "evaluation":
+    if "results" in inputs:
         get_tree(ctx.storage, layout.result_prefix(scan.id, job_id), out_root)
-    if stage == "ingestion":
+    if "video" in inputs:
         if not scan.video_key:
             raise InputError(f"scan {scan.id} has no uploaded video to ingest")
         source = scan_root.parent / "source" / Path(scan.video_key).name
@@ -131,11 +134,28 @@ def _fetch_inputs(ctx: WorkerContext, scan: Scan, job_id: str, stage: str, scan_
     return None
 
 
+def _clear_for_rerun(ctx: WorkerContext, scan_id: str, stage: str, scan_root: Path, out_root: Path) -> None:
+    """A redelivered task starts from clean outputs (the declaration's ``clears``)."""
+    clears = stages.spec(stage).clears
+    if "results" in clears and out_root.exists():
+        shutil.rmtree(out_root)
+    if "masks" in clears and (scan_root / "masks").exists():
+        # masks a killed attempt left in this worker's cache were never published: keep
+        # only the store's (they may be a finished earlier detection's)
+        shutil.rmtree(scan_root / "masks")
+        get_tree(ctx.storage, f"{layout.scan_prefix(scan_id)}/masks", scan_root / "masks")
+    if "scan" in clears:
+        for p in [p for p in scan_root.iterdir()] if scan_root.is_dir() else []:
+            shutil.rmtree(p) if p.is_dir() else p.unlink()
+
+
 def _publish(ctx: WorkerContext, scan_id: str, job_id: str, stage: str, scan_root: Path, out_root: Path,
              before: dict, summary: dict) -> None:
+    """Upload the scan files the stage changed, then its declared publish step."""
     changed = {k for k, v in _snapshot(scan_root).items() if before.get(k) != v}
     put_tree(ctx.storage, layout.scan_prefix(scan_id), scan_root, only=changed)
-    if stage == "codebook":
+    declared = stages.spec(stage)
+    if declared.publish == "inventory":
         from splatscan.scene import ScanDir
 
         scan_dir = ScanDir(scan_root)
@@ -150,15 +170,13 @@ def _publish(ctx: WorkerContext, scan_id: str, job_id: str, stage: str, scan_roo
             records.replace_views(s, scan_id, views)
             records.replace_inventory(s, scan_id, job_id, assets,
                                       {i: f"{prefix}/thumbnails/{p.name}" for i, p in thumbs.items()})
-    elif stage == "evaluation":
+    elif declared.publish == "evaluation":
         put_tree(ctx.storage, layout.result_prefix(scan_id, job_id), out_root)
         with ctx.sessions.begin() as s:
             records.record_evaluation(s, scan_id, job_id, summary)
-    elif stage in ("reconstruction", "detection"):
+    elif declared.publish == "scan_flags":
         with ctx.sessions.begin() as s:
-            scan = s.get(Scan, scan_id)
-            scan.has_reconstruction = scan.has_reconstruction or stage == "reconstruction"
-            scan.has_masks = scan.has_masks or stage == "detection"
+            setattr(s.get(Scan, scan_id), declared.scan_flag, True)
 
 
 def _finish(ctx: WorkerContext, job_id: str, run_id: int, *, status: str, summary: dict | None = None,
@@ -217,20 +235,10 @@ def process_stage(ctx: WorkerContext, job_id: str, stage: str, task_id: str | No
             scan = s.get(Scan, scan_id)
         scan_root, out_root = _local_dirs(ctx, scan_id, job_id)
         source = _fetch_inputs(ctx, scan, job_id, stage, scan_root, out_root)
-        if stage == "ingestion":  # the scan record names the scan and its classes
+        if "video" in stages.spec(stage).inputs:  # ingestion: the scan record names the scan and its classes
             overrides = {"name": scan.name, "classes": list(scan.classes), **overrides}
         params = pipeline.make_params(stage, overrides)
-        # a redelivered task starts from clean outputs
-        if stage == "codebook" and out_root.exists():
-            shutil.rmtree(out_root)
-        if stage == "detection" and (scan_root / "masks").exists():
-            # masks a killed attempt left in this worker's cache were never published: keep
-            # only the store's (they may be a finished earlier detection's)
-            shutil.rmtree(scan_root / "masks")
-            get_tree(ctx.storage, f"{layout.scan_prefix(scan_id)}/masks", scan_root / "masks")
-        if stage == "ingestion":
-            for p in [p for p in scan_root.iterdir()] if scan_root.is_dir() else []:
-                shutil.rmtree(p) if p.is_dir() else p.unlink()
+        _clear_for_rerun(ctx, scan_id, stage, scan_root, out_root)
         before = _snapshot(scan_root)
         summary = pipeline.run_stage(stage, scan_root=scan_root, out_root=out_root, params=params,
                                      source=source, progress=_ProgressWriter(ctx, run_id, job_id))

@@ -6,17 +6,22 @@ is Luiten's median depth as the paper uses it; "auto" decides from the scene's o
 Translucent haze (floaters in front of glass and screens, the fog a trained 3DGS leaves near
 the camera path) can add up past half the transmittance and pull the median depth in front of
 the surface the masks show; leaving it out keeps the depth on the surfaces. depth/render.json
-records the setting."""
+records the setting. ``clean`` (``CleanParams``) renders from the splat's surface Gaussians only
+(``splatscan.scene.cleaning``): haze and floaters left out by opacity and isolation.
+"""
 
 from __future__ import annotations
 
 import time
+
+import numpy as np
 
 from splatscan.errors import InputError
 from splatscan.progress import ProgressFn, no_progress
 from splatscan.render.config import DEFAULT_CONFIG, RasterConfig
 from splatscan.render.rasterize import rasterize_batch, resolve_backend
 from splatscan.scene import ScanDir
+from splatscan.scene.cleaning import CleanParams, surface_gaussians
 from splatscan.scene.depth_record import (AUTO, depth_opacity_to_render, haze_threshold, parse_min_opacity,
                                           write_depth_record)
 
@@ -25,11 +30,13 @@ MIN_KEPT_SHARE = 0.5  # min_opacity is for haze: refuse a value that removes mos
 
 def render_depth_files(scan: ScanDir, *, backend: str = "auto", resume: bool = True,
                        progress: ProgressFn | None = None, views: list[str] | None = None,
-                       config: RasterConfig = DEFAULT_CONFIG, min_opacity: float | str = 0.0) -> dict:
+                       config: RasterConfig = DEFAULT_CONFIG, min_opacity: float | str = 0.0,
+                       clean: CleanParams | None = None, keep: np.ndarray | None = None) -> dict:
     """Write depth/<view>.npy for every view (or ``views``), skipping views whose file exists
     when ``resume`` (which refuses depth/ made with another ``min_opacity``; "auto": see
     ``splatscan.scene.depth_record``).
-    Returns {"views", "rendered", "skipped", "backend", "min_opacity", "seconds", "s_per_view"}."""
+    ``keep``: the cleaning's result when the caller already computed it for this scene.
+    Returns {"views", "rendered", "skipped", "backend", "min_opacity", "clean", "seconds", "s_per_view"}."""
     progress = progress or no_progress
     t0 = time.perf_counter()
     backend = resolve_backend(backend)
@@ -38,13 +45,19 @@ def render_depth_files(scan: ScanDir, *, backend: str = "auto", resume: bool = T
     todo = [v for v in names if not (resume and scan.depth_path(v).is_file())]
     scene = scan.gaussians() if todo else None  # read once: "auto" resolves from its opacities
     opacities = None if scene is None else scene.opacities
+    clean_doc = None if clean is None else clean.to_dict()
     if resume or views is not None:  # only a full re-render may change how depth/ is made
-        min_opacity = depth_opacity_to_render(scan, min_opacity, list(cams), opacities)
+        min_opacity = depth_opacity_to_render(scan, min_opacity, list(cams), opacities, clean_doc)
     elif (min_opacity := parse_min_opacity(min_opacity)) == AUTO:
         min_opacity = haze_threshold(opacities) if opacities is not None else 0.0  # nothing to render
     skipped = len(names) - len(todo)
     progress(0.0, f"median depth: {len(todo)} view(s) to render, {skipped} already on disk")
+    report = None
     if todo:
+        if clean is not None:
+            if keep is None:
+                keep, report = surface_gaussians(scene, clean)
+            scene = scene.subset(keep)
         if min_opacity > 0:
             keep = scene.opacities >= min_opacity
             if keep.mean() < MIN_KEPT_SHARE:
@@ -52,7 +65,7 @@ def render_depth_files(scan: ScanDir, *, backend: str = "auto", resume: bool = T
                                  f"{1 - keep.mean():.0%} of the Gaussians, so this scene's surfaces are "
                                  f"translucent, not just its haze; use a lower min_opacity or 0")
             scene = scene.subset(keep)
-        write_depth_record(scan, min_opacity, backend)
+        write_depth_record(scan, min_opacity, backend, clean_doc, report)
         batches = rasterize_batch(scene, (cams[v] for v in todo), outputs=("median_depth",),
                                   backend=backend, config=config)
         for i, (view, out) in enumerate(zip(todo, batches), start=1):
@@ -61,5 +74,5 @@ def render_depth_files(scan: ScanDir, *, backend: str = "auto", resume: bool = T
     seconds = time.perf_counter() - t0
     progress(1.0, "median depth done")
     return {"views": len(names), "rendered": len(todo), "skipped": skipped, "backend": backend,
-            "min_opacity": float(min_opacity),
+            "min_opacity": float(min_opacity), "clean": clean_doc,
             "seconds": round(seconds, 3), "s_per_view": round(seconds / len(todo), 4) if todo else 0.0}

@@ -10,6 +10,10 @@ without a record holds supplied depth (FORMATS.md) or depth from Luiten's rule a
 (at most ``HAZE_MAX_SHARE``) among opaque surfaces, which is what haze and floaters are;
 when more of the scene is translucent its surfaces are too, and the depth is Luiten's as is.
 Under "auto", supplied depth is used as it is.
+
+``clean`` (``splatscan.scene.cleaning.CleanParams`` as a dict, or None) says the depth was
+rendered from the splat's surface Gaussians only (haze and floaters left out); the record keeps
+it under "clean", and depth cleaned one way is never completed or read as depth made another.
 """
 
 from __future__ import annotations
@@ -66,40 +70,58 @@ def read_depth_record(scan: ScanDir) -> dict | None:
     return doc
 
 
-def write_depth_record(scan: ScanDir, min_opacity: float, backend: str) -> None:
+def write_depth_record(scan: ScanDir, min_opacity: float, backend: str, clean: dict | None = None,
+                       clean_report: dict | None = None) -> None:
     path = record_path(scan)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(".json.part")
-    tmp.write_text(json.dumps({"format": RECORD_FORMAT, "depth": "median (transmittance crosses 0.5)",
-                               "min_opacity": float(min_opacity), "backend": backend}, indent=1))
+    doc = {"format": RECORD_FORMAT, "depth": "median (transmittance crosses 0.5)",
+           "min_opacity": float(min_opacity), "backend": backend, "clean": clean}
+    if clean_report is not None:
+        doc["clean_report"] = {k: v for k, v in clean_report.items() if k != "params"}
+    tmp.write_text(json.dumps(doc, indent=1))
     tmp.replace(path)
 
 
+def _clean_of(record: dict | None) -> dict | None:
+    return None if record is None else record.get("clean")
+
+
 def depth_opacity_to_render(scan: ScanDir, min_opacity, views: list[str],
-                            opacities: np.ndarray | None = None) -> float:
+                            opacities: np.ndarray | None = None, clean: dict | None = None) -> float:
     """The min_opacity to render the missing depth of ``views`` with: "auto" resolved from the
     scene's Gaussian ``opacities`` (read from gaussians.ply when not given; supplied depth
     without a record counts as Luiten's), after checking that the depth already there was made
     the same way."""
     requested = parse_min_opacity(min_opacity)
     if requested != AUTO:
-        check_depth_record(scan, requested, views)
+        check_depth_record(scan, requested, views, clean)
         return requested
     present = any(scan.depth_path(v).is_file() for v in views)
     if present and read_depth_record(scan) is None:
+        check_depth_record(scan, 0.0, views, clean)
         return 0.0
     value = haze_threshold(scan.gaussians().opacities if opacities is None else opacities)
-    check_depth_record(scan, value, views)
+    check_depth_record(scan, value, views, clean)
     return value
 
 
-def check_depth_record(scan: ScanDir, min_opacity: float, views: list[str]) -> None:
-    """Refuse when depth/ already holds depth for ``views`` made with another min_opacity."""
+def check_depth_record(scan: ScanDir, min_opacity: float, views: list[str], clean: dict | None = None) -> None:
+    """Refuse when depth/ already holds depth for ``views`` made with another min_opacity or
+    another cleaning of the splat."""
     present = [v for v in views if scan.depth_path(v).is_file()]
     if not present:
         return
     record = read_depth_record(scan)
     have = 0.0 if record is None else float(record["min_opacity"])
+    have_clean = _clean_of(record)
+    if record is not None and have_clean != clean:  # supplied depth (no record) is used as it is
+        made = "from the whole splat" if have_clean is None else f"from the splat cleaned with {have_clean}"
+        want = "from the whole splat (clean=off)" if clean is None else f"from the splat cleaned with {clean}"
+        raise InputError(f"{scan.root / 'depth'}: its depth for {len(present)} view(s) was rendered {made} "
+                         f"(depth/render.json), but depth {want} was asked for. Delete depth/ (or render it "
+                         f"again with `splatscan render {scan.root} --depth --no-resume`, with the same clean "
+                         f"setting), or run the codebook with the setting the depth was made with.")
     if abs(have - float(min_opacity)) <= 1e-9:
         return
     made = ("has no depth/render.json (supplied depth, or rendered with min_opacity 0)" if record is None

@@ -285,6 +285,15 @@ class ScanDir:
             report["gaussians"] = len(self.gaussians())
         return report
 
+    def detection_views(self) -> list[str]:
+        """The views a result's detections.json covers (FORMATS.md): those of
+        gt/test_views.txt when it exists (views not in sparse/0 left out), else every view."""
+        path = self.root / "gt" / "test_views.txt"
+        if not path.is_file():
+            return self.view_names
+        known = set(self.view_names)
+        return [v for v in _read_view_list(path) if v in known]
+
     # -- ground truth ---------------------------------------------------------------------------
     @property
     def has_gt(self) -> bool:
@@ -295,6 +304,11 @@ class ScanDir:
         if not self.has_gt:
             raise InputError(f"{self.root}: no ground truth (gt/objects.json is missing)")
         return GroundTruth(self)
+
+
+def _read_view_list(path: Path) -> list[str]:
+    """One view name per line (blank lines ignored)."""
+    return [ln.strip() for ln in path.read_text().splitlines() if ln.strip()]
 
 
 class GroundTruth:
@@ -325,7 +339,7 @@ class GroundTruth:
         path = self.root / "test_views.txt"
         if not path.is_file():
             raise FormatError(path, "file not found")
-        views = [ln.strip() for ln in path.read_text().splitlines() if ln.strip()]
+        views = _read_view_list(path)
         unknown = [v for v in views if v not in self.scan.cameras]
         if unknown:
             raise FormatError(path, f"view '{unknown[0]}' is not in sparse/0", expected="registered views")

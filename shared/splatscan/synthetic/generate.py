@@ -83,10 +83,17 @@ def _test_frames(n_frames: int, seed: int) -> set[int]:
 
 def generate_scan(out_dir: str | Path, preset: str = "corridor", size: str = "small", seed: int = 0,
                   noise: str = "paper", progress: ProgressFn | None = None, *, contact_sheet: bool = True,
-                  overwrite: bool = False) -> dict:
-    """Write a synthetic scan to ``out_dir`` and return a JSON-serialisable summary."""
+                  overwrite: bool = False, artifacts: str = "none") -> dict:
+    """Write a synthetic scan to ``out_dir`` and return a JSON-serialisable summary.
+
+    ``artifacts`` (none | trained | heavy, ``splatscan.synthetic.artifacts``) adds what a trained
+    3DGS gets wrong to the Gaussians only: floaters, haze, doubled surfaces, oversized blobs and
+    fringes; images, masks and gt/ are the true geometry's either way."""
+    from splatscan.synthetic.artifacts import add_artifacts, artifact_spec
+
     progress = progress or no_progress
     cfg = noise_config(noise)
+    art = artifact_spec(artifacts)
     t_start = time.perf_counter()
     timings: dict[str, float] = {}
     progress(0.0, "building scene")
@@ -94,7 +101,7 @@ def generate_scan(out_dir: str | Path, preset: str = "corridor", size: str = "sm
     timings["scene"] = time.perf_counter() - t_start
     _clear_previous(Path(out_dir), overwrite)
     meta = {"generator": GENERATOR, "preset": preset, "size": size, "seed": int(seed), "noise": cfg.name,
-            "depth_no_surface": "inf"}
+            "depth_no_surface": "inf", "artifacts": art.name}
     scan = ScanDir.create(out_dir, f"synthetic-{preset}-{size}-s{seed}", scene.classes,
                           extra={"synthetic": meta}, exist_ok=overwrite)
     root = scan.root
@@ -108,11 +115,17 @@ def generate_scan(out_dir: str | Path, preset: str = "corridor", size: str = "sm
     gcfg = GaussianConfig(spacing=spec.gaussian_spacing, floater_fraction=spec.floater_fraction)
     gaussians, g_obj = sample_gaussians(scene, gcfg, np.random.default_rng([int(seed), 5]))
     scan.write_gaussians(gaussians)
-    np.save(gt / "gaussian_objects.npy", g_obj.astype(np.int32))
     surface = np.flatnonzero(gaussians.opacities > 0.5)
     pick = np.random.default_rng([int(seed), 6]).choice(surface, size=min(20000, len(surface)), replace=False)
     scan.write_cameras(scene.cameras, points=gaussians.means[pick],
                        colors=(gaussians.base_colors[pick] * 255).astype(np.uint8))
+    artifact_counts = {}
+    if art.name != "none":  # from the files just written, as bench/robustness.py does on any scan
+        centres = np.array([c.center for c in scan.cameras.values()])
+        gaussians, g_obj, artifact_counts = add_artifacts(scan.gaussians(), centres, art,
+                                                          np.random.default_rng([int(seed), 31]), g_obj)
+        scan.write_gaussians(gaussians)
+    np.save(gt / "gaussian_objects.npy", g_obj.astype(np.int32))
     timings["gaussians"] = time.perf_counter() - t0
     n_gaussians = len(gaussians)
     n_floaters = int(((g_obj == -1) & (gaussians.opacities < 0.5)).sum())
@@ -176,7 +189,7 @@ def generate_scan(out_dir: str | Path, preset: str = "corridor", size: str = "sm
         "frames": len(scene.frames), "views": n, "image_size": spec.image_size, "test_views": len(test_views),
         "objects": len(scene.objects), "objects_seen": len(seen_objects),
         "objects_per_class": {c: per_class.get(c, 0) for c in scene.classes},
-        "gaussians": n_gaussians, "floaters": n_floaters,
+        "gaussians": n_gaussians, "floaters": n_floaters, "artifacts_added": artifact_counts,
         "gt_instances": stats["gt_instances"], "masks": stats["masks"],
         "miss_rate": stats["missed"] / max(1, stats["gt_instances"]),
         "false_positive_rate": stats["false_positives"] / max(1, stats["masks"]),

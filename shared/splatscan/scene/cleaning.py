@@ -1,0 +1,93 @@
+"""Which Gaussians of a trained splat stand for surfaces: the codebook's view of the splat.
+
+A trained 3DGS holds, besides its surfaces, Gaussians that only help the photometric loss:
+faint haze, near-camera floaters, low-opacity fringes (docs/artifacts.md). Rendered into the
+median depth they pull it in front of the surfaces the masks show, and taken as mask inliers
+they chain unrelated objects together. ``surface_gaussians`` picks the ones to keep, with
+the two tests 3DGS cleaning tools use:
+
+- **opacity**: below ``min_opacity`` a Gaussian is haze or fringe (3DGS itself prunes below
+  0.005 and resets opacities to suppress floaters). Applied only while the faint ones are a
+  minority (``max_faint_share``): a splat whose surfaces are themselves translucent stacks
+  keeps them all, since removing most of a scene is not cleaning it;
+- **isolation** (statistical outlier removal on the centres, scale-aware): a surface Gaussian
+  overlaps its neighbours, since together they tile the surface; a floater stands alone in
+  free space. A Gaussian is isolated when the mean distance to its ``k`` nearest neighbours
+  is above ``isolation`` x the scene's median of that distance and above ``overlap`` x its
+  own largest scale.
+
+The result is a boolean mask over the PLY's rows; nothing is written back to gaussians.ply.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from splatscan.errors import InputError
+from splatscan.scene.gaussians import GaussianScene
+
+
+@dataclass(frozen=True)
+class CleanParams:
+    min_opacity: float = 0.1
+    """Gaussians below this opacity are haze or fringes (when they are a minority)."""
+    max_faint_share: float = 0.25
+    """The opacity test applies only when at most this share of the Gaussians is below it."""
+    k: int = 8
+    """Neighbours of the isolation test."""
+    isolation: float = 3.0
+    """Isolated: mean k-NN distance above this many times the scene's median k-NN distance..."""
+    overlap: float = 3.0
+    """... and above this many times the Gaussian's own largest scale (it overlaps nobody)."""
+    max_removed_share: float = 0.5
+    """Refuse a cleaning that would remove more than this share of the splat."""
+
+    def __post_init__(self) -> None:
+        for name in ("min_opacity", "max_faint_share", "max_removed_share"):
+            if not 0.0 <= getattr(self, name) < 1.0:
+                raise InputError(f"clean {name} = {getattr(self, name)}: must be in [0, 1)")
+        if self.k < 1 or self.isolation <= 0 or self.overlap <= 0:
+            raise InputError("clean k must be >= 1, isolation and overlap > 0")
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def surface_gaussians(gs: GaussianScene, params: CleanParams = CleanParams()) -> tuple[np.ndarray, dict]:
+    """(keep [N] bool, report) for the Gaussians of ``gs``; the report counts what each test
+    removed and says whether the opacity test applied."""
+    n = len(gs)
+    keep = np.ones(n, bool)
+    report = {"gaussians": n, "params": params.to_dict()}
+    if n == 0:
+        return keep, {**report, "faint": 0, "isolated": 0, "kept": 0, "opacity_test": False}
+    opacity = gs.opacities
+    faint = opacity < params.min_opacity
+    share = float(faint.mean())
+    report["faint_share"] = round(share, 4)
+    report["opacity_test"] = bool(0.0 < share <= params.max_faint_share)
+    if report["opacity_test"]:
+        keep &= ~faint
+    report["faint"] = int(n - keep.sum())
+    isolated = np.zeros(n, bool)
+    rows = np.flatnonzero(keep)
+    if rows.size > params.k + 1:
+        pts = gs.means[rows].astype(np.float64)
+        d, _ = cKDTree(pts).query(pts, k=params.k + 1, workers=-1)
+        mean_d = d[:, 1:].mean(axis=1)
+        median = float(np.median(mean_d))
+        largest = gs.scales[rows].max(axis=1)
+        iso = (mean_d > params.isolation * median) & (mean_d > params.overlap * largest)
+        isolated[rows[iso]] = True
+        report["median_knn_m"] = round(median, 5)
+    keep &= ~isolated
+    report["isolated"] = int(isolated.sum())
+    report["kept"] = int(keep.sum())
+    if n - report["kept"] > params.max_removed_share * n:
+        raise InputError(f"cleaning the splat would remove {1 - report['kept'] / n:.0%} of its {n} Gaussians "
+                         f"(faint {report['faint']}, isolated {report['isolated']}): this is not a splat with "
+                         f"artifacts but one whose surfaces look like them; run the codebook with clean=off")
+    return keep, report

@@ -1,0 +1,91 @@
+"""The pipeline's stages, each declared once: what ``splatscan.pipeline`` calls, what a worker
+fetches, clears before a rerun and publishes, when a scan directory already holds a stage's
+outputs, and which queue carries it. ``pipeline.py``, ``infra/worker.py`` and
+``infra/queue.py`` read these declarations and nothing else, so a new stage is its entry
+module plus one ``StageSpec`` here (and a publish step in ``infra/worker.py`` when none of the
+existing ones fits).
+
+This module imports nothing heavy: the API reads it to name queues and validate job stages.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Literal
+
+from splatscan.errors import InputError
+
+Signature = Literal["source", "scan", "scan_out", "scan_out_no_params"]
+Input = Literal["video", "scan", "results"]
+Clear = Literal["scan", "masks", "results"]
+Publish = Literal["scan", "scan_flags", "inventory", "evaluation"]
+
+
+@dataclass(frozen=True)
+class StageSpec:
+    name: str
+    entry: str
+    """``module:function``: the stage's single entry function."""
+    params: str | None
+    """Its frozen parameters dataclass, in the entry's module (None: it takes none)."""
+    signature: Signature
+    """How the entry is called: ``source`` fn(source, scan, params, progress); ``scan``
+    fn(scan, params, progress); ``scan_out`` fn(scan, out, params, progress);
+    ``scan_out_no_params`` fn(scan, out, progress)."""
+    inputs: tuple[Input, ...]
+    """What a worker downloads before running it: the uploaded ``video``, the ``scan``
+    directory, the job's ``results`` directory."""
+    clears: tuple[Clear, ...]
+    """What a redelivered task removes from the worker's cache first: the whole ``scan`` (a
+    fresh ingestion), ``masks`` (taken again from the store), the job's ``results``."""
+    publish: Publish
+    """What a finished run uploads and records: changed ``scan`` files; ``scan_flags`` as
+    well sets the scan's has_reconstruction / has_masks; ``inventory`` uploads the results and
+    replaces the scan's inventory; ``evaluation`` uploads the results and records metrics."""
+    done: Callable[[Path], bool] | None
+    """True when a scan directory already holds this stage's outputs (where ``splatscan run``
+    resumes); None: the stage always runs."""
+    queue: str
+    """The Celery queue suffix of its workers (``<prefix>.<queue>``)."""
+    scan_flag: str | None = None
+    """With ``publish="scan_flags"``: the Scan column set to True once it succeeded."""
+
+
+def _has_scan(root: Path) -> bool:
+    return (root / "scan.json").is_file()
+
+
+def _has_reconstruction(root: Path) -> bool:
+    return (root / "gaussians.ply").is_file() and (root / "sparse" / "0").is_dir()
+
+
+def _has_masks(root: Path) -> bool:
+    return (root / "masks").is_dir() and any((root / "masks").rglob("*.json"))
+
+
+SPECS: tuple[StageSpec, ...] = (
+    StageSpec("ingestion", "splatscan.capture.ingest:run_ingestion", "IngestParams", "source",
+              inputs=("video",), clears=("scan",), publish="scan", done=_has_scan, queue="ingestion"),
+    StageSpec("reconstruction", "splatscan.reconstruct.run:run_reconstruction", "ReconstructParams", "scan",
+              inputs=("scan",), clears=(), publish="scan_flags", done=_has_reconstruction, queue="reconstruction",
+              scan_flag="has_reconstruction"),
+    StageSpec("detection", "splatscan.detect.run:run_detection", "DetectParams", "scan",
+              inputs=("scan",), clears=("masks",), publish="scan_flags", done=_has_masks, queue="detection",
+              scan_flag="has_masks"),
+    StageSpec("codebook", "splatscan.codebook.build:run_codebook", "CodebookParams", "scan_out",
+              inputs=("scan",), clears=("results",), publish="inventory", done=None, queue="codebook"),
+    StageSpec("evaluation", "splatscan.evaluate.run:run_evaluation", None, "scan_out_no_params",
+              inputs=("scan", "results"), clears=(), publish="evaluation", done=None, queue="evaluation"),
+)
+STAGES: tuple[str, ...] = tuple(s.name for s in SPECS)
+_BY_NAME = {s.name: s for s in SPECS}
+
+
+def spec(stage: str) -> StageSpec:
+    """The declaration of ``stage``; an unknown name is refused with the list of stages."""
+    try:
+        return _BY_NAME[stage]
+    except KeyError:
+        raise InputError(f"unknown stage '{stage}'; stages are {', '.join(STAGES)}") from None

@@ -1,0 +1,248 @@
+"""Artifacts a trained 3DGS leaves, added to clean synthetic Gaussians.
+
+Our generator lays every surface Gaussian on its surface. A 3DGS optimised from a drone's
+frames does not (see docs/artifacts.md for the sources behind each kind and its rate):
+
+- **near-camera floaters**: small semi-transparent Gaussians 0.2-1.6 m in front of the camera
+  path, part of them in front of bright or low-texture surfaces, where the photometric loss
+  has little to hold on to;
+- **haze**: large faint blobs in the open space between cameras and surfaces;
+- **doubled / thickened surfaces**: a second, half-opaque layer a few centimetres off a
+  surface, and centres spread along the normal;
+- **oversized flat blobs** on textureless walls (few large Gaussians instead of many small);
+- **low-opacity fringes** around edges, where colour changes sharply.
+
+Everything is computed from the Gaussians and the camera centres only, so an existing scan
+(``bench/robustness.py --artifacts``) gets exactly what ``splatscan synth --artifacts`` gives.
+The 2D side (images, masks, ground truth) is untouched: these artifacts are what a trained
+splat gets wrong, not what the camera saw.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+from scipy.spatial import cKDTree
+from scipy.spatial.transform import Rotation
+
+from splatscan.errors import InputError
+from splatscan.scene import GaussianScene
+
+SURFACE_OPACITY = 0.5  # Gaussians at least this opaque are "surface" ones the artifacts derive from
+
+
+@dataclass(frozen=True)
+class ArtifactSpec:
+    """Rates of each artifact; counts are fractions of the surface Gaussians."""
+
+    name: str
+    floaters: float = 0.0  # near-camera floaters (1-8 cm across, opacity 0.05-0.6, 0.2-1.6 m from a camera)
+    glare_share: float = 0.4  # share of the floaters put in front of bright / low-texture surfaces
+    haze: float = 0.0  # faint large blobs (15-60 cm across, opacity 0.01-0.05) in open space
+    doubled: float = 0.0  # share of surface Gaussians copied 2-4 cm off the surface at half opacity
+    thickness: float = 0.0  # std (m) of the centres' spread along the surface normal
+    oversized: float = 0.0  # share of low-texture surface Gaussians stretched 3-6x, opacity x0.6
+    fringe: float = 0.0  # share of edge Gaussians given a faint copy 1-3 cm off the edge
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+LEVELS: dict[str, ArtifactSpec] = {
+    "none": ArtifactSpec("none"),
+    # the realistic default for benchmarks: what a converged 3DGS of an indoor flight holds
+    "trained": ArtifactSpec("trained", floaters=0.03, haze=0.002, doubled=0.10, thickness=0.005,
+                            oversized=0.02, fringe=0.03),
+    # a stress level: an under-trained or badly lit capture
+    "heavy": ArtifactSpec("heavy", floaters=0.08, haze=0.02, doubled=0.15, thickness=0.01,
+                          oversized=0.05, fringe=0.06),
+}
+
+
+def artifact_spec(level: str) -> ArtifactSpec:
+    if level not in LEVELS:
+        raise InputError(f"--artifacts {level!r}: choose one of {', '.join(LEVELS)}")
+    return LEVELS[level]
+
+
+def add_artifacts(gs: GaussianScene, camera_centres: np.ndarray, spec: ArtifactSpec, rng: np.random.Generator,
+                  objects: np.ndarray | None = None) -> tuple[GaussianScene, np.ndarray | None, dict]:
+    """``gs`` with the artifacts of ``spec`` added (and its surface thickened in place).
+
+    camera_centres: [C, 3]; objects: optional [N] int32 object id per Gaussian (-1 none),
+    extended for the added Gaussians (a doubled copy or an oversized blob keeps its source's id;
+    floaters, haze and fringes get -1). Returns (scene, objects, counts of what was added).
+    """
+    counts = {"floaters": 0, "haze": 0, "doubled": 0, "oversized": 0, "fringe": 0}
+    if spec.name == "none" or len(gs) == 0:
+        return gs, objects, counts
+    objects = None if objects is None else np.asarray(objects, np.int32)
+    surface = np.flatnonzero(gs.opacities >= SURFACE_OPACITY)
+    if surface.size < 16:
+        raise InputError(f"only {surface.size} Gaussians are at least {SURFACE_OPACITY} opaque: "
+                         f"artifacts derive from a scene's surfaces and this one has too few")
+    centres = np.asarray(camera_centres, np.float64).reshape(-1, 3)
+    means = gs.means.astype(np.float64)
+    normals = _normals(gs)
+    texture, brightness = _local_texture(gs, surface)
+    n_surf = surface.size
+    parts: list[tuple[GaussianScene, np.ndarray]] = []
+    base_means = means.copy()
+    log_scales = gs.log_scales.copy()
+    logits = gs.opacity_logits.copy()
+
+    if spec.thickness > 0:
+        base_means[surface] += normals[surface] * rng.normal(0.0, spec.thickness, (n_surf, 1))
+
+    flat_walls = surface[texture <= np.quantile(texture, 0.3)]
+    if spec.oversized > 0 and flat_walls.size:
+        pick = rng.choice(flat_walls, size=min(flat_walls.size, int(round(spec.oversized * n_surf))), replace=False)
+        axis = np.argmin(gs.log_scales[pick], axis=1)
+        grow = np.log(rng.uniform(3.0, 6.0, (pick.size, 1))).astype(np.float32) * np.ones((1, 3), np.float32)
+        grow[np.arange(pick.size), axis] = 0.0  # stretched along the surface, not off it
+        log_scales[pick] += grow
+        logits[pick] = _logit(gs.opacities[pick] * 0.6)
+        counts["oversized"] = int(pick.size)
+
+    base = GaussianScene(base_means, gs.quats, log_scales, logits, gs.sh, extra=dict(gs.extra))
+
+    if spec.doubled > 0:
+        pick = rng.choice(surface, size=int(round(spec.doubled * n_surf)), replace=False)
+        offset = rng.uniform(0.02, 0.04, (pick.size, 1)) * rng.choice([-1.0, 1.0], (pick.size, 1))
+        copy = base.subset(pick)
+        copy.means = (copy.means + normals[pick] * offset).astype(np.float32)
+        copy.opacity_logits = _logit(gs.opacities[pick] * 0.5)
+        parts.append((copy, pick))
+        counts["doubled"] = int(pick.size)
+
+    edges = surface[texture >= np.quantile(texture, 0.9)]
+    if spec.fringe > 0 and edges.size:
+        pick = rng.choice(edges, size=min(edges.size, int(round(spec.fringe * n_surf))), replace=False)
+        rot = Rotation.from_quat(gs.rotations[pick][:, [1, 2, 3, 0]]).as_matrix()
+        tangent = rot[:, :, 0] * rng.normal(size=(pick.size, 1)) + rot[:, :, 1] * rng.normal(size=(pick.size, 1))
+        tangent /= np.maximum(np.linalg.norm(tangent, axis=1, keepdims=True), 1e-9)
+        copy = base.subset(pick)
+        copy.means = (copy.means + tangent * rng.uniform(0.01, 0.03, (pick.size, 1))).astype(np.float32)
+        copy.opacity_logits = _logit(rng.uniform(0.05, 0.2, pick.size))
+        parts.append((copy, np.full(pick.size, -1)))
+        counts["fringe"] = int(pick.size)
+
+    tree = cKDTree(means[surface])
+    n_float = int(round(spec.floaters * n_surf))
+    if n_float:
+        n_glare = int(round(spec.glare_share * n_float))
+        glare = np.zeros(len(gs), bool)
+        glare[surface[(brightness >= np.quantile(brightness, 0.7)) | (texture <= np.quantile(texture, 0.2))]] = True
+        origin, direction, hit_dist, hit = _camera_rays(centres, tree, surface, n_float, rng,
+                                                        prefer=glare, n_prefer=n_glare)
+        # uniform in the volume 0.2-1.6 m around the camera (not in distance: that would make a
+        # fog at the lens no trained 3DGS keeps, since it would spoil every training view)
+        dist = np.minimum(np.cbrt(rng.uniform(0.2 ** 3, 1.6 ** 3, n_float)), 0.9 * hit_dist)
+        pts = origin + direction * dist[:, None]
+        on_glare = glare[hit]  # floaters before bright walls carry that wall's colour (glare)
+        cols = np.where(on_glare[:, None], gs.base_colors[hit] * rng.uniform(0.9, 1.2, (n_float, 1)),
+                        rng.uniform(0.3, 0.95, (n_float, 1)) * np.ones((1, 3)))
+        parts.append((_isotropic(pts, rng.uniform(0.01, 0.08, n_float) / 2, rng.uniform(0.05, 0.6, n_float),
+                                 np.clip(cols, 0, 1), gs.sh_degree), np.full(n_float, -1)))
+        counts["floaters"] = n_float
+
+    n_haze = int(round(spec.haze * n_surf))
+    if n_haze:
+        origin, direction, hit_dist, _ = _camera_rays(centres, tree, surface, n_haze, rng)
+        pts = origin + direction * (hit_dist * rng.uniform(0.15, 0.85, n_haze))[:, None]
+        parts.append((_isotropic(pts, rng.uniform(0.15, 0.6, n_haze) / 2, rng.uniform(0.01, 0.05, n_haze),
+                                 rng.uniform(0.5, 0.9, (n_haze, 1)) * np.ones((1, 3)), gs.sh_degree),
+                      np.full(n_haze, -1)))
+        counts["haze"] = n_haze
+
+    out = base
+    out_obj = objects
+    for extra, source in parts:
+        out = out.concatenated(extra)
+        if out_obj is not None:
+            ids = np.where(source >= 0, objects[np.maximum(source, 0)], -1) if source.size else source
+            out_obj = np.concatenate([out_obj, ids.astype(np.int32)])
+    return out, out_obj, counts
+
+
+def _logit(alpha: np.ndarray) -> np.ndarray:
+    a = np.clip(np.asarray(alpha, np.float64), 1e-4, 1 - 1e-4)
+    return np.log(a / (1 - a)).astype(np.float32)
+
+
+def _normals(gs: GaussianScene) -> np.ndarray:
+    """[N, 3] each Gaussian's shortest axis in world coordinates (the normal of a flat disc)."""
+    rot = Rotation.from_quat(gs.rotations[:, [1, 2, 3, 0]]).as_matrix()
+    axis = np.argmin(gs.log_scales, axis=1)
+    return rot[np.arange(len(gs)), :, axis]
+
+
+def _local_texture(gs: GaussianScene, surface: np.ndarray, k: int = 12) -> tuple[np.ndarray, np.ndarray]:
+    """Per surface Gaussian: the colour spread of its k nearest surface neighbours (low on a
+    plain wall, high on an edge) and its brightness."""
+    pts = gs.means[surface]
+    cols = gs.base_colors[surface]
+    _, nn = cKDTree(pts).query(pts, k=min(k, len(pts)), workers=-1)
+    texture = cols[nn].std(axis=1).mean(axis=1)
+    return texture, cols.mean(axis=1)
+
+
+def _camera_rays(centres, tree: cKDTree, surface: np.ndarray, count: int, rng: np.random.Generator, *,
+                 prefer: np.ndarray | None = None, n_prefer: int = 0, max_dist: float = 8.0):
+    """``count`` rays from random camera centres in random directions that hit a surface
+    Gaussian within ``max_dist``, the first ``n_prefer`` of them hitting one where ``prefer``
+    is set (as far as such hits come in a few rounds). Returns (origin [M, 3], direction
+    [M, 3], hit distance [M], index of the Gaussian hit [M])."""
+    got: list[tuple] = []
+    need = {"prefer": n_prefer, "any": count - n_prefer}
+    for round_ in range(16):
+        if round_ == 8 and need["prefer"] > 0:  # few preferred surfaces in sight: any will do
+            need = {"prefer": 0, "any": need["any"] + need["prefer"]}
+        if need["prefer"] <= 0 and need["any"] <= 0:
+            break
+        m = 4 * need["prefer"] + 2 * need["any"] + 16
+        origin = centres[rng.integers(len(centres), size=m)]
+        direction = rng.normal(size=(m, 3))
+        direction /= np.linalg.norm(direction, axis=1, keepdims=True)
+        dist, row = _sphere_trace(origin, direction, tree, max_dist)
+        ok = np.isfinite(dist) & (dist > 0.25)
+        hit = np.where(ok, surface[row], -1)
+        preferred = ok & prefer[np.maximum(hit, 0)] if prefer is not None else np.zeros(m, bool)
+        for key, sel in (("prefer", preferred), ("any", ok & ~preferred if need["prefer"] > 0 else ok)):
+            idx = np.flatnonzero(sel)[: max(need[key], 0)]
+            if idx.size:
+                got.append((origin[idx], direction[idx], dist[idx], hit[idx], key))
+                need[key] -= idx.size
+    order = sorted(got, key=lambda g: g[4] != "prefer")
+    cat = [np.concatenate([g[i] for g in order])[:count] for i in range(4)]
+    if cat[0].shape[0] < count:
+        raise InputError(f"could not place {count} artifacts: too few camera rays meet a surface within "
+                         f"{max_dist} m (is the scene empty around its cameras?)")
+    return tuple(cat)
+
+
+def _sphere_trace(origin, direction, tree: cKDTree, max_dist: float, hit_radius: float = 0.03):
+    """Distance along each ray to the first point within ``hit_radius`` of a surface Gaussian
+    (inf when none within ``max_dist``), and that Gaussian's row in the tree."""
+    t = np.zeros(len(origin))
+    dist = np.full(len(origin), np.inf)
+    hit = np.zeros(len(origin), np.int64)
+    active = np.arange(len(origin))
+    for _ in range(200):
+        if active.size == 0:
+            break
+        d, i = tree.query(origin[active] + direction[active] * t[active, None], workers=-1)
+        done = d <= hit_radius
+        dist[active[done]] = t[active[done]]
+        hit[active[done]] = i[done]
+        t[active] += np.maximum(d - hit_radius * 0.5, 0.01)
+        active = active[~done & (t[active] < max_dist)]
+    return dist, hit
+
+
+def _isotropic(pts, sigma, opacity, colors, sh_degree) -> GaussianScene:
+    """Round Gaussians of scale ``sigma`` (a blob's visible size is about 2 sigma across)."""
+    n = len(pts)
+    return GaussianScene.from_activated(pts, np.repeat(np.asarray(sigma)[:, None], 3, axis=1),
+                                        np.tile([1.0, 0.0, 0.0, 0.0], (n, 1)), opacity, colors, sh_degree=sh_degree)

@@ -1,0 +1,93 @@
+"""Cleaning the splat before 2A: floaters and haze kept out of the depth and the inliers."""
+
+import json
+
+import numpy as np
+import pytest
+
+from splatscan.codebook.build import CodebookParams, run_codebook
+from splatscan.errors import InputError
+from splatscan.scene import GaussianScene, ScanDir
+from splatscan.scene.cleaning import CleanParams, surface_gaussians
+from tests.codebook.scenes import default_cameras, make_scene, write_scan
+
+
+def _with_floaters(root, n_float=300, seed=0):
+    """The tiny scene's scan with opaque floaters 1-3 m in front of the cameras and faint haze,
+    and no depth/ (the codebook renders it from the splat, floaters and all)."""
+    scan = ScanDir(root)
+    gs = scan.gaussians()
+    rng = np.random.default_rng(seed)
+    pts = np.stack([rng.uniform(-1.5, 1.5, n_float), rng.uniform(-1.0, 1.2, n_float), rng.uniform(1.0, 3.0, n_float)], 1)
+    floaters = GaussianScene.from_activated(pts, np.full((n_float, 3), 0.03), np.tile([1, 0, 0, 0], (n_float, 1)),
+                                            rng.uniform(0.6, 0.9, n_float), np.full((n_float, 3), 0.8))
+    haze_pts = np.stack([rng.uniform(-1, 1, 40), rng.uniform(-1, 1, 40), rng.uniform(2.0, 4.0, 40)], 1)
+    haze = GaussianScene.from_activated(haze_pts, np.full((40, 3), 0.3), np.tile([1, 0, 0, 0], (40, 1)),
+                                        np.full(40, 0.04), np.full((40, 3), 0.7))
+    scan.write_gaussians(gs.concatenated(floaters).concatenated(haze))
+    for f in (scan.root / "depth").glob("*"):
+        f.unlink()
+    return len(gs)
+
+
+@pytest.fixture(scope="module")
+def floater_scan(tmp_path_factory):
+    root = tmp_path_factory.mktemp("clean") / "scan"
+    write_scan(root, make_scene(), default_cameras(), test_views=["v00", "v02"])
+    return root, _with_floaters(root)
+
+
+def test_surface_gaussians_leaves_out_the_floaters_and_haze_only(floater_scan):
+    root, n_surface = floater_scan
+    gs = ScanDir(root).gaussians()
+    keep, report = surface_gaussians(gs)
+    assert keep[:n_surface].mean() > 0.99  # the boxes' surfaces stay
+    assert not keep[n_surface:].any()  # every floater and haze blob goes
+    assert report["faint"] == 40 and report["isolated"] >= 290 and report["opacity_test"]
+
+
+def test_the_opacity_test_is_skipped_when_the_surfaces_are_translucent():
+    rng = np.random.default_rng(1)
+    u, v = np.meshgrid(np.arange(0, 2, 0.02), np.arange(0, 2, 0.02))
+    pts = np.stack([u.ravel(), v.ravel(), np.zeros(u.size)], 1)
+    gs = GaussianScene.from_activated(pts, np.full((len(pts), 3), 0.015), np.tile([1, 0, 0, 0], (len(pts), 1)),
+                                      rng.uniform(0.02, 0.12, len(pts)), np.full((len(pts), 3), 0.5))
+    keep, report = surface_gaussians(gs)
+    assert not report["opacity_test"] and keep.all()
+    with pytest.raises(InputError, match="clean=off"):
+        surface_gaussians(gs, CleanParams(max_faint_share=0.9))
+
+
+def test_default_codebook_keeps_floaters_out_of_objects_and_the_paper_preset_does_not(floater_scan, tmp_path):
+    root, n_surface = floater_scan
+    results = {}
+    for name, params in (("default", CodebookParams()), ("paper", CodebookParams.from_preset("paper"))):
+        scan = tmp_path / name  # each preset renders its own depth
+        scan.mkdir()
+        for part in ("scan.json", "sparse", "masks", "gt", "gaussians.ply"):
+            (scan / part).symlink_to(root / part)
+        summary = run_codebook(scan, tmp_path / f"{name}.out", params)
+        npz = np.load(tmp_path / f"{name}.out" / "object_gaussians.npz")
+        gauss = np.concatenate([npz[k] for k in npz.files])
+        results[name] = (summary, int(np.sum(gauss >= n_surface)), json.loads((scan / "depth" / "render.json").read_text()))
+    summary, n_floaters_in_objects, record = results["default"]
+    assert n_floaters_in_objects == 0 and summary["clean"]["isolated"] >= 290
+    assert record["clean"] == CleanParams().to_dict()
+    cb = json.loads((tmp_path / "default.out" / "codebook.json").read_text())
+    assert cb["params"]["preset"] == "default" and cb["choices"]["clean"]["kept"] == summary["clean"]["kept"]
+    summary, n_floaters_in_objects, record = results["paper"]
+    assert summary["clean"] is None and record["clean"] is None
+    assert n_floaters_in_objects > 0  # the scene does hold the failure the cleaning prevents
+
+
+def test_depth_made_without_cleaning_is_refused_not_mixed(floater_scan, tmp_path):
+    root, _ = floater_scan
+    scan = tmp_path / "scan"
+    scan.mkdir()
+    for part in ("scan.json", "sparse", "masks", "gt", "gaussians.ply"):
+        (scan / part).symlink_to(root / part)
+    from splatscan.render import render_depth_files
+
+    render_depth_files(ScanDir(scan), backend="cpu", views=["v00"])  # the whole splat's depth
+    with pytest.raises(InputError, match="rendered from the whole splat"):
+        run_codebook(scan, tmp_path / "out", CodebookParams())
