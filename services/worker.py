@@ -63,7 +63,7 @@ def main(stage: str, argv: list[str] | None = None) -> None:
     import_native_libraries()
     importlib.import_module(f"services.{stage}.tasks")
     settings = get_settings()
-    from services.api.middleware import install_log_redaction, settings_secrets
+    from splatscan.infra.log_redaction import install_log_redaction, settings_secrets
 
     install_log_redaction(settings_secrets(settings))  # no keys or secrets in worker logs
     celery_app.worker_main(["worker", "-Q", queue_name(stage, settings.queue_prefix), "-n",

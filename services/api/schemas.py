@@ -10,8 +10,9 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from splatscan.errors import InputError
 from splatscan.scene.scandir import validate_classes
+from splatscan.stages import STAGES
 
-Stage = Literal["ingestion", "reconstruction", "detection", "codebook", "evaluation"]
+Stage = Literal[STAGES]  # the stage names as splatscan.stages declares them
 
 
 class ScanCreate(BaseModel):

@@ -18,7 +18,8 @@ def _with_floaters(root, n_float=300, seed=0):
     scan = ScanDir(root)
     gs = scan.gaussians()
     rng = np.random.default_rng(seed)
-    pts = np.stack([rng.uniform(-1.5, 1.5, n_float), rng.uniform(-1.0, 1.2, n_float), rng.uniform(1.0, 3.0, n_float)], 1)
+    pts = np.stack([rng.uniform(-1.5, 1.5, n_float), rng.uniform(-1.0, 1.2, n_float),
+                    rng.uniform(1.0, 3.0, n_float)], 1)
     floaters = GaussianScene.from_activated(pts, np.full((n_float, 3), 0.03), np.tile([1, 0, 0, 0], (n_float, 1)),
                                             rng.uniform(0.6, 0.9, n_float), np.full((n_float, 3), 0.8))
     haze_pts = np.stack([rng.uniform(-1, 1, 40), rng.uniform(-1, 1, 40), rng.uniform(2.0, 4.0, 40)], 1)
@@ -69,7 +70,8 @@ def test_default_codebook_keeps_floaters_out_of_objects_and_the_paper_preset_doe
         summary = run_codebook(scan, tmp_path / f"{name}.out", params)
         npz = np.load(tmp_path / f"{name}.out" / "object_gaussians.npz")
         gauss = np.concatenate([npz[k] for k in npz.files])
-        results[name] = (summary, int(np.sum(gauss >= n_surface)), json.loads((scan / "depth" / "render.json").read_text()))
+        record = json.loads((scan / "depth" / "render.json").read_text())
+        results[name] = (summary, int(np.sum(gauss >= n_surface)), record)
     summary, n_floaters_in_objects, record = results["default"]
     assert n_floaters_in_objects == 0 and summary["clean"]["isolated"] >= 290
     assert record["clean"] == CleanParams().to_dict()

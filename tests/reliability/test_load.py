@@ -35,9 +35,14 @@ def test_scans_submitted_at_once_all_complete_with_correct_inventories(live_stac
 
 
 def test_worker_logs_hold_no_secrets(live_stack):
-    """The workers ran every job above: their logs name no pepper, S3 secret or key."""
+    """The workers ran every job above, holding the pepper and the S3 secret (their environment
+    carries both): their logs name neither, nor any API key."""
     text = "\n".join(p.read_text() for p in live_stack.logs.values())
     assert "ready." in text  # the logs were written
+    for stage in live_stack.logs:
+        env = live_stack.env(stage)
+        assert live_stack.settings.api_key_pepper in env.values()
+        assert live_stack.settings.storage.secret_key in env.values()
     for secret in (live_stack.settings.api_key_pepper, live_stack.settings.storage.secret_key):
         assert secret not in text
     assert "ssk_" not in text

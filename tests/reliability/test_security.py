@@ -11,7 +11,7 @@ import re
 import time
 import uuid
 from datetime import datetime, timezone
-from urllib.parse import parse_qs, urlparse
+from urllib.parse import parse_qs, parse_qsl, urlparse
 
 import pytest
 from fastapi.routing import APIRoute
@@ -149,6 +149,25 @@ def test_every_route_is_isolated_between_organisations(org_a_world, sessions):
 
 # -- pre-signed URLs ----------------------------------------------------------------------------
 
+def _sigv4_query_signature(url, secret: str, expires: str | None = None) -> str:
+    """AWS SigV4 query-string signature of a pre-signed PUT (signed header: host; payload
+    unsigned), computed from the URL's own parameters, X-Amz-Expires replaced by ``expires``."""
+    from urllib.parse import quote
+
+    params = [(k, v) for k, v in parse_qsl(url.query, keep_blank_values=True) if k != "X-Amz-Signature"]
+    if expires is not None:
+        params = [(k, expires if k == "X-Amz-Expires" else v) for k, v in params]
+    query = "&".join(f"{quote(k, safe='-_.~')}={quote(v, safe='-_.~')}" for k, v in sorted(params))
+    canonical = "\n".join(["PUT", url.path, query, f"host:{url.netloc}", "", "host", "UNSIGNED-PAYLOAD"])
+    fields = dict(params)
+    date, scope = fields["X-Amz-Date"], fields["X-Amz-Credential"].split("/", 1)[1]
+    to_sign = "\n".join(["AWS4-HMAC-SHA256", date, scope, hashlib.sha256(canonical.encode()).hexdigest()])
+    key = ("AWS4" + secret).encode()
+    for part in scope.split("/"):
+        key = hmac.new(key, part.encode(), hashlib.sha256).digest()
+    return hmac.new(key, to_sign.encode(), hashlib.sha256).hexdigest()
+
+
 def test_presigned_upload_urls_expire(settings, sessions, s3_settings, auth):
     """The URL's validity is signed into it (SigV4 X-Amz-Date + X-Amz-Expires, enforced by
     S3/MinIO; moto does not check it, so the signed fields are asserted)."""
@@ -164,7 +183,11 @@ def test_presigned_upload_urls_expire(settings, sessions, s3_settings, auth):
     assert body["expires_s"] == 120 and q["X-Amz-Expires"] == ["120"]
     signed_at = datetime.strptime(q["X-Amz-Date"][0], "%Y%m%dT%H%M%SZ").replace(tzinfo=timezone.utc)
     assert abs((datetime.now(timezone.utc) - signed_at).total_seconds()) < 60
-    assert "X-Amz-Expires" in q["X-Amz-SignedHeaders"][0] or "X-Amz-Signature" in q
+    # the signature is valid SigV4 for the storage's secret and covers the expiry: recomputed
+    # here from the URL, it matches; with any other X-Amz-Expires it does not
+    url = urlparse(body["url"])
+    assert _sigv4_query_signature(url, s3_settings.secret_key) == q["X-Amz-Signature"][0]
+    assert _sigv4_query_signature(url, s3_settings.secret_key, expires="604800") != q["X-Amz-Signature"][0]
     for bad in (0, 8 * 24 * 3600):  # S3 refuses URLs valid longer than 7 days; 0 is never valid
         with pytest.raises(ValueError):
             Settings(presign_expiry_s=bad)
@@ -244,7 +267,7 @@ def test_no_keys_or_secrets_reach_the_logs(settings, sessions, caplog, tmp_path)
         log.info("request with key %s", token)
         log.warning("headers: {'authorization': 'Bearer %s'}", token)
         log.info(f"pepper is {secret_pepper}")
-        from services.api.middleware import install_log_redaction
+        from splatscan.infra.log_redaction import install_log_redaction
         install_log_redaction([db_password])
         log.error("connecting to postgresql://splat:%s@db:5432/x", db_password)
         try:
@@ -263,7 +286,7 @@ def test_redaction_keeps_uvicorn_access_log_working():
 
     from uvicorn.logging import AccessFormatter
 
-    from services.api.middleware import install_log_redaction
+    from splatscan.infra.log_redaction import install_log_redaction
 
     install_log_redaction()
     stream = io.StringIO()

@@ -252,7 +252,7 @@ def collect_masks(scan: ScanDir, means: np.ndarray, params: CodebookParams,
     with ``keep`` ([N] bool, the cleaning's result) only those Gaussians can be inliers."""
     timings = timings if timings is not None else {}
     gaga_style = params.method == "gaga" or "depth" in params.without
-    znear = gaga_mod.GagaParams().znear if params.method == "gaga" else 1e-6
+    znear = gaga_mod.ZNEAR if params.method == "gaga" else 1e-6
     rounding = "gaga" if params.method == "gaga" else "floor"
     entries: list[MaskEntry] = []
     t0 = time.perf_counter()

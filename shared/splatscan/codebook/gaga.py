@@ -18,7 +18,6 @@ later mask can join, so it is dropped instead of becoming a singleton id.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass
 
 import numpy as np
 
@@ -27,15 +26,9 @@ from splatscan.codebook.objects import CodebookObject, MaskEntry
 from splatscan.codebook.semantic_merge import gaga_overlap
 
 
-@dataclass(frozen=True)
-class GagaParams:
-    n_patch: int = 32  # -np
-    front_fraction: float = 0.2  # -fp
-    tau: float = 0.1  # -ot (overlap_threshold)
-    znear: float = 0.01
-
-    def to_dict(self) -> dict:
-        return asdict(self)
+# GAGA's near plane (the 3DGS projection's znear). Its other settings (-np, -fp, -ot) are the
+# codebook parameters gaga_patches, gaga_front and gaga_tau.
+ZNEAR = 0.01
 
 
 def gaga_associate(masks: Sequence[MaskEntry], n_gaussians: int, *, tau: float = 0.1) -> list[CodebookObject]:
