@@ -260,3 +260,18 @@ def test_block_culling_keeps_every_centre_of_the_region():
         assert inside(part) == inside(full) and len(inside(full)) > 0
         whole = project_centres(idx, c)  # no region: the whole image
         assert sorted(whole.gid.tolist()) == sorted(full.gid.tolist())
+
+
+def test_auto_object_filter_applies_tau_object_when_a_typical_mask_has_many_companions():
+    from splatscan.codebook.object_filter import median_masks
+
+    def obj(n):
+        return CodebookObject("door", list(range(n)), np.arange(3))
+
+    # 2 real objects of 50 masks and 10 fragments of 2: most masks sit in 50-mask objects
+    objs = [obj(50), obj(50)] + [obj(2)] * 10 + [obj(1)] * 5
+    assert median_masks(objs) == 50.0  # the plain median of the objects would be 2
+    assert object_filter_rule("auto", 8, masks_per_object=50.0) == "tau_object"
+    assert object_filter_rule("auto", 8, masks_per_object=26.0) == "single_mask"  # a short capture
+    assert object_filter_rule("paper", 8, masks_per_object=500.0) == "none"  # the paper's rule exactly
+    assert median_masks([obj(1)]) == 0.0

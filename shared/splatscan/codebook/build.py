@@ -88,12 +88,12 @@ class CodebookParams:
     # depth pass: leave out Gaussians below this opacity; 0 = Luiten's median depth, the paper's.
     # "auto": 0.3 when at most 10 % of the Gaussians are below it (haze among opaque surfaces), else 0
     depth_min_opacity: float | str = 0.0
-    # 3A: "auto" (tau_object above object_filter_classes classes or when the median multi-mask
-    # object has >= object_filter_min_masks masks, else only single-mask objects removed),
+    # 3A: "auto" (tau_object above object_filter_classes classes or when a typical mask's object
+    # has >= object_filter_min_masks masks, else only single-mask objects removed),
     # "paper" (tau_object above object_filter_classes classes, nothing otherwise), "on", "off"
     object_filter: str = "auto"
     object_filter_classes: int = 10
-    object_filter_min_masks: int = 20
+    object_filter_min_masks: int = 40
     min_pts: int = 6  # 3B minPts
     min_membership: float = 0.05  # 3B: drop points with lower HDBSCAN membership
     knee_sensitivity: float = 1.0  # 3B kneed S
@@ -326,7 +326,7 @@ def build_objects(entries: list[MaskEntry], means: np.ndarray, n_classes: int, p
     per_object = median_masks(objs)
     rule = params.object_filter_rule(n_classes, per_object)
     choices["object_filter"] = {"mode": params.object_filter, "rule": rule, "classes": n_classes,
-                                "median_masks_per_object": per_object}
+                                "typical_object_masks": per_object}
     if rule == "tau_object":
         objs = timed("object_filter", filter_objects, objs, entries, tau_object=params.tau_object)
     elif rule == "single_mask":

@@ -5,17 +5,22 @@ The paper applies 3A (c_O < tau_object removed) only to scans with many classes 
 objects that rest on a single mask: c_O is 0 for them by the paper's own formula (log 1), and
 a 360-degree capture sees every real object from several views, so such an object is one
 unconfirmed detection. "auto" also applies tau_object below 10 classes when the scan's
-objects are seen by many masks (the median multi-mask object has at least ``auto_min_masks``):
-then a real object clears tau_object easily and what falls below it is a stray detection,
-while on a short capture real objects rest on a few masks and tau_object would drop them
-(measured: corridor small, median 8 masks, mAP 0.88 -> 0.68 with tau_object; medium, median
-27-36, F1 +2.6 with it). Mode "paper" keeps the paper's rule exactly (nothing removed below
+objects are seen by many masks (a typical mask belongs to an object of at least
+``auto_min_masks`` masks): then a real object clears tau_object easily and what falls below
+it is a stray detection, while on a short capture real objects rest on a few masks and
+tau_object would drop them. The measure is mask-weighted (the median, over masks, of the mask
+count of the object holding it), so that fragments, which artifacts in the splat multiply,
+barely move it: corridor small 26, medium 63-68 with or without artifacts (the plain median
+of objects fell from 36 to 16 on a heavy-artifact splat). Measured: corridor small, mAP 0.88
+-> 0.68 with tau_object; medium F1 +2.6 clean and +8.6 on a heavy-artifact splat. Mode "paper" keeps the paper's rule exactly (nothing removed below
 the class threshold), "on" applies tau_object always, "off" never."""
 
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+
+import numpy as np
 
 from splatscan.codebook.objects import CodebookObject, MaskEntry
 
@@ -50,16 +55,16 @@ def drop_single_mask_objects(objects: Sequence[CodebookObject]) -> list[Codebook
 MODES = ("auto", "paper", "on", "off")
 
 
-AUTO_MIN_MASKS = 20
+AUTO_MIN_MASKS = 40
 
 
 def median_masks(objects: Sequence[CodebookObject]) -> float:
-    """The median mask count of the objects resting on two masks or more (0 when none)."""
-    counts = sorted(len(o.masks) for o in objects if len(o.masks) >= 2)
+    """The median, over the masks of objects resting on two masks or more, of the mask count of
+    the object holding each (0 when there is none): how many masks confirm a typical detection."""
+    counts = [len(o.masks) for o in objects if len(o.masks) >= 2]
     if not counts:
         return 0.0
-    mid = len(counts) // 2
-    return float(counts[mid]) if len(counts) % 2 else (counts[mid - 1] + counts[mid]) / 2
+    return float(np.median(np.repeat(counts, counts)))
 
 
 def object_filter_rule(mode: str, n_classes: int, auto_above: int = 10, masks_per_object: float | None = None,

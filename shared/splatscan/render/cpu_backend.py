@@ -14,6 +14,9 @@ import math
 import numba as nb
 import numpy as np
 
+from splatscan.render._tiles import (CA as _CA, CB as _CB, CC as _CC, CDET as _CDET, INVCA as _INVCA, LIM as _LIM,
+                                     MX as _MX, MY as _MY, OP as _OP, REC as _REC, X0 as _X0, X1 as _X1, Y0 as _Y0,
+                                     Y1 as _Y1, Z as _Z, pixel_alpha, row_span, tile_bounds, transmit, unpack)
 from splatscan.render.config import DEFAULT_CONFIG, RasterConfig
 from splatscan.render.prepare import PreparedScene
 from splatscan.render.sh import sh_to_rgb
@@ -21,30 +24,6 @@ from splatscan.scene import Camera
 
 
 
-@nb.njit(cache=True, inline="always")
-def tile_bounds(ti, ntx, tile, width, height):
-    """(x0, y0, x1, y1, width) of tile ``ti`` in a grid ``ntx`` tiles wide, clipped to the image
-    (x1, y1 inclusive)."""
-    tx0 = (ti % ntx) * tile
-    ty0 = (ti // ntx) * tile
-    tx1 = min(tx0 + tile, width) - 1
-    ty1 = min(ty0 + tile, height) - 1
-    return tx0, ty0, tx1, ty1, tx1 - tx0 + 1
-
-
-@nb.njit(cache=True, inline="always")
-def row_span(py, mx, my, ca, cb, cdet, lim, inv_ca):
-    """(dy, lo, hi): the pixels of row ``py`` where a Gaussian's power can reach ``lim`` form an
-    interval in x (the roots of a quadratic), widened by 1 px; the other pixels fail the
-    alpha_min test anyway. ``lo > hi`` when the row has none."""
-    dy = my - (np.float32(py) + np.float32(0.5))
-    disc = -cdet * dy * dy - np.float32(2.0) * ca * lim
-    if disc < 0:
-        return dy, 1, 0
-    sq = math.sqrt(disc)
-    lo = int(math.floor(mx - (sq - cb * dy) * inv_ca - np.float32(0.5))) - 1
-    hi = int(math.ceil(mx + (sq + cb * dy) * inv_ca - np.float32(0.5))) + 1
-    return dy, lo, hi
 
 @nb.njit(parallel=True, cache=True)
 def _project(means, cov3d, R, t, fx, fy, cx, cy, width, height, tan_fovx, tan_fovy,
@@ -128,10 +107,6 @@ def _project(means, cov3d, R, t, fx, fy, cx, cy, width, height, tan_fovx, tan_fo
     return depth, mean2d, conic, bbox
 
 
-# one visible Gaussian's record, packed in depth order so that every tile walks its list
-# through one 64-byte cache line per Gaussian
-_MX, _MY, _CA, _CB, _CC, _OP, _Z, _X0, _X1, _Y0, _Y1, _LIM, _INVCA, _CDET = range(14)
-_REC = 16
 
 
 @nb.njit(parallel=True, cache=True)
@@ -215,20 +190,8 @@ def _composite(offsets, ids, tile_order, rec, colors, want_rgb,
         ndone = 0
         for s in range(offsets[ti], offsets[ti + 1]):
             r = ids[s]
-            x0 = max(int(rec[r, _X0]), tx0)
-            x1 = min(int(rec[r, _X1]), tx1)
-            y0 = max(int(rec[r, _Y0]), ty0)
-            y1 = min(int(rec[r, _Y1]), ty1)
-            mx = rec[r, _MX]
-            my = rec[r, _MY]
-            ca = rec[r, _CA]
-            cb = rec[r, _CB]
-            cc = rec[r, _CC]
-            o = rec[r, _OP]
+            x0, x1, y0, y1, mx, my, ca, cb, cc, o, lim, inv_ca, cdet = unpack(rec, r, tx0, ty0, tx1, ty1)
             z = rec[r, _Z]
-            lim = rec[r, _LIM]
-            inv_ca = rec[r, _INVCA]
-            cdet = rec[r, _CDET]
             for py in range(y0, y1 + 1):
                 dy, lo, hi = row_span(py, mx, my, ca, cb, cdet, lim, inv_ca)
                 if lo > hi:
@@ -238,20 +201,15 @@ def _composite(offsets, ids, tile_order, rec, colors, want_rgb,
                     p = row + px
                     if done[p]:
                         continue
-                    dx = mx - (np.float32(px) + np.float32(0.5))
-                    power = np.float32(-0.5) * (ca * dx * dx + cc * dy * dy) - cb * dx * dy
-                    if power > 0 or power < lim:  # power < lim: alpha < alpha_min, no exp needed
-                        continue
-                    alpha = min(alpha_max, o * math.exp(power))
-                    if alpha < alpha_min:
+                    alpha, _, _ = pixel_alpha(mx, ca, cb, cc, o, lim, px, dy, alpha_min, alpha_max)
+                    if alpha < 0:
                         continue
                     tp = T[p]
-                    test_t = tp * (np.float32(1.0) - alpha)
-                    if test_t < t_min:
+                    w, test_t = transmit(tp, alpha, t_min)
+                    if test_t < 0:
                         done[p] = True
                         ndone += 1
                         continue
-                    w = alpha * tp
                     if want_rgb:
                         rgb[p, 0] += w * colors[r, 0]
                         rgb[p, 1] += w * colors[r, 1]

@@ -12,14 +12,12 @@ the rows are then summed per Gaussian.
 
 from __future__ import annotations
 
-import math
-
 import numba as nb
 import numpy as np
 import torch
 
 from splatscan.render.config import RasterConfig
-from splatscan.render.cpu_backend import row_span, tile_bounds, _CA, _CB, _CC, _CDET, _INVCA, _LIM, _MX, _MY, _OP, _X0, _X1, _Y0, _Y1
+from splatscan.render._tiles import pixel_alpha, row_span, tile_bounds, transmit, unpack
 
 
 @nb.njit(parallel=True, cache=True)
@@ -39,13 +37,7 @@ def _forward(offsets, ids, tile_order, rec, colors, bg, width, height, tile, ntx
         ndone = 0
         for s in range(offsets[ti], offsets[ti + 1]):
             r = ids[s]
-            x0 = max(int(rec[r, _X0]), tx0)
-            x1 = min(int(rec[r, _X1]), tx1)
-            y0 = max(int(rec[r, _Y0]), ty0)
-            y1 = min(int(rec[r, _Y1]), ty1)
-            mx, my = rec[r, _MX], rec[r, _MY]
-            ca, cb, cc = rec[r, _CA], rec[r, _CB], rec[r, _CC]
-            o, lim, inv_ca, cdet = rec[r, _OP], rec[r, _LIM], rec[r, _INVCA], rec[r, _CDET]
+            x0, x1, y0, y1, mx, my, ca, cb, cc, o, lim, inv_ca, cdet = unpack(rec, r, tx0, ty0, tx1, ty1)
             for py in range(y0, y1 + 1):
                 dy, lo, hi = row_span(py, mx, my, ca, cb, cdet, lim, inv_ca)
                 if lo > hi:
@@ -55,20 +47,15 @@ def _forward(offsets, ids, tile_order, rec, colors, bg, width, height, tile, ntx
                     p = row + px
                     if done[p]:
                         continue
-                    dx = mx - (np.float32(px) + np.float32(0.5))
-                    power = np.float32(-0.5) * (ca * dx * dx + cc * dy * dy) - cb * dx * dy
-                    if power > 0 or power < lim:
-                        continue
-                    alpha = min(alpha_max, o * math.exp(power))
-                    if alpha < alpha_min:
+                    alpha, _, _ = pixel_alpha(mx, ca, cb, cc, o, lim, px, dy, alpha_min, alpha_max)
+                    if alpha < 0:
                         continue
                     tp = T[p]
-                    test_t = tp * (np.float32(1.0) - alpha)
-                    if test_t < t_min:
+                    w, test_t = transmit(tp, alpha, t_min)
+                    if test_t < 0:
                         done[p] = True
                         ndone += 1
                         continue
-                    w = alpha * tp
                     rgb[p, 0] += w * colors[r, 0]
                     rgb[p, 1] += w * colors[r, 1]
                     rgb[p, 2] += w * colors[r, 2]
@@ -113,13 +100,7 @@ def _backward(offsets, ids, tile_order, rec, colors, bg, width, height, tile, nt
                     gc[p, ch] = g_rgb[py, px, ch]
         for s in range(end - 1, offsets[ti] - 1, -1):
             r = ids[s]
-            x0 = max(int(rec[r, _X0]), tx0)
-            x1 = min(int(rec[r, _X1]), tx1)
-            y0 = max(int(rec[r, _Y0]), ty0)
-            y1 = min(int(rec[r, _Y1]), ty1)
-            mx, my = rec[r, _MX], rec[r, _MY]
-            ca, cb, cc = rec[r, _CA], rec[r, _CB], rec[r, _CC]
-            o, lim, inv_ca, cdet = rec[r, _OP], rec[r, _LIM], rec[r, _INVCA], rec[r, _CDET]
+            x0, x1, y0, y1, mx, my, ca, cb, cc, o, lim, inv_ca, cdet = unpack(rec, r, tx0, ty0, tx1, ty1)
             acc = np.zeros(9, np.float32)
             for py in range(y0, y1 + 1):
                 dy, lo, hi = row_span(py, mx, my, ca, cb, cdet, lim, inv_ca)
@@ -130,13 +111,8 @@ def _backward(offsets, ids, tile_order, rec, colors, bg, width, height, tile, nt
                     p = row + px
                     if s >= last[p]:  # behind this pixel's last composited Gaussian
                         continue
-                    dx = mx - (np.float32(px) + np.float32(0.5))
-                    power = np.float32(-0.5) * (ca * dx * dx + cc * dy * dy) - cb * dx * dy
-                    if power > 0 or power < lim:
-                        continue
-                    gexp = math.exp(power)
-                    alpha = min(alpha_max, o * gexp)
-                    if alpha < alpha_min:
+                    alpha, gexp, dx = pixel_alpha(mx, ca, cb, cc, o, lim, px, dy, alpha_min, alpha_max)
+                    if alpha < 0:
                         continue
                     one_m = np.float32(1.0) - alpha
                     t_i = T[p] / one_m

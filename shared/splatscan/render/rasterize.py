@@ -93,8 +93,21 @@ def _render_one(prep: PreparedScene | None, scene: GaussianScene, camera: Camera
 def rasterize(scene: GaussianScene, camera: Camera, outputs: Iterable[str] = ("rgb", "alpha"),
               backend: str = "auto", background=None, config: RasterConfig = DEFAULT_CONFIG,
               ) -> dict[str, np.ndarray]:
-    """Render one view of ``scene`` (see the module docstring for the outputs).
-    ``background``: [3] colour behind the Gaussians (black when None)."""
+    """Render one view of ``scene``.
+
+    Args:
+        scene: N Gaussians (means [N, 3], quats [N, 4], log-scales [N, 3], opacity logits [N],
+            SH [N, K, 3]; float32).
+        camera: a pinhole view of H x W pixels.
+        outputs: any of "rgb", "alpha", "median_depth", "expected_depth", "median_index".
+        backend: "auto", "cpu", "torch" or "gsplat".
+        background: [3] colour behind the Gaussians (black when None).
+        config: the rasterization constants (``RasterConfig``).
+
+    Returns:
+        {name: array}: rgb [H, W, 3] float32, alpha / median_depth / expected_depth [H, W]
+        float32 (depths NaN where undefined), median_index [H, W] int32 (-1 where none).
+    """
     outputs = check_outputs(outputs)
     backend = resolve_backend(backend)
     return _render_one(None, scene, camera, outputs, backend, background, config)
@@ -103,8 +116,16 @@ def rasterize(scene: GaussianScene, camera: Camera, outputs: Iterable[str] = ("r
 def rasterize_batch(scene: GaussianScene, cameras: Iterable[Camera], outputs: Iterable[str] = ("rgb", "alpha"),
                     backend: str = "auto", background=None, config: RasterConfig = DEFAULT_CONFIG,
                     ) -> Iterator[dict[str, np.ndarray]]:
-    """Render many views, yielding one output dict per camera in order. The view-independent
-    work is done once: activations and 3D covariances (cpu), the device copy (torch, gsplat)."""
+    """Render many views of one scene; the view-independent work is done once: activations and
+    3D covariances (cpu), the device copy (torch, gsplat).
+
+    Args:
+        scene, outputs, backend, background, config: as for ``rasterize``.
+        cameras: the views, each H_i x W_i pixels.
+
+    Returns:
+        An iterator of one output dict per camera, in order (arrays as ``rasterize`` returns).
+    """
     outputs = check_outputs(outputs)
     backend = resolve_backend(backend)
     prep, tensors = None, None
