@@ -1,0 +1,121 @@
+"""The SQL of the asset routes, as keyword-only functions (one home for the statements, the
+routes only shape responses). The hot paths are Core statements on the column tuples below,
+built once per query shape; rows come back as tuples in those columns' order."""
+
+from __future__ import annotations
+
+import functools
+
+from fastapi import HTTPException
+from sqlalchemy import and_, bindparam, func, or_, select
+from sqlalchemy.orm import selectinload
+
+from splatscan import inventory
+from splatscan.infra.db import Asset, Observation
+from splatscan.infra.records import asset_record
+
+_A = Asset.__table__
+_O = Observation.__table__
+# Core columns (not ORM attributes): the hot path runs plain statements on a connection
+_LIST_COLUMNS = (_A.c.object_id, _A.c.label, _A.c.confidence, _A.c.cx, _A.c.cy, _A.c.cz, _A.c.min_x,
+                 _A.c.min_y, _A.c.min_z, _A.c.max_x, _A.c.max_y, _A.c.max_z, _A.c.n_gaussians)
+_SORT_KEYS = {"confidence": _A.c.confidence, "id": _A.c.object_id, "label": _A.c.label}
+
+
+def asset_public(row) -> dict:
+    """A row starting with _LIST_COLUMNS as AssetPublic's dict. (Rows are unpacked as tuples,
+    in _LIST_COLUMNS' order just above: attribute access on a Row costs more than the rest of
+    building the page.)"""
+    oid, label, conf, cx, cy, cz, x0, y0, z0, x1, y1, z1, n_gaussians = row[:len(_LIST_COLUMNS)]
+    return {"id": oid, "label": label, "confidence": conf, "center": (cx, cy, cz),
+            "box": {"min": (x0, y0, z0), "max": (x1, y1, z1)}, "n_gaussians": n_gaussians}
+
+
+@functools.lru_cache(maxsize=256)
+def _inventory_statement(n_labels: int, min_confidence: bool, box: bool, sort: str, cursor: bool):
+    """The keyset-paginated statement of one query shape, built once (values are bound
+    parameters: scan_id, labels, min_confidence, box_*, cursor_value, cursor_id, limit).
+    It is served by the indexes ix_assets_scan_*."""
+    key = sort.lstrip("-")
+    col, desc = _SORT_KEYS[key], sort.startswith("-")
+    q = select(*_LIST_COLUMNS).where(_A.c.scan_id == bindparam("scan_id"))
+    if n_labels:
+        q = q.where(_A.c.label.in_(bindparam("labels", expanding=True)))
+    if min_confidence:
+        q = q.where(_A.c.confidence >= bindparam("min_confidence"))
+    if box:
+        q = q.where(*(c.between(bindparam(f"box_lo{i}"), bindparam(f"box_hi{i}"))
+                      for i, c in enumerate((_A.c.cx, _A.c.cy, _A.c.cz))))
+    if cursor:
+        value, oid = bindparam("cursor_value", type_=col.type), bindparam("cursor_id")
+        if key == "id":
+            q = q.where(_A.c.object_id < oid if desc else _A.c.object_id > oid)
+        else:
+            beyond = col < value if desc else col > value
+            # the first bound is implied by the second; it lets the index range-scan from the cursor
+            q = q.where(col <= value if desc else col >= value,
+                        or_(beyond, and_(col == value, _A.c.object_id > oid)))
+    order = [col.desc() if desc else col.asc()]
+    if key != "id":
+        order.append(_A.c.object_id.asc())
+    return q.order_by(*order).limit(bindparam("limit"))
+
+
+def inventory_page(*, scan_id: str, labels, min_confidence, box, sort: str, limit: int, cursor):
+    """(statement, parameters) of one inventory page (``limit + 1`` rows: one tells whether
+    there is a next page)."""
+    params = {"scan_id": scan_id, "limit": limit + 1}
+    if labels:
+        params["labels"] = list(labels)
+    if min_confidence is not None:
+        params["min_confidence"] = min_confidence
+    if box is not None:
+        params.update({f"box_lo{i}": box[i] for i in range(3)} | {f"box_hi{i}": box[i + 3] for i in range(3)})
+    if cursor is not None:
+        value, params["cursor_id"] = cursor
+        kind = {"confidence": (int, float), "label": (str,), "id": (object,)}[sort.lstrip("-")]
+        if not isinstance(value, kind) or isinstance(value, bool):
+            raise HTTPException(422, "cursor: not a cursor this API returned for this sort order")
+        params["cursor_value"] = value
+    stmt = _inventory_statement(len(labels or ()), min_confidence is not None, box is not None, sort,
+                                cursor is not None)
+    return stmt, params
+
+
+_DETAIL_COLUMNS = (*_LIST_COLUMNS, _A.c.id, _A.c.label_scores, _A.c.n_masks, _A.c.job_id, _A.c.thumbnail_key)
+_DETAIL = select(*_DETAIL_COLUMNS).where(_A.c.scan_id == bindparam("scan_id"),
+                                         _A.c.object_id == bindparam("object_id"))
+# the asset's sightings, found by the same parameters (both statements go out together)
+_SIGHTINGS = (select(_O.c.view, _O.c.x, _O.c.y, _O.c.w, _O.c.h, _O.c.score, _O.c.source)
+              .join(_A, _A.c.id == _O.c.asset_id)
+              .where(_A.c.scan_id == bindparam("scan_id"), _A.c.object_id == bindparam("object_id"))
+              .order_by(_O.c.id))
+
+
+def asset_detail(*, scan_id: str, object_id: int) -> tuple[tuple, tuple]:
+    """The (statement, parameters) pairs of one asset's row (_DETAIL_COLUMNS) and its sightings:
+    the one way an asset is read, by the async reads and by a session alike."""
+    params = {"scan_id": scan_id, "object_id": object_id}
+    return (_DETAIL, params), (_SIGHTINGS, params)
+
+
+def asset_thumbnail_key(session, *, scan_id: str, object_id: int) -> str | None:
+    """The asset's thumbnail object key ('' when it has none); 404 when there is no such asset."""
+    (stmt, params), _ = asset_detail(scan_id=scan_id, object_id=object_id)
+    row = session.execute(stmt, params).first()
+    if row is None:
+        raise HTTPException(404, f"asset {object_id} not found in scan {scan_id}")
+    return row.thumbnail_key or ""
+
+
+def label_counts(session, *, scan_id: str) -> list[tuple[str, int]]:
+    """(label, number of assets) of the scan's inventory, by label."""
+    return session.execute(select(Asset.label, func.count()).where(Asset.scan_id == scan_id)
+                           .group_by(Asset.label).order_by(Asset.label)).all()
+
+
+def all_records(session, *, scan_id: str) -> list[inventory.AssetRecord]:
+    """Every asset of the scan with its sightings, as inventory records (for the exports)."""
+    rows = session.scalars(select(Asset).options(selectinload(Asset.observations))
+                           .where(Asset.scan_id == scan_id).order_by(Asset.object_id)).all()
+    return [asset_record(r) for r in rows]
