@@ -50,8 +50,10 @@ def make_params(stage: str, overrides: dict | None = None):
     if unknown:
         raise InputError(f"{stage} parameters: unknown {unknown}; known are {sorted(names)}")
     try:
-        if "preset" in overrides and hasattr(cls, "from_preset"):  # a preset, then the fields on top
-            return cls.from_preset(overrides.pop("preset"), **overrides)
+        if hasattr(cls, "from_overrides"):  # the one override path of the codebook's parameters
+            fixed = {k: overrides.pop(k) for k in ("method", "without") if k in overrides}
+            base = cls.from_preset(overrides.pop("preset", "default"), **fixed)
+            return cls.from_overrides(base, **overrides)
         return cls(**overrides)
     except (TypeError, ValueError) as exc:
         raise InputError(f"{stage} parameters: {exc}") from exc

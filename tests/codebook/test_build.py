@@ -244,3 +244,22 @@ def test_without_depth_processing_a_sparse_object_takes_the_dense_wall_behind_it
         g = np.concatenate([npz[k] for k in npz.files])
         share[name] = float(np.mean(scene.owner[g] == 0))
     assert share["ours"] < 0.02 and share["without-depth"] > 0.2, share
+
+
+def test_every_parameter_is_documented_and_listed_with_both_presets():
+    import dataclasses
+
+    from typer.testing import CliRunner
+
+    from splatscan.cli import _load_commands
+    from splatscan.cli.app import app
+
+    docs = CodebookParams.field_docs()
+    assert {f.name for f in dataclasses.fields(CodebookParams)} == set(docs)
+    _load_commands()
+    res = CliRunner().invoke(app, ["codebook", "--params"], env={"COLUMNS": "200"})
+    assert res.exit_code == 0, res.output
+    assert "separate_in_view" in res.output and "outlier_min_cluster_fraction" in res.output
+    assert "paper" in res.output and "default" in res.output
+    res = CliRunner().invoke(app, ["codebook"])
+    assert res.exit_code != 0

@@ -13,8 +13,9 @@ from splatscan.cli.app import app
 
 @app.command()
 def codebook(
-    scan: Path = typer.Argument(..., help="Scan directory (gaussians.ply, sparse/0, masks/, optional depth/)."),
-    out: Path = typer.Option(..., "--out", help="Result directory to write (codebook.json, masks/, ...)."),
+    scan: Optional[Path] = typer.Argument(None, help="Scan directory (gaussians.ply, sparse/0, masks/, "
+                                          "optional depth/)."),
+    out: Optional[Path] = typer.Option(None, "--out", help="Result directory to write (codebook.json, masks/, ...)."),
     method: str = typer.Option("ours", "--method", help="ours | gaga (the GAGA association baseline)."),
     preset: str = typer.Option("default", "--preset", help="default (the best measured: the splat cleaned of "
                                "haze and floaters, ...) | paper (the paper's method exactly)."),
@@ -22,9 +23,18 @@ def codebook(
                                                 "(depth | semantic | filter1 | spatial | filter2 | "
                                                 "object_filter | outliers); repeatable."),
     set_: Optional[List[str]] = typer.Option(None, "--set", help="Override a parameter, e.g. "
-                                             "--set tau_overlap=0.25; repeatable."),
+                                             "--set tau_overlap=0.25; repeatable (--params lists them)."),
+    list_params: bool = typer.Option(False, "--params", help="List every parameter: its value in each preset "
+                                     "and what it does; then exit."),
 ) -> None:
     """Associate every view's 2D masks into 3D objects and write the result directory."""
+    if list_params:
+        _print_params()
+        return
+    if scan is None or out is None:
+        from splatscan.errors import InputError
+
+        raise InputError("splatscan codebook: give SCAN and --out OUT (or --params to list the parameters)")
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
     from splatscan.codebook.build import CodebookParams, run_codebook
@@ -48,3 +58,25 @@ def codebook(
 
         summary = run_codebook(scan, out, params, progress, detection_views=ScanDir(scan).detection_views())
     typer.echo(json.dumps(summary, indent=1))
+
+
+def _print_params() -> None:
+    import dataclasses
+
+    from rich.console import Console
+    from rich.table import Table
+
+    from splatscan.codebook.build import PRESETS, CodebookParams
+
+    presets = {name: CodebookParams.from_preset(name) for name in PRESETS}
+    docs = CodebookParams.field_docs()
+    t = Table(title="codebook parameters (--set key=value)")
+    t.add_column("parameter", style="bold")
+    for name in presets:
+        t.add_column(name)
+    t.add_column("what it does")
+    for f in dataclasses.fields(CodebookParams):
+        if f.name in ("preset", "method", "without"):
+            continue
+        t.add_row(f.name, *(str(getattr(p, f.name)) for p in presets.values()), docs.get(f.name, ""))
+    Console().print(t)

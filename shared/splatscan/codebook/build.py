@@ -24,6 +24,7 @@ import time
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
 
@@ -74,44 +75,79 @@ class CodebookParams:
     and §3.2-3.3) with our additions on (cleaning, in-view separation, the data-dependent 3A
     rule, 3B's cluster drop); ``from_preset("paper")`` is the paper's method exactly."""
 
-    preset: str = "default"  # the preset these parameters started from (PRESETS); a record only
-    method: str = "ours"  # "ours" or "gaga"
-    without: tuple[str, ...] = ()  # ablations, names from STEPS
-    tau_overlap: float = 0.2  # 2B
-    tau_filter1: float = 0.4  # 2C
-    tau_spatial: float = 0.3  # 2D
-    tau_filter2: float = 0.3  # 2E
-    tau_object: float = 0.8  # 3A
-    depth_window: int = 7  # 2A neighbourhood window
-    depth_cap: float = 0.5  # 2A T, metres
-    depth_floor: float = 0.0  # 2A lower bound on delta, metres (the paper has none)
-    # depth pass: leave out Gaussians below this opacity; 0 = Luiten's median depth, the paper's.
-    # "auto": 0.3 when at most 10 % of the Gaussians are below it (haze among opaque surfaces), else 0
-    depth_min_opacity: float | str = 0.0
-    # 3A: "auto" (tau_object above object_filter_classes classes or when a typical mask's object
-    # has >= object_filter_min_masks masks, else only single-mask objects removed),
-    # "paper" (tau_object above object_filter_classes classes, nothing otherwise), "on", "off"
-    object_filter: str = "auto"
-    object_filter_classes: int = 10
-    object_filter_min_masks: int = 40
-    min_pts: int = 6  # 3B minPts
-    min_membership: float = 0.05  # 3B: drop points with lower HDBSCAN membership
-    knee_sensitivity: float = 1.0  # 3B kneed S
-    outlier_max_points: int = 8000  # 3B: HDBSCAN fits on at most this many centres per object (0: all)
-    outlier_min_cluster_fraction: float = 0.1  # 3B: drop clusters < this x the largest (ours; 0 = paper)
-    gaga_patches: int = 32  # GAGA (and --without depth): patch grid
-    gaga_front: float = 0.2  # GAGA (and --without depth): front fraction
-    gaga_tau: float = 0.1  # GAGA overlap threshold
-    # 2B/2D: masks of one view with 2D IoU below separate_max_iou are different objects (ours; off = paper)
-    separate_in_view: bool = True
-    separate_max_iou: float = 0.5
-    box_visibility_tol: float = 0.1  # detections: metres behind median depth still visible
-    box_min_pixels: int = 1
-    box_source: str = "depth"  # detections: "depth" (centres vs median depth) or "index" (rendered median_index)
-    # before 2A: the splat's haze and floaters left out of the depth pass and of the inliers
-    # (splatscan.scene.cleaning); "auto" = on for ours, off for GAGA (its published method)
-    clean: str = "auto"
+    # -- what runs ---------------------------------------------------------------------------
+    preset: Literal["default", "paper"] = "default"
+    """The preset these parameters started from (PRESETS); a record only."""
+    method: Literal["ours", "gaga"] = "ours"
+    """Ours, or GAGA's association (the baseline)."""
+    without: tuple[str, ...] = ()
+    """Ablations: steps of STEPS skipped (``depth``: 2A replaced by GAGA's selection)."""
     seed: int = 0
+    """Seed of 3B's subsampling."""
+    # -- the splat and its depth (before 2A) ---------------------------------------------------
+    clean: Literal["auto", "on", "off"] = "auto"
+    """Leave the splat's haze and floaters out of the depth pass and of the inliers
+    (``splatscan.scene.cleaning``); "auto": on for ours, off for GAGA (its published method)."""
+    depth_min_opacity: float | Literal["auto"] = 0.0
+    """Depth pass: leave out Gaussians below this opacity; 0 = Luiten's median depth (the
+    paper's); "auto": 0.3 when at most 10 % of the Gaussians are below it, else 0."""
+    # -- 2A: depth-adaptive inliers (the paper's eqs. 1-4) -------------------------------------
+    depth_window: int = 7
+    """2A neighbourhood window (odd, pixels)."""
+    depth_cap: float = 0.5
+    """2A: T, the largest depth difference a neighbour contributes to delta (metres)."""
+    depth_floor: float = 0.0
+    """2A: lower bound on delta (metres); the paper has none."""
+    # -- 2B-2E: merging and filtering ----------------------------------------------------------
+    tau_overlap: float = 0.2
+    """2B: a mask joins the best same-label object above this overlap score."""
+    tau_filter1: float = 0.4
+    """2C: Gaussians under this fraction of their object's largest weight are dropped."""
+    tau_spatial: float = 0.3
+    """2D: objects overlapping both ways above this fraction merge."""
+    tau_filter2: float = 0.3
+    """2E: as 2C, after the spatial merge."""
+    separate_in_view: bool = True
+    """2B/2D (ours; off in the paper): masks of one view with 2D IoU below separate_max_iou are
+    different objects."""
+    separate_max_iou: float = 0.5
+    """The 2D IoU under which two same-view masks are separate detections."""
+    # -- 3A: object filtering ------------------------------------------------------------------
+    object_filter: Literal["auto", "paper", "on", "off"] = "auto"
+    """"auto": tau_object above object_filter_classes classes or when a typical mask's object has
+    at least object_filter_min_masks masks, else only single-mask objects removed; "paper":
+    tau_object above object_filter_classes classes, nothing otherwise; "on"; "off"."""
+    tau_object: float = 0.8
+    """3A: objects with c_O below this are removed."""
+    object_filter_classes: int = 10
+    """3A applies tau_object to scans of more classes than this (the paper's rule)."""
+    object_filter_min_masks: int = 40
+    """"auto": tau_object when the mask-weighted median of masks per object reaches this."""
+    # -- 3B: spatial outliers ------------------------------------------------------------------
+    min_pts: int = 6
+    """3B: HDBSCAN's minPts (and the k of the k-dist elbow)."""
+    min_membership: float = 0.05
+    """3B: points with a lower HDBSCAN membership probability are dropped."""
+    knee_sensitivity: float = 1.0
+    """3B: kneed's S."""
+    outlier_max_points: int = 8000
+    """3B: HDBSCAN fits on at most this many centres per object (0: all, the paper's)."""
+    outlier_min_cluster_fraction: float = 0.1
+    """3B (ours; 0 = the paper's): clusters under this fraction of the largest are dropped."""
+    # -- GAGA (the baseline, and --without depth) ----------------------------------------------
+    gaga_patches: int = 32
+    """GAGA's patch grid (-np)."""
+    gaga_front: float = 0.2
+    """GAGA's front fraction per patch (-fp)."""
+    gaga_tau: float = 0.1
+    """GAGA's overlap threshold (-ot)."""
+    # -- detections (boxes of the 3D objects in the test views) --------------------------------
+    box_visibility_tol: float = 0.1
+    """Metres behind the median depth that a centre still counts as visible."""
+    box_min_pixels: int = 1
+    """Visible centres an object needs in a view to get a box there."""
+    box_source: Literal["depth", "index"] = "depth"
+    """"depth": centres against the median depth; "index": the rendered median_index."""
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):  # strings from a command line or a job's JSON
@@ -184,6 +220,21 @@ class CodebookParams:
         d = asdict(self)
         d["without"] = list(self.without)
         return d
+
+    @classmethod
+    def field_docs(cls) -> dict[str, str]:
+        """{field: its docstring} (the string literal under each field in the source)."""
+        import ast
+        import inspect
+        import textwrap
+
+        tree = ast.parse(textwrap.dedent(inspect.getsource(cls)))
+        body = tree.body[0].body
+        docs = {}
+        for node, nxt in zip(body, body[1:]):
+            if isinstance(node, ast.AnnAssign) and isinstance(nxt, ast.Expr) and isinstance(nxt.value, ast.Constant):
+                docs[node.target.id] = " ".join(str(nxt.value.value).split())
+        return docs
 
     @classmethod
     def from_preset(cls, preset: str = "default", **fields) -> "CodebookParams":
