@@ -77,6 +77,8 @@ def test_default_codebook_keeps_floaters_out_of_objects_and_the_paper_preset_doe
     assert record["clean"] == CleanParams().to_dict()
     cb = json.loads((tmp_path / "default.out" / "codebook.json").read_text())
     assert cb["params"]["preset"] == "default" and cb["choices"]["clean"]["kept"] == summary["clean"]["kept"]
+    assert (tmp_path / "default.out" / "cleaning.png").stat().st_size > 5000  # the picture of what went
+    assert not (tmp_path / "paper.out" / "cleaning.png").exists()
     summary, n_floaters_in_objects, record = results["paper"]
     assert summary["clean"] is None and record["clean"] is None
     assert n_floaters_in_objects > 0  # the scene does hold the failure the cleaning prevents

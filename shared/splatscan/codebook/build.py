@@ -43,7 +43,7 @@ from splatscan.codebook.weights import filter_low_weight
 from splatscan.errors import InputError
 from splatscan.progress import ProgressFn, no_progress, scaled
 from splatscan.scene import ScanDir
-from splatscan.scene.cleaning import CleanParams, surface_gaussians
+from splatscan.scene.cleaning import CleanParams, classify_gaussians
 from splatscan.scene.depth_record import depth_opacity_to_render, parse_min_opacity, read_depth_record
 
 STEPS = ("depth", "semantic", "filter1", "spatial", "filter2", "object_filter", "outliers")
@@ -412,12 +412,13 @@ def run_codebook(scan_root: str | Path, out_root: str | Path, params: CodebookPa
     need_depth = sorted(set(v for v in views if scan.has_masks(v)) | set(test_views))
     gaussians = scan.gaussians()
     means, opacities = gaussians.means, gaussians.opacities  # [N, 3], [N]
-    keep, clean_report, clean = None, None, None
+    keep, clean_report, clean, clean_picture = None, None, None, None
     if params.cleans:
         t0 = time.perf_counter()
         clean = CleanParams()
-        keep, clean_report = surface_gaussians(gaussians, clean)
+        keep, isolated, clean_report = classify_gaussians(gaussians, clean)
         timings["clean"] = time.perf_counter() - t0
+        clean_picture = (keep, isolated)
         progress(0.01, f"cleaning: {clean_report['faint']} faint and {clean_report['isolated']} isolated "
                        f"Gaussians left out of {len(gaussians)}")
     del gaussians  # the depth pass reads its own copy, only when depth is missing
@@ -437,6 +438,11 @@ def run_codebook(scan_root: str | Path, out_root: str | Path, params: CodebookPa
     t0 = time.perf_counter()
     write_result(out_root, scan, params, entries, objects, means, detections, timings,
                  choices=choices)
+    if clean_picture is not None:  # where a person would rather look: what the cleaning left out
+        from splatscan.report.figures import cleaning_plan
+
+        centres = np.array([c.center for c in scan.cameras.values()])
+        (out_root / "cleaning.png").write_bytes(cleaning_plan(means, *clean_picture, centres))
     timings["write"] = time.perf_counter() - t0
     timings["total"] = time.perf_counter() - t_start
     update_timings(out_root, timings)

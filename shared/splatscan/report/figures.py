@@ -85,3 +85,41 @@ def view_with_boxes(image: np.ndarray, boxes: list[tuple[list[float], str, int]]
     buf = io.BytesIO()
     img.save(buf, format="JPEG", quality=85)
     return buf.getvalue()
+
+
+def cleaning_plan(means: np.ndarray, keep: np.ndarray, isolated: np.ndarray, centers: np.ndarray,
+                  max_points: int = 40000, seed: int = 0) -> bytes:
+    """PNG: what the splat cleaning left out, seen from above: kept Gaussians grey, faint ones
+    (haze, fringes) blue, isolated ones (floaters) red, and the camera path.
+    means: [N, 3]; keep, isolated: [N] bool; centers: [V, 3] camera centres."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rng = np.random.default_rng(seed)
+    up = up_axis(means[keep]) if keep.any() else 2
+    ax0, ax1 = [a for a in range(3) if a != up]
+    fig, ax = plt.subplots(figsize=(9, 7), dpi=110)
+    faint = ~keep & ~isolated
+    lo, hi = np.percentile(means[keep, up], [2, 98]) if keep.any() else (0.0, 1.0)
+    between = (means[:, up] > lo + 0.1 * (hi - lo)) & (means[:, up] < hi - 0.1 * (hi - lo))  # no floor, ceiling
+    for sel, colour, size, alpha, label in ((keep, "#303030", 0.8, 1.0, "kept"),
+                                            (faint, "#1f5fd1", 1.2, 0.45, "faint (haze, fringes)"),
+                                            (isolated, "#d62728", 1.2, 0.45, "isolated (floaters)")):
+        idx = np.flatnonzero(sel & between)
+        if idx.size > max_points:
+            idx = rng.choice(idx, max_points, replace=False)
+        ax.scatter(means[idx, ax0], means[idx, ax1], s=size, c=colour, alpha=alpha, linewidths=0,
+                   label=f"{label}: {int(sel.sum()):,}")
+    if len(centers):
+        ax.plot(centers[:, ax0], centers[:, ax1], "-", color="#222", lw=0.8, alpha=0.8, label="camera path")
+    ax.set_aspect("equal")
+    ax.set_xlabel("xyz"[ax0] + " (m)")
+    ax.set_ylabel("xyz"[ax1] + " (m)")
+    ax.set_title("Splat cleaning before the codebook (top-down)")
+    ax.legend(loc="upper right", fontsize=7, markerscale=6)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", bbox_inches="tight")
+    plt.close(fig)
+    return buf.getvalue()

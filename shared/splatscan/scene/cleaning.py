@@ -59,11 +59,18 @@ class CleanParams:
 def surface_gaussians(gs: GaussianScene, params: CleanParams = CleanParams()) -> tuple[np.ndarray, dict]:
     """(keep [N] bool, report) for the Gaussians of ``gs``; the report counts what each test
     removed and says whether the opacity test applied."""
+    keep, _, report = classify_gaussians(gs, params)
+    return keep, report
+
+
+def classify_gaussians(gs: GaussianScene, params: CleanParams = CleanParams()) -> tuple[np.ndarray, np.ndarray, dict]:
+    """(keep [N] bool, isolated [N] bool, report): ``keep`` as ``surface_gaussians``; the ones
+    left out and not isolated are the faint ones (for pictures of what the cleaning did)."""
     n = len(gs)
     keep = np.ones(n, bool)
     report = {"gaussians": n, "params": params.to_dict()}
     if n == 0:
-        return keep, {**report, "faint": 0, "isolated": 0, "kept": 0, "opacity_test": False}
+        return keep, np.zeros(0, bool), {**report, "faint": 0, "isolated": 0, "kept": 0, "opacity_test": False}
     opacity = gs.opacities
     faint = opacity < params.min_opacity
     share = float(faint.mean())
@@ -90,4 +97,4 @@ def surface_gaussians(gs: GaussianScene, params: CleanParams = CleanParams()) ->
         raise InputError(f"cleaning the splat would remove {1 - report['kept'] / n:.0%} of its {n} Gaussians "
                          f"(faint {report['faint']}, isolated {report['isolated']}): this is not a splat with "
                          f"artifacts but one whose surfaces look like them; run the codebook with clean=off")
-    return keep, report
+    return keep, isolated, report
