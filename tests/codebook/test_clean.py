@@ -95,3 +95,31 @@ def test_depth_made_without_cleaning_is_refused_not_mixed(floater_scan, tmp_path
     render_depth_files(ScanDir(scan), backend="cpu", views=["v00"])  # the whole splat's depth
     with pytest.raises(InputError, match="rendered from the whole splat"):
         run_codebook(scan, tmp_path / "out", CodebookParams())
+
+
+def test_index_boxes_render_the_cleaned_splat(floater_scan, tmp_path, monkeypatch):
+    """box_source=index renders median-index maps of the cleaned splat only (its rows mapped
+    back to the PLY's), so that no floater the codebook left out can hide an object."""
+    import splatscan.render
+
+    root, _ = floater_scan
+    scan = tmp_path / "scan"
+    scan.mkdir()
+    for part in ("scan.json", "sparse", "masks", "gt", "gaussians.ply"):
+        (scan / part).symlink_to(root / part)
+    views = ScanDir(scan).detection_views()
+    rendered = []
+    real = splatscan.render.rasterize_batch
+
+    def recording(scene, cameras, **kw):
+        rendered.append(len(scene))
+        return real(scene, cameras, **kw)
+
+    monkeypatch.setattr(splatscan.render, "rasterize_batch", recording)
+    summary = run_codebook(scan, tmp_path / "index", CodebookParams(box_source="index"), detection_views=views)
+    assert rendered[-1] == summary["clean"]["kept"] < summary["clean"]["gaussians"]
+    run_codebook(scan, tmp_path / "depth", CodebookParams(), detection_views=views)
+    by_depth = json.loads((tmp_path / "depth" / "detections.json").read_text())
+    by_index = json.loads((tmp_path / "index" / "detections.json").read_text())
+    for v in views:
+        assert {d["object"] for d in by_index[v]} == {d["object"] for d in by_depth[v]} != set()

@@ -433,7 +433,7 @@ def run_codebook(scan_root: str | Path, out_root: str | Path, params: CodebookPa
     timings["association"] = timings.get("inliers", 0.0) + timings.get("merge", 0.0)
     progress(0.85, "rendering objects into the test views")
     t0 = time.perf_counter()
-    detections = compute_detections(scan, test_views, objects, means, params)
+    detections = compute_detections(scan, test_views, objects, means, params, keep)
     timings["detections"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     write_result(out_root, scan, params, entries, objects, means, detections, timings,

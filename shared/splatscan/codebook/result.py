@@ -23,9 +23,10 @@ def _write_json(path: Path, doc) -> None:
 
 
 def compute_detections(scan: ScanDir, views: Sequence[str], objects: Sequence[CodebookObject],
-                       means: np.ndarray, params) -> dict[str, list[dict]]:
+                       means: np.ndarray, params, keep: np.ndarray | None = None) -> dict[str, list[dict]]:
     """Each object rendered into each view: {view: [{label, bbox, score, object}]}, object ids
-    being positions + 1 (the ids written to codebook.json)."""
+    being positions + 1 (the ids written to codebook.json). ``keep`` ([N] bool): the cleaned
+    splat the codebook saw; box_source "index" renders only those Gaussians, as the depth was."""
     bp = BoxParams(params.box_visibility_tol, params.box_min_pixels)
     sets = [o.gaussians for o in objects]
     out: dict[str, list[dict]] = {}
@@ -33,10 +34,16 @@ def compute_detections(scan: ScanDir, views: Sequence[str], objects: Sequence[Co
     if getattr(params, "box_source", "depth") == "index":
         from splatscan.render import rasterize_batch
 
-        index_maps = rasterize_batch(scan.gaussians(), [scan.cameras[v] for v in views], outputs=("median_index",))
+        scene = scan.gaussians()
+        rows = np.arange(len(scene)) if keep is None else np.flatnonzero(keep)
+        if keep is not None:
+            scene = scene.subset(rows)
+        index_maps = rasterize_batch(scene, [scan.cameras[v] for v in views], outputs=("median_index",))
     for view in views:
         if index_maps is not None:
-            boxes = boxes_from_index(next(index_maps)["median_index"], sets, means.shape[0], bp)
+            local = next(index_maps)["median_index"]  # rows of the rendered subset, -1 for none
+            index = np.where(local >= 0, rows[np.maximum(local, 0)], -1)
+            boxes = boxes_from_index(index, sets, means.shape[0], bp)
         else:
             depth = scan.read_depth(view)
             if depth is None:
