@@ -16,6 +16,7 @@ from typing import Callable
 
 from splatscan.errors import InputError
 from splatscan.progress import ProgressFn, no_progress
+from splatscan.scene.scandir import ScanDir
 from splatscan.stages import SPECS, STAGES, spec
 
 
@@ -117,7 +118,7 @@ def run_pipeline(scan_root: Path, out_root: Path, *, source: Path | None = None,
         raise InputError(f"parameters for unknown stage(s) {unknown}; stages are {list(STAGES)}")
     outcomes = []
     for stage in stages_between(first, last):
-        if stage == "evaluation" and not (scan_root / "gt" / "objects.json").is_file():
+        if stage == "evaluation" and not ScanDir(scan_root).has_gt:
             break
         t0 = time.perf_counter()
         summary = run_stage(stage, scan_root=scan_root, out_root=out_root, params=params.get(stage),

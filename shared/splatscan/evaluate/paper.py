@@ -335,8 +335,7 @@ def _qualitative(scan_root: Path, seed_dir: Path, runs: dict, out_dir: Path, see
     pos = {v: i for i, v in enumerate(scan.view_names)}
     test = sorted(scan.gt.test_views, key=pos.__getitem__)
     # from each of k stretches of the sequence (early ... late), the view with most GT objects
-    counts = {v: len(json.loads((scan.root / "gt" / "association" / f"{v}.json").read_text())["masks"])
-              for v in test}
+    counts = {v: len(scan.gt.association(v).masks) for v in test}
     views = [max(chunk, key=lambda v: counts[v]) for chunk in np.array_split(np.array(test, dtype=object),
                                                                                min(k, len(test))) if len(chunk)]
 
@@ -354,8 +353,7 @@ def _qualitative(scan_root: Path, seed_dir: Path, runs: dict, out_dir: Path, see
     cut_ours = best_f1_threshold(test, oursb, gtb)
     for v in views:
         img = scan.image_rgb(v)
-        mask_panels.append((f"ground truth {v}", colour_masks(read(scan.root / "gt" / "association" / f"{v}.json", v),
-                                                              img)))
+        mask_panels.append((f"ground truth {v}", colour_masks(scan.gt.association(v), img)))
         for name in ("ours", "gaga"):
             if name in runs:
                 # predicted ids coloured like their matched ground-truth object, unmatched ones apart

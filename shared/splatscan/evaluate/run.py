@@ -61,8 +61,7 @@ def association_overlaps(scan: ScanDir, out_root: Path, views: list[str],
     overlaps, missing = [], []
     for k, v in enumerate(views):
         validate_view_name(v)
-        gt = _read_relabelled(scan, scan.root / "gt" / "association" / f"{v}.json", v,
-                              what="the ground truth gt/association/")
+        gt = scan.gt.association(v)
         path = out_root / "masks" / f"{v}.json"
         if path.is_file():
             pred = _read_relabelled(scan, path, v, what="the result's masks/")
@@ -84,9 +83,10 @@ def _read_json(path: Path, what: str):
 
 
 def gt_boxes(scan: ScanDir) -> dict[str, list[Box]]:
-    path = scan.root / "gt" / "boxes.json"
-    return boxes_from_json(_read_json(path, "detection metrics need gt/boxes.json"), path,
-                           classes=scan.classes, need_score=False)
+    path = scan.gt.root / "boxes.json"
+    if not path.is_file():
+        raise FormatError(path, "file not found", hint="detection metrics need gt/boxes.json")
+    return boxes_from_json(scan.gt.boxes, path, classes=scan.classes, need_score=False)
 
 
 def association_metrics(overlaps: list[ViewOverlap]) -> dict:
@@ -158,7 +158,7 @@ def error_figure(scan: ScanDir, out_root: Path, errors: dict, path: Path,
         overlaps, _ = association_overlaps(scan, out_root, _ordered_test_views(scan))
 
     def read_view(v: str) -> tuple[ViewMasks, ViewMasks]:
-        gt = _read_relabelled(scan, scan.root / "gt" / "association" / f"{v}.json", v, what="gt/association/")
+        gt = scan.gt.association(v)
         path = out_root / "masks" / f"{v}.json"
         pred = _read_relabelled(scan, path, v, what="masks/") if path.is_file() else ViewMasks(v, gt.width, gt.height, [])
         return gt, pred

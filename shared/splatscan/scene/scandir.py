@@ -352,10 +352,15 @@ class GroundTruth:
                               expect_size=(cam.width, cam.height))
 
     def association(self, view: str) -> ViewMasks:
+        """The view's input masks relabelled with their true object ids (several masks may
+        share one: a detector can cut an object in two)."""
         cam = self.scan.cameras[view]
-        return ViewMasks.read(self.root / "association" / f"{validate_view_name(view)}.json",
-                              classes=self.scan.classes, need_score=False, expect_view=view,
-                              expect_size=(cam.width, cam.height))
+        path = self.root / "association" / f"{validate_view_name(view)}.json"
+        if not path.is_file():
+            raise FormatError(path, "file not found", hint="the ground truth gt/association/ needs one file "
+                                                            "per test view")
+        return ViewMasks.read(path, classes=self.scan.classes, need_score=False, expect_view=view,
+                              expect_size=(cam.width, cam.height), unique_ids=False)
 
     @cached_property
     def boxes(self) -> dict[str, list[dict]]:
