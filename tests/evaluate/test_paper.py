@@ -91,3 +91,31 @@ def test_variants_are_checked_before_any_work():
                      ("x:no_such=1", "unknown codebook parameter"), ("x:tau_spatial=2", r"tau_spatial = 2.0")):
         with pytest.raises(InputError, match=msg):
             paper.parse_variant(bad)
+
+
+def test_paper_bench_tables_are_the_runs_metrics_on_real_tiny_scans(tmp_path):
+    """No fakes: tiny synthetic scans, the real codebook, GAGA and one ablation. Every number of
+    Tables 4-6 is recomputed here from the result directories the bench left (run_evaluation)
+    and must match, mean over the seeds included."""
+    from splatscan.evaluate.run import run_evaluation, run_per_view_evaluation
+
+    params = paper.PaperBenchParams(size="tiny", seeds=(0, 1), ablations=("semantic",), n_qualitative_views=1,
+                                    warmup=False)
+    doc = paper.run_paper_bench(tmp_path / "bench", params, log=lambda m: None)
+    t4, t5, t6 = (doc["tables"][k] for k in ("table4_association", "table5_unique_ids", "table6_detection"))
+    for name, row in (("ours", "ours"), ("gaga", "gaga"), ("ours-without-semantic", "ours-without-semantic")):
+        f1, ids, map50 = [], [], []
+        for seed in (0, 1):
+            scan, out = tmp_path / "bench" / f"seed{seed}" / "scan", tmp_path / "bench" / f"seed{seed}" / name
+            m = run_evaluation(scan, out, plot=False)
+            f1.append(m["association"]["pooled"]["f1"])
+            ids.append(m["association"]["unique_ids"]["predicted"])
+            map50.append(m["detection"]["map50"])
+        table = doc["tables"]["table7_ablation"] if name.startswith("ours-without") else t4
+        assert table[row]["f1"]["mean"] == pytest.approx(sum(f1) / 2), name
+        if not name.startswith("ours-without"):
+            assert t5[row]["mean"] == pytest.approx(sum(ids) / 2) and t6[row]["map50"]["mean"] == pytest.approx(
+                sum(map50) / 2), name
+    pv = [run_per_view_evaluation(tmp_path / "bench" / f"seed{s}" / "scan")["detection"]["map50"] for s in (0, 1)]
+    assert t6["per-view"]["map50"]["mean"] == pytest.approx(sum(pv) / 2)
+    assert doc["params"]["codebook_preset"] == "paper"
