@@ -50,6 +50,14 @@ def row_span(py, mx, my, ca, cb, cdet, lim, inv_ca):
 
 
 @nb.njit(cache=True, inline="always")
+def row_pixels(py, mx, my, ca, cb, cdet, lim, inv_ca, x0, x1, tx0, ty0, tw):
+    """The pixels a Gaussian may reach in row ``py`` of a tile: (dy, first px, last px + 1, the
+    row's offset in the tile's pixel arrays); an empty range where it reaches none."""
+    dy, lo, hi = row_span(py, mx, my, ca, cb, cdet, lim, inv_ca)
+    return dy, max(x0, lo), min(x1, hi) + 1, (py - ty0) * tw - tx0
+
+
+@nb.njit(cache=True, inline="always")
 def pixel_alpha(mx, ca, cb, cc, o, lim, px, dy, alpha_min, alpha_max):
     """The compositing step's alpha of one Gaussian at pixel column ``px`` of a row ``dy`` below
     its mean: (alpha, exp(power), dx); alpha is -1 where the Gaussian does not count there

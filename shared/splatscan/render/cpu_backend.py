@@ -16,7 +16,7 @@ import numpy as np
 
 from splatscan.render._tiles import (CA as _CA, CB as _CB, CC as _CC, CDET as _CDET, INVCA as _INVCA, LIM as _LIM,
                                      MX as _MX, MY as _MY, OP as _OP, REC as _REC, X0 as _X0, X1 as _X1, Y0 as _Y0,
-                                     Y1 as _Y1, Z as _Z, pixel_alpha, row_span, tile_bounds, transmit, unpack)
+                                     Y1 as _Y1, Z as _Z, pixel_alpha, row_pixels, tile_bounds, transmit, unpack)
 from splatscan.render.config import DEFAULT_CONFIG, RasterConfig
 from splatscan.render.prepare import PreparedScene
 from splatscan.render.sh import sh_to_rgb
@@ -172,10 +172,11 @@ def _bin_tiles(rec, tile, ntx, nty, n_chunks):
 @nb.njit(parallel=True, cache=True, fastmath=True)
 def _composite(offsets, ids, tile_order, rec, colors, want_rgb,
                width, height, tile, ntx, alpha_min, alpha_max, t_min, t_med,
-               out_t, out_rgb, out_wz, out_md, out_mi):
+               out_t, out_rgb, out_wz, out_md, out_mi, want_last, out_last):
     """Writes T [H, W], accumulated colour [H, W, 3] (if want_rgb; ``colors`` [M, 3] by record
-    row), sum w z [H, W], median depth [H, W] and the record row of the median Gaussian [H, W]
-    for every tile in ``tile_order``."""
+    row), sum w z [H, W], median depth [H, W], the record row of the median Gaussian [H, W]
+    and (if want_last, for the backward pass of ``numba_autograd``) the list position + 1 of
+    each pixel's last composited Gaussian [H, W] int64, for every tile in ``tile_order``."""
     npix_max = tile * tile
     for k in nb.prange(tile_order.shape[0]):
         ti = tile_order[k]
@@ -187,17 +188,15 @@ def _composite(offsets, ids, tile_order, rec, colors, want_rgb,
         wz = np.zeros(npix_max, np.float32)
         md = np.full(npix_max, np.nan, np.float32)
         mi = np.full(npix_max, -1, np.int32)
+        last = np.zeros(npix_max, np.int64)
         ndone = 0
         for s in range(offsets[ti], offsets[ti + 1]):
             r = ids[s]
             x0, x1, y0, y1, mx, my, ca, cb, cc, o, lim, inv_ca, cdet = unpack(rec, r, tx0, ty0, tx1, ty1)
             z = rec[r, _Z]
             for py in range(y0, y1 + 1):
-                dy, lo, hi = row_span(py, mx, my, ca, cb, cdet, lim, inv_ca)
-                if lo > hi:
-                    continue
-                row = (py - ty0) * tw - tx0
-                for px in range(max(x0, lo), min(x1, hi) + 1):
+                dy, px0, px1, row = row_pixels(py, mx, my, ca, cb, cdet, lim, inv_ca, x0, x1, tx0, ty0, tw)
+                for px in range(px0, px1):
                     p = row + px
                     if done[p]:
                         continue
@@ -219,6 +218,8 @@ def _composite(offsets, ids, tile_order, rec, colors, want_rgb,
                         md[p] = z
                         mi[p] = r
                     T[p] = test_t
+                    if want_last:
+                        last[p] = s + 1
             if ndone == npix:
                 break
         for py in range(ty0, ty1 + 1):
@@ -232,6 +233,8 @@ def _composite(offsets, ids, tile_order, rec, colors, want_rgb,
                     out_rgb[py, px, 0] = rgb[p, 0]
                     out_rgb[py, px, 1] = rgb[p, 1]
                     out_rgb[py, px, 2] = rgb[p, 2]
+                if want_last:
+                    out_last[py, px] = last[p]
 
 
 def camera_arrays(camera: Camera):
@@ -273,7 +276,7 @@ def rasterize_cpu(prep: PreparedScene, camera: Camera, outputs, background=None,
     with nb.parallel_chunksize(1):
         _composite(offsets, ids, tile_order, rec, colors, want_rgb, W, H, ts, ntx,
                    f32(config.alpha_min), f32(config.alpha_max), f32(config.transmittance_min), f32(config.median_transmittance),
-                   out_t, out_rgb, out_wz, out_md, out_mi)
+                   out_t, out_rgb, out_wz, out_md, out_mi, False, np.empty((1, 1), np.int64))
     if "median_index" in outputs and len(order):  # record rows -> the Gaussians' rows in the scene
         out_mi = np.where(out_mi >= 0, order[np.maximum(out_mi, 0)], -1).astype(np.int32)
     return finish_outputs(outputs, out_t, out_rgb, out_wz, out_md, out_mi, background)

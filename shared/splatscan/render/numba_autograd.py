@@ -17,59 +17,7 @@ import numpy as np
 import torch
 
 from splatscan.render.config import RasterConfig
-from splatscan.render._tiles import pixel_alpha, row_span, tile_bounds, transmit, unpack
-
-
-@nb.njit(parallel=True, cache=True)
-def _forward(offsets, ids, tile_order, rec, colors, bg, width, height, tile, ntx, alpha_min, alpha_max, t_min,
-             out_rgb, out_t, out_last):
-    """rgb [H, W, 3] (with background), T [H, W], and per pixel the list position + 1 of the last
-    composited Gaussian (0: none)."""
-    npix_max = tile * tile
-    for k in nb.prange(tile_order.shape[0]):
-        ti = tile_order[k]
-        tx0, ty0, tx1, ty1, tw = tile_bounds(ti, ntx, tile, width, height)
-        npix = tw * (ty1 - ty0 + 1)
-        T = np.ones(npix_max, np.float32)
-        done = np.zeros(npix_max, np.bool_)
-        rgb = np.zeros((npix_max, 3), np.float32)
-        last = np.zeros(npix_max, np.int64)
-        ndone = 0
-        for s in range(offsets[ti], offsets[ti + 1]):
-            r = ids[s]
-            x0, x1, y0, y1, mx, my, ca, cb, cc, o, lim, inv_ca, cdet = unpack(rec, r, tx0, ty0, tx1, ty1)
-            for py in range(y0, y1 + 1):
-                dy, lo, hi = row_span(py, mx, my, ca, cb, cdet, lim, inv_ca)
-                if lo > hi:
-                    continue
-                row = (py - ty0) * tw - tx0
-                for px in range(max(x0, lo), min(x1, hi) + 1):
-                    p = row + px
-                    if done[p]:
-                        continue
-                    alpha, _, _ = pixel_alpha(mx, ca, cb, cc, o, lim, px, dy, alpha_min, alpha_max)
-                    if alpha < 0:
-                        continue
-                    tp = T[p]
-                    w, test_t = transmit(tp, alpha, t_min)
-                    if test_t < 0:
-                        done[p] = True
-                        ndone += 1
-                        continue
-                    rgb[p, 0] += w * colors[r, 0]
-                    rgb[p, 1] += w * colors[r, 1]
-                    rgb[p, 2] += w * colors[r, 2]
-                    T[p] = test_t
-                    last[p] = s + 1
-            if ndone == npix:
-                break
-        for py in range(ty0, ty1 + 1):
-            for px in range(tx0, tx1 + 1):
-                p = (py - ty0) * tw + px - tx0
-                out_t[py, px] = T[p]
-                out_last[py, px] = last[p]
-                for ch in range(3):
-                    out_rgb[py, px, ch] = rgb[p, ch] + T[p] * bg[ch]
+from splatscan.render._tiles import pixel_alpha, row_pixels, tile_bounds, unpack
 
 
 @nb.njit(parallel=True, cache=True)
@@ -103,11 +51,8 @@ def _backward(offsets, ids, tile_order, rec, colors, bg, width, height, tile, nt
             x0, x1, y0, y1, mx, my, ca, cb, cc, o, lim, inv_ca, cdet = unpack(rec, r, tx0, ty0, tx1, ty1)
             acc = np.zeros(9, np.float32)
             for py in range(y0, y1 + 1):
-                dy, lo, hi = row_span(py, mx, my, ca, cb, cdet, lim, inv_ca)
-                if lo > hi:
-                    continue
-                row = (py - ty0) * tw - tx0
-                for px in range(max(x0, lo), min(x1, hi) + 1):
+                dy, px0, px1, row = row_pixels(py, mx, my, ca, cb, cdet, lim, inv_ca, x0, x1, tx0, ty0, tw)
+                for px in range(px0, px1):
                     p = row + px
                     if s >= last[p]:  # behind this pixel's last composited Gaussian
                         continue
@@ -151,7 +96,7 @@ class NumbaComposite(torch.autograd.Function):
 
     @staticmethod
     def forward(ctx, mean2d, conic, opac, colors, plan):
-        from splatscan.render.cpu_backend import _bin_tiles, _pack
+        from splatscan.render.cpu_backend import _bin_tiles, _composite, _pack
 
         cfg: RasterConfig = plan["config"]
         W, H, ts = plan["width"], plan["height"], cfg.tile_size
@@ -169,9 +114,12 @@ class NumbaComposite(torch.autograd.Function):
         out_rgb = np.empty((H, W, 3), f32)
         out_t = np.empty((H, W), f32)
         out_last = np.empty((H, W), np.int64)
-        with nb.parallel_chunksize(1):
-            _forward(offsets, ids, tile_order, rec, col, bg, W, H, ts, ntx, f32(cfg.alpha_min), f32(cfg.alpha_max),
-                     f32(cfg.transmittance_min), out_rgb, out_t, out_last)
+        scratch = [np.empty((H, W), f32), np.empty((H, W), f32), np.empty((H, W), np.int32)]  # depth outputs
+        with nb.parallel_chunksize(1):  # the CPU backend's compositor, which also records each pixel's last
+            _composite(offsets, ids, tile_order, rec, col, True, W, H, ts, ntx, f32(cfg.alpha_min),
+                       f32(cfg.alpha_max), f32(cfg.transmittance_min), f32(cfg.median_transmittance),
+                       out_t, out_rgb, *scratch, True, out_last)
+        out_rgb += out_t[..., None] * bg[None, None, :]
         ctx.saved = (offsets, ids, tile_order, rec, col, bg, W, H, ts, ntx, cfg, out_t, out_last, order,
                      mean2d.shape[0], mean2d.dtype, mean2d.device)
         return torch.from_numpy(out_rgb).to(mean2d.device), torch.from_numpy(1.0 - out_t).to(mean2d.device)
@@ -220,7 +168,8 @@ def depth_outputs(plan: dict, mean2d, conic, opac, outputs) -> dict[str, torch.T
     with nb.parallel_chunksize(1):
         _composite(offsets, ids, tile_order, rec, np.zeros((1, 3), f32), False, W, H, ts, ntx,
                    f32(cfg.alpha_min), f32(cfg.alpha_max), f32(cfg.transmittance_min),
-                   f32(cfg.median_transmittance), out_t, np.empty((1, 1, 3), f32), out_wz, out_md, out_mi)
+                   f32(cfg.median_transmittance), out_t, np.empty((1, 1, 3), f32), out_wz, out_md, out_mi,
+                   False, np.empty((1, 1), np.int64))
     res = {}
     alpha = 1.0 - out_t
     if "median_depth" in outputs:
