@@ -10,7 +10,7 @@ import queue
 import threading
 import time
 
-from splatscan.infra.worker import TRANSIENT_ERRORS, WorkerContext, fail_stage, process_stage
+from splatscan.infra.worker import TRANSIENT_ERRORS, StageBusy, WorkerContext, fail_stage, process_stage
 
 log = logging.getLogger(__name__)
 
@@ -26,15 +26,12 @@ class InProcessEnqueuer:
         self.ctx, self.max_retries, self.backoff_s = ctx, max_retries, backoff_s
         self._pool = None
         if settings is not None:
-            import multiprocessing
-            from concurrent.futures import ProcessPoolExecutor
-
-            self._pool = ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn"),
-                                             initializer=_child_init, initargs=(settings.model_dump_json(),))
-            self.ctx = WorkerContext(None, None, settings.work_dir)  # only fail_stage below needs sessions
             self._settings = settings
+            self._pool = self._new_pool()
+            self.ctx = WorkerContext(None, None, settings.work_dir)  # only fail_stage below needs sessions
         self._queue: queue.Queue = queue.Queue()
         self._revoked: set[str] = set()
+        self._running: str | None = None
         self._thread = threading.Thread(target=self._loop, name="splatscan-inprocess-worker", daemon=True)
         self._thread.start()
 
@@ -44,7 +41,19 @@ class InProcessEnqueuer:
         return task_id
 
     def revoke(self, task_id: str) -> None:
+        """A queued task is dropped; a running one is stopped by its stage's guard (the job is
+        cancelled), which ends the worker child when the stage ignores it."""
         self._revoked.add(task_id)
+
+    def holds(self, stage: str, task_id: str) -> bool:
+        return task_id == self._running or any(t == task_id for _, _, t in list(self._queue.queue))
+
+    def _new_pool(self):
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+
+        return ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn"),
+                                   initializer=_child_init, initargs=(self._settings.model_dump_json(),))
 
     def join(self, timeout: float = 600.0) -> None:
         """Wait until every queued stage has run (tests)."""
@@ -57,27 +66,45 @@ class InProcessEnqueuer:
             stage, job_id, task_id = self._queue.get()
             try:
                 if task_id not in self._revoked:
+                    self._running = task_id
                     nxt = self._run(stage, job_id, task_id)
                     if nxt is not None:
                         self.enqueue(nxt, job_id)
             except Exception:  # never let the worker thread die
                 log.exception("in-process worker: %s of job %s", stage, job_id)
             finally:
+                self._running = None
                 self._queue.task_done()
 
     def _run(self, stage: str, job_id: str, task_id: str) -> str | None:
-        for attempt in range(self.max_retries + 1):
+        from concurrent.futures.process import BrokenProcessPool
+
+        attempt = 0
+        while True:
             try:
                 if self._pool is not None:
                     return self._pool.submit(_child_process_stage, job_id, stage, task_id).result()
                 return process_stage(self.ctx, job_id, stage, task_id)
+            except StageBusy as busy:  # a run a previous server left "running": wait until it is stale
+                time.sleep(busy.retry_in_s)
+                continue
+            except BrokenProcessPool:
+                # the child ended: a cancelled stage's guard ended it, or it was killed (memory);
+                # a new child takes the next task, and a redelivery here resumes a killed stage
+                log.warning("in-process worker: the worker child of %s (job %s) ended; starting a new one",
+                            stage, job_id)
+                self._pool = self._new_pool()
+                attempt += 1
+                if attempt > self.max_retries:
+                    return None
+                continue
             except TRANSIENT_ERRORS as exc:
                 if attempt == self.max_retries:
                     fail_stage(self._fail_ctx(), job_id, stage, f"{stage} failed after {attempt} retries: "
                                                                 f"{type(exc).__name__}: {exc}")
                     return None
                 time.sleep(self.backoff_s * 2 ** attempt)
-        return None
+                attempt += 1
 
     def close(self) -> None:
         """Stop the worker child (a stage in progress is abandoned; its job can be rerun)."""
@@ -92,7 +119,7 @@ class InProcessEnqueuer:
             return self.ctx
         from splatscan.infra.worker import make_context
 
-        return make_context(self._settings)
+        return make_context(self._settings, hard_stop=False)
 
 
 _CHILD_CTX: WorkerContext | None = None

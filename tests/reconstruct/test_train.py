@@ -62,3 +62,37 @@ def test_simple_strategy_clones_splits_and_prunes():
     for k, o in opts.items():
         assert o.param_groups[0]["params"][0] is params[k]
         assert o.state[params[k]]["exp_avg"].shape == params[k].shape
+
+
+def test_cpu_training_without_an_iteration_count_fits_its_budget_and_says_so(room_sfm, tmp_path):
+    """The service's default: on the CPU the iteration count comes from the measured speed and
+    the time budget (30k steps would run for days), and the stage message states it."""
+    from splatscan.reconstruct.train import CALIBRATION_STEPS, cpu_downscale
+
+    scan, _, _ = room_sfm
+    messages = []
+    params = TrainParams(device="auto", cpu_budget_s=6.0, sh_degree=0, test_every=4, max_init_points=200,
+                         max_eval_views=1, max_gaussians=500, threads=1)
+    t0 = __import__("time").perf_counter()
+    summary = train_gaussians(scan, params, progress=lambda f, m="": messages.append(m), report_dir=tmp_path)
+    wall = __import__("time").perf_counter() - t0
+    assert summary["device"] == "cpu" and summary["downscale"] == cpu_downscale(scan.cameras) == 1
+    assert CALIBRATION_STEPS <= summary["iterations"] < 30_000
+    plan = next(m for m in messages if m.startswith("CPU training:"))
+    assert f"{summary['iterations']} iterations" in plan and "s/step measured" in plan
+    assert summary["seconds"] < 4 * 6.0 + 10, (summary, wall)  # the budget, not 30k steps
+    assert any("left" in m for m in messages[-3:])
+    # every step reports: the progress callback is where a cancelled job's training stops
+    assert sum(m.startswith("step ") for m in messages) == summary["iterations"]
+    with pytest.raises(InputError, match="auto, cpu, cuda"):
+        train_gaussians(scan, TrainParams(device="gpu"))
+
+
+def test_the_cpu_downscale_brings_the_long_side_under_640():
+    from types import SimpleNamespace
+
+    from splatscan.reconstruct.train import cpu_downscale
+
+    assert cpu_downscale({"a": SimpleNamespace(width=640, height=640)}) == 1
+    assert cpu_downscale({"a": SimpleNamespace(width=1920, height=1920)}) == 4
+    assert cpu_downscale({"a": SimpleNamespace(width=1280, height=960)}) == 2

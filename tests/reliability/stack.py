@@ -47,14 +47,19 @@ def make_gt(root: Path) -> None:
     gt = root / "gt"
     (gt / "instances").mkdir(parents=True, exist_ok=True)
     (gt / "depth").mkdir(parents=True, exist_ok=True)
+    (gt / "association").mkdir(parents=True, exist_ok=True)
     (gt / "objects.json").write_text(json.dumps([{"id": o[0], "label": o[1]} for o in OBJECTS]))
     (gt / "test_views.txt").write_text("\n".join(scan.view_names) + "\n")
+    boxes = {}
     for view in scan.view_names:
         vm = scan.read_masks(view)
         ids = {o[1]: o[0] for o in OBJECTS}
         inst = ViewMasks(view, vm.width, vm.height, [MaskRecord(ids[m.label], m.label, m.rle, None) for m in vm.masks])
         inst.write(gt / "instances" / f"{view}.json")
+        inst.write(gt / "association" / f"{view}.json")  # the input masks with their true ids
+        boxes[view] = [{"label": m.label, "bbox": m.bbox, "object": m.id} for m in inst.masks]
         np.save(gt / "depth" / f"{view}.npy", np.full((vm.height, vm.width), 4.0, np.float32))
+    (gt / "boxes.json").write_text(json.dumps(boxes))
 
 
 def fabricated_archive(tmp: Path, *, with_masks: bool = True, with_gt: bool = False, seed: int = 0) -> bytes:

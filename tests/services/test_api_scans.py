@@ -97,8 +97,12 @@ def test_import_reconstruction_and_ground_truth(api, auth, scan_id, tmp_path):
     r = client.put(f"/v1/scans/{scan_id}/reconstruction", content=tar_gz(scan.root), headers=auth)
     assert r.status_code == 200, r.text
     assert r.json() == {"views": 4, "gaussians": 180, "masks": 12, "has_gt": False}
-    keys = {o.key for o in app.state.storage.list(f"scans/{scan_id}/scan")}
-    assert f"scans/{scan_id}/scan/gaussians.ply" in keys and f"scans/{scan_id}/scan/masks/v00.json" in keys
+    from splatscan.infra import scanstore
+
+    files = scanstore.read_manifest(app.state.storage, scan_id)
+    assert {"gaussians.ply", "masks/v00.json", "sparse/0/cameras.bin"} <= set(files)
+    stored = {o.key for o in app.state.storage.list(f"scans/{scan_id}/files")}
+    assert stored == set(files.values())  # the manifest names exactly what is stored
     info = client.get(f"/v1/scans/{scan_id}", headers=auth).json()
     assert info["has_reconstruction"] and info["has_masks"] and not info["has_gt"]
 
@@ -118,6 +122,27 @@ def test_import_reconstruction_and_ground_truth(api, auth, scan_id, tmp_path):
         t.add(gt, arcname="gt")
     r = client.put(f"/v1/scans/{scan_id}/ground-truth", content=buf.getvalue(), headers=auth)
     assert r.status_code == 422 and "test_views.txt" in r.json()["detail"]
+    assert "gt/objects.json" in scanstore.read_manifest(app.state.storage, scan_id)  # the refused one changed nothing
+
+
+def test_reimport_replaces_the_files_and_leaves_no_old_objects(api, auth, scan_id, tmp_path):
+    """A second import is the scan's new set: files only the first had are gone from the
+    manifest and from the store (before: they stayed, and workers fetched them)."""
+    import shutil
+
+    from splatscan.infra import scanstore
+
+    client, app = api
+    first = fabricate.make_scan(tmp_path / "a")
+    assert client.put(f"/v1/scans/{scan_id}/reconstruction", content=tar_gz(first.root), headers=auth).status_code == 200
+    second = fabricate.make_scan(tmp_path / "b")
+    shutil.rmtree(second.root / "masks")
+    assert client.put(f"/v1/scans/{scan_id}/reconstruction", content=tar_gz(second.root), headers=auth).status_code == 200
+    files = scanstore.read_manifest(app.state.storage, scan_id)
+    assert not [k for k in files if k.startswith("masks/")]
+    stored = {o.key for o in app.state.storage.list(f"scans/{scan_id}")}
+    assert stored == set(files.values()) | {f"scans/{scan_id}/manifest.json"}, stored - set(files.values())
+    assert client.get(f"/v1/scans/{scan_id}", headers=auth).json()["has_masks"] is False
 
 
 def test_import_rejects_bad_archives(api, auth, scan_id, tmp_path):

@@ -91,7 +91,7 @@ def test_transient_errors_are_retried(api, auth, imported, settings, monkeypatch
 
     client, app = api
     calls = {"n": 0}
-    real = worker.get_tree
+    real = worker.scanstore.fetch
 
     def flaky(*a, **k):
         calls["n"] += 1
@@ -99,8 +99,35 @@ def test_transient_errors_are_retried(api, auth, imported, settings, monkeypatch
             raise TransientStorageError("store restarting")
         return real(*a, **k)
 
-    monkeypatch.setattr(worker, "get_tree", flaky)
+    monkeypatch.setattr(worker.scanstore, "fetch", flaky)
     # after two transient failures the stage reaches its (deterministic) parameter check
     job = _run_job(client, app, settings, imported, auth, {"params": {"codebook": {"bogus": 1}}})
     assert job["stage_runs"][0]["attempts"] == 3 and calls["n"] == 3
     assert job["status"] == "failed" and "bogus" in job["error"]
+
+
+def test_a_job_needing_unconfigured_weights_is_refused_at_submit(api, auth, settings, tmp_path):
+    """Weights are server settings: a job running the OWLv2 + SAM detector on a server without
+    them is a 422 naming the settings (not a failure hours later), and a job may not name
+    server files itself."""
+    import shutil
+
+    client, app = api
+    sid = client.post("/v1/scans", json={"name": "w", "classes": fabricate.CLASSES}, headers=auth).json()["id"]
+    scan = fabricate.make_scan(tmp_path / "scan")
+    shutil.rmtree(scan.root / "masks")
+    assert client.put(f"/v1/scans/{sid}/reconstruction", content=tar_gz(scan.root), headers=auth).status_code == 200
+    r = client.post(f"/v1/scans/{sid}/jobs", json={}, headers=auth)
+    assert r.status_code == 422, r.text
+    assert "SPLATSCAN_DETECTION__OWLV2 and SPLATSCAN_DETECTION__SAM" in r.json()["detail"]
+    r = client.post(f"/v1/scans/{sid}/jobs", json={"params": {"detection": {"owlv2": "/etc"}}}, headers=auth)
+    assert r.status_code == 422 and "server settings" in r.json()["detail"]
+    assert app.state.enqueuer.sent == []
+
+    from splatscan.infra.settings import DetectionSettings
+
+    app.state.settings = settings.model_copy(update={"detection": DetectionSettings(owlv2="/models/owl",
+                                                                                    sam="/models/sam.pth")})
+    assert client.post(f"/v1/scans/{sid}/jobs", json={}, headers=auth).status_code == 202
+    ctx_params = DetectionSettings(owlv2="/models/owl", sam="/models/sam.pth").params()
+    assert ctx_params == {"owlv2": "/models/owl", "sam": "/models/sam.pth", "sam_type": "auto"}

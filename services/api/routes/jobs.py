@@ -5,9 +5,10 @@ from __future__ import annotations
 
 from fastapi import APIRouter, HTTPException, status
 from sqlalchemy import select
+from sqlalchemy.exc import IntegrityError
 
 from services.api import schemas
-from services.api.deps import EnqueuerDep, JobDep, ScanDep, SessionDep
+from services.api.deps import EnqueuerDep, JobDep, ScanDep, SessionDep, SettingsDep
 from splatscan.errors import InputError
 from splatscan.infra import jobs as job_ops
 from splatscan.infra.db import Job
@@ -16,16 +17,21 @@ router = APIRouter(tags=["jobs"])
 
 
 @router.post("/scans/{scan_id}/jobs", status_code=status.HTTP_202_ACCEPTED, response_model=schemas.JobPublic)
-def start_job(scan: ScanDep, body: schemas.JobCreate, session: SessionDep, enqueuer: EnqueuerDep) -> Job:
+def start_job(scan: ScanDep, body: schemas.JobCreate, session: SessionDep, enqueuer: EnqueuerDep,
+              settings: SettingsDep) -> Job:
     active = session.scalar(select(Job).where(Job.scan_id == scan.id, Job.status.in_(("queued", "running"))))
     if active is not None:
         raise HTTPException(409, f"job {active.id} is still {active.status} on this scan; cancel it or wait")
     try:
         stages = job_ops.plan_stages(scan, body.from_stage, body.to_stage)
+        job_ops.check_server_requirements(stages, body.params, settings)
         job = job_ops.create_job(session, scan, stages, {k: v for k, v in body.params.items()})
+        session.commit()
     except InputError as exc:
         raise HTTPException(422, str(exc)) from None
-    session.commit()
+    except IntegrityError:  # another request started a job on this scan since the check above
+        session.rollback()
+        raise HTTPException(409, "another job was just started on this scan; cancel it or wait") from None
     enqueuer.enqueue(stages[0], job.id)
     return job
 

@@ -17,9 +17,8 @@ from services.api import schemas
 from services.api.deps import CurrentOrg, ScanDep, SessionDep, SettingsDep, StorageDep
 from services.api.uploads import check_checksum, extract_archive, receive_to_file, remove
 from splatscan.errors import SplatScanError
-from splatscan.infra import layout
-from splatscan.infra.db import Scan
-from splatscan.infra.storage import get_tree, put_tree
+from splatscan.infra import layout, scanstore
+from splatscan.infra.db import Job, Scan
 from splatscan.scene.scandir import SCAN_FORMAT, ScanDir
 
 router = APIRouter(prefix="/scans", tags=["scans"])
@@ -46,6 +45,30 @@ def list_scans(session: SessionDep, org: CurrentOrg, limit: Annotated[int, Query
 @router.get("/{scan_id}", response_model=schemas.ScanPublic)
 def get_scan(scan: ScanDep) -> Scan:
     return scan
+
+
+def _no_active_job(session, scan: Scan) -> None:
+    """409 while a job runs on the scan: its stages read and replace the same files."""
+    active = session.scalar(select(Job.id).where(Job.scan_id == scan.id, Job.status.in_(("queued", "running"))))
+    if active is not None:
+        raise HTTPException(409, f"job {active} is running on this scan; cancel it or wait before replacing its files")
+
+
+def _end_transaction(session) -> None:
+    """Release the request's database transaction before a long transfer (a transaction open
+    through an upload holds its locks and a connection for minutes); the row stays loaded."""
+    session.commit()
+
+
+def _replace_video(session, storage, scan_id: str, key: str, n: int, digest: str) -> None:
+    """Point the scan at its new video (a fresh transaction) and delete a previous video
+    stored under another name."""
+    scan = session.get(Scan, scan_id)
+    old = scan.video_key
+    scan.video_key, scan.video_bytes, scan.video_sha256 = key, n, digest
+    session.commit()
+    if old and old != key:
+        storage.delete(old)
 
 
 def _video_name(filename: str) -> str:
@@ -78,6 +101,8 @@ async def upload_video(scan: ScanDep, request: Request, session: SessionDep, sto
                        settings: SettingsDep, sha256: Sha256Header = None,
                        filename: Annotated[str, Query(description="original name; its suffix is kept")] = "video.mp4"):
     key = layout.source_key(scan.id, _video_name(filename))
+    _no_active_job(session, scan)
+    _end_transaction(session)
     path, n, digest = await receive_to_file(request, settings.max_upload_bytes, settings.work_dir / "uploads")
     try:
         check_checksum(sha256, digest)
@@ -85,8 +110,7 @@ async def upload_video(scan: ScanDep, request: Request, session: SessionDep, sto
         await run_in_threadpool(storage.put_file, key, path)
     finally:
         remove(path)
-    scan.video_key, scan.video_bytes, scan.video_sha256 = key, n, digest
-    session.commit()
+    await run_in_threadpool(_replace_video, session, storage, scan.id, key, n, digest)
     return {"key": key, "bytes": n, "sha256": digest}
 
 
@@ -108,6 +132,8 @@ def video_upload_complete(scan: ScanDep, body: schemas.UploadComplete, session: 
     import hashlib
 
     key = layout.source_key(scan.id, _video_name(filename))
+    _no_active_job(session, scan)
+    _end_transaction(session)
     info = storage.stat(key)
     if info is None:
         raise HTTPException(409, f"no object at {key}: upload to the pre-signed URL first")
@@ -116,9 +142,8 @@ def video_upload_complete(scan: ScanDep, body: schemas.UploadComplete, session: 
         while chunk := f.read(1024 * 1024):
             digest.update(chunk)
     check_checksum(body.sha256, digest.hexdigest())
-    scan.video_key, scan.video_bytes, scan.video_sha256 = key, info.size, digest.hexdigest()
-    session.commit()
-    return {"key": key, "bytes": info.size, "sha256": scan.video_sha256}
+    _replace_video(session, storage, scan.id, key, info.size, digest.hexdigest())
+    return {"key": key, "bytes": info.size, "sha256": digest.hexdigest()}
 
 
 def _import_tree(scan: Scan, root: Path, storage, *, want: str) -> dict:
@@ -137,10 +162,15 @@ def _import_tree(scan: Scan, root: Path, storage, *, want: str) -> dict:
         # name files by their path inside the archive, not the server's temporary folder
         raise HTTPException(422, f"archive rejected: {str(exc).replace(f'{root}/', '').replace(str(root), '.')}") \
             from None
-    keep = {p.relative_to(root).as_posix() for p in root.rglob("*") if p.is_file()}
-    if want == "ground-truth":
-        keep = {k for k in keep if k.startswith("gt/")}
-    put_tree(storage, layout.scan_prefix(scan.id), root, only=keep)
+    files = {p.relative_to(root).as_posix() for p in root.rglob("*") if p.is_file()}
+    if want == "ground-truth":  # the new gt/ replaces the old one; everything else stays
+        old_gt = {k for k in scanstore.read_manifest(storage, scan.id) if k.startswith("gt/")}
+        staged = scanstore.stage_files(storage, scan.id, root, {k for k in files if k.startswith("gt/")},
+                                       removed=old_gt)
+    else:  # a new reconstruction replaces the scan's files (ground truth kept unless it brings its own)
+        staged = scanstore.stage_files(storage, scan.id, root, files, replace=True,
+                                       keep_prefixes=() if sd.has_gt else ("gt/",))
+    scanstore.switch(storage, staged)
     return {"views": len(views), "gaussians": n_gauss, "masks": n_masks, "has_gt": sd.has_gt}
 
 
@@ -149,6 +179,8 @@ def _import_tree(scan: Scan, root: Path, storage, *, want: str) -> dict:
                     "optionally images/, masks/ and gt/")
 async def import_reconstruction(scan: ScanDep, request: Request, session: SessionDep, storage: StorageDep,
                                 settings: SettingsDep, sha256: Sha256Header = None):
+    _no_active_job(session, scan)
+    _end_transaction(session)
     path, _, digest = await receive_to_file(request, settings.max_upload_bytes, settings.work_dir / "uploads")
     tmp = Path(tempfile.mkdtemp(prefix="import-", dir=path.parent))
     try:
@@ -172,6 +204,8 @@ async def upload_ground_truth(scan: ScanDep, request: Request, session: SessionD
                               settings: SettingsDep):
     if not scan.has_reconstruction:
         raise HTTPException(409, "import or reconstruct the scan before uploading ground truth")
+    _no_active_job(session, scan)
+    _end_transaction(session)
     path, _, _ = await receive_to_file(request, settings.max_upload_bytes, settings.work_dir / "uploads")
     tmp = Path(tempfile.mkdtemp(prefix="gt-", dir=path.parent))
     try:
@@ -181,7 +215,7 @@ async def upload_ground_truth(scan: ScanDep, request: Request, session: SessionD
             raise HTTPException(422, "archive rejected: no gt/objects.json in it")
         staging = tmp / "scan"
         await run_in_threadpool(shutil.copytree, gt_dir, staging / "gt")
-        await run_in_threadpool(get_tree, storage, f"{layout.scan_prefix(scan.id)}/sparse", staging / "sparse")
+        await run_in_threadpool(scanstore.fetch, storage, scan.id, staging, under="sparse/")
         out = await run_in_threadpool(_import_tree, scan, staging, storage, want="ground-truth")
     finally:
         remove(path)

@@ -26,7 +26,7 @@ def detect(
     sam: Optional[Path] = typer.Option(None, "--sam", help="SAM checkpoint, e.g. sam_vit_h_4b8939.pth."),
     sam_type: str = typer.Option(D.sam_type, "--sam-type", help="vit_h | vit_l | vit_b | auto (from the weights, "
                                  "or a <checkpoint>.json config beside the checkpoint)."),
-    device: str = typer.Option(D.device, "--device", help="cpu | cuda | cuda:N."),
+    device: str = typer.Option(D.device, "--device", help="auto (CUDA when present) | cpu | cuda | cuda:N."),
     batch: int = typer.Option(D.batch, "--batch", help="Views per model batch."),
     box_threshold: float = typer.Option(D.box_threshold, "--box-threshold", help="Default OWLv2 box score threshold."),
     nms_iou: float = typer.Option(D.nms_iou, "--nms-iou", help="Per-class NMS IoU threshold."),

@@ -18,6 +18,7 @@ from splatscan.detect.base import Detector
 from splatscan.detect.classes import ClassSpec, class_specs
 from splatscan.detect.drone import DroneMasks
 from splatscan.detect.provenance import checkpoint_hashes
+from splatscan.devices import resolve_device
 from splatscan.errors import FormatError, InputError
 from splatscan.progress import ProgressFn, no_progress
 from splatscan.scene.masks import MaskRecord, ViewMasks
@@ -33,7 +34,7 @@ class DetectParams:
     owlv2: str | None = None  # folder of google/owlv2-large-patch14-ensemble (transformers layout)
     sam: str | None = None  # SAM checkpoint, e.g. sam_vit_h_4b8939.pth
     sam_type: str = "auto"  # vit_h | vit_l | vit_b | auto (sidecar config, else from the weights)
-    device: str = "cpu"
+    device: str = "auto"  # auto (CUDA when present) | cpu | cuda | cuda:N
     batch: int = 1  # views per OWLv2 forward / SAM image-encoder batch
     box_threshold: float = 0.1  # default OWLv2 score threshold; the class file may override per class
     nms_iou: float = 0.3
@@ -87,11 +88,8 @@ def _check_params(p: DetectParams) -> None:
     if p.detector == "owlv2-sam" and (not p.owlv2 or not p.sam):
         raise InputError("the owlv2-sam detector needs --owlv2 DIR (OWLv2 model folder) and --sam CHECKPOINT "
                          "(SAM weights); see docs/detection.md for where to get them")
-    if p.device.startswith("cuda"):
-        import torch
-
-        if not torch.cuda.is_available():
-            raise InputError(f"--device {p.device}: CUDA is not available on this machine; use --device cpu")
+    if p.detector == "owlv2-sam":
+        resolve_device(p.device)
 
 
 def make_detector(scan: ScanDir, params: DetectParams, specs: list[ClassSpec]) -> Detector:
@@ -105,7 +103,7 @@ def make_detector(scan: ScanDir, params: DetectParams, specs: list[ClassSpec]) -
 
     cfg = Owlv2SamConfig(nms_iou=params.nms_iou, min_confidence=params.min_confidence, max_boxes=params.max_boxes)
     return Owlv2SamDetector.from_files(params.owlv2, params.sam, specs, sam_type=params.sam_type,
-                                       device=params.device, config=cfg)
+                                       device=resolve_device(params.device), config=cfg)
 
 
 def read_view_image(scan: ScanDir, view: str) -> np.ndarray:
@@ -158,7 +156,9 @@ def run_detection(scan_root: str | Path, params: DetectParams = DetectParams(),
             origin = "other settings" if previous is not None else "unknown settings (no 'detection' record)"
             raise InputError(f"{scan.root}: {len(views) - len(todo)} view(s) already have masks made with {origin} "
                              f"({scan.path_scan_json} '{RECORD_KEY}'); pass --overwrite to redo every view")
-    summary = {"detector": params.detector, "views": len(views), "skipped": len(views) - len(todo),
+    summary = {"detector": params.detector,
+               "device": resolve_device(params.device) if params.detector == "owlv2-sam" else "cpu",
+               "views": len(views), "skipped": len(views) - len(todo),
                "processed": 0, "masks": 0, "per_class": {}, "seconds": 0.0, "views_per_s": None}
     if params.detector == "owlv2-sam" and Path(params.owlv2).is_dir() and Path(params.sam).is_file():
         # missing files are reported by the loaders, with the file named, when the models load

@@ -18,6 +18,9 @@ from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, relationship,
 MIGRATIONS_DIR = Path(__file__).with_name("migrations")
 
 
+ACTIVE_JOB = "status IN ('queued', 'running')"
+
+
 def utcnow() -> datetime:
     return datetime.now(timezone.utc)
 
@@ -82,6 +85,9 @@ class Job(Base):
     finished_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True))
     stage_runs: Mapped[list["StageRun"]] = relationship(order_by="StageRun.position",
                                                         cascade="all, delete-orphan")
+    # one queued or running job per scan, held by the database (the API's check alone races)
+    __table_args__ = (Index("uq_jobs_one_active_per_scan", "scan_id", unique=True,
+                            postgresql_where=text(ACTIVE_JOB), sqlite_where=text(ACTIVE_JOB)),)
 
 
 class StageRun(Base):
@@ -102,6 +108,8 @@ class StageRun(Base):
     error: Mapped[str | None] = mapped_column(Text)
     heartbeat_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True))  # watchdog.py
     requeues: Mapped[int] = mapped_column(Integer, default=0)  # re-sent by the watchdog
+    owner: Mapped[str | None] = mapped_column(String(64))  # the attempt holding the stage (worker.py)
+    worker_losses: Mapped[int] = mapped_column(Integer, default=0)  # attempts whose worker died
     __table_args__ = (UniqueConstraint("job_id", "stage", name="uq_stage_runs_job_stage"),)
 
 

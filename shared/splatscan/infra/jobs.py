@@ -38,6 +38,26 @@ def plan_stages(scan: Scan, first: str | None, last: str | None) -> list[str]:
     return stages
 
 
+SERVER_PARAMS = {"detection": ("owlv2", "sam", "sam_type")}  # settings of the server, not of a job
+
+
+def check_server_requirements(stages: list[str], params: dict[str, dict], settings) -> None:
+    """Refuse a job at submit that would fail later for want of server configuration (model
+    weights), or that names server files itself."""
+    for stage, names in SERVER_PARAMS.items():
+        given = sorted(set((params.get(stage) or {})) & set(names))
+        if given:
+            raise InputError(f"params.{stage}: {', '.join(given)} are server settings "
+                             f"(SPLATSCAN_DETECTION__{given[0].upper()}, …), not job parameters")
+    detector = (params.get("detection") or {}).get("detector", "owlv2-sam")
+    if "detection" in stages and detector == "owlv2-sam":
+        missing = settings.detection.missing()
+        if missing:
+            raise InputError(f"this server has no detection model weights configured: set {' and '.join(missing)} "
+                             f"on the API and the detection workers (docs/detection.md), or run the job with "
+                             f"params.detection.detector = \"simulated\" on a synthetic scan")
+
+
 def create_job(session: Session, scan: Scan, stages: list[str], params: dict[str, dict]) -> Job:
     unknown = sorted(set(params) - set(STAGES))
     if unknown:
@@ -51,13 +71,23 @@ def create_job(session: Session, scan: Scan, stages: list[str], params: dict[str
 
 
 def cancel_job(session: Session, job: Job) -> list[str]:
-    """Mark the job cancelled; returns the task ids of stages that may still be queued/running."""
+    """Mark the job and its unfinished stages cancelled; returns the task ids of the stages
+    that may still be queued or running. A running stage's guard sees the cancel within a
+    second and stops it (``worker.py``); whatever it still produces is never published."""
+    from sqlalchemy import select
+
+    session.scalar(select(Job).where(Job.id == job.id).with_for_update())  # the worker locks job first too
+    session.refresh(job)
     if job.status in ("succeeded", "failed", "cancelled"):
         return []
-    job.status, job.finished_at, job.error = "cancelled", utcnow(), "cancelled by the user"
+    now = utcnow()
+    job.status, job.finished_at, job.error = "cancelled", now, "cancelled by the user"
     tasks = []
     for r in job.stage_runs:
-        if r.status == "pending":
-            r.status = "cancelled"
+        if r.status in ("pending", "running"):
+            if r.status == "running":
+                r.message = "cancelled: stopping"
+            r.status, r.finished_at, r.owner = "cancelled", now, None
+            r.error = "cancelled by the user"
             tasks.append(f"{job.id}-{r.stage}")
     return tasks

@@ -1,13 +1,31 @@
-"""Object keys. Every key derives from the scan and job ids, so a stage that runs twice
-writes the same objects again instead of new ones."""
+"""Object keys. A scan's files are named by its manifest (``scanstore.py``) and live under
+``files/<token>/``, one token per published version; results are per job, so a stage that
+runs twice writes the same result objects again instead of new ones."""
+
+
+def manifest_key(scan_id: str) -> str:
+    return f"scans/{scan_id}/manifest.json"
+
+
+def files_root(scan_id: str) -> str:
+    return f"scans/{scan_id}/files"
+
+
+def files_prefix(scan_id: str, token: str) -> str:
+    return f"{files_root(scan_id)}/{token}"
 
 
 def scan_prefix(scan_id: str) -> str:
+    """Where scans published before the manifest keep their files (read, never written)."""
     return f"scans/{scan_id}/scan"
 
 
 def source_key(scan_id: str, filename: str) -> str:
     return f"scans/{scan_id}/source/{filename}"
+
+
+def scan_root(scan_id: str) -> str:
+    return f"scans/{scan_id}"
 
 
 def result_prefix(scan_id: str, job_id: str) -> str:

@@ -65,6 +65,23 @@ class CeleryEnqueuer:
     def revoke(self, task_id: str) -> None:
         self.app.control.revoke(task_id)
 
+    def holds(self, stage: str, task_id: str) -> bool | None:
+        """Whether the broker holds ``task_id``'s message: in the stage's queue (any priority
+        level) or reserved by a worker and not yet acknowledged. None for brokers other than
+        Redis (the watchdog then treats a long wait as a lost message)."""
+        if not str(self.app.conf.broker_url or "").startswith(("redis://", "rediss://")):
+            return None
+        needle = task_id.encode()  # "<job id>-<stage>": unique within the broker
+        with self.app.connection_for_read() as conn:
+            channel = conn.default_channel
+            client = channel.client
+            queue = queue_name(stage, self.prefix)
+            levels = [queue] + [f"{queue}{channel.sep}{p}" for p in channel.priority_steps if p]
+            for key in levels:
+                if any(needle in raw for raw in client.lrange(key, 0, -1)):
+                    return True
+            return any(needle in raw for raw in client.hvals(channel.unacked_key))
+
 
 def _default_app() -> Celery:
     from splatscan.infra.settings import get_settings

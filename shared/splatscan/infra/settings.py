@@ -28,6 +28,23 @@ class StorageSettings(BaseModel):
     public_endpoint: str | None = None     # host:port clients reach for pre-signed URLs
 
 
+class DetectionSettings(BaseModel):
+    """The detection workers' model weights: server settings, never job parameters (a client
+    must not name files on the server). Jobs that need them are refused at submit when unset."""
+    owlv2: Path | None = None  # SPLATSCAN_DETECTION__OWLV2: folder of google/owlv2-large-patch14-ensemble
+    sam: Path | None = None    # SPLATSCAN_DETECTION__SAM: SAM checkpoint, e.g. sam_vit_h_4b8939.pth
+    sam_type: str = "auto"     # SPLATSCAN_DETECTION__SAM_TYPE: vit_h | vit_l | vit_b | auto
+
+    def missing(self) -> list[str]:
+        """The settings a job running the OWLv2 + SAM detector needs and this server lacks."""
+        return [f"SPLATSCAN_DETECTION__{name.upper()}" for name in ("owlv2", "sam") if getattr(self, name) is None]
+
+    def params(self) -> dict:
+        """What the worker adds to a detection job's parameters."""
+        return {"owlv2": str(self.owlv2) if self.owlv2 else None, "sam": str(self.sam) if self.sam else None,
+                "sam_type": self.sam_type}
+
+
 class Settings(BaseSettings):
     model_config = SettingsConfigDict(env_prefix="SPLATSCAN_", env_nested_delimiter="__",
                                       env_file=".env", extra="ignore")
@@ -36,6 +53,7 @@ class Settings(BaseSettings):
     database_url: str = f"sqlite:///{DEFAULT_HOME / 'splatscan.db'}"
     database_schema: str | None = None       # PostgreSQL schema (search_path); tests use one per run
     storage: StorageSettings = Field(default_factory=StorageSettings)
+    detection: DetectionSettings = Field(default_factory=DetectionSettings)
     broker_url: str = "redis://127.0.0.1:6379/0"
     queue_prefix: str = "splatscan"          # queue names are "<prefix>.<stage>"
     visibility_timeout_s: int = 12 * 3600    # > the longest stage (3DGS training runs hours)
@@ -52,7 +70,9 @@ class Settings(BaseSettings):
     rate_limit_burst: int = 60               # …and the burst above it
     watchdog_stale_s: float = 600.0          # a running stage without a heartbeat this long is lost
     heartbeat_s: float = 30.0                # how often a running stage proves it is alive
-    task_max_retries: int = 5
+    task_max_retries: int = 5                # transient errors (store, database unreachable) per stage
+    stage_max_worker_losses: int = Field(3, ge=1)  # a stage whose worker died this often fails (resumably)
+    cancel_grace_s: float = Field(5.0, ge=0.0)     # a cancelled stage ignoring it is ended after this
 
     @model_validator(mode="after")
     def _no_dev_secrets_in_production(self) -> "Settings":

@@ -42,6 +42,7 @@ class Storage(Protocol):
     def get_file(self, key: str, path: Path) -> None: ...
     def stat(self, key: str) -> ObjectInfo | None: ...
     def list(self, prefix: str) -> Iterator[ObjectInfo]: ...
+    def delete(self, key: str) -> None: ...
     def delete_prefix(self, prefix: str) -> int: ...
     def presigned_put_url(self, key: str, expires_s: int) -> str | None: ...
 
@@ -91,6 +92,9 @@ class LocalStorage:
         for p in sorted(base.rglob("*")):
             if p.is_file() and not p.name.startswith("."):
                 yield ObjectInfo(p.relative_to(self.root).as_posix(), p.stat().st_size)
+
+    def delete(self, key: str) -> None:
+        self._path(key).unlink(missing_ok=True)
 
     def delete_prefix(self, prefix: str) -> int:
         n = 0
@@ -173,6 +177,9 @@ class S3Storage:
         objs = self._call(lambda: list(self.client.list_objects(self.bucket, prefix=prefix, recursive=True)))
         for o in sorted(objs, key=lambda o: o.object_name):
             yield ObjectInfo(o.object_name, o.size, o.etag)
+
+    def delete(self, key: str) -> None:
+        self._call(self.client.remove_object, self.bucket, check_key(key))
 
     def delete_prefix(self, prefix: str) -> int:
         from minio.deleteobjects import DeleteObject

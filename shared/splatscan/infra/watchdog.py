@@ -9,9 +9,12 @@ and a sweep fails the ones whose worker is gone, with a message that says how to
     the stage and the job become "failed" and the error names the stage to resume from
     (``POST /v1/scans/{id}/jobs`` with ``from_stage``). Its outputs were never published (a
     stage publishes only when it finished), so nothing half-made is visible as finished.
-  * a *pending* stage that nothing picked up for ``queued_after_s`` (its queue message was
-    lost, e.g. the broker restarted without persistence) is sent again, up to
-    ``max_requeues`` times; then the job fails the same resumable way.
+  * a *pending* stage that nothing picked up for ``queued_after_s`` is looked up in the
+    broker: while its message is still queued (a long queue) it only says so; a message the
+    broker no longer holds (lost, e.g. the broker restarted without persistence) is sent
+    again, up to ``max_requeues`` times; then the job fails the same resumable way. A re-sent
+    message never runs next to the first one: the worker takes a stage under a row lock
+    (``worker.py``).
   A redelivered message of a job the sweep failed is dropped by the worker (the job is no
   longer active), so a late worker cannot resurrect it.
 - ``run_forever()``: the sweep every ``interval_s`` (``splatscan watchdog``)."""
@@ -19,7 +22,9 @@ and a sweep fails the ones whose worker is gone, with a message that says how to
 from __future__ import annotations
 
 import logging
+import os
 import threading
+import time
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
 
@@ -51,6 +56,7 @@ class WatchdogConfig:
 class SweepReport:
     failed: list[tuple[str, str]] = field(default_factory=list)    # (job id, stage)
     requeued: list[tuple[str, str]] = field(default_factory=list)  # (job id, stage)
+    waiting: list[tuple[str, str]] = field(default_factory=list)   # (job id, stage): still in its queue
 
 
 def _aware(t: datetime | None) -> datetime | None:
@@ -64,11 +70,24 @@ def resume_hint(job: Job, stage: str) -> str:
 
 def _fail(job: Job, run: StageRun, reason: str, now: datetime) -> None:
     message = f"{run.stage} {reason}; nothing of this attempt was published; {resume_hint(job, run.stage)}"
-    run.status, run.error, run.finished_at = "failed", message, now
+    run.status, run.error, run.finished_at, run.owner = "failed", message, now, None
     job.status, job.error, job.finished_at = "failed", message, now
     for r in job.stage_runs:
         if r.status == "pending":
             r.status = "skipped"
+
+
+def _held(enqueuer, stage: str, task_id: str) -> bool:
+    """Whether the broker still holds the stage's message (queued, or reserved by a worker).
+    An enqueuer that cannot tell answers None: the message counts as lost after the wait."""
+    holds = getattr(enqueuer, "holds", None)
+    if holds is None:
+        return False
+    try:
+        return bool(holds(stage, task_id))
+    except Exception as exc:  # the broker is down: nothing can be re-sent now anyway
+        log.warning("watchdog: cannot look into the %s queue: %s", stage, exc)
+        return True
 
 
 def sweep(sessions: sessionmaker, enqueuer=None, config: WatchdogConfig = WatchdogConfig(),
@@ -100,6 +119,11 @@ def sweep(sessions: sessionmaker, enqueuer=None, config: WatchdogConfig = Watchd
                                      *(_aware(r.finished_at) for r in previous)) if t is not None])
             age = (now - since).total_seconds()
             if age <= config.queued_after_s:
+                continue
+            if _held(enqueuer, waiting.stage, f"{job.id}-{waiting.stage}"):
+                # a long queue, not a lost message: re-sending would only duplicate it
+                waiting.message = f"waiting in the {waiting.stage} queue for {age:.0f} s (its workers are busy)"
+                report.waiting.append((job.id, waiting.stage))
                 continue
             if enqueuer is not None and (waiting.requeues or 0) < config.max_requeues:
                 waiting.requeues = (waiting.requeues or 0) + 1
@@ -134,28 +158,67 @@ def run_forever(sessions: sessionmaker, enqueuer, config: WatchdogConfig,
 
 
 class Heartbeat:
-    """Stamps a stage run's ``heartbeat_at`` from a daemon thread while the stage runs.
-    Database errors are logged and retried at the next beat (the stage itself decides
-    whether they are fatal)."""
+    """The guard of a running stage, on a daemon thread: stamps the stage run's
+    ``heartbeat_at`` every ``every_s`` seconds while ``owner`` (the attempt's token) holds the
+    run, and every ``poll_s`` looks whether the stage must stop (its job was cancelled or
+    failed, or the run was taken from this attempt). Then ``stopped`` is set (the stage's
+    progress calls raise), and a stage still running ``grace_s`` later is ended with
+    ``os._exit`` when ``hard_stop`` (a process that runs stages only; its queue message is
+    then dropped on redelivery, the job being no longer active). Database errors are logged
+    and retried at the next beat (the stage itself decides whether they are fatal)."""
 
-    def __init__(self, sessions: sessionmaker, run_id: int, every_s: float = 30.0):
+    def __init__(self, sessions: sessionmaker, run_id: int, every_s: float = 30.0, *, owner: str | None = None,
+                 job_id: str | None = None, poll_s: float = 1.0, grace_s: float = 5.0, hard_stop: bool = False):
         self.sessions, self.run_id, self.every_s = sessions, run_id, every_s
+        self.owner, self.job_id = owner, job_id
+        self.poll_s, self.grace_s, self.hard_stop = min(poll_s, every_s), grace_s, hard_stop
+        self.stopped = threading.Event()
+        self.reason = ""
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._loop, name=f"heartbeat-{run_id}", daemon=True)
 
     def beat(self) -> None:
         with self.sessions.begin() as s:
             run = s.get(StageRun, self.run_id)
-            if run is not None:
+            if run is not None and (self.owner is None or run.owner == self.owner):
                 run.heartbeat_at = utcnow()
 
+    def check(self) -> str | None:
+        """Why the stage must stop, or None."""
+        if self.job_id is None:
+            return None
+        with self.sessions() as s:
+            job = s.get(Job, self.job_id)
+            run = s.get(StageRun, self.run_id)
+            if job is None or run is None:
+                return "the job was deleted"
+            if job.status == "cancelled":
+                return "cancelled by the user"
+            if job.status not in ACTIVE:
+                return f"the job is {job.status}"
+            if self.owner is not None and run.owner != self.owner:
+                return "another attempt took the stage over"
+        return None
+
     def _loop(self) -> None:
+        last_beat = float("-inf")
+        stop_at = None
         while True:
             try:
-                self.beat()
+                if time.monotonic() - last_beat >= self.every_s:
+                    self.beat()
+                    last_beat = time.monotonic()
+                if stop_at is None and (reason := self.check()):
+                    self.reason, stop_at = reason, time.monotonic() + self.grace_s
+                    self.stopped.set()
+                    log.warning("stage run %s must stop: %s", self.run_id, reason)
             except Exception as exc:
                 log.warning("heartbeat of stage run %s failed: %s: %s", self.run_id, type(exc).__name__, exc)
-            if self._stop.wait(self.every_s):
+            if stop_at is not None and time.monotonic() >= stop_at and self.hard_stop:
+                log.error("stage run %s did not stop %.0f s after %s: ending the worker process",
+                          self.run_id, self.grace_s, self.reason)
+                os._exit(75)
+            if self._stop.wait(self.poll_s):
                 return
 
     def start(self) -> "Heartbeat":
@@ -164,11 +227,10 @@ class Heartbeat:
 
     def stop(self) -> None:
         self._stop.set()
-        self._thread.join(timeout=max(5.0, self.every_s))
+        self._thread.join(timeout=max(5.0, self.poll_s))
 
     def __enter__(self) -> "Heartbeat":
         return self.start()
 
     def __exit__(self, *exc) -> None:
         self.stop()
-

@@ -1,7 +1,19 @@
 """Running one stage of a job: what every stage's Celery task (and the in-process runner of
 ``splatscan serve``) does. Fetch the job's state, download the stage's inputs, call the
 stage's entry function through ``splatscan.pipeline.run_stage``, upload its outputs, write
-progress and the result to the database, and name the next stage."""
+progress and the result to the database, and name the next stage.
+
+The state machine's guarantees:
+- one attempt holds a stage (``stage_runs.owner``, taken under a row lock): a duplicate
+  delivery while the holder's heartbeat is fresh waits (``StageBusy``), one whose holder
+  went silent takes over, and after ``max_worker_losses`` dead holders the stage fails
+  resumably instead of being redelivered forever;
+- only the holder of a still-active job publishes, in the same transaction that ends the
+  stage, so a stage that ends after a cancel or after the watchdog failed it changes
+  nothing;
+- a cancel stops the stage: progress calls raise at once, and a stage that does not report
+  (native code) is ended by the guard thread after ``cancel_grace_s`` (process workers);
+- a scan's files switch as a whole (``scanstore``): a crash mid-publish leaves the old set."""
 
 from __future__ import annotations
 
@@ -12,28 +24,38 @@ import platform
 import shutil
 import time
 import traceback
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
-from sqlalchemy.exc import DBAPIError, OperationalError
-from sqlalchemy.orm import sessionmaker
+from sqlalchemy import select
+from sqlalchemy.exc import DBAPIError, InterfaceError, OperationalError
+from sqlalchemy.orm import Session, sessionmaker
 
 from splatscan import inventory, pipeline, stages
 from splatscan.errors import InputError
-from splatscan.infra import layout, records
+from splatscan.infra import layout, records, scanstore
 from splatscan.infra.db import Job, Scan, StageRun, utcnow
 from splatscan.infra.storage import Storage, TransientStorageError, get_tree, put_tree
-from splatscan.infra.watchdog import Heartbeat
+from splatscan.infra.watchdog import ACTIVE, Heartbeat, resume_hint
 
 log = logging.getLogger(__name__)
 
-TRANSIENT_ERRORS = (TransientStorageError, OperationalError, ConnectionError, TimeoutError)
+TRANSIENT_ERRORS = (TransientStorageError, OperationalError, InterfaceError, ConnectionError, TimeoutError)
 PACKAGES = ("splatscan", "numpy", "scipy", "torch", "torchvision", "pycolmap", "gsplat", "transformers",
             "segment-anything", "hdbscan", "numba", "pycocotools", "opencv-python-headless")
+LOCAL_ONLY = (scanstore.CACHE_INDEX,)  # a worker's bookkeeping in its scan copy, never published
 
 
 class JobCancelled(Exception):
-    pass
+    """The stage must stop: the job was cancelled or failed, or another attempt holds it."""
+
+
+class StageBusy(Exception):
+    """Another attempt holds this stage and is alive: try again in ``retry_in_s``."""
+
+    def __init__(self, stage: str, job_id: str, retry_in_s: float):
+        super().__init__(f"{stage} of job {job_id} is held by a live attempt; retry in {retry_in_s:.0f} s")
+        self.retry_in_s = retry_in_s
 
 
 @dataclass
@@ -42,6 +64,24 @@ class WorkerContext:
     storage: Storage
     work_dir: Path
     heartbeat_s: float = 30.0  # stage runs stamp heartbeat_at this often (splatscan.infra.watchdog)
+    max_worker_losses: int = 3  # a stage whose worker died this many times fails (resumably)
+    cancel_grace_s: float = 5.0  # a cancelled stage that does not stop by itself is ended after this
+    hard_stop: bool = False  # process workers: end the process when a cancelled stage ignores it
+    server_params: dict = field(default_factory=dict)  # stage -> parameters only the server sets (weights)
+
+    @property
+    def takeover_after_s(self) -> float:
+        """A holder whose heartbeat is older than this is gone (it beats every heartbeat_s)."""
+        return max(3.0 * self.heartbeat_s, 3.0)
+
+
+@dataclass(frozen=True)
+class Begun:
+    run_id: int
+    scan_id: str
+    owner: str
+    params: dict
+    results_job: str | None  # whose results/ the stage reads (evaluation: the scan's inventory job)
 
 
 def package_versions() -> dict[str, str]:
@@ -65,44 +105,100 @@ def _checkpoints(summary: dict) -> dict:
     return {}
 
 
-class _ProgressWriter:
-    """Throttled progress into the stage run's row; raises JobCancelled once the job is."""
+def is_transient(exc: BaseException) -> bool:
+    """Worth a retry: the store or the database did not answer. Constraint violations, bad
+    data and SQL errors are deterministic: rerunning the stage gives the same error."""
+    if isinstance(exc, DBAPIError):
+        return bool(exc.connection_invalidated) or isinstance(exc, (OperationalError, InterfaceError))
+    return isinstance(exc, TRANSIENT_ERRORS)
 
-    def __init__(self, ctx: WorkerContext, run_id: int, job_id: str, every_s: float = 0.5):
-        self.ctx, self.run_id, self.job_id, self.every_s = ctx, run_id, job_id, every_s
+
+class _ProgressWriter:
+    """Throttled progress into the stage run's row (only while this attempt holds it); raises
+    JobCancelled as soon as the guard saw the job cancelled or the stage taken away."""
+
+    def __init__(self, ctx: WorkerContext, begun: Begun, guard: Heartbeat, every_s: float = 1.0):
+        self.ctx, self.begun, self.guard, self.every_s = ctx, begun, guard, every_s
         self.last = 0.0
 
     def __call__(self, fraction: float, message: str = "") -> None:
+        if self.guard.stopped.is_set():
+            raise JobCancelled(self.guard.reason)
         now = time.monotonic()
         if now - self.last < self.every_s and fraction < 1.0:
             return
         self.last = now
         with self.ctx.sessions.begin() as s:
-            run = s.get(StageRun, self.run_id)
-            run.progress, run.message = float(min(max(fraction, 0.0), 1.0)), message[:500]
-            if s.get(Job, self.job_id).status == "cancelled":
-                raise JobCancelled()
+            run = s.get(StageRun, self.begun.run_id)
+            if run.owner == self.begun.owner:
+                run.progress, run.message = float(min(max(fraction, 0.0), 1.0)), message[:500]
 
 
-def _begin(ctx: WorkerContext, job_id: str, stage: str, task_id: str | None):
-    """Mark the stage running. Returns (run id, scan id, params) or None when there is nothing
-    to do (the job was cancelled or failed, or a redelivered message for a finished stage)."""
+def _lock(s: Session, job_id: str, stage: str) -> tuple[Job | None, StageRun | None]:
+    """The job and its stage run, row-locked (job first, as the cancel route does)."""
+    job = s.scalar(select(Job).where(Job.id == job_id).with_for_update())
+    if job is None:
+        return None, None
+    run = s.scalar(select(StageRun).where(StageRun.job_id == job_id, StageRun.stage == stage).with_for_update())
+    return job, run
+
+
+def _aware(t):
+    return t if t is None or t.tzinfo else t.replace(tzinfo=utcnow().tzinfo)
+
+
+def _results_job(job: Job, scan: Scan, stage: str) -> str | None:
+    """An evaluation reads the codebook result of its own job when the job ran one, else the
+    scan's inventory job's."""
+    if "results" not in stages.spec(stage).inputs:
+        return None
+    earlier = list(job.stages)[:list(job.stages).index(stage)]
+    return job.id if "codebook" in earlier else scan.inventory_job_id
+
+
+def _begin(ctx: WorkerContext, job_id: str, stage: str, task_id: str | None) -> Begun | None:
+    """Take the stage for this attempt. None when there is nothing to do (the job is no
+    longer active, the stage already ended, or it failed here after too many worker losses);
+    raises StageBusy while another live attempt holds it."""
     with ctx.sessions.begin() as s:
-        job = s.get(Job, job_id)
+        job, run = _lock(s, job_id, stage)
         if job is None:
             log.warning("job %s does not exist; dropping its %s task", job_id, stage)
             return None
-        run = next((r for r in job.stage_runs if r.stage == stage), None)
-        if run is None or job.status in ("cancelled", "failed") or run.status in ("succeeded", "cancelled"):
-            if run is not None and job.status == "cancelled" and run.status in ("pending", "running"):
-                run.status = "cancelled"
+        if run is None or job.status not in ACTIVE or run.status not in ("pending", "running"):
             return None
-        run.status, run.attempts, run.task_id = "running", run.attempts + 1, task_id
+        if run.status == "running" and run.owner is not None:
+            beat = _aware(run.heartbeat_at or run.started_at)
+            age = (utcnow() - beat).total_seconds() if beat else float("inf")
+            if age < ctx.takeover_after_s:
+                raise StageBusy(stage, job_id, ctx.takeover_after_s - age + 1.0)
+            run.worker_losses = (run.worker_losses or 0) + 1
+            log.warning("job %s stage %s: attempt %s went silent %.0f s ago (worker lost %d time(s))",
+                        job_id, stage, run.attempts, age, run.worker_losses)
+            if run.worker_losses >= ctx.max_worker_losses:
+                _fail_locked(job, run, f"{stage} failed: its worker died {run.worker_losses} times in a row "
+                                       f"(killed for memory? a crash in native code?), so it is not retried "
+                                       f"again; {resume_hint(job, stage)}")
+                return None
+        owner = scanstore.new_token()
+        run.status, run.attempts, run.task_id, run.owner = "running", run.attempts + 1, task_id, owner
         run.started_at = run.started_at or utcnow()
+        run.heartbeat_at = utcnow()
         run.error = None
         if job.status == "queued":
             job.status, job.started_at = "running", utcnow()
-        return run.id, job.scan_id, dict((job.params or {}).get(stage) or {})
+        scan = s.get(Scan, job.scan_id)
+        return Begun(run.id, job.scan_id, owner, dict((job.params or {}).get(stage) or {}),
+                     _results_job(job, scan, stage))
+
+
+def _fail_locked(job: Job, run: StageRun, message: str) -> None:
+    now = utcnow()
+    run.status, run.error, run.finished_at, run.owner = "failed", message, now, None
+    job.status, job.error, job.finished_at = "failed", message, now
+    for r in job.stage_runs:
+        if r.status == "pending":
+            r.status = "skipped"
 
 
 def _local_dirs(ctx: WorkerContext, scan_id: str, job_id: str) -> tuple[Path, Path]:
@@ -112,25 +208,37 @@ def _local_dirs(ctx: WorkerContext, scan_id: str, job_id: str) -> tuple[Path, Pa
 
 def _snapshot(root: Path) -> dict[str, tuple[int, int]]:
     return {p.relative_to(root).as_posix(): (p.stat().st_size, p.stat().st_mtime_ns)
-            for p in root.rglob("*") if p.is_file()} if root.is_dir() else {}
+            for p in root.rglob("*") if p.is_file() and p.name not in LOCAL_ONLY} if root.is_dir() else {}
 
 
-def _fetch_inputs(ctx: WorkerContext, scan: Scan, job_id: str, stage: str, scan_root: Path,
+def _fetch_video(ctx: WorkerContext, scan: Scan, scan_root: Path) -> Path:
+    """The uploaded video, downloaded again when the scan's video changed (its checksum)."""
+    if not scan.video_key:
+        raise InputError(f"scan {scan.id} has no uploaded video to ingest")
+    source = scan_root.parent / "source" / Path(scan.video_key).name
+    stamp = source.with_name(source.name + ".sha256")
+    current = stamp.read_text().strip() if stamp.is_file() else None
+    if not source.is_file() or current != (scan.video_sha256 or ""):
+        for old in source.parent.glob("*") if source.parent.is_dir() else []:
+            old.unlink()
+        ctx.storage.get_file(scan.video_key, source)
+        stamp.write_text(scan.video_sha256 or "")
+    return source
+
+
+def _fetch_inputs(ctx: WorkerContext, scan: Scan, begun: Begun, stage: str, scan_root: Path,
                   out_root: Path) -> Path | None:
     """Download what the stage's declaration names; returns the video's local path for a
     stage that takes it."""
     inputs = stages.spec(stage).inputs
     if "scan" in inputs:
-        get_tree(ctx.storage, layout.scan_prefix(scan.id), scan_root)
+        scanstore.fetch(ctx.storage, scan.id, scan_root)
     if "results" in inputs:
-        get_tree(ctx.storage, layout.result_prefix(scan.id, job_id), out_root)
+        if begun.results_job is None:
+            raise InputError(f"scan {scan.id} has no codebook result to {stage}: run the codebook first")
+        get_tree(ctx.storage, layout.result_prefix(scan.id, begun.results_job), out_root)
     if "video" in inputs:
-        if not scan.video_key:
-            raise InputError(f"scan {scan.id} has no uploaded video to ingest")
-        source = scan_root.parent / "source" / Path(scan.video_key).name
-        if not source.is_file():
-            ctx.storage.get_file(scan.video_key, source)
-        return source
+        return _fetch_video(ctx, scan, scan_root)
     return None
 
 
@@ -139,124 +247,163 @@ def _clear_for_rerun(ctx: WorkerContext, scan_id: str, stage: str, scan_root: Pa
     clears = stages.spec(stage).clears
     if "results" in clears and out_root.exists():
         shutil.rmtree(out_root)
-    if "masks" in clears and (scan_root / "masks").exists():
+    if "masks" in clears:
         # masks a killed attempt left in this worker's cache were never published: keep
         # only the store's (they may be a finished earlier detection's)
-        shutil.rmtree(scan_root / "masks")
-        get_tree(ctx.storage, f"{layout.scan_prefix(scan_id)}/masks", scan_root / "masks")
+        scanstore.fetch(ctx.storage, scan_id, scan_root, under="masks/")
     if "scan" in clears:
         for p in [p for p in scan_root.iterdir()] if scan_root.is_dir() else []:
             shutil.rmtree(p) if p.is_dir() else p.unlink()
 
 
-def _publish(ctx: WorkerContext, scan_id: str, job_id: str, stage: str, scan_root: Path, out_root: Path,
-             before: dict, summary: dict) -> None:
-    """Upload the scan files the stage changed, then its declared publish step."""
-    changed = {k for k, v in _snapshot(scan_root).items() if before.get(k) != v}
-    put_tree(ctx.storage, layout.scan_prefix(scan_id), scan_root, only=changed)
+def _stage_outputs(ctx: WorkerContext, begun: Begun, job_id: str, stage: str, scan_root: Path, out_root: Path,
+                   before: dict, summary: dict):
+    """Upload what the stage made (invisible until the switch) and return the step that makes
+    it visible, run inside the transaction that ends the stage."""
+    scan_id = begun.scan_id
+    now = _snapshot(scan_root)
+    changed = {k for k, v in now.items() if before.get(k) != v}
+    removed = set(before) - set(now)
     declared = stages.spec(stage)
+    replace = "scan" in declared.clears
+    staged = (scanstore.stage_files(ctx.storage, scan_id, scan_root, changed, removed=removed, replace=replace,
+                                    token=begun.owner) if changed or removed or replace else None)
+    record = None
     if declared.publish == "inventory":
         from splatscan.scene import ScanDir
 
         scan_dir = ScanDir(scan_root)
         assets = inventory.read_inventory(out_root)
         thumbs = inventory.write_thumbnails(scan_dir, out_root, assets)
-        put_tree(ctx.storage, layout.result_prefix(scan_id, job_id), out_root)
         prefix = layout.result_prefix(scan_id, job_id)
-        views = [(v, c.width, c.height, f"{layout.scan_prefix(scan_id)}/images/{c.image_name}"
-                  if c.image_name and (scan_root / "images" / c.image_name).is_file() else None)
+        put_tree(ctx.storage, prefix, out_root)
+        files = staged.files if staged else scanstore.read_manifest(ctx.storage, scan_id)
+        views = [(v, c.width, c.height, files.get(f"images/{c.image_name}") if c.image_name else None)
                  for v, c in scan_dir.cameras.items()]
-        with ctx.sessions.begin() as s:
+
+        def record(s: Session) -> None:
             records.replace_views(s, scan_id, views)
             records.replace_inventory(s, scan_id, job_id, assets,
                                       {i: f"{prefix}/thumbnails/{p.name}" for i, p in thumbs.items()})
     elif declared.publish == "evaluation":
         put_tree(ctx.storage, layout.result_prefix(scan_id, job_id), out_root)
-        with ctx.sessions.begin() as s:
+
+        def record(s: Session) -> None:
             records.record_evaluation(s, scan_id, job_id, summary)
     elif declared.publish == "scan_flags":
-        with ctx.sessions.begin() as s:
+        def record(s: Session) -> None:
             setattr(s.get(Scan, scan_id), declared.scan_flag, True)
 
+    def commit(s: Session) -> None:
+        if record is not None:
+            record(s)
+            s.flush()
+        if staged is not None:
+            scanstore.switch(ctx.storage, staged)
+    return commit
 
-def _finish(ctx: WorkerContext, job_id: str, run_id: int, *, status: str, summary: dict | None = None,
-            error: str | None = None, params: dict | None = None) -> str | None:
-    """Record the stage's end; returns the next stage to enqueue (None at the end or on failure)."""
+
+def _finish(ctx: WorkerContext, job_id: str, stage: str, begun: Begun, *, status: str, summary: dict | None = None,
+            error: str | None = None, params: dict | None = None, commit=None) -> str | None:
+    """End the stage, if this attempt still holds it and the job is still active (else the
+    outcome is dropped: nothing published, nothing changed). Returns the next stage to
+    enqueue (None at the end, on failure, or when dropped)."""
     with ctx.sessions.begin() as s:
-        job, run = s.get(Job, job_id), s.get(StageRun, run_id)
-        run.status, run.finished_at = status, utcnow()
+        job, run = _lock(s, job_id, stage)
+        if run is None or run.owner != begun.owner or run.status != "running" or job.status not in ACTIVE:
+            if run is not None and job.status == "cancelled" and run.owner == begun.owner:
+                run.status, run.owner, run.finished_at = "cancelled", None, utcnow()
+                run.error = "cancelled by the user"
+            log.warning("job %s stage %s: attempt ended (%s) after the stage was %s / the job %s; dropped",
+                        job_id, stage, status, run.status if run else "gone", job.status if job else "gone")
+            return None
+        if commit is not None:
+            commit(s)
+        run.status, run.finished_at, run.owner = status, utcnow(), None
         if run.started_at is not None:
-            started = run.started_at if run.started_at.tzinfo else run.started_at.replace(tzinfo=utcnow().tzinfo)
-            run.duration_s = (run.finished_at - started).total_seconds()
+            run.duration_s = (run.finished_at - _aware(run.started_at)).total_seconds()
         run.error = error
         if summary is not None:
             run.summary, run.progress = summary, 1.0
             repro = copy.deepcopy(job.reproducibility or {})  # a new object, or the JSON change goes unseen
             repro.setdefault("stages", {})[run.stage] = {
                 "params": params or {}, "seeds": _seeds(params or {}), "checkpoints": _checkpoints(summary),
-                "packages": package_versions(), "host": platform.node()}
+                "packages": package_versions()}
             job.reproducibility = repro
         if status == "failed":
-            job.status, job.error, job.finished_at = "failed", error, utcnow()
-            for r in job.stage_runs:
-                if r.status == "pending":
-                    r.status = "skipped"
+            _fail_locked(job, run, error or f"{stage} failed")
             return None
         if status == "cancelled":
             return None
-        stages = list(job.stages)
-        i = stages.index(run.stage)
-        if i + 1 < len(stages):
-            return stages[i + 1]
+        order = list(job.stages)
+        i = order.index(run.stage)
+        if i + 1 < len(order):
+            return order[i + 1]
         job.status, job.finished_at = "succeeded", utcnow()
         return None
 
 
+def _release(ctx: WorkerContext, job_id: str, stage: str, begun: Begun, exc: BaseException) -> None:
+    """A transient error: give the stage back (pending) so that the retry starts at once
+    rather than waiting for this attempt's heartbeat to go stale. Best effort: the database
+    may be what failed."""
+    try:
+        with ctx.sessions.begin() as s:
+            job, run = _lock(s, job_id, stage)
+            if run is not None and run.owner == begun.owner and run.status == "running":
+                run.status, run.owner, run.heartbeat_at = "pending", None, utcnow()
+                run.message = f"retrying after a transient error: {type(exc).__name__}: {exc}"[:500]
+    except Exception as release_exc:
+        log.warning("could not release %s of job %s: %s", stage, job_id, release_exc)
+
+
 def fail_stage(ctx: WorkerContext, job_id: str, stage: str, message: str) -> None:
-    """Mark a stage (and its job) failed: a deterministic error, or retries exhausted."""
+    """Mark a stage (and its job) failed: retries exhausted. A stage that already ended, or
+    a job no longer active, is left as it is."""
     with ctx.sessions.begin() as s:
-        job = s.get(Job, job_id)
-        run = next((r for r in job.stage_runs if r.stage == stage), None) if job else None
-        run_id = run.id if run else None
-    if run_id is not None:
-        _finish(ctx, job_id, run_id, status="failed", error=message)
+        job, run = _lock(s, job_id, stage)
+        if run is not None and job.status in ACTIVE and run.status in ("pending", "running"):
+            _fail_locked(job, run, message)
 
 
 def process_stage(ctx: WorkerContext, job_id: str, stage: str, task_id: str | None = None) -> str | None:
     """Run ``stage`` of job ``job_id``. Returns the next stage to enqueue, or None. Transient
-    errors propagate (the caller retries); any other error fails the job with its message."""
+    errors propagate (the caller retries), as does StageBusy (the caller retries later); any
+    other error fails the job with its message."""
     begun = _begin(ctx, job_id, stage, task_id)
     if begun is None:
         return _next_if_done(ctx, job_id, stage)
-    run_id, scan_id, overrides = begun
-    heartbeat = Heartbeat(ctx.sessions, run_id, ctx.heartbeat_s).start()
+    guard = Heartbeat(ctx.sessions, begun.run_id, ctx.heartbeat_s, owner=begun.owner, job_id=job_id,
+                      grace_s=ctx.cancel_grace_s, hard_stop=ctx.hard_stop).start()
     try:
         with ctx.sessions() as s:
-            scan = s.get(Scan, scan_id)
-        scan_root, out_root = _local_dirs(ctx, scan_id, job_id)
-        source = _fetch_inputs(ctx, scan, job_id, stage, scan_root, out_root)
+            scan = s.get(Scan, begun.scan_id)
+        scan_root, out_root = _local_dirs(ctx, begun.scan_id, job_id)
+        source = _fetch_inputs(ctx, scan, begun, stage, scan_root, out_root)
+        overrides = {**begun.params, **ctx.server_params.get(stage, {})}
         if "video" in stages.spec(stage).inputs:  # ingestion: the scan record names the scan and its classes
             overrides = {"name": scan.name, "classes": list(scan.classes), **overrides}
         params = pipeline.make_params(stage, overrides)
-        _clear_for_rerun(ctx, scan_id, stage, scan_root, out_root)
+        _clear_for_rerun(ctx, begun.scan_id, stage, scan_root, out_root)
         before = _snapshot(scan_root)
+        progress = _ProgressWriter(ctx, begun, guard)
         summary = pipeline.run_stage(stage, scan_root=scan_root, out_root=out_root, params=params,
-                                     source=source, progress=_ProgressWriter(ctx, run_id, job_id))
-        _publish(ctx, scan_id, job_id, stage, scan_root, out_root, before, summary)
-        return _finish(ctx, job_id, run_id, status="succeeded", summary=summary,
-                       params=pipeline.params_dict(params))
-    except JobCancelled:
-        return _finish(ctx, job_id, run_id, status="cancelled", error="cancelled by the user")
-    except TRANSIENT_ERRORS:
-        raise
-    except DBAPIError:
-        raise
-    except Exception as exc:  # deterministic: fail the job with a readable message
+                                     source=source, progress=progress)
+        progress(1.0, "publishing")
+        commit = _stage_outputs(ctx, begun, job_id, stage, scan_root, out_root, before, summary)
+        return _finish(ctx, job_id, stage, begun, status="succeeded", summary=summary,
+                       params=pipeline.params_dict(params), commit=commit)
+    except JobCancelled as exc:
+        return _finish(ctx, job_id, stage, begun, status="cancelled", error=str(exc) or "cancelled by the user")
+    except Exception as exc:
+        if is_transient(exc):
+            _release(ctx, job_id, stage, begun, exc)
+            raise
         log.error("job %s stage %s failed:\n%s", job_id, stage, traceback.format_exc())
         message = f"{stage} failed: {type(exc).__name__}: {exc}"
-        return _finish(ctx, job_id, run_id, status="failed", error=message)
+        return _finish(ctx, job_id, stage, begun, status="failed", error=message)
     finally:
-        heartbeat.stop()
+        guard.stop()
 
 
 def _next_if_done(ctx: WorkerContext, job_id: str, stage: str) -> str | None:
@@ -264,22 +411,26 @@ def _next_if_done(ctx: WorkerContext, job_id: str, stage: str) -> str | None:
     the first delivery died between finishing and enqueueing the next stage."""
     with ctx.sessions() as s:
         job = s.get(Job, job_id)
-        if job is None or job.status in ("cancelled", "failed", "succeeded"):
+        if job is None or job.status not in ACTIVE:
             return None
         runs = {r.stage: r for r in job.stage_runs}
         if stage in runs and runs[stage].status == "succeeded":
-            stages = list(job.stages)
-            i = stages.index(stage)
-            if i + 1 < len(stages) and runs[stages[i + 1]].status == "pending":
-                return stages[i + 1]
+            order = list(job.stages)
+            i = order.index(stage)
+            if i + 1 < len(order) and runs[order[i + 1]].status == "pending":
+                return order[i + 1]
     return None
 
 
-def make_context(settings) -> WorkerContext:
-    """A worker's database sessions, object store and local work folder, from ``settings``."""
+def make_context(settings, *, hard_stop: bool = True) -> WorkerContext:
+    """A worker's database sessions, object store and local work folder, from ``settings``.
+    ``hard_stop``: this process runs stages only (a Celery pool child, ``splatscan serve``'s
+    worker child), so a cancelled stage that ignores the cancel may end the process."""
     from splatscan.infra.db import make_engine, make_session_factory
     from splatscan.infra.storage import make_storage
 
     engine = make_engine(settings.database_url, settings.database_schema)
     return WorkerContext(make_session_factory(engine), make_storage(settings), Path(settings.work_dir),
-                         heartbeat_s=getattr(settings, "heartbeat_s", 30.0))
+                         heartbeat_s=settings.heartbeat_s, max_worker_losses=settings.stage_max_worker_losses,
+                         cancel_grace_s=settings.cancel_grace_s, hard_stop=hard_stop,
+                         server_params={"detection": settings.detection.params()})

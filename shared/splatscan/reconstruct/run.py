@@ -33,10 +33,11 @@ class ReconstructParams:
     peak_threshold: float = 0.0067  # SIFT; lower (e.g. 0.002) for low-contrast scenes
     num_threads: int = -1
     # 3DGS (the paper: vanilla 3DGS, 30k iterations)
-    iterations: int = 30_000
-    device: str = "cpu"  # cpu | cuda
+    iterations: int | None = None  # None: 30k on CUDA; on the CPU as many as fit cpu_budget_s
+    device: str = "auto"  # auto (CUDA when present) | cpu | cuda
+    cpu_budget_s: float = 3600.0  # CPU training time aimed for when iterations is None
     sh_degree: int = 3
-    downscale: int = 1
+    downscale: int | None = None  # None: 1 on CUDA; on the CPU the images' long side brought to 640
     max_gaussians: int = 200_000  # CPU only
     max_init_points: int | None = None  # subsample the SfM points (small CPU runs)
     test_every: int = 8
@@ -56,7 +57,8 @@ class ReconstructParams:
                          num_threads=self.num_threads, seed=self.seed)
 
     def train(self) -> TrainParams:
-        return TrainParams(iterations=self.iterations, device=self.device, sh_degree=self.sh_degree,
+        return TrainParams(iterations=self.iterations, device=self.device, cpu_budget_s=self.cpu_budget_s,
+                           sh_degree=self.sh_degree,
                            downscale=self.downscale, max_gaussians=self.max_gaussians, test_every=self.test_every,
                            max_init_points=self.max_init_points, threads=self.threads, seed=self.seed)
 

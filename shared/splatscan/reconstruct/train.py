@@ -12,6 +12,7 @@ sparse/0. Every ``test_every``-th frame (all its rig views) is held out for PSNR
 
 from __future__ import annotations
 
+import logging
 import math
 import time
 from dataclasses import asdict, dataclass, replace
@@ -22,13 +23,22 @@ import numpy as np
 from splatscan.errors import InputError
 from splatscan.progress import ProgressFn, no_progress
 from splatscan.scene import SH_C0, Camera, GaussianScene
+from splatscan.devices import resolve_device
 from splatscan.scene.scandir import ScanDir
+
+log = logging.getLogger(__name__)
+
+
+FULL_ITERATIONS = 30_000  # the paper's vanilla 3DGS
+CALIBRATION_STEPS = 10    # CPU auto: steps timed before the iteration count is chosen
+CPU_MAX_SIDE = 640        # CPU auto: training images are downscaled (powers of 2) to at most this
 
 
 @dataclass(frozen=True)
 class TrainParams:
-    iterations: int = 30_000
-    device: str = "cpu"  # cpu | cuda
+    iterations: int | None = None  # None: 30k on CUDA; on the CPU as many as fit cpu_budget_s
+    device: str = "auto"  # auto | cpu | cuda
+    cpu_budget_s: float = 3600.0  # CPU auto iterations: the training time to aim for
     sh_degree: int = 3
     sh_degree_interval: int = 1000
     ssim_lambda: float = 0.2
@@ -50,7 +60,7 @@ class TrainParams:
     prune_scale3d: float = 0.1
     max_gaussians: int = 200_000  # CPU densification budget (gsplat on CUDA is unbounded)
     test_every: int = 8  # hold out every 8th frame
-    downscale: int = 1  # train on images downscaled by this factor
+    downscale: int | None = None  # train on images downscaled by this factor (None: 1 on CUDA, CPU_MAX_SIDE on CPU)
     background: tuple[float, float, float] = (0.0, 0.0, 0.0)
     max_eval_views: int = 16
     max_init_points: int | None = None  # random subset of the SfM points to start from (None: all)
@@ -251,6 +261,15 @@ def write_side_by_side(path: Path, renders, max_rows: int = 4) -> None:
     cv2.imwrite(str(path), cv2.cvtColor(img, cv2.COLOR_RGB2BGR))
 
 
+def cpu_downscale(cams: dict) -> int:
+    """The smallest power-of-2 factor that brings every training image to ``CPU_MAX_SIDE``."""
+    side = max(max(c.width, c.height) for c in cams.values())
+    f = 1
+    while side / f > CPU_MAX_SIDE:
+        f *= 2
+    return f
+
+
 def train_gaussians(scan: ScanDir, params: TrainParams = TrainParams(), progress: ProgressFn = no_progress,
                     report_dir: Path | None = None) -> dict:
     """Train 3DGS on ``scan`` (sparse/0 + images/) and write gaussians.ply. Returns a summary."""
@@ -258,22 +277,25 @@ def train_gaussians(scan: ScanDir, params: TrainParams = TrainParams(), progress
 
     from splatscan.reconstruct.metrics import ssim
 
-    if params.device not in ("cpu", "cuda"):
-        raise InputError(f"--device {params.device!r}: expected cpu or cuda")
-    if params.device == "cuda" and not torch.cuda.is_available():
-        raise InputError("--device cuda: torch sees no CUDA GPU; use --device cpu for small scenes")
-    if params.iterations < 1:
+    device = resolve_device(params.device)
+    if device.startswith("cuda:"):
+        device = "cuda"  # gsplat renders on the current CUDA device
+    if params.iterations is not None and params.iterations < 1:
         raise InputError(f"--iterations must be >= 1, got {params.iterations}")
+    if params.downscale is not None and params.downscale < 1:
+        raise InputError(f"--downscale must be >= 1, got {params.downscale}")
+    if params.cpu_budget_s <= 0:
+        raise InputError(f"cpu_budget_s must be > 0, got {params.cpu_budget_s}")
     torch.manual_seed(params.seed)
     if params.threads:
         torch.set_num_threads(params.threads)
     rng = np.random.default_rng(params.seed)
-    dev = torch.device(params.device)
+    dev = torch.device(device)
     cams = scan.cameras
     train_names, test_names = split_views(list(cams), params.test_every)
     if not train_names:
         raise InputError(f"{scan.root}: no registered views to train on")
-    f = params.downscale
+    f = params.downscale or (1 if device == "cuda" else cpu_downscale(cams))
     train = [(scaled_camera(cams[v], f), load_image(scan, cams[v], f).to(dev)) for v in train_names]
     eval_step = max(1, len(test_names) // params.max_eval_views)
     test_cams = [cams[v] for v in test_names[::eval_step][:params.max_eval_views]]
@@ -284,13 +306,13 @@ def train_gaussians(scan: ScanDir, params: TrainParams = TrainParams(), progress
         xyz, rgb = xyz[keep], rgb[keep]
     centres = np.stack([c.center for c in cams.values()])
     scene_scale = float(np.linalg.norm(centres - centres.mean(0), axis=1).max() * 1.1) or 1.0
-    renderer = GsplatRenderer() if params.device == "cuda" else TorchRenderer(scene_scale)
+    renderer = GsplatRenderer() if device == "cuda" else TorchRenderer(scene_scale)
     p = init_params(xyz, rgb, params, dev)
     lrs = {"means": params.lr_means * scene_scale, "scales": params.lr_scales, "quats": params.lr_quats,
            "opacities": params.lr_opacities, "sh0": params.lr_sh0, "shN": params.lr_shN}
     optimizers = {k: torch.optim.Adam([{"params": [p[k]], "lr": lr, "name": k}], eps=1e-15)
                   for k, lr in lrs.items()}
-    means_decay = 0.01 ** (1.0 / params.iterations)
+    total = params.iterations or (FULL_ITERATIONS if device == "cuda" else None)  # None: chosen after calibration
     strategy = make_strategy(params, renderer)
     state = strategy.initialize_state(scene_scale=scene_scale)
     bg = torch.tensor(params.background, dtype=torch.float32, device=dev)
@@ -298,7 +320,8 @@ def train_gaussians(scan: ScanDir, params: TrainParams = TrainParams(), progress
     init_eval = evaluate(scan, p, renderer, test_cams, 0, bg, f) if test_cams else None
     t0 = time.perf_counter()
     losses = []
-    for step in range(params.iterations):
+    step = 0
+    while total is None or step < total:
         cam, gt = train[int(rng.integers(len(train)))]
         sh_degree = min(step // params.sh_degree_interval, params.sh_degree)
         pred, info = renderer(p, cam, sh_degree, bg)
@@ -313,23 +336,38 @@ def train_gaussians(scan: ScanDir, params: TrainParams = TrainParams(), progress
         strategy.step_post_backward(p, optimizers, state, step, info, packed=False)
         for opt in optimizers.values():
             opt.zero_grad(set_to_none=True)
-        for g in optimizers["means"].param_groups:
-            g["lr"] *= means_decay
+        horizon = total or FULL_ITERATIONS
+        for g in optimizers["means"].param_groups:  # decays to 1 % over the run
+            g["lr"] = lrs["means"] * 0.01 ** (min(step + 1, horizon) / horizon)
         losses.append(loss.item())
-        if step % 50 == 0 or step == params.iterations - 1:
-            progress((step + 1) / params.iterations, f"step {step + 1}/{params.iterations} loss {loss.item():.4f} "
-                     f"n={p['means'].shape[0]}")
+        if total is None and step + 1 == CALIBRATION_STEPS:
+            s_per_step = (time.perf_counter() - t0) / CALIBRATION_STEPS
+            total = int(min(FULL_ITERATIONS, max(CALIBRATION_STEPS, params.cpu_budget_s // s_per_step)))
+            plan = (f"CPU training: {total} iterations at 1/{f} resolution, about "
+                    f"{total * s_per_step / 60:.0f} min ({s_per_step:.2f} s/step measured; "
+                    f"budget {params.cpu_budget_s / 60:.0f} min, set iterations to choose)")
+            log.info(plan)
+            progress(step / total, plan)
+        # every step: the progress callback is where a cancelled job stops (the service's
+        # writer throttles what it stores)
+        left = ""
+        if total is not None:
+            left_s = (time.perf_counter() - t0) / (step + 1) * (total - step - 1)
+            left = f", about {left_s / 60:.0f} min left" if left_s >= 60 else f", {left_s:.0f} s left"
+        progress((step + 1) / (total or FULL_ITERATIONS), f"step {step + 1}/{total or '?'} loss {losses[-1]:.4f} "
+                 f"n={p['means'].shape[0]}{left}")
+        step += 1
     train_s = time.perf_counter() - t0
 
     scene = params_to_scene(p)
     scan.write_gaussians(scene)
-    summary = {"renderer": renderer.name, "iterations": params.iterations, "n_gaussians": len(scene),
+    summary = {"renderer": renderer.name, "device": device, "downscale": f, "iterations": total, "n_gaussians": len(scene),
                "n_init": int(len(xyz)), "train_views": len(train_names), "test_views": len(test_names),
-               "seconds": round(train_s, 2), "s_per_step": round(train_s / params.iterations, 4),
+               "seconds": round(train_s, 2), "s_per_step": round(train_s / total, 4),
                "final_loss": round(float(np.mean(losses[-20:])), 5), "scene_scale": scene_scale,
                "params": params.to_dict()}
     if test_cams:
-        final = evaluate(scan, p, renderer, test_cams, min(params.iterations // params.sh_degree_interval,
+        final = evaluate(scan, p, renderer, test_cams, min(total // params.sh_degree_interval,
                                                            params.sh_degree), bg, f)
         summary.update({"psnr_init": round(float(np.mean(init_eval["psnr"])), 3),
                         "ssim_init": round(float(np.mean(init_eval["ssim"])), 4),
