@@ -1,3 +1,4 @@
+# kubectl apply -k deploy/   (needs KEDA installed, and the splatscan-secrets Secret: docs/kubernetes.md)
 apiVersion: kustomize.config.k8s.io/v1beta1
 kind: Kustomization
 namespace: splatscan
@@ -5,7 +6,9 @@ resources:
   - namespace.yaml
   - config.yaml
   - infrastructure.yaml
+  - migrate.yaml
   - api.yaml
+  - ingress.yaml
   - worker-ingestion.yaml
   - worker-reconstruction.yaml
   - worker-detection.yaml

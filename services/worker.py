@@ -10,7 +10,8 @@ from celery import Task
 
 from splatscan.infra.queue import CeleryEnqueuer, celery_app, queue_name, task_name
 from splatscan.infra.settings import get_settings
-from splatscan.infra.worker import TRANSIENT_ERRORS, WorkerContext, fail_stage, make_context, process_stage
+from splatscan.infra.worker import (TRANSIENT_ERRORS, StageBusy, WorkerContext, fail_stage, make_context,
+                                    process_stage)
 
 log = logging.getLogger(__name__)
 
@@ -37,7 +38,10 @@ def stage_task(stage: str):
                      reject_on_worker_lost=True, autoretry_for=TRANSIENT_ERRORS, retry_backoff=5,
                      retry_backoff_max=600, retry_jitter=True, max_retries=settings.task_max_retries)
     def run(self, job_id: str) -> None:
-        next_stage = process_stage(context(), job_id, stage, self.request.id)
+        try:
+            next_stage = process_stage(context(), job_id, stage, self.request.id)
+        except StageBusy as busy:  # a duplicate delivery while a live attempt holds the stage
+            raise self.retry(countdown=busy.retry_in_s, max_retries=None, exc=busy) from None
         if next_stage is not None:  # chain: enqueue the next stage, never wait on it
             CeleryEnqueuer(celery_app, settings.queue_prefix).enqueue(next_stage, job_id)
 
@@ -55,17 +59,61 @@ def import_native_libraries() -> None:
         pass
 
 
+def _take_flag(argv: list[str], name: str, with_value: bool = False) -> str | bool | None:
+    if name not in argv:
+        return None
+    i = argv.index(name)
+    if with_value:
+        if i + 1 >= len(argv):
+            raise SystemExit(f"{name} needs a value (seconds)")
+        value = argv[i + 1]
+        del argv[i:i + 2]
+        return value
+    del argv[i]
+    return True
+
+
+def _exit_after_one_task(idle_exit_s: float | None) -> list[str]:
+    """A Kubernetes Job's worker (deploy/worker-*.yaml, docs/kubernetes.md): run one task and
+    exit 0; with ``idle_exit_s``, exit 0 when no task arrived that long after start (a sibling
+    Job took the message). Both are Celery's own warm shutdown, so the task is acknowledged
+    first. Returns the Celery options this needs (the solo pool: one process, no child)."""
+    import threading
+
+    from celery import signals
+    from celery.worker import state
+
+    def stop(**_):
+        state.should_stop = 0  # EX_OK: the worker loop ends after acknowledging
+
+    signals.task_postrun.connect(stop, weak=False)
+    if idle_exit_s is not None:
+        timer = threading.Timer(idle_exit_s, stop)
+        timer.daemon = True
+        signals.worker_ready.connect(lambda **_: timer.start(), weak=False)
+        signals.task_received.connect(lambda **_: timer.cancel(), weak=False)
+    return ["--pool", "solo"]
+
+
 def main(stage: str, argv: list[str] | None = None) -> None:
-    """Consume ``stage``'s queue, one task at a time per process."""
+    """Consume ``stage``'s queue, one task at a time per process. Own options (removed before
+    Celery sees the rest): ``--one-task`` (run one task, then exit 0) and ``--idle-exit-s N``
+    (with it: exit 0 when no task came within N seconds)."""
     import importlib
 
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
     import_native_libraries()
     importlib.import_module(f"services.{stage}.tasks")
+    argv = list(argv or [])
+    one_task = _take_flag(argv, "--one-task")
+    idle = _take_flag(argv, "--idle-exit-s", with_value=True)
+    if idle is not None and not one_task:
+        raise SystemExit("--idle-exit-s goes with --one-task")
+    extra = _exit_after_one_task(float(idle) if idle is not None else None) if one_task else []
     settings = get_settings()
     from splatscan.infra.log_redaction import install_log_redaction, settings_secrets
 
     install_log_redaction(settings_secrets(settings))  # no keys or secrets in worker logs
     celery_app.worker_main(["worker", "-Q", queue_name(stage, settings.queue_prefix), "-n",
                             f"{stage}.{settings.queue_prefix}@%h", "--concurrency", "1", "--loglevel", "INFO",
-                            "--without-gossip", "--without-mingle", *(argv or [])])
+                            "--without-gossip", "--without-mingle", *extra, *argv])
