@@ -11,11 +11,24 @@ from sqlalchemy import and_, bindparam, func, or_, select
 from sqlalchemy.orm import selectinload
 
 from splatscan import inventory
-from splatscan.infra.db import Asset, Observation
+from splatscan.infra.db import Asset, Job, Observation, Scan
 from splatscan.infra.records import asset_record
 
 _A = Asset.__table__
 _O = Observation.__table__
+_S = Scan.__table__
+
+
+def _of_job(explicit: bool):
+    """The inventory an asset statement reads: job ``:job_id`` of scan ``:scan_id``, or (by
+    default) the scan's current inventory job, resolved in the same statement."""
+    job = (bindparam("job_id") if explicit else
+           select(_S.c.inventory_job_id).where(_S.c.id == bindparam("scan_id")).scalar_subquery())
+    return and_(_A.c.job_id == job, _A.c.scan_id == bindparam("scan_id"))
+
+
+def job_params(scan_id: str, job_id: str | None) -> dict:
+    return {"scan_id": scan_id, **({"job_id": job_id} if job_id else {})}
 # Core columns (not ORM attributes): the hot path runs plain statements on a connection
 _LIST_COLUMNS = (_A.c.object_id, _A.c.label, _A.c.confidence, _A.c.cx, _A.c.cy, _A.c.cz, _A.c.min_x,
                  _A.c.min_y, _A.c.min_z, _A.c.max_x, _A.c.max_y, _A.c.max_z, _A.c.n_gaussians)
@@ -32,13 +45,13 @@ def asset_public(row) -> dict:
 
 
 @functools.lru_cache(maxsize=256)
-def _inventory_statement(n_labels: int, min_confidence: bool, box: bool, sort: str, cursor: bool):
+def _inventory_statement(n_labels: int, min_confidence: bool, box: bool, sort: str, cursor: bool, job: bool):
     """The keyset-paginated statement of one query shape, built once (values are bound
-    parameters: scan_id, labels, min_confidence, box_*, cursor_value, cursor_id, limit).
-    It is served by the indexes ix_assets_scan_*."""
+    parameters: scan_id, job_id, labels, min_confidence, box_*, cursor_value, cursor_id,
+    limit). It is served by the indexes ix_assets_job_*."""
     key = sort.lstrip("-")
     col, desc = _SORT_KEYS[key], sort.startswith("-")
-    q = select(*_LIST_COLUMNS).where(_A.c.scan_id == bindparam("scan_id"))
+    q = select(*_LIST_COLUMNS).where(_of_job(job))
     if n_labels:
         q = q.where(_A.c.label.in_(bindparam("labels", expanding=True)))
     if min_confidence:
@@ -61,10 +74,11 @@ def _inventory_statement(n_labels: int, min_confidence: bool, box: bool, sort: s
     return q.order_by(*order).limit(bindparam("limit"))
 
 
-def inventory_page(*, scan_id: str, labels, min_confidence, box, sort: str, limit: int, cursor):
+def inventory_page(*, scan_id: str, job_id: str | None = None, labels, min_confidence, box, sort: str, limit: int,
+                   cursor):
     """(statement, parameters) of one inventory page (``limit + 1`` rows: one tells whether
-    there is a next page)."""
-    params = {"scan_id": scan_id, "limit": limit + 1}
+    there is a next page) of job ``job_id`` (default: the scan's current inventory)."""
+    params = {**job_params(scan_id, job_id), "limit": limit + 1}
     if labels:
         params["labels"] = list(labels)
     if min_confidence is not None:
@@ -78,44 +92,63 @@ def inventory_page(*, scan_id: str, labels, min_confidence, box, sort: str, limi
             raise HTTPException(422, "cursor: not a cursor this API returned for this sort order")
         params["cursor_value"] = value
     stmt = _inventory_statement(len(labels or ()), min_confidence is not None, box is not None, sort,
-                                cursor is not None)
+                                cursor is not None, job_id is not None)
     return stmt, params
 
 
 _DETAIL_COLUMNS = (*_LIST_COLUMNS, _A.c.id, _A.c.label_scores, _A.c.n_masks, _A.c.job_id, _A.c.thumbnail_key)
-_DETAIL = select(*_DETAIL_COLUMNS).where(_A.c.scan_id == bindparam("scan_id"),
-                                         _A.c.object_id == bindparam("object_id"))
+_DETAIL = {job: select(*_DETAIL_COLUMNS).where(_of_job(job), _A.c.object_id == bindparam("object_id"))
+           for job in (False, True)}
 # the asset's sightings, found by the same parameters (both statements go out together)
-_SIGHTINGS = (select(_O.c.view, _O.c.x, _O.c.y, _O.c.w, _O.c.h, _O.c.score, _O.c.source)
-              .join(_A, _A.c.id == _O.c.asset_id)
-              .where(_A.c.scan_id == bindparam("scan_id"), _A.c.object_id == bindparam("object_id"))
-              .order_by(_O.c.id))
+_SIGHTINGS = {job: (select(_O.c.view, _O.c.x, _O.c.y, _O.c.w, _O.c.h, _O.c.score, _O.c.source)
+                    .join(_A, _A.c.id == _O.c.asset_id)
+                    .where(_of_job(job), _A.c.object_id == bindparam("object_id"))
+                    .order_by(_O.c.id)) for job in (False, True)}
 
 
-def asset_detail(*, scan_id: str, object_id: int) -> tuple[tuple, tuple]:
+def asset_detail(*, scan_id: str, object_id: int, job_id: str | None = None) -> tuple[tuple, tuple]:
     """The (statement, parameters) pairs of one asset's row (_DETAIL_COLUMNS) and its sightings:
     the one way an asset is read, by the async reads and by a session alike."""
-    params = {"scan_id": scan_id, "object_id": object_id}
-    return (_DETAIL, params), (_SIGHTINGS, params)
+    params = {**job_params(scan_id, job_id), "object_id": object_id}
+    job = job_id is not None
+    return (_DETAIL[job], params), (_SIGHTINGS[job], params)
 
 
-def asset_thumbnail_key(session, *, scan_id: str, object_id: int) -> str | None:
+def asset_thumbnail_key(session, *, scan_id: str, object_id: int, job_id: str | None = None) -> str | None:
     """The asset's thumbnail object key ('' when it has none); 404 when there is no such asset."""
-    (stmt, params), _ = asset_detail(scan_id=scan_id, object_id=object_id)
+    (stmt, params), _ = asset_detail(scan_id=scan_id, object_id=object_id, job_id=job_id)
     row = session.execute(stmt, params).first()
     if row is None:
         raise HTTPException(404, f"asset {object_id} not found in scan {scan_id}")
     return row.thumbnail_key or ""
 
 
-def label_counts(session, *, scan_id: str) -> list[tuple[str, int]]:
-    """(label, number of assets) of the scan's inventory, by label."""
-    return session.execute(select(Asset.label, func.count()).where(Asset.scan_id == scan_id)
+def label_counts(session, *, scan_id: str, job_id: str) -> list[tuple[str, int]]:
+    """(label, number of assets) of job ``job_id``'s inventory, by label."""
+    return session.execute(select(Asset.label, func.count()).where(Asset.job_id == job_id, Asset.scan_id == scan_id)
                            .group_by(Asset.label).order_by(Asset.label)).all()
 
 
-def all_records(session, *, scan_id: str) -> list[inventory.AssetRecord]:
-    """Every asset of the scan with its sightings, as inventory records (for the exports)."""
+def all_records(session, *, scan_id: str, job_id: str) -> list[inventory.AssetRecord]:
+    """Every asset of job ``job_id``'s inventory with its sightings, as inventory records."""
     rows = session.scalars(select(Asset).options(selectinload(Asset.observations))
-                           .where(Asset.scan_id == scan_id).order_by(Asset.object_id)).all()
+                           .where(Asset.job_id == job_id, Asset.scan_id == scan_id).order_by(Asset.object_id)).all()
     return [asset_record(r) for r in rows]
+
+
+def inventory_jobs(session, *, scan_id: str) -> list[tuple[str, object]]:
+    """(job id, finished_at) of every job of the scan that has an inventory, newest first."""
+    return session.execute(select(Job.id, Job.finished_at).where(
+        Job.scan_id == scan_id, Job.id.in_(select(Asset.job_id).where(Asset.scan_id == scan_id).distinct()))
+        .order_by(Job.created_at.desc())).all()
+
+
+def has_inventory(session, *, scan_id: str, job_id: str) -> bool:
+    """Whether job ``job_id`` of the scan published an inventory (its codebook stage succeeded)."""
+    from splatscan.infra.db import StageRun
+
+    if session.scalar(select(Asset.id).where(Asset.job_id == job_id, Asset.scan_id == scan_id).limit(1)):
+        return True
+    return session.scalar(select(StageRun.id).join(Job, Job.id == StageRun.job_id).where(  # an empty inventory
+        Job.id == job_id, Job.scan_id == scan_id, StageRun.stage == "codebook",
+        StageRun.status == "succeeded")) is not None

@@ -69,12 +69,14 @@ def test_codebook_job_publishes_the_inventory(api, auth, imported, settings, tmp
     thumb = client.get(detail["thumbnail_url"], headers=auth)
     assert thumb.status_code == 200 and thumb.content[:2] == b"\xff\xd8"
 
-    # a second codebook job (or a redelivered task) replaces the inventory, never duplicates it
+    # a second codebook job becomes the current inventory; the first keeps its own (history),
+    # and neither is duplicated
     again = _run_job(client, app, settings, imported, auth, {"from_stage": "codebook"})
     assert again["status"] == "succeeded"
     with app.state.sessions() as s:
         rows = s.scalars(select(Asset).where(Asset.scan_id == imported)).all()
-    assert len(rows) == len(codebook) and {r.job_id for r in rows} == {again["id"]}
+    assert sorted(r.job_id for r in rows) == sorted([job["id"]] * len(codebook) + [again["id"]] * len(codebook))
+    assert client.get(f"/v1/scans/{imported}/assets/summary", headers=auth).json()["job_id"] == again["id"]
 
 
 def test_deterministic_error_fails_the_job_readably(api, auth, imported, settings):

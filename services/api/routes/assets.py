@@ -6,23 +6,46 @@ from __future__ import annotations
 import base64
 import math
 import json
-import tarfile
-import tempfile
 from typing import Annotated, Literal
 
 import orjson
 from fastapi import APIRouter, HTTPException, Query, Request
+from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import Response, StreamingResponse
 from sqlalchemy import select
 
 from services.api import queries, schemas
 from services.api.deps import OwnedScanId, ScanDep, SessionDep, StorageDep
+from services.api.downloads import cached, content_disposition, stream_tar_gz
 from splatscan import inventory
 from splatscan.infra import layout
 from splatscan.infra.db import View
 
 router = APIRouter(prefix="/scans/{scan_id}", tags=["assets"])
 Sort = Literal["-confidence", "confidence", "id", "-id", "label", "-label"]
+JobQuery = Annotated[str | None, Query(description="an inventory job of the scan (GET …/jobs); default: the "
+                                                   "latest job whose codebook stage succeeded",
+                                       pattern="^[0-9a-f]{32}$")]
+
+
+def _check_job(request: Request, session, scan_id: str, job: str | None) -> None:
+    """404 unless ``job`` is an inventory job of the scan (remembered: a published inventory
+    stays published)."""
+    if job is None:
+        return
+    known = request.app.state.inventory_jobs
+    if (scan_id, job) in known:
+        return
+    if not queries.has_inventory(session, scan_id=scan_id, job_id=job):
+        raise HTTPException(404, f"job {job} has no inventory in scan {scan_id}")
+    if len(known) > 100_000:
+        known.clear()
+    known.add((scan_id, job))
+
+
+def _with_session(request: Request, scan_id: str, job: str | None) -> None:
+    with request.app.state.sessions() as session:
+        _check_job(request, session, scan_id, job)
 
 
 def _encode_cursor(value, object_id: int) -> str:
@@ -50,10 +73,10 @@ def _parse_box(box: str | None):
     return v
 
 
-def _json(body) -> Response:
+def _json(request: Request, body, job: str | None) -> Response:
     # bodies built here have the documented response model's shape: validating them through
     # pydantic again would cost more than the query
-    return Response(orjson.dumps(body), media_type="application/json")
+    return cached(request, orjson.dumps(body), "application/json", immutable=job is not None)
 
 
 def _inventory_page(rows, sort: str, limit: int) -> dict:
@@ -75,21 +98,36 @@ async def list_assets(scan_id: OwnedScanId, request: Request,
                                                                    "assets whose centre lies inside")] = None,
                       sort: Sort = "-confidence",
                       limit: Annotated[int, Query(ge=1, le=1000)] = 100,
-                      cursor: str | None = None):
+                      cursor: str | None = None, job: JobQuery = None):
     # the API's busiest route: async, the key and the scan's owner cached, one statement
-    # through app.state.reads (services/api/reads.py)
-    q, params = queries.inventory_page(scan_id=scan_id, labels=label, min_confidence=min_confidence,
+    # through app.state.reads (services/api/reads.py); a named job's pages are immutable
+    if job is not None and (scan_id, job) not in request.app.state.inventory_jobs:
+        await run_in_threadpool(_with_session, request, scan_id, job)
+    q, params = queries.inventory_page(scan_id=scan_id, job_id=job, labels=label, min_confidence=min_confidence,
                                        box=_parse_box(box), sort=sort, limit=limit,
                                        cursor=_decode_cursor(cursor) if cursor else None)
     [rows] = await request.app.state.reads.fetch((q, params))
-    return _json(_inventory_page(rows, sort, limit))
+    return _json(request, _inventory_page(rows, sort, limit), job)
+
+
+def _job_of(request: Request, scan, session, job: str | None) -> str | None:
+    _check_job(request, session, scan.id, job)
+    return job or scan.inventory_job_id
 
 
 @router.get("/assets/summary", response_model=schemas.InventorySummary)
-def inventory_summary(scan: ScanDep, session: SessionDep):
-    rows = queries.label_counts(session, scan_id=scan.id)
-    return {"job_id": scan.inventory_job_id, "total": sum(n for _, n in rows),
+def inventory_summary(scan: ScanDep, session: SessionDep, request: Request, job: JobQuery = None):
+    job_id = _job_of(request, scan, session, job)
+    rows = queries.label_counts(session, scan_id=scan.id, job_id=job_id) if job_id else []
+    return {"job_id": job_id, "total": sum(n for _, n in rows),
             "by_label": [{"label": lbl, "count": n} for lbl, n in rows]}
+
+
+@router.get("/inventories", response_model=schemas.InventoriesPublic,
+            summary="The scan's inventory jobs, newest first (each keeps its assets: read one with ?job=)")
+def list_inventories(scan: ScanDep, session: SessionDep):
+    return {"items": [{"job_id": j, "finished_at": t, "current": j == scan.inventory_job_id}
+                      for j, t in queries.inventory_jobs(session, scan_id=scan.id)]}
 
 
 def _asset_detail(found, views, scan_id: str, object_id: int) -> tuple[dict, bool]:
@@ -104,60 +142,66 @@ def _asset_detail(found, views, scan_id: str, object_id: int) -> tuple[dict, boo
 
 
 @router.get("/assets/{object_id}", response_model=schemas.AssetDetail)
-async def get_asset(scan_id: OwnedScanId, object_id: int, request: Request):
-    found, views = await request.app.state.reads.fetch(*queries.asset_detail(scan_id=scan_id, object_id=object_id))
+async def get_asset(scan_id: OwnedScanId, object_id: int, request: Request, job: JobQuery = None):
+    if job is not None and (scan_id, job) not in request.app.state.inventory_jobs:
+        await run_in_threadpool(_with_session, request, scan_id, job)
+    found, views = await request.app.state.reads.fetch(*queries.asset_detail(scan_id=scan_id, object_id=object_id,
+                                                                             job_id=job))
     body, has_thumb = _asset_detail(found, views, scan_id, object_id)
-    body["thumbnail_url"] = (str(request.url_for("asset_thumbnail", scan_id=scan_id, object_id=object_id))
-                             if has_thumb else None)
-    return _json(body)
+    url = request.url_for("asset_thumbnail", scan_id=scan_id, object_id=object_id)
+    body["thumbnail_url"] = (str(url.include_query_params(job=body["job_id"])) if has_thumb else None)
+    return _json(request, body, job)
 
 
 @router.get("/assets/{object_id}/thumbnail", name="asset_thumbnail",
             responses={200: {"content": {"image/jpeg": {}}}}, response_class=Response)
-def asset_thumbnail(scan: ScanDep, object_id: int, session: SessionDep, storage: StorageDep):
-    key = queries.asset_thumbnail_key(session, scan_id=scan.id, object_id=object_id)
+def asset_thumbnail(scan: ScanDep, object_id: int, session: SessionDep, storage: StorageDep, request: Request,
+                    job: JobQuery = None):
+    _check_job(request, session, scan.id, job)
+    key = queries.asset_thumbnail_key(session, scan_id=scan.id, object_id=object_id, job_id=job)
     if not key:
         raise HTTPException(404, f"asset {object_id} has no thumbnail (its views have no images)")
     try:
         stream = storage.open(key)
     except KeyError:
         raise HTTPException(404, "thumbnail object missing from the store") from None
-    return StreamingResponse(iter(stream), media_type="image/jpeg", background=None)
+    return StreamingResponse(iter(stream), media_type="image/jpeg", background=None,
+                             headers={"Cache-Control": "private, max-age=31536000, immutable"} if job else None)
+
+
+def _export_name(scan, job_id: str, suffix: str) -> str:
+    return f"{scan.name or scan.id}-assets-{job_id[:8]}.{suffix}"
 
 
 @router.get("/exports/{fmt}", summary="The inventory as CSV, JSON or COCO detections",
             responses={200: {"content": {"text/csv": {}, "application/json": {}}}})
-def export_inventory(scan: ScanDep, fmt: Literal["csv", "json", "coco"], session: SessionDep):
-    recs = queries.all_records(session, scan_id=scan.id)
-    name = f"{scan.name or scan.id}-assets"
+def export_inventory(scan: ScanDep, fmt: Literal["csv", "json", "coco"], session: SessionDep, request: Request,
+                     job: JobQuery = None):
+    job_id = _job_of(request, scan, session, job)
+    if job_id is None:
+        raise HTTPException(404, "the scan has no inventory yet: run a job through the codebook stage")
+    recs = queries.all_records(session, scan_id=scan.id, job_id=job_id)
     if fmt == "csv":
-        return Response(inventory.to_csv(recs), media_type="text/csv",
-                        headers={"Content-Disposition": f'attachment; filename="{name}.csv"'})
-    if fmt == "json":
-        return Response(json.dumps(inventory.to_json(recs)), media_type="application/json")
-    sizes = {v.name: (v.width, v.height) for v in session.scalars(select(View).where(View.scan_id == scan.id))}
-    return Response(json.dumps(inventory.to_coco(recs, list(scan.classes), sizes)), media_type="application/json")
+        body, media = inventory.to_csv(recs).encode(), "text/csv; charset=utf-8"
+    elif fmt == "json":
+        body, media = orjson.dumps(inventory.to_json(recs)), "application/json"
+    else:
+        sizes = {v.name: (v.width, v.height) for v in session.scalars(select(View).where(View.scan_id == scan.id))}
+        body, media = orjson.dumps(inventory.to_coco(recs, list(scan.classes), sizes)), "application/json"
+    name = _export_name(scan, job_id, "csv" if fmt == "csv" else f"{fmt}.json" if fmt == "coco" else "json")
+    return cached(request, body, media, immutable=job is not None,
+                  headers={"Content-Disposition": content_disposition(name)})
 
 
-@router.get("/result", summary="The codebook result directory as a .tar.gz (streamed)",
+@router.get("/result", summary="The codebook result directory as a .tar.gz (streamed while it is built)",
             responses={200: {"content": {"application/gzip": {}}}}, response_class=Response)
-def result_archive(scan: ScanDep, storage: StorageDep):
-    if not scan.inventory_job_id:
+def result_archive(scan: ScanDep, storage: StorageDep, session: SessionDep, request: Request, job: JobQuery = None):
+    job_id = _job_of(request, scan, session, job)
+    if not job_id:
         raise HTTPException(404, "the scan has no codebook result yet")
-    prefix = layout.result_prefix(scan.id, scan.inventory_job_id) + "/"
-    spool = tempfile.SpooledTemporaryFile(max_size=8 * 1024 * 1024)
-    with tarfile.open(fileobj=spool, mode="w:gz") as tar:
-        for info in storage.list(prefix):
-            ti = tarfile.TarInfo(f"result/{info.key[len(prefix):]}")
-            ti.size = info.size
-            with storage.open(info.key) as f:
-                tar.addfile(ti, f)
-    spool.seek(0)
-
-    def chunks():
-        with spool:
-            while chunk := spool.read(1024 * 1024):
-                yield chunk
-
-    return StreamingResponse(chunks(), media_type="application/gzip",
-                             headers={"Content-Disposition": f'attachment; filename="{scan.id}-result.tar.gz"'})
+    prefix = layout.result_prefix(scan.id, job_id) + "/"
+    objects = list(storage.list(prefix))
+    members = ((f"result/{o.key[len(prefix):]}", o.size, lambda key=o.key: storage.open(key)) for o in objects)
+    headers = {"Content-Disposition": content_disposition(f"{scan.name or scan.id}-result-{job_id[:8]}.tar.gz"),
+               "Cache-Control": "private, max-age=31536000, immutable" if job else "private, no-cache"}
+    return StreamingResponse(stream_tar_gz(members), media_type="application/gzip", headers=headers)

@@ -125,8 +125,8 @@ class View(Base):
 
 
 class Asset(Base):
-    """One object of the codebook: the inventory's row. (scan, object id) is unique, so
-    re-importing a result replaces rather than duplicates."""
+    """One object of a codebook job's inventory. (job, object id) is unique: a redelivered
+    task replaces its own job's rows, and every inventory job keeps its assets (history)."""
     __tablename__ = "assets"
     id: Mapped[int] = mapped_column(primary_key=True)
     scan_id: Mapped[str] = mapped_column(ForeignKey("scans.id", ondelete="CASCADE"))
@@ -150,10 +150,11 @@ class Asset(Base):
     observations: Mapped[list["Observation"]] = relationship(cascade="all, delete-orphan",
                                                              order_by="Observation.id")
     __table_args__ = (
-        UniqueConstraint("scan_id", "object_id", name="uq_assets_scan_object"),
-        Index("ix_assets_scan_conf", "scan_id", "confidence", "object_id"),
-        Index("ix_assets_scan_label_conf", "scan_id", "label", "confidence", "object_id"),
-        Index("ix_assets_scan_centre", "scan_id", "cx", "cy", "cz"),
+        UniqueConstraint("job_id", "object_id", name="uq_assets_job_object"),
+        Index("ix_assets_job_conf", "job_id", "confidence", "object_id"),
+        Index("ix_assets_job_label_conf", "job_id", "label", "confidence", "object_id"),
+        Index("ix_assets_job_centre", "job_id", "cx", "cy", "cz"),
+        Index("ix_assets_scan_id", "scan_id"),
     )
 
 
@@ -169,6 +170,22 @@ class Observation(Base):
     h: Mapped[float] = mapped_column(Float)
     score: Mapped[float | None] = mapped_column(Float)
     source: Mapped[str] = mapped_column(String(16))  # "mask" (a relabelled input mask) or "render"
+
+
+class IdempotencyKey(Base):
+    """A POST answered under an ``Idempotency-Key``: the same key and body get the same
+    response again (services/api/idempotency.py)."""
+    __tablename__ = "idempotency_keys"
+    id: Mapped[int] = mapped_column(primary_key=True)
+    org_id: Mapped[int] = mapped_column(ForeignKey("organisations.id", ondelete="CASCADE"))
+    key: Mapped[str] = mapped_column(String(255))
+    route: Mapped[str] = mapped_column(String(512))
+    request_sha256: Mapped[str] = mapped_column(String(64))
+    status_code: Mapped[int | None] = mapped_column(Integer)
+    response_body: Mapped[str | None] = mapped_column(Text)
+    response_headers: Mapped[dict[str, Any] | None] = mapped_column(JSON)
+    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
+    __table_args__ = (UniqueConstraint("org_id", "route", "key", name="uq_idempotency_org_route_key"),)
 
 
 class Evaluation(Base):
@@ -230,3 +247,72 @@ def migrate(engine: Engine, revision: str = "head") -> None:
 def drop_schema(engine: Engine, schema: str) -> None:
     with engine.begin() as conn:
         conn.execute(text(f'DROP SCHEMA IF EXISTS "{schema}" CASCADE'))
+
+
+# -- job events and webhooks (splatscan.infra.events, splatscan.infra.webhooks) ------------------
+
+class JobEvent(Base):
+    """What happened to a job, in order: a stage started or ended, (throttled) progress, the
+    job's end. Written by the state machine in the transaction of the change; ``seq`` counts
+    1, 2, … per job (under the job's row lock), the id of GET /v1/jobs/{id}/events."""
+    __tablename__ = "job_events"
+    id: Mapped[int] = mapped_column(primary_key=True)
+    job_id: Mapped[str] = mapped_column(ForeignKey("jobs.id", ondelete="CASCADE"))
+    seq: Mapped[int] = mapped_column(Integer)
+    kind: Mapped[str] = mapped_column(String(16))  # stage | progress | end
+    data: Mapped[dict[str, Any]] = mapped_column(JSON)
+    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
+    __table_args__ = (UniqueConstraint("job_id", "seq", name="uq_job_events_job_seq"),)
+
+
+class Webhook(Base):
+    """An organisation's subscription: ``events`` (types such as "job.succeeded") are POSTed
+    to ``url``, signed with ``secret`` (kept to sign; shown to the client once)."""
+    __tablename__ = "webhooks"
+    id: Mapped[str] = mapped_column(String(32), primary_key=True, default=new_id)
+    org_id: Mapped[int] = mapped_column(ForeignKey("organisations.id", ondelete="CASCADE"), index=True)
+    url: Mapped[str] = mapped_column(String(2048))
+    events: Mapped[list[Any]] = mapped_column(JSON)
+    secret: Mapped[str] = mapped_column(String(128))
+    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
+
+
+PENDING_DELIVERY = "status = 'pending'"
+
+
+class WebhookDelivery(Base):
+    """The outbox: one row per (event, matching webhook), written with the event; the sender
+    (``webhooks.deliver_due``) POSTs ``body`` until a 2xx or the retries run out."""
+    __tablename__ = "webhook_deliveries"
+    id: Mapped[int] = mapped_column(primary_key=True)
+    webhook_id: Mapped[str] = mapped_column(ForeignKey("webhooks.id", ondelete="CASCADE"))
+    event_id: Mapped[str] = mapped_column(String(64))  # the payload's id: the same on every attempt
+    event_type: Mapped[str] = mapped_column(String(32))
+    body: Mapped[str] = mapped_column(Text)  # the exact bytes signed and sent on every attempt
+    status: Mapped[str] = mapped_column(String(16), default="pending")  # pending | succeeded | failed
+    attempts: Mapped[int] = mapped_column(Integer, default=0)
+    next_attempt_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True))
+    last_status_code: Mapped[int | None] = mapped_column(Integer)
+    last_error: Mapped[str | None] = mapped_column(Text)
+    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
+    last_attempt_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True))
+    delivered_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True))
+    attempt_log: Mapped[list["WebhookAttempt"]] = relationship(cascade="all, delete-orphan",
+                                                               order_by="WebhookAttempt.id")
+    __table_args__ = (
+        Index("ix_webhook_deliveries_due", "next_attempt_at",
+              postgresql_where=text(PENDING_DELIVERY), sqlite_where=text(PENDING_DELIVERY)),
+        Index("ix_webhook_deliveries_webhook", "webhook_id", "id"),
+    )
+
+
+class WebhookAttempt(Base):
+    """One POST of a delivery: the status code it got (None: no answer) or the error."""
+    __tablename__ = "webhook_attempts"
+    id: Mapped[int] = mapped_column(primary_key=True)
+    delivery_id: Mapped[int] = mapped_column(ForeignKey("webhook_deliveries.id", ondelete="CASCADE"), index=True)
+    attempt: Mapped[int] = mapped_column(Integer)
+    status_code: Mapped[int | None] = mapped_column(Integer)
+    error: Mapped[str | None] = mapped_column(Text)
+    duration_ms: Mapped[float] = mapped_column(Float)
+    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)

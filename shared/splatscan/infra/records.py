@@ -19,8 +19,9 @@ def replace_views(session: Session, scan_id: str, views: list[tuple[str, int, in
 
 def replace_inventory(session: Session, scan_id: str, job_id: str, assets: list[AssetRecord],
                       thumbnail_keys: dict[int, str]) -> int:
-    """The scan's inventory becomes ``assets`` (from job ``job_id``)."""
-    session.execute(delete(Asset).where(Asset.scan_id == scan_id))
+    """Job ``job_id``'s inventory becomes ``assets`` (a redelivered task replaces its own job's
+    rows; other jobs' inventories stay: history) and the scan's current inventory."""
+    session.execute(delete(Asset).where(Asset.job_id == job_id))
     session.flush()
     for a in assets:
         row = Asset(scan_id=scan_id, job_id=job_id, object_id=a.object_id, label=a.label,
