@@ -55,8 +55,9 @@ class OrgRef:
 
 
 class _KeyCache:
-    """Recently verified tokens → organisation id, for ``ttl_s`` seconds (a revoked key stops
-    working within that time). Keyed by the token's HMAC, never the token itself. (Also
+    """Recently verified tokens → organisation id, for ``ttl_s`` seconds (a revoked key is forgotten
+    at once when the broker announces it, ``services/api/revocations.py``; else within that
+    time). Keyed by the token's HMAC, never the token itself. (Also
     confirmed scan ownership, keyed "org/scan".) Used from the event loop only."""
 
     def __init__(self, ttl_s: float = 30.0, size: int = 4096):
@@ -66,10 +67,18 @@ class _KeyCache:
         hit = self._items.get(digest)
         return hit[0] if hit and hit[1] > time.monotonic() else None
 
-    def put(self, digest: str, org_id: int) -> None:
+    def put(self, digest: str, org_id: int, tag: str | None = None) -> None:
         if len(self._items) >= self.size:
             self._items.clear()
-        self._items[digest] = (org_id, time.monotonic() + self.ttl_s)
+        self._items[digest] = (org_id, time.monotonic() + self.ttl_s, tag)
+
+    def forget(self, tag: str) -> None:
+        """Drop the entries put with ``tag`` (a revoked key's id)."""
+        for digest in [d for d, v in self._items.items() if v[2] == tag]:
+            del self._items[digest]
+
+    def clear(self) -> None:
+        self._items.clear()
 
 
 def _verify_key(sessions, token: str, pepper: str) -> int | None:
@@ -91,7 +100,7 @@ async def current_org(request: Request,
             org_id = await run_in_threadpool(_verify_key, request.app.state.sessions, creds.credentials,
                                              settings.api_key_pepper)
             if org_id is not None:
-                cache.put(digest, org_id)
+                cache.put(digest, org_id, tag=creds.credentials.split("_")[1])
         if org_id is not None:
             return OrgRef(org_id)
     raise HTTPException(status.HTTP_401_UNAUTHORIZED, "a valid API key is required (Authorization: Bearer …)",

@@ -160,3 +160,27 @@ def test_import_rejects_bad_archives(api, auth, scan_id, tmp_path):
         t.addfile(ti, io.BytesIO(b"x"))
     r = client.put(f"/v1/scans/{scan_id}/reconstruction", content=buf.getvalue(), headers=auth)
     assert r.status_code == 422 and "safe path" in r.json()["detail"]
+
+
+def test_delete_scan_removes_its_objects_and_rows_and_is_refused_while_a_job_runs(api, auth, scan_id, tmp_path):
+    from sqlalchemy import select
+
+    from splatscan.infra.db import Job, StageRun
+
+    client, app = api
+    other = client.post("/v1/scans", json={"name": "keep", "classes": fabricate.CLASSES}, headers=auth).json()["id"]
+    for sid in (scan_id, other):
+        scan = fabricate.make_scan(tmp_path / sid)
+        assert client.put(f"/v1/scans/{sid}/reconstruction", content=tar_gz(scan.root), headers=auth).status_code == 200
+    job = client.post(f"/v1/scans/{scan_id}/jobs", json={}, headers=auth).json()
+    r = client.delete(f"/v1/scans/{scan_id}", headers=auth)
+    assert r.status_code == 409 and job["id"] in r.json()["detail"]
+    assert client.post(f"/v1/jobs/{job['id']}/cancel", headers=auth).status_code == 200
+    assert client.delete(f"/v1/scans/{scan_id}", headers=auth).status_code == 204
+    assert client.get(f"/v1/scans/{scan_id}", headers=auth).status_code == 404
+    assert list(app.state.storage.list(f"scans/{scan_id}")) == []
+    with app.state.sessions() as s:
+        assert s.scalars(select(Job).where(Job.scan_id == scan_id)).all() == []
+        assert s.scalars(select(StageRun).where(StageRun.job_id == job["id"])).all() == []
+    assert list(app.state.storage.list(f"scans/{other}"))  # another scan untouched
+    assert client.delete(f"/v1/scans/{scan_id}", headers=auth).status_code == 404

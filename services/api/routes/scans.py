@@ -9,11 +9,11 @@ import tempfile
 from pathlib import Path
 from typing import Annotated
 
-from fastapi import APIRouter, Header, HTTPException, Query, Request, status
+from fastapi import APIRouter, Header, HTTPException, Query, Request, Response, status
 from fastapi.concurrency import run_in_threadpool
-from sqlalchemy import select
+from sqlalchemy import func, select
 
-from services.api import schemas
+from services.api import pages, schemas
 from services.api.deps import CurrentOrg, ScanDep, SessionDep, SettingsDep, StorageDep
 from services.api.uploads import check_checksum, extract_archive, receive_to_file, remove
 from splatscan.errors import SplatScanError
@@ -35,16 +35,50 @@ def create_scan(body: schemas.ScanCreate, session: SessionDep, org: CurrentOrg) 
     return scan
 
 
-@router.get("", response_model=schemas.ScansPublic)
-def list_scans(session: SessionDep, org: CurrentOrg, limit: Annotated[int, Query(ge=1, le=500)] = 100):
-    rows = session.scalars(select(Scan).where(Scan.org_id == org.id)
-                           .order_by(Scan.created_at.desc()).limit(limit)).all()
-    return {"items": rows}
+@router.get("", response_model=schemas.ScansPublic, summary="The organisation's scans, newest first (cursor pages)")
+def list_scans(request: Request, response: Response, session: SessionDep, org: CurrentOrg,
+               limit: Annotated[int, Query(ge=1, le=500)] = 100,
+               cursor: Annotated[str | None, Query(description="next_cursor of the previous page")] = None):
+    q = select(Scan).where(Scan.org_id == org.id)
+    if (after := pages.after_cursor(Scan.created_at, Scan.id, cursor)) is not None:
+        q = q.where(after)
+    rows = session.scalars(q.order_by(Scan.created_at.desc(), Scan.id.desc()).limit(limit + 1)).all()
+    total = session.scalar(select(func.count()).select_from(Scan).where(Scan.org_id == org.id))  # ix_scans_org_created
+    return pages.page(rows, limit, total, request, response)
 
 
 @router.get("/{scan_id}", response_model=schemas.ScanPublic)
 def get_scan(scan: ScanDep) -> Scan:
     return scan
+
+
+@router.delete("/{scan_id}", status_code=status.HTTP_204_NO_CONTENT, response_class=Response,
+               summary="Delete the scan: its files, results and inventories in the store, then its rows "
+                       "(refused while a job runs on it)")
+async def delete_scan(scan: ScanDep, session: SessionDep, storage: StorageDep, request: Request) -> Response:
+    _no_active_job(session, scan)
+    scan_id = scan.id
+    _end_transaction(session)
+    # the objects first: a failure half-way leaves the scan listed, and DELETE can be sent again
+    await run_in_threadpool(storage.delete_prefix, layout.scan_root(scan_id))
+    await run_in_threadpool(_delete_rows, session, scan_id)
+    request.app.state.scan_cache.clear()  # its ownership entry
+    return Response(status_code=status.HTTP_204_NO_CONTENT)
+
+
+def _delete_rows(session, scan_id: str) -> None:
+    from sqlalchemy import delete
+
+    from splatscan.infra.db import Asset, Evaluation, StageRun, View
+
+    # explicit, so that SQLite (embedded mode) needs no ON DELETE CASCADE support to be complete
+    jobs = select(Job.id).where(Job.scan_id == scan_id)
+    session.execute(delete(StageRun).where(StageRun.job_id.in_(jobs)))
+    for model in (Asset, View, Evaluation):
+        session.execute(delete(model).where(model.scan_id == scan_id))
+    session.execute(delete(Job).where(Job.scan_id == scan_id))
+    session.execute(delete(Scan).where(Scan.id == scan_id))
+    session.commit()
 
 
 def _no_active_job(session, scan: Scan) -> None:

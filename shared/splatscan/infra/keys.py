@@ -50,3 +50,41 @@ def authenticate(session: Session, token: str, pepper: str) -> ApiKey | None:
     if row is None or row.revoked_at is not None or not hmac.compare_digest(row.key_hash, digest):
         return None
     return row
+
+
+def list_keys(session: Session, org_id: int) -> list[ApiKey]:
+    """The organisation's keys, newest first (ids, names and dates; never a secret)."""
+    return list(session.scalars(select(ApiKey).where(ApiKey.org_id == org_id).order_by(ApiKey.created_at.desc(),
+                                                                                    ApiKey.id.desc())))
+
+
+def revoke_key(session: Session, key_id: str, org_id: int | None = None) -> ApiKey | None:
+    """Mark the key revoked (idempotent); None when there is no such key (in ``org_id``)."""
+    from splatscan.infra.db import utcnow
+
+    q = select(ApiKey).where(ApiKey.key_id == key_id)
+    if org_id is not None:
+        q = q.where(ApiKey.org_id == org_id)
+    row = session.scalar(q)
+    if row is not None and row.revoked_at is None:
+        row.revoked_at = utcnow()
+    return row
+
+
+def revocation_channel(queue_prefix: str) -> str:
+    """The broker channel every API process listens on to forget a revoked key at once."""
+    return f"{queue_prefix}:revoked-keys"
+
+
+def announce_revocation(broker_url: str, queue_prefix: str, key_id: str) -> bool:
+    """Tell every API process (``services/api/revocations.py``) to drop ``key_id`` from its
+    cache. False when the broker cannot be reached: the processes then stop accepting the key
+    when their cache entry expires (``api_key_cache_s``)."""
+    import redis
+
+    try:
+        client = redis.Redis.from_url(broker_url, socket_timeout=5)
+        client.publish(revocation_channel(queue_prefix), key_id)
+        return True
+    except redis.RedisError:
+        return False
