@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 log = logging.getLogger(__name__)
 
+from services.api.problems import MEDIA_TYPE, problem  # noqa: E402
 from splatscan.infra.log_redaction import (REDACTED, RedactingFilter, SecretRedactor,  # noqa: F401 (re-exported)
                                            install_log_redaction, redact_record, settings_secrets)
 
@@ -30,6 +31,8 @@ class GuardConfig:
     max_upload_bytes: int = 20 * 1024**3
     rate_per_s: float = 20.0
     rate_burst: int = 60
+    auth_failures_per_s: float = 1.0   # requests with a refused key, per client address…
+    auth_failure_burst: int = 20       # …and the burst above it
     max_tracked_clients: int = 100_000
 
     @classmethod
@@ -40,9 +43,11 @@ class GuardConfig:
                    rate_burst=getattr(settings, "rate_limit_burst", cls.rate_burst))
 
 
-async def _send_json(send, status: int, detail: str, headers: dict[str, str] | None = None) -> None:
-    body = json.dumps({"detail": detail}).encode()
-    hdrs = [(b"content-type", b"application/json"), (b"content-length", str(len(body)).encode())]
+async def _send_json(send, status: int, detail: str, headers: dict[str, str] | None = None, *,
+                     scope=None) -> None:
+    """A problem-details answer (services/api/problems.py), sent before the app runs."""
+    body = json.dumps(problem(status, detail, instance=scope.get("path") if scope else None)).encode()
+    hdrs = [(b"content-type", MEDIA_TYPE.encode()), (b"content-length", str(len(body)).encode())]
     hdrs += [(k.encode(), v.encode()) for k, v in (headers or {}).items()]
     await send({"type": "http.response.start", "status": status, "headers": hdrs})
     await send({"type": "http.response.body", "body": body})
@@ -72,10 +77,10 @@ class BodySizeLimit:
                 n = int(declared)
             except ValueError:
                 return await _send_json(send, 400, f"Content-Length {declared.decode(errors='replace')!r} "
-                                                   "is not a number")
+                                                   "is not a number", scope=scope)
             if n > limit:
                 return await _send_json(send, 413, f"request body of {n} bytes exceeds the {limit}-byte limit "
-                                                   f"of {scope['method']} requests")
+                                                   f"of {scope['method']} requests", scope=scope)
         seen, started = 0, False
 
         async def limited_receive():
@@ -99,7 +104,7 @@ class BodySizeLimit:
             if started:
                 raise
             await _send_json(send, 413, f"request body exceeds the {limit}-byte limit of "
-                                        f"{scope['method']} requests")
+                                        f"{scope['method']} requests", scope=scope)
 
 
 class TokenBuckets:
@@ -126,6 +131,19 @@ class TokenBuckets:
                 self._buckets.popitem(last=False)
         return wait
 
+    def empty(self, client: str) -> float:
+        """Like ``take`` without taking: the seconds until ``client`` has a token (0.0: it has)."""
+        now = self.clock()
+        with self._lock:
+            tokens, last = self._buckets.get(client, (float(self.burst), now))
+        tokens = min(float(self.burst), tokens + (now - last) * self.rate)
+        return 0.0 if tokens >= 1.0 else ((1.0 - tokens) / self.rate if self.rate > 0 else float("inf"))
+
+
+def client_address(scope) -> str:
+    client = scope.get("client") or ("unknown", 0)
+    return f"addr:{client[0]}"
+
 
 def client_id(scope) -> str:
     """Who a request counts against: a digest of its bearer credential (so a guessed key id
@@ -146,16 +164,40 @@ class RateLimit:
     def __init__(self, app, config: GuardConfig):
         self.app = app
         self.buckets = TokenBuckets(config.rate_per_s, config.rate_burst, config.max_tracked_clients)
+        # refused credentials count against the client's address, not the token: a fresh
+        # random token per request must not buy a fresh burst
+        self.failures = TokenBuckets(config.auth_failures_per_s, config.auth_failure_burst, config.max_tracked_clients)
+        self.good: OrderedDict[str, None] = OrderedDict()  # credentials that were accepted lately
 
     async def __call__(self, scope, receive, send):
         if scope["type"] != "http" or scope["path"] in self.EXEMPT:
             return await self.app(scope, receive, send)
-        wait = self.buckets.take(client_id(scope))
+        who, address = client_id(scope), client_address(scope)
+        if who not in self.good:
+            wait = self.failures.empty(address)
+            if wait > 0:
+                retry = max(1, int(wait + 0.999))
+                return await _send_json(send, 429, f"too many requests with invalid API keys from this address: "
+                                                   f"try again in {retry} s", {"Retry-After": str(retry)}, scope=scope)
+        wait = self.buckets.take(who)
         if wait > 0:
             retry = max(1, int(wait + 0.999))
             return await _send_json(send, 429, f"rate limit exceeded: try again in {retry} s",
-                                    {"Retry-After": str(retry)})
-        return await self.app(scope, receive, send)
+                                    {"Retry-After": str(retry)}, scope=scope)
+
+        async def watching_send(message):
+            if message["type"] == "http.response.start" and who.startswith("key:"):
+                if message["status"] == 401:
+                    self.good.pop(who, None)
+                    self.failures.take(address)
+                else:
+                    self.good[who] = None
+                    self.good.move_to_end(who)
+                    while len(self.good) > 10_000:
+                        self.good.popitem(last=False)
+            await send(message)
+
+        return await self.app(scope, receive, watching_send)
 
 
 def install(app, settings) -> GuardConfig:

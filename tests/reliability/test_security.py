@@ -23,7 +23,7 @@ from stack import fabricated_archive, new_scan
 PUBLIC_ROUTES = {("GET", "/health")}  # the only routes that need no key
 # how the isolation test fills each path parameter; a route with a parameter not listed
 # here fails the test until it is added (so no new route escapes the check)
-PATH_PARAMS = {"scan_id": "scan", "job_id": "job", "object_id": "object", "fmt": "csv"}
+PATH_PARAMS = {"scan_id": "scan", "job_id": "job", "object_id": "object", "fmt": "csv", "key_id": "key"}
 JSON_BODIES = {("POST", "/v1/scans"): {"name": "b-scan", "classes": ["door"]},
                ("POST", "/v1/scans/{scan_id}/jobs"): {"to_stage": "codebook"},
                ("POST", "/v1/scans/{scan_id}/video/complete"): {}}
@@ -88,7 +88,8 @@ def org_a_world(settings, sessions, tmp_path):
     with sessions.begin() as s:
         records.replace_inventory(s, sid, job, inventory.read_inventory(out), {1: thumb})
         records.record_evaluation(s, sid, job, {"format": "splatscan-metrics/1", "secret": "org-a-metric"})
-    return {"app": app, "client": client, "auth_a": auth_a, "scan": sid, "job": job, "object": 1, "csv": "csv"}
+    return {"app": app, "client": client, "auth_a": auth_a, "scan": sid, "job": job, "object": 1, "csv": "csv",
+            "key": auth_a["Authorization"].split("_")[1]}
 
 
 def _routes(app):
@@ -236,6 +237,23 @@ def test_each_key_is_rate_limited_on_its_own(settings, sessions, auth):
     assert client.get("/health").status_code == 200  # health checks are not limited
 
 
+def test_invalid_keys_are_rate_limited_per_client_address(settings, sessions, auth):
+    """A fresh random token per request gets no fresh burst: refused credentials count against
+    the address (before: each token had a bucket of its own). A key that works is not held up
+    by the address's failures."""
+    import secrets
+
+    client = TestClient(_app(settings, sessions))
+    assert client.get("/v1/scans", headers=auth).status_code == 200  # the real key is known good
+    codes = [client.get("/v1/scans", headers={"Authorization": f"Bearer ssk_{secrets.token_hex(6)}_"
+                                                                f"{secrets.token_urlsafe(32)}"}).status_code
+             for _ in range(30)]
+    assert codes[:20] == [401] * 20 and set(codes[20:]) == {429}, codes
+    r = client.get("/v1/scans", headers={"Authorization": "Bearer ssk_0_new"})
+    assert r.status_code == 429 and "invalid API keys" in r.json()["detail"] and int(r.headers["Retry-After"]) >= 1
+    assert client.get("/v1/scans", headers=auth).status_code == 200
+
+
 def test_token_buckets_refill():
     from services.api.middleware import TokenBuckets
 
@@ -300,3 +318,24 @@ def test_redaction_keeps_uvicorn_access_log_working():
     lines = stream.getvalue().splitlines()
     assert lines == ['127.0.0.1:5000 - "GET /v1/scans?k=[redacted] HTTP/1.1" 200 OK',
                      '127.0.0.1:5000 - "GET /health HTTP/1.1" 200 OK']
+
+
+@pytest.mark.parametrize("override, named", [
+    ({"api_key_pepper": "change-me-to-a-long-random-secret"}, "SPLATSCAN_API_KEY_PEPPER"),
+    ({"api_key_pepper": "dev-pepper-change-me"}, "SPLATSCAN_API_KEY_PEPPER"),
+    ({"storage": {"backend": "s3", "access_key": "app", "secret_key": "splatscan-secret"}}, "SECRET_KEY"),
+    ({"storage": {"backend": "s3", "access_key": "minioadmin", "secret_key": "x" * 40}}, "ACCESS_KEY"),
+    ({"database_url": "postgresql+psycopg://splatscan:splatscan@postgres:5432/splatscan"}, "SPLATSCAN_DATABASE_URL"),
+])
+def test_production_refuses_every_default_secret(override, named):
+    """Before: only the development pepper was refused."""
+    from pydantic import ValidationError
+
+    from splatscan.infra.settings import Settings
+
+    good = {"environment": "production", "api_key_pepper": "p" * 64,
+            "database_url": "postgresql+psycopg://app:Zq8-long-random@db:5432/app",
+            "storage": {"backend": "s3", "access_key": "app", "secret_key": "s" * 40}}
+    Settings(_env_file=None, **good)  # real secrets pass
+    with pytest.raises(ValidationError, match=named):
+        Settings(_env_file=None, **{**good, **override})

@@ -73,12 +73,52 @@ class Settings(BaseSettings):
     task_max_retries: int = 5                # transient errors (store, database unreachable) per stage
     stage_max_worker_losses: int = Field(3, ge=1)  # a stage whose worker died this often fails (resumably)
     cancel_grace_s: float = Field(5.0, ge=0.0)     # a cancelled stage ignoring it is ended after this
+    # job events and webhooks (docs/events.md)
+    events_poll_s: float = Field(0.5, gt=0.0)       # GET /v1/jobs/{id}/events looks for new events this often
+    events_keepalive_s: float = Field(15.0, gt=0.0)  # …and sends a ": keep-alive" comment when quiet this long
+    webhook_retry_delays_s: list[float] = Field(default_factory=lambda: [10.0, 30.0, 120.0, 600.0, 3600.0])
+    webhook_timeout_s: float = Field(10.0, gt=0.0)  # per attempt: connect, send, first byte of the answer
+    webhook_allow_loopback: bool = False            # http:// to 127.0.0.1 / localhost (tests); never in production
+    webhook_poll_s: float = Field(1.0, gt=0.0)      # the sender looks for due deliveries this often
 
     @model_validator(mode="after")
     def _no_dev_secrets_in_production(self) -> "Settings":
-        if self.environment == "production" and self.api_key_pepper == DEV_PEPPER:
-            raise ValueError("SPLATSCAN_API_KEY_PEPPER must be set to a secret in production")
+        if self.environment == "production":
+            bad = default_secrets(self)
+            if bad:
+                raise ValueError("production settings refuse default or placeholder secrets: "
+                                 + "; ".join(bad) + " (generate one with `openssl rand -hex 32`)")
         return self
+
+
+# passwords this project's files ship as examples, and the stores' own defaults
+KNOWN_DEFAULTS = {DEV_PEPPER, "minioadmin", "splatscan", "splatscan-secret", "splatscan-app-secret", "postgres",
+                  "password", "secret", "changeme", "change-me"}
+
+
+def _placeholder(value: str | None) -> bool:
+    return value is not None and (value in KNOWN_DEFAULTS or "change-me" in value or "changeme" in value)
+
+
+def default_secrets(settings: "Settings") -> list[str]:
+    """The settings that hold a default or placeholder secret (what production refuses)."""
+    from sqlalchemy.engine import make_url
+
+    bad = []
+    if _placeholder(settings.api_key_pepper) or len(settings.api_key_pepper) < 16:
+        bad.append("SPLATSCAN_API_KEY_PEPPER is a placeholder or shorter than 16 characters")
+    if settings.storage.backend == "s3":
+        if _placeholder(settings.storage.secret_key):
+            bad.append("SPLATSCAN_STORAGE__SECRET_KEY is a default")
+        if settings.storage.access_key == "minioadmin":
+            bad.append("SPLATSCAN_STORAGE__ACCESS_KEY is MinIO's default root user (use the app's own user)")
+    try:
+        password = make_url(settings.database_url).password
+    except Exception:
+        password = None
+    if _placeholder(password):
+        bad.append("the password in SPLATSCAN_DATABASE_URL is a default")
+    return bad
 
 
 @lru_cache
