@@ -53,22 +53,44 @@ def _safe_member(name: str) -> bool:
     return bool(parts) and not Path(name).is_absolute() and ".." not in parts
 
 
-def extract_archive(archive: Path, dest: Path) -> Path:
+def _check_unpacked_size(sizes: list[int], max_bytes: int, max_members: int) -> None:
+    """413 before anything is unpacked when the archive would unpack to more than the limits
+    (a decompression bomb: a small upload that unpacks to terabytes)."""
+    if len(sizes) > max_members:
+        raise HTTPException(status.HTTP_413_CONTENT_TOO_LARGE,
+                            f"archive holds {len(sizes)} members; the limit is {max_members}")
+    total = sum(sizes)
+    if total > max_bytes:
+        raise HTTPException(status.HTTP_413_CONTENT_TOO_LARGE,
+                            f"archive unpacks to {total} bytes; the limit is {max_bytes} (uncompressed)")
+
+
+def extract_archive(archive: Path, dest: Path, *, max_bytes: int = 1 << 40, max_members: int = 200_000) -> Path:
     """Unpack a .tar / .tar.gz / .zip into ``dest``; returns the folder holding the content
-    (the single top-level folder when the archive has one)."""
+    (the single top-level folder when the archive has one). Sizes are checked against the
+    limits from the archive's headers before a byte is written (tar headers are exact; zip
+    members are read up to their declared size only)."""
     dest.mkdir(parents=True, exist_ok=True)
     if zipfile.is_zipfile(archive):
         with zipfile.ZipFile(archive) as z:
-            bad = [n for n in z.namelist() if not _safe_member(n)]
+            infos = z.infolist()
+            bad = [i.filename for i in infos if not _safe_member(i.filename)]
             if bad:
                 raise HTTPException(422, f"archive member '{bad[0]}' has an unsafe path")
+            _check_unpacked_size([i.file_size for i in infos], max_bytes, max_members)
             z.extractall(dest)
     elif tarfile.is_tarfile(archive):
         with tarfile.open(archive) as t:
-            bad = [m.name for m in t.getmembers() if not _safe_member(m.name) or not (m.isfile() or m.isdir())]
+            members = []
+            for m in t:  # streamed: a bomb's member count is refused before the list grows past it
+                members.append(m)
+                if len(members) > max_members:
+                    _check_unpacked_size([0] * len(members), max_bytes, max_members)
+            bad = [m.name for m in members if not _safe_member(m.name) or not (m.isfile() or m.isdir())]
             if bad:
                 raise HTTPException(422, f"archive member '{bad[0]}' is not a plain file with a safe path")
-            t.extractall(dest, filter="data")
+            _check_unpacked_size([m.size for m in members], max_bytes, max_members)
+            t.extractall(dest, members=members, filter="data")
     else:
         raise HTTPException(422, "the body is not a .tar, .tar.gz or .zip archive")
     entries = [p for p in dest.iterdir() if not p.name.startswith(".")]

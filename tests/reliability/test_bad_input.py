@@ -247,3 +247,63 @@ def test_malformed_filter_and_box_parameters_are_422(client, auth, params, words
         return
     assert r.status_code == 422, (params, r.status_code, r.text)
     assert words in r.text, r.text
+
+
+def test_a_decompression_bomb_is_refused_with_413_and_nothing_stored(client, auth, tmp_path, settings):
+    """A small archive that unpacks past the limit is refused from its headers, before a byte
+    is unpacked (before: unpacked whole onto the server's disk)."""
+    import io
+    import tarfile
+
+    client, app = client
+    sid = _scan(client, auth, "bomb")
+    app.state.settings = settings.model_copy(update={"max_archive_bytes": 8 * 1024 * 1024, "max_archive_members": 50})
+    try:
+        buf = io.BytesIO()
+        with tarfile.open(fileobj=buf, mode="w:gz") as t:
+            info = tarfile.TarInfo("scan/gaussians.ply")
+            info.size = 64 * 1024 * 1024
+            t.addfile(info, io.BytesIO(b"\0" * info.size))
+        assert len(buf.getvalue()) < 200_000
+        r = client.put(f"/v1/scans/{sid}/reconstruction", content=buf.getvalue(), headers=auth)
+        assert r.status_code == 413 and "unpacks to 67108864 bytes" in r.json()["detail"], r.text
+        many = io.BytesIO()
+        with tarfile.open(fileobj=many, mode="w:gz") as t:
+            for i in range(60):
+                t.addfile(tarfile.TarInfo(f"scan/f{i}"), io.BytesIO(b""))
+        r = client.put(f"/v1/scans/{sid}/reconstruction", content=many.getvalue(), headers=auth)
+        assert r.status_code == 413 and "members" in r.json()["detail"]
+        assert list(app.state.storage.list(f"scans/{sid}")) == []
+        assert not any((settings.work_dir / "uploads").rglob("*")) if (settings.work_dir / "uploads").exists() else True
+    finally:
+        app.state.settings = settings
+
+
+def test_the_import_checks_a_ply_without_loading_it(tmp_path):
+    """validate_ply walks a memory map in chunks: its peak allocation is a small fraction of the
+    file (read_ply, which the import used, holds all of it)."""
+    import tracemalloc
+
+    import numpy as np
+
+    from splatscan.errors import FormatError
+    from splatscan.scene import GaussianScene
+    from splatscan.scene.gaussians import validate_ply, write_ply
+
+    n = 400_000
+    rng = np.random.default_rng(0)
+    scene = GaussianScene(means=rng.normal(size=(n, 3)).astype(np.float32), quats=np.tile([1, 0, 0, 0], (n, 1)).astype(np.float32),
+                          log_scales=np.full((n, 3), -3, np.float32), opacity_logits=np.zeros(n, np.float32),
+                          sh=np.zeros((n, 1, 3), np.float32))
+    path = tmp_path / "g.ply"
+    write_ply(scene, path)
+    size = path.stat().st_size
+    tracemalloc.start()
+    assert validate_ply(path) == n
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    assert peak < size / 4, (peak, size)
+    scene.means[n - 5, 1] = np.nan
+    write_ply(scene, path)
+    with pytest.raises(FormatError, match=f"first at row {n - 5}"):
+        validate_ply(path)

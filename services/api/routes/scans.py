@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import shutil
+from functools import partial
 import tempfile
 from pathlib import Path
 from typing import Annotated
@@ -19,6 +20,7 @@ from services.api.uploads import check_checksum, extract_archive, receive_to_fil
 from splatscan.errors import SplatScanError
 from splatscan.infra import layout, scanstore
 from splatscan.infra.db import Job, Scan
+from splatscan.scene.gaussians import validate_ply
 from splatscan.scene.scandir import SCAN_FORMAT, ScanDir
 
 router = APIRouter(prefix="/scans", tags=["scans"])
@@ -187,7 +189,7 @@ def _import_tree(scan: Scan, root: Path, storage, *, want: str) -> dict:
     try:
         sd = ScanDir(root)
         views = sd.view_names
-        n_gauss = len(sd.gaussians()) if want == "reconstruction" else 0
+        n_gauss = validate_ply(sd.path_gaussians) if want == "reconstruction" else 0  # never loaded whole
         n_masks = sum(len(sd.read_masks(v).masks) for v in views if sd.has_masks(v))
         sd.validate(gaussians=False)  # every file, e.g. masks of a view the model does not have
         if sd.has_gt:
@@ -219,7 +221,8 @@ async def import_reconstruction(scan: ScanDep, request: Request, session: Sessio
     tmp = Path(tempfile.mkdtemp(prefix="import-", dir=path.parent))
     try:
         check_checksum(sha256, digest)
-        root = await run_in_threadpool(extract_archive, path, tmp)
+        root = await run_in_threadpool(partial(extract_archive, max_bytes=settings.max_archive_bytes,
+                                               max_members=settings.max_archive_members), path, tmp)
         if not (root / "sparse" / "0").is_dir() or not (root / "gaussians.ply").is_file():
             raise HTTPException(422, "archive rejected: it needs sparse/0/ (COLMAP model) and gaussians.ply")
         out = await run_in_threadpool(_import_tree, scan, root, storage, want="reconstruction")
@@ -243,7 +246,8 @@ async def upload_ground_truth(scan: ScanDep, request: Request, session: SessionD
     path, _, _ = await receive_to_file(request, settings.max_upload_bytes, settings.work_dir / "uploads")
     tmp = Path(tempfile.mkdtemp(prefix="gt-", dir=path.parent))
     try:
-        root = await run_in_threadpool(extract_archive, path, tmp / "archive")
+        root = await run_in_threadpool(partial(extract_archive, max_bytes=settings.max_archive_bytes,
+                                               max_members=settings.max_archive_members), path, tmp / "archive")
         gt_dir = root / "gt" if (root / "gt" / "objects.json").is_file() else root
         if not (gt_dir / "objects.json").is_file():
             raise HTTPException(422, "archive rejected: no gt/objects.json in it")

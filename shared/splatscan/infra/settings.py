@@ -64,6 +64,8 @@ class Settings(BaseSettings):
     api_read_connections: int = Field(4, ge=1, le=64)  # …whose pool per API process has this many
     max_upload_bytes: int = 20 * 1024**3     # video / archive upload limit
     upload_chunk_bytes: int = 1024 * 1024
+    max_archive_bytes: int = 64 * 1024**3    # an imported archive unpacks to at most this…
+    max_archive_members: int = 500_000       # …in at most this many members (decompression bombs: 413)
     presign_expiry_s: int = Field(3600, ge=1, le=7 * 24 * 3600)  # S3 caps pre-signed URLs at 7 days
     max_request_bytes: int = 1024 * 1024     # non-upload (JSON) request bodies
     rate_limit_per_s: float = 20.0           # per API key: sustained requests per second…

@@ -142,8 +142,9 @@ def write_ply(scene: GaussianScene, path: str | Path) -> None:
     tmp.replace(path)
 
 
-def read_ply(path: str | Path) -> GaussianScene:
-    """Read an INRIA-layout PLY, refusing anything that breaks FORMATS.md."""
+def _open_ply(path: Path, mmap: bool = False):
+    """The vertex element of an INRIA-layout PLY after the header checks of FORMATS.md:
+    (vertex, SH degree, INRIA property names, every property name)."""
     from plyfile import PlyData
 
     path = Path(path)
@@ -151,7 +152,7 @@ def read_ply(path: str | Path) -> GaussianScene:
         raise FormatError(path, "file not found", hint="a scan needs gaussians.ply "
                           "(train one with 'splatscan reconstruct' or bring one with 'splatscan import')")
     try:
-        ply = PlyData.read(str(path))
+        ply = PlyData.read(str(path), mmap="r") if mmap else PlyData.read(str(path))
     except Exception as exc:  # plyfile raises several types for truncated/garbled files
         raise FormatError(path, f"not a readable PLY file ({type(exc).__name__}: {exc})",
                           expected="a binary little-endian PLY; the file may be truncated") from exc
@@ -179,6 +180,38 @@ def read_ply(path: str | Path) -> GaussianScene:
         if p.val_dtype not in ("f4", "float32", "float"):
             raise FormatError(path, f"property '{p.name}' has type {p.val_dtype}", field=p.name,
                               expected="float32")
+    return vertex, degree, expected, props
+
+
+def validate_ply(path: str | Path, chunk: int = 65_536) -> int:
+    """Check a PLY as ``read_ply`` does without loading it: the header, then finite values
+    and non-zero quaternions ``chunk`` rows at a time over a memory map. Returns the number
+    of Gaussians (what the API's import checks a multi-gigabyte upload with)."""
+    path = Path(path)
+    vertex, _, expected, _ = _open_ply(path, mmap=True)
+    data = vertex.data
+    groups = {"x/y/z": ["x", "y", "z"], "rot_*": [f"rot_{i}" for i in range(4)],
+              "scale_*": [f"scale_{i}" for i in range(3)], "opacity": ["opacity"],
+              "f_dc_*/f_rest_*": [n for n in expected if n.startswith(("f_dc_", "f_rest_"))]}
+    for start in range(0, len(data), chunk):
+        block = data[start:start + chunk]
+        for field, names in groups.items():
+            bad = ~np.all([np.isfinite(np.asarray(block[n], np.float32)) for n in names], axis=0)
+            if bad.any():
+                raise FormatError(path, f"Gaussian(s) with NaN/Inf values, first at row {start + np.flatnonzero(bad)[0]}",
+                                  field=field, expected="finite float32 values")
+        q = np.stack([np.asarray(block[f"rot_{i}"], np.float32) for i in range(4)], axis=1)
+        zero = np.linalg.norm(q, axis=1) == 0
+        if zero.any():
+            raise FormatError(path, f"zero quaternion(s), first at row {start + np.flatnonzero(zero)[0]}",
+                              field="rot_0..3", expected="a non-zero quaternion w x y z")
+    return len(data)
+
+
+def read_ply(path: str | Path) -> GaussianScene:
+    """Read an INRIA-layout PLY, refusing anything that breaks FORMATS.md."""
+    path = Path(path)
+    vertex, degree, expected, props = _open_ply(path)
     data = vertex.data
     n = len(data)
 
