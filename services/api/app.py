@@ -6,13 +6,15 @@ from __future__ import annotations
 from contextlib import asynccontextmanager
 
 from fastapi import APIRouter, FastAPI
-from fastapi.responses import JSONResponse
 
+from services.api import openapi, problems, scrub
 from services.api.deps import _KeyCache
+from services.api.inventory_cache import InventoryCache
 from services.api.middleware import install as install_guards
 from services.api.reads import AsyncReads, ThreadReads
 from services.api.routes import assets, evaluations, jobs, scans
-from splatscan.errors import SplatScanError
+from services.api.routes import events as event_routes, webhooks as webhook_routes
+from services.api.routes import keys as keys_routes
 from splatscan.infra.db import make_engine, make_session_factory
 from splatscan.infra.queue import CeleryEnqueuer, Enqueuer, make_celery
 from splatscan.infra.settings import Settings, get_settings
@@ -41,10 +43,13 @@ def create_app(settings: Settings | None = None, *, enqueuer: Enqueuer | None = 
     app.state.enqueuer = enqueuer or CeleryEnqueuer(make_celery(settings), settings.queue_prefix)
     app.state.key_cache = _KeyCache(ttl_s=settings.api_key_cache_s)
     app.state.scan_cache = _KeyCache(ttl_s=settings.api_key_cache_s)
+    app.state.inventory_jobs = set()  # (scan, job) pairs known to have an inventory (it never goes away)
+    app.state.inventory_cache = InventoryCache()
 
     v1 = APIRouter(prefix="/v1")
-    for r in (assets.router, scans.router, jobs.router, evaluations.router):
+    for r in (assets.router, scans.router, jobs.router, evaluations.router, event_routes.router, webhook_routes.router):
         v1.include_router(r)
+    v1.include_router(keys_routes.router)
     app.include_router(v1)
     install_guards(app, settings)  # body size limits, per-key rate limits, secret-free logs
 
@@ -52,10 +57,10 @@ def create_app(settings: Settings | None = None, *, enqueuer: Enqueuer | None = 
     def health() -> dict:
         return {"status": "ok"}
 
-    @app.exception_handler(SplatScanError)
-    def _library_error(_request, exc: SplatScanError):
-        return JSONResponse(status_code=422, content={"detail": str(exc)})
-
+    problems.install(app)  # every error as RFC 9457 problem details
+    openapi.install(app)  # problem responses and upload bodies declared for every route
+    # what jobs show clients names none of the server's hosts (services/api/scrub.py)
+    scrub.register_hosts(settings.database_url, settings.broker_url, settings.storage.endpoint)
     return app
 
 
@@ -75,9 +80,18 @@ async def _lifespan(app: FastAPI):
         # opened here, in the serving event loop, which its connections then belong to
         app.state.reads = AsyncReads(url.render_as_string(hide_password=False), settings.database_schema,
                                      settings.api_read_connections)
+    listener = None
+    if settings.broker_url.startswith(("redis://", "rediss://")):
+        import asyncio
+
+        from services.api import revocations
+
+        listener = asyncio.create_task(revocations.listen(app))
     try:
         yield
     finally:
+        if listener is not None:
+            listener.cancel()
         await app.state.reads.close()
         app.state.reads = threads
 

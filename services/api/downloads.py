@@ -40,9 +40,10 @@ def _matches(request: Request, etag: str) -> bool:
 
 
 def cached(request: Request, body: bytes, media_type: str, *, immutable: bool,
-           headers: dict[str, str] | None = None) -> Response:
-    """``body`` with a strong ETag, or 304 when the client holds it already."""
-    etag = etag_of(body)
+           headers: dict[str, str] | None = None, etag: str | None = None) -> Response:
+    """``body`` with a strong ETag (``etag`` when the caller knows it), or 304 when the client
+    holds it already."""
+    etag = etag or etag_of(body)
     hdrs = {"ETag": etag, "Cache-Control": IMMUTABLE if immutable else REVALIDATE, **(headers or {})}
     if _matches(request, etag):
         return Response(status_code=304, headers={k: v for k, v in hdrs.items() if k != "Content-Disposition"})

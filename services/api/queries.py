@@ -74,6 +74,14 @@ def _inventory_statement(n_labels: int, min_confidence: bool, box: bool, sort: s
     return q.order_by(*order).limit(bindparam("limit"))
 
 
+def check_cursor(sort: str, cursor) -> None:
+    """422 for a cursor whose value does not fit the sort order (a forged or mixed-up one)."""
+    value = cursor[0]
+    kind = {"confidence": (int, float), "label": (str,), "id": (int,)}[sort.lstrip("-")]
+    if not isinstance(value, kind) or isinstance(value, bool):
+        raise HTTPException(422, "cursor: not a cursor this API returned for this sort order")
+
+
 def inventory_page(*, scan_id: str, job_id: str | None = None, labels, min_confidence, box, sort: str, limit: int,
                    cursor):
     """(statement, parameters) of one inventory page (``limit + 1`` rows: one tells whether
@@ -86,10 +94,8 @@ def inventory_page(*, scan_id: str, job_id: str | None = None, labels, min_confi
     if box is not None:
         params.update({f"box_lo{i}": box[i] for i in range(3)} | {f"box_hi{i}": box[i + 3] for i in range(3)})
     if cursor is not None:
+        check_cursor(sort, cursor)
         value, params["cursor_id"] = cursor
-        kind = {"confidence": (int, float), "label": (str,), "id": (object,)}[sort.lstrip("-")]
-        if not isinstance(value, kind) or isinstance(value, bool):
-            raise HTTPException(422, "cursor: not a cursor this API returned for this sort order")
         params["cursor_value"] = value
     stmt = _inventory_statement(len(labels or ()), min_confidence is not None, box is not None, sort,
                                 cursor is not None, job_id is not None)
@@ -152,3 +158,11 @@ def has_inventory(session, *, scan_id: str, job_id: str) -> bool:
     return session.scalar(select(StageRun.id).join(Job, Job.id == StageRun.job_id).where(  # an empty inventory
         Job.id == job_id, Job.scan_id == scan_id, StageRun.stage == "codebook",
         StageRun.status == "succeeded")) is not None
+
+
+_CURRENT = select(_S.c.inventory_job_id).where(_S.c.id == bindparam("scan_id"))
+
+
+def current_inventory_job(*, scan_id: str) -> tuple:
+    """(statement, parameters) of the scan's current inventory job id."""
+    return _CURRENT, {"scan_id": scan_id}

@@ -8,6 +8,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
+from services.api.scrub import scrub
 from splatscan.errors import InputError
 from splatscan.scene.scandir import validate_classes
 from splatscan.stages import STAGES
@@ -44,12 +45,19 @@ class ScanPublic(BaseModel):
 
 class ScansPublic(BaseModel):
     items: list[ScanPublic]
+    next_cursor: str | None = Field(description="pass as ?cursor= for the next page; null on the last")
+    next: str | None = Field(description="the next page's URL (also in the Link header, rel=\"next\"); "
+                                         "null on the last")
+    total: int = Field(description="how many scans the organisation has, over all pages")
 
 
 class UploadPublic(BaseModel):
     key: str
     bytes: int
-    sha256: str
+    sha256: str | None = Field(description="the video's SHA-256: computed (streamed upload), or as claimed "
+                                           "(pre-signed upload; null when none was given)")
+    verified: bool = Field(True, description="false for a pre-signed upload: the ingestion stage checks the "
+                                             "checksum while it reads the video, and fails on a mismatch")
 
 
 class UploadUrlPublic(BaseModel):
@@ -91,6 +99,10 @@ class StageRunPublic(BaseModel):
     summary: dict[str, Any]
     error: str | None
 
+    # written by workers for the server's own files and logs: no server paths or host names
+    # reach clients (services/api/scrub.py)
+    _public = field_validator("message", "summary", "error", mode="after")(lambda v: scrub(v))
+
 
 class JobPublic(BaseModel):
     model_config = ConfigDict(from_attributes=True)
@@ -106,9 +118,15 @@ class JobPublic(BaseModel):
     stage_runs: list[StageRunPublic]
     reproducibility: dict[str, Any]
 
+    _public = field_validator("error", "reproducibility", mode="after")(lambda v: scrub(v))
+
 
 class JobsPublic(BaseModel):
     items: list[JobPublic]
+    next_cursor: str | None = Field(description="pass as ?cursor= for the next page; null on the last")
+    next: str | None = Field(description="the next page's URL (also in the Link header, rel=\"next\"); "
+                                         "null on the last")
+    total: int = Field(description="how many jobs the scan has, over all pages")
 
 
 class Box3D(BaseModel):
@@ -128,6 +146,10 @@ class AssetPublic(BaseModel):
 class AssetsPublic(BaseModel):
     items: list[AssetPublic]
     next_cursor: str | None = Field(description="pass as ?cursor= for the next page; null on the last")
+    next: str | None = Field(None, description="the next page's URL (also in the Link header, rel=\"next\"); "
+                                               "null on the last")
+    total: int | None = Field(None, description="how many assets match the filters, over all pages (null when "
+                                                "the inventory is too large to hold in the API process)")
 
 
 class SightingPublic(BaseModel):
@@ -161,3 +183,29 @@ class EvaluationPublic(BaseModel):
     job_id: str
     metrics: dict[str, Any]
     created_at: datetime
+
+
+class InventoryJob(BaseModel):
+    job_id: str
+    finished_at: datetime | None
+    current: bool
+
+
+class InventoriesPublic(BaseModel):
+    items: list[InventoryJob]
+
+
+class FieldProblem(BaseModel):
+    location: str = Field(description="body, query, path or header")
+    name: str = Field(description="the field, dotted (e.g. params.codebook.tau_overlap)")
+    message: str
+
+
+class Problem(BaseModel):
+    """An error, as RFC 9457 problem details (application/problem+json)."""
+    type: str = Field(description="a URI naming the kind of problem (https://splatscan.dev/problems/…)")
+    title: str = Field(description="the HTTP status phrase")
+    status: int
+    detail: str = Field(description="what went wrong, for a person")
+    instance: str | None = Field(default=None, description="the request path")
+    errors: list[FieldProblem] | None = Field(default=None, description="with 422: each invalid field")

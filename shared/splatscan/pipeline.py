@@ -8,8 +8,11 @@ The stages, their entry functions and call signatures are declared in ``splatsca
 from __future__ import annotations
 
 import dataclasses
+import functools
 import importlib
+import json
 import time
+import typing
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
@@ -58,6 +61,75 @@ def make_params(stage: str, overrides: dict | None = None):
         return cls(**overrides)
     except (TypeError, ValueError) as exc:
         raise InputError(f"{stage} parameters: {exc}") from exc
+
+
+def params_problems(params: dict) -> list[tuple[str, str]]:
+    """What the stages would refuse in a job's per-stage ``params`` ({stage: {name: value}}),
+    found when the job is submitted rather than when each stage starts: [(dotted field, message)],
+    empty when every value is one ``make_params`` takes and its ``check()`` (where the class has
+    one) passes. Values are JSON: each must have its field's type (a class that converts
+    strings itself, the codebook's, also gets strings). The classes come from the stages' entry
+    modules, none of which imports torch at import time (the API has none;
+    tests/services/test_problems.py holds them to it)."""
+    problems: list[tuple[str, str]] = []
+    for stage, overrides in params.items():
+        if stage not in STAGES:
+            problems.append((stage, f"unknown stage; stages are {', '.join(STAGES)}"))
+            continue
+        if not isinstance(overrides, dict):
+            problems.append((stage, "expected an object of parameter names and values"))
+            continue
+        _, cls = _entry(stage)
+        if cls is None:
+            if overrides:
+                problems.append((stage, f"stage '{stage}' takes no parameters"))
+            continue
+        hints = typing.get_type_hints(cls)
+        fields = [f.name for f in dataclasses.fields(cls)]
+        converts_strings = hasattr(cls, "from_overrides")
+        typed = {}
+        for key, value in overrides.items():
+            if key not in hints or key not in fields:
+                problems.append((f"{stage}.{key}", f"unknown parameter; known are {', '.join(sorted(fields))}"))
+            elif (msg := _type_problem(hints[key], value)) and not (converts_strings and isinstance(value, str)):
+                problems.append((f"{stage}.{key}", msg))
+            else:
+                typed[key] = value
+        if typed and (msg := _value_problem(stage, typed)):
+            # name each parameter refused on its own; when none is, the combination is refused
+            singly = [(f"{stage}.{k}", m) for k, v in typed.items() if (m := _value_problem(stage, {k: v}))]
+            problems += singly or [(stage, msg)]
+    return problems
+
+
+def _value_problem(stage: str, overrides: dict) -> str | None:
+    try:
+        p = make_params(stage, overrides)
+        if hasattr(p, "check"):
+            p.check()
+    except (InputError, TypeError, ValueError) as exc:
+        return str(exc).removeprefix(f"{stage} parameters: ")
+    return None
+
+
+@functools.lru_cache(maxsize=256)
+def _adapter(hint):
+    import pydantic  # the API's dependency (its only caller), not the library's
+
+    return pydantic.TypeAdapter(hint)
+
+
+def _type_problem(hint, value) -> str | None:
+    """Why JSON ``value`` is not of type ``hint`` (strictly: "3" is no int, true no number), or None."""
+    import pydantic
+
+    try:
+        _adapter(hint).validate_json(json.dumps(value), strict=True)
+    except pydantic.ValidationError as exc:
+        return "; ".join(e["msg"] for e in exc.errors(include_url=False)) + f" (got {json.dumps(value)[:100]})"
+    except (TypeError, ValueError):
+        return "not a JSON value"
+    return None
 
 
 def params_dict(params) -> dict:

@@ -25,8 +25,11 @@ def test_sqlite_migration_matches_the_models_and_downgrades(tmp_path):
 def test_postgres_schema_has_the_inventory_indexes(pg_schema):
     engine, schema = pg_schema
     idx = {i["name"]: i["column_names"] for i in inspect(engine).get_indexes("assets", schema=schema)}
-    assert idx["ix_assets_scan_label_conf"] == ["scan_id", "label", "confidence", "object_id"]
-    assert idx["ix_assets_scan_conf"] == ["scan_id", "confidence", "object_id"]
+    assert idx["ix_assets_job_label_conf"] == ["job_id", "label", "confidence", "object_id"]
+    assert idx["ix_assets_job_conf"] == ["job_id", "confidence", "object_id"]
+    assert idx["ix_assets_job_centre"] == ["job_id", "cx", "cy", "cz"]
+    active = {i["name"]: i for i in inspect(engine).get_indexes("jobs", schema=schema)}["uq_jobs_one_active_per_scan"]
+    assert active["unique"] and active["column_names"] == ["scan_id"]
     migrate(engine)  # idempotent: already at head
 
 

@@ -1,7 +1,8 @@
 """Fuzzing: schemathesis generates requests from the API's OpenAPI spec, for every operation,
 bounded (a few examples each, no per-example deadline, a wall-clock cap on the whole run),
-authenticated with a real key and with paths that name a real scan half of the time. No
-request may produce a 5xx."""
+authenticated with a real key and with paths that name a real scan half of the time. The raw
+uploads (video, reconstruction and ground-truth archives) get generated bodies of their
+declared media types too. No request may produce a 5xx, and every error is problem details."""
 
 from __future__ import annotations
 
@@ -17,6 +18,16 @@ from stack import fabricated_archive, new_scan
 
 MAX_EXAMPLES = 6
 BUDGET_S = 60.0   # the whole fuzzing run, all operations together
+# the uploads' media types: raw bytes, sent as they are (schemathesis knows octet-stream)
+schemathesis.serializer.alias(["video/mp4", "application/gzip", "application/x-tar", "application/zip"],
+                              "application/octet-stream")
+
+
+def _is_problem(response) -> bool:
+    types = response.headers.get("content-type") or response.headers.get("Content-Type") or ""
+    types = [types] if isinstance(types, str) else types  # schemathesis' responses: lists of values
+    return (any(t.startswith("application/problem+json") for t in types)
+            and isinstance(response.json().get("detail"), str))
 
 
 @pytest.fixture(scope="module")
@@ -48,9 +59,13 @@ def test_no_generated_request_makes_the_api_fail(fuzz_world):
 
     schema = schemathesis.openapi.from_asgi("/openapi.json", fuzz_world["app"])
     started, sent, failures, operations = time.monotonic(), [0], [], []
+    uploads: dict[str, int] = {}  # PUT operation -> generated requests that carried a body
+    not_problems = []
     for result in schema.get_all_operations():
         op = result.ok()
         operations.append(f"{op.method.upper()} {op.path}")
+        if op.method.upper() == "PUT":
+            uploads[op.path] = 0
 
         @given(case=op.as_strategy())
         @hsettings(max_examples=MAX_EXAMPLES, deadline=None, derandomize=True, database=None,
@@ -61,7 +76,11 @@ def test_no_generated_request_makes_the_api_fail(fuzz_world):
             if case.path_parameters and "scan_id" in case.path_parameters and sent[0] % 2 == 0:
                 case.path_parameters["scan_id"] = fuzz_world["scan"]
             sent[0] += 1
+            if op.method.upper() == "PUT" and case.body is not None:
+                uploads[op.path] += 1
             response = case.call(headers=fuzz_world["auth"])
+            if response.status_code >= 400 and not _is_problem(response):
+                not_problems.append((case.method, case.formatted_path, response.status_code, response.text[:200]))
             # 501 is the local store's deliberate answer to "give me a pre-signed URL"
             deliberate = response.status_code == 501 and op.path.endswith("/upload-url")
             if response.status_code >= 500 and not deliberate:
@@ -72,3 +91,7 @@ def test_no_generated_request_makes_the_api_fail(fuzz_world):
     assert len(operations) >= 15, operations
     assert sent[0] >= len(operations), f"only {sent[0]} requests were sent in {BUDGET_S} s"
     assert not failures, failures[:5]
+    assert not not_problems, not_problems[:5]
+    assert {"/v1/scans/{scan_id}/video", "/v1/scans/{scan_id}/reconstruction",
+            "/v1/scans/{scan_id}/ground-truth"} <= set(uploads), uploads
+    assert all(uploads.values()), f"uploads without generated bodies: {uploads}"

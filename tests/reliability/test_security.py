@@ -23,7 +23,8 @@ from stack import fabricated_archive, new_scan
 PUBLIC_ROUTES = {("GET", "/health")}  # the only routes that need no key
 # how the isolation test fills each path parameter; a route with a parameter not listed
 # here fails the test until it is added (so no new route escapes the check)
-PATH_PARAMS = {"scan_id": "scan", "job_id": "job", "object_id": "object", "fmt": "csv", "key_id": "key"}
+PATH_PARAMS = {"scan_id": "scan", "job_id": "job", "object_id": "object", "fmt": "csv", "key_id": "key",
+               "webhook_id": "webhook"}
 JSON_BODIES = {("POST", "/v1/scans"): {"name": "b-scan", "classes": ["door"]},
                ("POST", "/v1/scans/{scan_id}/jobs"): {"to_stage": "codebook"},
                ("POST", "/v1/scans/{scan_id}/video/complete"): {}}
@@ -89,7 +90,14 @@ def org_a_world(settings, sessions, tmp_path):
         records.replace_inventory(s, sid, job, inventory.read_inventory(out), {1: thumb})
         records.record_evaluation(s, sid, job, {"format": "splatscan-metrics/1", "secret": "org-a-metric"})
     return {"app": app, "client": client, "auth_a": auth_a, "scan": sid, "job": job, "object": 1, "csv": "csv",
-            "key": auth_a["Authorization"].split("_")[1]}
+            "key": auth_a["Authorization"].split("_")[1], "webhook": _webhook(client, auth_a)}
+
+
+def _webhook(client, auth) -> str:
+    r = client.post("/v1/webhooks", json={"url": "https://8.8.8.8/hook-of-org-a", "events": ["job.failed"]},
+                    headers=auth)
+    assert r.status_code == 201, r.text
+    return r.json()["id"]
 
 
 def _routes(app):
@@ -116,6 +124,11 @@ def _call(client, method, template, world, headers):
             kwargs["content"] = b"not really a file"
         else:
             kwargs["json"] = {}
+    if template.endswith("/events"):  # server-sent events: a queued job's stream does not end, so its status
+        with client.stream(method, path, headers=headers) as r:
+            if r.status_code != 200:
+                r.read()
+        return r
     return client.request(method, path, headers=headers, **kwargs)
 
 

@@ -18,7 +18,7 @@ from sqlalchemy import select, text
 
 import fabricate
 from archives import tar_gz
-from fixtures import PG_URL, RecordingEnqueuer
+from fixtures import PG_URL, RecordingEnqueuer, import_fabricated
 from stack import fabricated_archive
 from services.api.inprocess import InProcessEnqueuer
 from splatscan.infra import worker
@@ -28,11 +28,7 @@ from splatscan.infra.worker import StageBusy, WorkerContext, process_stage
 
 @pytest.fixture
 def imported(api, auth, tmp_path):
-    client, _ = api
-    sid = client.post("/v1/scans", json={"name": "sm", "classes": fabricate.CLASSES}, headers=auth).json()["id"]
-    scan = fabricate.make_scan(tmp_path / "scan")
-    assert client.put(f"/v1/scans/{sid}/reconstruction", content=tar_gz(scan.root), headers=auth).status_code == 200
-    return sid
+    return import_fabricated(api[0], auth, tmp_path / "scan", "sm")
 
 
 def _ctx(app, settings, **kw) -> WorkerContext:
@@ -437,3 +433,43 @@ def test_a_video_uploaded_under_another_name_replaces_the_old_object(api, auth, 
         assert r.status_code == 200, r.text
     keys = {o.key for o in app.state.storage.list(f"scans/{imported}/source")}
     assert keys == {f"scans/{imported}/source/video.mov"}
+
+
+def test_a_published_inventory_is_announced_to_the_api_processes(api, auth, imported, settings):
+    client, app = api
+    job_id = _submit(client, auth, imported)
+    told = []
+    assert process_stage(_ctx(app, settings, announce_inventory=told.append), job_id, "codebook",
+                         f"{job_id}-codebook") is None
+    assert told == [imported] and _job(client, auth, job_id)["status"] == "succeeded"
+
+
+def test_a_presigned_uploads_checksum_is_checked_by_ingestion(api, auth, imported, settings):
+    """/video/complete no longer hashes in the request; the ingestion stage does, while it
+    reads the video: a mismatch fails readably, no claim records the computed checksum."""
+    import hashlib
+    import io
+
+    from splatscan.errors import InputError
+    from splatscan.infra.db import Scan
+
+    client, app = api
+    key = f"scans/{imported}/source/video.mp4"
+    body = b"pretend video bytes"
+    app.state.storage.put_stream(key, io.BytesIO(body), len(body))
+    ctx = _ctx(app, settings)
+    root = settings.work_dir / "scans" / imported / "scan"
+    for claimed in ("0" * 64, None, hashlib.sha256(body).hexdigest()):
+        with app.state.sessions.begin() as s:
+            scan = s.get(Scan, imported)
+            scan.video_key, scan.video_sha256, scan.video_verified = key, claimed, False
+        with app.state.sessions() as s:
+            scan = s.get(Scan, imported)
+        if claimed == "0" * 64:
+            with pytest.raises(InputError, match="transfer was corrupted"):
+                worker._fetch_video(ctx, scan, root)
+            continue
+        assert worker._fetch_video(ctx, scan, root).read_bytes() == body
+        with app.state.sessions() as s:
+            scan = s.get(Scan, imported)
+            assert scan.video_verified and scan.video_sha256 == hashlib.sha256(body).hexdigest()

@@ -83,7 +83,8 @@ def test_stale_running_stage_fails_resumably_and_fresh_one_is_left_alone(wd_sess
     auth = new_key(sessions, org)
     shown = client.get(f"/v1/jobs/{stale}", headers=auth).json()
     assert shown["status"] == "failed" and "resume with" in shown["stage_runs"][0]["error"]
-    r = client.post(f"/v1/scans/{sid}/jobs", json={"from_stage": "detection", "to_stage": "codebook"}, headers=auth)
+    r = client.post(f"/v1/scans/{sid}/jobs", json={"from_stage": "detection", "to_stage": "codebook",
+                                                   "params": {"detection": {"detector": "simulated"}}}, headers=auth)
     assert r.status_code == 202, r.text
     assert app.state.enqueuer.sent == [("detection", r.json()["id"])]
 

@@ -107,3 +107,16 @@ def new_key(sessions, org: str, pepper: str = "test-pepper") -> dict:
 @pytest.fixture
 def auth(sessions) -> dict:
     return new_key(sessions, f"org-{uuid.uuid4().hex[:6]}")
+
+
+def import_fabricated(client, auth: dict, root, name: str = "fab") -> str:
+    """A new scan holding a fabricated reconstruction with masks (fabricate.make_scan)
+    imported through the API; returns its id."""
+    import fabricate
+    from archives import tar_gz
+
+    sid = client.post("/v1/scans", json={"name": name, "classes": fabricate.CLASSES}, headers=auth).json()["id"]
+    scan = fabricate.make_scan(root)
+    r = client.put(f"/v1/scans/{sid}/reconstruction", content=tar_gz(scan.root), headers=auth)
+    assert r.status_code == 200, r.text
+    return sid

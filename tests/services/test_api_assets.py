@@ -149,6 +149,9 @@ def test_inventory_read_survives_a_dropped_database_connection(api, auth, publis
         app.state.reads = ThreadReads(engine, threads=1)
     else:
         assert isinstance(app.state.reads, AsyncReads)
+    from services.api.inventory_cache import InventoryCache
+
+    app.state.inventory_cache = InventoryCache(max_bytes=0, max_index_rows=0)  # every read goes to the database
     try:
         first = client.get(url, headers=auth).json()
         with app.state.sessions() as s:
@@ -166,3 +169,59 @@ def test_inventory_read_survives_a_dropped_database_connection(api, auth, publis
     finally:
         if engine is not None:
             engine.dispose()
+
+def test_the_in_process_inventory_answers_exactly_as_the_database(api, auth, published, settings, sessions):
+    """The held inventory (services/api/inventory_index.py) and the SQL path give the same
+    pages for every sort, filter and cursor (ties in confidence included)."""
+    from fastapi.testclient import TestClient
+
+    from fixtures import RecordingEnqueuer
+    from services.api.app import create_app
+    from services.api.inventory_cache import InventoryCache
+
+    sid, _ = published
+    app = create_app(settings.model_copy(update={"rate_limit_per_s": 1e6, "rate_limit_burst": 10**6}),
+                     enqueuer=RecordingEnqueuer(), sessions=sessions)
+    with TestClient(app) as client:
+        _compare_paths(client, app, auth, sid, InventoryCache)
+
+
+def _compare_paths(client, app, auth, sid, InventoryCache):
+    url = f"/v1/scans/{sid}/assets"
+    cases = [{"sort": s} for s in ("-confidence", "confidence", "id", "-id", "label", "-label")]
+    cases += [{"label": "door", "sort": "-confidence"}, {"min_confidence": 0.5, "sort": "label"},
+              {"box": "0,-1,0,10,1,2", "sort": "-label"}, {"label": ["door", "window"], "min_confidence": 0.3}]
+    for params in cases:
+        pages = {}
+        for mode, cache in (("held", InventoryCache()), ("sql", InventoryCache(max_bytes=0, max_index_rows=0))):
+            app.state.inventory_cache = cache
+            out, cursor = [], None
+            while True:
+                r = client.get(url, params={**params, "limit": 23, **({"cursor": cursor} if cursor else {})},
+                               headers=auth)
+                assert r.status_code == 200, r.text
+                body = r.json()
+                if mode == "held":  # the held inventory also counts the matches
+                    assert body.pop("total") == _expected_total(client, url, params, auth)
+                else:
+                    assert body.pop("total") is None
+                out.append(body)
+                cursor = r.json()["next_cursor"]
+                if cursor is None:
+                    break
+            pages[mode] = out
+        assert pages["held"] == pages["sql"], params
+    for mode, cache in (("held", InventoryCache()), ("sql", InventoryCache(max_bytes=0, max_index_rows=0))):
+        app.state.inventory_cache = cache
+        pages[mode] = [client.get(f"{url}/{i}", headers=auth).json() for i in (1, 2, 105, 9999)]
+    assert pages["held"] == pages["sql"]
+
+
+def _expected_total(client, url, params, auth) -> int:
+    items, cursor = [], None
+    while True:
+        r = client.get(url, params={**params, "limit": 1000, **({"cursor": cursor} if cursor else {})}, headers=auth)
+        items += r.json()["items"]
+        cursor = r.json()["next_cursor"]
+        if cursor is None:
+            return len(items)

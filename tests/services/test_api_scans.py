@@ -85,10 +85,15 @@ def test_presigned_upload_through_s3(settings, sessions, s3_settings, auth):
                                  headers={"Content-Type": "application/octet-stream"})
     urllib.request.urlopen(req).close()
     sha = hashlib.sha256(b"0123456789").hexdigest()
-    assert client.post(f"/v1/scans/{sid}/video/complete?filename=v.mp4", json={"sha256": "1" * 64},
-                       headers=auth).status_code == 422
+    # the request does not read the object (minutes for a real video): the checksum is kept
+    # for the ingestion stage to check (tests/reliability/test_state_machine.py)
     done = client.post(f"/v1/scans/{sid}/video/complete?filename=v.mp4", json={"sha256": sha}, headers=auth)
-    assert done.status_code == 200 and done.json()["bytes"] == 10
+    assert done.status_code == 200 and done.json() == {"key": up["key"], "bytes": 10, "sha256": sha, "verified": False}
+    # an object over the upload limit is refused and deleted (a pre-signed PUT cannot cap it)
+    small = app.state.settings.model_copy(update={"max_upload_bytes": 5})
+    app.state.settings = small
+    r = client.post(f"/v1/scans/{sid}/video/complete?filename=v.mp4", json={}, headers=auth)
+    assert r.status_code == 413 and app.state.storage.stat(up["key"]) is None
 
 
 def test_import_reconstruction_and_ground_truth(api, auth, scan_id, tmp_path):

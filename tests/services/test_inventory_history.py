@@ -5,6 +5,7 @@ takes any scan name (RFC 6266 filename*)."""
 import csv
 import io
 import tarfile
+import time
 from urllib.parse import unquote
 
 import pytest
@@ -69,7 +70,14 @@ def test_immutable_inventories_answer_304_and_say_how_long_to_cache(api, auth, t
     url = f"/v1/scans/{sid}/assets"
     before = client.get(url, headers=auth).headers["etag"]
     _publish(app, sid, 2, label="monitor")
-    after = client.get(url, headers={**auth, "If-None-Match": before})
+    # what a codebook worker does after it published: every API process drops its "latest"
+    from splatscan.infra.keys import announce_inventory_change
+
+    assert announce_inventory_change(app.state.settings.broker_url, app.state.settings.queue_prefix, sid)
+    deadline = time.monotonic() + 5
+    while (after := client.get(url, headers={**auth, "If-None-Match": before})).status_code == 304:
+        assert time.monotonic() < deadline, "the announcement never reached the API process"
+        time.sleep(0.05)
     assert after.status_code == 200 and {a["label"] for a in after.json()["items"]} == {"monitor"}
 
 

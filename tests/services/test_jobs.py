@@ -2,6 +2,7 @@ import pytest
 from sqlalchemy import select
 
 import fabricate
+from fixtures import import_fabricated
 from archives import tar_gz
 from services.api.inprocess import InProcessEnqueuer
 from splatscan import inventory
@@ -12,11 +13,7 @@ from splatscan.infra.worker import WorkerContext
 
 @pytest.fixture
 def imported(api, auth, tmp_path):
-    client, _ = api
-    sid = client.post("/v1/scans", json={"name": "j", "classes": fabricate.CLASSES}, headers=auth).json()["id"]
-    scan = fabricate.make_scan(tmp_path / "scan")
-    assert client.put(f"/v1/scans/{sid}/reconstruction", content=tar_gz(scan.root), headers=auth).status_code == 200
-    return sid
+    return import_fabricated(api[0], auth, tmp_path / "scan", "j")
 
 
 def test_job_plan_enqueue_and_cancel(api, auth, imported):
@@ -40,7 +37,11 @@ def test_job_plan_enqueue_and_cancel(api, auth, imported):
 
 
 def _run_job(client, app, settings, sid, auth, body) -> dict:
-    ctx = WorkerContext(app.state.sessions, app.state.storage, settings.work_dir)
+    from splatscan.infra.keys import announce_inventory_change
+
+    ctx = WorkerContext(app.state.sessions, app.state.storage, settings.work_dir,
+                        announce_inventory=lambda scan_id: announce_inventory_change(
+                            settings.broker_url, settings.queue_prefix, scan_id))
     runner = InProcessEnqueuer(ctx, backoff_s=0.01)
     app.state.enqueuer = runner
     job = client.post(f"/v1/scans/{sid}/jobs", json=body, headers=auth).json()
@@ -79,9 +80,22 @@ def test_codebook_job_publishes_the_inventory(api, auth, imported, settings, tmp
     assert client.get(f"/v1/scans/{imported}/assets/summary", headers=auth).json()["job_id"] == again["id"]
 
 
-def test_deterministic_error_fails_the_job_readably(api, auth, imported, settings):
+def _refuse_codebook(monkeypatch, word: str) -> None:
+    """The codebook stage fails with a deterministic input error (bad parameters no longer get
+    that far: the API refuses them at submit)."""
+    from splatscan.codebook import build
+    from splatscan.errors import InputError
+
+    def refuse(*_a, **_k):
+        raise InputError(f"the scan's masks are refused: {word}")
+
+    monkeypatch.setattr(build, "run_codebook", refuse)
+
+
+def test_deterministic_error_fails_the_job_readably(api, auth, imported, settings, monkeypatch):
     client, app = api
-    job = _run_job(client, app, settings, imported, auth, {"params": {"codebook": {"no_such_param": 1}}})
+    _refuse_codebook(monkeypatch, "no_such_param")
+    job = _run_job(client, app, settings, imported, auth, {})
     assert job["status"] == "failed"
     assert "codebook failed" in job["error"] and "no_such_param" in job["error"]
     assert job["stage_runs"][0]["status"] == "failed" and job["stage_runs"][0]["attempts"] == 1
@@ -102,8 +116,9 @@ def test_transient_errors_are_retried(api, auth, imported, settings, monkeypatch
         return real(*a, **k)
 
     monkeypatch.setattr(worker.scanstore, "fetch", flaky)
-    # after two transient failures the stage reaches its (deterministic) parameter check
-    job = _run_job(client, app, settings, imported, auth, {"params": {"codebook": {"bogus": 1}}})
+    # after two transient failures the stage reaches its (deterministic) input error
+    _refuse_codebook(monkeypatch, "bogus")
+    job = _run_job(client, app, settings, imported, auth, {})
     assert job["stage_runs"][0]["attempts"] == 3 and calls["n"] == 3
     assert job["status"] == "failed" and "bogus" in job["error"]
 

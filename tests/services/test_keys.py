@@ -70,7 +70,7 @@ def test_a_revoked_key_is_refused_by_every_api_process_at_once(pg_schema, tmp_pa
             assert revoked.returncode == 0 and "did not answer" not in revoked.stdout, revoked.stdout + revoked.stderr
             time.sleep(0.3)
             codes = []
-            for _ in range(40):
+            for _ in range(15):  # under the per-address burst of refused keys (then 429s)
                 with httpx.Client(base_url=f"http://127.0.0.1:{port}", timeout=10) as fresh:
                     codes.append(fresh.get("/v1/scans", headers=auth).status_code)
             assert set(codes) == {401}, codes

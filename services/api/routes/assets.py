@@ -12,11 +12,13 @@ import orjson
 from fastapi import APIRouter, HTTPException, Query, Request
 from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import Response, StreamingResponse
+from pydantic import BaseModel, Field
 from sqlalchemy import select
 
-from services.api import queries, schemas
+from services.api import inventory_index, queries, schemas
 from services.api.deps import OwnedScanId, ScanDep, SessionDep, StorageDep
-from services.api.downloads import cached, content_disposition, stream_tar_gz
+from services.api.downloads import cached, content_disposition, etag_of, stream_tar_gz
+from services.api.inventory_cache import MISSING
 from splatscan import inventory
 from splatscan.infra import layout
 from splatscan.infra.db import View
@@ -90,24 +92,97 @@ def _inventory_page(rows, sort: str, limit: int) -> dict:
     return {"items": [queries.asset_public(a) for a in rows], "next_cursor": next_cursor}
 
 
+class InventoryQuery(BaseModel):
+    """The asset list's query (one model: validated in one pass, the hot route's largest cost
+    was FastAPI validating eight separate parameters)."""
+    label: list[str] | None = Field(None, description="keep these labels (repeatable)")
+    min_confidence: float | None = Field(None, allow_inf_nan=False)
+    box: str | None = Field(None, description="min_x,min_y,min_z,max_x,max_y,max_z: assets whose centre lies inside")
+    sort: Sort = "-confidence"
+    limit: int = Field(100, ge=1, le=1000)
+    cursor: str | None = None
+    job: str | None = Field(None, pattern="^[0-9a-f]{32}$", description="an inventory job of the scan (GET …/jobs); "
+                            "default: the latest job whose codebook stage succeeded")
+
+
 @router.get("/assets", response_model=schemas.AssetsPublic)
-async def list_assets(scan_id: OwnedScanId, request: Request,
-                      label: Annotated[list[str] | None, Query(description="keep these labels (repeatable)")] = None,
-                      min_confidence: Annotated[float | None, Query(allow_inf_nan=False)] = None,
-                      box: Annotated[str | None, Query(description="min_x,min_y,min_z,max_x,max_y,max_z: "
-                                                                   "assets whose centre lies inside")] = None,
-                      sort: Sort = "-confidence",
-                      limit: Annotated[int, Query(ge=1, le=1000)] = 100,
-                      cursor: str | None = None, job: JobQuery = None):
+async def list_assets(scan_id: OwnedScanId, request: Request, q: Annotated[InventoryQuery, Query()]):
+    label, min_confidence, box, sort, limit, cursor, job = (q.label, q.min_confidence, q.box, q.sort, q.limit,
+                                                            q.cursor, q.job)
     # the API's busiest route: async, the key and the scan's owner cached, one statement
     # through app.state.reads (services/api/reads.py); a named job's pages are immutable
     if job is not None and (scan_id, job) not in request.app.state.inventory_jobs:
         await run_in_threadpool(_with_session, request, scan_id, job)
-    q, params = queries.inventory_page(scan_id=scan_id, job_id=job, labels=label, min_confidence=min_confidence,
-                                       box=_parse_box(box), sort=sort, limit=limit,
-                                       cursor=_decode_cursor(cursor) if cursor else None)
-    [rows] = await request.app.state.reads.fetch((q, params))
-    return _json(request, _inventory_page(rows, sort, limit), job)
+    parsed_box, parsed_cursor = _parse_box(box), _decode_cursor(cursor) if cursor else None
+    cache = request.app.state.inventory_cache
+    job_id = job if job is not None else await _current_job(request, scan_id)
+    if job_id is None:  # no inventory yet
+        return _json(request, {"items": [], "next_cursor": None, "next": None, "total": 0}, job)
+    # an inventory job's pages never change: rendered once per process and query
+    key = (scan_id, job_id, tuple(label or ()), min_confidence, box, sort, limit, cursor, str(request.base_url))
+    hit = cache.page(key)
+    if hit is None:
+        index = await _index(request, scan_id, job_id)
+        if index is not None:
+            if parsed_cursor is not None:
+                queries.check_cursor(sort, parsed_cursor)
+            rows, more, total = index.page(labels=label, min_confidence=min_confidence, box=parsed_box, sort=sort,
+                                           limit=limit, cursor=parsed_cursor)
+            page = {**_index_page(rows, more, sort), "total": total}
+        else:
+            q, params = queries.inventory_page(scan_id=scan_id, job_id=job_id, labels=label,
+                                               min_confidence=min_confidence, box=parsed_box, sort=sort, limit=limit,
+                                               cursor=parsed_cursor)
+            [rows] = await request.app.state.reads.fetch((q, params))
+            page = _inventory_page(rows, sort, limit)
+        page.setdefault("total", None)
+        page["next"] = (str(request.url.include_query_params(cursor=page["next_cursor"]))
+                        if page["next_cursor"] else None)
+        body = orjson.dumps(page)
+        hit = (body, etag_of(body), page["next"])
+        cache.put_page(key, *hit)
+    return cached(request, hit[0], "application/json", immutable=job is not None, etag=hit[1],
+                  headers={"Link": f'<{hit[2]}>; rel="next"'} if hit[2] else None)
+
+
+async def _index(request: Request, scan_id: str, job_id: str):
+    """The job's inventory held in this process (loaded on first use: two statements), or
+    None when it is too large to hold (the SQL path then answers)."""
+    cache = request.app.state.inventory_cache
+    index = cache.index(scan_id, job_id)
+    if index is not None or cache.too_large(scan_id, job_id):
+        return index
+    async with cache.loading(scan_id, job_id):
+        index = cache.index(scan_id, job_id)
+        if index is None and not cache.too_large(scan_id, job_id):
+            rows, sights = await request.app.state.reads.fetch(*inventory_index.statements(scan_id, job_id))
+            index = await run_in_threadpool(inventory_index.InventoryIndex.load, job_id, rows, sights)
+            cache.put_index(scan_id, job_id, index)
+            index = cache.index(scan_id, job_id)  # None when it was too large to hold
+    return index
+
+
+def _index_page(rows, more: bool, sort: str) -> dict:
+    next_cursor = None
+    if more and rows:
+        last = rows[-1]  # (id, object_id, label, confidence, …)
+        value = {"confidence": last[3], "id": last[1], "label": last[2]}[sort.lstrip("-")]
+        next_cursor = _encode_cursor(value, last[1])
+    return {"items": [queries.asset_public(r[1:]) for r in rows], "next_cursor": next_cursor}
+
+
+async def _current_job(request: Request, scan_id: str) -> str | None:
+    """The scan's current inventory job: from the process's cache while the broker keeps it
+    right (``inventory_cache.py``), else from the database."""
+    cache = request.app.state.inventory_cache
+    known = cache.current_job(scan_id)
+    if known is not MISSING:
+        return known
+    generation = cache.generation(scan_id)
+    [rows] = await request.app.state.reads.fetch(queries.current_inventory_job(scan_id=scan_id))
+    job_id = rows[0][0] if rows else None
+    cache.set_current(scan_id, job_id, generation)
+    return job_id
 
 
 def _job_of(request: Request, scan, session, job: str | None) -> str | None:
@@ -145,9 +220,22 @@ def _asset_detail(found, views, scan_id: str, object_id: int) -> tuple[dict, boo
 async def get_asset(scan_id: OwnedScanId, object_id: int, request: Request, job: JobQuery = None):
     if job is not None and (scan_id, job) not in request.app.state.inventory_jobs:
         await run_in_threadpool(_with_session, request, scan_id, job)
-    found, views = await request.app.state.reads.fetch(*queries.asset_detail(scan_id=scan_id, object_id=object_id,
-                                                                             job_id=job))
-    body, has_thumb = _asset_detail(found, views, scan_id, object_id)
+    job_id = job if job is not None else await _current_job(request, scan_id)
+    index = await _index(request, scan_id, job_id) if job_id is not None else None
+    if index is not None:
+        found = index.detail(object_id)
+        if found is None:
+            raise HTTPException(404, f"asset {object_id} not found in scan {scan_id}")
+        row, sights = found
+        body = {**queries.asset_public(row[1:14]),
+                "label_scores": {k: float(v) for k, v in (row[14] or {}).items()}, "n_masks": row[15],
+                "job_id": job_id, "views": [{"view": v, "bbox": (x, y, w, h), "score": sc, "source": src}
+                                            for v, x, y, w, h, sc, src in sights]}
+        has_thumb = bool(row[16])
+    else:
+        found, views = await request.app.state.reads.fetch(*queries.asset_detail(
+            scan_id=scan_id, object_id=object_id, job_id=job_id or job))
+        body, has_thumb = _asset_detail(found, views, scan_id, object_id)
     url = request.url_for("asset_thumbnail", scan_id=scan_id, object_id=object_id)
     body["thumbnail_url"] = (str(url.include_query_params(job=body["job_id"])) if has_thumb else None)
     return _json(request, body, job)
@@ -173,7 +261,7 @@ def _export_name(scan, job_id: str, suffix: str) -> str:
     return f"{scan.name or scan.id}-assets-{job_id[:8]}.{suffix}"
 
 
-@router.get("/exports/{fmt}", summary="The inventory as CSV, JSON or COCO detections",
+@router.get("/exports/{fmt}", summary="The inventory as CSV, JSON or COCO detections", response_class=Response,
             responses={200: {"content": {"text/csv": {}, "application/json": {}}}})
 def export_inventory(scan: ScanDep, fmt: Literal["csv", "json", "coco"], session: SessionDep, request: Request,
                      job: JobQuery = None):

@@ -3,12 +3,18 @@ stage by stage, cancel it."""
 
 from __future__ import annotations
 
-from fastapi import APIRouter, HTTPException, status
-from sqlalchemy import select
-from sqlalchemy.exc import IntegrityError
+from typing import Annotated
 
-from services.api import schemas
+from fastapi import APIRouter, HTTPException, Query, Request, Response, status
+from sqlalchemy import func, select
+from sqlalchemy.exc import IntegrityError
+from sqlalchemy.orm import selectinload
+
+from services.api import pages, schemas
 from services.api.deps import EnqueuerDep, JobDep, ScanDep, SessionDep, SettingsDep
+from services.api.idempotency import Idempotent, KeyHeader
+from services.api.problems import ProblemError, field_error
+from splatscan import pipeline
 from splatscan.errors import InputError
 from splatscan.infra import jobs as job_ops
 from splatscan.infra.db import Job
@@ -18,10 +24,17 @@ router = APIRouter(tags=["jobs"])
 
 @router.post("/scans/{scan_id}/jobs", status_code=status.HTTP_202_ACCEPTED, response_model=schemas.JobPublic)
 def start_job(scan: ScanDep, body: schemas.JobCreate, session: SessionDep, enqueuer: EnqueuerDep,
-              settings: SettingsDep) -> Job:
+              settings: SettingsDep, request: Request, idempotency_key: KeyHeader = None):
+    once = Idempotent(request.app.state.sessions, scan.org_id, f"POST /v1/scans/{scan.id}/jobs", idempotency_key, body)
+    return once.respond(202, lambda: schemas.JobPublic.model_validate(
+        _start_job(scan, body, session, enqueuer, settings)).model_dump(mode="json"))
+
+
+def _start_job(scan, body: schemas.JobCreate, session, enqueuer, settings) -> Job:
     active = session.scalar(select(Job).where(Job.scan_id == scan.id, Job.status.in_(("queued", "running"))))
     if active is not None:
         raise HTTPException(409, f"job {active.id} is still {active.status} on this scan; cancel it or wait")
+    _check_params(body.params)
     try:
         stages = job_ops.plan_stages(scan, body.from_stage, body.to_stage)
         job_ops.check_server_requirements(stages, body.params, settings)
@@ -36,10 +49,26 @@ def start_job(scan: ScanDep, body: schemas.JobCreate, session: SessionDep, enque
     return job
 
 
-@router.get("/scans/{scan_id}/jobs", response_model=schemas.JobsPublic)
-def list_jobs(scan: ScanDep, session: SessionDep):
-    rows = session.scalars(select(Job).where(Job.scan_id == scan.id).order_by(Job.created_at.desc())).all()
-    return {"items": rows}
+def _check_params(params: dict) -> None:
+    """422 naming every parameter a stage would refuse when it starts (hours later, for the
+    stages after reconstruction)."""
+    problems = [field_error("body", f"params.{name}", msg) for name, msg in pipeline.params_problems(params)]
+    if problems:
+        raise ProblemError(422, "invalid job parameters: " + "; ".join(f"{p['name']}: {p['message']}"
+                                                                        for p in problems), problems)
+
+
+@router.get("/scans/{scan_id}/jobs", response_model=schemas.JobsPublic,
+            summary="The scan's jobs, newest first (cursor pages)")
+def list_jobs(scan: ScanDep, session: SessionDep, request: Request, response: Response,
+              limit: Annotated[int, Query(ge=1, le=500)] = 100,
+              cursor: Annotated[str | None, Query(description="next_cursor of the previous page")] = None):
+    q = select(Job).where(Job.scan_id == scan.id).options(selectinload(Job.stage_runs))
+    if (after := pages.after_cursor(Job.created_at, Job.id, cursor)) is not None:
+        q = q.where(after)
+    rows = session.scalars(q.order_by(Job.created_at.desc(), Job.id.desc()).limit(limit + 1)).all()
+    total = session.scalar(select(func.count()).select_from(Job).where(Job.scan_id == scan.id))  # ix_jobs_scan_id
+    return pages.page(rows, limit, total, request, response)
 
 
 @router.get("/jobs/{job_id}", response_model=schemas.JobPublic)

@@ -16,6 +16,8 @@ from sqlalchemy import func, select
 
 from services.api import pages, schemas
 from services.api.deps import CurrentOrg, ScanDep, SessionDep, SettingsDep, StorageDep
+from services.api.idempotency import Idempotent, KeyHeader
+from splatscan.infra.keys import announce_inventory_change
 from services.api.uploads import check_checksum, extract_archive, receive_to_file, remove
 from splatscan.errors import SplatScanError
 from splatscan.infra import layout, scanstore
@@ -30,11 +32,15 @@ Sha256Header = Annotated[str | None, Header(alias="X-Content-SHA256", pattern="^
 
 
 @router.post("", status_code=status.HTTP_201_CREATED, response_model=schemas.ScanPublic)
-def create_scan(body: schemas.ScanCreate, session: SessionDep, org: CurrentOrg) -> Scan:
-    scan = Scan(org_id=org.id, name=body.name, classes=body.classes)
-    session.add(scan)
-    session.commit()
-    return scan
+def create_scan(body: schemas.ScanCreate, session: SessionDep, org: CurrentOrg, request: Request,
+                idempotency_key: KeyHeader = None):
+    def create() -> dict:
+        scan = Scan(org_id=org.id, name=body.name, classes=body.classes)
+        session.add(scan)
+        session.commit()
+        return schemas.ScanPublic.model_validate(scan).model_dump(mode="json")
+
+    return Idempotent(request.app.state.sessions, org.id, "POST /v1/scans", idempotency_key, body).respond(201, create)
 
 
 @router.get("", response_model=schemas.ScansPublic, summary="The organisation's scans, newest first (cursor pages)")
@@ -65,6 +71,9 @@ async def delete_scan(scan: ScanDep, session: SessionDep, storage: StorageDep, r
     await run_in_threadpool(storage.delete_prefix, layout.scan_root(scan_id))
     await run_in_threadpool(_delete_rows, session, scan_id)
     request.app.state.scan_cache.clear()  # its ownership entry
+    request.app.state.inventory_cache.drop_scan(scan_id)
+    await run_in_threadpool(announce_inventory_change, request.app.state.settings.broker_url,
+                            request.app.state.settings.queue_prefix, scan_id)  # the other API processes
     return Response(status_code=status.HTTP_204_NO_CONTENT)
 
 
@@ -96,12 +105,15 @@ def _end_transaction(session) -> None:
     session.commit()
 
 
-def _replace_video(session, storage, scan_id: str, key: str, n: int, digest: str) -> None:
+def _replace_video(session, storage, scan_id: str, key: str, n: int, digest: str | None, *,
+                   verified: bool = True) -> None:
     """Point the scan at its new video (a fresh transaction) and delete a previous video
-    stored under another name."""
+    stored under another name. ``verified``: ``digest`` was computed from the bytes (else it
+    is what the client claims, or None, and ingestion checks it)."""
     scan = session.get(Scan, scan_id)
     old = scan.video_key
     scan.video_key, scan.video_bytes, scan.video_sha256 = key, n, digest
+    scan.video_verified = verified
     session.commit()
     if old and old != key:
         storage.delete(old)
@@ -147,7 +159,7 @@ async def upload_video(scan: ScanDep, request: Request, session: SessionDep, sto
     finally:
         remove(path)
     await run_in_threadpool(_replace_video, session, storage, scan.id, key, n, digest)
-    return {"key": key, "bytes": n, "sha256": digest}
+    return {"key": key, "bytes": n, "sha256": digest, "verified": True}
 
 
 @router.post("/{scan_id}/video/upload-url", response_model=schemas.UploadUrlPublic,
@@ -162,24 +174,24 @@ def video_upload_url(scan: ScanDep, storage: StorageDep, settings: SettingsDep, 
 
 
 @router.post("/{scan_id}/video/complete", response_model=schemas.UploadPublic,
-             summary="Register a video uploaded through a pre-signed URL (checksum verified)")
+             summary="Register a video uploaded through a pre-signed URL (its checksum is verified by the "
+                     "ingestion stage, which reads it anyway)")
 def video_upload_complete(scan: ScanDep, body: schemas.UploadComplete, session: SessionDep, storage: StorageDep,
-                          filename: str = "video.mp4"):
-    import hashlib
-
+                          settings: SettingsDep, filename: str = "video.mp4"):
     key = layout.source_key(scan.id, _video_name(filename))
     _no_active_job(session, scan)
     _end_transaction(session)
     info = storage.stat(key)
     if info is None:
         raise HTTPException(409, f"no object at {key}: upload to the pre-signed URL first")
-    digest = hashlib.sha256()
-    with storage.open(key) as f:
-        while chunk := f.read(1024 * 1024):
-            digest.update(chunk)
-    check_checksum(body.sha256, digest.hexdigest())
-    _replace_video(session, storage, scan.id, key, info.size, digest.hexdigest())
-    return {"key": key, "bytes": info.size, "sha256": digest.hexdigest()}
+    if info.size > settings.max_upload_bytes:  # a pre-signed PUT cannot cap the size itself: refuse it here
+        storage.delete(key)
+        raise HTTPException(status.HTTP_413_CONTENT_TOO_LARGE, f"the uploaded video has {info.size} bytes; the limit "
+                                                               f"is {settings.max_upload_bytes}; it was deleted")
+    # hashing a multi-gigabyte object here would hold the request for minutes: the claimed
+    # checksum is kept and the ingestion stage checks it while it reads the video
+    _replace_video(session, storage, scan.id, key, info.size, body.sha256, verified=False)
+    return {"key": key, "bytes": info.size, "sha256": body.sha256, "verified": False}
 
 
 def _import_tree(scan: Scan, root: Path, storage, *, want: str) -> dict:

@@ -52,6 +52,15 @@ class IngestParams:
         if isinstance(self.drone_mask, str) and self.drone_mask.strip().lower() in ("", "none"):
             object.__setattr__(self, "drone_mask", None)
 
+    def check(self) -> None:
+        """The values' checks that need no input (also run when a job is submitted)."""
+        if self.image_format not in ("png", "jpg"):
+            raise InputError(f"image_format must be png or jpg, got {self.image_format!r}")
+        if self.size < 16:
+            raise InputError(f"--size {self.size}: views must be at least 16 pixels wide")
+        if not self.fps > 0:
+            raise InputError(f"--fps {self.fps}: expected a positive number of frames per second")
+
     def to_dict(self) -> dict:
         d = asdict(self)
         d["classes"] = list(self.classes)
@@ -119,10 +128,7 @@ def run_ingestion(source: str | Path, scan_root: str | Path, params: IngestParam
                   progress: ProgressFn = no_progress) -> dict:
     """Decode ``source`` and write a new scan at ``scan_root``. Returns a summary dict."""
     source = Path(source)
-    if params.image_format not in ("png", "jpg"):
-        raise InputError(f"image_format must be png or jpg, got {params.image_format!r}")
-    if params.size < 16:
-        raise InputError(f"--size {params.size}: views must be at least 16 pixels wide")
+    params.check()
     src, kind = _open_source(source, params)
     rig = Rig.default(params.views, params.size, params.fov_deg) if kind != "perspective_folder" else None
     splitter = PanoramaSplitter(rig) if rig else None

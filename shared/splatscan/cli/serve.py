@@ -19,6 +19,7 @@ def serve(host: str = typer.Option("127.0.0.1", help="address to listen on"),
 
     from services.api.app import create_app
     from services.api.inprocess import InProcessEnqueuer
+    from splatscan.infra import webhooks
     from splatscan.infra.db import make_engine, make_session_factory, migrate
     from splatscan.infra.settings import Settings, StorageSettings
     from splatscan.infra.storage import make_storage
@@ -33,6 +34,7 @@ def serve(host: str = typer.Option("127.0.0.1", help="address to listen on"),
     sessions, storage = make_session_factory(engine), make_storage(settings)
     enqueuer = InProcessEnqueuer(settings=settings)
     api = create_app(settings, enqueuer=enqueuer, storage=storage, sessions=sessions)
+    _, stop_webhooks = webhooks.start_thread(sessions, webhooks.WebhookConfig.from_settings(settings))
     typer.echo(f"database {engine.url.render_as_string(hide_password=True)}; objects in "
                f"{settings.storage.root if settings.storage.backend == 'local' else settings.storage.endpoint}\n"
                f"create a key with: splatscan keys create --org NAME"
@@ -44,4 +46,5 @@ def serve(host: str = typer.Option("127.0.0.1", help="address to listen on"),
     try:
         uvicorn.run(api, host=host, port=port, log_level="info")
     finally:
+        stop_webhooks.set()
         enqueuer.close()

@@ -13,7 +13,9 @@ def watchdog(once: bool = typer.Option(False, "--once", help="one sweep, then ex
                                                "running stage counts as lost (default: SPLATSCAN_WATCHDOG_STALE_S)"),
              queued_after: float = typer.Option(None, "--queued-after", help="seconds a pending stage may wait "
                                                 "before it is re-sent"),
-             interval: float = typer.Option(None, "--interval", help="seconds between sweeps")) -> None:
+             interval: float = typer.Option(None, "--interval", help="seconds between sweeps"),
+             webhooks: bool = typer.Option(True, "--webhooks/--no-webhooks", help="also deliver webhooks, on a "
+                                           "thread (as `splatscan webhooks` does)")) -> None:
     """Fail stage runs whose worker is gone (resumable: the error names the stage to start
     from) and re-send stages whose queue message was lost. Runs until interrupted."""
     import dataclasses
@@ -41,4 +43,8 @@ def watchdog(once: bool = typer.Option(False, "--once", help="one sweep, then ex
         return
     typer.echo(f"watchdog: stale after {cfg.stale_after_s:.0f} s, re-send after {cfg.queued_after_s:.0f} s, "
                f"every {cfg.interval_s:.0f} s")
+    if webhooks:
+        from splatscan.infra import webhooks as hooks
+
+        hooks.start_thread(sessions, hooks.WebhookConfig.from_settings(settings))
     run_forever(sessions, enqueuer, cfg)

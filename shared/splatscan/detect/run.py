@@ -18,7 +18,7 @@ from splatscan.detect.base import Detector
 from splatscan.detect.classes import ClassSpec, class_specs
 from splatscan.detect.drone import DroneMasks
 from splatscan.detect.provenance import checkpoint_hashes
-from splatscan.devices import resolve_device
+from splatscan.devices import check_device_name, resolve_device
 from splatscan.errors import FormatError, InputError
 from splatscan.progress import ProgressFn, no_progress
 from splatscan.scene.masks import MaskRecord, ViewMasks
@@ -44,6 +44,21 @@ class DetectParams:
     noise: str = "paper"  # simulated detector only
     seed: int = 0  # simulated detector only
     overwrite: bool = False
+
+    def check(self) -> None:
+        """The values' checks that need neither the model weights nor torch (also run when a
+        job is submitted)."""
+        if self.detector not in DETECTORS:
+            raise InputError(f"--detector {self.detector!r}: expected one of {', '.join(DETECTORS)}")
+        if self.batch < 1:
+            raise InputError(f"--batch {self.batch}: expected a positive integer")
+        for name in ("box_threshold", "nms_iou", "min_confidence"):
+            v = getattr(self, name)
+            if not 0.0 <= v <= 1.0:
+                raise InputError(f"--{name.replace('_', '-')} {v}: expected a number in [0, 1]")
+        if self.max_boxes < 1:
+            raise InputError(f"max_boxes {self.max_boxes}: expected a positive integer")
+        check_device_name(self.device)
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -75,16 +90,7 @@ def _previous_settings(scan: ScanDir) -> dict | None:
 
 
 def _check_params(p: DetectParams) -> None:
-    if p.detector not in DETECTORS:
-        raise InputError(f"--detector {p.detector!r}: expected one of {', '.join(DETECTORS)}")
-    if p.batch < 1:
-        raise InputError(f"--batch {p.batch}: expected a positive integer")
-    for name in ("box_threshold", "nms_iou", "min_confidence"):
-        v = getattr(p, name)
-        if not 0.0 <= v <= 1.0:
-            raise InputError(f"--{name.replace('_', '-')} {v}: expected a number in [0, 1]")
-    if p.max_boxes < 1:
-        raise InputError(f"max_boxes {p.max_boxes}: expected a positive integer")
+    p.check()
     if p.detector == "owlv2-sam" and (not p.owlv2 or not p.sam):
         raise InputError("the owlv2-sam detector needs --owlv2 DIR (OWLv2 model folder) and --sam CHECKPOINT "
                          "(SAM weights); see docs/detection.md for where to get them")

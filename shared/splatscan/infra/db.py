@@ -63,6 +63,7 @@ class Scan(Base):
     video_key: Mapped[str | None] = mapped_column(String(512))
     video_bytes: Mapped[int | None] = mapped_column(BigInteger)
     video_sha256: Mapped[str | None] = mapped_column(String(64))
+    video_verified: Mapped[bool] = mapped_column(Boolean, default=True)  # False: ingestion checks video_sha256
     has_reconstruction: Mapped[bool] = mapped_column(Boolean, default=False)
     has_masks: Mapped[bool] = mapped_column(Boolean, default=False)
     has_gt: Mapped[bool] = mapped_column(Boolean, default=False)

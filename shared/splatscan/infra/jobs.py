@@ -5,6 +5,7 @@ from __future__ import annotations
 from sqlalchemy.orm import Session
 
 from splatscan.errors import InputError
+from splatscan.infra import events
 from splatscan.infra.db import Job, Scan, StageRun, utcnow
 from splatscan.stages import STAGES
 
@@ -82,6 +83,7 @@ def cancel_job(session: Session, job: Job) -> list[str]:
         return []
     now = utcnow()
     job.status, job.finished_at, job.error = "cancelled", now, "cancelled by the user"
+    running = [r for r in job.stage_runs if r.status == "running"]
     tasks = []
     for r in job.stage_runs:
         if r.status in ("pending", "running"):
@@ -90,4 +92,7 @@ def cancel_job(session: Session, job: Job) -> list[str]:
             r.status, r.finished_at, r.owner = "cancelled", now, None
             r.error = "cancelled by the user"
             tasks.append(f"{job.id}-{r.stage}")
+    for r in running:  # the stages that had started end here; pending ones never started
+        events.stage(session, job, r)
+    events.end(session, job)
     return tasks

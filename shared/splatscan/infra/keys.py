@@ -76,15 +76,28 @@ def revocation_channel(queue_prefix: str) -> str:
     return f"{queue_prefix}:revoked-keys"
 
 
+def inventory_channel(queue_prefix: str) -> str:
+    """The broker channel that tells API processes a scan's current inventory changed (a
+    codebook job published, the scan was deleted): they drop what they cached of it."""
+    return f"{queue_prefix}:inventory-changed"
+
+
+def _publish(broker_url: str, channel: str, message: str) -> bool:
+    import redis
+
+    try:
+        redis.Redis.from_url(broker_url, socket_timeout=5).publish(channel, message)
+        return True
+    except redis.RedisError:
+        return False
+
+
+def announce_inventory_change(broker_url: str, queue_prefix: str, scan_id: str) -> bool:
+    return _publish(broker_url, inventory_channel(queue_prefix), scan_id)
+
+
 def announce_revocation(broker_url: str, queue_prefix: str, key_id: str) -> bool:
     """Tell every API process (``services/api/revocations.py``) to drop ``key_id`` from its
     cache. False when the broker cannot be reached: the processes then stop accepting the key
     when their cache entry expires (``api_key_cache_s``)."""
-    import redis
-
-    try:
-        client = redis.Redis.from_url(broker_url, socket_timeout=5)
-        client.publish(revocation_channel(queue_prefix), key_id)
-        return True
-    except redis.RedisError:
-        return False
+    return _publish(broker_url, revocation_channel(queue_prefix), key_id)

@@ -29,8 +29,9 @@ from dataclasses import dataclass, field
 from datetime import datetime, timezone
 
 from sqlalchemy import select
-from sqlalchemy.orm import selectinload, sessionmaker
+from sqlalchemy.orm import object_session, selectinload, sessionmaker
 
+from splatscan.infra import events
 from splatscan.infra.db import Job, StageRun, utcnow
 
 log = logging.getLogger(__name__)
@@ -69,12 +70,22 @@ def resume_hint(job: Job, stage: str) -> str:
 
 
 def _fail(job: Job, run: StageRun, reason: str, now: datetime) -> None:
-    message = f"{run.stage} {reason}; nothing of this attempt was published; {resume_hint(job, run.stage)}"
+    fail_run(job, run, f"{run.stage} {reason}; nothing of this attempt was published; {resume_hint(job, run.stage)}",
+             now)
+
+
+def fail_run(job: Job, run: StageRun, message: str, now: datetime | None = None) -> None:
+    """The stage run and its job failed with ``message``; the stages after it are skipped
+    (the worker's and the sweep's one way to fail a stage)."""
+    now = now or utcnow()
     run.status, run.error, run.finished_at, run.owner = "failed", message, now, None
     job.status, job.error, job.finished_at = "failed", message, now
     for r in job.stage_runs:
         if r.status == "pending":
             r.status = "skipped"
+    session = object_session(job)
+    events.stage(session, job, run)
+    events.end(session, job)
 
 
 def _held(enqueuer, stage: str, task_id: str) -> bool:

@@ -24,6 +24,7 @@ import platform
 import shutil
 import time
 import traceback
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -33,10 +34,10 @@ from sqlalchemy.orm import Session, sessionmaker
 
 from splatscan import inventory, pipeline, stages
 from splatscan.errors import InputError
-from splatscan.infra import layout, records, scanstore
+from splatscan.infra import events, layout, records, scanstore
 from splatscan.infra.db import Job, Scan, StageRun, utcnow
 from splatscan.infra.storage import Storage, TransientStorageError, get_tree, put_tree
-from splatscan.infra.watchdog import ACTIVE, Heartbeat, resume_hint
+from splatscan.infra.watchdog import ACTIVE, Heartbeat, fail_run, resume_hint
 
 log = logging.getLogger(__name__)
 
@@ -68,6 +69,7 @@ class WorkerContext:
     cancel_grace_s: float = 5.0  # a cancelled stage that does not stop by itself is ended after this
     hard_stop: bool = False  # process workers: end the process when a cancelled stage ignores it
     server_params: dict = field(default_factory=dict)  # stage -> parameters only the server sets (weights)
+    announce_inventory: Callable[[str], None] | None = None  # a scan's current inventory changed
 
     @property
     def takeover_after_s(self) -> float:
@@ -132,6 +134,7 @@ class _ProgressWriter:
             run = s.get(StageRun, self.begun.run_id)
             if run.owner == self.begun.owner:
                 run.progress, run.message = float(min(max(fraction, 0.0), 1.0)), message[:500]
+                events.progress(s, run)
 
 
 def _lock(s: Session, job_id: str, stage: str) -> tuple[Job | None, StageRun | None]:
@@ -187,18 +190,14 @@ def _begin(ctx: WorkerContext, job_id: str, stage: str, task_id: str | None) -> 
         run.error = None
         if job.status == "queued":
             job.status, job.started_at = "running", utcnow()
+        events.stage(s, job, run)
         scan = s.get(Scan, job.scan_id)
         return Begun(run.id, job.scan_id, owner, dict((job.params or {}).get(stage) or {}),
                      _results_job(job, scan, stage))
 
 
 def _fail_locked(job: Job, run: StageRun, message: str) -> None:
-    now = utcnow()
-    run.status, run.error, run.finished_at, run.owner = "failed", message, now, None
-    job.status, job.error, job.finished_at = "failed", message, now
-    for r in job.stage_runs:
-        if r.status == "pending":
-            r.status = "skipped"
+    fail_run(job, run, message)
 
 
 def _local_dirs(ctx: WorkerContext, scan_id: str, job_id: str) -> tuple[Path, Path]:
@@ -212,18 +211,42 @@ def _snapshot(root: Path) -> dict[str, tuple[int, int]]:
 
 
 def _fetch_video(ctx: WorkerContext, scan: Scan, scan_root: Path) -> Path:
-    """The uploaded video, downloaded again when the scan's video changed (its checksum)."""
+    """The uploaded video, downloaded again when the scan's video changed (its object's size
+    and etag, or its checksum). A pre-signed upload's checksum is checked here, where the
+    video is read anyway: a mismatch fails the stage, no checksum claimed records the one
+    computed."""
     if not scan.video_key:
         raise InputError(f"scan {scan.id} has no uploaded video to ingest")
     source = scan_root.parent / "source" / Path(scan.video_key).name
     stamp = source.with_name(source.name + ".sha256")
-    current = stamp.read_text().strip() if stamp.is_file() else None
-    if not source.is_file() or current != (scan.video_sha256 or ""):
+    info = ctx.storage.stat(scan.video_key)
+    if info is None:
+        raise InputError(f"scan {scan.id}: its video {scan.video_key} is not in the object store; upload it again")
+    identity = f"{info.size}:{info.etag or ''}:{scan.video_sha256 or ''}"
+    if not source.is_file() or not stamp.is_file() or stamp.read_text().split("\n")[0] != identity:
         for old in source.parent.glob("*") if source.parent.is_dir() else []:
             old.unlink()
         ctx.storage.get_file(scan.video_key, source)
-        stamp.write_text(scan.video_sha256 or "")
+        stamp.write_text(f"{identity}\n{_sha256(source)}")
+    actual = stamp.read_text().split("\n")[1]
+    if not getattr(scan, "video_verified", True):
+        if scan.video_sha256 and scan.video_sha256 != actual:
+            raise InputError(f"the uploaded video's SHA-256 is {actual}, the upload said {scan.video_sha256}: "
+                             "the transfer was corrupted; upload the video again")
+        with ctx.sessions.begin() as s:
+            row = s.get(Scan, scan.id)
+            row.video_sha256, row.video_verified = actual, True
     return source
+
+
+def _sha256(path: Path) -> str:
+    import hashlib
+
+    digest = hashlib.sha256()
+    with open(path, "rb") as f:
+        while chunk := f.read(1 << 20):
+            digest.update(chunk)
+    return digest.hexdigest()
 
 
 def _fetch_inputs(ctx: WorkerContext, scan: Scan, begun: Begun, stage: str, scan_root: Path,
@@ -333,6 +356,7 @@ def _finish(ctx: WorkerContext, job_id: str, stage: str, begun: Begun, *, status
         if status == "failed":
             _fail_locked(job, run, error or f"{stage} failed")
             return None
+        events.stage(s, job, run)
         if status == "cancelled":
             return None
         order = list(job.stages)
@@ -340,6 +364,7 @@ def _finish(ctx: WorkerContext, job_id: str, stage: str, begun: Begun, *, status
         if i + 1 < len(order):
             return order[i + 1]
         job.status, job.finished_at = "succeeded", utcnow()
+        events.end(s, job)
         return None
 
 
@@ -391,8 +416,11 @@ def process_stage(ctx: WorkerContext, job_id: str, stage: str, task_id: str | No
                                      source=source, progress=progress)
         progress(1.0, "publishing")
         commit = _stage_outputs(ctx, begun, job_id, stage, scan_root, out_root, before, summary)
-        return _finish(ctx, job_id, stage, begun, status="succeeded", summary=summary,
-                       params=pipeline.params_dict(params), commit=commit)
+        nxt = _finish(ctx, job_id, stage, begun, status="succeeded", summary=summary,
+                      params=pipeline.params_dict(params), commit=commit)
+        if stages.spec(stage).publish == "inventory" and ctx.announce_inventory is not None:
+            ctx.announce_inventory(begun.scan_id)  # the API processes drop their cached "latest" inventory
+        return nxt
     except JobCancelled as exc:
         return _finish(ctx, job_id, stage, begun, status="cancelled", error=str(exc) or "cancelled by the user")
     except Exception as exc:
@@ -427,10 +455,13 @@ def make_context(settings, *, hard_stop: bool = True) -> WorkerContext:
     ``hard_stop``: this process runs stages only (a Celery pool child, ``splatscan serve``'s
     worker child), so a cancelled stage that ignores the cancel may end the process."""
     from splatscan.infra.db import make_engine, make_session_factory
+    from splatscan.infra.keys import announce_inventory_change
     from splatscan.infra.storage import make_storage
 
     engine = make_engine(settings.database_url, settings.database_schema)
     return WorkerContext(make_session_factory(engine), make_storage(settings), Path(settings.work_dir),
                          heartbeat_s=settings.heartbeat_s, max_worker_losses=settings.stage_max_worker_losses,
                          cancel_grace_s=settings.cancel_grace_s, hard_stop=hard_stop,
-                         server_params={"detection": settings.detection.params()})
+                         server_params={"detection": settings.detection.params()},
+                         announce_inventory=lambda scan_id: announce_inventory_change(
+                             settings.broker_url, settings.queue_prefix, scan_id))

@@ -12,6 +12,7 @@ import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
+from splatscan.devices import check_device_name
 from splatscan.errors import InputError
 from splatscan.progress import ProgressFn, no_progress, scaled
 from splatscan.reconstruct.sfm import SfmParams, run_sfm
@@ -48,6 +49,14 @@ class ReconstructParams:
         if self.stage not in STAGES:
             raise InputError(f"--stage {self.stage!r}: expected one of {', '.join(STAGES)}")
 
+    def check(self) -> None:
+        """The values' checks that need no input (also run when a job is submitted)."""
+        if self.matcher not in ("sequential", "exhaustive"):
+            raise InputError(f"--matcher {self.matcher!r}: expected sequential or exhaustive")
+        if self.mapper not in ("incremental", "global"):
+            raise InputError(f"--mapper {self.mapper!r}: expected incremental or global")
+        check_device_name(self.device)
+
     def to_dict(self) -> dict:
         return asdict(self)
 
@@ -66,6 +75,7 @@ class ReconstructParams:
 def run_reconstruction(scan_root: str | Path, params: ReconstructParams = ReconstructParams(),
                        progress: ProgressFn = no_progress) -> dict:
     """SfM and/or 3DGS on an ingested scan. Returns {"sfm": {...}, "train": {...}, "seconds"}."""
+    params.check()
     scan = ScanDir(scan_root)
     t0 = time.perf_counter()
     summary: dict = {"stage": params.stage}
