@@ -65,6 +65,19 @@ def _check_unpacked_size(sizes: list[int], max_bytes: int, max_members: int) -> 
                             f"archive unpacks to {total} bytes; the limit is {max_bytes} (uncompressed)")
 
 
+def _extract_checked(tar: tarfile.TarFile, members: list, dest: Path) -> None:
+    """Plain files and folders only (already checked to have safe relative paths), written
+    with ordinary permissions, as ``filter="data"`` would."""
+    for m in members:
+        target = dest / m.name
+        if m.isdir():
+            target.mkdir(parents=True, exist_ok=True)
+            continue
+        target.parent.mkdir(parents=True, exist_ok=True)
+        with tar.extractfile(m) as src, open(target, "wb") as out:
+            shutil.copyfileobj(src, out, 1 << 20)
+
+
 def extract_archive(archive: Path, dest: Path, *, max_bytes: int = 1 << 40, max_members: int = 200_000) -> Path:
     """Unpack a .tar / .tar.gz / .zip into ``dest``; returns the folder holding the content
     (the single top-level folder when the archive has one). Sizes are checked against the
@@ -90,7 +103,10 @@ def extract_archive(archive: Path, dest: Path, *, max_bytes: int = 1 << 40, max_
             if bad:
                 raise HTTPException(422, f"archive member '{bad[0]}' is not a plain file with a safe path")
             _check_unpacked_size([m.size for m in members], max_bytes, max_members)
-            t.extractall(dest, members=members, filter="data")
+            if hasattr(tarfile, "data_filter"):
+                t.extractall(dest, members=members, filter="data")
+            else:  # Python < 3.11.4 (Debian bookworm's 3.11.2): the members were checked above
+                _extract_checked(t, members, dest)
     else:
         raise HTTPException(422, "the body is not a .tar, .tar.gz or .zip archive")
     entries = [p for p in dest.iterdir() if not p.name.startswith(".")]
