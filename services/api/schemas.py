@@ -62,9 +62,11 @@ class UploadPublic(BaseModel):
 
 class UploadUrlPublic(BaseModel):
     url: str
+    fields: dict[str, str] = Field(description="form fields to send before the file (multipart/form-data)")
     key: str
     expires_s: int
-    method: str = "PUT"
+    max_bytes: int = Field(description="the store refuses a larger file (signed into the upload policy)")
+    method: str = "POST"
 
 
 class UploadComplete(BaseModel):

@@ -76,18 +76,16 @@ def test_trees_and_unsafe_keys(storage, tmp_path):
             storage.stat(bad) if isinstance(storage, LocalStorage) else storage.put_stream(bad, io.BytesIO(b""), 0)
 
 
-def test_presigned_put_url_accepts_an_upload(s3_settings):
-    import urllib.request
+def test_presigned_post_accepts_an_upload(s3_settings):
+    import httpx
 
     s = s3_settings
     storage = S3Storage(s.endpoint, s.access_key, s.secret_key, s.bucket, region=s.region)
-    url = storage.presigned_put_url("scans/9/source/video.mp4", 600)
-    req = urllib.request.Request(url, data=b"video-bytes", method="PUT",
-                                 headers={"Content-Type": "application/octet-stream"})
-    with urllib.request.urlopen(req) as resp:
-        assert resp.status == 200
+    post = storage.presigned_post("scans/9/source/video.mp4", 600, 1024)
+    r = httpx.post(post["url"], data=post["fields"], files={"file": ("v.mp4", b"video-bytes")})
+    assert r.status_code in (200, 201, 204), r.text
     assert storage.stat("scans/9/source/video.mp4").size == len(b"video-bytes")
-    assert LocalStorage.presigned_put_url(None, "k", 1) is None
+    assert LocalStorage.presigned_post(None, "k", 1, 1) is None
 
 
 def test_unreachable_endpoint_is_transient():

@@ -11,7 +11,6 @@ import re
 import time
 import uuid
 from datetime import datetime, timezone
-from urllib.parse import parse_qs, parse_qsl, urlparse
 
 import pytest
 from fastapi.routing import APIRoute
@@ -163,45 +162,42 @@ def test_every_route_is_isolated_between_organisations(org_a_world, sessions):
 
 # -- pre-signed URLs ----------------------------------------------------------------------------
 
-def _sigv4_query_signature(url, secret: str, expires: str | None = None) -> str:
-    """AWS SigV4 query-string signature of a pre-signed PUT (signed header: host; payload
-    unsigned), computed from the URL's own parameters, X-Amz-Expires replaced by ``expires``."""
-    from urllib.parse import quote
+def test_presigned_uploads_expire_and_are_capped_in_size(settings, sessions, s3_settings, auth):
+    """The upload's validity and its size range are signed into its POST policy (SigV4; S3
+    and MinIO enforce both; moto does not, so the signed policy is asserted): expiry after
+    presign_expiry_s, exactly the scan's video key, at most max_upload_bytes."""
+    import base64
+    import json
 
-    params = [(k, v) for k, v in parse_qsl(url.query, keep_blank_values=True) if k != "X-Amz-Signature"]
-    if expires is not None:
-        params = [(k, expires if k == "X-Amz-Expires" else v) for k, v in params]
-    query = "&".join(f"{quote(k, safe='-_.~')}={quote(v, safe='-_.~')}" for k, v in sorted(params))
-    canonical = "\n".join(["PUT", url.path, query, f"host:{url.netloc}", "", "host", "UNSIGNED-PAYLOAD"])
-    fields = dict(params)
-    date, scope = fields["X-Amz-Date"], fields["X-Amz-Credential"].split("/", 1)[1]
-    to_sign = "\n".join(["AWS4-HMAC-SHA256", date, scope, hashlib.sha256(canonical.encode()).hexdigest()])
-    key = ("AWS4" + secret).encode()
-    for part in scope.split("/"):
-        key = hmac.new(key, part.encode(), hashlib.sha256).digest()
-    return hmac.new(key, to_sign.encode(), hashlib.sha256).hexdigest()
-
-
-def test_presigned_upload_urls_expire(settings, sessions, s3_settings, auth):
-    """The URL's validity is signed into it (SigV4 X-Amz-Date + X-Amz-Expires, enforced by
-    S3/MinIO; moto does not check it, so the signed fields are asserted)."""
     from services.api.app import create_app
     from splatscan.infra.settings import Settings
 
-    app = create_app(settings.model_copy(update={"storage": s3_settings, "presign_expiry_s": 120}),
+    app = create_app(settings.model_copy(update={"storage": s3_settings, "presign_expiry_s": 120,
+                                                  "max_upload_bytes": 5 * 1024**3}),
                      enqueuer=RecordingEnqueuer(), sessions=sessions)
     client = TestClient(app)
     sid = client.post("/v1/scans", json={"name": "p", "classes": ["door"]}, headers=auth).json()["id"]
     body = client.post(f"/v1/scans/{sid}/video/upload-url", headers=auth).json()
-    q = parse_qs(urlparse(body["url"]).query)
-    assert body["expires_s"] == 120 and q["X-Amz-Expires"] == ["120"]
-    signed_at = datetime.strptime(q["X-Amz-Date"][0], "%Y%m%dT%H%M%SZ").replace(tzinfo=timezone.utc)
-    assert abs((datetime.now(timezone.utc) - signed_at).total_seconds()) < 60
-    # the signature is valid SigV4 for the storage's secret and covers the expiry: recomputed
-    # here from the URL, it matches; with any other X-Amz-Expires it does not
-    url = urlparse(body["url"])
-    assert _sigv4_query_signature(url, s3_settings.secret_key) == q["X-Amz-Signature"][0]
-    assert _sigv4_query_signature(url, s3_settings.secret_key, expires="604800") != q["X-Amz-Signature"][0]
+    fields = body["fields"]
+    policy = json.loads(base64.b64decode(fields["policy"]))
+    expires = datetime.strptime(policy["expiration"], "%Y-%m-%dT%H:%M:%S.%fZ").replace(tzinfo=timezone.utc)
+    assert body["expires_s"] == 120 and 100 < (expires - datetime.now(timezone.utc)).total_seconds() <= 120
+    assert ["content-length-range", 1, 5 * 1024**3] in policy["conditions"]
+    assert ["eq", "$key", body["key"]] in policy["conditions"] and body["key"] == f"scans/{sid}/source/video.mp4"
+    # the signature is SigV4 over the policy with the storage's secret: recomputed here it
+    # matches; a policy with another size range does not
+    def signature(policy_b64: str) -> str:
+        date, scope = fields["x-amz-date"], fields["x-amz-credential"].split("/", 1)[1]
+        key = ("AWS4" + s3_settings.secret_key).encode()
+        for part in scope.split("/"):
+            key = hmac.new(key, part.encode(), hashlib.sha256).digest()
+        assert date.startswith(scope.split("/")[0])
+        return hmac.new(key, policy_b64.encode(), hashlib.sha256).hexdigest()
+
+    assert signature(fields["policy"]) == fields["x-amz-signature"]
+    bigger = {**policy, "conditions": [c if c[0] != "content-length-range" else ["content-length-range", 1, 10**15]
+                                       for c in policy["conditions"]]}
+    assert signature(base64.b64encode(json.dumps(bigger).encode()).decode()) != fields["x-amz-signature"]
     for bad in (0, 8 * 24 * 3600):  # S3 refuses URLs valid longer than 7 days; 0 is never valid
         with pytest.raises(ValueError):
             Settings(presign_expiry_s=bad)

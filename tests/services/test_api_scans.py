@@ -53,7 +53,7 @@ def test_streamed_video_upload_with_checksum_and_limit(api, auth, scan_id, setti
     r = client.put(f"/v1/scans/{scan_id}/video?filename=site.MP4", content=chunks(),
                    headers={**auth, "X-Content-SHA256": sha})
     assert r.status_code == 200, r.text
-    assert r.json() == {"key": f"scans/{scan_id}/source/video.mp4", "bytes": len(body), "sha256": sha}
+    assert r.json() == {"key": f"scans/{scan_id}/source/video.mp4", "bytes": len(body), "sha256": sha, "verified": True}
     with app.state.storage.open(r.json()["key"]) as f:
         assert hashlib.sha256(f.read()).hexdigest() == sha
     scan = client.get(f"/v1/scans/{scan_id}", headers=auth).json()
@@ -69,8 +69,6 @@ def test_streamed_video_upload_with_checksum_and_limit(api, auth, scan_id, setti
 
 
 def test_presigned_upload_through_s3(settings, sessions, s3_settings, auth):
-    import urllib.request
-
     from fastapi.testclient import TestClient
 
     from fixtures import RecordingEnqueuer
@@ -81,9 +79,11 @@ def test_presigned_upload_through_s3(settings, sessions, s3_settings, auth):
     client = TestClient(app)
     sid = client.post("/v1/scans", json={"name": "p", "classes": ["door"]}, headers=auth).json()["id"]
     up = client.post(f"/v1/scans/{sid}/video/upload-url?filename=v.mp4", headers=auth).json()
-    req = urllib.request.Request(up["url"], data=b"0123456789", method="PUT",
-                                 headers={"Content-Type": "application/octet-stream"})
-    urllib.request.urlopen(req).close()
+    assert up["method"] == "POST" and up["fields"]["key"] == up["key"] and up["max_bytes"] == settings.max_upload_bytes
+    import httpx
+
+    r = httpx.post(up["url"], data=up["fields"], files={"file": ("v.mp4", b"0123456789", "video/mp4")})
+    assert r.status_code in (200, 201, 204), r.text
     sha = hashlib.sha256(b"0123456789").hexdigest()
     # the request does not read the object (minutes for a real video): the checksum is kept
     # for the ingestion stage to check (tests/reliability/test_state_machine.py)

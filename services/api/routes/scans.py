@@ -163,14 +163,16 @@ async def upload_video(scan: ScanDep, request: Request, session: SessionDep, sto
 
 
 @router.post("/{scan_id}/video/upload-url", response_model=schemas.UploadUrlPublic,
-             summary="A pre-signed PUT URL to upload the video straight to the object store")
+             summary="A pre-signed upload straight to the object store: POST `fields` and then the file "
+                     "(multipart/form-data, the file last) to `url`; the store refuses more than `max_bytes`")
 def video_upload_url(scan: ScanDep, storage: StorageDep, settings: SettingsDep, filename: str = "video.mp4"):
     key = layout.source_key(scan.id, _video_name(filename))
-    url = storage.presigned_put_url(key, settings.presign_expiry_s)
-    if url is None:
+    post = storage.presigned_post(key, settings.presign_expiry_s, settings.max_upload_bytes)
+    if post is None:
         raise HTTPException(status.HTTP_501_NOT_IMPLEMENTED,
                             "this server stores objects in a local folder: use PUT /v1/scans/{id}/video")
-    return {"url": url, "key": key, "expires_s": settings.presign_expiry_s}
+    return {"url": post["url"], "fields": post["fields"], "method": "POST", "key": key,
+            "expires_s": settings.presign_expiry_s, "max_bytes": settings.max_upload_bytes}
 
 
 @router.post("/{scan_id}/video/complete", response_model=schemas.UploadPublic,

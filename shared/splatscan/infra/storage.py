@@ -44,7 +44,7 @@ class Storage(Protocol):
     def list(self, prefix: str) -> Iterator[ObjectInfo]: ...
     def delete(self, key: str) -> None: ...
     def delete_prefix(self, prefix: str) -> int: ...
-    def presigned_put_url(self, key: str, expires_s: int) -> str | None: ...
+    def presigned_post(self, key: str, expires_s: int, max_bytes: int) -> dict | None: ...
 
 
 class LocalStorage:
@@ -103,7 +103,7 @@ class LocalStorage:
             n += 1
         return n
 
-    def presigned_put_url(self, key: str, expires_s: int) -> str | None:
+    def presigned_post(self, key: str, expires_s: int, max_bytes: int) -> dict | None:
         return None  # a folder has no URL; the API's streamed upload serves this backend
 
 
@@ -191,9 +191,22 @@ class S3Storage:
                 raise RuntimeError(f"could not delete {len(errors)} object(s) under {prefix}: {errors[0]}")
         return len(keys)
 
-    def presigned_put_url(self, key: str, expires_s: int) -> str | None:
-        return self._call(self.public.presigned_put_object, self.bucket, check_key(key),
-                          expires=timedelta(seconds=expires_s))
+    def presigned_post(self, key: str, expires_s: int, max_bytes: int) -> dict | None:
+        """A browser-style POST upload of exactly ``key``, at most ``max_bytes`` long: the
+        store refuses a larger body (the size range is signed into the policy, which a
+        pre-signed PUT cannot carry). Returns {"url", "fields"}: POST the fields and then the
+        file as multipart/form-data."""
+        from datetime import datetime, timezone
+
+        from minio.datatypes import PostPolicy
+
+        policy = PostPolicy(self.bucket, datetime.now(timezone.utc) + timedelta(seconds=expires_s))
+        policy.add_equals_condition("key", check_key(key))
+        policy.add_content_length_range_condition(1, max_bytes)
+        fields = self._call(self.public.presigned_post_policy, policy)
+        base = self.public._base_url
+        scheme = "https" if base.is_https else "http"
+        return {"url": f"{scheme}://{base.host}/{self.bucket}", "fields": {**fields, "key": key}}
 
 
 class _ReleasingStream:
