@@ -1,13 +1,23 @@
 # The distributed deployment: `cp .env.example .env && docker compose up -d`, then
 # `docker compose exec api splatscan keys create --org NAME`. Workers scale on their own:
-# `docker compose up -d --scale detection=2`.
+# `docker compose up -d --scale detection=2`. Images: `bash scripts/images.sh [--cuda]` (or
+# `docker compose build`; BuildKit). Only the API and the object store's S3 API are published;
+# Redis, PostgreSQL, Flower and the MinIO console are reachable from the stack's network only.
+# docs/deployment.md: every variable below, the smoke test (scripts/compose-smoke.sh).
 x-settings: &settings
-  env_file: .env
+  env_file: ${SPLATSCAN_ENV_FILE:-.env}
   environment:
     SPLATSCAN_DATABASE_URL: postgresql+psycopg://${POSTGRES_USER:-splatscan}:${POSTGRES_PASSWORD:-splatscan}@postgres:5432/${POSTGRES_DB:-splatscan}
     SPLATSCAN_BROKER_URL: redis://redis:6379/0
     SPLATSCAN_STORAGE__BACKEND: s3
     SPLATSCAN_STORAGE__ENDPOINT: minio:9000
+    # the app's own object-store user (minio-init gives it a policy limited to the bucket), never root
+    SPLATSCAN_STORAGE__ACCESS_KEY: ${MINIO_APP_USER:-splatscan-app}
+    SPLATSCAN_STORAGE__SECRET_KEY: ${MINIO_APP_PASSWORD:-splatscan-app-secret}
+    SPLATSCAN_STORAGE__BUCKET: ${SPLATSCAN_BUCKET:-splatscan}
+    # .env also holds the object store's root credentials: keep them out of the app's containers
+    MINIO_ROOT_USER: ""
+    MINIO_ROOT_PASSWORD: ""
   restart: unless-stopped
 
 x-worker: &worker
@@ -35,7 +45,7 @@ services:
     build: {context: ., dockerfile: docker/api.Dockerfile}
     image: splatscan/api:latest
     command: ["uvicorn", "services.api.app:app", "--host", "0.0.0.0", "--port", "8000", "--workers", "2"]
-    ports: ["8000:8000"]
+    ports: ["${SPLATSCAN_API_PUBLISH:-8000}:8000"]
     depends_on:
       migrate: {condition: service_completed_successfully}
       redis: {condition: service_healthy}
@@ -93,23 +103,26 @@ services:
       redis: {condition: service_healthy}
 
   flower:
+    # the queue monitor; not published. Reach it through an SSH tunnel or a reverse proxy, and set
+    # FLOWER_BASIC_AUTH=user:password in .env to make it ask for a login
     <<: *settings
     image: splatscan/api:latest
     command: ["celery", "-A", "splatscan.infra.queue:celery_app", "flower", "--port=5555"]
-    ports: ["5555:5555"]
+    expose: ["5555"]
     depends_on:
       redis: {condition: service_healthy}
 
   redis:
-    image: redis:7-alpine
+    image: ${SPLATSCAN_REDIS_IMAGE:-redis:7-alpine}
     command: ["redis-server", "--appendonly", "yes"]
     volumes: [redis:/data]
     healthcheck:
       test: ["CMD", "redis-cli", "ping"]
       interval: 5s
+    restart: unless-stopped
 
   postgres:
-    image: postgres:16-alpine
+    image: ${SPLATSCAN_POSTGRES_IMAGE:-postgres:16-alpine}
     environment:
       POSTGRES_USER: ${POSTGRES_USER:-splatscan}
       POSTGRES_PASSWORD: ${POSTGRES_PASSWORD:-splatscan}
@@ -118,31 +131,44 @@ services:
     healthcheck:
       test: ["CMD-SHELL", "pg_isready -U $${POSTGRES_USER}"]
       interval: 5s
+    restart: unless-stopped
 
   minio:
     image: minio/minio:latest
-    command: ["server", "/data", "--console-address", ":9001"]
+    command: ["server", "/data"]
     environment:
       MINIO_ROOT_USER: ${MINIO_ROOT_USER:-splatscan}
       MINIO_ROOT_PASSWORD: ${MINIO_ROOT_PASSWORD:-splatscan-secret}
-    ports: ["9000:9000", "9001:9001"]
+    ports: ["${SPLATSCAN_S3_PUBLISH:-9000}:9000"]
     volumes: [minio:/data]
     healthcheck:
       test: ["CMD", "mc", "ready", "local"]
       interval: 5s
+    restart: unless-stopped
 
   minio-init:
+    # the bucket, and the app's user with a policy that reaches that bucket only
     image: minio/mc:latest
     depends_on:
       minio: {condition: service_healthy}
     entrypoint: ["/bin/sh", "-c"]
     command:
-      - mc alias set local http://minio:9000 "$${MINIO_ROOT_USER}" "$${MINIO_ROOT_PASSWORD}"
-        && mc mb --ignore-existing local/$${SPLATSCAN_STORAGE__BUCKET:-splatscan}
+      - >-
+        set -e;
+        mc alias set root http://minio:9000 "$${MINIO_ROOT_USER}" "$${MINIO_ROOT_PASSWORD}";
+        mc mb --ignore-existing "root/$${BUCKET}";
+        printf '{"Version":"2012-10-17","Statement":[{"Effect":"Allow","Action":["s3:GetBucketLocation","s3:ListBucket","s3:ListBucketMultipartUploads"],"Resource":["arn:aws:s3:::%s"]},{"Effect":"Allow","Action":["s3:GetObject","s3:PutObject","s3:DeleteObject","s3:AbortMultipartUpload","s3:ListMultipartUploadParts"],"Resource":["arn:aws:s3:::%s/*"]}]}'
+        "$${BUCKET}" "$${BUCKET}" > /tmp/app-policy.json;
+        mc admin policy create root splatscan-app /tmp/app-policy.json;
+        mc admin user add root "$${APP_ACCESS_KEY}" "$${APP_SECRET_KEY}";
+        mc admin policy attach root splatscan-app --user "$${APP_ACCESS_KEY}"
+        || mc admin user info root "$${APP_ACCESS_KEY}" | grep -q splatscan-app
     environment:
       MINIO_ROOT_USER: ${MINIO_ROOT_USER:-splatscan}
       MINIO_ROOT_PASSWORD: ${MINIO_ROOT_PASSWORD:-splatscan-secret}
-      SPLATSCAN_STORAGE__BUCKET: splatscan
+      APP_ACCESS_KEY: ${MINIO_APP_USER:-splatscan-app}
+      APP_SECRET_KEY: ${MINIO_APP_PASSWORD:-splatscan-app-secret}
+      BUCKET: ${SPLATSCAN_BUCKET:-splatscan}
     restart: "no"
 
 volumes:

@@ -1,15 +1,32 @@
-# CPU workers: ingestion, codebook, evaluation (torch CPU build for the rasterizer's torch backend).
-FROM python:3.11-slim
-ENV PYTHONDONTWRITEBYTECODE=1 PYTHONUNBUFFERED=1 PIP_NO_CACHE_DIR=1
-RUN apt-get update && apt-get install -y --no-install-recommends libgl1 libglib2.0-0 ffmpeg \
-    && rm -rf /var/lib/apt/lists/*
+# CPU workers: ingestion, codebook, evaluation (torch for the rasterizer's torch backend); the
+# smoke stack also runs reconstruction (SfM) and detection on it. Build with BuildKit.
+ARG BASE=python:3.11-slim
+FROM ${BASE}
+# torch's CPU build. Empty: torch from the configured index (PyPI's 2.14.1 is the CUDA 13.0 build,
+# which runs on the CPU too but is ~4 GB larger)
+ARG TORCH_INDEX=https://download.pytorch.org/whl/cpu
+ENV PYTHONDONTWRITEBYTECODE=1 PYTHONUNBUFFERED=1 PIP_NO_CACHE_DIR=1 PIP_DISABLE_PIP_VERSION_CHECK=1 \
+    VIRTUAL_ENV=/opt/venv PATH=/opt/venv/bin:$PATH
+# the work folder exists in the image, owned by the service user, so that a fresh named volume
+# mounted there inherits that owner
+RUN apt-get update && apt-get install -y --no-install-recommends libgl1 libglib2.0-0 \
+    && rm -rf /var/lib/apt/lists/* \
+    && python3 -m venv /opt/venv \
+    && useradd --create-home splatscan \
+    && install -d -o splatscan -g splatscan /var/lib/splatscan /var/lib/splatscan/work
 WORKDIR /app
-RUN pip install --index-url https://download.pytorch.org/whl/cpu torch==2.14.1 torchvision==0.29.1
-COPY pyproject.toml README.md ./
-COPY shared ./shared
-COPY services ./services
-RUN pip install ".[workers]"
-RUN useradd --create-home splatscan && mkdir -p /var/lib/splatscan && chown splatscan /var/lib/splatscan
+# dependencies in one layer (torch at the version pyproject.toml pins, from TORCH_INDEX); the pip
+# secret is mounted for the step only and never stored in a layer
+RUN --mount=type=secret,id=pip.conf,target=/etc/pip.conf --mount=type=secret,id=pip-cert,target=/etc/pip-cert.pem \
+    --mount=type=bind,source=pyproject.toml,target=/tmp/build/pyproject.toml \
+    --mount=type=bind,source=docker/requirements.py,target=/tmp/build/requirements.py \
+    python /tmp/build/requirements.py /tmp/build/pyproject.toml workers --only torch,torchvision > /tmp/torch.txt \
+    && python /tmp/build/requirements.py /tmp/build/pyproject.toml workers --skip torch,torchvision > /tmp/requirements.txt \
+    && pip install ${TORCH_INDEX:+--index-url "$TORCH_INDEX"} -r /tmp/torch.txt \
+    && pip install -r /tmp/requirements.txt && rm /tmp/torch.txt /tmp/requirements.txt
+RUN --mount=type=secret,id=pip.conf,target=/etc/pip.conf --mount=type=secret,id=pip-cert,target=/etc/pip-cert.pem --mount=type=bind,target=/tmp/src,rw \
+    pip install "/tmp/src[workers]" \
+    && python -c "import torch, pycolmap, services.codebook.tasks, services.reconstruction.tasks"
 USER splatscan
 # the stage is chosen by the command: python -m services.<stage>
 CMD ["python", "-m", "services.codebook"]
