@@ -65,15 +65,13 @@ class InventoryIndex:
             orders["-" + key] = asc[_descending_groups(values[asc])]
         return cls(job_id, oid, label, conf, centre, rows, by_asset, orders, labels, rank)
 
-    def page(self, *, labels, min_confidence, box, sort: str, limit: int, cursor) -> tuple[list, bool]:
+    def page(self, *, labels, min_confidence, box, sort: str, limit: int, cursor) -> tuple[list, bool, int]:
         """(the page's rows, whether there is a next page, how many match the filters): the
         SQL path's answer."""
         key, desc = sort.lstrip("-"), sort.startswith("-")
-        keep = self._matching(labels, min_confidence, box)
-        if cursor is not None:
-            value, after = cursor
-            keep &= self._beyond(key, desc, value, after)
-        total = int(self._matching(labels, min_confidence, box).sum()) if cursor is not None else int(keep.sum())
+        matching = self._matching(labels, min_confidence, box)
+        total = int(matching.sum())
+        keep = matching if cursor is None else matching & self._beyond(key, desc, *cursor)
         order = self.orders[sort]
         chosen = order[keep[order]][:limit + 1]
         return [self.rows[i] for i in chosen[:limit]], len(chosen) > limit, total
@@ -81,7 +79,8 @@ class InventoryIndex:
     def _matching(self, labels, min_confidence, box) -> np.ndarray:
         keep = np.ones(len(self.rows), bool)
         if labels:
-            keep &= np.isin(self.rank, [i for i, lbl in enumerate(self.labels) if lbl in set(labels)])
+            wanted = set(labels)
+            keep &= np.isin(self.rank, [i for i, lbl in enumerate(self.labels) if lbl in wanted])
         if min_confidence is not None:
             keep &= self.confidence >= min_confidence
         if box is not None:

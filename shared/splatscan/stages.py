@@ -19,7 +19,7 @@ from splatscan.errors import InputError
 
 Signature = Literal["source", "scan", "scan_out", "scan_out_no_params"]
 Input = Literal["video", "scan", "results"]
-Clear = Literal["scan", "masks", "results"]
+Clear = Literal["scan", "results"]
 Publish = Literal["scan", "scan_flags", "inventory", "evaluation"]
 
 
@@ -39,7 +39,9 @@ class StageSpec:
     directory, the job's ``results`` directory."""
     clears: tuple[Clear, ...]
     """What a redelivered task removes from the worker's cache first: the whole ``scan`` (a
-    fresh ingestion), ``masks`` (taken again from the store), the job's ``results``."""
+    fresh ingestion), the job's ``results``. (Files a killed attempt left in the scan copy,
+    such as unpublished masks, need no entry: fetching the ``scan`` input mirrors the
+    store's set and removes them.)"""
     publish: Publish
     """What a finished run uploads and records: changed ``scan`` files; ``scan_flags`` as
     well sets the scan's has_reconstruction / has_masks; ``inventory`` uploads the results and
@@ -72,7 +74,7 @@ SPECS: tuple[StageSpec, ...] = (
               inputs=("scan",), clears=(), publish="scan_flags", done=_has_reconstruction, queue="reconstruction",
               scan_flag="has_reconstruction"),
     StageSpec("detection", "splatscan.detect.run:run_detection", "DetectParams", "scan",
-              inputs=("scan",), clears=("masks",), publish="scan_flags", done=_has_masks, queue="detection",
+              inputs=("scan",), clears=(), publish="scan_flags", done=_has_masks, queue="detection",
               scan_flag="has_masks"),
     StageSpec("codebook", "splatscan.codebook.build:run_codebook", "CodebookParams", "scan_out",
               inputs=("scan",), clears=("results",), publish="inventory", done=None, queue="codebook"),

@@ -149,7 +149,7 @@ def test_a_live_stream_keeps_alive_holds_no_connection_and_ends_with_the_cancel(
 
 
 def test_failures_end_the_stream_with_the_error(sse_api, auth, imported, settings):
-    """The worker's failure (_fail_locked) and the watchdog's (_fail) both record the stage's
+    """The worker's failure (fail_run from _begin/_finish) and the watchdog's (_fail) both record the stage's
     and the job's end."""
     client, app = sse_api
     sessions = app.state.sessions

@@ -17,7 +17,7 @@ from sqlalchemy import select
 
 from services.api import inventory_index, queries, schemas
 from services.api.deps import OwnedScanId, ScanDep, SessionDep, StorageDep
-from services.api.downloads import cached, content_disposition, etag_of, stream_tar_gz
+from services.api.downloads import IMMUTABLE, REVALIDATE, cached, content_disposition, etag_of, stream_tar_gz
 from services.api.inventory_cache import MISSING
 from splatscan import inventory
 from splatscan.infra import layout
@@ -25,9 +25,9 @@ from splatscan.infra.db import View
 
 router = APIRouter(prefix="/scans/{scan_id}", tags=["assets"])
 Sort = Literal["-confidence", "confidence", "id", "-id", "label", "-label"]
-JobQuery = Annotated[str | None, Query(description="an inventory job of the scan (GET …/jobs); default: the "
-                                                   "latest job whose codebook stage succeeded",
-                                       pattern="^[0-9a-f]{32}$")]
+JOB_ID = "^[0-9a-f]{32}$"
+JOB_DOC = "an inventory job of the scan (GET …/inventories); default: the latest job whose codebook stage succeeded"
+JobQuery = Annotated[str | None, Query(description=JOB_DOC, pattern=JOB_ID)]
 
 
 def _check_job(request: Request, session, scan_id: str, job: str | None) -> None:
@@ -48,6 +48,12 @@ def _check_job(request: Request, session, scan_id: str, job: str | None) -> None
 def _with_session(request: Request, scan_id: str, job: str | None) -> None:
     with request.app.state.sessions() as session:
         _check_job(request, session, scan_id, job)
+
+
+async def _check_job_async(request: Request, scan_id: str, job: str | None) -> None:
+    """``_check_job`` for the async routes: the database only for a (scan, job) not yet seen."""
+    if job is not None and (scan_id, job) not in request.app.state.inventory_jobs:
+        await run_in_threadpool(_with_session, request, scan_id, job)
 
 
 def _encode_cursor(value, object_id: int) -> str:
@@ -81,15 +87,15 @@ def _json(request: Request, body, job: str | None) -> Response:
     return cached(request, orjson.dumps(body), "application/json", immutable=job is not None)
 
 
-def _inventory_page(rows, sort: str, limit: int) -> dict:
-    more = len(rows) > limit
-    rows = rows[:limit]
+def _page_body(rows, more: bool, sort: str) -> dict:
+    """A page of rows starting in ``queries._LIST_COLUMNS`` order (object_id, label, confidence, …),
+    from the SQL path or the held inventory alike."""
     next_cursor = None
-    if more:
-        last = rows[-1]
-        key = {"confidence": last.confidence, "id": last.object_id, "label": last.label}[sort.lstrip("-")]
-        next_cursor = _encode_cursor(key, last.object_id)
-    return {"items": [queries.asset_public(a) for a in rows], "next_cursor": next_cursor}
+    if more and rows:
+        object_id, label, confidence = rows[-1][:3]
+        value = {"confidence": confidence, "id": object_id, "label": label}[sort.lstrip("-")]
+        next_cursor = _encode_cursor(value, object_id)
+    return {"items": [queries.asset_public(r) for r in rows], "next_cursor": next_cursor}
 
 
 class InventoryQuery(BaseModel):
@@ -101,18 +107,16 @@ class InventoryQuery(BaseModel):
     sort: Sort = "-confidence"
     limit: int = Field(100, ge=1, le=1000)
     cursor: str | None = None
-    job: str | None = Field(None, pattern="^[0-9a-f]{32}$", description="an inventory job of the scan (GET …/jobs); "
-                            "default: the latest job whose codebook stage succeeded")
+    job: str | None = Field(None, pattern=JOB_ID, description=JOB_DOC)
 
 
 @router.get("/assets", response_model=schemas.AssetsPublic)
 async def list_assets(scan_id: OwnedScanId, request: Request, q: Annotated[InventoryQuery, Query()]):
     label, min_confidence, box, sort, limit, cursor, job = (q.label, q.min_confidence, q.box, q.sort, q.limit,
                                                             q.cursor, q.job)
-    # the API's busiest route: async, the key and the scan's owner cached, one statement
-    # through app.state.reads (services/api/reads.py); a named job's pages are immutable
-    if job is not None and (scan_id, job) not in request.app.state.inventory_jobs:
-        await run_in_threadpool(_with_session, request, scan_id, job)
+    # the API's busiest route: async, the key and the scan's owner cached; the inventory held
+    # in the process (else one statement through app.state.reads); a named job's pages are immutable
+    await _check_job_async(request, scan_id, job)
     parsed_box, parsed_cursor = _parse_box(box), _decode_cursor(cursor) if cursor else None
     cache = request.app.state.inventory_cache
     job_id = job if job is not None else await _current_job(request, scan_id)
@@ -128,14 +132,14 @@ async def list_assets(scan_id: OwnedScanId, request: Request, q: Annotated[Inven
                 queries.check_cursor(sort, parsed_cursor)
             rows, more, total = index.page(labels=label, min_confidence=min_confidence, box=parsed_box, sort=sort,
                                            limit=limit, cursor=parsed_cursor)
-            page = {**_index_page(rows, more, sort), "total": total}
+            rows = [r[1:] for r in rows]  # the held rows start with the row id
         else:
             q, params = queries.inventory_page(scan_id=scan_id, job_id=job_id, labels=label,
                                                min_confidence=min_confidence, box=parsed_box, sort=sort, limit=limit,
                                                cursor=parsed_cursor)
             [rows] = await request.app.state.reads.fetch((q, params))
-            page = _inventory_page(rows, sort, limit)
-        page.setdefault("total", None)
+            rows, more, total = rows[:limit], len(rows) > limit, None
+        page = {**_page_body(rows, more, sort), "total": total}
         page["next"] = (str(request.url.include_query_params(cursor=page["next_cursor"]))
                         if page["next_cursor"] else None)
         body = orjson.dumps(page)
@@ -160,15 +164,6 @@ async def _index(request: Request, scan_id: str, job_id: str):
             cache.put_index(scan_id, job_id, index)
             index = cache.index(scan_id, job_id)  # None when it was too large to hold
     return index
-
-
-def _index_page(rows, more: bool, sort: str) -> dict:
-    next_cursor = None
-    if more and rows:
-        last = rows[-1]  # (id, object_id, label, confidence, …)
-        value = {"confidence": last[3], "id": last[1], "label": last[2]}[sort.lstrip("-")]
-        next_cursor = _encode_cursor(value, last[1])
-    return {"items": [queries.asset_public(r[1:]) for r in rows], "next_cursor": next_cursor}
 
 
 async def _current_job(request: Request, scan_id: str) -> str | None:
@@ -205,39 +200,36 @@ def list_inventories(scan: ScanDep, session: SessionDep):
                       for j, t in queries.inventory_jobs(session, scan_id=scan.id)]}
 
 
-def _asset_detail(found, views, scan_id: str, object_id: int) -> tuple[dict, bool]:
-    if not found:
-        raise HTTPException(404, f"asset {object_id} not found in scan {scan_id}")
-    a = found[0]
-    body = {**queries.asset_public(a), "label_scores": {k: float(v) for k, v in (a.label_scores or {}).items()},
-            "n_masks": a.n_masks, "job_id": a.job_id,
-            "views": [{"view": o.view, "bbox": (o.x, o.y, o.w, o.h), "score": o.score, "source": o.source}
-                      for o in views]}
-    return body, bool(a.thumbnail_key)
+def _detail_body(listed, label_scores, n_masks: int, job_id: str, sightings) -> dict:
+    """An asset's details: ``listed`` starting in ``queries._LIST_COLUMNS`` order, ``sightings`` as
+    (view, x, y, w, h, score, source) rows; from the SQL path or the held inventory alike."""
+    return {**queries.asset_public(listed), "label_scores": {k: float(v) for k, v in (label_scores or {}).items()},
+            "n_masks": n_masks, "job_id": job_id,
+            "views": [{"view": v, "bbox": (x, y, w, h), "score": sc, "source": src}
+                      for v, x, y, w, h, sc, src in sightings]}
 
 
 @router.get("/assets/{object_id}", response_model=schemas.AssetDetail)
 async def get_asset(scan_id: OwnedScanId, object_id: int, request: Request, job: JobQuery = None):
-    if job is not None and (scan_id, job) not in request.app.state.inventory_jobs:
-        await run_in_threadpool(_with_session, request, scan_id, job)
+    await _check_job_async(request, scan_id, job)
     job_id = job if job is not None else await _current_job(request, scan_id)
     index = await _index(request, scan_id, job_id) if job_id is not None else None
     if index is not None:
         found = index.detail(object_id)
         if found is None:
             raise HTTPException(404, f"asset {object_id} not found in scan {scan_id}")
-        row, sights = found
-        body = {**queries.asset_public(row[1:14]),
-                "label_scores": {k: float(v) for k, v in (row[14] or {}).items()}, "n_masks": row[15],
-                "job_id": job_id, "views": [{"view": v, "bbox": (x, y, w, h), "score": sc, "source": src}
-                                            for v, x, y, w, h, sc, src in sights]}
-        has_thumb = bool(row[16])
+        (_, *listed, label_scores, n_masks, thumbnail_key), sightings = found
+        body = _detail_body(listed, label_scores, n_masks, job_id, sightings)
     else:
-        found, views = await request.app.state.reads.fetch(*queries.asset_detail(
-            scan_id=scan_id, object_id=object_id, job_id=job_id or job))
-        body, has_thumb = _asset_detail(found, views, scan_id, object_id)
+        rows, sightings = await request.app.state.reads.fetch(*queries.asset_detail(
+            scan_id=scan_id, object_id=object_id, job_id=job_id))
+        if not rows:
+            raise HTTPException(404, f"asset {object_id} not found in scan {scan_id}")
+        a = rows[0]
+        thumbnail_key = a.thumbnail_key
+        body = _detail_body(a, a.label_scores, a.n_masks, a.job_id, sightings)
     url = request.url_for("asset_thumbnail", scan_id=scan_id, object_id=object_id)
-    body["thumbnail_url"] = (str(url.include_query_params(job=body["job_id"])) if has_thumb else None)
+    body["thumbnail_url"] = str(url.include_query_params(job=body["job_id"])) if thumbnail_key else None
     return _json(request, body, job)
 
 
@@ -254,7 +246,7 @@ def asset_thumbnail(scan: ScanDep, object_id: int, session: SessionDep, storage:
     except KeyError:
         raise HTTPException(404, "thumbnail object missing from the store") from None
     return StreamingResponse(iter(stream), media_type="image/jpeg", background=None,
-                             headers={"Cache-Control": "private, max-age=31536000, immutable"} if job else None)
+                             headers={"Cache-Control": IMMUTABLE} if job else None)
 
 
 def _export_name(scan, job_id: str, suffix: str) -> str:
@@ -291,5 +283,5 @@ def result_archive(scan: ScanDep, storage: StorageDep, session: SessionDep, requ
     objects = list(storage.list(prefix))
     members = ((f"result/{o.key[len(prefix):]}", o.size, lambda key=o.key: storage.open(key)) for o in objects)
     headers = {"Content-Disposition": content_disposition(f"{scan.name or scan.id}-result-{job_id[:8]}.tar.gz"),
-               "Cache-Control": "private, max-age=31536000, immutable" if job else "private, no-cache"}
+               "Cache-Control": IMMUTABLE if job else REVALIDATE}
     return StreamingResponse(stream_tar_gz(members), media_type="application/gzip", headers=headers)

@@ -31,7 +31,7 @@ def start_job(scan: ScanDep, body: schemas.JobCreate, session: SessionDep, enque
 
 
 def _start_job(scan, body: schemas.JobCreate, session, enqueuer, settings) -> Job:
-    active = session.scalar(select(Job).where(Job.scan_id == scan.id, Job.status.in_(("queued", "running"))))
+    active = job_ops.active_job(session, scan.id)
     if active is not None:
         raise HTTPException(409, f"job {active.id} is still {active.status} on this scan; cancel it or wait")
     _check_params(body.params)

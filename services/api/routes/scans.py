@@ -17,6 +17,7 @@ from sqlalchemy import func, select
 from services.api import pages, schemas
 from services.api.deps import CurrentOrg, ScanDep, SessionDep, SettingsDep, StorageDep
 from services.api.idempotency import Idempotent, KeyHeader
+from splatscan.infra.jobs import active_job
 from splatscan.infra.keys import announce_inventory_change
 from services.api.uploads import check_checksum, extract_archive, receive_to_file, remove
 from splatscan.errors import SplatScanError
@@ -94,9 +95,10 @@ def _delete_rows(session, scan_id: str) -> None:
 
 def _no_active_job(session, scan: Scan) -> None:
     """409 while a job runs on the scan: its stages read and replace the same files."""
-    active = session.scalar(select(Job.id).where(Job.scan_id == scan.id, Job.status.in_(("queued", "running"))))
+    active = active_job(session, scan.id)
     if active is not None:
-        raise HTTPException(409, f"job {active} is running on this scan; cancel it or wait before replacing its files")
+        raise HTTPException(409, f"job {active.id} is {active.status} on this scan; cancel it or wait before "
+                                 "replacing its files")
 
 
 def _end_transaction(session) -> None:

@@ -2,12 +2,20 @@
 
 from __future__ import annotations
 
+from sqlalchemy import select
 from sqlalchemy.orm import Session
 
 from splatscan.errors import InputError
 from splatscan.infra import events
 from splatscan.infra.db import Job, Scan, StageRun, utcnow
 from splatscan.stages import STAGES
+
+ACTIVE = ("queued", "running")  # a job in these holds its scan (uq_jobs_one_active_per_scan)
+
+
+def active_job(session: Session, scan_id: str) -> Job | None:
+    """The scan's queued or running job, if any."""
+    return session.scalar(select(Job).where(Job.scan_id == scan_id, Job.status.in_(ACTIVE)))
 
 
 def plan_stages(scan: Scan, first: str | None, last: str | None) -> list[str]:
@@ -75,8 +83,6 @@ def cancel_job(session: Session, job: Job) -> list[str]:
     """Mark the job and its unfinished stages cancelled; returns the task ids of the stages
     that may still be queued or running. A running stage's guard sees the cancel within a
     second and stops it (``worker.py``); whatever it still produces is never published."""
-    from sqlalchemy import select
-
     session.scalar(select(Job).where(Job.id == job.id).with_for_update())  # the worker locks job first too
     session.refresh(job)
     if job.status in ("succeeded", "failed", "cancelled"):

@@ -33,10 +33,10 @@ from sqlalchemy.orm import object_session, selectinload, sessionmaker
 
 from splatscan.infra import events
 from splatscan.infra.db import Job, StageRun, utcnow
+from splatscan.infra.jobs import ACTIVE
 
 log = logging.getLogger(__name__)
 
-ACTIVE = ("queued", "running")
 
 
 @dataclass(frozen=True)
@@ -60,7 +60,8 @@ class SweepReport:
     waiting: list[tuple[str, str]] = field(default_factory=list)   # (job id, stage): still in its queue
 
 
-def _aware(t: datetime | None) -> datetime | None:
+def as_utc(t: datetime | None) -> datetime | None:
+    """A stored time as timezone-aware UTC (SQLite hands back naive datetimes)."""
     return t.replace(tzinfo=timezone.utc) if t is not None and t.tzinfo is None else t
 
 
@@ -114,7 +115,7 @@ def sweep(sessions: sessionmaker, enqueuer=None, config: WatchdogConfig = Watchd
             runs = list(job.stage_runs)
             running = [r for r in runs if r.status == "running"]
             for r in running:
-                beat = _aware(r.heartbeat_at or r.started_at)
+                beat = as_utc(r.heartbeat_at or r.started_at)
                 age = (now - beat).total_seconds() if beat else float("inf")
                 if age > config.stale_after_s:
                     _fail(job, r, f"lost its worker: no heartbeat for {age:.0f} s (attempt {r.attempts})", now)
@@ -126,8 +127,8 @@ def sweep(sessions: sessionmaker, enqueuer=None, config: WatchdogConfig = Watchd
             if waiting is None:
                 continue
             previous = [r for r in runs if r.position < waiting.position]
-            since = max([t for t in (_aware(job.created_at), _aware(waiting.heartbeat_at),
-                                     *(_aware(r.finished_at) for r in previous)) if t is not None])
+            since = max([t for t in (as_utc(job.created_at), as_utc(waiting.heartbeat_at),
+                                     *(as_utc(r.finished_at) for r in previous)) if t is not None])
             age = (now - since).total_seconds()
             if age <= config.queued_after_s:
                 continue

@@ -37,7 +37,8 @@ from splatscan.errors import InputError
 from splatscan.infra import events, layout, records, scanstore
 from splatscan.infra.db import Job, Scan, StageRun, utcnow
 from splatscan.infra.storage import Storage, TransientStorageError, get_tree, put_tree
-from splatscan.infra.watchdog import ACTIVE, Heartbeat, fail_run, resume_hint
+from splatscan.infra.jobs import ACTIVE
+from splatscan.infra.watchdog import Heartbeat, as_utc, fail_run, resume_hint
 
 log = logging.getLogger(__name__)
 
@@ -146,10 +147,6 @@ def _lock(s: Session, job_id: str, stage: str) -> tuple[Job | None, StageRun | N
     return job, run
 
 
-def _aware(t):
-    return t if t is None or t.tzinfo else t.replace(tzinfo=utcnow().tzinfo)
-
-
 def _results_job(job: Job, scan: Scan, stage: str) -> str | None:
     """An evaluation reads the codebook result of its own job when the job ran one, else the
     scan's inventory job's."""
@@ -171,7 +168,7 @@ def _begin(ctx: WorkerContext, job_id: str, stage: str, task_id: str | None) -> 
         if run is None or job.status not in ACTIVE or run.status not in ("pending", "running"):
             return None
         if run.status == "running" and run.owner is not None:
-            beat = _aware(run.heartbeat_at or run.started_at)
+            beat = as_utc(run.heartbeat_at or run.started_at)
             age = (utcnow() - beat).total_seconds() if beat else float("inf")
             if age < ctx.takeover_after_s:
                 raise StageBusy(stage, job_id, ctx.takeover_after_s - age + 1.0)
@@ -179,7 +176,7 @@ def _begin(ctx: WorkerContext, job_id: str, stage: str, task_id: str | None) -> 
             log.warning("job %s stage %s: attempt %s went silent %.0f s ago (worker lost %d time(s))",
                         job_id, stage, run.attempts, age, run.worker_losses)
             if run.worker_losses >= ctx.max_worker_losses:
-                _fail_locked(job, run, f"{stage} failed: its worker died {run.worker_losses} times in a row "
+                fail_run(job, run, f"{stage} failed: its worker died {run.worker_losses} times in a row "
                                        f"(killed for memory? a crash in native code?), so it is not retried "
                                        f"again; {resume_hint(job, stage)}")
                 return None
@@ -194,10 +191,6 @@ def _begin(ctx: WorkerContext, job_id: str, stage: str, task_id: str | None) -> 
         scan = s.get(Scan, job.scan_id)
         return Begun(run.id, job.scan_id, owner, dict((job.params or {}).get(stage) or {}),
                      _results_job(job, scan, stage))
-
-
-def _fail_locked(job: Job, run: StageRun, message: str) -> None:
-    fail_run(job, run, message)
 
 
 def _local_dirs(ctx: WorkerContext, scan_id: str, job_id: str) -> tuple[Path, Path]:
@@ -222,13 +215,15 @@ def _fetch_video(ctx: WorkerContext, scan: Scan, scan_root: Path) -> Path:
     info = ctx.storage.stat(scan.video_key)
     if info is None:
         raise InputError(f"scan {scan.id}: its video {scan.video_key} is not in the object store; upload it again")
-    identity = f"{info.size}:{info.etag or ''}:{scan.video_sha256 or ''}"
-    if not source.is_file() or not stamp.is_file() or stamp.read_text().split("\n")[0] != identity:
+    identity = f"{info.size}:{info.etag or ''}"
+    cached, actual = stamp.read_text().split("\n") if stamp.is_file() and source.is_file() else ("", "")
+    # the object's size and etag, and the checksum the scan knows (the local store has no etag)
+    if cached != identity or (scan.video_sha256 and scan.video_sha256 != actual):
         for old in source.parent.glob("*") if source.parent.is_dir() else []:
             old.unlink()
         ctx.storage.get_file(scan.video_key, source)
-        stamp.write_text(f"{identity}\n{_sha256(source)}")
-    actual = stamp.read_text().split("\n")[1]
+        actual = _sha256(source)
+        stamp.write_text(f"{identity}\n{actual}")
     if not getattr(scan, "video_verified", True):
         if scan.video_sha256 and scan.video_sha256 != actual:
             raise InputError(f"the uploaded video's SHA-256 is {actual}, the upload said {scan.video_sha256}: "
@@ -265,15 +260,11 @@ def _fetch_inputs(ctx: WorkerContext, scan: Scan, begun: Begun, stage: str, scan
     return None
 
 
-def _clear_for_rerun(ctx: WorkerContext, scan_id: str, stage: str, scan_root: Path, out_root: Path) -> None:
+def _clear_for_rerun(stage: str, scan_root: Path, out_root: Path) -> None:
     """A redelivered task starts from clean outputs (the declaration's ``clears``)."""
     clears = stages.spec(stage).clears
     if "results" in clears and out_root.exists():
         shutil.rmtree(out_root)
-    if "masks" in clears:
-        # masks a killed attempt left in this worker's cache were never published: keep
-        # only the store's (they may be a finished earlier detection's)
-        scanstore.fetch(ctx.storage, scan_id, scan_root, under="masks/")
     if "scan" in clears:
         for p in [p for p in scan_root.iterdir()] if scan_root.is_dir() else []:
             shutil.rmtree(p) if p.is_dir() else p.unlink()
@@ -344,7 +335,7 @@ def _finish(ctx: WorkerContext, job_id: str, stage: str, begun: Begun, *, status
             commit(s)
         run.status, run.finished_at, run.owner = status, utcnow(), None
         if run.started_at is not None:
-            run.duration_s = (run.finished_at - _aware(run.started_at)).total_seconds()
+            run.duration_s = (run.finished_at - as_utc(run.started_at)).total_seconds()
         run.error = error
         if summary is not None:
             run.summary, run.progress = summary, 1.0
@@ -354,7 +345,7 @@ def _finish(ctx: WorkerContext, job_id: str, stage: str, begun: Begun, *, status
                 "packages": package_versions()}
             job.reproducibility = repro
         if status == "failed":
-            _fail_locked(job, run, error or f"{stage} failed")
+            fail_run(job, run, error or f"{stage} failed")
             return None
         events.stage(s, job, run)
         if status == "cancelled":
@@ -388,7 +379,7 @@ def fail_stage(ctx: WorkerContext, job_id: str, stage: str, message: str) -> Non
     with ctx.sessions.begin() as s:
         job, run = _lock(s, job_id, stage)
         if run is not None and job.status in ACTIVE and run.status in ("pending", "running"):
-            _fail_locked(job, run, message)
+            fail_run(job, run, message)
 
 
 def process_stage(ctx: WorkerContext, job_id: str, stage: str, task_id: str | None = None) -> str | None:
@@ -409,7 +400,7 @@ def process_stage(ctx: WorkerContext, job_id: str, stage: str, task_id: str | No
         if "video" in stages.spec(stage).inputs:  # ingestion: the scan record names the scan and its classes
             overrides = {"name": scan.name, "classes": list(scan.classes), **overrides}
         params = pipeline.make_params(stage, overrides)
-        _clear_for_rerun(ctx, begun.scan_id, stage, scan_root, out_root)
+        _clear_for_rerun(stage, scan_root, out_root)
         before = _snapshot(scan_root)
         progress = _ProgressWriter(ctx, begun, guard)
         summary = pipeline.run_stage(stage, scan_root=scan_root, out_root=out_root, params=params,
