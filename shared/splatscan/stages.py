@@ -20,7 +20,7 @@ from splatscan.errors import InputError
 Signature = Literal["source", "scan", "scan_out", "scan_out_no_params"]
 Input = Literal["video", "scan", "results"]
 Clear = Literal["scan", "results"]
-Publish = Literal["scan", "scan_flags", "inventory", "evaluation"]
+Publish = Literal["scan", "scan_flags", "inventory", "register", "evaluation"]
 
 
 @dataclass(frozen=True)
@@ -45,7 +45,8 @@ class StageSpec:
     publish: Publish
     """What a finished run uploads and records: changed ``scan`` files; ``scan_flags`` as
     well sets the scan's has_reconstruction / has_masks; ``inventory`` uploads the results and
-    replaces the scan's inventory; ``evaluation`` uploads the results and records metrics."""
+    replaces the scan's inventory; ``register`` uploads what the register added to the results and
+    records rooms and asset placements; ``evaluation`` uploads the results and records metrics."""
     done: Callable[[Path], bool] | None
     """True when a scan directory already holds this stage's outputs (where ``splatscan run``
     resumes); None: the stage always runs."""
@@ -78,6 +79,8 @@ SPECS: tuple[StageSpec, ...] = (
               scan_flag="has_masks"),
     StageSpec("codebook", "splatscan.codebook.build:run_codebook", "CodebookParams", "scan_out",
               inputs=("scan",), clears=("results",), publish="inventory", done=None, queue="codebook"),
+    StageSpec("register", "splatscan.register.run:run_register", "RegisterParams", "scan_out",
+              inputs=("scan", "results"), clears=(), publish="register", done=None, queue="register"),
     StageSpec("evaluation", "splatscan.evaluate.run:run_evaluation", None, "scan_out_no_params",
               inputs=("scan", "results"), clears=(), publish="evaluation", done=None, queue="evaluation"),
 )

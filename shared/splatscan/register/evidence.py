@@ -1,0 +1,97 @@
+"""The proof that an asset is there: every sighting, the best view, its crop, and the source
+360° frame of a capture ingested from video or panoramas."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from splatscan.register.model import BestView, Sighting, SourceFrame
+from splatscan.scene import ScanDir, ViewMasks
+
+
+def read_sightings(scan: ScanDir, result_dir: Path) -> dict[int, list[Sighting]]:
+    """{object id: its relabelled masks (OUT/masks) in the scan's view order}."""
+    out: dict[int, list[Sighting]] = {}
+    masks_dir = Path(result_dir) / "masks"
+    for view in scan.view_names:
+        p = masks_dir / f"{view}.json"
+        if not p.is_file():
+            continue
+        for m in ViewMasks.read(p, unique_ids=False).masks:
+            out.setdefault(m.id, []).append(Sighting(view, m.id, tuple(round(float(v), 2) for v in m.bbox),
+                                                     round(float(m.score or 0.0), 6)))
+    return out
+
+
+def border_share(bbox, width: int, height: int, tol: float = 1.0) -> float:
+    """The share of the box's perimeter lying on the image's edge (a cut-off object)."""
+    x, y, w, h = bbox
+    on = (h if x <= tol else 0) + (h if x + w >= width - tol else 0) + (w if y <= tol else 0) + \
+         (w if y + h >= height - tol else 0)
+    return on / max(2 * (w + h), 1e-9)
+
+
+def best_sighting(sightings: list[Sighting], sizes: dict[str, tuple[int, int]]) -> Sighting | None:
+    def worth(s: Sighting) -> float:
+        w, h = sizes[s.view]
+        return s.bbox[2] * s.bbox[3] * max(s.score, 1e-3) * (1.0 - border_share(s.bbox, w, h))
+    return max(sightings, key=worth, default=None)
+
+
+def write_crop(scan: ScanDir, s: Sighting, path: Path, size: int, cache: dict) -> bool:
+    from PIL import Image
+
+    from splatscan.inventory import crop_thumbnail
+
+    if s.view not in cache:
+        cache.clear()  # views come in order; keep one image
+        cache[s.view] = scan.image_rgb(s.view)
+    img = cache[s.view]
+    if img is None:
+        return False
+    path.parent.mkdir(parents=True, exist_ok=True)
+    Image.fromarray(crop_thumbnail(img, s.bbox, size, margin=0.25)).save(path, quality=90)
+    return True
+
+
+class SourceFrames:
+    """Maps a view of a 360° capture back to its panorama: the frame, its time, the pixel."""
+
+    def __init__(self, scan: ScanDir):
+        from splatscan.capture.ingest import read_rig
+
+        extra = scan.meta.extra or {}
+        capture = extra.get("capture") or {}
+        self.rig = read_rig(scan) if "rig" in extra else None
+        self.frames = list(capture.get("frames") or [])
+        self.times = list(capture.get("frame_times_s") or [])
+        self.pano_size = capture.get("panorama_size")
+        self.index = {f: i for i, f in enumerate(self.frames)}
+        self.cameras = scan.cameras
+
+    @property
+    def available(self) -> bool:
+        return self.rig is not None and bool(self.frames) and bool(self.pano_size)
+
+    def of(self, view: str, center_world: np.ndarray) -> SourceFrame | None:
+        from splatscan.capture.rig import equirect_from_dirs
+
+        if not self.available or "_c" not in view:
+            return None
+        frame, _, k = view.rpartition("_c")
+        if frame not in self.index or not k.isdigit() or int(k) >= len(self.rig.views):
+            return None
+        cam = self.cameras[view]
+        pano_from_world = self.rig.views[int(k)].cam_from_pano.T @ np.asarray(cam.R)
+        d = pano_from_world @ (np.asarray(center_world, np.float64) - cam.center)
+        u, v = equirect_from_dirs(d / np.linalg.norm(d), *self.pano_size)
+        i = self.index[frame]
+        t = self.times[i] if i < len(self.times) else None
+        return SourceFrame(frame, i, None if t is None else round(float(t), 4), (round(float(u), 1), round(float(v), 1)),
+                           (int(self.pano_size[0]), int(self.pano_size[1])))
+
+
+def best_view(s: Sighting, crop: str | None) -> BestView:
+    return BestView(s.view, s.mask, s.bbox, s.score, crop)

@@ -1,0 +1,208 @@
+"""Gravity, the floor and the scale: the building frame of docs/register.md.
+
+Up comes from the cameras first (an upright capture's image "down" axes average to gravity;
+the 360° rig's eight views do too) and is then refined to the normal of the floor, a RANSAC
+plane fit of the flat horizontal Gaussians under the cameras. x follows the dominant wall
+direction (the walls' normals folded to [-45°, 45°)), so rooms come out axis-aligned where
+the building is."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from splatscan.errors import InputError
+from splatscan.register.model import Frame
+
+FLAT_RATIO = 0.35  # a Gaussian is "flat" when its smallest scale is under this share of the middle one
+MIN_OPACITY = 0.3  # faint Gaussians (haze, floaters) say nothing about the structure
+
+
+@dataclass(frozen=True)
+class SurfaceSamples:
+    """The splat's flat, opaque Gaussians: positions, unit normals and areas (world frame)."""
+
+    rows: np.ndarray  # indices into gaussians.ply
+    means: np.ndarray  # [M, 3]
+    normals: np.ndarray  # [M, 3], sign arbitrary
+    areas: np.ndarray  # [M]
+
+
+def surface_samples(gaussians) -> SurfaceSamples:
+    scales = gaussians.scales
+    order = np.argsort(scales, axis=1)
+    s_sorted = np.take_along_axis(scales, order, axis=1)
+    flat = (s_sorted[:, 0] < FLAT_RATIO * s_sorted[:, 1]) & (gaussians.opacities > MIN_OPACITY)
+    rows = np.flatnonzero(flat)
+    if len(rows) == 0:
+        return SurfaceSamples(rows, np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0))
+    q = gaussians.rotations[rows]  # w x y z
+    rot = Rotation.from_quat(q[:, [1, 2, 3, 0]]).as_matrix()  # [M, 3, 3], columns = local axes
+    normals = np.take_along_axis(rot, order[rows, 0][:, None, None].repeat(3, axis=1), axis=2)[:, :, 0]
+    areas = s_sorted[rows, 1] * s_sorted[rows, 2]
+    return SurfaceSamples(rows, gaussians.means[rows].astype(np.float64), normals, areas)
+
+
+def camera_up(cameras) -> np.ndarray:
+    """The mean of the views' image-up axes in the world (−R's second row)."""
+    ups = np.array([-np.asarray(c.R)[1] for c in cameras])
+    m = ups.mean(axis=0)
+    if np.linalg.norm(m) < 0.2:
+        raise InputError("the views' orientations do not agree on an up direction (a capture tumbling "
+                         "or looking straight up and down); give the floor plane another way")
+    return m / np.linalg.norm(m)
+
+
+def fit_plane(points: np.ndarray, rng: np.random.Generator, tol: float = 0.02, iters: int = 300):
+    """RANSAC plane: (unit normal, offset d with n·p = d, inlier mask)."""
+    best = None
+    n_pts = len(points)
+    for _ in range(iters):
+        a, b, c = points[rng.choice(n_pts, 3, replace=False)]
+        n = np.cross(b - a, c - a)
+        if np.linalg.norm(n) < 1e-9:
+            continue
+        n /= np.linalg.norm(n)
+        inl = np.abs(points @ n - n @ a) < tol
+        if best is None or inl.sum() > best.sum():
+            best = inl
+    if best is None:
+        raise InputError("the floor Gaussians are collinear: no floor plane can be fitted")
+    p = points[best]
+    centroid = p.mean(axis=0)
+    _, _, vt = np.linalg.svd(p - centroid, full_matrices=False)
+    n = vt[2]
+    return n, float(n @ centroid), np.abs((points - centroid) @ n) < tol
+
+
+def horizontal(samples: SurfaceSamples, up: np.ndarray, max_deg: float = 15.0) -> np.ndarray:
+    return np.abs(samples.normals @ up) > np.cos(np.radians(max_deg))
+
+
+def vertical(samples: SurfaceSamples, up: np.ndarray, max_deg: float = 15.0) -> np.ndarray:
+    return np.abs(samples.normals @ up) < np.sin(np.radians(max_deg))
+
+
+def floor_under_cameras(samples: SurfaceSamples, centres: np.ndarray, up: np.ndarray,
+                        radius: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+    """Per camera, the height (along ``up``) of the highest horizontal surface below it and of
+    the lowest above it, within ``radius`` of its vertical line (NaN where none)."""
+    from scipy.spatial import cKDTree
+
+    hz = horizontal(samples, up)
+    pts = samples.means[hz]
+    h = pts @ up
+    basis = _plane_basis(up)
+    tree = cKDTree(pts @ basis.T)
+    floors = np.full(len(centres), np.nan)
+    ceilings = np.full(len(centres), np.nan)
+    for i, near in enumerate(tree.query_ball_point(centres @ basis.T, radius)):
+        if not near:
+            continue
+        hc = centres[i] @ up
+        hs = h[near]
+        below, above = hs[hs < hc - 0.2], hs[hs > hc + 0.1]
+        if len(below) >= 5:
+            floors[i] = _densest(below, top=True)
+        if len(above) >= 5:
+            ceilings[i] = _densest(above, top=False)
+    return floors, ceilings
+
+
+def _densest(h: np.ndarray, *, top: bool, bin_m: float = 0.05) -> float:
+    """The height of the nearest well-populated layer (the floor under a camera, not a desk
+    top: a layer counts when it holds at least a third of the best layer's samples)."""
+    edges = np.arange(h.min() - bin_m, h.max() + 2 * bin_m, bin_m)
+    counts, edges = np.histogram(h, edges)
+    good = np.flatnonzero(counts >= max(5, counts.max() / 3))
+    k = good[-1] if top else good[0]
+    sel = (h >= edges[k]) & (h < edges[k + 1])
+    return float(np.median(h[sel]))
+
+
+def _plane_basis(up: np.ndarray) -> np.ndarray:
+    """[2, 3]: two unit vectors spanning the plane normal to ``up``."""
+    a = np.array([1.0, 0, 0]) if abs(up[0]) < 0.9 else np.array([0, 1.0, 0])
+    e1 = np.cross(up, a)
+    e1 /= np.linalg.norm(e1)
+    return np.stack([e1, np.cross(up, e1)])
+
+
+def wall_angle(samples: SurfaceSamples, up: np.ndarray, basis: np.ndarray) -> float:
+    """The dominant wall direction in the plane's basis, folded to [-45°, 45°) (radians)."""
+    vt = vertical(samples, up)
+    if vt.sum() < 50:
+        return 0.0
+    n2 = samples.normals[vt] @ basis.T
+    ang = np.arctan2(n2[:, 1], n2[:, 0])
+    w = samples.areas[vt]
+    # fold by 90°: average on the circle of 4θ
+    c, s = (w * np.cos(4 * ang)).sum(), (w * np.sin(4 * ang)).sum()
+    theta = np.arctan2(s, c) / 4
+    return float((theta + np.pi / 4) % (np.pi / 2) - np.pi / 4)
+
+
+def metric_scale(params, centres: np.ndarray, camera_heights: np.ndarray, synthetic: bool) -> tuple[float, str]:
+    """(scale, source) in the order of docs/register.md."""
+    if params.reference is not None:
+        a, b = np.asarray(params.reference[:3]), np.asarray(params.reference[3:6])
+        return params.reference[6] / float(np.linalg.norm(a - b)), "reference"
+    if params.capture_height is not None:
+        h = float(np.nanmedian(camera_heights))
+        if not h > 0:
+            raise InputError("capture_height: the cameras' height above the floor could not be measured")
+        return params.capture_height / h, "capture-height"
+    if synthetic:
+        return 1.0, "synthetic-metres"
+    return 1.0, "sfm"
+
+
+def find_frame(gaussians, cameras, params, *, synthetic: bool, seed: int = 0) -> tuple[Frame, SurfaceSamples, np.ndarray]:
+    """The building frame; also the surface samples and camera centres it was found from."""
+    samples = surface_samples(gaussians)
+    cams = list(cameras.values())
+    centres = np.array([c.center for c in cams], np.float64)
+    up = camera_up(cams)
+    hz = horizontal(samples, up, 25.0)
+    if hz.sum() < 30:
+        raise InputError("gaussians.ply: no floor found (fewer than 30 flat horizontal Gaussians); "
+                         "the register needs a splat that includes the floor")
+    floors, _ = floor_under_cameras(samples, centres, up)
+    if np.isnan(floors).all():
+        raise InputError("gaussians.ply: no floor under any camera; the register needs a splat that includes "
+                         "the floor below the flight path")
+    lowest = np.nanmin(floors)
+    # the lowest storey's floor: horizontal Gaussians near the lowest floor under a camera
+    near = hz & (np.abs(samples.means @ up - lowest) < 0.15)
+    pts = samples.means[near]
+    rng = np.random.default_rng(seed)
+    n, d, _ = fit_plane(pts[rng.choice(len(pts), min(len(pts), 20000), replace=False)], rng)
+    if n @ up < 0:
+        n, d = -n, -d
+    if n @ up < np.cos(np.radians(20)):
+        raise InputError("the floor's normal is more than 20° from the cameras' up direction; the capture "
+                         "is not upright or the floor is not flat")
+    up = n
+    residual = np.abs(pts @ n - d)
+    rms = float(np.sqrt(np.mean(residual[residual < 0.02] ** 2))) if (residual < 0.02).any() else float("nan")
+    basis = _plane_basis(up)
+    theta = wall_angle(samples, up, basis)
+    ex = np.cos(theta) * basis[0] + np.sin(theta) * basis[1]
+    # keep the world's x where the world is already upright (synthetic scans: the identity)
+    if abs(up[2]) > 0.99:
+        wx = np.array([1.0, 0, 0]) - up[0] * up
+        wx /= np.linalg.norm(wx)
+        cands = [np.cos(k * np.pi / 2) * ex + np.sin(k * np.pi / 2) * np.cross(up, ex) for k in range(4)]
+        ex = max(cands, key=lambda e: e @ wx)
+    ey = np.cross(up, ex)
+    R = np.stack([ex, ey, up])
+    heights = centres @ up - d
+    scale, source = metric_scale(params, centres, heights, synthetic)
+    m = np.eye(4)
+    m[:3, :3] = scale * R
+    m[:3, 3] = -scale * np.array([0.0, 0.0, d])
+    frame = Frame(tuple(tuple(float(v) for v in row) for row in m.round(9)), float(scale), source,
+                  tuple(float(v) for v in up.round(9)), int((residual < 0.02).sum()), rms)
+    return frame, samples, centres
