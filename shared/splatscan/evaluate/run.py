@@ -125,8 +125,13 @@ def run_evaluation(scan_root: str | Path, out_root: str | Path, progress: Progre
                         "timings_s": doc.get("timings_s") or {}}
     metrics = {"format": METRICS_FORMAT, "scan": str(scan.root), "result": str(out_root),
                "method": codebook.get("method"), "n_test_views": len(views), "conventions": CONVENTIONS,
-               "association": assoc, "detection": detection, "codebook": codebook,
-               "eval_time_s": round(time.perf_counter() - t0, 3)}
+               "association": assoc, "detection": detection, "codebook": codebook}
+    from splatscan.evaluate.register import register_metrics
+
+    register = register_metrics(scan.root, out_root, assoc["matches"])
+    if register is not None:
+        metrics["register"] = register
+    metrics["eval_time_s"] = round(time.perf_counter() - t0, 3)
     if plot:
         from splatscan.evaluate.plots import plot_temporal
 

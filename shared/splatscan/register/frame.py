@@ -185,6 +185,12 @@ def find_frame(gaussians, cameras, params, *, synthetic: bool, seed: int = 0) ->
         raise InputError("the floor's normal is more than 20° from the cameras' up direction; the capture "
                          "is not upright or the floor is not flat")
     up = n
+    walls = vertical(samples, up)
+    below = float(samples.areas[walls & (samples.means @ up < d - 0.15)].sum() / max(samples.areas[walls].sum(), 1e-12))
+    if below > 0.1:
+        raise InputError(f"gaussians.ply: no floor found: {100 * below:.0f} % of the wall surfaces continue below the "
+                         "lowest horizontal layer under the cameras, so that layer is furniture, not the floor; the "
+                         "register needs a splat that includes the floor below the flight path")
     residual = np.abs(pts @ n - d)
     rms = float(np.sqrt(np.mean(residual[residual < 0.02] ** 2))) if (residual < 0.02).any() else float("nan")
     basis = _plane_basis(up)

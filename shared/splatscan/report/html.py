@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import html
 import json
+import os
 from collections import Counter
 from pathlib import Path
 
@@ -36,6 +37,13 @@ def metrics_summary(metrics: dict) -> list[tuple[str, float]]:
     for cls, v in sorted((det.get("per_class") or {}).items()):
         if isinstance(v, dict) and isinstance(v.get("ap50"), (int, float)):
             out.append((f"AP@50 {cls}", float(v["ap50"])))
+    reg = metrics.get("register") or {}
+    for k, name in (("room_iou_mean", "register room IoU"), ("right_room", "register assets in the right room"),
+                    ("right_storey", "register assets in the right storey")):
+        if isinstance(reg.get(k), (int, float)):
+            out.append((name, float(reg[k])))
+    if isinstance((reg.get("obox_center_error_m") or {}).get("median"), (int, float)):
+        out.append(("register box centre error, median (m)", float(reg["obox_center_error_m"]["median"])))
     if not out:  # an unknown layout: every top-level number
         out = [(k, float(v)) for k, v in metrics.items() if isinstance(v, (int, float)) and not isinstance(v, bool)]
     return out
@@ -56,20 +64,53 @@ def _class_table(scan: ScanDir, assets, colors) -> str:
         f"<th class=n>{sum(gt.values())}</th>" if gt is not None else "") + "</tr></table>"
 
 
-def _asset_table(assets, thumbs: dict[int, Path], colors) -> str:
+def _asset_table(assets, thumbs: dict[int, Path], colors, placed: dict | None = None,
+                 evidence: dict[int, str] | None = None) -> str:
+    """``placed``: register entries by asset id (storey, room, oriented box in the building
+    frame); ``evidence``: each asset's evidence crop, as a link relative to the report."""
+    placed, evidence = placed or {}, evidence or {}
     rows = []
     for a in sorted(assets, key=lambda a: -a.confidence):
         t = thumbs.get(a.object_id)
         img = f"<img class=thumb src='{png_data_uri(t.read_bytes(), 'image/jpeg')}'>" if t else ""
         size = [hi - lo for lo, hi in zip(a.bbox_min, a.bbox_max)]
+        centre = a.center
+        where = ""
+        if placed:
+            r = placed.get(a.object_id)
+            if r is not None:
+                centre, size = r.obox.center, r.obox.size
+                link = (f"<a class=evidence href='{_e(evidence[a.object_id])}'>{_e(r.best_view.view)}</a>"
+                        if a.object_id in evidence and r.best_view else "")
+                frame = (f"<br>frame {_e(r.source_frame.frame)}" + (f" at {r.source_frame.time_s:.1f} s"
+                         if r.source_frame.time_s is not None else "") if r.source_frame else "")
+                where = f"<td>{_e(r.storey or '—')}</td><td>{_e(r.room or 'unassigned')}</td><td>{link}{frame}</td>"
+            else:
+                where = "<td>—</td><td>—</td><td></td>"
         rows.append(
-            f"<tr><td>{img}</td><td class=n>{a.object_id}</td><td><span class=sw style='background:"
-            f"{colors.get(a.label, '#000')}'></span>{_e(a.label)}</td><td class=n>{a.confidence:.3f}</td>"
-            f"<td class=n>{a.center[0]:.2f}, {a.center[1]:.2f}, {a.center[2]:.2f}</td>"
+            f"<tr class=asset data-id={a.object_id}><td>{img}</td><td class=n>{a.object_id}</td><td><span class=sw "
+            f"style='background:{colors.get(a.label, '#000')}'></span>{_e(a.label)}</td>{where}"
+            f"<td class=n>{a.confidence:.3f}</td>"
+            f"<td class=n>{centre[0]:.2f}, {centre[1]:.2f}, {centre[2]:.2f}</td>"
             f"<td class=n>{size[0]:.2f} × {size[1]:.2f} × {size[2]:.2f}</td>"
             f"<td class=n>{len({s.view for s in a.sightings})}</td><td class=n>{a.n_gaussians}</td></tr>")
-    return ("<table><tr><th>thumbnail</th><th>id</th><th>label</th><th>confidence</th><th>centre (m)</th>"
-            "<th>box size (m)</th><th>views</th><th>Gaussians</th></tr>" + "".join(rows) + "</table>")
+    place_head = "<th>storey</th><th>room</th><th>evidence</th>" if placed else ""
+    frame = "building frame, " if placed else ""
+    return (f"<table id=assets><tr><th>thumbnail</th><th>id</th><th>label</th>{place_head}<th>confidence</th>"
+            f"<th>centre ({frame}m)</th><th>box size (m)</th><th>views</th><th>Gaussians</th></tr>"
+            + "".join(rows) + "</table>")
+
+
+def _rooms_section(reg, result_dir: Path) -> str:
+    plan = result_dir / "register" / "floorplan.png"
+    img = f"<img id=floorplan src='{png_data_uri(plan.read_bytes())}' style='max-width:100%'>" if plan.is_file() else ""
+    rows = "".join(f"<tr class=room><td>{_e(r.name)}</td><td>{_e(r.storey)}</td><td class=n>{r.area_m2:.1f}</td>"
+                   f"<td class=n>{len(reg.assets_in(r.id))}</td></tr>" for r in reg.rooms)
+    storeys = ", ".join(f"{s.id} (floor {s.elevation:.2f} m, {s.height:.2f} m high)" for s in reg.storeys)
+    return (f"<h2>Rooms</h2><p class=sub>{len(reg.storeys)} storey(s): {_e(storeys)}; scale from "
+            f"{_e(reg.frame.scale_source)}</p>{img}<table id=rooms><tr><th>room</th><th>storey</th><th>area (m²)</th>"
+            f"<th>assets</th></tr>{rows}<tr><td>unassigned</td><td></td><td></td>"
+            f"<td class=n>{len(reg.assets_in(None))}</td></tr></table>")
 
 
 def _views(scan: ScanDir, assets, colors, n: int) -> str:
@@ -99,9 +140,6 @@ def build_report(scan_root: str | Path, result_dir: str | Path, out_html: str | 
     assets = inventory.read_inventory(result_dir)
     thumbs = inventory.write_thumbnails(scan, result_dir, assets)
     colors = class_colors(scan.classes)
-    means = scan.gaussians().means
-    centers = np.array([c.center for c in scan.cameras.values()]).reshape(-1, 3)
-    plan = floor_plan(np.asarray(means, np.float64), centers, assets, colors)
     parts = [f"<!doctype html><html><head><meta charset=utf-8><title>SplatScan report: {_e(scan.name)}</title>"
              f"<style>{CSS}</style></head><body>",
              f"<h1>{_e(scan.name)}</h1><p class=sub>{len(assets)} assets in {len(scan.view_names)} views · "
@@ -114,9 +152,25 @@ def build_report(scan_root: str | Path, result_dir: str | Path, out_html: str | 
         parts += ["<h2>Stages</h2><table><tr><th>stage</th><th>seconds</th></tr>",
                   "".join(f"<tr><td>{_e(k)}</td><td class=n>{v:.1f}</td></tr>" for k, v in timings.items()),
                   "</table>"]
-    parts += ["<h2>Floor plan</h2>", f"<img src='{png_data_uri(plan)}' style='max-width:100%'>",
-              "<h2>Views with boxes</h2>", _views(scan, assets, colors, n_views),
-              "<h2>Asset inventory</h2>", _asset_table(assets, thumbs, colors),
+    from splatscan.register.model import has_register, read_register
+
+    placed, evidence = {}, {}
+    if has_register(result_dir):
+        reg = read_register(result_dir)
+        parts.append(_rooms_section(reg, result_dir))
+        placed = {a.id: a for a in reg.assets}
+        for a in reg.assets:
+            if a.best_view is not None and a.best_view.crop:
+                crop = result_dir / "register" / a.best_view.crop
+                evidence[a.id] = os.path.relpath(crop.resolve(), out_html.parent.resolve())
+    else:
+        parts.append("<h2>Floor plan</h2><p class=sub>No register for this result (run `splatscan register`): "
+                     "the points and boxes of the reconstruction's frame.</p>")
+        centers = np.array([c.center for c in scan.cameras.values()]).reshape(-1, 3)
+        plan = floor_plan(np.asarray(scan.gaussians().means, np.float64), centers, assets, colors)
+        parts.append(f"<img src='{png_data_uri(plan)}' style='max-width:100%'>")
+    parts += ["<h2>Views with boxes</h2>", _views(scan, assets, colors, n_views),
+              "<h2>Asset inventory</h2>", _asset_table(assets, thumbs, colors, placed, evidence),
               f"<script type='application/json' id=inventory>{html.escape(json.dumps(inventory.to_json(assets)))}"
               "</script></body></html>"]
     out_html.parent.mkdir(parents=True, exist_ok=True)

@@ -1,0 +1,183 @@
+"""The register as IFC4 (docs/register.md, "Exports"), through ifcopenshell.api.
+
+IfcProject (metres; a 3D "Model" context with a "Body" subcontext) → IfcSite → IfcBuilding →
+IfcBuildingStorey per storey → IfcSpace per room (its polygon extruded to the room's height).
+Each asset is the entity of ``ifc_classes.IFC_CLASSES``, contained in its IfcSpace (its
+storey when it has no room, the building when it has no storey), placed at its oriented
+box's centre rotated by its yaw, with a box body, a "SplatScan classes" classification
+reference and Pset_ConstructionOccurence (TagNumber = asset id, AssetIdentifier = GlobalId).
+Every GlobalId is derived from the scan name (``register.ids.stable_global_id``) or is the
+asset's ``global_id``: the same register always exports the same ids."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from splatscan.errors import FormatError
+from splatscan.register.ids import is_global_id, stable_global_id
+from splatscan.register.ifc_classes import ifc_class_of
+from splatscan.register.model import Register, register_path
+
+CLASSIFICATION = "SplatScan classes"
+MIN_SIZE_M = 0.001  # IFC lengths of a body must be > 0: a flat box gets 1 mm
+
+
+def _check_ids(register: Register, source: Path | None) -> None:
+    seen: dict[str, int] = {}
+    where = source or "register.json"
+    for i, a in enumerate(register.assets):
+        if not is_global_id(a.global_id):
+            raise FormatError(where, f"global_id {a.global_id!r} of asset {a.id} is not an IFC GlobalId",
+                              field=f"assets[{i}].global_id", expected="22 characters of IFC base 64",
+                              hint="rerun `splatscan register`")
+        if a.global_id in seen:
+            raise FormatError(where, f"global_id {a.global_id!r} is used by assets {seen[a.global_id]} and {a.id}",
+                              field=f"assets[{i}].global_id", expected="one GlobalId per asset")
+        seen[a.global_id] = a.id
+    for kind, ids in (("storeys", [s.id for s in register.storeys]), ("rooms", [r.id for r in register.rooms])):
+        dup = sorted({i for i in ids if ids.count(i) > 1})
+        if dup:
+            raise FormatError(where, f"ids {dup} occur more than once", field=kind, expected="unique ids")
+    storeys = {s.id for s in register.storeys}
+    for i, r in enumerate(register.rooms):
+        if r.storey not in storeys:
+            raise FormatError(where, f"room {r.id}'s storey {r.storey!r} is not in storeys",
+                              field=f"rooms[{i}].storey")
+
+
+def _extruded(f, profile, depth: float, z0: float = 0.0):
+    position = f.createIfcAxis2Placement3D(f.createIfcCartesianPoint((0.0, 0.0, float(z0))), None, None)
+    return f.createIfcExtrudedAreaSolid(profile, position, f.createIfcDirection((0.0, 0.0, 1.0)), float(depth))
+
+
+def _body(f, context, solid):
+    return f.createIfcShapeRepresentation(context, "Body", "SweptSolid", [solid])
+
+
+def build_ifc(register: Register, *, source: Path | None = None):
+    """The ``ifcopenshell.file`` of ``register``. ``source`` names register.json in errors."""
+    import ifcopenshell
+    import ifcopenshell.api.aggregate
+    import ifcopenshell.api.classification
+    import ifcopenshell.api.context
+    import ifcopenshell.api.geometry
+    import ifcopenshell.api.project
+    import ifcopenshell.api.pset
+    import ifcopenshell.api.root
+    import ifcopenshell.api.spatial
+    import ifcopenshell.api.unit
+
+    _check_ids(register, source)
+    scan = register.scan or "scan"
+
+    def gid(kind: str, key) -> str:
+        return stable_global_id(scan, kind, key)
+
+    fixed: set[int] = set()  # entities whose GlobalId was set on purpose
+
+    def rooted(ifc_class: str, kind: str, key, name: str | None = None, predefined: str | None = None):
+        el = ifcopenshell.api.root.create_entity(f, ifc_class=ifc_class, name=name, predefined_type=predefined)
+        el.GlobalId = gid(kind, key)
+        fixed.add(el.id())
+        return el
+
+    f = ifcopenshell.api.project.create_file(version="IFC4")
+    project = rooted("IfcProject", "project", scan, name=scan)
+    ifcopenshell.api.unit.assign_unit(f, length={"is_metric": True, "raw": "METERS"})
+    model = ifcopenshell.api.context.add_context(f, context_type="Model")
+    body = ifcopenshell.api.context.add_context(f, context_type="Model", context_identifier="Body",
+                                                target_view="MODEL_VIEW", parent=model)
+    site = rooted("IfcSite", "site", scan, name=scan)
+    building = rooted("IfcBuilding", "building", scan, name=scan)
+    ifcopenshell.api.aggregate.assign_object(f, products=[site], relating_object=project)
+    ifcopenshell.api.aggregate.assign_object(f, products=[building], relating_object=site)
+    for el in (site, building):
+        ifcopenshell.api.geometry.edit_object_placement(f, product=el, matrix=np.eye(4))
+
+    storeys, spaces = {}, {}
+    for s in register.storeys:
+        st = rooted("IfcBuildingStorey", "storey", s.id, name=s.id)
+        st.Elevation = float(s.elevation)
+        st.Description = f"storey {s.index}, floor to ceiling {s.height:.2f} m"
+        ifcopenshell.api.aggregate.assign_object(f, products=[st], relating_object=building)
+        m = np.eye(4)
+        m[2, 3] = s.elevation
+        ifcopenshell.api.geometry.edit_object_placement(f, product=st, matrix=m)
+        storeys[s.id] = st
+    for r in register.rooms:
+        storey = register.storey(r.storey)
+        sp = rooted("IfcSpace", "space", r.id, name=r.id, predefined="SPACE")
+        sp.LongName = r.name
+        ifcopenshell.api.aggregate.assign_object(f, products=[sp], relating_object=storeys[r.storey])
+        m = np.eye(4)
+        m[2, 3] = storey.elevation if storey else 0.0
+        ifcopenshell.api.geometry.edit_object_placement(f, product=sp, matrix=m)
+        pts = [f.createIfcCartesianPoint((float(x), float(y))) for x, y in r.polygon]
+        if len(pts) < 3:
+            raise FormatError(source or "register.json", f"room {r.id} has {len(pts)} polygon vertices",
+                              field=f"rooms[{register.rooms.index(r)}].polygon", expected="at least 3 vertices")
+        profile = f.createIfcArbitraryClosedProfileDef("AREA", r.name, f.createIfcPolyline(pts + [pts[0]]))
+        height = r.height if r.height > 0 else (storey.height if storey else 0.0)
+        solid = _extruded(f, profile, max(height, MIN_SIZE_M))
+        ifcopenshell.api.geometry.assign_representation(f, product=sp, representation=_body(f, body, solid))
+        spaces[r.id] = sp
+
+    by_class: dict[str, list] = {}
+    for a in register.assets:
+        cls = ifc_class_of(a.label)
+        el = ifcopenshell.api.root.create_entity(f, ifc_class=cls.entity, name=f"{a.label} {a.id}")
+        el.GlobalId = a.global_id
+        fixed.add(el.id())
+        el.PredefinedType = cls.predefined_type
+        el.ObjectType = cls.object_type
+        el.Tag = str(a.id)
+        el.Description = a.label
+        container = spaces.get(a.room) if a.room else None
+        if container is None:
+            container = storeys.get(a.storey, building) if a.storey else building
+        ifcopenshell.api.spatial.assign_container(f, products=[el], relating_structure=container)
+        ifcopenshell.api.geometry.edit_object_placement(f, product=el, matrix=a.obox.matrix())
+        length, width, height = (max(float(v), MIN_SIZE_M) for v in a.obox.size)
+        profile = f.createIfcRectangleProfileDef("AREA", None, None, length, width)
+        solid = _extruded(f, profile, height, -height / 2)
+        ifcopenshell.api.geometry.assign_representation(f, product=el, representation=_body(f, body, solid))
+        pset = ifcopenshell.api.pset.add_pset(f, product=el, name="Pset_ConstructionOccurence")
+        ifcopenshell.api.pset.edit_pset(f, pset=pset, properties={"TagNumber": str(a.id),
+                                                                  "AssetIdentifier": a.global_id})
+        ours = ifcopenshell.api.pset.add_pset(f, product=el, name="SplatScan_Asset")
+        ifcopenshell.api.pset.edit_pset(f, pset=ours, properties={
+            "Class": a.label, "Confidence": float(a.confidence),
+            "Room": a.room or "unassigned", "Storey": a.storey or "unassigned"})
+        by_class.setdefault(a.label, []).append(el)
+
+    if by_class:
+        classification = ifcopenshell.api.classification.add_classification(f, classification=CLASSIFICATION)
+        classification.Source = "SplatScan"
+        classification.Description = "the detector classes of the scan (docs/register.md)"
+        for label in sorted(by_class):
+            ifcopenshell.api.classification.add_reference(f, products=by_class[label], identification=label,
+                                                          name=label, classification=classification)
+
+    # relationships and property sets got random ids from the API: derive them in creation order
+    for el in sorted(f.by_type("IfcRoot"), key=lambda e: e.id()):
+        if el.id() not in fixed:
+            el.GlobalId = gid("entity", el.id())
+    return f
+
+
+def write_ifc(register: Register, path: str | Path, *, source: Path | None = None) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    f = build_ifc(register, source=source)
+    f.header.file_name.name = path.name
+    f.header.file_name.originating_system = "SplatScan asset register"
+    tmp = path.with_name(path.name + ".tmp")
+    f.write(str(tmp), format=".ifc")
+    tmp.replace(path)
+    return path
+
+
+def export_ifc(register: Register, result_dir: str | Path, out: str | Path) -> list[Path]:
+    return [write_ifc(register, out, source=register_path(result_dir))]

@@ -1,0 +1,49 @@
+"""The register as the inventory CSV (``splatscan.inventory``) plus where each asset is.
+
+Columns: ``inventory.CSV_COLUMNS`` as ``inventory.asset_row`` fills them from codebook.json
+(the scan's world frame), then ``REGISTER_COLUMNS``: storey, room ("unassigned" for none),
+the centre in the building frame (x_b, y_b, z_b), the oriented box (length, width, height,
+yaw) and the IFC GlobalId. One row per register asset, in register order."""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+from splatscan.errors import FormatError
+from splatscan.inventory import CSV_COLUMNS, asset_row, read_inventory
+from splatscan.register.model import UNASSIGNED, Register
+
+REGISTER_COLUMNS = ["storey", "room", "x_b", "y_b", "z_b", "obox_length", "obox_width", "obox_height",
+                    "obox_yaw_deg", "global_id"]
+COLUMNS = CSV_COLUMNS + REGISTER_COLUMNS
+
+
+def register_rows(register: Register, result_dir: str | Path) -> list[dict]:
+    records = {r.object_id: r for r in read_inventory(result_dir)}
+    rows = []
+    for a in register.assets:
+        rec = records.get(a.id)
+        if rec is None:
+            raise FormatError(Path(result_dir) / "codebook.json", f"has no object {a.id} of the register",
+                              field="objects", hint="the register is older than the codebook: rerun "
+                              "`splatscan register`")
+        length, width, height = a.obox.size
+        rows.append({**asset_row(rec), "storey": a.storey or UNASSIGNED, "room": a.room or UNASSIGNED,
+                     "x_b": a.center[0], "y_b": a.center[1], "z_b": a.center[2], "obox_length": length,
+                     "obox_width": width, "obox_height": height, "obox_yaw_deg": a.obox.yaw_deg,
+                     "global_id": a.global_id})
+    return rows
+
+
+def export_csv(register: Register, result_dir: str | Path, out: str | Path) -> list[Path]:
+    path = Path(out)
+    rows = register_rows(register, result_dir)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "w", newline="", encoding="utf-8") as fh:
+        w = csv.DictWriter(fh, COLUMNS, lineterminator="\n")
+        w.writeheader()
+        w.writerows(rows)
+    tmp.replace(path)
+    return [path]
