@@ -131,5 +131,15 @@ def run(source: Path = typer.Argument(None, help="a 360° video, a folder of fra
         console.print(t)
     report = build_report(scan_root, result, report or out / "report.html", metrics=metrics, timings=timings)
     console.print(f"report: {report.resolve()}\ninventory: {(out / 'inventory.csv').resolve()}")
+    from splatscan.register.model import has_register
+
+    if has_register(result):
+        from splatscan.register.exports import EXPORT_FORMATS, MEDIA_TYPES, export
+
+        exports = out / "exports"
+        for fmt in EXPORT_FORMATS:
+            suffix = MEDIA_TYPES[fmt][1]
+            export(fmt, scan_root, result, exports / (f"register{suffix}" if suffix else fmt))
+        console.print(f"exports ({', '.join(EXPORT_FORMATS)}): {exports.resolve()}")
     if not assets:
         raise InputError("the codebook found no assets")

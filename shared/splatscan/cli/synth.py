@@ -12,7 +12,9 @@ from splatscan.cli.app import app
 @app.command()
 def synth(
     out: Path = typer.Option(..., "--out", help="Scan directory to create."),
-    preset: str = typer.Option("corridor", help="corridor (Cory 3rd Floor, 8 classes) or office (Cory 307, 29 classes)."),
+    preset: str = typer.Option("corridor", help="corridor (Cory 3rd Floor, 8 classes), office (Cory 307, 29 classes), "
+                               "offices (a corridor with 3-6 enclosed offices, 29 classes) or storeys (two storeys "
+                               "joined by a stairwell, 2-3 rooms each, 29 classes)."),
     size: str = typer.Option("small", help="tiny | small (~160 views, 192 px) | medium (~800, 384 px) | full (paper scale, 768 px)."),
     seed: int = typer.Option(0, help="Seed of the layout, trajectory, Gaussians and detector noise."),
     noise: str = typer.Option("paper", help="Simulated detector strength: clean | paper | harsh."),

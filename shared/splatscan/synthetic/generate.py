@@ -11,7 +11,9 @@ Ground truth comes from exact ray casting against the primitives, never from the
 - ``gt/instances/<view>.json``: every object with at least ``min_instance_pixels`` visible
   pixels; a parent's mask (a door) includes its nested children's pixels (its window), while
   the child has its own mask.
-- ``gt/objects.json`` entries carry ``"parent"`` for nested objects (an extra key).
+- ``gt/objects.json`` entries carry ``"parent"`` for nested objects, and ``"storey"``, ``"room"``
+  and ``"obox"`` (world frame) for the register's evaluation (extra keys).
+- ``gt/rooms.json``: the storeys and the rooms' free-floor polygons (``synthetic.rooms``).
 - ``gt/test_views.txt``: every 10th timestep (seeded offset), all 8 views of it.
 """
 
@@ -29,6 +31,7 @@ from splatscan.progress import ProgressFn, no_progress
 from splatscan.scene import Camera, MaskRecord, ScanDir, ViewMasks
 from splatscan.synthetic.detector_noise import Instance, noise_config, noisy_masks, view_rng
 from splatscan.synthetic.gaussians import GaussianConfig, sample_gaussians
+from splatscan.synthetic.rooms import object_ground_truth, rooms_document
 from splatscan.synthetic.scenes import SyntheticScene, build_scene
 
 TEST_EVERY = 10  # one timestep in ten is a test timestep (all 8 of its views)
@@ -132,12 +135,15 @@ def generate_scan(out_dir: str | Path, preset: str = "corridor", size: str = "sm
     del gaussians
 
     objects_doc = []
+    placed = object_ground_truth(scene.objects, scene.caster.prims, scene.storeys, scene.rooms)
     for o in scene.objects:
         entry = {"id": o.id, "label": o.label}
         if o.parent is not None:
             entry["parent"] = o.parent
+        entry.update(placed[o.id])  # storey, room, obox (world frame; docs/register.md)
         objects_doc.append(entry)
     (gt / "objects.json").write_text(json.dumps(objects_doc, indent=1))
+    (gt / "rooms.json").write_text(json.dumps(rooms_document(scene.storeys, scene.rooms), indent=1))
     test_frames = _test_frames(len(scene.frames), seed)
     test_views = [c.name for i, c in enumerate(scene.cameras) if (i // 8) in test_frames]
     (gt / "test_views.txt").write_text("".join(v + "\n" for v in test_views))

@@ -11,12 +11,13 @@ trajectory covers the space with a second pass.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from splatscan.synthetic import assets as A
 from splatscan.synthetic.builder import Material, Placement, SceneBuilder
+from splatscan.synthetic.rooms import StoreyInfo
 from splatscan.synthetic.structure import FloorPlan, WallSegment
 
 CORRIDOR_CLASSES = ["door", "drinking fountain", "exit sign", "fire alarm", "fire extinguisher", "lamp",
@@ -31,7 +32,9 @@ OFFICE_CLASSES = ["bench", "bottle", "chair", "computer keyboard", "computer mon
 class Layout:
     builder: SceneBuilder
     plan: FloorPlan
-    waypoints: np.ndarray  # [K, 2] xy the drone flies through, in order
+    waypoints: np.ndarray  # [K, 2] xy the drone flies through, in order ([K, 3]: + the floor's z there)
+    rooms: list = field(default_factory=list)  # [(storey id, name, [free rects])] (gt/rooms.json)
+    storeys: list = field(default_factory=list)  # [StoreyInfo]
 
 
 def _structure_materials(rng: np.random.Generator) -> tuple[Material, Material, Material]:
@@ -154,7 +157,8 @@ def corridor_layout(path_length: float, rng: np.random.Generator) -> Layout:
     wp = np.array([[w / 2, ya_end], [w / 2, w / 2], [main - w / 2, w / 2], [main - w / 2, yb_end]])
     if rng.random() < 0.5:  # start from either end
         wp = wp[::-1].copy()
-    return Layout(b, plan, wp)
+    return Layout(b, plan, wp, rooms=[("L0", "corridor", list(plan.rects))],
+                  storeys=[StoreyInfo("L0", 0, 0.0, plan.height)])
 
 
 def _shift(at: Placement, dx: float) -> Placement:
@@ -427,4 +431,5 @@ def office_layout(path_length: float, rng: np.random.Generator) -> Layout:
     wp += serpentine(xc + EDGE, xc + wc - EDGE, aisles_c)
     if rng.random() < 0.5:  # start in either open-plan room
         wp = wp[::-1]
-    return Layout(b, plan, np.asarray(wp, np.float64))
+    rooms = [("L0", name, [r]) for name, r in zip(("open-plan A", "breakroom", "open-plan C"), plan.rects[:3])]
+    return Layout(b, plan, np.asarray(wp, np.float64), rooms=rooms, storeys=[StoreyInfo("L0", 0, 0.0, plan.height)])

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -10,12 +10,17 @@ from splatscan.capture.rig import panorama_rotations, pinhole_intrinsics, view_n
 from splatscan.errors import InputError
 from splatscan.scene import Camera
 from splatscan.synthetic.builder import SceneObject
+from splatscan.synthetic.buildings import offices_layout, storeys_layout
 from splatscan.synthetic.layouts import CORRIDOR_CLASSES, OFFICE_CLASSES, corridor_layout, office_layout
 from splatscan.synthetic.raycast import RayCaster
-from splatscan.synthetic.structure import FloorPlan
-from splatscan.synthetic.trajectory import Frame, TrajectoryConfig, make_trajectory
+from splatscan.synthetic.rooms import Room, StoreyInfo
+from splatscan.synthetic.structure import Building, FloorPlan
+from splatscan.synthetic.trajectory import Frame, TrajectoryConfig, make_trajectory, path_length
 
-PRESETS = ("corridor", "office")
+PRESETS = ("corridor", "office", "offices", "storeys")
+# presets whose layout does not scale with the path: the step stretches so the tour fits
+TOUR_PRESETS = ("offices", "storeys")
+_PRESET_STREAM = {"corridor": 0, "office": 1, "offices": 2, "storeys": 3}
 
 
 @dataclass(frozen=True)
@@ -28,10 +33,10 @@ class SizeSpec:
 
 
 SIZES = {
-    "tiny": SizeSpec("tiny", {"corridor": 6, "office": 6}, 96, 0.05),
-    "small": SizeSpec("small", {"corridor": 20, "office": 20}, 192, 0.03),
-    "medium": SizeSpec("medium", {"corridor": 100, "office": 100}, 384, 0.022),
-    "full": SizeSpec("full", {"corridor": 279, "office": 817}, 768, 0.017),
+    "tiny": SizeSpec("tiny", {"corridor": 6, "office": 6, "offices": 24, "storeys": 24}, 96, 0.05),
+    "small": SizeSpec("small", {"corridor": 20, "office": 20, "offices": 48, "storeys": 48}, 192, 0.03),
+    "medium": SizeSpec("medium", {"corridor": 100, "office": 100, "offices": 200, "storeys": 160}, 384, 0.022),
+    "full": SizeSpec("full", {"corridor": 279, "office": 817, "offices": 600, "storeys": 480}, 768, 0.017),
 }
 
 
@@ -44,9 +49,11 @@ class SyntheticScene:
     objects: list[SceneObject]  # id >= 1, label, parent, prims
     frames: list[Frame]
     cameras: list[Camera]  # 8 per frame, named "<frame>_c<k>"
-    plan: FloorPlan
+    plan: FloorPlan | Building
     caster: RayCaster
     extra: dict = field(default_factory=dict)
+    storeys: list[StoreyInfo] = field(default_factory=list)  # bottom to top (gt/rooms.json)
+    rooms: list[Room] = field(default_factory=list)  # ids 1.., free floor rectangles per room
 
     def cast_rays(self, origins: np.ndarray, dirs: np.ndarray) -> dict:
         """Nearest surface along each ray. ``origins`` [M, 3] (or [3]), ``dirs`` [M, 3] unit.
@@ -71,16 +78,28 @@ def build_scene(preset: str = "corridor", size: str = "small", seed: int = 0,
         raise InputError(f"size '{size}' is not one of {list(SIZES)}")
     spec = SIZES[size]
     n_frames = spec.frames[preset]
-    rng = np.random.default_rng([int(seed), 0 if preset == "corridor" else 1])
-    path_length = traj.step * (n_frames - 1)
+    rng = np.random.default_rng([int(seed), _PRESET_STREAM[preset]])
+    length = traj.step * (n_frames - 1)
     if preset == "corridor":
-        layout, classes = corridor_layout(path_length, rng), CORRIDOR_CLASSES
+        layout, classes = corridor_layout(length, rng), CORRIDOR_CLASSES
+    elif preset == "office":
+        layout, classes = office_layout(length, rng), OFFICE_CLASSES
+    elif preset == "offices":
+        layout, classes = offices_layout(rng), OFFICE_CLASSES
     else:
-        layout, classes = office_layout(path_length, rng), OFFICE_CLASSES
+        layout, classes = storeys_layout(rng), OFFICE_CLASSES
     prims, prim_obj, prim_mat, mats = layout.builder.arrays()
     caster = RayCaster(prims, prim_obj, prim_mat, mats, salt=int(seed))
-    frames = make_trajectory(layout.waypoints, n_frames, rng, cfg=traj,
-                             is_free=lambda p: layout.plan.is_free(p, 0.2) & (layout.plan.clearance(p[:, :2]) > 0.4))
+    plan = layout.plan
+    if isinstance(plan, Building):
+        def is_free(p):
+            return plan.is_free(p, 0.2) & (plan.clearance(p) > 0.4)
+    else:
+        def is_free(p):
+            return plan.is_free(p, 0.2) & (plan.clearance(p[:, :2]) > 0.4)
+    if preset in TOUR_PRESETS:  # fly the whole tour at least once, whatever the size
+        traj = replace(traj, step=max(traj.step, path_length(layout.waypoints) / max(1, n_frames - 1)))
+    frames = make_trajectory(layout.waypoints, n_frames, rng, cfg=traj, is_free=is_free)
     f, cx, cy = pinhole_intrinsics(spec.image_size)
     rig = panorama_rotations()
     cams = []
@@ -90,5 +109,7 @@ def build_scene(preset: str = "corridor", size: str = "small", seed: int = 0,
             name = view_name(fr.name, v.index)
             cams.append(Camera(name, spec.image_size, spec.image_size, f, f, cx, cy, R, -R @ fr.position,
                                f"{name}.png"))
+    rooms = [Room(k + 1, sid, name, tuple(tuple(float(v) for v in r) for r in rects))
+             for k, (sid, name, rects) in enumerate(layout.rooms)]
     return SyntheticScene(preset, spec, int(seed), list(classes), layout.builder.objects, frames, cams,
-                          layout.plan, caster)
+                          layout.plan, caster, storeys=list(layout.storeys), rooms=rooms)

@@ -31,20 +31,26 @@ class TrajectoryConfig:
     tilt_jitter_deg: float = 3.0  # roll and pitch
 
 
-def _resample(points: np.ndarray, step: float) -> np.ndarray:  # [K, 2] -> [N, 2]
+def _resample(points: np.ndarray, step: float) -> np.ndarray:  # [K, D] -> [N, D] (D = 2 or 3)
     seg = np.linalg.norm(np.diff(points, axis=0), axis=1)
     s = np.r_[0.0, np.cumsum(seg)]
     n = max(2, int(s[-1] / step) + 1)
     q = np.arange(n) * step
-    return np.stack([np.interp(q, s, points[:, 0]), np.interp(q, s, points[:, 1])], axis=1)
+    return np.stack([np.interp(q, s, points[:, k]) for k in range(points.shape[1])], axis=1)
 
 
 def _smooth_polyline(points: np.ndarray, radius: float = 0.6) -> np.ndarray:
     """Round the corners: resample densely and low-pass, keeping the end points."""
     dense = _resample(points, 0.05)
     sigma = radius / 0.05 / 2
-    out = np.stack([gaussian_filter1d(dense[:, k], sigma, mode="nearest") for k in range(2)], axis=1)
+    out = np.stack([gaussian_filter1d(dense[:, k], sigma, mode="nearest") for k in range(points.shape[1])], axis=1)
     return out
+
+
+def path_length(waypoints: np.ndarray) -> float:
+    """Length of the waypoint polyline (3D where the waypoints carry a floor z)."""
+    w = np.asarray(waypoints, np.float64)
+    return float(np.linalg.norm(np.diff(w, axis=0), axis=1).sum())
 
 
 def pano_from_world_of(heading: np.ndarray) -> np.ndarray:
@@ -58,12 +64,16 @@ def pano_from_world_of(heading: np.ndarray) -> np.ndarray:
 
 def make_trajectory(waypoints: np.ndarray, n_frames: int, rng: np.random.Generator, floor_z: float = 0.0,
                     cfg: TrajectoryConfig = TrajectoryConfig(), is_free=None) -> list[Frame]:
-    """``waypoints`` [K, 2] xy; the path is cut or extended (ping-pong) to ``n_frames`` steps."""
+    """``waypoints`` [K, 2] xy, or [K, 3] xy + the floor's z under each waypoint (added to
+    ``floor_z``; the camera then follows the floor, e.g. up a stair, and the step is measured in
+    3D); the path is cut or extended (ping-pong) to ``n_frames`` steps."""
     path = _smooth_polyline(np.asarray(waypoints, np.float64))
-    xy = _resample(path, cfg.step)
-    while len(xy) < n_frames:  # fly back along the path (another pass), then forth again
-        xy = np.concatenate([xy, xy[::-1][1:]])
-    xy = xy[:n_frames]
+    pts = _resample(path, cfg.step)
+    while len(pts) < n_frames:  # fly back along the path (another pass), then forth again
+        pts = np.concatenate([pts, pts[::-1][1:]])
+    pts = pts[:n_frames]
+    xy = pts[:, :2]
+    floor = floor_z if pts.shape[1] == 2 else floor_z + pts[:, 2]
     n = len(xy)
     tangent = np.gradient(gaussian_filter1d(xy, 2.0, axis=0, mode="nearest"), axis=0)
     norm = np.linalg.norm(tangent, axis=1)
@@ -78,7 +88,7 @@ def make_trajectory(waypoints: np.ndarray, n_frames: int, rng: np.random.Generat
 
     lat = lowpass(cfg.lateral_jitter)
     pos = np.concatenate([xy + normal * lat[:, None],
-                          (floor_z + cfg.height + lowpass(cfg.height_jitter))[:, None]], axis=1)
+                          (floor + cfg.height + lowpass(cfg.height_jitter))[:, None]], axis=1)
     if is_free is not None:  # never jitter into a wall
         bad = ~is_free(pos)
         pos[bad, :2] = xy[bad]
