@@ -88,6 +88,11 @@ services:
     image: splatscan/worker-cpu:latest
     command: ["python", "-m", "services.codebook"]
 
+  register:
+    <<: *worker
+    image: splatscan/worker-cpu:latest
+    command: ["python", "-m", "services.register"]
+
   evaluation:
     <<: *worker
     image: splatscan/worker-cpu:latest

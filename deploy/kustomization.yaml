@@ -13,5 +13,6 @@ resources:
   - worker-reconstruction.yaml
   - worker-detection.yaml
   - worker-codebook.yaml
+  - worker-register.yaml
   - worker-evaluation.yaml
   - watchdog.yaml

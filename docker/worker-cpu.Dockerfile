@@ -1,4 +1,4 @@
-# CPU workers: ingestion, codebook, evaluation (torch for the rasterizer's torch backend); the
+# CPU workers: ingestion, codebook, register, evaluation (torch for the rasterizer's torch backend); the
 # smoke stack also runs reconstruction (SfM) and detection on it. Build with BuildKit.
 ARG BASE=python:3.11-slim
 FROM ${BASE}
@@ -26,7 +26,7 @@ RUN --mount=type=secret,id=pip.conf,target=/etc/pip.conf --mount=type=secret,id=
     && pip install -r /tmp/requirements.txt && rm /tmp/torch.txt /tmp/requirements.txt
 RUN --mount=type=secret,id=pip.conf,target=/etc/pip.conf --mount=type=secret,id=pip-cert,target=/etc/pip-cert.pem --mount=type=bind,target=/tmp/src,rw \
     pip install "/tmp/src[workers]" \
-    && python -c "import torch, pycolmap, services.codebook.tasks, services.reconstruction.tasks"
+    && python -c "import torch, pycolmap, services.codebook.tasks, services.register.tasks, services.reconstruction.tasks"
 USER splatscan
 # the stage is chosen by the command: python -m services.<stage>
 CMD ["python", "-m", "services.codebook"]

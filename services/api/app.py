@@ -13,6 +13,7 @@ from services.api.inventory_cache import InventoryCache
 from services.api.middleware import install as install_guards
 from services.api.reads import AsyncReads, ThreadReads
 from services.api.routes import assets, evaluations, jobs, scans
+from services.api.routes import register as register_routes
 from services.api.routes import events as event_routes, webhooks as webhook_routes
 from services.api.routes import keys as keys_routes
 from splatscan.infra.db import make_engine, make_session_factory
@@ -47,7 +48,8 @@ def create_app(settings: Settings | None = None, *, enqueuer: Enqueuer | None = 
     app.state.inventory_cache = InventoryCache()
 
     v1 = APIRouter(prefix="/v1")
-    for r in (assets.router, scans.router, jobs.router, evaluations.router, event_routes.router, webhook_routes.router):
+    for r in (assets.router, register_routes.router, scans.router, jobs.router, evaluations.router,
+              event_routes.router, webhook_routes.router):
         v1.include_router(r)
     v1.include_router(keys_routes.router)
     app.include_router(v1)

@@ -1,8 +1,10 @@
 """What an API process keeps of inventories: rendered asset-list pages (an inventory job's
 assets never change, so a page is keyed by its job and query) and which job is each scan's
 current inventory. The latter is trusted only while the process listens to the broker
-(``revocations.listen``): a codebook job that publishes, or a deleted scan, is announced
-there and dropped here; without the broker every request asks the database."""
+(``revocations.listen``): a codebook job that publishes, a register that places a job's
+assets, or a deleted scan, is announced there and dropped here; without the broker every
+request asks the database. Pages and held inventories are also keyed by the scan's register
+token (``scans.register_token``), so a register publish never leaves a stale one in use."""
 
 from __future__ import annotations
 
@@ -26,13 +28,14 @@ class InventoryCache:
         self._bytes = 0
 
     def current_job(self, scan_id: str):
-        """The scan's current inventory job (None: it has none), or MISSING when not known."""
+        """The scan's current (inventory job, register token) (each None: none), or MISSING when
+        not known."""
         return self._current.get(scan_id, MISSING) if self.listening else MISSING
 
     def generation(self, scan_id: str) -> int:
         return self._generation.get(scan_id, 0)
 
-    def set_current(self, scan_id: str, job_id: str | None, generation: int) -> None:
+    def set_current(self, scan_id: str, job_id, generation: int) -> None:
         """Remember what the database said, unless an announcement came in since it was asked."""
         if self.listening and self._generation.get(scan_id, 0) == generation:
             self._current[scan_id] = job_id
@@ -75,6 +78,9 @@ class InventoryCache:
         if index.size > self.max_index_rows // 4:
             self._too_large.add(key)
             return
+        old = self._indexes.pop(key, None)  # one loaded before a register publish
+        if old is not None:
+            self._index_rows -= old.size
         self._indexes[key] = index
         self._index_rows += index.size
         while self._index_rows > self.max_index_rows:

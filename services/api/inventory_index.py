@@ -13,10 +13,16 @@ from sqlalchemy import bindparam, select
 
 from splatscan.infra.db import Asset, Observation
 
+UNASSIGNED = "unassigned"  # queries.UNASSIGNED
+# positions in a held row (_ROWS' columns): the row id first, then queries._DETAIL_COLUMNS' order
+STOREY, ROOM, GLOBAL_ID = 17, 18, 20
+REGISTER = slice(17, 26)  # queries.REGISTER_COLUMNS
+
 _A, _O = Asset.__table__, Observation.__table__
 _ROWS = select(_A.c.id, _A.c.object_id, _A.c.label, _A.c.confidence, _A.c.cx, _A.c.cy, _A.c.cz, _A.c.min_x,
                _A.c.min_y, _A.c.min_z, _A.c.max_x, _A.c.max_y, _A.c.max_z, _A.c.n_gaussians, _A.c.label_scores,
-               _A.c.n_masks, _A.c.thumbnail_key).where(
+               _A.c.n_masks, _A.c.thumbnail_key, _A.c.storey, _A.c.room, _A.c.obox, _A.c.global_id,
+               _A.c.room_position, _A.c.bx, _A.c.by, _A.c.bz, _A.c.evidence_key).where(
     _A.c.job_id == bindparam("job_id"), _A.c.scan_id == bindparam("scan_id")).order_by(_A.c.object_id)
 _SIGHTS = (select(_O.c.asset_id, _O.c.view, _O.c.x, _O.c.y, _O.c.w, _O.c.h, _O.c.score, _O.c.source)
            .join(_A, _A.c.id == _O.c.asset_id)
@@ -40,6 +46,10 @@ class InventoryIndex:
     orders: dict             # sort ("-confidence", "label", …) -> row order
     labels: np.ndarray       # the distinct labels, in code point order
     rank: np.ndarray         # each row's label as its position in ``labels``
+    storey: np.ndarray = None  # object array: each row's storey (None: none)
+    room: np.ndarray = None    # object array: each row's room (None: none)
+    registered: np.ndarray = None  # bool: the register placed the asset
+    token: str | None = None   # the scan's register token when loaded (a register publish changes it)
 
     @property
     def size(self) -> int:
@@ -63,13 +73,22 @@ class InventoryIndex:
         for key, values in (("confidence", conf), ("label", rank)):
             asc = orders[key]
             orders["-" + key] = asc[_descending_groups(values[asc])]
-        return cls(job_id, oid, label, conf, centre, rows, by_asset, orders, labels, rank)
+        storey = np.array([r[STOREY] for r in rows], dtype=object)
+        room = np.array([r[ROOM] for r in rows], dtype=object)
+        registered = np.array([r[GLOBAL_ID] is not None for r in rows], bool)
+        return cls(job_id, oid, label, conf, centre, rows, by_asset, orders, labels, rank, storey, room, registered)
 
-    def page(self, *, labels, min_confidence, box, sort: str, limit: int, cursor) -> tuple[list, bool, int]:
+    def page(self, *, labels, min_confidence, box, sort: str, limit: int, cursor, storey: str | None = None,
+             room: str | None = None) -> tuple[list, bool, int]:
         """(the page's rows, whether there is a next page, how many match the filters): the
         SQL path's answer."""
         key, desc = sort.lstrip("-"), sort.startswith("-")
         matching = self._matching(labels, min_confidence, box)
+        for values, wanted in ((self.storey, storey), (self.room, room)):
+            if wanted == UNASSIGNED:
+                matching &= self.registered & np.equal(values, None)
+            elif wanted is not None:
+                matching &= values == wanted
         total = int(matching.sum())
         keep = matching if cursor is None else matching & self._beyond(key, desc, *cursor)
         order = self.orders[sort]

@@ -44,14 +44,31 @@ def asset_public(row) -> dict:
             "box": {"min": (x0, y0, z0), "max": (x1, y1, z1)}, "n_gaussians": n_gaussians}
 
 
+UNASSIGNED = "unassigned"  # ?room= / ?storey= of the assets the register placed in none
+
+
+def place_filter(column, value_param: str, unassigned: bool):
+    """The WHERE clause of ?storey= / ?room=: the named one, or (``unassigned``) the assets the
+    register placed but in none (a result without a register has no unassigned assets)."""
+    if unassigned:
+        return and_(column.is_(None), _A.c.global_id.is_not(None))
+    return column == bindparam(value_param)
+
+
 @functools.lru_cache(maxsize=256)
-def _inventory_statement(n_labels: int, min_confidence: bool, box: bool, sort: str, cursor: bool, job: bool):
+def _inventory_statement(n_labels: int, min_confidence: bool, box: bool, sort: str, cursor: bool, job: bool,
+                         storey: str | None = None, room: str | None = None):
     """The keyset-paginated statement of one query shape, built once (values are bound
-    parameters: scan_id, job_id, labels, min_confidence, box_*, cursor_value, cursor_id,
-    limit). It is served by the indexes ix_assets_job_*."""
+    parameters: scan_id, job_id, labels, min_confidence, box_*, storey, room, cursor_value,
+    cursor_id, limit). It is served by the indexes ix_assets_job_*. ``storey``/``room``: None
+    (no filter), "named" or "unassigned"."""
     key = sort.lstrip("-")
     col, desc = _SORT_KEYS[key], sort.startswith("-")
     q = select(*_LIST_COLUMNS).where(_of_job(job))
+    if storey:
+        q = q.where(place_filter(_A.c.storey, "storey", storey == UNASSIGNED))
+    if room:
+        q = q.where(place_filter(_A.c.room, "room", room == UNASSIGNED))
     if n_labels:
         q = q.where(_A.c.label.in_(bindparam("labels", expanding=True)))
     if min_confidence:
@@ -82,8 +99,12 @@ def check_cursor(sort: str, cursor) -> None:
         raise HTTPException(422, "cursor: not a cursor this API returned for this sort order")
 
 
+def _place_kind(value: str | None) -> str | None:
+    return None if value is None else UNASSIGNED if value == UNASSIGNED else "named"
+
+
 def inventory_page(*, scan_id: str, job_id: str | None = None, labels, min_confidence, box, sort: str, limit: int,
-                   cursor):
+                   cursor, storey: str | None = None, room: str | None = None):
     """(statement, parameters) of one inventory page (``limit + 1`` rows: one tells whether
     there is a next page) of job ``job_id`` (default: the scan's current inventory)."""
     params = {**job_params(scan_id, job_id), "limit": limit + 1}
@@ -97,12 +118,20 @@ def inventory_page(*, scan_id: str, job_id: str | None = None, labels, min_confi
         check_cursor(sort, cursor)
         value, params["cursor_id"] = cursor
         params["cursor_value"] = value
+    if storey is not None and storey != UNASSIGNED:
+        params["storey"] = storey
+    if room is not None and room != UNASSIGNED:
+        params["room"] = room
     stmt = _inventory_statement(len(labels or ()), min_confidence is not None, box is not None, sort,
-                                cursor is not None, job_id is not None)
+                                cursor is not None, job_id is not None, _place_kind(storey), _place_kind(room))
     return stmt, params
 
 
-_DETAIL_COLUMNS = (*_LIST_COLUMNS, _A.c.id, _A.c.label_scores, _A.c.n_masks, _A.c.job_id, _A.c.thumbnail_key)
+# the register's columns of an asset, in this order at the end of a detail row (SQL and held alike)
+REGISTER_COLUMNS = (_A.c.storey, _A.c.room, _A.c.obox, _A.c.global_id, _A.c.room_position, _A.c.bx, _A.c.by,
+                    _A.c.bz, _A.c.evidence_key)
+_DETAIL_COLUMNS = (*_LIST_COLUMNS, _A.c.id, _A.c.label_scores, _A.c.n_masks, _A.c.job_id, _A.c.thumbnail_key,
+                   *REGISTER_COLUMNS)
 _DETAIL = {job: select(*_DETAIL_COLUMNS).where(_of_job(job), _A.c.object_id == bindparam("object_id"))
            for job in (False, True)}
 # the asset's sightings, found by the same parameters (both statements go out together)
@@ -160,9 +189,64 @@ def has_inventory(session, *, scan_id: str, job_id: str) -> bool:
         StageRun.status == "succeeded")) is not None
 
 
-_CURRENT = select(_S.c.inventory_job_id).where(_S.c.id == bindparam("scan_id"))
+_CURRENT = select(_S.c.inventory_job_id, _S.c.register_token).where(_S.c.id == bindparam("scan_id"))
 
 
 def current_inventory_job(*, scan_id: str) -> tuple:
-    """(statement, parameters) of the scan's current inventory job id."""
+    """(statement, parameters) of the scan's current inventory job id and its register token
+    (changed by every register publish on the scan)."""
     return _CURRENT, {"scan_id": scan_id}
+
+
+# -- the register (rooms, storeys, evidence) ------------------------------------------------------
+
+def register_row(session, *, scan_id: str, job_id: str):
+    from splatscan.infra.db import Register
+
+    return session.scalar(select(Register).where(Register.job_id == job_id, Register.scan_id == scan_id))
+
+
+def storeys(session, *, scan_id: str, job_id: str) -> list:
+    from splatscan.infra.db import StoreyRow
+
+    return session.scalars(select(StoreyRow).where(StoreyRow.job_id == job_id, StoreyRow.scan_id == scan_id)
+                           .order_by(StoreyRow.index)).all()
+
+
+def rooms_page(session, *, scan_id: str, job_id: str, storey: str | None, after: str | None, limit: int):
+    """(rooms with their asset counts, ordered by room id, ``limit + 1`` of them; how many
+    rooms match)."""
+    from splatscan.infra.db import RoomRow
+
+    counts = (select(Asset.room, func.count().label("n")).where(Asset.job_id == job_id, Asset.scan_id == scan_id,
+                                                               Asset.room.is_not(None))
+              .group_by(Asset.room).subquery())
+    where = [RoomRow.job_id == job_id, RoomRow.scan_id == scan_id]
+    if storey is not None:
+        where.append(RoomRow.storey == storey)
+    total = session.scalar(select(func.count()).select_from(RoomRow).where(*where))
+    q = (select(RoomRow, func.coalesce(counts.c.n, 0)).outerjoin(counts, counts.c.room == RoomRow.room_id)
+         .where(*where))
+    if after is not None:
+        q = q.where(RoomRow.room_id > after)
+    return session.execute(q.order_by(RoomRow.room_id).limit(limit + 1)).all(), total
+
+
+def room(session, *, scan_id: str, job_id: str, room_id: str):
+    from splatscan.infra.db import RoomRow
+
+    return session.scalar(select(RoomRow).where(RoomRow.job_id == job_id, RoomRow.scan_id == scan_id,
+                                                RoomRow.room_id == room_id))
+
+
+def room_assets(session, *, scan_id: str, job_id: str, room_id: str) -> list:
+    """The assets of a room, rows of _LIST_COLUMNS + REGISTER_COLUMNS, by object id."""
+    return session.execute(select(*_LIST_COLUMNS, *REGISTER_COLUMNS).where(
+        _A.c.job_id == job_id, _A.c.scan_id == scan_id, _A.c.room == room_id).order_by(_A.c.object_id)).all()
+
+
+def asset_evidence(session, *, scan_id: str, job_id: str, object_id: int):
+    """(global_id, evidence JSON, evidence crop key) of one asset, or None when there is no
+    such asset."""
+    return session.execute(select(Asset.global_id, Asset.evidence, Asset.evidence_key).where(
+        Asset.job_id == job_id, Asset.scan_id == scan_id, Asset.object_id == object_id)).first()

@@ -161,12 +161,99 @@ class SightingPublic(BaseModel):
     source: Literal["mask", "render"]
 
 
-class AssetDetail(AssetPublic):
+class OrientedBoxPublic(BaseModel):
+    center: tuple[float, float, float] = Field(description="building frame, metres")
+    size: tuple[float, float, float] = Field(description="[length >= width, width, height], metres")
+    yaw_deg: float = Field(description="the length axis from building x, in [0, 180)")
+
+
+class Placement(BaseModel):
+    """Where the register put an asset (docs/register.md); every field null until the register
+    stage ran on the asset's result."""
+    storey: str | None = Field(None, description="the storey whose floor-to-ceiling span holds the centre")
+    room: str | None = Field(None, description="the room whose polygon holds the box's footprint centre "
+                                               "(null: unassigned)")
+    obox: OrientedBoxPublic | None = Field(None, description="gravity-aligned oriented box, building frame")
+    global_id: str | None = Field(None, description="the IFC GlobalId the exports give the asset")
+    room_position: tuple[float, float, float] | None = Field(
+        None, description="the centre from the room polygon's lowest x, lowest y corner and the storey's floor")
+    building_center: tuple[float, float, float] | None = Field(None, description="the centre in the building "
+                                                                                 "frame (metres, z up)")
+
+
+class AssetDetail(AssetPublic, Placement):
     label_scores: dict[str, float]
     n_masks: int
     job_id: str
     views: list[SightingPublic]
     thumbnail_url: str | None
+    evidence_url: str | None = Field(None, description="the register's proof of the asset (null: no register)")
+
+
+class StoreyPublic(BaseModel):
+    id: str
+    index: int
+    elevation: float = Field(description="the storey's floor height (building z, metres)")
+    height: float = Field(description="floor to ceiling, metres")
+
+
+class RoomPublic(BaseModel):
+    id: str
+    storey: str
+    name: str
+    polygon: list[tuple[float, float]] = Field(description="building x, y (metres), counter-clockwise, not closed")
+    area_m2: float
+    height: float
+    n_assets: int
+
+
+class RoomsPublic(BaseModel):
+    job_id: str
+    storeys: list[StoreyPublic]
+    items: list[RoomPublic]
+    unassigned: int = Field(description="how many assets the register placed in no room "
+                                        "(GET …/assets?room=unassigned)")
+    next_cursor: str | None = Field(description="pass as ?cursor= for the next page; null on the last")
+    next: str | None = Field(None, description="the next page's URL (also in the Link header); null on the last")
+    total: int = Field(description="how many rooms match, over all pages")
+
+
+class RoomAsset(AssetPublic, Placement):
+    pass
+
+
+class RoomDetail(RoomPublic):
+    job_id: str
+    assets: list[RoomAsset]
+
+
+class RegisterSighting(BaseModel):
+    view: str
+    mask: int
+    bbox: tuple[float, float, float, float] = Field(description="[x, y, w, h] in pixels")
+    score: float
+
+
+class BestViewPublic(RegisterSighting):
+    crop_url: str | None = Field(description="the evidence crop (image/jpeg)")
+
+
+class SourceFramePublic(BaseModel):
+    frame: str
+    index: int
+    time_s: float | None
+    equirect_px: tuple[float, float]
+    panorama_size: tuple[int, int]
+
+
+class EvidencePublic(BaseModel):
+    id: int
+    job_id: str
+    global_id: str | None
+    best_view: BestViewPublic | None
+    sightings: list[RegisterSighting]
+    source_frame: SourceFramePublic | None = Field(description="the 360° source frame of the best view "
+                                                               "(null for perspective captures)")
 
 
 class LabelCount(BaseModel):

@@ -42,3 +42,29 @@ def test_scans_belong_to_organisations(sessions):
     with sessions() as s:
         scan = s.scalar(select(Scan).join(Organisation).where(Organisation.name == "db-test-org"))
         assert scan.classes == ["door"] and len(scan.id) == 32 and scan.has_gt is False
+
+
+def test_register_migration_downgrades_to_0006_and_upgrades_again(tmp_path):
+    from alembic import command
+
+    from splatscan.infra.db import alembic_config
+
+    engine = make_engine(f"sqlite:///{tmp_path / 'db.sqlite'}")
+    migrate(engine)
+    cols = {c["name"] for c in inspect(engine).get_columns("assets")}
+    assert {"storey", "room", "bx", "by", "bz", "obox", "room_position", "global_id", "evidence_key"} <= cols
+    assert {"registers", "storeys", "rooms"} <= set(inspect(engine).get_table_names())
+    command.downgrade(alembic_config(engine), "0006")
+    assert not {"registers", "storeys", "rooms"} & set(inspect(engine).get_table_names())
+    assert "room" not in {c["name"] for c in inspect(engine).get_columns("assets")}
+    assert "register_token" not in {c["name"] for c in inspect(engine).get_columns("scans")}
+    migrate(engine)
+    assert "room" in {c["name"] for c in inspect(engine).get_columns("assets")}
+
+
+def test_postgres_schema_has_the_register_tables(pg_schema):
+    engine, schema = pg_schema
+    idx = {i["name"]: i["column_names"] for i in inspect(engine).get_indexes("assets", schema=schema)}
+    assert idx["ix_assets_job_storey_room"] == ["job_id", "storey", "room"]
+    uniques = {u["name"] for u in inspect(engine).get_unique_constraints("rooms", schema=schema)}
+    assert "uq_rooms_job_room" in uniques

@@ -186,11 +186,49 @@ def test_the_in_process_inventory_answers_exactly_as_the_database(api, auth, pub
         _compare_paths(client, app, auth, sid, InventoryCache)
 
 
-def _compare_paths(client, app, auth, sid, InventoryCache):
+def test_the_in_process_inventory_answers_exactly_as_the_database_with_a_register(api, auth, published, settings,
+                                                                                  sessions):
+    """The same, with the register's placement filters (storey, room, room=unassigned) and
+    the detail's placement fields, after a register placed the assets."""
+    from fastapi.testclient import TestClient
+
+    from fixtures import RecordingEnqueuer
+    from services.api.app import create_app
+    from services.api.inventory_cache import InventoryCache
+    from splatscan.register import model as rm
+
+    sid, recs = published
+    rooms = tuple(rm.Room(f"L{k // 2}-R0{k % 2 + 1}", f"L{k // 2}", f"room {k}", ((0, 0), (1, 0), (1, 1)), 0.5, 2.8)
+                  for k in range(4))
+    assets = tuple(rm.RegisteredAsset(
+        r.object_id, r.label, r.confidence, None if i % 11 == 0 else f"L{i % 2}",
+        None if i % 5 == 0 or i % 11 == 0 else f"L{i % 2}-R0{i % 3 % 2 + 1}", tuple(r.center),
+        None, rm.OrientedBox(tuple(r.center), (0.2, 0.1, 0.3), float(i % 180)), f"g{i:021d}", None)
+        for i, r in enumerate(recs))
+    register = rm.Register("inv", rm.Frame(((1, 0, 0, 0), (0, 1, 0, 0), (0, 0, 1, 0), (0, 0, 0, 1)), 1.0, "sfm",
+                                           (0, 0, 1), 1, 0.0),
+                           (rm.Storey("L0", 0, 0.0, 2.8), rm.Storey("L1", 1, 3.0, 2.8)), rooms, assets)
+    with sessions.begin() as s:
+        job_id = s.get(Scan, sid).inventory_job_id
+        records.replace_register(s, sid, job_id, register, {}, register_job_id=job_id, token="a" * 32)
+    app = create_app(settings.model_copy(update={"rate_limit_per_s": 1e6, "rate_limit_burst": 10**6}),
+                     enqueuer=RecordingEnqueuer(), sessions=sessions)
+    with TestClient(app) as client:
+        extra = [{"storey": "L0"}, {"room": "L1-R02", "sort": "label"}, {"room": "unassigned", "sort": "-id"},
+                 {"storey": "unassigned", "sort": "confidence"}, {"storey": "L1", "room": "L1-R01", "label": "door"},
+                 {"room": "L9-R99"}]
+        _compare_paths(client, app, auth, sid, InventoryCache, extra)
+        app.state.inventory_cache = InventoryCache()  # held: it counts
+        r = client.get(f"/v1/scans/{sid}/assets", params={"room": "unassigned", "limit": 1000}, headers=auth).json()
+        assert r["total"] == sum(1 for a in assets if a.room is None) > 0
+
+
+def _compare_paths(client, app, auth, sid, InventoryCache, extra=()):
     url = f"/v1/scans/{sid}/assets"
     cases = [{"sort": s} for s in ("-confidence", "confidence", "id", "-id", "label", "-label")]
     cases += [{"label": "door", "sort": "-confidence"}, {"min_confidence": 0.5, "sort": "label"},
               {"box": "0,-1,0,10,1,2", "sort": "-label"}, {"label": ["door", "window"], "min_confidence": 0.3}]
+    cases += list(extra)
     for params in cases:
         pages = {}
         for mode, cache in (("held", InventoryCache()), ("sql", InventoryCache(max_bytes=0, max_index_rows=0))):
@@ -213,7 +251,7 @@ def _compare_paths(client, app, auth, sid, InventoryCache):
         assert pages["held"] == pages["sql"], params
     for mode, cache in (("held", InventoryCache()), ("sql", InventoryCache(max_bytes=0, max_index_rows=0))):
         app.state.inventory_cache = cache
-        pages[mode] = [client.get(f"{url}/{i}", headers=auth).json() for i in (1, 2, 105, 9999)]
+        pages[mode] = [client.get(f"{url}/{i}", headers=auth).json() for i in (1, 2, 100, 105, 110, 9999)]
     assert pages["held"] == pages["sql"]
 
 

@@ -82,7 +82,7 @@ def test_a_job_run_streams_stage_progress_and_end_in_order_then_replays_and_resu
     runner = InProcessEnqueuer(WorkerContext(app.state.sessions, app.state.storage, settings.work_dir),
                                backoff_s=0.01)
     app.state.enqueuer = runner
-    job_id = client.post(f"/v1/scans/{imported}/jobs", json={}, headers=auth).json()["id"]
+    job_id = client.post(f"/v1/scans/{imported}/jobs", json={"to_stage": "codebook"}, headers=auth).json()["id"]
     live, _ = _stream(client, job_id, auth)  # opened while the job is queued or running; ends with it
     runner.join(120)
 
@@ -123,7 +123,7 @@ def test_a_job_run_streams_stage_progress_and_end_in_order_then_replays_and_resu
 
 def test_a_live_stream_keeps_alive_holds_no_connection_and_ends_with_the_cancel(sse_api, auth, imported):
     client, app = sse_api  # a recording enqueuer: the job stays queued until the cancel
-    job_id = client.post(f"/v1/scans/{imported}/jobs", json={}, headers=auth).json()["id"]
+    job_id = client.post(f"/v1/scans/{imported}/jobs", json={"to_stage": "codebook"}, headers=auth).json()["id"]
     engine = app.state.sessions.kw["bind"]
     checked_out, comments, events = [], [], []
     with client.stream("GET", f"/v1/jobs/{job_id}/events", headers=auth) as r:
@@ -154,7 +154,7 @@ def test_failures_end_the_stream_with_the_error(sse_api, auth, imported, setting
     client, app = sse_api
     sessions = app.state.sessions
     ctx = WorkerContext(sessions, app.state.storage, settings.work_dir)
-    job_id = client.post(f"/v1/scans/{imported}/jobs", json={}, headers=auth).json()["id"]
+    job_id = client.post(f"/v1/scans/{imported}/jobs", json={"to_stage": "codebook"}, headers=auth).json()["id"]
     with sessions.begin() as s:  # parameters the worker refuses (the API checks them at submit)
         s.get(Job, job_id).params = {"codebook": {"no_such_param": 1}}
     assert process_stage(ctx, job_id, "codebook") is None
@@ -164,7 +164,7 @@ def test_failures_end_the_stream_with_the_error(sse_api, auth, imported, setting
     assert "no_such_param" in events[-1]["data"]["error"] and events[-1]["data"]["error"] == events[1]["data"]["error"]
 
     # a second job: running, its worker gone; the watchdog fails it
-    job2 = client.post(f"/v1/scans/{imported}/jobs", json={}, headers=auth).json()["id"]
+    job2 = client.post(f"/v1/scans/{imported}/jobs", json={"to_stage": "codebook"}, headers=auth).json()["id"]
     with sessions.begin() as s:
         s.get(Job, job2).status = "running"
         run = s.scalar(select(StageRun).where(StageRun.job_id == job2))

@@ -25,14 +25,14 @@ def test_job_plan_enqueue_and_cancel(api, auth, imported):
     r = client.post(f"/v1/scans/{imported}/jobs", json={"params": {"codebook": {"tau_object": 0.7}}}, headers=auth)
     assert r.status_code == 202, r.text
     job = r.json()
-    assert job["stages"] == ["codebook"]  # masks imported, no ground truth: codebook only
-    assert [s["status"] for s in job["stage_runs"]] == ["pending"]
+    assert job["stages"] == ["codebook", "register"]  # masks imported, no ground truth: no evaluation
+    assert [s["status"] for s in job["stage_runs"]] == ["pending", "pending"]
     assert job["reproducibility"]["requested"]["params"] == {"codebook": {"tau_object": 0.7}}
     assert app.state.enqueuer.sent == [("codebook", job["id"])]
     assert client.post(f"/v1/scans/{imported}/jobs", json={}, headers=auth).status_code == 409  # one at a time
     c = client.post(f"/v1/jobs/{job['id']}/cancel", headers=auth).json()
     assert c["status"] == "cancelled" and c["stage_runs"][0]["status"] == "cancelled"
-    assert app.state.enqueuer.revoked == [f"{job['id']}-codebook"]
+    assert app.state.enqueuer.revoked == [f"{job['id']}-codebook", f"{job['id']}-register"]
     assert client.get(f"/v1/scans/{imported}/jobs", headers=auth).json()["items"][0]["id"] == job["id"]
 
 
@@ -51,7 +51,7 @@ def _run_job(client, app, settings, sid, auth, body) -> dict:
 
 def test_codebook_job_publishes_the_inventory(api, auth, imported, settings, tmp_path):
     client, app = api
-    job = _run_job(client, app, settings, imported, auth, {})
+    job = _run_job(client, app, settings, imported, auth, {"to_stage": "codebook"})  # no floor to register
     assert job["status"] == "succeeded", job
     run = job["stage_runs"][0]
     assert run["progress"] == 1.0 and run["duration_s"] > 0 and run["summary"]["n_objects"] >= 1
@@ -72,7 +72,7 @@ def test_codebook_job_publishes_the_inventory(api, auth, imported, settings, tmp
 
     # a second codebook job becomes the current inventory; the first keeps its own (history),
     # and neither is duplicated
-    again = _run_job(client, app, settings, imported, auth, {"from_stage": "codebook"})
+    again = _run_job(client, app, settings, imported, auth, {"from_stage": "codebook", "to_stage": "codebook"})
     assert again["status"] == "succeeded"
     with app.state.sessions() as s:
         rows = s.scalars(select(Asset).where(Asset.scan_id == imported)).all()
@@ -95,7 +95,7 @@ def _refuse_codebook(monkeypatch, word: str) -> None:
 def test_deterministic_error_fails_the_job_readably(api, auth, imported, settings, monkeypatch):
     client, app = api
     _refuse_codebook(monkeypatch, "no_such_param")
-    job = _run_job(client, app, settings, imported, auth, {})
+    job = _run_job(client, app, settings, imported, auth, {"to_stage": "codebook"})
     assert job["status"] == "failed"
     assert "codebook failed" in job["error"] and "no_such_param" in job["error"]
     assert job["stage_runs"][0]["status"] == "failed" and job["stage_runs"][0]["attempts"] == 1
@@ -118,7 +118,7 @@ def test_transient_errors_are_retried(api, auth, imported, settings, monkeypatch
     monkeypatch.setattr(worker.scanstore, "fetch", flaky)
     # after two transient failures the stage reaches its (deterministic) input error
     _refuse_codebook(monkeypatch, "bogus")
-    job = _run_job(client, app, settings, imported, auth, {})
+    job = _run_job(client, app, settings, imported, auth, {"to_stage": "codebook"})
     assert job["stage_runs"][0]["attempts"] == 3 and calls["n"] == 3
     assert job["status"] == "failed" and "bogus" in job["error"]
 

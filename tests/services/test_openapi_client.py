@@ -143,7 +143,7 @@ def test_a_generated_client_runs_the_readme_walkthrough(live_api, generated, ses
     assert r.parsed.masks > 0
 
     # curl -d '{}' /v1/scans/$SCAN/jobs, then follow the job
-    r = call("jobs", "start_job", scan.id, body=models.JobCreate())
+    r = call("jobs", "start_job", scan.id, body=models.JobCreate.from_dict({"to_stage": "codebook"}))
     assert r.status_code == 202, r.content
     job = r.parsed
     deadline = time.monotonic() + JOB_S

@@ -88,7 +88,7 @@ def _scan(client, auth, tmp_path) -> str:
 
 
 def _cancelled_job(client, auth, sid) -> str:
-    job = client.post(f"/v1/scans/{sid}/jobs", json={}, headers=auth).json()["id"]
+    job = client.post(f"/v1/scans/{sid}/jobs", json={"to_stage": "codebook"}, headers=auth).json()["id"]
     assert client.post(f"/v1/jobs/{job}/cancel", headers=auth).json()["status"] == "cancelled"
     return job
 
@@ -110,7 +110,7 @@ def test_a_job_succeeded_delivery_is_signed_with_the_webhooks_secret(settings, s
     sid = _scan(client, auth, tmp_path)
     runner = InProcessEnqueuer(WorkerContext(sessions, app.state.storage, settings.work_dir), backoff_s=0.01)
     app.state.enqueuer = runner
-    job = client.post(f"/v1/scans/{sid}/jobs", json={}, headers=auth).json()["id"]
+    job = client.post(f"/v1/scans/{sid}/jobs", json={"to_stage": "codebook"}, headers=auth).json()["id"]
     runner.join(120)
     assert client.get(f"/v1/jobs/{job}", headers=auth).json()["status"] == "succeeded"
 

@@ -19,8 +19,10 @@ from services.api import inventory_index, queries, schemas
 from services.api.deps import OwnedScanId, ScanDep, SessionDep, StorageDep
 from services.api.downloads import IMMUTABLE, REVALIDATE, cached, content_disposition, etag_of, stream_tar_gz
 from services.api.inventory_cache import MISSING
+from services.api.routes import register as register_routes
 from splatscan import inventory
 from splatscan.infra import layout
+from splatscan.register.exports import EXPORT_FORMATS
 from splatscan.infra.db import View
 
 router = APIRouter(prefix="/scans/{scan_id}", tags=["assets"])
@@ -108,35 +110,45 @@ class InventoryQuery(BaseModel):
     limit: int = Field(100, ge=1, le=1000)
     cursor: str | None = None
     job: str | None = Field(None, pattern=JOB_ID, description=JOB_DOC)
+    storey: str | None = Field(None, max_length=32, description="keep the assets of this storey (the register's "
+                                                                "ids, e.g. L0); 'unassigned': placed in none")
+    room: str | None = Field(None, max_length=64, description="keep the assets of this room (e.g. L0-R01); "
+                                                              "'unassigned': the assets the register placed in no room")
 
 
 @router.get("/assets", response_model=schemas.AssetsPublic)
 async def list_assets(scan_id: OwnedScanId, request: Request, q: Annotated[InventoryQuery, Query()]):
     label, min_confidence, box, sort, limit, cursor, job = (q.label, q.min_confidence, q.box, q.sort, q.limit,
                                                             q.cursor, q.job)
+    storey, room = q.storey, q.room
     # the API's busiest route: async, the key and the scan's owner cached; the inventory held
     # in the process (else one statement through app.state.reads); a named job's pages are immutable
     await _check_job_async(request, scan_id, job)
     parsed_box, parsed_cursor = _parse_box(box), _decode_cursor(cursor) if cursor else None
     cache = request.app.state.inventory_cache
-    job_id = job if job is not None else await _current_job(request, scan_id)
+    current, token = await _current(request, scan_id)
+    job_id = job if job is not None else current
+    # a page filtered by the register's placement changes when the register runs again
+    immutable = job if storey is None and room is None else None
     if job_id is None:  # no inventory yet
-        return _json(request, {"items": [], "next_cursor": None, "next": None, "total": 0}, job)
-    # an inventory job's pages never change: rendered once per process and query
-    key = (scan_id, job_id, tuple(label or ()), min_confidence, box, sort, limit, cursor, str(request.base_url))
+        return _json(request, {"items": [], "next_cursor": None, "next": None, "total": 0}, immutable)
+    # an inventory job's pages never change (its placements only with a register publish, which
+    # changes the token): rendered once per process and query
+    key = (scan_id, job_id, tuple(label or ()), min_confidence, box, sort, limit, cursor, storey, room, token,
+           str(request.base_url))
     hit = cache.page(key)
     if hit is None:
-        index = await _index(request, scan_id, job_id)
+        index = await _index(request, scan_id, job_id, token)
         if index is not None:
             if parsed_cursor is not None:
                 queries.check_cursor(sort, parsed_cursor)
             rows, more, total = index.page(labels=label, min_confidence=min_confidence, box=parsed_box, sort=sort,
-                                           limit=limit, cursor=parsed_cursor)
+                                           limit=limit, cursor=parsed_cursor, storey=storey, room=room)
             rows = [r[1:] for r in rows]  # the held rows start with the row id
         else:
             q, params = queries.inventory_page(scan_id=scan_id, job_id=job_id, labels=label,
                                                min_confidence=min_confidence, box=parsed_box, sort=sort, limit=limit,
-                                               cursor=parsed_cursor)
+                                               cursor=parsed_cursor, storey=storey, room=room)
             [rows] = await request.app.state.reads.fetch((q, params))
             rows, more, total = rows[:limit], len(rows) > limit, None
         page = {**_page_body(rows, more, sort), "total": total}
@@ -145,39 +157,46 @@ async def list_assets(scan_id: OwnedScanId, request: Request, q: Annotated[Inven
         body = orjson.dumps(page)
         hit = (body, etag_of(body), page["next"])
         cache.put_page(key, *hit)
-    return cached(request, hit[0], "application/json", immutable=job is not None, etag=hit[1],
+    return cached(request, hit[0], "application/json", immutable=immutable is not None, etag=hit[1],
                   headers={"Link": f'<{hit[2]}>; rel="next"'} if hit[2] else None)
 
 
-async def _index(request: Request, scan_id: str, job_id: str):
-    """The job's inventory held in this process (loaded on first use: two statements), or
-    None when it is too large to hold (the SQL path then answers)."""
+async def _index(request: Request, scan_id: str, job_id: str, token: str | None):
+    """The job's inventory held in this process (loaded on first use: two statements, and
+    again after a register publish changed ``token``), or None when it is too large to hold
+    (the SQL path then answers)."""
     cache = request.app.state.inventory_cache
-    index = cache.index(scan_id, job_id)
+
+    def held():
+        index = cache.index(scan_id, job_id)
+        return index if index is not None and index.token == token else None
+
+    index = held()
     if index is not None or cache.too_large(scan_id, job_id):
         return index
     async with cache.loading(scan_id, job_id):
-        index = cache.index(scan_id, job_id)
+        index = held()
         if index is None and not cache.too_large(scan_id, job_id):
             rows, sights = await request.app.state.reads.fetch(*inventory_index.statements(scan_id, job_id))
             index = await run_in_threadpool(inventory_index.InventoryIndex.load, job_id, rows, sights)
+            index.token = token
             cache.put_index(scan_id, job_id, index)
-            index = cache.index(scan_id, job_id)  # None when it was too large to hold
+            index = held()  # None when it was too large to hold
     return index
 
 
-async def _current_job(request: Request, scan_id: str) -> str | None:
-    """The scan's current inventory job: from the process's cache while the broker keeps it
-    right (``inventory_cache.py``), else from the database."""
+async def _current(request: Request, scan_id: str) -> tuple[str | None, str | None]:
+    """The scan's current inventory job and register token: from the process's cache while
+    the broker keeps it right (``inventory_cache.py``), else from the database."""
     cache = request.app.state.inventory_cache
     known = cache.current_job(scan_id)
     if known is not MISSING:
         return known
     generation = cache.generation(scan_id)
     [rows] = await request.app.state.reads.fetch(queries.current_inventory_job(scan_id=scan_id))
-    job_id = rows[0][0] if rows else None
-    cache.set_current(scan_id, job_id, generation)
-    return job_id
+    found = (rows[0][0], rows[0][1]) if rows else (None, None)
+    cache.set_current(scan_id, found, generation)
+    return found
 
 
 def _job_of(request: Request, scan, session, job: str | None) -> str | None:
@@ -209,17 +228,30 @@ def _detail_body(listed, label_scores, n_masks: int, job_id: str, sightings) -> 
                       for v, x, y, w, h, sc, src in sightings]}
 
 
+def _placement_body(request: Request, scan_id: str, object_id: int, job_id: str, placed) -> dict:
+    """An asset's register fields from ``placed`` (queries.REGISTER_COLUMNS' order; all None
+    before the register ran on the job's result)."""
+    storey, room, obox, global_id, room_position, bx, by, bz, evidence_key = placed
+    url = request.url_for("asset_evidence", scan_id=scan_id, object_id=object_id).include_query_params(job=job_id)
+    return {"storey": storey, "room": room, "obox": obox, "global_id": global_id, "room_position": room_position,
+            "building_center": [bx, by, bz] if bx is not None else None,
+            "evidence_url": str(url) if global_id is not None else None}
+
+
 @router.get("/assets/{object_id}", response_model=schemas.AssetDetail)
 async def get_asset(scan_id: OwnedScanId, object_id: int, request: Request, job: JobQuery = None):
     await _check_job_async(request, scan_id, job)
-    job_id = job if job is not None else await _current_job(request, scan_id)
-    index = await _index(request, scan_id, job_id) if job_id is not None else None
+    current, token = await _current(request, scan_id)
+    job_id = job if job is not None else current
+    index = await _index(request, scan_id, job_id, token) if job_id is not None else None
     if index is not None:
         found = index.detail(object_id)
         if found is None:
             raise HTTPException(404, f"asset {object_id} not found in scan {scan_id}")
-        (_, *listed, label_scores, n_masks, thumbnail_key), sightings = found
+        row, sightings = found
+        listed, (label_scores, n_masks, thumbnail_key) = row[1:14], row[14:17]
         body = _detail_body(listed, label_scores, n_masks, job_id, sightings)
+        placed = row[inventory_index.REGISTER]
     else:
         rows, sightings = await request.app.state.reads.fetch(*queries.asset_detail(
             scan_id=scan_id, object_id=object_id, job_id=job_id))
@@ -228,9 +260,11 @@ async def get_asset(scan_id: OwnedScanId, object_id: int, request: Request, job:
         a = rows[0]
         thumbnail_key = a.thumbnail_key
         body = _detail_body(a, a.label_scores, a.n_masks, a.job_id, sightings)
+        placed = tuple(a)[-len(queries.REGISTER_COLUMNS):]
+    body.update(_placement_body(request, scan_id, object_id, body["job_id"], placed))
     url = request.url_for("asset_thumbnail", scan_id=scan_id, object_id=object_id)
     body["thumbnail_url"] = str(url.include_query_params(job=body["job_id"])) if thumbnail_key else None
-    return _json(request, body, job)
+    return _json(request, body, None)  # a register publish changes the placement: revalidate
 
 
 @router.get("/assets/{object_id}/thumbnail", name="asset_thumbnail",
@@ -253,13 +287,36 @@ def _export_name(scan, job_id: str, suffix: str) -> str:
     return f"{scan.name or scan.id}-assets-{job_id[:8]}.{suffix}"
 
 
-@router.get("/exports/{fmt}", summary="The inventory as CSV, JSON or COCO detections", response_class=Response,
-            responses={200: {"content": {"text/csv": {}, "application/json": {}}}})
-def export_inventory(scan: ScanDep, fmt: Literal["csv", "json", "coco"], session: SessionDep, request: Request,
+ExportFormat = Literal[("json", "coco", *EXPORT_FORMATS)]
+
+
+@router.get("/exports/{fmt}", response_class=Response,
+            summary="The inventory as JSON or COCO detections, or the register's exports (IFC4, COBie, GeoJSON, "
+                    "CSV, per-asset PLY)",
+            description="`json`, `coco`: the inventory. `ifc`, `cobie` (.xlsx), `cobie-csv`, `geojson`, `ply` "
+                        "(folders, as a .zip): the register's exports (docs/register.md), built on the first "
+                        "request and kept; a result without a register answers 409. `csv`: the register's CSV "
+                        "(storey, room and building-frame columns), or the inventory CSV while the result has "
+                        "no register.",
+            responses={200: {"content": {"text/csv": {}, "application/json": {}, "application/zip": {},
+                                         "application/x-step": {}}},
+                       304: {"description": "the client's copy is current"},
+                       409: {"model": schemas.Problem, "description": "no register: run the register stage"}})
+def export_inventory(scan: ScanDep, fmt: ExportFormat, session: SessionDep, storage: StorageDep, request: Request,
                      job: JobQuery = None):
+    if fmt in EXPORT_FORMATS:
+        if _job_of(request, scan, session, job) is None and fmt == "csv":
+            raise HTTPException(404, "the scan has no inventory yet: run a job through the codebook stage")
+        fallback = (lambda job_id: _inventory_export(scan, "csv", session, request, job, job_id)) if fmt == "csv" \
+            else None
+        return register_routes.register_export(request, scan, fmt, session, storage, job, fallback=fallback)
     job_id = _job_of(request, scan, session, job)
     if job_id is None:
         raise HTTPException(404, "the scan has no inventory yet: run a job through the codebook stage")
+    return _inventory_export(scan, fmt, session, request, job, job_id)
+
+
+def _inventory_export(scan, fmt: str, session, request: Request, job: str | None, job_id: str) -> Response:
     recs = queries.all_records(session, scan_id=scan.id, job_id=job_id)
     if fmt == "csv":
         body, media = inventory.to_csv(recs).encode(), "text/csv; charset=utf-8"
@@ -280,7 +337,8 @@ def result_archive(scan: ScanDep, storage: StorageDep, session: SessionDep, requ
     if not job_id:
         raise HTTPException(404, "the scan has no codebook result yet")
     prefix = layout.result_prefix(scan.id, job_id) + "/"
-    objects = list(storage.list(prefix))
+    objects = [o for o in storage.list(prefix)  # not the exports the API built from it
+               if not o.key[len(prefix):].startswith(layout.RESULT_EXPORTS + "/")]
     members = ((f"result/{o.key[len(prefix):]}", o.size, lambda key=o.key: storage.open(key)) for o in objects)
     headers = {"Content-Disposition": content_disposition(f"{scan.name or scan.id}-result-{job_id[:8]}.tar.gz"),
                "Cache-Control": IMMUTABLE if job else REVALIDATE}

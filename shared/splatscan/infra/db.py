@@ -68,6 +68,9 @@ class Scan(Base):
     has_masks: Mapped[bool] = mapped_column(Boolean, default=False)
     has_gt: Mapped[bool] = mapped_column(Boolean, default=False)
     inventory_job_id: Mapped[str | None] = mapped_column(String(32))  # the job whose assets are listed
+    # a fresh token at every register publish on any of the scan's jobs: what the API's held
+    # inventories and cached exports are keyed by (services/api/inventory_cache.py)
+    register_token: Mapped[str | None] = mapped_column(String(32))
     created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
     __table_args__ = (Index("ix_scans_org_created", "org_id", "created_at"),)
 
@@ -148,6 +151,17 @@ class Asset(Base):
     max_y: Mapped[float] = mapped_column(Float)
     max_z: Mapped[float] = mapped_column(Float)
     thumbnail_key: Mapped[str | None] = mapped_column(String(1024))
+    # the register (docs/register.md), null until the register stage ran on this job's result
+    storey: Mapped[str | None] = mapped_column(String(32))
+    room: Mapped[str | None] = mapped_column(String(64))
+    bx: Mapped[float | None] = mapped_column(Float)  # the centre in the building frame (metres)
+    by: Mapped[float | None] = mapped_column(Float)
+    bz: Mapped[float | None] = mapped_column(Float)
+    obox: Mapped[dict[str, Any] | None] = mapped_column(JSON)  # {center, size, yaw_deg}, building frame
+    room_position: Mapped[list[Any] | None] = mapped_column(JSON)
+    global_id: Mapped[str | None] = mapped_column(String(22))
+    evidence: Mapped[dict[str, Any] | None] = mapped_column(JSON)  # {best_view, sightings, source_frame}
+    evidence_key: Mapped[str | None] = mapped_column(String(1024))  # the best view's crop (object key)
     observations: Mapped[list["Observation"]] = relationship(cascade="all, delete-orphan",
                                                              order_by="Observation.id")
     __table_args__ = (
@@ -156,7 +170,49 @@ class Asset(Base):
         Index("ix_assets_job_label_conf", "job_id", "label", "confidence", "object_id"),
         Index("ix_assets_job_centre", "job_id", "cx", "cy", "cz"),
         Index("ix_assets_scan_id", "scan_id"),
+        Index("ix_assets_job_storey_room", "job_id", "storey", "room"),
     )
+
+
+class Register(Base):
+    """A codebook job's register (``OUT/register/register.json``): its building frame. A
+    register stage publishing again on the same result replaces it with its storeys and rooms."""
+    __tablename__ = "registers"
+    id: Mapped[int] = mapped_column(primary_key=True)
+    scan_id: Mapped[str] = mapped_column(ForeignKey("scans.id", ondelete="CASCADE"), index=True)
+    job_id: Mapped[str] = mapped_column(String(32))  # the codebook job whose result it extends
+    register_job_id: Mapped[str] = mapped_column(String(32))  # the job whose register stage made it
+    token: Mapped[str] = mapped_column(String(32))
+    frame: Mapped[dict[str, Any]] = mapped_column(JSON)
+    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
+    __table_args__ = (UniqueConstraint("job_id", name="uq_registers_job"),)
+
+
+class StoreyRow(Base):
+    __tablename__ = "storeys"
+    id: Mapped[int] = mapped_column(primary_key=True)
+    scan_id: Mapped[str] = mapped_column(ForeignKey("scans.id", ondelete="CASCADE"), index=True)
+    job_id: Mapped[str] = mapped_column(String(32))
+    storey_id: Mapped[str] = mapped_column(String(32))
+    index: Mapped[int] = mapped_column(Integer)
+    elevation: Mapped[float] = mapped_column(Float)
+    height: Mapped[float] = mapped_column(Float)
+    __table_args__ = (UniqueConstraint("job_id", "storey_id", name="uq_storeys_job_storey"),)
+
+
+class RoomRow(Base):
+    """A room of a job's register: its outline (building x, y, counter-clockwise, not closed)."""
+    __tablename__ = "rooms"
+    id: Mapped[int] = mapped_column(primary_key=True)
+    scan_id: Mapped[str] = mapped_column(ForeignKey("scans.id", ondelete="CASCADE"), index=True)
+    job_id: Mapped[str] = mapped_column(String(32))
+    room_id: Mapped[str] = mapped_column(String(64))
+    storey: Mapped[str] = mapped_column(String(32))
+    name: Mapped[str] = mapped_column(String(256))
+    polygon: Mapped[list[Any]] = mapped_column(JSON)
+    area_m2: Mapped[float] = mapped_column(Float)
+    height: Mapped[float] = mapped_column(Float)
+    __table_args__ = (UniqueConstraint("job_id", "room_id", name="uq_rooms_job_room"),)
 
 
 class Observation(Base):

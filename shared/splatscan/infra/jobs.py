@@ -40,6 +40,7 @@ def plan_stages(scan: Scan, first: str | None, last: str | None) -> list[str]:
              "reconstruction": (scan.video_key or scan.has_reconstruction, "a video or ingested images"),
              "detection": (scan.has_reconstruction, "a reconstruction (import one or start from ingestion)"),
              "codebook": (scan.has_masks or scan.has_reconstruction, "a reconstruction with masks"),
+             "register": (scan.inventory_job_id, "a codebook result"),
              "evaluation": (scan.inventory_job_id, "a codebook result")}
     ok, what = needs[stages[0]]
     if not ok:

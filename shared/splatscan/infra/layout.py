@@ -30,3 +30,11 @@ def scan_root(scan_id: str) -> str:
 
 def result_prefix(scan_id: str, job_id: str) -> str:
     return f"scans/{scan_id}/results/{job_id}"
+
+
+RESULT_EXPORTS = "exports"  # under a result prefix: the API's built exports (never a stage's input)
+
+
+def export_prefix(scan_id: str, job_id: str) -> str:
+    """Where the API keeps the register exports it built for job ``job_id``'s result."""
+    return f"{result_prefix(scan_id, job_id)}/{RESULT_EXPORTS}"

@@ -1,14 +1,20 @@
-"""Writing pipeline results into the database: views, the asset inventory, evaluations.
+"""Writing pipeline results into the database: views, the asset inventory, the register,
+evaluations.
 Every write replaces what the same (scan, object) or (scan, job) already had, so a
 redelivered task leaves one copy."""
 
 from __future__ import annotations
 
-from sqlalchemy import delete, select
+from dataclasses import asdict
+
+from sqlalchemy import delete, select, update
 from sqlalchemy.orm import Session
 
-from splatscan.infra.db import Asset, Evaluation, Observation, Scan, View
+from splatscan.infra.db import Asset, Evaluation, Observation, Register, RoomRow, Scan, StoreyRow, View
 from splatscan.inventory import AssetRecord
+
+_REGISTER_COLUMNS = ("storey", "room", "bx", "by", "bz", "obox", "room_position", "global_id", "evidence",
+                     "evidence_key")
 
 
 def replace_views(session: Session, scan_id: str, views: list[tuple[str, int, int, str | None]]) -> None:
@@ -36,6 +42,54 @@ def replace_inventory(session: Session, scan_id: str, job_id: str, assets: list[
     scan = session.get(Scan, scan_id)
     scan.inventory_job_id = job_id
     return len(assets)
+
+
+def replace_register(session: Session, scan_id: str, job_id: str, register, crop_keys: dict[int, str], *,
+                     register_job_id: str, token: str) -> int:
+    """Job ``job_id``'s result gains ``register`` (a ``splatscan.register.model.Register``):
+    its storeys and rooms replace those the job had, and its assets' placement columns are
+    set (an asset the register does not name is cleared), so a redelivered register stage
+    leaves one copy. ``crop_keys``: object id → the evidence crop's object key. The scan's
+    ``register_token`` becomes ``token`` (what the API's caches are keyed by). Returns the
+    number of assets placed."""
+    for table in (RoomRow, StoreyRow, Register):
+        session.execute(delete(table).where(table.job_id == job_id))
+    session.flush()
+    session.add(Register(scan_id=scan_id, job_id=job_id, register_job_id=register_job_id, token=token,
+                         frame=_plain(asdict(register.frame))))
+    session.add_all(StoreyRow(scan_id=scan_id, job_id=job_id, storey_id=st.id, index=st.index,
+                              elevation=st.elevation, height=st.height) for st in register.storeys)
+    session.add_all(RoomRow(scan_id=scan_id, job_id=job_id, room_id=r.id, storey=r.storey, name=r.name,
+                            polygon=[list(p) for p in r.polygon], area_m2=r.area_m2, height=r.height)
+                    for r in register.rooms)
+    session.execute(update(Asset).where(Asset.job_id == job_id, Asset.scan_id == scan_id)
+                    .values({c: None for c in _REGISTER_COLUMNS}))
+    rows = {a.object_id: a for a in session.scalars(select(Asset).where(Asset.job_id == job_id,
+                                                                         Asset.scan_id == scan_id))}
+    placed = 0
+    for a in register.assets:
+        row = rows.get(a.id)
+        if row is None:  # the register names an object the inventory does not have: nothing to place
+            continue
+        row.storey, row.room = a.storey, a.room
+        row.bx, row.by, row.bz = (float(v) for v in a.center)
+        row.obox = _plain(asdict(a.obox))
+        row.room_position = list(a.room_position) if a.room_position is not None else None
+        row.global_id = a.global_id
+        row.evidence = _plain({"best_view": asdict(a.best_view) if a.best_view else None,
+                               "sightings": [asdict(x) for x in a.sightings],
+                               "source_frame": asdict(a.source_frame) if a.source_frame else None})
+        row.evidence_key = crop_keys.get(a.id)
+        placed += 1
+    session.get(Scan, scan_id).register_token = token
+    return placed
+
+
+def _plain(doc):
+    """Tuples to lists, numpy scalars to numbers: what a JSON column stores."""
+    import json
+
+    return json.loads(json.dumps(doc, default=float))
 
 
 def record_evaluation(session: Session, scan_id: str, job_id: str, metrics: dict) -> Evaluation:

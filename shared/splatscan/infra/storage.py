@@ -244,13 +244,17 @@ def put_tree(storage: Storage, prefix: str, root: Path, *, only: set[str] | None
     return n
 
 
-def get_tree(storage: Storage, prefix: str, root: Path) -> int:
+def get_tree(storage: Storage, prefix: str, root: Path, *, skip: tuple[str, ...] = ()) -> int:
     """Download every object under ``prefix`` into ``root``, skipping files already there with
-    the same size (a worker's local copy of a scan is a cache)."""
+    the same size (a worker's local copy of a scan is a cache) and those whose relative path
+    starts with one of ``skip``."""
     prefix = prefix.rstrip("/") + "/"
     n = 0
     for info in storage.list(prefix):
-        dst = Path(root) / check_key(info.key[len(prefix):])
+        rel = info.key[len(prefix):]
+        if skip and rel.startswith(skip):
+            continue
+        dst = Path(root) / check_key(rel)
         if dst.is_file() and dst.stat().st_size == info.size:
             continue
         storage.get_file(info.key, dst)

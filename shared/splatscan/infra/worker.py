@@ -254,7 +254,8 @@ def _fetch_inputs(ctx: WorkerContext, scan: Scan, begun: Begun, stage: str, scan
     if "results" in inputs:
         if begun.results_job is None:
             raise InputError(f"scan {scan.id} has no codebook result to {stage}: run the codebook first")
-        get_tree(ctx.storage, layout.result_prefix(scan.id, begun.results_job), out_root)
+        get_tree(ctx.storage, layout.result_prefix(scan.id, begun.results_job), out_root,
+                 skip=(layout.RESULT_EXPORTS + "/",))  # the API's built exports are no stage's input
     if "video" in inputs:
         return _fetch_video(ctx, scan, scan_root)
     return None
@@ -262,9 +263,13 @@ def _fetch_inputs(ctx: WorkerContext, scan: Scan, begun: Begun, stage: str, scan
 
 def _clear_for_rerun(stage: str, scan_root: Path, out_root: Path) -> None:
     """A redelivered task starts from clean outputs (the declaration's ``clears``)."""
-    clears = stages.spec(stage).clears
+    declared = stages.spec(stage)
+    clears = declared.clears
     if "results" in clears and out_root.exists():
         shutil.rmtree(out_root)
+    if declared.publish == "register":  # the register rewrites all it adds: none of an older run survives
+        shutil.rmtree(out_root / _register_dir(), ignore_errors=True)
+        (out_root / "labels.npy").unlink(missing_ok=True)
     if "scan" in clears:
         for p in [p for p in scan_root.iterdir()] if scan_root.is_dir() else []:
             shutil.rmtree(p) if p.is_dir() else p.unlink()
@@ -299,6 +304,8 @@ def _stage_outputs(ctx: WorkerContext, begun: Begun, job_id: str, stage: str, sc
             records.replace_views(s, scan_id, views)
             records.replace_inventory(s, scan_id, job_id, assets,
                                       {i: f"{prefix}/thumbnails/{p.name}" for i, p in thumbs.items()})
+    elif declared.publish == "register":
+        record = _publish_register(ctx, begun, job_id, out_root)
     elif declared.publish == "evaluation":
         put_tree(ctx.storage, layout.result_prefix(scan_id, job_id), out_root)
 
@@ -315,6 +322,42 @@ def _stage_outputs(ctx: WorkerContext, begun: Begun, job_id: str, stage: str, sc
         if staged is not None:
             scanstore.switch(ctx.storage, staged)
     return commit
+
+
+def _register_dir() -> str:
+    from splatscan.register.model import REGISTER_DIR
+
+    return REGISTER_DIR
+
+
+def _publish_register(ctx: WorkerContext, begun: Begun, job_id: str, out_root: Path):
+    """The register belongs with the codebook result it read: upload what it added
+    (``register/``, ``labels.npy``) under that result's prefix, and return the step recording
+    its storeys, rooms and the assets' placements on that result's job. Objects an older
+    register left there (crops of assets gone) and the exports the API built from it are
+    deleted in that step."""
+    from splatscan.register.model import read_register
+
+    register = read_register(out_root)
+    results_job, scan_id, reg_dir = begun.results_job, begun.scan_id, _register_dir()
+    prefix = layout.result_prefix(scan_id, results_job)
+    added = {p.relative_to(out_root).as_posix() for p in (out_root / reg_dir).rglob("*") if p.is_file()}
+    if (out_root / "labels.npy").is_file():
+        added.add("labels.npy")
+    put_tree(ctx.storage, prefix, out_root, only=added)
+    crops = {a.id: f"{prefix}/{reg_dir}/{a.best_view.crop}" for a in register.assets
+             if a.best_view is not None and a.best_view.crop and f"{reg_dir}/{a.best_view.crop}" in added}
+
+    def record(s: Session) -> None:
+        n = records.replace_register(s, scan_id, results_job, register, crops, register_job_id=job_id,
+                                     token=begun.owner[:32])
+        log.info("job %s: register of result %s: %d storeys, %d rooms, %d assets placed", job_id, results_job,
+                 len(register.storeys), len(register.rooms), n)
+        stale = [o.key for o in ctx.storage.list(f"{prefix}/{reg_dir}/") if o.key[len(prefix) + 1:] not in added]
+        stale += [o.key for o in ctx.storage.list(layout.export_prefix(scan_id, results_job) + "/")]
+        for key in stale:
+            ctx.storage.delete(key)
+    return record
 
 
 def _finish(ctx: WorkerContext, job_id: str, stage: str, begun: Begun, *, status: str, summary: dict | None = None,
@@ -409,8 +452,9 @@ def process_stage(ctx: WorkerContext, job_id: str, stage: str, task_id: str | No
         commit = _stage_outputs(ctx, begun, job_id, stage, scan_root, out_root, before, summary)
         nxt = _finish(ctx, job_id, stage, begun, status="succeeded", summary=summary,
                       params=pipeline.params_dict(params), commit=commit)
-        if stages.spec(stage).publish == "inventory" and ctx.announce_inventory is not None:
-            ctx.announce_inventory(begun.scan_id)  # the API processes drop their cached "latest" inventory
+        if stages.spec(stage).publish in ("inventory", "register") and ctx.announce_inventory is not None:
+            # the API processes drop their cached "latest" inventory (the register: its held assets)
+            ctx.announce_inventory(begun.scan_id)
         return nxt
     except JobCancelled as exc:
         return _finish(ctx, job_id, stage, begun, status="cancelled", error=str(exc) or "cancelled by the user")

@@ -25,7 +25,7 @@ class StoreyGrid:
 
     lo: np.ndarray
     cell: float
-    interior: np.ndarray  # [nx, ny] bool: floor or ceiling seen
+    interior: np.ndarray  # [nx, ny] bool: a horizontal surface of the storey seen
     wall: np.ndarray  # [nx, ny] bool: wall evidence in the band under the ceiling
     labels: np.ndarray  # [nx, ny] int: room number (1..), 0 none
 
@@ -63,10 +63,10 @@ def storey_grid(samples_b: SurfaceSamples, storey: Storey, cell: float) -> Store
     z = samples_b.means[:, 2]
     hz, vt = horizontal(samples_b, UP), vertical(samples_b, UP)
     top = storey.elevation + storey.height
-    at_floor = hz & (np.abs(z - storey.elevation) < 0.12)
-    at_ceiling = hz & (np.abs(z - top) < 0.15)
+    # any horizontal surface of the storey: the floor, and where furniture, stairs or lamps hide
+    # it, their tops; the ceiling where the floor is out of sight
+    inner = hz & (z > storey.elevation - 0.12) & (z < top + 0.15)
     band = vt & (z > storey.elevation + 0.8 * storey.height) & (z < storey.elevation + 0.97 * storey.height)
-    inner = at_floor | at_ceiling
     if inner.sum() < 20:
         return None
     xy_in = samples_b.means[inner, :2]

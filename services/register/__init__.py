@@ -1,0 +1,1 @@
+"""The register worker service: consumes the register queue (`python -m services.register`)."""
