@@ -91,6 +91,10 @@ class CodebookParams:
     depth_min_opacity: float | Literal["auto"] = 0.0
     """Depth pass: leave out Gaussians below this opacity; 0 = Luiten's median depth (the
     paper's); "auto": 0.3 when at most 10 % of the Gaussians are below it, else 0."""
+    depth_pass: Literal["tiles", "full"] = "tiles"
+    """Depth pass: "tiles" renders, for the views whose depth only 2A reads, just the 16x16
+    tiles under their masks (the same values there as a full render; cached in
+    depth/tiles/); "full" renders every view whole into depth/<view>.npy."""
     # -- 2A: depth-adaptive inliers (the paper's eqs. 1-4) -------------------------------------
     depth_window: int = 7
     """2A neighbourhood window (odd, pixels)."""
@@ -191,6 +195,8 @@ class CodebookParams:
                              f"{', '.join(OBJECT_FILTER_MODES)}")
         if self.clean not in ("auto", "on", "off"):
             raise InputError(f"clean = {self.clean!r}: choose auto, on or off")
+        if self.depth_pass not in ("tiles", "full"):
+            raise InputError(f"depth_pass = {self.depth_pass!r}: choose 'tiles' or 'full'")
         if self.box_source not in ("depth", "index"):
             raise InputError(f"box_source = {self.box_source!r}: choose 'depth' or 'index'")
         if self.min_pts < 1 or self.gaga_patches < 1 or self.object_filter_min_masks < 1:
@@ -283,6 +289,33 @@ def ensure_depth(scan: ScanDir, views: list[str], progress: ProgressFn = no_prog
     return len(missing)
 
 
+def ensure_tile_depth(scan: ScanDir, views: list[str], params: "CodebookParams", progress: ProgressFn = no_progress,
+                      *, clean: CleanParams | None = None, keep: np.ndarray | None = None,
+                      opacities: np.ndarray | None = None) -> tuple[dict | None, dict]:
+    """Depth for 2A only: the tiles under each view's masks (``splatscan.render.depth_tiles``),
+    for the ``views`` without depth/<view>.npy. Returns (the cache's settings, or None when
+    every view has its depth file; a summary)."""
+    from splatscan.render.depth_files import depth_scene
+    from splatscan.render.depth_tiles import mask_tiles, render_depth_tiles
+    from splatscan.render.rasterize import resolve_backend
+
+    clean_doc = None if clean is None else clean.to_dict()
+    min_opacity = depth_opacity_to_render(scan, params.depth_min_opacity, list(scan.view_names), opacities, clean_doc)
+    todo = [v for v in views if not scan.depth_path(v).is_file()]
+    if not todo:
+        return None, {"views": 0}
+    backend = resolve_backend("auto")
+    settings = {"min_opacity": float(min_opacity), "clean": clean_doc, "backend": backend, "tile": 16}
+    halo = params.depth_window // 2
+    wanted = {}
+    for v in todo:
+        cam = scan.cameras[v]
+        wanted[v] = mask_tiles([m.bbox for m in scan.read_masks(v).masks], cam.width, cam.height, halo)
+    scene, _ = depth_scene(scan, scan.gaussians(), float(min_opacity), clean, keep)
+    summary = render_depth_tiles(scan, scene, wanted, settings, backend=backend, progress=progress)
+    return settings, summary
+
+
 def _union_bbox(masks: list[np.ndarray]) -> tuple[int, int, int, int]:
     """(y0, y1, x0, x1), half-open, of the union of the masks' pixels."""
     rows = np.zeros(masks[0].shape[0], bool)
@@ -298,9 +331,11 @@ def _union_bbox(masks: list[np.ndarray]) -> tuple[int, int, int, int]:
 
 def collect_masks(scan: ScanDir, means: np.ndarray, params: CodebookParams,
                   progress: ProgressFn = no_progress, timings: dict | None = None,
-                  keep: np.ndarray | None = None) -> list[MaskEntry]:
+                  keep: np.ndarray | None = None, tile_settings: dict | None = None) -> list[MaskEntry]:
     """Step 2A (or GAGA's selection) for every mask of every view, in view then mask-id order;
     with ``keep`` ([N] bool, the cleaning's result) only those Gaussians can be inliers."""
+    from splatscan.render.depth_tiles import read_depth_for
+
     timings = timings if timings is not None else {}
     gaga_style = params.method == "gaga" or "depth" in params.without
     znear = gaga_mod.ZNEAR if params.method == "gaga" else 1e-6
@@ -318,7 +353,7 @@ def collect_masks(scan: ScanDir, means: np.ndarray, params: CodebookParams,
         records = sorted(vm.masks, key=lambda m: m.id)
         if not records:
             continue
-        depth = scan.read_depth(view)
+        depth = read_depth_for(scan, view, tile_settings)
         if depth is None:
             raise InputError(f"{scan.root}: depth/{view}.npy is missing")
         decoded = [m.decode() for m in records]
@@ -423,11 +458,17 @@ def run_codebook(scan_root: str | Path, out_root: str | Path, params: CodebookPa
                        f"Gaussians left out of {len(gaussians)}")
     del gaussians  # the depth pass reads its own copy, only when depth is missing
     t0 = time.perf_counter()
-    n_rendered = ensure_depth(scan, need_depth, scaled(progress, 0.0, 0.3), min_opacity=params.depth_min_opacity,
+    # full depth where the detection boxes read it; elsewhere 2A reads it under the masks only
+    full_views = need_depth if params.depth_pass == "full" else sorted(set(test_views) if params.box_source == "depth" else ())
+    tile_views = sorted(set(need_depth) - set(full_views))
+    n_rendered = ensure_depth(scan, full_views, scaled(progress, 0.0, 0.1), min_opacity=params.depth_min_opacity,
                               opacities=opacities, clean=clean, keep=keep)
+    tile_settings, tile_summary = ensure_tile_depth(scan, tile_views, params, scaled(progress, 0.1, 0.3), clean=clean,
+                                                    keep=keep, opacities=opacities)
     timings["depth"] = time.perf_counter() - t0
     depth_record = read_depth_record(scan)  # None: supplied depth, used as is
-    entries = collect_masks(scan, means, params, scaled(progress, 0.3, 0.7), timings, keep=keep)
+    entries = collect_masks(scan, means, params, scaled(progress, 0.3, 0.7), timings, keep=keep,
+                            tile_settings=tile_settings)
     choices: dict = {"clean": clean_report}
     objects = build_objects(entries, means, len(scan.classes), params, timings, choices)
     timings["association"] = timings.get("inliers", 0.0) + timings.get("merge", 0.0)
@@ -458,6 +499,7 @@ def run_codebook(scan_root: str | Path, out_root: str | Path, params: CodebookPa
         "n_objects": len(objects),
         "object_filter_rule": choices.get("object_filter", {}).get("rule", "none"),
         "n_depth_rendered": n_rendered,
+        "depth_tiles": tile_summary,
         "depth_min_opacity_applied": depth_record["min_opacity"] if depth_record else None,
         "clean": clean_report,
         "n_detection_views": len(test_views),

@@ -245,9 +245,23 @@ def camera_arrays(camera: Camera):
     return R, t, tan_fovx, tan_fovy
 
 
+def touches_tiles(bbox: np.ndarray, tiles: np.ndarray, tile: int) -> np.ndarray:
+    """[M] bool: whether each pixel box (x0 x1 y0 y1, inclusive) overlaps a True tile of
+    ``tiles`` [nty, ntx] (a summed-area table of the tile mask)."""
+    sat = np.zeros((tiles.shape[0] + 1, tiles.shape[1] + 1), np.int64)
+    sat[1:, 1:] = np.cumsum(np.cumsum(tiles, axis=0), axis=1)
+    bx0, bx1 = bbox[:, 0] // tile, bbox[:, 1] // tile + 1
+    by0, by1 = bbox[:, 2] // tile, bbox[:, 3] // tile + 1
+    return (sat[by1, bx1] - sat[by0, bx1] - sat[by1, bx0] + sat[by0, bx0]) > 0
+
+
 def rasterize_cpu(prep: PreparedScene, camera: Camera, outputs, background=None,
-                  config: RasterConfig = DEFAULT_CONFIG) -> dict[str, np.ndarray]:
-    """One view through the numba kernels. See ``splatscan.render.rasterize`` for the outputs."""
+                  config: RasterConfig = DEFAULT_CONFIG, tiles: np.ndarray | None = None) -> dict[str, np.ndarray]:
+    """One view through the numba kernels. See ``splatscan.render.rasterize`` for the outputs.
+    ``tiles`` (bool [ceil(H/16), ceil(W/16)]): render only those tiles; the rest of the view
+    is left empty (alpha 0, depths NaN, index -1). A rendered tile is bit-identical to the
+    same tile of a full render: only the Gaussians that reach no rendered tile are dropped,
+    before the stable depth sort, so every tile's list is the same."""
     W, H, ts = int(camera.width), int(camera.height), int(config.tile_size)
     R, t, tan_fovx, tan_fovy = camera_arrays(camera)
     f32 = np.float32
@@ -256,9 +270,14 @@ def rasterize_cpu(prep: PreparedScene, camera: Camera, outputs, background=None,
         W, H, f32(tan_fovx), f32(tan_fovy), f32(config.near), f32(config.jacobian_clamp),
         f32(config.lowpass), f32(config.sigma_extent))
     visible = np.flatnonzero(bbox[:, 0] <= bbox[:, 1]).astype(np.int32)
+    ntx, nty = (W + ts - 1) // ts, (H + ts - 1) // ts
+    if tiles is not None:
+        tiles = np.asarray(tiles, bool)
+        if tiles.shape != (nty, ntx):
+            raise ValueError(f"tiles must be [{nty}, {ntx}] for a {W}x{H} view, got {list(tiles.shape)}")
+        visible = visible[touches_tiles(bbox[visible], tiles, ts)]
     order = visible[np.argsort(depth[visible], kind="stable")]
     rec = _pack(order, mean2d, conic, prep.opacities, depth, bbox, f32(config.alpha_min))
-    ntx, nty = (W + ts - 1) // ts, (H + ts - 1) // ts
     n_chunks = max(1, min(4 * nb.get_num_threads(), len(order) // 4096 + 1))
     offsets, ids = _bin_tiles(rec, ts, ntx, nty, n_chunks)
     want_rgb = "rgb" in outputs
@@ -268,11 +287,19 @@ def rasterize_cpu(prep: PreparedScene, camera: Camera, outputs, background=None,
         colors = np.zeros((1, 3), np.float32)
     # longest lists first: the parallel loop hands out work in order, so stragglers come last
     tile_order = np.argsort(-np.diff(offsets), kind="stable").astype(np.int32)
-    out_t = np.empty((H, W), np.float32)
-    out_rgb = np.empty((H, W, 3) if want_rgb else (1, 1, 3), np.float32)
-    out_wz = np.empty((H, W), np.float32)
-    out_md = np.empty((H, W), np.float32)
-    out_mi = np.empty((H, W), np.int32)
+    if tiles is None:
+        out_t = np.empty((H, W), np.float32)
+        out_rgb = np.empty((H, W, 3) if want_rgb else (1, 1, 3), np.float32)
+        out_wz = np.empty((H, W), np.float32)
+        out_md = np.empty((H, W), np.float32)
+        out_mi = np.empty((H, W), np.int32)
+    else:  # the tiles left out stay empty
+        tile_order = tile_order[tiles.ravel()[tile_order]]
+        out_t = np.ones((H, W), np.float32)
+        out_rgb = np.zeros((H, W, 3) if want_rgb else (1, 1, 3), np.float32)
+        out_wz = np.zeros((H, W), np.float32)
+        out_md = np.full((H, W), np.nan, np.float32)
+        out_mi = np.full((H, W), -1, np.int32)
     with nb.parallel_chunksize(1):
         _composite(offsets, ids, tile_order, rec, colors, want_rgb, W, H, ts, ntx,
                    f32(config.alpha_min), f32(config.alpha_max), f32(config.transmittance_min), f32(config.median_transmittance),

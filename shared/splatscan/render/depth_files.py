@@ -28,6 +28,24 @@ from splatscan.scene.depth_record import (AUTO, depth_opacity_to_render, haze_th
 MIN_KEPT_SHARE = 0.5  # min_opacity is for haze: refuse a value that removes most of the scene
 
 
+def depth_scene(scan: ScanDir, scene, min_opacity: float, clean: CleanParams | None, keep: np.ndarray | None = None):
+    """The splat the depth is rendered from: cleaned (``clean``; ``keep`` when the caller has
+    the cleaning's result) and without the Gaussians under ``min_opacity``. -> (scene, report)."""
+    report = None
+    if clean is not None:
+        if keep is None:
+            keep, report = surface_gaussians(scene, clean)
+        scene = scene.subset(keep)
+    if min_opacity > 0:
+        keep = scene.opacities >= min_opacity
+        if keep.mean() < MIN_KEPT_SHARE:
+            raise InputError(f"{scan.path_gaussians}: min_opacity {min_opacity:g} would leave out "
+                             f"{1 - keep.mean():.0%} of the Gaussians, so this scene's surfaces are "
+                             f"translucent, not just its haze; use a lower min_opacity or 0")
+        scene = scene.subset(keep)
+    return scene, report
+
+
 def render_depth_files(scan: ScanDir, *, backend: str = "auto", resume: bool = True,
                        progress: ProgressFn | None = None, views: list[str] | None = None,
                        config: RasterConfig = DEFAULT_CONFIG, min_opacity: float | str = 0.0,
@@ -54,17 +72,7 @@ def render_depth_files(scan: ScanDir, *, backend: str = "auto", resume: bool = T
     progress(0.0, f"median depth: {len(todo)} view(s) to render, {skipped} already on disk")
     report = None
     if todo:
-        if clean is not None:
-            if keep is None:
-                keep, report = surface_gaussians(scene, clean)
-            scene = scene.subset(keep)
-        if min_opacity > 0:
-            keep = scene.opacities >= min_opacity
-            if keep.mean() < MIN_KEPT_SHARE:
-                raise InputError(f"{scan.path_gaussians}: min_opacity {min_opacity:g} would leave out "
-                                 f"{1 - keep.mean():.0%} of the Gaussians, so this scene's surfaces are "
-                                 f"translucent, not just its haze; use a lower min_opacity or 0")
-            scene = scene.subset(keep)
+        scene, report = depth_scene(scan, scene, min_opacity, clean, keep)
         write_depth_record(scan, min_opacity, backend, clean_doc, report)
         batches = rasterize_batch(scene, (cams[v] for v in todo), outputs=("median_depth",),
                                   backend=backend, config=config)

@@ -70,7 +70,7 @@ def _check_camera(camera: Camera) -> None:
 
 
 def _render_one(prep: PreparedScene | None, scene: GaussianScene, camera: Camera, outputs, backend: str,
-                background, config, tensors=None) -> dict[str, np.ndarray]:
+                background, config, tensors=None, tiles: np.ndarray | None = None) -> dict[str, np.ndarray]:
     _check_camera(camera)
     if len(scene) == 0:
         from splatscan.render.cpu_backend import finish_outputs
@@ -81,7 +81,7 @@ def _render_one(prep: PreparedScene | None, scene: GaussianScene, camera: Camera
     if backend == "cpu":
         from splatscan.render.cpu_backend import rasterize_cpu
         return rasterize_cpu(prep if prep is not None else prepare_scene(scene), camera, outputs,
-                             background, config)
+                             background, config, tiles=tiles)
     if backend == "torch":
         from splatscan.render.torch_backend import rasterize_scene_torch
         return rasterize_scene_torch(tensors if tensors is not None else scene, camera, outputs,
@@ -115,13 +115,16 @@ def rasterize(scene: GaussianScene, camera: Camera, outputs: Iterable[str] = ("r
 
 def rasterize_batch(scene: GaussianScene, cameras: Iterable[Camera], outputs: Iterable[str] = ("rgb", "alpha"),
                     backend: str = "auto", background=None, config: RasterConfig = DEFAULT_CONFIG,
-                    ) -> Iterator[dict[str, np.ndarray]]:
+                    tiles: Iterable[np.ndarray | None] | None = None) -> Iterator[dict[str, np.ndarray]]:
     """Render many views of one scene; the view-independent work is done once: activations and
     3D covariances (cpu), the device copy (torch, gsplat).
 
     Args:
         scene, outputs, backend, background, config: as for ``rasterize``.
         cameras: the views, each H_i x W_i pixels.
+        tiles: per camera, None (the whole view) or bool [ceil(H/16), ceil(W/16)]: the 16x16
+            tiles to render (cpu backend; the others render the view and blank the rest).
+            What is rendered is bit-identical to the full render there.
 
     Returns:
         An iterator of one output dict per camera, in order (arrays as ``rasterize`` returns).
@@ -134,5 +137,24 @@ def rasterize_batch(scene: GaussianScene, cameras: Iterable[Camera], outputs: It
     elif len(scene):
         from splatscan.render.torch_backend import SceneTensors
         tensors = SceneTensors.from_scene(scene, "cuda" if backend == "gsplat" else None)
+    tiles = iter(tiles) if tiles is not None else None
     for cam in cameras:
-        yield _render_one(prep, scene, cam, outputs, backend, background, config, tensors)
+        want = next(tiles) if tiles is not None else None
+        if want is None or backend == "cpu":
+            yield _render_one(prep, scene, cam, outputs, backend, background, config, tensors, want)
+        else:
+            yield _blank_outside(_render_one(prep, scene, cam, outputs, backend, background, config, tensors),
+                                 want, config.tile_size)
+
+
+def _blank_outside(out: dict[str, np.ndarray], tiles: np.ndarray, tile: int) -> dict[str, np.ndarray]:
+    """A full render cut to ``tiles``, as the cpu backend's partial render leaves the rest."""
+    some = next(iter(out.values()))
+    h, w = some.shape[:2]
+    keep = np.repeat(np.repeat(np.asarray(tiles, bool), tile, axis=0), tile, axis=1)[:h, :w]
+    empty = {"alpha": 0.0, "rgb": None, "median_depth": np.nan, "expected_depth": np.nan, "median_index": -1}
+    for name, arr in out.items():
+        if name == "rgb":
+            continue  # the background shows where nothing is rendered; kept as rendered
+        arr[~keep] = empty[name]
+    return out
