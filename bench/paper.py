@@ -18,9 +18,12 @@ from splatscan.evaluate.paper import PaperBenchParams, parse_seeds, run_paper_be
 from splatscan.evaluate.tables import ABLATION_STEPS
 
 
+from splatscan.synthetic.scenes import PRESETS  # noqa: E402
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--preset", default="corridor", choices=["corridor", "office"])
+    ap.add_argument("--preset", default="corridor", choices=list(PRESETS))
     ap.add_argument("--size", default="medium")
     ap.add_argument("--seeds", default="0,1,2")
     ap.add_argument("--ablations", default=",".join(ABLATION_STEPS), help="comma-separated steps, or ''")

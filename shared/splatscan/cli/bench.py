@@ -15,7 +15,7 @@ app.add_typer(bench_app, name="bench")
 @bench_app.command("paper")
 def paper(
     out: Path = typer.Option(..., "--out", help="folder for scans, results, tables and figures"),
-    preset: str = typer.Option("corridor", help="synthetic preset: corridor | office"),
+    preset: str = typer.Option("corridor", help="synthetic preset: corridor | office | offices | storeys"),
     size: str = typer.Option("medium", help="synthetic size: small | medium (| full where the generator has it)"),
     seeds: str = typer.Option("0,1,2", help="comma-separated seeds; each gets a fresh scan"),
     ablations: str = typer.Option("all", help="comma-separated steps to ablate (depth,semantic,filter1,spatial,"
@@ -37,8 +37,10 @@ def paper(
     from splatscan.evaluate.paper import PaperBenchParams, parse_seeds, parse_variant, run_paper_bench
     from splatscan.evaluate.tables import ABLATION_STEPS
 
-    if preset not in ("corridor", "office"):
-        raise InputError(f"--preset: '{preset}' is not one of corridor, office")
+    from splatscan.synthetic.scenes import PRESETS
+
+    if preset not in PRESETS:
+        raise InputError(f"--preset: '{preset}' is not one of {', '.join(PRESETS)}")
     steps = {"all": ABLATION_STEPS, "none": ()}.get(ablations)
     if steps is None:
         steps = tuple(s.strip() for s in ablations.split(",") if s.strip())
