@@ -27,9 +27,12 @@ from splatscan.scene import Camera
 
 @nb.njit(parallel=True, cache=True)
 def _project(means, cov3d, R, t, fx, fy, cx, cy, width, height, tan_fovx, tan_fovy,
-             near, clamp, lowpass, extent):
+             near, clamp, lowpass, extent, sat, tile):
     """-> depth [N], mean2d [N, 2], conic [N, 3], bbox [N, 4] int32 (pixel x0 x1 y0 y1,
-    inclusive; x0 > x1 where the Gaussian is not drawn)."""
+    inclusive; x0 > x1 where the Gaussian is not drawn). ``sat`` [nty + 1, ntx + 1], when it is
+    not [1, 1]: the summed-area table of the tiles to render; a Gaussian reaching none of them
+    is not drawn."""
+    use_tiles = sat.shape[0] > 1
     n = means.shape[0]
     depth = np.empty(n, np.float32)
     mean2d = np.empty((n, 2), np.float32)
@@ -95,6 +98,10 @@ def _project(means, cov3d, R, t, fx, fy, cx, cy, width, height, tan_fovx, tan_fo
         y1 = min(y1, height - 1)
         if x0 > x1 or y0 > y1:
             continue
+        if use_tiles:
+            bx0, bx1, by0, by1 = x0 // tile, x1 // tile + 1, y0 // tile, y1 // tile + 1
+            if sat[by1, bx1] - sat[by0, bx1] - sat[by1, bx0] + sat[by0, bx0] == 0:
+                continue
         mean2d[g, 0] = u
         mean2d[g, 1] = v
         conic[g, 0] = c * inv_det
@@ -245,14 +252,11 @@ def camera_arrays(camera: Camera):
     return R, t, tan_fovx, tan_fovy
 
 
-def touches_tiles(bbox: np.ndarray, tiles: np.ndarray, tile: int) -> np.ndarray:
-    """[M] bool: whether each pixel box (x0 x1 y0 y1, inclusive) overlaps a True tile of
-    ``tiles`` [nty, ntx] (a summed-area table of the tile mask)."""
-    sat = np.zeros((tiles.shape[0] + 1, tiles.shape[1] + 1), np.int64)
+def tile_table(tiles: np.ndarray) -> np.ndarray:
+    """The summed-area table [nty + 1, ntx + 1] of a tile mask [nty, ntx]."""
+    sat = np.zeros((tiles.shape[0] + 1, tiles.shape[1] + 1), np.int32)
     sat[1:, 1:] = np.cumsum(np.cumsum(tiles, axis=0), axis=1)
-    bx0, bx1 = bbox[:, 0] // tile, bbox[:, 1] // tile + 1
-    by0, by1 = bbox[:, 2] // tile, bbox[:, 3] // tile + 1
-    return (sat[by1, bx1] - sat[by0, bx1] - sat[by1, bx0] + sat[by0, bx0]) > 0
+    return sat
 
 
 def rasterize_cpu(prep: PreparedScene, camera: Camera, outputs, background=None,
@@ -265,17 +269,18 @@ def rasterize_cpu(prep: PreparedScene, camera: Camera, outputs, background=None,
     W, H, ts = int(camera.width), int(camera.height), int(config.tile_size)
     R, t, tan_fovx, tan_fovy = camera_arrays(camera)
     f32 = np.float32
-    depth, mean2d, conic, bbox = _project(
-        prep.means, prep.cov3d, R, t, f32(camera.fx), f32(camera.fy), f32(camera.cx), f32(camera.cy),
-        W, H, f32(tan_fovx), f32(tan_fovy), f32(config.near), f32(config.jacobian_clamp),
-        f32(config.lowpass), f32(config.sigma_extent))
-    visible = np.flatnonzero(bbox[:, 0] <= bbox[:, 1]).astype(np.int32)
     ntx, nty = (W + ts - 1) // ts, (H + ts - 1) // ts
+    sat = np.zeros((1, 1), np.int32)
     if tiles is not None:
         tiles = np.asarray(tiles, bool)
         if tiles.shape != (nty, ntx):
             raise ValueError(f"tiles must be [{nty}, {ntx}] for a {W}x{H} view, got {list(tiles.shape)}")
-        visible = visible[touches_tiles(bbox[visible], tiles, ts)]
+        sat = tile_table(tiles)
+    depth, mean2d, conic, bbox = _project(
+        prep.means, prep.cov3d, R, t, f32(camera.fx), f32(camera.fy), f32(camera.cx), f32(camera.cy),
+        W, H, f32(tan_fovx), f32(tan_fovy), f32(config.near), f32(config.jacobian_clamp),
+        f32(config.lowpass), f32(config.sigma_extent), sat, ts)
+    visible = np.flatnonzero(bbox[:, 0] <= bbox[:, 1]).astype(np.int32)
     order = visible[np.argsort(depth[visible], kind="stable")]
     rec = _pack(order, mean2d, conic, prep.opacities, depth, bbox, f32(config.alpha_min))
     n_chunks = max(1, min(4 * nb.get_num_threads(), len(order) // 4096 + 1))
