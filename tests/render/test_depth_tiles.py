@@ -99,3 +99,26 @@ def test_the_codebook_on_tiles_equals_the_codebook_on_full_depth(tiny, tmp_path)
     assert a["objects"] == b["objects"]
     assert json.loads((results["tiles"] / "detections.json").read_text()) == \
         json.loads((results["full"] / "detections.json").read_text())
+
+
+def test_culling_whole_cells_changes_no_pixel(tiny, monkeypatch):
+    """Cells of Gaussians outside the widened frustum are not projected: every output of every
+    view is the same as projecting everything."""
+    import splatscan.render.cpu_backend as cb
+    from splatscan.render.prepare import prepare_scene
+
+    scan = ScanDir(tiny)
+    prep = prepare_scene(scan.gaussians())
+    outputs = ("median_depth", "median_index", "alpha", "rgb", "expected_depth")
+    kept = []
+    for view in scan.view_names[::3]:
+        cam = scan.cameras[view]
+        monkeypatch.setattr(cb, "CULL_MIN_GAUSSIANS", 10 ** 12)
+        every = cb.rasterize_cpu(prep, cam, outputs)
+        monkeypatch.setattr(cb, "CULL_MIN_GAUSSIANS", 0)
+        culled = cb.rasterize_cpu(prep, cam, outputs)
+        for name in outputs:
+            assert np.array_equal(every[name], culled[name], equal_nan=True), (view, name)
+        kept.append(len(prep.cells.rows_in_view(cam.R, cam.t, cam.fx, cam.fy, cam.cx, cam.cy, cam.width, cam.height,
+                                                0.2, 1.3)) / len(prep))
+    assert np.mean(kept) < 0.8  # the test means something: most views leave cells out

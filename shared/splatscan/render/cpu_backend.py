@@ -18,7 +18,7 @@ from splatscan.render._tiles import (CA as _CA, CB as _CB, CC as _CC, CDET as _C
                                      MX as _MX, MY as _MY, OP as _OP, REC as _REC, X0 as _X0, X1 as _X1, Y0 as _Y0,
                                      Y1 as _Y1, Z as _Z, pixel_alpha, row_pixels, tile_bounds, transmit, unpack)
 from splatscan.render.config import DEFAULT_CONFIG, RasterConfig
-from splatscan.render.prepare import PreparedScene
+from splatscan.render.prepare import CULL_MIN_GAUSSIANS, PreparedScene
 from splatscan.render.sh import sh_to_rgb
 from splatscan.scene import Camera
 
@@ -26,14 +26,14 @@ from splatscan.scene import Camera
 
 
 @nb.njit(parallel=True, cache=True)
-def _project(means, cov3d, R, t, fx, fy, cx, cy, width, height, tan_fovx, tan_fovy,
+def _project(means, cov3d, rows, R, t, fx, fy, cx, cy, width, height, tan_fovx, tan_fovy,
              near, clamp, lowpass, extent, sat, tile):
-    """-> depth [N], mean2d [N, 2], conic [N, 3], bbox [N, 4] int32 (pixel x0 x1 y0 y1,
-    inclusive; x0 > x1 where the Gaussian is not drawn). ``sat`` [nty + 1, ntx + 1], when it is
-    not [1, 1]: the summed-area table of the tiles to render; a Gaussian reaching none of them
-    is not drawn."""
+    """The Gaussians ``rows`` (ascending) -> depth [M], mean2d [M, 2], conic [M, 3], bbox [M, 4]
+    int32 (pixel x0 x1 y0 y1, inclusive; x0 > x1 where the Gaussian is not drawn), M = len(rows).
+    ``sat`` [nty + 1, ntx + 1], when it is not [1, 1]: the summed-area table of the tiles to
+    render; a Gaussian reaching none of them is not drawn."""
     use_tiles = sat.shape[0] > 1
-    n = means.shape[0]
+    n = rows.shape[0]
     depth = np.empty(n, np.float32)
     mean2d = np.empty((n, 2), np.float32)
     conic = np.empty((n, 3), np.float32)
@@ -45,7 +45,8 @@ def _project(means, cov3d, R, t, fx, fy, cx, cy, width, height, tan_fovx, tan_fo
         bbox[g, 1] = 0
         bbox[g, 2] = 1
         bbox[g, 3] = 0
-        mx, my, mz = means[g, 0], means[g, 1], means[g, 2]
+        row = rows[g]
+        mx, my, mz = means[row, 0], means[row, 1], means[row, 2]
         vx = R[0, 0] * mx + R[0, 1] * my + R[0, 2] * mz + t[0]
         vy = R[1, 0] * mx + R[1, 1] * my + R[1, 2] * mz + t[1]
         vz = R[2, 0] * mx + R[2, 1] * my + R[2, 2] * mz + t[2]
@@ -66,8 +67,8 @@ def _project(means, cov3d, R, t, fx, fy, cx, cy, width, height, tan_fovx, tan_fo
         t10 = j11 * R[1, 0] + j12 * R[2, 0]
         t11 = j11 * R[1, 1] + j12 * R[2, 1]
         t12 = j11 * R[1, 2] + j12 * R[2, 2]
-        s00, s01, s02 = cov3d[g, 0], cov3d[g, 1], cov3d[g, 2]
-        s11, s12, s22 = cov3d[g, 3], cov3d[g, 4], cov3d[g, 5]
+        s00, s01, s02 = cov3d[row, 0], cov3d[row, 1], cov3d[row, 2]
+        s11, s12, s22 = cov3d[row, 3], cov3d[row, 4], cov3d[row, 5]
         # rows of T Sigma
         u0 = t00 * s00 + t01 * s01 + t02 * s02
         u1 = t00 * s01 + t01 * s11 + t02 * s12
@@ -276,13 +277,20 @@ def rasterize_cpu(prep: PreparedScene, camera: Camera, outputs, background=None,
         if tiles.shape != (nty, ntx):
             raise ValueError(f"tiles must be [{nty}, {ntx}] for a {W}x{H} view, got {list(tiles.shape)}")
         sat = tile_table(tiles)
+    if len(prep) >= CULL_MIN_GAUSSIANS:  # whole cells out of the (widened) frustum are not projected
+        rows = prep.cells.rows_in_view(camera.R, camera.t, camera.fx, camera.fy, camera.cx, camera.cy, W, H,
+                                       config.near, config.jacobian_clamp)
+    else:
+        rows = np.arange(len(prep))
     depth, mean2d, conic, bbox = _project(
-        prep.means, prep.cov3d, R, t, f32(camera.fx), f32(camera.fy), f32(camera.cx), f32(camera.cy),
+        prep.means, prep.cov3d, rows, R, t, f32(camera.fx), f32(camera.fy), f32(camera.cx), f32(camera.cy),
         W, H, f32(tan_fovx), f32(tan_fovy), f32(config.near), f32(config.jacobian_clamp),
         f32(config.lowpass), f32(config.sigma_extent), sat, ts)
     visible = np.flatnonzero(bbox[:, 0] <= bbox[:, 1]).astype(np.int32)
-    order = visible[np.argsort(depth[visible], kind="stable")]
-    rec = _pack(order, mean2d, conic, prep.opacities, depth, bbox, f32(config.alpha_min))
+    # rows ascend, so the stable depth sort orders ties as a full projection would
+    local = visible[np.argsort(depth[visible], kind="stable")]
+    order = rows[local]
+    rec = _pack(local, mean2d, conic, prep.opacities[rows], depth, bbox, f32(config.alpha_min))
     n_chunks = max(1, min(4 * nb.get_num_threads(), len(order) // 4096 + 1))
     offsets, ids = _bin_tiles(rec, ts, ntx, nty, n_chunks)
     want_rgb = "rgb" in outputs

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numba as nb
 import numpy as np
@@ -21,6 +22,62 @@ class PreparedScene:
 
     def __len__(self) -> int:
         return int(self.means.shape[0])
+
+    @cached_property
+    def cells(self) -> "CellIndex":
+        """The Gaussians binned in a coarse grid, for culling whole cells per view."""
+        return CellIndex.build(self.means, self.cov3d)
+
+
+CULL_MIN_GAUSSIANS = 50_000  # below this, projecting everything is as fast as culling
+
+
+@dataclass(frozen=True, eq=False)
+class CellIndex:
+    """Cells of a coarse grid (about 48 along the scene's longest side): each cell's centre, its
+    half-diagonal and the largest 1-sigma radius of its Gaussians, and the Gaussians sorted by
+    cell (``perm``, ``counts`` per cell in that order)."""
+
+    centres: np.ndarray  # [C, 3] float64
+    half_diagonal: float
+    sigma: np.ndarray  # [C] float64: max sqrt(trace(cov)) of the cell's Gaussians
+    perm: np.ndarray  # [N] int64
+    counts: np.ndarray  # [C] int64
+
+    @classmethod
+    def build(cls, means: np.ndarray, cov3d: np.ndarray) -> "CellIndex":
+        lo, hi = means.min(axis=0).astype(np.float64), means.max(axis=0).astype(np.float64)
+        size = max(float((hi - lo).max()) / 48.0, 1e-6)
+        ijk = np.floor((means - lo) / size).astype(np.int64)
+        dims = ijk.max(axis=0) + 1
+        key = (ijk[:, 0] * dims[1] + ijk[:, 1]) * dims[2] + ijk[:, 2]
+        perm = np.argsort(key, kind="stable")
+        cell_keys, start, counts = np.unique(key[perm], return_index=True, return_counts=True)
+        sig = np.sqrt(np.maximum(cov3d[perm, 0] + cov3d[perm, 3] + cov3d[perm, 5], 0)).astype(np.float64)
+        sigma = np.maximum.reduceat(sig, start)
+        k = np.stack([cell_keys // (dims[1] * dims[2]), (cell_keys // dims[2]) % dims[1], cell_keys % dims[2]], 1)
+        return cls(lo + (k + 0.5) * size, float(size * np.sqrt(3) / 2), sigma, perm, counts)
+
+    def rows_in_view(self, R, t, fx: float, fy: float, cx: float, cy: float, width: int, height: int,
+                     near: float, clamp: float) -> np.ndarray:
+        """Ascending rows of the Gaussians in cells that may reach the view. Conservative: a
+        cell is left out only when each of its Gaussians' centres is behind the near plane, or
+        lies beyond a side of the frustum widened by 62.5 % by more than the screen reach of
+        its 3-sigma ellipse (the EWA Jacobian is clamped at ``clamp`` x the field of view, so
+        that reach is at most 3·sqrt(1 + (clamp·tan)^2) sigma; 2 sigma more for the low-pass
+        filter and rounding)."""
+        p = self.centres @ np.asarray(R, np.float64).T + np.asarray(t, np.float64)
+        h = self.half_diagonal
+        tans = np.array([(width - cx) / fx, cx / fx, (height - cy) / fy, cy / fy]) * 1.625
+        reach = 3.0 * np.sqrt(1.0 + (clamp * max(width / (2 * fx), height / (2 * fy))) ** 2) + 2.0
+        rho = h + reach * self.sigma
+        keep = p[:, 2] + h > near
+        for axis, sign, tan in ((0, 1, tans[0]), (0, -1, tans[1]), (1, 1, tans[2]), (1, -1, tans[3])):
+            dist = (sign * p[:, axis] - tan * p[:, 2]) / np.sqrt(1.0 + tan * tan)
+            keep &= dist <= rho
+        flag = np.zeros(len(self.perm), bool)
+        flag[self.perm] = np.repeat(keep, self.counts)
+        return np.flatnonzero(flag)
 
 
 @nb.njit(parallel=True, cache=True)
