@@ -1,0 +1,484 @@
+// SplatScan web inventory (docs/web.md): plain ES module, no framework, no build step.
+// Every byte of data comes from the REST API with the signed-in key as the bearer token.
+import { View3D } from "/web/view3d.js";
+
+const KEY = "splatscan.key";
+const $main = () => document.getElementById("main");
+const esc = (s) => String(s ?? "").replace(/[&<>"']/g, (c) => ({ "&": "&amp;", "<": "&lt;", ">": "&gt;", '"': "&quot;", "'": "&#39;" })[c]);
+const PALETTE = ["#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#17becf", "#bcbd22", "#7f7f7f"];
+const SHAPES = ["circle", "square", "triangle", "diamond", "cross", "star", "pentagon", "hexagon", "triangle-down", "bar"];
+const EXPORTS = [["json", "JSON"], ["csv", "CSV"], ["coco", "COCO"], ["ifc", "IFC4"], ["cobie", "COBie (.xlsx)"],
+  ["cobie-csv", "COBie CSV (.zip)"], ["geojson", "GeoJSON (.zip)"], ["ply", "PLY per asset (.zip)"]];
+let streams = []; // live job streams of the current page (aborted on navigation)
+
+// -- the API ----------------------------------------------------------------------------------------------------
+class ApiError extends Error { constructor(status, detail) { super(detail); this.status = status; } }
+
+async function api(path, opts = {}) {
+  const key = sessionStorage.getItem(KEY);
+  const headers = { ...(opts.headers || {}), Authorization: `Bearer ${key}` };
+  if (opts.json !== undefined) { headers["Content-Type"] = "application/json"; opts.body = JSON.stringify(opts.json); }
+  const r = await fetch(path, { ...opts, headers });
+  if (r.status === 401 && !opts.probe) { signOut("The server refused the key (it is wrong, or was revoked). Sign in again."); throw new ApiError(401, "unauthorised"); }
+  if (!r.ok) {
+    let detail = `${r.status} ${r.statusText}`;
+    try { const p = await r.json(); detail = p.detail || detail; } catch { /* not JSON */ }
+    throw new ApiError(r.status, detail);
+  }
+  return opts.raw ? r : (r.status === 204 ? null : r.json());
+}
+const optional = (p) => p.catch((e) => { if (e.status === 404 || e.status === 409 || e.status === 405) return null; throw e; });
+
+// Parts other issues add later (changes since a baseline, inspection checks) are read only where
+// the server's OpenAPI document declares them, so the page asks nothing the API cannot answer.
+let spec = null;
+async function apiHas(path) {
+  spec = spec || fetch("/openapi.json").then((r) => r.ok ? r.json() : { paths: {} }).catch(() => ({ paths: {} }));
+  return path in ((await spec).paths || {});
+}
+
+async function blobUrl(path) {
+  const r = await api(path, { raw: true });
+  return URL.createObjectURL(await r.blob());
+}
+
+function toast(msg, cls = "") {
+  const t = document.getElementById("toast");
+  const p = document.createElement("p"); p.textContent = msg; if (cls) p.className = cls;
+  t.append(p); setTimeout(() => p.remove(), 6000);
+}
+
+// -- sign-in ----------------------------------------------------------------------------------------------------
+function signOut(message) {
+  sessionStorage.removeItem(KEY);
+  renderSignIn(message);
+}
+
+function renderSignIn(message = "") {
+  document.getElementById("sign-out").hidden = true;
+  document.getElementById("who").textContent = "";
+  $main().innerHTML = `
+  <section class="card signin" aria-labelledby="signin-h">
+    <h1 id="signin-h">Sign in</h1>
+    <p class="muted">Paste the API key your administrator gave you (<code>splatscan keys create</code>). It is kept in this tab only.</p>
+    <form id="signin-form">
+      <label for="key">API key</label>
+      <input id="key" name="key" type="password" autocomplete="off" required data-testid="key-input">
+      <button class="primary" type="submit" data-testid="sign-in">Sign in</button>
+      <p id="signin-msg" class="error" role="alert">${esc(message)}</p>
+    </form>
+  </section>`;
+  document.getElementById("signin-form").addEventListener("submit", async (ev) => {
+    ev.preventDefault();
+    const key = document.getElementById("key").value.trim();
+    const msg = document.getElementById("signin-msg");
+    msg.textContent = "";
+    try {
+      const r = await fetch("/v1/scans?limit=1", { headers: { Authorization: `Bearer ${key}` } });
+      if (r.status === 401) { msg.textContent = "Wrong key: the server does not accept it (mistyped, or revoked)."; return; }
+      if (!r.ok) { msg.textContent = `The server answered ${r.status}; try again.`; return; }
+    } catch { msg.textContent = "The server cannot be reached."; return; }
+    sessionStorage.setItem(KEY, key);
+    if (!location.hash || location.hash === "#/") route(); else route();
+  });
+  document.getElementById("key").focus();
+}
+
+// -- routing ----------------------------------------------------------------------------------------------------
+function route() {
+  streams.forEach((s) => s.abort()); streams = [];
+  if (!sessionStorage.getItem(KEY)) return renderSignIn();
+  document.getElementById("sign-out").hidden = false;
+  document.getElementById("who").textContent = "signed in";
+  const h = location.hash.replace(/^#/, "") || "/";
+  let m;
+  const done = (p) => p.catch((e) => { if (e.status !== 401) $main().innerHTML = `<p class="error" role="alert">${esc(e.message)}</p>`; });
+  if ((m = h.match(/^\/scans\/([^/]+)\/assets\/(\d+)$/))) return done(renderAsset(m[1], +m[2]));
+  if ((m = h.match(/^\/scans\/([^/?]+)(?:\?(.*))?$/))) return done(renderScan(m[1], new URLSearchParams(m[2] || "")));
+  return done(renderScans());
+}
+
+// -- scans ------------------------------------------------------------------------------------------------------
+const fmtBytes = (n) => n == null ? "—" : n > 1e9 ? `${(n / 1e9).toFixed(1)} GB` : n > 1e6 ? `${(n / 1e6).toFixed(1)} MB` : `${(n / 1e3).toFixed(0)} kB`;
+const fmtDate = (s) => s ? new Date(s).toLocaleString() : "—";
+
+function jobCell(job) {
+  if (!job) return `<span class="muted">no job yet</span>`;
+  const run = (job.stage_runs || []).find((r) => r.status === "running") || (job.stage_runs || []).find((r) => r.status === "failed");
+  const done = (job.stage_runs || []).filter((r) => r.status === "succeeded" || r.status === "skipped").length;
+  const n = Math.max(1, (job.stages || []).length);
+  const frac = job.status === "succeeded" ? 1 : (done + (run && run.status === "running" ? run.progress || 0 : 0)) / n;
+  const pct = Math.round(frac * 100);
+  const failed = job.status === "failed";
+  return `<span class="status status-${esc(job.status)}">${esc(job.status)}</span>
+    <span class="progress" role="progressbar" aria-label="job progress" aria-valuemin="0" aria-valuemax="100" aria-valuenow="${pct}"><span style="width:${pct}%"></span></span>
+    <span class="muted">${pct}%${run && run.status === "running" ? ` · ${esc(run.stage)}: ${esc(run.message || "")}` : ""}</span>
+    ${failed ? `<div class="error" role="alert">Failed${run ? ` in ${esc(run.stage)}` : ""}: ${esc(job.error || (run && run.error) || "no message")}</div>` : ""}`;
+}
+
+function scanActions(scan, job) {
+  const active = job && (job.status === "queued" || job.status === "running");
+  return `<div class="row">
+    <a href="#/scans/${esc(scan.id)}">Open</a>
+    <label class="sr" for="file-${esc(scan.id)}">Video file for ${esc(scan.name)}</label>
+    <input type="file" id="file-${esc(scan.id)}" accept="video/*,.insv,.360" data-upload="${esc(scan.id)}" ${active ? "disabled" : ""}>
+    <span class="progress" role="progressbar" aria-label="upload progress for ${esc(scan.name)}" aria-valuemin="0" aria-valuemax="100" aria-valuenow="0" id="up-${esc(scan.id)}" hidden><span style="width:0%"></span></span>
+    <button type="button" data-retry="${esc(scan.id)}" hidden>Restart upload</button>
+    ${job && job.status === "failed" ? `<button type="button" data-start="${esc(scan.id)}">Resume job</button>`
+      : `<button type="button" data-start="${esc(scan.id)}" ${active ? "disabled" : ""}>Start job</button>`}
+  </div>`;
+}
+
+async function renderScans() {
+  const main = $main();
+  main.innerHTML = `<h1>Scans</h1>
+  <section class="card" aria-labelledby="new-h"><h2 id="new-h">New scan</h2>
+    <form id="new-scan" class="filters">
+      <div><label for="new-name">Name</label><input id="new-name" required maxlength="256"></div>
+      <div><label for="new-classes">Classes (comma-separated)</label><input id="new-classes" required size="40" value="door, window, fire extinguisher, exit sign"></div>
+      <div><button class="primary" type="submit">Create scan</button></div>
+    </form><p id="new-msg" role="alert"></p></section>
+  <section class="card" aria-labelledby="list-h"><h2 id="list-h">Your organisation's scans</h2><div id="scan-list"><p class="muted">Loading…</p></div></section>`;
+  document.getElementById("new-scan").addEventListener("submit", async (ev) => {
+    ev.preventDefault();
+    const classes = document.getElementById("new-classes").value.split(",").map((c) => c.trim()).filter(Boolean);
+    try {
+      await api("/v1/scans", { method: "POST", json: { name: document.getElementById("new-name").value.trim(), classes } });
+      toast("Scan created"); renderScans();
+    } catch (e) { document.getElementById("new-msg").innerHTML = `<span class="error">${esc(e.message)}</span>`; }
+  });
+  const scans = [];
+  let url = "/v1/scans?limit=200";
+  for (let i = 0; url && i < 10; i++) { const page = await api(url); scans.push(...page.items); url = page.next ? new URL(page.next).pathname + new URL(page.next).search : null; }
+  const list = document.getElementById("scan-list");
+  if (!scans.length) { list.innerHTML = `<p class="muted">No scans yet: create one above.</p>`; return; }
+  list.innerHTML = `<table><caption class="sr">Scans with their latest job</caption><thead><tr><th scope="col">Name</th><th scope="col">Classes</th><th scope="col">Video</th><th scope="col">Latest job</th><th scope="col">Created</th><th scope="col">Actions</th></tr></thead>
+    <tbody>${scans.map((s) => `<tr data-testid="scan-row" data-scan="${esc(s.id)}">
+      <td><a href="#/scans/${esc(s.id)}">${esc(s.name)}</a><div class="muted" style="font-size:12px">${esc(s.id)}</div></td>
+      <td>${esc(s.classes.join(", "))}</td><td>${fmtBytes(s.video_bytes)}</td>
+      <td class="job" id="job-${esc(s.id)}"><span class="muted">…</span></td><td>${fmtDate(s.created_at)}</td>
+      <td class="actions" id="act-${esc(s.id)}">${scanActions(s, null)}</td></tr>`).join("")}</tbody></table>`;
+  const byId = Object.fromEntries(scans.map((s) => [s.id, s]));
+  list.addEventListener("change", (ev) => { const id = ev.target.dataset.upload; if (id && ev.target.files[0]) upload(byId[id], ev.target.files[0]); });
+  list.addEventListener("click", (ev) => {
+    const b = ev.target.closest("button"); if (!b) return;
+    if (b.dataset.start) startJob(byId[b.dataset.start]);
+    if (b.dataset.retry) { const f = document.getElementById(`file-${b.dataset.retry}`).files[0]; if (f) upload(byId[b.dataset.retry], f); }
+  });
+  await Promise.all(scans.map((s) => refreshJob(s)));
+}
+
+async function refreshJob(scan) {
+  let job = null;
+  try { job = (await api(`/v1/scans/${scan.id}/jobs?limit=1`)).items[0] || null; } catch (e) { if (e.status === 401) return; }
+  showJob(scan, job);
+  if (job && (job.status === "queued" || job.status === "running")) follow(scan, job);
+}
+
+function showJob(scan, job) {
+  const cell = document.getElementById(`job-${scan.id}`); if (!cell) return;
+  cell.innerHTML = jobCell(job);
+  const act = document.getElementById(`act-${scan.id}`);
+  if (act && !act.dataset.busy) act.innerHTML = scanActions(scan, job);
+}
+
+// Live progress: the job's event stream (fetch, so the bearer key goes with it), falling back to polling.
+function follow(scan, job) {
+  const ctl = new AbortController(); streams.push(ctl);
+  const poll = async () => {
+    while (!ctl.signal.aborted) {
+      await new Promise((r) => setTimeout(r, 2000));
+      if (ctl.signal.aborted) return;
+      try { job = await api(`/v1/jobs/${job.id}`); } catch { return; }
+      showJob(scan, job);
+      if (!["queued", "running"].includes(job.status)) return;
+    }
+  };
+  (async () => {
+    try {
+      const r = await fetch(`/v1/jobs/${job.id}/events`, { headers: { Authorization: `Bearer ${sessionStorage.getItem(KEY)}` }, signal: ctl.signal });
+      if (!r.ok || !r.body) return poll();
+      const reader = r.body.pipeThrough(new TextDecoderStream()).getReader();
+      let buf = "";
+      for (;;) {
+        const { value, done } = await reader.read();
+        if (done) break;
+        buf += value;
+        let i;
+        while ((i = buf.indexOf("\n\n")) >= 0) {
+          const frame = buf.slice(0, i); buf = buf.slice(i + 2);
+          if (/^event: (progress|stage|end)/m.test(frame)) {
+            const j = await api(`/v1/jobs/${job.id}`).catch(() => null);
+            if (j) { job = j; showJob(scan, job); }
+          }
+        }
+      }
+      if (!ctl.signal.aborted && ["queued", "running"].includes(job.status)) poll();
+    } catch (e) { if (!ctl.signal.aborted) poll(); }
+  })();
+}
+
+function upload(scan, file) {
+  const bar = document.getElementById(`up-${scan.id}`), retry = document.querySelector(`[data-retry="${scan.id}"]`);
+  const act = document.getElementById(`act-${scan.id}`); act.dataset.busy = "1";
+  bar.hidden = false; retry.hidden = true;
+  const xhr = new XMLHttpRequest();
+  xhr.open("PUT", `/v1/scans/${scan.id}/video?filename=${encodeURIComponent(file.name)}`);
+  xhr.setRequestHeader("Authorization", `Bearer ${sessionStorage.getItem(KEY)}`);
+  xhr.upload.onprogress = (e) => { if (e.lengthComputable) { const p = Math.round(100 * e.loaded / e.total); bar.firstElementChild.style.width = `${p}%`; bar.setAttribute("aria-valuenow", p); } };
+  const fail = (m) => { delete act.dataset.busy; retry.hidden = false; toast(`Upload of ${file.name} failed: ${m}. Use “Restart upload”.`, "error"); };
+  xhr.onerror = () => fail("the connection dropped");
+  xhr.onload = () => {
+    if (xhr.status >= 200 && xhr.status < 300) { delete act.dataset.busy; toast(`Uploaded ${file.name}`); refreshJob(scan); }
+    else { let d = xhr.statusText; try { d = JSON.parse(xhr.responseText).detail || d; } catch { /* */ } fail(d); }
+  };
+  xhr.send(file);
+}
+
+async function startJob(scan) {
+  try {
+    const job = await api(`/v1/scans/${scan.id}/jobs`, { method: "POST", json: {}, headers: { "Idempotency-Key": crypto.randomUUID ? crypto.randomUUID() : String(Date.now()) } });
+    toast(`Job ${job.id.slice(0, 8)} started`); showJob(scan, job); follow(scan, job);
+  } catch (e) { if (e.status !== 401) toast(`Could not start a job: ${e.message}`, "error"); }
+}
+
+// -- a scan -----------------------------------------------------------------------------------------------------
+function classStyle(classes) {
+  const m = {};
+  classes.forEach((c, i) => { m[c] = { color: PALETTE[i % PALETTE.length], shape: SHAPES[i % SHAPES.length], index: i }; });
+  return (label) => m[label] || (m[label] = { color: "#555", shape: SHAPES[Object.keys(m).length % SHAPES.length] });
+}
+
+function shapePath(shape, x, y, r) {
+  const poly = (n, rot = -Math.PI / 2, rr = r) => Array.from({ length: n }, (_, k) => {
+    const a = rot + 2 * Math.PI * k / n; return `${(x + rr * Math.cos(a)).toFixed(3)},${(y + rr * Math.sin(a)).toFixed(3)}`; }).join(" ");
+  switch (shape) {
+    case "circle": return `<circle cx="${x}" cy="${y}" r="${r}"`;
+    case "square": return `<rect x="${x - r * .85}" y="${y - r * .85}" width="${r * 1.7}" height="${r * 1.7}"`;
+    case "triangle": return `<polygon points="${poly(3, -Math.PI / 2, r * 1.2)}"`;
+    case "triangle-down": return `<polygon points="${poly(3, Math.PI / 2, r * 1.2)}"`;
+    case "diamond": return `<polygon points="${poly(4, 0, r * 1.15)}"`;
+    case "pentagon": return `<polygon points="${poly(5)}"`;
+    case "hexagon": return `<polygon points="${poly(6)}"`;
+    case "star": { const pts = []; for (let k = 0; k < 10; k++) { const a = -Math.PI / 2 + Math.PI * k / 5, rr = k % 2 ? r * .5 : r * 1.25; pts.push(`${(x + rr * Math.cos(a)).toFixed(3)},${(y + rr * Math.sin(a)).toFixed(3)}`); } return `<polygon points="${pts.join(" ")}"`; }
+    case "cross": { const a = r * .4, b = r; return `<polygon points="${[[-a, -b], [a, -b], [a, -a], [b, -a], [b, a], [a, a], [a, b], [-a, b], [-a, a], [-b, a], [-b, -a], [-a, -a]].map(([u, v]) => `${x + u},${y + v}`).join(" ")}"`; }
+    default: return `<rect x="${x - r * 1.2}" y="${y - r * .45}" width="${r * 2.4}" height="${r * .9}"`;
+  }
+}
+const symbol = (st, label) => `<svg class="sym" viewBox="-1.5 -1.5 3 3" aria-hidden="true">${shapePath(st.shape, 0, 0, 1)} fill="${st.color}" stroke="#111" stroke-width=".15"/></svg>`;
+
+async function renderScan(scanId, params) {
+  const t0 = performance.now();
+  const main = $main();
+  main.innerHTML = `<p class="muted">Loading the inventory…</p>`;
+  const [scan, ov] = await Promise.all([api(`/v1/scans/${scanId}`), api(`/v1/scans/${scanId}/overview`)]);
+  const style = classStyle([...scan.classes, ...Object.keys(ov.by_label).filter((l) => !scan.classes.includes(l))]);
+  const rooms = Object.fromEntries(ov.rooms.map((r) => [r.id, r]));
+  const storeys = ov.storeys.length ? ov.storeys.map((s) => s.id) : [...new Set(ov.assets.map((a) => a.storey).filter(Boolean))];
+  const tab = params.get("view") === "3d" ? "3d" : "plan";
+  const roomName = (id) => id ? (rooms[id] ? `${rooms[id].name}` : id) : "—";
+  const labels = Object.keys(ov.by_label).sort();
+  main.innerHTML = `
+  <nav aria-label="Breadcrumb"><a href="#/">Scans</a> › ${esc(scan.name)}</nav>
+  <h1>${esc(scan.name)} <span class="muted" style="font-size:14px">${ov.assets.length} assets${ov.job_id ? ` · inventory of job ${esc(ov.job_id.slice(0, 8))}` : ""}</span></h1>
+  ${ov.job_id ? "" : `<p class="card">This scan has no inventory yet: upload a video and start a job from the <a href="#/">scan list</a>.</p>`}
+  <section class="card" aria-label="Filters"><div class="filters" role="search">
+    <div><label for="f-class">Class</label><select id="f-class" data-testid="class-filter"><option value="">All classes</option>${labels.map((l) => `<option value="${esc(l)}">${esc(l)} (${ov.by_label[l]})</option>`).join("")}</select></div>
+    <div><label for="f-room">Room</label><select id="f-room"><option value="">All rooms</option>${ov.rooms.map((r) => `<option value="${esc(r.id)}">${esc(r.name)}${r.name !== r.id ? ` (${esc(r.id)})` : ""}</option>`).join("")}${ov.register ? `<option value="__none">No room</option>` : ""}</select></div>
+    <div><label for="f-conf">Min. confidence <output id="f-conf-v" for="f-conf">0.00</output></label><input id="f-conf" type="range" min="0" max="${Math.max(1, ...ov.assets.map((a) => a.confidence)).toFixed(2)}" step="0.01" value="0"></div>
+    <div><label for="f-text">Search</label><input id="f-text" type="search" placeholder="id, class, room…"></div>
+    <div><span id="f-count" class="muted" role="status" aria-live="polite"></span></div>
+  </div></section>
+  <div class="row" role="group" aria-label="View"><button type="button" id="tab-plan" aria-pressed="${tab === "plan"}">Floor plan</button><button type="button" id="tab-3d" aria-pressed="${tab === "3d"}">3D view</button></div>
+  <div class="grid">
+    <section class="card" aria-labelledby="map-h">
+      <div id="plan-pane" ${tab === "plan" ? "" : "hidden"}>
+        <h2 id="map-h">Floor plan</h2>
+        ${storeys.length > 1 ? `<div class="row"><label for="f-storey">Storey</label><select id="f-storey">${storeys.map((s) => `<option>${esc(s)}</option>`).join("")}</select></div>` : ""}
+        <svg id="plan" class="plan" data-testid="floor-plan" role="img" aria-label="Floor plan: rooms, assets by class and the camera path"></svg>
+        <ul class="legend" aria-label="Legend">${labels.map((l) => `<li>${symbol(style(l), l)} ${esc(l)}</li>`).join("")}<li><svg class="sym" viewBox="0 0 3 3" aria-hidden="true"><path d="M0 1.5H3" stroke="#8e44ad" stroke-width=".4" stroke-dasharray=".6 .4"/></svg> camera path</li></ul>
+      </div>
+      <div id="3d-pane" ${tab === "3d" ? "" : "hidden"}><h2>3D view</h2><div id="view3d-host"></div></div>
+    </section>
+    <section class="card" aria-labelledby="tbl-h"><h2 id="tbl-h">Assets</h2>
+      <div class="tablewrap"><table id="assets"><caption class="sr">Assets; select a row to highlight it on the map, Enter opens it</caption>
+      <thead><tr><th scope="col">ID</th><th scope="col">Class</th><th scope="col">Confidence</th><th scope="col">Room</th><th scope="col">Storey</th></tr></thead>
+      <tbody>${ov.assets.map((a) => `<tr data-testid="asset-row" data-id="${a.id}" tabindex="0" aria-selected="false"><td><a href="#/scans/${esc(scanId)}/assets/${a.id}">${a.id}</a></td><td>${symbol(style(a.label), a.label)} ${esc(a.label)}</td><td>${a.confidence.toFixed(2)}</td><td>${esc(roomName(a.room))}</td><td>${esc(a.storey || "—")}</td></tr>`).join("")}</tbody></table></div>
+    </section>
+  </div>
+  <section class="card" aria-labelledby="counts-h"><h2 id="counts-h">Counts</h2><div class="counts">
+    <table><caption>Per class</caption><thead><tr><th scope="col">Class</th><th scope="col">Assets</th></tr></thead><tbody>${labels.map((l) => `<tr><td>${symbol(style(l), l)} ${esc(l)}</td><td>${ov.by_label[l]}</td></tr>`).join("")}</tbody></table>
+    ${ov.register ? `<table><caption>Per room</caption><thead><tr><th scope="col">Room</th><th scope="col">Assets</th></tr></thead><tbody>${ov.rooms.map((r) => `<tr><td>${esc(r.name)}</td><td>${ov.by_room[r.id] || 0}</td></tr>`).join("")}<tr><td>No room</td><td>${ov.unassigned}</td></tr></tbody></table>` : `<p class="muted">No rooms: the register stage has not run on this inventory.</p>`}
+  </div></section>
+  <section class="card" aria-labelledby="dl-h"><h2 id="dl-h">Downloads</h2><div class="downloads">
+    ${EXPORTS.map(([f, n]) => `<button type="button" data-export="${f}" data-testid="export-${f}">${esc(n)}</button>`).join("")}
+    <button type="button" data-export="result" data-testid="export-result">Result archive (.tar.gz)</button></div><p id="dl-msg" role="status" aria-live="polite"></p></section>`;
+
+  const rowsById = new Map([...main.querySelectorAll("tr[data-testid=asset-row]")].map((tr) => [+tr.dataset.id, tr]));
+  const assetsById = new Map(ov.assets.map((a) => [a.id, a]));
+  let selected = null, view3d = null, path = null, storey = storeys[0] || null;
+  const search = ov.assets.map((a) => `${a.id} ${a.label} ${a.room || ""} ${roomName(a.room)} ${a.storey || ""} ${a.global_id || ""}`.toLowerCase());
+
+  const visible = () => {
+    const cls = document.getElementById("f-class").value, room = document.getElementById("f-room").value;
+    const conf = +document.getElementById("f-conf").value, text = document.getElementById("f-text").value.trim().toLowerCase();
+    return ov.assets.filter((a, i) => (!cls || a.label === cls) && (!room || (room === "__none" ? !a.room : a.room === room))
+      && a.confidence >= conf && (!text || search[i].includes(text)));
+  };
+  const drawPlan = (shown) => {
+    const svg = document.getElementById("plan");
+    const onStorey = (a) => !storeys.length || !a.storey || a.storey === storey;
+    const pts = shown.filter(onStorey);
+    const rms = ov.rooms.filter((r) => !storey || r.storey === storey);
+    const xs = [], ys = [];
+    rms.forEach((r) => r.polygon.forEach(([x, y]) => { xs.push(x); ys.push(y); }));
+    ov.assets.filter(onStorey).forEach((a) => { xs.push(a.plan[0]); ys.push(a.plan[1]); });
+    if (path) path.plan.forEach(([x, y]) => { xs.push(x); ys.push(y); });
+    if (!xs.length) { xs.push(0, 1); ys.push(0, 1); }
+    const x0 = Math.min(...xs), x1 = Math.max(...xs), y0 = Math.min(...ys), y1 = Math.max(...ys);
+    const span = Math.max(x1 - x0, y1 - y0, 1), pad = span * .06, r = Math.max(span / 90, 0.05);
+    svg.setAttribute("viewBox", `${x0 - pad} ${-y1 - pad} ${x1 - x0 + 2 * pad} ${y1 - y0 + 2 * pad}`);
+    const k = span / 20; // label and stroke scale
+    let s = `<g style="--k:${k}">`;
+    s += rms.map((r) => { const cx = r.polygon.reduce((t, p) => t + p[0], 0) / r.polygon.length, cy = r.polygon.reduce((t, p) => t + p[1], 0) / r.polygon.length;
+      return `<polygon class="room" style="stroke-width:${.04 * k}" points="${r.polygon.map(([x, y]) => `${x},${-y}`).join(" ")}"><title>${esc(r.name)}</title></polygon><text class="room-label" style="font-size:${.4 * k}px" x="${cx}" y="${-cy}" text-anchor="middle">${esc(r.name)}</text>`; }).join("");
+    if (path && path.plan.length > 1) s += `<polyline class="path" style="stroke-width:${.05 * k};stroke-dasharray:${.15 * k} ${.1 * k}" points="${path.plan.map(([x, y]) => `${x},${-y}`).join(" ")}"><title>camera path</title></polyline>`;
+    s += pts.map((a) => `${shapePath(style(a.label).shape, a.plan[0], -a.plan[1], r)} class="marker${a.id === selected ? " selected" : ""}" data-id="${a.id}" fill="${style(a.label).color}" style="stroke-width:${(a.id === selected ? .09 : .02) * k}"><title>#${a.id} ${esc(a.label)} ${a.confidence.toFixed(2)}</title></${style(a.label).shape === "circle" ? "circle" : style(a.label).shape === "square" || style(a.label).shape === "bar" ? "rect" : "polygon"}>`).join("");
+    const sa = selected != null ? assetsById.get(selected) : null;
+    if (sa && onStorey(sa)) s += `<circle class="halo" cx="${sa.plan[0]}" cy="${-sa.plan[1]}" r="${r * 2.4}" style="stroke-width:${.08 * k}"/>`;
+    svg.innerHTML = s + "</g>";
+  };
+  const apply = () => {
+    const shown = visible(), ids = new Set(shown.map((a) => a.id));
+    rowsById.forEach((tr, id) => { tr.hidden = !ids.has(id); });
+    document.getElementById("f-count").textContent = `${shown.length} of ${ov.assets.length} shown`;
+    document.getElementById("f-conf-v").textContent = (+document.getElementById("f-conf").value).toFixed(2);
+    drawPlan(shown);
+    if (view3d) view3d.setVisible(ids);
+  };
+  const select = (id, scroll) => {
+    if (selected != null && rowsById.get(selected)) rowsById.get(selected).setAttribute("aria-selected", "false");
+    selected = id;
+    const tr = rowsById.get(id);
+    if (tr) { tr.setAttribute("aria-selected", "true"); if (scroll) tr.scrollIntoView({ block: "nearest" }); }
+    const a = assetsById.get(id);
+    if (a && a.storey && storeys.length > 1 && a.storey !== storey) { storey = a.storey; document.getElementById("f-storey").value = storey; }
+    drawPlan(visible());
+    if (view3d) view3d.select(id);
+  };
+  ["f-class", "f-room", "f-conf", "f-text"].forEach((id) => ["input", "change"].forEach((ev) => document.getElementById(id).addEventListener(ev, apply)));
+  document.getElementById("f-storey")?.addEventListener("change", (e) => { storey = e.target.value; apply(); });
+  document.getElementById("plan").addEventListener("click", (ev) => { const m = ev.target.closest("[data-id]"); if (m) select(+m.dataset.id, true); });
+  const tbody = document.querySelector("#assets tbody");
+  tbody.addEventListener("click", (ev) => { if (ev.target.closest("a")) return; const tr = ev.target.closest("tr"); if (tr) select(+tr.dataset.id, false); });
+  tbody.addEventListener("focusin", (ev) => { const tr = ev.target.closest("tr"); if (tr && +tr.dataset.id !== selected) select(+tr.dataset.id, false); });
+  tbody.addEventListener("keydown", (ev) => {
+    const tr = ev.target.closest("tr"); if (!tr) return;
+    if (ev.key === "Enter" && ev.target === tr) location.hash = `#/scans/${scanId}/assets/${tr.dataset.id}`;
+    if (ev.key === "ArrowDown" || ev.key === "ArrowUp") {
+      ev.preventDefault();
+      let n = ev.key === "ArrowDown" ? tr.nextElementSibling : tr.previousElementSibling;
+      while (n && n.hidden) n = ev.key === "ArrowDown" ? n.nextElementSibling : n.previousElementSibling;
+      if (n) n.focus();
+    }
+  });
+  const show3d = async (on) => {
+    document.getElementById("tab-plan").setAttribute("aria-pressed", String(!on));
+    document.getElementById("tab-3d").setAttribute("aria-pressed", String(on));
+    document.getElementById("plan-pane").hidden = on; document.getElementById("3d-pane").hidden = !on;
+    history.replaceState(null, "", `#/scans/${scanId}${on ? "?view=3d" : ""}`);
+    if (on && !view3d) {
+      view3d = new View3D(document.getElementById("view3d-host"), { api, blobUrl, scanId, assets: ov.assets, style, hasScene: scan.has_reconstruction, onSelect: (id) => select(id, true),
+        open: (id) => { location.hash = `#/scans/${scanId}/assets/${id}`; } });
+      await view3d.start();
+      view3d.setVisible(new Set(visible().map((a) => a.id)));
+      if (selected != null) view3d.select(selected);
+    }
+  };
+  document.getElementById("tab-plan").addEventListener("click", () => show3d(false));
+  document.getElementById("tab-3d").addEventListener("click", () => show3d(true));
+  document.querySelector(".downloads").addEventListener("click", async (ev) => {
+    const b = ev.target.closest("button[data-export]"); if (!b) return;
+    const msg = document.getElementById("dl-msg"); msg.textContent = `Preparing ${b.textContent}…`;
+    try {
+      const r = await api(b.dataset.export === "result" ? `/v1/scans/${scanId}/result` : `/v1/scans/${scanId}/exports/${b.dataset.export}`, { raw: true });
+      const cd = r.headers.get("Content-Disposition") || "";
+      const name = decodeURIComponent((cd.match(/filename\*=UTF-8''([^;]+)/i) || [])[1] || "") || (cd.match(/filename="([^"]+)"/) || [])[1] || `${scan.name}-${b.dataset.export}`;
+      const a = document.createElement("a"); a.href = URL.createObjectURL(await r.blob()); a.download = name; document.body.append(a); a.click(); a.remove();
+      msg.textContent = `Downloaded ${name}`;
+    } catch (e) { msg.innerHTML = `<span class="error">${esc(b.textContent)}: ${esc(e.message)}</span>`; }
+  });
+  apply();
+  performance.mark("scan-painted");
+  document.body.dataset.scanPaintMs = String(Math.round(performance.now() - t0));
+  if (tab === "3d") show3d(true);
+  if (scan.has_reconstruction) optional(api(`/v1/scans/${scanId}/camera-path`)).then((p) => { if (p) { path = p; drawPlan(visible()); } }).catch(() => {});
+}
+
+// -- an asset ---------------------------------------------------------------------------------------------------
+function drawSighting(canvas, img, bbox, label) {
+  canvas.width = img.naturalWidth; canvas.height = img.naturalHeight;
+  const g = canvas.getContext("2d"); g.drawImage(img, 0, 0); canvas.dataset.drawn = "1";
+  const [x, y, w, h] = bbox, lw = Math.max(2, img.naturalWidth / 160);
+  g.lineWidth = lw; g.strokeStyle = "#ffeb3b"; g.strokeRect(x, y, w, h);
+  g.lineWidth = lw / 2; g.strokeStyle = "#000"; g.strokeRect(x - lw, y - lw, w + 2 * lw, h + 2 * lw);
+}
+
+async function renderAsset(scanId, oid) {
+  const main = $main();
+  main.innerHTML = `<p class="muted">Loading asset ${oid}…</p>`;
+  const [scan, a] = await Promise.all([api(`/v1/scans/${scanId}`), api(`/v1/scans/${scanId}/assets/${oid}`)]);
+  const job = `job=${a.job_id}`;
+  const [evidence, rooms, changes, checks] = await Promise.all([
+    a.evidence_url ? optional(api(`/v1/scans/${scanId}/assets/${oid}/evidence?${job}`)) : null,
+    a.room ? optional(api(`/v1/scans/${scanId}/rooms/${encodeURIComponent(a.room)}?${job}`)) : null,
+    a.change !== undefined ? a.change : apiHas("/v1/scans/{scan_id}/assets/{object_id}/changes").then((y) => y ? optional(api(`/v1/scans/${scanId}/assets/${oid}/changes?${job}`)) : null),
+    a.checks !== undefined ? a.checks : apiHas("/v1/scans/{scan_id}/assets/{object_id}/checks").then((y) => y ? optional(api(`/v1/scans/${scanId}/assets/${oid}/checks?${job}`)) : null)]);
+  const ob = a.obox, d = (v) => `${v.toFixed(2)} m`;
+  const dims = ob ? `${d(ob.size[0])} × ${d(ob.size[1])} × ${d(ob.size[2])} (length × width × height), yaw ${ob.yaw_deg.toFixed(1)}°`
+    : `${d(a.box.max[0] - a.box.min[0])} × ${d(a.box.max[1] - a.box.min[1])} × ${d(a.box.max[2] - a.box.min[2])} (axis-aligned box, scan frame)`;
+  const sightings = evidence?.sightings?.length ? evidence.sightings : a.views;
+  const scores = Object.entries(a.label_scores || {}).sort((p, q) => q[1] - p[1]);
+  const listOf = (v) => Array.isArray(v) ? v : v && Array.isArray(v.items) ? v.items : v ? [v] : [];
+  main.innerHTML = `
+  <nav aria-label="Breadcrumb"><a href="#/">Scans</a> › <a href="#/scans/${esc(scanId)}">${esc(scan.name)}</a> › asset ${oid}</nav>
+  <article class="card" data-testid="asset-detail" aria-labelledby="asset-h">
+    <h1 id="asset-h">Asset ${oid}: ${esc(a.label)}</h1>
+    <dl class="facts">
+      <dt>Class</dt><dd>${esc(a.label)}</dd>
+      <dt>Confidence</dt><dd>${a.confidence.toFixed(3)}${scores.length > 1 ? ` <span class="muted">(votes: ${scores.map(([l, s]) => `${esc(l)} ${(+s).toFixed(2)}`).join(", ")})</span>` : ""}</dd>
+      <dt>Storey</dt><dd>${esc(a.storey || "—")}</dd>
+      <dt>Room</dt><dd>${a.room ? `${esc(rooms?.name || a.room)} <span class="muted">(${esc(a.room)})</span>` : (a.obox ? "not in a room" : '<span class="muted">no register yet</span>')}</dd>
+      <dt>Dimensions</dt><dd>${dims}</dd>
+      <dt>Centre</dt><dd>${(a.building_center || a.center).map((v) => v.toFixed(2)).join(", ")} <span class="muted">${a.building_center ? "(building frame, m)" : "(scan frame)"}</span></dd>
+      <dt>Id across re-scans</dt><dd>${a.global_id ? `<code>${esc(a.global_id)}</code>` : '<span class="muted">none yet (the register gives one)</span>'}</dd>
+      <dt>Change since baseline</dt><dd>${changes ? esc(typeof changes === "string" ? changes : changes.status || changes.change || JSON.stringify(changes)) : '<span class="muted">no baseline comparison for this scan</span>'}</dd>
+      <dt>Masks, Gaussians</dt><dd>${a.n_masks}, ${a.n_gaussians}</dd>
+    </dl>
+    <h2>Inspection checks</h2>
+    ${listOf(checks).length ? `<table><thead><tr><th scope="col">Check</th><th scope="col">Result</th><th scope="col">Detail</th></tr></thead><tbody>${listOf(checks).map((c) => `<tr><td>${esc(c.name || c.check || c.id || "check")}</td><td>${esc(c.result ?? c.status ?? (c.passed === true ? "pass" : c.passed === false ? "fail" : ""))}</td><td>${esc(c.detail || c.message || "")}</td></tr>`).join("")}</tbody></table>` : `<p class="muted">No inspection checks for this asset.</p>`}
+    <h2>Evidence</h2>
+    <div class="crops" id="crops">${evidence?.best_view?.crop_url ? `<figure><img id="crop" alt="Evidence crop of asset ${oid} (${esc(a.label)}) from view ${esc(evidence.best_view.view)}"><figcaption>best view ${esc(evidence.best_view.view)}, score ${evidence.best_view.score.toFixed(2)}</figcaption></figure>` : ""}
+      ${a.thumbnail_url && !evidence?.best_view?.crop_url ? `<figure><img id="thumb" alt="Thumbnail of asset ${oid}"><figcaption>thumbnail</figcaption></figure>` : ""}</div>
+    <h2>Sightings (${sightings.length})</h2>
+    <div class="crops" id="sightings">${sightings.map((s, i) => `<figure><canvas id="s-${i}" role="img" aria-label="View ${esc(s.view)} with the asset's box drawn"></canvas><figcaption>${esc(s.view)} · box ${s.bbox.map((v) => Math.round(v)).join(", ")}${s.score != null ? ` · score ${(+s.score).toFixed(2)}` : ""}</figcaption></figure>`).join("") || '<p class="muted">No sightings recorded.</p>'}</div>
+    ${evidence?.source_frame ? `<p class="muted">Source 360° frame ${esc(evidence.source_frame.frame)}${evidence.source_frame.time_s != null ? ` at ${evidence.source_frame.time_s.toFixed(1)} s` : ""}.</p>` : ""}
+    <p><a href="#/scans/${esc(scanId)}">Back to the scan</a> · <a href="#/scans/${esc(scanId)}?view=3d">Show in 3D</a></p>
+  </article>`;
+  if (evidence?.best_view?.crop_url) { const u = new URL(evidence.best_view.crop_url); blobUrl(u.pathname + u.search).then((b) => { document.getElementById("crop").src = b; }).catch(() => {}); }
+  if (a.thumbnail_url && !evidence?.best_view?.crop_url) { const u = new URL(a.thumbnail_url); blobUrl(u.pathname + u.search).then((b) => { document.getElementById("thumb").src = b; }).catch(() => {}); }
+  const imgs = {};
+  sightings.slice(0, 24).forEach((s, i) => {
+    imgs[s.view] = imgs[s.view] || optional(blobUrl(`/v1/scans/${scanId}/views/${encodeURIComponent(s.view)}/image`));
+    imgs[s.view].then((url) => {
+      const c = document.getElementById(`s-${i}`); if (!c) return;
+      if (!url) { c.replaceWith(Object.assign(document.createElement("p"), { className: "muted", textContent: "no image stored for this view" })); return; }
+      const img = new Image(); img.onload = () => drawSighting(c, img, s.bbox, a.label); img.src = url;
+    }).catch(() => {});
+  });
+}
+
+// -- start ------------------------------------------------------------------------------------------------------
+document.getElementById("sign-out").addEventListener("click", () => signOut("Signed out."));
+window.addEventListener("hashchange", route);
+route();

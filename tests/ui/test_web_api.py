@@ -1,0 +1,84 @@
+"""The web app's routes: `/` and its static files (no data in them, nothing shadowed), and the
+read-only helpers under /v1 (overview, camera path, points, Gaussians, view images) with the
+same key and ownership checks as the rest of the API."""
+
+import pytest
+
+from scenes import large_scan, small_scan
+
+
+@pytest.fixture
+def small(api, settings, auth, tmp_path):
+    client, app = api
+    return small_scan(client, app, settings, auth, tmp_path)
+
+
+def test_index_and_static_files_hold_no_data_and_shadow_nothing(api):
+    client, _ = api
+    r = client.get("/")
+    assert r.status_code == 200 and "text/html" in r.headers["content-type"]
+    assert 'src="/web/app.js"' in r.text and "default-src 'self'" in r.headers["content-security-policy"]
+    for path in ("/web/app.js", "/web/view3d.js", "/web/style.css", "/web/vendor/gsplat/gsplat-1.2.9.es.js",
+                 "/web/vendor/gsplat/LICENSE"):
+        assert client.get(path).status_code == 200, path
+    assert client.get("/health").json() == {"status": "ok"}
+    assert client.get("/docs").status_code == 200 and client.get("/openapi.json").status_code == 200
+    assert client.get("/v1/scans").status_code == 401  # the API still answers (and still wants a key)
+    assert client.get("/web/../app.py").status_code == 404
+    for path in ("/web/app.js", "/web/view3d.js", "/"):  # offline: nothing from another host
+        body = client.get(path).text
+        assert "http://" not in body and "https://" not in body, path
+
+
+def test_overview_camera_path_points_and_images(api, auth, small):
+    client, _ = api
+    sid, cb = small
+    ov = client.get(f"/v1/scans/{sid}/overview", headers=auth).json()
+    assert ov["job_id"] == cb and ov["register"] and ov["frame"] == {"kind": "building"}
+    assert [a["id"] for a in ov["assets"]] == [1, 2, 3]
+    assert {a["id"]: a["room"] for a in ov["assets"]} == {1: "L0-R01", 2: "L0-R02", 3: None}
+    assert ov["by_label"] == {"door": 1, "window": 1, "fire extinguisher": 1}
+    assert ov["by_room"] == {"L0-R01": 1, "L0-R02": 1} and ov["unassigned"] == 1
+    assert [r["id"] for r in ov["rooms"]] == ["L0-R01", "L0-R02"] and ov["storeys"][0]["id"] == "L0"
+    assert ov["assets"][0]["plan"] == pytest.approx([-0.7, 0.0])
+    path = client.get(f"/v1/scans/{sid}/camera-path", headers=auth).json()
+    assert path["views"] == ["v00", "v01", "v02", "v03"] and len(path["plan"]) == 4
+    assert path["world"][0] == pytest.approx([-0.6, 0.0, 0.0])
+    pts = client.get(f"/v1/scans/{sid}/points", params={"limit": 100}, headers=auth).json()
+    assert pts["total"] == 180 and pts["count"] == 100 and len(pts["positions"]) == 300 and len(pts["colors"]) == 300
+    ply = client.get(f"/v1/scans/{sid}/gaussians.ply", headers=auth)
+    assert ply.status_code == 200 and ply.content.startswith(b"ply\n")
+    img = client.get(f"/v1/scans/{sid}/views/v00/image", headers=auth)
+    assert img.status_code == 200 and img.headers["content-type"] == "image/png"
+    assert client.get(f"/v1/scans/{sid}/views/nope/image", headers=auth).status_code == 404
+
+
+def test_helpers_check_the_key_and_the_owner(api, sessions, auth, small):
+    from fixtures import new_key
+
+    client, _ = api
+    sid, _ = small
+    other = new_key(sessions, "someone-else")
+    for path in ("overview", "camera-path", "points", "gaussians.ply", "views/v00/image"):
+        assert client.get(f"/v1/scans/{sid}/{path}").status_code == 401, path
+        assert client.get(f"/v1/scans/{sid}/{path}", headers=other).status_code == 404, path
+
+
+def test_overview_before_a_register_and_before_an_inventory(api, auth, tmp_path):
+    from fixtures import import_fabricated
+
+    client, _ = api
+    sid = import_fabricated(client, auth, tmp_path / "scan")
+    ov = client.get(f"/v1/scans/{sid}/overview", headers=auth).json()
+    assert ov["job_id"] is None and ov["assets"] == [] and not ov["register"]
+    empty = client.post("/v1/scans", json={"name": "empty", "classes": ["door"]}, headers=auth).json()["id"]
+    assert client.get(f"/v1/scans/{empty}/camera-path", headers=auth).status_code == 404
+    assert client.get(f"/v1/scans/{empty}/points", headers=auth).status_code == 404
+
+
+def test_overview_of_1000_assets(api, auth):
+    client, app = api
+    sid, cb = large_scan(client, app, auth)
+    ov = client.get(f"/v1/scans/{sid}/overview", headers=auth).json()
+    assert len(ov["assets"]) == 1000 and sum(ov["by_label"].values()) == 1000 and len(ov["rooms"]) == 8
+    assert sum(ov["by_room"].values()) + ov["unassigned"] == 1000
