@@ -1,0 +1,137 @@
+"""The inspection checks against planted violations (issue #17's targets): precision and
+recall of the failures over every true violation, the planted ones' recall, "cannot decide"
+counted apart.
+
+    python bench/checks.py --size medium --seeds 0,1,2 --work /tmp/checks
+
+Each scan is generated once under --work (corridor preset, paper detector noise, the
+--violations planted), then the default codebook, the register, the checks and the
+evaluation run on it; a step whose output is already there is not redone, so an interrupted
+run resumes. Writes bench/results/checks.json ("runs" per scan, "pooled" over them,
+"criteria" with each target, its figure and whether it is met) and prints a table.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "shared"))
+
+from splatscan.checks.run import CheckParams, run_checks  # noqa: E402
+from splatscan.codebook.build import CodebookParams, run_codebook  # noqa: E402
+from splatscan.evaluate.run import run_evaluation  # noqa: E402
+from splatscan.register.run import run_register  # noqa: E402
+from splatscan.synthetic.generate import generate_scan  # noqa: E402
+
+RESULTS = Path(__file__).resolve().parent / "results" / "checks.json"
+TARGETS = {"precision": (">=", 0.95), "recall": (">=", 0.95), "planted_recall": (">=", 1.0)}
+
+
+def run_one(work: Path, preset: str, size: str, seed: int, violations: str) -> dict:
+    scan = work / f"{preset}-{size}-s{seed}-v"
+    out = work / f"{preset}-{size}-s{seed}-v-out"
+    t = {}
+    if not (scan / "synth_summary.json").is_file():
+        t0 = time.perf_counter()
+        generate_scan(scan, preset, size, seed, "paper", contact_sheet=False, overwrite=True, violations=violations)
+        t["synth_s"] = time.perf_counter() - t0
+    if not (out / "codebook.json").is_file():
+        t0 = time.perf_counter()
+        run_codebook(scan, out, CodebookParams.from_preset("default"))
+        t["codebook_s"] = time.perf_counter() - t0
+    if not (out / "register" / "register.json").is_file():
+        t0 = time.perf_counter()
+        run_register(scan, out)
+        t["register_s"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    summary = run_checks(scan, out, CheckParams())
+    t["checks_s"] = time.perf_counter() - t0
+    metrics = run_evaluation(scan, out, plot=False)
+    c = metrics["checks"]
+    gt = json.loads((scan / "gt" / "violations.json").read_text())
+    views = json.loads((scan / "synth_summary.json").read_text())["views"]
+    per_rule = {k: {f: v[f] for f in ("n_true", "n_failing", "found", "missed", "false_failures", "cannot_decide",
+                                      "planted", "precision", "recall")} | {
+                    "missed_objects": v.get("missed_objects", []), "false_failure_assets": v.get("false_failure_assets", [])}
+                for k, v in c["per_rule"].items()}
+    return {"scan": scan.name, "preset": preset, "size": size, "seed": seed, "views": views,
+            "violations_requested": violations, "planted": gt["planted"],
+            "association_f1": metrics["association"]["pooled"]["f1"], "matched_objects": c["matched_objects"],
+            "precision": c["precision"], "recall": c["recall"], "found": c["found"], "missed": c["missed"],
+            "false_failures": c["false_failures"], "cannot_decide": c["cannot_decide"], "planted_found": c["planted"],
+            "per_rule": per_rule, "checks_summary": summary["items"],
+            "timings_s": {**{k: round(v, 1) for k, v in t.items()}, **summary["timings_s"]}}
+
+
+def pooled(runs: list[dict]) -> dict:
+    f = sum(r["found"] for r in runs)
+    m = sum(r["missed"] for r in runs)
+    fp = sum(r["false_failures"] for r in runs)
+    pn = sum(r["planted_found"]["n"] for r in runs)
+    pf = sum(r["planted_found"]["found"] for r in runs)
+    rules = sorted({k for r in runs for k in r["per_rule"]})
+    per_rule = {}
+    for k in rules:
+        rs = [r["per_rule"][k] for r in runs if k in r["per_rule"]]
+        a, b, c = (sum(x[f] for x in rs) for f in ("found", "missed", "false_failures"))
+        per_rule[k] = {"found": a, "missed": b, "false_failures": c,
+                       "precision": round(a / (a + c), 4) if a + c else None,
+                       "recall": round(a / (a + b), 4) if a + b else None,
+                       "cannot_decide_on_violations": sum(x["cannot_decide"]["on_violations"] for x in rs),
+                       "cannot_decide_on_compliant": sum(x["cannot_decide"]["on_compliant"] for x in rs),
+                       "planted": {"n": sum(x["planted"]["n"] for x in rs), "found": sum(x["planted"]["found"] for x in rs)}}
+    return {"found": f, "missed": m, "false_failures": fp, "precision": round(f / (f + fp), 4) if f + fp else None,
+            "recall": round(f / (f + m), 4) if f + m else None,
+            "planted_recall": round(pf / pn, 4) if pn else None, "planted": {"n": pn, "found": pf},
+            "cannot_decide": {k: sum(r["cannot_decide"][k] for r in runs) for k in runs[0]["cannot_decide"]},
+            "per_rule": per_rule}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--preset", default="corridor")
+    ap.add_argument("--size", default="medium")
+    ap.add_argument("--seeds", default="0,1,2")
+    ap.add_argument("--violations", default="mounting=1,travel=1,sign=2,obstruction=2")
+    ap.add_argument("--work", type=Path, default=Path("/tmp/splatscan-checks-bench"))
+    ap.add_argument("--note", default="")
+    ap.add_argument("--results", type=Path, default=RESULTS)
+    args = ap.parse_args()
+    runs = []
+    for seed in [int(s) for s in args.seeds.split(",")]:
+        t0 = time.perf_counter()
+        runs.append(run_one(args.work, args.preset, args.size, seed, args.violations))
+        r = runs[-1]
+        print(f"{r['scan']}: P {r['precision']} R {r['recall']} (found {r['found']}, missed {r['missed']}, false "
+              f"{r['false_failures']}, cannot decide {r['cannot_decide']}), planted {r['planted_found']} "
+              f"[{time.perf_counter() - t0:.0f} s]", flush=True)
+    p = pooled(runs)
+    criteria = {}
+    for k, (op, target) in TARGETS.items():
+        v = p[k]
+        criteria[k] = {"target": f"{op} {target}", "value": v,
+                       "met": v is not None and (v >= target if op == ">=" else v <= target)}
+    doc = {"bench": "checks", "preset": args.preset, "size": args.size, "seeds": args.seeds, "noise": "paper",
+           "codebook": "default", "violations": args.violations, "note": args.note,
+           "criteria": criteria, "pooled": p, "runs": runs}
+    args.results.parent.mkdir(parents=True, exist_ok=True)
+    args.results.write_text(json.dumps(doc, indent=1))
+    print(f"\n{'rule':32s} {'found':>5s} {'missed':>6s} {'false':>5s} {'P':>6s} {'R':>6s} {'cd viol':>7s} "
+          f"{'cd ok':>5s} {'planted':>8s}")
+    for k, v in p["per_rule"].items():
+        print(f"{k:32s} {v['found']:5d} {v['missed']:6d} {v['false_failures']:5d} {str(v['precision']):>6s} "
+              f"{str(v['recall']):>6s} {v['cannot_decide_on_violations']:7d} {v['cannot_decide_on_compliant']:5d} "
+              f"{v['planted']['found']:>3d}/{v['planted']['n']:<3d}")
+    print(f"{'pooled':32s} {p['found']:5d} {p['missed']:6d} {p['false_failures']:5d} {str(p['precision']):>6s} "
+          f"{str(p['recall']):>6s}   planted recall {p['planted_recall']}")
+    for k, c in criteria.items():
+        print(f"{k}: {c['value']} (target {c['target']}) {'met' if c['met'] else 'NOT met'}")
+    print(f"wrote {args.results}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,1 @@
+"""The checks worker service: consumes the checks queue (`python -m services.checks`)."""
