@@ -1,0 +1,186 @@
+"""Re-scan comparison benchmark (issue #16): synthetic base + re-scan pairs, the codebook on both,
+`splatscan compare` and its evaluation; bench/results/rescan.json and a printed table.
+
+    python bench/rescan.py --presets corridor office --seeds 0 1 2 --size medium --work /tmp/rsb
+
+Each pair: the base scan (preset, size, seed, paper noise), a re-scan of it (seed + 100) with
+10 % of its objects changed (at least one of each kind: moved, removed, added, swapped), the
+default codebook on both, then the comparison (registration included, timed) and its scoring
+(splatscan.evaluate.changes). Scans and results already under --work are reused.
+Criteria (issue #16): registration <= 5 cm and <= 0.5°; change precision and recall >= 0.90 per
+class with ground truth; unchanged reported as moved <= 3 %; the comparison under 60 s.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import resource
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def change_counts(n_objects: int) -> dict[str, int]:
+    n = max(4, round(0.1 * n_objects))
+    kinds = ["moved", "removed", "added", "swapped"]
+    out = {k: n // 4 for k in kinds}
+    for i in range(n - 4 * (n // 4)):
+        out[kinds[i]] += 1
+    return out
+
+
+def prepare(work: Path, preset: str, size: str, seed: int) -> tuple[Path, Path, Path, Path, dict]:
+    from splatscan.codebook.build import CodebookParams, run_codebook
+    from splatscan.scene import ScanDir
+    from splatscan.synthetic.generate import generate_scan
+    from splatscan.synthetic.rescan import plan_rescan
+
+    tag = f"{preset}-s{seed}" if size == "medium" else f"{preset}-{size}-s{seed}"
+    base, new = work / tag, work / f"{tag}-rescan"
+    if not (base / "synth_summary.json").is_file():
+        generate_scan(base, preset=preset, size=size, seed=seed, noise="paper", contact_sheet=False, overwrite=True)
+    n_objects = len(json.loads((base / "gt" / "objects.json").read_text()))
+    changes = change_counts(n_objects)
+    if not (new / "synth_summary.json").is_file():
+        plan = plan_rescan(base, changes, seed + 100)
+        generate_scan(new, preset=preset, size=size, seed=seed + 100, noise="paper", contact_sheet=False,
+                      overwrite=True, rescan=plan)
+    outs = []
+    for scan in (base, new):
+        out = Path(str(scan) + "-out")
+        if not (out / "codebook.json").is_file():
+            run_codebook(scan, out, CodebookParams(), detection_views=ScanDir(scan).detection_views())
+        outs.append(out)
+    return base, outs[0], new, outs[1], {"objects": n_objects, "requested": changes}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--presets", nargs="+", default=["corridor", "office"])
+    ap.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
+    ap.add_argument("--size", default="medium")
+    ap.add_argument("--work", type=Path, default=Path("/tmp/rsb"))
+    ap.add_argument("--out", type=Path, default=ROOT / "bench" / "results" / "rescan.json")
+    ap.add_argument("--reuse-registration", action="store_true", help="where --work already holds this pair's "
+                    "comparison (cmp-*/changes.json of a full run), reuse its transform and its timings and rerun only "
+                    "the matching and verification (recorded per run as registration_reused)")
+    ap.add_argument("--only-ready", action="store_true", help="skip the pairs whose scans and results are not all "
+                    "under --work yet (listed in the JSON as not run)")
+    args = ap.parse_args()
+    from splatscan.compare.params import CompareParams
+    from splatscan.compare.run import run_comparison
+    from splatscan.evaluate.changes import run_change_evaluation
+
+    runs, skipped = [], []
+    for seed in args.seeds:
+        for preset in args.presets:
+            tag = f"{preset}-s{seed}" if args.size == "medium" else f"{preset}-{args.size}-s{seed}"
+            need = [args.work / f"{tag}{x}" / f for x, f in (("-out", "codebook.json"), ("-rescan-out", "codebook.json"))]
+            if args.only_ready and not all(p.is_file() for p in need):
+                skipped.append({"preset": preset, "seed": seed, "reason": "scans or results not ready in time"})
+                continue
+            base, bres, new, nres, info = prepare(args.work, preset, args.size, seed)
+            out = args.work / f"cmp-{preset}-{args.size}-s{seed}"
+            reused = None
+            if args.reuse_registration and (out / "changes.json").is_file():
+                reused = json.loads((out / "changes.json").read_text())
+                if "bench" not in reused:
+                    reused = None
+            if reused is not None:
+                import numpy as np
+
+                import splatscan.compare.align as align
+                import splatscan.compare.run as crun
+
+                t = reused["transform"]
+                real = align.register_similarity
+
+                def fixed(*a, **k):
+                    q = {k2: v for k2, v in t.items() if k2 not in ("R", "t", "s", "convention")}
+                    return align.Similarity(t["s"], np.asarray(t["R"]), np.asarray(t["t"])), q
+                crun_align = align
+                crun_align.register_similarity = fixed
+                summary = run_comparison(base, bres, new, nres, out, CompareParams())
+                crun_align.register_similarity = real
+                del crun
+                wall, cpu = reused["bench"]["compare_wall_s"], reused["bench"]["compare_cpu_s"]
+                summary["timings_s"] = reused["timings_s"]
+            else:
+                r0 = resource.getrusage(resource.RUSAGE_SELF)
+                t0 = time.perf_counter()
+                summary = run_comparison(base, bres, new, nres, out, CompareParams())
+                wall = time.perf_counter() - t0
+                r1 = resource.getrusage(resource.RUSAGE_SELF)
+                cpu = (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
+            doc_out = json.loads((out / "changes.json").read_text())
+            if reused is not None:
+                doc_out["timings_s"] = reused["timings_s"]
+            doc_out["bench"] = {"compare_wall_s": round(wall, 2), "compare_cpu_s": round(cpu, 2),
+                                "registration_reused": reused is not None}
+            (out / "changes.json").write_text(json.dumps(doc_out, indent=1))
+            m = run_change_evaluation(new, out)
+            gt = json.loads((new / "gt" / "changes.json").read_text())
+            runs.append({"preset": preset, "size": args.size, "seed": seed, **info,
+                         "placed": {k: sum(r["class"] == k for r in gt["changes"]) for k in
+                                    ("moved", "removed", "added", "swapped", "unchanged")},
+                         "frame_scale": 1 / gt["transform"]["s"],
+                         "compare_wall_s": round(wall, 2), "compare_cpu_s": round(cpu, 2),
+                         "registration_reused": reused is not None,
+                         "load_avg_1min_after": round(os.getloadavg()[0], 2),
+                         "timings_s": summary["timings_s"], "registration": m["registration"],
+                         "changes": m["changes"], "mapping": m["mapping"], "predicted": m["predicted"]})
+            print(f"{preset} s{seed}: reg {m['registration']['translation_error_m'] * 100:.2f} cm "
+                  f"{m['registration']['rotation_error_deg']:.3f}°, " + ", ".join(
+                      f"{c} P={m['changes'][c]['precision']} R={m['changes'][c]['recall']} "
+                      f"Ro={m['changes'][c]['recall_observed']}" for c in ("moved", "removed", "added", "relabelled"))
+                  + f", wall {wall:.1f} s (cpu {cpu:.1f} s)", flush=True)
+    pooled = {}
+    for c in ("moved", "removed", "added", "relabelled"):
+        tp = sum(r["changes"][c]["tp"] for r in runs)
+        pred = sum(r["changes"][c]["predicted"] for r in runs)
+        sup = sum(r["changes"][c]["support"] for r in runs)
+        obs = sum(r["changes"][c]["support_observed"] for r in runs)
+        found_obs = sum(round((r["changes"][c]["recall_observed"] or 0) * r["changes"][c]["support_observed"])
+                        for r in runs)
+        pooled[c] = {"precision": round(tp / pred, 4) if pred else None, "recall": round(tp / sup, 4) if sup else None,
+                     "recall_observed": round(found_obs / obs, 4) if obs else None, "tp": tp, "predicted": pred,
+                     "support": sup, "support_observed": obs}
+    moved = sum(r["changes"]["unchanged_as_moved"]["moved"] for r in runs)
+    pairs = sum(r["changes"]["unchanged_as_moved"]["pairs"] for r in runs)
+    worst = {"translation_error_m": max(r["registration"]["translation_error_m"] for r in runs),
+             "max_error_m": max(r["registration"]["max_error_m"] for r in runs),
+             "rotation_error_deg": max(r["registration"]["rotation_error_deg"] for r in runs),
+             "scale_error": max(r["registration"]["scale_error"] for r in runs)}
+    criteria = {
+        "registration_le_5cm_0.5deg": worst["translation_error_m"] <= 0.05 and worst["max_error_m"] <= 0.05
+        and worst["rotation_error_deg"] <= 0.5,
+        "precision_recall_ge_0.90_per_class": {c: (v["precision"] is not None and v["precision"] >= 0.9
+                                                   and v["recall"] is not None and v["recall"] >= 0.9)
+                                               for c, v in pooled.items() if v["support"]},
+        "precision_recall_observed_ge_0.90_per_class": {
+            c: (v["precision"] is not None and v["precision"] >= 0.9 and v["recall_observed"] is not None
+                and v["recall_observed"] >= 0.9) for c, v in pooled.items() if v["support_observed"]},
+        "unchanged_as_moved_le_3pct": (moved / pairs if pairs else 0.0) <= 0.03,
+        "compare_under_60s_wall": max(r["compare_wall_s"] for r in runs) < 60,
+        "compare_under_60s_cpu": max(r["compare_cpu_s"] for r in runs) < 60,
+    }
+    doc = {"benchmark": "rescan", "size": args.size, "presets": args.presets, "seeds": args.seeds,
+           "noise": "paper", "codebook": "default preset",
+           "machine": f"{os.cpu_count()} cores shared with other jobs (load average in each run)",
+           "runs": runs, "not_run": skipped, "pooled": pooled,
+           "unchanged_as_moved": {"rate": round(moved / pairs, 4) if pairs else None, "moved": moved, "pairs": pairs},
+           "registration_worst": worst, "criteria": criteria,
+           "notes": "recall counts every ground-truth change; recall_observed only those whose objects the two "
+                    "codebooks hold (an object the codebook never made cannot be compared). gt 'swapped' is "
+                    "scored as the predicted 'relabelled'."}
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps(doc, indent=1))
+    print(json.dumps({"pooled": pooled, "unchanged_as_moved": doc["unchanged_as_moved"], "worst": worst,
+                      "criteria": criteria}, indent=1))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,1 @@
+"""The comparison worker: re-scans compared with their baseline (docs/rescans.md)."""

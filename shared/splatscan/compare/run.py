@@ -1,0 +1,304 @@
+"""The comparison stage: BASE scan + result, NEW scan + result -> OUT/changes.json (docs/rescans.md).
+
+``run_comparison(base_scan, base_result, new_scan, new_result, out_root, params, progress)``
+aligns NEW to BASE (``splatscan.compare.align``), matches the assets of the classes both scans
+share (``splatscan.compare.match``), carries the base's asset ids forward and writes
+``changes.json``, ``changes.csv`` and ``changes_floorplan.png``. The codebook.json files are
+read, never rewritten.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from splatscan.compare.params import CompareParams
+from splatscan.errors import FormatError, InputError
+from splatscan.progress import ProgressFn, no_progress
+
+CHANGES_FORMAT = "splatscan-changes/1"
+CHANGES_FILE = "changes.json"
+FIGURE_FILE = "changes_floorplan.png"
+CSV_FILE = "changes.csv"
+
+
+def _result(scan_root: Path, result: Path, which: str) -> dict:
+    from splatscan.inventory import read_codebook
+
+    if result is None or not Path(result).is_dir():
+        raise InputError(f"the {which} scan {scan_root} has no result at {result}: run the codebook stage on it "
+                         f"first (`splatscan codebook {scan_root} --out RESULT`)")
+    if not (Path(result) / "codebook.json").is_file():
+        raise InputError(f"{result}: no codebook.json — the {which} scan has no result yet "
+                         f"(run `splatscan codebook {scan_root} --out {result}`)")
+    return read_codebook(result)
+
+
+def _groups(result: Path) -> dict[int, np.ndarray] | None:
+    path = Path(result) / "object_gaussians.npz"
+    if not path.is_file():
+        return None
+    try:
+        with np.load(path) as z:
+            return {int(k): np.asarray(z[k], np.int64) for k in z.files}
+    except (OSError, ValueError) as exc:
+        raise FormatError(path, f"not a readable npz ({exc})") from exc
+
+
+def _register(result: Path):
+    from splatscan.register.model import has_register, read_register
+
+    return read_register(result) if has_register(result) else None
+
+
+def _scan(root) -> "object":
+    from splatscan.scene import ScanDir
+
+    root = Path(root)
+    if not (root / "scan.json").is_file():
+        raise InputError(f"{root}: not a scan directory (no scan.json)")
+    return ScanDir(root)
+
+
+def run_comparison(base_scan: str | Path, base_result: str | Path, new_scan: str | Path, new_result: str | Path,
+                   out_root: str | Path, params: CompareParams = CompareParams(),
+                   progress: ProgressFn = no_progress) -> dict:
+    """Compare NEW (a re-scan) with BASE; writes OUT/changes.json and returns a summary."""
+    from splatscan.compare.align import Similarity, median_size, register_similarity, static_points
+    from splatscan.compare.match import assets_of, match_assets
+
+    t0 = time.perf_counter()
+    timings: dict[str, float] = {}
+    base_scan, new_scan = Path(base_scan), Path(new_scan)
+    base_result = Path(base_result) if base_result is not None else None
+    new_result = Path(new_result) if new_result is not None else None
+    out_root = Path(out_root)
+    bscan, nscan = _scan(base_scan), _scan(new_scan)
+    bcb = _result(base_scan, base_result, "baseline")
+    ncb = _result(new_scan, new_result, "new")
+    for r in (base_result, new_result):
+        if out_root.resolve() == r.resolve():
+            raise InputError(f"--out {out_root} must not be a result directory (codebook.json stays as written)")
+    progress(0.02, "reading the splats")
+    bg, ng = bscan.gaussians(), (nscan.gaussians() if new_scan.resolve() != base_scan.resolve() else None)
+    ng = ng if ng is not None else bg
+    bgroups, ngroups = _groups(base_result), _groups(new_result)
+    timings["load"] = time.perf_counter() - t0
+
+    def excluded(groups):
+        if not groups:
+            return None
+        return np.unique(np.concatenate([v for v in groups.values()])) if groups else None
+
+    progress(0.15, "registering the new scan to the baseline")
+    t1 = time.perf_counter()
+    bpts = static_points(bg, excluded(bgroups))
+    npts = static_points(ng, excluded(ngroups))
+    scale_prior = median_size(bg) / max(median_size(ng), 1e-12)
+    sim, quality = register_similarity(bpts, npts, scale_prior, params)
+    timings["registration"] = time.perf_counter() - t1
+    progress(0.8, "matching assets")
+
+    shared = [c for c in bscan.classes if c in set(nscan.classes)]
+    base_only = [c for c in bscan.classes if c not in set(nscan.classes)]
+    new_only = [c for c in nscan.classes if c not in set(bscan.classes)]
+    base_assets = assets_of(bcb, bgroups, bg.means, lambda p: np.asarray(p, np.float64))
+    new_assets = assets_of(ncb, ngroups, ng.means, sim.apply)
+    ignored = []
+
+    def keep(assets, side):
+        out = []
+        for a in assets:
+            if a.label not in shared:
+                ignored.append({"side": side, "id": a.id, "label": a.label, "reason": "class not in both scans"})
+            elif a.n_masks < params.min_n_masks:
+                ignored.append({"side": side, "id": a.id, "label": a.label,
+                                "reason": f"seen in {a.n_masks} < {params.min_n_masks} masks"})
+            else:
+                out.append(a)
+        return out
+
+    records = match_assets(keep(base_assets, "base"), keep(new_assets, "new"), params)
+    timings["matching"] = time.perf_counter() - t0 - timings["load"] - timings["registration"]
+    if params.verify_surfaces:
+        progress(0.85, "checking the changes against the splats")
+        t3 = time.perf_counter()
+        radius = _verify(records, bg, ng, bgroups, ngroups, sim, params)
+        quality["presence_radius"] = round(radius, 4)
+        timings["verification"] = time.perf_counter() - t3
+    # stable ids: a matched or removed asset keeps the base's id; an added one gets the next free one
+    next_id = max([int(o["id"]) for o in bcb["objects"]] or [0]) + 1
+    asset_ids: dict[str, int] = {}
+    for r in records:
+        if r["base_id"] is not None:
+            r["asset_id"] = int(r["base_id"])
+        else:
+            r["asset_id"] = next_id
+            next_id += 1
+        if r["new_id"] is not None:
+            asset_ids[str(r["new_id"])] = r["asset_id"]
+    _rooms(records, base_result, new_result)
+    counts = {c: sum(r["class"] == c for r in records) for c in ("unchanged", "moved", "removed", "added", "relabelled")}
+    doc = {
+        "format": CHANGES_FORMAT,
+        "base": {"scan": str(base_scan.resolve()), "name": bscan.name, "result": str(base_result.resolve())},
+        "new": {"scan": str(new_scan.resolve()), "name": nscan.name, "result": str(new_result.resolve())},
+        "transform": {"R": sim.R.tolist(), "t": sim.t.tolist(), "s": sim.s,
+                      "convention": "x_base = s·R·x_new + t (NEW's world frame to BASE's)", **quality},
+        "params": params.to_dict(),
+        "classes": {"compared": shared, "base_only": base_only, "new_only": new_only},
+        "ignored": ignored,
+        "summary": counts,
+        "changes": records,
+        "asset_ids": asset_ids,
+        "units": "base world units (metres for synthetic scans and scans scaled by the register)",
+    }
+    out_root.mkdir(parents=True, exist_ok=True)
+    progress(0.9, "floor plan")
+    t2 = time.perf_counter()
+    try:
+        from splatscan.compare.figure import plot_changes
+
+        plot_changes(doc, bpts, base_result, out_root / FIGURE_FILE)
+        doc["figure"] = FIGURE_FILE
+    except Exception as exc:  # a picture is a by-product: say why, keep the changes
+        doc["figure_error"] = f"{type(exc).__name__}: {exc}"
+    timings["figure"] = time.perf_counter() - t2
+    timings["total"] = time.perf_counter() - t0
+    doc["timings_s"] = {k: round(v, 3) for k, v in timings.items()}
+    _write_csv(out_root / CSV_FILE, records)
+    tmp = out_root / (CHANGES_FILE + ".tmp")
+    tmp.write_text(json.dumps(doc, indent=1))
+    tmp.replace(out_root / CHANGES_FILE)
+    progress(1.0, "done")
+    return {"out": str(out_root), "summary": counts, "transform": {"s": sim.s, "fitness": quality["fitness"],
+                                                                   "inlier_rmse": quality["inlier_rmse"]},
+            "ignored": len(ignored), "timings_s": doc["timings_s"]}
+
+
+def _verify(records, bg, ng, bgroups, ngroups, sim, params) -> float:
+    """compare.surfaces.verify with both splats in the base frame; returns the radius used."""
+    from splatscan.compare.surfaces import Surfaces, asset_points, median_spacing, verify
+
+    bop, nop = bg.opacities > 0.5, ng.opacities > 0.5
+    bmeans = np.asarray(bg.means, np.float64)
+    nmeans = sim.apply(ng.means) if ng is not bg else bmeans
+    bcol, ncol = np.asarray(bg.base_colors, np.float64), np.asarray(ng.base_colors, np.float64)
+    radius = params.presence_radius or 1.5 * median_spacing(bmeans[bop], seed=params.seed)
+    base_surf = Surfaces(bmeans[bop], bcol[bop])
+    new_surf = base_surf if ng is bg else Surfaces(nmeans[nop], ncol[nop])
+
+    def base_presence(oid):
+        pts, cols = asset_points(bgroups, oid, bmeans, bcol, bop, seed=params.seed)
+        return new_surf.presence(pts, cols, radius, params.presence_colour)
+
+    def new_presence(oid):
+        pts, cols = asset_points(ngroups, oid, nmeans, ncol, nop, seed=params.seed)
+        return base_surf.presence(pts, cols, radius, params.presence_colour)
+
+    verify(records, base_presence, new_presence, params.presence_min)
+    order = {c: k for k, c in enumerate(("moved", "removed", "added", "relabelled", "unchanged"))}
+    records.sort(key=lambda r: (order[r["class"]], r["base_id"] if r["base_id"] is not None else 1 << 30,
+                                r["new_id"] if r["new_id"] is not None else 1 << 30))
+    return radius
+
+
+def _rooms(records: list[dict], base_result: Path, new_result: Path) -> None:
+    """Each record's room in each scan's register (None when a result has none)."""
+    try:
+        breg, nreg = _register(base_result), _register(new_result)
+    except FormatError:
+        breg = nreg = None
+    broom = {a.id: a.room for a in breg.assets} if breg else {}
+    nroom = {a.id: a.room for a in nreg.assets} if nreg else {}
+    for r in records:
+        r["base_room"] = broom.get(r["base_id"]) if r["base_id"] is not None else None
+        r["new_room"] = nroom.get(r["new_id"]) if r["new_id"] is not None else None
+
+
+def _write_csv(path: Path, records: list[dict]) -> None:
+    cols = ["asset_id", "class", "label", "base_label", "base_id", "new_id", "distance_m", "dx", "dy", "dz",
+            "base_room", "new_room"]
+    with path.open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(cols)
+        for r in records:
+            d = r["displacement_m"] or [None, None, None]
+            w.writerow([r["asset_id"], r["class"], r["label"], r["base_label"], r["base_id"], r["new_id"],
+                        r["distance_m"], *d, r.get("base_room"), r.get("new_room")])
+
+
+def read_changes(out_root: str | Path) -> dict:
+    """OUT/changes.json, checked for what readers use."""
+    path = Path(out_root) / CHANGES_FILE
+    if not path.is_file():
+        raise FormatError(path, "file not found", hint="run `splatscan compare` first")
+    try:
+        doc = json.loads(path.read_text())
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise FormatError(path, f"not valid JSON ({exc})") from exc
+    if not isinstance(doc, dict) or doc.get("format") != CHANGES_FORMAT:
+        raise FormatError(path, "wrong format", field="format", expected=f"'{CHANGES_FORMAT}'")
+    for key in ("transform", "changes", "base", "new"):
+        if key not in doc:
+            raise FormatError(path, "missing", field=key)
+    return doc
+
+
+def is_comparison(out_root: str | Path) -> bool:
+    path = Path(out_root) / CHANGES_FILE
+    if not path.is_file():
+        return False
+    try:
+        return json.loads(path.read_text()).get("format") == CHANGES_FORMAT
+    except (OSError, ValueError, AttributeError):
+        return False
+
+
+# --------------------------------------------------------------------------------------------- the stage
+@dataclass(frozen=True)
+class CompareStageParams(CompareParams):
+    """The comparison as a job stage: the matching parameters plus where the baseline is. The
+    API sets ``baseline_scan_id``, ``baseline_job_id`` and ``comparison_id``; the worker fills
+    ``base_scan`` / ``base_result`` with its local copies of them."""
+
+    baseline_scan_id: str = ""
+    """The baseline scan (the API checks it exists and has a result)."""
+    baseline_job_id: str = ""
+    """The baseline's codebook result (its current inventory when the comparison was asked for)."""
+    comparison_id: str = ""
+    """The comparison's id: OUT is ``<result>/comparisons/<comparison_id>/``."""
+    base_scan: str = ""
+    """The baseline scan directory (filled by the worker, or given to ``splatscan run``)."""
+    base_result: str = ""
+    """The baseline's result directory."""
+
+    def matching(self) -> CompareParams:
+        names = set(CompareParams.__dataclass_fields__)
+        return CompareParams(**{k: v for k, v in self.to_dict().items() if k in names})
+
+
+COMPARISONS_DIR = "comparisons"
+
+
+def comparison_dir(out_root: str | Path, comparison_id: str) -> Path:
+    return Path(out_root) / COMPARISONS_DIR / (comparison_id or "latest")
+
+
+def run_comparison_stage(scan_root: str | Path, out_root: str | Path, params: CompareStageParams,
+                         progress: ProgressFn = no_progress) -> dict:
+    """The stage entry: compare the scan (``scan_root``, its result ``out_root``) with the
+    baseline in ``params``; writes ``out_root/comparisons/<comparison_id>/``."""
+    if not params.base_scan or not params.base_result:
+        raise InputError("the comparison needs its baseline: base_scan and base_result (the API's "
+                         "POST /v1/scans/{id}/comparisons names the baseline scan)")
+    out = comparison_dir(out_root, params.comparison_id)
+    summary = run_comparison(params.base_scan, params.base_result, scan_root, out_root, out, params.matching(),
+                             progress)
+    summary["comparison_id"] = params.comparison_id
+    return summary

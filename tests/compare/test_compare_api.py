@@ -1,0 +1,119 @@
+"""Comparisons in the deployment: POST /v1/scans/{id}/comparisons starts the compare stage on its
+own queue; the worker (process_stage → pipeline.run_stage → the publish step) records the changes
+and marks the assets; GET returns them. The comparison itself is replaced by a fabricated one
+here (its own tests are test_compare.py); this runs the service's code path for real."""
+
+import sys
+from pathlib import Path
+
+import pytest
+from sqlalchemy import select
+
+sys.path.insert(0, str(Path(__file__).parents[1] / "services"))
+
+import fabricate  # noqa: E402
+from fixtures import *  # noqa: E402,F401,F403
+from fixtures import import_fabricated  # noqa: E402
+from splatscan import inventory  # noqa: E402
+from splatscan.infra import layout, records  # noqa: E402
+from splatscan.infra.db import Asset, Comparison, Job  # noqa: E402
+from splatscan.infra.storage import put_tree  # noqa: E402
+from splatscan.infra.worker import WorkerContext, process_stage  # noqa: E402
+
+
+def _inventory(app, client, auth, tmp_path, name):
+    sid = import_fabricated(client, auth, tmp_path / name)
+    scan = fabricate.make_scan(tmp_path / f"{name}2")
+    fabricate.make_result(scan, tmp_path / f"{name}-out")
+    recs = inventory.read_inventory(tmp_path / f"{name}-out")
+    with app.state.sessions.begin() as s:
+        job = Job(scan_id=sid, stages=["codebook"], params={}, status="succeeded")
+        s.add(job)
+        s.flush()
+        put_tree(app.state.storage, layout.result_prefix(sid, job.id), tmp_path / f"{name}-out")
+        records.replace_inventory(s, sid, job.id, recs, {})
+        return sid, job.id
+
+
+@pytest.fixture
+def fake_compare(monkeypatch):
+    """run_comparison_stage replaced by one writing a fixed changes.json (and recording its params)."""
+    import splatscan.compare.run as run
+
+    seen = {}
+
+    def stage(scan_root, out_root, params, progress):
+        seen["params"] = params
+        seen["base_scan_exists"] = (Path(params.base_scan) / "scan.json").is_file()
+        seen["base_result_exists"] = (Path(params.base_result) / "codebook.json").is_file()
+        out = run.comparison_dir(out_root, params.comparison_id)
+        out.mkdir(parents=True, exist_ok=True)
+        doc = {"format": run.CHANGES_FORMAT, "base": {"scan": params.base_scan, "name": "b", "result": "r"},
+               "new": {"scan": str(scan_root), "name": "n", "result": str(out_root)},
+               "transform": {"R": [[1, 0, 0], [0, 1, 0], [0, 0, 1]], "t": [0, 0, 0], "s": 1.0, "fitness": 1.0},
+               "classes": {"compared": ["door"], "base_only": [], "new_only": []},
+               "summary": {"unchanged": 1, "moved": 1, "removed": 0, "added": 1, "relabelled": 0},
+               "changes": [{"class": "unchanged", "base_id": 1, "new_id": 1, "asset_id": 1, "label": "door"},
+                           {"class": "moved", "base_id": 2, "new_id": 2, "asset_id": 2, "label": "window",
+                            "displacement_m": [0.5, 0, 0]},
+                           {"class": "added", "base_id": None, "new_id": 3, "asset_id": 4,
+                            "label": "fire extinguisher"}],
+               "figure": run.FIGURE_FILE}
+        import json
+
+        (out / run.CHANGES_FILE).write_text(json.dumps(doc))
+        (out / run.FIGURE_FILE).write_bytes(b"\x89PNG fake")
+        return {"summary": doc["summary"]}
+
+    monkeypatch.setattr(run, "run_comparison_stage", stage)
+    return seen
+
+
+def test_comparison_job_publishes_changes_and_marks_assets(api, auth, settings, tmp_path, fake_compare):
+    client, app = api
+    base, base_job = _inventory(app, client, auth, tmp_path, "base")
+    sid, job_cb = _inventory(app, client, auth, tmp_path, "new")
+    r = client.post(f"/v1/scans/{sid}/comparisons", json={"baseline_scan_id": base}, headers=auth)
+    assert r.status_code == 202, r.text
+    body = r.json()
+    cid, job_id = body["id"], body["job_id"]
+    assert body["status"] == "queued" and body["baseline_job_id"] == base_job and body["result_job_id"] == job_cb
+    assert app.state.enqueuer.sent[-1] == ("compare", job_id)  # its own queue
+    ctx = WorkerContext(app.state.sessions, app.state.storage, settings.work_dir)
+    assert process_stage(ctx, job_id, "compare") is None
+    assert fake_compare["base_scan_exists"] and fake_compare["base_result_exists"]
+    assert fake_compare["params"].baseline_scan_id == base and fake_compare["params"].comparison_id == cid
+    got = client.get(f"/v1/scans/{sid}/comparisons/{cid}", headers=auth).json()
+    assert got["status"] == "succeeded" and got["summary"]["moved"] == 1
+    assert [c["class"] for c in got["changes"]] == ["unchanged", "moved", "added"]
+    assert got["transform"]["s"] == 1.0
+    moved = client.get(f"/v1/scans/{sid}/comparisons/{cid}?change=moved", headers=auth).json()["changes"]
+    assert [c["base_id"] for c in moved] == [2]
+    png = client.get(got["floorplan_url"], headers=auth)
+    assert png.status_code == 200 and png.content.startswith(b"\x89PNG")
+    with app.state.sessions() as s:
+        rows = {a.object_id: a for a in s.scalars(select(Asset).where(Asset.job_id == job_cb))}
+        assert (rows[1].change, rows[1].baseline_asset_id) == ("unchanged", 1)
+        assert (rows[3].change, rows[3].baseline_asset_id) == ("added", None)
+        assert s.get(Comparison, cid).doc["base"]["scan_id"] == base  # no worker paths in the record
+    detail = client.get(f"/v1/scans/{sid}/assets/2", headers=auth).json()
+    assert detail["change"] == "moved" and detail["baseline_asset_id"] == 2
+    listed = client.get(f"/v1/scans/{sid}/comparisons", headers=auth).json()["items"]
+    assert [c["id"] for c in listed] == [cid] and listed[0]["changes"] is None
+
+
+def test_bad_requests_get_clear_answers(api, auth, tmp_path):
+    client, app = api
+    sid, _ = _inventory(app, client, auth, tmp_path, "new")
+    bare = import_fabricated(client, auth, tmp_path / "bare")  # no codebook result
+    r = client.post(f"/v1/scans/{sid}/comparisons", json={"baseline_scan_id": "nope"}, headers=auth)
+    assert r.status_code == 404 and "not found" in r.text
+    r = client.post(f"/v1/scans/{sid}/comparisons", json={"baseline_scan_id": bare}, headers=auth)
+    assert r.status_code == 409 and "has no codebook result" in r.text
+    r = client.post(f"/v1/scans/{bare}/comparisons", json={"baseline_scan_id": sid}, headers=auth)
+    assert r.status_code == 409
+    r = client.post(f"/v1/scans/{sid}/comparisons", json={"baseline_scan_id": sid, "params": {"bogus": 1}},
+                    headers=auth)
+    assert r.status_code == 422 and "bogus" in r.text
+    r = client.get(f"/v1/scans/{sid}/comparisons/xyz", headers=auth)
+    assert r.status_code == 404
