@@ -93,10 +93,21 @@ services:
     image: splatscan/worker-cpu:latest
     command: ["python", "-m", "services.register"]
 
+  checks:
+    <<: *worker
+    image: splatscan/worker-cpu:latest
+    command: ["python", "-m", "services.checks"]
+
   evaluation:
     <<: *worker
     image: splatscan/worker-cpu:latest
     command: ["python", "-m", "services.evaluation"]
+
+  compare:
+    # re-scans compared with their baseline (docs/rescans.md): registration + matching, CPU
+    <<: *worker
+    image: splatscan/worker-cpu:latest
+    command: ["python", "-m", "services.compare"]
 
   watchdog:
     # marks stage runs whose worker died as failed (resumable) and re-sends lost queue messages

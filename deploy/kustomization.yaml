@@ -14,5 +14,7 @@ resources:
   - worker-detection.yaml
   - worker-codebook.yaml
   - worker-register.yaml
+  - worker-checks.yaml
   - worker-evaluation.yaml
+  - worker-compare.yaml
   - watchdog.yaml

@@ -14,8 +14,11 @@ from services.api.middleware import install as install_guards
 from services.api.reads import AsyncReads, ThreadReads
 from services.api.routes import assets, evaluations, jobs, scans
 from services.api.routes import register as register_routes
+from services.api.routes import checks as checks_routes
+from services.api.routes import comparisons as comparison_routes
 from services.api.routes import events as event_routes, webhooks as webhook_routes
 from services.api.routes import keys as keys_routes
+from services.api.routes import web as web_routes
 from splatscan.infra.db import make_engine, make_session_factory
 from splatscan.infra.queue import CeleryEnqueuer, Enqueuer, make_celery
 from splatscan.infra.settings import Settings, get_settings
@@ -48,16 +51,21 @@ def create_app(settings: Settings | None = None, *, enqueuer: Enqueuer | None = 
     app.state.inventory_cache = InventoryCache()
 
     v1 = APIRouter(prefix="/v1")
-    for r in (assets.router, register_routes.router, scans.router, jobs.router, evaluations.router,
+    for r in (assets.router, register_routes.router, checks_routes.router, comparison_routes.router, scans.router,
+              jobs.router,
+              evaluations.router,
               event_routes.router, webhook_routes.router):
         v1.include_router(r)
     v1.include_router(keys_routes.router)
+    v1.include_router(web_routes.router)  # the web app's read-only helpers (overview, camera path, points)
     app.include_router(v1)
     install_guards(app, settings)  # body size limits, per-key rate limits, secret-free logs
 
     @app.get("/health", tags=["health"])
     def health() -> dict:
         return {"status": "ok"}
+
+    web_routes.install(app)  # the browser inventory: `/` and its static files under /web (docs/web.md)
 
     problems.install(app)  # every error as RFC 9457 problem details
     openapi.install(app)  # problem responses and upload bodies declared for every route

@@ -18,9 +18,9 @@ from typing import Literal
 from splatscan.errors import InputError
 
 Signature = Literal["source", "scan", "scan_out", "scan_out_no_params"]
-Input = Literal["video", "scan", "results"]
+Input = Literal["video", "scan", "results", "baseline"]
 Clear = Literal["scan", "results"]
-Publish = Literal["scan", "scan_flags", "inventory", "register", "evaluation"]
+Publish = Literal["scan", "scan_flags", "inventory", "register", "checks", "evaluation", "comparison"]
 
 
 @dataclass(frozen=True)
@@ -36,7 +36,8 @@ class StageSpec:
     ``scan_out_no_params`` fn(scan, out, progress)."""
     inputs: tuple[Input, ...]
     """What a worker downloads before running it: the uploaded ``video``, the ``scan``
-    directory, the job's ``results`` directory."""
+    directory, the job's ``results`` directory, the ``baseline`` scan and its current result
+    (the comparison stage: its params name the baseline scan)."""
     clears: tuple[Clear, ...]
     """What a redelivered task removes from the worker's cache first: the whole ``scan`` (a
     fresh ingestion), the job's ``results``. (Files a killed attempt left in the scan copy,
@@ -46,7 +47,10 @@ class StageSpec:
     """What a finished run uploads and records: changed ``scan`` files; ``scan_flags`` as
     well sets the scan's has_reconstruction / has_masks; ``inventory`` uploads the results and
     replaces the scan's inventory; ``register`` uploads what the register added to the results and
-    records rooms and asset placements; ``evaluation`` uploads the results and records metrics."""
+    records rooms and asset placements; ``checks`` uploads checks.json and checks/ beside the
+    register and records the rule outcomes; ``evaluation`` uploads the results and records metrics;
+    ``comparison`` uploads ``comparisons/<id>/`` beside the compared result and records the changes
+    on the comparison and its assets (docs/rescans.md)."""
     done: Callable[[Path], bool] | None
     """True when a scan directory already holds this stage's outputs (where ``splatscan run``
     resumes); None: the stage always runs."""
@@ -81,8 +85,14 @@ SPECS: tuple[StageSpec, ...] = (
               inputs=("scan",), clears=("results",), publish="inventory", done=None, queue="codebook"),
     StageSpec("register", "splatscan.register.run:run_register", "RegisterParams", "scan_out",
               inputs=("scan", "results"), clears=(), publish="register", done=None, queue="register"),
+    StageSpec("checks", "splatscan.checks.run:run_checks", "CheckParams", "scan_out",
+              inputs=("scan", "results"), clears=(), publish="checks", done=None, queue="checks"),
     StageSpec("evaluation", "splatscan.evaluate.run:run_evaluation", None, "scan_out_no_params",
               inputs=("scan", "results"), clears=(), publish="evaluation", done=None, queue="evaluation"),
+    # after evaluation, so no default chain runs it: POST /v1/scans/{id}/comparisons starts it alone
+    StageSpec("compare", "splatscan.compare.run:run_comparison_stage", "CompareStageParams", "scan_out",
+              inputs=("scan", "results", "baseline"), clears=(), publish="comparison", done=None,
+              queue="compare"),
 )
 STAGES: tuple[str, ...] = tuple(s.name for s in SPECS)
 _BY_NAME = {s.name: s for s in SPECS}

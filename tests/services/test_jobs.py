@@ -25,8 +25,8 @@ def test_job_plan_enqueue_and_cancel(api, auth, imported):
     r = client.post(f"/v1/scans/{imported}/jobs", json={"params": {"codebook": {"tau_object": 0.7}}}, headers=auth)
     assert r.status_code == 202, r.text
     job = r.json()
-    assert job["stages"] == ["codebook", "register"]  # masks imported, no ground truth: no evaluation
-    assert [s["status"] for s in job["stage_runs"]] == ["pending", "pending"]
+    assert job["stages"] == ["codebook", "register", "checks"]  # masks imported, no ground truth: no evaluation
+    assert [s["status"] for s in job["stage_runs"]] == ["pending", "pending", "pending"]
     assert job["reproducibility"]["requested"]["params"] == {"codebook": {"tau_object": 0.7}}
     assert app.state.enqueuer.sent == [("codebook", job["id"])]
     assert client.post(f"/v1/scans/{imported}/jobs", json={}, headers=auth).status_code == 409  # one at a time

@@ -38,7 +38,7 @@ JOB_S = 120
 # (thumbnail, result archive) it leaves to the raw response
 EXPECTED_WARNINGS = (*(f"Unsupported content type {t}" for t in ("video/mp4", "application/gzip", "application/x-tar",
                                                                    "application/zip")),
-                     *(f"Unsupported content_type {t}" for t in ("image/jpeg", "application/gzip")))
+                     *(f"Unsupported content_type {t}" for t in ("image/jpeg", "image/png", "application/gzip")))
 
 
 def _generate(spec: dict, out) -> list[str]:

@@ -298,8 +298,8 @@ def test_exports_are_built_once_and_streamed(api, auth, registered, fmt):
 def test_job_plans_chain_register_and_evaluation_alone_still_plans():
     scan = Scan(id="s", org_id=1, name="n", classes=["door"], has_reconstruction=True, has_masks=True, has_gt=True,
                 inventory_job_id="j" * 32)
-    assert job_ops.plan_stages(scan, None, None) == ["codebook", "register", "evaluation"]
-    assert job_ops.plan_stages(scan, "register", None) == ["register", "evaluation"]
+    assert job_ops.plan_stages(scan, None, None) == ["codebook", "register", "checks", "evaluation"]
+    assert job_ops.plan_stages(scan, "register", None) == ["register", "checks", "evaluation"]
     assert job_ops.plan_stages(scan, "evaluation", None) == ["evaluation"]
     fresh = Scan(id="t", org_id=1, name="n", classes=["door"], has_reconstruction=True, has_masks=True, has_gt=False,
                  inventory_job_id=None)

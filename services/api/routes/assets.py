@@ -262,9 +262,23 @@ async def get_asset(scan_id: OwnedScanId, object_id: int, request: Request, job:
         body = _detail_body(a, a.label_scores, a.n_masks, a.job_id, sightings)
         placed = tuple(a)[-len(queries.REGISTER_COLUMNS):]
     body.update(_placement_body(request, scan_id, object_id, body["job_id"], placed))
+    body.update(await _change_of(request, scan_id, body["job_id"], object_id))
     url = request.url_for("asset_thumbnail", scan_id=scan_id, object_id=object_id)
     body["thumbnail_url"] = str(url.include_query_params(job=body["job_id"])) if thumbnail_key else None
     return _json(request, body, None)  # a register publish changes the placement: revalidate
+
+
+async def _change_of(request: Request, scan_id: str, job_id: str, object_id: int) -> dict:
+    """The asset's change class and baseline asset id from the latest comparison (docs/rescans.md)."""
+    from sqlalchemy import select as _select
+
+    from splatscan.infra.db import Asset
+
+    stmt = _select(Asset.change, Asset.baseline_asset_id).where(
+        Asset.scan_id == scan_id, Asset.job_id == job_id, Asset.object_id == object_id)
+    rows = (await request.app.state.reads.fetch((stmt, {})))[0]
+    change, base_id = (rows[0][0], rows[0][1]) if rows else (None, None)
+    return {"change": change, "baseline_asset_id": base_id}
 
 
 @router.get("/assets/{object_id}/thumbnail", name="asset_thumbnail",

@@ -87,6 +87,27 @@ def print_metrics(metrics: dict) -> None:
         console.print(f"[yellow]not scored (no ground truth in the test views):[/] {det['ignored_classes']}")
 
 
+def print_change_metrics(metrics: dict) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    console = Console()
+    r = metrics["registration"]
+    console.print(f"registration: translation error {r['translation_error_m'] * 100:.2f} cm (max over cameras "
+                  f"{r['max_error_m'] * 100:.2f} cm), rotation error {r['rotation_error_deg']:.3f}°, "
+                  f"scale error {r['scale_error'] * 100:.3f} %")
+    t = Table(title="Change detection (gt swapped = predicted relabelled)")
+    for col in ("class", "precision", "recall", "recall (observed)", "support", "predicted"):
+        t.add_column(col, justify="left" if col == "class" else "right")
+    for cls in ("moved", "removed", "added", "relabelled"):
+        m = metrics["changes"][cls]
+        t.add_row(cls, _pct(m["precision"]), _pct(m["recall"]), _pct(m["recall_observed"]), str(m["support"]),
+                  str(m["predicted"]))
+    console.print(t)
+    u = metrics["changes"]["unchanged_as_moved"]
+    console.print(f"unchanged reported as moved: {_pct(u['rate'])} % ({u['moved']} of {u['pairs']})")
+
+
 @app.command()
 def evaluate(
     scan: Path = typer.Argument(..., help="scan directory with gt/"),
@@ -106,6 +127,17 @@ def evaluate(
         raise InputError("--per-view scores the scan's own masks; give no result directory with it")
     if not per_view and out is None:
         raise InputError("give the result directory OUT (or --per-view for the per-view detector baseline)")
+    from splatscan.compare.run import is_comparison
+
+    if out is not None and is_comparison(out):  # OUT is a `splatscan compare` folder: score the changes
+        from splatscan.evaluate.changes import run_change_evaluation
+
+        metrics = run_change_evaluation(scan, out)
+        print_change_metrics(metrics)
+        if json_path is not None:
+            json_path.parent.mkdir(parents=True, exist_ok=True)
+            json_path.write_text(json.dumps(metrics, indent=1))
+        return
     with Progress(transient=True) as bar:
         task = bar.add_task("evaluating", total=1.0)
 

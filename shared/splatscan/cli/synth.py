@@ -23,6 +23,13 @@ def synth(
                                   "heavy (a stress level); docs/artifacts.md."),
     overwrite: bool = typer.Option(False, help="Write into a folder that already holds a scan."),
     contact_sheet: bool = typer.Option(True, help="Write contact_sheet.png (RGB, gt masks, noisy masks)."),
+    rescan_of: Path = typer.Option(None, "--rescan-of", help="A synthetic scan to capture again: the same building "
+                                   "(its preset and size; --preset/--size are ignored), a new flight, a random "
+                                   "similarity frame and the --changes, listed in gt/changes.json (docs/rescans.md)."),
+    changes: str = typer.Option("", "--changes", help="With --rescan-of: moved=N,removed=N,added=N,swapped=N."),
+    violations: str = typer.Option("", "--violations", help="Plant inspection-check violations: "
+                                   "mounting=N,travel=N,sign=N,obstruction=N (travel: corridor preset, 0 or 1); "
+                                   "writes gt/violations.json (docs/checks.md)."),
 ) -> None:
     """Generate a synthetic scan: views, COLMAP model, Gaussians, noisy masks and gt/."""
     from rich.console import Console
@@ -35,8 +42,19 @@ def synth(
     with Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.percentage:>3.0f}%"),
                   TimeElapsedColumn(), console=console, transient=True) as bar:
         task = bar.add_task("synth", total=1.0)
+        if changes and rescan_of is None:
+            from splatscan.errors import InputError
+
+            raise InputError("--changes needs --rescan-of SCAN (the scan to capture again)")
+        plan = None
+        if rescan_of is not None:
+            from splatscan.synthetic.rescan import parse_changes, plan_rescan
+
+            bar.update(task, description="planning the re-scan")
+            plan = plan_rescan(rescan_of, parse_changes(changes), seed)
+            preset, size = plan.base_meta["preset"], plan.base_meta["size"]
         summary = generate_scan(out, preset=preset, size=size, seed=seed, noise=noise, overwrite=overwrite,
-                                artifacts=artifacts,
+                                artifacts=artifacts, rescan=plan, violations=violations or None,
                                 contact_sheet=contact_sheet,
                                 progress=lambda f, m="": bar.update(task, completed=f, description=m or "synth"))
     t = Table(title=f"{summary['name']} -> {summary['scan']}", show_header=False)
@@ -57,6 +75,15 @@ def synth(
     t.add_row("label confusions", f"{summary['confusion_rate']:.1%} of detections")
     t.add_row("time", ", ".join(f"{k} {v:.1f}s" for k, v in summary["timings_s"].items()))
     console.print(t)
+    if plan is not None:
+        from collections import Counter
+
+        counts = Counter(r["class"] for r in plan.records)
+        console.print(f"re-scan of {plan.base_name}: " + ", ".join(f"{k} {counts.get(k, 0)}" for k in
+                      ("unchanged", "moved", "removed", "added", "swapped"))
+                      + f"; frame scale {plan.frame_scale:.3f}; gt/changes.json")
+        if plan.trajectory.get("changes_not_placed"):
+            console.print(f"[yellow]could not place: {plan.trajectory['changes_not_placed']}[/yellow]")
     per = Table(title="objects per class")
     per.add_column("class")
     per.add_column("objects", justify="right")

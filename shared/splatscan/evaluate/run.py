@@ -131,6 +131,11 @@ def run_evaluation(scan_root: str | Path, out_root: str | Path, progress: Progre
     register = register_metrics(scan.root, out_root, assoc["matches"])
     if register is not None:
         metrics["register"] = register
+    from splatscan.evaluate.checks import checks_metrics
+
+    checks = checks_metrics(scan.root, out_root, assoc["matches"])
+    if checks is not None:
+        metrics["checks"] = checks
     metrics["eval_time_s"] = round(time.perf_counter() - t0, 3)
     if plot:
         from splatscan.evaluate.plots import plot_temporal

@@ -162,6 +162,9 @@ class Asset(Base):
     global_id: Mapped[str | None] = mapped_column(String(22))
     evidence: Mapped[dict[str, Any] | None] = mapped_column(JSON)  # {best_view, sightings, source_frame}
     evidence_key: Mapped[str | None] = mapped_column(String(1024))  # the best view's crop (object key)
+    # a comparison with a baseline scan (docs/rescans.md), null until one ran on this job's result
+    change: Mapped[str | None] = mapped_column(String(16))  # unchanged | moved | added | relabelled
+    baseline_asset_id: Mapped[int | None] = mapped_column(Integer)  # the baseline's asset id (matched)
     observations: Mapped[list["Observation"]] = relationship(cascade="all, delete-orphan",
                                                              order_by="Observation.id")
     __table_args__ = (
@@ -186,6 +189,38 @@ class Register(Base):
     frame: Mapped[dict[str, Any]] = mapped_column(JSON)
     created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
     __table_args__ = (UniqueConstraint("job_id", name="uq_registers_job"),)
+
+
+class CheckRun(Base):
+    """A codebook job's inspection checks (``OUT/checks.json``, docs/checks.md): the whole
+    document (rules, items, measured values) and its summary. A checks stage publishing again on
+    the same result replaces it."""
+    __tablename__ = "checks"
+    id: Mapped[int] = mapped_column(primary_key=True)
+    scan_id: Mapped[str] = mapped_column(ForeignKey("scans.id", ondelete="CASCADE"), index=True)
+    job_id: Mapped[str] = mapped_column(String(32))  # the codebook job whose result (and register) it checked
+    checks_job_id: Mapped[str] = mapped_column(String(32))  # the job whose checks stage made it
+    summary: Mapped[dict[str, Any]] = mapped_column(JSON)
+    doc: Mapped[dict[str, Any]] = mapped_column(JSON)
+    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
+    __table_args__ = (UniqueConstraint("job_id", name="uq_checks_job"),)
+
+
+class Comparison(Base):
+    """A scan compared with a baseline scan (``changes.json``, docs/rescans.md): requested by
+    ``POST /v1/scans/{id}/comparisons``, run by the job ``job_id`` (its ``comparison`` stage) on
+    the scan's result ``result_job_id``; ``doc`` is null until the stage published."""
+    __tablename__ = "comparisons"
+    id: Mapped[str] = mapped_column(String(32), primary_key=True, default=new_id)
+    scan_id: Mapped[str] = mapped_column(ForeignKey("scans.id", ondelete="CASCADE"), index=True)
+    baseline_scan_id: Mapped[str] = mapped_column(ForeignKey("scans.id", ondelete="CASCADE"))
+    baseline_job_id: Mapped[str] = mapped_column(String(32))  # the baseline's result compared with
+    result_job_id: Mapped[str] = mapped_column(String(32))  # the scan's result compared
+    job_id: Mapped[str] = mapped_column(String(32))  # the job running the comparison stage
+    summary: Mapped[dict[str, Any] | None] = mapped_column(JSON)
+    doc: Mapped[dict[str, Any] | None] = mapped_column(JSON)
+    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
+    finished_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True))
 
 
 class StoreyRow(Base):

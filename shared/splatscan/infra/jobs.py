@@ -41,7 +41,9 @@ def plan_stages(scan: Scan, first: str | None, last: str | None) -> list[str]:
              "detection": (scan.has_reconstruction, "a reconstruction (import one or start from ingestion)"),
              "codebook": (scan.has_masks or scan.has_reconstruction, "a reconstruction with masks"),
              "register": (scan.inventory_job_id, "a codebook result"),
-             "evaluation": (scan.inventory_job_id, "a codebook result")}
+             "checks": (scan.inventory_job_id, "a codebook result with a register"),
+             "evaluation": (scan.inventory_job_id, "a codebook result"),
+             "compare": (scan.inventory_job_id, "a codebook result (and a baseline: POST …/comparisons)")}
     ok, what = needs[stages[0]]
     if not ok:
         raise InputError(f"cannot start at '{stages[0]}': the scan needs {what}")

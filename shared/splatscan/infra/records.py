@@ -85,6 +85,45 @@ def replace_register(session: Session, scan_id: str, job_id: str, register, crop
     return placed
 
 
+def replace_checks(session: Session, scan_id: str, job_id: str, doc: dict, *, checks_job_id: str):
+    """Job ``job_id``'s result gains the checks document ``doc`` (``OUT/checks.json``),
+    replacing what an earlier checks stage recorded on it."""
+    from splatscan.infra.db import CheckRun
+
+    session.execute(delete(CheckRun).where(CheckRun.job_id == job_id))
+    session.flush()
+    row = CheckRun(scan_id=scan_id, job_id=job_id, checks_job_id=checks_job_id,
+                   summary=_plain(doc.get("summary") or {}), doc=_plain(doc))
+    session.add(row)
+    return row
+
+
+def record_comparison(session: Session, comparison_id: str, scan_id: str, result_job_id: str, doc: dict) -> int:
+    """The comparison ``comparison_id`` gets its ``changes.json`` document, and the assets of the
+    compared result (job ``result_job_id``) their change class and the baseline's asset id (an
+    asset the comparison does not name is cleared), so a redelivered stage leaves one copy.
+    Returns the number of assets marked."""
+    from splatscan.infra.db import Comparison, utcnow
+
+    row = session.get(Comparison, comparison_id)
+    if row is None:
+        raise ValueError(f"comparison {comparison_id} does not exist")
+    row.doc, row.summary, row.finished_at = _plain(doc), _plain(doc.get("summary") or {}), utcnow()
+    session.execute(update(Asset).where(Asset.job_id == result_job_id, Asset.scan_id == scan_id)
+                    .values(change=None, baseline_asset_id=None))
+    rows = {a.object_id: a for a in session.scalars(select(Asset).where(Asset.job_id == result_job_id,
+                                                                         Asset.scan_id == scan_id))}
+    marked = 0
+    for r in doc.get("changes") or []:
+        a = rows.get(r.get("new_id")) if r.get("new_id") is not None else None
+        if a is None:
+            continue
+        a.change = r["class"]
+        a.baseline_asset_id = r.get("base_id")
+        marked += 1
+    return marked
+
+
 def _plain(doc):
     """Tuples to lists, numpy scalars to numbers: what a JSON column stores."""
     import json

@@ -270,6 +270,9 @@ def _clear_for_rerun(stage: str, scan_root: Path, out_root: Path) -> None:
     if declared.publish == "register":  # the register rewrites all it adds: none of an older run survives
         shutil.rmtree(out_root / _register_dir(), ignore_errors=True)
         (out_root / "labels.npy").unlink(missing_ok=True)
+    if declared.publish == "checks":  # likewise the checks: checks.json and checks/ are rewritten whole
+        shutil.rmtree(out_root / "checks", ignore_errors=True)
+        (out_root / "checks.json").unlink(missing_ok=True)
     if "scan" in clears:
         for p in [p for p in scan_root.iterdir()] if scan_root.is_dir() else []:
             shutil.rmtree(p) if p.is_dir() else p.unlink()
@@ -306,6 +309,10 @@ def _stage_outputs(ctx: WorkerContext, begun: Begun, job_id: str, stage: str, sc
                                       {i: f"{prefix}/thumbnails/{p.name}" for i, p in thumbs.items()})
     elif declared.publish == "register":
         record = _publish_register(ctx, begun, job_id, out_root)
+    elif declared.publish == "checks":
+        record = _publish_checks(ctx, begun, job_id, out_root)
+    elif declared.publish == "comparison":
+        record = _publish_comparison(ctx, begun, out_root)
     elif declared.publish == "evaluation":
         put_tree(ctx.storage, layout.result_prefix(scan_id, job_id), out_root)
 
@@ -357,6 +364,60 @@ def _publish_register(ctx: WorkerContext, begun: Begun, job_id: str, out_root: P
         stale += [o.key for o in ctx.storage.list(layout.export_prefix(scan_id, results_job) + "/")]
         for key in stale:
             ctx.storage.delete(key)
+    return record
+
+
+def _publish_checks(ctx: WorkerContext, begun: Begun, job_id: str, out_root: Path):
+    """The checks belong with the registered result they read, as the register does: upload
+    ``checks.json`` and ``checks/`` under that result's prefix and return the step recording
+    the document on that result's job (deleting what an older checks run left under checks/)."""
+    from splatscan.checks.run import CHECKS_DIR, CHECKS_FILE, read_checks
+
+    doc = read_checks(out_root)
+    results_job, scan_id = begun.results_job, begun.scan_id
+    prefix = layout.result_prefix(scan_id, results_job)
+    added = {p.relative_to(out_root).as_posix() for p in (out_root / CHECKS_DIR).rglob("*") if p.is_file()}
+    added.add(CHECKS_FILE)
+    put_tree(ctx.storage, prefix, out_root, only=added)
+
+    def record(s: Session) -> None:
+        records.replace_checks(s, scan_id, results_job, doc, checks_job_id=job_id)
+        log.info("job %s: checks of result %s: %s", job_id, results_job, doc.get("summary"))
+        stale = [o.key for o in ctx.storage.list(f"{prefix}/{CHECKS_DIR}/") if o.key[len(prefix) + 1:] not in added]
+        for key in stale:
+            ctx.storage.delete(key)
+    return record
+
+
+def _fetch_baseline(ctx: WorkerContext, params: dict) -> dict:
+    """Download the baseline scan and its result the comparison's params name; their local paths."""
+    base_id, base_job = params.get("baseline_scan_id"), params.get("baseline_job_id")
+    if not base_id or not base_job:
+        raise InputError("the comparison stage needs baseline_scan_id and baseline_job_id "
+                         "(start it with POST /v1/scans/{id}/comparisons)")
+    base_scan, base_result = _local_dirs(ctx, base_id, base_job)
+    scanstore.fetch(ctx.storage, base_id, base_scan)
+    get_tree(ctx.storage, layout.result_prefix(base_id, base_job), base_result, skip=(layout.RESULT_EXPORTS + "/",))
+    return {"base_scan": str(base_scan), "base_result": str(base_result)}
+
+
+def _publish_comparison(ctx: WorkerContext, begun: Begun, out_root: Path):
+    """Upload ``comparisons/<id>/`` under the compared result's prefix and return the step that
+    records the changes on the comparison and marks the result's assets (change, baseline id)."""
+    from splatscan.compare.run import comparison_dir, read_changes
+
+    cid = str(begun.params.get("comparison_id") or "")
+    out = comparison_dir(out_root, cid)
+    doc = read_changes(out)
+    doc["base"] = {"scan_id": begun.params.get("baseline_scan_id"), "job_id": begun.params.get("baseline_job_id"),
+                   "name": doc["base"].get("name")}  # the worker's local paths mean nothing elsewhere
+    doc["new"] = {"scan_id": begun.scan_id, "job_id": begun.results_job, "name": doc["new"].get("name")}
+    added = {p.relative_to(out_root).as_posix() for p in out.rglob("*") if p.is_file()}
+    put_tree(ctx.storage, layout.result_prefix(begun.scan_id, begun.results_job), out_root, only=added)
+
+    def record(s: Session) -> None:
+        n = records.record_comparison(s, cid, begun.scan_id, begun.results_job, doc)
+        log.info("comparison %s of scan %s: %s (%d assets marked)", cid, begun.scan_id, doc.get("summary"), n)
     return record
 
 
@@ -442,6 +503,8 @@ def process_stage(ctx: WorkerContext, job_id: str, stage: str, task_id: str | No
         overrides = {**begun.params, **ctx.server_params.get(stage, {})}
         if "video" in stages.spec(stage).inputs:  # ingestion: the scan record names the scan and its classes
             overrides = {"name": scan.name, "classes": list(scan.classes), **overrides}
+        if "baseline" in stages.spec(stage).inputs:  # the comparison: local copies of the baseline and its result
+            overrides.update(_fetch_baseline(ctx, overrides))
         params = pipeline.make_params(stage, overrides)
         _clear_for_rerun(stage, scan_root, out_root)
         before = _snapshot(scan_root)

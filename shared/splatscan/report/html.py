@@ -44,6 +44,11 @@ def metrics_summary(metrics: dict) -> list[tuple[str, float]]:
             out.append((name, float(reg[k])))
     if isinstance((reg.get("obox_center_error_m") or {}).get("median"), (int, float)):
         out.append(("register box centre error, median (m)", float(reg["obox_center_error_m"]["median"])))
+    chk = metrics.get("checks") or {}
+    for k, name in (("precision", "checks precision (failures that are true violations)"),
+                    ("recall", "checks recall (true violations found)")):
+        if isinstance(chk.get(k), (int, float)):
+            out.append((name, float(chk[k])))
     if not out:  # an unknown layout: every top-level number
         out = [(k, float(v)) for k, v in metrics.items() if isinstance(v, (int, float)) and not isinstance(v, bool)]
     return out
@@ -113,6 +118,84 @@ def _rooms_section(reg, result_dir: Path) -> str:
             f"<td class=n>{len(reg.assets_in(None))}</td></tr></table>")
 
 
+def _checks_section(result_dir: Path) -> str:
+    """The inspection checks (docs/checks.md): each rule's outcome and source, the floor plan of
+    the failures and every failing or undecided finding with its measured values."""
+    from splatscan.checks.run import read_checks
+
+    doc = read_checks(result_dir)
+    plan = result_dir / doc.get("floorplan", "checks/floorplan.png")
+    img = f"<img id=checks-floorplan src='{png_data_uri(plan.read_bytes())}' style='max-width:100%'>" \
+        if plan.is_file() else ""
+    colour = {"pass": "#2ca02c", "fail": "#d62728", "cannot_decide": "#ff9f1c"}
+    rows, findings = [], []
+    for r in doc["rules"]:
+        c = r["counts"]
+        rows.append(f"<tr class=rule><td>{_e(r['id'])}</td><td>{_e(r['source']['standard'])}, {_e(r['source']['clause'])}"
+                    f"</td><td>{_e(r['severity'])}</td><td style='color:{colour[r['status']]}'>"
+                    f"{_e(r['status'].replace('_', ' '))}</td><td class=n>{c['pass']}</td><td class=n>{c['fail']}</td>"
+                    f"<td class=n>{c['cannot_decide']}</td></tr>")
+        for st in r.get("storeys", []):
+            heat = result_dir / st.get("heatmap", "")
+            if st.get("heatmap") and heat.is_file():
+                findings.append(f"<figure><img src='{png_data_uri(heat.read_bytes())}' style='max-width:560px'>"
+                                f"<figcaption>{_e(r['id'])} {_e(st['storey'])}: {st['uncovered_m2']:.1f} m² "
+                                f"({100 * (st['uncovered_share'] or 0):.1f}%) beyond the travel distance</figcaption>"
+                                "</figure>")
+        for it in r["items"]:
+            if it["status"] == "pass":
+                continue
+            measured = ", ".join(f"{k} {v}" for k, v in it["measured"].items() if not isinstance(v, (list, dict)))
+            findings.append(f"<tr class=finding><td>{_e(r['id'])}</td><td style='color:{colour[it['status']]}'>"
+                            f"{_e(it['status'].replace('_', ' '))}</td><td>{_e(', '.join(map(str, it['assets'])))}</td>"
+                            f"<td>{_e(', '.join(it['rooms']))}</td><td>{_e(it['reason'])}</td><td>{_e(measured)}</td></tr>")
+    figs = "".join(f for f in findings if f.startswith("<figure"))
+    table = "".join(f for f in findings if f.startswith("<tr"))
+    s = doc["summary"]["items"]
+    return (f"<h2>Inspection checks</h2><p class=sub>{len(doc['rules'])} rules: {s['fail']} failing, "
+            f"{s['cannot_decide']} undecided, {s['pass']} passing findings</p>"
+            f"<table id=checks><tr><th>rule</th><th>source</th><th>severity</th><th>status</th><th>pass</th>"
+            f"<th>fail</th><th>cannot decide</th></tr>{''.join(rows)}</table>{img}"
+            f"<div class=views>{figs}</div>"
+            + (f"<table id=findings><tr><th>rule</th><th>status</th><th>assets</th><th>rooms</th><th>why</th>"
+               f"<th>measured</th></tr>{table}</table>" if table else ""))
+
+
+def _metres(v) -> str:
+    return "" if v is None else f"{v:.2f}"
+
+
+def _changes_section(comparison: Path) -> str:
+    """What changed since the baseline (docs/rescans.md): the registration's quality, the counts,
+    one row per changed asset with its stable asset id, the floor plan with the moves."""
+    from splatscan.compare.run import read_changes
+
+    doc = read_changes(comparison)
+    t, n = doc["transform"], doc["summary"]
+    fig = comparison / doc.get("figure", "changes_floorplan.png")
+    img = f"<img id=changes-floorplan src='{png_data_uri(fig.read_bytes())}' style='max-width:100%'>" \
+        if fig.is_file() else ""
+    rows = []
+    for r in doc["changes"]:
+        if r["class"] == "unchanged":
+            continue
+        label = r["label"] if r["class"] != "relabelled" else f"{r['base_label']} → {r['label']}"
+        rooms = " → ".join(x for x in (r.get("base_room"), r.get("new_room")) if x) or ""
+        rows.append(f"<tr><td class=n>{r['asset_id']}</td><td>{_e(r['class'])}</td><td>{_e(label)}</td>"
+                    f"<td class=n>{'' if r['base_id'] is None else r['base_id']}</td>"
+                    f"<td class=n>{'' if r['new_id'] is None else r['new_id']}</td>"
+                    f"<td class=n>{_metres(r.get('distance_m'))}</td>"
+                    f"<td>{_e(rooms)}</td></tr>")
+    ignored = f"<p class=sub>Not compared: {len(doc['ignored'])} assets of classes only one scan has " \
+              f"({_e(', '.join(doc['classes']['base_only'] + doc['classes']['new_only']))}).</p>" if doc["ignored"] else ""
+    return (f"<h2>Changes since {_e(doc['base']['name'])}</h2><p class=sub>"
+            + ", ".join(f"{v} {k}" for k, v in n.items())
+            + f" · registration: scale {t['s']:.4f}, fitness {t['fitness']:.3f}, inlier RMSE {t['inlier_rmse']:.3f}"
+            "</p>" + img + ignored
+            + "<table id=changes><tr><th>asset</th><th>change</th><th>label</th><th>baseline id</th><th>new id</th>"
+            "<th>moved (m)</th><th>room</th></tr>" + "".join(rows) + "</table>")
+
+
 def _views(scan: ScanDir, assets, colors, n: int) -> str:
     per_view: dict[str, list] = {}
     label = {a.object_id: a.label for a in assets}
@@ -134,8 +217,11 @@ def _views(scan: ScanDir, assets, colors, n: int) -> str:
 
 
 def build_report(scan_root: str | Path, result_dir: str | Path, out_html: str | Path, *,
-                 metrics: dict | None = None, timings: dict[str, float] | None = None, n_views: int = 6) -> Path:
-    """Write the report of ``result_dir`` (a codebook result of ``scan_root``) to ``out_html``."""
+                 metrics: dict | None = None, timings: dict[str, float] | None = None, n_views: int = 6,
+                 comparison: str | Path | None = None) -> Path:
+    """Write the report of ``result_dir`` (a codebook result of ``scan_root``) to ``out_html``.
+    ``comparison``: a ``splatscan compare`` folder for the changes section (default: the newest
+    ``result_dir/comparisons/*/`` the compare stage wrote, if any)."""
     scan, result_dir, out_html = ScanDir(scan_root), Path(result_dir), Path(out_html)
     assets = inventory.read_inventory(result_dir)
     thumbs = inventory.write_thumbnails(scan, result_dir, assets)
@@ -169,6 +255,13 @@ def build_report(scan_root: str | Path, result_dir: str | Path, out_html: str | 
         centers = np.array([c.center for c in scan.cameras.values()]).reshape(-1, 3)
         plan = floor_plan(np.asarray(scan.gaussians().means, np.float64), centers, assets, colors)
         parts.append(f"<img src='{png_data_uri(plan)}' style='max-width:100%'>")
+    if (result_dir / "checks.json").is_file():
+        parts.append(_checks_section(result_dir))
+    if comparison is None:
+        found = sorted((result_dir / "comparisons").glob("*/changes.json"), key=lambda p: p.stat().st_mtime)
+        comparison = found[-1].parent if found else None
+    if comparison is not None:
+        parts.append(_changes_section(Path(comparison)))
     parts += ["<h2>Views with boxes</h2>", _views(scan, assets, colors, n_views),
               "<h2>Asset inventory</h2>", _asset_table(assets, thumbs, colors, placed, evidence),
               f"<script type='application/json' id=inventory>{html.escape(json.dumps(inventory.to_json(assets)))}"

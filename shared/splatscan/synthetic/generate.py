@@ -86,12 +86,17 @@ def _test_frames(n_frames: int, seed: int) -> set[int]:
 
 def generate_scan(out_dir: str | Path, preset: str = "corridor", size: str = "small", seed: int = 0,
                   noise: str = "paper", progress: ProgressFn | None = None, *, contact_sheet: bool = True,
-                  overwrite: bool = False, artifacts: str = "none") -> dict:
+                  overwrite: bool = False, artifacts: str = "none", rescan=None,
+                  violations: str | dict | None = None) -> dict:
     """Write a synthetic scan to ``out_dir`` and return a JSON-serialisable summary.
 
     ``artifacts`` (none | trained | heavy, ``splatscan.synthetic.artifacts``) adds what a trained
     3DGS gets wrong to the Gaussians only: floaters, haze, doubled surfaces, oversized blobs and
-    fringes; images, masks and gt/ are the true geometry's either way."""
+    fringes; images, masks and gt/ are the true geometry's either way.
+
+    ``rescan`` (a ``splatscan.synthetic.rescan.RescanPlan``) writes a second capture of a base
+    scan's building instead: its changed scene and new trajectory, the Gaussians and cameras in
+    the plan's random similarity frame, and gt/changes.json (docs/rescans.md)."""
     from splatscan.synthetic.artifacts import add_artifacts, artifact_spec
 
     progress = progress or no_progress
@@ -100,12 +105,30 @@ def generate_scan(out_dir: str | Path, preset: str = "corridor", size: str = "sm
     t_start = time.perf_counter()
     timings: dict[str, float] = {}
     progress(0.0, "building scene")
-    scene = build_scene(preset, size, seed)
+    scene = build_scene(preset, size, seed) if rescan is None else rescan.scene
+    planted_counts, planted = {}, []
+    if violations:  # splatscan.synthetic.violations: only then is the scene changed
+        from splatscan.synthetic.violations import parse_violations, plant
+
+        planted_counts = parse_violations(violations)
+        if planted_counts:
+            if rescan is not None:
+                from splatscan.errors import InputError
+
+                raise InputError("--violations plants into a fresh scene, not a rescan")
+            scene, planted = plant(preset, size, seed, planted_counts)
     timings["scene"] = time.perf_counter() - t_start
     _clear_previous(Path(out_dir), overwrite)
     meta = {"generator": GENERATOR, "preset": preset, "size": size, "seed": int(seed), "noise": cfg.name,
             "depth_no_surface": "inf", "artifacts": art.name}
-    scan = ScanDir.create(out_dir, f"synthetic-{preset}-{size}-s{seed}", scene.classes,
+    scan_name = f"synthetic-{preset}-{size}-s{seed}"
+    if planted_counts:
+        meta["violations"] = planted_counts
+        scan_name += "-v" + "".join(f"{k[0]}{n}" for k, n in sorted(planted_counts.items()))
+    if rescan is not None:
+        meta["rescan_of"] = {"name": rescan.base_name, **rescan.base_meta}
+        scan_name = f"synthetic-{preset}-{size}-s{rescan.base_meta['seed']}-rescan-s{seed}"
+    scan = ScanDir.create(out_dir, scan_name, scene.classes,
                           extra={"synthetic": meta}, exist_ok=overwrite)
     root = scan.root
     gt = root / "gt"
@@ -117,10 +140,16 @@ def generate_scan(out_dir: str | Path, preset: str = "corridor", size: str = "sm
     spec = scene.size
     gcfg = GaussianConfig(spacing=spec.gaussian_spacing, floater_fraction=spec.floater_fraction)
     gaussians, g_obj = sample_gaussians(scene, gcfg, np.random.default_rng([int(seed), 5]))
+    if rescan is not None:  # the new reconstruction's own frame (another SfM run)
+        from splatscan.scene.transform import transform_camera, transform_gaussians
+
+        gaussians = transform_gaussians(gaussians, rescan.frame_scale, rescan.frame_R, rescan.frame_t)
     scan.write_gaussians(gaussians)
     surface = np.flatnonzero(gaussians.opacities > 0.5)
     pick = np.random.default_rng([int(seed), 6]).choice(surface, size=min(20000, len(surface)), replace=False)
-    scan.write_cameras(scene.cameras, points=gaussians.means[pick],
+    written_cams = scene.cameras if rescan is None else [
+        transform_camera(c, rescan.frame_scale, rescan.frame_R, rescan.frame_t) for c in scene.cameras]
+    scan.write_cameras(written_cams, points=gaussians.means[pick],
                        colors=(gaussians.base_colors[pick] * 255).astype(np.uint8))
     artifact_counts = {}
     if art.name != "none":  # from the files just written, as bench/robustness.py does on any scan
@@ -143,7 +172,18 @@ def generate_scan(out_dir: str | Path, preset: str = "corridor", size: str = "sm
         entry.update(placed[o.id])  # storey, room, obox (world frame; docs/register.md)
         objects_doc.append(entry)
     (gt / "objects.json").write_text(json.dumps(objects_doc, indent=1))
-    (gt / "rooms.json").write_text(json.dumps(rooms_document(scene.storeys, scene.rooms), indent=1))
+    if rescan is None:
+        (gt / "rooms.json").write_text(json.dumps(rooms_document(scene.storeys, scene.rooms), indent=1))
+        if planted_counts:
+            from splatscan.synthetic.violations import violations_document, write_violations
+
+            write_violations(gt / "violations.json", violations_document(scene, planted, planted_counts))
+    else:  # rooms and boxes are in the base's world frame, not this scan's: kept apart
+        (gt / "rooms_base_frame.json").write_text(json.dumps(rooms_document(scene.storeys, scene.rooms), indent=1))
+        for entry in objects_doc:
+            entry["obox_base_frame"] = entry.pop("obox")
+        (gt / "objects.json").write_text(json.dumps(objects_doc, indent=1))
+        (gt / "changes.json").write_text(json.dumps(rescan.changes_doc(), indent=1))
     test_frames = _test_frames(len(scene.frames), seed)
     test_views = [c.name for i, c in enumerate(scene.cameras) if (i // 8) in test_frames]
     (gt / "test_views.txt").write_text("".join(v + "\n" for v in test_views))
@@ -159,7 +199,7 @@ def generate_scan(out_dir: str | Path, preset: str = "corridor", size: str = "sm
     for k, cam in enumerate(scene.cameras):
         img, depth, obj_map = render_view(scene, cam, np.random.default_rng([int(seed), 9, k]))
         Image.fromarray(img).save(root / "images" / f"{cam.name}.png", compress_level=1)
-        np.save(gt / "depth" / f"{cam.name}.npy", depth)
+        np.save(gt / "depth" / f"{cam.name}.npy", depth if rescan is None else depth * np.float32(rescan.frame_scale))
         insts = instances_of(scene, obj_map, min_instance_pixels(cam.width, cam.height))
         gt_masks = ViewMasks(cam.name, cam.width, cam.height,
                              [MaskRecord.from_mask(i.id, i.label, i.mask) for i in insts])
