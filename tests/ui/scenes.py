@@ -1,6 +1,7 @@
 """Scans for the web app's tests: ``small`` (the fabricated reconstruction imported through the
-API, its codebook result and a register with rooms, evidence crops and sightings) and ``large``
-(1000 assets in 8 rooms on one storey, recorded straight into the database)."""
+API, its codebook result and a register with rooms, evidence crops and sightings; with
+``checks_and_change`` also inspection checks and a comparison with a baseline) and ``large``
+(1000 assets in 8 rooms on one storey, recorded straight into the database; no checks)."""
 
 from __future__ import annotations
 
@@ -10,12 +11,13 @@ import random
 import uuid
 
 import pytest
+from sqlalchemy import select
 
 import fabricate
 from fixtures import import_fabricated
 from splatscan import inventory
 from splatscan.infra import layout, records
-from splatscan.infra.db import Job
+from splatscan.infra.db import Comparison, Job
 from splatscan.infra.storage import put_tree
 from splatscan.inventory import AssetRecord
 from splatscan.register import model as rm
@@ -81,3 +83,64 @@ def large_scan(client, app, auth, n: int = 1000, seed: int = 0) -> tuple[str, st
         records.replace_register(s, sid, job.id, register, {}, register_job_id=job.id, token=uuid.uuid4().hex)
         cb = job.id
     return sid, cb
+
+
+# a checks document (docs/checks.md) naming asset 3 in two rules (a failure with a measured value,
+# a pass) and assets 1 and 2 in none; a third rule undecided
+CHECKS_DOC = {
+    "format": "splatscan-checks/1", "scan": "fabricated", "result": "x",
+    "ruleset": {"files": [{"path": "nfpa10.yaml", "ruleset": "nfpa10", "title": "NFPA 10", "sha256": "0" * 64}],
+                "rules": ["extinguisher-mounting-height", "extinguisher-obstruction", "exit-sign-visible"]},
+    "params": {}, "summary": {"rules": 3, "failed_rules": ["extinguisher-mounting-height"],
+                              "undecided_rules": ["exit-sign-visible"], "items": {"pass": 1, "fail": 1, "cannot_decide": 1}},
+    "rules": [
+        {"id": "extinguisher-mounting-height", "check": "mounting_height", "severity": "major", "status": "fail",
+         "description": "Extinguisher top at most 1.53 m above the floor", "applies_to": ["fire extinguisher"],
+         "source": {"standard": "NFPA 10", "clause": "6.1.3.8.1"}, "params": {}, "unconfirmed": [],
+         "counts": {"pass": 0, "fail": 1, "cannot_decide": 0},
+         "items": [{"status": "fail", "assets": [3], "rooms": ["L0-R01"], "storey": "L0", "measured": {"top_m": 1.9},
+                    "limit": {"max_top_m": 1.53}, "reason": "top 1.90 m above the floor, above 1.53 m",
+                    "evidence": []}]},
+        {"id": "extinguisher-obstruction", "check": "obstruction", "severity": "minor", "status": "pass",
+         "description": "Extinguisher not hidden from view", "applies_to": ["fire extinguisher"],
+         "source": {"standard": "NFPA 10", "clause": "6.1.3.3.1"}, "params": {}, "unconfirmed": [],
+         "counts": {"pass": 1, "fail": 0, "cannot_decide": 0},
+         "items": [{"status": "pass", "assets": [3], "rooms": [], "storey": "L0", "measured": {"hidden_share": 0.05},
+                    "limit": {"max_hidden_share": 0.3}, "reason": "5% hidden", "evidence": []}]},
+        {"id": "exit-sign-visible", "check": "visibility", "severity": "critical", "status": "cannot_decide",
+         "description": "An exit sign visible from the corridor", "applies_to": ["exit sign"],
+         "source": {"standard": "NFPA 101", "clause": "7.10.1.2"}, "params": {}, "unconfirmed": [],
+         "counts": {"pass": 0, "fail": 0, "cannot_decide": 1},
+         "items": [{"status": "cannot_decide", "assets": [], "rooms": ["L0-R02"], "storey": "L0", "measured": {},
+                    "limit": {}, "reason": "no exit sign found", "evidence": []}]}],
+    "floorplan": "checks/floorplan.png"}
+
+
+def checks_and_change(app, sid: str, cb: str, baseline_sid: str) -> str:
+    """The small scan's result gains ``CHECKS_DOC`` (records.replace_checks, as the checks stage's
+    publish step records it) and a comparison with ``baseline_sid`` (records.record_comparison):
+    asset 3 moved 0.8 m from the baseline's asset 12, asset 2 unchanged (baseline asset 7),
+    asset 1 named by none. Returns the comparison id."""
+    from splatscan.compare import run as compare_run
+
+    doc = {"format": compare_run.CHANGES_FORMAT, "base": {"scan_id": baseline_sid, "name": "baseline", "result": "r"},
+           "new": {"scan_id": sid, "name": "small", "result": cb},
+           "transform": {"R": [[1, 0, 0], [0, 1, 0], [0, 0, 1]], "t": [0, 0, 0], "s": 1.0, "fitness": 1.0},
+           "classes": {"compared": ["door", "window", "fire extinguisher"], "base_only": [], "new_only": []},
+           "summary": {"unchanged": 1, "moved": 1, "removed": 0, "added": 0, "relabelled": 0},
+           "changes": [{"class": "unchanged", "base_id": 7, "new_id": 2, "asset_id": 2, "label": "window"},
+                       {"class": "moved", "base_id": 12, "new_id": 3, "asset_id": 3, "label": "fire extinguisher",
+                        "displacement_m": [0.48, 0.64, 0.0]}]}
+    with app.state.sessions.begin() as s:
+        checks_job = Job(scan_id=sid, stages=["checks"], params={}, status="succeeded")
+        compare_job = Job(scan_id=sid, stages=["compare"], params={}, status="succeeded")
+        s.add_all([checks_job, compare_job])
+        s.flush()
+        records.replace_checks(s, sid, cb, CHECKS_DOC, checks_job_id=checks_job.id)
+        base_job = s.scalar(select(Job.id).where(Job.scan_id == baseline_sid).limit(1))
+        comparison = Comparison(scan_id=sid, baseline_scan_id=baseline_sid, baseline_job_id=base_job or cb,
+                                result_job_id=cb, job_id=compare_job.id)
+        s.add(comparison)
+        s.flush()
+        records.record_comparison(s, comparison.id, sid, cb, doc)
+        return comparison.id

@@ -1,7 +1,8 @@
 """The web app in a real browser: headless Chromium through Selenium (Debian's chromium and
 chromium-driver; .ci/run installs them). Sign in (a wrong key first), the scan list, a scan of
-1000 assets (first paint, filters, table ↔ floor plan), an asset (evidence, sightings), the 3D
-view (boxes drawn and clickable), an export download; accessibility basics; no console errors.
+1000 assets (first paint, filters, table ↔ floor plan; no checks, so no request for them), an
+asset (evidence, sightings; its inspection checks and its change since the baseline), the 3D view
+(boxes drawn and clickable), an export download; accessibility basics; no console errors.
 Screenshots of each page go to tests/ui/screenshots/ (CI artefacts, not committed)."""
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ from pathlib import Path
 import pytest
 
 from fixtures import PG_URL, RecordingEnqueuer, free_port, new_key
-from scenes import large_scan, small_scan
+from scenes import checks_and_change, large_scan, small_scan
 from splatscan.infra.settings import Settings, StorageSettings
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
@@ -62,6 +63,7 @@ def data(server, sessions):
     client = TestClient(app)  # the same app and stores, without a second lifespan
     small = small_scan(client, app, settings, auth, tmp / "small")
     large = large_scan(client, app, auth)
+    checks_and_change(app, *small, large[0])  # the large scan stands in as the small one's baseline
     return {"token": auth["Authorization"].split(" ", 1)[1], "small": small, "large": large}
 
 
@@ -105,6 +107,11 @@ def by(testid: str) -> tuple[str, str]:
 
 def console_errors(driver) -> list[str]:
     return [e["message"] for e in driver.get_log("browser") if e["level"] == "SEVERE"]
+
+
+def resources(driver) -> list[str]:
+    """The paths the page has fetched (its performance entries)."""
+    return driver.execute_script("return performance.getEntriesByType('resource').map(e => new URL(e.name).pathname)")
 
 
 def shot(driver, name: str) -> None:
@@ -223,12 +230,28 @@ def test_inspector_workflow(browser, server, data):
     assert row.get_attribute("aria-selected") == "false"
     shot(d, "04-scan-filtered")
     assert console_errors(d) == []
+    assert not d.find_element(*by("scan-checks")).is_displayed()
+    assert not [n for n in resources(d) if n.endswith("/checks")]
+    # its asset page: no checks to list, none asked for (a 409 would be a console error)
+    d.get(f"{base}/#/scans/{large}/assets/{oid}")
+    wait(d, lambda d: d.find_elements(*by("asset-checks")), what="large scan's asset page")
+    assert "No inspection checks" in d.find_element(*by("asset-checks")).text
+    assert "no baseline comparison" in d.find_element(*by("asset-change")).text
+    assert not [n for n in resources(d) if n.endswith("/checks")], resources(d)
+    assert console_errors(d) == []
 
     # -- the small scan: rooms, camera path; an asset with its evidence and sightings
     small, _ = data["small"]
     d.get(f"{base}/#/scans/{small}")
     wait(d, lambda d: len(d.find_elements(*by("asset-row"))) == 3, what="3 asset rows")
     wait(d, lambda d: d.find_elements("css selector", '[data-testid="floor-plan"] polyline.path'), what="camera path")
+    summary = wait(d, lambda d: d.find_element(*by("scan-checks")).is_displayed() and d.find_element(*by("scan-checks")),
+                   what="checks summary")
+    rules = {tr.get_attribute("data-rule"): tr.text for tr in summary.find_elements("css selector", "tr[data-rule]")}
+    assert set(rules) == {"extinguisher-mounting-height", "extinguisher-obstruction", "exit-sign-visible"}, rules
+    assert "1 of 3 rules fail" in summary.text
+    assert rules["extinguisher-mounting-height"].split()[-2:] == ["1", "0"]  # failures, cannot decide
+    assert "cannot decide" in rules["exit-sign-visible"]
     shot(d, "05-scan-small")
     d.find_element("css selector", '[data-testid="asset-row"][data-id="1"] a').click()
     detail = wait(d, lambda d: d.find_elements(*by("asset-detail")) and d.find_element(*by("asset-detail")),
@@ -237,12 +260,36 @@ def test_inspector_workflow(browser, server, data):
     for part in ("Asset 1: door", "L0-R01", "0.60 m × 0.30 m × 0.40 m", "yaw 12.5°", "0" + "1".zfill(21),
                  "Sightings (2)", "No inspection checks", "no baseline comparison"):
         assert part in text, part
+    assert d.find_element(*by("asset-checks")).text.endswith("No inspection checks involve this asset.")
+    assert "/checks" in {n[-7:] for n in resources(d)}  # the result has checks: asked for
     wait(d, lambda d: d.execute_script("const i = document.getElementById('crop'); return i && i.complete && i.naturalWidth > 0"),
          what="evidence crop")
     wait(d, lambda d: d.execute_script("return [...document.querySelectorAll('#sightings canvas')].every(c => c.dataset.drawn === '1')"),
          what="sightings drawn")
     assert d.execute_script(UNLABELLED) == []
     shot(d, "06-asset")
+    assert console_errors(d) == []
+
+    # -- asset 3: a failed and a passed check with measured values; moved since the baseline
+    d.get(f"{base}/#/scans/{small}/assets/3")
+    checks = wait(d, lambda d: d.find_elements(*by("asset-checks")) and d.find_element(*by("asset-checks")),
+                  what="asset 3's checks")
+    rows = {tr.get_attribute("data-rule"): (tr.get_attribute("data-status"), tr.text)
+            for tr in checks.find_elements("css selector", "tr[data-rule]")}
+    assert set(rows) == {"extinguisher-mounting-height", "extinguisher-obstruction"}, rows
+    status, row = rows["extinguisher-mounting-height"]
+    assert status == "fail" and "fail" in row and "top_m: 1.90" in row and "max_top_m: 1.53" in row and "major" in row
+    assert "Extinguisher top at most 1.53 m" in row and "NFPA 10 6.1.3.8.1" in row
+    status, row = rows["extinguisher-obstruction"]
+    assert status == "pass" and "hidden_share: 0.05" in row and "minor" in row
+    change = wait(d, lambda d: d.find_element(*by("asset-change")), what="asset 3's change")
+    assert "moved 0.80 m since baseline asset 12" in change.text, change.text
+    assert d.execute_script(UNLABELLED) == []
+    shot(d, "06b-asset-checks-change")
+    d.get(f"{base}/#/scans/{small}/assets/2")
+    wait(d, lambda d: d.find_elements(*by("asset-change")), what="asset 2's change")
+    assert "unchanged since baseline asset 7" in d.find_element(*by("asset-change")).text
+    assert "No inspection checks involve this asset" in d.find_element(*by("asset-checks")).text
     assert console_errors(d) == []
 
     # -- 3D: points and boxes (no WebGL needed); a box click selects the asset in the table

@@ -4,7 +4,7 @@ same key and ownership checks as the rest of the API."""
 
 import pytest
 
-from scenes import large_scan, small_scan
+from scenes import checks_and_change, large_scan, small_scan
 
 
 @pytest.fixture
@@ -38,6 +38,7 @@ def test_overview_camera_path_points_and_images(api, auth, small):
     assert [a["id"] for a in ov["assets"]] == [1, 2, 3]
     assert {a["id"]: a["room"] for a in ov["assets"]} == {1: "L0-R01", 2: "L0-R02", 3: None}
     assert ov["by_label"] == {"door": 1, "window": 1, "fire extinguisher": 1}
+    assert ov["has_checks"] is False and client.get(f"/v1/scans/{sid}/checks", headers=auth).status_code == 409
     assert ov["by_room"] == {"L0-R01": 1, "L0-R02": 1} and ov["unassigned"] == 1
     assert [r["id"] for r in ov["rooms"]] == ["L0-R01", "L0-R02"] and ov["storeys"][0]["id"] == "L0"
     assert ov["assets"][0]["plan"] == pytest.approx([-0.7, 0.0])
@@ -70,7 +71,7 @@ def test_overview_before_a_register_and_before_an_inventory(api, auth, tmp_path)
     client, _ = api
     sid = import_fabricated(client, auth, tmp_path / "scan")
     ov = client.get(f"/v1/scans/{sid}/overview", headers=auth).json()
-    assert ov["job_id"] is None and ov["assets"] == [] and not ov["register"]
+    assert ov["job_id"] is None and ov["assets"] == [] and not ov["register"] and ov["has_checks"] is False
     empty = client.post("/v1/scans", json={"name": "empty", "classes": ["door"]}, headers=auth).json()["id"]
     assert client.get(f"/v1/scans/{empty}/camera-path", headers=auth).status_code == 404
     assert client.get(f"/v1/scans/{empty}/points", headers=auth).status_code == 404
@@ -82,3 +83,20 @@ def test_overview_of_1000_assets(api, auth):
     ov = client.get(f"/v1/scans/{sid}/overview", headers=auth).json()
     assert len(ov["assets"]) == 1000 and sum(ov["by_label"].values()) == 1000 and len(ov["rooms"]) == 8
     assert sum(ov["by_room"].values()) + ov["unassigned"] == 1000
+
+
+def test_overview_says_when_the_result_has_checks(api, auth, small):
+    """``has_checks`` follows GET …/checks (200 exactly when true); the asset detail carries the
+    fabricated comparison's change."""
+    client, app = api
+    sid, cb = small
+    base = client.post("/v1/scans", json={"name": "baseline", "classes": ["door"]}, headers=auth).json()["id"]
+    checks_and_change(app, sid, cb, base)
+    ov = client.get(f"/v1/scans/{sid}/overview", headers=auth).json()
+    assert ov["has_checks"] is True
+    r = client.get(f"/v1/scans/{sid}/checks", headers=auth)
+    assert r.status_code == 200 and r.json()["job_id"] == cb
+    assert client.get(f"/v1/scans/{sid}/overview", params={"job": cb}, headers=auth).json()["has_checks"] is True
+    detail = client.get(f"/v1/scans/{sid}/assets/3", headers=auth).json()
+    assert (detail["change"], detail["baseline_asset_id"]) == ("moved", 12)
+    assert client.get(f"/v1/scans/{sid}/assets/1", headers=auth).json()["change"] is None

@@ -3,7 +3,9 @@ data in them), and the few read-only routes under ``/v1/scans/{id}/…`` it need
 of the API does not answer in one request:
 
 - ``overview``: the whole inventory in one compact answer (every asset with its storey, room
-  and floor-plan position; counts per class and room; storeys and rooms; the plan's frame);
+  and floor-plan position; counts per class and room; storeys and rooms; the plan's frame;
+  ``has_checks``: whether ``GET …/checks`` has the inspection checks of that result, so the
+  app asks only then — it answers 409 otherwise);
 - ``camera-path``: the capture's camera centres in the plan's frame and in the world;
 - ``points``: a subsample of the Gaussian centres with their colours (the 3D fallback);
 - ``gaussians.ply``: the splat itself (for the WebGL splat viewer);
@@ -32,7 +34,7 @@ from services.api import queries
 from services.api.deps import ScanDep, SessionDep, StorageDep
 from services.api.downloads import REVALIDATE, cached
 from splatscan.infra import scanstore
-from splatscan.infra.db import Asset, RoomRow, View
+from splatscan.infra.db import Asset, CheckRun, RoomRow, View
 
 WEB_DIR = Path(__file__).resolve().parent.parent / "web"
 JOB_ID = "^[0-9a-f]{32}$"
@@ -114,13 +116,16 @@ def overview(scan: ScanDep, session: SessionDep, storage: StorageDep, request: R
     job_id = _job(request, scan, session, job)
     body: dict = {"scan_id": scan.id, "job_id": job_id, "classes": list(scan.classes), "register": False,
                   "frame": None, "storeys": [], "rooms": [], "assets": [], "by_label": {}, "by_room": {},
-                  "unassigned": 0}
+                  "unassigned": 0, "has_checks": False}
     if job_id is None:
         return cached(request, orjson.dumps(body), "application/json", immutable=False)
     rows = session.execute(select(
         Asset.object_id, Asset.label, Asset.confidence, Asset.cx, Asset.cy, Asset.cz, Asset.min_x, Asset.min_y,
         Asset.min_z, Asset.max_x, Asset.max_y, Asset.max_z, Asset.storey, Asset.room, Asset.bx, Asset.by,
         Asset.global_id).where(Asset.scan_id == scan.id, Asset.job_id == job_id).order_by(Asset.object_id)).all()
+    # the test routes/checks.py makes: a checks row for the (scan, result job) pair
+    body["has_checks"] = session.scalar(select(CheckRun.id).where(
+        CheckRun.scan_id == scan.id, CheckRun.job_id == job_id).limit(1)) is not None
     matrix = _frame_matrix(session, scan.id, job_id)
     if matrix is not None:
         body["register"] = True

@@ -29,13 +29,22 @@ async function api(path, opts = {}) {
 }
 const optional = (p) => p.catch((e) => { if (e.status === 404 || e.status === 409 || e.status === 405) return null; throw e; });
 
-// Parts other issues add later (changes since a baseline, inspection checks) are read only where
-// the server's OpenAPI document declares them, so the page asks nothing the API cannot answer.
-let spec = null;
-async function apiHas(path) {
-  spec = spec || fetch("/openapi.json").then((r) => r.ok ? r.json() : { paths: {} }).catch(() => ({ paths: {} }));
-  return path in ((await spec).paths || {});
+// Whether a result has inspection checks: the overview's has_checks flag, remembered per (scan, job)
+// so the page asks GET …/checks only where it has them (it answers 409 otherwise, a console error).
+const checksKnown = new Map();
+async function hasChecks(scanId, jobId) {
+  const k = `${scanId}:${jobId}`;
+  if (!checksKnown.has(k)) {
+    const ov = await optional(api(`/v1/scans/${scanId}/overview?job=${jobId}`));
+    checksKnown.set(k, !!(ov && ov.has_checks));
+  }
+  return checksKnown.get(k);
 }
+const checksOf = (scanId, jobId) => optional(api(`/v1/scans/${scanId}/checks?job=${jobId}`));
+const STATUS_TEXT = { pass: "pass", fail: "fail", cannot_decide: "cannot decide" };
+const statusBadge = (st) => `<span class="check check-${esc(st)}">${esc(STATUS_TEXT[st] || st || "—")}</span>`;
+const fmtValue = (v) => typeof v === "number" ? (Number.isInteger(v) ? String(v) : v.toFixed(2)) : Array.isArray(v) ? v.map(fmtValue).join(", ") : v && typeof v === "object" ? JSON.stringify(v) : String(v ?? "");
+const fmtPairs = (o) => Object.entries(o || {}).map(([k, v]) => `${k}: ${fmtValue(v)}`).join("; ");
 
 async function blobUrl(path) {
   const r = await api(path, { raw: true });
@@ -310,6 +319,7 @@ async function renderScan(scanId, params) {
     <table><caption>Per class</caption><thead><tr><th scope="col">Class</th><th scope="col">Assets</th></tr></thead><tbody>${labels.map((l) => `<tr><td>${symbol(style(l), l)} ${esc(l)}</td><td>${ov.by_label[l]}</td></tr>`).join("")}</tbody></table>
     ${ov.register ? `<table><caption>Per room</caption><thead><tr><th scope="col">Room</th><th scope="col">Assets</th></tr></thead><tbody>${ov.rooms.map((r) => `<tr><td>${esc(r.name)}</td><td>${ov.by_room[r.id] || 0}</td></tr>`).join("")}<tr><td>No room</td><td>${ov.unassigned}</td></tr></tbody></table>` : `<p class="muted">No rooms: the register stage has not run on this inventory.</p>`}
   </div></section>
+  <section class="card" id="checks-card" data-testid="scan-checks" aria-labelledby="chk-h" hidden><h2 id="chk-h">Inspection checks</h2><div id="checks-body"></div></section>
   <section class="card" aria-labelledby="dl-h"><h2 id="dl-h">Downloads</h2><div class="downloads">
     ${EXPORTS.map(([f, n]) => `<button type="button" data-export="${f}" data-testid="export-${f}">${esc(n)}</button>`).join("")}
     <button type="button" data-export="result" data-testid="export-result">Result archive (.tar.gz)</button></div><p id="dl-msg" role="status" aria-live="polite"></p></section>`;
@@ -412,7 +422,20 @@ async function renderScan(scanId, params) {
   performance.mark("scan-painted");
   document.body.dataset.scanPaintMs = String(Math.round(performance.now() - t0));
   if (tab === "3d") show3d(true);
+  if (ov.job_id) checksKnown.set(`${scanId}:${ov.job_id}`, !!ov.has_checks);
+  if (ov.has_checks) checksOf(scanId, ov.job_id).then((c) => { if (c) showScanChecks(c); }).catch(() => {});
   if (scan.has_reconstruction) optional(api(`/v1/scans/${scanId}/camera-path`)).then((p) => { if (p) { path = p; drawPlan(visible()); } }).catch(() => {});
+}
+
+// The scan's checks in short: per rule its status and how many items failed (or could not be decided).
+function showScanChecks(c) {
+  const card = document.getElementById("checks-card"), body = document.getElementById("checks-body");
+  if (!card || !body) return;
+  const rules = c.rules || [], failed = rules.filter((r) => r.status === "fail").length;
+  const n = (r, k) => r.counts?.[k] ?? (r.items || []).filter((i) => i.status === k).length;
+  body.innerHTML = `<p>${failed ? `${failed} of ${rules.length} rules fail` : `All ${rules.length} rules pass or cannot be decided`}; items: ${c.summary?.items?.fail ?? 0} fail, ${c.summary?.items?.cannot_decide ?? 0} cannot decide, ${c.summary?.items?.pass ?? 0} pass.</p>
+    <table><caption class="sr">Inspection checks per rule</caption><thead><tr><th scope="col">Rule</th><th scope="col">Severity</th><th scope="col">Status</th><th scope="col">Failures</th><th scope="col">Cannot decide</th></tr></thead><tbody>${rules.map((r) => `<tr data-rule="${esc(r.id)}"><td><code>${esc(r.id)}</code>${r.description ? ` <span class="muted">${esc(r.description)}</span>` : ""}</td><td>${esc(r.severity || "—")}</td><td>${statusBadge(r.status)}</td><td>${n(r, "fail")}</td><td>${n(r, "cannot_decide")}</td></tr>`).join("")}</tbody></table>`;
+  card.hidden = false;
 }
 
 // -- an asset ---------------------------------------------------------------------------------------------------
@@ -424,22 +447,57 @@ function drawSighting(canvas, img, bbox, label) {
   g.lineWidth = lw / 2; g.strokeStyle = "#000"; g.strokeRect(x - lw, y - lw, w + 2 * lw, h + 2 * lw);
 }
 
+// The asset's change since the baseline (the latest comparison's class and the baseline's asset
+// id on the asset detail); for a moved asset, how far, from that comparison's change record.
+async function displacement(scanId, jobId, oid) {
+  const list = await optional(api(`/v1/scans/${scanId}/comparisons`));
+  const c = (list?.items || []).find((x) => x.result_job_id === jobId && x.status === "succeeded");
+  if (!c) return null;
+  const full = await optional(api(`/v1/scans/${scanId}/comparisons/${c.id}?change=moved`));
+  const r = (full?.changes || []).find((x) => x.new_id === oid);
+  return r && Array.isArray(r.displacement_m) ? Math.hypot(...r.displacement_m) : null;
+}
+
+function changeText(a, moved) {
+  const base = a.baseline_asset_id != null ? ` since baseline asset ${esc(a.baseline_asset_id)}` : " since the baseline";
+  switch (a.change) {
+    case "moved": return `moved${moved != null ? ` ${moved.toFixed(2)} m` : ""}${base}`;
+    case "unchanged": return `unchanged${base}`;
+    case "relabelled": return `relabelled${base}`;
+    case "added": return "added since the baseline (no baseline asset matches it)";
+    case undefined: case null: return '<span class="muted">no baseline comparison for this asset</span>';
+    default: return `${esc(a.change)}${base}`;
+  }
+}
+
+// The check results that name the asset: one row per item (a rule can name it more than once).
+function assetChecks(checks, oid) {
+  if (!checks) return '<p class="muted">No inspection checks for this scan\'s result.</p>';
+  const rows = [];
+  (checks.rules || []).forEach((r) => (r.items || []).forEach((it) => { if ((it.assets || []).includes(oid)) rows.push([r, it]); }));
+  (checks.rules || []).forEach((r) => { if ((r.unconfirmed || []).includes(oid) && !rows.some(([q]) => q === r)) rows.push([r, { status: "unconfirmed", reason: "an unconfirmed detection (below the checks' minimum confidence): no finding rests on it" }]); });
+  if (!rows.length) return '<p class="muted">No inspection checks involve this asset.</p>';
+  return `<table><caption class="sr">Inspection check results that involve this asset</caption><thead><tr><th scope="col">Rule</th><th scope="col">Status</th><th scope="col">Measured</th><th scope="col">Limit</th><th scope="col">Severity</th><th scope="col">Reason</th></tr></thead><tbody>${rows.map(([r, it]) => `<tr data-rule="${esc(r.id)}" data-status="${esc(it.status)}">
+    <td><code>${esc(r.id)}</code>${r.description ? `<div class="muted">${esc(r.description)}</div>` : ""}${r.source?.standard ? `<div class="muted">${esc(r.source.standard)}${r.source.clause ? ` ${esc(r.source.clause)}` : ""}</div>` : ""}</td>
+    <td>${statusBadge(it.status)}</td><td>${esc(fmtPairs(it.measured)) || "—"}</td><td>${esc(fmtPairs(it.limit)) || "—"}</td>
+    <td>${esc(r.severity || "—")}</td><td>${esc(it.reason || "")}</td></tr>`).join("")}</tbody></table>`;
+}
+
 async function renderAsset(scanId, oid) {
   const main = $main();
   main.innerHTML = `<p class="muted">Loading asset ${oid}…</p>`;
   const [scan, a] = await Promise.all([api(`/v1/scans/${scanId}`), api(`/v1/scans/${scanId}/assets/${oid}`)]);
   const job = `job=${a.job_id}`;
-  const [evidence, rooms, changes, checks] = await Promise.all([
+  const [evidence, rooms, checks, moved] = await Promise.all([
     a.evidence_url ? optional(api(`/v1/scans/${scanId}/assets/${oid}/evidence?${job}`)) : null,
     a.room ? optional(api(`/v1/scans/${scanId}/rooms/${encodeURIComponent(a.room)}?${job}`)) : null,
-    a.change !== undefined ? a.change : apiHas("/v1/scans/{scan_id}/assets/{object_id}/changes").then((y) => y ? optional(api(`/v1/scans/${scanId}/assets/${oid}/changes?${job}`)) : null),
-    a.checks !== undefined ? a.checks : apiHas("/v1/scans/{scan_id}/assets/{object_id}/checks").then((y) => y ? optional(api(`/v1/scans/${scanId}/assets/${oid}/checks?${job}`)) : null)]);
+    hasChecks(scanId, a.job_id).then((y) => y ? checksOf(scanId, a.job_id) : null),
+    a.change === "moved" ? displacement(scanId, a.job_id, oid) : null]);
   const ob = a.obox, d = (v) => `${v.toFixed(2)} m`;
   const dims = ob ? `${d(ob.size[0])} × ${d(ob.size[1])} × ${d(ob.size[2])} (length × width × height), yaw ${ob.yaw_deg.toFixed(1)}°`
     : `${d(a.box.max[0] - a.box.min[0])} × ${d(a.box.max[1] - a.box.min[1])} × ${d(a.box.max[2] - a.box.min[2])} (axis-aligned box, scan frame)`;
   const sightings = evidence?.sightings?.length ? evidence.sightings : a.views;
   const scores = Object.entries(a.label_scores || {}).sort((p, q) => q[1] - p[1]);
-  const listOf = (v) => Array.isArray(v) ? v : v && Array.isArray(v.items) ? v.items : v ? [v] : [];
   main.innerHTML = `
   <nav aria-label="Breadcrumb"><a href="#/">Scans</a> › <a href="#/scans/${esc(scanId)}">${esc(scan.name)}</a> › asset ${oid}</nav>
   <article class="card" data-testid="asset-detail" aria-labelledby="asset-h">
@@ -452,11 +510,12 @@ async function renderAsset(scanId, oid) {
       <dt>Dimensions</dt><dd>${dims}</dd>
       <dt>Centre</dt><dd>${(a.building_center || a.center).map((v) => v.toFixed(2)).join(", ")} <span class="muted">${a.building_center ? "(building frame, m)" : "(scan frame)"}</span></dd>
       <dt>Id across re-scans</dt><dd>${a.global_id ? `<code>${esc(a.global_id)}</code>` : '<span class="muted">none yet (the register gives one)</span>'}</dd>
-      <dt>Change since baseline</dt><dd>${changes ? esc(typeof changes === "string" ? changes : changes.status || changes.change || JSON.stringify(changes)) : '<span class="muted">no baseline comparison for this scan</span>'}</dd>
       <dt>Masks, Gaussians</dt><dd>${a.n_masks}, ${a.n_gaussians}</dd>
     </dl>
-    <h2>Inspection checks</h2>
-    ${listOf(checks).length ? `<table><thead><tr><th scope="col">Check</th><th scope="col">Result</th><th scope="col">Detail</th></tr></thead><tbody>${listOf(checks).map((c) => `<tr><td>${esc(c.name || c.check || c.id || "check")}</td><td>${esc(c.result ?? c.status ?? (c.passed === true ? "pass" : c.passed === false ? "fail" : ""))}</td><td>${esc(c.detail || c.message || "")}</td></tr>`).join("")}</tbody></table>` : `<p class="muted">No inspection checks for this asset.</p>`}
+    <section data-testid="asset-change" aria-labelledby="change-h"><h2 id="change-h">Change since baseline</h2>
+      <p>${changeText(a, moved)}</p></section>
+    <section data-testid="asset-checks" aria-labelledby="checks-h"><h2 id="checks-h">Inspection checks</h2>
+      ${assetChecks(checks, oid)}</section>
     <h2>Evidence</h2>
     <div class="crops" id="crops">${evidence?.best_view?.crop_url ? `<figure><img id="crop" alt="Evidence crop of asset ${oid} (${esc(a.label)}) from view ${esc(evidence.best_view.view)}"><figcaption>best view ${esc(evidence.best_view.view)}, score ${evidence.best_view.score.toFixed(2)}</figcaption></figure>` : ""}
       ${a.thumbnail_url && !evidence?.best_view?.crop_url ? `<figure><img id="thumb" alt="Thumbnail of asset ${oid}"><figcaption>thumbnail</figcaption></figure>` : ""}</div>
