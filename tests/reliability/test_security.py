@@ -20,10 +20,12 @@ from fixtures import RecordingEnqueuer, new_key
 from stack import fabricated_archive, new_scan
 
 PUBLIC_ROUTES = {("GET", "/health")}  # the only routes that need no key
+WEB_PAGE = {("GET", "/")}  # the web app's page: static, no data (tests/ui/test_web_api.py), not an API route
 # how the isolation test fills each path parameter; a route with a parameter not listed
 # here fails the test until it is added (so no new route escapes the check)
 PATH_PARAMS = {"scan_id": "scan", "job_id": "job", "object_id": "object", "fmt": "csv", "key_id": "key",
-               "webhook_id": "webhook"}
+               "webhook_id": "webhook", "name": "checks_file", "room_id": "room", "comparison_id": "comparison",
+               "view": "view"}
 JSON_BODIES = {("POST", "/v1/scans"): {"name": "b-scan", "classes": ["door"]},
                ("POST", "/v1/scans/{scan_id}/jobs"): {"to_stage": "codebook"},
                ("POST", "/v1/scans/{scan_id}/video/complete"): {}}
@@ -88,7 +90,18 @@ def org_a_world(settings, sessions, tmp_path):
     with sessions.begin() as s:
         records.replace_inventory(s, sid, job, inventory.read_inventory(out), {1: thumb})
         records.record_evaluation(s, sid, job, {"format": "splatscan-metrics/1", "secret": "org-a-metric"})
+        # a comparison of the scan with itself, as the compare stage records it
+        from splatscan.infra.db import Comparison
+
+        comparison = Comparison(scan_id=sid, baseline_scan_id=sid, baseline_job_id=job, result_job_id=job, job_id=job)
+        s.add(comparison)
+        s.flush()
+        records.record_comparison(s, comparison.id, sid, job, {"format": "splatscan-changes/1", "changes": [],
+                                                               "summary": {"unchanged": 0}})
+        comparison_id = comparison.id
+    view = ScanDir(root).view_names[0]
     return {"app": app, "client": client, "auth_a": auth_a, "scan": sid, "job": job, "object": 1, "csv": "csv",
+            "comparison": comparison_id, "view": view, "checks_file": "floorplan.png", "room": "L0-R01",
             "key": auth_a["Authorization"].split("_")[1], "webhook": _webhook(client, auth_a)}
 
 
@@ -103,6 +116,7 @@ def _routes(app):
     spec = app.openapi()
     documented = {(m.upper(), p) for p, ops in spec["paths"].items() for m in ops}
     real = {(m, r.path) for r in app.routes if isinstance(r, APIRoute) for m in r.methods if m != "HEAD"}
+    real -= WEB_PAGE
     assert real <= documented, f"routes missing from the OpenAPI spec (and from this test): {real - documented}"
     return sorted(documented), spec
 
@@ -151,7 +165,10 @@ def test_every_route_is_isolated_between_organisations(org_a_world, sessions):
             assert r.status_code < 500 and world["scan"] not in text, (method, template, r.status_code)
         if method == "GET":  # the same request with A's key reaches the resource: the test can fail
             ra = _call(client, method, template, world, world["auth_a"])
-            assert ra.status_code == 200, (method, template, ra.status_code, ra.text[:300])
+            # 409: A reached the resource (B got 404), which needs a stage A's scan has not run
+            # (the register, the checks, a comparison's figure); the answer says so
+            reached = ra.status_code == 200 or (ra.status_code == 409 and "problems/conflict" in ra.text)
+            assert reached, (method, template, ra.status_code, ra.text[:300])
         checked.append((method, template))
     assert len(checked) >= 15, checked
     # nothing B sent changed A's data

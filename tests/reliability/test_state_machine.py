@@ -36,7 +36,10 @@ def _ctx(app, settings, **kw) -> WorkerContext:
 
 
 def _submit(client, auth, sid, body=None) -> str:
-    r = client.post(f"/v1/scans/{sid}/jobs", json=body or {}, headers=auth)
+    body = dict(body or {})
+    if body.get("from_stage") in (None, "ingestion", "reconstruction", "detection", "codebook"):
+        body.setdefault("to_stage", "codebook")  # the fabricated scans have no floor for the register
+    r = client.post(f"/v1/scans/{sid}/jobs", json=body, headers=auth)
     assert r.status_code == 202, r.text
     return r.json()["id"]
 

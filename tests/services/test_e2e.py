@@ -19,7 +19,7 @@ import redis
 
 from archives import tar_gz
 
-STAGES_RUN = ("detection", "codebook", "evaluation")
+STAGES_RUN = ("detection", "codebook", "register", "checks", "evaluation")
 ROOT = Path(__file__).parents[2]
 
 

@@ -32,7 +32,7 @@ def test_job_plan_enqueue_and_cancel(api, auth, imported):
     assert client.post(f"/v1/scans/{imported}/jobs", json={}, headers=auth).status_code == 409  # one at a time
     c = client.post(f"/v1/jobs/{job['id']}/cancel", headers=auth).json()
     assert c["status"] == "cancelled" and c["stage_runs"][0]["status"] == "cancelled"
-    assert app.state.enqueuer.revoked == [f"{job['id']}-codebook", f"{job['id']}-register"]
+    assert app.state.enqueuer.revoked == [f"{job['id']}-{stage}" for stage in ("codebook", "register", "checks")]
     assert client.get(f"/v1/scans/{imported}/jobs", headers=auth).json()["items"][0]["id"] == job["id"]
 
 

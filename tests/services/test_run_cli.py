@@ -13,7 +13,8 @@ def test_run_on_a_scan_directory(tmp_path):
     scan = fabricate.make_scan(tmp_path / "scan")
     out = tmp_path / "run"
     proc = subprocess.run([sys.executable, "-m", "splatscan", "run", str(scan.root), "--out", str(out),
-                           "--param", "codebook.tau_object=0.8"], capture_output=True, text=True, timeout=300)
+                           "--param", "codebook.tau_object=0.8", "--to", "codebook"],  # fabricated: no floor
+                          capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
     assert "Asset inventory" in proc.stdout and "report:" in proc.stdout
     codebook = json.loads((out / "result" / "codebook.json").read_text())

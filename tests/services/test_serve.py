@@ -55,7 +55,7 @@ def test_serve_embedded(tmp_path):
         sid = c.post("/v1/scans", json={"name": "embedded", "classes": fabricate.CLASSES}).json()["id"]
         scan = fabricate.make_scan(tmp_path / "scan")
         assert c.put(f"/v1/scans/{sid}/reconstruction", content=tar_gz(scan.root)).status_code == 200
-        job = c.post(f"/v1/scans/{sid}/jobs", json={}).json()
+        job = c.post(f"/v1/scans/{sid}/jobs", json={"to_stage": "codebook"}).json()  # fabricated: no floor
         deadline = time.monotonic() + JOB_S
         while job["status"] in ("queued", "running"):
             assert time.monotonic() < deadline, f"job still {job['status']} after {JOB_S} s:\n{_log_tail(log_path)}"
