@@ -33,3 +33,21 @@ class FormatError(SplatScanError, ValueError):
 
 class InputError(SplatScanError, ValueError):
     """A bad argument or missing input (not a malformed file)."""
+
+
+def read_format_json(path: str | Path, fmt: str, *, missing_hint: str | None = None) -> dict:
+    """A JSON document whose ``format`` must be ``fmt``: read, or refused naming the file (not
+    found, with ``missing_hint``; not JSON; another format)."""
+    import json
+
+    path = Path(path)
+    try:
+        doc = json.loads(path.read_text())
+    except FileNotFoundError as exc:
+        raise FormatError(path, "file not found", hint=missing_hint) from exc
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise FormatError(path, f"not valid JSON ({exc})") from exc
+    if not isinstance(doc, dict) or doc.get("format") != fmt:
+        raise FormatError(path, f"format is {doc.get('format') if isinstance(doc, dict) else doc!r}",
+                          field="format", expected=f"'{fmt}'")
+    return doc

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from splatscan.errors import FormatError
+from splatscan.errors import FormatError, read_format_json
 from splatscan.scene.masks import ViewMasks
 
 CODEBOOK_FORMAT = "splatscan-codebook/1"
@@ -57,15 +57,7 @@ def _vec3(obj: dict, key: str, path: Path, i: int) -> tuple[float, float, float]
 def read_codebook(result_dir: str | Path) -> dict:
     """codebook.json, validated for the fields the inventory uses."""
     path = Path(result_dir) / "codebook.json"
-    try:
-        doc = json.loads(path.read_text())
-    except FileNotFoundError as exc:
-        raise FormatError(path, "file not found", hint="run the codebook stage first") from exc
-    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise FormatError(path, f"not valid JSON ({exc})") from exc
-    if not isinstance(doc, dict) or doc.get("format") != CODEBOOK_FORMAT:
-        raise FormatError(path, f"format is {doc.get('format') if isinstance(doc, dict) else doc!r}",
-                          field="format", expected=f"'{CODEBOOK_FORMAT}'")
+    doc = read_format_json(path, CODEBOOK_FORMAT, missing_hint="run the codebook stage first")
     if not isinstance(doc.get("objects"), list):
         raise FormatError(path, "missing or not a list", field="objects")
     return doc

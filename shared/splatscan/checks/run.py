@@ -170,17 +170,10 @@ def run_checks(scan_root: str | Path, out_root: str | Path, params: CheckParams 
 
 def read_checks(result_dir: str | Path) -> dict:
     """``OUT/checks.json``, its format checked."""
-    from splatscan.errors import FormatError
+    from splatscan.errors import FormatError, read_format_json
 
     path = Path(result_dir) / CHECKS_FILE
-    try:
-        doc = json.loads(path.read_text())
-    except FileNotFoundError as exc:
-        raise FormatError(path, "file not found", hint="run `splatscan check SCAN RESULT` first") from exc
-    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise FormatError(path, f"not valid JSON ({exc})") from exc
-    if not isinstance(doc, dict) or doc.get("format") != CHECKS_FORMAT:
-        raise FormatError(path, "wrong format", field="format", expected=f"'{CHECKS_FORMAT}'")
+    doc = read_format_json(path, CHECKS_FORMAT, missing_hint="run `splatscan check SCAN RESULT` first")
     for i, r in enumerate(doc.get("rules") or []):
         for k in ("id", "status", "items"):
             if k not in r:

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from splatscan.errors import FormatError
+from splatscan.errors import FormatError, read_format_json
 
 REGISTER_FORMAT = "splatscan-register/1"
 REGISTER_DIR = "register"
@@ -176,15 +176,7 @@ def has_register(result_dir: str | Path) -> bool:
 def read_register(result_dir: str | Path) -> Register:
     """``OUT/register/register.json``, validated; a broken file is refused naming the field."""
     path = register_path(result_dir)
-    try:
-        doc = json.loads(path.read_text())
-    except FileNotFoundError as exc:
-        raise FormatError(path, "file not found", hint="run `splatscan register SCAN RESULT` first") from exc
-    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise FormatError(path, f"not valid JSON ({exc})") from exc
-    if not isinstance(doc, dict) or doc.get("format") != REGISTER_FORMAT:
-        raise FormatError(path, f"format is {doc.get('format') if isinstance(doc, dict) else doc!r}",
-                          field="format", expected=f"'{REGISTER_FORMAT}'")
+    doc = read_format_json(path, REGISTER_FORMAT, missing_hint="run `splatscan register SCAN RESULT` first")
     where = "frame"
     try:
         frame = Frame(**{k: doc["frame"][k] for k in Frame.__dataclass_fields__})
