@@ -26,7 +26,11 @@ def _pixels(tiles, shape):
     return np.repeat(np.repeat(tiles, 16, axis=0), 16, axis=1)[:shape[0], :shape[1]]
 
 
-def test_rendered_tiles_are_bit_identical_to_the_full_render(tiny):
+@pytest.mark.parametrize("cull", [False, True])
+def test_rendered_tiles_are_bit_identical_to_the_full_render(tiny, cull, monkeypatch):
+    import splatscan.render.cpu_backend as cb
+
+    monkeypatch.setattr(cb, "CULL_MIN_GAUSSIANS", 0 if cull else 10 ** 12)  # the tiles' rectangle culls cells too
     scan = ScanDir(tiny)
     g = scan.gaussians()
     cams = list(scan.cameras.values())[:10]

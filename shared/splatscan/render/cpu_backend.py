@@ -278,8 +278,12 @@ def rasterize_cpu(prep: PreparedScene, camera: Camera, outputs, background=None,
             raise ValueError(f"tiles must be [{nty}, {ntx}] for a {W}x{H} view, got {list(tiles.shape)}")
         sat = tile_table(tiles)
     if len(prep) >= CULL_MIN_GAUSSIANS:  # whole cells out of the (widened) frustum are not projected
+        rect = None
+        if tiles is not None and tiles.any():  # only the rendered tiles' rectangle needs its Gaussians
+            ty, tx = np.flatnonzero(tiles.any(axis=1)), np.flatnonzero(tiles.any(axis=0))
+            rect = (int(tx[0]) * ts, min(W, (int(tx[-1]) + 1) * ts) - 1, int(ty[0]) * ts, min(H, (int(ty[-1]) + 1) * ts) - 1)
         rows = prep.cells.rows_in_view(camera.R, camera.t, camera.fx, camera.fy, camera.cx, camera.cy, W, H,
-                                       config.near, config.jacobian_clamp)
+                                       config.near, config.jacobian_clamp, rect)
     else:
         rows = np.arange(len(prep))
     depth, mean2d, conic, bbox = _project(

@@ -59,16 +59,19 @@ class CellIndex:
         return cls(lo + (k + 0.5) * size, float(size * np.sqrt(3) / 2), sigma, perm, counts)
 
     def rows_in_view(self, R, t, fx: float, fy: float, cx: float, cy: float, width: int, height: int,
-                     near: float, clamp: float) -> np.ndarray:
-        """Ascending rows of the Gaussians in cells that may reach the view. Conservative: a
-        cell is left out only when each of its Gaussians' centres is behind the near plane, or
-        lies beyond a side of the frustum widened by 62.5 % by more than the screen reach of
-        its 3-sigma ellipse (the EWA Jacobian is clamped at ``clamp`` x the field of view, so
-        that reach is at most 3·sqrt(1 + (clamp·tan)^2) sigma; 2 sigma more for the low-pass
-        filter and rounding)."""
+                     near: float, clamp: float, rect: tuple[int, int, int, int] | None = None) -> np.ndarray:
+        """Ascending rows of the Gaussians in cells that may reach the view (or only the pixel
+        rectangle ``rect`` = (x0, x1, y0, y1), inclusive, of it). Conservative: a cell is left
+        out only when each of its Gaussians' centres is behind the near plane, or lies beyond a
+        side of the frustum (through the rectangle's edges) widened by 31.25 % of the image on
+        each side, by more than the screen reach of its 3-sigma ellipse (the EWA Jacobian is
+        clamped at ``clamp`` x the field of view, so that reach is at most
+        3·sqrt(1 + (clamp·tan)^2) sigma; 2 sigma more for the low-pass filter and rounding)."""
         p = self.centres @ np.asarray(R, np.float64).T + np.asarray(t, np.float64)
         h = self.half_diagonal
-        tans = np.array([(width - cx) / fx, cx / fx, (height - cy) / fy, cy / fy]) * 1.625
+        x0, x1, y0, y1 = rect if rect is not None else (0, width - 1, 0, height - 1)
+        sx, sy = 0.3125 * width / fx, 0.3125 * height / fy
+        tans = np.array([(x1 + 1 - cx) / fx + sx, (cx - x0) / fx + sx, (y1 + 1 - cy) / fy + sy, (cy - y0) / fy + sy])
         reach = 3.0 * np.sqrt(1.0 + (clamp * max(width / (2 * fx), height / (2 * fy))) ** 2) + 2.0
         rho = h + reach * self.sigma
         keep = p[:, 2] + h > near
