@@ -40,14 +40,11 @@ def _result(scan_root: Path, result: Path, which: str) -> dict:
 
 
 def _groups(result: Path) -> dict[int, np.ndarray] | None:
-    path = Path(result) / "object_gaussians.npz"
-    if not path.is_file():
+    from splatscan.register.geometry import read_object_gaussians
+
+    if not (Path(result) / "object_gaussians.npz").is_file():
         return None
-    try:
-        with np.load(path) as z:
-            return {int(k): np.asarray(z[k], np.int64) for k in z.files}
-    except (OSError, ValueError) as exc:
-        raise FormatError(path, f"not a readable npz ({exc})") from exc
+    return read_object_gaussians(result)
 
 
 def _register(result: Path):
@@ -69,7 +66,7 @@ def run_comparison(base_scan: str | Path, base_result: str | Path, new_scan: str
                    out_root: str | Path, params: CompareParams = CompareParams(),
                    progress: ProgressFn = no_progress) -> dict:
     """Compare NEW (a re-scan) with BASE; writes OUT/changes.json and returns a summary."""
-    from splatscan.compare.align import Similarity, median_size, register_similarity, static_points
+    from splatscan.compare.align import median_size, register_similarity, static_points
     from splatscan.compare.match import assets_of, match_assets
 
     t0 = time.perf_counter()

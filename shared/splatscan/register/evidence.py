@@ -8,20 +8,18 @@ from pathlib import Path
 import numpy as np
 
 from splatscan.register.model import BestView, Sighting, SourceFrame
-from splatscan.scene import ScanDir, ViewMasks
+from splatscan.scene import ScanDir
 
 
-def read_sightings(scan: ScanDir, result_dir: Path) -> dict[int, list[Sighting]]:
-    """{object id: its relabelled masks (OUT/masks) in the scan's view order}."""
+def mask_sightings(scan: ScanDir, assets) -> dict[int, list[Sighting]]:
+    """{object id: its relabelled masks (the inventory's "mask" sightings; a relabelled mask's
+    id is its object's id) in the scan's view order}."""
+    pos = {v: i for i, v in enumerate(scan.view_names)}
     out: dict[int, list[Sighting]] = {}
-    masks_dir = Path(result_dir) / "masks"
-    for view in scan.view_names:
-        p = masks_dir / f"{view}.json"
-        if not p.is_file():
-            continue
-        for m in ViewMasks.read(p, unique_ids=False).masks:
-            out.setdefault(m.id, []).append(Sighting(view, m.id, tuple(round(float(v), 2) for v in m.bbox),
-                                                     round(float(m.score or 0.0), 6)))
+    for a in assets:
+        seen = sorted((s for s in a.sightings if s.source == "mask"), key=lambda s: pos.get(s.view, len(pos)))
+        out[a.object_id] = [Sighting(s.view, a.object_id, tuple(round(float(v), 2) for v in s.bbox),
+                                     round(float(s.score or 0.0), 6)) for s in seen]
     return out
 
 

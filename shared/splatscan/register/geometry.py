@@ -41,19 +41,28 @@ def oriented_box(points_b: np.ndarray) -> OrientedBox:
                        (round(length, 4), round(width, 4), round(z1 - z0, 4)), round(yaw, 3))
 
 
-def read_object_gaussians(result_dir: Path, n_gaussians: int) -> dict[int, np.ndarray]:
+def read_object_gaussians(result_dir: Path, n_gaussians: int | None = None) -> dict[int, np.ndarray]:
+    """OUT/object_gaussians.npz (FORMATS.md): {object id: int64 rows of gaussians.ply}; each
+    entry must be a 1-D integer array, within ``n_gaussians`` rows when that is given."""
     path = Path(result_dir) / "object_gaussians.npz"
     try:
         with np.load(path) as z:
-            sets = {int(k): z[k].astype(np.int64) for k in z.files}
+            raw = {k: np.asarray(z[k]) for k in z.files}
     except FileNotFoundError as exc:
         raise FormatError(path, "file not found", hint="run the codebook stage first") from exc
     except (ValueError, OSError) as exc:
         raise FormatError(path, f"not a readable .npz ({exc})") from exc
-    for oid, rows in sets.items():
-        if len(rows) and (rows.min() < 0 or rows.max() >= n_gaussians):
-            raise FormatError(path, f"object {oid} refers to Gaussian rows outside 0..{n_gaussians - 1}",
+    sets = {}
+    for key, rows in raw.items():
+        if not key.isdigit():
+            raise FormatError(path, f"entry {key!r} is not an object id", expected="str(object id) keys")
+        if rows.ndim != 1 or not (np.issubdtype(rows.dtype, np.integer) or rows.size == 0):
+            raise FormatError(path, f"entry of dtype {rows.dtype}, shape {rows.shape}", field=key,
+                              expected="a 1-D integer array of row indices")
+        if n_gaussians is not None and rows.size and (rows.min() < 0 or rows.max() >= n_gaussians):
+            raise FormatError(path, f"object {key} refers to Gaussian rows outside 0..{n_gaussians - 1}",
                               hint="the result was built from another gaussians.ply")
+        sets[int(key)] = rows.astype(np.int64)
     return sets
 
 

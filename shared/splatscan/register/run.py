@@ -14,7 +14,7 @@ from splatscan.register.params import RegisterParams
 
 def run_register(scan_root: str | Path, out_root: str | Path, params: RegisterParams = RegisterParams(),
                  progress: ProgressFn = no_progress) -> dict:
-    from splatscan.inventory import read_codebook
+    from splatscan.inventory import read_inventory
     from splatscan.register import evidence as ev
     from splatscan.register.frame import SurfaceSamples, find_frame
     from splatscan.register.geometry import gaussian_labels, oriented_box, read_object_gaussians
@@ -25,7 +25,7 @@ def run_register(scan_root: str | Path, out_root: str | Path, params: RegisterPa
 
     params.check()
     scan, out = ScanDir(scan_root), Path(out_root)
-    codebook = read_codebook(out)
+    records = read_inventory(out)  # the codebook objects with their relabelled masks; refused early
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
     progress(0.0, "reading the splat")
@@ -59,7 +59,7 @@ def run_register(scan_root: str | Path, out_root: str | Path, params: RegisterPa
     progress(0.4, "asset geometry")
     sets = read_object_gaussians(out, len(gaussians))
     np.save(out / "labels.npy", gaussian_labels(sets, len(gaussians)))
-    sightings = ev.read_sightings(scan, out)
+    sightings = ev.mask_sightings(scan, records)
     sizes = {v: (c.width, c.height) for v, c in cameras.items()}
     frames = ev.SourceFrames(scan)
     reg_dir = out / REGISTER_DIR
@@ -67,13 +67,13 @@ def run_register(scan_root: str | Path, out_root: str | Path, params: RegisterPa
     cache: dict = {}
     assets = []
     view_pos = {v: i for i, v in enumerate(scan.view_names)}
-    best_of = {int(o["id"]): ev.best_sighting(sightings.get(int(o["id"]), []), sizes) for o in codebook["objects"]}
+    best_of = {o.object_id: ev.best_sighting(sightings[o.object_id], sizes) for o in records}
     # in the order of their best views, so each view's image is read once for its crops
-    objects = sorted(codebook["objects"], key=lambda o: view_pos[b.view] if (b := best_of[int(o["id"])]) else -1)
+    objects = sorted(records, key=lambda o: view_pos[b.view] if (b := best_of[o.object_id]) else -1)
     for k, o in enumerate(objects):
-        oid = int(o["id"])
+        oid = o.object_id
         rows = sets.get(oid, np.zeros(0, np.int64))
-        pts_w = gaussians.means[rows].astype(np.float64) if len(rows) else np.asarray([o["center"]], np.float64)
+        pts_w = gaussians.means[rows].astype(np.float64) if len(rows) else np.asarray([o.center], np.float64)
         box = oriented_box(frame.to_building(pts_w))
         center = np.asarray(box.center)
         storey_id, room_id = locate(center, storeys, rooms)
@@ -83,13 +83,13 @@ def run_register(scan_root: str | Path, out_root: str | Path, params: RegisterPa
             elev = next(s.elevation for s in storeys if s.id == storey_id)
             ox, oy = r.origin
             room_pos = (round(float(center[0] - ox), 4), round(float(center[1] - oy), 4), round(float(center[2] - elev), 4))
-        mine, best = sightings.get(oid, []), best_of[oid]
+        mine, best = sightings[oid], best_of[oid]
         bv = src = None
         if best is not None:
             crop = f"evidence/{oid}.jpg"
             bv = ev.best_view(best, crop if ev.write_crop(scan, best, reg_dir / crop, params.crop_px, cache) else None)
             src = frames.of(best.view, frame.to_world(center[None])[0])
-        assets.append(RegisteredAsset(oid, o["label"], round(float(o.get("confidence", 0.0)), 6), storey_id, room_id,
+        assets.append(RegisteredAsset(oid, o.label, round(float(o.confidence), 6), storey_id, room_id,
                                       tuple(float(v) for v in center), room_pos, box,
                                       stable_global_id(scan.name, "asset", oid), bv, tuple(mine), src))
         if k % 20 == 0:

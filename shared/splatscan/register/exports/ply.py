@@ -16,29 +16,15 @@ from splatscan.scene import ScanDir, write_ply
 
 
 def _object_rows(result_dir: Path, register: Register, n: int) -> dict[int, np.ndarray]:
-    path = result_dir / "object_gaussians.npz"
-    try:
-        npz = np.load(path)
-    except FileNotFoundError as exc:
-        raise FormatError(path, "file not found", hint="run the codebook stage first") from exc
-    except (OSError, ValueError) as exc:
-        raise FormatError(path, f"not a readable .npz ({exc})") from exc
-    rows = {}
-    with npz:
-        for a in register.assets:
-            if str(a.id) not in npz.files:
-                raise FormatError(path, f"has no entry for asset {a.id} of the register", field=str(a.id),
-                                  expected="one int64 array per codebook object",
-                                  hint="the register and the codebook result differ: rerun `splatscan register`")
-            idx = np.asarray(npz[str(a.id)])
-            if idx.ndim != 1 or not np.issubdtype(idx.dtype, np.integer):
-                raise FormatError(path, f"entry of dtype {idx.dtype}, shape {idx.shape}", field=str(a.id),
-                                  expected="a 1-D integer array of row indices")
-            if idx.size and (idx.min() < 0 or idx.max() >= n):
-                raise FormatError(path, f"row {int(idx.max()) if idx.max() >= n else int(idx.min())} is outside "
-                                  f"gaussians.ply's {n} rows", field=str(a.id), expected=f"indices in [0, {n})")
-            rows[a.id] = idx
-    return rows
+    from splatscan.register.geometry import read_object_gaussians
+
+    sets = read_object_gaussians(result_dir, n)
+    for a in register.assets:
+        if a.id not in sets:
+            raise FormatError(result_dir / "object_gaussians.npz", f"has no entry for asset {a.id} of the register",
+                              field=str(a.id), expected="one int64 array per codebook object",
+                              hint="the register and the codebook result differ: rerun `splatscan register`")
+    return {a.id: sets[a.id] for a in register.assets}
 
 
 def export_ply(register: Register, scan_root: str | Path, result_dir: str | Path, out: str | Path) -> list[Path]:
