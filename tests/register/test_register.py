@@ -204,7 +204,10 @@ def test_the_cli_names_a_missing_codebook(tmp_path, office):
     import sys
 
     scan, _, _ = office
+    import os
+
+    # wide enough that rich does not wrap the message (a long tmp path would split "codebook.json")
     res = subprocess.run([sys.executable, "-m", "splatscan", "register", str(scan), str(tmp_path / "none")],
-                         capture_output=True, text=True, timeout=120)
+                         capture_output=True, text=True, timeout=120, env={**os.environ, "COLUMNS": "500"})
     out = res.stdout + res.stderr
     assert res.returncode == 2 and "codebook.json" in out and "run the codebook" in out and "Traceback" not in out
