@@ -379,50 +379,66 @@ def collect_masks(scan: ScanDir, means: np.ndarray, params: CodebookParams,
 
 # ---- the pipeline ----------------------------------------------------------------------------
 
-def build_objects(entries: list[MaskEntry], means: np.ndarray, n_classes: int, params: CodebookParams,
-                  timings: dict, choices: dict | None = None) -> list[CodebookObject]:
-    """Steps 2B-3B (or GAGA's association + 2F) on the collected masks; ``choices`` receives
-    what the data-dependent settings resolved to ("object_filter")."""
-    choices = choices if choices is not None else {}
-    n = means.shape[0]
-
-    def timed(name, fn, *a, **kw):
-        t0 = time.perf_counter()
-        out = fn(*a, **kw)
-        timings[name] = timings.get(name, 0.0) + time.perf_counter() - t0
-        return out
-
+def associate(entries: list[MaskEntry], n_gaussians: int, params: CodebookParams,
+              timings: dict) -> list[CodebookObject]:
+    """Steps 2B-2F (or GAGA's association + 2F) on the collected masks, with each object's
+    confidence: the part of the codebook that works on one set of views (a shard's, or all)."""
     if params.method == "gaga":
-        objs = timed("merge", gaga_mod.gaga_associate, entries, n, tau=params.gaga_tau)
-        objs = timed("voting", vote_labels, objs, entries)
+        objs = _timed(timings, "merge", gaga_mod.gaga_associate, entries, n_gaussians, tau=params.gaga_tau)
+        objs = _timed(timings, "voting", vote_labels, objs, entries)
         return with_confidence(objs, entries)
     skip = set(params.without)
-    separate = timed("separation", separate_masks, entries, max_iou=params.separate_max_iou) \
+    separate = _timed(timings, "separation", separate_masks, entries, max_iou=params.separate_max_iou) \
         if params.separate_in_view else None
-    objs = timed("merge", semantic_merge, entries, n, tau_overlap=params.tau_overlap,
-                 semantic="semantic" not in skip, separate=separate)
+    objs = _timed(timings, "merge", semantic_merge, entries, n_gaussians, tau_overlap=params.tau_overlap,
+                  semantic="semantic" not in skip, separate=separate)
     if "filter1" not in skip:
-        objs = timed("filter1", filter_low_weight, objs, entries, tau=params.tau_filter1)
+        objs = _timed(timings, "filter1", filter_low_weight, objs, entries, tau=params.tau_filter1)
     if "spatial" not in skip:
-        objs = timed("spatial", spatial_merge, objs, n, tau_spatial=params.tau_spatial, separate=separate)
+        objs = _timed(timings, "spatial", spatial_merge, objs, n_gaussians, tau_spatial=params.tau_spatial,
+                      separate=separate)
     if "filter2" not in skip:
-        objs = timed("filter2", filter_low_weight, objs, entries, tau=params.tau_filter2)
-    objs = timed("voting", vote_labels, objs, entries)
-    objs = with_confidence(objs, entries)
+        objs = _timed(timings, "filter2", filter_low_weight, objs, entries, tau=params.tau_filter2)
+    objs = _timed(timings, "voting", vote_labels, objs, entries)
+    return with_confidence(objs, entries)
+
+
+def finish_objects(objs: list[CodebookObject], entries: list[MaskEntry], means: np.ndarray, n_classes: int,
+                   params: CodebookParams, timings: dict, choices: dict | None = None) -> list[CodebookObject]:
+    """Steps 3A-3B on associated objects (once, on all of them); ``choices`` receives what the
+    data-dependent settings resolved to ("object_filter")."""
+    choices = choices if choices is not None else {}
+    if params.method == "gaga":  # GAGA's published method has neither step
+        return list(objs)
+    skip = set(params.without)
     per_object = median_masks(objs)
     rule = params.object_filter_rule(n_classes, per_object)
     choices["object_filter"] = {"mode": params.object_filter, "rule": rule, "classes": n_classes,
                                 "typical_object_masks": per_object}
     if rule == "tau_object":
-        objs = timed("object_filter", filter_objects, objs, entries, tau_object=params.tau_object)
+        objs = _timed(timings, "object_filter", filter_objects, objs, entries, tau_object=params.tau_object)
     elif rule == "single_mask":
-        objs = timed("object_filter", drop_single_mask_objects, objs)
+        objs = _timed(timings, "object_filter", drop_single_mask_objects, objs)
     if "outliers" not in skip:
         op = OutlierParams(min_pts=params.min_pts, min_membership=params.min_membership,
                            knee_sensitivity=params.knee_sensitivity, max_points=params.outlier_max_points,
                            min_cluster_fraction=params.outlier_min_cluster_fraction, seed=params.seed)
-        objs = timed("outliers", remove_spatial_outliers, objs, means, op)
+        objs = _timed(timings, "outliers", remove_spatial_outliers, objs, means, op)
     return [o for o in objs if o.gaussians.size > 0]
+
+
+def build_objects(entries: list[MaskEntry], means: np.ndarray, n_classes: int, params: CodebookParams,
+                  timings: dict, choices: dict | None = None) -> list[CodebookObject]:
+    """Steps 2B-3B (or GAGA's association + 2F): ``associate`` then ``finish_objects``."""
+    objs = associate(entries, means.shape[0], params, timings)
+    return finish_objects(objs, entries, means, n_classes, params, timings, choices)
+
+
+def _timed(timings: dict, name: str, fn, *a, **kw):
+    t0 = time.perf_counter()
+    out = fn(*a, **kw)
+    timings[name] = timings.get(name, 0.0) + time.perf_counter() - t0
+    return out
 
 
 def run_codebook(scan_root: str | Path, out_root: str | Path, params: CodebookParams = CodebookParams(),
