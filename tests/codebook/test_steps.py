@@ -14,7 +14,7 @@ from splatscan.codebook.objects import CodebookObject, MaskEntry
 from splatscan.codebook.outliers import OutlierParams, elbow_epsilon, inlier_mask
 from splatscan.codebook.projection import project_centres
 from splatscan.codebook.semantic_merge import semantic_merge
-from splatscan.codebook.spatial_merge import spatial_merge
+from splatscan.codebook.spatial_merge import absorb_subsumed, spatial_merge
 from splatscan.codebook.voting import vote_label
 from splatscan.codebook.weights import filter_low_weight, gaussian_weights
 from splatscan.scene import Camera
@@ -196,6 +196,47 @@ def test_spatial_merge_needs_overlap_both_ways():
     out = spatial_merge(objs, 3000, tau_spatial=0.3)
     assert [o.masks for o in out] == [[0, 1], [2], [3]]
     assert out[0].gaussians.tolist() == list(range(0, 140))
+
+
+def test_group_linkage_keeps_a_bridging_object_from_chaining_two_objects():
+    # a cupboard and the oven in it share nothing; a false-positive mask's object lies across
+    # both and overlaps each both ways above 0.3
+    cupboard, oven = np.arange(0, 100), np.arange(100, 200)
+    bridge = np.arange(60, 140)  # 40 of the cupboard, 40 of the oven: 0.5 of itself, 0.4 of each
+    objs = [CodebookObject("cupboard", [0], cupboard), CodebookObject("oven", [1], oven),
+            CodebookObject("microwave", [2], bridge)]
+    single = spatial_merge(objs, 300, tau_spatial=0.3, linkage="single")
+    assert [o.masks for o in single] == [[0, 1, 2]]
+    group = spatial_merge(objs, 300, tau_spatial=0.3, linkage="group")
+    # the bridge joins one of them (its strongest edge); the pooled pair then overlaps the other
+    # by 40/180 of itself: below 0.3, so the other stays apart
+    assert sorted(len(o.masks) for o in group) == [1, 2]
+    assert sorted(o.gaussians.size for o in group) in ([100, 140], [100, 160])
+    # a true duplicate still merges under group linkage
+    dup = [CodebookObject("door", [0], np.arange(0, 100)), CodebookObject("window", [1], np.arange(10, 110))]
+    assert [o.masks for o in spatial_merge(dup, 200, tau_spatial=0.3, linkage="group")] == [[0, 1]]
+    with pytest.raises(ValueError, match="linkage"):
+        spatial_merge(dup, 200, linkage="complete")
+
+
+def test_a_label_confused_view_of_an_object_is_folded_into_it_and_a_neighbour_is_not():
+    telephone = CodebookObject("telephone", list(range(0, 20)), np.arange(0, 100))
+    headphones = CodebookObject("headphones", [20, 21, 22], np.arange(50, 110))   # 50 of 60 inside
+    keyboard = CodebookObject("keyboard", [23, 24, 25], np.arange(60, 120))       # as much inside
+    single = CodebookObject("mug", [26], np.arange(0, 10))                        # 3A's to drop
+    objs = [telephone, headphones, keyboard, single]
+    apart = [np.zeros(0, np.int64) for _ in range(27)]
+    apart[23], apart[5] = np.array([5]), np.array([23])  # one view held the keyboard beside the telephone
+    out = absorb_subsumed(objs, 200, apart, share=0.5, support=0.25)
+    assert [(o.label, o.masks) for o in out] == [
+        ("telephone", list(range(0, 23))), ("keyboard", [23, 24, 25]), ("mug", [26])]
+    assert out[0].gaussians.tolist() == list(range(0, 110))
+    # too well supported to be a confused view: 6 masks > 0.25 x 20
+    strong = CodebookObject("headphones", list(range(20, 26)), np.arange(50, 110))
+    assert len(absorb_subsumed([telephone, strong], 200, apart, share=0.5, support=0.25)) == 2
+    # under half inside: stays
+    outside = CodebookObject("headphones", [20, 21], np.arange(80, 200))
+    assert len(absorb_subsumed([telephone, outside], 200, apart, share=0.5, support=0.25)) == 2
 
 
 def test_label_voting_and_object_confidence():

@@ -37,7 +37,7 @@ from splatscan.codebook.outliers import OutlierParams, remove_spatial_outliers
 from splatscan.codebook.projection import GaussianIndex, project_centres
 from splatscan.codebook.semantic_merge import semantic_merge
 from splatscan.codebook.separation import separate_masks
-from splatscan.codebook.spatial_merge import spatial_merge
+from splatscan.codebook.spatial_merge import absorb_subsumed, spatial_merge
 from splatscan.codebook.voting import vote_labels
 from splatscan.codebook.weights import filter_low_weight
 from splatscan.errors import InputError
@@ -56,6 +56,7 @@ METHODS = ("ours", "gaga")
 PRESETS: dict[str, dict] = {
     "default": {},
     "paper": {"depth_min_opacity": 0.0, "clean": "off", "object_filter": "paper", "separate_in_view": False,
+              "spatial_linkage": "single", "absorb_share": 0.0,
               "outlier_min_cluster_fraction": 0.0, "outlier_max_points": 0},
 }
 
@@ -84,6 +85,11 @@ class CodebookParams:
     """Ablations: steps of STEPS skipped (``depth``: 2A replaced by GAGA's selection)."""
     seed: int = 0
     """Seed of 3B's subsampling."""
+    shards: int | Literal["auto"] = 1
+    """Views cut into this many spatially coherent shards, each running 2A-2F on its own views
+    and Gaussians (in parallel: a process pool, or the codebook workers), merged with the same
+    rules (``shards``, ``shard_merge``, docs/shards.md); 1: unsharded; "auto": from the view
+    count and SPLATSCAN_CODEBOOK__MAX_WORKER_MEMORY."""
     # -- the splat and its depth (before 2A) ---------------------------------------------------
     clean: Literal["auto", "on", "off"] = "auto"
     """Leave the splat's haze and floaters out of the depth pass and of the inliers
@@ -109,6 +115,10 @@ class CodebookParams:
     """2C: Gaussians under this fraction of their object's largest weight are dropped."""
     tau_spatial: float = 0.3
     """2D: objects overlapping both ways above this fraction merge."""
+    spatial_linkage: Literal["group", "single"] = "group"
+    """2D: "single" (the paper) merges every connected component of the overlap graph, so one
+    object lying across two chains them; "group" (ours) joins two groups only while their
+    pooled Gaussians still overlap both ways above tau_spatial."""
     tau_filter2: float = 0.3
     """2E: as 2C, after the spatial merge."""
     separate_in_view: bool = True
@@ -116,6 +126,12 @@ class CodebookParams:
     different objects."""
     separate_max_iou: float = 0.5
     """The 2D IoU under which two same-view masks are separate detections."""
+    absorb_share: float = 0.5
+    """After 2E (ours; 0 = off, the paper's): an object with more than this share of its
+    Gaussians inside another, at most absorb_support times its masks and never detected beside
+    it in one view, is folded into it (a label-confused view of the same thing)."""
+    absorb_support: float = 0.25
+    """The most masks, as a fraction of the container's, that a folded object may hold."""
     # -- 3A: object filtering ------------------------------------------------------------------
     object_filter: Literal["auto", "paper", "on", "off"] = "auto"
     """"auto": tau_object above object_filter_classes classes or when a typical mask's object has
@@ -156,7 +172,7 @@ class CodebookParams:
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):  # strings from a command line or a job's JSON
             v, default = getattr(self, f.name), f.default
-            if isinstance(v, str) and not isinstance(default, str) and f.name not in ("without", "depth_min_opacity"):
+            if isinstance(v, str) and not isinstance(default, str) and f.name not in ("without", "depth_min_opacity", "shards"):
                 try:
                     v = _parse_bool(v) if isinstance(default, bool) else type(default)(v)
                 except ValueError as exc:
@@ -178,7 +194,7 @@ class CodebookParams:
         if self.method == "gaga" and self.without:
             raise InputError("--without applies to method 'ours' only")
         for name in ("tau_overlap", "tau_filter1", "tau_spatial", "tau_filter2", "gaga_front", "gaga_tau",
-                     "min_membership", "separate_max_iou"):
+                     "min_membership", "separate_max_iou", "absorb_share", "absorb_support"):
             v = getattr(self, name)
             if not 0.0 <= v <= 1.0:
                 raise InputError(f"{name} = {v}: must be in [0, 1]")
@@ -197,10 +213,15 @@ class CodebookParams:
             raise InputError(f"clean = {self.clean!r}: choose auto, on or off")
         if self.depth_pass not in ("tiles", "full"):
             raise InputError(f"depth_pass = {self.depth_pass!r}: choose 'tiles' or 'full'")
+        if self.spatial_linkage not in ("group", "single"):
+            raise InputError(f"spatial_linkage = {self.spatial_linkage!r}: choose 'group' or 'single'")
         if self.box_source not in ("depth", "index"):
             raise InputError(f"box_source = {self.box_source!r}: choose 'depth' or 'index'")
         if self.min_pts < 1 or self.gaga_patches < 1 or self.object_filter_min_masks < 1:
             raise InputError("min_pts and gaga_patches must be >= 1")
+        from splatscan.codebook.shards import parse_shards
+
+        object.__setattr__(self, "shards", parse_shards(self.shards))
 
     @property
     def method_name(self) -> str:
@@ -396,9 +417,14 @@ def associate(entries: list[MaskEntry], n_gaussians: int, params: CodebookParams
         objs = _timed(timings, "filter1", filter_low_weight, objs, entries, tau=params.tau_filter1)
     if "spatial" not in skip:
         objs = _timed(timings, "spatial", spatial_merge, objs, n_gaussians, tau_spatial=params.tau_spatial,
-                      separate=separate)
+                      separate=separate, linkage=params.spatial_linkage)
     if "filter2" not in skip:
         objs = _timed(timings, "filter2", filter_low_weight, objs, entries, tau=params.tau_filter2)
+    if params.absorb_share > 0:
+        apart = _timed(timings, "separation", separate_masks, entries, max_iou=params.separate_max_iou,
+                       same_label=False)
+        objs = _timed(timings, "absorb", absorb_subsumed, objs, n_gaussians, apart, share=params.absorb_share,
+                      support=params.absorb_support)
     objs = _timed(timings, "voting", vote_labels, objs, entries)
     return with_confidence(objs, entries)
 
@@ -449,6 +475,10 @@ def run_codebook(scan_root: str | Path, out_root: str | Path, params: CodebookPa
     codebook itself never reads gt/); None: every view. Returns a JSON-serialisable summary."""
     from splatscan.codebook.result import compute_detections, update_timings, write_result
 
+    if params.shards != 1:
+        from splatscan.codebook.shard_merge import run_sharded
+
+        return run_sharded(scan_root, out_root, params, progress, detection_views=detection_views)
     t_start = time.perf_counter()
     timings: dict[str, float] = {}
     scan = ScanDir(scan_root)
@@ -504,7 +534,7 @@ def run_codebook(scan_root: str | Path, out_root: str | Path, params: CodebookPa
     timings["total"] = time.perf_counter() - t_start
     update_timings(out_root, timings)
     n_views = sum(1 for v in views if scan.has_masks(v))
-    steps_2a_2f = sum(timings.get(k, 0.0) for k in ("inliers", "merge", "filter1", "spatial", "filter2", "voting"))
+    steps_2a_2f = sum(timings.get(k, 0.0) for k in ("inliers", "merge", "filter1", "spatial", "filter2", "absorb", "voting"))
     progress(1.0, f"{len(objects)} objects")
     return {
         "method": params.method_name,

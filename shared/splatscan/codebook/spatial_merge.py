@@ -11,6 +11,8 @@ from scipy.sparse.csgraph import connected_components
 from splatscan.codebook.objects import CodebookObject
 from splatscan.codebook.separation import conflicting_objects
 
+LINKAGES = ("group", "single")
+
 
 def overlap_edges(objects: Sequence[CodebookObject], n_gaussians: int, *,
                   tau_spatial: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -29,23 +31,30 @@ def overlap_edges(objects: Sequence[CodebookObject], n_gaussians: int, *,
 
 
 def spatial_merge(objects: Sequence[CodebookObject], n_gaussians: int, *, tau_spatial: float = 0.3,
-                  separate: Sequence[np.ndarray] | None = None) -> list[CodebookObject]:
-    """Merge each connected component of the overlap graph into one object (union of the
+                  separate: Sequence[np.ndarray] | None = None, linkage: str = "group") -> list[CodebookObject]:
+    """Merge the objects joined by the overlap graph into one object each (union of the
     Gaussians, all masks). Labels are not considered here (2F votes them afterwards); a
     merged object keeps the label of its earliest member until then.
 
-    With ``separate`` (``separation.separate_masks``), edges are taken strongest first and an
-    edge is skipped when it would join objects holding separate masks of one view."""
+    ``linkage``: "single" (the paper) merges each connected component of the graph, so one
+    object overlapping two others (a false-positive mask's object lying across a cupboard and
+    the oven in it) chains them together; "group" takes the edges strongest first and joins
+    two groups only when the groups themselves, their Gaussians pooled, still overlap both
+    ways above tau_spatial. With ``separate`` (``separation.separate_masks``), an edge is
+    also skipped when it would join objects holding separate masks of one view."""
+    if linkage not in LINKAGES:
+        raise ValueError(f"linkage {linkage!r}: choose one of {LINKAGES}")
     if not objects:
         return []
     n = len(objects)
     a, b, strength = overlap_edges(objects, n_gaussians, tau_spatial=tau_spatial)
-    if separate is None:
+    if separate is None and linkage == "single":
         graph = csr_matrix((np.ones(a.size, np.int8), (a, b)), shape=(n, n))
         _, comp = connected_components(graph, directed=False)
     else:
-        comp = _constrained_components(n, a, b, strength,
-                                       conflicting_objects([o.masks for o in objects], separate))
+        conflicts = set() if separate is None else conflicting_objects([o.masks for o in objects], separate)
+        members = [o.gaussians for o in objects] if linkage == "group" else None
+        comp = _constrained_components(n, a, b, strength, conflicts, members, tau_spatial)
     groups: dict[int, list[int]] = {}
     for i, c in enumerate(comp):  # in object order, so merged ids follow creation order
         groups.setdefault(int(c), []).append(i)
@@ -62,13 +71,17 @@ def spatial_merge(objects: Sequence[CodebookObject], n_gaussians: int, *, tau_sp
 
 
 def _constrained_components(n: int, a: np.ndarray, b: np.ndarray, strength: np.ndarray,
-                            conflicts: set[tuple[int, int]]) -> np.ndarray:
-    """Union-find over the edges, strongest first, never joining two groups in conflict."""
+                            conflicts: set[tuple[int, int]], gaussians: Sequence[np.ndarray] | None = None,
+                            tau: float = 0.0) -> np.ndarray:
+    """Union-find over the edges, strongest first, never joining two groups in conflict; with
+    ``gaussians`` (each object's sorted ids) only groups whose pooled Gaussians overlap both
+    ways above ``tau``."""
     parent = np.arange(n)
     apart: dict[int, set[int]] = {}
     for x, y in conflicts:
         apart.setdefault(x, set()).add(y)
         apart.setdefault(y, set()).add(x)
+    pooled = {i: g for i, g in enumerate(gaussians)} if gaussians is not None else None
 
     def root(x: int) -> int:
         while parent[x] != x:
@@ -80,6 +93,13 @@ def _constrained_components(n: int, a: np.ndarray, b: np.ndarray, strength: np.n
         ra, rb = root(int(a[k])), root(int(b[k]))
         if ra == rb or rb in apart.get(ra, ()):
             continue
+        if pooled is not None:
+            ga, gb = pooled[ra], pooled[rb]
+            shared = np.intersect1d(ga, gb, assume_unique=True).size
+            if not (shared > tau * ga.size and shared > tau * gb.size):
+                continue
+            pooled[ra] = np.union1d(ga, gb)
+            del pooled[rb]
         parent[rb] = ra
         merged = apart.pop(rb, set())
         for other in merged:  # rb's conflicts now belong to ra
@@ -87,3 +107,53 @@ def _constrained_components(n: int, a: np.ndarray, b: np.ndarray, strength: np.n
             apart[other].add(ra)
         apart.setdefault(ra, set()).update(merged)
     return np.array([root(i) for i in range(n)])
+
+
+def absorb_subsumed(objects: Sequence[CodebookObject], n_gaussians: int, apart: Sequence[np.ndarray], *,
+                    share: float = 0.5, support: float = 0.25) -> list[CodebookObject]:
+    """Ours, after 2E: fold into a container each object that is one of its label-confused views.
+
+    2D merges only objects that overlap both ways, so an object made of the few views in which
+    the detector gave a telephone another label ("headphones") stays apart when it covers only
+    part of the telephone's Gaussians. Object B goes into object A when more than ``share`` of
+    B's Gaussians are A's, B has at most ``support`` times A's masks (and at least 2: single
+    masks are 3A's to drop), and no view holds separate masks of both (``apart``:
+    ``separation.separate_masks(..., same_label=False)``): a keyboard on a desk is detected
+    beside it in some view, a relabelled view of the desk never is."""
+    n = len(objects)
+    if n < 2:
+        return list(objects)
+    sizes = np.array([o.gaussians.size for o in objects], np.int64)
+    n_masks = np.array([len(o.masks) for o in objects], np.int64)
+    rows = np.repeat(np.arange(n), sizes)
+    member = csr_matrix((np.ones(rows.size, np.int32), (rows, np.concatenate([o.gaussians for o in objects]))),
+                        shape=(n, n_gaussians))
+    inter = (member @ member.T).tocoo()
+    conflicts = conflicting_objects([o.masks for o in objects], apart)
+    best: dict[int, tuple[float, int, int]] = {}  # inner -> (share, container's masks, -container)
+    for a, b, i in zip(inter.row.tolist(), inter.col.tolist(), inter.data.tolist()):  # b inside a
+        if a == b or sizes[b] == 0 or n_masks[b] < 2 or n_masks[b] > support * n_masks[a]:
+            continue
+        s = i / sizes[b]
+        if s > share and (min(a, b), max(a, b)) not in conflicts:
+            best[b] = max(best.get(b, (-1.0, 0, 0)), (s, int(n_masks[a]), -a))
+    target = {b: -key[2] for b, key in best.items()}
+
+    def container(x: int) -> int:
+        while x in target:  # B in A in C ends at C; a container has 4x its inner's masks: no cycles
+            x = target[x]
+        return x
+
+    groups: dict[int, list[int]] = {}
+    for i in range(n):
+        groups.setdefault(container(i), []).append(i)
+    out = []
+    for root, members in sorted(groups.items(), key=lambda kv: kv[1][0]):  # in object order
+        if len(members) == 1:
+            o = objects[root]
+            out.append(CodebookObject(o.label, list(o.masks), o.gaussians, dict(o.label_scores), o.confidence))
+            continue
+        masks = sorted(m for i in members for m in objects[i].masks)
+        gs = np.unique(np.concatenate([objects[i].gaussians for i in members]))
+        out.append(CodebookObject(objects[root].label, masks, gs))
+    return out
