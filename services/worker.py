@@ -30,14 +30,18 @@ class StageTask(Task):
                    f"{self.stage} failed after {self.request.retries} retries: {type(exc).__name__}: {exc}")
 
 
-def stage_task(stage: str):
-    """Register the Celery task of ``stage`` (name ``splatscan.stage.<stage>``)."""
+def stage_task(stage: str, dispatch=None):
+    """Register the Celery task of ``stage`` (name ``splatscan.stage.<stage>``). ``dispatch(task,
+    job_id) -> bool``: a stage that hands its work to other tasks (the sharded codebook) returns
+    True when it did, and the stage is then ended by them."""
     settings = get_settings()
 
     @celery_app.task(name=task_name(stage), bind=True, base=StageTask, acks_late=True,
                      reject_on_worker_lost=True, autoretry_for=TRANSIENT_ERRORS, retry_backoff=5,
                      retry_backoff_max=600, retry_jitter=True, max_retries=settings.task_max_retries)
     def run(self, job_id: str) -> None:
+        if dispatch is not None and dispatch(self, job_id):
+            return
         try:
             next_stage = process_stage(context(), job_id, stage, self.request.id)
         except StageBusy as busy:  # a duplicate delivery while a live attempt holds the stage

@@ -26,6 +26,9 @@ def codebook(
                                              "--set tau_overlap=0.25; repeatable (--params lists them)."),
     list_params: bool = typer.Option(False, "--params", help="List every parameter: its value in each preset "
                                      "and what it does; then exit."),
+    shards: Optional[str] = typer.Option(None, "--shards", help="K | auto: cut the views into K spatially "
+                                         "coherent shards run in parallel and merged (docs/shards.md); "
+                                         "= --set shards=K."),
 ) -> None:
     """Associate every view's 2D masks into 3D objects and write the result directory."""
     if list_params:
@@ -47,6 +50,8 @@ def codebook(
             raise InputError(f"--set {item}: expected key=value")
         k, v = item.split("=", 1)
         overrides[k.strip()] = v.strip()
+    if shards is not None:
+        overrides["shards"] = shards
     base = CodebookParams.from_preset(preset, method=method, without=tuple(without or ()))
     params = CodebookParams.from_overrides(base, **overrides)
     with Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.percentage:>3.0f}%"),

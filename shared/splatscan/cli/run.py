@@ -61,7 +61,9 @@ def run(source: Path = typer.Argument(None, help="a 360° video, a folder of fra
         preset: str = typer.Option("corridor", help="--demo: synthetic scene preset"),
         size: str = typer.Option("small", help="--demo: synthetic scene size (tiny, small, …)"),
         seed: int = typer.Option(0, help="--demo: scene seed"),
-        report: Path = typer.Option(None, help="HTML report path (default: OUT/report.html)")) -> None:
+        report: Path = typer.Option(None, help="HTML report path (default: OUT/report.html)"),
+        shards: str = typer.Option(None, "--shards", help="K | auto: the codebook in K shards (docs/shards.md); "
+                                   "= -p codebook.shards=K")) -> None:
     """Run the pipeline end to end in this process and write OUT/result, OUT/report.html."""
     from rich.console import Console
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
@@ -75,6 +77,8 @@ def run(source: Path = typer.Argument(None, help="a 360° video, a folder of fra
         raise InputError("give either a SOURCE (video, frames folder or scan directory) or --demo")
     out = Path(out or ("splatscan-demo" if demo else "splatscan-run"))
     params = _parse_params(param)
+    if shards is not None:
+        params.setdefault("codebook", {})["shards"] = shards
     scan_root, result = out / "scan", out / "result"
     video = None
     if demo:

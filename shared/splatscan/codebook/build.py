@@ -86,9 +86,10 @@ class CodebookParams:
     seed: int = 0
     """Seed of 3B's subsampling."""
     shards: int | Literal["auto"] = 1
-    """Views cut into this many spatially coherent shards, each running 2A-2F on its own views
-    and Gaussians (in parallel: a process pool, or the codebook workers), merged with the same
-    rules (``shards``, ``shard_merge``, docs/shards.md); 1: unsharded; "auto": from the view
+    """Views cut into this many spatially coherent shards along the trajectory, each running the
+    depth pass and 2A on its own views and Gaussians (in parallel: a process pool, or the
+    codebook workers); 2B-3B then run once on all the masks, so the codebook is the unsharded
+    one (``shards``, ``shard_merge``, docs/shards.md). 1: unsharded; "auto": from the view
     count and SPLATSCAN_CODEBOOK__MAX_WORKER_MEMORY."""
     # -- the splat and its depth (before 2A) ---------------------------------------------------
     clean: Literal["auto", "on", "off"] = "auto"
@@ -172,7 +173,8 @@ class CodebookParams:
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):  # strings from a command line or a job's JSON
             v, default = getattr(self, f.name), f.default
-            if isinstance(v, str) and not isinstance(default, str) and f.name not in ("without", "depth_min_opacity", "shards"):
+            if isinstance(v, str) and not isinstance(default, str) and \
+                    f.name not in ("without", "depth_min_opacity", "shards"):
                 try:
                     v = _parse_bool(v) if isinstance(default, bool) else type(default)(v)
                 except ValueError as exc:

@@ -21,15 +21,22 @@ def queue_name(stage: str, prefix: str) -> str:
     return f"{prefix}.{spec(stage).queue}"
 
 
+# a sharded codebook (docs/shards.md): its shards, a group on the codebook queue, and the chord
+# callback merging them; the only tasks whose results are kept (the chord counts them in Redis)
+SHARD_TASKS = ("splatscan.codebook.shard", "splatscan.codebook.merge")
+
+
 def make_celery(settings) -> Celery:
-    app = Celery("splatscan", broker=settings.broker_url)
+    redis = str(settings.broker_url).startswith(("redis://", "rediss://"))
+    app = Celery("splatscan", broker=settings.broker_url, backend=settings.broker_url if redis else None)
     # each queue its own routing key: Celery's default key ("celery") would bind every stage
     # queue (and every deployment sharing the Redis database) to every message
     queues = [Queue(queue_name(s, settings.queue_prefix), routing_key=queue_name(s, settings.queue_prefix))
               for s in STAGES]
     app.conf.update(
         task_queues=queues,
-        task_routes={task_name(s): {"queue": queue_name(s, settings.queue_prefix)} for s in STAGES},
+        task_routes={**{task_name(s): {"queue": queue_name(s, settings.queue_prefix)} for s in STAGES},
+                     **{t: {"queue": queue_name("codebook", settings.queue_prefix)} for t in SHARD_TASKS}},
         task_create_missing_queues=False,
         task_acks_late=True,                  # a task is acknowledged once it finished…
         task_reject_on_worker_lost=True,      # …and redelivered if its worker died
@@ -38,6 +45,7 @@ def make_celery(settings) -> Celery:
         broker_connection_retry_on_startup=True,
         task_serializer="json", accept_content=["json"],
         task_ignore_result=True,              # state lives in the database, not the result backend
+        result_expires=7 * 24 * 3600,         # the shard tasks' results, once their chord has merged them
         worker_hijack_root_logger=False,
         worker_send_task_events=True, task_send_sent_event=True,   # for flower
     )

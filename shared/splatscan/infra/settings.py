@@ -45,6 +45,12 @@ class DetectionSettings(BaseModel):
                 "sam_type": self.sam_type}
 
 
+class CodebookSettings(BaseModel):
+    """The codebook workers' sharding (docs/shards.md); the library reads the same variables."""
+    max_worker_memory: str | None = None  # SPLATSCAN_CODEBOOK__MAX_WORKER_MEMORY, e.g. 4GiB: shards=auto keeps under it
+    shard_processes: int | None = Field(None, ge=1)  # SPLATSCAN_CODEBOOK__SHARD_PROCESSES: embedded pool size
+
+
 class Settings(BaseSettings):
     model_config = SettingsConfigDict(env_prefix="SPLATSCAN_", env_nested_delimiter="__",
                                       env_file=".env", extra="ignore")
@@ -54,6 +60,7 @@ class Settings(BaseSettings):
     database_schema: str | None = None       # PostgreSQL schema (search_path); tests use one per run
     storage: StorageSettings = Field(default_factory=StorageSettings)
     detection: DetectionSettings = Field(default_factory=DetectionSettings)
+    codebook: CodebookSettings = Field(default_factory=CodebookSettings)
     broker_url: str = "redis://127.0.0.1:6379/0"
     queue_prefix: str = "splatscan"          # queue names are "<prefix>.<stage>"
     visibility_timeout_s: int = 12 * 3600    # > the longest stage (3DGS training runs hours)

@@ -1,0 +1,212 @@
+"""A sharded codebook run: the shards (``shards.run_shard``: the depth pass and 2A on their
+views) on a process pool or on Celery workers, then the rest of the codebook once.
+
+The merge, in shard order (so the result does not depend on the order the shards finish in):
+every mask once, from the shard that owns its view, in view then mask-id order (the order an
+unsharded run collects them in); then 2B-2F and c_O (``associate``), 3A-3B
+(``finish_objects``), the detections and the result directory, as ``run_codebook`` runs them.
+A shard's depth and inliers are those of an unsharded run (docs/shards.md), so the codebook is
+too. 2B-2F are about 1 % of an unsharded run's cost and depend on history (a mask joins the
+objects the views before it built), which is why they run here, on all the masks, rather than
+per shard and stitched: stitching shard codebooks along shared views lost 11-13 F1 points
+(corridor medium, K = 4, one or three shared stations).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import contextvars
+import os
+import tempfile
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+import numpy as np
+
+from splatscan.codebook.objects import MaskEntry
+from splatscan.codebook.shards import (Partial, ShardLayout, max_worker_memory_gib, plan_shards, read_partial,
+                                       resolve_k, run_shard)
+from splatscan.errors import InputError
+from splatscan.progress import ProgressFn, no_progress, scaled
+from splatscan.scene import ScanDir
+
+PROCESSES_ENV = "SPLATSCAN_CODEBOOK__SHARD_PROCESSES"
+
+# (scan_root, work_dir, params, n_shards, detection_views, progress) -> the shards' summaries,
+# each naming its partial file ("partial"); any order
+ShardRunner = Callable[[Path, Path, object, int, "Sequence[str] | None", ProgressFn], list[dict]]
+_runner: contextvars.ContextVar[ShardRunner | None] = contextvars.ContextVar("shard_runner", default=None)
+
+
+@contextlib.contextmanager
+def use_runner(runner: ShardRunner):
+    """Run the shards of ``run_sharded`` calls in this context with ``runner`` (the Celery
+    codebook worker's: partials made by other workers) instead of the local process pool."""
+    token = _runner.set(runner)
+    try:
+        yield
+    finally:
+        _runner.reset(token)
+
+
+def shard_processes(n_shards: int) -> int:
+    """Local processes for the shards: ``SPLATSCAN_CODEBOOK__SHARD_PROCESSES``, else one per core."""
+    raw = os.environ.get(PROCESSES_ENV, "").strip()
+    if raw:
+        try:
+            n = int(raw)
+        except ValueError:
+            raise InputError(f"{PROCESSES_ENV} = {raw!r}: expected a positive integer") from None
+        if n < 1:
+            raise InputError(f"{PROCESSES_ENV} = {raw!r}: expected a positive integer")
+    else:
+        n = os.cpu_count() or 1
+    return max(1, min(n, n_shards))
+
+
+def clean_once(scan: ScanDir, params, work_dir: Path) -> Path | None:
+    """The splat's cleaning, computed once for every shard (the same as an unsharded run's:
+    it needs every Gaussian's neighbours) into ``work_dir/clean.npz``; None when not cleaning."""
+    if not params.cleans:
+        return None
+    from splatscan.codebook.shards import read_geometry, write_cleaning
+    from splatscan.scene.cleaning import CleanParams, classify_gaussians
+
+    keep, _, report = classify_gaussians(read_geometry(scan), CleanParams())
+    path = work_dir / "clean.npz"
+    write_cleaning(path, keep, report)
+    return path
+
+
+def _renderer_backend() -> str:
+    """The renderer's "auto" for the shards, resolved once: "cpu" on a machine without an NVIDIA
+    device, without importing torch (half a GiB of the merging process's memory) to learn it."""
+    import glob
+
+    if not glob.glob("/dev/nvidia[0-9]*"):
+        return "cpu"
+    from splatscan.render.rasterize import resolve_backend
+
+    return resolve_backend("auto")
+
+
+def pool_runner(scan_root: Path, work_dir: Path, params, n_shards: int, detection_views, progress: ProgressFn):
+    """The embedded mode: each shard in a fresh process (its memory is its own and freed after)."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    backend = _renderer_backend()
+    views = None if detection_views is None else list(detection_views)
+    cleaning = clean_once(ScanDir(scan_root), params, Path(work_dir))
+    out = []
+    if n_shards == 1 or multiprocessing.current_process().daemon:
+        # a daemonic process (a Celery prefork child) may not start processes: the shards in turn
+        for k in range(n_shards):
+            out.append(run_shard(scan_root, work_dir, params, k, views, n_shards=n_shards, backend=backend,
+                                 cleaning=cleaning))
+            progress((k + 1) / n_shards, f"shard {k + 1}/{n_shards} done")
+        return out
+    ctx = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(shard_processes(n_shards), mp_context=ctx, max_tasks_per_child=1) as pool:
+        futures = [pool.submit(run_shard, str(scan_root), str(work_dir), params, k, views,
+                               n_shards=n_shards, backend=backend, cleaning=cleaning) for k in range(n_shards)]
+        for done, fut in enumerate(as_completed(futures), start=1):
+            out.append(fut.result())
+            progress(done / n_shards, f"shard {out[-1]['shard'] + 1}/{n_shards} done")
+    return out
+
+
+def global_entries(layout: ShardLayout, partials: Sequence[Partial], view_order: Sequence[str]) -> list[MaskEntry]:
+    """Every mask once, from the shard that owns its view, in view then mask-id order."""
+    owner = layout.owner()
+    rows: dict[str, list[MaskEntry]] = {}
+    for k, p in enumerate(partials):
+        for e in p.entries:
+            if owner.get(e.view) == k:
+                rows.setdefault(e.view, []).append(e)
+    return [e for view in view_order for e in rows.get(view, ())]
+
+
+def read_means(scan: ScanDir) -> np.ndarray:
+    """[N, 3] float32 Gaussian centres of gaussians.ply, through a memory map."""
+    from splatscan.scene.gaussians import _open_ply
+
+    vertex, _, _, _ = _open_ply(scan.path_gaussians, mmap=True)
+    return np.stack([np.asarray(vertex.data[c], np.float32) for c in ("x", "y", "z")], axis=1)
+
+
+def run_sharded(scan_root: str | Path, out_root: str | Path, params, progress: ProgressFn = no_progress, *,
+                detection_views: Sequence[str] | None = None) -> dict:
+    """``run_codebook`` for ``params.shards`` != 1: the shards, then the merge. Same result
+    directory (codebook.json's choices.shards has the layout and each shard's figures)."""
+    from splatscan.codebook.build import associate, finish_objects
+    from splatscan.codebook.result import compute_detections, update_timings, write_result
+
+    t_start = time.perf_counter()
+    scan = ScanDir(scan_root)
+    out_root = Path(out_root)
+    if out_root.resolve() == scan.root.resolve():
+        raise InputError("--out must differ from the scan folder")
+    if params.method != "ours":
+        raise InputError(f"shards = {params.shards}: sharding applies to method 'ours', not "
+                         f"'{params.method}'; run it with shards=1")
+    views = scan.view_names
+    test_views = list(views if detection_views is None else detection_views)
+    unknown = sorted(set(test_views) - set(views))
+    if unknown:
+        raise InputError(f"detection views {unknown[:3]} are not views of {scan.root} (sparse/0)")
+    n_k = resolve_k(params.shards, len(views), max_worker_memory_gib())
+    layout = plan_shards(scan, n_k)
+    timings: dict[str, float] = {}
+    runner = _runner.get() or pool_runner
+    with tempfile.TemporaryDirectory(prefix="splatscan-shards-") as work:
+        t0 = time.perf_counter()
+        summaries = runner(scan.root, Path(work), params, layout.k, detection_views, scaled(progress, 0.0, 0.8))
+        timings["shards"] = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        summaries = sorted(summaries, key=lambda s: s["shard"])
+        if [s["shard"] for s in summaries] != list(range(layout.k)):
+            raise InputError(f"{scan.root}: the shards returned {[s['shard'] for s in summaries]}, "
+                             f"expected one result for each of shards 0..{layout.k - 1}")
+        partials = [read_partial(s["partial"]) for s in summaries]
+    for k, p in enumerate(partials):
+        if tuple(p.views) != layout.views[k]:
+            raise InputError(f"{summaries[k]['partial']}: shard {k} covered other views than this scan's layout "
+                             f"({len(p.views)} views, expected {len(layout.views[k])}): it was made from "
+                             f"another version of the scan; run the codebook again")
+    progress(0.8, f"merging {layout.k} shards")
+    means = read_means(scan)
+    entries = global_entries(layout, partials, views)
+    objects = associate(entries, means.shape[0], params, timings)
+    timings["shard_merge"] = time.perf_counter() - t0  # reading the shards' masks, 2B-2F
+    choices: dict = {"clean": summaries[0].get("clean"),
+                     "shards": {**layout.to_dict(), "requested": params.shards,
+                                "per_shard": [{k: s[k] for k in ("views", "owned_views", "gaussians", "masks",
+                                                                 "wall_s", "cpu_s", "peak_rss_gib",
+                                                                 "depth_peak_rss_gib", "cpu_2a_s", "timings_s")}
+                                              for s in summaries]}}
+    objects = finish_objects(objects, entries, means, len(scan.classes), params, timings, choices)
+    progress(0.9, "rendering objects into the test views")
+    t0 = time.perf_counter()
+    keep = None
+    if params.box_source == "index" and params.cleans:
+        from splatscan.codebook.shards import read_geometry
+        from splatscan.scene.cleaning import CleanParams, classify_gaussians
+
+        keep = classify_gaussians(read_geometry(scan), CleanParams())[0]
+    detections = compute_detections(scan, test_views, objects, means, params, keep)
+    timings["detections"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    write_result(out_root, scan, params, entries, objects, means, detections, timings, choices=choices)
+    timings["write"] = time.perf_counter() - t0
+    timings["total"] = time.perf_counter() - t_start
+    update_timings(out_root, timings)
+    progress(1.0, f"{len(objects)} objects from {layout.k} shards")
+    return {"method": params.method_name, "n_views": len(views),
+            "n_views_with_masks": sum(1 for v in views if scan.has_masks(v)), "n_masks": len(entries),
+            "n_masks_without_inliers": int(sum(1 for e in entries if e.gaussians.size == 0)),
+            "n_objects": len(objects), "object_filter_rule": choices.get("object_filter", {}).get("rule", "none"),
+            "shards": choices["shards"], "clean": choices["clean"], "n_detection_views": len(test_views),
+            "n_depth_files": len({f for s in summaries for f in s.get("depth_files", [])}),
+            "timings_s": timings, "out": str(out_root)}

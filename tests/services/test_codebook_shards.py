@@ -1,0 +1,156 @@
+"""A sharded codebook through real Celery workers (two codebook workers, Redis, PostgreSQL, an
+S3 endpoint): the shards run as a group on the codebook queue, the chord's callback merges
+them, and the inventory equals the embedded sharded run on the same scan."""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import tarfile
+import uuid
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(ROOT / "tests" / "reliability"))
+
+import stack as stack_mod  # noqa: E402
+from fabricate import make_scan  # noqa: E402
+from fixtures import PG_URL, free_port, new_key  # noqa: E402
+
+pytestmark = pytest.mark.timeout(600)
+N_VIEWS = 8
+WORKERS = ("codebook-a", "codebook-b")
+
+
+@pytest.fixture(scope="module")
+def shard_stack(tmp_path_factory):
+    """PostgreSQL (a schema of its own), Redis (a queue prefix of its own), moto's S3 and two
+    codebook worker processes with their own work folders; all stopped and removed at the end."""
+    from splatscan.infra.db import drop_schema, make_engine, make_session_factory, migrate
+    from splatscan.infra.settings import Settings, StorageSettings
+
+    stack_mod.ensure_redis()
+    schema = f"shard_{uuid.uuid4().hex[:10]}"
+    engine = make_engine(PG_URL, schema)
+    migrate(engine)
+    base = tmp_path_factory.mktemp("shard-stack")
+    moto = stack_mod.MotoS3(free_port())
+    moto.start()
+    prefix = f"shard-{uuid.uuid4().hex[:8]}"
+    settings = Settings(
+        environment="test", database_url=PG_URL, database_schema=schema,
+        storage=StorageSettings(backend="s3", endpoint=moto.endpoint, access_key="testing",
+                                secret_key=f"shard-s3-{uuid.uuid4().hex[:12]}", bucket=f"shard-{uuid.uuid4().hex[:8]}",
+                                region="us-east-1"),
+        broker_url=f"redis://127.0.0.1:6379/{stack_mod.REDIS_DB}", queue_prefix=prefix,
+        visibility_timeout_s=60, work_dir=base / "api-work", api_key_pepper=f"shard-pepper-{uuid.uuid4().hex[:12]}",
+        rate_limit_per_s=1000.0, rate_limit_burst=1000, heartbeat_s=1.0)
+    st = stack_mod.Stack(settings, make_session_factory(engine), engine, moto, base)
+    procs = []
+    try:
+        for name in WORKERS:
+            env = {**st.env("codebook"), "SPLATSCAN_WORK_DIR": str(base / f"work-{name}"),
+                   "SPLATSCAN_VISIBILITY_TIMEOUT_S": "60"}
+            log = base / f"{name}.log"
+            st.logs[name] = log
+            with open(log, "a") as f:
+                procs.append(subprocess.Popen([sys.executable, "-m", "services.codebook", "--pool", "solo",
+                                               "-n", f"{name}.{prefix}@%h"], cwd=ROOT, env=env, stdout=f,
+                                              stderr=subprocess.STDOUT, start_new_session=True))
+        yield st
+    finally:
+        for p in procs:
+            if p.poll() is None:
+                os.killpg(p.pid, signal.SIGKILL)
+            p.wait(timeout=10)
+        st.clean_redis()
+        moto.stop()
+        engine.dispose()
+        admin = make_engine(PG_URL)
+        drop_schema(admin, schema)
+        admin.dispose()
+
+
+@pytest.fixture(scope="module")
+def client(shard_stack):
+    from fastapi.testclient import TestClient
+
+    from services.api.app import create_app
+
+    with TestClient(create_app(shard_stack.settings, sessions=shard_stack.sessions)) as c:
+        yield c
+
+
+@pytest.fixture(scope="module")
+def scan(tmp_path_factory):
+    root = tmp_path_factory.mktemp("shard-scan") / "scan"
+    make_scan(root, n_views=N_VIEWS, seed=3)
+    return root
+
+
+def _result(client, sid: str, auth: dict) -> tuple[dict, dict]:
+    res = client.get(f"/v1/scans/{sid}/result", headers=auth)
+    assert res.status_code == 200, res.text
+    with tarfile.open(fileobj=io.BytesIO(res.content)) as t:
+        doc = json.load(t.extractfile("result/codebook.json"))
+        sets = dict(np.load(io.BytesIO(t.extractfile("result/object_gaussians.npz").read())))
+    return doc, sets
+
+
+def _objects(doc: dict) -> list[dict]:
+    return [{k: o[k] for k in ("id", "label", "n_masks", "n_gaussians", "center", "bbox_min", "bbox_max",
+                               "confidence")} for o in doc["objects"]]
+
+
+def test_celery_shards_give_the_embedded_sharded_codebook(shard_stack, client, scan, tmp_path, monkeypatch):
+    from splatscan.codebook.build import CodebookParams, run_codebook
+    from splatscan.infra.storage import make_storage
+
+    auth = new_key(shard_stack.sessions, f"org-{uuid.uuid4().hex[:6]}", pepper=shard_stack.settings.api_key_pepper)
+    sid = stack_mod.new_scan(client, auth, stack_mod.tar_gz(scan), "sharded")
+    r = client.post(f"/v1/scans/{sid}/jobs", json={"to_stage": "codebook", "params": {"codebook": {"shards": 2}}},
+                    headers=auth)
+    assert r.status_code == 202, r.text
+    job_id = r.json()["id"]
+    job = shard_stack.wait_job(client, job_id, auth, timeout=300)
+    assert job["status"] == "succeeded", (job["error"], job["stage_runs"], shard_stack.log_tail())
+    got, got_sets = _result(client, sid, auth)
+    stack_mod.assert_one_complete_inventory(shard_stack, client, sid, job_id, auth)
+
+    monkeypatch.setenv("SPLATSCAN_CODEBOOK__SHARD_PROCESSES", "2")
+    local = tmp_path / "local"
+    shutil.copytree(scan, local)
+    run_codebook(local, tmp_path / "embedded", CodebookParams(shards=2))  # as the stage: detections for every view
+    want = json.loads((tmp_path / "embedded" / "codebook.json").read_text())
+    want_sets = dict(np.load(tmp_path / "embedded" / "object_gaussians.npz"))
+    assert want["objects"] and _objects(got) == _objects(want)
+    assert got_sets.keys() == want_sets.keys()
+    for key in want_sets:
+        np.testing.assert_array_equal(got_sets[key], want_sets[key])
+    layout = {k: want["choices"]["shards"][k] for k in ("k", "margin_stations", "views_per_shard", "shared_views")}
+    assert {k: got["choices"]["shards"][k] for k in layout} == layout and layout["k"] == 2
+    lines = [line for name in WORKERS for line in shard_stack.logs[name].read_text().splitlines()]
+    done = [line for line in lines if job_id in line and " succeeded in " in line]
+    assert len([x for x in done if "splatscan.codebook.shard[" in x]) == 2, lines[-40:]
+    assert len([x for x in done if "splatscan.codebook.merge[" in x]) == 1, lines[-40:]
+    storage = make_storage(shard_stack.settings)
+    assert not [o.key for o in storage.list(f"scans/{sid}/results/{job_id}/shards/")]  # the partials are gone
+
+
+def test_more_shards_than_camera_positions_fail_the_job_readably(shard_stack, client, scan):
+    auth = new_key(shard_stack.sessions, f"org-{uuid.uuid4().hex[:6]}", pepper=shard_stack.settings.api_key_pepper)
+    sid = stack_mod.new_scan(client, auth, stack_mod.tar_gz(scan), "too-many")
+    r = client.post(f"/v1/scans/{sid}/jobs", json={"to_stage": "codebook", "params": {"codebook": {"shards": 9}}},
+                    headers=auth)
+    assert r.status_code == 202, r.text
+    job = shard_stack.wait_job(client, r.json()["id"], auth, timeout=120)
+    assert job["status"] == "failed"
+    assert "9 shards asked for but the scan has only 8 camera positions" in job["error"], job["error"]
