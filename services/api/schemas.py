@@ -183,8 +183,9 @@ class Placement(BaseModel):
 
 class AssetDetail(AssetPublic, Placement):
     label_scores: dict[str, float]
-    change: Literal["unchanged", "moved", "added", "relabelled"] | None = Field(
-        None, description="what the latest comparison with a baseline scan found (docs/rescans.md); null: none ran")
+    change: Literal["unchanged", "moved", "added", "relabelled", "unverified"] | None = Field(
+        None, description="what the latest comparison with a baseline scan found (docs/rescans.md; unverified: "
+                          "claimed added, but no baseline view saw the place); null: none ran")
     baseline_asset_id: int | None = Field(None, description="the baseline's asset id this asset carries forward "
                                                             "(null: added, or no comparison)")
     n_masks: int

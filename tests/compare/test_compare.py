@@ -36,7 +36,7 @@ def pair(tmp_path_factory):
 
 
 def test_parse_changes_refuses_bad_text():
-    assert parse_changes("moved=2, added=1") == {"moved": 2, "removed": 0, "added": 1, "swapped": 0}
+    assert parse_changes("moved=2, added=1") == {"moved": 2, "moved_room": 0, "removed": 0, "added": 1, "swapped": 0}
     for bad in ("moved", "moved=x", "flipped=1", "moved=-1"):
         with pytest.raises(InputError):
             parse_changes(bad)
@@ -89,7 +89,7 @@ def test_compare_recovers_the_similarity_and_writes_changes(pair, tmp_path):
     assert angle < 0.1 and abs(doc["transform"]["s"] / gt["s"] - 1) < 1e-3
     assert doc["transform"]["fitness"] > 0.9
     for r in doc["changes"]:
-        assert r["class"] in ("unchanged", "moved", "removed", "added", "relabelled")
+        assert r["class"] in ("unchanged", "moved", "removed", "added", "relabelled", "unverified")
         assert isinstance(r["asset_id"], int)
         if r["base_id"] is not None:
             assert r["asset_id"] == r["base_id"]  # the base's id carried forward
@@ -101,7 +101,8 @@ def test_compare_recovers_the_similarity_and_writes_changes(pair, tmp_path):
 
     m = run_change_evaluation(new, out)
     assert m["registration"]["translation_error_m"] < 0.02 and m["registration"]["rotation_error_deg"] < 0.1
-    assert set(m["changes"]) == {"moved", "removed", "added", "relabelled", "unchanged_as_moved"}
+    assert set(m["changes"]) == {"moved", "removed", "added", "relabelled", "unchanged_as_moved", "moved_by_kind",
+                                 "half_swaps_set_aside", "unverified"}
     assert all(m["changes"][c]["support"] >= 1 for c in ("moved", "removed", "added", "relabelled"))
     assert json.loads((out / "metrics.json").read_text())["format"] == "splatscan-change-metrics/1"
 
@@ -115,7 +116,8 @@ def test_a_scan_compared_with_itself_is_the_identity_with_no_change(pair, tmp_pa
     assert np.allclose(t["R"], np.eye(3), atol=1e-5) and np.allclose(t["t"], 0, atol=1e-4)
     assert abs(t["s"] - 1) < 1e-5
     assert doc["summary"] == {"unchanged": len(json.loads((bres / "codebook.json").read_text())["objects"]),
-                              "moved": 0, "removed": 0, "added": 0, "relabelled": 0}
+                              "moved": 0, "removed": 0, "added": 0, "relabelled": 0, "unverified": 0,
+                              "fragments": 0}
     assert all(r["distance_m"] == 0 for r in doc["changes"])
 
 
@@ -183,3 +185,90 @@ def test_matching_classes_and_thresholds():
     assert recs[(2, 12)]["class"] == "unchanged"
     recs = {(r["base_id"], r["new_id"]): r for r in match_assets(base, new, CompareParams(max_match_distance=0.5))}
     assert recs[(2, None)]["class"] == "removed" and recs[(None, 12)]["class"] == "added"
+
+
+def test_a_rescans_exports_carry_the_baselines_ids(pair, tmp_path):
+    """IFC / COBie of the re-scan: a matched asset has the baseline's GlobalId and its stable id
+    as tag; an added one a GlobalId of its own; the per-asset PLYs keep the codebook ids."""
+    import csv
+
+    from splatscan.register.exports import export
+    from splatscan.register.model import read_register
+    from splatscan.register.run import run_register
+
+    base, bres0, new, nres0, _ = pair
+    bres, nres = tmp_path / "base-out", tmp_path / "new-out"
+    shutil.copytree(bres0, bres)
+    shutil.copytree(nres0, nres)
+    run_register(base, bres)
+    run_register(new, nres)
+    base_gid = {a.id: a.global_id for a in read_register(bres).assets}
+    own_gid = {a.id: a.global_id for a in read_register(nres).assets}
+    # which assets a comparison matches depends on the codebooks (tiny captures see different
+    # parts of the corridor): the changes.json here pairs them on purpose, the last one added
+    from splatscan.compare.run import CHANGES_FORMAT
+
+    nids, bids = sorted(own_gid), sorted(base_gid, reverse=True)
+    recs = [{"class": "moved" if k % 2 else "unchanged", "base_id": b, "new_id": n, "asset_id": b, "label": "x"}
+            for k, (n, b) in enumerate(zip(nids[:-1], bids))]
+    recs.append({"class": "added", "base_id": None, "new_id": nids[-1], "asset_id": max(bids) + 1, "label": "x"})
+    (nres / "comparisons" / "c1").mkdir(parents=True)
+    (nres / "comparisons" / "c1" / "changes.json").write_text(json.dumps({
+        "format": CHANGES_FORMAT, "transform": {}, "changes": recs,
+        "base": {"scan": str(base), "name": json.loads((base / "scan.json").read_text())["name"], "result": str(bres)},
+        "new": {"scan": str(new), "name": "new", "result": str(nres)}}))
+    matched = {r["new_id"]: r for r in recs if r["base_id"] is not None}
+    added = {r["new_id"]: r for r in recs if r["base_id"] is None}
+    assert matched and added
+    # the default comparison is the newest RESULT/comparisons/*/
+    paths = export("cobie-csv", new, nres, tmp_path / "cobie")
+    rows = list(csv.DictReader(open(next(p for p in paths if p.name.startswith("Component")))))
+    by_gid = {row["ExtIdentifier"]: row for row in rows}
+    for nid, r in matched.items():
+        row = by_gid[base_gid[r["base_id"]]]
+        assert row["TagNumber"] == str(r["asset_id"]) == str(r["base_id"])
+    for nid, r in added.items():
+        assert own_gid[nid] in by_gid and by_gid[own_gid[nid]]["TagNumber"] == str(r["asset_id"])
+    assert len({row["ExtIdentifier"] for row in rows}) == len(rows)
+    import ifcopenshell
+
+    f = ifcopenshell.open(str(export("ifc", new, nres, tmp_path / "new.ifc")[0]))
+    gids = {e.GlobalId for e in f.by_type("IfcElement")}
+    assert {base_gid[r["base_id"]] for r in matched.values()} <= gids
+    # without the comparison the re-scan's own ids
+    shutil.rmtree(nres / "comparisons")
+    rows = list(csv.DictReader(open(next(p for p in export("cobie-csv", new, nres, tmp_path / "plain")
+                                         if p.name.startswith("Component")))))
+    assert {row["ExtIdentifier"] for row in rows} == set(own_gid.values())
+
+
+def test_the_cli_compares_and_lists_the_claims(pair, tmp_path):
+    import subprocess
+    import sys
+
+    base, bres, new, nres, _ = pair
+    env = {**os.environ, "COLUMNS": "400"}
+    res = subprocess.run([sys.executable, "-m", "splatscan", "compare", str(base), str(bres), str(new), str(nres),
+                          "--out", str(tmp_path / "cmp"), "--set", "ransac_trials=2"],
+                         capture_output=True, text=True, timeout=600, env=env)
+    out = res.stdout + res.stderr
+    assert res.returncode == 0, out
+    assert "distinct pose(s) scored" in out and "changes.json" in out
+    doc = read_changes(tmp_path / "cmp")
+    assert doc["params"]["ransac_trials"] == 2
+    for r in doc["changes"]:
+        if r["class"] == "unverified":
+            assert f"unverified ({r['claim']})" in out
+    res = subprocess.run([sys.executable, "-m", "splatscan", "compare", str(base), str(bres), str(new), str(nres),
+                          "--out", str(tmp_path / "bad"), "--set", "max_move_distanse=3"],
+                         capture_output=True, text=True, timeout=120, env=env)
+    assert res.returncode != 0 and "unknown comparison parameter" in res.stdout + res.stderr
+    assert "Traceback" not in res.stdout + res.stderr
+    # the report's changes section names each change by its stable id
+    from splatscan.report.html import build_report
+
+    html = build_report(new, nres, tmp_path / "report.html", comparison=tmp_path / "cmp").read_text()
+    assert f"Changes since {doc['base']['name']}" in html and "id=changes-floorplan" in html
+    for r in doc["changes"]:
+        if r["class"] != "unchanged":
+            assert f"<tr><td class=n>{r['asset_id']}</td><td>{r['class']}" in html

@@ -45,7 +45,8 @@ def compare(
     console = Console()
     q = doc["transform"]
     console.print(f"registration: scale {q['s']:.5f}, fitness {q['fitness']:.3f} (base overlap {q['overlap_base']:.3f}), "
-                  f"inlier rmse {q['inlier_rmse']:.4f}, {q['trials']} RANSAC trial(s)")
+                  f"inlier rmse {q['inlier_rmse']:.4f}, {q['trials']} RANSAC run(s), "
+                  f"{len(q.get('hypotheses') or [1])} distinct pose(s) scored")
     t = Table(title=f"{doc['new']['name']} vs {doc['base']['name']}: "
                     + ", ".join(f"{k} {v}" for k, v in doc["summary"].items()))
     for col in ("asset", "change", "label", "base id", "new id", "moved m", "room"):
@@ -54,10 +55,15 @@ def compare(
         if r["class"] == "unchanged":
             continue
         label = r["label"] if r["class"] != "relabelled" else f"{r['base_label']} → {r['label']}"
+        change = r["class"]
+        if r.get("claim") and r["class"] == "unverified":
+            change = f"unverified ({r['claim']})"
+        if r.get("part_of") is not None:
+            change = f"{change} (part of {r['part_of']})"
         room = r.get("base_room") or ""
         if r.get("new_room") and r.get("new_room") != r.get("base_room"):
             room = f"{room} → {r['new_room']}" if room else str(r["new_room"])
-        t.add_row(str(r["asset_id"]), r["class"], label, str(r["base_id"] or ""), str(r["new_id"] or ""),
+        t.add_row(str(r["asset_id"]), change, label, str(r["base_id"] or ""), str(r["new_id"] or ""),
                   f"{r['distance_m']:.2f}" if r["distance_m"] is not None else "", room)
     console.print(t)
     if doc["ignored"]:

@@ -106,6 +106,10 @@ def print_change_metrics(metrics: dict) -> None:
     console.print(t)
     u = metrics["changes"]["unchanged_as_moved"]
     console.print(f"unchanged reported as moved: {_pct(u['rate'])} % ({u['moved']} of {u['pairs']})")
+    v = metrics["changes"].get("unverified")
+    if v and v["claims"]:
+        console.print(f"unverified claims (no view of the other capture saw the place): {v['claims']}, "
+                      f"{v['of_gt_changes']} of them true changes")
 
 
 @app.command()

@@ -21,6 +21,9 @@ def export(
                             "folder, GeoJSON folder (one file per storey), inventory CSV, folder of per-asset PLYs"),
     out: Path = typer.Option(..., "--out", "-o", help="the file (ifc, cobie, csv) or folder (cobie-csv, geojson, "
                              "ply) to write; a file format given an existing folder writes <scan><suffix> in it"),
+    comparison: Path = typer.Option(None, "--comparison", help="a `splatscan compare` folder of this result (a "
+                                    "re-scan): matched assets get the baseline's GlobalIds, IFC/COBie tags the "
+                                    "stable ids; default the newest RESULT/comparisons/*/, if any"),
 ) -> None:
     """Export the asset register (docs/register.md, "Exports")."""
     from rich.console import Console
@@ -35,9 +38,11 @@ def export(
         raise InputError(f"{scan}: scan directory not found")
     if not result.is_dir():
         raise InputError(f"{result}: result directory not found")
+    if comparison is not None and not (comparison / "changes.json").is_file():
+        raise InputError(f"--comparison {comparison}: no changes.json (run `splatscan compare ... --out {comparison}`)")
     console = Console()
     with console.status(f"writing {fmt}"):
-        paths = run_export(fmt, scan, result, out)
+        paths = run_export(fmt, scan, result, out, comparison)
     shown = paths if len(paths) <= 12 else paths[:10]
     for p in shown:
         console.print(str(p), highlight=False)

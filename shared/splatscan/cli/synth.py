@@ -26,7 +26,7 @@ def synth(
     rescan_of: Path = typer.Option(None, "--rescan-of", help="A synthetic scan to capture again: the same building "
                                    "(its preset and size; --preset/--size are ignored), a new flight, a random "
                                    "similarity frame and the --changes, listed in gt/changes.json (docs/rescans.md)."),
-    changes: str = typer.Option("", "--changes", help="With --rescan-of: moved=N,removed=N,added=N,swapped=N."),
+    changes: str = typer.Option("", "--changes", help="With --rescan-of: moved=N,moved_room=N,removed=N,added=N,swapped=N (moved_room: to another room)."),
     violations: str = typer.Option("", "--violations", help="Plant inspection-check violations: "
                                    "mounting=N,travel=N,sign=N,obstruction=N (travel: corridor preset, 0 or 1); "
                                    "writes gt/violations.json (docs/checks.md)."),

@@ -73,8 +73,19 @@ def median_size(gaussians, min_opacity: float = 0.5) -> float:
     return float(np.median(np.exp(gaussians.log_scales[keep]).max(axis=1)))
 
 
+def _open3d():
+    """open3d, or a message saying what is missing (its CPU wheel loads libusb-1.0 at import)."""
+    try:
+        import open3d
+    except (ImportError, OSError) as exc:
+        hint = (" (Debian/Ubuntu: apt-get install libusb-1.0-0)" if "libusb" in str(exc) else "")
+        raise RuntimeError(f"the comparison's registration needs open3d, which does not load here: {exc}{hint}") \
+            from exc
+    return open3d
+
+
 def _cloud(points: np.ndarray):
-    import open3d as o3d
+    o3d = _open3d()
 
     pc = o3d.geometry.PointCloud()
     pc.points = o3d.utility.Vector3dVector(np.ascontiguousarray(points, np.float64))
@@ -82,7 +93,7 @@ def _cloud(points: np.ndarray):
 
 
 def _fpfh(pc, voxel: float):
-    import open3d as o3d
+    o3d = _open3d()
 
     down = pc.voxel_down_sample(voxel)
     down.estimate_normals(o3d.geometry.KDTreeSearchParamHybrid(radius=2.5 * voxel, max_nn=30))
@@ -91,40 +102,47 @@ def _fpfh(pc, voxel: float):
     return down, feat
 
 
-def _icp_similarity(src, dst, init: np.ndarray, dists: list[float], iters: int = 40) -> np.ndarray:
-    import open3d as o3d
+def _icp_similarity(src, dst, init: np.ndarray, dists: list[float], iters: int = 30) -> np.ndarray:
+    o3d = _open3d()
 
     reg = o3d.pipelines.registration
     m = init
     for d in dists:
         res = reg.registration_icp(src, dst, d, m, reg.TransformationEstimationPointToPoint(with_scaling=True),
-                                   reg.ICPConvergenceCriteria(relative_fitness=1e-7, relative_rmse=1e-7,
+                                   reg.ICPConvergenceCriteria(relative_fitness=1e-6, relative_rmse=1e-6,
                                                               max_iteration=iters))
         m = res.transformation
     return m
 
 
-def _icp_plane(src, dst, init: np.ndarray, dist: float, voxel: float) -> np.ndarray:
-    """Rigid point-to-plane ICP with a Tukey kernel, applied around the current scale."""
-    import open3d as o3d
+def _icp_plane(src, dst, init: np.ndarray, dist: float, iters: int = 30) -> np.ndarray:
+    """Rigid point-to-plane ICP with a Tukey kernel, applied around the current scale (``dst``
+    has normals)."""
+    o3d = _open3d()
 
     reg = o3d.pipelines.registration
     sim = Similarity.from_matrix(init)
-    pts = np.asarray(src.points) * sim.s  # scale fixed here; rigid refinement after it
-    scaled = _cloud(pts)
-    if not dst.has_normals():
-        dst.estimate_normals(o3d.geometry.KDTreeSearchParamHybrid(radius=3 * voxel, max_nn=30))
+    scaled = _cloud(np.asarray(src.points) * sim.s)  # scale fixed here; rigid refinement after it
     rigid0 = np.eye(4)
     rigid0[:3, :3] = sim.R
     rigid0[:3, 3] = sim.t
     res = reg.registration_icp(scaled, dst, dist, rigid0,
                                reg.TransformationEstimationPointToPlane(reg.TukeyLoss(k=dist / 2)),
-                               reg.ICPConvergenceCriteria(relative_fitness=1e-7, relative_rmse=1e-7,
-                                                          max_iteration=40))
+                               reg.ICPConvergenceCriteria(relative_fitness=1e-6, relative_rmse=1e-6,
+                                                          max_iteration=iters))
     out = np.eye(4)
     out[:3, :3] = sim.s * res.transformation[:3, :3]
     out[:3, 3] = res.transformation[:3, 3]
     return out
+
+
+def _sample(pc, n: int, seed: int):
+    """At most ``n`` points of a cloud, a fixed random subset (the fine passes need no more)."""
+    pts = np.asarray(pc.points)
+    if len(pts) <= n:
+        return pc
+    pick = np.sort(np.random.default_rng(seed).choice(len(pts), size=n, replace=False))
+    return _cloud(pts[pick])
 
 
 def _quality(src_pts: np.ndarray, dst_tree, dst_pts: np.ndarray, src_tree, sim: Similarity, radius: float) -> dict:
@@ -139,11 +157,26 @@ def _quality(src_pts: np.ndarray, dst_tree, dst_pts: np.ndarray, src_tree, sim: 
             "overlap_base": float(np.isfinite(d2).mean()) if len(d2) else 0.0}
 
 
+def _angle_deg(a: np.ndarray, b: np.ndarray) -> float:
+    return float(np.degrees(np.arccos(np.clip((np.trace(a @ b.T) - 1) / 2, -1.0, 1.0))))
+
+
 def register_similarity(base_pts: np.ndarray, new_pts: np.ndarray, scale_prior: float,
                         params: CompareParams = CompareParams()) -> tuple[Similarity, dict]:
     """The similarity x_base = s·R·x_new + t and its quality figures. ``base_pts``/``new_pts``:
-    the static structure's centres; ``scale_prior``: BASE units per NEW unit, roughly."""
-    import open3d as o3d
+    the static structure's centres; ``scale_prior``: BASE units per NEW unit, roughly.
+
+    Coarse to fine, each level on a voxel grid of the one below it:
+    1. hypotheses: RANSAC runs on the FPFH features of the coarse grid (``voxel``), each followed
+       by a scaled ICP on that grid; runs that land on the same pose count once; at least
+       ``ransac_trials`` runs, and on (at most twice as many) until the best pose was reached twice. Buildings are often nearly symmetric (a corridor turned end for end fits its
+       own walls at the coarse grid almost as well), so no run is trusted on its own;
+    2. each distinct hypothesis: a scaled ICP on the middle grid (2 x icp_voxel), scored by the
+       share of a sample of NEW's fine grid within 3 fine voxels of BASE's (where the symmetric
+       impostors fall apart);
+    3. the best one: a robust point-to-plane ICP and a last scaled pass with at most
+       ``icp_points`` of NEW's fine grid against all of BASE's."""
+    o3d = _open3d()
     from scipy.spatial import cKDTree
 
     reg = o3d.pipelines.registration
@@ -152,56 +185,83 @@ def register_similarity(base_pts: np.ndarray, new_pts: np.ndarray, scale_prior: 
         raise InputError(f"too little static structure to register (base {len(base_pts)}, new {len(new_pts)} "
                          "points in no object): are both results of a whole capture?")
     extent = float(np.linalg.norm(np.percentile(base_pts, 98, axis=0) - np.percentile(base_pts, 2, axis=0)))
-    voxel = params.voxel or float(np.clip(extent / 120.0, 0.08, 0.3))
-    fine = min(params.icp_voxel, voxel / 2)
+    voxel = params.voxel or float(np.clip(extent / 50.0, 0.15, 0.4))
+    fine = min(params.icp_voxel, voxel / 3)
+    mid = 2 * fine
     centre_new = np.median(new_pts, axis=0)
     pre = Similarity(scale_prior, np.eye(3), -scale_prior * centre_new)  # NEW -> roughly BASE's scale
-    new_pre = pre.apply(new_pts)
-    base_pc, new_pc = _cloud(base_pts), _cloud(new_pre)
-    base_down, base_f = _fpfh(base_pc, voxel)
-    new_down, new_f = _fpfh(new_pc, voxel)
-    base_fine = base_pc.voxel_down_sample(fine)
-    new_fine = new_pc.voxel_down_sample(fine)
+    base_fine = _cloud(base_pts).voxel_down_sample(fine)
+    new_fine = _cloud(pre.apply(new_pts)).voxel_down_sample(fine)
+    base_mid, new_mid = base_fine.voxel_down_sample(mid), new_fine.voxel_down_sample(mid)
+    base_down, base_f = _fpfh(base_fine, voxel)
+    new_down, new_f = _fpfh(new_fine, voxel)
     base_fine.estimate_normals(o3d.geometry.KDTreeSearchParamHybrid(radius=3 * fine, max_nn=30))
-    timings = {"features": time.perf_counter() - t0}
+    new_sample = _sample(new_fine, int(params.icp_points), params.seed)
     bf_pts = np.asarray(base_fine.points)
     nf_pts = np.asarray(new_fine.points)
     base_tree, new_tree = cKDTree(bf_pts), cKDTree(nf_pts)
     radius = 3 * fine
-    trials = []
+    score_pts = np.asarray(_sample(new_fine, 5000, params.seed + 1).points)
+    timings = {"features": time.perf_counter() - t0}
+
+    t1 = time.perf_counter()
     o3d.utility.random.seed(int(params.seed))
-    for k in range(max(1, params.ransac_trials)):
-        t1 = time.perf_counter()
+    scored: list[list] = []  # [score, matrix, ransac fitness, runs that reached it]
+    runs = []
+    t_score = 0.0
+    for k in range(2 * max(1, params.ransac_trials)):
         ransac = reg.registration_ransac_based_on_feature_matching(
             new_down, base_down, new_f, base_f, True, 1.5 * voxel,
             reg.TransformationEstimationPointToPoint(False), 3,
             [reg.CorrespondenceCheckerBasedOnEdgeLength(0.9), reg.CorrespondenceCheckerBasedOnDistance(1.5 * voxel)],
-            reg.RANSACConvergenceCriteria(int(params.ransac_iterations), 0.9999))
-        t2 = time.perf_counter()
-        m = _icp_similarity(new_down, base_down, ransac.transformation, [3 * voxel, 1.5 * voxel], iters=30)
-        m = _icp_similarity(new_fine, base_fine, m, [3 * fine], iters=30)
-        m = _icp_plane(new_fine, base_fine, m, 2 * fine, fine)
-        m = _icp_similarity(new_fine, base_fine, m, [1.5 * fine], iters=30)
+            reg.RANSACConvergenceCriteria(int(params.ransac_iterations), float(params.ransac_confidence)))
+        m = _icp_similarity(new_down, base_down, ransac.transformation, [3 * voxel, 1.5 * voxel])
+        runs.append(round(float(ransac.fitness), 4))
         sim = Similarity.from_matrix(m)
-        q = _quality(nf_pts, base_tree, bf_pts, new_tree, sim, radius)
-        trials.append((q["fitness"], k, sim, q, ransac.fitness, t2 - t1, time.perf_counter() - t2))
-        if q["fitness"] > 0.9:  # converged on the structure: no need for another trial
+        same = [h for h in scored if _angle_deg(sim.R, Similarity.from_matrix(h[4]).R) < 5
+                and np.linalg.norm(sim.t - h[4][:3, 3]) < 2 * voxel]
+        if same:
+            same[0][3] += 1
+        else:
+            t4 = time.perf_counter()
+            mm = _icp_similarity(new_mid, base_mid, m, [3 * mid, 1.5 * mid])
+            d, _ = base_tree.query(Similarity.from_matrix(mm).apply(score_pts), k=1, distance_upper_bound=radius)
+            scored.append([float(np.isfinite(d).mean()), mm, float(ransac.fitness), 1, m])
+            t_score += time.perf_counter() - t4
+        best = max(scored, key=lambda h: h[0])
+        # converged: the trials are done and the best pose was reached twice (RANSAC is randomised
+        # and multi-threaded: one run can miss the true pose of a nearly symmetric building)
+        if k + 1 >= params.ransac_trials and best[3] >= 2:
             break
-    trials.sort(key=lambda x: -x[0])
-    fit, k, sim, q, ransac_fitness, t_ransac, t_icp = trials[0]
+    scored.sort(key=lambda x: -x[0])
+    t2 = time.perf_counter() - t_score
+    t3 = time.perf_counter()
+    score, m, ransac_fitness = scored[0][:3]
+    m = _icp_plane(new_sample, base_fine, m, 2 * fine)
+    m = _icp_similarity(new_sample, base_fine, m, [1.5 * fine])
+    sim = Similarity.from_matrix(m)
+    q = _quality(nf_pts, base_tree, bf_pts, new_tree, sim, radius)
     total = Similarity.from_matrix(sim.matrix @ pre.matrix)
-    quality = {"method": "fpfh-ransac + scaled point-to-point / robust point-to-plane ICP (open3d)",
+    quality = {"method": "fpfh-ransac hypotheses scored at a fine grid + coarse-to-fine scaled point-to-point / "
+                         "robust point-to-plane ICP (open3d)",
                "fitness": round(q["fitness"], 4), "overlap_base": round(q["overlap_base"], 4),
                "inlier_rmse": round(q["inlier_rmse"], 5), "inlier_radius": round(radius, 4),
-               "ransac_fitness": round(float(ransac_fitness), 4), "trials": len(trials), "best_trial": k,
-               "trial_fitness": [round(t[0], 4) for t in sorted(trials, key=lambda x: x[1])],
-               "voxel": round(voxel, 4), "icp_voxel": round(fine, 4), "scale_prior": round(float(scale_prior), 5),
-               "points": {"base": int(len(base_pts)), "new": int(len(new_pts))},
-               "timings_s": {"features": round(timings["features"], 3), "ransac": round(t_ransac, 3),
-                             "icp": round(t_icp, 3), "total": round(time.perf_counter() - t0, 3)}}
+               "ransac_fitness": round(float(ransac_fitness), 4), "trials": len(runs),
+               "ransac_runs_fitness": runs, "hypotheses": [round(x[0], 4) for x in scored],
+               "hypothesis_runs": [int(x[3]) for x in scored],
+               "voxel": round(voxel, 4), "icp_voxel": round(fine, 4), "mid_voxel": round(mid, 4),
+               "scale_prior": round(float(scale_prior), 5),
+               "points": {"base": int(len(base_pts)), "new": int(len(new_pts)),
+                          "base_fine": int(len(bf_pts)), "new_fine": int(len(nf_pts)),
+                          "base_coarse": int(len(base_down.points)), "new_coarse": int(len(new_down.points)),
+                          "new_icp": int(len(new_sample.points))},
+               "timings_s": {"features": round(timings["features"], 3), "ransac": round(t2 - t1, 3),
+                             "hypotheses": round(t_score, 3), "icp": round(time.perf_counter() - t3, 3),
+                             "total": round(time.perf_counter() - t0, 3)}}
     if q["fitness"] < params.min_overlap:
         raise InputError(
             f"the two scans do not overlap: after the best alignment only {q['fitness']:.0%} of the new scan's "
             f"structure lies within {radius:.2f} of the baseline's (at least {params.min_overlap:.0%} needed; "
-            f"{len(trials)} RANSAC trials). Are they captures of the same building and floor?")
+            f"{len(runs)} RANSAC runs, {len(scored)} distinct poses). Are they captures of the same building "
+            "and floor?")
     return total, quality

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 COLOURS = {"unchanged": "#888888", "moved": "#1f77b4", "removed": "#d62728", "added": "#2ca02c",
-           "relabelled": "#9467bd"}
+           "relabelled": "#9467bd", "unverified": "#ff7f0e"}
 
 
 def _plane(base_pts: np.ndarray, base_result: Path):
@@ -54,7 +54,7 @@ def plot_changes(doc: dict, base_pts: np.ndarray, base_result, path: Path) -> Pa
             ax.plot(*n, "x", ms=5 if cls == "unchanged" else 7, color=col)
         if cls in ("moved", "relabelled") and b is not None and n is not None:
             ax.annotate("", xy=n, xytext=b, arrowprops={"arrowstyle": "->", "color": col, "lw": 1.5})
-        if cls != "unchanged":
+        if cls != "unchanged" and not r.get("part_of"):
             at = n if n is not None else b
             text = f"{r['asset_id']} {r['label']}" if cls != "relabelled" else f"{r['asset_id']} {r['base_label']}→{r['label']}"
             ax.annotate(text, at, fontsize=6, color=col, xytext=(3, 3), textcoords="offset points")

@@ -65,9 +65,9 @@ def assets_of(codebook: dict, groups: dict[int, np.ndarray] | None, means: np.nd
     return out
 
 
-def _pair_cost(b: Asset, n: Asset, params: CompareParams) -> float:
+def _pair_cost(b: Asset, n: Asset, params: CompareParams, gate: float | None = None) -> float:
     d = float(np.linalg.norm(n.center - b.center))
-    if d > params.max_match_distance:
+    if d > (params.max_match_distance if gate is None else gate):
         return _BIG
     ratio = float(np.mean(np.abs(np.log(n.size / b.size))))
     if ratio > np.log(params.max_size_ratio):
@@ -82,26 +82,64 @@ def _hungarian(cost: np.ndarray) -> list[tuple[int, int]]:
     return [(int(r), int(c)) for r, c in zip(rows, cols) if cost[r, c] < _BIG]
 
 
-def match_assets(base: list[Asset], new: list[Asset], params: CompareParams = CompareParams()) -> list[dict]:
+def _mixed(bh, nb) -> bool:
+    """One side still where it was, the other new where it is: not one object."""
+    return bh is not None and nb is not None and bh != nb
+
+
+def match_assets(base: list[Asset], new: list[Asset], params: CompareParams = CompareParams(),
+                 base_here: dict | None = None, new_before: dict | None = None) -> list[dict]:
     """One record per asset: {class, base_id, new_id, label, base_label, displacement_m, distance_m,
-    cost}; base and new ids are each result's codebook ids."""
+    cost}; base and new ids are each result's codebook ids.
+
+    ``base_here`` / ``new_before`` ({id: bool}, from the splats, compare.surfaces): whether a base
+    asset is still at its place in the new splat, whether a new asset's place was occupied in the
+    base splat. With them, a pair whose one side stayed and whose other side is new is no match
+    (it would pair an object that did not change with one that did), and a pair whose both sides
+    changed — gone from one place, new at another — may be as far apart as ``max_move_distance``
+    (a move to another room); without them every pair is gated by ``max_match_distance``."""
+    base_here, new_before = base_here or {}, new_before or {}
     records: list[dict] = []
     cost = np.full((len(base), len(new)), _BIG)
     for i, b in enumerate(base):
         for j, n in enumerate(new):
-            if b.label == n.label:
-                cost[i, j] = _pair_cost(b, n, params)
+            if b.label != n.label:
+                continue
+            bh, nb = base_here.get(b.id), new_before.get(n.id)
+            if _mixed(bh, nb):
+                continue
+            gate = max(params.max_move_distance, params.max_match_distance) if (bh is False and nb is False) else None
+            cost[i, j] = _pair_cost(b, n, params, gate)
     pairs = _hungarian(cost)
     used_b, used_n = {i for i, _ in pairs}, {j for _, j in pairs}
     rest_b = [i for i in range(len(base)) if i not in used_b]
     rest_n = [j for j in range(len(new)) if j not in used_n]
+    # what a moved asset carries: an unmatched asset mostly inside its box on the same side (a
+    # window in a door, or a piece of it the codebook labelled on its own) moved with it
+    # (only moves the splats do not contradict: a carrier still at its place did not move)
+    moved = [(i, j) for i, j in pairs if float(np.linalg.norm(new[j].center - base[i].center)) > params.moved_min_m
+             and base_here.get(base[i].id) is not True and new_before.get(new[j].id) is not True]
+    carried_b = {i: h for i in rest_b if base_here.get(base[i].id) is not True
+                 for h in moved[::-1] if _inside(base[i], base[h[0]]) >= 0.5}
+    carried_n = {j: h for j in rest_n if new_before.get(new[j].id) is not True
+                 for h in moved[::-1] if _inside(new[j], new[h[1]]) >= 0.5}
+    for i, h in list(carried_b.items()):  # carried on both sides: the pair moved too
+        for j, h2 in list(carried_n.items()):
+            if h2 == h and new[j].label == base[i].label:
+                pairs.append((i, j))
+                del carried_b[i], carried_n[j]
+                break
+    rest_b = [i for i in rest_b if i not in carried_b and i not in {a for a, _ in pairs}]
+    rest_n = [j for j in rest_n if j not in carried_n and j not in {b for _, b in pairs}]
     relabel = np.full((len(rest_b), len(rest_n)), _BIG)
     for a, i in enumerate(rest_b):
         for c, j in enumerate(rest_n):
             d = float(np.linalg.norm(new[j].center - base[i].center))
-            if base[i].label != new[j].label and d <= params.relabel_max_distance:
+            if base[i].label != new[j].label and d <= params.relabel_max_distance \
+                    and not _mixed(base_here.get(base[i].id), new_before.get(new[j].id)):
                 relabel[a, c] = d
     relabelled = [(rest_b[a], rest_n[c]) for a, c in _hungarian(relabel)]
+    by_pair = {}
     for i, j in pairs + relabelled:
         b, n = base[i], new[j]
         disp = n.center - b.center
@@ -115,8 +153,21 @@ def match_assets(base: list[Asset], new: list[Asset], params: CompareParams = Co
                         "base_center": [round(float(v), 4) for v in b.center],
                         "new_center": [round(float(v), 4) for v in n.center],
                         "cost": round(float(cost[i, j]), 4) if cls != "relabelled" else None})
-    done_b = {i for i, _ in pairs + relabelled}
-    done_n = {j for _, j in pairs + relabelled}
+        by_pair[(i, j)] = records[-1]
+    for side, carried, assets in (("base", carried_b, base), ("new", carried_n, new)):
+        for k, h in carried.items():
+            a, host = assets[k], by_pair[h]
+            records.append({"class": host["class"], "base_id": a.id if side == "base" else None,
+                            "new_id": a.id if side == "new" else None, "label": a.label,
+                            "base_label": a.label if side == "base" else None,
+                            "displacement_m": host["displacement_m"], "distance_m": host["distance_m"],
+                            "base_center": [round(float(v), 4) for v in a.center] if side == "base" else None,
+                            "new_center": [round(float(v), 4) for v in a.center] if side == "new" else None,
+                            "cost": None, "_part_of": host,
+                            "evidence": f"carried: inside {side} asset {host[side + '_id']} ({host['label']}), "
+                                        f"which {host['class']}"})
+    done_b = {i for i, _ in pairs + relabelled} | set(carried_b)
+    done_n = {j for _, j in pairs + relabelled} | set(carried_n)
     for i, b in enumerate(base):
         if i not in done_b:
             records.append({"class": "removed", "base_id": b.id, "new_id": None, "label": b.label,
@@ -131,3 +182,57 @@ def match_assets(base: list[Asset], new: list[Asset], params: CompareParams = Co
     records.sort(key=lambda r: (order[r["class"]], r["base_id"] if r["base_id"] is not None else 1 << 30,
                                 r["new_id"] if r["new_id"] is not None else 1 << 30))
     return records
+
+
+def _inside(a: Asset, h: Asset) -> float:
+    """Share of ``a``'s box volume inside ``h``'s box."""
+    inter = np.prod(np.maximum(0.0, np.minimum(a.hi, h.hi) - np.maximum(a.lo, h.lo)))
+    return float(inter / max(np.prod(a.size), 1e-12))
+
+
+def box_gap(a: Asset, b: Asset) -> float:
+    """Distance between two assets' boxes (0 when they touch or overlap)."""
+    d = np.maximum(0.0, np.maximum(a.lo - b.hi, b.lo - a.hi))
+    return float(np.linalg.norm(d))
+
+
+def fold_fragments(records: list[dict], base: dict[int, Asset], new: dict[int, Asset], gap: float) -> int:
+    """Mark the records of object fragments (in place); returns how many.
+
+    A codebook sometimes splits one object into two assets of one label. When one of them is
+    matched and the other is left over, the leftover looks like a change of its own (a removal
+    next to a move, a second addition next to an addition). A leftover ``removed`` base asset
+    whose box touches (within ``gap``) a same-label base asset that is itself gone from its place
+    (removed, moved, relabelled), or a leftover ``added`` new asset touching a same-label new
+    asset that is itself new there (added, moved, relabelled), is part of that object: its
+    record keeps its class and ids and gets ``part_of`` (the other record's asset id, filled in
+    with the ids), and the summary and the evaluation count the object once."""
+    gone = {"removed", "moved", "relabelled"}
+    arrived = {"added", "moved", "relabelled"}
+    n = 0
+    for r in records:
+        if r["class"] == "removed" and r["base_id"] in base:
+            a = base[r["base_id"]]
+            hosts = [q for q in records if q is not r and q["class"] in gone and q.get("_part_of") is None
+                     and q["base_id"] in base and base[q["base_id"]].label == a.label
+                     and box_gap(a, base[q["base_id"]]) <= gap]
+            side = "base"
+        elif r["class"] == "added" and r["new_id"] in new:
+            a = new[r["new_id"]]
+            hosts = [q for q in records if q is not r and q["class"] in arrived and q.get("_part_of") is None
+                     and q["new_id"] in new and new[q["new_id"]].label == a.label
+                     and box_gap(a, new[q["new_id"]]) <= gap]
+            side = "new"
+        else:
+            continue
+        if not hosts:
+            continue
+        ids = base if side == "base" else new
+        host = min(hosts, key=lambda q: box_gap(a, ids[q[f"{side}_id"]]))
+        if host.get("_part_of") is not None:
+            continue
+        r["_part_of"] = host
+        r["evidence"] = (f"fragment: touches {side} asset {host[f'{side}_id']} ({a.label}), which is "
+                         f"{host['class']} too; one object split in two by the codebook")
+        n += 1
+    return n

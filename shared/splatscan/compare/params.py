@@ -14,13 +14,20 @@ class CompareParams:
 
     # -- registration ----------------------------------------------------------------------------
     voxel: float = 0.0
-    """Voxel of the global (FPFH + RANSAC) step; 0: the base's extent / 120, clamped to [0.08, 0.3]."""
-    ransac_iterations: int = 100000
-    """RANSAC iterations of the global step (open3d's convergence criteria)."""
-    ransac_trials: int = 3
-    """Independent RANSAC runs (different seeds; the one that refines to the best fit wins)."""
+    """Voxel of the global (FPFH + RANSAC) step; 0: the base's extent / 50, clamped to [0.15, 0.4]."""
+    ransac_iterations: int = 20000
+    """Most RANSAC iterations of the global step; it stops earlier once ``ransac_confidence`` is
+    reached (open3d's convergence criteria)."""
+    ransac_confidence: float = 0.999
+    """RANSAC's stopping confidence (the chance that a sample of inliers was drawn)."""
+    ransac_trials: int = 4
+    """Independent RANSAC runs, at least; more (up to twice as many) until the best pose was reached
+    by two runs. Each distinct pose is scored at the fine grid and the best one refined (a nearly
+    symmetric building gives some runs its mirror pose)."""
     icp_voxel: float = 0.05
-    """Voxel of the refinement on the static structure (walls, floor, ceiling: Gaussians in no object)."""
+    """Voxel (at most a third of ``voxel``) of the refinement on the static structure (walls, floor, ceiling: Gaussians in no object)."""
+    icp_points: int = 20000
+    """NEW's points in the finest ICP passes (a fixed random subset of its icp_voxel grid; BASE's whole grid)."""
     min_overlap: float = 0.65
     """Refuse when less than this share of NEW's structure lies within 3 x icp_voxel of BASE's
     after the best alignment (the scans do not overlap: another building, another floor). Measured:
@@ -30,6 +37,9 @@ class CompareParams:
     # -- matching --------------------------------------------------------------------------------
     max_match_distance: float = 3.0
     """Largest aligned centre distance for a same-label match (beyond: removed + added)."""
+    max_move_distance: float = 10.0
+    """Largest distance of a same-label pair whose both sides the splats confirm changed (the base
+    asset gone from its place, the new one not there before): a move, to another room too."""
     size_weight: float = 0.5
     """Weight of the box-size term (mean |log size ratio|) against distance / max_match_distance."""
     max_size_ratio: float = 3.0
@@ -49,6 +59,21 @@ class CompareParams:
     """... and of a colour within this RGB distance (0..1 channels)."""
     presence_min: float = 0.5
     """An asset is still there when at least this share of its Gaussians is."""
+    verify_views: bool = True
+    """Check each removed / added claim (after the splats) in the other capture's own views
+    (compare.views): a claim no view of it sees is ``unverified``; one whose views mostly show a
+    mask of the label there did not change."""
+    views_min: int = 2
+    """Views of the other capture that must see a claimed place for the claim to stand."""
+    views_shown_min: float = 0.5
+    """Share of those views with a mask of the label over the place above which the object is
+    still there (the detector misses about half the time: most views agreeing is not noise)."""
+    view_visible_min: float = 0.3
+    """A view sees a place when at least this share of the asset's points in its frame are not
+    behind the view's rendered depth (an object's far side is hidden by the object itself)."""
+    fragment_gap: float = 0.1
+    """A leftover removed / added asset whose box is this close to a same-label asset that changed
+    the same way is a fragment of that object (``part_of``; compare.match.fold_fragments); 0: off."""
     min_n_masks: int = 0
     """Assets seen in fewer masks are left out of the comparison (listed under 'ignored'); 0 keeps all."""
 

@@ -22,6 +22,7 @@ from splatscan.errors import FormatError, InputError
 from splatscan.progress import ProgressFn, no_progress
 
 CHANGES_FORMAT = "splatscan-changes/1"
+CLASSES = ("unchanged", "moved", "removed", "added", "relabelled", "unverified")
 CHANGES_FILE = "changes.json"
 FIGURE_FILE = "changes_floorplan.png"
 CSV_FILE = "changes.csv"
@@ -67,7 +68,7 @@ def run_comparison(base_scan: str | Path, base_result: str | Path, new_scan: str
                    progress: ProgressFn = no_progress) -> dict:
     """Compare NEW (a re-scan) with BASE; writes OUT/changes.json and returns a summary."""
     from splatscan.compare.align import median_size, register_similarity, static_points
-    from splatscan.compare.match import assets_of, match_assets
+    from splatscan.compare.match import assets_of, fold_fragments, match_assets
 
     t0 = time.perf_counter()
     timings: dict[str, float] = {}
@@ -120,14 +121,38 @@ def run_comparison(base_scan: str | Path, base_result: str | Path, new_scan: str
                 out.append(a)
         return out
 
-    records = match_assets(keep(base_assets, "base"), keep(new_assets, "new"), params)
-    timings["matching"] = time.perf_counter() - t0 - timings["load"] - timings["registration"]
+    kept_base, kept_new = keep(base_assets, "base"), keep(new_assets, "new")
+    presence = None
     if params.verify_surfaces:
-        progress(0.85, "checking the changes against the splats")
+        progress(0.82, "checking the assets against the splats")
         t3 = time.perf_counter()
-        radius = _verify(records, bg, ng, bgroups, ngroups, sim, params)
-        quality["presence_radius"] = round(radius, 4)
+        presence = _Presence(bg, ng, bgroups, ngroups, sim, params)
+        here = {a.id: presence.base(a.id) >= params.presence_min for a in kept_base}
+        before = {a.id: presence.new(a.id) >= params.presence_min for a in kept_new}
+        timings["presence"] = time.perf_counter() - t3
+    t4 = time.perf_counter()
+    records = match_assets(kept_base, kept_new, params, *((here, before) if presence else (None, None)))
+    timings["matching"] = time.perf_counter() - t4
+    if presence is not None:
+        progress(0.85, "checking the changes against the splats and the views")
+        t3 = time.perf_counter()
+        views = _verify(records, presence, params, bscan, nscan)
+        quality["presence_radius"] = round(presence.radius, 4)
+        quality["views_check"] = views
         timings["verification"] = time.perf_counter() - t3
+    alive = {id(r) for r in records}
+    for r in records:  # a carried asset follows its carrier, unless the splats undid the carrier's move
+        host = r.get("_part_of")
+        if host is None:
+            continue
+        if id(host) in alive and host["class"] in ("moved", "relabelled"):
+            r["class"] = host["class"]
+        else:
+            r.pop("_part_of")
+            r.update({"class": "removed" if r["base_id"] is not None else "added", "displacement_m": None,
+                      "distance_m": None, "evidence": "inventory (what carried it did not move)"})
+    if params.fragment_gap > 0:
+        fold_fragments(records, {a.id: a for a in kept_base}, {a.id: a for a in kept_new}, params.fragment_gap)
     # stable ids: a matched or removed asset keeps the base's id; an added one gets the next free one
     next_id = max([int(o["id"]) for o in bcb["objects"]] or [0]) + 1
     asset_ids: dict[str, int] = {}
@@ -139,8 +164,12 @@ def run_comparison(base_scan: str | Path, base_result: str | Path, new_scan: str
             next_id += 1
         if r["new_id"] is not None:
             asset_ids[str(r["new_id"])] = r["asset_id"]
+    for r in records:
+        host = r.pop("_part_of", None)
+        r["part_of"] = host["asset_id"] if host is not None else None
     _rooms(records, base_result, new_result)
-    counts = {c: sum(r["class"] == c for r in records) for c in ("unchanged", "moved", "removed", "added", "relabelled")}
+    counts = {c: sum(r["class"] == c and r["part_of"] is None for r in records) for c in CLASSES}
+    counts["fragments"] = sum(r["part_of"] is not None for r in records)
     doc = {
         "format": CHANGES_FORMAT,
         "base": {"scan": str(base_scan.resolve()), "name": bscan.name, "result": str(base_result.resolve())},
@@ -178,31 +207,92 @@ def run_comparison(base_scan: str | Path, base_result: str | Path, new_scan: str
             "ignored": len(ignored), "timings_s": doc["timings_s"]}
 
 
-def _verify(records, bg, ng, bgroups, ngroups, sim, params) -> float:
-    """compare.surfaces.verify with both splats in the base frame; returns the radius used."""
-    from splatscan.compare.surfaces import Surfaces, asset_points, median_spacing, verify
+class _Presence:
+    """Both splats in the base frame; each asset's share of Gaussians still in the other splat
+    (compare.surfaces), cached."""
 
-    bop, nop = bg.opacities > 0.5, ng.opacities > 0.5
-    bmeans = np.asarray(bg.means, np.float64)
-    nmeans = sim.apply(ng.means) if ng is not bg else bmeans
-    bcol, ncol = np.asarray(bg.base_colors, np.float64), np.asarray(ng.base_colors, np.float64)
-    radius = params.presence_radius or 1.5 * median_spacing(bmeans[bop], seed=params.seed)
-    base_surf = Surfaces(bmeans[bop], bcol[bop])
-    new_surf = base_surf if ng is bg else Surfaces(nmeans[nop], ncol[nop])
+    def __init__(self, bg, ng, bgroups, ngroups, sim, params):
+        from splatscan.compare.surfaces import Surfaces, median_spacing
 
-    def base_presence(oid):
-        pts, cols = asset_points(bgroups, oid, bmeans, bcol, bop, seed=params.seed)
-        return new_surf.presence(pts, cols, radius, params.presence_colour)
+        self.bg, self.ng, self.bgroups, self.ngroups, self.sim, self.params = bg, ng, bgroups, ngroups, sim, params
+        self.bop, self.nop = bg.opacities > 0.5, ng.opacities > 0.5
+        self.bmeans = np.asarray(bg.means, np.float64)
+        self.nmeans = sim.apply(ng.means) if ng is not bg else self.bmeans
+        self.bcol, self.ncol = np.asarray(bg.base_colors, np.float64), np.asarray(ng.base_colors, np.float64)
+        self.radius = params.presence_radius or 1.5 * median_spacing(self.bmeans[self.bop], seed=params.seed)
+        self.base_surf = Surfaces(self.bmeans[self.bop], self.bcol[self.bop])
+        self.new_surf = self.base_surf if ng is bg else Surfaces(self.nmeans[self.nop], self.ncol[self.nop])
+        self._b: dict[int, float] = {}
+        self._n: dict[int, float] = {}
 
-    def new_presence(oid):
-        pts, cols = asset_points(ngroups, oid, nmeans, ncol, nop, seed=params.seed)
-        return base_surf.presence(pts, cols, radius, params.presence_colour)
+    def base(self, oid) -> float:
+        """Share of the base asset's Gaussians still in the new splat."""
+        from splatscan.compare.surfaces import asset_points
 
-    verify(records, base_presence, new_presence, params.presence_min)
-    order = {c: k for k, c in enumerate(("moved", "removed", "added", "relabelled", "unchanged"))}
+        if oid not in self._b:
+            pts, cols = asset_points(self.bgroups, oid, self.bmeans, self.bcol, self.bop, seed=self.params.seed)
+            self._b[oid] = self.new_surf.presence(pts, cols, self.radius, self.params.presence_colour)
+        return self._b[oid]
+
+    def new(self, oid) -> float:
+        """Share of the new asset's Gaussians already in the base splat."""
+        from splatscan.compare.surfaces import asset_points
+
+        if oid not in self._n:
+            pts, cols = asset_points(self.ngroups, oid, self.nmeans, self.ncol, self.nop, seed=self.params.seed)
+            self._n[oid] = self.base_surf.presence(pts, cols, self.radius, self.params.presence_colour)
+        return self._n[oid]
+
+
+def _verify(records, presence: "_Presence", params, bscan, nscan) -> dict:
+    """compare.surfaces.verify with the cached presences, then the views check; returns what the
+    views check did."""
+    from splatscan.compare.surfaces import verify
+
+    p = presence
+    verify(records, p.base, p.new, params.presence_min)
+    if params.verify_views:
+        views = _check_views(records, bscan, nscan, p.bgroups, p.ngroups, p.sim, params, p.bmeans, p.nmeans, p.bop,
+                             p.nop, p.base_surf, p.new_surf, p.radius)
+    else:
+        views = {"checked": False, "why": "verify_views off"}
+    order = {c: k for k, c in enumerate(("moved", "removed", "added", "relabelled", "unverified", "unchanged"))}
     records.sort(key=lambda r: (order[r["class"]], r["base_id"] if r["base_id"] is not None else 1 << 30,
                                 r["new_id"] if r["new_id"] is not None else 1 << 30))
-    return radius
+    return views
+
+
+def _check_views(records, bscan, nscan, bgroups, ngroups, sim, params, bmeans, nmeans, bop, nop,
+                 base_surf, new_surf, radius) -> dict:
+    """compare.views: each removed claim looked up in NEW's views, each added one in BASE's
+    (compare.surfaces.check_views decides); occlusion by each capture's own splat (both held in
+    the base frame). Returns what was checked."""
+    from splatscan.compare.surfaces import asset_points, check_views
+    from splatscan.compare.views import ViewEvidence
+
+    inv = np.linalg.inv(sim.matrix)
+
+    def occupied_in(surf, to_base):
+        def occupied(p):
+            d, _ = surf.tree.query(to_base(p), k=1, distance_upper_bound=radius)
+            return np.isfinite(d)
+        return occupied
+
+    bev = ViewEvidence(bscan, occupied_in(base_surf, lambda p: p), radius, min_visible=params.view_visible_min)
+    nev = ViewEvidence(nscan, occupied_in(new_surf, sim.apply), radius / max(sim.s, 1e-12),
+                       min_visible=params.view_visible_min)
+    nul_b, nul_n = np.zeros((len(bmeans), 3), np.float32), np.zeros((len(nmeans), 3), np.float32)
+
+    def removed_look(r):
+        pts, _ = asset_points(bgroups, r["base_id"], bmeans, nul_b, bop, seed=params.seed)
+        return nev.look(pts @ inv[:3, :3].T + inv[:3, 3], r["base_label"], seed=params.seed)
+
+    def added_look(r):
+        pts, _ = asset_points(ngroups, r["new_id"], nmeans, nul_n, nop, seed=params.seed)
+        return bev.look(pts, r["label"], seed=params.seed)  # nmeans are in the base frame already
+
+    n = check_views(records, removed_look, added_look, params.views_min, params.views_shown_min)
+    return {"checked": True, "claims": n}
 
 
 def _rooms(records: list[dict], base_result: Path, new_result: Path) -> None:
@@ -220,14 +310,14 @@ def _rooms(records: list[dict], base_result: Path, new_result: Path) -> None:
 
 def _write_csv(path: Path, records: list[dict]) -> None:
     cols = ["asset_id", "class", "label", "base_label", "base_id", "new_id", "distance_m", "dx", "dy", "dz",
-            "base_room", "new_room"]
+            "base_room", "new_room", "part_of", "claim"]
     with path.open("w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(cols)
         for r in records:
             d = r["displacement_m"] or [None, None, None]
             w.writerow([r["asset_id"], r["class"], r["label"], r["base_label"], r["base_id"], r["new_id"],
-                        r["distance_m"], *d, r.get("base_room"), r.get("new_room")])
+                        r["distance_m"], *d, r.get("base_room"), r.get("new_room"), r.get("part_of"), r.get("claim")])
 
 
 def read_changes(out_root: str | Path) -> dict:

@@ -90,6 +90,9 @@ def verify(records: list[dict], base_presence, new_presence, presence_min: float
     out = []
     for r in records:
         cls = r["class"]
+        if r.get("_part_of") is not None:  # carried by another record's move: decided with it
+            out.append(r)
+            continue
         bp = base_presence(r["base_id"]) if r["base_id"] is not None else None
         npb = new_presence(r["new_id"]) if r["new_id"] is not None else None
         r["base_still_present"] = None if bp is None else round(bp, 3)
@@ -114,3 +117,33 @@ def verify(records: list[dict], base_presence, new_presence, presence_min: float
             r.setdefault("evidence", "inventory")
         out.append(r)
     records[:] = out
+
+
+def check_views(records: list[dict], removed_look, added_look, views_min: int, shown_min: float) -> int:
+    """Removed / added claims against the other capture's views (in place; returns how many were
+    looked up). ``removed_look(record)`` / ``added_look(record)``: a ``compare.views.Look`` of the
+    place in NEW's / BASE's views.
+
+    - fewer than ``views_min`` views see the place: ``unverified`` (``claim`` keeps what was
+      claimed) — the other capture never looked there, so it cannot say;
+    - at least ``shown_min`` of them show a mask of the label over the place: ``unchanged``
+      (the other capture's detector still sees it; its inventory lacks it);
+    - else the claim stands, with the views as its evidence."""
+    n = 0
+    for r in records:
+        cls = r["class"]
+        if cls not in ("removed", "added") or r.get("_part_of") is not None:
+            continue
+        look = removed_look(r) if cls == "removed" else added_look(r)
+        n += 1
+        r["views"] = look.to_json()
+        other = "new" if cls == "removed" else "baseline"
+        if look.views < views_min:
+            r.update({"class": "unverified", "claim": cls,
+                      "evidence": f"views: {look.views} of the {other} capture's views see the place "
+                                  f"({look.checked} have it in frame); cannot tell"})
+        elif look.share_shown >= shown_min:
+            r.update({"class": "unchanged", "claim": cls,
+                      "evidence": f"views: {look.shown} of {look.views} {other} views that see the place show "
+                                  f"a {r['label'] if cls == 'added' else r['base_label']} there"})
+    return n

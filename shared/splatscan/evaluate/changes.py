@@ -21,7 +21,11 @@ pair's objects; removed: the base id maps to a removed object; added: the new id
 one). precision = TP / predicted, recall = gt changes found / support (every gt change of the
 class); ``recall_observed`` divides by the gt changes whose objects the results hold (mapped
 ids: what a comparison of these codebooks can find at all). ``unchanged_as_moved`` = predicted
-moves whose objects did not move / predicted pairs of unmoved objects.
+moves whose objects did not move / predicted pairs of unmoved objects. A gt swap whose base (new) object no
+base (new) codebook holds is, to the two inventories, an addition (a removal) of its other side:
+a predicted ``added`` (``removed``) on that side is set aside (``half_swaps_set_aside``), neither
+counted right nor wrong. ``moved_by_kind``: the moves found per kind (``along`` a wall / floor / ceiling, to another ``room``); ``unverified``: the
+claims the comparison could not check, and how many of them were true changes.
 """
 
 from __future__ import annotations
@@ -114,6 +118,11 @@ def change_metrics(doc: dict, gt: dict, base_map: dict, new_map: dict) -> dict:
     new_objs = {g for g in new_map.values() if g is not None}
     out = {}
     preds = doc["changes"]
+    # a swap whose one side no codebook holds is, to the inventories, an addition (removal) of the
+    # other side: a predicted added (removed) on it is set aside, neither right nor wrong
+    half_swaps = {("new", r["new_id"]) for r in gts["swapped"] if r["base_id"] not in base_objs} | \
+                 {("base", r["base_id"]) for r in gts["swapped"] if r["new_id"] not in new_objs}
+    aside = {"added": 0, "removed": 0}
     for gcls, pcls in GT_TO_PRED.items():
         truth = gts[gcls]
         if gcls in ("moved", "swapped"):
@@ -127,11 +136,14 @@ def change_metrics(doc: dict, gt: dict, base_map: dict, new_map: dict) -> dict:
             observed = {k for k in keys if k[1] in new_objs}
         tp, found, n_pred = 0, set(), 0
         for r in preds:
-            if r["class"] != pcls:
+            if r["class"] != pcls or r.get("part_of") is not None:  # a fragment: its object's record counts
                 continue
-            n_pred += 1
             b = base_map.get(r["base_id"]) if r["base_id"] is not None else None
             n = new_map.get(r["new_id"]) if r["new_id"] is not None else None
+            if (pcls == "added" and ("new", n) in half_swaps) or (pcls == "removed" and ("base", b) in half_swaps):
+                aside[pcls] += 1
+                continue
+            n_pred += 1
             if gcls in ("moved", "swapped"):
                 key = (b, n)
             elif gcls == "removed":
@@ -142,6 +154,13 @@ def change_metrics(doc: dict, gt: dict, base_map: dict, new_map: dict) -> dict:
                 tp += 1
                 found.add(key)
         support = len(keys)
+        if gcls == "moved":  # along a wall / floor / ceiling, or to another room
+            kinds = {}
+            for r in truth:
+                k = kinds.setdefault(r.get("move") or "along", {"support": 0, "found": 0})
+                k["support"] += 1
+                k["found"] += int((r["base_id"], r["new_id"]) in found)
+            out["moved_by_kind"] = kinds
         out[pcls] = {"precision": round(tp / n_pred, 4) if n_pred else None,
                      "recall": round(len(found) / support, 4) if support else None,
                      "recall_observed": round(len(found & observed) / len(observed), 4) if observed else None,
@@ -157,6 +176,13 @@ def change_metrics(doc: dict, gt: dict, base_map: dict, new_map: dict) -> dict:
             pairs += 1
             moved += int(r["class"] == "moved")
     out["unchanged_as_moved"] = {"rate": round(moved / pairs, 4) if pairs else None, "moved": moved, "pairs": pairs}
+    out["half_swaps_set_aside"] = aside
+    out["unverified"] = {"claims": sum(r["class"] == "unverified" for r in preds),
+                         "of_gt_changes": sum(1 for r in preds if r["class"] == "unverified" and (
+                             (r.get("claim") == "removed" and base_map.get(r["base_id"]) in
+                              {g["base_id"] for g in gts["removed"]}) or
+                             (r.get("claim") == "added" and new_map.get(r["new_id"]) in
+                              {g["new_id"] for g in gts["added"]})))}
     return out
 
 

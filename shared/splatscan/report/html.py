@@ -181,7 +181,9 @@ def _changes_section(comparison: Path) -> str:
             continue
         label = r["label"] if r["class"] != "relabelled" else f"{r['base_label']} → {r['label']}"
         rooms = " → ".join(x for x in (r.get("base_room"), r.get("new_room")) if x) or ""
-        rows.append(f"<tr><td class=n>{r['asset_id']}</td><td>{_e(r['class'])}</td><td>{_e(label)}</td>"
+        change = r["class"] + (f" ({r['claim']})" if r["class"] == "unverified" and r.get("claim") else "") \
+            + (f", part of {r['part_of']}" if r.get("part_of") is not None else "")
+        rows.append(f"<tr><td class=n>{r['asset_id']}</td><td>{_e(change)}</td><td>{_e(label)}</td>"
                     f"<td class=n>{'' if r['base_id'] is None else r['base_id']}</td>"
                     f"<td class=n>{'' if r['new_id'] is None else r['new_id']}</td>"
                     f"<td class=n>{_metres(r.get('distance_m'))}</td>"

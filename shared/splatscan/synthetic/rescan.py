@@ -15,6 +15,10 @@ Changes (objects nested in another, like a window in a door, move and go with th
   (free-standing objects), 0.6 to 2.0 m, to a spot that is free, still against the same wall /
   floor / ceiling, 10 cm clear of other objects and of the new camera path. Only objects that
   touch no other object move (a desk carrying a monitor stays).
+- ``moved_room``: a move to another room (ground truth class ``moved``, ``move: "room"`` with
+  ``from_room`` / ``to_room``): against the same kind of support (a wall facing the same way, the
+  floor, the ceiling) next to an object of that kind in another room, wall objects at their own
+  mounting height; only in buildings with more than one room (else listed as not placed).
 - ``removed``: the object and what is nested in it are gone.
 - ``added``: a new object of a class of the scene's list (a copy of an existing object of that
   class, so the model matches the building's) at a free spot against a wall / floor / ceiling.
@@ -35,14 +39,15 @@ from scipy.spatial.transform import Rotation
 from splatscan.errors import InputError
 
 CHANGES_GT_FORMAT = "splatscan-changes-gt/1"
-CHANGE_KINDS = ("moved", "removed", "added", "swapped")
+CHANGE_KINDS = ("moved", "moved_room", "removed", "added", "swapped")
 SUPPORT_PROBE = 0.03  # metres beyond a face where the support (wall, floor, ceiling) must be
 CLEARANCE = 0.10  # metres between a changed object and any other object
 CAMERA_CLEARANCE = 0.35  # metres between a changed object and the new camera path
 
 
 def parse_changes(text: str | None) -> dict[str, int]:
-    """``"moved=2,removed=1,added=1,swapped=1"`` -> counts (missing kinds are 0)."""
+    """``"moved=2,moved_room=1,removed=1,added=1,swapped=1"`` -> counts (missing kinds are 0;
+    ``moved_room``: moves to another room of the building, recorded as ``moved``)."""
     out = {k: 0 for k in CHANGE_KINDS}
     if not text:
         return out
@@ -277,6 +282,59 @@ def _try_shift(w: _World, oid: int, rng, cameras, lo_m: float, hi_m: float, skip
     return None
 
 
+def _room_index(rooms) -> "callable":
+    """``room_of(xyz)``: the name of the gt room whose free rectangles hold the point, else None."""
+    def room_of(p):
+        for _, name, rects in rooms:
+            for x0, y0, x1, y1 in rects:
+                if x0 <= p[0] <= x1 and y0 <= p[1] <= y1:
+                    return name
+        return None
+    return room_of
+
+
+def _try_relocate(w: _World, oid: int, rng, cameras, room_of, anchors_max: int = 40, tries: int = 6):
+    """A displacement taking ``oid`` to another room: next to an object of that room with the same
+    support (its backed faces put on that object's, 0.4 to 2.5 m beside it along the free axes; a
+    wall object keeps its height), at a valid spot. None when no such spot exists."""
+    idx = w.group_prims(oid)
+    lo, hi = w.box(idx)
+    sup = w.support(lo, hi)
+    home = room_of(0.5 * (lo + hi))
+    if not sup or home is None:
+        return None
+    backed = dict(sup)
+    tans = _tangents(sup)
+    anchors = []
+    for a in w.top_level():
+        if a == oid:
+            continue
+        alo, ahi = w.box(w.group_prims(a))
+        room = room_of(0.5 * (alo + ahi))
+        if room is not None and room != home and w.support(alo, ahi) == sup:
+            anchors.append((a, alo, ahi, room))
+    order = rng.permutation(len(anchors))[:anchors_max]
+    for k in order:
+        a, alo, ahi, room = anchors[int(k)]
+        for _ in range(tries):
+            d = np.zeros(3)
+            for ax in range(3):
+                if ax in backed:
+                    d[ax] = (alo[ax] - lo[ax]) if backed[ax] == 0 else (ahi[ax] - hi[ax])
+                elif ax != 2:
+                    d[ax] = 0.5 * (alo[ax] + ahi[ax]) - 0.5 * (lo[ax] + hi[ax])
+            if tans:
+                if len(tans) == 2:
+                    ang = rng.uniform(0, 2 * np.pi)
+                    direction = np.cos(ang) * tans[0] + np.sin(ang) * tans[1]
+                else:
+                    direction = tans[0] * rng.choice([-1.0, 1.0])
+                d = d + direction * rng.uniform(0.4, 2.5)
+            if room_of(0.5 * (lo + hi) + d) == room and w.valid_spot(lo + d, hi + d, sup, idx, cameras):
+                return d, home, room
+    return None
+
+
 # --------------------------------------------------------------------------------------------- planning
 def _build_layout(preset: str, size: str, seed: int):
     """The base scan's layout, from the same random stream as ``build_scene``, and that stream
@@ -383,9 +441,28 @@ def plan_rescan(base_scan, changes: dict[str, int], seed: int) -> RescanPlan:
         for o in w.group(oid):
             changed.add(o)
             records.append({"class": "moved", "base_id": o, "new_id": o, "label": base_labels[o],
-                            "displacement_m": [round(float(v), 6) for v in d]})
+                            "displacement_m": [round(float(v), 6) for v in d], "move": "along"})
         done += 1
     shortfall["moved"] = changes.get("moved", 0) - done
+    # moved to another room
+    done = 0
+    room_of = _room_index(layout.rooms)
+    if changes.get("moved_room", 0) and len({name for _, name, _ in layout.rooms}) > 1:
+        for oid in candidates():
+            if done >= changes["moved_room"]:
+                break
+            found = _try_relocate(w, oid, rng, cam_pos, room_of)
+            if found is None:
+                continue
+            d, home, room = found
+            w.translate(oid, d)
+            for o in w.group(oid):
+                changed.add(o)
+                records.append({"class": "moved", "base_id": o, "new_id": o, "label": base_labels[o],
+                                "displacement_m": [round(float(v), 6) for v in d], "move": "room",
+                                "from_room": home, "to_room": room})
+            done += 1
+    shortfall["moved_room"] = changes.get("moved_room", 0) - done
     # swapped: a childless object replaced by a childless object of another class, same support
     done = 0
     for oid in candidates():

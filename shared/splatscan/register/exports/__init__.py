@@ -37,15 +37,23 @@ def output_path(fmt: str, out: str | Path, scan_name: str = "register") -> Path:
     return out
 
 
-def export(fmt: str, scan_root: str | Path, result_dir: str | Path, out: str | Path) -> list[Path]:
+def export(fmt: str, scan_root: str | Path, result_dir: str | Path, out: str | Path,
+           comparison: str | Path | None = None) -> list[Path]:
     """Write the register of ``result_dir`` (``OUT/register/register.json``) as ``fmt`` to
     ``out``; ``scan_root`` is the scan directory (read by ``ply`` only, for gaussians.ply).
+    A re-scan's result (``comparison``, a ``splatscan compare`` folder, default the newest
+    ``result_dir/comparisons/*/``) exports the baseline's GlobalIds for matched assets, and IFC and
+    COBie tag each asset with its stable id (``splatscan.compare.ids``).
     Returns the paths written (files; for a folder format, the files in it)."""
     if fmt not in EXPORT_FORMATS:
         raise InputError(f"unknown export format {fmt!r}; expected one of {', '.join(EXPORT_FORMATS)}")
     from splatscan.register.model import read_register
 
     register = read_register(result_dir)
+    if fmt != "ply":  # per-asset PLYs are named by codebook id, as object_gaussians.npz holds them
+        from splatscan.compare.ids import carry_forward
+
+        register = carry_forward(register, result_dir, comparison, tags=fmt in ("ifc", "cobie", "cobie-csv"))
     path = output_path(fmt, out, register.scan)
     if fmt == "ifc":
         from splatscan.register.exports.ifc import export_ifc

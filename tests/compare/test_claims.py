@@ -1,0 +1,164 @@
+"""Checking change claims: fragments of one object (compare.match.fold_fragments) and the other
+capture's own views (compare.views, compare.surfaces.check_views). No scans: assets, looks and
+cameras are made up here."""
+
+import numpy as np
+
+from splatscan.compare.match import Asset, box_gap, fold_fragments, match_assets
+from splatscan.compare.params import CompareParams
+from splatscan.compare.surfaces import check_views
+from splatscan.compare.views import Look, ViewEvidence
+
+
+def _asset(i, label, lo, hi):
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    return Asset(i, label, 0.5 * (lo + hi), lo, hi, 5, 1.0)
+
+
+def test_box_gap():
+    a = _asset(1, "door", (0, 0, 0), (1, 0.1, 2))
+    assert box_gap(a, _asset(2, "door", (1.0, 0, 0), (2, 0.1, 2))) == 0.0
+    assert abs(box_gap(a, _asset(3, "door", (1.3, 0, 0), (2, 0.1, 2))) - 0.3) < 1e-9
+
+
+def test_a_split_object_that_moved_is_one_move_not_a_move_and_a_removal():
+    """The baseline's codebook split a cupboard in two (1, 2); the re-scan has it once, moved 1.5 m."""
+    base = [_asset(1, "cupboard", (0, 0, 0), (0.6, 0.5, 1.0)), _asset(2, "cupboard", (0, 0, 1.0), (0.6, 0.5, 2.0)),
+            _asset(3, "cupboard", (5, 0, 0), (5.6, 0.5, 2.0))]
+    new = [_asset(11, "cupboard", (1.5, 0, 0), (2.1, 0.5, 2.0)), _asset(13, "cupboard", (5, 0, 0), (5.6, 0.5, 2.0))]
+    recs = match_assets(base, new, CompareParams())
+    by = {r["base_id"]: r for r in recs}
+    assert by[3]["class"] == "unchanged" and by[1]["class"] in ("moved", "removed")
+    assert sorted(r["class"] for r in recs) == ["moved", "removed", "unchanged"]
+    n = fold_fragments(recs, {a.id: a for a in base}, {a.id: a for a in new}, gap=0.1)
+    assert n == 1
+    frag = next(r for r in recs if r.get("_part_of") is not None)
+    assert frag["class"] == "removed" and frag["_part_of"]["class"] == "moved"
+    assert "fragment" in frag["evidence"]
+    # further apart than the gap: two objects, two changes
+    recs = match_assets(base, new, CompareParams())
+    assert fold_fragments(recs, {a.id: a for a in base}, {a.id: a for a in new}, gap=0.0) == 1  # they touch
+    far = [_asset(1, "cupboard", (0, 0, 0), (0.6, 0.5, 1.0)), _asset(2, "cupboard", (0, 2, 0), (0.6, 2.5, 1.0))]
+    recs = match_assets(far, [], CompareParams())
+    assert fold_fragments(recs, {a.id: a for a in far}, {}, gap=0.1) == 0
+
+
+def test_a_removal_next_to_an_unchanged_asset_stays_a_removal():
+    """Two chairs side by side, one taken away: the other is unchanged, so no fragment."""
+    base = [_asset(1, "chair", (0, 0, 0), (0.5, 0.5, 0.9)), _asset(2, "chair", (0.5, 0, 0), (1.0, 0.5, 0.9))]
+    new = [_asset(11, "chair", (0, 0, 0), (0.5, 0.5, 0.9))]
+    recs = match_assets(base, new, CompareParams())
+    assert fold_fragments(recs, {a.id: a for a in base}, {a.id: a for a in new}, gap=0.1) == 0
+    assert sorted(r["class"] for r in recs) == ["removed", "unchanged"]
+
+
+def _claims():
+    return [{"class": "removed", "base_id": 1, "new_id": None, "label": "door", "base_label": "door"},
+            {"class": "added", "base_id": None, "new_id": 5, "label": "exit sign", "base_label": None},
+            {"class": "removed", "base_id": 2, "new_id": None, "label": "lamp", "base_label": "lamp"},
+            {"class": "moved", "base_id": 3, "new_id": 3, "label": "chair", "base_label": "chair"}]
+
+
+def test_claims_against_the_other_captures_views():
+    looks = {1: Look(6, 0, 6, []), 2: Look(1, 0, 9, []), 5: Look(5, 4, 5, [])}
+    recs = _claims()
+    n = check_views(recs, lambda r: looks[r["base_id"]], lambda r: looks[r["new_id"]], views_min=2, shown_min=0.5)
+    assert n == 3  # the move is not a one-sided claim
+    by = {(r["base_id"], r["new_id"]): r for r in recs}
+    assert by[(1, None)]["class"] == "removed" and by[(1, None)]["views"]["views_seeing"] == 6
+    assert by[(2, None)]["class"] == "unverified" and by[(2, None)]["claim"] == "removed"
+    assert by[(None, 5)]["class"] == "unchanged" and by[(None, 5)]["claim"] == "added"
+    assert "4 of 5" in by[(None, 5)]["evidence"]
+    assert by[(3, 3)]["class"] == "moved" and "views" not in by[(3, 3)]
+
+
+class _Cam:
+    """A pinhole camera at ``c`` looking along +x (world), 100 x 100 pixels."""
+
+    def __init__(self, name, c):
+        self.name, self.width, self.height = name, 100, 100
+        self.c = np.asarray(c, float)
+        self.center = self.c
+
+    def project(self, pts):
+        rel = np.asarray(pts, float) - self.c  # camera z = world x, camera x = world y, camera y = -world z
+        z = rel[:, 0]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            u = np.where(z > 0, 50 * rel[:, 1] / z + 50, np.nan)
+            v = np.where(z > 0, -50 * rel[:, 2] / z + 50, np.nan)
+        return np.stack([u, v], axis=1), z
+
+
+class _Scan:
+    def __init__(self, cams, root):
+        self.cameras = {c.name: c for c in cams}
+        self.root = root
+
+    def mask_path(self, view):
+        return self.root / f"{view}.json"
+
+
+def test_a_view_behind_a_wall_does_not_see_the_place(tmp_path):
+    import json
+
+    from splatscan.scene.masks import encode_rle
+
+    # a wall (x = 2, |y| < 3, |z| < 3) between camera a and the place; camera b is past the wall
+    g = np.mgrid[-3:3:0.02, -3:3:0.02].reshape(2, -1).T
+    wall = np.c_[np.full(len(g), 2.0), g]
+    from scipy.spatial import cKDTree
+
+    tree = cKDTree(wall)
+
+    def occupied(p):
+        d, _ = tree.query(p, distance_upper_bound=0.03)
+        return np.isfinite(d)
+
+    place = np.c_[np.full(50, 4.0), np.random.default_rng(0).uniform(-0.1, 0.1, (50, 2))]
+    m = np.zeros((100, 100), bool)
+    m[40:60, 40:60] = True
+    (tmp_path / "b.json").write_text(json.dumps({"view": "b", "width": 100, "height": 100,
+                                                 "masks": [{"id": 1, "label": "door", "score": 0.9,
+                                                            "rle": encode_rle(m)}]}))
+    scan = _Scan([_Cam("a", (0, 0, 0)), _Cam("b", (3, 0, 0))], tmp_path)
+    look = ViewEvidence(scan, occupied, radius=0.03).look(place, "door")
+    assert (look.views, look.checked, look.names) == (1, 2, ["b"])
+    assert look.shown == 1  # b's door mask covers the place
+    assert ViewEvidence(scan, occupied, radius=0.03).look(place, "window").shown == 0
+
+
+def test_matching_uses_what_the_splats_say():
+    """A lamp gone from its place is not paired with a lamp that was there all along (which the
+    baseline's codebook missed): it is free to pair with the trash can that replaced it. A door
+    gone from one room and one new in another, 5 m away, is a move."""
+    base = [_asset(1, "lamp", (10.0, 3.4, 0), (10.4, 3.8, 1.75)), _asset(2, "door", (1.3, 5.1, 0), (2.2, 5.2, 2.1))]
+    new = [_asset(11, "lamp", (11.0, 3.4, 0), (11.4, 3.8, 1.75)), _asset(12, "trash can", (10.0, 3.4, 0), (10.3, 3.7, 0.4)),
+           _asset(13, "door", (6.3, 5.1, 0), (7.2, 5.2, 2.1))]
+    blind = {(r["base_id"], r["new_id"]): r["class"] for r in match_assets(base, new, CompareParams())}
+    assert blind[(1, 11)] == "moved" and blind[(2, None)] == "removed" and blind[(None, 13)] == "added"
+    here, before = {1: False, 2: False}, {11: True, 12: False, 13: False}
+    got = {(r["base_id"], r["new_id"]): r["class"] for r in match_assets(base, new, CompareParams(), here, before)}
+    assert got[(1, 12)] == "relabelled" and got[(None, 11)] == "added"  # the verification makes it unchanged
+    assert got[(2, 13)] == "moved"
+    # the long-range gate is a parameter
+    got = {(r["base_id"], r["new_id"]): r["class"]
+           for r in match_assets(base, new, CompareParams(max_move_distance=3.0), here, before)}
+    assert got[(2, None)] == "removed" and got[(None, 13)] == "added"
+
+
+def test_what_a_moved_asset_carries_moves_with_it():
+    """A window in a door (or a piece of the door labelled window) moves with the door; it does
+    not pair with the fire alarm that replaced an exit sign next to where the door was."""
+    door = ((6.4, 1.7, 0.0), (7.3, 1.8, 2.1))
+    base = [_asset(22, "door", *door), _asset(20, "window", (6.7, 1.7, 1.4), (7.0, 1.8, 1.9)),
+            _asset(16, "exit sign", (6.7, 1.75, 2.2), (7.0, 1.8, 2.36))]
+    new = [_asset(10, "door", (5.7, 1.7, 0.0), (6.6, 1.8, 2.1)), _asset(16, "fire alarm", (6.8, 1.75, 1.2), (6.9, 1.8, 1.33))]
+    here = {22: False, 20: False, 16: False}
+    before = {10: False, 16: False}
+    recs = {(r["base_id"], r["new_id"]): r for r in match_assets(base, new, CompareParams(), here, before)}
+    assert recs[(22, 10)]["class"] == "moved"
+    assert recs[(20, None)]["class"] == "moved" and recs[(20, None)]["_part_of"] is recs[(22, 10)]
+    assert recs[(16, 16)]["class"] == "relabelled"
+    # a carrier the splats say stayed carries nothing
+    recs = match_assets(base, new, CompareParams(), {**here, 22: True}, {**before, 10: True})
+    assert not [r for r in recs if r.get("_part_of") is not None]
