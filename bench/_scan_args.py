@@ -21,6 +21,19 @@ def scan_from_arguments(args: argparse.Namespace) -> Path:
     from splatscan.synthetic.generate import generate_scan
 
     root = args.work / f"{args.preset}-{args.size}-s{args.seed}"
-    if not (root / "scan.json").is_file():
+    if not synthesis_complete(root):
         generate_scan(root, preset=args.preset, size=args.size, seed=args.seed, contact_sheet=False)
     return root
+
+
+def synthesis_complete(root: Path) -> bool:
+    """Whether ROOT holds a finished synthetic scan; an interrupted one (scan.json is written
+    first, synth_summary.json last) is removed, to be generated again."""
+    if (root / "synth_summary.json").is_file():
+        return True
+    if root.exists():
+        import shutil
+
+        print(f"{root}: an unfinished synthesis (no synth_summary.json): generating it again", flush=True)
+        shutil.rmtree(root)
+    return False

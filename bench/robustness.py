@@ -41,6 +41,7 @@ from splatscan.evaluate.run import run_evaluation, run_per_view_evaluation  # no
 from splatscan.scene import GaussianScene, ScanDir  # noqa: E402
 from splatscan.scene.gaussians import write_ply  # noqa: E402
 from splatscan.synthetic.artifacts import add_artifacts, artifact_spec  # noqa: E402
+from _scan_args import synthesis_complete  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results" / "robustness.json"
 SHARED_PARTS = ("scan.json", "sparse", "masks", "images", "gt")
@@ -291,7 +292,7 @@ def main() -> None:
         for preset in args.presets.split(","):
             for seed in (int(s) for s in args.seeds.split(",")):
                 root = args.work / f"{preset}-{args.size}-s{seed}"
-                if not (root / "scan.json").is_file():
+                if not synthesis_complete(root):
                     print(f"generating {root}", flush=True)
                     generate_scan(root, preset=preset, size=args.size, seed=seed, noise=args.noise, contact_sheet=False)
                 scans.append(ScanDir(root))
@@ -310,11 +311,15 @@ def main() -> None:
             levels = {lv: (lambda lv=lv: with_artifacts(scan, args.work, lv)) for lv in args.artifacts.split(",")}
         rows = run_scan(scan, args.work, levels, variants)
         key = "runs" if args.perturb else "artifact_runs"
+        # read again: another run of this bench (another preset or size) may have written since
+        doc = json.loads(args.results.read_text()) if args.results.is_file() else doc
+        doc.setdefault(key, {})
         earlier = doc[key].get(scan.root.name, {}).get("rows", [])
         fresh = {(r["artifacts"], r["variant"]) for r in rows}
         kept = [r for r in earlier if (r.get("artifacts", r.get("perturbation")), r["variant"]) not in fresh]
-        doc[key][scan.root.name] = {"scan": str(scan.root), "views": len(scan.view_names),
-                                    "variants": {k: v.to_dict() for k, v in variants.items()}, "rows": kept + rows}
+        seen = {**doc[key].get(scan.root.name, {}).get("variants", {}), **{k: v.to_dict() for k, v in variants.items()}}
+        doc[key][scan.root.name] = {"scan": str(scan.root), "views": len(scan.view_names), "variants": seen,
+                                    "rows": kept + rows}
         doc["summary"] = summarise({k: v["rows"] for k, v in doc["artifact_runs"].items()})
         doc["criteria"] = criteria(doc["summary"])
         args.results.parent.mkdir(parents=True, exist_ok=True)
