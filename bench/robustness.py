@@ -34,6 +34,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "shared"))
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # _scan_args, also when imported by a test
 
 from splatscan.codebook.build import CodebookParams, run_codebook  # noqa: E402
 from splatscan.errors import InputError  # noqa: E402
