@@ -6,7 +6,7 @@ import pytest
 from splatscan.codebook.build import CodebookParams
 from splatscan.codebook.objects import CodebookObject, MaskEntry
 from splatscan.codebook.semantic_merge import semantic_merge
-from splatscan.codebook.separation import conflicting_objects, separate_masks
+from splatscan.codebook.separation import conflicting_objects, same_label_only, separate_masks
 from splatscan.codebook.spatial_merge import spatial_merge
 from splatscan.errors import InputError
 from splatscan.scene.masks import encode_rle
@@ -33,6 +33,16 @@ def test_separate_masks_are_the_low_iou_same_label_pairs_of_a_view():
     sep = separate_masks(masks, max_iou=0.5)
     assert [s.tolist() for s in sep] == [[1], [0, 2], [1], [], []]
     assert conflicting_objects([[0, 4], [1], [2], [3]], sep) == {(0, 1), (1, 2)}
+
+
+def test_any_label_separations_cut_to_one_label_are_the_same_label_ones():
+    masks = [entry("a", 1, "door", [1], LEFT), entry("a", 2, "door", [2], RIGHT),
+             entry("a", 3, "door", [3], LEFT_AGAIN), entry("a", 4, "window", [4], rect(30, 5)),
+             entry("b", 1, "door", [5], RIGHT)]
+    any_label = separate_masks(masks, max_iou=0.5, same_label=False)
+    assert [s.tolist() for s in any_label] == [[1, 3], [0, 2, 3], [1, 3], [0, 1, 2], []]
+    assert [s.tolist() for s in same_label_only(any_label, masks)] == \
+        [s.tolist() for s in separate_masks(masks, max_iou=0.5)] == [[1], [0, 2], [1], [], []]
 
 
 def test_neighbouring_doors_seen_together_are_not_merged_in_2b():

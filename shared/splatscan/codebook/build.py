@@ -36,7 +36,7 @@ from splatscan.codebook.objects import CodebookObject, MaskEntry
 from splatscan.codebook.outliers import OutlierParams, remove_spatial_outliers
 from splatscan.codebook.projection import GaussianIndex, project_centres
 from splatscan.codebook.semantic_merge import semantic_merge
-from splatscan.codebook.separation import separate_masks
+from splatscan.codebook.separation import same_label_only, separate_masks
 from splatscan.codebook.spatial_merge import absorb_subsumed, spatial_merge
 from splatscan.codebook.voting import vote_labels
 from splatscan.codebook.weights import filter_low_weight
@@ -411,8 +411,15 @@ def associate(entries: list[MaskEntry], n_gaussians: int, params: CodebookParams
         objs = _timed(timings, "voting", vote_labels, objs, entries)
         return with_confidence(objs, entries)
     skip = set(params.without)
-    separate = _timed(timings, "separation", separate_masks, entries, max_iou=params.separate_max_iou) \
-        if params.separate_in_view else None
+    # one 2D IoU pass serves both: any-label separations for the folding, same-label for 2B/2D
+    apart = _timed(timings, "separation", separate_masks, entries, max_iou=params.separate_max_iou,
+                   same_label=False) if params.absorb_share > 0 else None
+    if not params.separate_in_view:
+        separate = None
+    elif apart is not None:
+        separate = _timed(timings, "separation", same_label_only, apart, entries)
+    else:
+        separate = _timed(timings, "separation", separate_masks, entries, max_iou=params.separate_max_iou)
     objs = _timed(timings, "merge", semantic_merge, entries, n_gaussians, tau_overlap=params.tau_overlap,
                   semantic="semantic" not in skip, separate=separate)
     if "filter1" not in skip:
@@ -422,9 +429,7 @@ def associate(entries: list[MaskEntry], n_gaussians: int, params: CodebookParams
                       separate=separate, linkage=params.spatial_linkage)
     if "filter2" not in skip:
         objs = _timed(timings, "filter2", filter_low_weight, objs, entries, tau=params.tau_filter2)
-    if params.absorb_share > 0:
-        apart = _timed(timings, "separation", separate_masks, entries, max_iou=params.separate_max_iou,
-                       same_label=False)
+    if apart is not None:
         objs = _timed(timings, "absorb", absorb_subsumed, objs, n_gaussians, apart, share=params.absorb_share,
                       support=params.absorb_support)
     objs = _timed(timings, "voting", vote_labels, objs, entries)

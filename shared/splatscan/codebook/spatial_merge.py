@@ -14,20 +14,40 @@ from splatscan.codebook.separation import conflicting_objects
 LINKAGES = ("group", "single")
 
 
-def overlap_edges(objects: Sequence[CodebookObject], n_gaussians: int, *,
-                  tau_spatial: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Edges (a, b, strength), a < b, where |A∩B|/|A| > tau and |A∩B|/|B| > tau; strength is
-    the smaller of the two ratios."""
+def _intersections(objects: Sequence[CodebookObject], n_gaussians: int):
+    """([n] Gaussian counts, the [n, n] intersection sizes as COO) of the objects."""
     n = len(objects)
     sizes = np.array([o.gaussians.size for o in objects], np.int64)
     rows = np.repeat(np.arange(n), sizes)
     cols = np.concatenate([o.gaussians for o in objects]) if n else np.zeros(0, np.int64)
     member = csr_matrix((np.ones(rows.size, np.int32), (rows, cols)), shape=(n, n_gaussians))
-    inter = (member @ member.T).tocoo()  # [n, n] intersection sizes
+    return sizes, (member @ member.T).tocoo()
+
+
+def overlap_edges(objects: Sequence[CodebookObject], n_gaussians: int, *,
+                  tau_spatial: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Edges (a, b, strength), a < b, where |A∩B|/|A| > tau and |A∩B|/|B| > tau; strength is
+    the smaller of the two ratios."""
+    sizes, inter = _intersections(objects, n_gaussians)
     a, b, i = inter.row, inter.col, inter.data.astype(np.float64)
     ok = (a < b) & (i > tau_spatial * sizes[a]) & (i > tau_spatial * sizes[b])
     a, b, i = a[ok], b[ok], i[ok]
     return a, b, np.minimum(i / sizes[a], i / sizes[b])
+
+
+def _joined(objects: Sequence[CodebookObject], groups: Sequence[tuple[int, list[int]]]) -> list[CodebookObject]:
+    """One object per (label source, members) group: a lone member as it is, else the union of
+    the members' Gaussians and masks under the label source's label (2F votes it later)."""
+    out = []
+    for head, members in groups:
+        if len(members) == 1:
+            o = objects[members[0]]
+            out.append(CodebookObject(o.label, list(o.masks), o.gaussians, dict(o.label_scores), o.confidence))
+            continue
+        masks = sorted(m for i in members for m in objects[i].masks)
+        gs = np.unique(np.concatenate([objects[i].gaussians for i in members]))
+        out.append(CodebookObject(objects[head].label, masks, gs))
+    return out
 
 
 def spatial_merge(objects: Sequence[CodebookObject], n_gaussians: int, *, tau_spatial: float = 0.3,
@@ -58,16 +78,7 @@ def spatial_merge(objects: Sequence[CodebookObject], n_gaussians: int, *, tau_sp
     groups: dict[int, list[int]] = {}
     for i, c in enumerate(comp):  # in object order, so merged ids follow creation order
         groups.setdefault(int(c), []).append(i)
-    out = []
-    for members in groups.values():
-        if len(members) == 1:
-            o = objects[members[0]]
-            out.append(CodebookObject(o.label, list(o.masks), o.gaussians, dict(o.label_scores), o.confidence))
-            continue
-        masks = sorted(m for i in members for m in objects[i].masks)
-        gs = np.unique(np.concatenate([objects[i].gaussians for i in members]))
-        out.append(CodebookObject(objects[members[0]].label, masks, gs))
-    return out
+    return _joined(objects, [(members[0], members) for members in groups.values()])
 
 
 def _constrained_components(n: int, a: np.ndarray, b: np.ndarray, strength: np.ndarray,
@@ -123,12 +134,8 @@ def absorb_subsumed(objects: Sequence[CodebookObject], n_gaussians: int, apart: 
     n = len(objects)
     if n < 2:
         return list(objects)
-    sizes = np.array([o.gaussians.size for o in objects], np.int64)
+    sizes, inter = _intersections(objects, n_gaussians)
     n_masks = np.array([len(o.masks) for o in objects], np.int64)
-    rows = np.repeat(np.arange(n), sizes)
-    member = csr_matrix((np.ones(rows.size, np.int32), (rows, np.concatenate([o.gaussians for o in objects]))),
-                        shape=(n, n_gaussians))
-    inter = (member @ member.T).tocoo()
     conflicts = conflicting_objects([o.masks for o in objects], apart)
     best: dict[int, tuple[float, int, int]] = {}  # inner -> (share, container's masks, -container)
     for a, b, i in zip(inter.row.tolist(), inter.col.tolist(), inter.data.tolist()):  # b inside a
@@ -147,13 +154,4 @@ def absorb_subsumed(objects: Sequence[CodebookObject], n_gaussians: int, apart: 
     groups: dict[int, list[int]] = {}
     for i in range(n):
         groups.setdefault(container(i), []).append(i)
-    out = []
-    for root, members in sorted(groups.items(), key=lambda kv: kv[1][0]):  # in object order
-        if len(members) == 1:
-            o = objects[root]
-            out.append(CodebookObject(o.label, list(o.masks), o.gaussians, dict(o.label_scores), o.confidence))
-            continue
-        masks = sorted(m for i in members for m in objects[i].masks)
-        gs = np.unique(np.concatenate([objects[i].gaussians for i in members]))
-        out.append(CodebookObject(objects[root].label, masks, gs))
-    return out
+    return _joined(objects, sorted(groups.items(), key=lambda kv: kv[1][0]))  # in object order
