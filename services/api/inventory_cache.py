@@ -2,9 +2,10 @@
 assets never change, so a page is keyed by its job and query) and which job is each scan's
 current inventory. The latter is trusted only while the process listens to the broker
 (``revocations.listen``): a codebook job that publishes, a register that places a job's
-assets, or a deleted scan, is announced there and dropped here; without the broker every
-request asks the database. Pages and held inventories are also keyed by the scan's register
-token (``scans.register_token``), so a register publish never leaves a stale one in use."""
+assets, a comparison that marks them, or a deleted scan, is announced there and dropped here;
+without the broker every request asks the database. Pages and held inventories are also keyed
+by the scan's register token (``scans.register_token``), so a register publish or a recorded
+comparison never leaves a stale one in use."""
 
 from __future__ import annotations
 

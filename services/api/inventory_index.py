@@ -1,8 +1,10 @@
 """An inventory job's assets held in an API process, so that its asset list (filters, sort
 orders, cursor pages) and asset details are answered without the database: an inventory
-never changes once published, so it is read once per process (``load``), then every query is
-a few numpy operations. Orders and cursors are those of the SQL path (``queries.py``): sort
-key, then object id; labels compare by code point (the database's C collation)."""
+never changes once published (its placements and change classes only with a register
+publish or a recorded comparison, which change the scan's token), so it is read once per
+process and token (``load``), then every query is a few numpy operations. Orders and cursors
+are those of the SQL path (``queries.py``): sort key, then object id; labels compare by code
+point (the database's C collation)."""
 
 from __future__ import annotations
 
@@ -17,12 +19,14 @@ UNASSIGNED = "unassigned"  # queries.UNASSIGNED
 # positions in a held row (_ROWS' columns): the row id first, then queries._DETAIL_COLUMNS' order
 STOREY, ROOM, GLOBAL_ID = 17, 18, 20
 REGISTER = slice(17, 26)  # queries.REGISTER_COLUMNS
+CHANGE = 26  # then queries.CHANGE_COLUMNS, last
 
 _A, _O = Asset.__table__, Observation.__table__
 _ROWS = select(_A.c.id, _A.c.object_id, _A.c.label, _A.c.confidence, _A.c.cx, _A.c.cy, _A.c.cz, _A.c.min_x,
                _A.c.min_y, _A.c.min_z, _A.c.max_x, _A.c.max_y, _A.c.max_z, _A.c.n_gaussians, _A.c.label_scores,
                _A.c.n_masks, _A.c.thumbnail_key, _A.c.storey, _A.c.room, _A.c.obox, _A.c.global_id,
-               _A.c.room_position, _A.c.bx, _A.c.by, _A.c.bz, _A.c.evidence_key).where(
+               _A.c.room_position, _A.c.bx, _A.c.by, _A.c.bz, _A.c.evidence_key, _A.c.change,
+               _A.c.baseline_asset_id).where(
     _A.c.job_id == bindparam("job_id"), _A.c.scan_id == bindparam("scan_id")).order_by(_A.c.object_id)
 _SIGHTS = (select(_O.c.asset_id, _O.c.view, _O.c.x, _O.c.y, _O.c.w, _O.c.h, _O.c.score, _O.c.source)
            .join(_A, _A.c.id == _O.c.asset_id)
@@ -49,7 +53,9 @@ class InventoryIndex:
     storey: np.ndarray = None  # object array: each row's storey (None: none)
     room: np.ndarray = None    # object array: each row's room (None: none)
     registered: np.ndarray = None  # bool: the register placed the asset
-    token: str | None = None   # the scan's register token when loaded (a register publish changes it)
+    change: np.ndarray = None  # str: each row's change class ('': none)
+    token: str | None = None   # the scan's register token when loaded (a register publish or a comparison
+                               # changes it)
 
     @property
     def size(self) -> int:
@@ -76,14 +82,18 @@ class InventoryIndex:
         storey = np.array([r[STOREY] for r in rows], dtype=object)
         room = np.array([r[ROOM] for r in rows], dtype=object)
         registered = np.array([r[GLOBAL_ID] is not None for r in rows], bool)
-        return cls(job_id, oid, label, conf, centre, rows, by_asset, orders, labels, rank, storey, room, registered)
+        change = np.array([r[CHANGE] or "" for r in rows], dtype=str)
+        return cls(job_id, oid, label, conf, centre, rows, by_asset, orders, labels, rank, storey, room, registered,
+                   change)
 
     def page(self, *, labels, min_confidence, box, sort: str, limit: int, cursor, storey: str | None = None,
-             room: str | None = None) -> tuple[list, bool, int]:
+             room: str | None = None, changes=None) -> tuple[list, bool, int]:
         """(the page's rows, whether there is a next page, how many match the filters): the
         SQL path's answer."""
         key, desc = sort.lstrip("-"), sort.startswith("-")
         matching = self._matching(labels, min_confidence, box)
+        if changes:
+            matching &= np.isin(self.change, list(changes))
         for values, wanted in ((self.storey, storey), (self.room, room)):
             if wanted == UNASSIGNED:
                 matching &= self.registered & np.equal(values, None)

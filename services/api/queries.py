@@ -33,6 +33,8 @@ def job_params(scan_id: str, job_id: str | None) -> dict:
 _LIST_COLUMNS = (_A.c.object_id, _A.c.label, _A.c.confidence, _A.c.cx, _A.c.cy, _A.c.cz, _A.c.min_x,
                  _A.c.min_y, _A.c.min_z, _A.c.max_x, _A.c.max_y, _A.c.max_z, _A.c.n_gaussians)
 _SORT_KEYS = {"confidence": _A.c.confidence, "id": _A.c.object_id, "label": _A.c.label}
+# the latest comparison's columns, at the end of a listed row (SQL and held alike)
+CHANGE_COLUMNS = (_A.c.change, _A.c.baseline_asset_id)
 
 
 def asset_public(row) -> dict:
@@ -42,6 +44,12 @@ def asset_public(row) -> dict:
     oid, label, conf, cx, cy, cz, x0, y0, z0, x1, y1, z1, n_gaussians = row[:len(_LIST_COLUMNS)]
     return {"id": oid, "label": label, "confidence": conf, "center": (cx, cy, cz),
             "box": {"min": (x0, y0, z0), "max": (x1, y1, z1)}, "n_gaussians": n_gaussians}
+
+
+def asset_listed(row) -> dict:
+    """A row starting with _LIST_COLUMNS and ending with CHANGE_COLUMNS as AssetListed's dict."""
+    change, baseline_asset_id = row[-2:]
+    return {**asset_public(row), "change": change, "baseline_asset_id": baseline_asset_id}
 
 
 UNASSIGNED = "unassigned"  # ?room= / ?storey= of the assets the register placed in none
@@ -57,20 +65,22 @@ def place_filter(column, value_param: str, unassigned: bool):
 
 @functools.lru_cache(maxsize=256)
 def _inventory_statement(n_labels: int, min_confidence: bool, box: bool, sort: str, cursor: bool, job: bool,
-                         storey: str | None = None, room: str | None = None):
+                         storey: str | None = None, room: str | None = None, n_changes: int = 0):
     """The keyset-paginated statement of one query shape, built once (values are bound
-    parameters: scan_id, job_id, labels, min_confidence, box_*, storey, room, cursor_value,
-    cursor_id, limit). It is served by the indexes ix_assets_job_*. ``storey``/``room``: None
-    (no filter), "named" or "unassigned"."""
+    parameters: scan_id, job_id, labels, min_confidence, box_*, storey, room, changes,
+    cursor_value, cursor_id, limit). It is served by the indexes ix_assets_job_*.
+    ``storey``/``room``: None (no filter), "named" or "unassigned"."""
     key = sort.lstrip("-")
     col, desc = _SORT_KEYS[key], sort.startswith("-")
-    q = select(*_LIST_COLUMNS).where(_of_job(job))
+    q = select(*_LIST_COLUMNS, *CHANGE_COLUMNS).where(_of_job(job))
     if storey:
         q = q.where(place_filter(_A.c.storey, "storey", storey == UNASSIGNED))
     if room:
         q = q.where(place_filter(_A.c.room, "room", room == UNASSIGNED))
     if n_labels:
         q = q.where(_A.c.label.in_(bindparam("labels", expanding=True)))
+    if n_changes:
+        q = q.where(_A.c.change.in_(bindparam("changes", expanding=True)))
     if min_confidence:
         q = q.where(_A.c.confidence >= bindparam("min_confidence"))
     if box:
@@ -104,12 +114,14 @@ def _place_kind(value: str | None) -> str | None:
 
 
 def inventory_page(*, scan_id: str, job_id: str | None = None, labels, min_confidence, box, sort: str, limit: int,
-                   cursor, storey: str | None = None, room: str | None = None):
+                   cursor, storey: str | None = None, room: str | None = None, changes=None):
     """(statement, parameters) of one inventory page (``limit + 1`` rows: one tells whether
     there is a next page) of job ``job_id`` (default: the scan's current inventory)."""
     params = {**job_params(scan_id, job_id), "limit": limit + 1}
     if labels:
         params["labels"] = list(labels)
+    if changes:
+        params["changes"] = list(changes)
     if min_confidence is not None:
         params["min_confidence"] = min_confidence
     if box is not None:
@@ -123,7 +135,8 @@ def inventory_page(*, scan_id: str, job_id: str | None = None, labels, min_confi
     if room is not None and room != UNASSIGNED:
         params["room"] = room
     stmt = _inventory_statement(len(labels or ()), min_confidence is not None, box is not None, sort,
-                                cursor is not None, job_id is not None, _place_kind(storey), _place_kind(room))
+                                cursor is not None, job_id is not None, _place_kind(storey), _place_kind(room),
+                                len(changes or ()))
     return stmt, params
 
 

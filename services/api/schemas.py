@@ -145,8 +145,25 @@ class AssetPublic(BaseModel):
     n_gaussians: int
 
 
+AssetChange = Literal["unchanged", "moved", "added", "relabelled", "unverified"]
+
+
+class ChangeFields(BaseModel):
+    """What the latest comparison of the asset's result with a baseline scan said of it
+    (docs/rescans.md); both null until a comparison ran on the result."""
+    change: AssetChange | None = Field(
+        None, description="what the latest comparison with a baseline scan found (docs/rescans.md; unverified: "
+                          "claimed added, but no baseline view saw the place); null: none ran")
+    baseline_asset_id: int | None = Field(None, description="the baseline's asset id this asset carries forward "
+                                                            "(null: added, or no comparison)")
+
+
+class AssetListed(AssetPublic, ChangeFields):
+    pass
+
+
 class AssetsPublic(BaseModel):
-    items: list[AssetPublic]
+    items: list[AssetListed]
     next_cursor: str | None = Field(description="pass as ?cursor= for the next page; null on the last")
     next: str | None = Field(None, description="the next page's URL (also in the Link header, rel=\"next\"); "
                                                "null on the last")
@@ -181,13 +198,8 @@ class Placement(BaseModel):
                                                                                  "frame (metres, z up)")
 
 
-class AssetDetail(AssetPublic, Placement):
+class AssetDetail(AssetPublic, Placement, ChangeFields):
     label_scores: dict[str, float]
-    change: Literal["unchanged", "moved", "added", "relabelled", "unverified"] | None = Field(
-        None, description="what the latest comparison with a baseline scan found (docs/rescans.md; unverified: "
-                          "claimed added, but no baseline view saw the place); null: none ran")
-    baseline_asset_id: int | None = Field(None, description="the baseline's asset id this asset carries forward "
-                                                            "(null: added, or no comparison)")
     n_masks: int
     job_id: str
     views: list[SightingPublic]

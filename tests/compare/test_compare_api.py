@@ -4,6 +4,7 @@ and marks the assets; GET returns them. The comparison itself is replaced by a f
 here (its own tests are test_compare.py); this runs the service's code path for real."""
 
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -13,10 +14,12 @@ sys.path.insert(0, str(Path(__file__).parents[1] / "services"))
 
 import fabricate  # noqa: E402
 from fixtures import *  # noqa: E402,F401,F403
-from fixtures import import_fabricated  # noqa: E402
+from fixtures import RecordingEnqueuer, import_fabricated  # noqa: E402
+from services.api.inventory_cache import InventoryCache  # noqa: E402
 from splatscan import inventory  # noqa: E402
 from splatscan.infra import layout, records  # noqa: E402
-from splatscan.infra.db import Asset, Comparison, Job  # noqa: E402
+from splatscan.infra.db import Asset, Comparison, Job, Scan  # noqa: E402
+from splatscan.infra.keys import announce_inventory_change  # noqa: E402
 from splatscan.infra.storage import put_tree  # noqa: E402
 from splatscan.infra.worker import WorkerContext, process_stage  # noqa: E402
 
@@ -102,6 +105,104 @@ def test_comparison_job_publishes_changes_and_marks_assets(api, auth, settings, 
     assert [c["id"] for c in listed] == [cid] and listed[0]["changes"] is None
 
 
+def _requested(app, client, auth, tmp_path):
+    """A scan with an inventory, a baseline and a comparison requested: (baseline, scan, its
+    codebook job, the comparison's job)."""
+    base, _ = _inventory(app, client, auth, tmp_path, "base")
+    sid, job_cb = _inventory(app, client, auth, tmp_path, "new")
+    r = client.post(f"/v1/scans/{sid}/comparisons", json={"baseline_scan_id": base}, headers=auth)
+    assert r.status_code == 202, r.text
+    return base, sid, job_cb, r.json()["job_id"]
+
+
+MARKED = {1: ("unchanged", 1), 2: ("moved", 2), 3: ("added", None)}  # fake_compare's changes.json
+
+
+def test_the_asset_list_carries_the_change_of_every_asset(api, auth, settings, tmp_path, fake_compare):
+    """Both paths of the list (the held inventory, the SQL) give each asset the change and
+    baseline id its own route gives, and ?change= keeps the named classes."""
+    from services.api import schemas
+
+    client, app = api
+    base, sid, _, job_id = _requested(app, client, auth, tmp_path)
+    assert process_stage(WorkerContext(app.state.sessions, app.state.storage, settings.work_dir), job_id,
+                         "compare") is None
+    url = f"/v1/scans/{sid}/assets"
+    for path, cache in (("held", InventoryCache()), ("sql", InventoryCache(max_bytes=0, max_index_rows=0))):
+        app.state.inventory_cache = cache
+        body = client.get(url, params={"sort": "id", "limit": 1000}, headers=auth).json()
+        schemas.AssetsPublic.model_validate(body)
+        listed = {a["id"]: (a["change"], a["baseline_asset_id"]) for a in body["items"]}
+        assert listed == MARKED, path
+        for i, fields in listed.items():
+            detail = client.get(f"{url}/{i}", headers=auth).json()
+            assert (detail["change"], detail["baseline_asset_id"]) == fields, (path, i)
+        moved = client.get(url, params={"change": "moved"}, headers=auth).json()
+        assert [a["id"] for a in moved["items"]] == [2] and moved["total"] == (1 if path == "held" else None)
+        both = client.get(url, params={"change": ["added", "moved"], "sort": "-id"}, headers=auth).json()["items"]
+        assert [(a["id"], a["change"]) for a in both] == [(3, "added"), (2, "moved")], path
+        paged = client.get(url, params={"change": ["added", "moved"], "sort": "id", "limit": 1}, headers=auth).json()
+        assert [a["id"] for a in paged["items"]] == [2]
+        rest = client.get(url, params={"change": ["added", "moved"], "sort": "id", "limit": 1,
+                                       "cursor": paged["next_cursor"]}, headers=auth).json()
+        assert [a["id"] for a in rest["items"]] == [3] and rest["next_cursor"] is None
+        uncompared = client.get(f"/v1/scans/{base}/assets", headers=auth).json()["items"]
+        assert uncompared and {(a["change"], a["baseline_asset_id"]) for a in uncompared} == {(None, None)}
+        assert client.get(f"/v1/scans/{base}/assets", params={"change": "moved"}, headers=auth).json()["items"] == []
+
+
+@pytest.mark.parametrize("broker", ["announced", "none"])
+def test_a_list_cached_before_the_comparison_carries_its_change_after(api, auth, settings, sessions, tmp_path,
+                                                                       fake_compare, broker):
+    """The page and the held inventory of a scan, cached before its comparison is recorded,
+    are renewed once it is: announced on the broker to a listening API process, or (no broker)
+    through the scan's register token, which the record renews."""
+    from fastapi.testclient import TestClient
+
+    from services.api.app import create_app
+
+    if broker == "announced":
+        client, app = api
+        deadline = time.monotonic() + 5
+        while not app.state.inventory_cache.listening:  # the current inventory is cached: only the broker renews it
+            assert time.monotonic() < deadline, "the API process never listened to the broker"
+            time.sleep(0.05)
+        ctx = WorkerContext(app.state.sessions, app.state.storage, settings.work_dir,
+                            announce_inventory=lambda scan_id: announce_inventory_change(
+                                settings.broker_url, settings.queue_prefix, scan_id))
+        _renewed(client, app, auth, ctx, tmp_path)
+        return
+    app = create_app(settings.model_copy(update={"broker_url": "memory://"}), enqueuer=RecordingEnqueuer(),
+                     sessions=sessions)
+    with TestClient(app) as client:
+        assert not app.state.inventory_cache.listening
+        _renewed(client, app, auth, WorkerContext(app.state.sessions, app.state.storage, settings.work_dir),
+                 tmp_path)
+
+
+def _renewed(client, app, auth, ctx, tmp_path):
+    _, sid, job_cb, job_id = _requested(app, client, auth, tmp_path)
+    url, params = f"/v1/scans/{sid}/assets", {"sort": "id", "limit": 1000}
+    before = client.get(url, params=params, headers=auth)
+    assert before.status_code == 200 and {a["change"] for a in before.json()["items"]} == {None}
+    assert app.state.inventory_cache.index(sid, job_cb) is not None  # the held path answered
+    stale = {**auth, "If-None-Match": before.headers["etag"]}
+    assert client.get(url, params=params, headers=stale).status_code == 304
+    assert process_stage(ctx, job_id, "compare") is None
+    deadline = time.monotonic() + 5
+    while (after := client.get(url, params=params, headers=stale)).status_code == 304:
+        assert time.monotonic() < deadline, "the list kept the page cached before the comparison"
+        time.sleep(0.05)
+    assert after.status_code == 200 and after.headers["etag"] != before.headers["etag"]
+    assert after.headers["cache-control"] == "private, no-cache"
+    assert {a["id"]: (a["change"], a["baseline_asset_id"]) for a in after.json()["items"]} == MARKED
+    with app.state.sessions() as s:
+        token = s.get(Scan, sid).register_token
+    assert token is not None and app.state.inventory_cache.index(sid, job_cb).token == token  # held again
+    named = client.get(url, params={**params, "job": job_cb}, headers=auth)
+    assert named.json() == after.json() and "immutable" not in named.headers["cache-control"]
+
+
 def test_bad_requests_get_clear_answers(api, auth, tmp_path):
     client, app = api
     sid, _ = _inventory(app, client, auth, tmp_path, "new")
@@ -117,3 +218,6 @@ def test_bad_requests_get_clear_answers(api, auth, tmp_path):
     assert r.status_code == 422 and "bogus" in r.text
     r = client.get(f"/v1/scans/{sid}/comparisons/xyz", headers=auth)
     assert r.status_code == 404
+    r = client.get(f"/v1/scans/{sid}/assets", params={"change": ["moved", "teleported"]}, headers=auth)
+    assert r.status_code == 422 and "query.change.1" in r.text, r.text
+    assert all(f"'{c}'" in r.text for c in ("unchanged", "moved", "added", "relabelled", "unverified")), r.text

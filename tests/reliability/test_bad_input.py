@@ -237,6 +237,8 @@ def test_printable_non_ascii_class_names_are_kept_exactly(client, auth):
     ({"limit": "1000000"}, "limit"), ({"limit": "ten"}, "limit"), ({"cursor": "!!!"}, "cursor"),
     ({"cursor": "WzEsMl0"}, None),  # a well-formed cursor: fine
     ({"cursor": "eyJhIjoxfQ"}, "cursor"),  # base64 of a JSON object, not a cursor
+    ({"change": "teleported"}, "'unchanged', 'moved', 'added', 'relabelled' or 'unverified'"),
+    ({"change": "removed"}, "query.change"),  # a removed asset is the baseline's: GET …/comparisons/{cid}
 ])
 def test_malformed_filter_and_box_parameters_are_422(client, auth, params, words):
     client, _ = client

@@ -61,8 +61,9 @@ def test_immutable_inventories_answer_304_and_say_how_long_to_cache(api, auth, t
         url = f"/v1/scans/{sid}/{path}"
         named = client.get(url, params={"job": first}, headers=auth)
         assert named.status_code == 200 and named.headers["etag"].startswith('"')
-        # an asset's details carry its register placement, which a later register run changes
-        assert ("immutable" in named.headers["cache-control"]) == (path != "assets/1")
+        # an asset's details carry its register placement, an asset list its change classes: a
+        # later register run or comparison changes them
+        assert ("immutable" in named.headers["cache-control"]) == (path not in ("assets", "assets/1"))
         again = client.get(url, params={"job": first}, headers={**auth, "If-None-Match": named.headers["etag"]})
         assert again.status_code == 304 and again.content == b""
         latest = client.get(url, headers=auth)

@@ -90,14 +90,14 @@ def _json(request: Request, body, job: str | None) -> Response:
 
 
 def _page_body(rows, more: bool, sort: str) -> dict:
-    """A page of rows starting in ``queries._LIST_COLUMNS`` order (object_id, label, confidence, …),
-    from the SQL path or the held inventory alike."""
+    """A page of rows starting in ``queries._LIST_COLUMNS`` order (object_id, label, confidence, …)
+    and ending with ``queries.CHANGE_COLUMNS``, from the SQL path or the held inventory alike."""
     next_cursor = None
     if more and rows:
         object_id, label, confidence = rows[-1][:3]
         value = {"confidence": confidence, "id": object_id, "label": label}[sort.lstrip("-")]
         next_cursor = _encode_cursor(value, object_id)
-    return {"items": [queries.asset_public(r) for r in rows], "next_cursor": next_cursor}
+    return {"items": [queries.asset_listed(r) for r in rows], "next_cursor": next_cursor}
 
 
 class InventoryQuery(BaseModel):
@@ -114,28 +114,30 @@ class InventoryQuery(BaseModel):
                                                                 "ids, e.g. L0); 'unassigned': placed in none")
     room: str | None = Field(None, max_length=64, description="keep the assets of this room (e.g. L0-R01); "
                                                               "'unassigned': the assets the register placed in no room")
+    change: list[schemas.AssetChange] | None = Field(None, description="keep the assets the latest comparison "
+                                                                      "gave these change classes (repeatable; "
+                                                                      "docs/rescans.md)")
 
 
 @router.get("/assets", response_model=schemas.AssetsPublic)
 async def list_assets(scan_id: OwnedScanId, request: Request, q: Annotated[InventoryQuery, Query()]):
     label, min_confidence, box, sort, limit, cursor, job = (q.label, q.min_confidence, q.box, q.sort, q.limit,
                                                             q.cursor, q.job)
-    storey, room = q.storey, q.room
+    storey, room, changes = q.storey, q.room, q.change
     # the API's busiest route: async, the key and the scan's owner cached; the inventory held
-    # in the process (else one statement through app.state.reads); a named job's pages are immutable
+    # in the process (else one statement through app.state.reads)
     await _check_job_async(request, scan_id, job)
     parsed_box, parsed_cursor = _parse_box(box), _decode_cursor(cursor) if cursor else None
     cache = request.app.state.inventory_cache
     current, token = await _current(request, scan_id)
     job_id = job if job is not None else current
-    # a page filtered by the register's placement changes when the register runs again
-    immutable = job if storey is None and room is None else None
     if job_id is None:  # no inventory yet
-        return _json(request, {"items": [], "next_cursor": None, "next": None, "total": 0}, immutable)
-    # an inventory job's pages never change (its placements only with a register publish, which
-    # changes the token): rendered once per process and query
-    key = (scan_id, job_id, tuple(label or ()), min_confidence, box, sort, limit, cursor, storey, room, token,
-           str(request.base_url))
+        return _json(request, {"items": [], "next_cursor": None, "next": None, "total": 0}, None)
+    # an inventory job's pages change only with a register publish (placements) or a recorded
+    # comparison (change classes), which change the token: rendered once per process, query and
+    # token, and revalidated (a named job's too)
+    key = (scan_id, job_id, tuple(label or ()), min_confidence, box, sort, limit, cursor, storey, room,
+           tuple(changes or ()), token, str(request.base_url))
     hit = cache.page(key)
     if hit is None:
         index = await _index(request, scan_id, job_id, token)
@@ -143,12 +145,13 @@ async def list_assets(scan_id: OwnedScanId, request: Request, q: Annotated[Inven
             if parsed_cursor is not None:
                 queries.check_cursor(sort, parsed_cursor)
             rows, more, total = index.page(labels=label, min_confidence=min_confidence, box=parsed_box, sort=sort,
-                                           limit=limit, cursor=parsed_cursor, storey=storey, room=room)
+                                           limit=limit, cursor=parsed_cursor, storey=storey, room=room,
+                                           changes=changes)
             rows = [r[1:] for r in rows]  # the held rows start with the row id
         else:
             q, params = queries.inventory_page(scan_id=scan_id, job_id=job_id, labels=label,
                                                min_confidence=min_confidence, box=parsed_box, sort=sort, limit=limit,
-                                               cursor=parsed_cursor, storey=storey, room=room)
+                                               cursor=parsed_cursor, storey=storey, room=room, changes=changes)
             [rows] = await request.app.state.reads.fetch((q, params))
             rows, more, total = rows[:limit], len(rows) > limit, None
         page = {**_page_body(rows, more, sort), "total": total}
@@ -157,14 +160,14 @@ async def list_assets(scan_id: OwnedScanId, request: Request, q: Annotated[Inven
         body = orjson.dumps(page)
         hit = (body, etag_of(body), page["next"])
         cache.put_page(key, *hit)
-    return cached(request, hit[0], "application/json", immutable=immutable is not None, etag=hit[1],
+    return cached(request, hit[0], "application/json", immutable=False, etag=hit[1],
                   headers={"Link": f'<{hit[2]}>; rel="next"'} if hit[2] else None)
 
 
 async def _index(request: Request, scan_id: str, job_id: str, token: str | None):
     """The job's inventory held in this process (loaded on first use: two statements, and
-    again after a register publish changed ``token``), or None when it is too large to hold
-    (the SQL path then answers)."""
+    again after a register publish or a recorded comparison changed ``token``), or None when
+    it is too large to hold (the SQL path then answers)."""
     cache = request.app.state.inventory_cache
 
     def held():

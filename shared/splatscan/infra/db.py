@@ -68,8 +68,8 @@ class Scan(Base):
     has_masks: Mapped[bool] = mapped_column(Boolean, default=False)
     has_gt: Mapped[bool] = mapped_column(Boolean, default=False)
     inventory_job_id: Mapped[str | None] = mapped_column(String(32))  # the job whose assets are listed
-    # a fresh token at every register publish on any of the scan's jobs: what the API's held
-    # inventories and cached exports are keyed by (services/api/inventory_cache.py)
+    # a fresh token at every register publish or recorded comparison on any of the scan's jobs:
+    # what the API's held inventories and cached pages are keyed by (services/api/inventory_cache.py)
     register_token: Mapped[str | None] = mapped_column(String(32))
     created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
     __table_args__ = (Index("ix_scans_org_created", "org_id", "created_at"),)

@@ -77,8 +77,8 @@ def revocation_channel(queue_prefix: str) -> str:
 
 
 def inventory_channel(queue_prefix: str) -> str:
-    """The broker channel that tells API processes a scan's current inventory changed (a
-    codebook job published, the scan was deleted): they drop what they cached of it."""
+    """The broker channel that tells API processes a scan's inventory changed (a codebook,
+    register or comparison job published, the scan was deleted): they drop what they cached of it."""
     return f"{queue_prefix}:inventory-changed"
 
 

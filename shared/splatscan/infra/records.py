@@ -98,12 +98,15 @@ def replace_checks(session: Session, scan_id: str, job_id: str, doc: dict, *, ch
     return row
 
 
-def record_comparison(session: Session, comparison_id: str, scan_id: str, result_job_id: str, doc: dict) -> int:
+def record_comparison(session: Session, comparison_id: str, scan_id: str, result_job_id: str, doc: dict, *,
+                      token: str | None = None) -> int:
     """The comparison ``comparison_id`` gets its ``changes.json`` document, and the assets of the
     compared result (job ``result_job_id``) their change class and the baseline's asset id (an
     asset the comparison does not name is cleared), so a redelivered stage leaves one copy.
-    Returns the number of assets marked."""
-    from splatscan.infra.db import Comparison, utcnow
+    The scan's ``register_token`` becomes ``token`` (default: a new one), as a register publish
+    does: the API's held inventories and pages carry the change. Returns the number of assets
+    marked."""
+    from splatscan.infra.db import Comparison, new_id, utcnow
 
     row = session.get(Comparison, comparison_id)
     if row is None:
@@ -121,6 +124,7 @@ def record_comparison(session: Session, comparison_id: str, scan_id: str, result
         a.change = r["class"]
         a.baseline_asset_id = r.get("base_id")
         marked += 1
+    session.get(Scan, scan_id).register_token = token or new_id()
     return marked
 
 

@@ -416,7 +416,7 @@ def _publish_comparison(ctx: WorkerContext, begun: Begun, out_root: Path):
     put_tree(ctx.storage, layout.result_prefix(begun.scan_id, begun.results_job), out_root, only=added)
 
     def record(s: Session) -> None:
-        n = records.record_comparison(s, cid, begun.scan_id, begun.results_job, doc)
+        n = records.record_comparison(s, cid, begun.scan_id, begun.results_job, doc, token=begun.owner[:32])
         log.info("comparison %s of scan %s: %s (%d assets marked)", cid, begun.scan_id, doc.get("summary"), n)
     return record
 
@@ -515,8 +515,8 @@ def process_stage(ctx: WorkerContext, job_id: str, stage: str, task_id: str | No
         commit = _stage_outputs(ctx, begun, job_id, stage, scan_root, out_root, before, summary)
         nxt = _finish(ctx, job_id, stage, begun, status="succeeded", summary=summary,
                       params=pipeline.params_dict(params), commit=commit)
-        if stages.spec(stage).publish in ("inventory", "register") and ctx.announce_inventory is not None:
-            # the API processes drop their cached "latest" inventory (the register: its held assets)
+        if stages.spec(stage).publish in ("inventory", "register", "comparison") and ctx.announce_inventory is not None:
+            # the API processes drop their cached "latest" inventory (the register, the comparison: its held assets)
             ctx.announce_inventory(begun.scan_id)
         return nxt
     except JobCancelled as exc:
