@@ -32,9 +32,11 @@ from splatscan.codebook import gaga as gaga_mod
 from splatscan.codebook.inliers import depth_adaptive_inliers, front_percentage_inliers, mask_mean_depth
 from splatscan.codebook.object_filter import (MODES as OBJECT_FILTER_MODES, drop_single_mask_objects,
                                                filter_objects, median_masks, object_filter_rule, with_confidence)
+from splatscan.codebook.mask_core import mask_core
 from splatscan.codebook.objects import CodebookObject, MaskEntry
 from splatscan.codebook.outliers import OutlierParams, remove_spatial_outliers
 from splatscan.codebook.projection import GaussianIndex, project_centres
+from splatscan.codebook.rims import restore_rims
 from splatscan.codebook.semantic_merge import semantic_merge
 from splatscan.codebook.separation import same_label_only, separate_masks
 from splatscan.codebook.spatial_merge import absorb_subsumed, spatial_merge
@@ -56,7 +58,7 @@ METHODS = ("ours", "gaga")
 PRESETS: dict[str, dict] = {
     "default": {},
     "paper": {"depth_min_opacity": 0.0, "clean": "off", "object_filter": "paper", "separate_in_view": False,
-              "spatial_linkage": "single", "absorb_share": 0.0,
+              "spatial_linkage": "single", "absorb_share": 0.0, "core_jump": 0.0, "core_erode": 0.0,
               "outlier_min_cluster_fraction": 0.0, "outlier_max_points": 0},
 }
 
@@ -109,6 +111,12 @@ class CodebookParams:
     """2A: T, the largest depth difference a neighbour contributes to delta (metres)."""
     depth_floor: float = 0.0
     """2A: lower bound on delta (metres); the paper has none."""
+    core_jump: float = 0.05
+    """2A (ours; 0 = off, the paper's): the mask's pieces behind a depth jump of more than this
+    fraction of the depth (its spill onto the background) are left out (``mask_core``)."""
+    core_erode: float = 0.005
+    """2A (ours; 0 = off): inliers from the mask eroded by this fraction of the image width
+    (its uncertain boundary band left out; ``mask_core``)."""
     # -- 2B-2E: merging and filtering ----------------------------------------------------------
     tau_overlap: float = 0.2
     """2B: a mask joins the best same-label object above this overlap score."""
@@ -196,7 +204,8 @@ class CodebookParams:
         if self.method == "gaga" and self.without:
             raise InputError("--without applies to method 'ours' only")
         for name in ("tau_overlap", "tau_filter1", "tau_spatial", "tau_filter2", "gaga_front", "gaga_tau",
-                     "min_membership", "separate_max_iou", "absorb_share", "absorb_support"):
+                     "min_membership", "separate_max_iou", "absorb_share", "absorb_support", "core_jump",
+                     "core_erode"):
             v = getattr(self, name)
             if not 0.0 <= v <= 1.0:
                 raise InputError(f"{name} = {v}: must be in [0, 1]")
@@ -363,6 +372,7 @@ def collect_masks(scan: ScanDir, means: np.ndarray, params: CodebookParams,
     gaga_style = params.method == "gaga" or "depth" in params.without
     znear = gaga_mod.ZNEAR if params.method == "gaga" else 1e-6
     rounding = "gaga" if params.method == "gaga" else "floor"
+    select = {"window": params.depth_window, "cap": params.depth_cap, "floor": params.depth_floor}
     entries: list[MaskEntry] = []
     t0 = time.perf_counter()
     index = GaussianIndex(means, rows=None if keep is None else np.flatnonzero(keep))
@@ -384,13 +394,18 @@ def collect_masks(scan: ScanDir, means: np.ndarray, params: CodebookParams,
         region = _union_bbox(decoded)
         proj = project_centres(index, scan.cameras[view], znear=znear, rounding=rounding, region=region)
         for m, mask in zip(records, decoded):
+            rim = None
             if gaga_style:
                 g = front_percentage_inliers(proj, mask, n_patch=params.gaga_patches, fraction=params.gaga_front)
                 mean_d = mask_mean_depth(mask, depth)
             else:
-                g, mean_d = depth_adaptive_inliers(proj, mask, depth, window=params.depth_window,
-                                                   cap=params.depth_cap, floor=params.depth_floor)
-            entries.append(MaskEntry(view, m.id, m.label, float(m.score), mean_d, g, m.rle))
+                whole = core = mask
+                if params.core_jump > 0 or params.core_erode > 0:
+                    whole, core = mask_core(mask, depth, jump=params.core_jump, erode=params.core_erode)
+                g, mean_d = depth_adaptive_inliers(proj, core, depth, **select)
+                if core is not whole:
+                    rim = np.setdiff1d(depth_adaptive_inliers(proj, whole, depth, **select)[0], g, assume_unique=True)
+            entries.append(MaskEntry(view, m.id, m.label, float(m.score), mean_d, g, m.rle, rim))
         t_sel += time.perf_counter() - t1
         t_load += t1 - t0
         if k % 20 == 0:
@@ -433,6 +448,7 @@ def associate(entries: list[MaskEntry], n_gaussians: int, params: CodebookParams
         objs = _timed(timings, "absorb", absorb_subsumed, objs, n_gaussians, apart, share=params.absorb_share,
                       support=params.absorb_support)
     objs = _timed(timings, "voting", vote_labels, objs, entries)
+    objs = _timed(timings, "rims", restore_rims, objs, entries, tau=params.tau_filter2)
     return with_confidence(objs, entries)
 
 

@@ -35,7 +35,7 @@ from splatscan.errors import FormatError, InputError
 from splatscan.scene import ScanDir
 from splatscan.scene.gaussians import GaussianScene
 
-PARTIAL_FORMAT = "splatscan-codebook-shard/1"
+PARTIAL_FORMAT = "splatscan-codebook-shard/2"
 MARGIN_STATIONS = 0  # stations shared across each cut (none needed: the merge runs 2B on all the masks)
 AUTO_VIEWS_PER_SHARD = 600  # "auto": at most this many views per shard (about 2-3 min of depth pass)
 # "auto"'s memory model of one shard, fitted on the full-size corridor (2232 views, 1.96 M
@@ -383,6 +383,8 @@ def write_partial(path: Path, summary: dict, views: tuple[str, ...], entries: li
         return np.r_[0, np.cumsum(sizes)].astype(np.int64), flat
 
     e_off, e_g = ragged([e.gaussians for e in entries], np.int64)
+    rim_off, rim_g = ragged([e.rim if e.rim is not None else np.zeros(0, np.int32) for e in entries], np.int64)
+    has_rim = np.array([e.rim is not None for e in entries], bool)
     r_off = np.r_[0, np.cumsum([len(r) for r in rle])].astype(np.int64)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + ".tmp.npz")
@@ -392,7 +394,7 @@ def write_partial(path: Path, summary: dict, views: tuple[str, ...], entries: li
              e_label=np.array([code[e.label] for e in entries], np.int32),
              e_score=np.array([e.score for e in entries], np.float64),
              e_mean_depth=np.array([e.mean_depth for e in entries], np.float64),
-             e_off=e_off, e_g=e_g, r_off=r_off, r_blob=np.frombuffer(b"".join(rle), np.uint8))
+             e_off=e_off, e_g=e_g, rim_off=rim_off, rim_g=rim_g, has_rim=has_rim, r_off=r_off, r_blob=np.frombuffer(b"".join(rle), np.uint8))
     tmp.replace(path)
 
 
@@ -417,10 +419,13 @@ def read_partial(path: str | Path) -> Partial:
         raise FormatError(path, f"format {meta.get('format')!r}", field="format", expected=PARTIAL_FORMAT)
     views, labels = meta["views"], meta["labels"]
     e_off, e_g, r_off, blob = z["e_off"], z["e_g"], z["r_off"], bytes(z["r_blob"])
+    rim_off, rim_g, has_rim = z["rim_off"], z["rim_g"], z["has_rim"]
     entries = []
     for i in range(z["e_view"].size):
         raw = blob[r_off[i]:r_off[i + 1]]
+        rim = rim_g[rim_off[i]:rim_off[i + 1]].astype(np.int32) if has_rim[i] else None
         entries.append(MaskEntry(views[z["e_view"][i]], int(z["e_mask_id"][i]), labels[z["e_label"][i]],
                                  float(z["e_score"][i]), float(z["e_mean_depth"][i]),
-                                 e_g[e_off[i]:e_off[i + 1]].astype(np.int32), json.loads(raw) if raw else None))
+                                 e_g[e_off[i]:e_off[i + 1]].astype(np.int32), json.loads(raw) if raw else None,
+                                 rim))
     return Partial(meta["summary"], list(views), entries)

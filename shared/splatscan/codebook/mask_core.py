@@ -1,0 +1,100 @@
+"""The part of a 2D mask that 2A trusts (ours; the paper selects from the whole mask).
+
+A detector's mask is right in its middle and wrong at its edges, in two ways that both put
+Gaussians of other things into the object:
+
+- **Spill across a depth edge.** SAM's masks run over an object's silhouette onto what lies
+  behind it (a wall behind a lamp, the floor behind a chair leg). 2A's depth test cannot see
+  this: at a spilled pixel the rendered depth *is* the background's, so the background's
+  Gaussians there pass. The mask is cut at depth jumps (neighbouring pixels whose depths differ
+  by more than ``jump`` of the nearer one) into depth-continuous pieces, and a piece lying
+  behind the mask's largest piece (its median depth more than ``jump`` farther) is dropped
+  unless it is itself large (``keep_share`` of the largest: a door seen on both sides of a
+  lamp in front of it stays whole). Relative thresholds: the scan's units do not matter.
+- **An uncertain boundary.** Masks grow or shrink by a few pixels around the true outline;
+  where an object touches another (a keyboard on a desk, two cupboards side by side) a grown
+  mask takes the neighbour's surface at the same depth. The core is the mask eroded by
+  ``erode`` times the image width (rounded, at least 1 pixel when ``erode > 0``), unless that
+  would leave under ``min_core`` of the mask (thin objects keep their mask). The core decides
+  which object a mask belongs to (2B-2E); the band's inliers (``MaskEntry.rim``) are given back
+  to the object afterwards where its masks agree on them (``rims.restore_rims``), so that its
+  extent and boxes are not shrunk by the erosion.
+
+Measured on office medium seed 1 (paper noise): the share of a mask's core inliers that belong
+to its true object is 0.88 against 0.80 for the whole mask (median 0.98 against 0.87);
+docs/artifacts.md has the codebook figures.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import ndimage
+
+
+_NEIGHBOURS = ((np.s_[1:, :], np.s_[:-1, :]), (np.s_[:-1, :], np.s_[1:, :]),
+               (np.s_[:, 1:], np.s_[:, :-1]), (np.s_[:, :-1], np.s_[:, 1:]))
+
+
+def _far_side_of_jumps(depth: np.ndarray, valid: np.ndarray, jump: float) -> np.ndarray:
+    """Pixels with a 4-neighbour nearer than themselves by more than ``jump`` of its depth."""
+    far = np.zeros(depth.shape, bool)
+    for here, there in _NEIGHBOURS:
+        d, n = depth[here], depth[there]
+        far[here] |= valid[here] & valid[there] & (d - n > jump * n)
+    return far
+
+
+def _depth_pieces(depth: np.ndarray, valid: np.ndarray, jump: float) -> tuple[np.ndarray, int]:
+    """Labels of the depth-continuous pieces of ``valid``: cut at the far side of every jump,
+    the far-side pixels then given to a neighbour's piece they are continuous with."""
+    pieces, n = ndimage.label(valid & ~_far_side_of_jumps(depth, valid, jump))
+    for _ in range(3):  # a far-side band is rarely wider than a pixel or two
+        open_ = valid & (pieces == 0)
+        if not open_.any():
+            break
+        for here, there in _NEIGHBOURS:
+            d, dn, ln = depth[here], depth[there], pieces[there]
+            take = open_[here] & (ln > 0) & (np.abs(d - dn) <= jump * np.minimum(d, dn))
+            pieces[here][take] = ln[take]
+            open_[here] &= ~take
+    return pieces, n
+
+
+def _without_background_spill(mask: np.ndarray, depth: np.ndarray, jump: float, keep_share: float) -> np.ndarray:
+    valid = mask & np.isfinite(depth) & (depth > 0)
+    pieces, n = _depth_pieces(depth, valid, jump)
+    if n < 2:
+        return mask
+    index = np.arange(1, n + 1)
+    areas = ndimage.sum_labels(np.ones(mask.shape), pieces, index)
+    medians = np.asarray(ndimage.median(depth, pieces, index))
+    main = int(np.argmax(areas))
+    keep = (medians <= medians[main] * (1.0 + jump)) | (areas >= keep_share * areas[main])
+    if keep.all():
+        return mask
+    return mask & ~np.isin(pieces, index[~keep])
+
+
+def mask_core(mask: np.ndarray, depth: np.ndarray, *, jump: float = 0.05, keep_share: float = 0.5,
+              erode: float = 0.005, min_core: float = 0.25) -> tuple[np.ndarray, np.ndarray]:
+    """(whole, core): the mask without its spill behind depth edges, and that without its
+    boundary band (see the module docstring); ``core is whole`` when nothing is eroded.
+    mask: [H, W] bool; depth: [H, W] median depth (NaN/<= 0: unknown, kept as they are).
+    ``jump`` 0 / ``erode`` 0 switch either part off."""
+    rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
+    if rows.size == 0:
+        return mask, mask
+    y0, y1, x0, x1 = rows[0], rows[-1] + 1, cols[0], cols[-1] + 1
+    m = mask[y0:y1, x0:x1]
+    if jump > 0:
+        m = _without_background_spill(m, np.asarray(depth[y0:y1, x0:x1], np.float64), jump, keep_share)
+    whole = np.zeros_like(mask, dtype=bool)
+    whole[y0:y1, x0:x1] = m
+    radius = max(1, int(round(erode * mask.shape[1]))) if erode > 0 else 0
+    if radius:
+        eroded = ndimage.binary_erosion(m, iterations=radius)
+        if eroded.sum() >= min_core * m.sum():
+            core = np.zeros_like(whole)
+            core[y0:y1, x0:x1] = eroded
+            return whole, core
+    return whole, whole
