@@ -92,6 +92,8 @@ def test_comparison_job_publishes_changes_and_marks_assets(api, auth, settings, 
     assert got["transform"]["s"] == 1.0
     moved = client.get(f"/v1/scans/{sid}/comparisons/{cid}?change=moved", headers=auth).json()["changes"]
     assert [c["base_id"] for c in moved] == [2]
+    unverified = client.get(f"/v1/scans/{sid}/comparisons/{cid}?change=unverified", headers=auth)
+    assert unverified.status_code == 200 and unverified.json()["changes"] == []  # a class the stage can write
     png = client.get(got["floorplan_url"], headers=auth)
     assert png.status_code == 200 and png.content.startswith(b"\x89PNG")
     with app.state.sessions() as s:

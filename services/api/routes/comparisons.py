@@ -22,7 +22,7 @@ from splatscan.infra import layout
 from splatscan.infra.db import Comparison, Job, Scan, new_id
 
 router = APIRouter(prefix="/scans/{scan_id}", tags=["comparisons"])
-ChangeClass = Literal["unchanged", "moved", "removed", "added", "relabelled"]
+ChangeClass = Literal["unchanged", "moved", "removed", "added", "relabelled", "unverified"]
 ID = r"^[A-Za-z0-9_-]{1,64}$"
 
 
