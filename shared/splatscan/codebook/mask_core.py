@@ -30,6 +30,7 @@ from __future__ import annotations
 import numpy as np
 from scipy import ndimage
 
+from splatscan.codebook.inliers import _bbox
 
 _NEIGHBOURS = ((np.s_[1:, :], np.s_[:-1, :]), (np.s_[:-1, :], np.s_[1:, :]),
                (np.s_[:, 1:], np.s_[:, :-1]), (np.s_[:, :-1], np.s_[:, 1:]))
@@ -81,10 +82,9 @@ def mask_core(mask: np.ndarray, depth: np.ndarray, *, jump: float = 0.05, keep_s
     boundary band (see the module docstring); ``core is whole`` when nothing is eroded.
     mask: [H, W] bool; depth: [H, W] median depth (NaN/<= 0: unknown, kept as they are).
     ``jump`` 0 / ``erode`` 0 switch either part off."""
-    rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
-    if rows.size == 0:
+    y0, y1, x0, x1 = _bbox(mask)
+    if y1 == y0:
         return mask, mask
-    y0, y1, x0, x1 = rows[0], rows[-1] + 1, cols[0], cols[-1] + 1
     m = mask[y0:y1, x0:x1]
     if jump > 0:
         m = _without_background_spill(m, np.asarray(depth[y0:y1, x0:x1], np.float64), jump, keep_share)

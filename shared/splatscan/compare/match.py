@@ -207,32 +207,27 @@ def fold_fragments(records: list[dict], base: dict[int, Asset], new: dict[int, A
     asset that is itself new there (added, moved, relabelled), is part of that object: its
     record keeps its class and ids and gets ``part_of`` (the other record's asset id, filled in
     with the ids), and the summary and the evaluation count the object once."""
-    gone = {"removed", "moved", "relabelled"}
-    arrived = {"added", "moved", "relabelled"}
+    # a leftover's class -> the side its ids are on, and the classes a host of it may have
+    sides = {"removed": ("base", base, {"removed", "moved", "relabelled"}),
+             "added": ("new", new, {"added", "moved", "relabelled"})}
     n = 0
     for r in records:
-        if r["class"] == "removed" and r["base_id"] in base:
-            a = base[r["base_id"]]
-            hosts = [q for q in records if q is not r and q["class"] in gone and q.get("_part_of") is None
-                     and q["base_id"] in base and base[q["base_id"]].label == a.label
-                     and box_gap(a, base[q["base_id"]]) <= gap]
-            side = "base"
-        elif r["class"] == "added" and r["new_id"] in new:
-            a = new[r["new_id"]]
-            hosts = [q for q in records if q is not r and q["class"] in arrived and q.get("_part_of") is None
-                     and q["new_id"] in new and new[q["new_id"]].label == a.label
-                     and box_gap(a, new[q["new_id"]]) <= gap]
-            side = "new"
-        else:
+        if r["class"] not in sides:
             continue
+        side, ids, hosting = sides[r["class"]]
+        key = f"{side}_id"
+        if r[key] not in ids:
+            continue
+        a = ids[r[key]]
+        hosts = [q for q in records if q is not r and q["class"] in hosting and q.get("_part_of") is None
+                 and q[key] in ids and ids[q[key]].label == a.label and box_gap(a, ids[q[key]]) <= gap]
         if not hosts:
             continue
-        ids = base if side == "base" else new
-        host = min(hosts, key=lambda q: box_gap(a, ids[q[f"{side}_id"]]))
+        host = min(hosts, key=lambda q: box_gap(a, ids[q[key]]))
         if host.get("_part_of") is not None:
             continue
         r["_part_of"] = host
-        r["evidence"] = (f"fragment: touches {side} asset {host[f'{side}_id']} ({a.label}), which is "
+        r["evidence"] = (f"fragment: touches {side} asset {host[key]} ({a.label}), which is "
                          f"{host['class']} too; one object split in two by the codebook")
         n += 1
     return n
