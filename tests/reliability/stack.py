@@ -15,6 +15,7 @@ import tarfile
 import io
 import time
 import uuid
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -27,6 +28,7 @@ if str(SERVICES_TESTS) not in sys.path:
     sys.path.insert(0, str(SERVICES_TESTS))
 
 from fabricate import make_scan  # noqa: E402
+from fixtures import PG_URL, drop_test_schema, free_port  # noqa: E402
 
 REDIS_DB = 11          # away from the default database other test runs use
 VISIBILITY_S = 6       # short, so a killed worker's task comes back within seconds
@@ -145,6 +147,40 @@ class MotoS3:
 
 # -- the stack ---------------------------------------------------------------------------------
 
+@contextmanager
+def own_stack(base: Path, tag: str, **overrides):
+    """A Stack on a PostgreSQL schema, Redis queue prefix and moto S3 of its own (settings:
+    ``overrides`` on top of the tests' defaults); at the end, even on failure, its workers are
+    killed, Redis runs again without this run's keys, moto is stopped and the schema dropped."""
+    from splatscan.infra.db import make_engine, make_session_factory, migrate
+    from splatscan.infra.settings import Settings, StorageSettings
+
+    ensure_redis()
+    schema = f"{tag}_{uuid.uuid4().hex[:10]}"
+    engine = make_engine(PG_URL, schema)
+    migrate(engine)
+    moto = MotoS3(free_port())
+    moto.start()
+    settings = Settings(**{
+        "environment": "test", "database_url": PG_URL, "database_schema": schema,
+        "storage": StorageSettings(backend="s3", endpoint=moto.endpoint, access_key="testing",
+                                   secret_key=f"{tag}-s3-secret-{uuid.uuid4().hex[:12]}",
+                                   bucket=f"{tag}-{uuid.uuid4().hex[:8]}", region="us-east-1"),
+        "broker_url": f"redis://127.0.0.1:6379/{REDIS_DB}", "queue_prefix": f"{tag}-{uuid.uuid4().hex[:8]}",
+        "visibility_timeout_s": VISIBILITY_S, "work_dir": base / "api-work",
+        "api_key_pepper": f"{tag}-pepper-{uuid.uuid4().hex[:12]}", "rate_limit_per_s": 1000.0,
+        "rate_limit_burst": 1000, "heartbeat_s": 1.0, **overrides})
+    st = Stack(settings, make_session_factory(engine), engine, moto, base)
+    try:
+        yield st
+    finally:
+        st.stop_all()
+        ensure_redis()
+        st.clean_redis()
+        moto.stop()
+        drop_test_schema(engine, schema)
+
+
 class Stack:
     def __init__(self, settings, sessions, engine, moto: MotoS3, base: Path):
         self.settings, self.sessions, self.engine, self.moto, self.base = settings, sessions, engine, moto, base
@@ -164,7 +200,7 @@ class Stack:
             "SPLATSCAN_WORK_DIR": str(self.base / f"work-{stage}"), "SPLATSCAN_STORAGE__BACKEND": "s3",
             "SPLATSCAN_STORAGE__ENDPOINT": st.endpoint, "SPLATSCAN_STORAGE__ACCESS_KEY": st.access_key,
             "SPLATSCAN_STORAGE__SECRET_KEY": st.secret_key, "SPLATSCAN_STORAGE__BUCKET": st.bucket,
-            "SPLATSCAN_STORAGE__REGION": st.region, "SPLATSCAN_VISIBILITY_TIMEOUT_S": str(VISIBILITY_S),
+            "SPLATSCAN_STORAGE__REGION": st.region, "SPLATSCAN_VISIBILITY_TIMEOUT_S": str(s.visibility_timeout_s),
             "SPLATSCAN_HEARTBEAT_S": "1", "PGAPPNAME": self.app_name(stage), "RELIABILITY_DIR": str(self.control),
             "PYTHONUNBUFFERED": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "NUMBA_NUM_THREADS": "1"})
         return env
@@ -172,13 +208,17 @@ class Stack:
     def app_name(self, stage: str) -> str:
         return f"rel-{stage}-{self.settings.queue_prefix}"[:63]
 
-    def start_worker(self, stage: str) -> None:
-        log = self.base / f"{stage}.log"
-        self.logs[stage] = log
+    def start_worker(self, stage: str, *, name: str | None = None, command: list[str] | None = None,
+                     env: dict | None = None) -> None:
+        """A worker of ``stage`` under ``name`` (default: the stage), logged to base/<name>.log: the
+        pause hook's (``pause_worker.py``), or ``command`` with ``env`` on top of ``env(stage)``."""
+        name = name or stage
+        log = self.base / f"{name}.log"
+        self.logs[name] = log
+        command = command or [sys.executable, str(Path(__file__).with_name("pause_worker.py")), stage, "--pool", "solo"]
         with open(log, "a") as f:
-            self.procs[stage] = subprocess.Popen(
-                [sys.executable, str(Path(__file__).with_name("pause_worker.py")), stage, "--pool", "solo"],
-                cwd=ROOT, env=self.env(stage), stdout=f, stderr=subprocess.STDOUT, start_new_session=True)
+            self.procs[name] = subprocess.Popen(command, cwd=ROOT, env={**self.env(stage), **(env or {})}, stdout=f,
+                                                stderr=subprocess.STDOUT, start_new_session=True)
 
     def kill_worker(self, stage: str) -> None:
         p = self.procs.pop(stage)

@@ -25,6 +25,14 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
+def drop_test_schema(engine, schema: str) -> None:
+    """The end of a test schema: its engine closed, the schema dropped."""
+    engine.dispose()
+    admin = make_engine(PG_URL)
+    drop_schema(admin, schema)
+    admin.dispose()
+
+
 @pytest.fixture(scope="session")
 def pg_schema():
     """A fresh schema in the `test` database, migrated to head; dropped afterwards."""
@@ -32,10 +40,7 @@ def pg_schema():
     engine = make_engine(PG_URL, schema)
     migrate(engine)
     yield engine, schema
-    engine.dispose()
-    admin = make_engine(PG_URL)
-    drop_schema(admin, schema)
-    admin.dispose()
+    drop_test_schema(engine, schema)
 
 
 @pytest.fixture(scope="session")

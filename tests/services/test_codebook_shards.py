@@ -6,10 +6,7 @@ from __future__ import annotations
 
 import io
 import json
-import os
 import shutil
-import signal
-import subprocess
 import sys
 import tarfile
 import uuid
@@ -23,7 +20,7 @@ sys.path.insert(0, str(ROOT / "tests" / "reliability"))
 
 import stack as stack_mod  # noqa: E402
 from fabricate import make_scan  # noqa: E402
-from fixtures import PG_URL, free_port, new_key  # noqa: E402
+from fixtures import new_key  # noqa: E402
 
 pytestmark = pytest.mark.timeout(600)
 N_VIEWS = 8
@@ -34,49 +31,12 @@ WORKERS = ("codebook-a", "codebook-b")
 def shard_stack(tmp_path_factory):
     """PostgreSQL (a schema of its own), Redis (a queue prefix of its own), moto's S3 and two
     codebook worker processes with their own work folders; all stopped and removed at the end."""
-    from splatscan.infra.db import drop_schema, make_engine, make_session_factory, migrate
-    from splatscan.infra.settings import Settings, StorageSettings
-
-    stack_mod.ensure_redis()
-    schema = f"shard_{uuid.uuid4().hex[:10]}"
-    engine = make_engine(PG_URL, schema)
-    migrate(engine)
-    base = tmp_path_factory.mktemp("shard-stack")
-    moto = stack_mod.MotoS3(free_port())
-    moto.start()
-    prefix = f"shard-{uuid.uuid4().hex[:8]}"
-    settings = Settings(
-        environment="test", database_url=PG_URL, database_schema=schema,
-        storage=StorageSettings(backend="s3", endpoint=moto.endpoint, access_key="testing",
-                                secret_key=f"shard-s3-{uuid.uuid4().hex[:12]}", bucket=f"shard-{uuid.uuid4().hex[:8]}",
-                                region="us-east-1"),
-        broker_url=f"redis://127.0.0.1:6379/{stack_mod.REDIS_DB}", queue_prefix=prefix,
-        visibility_timeout_s=60, work_dir=base / "api-work", api_key_pepper=f"shard-pepper-{uuid.uuid4().hex[:12]}",
-        rate_limit_per_s=1000.0, rate_limit_burst=1000, heartbeat_s=1.0)
-    st = stack_mod.Stack(settings, make_session_factory(engine), engine, moto, base)
-    procs = []
-    try:
+    with stack_mod.own_stack(tmp_path_factory.mktemp("shard-stack"), "shard", visibility_timeout_s=60) as st:
         for name in WORKERS:
-            env = {**st.env("codebook"), "SPLATSCAN_WORK_DIR": str(base / f"work-{name}"),
-                   "SPLATSCAN_VISIBILITY_TIMEOUT_S": "60"}
-            log = base / f"{name}.log"
-            st.logs[name] = log
-            with open(log, "a") as f:
-                procs.append(subprocess.Popen([sys.executable, "-m", "services.codebook", "--pool", "solo",
-                                               "-n", f"{name}.{prefix}@%h"], cwd=ROOT, env=env, stdout=f,
-                                              stderr=subprocess.STDOUT, start_new_session=True))
+            st.start_worker("codebook", name=name, env={"SPLATSCAN_WORK_DIR": str(st.base / f"work-{name}")},
+                            command=[sys.executable, "-m", "services.codebook", "--pool", "solo",
+                                     "-n", f"{name}.{st.settings.queue_prefix}@%h"])
         yield st
-    finally:
-        for p in procs:
-            if p.poll() is None:
-                os.killpg(p.pid, signal.SIGKILL)
-            p.wait(timeout=10)
-        st.clean_redis()
-        moto.stop()
-        engine.dispose()
-        admin = make_engine(PG_URL)
-        drop_schema(admin, schema)
-        admin.dispose()
 
 
 @pytest.fixture(scope="module")
