@@ -253,8 +253,9 @@ def room(session, *, scan_id: str, job_id: str, room_id: str):
 
 
 def room_assets(session, *, scan_id: str, job_id: str, room_id: str) -> list:
-    """The assets of a room, rows of _LIST_COLUMNS + REGISTER_COLUMNS, by object id."""
-    return session.execute(select(*_LIST_COLUMNS, *REGISTER_COLUMNS).where(
+    """The assets of a room, rows of _LIST_COLUMNS + REGISTER_COLUMNS + CHANGE_COLUMNS (the
+    latest comparison's, last, as in a listed row), by object id."""
+    return session.execute(select(*_LIST_COLUMNS, *REGISTER_COLUMNS, *CHANGE_COLUMNS).where(
         _A.c.job_id == job_id, _A.c.scan_id == scan_id, _A.c.room == room_id).order_by(_A.c.object_id)).all()
 
 

@@ -235,7 +235,7 @@ class RoomsPublic(BaseModel):
     total: int = Field(description="how many rooms match, over all pages")
 
 
-class RoomAsset(AssetPublic, Placement):
+class RoomAsset(AssetPublic, Placement, ChangeFields):
     pass
 
 

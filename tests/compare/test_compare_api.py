@@ -153,6 +153,47 @@ def test_the_asset_list_carries_the_change_of_every_asset(api, auth, settings, t
         assert client.get(f"/v1/scans/{base}/assets", params={"change": "moved"}, headers=auth).json()["items"] == []
 
 
+def test_a_rooms_assets_carry_the_change_the_list_gives(api, auth, settings, tmp_path, fake_compare, monkeypatch):
+    """GET …/rooms/{room}'s assets carry the latest comparison's change and baseline id, as the
+    asset list and details do: (None, None) before one ran. (The compared scan is given a
+    register first, test_register_api's fabricated one through the real worker: a scan runs one
+    job at a time.)"""
+    import splatscan.register.run as register_run
+    import test_register_api as reg
+
+    from services.api import schemas
+
+    client, app = api
+    base, _ = _inventory(app, client, auth, tmp_path, "base")
+    sid, _ = _inventory(app, client, auth, tmp_path, "new")
+    monkeypatch.setattr(register_run, "run_register",
+                        lambda scan_root, out_root, params, progress: reg.write_register(out_root,
+                                                                                         reg.fabricated_register()))
+    reg.run_register_job(app, settings, sid)
+
+    def room_fields():
+        out = {}
+        for room in ("L0-R01", "L0-R02"):  # assets 1 and 2 (3 is in none)
+            body = client.get(f"/v1/scans/{sid}/rooms/{room}", headers=auth).json()
+            schemas.RoomDetail.model_validate(body)
+            out.update({a["id"]: (a["change"], a["baseline_asset_id"]) for a in body["assets"]})
+        return out
+
+    assert room_fields() == {1: (None, None), 2: (None, None)}
+    r = client.post(f"/v1/scans/{sid}/comparisons", json={"baseline_scan_id": base}, headers=auth)
+    assert r.status_code == 202, r.text
+    job_id = r.json()["job_id"]
+    assert process_stage(WorkerContext(app.state.sessions, app.state.storage, settings.work_dir), job_id,
+                         "compare") is None
+    listed = {a["id"]: (a["change"], a["baseline_asset_id"])
+              for a in client.get(f"/v1/scans/{sid}/assets", params={"sort": "id"}, headers=auth).json()["items"]}
+    rooms = room_fields()
+    assert rooms == {i: listed[i] for i in (1, 2)} == {i: MARKED[i] for i in (1, 2)}
+    for i, fields in rooms.items():
+        detail = client.get(f"/v1/scans/{sid}/assets/{i}", headers=auth).json()
+        assert (detail["change"], detail["baseline_asset_id"]) == fields
+
+
 @pytest.mark.parametrize("broker", ["announced", "none"])
 def test_a_list_cached_before_the_comparison_carries_its_change_after(api, auth, settings, sessions, tmp_path,
                                                                        fake_compare, broker):

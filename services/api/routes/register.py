@@ -90,10 +90,11 @@ def _room_body(r, n_assets: int) -> dict:
 
 
 def placed_asset(row) -> dict:
-    """A row of queries._LIST_COLUMNS + queries.REGISTER_COLUMNS as RoomAsset's dict."""
+    """A row of queries._LIST_COLUMNS + queries.REGISTER_COLUMNS + queries.CHANGE_COLUMNS as
+    RoomAsset's dict (the change fields exactly as the asset list's, queries.asset_listed)."""
     n = len(queries._LIST_COLUMNS)
-    storey, room, obox, global_id, room_position, bx, by, bz, _ = row[n:]
-    return {**queries.asset_public(row), "storey": storey, "room": room, "obox": obox, "global_id": global_id,
+    storey, room, obox, global_id, room_position, bx, by, bz, _ = row[n:n + len(queries.REGISTER_COLUMNS)]
+    return {**queries.asset_listed(row), "storey": storey, "room": room, "obox": obox, "global_id": global_id,
             "room_position": room_position, "building_center": [bx, by, bz] if bx is not None else None}
 
 
