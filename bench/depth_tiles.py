@@ -1,10 +1,13 @@
-"""The depth pass rendered only where 2A reads it (the tiles under each view's masks) against
-the full render, on the same views in the same run, checking that the tiles agree bit for bit.
+"""The depth pass rendered only where 2A reads it (the tiles under each view's masks) and
+stopped at each pixel's median, against the full render composited to T_min, on the same views
+in the same run, checking that the median depths agree bit for bit.
 
     python bench/depth_tiles.py --scan SCAN [--views 200] [--clean on]
 
-Writes bench/results/depth_tiles.json (wall and CPU seconds of each pass, their ratio, the
-share of tiles rendered, the views used) and prints a table. Both passes render from the same
+Writes bench/results/depth_tiles.json (wall and CPU seconds of each pass: ``full_composite``
+(every pixel composited to T_min, the baseline), ``full`` (median-only: a pixel stops once its
+transmittance is under 0.5), ``tiles_composite`` and ``tiles``; their ratios, the share of
+tiles rendered, the views used) and prints a table. Both passes render from the same
 prepared splat (cleaned as the default codebook cleans it, with --clean on), so the ratio is
 the rendering alone.
 """
@@ -55,29 +58,45 @@ def main() -> None:
         scene = scene.subset(keep)
     tiles = [mask_tiles([m.bbox for m in scan.read_masks(v).masks], c.width, c.height, args.window // 2)
              for v, c in zip(views, cams)]
-    list(rasterize_batch(scene, cams[:2], outputs=("median_depth",), backend="cpu"))  # compile the kernels
-    list(rasterize_batch(scene, cams[:2], outputs=("median_depth",), backend="cpu", tiles=tiles[:2]))
-    full, full_wall, full_cpu = timed(lambda: list(rasterize_batch(scene, cams, outputs=("median_depth",),
-                                                                   backend="cpu")))
-    part, part_wall, part_cpu = timed(lambda: list(rasterize_batch(scene, cams, outputs=("median_depth",),
-                                                                   backend="cpu", tiles=tiles)))
+    # the baseline: the same kernel compositing every pixel to T_min (asking for alpha too
+    # turns off the median-only early stop), the depth pass as it ran before that stop
+    passes = {"full_composite": (("median_depth", "alpha"), None), "full": (("median_depth",), None),
+              "tiles_composite": (("median_depth", "alpha"), tiles), "tiles": (("median_depth",), tiles)}
+    for outputs, t in passes.values():  # compile the kernels
+        list(rasterize_batch(scene, cams[:2], outputs=outputs, backend="cpu", tiles=None if t is None else t[:2]))
+    results, timing = {}, {}
+    for name, (outputs, t) in passes.items():
+        results[name], wall, cpu = timed(lambda: list(rasterize_batch(scene, cams, outputs=outputs, backend="cpu",
+                                                                      tiles=t)))
+        timing[name] = {"wall_s": round(wall, 2), "cpu_s": round(cpu, 2)}
+        print(f"{name}: {wall:.1f} s wall", flush=True)
     same = True
-    for f, p, t in zip(full, part, tiles):
-        keep = np.repeat(np.repeat(t, 16, axis=0), 16, axis=1)[:f["median_depth"].shape[0], :f["median_depth"].shape[1]]
-        same &= bool(np.array_equal(f["median_depth"][keep], p["median_depth"][keep], equal_nan=True))
+    for i, t in enumerate(tiles):
+        ref = results["full_composite"][i]["median_depth"]
+        keep = np.repeat(np.repeat(t, 16, axis=0), 16, axis=1)[:ref.shape[0], :ref.shape[1]]
+        same &= bool(np.array_equal(ref, results["full"][i]["median_depth"], equal_nan=True))
+        for name in ("tiles_composite", "tiles"):
+            same &= bool(np.array_equal(ref[keep], results[name][i]["median_depth"][keep], equal_nan=True))
     share = float(sum(t.sum() for t in tiles) / sum(t.size for t in tiles))
+
+    def ratio(a, b, key):
+        return round(timing[a][key] / timing[b][key], 3)
+
     doc = {"scan": str(args.scan), "views": len(views), "image": [cams[0].width, cams[0].height],
-           "gaussians": len(scene), "clean": args.clean, "tile_share": round(share, 4),
-           "full": {"wall_s": round(full_wall, 2), "cpu_s": round(full_cpu, 2)},
-           "tiles": {"wall_s": round(part_wall, 2), "cpu_s": round(part_cpu, 2)},
-           "speedup_wall": round(full_wall / part_wall, 3), "speedup_cpu": round(full_cpu / part_cpu, 3),
+           "gaussians": len(scene), "clean": args.clean, "tile_share": round(share, 4), **timing,
+           "speedup_wall": ratio("full", "tiles", "wall_s"), "speedup_cpu": ratio("full", "tiles", "cpu_s"),
+           "median_stop_speedup_wall": {"full": ratio("full_composite", "full", "wall_s"),
+                                        "tiles": ratio("tiles_composite", "tiles", "wall_s")},
+           "speedup_over_baseline_wall": ratio("full_composite", "tiles", "wall_s"),
+           "speedup_over_baseline_cpu": ratio("full_composite", "tiles", "cpu_s"),
            "bit_identical_on_tiles": same,
            "peak_rss_gib": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2 ** 20, 3)}
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(doc, indent=1))
-    print(f"{'pass':<8} {'wall s':>8} {'cpu s':>8}\n{'full':<8} {full_wall:>8.1f} {full_cpu:>8.1f}\n"
-          f"{'tiles':<8} {part_wall:>8.1f} {part_cpu:>8.1f}\nspeed-up {doc['speedup_wall']:.2f}x wall, "
-          f"{doc['speedup_cpu']:.2f}x CPU; {100 * share:.1f} % of the tiles; bit-identical there: {same}")
+    print(f"{'pass':<16} {'wall s':>8} {'cpu s':>8} {'vs full_composite':>18}")
+    for name, t in timing.items():
+        print(f"{name:<16} {t['wall_s']:>8.1f} {t['cpu_s']:>8.1f} {ratio('full_composite', name, 'wall_s'):>17.2f}x")
+    print(f"{100 * share:.1f} % of the tiles; median depth bit-identical to full_composite (tiles: there): {same}")
     print(f"wrote {args.out}")
 
 

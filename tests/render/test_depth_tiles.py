@@ -47,6 +47,30 @@ def test_rendered_tiles_are_bit_identical_to_the_full_render(tiny, cull, monkeyp
         assert (p["alpha"][~keep] == 0).all()
 
 
+@pytest.mark.parametrize("with_tiles", [False, True])
+def test_a_median_only_render_stops_early_and_gives_the_same_median(tiny, with_tiles):
+    """Asking only for the median outputs stops each pixel once T < 0.5; the medians must be
+    those of the render composited to T_min (asking for alpha too composites fully)."""
+    from tests.render.reference import random_scene, rotated_camera
+
+    scan = ScanDir(tiny)
+    cases = [(scan.gaussians(), list(scan.cameras.values())[:8])]
+    for seed in range(3):  # random translucent scenes: many pixels cross 0.5 late or never
+        scene, cam = random_scene(300, seed)
+        cases.append((scene, [rotated_camera(cam, seed + 7)]))
+    rng = np.random.default_rng(1)
+    for scene, cams in cases:
+        tiles = [rng.random(((c.height + 15) // 16, (c.width + 15) // 16)) < 0.5 for c in cams] if with_tiles else None
+        full = list(rasterize_batch(scene, cams, outputs=("median_depth", "median_index", "alpha"), backend="cpu",
+                                    tiles=tiles))
+        median = list(rasterize_batch(scene, cams, outputs=("median_depth", "median_index"), backend="cpu",
+                                      tiles=tiles))
+        for f, m in zip(full, median):
+            assert np.array_equal(f["median_depth"], m["median_depth"], equal_nan=True)
+            assert np.array_equal(f["median_index"], m["median_index"])
+        assert any(np.isfinite(f["median_depth"]).any() for f in full)
+
+
 def test_mask_tiles_cover_the_boxes_and_their_halo():
     t = mask_tiles([(20, 20, 5, 5)], 96, 64, halo=3)
     assert t.shape == (4, 6)

@@ -47,6 +47,7 @@ from splatscan.progress import ProgressFn, no_progress, scaled
 from splatscan.scene import ScanDir
 from splatscan.scene.cleaning import CleanParams, classify_gaussians
 from splatscan.scene.depth_record import depth_opacity_to_render, parse_min_opacity, read_depth_record
+from splatscan.threads import ordered_map, worker_threads
 
 STEPS = ("depth", "semantic", "filter1", "spatial", "filter2", "object_filter", "outliers")
 METHODS = ("ours", "gaga")
@@ -59,6 +60,7 @@ PRESETS: dict[str, dict] = {
     "default": {},
     "paper": {"depth_min_opacity": 0.0, "clean": "off", "object_filter": "paper", "separate_in_view": False,
               "spatial_linkage": "single", "absorb_share": 0.0, "core_jump": 0.0, "core_erode": 0.0,
+              "nested_ratio": 0.0,
               "outlier_min_cluster_fraction": 0.0, "outlier_max_points": 0},
 }
 
@@ -120,6 +122,10 @@ class CodebookParams:
     # -- 2B-2E: merging and filtering ----------------------------------------------------------
     tau_overlap: float = 0.2
     """2B: a mask joins the best same-label object above this overlap score."""
+    nested_ratio: float = 0.0
+    """2B (ours; 0 = off, the paper's): a mask with fewer inliers than this fraction of the
+    median of an object's masks does not join it (a window seen inside a door-sized object
+    that took the door's views labelled "window"); it joins another or starts its own."""
     tau_filter1: float = 0.4
     """2C: Gaussians under this fraction of their object's largest weight are dropped."""
     tau_spatial: float = 0.3
@@ -205,7 +211,7 @@ class CodebookParams:
             raise InputError("--without applies to method 'ours' only")
         for name in ("tau_overlap", "tau_filter1", "tau_spatial", "tau_filter2", "gaga_front", "gaga_tau",
                      "min_membership", "separate_max_iou", "absorb_share", "absorb_support", "core_jump",
-                     "core_erode"):
+                     "core_erode", "nested_ratio"):
             v = getattr(self, name)
             if not 0.0 <= v <= 1.0:
                 raise InputError(f"{name} = {v}: must be in [0, 1]")
@@ -373,19 +379,16 @@ def collect_masks(scan: ScanDir, means: np.ndarray, params: CodebookParams,
     znear = gaga_mod.ZNEAR if params.method == "gaga" else 1e-6
     rounding = "gaga" if params.method == "gaga" else "floor"
     select = {"window": params.depth_window, "cap": params.depth_cap, "floor": params.depth_floor}
-    entries: list[MaskEntry] = []
     t0 = time.perf_counter()
     index = GaussianIndex(means, rows=None if keep is None else np.flatnonzero(keep))
-    t_load = t_sel = time.perf_counter() - t0
-    views = scan.view_names
-    for k, view in enumerate(views):
+    t_index = time.perf_counter() - t0
+    views = [v for v in scan.view_names if scan.has_masks(v)]
+
+    def one_view(view: str) -> tuple[list[MaskEntry], float, float]:
         t0 = time.perf_counter()
-        if not scan.has_masks(view):
-            continue
-        vm = scan.read_masks(view)
-        records = sorted(vm.masks, key=lambda m: m.id)
+        records = sorted(scan.read_masks(view).masks, key=lambda m: m.id)
         if not records:
-            continue
+            return [], time.perf_counter() - t0, 0.0
         depth = read_depth_for(scan, view, tile_settings)
         if depth is None:
             raise InputError(f"{scan.root}: depth/{view}.npy is missing")
@@ -393,6 +396,7 @@ def collect_masks(scan: ScanDir, means: np.ndarray, params: CodebookParams,
         t1 = time.perf_counter()
         region = _union_bbox(decoded)
         proj = project_centres(index, scan.cameras[view], znear=znear, rounding=rounding, region=region)
+        out = []
         for m, mask in zip(records, decoded):
             rim = None
             if gaga_style:
@@ -405,12 +409,19 @@ def collect_masks(scan: ScanDir, means: np.ndarray, params: CodebookParams,
                 g, mean_d = depth_adaptive_inliers(proj, core, depth, **select)
                 if core is not whole:
                     rim = np.setdiff1d(depth_adaptive_inliers(proj, whole, depth, **select)[0], g, assume_unique=True)
-            entries.append(MaskEntry(view, m.id, m.label, float(m.score), mean_d, g, m.rle, rim))
-        t_sel += time.perf_counter() - t1
-        t_load += t1 - t0
+            out.append(MaskEntry(view, m.id, m.label, float(m.score), mean_d, g, m.rle, rim))
+        return out, t1 - t0, time.perf_counter() - t1
+
+    # views side by side (splatscan.threads): the kernels release the GIL; entries stay in view order
+    entries: list[MaskEntry] = []
+    t_load, t_sel = t_index, t_index
+    for k, (found, load_s, select_s) in enumerate(ordered_map(one_view, views, worker_threads())):
+        entries.extend(found)
+        t_load += load_s
+        t_sel += select_s
         if k % 20 == 0:
             progress((k + 1) / len(views), f"2A inliers: view {k + 1}/{len(views)}")
-    timings["load_masks"] = t_load
+    timings["load_masks"] = t_load  # summed over the views (threads overlap them)
     timings["inliers"] = t_sel
     return entries
 
@@ -436,7 +447,7 @@ def associate(entries: list[MaskEntry], n_gaussians: int, params: CodebookParams
     else:
         separate = _timed(timings, "separation", separate_masks, entries, max_iou=params.separate_max_iou)
     objs = _timed(timings, "merge", semantic_merge, entries, n_gaussians, tau_overlap=params.tau_overlap,
-                  semantic="semantic" not in skip, separate=separate)
+                  semantic="semantic" not in skip, separate=separate, nested_ratio=params.nested_ratio)
     if "filter1" not in skip:
         objs = _timed(timings, "filter1", filter_low_weight, objs, entries, tau=params.tau_filter1)
     if "spatial" not in skip:

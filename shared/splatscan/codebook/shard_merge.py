@@ -108,13 +108,23 @@ def pool_runner(scan_root: Path, work_dir: Path, params, n_shards: int, detectio
             progress((k + 1) / n_shards, f"shard {k + 1}/{n_shards} done")
         return out
     ctx = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(shard_processes(n_shards), mp_context=ctx, max_tasks_per_child=1) as pool:
+    n_proc = shard_processes(n_shards)
+    # each shard processes its views on threads (splatscan.threads): the cores shared out
+    threads = str(max(1, (os.cpu_count() or 1) // n_proc))
+    with ProcessPoolExecutor(n_proc, mp_context=ctx, max_tasks_per_child=1, initializer=_set_threads,
+                             initargs=(threads,)) as pool:
         futures = [pool.submit(run_shard, str(scan_root), str(work_dir), params, k, views,
                                n_shards=n_shards, backend=backend, cleaning=cleaning) for k in range(n_shards)]
         for done, fut in enumerate(as_completed(futures), start=1):
             out.append(fut.result())
             progress(done / n_shards, f"shard {out[-1]['shard'] + 1}/{n_shards} done")
     return out
+
+
+def _set_threads(n: str) -> None:
+    from splatscan.threads import THREADS_ENV
+
+    os.environ.setdefault(THREADS_ENV, n)  # an explicit SPLATSCAN_THREADS is kept
 
 
 def global_entries(layout: ShardLayout, partials: Sequence[Partial], view_order: Sequence[str]) -> list[MaskEntry]:

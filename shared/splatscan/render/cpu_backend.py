@@ -25,7 +25,7 @@ from splatscan.scene import Camera
 
 
 
-@nb.njit(parallel=True, cache=True)
+@nb.njit(parallel=True, cache=True, nogil=True)
 def _project(means, cov3d, rows, R, t, fx, fy, cx, cy, width, height, tan_fovx, tan_fovy,
              near, clamp, lowpass, extent, sat, tile):
     """The Gaussians ``rows`` (ascending) -> depth [M], mean2d [M, 2], conic [M, 3], bbox [M, 4]
@@ -117,7 +117,7 @@ def _project(means, cov3d, rows, R, t, fx, fy, cx, cy, width, height, tan_fovx, 
 
 
 
-@nb.njit(parallel=True, cache=True)
+@nb.njit(parallel=True, cache=True, nogil=True)
 def _pack(order, mean2d, conic, opac, depth, bbox, alpha_min):
     """-> rec [M, 16] float32, one row per Gaussian of ``order`` (depth-sorted visible ids)."""
     m = order.shape[0]
@@ -143,10 +143,11 @@ def _pack(order, mean2d, conic, opac, depth, bbox, alpha_min):
     return rec
 
 
-@nb.njit(parallel=True, cache=True)
-def _bin_tiles(rec, tile, ntx, nty, n_chunks):
+@nb.njit(parallel=True, cache=True, nogil=True)
+def _bin_tiles(rec, tile, ntx, nty, n_chunks, wanted):
     """Counting sort of (Gaussian, tile) pairs by tile, in parallel over ``n_chunks`` slices of
-    the depth-sorted records; chunk-major offsets keep each tile's list depth-sorted.
+    the depth-sorted records; chunk-major offsets keep each tile's list depth-sorted. Only the
+    tiles with ``wanted`` [ntiles] set get a list (a partial render leaves the others empty).
     -> offsets [ntiles + 1] int64, ids [M] int32 (rows of ``rec``)."""
     m = rec.shape[0]
     nt = ntx * nty
@@ -156,7 +157,8 @@ def _bin_tiles(rec, tile, ntx, nty, n_chunks):
         for k in range(c * step, min(m, (c + 1) * step)):
             for ty in range(int(rec[k, _Y0]) // tile, int(rec[k, _Y1]) // tile + 1):
                 for tx in range(int(rec[k, _X0]) // tile, int(rec[k, _X1]) // tile + 1):
-                    counts[c, ty * ntx + tx] += 1
+                    if wanted[ty * ntx + tx]:
+                        counts[c, ty * ntx + tx] += 1
     offsets = np.zeros(nt + 1, np.int64)
     cursor = np.empty((n_chunks, nt), np.int64)
     run = 0
@@ -172,19 +174,23 @@ def _bin_tiles(rec, tile, ntx, nty, n_chunks):
             for ty in range(int(rec[k, _Y0]) // tile, int(rec[k, _Y1]) // tile + 1):
                 for tx in range(int(rec[k, _X0]) // tile, int(rec[k, _X1]) // tile + 1):
                     ti = ty * ntx + tx
-                    ids[cursor[c, ti]] = k
-                    cursor[c, ti] += 1
+                    if wanted[ti]:
+                        ids[cursor[c, ti]] = k
+                        cursor[c, ti] += 1
     return offsets, ids
 
 
-@nb.njit(parallel=True, cache=True, fastmath=True)
+@nb.njit(parallel=True, cache=True, fastmath=True, nogil=True)
 def _composite(offsets, ids, tile_order, rec, colors, want_rgb,
                width, height, tile, ntx, alpha_min, alpha_max, t_min, t_med,
-               out_t, out_rgb, out_wz, out_md, out_mi, want_last, out_last):
+               out_t, out_rgb, out_wz, out_md, out_mi, want_last, out_last, stop_at_median):
     """Writes T [H, W], accumulated colour [H, W, 3] (if want_rgb; ``colors`` [M, 3] by record
     row), sum w z [H, W], median depth [H, W], the record row of the median Gaussian [H, W]
     and (if want_last, for the backward pass of ``numba_autograd``) the list position + 1 of
-    each pixel's last composited Gaussian [H, W] int64, for every tile in ``tile_order``."""
+    each pixel's last composited Gaussian [H, W] int64, for every tile in ``tile_order``.
+    ``stop_at_median``: a pixel stops once its transmittance is below ``t_med`` (its median
+    is then settled: T only falls), so the median outputs are exactly those of the full
+    compositing while T, colour and sum w z are left partial."""
     npix_max = tile * tile
     for k in nb.prange(tile_order.shape[0]):
         ti = tile_order[k]
@@ -228,6 +234,9 @@ def _composite(offsets, ids, tile_order, rec, colors, want_rgb,
                     T[p] = test_t
                     if want_last:
                         last[p] = s + 1
+                    if stop_at_median and test_t < t_med:
+                        done[p] = True
+                        ndone += 1
             if ndone == npix:
                 break
         for py in range(ty0, ty1 + 1):
@@ -296,8 +305,12 @@ def rasterize_cpu(prep: PreparedScene, camera: Camera, outputs, background=None,
     order = rows[local]
     rec = _pack(local, mean2d, conic, prep.opacities[rows], depth, bbox, f32(config.alpha_min))
     n_chunks = max(1, min(4 * nb.get_num_threads(), len(order) // 4096 + 1))
-    offsets, ids = _bin_tiles(rec, ts, ntx, nty, n_chunks)
+    wanted = np.ones(ntx * nty, np.bool_) if tiles is None else tiles.ravel()
+    offsets, ids = _bin_tiles(rec, ts, ntx, nty, n_chunks, wanted)
     want_rgb = "rgb" in outputs
+    # most pixels of a surface cross T = 0.5 within a few Gaussians but T = 1e-4 only after
+    # many more: a median-only render stops each pixel there (the depth pass of 2A)
+    median_only = set(outputs) <= {"median_depth", "median_index"}
     if want_rgb and len(order):
         colors = sh_to_rgb(prep.sh[order], prep.means[order], camera.center.astype(np.float32)).astype(np.float32)
     else:
@@ -320,7 +333,7 @@ def rasterize_cpu(prep: PreparedScene, camera: Camera, outputs, background=None,
     with nb.parallel_chunksize(1):
         _composite(offsets, ids, tile_order, rec, colors, want_rgb, W, H, ts, ntx,
                    f32(config.alpha_min), f32(config.alpha_max), f32(config.transmittance_min), f32(config.median_transmittance),
-                   out_t, out_rgb, out_wz, out_md, out_mi, False, np.empty((1, 1), np.int64))
+                   out_t, out_rgb, out_wz, out_md, out_mi, False, np.empty((1, 1), np.int64), median_only)
     if "median_index" in outputs and len(order):  # record rows -> the Gaussians' rows in the scene
         out_mi = np.where(out_mi >= 0, order[np.maximum(out_mi, 0)], -1).astype(np.int32)
     return finish_outputs(outputs, out_t, out_rgb, out_wz, out_md, out_mi, background)

@@ -107,7 +107,8 @@ class NumbaComposite(torch.autograd.Function):
         cn = conic.detach().cpu().numpy().astype(f32)
         op = opac.detach().cpu().numpy().astype(f32)
         rec = _pack(order, m2, cn, op, plan["depth"], plan["bbox"], f32(cfg.alpha_min))
-        offsets, ids = _bin_tiles(rec, ts, ntx, nty, max(1, min(4 * nb.get_num_threads(), len(order) // 4096 + 1)))
+        offsets, ids = _bin_tiles(rec, ts, ntx, nty, max(1, min(4 * nb.get_num_threads(), len(order) // 4096 + 1)),
+                                  np.ones(ntx * nty, np.bool_))
         col = np.ascontiguousarray(colors.detach().cpu().numpy()[order], f32)
         tile_order = np.argsort(-np.diff(offsets), kind="stable").astype(np.int32)
         bg = plan["background"]
@@ -118,7 +119,7 @@ class NumbaComposite(torch.autograd.Function):
         with nb.parallel_chunksize(1):  # the CPU backend's compositor, which also records each pixel's last
             _composite(offsets, ids, tile_order, rec, col, True, W, H, ts, ntx, f32(cfg.alpha_min),
                        f32(cfg.alpha_max), f32(cfg.transmittance_min), f32(cfg.median_transmittance),
-                       out_t, out_rgb, *scratch, True, out_last)
+                       out_t, out_rgb, *scratch, True, out_last, False)
         out_rgb += out_t[..., None] * bg[None, None, :]
         ctx.saved = (offsets, ids, tile_order, rec, col, bg, W, H, ts, ntx, cfg, out_t, out_last, order,
                      mean2d.shape[0], mean2d.dtype, mean2d.device)
@@ -161,7 +162,8 @@ def depth_outputs(plan: dict, mean2d, conic, opac, outputs) -> dict[str, torch.T
     order = plan["order"]
     rec = _pack(order, mean2d.detach().cpu().numpy().astype(f32), conic.detach().cpu().numpy().astype(f32),
                 opac.detach().cpu().numpy().astype(f32), plan["depth"], plan["bbox"], f32(cfg.alpha_min))
-    offsets, ids = _bin_tiles(rec, ts, ntx, nty, max(1, min(4 * nb.get_num_threads(), len(order) // 4096 + 1)))
+    offsets, ids = _bin_tiles(rec, ts, ntx, nty, max(1, min(4 * nb.get_num_threads(), len(order) // 4096 + 1)),
+                              np.ones(ntx * nty, np.bool_))
     tile_order = np.argsort(-np.diff(offsets), kind="stable").astype(np.int32)
     out_t, out_wz, out_md = (np.empty((H, W), f32) for _ in range(3))
     out_mi = np.empty((H, W), np.int32)
@@ -169,7 +171,7 @@ def depth_outputs(plan: dict, mean2d, conic, opac, outputs) -> dict[str, torch.T
         _composite(offsets, ids, tile_order, rec, np.zeros((1, 3), f32), False, W, H, ts, ntx,
                    f32(cfg.alpha_min), f32(cfg.alpha_max), f32(cfg.transmittance_min),
                    f32(cfg.median_transmittance), out_t, np.empty((1, 1, 3), f32), out_wz, out_md, out_mi,
-                   False, np.empty((1, 1), np.int64))
+                   False, np.empty((1, 1), np.int64), False)
     res = {}
     alpha = 1.0 - out_t
     if "median_depth" in outputs:

@@ -35,6 +35,7 @@ from splatscan.errors import InputError
 from splatscan.render.config import DEFAULT_CONFIG, RasterConfig, check_outputs
 from splatscan.render.prepare import PreparedScene, prepare_scene
 from splatscan.scene import Camera, GaussianScene
+from splatscan.threads import ordered_map, worker_threads
 
 BACKENDS = ("auto", "cpu", "torch", "gsplat")
 
@@ -117,7 +118,8 @@ def rasterize_batch(scene: GaussianScene, cameras: Iterable[Camera], outputs: It
                     backend: str = "auto", background=None, config: RasterConfig = DEFAULT_CONFIG,
                     tiles: Iterable[np.ndarray | None] | None = None) -> Iterator[dict[str, np.ndarray]]:
     """Render many views of one scene; the view-independent work is done once: activations and
-    3D covariances (cpu), the device copy (torch, gsplat).
+    3D covariances (cpu), the device copy (torch, gsplat). The cpu backend renders
+    ``splatscan.threads.worker_threads()`` views at once, one thread each (outputs are the same either way).
 
     Args:
         scene, outputs, backend, background, config: as for ``rasterize``.
@@ -138,13 +140,44 @@ def rasterize_batch(scene: GaussianScene, cameras: Iterable[Camera], outputs: It
         from splatscan.render.torch_backend import SceneTensors
         tensors = SceneTensors.from_scene(scene, "cuda" if backend == "gsplat" else None)
     tiles = iter(tiles) if tiles is not None else None
-    for cam in cameras:
-        want = next(tiles) if tiles is not None else None
-        if want is None or backend == "cpu":
-            yield _render_one(prep, scene, cam, outputs, backend, background, config, tensors, want)
+    jobs = ((cam, next(tiles) if tiles is not None else None) for cam in cameras)
+    if backend == "cpu" and prep is not None:
+        yield from _cpu_views(lambda job: _render_one(prep, scene, job[0], outputs, backend, background, config,
+                                                      tiles=job[1]), jobs)
+        return
+    for cam, want in jobs:
+        if want is None:
+            yield _render_one(prep, scene, cam, outputs, backend, background, config, tensors)
         else:
             yield _blank_outside(_render_one(prep, scene, cam, outputs, backend, background, config, tensors),
                                  want, config.tile_size)
+
+
+def _one_numba_thread(render):
+    def run(job):
+        import numba
+
+        numba.set_num_threads(1)  # thread-local: this view's kernels run on this thread alone
+        return render(job)
+    return run
+
+
+def _cpu_views(render, jobs: Iterator) -> Iterator[dict[str, np.ndarray]]:
+    """``render(job)`` for every job, in order. A view's kernels are many short parallel loops
+    with serial numpy work between them, which keeps a second core mostly idle (1.1 cores on
+    the full-size corridor); whole views side by side on one thread each use them all
+    (``splatscan.threads``). Needs a thread-safe numba threading layer (OpenMP or TBB;
+    workqueue is not): otherwise, and with one thread, the views go one after another."""
+    first = next(jobs, None)
+    if first is None:
+        return
+    yield render(first)  # in this thread: compiles the kernels and starts numba's threading layer
+    import numba
+
+    n = worker_threads()
+    if n < 2 or numba.threading_layer() not in ("omp", "tbb"):
+        n = 1
+    yield from ordered_map(_one_numba_thread(render) if n > 1 else render, jobs, n)
 
 
 def _blank_outside(out: dict[str, np.ndarray], tiles: np.ndarray, tile: int) -> dict[str, np.ndarray]:
