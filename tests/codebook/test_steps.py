@@ -153,6 +153,22 @@ def test_semantic_merge_keeps_a_window_out_of_its_door():
     assert [o.masks for o in merged] == [[0, 1, 2, 3]]
 
 
+def test_nested_ratio_keeps_a_whole_view_of_a_part_out_of_a_container_of_its_label():
+    """Views of a door the detector called "window" make a door-sized "window" object; a true
+    window mask (a fifth of the door) joins it under the paper's rule, not with nested_ratio."""
+    door_as_window = [entry(v, 1, "window", range(0, 100)) for v in "abc"]
+    pane = entry("d", 1, "window", range(10, 30))
+    partial = entry("e", 1, "window", range(0, 60))  # a partial view of the door: 60 % of it
+    masks = [*door_as_window, pane, partial]
+    paper = semantic_merge(masks, 200, tau_overlap=0.2)
+    assert [o.masks for o in paper] == [[0, 1, 2, 3, 4]]
+    ours = semantic_merge(masks, 200, tau_overlap=0.2, nested_ratio=0.3)
+    assert [o.masks for o in ours] == [[0, 1, 2, 4], [3]]
+    from splatscan.codebook.build import CodebookParams
+
+    assert CodebookParams.from_preset("paper").nested_ratio == 0.0
+
+
 def test_semantic_merge_threshold_is_gagas_score():
     obj = list(range(100))
     # I/|G| = 0.25 -> score = 0.2 (not above); 0.3 -> 0.23 (above)

@@ -17,7 +17,8 @@ def gaga_overlap(intersection: np.ndarray, query_size: int) -> np.ndarray:
 
 
 def semantic_merge(masks: Sequence[MaskEntry], n_gaussians: int, *, tau_overlap: float = 0.2,
-                   semantic: bool = True, separate: Sequence[np.ndarray] | None = None) -> list[CodebookObject]:
+                   semantic: bool = True, separate: Sequence[np.ndarray] | None = None,
+                   nested_ratio: float = 0.0) -> list[CodebookObject]:
     """Build the codebook from masks given in processing order (view order, then mask id).
 
     For mask m, G(m) is compared with every object of the same label (every object when
@@ -39,6 +40,8 @@ def semantic_merge(masks: Sequence[MaskEntry], n_gaussians: int, *, tau_overlap:
     label_of = np.zeros(64, np.int32)  # [capacity] label code per object
     owner = np.full(len(masks), -1, np.int64)  # object of each mask
 
+    sizes = np.array([m.gaussians.size for m in masks], np.int64)
+
     def candidates(m: MaskEntry, mi: int) -> np.ndarray:
         inter = bank.overlaps(m.gaussians)
         if semantic:
@@ -46,6 +49,10 @@ def semantic_merge(masks: Sequence[MaskEntry], n_gaussians: int, *, tau_overlap:
         if separate is not None and separate[mi].size:
             taken = owner[separate[mi]]
             inter[taken[taken >= 0]] = 0
+        if nested_ratio > 0:
+            for i in np.flatnonzero(gaga_overlap(inter, m.gaussians.size) > tau_overlap):
+                if m.gaussians.size < nested_ratio * np.median(sizes[members[i]]):
+                    inter[i] = 0
         return inter
 
     for order in _view_batches(masks):
