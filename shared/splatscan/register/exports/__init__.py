@@ -42,39 +42,43 @@ def export(fmt: str, scan_root: str | Path, result_dir: str | Path, out: str | P
     """Write the register of ``result_dir`` (``OUT/register/register.json``) as ``fmt`` to
     ``out``; ``scan_root`` is the scan directory (read by ``ply`` only, for gaussians.ply).
     A re-scan's result (``comparison``, a ``splatscan compare`` folder, default the newest
-    ``result_dir/comparisons/*/``) exports the baseline's GlobalIds for matched assets, and IFC and
-    COBie tag each asset with its stable id (``splatscan.compare.ids``).
+    ``result_dir/comparisons/*/``) exports the baseline's GlobalIds for matched assets, IFC and
+    COBie tag each asset with its stable id, and every format but ``ply`` carries each asset's
+    change class, baseline asset id and a move's displacement (``splatscan.compare.ids``;
+    without a comparison the files are as before).
     Returns the paths written (files; for a folder format, the files in it)."""
     if fmt not in EXPORT_FORMATS:
         raise InputError(f"unknown export format {fmt!r}; expected one of {', '.join(EXPORT_FORMATS)}")
     from splatscan.register.model import read_register
 
     register = read_register(result_dir)
+    changes = None  # {asset id: compare.ids.AssetChange} when a comparison applies
     if fmt != "ply":  # per-asset PLYs are named by codebook id, as object_gaussians.npz holds them
-        from splatscan.compare.ids import carry_forward
+        from splatscan.compare.ids import carry_forward_changes
 
-        register = carry_forward(register, result_dir, comparison, tags=fmt in ("ifc", "cobie", "cobie-csv"))
+        register, changes = carry_forward_changes(register, result_dir, comparison,
+                                                  tags=fmt in ("ifc", "cobie", "cobie-csv"))
     path = output_path(fmt, out, register.scan)
     if fmt == "ifc":
         from splatscan.register.exports.ifc import export_ifc
 
-        return export_ifc(register, result_dir, path)
+        return export_ifc(register, result_dir, path, changes=changes)
     if fmt == "cobie":
         from splatscan.register.exports.cobie import export_cobie
 
-        return export_cobie(register, result_dir, path)
+        return export_cobie(register, result_dir, path, changes=changes)
     if fmt == "cobie-csv":
         from splatscan.register.exports.cobie import export_cobie_csv
 
-        return export_cobie_csv(register, result_dir, path)
+        return export_cobie_csv(register, result_dir, path, changes=changes)
     if fmt == "geojson":
         from splatscan.register.exports.geojson import export_geojson
 
-        return export_geojson(register, result_dir, path)
+        return export_geojson(register, result_dir, path, changes=changes)
     if fmt == "csv":
         from splatscan.register.exports.table import export_csv
 
-        return export_csv(register, result_dir, path)
+        return export_csv(register, result_dir, path, changes=changes)
     from splatscan.register.exports.ply import export_ply
 
     return export_ply(register, scan_root, result_dir, path)

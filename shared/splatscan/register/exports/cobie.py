@@ -5,7 +5,13 @@ headers. One Type row per class (AssetType Fixed or Moveable, ``ifc_classes``), 
 Component row per asset (ExtIdentifier = the IFC GlobalId of the ``ifc`` export, Space =
 the room id or "unassigned"), Attribute rows for each asset's confidence, room position and
 box. Values COBie requires but a scan cannot know are "n/a". CreatedOn is register.json's
-modification time, so exporting the same register twice gives the same sheets."""
+modification time, so exporting the same register twice gives the same sheets.
+
+A re-scan's export (``changes`` from ``compare.ids.carry_forward_changes``) adds, per
+Component, the Attribute rows ``CHANGE_ATTRIBUTES``: ChangeSinceBaseline (the class; n/a when
+the comparison does not name the asset), BaselineAssetId (n/a for added) and, for a moved asset,
+DisplacementSinceBaseline (the length) and DisplacementSinceBaselineX/Y/Z (building frame), in
+meters. Without a comparison there are no such rows."""
 
 from __future__ import annotations
 
@@ -49,6 +55,28 @@ COBIE_COLUMNS: dict[str, list[str]] = {
 }
 
 
+CHANGE_ATTRIBUTES = ("ChangeSinceBaseline", "BaselineAssetId", "DisplacementSinceBaseline",
+                     "DisplacementSinceBaselineX", "DisplacementSinceBaselineY", "DisplacementSinceBaselineZ")
+
+
+def change_attributes(c) -> list[tuple[str, object, str, str, str]]:
+    """(Name, Value, Unit, Description, AllowedValues) of one asset's ``AssetChange`` rows (None:
+    the comparison does not name the asset)."""
+    from splatscan.compare.ids import ASSET_CLASSES
+
+    change = c.change if c is not None else None
+    base_id = c.baseline_asset_id if c is not None else None
+    rows = [("ChangeSinceBaseline", change or NA, NA,
+             "change since the baseline capture (splatscan compare; n/a: not compared)", ",".join(ASSET_CLASSES)),
+            ("BaselineAssetId", str(base_id) if base_id is not None else NA, NA,
+             "the baseline's asset id this asset carries forward (n/a: added, or not compared)", NA)]
+    if c is not None and c.displacement_m is not None:
+        desc = "displacement since the baseline capture, building frame"
+        rows.append(("DisplacementSinceBaseline", c.distance_m, "meters", "length of the " + desc, NA))
+        rows += [(f"DisplacementSinceBaseline{k}", v, "meters", desc, NA) for k, v in zip("XYZ", c.displacement_m)]
+    return rows
+
+
 def component_name(a: RegisteredAsset) -> str:
     """The Component's unique Name: ``"<class> <id>"``."""
     return f"{a.label} {a.id}"
@@ -58,8 +86,9 @@ def _r(v: float, nd: int = 4) -> float:
     return round(float(v), nd)
 
 
-def cobie_sheets(register: Register, created_on: str) -> dict[str, list[dict]]:
-    """Sheet name -> rows (dicts keyed by ``COBIE_COLUMNS``), in COBie's sheet order."""
+def cobie_sheets(register: Register, created_on: str, changes: dict | None = None) -> dict[str, list[dict]]:
+    """Sheet name -> rows (dicts keyed by ``COBIE_COLUMNS``), in COBie's sheet order. ``changes``:
+    {asset id: ``compare.ids.AssetChange``} of a re-scan, or None."""
     scan = register.scan or "scan"
     base = {"CreatedBy": CONTACT, "CreatedOn": created_on}
     ext = {"ExtSystem": EXT_SYSTEM}
@@ -111,12 +140,15 @@ def cobie_sheets(register: Register, created_on: str) -> dict[str, list[dict]]:
         values += [("BoxLength", length, "meters", "oriented box"), ("BoxWidth", width, "meters", "oriented box"),
                    ("BoxHeight", height, "meters", "oriented box"),
                    ("BoxYaw", a.obox.yaw_deg, "degrees", "length axis from building x")]
-        for key, value, unit, desc in values:
+        rows = [(*v, NA) for v in values]
+        if changes is not None:
+            rows += change_attributes(changes.get(a.id))
+        for key, value, unit, desc, allowed in rows:
             sheets["Attribute"].append({**base, "Name": key, "Category": "Submitted", "SheetName": "Component",
                                         "RowName": name,
                                         "Value": _r(value, 6) if isinstance(value, (int, float)) else value,
                                         "Unit": unit, **ext, "ExtObject": cls.entity, "ExtIdentifier": a.global_id,
-                                        "Description": desc, "AllowedValues": NA})
+                                        "Description": desc, "AllowedValues": allowed})
     for name, rows in sheets.items():  # every column present; unknown ones "n/a"
         sheets[name] = [{c: row.get(c, NA) for c in COBIE_COLUMNS[name]} for row in rows]
     return sheets
@@ -165,9 +197,11 @@ def write_cobie_csv(sheets: dict[str, list[dict]], folder: str | Path) -> list[P
     return paths
 
 
-def export_cobie(register: Register, result_dir: str | Path, out: str | Path) -> list[Path]:
-    return [write_cobie_xlsx(cobie_sheets(register, _created_on(result_dir)), out)]
+def export_cobie(register: Register, result_dir: str | Path, out: str | Path,
+                 changes: dict | None = None) -> list[Path]:
+    return [write_cobie_xlsx(cobie_sheets(register, _created_on(result_dir), changes), out)]
 
 
-def export_cobie_csv(register: Register, result_dir: str | Path, out: str | Path) -> list[Path]:
-    return write_cobie_csv(cobie_sheets(register, _created_on(result_dir)), out)
+def export_cobie_csv(register: Register, result_dir: str | Path, out: str | Path,
+                     changes: dict | None = None) -> list[Path]:
+    return write_cobie_csv(cobie_sheets(register, _created_on(result_dir), changes), out)

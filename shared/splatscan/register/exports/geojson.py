@@ -3,7 +3,12 @@
 Room polygons and asset footprints (the oriented box's footprint), counter-clockwise and
 closed as RFC 7946 asks, in building-frame metres: the coordinates are not longitude and
 latitude, which the collection's "note" member says (there is no "crs" member; RFC 7946 has
-none). Assets with no storey go to ``unassigned.geojson``."""
+none). Assets with no storey go to ``unassigned.geojson``.
+
+A re-scan's export (``changes`` from ``compare.ids.carry_forward_changes``) gives each asset
+feature the properties ``change`` (its class), ``baseline_asset_id`` (null for added),
+``displacement_m`` (a moved asset's [dx, dy, dz], building frame, metres; else null) and
+``distance_m`` (its length; else null). Without a comparison the properties are absent."""
 
 from __future__ import annotations
 
@@ -34,18 +39,29 @@ def room_feature(r: Room) -> dict:
                            "area_m2": r.area_m2, "height": r.height}}
 
 
-def asset_feature(a: RegisteredAsset) -> dict:
+def change_properties(c) -> dict:
+    """The change properties of one asset's ``AssetChange`` (None: the comparison does not name it)."""
+    if c is None:
+        return {"change": None, "baseline_asset_id": None, "displacement_m": None, "distance_m": None}
+    return {"change": c.change, "baseline_asset_id": c.baseline_asset_id,
+            "displacement_m": list(c.displacement_m) if c.displacement_m is not None else None,
+            "distance_m": c.distance_m}
+
+
+def asset_feature(a: RegisteredAsset, changes: dict | None = None) -> dict:
     length, width, height = a.obox.size
+    extra = change_properties(changes.get(a.id)) if changes is not None else {}
     return {"type": "Feature", "id": a.id,
             "geometry": {"type": "Polygon", "coordinates": [_ring(np.asarray(a.obox.footprint()))]},
             "properties": {"kind": "asset", "id": a.id, "label": a.label, "storey": a.storey, "room": a.room,
                            "confidence": a.confidence, "z": a.obox.center[2], "base_z": a.obox.center[2] - height / 2,
                            "height": height, "length": length, "width": width, "yaw_deg": a.obox.yaw_deg,
-                           "global_id": a.global_id}}
+                           "global_id": a.global_id, **extra}}
 
 
-def geojson_collections(register: Register) -> dict[str, dict]:
-    """File stem (storey id, or "unassigned") -> FeatureCollection."""
+def geojson_collections(register: Register, changes: dict | None = None) -> dict[str, dict]:
+    """File stem (storey id, or "unassigned") -> FeatureCollection. ``changes``: {asset id:
+    ``compare.ids.AssetChange``} of a re-scan, or None."""
     out: dict[str, dict] = {}
     groups = [(s.id, {"id": s.id, "index": s.index, "elevation": s.elevation, "height": s.height})
               for s in register.storeys]
@@ -54,17 +70,18 @@ def geojson_collections(register: Register) -> dict[str, dict]:
     for key, storey in groups:
         sid = None if storey is None else key
         features = [room_feature(r) for r in register.rooms if r.storey == sid]
-        features += [asset_feature(a) for a in register.assets if a.storey == sid]
+        features += [asset_feature(a, changes) for a in register.assets if a.storey == sid]
         out[key] = {"type": "FeatureCollection", "name": key, "scan": register.scan, "storey": storey,
                     "note": NOTE, "features": features}
     return out
 
 
-def export_geojson(register: Register, result_dir: str | Path, out: str | Path) -> list[Path]:
+def export_geojson(register: Register, result_dir: str | Path, out: str | Path,
+                   changes: dict | None = None) -> list[Path]:
     folder = Path(out)
     folder.mkdir(parents=True, exist_ok=True)
     paths = []
-    for key, doc in geojson_collections(register).items():
+    for key, doc in geojson_collections(register, changes).items():
         path = folder / f"{key}.geojson"
         tmp = path.with_name(path.name + ".tmp")
         tmp.write_text(json.dumps(doc, indent=1))

@@ -7,7 +7,14 @@ storey when it has no room, the building when it has no storey), placed at its o
 box's centre rotated by its yaw, with a box body, a "SplatScan classes" classification
 reference and Pset_ConstructionOccurence (TagNumber = asset id, AssetIdentifier = GlobalId).
 Every GlobalId is derived from the scan name (``register.ids.stable_global_id``) or is the
-asset's ``global_id``: the same register always exports the same ids."""
+asset's ``global_id``: the same register always exports the same ids.
+
+A re-scan's export (``changes`` from ``compare.ids.carry_forward_changes``) gives each asset the
+comparison's property set ``CHANGE_PSET``: Change (IfcLabel, the class), BaselineAssetId
+(IfcInteger; absent for added) and, for a moved asset, Displacement (IfcLengthMeasure, the
+length) and DisplacementX/Y/Z (IfcLengthMeasure, building frame). An asset the comparison does
+not name gets none; without a comparison no element has it. These psets are made after every
+other entity, so the other entities' derived GlobalIds are those of the plain export."""
 
 from __future__ import annotations
 
@@ -21,6 +28,7 @@ from splatscan.register.ifc_classes import ifc_class_of
 from splatscan.register.model import Register, register_path
 
 CLASSIFICATION = "SplatScan classes"
+CHANGE_PSET = "SplatScan_Change"
 MIN_SIZE_M = 0.001  # IFC lengths of a body must be > 0: a flat box gets 1 mm
 
 
@@ -56,8 +64,23 @@ def _body(f, context, solid):
     return f.createIfcShapeRepresentation(context, "Body", "SweptSolid", [solid])
 
 
-def build_ifc(register: Register, *, source: Path | None = None):
-    """The ``ifcopenshell.file`` of ``register``. ``source`` names register.json in errors."""
+def change_properties(f, c) -> dict:
+    """The ``CHANGE_PSET`` properties of one asset's ``AssetChange`` (empty: none to write)."""
+    if c is None or c.change is None:
+        return {}
+    props = {"Change": c.change}
+    if c.baseline_asset_id is not None:
+        props["BaselineAssetId"] = int(c.baseline_asset_id)
+    if c.displacement_m is not None:
+        props["Displacement"] = f.createIfcLengthMeasure(float(c.distance_m))
+        for k, v in zip("XYZ", c.displacement_m):
+            props[f"Displacement{k}"] = f.createIfcLengthMeasure(float(v))
+    return props
+
+
+def build_ifc(register: Register, *, source: Path | None = None, changes: dict | None = None):
+    """The ``ifcopenshell.file`` of ``register``. ``source`` names register.json in errors;
+    ``changes``: {asset id: ``compare.ids.AssetChange``} of a re-scan, or None."""
     import ifcopenshell
     import ifcopenshell.api.aggregate
     import ifcopenshell.api.classification
@@ -125,6 +148,7 @@ def build_ifc(register: Register, *, source: Path | None = None):
         spaces[r.id] = sp
 
     by_class: dict[str, list] = {}
+    elements = []
     for a in register.assets:
         cls = ifc_class_of(a.label)
         el = ifcopenshell.api.root.create_entity(f, ifc_class=cls.entity, name=f"{a.label} {a.id}")
@@ -151,6 +175,7 @@ def build_ifc(register: Register, *, source: Path | None = None):
             "Class": a.label, "Confidence": float(a.confidence),
             "Room": a.room or "unassigned", "Storey": a.storey or "unassigned"})
         by_class.setdefault(a.label, []).append(el)
+        elements.append(el)
 
     if by_class:
         classification = ifcopenshell.api.classification.add_classification(f, classification=CLASSIFICATION)
@@ -160,6 +185,13 @@ def build_ifc(register: Register, *, source: Path | None = None):
             ifcopenshell.api.classification.add_reference(f, products=by_class[label], identification=label,
                                                           name=label, classification=classification)
 
+    if changes is not None:  # last, so the entities above keep the ids of the plain export
+        for a, el in zip(register.assets, elements):
+            props = change_properties(f, changes.get(a.id))
+            if props:
+                pset = ifcopenshell.api.pset.add_pset(f, product=el, name=CHANGE_PSET)
+                ifcopenshell.api.pset.edit_pset(f, pset=pset, properties=props)
+
     # relationships and property sets got random ids from the API: derive them in creation order
     for el in sorted(f.by_type("IfcRoot"), key=lambda e: e.id()):
         if el.id() not in fixed:
@@ -167,10 +199,11 @@ def build_ifc(register: Register, *, source: Path | None = None):
     return f
 
 
-def write_ifc(register: Register, path: str | Path, *, source: Path | None = None) -> Path:
+def write_ifc(register: Register, path: str | Path, *, source: Path | None = None,
+              changes: dict | None = None) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    f = build_ifc(register, source=source)
+    f = build_ifc(register, source=source, changes=changes)
     f.header.file_name.name = path.name
     f.header.file_name.originating_system = "SplatScan asset register"
     tmp = path.with_name(path.name + ".tmp")
@@ -179,5 +212,6 @@ def write_ifc(register: Register, path: str | Path, *, source: Path | None = Non
     return path
 
 
-def export_ifc(register: Register, result_dir: str | Path, out: str | Path) -> list[Path]:
-    return [write_ifc(register, out, source=register_path(result_dir))]
+def export_ifc(register: Register, result_dir: str | Path, out: str | Path,
+               changes: dict | None = None) -> list[Path]:
+    return [write_ifc(register, out, source=register_path(result_dir), changes=changes)]

@@ -3,7 +3,13 @@
 Columns: ``inventory.CSV_COLUMNS`` as ``inventory.asset_row`` fills them from codebook.json
 (the scan's world frame), then ``REGISTER_COLUMNS``: storey, room ("unassigned" for none),
 the centre in the building frame (x_b, y_b, z_b), the oriented box (length, width, height,
-yaw) and the IFC GlobalId. One row per register asset, in register order."""
+yaw) and the IFC GlobalId. One row per register asset, in register order.
+
+A re-scan's export (a comparison applies: ``changes`` from ``compare.ids.carry_forward_changes``)
+appends ``CHANGE_COLUMNS`` at the end: the change class, the baseline's asset id (empty for
+added), and for a moved asset the displacement's length and vector (building frame, metres;
+empty otherwise). Without a comparison the columns are not written at all, so a plain export is
+the file it always was."""
 
 from __future__ import annotations
 
@@ -17,9 +23,20 @@ from splatscan.register.model import UNASSIGNED, Register
 REGISTER_COLUMNS = ["storey", "room", "x_b", "y_b", "z_b", "obox_length", "obox_width", "obox_height",
                     "obox_yaw_deg", "global_id"]
 COLUMNS = CSV_COLUMNS + REGISTER_COLUMNS
+CHANGE_COLUMNS = ["change", "baseline_asset_id", "displacement_m", "displacement_dx", "displacement_dy",
+                  "displacement_dz"]
 
 
-def register_rows(register: Register, result_dir: str | Path) -> list[dict]:
+def change_values(c) -> dict:
+    """The ``CHANGE_COLUMNS`` of one asset's ``AssetChange`` (None: the comparison does not name it)."""
+    d = c.displacement_m if c is not None else None
+    return {"change": c.change if c is not None else None,
+            "baseline_asset_id": c.baseline_asset_id if c is not None else None,
+            "displacement_m": c.distance_m if c is not None else None,
+            **{f"displacement_d{k}": (d[i] if d is not None else None) for i, k in enumerate("xyz")}}
+
+
+def register_rows(register: Register, result_dir: str | Path, changes: dict | None = None) -> list[dict]:
     records = {r.object_id: r for r in read_inventory(result_dir)}
     rows = []
     for a in register.assets:
@@ -33,16 +50,19 @@ def register_rows(register: Register, result_dir: str | Path) -> list[dict]:
                      "x_b": a.center[0], "y_b": a.center[1], "z_b": a.center[2], "obox_length": length,
                      "obox_width": width, "obox_height": height, "obox_yaw_deg": a.obox.yaw_deg,
                      "global_id": a.global_id})
+        if changes is not None:
+            rows[-1].update(change_values(changes.get(a.id)))
     return rows
 
 
-def export_csv(register: Register, result_dir: str | Path, out: str | Path) -> list[Path]:
+def export_csv(register: Register, result_dir: str | Path, out: str | Path, changes: dict | None = None) -> list[Path]:
+    """``changes``: {asset id: ``compare.ids.AssetChange``} of a re-scan (adds ``CHANGE_COLUMNS``)."""
     path = Path(out)
-    rows = register_rows(register, result_dir)
+    rows = register_rows(register, result_dir, changes)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + ".tmp")
     with open(tmp, "w", newline="", encoding="utf-8") as fh:
-        w = csv.DictWriter(fh, COLUMNS, lineterminator="\n")
+        w = csv.DictWriter(fh, COLUMNS + (CHANGE_COLUMNS if changes is not None else []), lineterminator="\n")
         w.writeheader()
         w.writerows(rows)
     tmp.replace(path)
