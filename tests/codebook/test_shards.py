@@ -36,7 +36,8 @@ def _run(scan_root, out, **fields) -> dict:
     doc = json.loads((out / "codebook.json").read_text())
     sets = dict(np.load(out / "object_gaussians.npz"))
     masks = {p.name: json.loads(p.read_text()) for p in sorted((out / "masks").glob("*.json"))}
-    return {"doc": doc, "sets": sets, "masks": masks, "detections": json.loads((out / "detections.json").read_text())}
+    return {"doc": doc, "sets": sets, "masks": masks, "detections": json.loads((out / "detections.json").read_text()),
+            "out": out}
 
 
 @pytest.fixture(scope="module")
@@ -98,6 +99,8 @@ def test_sharded_codebook_equals_the_unsharded_one(scan_root, unsharded, tmp_pat
         assert len(rec["views_per_shard"]) == k and sum(rec["owned_views_per_shard"]) == N_VIEWS
         assert [s["views"] for s in rec["per_shard"]] == rec["views_per_shard"]
         assert all(s["peak_rss_gib"] > 0 and s["cpu_s"] > 0 for s in rec["per_shard"])
+        picture = tmp_path / f"k{k}" / "cleaning.png"  # drawn as an unsharded run draws it
+        assert picture.read_bytes().startswith(b"\x89PNG") and (unsharded["out"] / "cleaning.png").is_file()
 
 
 def test_the_merge_does_not_depend_on_the_order_the_shards_finish_in(scan_root, tmp_path):

@@ -199,16 +199,22 @@ def run_sharded(scan_root: str | Path, out_root: str | Path, params, progress: P
     objects = finish_objects(objects, entries, means, len(scan.classes), params, timings, choices)
     progress(0.9, "rendering objects into the test views")
     t0 = time.perf_counter()
-    keep = None
-    if params.box_source == "index" and params.cleans:
+    cleaning = None  # (keep, isolated): for the boxes' index source and cleaning.png
+    if params.cleans:
         from splatscan.codebook.shards import read_geometry
         from splatscan.scene.cleaning import CleanParams, classify_gaussians
 
-        keep = classify_gaussians(read_geometry(scan), CleanParams())[0]
+        cleaning = classify_gaussians(read_geometry(scan), CleanParams())[:2]
+    keep = cleaning[0] if cleaning is not None and params.box_source == "index" else None
     detections = compute_detections(scan, test_views, objects, means, params, keep)
     timings["detections"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     write_result(out_root, scan, params, entries, objects, means, detections, timings, choices=choices)
+    if cleaning is not None:  # the picture an unsharded run draws: what the cleaning left out
+        from splatscan.report.figures import cleaning_plan
+
+        centres = np.array([c.center for c in scan.cameras.values()])
+        (out_root / "cleaning.png").write_bytes(cleaning_plan(means, *cleaning, centres))
     timings["write"] = time.perf_counter() - t0
     timings["total"] = time.perf_counter() - t_start
     update_timings(out_root, timings)
