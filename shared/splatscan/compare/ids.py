@@ -19,6 +19,7 @@ import dataclasses
 import math
 from pathlib import Path
 
+from splatscan.compare.run import CLASSES as CHANGE_CLASSES
 from splatscan.errors import InputError
 
 MAX_CHAIN = 8  # a re-scan of a re-scan of ...: how many baselines back the ids are followed
@@ -47,7 +48,7 @@ class AssetChange:
 
 NOT_COMPARED = AssetChange(None, None)
 # the classes an asset of the re-scan can have (a removed asset is the baseline's: no export lists it)
-ASSET_CLASSES = ("unchanged", "moved", "added", "relabelled", "unverified")
+ASSET_CLASSES = tuple(c for c in CHANGE_CLASSES if c != "removed")
 
 
 def latest_comparison(result_dir: str | Path) -> Path | None:

@@ -168,13 +168,13 @@ def _cpu_views(render, jobs: Iterator) -> Iterator[dict[str, np.ndarray]]:
     the full-size corridor); whole views side by side on one thread each use them all
     (``splatscan.threads``). Needs a thread-safe numba threading layer (OpenMP or TBB;
     workqueue is not): otherwise, and with one thread, the views go one after another."""
+    n = worker_threads()  # a bad SPLATSCAN_THREADS is refused before any work
     first = next(jobs, None)
     if first is None:
         return
     yield render(first)  # in this thread: compiles the kernels and starts numba's threading layer
     import numba
 
-    n = worker_threads()
     if n < 2 or numba.threading_layer() not in ("omp", "tbb"):
         n = 1
     yield from ordered_map(_one_numba_thread(render) if n > 1 else render, jobs, n)
