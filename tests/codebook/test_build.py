@@ -213,7 +213,12 @@ def test_codebook_refuses_depth_made_with_another_min_opacity(tmp_path, scene):
     for v in scan.view_names:
         scan.depth_path(v).unlink()
     s = run_codebook(tmp_path / "scan", tmp_path / "out", CodebookParams(depth_min_opacity=0.3))
-    assert s["n_depth_rendered"] == 2
+    assert s["depth_tiles"]["views_rendered"] == 2  # rendered again, as tiles, with 0.3
+    from splatscan.render.depth_tiles import cache_path
+
+    for v in scan.view_names:
+        with np.load(cache_path(scan, v)) as z:
+            assert json.loads(str(z["settings"]))["min_opacity"] == 0.3
     assert json.loads((tmp_path / "out" / "codebook.json").read_text())["params"]["depth_min_opacity"] == 0.3
 
 

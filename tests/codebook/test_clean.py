@@ -70,7 +70,8 @@ def test_default_codebook_keeps_floaters_out_of_objects_and_the_paper_preset_doe
         summary = run_codebook(scan, tmp_path / f"{name}.out", params)
         npz = np.load(tmp_path / f"{name}.out" / "object_gaussians.npz")
         gauss = np.concatenate([npz[k] for k in npz.files])
-        record = json.loads((scan / "depth" / "render.json").read_text())
+        with np.load(next((scan / "depth" / "tiles").glob("*.npz"))) as z:  # the tile cache's record
+            record = json.loads(str(z["settings"]))
         results[name] = (summary, int(np.sum(gauss >= n_surface)), record)
     summary, n_floaters_in_objects, record = results["default"]
     assert n_floaters_in_objects == 0 and summary["clean"]["isolated"] >= 290

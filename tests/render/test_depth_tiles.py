@@ -121,7 +121,10 @@ def test_the_codebook_on_tiles_equals_the_codebook_on_full_depth(tiny, tmp_path)
         if mode == "tiles":
             assert summary["depth_tiles"]["views_rendered"] > 0
             assert summary["depth_tiles"]["tile_share"] < 0.9
-            assert not any(scan.depth_path(v).is_file() for v in scan.view_names if v not in scan.detection_views())
+            # the detection views too: their boxes read the depth under the objects' centres only
+            assert not any(scan.depth_path(v).is_file() for v in scan.view_names)
+            assert summary["depth_tiles_detections"]["views_rendered"] > 0
+            assert summary["depth_tiles_detections"]["tile_share"] < 0.9
     a = json.loads((results["tiles"] / "codebook.json").read_text())
     b = json.loads((results["full"] / "codebook.json").read_text())
     assert a["objects"] == b["objects"]

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Literal
@@ -43,6 +43,7 @@ from splatscan.codebook.spatial_merge import absorb_subsumed, spatial_merge
 from splatscan.codebook.voting import vote_labels
 from splatscan.codebook.weights import filter_low_weight
 from splatscan.errors import InputError
+from splatscan.evaluate.boxes import centre_tiles
 from splatscan.progress import ProgressFn, no_progress, scaled
 from splatscan.scene import ScanDir
 from splatscan.scene.cleaning import CleanParams, classify_gaussians
@@ -103,9 +104,10 @@ class CodebookParams:
     """Depth pass: leave out Gaussians below this opacity; 0 = Luiten's median depth (the
     paper's); "auto": 0.3 when at most 10 % of the Gaussians are below it, else 0."""
     depth_pass: Literal["tiles", "full"] = "tiles"
-    """Depth pass: "tiles" renders, for the views whose depth only 2A reads, just the 16x16
-    tiles under their masks (the same values there as a full render; cached in
-    depth/tiles/); "full" renders every view whole into depth/<view>.npy."""
+    """Depth pass: "tiles" renders just the 16x16 tiles where the depth is read: under each
+    view's masks (2A) and, once the objects exist, under their centres in the detection views
+    (the boxes); the same values there as a full render, cached in depth/tiles/. "full" renders
+    every view whole into depth/<view>.npy."""
     # -- 2A: depth-adaptive inliers (the paper's eqs. 1-4) -------------------------------------
     depth_window: int = 7
     """2A neighbourhood window (odd, pixels)."""
@@ -329,26 +331,37 @@ def ensure_depth(scan: ScanDir, views: list[str], progress: ProgressFn = no_prog
 
 def ensure_tile_depth(scan: ScanDir, views: list[str], params: "CodebookParams", progress: ProgressFn = no_progress,
                       *, clean: CleanParams | None = None, keep: np.ndarray | None = None,
-                      opacities: np.ndarray | None = None) -> tuple[dict | None, dict]:
-    """Depth for 2A only: the tiles under each view's masks (``splatscan.render.depth_tiles``),
-    for the ``views`` without depth/<view>.npy. Returns (the cache's settings, or None when
-    every view has its depth file; a summary)."""
-    from splatscan.render.depth_files import depth_scene
-    from splatscan.render.depth_tiles import mask_tiles, render_depth_tiles
-    from splatscan.render.rasterize import resolve_backend
-
+                      opacities: np.ndarray | None = None,
+                      wanted_tiles: Callable[[str, int], np.ndarray] | None = None) -> tuple[dict | None, dict]:
+    """Depth where it is read: by default the tiles under each view's masks (2A;
+    ``splatscan.render.depth_tiles``), or ``wanted_tiles(view, tile size)`` (the detection boxes: the tiles
+    under the objects' centres), for the ``views`` without depth/<view>.npy. Returns (the
+    cache's settings, or None when every view has its depth file; a summary)."""
     clean_doc = None if clean is None else clean.to_dict()
     min_opacity = depth_opacity_to_render(scan, params.depth_min_opacity, list(scan.view_names), opacities, clean_doc)
     todo = [v for v in views if not scan.depth_path(v).is_file()]
     if not todo:
         return None, {"views": 0}
+    try:
+        import splatscan.render  # noqa: F401
+    except ImportError as exc:
+        raise InputError(f"{scan.root}: depth/<view>.npy is missing for {len(todo)} view(s) (e.g. "
+                         f"'{todo[0]}') and the renderer (splatscan.render) is not available") from exc
+    from splatscan.render.depth_files import depth_scene
+    from splatscan.render.depth_tiles import TILE, mask_tiles, render_depth_tiles
+    from splatscan.render.rasterize import resolve_backend
+
     backend = resolve_backend("auto")
-    settings = {"min_opacity": float(min_opacity), "clean": clean_doc, "backend": backend, "tile": 16}
+    settings = {"min_opacity": float(min_opacity), "clean": clean_doc, "backend": backend, "tile": TILE}
     halo = params.depth_window // 2
     wanted = {}
     for v in todo:
+        if wanted_tiles is not None:
+            wanted[v] = wanted_tiles(v, TILE)
+            continue
         cam = scan.cameras[v]
-        wanted[v] = mask_tiles([m.bbox for m in scan.read_masks(v).masks], cam.width, cam.height, halo)
+        boxes = [m.bbox for m in scan.read_masks(v).masks] if scan.has_masks(v) else []
+        wanted[v] = mask_tiles(boxes, cam.width, cam.height, halo)
     scene, _ = depth_scene(scan, scan.gaussians(), float(min_opacity), clean, keep)
     summary = render_depth_tiles(scan, scene, wanted, settings, backend=backend, progress=progress)
     return settings, summary
@@ -538,8 +551,9 @@ def run_codebook(scan_root: str | Path, out_root: str | Path, params: CodebookPa
                        f"Gaussians left out of {len(gaussians)}")
     del gaussians  # the depth pass reads its own copy, only when depth is missing
     t0 = time.perf_counter()
-    # full depth where the detection boxes read it; elsewhere 2A reads it under the masks only
-    full_views = need_depth if params.depth_pass == "full" else sorted(set(test_views) if params.box_source == "depth" else ())
+    # "tiles": 2A reads the depth under the masks, the detection boxes under the objects' centres
+    # (rendered once the objects exist); "full" renders every view whole
+    full_views = need_depth if params.depth_pass == "full" else []
     tile_views = sorted(set(need_depth) - set(full_views))
     n_rendered = ensure_depth(scan, full_views, scaled(progress, 0.0, 0.1), min_opacity=params.depth_min_opacity,
                               opacities=opacities, clean=clean, keep=keep)
@@ -554,7 +568,16 @@ def run_codebook(scan_root: str | Path, out_root: str | Path, params: CodebookPa
     timings["association"] = timings.get("inliers", 0.0) + timings.get("merge", 0.0)
     progress(0.85, "rendering objects into the test views")
     t0 = time.perf_counter()
-    detections = compute_detections(scan, test_views, objects, means, params, keep)
+    det_summary = {"views": 0}
+    if params.box_source == "depth" and params.depth_pass == "tiles":
+        t1 = time.perf_counter()
+        sets = [o.gaussians for o in objects]
+        det_settings, det_summary = ensure_tile_depth(
+            scan, test_views, params, scaled(progress, 0.85, 0.95), clean=clean, keep=keep, opacities=opacities,
+            wanted_tiles=lambda v, tile: centre_tiles(scan.cameras[v], sets, means, tile))
+        tile_settings = tile_settings or det_settings
+        timings["depth"] += time.perf_counter() - t1
+    detections = compute_detections(scan, test_views, objects, means, params, keep, depth_settings=tile_settings)
     timings["detections"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     write_result(out_root, scan, params, entries, objects, means, detections, timings,
@@ -580,6 +603,7 @@ def run_codebook(scan_root: str | Path, out_root: str | Path, params: CodebookPa
         "object_filter_rule": choices.get("object_filter", {}).get("rule", "none"),
         "n_depth_rendered": n_rendered,
         "depth_tiles": tile_summary,
+        "depth_tiles_detections": det_summary,
         "depth_min_opacity_applied": depth_record["min_opacity"] if depth_record else None,
         "clean": clean_report,
         "n_detection_views": len(test_views),

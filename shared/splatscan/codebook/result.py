@@ -23,10 +23,14 @@ def _write_json(path: Path, doc) -> None:
 
 
 def compute_detections(scan: ScanDir, views: Sequence[str], objects: Sequence[CodebookObject],
-                       means: np.ndarray, params, keep: np.ndarray | None = None) -> dict[str, list[dict]]:
+                       means: np.ndarray, params, keep: np.ndarray | None = None,
+                       depth_settings: dict | None = None) -> dict[str, list[dict]]:
     """Each object rendered into each view: {view: [{label, bbox, score, object}]}, object ids
     being positions + 1 (the ids written to codebook.json). ``keep`` ([N] bool): the cleaned
-    splat the codebook saw; box_source "index" renders only those Gaussians, as the depth was."""
+    splat the codebook saw; box_source "index" renders only those Gaussians, as the depth was.
+    ``depth_settings``: the depth tile cache's, read where a view has no depth/<view>.npy."""
+    from splatscan.render.depth_tiles import read_depth_for
+
     bp = BoxParams(params.box_visibility_tol, params.box_min_pixels)
     sets = [o.gaussians for o in objects]
     out: dict[str, list[dict]] = {}
@@ -45,7 +49,7 @@ def compute_detections(scan: ScanDir, views: Sequence[str], objects: Sequence[Co
             index = np.where(local >= 0, rows[np.maximum(local, 0)], -1)
             boxes = boxes_from_index(index, sets, means.shape[0], bp)
         else:
-            depth = scan.read_depth(view)
+            depth = read_depth_for(scan, view, depth_settings)
             if depth is None:
                 out[view] = []
                 continue

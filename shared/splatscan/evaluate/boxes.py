@@ -71,21 +71,40 @@ def boxes_from_index(index_map: np.ndarray, objects: Sequence[np.ndarray], n_gau
 
 def boxes_from_depth(camera: Camera, depth: np.ndarray, objects: Sequence[np.ndarray], means: np.ndarray,
                      params: BoxParams = BoxParams()) -> dict[int, list[float]]:
-    """Object position in ``objects`` -> box, from projected centres and median depth [H, W]."""
-    from splatscan.codebook.projection import project_centres
-
-    proj = project_centres(means, camera)
-    n = means.shape[0]
-    flat = proj.flat
-    gx, gy = flat % proj.width, flat // proj.width
-    d = depth[gy, gx]
-    vis = proj.z <= np.where(np.isfinite(d) & (d > 0), d, np.inf) + params.visibility_tol
-    px = np.full(n, -1, np.int64)
-    py = np.full(n, -1, np.int64)
-    px[proj.gid[vis]] = gx[vis]
-    py[proj.gid[vis]] = gy[vis]
+    """Object position in ``objects`` -> box, from projected centres and median depth [H, W]
+    (read only at the pixels of the objects' centres: ``centre_tiles`` says which tiles)."""
     sizes = np.array([len(o) for o in objects], np.int64)
     g = np.concatenate([np.asarray(o, np.int64) for o in objects]) if objects else np.zeros(0, np.int64)
     oid = np.repeat(np.arange(len(objects)), sizes)
+    members = np.unique(g)
+    gx, gy, gid, z = _project_members(camera, means, members)
+    d = depth[gy, gx]
+    vis = z <= np.where(np.isfinite(d) & (d > 0), d, np.inf) + params.visibility_tol
+    n = means.shape[0]
+    px = np.full(n, -1, np.int64)
+    py = np.full(n, -1, np.int64)
+    px[gid[vis]] = gx[vis]
+    py[gid[vis]] = gy[vis]
     ok = px[g] >= 0
     return _group_boxes(oid[ok], px[g[ok]], py[g[ok]], params.min_pixels)
+
+
+def _project_members(camera: Camera, means: np.ndarray, members: np.ndarray):
+    """(x, y, Gaussian id, z) of the ``members``' centres that land in the image; only they are
+    projected (a box needs nothing else)."""
+    from splatscan.codebook.projection import project_centres
+
+    proj = project_centres(means[members], camera)
+    flat = proj.flat
+    return flat % proj.width, flat // proj.width, members[proj.gid], proj.z
+
+
+def centre_tiles(camera: Camera, objects: Sequence[np.ndarray], means: np.ndarray, tile: int) -> np.ndarray:
+    """bool [ceil(H/tile), ceil(W/tile)]: the tiles ``boxes_from_depth`` reads the depth in."""
+    nty, ntx = (camera.height + tile - 1) // tile, (camera.width + tile - 1) // tile
+    out = np.zeros((nty, ntx), bool)
+    if objects:
+        members = np.unique(np.concatenate([np.asarray(o, np.int64) for o in objects]))
+        gx, gy, _, _ = _project_members(camera, means, members)
+        out[gy // tile, gx // tile] = True
+    return out
