@@ -43,7 +43,7 @@ from splatscan.codebook.spatial_merge import absorb_subsumed, spatial_merge
 from splatscan.codebook.voting import vote_labels
 from splatscan.codebook.weights import filter_low_weight
 from splatscan.errors import InputError
-from splatscan.evaluate.boxes import centre_tiles
+from splatscan.evaluate.boxes import centre_tiles, object_members
 from splatscan.progress import ProgressFn, no_progress, scaled
 from splatscan.scene import ScanDir
 from splatscan.scene.cleaning import CleanParams, classify_gaussians
@@ -571,10 +571,10 @@ def run_codebook(scan_root: str | Path, out_root: str | Path, params: CodebookPa
     det_summary = {"views": 0}
     if params.box_source == "depth" and params.depth_pass == "tiles":
         t1 = time.perf_counter()
-        sets = [o.gaussians for o in objects]
+        members = object_members([o.gaussians for o in objects])
         det_settings, det_summary = ensure_tile_depth(
             scan, test_views, params, scaled(progress, 0.85, 0.95), clean=clean, keep=keep, opacities=opacities,
-            wanted_tiles=lambda v, tile: centre_tiles(scan.cameras[v], sets, means, tile))
+            wanted_tiles=lambda v, tile: centre_tiles(scan.cameras[v], members, means, tile))
         tile_settings = tile_settings or det_settings
         timings["depth"] += time.perf_counter() - t1
     detections = compute_detections(scan, test_views, objects, means, params, keep, depth_settings=tile_settings)

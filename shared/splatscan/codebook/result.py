@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from splatscan.codebook.objects import CodebookObject, MaskEntry
-from splatscan.evaluate.boxes import BoxParams, boxes_from_depth, boxes_from_index
+from splatscan.evaluate.boxes import BoxParams, boxes_from_depth, boxes_from_index, object_members
 from splatscan.scene import MaskRecord, ScanDir, ViewMasks
 
 CODEBOOK_FORMAT = "splatscan-codebook/1"
@@ -33,6 +33,7 @@ def compute_detections(scan: ScanDir, views: Sequence[str], objects: Sequence[Co
 
     bp = BoxParams(params.box_visibility_tol, params.box_min_pixels)
     sets = [o.gaussians for o in objects]
+    members = object_members(sets)
     out: dict[str, list[dict]] = {}
     index_maps = None
     if getattr(params, "box_source", "depth") == "index":
@@ -53,7 +54,7 @@ def compute_detections(scan: ScanDir, views: Sequence[str], objects: Sequence[Co
             if depth is None:
                 out[view] = []
                 continue
-            boxes = boxes_from_depth(scan.cameras[view], depth, sets, means, bp)
+            boxes = boxes_from_depth(scan.cameras[view], depth, sets, means, bp, members)
         out[view] = [{"label": objects[k].label, "bbox": [round(v, 2) for v in box],
                       "score": round(float(objects[k].confidence), 6), "object": k + 1}
                      for k, box in sorted(boxes.items())]

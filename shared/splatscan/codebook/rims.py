@@ -16,6 +16,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from splatscan import int_sets
 from splatscan.codebook.objects import CodebookObject, MaskEntry
 
 
@@ -30,9 +31,9 @@ def restore_rims(objects: Sequence[CodebookObject], masks: Sequence[MaskEntry], 
                 else masks[i].gaussians for i in o.masks]
         ids, where = np.unique(np.concatenate(held), return_inverse=True)
         weight = np.bincount(where, weights=np.repeat([masks[i].weight for i in o.masks], [h.size for h in held]))
-        band = np.unique(np.concatenate(rims))
+        band = int_sets.unique(np.concatenate(rims))
         agreed = ids[weight >= tau * weight.max()] if weight.size and weight.max() > 0 else ids[:0]
         extra = np.intersect1d(band, agreed, assume_unique=True)
-        out.append(CodebookObject(o.label, list(o.masks), np.union1d(o.gaussians, extra).astype(np.int64),
+        out.append(CodebookObject(o.label, list(o.masks), int_sets.union(o.gaussians, extra).astype(np.int64),
                                   dict(o.label_scores), o.confidence))
     return out

@@ -8,6 +8,7 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
 
+from splatscan import int_sets
 from splatscan.codebook.objects import CodebookObject
 from splatscan.codebook.separation import conflicting_objects
 
@@ -45,7 +46,7 @@ def _joined(objects: Sequence[CodebookObject], groups: Sequence[tuple[int, list[
             out.append(CodebookObject(o.label, list(o.masks), o.gaussians, dict(o.label_scores), o.confidence))
             continue
         masks = sorted(m for i in members for m in objects[i].masks)
-        gs = np.unique(np.concatenate([objects[i].gaussians for i in members]))
+        gs = int_sets.unique(np.concatenate([objects[i].gaussians for i in members]))
         out.append(CodebookObject(objects[head].label, masks, gs))
     return out
 
@@ -109,7 +110,7 @@ def _constrained_components(n: int, a: np.ndarray, b: np.ndarray, strength: np.n
             shared = np.intersect1d(ga, gb, assume_unique=True).size
             if not (shared > tau * ga.size and shared > tau * gb.size):
                 continue
-            pooled[ra] = np.union1d(ga, gb)
+            pooled[ra] = int_sets.union(ga, gb)
             del pooled[rb]
         parent[rb] = ra
         merged = apart.pop(rb, set())

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from splatscan import int_sets
 from splatscan.compare.params import CompareParams
 from splatscan.errors import FormatError, InputError
 from splatscan.progress import ProgressFn, no_progress
@@ -91,7 +92,7 @@ def run_comparison(base_scan: str | Path, base_result: str | Path, new_scan: str
     def excluded(groups):
         if not groups:
             return None
-        return np.unique(np.concatenate([v for v in groups.values()])) if groups else None
+        return int_sets.unique(np.concatenate([v for v in groups.values()])) if groups else None
 
     progress(0.15, "registering the new scan to the baseline")
     t1 = time.perf_counter()

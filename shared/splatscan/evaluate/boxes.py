@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from splatscan import int_sets
 from splatscan.scene import Camera
 
 
@@ -69,14 +70,21 @@ def boxes_from_index(index_map: np.ndarray, objects: Sequence[np.ndarray], n_gau
     return _group_boxes(oid[offs], rep_pix % w, rep_pix // w, params.min_pixels)
 
 
+def object_members(objects: Sequence[np.ndarray]) -> np.ndarray:
+    """The sorted Gaussians that belong to any of ``objects`` (all a box needs to project)."""
+    return int_sets.unique(np.concatenate([np.asarray(o, np.int64) for o in objects])) if objects \
+        else np.zeros(0, np.int64)
+
+
 def boxes_from_depth(camera: Camera, depth: np.ndarray, objects: Sequence[np.ndarray], means: np.ndarray,
-                     params: BoxParams = BoxParams()) -> dict[int, list[float]]:
+                     params: BoxParams = BoxParams(), members: np.ndarray | None = None) -> dict[int, list[float]]:
     """Object position in ``objects`` -> box, from projected centres and median depth [H, W]
-    (read only at the pixels of the objects' centres: ``centre_tiles`` says which tiles)."""
+    (read only at the pixels of the objects' centres: ``centre_tiles`` says which tiles);
+    ``members``: ``object_members(objects)``, when the caller has it for many views."""
     sizes = np.array([len(o) for o in objects], np.int64)
     g = np.concatenate([np.asarray(o, np.int64) for o in objects]) if objects else np.zeros(0, np.int64)
     oid = np.repeat(np.arange(len(objects)), sizes)
-    members = np.unique(g)
+    members = object_members(objects) if members is None else members
     gx, gy, gid, z = _project_members(camera, means, members)
     d = depth[gy, gx]
     vis = z <= np.where(np.isfinite(d) & (d > 0), d, np.inf) + params.visibility_tol
@@ -99,12 +107,12 @@ def _project_members(camera: Camera, means: np.ndarray, members: np.ndarray):
     return flat % proj.width, flat // proj.width, members[proj.gid], proj.z
 
 
-def centre_tiles(camera: Camera, objects: Sequence[np.ndarray], means: np.ndarray, tile: int) -> np.ndarray:
-    """bool [ceil(H/tile), ceil(W/tile)]: the tiles ``boxes_from_depth`` reads the depth in."""
+def centre_tiles(camera: Camera, members: np.ndarray, means: np.ndarray, tile: int) -> np.ndarray:
+    """bool [ceil(H/tile), ceil(W/tile)]: the tiles ``boxes_from_depth`` reads the depth in, for
+    objects of ``members`` (``object_members``)."""
     nty, ntx = (camera.height + tile - 1) // tile, (camera.width + tile - 1) // tile
     out = np.zeros((nty, ntx), bool)
-    if objects:
-        members = np.unique(np.concatenate([np.asarray(o, np.int64) for o in objects]))
+    if members.size:
         gx, gy, _, _ = _project_members(camera, means, members)
         out[gy // tile, gx // tile] = True
     return out
