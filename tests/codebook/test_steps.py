@@ -141,6 +141,52 @@ def test_set_bank_overlaps_and_growth():
     assert sets[0].tolist() == list(range(12)) and sets[1].tolist() == list(range(5, 15))
 
 
+def test_a_counted_bank_counts_the_masks_behind_each_member_through_growth():
+    b = SetBank(20, width=1, counted=True)
+    a = b.new(np.arange(0, 10))
+    b.new(np.arange(5, 15))  # rows 5-9 need a second slot: the bank grows, the counts follow
+    b.add(a, np.arange(8, 12))  # rows 8, 9 now held twice by a
+    q = np.arange(0, 20)
+    assert b.overlaps(q).tolist() == [12, 10]
+    assert b.overlaps(q, np.array([2, 1])).tolist() == [2, 10]
+    assert b.overlaps(q, np.array([1, 2])).tolist() == [12, 0]
+    plain = SetBank(5)
+    plain.new(np.arange(3))
+    with pytest.raises(ValueError, match="counted"):
+        plain.overlaps(np.arange(3), np.array([1]))
+
+
+def test_support_share_keeps_a_lamp_out_of_its_neighbour_joined_through_the_ceiling_between():
+    """Lamp A's views select the lamp and, in one view, a patch of ceiling; lamp B's views select
+    lamp B and that ceiling patch. Under the paper's I the patch carries B's first view into A;
+    counting only A's Gaussians that a fifth of its masks selected, B starts its own object."""
+    lamp_a, ceiling, lamp_b = list(range(0, 40)), list(range(40, 100)), list(range(100, 130))
+    masks = [entry(v, 1, "lamp", lamp_a) for v in "abcdefg"]
+    masks.append(entry("h", 1, "lamp", lamp_a + ceiling))  # one view of A spilling onto the ceiling
+    masks += [entry(v, 1, "lamp", ceiling[:40] + lamp_b) for v in "ij"]  # B's views spill onto it too
+    paper = semantic_merge(masks, 200, tau_overlap=0.2)
+    assert [o.masks for o in paper] == [list(range(10))]
+    ours = semantic_merge(masks, 200, tau_overlap=0.2, support_share=0.2)
+    assert [o.masks for o in ours] == [list(range(8)), [8, 9]]
+    from splatscan.codebook.build import CodebookParams
+
+    assert CodebookParams.from_preset("paper").support_share == 0.0
+
+
+def test_a_thing_boxed_twice_in_a_view_is_folded_back_into_one_object_and_two_labels_stay():
+    door = CodebookObject("door", list(range(0, 30)), np.arange(0, 100))
+    lower_half = CodebookObject("door", list(range(30, 50)), np.arange(50, 100))  # 20 masks: > 0.25 x 30
+    window = CodebookObject("window", list(range(50, 70)), np.arange(10, 30))  # in the door: another label
+    apart = [np.zeros(0, np.int64) for _ in range(70)]
+    apart[0], apart[30], apart[50] = np.array([30, 50]), np.array([0]), np.array([0])  # boxed in one view
+    objs = [door, lower_half, window]
+    assert len(absorb_subsumed(objs, 200, apart, share=0.5, support=0.25)) == 3
+    out = absorb_subsumed(objs, 200, apart, share=0.5, support=0.25, same_label_share=0.6)
+    assert [(o.label, o.masks) for o in out] == [("door", list(range(0, 50))), ("window", list(range(50, 70)))]
+    beside = CodebookObject("door", list(range(30, 50)), np.arange(80, 180))  # the next door: 20 % inside
+    assert len(absorb_subsumed([door, beside], 200, apart, share=0.5, support=0.25, same_label_share=0.6)) == 2
+
+
 def test_semantic_merge_keeps_a_window_out_of_its_door():
     door = list(range(0, 100))
     window = list(range(10, 30))  # a subset of the door's Gaussians

@@ -48,6 +48,29 @@ def _add(slots, fill, g, oid):  # pragma: no cover - jit
 
 
 @numba.njit(cache=True, nogil=True)
+def _overlaps_supported(slots, fill, counts, g, n_obj, min_count):  # pragma: no cover - jit
+    out = np.zeros(n_obj, np.int64)
+    for i in range(g.shape[0]):
+        r = g[i]
+        for k in range(fill[r]):
+            o = slots[r, k]
+            if counts[r, k] >= min_count[o]:
+                out[o] += 1
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def _count(slots, fill, counts, g, oid):  # pragma: no cover - jit
+    """One more mask of set oid holds each row of g (after _add put oid on them)."""
+    for i in range(g.shape[0]):
+        r = g[i]
+        for k in range(fill[r]):
+            if slots[r, k] == oid:
+                counts[r, k] += 1
+                break
+
+
+@numba.njit(cache=True, nogil=True)
 def _csr(slots, fill, n_obj):  # pragma: no cover - jit
     counts = np.zeros(n_obj + 1, np.int64)
     for r in range(fill.shape[0]):
@@ -65,10 +88,14 @@ def _csr(slots, fill, n_obj):  # pragma: no cover - jit
 
 
 class SetBank:
-    def __init__(self, n_gaussians: int, width: int = 4):
+    """``counted``: also keep, per Gaussian and set, how many of the added index arrays (a set's
+    masks) held it, for ``overlaps(..., min_count=)``."""
+
+    def __init__(self, n_gaussians: int, width: int = 4, *, counted: bool = False):
         self.n = int(n_gaussians)
         self.slots = np.full((self.n, max(int(width), 1)), -1, np.int32)  # [N, K]
         self.fill = np.zeros(self.n, np.int32)  # [N] used slots per Gaussian
+        self.counts = np.zeros(self.slots.shape, np.int32) if counted else None  # [N, K] masks per slot
         self.sizes: list[int] = []  # |set| per object
 
     def __len__(self) -> int:
@@ -90,16 +117,30 @@ class SetBank:
             added, full_row = _add(self.slots, self.fill, g, int(oid))
             if full_row < 0:
                 self.sizes[oid] += int(added)
+                if self.counts is not None:
+                    _count(self.slots, self.fill, self.counts, g, int(oid))
                 return
             grown = np.full((self.n, 2 * self.slots.shape[1]), -1, np.int32)
             grown[:, : self.slots.shape[1]] = self.slots
             self.slots = grown
+            if self.counts is not None:
+                counts = np.zeros(grown.shape, np.int32)
+                counts[:, : self.counts.shape[1]] = self.counts
+                self.counts = counts
 
-    def overlaps(self, gaussians: np.ndarray) -> np.ndarray:
-        """[n_objects] int64: |gaussians ∩ set_i| for every set i."""
+    def overlaps(self, gaussians: np.ndarray, min_count: np.ndarray | None = None) -> np.ndarray:
+        """[n_objects] int64: |gaussians ∩ set_i| for every set i; with ``min_count``
+        ([n_objects], a counted bank) only the members that at least that many of set i's
+        added arrays held count."""
         if gaussians.size == 0 or not self.sizes:
             return np.zeros(len(self.sizes), np.int64)
-        return _overlaps(self.slots, self.fill, np.ascontiguousarray(gaussians), len(self.sizes))
+        g = np.ascontiguousarray(gaussians)
+        if min_count is None:
+            return _overlaps(self.slots, self.fill, g, len(self.sizes))
+        if self.counts is None:
+            raise ValueError("min_count needs a SetBank made with counted=True")
+        return _overlaps_supported(self.slots, self.fill, self.counts, g, len(self.sizes),
+                                   np.ascontiguousarray(min_count, np.int64))
 
     def sets(self) -> list[np.ndarray]:
         """Every set as a sorted int64 index array."""

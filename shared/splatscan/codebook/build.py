@@ -61,7 +61,7 @@ PRESETS: dict[str, dict] = {
     "default": {},
     "paper": {"depth_min_opacity": 0.0, "clean": "off", "object_filter": "paper", "separate_in_view": False,
               "spatial_linkage": "single", "absorb_share": 0.0, "core_jump": 0.0, "core_erode": 0.0,
-              "nested_ratio": 0.0,
+              "nested_ratio": 0.0, "support_share": 0.0, "absorb_same_label": 0.0,
               "outlier_min_cluster_fraction": 0.0, "outlier_max_points": 0},
 }
 
@@ -128,6 +128,9 @@ class CodebookParams:
     """2B (ours; 0 = off, the paper's): a mask with fewer inliers than this fraction of the
     median of an object's masks does not join it (a window seen inside a door-sized object
     that took the door's views labelled "window"); it joins another or starts its own."""
+    support_share: float = 0.0
+    """2B (ours; 0 = off, the paper's): the overlap I counts only an object's Gaussians that at
+    least this share of its masks selected (not the spill a few masks brought in)."""
     tau_filter1: float = 0.4
     """2C: Gaussians under this fraction of their object's largest weight are dropped."""
     tau_spatial: float = 0.3
@@ -149,6 +152,10 @@ class CodebookParams:
     it in one view, is folded into it (a label-confused view of the same thing)."""
     absorb_support: float = 0.25
     """The most masks, as a fraction of the container's, that a folded object may hold."""
+    absorb_same_label: float = 0.6
+    """After 2E (ours; 0 = off, the paper's): an object with more than this share of its Gaussians inside a
+    same-label object with more masks is folded into it, even when a view detected both (one
+    thing boxed twice, whole and part, split in 2B)."""
     # -- 3A: object filtering ------------------------------------------------------------------
     object_filter: Literal["auto", "paper", "on", "off"] = "auto"
     """"auto": tau_object above object_filter_classes classes or when a typical mask's object has
@@ -213,7 +220,7 @@ class CodebookParams:
             raise InputError("--without applies to method 'ours' only")
         for name in ("tau_overlap", "tau_filter1", "tau_spatial", "tau_filter2", "gaga_front", "gaga_tau",
                      "min_membership", "separate_max_iou", "absorb_share", "absorb_support", "core_jump",
-                     "core_erode", "nested_ratio"):
+                     "core_erode", "nested_ratio", "support_share", "absorb_same_label"):
             v = getattr(self, name)
             if not 0.0 <= v <= 1.0:
                 raise InputError(f"{name} = {v}: must be in [0, 1]")
@@ -460,7 +467,8 @@ def associate(entries: list[MaskEntry], n_gaussians: int, params: CodebookParams
     else:
         separate = _timed(timings, "separation", separate_masks, entries, max_iou=params.separate_max_iou)
     objs = _timed(timings, "merge", semantic_merge, entries, n_gaussians, tau_overlap=params.tau_overlap,
-                  semantic="semantic" not in skip, separate=separate, nested_ratio=params.nested_ratio)
+                  semantic="semantic" not in skip, separate=separate, nested_ratio=params.nested_ratio,
+                  support_share=params.support_share)
     if "filter1" not in skip:
         objs = _timed(timings, "filter1", filter_low_weight, objs, entries, tau=params.tau_filter1)
     if "spatial" not in skip:
@@ -470,7 +478,7 @@ def associate(entries: list[MaskEntry], n_gaussians: int, params: CodebookParams
         objs = _timed(timings, "filter2", filter_low_weight, objs, entries, tau=params.tau_filter2)
     if apart is not None:
         objs = _timed(timings, "absorb", absorb_subsumed, objs, n_gaussians, apart, share=params.absorb_share,
-                      support=params.absorb_support)
+                      support=params.absorb_support, same_label_share=params.absorb_same_label)
     objs = _timed(timings, "voting", vote_labels, objs, entries)
     objs = _timed(timings, "rims", restore_rims, objs, entries, tau=params.tau_filter2)
     return with_confidence(objs, entries)

@@ -18,7 +18,7 @@ def gaga_overlap(intersection: np.ndarray, query_size: int) -> np.ndarray:
 
 def semantic_merge(masks: Sequence[MaskEntry], n_gaussians: int, *, tau_overlap: float = 0.2,
                    semantic: bool = True, separate: Sequence[np.ndarray] | None = None,
-                   nested_ratio: float = 0.0) -> list[CodebookObject]:
+                   nested_ratio: float = 0.0, support_share: float = 0.0) -> list[CodebookObject]:
     """Build the codebook from masks given in processing order (view order, then mask id).
 
     For mask m, G(m) is compared with every object of the same label (every object when
@@ -32,8 +32,13 @@ def semantic_merge(masks: Sequence[MaskEntry], n_gaussians: int, *, tau_overlap:
     ``separate`` (``separation.separate_masks``; None: the paper's rule) gives each mask the
     masks of its view that are separate detections: then a view's masks go strongest claim
     first, and no mask joins an object holding a mask separate from it.
+
+    ``support_share`` (ours; 0 = the paper's I): I counts only the Gaussians of G_i that at
+    least this share of the object's masks (and at least one) selected, so that a mask does not
+    join an object through the spill that a few of its masks brought in (a wall or ceiling
+    between two lamps, at full resolution thousands of Gaussians).
     """
-    bank = SetBank(n_gaussians)
+    bank = SetBank(n_gaussians, counted=support_share > 0)
     labels: list[str] = []
     members: list[list[int]] = []
     codes: dict[str, int] = {}
@@ -43,7 +48,11 @@ def semantic_merge(masks: Sequence[MaskEntry], n_gaussians: int, *, tau_overlap:
     sizes = np.array([m.gaussians.size for m in masks], np.int64)
 
     def candidates(m: MaskEntry, mi: int) -> np.ndarray:
-        inter = bank.overlaps(m.gaussians)
+        if support_share > 0:
+            n_masks = np.fromiter((len(x) for x in members), np.int64, len(members))
+            inter = bank.overlaps(m.gaussians, np.maximum(1, np.ceil(support_share * n_masks - 1e-9)).astype(np.int64))
+        else:
+            inter = bank.overlaps(m.gaussians)
         if semantic:
             inter[label_of[: inter.size] != codes.get(m.label, -1)] = 0
         if separate is not None and separate[mi].size:

@@ -122,7 +122,7 @@ def _constrained_components(n: int, a: np.ndarray, b: np.ndarray, strength: np.n
 
 
 def absorb_subsumed(objects: Sequence[CodebookObject], n_gaussians: int, apart: Sequence[np.ndarray], *,
-                    share: float = 0.5, support: float = 0.25) -> list[CodebookObject]:
+                    share: float = 0.5, support: float = 0.25, same_label_share: float = 0.0) -> list[CodebookObject]:
     """Ours, after 2E: fold into a container each object that is one of its label-confused views.
 
     2D merges only objects that overlap both ways, so an object made of the few views in which
@@ -131,7 +131,12 @@ def absorb_subsumed(objects: Sequence[CodebookObject], n_gaussians: int, apart: 
     B's Gaussians are A's, B has at most ``support`` times A's masks (and at least 2: single
     masks are 3A's to drop), and no view holds separate masks of both (``apart``:
     ``separation.separate_masks(..., same_label=False)``): a keyboard on a desk is detected
-    beside it in some view, a relabelled view of the desk never is."""
+    beside it in some view, a relabelled view of the desk never is.
+
+    ``same_label_share`` (0 = off): B also goes into A, whatever their views and masks (B at
+    most as many as A), when both have one label and more than this share of B is A's: a door
+    the detector boxed twice in one view (whole, and its lower half) became two objects in
+    2B, which are one door; two things of one label do not lie inside each other."""
     n = len(objects)
     if n < 2:
         return list(objects)
@@ -140,10 +145,12 @@ def absorb_subsumed(objects: Sequence[CodebookObject], n_gaussians: int, apart: 
     conflicts = conflicting_objects([o.masks for o in objects], apart)
     best: dict[int, tuple[float, int, int]] = {}  # inner -> (share, container's masks, -container)
     for a, b, i in zip(inter.row.tolist(), inter.col.tolist(), inter.data.tolist()):  # b inside a
-        if a == b or sizes[b] == 0 or n_masks[b] < 2 or n_masks[b] > support * n_masks[a]:
+        if a == b or sizes[b] == 0 or n_masks[b] < 2:
             continue
         s = i / sizes[b]
-        if s > share and (min(a, b), max(a, b)) not in conflicts:
+        twin = (same_label_share > 0 and s > same_label_share and objects[a].label == objects[b].label
+                and (n_masks[b], b) < (n_masks[a], a))
+        if twin or (s > share and n_masks[b] <= support * n_masks[a] and (min(a, b), max(a, b)) not in conflicts):
             best[b] = max(best.get(b, (-1.0, 0, 0)), (s, int(n_masks[a]), -a))
     target = {b: -key[2] for b, key in best.items()}
 
