@@ -89,8 +89,11 @@ def test_every_ablation_and_gaga_run(scan_root, tmp_path):
         names.add(json.loads((tmp_path / step / "codebook.json").read_text())["method"])
         assert s["n_objects"] >= 1
     assert names == {f"ours-without-{s}" for s in STEPS}
-    # without the semantic constraint the window (a subset of the door region) joins the door
-    cb = json.loads((tmp_path / "semantic" / "codebook.json").read_text())
+    # without the semantic constraint the window (a subset of the door region) joins the door,
+    # under the paper's rule for a mask inside an object (nested_ratio keeps a whole view of a
+    # part out of a container whatever the labels)
+    run_codebook(scan_root, tmp_path / "semantic-paper-2b", CodebookParams(without=("semantic",), nested_ratio=0.0))
+    cb = json.loads((tmp_path / "semantic-paper-2b" / "codebook.json").read_text())
     assert len(cb["objects"]) < 3
     s = run_codebook(scan_root, tmp_path / "gaga", CodebookParams(method="gaga"))
     cb = json.loads((tmp_path / "gaga" / "codebook.json").read_text())

@@ -183,6 +183,9 @@ def test_a_thing_boxed_twice_in_a_view_is_folded_back_into_one_object_and_two_la
     assert len(absorb_subsumed(objs, 200, apart, share=0.5, support=0.25)) == 3
     out = absorb_subsumed(objs, 200, apart, share=0.5, support=0.25, same_label_share=0.6)
     assert [(o.label, o.masks) for o in out] == [("door", list(range(0, 50))), ("window", list(range(50, 70)))]
+    from splatscan.codebook.build import CodebookParams
+
+    assert (CodebookParams().absorb_same_label, CodebookParams.from_preset("paper").absorb_same_label) == (0.6, 0.0)
     beside = CodebookObject("door", list(range(30, 50)), np.arange(80, 180))  # the next door: 20 % inside
     assert len(absorb_subsumed([door, beside], 200, apart, share=0.5, support=0.25, same_label_share=0.6)) == 2
 
@@ -213,6 +216,7 @@ def test_nested_ratio_keeps_a_whole_view_of_a_part_out_of_a_container_of_its_lab
     from splatscan.codebook.build import CodebookParams
 
     assert CodebookParams.from_preset("paper").nested_ratio == 0.0
+    assert CodebookParams().nested_ratio == 0.3  # the default since stop 28
 
 
 def test_semantic_merge_threshold_is_gagas_score():

@@ -124,7 +124,7 @@ class CodebookParams:
     # -- 2B-2E: merging and filtering ----------------------------------------------------------
     tau_overlap: float = 0.2
     """2B: a mask joins the best same-label object above this overlap score."""
-    nested_ratio: float = 0.0
+    nested_ratio: float = 0.3
     """2B (ours; 0 = off, the paper's): a mask with fewer inliers than this fraction of the
     median of an object's masks does not join it (a window seen inside a door-sized object
     that took the door's views labelled "window"); it joins another or starts its own."""
