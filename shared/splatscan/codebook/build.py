@@ -312,6 +312,15 @@ class CodebookParams:
 
 # ---- inputs ---------------------------------------------------------------------------------
 
+def _require_renderer(scan: ScanDir, missing: list[str]) -> None:
+    """A clear error when the ``missing`` views' depth must be rendered and no renderer loads."""
+    try:
+        import splatscan.render  # noqa: F401
+    except ImportError as exc:
+        raise InputError(f"{scan.root}: depth/<view>.npy is missing for {len(missing)} view(s) (e.g. "
+                         f"'{missing[0]}') and the renderer (splatscan.render) is not available") from exc
+
+
 def ensure_depth(scan: ScanDir, views: list[str], progress: ProgressFn = no_progress, *,
                  min_opacity: float | str = 0.0, opacities: np.ndarray | None = None,
                  clean: CleanParams | None = None, keep: np.ndarray | None = None) -> int:
@@ -324,11 +333,9 @@ def ensure_depth(scan: ScanDir, views: list[str], progress: ProgressFn = no_prog
     missing = [v for v in views if not scan.depth_path(v).is_file()]
     if not missing:
         return 0
-    try:
-        from splatscan.render import render_depth_files
-    except ImportError as exc:
-        raise InputError(f"{scan.root}: depth/<view>.npy is missing for {len(missing)} view(s) (e.g. "
-                         f"'{missing[0]}') and the renderer (splatscan.render) is not available") from exc
+    _require_renderer(scan, missing)
+    from splatscan.render import render_depth_files
+
     render_depth_files(scan, views=missing, progress=progress, min_opacity=min_opacity, clean=clean, keep=keep)
     still = [v for v in missing if not scan.depth_path(v).is_file()]
     if still:
@@ -349,11 +356,7 @@ def ensure_tile_depth(scan: ScanDir, views: list[str], params: "CodebookParams",
     todo = [v for v in views if not scan.depth_path(v).is_file()]
     if not todo:
         return None, {"views": 0}
-    try:
-        import splatscan.render  # noqa: F401
-    except ImportError as exc:
-        raise InputError(f"{scan.root}: depth/<view>.npy is missing for {len(todo)} view(s) (e.g. "
-                         f"'{todo[0]}') and the renderer (splatscan.render) is not available") from exc
+    _require_renderer(scan, todo)
     from splatscan.render.depth_files import depth_scene
     from splatscan.render.depth_tiles import TILE, mask_tiles, render_depth_tiles
     from splatscan.render.rasterize import resolve_backend
@@ -577,15 +580,16 @@ def run_codebook(scan_root: str | Path, out_root: str | Path, params: CodebookPa
     progress(0.85, "rendering objects into the test views")
     t0 = time.perf_counter()
     det_summary = {"views": 0}
+    members = object_members([o.gaussians for o in objects])  # the boxes' tiles and the boxes read them
     if params.box_source == "depth" and params.depth_pass == "tiles":
         t1 = time.perf_counter()
-        members = object_members([o.gaussians for o in objects])
         det_settings, det_summary = ensure_tile_depth(
             scan, test_views, params, scaled(progress, 0.85, 0.95), clean=clean, keep=keep, opacities=opacities,
             wanted_tiles=lambda v, tile: centre_tiles(scan.cameras[v], members, means, tile))
         tile_settings = tile_settings or det_settings
         timings["depth"] += time.perf_counter() - t1
-    detections = compute_detections(scan, test_views, objects, means, params, keep, depth_settings=tile_settings)
+    detections = compute_detections(scan, test_views, objects, means, params, keep, depth_settings=tile_settings,
+                                    members=members)
     timings["detections"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     write_result(out_root, scan, params, entries, objects, means, detections, timings,

@@ -24,16 +24,17 @@ def _write_json(path: Path, doc) -> None:
 
 def compute_detections(scan: ScanDir, views: Sequence[str], objects: Sequence[CodebookObject],
                        means: np.ndarray, params, keep: np.ndarray | None = None,
-                       depth_settings: dict | None = None) -> dict[str, list[dict]]:
+                       depth_settings: dict | None = None, members: np.ndarray | None = None) -> dict[str, list[dict]]:
     """Each object rendered into each view: {view: [{label, bbox, score, object}]}, object ids
     being positions + 1 (the ids written to codebook.json). ``keep`` ([N] bool): the cleaned
     splat the codebook saw; box_source "index" renders only those Gaussians, as the depth was.
-    ``depth_settings``: the depth tile cache's, read where a view has no depth/<view>.npy."""
+    ``depth_settings``: the depth tile cache's, read where a view has no depth/<view>.npy;
+    ``members``: ``object_members`` of the objects, when the caller has it."""
     from splatscan.render.depth_tiles import read_depth_for
 
     bp = BoxParams(params.box_visibility_tol, params.box_min_pixels)
     sets = [o.gaussians for o in objects]
-    members = object_members(sets)
+    members = object_members(sets) if members is None else members
     out: dict[str, list[dict]] = {}
     index_maps = None
     if getattr(params, "box_source", "depth") == "index":
