@@ -190,6 +190,23 @@ def test_a_thing_boxed_twice_in_a_view_is_folded_back_into_one_object_and_two_la
     assert len(absorb_subsumed([door, beside], 200, apart, share=0.5, support=0.25, same_label_share=0.6)) == 2
 
 
+def test_the_same_label_fold_reads_the_label_the_vote_gives_not_a_merged_objects_first_member():
+    """One view called the exit sign a fire alarm: 2D joins that view's object to the sign's, and
+    the joined object reads "fire alarm" until 2F votes. A second exit-sign object (eight far
+    views, too small to join in 2B) lies wholly inside it and must fold into it."""
+    from splatscan.codebook.build import CodebookParams, associate
+
+    sign, wall = list(range(0, 40)), list(range(200, 260))
+    masks = [entry("a", 1, "fire alarm", sign)]
+    masks += [entry(f"n{k}", 1, "exit sign", sign) for k in range(20)]
+    masks += [entry(f"f{k}", 1, "exit sign", sign[:10]) for k in range(8)]  # far views: under 0.3 x 40
+    masks += [entry(f"w{k}", 1, "door", wall) for k in range(5)]
+    objs = associate(masks, 300, CodebookParams(), {})
+    assert sorted((o.label, len(o.masks)) for o in objs) == [("door", 5), ("exit sign", 29)]
+    unvoted = associate(masks, 300, CodebookParams(absorb_same_label=0.0), {})
+    assert sorted((o.label, len(o.masks)) for o in unvoted) == [("door", 5), ("exit sign", 8), ("exit sign", 21)]
+
+
 def test_semantic_merge_keeps_a_window_out_of_its_door():
     door = list(range(0, 100))
     window = list(range(10, 30))  # a subset of the door's Gaussians

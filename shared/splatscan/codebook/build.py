@@ -480,6 +480,9 @@ def associate(entries: list[MaskEntry], n_gaussians: int, params: CodebookParams
     if "filter2" not in skip:
         objs = _timed(timings, "filter2", filter_low_weight, objs, entries, tau=params.tau_filter2)
     if apart is not None:
+        # the fold's "same label" is the label 2F will give: a 2D merge keeps its first member's
+        # label until then (an exit sign's views joined to one fire-alarm view read "fire alarm")
+        objs = _timed(timings, "voting", vote_labels, objs, entries)
         objs = _timed(timings, "absorb", absorb_subsumed, objs, n_gaussians, apart, share=params.absorb_share,
                       support=params.absorb_support, same_label_share=params.absorb_same_label)
     objs = _timed(timings, "voting", vote_labels, objs, entries)
