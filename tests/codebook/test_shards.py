@@ -103,6 +103,21 @@ def test_sharded_codebook_equals_the_unsharded_one(scan_root, unsharded, tmp_pat
         assert picture.read_bytes().startswith(b"\x89PNG") and (unsharded["out"] / "cleaning.png").is_file()
 
 
+def test_the_merge_draws_cleaning_png_from_the_shards_cleaning_without_classifying_again(scan_root, unsharded,
+                                                                                         tmp_path, monkeypatch):
+    """The splat is classified once, for every shard (clean.npz keeps the isolated ones for the
+    picture): at full size a second classification was a quarter of the merge."""
+    from splatscan.scene import cleaning
+
+    calls = []
+    real = cleaning.classify_gaussians
+    monkeypatch.setattr(cleaning, "classify_gaussians", lambda *a, **k: calls.append(1) or real(*a, **k))
+    got = _run(scan_root, tmp_path / "k2", shards=2)
+    assert len(calls) == 1  # clean_once's; the shards run in their own processes
+    assert _objects(got) == _objects(unsharded)
+    assert (tmp_path / "k2" / "cleaning.png").read_bytes().startswith(b"\x89PNG")
+
+
 def test_the_merge_does_not_depend_on_the_order_the_shards_finish_in(scan_root, tmp_path):
     seen = []
 
@@ -145,6 +160,12 @@ def test_a_shards_result_round_trips_and_a_broken_one_is_named(scan_root, tmp_pa
     assert got.tolist() == keep.tolist() and report == {"kept": 6}
     with pytest.raises(FormatError, match="a cleaning of 10 Gaussians, the splat has 11"):
         shards.read_cleaning(tmp_path / "clean.npz", 11)
+    assert shards.read_cleaning_picture(tmp_path / "clean.npz") is None  # written without isolated
+    isolated = np.arange(10) % 3 == 0
+    shards.write_cleaning(tmp_path / "picture.npz", keep, {"kept": 6}, isolated)
+    got, iso = shards.read_cleaning_picture(tmp_path / "picture.npz")
+    assert (got.tolist(), iso.tolist()) == (keep.tolist(), isolated.tolist())
+    assert shards.read_cleaning(tmp_path / "picture.npz", 10)[0].tolist() == keep.tolist()
 
 
 def test_shards_from_another_scan_version_are_refused(scan_root, tmp_path):

@@ -25,8 +25,8 @@ from pathlib import Path
 import numpy as np
 
 from splatscan.codebook.objects import MaskEntry
-from splatscan.codebook.shards import (Partial, ShardLayout, max_worker_memory_gib, plan_shards, read_partial,
-                                       resolve_k, run_shard)
+from splatscan.codebook.shards import (Partial, ShardLayout, max_worker_memory_gib, plan_shards,
+                                       read_cleaning_picture, read_partial, resolve_k, run_shard)
 from splatscan.errors import InputError
 from splatscan.progress import ProgressFn, no_progress, scaled
 from splatscan.scene import ScanDir
@@ -73,9 +73,9 @@ def clean_once(scan: ScanDir, params, work_dir: Path) -> Path | None:
     from splatscan.codebook.shards import read_geometry, write_cleaning
     from splatscan.scene.cleaning import CleanParams, classify_gaussians
 
-    keep, _, report = classify_gaussians(read_geometry(scan), CleanParams())
+    keep, isolated, report = classify_gaussians(read_geometry(scan), CleanParams())
     path = work_dir / "clean.npz"
-    write_cleaning(path, keep, report)
+    write_cleaning(path, keep, report, isolated)
     return path
 
 
@@ -180,6 +180,8 @@ def run_sharded(scan_root: str | Path, out_root: str | Path, params, progress: P
             raise InputError(f"{scan.root}: the shards returned {[s['shard'] for s in summaries]}, "
                              f"expected one result for each of shards 0..{layout.k - 1}")
         partials = [read_partial(s["partial"]) for s in summaries]
+        saved_cleaning = Path(work) / "clean.npz"  # the shards' own cleaning, when the runner made it once
+        picture = read_cleaning_picture(saved_cleaning) if params.cleans and saved_cleaning.is_file() else None
     for k, p in enumerate(partials):
         if tuple(p.views) != layout.views[k]:
             raise InputError(f"{summaries[k]['partial']}: shard {k} covered other views than this scan's layout "
@@ -199,8 +201,9 @@ def run_sharded(scan_root: str | Path, out_root: str | Path, params, progress: P
     objects = finish_objects(objects, entries, means, len(scan.classes), params, timings, choices)
     progress(0.9, "rendering objects into the test views")
     t0 = time.perf_counter()
-    cleaning = None  # (keep, isolated): for the boxes' index source and cleaning.png
-    if params.cleans:
+    # (keep, isolated): for the boxes' index source and cleaning.png
+    cleaning = picture if picture is not None and picture[0].size == means.shape[0] else None
+    if params.cleans and cleaning is None:
         from splatscan.codebook.shards import read_geometry
         from splatscan.scene.cleaning import CleanParams, classify_gaussians
 

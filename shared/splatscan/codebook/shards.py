@@ -286,10 +286,12 @@ def run_shard(scan_root: str | Path, work_dir: str | Path, params, k: int,
     return summary
 
 
-def write_cleaning(path: str | Path, keep: np.ndarray, report: dict) -> None:
-    """The splat's cleaning (``classify_gaussians``' keep [N] bool and report), for the shards."""
+def write_cleaning(path: str | Path, keep: np.ndarray, report: dict, isolated: np.ndarray | None = None) -> None:
+    """The splat's cleaning (``classify_gaussians``' keep [N] bool, report and, for the merge's
+    cleaning.png, isolated [N] bool), for the shards."""
+    extra = {} if isolated is None else {"isolated": np.packbits(isolated)}
     np.savez(path, keep=np.packbits(keep), n=np.int64(keep.size),
-             report=np.frombuffer(json.dumps(report).encode(), np.uint8))
+             report=np.frombuffer(json.dumps(report).encode(), np.uint8), **extra)
 
 
 def read_cleaning(path: str | Path, n: int) -> tuple[np.ndarray, dict]:
@@ -304,6 +306,20 @@ def read_cleaning(path: str | Path, n: int) -> tuple[np.ndarray, dict]:
         raise FormatError(Path(path), f"a cleaning of {keep.size} Gaussians, the splat has {n}",
                           hint="gaussians.ply changed since; run the codebook again")
     return keep, report
+
+
+def read_cleaning_picture(path: str | Path) -> tuple[np.ndarray, np.ndarray] | None:
+    """(keep, isolated) of a ``write_cleaning`` file that holds both; None if it has no
+    ``isolated`` or cannot be read (the merge then classifies the splat again)."""
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            if "isolated" not in z.files:
+                return None
+            n = int(z["n"])
+            return (np.unpackbits(z["keep"], count=n).astype(bool),
+                    np.unpackbits(z["isolated"], count=n).astype(bool))
+    except Exception:  # a picture is not worth failing the merge over: it is made again
+        return None
 
 
 def _peak_rss_gib() -> float:
