@@ -201,10 +201,32 @@ def test_the_same_label_fold_reads_the_label_the_vote_gives_not_a_merged_objects
     masks += [entry(f"n{k}", 1, "exit sign", sign) for k in range(20)]
     masks += [entry(f"f{k}", 1, "exit sign", sign[:10]) for k in range(8)]  # far views: under 0.3 x 40
     masks += [entry(f"w{k}", 1, "door", wall) for k in range(5)]
-    objs = associate(masks, 300, CodebookParams(), {})
+    objs = associate(masks, 300, CodebookParams(fold_cell=0.0), {})  # on the Gaussians: no means needed
     assert sorted((o.label, len(o.masks)) for o in objs) == [("door", 5), ("exit sign", 29)]
-    unvoted = associate(masks, 300, CodebookParams(absorb_same_label=0.0), {})
+    unvoted = associate(masks, 300, CodebookParams(absorb_same_label=0.0, fold_cell=0.0), {})
     assert sorted((o.label, len(o.masks)) for o in unvoted) == [("door", 5), ("exit sign", 8), ("exit sign", 21)]
+
+
+def test_fold_cells_join_two_views_sets_of_one_doubled_surface_and_keep_the_next_door_apart():
+    """A door's front copy (z = 0) and back copy (z = 3 cm), as a trained splat doubles a
+    surface: some views select one, some the other, so the two objects share no Gaussian. On
+    20 cm cells they are one; the next door, 1.2 m along, shares no cell."""
+    from splatscan.codebook.spatial_merge import gaussian_cells
+
+    xs, ys = np.meshgrid(np.linspace(0.0, 0.9, 10), np.linspace(0.0, 2.0, 21))
+    face = np.stack([xs.ravel(), ys.ravel(), np.zeros(xs.size)], 1)
+    means = np.concatenate([face, face + [0.0, 0.0, 0.03], face + [1.2, 0.0, 0.0]]).astype(np.float32)
+    n = face.shape[0]
+    front = CodebookObject("door", list(range(0, 30)), np.arange(0, n))
+    back = CodebookObject("door", list(range(30, 45)), np.arange(n, 2 * n))
+    next_door = CodebookObject("door", list(range(45, 60)), np.arange(2 * n, 3 * n))
+    apart = [np.zeros(0, np.int64) for _ in range(60)]
+    objs = [front, back, next_door]
+    kw = dict(share=0.5, support=0.25, same_label_share=0.6)
+    assert len(absorb_subsumed(objs, 3 * n, apart, **kw)) == 3
+    out = absorb_subsumed(objs, 3 * n, apart, cells=gaussian_cells(means, 0.2), **kw)
+    assert [o.masks for o in out] == [list(range(0, 45)), list(range(45, 60))]
+    assert out[0].gaussians.tolist() == list(range(2 * n))  # the Gaussians, not the cells, are joined
 
 
 def test_semantic_merge_keeps_a_window_out_of_its_door():

@@ -39,7 +39,7 @@ from splatscan.codebook.projection import GaussianIndex, project_centres
 from splatscan.codebook.rims import restore_rims
 from splatscan.codebook.semantic_merge import semantic_merge
 from splatscan.codebook.separation import same_label_only, separate_masks
-from splatscan.codebook.spatial_merge import absorb_subsumed, spatial_merge
+from splatscan.codebook.spatial_merge import absorb_subsumed, gaussian_cells, spatial_merge
 from splatscan.codebook.voting import vote_labels
 from splatscan.codebook.weights import filter_low_weight
 from splatscan.errors import InputError
@@ -61,7 +61,7 @@ PRESETS: dict[str, dict] = {
     "default": {},
     "paper": {"depth_min_opacity": 0.0, "clean": "off", "object_filter": "paper", "separate_in_view": False,
               "spatial_linkage": "single", "absorb_share": 0.0, "core_jump": 0.0, "core_erode": 0.0,
-              "nested_ratio": 0.0, "support_share": 0.0, "absorb_same_label": 0.0,
+              "nested_ratio": 0.0, "support_share": 0.0, "absorb_same_label": 0.0, "fold_cell": 0.0,
               "outlier_min_cluster_fraction": 0.0, "outlier_max_points": 0},
 }
 
@@ -156,6 +156,10 @@ class CodebookParams:
     """After 2E (ours; 0 = off, the paper's): an object with more than this share of its Gaussians inside a
     same-label object with more masks is folded into it, even when a view detected both (one
     thing boxed twice, whole and part, split in 2B)."""
+    fold_cell: float = 0.2
+    """The folding (ours; 0 = on the Gaussians themselves): containment measured on the cubic
+    cells of this edge (metres) that the objects' Gaussians occupy. Views of a doubled or
+    thickened surface select different Gaussians of it, which share cells."""
     # -- 3A: object filtering ------------------------------------------------------------------
     object_filter: Literal["auto", "paper", "on", "off"] = "auto"
     """"auto": tau_object above object_filter_classes classes or when a typical mask's object has
@@ -226,8 +230,8 @@ class CodebookParams:
                 raise InputError(f"{name} = {v}: must be in [0, 1]")
         if self.depth_window < 1 or self.depth_window % 2 == 0:
             raise InputError(f"depth_window = {self.depth_window}: must be an odd positive integer")
-        if self.depth_cap < 0 or self.depth_floor < 0:
-            raise InputError("depth_cap and depth_floor must be >= 0")
+        if self.depth_cap < 0 or self.depth_floor < 0 or self.fold_cell < 0:
+            raise InputError("depth_cap, depth_floor and fold_cell must be >= 0")
         try:
             object.__setattr__(self, "depth_min_opacity", parse_min_opacity(self.depth_min_opacity))
         except InputError as exc:
@@ -452,7 +456,7 @@ def collect_masks(scan: ScanDir, means: np.ndarray, params: CodebookParams,
 # ---- the pipeline ----------------------------------------------------------------------------
 
 def associate(entries: list[MaskEntry], n_gaussians: int, params: CodebookParams,
-              timings: dict) -> list[CodebookObject]:
+              timings: dict, means: np.ndarray | None = None) -> list[CodebookObject]:
     """Steps 2B-2F (or GAGA's association + 2F) on the collected masks, with each object's
     confidence: the part of the codebook that works on one set of views (a shard's, or all)."""
     if params.method == "gaga":
@@ -483,8 +487,15 @@ def associate(entries: list[MaskEntry], n_gaussians: int, params: CodebookParams
         # the fold's "same label" is the label 2F will give: a 2D merge keeps its first member's
         # label until then (an exit sign's views joined to one fire-alarm view read "fire alarm")
         objs = _timed(timings, "voting", vote_labels, objs, entries)
+        cells = None
+        if params.fold_cell > 0:
+            if means is None:
+                raise ValueError("fold_cell > 0: associate needs the Gaussians' means")
+            cells = gaussian_cells(means, params.fold_cell)
         objs = _timed(timings, "absorb", absorb_subsumed, objs, n_gaussians, apart, share=params.absorb_share,
-                      support=params.absorb_support, same_label_share=params.absorb_same_label)
+                      support=params.absorb_support, same_label_share=params.absorb_same_label, cells=cells)
+        if "filter2" not in skip:  # a folded object brings its spill: weigh the joined masks as 2E does
+            objs = _timed(timings, "filter2", filter_low_weight, objs, entries, tau=params.tau_filter2)
     objs = _timed(timings, "voting", vote_labels, objs, entries)
     objs = _timed(timings, "rims", restore_rims, objs, entries, tau=params.tau_filter2)
     return with_confidence(objs, entries)
@@ -517,7 +528,7 @@ def finish_objects(objs: list[CodebookObject], entries: list[MaskEntry], means: 
 def build_objects(entries: list[MaskEntry], means: np.ndarray, n_classes: int, params: CodebookParams,
                   timings: dict, choices: dict | None = None) -> list[CodebookObject]:
     """Steps 2B-3B (or GAGA's association + 2F): ``associate`` then ``finish_objects``."""
-    objs = associate(entries, means.shape[0], params, timings)
+    objs = associate(entries, means.shape[0], params, timings, means)
     return finish_objects(objs, entries, means, n_classes, params, timings, choices)
 
 

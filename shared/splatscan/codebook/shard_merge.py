@@ -190,7 +190,7 @@ def run_sharded(scan_root: str | Path, out_root: str | Path, params, progress: P
     progress(0.8, f"merging {layout.k} shards")
     means = read_means(scan)
     entries = global_entries(layout, partials, views)
-    objects = associate(entries, means.shape[0], params, timings)
+    objects = associate(entries, means.shape[0], params, timings, means)
     timings["shard_merge"] = time.perf_counter() - t0  # reading the shards' masks, 2B-2F
     choices: dict = {"clean": summaries[0].get("clean"),
                      "shards": {**layout.to_dict(), "requested": params.shards,

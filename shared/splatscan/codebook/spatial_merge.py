@@ -15,14 +15,27 @@ from splatscan.codebook.separation import conflicting_objects
 LINKAGES = ("group", "single")
 
 
-def _intersections(objects: Sequence[CodebookObject], n_gaussians: int):
-    """([n] Gaussian counts, the [n, n] intersection sizes as COO) of the objects."""
+def _intersections(objects: Sequence[CodebookObject], n_gaussians: int, cells: np.ndarray | None = None):
+    """([n] Gaussian counts, the [n, n] intersection sizes as COO) of the objects; with
+    ``cells`` ([N] int64 cell of each Gaussian, ``gaussian_cells``) counts of the cells their
+    Gaussians occupy instead."""
     n = len(objects)
-    sizes = np.array([o.gaussians.size for o in objects], np.int64)
+    sets = [o.gaussians for o in objects] if cells is None else [int_sets.unique(cells[o.gaussians]) for o in objects]
+    width = n_gaussians if cells is None else (int(cells.max()) + 1 if cells.size else 1)
+    sizes = np.array([g.size for g in sets], np.int64)
     rows = np.repeat(np.arange(n), sizes)
-    cols = np.concatenate([o.gaussians for o in objects]) if n else np.zeros(0, np.int64)
-    member = csr_matrix((np.ones(rows.size, np.int32), (rows, cols)), shape=(n, n_gaussians))
+    cols = np.concatenate(sets) if n else np.zeros(0, np.int64)
+    member = csr_matrix((np.ones(rows.size, np.int32), (rows, cols)), shape=(n, width))
     return sizes, (member @ member.T).tocoo()
+
+
+def gaussian_cells(means: np.ndarray, size: float) -> np.ndarray:
+    """[N] int64: the cubic cell of edge ``size`` (metres) each Gaussian's centre lies in. Two
+    views of one surface select different Gaussians of it (a doubled surface, densified
+    copies) that share cells."""
+    q = np.floor((means - means.min(axis=0)) / size).astype(np.int64)
+    dims = q.max(axis=0) + 1
+    return (q[:, 0] * dims[1] + q[:, 1]) * dims[2] + q[:, 2]
 
 
 def overlap_edges(objects: Sequence[CodebookObject], n_gaussians: int, *,
@@ -122,7 +135,8 @@ def _constrained_components(n: int, a: np.ndarray, b: np.ndarray, strength: np.n
 
 
 def absorb_subsumed(objects: Sequence[CodebookObject], n_gaussians: int, apart: Sequence[np.ndarray], *,
-                    share: float = 0.5, support: float = 0.25, same_label_share: float = 0.0) -> list[CodebookObject]:
+                    share: float = 0.5, support: float = 0.25, same_label_share: float = 0.0,
+                    cells: np.ndarray | None = None) -> list[CodebookObject]:
     """Ours, after 2E: fold into a container each object that is one of its label-confused views.
 
     2D merges only objects that overlap both ways, so an object made of the few views in which
@@ -140,7 +154,7 @@ def absorb_subsumed(objects: Sequence[CodebookObject], n_gaussians: int, apart: 
     n = len(objects)
     if n < 2:
         return list(objects)
-    sizes, inter = _intersections(objects, n_gaussians)
+    sizes, inter = _intersections(objects, n_gaussians, cells)
     n_masks = np.array([len(o.masks) for o in objects], np.int64)
     conflicts = conflicting_objects([o.masks for o in objects], apart)
     best: dict[int, tuple[float, int, int]] = {}  # inner -> (share, container's masks, -container)
