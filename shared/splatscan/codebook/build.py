@@ -492,10 +492,16 @@ def associate(entries: list[MaskEntry], n_gaussians: int, params: CodebookParams
             if means is None:
                 raise ValueError("fold_cell > 0: associate needs the Gaussians' means")
             cells = gaussian_cells(means, params.fold_cell)
+        masks_of = {min(o.masks): len(o.masks) for o in objs if o.masks}
         objs = _timed(timings, "absorb", absorb_subsumed, objs, n_gaussians, apart, share=params.absorb_share,
                       support=params.absorb_support, same_label_share=params.absorb_same_label, cells=cells)
         if "filter2" not in skip:  # a folded object brings its spill: weigh the joined masks as 2E does
-            objs = _timed(timings, "filter2", filter_low_weight, objs, entries, tau=params.tau_filter2)
+            # (only the joined ones: 2E's filter leaves an object it already filtered as it is)
+            joined = [k for k, o in enumerate(objs) if o.masks and masks_of.get(min(o.masks)) != len(o.masks)]
+            weighed = _timed(timings, "filter2", filter_low_weight, [objs[k] for k in joined], entries,
+                             tau=params.tau_filter2)
+            for k, o in zip(joined, weighed):
+                objs[k] = o
     objs = _timed(timings, "voting", vote_labels, objs, entries)
     objs = _timed(timings, "rims", restore_rims, objs, entries, tau=params.tau_filter2)
     return with_confidence(objs, entries)
