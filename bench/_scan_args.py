@@ -22,15 +22,21 @@ def scan_from_arguments(args: argparse.Namespace) -> Path:
 
     root = args.work / f"{args.preset}-{args.size}-s{args.seed}"
     if not synthesis_complete(root):
-        generate_scan(root, preset=args.preset, size=args.size, seed=args.seed, contact_sheet=False)
+        generate_scan(root, preset=args.preset, size=args.size, seed=args.seed, contact_sheet=False, resume=True)
     return root
 
 
 def synthesis_complete(root: Path) -> bool:
     """Whether ROOT holds a finished synthetic scan; an interrupted one (scan.json is written
-    first, synth_summary.json last) is removed, to be generated again."""
-    if (root / "synth_summary.json").is_file():
+    first, synth_summary.json last) is removed, to be generated again, unless its journal lets
+    ``generate_scan(..., resume=True)`` continue it."""
+    from splatscan.synthetic.generate import JOURNAL
+
+    if (root / "synth_summary.json").is_file() and not (root / JOURNAL).is_file():
         return True
+    if (root / JOURNAL).is_file():
+        print(f"{root}: an unfinished synthesis: resuming it", flush=True)
+        return False
     if root.exists():
         import shutil
 

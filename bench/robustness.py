@@ -295,7 +295,8 @@ def main() -> None:
                 root = args.work / f"{preset}-{args.size}-s{seed}"
                 if not synthesis_complete(root):
                     print(f"generating {root}", flush=True)
-                    generate_scan(root, preset=preset, size=args.size, seed=seed, noise=args.noise, contact_sheet=False)
+                    generate_scan(root, preset=preset, size=args.size, seed=seed, noise=args.noise, contact_sheet=False,
+                                  resume=True)
                 scans.append(ScanDir(root))
     doc = json.loads(args.results.read_text()) if args.results.is_file() else {}
     doc.setdefault("runs", {})

@@ -165,7 +165,7 @@ def main() -> None:
     scan = args.work / f"{args.preset}-{args.size}-s{args.seed}"
     if not (scan / "synth_summary.json").is_file():
         subprocess.run([sys.executable, "-m", "splatscan", "synth", "--out", str(scan), "--preset", args.preset,
-                        "--size", args.size, "--seed", str(args.seed), "--overwrite"], check=True)
+                        "--size", args.size, "--seed", str(args.seed), "--resume"], check=True)
     gaussians = json.loads((scan / "synth_summary.json").read_text())["gaussians"]
     name = f"{args.preset}_{args.size}"
     doc = json.loads(args.out.read_text()) if args.out.is_file() else {}

@@ -22,6 +22,9 @@ def synth(
                                   "(floaters, haze, doubled surfaces, oversized blobs, fringes at realistic rates) | "
                                   "heavy (a stress level); docs/artifacts.md."),
     overwrite: bool = typer.Option(False, help="Write into a folder that already holds a scan."),
+    resume: bool = typer.Option(False, help="Continue an interrupted synthesis in --out (the same arguments): the "
+                                "splat and the views already written are kept, the rest rendered; a finished "
+                                "scan is left as it is."),
     contact_sheet: bool = typer.Option(True, help="Write contact_sheet.png (RGB, gt masks, noisy masks)."),
     rescan_of: Path = typer.Option(None, "--rescan-of", help="A synthetic scan to capture again: the same building "
                                    "(its preset and size; --preset/--size are ignored), a new flight, a random "
@@ -55,7 +58,7 @@ def synth(
             preset, size = plan.base_meta["preset"], plan.base_meta["size"]
         summary = generate_scan(out, preset=preset, size=size, seed=seed, noise=noise, overwrite=overwrite,
                                 artifacts=artifacts, rescan=plan, violations=violations or None,
-                                contact_sheet=contact_sheet,
+                                contact_sheet=contact_sheet, resume=resume,
                                 progress=lambda f, m="": bar.update(task, completed=f, description=m or "synth"))
     t = Table(title=f"{summary['name']} -> {summary['scan']}", show_header=False)
     t.add_column(style="bold")

@@ -15,6 +15,12 @@ Ground truth comes from exact ray casting against the primitives, never from the
   and ``"obox"`` (world frame) for the register's evaluation (extra keys).
 - ``gt/rooms.json``: the storeys and the rooms' free-floor polygons (``synthetic.rooms``).
 - ``gt/test_views.txt``: every 10th timestep (seeded offset), all 8 views of it.
+
+``resume=True`` continues an interrupted synthesis in the same folder: ``synth_progress.jsonl``
+records the splat once it is written and then each view as it is finished, so a rerun with the
+same arguments skips both and renders only the views not yet recorded (every view's randomness
+is seeded by its index, so the result is the same as one uninterrupted run). The journal is
+removed once ``synth_summary.json`` is written.
 """
 
 from __future__ import annotations
@@ -36,6 +42,7 @@ from splatscan.synthetic.scenes import SyntheticScene, build_scene
 
 TEST_EVERY = 10  # one timestep in ten is a test timestep (all 8 of its views)
 GENERATOR = "splatscan-synthetic/1"
+JOURNAL = "synth_progress.jsonl"
 
 
 def min_instance_pixels(width: int, height: int) -> int:
@@ -87,7 +94,7 @@ def _test_frames(n_frames: int, seed: int) -> set[int]:
 def generate_scan(out_dir: str | Path, preset: str = "corridor", size: str = "small", seed: int = 0,
                   noise: str = "paper", progress: ProgressFn | None = None, *, contact_sheet: bool = True,
                   overwrite: bool = False, artifacts: str = "none", rescan=None,
-                  violations: str | dict | None = None) -> dict:
+                  violations: str | dict | None = None, resume: bool = False) -> dict:
     """Write a synthetic scan to ``out_dir`` and return a JSON-serialisable summary.
 
     ``artifacts`` (none | trained | heavy, ``splatscan.synthetic.artifacts``) adds what a trained
@@ -96,7 +103,10 @@ def generate_scan(out_dir: str | Path, preset: str = "corridor", size: str = "sm
 
     ``rescan`` (a ``splatscan.synthetic.rescan.RescanPlan``) writes a second capture of a base
     scan's building instead: its changed scene and new trajectory, the Gaussians and cameras in
-    the plan's random similarity frame, and gt/changes.json (docs/rescans.md)."""
+    the plan's random similarity frame, and gt/changes.json (docs/rescans.md).
+
+    ``resume``: continue the synthesis an earlier call with the same arguments left unfinished
+    in ``out_dir`` (see the module's docstring); a finished one is returned as it is."""
     from splatscan.synthetic.artifacts import add_artifacts, artifact_spec
 
     progress = progress or no_progress
@@ -118,7 +128,6 @@ def generate_scan(out_dir: str | Path, preset: str = "corridor", size: str = "sm
                 raise InputError("--violations plants into a fresh scene, not a rescan")
             scene, planted = plant(preset, size, seed, planted_counts)
     timings["scene"] = time.perf_counter() - t_start
-    _clear_previous(Path(out_dir), overwrite)
     meta = {"generator": GENERATOR, "preset": preset, "size": size, "seed": int(seed), "noise": cfg.name,
             "depth_no_surface": "inf", "artifacts": art.name}
     scan_name = f"synthetic-{preset}-{size}-s{seed}"
@@ -128,12 +137,25 @@ def generate_scan(out_dir: str | Path, preset: str = "corridor", size: str = "sm
     if rescan is not None:
         meta["rescan_of"] = {"name": rescan.base_name, **rescan.base_meta}
         scan_name = f"synthetic-{preset}-{size}-s{rescan.base_meta['seed']}-rescan-s{seed}"
-    scan = ScanDir.create(out_dir, scan_name, scene.classes,
-                          extra={"synthetic": meta}, exist_ok=overwrite)
+    journal = _read_journal(Path(out_dir), meta) if resume else None
+    if journal is not None and journal.get("finished"):
+        progress(1.0, "done (already finished)")
+        return journal["finished"]
+    if journal is None:
+        _clear_previous(Path(out_dir), overwrite or resume)
+        scan = ScanDir.create(out_dir, scan_name, scene.classes,
+                              extra={"synthetic": meta}, exist_ok=overwrite or resume)
+    else:
+        scan = ScanDir(out_dir)
     root = scan.root
     gt = root / "gt"
     for sub in ("images", "masks", "gt/instances", "gt/association", "gt/depth"):
         (root / sub).mkdir(parents=True, exist_ok=True)
+    if journal is not None:
+        progress(0.05, f"resuming: {len(journal['views'])}/{len(scene.cameras)} views already rendered")
+        splat = journal["splat"]
+        return _render_views(scene, scan, cfg, meta, seed, rescan, splat, journal["views"], contact_sheet,
+                             progress, t_start, timings)
 
     progress(0.02, "sampling Gaussians")
     t0 = time.perf_counter()
@@ -187,46 +209,49 @@ def generate_scan(out_dir: str | Path, preset: str = "corridor", size: str = "sm
     test_frames = _test_frames(len(scene.frames), seed)
     test_views = [c.name for i, c in enumerate(scene.cameras) if (i // 8) in test_frames]
     (gt / "test_views.txt").write_text("".join(v + "\n" for v in test_views))
-    test_set = set(test_views)
+    splat = {"gaussians": n_gaussians, "floaters": n_floaters, "artifacts_added": artifact_counts,
+             "seconds": round(timings["gaussians"], 3)}
+    with open(root / JOURNAL, "w") as f:
+        f.write(json.dumps({"meta": meta, "splat": splat}) + "\n")
+    return _render_views(scene, scan, cfg, meta, seed, rescan, splat, {}, contact_sheet, progress, t_start, timings)
 
+
+def _render_views(scene: SyntheticScene, scan: ScanDir, cfg, meta: dict, seed: int, rescan, splat: dict,
+                  done: dict[str, dict], contact_sheet: bool, progress: ProgressFn, t_start: float,
+                  timings: dict) -> dict:
+    """Render every view not in ``done`` (the journal's records), append each one's record to
+    the journal, then write gt/boxes.json, the contact sheet and synth_summary.json."""
+    root, gt = scan.root, scan.root / "gt"
+    timings.setdefault("gaussians", splat["seconds"])
+    test_set = set((gt / "test_views.txt").read_text().split())
     t0 = time.perf_counter()
-    boxes: dict[str, list[dict]] = {}
+    n = len(scene.cameras)
+    records = dict(done)
+    with open(root / JOURNAL, "a") as journal:
+        for k, cam in enumerate(scene.cameras):
+            if cam.name in records:
+                continue
+            records[cam.name] = _render_one(scene, scan, cfg, seed, rescan, k, cam, cam.name in test_set)
+            journal.write(json.dumps({"view": cam.name, **records[cam.name]}) + "\n")
+            journal.flush()
+            if k % 8 == 7 or k == n - 1:
+                progress(0.05 + 0.9 * (k + 1) / n, f"rendered {k + 1}/{n} views")
+    boxes = {v: r["boxes"] for v, r in records.items() if "boxes" in r}
+    (gt / "boxes.json").write_text(json.dumps({c.name: boxes[c.name] for c in scene.cameras if c.name in boxes}))
     stats = Counter()
     seen_objects: set[int] = set()
-    sheet_views = _sheet_views(scene.cameras, test_views)
-    sheet_panels = []
-    n = len(scene.cameras)
-    for k, cam in enumerate(scene.cameras):
-        img, depth, obj_map = render_view(scene, cam, np.random.default_rng([int(seed), 9, k]))
-        Image.fromarray(img).save(root / "images" / f"{cam.name}.png", compress_level=1)
-        np.save(gt / "depth" / f"{cam.name}.npy", depth if rescan is None else depth * np.float32(rescan.frame_scale))
-        insts = instances_of(scene, obj_map, min_instance_pixels(cam.width, cam.height))
-        gt_masks = ViewMasks(cam.name, cam.width, cam.height,
-                             [MaskRecord.from_mask(i.id, i.label, i.mask) for i in insts])
-        gt_masks.write(gt / "instances" / f"{cam.name}.json")
-        res = noisy_masks(cam.name, insts, depth, scene.classes, cfg, view_rng(seed, cam.name, cfg.name))
-        scan.write_masks(res.masks)
-        if cam.name in test_set:
-            res.association.write(gt / "association" / f"{cam.name}.json")
-            boxes[cam.name] = [{"label": i.label, "bbox": r.bbox, "object": i.id}
-                               for i, r in zip(insts, gt_masks.masks)]
-        if cam.name in sheet_views:
-            sheet_panels.append((cam.name, img, insts, res.masks))
-        seen_objects.update(i.id for i in insts)
-        stats["gt_instances"] += res.n_true
-        stats["missed"] += res.n_missed
-        stats["false_positives"] += res.n_false_positive
-        stats["confused"] += res.n_confused
-        stats["masks"] += len(res.masks.masks)
-        if k % 8 == 7 or k == n - 1:
-            progress(0.05 + 0.9 * (k + 1) / n, f"rendered {k + 1}/{n} views")
-    (gt / "boxes.json").write_text(json.dumps(boxes))
+    for r in records.values():
+        stats.update(r["stats"])
+        seen_objects.update(r["objects"])
     timings["views"] = time.perf_counter() - t0
 
-    if contact_sheet and sheet_panels:
+    test_views = [c.name for c in scene.cameras if c.name in test_set]
+    if contact_sheet:
         from splatscan.synthetic.contact_sheet import write_contact_sheet
 
-        write_contact_sheet(root / "contact_sheet.png", sheet_panels)
+        sheet = [c.name for c in scene.cameras if c.name in _sheet_views(scene.cameras, test_views)]
+        write_contact_sheet(root / "contact_sheet.png", [_sheet_panel(scan, v) for v in sheet])
+    spec = scene.size
     steps = np.linalg.norm(np.diff([f.position[:2] for f in scene.frames], axis=0), axis=1)
     per_class = Counter(o.label for o in scene.objects)
     detected = stats["gt_instances"] - stats["missed"]
@@ -235,7 +260,7 @@ def generate_scan(out_dir: str | Path, preset: str = "corridor", size: str = "sm
         "frames": len(scene.frames), "views": n, "image_size": spec.image_size, "test_views": len(test_views),
         "objects": len(scene.objects), "objects_seen": len(seen_objects),
         "objects_per_class": {c: per_class.get(c, 0) for c in scene.classes},
-        "gaussians": n_gaussians, "floaters": n_floaters, "artifacts_added": artifact_counts,
+        "gaussians": splat["gaussians"], "floaters": splat["floaters"], "artifacts_added": splat["artifacts_added"],
         "gt_instances": stats["gt_instances"], "masks": stats["masks"],
         "miss_rate": stats["missed"] / max(1, stats["gt_instances"]),
         "false_positive_rate": stats["false_positives"] / max(1, stats["masks"]),
@@ -246,8 +271,76 @@ def generate_scan(out_dir: str | Path, preset: str = "corridor", size: str = "sm
     }
     summary["timings_s"]["total"] = round(time.perf_counter() - t_start, 3)
     (root / "synth_summary.json").write_text(json.dumps(summary, indent=1))
+    (root / JOURNAL).unlink(missing_ok=True)
     progress(1.0, "done")
     return summary
+
+
+def _render_one(scene: SyntheticScene, scan: ScanDir, cfg, seed: int, rescan, k: int, cam: Camera,
+                is_test: bool) -> dict:
+    """Render view ``k`` and write its files; -> its journal record (counts, objects seen, boxes)."""
+    root, gt = scan.root, scan.root / "gt"
+    img, depth, obj_map = render_view(scene, cam, np.random.default_rng([int(seed), 9, k]))
+    Image.fromarray(img).save(root / "images" / f"{cam.name}.png", compress_level=1)
+    np.save(gt / "depth" / f"{cam.name}.npy", depth if rescan is None else depth * np.float32(rescan.frame_scale))
+    insts = instances_of(scene, obj_map, min_instance_pixels(cam.width, cam.height))
+    gt_masks = ViewMasks(cam.name, cam.width, cam.height,
+                         [MaskRecord.from_mask(i.id, i.label, i.mask) for i in insts])
+    gt_masks.write(gt / "instances" / f"{cam.name}.json")
+    res = noisy_masks(cam.name, insts, depth, scene.classes, cfg, view_rng(seed, cam.name, cfg.name))
+    scan.write_masks(res.masks)
+    record = {"objects": sorted({i.id for i in insts}),
+              "stats": {"gt_instances": res.n_true, "missed": res.n_missed, "false_positives": res.n_false_positive,
+                        "confused": res.n_confused, "masks": len(res.masks.masks)}}
+    if is_test:
+        res.association.write(gt / "association" / f"{cam.name}.json")
+        record["boxes"] = [{"label": i.label, "bbox": r.bbox, "object": i.id} for i, r in zip(insts, gt_masks.masks)]
+    return record
+
+
+def _sheet_panel(scan: ScanDir, view: str) -> tuple:
+    """A contact-sheet row read back from the files written: image, true instances, noisy masks."""
+    gt = ViewMasks.read(scan.root / "gt" / "instances" / f"{view}.json", need_score=False)
+    insts = [Instance(m.id, m.label, m.decode()) for m in gt.masks]
+    img = np.asarray(Image.open(scan.root / "images" / f"{view}.png").convert("RGB"))
+    return view, img, insts, scan.read_masks(view)
+
+
+def _read_journal(root: Path, meta: dict) -> dict | None:
+    """What an earlier synthesis with the same ``meta`` left in ``root``: {"splat", "views"},
+    {"finished": summary} when it ended, or None when there is nothing to resume from (an empty
+    folder, or one whose journal ends before the splat was written)."""
+    from splatscan.errors import InputError
+
+    if not (root / "scan.json").is_file():
+        return None
+    try:
+        old = json.loads((root / "scan.json").read_text()).get("synthetic")
+    except (OSError, json.JSONDecodeError, AttributeError):
+        old = None
+    if old != meta:
+        raise InputError(f"{root}: --resume continues a synthesis with the same arguments, but this folder holds "
+                         f"{'no synthetic scan' if old is None else 'one made with ' + json.dumps(old)}; "
+                         "use another folder, or --overwrite to start again")
+    if (root / "synth_summary.json").is_file() and not (root / JOURNAL).is_file():
+        return {"finished": json.loads((root / "synth_summary.json").read_text())}
+    if not (root / JOURNAL).is_file():
+        return None
+    lines = (root / JOURNAL).read_text().splitlines()
+    try:
+        head = json.loads(lines[0]) if lines else {}
+    except json.JSONDecodeError:
+        head = {}
+    if "splat" not in head:
+        return None
+    views = {}
+    for line in lines[1:]:
+        try:
+            rec = json.loads(line)
+        except json.JSONDecodeError:  # the line being written when the run stopped
+            continue
+        views[rec.pop("view")] = rec
+    return {"splat": head["splat"], "views": views}
 
 
 def _clear_previous(root: Path, overwrite: bool) -> None:
