@@ -32,7 +32,7 @@ from splatscan.scene.cleaning import CleanParams, classify_gaussians  # noqa: E4
 RESULTS = Path(__file__).resolve().parent / "results" / "variants.json"
 # what the depth pass and 2A read: variants equal on these share one 2A pass
 FIRST_PASS = ("clean", "depth_min_opacity", "depth_pass", "depth_window", "depth_cap", "depth_floor", "core_jump",
-              "core_erode", "method", "box_source")
+              "core_support", "core_erode", "method", "box_source")
 
 
 def parse_variant(text: str) -> tuple[str, CodebookParams]:

@@ -124,3 +124,37 @@ def test_index_boxes_render_the_cleaned_splat(floater_scan, tmp_path, monkeypatc
     by_index = json.loads((tmp_path / "index" / "detections.json").read_text())
     for v in views:
         assert {d["object"] for d in by_index[v]} == {d["object"] for d in by_depth[v]} != set()
+
+
+def _wall_with_a_floater_swarm(seed=0, opacity=(0.85, 0.95)):
+    """A 4 m x 2.5 m wall tiled by Gaussians 2 cm apart, and 600 translucent floaters in a thin
+    tube along a camera path 1.5 m in front of it: dense enough that a floater's nearest
+    neighbours are other floaters (the k-NN isolation test alone keeps 40 % of them). A swarm
+    denser still (1500 in this tube at opacity 0.15-0.6) holds as much opacity as a surface and
+    is kept: no local test tells it from one."""
+    rng = np.random.default_rng(seed)
+    u, v = np.meshgrid(np.arange(0, 4, 0.02), np.arange(0, 2.5, 0.02))
+    wall = np.stack([u.ravel(), v.ravel(), np.zeros(u.size)], 1)
+    n = 600
+    path = np.stack([rng.uniform(0, 4, n), 1.25 + rng.normal(0, 0.06, n), 1.5 + rng.normal(0, 0.06, n)], 1)
+    pts = np.concatenate([wall, path])
+    m = len(pts)
+    scales = np.concatenate([np.full((len(wall), 3), 0.012), rng.uniform(0.005, 0.02, (n, 1)) * np.ones((1, 3))])
+    opac = np.concatenate([rng.uniform(*opacity, len(wall)), rng.uniform(0.05, 0.35, n)])
+    gs = GaussianScene.from_activated(pts, scales, np.tile([1, 0, 0, 0], (m, 1)), opac, np.full((m, 3), 0.6))
+    return gs, len(wall)
+
+
+def test_the_support_test_removes_floaters_that_crowd_together_along_the_path_and_no_surface():
+    gs, n_wall = _wall_with_a_floater_swarm()
+    keep_knn, _ = surface_gaussians(gs, CleanParams(min_support=0.0))  # the k-NN isolation test alone
+    keep, report = surface_gaussians(gs)
+    assert keep_knn[n_wall:].mean() > 0.3  # most of the swarm survives isolation on k-NN distances
+    assert keep[n_wall:].mean() < 0.05 and keep[:n_wall].all()
+    assert report["unsupported"] >= 0.3 * 600 and report["faint"] + report["isolated"] == (~keep).sum()
+
+
+def test_the_support_test_is_relative_a_translucent_wall_keeps_its_gaussians():
+    gs, n_wall = _wall_with_a_floater_swarm(opacity=(0.2, 0.35))  # glass-like: every Gaussian translucent
+    keep, _ = surface_gaussians(gs)
+    assert keep[:n_wall].all() and keep[n_wall:].mean() < 0.5

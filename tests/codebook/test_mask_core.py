@@ -94,3 +94,19 @@ def test_an_object_without_bands_is_unchanged():
     masks = [MaskEntry("v", 1, "door", 1.0, 1.0, np.array([1, 2], np.int32))]
     obj = CodebookObject("door", [0], np.array([1, 2], np.int64))
     assert restore_rims([obj], masks, tau=0.3)[0] is obj
+
+
+def test_a_floater_patch_wider_than_the_object_does_not_make_the_object_spill():
+    """A translucent floater near the camera renders as a wide patch of near depth over most
+    of a mask; only the object behind has Gaussian centres at its rendered depth."""
+    depth = np.full((60, 80), 3.0)  # the object, 3 m away, fills the mask's box
+    depth[10:50, 10:55] = 0.8  # a floater's patch over three quarters of the mask
+    mask = np.zeros(depth.shape, bool)
+    mask[10:50, 10:70] = True
+    support = np.zeros(depth.shape, bool)
+    support[:, 55:] = True  # the object's Gaussians, one per pixel
+    support[30, 32] = True  # the floater's own centre
+    by_area, _ = mask_core(mask, depth, erode=0)
+    assert not by_area[10:50, 55:70].any()  # taken by area, the object is the floater's "spill"
+    whole, _ = mask_core(mask, depth, erode=0, support=support)
+    assert whole[10:50, 55:70].all()  # by support the object is the main piece; the patch in front stays

@@ -32,7 +32,7 @@ from splatscan.codebook import gaga as gaga_mod
 from splatscan.codebook.inliers import depth_adaptive_inliers, front_percentage_inliers, mask_mean_depth
 from splatscan.codebook.object_filter import (MODES as OBJECT_FILTER_MODES, drop_single_mask_objects,
                                                filter_objects, median_masks, object_filter_rule, with_confidence)
-from splatscan.codebook.mask_core import mask_core
+from splatscan.codebook.mask_core import depth_support, mask_core
 from splatscan.codebook.objects import CodebookObject, MaskEntry
 from splatscan.codebook.outliers import OutlierParams, remove_spatial_outliers
 from splatscan.codebook.projection import GaussianIndex, project_centres
@@ -61,7 +61,7 @@ PRESETS: dict[str, dict] = {
     "default": {},
     "paper": {"depth_min_opacity": 0.0, "clean": "off", "object_filter": "paper", "separate_in_view": False,
               "spatial_linkage": "single", "absorb_share": 0.0, "core_jump": 0.0, "core_erode": 0.0,
-              "nested_ratio": 0.0, "support_share": 0.0, "absorb_same_label": 0.0, "fold_cell": 0.0,
+              "core_support": False, "nested_ratio": 0.0, "support_share": 0.0, "absorb_same_label": 0.0, "fold_cell": 0.0,
               "outlier_min_cluster_fraction": 0.0, "outlier_max_points": 0},
 }
 
@@ -118,6 +118,10 @@ class CodebookParams:
     core_jump: float = 0.05
     """2A (ours; 0 = off, the paper's): the mask's pieces behind a depth jump of more than this
     fraction of the depth (its spill onto the background) are left out (``mask_core``)."""
+    core_support: bool = True
+    """2A (ours, with ``core_jump``): the mask's main depth piece is the one where most pixels
+    have a Gaussian centre at their depth, not the widest (a translucent floater near the
+    camera renders as a wide near patch with one Gaussian behind it; ``mask_core``)."""
     core_erode: float = 0.005
     """2A (ours; 0 = off): inliers from the mask eroded by this fraction of the image width
     (its uncertain boundary band left out; ``mask_core``)."""
@@ -423,6 +427,9 @@ def collect_masks(scan: ScanDir, means: np.ndarray, params: CodebookParams,
         t1 = time.perf_counter()
         region = _union_bbox(decoded)
         proj = project_centres(index, scan.cameras[view], znear=znear, rounding=rounding, region=region)
+        support = None
+        if not gaga_style and params.core_jump > 0 and params.core_support:
+            support = depth_support(proj, depth, params.core_jump, region)
         out = []
         for m, mask in zip(records, decoded):
             rim = None
@@ -432,7 +439,8 @@ def collect_masks(scan: ScanDir, means: np.ndarray, params: CodebookParams,
             else:
                 whole = core = mask
                 if params.core_jump > 0 or params.core_erode > 0:
-                    whole, core = mask_core(mask, depth, jump=params.core_jump, erode=params.core_erode)
+                    whole, core = mask_core(mask, depth, jump=params.core_jump, erode=params.core_erode,
+                                            support=support)
                 g, mean_d = depth_adaptive_inliers(proj, core, depth, **select)
                 if core is not whole:
                     rim = np.setdiff1d(depth_adaptive_inliers(proj, whole, depth, **select)[0], g, assume_unique=True)

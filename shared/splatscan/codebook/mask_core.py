@@ -11,6 +11,12 @@ Gaussians of other things into the object:
   behind the mask's largest piece (its median depth more than ``jump`` farther) is dropped
   unless it is itself large (``keep_share`` of the largest: a door seen on both sides of a
   lamp in front of it stays whole). Relative thresholds: the scan's units do not matter.
+  "Largest" counts, where the caller gives ``support``, the pixels where some Gaussian's
+  centre lies at the rendered depth (within ``jump`` of it), not all pixels: a translucent
+  floater close to the camera renders as a wide patch of near depth over the mask with a
+  single Gaussian behind it, and taken by its area it made the object itself "spill" (office
+  medium s0 with `heavy` artifacts: true masks left with a median of 27 inliers, 60 % their
+  object's; docs/artifacts.md). A surface is many Gaussians at its depth, a floater one.
 - **An uncertain boundary.** Masks grow or shrink by a few pixels around the true outline;
   where an object touches another (a keyboard on a desk, two cupboards side by side) a grown
   mask takes the neighbour's surface at the same depth. The core is the mask eroded by
@@ -27,6 +33,9 @@ docs/artifacts.md has the codebook figures.
 
 from __future__ import annotations
 
+import math
+
+import numba
 import numpy as np
 from scipy import ndimage
 
@@ -61,7 +70,8 @@ def _depth_pieces(depth: np.ndarray, valid: np.ndarray, jump: float) -> tuple[np
     return pieces, n
 
 
-def _without_background_spill(mask: np.ndarray, depth: np.ndarray, jump: float, keep_share: float) -> np.ndarray:
+def _without_background_spill(mask: np.ndarray, depth: np.ndarray, jump: float, keep_share: float,
+                              support: np.ndarray | None = None) -> np.ndarray:
     valid = mask & np.isfinite(depth) & (depth > 0)
     pieces, n = _depth_pieces(depth, valid, jump)
     if n < 2:
@@ -69,7 +79,8 @@ def _without_background_spill(mask: np.ndarray, depth: np.ndarray, jump: float, 
     index = np.arange(1, n + 1)
     areas = ndimage.sum_labels(np.ones(mask.shape), pieces, index)
     medians = np.asarray(ndimage.median(depth, pieces, index))
-    main = int(np.argmax(areas))
+    held = areas if support is None else ndimage.sum_labels(support, pieces, index)
+    main = int(np.argmax(held if held.max() > 0 else areas))
     keep = (medians <= medians[main] * (1.0 + jump)) | (areas >= keep_share * areas[main])
     if keep.all():
         return mask
@@ -77,17 +88,21 @@ def _without_background_spill(mask: np.ndarray, depth: np.ndarray, jump: float, 
 
 
 def mask_core(mask: np.ndarray, depth: np.ndarray, *, jump: float = 0.05, keep_share: float = 0.5,
-              erode: float = 0.005, min_core: float = 0.25) -> tuple[np.ndarray, np.ndarray]:
+              erode: float = 0.005, min_core: float = 0.25,
+              support: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """(whole, core): the mask without its spill behind depth edges, and that without its
     boundary band (see the module docstring); ``core is whole`` when nothing is eroded.
     mask: [H, W] bool; depth: [H, W] median depth (NaN/<= 0: unknown, kept as they are).
+    support: [H, W] bool or None, the pixels with a Gaussian centre at their depth
+    (``depth_support``): the main piece is the one with most of them, else the widest.
     ``jump`` 0 / ``erode`` 0 switch either part off."""
     y0, y1, x0, x1 = _bbox(mask)
     if y1 == y0:
         return mask, mask
     m = mask[y0:y1, x0:x1]
     if jump > 0:
-        m = _without_background_spill(m, np.asarray(depth[y0:y1, x0:x1], np.float64), jump, keep_share)
+        m = _without_background_spill(m, np.asarray(depth[y0:y1, x0:x1], np.float64), jump, keep_share,
+                                      None if support is None else support[y0:y1, x0:x1])
     whole = np.zeros_like(mask, dtype=bool)
     whole[y0:y1, x0:x1] = m
     radius = max(1, int(round(erode * mask.shape[1]))) if erode > 0 else 0
@@ -98,3 +113,28 @@ def mask_core(mask: np.ndarray, depth: np.ndarray, *, jump: float = 0.05, keep_s
             core[y0:y1, x0:x1] = eroded
             return whole, core
     return whole, whole
+
+
+@numba.njit(cache=True, nogil=True)
+def _support(depth, start, z_sorted, jump, y0, y1, x0, x1):  # pragma: no cover - jit
+    h, w = depth.shape
+    out = np.zeros((h, w), np.bool_)
+    for y in range(y0, y1):
+        for x in range(x0, x1):
+            d = depth[y, x]
+            if not (d > 0.0 and math.isfinite(d)):
+                continue
+            p = y * w + x
+            for k in range(start[p], start[p + 1]):
+                if abs(z_sorted[k] - d) <= jump * d:
+                    out[y, x] = True
+                    break
+    return out
+
+
+def depth_support(proj, depth: np.ndarray, jump: float, region: tuple[int, int, int, int]) -> np.ndarray:
+    """[H, W] bool: the pixels of ``region`` (y0, y1, x0, x1) where some Gaussian's centre
+    (``proj``: ``projection.ViewProjection``) lies within ``jump`` times the rendered depth of it."""
+    y0, y1, x0, x1 = region
+    return _support(np.ascontiguousarray(depth, np.float32), proj.start, proj.z_sorted, np.float32(jump),
+                    y0, y1, x0, x1)

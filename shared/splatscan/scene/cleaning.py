@@ -14,7 +14,18 @@ the two tests 3DGS cleaning tools use:
   overlaps its neighbours, since together they tile the surface; a floater stands alone in
   free space. A Gaussian is isolated when the mean distance to its ``k`` nearest neighbours
   is above ``isolation`` x the scene's median of that distance and above ``overlap`` x its
-  own largest scale.
+  own largest scale;
+- **support** (the same radius, counting opacity): floaters gather along the camera path,
+  where a drone passes twice and near-camera floaters of every view accumulate, so a floater's
+  nearest neighbours are often other floaters and the k-NN distance finds it not isolated
+  (office medium with `heavy` artifacts: 78 % of the floaters removed, and the 22 % left
+  pulled the median depth in front of the surfaces at 40 % of the mask pixels). A surface is
+  mostly opaque Gaussians tiling it. A Gaussian's support is the summed opacity of its
+  ``support_k`` nearest neighbours within max(``isolation`` x the median k-NN distance,
+  ``overlap`` x its own largest scale); it is unsupported below ``min_support`` x the splat's
+  median support (relative, so that a splat of translucent surfaces keeps them: a surface
+  tiles whatever its opacity). Measured on that splat: 92 % of its floaters go and no
+  Gaussian of an object or of the structure (docs/artifacts.md).
 
 The result is a boolean mask over the PLY's rows; nothing is written back to gaussians.ply.
 """
@@ -42,15 +53,20 @@ class CleanParams:
     """Isolated: mean k-NN distance above this many times the scene's median k-NN distance..."""
     overlap: float = 3.0
     """... and above this many times the Gaussian's own largest scale (it overlaps nobody)."""
+    min_support: float = 0.2
+    """... or when its neighbours within that radius hold less opacity than this share of what
+    the splat's median Gaussian's hold (0: off)."""
+    support_k: int = 16
+    """Neighbours whose opacity the support test sums."""
     max_removed_share: float = 0.5
     """Refuse a cleaning that would remove more than this share of the splat."""
 
     def __post_init__(self) -> None:
-        for name in ("min_opacity", "max_faint_share", "max_removed_share"):
+        for name in ("min_opacity", "max_faint_share", "max_removed_share", "min_support"):
             if not 0.0 <= getattr(self, name) < 1.0:
                 raise InputError(f"clean {name} = {getattr(self, name)}: must be in [0, 1)")
-        if self.k < 1 or self.isolation <= 0 or self.overlap <= 0:
-            raise InputError("clean k must be >= 1, isolation and overlap > 0")
+        if self.k < 1 or self.support_k < 1 or self.isolation <= 0 or self.overlap <= 0 or self.min_support < 0:
+            raise InputError("clean k and support_k must be >= 1, isolation and overlap > 0, min_support >= 0")
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -81,20 +97,40 @@ def classify_gaussians(gs: GaussianScene, params: CleanParams = CleanParams()) -
     report["faint"] = int(n - keep.sum())
     isolated = np.zeros(n, bool)
     rows = np.flatnonzero(keep)
+    unsupported = 0
     if rows.size > params.k + 1:
         pts = gs.means[rows].astype(np.float64)
-        d, _ = cKDTree(pts).query(pts, k=params.k + 1, workers=-1)
-        mean_d = d[:, 1:].mean(axis=1)
+        tree = cKDTree(pts)
+        mean_d = tree.query(pts, k=params.k + 1, workers=-1)[0][:, 1:].mean(axis=1)
         median = float(np.median(mean_d))
         largest = gs.scales[rows].max(axis=1)
         iso = (mean_d > params.isolation * median) & (mean_d > params.overlap * largest)
+        if params.min_support > 0:
+            radius = np.maximum(params.isolation * median, params.overlap * largest)
+            support = _opacity_within(tree, pts, opacity[rows], radius, min(params.support_k, rows.size - 1))
+            weak = support < params.min_support * float(np.median(support))
+            unsupported = int((weak & ~iso).sum())
+            iso |= weak
         isolated[rows[iso]] = True
         report["median_knn_m"] = round(median, 5)
     keep &= ~isolated
     report["isolated"] = int(isolated.sum())
+    report["unsupported"] = unsupported  # of the isolated, those only the support test finds
     report["kept"] = int(keep.sum())
     if n - report["kept"] > params.max_removed_share * n:
         raise InputError(f"cleaning the splat would remove {1 - report['kept'] / n:.0%} of its {n} Gaussians "
                          f"(faint {report['faint']}, isolated {report['isolated']}): this is not a splat with "
                          f"artifacts but one whose surfaces look like them; run the codebook with clean=off")
     return keep, isolated, report
+
+
+def _opacity_within(tree: cKDTree, pts: np.ndarray, opacity: np.ndarray, radius: np.ndarray, k: int,
+                    chunk: int = 200_000) -> np.ndarray:
+    """[N] the summed opacity of each point's ``k`` nearest others within its ``radius``
+    (in chunks: the neighbour table of a whole building would not fit beside the splat)."""
+    out = np.empty(len(pts))
+    for a in range(0, len(pts), chunk):
+        d, nn = tree.query(pts[a:a + chunk], k=k + 1, workers=-1)
+        d, nn = d[:, 1:], nn[:, 1:]
+        out[a:a + chunk] = np.where(d <= radius[a:a + chunk, None], opacity[np.minimum(nn, len(pts) - 1)], 0.0).sum(1)
+    return out
