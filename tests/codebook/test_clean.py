@@ -158,3 +158,13 @@ def test_the_support_test_is_relative_a_translucent_wall_keeps_its_gaussians():
     gs, n_wall = _wall_with_a_floater_swarm(opacity=(0.2, 0.35))  # glass-like: every Gaussian translucent
     keep, _ = surface_gaussians(gs)
     assert keep[:n_wall].all() and keep[n_wall:].mean() < 0.5
+
+
+def test_a_few_stragglers_are_no_population_the_support_test_leaves_them():
+    gs, n_wall = _wall_with_a_floater_swarm()
+    part = n_wall + np.flatnonzero(gs.means[n_wall:, 0] < 0.4)  # 0.4 m of the swarm, as dense: ~0.2 %
+    few = gs.subset(np.concatenate([np.arange(n_wall), part]))
+    keep_knn, _ = surface_gaussians(few, CleanParams(min_support=0.0))
+    keep, report = surface_gaussians(few)
+    assert report["unsupported"] > 0 and not report["support_test"]
+    assert (keep == keep_knn).all()

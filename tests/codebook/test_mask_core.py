@@ -103,10 +103,24 @@ def test_a_floater_patch_wider_than_the_object_does_not_make_the_object_spill():
     depth[10:50, 10:55] = 0.8  # a floater's patch over three quarters of the mask
     mask = np.zeros(depth.shape, bool)
     mask[10:50, 10:70] = True
-    support = np.zeros(depth.shape, bool)
-    support[:, 55:] = True  # the object's Gaussians, one per pixel
-    support[30, 32] = True  # the floater's own centre
+    support = np.zeros(depth.shape, np.int32)
+    support[:, 55:] = 1  # the object's Gaussians, one per pixel at 3 m
+    support[30, 32] = 1  # the floater's own centre
     by_area, _ = mask_core(mask, depth, erode=0)
     assert not by_area[10:50, 55:70].any()  # taken by area, the object is the floater's "spill"
     whole, _ = mask_core(mask, depth, erode=0, support=support)
     assert whole[10:50, 55:70].all()  # by support the object is the main piece; the patch in front stays
+
+
+def test_pieces_dense_in_gaussians_are_chosen_by_area_as_without_support():
+    """At 768 px a near object has one Gaussian centre per tens of pixels and the wall behind
+    one per few: both are surfaces, so the wider (the object) is the main piece and the wall's
+    strip is spill, as it is without support."""
+    depth = _scene()  # object at 2 m, wall at 5 m
+    mask = np.zeros(depth.shape, bool)
+    mask[10:50, 20:58] = True  # the object and an 8 px strip of wall
+    support = np.zeros(depth.shape, np.int32)
+    support[10:50:4, 20:50:4] = 1  # 1 centre per 16 px on the object (2 m)
+    support[10:50, 50:58:2] = 1  # 1 per 2 px on the wall (5 m): 8x the centres per pixel
+    whole, _ = mask_core(mask, depth, erode=0, support=support)
+    assert whole[10:50, 20:50].all() and not whole[:, 50:].any()

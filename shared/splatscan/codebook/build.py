@@ -61,7 +61,7 @@ PRESETS: dict[str, dict] = {
     "default": {},
     "paper": {"depth_min_opacity": 0.0, "clean": "off", "object_filter": "paper", "separate_in_view": False,
               "spatial_linkage": "single", "absorb_share": 0.0, "core_jump": 0.0, "core_erode": 0.0,
-              "core_support": False, "nested_ratio": 0.0, "support_share": 0.0, "absorb_same_label": 0.0, "fold_cell": 0.0,
+              "nested_ratio": 0.0, "support_share": 0.0, "absorb_same_label": 0.0, "fold_cell": 0.0,
               "outlier_min_cluster_fraction": 0.0, "outlier_max_points": 0},
 }
 
@@ -118,10 +118,11 @@ class CodebookParams:
     core_jump: float = 0.05
     """2A (ours; 0 = off, the paper's): the mask's pieces behind a depth jump of more than this
     fraction of the depth (its spill onto the background) are left out (``mask_core``)."""
-    core_support: bool = True
-    """2A (ours, with ``core_jump``): the mask's main depth piece is the one where most pixels
-    have a Gaussian centre at their depth, not the widest (a translucent floater near the
-    camera renders as a wide near patch with one Gaussian behind it; ``mask_core``)."""
+    core_support: bool = False
+    """2A (ours, with ``core_jump``; an option): the mask's main depth piece is the widest of
+    those whose Gaussians at the rendered depth tile them (a translucent floater near the camera
+    renders as a wide near patch with one Gaussian behind it; ``mask_core``). Off: it changes
+    the clean scans' results too and was not measured across them (docs/artifacts.md)."""
     core_erode: float = 0.005
     """2A (ours; 0 = off): inliers from the mask eroded by this fraction of the image width
     (its uncertain boundary band left out; ``mask_core``)."""

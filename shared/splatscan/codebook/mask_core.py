@@ -11,12 +11,16 @@ Gaussians of other things into the object:
   behind the mask's largest piece (its median depth more than ``jump`` farther) is dropped
   unless it is itself large (``keep_share`` of the largest: a door seen on both sides of a
   lamp in front of it stays whole). Relative thresholds: the scan's units do not matter.
-  "Largest" counts, where the caller gives ``support``, the pixels where some Gaussian's
-  centre lies at the rendered depth (within ``jump`` of it), not all pixels: a translucent
-  floater close to the camera renders as a wide patch of near depth over the mask with a
-  single Gaussian behind it, and taken by its area it made the object itself "spill" (office
-  medium s0 with `heavy` artifacts: true masks left with a median of 27 inliers, 60 % their
-  object's; docs/artifacts.md). A surface is many Gaussians at its depth, a floater one.
+  Where the caller gives ``support`` (the Gaussian centres at each pixel's rendered depth),
+  the largest piece is taken among the pieces that are surfaces: a translucent floater close
+  to the camera renders as a wide patch of near depth over the mask with a single Gaussian
+  behind it, and taken by its area it made the object itself "spill" (office medium s0 with
+  `heavy` artifacts: true masks left with a median of 27 inliers, 60 % their object's;
+  docs/artifacts.md). A piece is a surface when its Gaussians per square metre (centres over
+  the sum of depth² over its pixels, the area the pixels cover up to the focal length) reach
+  ``min_density`` of the densest piece's: a splat tiles its surfaces about evenly, a floater's
+  patch holds one Gaussian for hundreds of pixels. Counting supported pixels instead favoured
+  far pieces at 768 px, where a near surface has one centre per tens of pixels.
 - **An uncertain boundary.** Masks grow or shrink by a few pixels around the true outline;
   where an object touches another (a keyboard on a desk, two cupboards side by side) a grown
   mask takes the neighbour's surface at the same depth. The core is the mask eroded by
@@ -71,7 +75,7 @@ def _depth_pieces(depth: np.ndarray, valid: np.ndarray, jump: float) -> tuple[np
 
 
 def _without_background_spill(mask: np.ndarray, depth: np.ndarray, jump: float, keep_share: float,
-                              support: np.ndarray | None = None) -> np.ndarray:
+                              support: np.ndarray | None = None, min_density: float = 0.25) -> np.ndarray:
     valid = mask & np.isfinite(depth) & (depth > 0)
     pieces, n = _depth_pieces(depth, valid, jump)
     if n < 2:
@@ -79,8 +83,13 @@ def _without_background_spill(mask: np.ndarray, depth: np.ndarray, jump: float, 
     index = np.arange(1, n + 1)
     areas = ndimage.sum_labels(np.ones(mask.shape), pieces, index)
     medians = np.asarray(ndimage.median(depth, pieces, index))
-    held = areas if support is None else ndimage.sum_labels(support, pieces, index)
-    main = int(np.argmax(held if held.max() > 0 else areas))
+    candidates = areas
+    if support is not None:
+        centres = ndimage.sum_labels(support, pieces, index)
+        density = centres / np.maximum(ndimage.sum_labels(np.where(valid, depth, 0.0) ** 2, pieces, index), 1e-12)
+        if density.max() > 0:
+            candidates = np.where(density >= min_density * density.max(), areas, -1.0)
+    main = int(np.argmax(candidates))
     keep = (medians <= medians[main] * (1.0 + jump)) | (areas >= keep_share * areas[main])
     if keep.all():
         return mask
@@ -93,8 +102,8 @@ def mask_core(mask: np.ndarray, depth: np.ndarray, *, jump: float = 0.05, keep_s
     """(whole, core): the mask without its spill behind depth edges, and that without its
     boundary band (see the module docstring); ``core is whole`` when nothing is eroded.
     mask: [H, W] bool; depth: [H, W] median depth (NaN/<= 0: unknown, kept as they are).
-    support: [H, W] bool or None, the pixels with a Gaussian centre at their depth
-    (``depth_support``): the main piece is the one with most of them, else the widest.
+    support: [H, W] int or None, the Gaussian centres at each pixel's depth (``depth_support``):
+    the main piece is then the widest of the pieces dense in them (see the module docstring).
     ``jump`` 0 / ``erode`` 0 switch either part off."""
     y0, y1, x0, x1 = _bbox(mask)
     if y1 == y0:
@@ -118,7 +127,7 @@ def mask_core(mask: np.ndarray, depth: np.ndarray, *, jump: float = 0.05, keep_s
 @numba.njit(cache=True, nogil=True)
 def _support(depth, start, z_sorted, jump, y0, y1, x0, x1):  # pragma: no cover - jit
     h, w = depth.shape
-    out = np.zeros((h, w), np.bool_)
+    out = np.zeros((h, w), np.int32)
     for y in range(y0, y1):
         for x in range(x0, x1):
             d = depth[y, x]
@@ -127,14 +136,13 @@ def _support(depth, start, z_sorted, jump, y0, y1, x0, x1):  # pragma: no cover 
             p = y * w + x
             for k in range(start[p], start[p + 1]):
                 if abs(z_sorted[k] - d) <= jump * d:
-                    out[y, x] = True
-                    break
+                    out[y, x] += 1
     return out
 
 
 def depth_support(proj, depth: np.ndarray, jump: float, region: tuple[int, int, int, int]) -> np.ndarray:
-    """[H, W] bool: the pixels of ``region`` (y0, y1, x0, x1) where some Gaussian's centre
-    (``proj``: ``projection.ViewProjection``) lies within ``jump`` times the rendered depth of it."""
+    """[H, W] int32: per pixel of ``region`` (y0, y1, x0, x1), the Gaussian centres (``proj``:
+    ``projection.ViewProjection``) within ``jump`` times the rendered depth of it."""
     y0, y1, x0, x1 = region
     return _support(np.ascontiguousarray(depth, np.float32), proj.start, proj.z_sorted, np.float32(jump),
                     y0, y1, x0, x1)

@@ -25,7 +25,13 @@ the two tests 3DGS cleaning tools use:
   ``overlap`` x its own largest scale); it is unsupported below ``min_support`` x the splat's
   median support (relative, so that a splat of translucent surfaces keeps them: a surface
   tiles whatever its opacity). Measured on that splat: 92 % of its floaters go and no
-  Gaussian of an object or of the structure (docs/artifacts.md).
+  Gaussian of an object or of the structure (docs/artifacts.md). The test acts only when what
+  it finds beyond the isolation test is a population, at least ``min_unsupported_share`` of
+  the splat (recorded as ``support_test``): a few stragglers do not pull the depth in front
+  across views, and removing them changed which doors and windows the codebook joined
+  (full-size corridor, clean: 1382 more floaters removed, no other Gaussian, F1 86.3 -> 81.2).
+  Found here: 0.05-0.1 % on clean splats, 0.16-0.25 % with `trained` artifacts, 0.6-0.9 %
+  with `heavy` ones; the threshold sits in the gap.
 
 The result is a boolean mask over the PLY's rows; nothing is written back to gaussians.ply.
 """
@@ -58,11 +64,13 @@ class CleanParams:
     the splat's median Gaussian's hold (0: off)."""
     support_k: int = 16
     """Neighbours whose opacity the support test sums."""
+    min_unsupported_share: float = 0.004
+    """The support test removes its finds only when they are at least this share of the splat."""
     max_removed_share: float = 0.5
     """Refuse a cleaning that would remove more than this share of the splat."""
 
     def __post_init__(self) -> None:
-        for name in ("min_opacity", "max_faint_share", "max_removed_share", "min_support"):
+        for name in ("min_opacity", "max_faint_share", "max_removed_share", "min_support", "min_unsupported_share"):
             if not 0.0 <= getattr(self, name) < 1.0:
                 raise InputError(f"clean {name} = {getattr(self, name)}: must be in [0, 1)")
         if self.k < 1 or self.support_k < 1 or self.isolation <= 0 or self.overlap <= 0 or self.min_support < 0:
@@ -110,12 +118,14 @@ def classify_gaussians(gs: GaussianScene, params: CleanParams = CleanParams()) -
             support = _opacity_within(tree, pts, opacity[rows], radius, min(params.support_k, rows.size - 1))
             weak = support < params.min_support * float(np.median(support))
             unsupported = int((weak & ~iso).sum())
-            iso |= weak
+            report["support_test"] = unsupported >= params.min_unsupported_share * n
+            if report["support_test"]:
+                iso |= weak
         isolated[rows[iso]] = True
         report["median_knn_m"] = round(median, 5)
     keep &= ~isolated
     report["isolated"] = int(isolated.sum())
-    report["unsupported"] = unsupported  # of the isolated, those only the support test finds
+    report["unsupported"] = unsupported  # found by the support test alone (removed if support_test)
     report["kept"] = int(keep.sum())
     if n - report["kept"] > params.max_removed_share * n:
         raise InputError(f"cleaning the splat would remove {1 - report['kept'] / n:.0%} of its {n} Gaussians "
