@@ -106,16 +106,17 @@ def classify_gaussians(gs: GaussianScene, params: CleanParams = CleanParams()) -
     isolated = np.zeros(n, bool)
     rows = np.flatnonzero(keep)
     unsupported = 0
+    report["support_test"] = False
     if rows.size > params.k + 1:
         pts = gs.means[rows].astype(np.float64)
-        tree = cKDTree(pts)
-        mean_d = tree.query(pts, k=params.k + 1, workers=-1)[0][:, 1:].mean(axis=1)
+        support_k = min(params.support_k, rows.size - 1) if params.min_support > 0 else 0
+        mean_d, near_d, near_opacity = _neighbours(cKDTree(pts), pts, opacity[rows], params.k, support_k)
         median = float(np.median(mean_d))
         largest = gs.scales[rows].max(axis=1)
         iso = (mean_d > params.isolation * median) & (mean_d > params.overlap * largest)
-        if params.min_support > 0:
+        if support_k:
             radius = np.maximum(params.isolation * median, params.overlap * largest)
-            support = _opacity_within(tree, pts, opacity[rows], radius, min(params.support_k, rows.size - 1))
+            support = np.where(near_d <= radius[:, None], near_opacity, 0.0).sum(1)
             weak = support < params.min_support * float(np.median(support))
             unsupported = int((weak & ~iso).sum())
             report["support_test"] = unsupported >= params.min_unsupported_share * n
@@ -134,13 +135,19 @@ def classify_gaussians(gs: GaussianScene, params: CleanParams = CleanParams()) -
     return keep, isolated, report
 
 
-def _opacity_within(tree: cKDTree, pts: np.ndarray, opacity: np.ndarray, radius: np.ndarray, k: int,
-                    chunk: int = 200_000) -> np.ndarray:
-    """[N] the summed opacity of each point's ``k`` nearest others within its ``radius``
-    (in chunks: the neighbour table of a whole building would not fit beside the splat)."""
-    out = np.empty(len(pts))
+def _neighbours(tree: cKDTree, pts: np.ndarray, opacity: np.ndarray, k: int, support_k: int,
+                chunk: int = 200_000) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """One k-NN query for both tests, in chunks: ([N] mean distance to the ``k`` nearest others,
+    [N, support_k] distances to the ``support_k`` nearest others and [N, support_k] their
+    opacities; +inf and 0 where a point has fewer neighbours)."""
+    want = max(k, support_k)
+    mean_d = np.empty(len(pts))
+    near_d = np.empty((len(pts), support_k))
+    near_opacity = np.zeros((len(pts), support_k), opacity.dtype)
     for a in range(0, len(pts), chunk):
-        d, nn = tree.query(pts[a:a + chunk], k=k + 1, workers=-1)
+        d, nn = tree.query(pts[a:a + chunk], k=want + 1, workers=-1)
         d, nn = d[:, 1:], nn[:, 1:]
-        out[a:a + chunk] = np.where(d <= radius[a:a + chunk, None], opacity[np.minimum(nn, len(pts) - 1)], 0.0).sum(1)
-    return out
+        mean_d[a:a + chunk] = d[:, :k].mean(axis=1)
+        near_d[a:a + chunk] = d[:, :support_k]
+        near_opacity[a:a + chunk] = opacity[np.minimum(nn[:, :support_k], len(pts) - 1)]
+    return mean_d, near_d, near_opacity
