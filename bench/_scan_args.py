@@ -32,11 +32,11 @@ def synthesis_complete(root: Path) -> bool:
     ``generate_scan(..., resume=True)`` continue it."""
     from splatscan.synthetic.generate import JOURNAL
 
-    if (root / "synth_summary.json").is_file() and not (root / JOURNAL).is_file():
-        return True
     if (root / JOURNAL).is_file():
         print(f"{root}: an unfinished synthesis: resuming it", flush=True)
         return False
+    if (root / "synth_summary.json").is_file():
+        return True
     if root.exists():
         import shutil
 
