@@ -226,6 +226,7 @@ def main() -> None:
         v["recall"] = round(v["found"] / v["support"], 4) if v["support"] else None
     unverified = {"claims": sum(r["changes"].get("unverified", {}).get("claims", 0) for r in runs),
                   "of_gt_changes": sum(r["changes"].get("unverified", {}).get("of_gt_changes", 0) for r in runs)}
+    missed = [{"preset": r["preset"], "seed": r["seed"], **m} for r in runs for m in r["changes"].get("missed", [])]
     moved = sum(r["changes"]["unchanged_as_moved"]["moved"] for r in runs)
     pairs = sum(r["changes"]["unchanged_as_moved"]["pairs"] for r in runs)
     worst = {"translation_error_m": max(r["registration"]["translation_error_m"] for r in runs),
@@ -255,11 +256,12 @@ def main() -> None:
            "machine": f"{os.cpu_count()} cores shared with other jobs (load average in each run)",
            "runs": runs, "not_run": skipped, "pooled": pooled,
            "unchanged_as_moved": {"rate": round(moved / pairs, 4) if pairs else None, "moved": moved, "pairs": pairs},
-           "moved_by_kind": by_kind, "unverified": unverified,
+           "moved_by_kind": by_kind, "unverified": unverified, "missed": missed,
            "registration_worst": worst, "criteria": criteria,
            "notes": "recall counts every ground-truth change; recall_observed only those whose objects the two "
                     "codebooks hold (an object the codebook never made cannot be compared). gt 'swapped' is "
-                    "scored as the predicted 'relabelled'."}
+                    "scored as the predicted 'relabelled'. missed: each gt change no prediction found, with the "
+                    "detector's masks over its object on each side (IoU > 0.5)."}
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(doc, indent=1))
     print(json.dumps({"pooled": pooled, "unchanged_as_moved": doc["unchanged_as_moved"], "worst": worst,
@@ -269,6 +271,9 @@ def main() -> None:
     for c, v in pooled.items():
         print(f"| {c} | {v['precision']} | {v['recall']} | {v['recall_observed']} | {v['tp']} | {v['predicted']} | "
               f"{v['support']} |")
+    for m in missed:
+        ev = {k: m[k] for k in ("base_detector", "new_detector") if k in m}
+        print(f"missed: {m['preset']} s{m['seed']} {m['class']} base {m['base_id']} new {m['new_id']}: {json.dumps(ev)}")
 
 
 if __name__ == "__main__":

@@ -162,3 +162,49 @@ def test_what_a_moved_asset_carries_moves_with_it():
     # a carrier the splats say stayed carries nothing
     recs = match_assets(base, new, CompareParams(), {**here, 22: True}, {**before, 10: True})
     assert not [r for r in recs if r.get("_part_of") is not None]
+
+
+def test_a_swap_at_a_place_is_not_given_up_for_a_move_beside_it():
+    """A chair (1) swapped for a trash can (12) at its place, and another chair (2) taken 13 m to
+    another room, to 1.9 m from the first one's place: one assignment pairs the chair with the
+    trash can beside the move, rather than the two chairs as a 1.9 m move and the rest left over."""
+    base = [_asset(1, "chair", (2.0, 1.1, 0.0), (2.5, 1.6, 0.97)), _asset(2, "chair", (13.8, 1.2, 0.0), (14.3, 1.8, 1.0))]
+    new = [_asset(12, "trash can", (2.05, 1.25, 0.0), (2.35, 1.55, 0.42)),
+           _asset(13, "chair", (0.46, 2.37, 0.0), (1.1, 2.9, 0.98))]
+    here, before = {1: False, 2: False}, {12: False, 13: False}
+    got = {(r["base_id"], r["new_id"]): r["class"] for r in match_assets(base, new, CompareParams(), here, before)}
+    assert got == {(1, 12): "relabelled", (2, 13): "moved"}
+    # the long-range gate is a parameter: with 10 m the true move is out of reach, and the
+    # cheapest story left is the false one (the chairs as a 1.9 m move, a removal, an addition)
+    got = {(r["base_id"], r["new_id"]): r["class"]
+           for r in match_assets(base, new, CompareParams(max_move_distance=10.0), here, before)}
+    assert got == {(1, 13): "moved", (2, None): "removed", (None, 12): "added"}
+
+
+def test_pieces_of_a_changed_object_are_matched_as_one():
+    """The re-scan's codebook made a moved chair of two touching assets (10 and its piece 37): the
+    piece does not pair with a chair removed 9 m away; it follows its host's move."""
+    base = [_asset(32, "chair", (1.75, 1.1, 0.43), (2.23, 1.58, 1.0)), _asset(80, "chair", (12.7, 1.3, 0.0), (13.2, 1.8, 0.97))]
+    new = [_asset(10, "chair", (11.27, 0.37, 0.02), (11.79, 0.91, 1.0)),
+           _asset(37, "chair", (10.8, 0.0, 0.69), (11.74, 0.42, 1.09))]
+    here, before = {32: False, 80: False}, {10: False, 37: False}
+    recs = match_assets(base, new, CompareParams(), here, before)
+    got = {(r["base_id"], r["new_id"]): r for r in recs}
+    assert got[(80, 10)]["class"] == "moved" and got[(32, None)]["class"] == "removed"
+    assert got[(None, 37)]["_part_of"] is got[(80, 10)] and got[(None, 37)]["class"] == "moved"
+    # off (fragment_gap 0): the piece is an asset of its own, and the far removal pairs with it
+    got = {(r["base_id"], r["new_id"]): r["class"]
+           for r in match_assets(base, new, CompareParams(fragment_gap=0.0), here, before)}
+    assert got[(32, 37)] == "moved"
+
+
+def test_an_unchanged_asset_is_no_host_of_a_changed_one_inside_it():
+    """The baseline's codebook merged two extinguishers on a wall into one asset (26), still there;
+    one of them (25), inside its box, moved 0.8 m: 25 is its own asset and its move is found."""
+    base = [_asset(26, "fire extinguisher", (7.2, 2.2, 0.3), (8.0, 2.4, 0.95)),
+            _asset(25, "fire extinguisher", (7.7, 2.25, 0.3), (7.95, 2.4, 0.95))]
+    new = [_asset(22, "fire extinguisher", (7.2, 2.2, 0.3), (7.5, 2.4, 0.95)),
+           _asset(1, "fire extinguisher", (6.9, 2.25, 0.3), (7.15, 2.4, 0.95))]
+    here, before = {26: True, 25: False}, {22: True, 1: False}
+    got = {(r["base_id"], r["new_id"]): r["class"] for r in match_assets(base, new, CompareParams(), here, before)}
+    assert got[(25, 1)] == "moved" and got[(26, 22)] == "unchanged"

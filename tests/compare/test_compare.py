@@ -102,7 +102,14 @@ def test_compare_recovers_the_similarity_and_writes_changes(pair, tmp_path):
     m = run_change_evaluation(new, out)
     assert m["registration"]["translation_error_m"] < 0.02 and m["registration"]["rotation_error_deg"] < 0.1
     assert set(m["changes"]) == {"moved", "removed", "added", "relabelled", "unchanged_as_moved", "moved_by_kind",
-                                 "half_swaps_set_aside", "unverified"}
+                                 "half_swaps_set_aside", "unverified", "missed"}
+    found = sum(round((m["changes"][c]["recall"] or 0) * m["changes"][c]["support"])
+                for c in ("moved", "removed", "added", "relabelled"))
+    support = sum(m["changes"][c]["support"] for c in ("moved", "removed", "added", "relabelled"))
+    assert len(m["changes"]["missed"]) == support - found  # each missed change, with the detector's masks
+    for miss in m["changes"]["missed"]:
+        side = "new_detector" if miss["new_id"] is not None else "base_detector"
+        assert miss[side]["views_with_object"] >= miss[side]["masks_over_it"] >= 0
     assert all(m["changes"][c]["support"] >= 1 for c in ("moved", "removed", "added", "relabelled"))
     assert json.loads((out / "metrics.json").read_text())["format"] == "splatscan-change-metrics/1"
 

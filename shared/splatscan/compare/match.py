@@ -65,14 +65,16 @@ def assets_of(codebook: dict, groups: dict[int, np.ndarray] | None, means: np.nd
     return out
 
 
-def _pair_cost(b: Asset, n: Asset, params: CompareParams, gate: float | None = None) -> float:
+def _pair_cost(b: Asset, n: Asset, params: CompareParams, gate: float | None = None,
+               scale: float | None = None) -> float:
+    """Distance over ``scale`` (``max_match_distance``) plus the size term; _BIG beyond the gate."""
     d = float(np.linalg.norm(n.center - b.center))
     if d > (params.max_match_distance if gate is None else gate):
         return _BIG
     ratio = float(np.mean(np.abs(np.log(n.size / b.size))))
     if ratio > np.log(params.max_size_ratio):
         return _BIG
-    return d / params.max_match_distance + params.size_weight * ratio
+    return d / (params.max_match_distance if scale is None else scale) + params.size_weight * ratio
 
 
 def _hungarian(cost: np.ndarray) -> list[tuple[int, int]]:
@@ -80,6 +82,21 @@ def _hungarian(cost: np.ndarray) -> list[tuple[int, int]]:
         return []
     rows, cols = linear_sum_assignment(cost)
     return [(int(r), int(c)) for r, c in zip(rows, cols) if cost[r, c] < _BIG]
+
+
+def _assign(cost: np.ndarray, unmatched: float) -> list[tuple[int, int]]:
+    """Minimum-cost pairs of ``cost`` [B, N] (_BIG: no pair), each asset left alone costing
+    ``unmatched``: the square problem with one dummy partner per asset."""
+    nb, nn = cost.shape
+    if nb == 0 or nn == 0:
+        return []
+    full = np.full((nb + nn, nn + nb), _BIG)
+    full[:nb, :nn] = cost
+    full[:nb, nn:][np.diag_indices(nb)] = unmatched
+    full[nb:, :nn][np.diag_indices(nn)] = unmatched
+    full[nb:, nn:] = 0.0
+    rows, cols = linear_sum_assignment(full)
+    return sorted((int(r), int(c)) for r, c in zip(rows, cols) if r < nb and c < nn and cost[r, c] < _BIG)
 
 
 def _mixed(bh, nb) -> bool:
@@ -99,21 +116,79 @@ def match_assets(base: list[Asset], new: list[Asset], params: CompareParams = Co
     changed — gone from one place, new at another — may be as far apart as ``max_move_distance``
     (a move to another room); without them every pair is gated by ``max_match_distance``."""
     base_here, new_before = base_here or {}, new_before or {}
+    base_parts = split_parts(base, {a.id: base_here.get(a.id) is False for a in base}, params.fragment_gap)
+    new_parts = split_parts(new, {a.id: new_before.get(a.id) is False for a in new}, params.fragment_gap)
+    records = _match_whole(base, new, params, base_here, new_before, set(base_parts), set(new_parts))
+    for side, assets, parts in (("base", base, base_parts), ("new", new, new_parts)):
+        key = f"{side}_id"
+        for k, h in parts.items():
+            a, host_id = assets[k], assets[h].id
+            host = next(r for r in records if r[key] == host_id and r.get("_part_of") is None)
+            records.append({"class": host["class"], "base_id": a.id if side == "base" else None,
+                            "new_id": a.id if side == "new" else None, "label": a.label,
+                            "base_label": a.label if side == "base" else None,
+                            "displacement_m": host["displacement_m"], "distance_m": host["distance_m"],
+                            "base_center": [round(float(v), 4) for v in a.center] if side == "base" else None,
+                            "new_center": [round(float(v), 4) for v in a.center] if side == "new" else None,
+                            "cost": None, "_part_of": host, "_nested": True,
+                            "evidence": f"part: of {side} asset {host_id} ({a.label}), one object split by the "
+                                        f"codebook (touching its box, both changed)"})
+    return _sorted(records)
+
+
+def split_parts(assets: list[Asset], changed: dict[int, bool], gap: float) -> dict[int, int]:
+    """{index of a part: index of its host}: a same-label asset whose box touches (within ``gap``)
+    or overlaps a larger one's, where both changed on their side (``changed``: gone from the base's
+    place, new at the new one's), is a piece of that object the codebook made an asset of its own
+    (one changed object, not two changed side by side). Matched as one asset, the host; the part
+    follows it. Assets still at their place are left as they are: an object the codebook merged
+    with its neighbours holds them in its box without being them."""
+    order = sorted(range(len(assets)), key=lambda k: (-float(np.prod(assets[k].size)), assets[k].id))
+    host: dict[int, int] = {}
+    for pos, k in enumerate(order):
+        a = assets[k]
+        for h in order[:pos]:
+            b = assets[h]
+            if h in host or b.label != a.label:
+                continue
+            if gap > 0 and changed.get(a.id) and changed.get(b.id) and box_gap(a, b) <= gap:
+                host[k] = h
+                break
+    return host
+
+
+def _match_whole(base: list[Asset], new: list[Asset], params: CompareParams, base_here: dict, new_before: dict,
+                 skip_b: set[int], skip_n: set[int]) -> list[dict]:
+    """``match_assets`` on the assets that are no part of another (indices not in skip_b / skip_n)."""
     records: list[dict] = []
-    cost = np.full((len(base), len(new)), _BIG)
+    cost = np.full((len(base), len(new)), _BIG)  # same-label pairs
+    swap = np.full((len(base), len(new)), _BIG)  # different labels at one place
     for i, b in enumerate(base):
         for j, n in enumerate(new):
-            if b.label != n.label:
-                continue
             bh, nb = base_here.get(b.id), new_before.get(n.id)
-            if _mixed(bh, nb):
+            if i in skip_b or j in skip_n or _mixed(bh, nb):
                 continue
-            gate = max(params.max_move_distance, params.max_match_distance) if (bh is False and nb is False) else None
-            cost[i, j] = _pair_cost(b, n, params, gate)
-    pairs = _hungarian(cost)
+            if b.label != n.label:
+                # at the very place (one box mostly inside the other): another object there now;
+                # relabellings between neighbours are for the leftovers (below)
+                d = float(np.linalg.norm(n.center - b.center))
+                if d <= params.relabel_max_distance and max(_inside(b, n), _inside(n, b)) >= 0.5:
+                    swap[i, j] = params.relabel_cost + d / params.relabel_max_distance
+                continue
+            if bh is False and nb is False:  # both sides changed: a move, to another room too
+                cost[i, j] = _pair_cost(b, n, params, max(params.max_move_distance, params.max_match_distance),
+                                        scale=max(params.max_move_distance, params.max_match_distance))
+            else:
+                cost[i, j] = _pair_cost(b, n, params)
+    # one assignment over both kinds of pair: a relabelling at a place competes with a move that
+    # would take one of its assets (a chair swapped for a trash can is not the chair that moved
+    # beside it); an asset left alone costs unmatched_cost
+    joint = _assign(np.minimum(cost, swap), params.unmatched_cost)
+    pairs = [(i, j) for i, j in joint if cost[i, j] <= swap[i, j]]
+    swapped_first = [(i, j) for i, j in joint if cost[i, j] > swap[i, j]]
     used_b, used_n = {i for i, _ in pairs}, {j for _, j in pairs}
-    rest_b = [i for i in range(len(base)) if i not in used_b]
-    rest_n = [j for j in range(len(new)) if j not in used_n]
+    rest_b = [i for i in range(len(base)) if i not in used_b and i not in skip_b]
+    rest_n = [j for j in range(len(new)) if j not in used_n and j not in skip_n]
     # what a moved asset carries: an unmatched asset mostly inside its box on the same side (a
     # window in a door, or a piece of it the codebook labelled on its own) moved with it
     # (only moves the splats do not contradict: a carrier still at its place did not move)
@@ -129,8 +204,13 @@ def match_assets(base: list[Asset], new: list[Asset], params: CompareParams = Co
                 pairs.append((i, j))
                 del carried_b[i], carried_n[j]
                 break
-    rest_b = [i for i in rest_b if i not in carried_b and i not in {a for a, _ in pairs}]
-    rest_n = [j for j in rest_n if j not in carried_n and j not in {b for _, b in pairs}]
+    # a carried asset moved with its carrier: it is relabelled with nothing
+    swapped_first = [(i, j) for i, j in swapped_first if i not in carried_b and j not in carried_n
+                     and i not in {a for a, _ in pairs} and j not in {b for _, b in pairs}]
+    taken_b = {a for a, _ in pairs} | {a for a, _ in swapped_first}
+    taken_n = {b for _, b in pairs} | {b for _, b in swapped_first}
+    rest_b = [i for i in rest_b if i not in carried_b and i not in taken_b]
+    rest_n = [j for j in rest_n if j not in carried_n and j not in taken_n]
     relabel = np.full((len(rest_b), len(rest_n)), _BIG)
     for a, i in enumerate(rest_b):
         for c, j in enumerate(rest_n):
@@ -138,7 +218,7 @@ def match_assets(base: list[Asset], new: list[Asset], params: CompareParams = Co
             if base[i].label != new[j].label and d <= params.relabel_max_distance \
                     and not _mixed(base_here.get(base[i].id), new_before.get(new[j].id)):
                 relabel[a, c] = d
-    relabelled = [(rest_b[a], rest_n[c]) for a, c in _hungarian(relabel)]
+    relabelled = swapped_first + [(rest_b[a], rest_n[c]) for a, c in _hungarian(relabel)]
     by_pair = {}
     for i, j in pairs + relabelled:
         b, n = base[i], new[j]
@@ -166,8 +246,8 @@ def match_assets(base: list[Asset], new: list[Asset], params: CompareParams = Co
                             "cost": None, "_part_of": host,
                             "evidence": f"carried: inside {side} asset {host[side + '_id']} ({host['label']}), "
                                         f"which {host['class']}"})
-    done_b = {i for i, _ in pairs + relabelled} | set(carried_b)
-    done_n = {j for _, j in pairs + relabelled} | set(carried_n)
+    done_b = {i for i, _ in pairs + relabelled} | set(carried_b) | skip_b
+    done_n = {j for _, j in pairs + relabelled} | set(carried_n) | skip_n
     for i, b in enumerate(base):
         if i not in done_b:
             records.append({"class": "removed", "base_id": b.id, "new_id": None, "label": b.label,
@@ -178,10 +258,13 @@ def match_assets(base: list[Asset], new: list[Asset], params: CompareParams = Co
             records.append({"class": "added", "base_id": None, "new_id": n.id, "label": n.label, "base_label": None,
                             "displacement_m": None, "distance_m": None, "base_center": None,
                             "new_center": [round(float(v), 4) for v in n.center], "cost": None})
-    order = {c: k for k, c in enumerate(("moved", "removed", "added", "relabelled", "unchanged"))}
-    records.sort(key=lambda r: (order[r["class"]], r["base_id"] if r["base_id"] is not None else 1 << 30,
-                                r["new_id"] if r["new_id"] is not None else 1 << 30))
     return records
+
+
+def _sorted(records: list[dict]) -> list[dict]:
+    order = {c: k for k, c in enumerate(("moved", "removed", "added", "relabelled", "unchanged"))}
+    return sorted(records, key=lambda r: (order[r["class"]], r["base_id"] if r["base_id"] is not None else 1 << 30,
+                                          r["new_id"] if r["new_id"] is not None else 1 << 30))
 
 
 def _inside(a: Asset, h: Asset) -> float:

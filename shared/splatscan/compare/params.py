@@ -37,7 +37,7 @@ class CompareParams:
     # -- matching --------------------------------------------------------------------------------
     max_match_distance: float = 3.0
     """Largest aligned centre distance for a same-label match (beyond: removed + added)."""
-    max_move_distance: float = 10.0
+    max_move_distance: float = 30.0
     """Largest distance of a same-label pair whose both sides the splats confirm changed (the base
     asset gone from its place, the new one not there before): a move, to another room too."""
     size_weight: float = 0.5
@@ -47,8 +47,14 @@ class CompareParams:
     moved_min_m: float = 0.3
     """An asset is moved when its aligned centre moved more than this."""
     relabel_max_distance: float = 1.5
-    """Leftover assets of different labels this close (centre to centre) are one asset relabelled
+    """Assets of different labels this close (centre to centre) may be one asset relabelled
     (swapped for another class at the same place)."""
+    relabel_cost: float = 0.5
+    """Cost of a relabelled pair in the assignment, plus its distance / ``relabel_max_distance``
+    (a same-label pair costs its distance / ``max_match_distance`` plus the size term)."""
+    unmatched_cost: float = 1.0
+    """Cost of an asset left without a partner (removed or added) in the assignment: a pair is
+    formed while it costs less than leaving both of its assets alone."""
     verify_surfaces: bool = True
     """Check each removed / added / moved / relabelled claim against the splats (compare.surfaces):
     an asset whose Gaussians are still in the other splat did not change (the other codebook missed it)."""

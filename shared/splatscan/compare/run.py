@@ -146,6 +146,12 @@ def run_comparison(base_scan: str | Path, base_result: str | Path, new_scan: str
         host = r.get("_part_of")
         if host is None:
             continue
+        if r.pop("_nested", False):  # a piece of one object: whatever became of the record of its host
+            key = "base_id" if r["base_id"] is not None else "new_id"
+            now = next((q for q in records if q.get("_part_of") is None and q[key] == host[key]), host)
+            r.update({"_part_of": now, "class": now["class"], "displacement_m": now["displacement_m"],
+                      "distance_m": now["distance_m"]})
+            continue
         if id(host) in alive and host["class"] in ("moved", "relabelled"):
             r["class"] = host["class"]
         else:

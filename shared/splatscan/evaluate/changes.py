@@ -25,7 +25,9 @@ moves whose objects did not move / predicted pairs of unmoved objects. A gt swap
 base (new) codebook holds is, to the two inventories, an addition (a removal) of its other side:
 a predicted ``added`` (``removed``) on that side is set aside (``half_swaps_set_aside``), neither
 counted right nor wrong. ``moved_by_kind``: the moves found per kind (``along`` a wall / floor / ceiling, to another ``room``); ``unverified``: the
-claims the comparison could not check, and how many of them were true changes.
+claims the comparison could not check, and how many of them were true changes. ``missed``: each
+gt change no prediction found, with what the detector gave of its object on each side
+(``detector_evidence``: the views holding it, the masks over it with IoU > 0.5, their labels).
 """
 
 from __future__ import annotations
@@ -87,6 +89,34 @@ def _id_map(scan_root: Path, result: Path) -> tuple[dict[int, int | None], dict]
     return out, how
 
 
+def detector_evidence(scan_root: Path, object_id: int, min_iou: float = 0.5) -> dict:
+    """How the scan's detector masks show one ground-truth object: the views holding a true
+    instance of it (gt/instances), the masks over it (IoU > ``min_iou`` with that instance) and
+    their labels. A change whose object no mask shows is beyond any comparison of inventories
+    made from these masks."""
+    from splatscan.scene import ScanDir, ViewMasks
+
+    scan = ScanDir(scan_root)
+    views = masks = 0
+    labels: dict[str, int] = {}
+    for path in sorted((scan.root / "gt" / "instances").glob("*.json")):
+        inst = [m for m in ViewMasks.read(path, need_score=False).masks if m.id == object_id]
+        if not inst:
+            continue
+        views += 1
+        true = inst[0].decode()
+        area = int(true.sum())
+        if not scan.has_masks(path.stem):
+            continue
+        for m in scan.read_masks(path.stem).masks:
+            pred = m.decode()
+            inter = int(np.count_nonzero(pred & true))
+            if inter and inter / (area + int(pred.sum()) - inter) > min_iou:
+                masks += 1
+                labels[m.label] = labels.get(m.label, 0) + 1
+    return {"views_with_object": views, "masks_over_it": masks, "mask_labels": labels}
+
+
 def _rotation_deg(a: np.ndarray, b: np.ndarray) -> float:
     c = (np.trace(a @ b.T) - 1) / 2
     return float(np.degrees(np.arccos(np.clip(c, -1.0, 1.0))))
@@ -123,6 +153,7 @@ def change_metrics(doc: dict, gt: dict, base_map: dict, new_map: dict) -> dict:
     half_swaps = {("new", r["new_id"]) for r in gts["swapped"] if r["base_id"] not in base_objs} | \
                  {("base", r["base_id"]) for r in gts["swapped"] if r["new_id"] not in new_objs}
     aside = {"added": 0, "removed": 0}
+    missed: list[dict] = []  # gt changes no prediction found
     for gcls, pcls in GT_TO_PRED.items():
         truth = gts[gcls]
         if gcls in ("moved", "swapped"):
@@ -154,6 +185,7 @@ def change_metrics(doc: dict, gt: dict, base_map: dict, new_map: dict) -> dict:
                 tp += 1
                 found.add(key)
         support = len(keys)
+        missed.extend({"class": gcls, "base_id": k[0], "new_id": k[1]} for k in sorted(keys - found, key=str))
         if gcls == "moved":  # along a wall / floor / ceiling, or to another room
             kinds = {}
             for r in truth:
@@ -177,6 +209,7 @@ def change_metrics(doc: dict, gt: dict, base_map: dict, new_map: dict) -> dict:
             moved += int(r["class"] == "moved")
     out["unchanged_as_moved"] = {"rate": round(moved / pairs, 4) if pairs else None, "moved": moved, "pairs": pairs}
     out["half_swaps_set_aside"] = aside
+    out["missed"] = missed
     out["unverified"] = {"claims": sum(r["class"] == "unverified" for r in preds),
                          "of_gt_changes": sum(1 for r in preds if r["class"] == "unverified" and (
                              (r.get("claim") == "removed" and base_map.get(r["base_id"]) in
@@ -213,10 +246,16 @@ def run_change_evaluation(new_scan: str | Path, out_root: str | Path, progress=N
     if progress:
         progress(0.5, "mapping the re-scan's ids")
     new_map, new_how = _id_map(new_scan, new_result)
+    changes = change_metrics(doc, gt, base_map, new_map)
+    for m in changes["missed"]:  # what the detector gave of each missed change, on each side
+        if m["base_id"] is not None:
+            m["base_detector"] = detector_evidence(base_scan, m["base_id"])
+        if m["new_id"] is not None:
+            m["new_detector"] = detector_evidence(new_scan, m["new_id"])
     metrics = {"format": METRICS_FORMAT, "scan": str(new_scan), "comparison": str(out_root),
                "base_scan": str(base_scan),
                "registration": registration_errors(doc, gt, new_scan),
-               "changes": change_metrics(doc, gt, base_map, new_map),
+               "changes": changes,
                "mapping": {"base": base_how, "new": new_how},
                "gt_changes": {c: sum(r["class"] == c for r in gt["changes"])
                               for c in ("unchanged", "moved", "removed", "added", "swapped")},
