@@ -124,16 +124,21 @@ def match_assets(base: list[Asset], new: list[Asset], params: CompareParams = Co
         for k, h in parts.items():
             a, host_id = assets[k], assets[h].id
             host = next(r for r in records if r[key] == host_id and r.get("_part_of") is None)
-            records.append({"class": host["class"], "base_id": a.id if side == "base" else None,
-                            "new_id": a.id if side == "new" else None, "label": a.label,
-                            "base_label": a.label if side == "base" else None,
-                            "displacement_m": host["displacement_m"], "distance_m": host["distance_m"],
-                            "base_center": [round(float(v), 4) for v in a.center] if side == "base" else None,
-                            "new_center": [round(float(v), 4) for v in a.center] if side == "new" else None,
-                            "cost": None, "_part_of": host, "_nested": True,
+            records.append({**_part_record(a, side, host), "_nested": True,
                             "evidence": f"part: of {side} asset {host_id} ({a.label}), one object split by the "
                                         f"codebook (touching its box, both changed)"})
     return _sorted(records)
+
+
+def _part_record(a: Asset, side: str, host: dict) -> dict:
+    """The record of asset ``a`` (on ``side``) that follows ``host``'s record: its class and move."""
+    centre = [round(float(v), 4) for v in a.center]
+    return {"class": host["class"], "base_id": a.id if side == "base" else None,
+            "new_id": a.id if side == "new" else None, "label": a.label,
+            "base_label": a.label if side == "base" else None,
+            "displacement_m": host["displacement_m"], "distance_m": host["distance_m"],
+            "base_center": centre if side == "base" else None, "new_center": centre if side == "new" else None,
+            "cost": None, "_part_of": host}
 
 
 def split_parts(assets: list[Asset], changed: dict[int, bool], gap: float) -> dict[int, int]:
@@ -237,13 +242,7 @@ def _match_whole(base: list[Asset], new: list[Asset], params: CompareParams, bas
     for side, carried, assets in (("base", carried_b, base), ("new", carried_n, new)):
         for k, h in carried.items():
             a, host = assets[k], by_pair[h]
-            records.append({"class": host["class"], "base_id": a.id if side == "base" else None,
-                            "new_id": a.id if side == "new" else None, "label": a.label,
-                            "base_label": a.label if side == "base" else None,
-                            "displacement_m": host["displacement_m"], "distance_m": host["distance_m"],
-                            "base_center": [round(float(v), 4) for v in a.center] if side == "base" else None,
-                            "new_center": [round(float(v), 4) for v in a.center] if side == "new" else None,
-                            "cost": None, "_part_of": host,
+            records.append({**_part_record(a, side, host),
                             "evidence": f"carried: inside {side} asset {host[side + '_id']} ({host['label']}), "
                                         f"which {host['class']}"})
     done_b = {i for i, _ in pairs + relabelled} | set(carried_b) | skip_b
