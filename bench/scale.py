@@ -125,30 +125,33 @@ def plot(doc: dict, path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    series: dict[int, list[tuple[int, dict]]] = {}
+    series: dict[int, list[dict]] = {}
     for key, block in doc.items():
         if key.endswith("_shards") and isinstance(block, dict) and "rows" in block:
             for r in block["rows"]:
-                series.setdefault(r["k"], []).append((r["views"], r))
+                series.setdefault(r["k"], []).append({**r, "gaussians": r.get("gaussians", block.get("gaussians"))})
             plain = doc.get(key[: -len("_shards")], {})
             if all(r["k"] != 1 for r in block["rows"]) and {"views", "cpu_s", "wall_s", "peak_rss_gib"} <= set(plain):
-                series.setdefault(1, []).append((plain["views"], plain))  # an earlier unsharded run
+                series.setdefault(1, []).append({**plain, "gaussians": block.get("gaussians")})  # an earlier unsharded run
     if not series:
         return
-    fig, axes = plt.subplots(1, 3, figsize=(13, 3.8))
-    for k, pts in sorted(series.items()):
-        pts.sort(key=lambda p: p[0])
-        x = [p[0] for p in pts]
-        label = "unsharded" if k == 1 else f"K = {k}"
-        axes[0].plot(x, [p[1]["cpu_s"] for p in pts], "o-", label=label)
-        axes[1].plot(x, [p[1].get("n_machines_wall_s", p[1]["wall_s"]) for p in pts], "o-", label=label)
-        axes[2].plot(x, [p[1].get("max_shard_peak_rss_gib", p[1]["peak_rss_gib"]) for p in pts], "o-", label=label)
-    for ax, title in zip(axes, ("CPU s (all processes)", "wall s (K machines: slowest shard + merge)",
-                                "peak RSS GiB (largest shard)")):
-        ax.set_xlabel("views")
-        ax.set_title(title, fontsize=10)
-        ax.grid(alpha=0.3)
-    axes[0].legend()
+    # one row against the views, one against the Gaussians: a building's cost follows both
+    fig, axes = plt.subplots(2, 3, figsize=(13, 7.4))
+    for row, (xkey, xlabel) in enumerate((("views", "views"), ("gaussians", "Gaussians (millions)"))):
+        scale = 1e-6 if xkey == "gaussians" else 1.0
+        for k, pts in sorted(series.items()):
+            pts = sorted((p for p in pts if p.get(xkey)), key=lambda p: p[xkey])
+            x = [p[xkey] * scale for p in pts]
+            label = "unsharded" if k == 1 else f"K = {k}"
+            axes[row, 0].plot(x, [p["cpu_s"] for p in pts], "o-", label=label)
+            axes[row, 1].plot(x, [p.get("n_machines_wall_s", p["wall_s"]) for p in pts], "o-", label=label)
+            axes[row, 2].plot(x, [p.get("max_shard_peak_rss_gib", p["peak_rss_gib"]) for p in pts], "o-", label=label)
+        for ax, title in zip(axes[row], ("CPU s (all processes)", "wall s (K machines: slowest shard + merge)",
+                                         "peak RSS GiB (largest shard)")):
+            ax.set_xlabel(xlabel)
+            ax.set_title(title, fontsize=10)
+            ax.grid(alpha=0.3)
+    axes[0, 0].legend()
     fig.tight_layout()
     fig.savefig(path, dpi=110)
 

@@ -55,3 +55,16 @@ def test_resume_refuses_a_folder_made_with_other_arguments(tmp_path, corridor_sc
     (tmp_path / "scan.json").write_text(json.dumps({"name": "a real capture"}))
     with pytest.raises(InputError, match="no synthetic scan"):
         generate_scan(tmp_path, "corridor", "tiny", seed=3, noise="paper", resume=True)
+
+
+def test_views_rendered_side_by_side_give_the_files_of_one_after_another(tmp_path, monkeypatch):
+    from splatscan.threads import THREADS_ENV
+
+    roots = {}
+    for threads in ("1", "3"):
+        monkeypatch.setenv(THREADS_ENV, threads)
+        roots[threads] = tmp_path / f"t{threads}"
+        generate_scan(roots[threads], "office", "tiny", seed=5, noise="paper", contact_sheet=False)
+    assert _files(roots["1"]) == _files(roots["3"])
+    journal_free = [p for p in roots["3"].rglob(JOURNAL)]
+    assert not journal_free and _summary(roots["1"])["views"] == _summary(roots["3"])["views"] > 0

@@ -398,8 +398,8 @@ def write_partial(path: Path, summary: dict, views: tuple[str, ...], entries: li
         flat = np.concatenate(arrays).astype(dtype) if arrays else np.zeros(0, dtype)
         return np.r_[0, np.cumsum(sizes)].astype(np.int64), flat
 
-    e_off, e_g = ragged([e.gaussians for e in entries], np.int64)
-    rim_off, rim_g = ragged([e.rim if e.rim is not None else np.zeros(0, np.int32) for e in entries], np.int64)
+    e_off, e_g = ragged([e.gaussians for e in entries], np.int32)  # Gaussian indices (< 2^31)
+    rim_off, rim_g = ragged([e.rim if e.rim is not None else np.zeros(0, np.int32) for e in entries], np.int32)
     has_rim = np.array([e.rim is not None for e in entries], bool)
     r_off = np.r_[0, np.cumsum([len(r) for r in rle])].astype(np.int64)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -434,14 +434,18 @@ def read_partial(path: str | Path) -> Partial:
     if meta.get("format") != PARTIAL_FORMAT:
         raise FormatError(path, f"format {meta.get('format')!r}", field="format", expected=PARTIAL_FORMAT)
     views, labels = meta["views"], meta["labels"]
-    e_off, e_g, r_off, blob = z["e_off"], z["e_g"], z["r_off"], bytes(z["r_blob"])
-    rim_off, rim_g, has_rim = z["rim_off"], z["rim_g"], z["has_rim"]
+    # each z[name] reads its array from the archive again: every array once, before the loop
+    e_off, r_off, blob = z["e_off"].tolist(), z["r_off"].tolist(), bytes(z["r_blob"])
+    e_g, rim_g = z["e_g"].astype(np.int32), z["rim_g"].astype(np.int32)
+    rim_off, has_rim = z["rim_off"].tolist(), z["has_rim"].tolist()
+    e_view, e_mask_id, e_label = z["e_view"].tolist(), z["e_mask_id"].tolist(), z["e_label"].tolist()
+    e_score, e_mean_depth = z["e_score"].tolist(), z["e_mean_depth"].tolist()
     entries = []
-    for i in range(z["e_view"].size):
+    for i in range(len(e_view)):
         raw = blob[r_off[i]:r_off[i + 1]]
-        rim = rim_g[rim_off[i]:rim_off[i + 1]].astype(np.int32) if has_rim[i] else None
-        entries.append(MaskEntry(views[z["e_view"][i]], int(z["e_mask_id"][i]), labels[z["e_label"][i]],
-                                 float(z["e_score"][i]), float(z["e_mean_depth"][i]),
-                                 e_g[e_off[i]:e_off[i + 1]].astype(np.int32), json.loads(raw) if raw else None,
+        rim = rim_g[rim_off[i]:rim_off[i + 1]].copy() if has_rim[i] else None
+        entries.append(MaskEntry(views[e_view[i]], int(e_mask_id[i]), labels[e_label[i]],
+                                 float(e_score[i]), float(e_mean_depth[i]),
+                                 e_g[e_off[i]:e_off[i + 1]].copy(), json.loads(raw) if raw else None,
                                  rim))
     return Partial(meta["summary"], list(views), entries)

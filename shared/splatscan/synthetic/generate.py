@@ -39,6 +39,7 @@ from splatscan.synthetic.detector_noise import Instance, noise_config, noisy_mas
 from splatscan.synthetic.gaussians import GaussianConfig, sample_gaussians
 from splatscan.synthetic.rooms import object_ground_truth, rooms_document
 from splatscan.synthetic.scenes import SyntheticScene, build_scene
+from splatscan.threads import ordered_map, worker_threads
 
 TEST_EVERY = 10  # one timestep in ten is a test timestep (all 8 of its views)
 GENERATOR = "splatscan-synthetic/1"
@@ -227,12 +228,18 @@ def _render_views(scene: SyntheticScene, scan: ScanDir, cfg, meta: dict, seed: i
     t0 = time.perf_counter()
     n = len(scene.cameras)
     records = dict(done)
+    pending = [(k, cam) for k, cam in enumerate(scene.cameras) if cam.name not in records]
+
+    def render(item):
+        k, cam = item
+        return _render_one(scene, scan, cfg, seed, rescan, k, cam, cam.name in test_set)
+
+    # views side by side (splatscan.threads): each view's draws are its own, so the files are
+    # those of one view after another; about half of a view's time is outside the ray caster
     with open(root / JOURNAL, "a") as journal:
-        for k, cam in enumerate(scene.cameras):
-            if cam.name in records:
-                continue
-            records[cam.name] = _render_one(scene, scan, cfg, seed, rescan, k, cam, cam.name in test_set)
-            journal.write(json.dumps({"view": cam.name, **records[cam.name]}) + "\n")
+        for (k, cam), record in zip(pending, ordered_map(render, pending, worker_threads())):
+            records[cam.name] = record
+            journal.write(json.dumps({"view": cam.name, **record}) + "\n")
             journal.flush()
             if k % 8 == 7 or k == n - 1:
                 progress(0.05 + 0.9 * (k + 1) / n, f"rendered {k + 1}/{n} views")
