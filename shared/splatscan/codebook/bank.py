@@ -93,7 +93,9 @@ class SetBank:
 
     def __init__(self, n_gaussians: int, width: int = 4, *, counted: bool = False):
         self.n = int(n_gaussians)
-        self.slots = np.full((self.n, max(int(width), 1)), -1, np.int32)  # [N, K]
+        # [N, K]: only slots[g, :fill[g]] is ever read, so new storage is left unwritten (its
+        # pages are not touched until used: N x K is hundreds of MB at building size)
+        self.slots = np.empty((self.n, max(int(width), 1)), np.int32)
         self.fill = np.zeros(self.n, np.int32)  # [N] used slots per Gaussian
         self.counts = np.zeros(self.slots.shape, np.int32) if counted else None  # [N, K] masks per slot
         self.sizes: list[int] = []  # |set| per object
@@ -120,7 +122,7 @@ class SetBank:
                 if self.counts is not None:
                     _count(self.slots, self.fill, self.counts, g, int(oid))
                 return
-            grown = np.full((self.n, 2 * self.slots.shape[1]), -1, np.int32)
+            grown = np.empty((self.n, 2 * self.slots.shape[1]), np.int32)
             grown[:, : self.slots.shape[1]] = self.slots
             self.slots = grown
             if self.counts is not None:
