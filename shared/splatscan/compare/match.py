@@ -166,6 +166,7 @@ def _match_whole(base: list[Asset], new: list[Asset], params: CompareParams, bas
                  skip_b: set[int], skip_n: set[int]) -> list[dict]:
     """``match_assets`` on the assets that are no part of another (indices not in skip_b / skip_n)."""
     records: list[dict] = []
+    far = max(params.max_move_distance, params.max_match_distance)  # the gate and scale of a move between rooms
     cost = np.full((len(base), len(new)), _BIG)  # same-label pairs
     swap = np.full((len(base), len(new)), _BIG)  # different labels at one place
     for i, b in enumerate(base):
@@ -181,8 +182,7 @@ def _match_whole(base: list[Asset], new: list[Asset], params: CompareParams, bas
                     swap[i, j] = params.relabel_cost + d / params.relabel_max_distance
                 continue
             if bh is False and nb is False:  # both sides changed: a move, to another room too
-                cost[i, j] = _pair_cost(b, n, params, max(params.max_move_distance, params.max_match_distance),
-                                        scale=max(params.max_move_distance, params.max_match_distance))
+                cost[i, j] = _pair_cost(b, n, params, far, scale=far)
             else:
                 cost[i, j] = _pair_cost(b, n, params)
     # one assignment over both kinds of pair: a relabelling at a place competes with a move that
@@ -210,10 +210,11 @@ def _match_whole(base: list[Asset], new: list[Asset], params: CompareParams, bas
                 del carried_b[i], carried_n[j]
                 break
     # a carried asset moved with its carrier: it is relabelled with nothing
+    paired_b, paired_n = {a for a, _ in pairs}, {b for _, b in pairs}
     swapped_first = [(i, j) for i, j in swapped_first if i not in carried_b and j not in carried_n
-                     and i not in {a for a, _ in pairs} and j not in {b for _, b in pairs}]
-    taken_b = {a for a, _ in pairs} | {a for a, _ in swapped_first}
-    taken_n = {b for _, b in pairs} | {b for _, b in swapped_first}
+                     and i not in paired_b and j not in paired_n]
+    taken_b = paired_b | {a for a, _ in swapped_first}
+    taken_n = paired_n | {b for _, b in swapped_first}
     rest_b = [i for i in rest_b if i not in carried_b and i not in taken_b]
     rest_n = [j for j in rest_n if j not in carried_n and j not in taken_n]
     relabel = np.full((len(rest_b), len(rest_n)), _BIG)
