@@ -16,6 +16,7 @@ from services.api.idempotency import Idempotent, KeyHeader
 from services.api.problems import ProblemError, field_error
 from splatscan import pipeline
 from splatscan.errors import InputError
+from splatscan.infra import job_params
 from splatscan.infra import jobs as job_ops
 from splatscan.infra.db import Job
 
@@ -35,10 +36,11 @@ def _start_job(scan, body: schemas.JobCreate, session, enqueuer, settings) -> Jo
     if active is not None:
         raise HTTPException(409, f"job {active.id} is still {active.status} on this scan; cancel it or wait")
     _check_params(body.params)
+    params = _check_references(session, scan, body.params)
     try:
         stages = job_ops.plan_stages(scan, body.from_stage, body.to_stage)
-        job_ops.check_server_requirements(stages, body.params, settings)
-        job = job_ops.create_job(session, scan, stages, {k: v for k, v in body.params.items()})
+        job_ops.check_server_requirements(stages, params, settings)
+        job = job_ops.create_job(session, scan, stages, params)
         session.commit()
     except InputError as exc:
         raise HTTPException(422, str(exc)) from None
@@ -56,6 +58,15 @@ def _check_params(params: dict) -> None:
     if problems:
         raise ProblemError(422, "invalid job parameters: " + "; ".join(f"{p['name']}: {p['message']}"
                                                                         for p in problems), problems)
+
+
+def _check_references(session, scan, params: dict) -> dict:
+    """404 for an id of another organisation (or none), 422 for a parameter naming a server
+    file or setting (``job_params``, docs/jobs.md); the parameters with implied ids filled in."""
+    try:
+        return job_params.check_submitted(session, scan, params)
+    except job_params.ParamRefused as exc:
+        raise ProblemError(exc.status, str(exc), [field_error("body", f"params.{exc.field}", exc.message)]) from None
 
 
 @router.get("/scans/{scan_id}/jobs", response_model=schemas.JobsPublic,

@@ -222,7 +222,7 @@ def load_rules(files: list[str | Path] | tuple | str | Path | None = None) -> Ru
     rules, infos, seen = [], [], {}
     for f in files:
         p = Path(f)
-        if not p.suffix and not p.exists() and builtin_path(str(f)).is_file():
+        if not p.suffix and builtin_path(str(f)).is_file():  # a built-in name never reads a local file
             p = builtin_path(str(f))
         rs, info = read_rule_file(p)
         for r in rs:

@@ -50,17 +50,9 @@ def plan_stages(scan: Scan, first: str | None, last: str | None) -> list[str]:
     return stages
 
 
-SERVER_PARAMS = {"detection": ("owlv2", "sam", "sam_type")}  # settings of the server, not of a job
-
-
 def check_server_requirements(stages: list[str], params: dict[str, dict], settings) -> None:
     """Refuse a job at submit that would fail later for want of server configuration (model
-    weights), or that names server files itself."""
-    for stage, names in SERVER_PARAMS.items():
-        given = sorted(set((params.get(stage) or {})) & set(names))
-        if given:
-            raise InputError(f"params.{stage}: {', '.join(given)} are server settings "
-                             f"(SPLATSCAN_DETECTION__{given[0].upper()}, …), not job parameters")
+    weights). (Parameters naming server files or settings are refused by ``job_params``.)"""
     detector = (params.get("detection") or {}).get("detector", "owlv2-sam")
     if "detection" in stages and detector == "owlv2-sam":
         missing = settings.detection.missing()

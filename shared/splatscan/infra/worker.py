@@ -34,7 +34,7 @@ from sqlalchemy.orm import Session, sessionmaker
 
 from splatscan import inventory, pipeline, stages
 from splatscan.errors import InputError
-from splatscan.infra import events, layout, records, scanstore
+from splatscan.infra import events, job_params, layout, records, scanstore
 from splatscan.infra.db import Job, Scan, StageRun, utcnow
 from splatscan.infra.storage import Storage, TransientStorageError, get_tree, put_tree
 from splatscan.infra.jobs import ACTIVE
@@ -498,6 +498,7 @@ def process_stage(ctx: WorkerContext, job_id: str, stage: str, task_id: str | No
     try:
         with ctx.sessions() as s:
             scan = s.get(Scan, begun.scan_id)
+            job_params.check_in_worker(s, scan, stage, begun.params)  # the job's params are not trusted either
         scan_root, out_root = _local_dirs(ctx, begun.scan_id, job_id)
         source = _fetch_inputs(ctx, scan, begun, stage, scan_root, out_root)
         overrides = {**begun.params, **ctx.server_params.get(stage, {})}
