@@ -4,7 +4,7 @@ cameras are made up here."""
 
 import numpy as np
 
-from splatscan.compare.match import Asset, box_gap, fold_fragments, match_assets
+from splatscan.compare.match import Asset, box_gap, fold_fragments, match_assets, record_index, root_record
 from splatscan.compare.params import CompareParams
 from splatscan.compare.surfaces import check_views
 from splatscan.compare.views import Look, ViewEvidence
@@ -32,8 +32,9 @@ def test_a_split_object_that_moved_is_one_move_not_a_move_and_a_removal():
     assert sorted(r["class"] for r in recs) == ["moved", "removed", "unchanged"]
     n = fold_fragments(recs, {a.id: a for a in base}, {a.id: a for a in new}, gap=0.1)
     assert n == 1
-    frag = next(r for r in recs if r.get("_part_of") is not None)
-    assert frag["class"] == "removed" and frag["_part_of"]["class"] == "moved"
+    frag = next(r for r in recs if r.get("follows") is not None)
+    assert frag["follows"]["reason"] == "fragment"
+    assert frag["class"] == "removed" and root_record(record_index(recs), frag)["class"] == "moved"
     assert "fragment" in frag["evidence"]
     # further apart than the gap: two objects, two changes
     recs = match_assets(base, new, CompareParams())
@@ -157,11 +158,12 @@ def test_what_a_moved_asset_carries_moves_with_it():
     before = {10: False, 16: False}
     recs = {(r["base_id"], r["new_id"]): r for r in match_assets(base, new, CompareParams(), here, before)}
     assert recs[(22, 10)]["class"] == "moved"
-    assert recs[(20, None)]["class"] == "moved" and recs[(20, None)]["_part_of"] is recs[(22, 10)]
+    assert recs[(20, None)]["class"] == "moved"
+    assert recs[(20, None)]["follows"] == {"side": "base", "id": 22, "reason": "carried"}
     assert recs[(16, 16)]["class"] == "relabelled"
     # a carrier the splats say stayed carries nothing
     recs = match_assets(base, new, CompareParams(), {**here, 22: True}, {**before, 10: True})
-    assert not [r for r in recs if r.get("_part_of") is not None]
+    assert not [r for r in recs if r.get("follows") is not None]
 
 
 def test_a_swap_at_a_place_is_not_given_up_for_a_move_beside_it():
@@ -191,7 +193,8 @@ def test_pieces_of_a_changed_object_are_matched_as_one():
     recs = match_assets(base, new, CompareParams(), here, before)
     got = {(r["base_id"], r["new_id"]): r for r in recs}
     assert got[(80, 10)]["class"] == "moved" and got[(32, None)]["class"] == "removed"
-    assert got[(None, 37)]["_part_of"] is got[(80, 10)] and got[(None, 37)]["class"] == "moved"
+    assert got[(None, 37)]["follows"] == {"side": "new", "id": 10, "reason": "piece_of"}
+    assert got[(None, 37)]["class"] == "moved"
     # off (fragment_gap 0): the piece is an asset of its own, and the far removal pairs with it
     got = {(r["base_id"], r["new_id"]): r["class"]
            for r in match_assets(base, new, CompareParams(fragment_gap=0.0), here, before)}
@@ -208,3 +211,19 @@ def test_an_unchanged_asset_is_no_host_of_a_changed_one_inside_it():
     here, before = {26: True, 25: False}, {22: True, 1: False}
     got = {(r["base_id"], r["new_id"]): r["class"] for r in match_assets(base, new, CompareParams(), here, before)}
     assert got[(25, 1)] == "moved" and got[(26, 22)] == "unchanged"
+
+
+def test_a_piece_of_an_asset_a_move_carries_follows_the_move():
+    """The re-scan's codebook split a window in a moved door in two (11 and its piece 12): the
+    window is carried by the door, the piece follows the window, so it moved with the door too
+    (this crashed: the piece's host had no record of its own, only one that follows the door)."""
+    base = [_asset(1, "door", (0, 0, 0), (1, 0.2, 2))]
+    new = [_asset(10, "door", (3, 0, 0), (4, 0.2, 2)), _asset(11, "window", (3.2, 0, 0.5), (3.8, 0.2, 1.5)),
+           _asset(12, "window", (3.3, 0, 1.5), (3.7, 0.2, 1.7))]
+    recs = match_assets(base, new, CompareParams(), {1: False}, {10: False, 11: False, 12: False})
+    got = {(r["base_id"], r["new_id"]): r for r in recs}
+    assert len(recs) == 3 and got[(1, 10)]["class"] == "moved"
+    assert got[(None, 11)]["follows"] == {"side": "new", "id": 10, "reason": "carried"}
+    assert got[(None, 12)]["follows"] == {"side": "new", "id": 11, "reason": "piece_of"}
+    assert got[(None, 12)]["class"] == "moved" and got[(None, 12)]["displacement_m"] == got[(1, 10)]["displacement_m"]
+    assert root_record(record_index(recs), got[(None, 12)]) is got[(1, 10)]

@@ -12,6 +12,14 @@ frame: the centre and the extents of the box between the 2nd and 98th percentile
 3. Matched pairs are ``moved`` when the centre moved more than ``moved_min_m`` (with the
    displacement vector, base frame), else ``unchanged``; base leftovers are ``removed``, new
    leftovers ``added``.
+
+A record that is no change of its own but follows another asset's record says so in ``follows``:
+``{"side": "base" | "new", "id": <that asset's codebook id on this side>, "reason": ...}``
+(``piece_of``: one object the codebook split, matched as its host; ``carried``: inside a moved
+asset's box, moved with it; ``fragment``: a leftover touching a changed asset of its label,
+``fold_fragments``); ``None`` for every other record. Every asset has exactly one record on its
+side, so ``follows`` always names an existing record (``record_index``); the comparison turns it
+into ``{"asset_id", "reason"}`` once the stable ids are given (compare.run).
 """
 
 from __future__ import annotations
@@ -24,6 +32,7 @@ from scipy.optimize import linear_sum_assignment
 from splatscan.compare.params import CompareParams
 
 CLASSES = ("unchanged", "moved", "removed", "added", "relabelled")
+FOLLOW_REASONS = ("piece_of", "carried", "fragment")
 _BIG = 1e9
 
 
@@ -119,18 +128,54 @@ def match_assets(base: list[Asset], new: list[Asset], params: CompareParams = Co
     base_parts = split_parts(base, {a.id: base_here.get(a.id) is False for a in base}, params.fragment_gap)
     new_parts = split_parts(new, {a.id: new_before.get(a.id) is False for a in new}, params.fragment_gap)
     records = _match_whole(base, new, params, base_here, new_before, set(base_parts), set(new_parts))
+    # every asset that is no piece has a record now (its own, or one carried by a move); a
+    # piece's host is never a piece itself (split_parts), but it may be carried: the piece then
+    # takes the class of the record at the end of its host's chain
+    index = record_index(records)
     for side, assets, parts in (("base", base, base_parts), ("new", new, new_parts)):
-        key = f"{side}_id"
         for k, h in parts.items():
             a, host_id = assets[k], assets[h].id
-            host = next(r for r in records if r[key] == host_id and r.get("_part_of") is None)
-            records.append({**_part_record(a, side, host), "_nested": True,
+            root = root_record(index, index[(side, host_id)])
+            records.append({**_follower_record(a, side, root, follows(side, host_id, "piece_of")),
                             "evidence": f"part: of {side} asset {host_id} ({a.label}), one object split by the "
                                         f"codebook (touching its box, both changed)"})
     return _sorted(records)
 
 
-def _part_record(a: Asset, side: str, host: dict) -> dict:
+def follows(side: str, asset_id: int, reason: str) -> dict:
+    """A record's ``follows``: the asset (codebook id on ``side``) whose record it follows, and why."""
+    if reason not in FOLLOW_REASONS:
+        raise ValueError(f"follows: reason {reason!r} is none of {FOLLOW_REASONS}")
+    return {"side": side, "id": int(asset_id), "reason": reason}
+
+
+def record_index(records: list[dict]) -> dict[tuple[str, int], dict]:
+    """{(side, codebook id): the record of that asset} over ``records``."""
+    index: dict[tuple[str, int], dict] = {}
+    for r in records:
+        for side in ("base", "new"):
+            if r.get(f"{side}_id") is not None:
+                index[(side, r[f"{side}_id"])] = r
+    return index
+
+
+def followed(index: dict[tuple[str, int], dict], r: dict) -> dict | None:
+    """The record ``r`` follows (None for a record of its own, or when that record is gone)."""
+    f = r.get("follows")
+    return None if f is None else index.get((f["side"], f["id"]))
+
+
+def root_record(index: dict[tuple[str, int], dict], r: dict) -> dict:
+    """The end of ``r``'s ``follows`` chain: the record whose class it takes (``r`` itself for a
+    record of its own)."""
+    seen = {id(r)}
+    while (host := followed(index, r)) is not None and id(host) not in seen:
+        seen.add(id(host))
+        r = host
+    return r
+
+
+def _follower_record(a: Asset, side: str, host: dict, follow: dict) -> dict:
     """The record of asset ``a`` (on ``side``) that follows ``host``'s record: its class and move."""
     centre = [round(float(v), 4) for v in a.center]
     return {"class": host["class"], "base_id": a.id if side == "base" else None,
@@ -138,7 +183,7 @@ def _part_record(a: Asset, side: str, host: dict) -> dict:
             "base_label": a.label if side == "base" else None,
             "displacement_m": host["displacement_m"], "distance_m": host["distance_m"],
             "base_center": centre if side == "base" else None, "new_center": centre if side == "new" else None,
-            "cost": None, "_part_of": host}
+            "cost": None, "follows": follow}
 
 
 def split_parts(assets: list[Asset], changed: dict[int, bool], gap: float) -> dict[int, int]:
@@ -238,12 +283,12 @@ def _match_whole(base: list[Asset], new: list[Asset], params: CompareParams, bas
                         "displacement_m": [round(float(v), 4) for v in disp], "distance_m": round(dist, 4),
                         "base_center": [round(float(v), 4) for v in b.center],
                         "new_center": [round(float(v), 4) for v in n.center],
-                        "cost": round(float(cost[i, j]), 4) if cls != "relabelled" else None})
+                        "cost": round(float(cost[i, j]), 4) if cls != "relabelled" else None, "follows": None})
         by_pair[(i, j)] = records[-1]
     for side, carried, assets in (("base", carried_b, base), ("new", carried_n, new)):
         for k, h in carried.items():
             a, host = assets[k], by_pair[h]
-            records.append({**_part_record(a, side, host),
+            records.append({**_follower_record(a, side, host, follows(side, host[side + "_id"], "carried")),
                             "evidence": f"carried: inside {side} asset {host[side + '_id']} ({host['label']}), "
                                         f"which {host['class']}"})
     done_b = {i for i, _ in pairs + relabelled} | set(carried_b) | skip_b
@@ -252,12 +297,14 @@ def _match_whole(base: list[Asset], new: list[Asset], params: CompareParams, bas
         if i not in done_b:
             records.append({"class": "removed", "base_id": b.id, "new_id": None, "label": b.label,
                             "base_label": b.label, "displacement_m": None, "distance_m": None,
-                            "base_center": [round(float(v), 4) for v in b.center], "new_center": None, "cost": None})
+                            "base_center": [round(float(v), 4) for v in b.center], "new_center": None, "cost": None,
+                            "follows": None})
     for j, n in enumerate(new):
         if j not in done_n:
             records.append({"class": "added", "base_id": None, "new_id": n.id, "label": n.label, "base_label": None,
                             "displacement_m": None, "distance_m": None, "base_center": None,
-                            "new_center": [round(float(v), 4) for v in n.center], "cost": None})
+                            "new_center": [round(float(v), 4) for v in n.center], "cost": None,
+                            "follows": None})
     return records
 
 
@@ -288,8 +335,8 @@ def fold_fragments(records: list[dict], base: dict[int, Asset], new: dict[int, A
     whose box touches (within ``gap``) a same-label base asset that is itself gone from its place
     (removed, moved, relabelled), or a leftover ``added`` new asset touching a same-label new
     asset that is itself new there (added, moved, relabelled), is part of that object: its
-    record keeps its class and ids and gets ``part_of`` (the other record's asset id, filled in
-    with the ids), and the summary and the evaluation count the object once."""
+    record keeps its class and ids and ``follows`` the other record (reason ``fragment``; its
+    ``part_of`` once the ids are given), and the summary and the evaluation count the object once."""
     # a leftover's class -> the side its ids are on, and the classes a host of it may have
     sides = {"removed": ("base", base, {"removed", "moved", "relabelled"}),
              "added": ("new", new, {"added", "moved", "relabelled"})}
@@ -302,14 +349,14 @@ def fold_fragments(records: list[dict], base: dict[int, Asset], new: dict[int, A
         if r[key] not in ids:
             continue
         a = ids[r[key]]
-        hosts = [q for q in records if q is not r and q["class"] in hosting and q.get("_part_of") is None
+        if r.get("follows") is not None:
+            continue
+        hosts = [q for q in records if q is not r and q["class"] in hosting and q.get("follows") is None
                  and q[key] in ids and ids[q[key]].label == a.label and box_gap(a, ids[q[key]]) <= gap]
         if not hosts:
             continue
         host = min(hosts, key=lambda q: box_gap(a, ids[q[key]]))
-        if host.get("_part_of") is not None:
-            continue
-        r["_part_of"] = host
+        r["follows"] = follows(side, host[key], "fragment")
         r["evidence"] = (f"fragment: touches {side} asset {host[key]} ({a.label}), which is "
                          f"{host['class']} too; one object split in two by the codebook")
         n += 1

@@ -141,39 +141,11 @@ def run_comparison(base_scan: str | Path, base_result: str | Path, new_scan: str
         quality["presence_radius"] = round(presence.radius, 4)
         quality["views_check"] = views
         timings["verification"] = time.perf_counter() - t3
-    alive = {id(r) for r in records}
-    for r in records:  # a carried asset follows its carrier, unless the splats undid the carrier's move
-        host = r.get("_part_of")
-        if host is None:
-            continue
-        if r.pop("_nested", False):  # a piece of one object: whatever became of the record of its host
-            key = "base_id" if r["base_id"] is not None else "new_id"
-            now = next((q for q in records if q.get("_part_of") is None and q[key] == host[key]), host)
-            r.update({"_part_of": now, "class": now["class"], "displacement_m": now["displacement_m"],
-                      "distance_m": now["distance_m"]})
-            continue
-        if id(host) in alive and host["class"] in ("moved", "relabelled"):
-            r["class"] = host["class"]
-        else:
-            r.pop("_part_of")
-            r.update({"class": "removed" if r["base_id"] is not None else "added", "displacement_m": None,
-                      "distance_m": None, "evidence": "inventory (what carried it did not move)"})
+    _settle_followers(records)
     if params.fragment_gap > 0:
         fold_fragments(records, {a.id: a for a in kept_base}, {a.id: a for a in kept_new}, params.fragment_gap)
-    # stable ids: a matched or removed asset keeps the base's id; an added one gets the next free one
-    next_id = max([int(o["id"]) for o in bcb["objects"]] or [0]) + 1
     asset_ids: dict[str, int] = {}
-    for r in records:
-        if r["base_id"] is not None:
-            r["asset_id"] = int(r["base_id"])
-        else:
-            r["asset_id"] = next_id
-            next_id += 1
-        if r["new_id"] is not None:
-            asset_ids[str(r["new_id"])] = r["asset_id"]
-    for r in records:
-        host = r.pop("_part_of", None)
-        r["part_of"] = host["asset_id"] if host is not None else None
+    _give_ids(records, bcb, asset_ids)
     _rooms(records, base_result, new_result)
     counts = {c: sum(r["class"] == c and r["part_of"] is None for r in records) for c in CLASSES}
     counts["fragments"] = sum(r["part_of"] is not None for r in records)
@@ -212,6 +184,61 @@ def run_comparison(base_scan: str | Path, base_result: str | Path, new_scan: str
     return {"out": str(out_root), "summary": counts, "transform": {"s": sim.s, "fitness": quality["fitness"],
                                                                    "inlier_rmse": quality["inlier_rmse"]},
             "ignored": len(ignored), "timings_s": doc["timings_s"]}
+
+
+def _settle_followers(records: list[dict]) -> None:
+    """The records that follow another (``follows``) after the splats and the views had their say
+    (in place): a carried asset moved with its carrier only while the carrier still moved (or was
+    relabelled), else it is an inventory change of its own; a piece of an object then takes
+    whatever became of the record at the end of its host's chain."""
+    from splatscan.compare.match import record_index, root_record
+
+    index = record_index(records)
+    for r in records:
+        f = r.get("follows")
+        if f is None or f["reason"] != "carried":
+            continue
+        host = index.get((f["side"], f["id"]))
+        if host is not None and host.get("follows") is None and host["class"] in ("moved", "relabelled"):
+            r["class"] = host["class"]
+        else:
+            r.update({"follows": None, "class": "removed" if r["base_id"] is not None else "added",
+                      "displacement_m": None, "distance_m": None,
+                      "evidence": "inventory (what carried it did not move)"})
+    for r in records:
+        f = r.get("follows")
+        if f is None or f["reason"] != "piece_of":
+            continue
+        root = root_record(index, r)
+        if root is not r:
+            r.update({"class": root["class"], "displacement_m": root["displacement_m"],
+                      "distance_m": root["distance_m"]})
+
+
+def _give_ids(records: list[dict], base_codebook: dict, asset_ids: dict[str, int]) -> None:
+    """Stable ids (in place): a matched or removed asset keeps the base's id, an added one gets
+    the next free one (``asset_ids``: new codebook id -> stable id); ``follows`` then names the
+    followed record's stable id (``{"asset_id", "reason"}``) and ``part_of`` repeats that id."""
+    from splatscan.compare.match import record_index
+
+    next_id = max([int(o["id"]) for o in base_codebook["objects"]] or [0]) + 1
+    for r in records:
+        if r["base_id"] is not None:
+            r["asset_id"] = int(r["base_id"])
+        else:
+            r["asset_id"] = next_id
+            next_id += 1
+        if r["new_id"] is not None:
+            asset_ids[str(r["new_id"])] = r["asset_id"]
+    index = record_index(records)
+    hosts = [index.get((r["follows"]["side"], r["follows"]["id"])) if r.get("follows") else None
+             for r in records]
+    for r, host in zip(records, hosts):
+        if host is None:
+            r["follows"], r["part_of"] = None, None
+        else:
+            r["follows"] = {"asset_id": host["asset_id"], "reason": r["follows"]["reason"]}
+            r["part_of"] = host["asset_id"]
 
 
 class _Presence:

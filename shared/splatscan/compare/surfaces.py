@@ -90,7 +90,7 @@ def verify(records: list[dict], base_presence, new_presence, presence_min: float
     out = []
     for r in records:
         cls = r["class"]
-        if r.get("_part_of") is not None:  # carried by another record's move: decided with it
+        if r.get("follows") is not None:  # follows another record (a piece, carried): decided with it
             out.append(r)
             continue
         bp = base_presence(r["base_id"]) if r["base_id"] is not None else None
@@ -132,7 +132,7 @@ def check_views(records: list[dict], removed_look, added_look, views_min: int, s
     n = 0
     for r in records:
         cls = r["class"]
-        if cls not in ("removed", "added") or r.get("_part_of") is not None:
+        if cls not in ("removed", "added") or r.get("follows") is not None:
             continue
         look = removed_look(r) if cls == "removed" else added_look(r)
         n += 1
