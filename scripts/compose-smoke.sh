@@ -8,8 +8,10 @@
 #  3. docker-compose.yml + docker/compose.smoke.yml up (project splatscan-smoke; API on
 #     127.0.0.1:18000, S3 on 127.0.0.1:19000), waits for health;
 #  4. an API key (`docker-compose exec api splatscan keys create`), a tiny synthetic scan
-#     (reconstruction + simulated masks + ground truth) imported over REST, codebook -> evaluation
-#     on the worker containers; the inventory against `splatscan codebook` run locally on the same scan;
+#     (reconstruction + simulated masks + ground truth) imported over REST and the default job as a
+#     user submits it (`{}`: codebook -> register -> checks -> evaluation) on the worker containers;
+#     the inventory against `splatscan codebook` run locally on the same scan; a synthetic re-scan
+#     of it imported, its default job, and the re-scan comparison (POST …/comparisons);
 #  5. a tiny synthetic 360° video uploaded, ingestion -> reconstruction (SfM) on the workers;
 #  6. the codebook worker killed (SIGKILL) mid-stage and restarted: the job must still end with
 #     exactly one inventory;
@@ -27,7 +29,7 @@ for a in "$@"; do
     case "$a" in
         --keep) KEEP=1 ;;
         --no-build) BUILD=0 ;;
-        -h|--help) sed -n '2,22p' "$0"; exit 0 ;;
+        -h|--help) sed -n '2,23p' "$0"; exit 0 ;;
         *) echo "compose-smoke.sh: unknown option $a (see --help)" >&2; exit 2 ;;
     esac
 done
@@ -335,7 +337,7 @@ def run_all():
     check("app_uses_app_s3_user", not leaked and app_key == env.get("MINIO_APP_USER", "splatscan-app"),
           f"api's S3 access key {app_key!r}; root credentials in its environment: {leaked or 'none'}")
 
-    # --- 4. key, import, codebook -> evaluation ------------------------------------------------------
+    # --- 4. key, import, the default job, the re-scan ------------------------------------------------------
     with Phase("api_key"):
         r = compose("exec", "-T", "api", "splatscan", "keys", "create", "--org", "smoke", "--name", "compose-smoke",
                     check_rc=False)
@@ -346,6 +348,10 @@ def run_all():
                      + ("" if status == 200 else f": exit {r.returncode} {r.stdout[-500:]!r}, GET /v1/scans {status}")):
             raise Abort
     sid, inventory = synthetic_branch()
+    if sid is not None:
+        rescan_branch(sid)
+    else:
+        check("rescan_comparison", False, f"not run: {SYNTH.get('failed', 'the synthetic branch failed')}")
     vscan, params = video_branch()
     # --- 6. a worker killed mid-stage: the codebook (one inventory), else the SfM (no inventory to make)
     if sid is not None:
@@ -356,7 +362,7 @@ def run_all():
         if check("kill_scan_imported", status == 200, f"PUT reconstruction: {status}"):
             kill_branch("codebook", fresh["id"], {"to_stage": "codebook"}, inventory)
     elif vscan is not None:
-        check("worker_kill_one_inventory", False, "not run: no imported scan (import_reconstruction failed); "
+        check("worker_kill_one_inventory", False, f"not run: {SYNTH.get('failed', 'the synthetic branch failed')}; "
               "the kill is tried on the reconstruction stage instead (worker_kill_redelivery)")
         kill_branch("reconstruction", vscan, {"from_stage": "reconstruction", "to_stage": "reconstruction",
                                               "params": params}, None)
@@ -366,25 +372,20 @@ SYNTH: dict = {}  # the synthetic scan's archive and classes, imported again for
 
 
 def synthetic_branch():
-    """4: a synthetic scan imported, codebook -> evaluation; returns (scan id, inventory) or (None, None)."""
+    """4: a synthetic scan imported, the default job; returns (scan id, inventory) or (None, None)."""
     scan_dir = WORK / "scan"
     with Phase("synthetic_scan"):
         shutil.rmtree(scan_dir, ignore_errors=True)
         sh([str(BIN / "splatscan"), "synth", "--preset", "corridor", "--size", "tiny", "--seed", "0",
             "--noise", "paper", "--no-contact-sheet", "--out", str(scan_dir)])
-        buf = io.BytesIO()
-        with tarfile.open(fileobj=buf, mode="w:gz") as tar:  # the archive PUT .../reconstruction takes
-            for p in sorted(scan_dir.rglob("*")):
-                rel = p.relative_to(scan_dir).as_posix()
-                if p.is_file() and rel.split("/")[0] in ("sparse", "gaussians.ply", "images", "masks", "gt"):
-                    tar.add(p, arcname=f"scan/{rel}")
-        archive = buf.getvalue()
+        archive = scan_archive(scan_dir)
     SYNTH.update(archive=archive, classes=json.loads((scan_dir / "scan.json").read_text())["classes"])
-    blocked = ("job_started", "codebook_evaluation_job", "evaluation_metrics", "inventory_matches_embedded")
+    blocked = ("default_job_started", "default_job", "evaluation_metrics", "inventory_matches_embedded")
     with Phase("import"):
         classes = json.loads((scan_dir / "scan.json").read_text())["classes"]
         status, scan = http("POST", "/v1/scans", {"name": "smoke-synthetic", "classes": classes})
         if not check("scan_created", status == 201, f"POST /v1/scans: {status}" + ("" if status == 201 else f" {scan}")):
+            SYNTH["failed"] = "POST /v1/scans failed"
             return None, None
         sid = scan["id"]
         status, out = http("PUT", f"/v1/scans/{sid}/reconstruction", raw=archive, timeout=600)
@@ -393,15 +394,12 @@ def synthetic_branch():
                      + ("" if ok else f"; api log: {api_error()}")):
             for name in blocked:
                 check(name, False, "not run: import_reconstruction failed")
+            SYNTH["failed"] = "import_reconstruction failed"
             return None, None
-    with Phase("codebook_evaluation"):
-        status, job = http("POST", f"/v1/scans/{sid}/jobs", {})
-        if not check("job_started", status == 202, f"POST jobs: {status} {job if status != 202 else job['stages']}"):
-            return None, None
-        job = wait_job(job["id"], 1200)
-        ok = job["status"] == "succeeded" and [r["stage"] for r in job["stage_runs"]] == ["codebook", "evaluation"]
-        if not check("codebook_evaluation_job", ok, f"{job['status']}: {runs(job)}"
-                     + ("" if ok else f"; error {job.get('error')!r}; logs {save_logs('codebook')}")):
+    with Phase("default_job"):
+        job, ok = default_job(sid, "default_job")
+        if not ok:
+            SYNTH["failed"] = f"the default job on the imported scan {job['status']} ({job.get('error')!r})"
             return None, None
     inventory = assets(sid)
     status, metrics = http("GET", f"/v1/scans/{sid}/evaluation")
@@ -419,6 +417,65 @@ def synthetic_branch():
           f"API {len(inventory)} assets, embedded `splatscan codebook` {len(objects)} objects"
           + ("" if ours == theirs else f"; labels API {ours} vs embedded {theirs}"))
     return sid, inventory
+
+
+DEFAULT_STAGES = ["codebook", "register", "checks", "evaluation"]  # what `{}` runs on an imported scan with gt/
+
+
+def default_job(scan_id: str, name: str):
+    """The job a user submits with `{}`: every stage the scan's inputs allow; returns (job, ok)."""
+    status, job = http("POST", f"/v1/scans/{scan_id}/jobs", {})
+    if not check(f"{name}_started", status == 202, f"POST jobs {{}}: {status} {job if status != 202 else job['stages']}"):
+        return {"status": f"refused ({status})", "error": job}, False
+    job = wait_job(job["id"], 1200)
+    ran = [r["stage"] for r in job.get("stage_runs", [])]
+    failed = [f"{r['stage']}={r['status']}" for r in job.get("stage_runs", []) if r["status"] != "succeeded"]
+    ok = job["status"] == "succeeded" and ran == DEFAULT_STAGES and not failed
+    check(name, ok, f"{job['status']}: {runs(job)}" + ("" if ok else
+          f"; expected {DEFAULT_STAGES} all succeeded; not succeeded: {failed or 'none'}; "
+          f"error {job.get('error')!r}; logs {save_logs(name)}"))
+    return job, ok
+
+
+def rescan_branch(base_id: str) -> None:
+    """A synthetic re-scan of the imported scan (moved, removed and added assets), its default job,
+    then POST …/comparisons against the first scan: the compare stage on its worker."""
+    base_dir, new_dir = WORK / "scan", WORK / "rescan"
+    with Phase("rescan"):
+        shutil.rmtree(new_dir, ignore_errors=True)
+        sh([str(BIN / "splatscan"), "synth", "--rescan-of", str(base_dir), "--changes", "moved=1,removed=1,added=1",
+            "--seed", "1", "--noise", "paper", "--no-contact-sheet", "--out", str(new_dir)])
+        status, scan = http("POST", "/v1/scans", {"name": "smoke-rescan", "classes": SYNTH["classes"]})
+        if not check("rescan_created", status == 201, f"POST /v1/scans: {status}"):
+            return
+        status, out = http("PUT", f"/v1/scans/{scan['id']}/reconstruction", raw=scan_archive(new_dir), timeout=600)
+        if not check("rescan_imported", status == 200, f"PUT reconstruction: {status} {out}"):
+            return
+        _, ok = default_job(scan["id"], "rescan_default_job")
+        if not ok:
+            check("rescan_comparison", False, "not run: the re-scan's default job did not succeed")
+            return
+        status, cmp_ = http("POST", f"/v1/scans/{scan['id']}/comparisons", {"baseline_scan_id": base_id})
+        if not check("rescan_comparison_started", status == 202, f"POST comparisons: {status} {cmp_}"):
+            return
+        job = wait_job(cmp_["job_id"], 1200)
+        status, cmp_ = http("GET", f"/v1/scans/{scan['id']}/comparisons/{cmp_['id']}")
+        summary = cmp_.get("summary") if isinstance(cmp_, dict) else None
+        truth = json.loads((new_dir / "gt" / "changes.json").read_text())
+        ok = job["status"] == "succeeded" and status == 200 and bool(summary)
+        check("rescan_comparison", ok, f"compare job {job['status']}: {runs(job)}; summary {summary}; planted "
+              f"{sorted({c.get('class', c.get('kind', '?')) for c in truth.get('changes', [])})}"
+              + ("" if ok else f"; error {job.get('error')!r}; logs {save_logs('compare')}"))
+
+
+def scan_archive(scan_dir: Path) -> bytes:
+    buf = io.BytesIO()
+    with tarfile.open(fileobj=buf, mode="w:gz") as tar:  # the archive PUT .../reconstruction takes
+        for p in sorted(scan_dir.rglob("*")):
+            rel = p.relative_to(scan_dir).as_posix()
+            if p.is_file() and rel.split("/")[0] in ("sparse", "gaussians.ply", "images", "masks", "gt"):
+                tar.add(p, arcname=f"scan/{rel}")
+    return buf.getvalue()
 
 
 def api_error() -> str:
