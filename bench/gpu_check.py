@@ -1,4 +1,4 @@
-"""The GPU path in one run (issue #22): every CUDA test, the gsplat depth pass against the CPU
+"""The GPU path in one run: every CUDA test, the gsplat depth pass against the CPU
 one, a short 3DGS training and OWLv2 + SAM throughput, on a lent CUDA machine in under 8 minutes.
 
     bash bench/gpu_check.sh            # sets up an environment, then runs this

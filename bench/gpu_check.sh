@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The GPU path in one run (bench/gpu_check.py, issue #22): finds a Python with torch, adds what
+# The GPU path in one run (bench/gpu_check.py): finds a Python with torch, adds what
 # the parts import and it lacks, runs every part and writes bench/results/gpu.json.
 #
 #   bash bench/gpu_check.sh [--cpu-smoke] [gpu_check.py options]

@@ -1,4 +1,4 @@
-"""Re-scan comparison benchmark (issue #16): synthetic base + re-scan pairs, the codebook on both,
+"""Re-scan comparison benchmark: synthetic base + re-scan pairs, the codebook on both,
 `splatscan compare` and its evaluation; bench/results/rescan.json and a printed table.
 
     python bench/rescan.py --presets corridor office --seeds 0 1 2 --size medium --work /tmp/rsb
@@ -8,7 +8,7 @@ Each pair: the base scan (preset, size, seed, paper noise), a re-scan of it (see
 where the building has several), the
 default codebook on both, then the comparison (registration included, timed) and its scoring
 (splatscan.evaluate.changes). Scans and results already under --work are reused.
-Criteria (issue #16): registration <= 5 cm and <= 0.5°; change precision and recall >= 0.90 per
+Criteria: registration <= 5 cm and <= 0.5°; change precision and recall >= 0.90 per
 class with ground truth; unchanged reported as moved <= 3 %; the comparison under 60 s.
 
 ``--before FILE``: another implementation of ``splatscan.compare.align`` (a copy of an earlier

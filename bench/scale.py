@@ -1,4 +1,4 @@
-"""How the codebook's cost grows with the building, unsharded and sharded (issue #22).
+"""How the codebook's cost grows with the building, unsharded and sharded.
 
     python bench/scale.py --preset corridor --size full --seed 0 --shards 1,4 --work /tmp/scale
     python bench/scale.py --preset corridor --size medium --shards 1,2,4,8

@@ -255,7 +255,7 @@ def test_nested_ratio_keeps_a_whole_view_of_a_part_out_of_a_container_of_its_lab
     from splatscan.codebook.build import CodebookParams
 
     assert CodebookParams.from_preset("paper").nested_ratio == 0.0
-    assert CodebookParams().nested_ratio == 0.3  # the default since stop 28
+    assert CodebookParams().nested_ratio == 0.3  # the default since 2026-12-21
 
 
 def test_semantic_merge_threshold_is_gagas_score():

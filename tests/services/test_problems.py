@@ -1,4 +1,4 @@
-"""Issue #20's REST conventions: every error as RFC 9457 problem details, the spec declaring
+"""The REST conventions: every error as RFC 9457 problem details, the spec declaring
 them and the upload bodies, cursor pages of scans and jobs, job parameters checked at
 submit (with torch unimportable, as in the API image), and jobs shown without server paths
 or host names."""

@@ -24,9 +24,9 @@ GOLDEN_SCENES = {
 }
 GOLDEN_SCANS = {  # conftest's corridor_scan (tiny, seed 3) and office_scan (tiny, seed 1)
     "corridor": "9cafeccfa67034c507caa9cd55709f4381aa5f742cd037820a07a233eebc8051",
-    # re-recorded on 2026-12-21: with no code change since it last passed (stop 31), the fresh venv of
+    # re-recorded on 2026-12-21: with no code change since it last passed, the fresh venv of
     # that day gave another office digest (was 2ffcb55b...); opencv, pillow, numpy, scipy and numba
-    # pinned back one release each did not restore it, so the cause is still unknown (stop 32 note)
+    # pinned back one release each did not restore it, so the cause is still unknown
     "office": "0449a23d523c9cdc00adb40c730714496fc4feb7d5338719eec51c3630ae0916",
 }
 
