@@ -152,3 +152,34 @@ def test_watchdog_cli_sweeps_once(wd_sessions, monkeypatch, capsys):
     out = capsys.readouterr().out
     assert f"failed  {job_id} at detection" in out
     assert _get(sessions, job_id).status == "failed"
+
+
+def test_a_restarted_embedded_server_enqueues_what_the_last_one_left_active(wd_sessions):
+    """``splatscan serve`` at start-up: its queue died with the last process, so each active
+    job's current stage (running, or the first pending one) is enqueued again."""
+    from splatscan.infra.watchdog import resume_orphans
+
+    sessions, _ = wd_sessions
+    running, *_ = _job(sessions, beat_age_s=5)
+    queued, *_ = _job(sessions, running=None)
+    enqueuer = RecordingEnqueuer()
+    resumed = resume_orphans(sessions, enqueuer)
+    assert {(running, "detection"), (queued, "detection")} <= set(resumed)
+    assert enqueuer.sent == [(stage, job) for job, stage in resumed]
+
+
+def test_the_watchdog_thread_fails_a_silent_stage_within_its_stale_time(wd_sessions):
+    from splatscan.infra.watchdog import WatchdogConfig, start_thread
+
+    sessions, _ = wd_sessions
+    job_id, *_ = _job(sessions, beat_age_s=0)
+    t0 = time.monotonic()
+    thread, stop = start_thread(sessions, RecordingEnqueuer(), WatchdogConfig(stale_after_s=2, interval_s=0.5))
+    try:
+        while _get(sessions, job_id).status == "running" and time.monotonic() - t0 < 30:
+            time.sleep(0.2)
+    finally:
+        stop.set()
+        thread.join(timeout=10)
+    assert _get(sessions, job_id).status == "failed"
+    assert time.monotonic() - t0 < 2 + 0.5 + 5  # the stale time, one interval, a loaded machine's slack

@@ -19,7 +19,7 @@ def serve(host: str = typer.Option("127.0.0.1", help="address to listen on"),
 
     from services.api.app import create_app
     from services.api.inprocess import InProcessEnqueuer
-    from splatscan.infra import webhooks
+    from splatscan.infra import watchdog, webhooks
     from splatscan.infra.db import make_engine, make_session_factory, migrate
     from splatscan.infra.settings import Settings, StorageSettings
     from splatscan.infra.storage import make_storage
@@ -35,6 +35,10 @@ def serve(host: str = typer.Option("127.0.0.1", help="address to listen on"),
     enqueuer = InProcessEnqueuer(settings=settings)
     api = create_app(settings, enqueuer=enqueuer, storage=storage, sessions=sessions)
     _, stop_webhooks = webhooks.start_thread(sessions, webhooks.WebhookConfig.from_settings(settings))
+    # the queue lived in the last server's process: what it left running or queued resumes, and
+    # the sweep fails (resumably) a stage whose holder stays silent past watchdog_stale_s
+    watchdog.resume_orphans(sessions, enqueuer)
+    _, stop_watchdog = watchdog.start_thread(sessions, enqueuer, watchdog.WatchdogConfig.from_settings(settings))
     typer.echo(f"database {engine.url.render_as_string(hide_password=True)}; objects in "
                f"{settings.storage.root if settings.storage.backend == 'local' else settings.storage.endpoint}\n"
                f"create a key with: splatscan keys create --org NAME"
@@ -47,4 +51,5 @@ def serve(host: str = typer.Option("127.0.0.1", help="address to listen on"),
         uvicorn.run(api, host=host, port=port, log_level="info")
     finally:
         stop_webhooks.set()
+        stop_watchdog.set()
         enqueuer.close()

@@ -169,6 +169,37 @@ def run_forever(sessions: sessionmaker, enqueuer, config: WatchdogConfig,
         stop.wait(config.interval_s)
 
 
+def start_thread(sessions: sessionmaker, enqueuer, config: WatchdogConfig) -> tuple[threading.Thread, threading.Event]:
+    """The sweep on a daemon thread (``splatscan serve``: no separate watchdog process); set
+    the event to stop it."""
+    stop = threading.Event()
+    thread = threading.Thread(target=run_forever, args=(sessions, enqueuer, config, stop), name="watchdog",
+                              daemon=True)
+    thread.start()
+    return thread, stop
+
+
+def resume_orphans(sessions: sessionmaker, enqueuer) -> list[tuple[str, str]]:
+    """At the start of a server whose queue lives in its own process (``splatscan serve``):
+    every active job was left by an earlier process, whose queue died with it (a crash, a
+    ``kill -9``). Each job's current stage, running or the first pending one, is enqueued
+    again: a running one is taken over once its dead holder's heartbeat is stale (``worker.py``:
+    the worker-loss count caps a stage that keeps killing its worker), a pending one starts.
+    Returns (job id, stage) of what was enqueued."""
+    resumed = []
+    with sessions() as s:
+        jobs = s.scalars(select(Job).options(selectinload(Job.stage_runs)).where(Job.status.in_(ACTIVE))
+                         .order_by(Job.created_at)).all()
+        for job in jobs:
+            current = next((r for r in job.stage_runs if r.status in ("running", "pending")), None)
+            if current is not None:
+                resumed.append((job.id, current.stage))
+    for job_id, stage in resumed:
+        enqueuer.enqueue(stage, job_id)
+        log.warning("job %s was left active by an earlier server: its %s stage is enqueued again", job_id, stage)
+    return resumed
+
+
 class Heartbeat:
     """The guard of a running stage, on a daemon thread: stamps the stage run's
     ``heartbeat_at`` every ``every_s`` seconds while ``owner`` (the attempt's token) holds the
