@@ -14,6 +14,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from splatscan.errors import InputError
+from splatscan.register.floor import choose_floors, explain_no_floor
 from splatscan.register.model import Frame
 
 FLAT_RATIO = 0.35  # a Gaussian is "flat" when its smallest scale is under this share of the middle one
@@ -77,6 +78,17 @@ def fit_plane(points: np.ndarray, rng: np.random.Generator, tol: float = 0.02, i
     return n, float(n @ centroid), np.abs((points - centroid) @ n) < tol
 
 
+def horizontal_normal(samples: SurfaceSamples, hz: np.ndarray, up: np.ndarray) -> np.ndarray:
+    """The common normal of the horizontal-looking surfaces (floors, ceilings, desk tops: all
+    parallel), area-weighted: the cameras' up made exact enough to slice the surfaces into
+    layers by height (a few degrees of tilt smear an 18 m floor over half a metre)."""
+    n = samples.normals[hz]
+    w = samples.areas[hz]
+    vals, vecs = np.linalg.eigh((n * w[:, None]).T @ n)
+    v = vecs[:, -1]
+    return v if v @ up > 0 else -v
+
+
 def horizontal(samples: SurfaceSamples, up: np.ndarray, max_deg: float = 15.0) -> np.ndarray:
     return np.abs(samples.normals @ up) > np.cos(np.radians(max_deg))
 
@@ -117,6 +129,8 @@ def _densest(h: np.ndarray, *, top: bool, bin_m: float = 0.05) -> float:
     edges = np.arange(h.min() - bin_m, h.max() + 2 * bin_m, bin_m)
     counts, edges = np.histogram(h, edges)
     good = np.flatnonzero(counts >= max(5, counts.max() / 3))
+    if not len(good):  # a few scattered samples: no layer
+        return float("nan")
     k = good[-1] if top else good[0]
     sel = (h >= edges[k]) & (h < edges[k + 1])
     return float(np.median(h[sel]))
@@ -169,11 +183,14 @@ def find_frame(gaussians, cameras, params, *, synthetic: bool, seed: int = 0) ->
     if hz.sum() < 30:
         raise InputError("gaussians.ply: no floor found (fewer than 30 flat horizontal Gaussians); "
                          "the register needs a splat that includes the floor")
-    floors, _ = floor_under_cameras(samples, centres, up)
-    if np.isnan(floors).all():
-        raise InputError("gaussians.ply: no floor under any camera; the register needs a splat that includes "
-                         "the floor below the flight path")
-    lowest = np.nanmin(floors)
+    up = horizontal_normal(samples, hz, up)
+    choice = choose_floors(samples, up, centres)
+    flown = choice.camera_floor >= 0
+    if not flown.any():
+        raise InputError("gaussians.ply: no floor found under the cameras (" + explain_no_floor(choice.layers) +
+                         "); the register needs a splat that includes the floor below the flight path")
+    floor = min((choice.floors[k] for k in set(choice.camera_floor[flown].tolist())), key=lambda f: f.height)
+    lowest = floor.height
     # the lowest storey's floor: horizontal Gaussians near the lowest floor under a camera
     near = hz & (np.abs(samples.means @ up - lowest) < 0.15)
     pts = samples.means[near]
@@ -209,6 +226,10 @@ def find_frame(gaussians, cameras, params, *, synthetic: bool, seed: int = 0) ->
     m = np.eye(4)
     m[:3, :3] = scale * R
     m[:3, 3] = -scale * np.array([0.0, 0.0, d])
+    evidence = choice.evidence(floor)
+    mine = choice.camera_floor == choice.floors.index(floor)
+    evidence["capture_height_median"] = round(float(np.median(centres[mine] @ up - d)), 3)
+    evidence["plane_offset_from_layer"] = round(float(d - lowest), 3)
     frame = Frame(tuple(tuple(float(v) for v in row) for row in m.round(9)), float(scale), source,
-                  tuple(float(v) for v in up.round(9)), int((residual < 0.02).sum()), rms)
+                  tuple(float(v) for v in up.round(9)), int((residual < 0.02).sum()), rms, evidence)
     return frame, samples, centres

@@ -21,6 +21,9 @@ class Storey:
     index: int
     elevation: float
     height: float
+    floor: dict = field(default_factory=dict, compare=False)
+    """What decided the floor (``splatscan.register.floor``): the chosen layer, the layers
+    considered and why, the capture height over it."""
 
 
 @dataclass(frozen=True)
@@ -115,6 +118,8 @@ class Frame:
     up_world: tuple[float, float, float]
     floor_inliers: int
     floor_rms_m: float
+    floor_evidence: dict = field(default_factory=dict, compare=False)
+    """What decided the lowest storey's floor, as ``Storey.floor``, and the plane fit's offset."""
 
     @property
     def matrix(self) -> np.ndarray:
@@ -179,7 +184,8 @@ def read_register(result_dir: str | Path) -> Register:
     doc = read_format_json(path, REGISTER_FORMAT, missing_hint="run `splatscan register SCAN RESULT` first")
     where = "frame"
     try:
-        frame = Frame(**{k: doc["frame"][k] for k in Frame.__dataclass_fields__})
+        frame = Frame(**{k: doc["frame"][k] for k in Frame.__dataclass_fields__
+                         if k != "floor_evidence" or k in doc["frame"]})
         if np.asarray(frame.building_from_world, float).shape != (4, 4):
             raise ValueError("building_from_world is not 4x4")
         where = "storeys"

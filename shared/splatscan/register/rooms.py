@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from splatscan.register.floor import choose_floors
 from splatscan.register.frame import SurfaceSamples, floor_under_cameras, horizontal, vertical
 from splatscan.register.model import Room, Storey
 
@@ -31,29 +32,32 @@ class StoreyGrid:
 
 
 def find_storeys(samples_b: SurfaceSamples, centres_b: np.ndarray, min_height: float) -> list[Storey]:
-    """Storeys bottom to top, in the building frame (z up, metres)."""
-    floors, ceilings = floor_under_cameras(samples_b, centres_b, UP)
-    ok = ~np.isnan(floors)
-    f = floors[ok]
-    if len(f) == 0:
+    """Storeys bottom to top, in the building frame (z up, metres): the floor layers
+    (``splatscan.register.floor``) that many cameras fly over, two closer than ``min_height``
+    being one storey (the one more cameras fly over)."""
+    choice = choose_floors(samples_b, UP, centres_b)
+    _, ceilings = floor_under_cameras(samples_b, centres_b, UP)
+    flown = choice.camera_floor >= 0
+    if not flown.any():
         return []
-    bins = np.arange(f.min() - 0.05, f.max() + 0.15, 0.1)
-    counts, edges = np.histogram(f, bins)
-    need = max(3, int(0.05 * len(f)))
-    peaks = [k for k in np.argsort(-counts) if counts[k] >= need]
-    chosen: list[float] = []
-    for k in peaks:
-        z = 0.5 * (edges[k] + edges[k + 1])
-        if all(abs(z - c) >= min_height for c in chosen):
-            chosen.append(z)
+    need = max(3, int(0.05 * flown.sum()))
+    counts = np.bincount(choice.camera_floor[flown], minlength=len(choice.floors))
+    chosen: list[int] = []
+    for k in np.argsort(-counts, kind="stable"):
+        if counts[k] >= need and all(abs(choice.floors[k].height - choice.floors[c].height) >= min_height
+                                     for c in chosen):
+            chosen.append(int(k))
+    chosen.sort(key=lambda k: choice.floors[k].height)
     storeys = []
-    for i, z in enumerate(sorted(chosen)):
-        sel = ok & (np.abs(np.nan_to_num(floors, nan=1e9) - z) < 0.15)
-        elev = float(np.median(floors[sel]))
-        ceil = ceilings[sel]
+    for i, k in enumerate(chosen):
+        floor = choice.floors[k]
+        mine = choice.camera_floor == k
+        ceil = ceilings[mine]
         ceil = ceil[~np.isnan(ceil)]
-        height = float(np.median(ceil) - elev) if len(ceil) else 2.7
-        storeys.append(Storey(f"L{i}", i, round(elev, 3), round(height, 3)))
+        height = float(np.median(ceil) - floor.height) if len(ceil) else 2.7
+        evidence = choice.evidence(floor)
+        evidence["capture_height_median"] = round(float(np.median(centres_b[mine, 2] - floor.height)), 3)
+        storeys.append(Storey(f"L{i}", i, round(floor.height, 3), round(height, 3), evidence))
     return storeys
 
 
@@ -158,15 +162,30 @@ def room_polygons(grid: StoreyGrid, storey: Storey) -> list[Room]:
     return rooms
 
 
+def storey_at(z: float, storeys: list[Storey], tolerance_m: float = 0.3, above_top_m: float = 0.5) -> Storey | None:
+    """The storey holding height ``z``: the highest whose floor lies at most ``tolerance_m``
+    above it (a storey reaches up to the next storey's floor), the lowest one for anything
+    below every floor, and none above the top storey's ceiling by more than ``above_top_m``."""
+    if not storeys:
+        return None
+    ordered = sorted(storeys, key=lambda s: s.elevation)
+    under = [s for s in ordered if s.elevation - tolerance_m <= z]
+    if not under:
+        return ordered[0]
+    top = under[-1]
+    if top is ordered[-1] and z > top.elevation + top.height + above_top_m:
+        return None
+    return top
+
+
 def locate(center: np.ndarray, storeys: list[Storey], rooms: list[Room],
            wall_tolerance_m: float = 0.35) -> tuple[str | None, str | None]:
-    """(storey, room) of a point in the building frame: the storey whose floor-to-ceiling span
-    holds its height, the nearest of that storey's rooms when it is inside or within
+    """(storey, room) of a point in the building frame: the storey holding its height
+    (``storey_at``), the nearest of that storey's rooms when it is inside or within
     ``wall_tolerance_m`` of it (wall-mounted assets sit on a room's boundary)."""
     from shapely.geometry import Point, Polygon
 
-    z = float(center[2])
-    storey = next((s for s in storeys if s.elevation - 0.15 <= z <= s.elevation + s.height + 0.15), None)
+    storey = storey_at(float(center[2]), storeys)
     if storey is None:
         return None, None
     pt = Point(float(center[0]), float(center[1]))

@@ -337,3 +337,65 @@ def storeys_layout(rng: np.random.Generator) -> Layout:
     rooms = [("L0", n_, r_) for n_, r_ in storey_rooms[0][0]] + [("L1", n_, r_) for n_, r_ in storey_rooms[1][0]]
     storeys = [StoreyInfo("L0", 0, 0.0, h0), StoreyInfo("L1", 1, z1, h1)]
     return Layout(b, building, np.asarray(wp, np.float64), rooms=rooms, storeys=storeys)
+
+
+# --------------------------------------------------------------------------------------------- dense office
+def _desk_rows(b: SceneBuilder, x0: float, x1: float, rows: list[float], st: A.Style, rng: np.random.Generator,
+               kit: dict) -> None:
+    """Back-to-back rows of 0.76 m desks centred on each of ``rows`` (y), chairs in the aisles."""
+    dw = float(rng.choice([1.2, 1.4]))
+    n = int((x1 - x0) // dw)
+    xs = x0 + ((x1 - x0) - n * dw) / 2
+    for pc in rows:
+        for i in range(n):
+            x = xs + i * dw
+            if rng.random() < 0.92:
+                _desk(b, Placement((x, pc - 0.7, 0.0), 0), st, dw, rng, kit, top_m=0.76)
+            if rng.random() < 0.92:
+                _desk(b, Placement((x + dw, pc + 0.7, 0.0), 2), st, dw, rng, kit, top_m=0.76)
+
+
+def dense_office_layout(rng: np.random.Generator) -> Layout:
+    """An 18 m x 10 m open-plan office packed with back-to-back desk rows (0.76 m tops: more
+    desk top than floor in view around every aisle), a free-standing 1.5 m partition with
+    benches along it, and a breakroom behind a wall with a doorway (counter run, table,
+    benches): the floor finder's hard case, as 3D scans of working offices are."""
+    b = SceneBuilder()
+    st = A.Style.sample(rng)
+    height = _q(rng.uniform(2.7, 3.0))
+    open_r = (0.0, 0.0, 13.9, 10.0)
+    break_r = (14.1, 0.0, 18.0, 10.0)
+    door_y = _q(rng.uniform(3.5, 5.5))
+    gap = (13.85, door_y, 14.15, door_y + 1.2)
+    plan = FloorPlan([open_r, break_r, gap], height)
+    wall, floor, ceiling = _structure_materials(rng)
+    segs = plan.build(b, wall, floor, ceiling)
+    kit = _kit(rng)
+    _desk_rows(b, 1.0, 12.9, [2.6, 5.6], st, rng, kit)
+    # the partition: a free-standing panel north of the desks, benches on its south face
+    px0, px1, py = 1.5, _q(rng.uniform(7.5, 10.0)), 8.6
+    b.box((px0, py, 0.0), (px1, py + 0.06, 1.5), wall)
+    x = px0 + 0.3
+    while x + 1.5 <= px1 - 0.2:
+        if rng.random() < 0.7:
+            A.bench(b, Placement((x + 1.5, py, 0.0), 2), st)
+        x += 1.9
+    kitchen = max((s for s in segs if _in_rect(s, break_r) and abs(s.normal[0]) > 0.5 and s.start[0] > 17.0),
+                  key=lambda s: s.length, default=None)
+    if kitchen is not None:
+        _kitchen(b, kitchen, st, rng)
+    _meeting_room(b, (break_r[0], 2.5, break_r[2] - 0.8, 7.5), 0.0, st, rng)
+    A.bench(b, Placement((break_r[0] + 0.4, 0.05, 0.0), 0), st)
+    A.trash_can(b, Placement((break_r[0] + 0.3, 9.5, 0.0), 0), (0.0, 0.0))
+    counts: dict = {"pane": False}
+    for rect in (open_r, break_r):
+        _furnish_walls(b, segs, plan, rect, [], st, height, counts, rng, skip=[kitchen] if kitchen else [])
+    _lamps(b, open_r, 0.0, height, 2.6)
+    _lamps(b, break_r, 0.0, height, 2.6)
+    aisles = [1.1, 4.1, 7.1]
+    wp = []
+    for k, y in enumerate(aisles):
+        wp += [(1.0, y), (12.9, y)] if k % 2 == 0 else [(12.9, y), (1.0, y)]
+    wp += [(12.9, door_y + 0.6), (15.0, door_y + 0.6), (15.2, 1.5), (16.8, 1.5), (16.8, 8.5), (15.2, 8.5)]
+    rooms = [("L0", "open plan", [plan.rects[0]]), ("L0", "breakroom", [plan.rects[1]])]
+    return Layout(b, plan, np.asarray(wp, np.float64), rooms=rooms, storeys=[StoreyInfo("L0", 0, 0.0, plan.height)])

@@ -193,9 +193,14 @@ def _room_dims(path: float, rng: np.random.Generator) -> tuple[float, float, int
     return float(np.round(width / 0.05) * 0.05), float(depth), n_a
 
 
-def _desk(b: SceneBuilder, at: Placement, st: A.Style, dw: float, rng: np.random.Generator, kit: dict) -> None:
-    """A desk with what sits on and around it (touching objects: monitor, keyboard, mouse)."""
-    _, h = A.table(b, at, st, w=dw, d=0.7, label="desk")
+def _desk(b: SceneBuilder, at: Placement, st: A.Style, dw: float, rng: np.random.Generator, kit: dict,
+          top_m: float | None = None) -> None:
+    """A desk with what sits on and around it (touching objects: monitor, keyboard, mouse);
+    ``top_m``: its top's height (the table's default when None)."""
+    if top_m is None:
+        _, h = A.table(b, at, st, w=dw, d=0.7, label="desk")
+    else:
+        _, h = A.table(b, at, st, w=dw, d=0.7, label="desk", h=top_m)
     spots = [(0.2, 0.5), (dw - 0.2, 0.5), (0.2, 0.2), (dw - 0.2, 0.2)]
     rng.shuffle(spots)
     if rng.random() < kit["monitor"]:

@@ -10,17 +10,17 @@ from splatscan.capture.rig import panorama_rotations, pinhole_intrinsics, view_n
 from splatscan.errors import InputError
 from splatscan.scene import Camera
 from splatscan.synthetic.builder import SceneObject
-from splatscan.synthetic.buildings import offices_layout, storeys_layout
+from splatscan.synthetic.buildings import dense_office_layout, offices_layout, storeys_layout
 from splatscan.synthetic.layouts import CORRIDOR_CLASSES, OFFICE_CLASSES, corridor_layout, office_layout
 from splatscan.synthetic.raycast import RayCaster
 from splatscan.synthetic.rooms import Room, StoreyInfo
 from splatscan.synthetic.structure import Building, FloorPlan
 from splatscan.synthetic.trajectory import Frame, TrajectoryConfig, make_trajectory, path_length
 
-PRESETS = ("corridor", "office", "offices", "storeys")
+PRESETS = ("corridor", "office", "offices", "storeys", "dense-office")
 # presets whose layout does not scale with the path: the step stretches so the tour fits
-TOUR_PRESETS = ("offices", "storeys")
-_PRESET_STREAM = {"corridor": 0, "office": 1, "offices": 2, "storeys": 3}
+TOUR_PRESETS = ("offices", "storeys", "dense-office")
+_PRESET_STREAM = {"corridor": 0, "office": 1, "offices": 2, "storeys": 3, "dense-office": 4}
 
 
 @dataclass(frozen=True)
@@ -33,10 +33,10 @@ class SizeSpec:
 
 
 SIZES = {
-    "tiny": SizeSpec("tiny", {"corridor": 6, "office": 6, "offices": 24, "storeys": 24}, 96, 0.05),
-    "small": SizeSpec("small", {"corridor": 20, "office": 20, "offices": 48, "storeys": 48}, 192, 0.03),
-    "medium": SizeSpec("medium", {"corridor": 100, "office": 100, "offices": 200, "storeys": 160}, 384, 0.022),
-    "full": SizeSpec("full", {"corridor": 279, "office": 817, "offices": 600, "storeys": 480}, 768, 0.017),
+    "tiny": SizeSpec("tiny", {"corridor": 6, "office": 6, "offices": 24, "storeys": 24, "dense-office": 24}, 96, 0.05),
+    "small": SizeSpec("small", {"corridor": 20, "office": 20, "offices": 48, "storeys": 48, "dense-office": 48}, 192, 0.03),
+    "medium": SizeSpec("medium", {"corridor": 100, "office": 100, "offices": 200, "storeys": 160, "dense-office": 160}, 384, 0.022),
+    "full": SizeSpec("full", {"corridor": 279, "office": 817, "offices": 600, "storeys": 480, "dense-office": 480}, 768, 0.017),
 }
 
 
@@ -86,6 +86,8 @@ def build_scene(preset: str = "corridor", size: str = "small", seed: int = 0,
         layout, classes = office_layout(length, rng), OFFICE_CLASSES
     elif preset == "offices":
         layout, classes = offices_layout(rng), OFFICE_CLASSES
+    elif preset == "dense-office":
+        layout, classes = dense_office_layout(rng), OFFICE_CLASSES
     else:
         layout, classes = storeys_layout(rng), OFFICE_CLASSES
     prims, prim_obj, prim_mat, mats = layout.builder.arrays()
