@@ -1,6 +1,7 @@
 """Room ground truth (gt/rooms.json, objects' storey/room/obox) and the multi-room presets."""
 
 import hashlib
+import re
 import json
 from pathlib import Path
 
@@ -23,11 +24,9 @@ GOLDEN_SCENES = {
     ("office", "medium", 1): "2c889b5abacafe6507caffe6c81c29a2cb03d514b5517ff929853d34e2cfe45f",
 }
 GOLDEN_SCANS = {  # conftest's corridor_scan (tiny, seed 3) and office_scan (tiny, seed 1)
-    "corridor": "9cafeccfa67034c507caa9cd55709f4381aa5f742cd037820a07a233eebc8051",
-    # re-recorded on 2026-12-21: with no code change since it last passed, the fresh venv of
-    # that day gave another office digest (was 2ffcb55b...); opencv, pillow, numpy, scipy and numba
-    # pinned back one release each did not restore it, so the cause is still unknown
-    "office": "0449a23d523c9cdc00adb40c730714496fc4feb7d5338719eec51c3630ae0916",
+    # the same on machines with and without AVX-512 (the sparse model is hashed rounded)
+    "corridor": "9e4d7a484fc7d7858c8beeb1c891b5d3c197033524f24b13147890053d781090",
+    "office": "512b58fe3f3898e22b17f9a71ba7983220afcceedcc9c54a6052956669d269f0",
 }
 
 
@@ -72,6 +71,8 @@ def scan_digest(root) -> str:
         if rel in ("synth_summary.json", "gt/rooms.json"):
             continue
         h.update(rel.encode())
+        if rel.startswith("sparse/0/"):
+            continue  # hashed once below, decoded and rounded
         if p.suffix == ".png":
             h.update(np.asarray(Image.open(p)).tobytes())
         elif rel == "gt/objects.json":
@@ -79,7 +80,21 @@ def scan_digest(root) -> str:
             h.update(json.dumps(doc, sort_keys=True).encode())
         else:
             h.update(p.read_bytes())
+    h.update(_sparse_text(root / "sparse" / "0").encode())
     return h.hexdigest()
+
+
+def _sparse_text(model: Path) -> str:
+    """The COLMAP model as text with every number rounded to 9 significant digits: the poses
+    come from numpy, whose SIMD paths (AVX-512 or not) differ in the last bit between machines."""
+    import tempfile
+
+    import pycolmap
+
+    with tempfile.TemporaryDirectory() as tmp:
+        pycolmap.Reconstruction(str(model)).write_text(tmp)
+        text = "".join(f"{f.name}\n{f.read_text()}" for f in sorted(Path(tmp).iterdir()))
+    return re.sub(r"-?\d+\.\d+(?:[eE][-+]?\d+)?", lambda m: f"{float(m.group()):.9g}", text)
 
 
 @pytest.fixture(scope="module")
