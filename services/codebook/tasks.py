@@ -4,10 +4,18 @@ shards (``splatscan.codebook.shard``), a group on the codebook queue that any co
 takes from, each uploading its masks after 2A and the depth it rendered under
 ``scans/<scan>/results/<job>/shards/<k>/``; and the callback ``splatscan.codebook.merge``,
 which runs the stage as every stage runs (``process_stage``: it holds, publishes and chains
-it) with the shards' results in place of the local process pool."""
+it) with the shards' results in place of the local process pool.
+
+A shard task is idempotent and cheap to repeat: a finished shard leaves ``done.json`` (its
+inputs and summary) after everything it uploaded, and a redelivered task for the same inputs
+returns that summary without fetching or computing anything (docs/shards.md: the broker
+redelivers a task still unacknowledged after the visibility timeout)."""
 
 from __future__ import annotations
 
+import io
+import json
+import logging
 import os
 import tempfile
 from pathlib import Path
@@ -28,6 +36,8 @@ from splatscan.infra.worker import TRANSIENT_ERRORS, StageBusy, fail_stage, proc
 from splatscan.scene import ScanDir
 
 SHARD_TASK, MERGE_TASK = SHARD_TASKS
+DONE_FILE = "done.json"  # a finished shard's inputs and summary, written after its files
+log = logging.getLogger(__name__)
 settings = get_settings()
 for _var, _value in ((MEMORY_ENV, settings.codebook.max_worker_memory),
                       (PROCESSES_ENV, settings.codebook.shard_processes)):
@@ -65,6 +75,37 @@ def _n_shards(scan_id: str, params) -> int:
     return k if k <= len(stations(scan)) else 1
 
 
+def shard_inputs(scan_id: str, job_id: str, k: int, n_shards: int, params) -> dict:
+    """What a shard's partial depends on (JSON-normalised, so that a stored copy compares equal)."""
+    return json.loads(json.dumps({"scan": scan_id, "job": job_id, "shard": k, "n_shards": n_shards,
+                                  "params": params.to_dict()}, sort_keys=True))
+
+
+def finished_shard(storage, prefix: str, inputs: dict) -> dict | None:
+    """The summary a finished run of this shard left under ``prefix`` for the same ``inputs``,
+    None when there is none (not finished, other inputs, or one of its files missing)."""
+    if storage.stat(f"{prefix}/{DONE_FILE}") is None:
+        return None
+    with storage.open(f"{prefix}/{DONE_FILE}") as fh:
+        try:
+            doc = json.load(fh)
+        except ValueError:  # a torn or foreign file: run the shard again
+            return None
+    if not isinstance(doc, dict) or doc.get("inputs") != inputs or not isinstance(doc.get("summary"), dict):
+        return None
+    summary = doc["summary"]
+    files = ["partial.npz"] + [f"scan/{rel}" for rel in summary.get("depth_files", [])]
+    if any(storage.stat(f"{prefix}/{rel}") is None for rel in files):
+        return None
+    return summary
+
+
+def record_finished_shard(storage, prefix: str, inputs: dict, summary: dict) -> None:
+    """``done.json``: written last, so that its presence means every file it names is stored."""
+    data = json.dumps({"inputs": inputs, "summary": summary}).encode()
+    storage.put_stream(f"{prefix}/{DONE_FILE}", io.BytesIO(data), len(data))
+
+
 def dispatch_shards(task, job_id: str) -> bool:
     """The stage task's first step: for a pending sharded codebook, send the chord and return
     True. Anything it cannot decide (a bad parameter, a scan whose cameras do not read) is left
@@ -97,7 +138,8 @@ _retrying = dict(bind=True, base=StageTask, acks_late=True, reject_on_worker_los
 
 @celery_app.task(name=SHARD_TASK, ignore_result=False, **_retrying)
 def run_codebook_shard(self, job_id: str, k: int, n_shards: int) -> dict:
-    """Shard ``k``: its masks after 2A and the depth it rendered, uploaded for the merge."""
+    """Shard ``k``: its masks after 2A and the depth it rendered, uploaded for the merge; a
+    redelivery of a finished shard returns the stored summary, computing nothing."""
     info = _job(job_id)
     if info is None:
         return {"shard": k, "skipped": "the job is no longer active"}
@@ -105,14 +147,20 @@ def run_codebook_shard(self, job_id: str, k: int, n_shards: int) -> dict:
     ctx = context()
     try:
         params = pipeline.make_params("codebook", overrides)
+        prefix = f"{_shard_prefix(scan_id, job_id)}/{k}"
+        inputs = shard_inputs(scan_id, job_id, k, n_shards, params)
+        done = finished_shard(ctx.storage, prefix, inputs)
+        if done is not None:  # delivered again (the broker's visibility timeout): nothing to redo
+            log.info("shard %d of %d of job %s: finished before, its stored partial reused", k + 1, n_shards, job_id)
+            return done
         root = _scan_root(scan_id)
         scanstore.fetch(ctx.storage, scan_id, root)
-        prefix = f"{_shard_prefix(scan_id, job_id)}/{k}"
         with tempfile.TemporaryDirectory(prefix="splatscan-shard-") as work:
             summary = run_shard(root, work, params, k, None, n_shards=n_shards)
             ctx.storage.put_file(f"{prefix}/partial.npz", Path(summary.pop("partial")))
         for rel in summary["depth_files"]:
             ctx.storage.put_file(f"{prefix}/scan/{rel}", root / rel)
+        record_finished_shard(ctx.storage, prefix, inputs, summary)
         return summary
     except TRANSIENT_ERRORS:
         raise

@@ -22,16 +22,22 @@ import stack as stack_mod  # noqa: E402
 from fabricate import make_scan  # noqa: E402
 from fixtures import new_key  # noqa: E402
 
-pytestmark = pytest.mark.timeout(600)
+TEST_TIMEOUT_S = 600
+pytestmark = pytest.mark.timeout(TEST_TIMEOUT_S)
 N_VIEWS = 8
 WORKERS = ("codebook-a", "codebook-b")
+# No redelivery while this module runs, however slow the machine: an unacknowledged task comes
+# back only after the visibility timeout, here longer than the tests may take. (With a shorter
+# one, a shard still running is delivered again and runs a second time beside the first; a
+# finished one is reused, test_a_finished_shard_is_reused_for_the_same_inputs.)
+VISIBILITY_S = 2 * TEST_TIMEOUT_S
 
 
 @pytest.fixture(scope="module")
 def shard_stack(tmp_path_factory):
     """PostgreSQL (a schema of its own), Redis (a queue prefix of its own), moto's S3 and two
     codebook worker processes with their own work folders; all stopped and removed at the end."""
-    with stack_mod.own_stack(tmp_path_factory.mktemp("shard-stack"), "shard", visibility_timeout_s=60) as st:
+    with stack_mod.own_stack(tmp_path_factory.mktemp("shard-stack"), "shard", visibility_timeout_s=VISIBILITY_S) as st:
         for name in WORKERS:
             st.start_worker("codebook", name=name, env={"SPLATSCAN_WORK_DIR": str(st.base / f"work-{name}")},
                             command=[sys.executable, "-m", "services.codebook", "--pool", "solo",
@@ -99,7 +105,8 @@ def test_celery_shards_give_the_embedded_sharded_codebook(shard_stack, client, s
     assert {k: got["choices"]["shards"][k] for k in layout} == layout and layout["k"] == 2
     lines = [line for name in WORKERS for line in shard_stack.logs[name].read_text().splitlines()]
     done = [line for line in lines if job_id in line and " succeeded in " in line]
-    assert len([x for x in done if "splatscan.codebook.shard[" in x]) == 2, lines[-40:]
+    for i in range(2):  # each shard ran (to the end, once: no redelivery within VISIBILITY_S)
+        assert len([x for x in done if f"splatscan.codebook.shard[{job_id}-codebook-shard{i}]" in x]) == 1, lines[-40:]
     assert len([x for x in done if "splatscan.codebook.merge[" in x]) == 1, lines[-40:]
     storage = make_storage(shard_stack.settings)
     assert not [o.key for o in storage.list(f"scans/{sid}/results/{job_id}/shards/")]  # the partials are gone
@@ -114,3 +121,33 @@ def test_more_shards_than_camera_positions_fail_the_job_readably(shard_stack, cl
     job = shard_stack.wait_job(client, r.json()["id"], auth, timeout=120)
     assert job["status"] == "failed"
     assert "9 shards asked for but the scan has only 8 camera positions" in job["error"], job["error"]
+
+
+def test_a_finished_shard_is_reused_for_the_same_inputs(tmp_path):
+    """What a redelivered shard task finds: its done.json, written after its files, for the same
+    inputs (the task then returns the stored summary and computes nothing); other inputs, a
+    missing file or a torn done.json run the shard again."""
+    from services.codebook.tasks import DONE_FILE, finished_shard, record_finished_shard, shard_inputs
+    from splatscan.codebook.build import CodebookParams
+    from splatscan.infra.storage import LocalStorage
+
+    storage = LocalStorage(tmp_path / "store")
+    prefix = "scans/s1/results/j1/shards/0"
+    inputs = shard_inputs("s1", "j1", 0, 2, CodebookParams(shards=2))
+    summary = {"shard": 0, "n_shards": 2, "views": 4, "depth_files": ["depth/v0.npy"]}
+    assert finished_shard(storage, prefix, inputs) is None  # never ran
+    for rel in ("partial.npz", "scan/depth/v0.npy"):
+        f = tmp_path / rel.replace("/", "_")
+        f.write_bytes(b"x")
+        storage.put_file(f"{prefix}/{rel}", f)
+    assert finished_shard(storage, prefix, inputs) is None  # its files, but not finished
+    record_finished_shard(storage, prefix, inputs, summary)
+    assert finished_shard(storage, prefix, inputs) == summary
+    assert finished_shard(storage, prefix, shard_inputs("s1", "j1", 0, 2, CodebookParams(shards=2, tau_overlap=0.3))) is None
+    assert finished_shard(storage, prefix, shard_inputs("s1", "j1", 0, 4, CodebookParams(shards=4))) is None
+    storage.delete(f"{prefix}/scan/depth/v0.npy")
+    assert finished_shard(storage, prefix, inputs) is None  # a file it names is gone
+    torn = tmp_path / "torn.json"
+    torn.write_text('{"inputs": ')
+    storage.put_file(f"{prefix}/{DONE_FILE}", torn)
+    assert finished_shard(storage, prefix, inputs) is None
