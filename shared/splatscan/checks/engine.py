@@ -33,6 +33,8 @@ class Subject:
     points: np.ndarray | None = field(default=None, compare=False, repr=False)
     """[M, 3] its Gaussians' centres (building frame): what it physically occupies, for the
     obstruction and visibility tests (its box when None: the true scene's exact boxes)."""
+    seen_from: np.ndarray | None = field(default=None, compare=False, repr=False)
+    """[K, 3] the camera centres of its sightings (building frame): the side it was seen from."""
 
     @property
     def bottom(self) -> float:
@@ -63,6 +65,42 @@ def shape_problem(s: Subject) -> str | None:
             f"({l0:g}-{l1:g} m long, {h0:g}-{h1:g} m high): merged with something or seen in part")
 
 
+def _footprint_overlap(a: Subject, b: Subject) -> float:
+    """The volume (m³) the two boxes share (footprints' intersection x their heights' overlap)."""
+    from shapely.geometry import Polygon
+
+    dz = min(a.top, b.top) - max(a.bottom, b.bottom)
+    if dz <= 0:
+        return 0.0
+    return float(Polygon(a.obox.footprint()).intersection(Polygon(b.obox.footprint())).area) * dz
+
+
+def _volume(s: Subject) -> float:
+    length, width, height = s.obox.size
+    return float(length * width * height)
+
+
+def stray_problem(s: Subject, subjects: list[Subject]) -> str | None:
+    """Why ``s`` is a stray piece rather than a unit (None when it is not): a box smaller than
+    any of its class (a part the codebook split off), or one lying mostly inside the box of a
+    larger asset shaped like its own class (a piece of that one, labelled as this class)."""
+    lim = SHAPES.get(s.label)
+    length, _, h = s.obox.size
+    if lim is not None and (length < lim["length"][0] or h < lim["height"][0]):
+        return (f"a stray piece: its box ({length:.2f} m long, {h:.2f} m high) is smaller than any {s.label} "
+                f"({lim['length'][0]:g} m long, {lim['height'][0]:g} m high at least)")
+    vol = _volume(s)
+    if vol <= 0:
+        return f"a stray piece: its box is flat ({length:.2f} x {s.obox.size[1]:.2f} x {h:.2f} m)"
+    for o in subjects:
+        if o.id == s.id or o.storey != s.storey or _volume(o) < 2 * vol or shape_problem(o) is not None:
+            continue  # a merged box (not its class's shape) holds everything near it: no host
+        share = _footprint_overlap(s, o) / vol
+        if share > 0.5:
+            return f"a stray piece of {o.label} {o.id}: {share:.0%} of its box lies inside that one's"
+    return None
+
+
 @dataclass
 class Site:
     storeys: list  # [Storey] (id, elevation, height)
@@ -71,9 +109,18 @@ class Site:
     grids: dict[str, WalkGrid]
     floor_sigma: float = 0.0  # the floor plane's own uncertainty (register frame floor_rms_m)
     min_confidence: float = 0.0  # subjects below it are unconfirmed detections: no finding rests on them
+    walls: object = None  # splatscan.checks.front.WallSamples: the splat's vertical surfaces (None: none known)
 
     def storey(self, sid):
         return next((s for s in self.storeys if s.id == sid), None)
+
+    def strays(self, labels=None) -> dict[int, str]:
+        """{asset id: why it is a stray piece} of the confirmed subjects (of ``labels``, if given)."""
+        if not hasattr(self, "_strays"):
+            self._strays = {s.id: p for s in self.subjects if s.confidence >= self.min_confidence
+                            and (p := stray_problem(s, self.subjects)) is not None}
+        return {k: v for k, v in self._strays.items()
+                if labels is None or next(x.label for x in self.subjects if x.id == k) in labels}
 
     def rooms_at(self, storey: str | None, xy: np.ndarray, within: float = 0.35) -> list[str]:
         from shapely.geometry import MultiPoint, Point, Polygon
@@ -115,6 +162,7 @@ class RuleResult:
     items: list[Item]
     storeys: list[dict] = field(default_factory=list)  # per storey summaries (travel distance)
     unconfirmed: list[int] = field(default_factory=list)  # subjects under the confidence threshold
+    strays: list[int] = field(default_factory=list)  # stray pieces: named once (Site.strays), not judged
     grids: dict = field(default_factory=dict)  # storey -> distance field (for the heat maps; not in json)
 
     @property
@@ -134,12 +182,17 @@ def _applies(rule: Rule, site: Site, res: RuleResult | None = None) -> list[Subj
     """The confirmed subjects of the rule; the unconfirmed go to ``res.unconfirmed`` and those
     whose box has no plausible shape get a cannot-decide item in ``res``."""
     out = []
+    strays = site.strays(rule.applies_to)
     for s in site.subjects:
         if s.label not in rule.applies_to:
             continue
         if s.confidence < site.min_confidence:
             if res is not None:
                 res.unconfirmed.append(s.id)
+            continue
+        if s.id in strays:
+            if res is not None:
+                res.strays.append(s.id)
             continue
         problem = shape_problem(s)
         if problem is not None:
@@ -361,37 +414,65 @@ def _in_zone(o: Subject, zone, z0: float, z1: float, c: np.ndarray, front: np.nd
     return float(inter.area), float(max(0.0, ((pts - c) @ front).min() - reach))
 
 
-def obstruction(rule: Rule, site: Site) -> RuleResult:
+WALL_MOUNTED = ("door", "window", "exit sign", "fire alarm", "poster", "whiteboard", "television",
+                "fire extinguisher")
+FLUSH_M = 0.3  # a wall-mounted asset whose box stays this close to the unit's wall is flush on it
+
+
+def _flush_beside(o: Subject, c: np.ndarray, front: np.ndarray, back: float) -> bool:
+    """A wall-mounted asset (door, window, sign, alarm...) on the unit's own wall: its box never
+    reaches further than ``FLUSH_M`` out of the wall plane; it cannot stand in front of it."""
+    if o.label not in WALL_MOUNTED:
+        return False
+    out = (o.obox.footprint() - c) @ front - back  # how far each corner is out of the wall plane
+    return bool(out.max() <= FLUSH_M and out.min() >= -0.25)
+
+
+def _clear_volume(s: Subject, front: np.ndarray, depth: float, tol: float):
+    """(zone polygon, inner polygon, unit centre, reach of its front face, back face offset)."""
     from shapely.geometry import Polygon
+
+    c = np.asarray(s.obox.center[:2])
+    side = np.array([-front[1], front[0]])
+    corners = s.obox.footprint() - c
+    reach, back = float((corners @ front).max()), float((corners @ front).min())
+    half_w = float(np.abs(corners @ side).max()) + tol
+
+    def rect(a, b, w):
+        return Polygon([c + front * a + side * w, c + front * b + side * w,
+                        c + front * b - side * w, c + front * a - side * w])
+
+    return rect(reach, reach + depth, half_w), rect(reach + tol, reach + depth - tol, max(half_w - tol, 0.02)), \
+        c, reach, back
+
+
+def obstruction(rule: Rule, site: Site) -> RuleResult:
+    """The clear space in front of a unit: ``clear_depth`` deep from its front face, its width
+    plus the tolerance either side, floor to ``clear_height``. An asset obstructs where it is
+    inside that space by more than the tolerance (its Gaussians, or its box); flush wall-mounted
+    assets beside the unit never do (``_flush_beside``)."""
+    from splatscan.checks.front import front_of
 
     depth, clear_h, tol = rule.value("clear_depth"), rule.value("clear_height"), rule.value("tolerance")
     res = RuleResult(rule, [])
     for s in _applies(rule, site, res):
         st = site.storey(s.storey)
         rooms = [s.room] if s.room else []
-        grid = site.grids.get(s.storey)
-        front = facing(grid, s)
+        front, how = front_of(s, site.walls, site.grids.get(s.storey)) if st is not None else (None, {})
         if st is None or front is None:
-            res.items.append(Item(UNDECIDED, [s.id], rooms, s.storey, {},
-                                  "no wall found behind it: which side is its front cannot be told", {},
-                                  list(s.obox.center)))
+            reason = ("no floor of its storey to measure from" if st is None else
+                      "no wall found behind it, no camera side and no free floor in front: which side is its "
+                      "front cannot be told")
+            res.items.append(Item(UNDECIDED, [s.id], rooms, s.storey, how, reason, {}, list(s.obox.center)))
             continue
-        c = np.asarray(s.obox.center[:2])
-        side = np.array([-front[1], front[0]])
-        corners = s.obox.footprint() - c
-        reach = float((corners @ front).max())
-        half_w = float(np.abs(corners @ side).max())
-
-        def rect(a, b, w):
-            return Polygon([c + front * a + side * w, c + front * b + side * w,
-                            c + front * b - side * w, c + front * a - side * w])
-
-        zone = rect(reach, reach + depth, half_w)
-        inner = rect(reach + tol, reach + depth - tol, max(half_w - tol, 0.02))
+        zone, inner, c, reach, back = _clear_volume(s, front, depth, tol)
         z0, z1 = st.elevation + tol, st.elevation + clear_h
-        blockers, marginal = [], []
+        blockers, marginal, flush = [], [], []
         for o in site.subjects:
             if o.id == s.id or o.storey != s.storey:
+                continue
+            if _flush_beside(o, c, front, back):
+                flush.append(o.id)
                 continue
             amount, dist = _in_zone(o, inner, z0, z1, c, front, reach)
             solid = amount >= MIN_POINTS if o.points is not None else amount > 1e-4
@@ -399,9 +480,13 @@ def obstruction(rule: Rule, site: Site) -> RuleResult:
                 blockers.append((o, amount, dist))
             elif _in_zone(o, zone, st.elevation, st.elevation + clear_h + tol, c, front, reach)[0]:
                 marginal.append(o)
-        measured = {"facing": [_r(front[0]), _r(front[1])], "zone_m": [_r(depth), _r(2 * half_w)],
+        half_w = float(np.abs((s.obox.footprint() - c) @ np.array([-front[1], front[0]])).max())
+        measured = {"facing": [_r(front[0]), _r(front[1])], **how,
+                    "zone_m": [_r(depth), _r(2 * (half_w + tol))],
                     "blocking": [{"asset": o.id, "label": o.label, "inside": _r(a, 3), "distance_m": _r(d, 2)}
                                  for o, a, d in blockers]}
+        if flush:
+            measured["flush_beside"] = sorted(flush)
         where = list(s.obox.center)
         limit = {"clear_depth_m": depth, "clear_height_m": clear_h}
         if blockers:

@@ -78,15 +78,52 @@ def register_site(scan_root: Path, result_dir: Path, register, cell: float, min_
     from splatscan.checks.walkable import register_grids
     from splatscan.scene import ScanDir
 
-    gaussians = ScanDir(scan_root).gaussians()
+    scan = ScanDir(scan_root)
+    gaussians = scan.gaussians()
     spreads, points = object_geometry(gaussians, result_dir, register)
+    seen = sighting_cameras(scan, register)
     subjects = [Subject(a.id, a.label, a.storey, a.room, a.obox, *spreads.get(a.id, (0.05, 0.05)),
                         evidence=f"register/{a.best_view.crop}" if a.best_view and a.best_view.crop else None,
-                        confidence=float(a.confidence), points=points.get(a.id, np.zeros((0, 3))))
+                        confidence=float(a.confidence), points=points.get(a.id, np.zeros((0, 3))),
+                        seen_from=seen.get(a.id))
                 for a in register.assets]
     grids = register_grids(gaussians, register, subjects, cell)
     rooms = [(r.id, r.storey, [list(p) for p in r.polygon]) for r in register.rooms]
-    return Site(list(register.storeys), rooms, subjects, grids, float(register.frame.floor_rms_m), min_confidence)
+    return Site(list(register.storeys), rooms, subjects, grids, float(register.frame.floor_rms_m), min_confidence,
+                walls=wall_samples(gaussians, register))
+
+
+def sighting_cameras(scan, register) -> dict[int, np.ndarray]:
+    """{asset id: [K, 3] the building-frame centres of the cameras of its sightings}."""
+    cams = scan.cameras
+    centre = {v: c.center for v, c in cams.items()}
+    out = {}
+    for a in register.assets:
+        views = [s.view for s in a.sightings if s.view in centre]
+        if views:
+            out[a.id] = register.frame.to_building(np.array([centre[v] for v in views], np.float64))
+    return out
+
+
+def wall_samples(gaussians, register):
+    """The splat's vertical surface Gaussians in the building frame (the walls a unit hangs on)."""
+    from splatscan.checks.front import WallSamples
+    from splatscan.register.frame import SurfaceSamples, surface_samples
+
+    samples = surface_samples(gaussians)
+    frame = register.frame
+    samples_b = SurfaceSamples(samples.rows, frame.to_building(samples.means),
+                               samples.normals @ (frame.matrix[:3, :3] / frame.scale).T,
+                               samples.areas * frame.scale ** 2)
+    return WallSamples.from_samples(samples_b)
+
+
+def strays_json(site) -> list[dict]:
+    """Each stray piece once: what it is said to be and why it is not judged as one."""
+    by_id = {s.id: s for s in site.subjects}
+    return [{"asset": k, "label": by_id[k].label, "size_m": [round(float(v), 3) for v in by_id[k].obox.size],
+             "where": [round(float(v), 3) for v in by_id[k].obox.center], "reason": why}
+            for k, why in sorted(site.strays().items())]
 
 
 def results_json(results, site, ruleset) -> list[dict]:
@@ -94,7 +131,7 @@ def results_json(results, site, ruleset) -> list[dict]:
     for res in results:
         d = res.rule.to_json()
         d.update({"status": res.status, "counts": res.counts(), "items": [i.to_json() for i in res.items],
-                  "unconfirmed": sorted(res.unconfirmed)})
+                  "unconfirmed": sorted(res.unconfirmed), "strays": sorted(res.strays)})
         if res.storeys:
             d["storeys"] = res.storeys
         docs.append(d)
@@ -156,7 +193,8 @@ def run_checks(scan_root: str | Path, out_root: str | Path, params: CheckParams 
            "summary": {"rules": len(rules_doc), "failed_rules": [d["id"] for d in rules_doc if d["status"] == "fail"],
                        "undecided_rules": [d["id"] for d in rules_doc if d["status"] == "cannot_decide"],
                        "items": counts},
-           "rules": rules_doc, "floorplan": f"{CHECKS_DIR}/{plan.name}",
+           "rules": rules_doc, "strays": strays_json(site),
+           "floorplan": f"{CHECKS_DIR}/{plan.name}",
            "timings_s": {k: round(v, 3) for k, v in timings.items()}}
     path = dest / CHECKS_FILE
     dest.mkdir(parents=True, exist_ok=True)
