@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from sqlalchemy import select
+from sqlalchemy import select, update
 from sqlalchemy.orm import Session
 
 from splatscan.errors import InputError
@@ -74,12 +74,26 @@ def create_job(session: Session, scan: Scan, stages: list[str], params: dict[str
     return job
 
 
+def lock_job(session: Session, job_id: str) -> None:
+    """Take the job's row lock before reading its state, so that one change of state (a
+    cancel, a stage's end, a sweep) is decided on what the others committed: a no-op UPDATE
+    holds the row on PostgreSQL as SELECT … FOR UPDATE does, and on SQLite, which ignores FOR
+    UPDATE, it takes the database's write lock at once (the embedded server: without it three
+    concurrent cancels all read ``running`` and each wrote an end)."""
+    session.execute(update(Job).where(Job.id == job_id).values(status=Job.status)
+                    .execution_options(synchronize_session=False))
+
+
 def cancel_job(session: Session, job: Job) -> list[str]:
     """Mark the job and its unfinished stages cancelled; returns the task ids of the stages
     that may still be queued or running. A running stage's guard sees the cancel within a
-    second and stops it (``worker.py``); whatever it still produces is never published."""
-    session.scalar(select(Job).where(Job.id == job.id).with_for_update())  # the worker locks job first too
+    second and stops it (``worker.py``); whatever it still produces is never published. One
+    transition: a job that ended meanwhile (another cancel, its last stage published) is
+    left as it is, with no second end event."""
+    lock_job(session, job.id)  # the worker locks the job first too
     session.refresh(job)
+    for r in job.stage_runs:
+        session.refresh(r)
     if job.status in ("succeeded", "failed", "cancelled"):
         return []
     now = utcnow()

@@ -28,7 +28,7 @@ import time
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
 
-from sqlalchemy import select
+from sqlalchemy import select, update
 from sqlalchemy.orm import object_session, selectinload, sessionmaker
 
 from splatscan.infra import events
@@ -109,6 +109,9 @@ def sweep(sessions: sessionmaker, enqueuer=None, config: WatchdogConfig = Watchd
     now = now or utcnow()
     report, resend = SweepReport(), []
     with sessions.begin() as s:
+        if s.get_bind().dialect.name == "sqlite":  # no row locks: the write lock, or a stage's end may race it
+            s.execute(update(Job).where(Job.status.in_(ACTIVE)).values(status=Job.status)
+                      .execution_options(synchronize_session=False))
         jobs = s.scalars(select(Job).options(selectinload(Job.stage_runs))
                          .where(Job.status.in_(ACTIVE)).with_for_update(of=Job, skip_locked=True)).all()
         for job in jobs:

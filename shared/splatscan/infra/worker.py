@@ -37,7 +37,7 @@ from splatscan.errors import InputError
 from splatscan.infra import events, job_params, layout, records, scanstore
 from splatscan.infra.db import Job, Scan, StageRun, utcnow
 from splatscan.infra.storage import Storage, TransientStorageError, get_tree, put_tree
-from splatscan.infra.jobs import ACTIVE
+from splatscan.infra.jobs import ACTIVE, lock_job
 from splatscan.infra.watchdog import Heartbeat, as_utc, fail_run, resume_hint
 
 log = logging.getLogger(__name__)
@@ -140,6 +140,7 @@ class _ProgressWriter:
 
 def _lock(s: Session, job_id: str, stage: str) -> tuple[Job | None, StageRun | None]:
     """The job and its stage run, row-locked (job first, as the cancel route does)."""
+    lock_job(s, job_id)
     job = s.scalar(select(Job).where(Job.id == job_id).with_for_update())
     if job is None:
         return None, None
