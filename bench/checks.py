@@ -29,6 +29,8 @@ from splatscan.synthetic.generate import generate_scan  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results" / "checks.json"
 TARGETS = {"precision": (">=", 0.95), "recall": (">=", 0.95), "planted_recall": (">=", 1.0)}
+RULE_TARGETS = {"precision": 0.95, "recall": 0.95}  # per rule
+LAYOUTS = "mounting=1,sign=2,obstruction=2,obstacles=4,beside=4,partition=2"  # --violations layouts
 
 
 def run_one(work: Path, preset: str, size: str, seed: int, violations: str) -> dict:
@@ -59,12 +61,39 @@ def run_one(work: Path, preset: str, size: str, seed: int, violations: str) -> d
                     "missed_objects": v.get("missed_objects", []), "false_failure_assets": v.get("false_failure_assets", [])}
                 for k, v in c["per_rule"].items()}
     return {"scan": scan.name, "preset": preset, "size": size, "seed": seed, "views": views,
+            "obstruction": obstruction_evidence(out),
             "violations_requested": violations, "planted": gt["planted"],
             "association_f1": metrics["association"]["pooled"]["f1"], "matched_objects": c["matched_objects"],
             "precision": c["precision"], "recall": c["recall"], "found": c["found"], "missed": c["missed"],
             "false_failures": c["false_failures"], "cannot_decide": c["cannot_decide"], "planted_found": c["planted"],
             "per_rule": per_rule, "checks_summary": summary["items"],
             "timings_s": {**{k: round(v, 1) for k, v in t.items()}, **summary["timings_s"]}}
+
+
+FLUSH_LABELS = ("door", "window", "exit sign", "fire alarm", "poster", "whiteboard", "television")
+
+
+def obstruction_evidence(out: Path) -> dict:
+    """The obstruction rule's items: which evidence decided each unit's front, how many got
+    no front ("cannot decide" for want of one), and failures blamed on a flush wall-mounted
+    neighbour (doors, windows, signs, alarms beside the unit: none expected)."""
+    doc = json.loads((out / "checks.json").read_text())
+    rule = next((r for r in doc["rules"] if r["check"] == "obstruction"), None)
+    if rule is None:
+        return {}
+    fronts: dict[str, int] = {}
+    no_front = flush_blamed = 0
+    for it in rule["items"]:
+        how = it["measured"].get("front_from")
+        fronts[str(how)] = fronts.get(str(how), 0) + 1
+        if it["status"] == "cannot_decide" and "front" in it["reason"] and "facing" not in it["measured"]:
+            no_front += 1
+        if it["status"] == "fail":
+            flush_blamed += sum(1 for b in it["measured"].get("blocking", []) if b["label"] in FLUSH_LABELS)
+    n = len(rule["items"])
+    return {"units": n, "front_from": fronts, "no_front": no_front,
+            "no_front_share": round(no_front / n, 4) if n else None, "flush_neighbours_blamed": flush_blamed,
+            "strays": len(doc.get("strays", []))}
 
 
 def pooled(runs: list[dict]) -> dict:
@@ -84,7 +113,12 @@ def pooled(runs: list[dict]) -> dict:
                        "cannot_decide_on_violations": sum(x["cannot_decide"]["on_violations"] for x in rs),
                        "cannot_decide_on_compliant": sum(x["cannot_decide"]["on_compliant"] for x in rs),
                        "planted": {"n": sum(x["planted"]["n"] for x in rs), "found": sum(x["planted"]["found"] for x in rs)}}
-    return {"found": f, "missed": m, "false_failures": fp, "precision": round(f / (f + fp), 4) if f + fp else None,
+    units = sum(r["obstruction"].get("units", 0) for r in runs)
+    no_front = sum(r["obstruction"].get("no_front", 0) for r in runs)
+    obstruction = {"units": units, "no_front": no_front, "no_front_share": round(no_front / units, 4) if units else None,
+                   "flush_neighbours_blamed": sum(r["obstruction"].get("flush_neighbours_blamed", 0) for r in runs)}
+    return {"obstruction": obstruction,
+            "found": f, "missed": m, "false_failures": fp, "precision": round(f / (f + fp), 4) if f + fp else None,
             "recall": round(f / (f + m), 4) if f + m else None,
             "planted_recall": round(pf / pn, 4) if pn else None, "planted": {"n": pn, "found": pf},
             "cannot_decide": {k: sum(r["cannot_decide"][k] for r in runs) for k in runs[0]["cannot_decide"]},
@@ -96,7 +130,9 @@ def main() -> None:
     ap.add_argument("--preset", default="corridor")
     ap.add_argument("--size", default="medium")
     ap.add_argument("--seeds", default="0,1,2")
-    ap.add_argument("--violations", default="mounting=1,travel=1,sign=2,obstruction=2")
+    ap.add_argument("--violations", default="mounting=1,travel=1,sign=2,obstruction=2",
+                    help=f"what to plant; the obstruction layouts that test buildings the checks were not tuned on: "
+                         f"--violations {LAYOUTS} (add travel=1 on the corridor)")
     ap.add_argument("--work", type=Path, default=Path("/tmp/splatscan-checks-bench"))
     ap.add_argument("--note", default="")
     ap.add_argument("--results", type=Path, default=RESULTS)
@@ -115,6 +151,14 @@ def main() -> None:
         v = p[k]
         criteria[k] = {"target": f"{op} {target}", "value": v,
                        "met": v is not None and (v >= target if op == ">=" else v <= target)}
+    for rule, v in p["per_rule"].items():
+        for k, target in RULE_TARGETS.items():
+            criteria[f"{rule}.{k}"] = {"target": f">= {target}", "value": v[k],
+                                       "met": v[k] is None or v[k] >= target}
+    share = p["obstruction"]["no_front_share"]
+    criteria["obstruction.no_front_share"] = {"target": "<= 0.1", "value": share, "met": share is None or share <= 0.1}
+    criteria["obstruction.flush_neighbours_blamed"] = {"target": "== 0", "value": p["obstruction"]["flush_neighbours_blamed"],
+                                                       "met": p["obstruction"]["flush_neighbours_blamed"] == 0}
     doc = {"bench": "checks", "preset": args.preset, "size": args.size, "seeds": args.seeds, "noise": "paper",
            "codebook": "default", "violations": args.violations, "note": args.note,
            "criteria": criteria, "pooled": p, "runs": runs}

@@ -80,20 +80,28 @@ def _volume(s: Subject) -> float:
     return float(length * width * height)
 
 
+STRAY_SHARE = 0.5  # a box under this share of its class's smallest length or height is a piece
+
+
 def stray_problem(s: Subject, subjects: list[Subject]) -> str | None:
-    """Why ``s`` is a stray piece rather than a unit (None when it is not): a box smaller than
-    any of its class (a part the codebook split off), or one lying mostly inside the box of a
-    larger asset shaped like its own class (a piece of that one, labelled as this class)."""
+    """Why ``s`` is a stray piece rather than a unit (None when it is not), for the classes of
+    ``SHAPES``: a box under half the size of any of its class (a part the codebook split off),
+    or one lying mostly inside the box of a larger asset of its class shaped like one (a piece
+    of that one). A box only somewhat off its class's shape is a unit seen in part or merged:
+    ``shape_problem``, judged ``cannot_decide`` by each rule."""
     lim = SHAPES.get(s.label)
+    if lim is None:
+        return None
     length, _, h = s.obox.size
-    if lim is not None and (length < lim["length"][0] or h < lim["height"][0]):
-        return (f"a stray piece: its box ({length:.2f} m long, {h:.2f} m high) is smaller than any {s.label} "
-                f"({lim['length'][0]:g} m long, {lim['height'][0]:g} m high at least)")
+    if length < STRAY_SHARE * lim["length"][0] or h < STRAY_SHARE * lim["height"][0]:
+        return (f"a stray piece: its box ({length:.2f} m long, {h:.2f} m high) is under half the size of any "
+                f"{s.label} ({lim['length'][0]:g} m long, {lim['height'][0]:g} m high at least)")
     vol = _volume(s)
     if vol <= 0:
         return f"a stray piece: its box is flat ({length:.2f} x {s.obox.size[1]:.2f} x {h:.2f} m)"
     for o in subjects:
-        if o.id == s.id or o.storey != s.storey or _volume(o) < 2 * vol or shape_problem(o) is not None:
+        if o.id == s.id or o.label != s.label or o.storey != s.storey or _volume(o) < 2 * vol \
+                or shape_problem(o) is not None:
             continue  # a merged box (not its class's shape) holds everything near it: no host
         share = _footprint_overlap(s, o) / vol
         if share > 0.5:

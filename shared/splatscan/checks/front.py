@@ -68,7 +68,8 @@ def wall_behind(s, walls: WallSamples, d: np.ndarray) -> float:
     t = rel @ d
     lateral = np.abs(rel @ np.array([-d[1], d[0]]))
     z = walls.xyz[:, 2]
-    sel = ((t > back - WALL_SLACK_M[1]) & (t < back + WALL_SLACK_M[0]) & (lateral < half + WALL_BEYOND_M)
+    # behind its centre too: a thin unit's (an alarm's) own wall lies within the slack of both faces
+    sel = ((t > back - WALL_SLACK_M[1]) & (t < min(back + WALL_SLACK_M[0], 0.0)) & (lateral < half + WALL_BEYOND_M)
            & (z > s.bottom - WALL_BEYOND_M) & (z < s.top + WALL_BEYOND_M)
            & (np.abs(walls.normal_xy @ d) > PARALLEL_COS))
     return float(walls.area[sel].sum())

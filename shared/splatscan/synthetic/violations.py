@@ -29,9 +29,10 @@ import numpy as np
 from splatscan.errors import InputError
 
 VIOLATIONS_FORMAT = "splatscan-violations/1"
-KINDS = ("mounting", "travel", "sign", "obstruction")
+KINDS = ("mounting", "travel", "sign", "obstruction", "obstacles", "beside", "partition")
 RULE_OF_KIND = {"mounting": "extinguisher-mounting-height", "travel": "extinguisher-travel-distance",
-                "sign": "exit-sign-at-door", "obstruction": "extinguisher-obstruction"}
+                "sign": "exit-sign-at-door", "obstruction": "extinguisher-obstruction",
+                "obstacles": "extinguisher-obstruction", "partition": "extinguisher-obstruction"}
 RAISED_TOP_M = 1.85
 TRAVEL_MARGIN_M = 4.0
 GT_CELL_M = 0.1
@@ -167,7 +168,41 @@ def truth_site(scene, cell: float = GT_CELL_M):
         grids[st.id] = finish_grid(st.id, st.elevation, st.height, lo, cell, free, np.zeros(shape, bool), mine,
                                    min_piece_m2=0.0)
     rooms = [(r.name, r.storey, r.polygon) for r in scene.rooms]
-    return Site(list(scene.storeys), rooms, subjects, grids, 0.0)
+    return Site(list(scene.storeys), rooms, subjects, grids, 0.0, walls=structure_walls(scene))
+
+
+def structure_walls(scene, spacing: float = 0.1):
+    """The vertical faces of the building's structure (walls, partitions: the primitives of no
+    object) that face free space, sampled every ``spacing``: the true scene's wall planes."""
+    from splatscan.checks.front import WallSamples
+    from splatscan.synthetic.raycast import CYLINDER
+
+    prims = np.asarray(scene.caster.prims)
+    mine = (np.asarray(scene.caster.prim_obj) == -1) & (prims[:, 0] != CYLINDER)
+    pts, nrm = [], []
+    for row in prims[mine]:
+        lo, hi = row[1:4], row[4:7]
+        zs = np.arange(lo[2] + spacing / 2, hi[2], spacing)
+        for axis in (0, 1):
+            other = 1 - axis
+            along = np.arange(lo[other] + spacing / 2, hi[other], spacing)
+            if not len(along) or not len(zs):
+                continue
+            a, z = np.meshgrid(along, zs, indexing="ij")
+            for side, x in ((-1.0, lo[axis]), (1.0, hi[axis])):
+                p = np.empty((a.size, 3))
+                p[:, axis], p[:, other], p[:, 2] = x, a.ravel(), z.ravel()
+                probe = p.copy()
+                probe[:, axis] += side * 0.01
+                keep = scene.plan.is_free(probe)
+                n = np.zeros((int(keep.sum()), 2))
+                n[:, axis] = 1.0
+                pts.append(p[keep])
+                nrm.append(n)
+    if not pts:
+        return None
+    xyz = np.concatenate(pts)
+    return WallSamples(xyz, np.concatenate(nrm), np.full(len(xyz), spacing * spacing))
 
 
 # ----------------------------------------------------------------------------- planting
@@ -359,6 +394,8 @@ def plant(preset: str, size: str, seed: int, counts: dict[str, int]):
             n += 1
             planted.append({"kind": "obstruction", "rule": RULE_OF_KIND["obstruction"], "object": oid,
                             "obstacle": b.objects[-1].id, "obstacle_label": b.objects[-1].label})
+    if any(counts.get(k) for k in LAYOUT_KINDS):
+        scene = _plant_layouts(scene, b, counts, taken, cams, rng, candidates, planted)
     scene = _rebuilt(scene, b)
     for k in KINDS:
         got = sum(1 for p in planted if p["kind"] == k)
@@ -366,6 +403,32 @@ def plant(preset: str, size: str, seed: int, counts: dict[str, int]):
             planted.append({"kind": k, "shortfall": counts[k] - got,
                             "reason": f"the layout offers only {got} place(s) for a {k} violation"})
     return scene, planted
+
+
+LAYOUT_KINDS = ("obstacles", "beside", "partition")  # splatscan.synthetic.check_layouts
+
+
+def _plant_layouts(scene, b, counts, taken, cams, rng, candidates, planted):
+    """The obstruction layouts of ``splatscan.synthetic.check_layouts``, in order: partitions
+    (they need open floor), units beside doors and neighbours, obstacles of several kinds."""
+    from dataclasses import replace as dc_replace
+
+    from splatscan.synthetic import check_layouts as L
+
+    for kind in ("partition", "beside", "obstacles"):
+        if not counts.get(kind):
+            continue
+        scene = _rebuilt(scene, b)
+        site = truth_site(scene)
+        if kind == "partition":
+            planted += L.plant_partitions(b, scene, site, counts[kind], cams, rng)
+        elif kind == "beside":
+            planted += L.plant_beside(b, scene, site, counts[kind], taken, cams, rng, candidates)
+        else:
+            planted += L.plant_obstacles(b, scene, site, counts[kind], taken, cams, rng, candidates)
+    labels = {o.label for o in b.objects}
+    missing = [c for c in L.OBSTACLE_KINDS if c in labels and c not in scene.classes]
+    return dc_replace(scene, classes=list(scene.classes) + missing) if missing else scene
 
 
 def violations_document(scene, planted: list[dict], counts: dict[str, int]) -> dict:
