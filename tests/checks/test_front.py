@@ -115,3 +115,28 @@ def test_a_stray_piece_is_named_once_and_judged_under_no_rule():
                                                                    "extinguisher-obstruction"}
     (named,) = strays_json(site)
     assert named["asset"] == 2 and "stray piece" in named["reason"]
+
+
+def test_the_obstruction_layouts_plant_obstacles_and_compliant_neighbours():
+    from splatscan.checks.engine import evaluate_rules
+    from splatscan.checks.rules import load_rules
+    from splatscan.synthetic.check_layouts import OBSTACLE_KINDS
+    from splatscan.synthetic.violations import parse_violations, plant, truth_site
+
+    counts = parse_violations("obstacles=4,beside=2,partition=2")
+    scene, planted = plant("office", "tiny", 0, counts)
+    site = truth_site(scene)
+    rule = next(r for r in load_rules().rules if r.id == "extinguisher-obstruction")
+    (res,) = evaluate_rules([rule], site)
+    status = {it.assets[0]: it for it in res.items}
+    obstacles = [p for p in planted if p["kind"] == "obstacles" and "rule" in p]
+    assert [p["obstacle_label"] for p in obstacles] == list(OBSTACLE_KINDS[:len(obstacles)]) and len(obstacles) >= 2
+    for p in planted:
+        if "rule" in p and "object" in p:  # a planted violation: the truth fails it, blaming its obstacle
+            assert status[p["object"]].status == FAIL and p["obstacle"] in status[p["object"]].assets
+        elif p["kind"] == "beside" and "unit" in p:  # beside a door or a neighbour: compliant
+            assert status[p["unit"]].status == PASS, status[p["unit"]].reason
+    assert any(p["kind"] == "partition" for p in planted)
+    for p in (p for p in planted if p["kind"] == "partition" and "unit" in p):
+        assert status[p["unit"]].measured["front_from"] == WALL_PLANE  # the panel is a wall plane
+    assert {p["obstacle_label"] for p in obstacles} <= set(scene.classes)  # new classes join the scan's
