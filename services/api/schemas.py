@@ -8,7 +8,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
-from services.api.scrub import scrub
+from services.api.scrub import scrub, scrub_paths
 from splatscan.errors import InputError
 from splatscan.scene.scandir import validate_classes
 from splatscan.stages import STAGES
@@ -289,6 +289,9 @@ class EvaluationPublic(BaseModel):
     job_id: str
     metrics: dict[str, Any]
     created_at: datetime
+
+    # metrics.json names the worker's copies of the scan and the result, and its plots' files
+    _public = field_validator("metrics", mode="after")(lambda v: scrub_paths(v))
 
 
 class InventoryJob(BaseModel):

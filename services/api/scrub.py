@@ -77,4 +77,18 @@ def scrub(value: Any) -> Any:
     return value
 
 
+def scrub_paths(value: Any) -> Any:
+    """``value`` with only the strings that are wholly an absolute path rewritten (as
+    ``scrub_text`` rewrites paths): for documents whose fields hold either a path or prose (a
+    rule's clause "6.2.1.1", a label), which ``scrub`` would take for addresses."""
+    if isinstance(value, str):
+        m = _ABS_PATH.fullmatch(value)
+        return _path(m) if m is not None else value
+    if isinstance(value, dict):
+        return {k: scrub_paths(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [scrub_paths(v) for v in value]
+    return value
+
+
 register_hosts(socket.gethostname())

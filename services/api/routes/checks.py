@@ -10,13 +10,14 @@ from typing import Annotated, Any, Literal
 
 from fastapi import APIRouter, HTTPException, Query, Request
 from fastapi.responses import Response
-from pydantic import BaseModel
+from pydantic import BaseModel, field_validator
 from splatscan.infra import layout
 from splatscan.infra.db import CheckRun
 from sqlalchemy import select
 
 from services.api.deps import ScanDep, SessionDep, StorageDep
 from services.api.downloads import etag_of
+from services.api.scrub import scrub_paths
 from services.api.routes.register import JOB_ID, _job_id, _stream
 
 router = APIRouter(prefix="/scans/{scan_id}", tags=["checks"])
@@ -33,6 +34,9 @@ class ChecksPublic(BaseModel):
     ruleset: dict[str, Any]
     rules: list[dict[str, Any]]
     floorplan_url: str | None = None
+
+    # a rule set's file is the server's (``ruleset.files[].path``): only its name is shown
+    _public = field_validator("ruleset", "rules", mode="after")(lambda v: scrub_paths(v))
 
 
 def _row(session, scan_id: str, job_id: str) -> CheckRun:

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import copy
 import importlib.metadata
+import json
 import logging
 import platform
 import shutil
@@ -46,6 +47,8 @@ TRANSIENT_ERRORS = (TransientStorageError, OperationalError, InterfaceError, Con
 PACKAGES = ("splatscan", "numpy", "scipy", "torch", "torchvision", "pycolmap", "gsplat", "transformers",
             "segment-anything", "hdbscan", "numba", "pycocotools", "opencv-python-headless")
 LOCAL_ONLY = (scanstore.CACHE_INDEX,)  # a worker's bookkeeping in its scan copy, never published
+# the result documents that name files: written with the worker's local paths, published without
+PORTABLE_DOCUMENTS = ("codebook.json", "metrics.json", "checks.json", "changes.json", "register.json")
 
 
 class JobCancelled(Exception):
@@ -279,11 +282,30 @@ def _clear_for_rerun(stage: str, scan_root: Path, out_root: Path) -> None:
             shutil.rmtree(p) if p.is_dir() else p.unlink()
 
 
+def _make_portable(out_root: Path) -> None:
+    """The result's documents name the worker's copies (``"result": "/var/lib/…/results/<job>"``)
+    and installed files (a built-in rule set): rewritten in place before the upload as names
+    relative to the scan or the result (``services/api/scrub.py``), so that no server path
+    reaches the result archive or a response built from them."""
+    from services.api.scrub import scrub_paths
+
+    for name in PORTABLE_DOCUMENTS:
+        for path in sorted(out_root.rglob(name)) if out_root.is_dir() else []:
+            doc = json.loads(path.read_text())
+            portable = scrub_paths(doc)
+            if portable != doc:
+                tmp = path.with_name(path.name + ".tmp")
+                tmp.write_text(json.dumps(portable, indent=1))
+                tmp.replace(path)
+
+
 def _stage_outputs(ctx: WorkerContext, begun: Begun, job_id: str, stage: str, scan_root: Path, out_root: Path,
                    before: dict, summary: dict):
     """Upload what the stage made (invisible until the switch) and return the step that makes
     it visible, run inside the transaction that ends the stage."""
     scan_id = begun.scan_id
+    if stages.spec(stage).publish in ("inventory", "register", "checks", "evaluation", "comparison"):
+        _make_portable(out_root)
     now = _snapshot(scan_root)
     changed = {k for k, v in now.items() if before.get(k) != v}
     removed = set(before) - set(now)
@@ -318,7 +340,9 @@ def _stage_outputs(ctx: WorkerContext, begun: Begun, job_id: str, stage: str, sc
         put_tree(ctx.storage, layout.result_prefix(scan_id, job_id), out_root)
 
         def record(s: Session) -> None:
-            records.record_evaluation(s, scan_id, job_id, summary)
+            from services.api.scrub import scrub_paths
+
+            records.record_evaluation(s, scan_id, job_id, scrub_paths(summary))
     elif declared.publish == "scan_flags":
         def record(s: Session) -> None:
             setattr(s.get(Scan, scan_id), declared.scan_flag, True)
