@@ -120,7 +120,7 @@ def test_a_stray_piece_is_named_once_and_judged_under_no_rule():
 def test_the_obstruction_layouts_plant_obstacles_and_compliant_neighbours():
     from splatscan.checks.engine import evaluate_rules
     from splatscan.checks.rules import load_rules
-    from splatscan.synthetic.check_layouts import OBSTACLE_KINDS
+    from splatscan.synthetic.check_layouts import obstacle_kinds
     from splatscan.synthetic.violations import parse_violations, plant, truth_site
 
     counts = parse_violations("obstacles=4,beside=2,partition=2")
@@ -130,7 +130,9 @@ def test_the_obstruction_layouts_plant_obstacles_and_compliant_neighbours():
     (res,) = evaluate_rules([rule], site)
     status = {it.assets[0]: it for it in res.items}
     obstacles = [p for p in planted if p["kind"] == "obstacles" and "rule" in p]
-    assert [p["obstacle_label"] for p in obstacles] == list(OBSTACLE_KINDS[:len(obstacles)]) and len(obstacles) >= 2
+    kinds = obstacle_kinds(scene.classes)
+    assert [p["obstacle_label"] for p in obstacles] == [kinds[k % len(kinds)] for k in range(len(obstacles))]
+    assert len(obstacles) >= 2 and set(kinds) == {"trash can", "chair", "lamp"}
     for p in planted:
         if "rule" in p and "object" in p:  # a planted violation: the truth fails it, blaming its obstacle
             assert status[p["object"]].status == FAIL and p["obstacle"] in status[p["object"]].assets
@@ -139,4 +141,10 @@ def test_the_obstruction_layouts_plant_obstacles_and_compliant_neighbours():
     assert any(p["kind"] == "partition" for p in planted)
     for p in (p for p in planted if p["kind"] == "partition" and "unit" in p):
         assert status[p["unit"]].measured["front_from"] == WALL_PLANE  # the panel is a wall plane
-    assert {p["obstacle_label"] for p in obstacles} <= set(scene.classes)  # new classes join the scan's
+    assert scene.classes == build_scene_classes("office")  # the scan's classes are the preset's
+
+
+def build_scene_classes(preset):
+    from splatscan.synthetic.layouts import CORRIDOR_CLASSES, OFFICE_CLASSES
+
+    return {"corridor": CORRIDOR_CLASSES, "office": OFFICE_CLASSES}[preset]

@@ -2,8 +2,9 @@
 of ``--violations``, ``splatscan.synthetic.violations``):
 
 - ``obstacles=N``: N extinguishers (fire alarms when too few) get a floor-standing obstacle in
-  their clear space, cycling through a drinking fountain, a trash can, a chair and a cart, at
-  0.25, 0.8, 0.6 and 0.45 m in front of the unit's face (planted violations);
+  their clear space, cycling through those of a drinking fountain, a trash can, a chair, a cart
+  and a short floor lamp whose class the scan has (corridor: fountain, lamp; office: trash can,
+  chair, lamp), at 0.25, 0.8, 0.6 and 0.45 m in front of the unit's face (planted violations);
 - ``beside=N``: N compliant units with close neighbours that are not in front of them: new
   extinguishers hung 0.12-0.3 m beside doors on the same wall, and existing units given a
   trash can or fountain against the wall 0.25-0.4 m beside them;
@@ -18,10 +19,18 @@ from __future__ import annotations
 
 import numpy as np
 
-OBSTACLE_KINDS = ("drinking fountain", "trash can", "chair", "cart")
+OBSTACLE_KINDS = ("drinking fountain", "trash can", "chair", "cart", "lamp")
+# the scan's classes are never extended: more classes change the detector's false positives and,
+# above 10, the codebook's object filter; a preset gets the kinds its classes have
+
+
+def obstacle_kinds(classes) -> list[str]:
+    """The obstacle kinds a scan of these classes can show, in turn (a short floor lamp last)."""
+    return [k for k in OBSTACLE_KINDS if k in classes]
 OBSTACLE_DEPTHS_M = (0.25, 0.8, 0.6, 0.45)
 OBSTACLE_HALF_M = {"drinking fountain": (0.22, 0.17, 0.95), "trash can": (0.16, 0.16, 0.42),
-                   "chair": (0.3, 0.3, 1.0), "cart": (0.3, 0.22, 0.9)}  # half width, half depth, height
+                   "chair": (0.3, 0.3, 1.0), "cart": (0.3, 0.22, 0.9), "lamp": (0.2, 0.2, 1.1)}
+# (half width, half depth, height)
 BESIDE_DOOR_GAPS_M = (0.12, 0.2, 0.3)
 PARTITION_M = (1.0, 0.08, 1.8)  # width, thickness, height
 
@@ -42,6 +51,10 @@ def build_obstacle(b, kind: str, at, rng):
         return A.trash_can(b, at, (0.0, 0.0))
     if kind == "chair":
         return A.chair(b, at, A.Style.sample(rng))
+    if kind == "lamp":
+        from splatscan.synthetic.violations import _low_lamp
+
+        return _low_lamp(b, at)
     o = b.new_object(kind)
     if kind == "drinking fountain":  # a free-standing water cooler
         b.box((-0.22, -0.17, 0.0), (0.22, 0.17, 0.85), A.STEEL, o, at)
@@ -127,7 +140,8 @@ def plant_obstacles(b, scene, site, n: int, taken: set, cams, rng, candidates) -
         if front is None or abs(front[0]) + abs(front[1]) < 0.99:
             continue
         k = len(out)
-        kind, depth = OBSTACLE_KINDS[k % 4], OBSTACLE_DEPTHS_M[k % 4]
+        kinds = obstacle_kinds(scene.classes)
+        kind, depth = kinds[k % len(kinds)], OBSTACLE_DEPTHS_M[k % 4]
         got = place_in_front(b, s, front, depth, kind, site, cams, rng)
         if got is None:
             continue
@@ -203,7 +217,8 @@ def plant_beside(b, scene, site, n: int, taken: set, cams, rng, candidates) -> l
         front = facing(site.grids.get(s.storey), s)
         if front is None or abs(front[0]) + abs(front[1]) < 0.99:
             continue
-        kind = "trash can" if len(out) % 2 else "drinking fountain"
+        kinds = [k for k in ("trash can", "drinking fountain") if k in scene.classes] or ["lamp"]
+        kind = kinds[len(out) % len(kinds)]
         got = _place_beside(b, s, front, kind, site, cams, rng, 0.25 + 0.15 * rng.random())
         if got is not None:
             taken.add(oid)
@@ -295,16 +310,16 @@ def plant_partitions(b, scene, site, n: int, cams, rng) -> list[dict]:
             unit = b.objects[-1].id
             entry = {"kind": "partition", "unit": unit, "panel": [round(float(v), 3) for v in (*lo, *hi)]}
             if len(out) % 2 == 1:
-                ob = build_front_obstacle(b, origin, front, q, st, rng, len(out))
+                ob = build_front_obstacle(b, origin, front, q, st, rng, obstacle_kinds(scene.classes)[0])
                 entry.update({"rule": RULE_OF_KIND["obstruction"], "object": unit, "obstacle": ob})
             out.append(entry)
     return out
 
 
-def build_front_obstacle(b, origin, front, q, st, rng, k: int) -> int:
+def build_front_obstacle(b, origin, front, q, st, rng, kind: str) -> int:
     from splatscan.synthetic.builder import Placement
 
-    kind, depth = OBSTACLE_KINDS[k % 4], 0.3
+    depth = 0.3
     hd = OBSTACLE_HALF_M[kind][1]
     centre = origin + LOCAL_X[q] * 0.08 + front * (0.16 + depth + hd)
     build_obstacle(b, kind, Placement((float(centre[0]), float(centre[1]), float(st.elevation)), q), rng)

@@ -411,8 +411,6 @@ LAYOUT_KINDS = ("obstacles", "beside", "partition")  # splatscan.synthetic.check
 def _plant_layouts(scene, b, counts, taken, cams, rng, candidates, planted):
     """The obstruction layouts of ``splatscan.synthetic.check_layouts``, in order: partitions
     (they need open floor), units beside doors and neighbours, obstacles of several kinds."""
-    from dataclasses import replace as dc_replace
-
     from splatscan.synthetic import check_layouts as L
 
     for kind in ("partition", "beside", "obstacles"):
@@ -426,9 +424,7 @@ def _plant_layouts(scene, b, counts, taken, cams, rng, candidates, planted):
             planted += L.plant_beside(b, scene, site, counts[kind], taken, cams, rng, candidates)
         else:
             planted += L.plant_obstacles(b, scene, site, counts[kind], taken, cams, rng, candidates)
-    labels = {o.label for o in b.objects}
-    missing = [c for c in L.OBSTACLE_KINDS if c in labels and c not in scene.classes]
-    return dc_replace(scene, classes=list(scene.classes) + missing) if missing else scene
+    return scene
 
 
 def violations_document(scene, planted: list[dict], counts: dict[str, int]) -> dict:
