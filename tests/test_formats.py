@@ -41,7 +41,7 @@ FILES = [
     ("new/depth/render.json", "depth"),
     ("base-out/codebook.json", "codebook"), ("new-out/codebook.json", "codebook"),
     ("base-out/detections.json", "detections"),
-    ("base-out/metrics.json", "metrics"),
+    ("base-out/metrics.json", "metrics"), ("per-view-metrics.json", "metrics"),
     ("base-out/register/register.json", "register"),
     ("base-out/checks.json", "checks"),
     ("cmp/changes.json", "changes"), ("cmp/metrics.json", "change-metrics"),
@@ -56,7 +56,7 @@ def _synthesize_and_run(root: Path) -> None:
     from splatscan.compare.params import CompareParams
     from splatscan.compare.run import run_comparison
     from splatscan.evaluate.changes import run_change_evaluation
-    from splatscan.evaluate.run import run_evaluation
+    from splatscan.evaluate.run import run_evaluation, run_per_view_evaluation
     from splatscan.register.run import run_register
     from splatscan.render.depth_files import render_depth_files
     from splatscan.scene import ScanDir
@@ -69,6 +69,7 @@ def _synthesize_and_run(root: Path) -> None:
     run_register(base, root / "base-out")
     run_checks(base, root / "base-out")
     run_evaluation(base, root / "base-out", plot=False)
+    (root / "per-view-metrics.json").write_text(json.dumps(run_per_view_evaluation(base)))
     plan = plan_rescan(base, parse_changes("moved=1,removed=1,added=1"), seed=7)
     generate_scan(new, "corridor", "tiny", seed=7, contact_sheet=False, rescan=plan)
     run_codebook(new, root / "new-out", CodebookParams(), detection_views=ScanDir(new).detection_views())
