@@ -237,3 +237,42 @@ def test_another_organisation_cannot_see_delete_or_receive_a_webhook(settings, s
     assert client.get("/v1/webhooks", headers=auth).json()["items"] == []
     assert client.get(f"/v1/webhooks/{hook['id']}/deliveries", headers=auth).status_code == 404
     assert [h["id"] for h in client.get("/v1/webhooks", headers=other).json()["items"]] == [their_hook["id"]]
+
+
+@pytest.mark.parametrize("url", [
+    "https://[::7f00:1]/",              # IPv4-compatible 127.0.0.1
+    "https://[::127.0.0.1]/",
+    "https://[::a9fe:a9fe]/",           # IPv4-compatible 169.254.169.254
+    "https://[64:ff9b::a9fe:a9fe]/",    # NAT64 to the metadata address
+    "https://[64:ff9b::a00:1]/",        # NAT64 to 10.0.0.1
+    "https://[64:ff9b:1::808:808]/",    # a site's own NAT64 prefix (RFC 8215)
+    "https://[2002:7f00:1::]/",         # 6to4 of 127.0.0.1
+    "https://[2002:a9fe:a9fe::1]/",     # 6to4 of 169.254.169.254
+    "https://[::ffff:0:a9fe:a9fe]/",    # SIIT (::ffff:0:a.b.c.d)
+    "https://[::ffff:0:127.0.0.1]/",
+    "https://[2001:0:4136:e378:8000:63bf:80ff:fffe]/",  # Teredo whose client is 127.0.0.1
+])
+def test_ipv6_forms_embedding_a_private_ipv4_are_refused(settings, sessions, auth, url):
+    with pytest.raises(webhooks.UnsafeUrl):
+        webhooks.check_url(url, loopback_ok=False)
+    client, _ = _app(settings, sessions)
+    r = client.post("/v1/webhooks", json={"url": url, "events": ["job.succeeded"]}, headers=auth)
+    assert r.status_code == 422 and r.headers["content-type"].startswith("application/problem+json"), r.text
+
+
+@pytest.mark.parametrize("address", ["64:ff9b::808:808", "2002:808:808::1", "2606:4700:4700::1111"])
+def test_ipv6_forms_of_public_addresses_stay_allowed(address):
+    assert webhooks._allowed_ip(address, loopback_ok=False)
+
+
+def test_a_receivers_answer_is_not_shown_only_its_status(settings, sessions, auth, receiver, tmp_path):
+    """last_error (and the attempt log) say ``HTTP 500``: what the receiver answered is not the
+    organisation's to read (with an address that changed, it may be an internal service's)."""
+    client, app = _app(settings, sessions, **TINY)
+    failing = receiver([500])  # answers "ok" as its body
+    hook = _subscribe(client, auth, failing.url, ["job.cancelled"])
+    _cancelled_job(client, auth, _scan(client, auth, tmp_path))
+    webhooks.deliver_due(sessions, _config(app))
+    d = client.get(f"/v1/webhooks/{hook['id']}/deliveries", headers=auth).json()["items"][0]
+    assert d["last_status_code"] == 500 and d["last_error"] == "HTTP 500"
+    assert [a["error"] for a in d["attempt_log"]] == ["HTTP 500"]

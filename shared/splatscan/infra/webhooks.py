@@ -78,10 +78,34 @@ def allow_loopback(settings) -> bool:
 
 # -- which URLs ------------------------------------------------------------------------------
 
+# IPv6 forms that carry an IPv4 address in their last 32 bits: a packet to one reaches that
+# IPv4 address (NAT64, SIIT) or was meant to (IPv4-compatible, ::/96 but :: and ::1)
+_NAT64 = ipaddress.ip_network("64:ff9b::/96")
+_NAT64_LOCAL = ipaddress.ip_network("64:ff9b:1::/48")  # RFC 8215: a site's own translator
+_SIIT = ipaddress.ip_network("::ffff:0:0:0/96")
+_IPV4_COMPATIBLE = ipaddress.ip_network("::/96")
+
+
+def _ipv4_inside(ip: ipaddress.IPv6Address) -> ipaddress.IPv4Address | None:
+    """The IPv4 address an IPv6 address embeds (mapped, 6to4, Teredo's client, NAT64, SIIT,
+    IPv4-compatible), or None."""
+    if ip.ipv4_mapped is not None:
+        return ip.ipv4_mapped
+    if ip.sixtofour is not None:
+        return ip.sixtofour
+    if ip.teredo is not None:
+        return ip.teredo[1]
+    if ip in _NAT64 or ip in _SIIT or (ip in _IPV4_COMPATIBLE and int(ip) > 1):
+        return ipaddress.IPv4Address(int(ip) & 0xFFFFFFFF)
+    return None
+
+
 def _allowed_ip(address: str, loopback_ok: bool) -> bool:
     ip = ipaddress.ip_address(address.split("%", 1)[0])
-    if ip.version == 6 and ip.ipv4_mapped is not None:
-        ip = ip.ipv4_mapped
+    if ip.version == 6:
+        if ip in _NAT64_LOCAL:
+            return False
+        ip = _ipv4_inside(ip) or ip
     if ip.is_loopback:
         return loopback_ok
     return ip.is_global and not ip.is_multicast
@@ -264,7 +288,9 @@ def _send(claim: _Claim, config: WebhookConfig) -> tuple[int | None, str | None,
     started = time.monotonic()
     try:
         status, answer = post(claim.url, body, headers, timeout_s=config.timeout_s, loopback_ok=config.allow_loopback)
-        error = None if 200 <= status < 300 else f"HTTP {status}: {answer.strip()[:200]}"
+        # the status only: the receiver's answer is not the organisation's to read (it may be
+        # an internal service's, the address having changed since it was checked)
+        error = None if 200 <= status < 300 else f"HTTP {status}"
     except Exception as exc:  # refused, timed out, TLS, an address no longer allowed: recorded, retried
         status, error = None, f"{type(exc).__name__}: {exc}"[:500]
     return status, error, (time.monotonic() - started) * 1000.0
