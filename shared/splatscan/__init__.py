@@ -1,7 +1,7 @@
 """SplatScan: indoor asset inventories from 360° drone video via 3D Gaussian Splatting.
 
 The library half of the project: every stage of the method as plain functions over numpy
-arrays and the files described in FORMATS.md. Nothing here imports a server package
+arrays and the files described in docs/formats.md. Nothing here imports a server package
 except under ``splatscan.infra``.
 """
 

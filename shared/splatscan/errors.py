@@ -10,7 +10,7 @@ class SplatScanError(Exception):
 
 
 class FormatError(SplatScanError, ValueError):
-    """A file breaks FORMATS.md. Says which file, which field and what was expected."""
+    """A file breaks docs/formats.md. Says which file, which field and what was expected."""
 
     def __init__(self, path: str | Path, problem: str, *, field: str | None = None,
                  expected: str | None = None, hint: str | None = None):

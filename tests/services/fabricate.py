@@ -1,4 +1,4 @@
-"""Fabricated scans and codebook results (FORMATS.md), for tests that must not depend on the
+"""Fabricated scans and codebook results (docs/formats.md), for tests that must not depend on the
 pipeline's stages: a few pinhole views of box-shaped objects, their masks, a result dir."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The generated scan is a complete FORMATS.md scan directory that loads back without loss."""
+"""The generated scan is a complete docs/formats.md scan directory that loads back without loss."""
 
 import json
 

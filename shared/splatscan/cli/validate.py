@@ -9,9 +9,9 @@ from splatscan.cli.app import app
 
 
 @app.command()
-def validate(scan: Path = typer.Argument(..., help="scan directory (FORMATS.md)"),
+def validate(scan: Path = typer.Argument(..., help="scan directory (docs/formats.md)"),
              skip_gaussians: bool = typer.Option(False, help="do not read gaussians.ply")) -> None:
-    """Check a scan directory against FORMATS.md; prints what it holds or the first problem."""
+    """Check a scan directory against docs/formats.md; prints what it holds or the first problem."""
     from splatscan.scene import ScanDir
 
     s = ScanDir(scan)

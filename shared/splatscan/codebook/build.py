@@ -557,7 +557,7 @@ def _timed(timings: dict, name: str, fn, *a, **kw):
 def run_codebook(scan_root: str | Path, out_root: str | Path, params: CodebookParams = CodebookParams(),
                  progress: ProgressFn = no_progress, *, detection_views: Sequence[str] | None = None) -> dict:
     """Build the codebook of ``scan_root`` and write the result directory ``out_root``
-    (FORMATS.md "A result directory"). ``detection_views``: the views detections.json covers
+    (docs/formats.md "A result directory"). ``detection_views``: the views detections.json covers
     (callers pass ``ScanDir.detection_views()``, the test views where the scan has them; the
     codebook itself never reads gt/); None: every view. Returns a JSON-serialisable summary."""
     from splatscan.codebook.result import compute_detections, update_timings, write_result

@@ -1,4 +1,4 @@
-"""Writing the result directory (FORMATS.md "A result directory")."""
+"""Writing the result directory (docs/formats.md "A result directory")."""
 
 from __future__ import annotations
 

@@ -1,6 +1,6 @@
 """The reconstruction stage: SfM (pycolmap, with the panorama rig) then 3DGS training.
 
-Writes ``SCAN/sparse/0`` and ``SCAN/gaussians.ply`` (FORMATS.md), plus a report folder
+Writes ``SCAN/sparse/0`` and ``SCAN/gaussians.ply`` (docs/formats.md), plus a report folder
 ``SCAN/reconstruction/`` (summary.json, heldout_side_by_side.png) and pycolmap's workspace
 ``SCAN/colmap/`` (database, image links, drone masks).
 """

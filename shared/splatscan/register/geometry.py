@@ -42,7 +42,7 @@ def oriented_box(points_b: np.ndarray) -> OrientedBox:
 
 
 def read_object_gaussians(result_dir: Path, n_gaussians: int | None = None) -> dict[int, np.ndarray]:
-    """OUT/object_gaussians.npz (FORMATS.md): {object id: int64 rows of gaussians.ply}; each
+    """OUT/object_gaussians.npz (docs/formats.md): {object id: int64 rows of gaussians.ply}; each
     entry must be a 1-D integer array, within ``n_gaussians`` rows when that is given."""
     path = Path(result_dir) / "object_gaussians.npz"
     try:

@@ -1,4 +1,4 @@
-"""Our classes as IFC4 entities and COBie asset types (after ../shared/docs/reference/users.md).
+"""Our classes as IFC4 entities and COBie asset types (the classes inspection teams ask for, with their IFC4 entity).
 
 ``ifc_class_of(label)`` never fails: a class that is not in the table becomes an
 IfcBuildingElementProxy USERDEFINED whose ObjectType is the class name. Where IFC4 has no

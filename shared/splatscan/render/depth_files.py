@@ -1,4 +1,4 @@
-"""Median depth for every view of a scan: SCAN/depth/<view>.npy (FORMATS.md), resumable.
+"""Median depth for every view of a scan: SCAN/depth/<view>.npy (docs/formats.md), resumable.
 Pixels where the transmittance never falls below 0.5 are NaN (no surface there).
 
 ``min_opacity`` leaves the Gaussians below that opacity out of the depth pass (0, the default,

@@ -6,7 +6,7 @@ fraction of the work. The partial renders are a cache, ``SCAN/depth/tiles/<view>
 depth files: ``depth`` float32 [H, W] (NaN outside the rendered tiles), ``tiles`` bool
 [ceil(H/16), ceil(W/16)], ``settings`` (JSON: min_opacity, clean, backend, tile size). A cache
 made with other settings is re-rendered, never mixed; a rerun whose masks need more tiles
-renders only the tiles it lacks. ``depth/<view>.npy`` (FORMATS.md), where present, is used
+renders only the tiles it lacks. ``depth/<view>.npy`` (docs/formats.md), where present, is used
 as it is.
 """
 

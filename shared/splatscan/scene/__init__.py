@@ -1,4 +1,4 @@
-"""Scene data: Gaussians (INRIA PLY), cameras (COLMAP), scan directories (FORMATS.md)."""
+"""Scene data: Gaussians (INRIA PLY), cameras (COLMAP), scan directories (docs/formats.md)."""
 
 from splatscan.scene.cameras import Camera, read_colmap_model, write_colmap_model
 from splatscan.scene.gaussians import SH_C0, GaussianScene, read_ply, write_ply

@@ -2,7 +2,7 @@
 
 Depth rendered with one ``min_opacity`` must not be mixed with depth of another, nor taken for
 it: the codebook checks the record before it reads or completes depth/. A depth/ folder
-without a record holds supplied depth (FORMATS.md) or depth from Luiten's rule as is, i.e.
+without a record holds supplied depth (docs/formats.md) or depth from Luiten's rule as is, i.e.
 ``min_opacity`` 0.
 
 ``min_opacity = "auto"`` decides from the scene: translucent Gaussians (opacity below

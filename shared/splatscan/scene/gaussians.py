@@ -1,4 +1,4 @@
-"""GaussianScene and the INRIA 3DGS PLY layout (FORMATS.md "gaussians.ply")."""
+"""GaussianScene and the INRIA 3DGS PLY layout (docs/formats.md "gaussians.ply")."""
 
 from __future__ import annotations
 
@@ -143,7 +143,7 @@ def write_ply(scene: GaussianScene, path: str | Path) -> None:
 
 
 def _open_ply(path: Path, mmap: bool = False):
-    """The vertex element of an INRIA-layout PLY after the header checks of FORMATS.md:
+    """The vertex element of an INRIA-layout PLY after the header checks of docs/formats.md:
     (vertex, SH degree, INRIA property names, every property name)."""
     from plyfile import PlyData
 
@@ -209,7 +209,7 @@ def validate_ply(path: str | Path, chunk: int = 65_536) -> int:
 
 
 def read_ply(path: str | Path) -> GaussianScene:
-    """Read an INRIA-layout PLY, refusing anything that breaks FORMATS.md."""
+    """Read an INRIA-layout PLY, refusing anything that breaks docs/formats.md."""
     path = Path(path)
     vertex, degree, expected, props = _open_ply(path)
     data = vertex.data

@@ -1,4 +1,4 @@
-"""Per-view mask records and COCO RLE (FORMATS.md "masks/<view>.json")."""
+"""Per-view mask records and COCO RLE (docs/formats.md "masks/<view>.json")."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The scan directory of FORMATS.md: reader/writer with validation."""
+"""The scan directory of docs/formats.md: reader/writer with validation."""
 
 from __future__ import annotations
 
@@ -286,7 +286,7 @@ class ScanDir:
         return report
 
     def detection_views(self) -> list[str]:
-        """The views a result's detections.json covers (FORMATS.md): those of
+        """The views a result's detections.json covers (docs/formats.md): those of
         gt/test_views.txt when it exists (views not in sparse/0 left out), else every view."""
         path = self.root / "gt" / "test_views.txt"
         if not path.is_file():

@@ -1,4 +1,4 @@
-"""``generate_scan``: a complete synthetic scan directory (FORMATS.md) with exact ground truth.
+"""``generate_scan``: a complete synthetic scan directory (docs/formats.md) with exact ground truth.
 
 Views are rendered and written one at a time (images, gt depth, gt instances, noisy masks),
 so memory does not grow with the number of views.

@@ -1,6 +1,6 @@
 """Each asset's Gaussians as its own INRIA PLY (``<id>.ply``), the scene's labels.npy beside them.
 
-The rows of ``OUT/object_gaussians.npz`` (FORMATS.md) picked out of ``SCAN/gaussians.ply``
+The rows of ``OUT/object_gaussians.npz`` (docs/formats.md) picked out of ``SCAN/gaussians.ply``
 (world frame, the scene's own parameters: the files load in any 3DGS viewer)."""
 
 from __future__ import annotations
