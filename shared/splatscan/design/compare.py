@@ -1,0 +1,97 @@
+"""Each design element against the register's assets, once the frames are aligned.
+
+In this order, each step a one-to-one assignment (Hungarian, on 3D centre distance) among the
+elements and assets the earlier steps left:
+
+1. ``installed``: an asset of the element's class within ``installed_m`` + ``installed_share`` x
+   the element's length;
+2. ``other_type``: an asset of another class within the same distance (the record names it);
+3. ``displaced``: an asset of the element's class within ``displaced_m`` and 1.5 m of height
+   (the same storey); the distance is given;
+4. no asset: ``missing`` when the capture saw the place (``visibility``), else ``not_seen``.
+
+Every asset no element took is ``not_in_design``."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from splatscan.design.params import DesignParams
+
+STOREY_HEIGHT_GAP_M = 1.5
+STATUSES = ("installed", "displaced", "other_type", "missing", "not_seen")
+
+
+@dataclass
+class Placed:
+    """A design element in the building frame."""
+    element: object  # reader.DesignElement
+    center: np.ndarray  # building frame
+    yaw_deg: float
+
+
+def _assign(cost: np.ndarray, limit: np.ndarray) -> list[tuple[int, int]]:
+    from scipy.optimize import linear_sum_assignment
+
+    if cost.size == 0:
+        return []
+    big = 1e6
+    c = np.where(cost <= limit[:, None], cost, big)
+    rows, cols = linear_sum_assignment(c)
+    return [(int(r), int(k)) for r, k in zip(rows, cols) if c[r, k] < big]
+
+
+def _step(placed, assets, free_e, free_a, same_class: bool, limit_of, extra_ok=None):
+    """Assign free elements to free assets; -> [(element index, asset index, distance)]."""
+    fe, fa = sorted(free_e), sorted(free_a)
+    if not fe or not fa:
+        return []
+    d = np.linalg.norm(np.array([placed[i].center for i in fe])[:, None] - np.array([assets[j].center for j in fa])[None],
+                       axis=2)
+    same = np.array([[placed[i].element.scan_class == assets[j].label for j in fa] for i in fe])
+    ok = same if same_class else ~same
+    if extra_ok is not None:
+        ok &= np.array([[extra_ok(placed[i], assets[j]) for j in fa] for i in fe])
+    cost = np.where(ok, d, np.inf)
+    limit = np.array([limit_of(placed[i]) for i in fe])
+    return [(fe[r], fa[k], float(d[r, k])) for r, k in _assign(cost, limit)]
+
+
+def compare(placed: list[Placed], assets, params: DesignParams, seen_views) -> tuple[list[dict], list[dict]]:
+    """(element records, asset records). ``seen_views(placed) -> int``: views that saw its place."""
+    free_e, free_a = set(range(len(placed))), set(range(len(assets)))
+    records: dict[int, dict] = {}
+
+    def near(p: Placed) -> float:
+        return params.installed_m + params.installed_share * float(p.element.size[0])
+
+    def take(matches, status):
+        for i, j, dist in matches:
+            records[i] = {"status": status, "asset_id": assets[j].id, "asset_class": assets[j].label,
+                          "distance_m": round(dist, 3)}
+            free_e.discard(i)
+            free_a.discard(j)
+
+    same_storey = lambda p, a: abs(p.center[2] - a.center[2]) < STOREY_HEIGHT_GAP_M  # noqa: E731
+    take(_step(placed, assets, free_e, free_a, True, near), "installed")
+    take(_step(placed, assets, free_e, free_a, False, near), "other_type")
+    take(_step(placed, assets, free_e, free_a, True, lambda p: params.displaced_m, same_storey), "displaced")
+    for i in sorted(free_e):
+        n = seen_views(placed[i])
+        records[i] = {"status": "missing" if n >= params.seen_views else "not_seen", "seen_views": n}
+    elements = [_element_record(p, records[i]) for i, p in enumerate(placed)]
+    extra = [{"asset_id": assets[j].id, "class": assets[j].label, "status": "not_in_design",
+              "storey": assets[j].storey, "room": assets[j].room,
+              "center": [round(float(v), 3) for v in assets[j].center]} for j in sorted(free_a)]
+    return elements, extra
+
+
+def _element_record(p: Placed, result: dict) -> dict:
+    e = p.element
+    return {"global_id": e.global_id, "ifc_class": e.ifc_class, "name": e.name, "type": e.type_name,
+            "class": e.scan_class, **result, "center": [round(float(v), 3) for v in p.center],
+            "size": [round(float(v), 3) for v in e.size], "yaw_deg": round(float(p.yaw_deg), 2),
+            "box_source": e.box_source, "storey": e.storey, "space": e.space, "matched_by": e.matched_by,
+            "rule": e.rule}

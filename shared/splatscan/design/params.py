@@ -1,0 +1,41 @@
+"""The design check's settings (``splatscan design-check``, the ``design_check`` stage)."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+
+@dataclass(frozen=True)
+class DesignParams:
+    max_ifc_mb: float = 200.0
+    """Largest design model read, in MB (10^6 bytes); a larger file is refused before parsing."""
+    frame: str = "auto"
+    """auto: fit the design's frame to the register's building frame (storeys, then a robust
+    rigid 2D fit of same-class positions); building: the design is already in the building
+    frame (a model exported from this register), only checked."""
+    installed_m: float = 0.5
+    """An asset of the element's class within this distance (plus ``installed_share`` of the
+    element's length) of the designed place makes it installed."""
+    installed_share: float = 0.3
+    """Share of the element's box length added to ``installed_m`` (a 2 m counter may sit 0.8 m off)."""
+    displaced_m: float = 3.0
+    """An unmatched asset of the element's class on its storey at most this far is the element, displaced."""
+    align_inlier_m: float = 0.4
+    """A same-class position pair within this distance after the fit counts for it."""
+    align_max_rms_m: float = 0.25
+    """The alignment is trusted only when the matched pairs' RMS residual is at most this."""
+    align_min_pairs: int = 4
+    """... and at least this many pairs agree."""
+    align_min_share: float = 0.25
+    """... and they are at least this share of the smaller of the design's and the scan's counts."""
+    seen_views: int = 3
+    """A place is seen when at least this many views look at it unobstructed and meet a surface there."""
+    max_view_range_m: float = 10.0
+    """Views farther than this from a place do not count as having seen it."""
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    @property
+    def max_ifc_bytes(self) -> int:
+        return int(self.max_ifc_mb * 1e6)
