@@ -54,6 +54,23 @@ def _vec3(obj: dict, key: str, path: Path, i: int) -> tuple[float, float, float]
     return (float(v[0]), float(v[1]), float(v[2]))
 
 
+def _number(obj: dict, key: str, path: Path, where: str, default: float, integer: bool = False):
+    """``obj[key]`` as a float (an int with ``integer``), ``default`` when absent; a value of
+    another type is refused naming the field."""
+    v = obj.get(key, default)
+    ok = isinstance(v, int) if integer else isinstance(v, (int, float))
+    if isinstance(v, bool) or not ok:
+        raise FormatError(path, f"{v!r}", field=f"{where}.{key}", expected="an integer" if integer else "a number")
+    return int(v) if integer else float(v)
+
+
+def _label_scores(o: dict, path: Path, i: int) -> dict[str, float]:
+    raw = o.get("label_scores") or {}
+    if not isinstance(raw, dict):
+        raise FormatError(path, f"{raw!r}", field=f"objects[{i}].label_scores", expected='{"<label>": score}')
+    return {str(k): _number(raw, k, path, f"objects[{i}].label_scores", 0.0) for k in raw}
+
+
 def read_codebook(result_dir: str | Path) -> dict:
     """codebook.json, validated for the fields the inventory uses."""
     path = Path(result_dir) / "codebook.json"
@@ -74,16 +91,20 @@ def _sightings(result_dir: Path) -> dict[int, list[Sighting]]:
     if det_path.is_file():
         try:
             dets = json.loads(det_path.read_text())
-        except json.JSONDecodeError as exc:
+        except (UnicodeDecodeError, json.JSONDecodeError) as exc:
             raise FormatError(det_path, f"not valid JSON ({exc})") from exc
         if not isinstance(dets, dict):
             raise FormatError(det_path, "not an object", expected='{"<view>": [{"label", "bbox", "score", "object"}]}')
         for view, items in dets.items():
+            if not isinstance(items, list):
+                raise FormatError(det_path, f"{items!r}", field=view, expected="a list of detections")
             for i, d in enumerate(items):
-                bbox, obj = d.get("bbox"), d.get("object")
-                if not isinstance(bbox, list) or len(bbox) != 4 or not isinstance(obj, int):
+                bbox, obj = (d.get("bbox"), d.get("object")) if isinstance(d, dict) else (None, None)
+                if not isinstance(bbox, list) or len(bbox) != 4 or not isinstance(obj, int) \
+                        or not all(isinstance(v, (int, float)) for v in bbox) \
+                        or not isinstance(d.get("score"), (int, float, type(None))):
                     raise FormatError(det_path, f"entry {d!r}", field=f"{view}[{i}]",
-                                      expected='{"bbox": [x, y, w, h], "object": int, ...}')
+                                      expected='{"bbox": [x, y, w, h], "object": int, "score": number, ...}')
                 out.setdefault(obj, []).append(
                     Sighting(view, tuple(float(v) for v in bbox), d.get("score"), "render"))
     return out
@@ -99,10 +120,12 @@ def read_inventory(result_dir: str | Path) -> list[AssetRecord]:
     for i, o in enumerate(doc["objects"]):
         if not isinstance(o, dict) or not isinstance(o.get("id"), int) or not isinstance(o.get("label"), str):
             raise FormatError(path, f"entry {i} lacks an integer id or a string label", field=f"objects[{i}]")
+        where = f"objects[{i}]"
         records.append(AssetRecord(
-            object_id=o["id"], label=o["label"], confidence=float(o.get("confidence", 0.0)),
-            label_scores={str(k): float(v) for k, v in (o.get("label_scores") or {}).items()},
-            n_masks=int(o.get("n_masks", 0)), n_gaussians=int(o.get("n_gaussians", 0)),
+            object_id=o["id"], label=o["label"], confidence=_number(o, "confidence", path, where, 0.0),
+            label_scores=_label_scores(o, path, i),
+            n_masks=_number(o, "n_masks", path, where, 0, integer=True),
+            n_gaussians=_number(o, "n_gaussians", path, where, 0, integer=True),
             center=_vec3(o, "center", path, i), bbox_min=_vec3(o, "bbox_min", path, i),
             bbox_max=_vec3(o, "bbox_max", path, i), sightings=tuple(sightings.get(o["id"], ()))))
     return records

@@ -189,6 +189,8 @@ def read_rule_file(path: str | Path) -> tuple[list[Rule], dict]:
     except FileNotFoundError as exc:
         raise FormatError(path, "file not found",
                           hint=f"built-in rule sets: {', '.join(DEFAULT_RULESETS)} (splatscan/checks/rulesets)") from exc
+    except UnicodeDecodeError as exc:
+        raise FormatError(path, f"not UTF-8 text ({exc})", expected="a YAML rule file") from exc
     try:
         doc = yaml.safe_load(text)
     except yaml.YAMLError as exc:

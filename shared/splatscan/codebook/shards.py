@@ -431,8 +431,18 @@ def read_partial(path: str | Path) -> Partial:
     except Exception as exc:
         raise FormatError(path, f"not a readable shard result ({type(exc).__name__}: {exc})",
                           hint="run the shard again (its file may be truncated)") from exc
-    if meta.get("format") != PARTIAL_FORMAT:
-        raise FormatError(path, f"format {meta.get('format')!r}", field="format", expected=PARTIAL_FORMAT)
+    if not isinstance(meta, dict) or meta.get("format") != PARTIAL_FORMAT:
+        raise FormatError(path, f"format {meta.get('format') if isinstance(meta, dict) else meta!r}", field="format",
+                          expected=PARTIAL_FORMAT)
+    try:
+        return _partial_entries(z, meta)
+    except Exception as exc:  # arrays of other shapes or types, offsets out of range: not this writer's file
+        raise FormatError(path, f"malformed shard result ({type(exc).__name__}: {exc})",
+                          hint="run the shard again (its file may be from another version or damaged)") from exc
+
+
+def _partial_entries(z, meta: dict) -> Partial:
+    """The entries of a partial's arrays (``read_partial``)."""
     views, labels = meta["views"], meta["labels"]
     # each z[name] reads its array from the archive again: every array once, before the loop
     e_off, r_off, blob = z["e_off"].tolist(), z["r_off"].tolist(), bytes(z["r_blob"])
