@@ -4,12 +4,15 @@ safely (no absolute paths, no '..', no links)."""
 
 from __future__ import annotations
 
+import gzip
 import hashlib
+import lzma
 import os
 import shutil
 import tarfile
 import tempfile
 import zipfile
+import zlib
 from pathlib import Path
 
 from fastapi import HTTPException, Request, status
@@ -78,11 +81,36 @@ def _extract_checked(tar: tarfile.TarFile, members: list, dest: Path) -> None:
             shutil.copyfileobj(src, out, 1 << 20)
 
 
+# what a damaged archive raises while it is read: a client's error (422), never a 500
+DAMAGED = (tarfile.TarError, zipfile.BadZipFile, zlib.error, EOFError, gzip.BadGzipFile, lzma.LZMAError,
+           UnicodeDecodeError)
+
+
+def _clash(names: list[str], files: set[str]) -> str | None:
+    """A path that is a file in the archive and also holds other members (a folder), or None."""
+    for name in names:
+        parts = Path(name).parts
+        for i in range(1, len(parts)):
+            parent = Path(*parts[:i]).as_posix()
+            if parent in files:
+                return parent
+    return None
+
+
 def extract_archive(archive: Path, dest: Path, *, max_bytes: int = 1 << 40, max_members: int = 200_000) -> Path:
     """Unpack a .tar / .tar.gz / .zip into ``dest``; returns the folder holding the content
     (the single top-level folder when the archive has one). Sizes are checked against the
     limits from the archive's headers before a byte is written (tar headers are exact; zip
-    members are read up to their declared size only)."""
+    members are read up to their declared size only). A damaged archive (truncated, corrupt,
+    a file that is also a folder) is a 422 naming what is wrong."""
+    try:
+        return _extract(archive, dest, max_bytes=max_bytes, max_members=max_members)
+    except DAMAGED as exc:
+        raise HTTPException(422, f"the archive is damaged or truncated ({type(exc).__name__}: "
+                                 f"{str(exc)[:200]}); create it again and upload it whole") from None
+
+
+def _extract(archive: Path, dest: Path, *, max_bytes: int, max_members: int) -> Path:
     dest.mkdir(parents=True, exist_ok=True)
     if zipfile.is_zipfile(archive):
         with zipfile.ZipFile(archive) as z:
@@ -91,18 +119,22 @@ def extract_archive(archive: Path, dest: Path, *, max_bytes: int = 1 << 40, max_
             if bad:
                 raise HTTPException(422, f"archive member '{bad[0]}' has an unsafe path")
             _check_unpacked_size([i.file_size for i in infos], max_bytes, max_members)
+            _refuse_clash([i.filename.rstrip("/") for i in infos], {i.filename for i in infos if not i.is_dir()})
             z.extractall(dest)
     elif tarfile.is_tarfile(archive):
         with tarfile.open(archive) as t:
             members = []
-            for m in t:  # streamed: a bomb's member count is refused before the list grows past it
+            declared = 0
+            for m in t:  # streamed: a bomb's member count or size is refused before the next header is read
                 members.append(m)
-                if len(members) > max_members:
-                    _check_unpacked_size([0] * len(members), max_bytes, max_members)
+                declared += m.size
+                if len(members) > max_members or declared > max_bytes:
+                    _check_unpacked_size([m.size for m in members], max_bytes, max_members)
             bad = [m.name for m in members if not _safe_member(m.name) or not (m.isfile() or m.isdir())]
             if bad:
                 raise HTTPException(422, f"archive member '{bad[0]}' is not a plain file with a safe path")
             _check_unpacked_size([m.size for m in members], max_bytes, max_members)
+            _refuse_clash([m.name for m in members], {Path(m.name).as_posix() for m in members if m.isfile()})
             if hasattr(tarfile, "data_filter"):
                 t.extractall(dest, members=members, filter="data")
             else:  # Python < 3.11.4 (Debian bookworm's 3.11.2): the members were checked above
@@ -113,6 +145,12 @@ def extract_archive(archive: Path, dest: Path, *, max_bytes: int = 1 << 40, max_
     if len(entries) == 1 and entries[0].is_dir():
         return entries[0]
     return dest
+
+
+def _refuse_clash(names: list[str], files: set[str]) -> None:
+    clash = _clash(names, files)
+    if clash is not None:
+        raise HTTPException(422, f"archive member '{clash[:200]}' is both a file and a folder in the archive")
 
 
 def remove(path: Path) -> None:

@@ -309,3 +309,57 @@ def test_the_import_checks_a_ply_without_loading_it(tmp_path):
     write_ply(scene, path)
     with pytest.raises(FormatError, match=f"first at row {n - 5}"):
         validate_ply(path)
+
+
+def _lying_tar() -> bytes:
+    """1.5 kB of gzip whose tar header declares a 100 GiB member (and holds 1 kB of it)."""
+    import gzip
+
+    info = tarfile.TarInfo("scan/gaussians.ply")
+    info.size = 100 << 30
+    return gzip.compress(info.tobuf(format=tarfile.GNU_FORMAT) + b"\0" * 1024)
+
+
+def _truncated_tar(tmp_path) -> bytes:
+    import fabricate
+
+    whole = tar_gz(fabricate.make_scan(tmp_path / "whole").root)
+    return whole[: len(whole) // 2]
+
+
+def _clashing_tar() -> bytes:
+    buf = io.BytesIO()
+    with tarfile.open(fileobj=buf, mode="w:gz") as t:
+        for name in ("scan/sparse", "scan/sparse/0/cameras.bin"):  # "sparse" a file and a folder
+            info = tarfile.TarInfo(name)
+            info.size = 3
+            t.addfile(info, io.BytesIO(b"abc"))
+    return buf.getvalue()
+
+
+def _corrupt_zip() -> bytes:
+    import zipfile
+
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w", zipfile.ZIP_DEFLATED) as z:
+        z.writestr("scan/gaussians.ply", np.random.default_rng(0).integers(0, 255, 20000, dtype=np.uint8).tobytes())
+    data = bytearray(buf.getvalue())
+    for i in range(200, 400):  # inside the compressed member; the directory at the end is intact
+        data[i] ^= 0x5A
+    return bytes(data)
+
+
+@pytest.mark.parametrize("kind", ["lying size", "truncated", "file/folder clash", "corrupt zip"])
+def test_malformed_archives_are_a_4xx_problem_not_a_500(client, auth, tmp_path, settings, kind):
+    client, app = client
+    sid = _scan(client, auth, "broken")
+    body = {"lying size": _lying_tar, "truncated": lambda: _truncated_tar(tmp_path),
+            "file/folder clash": _clashing_tar, "corrupt zip": _corrupt_zip}[kind]()
+    r = client.put(f"/v1/scans/{sid}/reconstruction", content=body, headers=auth)
+    assert r.status_code == (413 if kind == "lying size" else 422), (kind, r.status_code, r.text)
+    assert r.headers["content-type"].startswith("application/problem+json")
+    detail = r.json()["detail"]
+    assert str(settings.work_dir) not in detail and "/tmp" not in detail, detail
+    if kind == "file/folder clash":
+        assert "sparse" in detail and "file and a folder" in detail, detail
+    assert _stored(app, sid) == []
