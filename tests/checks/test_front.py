@@ -148,3 +148,14 @@ def build_scene_classes(preset):
     from splatscan.synthetic.layouts import CORRIDOR_CLASSES, OFFICE_CLASSES
 
     return {"corridor": CORRIDOR_CLASSES, "office": OFFICE_CLASSES}[preset]
+
+
+def test_a_second_detection_of_a_unit_is_a_stray_piece_of_the_larger():
+    from splatscan.checks.engine import stray_problem
+
+    a = Subject(1, "fire alarm", "L0", None, OrientedBox((2.37, -6.17, 1.265), (0.073, 0.036, 0.13), 75.0))
+    b = Subject(2, "fire alarm", "L0", None, OrientedBox((2.37, -6.20, 1.28), (0.077, 0.036, 0.10), 94.0))
+    assert stray_problem(a, [a, b]) is None
+    assert "second detection of it" in stray_problem(b, [a, b])
+    far = Subject(3, "fire alarm", "L0", None, OrientedBox((4.0, -6.2, 1.28), (0.077, 0.036, 0.10), 94.0))
+    assert stray_problem(far, [a, far]) is None

@@ -87,7 +87,7 @@ def stray_problem(s: Subject, subjects: list[Subject]) -> str | None:
     """Why ``s`` is a stray piece rather than a unit (None when it is not), for the classes of
     ``SHAPES``: a box under half the size of any of its class (a part the codebook split off),
     or one lying mostly inside the box of a larger asset of its class shaped like one (a piece
-    of that one). A box only somewhat off its class's shape is a unit seen in part or merged:
+    or a second detection of that one). A box only somewhat off its class's shape is a unit seen in part or merged:
     ``shape_problem``, judged ``cannot_decide`` by each rule."""
     lim = SHAPES.get(s.label)
     if lim is None:
@@ -100,12 +100,13 @@ def stray_problem(s: Subject, subjects: list[Subject]) -> str | None:
     if vol <= 0:
         return f"a stray piece: its box is flat ({length:.2f} x {s.obox.size[1]:.2f} x {h:.2f} m)"
     for o in subjects:
-        if o.id == s.id or o.label != s.label or o.storey != s.storey or _volume(o) < 2 * vol \
+        if o.id == s.id or o.label != s.label or o.storey != s.storey or (_volume(o), o.id) <= (vol, s.id) \
                 or shape_problem(o) is not None:
             continue  # a merged box (not its class's shape) holds everything near it: no host
         share = _footprint_overlap(s, o) / vol
         if share > 0.5:
-            return f"a stray piece of {o.label} {o.id}: {share:.0%} of its box lies inside that one's"
+            return (f"a stray piece of {o.label} {o.id} (a second detection of it): {share:.0%} of its box lies "
+                    f"inside that one's, which is larger")
     return None
 
 
