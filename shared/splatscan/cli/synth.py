@@ -33,6 +33,9 @@ def synth(
     violations: str = typer.Option("", "--violations", help="Plant inspection-check violations: "
                                    "mounting=N,travel=N,sign=N,obstruction=N (travel: corridor preset, 0 or 1); "
                                    "writes gt/violations.json (docs/checks.md)."),
+    design: str = typer.Option("", "--design", help="Write the as-designed model gt/design.ifc with planted "
+                               "deviations missing=N,displaced=N,other=N,extra=N[,unseen=N] and "
+                               "gt/design_deviations.json (docs/design-check.md)."),
 ) -> None:
     """Generate a synthetic scan: views, COLMAP model, Gaussians, noisy masks and gt/."""
     from rich.console import Console
@@ -49,6 +52,11 @@ def synth(
             from splatscan.errors import InputError
 
             raise InputError("--changes needs --rescan-of SCAN (the scan to capture again)")
+        design_spec = None
+        if design:
+            from splatscan.design.truth import parse_design_spec
+
+            design_spec = parse_design_spec(design)
         plan = None
         if rescan_of is not None:
             from splatscan.synthetic.rescan import parse_changes, plan_rescan
@@ -60,6 +68,11 @@ def synth(
                                 artifacts=artifacts, rescan=plan, violations=violations or None,
                                 contact_sheet=contact_sheet, resume=resume,
                                 progress=lambda f, m="": bar.update(task, completed=f, description=m or "synth"))
+        if design_spec is not None:
+            from splatscan.design.truth import write_design_truth
+
+            bar.update(task, description="writing the design model")
+            summary["design"] = write_design_truth(out, design_spec, seed)
     t = Table(title=f"{summary['name']} -> {summary['scan']}", show_header=False)
     t.add_column(style="bold")
     t.add_column()
@@ -78,6 +91,9 @@ def synth(
     t.add_row("label confusions", f"{summary['confusion_rate']:.1%} of detections")
     t.add_row("time", ", ".join(f"{k} {v:.1f}s" for k, v in summary["timings_s"].items()))
     console.print(t)
+    if "design" in summary:
+        console.print(f"design model gt/design.ifc: {summary['design']['elements']} elements, planted "
+                      + ", ".join(f"{k} {v}" for k, v in summary["design"]["planted"].items()))
     if plan is not None:
         from collections import Counter
 

@@ -136,6 +136,11 @@ def run_evaluation(scan_root: str | Path, out_root: str | Path, progress: Progre
     checks = checks_metrics(scan.root, out_root, assoc["matches"])
     if checks is not None:
         metrics["checks"] = checks
+    from splatscan.design.evaluate import design_metrics
+
+    design = design_metrics(scan.root, out_root, assoc["matches"])
+    if design is not None:
+        metrics["design"] = design
     metrics["eval_time_s"] = round(time.perf_counter() - t0, 3)
     if plot:
         from splatscan.evaluate.plots import plot_temporal

@@ -1,0 +1,270 @@
+"""Synthetic truth for the design check: gt/design.ifc and gt/design_deviations.json.
+
+The as-designed model is made from the scene's true objects (gt/objects.json, gt/rooms.json)
+in a design frame of its own (a rotation and an offset from the scan's world frame, as an
+architect's project origin would be), written by the register's IFC writer, with planted
+deviations:
+
+- ``missing``: an element of a class the scene has, at a place the capture saw (gt depth: at
+  least 3 views reach it) 1.5 m or more from every true object and 3.5 m from any of its class
+  (farther than a displacement), where nothing was installed;
+- ``displaced``: a true object's element moved 1.2-2.5 m along its wall (its length axis),
+  within its room and 1.2 m clear of other objects of its class;
+- ``other``: a true object's element with another of the scene's classes;
+- ``extra``: a true object left out of the design (its asset is ``not_in_design``);
+- ``unseen`` (optional): an element at a place no view reaches (``not_seen``).
+
+Every other element is a true object, ``installed`` when the capture saw it (its pixels in at
+least 3 views) and ``not_seen`` otherwise. Only seen objects without a parent (not a door's
+window) are used for the planted changes. Deterministic in the seed."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from splatscan.errors import InputError
+
+TRUTH_FORMAT = "splatscan-design-deviations/1"
+KINDS = ("missing", "displaced", "other", "extra", "unseen")
+SEEN_VIEWS = 3
+CLEARANCE_M = 1.5
+SAME_CLASS_CLEARANCE_M = 3.5  # beyond the check's displaced_m: a missing element is not a displaced one
+MISSING_CLASSES = ("fire extinguisher", "fire alarm", "exit sign", "lamp", "door")
+
+
+def parse_design_spec(text: str) -> dict[str, int]:
+    """``"missing=2,displaced=2,other=1,extra=2"`` -> counts (unnamed kinds 0)."""
+    out = dict.fromkeys(KINDS, 0)
+    for part in filter(None, (p.strip() for p in text.split(","))):
+        key, sep, value = part.partition("=")
+        if not sep or key.strip() not in KINDS:
+            raise InputError(f"--design {text!r}: '{part}' is not KIND=N with KIND one of {', '.join(KINDS)}")
+        try:
+            n = int(value)
+        except ValueError:
+            raise InputError(f"--design {text!r}: '{value}' in '{part}' is not a whole number") from None
+        if n < 0 or n > 50:
+            raise InputError(f"--design {text!r}: {key.strip()}={n} is outside 0..50")
+        out[key.strip()] = n
+    return out
+
+
+def _object_views(scan) -> dict[int, int]:
+    """gt object id -> views whose true instances show it."""
+    views: dict[int, int] = {}
+    for v in scan.view_names:
+        for m in scan.gt.instances(v).masks:
+            if m.area >= 4:
+                views[m.id] = views.get(m.id, 0) + 1
+    return views
+
+
+def _depth_views(scan, point: np.ndarray, max_range: float = 8.0) -> int:
+    n = 0
+    for cam in scan.cameras.values():
+        uv, z = cam.project(point[None])
+        u, v = uv[0]
+        if not (np.isfinite(u) and 0 <= u < cam.width and 0 <= v < cam.height and 0.2 < z[0] < max_range):
+            continue
+        depth = scan.gt.depth(cam.name)
+        n += bool(depth is not None and depth[int(v), int(u)] >= z[0] - 0.15)
+    return n
+
+
+class _Planter:
+    def __init__(self, scan, objects, rooms, rng):
+        from shapely.geometry import Point, Polygon
+
+        self.scan, self.objects, self.rng = scan, objects, rng
+        self.point = Point
+        self.rooms = {r["id"]: Polygon(r["polygon"]) for r in rooms["rooms"]}
+        self.taken: list[np.ndarray] = []  # xyz of planted places
+
+    def clear_of_objects(self, xyz, clearance=CLEARANCE_M) -> bool:
+        pts = [np.asarray(o["obox"]["center"]) for o in self.objects] + self.taken
+        return all(np.linalg.norm(xyz[:2] - p[:2]) >= clearance or abs(xyz[2] - p[2]) > 1.5 for p in pts)
+
+    def in_room(self, xyz, room) -> bool:
+        poly = self.rooms.get(room)
+        return poly is not None and poly.buffer(-0.05).contains(self.point(xyz[0], xyz[1]))
+
+    def same_class_clear(self, xyz, label: str, clearance: float, but=None) -> bool:
+        return all(np.linalg.norm(xyz - np.asarray(o["obox"]["center"])) > clearance
+                   for o in self.objects if o["label"] == label and o is not but)
+
+    def displaced_place(self, obj) -> np.ndarray | None:
+        """1.2-2.5 m along the object's own wall (its length axis), as built off the drawing."""
+        c = np.asarray(obj["obox"]["center"], float)
+        a = np.radians(obj["obox"]["yaw_deg"])
+        along = np.array([np.cos(a), np.sin(a), 0.0])
+        for _ in range(40):
+            p = c + self.rng.choice([-1, 1]) * self.rng.uniform(1.2, 2.5) * along
+            if (self.in_room(p, obj.get("room")) and self.same_class_clear(p, obj["label"], 1.2, but=obj)
+                    and all(np.linalg.norm(p - q) > 1.2 for q in self.taken)):
+                self.taken.append(p)
+                return p
+        return None
+
+    def wall_point(self, template) -> np.ndarray | None:
+        from shapely.geometry.polygon import orient
+
+        poly = self.rooms.get(template.get("room"))
+        if poly is None:
+            return None
+        ring = np.asarray(orient(poly).exterior.coords)  # counter-clockwise: the inside is on the left
+        i = int(self.rng.integers(len(ring) - 1))
+        a, b = ring[i], ring[i + 1]
+        edge = b - a
+        if np.linalg.norm(edge) < 0.5:
+            return None
+        inward = np.array([-edge[1], edge[0]]) / np.linalg.norm(edge)
+        xy = a + self.rng.uniform(0.1, 0.9) * edge + inward * (template["obox"]["size"][1] / 2 + 0.01)
+        return np.array([*xy, template["obox"]["center"][2]])
+
+    def empty_place(self, template, want_seen: bool) -> np.ndarray | None:
+        c = np.asarray(template["obox"]["center"], float)
+        a = np.radians(template["obox"]["yaw_deg"])
+        along = np.array([np.cos(a), np.sin(a), 0.0])
+        for k in range(80):
+            if want_seen and k % 2:  # on a wall of the template's room, at the template's height
+                p = self.wall_point(template)
+                if p is None:
+                    continue
+            elif want_seen:  # along the same wall as the template
+                p = c + self.rng.choice([-1, 1]) * self.rng.uniform(1.5, 6.0) * along
+            else:
+                p = c + np.array([*self.rng.uniform(-8, 8, 2), 0.0])
+            if not self.clear_of_objects(p) or not self.same_class_clear(p, template["label"], SAME_CLASS_CLEARANCE_M):
+                continue
+            if want_seen and not self.in_room(p, template.get("room")):
+                continue
+            seen = _depth_views(self.scan, p)
+            if (seen >= SEEN_VIEWS) if want_seen else seen == 0:
+                self.taken.append(p)
+                return p
+        return None
+
+
+def _plant(scan, objects, rooms, spec, rng) -> tuple[list[dict], list[dict], dict]:
+    """(design entries: {label, obox, storey, room, truth, object_id}, extra objects, placed counts)."""
+    views = _object_views(scan)
+    seen = {o["id"] for o in objects if views.get(o["id"], 0) >= SEEN_VIEWS}
+    usable = [o for o in objects if o["id"] in seen and o.get("parent") is None]
+    order = [usable[i] for i in rng.permutation(len(usable))]
+    planter = _Planter(scan, objects, rooms, rng)
+    plan: dict[int, tuple[str, object]] = {}
+    counts = dict.fromkeys(KINDS, 0)
+    classes = sorted({o["label"] for o in objects})
+    for kind in ("extra", "displaced", "other"):
+        for o in order:
+            if counts[kind] >= spec[kind]:
+                break
+            if o["id"] in plan:
+                continue
+            if kind == "displaced":
+                p = planter.displaced_place(o)
+                if p is None:
+                    continue
+                plan[o["id"]] = ("displaced", p)
+            elif kind == "other":
+                others = [c for c in classes if c != o["label"] and c != "window"]
+                plan[o["id"]] = ("other_type", others[rng.integers(len(others))])
+            else:
+                plan[o["id"]] = ("extra", None)
+            counts[kind] += 1
+    entries, extra = [], []
+    for o in objects:
+        what, value = plan.get(o["id"], (None, None))
+        entry = {"label": o["label"], "obox": dict(o["obox"]), "storey": o.get("storey"), "room": o.get("room"),
+                 "object_id": o["id"], "truth": "installed" if o["id"] in seen else "not_seen"}
+        if what == "extra":
+            extra.append({"object_id": o["id"], "class": o["label"]})
+            continue
+        if what == "displaced":
+            entry["obox"]["center"] = [float(v) for v in value]
+            entry["planted"] = True
+            entry["truth"], entry["offset_m"] = "displaced", round(float(np.linalg.norm(
+                value - np.asarray(o["obox"]["center"]))), 3)
+        elif what == "other_type":
+            entry["label"], entry["truth"], entry["true_class"] = value, "other_type", o["label"]
+            entry["planted"] = True
+        entries.append(entry)
+    templates = [o for o in usable if o["label"] in MISSING_CLASSES] or usable
+    for kind, truth in (("missing", "missing"), ("unseen", "not_seen")):
+        for _ in range(spec[kind] * 8):
+            if counts[kind] >= spec[kind] or not templates:
+                break
+            t = templates[rng.integers(len(templates))]
+            p = planter.empty_place(t, want_seen=kind == "missing")
+            if p is None:
+                continue
+            entries.append({"label": t["label"], "obox": {**t["obox"], "center": [float(v) for v in p]},
+                            "storey": t.get("storey"), "room": t.get("room") if kind == "missing" else None,
+                            "object_id": None, "truth": truth, "planted": True})
+            counts[kind] += 1
+    return entries, extra, counts
+
+
+def design_frame(rng) -> np.ndarray:
+    """design_from_world: a rotation about z and a horizontal offset (a project origin)."""
+    a = rng.uniform(-np.pi, np.pi)
+    m = np.eye(4)
+    m[:2, :2] = [[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]]
+    m[:2, 3] = rng.uniform(-40, 40, 2)
+    return m
+
+
+def _register(scan_name: str, entries, rooms, m: np.ndarray):
+    from shapely.geometry import Polygon
+
+    from splatscan.register.ids import stable_global_id
+    from splatscan.register.model import Frame, OrientedBox, RegisteredAsset, Register, Room, Storey
+
+    yaw = np.degrees(np.arctan2(m[1, 0], m[0, 0]))
+    to_d = lambda p: (m[:3, :3] @ np.asarray(p, float) + m[:3, 3])  # noqa: E731
+    storeys = tuple(Storey(s["id"], s["index"], float(s["elevation"]), float(s["height"])) for s in rooms["storeys"])
+    height = {s.id: s.height for s in storeys}
+    room_list = []
+    for r in rooms["rooms"]:
+        poly = [tuple(float(v) for v in to_d([x, y, 0.0])[:2]) for x, y in r["polygon"]]
+        room_list.append(Room(f"R{r['id']}", r["storey"], r.get("name") or f"R{r['id']}", tuple(poly),
+                              float(Polygon(poly).area), height.get(r["storey"], 2.5)))
+    assets = []
+    for k, e in enumerate(entries, start=1):
+        c = tuple(float(v) for v in to_d(e["obox"]["center"]))
+        box = OrientedBox(c, tuple(e["obox"]["size"]), float((e["obox"]["yaw_deg"] + yaw) % 180.0))
+        e["global_id"] = stable_global_id(scan_name, "design-element", k)
+        assets.append(RegisteredAsset(k, e["label"], 1.0, e.get("storey"), f"R{e['room']}" if e.get("room") else None,
+                                      c, None, box, e["global_id"], None))
+    frame = Frame(tuple(map(tuple, np.eye(4))), 1.0, "synthetic-metres", (0.0, 0.0, 1.0), 0, 0.0)
+    return Register(f"{scan_name}-design", frame, storeys, tuple(room_list), tuple(assets))
+
+
+def write_design_truth(scan_root: str | Path, spec: dict[str, int], seed: int) -> dict:
+    """Write gt/design.ifc and gt/design_deviations.json into a synthetic scan; returns counts."""
+    from splatscan.register.exports.ifc import build_ifc
+    from splatscan.scene import ScanDir
+
+    scan = ScanDir(scan_root)
+    gt = scan.root / "gt"
+    objects = json.loads((gt / "objects.json").read_text())
+    rooms = json.loads((gt / "rooms.json").read_text())
+    rng = np.random.default_rng([int(seed), 1729])
+    m = design_frame(rng)
+    entries, extra, counts = _plant(scan, objects, rooms, spec, rng)
+    f = build_ifc(_register(scan.name, entries, rooms, m))
+    for el in f.by_type("IfcElement"):
+        el.Name = f"{(el.Description or '').title()}:{el.Tag}"  # as a BIM library names its families
+    f.header.file_name.name = "design.ifc"
+    f.write(str(gt / "design.ifc"))
+    records = [{"global_id": e["global_id"], "class": e["label"], "status": e["truth"],
+                "object_id": e["object_id"], **{k: e[k] for k in ("offset_m", "true_class") if k in e},
+                "planted": bool(e.get("planted"))}
+               for e in entries]
+    doc = {"format": TRUTH_FORMAT, "design": "design.ifc", "seed": int(seed), "requested": spec, "planted": counts,
+           "design_from_world": np.round(m, 9).tolist(), "elements": records, "extra_objects": extra}
+    (gt / "design_deviations.json").write_text(json.dumps(doc, indent=1))
+    return {"elements": len(records), "planted": counts, "extra_objects": len(extra)}
