@@ -144,3 +144,87 @@ def checks_and_change(app, sid: str, cb: str, baseline_sid: str) -> str:
         s.flush()
         records.record_comparison(s, comparison.id, sid, cb, doc)
         return comparison.id
+
+
+# -- an inspector's day: many sightings, a zero-count class whose check fails, a failed job, no job --------------
+
+DAY_CLASSES = ["door", "window", "fire extinguisher", "exit sign"]
+N_SIGHTINGS = 27
+FAILED_ERROR = ("reconstruction failed: InputError: .: SfM registered no model from 24 images: the frames share "
+                "too few features (a blank wall, motion blur, or too little overlap)")
+
+# a failing rule about a class the scan has none of (the inspector must see "0 fire extinguishers")
+DAY_CHECKS_DOC = {
+    "format": "splatscan-checks/1", "scan": "day", "result": "x",
+    "ruleset": {"files": [{"path": "nfpa10.yaml", "ruleset": "nfpa10", "title": "NFPA 10", "sha256": "0" * 64}],
+                "rules": ["extinguisher-travel-distance", "door-clear-width"]},
+    "params": {}, "summary": {"rules": 2, "failed_rules": ["extinguisher-travel-distance"], "undecided_rules": [],
+                              "items": {"pass": 1, "fail": 1, "cannot_decide": 0}},
+    "rules": [{"id": "extinguisher-travel-distance", "check": "travel_distance", "severity": "major",
+               "status": "fail", "description": "An extinguisher within 22.9 m of every point",
+               "applies_to": ["fire extinguisher"], "source": {"standard": "NFPA 10", "clause": "6.2.1.1"},
+               "params": {}, "unconfirmed": [], "counts": {"pass": 0, "fail": 1, "cannot_decide": 0},
+               "items": [{"status": "fail", "assets": [], "rooms": [], "storey": None, "measured": {"extinguishers": 0},
+                          "limit": {"max_travel_m": 22.9}, "reason": "no fire extinguisher found", "evidence": []}]},
+              {"id": "door-clear-width", "check": "clear_width", "severity": "minor", "status": "pass",
+               "description": "A door's clear opening at least 0.81 m wide", "applies_to": ["door"],
+               "source": {"standard": "ADA 2010", "clause": "404.2.3"}, "params": {}, "unconfirmed": [],
+               "counts": {"pass": 1, "fail": 0, "cannot_decide": 0},
+               "items": [{"status": "pass", "assets": [1], "rooms": [], "storey": None, "measured": {"width_m": 0.92},
+                          "limit": {"min_width_m": 0.81}, "reason": "clear opening 0.92 m, at least 0.81 m",
+                          "evidence": []}]}],
+    "floorplan": "checks/floorplan.png"}
+
+
+def day_scan(client, app, auth, tmp: Path) -> tuple[str, str]:
+    """(scan id, codebook job id): a fabricated reconstruction of ``N_SIGHTINGS`` views imported
+    through the API; asset 1 (a door) is seen in every view, asset 2 (a window) in three; no fire
+    extinguisher nor exit sign, and a failing extinguisher check (``DAY_CHECKS_DOC``)."""
+    from archives import tar_gz
+    from splatscan.inventory import Sighting
+
+    sid = client.post("/v1/scans", json={"name": "Depot (many sightings)", "classes": DAY_CLASSES},
+                      headers=auth).json()["id"]
+    scan = fabricate.make_scan(tmp / "day", n_views=N_SIGHTINGS)
+    r = client.put(f"/v1/scans/{sid}/reconstruction", content=tar_gz(scan.root), headers=auth)
+    assert r.status_code == 200, r.text
+    views = scan.view_names
+    door = tuple(Sighting(v, (20.0 + i % 5, 12.0, 30.0, 40.0), round(0.5 + 0.018 * i, 3), "mask")
+                 for i, v in enumerate(views))
+    window = tuple(Sighting(v, (50.0, 10.0, 20.0, 16.0), 0.7, "mask") for v in views[:3])
+    recs = [AssetRecord(1, "door", 2.4, {"door": 2.4, "window": 0.3}, N_SIGHTINGS, 40, (0.0, 0.0, 4.0),
+                        (-0.3, -1.0, 3.9), (0.3, 1.0, 4.1), door),
+            AssetRecord(2, "window", 0.9, {"window": 0.9}, 3, 40, (1.0, 0.0, 4.0), (0.7, -0.4, 3.9), (1.3, 0.4, 4.1),
+                        window)]
+    with app.state.sessions.begin() as s:
+        job = Job(scan_id=sid, stages=["codebook"], params={}, status="succeeded")
+        checks_job = Job(scan_id=sid, stages=["checks"], params={}, status="succeeded")
+        s.add_all([job, checks_job])
+        s.flush()
+        records.replace_inventory(s, sid, job.id, recs, {})
+        records.replace_checks(s, sid, job.id, DAY_CHECKS_DOC, checks_job_id=checks_job.id)
+        return sid, job.id
+
+
+def failed_scan(client, app, auth) -> str:
+    """A scan whose only job failed in reconstruction after its ingestion was skipped (done
+    before), with the error as a worker writes it (the stage, the exception type, the path)."""
+    from splatscan.infra.db import StageRun
+
+    sid = client.post("/v1/scans", json={"name": "Warehouse (failed job)", "classes": DAY_CLASSES},
+                      headers=auth).json()["id"]
+    stages = ["ingestion", "reconstruction", "detection", "codebook", "register", "checks"]
+    status = {"ingestion": "skipped", "reconstruction": "failed"}
+    with app.state.sessions.begin() as s:
+        job = Job(scan_id=sid, stages=stages, status="failed", error=FAILED_ERROR,
+                  params={"detection": {"detector": "simulated"}, "reconstruction": {"max_image_size": 800}})
+        job.stage_runs = [StageRun(stage=st, position=i, status=status.get(st, "pending"),
+                                   error=FAILED_ERROR if st == "reconstruction" else None)
+                          for i, st in enumerate(stages)]
+        s.add(job)
+    return sid
+
+
+def empty_scan(client, auth, name: str = "Annex (new)") -> str:
+    """A scan with nothing yet: no video, no job."""
+    return client.post("/v1/scans", json={"name": name, "classes": DAY_CLASSES}, headers=auth).json()["id"]

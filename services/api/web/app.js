@@ -9,6 +9,18 @@ const PALETTE = ["#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b
 const SHAPES = ["circle", "square", "triangle", "diamond", "cross", "star", "pentagon", "hexagon", "triangle-down", "bar"];
 const EXPORTS = [["json", "JSON"], ["csv", "CSV"], ["coco", "COCO"], ["ifc", "IFC4"], ["cobie", "COBie (.xlsx)"],
   ["cobie-csv", "COBie CSV (.zip)"], ["geojson", "GeoJSON (.zip)"], ["ply", "PLY per asset (.zip)"]];
+// what each export needs: an inventory (a codebook result) or a register on it
+const REGISTER_EXPORTS = new Set(["ifc", "cobie", "cobie-csv", "geojson", "ply"]);
+function exportButtons(ov) {
+  if (!ov.job_id) return `<p class="muted" data-testid="no-exports">Nothing to download yet: the exports appear once a job has made an inventory (the codebook stage).</p>`;
+  const offered = EXPORTS.filter(([f]) => ov.register || !REGISTER_EXPORTS.has(f));
+  return `${offered.map(([f, n]) => `<button type="button" data-export="${f}" data-testid="export-${f}">${esc(n)}</button>`).join("")}
+    <button type="button" data-export="result" data-testid="export-result">Result archive (.tar.gz)</button>
+    ${ov.register ? "" : `<p class="muted">IFC4, COBie, GeoJSON and the per-asset PLY need the register stage: run it on this inventory to add them.</p>`}`;
+}
+// what the API's "confidence" is (splatscan.codebook.object_filter.object_confidence)
+const CONFIDENCE_HELP = "Confidence is the codebook's object score: ln(number of masks) × their mean mask score. It grows with the number of views that saw the asset, so it is not a probability and can exceed 1 (a single mask gives 0).";
+const VOTES_HELP = "Label votes are the sums of the masks' weights per class: the class with the most wins.";
 let streams = []; // live job streams of the current page (aborted on navigation)
 
 // -- the API ----------------------------------------------------------------------------------------------------
@@ -111,18 +123,32 @@ function route() {
 const fmtBytes = (n) => n == null ? "—" : n > 1e9 ? `${(n / 1e9).toFixed(1)} GB` : n > 1e6 ? `${(n / 1e6).toFixed(1)} MB` : `${(n / 1e3).toFixed(0)} kB`;
 const fmtDate = (s) => s ? new Date(s).toLocaleString() : "—";
 
+// A job's progress over the stages it runs: a skipped stage (done before) is neither run nor counted.
+function jobProgress(job) {
+  const runs = (job.stage_runs || []).filter((r) => r.status !== "skipped");
+  const done = runs.filter((r) => r.status === "succeeded").length;
+  const running = runs.find((r) => r.status === "running");
+  const frac = job.status === "succeeded" ? 1 : (done + (running ? running.progress || 0 : 0)) / Math.max(1, runs.length);
+  return { pct: Math.round(frac * 100), done, total: runs.length, running, failed: runs.find((r) => r.status === "failed") };
+}
+
+// A worker's error without the wrapping it gained on the way ("reconstruction failed: InputError: .: …").
+function cleanError(msg) {
+  let m = String(msg || "").trim(), before;
+  do {
+    before = m;
+    m = m.replace(/^[a-z_]+ failed:\s*/i, "").replace(/^[A-Z]\w*(Error|Exception):\s*/, "").replace(/^\.:\s*/, "");
+  } while (m !== before);
+  return m || "no message";
+}
+
 function jobCell(job) {
   if (!job) return `<span class="muted">no job yet</span>`;
-  const run = (job.stage_runs || []).find((r) => r.status === "running") || (job.stage_runs || []).find((r) => r.status === "failed");
-  const done = (job.stage_runs || []).filter((r) => r.status === "succeeded" || r.status === "skipped").length;
-  const n = Math.max(1, (job.stages || []).length);
-  const frac = job.status === "succeeded" ? 1 : (done + (run && run.status === "running" ? run.progress || 0 : 0)) / n;
-  const pct = Math.round(frac * 100);
-  const failed = job.status === "failed";
+  const { pct, running, failed } = jobProgress(job);
   return `<span class="status status-${esc(job.status)}">${esc(job.status)}</span>
     <span class="progress" role="progressbar" aria-label="job progress" aria-valuemin="0" aria-valuemax="100" aria-valuenow="${pct}"><span style="width:${pct}%"></span></span>
-    <span class="muted">${pct}%${run && run.status === "running" ? ` · ${esc(run.stage)}: ${esc(run.message || "")}` : ""}</span>
-    ${failed ? `<div class="error" role="alert">Failed${run ? ` in ${esc(run.stage)}` : ""}: ${esc(job.error || (run && run.error) || "no message")}</div>` : ""}`;
+    <span class="muted">${pct}%${running ? ` · ${esc(running.stage)}: ${esc(running.message || "")}` : ""}</span>
+    ${job.status === "failed" ? `<div class="error" role="alert">Failed${failed ? ` in ${esc(failed.stage)}` : ""}: ${esc(cleanError(job.error || (failed && failed.error)))}</div>` : ""}`;
 }
 
 function scanActions(scan, job) {
@@ -161,17 +187,17 @@ async function renderScans() {
   for (let i = 0; url && i < 10; i++) { const page = await api(url); scans.push(...page.items); url = page.next ? new URL(page.next).pathname + new URL(page.next).search : null; }
   const list = document.getElementById("scan-list");
   if (!scans.length) { list.innerHTML = `<p class="muted">No scans yet: create one above.</p>`; return; }
-  list.innerHTML = `<table><caption class="sr">Scans with their latest job</caption><thead><tr><th scope="col">Name</th><th scope="col">Classes</th><th scope="col">Video</th><th scope="col">Latest job</th><th scope="col">Created</th><th scope="col">Actions</th></tr></thead>
+  list.innerHTML = `<table class="cards"><caption class="sr">Scans with their latest job</caption><thead><tr><th scope="col">Name</th><th scope="col">Classes</th><th scope="col">Video</th><th scope="col">Latest job</th><th scope="col">Created</th><th scope="col">Actions</th></tr></thead>
     <tbody>${scans.map((s) => `<tr data-testid="scan-row" data-scan="${esc(s.id)}">
-      <td><a href="#/scans/${esc(s.id)}">${esc(s.name)}</a><div class="muted" style="font-size:12px">${esc(s.id)}</div></td>
-      <td>${esc(s.classes.join(", "))}</td><td>${fmtBytes(s.video_bytes)}</td>
-      <td class="job" id="job-${esc(s.id)}"><span class="muted">…</span></td><td>${fmtDate(s.created_at)}</td>
-      <td class="actions" id="act-${esc(s.id)}">${scanActions(s, null)}</td></tr>`).join("")}</tbody></table>`;
+      <td data-label="Name"><a href="#/scans/${esc(s.id)}">${esc(s.name)}</a><div class="muted" style="font-size:12px">${esc(s.id)}</div></td>
+      <td data-label="Classes">${esc(s.classes.join(", "))}</td><td data-label="Video"><span id="vid-${esc(s.id)}">${fmtBytes(s.video_bytes)}</span><div id="upmsg-${esc(s.id)}" class="upmsg" role="alert" data-testid="upload-msg"></div></td>
+      <td class="job" data-label="Latest job" id="job-${esc(s.id)}"><span class="muted">…</span></td><td data-label="Created">${fmtDate(s.created_at)}</td>
+      <td class="actions" data-label="Actions" id="act-${esc(s.id)}">${scanActions(s, null)}</td></tr>`).join("")}</tbody></table>`;
   const byId = Object.fromEntries(scans.map((s) => [s.id, s]));
   list.addEventListener("change", (ev) => { const id = ev.target.dataset.upload; if (id && ev.target.files[0]) upload(byId[id], ev.target.files[0]); });
   list.addEventListener("click", (ev) => {
     const b = ev.target.closest("button"); if (!b) return;
-    if (b.dataset.start) startJob(byId[b.dataset.start]);
+    if (b.dataset.start) startJob(byId[b.dataset.start], byId[b.dataset.start].lastJob);
     if (b.dataset.retry) { const f = document.getElementById(`file-${b.dataset.retry}`).files[0]; if (f) upload(byId[b.dataset.retry], f); }
   });
   await Promise.all(scans.map((s) => refreshJob(s)));
@@ -185,6 +211,7 @@ async function refreshJob(scan) {
 }
 
 function showJob(scan, job) {
+  scan.lastJob = job;
   const cell = document.getElementById(`job-${scan.id}`); if (!cell) return;
   cell.innerHTML = jobCell(job);
   const act = document.getElementById(`act-${scan.id}`);
@@ -227,28 +254,73 @@ function follow(scan, job) {
   })();
 }
 
+// What an upload's failure means and what to do: a refused file (4xx) needs another file, a
+// dropped connection or a server error can be sent again ("Restart upload").
+function uploadFailure(status, detail, name) {
+  if (!status) return { text: `The upload of ${name} stopped: the connection dropped. Check the network and use “Restart upload” to send it again.`, retry: true };
+  if (status === 413) return { text: `${name} is larger than this server accepts (${detail}). Trim or re-encode the video, then choose it again.`, retry: false };
+  if (status >= 400 && status < 500) return { text: `The server refused ${name}: ${detail}. Choose a 360° video (2:1 equirectangular, e.g. .mp4 or .insv) and upload it again.`, retry: false };
+  return { text: `The server failed while storing ${name} (${status}: ${detail}). Use “Restart upload” to send it again; if it fails again, tell your administrator.`, retry: true };
+}
+
 function upload(scan, file) {
   const bar = document.getElementById(`up-${scan.id}`), retry = document.querySelector(`[data-retry="${scan.id}"]`);
-  const act = document.getElementById(`act-${scan.id}`); act.dataset.busy = "1";
-  bar.hidden = false; retry.hidden = true;
+  const act = document.getElementById(`act-${scan.id}`), msg = document.getElementById(`upmsg-${scan.id}`);
+  act.dataset.busy = "1";
+  bar.hidden = false; bar.classList.remove("failed"); retry.hidden = true; msg.textContent = ""; msg.className = "upmsg";
+  bar.firstElementChild.style.width = "0%"; bar.setAttribute("aria-valuenow", 0);
   const xhr = new XMLHttpRequest();
   xhr.open("PUT", `/v1/scans/${scan.id}/video?filename=${encodeURIComponent(file.name)}`);
   xhr.setRequestHeader("Authorization", `Bearer ${sessionStorage.getItem(KEY)}`);
   xhr.upload.onprogress = (e) => { if (e.lengthComputable) { const p = Math.round(100 * e.loaded / e.total); bar.firstElementChild.style.width = `${p}%`; bar.setAttribute("aria-valuenow", p); } };
-  const fail = (m) => { delete act.dataset.busy; retry.hidden = false; toast(`Upload of ${file.name} failed: ${m}. Use “Restart upload”.`, "error"); };
-  xhr.onerror = () => fail("the connection dropped");
-  xhr.onload = () => {
-    if (xhr.status >= 200 && xhr.status < 300) { delete act.dataset.busy; toast(`Uploaded ${file.name}`); refreshJob(scan); }
-    else { let d = xhr.statusText; try { d = JSON.parse(xhr.responseText).detail || d; } catch { /* */ } fail(d); }
+  const fail = (status, detail) => {
+    delete act.dataset.busy;
+    const f = uploadFailure(status, detail, file.name);
+    bar.hidden = true; retry.hidden = !f.retry;
+    msg.className = "upmsg error"; msg.textContent = f.text;
+  };
+  xhr.onerror = () => fail(0, "");
+  xhr.onload = async () => {
+    if (xhr.status >= 200 && xhr.status < 300) {
+      delete act.dataset.busy; bar.hidden = true;
+      msg.className = "upmsg okay"; msg.textContent = `Uploaded ${file.name}: start a job to process it.`;
+      const fresh = await api(`/v1/scans/${scan.id}`).catch(() => null);
+      if (fresh) { Object.assign(scan, fresh); document.getElementById(`vid-${scan.id}`).textContent = fmtBytes(fresh.video_bytes); }
+      refreshJob(scan);
+    } else { let d = xhr.statusText; try { const j = JSON.parse(xhr.responseText); d = typeof j.detail === "string" ? j.detail : j.title || d; } catch { /* */ } fail(xhr.status, d); }
   };
   xhr.send(file);
 }
 
-async function startJob(scan) {
+const submitJob = (scan, body) => api(`/v1/scans/${scan.id}/jobs`, { method: "POST", json: body, headers: { "Idempotency-Key": crypto.randomUUID ? crypto.randomUUID() : String(Date.now()) } });
+
+async function startJob(scan, last) {
   try {
-    const job = await api(`/v1/scans/${scan.id}/jobs`, { method: "POST", json: {}, headers: { "Idempotency-Key": crypto.randomUUID ? crypto.randomUUID() : String(Date.now()) } });
+    const job = await submitJob(scan, last && last.status === "failed" ? resumeBody(last) : {});
     toast(`Job ${job.id.slice(0, 8)} started`); showJob(scan, job); follow(scan, job);
   } catch (e) { if (e.status !== 401) toast(`Could not start a job: ${e.message}`, "error"); }
+}
+
+// The scan page's job card: the latest job's state, its stages, a failure's stage and message, Resume.
+const STAGE_STATUS = { succeeded: "done", skipped: "skipped (done before)", failed: "failed", running: "running", pending: "to run", queued: "to run", cancelled: "cancelled" };
+function jobCard(job, scan) {
+  if (!job) {
+    const what = scan.has_masks || scan.has_reconstruction ? "start a job from the scan list" : "upload a video (or import a reconstruction), then start a job from the scan list";
+    return `<p data-job-status="none">No job has run on this scan yet: ${what} (<a href="#/">scan list</a>).</p>`;
+  }
+  const { pct, done, total, failed } = jobProgress(job);
+  const stages = (job.stage_runs || []).map((r) => `<li data-stage="${esc(r.stage)}" data-status="${esc(r.status)}">${esc(r.stage)}: ${esc(STAGE_STATUS[r.status] || r.status)}</li>`).join("");
+  return `<p data-job-status="${esc(job.status)}"><span class="status status-${esc(job.status)}">${esc(job.status)}</span> · job ${esc(job.id.slice(0, 8))} · ${done} of ${total} stages done (${pct}%)${job.finished_at ? ` · ended ${esc(fmtDate(job.finished_at))}` : ""}</p>
+    <ol class="stages">${stages}</ol>
+    ${job.status === "failed" ? `<p class="error" role="alert" data-testid="job-error">Failed in ${esc(failed ? failed.stage : "a stage")}: ${esc(cleanError(job.error || (failed && failed.error)))}</p>
+      <p><button type="button" class="primary" data-testid="resume-job">Resume from ${esc(failed ? failed.stage : "the first stage not done")}</button>
+      <span class="muted">with the failed job's parameters</span></p><p id="resume-msg" role="status"></p>` : ""}`;
+}
+
+// Resume a failed job: the same parameters, from the stage that failed.
+function resumeBody(job) {
+  const failed = (job.stage_runs || []).find((r) => r.status === "failed");
+  return { params: job.params || {}, ...(failed ? { from_stage: failed.stage } : {}) };
 }
 
 // -- a scan -----------------------------------------------------------------------------------------------------
@@ -280,24 +352,29 @@ async function renderScan(scanId, params) {
   const t0 = performance.now();
   const main = $main();
   main.innerHTML = `<p class="muted">Loading the inventory…</p>`;
+  const latest = optional(api(`/v1/scans/${scanId}/jobs?limit=1`)).then((j) => j?.items?.[0] || null);
   const [scan, ov] = await Promise.all([api(`/v1/scans/${scanId}`), api(`/v1/scans/${scanId}/overview`)]);
+  let job = null;
   const style = classStyle([...scan.classes, ...Object.keys(ov.by_label).filter((l) => !scan.classes.includes(l))]);
   const rooms = Object.fromEntries(ov.rooms.map((r) => [r.id, r]));
   const storeys = ov.storeys.length ? ov.storeys.map((s) => s.id) : [...new Set(ov.assets.map((a) => a.storey).filter(Boolean))];
   const tab = params.get("view") === "3d" ? "3d" : "plan";
   const roomName = (id) => id ? (rooms[id] ? `${rooms[id].name}` : id) : "—";
-  const labels = Object.keys(ov.by_label).sort();
+  // every class the scan looks for, none found included (an inspector must see "0 fire extinguishers")
+  const labels = [...new Set([...scan.classes, ...Object.keys(ov.by_label)])].sort();
+  const count = (l) => ov.by_label[l] || 0;
   main.innerHTML = `
   <nav aria-label="Breadcrumb"><a href="#/">Scans</a> › ${esc(scan.name)}</nav>
   <h1>${esc(scan.name)} <span class="muted" style="font-size:14px">${ov.assets.length} assets${ov.job_id ? ` · inventory of job ${esc(ov.job_id.slice(0, 8))}` : ""}</span></h1>
-  ${ov.job_id ? "" : `<p class="card">This scan has no inventory yet: upload a video and start a job from the <a href="#/">scan list</a>.</p>`}
+  <section class="card" data-testid="scan-job" aria-labelledby="job-h"><h2 id="job-h">Latest job</h2><div id="job-body"><p class="muted">Reading the latest job…</p></div>
+    ${ov.job_id ? "" : `<p class="muted">No inventory yet: it appears once a job has run the codebook stage.</p>`}</section>
   <section class="card" aria-label="Filters"><div class="filters" role="search">
-    <div><label for="f-class">Class</label><select id="f-class" data-testid="class-filter"><option value="">All classes</option>${labels.map((l) => `<option value="${esc(l)}">${esc(l)} (${ov.by_label[l]})</option>`).join("")}</select></div>
+    <div><label for="f-class">Class</label><select id="f-class" data-testid="class-filter"><option value="">All classes</option>${labels.map((l) => `<option value="${esc(l)}">${esc(l)} (${count(l)})</option>`).join("")}</select></div>
     <div><label for="f-room">Room</label><select id="f-room"><option value="">All rooms</option>${ov.rooms.map((r) => `<option value="${esc(r.id)}">${esc(r.name)}${r.name !== r.id ? ` (${esc(r.id)})` : ""}</option>`).join("")}${ov.register ? `<option value="__none">No room</option>` : ""}</select></div>
-    <div><label for="f-conf">Min. confidence <output id="f-conf-v" for="f-conf">0.00</output></label><input id="f-conf" type="range" min="0" max="${Math.max(1, ...ov.assets.map((a) => a.confidence)).toFixed(2)}" step="0.01" value="0"></div>
+    <div><label for="f-conf">Min. confidence <output id="f-conf-v" for="f-conf">0.00</output> <span class="help" title="${esc(CONFIDENCE_HELP)}" aria-hidden="true">?</span></label><input id="f-conf" type="range" min="0" max="${Math.max(1, ...ov.assets.map((a) => a.confidence)).toFixed(2)}" step="0.01" value="0" aria-describedby="conf-help"></div>
     <div><label for="f-text">Search</label><input id="f-text" type="search" placeholder="id, class, room…"></div>
     <div><span id="f-count" class="muted" role="status" aria-live="polite"></span></div>
-  </div></section>
+  </div><p id="conf-help" class="muted hint" data-testid="confidence-help">${esc(CONFIDENCE_HELP)}</p></section>
   <div class="row" role="group" aria-label="View"><button type="button" id="tab-plan" aria-pressed="${tab === "plan"}">Floor plan</button><button type="button" id="tab-3d" aria-pressed="${tab === "3d"}">3D view</button></div>
   <div class="grid">
     <section class="card" aria-labelledby="map-h">
@@ -311,18 +388,16 @@ async function renderScan(scanId, params) {
     </section>
     <section class="card" aria-labelledby="tbl-h"><h2 id="tbl-h">Assets</h2>
       <div class="tablewrap"><table id="assets"><caption class="sr">Assets; select a row to highlight it on the map, Enter opens it</caption>
-      <thead><tr><th scope="col">ID</th><th scope="col">Class</th><th scope="col">Confidence</th><th scope="col">Room</th><th scope="col">Storey</th></tr></thead>
+      <thead><tr><th scope="col">ID</th><th scope="col">Class</th><th scope="col" title="${esc(CONFIDENCE_HELP)}">Confidence</th><th scope="col">Room</th><th scope="col">Storey</th></tr></thead>
       <tbody>${ov.assets.map((a) => `<tr data-testid="asset-row" data-id="${a.id}" tabindex="0" aria-selected="false"><td><a href="#/scans/${esc(scanId)}/assets/${a.id}">${a.id}</a></td><td>${symbol(style(a.label), a.label)} ${esc(a.label)}</td><td>${a.confidence.toFixed(2)}</td><td>${esc(roomName(a.room))}</td><td>${esc(a.storey || "—")}</td></tr>`).join("")}</tbody></table></div>
     </section>
   </div>
   <section class="card" aria-labelledby="counts-h"><h2 id="counts-h">Counts</h2><div class="counts">
-    <table><caption>Per class</caption><thead><tr><th scope="col">Class</th><th scope="col">Assets</th></tr></thead><tbody>${labels.map((l) => `<tr><td>${symbol(style(l), l)} ${esc(l)}</td><td>${ov.by_label[l]}</td></tr>`).join("")}</tbody></table>
+    <table><caption>Per class</caption><thead><tr><th scope="col">Class</th><th scope="col">Assets</th></tr></thead><tbody>${labels.map((l) => `<tr data-class="${esc(l)}" data-count="${count(l)}"${count(l) ? "" : ' class="zero"'}><td>${symbol(style(l), l)} ${esc(l)}</td><td>${count(l)}</td></tr>`).join("")}</tbody></table>
     ${ov.register ? `<table><caption>Per room</caption><thead><tr><th scope="col">Room</th><th scope="col">Assets</th></tr></thead><tbody>${ov.rooms.map((r) => `<tr><td>${esc(r.name)}</td><td>${ov.by_room[r.id] || 0}</td></tr>`).join("")}<tr><td>No room</td><td>${ov.unassigned}</td></tr></tbody></table>` : `<p class="muted">No rooms: the register stage has not run on this inventory.</p>`}
   </div></section>
   <section class="card" id="checks-card" data-testid="scan-checks" aria-labelledby="chk-h" hidden><h2 id="chk-h">Inspection checks</h2><div id="checks-body"></div></section>
-  <section class="card" aria-labelledby="dl-h"><h2 id="dl-h">Downloads</h2><div class="downloads">
-    ${EXPORTS.map(([f, n]) => `<button type="button" data-export="${f}" data-testid="export-${f}">${esc(n)}</button>`).join("")}
-    <button type="button" data-export="result" data-testid="export-result">Result archive (.tar.gz)</button></div><p id="dl-msg" role="status" aria-live="polite"></p></section>`;
+  <section class="card" aria-labelledby="dl-h"><h2 id="dl-h">Downloads</h2><div class="downloads">${exportButtons(ov)}</div><p id="dl-msg" role="status" aria-live="polite"></p></section>`;
 
   const rowsById = new Map([...main.querySelectorAll("tr[data-testid=asset-row]")].map((tr) => [+tr.dataset.id, tr]));
   const assetsById = new Map(ov.assets.map((a) => [a.id, a]));
@@ -407,6 +482,16 @@ async function renderScan(scanId, params) {
   };
   document.getElementById("tab-plan").addEventListener("click", () => show3d(false));
   document.getElementById("tab-3d").addEventListener("click", () => show3d(true));
+  latest.then((j) => { job = j; const b = document.getElementById("job-body"); if (b) b.innerHTML = jobCard(j, scan); }).catch(() => {});
+  document.getElementById("job-body").addEventListener("click", async (ev) => {
+    if (!ev.target.closest("[data-testid=resume-job]")) return;
+    const b = ev.target.closest("button"), msg = document.getElementById("resume-msg"); b.disabled = true;
+    try {
+      const nj = await submitJob(scan, resumeBody(job));
+      msg.textContent = `Job ${nj.id.slice(0, 8)} started from ${nj.stages[0]}.`;
+      document.getElementById("job-body").innerHTML = jobCard(nj, scan);
+    } catch (e) { b.disabled = false; if (e.status !== 401) msg.innerHTML = `<span class="error">Could not resume: ${esc(e.message)}</span>`; }
+  });
   document.querySelector(".downloads").addEventListener("click", async (ev) => {
     const b = ev.target.closest("button[data-export]"); if (!b) return;
     const msg = document.getElementById("dl-msg"); msg.textContent = `Preparing ${b.textContent}…`;
@@ -423,7 +508,7 @@ async function renderScan(scanId, params) {
   document.body.dataset.scanPaintMs = String(Math.round(performance.now() - t0));
   if (tab === "3d") show3d(true);
   if (ov.job_id) checksKnown.set(`${scanId}:${ov.job_id}`, !!ov.has_checks);
-  if (ov.has_checks) checksOf(scanId, ov.job_id).then((c) => { if (c) showScanChecks(c); }).catch(() => {});
+  if (ov.has_checks) checksOf(scanId, ov.job_id).then((c) => { if (c) { showScanChecks(c); markMissingClasses(c); } }).catch(() => {});
   if (scan.has_reconstruction) optional(api(`/v1/scans/${scanId}/camera-path`)).then((p) => { if (p) { path = p; drawPlan(visible()); } }).catch(() => {});
 }
 
@@ -436,6 +521,16 @@ function showScanChecks(c) {
   body.innerHTML = `<p>${failed ? `${failed} of ${rules.length} rules fail` : `All ${rules.length} rules pass or cannot be decided`}; items: ${c.summary?.items?.fail ?? 0} fail, ${c.summary?.items?.cannot_decide ?? 0} cannot decide, ${c.summary?.items?.pass ?? 0} pass.</p>
     <table><caption class="sr">Inspection checks per rule</caption><thead><tr><th scope="col">Rule</th><th scope="col">Severity</th><th scope="col">Status</th><th scope="col">Failures</th><th scope="col">Cannot decide</th></tr></thead><tbody>${rules.map((r) => `<tr data-rule="${esc(r.id)}"><td><code>${esc(r.id)}</code>${r.description ? ` <span class="muted">${esc(r.description)}</span>` : ""}</td><td>${esc(r.severity || "—")}</td><td>${statusBadge(r.status)}</td><td>${n(r, "fail")}</td><td>${n(r, "cannot_decide")}</td></tr>`).join("")}</tbody></table>`;
   card.hidden = false;
+}
+
+// A class with no asset whose check fails: its count row is highlighted and names the rule.
+function markMissingClasses(c) {
+  (c.rules || []).filter((r) => r.status === "fail").forEach((r) => (r.applies_to || []).forEach((cls) => {
+    const tr = [...document.querySelectorAll(".counts tr[data-class]")].find((t) => t.dataset.class === cls);
+    if (!tr || tr.dataset.count !== "0") return;
+    tr.classList.add("zero-fail");
+    tr.cells[0].insertAdjacentHTML("beforeend", `<div class="error" data-rule="${esc(r.id)}">none found; check <code>${esc(r.id)}</code> fails</div>`);
+  }));
 }
 
 // -- an asset ---------------------------------------------------------------------------------------------------
@@ -477,16 +572,22 @@ function assetChecks(checks, oid) {
   (checks.rules || []).forEach((r) => (r.items || []).forEach((it) => { if ((it.assets || []).includes(oid)) rows.push([r, it]); }));
   (checks.rules || []).forEach((r) => { if ((r.unconfirmed || []).includes(oid) && !rows.some(([q]) => q === r)) rows.push([r, { status: "unconfirmed", reason: "an unconfirmed detection (below the checks' minimum confidence): no finding rests on it" }]); });
   if (!rows.length) return '<p class="muted">No inspection checks involve this asset.</p>';
-  return `<table><caption class="sr">Inspection check results that involve this asset</caption><thead><tr><th scope="col">Rule</th><th scope="col">Status</th><th scope="col">Measured</th><th scope="col">Limit</th><th scope="col">Severity</th><th scope="col">Reason</th></tr></thead><tbody>${rows.map(([r, it]) => `<tr data-rule="${esc(r.id)}" data-status="${esc(it.status)}">
-    <td><code>${esc(r.id)}</code>${r.description ? `<div class="muted">${esc(r.description)}</div>` : ""}${r.source?.standard ? `<div class="muted">${esc(r.source.standard)}${r.source.clause ? ` ${esc(r.source.clause)}` : ""}</div>` : ""}</td>
-    <td>${statusBadge(it.status)}</td><td>${esc(fmtPairs(it.measured)) || "—"}</td><td>${esc(fmtPairs(it.limit)) || "—"}</td>
-    <td>${esc(r.severity || "—")}</td><td>${esc(it.reason || "")}</td></tr>`).join("")}</tbody></table>`;
+  return `<table class="cards"><caption class="sr">Inspection check results that involve this asset</caption><thead><tr><th scope="col">Rule</th><th scope="col">Status</th><th scope="col">Measured</th><th scope="col">Limit</th><th scope="col">Severity</th><th scope="col">Reason</th></tr></thead><tbody>${rows.map(([r, it]) => `<tr data-rule="${esc(r.id)}" data-status="${esc(it.status)}">
+    <td data-label="Rule"><code>${esc(r.id)}</code>${r.description ? `<div class="muted">${esc(r.description)}</div>` : ""}${r.source?.standard ? `<div class="muted">${esc(r.source.standard)}${r.source.clause ? ` ${esc(r.source.clause)}` : ""}</div>` : ""}</td>
+    <td data-label="Status">${statusBadge(it.status)}</td><td data-label="Measured">${esc(fmtPairs(it.measured)) || "—"}</td><td data-label="Limit">${esc(fmtPairs(it.limit)) || "—"}</td>
+    <td data-label="Severity">${esc(r.severity || "—")}</td><td data-label="Reason">${esc(it.reason || "")}</td></tr>`).join("")}</tbody></table>`;
 }
 
 async function renderAsset(scanId, oid) {
+  performance.mark("asset-start");
   const main = $main();
   main.innerHTML = `<p class="muted">Loading asset ${oid}…</p>`;
-  const [scan, a] = await Promise.all([api(`/v1/scans/${scanId}`), api(`/v1/scans/${scanId}/assets/${oid}`)]);
+  // in parallel: the first page of sightings and, unless known, whether the current result has checks
+  const firstSightings = optional(api(`/v1/scans/${scanId}/assets/${oid}/sightings?offset=0&limit=${SIGHTING_PAGE}`)).catch(() => null);
+  const known = [...checksKnown.keys()].some((k) => k.startsWith(`${scanId}:`));
+  const current = known ? null : optional(api(`/v1/scans/${scanId}/overview`)).catch(() => null);
+  const [scan, a, ov] = await Promise.all([api(`/v1/scans/${scanId}`), api(`/v1/scans/${scanId}/assets/${oid}`), current]);
+  if (ov && ov.job_id) checksKnown.set(`${scanId}:${ov.job_id}`, !!ov.has_checks);
   const job = `job=${a.job_id}`;
   const [evidence, rooms, checks, moved] = await Promise.all([
     a.evidence_url ? optional(api(`/v1/scans/${scanId}/assets/${oid}/evidence?${job}`)) : null,
@@ -496,7 +597,8 @@ async function renderAsset(scanId, oid) {
   const ob = a.obox, d = (v) => `${v.toFixed(2)} m`;
   const dims = ob ? `${d(ob.size[0])} × ${d(ob.size[1])} × ${d(ob.size[2])} (length × width × height), yaw ${ob.yaw_deg.toFixed(1)}°`
     : `${d(a.box.max[0] - a.box.min[0])} × ${d(a.box.max[1] - a.box.min[1])} × ${d(a.box.max[2] - a.box.min[2])} (axis-aligned box, scan frame)`;
-  const sightings = evidence?.sightings?.length ? evidence.sightings : a.views;
+  // the asset's own sightings (what GET …/sightings pages through), else the register's evidence
+  const sightings = a.views?.length ? a.views : (evidence?.sightings || []);
   const scores = Object.entries(a.label_scores || {}).sort((p, q) => q[1] - p[1]);
   main.innerHTML = `
   <nav aria-label="Breadcrumb"><a href="#/">Scans</a> › <a href="#/scans/${esc(scanId)}">${esc(scan.name)}</a> › asset ${oid}</nav>
@@ -504,7 +606,8 @@ async function renderAsset(scanId, oid) {
     <h1 id="asset-h">Asset ${oid}: ${esc(a.label)}</h1>
     <dl class="facts">
       <dt>Class</dt><dd>${esc(a.label)}</dd>
-      <dt>Confidence</dt><dd>${a.confidence.toFixed(3)}${scores.length > 1 ? ` <span class="muted">(votes: ${scores.map(([l, s]) => `${esc(l)} ${(+s).toFixed(2)}`).join(", ")})</span>` : ""}</dd>
+      <dt>Confidence</dt><dd>${a.confidence.toFixed(3)}${scores.length > 1 ? ` <span class="muted" title="${esc(VOTES_HELP)}">(votes: ${scores.map(([l, s]) => `${esc(l)} ${(+s).toFixed(2)}`).join(", ")})</span>` : ""}
+        <div class="muted hint" data-testid="confidence-help">${esc(CONFIDENCE_HELP)}${scores.length > 1 ? ` ${esc(VOTES_HELP)}` : ""}</div></dd>
       <dt>Storey</dt><dd>${esc(a.storey || "—")}</dd>
       <dt>Room</dt><dd>${a.room ? `${esc(rooms?.name || a.room)} <span class="muted">(${esc(a.room)})</span>` : (a.obox ? "not in a room" : '<span class="muted">no register yet</span>')}</dd>
       <dt>Dimensions</dt><dd>${dims}</dd>
@@ -520,21 +623,53 @@ async function renderAsset(scanId, oid) {
     <div class="crops" id="crops">${evidence?.best_view?.crop_url ? `<figure><img id="crop" alt="Evidence crop of asset ${oid} (${esc(a.label)}) from view ${esc(evidence.best_view.view)}"><figcaption>best view ${esc(evidence.best_view.view)}, score ${evidence.best_view.score.toFixed(2)}</figcaption></figure>` : ""}
       ${a.thumbnail_url && !evidence?.best_view?.crop_url ? `<figure><img id="thumb" alt="Thumbnail of asset ${oid}"><figcaption>thumbnail</figcaption></figure>` : ""}</div>
     <h2>Sightings (${sightings.length})</h2>
-    <div class="crops" id="sightings">${sightings.map((s, i) => `<figure><canvas id="s-${i}" role="img" aria-label="View ${esc(s.view)} with the asset's box drawn"></canvas><figcaption>${esc(s.view)} · box ${s.bbox.map((v) => Math.round(v)).join(", ")}${s.score != null ? ` · score ${(+s.score).toFixed(2)}` : ""}</figcaption></figure>`).join("") || '<p class="muted">No sightings recorded.</p>'}</div>
+    <div class="crops" id="sightings">${sightings.map((s, i) => `<figure data-page="${Math.floor(i / SIGHTING_PAGE)}"><canvas id="s-${i}" role="img" aria-label="View ${esc(s.view)} with the asset's box drawn"></canvas><figcaption>${esc(s.view)} · box ${s.bbox.map((v) => Math.round(v)).join(", ")}${s.score != null ? ` · score ${(+s.score).toFixed(2)}` : ""}</figcaption></figure>`).join("") || '<p class="muted">No sightings recorded.</p>'}</div>
     ${evidence?.source_frame ? `<p class="muted">Source 360° frame ${esc(evidence.source_frame.frame)}${evidence.source_frame.time_s != null ? ` at ${evidence.source_frame.time_s.toFixed(1)} s` : ""}.</p>` : ""}
     <p><a href="#/scans/${esc(scanId)}">Back to the scan</a> · <a href="#/scans/${esc(scanId)}?view=3d">Show in 3D</a></p>
   </article>`;
   if (evidence?.best_view?.crop_url) { const u = new URL(evidence.best_view.crop_url); blobUrl(u.pathname + u.search).then((b) => { document.getElementById("crop").src = b; }).catch(() => {}); }
   if (a.thumbnail_url && !evidence?.best_view?.crop_url) { const u = new URL(a.thumbnail_url); blobUrl(u.pathname + u.search).then((b) => { document.getElementById("thumb").src = b; }).catch(() => {}); }
-  const imgs = {};
-  sightings.slice(0, 24).forEach((s, i) => {
-    imgs[s.view] = imgs[s.view] || optional(blobUrl(`/v1/scans/${scanId}/views/${encodeURIComponent(s.view)}/image`));
-    imgs[s.view].then((url) => {
-      const c = document.getElementById(`s-${i}`); if (!c) return;
-      if (!url) { c.replaceWith(Object.assign(document.createElement("p"), { className: "muted", textContent: "no image stored for this view" })); return; }
-      const img = new Image(); img.onload = () => drawSighting(c, img, s.bbox, a.label); img.src = url;
-    }).catch(() => {});
-  });
+  if (a.views?.length) drawSightings(scanId, a, oid, sightings.length, firstSightings);
+  else sightings.forEach((s, i) => drawOnView(scanId, s, i, a.label));
+}
+
+// A sighting the asset's own list lacks (the register's evidence only): drawn on its whole view.
+function drawOnView(scanId, s, i, label) {
+  optional(blobUrl(`/v1/scans/${scanId}/views/${encodeURIComponent(s.view)}/image`)).then((url) => {
+    const c = document.getElementById(`s-${i}`); if (!c) return;
+    if (!url) { c.replaceWith(Object.assign(document.createElement("p"), { className: "muted", textContent: "no image stored for this view" })); return; }
+    const img = new Image(); img.onload = () => drawSighting(c, img, s.bbox, label); img.src = url;
+  }).catch(() => {});
+}
+
+// Every sighting, a page of crops per request (GET …/assets/{oid}/sightings): the first page at
+// once, the others as their frames come near the viewport.
+const SIGHTING_PAGE = 12;
+function drawSightings(scanId, a, oid, count, first) {
+  const host = document.getElementById("sightings"), pages = new Map();
+  const load = (page) => {
+    if (pages.has(page)) return pages.get(page);
+    const url = `/v1/scans/${scanId}/assets/${oid}/sightings?job=${a.job_id}&offset=${page * SIGHTING_PAGE}&limit=${SIGHTING_PAGE}`;
+    const got = page === 0 ? first.then((r) => r && r.job_id === a.job_id ? r : api(url)) : api(url);
+    const p = got.then((r) => Promise.all(r.items.map((it) => drawCrop(it, a.label)))).catch((e) => {
+        if (e.status !== 401) host.querySelectorAll(`[data-page="${page}"] figcaption`).forEach((c) => { c.append(" · the crop could not be loaded"); });
+      });
+    pages.set(page, p); return p;
+  };
+  load(0).then(() => { performance.mark("sightings-first"); host.dataset.firstMs = String(Math.round(performance.now())); });
+  if (count <= SIGHTING_PAGE) return;
+  const seen = new IntersectionObserver((entries) => entries.forEach((e) => {
+    if (e.isIntersecting) { seen.unobserve(e.target); load(+e.target.dataset.page); }
+  }), { rootMargin: "300px" });
+  host.querySelectorAll("figure[data-page]").forEach((f) => { if (+f.dataset.page > 0) seen.observe(f); });
+}
+
+function drawCrop(it, label) {
+  const c = document.getElementById(`s-${it.index}`); if (!c) return null;
+  if (!it.image) { c.replaceWith(Object.assign(document.createElement("p"), { className: "muted", textContent: "no image stored for this view" })); return null; }
+  const img = new Image();
+  return img.decode ? (img.src = it.image, img.decode().then(() => drawSighting(c, img, it.box, label)))
+    : new Promise((ok) => { img.onload = () => { drawSighting(c, img, it.box, label); ok(); }; img.src = it.image; });
 }
 
 // -- start ------------------------------------------------------------------------------------------------------

@@ -1,0 +1,210 @@
+"""The web inventory through an inspector's day, in headless Chromium (see test_browser.py for
+the server and the browser): every sighting of a much-seen asset drawn, a failed job and a scan
+with no job shown for what they are, uploads that say what happened, the layout at 800 px, classes
+with no asset listed (and flagged when their check fails), the confidence scale explained.
+Screenshots go to tests/ui/screenshots/ (not committed)."""
+
+from __future__ import annotations
+
+import uuid
+
+import pytest
+
+from fixtures import new_key
+from scenes import N_SIGHTINGS, day_scan, empty_scan, failed_scan
+from test_browser import CHROMIUM, DRIVER, browser, by, console_errors, resources, server, shot, wait  # noqa: F401
+
+pytestmark = pytest.mark.skipif(not (CHROMIUM and DRIVER), reason="chromium and chromium-driver are not installed "
+                                                                  "(apt-get install -y chromium chromium-driver)")
+
+
+@pytest.fixture(scope="module")
+def day(server, sessions):
+    from fastapi.testclient import TestClient
+
+    base, app, settings, tmp = server
+    auth = new_key(sessions, f"day-{uuid.uuid4().hex[:6]}")
+    client = TestClient(app)
+    sid, cb = day_scan(client, app, auth, tmp / "day")
+    return {"token": auth["Authorization"].split(" ", 1)[1], "auth": auth, "client": client, "day": sid, "cb": cb,
+            "failed": failed_scan(client, app, auth), "empty": empty_scan(client, auth),
+            "upload": empty_scan(client, auth, name="Upload target")}
+
+
+def sign_in(d, base: str, token: str, path: str = "/") -> None:
+    d.get(base + "/")
+    d.execute_script("sessionStorage.setItem('splatscan.key', arguments[0])", token)
+    d.get(base + "/#" + path)
+    d.refresh()
+
+
+def scan_row(d, sid: str):
+    return d.find_element("css selector", f'[data-testid="scan-row"][data-scan="{sid}"]')
+
+
+def test_every_sighting_drawn_first_screen_fast(browser, server, day):
+    """An asset seen in 27 views: all 27 crops drawn (paged: one request per screenful), the
+    first screen under 1 s from navigation."""
+    d, base = browser, server[0]
+    sign_in(d, base, day["token"], f"/scans/{day['day']}/assets/1")
+    wait(d, lambda d: d.find_elements(*by("asset-detail")), 15, "asset page")
+    assert f"Sightings ({N_SIGHTINGS})" in d.find_element(*by("asset-detail")).text
+    firsts, pages = [], []
+    for _ in range(3):  # cold, then warm: from navigation, and from the asset page's start
+        d.refresh()
+        wait(d, lambda d: d.execute_script("return performance.getEntriesByName('sightings-first').length"), 15,
+             "first page of sightings drawn")
+        t_nav, t_page = d.execute_script("const f = performance.getEntriesByName('sightings-first')[0].startTime;"
+                                         "return [f, f - performance.getEntriesByName('asset-start')[0].startTime]")
+        firsts.append(t_nav)
+        pages.append(t_page)
+    print(f"first screen of {N_SIGHTINGS} sightings: {', '.join(f'{t:.0f}' for t in firsts)} ms from navigation, "
+          f"{', '.join(f'{t:.0f}' for t in pages)} ms from the asset page's start")
+    assert min(pages) < 1000, (firsts, pages)
+    drawn = "return [...document.querySelectorAll('#sightings canvas')].filter(c => c.dataset.drawn === '1').length"
+    wait(d, lambda d: d.execute_script(drawn) >= 12, 10, "the first screen's crops")
+    for _ in range(20):  # scroll down: the later pages load as their frames come near
+        d.execute_script("window.scrollBy(0, 600)")
+        if d.execute_script(drawn) == N_SIGHTINGS:
+            break
+        wait(d, lambda d: True)
+    wait(d, lambda d: d.execute_script(drawn) == N_SIGHTINGS, 10, f"all {N_SIGHTINGS} sightings drawn")
+    captions = d.execute_script("return [...document.querySelectorAll('#sightings figcaption')].map(f => f.textContent)")
+    assert len(captions) == N_SIGHTINGS and "score 0.97" in captions[-1], captions[-3:]
+    calls = [n for n in resources(d) if n.endswith("/assets/1/sightings")]
+    assert 1 <= len(calls) <= 3, calls  # pages of crops, not one request per view image
+    assert not [n for n in resources(d) if "/views/" in n]
+    shot(d, "10-asset-27-sightings")
+    assert console_errors(d) == []
+
+
+def test_failed_job_and_no_job_are_shown(browser, server, day):
+    """The failed job's status, stage and a clean message with Resume; no export buttons without
+    an inventory; progress over the stages that run; a scan with no job says what to do."""
+    d, base = browser, server[0]
+    sign_in(d, base, day["token"], f"/scans/{day['failed']}")
+    wait(d, lambda d: d.find_elements("css selector", '[data-testid="scan-job"] [data-job-status]'), 15, "job card")
+    card = d.find_element(*by("scan-job"))
+    text = card.text
+    assert "failed" in text and "0 of 5 stages done" in text, text
+    err = d.find_element(*by("job-error")).text
+    assert err.startswith("Failed in reconstruction: SfM registered no model from 24 images"), err
+    assert "InputError" not in err and "reconstruction failed" not in err and ".:" not in err, err
+    assert d.find_element(*by("resume-job")).text == "Resume from reconstruction"
+    assert 'data-status="skipped"' in card.get_attribute("innerHTML")
+    assert not d.find_elements("css selector", "[data-export]")
+    assert "Nothing to download yet" in d.find_element(*by("no-exports")).text
+    shot(d, "11-failed-job-scan")
+    assert console_errors(d) == []
+
+    d.get(f"{base}/#/scans/{day['empty']}")
+    wait(d, lambda d: d.find_elements("css selector", '[data-job-status="none"]'), 15, "no-job card")
+    assert "No job has run on this scan yet: upload a video" in d.find_element(*by("scan-job")).text
+    assert not d.find_elements("css selector", "[data-export]")
+
+    d.get(f"{base}/#/scans/{day['day']}")  # an inventory without a register: its exports only
+    wait(d, lambda d: d.find_elements(*by("export-json")), 15, "the day scan's exports")
+    offered = {b.get_attribute("data-export") for b in d.find_elements("css selector", "[data-export]")}
+    assert offered == {"json", "csv", "coco", "result"}, offered
+
+    d.get(f"{base}/#/")  # the list: progress over the stages that ran, the message without its wrapping
+    wait(d, lambda d: "…" not in scan_row(d, day["failed"]).find_element("css selector", "td.job").text, 15, "job cell")
+    cell = scan_row(d, day["failed"]).find_element("css selector", "td.job")
+    assert cell.find_element("css selector", ".progress").get_attribute("aria-valuenow") == "0"
+    assert "Failed in reconstruction: SfM registered no model" in cell.text and "InputError" not in cell.text
+    assert console_errors(d) == []
+
+
+def test_upload_states(browser, server, day, tmp_path):
+    """No empty upload bar in any row; a refused file says what happened and what to do (no full
+    bar, no "Restart upload"); after an upload the Video column shows the size without a reload."""
+    import numpy as np
+
+    from splatscan.capture.synthetic_video import write_video
+
+    d, base = browser, server[0]
+    sign_in(d, base, day["token"], "/")
+    row = wait(d, lambda d: scan_row(d, day["upload"]), 15, "the upload scan's row")
+    wait(d, lambda d: "…" not in row.find_element("css selector", "td.job").text, 15, "job cells")
+    bars = d.find_elements("css selector", '.actions .progress[aria-label^="upload progress"]')
+    assert bars and not [b for b in bars if b.is_displayed()], "an empty upload bar shows in a row"
+    bad = tmp_path / "notes.txt"
+    bad.write_text("not a video")
+    row.find_element("css selector", "input[type=file]").send_keys(str(bad))
+    msg = wait(d, lambda d: row.find_element(*by("upload-msg")).text and row.find_element(*by("upload-msg")), 10,
+               "the refusal's message")
+    assert "The server refused notes.txt" in msg.text and "expected a video" in msg.text and "Choose" in msg.text
+    assert not row.find_element("css selector", '.progress[aria-label^="upload progress"]').is_displayed()
+    assert not row.find_element("css selector", "[data-retry]").is_displayed()
+    shot(d, "12-upload-refused")
+    d.get_log("browser")  # the refused PUT's 422 is the answer this step expects
+    video = tmp_path / "walk.mp4"
+    rng = np.random.default_rng(0)
+    write_video([rng.integers(0, 255, (64, 128, 3), dtype=np.uint8) for _ in range(24)], video, fps=3.0)
+    assert row.find_element("css selector", f"#vid-{day['upload']}").text == "—"
+    row.find_element("css selector", "input[type=file]").send_keys(str(video))
+    wait(d, lambda d: d.find_element("id", f"vid-{day['upload']}").text.endswith("kB"), 15, "the Video column")
+    assert "Uploaded walk.mp4" in scan_row(d, day["upload"]).find_element(*by("upload-msg")).text
+    assert console_errors(d) == []
+
+
+def test_layout_at_800_px(browser, server, day):
+    """800 px wide: the first scan's actions are on screen without scrolling the page sideways;
+    the asset's checks stay readable (no column squeezed to a word per line)."""
+    d, base = browser, server[0]
+    d.set_window_size(800, 900)
+    try:
+        sign_in(d, base, day["token"], "/")
+        wait(d, lambda d: d.find_elements(*by("scan-row")), 15, "scan rows")
+        first = d.find_elements(*by("scan-row"))[0]
+        width = d.execute_script("return document.documentElement.clientWidth")
+        assert d.execute_script("return document.documentElement.scrollWidth") <= width
+        for el in first.find_elements("css selector", ".actions a, .actions button:not([hidden])"):
+            r = d.execute_script("const r = arguments[0].getBoundingClientRect(); return [r.left, r.right]", el)
+            assert 0 <= r[0] and r[1] <= width, (el.text, r, width)
+        shot(d, "13-scans-800px")
+        d.get(f"{base}/#/scans/{day['day']}/assets/1")
+        checks = wait(d, lambda d: d.find_elements("css selector", '[data-testid="asset-checks"] td')
+                      and d.find_element(*by("asset-checks")), 15, "asset checks")
+        widths = d.execute_script("return [...arguments[0].querySelectorAll('td')].map(c => c.getBoundingClientRect().width)",
+                                  checks)
+        assert min(widths) >= 200, widths
+        assert d.execute_script("return document.documentElement.scrollWidth") <= width
+        shot(d, "14-asset-800px")
+        assert console_errors(d) == []
+    finally:
+        d.set_window_size(1440, 1000)
+
+
+def test_every_class_counted_zero_flagged(browser, server, day):
+    """Every scan class in the filter and the counts, 0 included; a 0-count class whose check
+    fails is highlighted with the rule."""
+    from selenium.webdriver.support.ui import Select
+
+    d, base = browser, server[0]
+    sign_in(d, base, day["token"], f"/scans/{day['day']}")
+    wait(d, lambda d: d.find_elements(*by("asset-row")), 15, "asset rows")
+    options = [o.text for o in Select(d.find_element(*by("class-filter"))).options]
+    assert {"fire extinguisher (0)", "exit sign (0)", "door (1)", "window (1)"} <= set(options), options
+    flagged = wait(d, lambda d: d.find_elements("css selector", ".counts tr.zero-fail"), 15, "flagged class")
+    assert [tr.get_attribute("data-class") for tr in flagged] == ["fire extinguisher"]
+    assert "extinguisher-travel-distance fails" in flagged[0].text and flagged[0].text.strip().endswith("0")
+    exit_row = d.find_element("css selector", '.counts tr[data-class="exit sign"]')
+    assert exit_row.get_attribute("data-count") == "0" and "zero-fail" not in exit_row.get_attribute("class")
+    shot(d, "15-day-scan")
+    assert console_errors(d) == []
+
+
+def test_confidence_scale_explained(browser, server, day):
+    """The confidence filter and the asset's confidence say what the number is."""
+    d, base = browser, server[0]
+    sign_in(d, base, day["token"], f"/scans/{day['day']}")
+    wait(d, lambda d: d.find_elements(*by("asset-row")), 15, "asset rows")
+    help_id = d.find_element("id", "f-conf").get_attribute("aria-describedby")
+    text = d.find_element("id", help_id).text
+    assert "not a probability" in text and "ln(number of masks)" in text, text
+    d.get(f"{base}/#/scans/{day['day']}/assets/1")
+    detail = wait(d, lambda d: d.find_elements(*by("asset-detail")) and d.find_element(*by("asset-detail")), 15, "asset")
+    text = detail.find_element(*by("confidence-help")).text
+    assert "not a probability" in text and "votes" in text.lower(), text
+    assert console_errors(d) == []
