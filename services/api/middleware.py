@@ -16,6 +16,8 @@ from dataclasses import dataclass
 
 log = logging.getLogger(__name__)
 
+from fastapi import HTTPException  # noqa: E402
+
 from services.api.problems import MEDIA_TYPE, problem  # noqa: E402
 from splatscan.infra.log_redaction import (REDACTED, RedactingFilter, SecretRedactor,  # noqa: F401 (re-exported)
                                            install_log_redaction, redact_record, settings_secrets)
@@ -53,8 +55,12 @@ async def _send_json(send, status: int, detail: str, headers: dict[str, str] | N
     await send({"type": "http.response.body", "body": body})
 
 
-class _BodyTooLarge(Exception):
-    pass
+class _BodyTooLarge(HTTPException):
+    """Raised while the app reads a streamed body past the limit: an HTTPException, so that
+    FastAPI's body parsing passes it on (a 413 problem) instead of answering 400."""
+
+    def __init__(self, limit: int, method: str):
+        super().__init__(413, f"request body exceeds the {limit}-byte limit of {method} requests")
 
 
 class BodySizeLimit:
@@ -89,7 +95,7 @@ class BodySizeLimit:
             if message["type"] == "http.request":
                 seen += len(message.get("body", b""))
                 if seen > limit:
-                    raise _BodyTooLarge()
+                    raise _BodyTooLarge(limit, scope["method"])
             return message
 
         async def tracking_send(message):
@@ -100,11 +106,10 @@ class BodySizeLimit:
 
         try:
             await self.app(scope, limited_receive, tracking_send)
-        except _BodyTooLarge:
+        except _BodyTooLarge as exc:
             if started:
                 raise
-            await _send_json(send, 413, f"request body exceeds the {limit}-byte limit of "
-                                        f"{scope['method']} requests", scope=scope)
+            await _send_json(send, 413, exc.detail, scope=scope)
 
 
 class TokenBuckets:

@@ -11,6 +11,7 @@ SplatScanError, anything unhandled); the request guards of ``middleware.py`` bui
 from __future__ import annotations
 
 import logging
+import re
 from collections.abc import Sequence
 from http import HTTPStatus
 from typing import Any
@@ -44,15 +45,33 @@ def problem_type(status: int) -> str:
     return TYPE_BASE + slug
 
 
+LONG_WORD = 120      # a run of non-space characters longer than this is shortened in an answer
+MAX_TEXT = 2000      # and a whole text (detail, a field's message) cut at this length
+_LONG_RUN = re.compile(rf"\S{{{LONG_WORD + 1},}}")
+
+
+def bounded(text: str, limit: int = MAX_TEXT) -> str:
+    """``text`` as an answer may quote it: a client's huge value (a 900 kB class name, a 60 kB
+    id in the path) is shortened to its start and end with the number of characters left out,
+    and the whole is cut at ``limit``, so that an error's size does not grow with the input."""
+    def shorten(m: re.Match) -> str:
+        run = m.group(0)
+        return f"{run[:60]}…({len(run) - 80} characters)…{run[-20:]}"
+
+    text = _LONG_RUN.sub(shorten, text)
+    return text if len(text) <= limit else text[:limit] + f"… ({len(text) - limit} characters cut)"
+
+
 def problem(status: int, detail: str, *, instance: str | None = None,
             errors: Sequence[dict] | None = None) -> dict[str, Any]:
-    """The problem document of one error (``errors`` only when given)."""
+    """The problem document of one error (``errors`` only when given); every text bounded."""
     body: dict[str, Any] = {"type": problem_type(status), "title": _phrase(status), "status": status,
-                            "detail": detail}
+                            "detail": bounded(detail)}
     if instance is not None:
-        body["instance"] = instance
+        body["instance"] = bounded(instance, 512)
     if errors is not None:
-        body["errors"] = list(errors)
+        body["errors"] = [{k: bounded(v) if isinstance(v, str) else v for k, v in e.items()}
+                          for e in list(errors)[:100]]
     return body
 
 

@@ -17,6 +17,7 @@ Stage = Literal[STAGES]  # the stage names as splatscan.stages declares them
 
 
 class ScanCreate(BaseModel):
+    model_config = ConfigDict(extra="forbid")  # a misspelt field is an error, as on POST /v1/webhooks
     name: str = Field(min_length=1, max_length=256)
     classes: list[str] = Field(description="the target classes: non-empty, unique, each at most 64 characters")
 
@@ -82,6 +83,7 @@ class ImportPublic(BaseModel):
 
 
 class JobCreate(BaseModel):
+    model_config = ConfigDict(extra="forbid")
     from_stage: Stage | None = Field(default=None, description="default: the first stage not yet done")
     to_stage: Stage | None = None
     params: dict[Stage, dict[str, Any]] = Field(default_factory=dict,

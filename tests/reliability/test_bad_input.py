@@ -363,3 +363,36 @@ def test_malformed_archives_are_a_4xx_problem_not_a_500(client, auth, tmp_path, 
     if kind == "file/folder clash":
         assert "sparse" in detail and "file and a folder" in detail, detail
     assert _stored(app, sid) == []
+
+
+# -- bounded answers, problem+json for every refused body ----------------------------------------
+
+def test_huge_inputs_are_not_echoed_whole(client, auth):
+    client, app = client
+    r = client.post("/v1/scans", json={"name": "big", "classes": ["x" * 900_000]}, headers=auth)
+    assert r.status_code == 422 and len(r.content) < 10_000, len(r.content)
+    assert "characters" in r.json()["detail"]  # says how much was left out
+    sid = _scan(client, auth, "v")
+    r = client.put(f"/v1/scans/{sid}/video", params={"filename": "v" * 60_000 + ".mp4"}, content=b"x", headers=auth)
+    assert r.status_code == 422 and len(r.content) < 10_000, len(r.content)
+    r = client.get(f"/v1/scans/{'a' * 60_000}", headers=auth)
+    assert r.status_code in (404, 414, 422) and len(r.content) < 10_000, (r.status_code, len(r.content))
+
+
+def test_refused_bodies_are_problems(client, auth):
+    client, app = client
+    r = client.post("/v1/scans", json={"name": "n", "classes": ["door"], "clases": ["window"]}, headers=auth)
+    assert r.status_code == 422 and "clases" in r.text, r.text  # a misspelt field, as webhooks refuse it
+    sid = _scan(client, auth, "j")
+    r = client.post(f"/v1/scans/{sid}/jobs", json={"to_stage": "codebook", "param": {}}, headers=auth)
+    assert r.status_code == 422 and "param" in r.text, r.text
+
+    def chunks():  # no Content-Length: the limit is found while the body streams in
+        yield b'{"name": "n", "classes": ["door"], "pad": "'
+        for _ in range(20):
+            yield b"x" * 65536
+        yield b'"}'
+
+    r = client.post("/v1/scans", content=chunks(), headers={**auth, "Content-Type": "application/json"})
+    assert r.status_code == 413, (r.status_code, r.text[:300])
+    assert r.headers["content-type"].startswith("application/problem+json")

@@ -11,7 +11,7 @@ from typing import Annotated, Any, Literal
 
 from fastapi import APIRouter, HTTPException, Query, Request, status
 from fastapi.responses import Response
-from pydantic import BaseModel, Field
+from pydantic import BaseModel, ConfigDict, Field
 from sqlalchemy import select
 from sqlalchemy.exc import IntegrityError
 
@@ -27,6 +27,7 @@ ID = r"^[A-Za-z0-9_-]{1,64}$"
 
 
 class ComparisonCreate(BaseModel):
+    model_config = ConfigDict(extra="forbid")
     baseline_scan_id: str = Field(description="the earlier capture of the same building", pattern=ID)
     params: dict[str, Any] = Field(default_factory=dict, description="matching thresholds "
                                    "(splatscan.compare.params.CompareParams: moved_min_m, max_match_distance, …)")

@@ -149,7 +149,8 @@ def _probe_video(path: Path, filename: str) -> None:
             summary="Upload the 360° video as the raw request body (streamed to the object store)")
 async def upload_video(scan: ScanDep, request: Request, session: SessionDep, storage: StorageDep,
                        settings: SettingsDep, sha256: Sha256Header = None,
-                       filename: Annotated[str, Query(description="original name; its suffix is kept")] = "video.mp4"):
+                       filename: Annotated[str, Query(description="original name; its suffix is kept",
+                                                      max_length=255)] = "video.mp4"):
     key = layout.source_key(scan.id, _video_name(filename))
     _no_active_job(session, scan)
     _end_transaction(session)
@@ -167,7 +168,8 @@ async def upload_video(scan: ScanDep, request: Request, session: SessionDep, sto
 @router.post("/{scan_id}/video/upload-url", response_model=schemas.UploadUrlPublic,
              summary="A pre-signed upload straight to the object store: POST `fields` and then the file "
                      "(multipart/form-data, the file last) to `url`; the store refuses more than `max_bytes`")
-def video_upload_url(scan: ScanDep, storage: StorageDep, settings: SettingsDep, filename: str = "video.mp4"):
+def video_upload_url(scan: ScanDep, storage: StorageDep, settings: SettingsDep,
+                     filename: Annotated[str, Query(max_length=255)] = "video.mp4"):
     key = layout.source_key(scan.id, _video_name(filename))
     post = storage.presigned_post(key, settings.presign_expiry_s, settings.max_upload_bytes)
     if post is None:
@@ -181,7 +183,7 @@ def video_upload_url(scan: ScanDep, storage: StorageDep, settings: SettingsDep, 
              summary="Register a video uploaded through a pre-signed URL (its checksum is verified by the "
                      "ingestion stage, which reads it anyway)")
 def video_upload_complete(scan: ScanDep, body: schemas.UploadComplete, session: SessionDep, storage: StorageDep,
-                          settings: SettingsDep, filename: str = "video.mp4"):
+                          settings: SettingsDep, filename: Annotated[str, Query(max_length=255)] = "video.mp4"):
     key = layout.source_key(scan.id, _video_name(filename))
     _no_active_job(session, scan)
     _end_transaction(session)
