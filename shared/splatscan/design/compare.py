@@ -8,9 +8,17 @@ elements and assets the earlier steps left:
 2. ``other_type``: an asset of another class within the same distance (the record names it);
 3. ``displaced``: an asset of the element's class within ``displaced_m`` and 1.5 m of height
    (the same storey); the distance is given;
-4. no asset: ``missing`` when the capture saw the place (``visibility``), else ``not_seen``.
+4. no asset, but the detector's masks of the element's class cover its place in at least
+   ``mask_evidence_views`` views: ``installed`` with no ``asset_id`` (``evidence`` says so: the
+   detector saw it, the register has no asset of it);
+5. otherwise, when the capture saw the place (``visibility``): ``unverified`` when the splat
+   has something standing there (``visibility.Occupancy``: not one flat surface; the detector
+   did not say what it is) or too few Gaussians there to tell, else ``missing``; when it did not
+   see it: ``not_seen``.
 
-Every asset no element took is ``not_in_design``."""
+Every asset no element took is ``not_in_design``, except one the codebook is unsure of
+(confidence under ``min_confidence``: ``unconfirmed``) and one within the installed distance of
+a surer asset of its class (``duplicate``, a piece of that detection, ``of`` naming it)."""
 
 from __future__ import annotations
 
@@ -21,7 +29,8 @@ import numpy as np
 from splatscan.design.params import DesignParams
 
 STOREY_HEIGHT_GAP_M = 1.5
-STATUSES = ("installed", "displaced", "other_type", "missing", "not_seen")
+STATUSES = ("installed", "displaced", "other_type", "missing", "not_seen", "unverified")
+ASSET_STATUSES = ("not_in_design", "unconfirmed", "duplicate")
 
 
 @dataclass
@@ -59,8 +68,26 @@ def _step(placed, assets, free_e, free_a, same_class: bool, limit_of, extra_ok=N
     return [(fe[r], fa[k], float(d[r, k])) for r, k in _assign(cost, limit)]
 
 
-def compare(placed: list[Placed], assets, params: DesignParams, seen_views) -> tuple[list[dict], list[dict]]:
-    """(element records, asset records). ``seen_views(placed) -> int``: views that saw its place."""
+def _asset_record(asset, assets, params: DesignParams) -> dict:
+    rec = {"asset_id": asset.id, "class": asset.label, "status": "not_in_design", "confidence": round(asset.confidence, 3),
+           "storey": asset.storey, "room": asset.room, "center": [round(float(v), 3) for v in asset.center]}
+    if asset.confidence < params.min_confidence:
+        rec["status"] = "unconfirmed"
+        return rec
+    reach = params.installed_m + params.installed_share * float(asset.obox.size[0])
+    surer = [a for a in assets if a is not asset and a.label == asset.label and a.confidence > asset.confidence
+             and np.linalg.norm(np.subtract(a.center, asset.center)) <= reach]
+    if surer:
+        rec["status"], rec["of"] = "duplicate", max(surer, key=lambda a: a.confidence).id
+    return rec
+
+
+def compare(placed: list[Placed], assets, params: DesignParams, seen_views, mask_views=None,
+            occupied=None) -> tuple[list[dict], list[dict]]:
+    """(element records, asset records). ``seen_views(placed) -> int``: views that saw its place;
+    ``mask_views(placed) -> int``: views whose detector masks of its class cover it;
+    ``occupied(placed) -> float | None``: the splat's spread at the place (None: too few
+    Gaussians there; the callables None: not used)."""
     free_e, free_a = set(range(len(placed))), set(range(len(assets)))
     records: dict[int, dict] = {}
 
@@ -79,12 +106,25 @@ def compare(placed: list[Placed], assets, params: DesignParams, seen_views) -> t
     take(_step(placed, assets, free_e, free_a, False, near), "other_type")
     take(_step(placed, assets, free_e, free_a, True, lambda p: params.displaced_m, same_storey), "displaced")
     for i in sorted(free_e):
+        shown = mask_views(placed[i]) if mask_views is not None and params.mask_evidence_views > 0 else 0
+        if shown >= params.mask_evidence_views > 0:
+            records[i] = {"status": "installed", "mask_views": shown,
+                          "evidence": "the detector's masks show it; the register has no asset of it"}
+            continue
         n = seen_views(placed[i])
-        records[i] = {"status": "missing" if n >= params.seen_views else "not_seen", "seen_views": n}
+        records[i] = {"status": "missing" if n >= params.seen_views else "not_seen", "seen_views": n,
+                      "mask_views": shown}
+        if n >= params.seen_views and occupied is not None:
+            spread = occupied(placed[i])
+            records[i]["place_spread_m"] = None if spread is None else round(spread, 4)
+            if spread is None:
+                records[i]["status"] = "unverified"
+                records[i]["evidence"] = "too few Gaussians at the place to tell that it is bare"
+            elif spread >= params.occupied_std_m:
+                records[i]["status"] = "unverified"
+                records[i]["evidence"] = "the splat has something standing at the place; the detector did not say what"
     elements = [_element_record(p, records[i]) for i, p in enumerate(placed)]
-    extra = [{"asset_id": assets[j].id, "class": assets[j].label, "status": "not_in_design",
-              "storey": assets[j].storey, "room": assets[j].room,
-              "center": [round(float(v), 3) for v in assets[j].center]} for j in sorted(free_a)]
+    extra = [_asset_record(assets[j], assets, params) for j in sorted(free_a)]
     return elements, extra
 
 

@@ -2,9 +2,12 @@
 
 Per status (installed, displaced, other_type, missing, not_seen, not_in_design): precision =
 right / reported, recall = right / true. An element is right when its reported status is its
-true status (elements by GlobalId). An asset reported ``not_in_design`` is right when the
-association evaluation matched it to a true object the design left out (``extra_objects``);
-recall counts every left-out object. ``precision`` and ``recall`` pool the four deviations
+true status (elements by GlobalId). An asset reported ``not_in_design`` is right when it is of
+the class of a true object the design left out (``extra_objects``) and its centre lies within
+``EXTRA_MATCH_M`` of that object's (building frame; one asset per object), or, without the
+register, when the association evaluation matched it to such an object; recall counts every
+left-out object. Assets reported ``unconfirmed`` or ``duplicate`` and elements reported
+``unverified`` or ``not_checked`` count for no status (``unverified`` gives their number). ``precision`` and ``recall`` pool the four deviations
 (displaced, other_type, missing, not_in_design). ``not_seen_reported_missing`` counts true
 not_seen elements reported missing (the check must never claim an unseen place is empty),
 ``planted_not_seen_reported_missing`` those of the planted ``unseen`` elements (a true object
@@ -22,6 +25,7 @@ from splatscan.errors import FormatError
 RULE = __doc__.split("\n\n", 1)[1].strip()
 STATUSES = ("installed", "displaced", "other_type", "missing", "not_seen", "not_in_design")
 DEVIATIONS = ("displaced", "other_type", "missing", "not_in_design")
+EXTRA_MATCH_M = 0.75
 
 
 def find_design_check(out_root: Path) -> Path | None:
@@ -35,7 +39,22 @@ def _ratio(a: int, b: int) -> float | None:
     return round(a / b, 4) if b else None
 
 
-def score(check: dict, truth: dict, matches: list) -> dict:
+def _extra_right(check: dict, extra_centers: dict[int, tuple[str, list]]) -> int:
+    """Reported not_in_design assets that are a left-out object (class and place), one each."""
+    import numpy as np
+
+    pairs = sorted((float(np.linalg.norm(np.subtract(a["center"], c))), a["asset_id"], oid)
+                   for a in check["assets"] if a["status"] == "not_in_design"
+                   for oid, (label, c) in extra_centers.items() if label == a["class"])
+    used_a, used_o = set(), set()
+    for d, aid, oid in pairs:
+        if d <= EXTRA_MATCH_M and aid not in used_a and oid not in used_o:
+            used_a.add(aid)
+            used_o.add(oid)
+    return len(used_a)
+
+
+def score(check: dict, truth: dict, matches: list, extra_centers: dict | None = None) -> dict:
     true_of = {e["global_id"]: e["status"] for e in truth["elements"]}
     extra = {o["object_id"] for o in truth["extra_objects"]}
     object_of = {int(p): int(g) for g, p, _ in matches}  # asset id -> gt object id
@@ -54,15 +73,19 @@ def score(check: dict, truth: dict, matches: list) -> dict:
         wrong_missing = truth_status == "not_seen" and e["status"] == "missing"
         unseen_as_missing += wrong_missing
         planted_unseen_as_missing += wrong_missing and e["global_id"] in planted
-    for a in check["assets"]:
-        counts["not_in_design"]["reported"] += 1
-        counts["not_in_design"]["right"] += object_of.get(int(a["asset_id"])) in extra
+    reported = [a for a in check["assets"] if a["status"] == "not_in_design"]
+    counts["not_in_design"]["reported"] = len(reported)
+    if extra_centers is not None:
+        counts["not_in_design"]["right"] = _extra_right(check, extra_centers)
+    else:
+        counts["not_in_design"]["right"] = sum(object_of.get(int(a["asset_id"])) in extra for a in reported)
     per = {s: {**c, "precision": _ratio(c["right"], c["reported"]), "recall": _ratio(c["right"], c["true"])}
            for s, c in counts.items()}
     pooled = {k: sum(per[s][k] for s in DEVIATIONS) for k in ("right", "reported", "true")}
     return {"alignment": check["alignment"]["status"], "alignment_rms_m": check["alignment"].get("rms_m"),
             "precision": _ratio(pooled["right"], pooled["reported"]), "recall": _ratio(pooled["right"], pooled["true"]),
-            "per_status": per, "not_seen_reported_missing": unseen_as_missing,
+            "per_status": per, "unverified": sum(e["status"] == "unverified" for e in check["elements"]),
+            "not_seen_reported_missing": unseen_as_missing,
             "planted_not_seen_reported_missing": planted_unseen_as_missing, "conventions": RULE}
 
 
@@ -79,4 +102,20 @@ def design_metrics(scan_root: str | Path, out_root: str | Path, matches: list) -
         raise FormatError(truth_path, f"not readable ({exc})") from exc
     if truth.get("format") != TRUTH_FORMAT:
         raise FormatError(truth_path, f"format is {truth.get('format')!r}", field="format", expected=f"'{TRUTH_FORMAT}'")
-    return score(read_design_check(check_path), truth, matches)
+    return score(read_design_check(check_path), truth, matches, _extra_centers(scan_root, out_root, truth))
+
+
+def _extra_centers(scan_root: Path, out_root: Path, truth: dict) -> dict | None:
+    """{object id: (class, building-frame centre)} of the left-out objects; None without a register."""
+    from splatscan.register.model import has_register, read_register
+
+    if not has_register(out_root):
+        return None
+    frame = read_register(out_root).frame
+    objects = {o["id"]: o for o in json.loads((scan_root / "gt" / "objects.json").read_text())}
+    out = {}
+    for o in truth["extra_objects"]:
+        obj = objects.get(o["object_id"])
+        if obj is not None:
+            out[o["object_id"]] = (obj["label"], frame.to_building([obj["obox"]["center"]])[0].tolist())
+    return out

@@ -30,6 +30,15 @@ class DesignParams:
     """... and they are at least this share of the smaller of the design's and the scan's counts."""
     seen_views: int = 3
     """A place is seen when at least this many views look at it unobstructed and meet a surface there."""
+    mask_evidence_views: int = 2
+    """An element with no asset whose class the detector's masks (SCAN/masks) show at its place in
+    at least this many views is installed (the detector saw it; the register has no asset of it);
+    0: never."""
+    occupied_std_m: float = 0.01
+    """A seen place with no asset whose Gaussians' smallest principal spread is at least this
+    (not one flat wall, floor or ceiling) is ``unverified``, not ``missing``."""
+    min_confidence: float = 0.25
+    """Assets the codebook is less sure of are ``unconfirmed``, never ``not_in_design`` (as in the checks)."""
     max_view_range_m: float = 10.0
     """Views farther than this from a place do not count as having seen it."""
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 
 STYLE = {"installed": ("tab:green", "o"), "displaced": ("tab:orange", "s"), "other_type": ("tab:purple", "D"),
-         "missing": ("tab:red", "X"), "not_seen": ("tab:gray", "o"), "not_checked": ("black", "."),
+         "missing": ("tab:red", "X"), "not_seen": ("tab:gray", "o"), "unverified": ("gold", "P"), "not_checked": ("black", "."),
          "not_in_design": ("tab:blue", "^")}
 
 
@@ -44,7 +44,7 @@ def write_plans(out: Path, register, doc: dict) -> list[Path]:
             if asset is not None and e["status"] != "installed":
                 ax.plot([e["center"][0], asset.center[0]], [e["center"][1], asset.center[1]], color=colour, lw=1)
         for a in doc["assets"]:
-            if a.get("storey") == sid:
+            if a.get("storey") == sid and a["status"] == "not_in_design":
                 label = "not_in_design" if "not_in_design" not in shown else None
                 shown.add("not_in_design")
                 ax.scatter(a["center"][0], a["center"][1], c=STYLE["not_in_design"][0], marker="^", s=40,

@@ -18,13 +18,13 @@ import numpy as np
 
 from splatscan.design.align import align
 from splatscan.design.bcf import DEVIATIONS, write_bcf
-from splatscan.design.compare import STATUSES, Placed, compare
+from splatscan.design.compare import ASSET_STATUSES, STATUSES, Placed, compare
 from splatscan.design.mapping import check_rule_classes, load_rules
 from splatscan.design.output import BCF_NAME, FORMAT, write_csv, write_json
 from splatscan.design.params import DesignParams
 from splatscan.design.plan import write_plans
 from splatscan.design.reader import read_design
-from splatscan.design.visibility import Visibility, sample_points
+from splatscan.design.visibility import THIN_M, MaskEvidence, Occupancy, Visibility, sample_points
 from splatscan.errors import InputError
 from splatscan.progress import ProgressFn, no_progress
 
@@ -60,6 +60,8 @@ def _topics(doc: dict, register, alignment) -> list[dict]:
                        "title": f"{e['status'].replace('_', ' ')}: {what}", "description": detail[e["status"]],
                        "component": e["global_id"], "target": design_xyz(e["center"])})
     for a in doc["assets"]:
+        if a["status"] != "not_in_design":
+            continue
         topics.append({"key": f"asset/{a['asset_id']}", "status": "not_in_design",
                        "title": f"not in design: {a['class']} (asset {a['asset_id']})",
                        "description": f"a {a['class']} was found in {a.get('room') or 'no room'} that the design "
@@ -79,12 +81,26 @@ def _check(scan, register, design, params: DesignParams, progress: ProgressFn):
         reason = "the alignment is not trustworthy: " + "; ".join(alignment.reasons)
         return alignment, [_unchecked_record(e, reason) for e in checkable] + unchecked, [], None
     vis = Visibility(scan, params.max_view_range_m, params.seen_views)
+    evidence = MaskEvidence(scan, params.max_view_range_m)
 
     def seen(p: Placed) -> int:
-        pts = sample_points(p.center, p.element.size, p.yaw_deg)
-        return vis.seen_views(register.frame.to_world(pts), float(max(p.element.size)))
+        pts = register.frame.to_world(sample_points(p.center, p.element.size, p.yaw_deg))
+        normal = None
+        if p.element.size[1] < THIN_M:
+            a = np.radians(p.yaw_deg)
+            ends = register.frame.to_world(np.array([p.center, p.center + [-np.sin(a), np.cos(a), 0.0]]))
+            normal = (ends[1] - ends[0]) / np.linalg.norm(ends[1] - ends[0])
+        return vis.seen_views(pts, float(p.element.size[1]), normal)
 
-    elements, assets = compare(_placed(checkable, alignment), list(register.assets), params, seen)
+    def masks(p: Placed) -> int:
+        return evidence.views(p.element.scan_class, register.frame.to_world(np.asarray(p.center)[None])[0])
+
+    occupancy = Occupancy(scan, register.frame)
+
+    def occupied(p: Placed) -> float | None:
+        return occupancy.spread(p.center, p.element.size, p.yaw_deg)
+
+    elements, assets = compare(_placed(checkable, alignment), list(register.assets), params, seen, masks, occupied)
     return alignment, elements + unchecked, assets, vis.method
 
 
@@ -116,7 +132,8 @@ def run_design_check(scan_root: str | Path, result_dir: str | Path, design: str 
                       "ignored_by_ifc_class": dict(sorted(model.ignored.items())),
                       "map": Path(map_path).name if map_path else "default"},
            "params": params.to_dict(), "alignment": alignment.to_json(), "visibility": method,
-           "summary": {**{s: counts.get(s, 0) for s in (*STATUSES, "not_checked")}, "not_in_design": len(assets)},
+           "summary": {**{s: counts.get(s, 0) for s in (*STATUSES, "not_checked")},
+                       **{s: sum(a["status"] == s for a in assets) for s in ASSET_STATUSES}},
            "elements": elements, "assets": assets}
     out.mkdir(parents=True, exist_ok=True)
     paths = [write_json(out, doc), write_csv(out, doc), *write_plans(out, register, doc)]

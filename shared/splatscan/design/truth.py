@@ -6,7 +6,7 @@ architect's project origin would be), written by the register's IFC writer, with
 deviations:
 
 - ``missing``: an element of a class the scene has, at a place the capture saw (gt depth: at
-  least 3 views reach it) 1.5 m or more from every true object and 3.5 m from any of its class
+  least 3 views reach it) 1.0 m or more from every true object and 3.5 m from any of its class
   (farther than a displacement), where nothing was installed;
 - ``displaced``: a true object's element moved 1.2-2.5 m along its wall (its length axis),
   within its room and 1.2 m clear of other objects of its class;
@@ -30,7 +30,7 @@ from splatscan.errors import InputError
 TRUTH_FORMAT = "splatscan-design-deviations/1"
 KINDS = ("missing", "displaced", "other", "extra", "unseen")
 SEEN_VIEWS = 3
-CLEARANCE_M = 1.5
+CLEARANCE_M = 1.0
 SAME_CLASS_CLEARANCE_M = 3.5  # beyond the check's displaced_m: a missing element is not a displaced one
 MISSING_CLASSES = ("fire extinguisher", "fire alarm", "exit sign", "lamp", "door")
 
@@ -128,7 +128,7 @@ class _Planter:
         c = np.asarray(template["obox"]["center"], float)
         a = np.radians(template["obox"]["yaw_deg"])
         along = np.array([np.cos(a), np.sin(a), 0.0])
-        for k in range(80):
+        for k in range(200):
             if want_seen and k % 2:  # on a wall of the template's room, at the template's height
                 p = self.wall_point(template)
                 if p is None:

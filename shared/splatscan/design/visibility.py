@@ -4,9 +4,9 @@ A designed element with no asset is ``missing`` only when the capture looked at 
 otherwise it is ``not_seen``. A view has seen a place when one of the place's sample points
 (the box centre and six points halfway to its faces) projects inside the view's image
 (``Camera.project``), in front of it and within ``max_view_range_m``, and the line of sight to
-it is clear up to the place (a ball of half the element's largest size plus 0.2 m around the
-point, so a grazing line of sight along the wall the element hangs on is not blocked by that
-wall) while a surface lies at or behind it:
+it is clear up to the place (half the element's thickness plus 0.15 m before the point, more at
+a slant to the wall a thin element hangs on, at most 0.8 m; a view grazing that wall at under
+17 degrees does not count) while a surface lies at or behind it:
 
 - with the scan's ``depth/<view>.npy`` (FORMATS.md median depth): the depth at that pixel is
   no nearer than the point less a margin (``depth`` in the record);
@@ -14,7 +14,8 @@ wall) while a surface lies at or behind it:
   camera to just before the point, and some lie within 1.5 m beyond it along the same ray (the
   reconstruction has the surface behind the place: a room the capture never entered has none).
 
-The place is seen with at least ``seen_views`` such views."""
+The place is seen with at least ``seen_views`` such views. ``MaskEvidence`` counts the views
+whose detector masks of the element's class cover its place."""
 
 from __future__ import annotations
 
@@ -27,6 +28,10 @@ CROWD = 3  # Gaussians within RADIUS_M that block a line of sight (a lone floate
 BEHIND_M = 1.5
 MIN_OPACITY = 0.3
 MAX_VIEWS_TRIED = 48
+MIN_INCIDENCE = 0.3  # a line of sight under ~17 degrees off the wall a thin element hangs on grazes it
+MAX_REACH_M = 0.8
+MIN_HALF_M = 0.15
+THIN_M = 0.3  # an element thinner than this (its box width) hangs on a wall
 
 
 def sample_points(center, size, yaw_deg) -> np.ndarray:
@@ -36,6 +41,86 @@ def sample_points(center, size, yaw_deg) -> np.ndarray:
     axes = np.array([[np.cos(a), np.sin(a), 0.0], [-np.sin(a), np.cos(a), 0.0], [0.0, 0.0, 1.0]])
     pts = [c] + [c + sign * 0.25 * s * ax for s, ax in zip(size, axes) for sign in (-1, 1)]
     return np.array(pts)
+
+
+def place_reach(origin: np.ndarray, point: np.ndarray, thickness: float, normal: np.ndarray | None) -> float | None:
+    """How far before the point a line of sight may meet surfaces of the place itself (its own
+    body, or the wall a thin element hangs on); None: the view grazes that wall (under
+    ``MIN_INCIDENCE`` off it) and does not count."""
+    base = 0.5 * thickness + 0.15
+    if normal is None:
+        return max(MARGIN_M, base)
+    ray = point - origin
+    incidence = abs(float(ray @ normal)) / max(float(np.linalg.norm(ray)), 1e-9)
+    if incidence < MIN_INCIDENCE:
+        return None
+    return max(MARGIN_M, min(MAX_REACH_M, base / incidence))
+
+
+class Occupancy:
+    """Is something standing at a seen place? The opaque Gaussians inside the element's box
+    (its length and height shrunk to 80 % but at least 0.3 m, its width grown by 0.15 m on each
+    side, so the wall or ceiling it hangs on is inside) are one flat surface where nothing is installed: a bare wall, floor
+    or ceiling has a smallest principal spread of a few millimetres; an object on it has the
+    spread of its own body (1-10 cm). Occupied: at least ``MIN_POINTS`` Gaussians there whose
+    smallest principal standard deviation is at least ``OCCUPIED_STD_M``."""
+
+    MIN_POINTS = 20  # fewer: the splat cannot tell the place is bare
+    OCCUPIED_STD_M = 0.01
+
+    def __init__(self, scan, frame):
+        self.scan, self.frame = scan, frame
+        self._tree = None
+
+    def _points(self):
+        if self._tree is None:
+            from scipy.spatial import cKDTree
+
+            g = self.scan.gaussians()
+            self._pts = self.frame.to_building(np.asarray(g.means, np.float64)[g.opacities >= MIN_OPACITY])
+            self._tree = cKDTree(self._pts)
+        return self._tree, self._pts
+
+    def spread(self, center, size, yaw_deg) -> float | None:
+        """The smallest principal std (metres) of the Gaussians at the place; None: too few."""
+        tree, pts = self._points()
+        c = np.asarray(center, np.float64)
+        length, width, height = size
+        q = pts[tree.query_ball_point(c, 0.5 * float(np.linalg.norm(size)) + 0.2)] - c
+        a = np.radians(yaw_deg)
+        pu = q[:, :2] @ [np.cos(a), np.sin(a)]
+        pv = q[:, :2] @ [-np.sin(a), np.cos(a)]
+        inside = ((np.abs(pu) < max(0.4 * length, MIN_HALF_M)) & (np.abs(pv) < 0.5 * width + 0.15)
+                  & (np.abs(q[:, 2]) < max(0.4 * height, MIN_HALF_M)))
+        q = q[inside]
+        if len(q) < self.MIN_POINTS:
+            return None
+        return float(np.sqrt(max(np.linalg.eigvalsh(np.cov(q.T))[0], 0.0)))
+
+
+class MaskEvidence:
+    """Views whose detector masks (SCAN/masks) of a class cover a place: the detector saw a
+    thing of that class there even though no register asset came of it."""
+
+    def __init__(self, scan, max_range_m: float):
+        self.scan = scan
+        self.max_range = max_range_m
+        self._masks: dict[str, list] = {}
+
+    def _of(self, view: str) -> list:
+        if view not in self._masks:
+            self._masks[view] = self.scan.read_masks(view).masks if self.scan.has_masks(view) else []
+        return self._masks[view]
+
+    def views(self, label: str, point_world: np.ndarray) -> int:
+        n = 0
+        for cam in self.scan.cameras.values():
+            (u, v), z = (a[0] for a in cam.project(point_world[None]))
+            if not (np.isfinite(u) and 0 <= u < cam.width and 0 <= v < cam.height and 0.2 < z < self.max_range):
+                continue
+            n += any(m.label == label and m.bbox[0] <= u <= m.bbox[0] + m.bbox[2]
+                     and m.bbox[1] <= v <= m.bbox[1] + m.bbox[3] for m in self._of(cam.name))
+        return n
 
 
 class Visibility:
@@ -80,10 +165,10 @@ class Visibility:
         behind = pt + unit * np.arange(-reach, BEHIND_M, STEP_M)[:, None]
         return bool((self.tree().query_ball_point(behind, RADIUS_M, return_length=True) >= CROWD).any())
 
-    def seen_views(self, points_world: np.ndarray, size: float = 0.0) -> int:
-        """How many views saw any of ``points_world`` [K, 3] of a place ``size`` metres across
-        (stops counting at ``need``)."""
-        reach = max(MARGIN_M, 0.5 * size + 0.2)
+    def seen_views(self, points_world: np.ndarray, thickness: float = 0.0, normal: np.ndarray | None = None) -> int:
+        """How many views saw any of ``points_world`` [K, 3] (stops counting at ``need``).
+        ``thickness``: the place's depth along ``normal`` (the world direction off the wall a
+        thin element hangs on; None for a free-standing one)."""
         tried = []
         for cam in self.cameras:
             inside = self._in_view(cam, points_world)
@@ -93,6 +178,9 @@ class Visibility:
         step = max(1, len(tried) // MAX_VIEWS_TRIED)
         seen = 0
         for _, cam, pts in tried[::step]:
+            reach = place_reach(cam.center, points_world[0], thickness, normal)
+            if reach is None:
+                continue
             if self.method == "depth":
                 ok = any(self._seen_by_depth(cam, p) for p in pts)
             else:
