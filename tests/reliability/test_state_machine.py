@@ -476,3 +476,55 @@ def test_a_presigned_uploads_checksum_is_checked_by_ingestion(api, auth, importe
         with app.state.sessions() as s:
             scan = s.get(Scan, imported)
             assert scan.video_verified and scan.video_sha256 == hashlib.sha256(body).hexdigest()
+
+
+# -- deleting a scan -------------------------------------------------------------------------
+
+def test_a_job_started_while_the_scan_is_deleted_is_refused(api, auth, imported, monkeypatch):
+    """The DELETE holds the scan's row until the scan is gone: a job submitted meanwhile waits
+    and is then not found (before: both succeeded, and the job vanished under its worker)."""
+    client, app = api
+    real = app.state.storage.delete_prefix
+    deleting = threading.Event()
+
+    def slow_delete(prefix):
+        deleting.set()
+        time.sleep(1.0)
+        return real(prefix)
+
+    monkeypatch.setattr(app.state.storage, "delete_prefix", slow_delete)
+    answers = {}
+    t = threading.Thread(target=lambda: answers.setdefault("delete", client.delete(f"/v1/scans/{imported}",
+                                                                                   headers=auth)))
+    t.start()
+    assert deleting.wait(30)
+    r = client.post(f"/v1/scans/{imported}/jobs", json={"to_stage": "codebook"}, headers=auth)
+    t.join(60)
+    assert answers["delete"].status_code == 204, answers["delete"].text
+    assert r.status_code == 404 and r.headers["content-type"].startswith("application/problem+json"), r.text
+    assert app.state.enqueuer.sent == []
+    with app.state.sessions() as s:
+        assert s.scalars(select(Job).where(Job.scan_id == imported)).all() == []
+
+
+def test_a_deleted_scans_local_copy_is_removed(api, auth, imported, settings, tmp_path):
+    """The API's DELETE removes the copy in its own work folder (``splatscan serve``'s worker
+    shares it); a worker elsewhere removes its copy after its next stage."""
+    from splatscan.infra.layout import local_scan_dir
+    from splatscan.infra.worker import prune_deleted_scans
+
+    client, app = api
+    job_id = _submit(client, auth, imported)
+    assert process_stage(_ctx(app, settings), job_id, "codebook", f"{job_id}-codebook") is None
+    copy = local_scan_dir(settings.work_dir, imported)
+    assert any(copy.rglob("*.ply"))  # the worker's copy of the scan
+    assert client.delete(f"/v1/scans/{imported}", headers=auth).status_code == 204
+    assert not copy.exists()
+
+    elsewhere = tmp_path / "other-worker"
+    other = import_fabricated(client, auth, tmp_path / "other", "other")
+    for sid in (imported, other):
+        (local_scan_dir(elsewhere, sid) / "scan").mkdir(parents=True)
+    ctx = WorkerContext(app.state.sessions, app.state.storage, elsewhere)
+    assert prune_deleted_scans(ctx) == [imported]
+    assert not local_scan_dir(elsewhere, imported).exists() and local_scan_dir(elsewhere, other).exists()

@@ -93,6 +93,8 @@ def start_comparison(scan: ScanDep, body: ComparisonCreate, session: SessionDep,
     unknown = sorted(set(body.params) - names)
     if unknown:
         raise HTTPException(422, f"params: unknown {unknown}; known are {sorted(names)}")
+    if not job_ops.lock_scan(session, scan.id):  # a DELETE of the scan holds it until the scan is gone
+        raise HTTPException(404, f"scan {scan.id} not found")
     active = job_ops.active_job(session, scan.id)
     if active is not None:
         raise HTTPException(409, f"job {active.id} is still {active.status} on this scan; cancel it or wait")

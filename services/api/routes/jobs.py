@@ -32,6 +32,8 @@ def start_job(scan: ScanDep, body: schemas.JobCreate, session: SessionDep, enque
 
 
 def _start_job(scan, body: schemas.JobCreate, session, enqueuer, settings) -> Job:
+    if not job_ops.lock_scan(session, scan.id):  # a DELETE of the scan holds it until the scan is gone
+        raise HTTPException(404, f"scan {scan.id} not found")
     active = job_ops.active_job(session, scan.id)
     if active is not None:
         raise HTTPException(409, f"job {active.id} is still {active.status} on this scan; cancel it or wait")

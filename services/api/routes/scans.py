@@ -17,11 +17,12 @@ from sqlalchemy import func, select
 from services.api import pages, schemas
 from services.api.deps import CurrentOrg, ScanDep, SessionDep, SettingsDep, StorageDep
 from services.api.idempotency import Idempotent, KeyHeader
-from splatscan.infra.jobs import active_job
+from splatscan.infra.jobs import active_job, lock_scan
 from splatscan.infra.keys import announce_inventory_change
 from services.api.uploads import check_checksum, extract_archive, receive_to_file, remove
 from splatscan.errors import SplatScanError
 from splatscan.infra import layout, scanstore
+from splatscan.infra.layout import local_scan_dir
 from splatscan.infra.db import Job, Scan
 from splatscan.scene.gaussians import validate_ply
 from splatscan.scene.scandir import SCAN_FORMAT, ScanDir
@@ -65,17 +66,26 @@ def get_scan(scan: ScanDep) -> Scan:
                summary="Delete the scan: its files, results and inventories in the store, then its rows "
                        "(refused while a job runs on it)")
 async def delete_scan(scan: ScanDep, session: SessionDep, storage: StorageDep, request: Request) -> Response:
-    _no_active_job(session, scan)
     scan_id = scan.id
-    _end_transaction(session)
-    # the objects first: a failure half-way leaves the scan listed, and DELETE can be sent again
-    await run_in_threadpool(storage.delete_prefix, layout.scan_root(scan_id))
-    await run_in_threadpool(_delete_rows, session, scan_id)
+    await run_in_threadpool(_delete_scan, session, storage, scan, Path(request.app.state.settings.work_dir))
     request.app.state.scan_cache.clear()  # its ownership entry
     request.app.state.inventory_cache.drop_scan(scan_id)
     await run_in_threadpool(announce_inventory_change, request.app.state.settings.broker_url,
                             request.app.state.settings.queue_prefix, scan_id)  # the other API processes
     return Response(status_code=status.HTTP_204_NO_CONTENT)
+
+
+def _delete_scan(session, storage, scan: Scan, work_dir: Path) -> None:
+    """Under the scan's row lock, held to the end (a job started meanwhile waits and then finds
+    no scan, instead of being deleted under its worker): no active job, then the objects (a
+    failure half-way leaves the scan listed, and DELETE can be sent again), then the rows;
+    then the local copy a worker sharing this server's work folder (``splatscan serve``) made."""
+    if not lock_scan(session, scan.id):
+        raise HTTPException(404, f"scan {scan.id} not found")
+    _no_active_job(session, scan)
+    storage.delete_prefix(layout.scan_root(scan.id))
+    _delete_rows(session, scan.id)
+    shutil.rmtree(local_scan_dir(work_dir, scan.id), ignore_errors=True)
 
 
 def _delete_rows(session, scan_id: str) -> None:

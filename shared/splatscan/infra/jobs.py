@@ -84,6 +84,14 @@ def lock_job(session: Session, job_id: str) -> None:
                     .execution_options(synchronize_session=False))
 
 
+def lock_scan(session: Session, scan_id: str) -> bool:
+    """Take the scan's row lock (as ``lock_job`` does for a job) so that starting a job and
+    deleting the scan exclude each other; False when the scan no longer exists."""
+    done = session.execute(update(Scan).where(Scan.id == scan_id).values(name=Scan.name)
+                           .execution_options(synchronize_session=False))
+    return done.rowcount == 1
+
+
 def cancel_job(session: Session, job: Job) -> list[str]:
     """Mark the job and its unfinished stages cancelled; returns the task ids of the stages
     that may still be queued or running. A running stage's guard sees the cancel within a

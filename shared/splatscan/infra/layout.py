@@ -38,3 +38,10 @@ RESULT_EXPORTS = "exports"  # under a result prefix: the API's built exports (ne
 def export_prefix(scan_id: str, job_id: str) -> str:
     """Where the API keeps the register exports it built for job ``job_id``'s result."""
     return f"{result_prefix(scan_id, job_id)}/{RESULT_EXPORTS}"
+
+
+def local_scan_dir(work_dir, scan_id: str):
+    """A worker's local copy of a scan and its results, under its work folder (a cache)."""
+    from pathlib import Path
+
+    return Path(work_dir) / "scans" / scan_id

@@ -198,8 +198,25 @@ def _begin(ctx: WorkerContext, job_id: str, stage: str, task_id: str | None) -> 
 
 
 def _local_dirs(ctx: WorkerContext, scan_id: str, job_id: str) -> tuple[Path, Path]:
-    base = Path(ctx.work_dir) / "scans" / scan_id
+    base = layout.local_scan_dir(ctx.work_dir, scan_id)
     return base / "scan", base / "results" / job_id
+
+
+def prune_deleted_scans(ctx: WorkerContext) -> list[str]:
+    """Remove the local copies of scans that no longer exist (DELETE /v1/scans/{id} reaches
+    only the store and the database; a worker on another machine keeps its cache until now).
+    Best effort; returns the scan ids removed."""
+    root = Path(ctx.work_dir) / "scans"
+    local = [p.name for p in root.iterdir() if p.is_dir()] if root.is_dir() else []
+    if not local:
+        return []
+    with ctx.sessions() as s:
+        alive = set(s.scalars(select(Scan.id).where(Scan.id.in_(local))))
+    gone = [sid for sid in local if sid not in alive]
+    for sid in gone:
+        shutil.rmtree(root / sid, ignore_errors=True)
+        log.info("removed the local copy of deleted scan %s", sid)
+    return gone
 
 
 def _snapshot(root: Path) -> dict[str, tuple[int, int]]:
@@ -523,6 +540,8 @@ def process_stage(ctx: WorkerContext, job_id: str, stage: str, task_id: str | No
     try:
         with ctx.sessions() as s:
             scan = s.get(Scan, begun.scan_id)
+            if scan is None:  # deleted since the stage was taken (its job with it): nothing to run or record
+                raise JobCancelled("the scan was deleted")
             job_params.check_in_worker(s, scan, stage, begun.params)  # the job's params are not trusted either
         scan_root, out_root = _local_dirs(ctx, begun.scan_id, job_id)
         source = _fetch_inputs(ctx, scan, begun, stage, scan_root, out_root)
@@ -556,6 +575,10 @@ def process_stage(ctx: WorkerContext, job_id: str, stage: str, task_id: str | No
         return _finish(ctx, job_id, stage, begun, status="failed", error=message)
     finally:
         guard.stop()
+        try:
+            prune_deleted_scans(ctx)
+        except Exception as exc:  # a cache: never worth failing a stage over
+            log.warning("could not prune local copies of deleted scans: %s", exc)
 
 
 def _next_if_done(ctx: WorkerContext, job_id: str, stage: str) -> str | None:
