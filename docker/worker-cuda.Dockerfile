@@ -11,7 +11,7 @@ ENV DEBIAN_FRONTEND=noninteractive PYTHONDONTWRITEBYTECODE=1 PYTHONUNBUFFERED=1 
 RUN apt-get update && apt-get install -y --no-install-recommends software-properties-common \
     && add-apt-repository ppa:deadsnakes/ppa && apt-get update \
     && apt-get install -y --no-install-recommends python3.11 python3.11-dev python3.11-venv \
-       libgl1 libglib2.0-0 git build-essential \
+       libgl1 libglib2.0-0 libegl1 libusb-1.0-0 libudev1 git build-essential \
     && rm -rf /var/lib/apt/lists/* \
     && python3.11 -m venv /opt/venv \
     && useradd --create-home splatscan \

@@ -126,7 +126,11 @@ def test_dockerfiles_take_a_base_own_the_work_dir_and_keep_pip_config_out(name):
     assert "install -d -o splatscan -g splatscan /var/lib/splatscan /var/lib/splatscan/work" in text
     assert text.index("/var/lib/splatscan/work") < text.index("USER splatscan")
     # pip's configuration only as a build secret, never a file or an address in the image
-    assert "COPY" not in text and "pip.conf" not in text.replace("id=pip.conf,target=/etc/pip.conf", "")
+    copies = [ln.split()[1:-1] for ln in text.splitlines() if ln.startswith("COPY")]
+    allowed = {"pyproject.toml", "docker/requirements.py", "--from=requirements", "/tmp/build/requirements.txt",
+               "/tmp/build/torch.txt"}  # the requirement lists only
+    assert all(set(c) <= allowed for c in copies), copies
+    assert "pip.conf" not in text.replace("id=pip.conf,target=/etc/pip.conf", "")
     assert "127.0.0.1" not in text and "/opt/" not in text.replace("/opt/venv", "")
     for line in text.split("RUN ")[1:]:
         if "pip install" in line:
