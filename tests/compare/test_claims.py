@@ -227,3 +227,31 @@ def test_a_piece_of_an_asset_a_move_carries_follows_the_move():
     assert got[(None, 12)]["follows"] == {"side": "new", "id": 11, "reason": "piece_of"}
     assert got[(None, 12)]["class"] == "moved" and got[(None, 12)]["displacement_m"] == got[(1, 10)]["displacement_m"]
     assert root_record(record_index(recs), got[(None, 12)]) is got[(1, 10)]
+
+
+def test_follows_names_the_stable_id_of_the_followed_record():
+    """In changes.json a follower names its host by stable id and reason; part_of repeats the id.
+    A carried asset whose carrier the splats put back at its place is a change of its own."""
+    from splatscan.compare.run import _give_ids, _settle_followers
+
+    base = [_asset(1, "door", (0, 0, 0), (1, 0.2, 2))]
+    new = [_asset(10, "door", (3, 0, 0), (4, 0.2, 2)), _asset(11, "window", (3.2, 0, 0.5), (3.8, 0.2, 1.5)),
+           _asset(12, "window", (3.3, 0, 1.5), (3.7, 0.2, 1.7))]
+    recs = match_assets(base, new, CompareParams(), {1: False}, {10: False, 11: False, 12: False})
+    _settle_followers(recs)
+    ids: dict[str, int] = {}
+    _give_ids(recs, {"objects": [{"id": 1}]}, ids)
+    got = {r["new_id"]: r for r in recs}
+    assert ids == {"10": 1, "11": got[11]["asset_id"], "12": got[12]["asset_id"]}
+    assert got[10]["follows"] is None and got[10]["part_of"] is None
+    assert got[11]["follows"] == {"asset_id": 1, "reason": "carried"} and got[11]["part_of"] == 1
+    assert got[12]["follows"] == {"asset_id": got[11]["asset_id"], "reason": "piece_of"}
+    assert {r["class"] for r in recs} == {"moved"}
+    # the splats undo the door's move (verify made its record unchanged): the window is added,
+    # and its piece follows it there
+    recs = match_assets(base, new, CompareParams(), {1: False}, {10: False, 11: False, 12: False})
+    next(r for r in recs if r["new_id"] == 10)["class"] = "unchanged"
+    _settle_followers(recs)
+    got = {r["new_id"]: r for r in recs}
+    assert got[11]["class"] == "added" and got[11]["follows"] is None
+    assert got[12]["class"] == "added" and got[12]["follows"]["reason"] == "piece_of"
