@@ -8,7 +8,7 @@
   stream themselves, so FastAPI sees no body parameter): a client generator then has a
   ``body`` argument to give them.
 
-``install(app)`` replaces ``app.openapi``."""
+``install(app)`` replaces ``app.openapi`` (and serves the docs pages offline: ``docs_pages``)."""
 
 from __future__ import annotations
 
@@ -17,6 +17,7 @@ import json
 from fastapi import FastAPI
 from fastapi.openapi.utils import get_openapi
 
+from services.api import docs_pages
 from services.api.problems import MEDIA_TYPE
 from services.api.schemas import Problem
 
@@ -92,3 +93,4 @@ def install(app: FastAPI) -> None:
         return app.openapi_schema
 
     app.openapi = openapi
+    docs_pages.install(app)  # /docs and /redoc with their assets served from the package, not a CDN
