@@ -30,10 +30,12 @@ def test_steps_and_asset_statuses():
               _asset(4, "window", (15, 0, 1.5)), _asset(5, "window", (15.2, 0, 1.5), 0.5),
               _asset(6, "television", (17, 0, 1.5), 0.1)]
     seen = {"gone": 3, "dark": 0, "stuff": 3}
-    masks = {"masked": 2}
+    masks = {"masked": 2, "dark": 5}  # masks over a place no view saw unobstructed do not count
     spread = {"gone": 0.001, "stuff": 0.05}  # a flat wall where "gone" was designed; something at "stuff"
-    els, extra = compare(placed, assets, DesignParams(), lambda p: seen[p.element.global_id],
-                         lambda p: masks.get(p.element.global_id, 0), lambda p: spread.get(p.element.global_id))
+    seen["masked"] = 4
+    views = lambda p, need=None: [f"v{k}" for k in range(seen[p.element.global_id])]  # noqa: E731
+    els, extra = compare(placed, assets, DesignParams(), views, lambda p, v: masks.get(p.element.global_id, 0),
+                         lambda p: spread.get(p.element.global_id))
     by = {e["global_id"]: e for e in els}
     assert {k: v["status"] for k, v in by.items()} == {"inst": "installed", "other": "other_type", "moved": "displaced",
                                                        "masked": "installed", "gone": "missing", "dark": "not_seen",

@@ -8,10 +8,11 @@ elements and assets the earlier steps left:
 2. ``other_type``: an asset of another class within the same distance (the record names it);
 3. ``displaced``: an asset of the element's class within ``displaced_m`` and 1.5 m of height
    (the same storey); the distance is given;
-4. no asset, but the detector's masks of the element's class cover its place in at least
-   ``mask_evidence_views`` views: ``installed`` with no ``asset_id`` (``evidence`` says so: the
-   detector saw it, the register has no asset of it);
-5. otherwise, when the capture saw the place (``visibility``): ``unverified`` when the splat
+4. no asset, the capture saw the place (``visibility``) and the detector's masks of the
+   element's class cover it in at least ``mask_evidence_views`` of the views that saw it:
+   ``installed`` with no ``asset_id`` (``evidence`` says so: the detector saw it, the register
+   has no asset of it);
+5. otherwise, when the capture saw the place: ``unverified`` when the splat
    has something standing there (``visibility.Occupancy``: not one flat surface; the detector
    did not say what it is) or too few Gaussians there to tell, else ``missing``; when it did not
    see it: ``not_seen``.
@@ -29,6 +30,7 @@ import numpy as np
 from splatscan.design.params import DesignParams
 
 STOREY_HEIGHT_GAP_M = 1.5
+MASK_EVIDENCE_VIEWS_TRIED = 24  # views that saw a place, looked at for the detector's masks
 STATUSES = ("installed", "displaced", "other_type", "missing", "not_seen", "unverified")
 ASSET_STATUSES = ("not_in_design", "unconfirmed", "duplicate")
 
@@ -84,8 +86,9 @@ def _asset_record(asset, assets, params: DesignParams) -> dict:
 
 def compare(placed: list[Placed], assets, params: DesignParams, seen_views, mask_views=None,
             occupied=None) -> tuple[list[dict], list[dict]]:
-    """(element records, asset records). ``seen_views(placed) -> int``: views that saw its place;
-    ``mask_views(placed) -> int``: views whose detector masks of its class cover it;
+    """(element records, asset records). ``seen_views(placed, need) -> [view]``: views that saw
+    its place (at most ``need``; None: enough to tell); ``mask_views(placed, views) -> int``: of
+    those views, the ones whose detector masks of its class cover it;
     ``occupied(placed) -> float | None``: the splat's spread at the place (None: too few
     Gaussians there; the callables None: not used)."""
     free_e, free_a = set(range(len(placed))), set(range(len(assets)))
@@ -106,26 +109,32 @@ def compare(placed: list[Placed], assets, params: DesignParams, seen_views, mask
     take(_step(placed, assets, free_e, free_a, False, near), "other_type")
     take(_step(placed, assets, free_e, free_a, True, lambda p: params.displaced_m, same_storey), "displaced")
     for i in sorted(free_e):
-        shown = mask_views(placed[i]) if mask_views is not None and params.mask_evidence_views > 0 else 0
-        if shown >= params.mask_evidence_views > 0:
-            records[i] = {"status": "installed", "mask_views": shown,
-                          "evidence": "the detector's masks show it; the register has no asset of it"}
-            continue
-        n = seen_views(placed[i])
-        records[i] = {"status": "missing" if n >= params.seen_views else "not_seen", "seen_views": n,
-                      "mask_views": shown}
-        if n >= params.seen_views and occupied is not None:
-            spread = occupied(placed[i])
-            records[i]["place_spread_m"] = None if spread is None else round(spread, 4)
-            if spread is None:
-                records[i]["status"] = "unverified"
-                records[i]["evidence"] = "too few Gaussians at the place to tell that it is bare"
-            elif spread >= params.occupied_std_m:
-                records[i]["status"] = "unverified"
-                records[i]["evidence"] = "the splat has something standing at the place; the detector did not say what"
+        records[i] = _no_asset(placed[i], params, seen_views, mask_views, occupied)
     elements = [_element_record(p, records[i]) for i, p in enumerate(placed)]
     extra = [_asset_record(assets[j], assets, params) for j in sorted(free_a)]
     return elements, extra
+
+
+def _no_asset(p: Placed, params: DesignParams, seen_views, mask_views, occupied) -> dict:
+    """Steps 4 and 5 for an element no asset explains."""
+    views = seen_views(p, MASK_EVIDENCE_VIEWS_TRIED if mask_views is not None else None)
+    n = min(len(views), params.seen_views)
+    if n < params.seen_views:
+        return {"status": "not_seen", "seen_views": n}
+    shown = mask_views(p, views) if mask_views is not None and params.mask_evidence_views > 0 else 0
+    if shown >= params.mask_evidence_views > 0:
+        return {"status": "installed", "seen_views": n, "mask_views": shown,
+                "evidence": "the detector's masks show it; the register has no asset of it"}
+    record = {"status": "missing", "seen_views": n, "mask_views": shown}
+    if occupied is not None:
+        spread = occupied(p)
+        record["place_spread_m"] = None if spread is None else round(spread, 4)
+        if spread is None:
+            record["status"], record["evidence"] = "unverified", "too few Gaussians at the place to tell that it is bare"
+        elif spread >= params.occupied_std_m:
+            record["status"] = "unverified"
+            record["evidence"] = "the splat has something standing at the place; the detector did not say what"
+    return record
 
 
 def _element_record(p: Placed, result: dict) -> dict:

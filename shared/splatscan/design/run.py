@@ -83,17 +83,17 @@ def _check(scan, register, design, params: DesignParams, progress: ProgressFn):
     vis = Visibility(scan, params.max_view_range_m, params.seen_views)
     evidence = MaskEvidence(scan, params.max_view_range_m)
 
-    def seen(p: Placed) -> int:
+    def seen(p: Placed, need: int | None = None) -> list[str]:
         pts = register.frame.to_world(sample_points(p.center, p.element.size, p.yaw_deg))
         normal = None
         if p.element.size[1] < THIN_M:
             a = np.radians(p.yaw_deg)
             ends = register.frame.to_world(np.array([p.center, p.center + [-np.sin(a), np.cos(a), 0.0]]))
             normal = (ends[1] - ends[0]) / np.linalg.norm(ends[1] - ends[0])
-        return vis.seen_views(pts, float(p.element.size[1]), normal)
+        return vis.seen_views(pts, float(p.element.size[1]), normal, need)
 
-    def masks(p: Placed) -> int:
-        return evidence.views(p.element.scan_class, register.frame.to_world(np.asarray(p.center)[None])[0])
+    def masks(p: Placed, views: list[str]) -> int:
+        return evidence.views(p.element.scan_class, register.frame.to_world(np.asarray(p.center)[None])[0], views)
 
     occupancy = Occupancy(scan, register.frame)
 

@@ -14,8 +14,8 @@ a slant to the wall a thin element hangs on, at most 0.8 m; a view grazing that 
   camera to just before the point, and some lie within 1.5 m beyond it along the same ray (the
   reconstruction has the surface behind the place: a room the capture never entered has none).
 
-The place is seen with at least ``seen_views`` such views. ``MaskEvidence`` counts the views
-whose detector masks of the element's class cover its place."""
+The place is seen with at least ``seen_views`` such views. ``MaskEvidence`` counts, among the
+views that saw the place, those whose detector masks of the element's class cover it."""
 
 from __future__ import annotations
 
@@ -112,9 +112,10 @@ class MaskEvidence:
             self._masks[view] = self.scan.read_masks(view).masks if self.scan.has_masks(view) else []
         return self._masks[view]
 
-    def views(self, label: str, point_world: np.ndarray) -> int:
+    def views(self, label: str, point_world: np.ndarray, views: list[str]) -> int:
+        """How many of ``views`` (those that saw the place) have such a mask over it."""
         n = 0
-        for cam in self.scan.cameras.values():
+        for cam in (self.scan.cameras[v] for v in views):
             (u, v), z = (a[0] for a in cam.project(point_world[None]))
             if not (np.isfinite(u) and 0 <= u < cam.width and 0 <= v < cam.height and 0.2 < z < self.max_range):
                 continue
@@ -165,8 +166,10 @@ class Visibility:
         behind = pt + unit * np.arange(-reach, BEHIND_M, STEP_M)[:, None]
         return bool((self.tree().query_ball_point(behind, RADIUS_M, return_length=True) >= CROWD).any())
 
-    def seen_views(self, points_world: np.ndarray, thickness: float = 0.0, normal: np.ndarray | None = None) -> int:
-        """How many views saw any of ``points_world`` [K, 3] (stops counting at ``need``).
+    def seen_views(self, points_world: np.ndarray, thickness: float = 0.0, normal: np.ndarray | None = None,
+                   need: int | None = None) -> list[str]:
+        """The views that saw any of ``points_world`` [K, 3] (at most ``need``, default the
+        ``need_views`` of the constructor).
         ``thickness``: the place's depth along ``normal`` (the world direction off the wall a
         thin element hangs on; None for a free-standing one)."""
         tried = []
@@ -176,7 +179,8 @@ class Visibility:
                 tried.append((float(np.linalg.norm(cam.center - points_world[0])), cam, points_world[inside]))
         tried.sort(key=lambda t: t[0])
         step = max(1, len(tried) // MAX_VIEWS_TRIED)
-        seen = 0
+        need = self.need if need is None else need
+        seen: list[str] = []
         for _, cam, pts in tried[::step]:
             reach = place_reach(cam.center, points_world[0], thickness, normal)
             if reach is None:
@@ -185,7 +189,8 @@ class Visibility:
                 ok = any(self._seen_by_depth(cam, p) for p in pts)
             else:
                 ok = any(self._seen_by_rays(cam.center, p, reach) for p in pts)
-            seen += ok
-            if seen >= self.need:
+            if ok:
+                seen.append(cam.name)
+            if len(seen) >= need:
                 break
         return seen
