@@ -81,11 +81,13 @@ def _volume(s: Subject) -> float:
 
 
 STRAY_SHARE = 0.5  # a box under this share of its class's smallest length or height is a piece
+SMALL_UNITS = ("fire extinguisher", "fire alarm", "exit sign")  # a door seen in part is still a door
 
 
 def stray_problem(s: Subject, subjects: list[Subject]) -> str | None:
     """Why ``s`` is a stray piece rather than a unit (None when it is not), for the classes of
-    ``SHAPES``: a box under half the size of any of its class (a part the codebook split off),
+    ``SHAPES``: a box under half the size of any of its class (a part the codebook split off;
+    for the small wall-mounted units only: a door seen in part, its lower half hidden, is a door),
     or one lying mostly inside the box of a larger asset of its class shaped like one (a piece
     or a second detection of that one). A box only somewhat off its class's shape is a unit seen in part or merged:
     ``shape_problem``, judged ``cannot_decide`` by each rule."""
@@ -93,7 +95,7 @@ def stray_problem(s: Subject, subjects: list[Subject]) -> str | None:
     if lim is None:
         return None
     length, _, h = s.obox.size
-    if length < STRAY_SHARE * lim["length"][0] or h < STRAY_SHARE * lim["height"][0]:
+    if s.label in SMALL_UNITS and (length < STRAY_SHARE * lim["length"][0] or h < STRAY_SHARE * lim["height"][0]):
         return (f"a stray piece: its box ({length:.2f} m long, {h:.2f} m high) is under half the size of any "
                 f"{s.label} ({lim['length'][0]:g} m long, {lim['height'][0]:g} m high at least)")
     vol = _volume(s)
