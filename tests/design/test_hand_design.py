@@ -150,12 +150,29 @@ def test_bcf_csv_and_plan_read_back(checked):
     assert selected["missing"] == [ids["missing"]] and selected["displaced"] == [ids["sign"]]
     assert all(len(t["viewpoints"]) == 1 and len(t["viewpoints"][0]["camera"]) == 3 for t in topics)
     # the camera is in the design model's coordinates, near the designed place
-    missing = next(t for t in topics if t["labels"][0] == "missing")
-    place = design_from_building((1.0, 0.1, 0.6))
-    assert np.linalg.norm(np.asarray(missing["viewpoints"][0]["camera"]) - place) < 4.0
+    missing = next(t for t in topics if t["labels"][0] == "missing")  # on the wall y = 0, seen from the room
+    toward = np.array([1.5 - 1.0, 2.0 - 0.1])  # the nearest capture camera stands at (1.5, 2.0)
+    x, y = np.array([1.0, 0.1]) + 2.5 * toward / np.linalg.norm(toward)
+    eye = design_from_building((x, y, 0.6 + 0.5))
+    assert np.asarray(missing["viewpoints"][0]["camera"]) == pytest.approx(eye, abs=0.05)
     rows = list(csv.DictReader((out / "design_check.csv").open()))
     assert len(rows) == len(doc["elements"]) + len(doc["assets"])
     assert (out / "design_plan_L0.png").stat().st_size > 1000
+
+
+def test_the_bcf_opens_in_ifcopenshells_bcf_reader(checked):
+    bcfxml = pytest.importorskip("bcf.v3.bcfxml")
+    ids, _, _, out = checked
+    opened = bcfxml.BcfXml.load(out / "design_check.bcf")
+    assert opened.version.version_id == "3.0" and len(opened.topics) == 4
+    for topic in opened.topics.values():
+        (viewpoint,) = topic.viewpoints.values()
+        info = viewpoint.visualization_info
+        assert info.components.selection.component[0].ifc_guid and info.perspective_camera is not None
+        assert topic.topic.labels.label[0] in ("displaced", "other_type", "missing", "not_in_design")
+    selected = {t.topic.labels.label[0]: list(t.viewpoints.values())[0].visualization_info.components.selection
+                .component[0].ifc_guid for t in opened.topics.values()}
+    assert selected["missing"] == ids["missing"] and selected["other_type"] == ids["alarm"]
 
 
 def test_too_few_pairs_is_said_not_guessed(hand_scan, tmp_path):

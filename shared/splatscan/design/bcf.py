@@ -3,8 +3,8 @@
 One topic per deviation (``displaced``, ``other_type``, ``missing``, ``not_in_design``): a folder
 ``<topic guid>/`` with ``markup.bcf`` (Topic with Title, Labels = the status, Description,
 a Comment, one ViewPoint) and ``viewpoint.bcfv`` (the element's IFC GlobalId selected and
-coloured, a perspective camera 3 m off the place looking at it, in the design model's
-coordinates), plus ``bcf.version`` (3.0), ``extensions.xml`` and ``project.bcfp`` at the root.
+coloured, a perspective camera looking at the place from 2.5 m away towards the nearest capture
+camera and 0.5 m above it, in the design model's coordinates), plus ``bcf.version`` (3.0), ``extensions.xml`` and ``project.bcfp`` at the root.
 Written with zipfile and xml.etree; ``read_bcf`` is the reader the tests use to check it."""
 
 from __future__ import annotations
@@ -41,13 +41,14 @@ def _xyz(parent, tag: str, v) -> None:
         _sub(el, k, f"{float(x):.4f}")
 
 
-def _viewpoint(guid: str, component: str, target: np.ndarray, status: str) -> bytes:
+def _viewpoint(guid: str, component: str, target: np.ndarray, eye, status: str) -> bytes:
     root = ET.Element("VisualizationInfo", Guid=guid)
     comps = _sub(root, "Components")
     _sub(_sub(comps, "Selection"), "Component", IfcGuid=component)
     _sub(comps, "Visibility", DefaultVisibility="true")
-    _sub(_sub(_sub(comps, "Coloring"), "Color", Color=COLOURS[status]), "Component", IfcGuid=component)
-    eye = np.asarray(target, float) + np.array([-2.6, -1.5, 1.2])
+    colour = _sub(_sub(comps, "Coloring"), "Color", Color=COLOURS[status])
+    _sub(_sub(colour, "Components"), "Component", IfcGuid=component)
+    eye = np.asarray(target, float) + np.array([-2.6, -1.5, 1.2]) if eye is None else np.asarray(eye, float)
     cam = _sub(root, "PerspectiveCamera")
     _xyz(cam, "CameraViewPoint", eye)
     direction = np.asarray(target, float) - eye
@@ -91,7 +92,8 @@ def _extensions() -> bytes:
 
 def write_bcf(path: Path, topics: list[dict], *, project: str, design_name: str, date: str) -> Path:
     """``topics``: {key, status, title, description, component (IFC GlobalId), target (design
-    frame xyz)}; ``key`` makes the topic's Guid stable across runs."""
+    frame xyz), eye (the camera, design frame; None: 3 m off the target)}; ``key`` makes the
+    topic's Guid stable across runs."""
     path = Path(path)
     tmp = path.with_name(path.name + ".tmp")
     with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
@@ -105,7 +107,7 @@ def write_bcf(path: Path, topics: list[dict], *, project: str, design_name: str,
             vp_guid = str(uuid.uuid5(NAMESPACE, guid + "/viewpoint"))
             z.writestr(f"{guid}/markup.bcf", _markup(topic, guid, vp_guid, date, design_name))
             z.writestr(f"{guid}/viewpoint.bcfv", _viewpoint(vp_guid, topic["component"], topic["target"],
-                                                           topic["status"]))
+                                                           topic.get("eye"), topic["status"]))
     tmp.replace(path)
     return path
 

@@ -44,7 +44,19 @@ def _unchecked_record(e, reason: str) -> dict:
             "matched_by": e.matched_by, "rule": e.rule}
 
 
-def _topics(doc: dict, register, alignment) -> list[dict]:
+def _eye(center, cameras_b: np.ndarray) -> np.ndarray:
+    """A viewpoint 2.5 m from a place towards the nearest capture camera (horizontally; the
+    capture flew there, so it is inside the building) and 0.5 m above it, building frame."""
+    c = np.asarray(center, float)
+    toward = np.array([-1.0, -0.6, 0.0])
+    if len(cameras_b):
+        d = cameras_b[np.argmin(np.linalg.norm(cameras_b - c, axis=1))] - c
+        if np.hypot(d[0], d[1]) > 1e-6:
+            toward = np.array([d[0], d[1], 0.0])
+    return c + 2.5 * toward / np.linalg.norm(toward) + [0.0, 0.0, 0.5]
+
+
+def _topics(doc: dict, register, alignment, cameras_b: np.ndarray) -> list[dict]:
     inverse = np.linalg.inv(alignment.building_from_design)
     design_xyz = lambda c: inverse[:3, :3] @ np.asarray(c) + inverse[:3, 3]  # noqa: E731
     gids = {a.id: a.global_id for a in register.assets}
@@ -58,7 +70,8 @@ def _topics(doc: dict, register, alignment) -> list[dict]:
                   "other_type": f"a {e.get('asset_class')} (asset {e.get('asset_id')}) stands at the designed place"}
         topics.append({"key": f"element/{e['global_id']}", "status": e["status"],
                        "title": f"{e['status'].replace('_', ' ')}: {what}", "description": detail[e["status"]],
-                       "component": e["global_id"], "target": design_xyz(e["center"])})
+                       "component": e["global_id"], "target": design_xyz(e["center"]),
+                       "eye": design_xyz(_eye(e["center"], cameras_b))})
     for a in doc["assets"]:
         if a["status"] != "not_in_design":
             continue
@@ -66,7 +79,8 @@ def _topics(doc: dict, register, alignment) -> list[dict]:
                        "title": f"not in design: {a['class']} (asset {a['asset_id']})",
                        "description": f"a {a['class']} was found in {a.get('room') or 'no room'} that the design "
                                       f"does not show; its GlobalId is the scan's register export's",
-                       "component": gids[a["asset_id"]], "target": design_xyz(a["center"])})
+                       "component": gids[a["asset_id"]], "target": design_xyz(a["center"]),
+                       "eye": design_xyz(_eye(a["center"], cameras_b))})
     return topics
 
 
@@ -139,7 +153,8 @@ def run_design_check(scan_root: str | Path, result_dir: str | Path, design: str 
     paths = [write_json(out, doc), write_csv(out, doc), *write_plans(out, register, doc)]
     if alignment.trusted:
         date = datetime.now(timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")
-        paths.append(write_bcf(out / BCF_NAME, _topics(doc, register, alignment), project=scan.name,
+        cameras_b = register.frame.to_building(np.array([c.center for c in scan.cameras.values()]))
+        paths.append(write_bcf(out / BCF_NAME, _topics(doc, register, alignment, cameras_b), project=scan.name,
                                design_name=Path(design).name, date=date))
     progress(1.0, "done")
     return {"out": str(out), "alignment": alignment.status, "summary": doc["summary"],
