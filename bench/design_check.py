@@ -101,7 +101,8 @@ def main() -> None:
     ap.add_argument("--results", type=Path, default=RESULTS)
     args = ap.parse_args()
     spec = parse_design_spec(args.design)
-    runs = [run_one(args.work, p, args.size, int(s), spec) for p in args.presets.split(",") for s in args.seeds.split(",")]
+    runs = [run_one(args.work, p, args.size, int(s), spec)
+            for p in args.presets.split(",") for s in args.seeds.split(",")]
     pool = pooled(runs)
     doc = {"benchmark": "design_check", "date_utc": time.strftime("%Y-%m-%d", time.gmtime()),
            "machine": f"{platform.machine()}, {platform.python_implementation()} {platform.python_version()}",

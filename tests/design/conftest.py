@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from splatscan.register.ids import stable_global_id
-from splatscan.register.model import Frame, OrientedBox, RegisteredAsset, Register, Room, Storey
+from splatscan.register.model import Frame, OrientedBox, Register, RegisteredAsset, Room, Storey
 from splatscan.scene import Camera, GaussianScene, ScanDir
 
 CLASSES = ["door", "window", "fire extinguisher", "exit sign", "lamp", "fire alarm", "chair"]

@@ -21,8 +21,8 @@ def _inputs(xyz_b, labels, angle, shift, dz, drop=(), outliers=0, rng=None):
     c, s = np.cos(angle), np.sin(angle)
     d_xy = (xyz_b[:, :2] - shift) @ np.array([[c, -s], [s, c]])  # design = R^-1 (b - t)
     els = [SimpleNamespace(center=(x, y, z - dz), scan_class=lab)
-           for (x, y), z, lab in zip(d_xy, xyz_b[:, 2], labels)]
-    assets = [SimpleNamespace(center=tuple(p), label=lab) for i, (p, lab) in enumerate(zip(xyz_b, labels))
+           for (x, y), z, lab in zip(d_xy, xyz_b[:, 2], labels, strict=False)]
+    assets = [SimpleNamespace(center=tuple(p), label=lab) for i, (p, lab) in enumerate(zip(xyz_b, labels, strict=False))
               if i not in drop]
     for _ in range(outliers):
         assets.append(SimpleNamespace(center=(rng.uniform(0, 20), rng.uniform(0, 8), 1.0), label="door"))

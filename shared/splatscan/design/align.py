@@ -154,7 +154,8 @@ def align(design, register, params: DesignParams) -> Alignment:
     d_z = [s.elevation for s in design.storeys]
     r_z = [s.elevation for s in register.storeys]
     if params.frame == "building":
-        out = Alignment(np.eye(4), "given", reasons=["the design is taken to be in the building frame (--frame building)"])
+        out = Alignment(np.eye(4), "given",
+                        reasons=["the design is taken to be in the building frame (--frame building)"])
         out.storey_residual_m = storey_shift(d_z, r_z)[1] if d_z and r_z else None
         return out
     dz, storey_residual = storey_shift(d_z, r_z)

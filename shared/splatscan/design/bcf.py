@@ -4,14 +4,15 @@ One topic per deviation (``displaced``, ``other_type``, ``missing``, ``not_in_de
 ``<topic guid>/`` with ``markup.bcf`` (Topic with Title, Labels = the status, Description,
 a Comment, one ViewPoint) and ``viewpoint.bcfv`` (the element's IFC GlobalId selected and
 coloured, a perspective camera looking at the place from 2.5 m away towards the nearest capture
-camera and 0.5 m above it, in the design model's coordinates), plus ``bcf.version`` (3.0), ``extensions.xml`` and ``project.bcfp`` at the root.
+camera and 0.5 m above it, in the design model's coordinates), plus ``bcf.version`` (3.0), ``extensions.xml``
+and ``project.bcfp`` at the root.
 Written with zipfile and xml.etree; ``read_bcf`` is the reader the tests use to check it."""
 
 from __future__ import annotations
 
 import uuid
-import zipfile
 import xml.etree.ElementTree as ET
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -37,7 +38,7 @@ def _xml(root) -> bytes:
 
 def _xyz(parent, tag: str, v) -> None:
     el = _sub(parent, tag)
-    for k, x in zip("XYZ", v):
+    for k, x in zip("XYZ", v, strict=False):
         _sub(el, k, f"{float(x):.4f}")
 
 
@@ -132,7 +133,8 @@ def _read_topic(z, folder: str, path: Path) -> dict:
     markup = _parse(z, f"{folder}/markup.bcf", path)
     topic = _need(markup, "Topic", path, f"{folder}/markup.bcf")
     if topic.get("Guid") != folder:
-        raise FormatError(path, f"Topic Guid {topic.get('Guid')!r} is not its folder's name", field=f"{folder}/markup.bcf")
+        raise FormatError(path, f"Topic Guid {topic.get('Guid')!r} is not its folder's name",
+                          field=f"{folder}/markup.bcf")
     vps = topic.findall("Viewpoints/ViewPoint")
     if not vps:
         raise FormatError(path, "topic has no ViewPoint", field=f"{folder}/markup.bcf")
@@ -146,7 +148,8 @@ def _read_topic(z, folder: str, path: Path) -> dict:
         _need(comps, "Visibility", path, f"{folder}/{file} Components")
         camera = _need(info, "PerspectiveCamera", path, f"{folder}/{file}")
         eye = [float(_need(camera, f"CameraViewPoint/{k}", path, f"{folder}/{file}").text) for k in "XYZ"]
-        views.append({"guid": vp.get("Guid"), "components": [c.get("IfcGuid") for c in comps.findall("Selection/Component")],
+        selected = [c.get("IfcGuid") for c in comps.findall("Selection/Component")]
+        views.append({"guid": vp.get("Guid"), "components": selected,
                       "camera": eye})
     return {"guid": folder, "title": _need(topic, "Title", path, folder).text,
             "labels": [lab.text for lab in topic.findall("Labels/Label")], "viewpoints": views}

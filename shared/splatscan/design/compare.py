@@ -51,7 +51,7 @@ def _assign(cost: np.ndarray, limit: np.ndarray) -> list[tuple[int, int]]:
     big = 1e6
     c = np.where(cost <= limit[:, None], cost, big)
     rows, cols = linear_sum_assignment(c)
-    return [(int(r), int(k)) for r, k in zip(rows, cols) if c[r, k] < big]
+    return [(int(r), int(k)) for r, k in zip(rows, cols, strict=False) if c[r, k] < big]
 
 
 def _step(placed, assets, free_e, free_a, same_class: bool, limit_of, extra_ok=None):
@@ -59,8 +59,8 @@ def _step(placed, assets, free_e, free_a, same_class: bool, limit_of, extra_ok=N
     fe, fa = sorted(free_e), sorted(free_a)
     if not fe or not fa:
         return []
-    d = np.linalg.norm(np.array([placed[i].center for i in fe])[:, None] - np.array([assets[j].center for j in fa])[None],
-                       axis=2)
+    here = np.array([placed[i].center for i in fe])
+    d = np.linalg.norm(here[:, None] - np.array([assets[j].center for j in fa])[None], axis=2)
     same = np.array([[placed[i].element.scan_class == assets[j].label for j in fa] for i in fe])
     ok = same if same_class else ~same
     if extra_ok is not None:
@@ -71,8 +71,9 @@ def _step(placed, assets, free_e, free_a, same_class: bool, limit_of, extra_ok=N
 
 
 def _asset_record(asset, assets, params: DesignParams) -> dict:
-    rec = {"asset_id": asset.id, "class": asset.label, "status": "not_in_design", "confidence": round(asset.confidence, 3),
-           "storey": asset.storey, "room": asset.room, "center": [round(float(v), 3) for v in asset.center]}
+    rec = {"asset_id": asset.id, "class": asset.label, "status": "not_in_design",
+           "confidence": round(asset.confidence, 3), "storey": asset.storey, "room": asset.room,
+           "center": [round(float(v), 3) for v in asset.center]}
     if asset.confidence < params.min_confidence:
         rec["status"] = "unconfirmed"
         return rec
@@ -130,7 +131,8 @@ def _no_asset(p: Placed, params: DesignParams, seen_views, mask_views, occupied)
         spread = occupied(p)
         record["place_spread_m"] = None if spread is None else round(spread, 4)
         if spread is None:
-            record["status"], record["evidence"] = "unverified", "too few Gaussians at the place to tell that it is bare"
+            record["status"] = "unverified"
+            record["evidence"] = "too few Gaussians at the place to tell that it is bare"
         elif spread >= params.occupied_std_m:
             record["status"] = "unverified"
             record["evidence"] = "the splat has something standing at the place; the detector did not say what"

@@ -7,11 +7,12 @@ the class of a true object the design left out (``extra_objects``) and its centr
 ``EXTRA_MATCH_M`` of that object's (building frame; one asset per object), or, without the
 register, when the association evaluation matched it to such an object; recall counts every
 left-out object. Assets reported ``unconfirmed`` or ``duplicate`` and elements reported
-``unverified`` or ``not_checked`` count for no status (``unverified`` gives their number). ``precision`` and ``recall`` pool the four deviations
-(displaced, other_type, missing, not_in_design). ``not_seen_reported_missing`` counts true
-not_seen elements reported missing (the check must never claim an unseen place is empty),
-``planted_not_seen_reported_missing`` those of the planted ``unseen`` elements (a true object
-the capture barely saw, in fewer than 3 views, is not_seen in the truth yet may be judged seen)."""
+``unverified`` or ``not_checked`` count for no status (``unverified`` gives their number).
+``precision`` and ``recall`` pool the four deviations (displaced, other_type, missing,
+not_in_design). ``not_seen_reported_missing`` counts true not_seen elements reported missing
+(the check must never claim an unseen place is empty), ``planted_not_seen_reported_missing``
+those of the planted ``unseen`` elements (a true object the capture barely saw, in fewer than 3
+views, is not_seen in the truth yet may be judged seen)."""
 
 from __future__ import annotations
 
@@ -59,7 +60,7 @@ def score(check: dict, truth: dict, matches: list, extra_centers: dict | None = 
     extra = {o["object_id"] for o in truth["extra_objects"]}
     object_of = {int(p): int(g) for g, p, _ in matches}  # asset id -> gt object id
     counts = {s: {"right": 0, "reported": 0, "true": 0} for s in STATUSES}
-    for gid, status in true_of.items():
+    for status in true_of.values():
         counts[status]["true"] += 1
     counts["not_in_design"]["true"] = len(extra)
     planted = {e["global_id"] for e in truth["elements"] if e.get("planted")}
@@ -101,7 +102,8 @@ def design_metrics(scan_root: str | Path, out_root: str | Path, matches: list) -
     except (OSError, json.JSONDecodeError) as exc:
         raise FormatError(truth_path, f"not readable ({exc})") from exc
     if truth.get("format") != TRUTH_FORMAT:
-        raise FormatError(truth_path, f"format is {truth.get('format')!r}", field="format", expected=f"'{TRUTH_FORMAT}'")
+        raise FormatError(truth_path, f"format is {truth.get('format')!r}", field="format",
+                          expected=f"'{TRUTH_FORMAT}'")
     return score(read_design_check(check_path), truth, matches, _extra_centers(scan_root, out_root, truth))
 
 

@@ -6,7 +6,8 @@ from __future__ import annotations
 from pathlib import Path
 
 STYLE = {"installed": ("tab:green", "o"), "displaced": ("tab:orange", "s"), "other_type": ("tab:purple", "D"),
-         "missing": ("tab:red", "X"), "not_seen": ("tab:gray", "o"), "unverified": ("gold", "P"), "not_checked": ("black", "."),
+         "missing": ("tab:red", "X"), "not_seen": ("tab:gray", "o"), "unverified": ("gold", "P"),
+         "not_checked": ("black", "."),
          "not_in_design": ("tab:blue", "^")}
 
 
@@ -28,7 +29,7 @@ def write_plans(out: Path, register, doc: dict) -> list[Path]:
         fig, ax = plt.subplots(figsize=(9, 7))
         for r in register.rooms:
             if r.storey == sid:
-                xs, ys = zip(*(list(r.polygon) + [r.polygon[0]]))
+                xs, ys = zip(*(list(r.polygon) + [r.polygon[0]]), strict=False)
                 ax.plot(xs, ys, color="0.6", lw=1)
                 ax.text(sum(xs[:-1]) / len(r.polygon), sum(ys[:-1]) / len(r.polygon), r.name, color="0.5",
                         fontsize=7, ha="center")

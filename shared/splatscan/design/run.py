@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import time
 from collections import Counter
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -33,7 +33,7 @@ DESIGN_DIR = "design"
 
 def _placed(elements, alignment) -> list[Placed]:
     centers = alignment.to_building(np.array([e.center for e in elements])) if elements else []
-    return [Placed(e, c, (e.yaw_deg + alignment.rotation_deg) % 180.0) for e, c in zip(elements, centers)]
+    return [Placed(e, c, (e.yaw_deg + alignment.rotation_deg) % 180.0) for e, c in zip(elements, centers, strict=False)]
 
 
 def _unchecked_record(e, reason: str) -> dict:
@@ -119,13 +119,14 @@ def _check(scan, register, design, params: DesignParams, progress: ProgressFn):
 
 
 def run_design_check(scan_root: str | Path, result_dir: str | Path, design: str | Path,
-                     params: DesignParams = DesignParams(), progress: ProgressFn = no_progress, *,
+                     params: DesignParams | None = None, progress: ProgressFn = no_progress, *,
                      map_path: str | Path | None = None, out_dir: str | Path | None = None) -> dict:
     """Check ``design`` against the register of ``result_dir``; returns a summary dict."""
     from splatscan.register.model import read_register
     from splatscan.scene import ScanDir
 
     t0 = time.perf_counter()
+    params = params or DesignParams()
     if params.frame not in ("auto", "building"):
         raise InputError(f"frame {params.frame!r}: expected auto or building")
     scan, result_dir = ScanDir(scan_root), Path(result_dir)
@@ -152,7 +153,7 @@ def run_design_check(scan_root: str | Path, result_dir: str | Path, design: str 
     out.mkdir(parents=True, exist_ok=True)
     paths = [write_json(out, doc), write_csv(out, doc), *write_plans(out, register, doc)]
     if alignment.trusted:
-        date = datetime.now(timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")
+        date = datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%SZ")
         cameras_b = register.frame.to_building(np.array([c.center for c in scan.cameras.values()]))
         paths.append(write_bcf(out / BCF_NAME, _topics(doc, register, alignment, cameras_b), project=scan.name,
                                design_name=Path(design).name, date=date))

@@ -221,7 +221,7 @@ def _register(scan_name: str, entries, rooms, m: np.ndarray):
     from shapely.geometry import Polygon
 
     from splatscan.register.ids import stable_global_id
-    from splatscan.register.model import Frame, OrientedBox, RegisteredAsset, Register, Room, Storey
+    from splatscan.register.model import Frame, OrientedBox, Register, RegisteredAsset, Room, Storey
 
     yaw = np.degrees(np.arctan2(m[1, 0], m[0, 0]))
     to_d = lambda p: (m[:3, :3] @ np.asarray(p, float) + m[:3, 3])  # noqa: E731

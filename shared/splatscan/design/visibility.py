@@ -39,7 +39,7 @@ def sample_points(center, size, yaw_deg) -> np.ndarray:
     c = np.asarray(center, np.float64)
     a = np.radians(yaw_deg)
     axes = np.array([[np.cos(a), np.sin(a), 0.0], [-np.sin(a), np.cos(a), 0.0], [0.0, 0.0, 1.0]])
-    pts = [c] + [c + sign * 0.25 * s * ax for s, ax in zip(size, axes) for sign in (-1, 1)]
+    pts = [c] + [c + sign * 0.25 * s * ax for s, ax in zip(size, axes, strict=False) for sign in (-1, 1)]
     return np.array(pts)
 
 
@@ -58,12 +58,12 @@ def place_reach(origin: np.ndarray, point: np.ndarray, thickness: float, normal:
 
 
 class Occupancy:
-    """Is something standing at a seen place? The opaque Gaussians inside the element's box
-    (its length and height shrunk to 80 % but at least 0.3 m, its width grown by 0.15 m on each
-    side, so the wall or ceiling it hangs on is inside) are one flat surface where nothing is installed: a bare wall, floor
-    or ceiling has a smallest principal spread of a few millimetres; an object on it has the
-    spread of its own body (1-10 cm). Occupied: at least ``MIN_POINTS`` Gaussians there whose
-    smallest principal standard deviation is at least ``OCCUPIED_STD_M``."""
+    """Is something standing at a seen place? The opaque Gaussians inside the element's box (its length
+    and height shrunk to 80 % but at least 0.3 m, its width grown by 0.15 m on each side, so the
+    wall or ceiling it hangs on is inside) are one flat surface where nothing is installed: a
+    bare wall, floor or ceiling has a smallest principal spread of a few millimetres; an object
+    on it has the spread of its own body (1-10 cm). Occupied: at least ``MIN_POINTS`` Gaussians
+    there whose smallest principal standard deviation is at least ``OCCUPIED_STD_M``."""
 
     MIN_POINTS = 20  # fewer: the splat cannot tell the place is bare
     OCCUPIED_STD_M = 0.01
