@@ -110,6 +110,9 @@ def checked(hand_scan, tmp_path_factory):
 def test_every_status_of_a_hand_written_design(checked):
     ids, summary, doc, _ = checked
     assert doc["format"] == "splatscan-design-check/1" and summary["alignment"] == "trusted"
+    from splatscan import schemas
+
+    schemas.validate(doc, "design-check", path="design_check.json")
     by_id = {e["global_id"]: e for e in doc["elements"]}
     status = {k: by_id[g]["status"] for k, g in ids.items() if g in by_id}
     assert status == {"door_a": "installed", "door_b": "installed", "extinguisher": "installed",

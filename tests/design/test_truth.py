@@ -42,7 +42,9 @@ def test_the_design_model_is_the_true_objects_with_the_planted_deviations(design
     objects = {o["id"]: o for o in json.loads((gt / "objects.json").read_text())}
     classes = json.loads((designed_scan / "scan.json").read_text())["classes"]
     model = read_design(gt / "design.ifc", default_rules(), classes, max_bytes=10**8)
-    assert truth["format"] == "splatscan-design-deviations/1"
+    from splatscan import schemas
+
+    assert schemas.validate_file(gt / "design_deviations.json")["format"] == "splatscan-design-deviations/1"
     assert truth["planted"]["displaced"] == 1 and truth["planted"]["other"] == 1 and truth["planted"]["extra"] == 1
     read = {e.global_id: e for e in model.elements}
     assert set(read) == {e["global_id"] for e in truth["elements"]}  # every element maps back to a class

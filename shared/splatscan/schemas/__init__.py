@@ -46,6 +46,8 @@ KINDS: dict[str, str | None] = {
     "paper-bench": "splatscan-paper-bench/1",
     "codebook-shard": "splatscan-codebook-shard/2",
     "manifest": "splatscan-manifest/1",
+    "design-check": "splatscan-design-check/1",
+    "design-deviations": "splatscan-design-deviations/1",
 }
 
 
