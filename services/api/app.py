@@ -19,7 +19,7 @@ from services.api.routes import comparisons as comparison_routes
 from services.api.routes import events as event_routes, webhooks as webhook_routes
 from services.api.routes import keys as keys_routes
 from services.api.routes import web as web_routes
-from services.api.routes import sightings as sighting_routes
+from services.api.routes import capabilities as capability_routes, sightings as sighting_routes
 from splatscan.infra.db import make_engine, make_session_factory
 from splatscan.infra.queue import CeleryEnqueuer, Enqueuer, make_celery
 from splatscan.infra.settings import Settings, get_settings
@@ -60,6 +60,7 @@ def create_app(settings: Settings | None = None, *, enqueuer: Enqueuer | None = 
     v1.include_router(keys_routes.router)
     v1.include_router(web_routes.router)  # the web app's read-only helpers (overview, camera path, points)
     v1.include_router(sighting_routes.router)
+    v1.include_router(capability_routes.router)
     app.include_router(v1)
     install_guards(app, settings)  # body size limits, per-key rate limits, secret-free logs
 

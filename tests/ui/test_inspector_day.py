@@ -10,7 +10,7 @@ import uuid
 
 import pytest
 
-from fixtures import new_key
+from fixtures import import_fabricated, new_key
 from scenes import N_SIGHTINGS, day_scan, empty_scan, failed_scan
 from test_browser import CHROMIUM, DRIVER, browser, by, console_errors, resources, server, shot, wait  # noqa: F401
 
@@ -28,7 +28,8 @@ def day(server, sessions):
     sid, cb = day_scan(client, app, auth, tmp / "day")
     return {"token": auth["Authorization"].split(" ", 1)[1], "auth": auth, "client": client, "day": sid, "cb": cb,
             "failed": failed_scan(client, app, auth), "empty": empty_scan(client, auth),
-            "upload": empty_scan(client, auth, name="Upload target")}
+            "upload": empty_scan(client, auth, name="Upload target"),
+            "imported": import_fabricated(client, auth, tmp / "imported", name="Plant room (imported with masks)")}
 
 
 def sign_in(d, base: str, token: str, path: str = "/") -> None:
@@ -207,4 +208,74 @@ def test_confidence_scale_explained(browser, server, day):
     detail = wait(d, lambda d: d.find_elements(*by("asset-detail")) and d.find_element(*by("asset-detail")), 15, "asset")
     text = detail.find_element(*by("confidence-help")).text
     assert "not a probability" in text and "votes" in text.lower(), text
+    assert console_errors(d) == []
+
+
+def _fail_at(app, job_id: str, stage: str, error: str) -> None:
+    """What a worker records when ``stage`` fails: the stages before it done, the job failed."""
+    from splatscan.infra.db import Job
+
+    with app.state.sessions.begin() as s:
+        job = s.get(Job, job_id)
+        job.status, job.error = "failed", error
+        at = job.stages.index(stage)
+        for run in job.stage_runs:
+            run.status = "succeeded" if run.position < at else "failed" if run.position == at else "pending"
+            run.error = error if run.position == at else None
+
+
+def test_job_started_and_resumed_from_the_page(browser, server, day):
+    """A scan imported with its masks, on a server without detector weights: the dialog starts at
+    the codebook (what the scan holds), shows that OWLv2 + SAM cannot run here, offers each
+    stage's parameters; a job started at detection with the simulated detector and a codebook
+    seed, failed at the codebook, is resumed from the page with the same parameters."""
+    from selenium.webdriver.support.ui import Select
+
+    d, (base, app, _, _) = browser, server
+    sid, client, auth = day["imported"], day["client"], day["auth"]
+    sign_in(d, base, day["token"], "/")
+    row = wait(d, lambda d: scan_row(d, sid), 15, "the imported scan's row")
+    wait(d, lambda d: "…" not in scan_row(d, sid).find_element("css selector", "td.job").text, 15, "job cell")
+    scan_row(d, sid).find_element("css selector", "[data-start]").click()
+    dlg = wait(d, lambda d: d.find_elements("id", "jd-from") and d.find_element(*by("job-dialog")), 15, "job dialog")
+    caps = dlg.find_element(*by("job-capabilities")).text
+    assert "detector owlv2-sam: not available" in caps and "SPLATSCAN_DETECTION__OWLV2" in caps, caps
+    assert "detector simulated: available" in caps and "GPU worker: unknown" in caps, caps
+    start = Select(dlg.find_element(*by("job-from")))
+    assert start.first_selected_option.get_attribute("value") == "codebook"
+    assert dlg.find_element(*by("job-runs")).text.startswith("Runs: codebook → register")
+    assert not dlg.find_element("id", "jd-det-row").is_displayed()
+    assert not dlg.find_element("css selector", '#jd-from option[value="ingestion"]').is_enabled()  # no video
+    start.select_by_value("detection")
+    assert dlg.find_element(*by("job-runs")).text.startswith("Runs: detection → codebook")
+    detector = Select(dlg.find_element(*by("job-detector")))
+    assert detector.first_selected_option.get_attribute("value") == "simulated"
+    assert not dlg.find_element("css selector", '#jd-detector option[value="owlv2-sam"]').is_enabled()
+    assert not dlg.find_elements("id", "p-detection-owlv2")  # a server setting: not a job parameter
+    dlg.find_element("css selector", 'details[data-stage="codebook"] summary').click()
+    dlg.find_element("id", "p-codebook-seed").send_keys("7")
+    shot(d, "16-job-dialog")
+    dlg.find_element(*by("job-submit")).click()
+    wait(d, lambda d: not d.find_element(*by("job-dialog")).get_attribute("open"), 10, "dialog closed")
+    first = client.get(f"/v1/scans/{sid}/jobs?limit=1", headers=auth).json()["items"][0]
+    assert first["stages"][:2] == ["detection", "codebook"], first["stages"]
+    assert first["params"]["detection"]["detector"] == "simulated" and first["params"]["codebook"]["seed"] == 7
+    _fail_at(app, first["id"], "codebook", "codebook failed: InputError: .: no mask of view_003 lies on the Gaussians")
+
+    d.refresh()
+    wait(d, lambda d: "Failed in codebook: no mask of view_003" in scan_row(d, sid).find_element(
+        "css selector", "td.job").text, 15, "the failed job in the list")
+    scan_row(d, sid).find_element("css selector", "[data-start]").click()
+    dlg = wait(d, lambda d: d.find_elements("id", "jd-from") and d.find_element(*by("job-dialog")), 15, "resume dialog")
+    assert dlg.find_element("id", "jd-h").text == f"Resume job {first['id'][:8]} from codebook"
+    assert "Resumes at codebook, the stage that failed" in dlg.find_element(*by("resume-note")).text
+    assert Select(dlg.find_element(*by("job-from"))).first_selected_option.get_attribute("value") == "codebook"
+    assert dlg.find_element("id", "p-codebook-seed").get_attribute("value") == "7"
+    shot(d, "17-resume-dialog")
+    dlg.find_element(*by("job-submit")).click()
+    wait(d, lambda d: not d.find_element(*by("job-dialog")).get_attribute("open"), 10, "dialog closed")
+    second = client.get(f"/v1/scans/{sid}/jobs?limit=1", headers=auth).json()["items"][0]
+    assert second["id"] != first["id"] and second["stages"][0] == "codebook", second["stages"]
+    assert second["params"]["codebook"] == first["params"]["codebook"]
+    assert second["params"]["detection"] == first["params"]["detection"]
     assert console_errors(d) == []

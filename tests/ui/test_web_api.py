@@ -100,3 +100,67 @@ def test_overview_says_when_the_result_has_checks(api, auth, small):
     detail = client.get(f"/v1/scans/{sid}/assets/3", headers=auth).json()
     assert (detail["change"], detail["baseline_asset_id"]) == ("moved", 12)
     assert client.get(f"/v1/scans/{sid}/assets/1", headers=auth).json()["change"] is None
+
+
+def test_sightings_in_pages_of_crops(api, sessions, auth, tmp_path):
+    """GET …/assets/{oid}/sightings: every sighting, a page at a time, each a JPEG crop of its view
+    around the box with the box in the crop's pixels; 404 for no such asset or another org."""
+    import base64
+    import io
+
+    from PIL import Image
+
+    from fixtures import new_key
+    from scenes import N_SIGHTINGS, day_scan
+
+    client, app = api
+    sid, cb = day_scan(client, app, auth, tmp_path)
+    seen = []
+    offset = 0
+    while offset is not None:
+        page = client.get(f"/v1/scans/{sid}/assets/1/sightings", params={"offset": offset, "limit": 12},
+                          headers=auth).json()
+        assert page["total"] == N_SIGHTINGS and page["job_id"] == cb and len(page["items"]) <= 12
+        seen += page["items"]
+        offset = page["next_offset"]
+    assert [it["index"] for it in seen] == list(range(N_SIGHTINGS))
+    first = seen[0]
+    assert first["bbox"] == [20.0, 12.0, 30.0, 40.0] and first["source"] == "mask"
+    assert first["image"].startswith("data:image/jpeg;base64,")
+    crop = Image.open(io.BytesIO(base64.b64decode(first["image"].split(",", 1)[1])))
+    assert crop.size == (first["width"], first["height"])
+    # the box grown by half its larger side, kept inside the 96 x 72 view: x 0..70, y 0..72
+    assert crop.size == (70, 72) and first["box"] == [20.0, 12.0, 30.0, 40.0]
+    small = client.get(f"/v1/scans/{sid}/assets/1/sightings", params={"limit": 1, "size": 64}, headers=auth).json()
+    assert max(small["items"][0]["width"], small["items"][0]["height"]) == 64
+    assert client.get(f"/v1/scans/{sid}/assets/99/sightings", headers=auth).status_code == 404
+    assert client.get(f"/v1/scans/{sid}/assets/1/sightings").status_code == 401
+    assert client.get(f"/v1/scans/{sid}/assets/1/sightings", headers=new_key(sessions, "other-org")).status_code == 404
+
+
+def test_capabilities_job_params_and_job_options(api, auth, tmp_path):
+    """What the job dialog reads: detectors (no weights configured here), every stage's
+    parameters with defaults and help (server settings not submittable), where a job on a scan
+    imported with masks can start."""
+    from fixtures import import_fabricated
+
+    client, _ = api
+    caps = client.get("/v1/capabilities", headers=auth).json()
+    det = {d["name"]: d for d in caps["detectors"]}
+    assert det["owlv2-sam"]["available"] is False and "SPLATSCAN_DETECTION__OWLV2" in det["owlv2-sam"]["why"]
+    assert det["simulated"]["available"] is True
+    assert caps["workers"]["known"] is False and caps["workers"]["gpu"] is None  # stages run in-process here
+    stages = {s["name"]: {p["name"]: p for p in s["params"]} for s in client.get("/v1/job-params", headers=auth).json()["stages"]}
+    assert stages["codebook"]["seed"] == {"name": "seed", "type": "int", "default": 0, "help": stages["codebook"]["seed"]["help"],
+                                          "submittable": True}
+    assert stages["reconstruction"]["matcher"]["help"] == "sequential | exhaustive"
+    assert stages["codebook"]["preset"]["type"] == "choice" and "paper" in stages["codebook"]["preset"]["choices"]
+    assert stages["detection"]["owlv2"]["submittable"] is False and stages["evaluation"] == {}
+    sid = import_fabricated(client, auth, tmp_path / "scan")
+    opts = client.get(f"/v1/scans/{sid}/job-options", headers=auth).json()
+    assert opts["default"][0] == "codebook" and opts["holds"]["masks"] and not opts["holds"]["video"]
+    starts = {s["stage"]: s for s in opts["starts"]}
+    assert not starts["ingestion"]["possible"] and "video" in starts["ingestion"]["why"]
+    assert starts["detection"]["possible"] and starts["detection"]["runs"][:2] == ["detection", "codebook"]
+    for path in ("/v1/capabilities", "/v1/job-params", f"/v1/scans/{sid}/job-options"):
+        assert client.get(path).status_code == 401, path

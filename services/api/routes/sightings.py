@@ -78,6 +78,19 @@ def _open_image(storage, key: str | None) -> Image.Image | None:
         stream.close()
 
 
+def _sightings_of(session, scan_id: str, job_id: str, object_id: int) -> list[tuple]:
+    """(view, x, y, w, h, score, source) rows: the register's evidence sightings where it has
+    them (what the asset page lists), else the asset's own."""
+    found = queries.asset_evidence(session, scan_id=scan_id, job_id=job_id, object_id=object_id)
+    if found is None:
+        raise HTTPException(404, f"asset {object_id} not found in scan {scan_id}")
+    listed = (found[1] or {}).get("sightings") or []
+    if listed:
+        return [(s["view"], *s["bbox"], s.get("score"), s.get("source", "mask")) for s in listed]
+    (_, params), (sightings, _) = queries.asset_detail(scan_id=scan_id, object_id=object_id, job_id=job_id)
+    return session.execute(sightings, params).all()
+
+
 @router.get("/assets/{object_id}/sightings",
             summary="An asset's sightings, a page at a time, each as a small crop of its view with the box "
                     "in the crop's pixels (the web app's asset page)")
@@ -88,10 +101,7 @@ def asset_sightings(scan: ScanDep, object_id: int, session: SessionDep, storage:
     job_id = _job_of(request, scan, session, job)
     if job_id is None:
         raise HTTPException(404, f"scan {scan.id} has no inventory yet: run a job through the codebook stage")
-    (detail, params), (sightings, _) = queries.asset_detail(scan_id=scan.id, object_id=object_id, job_id=job_id)
-    if session.execute(detail, params).first() is None:
-        raise HTTPException(404, f"asset {object_id} not found in scan {scan.id}")
-    rows = session.execute(sightings, params).all()
+    rows = _sightings_of(session, scan.id, job_id, object_id)
     page = rows[offset:offset + limit]
     keys = _image_keys(session, storage, scan.id, {r[0] for r in page})
     images: dict[str, Image.Image | None] = {}

@@ -125,6 +125,10 @@ const fmtDate = (s) => s ? new Date(s).toLocaleString() : "—";
 
 // A job's progress over the stages it runs: a skipped stage (done before) is neither run nor counted.
 function jobProgress(job) {
+  if (!(job.stage_runs || []).length) { // a job recorded without its stage runs (an import): its stages' count
+    const n = (job.stages || []).length, ok = job.status === "succeeded";
+    return { pct: ok ? 100 : 0, done: ok ? n : 0, total: n, running: null, failed: null };
+  }
   const runs = (job.stage_runs || []).filter((r) => r.status !== "skipped");
   const done = runs.filter((r) => r.status === "succeeded").length;
   const running = runs.find((r) => r.status === "running");
@@ -159,8 +163,8 @@ function scanActions(scan, job) {
     <input type="file" id="file-${esc(scan.id)}" accept="video/*,.insv,.360" data-upload="${esc(scan.id)}" ${active ? "disabled" : ""}>
     <span class="progress" role="progressbar" aria-label="upload progress for ${esc(scan.name)}" aria-valuemin="0" aria-valuemax="100" aria-valuenow="0" id="up-${esc(scan.id)}" hidden><span style="width:0%"></span></span>
     <button type="button" data-retry="${esc(scan.id)}" hidden>Restart upload</button>
-    ${job && job.status === "failed" ? `<button type="button" data-start="${esc(scan.id)}">Resume job</button>`
-      : `<button type="button" data-start="${esc(scan.id)}" ${active ? "disabled" : ""}>Start job</button>`}
+    ${job && job.status === "failed" ? `<button type="button" data-start="${esc(scan.id)}">Resume job…</button>`
+      : `<button type="button" data-start="${esc(scan.id)}" ${active ? "disabled" : ""}>Start job…</button>`}
   </div>`;
 }
 
@@ -197,7 +201,7 @@ async function renderScans() {
   list.addEventListener("change", (ev) => { const id = ev.target.dataset.upload; if (id && ev.target.files[0]) upload(byId[id], ev.target.files[0]); });
   list.addEventListener("click", (ev) => {
     const b = ev.target.closest("button"); if (!b) return;
-    if (b.dataset.start) startJob(byId[b.dataset.start], byId[b.dataset.start].lastJob);
+    if (b.dataset.start) { const sc = byId[b.dataset.start]; openJobDialog(sc, sc.lastJob, (job) => { showJob(sc, job); follow(sc, job); }); }
     if (b.dataset.retry) { const f = document.getElementById(`file-${b.dataset.retry}`).files[0]; if (f) upload(byId[b.dataset.retry], f); }
   });
   await Promise.all(scans.map((s) => refreshJob(s)));
@@ -294,12 +298,6 @@ function upload(scan, file) {
 
 const submitJob = (scan, body) => api(`/v1/scans/${scan.id}/jobs`, { method: "POST", json: body, headers: { "Idempotency-Key": crypto.randomUUID ? crypto.randomUUID() : String(Date.now()) } });
 
-async function startJob(scan, last) {
-  try {
-    const job = await submitJob(scan, last && last.status === "failed" ? resumeBody(last) : {});
-    toast(`Job ${job.id.slice(0, 8)} started`); showJob(scan, job); follow(scan, job);
-  } catch (e) { if (e.status !== 401) toast(`Could not start a job: ${e.message}`, "error"); }
-}
 
 // The scan page's job card: the latest job's state, its stages, a failure's stage and message, Resume.
 const STAGE_STATUS = { succeeded: "done", skipped: "skipped (done before)", failed: "failed", running: "running", pending: "to run", queued: "to run", cancelled: "cancelled" };
@@ -314,13 +312,109 @@ function jobCard(job, scan) {
     <ol class="stages">${stages}</ol>
     ${job.status === "failed" ? `<p class="error" role="alert" data-testid="job-error">Failed in ${esc(failed ? failed.stage : "a stage")}: ${esc(cleanError(job.error || (failed && failed.error)))}</p>
       <p><button type="button" class="primary" data-testid="resume-job">Resume from ${esc(failed ? failed.stage : "the first stage not done")}</button>
-      <span class="muted">with the failed job's parameters</span></p><p id="resume-msg" role="status"></p>` : ""}`;
+      <span class="muted">with the failed job's parameters</span></p>` : ""}`;
 }
 
 // Resume a failed job: the same parameters, from the stage that failed.
 function resumeBody(job) {
   const failed = (job.stage_runs || []).find((r) => r.status === "failed");
   return { params: job.params || {}, ...(failed ? { from_stage: failed.stage } : {}) };
+}
+
+// -- the job dialog: where to start (from what the scan holds), each stage's parameters (GET /v1/job-params),
+// what the server can run (GET /v1/capabilities); Resume starts at the failed stage with the failed job's parameters
+let serverInfo = null;
+const serverFacts = () => serverInfo || (serverInfo = Promise.all([api("/v1/capabilities"), api("/v1/job-params")])
+  .then(([caps, params]) => ({ caps, params: Object.fromEntries(params.stages.map((st) => [st.name, st.params])) }))
+  .catch((e) => { serverInfo = null; throw e; }));
+
+function paramInput(stage, p, value) {
+  const id = `p-${stage}-${p.name}`, shown = value === undefined ? "" : typeof value === "string" ? value : JSON.stringify(value);
+  const dflt = p.default === null || p.default === undefined ? "unset" : JSON.stringify(p.default);
+  const attrs = `id="${esc(id)}" data-stage="${esc(stage)}" data-param="${esc(p.name)}" data-type="${esc(p.type)}"`;
+  let control;
+  if (p.type === "choice" || p.type === "bool") {
+    const opts = p.type === "bool" ? [true, false] : p.choices;
+    control = `<select ${attrs}><option value="">default (${esc(dflt)})</option>${opts.map((o) => `<option value="${esc(JSON.stringify(o))}" ${value !== undefined && JSON.stringify(o) === JSON.stringify(value) ? "selected" : ""}>${esc(o)}</option>`).join("")}</select>`;
+  } else {
+    const num = /^(int|float)( \| None)?$/.test(p.type);
+    control = `<input ${attrs} ${num ? `type="number" step="${p.type.startsWith("int") ? 1 : "any"}"` : 'type="text"'} placeholder="${esc(dflt)}" value="${esc(shown)}">`;
+  }
+  return `<div class="param"><label for="${esc(id)}">${esc(p.name)}</label>${control}<span class="muted">${esc(p.help || p.type)}</span></div>`;
+}
+
+function paramValue(el) {
+  const v = el.value.trim();
+  if (v === "") return undefined;
+  if (el.tagName === "SELECT") return JSON.parse(v);
+  if (el.type === "number") return Number(v);
+  if (el.dataset.type === "str" || el.dataset.type === "str | None") return v;
+  try { return JSON.parse(v); } catch { return v; }
+}
+
+function jobDialogBody(scan, opts, facts, last) {
+  const resume = last && last.status === "failed" ? resumeBody(last) : null;
+  const start = resume?.from_stage || opts.default[0] || "";
+  const starts = opts.starts.filter((st) => st.stage !== "compare");
+  const det = facts.caps.detectors, workers = facts.caps.workers;
+  const gpu = workers.gpu === null ? `unknown (${esc(workers.note)})` : workers.gpu ? "registered" : "none registered: reconstruction and detection wait for one";
+  return `<h2 id="jd-h">${resume ? `Resume job ${esc(last.id.slice(0, 8))} from ${esc(start)}` : `Start a job on ${esc(scan.name)}`}</h2>
+    ${resume ? `<p class="muted" data-testid="resume-note">Resumes at ${esc(start)}, the stage that failed, with the failed job's parameters (shown below; change any before you start).</p>` : ""}
+    <section aria-label="What this server can run" data-testid="job-capabilities"><h3>This server</h3><ul>
+      ${det.map((dd) => `<li data-detector="${esc(dd.name)}" data-available="${dd.available}">detector ${esc(dd.name)}: ${dd.available ? "available" : "not available"}${dd.why ? ` <span class="muted">(${esc(dd.why)})</span>` : ""}</li>`).join("")}
+      <li data-testid="gpu-worker">GPU worker: ${gpu}</li></ul></section>
+    <div class="row"><label for="jd-from">Start at</label><select id="jd-from" data-testid="job-from">${starts.map((st) => `<option value="${esc(st.stage)}" ${st.possible ? "" : "disabled"} ${st.stage === start ? "selected" : ""}>${esc(st.stage)}${st.possible ? "" : ` — ${esc(st.why)}`}</option>`).join("")}</select></div>
+    <p id="jd-runs" data-testid="job-runs"></p>
+    <div class="row" id="jd-det-row"><label for="jd-detector">Detector</label><select id="jd-detector" data-testid="job-detector">${det.map((dd) => `<option value="${esc(dd.name)}" ${dd.available ? "" : "disabled"}>${esc(dd.name)}${dd.available ? "" : " (not available here)"}</option>`).join("")}</select></div>
+    <div id="jd-params"></div>
+    <p id="jd-msg" role="alert"></p>
+    <div class="row"><button type="submit" class="primary" data-testid="job-submit">${resume ? "Resume job" : "Start job"}</button><button type="button" id="jd-cancel">Cancel</button></div>`;
+}
+
+async function openJobDialog(scan, last, onStarted) {
+  let dlg = document.getElementById("job-dialog");
+  if (!dlg) { dlg = Object.assign(document.createElement("dialog"), { id: "job-dialog" }); dlg.dataset.testid = "job-dialog"; dlg.setAttribute("aria-labelledby", "jd-h"); document.body.append(dlg); }
+  dlg.innerHTML = `<p class="muted">Reading what this scan and server allow…</p>`;
+  if (!dlg.open) dlg.showModal();
+  let opts, facts;
+  try { [opts, facts] = await Promise.all([api(`/v1/scans/${scan.id}/job-options`), serverFacts()]); }
+  catch (e) {
+    dlg.innerHTML = `<p class="error" role="alert">Cannot prepare a job: ${esc(e.message)}</p><button type="button" id="jd-cancel">Close</button>`;
+    dlg.querySelector("#jd-cancel").addEventListener("click", () => dlg.close()); return;
+  }
+  const resume = last && last.status === "failed" ? resumeBody(last) : null;
+  const given = resume?.params || {};
+  dlg.innerHTML = `<form method="dialog" id="jd-form">${jobDialogBody(scan, opts, facts, last)}</form>`;
+  const from = dlg.querySelector("#jd-from"), detSel = dlg.querySelector("#jd-detector");
+  const firstFree = facts.caps.detectors.find((x) => x.available);
+  const wanted = given.detection?.detector;
+  detSel.value = wanted && facts.caps.detectors.some((x) => x.name === wanted) ? wanted : (firstFree?.name || "");
+  const draw = () => {
+    const runs = opts.starts.find((x) => x.stage === from.value)?.runs || [];
+    dlg.querySelector("#jd-runs").textContent = `Runs: ${runs.join(" → ")}`;
+    dlg.querySelector("#jd-det-row").hidden = !runs.includes("detection");
+    dlg.querySelector("#jd-params").innerHTML = runs.map((st) => {
+      const ps = (facts.params[st] || []).filter((p) => p.submittable && !(st === "detection" && p.name === "detector"));
+      if (!ps.length) return "";
+      const set = Object.keys(given[st] || {}).length;
+      return `<details data-stage="${esc(st)}" ${set ? "open" : ""}><summary>${esc(st)} parameters${set ? ` (${set} set)` : ""}</summary>${ps.map((p) => paramInput(st, p, given[st]?.[p.name])).join("")}</details>`;
+    }).join("");
+  };
+  from.addEventListener("change", draw); draw();
+  dlg.querySelector("#jd-cancel").addEventListener("click", () => dlg.close());
+  dlg.querySelector("#jd-form").addEventListener("submit", async (ev) => {
+    ev.preventDefault();
+    const runs = opts.starts.find((x) => x.stage === from.value)?.runs || [];
+    // a resumed job keeps the failed job's parameters of the stages it no longer runs as well
+    const params = Object.fromEntries(Object.entries(given).filter(([st]) => !runs.includes(st)).map(([st, v]) => [st, { ...v }]));
+    dlg.querySelectorAll("#jd-params [data-param]").forEach((el) => { const v = paramValue(el); if (v !== undefined) (params[el.dataset.stage] ||= {})[el.dataset.param] = v; });
+    if (runs.includes("detection")) (params.detection ||= {}).detector = detSel.value;
+    const msg = dlg.querySelector("#jd-msg"); msg.textContent = "";
+    try {
+      const job = await submitJob(scan, { from_stage: from.value, params });
+      dlg.close(); toast(`Job ${job.id.slice(0, 8)} started at ${job.stages[0]}`); onStarted(job);
+    } catch (e) { if (e.status !== 401) msg.innerHTML = `<span class="error">The server refused the job: ${esc(cleanError(e.message))}</span>`; }
+  });
 }
 
 // -- a scan -----------------------------------------------------------------------------------------------------
@@ -472,10 +566,14 @@ async function renderScan(scanId, params) {
     document.getElementById("tab-3d").setAttribute("aria-pressed", String(on));
     document.getElementById("plan-pane").hidden = on; document.getElementById("3d-pane").hidden = !on;
     history.replaceState(null, "", `#/scans/${scanId}${on ? "?view=3d" : ""}`);
+    const onScreen = () => document.getElementById("3d-pane").scrollIntoView({ block: "nearest" }); // the whole view
+    if (on && view3d) onScreen();
     if (on && !view3d) {
       view3d = new View3D(document.getElementById("view3d-host"), { api, blobUrl, scanId, assets: ov.assets, style, hasScene: scan.has_reconstruction, onSelect: (id) => select(id, true),
         open: (id) => { location.hash = `#/scans/${scanId}/assets/${id}`; } });
-      await view3d.start();
+      const started = view3d.start(); // lays out the view at once, then reads the points
+      onScreen();
+      await started;
       view3d.setVisible(new Set(visible().map((a) => a.id)));
       if (selected != null) view3d.select(selected);
     }
@@ -485,12 +583,7 @@ async function renderScan(scanId, params) {
   latest.then((j) => { job = j; const b = document.getElementById("job-body"); if (b) b.innerHTML = jobCard(j, scan); }).catch(() => {});
   document.getElementById("job-body").addEventListener("click", async (ev) => {
     if (!ev.target.closest("[data-testid=resume-job]")) return;
-    const b = ev.target.closest("button"), msg = document.getElementById("resume-msg"); b.disabled = true;
-    try {
-      const nj = await submitJob(scan, resumeBody(job));
-      msg.textContent = `Job ${nj.id.slice(0, 8)} started from ${nj.stages[0]}.`;
-      document.getElementById("job-body").innerHTML = jobCard(nj, scan);
-    } catch (e) { b.disabled = false; if (e.status !== 401) msg.innerHTML = `<span class="error">Could not resume: ${esc(e.message)}</span>`; }
+    openJobDialog(scan, job, (nj) => { job = nj; document.getElementById("job-body").innerHTML = jobCard(nj, scan); });
   });
   document.querySelector(".downloads").addEventListener("click", async (ev) => {
     const b = ev.target.closest("button[data-export]"); if (!b) return;
@@ -585,20 +678,21 @@ async function renderAsset(scanId, oid) {
   // in parallel: the first page of sightings and, unless known, whether the current result has checks
   const firstSightings = optional(api(`/v1/scans/${scanId}/assets/${oid}/sightings?offset=0&limit=${SIGHTING_PAGE}`)).catch(() => null);
   const known = [...checksKnown.keys()].some((k) => k.startsWith(`${scanId}:`));
-  const current = known ? null : optional(api(`/v1/scans/${scanId}/overview`)).catch(() => null);
+  const current = known ? Promise.resolve(null) : optional(api(`/v1/scans/${scanId}/overview`)).catch(() => null);
+  const currentChecks = current.then((o) => o?.has_checks ? checksOf(scanId, o.job_id) : null).catch(() => null); // the current result's
   const [scan, a, ov] = await Promise.all([api(`/v1/scans/${scanId}`), api(`/v1/scans/${scanId}/assets/${oid}`), current]);
   if (ov && ov.job_id) checksKnown.set(`${scanId}:${ov.job_id}`, !!ov.has_checks);
   const job = `job=${a.job_id}`;
   const [evidence, rooms, checks, moved] = await Promise.all([
     a.evidence_url ? optional(api(`/v1/scans/${scanId}/assets/${oid}/evidence?${job}`)) : null,
     a.room ? optional(api(`/v1/scans/${scanId}/rooms/${encodeURIComponent(a.room)}?${job}`)) : null,
-    hasChecks(scanId, a.job_id).then((y) => y ? checksOf(scanId, a.job_id) : null),
+    ov && ov.job_id === a.job_id ? currentChecks : hasChecks(scanId, a.job_id).then((y) => y ? checksOf(scanId, a.job_id) : null),
     a.change === "moved" ? displacement(scanId, a.job_id, oid) : null]);
   const ob = a.obox, d = (v) => `${v.toFixed(2)} m`;
   const dims = ob ? `${d(ob.size[0])} × ${d(ob.size[1])} × ${d(ob.size[2])} (length × width × height), yaw ${ob.yaw_deg.toFixed(1)}°`
     : `${d(a.box.max[0] - a.box.min[0])} × ${d(a.box.max[1] - a.box.min[1])} × ${d(a.box.max[2] - a.box.min[2])} (axis-aligned box, scan frame)`;
-  // the asset's own sightings (what GET …/sightings pages through), else the register's evidence
-  const sightings = a.views?.length ? a.views : (evidence?.sightings || []);
+  // the register's evidence sightings where it has them, else the asset's own (as GET …/sightings pages them)
+  const sightings = evidence?.sightings?.length ? evidence.sightings : a.views;
   const scores = Object.entries(a.label_scores || {}).sort((p, q) => q[1] - p[1]);
   main.innerHTML = `
   <nav aria-label="Breadcrumb"><a href="#/">Scans</a> › <a href="#/scans/${esc(scanId)}">${esc(scan.name)}</a> › asset ${oid}</nav>
@@ -629,17 +723,7 @@ async function renderAsset(scanId, oid) {
   </article>`;
   if (evidence?.best_view?.crop_url) { const u = new URL(evidence.best_view.crop_url); blobUrl(u.pathname + u.search).then((b) => { document.getElementById("crop").src = b; }).catch(() => {}); }
   if (a.thumbnail_url && !evidence?.best_view?.crop_url) { const u = new URL(a.thumbnail_url); blobUrl(u.pathname + u.search).then((b) => { document.getElementById("thumb").src = b; }).catch(() => {}); }
-  if (a.views?.length) drawSightings(scanId, a, oid, sightings.length, firstSightings);
-  else sightings.forEach((s, i) => drawOnView(scanId, s, i, a.label));
-}
-
-// A sighting the asset's own list lacks (the register's evidence only): drawn on its whole view.
-function drawOnView(scanId, s, i, label) {
-  optional(blobUrl(`/v1/scans/${scanId}/views/${encodeURIComponent(s.view)}/image`)).then((url) => {
-    const c = document.getElementById(`s-${i}`); if (!c) return;
-    if (!url) { c.replaceWith(Object.assign(document.createElement("p"), { className: "muted", textContent: "no image stored for this view" })); return; }
-    const img = new Image(); img.onload = () => drawSighting(c, img, s.bbox, label); img.src = url;
-  }).catch(() => {});
+  if (sightings.length) drawSightings(scanId, a, oid, sightings.length, firstSightings);
 }
 
 // Every sighting, a page of crops per request (GET …/assets/{oid}/sightings): the first page at
