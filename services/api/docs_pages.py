@@ -40,14 +40,16 @@ def install(app: FastAPI) -> None:
     app.mount(ASSETS_URL, StaticFiles(directory=folder), name="docs-assets")
     title, spec = app.title, app.openapi_url or "/openapi.json"
 
-    @app.get(docs, include_in_schema=False)
-    def swagger_ui():
+    # plain routes, as FastAPI adds its own docs pages: not API operations (not in the spec)
+    async def swagger_ui(request):
         return get_swagger_ui_html(openapi_url=spec, title=f"{title} — API",
                                    swagger_js_url=f"{ASSETS_URL}/swagger-ui-bundle.js",
                                    swagger_css_url=f"{ASSETS_URL}/swagger-ui.css",
                                    swagger_favicon_url=f"{ASSETS_URL}/favicon.png")
 
-    @app.get(redoc, include_in_schema=False)
-    def redoc_page():
+    async def redoc_page(request):
         return get_redoc_html(openapi_url=spec, title=f"{title} — API", redoc_js_url=f"{ASSETS_URL}/redoc.standalone.js",
                               redoc_favicon_url=f"{ASSETS_URL}/favicon.png", with_google_fonts=False)
+
+    app.add_route(docs, swagger_ui, include_in_schema=False)
+    app.add_route(redoc, redoc_page, include_in_schema=False)
