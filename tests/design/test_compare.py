@@ -16,9 +16,9 @@ def _el(gid, cls, xyz, size=(0.3, 0.1, 0.3)):
     return Placed(e, np.asarray(xyz, float), 0.0)
 
 
-def _asset(i, label, xyz, confidence=1.0):
+def _asset(i, label, xyz, confidence=1.0, size=(0.3, 0.1, 0.3)):
     return SimpleNamespace(id=i, label=label, center=tuple(xyz), confidence=confidence, storey="L0", room=None,
-                           obox=SimpleNamespace(size=(0.3, 0.1, 0.3)))
+                           obox=SimpleNamespace(center=tuple(xyz), size=size, yaw_deg=0.0))
 
 
 def test_steps_and_asset_statuses():
@@ -27,8 +27,9 @@ def test_steps_and_asset_statuses():
               _el("gone", "fire extinguisher", (12, 0, 0.6)), _el("dark", "door", (20, 0, 1.0)),
               _el("stuff", "door", (25, 0, 1.0))]
     assets = [_asset(1, "lamp", (0.1, 0, 2.5)), _asset(2, "chair", (3.1, 0, 1.0)), _asset(3, "exit sign", (8, 0, 2.3)),
-              _asset(4, "window", (15, 0, 1.5)), _asset(5, "window", (15.2, 0, 1.5), 0.5),
-              _asset(6, "television", (17, 0, 1.5), 0.1)]
+              _asset(4, "window", (15, 0, 1.5), size=(1.0, 0.1, 1.0)), _asset(5, "window", (15.2, 0, 1.5), 0.5),
+              _asset(6, "television", (17, 0, 1.5), 0.1),
+              _asset(7, "fire extinguisher", (30, 0, 0.6)), _asset(8, "fire extinguisher", (30.45, 0, 0.6), 0.9)]
     seen = {"gone": 3, "dark": 0, "stuff": 3}
     masks = {"masked": 2, "dark": 5}  # masks over a place no view saw unobstructed do not count
     spread = {"gone": 0.001, "stuff": 0.05}  # a flat wall where "gone" was designed; something at "stuff"
@@ -42,5 +43,6 @@ def test_steps_and_asset_statuses():
                                                        "stuff": "unverified"}
     assert by["moved"]["asset_id"] == 3 and by["moved"]["distance_m"] == 2.0
     assert "asset_id" not in by["masked"] and by["masked"]["mask_views"] == 2
-    assert [(a["asset_id"], a["status"]) for a in extra] == [(4, "not_in_design"), (5, "duplicate"), (6, "unconfirmed")]
+    assert [(a["asset_id"], a["status"]) for a in extra] == [(4, "not_in_design"), (5, "duplicate"), (6, "unconfirmed"),
+                                                             (7, "not_in_design"), (8, "not_in_design")]
     assert extra[1]["of"] == 4

@@ -18,8 +18,9 @@ elements and assets the earlier steps left:
    see it: ``not_seen``.
 
 Every asset no element took is ``not_in_design``, except one the codebook is unsure of
-(confidence under ``min_confidence``: ``unconfirmed``) and one within the installed distance of
-a surer asset of its class (``duplicate``, a piece of that detection, ``of`` naming it)."""
+(confidence under ``min_confidence``: ``unconfirmed``) and one whose box holds the centre of a
+surer asset of its class, or whose centre that asset's box holds, grown by 0.1 m (``duplicate``,
+a piece of that detection, ``of`` naming it; two extinguishers side by side are two assets)."""
 
 from __future__ import annotations
 
@@ -30,7 +31,8 @@ import numpy as np
 from splatscan.design.params import DesignParams
 
 STOREY_HEIGHT_GAP_M = 1.5
-MASK_EVIDENCE_VIEWS_TRIED = 24  # views that saw a place, looked at for the detector's masks
+MASK_EVIDENCE_VIEWS_TRIED = 24
+DUPLICATE_MARGIN_M = 0.1  # views that saw a place, looked at for the detector's masks
 STATUSES = ("installed", "displaced", "other_type", "missing", "not_seen", "unverified")
 ASSET_STATUSES = ("not_in_design", "unconfirmed", "duplicate")
 
@@ -70,6 +72,15 @@ def _step(placed, assets, free_e, free_a, same_class: bool, limit_of, extra_ok=N
     return [(fe[r], fa[k], float(d[r, k])) for r, k in _assign(cost, limit)]
 
 
+def _inside(point, box, margin: float = DUPLICATE_MARGIN_M) -> bool:
+    """Is ``point`` in the oriented box ``box`` grown by ``margin``?"""
+    d = np.subtract(point, box.center)
+    a = np.radians(box.yaw_deg)
+    du, dv = d[0] * np.cos(a) + d[1] * np.sin(a), -d[0] * np.sin(a) + d[1] * np.cos(a)
+    length, width, height = box.size
+    return abs(du) <= length / 2 + margin and abs(dv) <= width / 2 + margin and abs(d[2]) <= height / 2 + margin
+
+
 def _asset_record(asset, assets, params: DesignParams) -> dict:
     rec = {"asset_id": asset.id, "class": asset.label, "status": "not_in_design",
            "confidence": round(asset.confidence, 3), "storey": asset.storey, "room": asset.room,
@@ -77,9 +88,8 @@ def _asset_record(asset, assets, params: DesignParams) -> dict:
     if asset.confidence < params.min_confidence:
         rec["status"] = "unconfirmed"
         return rec
-    reach = params.installed_m + params.installed_share * float(asset.obox.size[0])
     surer = [a for a in assets if a is not asset and a.label == asset.label and a.confidence > asset.confidence
-             and np.linalg.norm(np.subtract(a.center, asset.center)) <= reach]
+             and (_inside(asset.center, a.obox) or _inside(a.center, asset.obox))]
     if surer:
         rec["status"], rec["of"] = "duplicate", max(surer, key=lambda a: a.confidence).id
     return rec
