@@ -17,6 +17,7 @@ def serve(host: str = typer.Option("127.0.0.1", help="address to listen on"),
     """Serve /v1 (docs at /docs); the pipeline's stages run one at a time in a worker child process."""
     import uvicorn
 
+    from services.api import http_protocol
     from services.api.app import create_app
     from services.api.inprocess import InProcessEnqueuer
     from splatscan.infra import watchdog, webhooks
@@ -48,7 +49,7 @@ def serve(host: str = typer.Option("127.0.0.1", help="address to listen on"),
     except ImportError:
         pass
     try:
-        uvicorn.run(api, host=host, port=port, log_level="info")
+        uvicorn.run(api, host=host, port=port, log_level="info", http=http_protocol.protocol())
     finally:
         stop_webhooks.set()
         stop_watchdog.set()
