@@ -181,11 +181,7 @@ READERS = [
     Reader("scan.json", "scan.json", "json", _make_scan, _read_scan),
     Reader("codebook", "codebook.json", "json", _make_codebook, _read_inventory),
     Reader("detections", "detections.json", "json", _make_codebook, _read_inventory),
-    pytest.param(Reader("object_gaussians", "object_gaussians.npz", "npz", _make_object_gaussians,
-                        _read_object_gaussians),
-                 marks=pytest.mark.xfail(reason="register.geometry.read_object_gaussians lets zipfile.BadZipFile and "
-                                                "EOFError of a truncated or damaged .npz through (it catches "
-                                                "ValueError and OSError only); left to the register's owner")),
+    Reader("object_gaussians", "object_gaussians.npz", "npz", _make_object_gaussians, _read_object_gaussians),
     Reader("changes", "changes.json", "json", _make_changes, _read_changes),
     Reader("rules", "rules.yaml", "yaml", _make_rules, _read_rules),
     Reader("classes", "classes.json", "json", _make_classes, _read_classes),

@@ -3,6 +3,7 @@ label per Gaussian of the scene."""
 
 from __future__ import annotations
 
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -50,7 +51,7 @@ def read_object_gaussians(result_dir: Path, n_gaussians: int | None = None) -> d
             raw = {k: np.asarray(z[k]) for k in z.files}
     except FileNotFoundError as exc:
         raise FormatError(path, "file not found", hint="run the codebook stage first") from exc
-    except (ValueError, OSError) as exc:
+    except (ValueError, OSError, EOFError, zipfile.BadZipFile) as exc:  # truncated or damaged archives too
         raise FormatError(path, f"not a readable .npz ({exc})") from exc
     sets = {}
     for key, rows in raw.items():
