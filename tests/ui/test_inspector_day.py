@@ -193,6 +193,8 @@ def test_every_class_counted_zero_flagged(browser, server, day):
     exit_row = d.find_element("css selector", '.counts tr[data-class="exit sign"]')
     assert exit_row.get_attribute("data-count") == "0" and "zero-fail" not in exit_row.get_attribute("class")
     shot(d, "15-day-scan")
+    d.execute_script("document.querySelector('.counts').scrollIntoView()")
+    shot(d, "15b-counts-zero-class")
     assert console_errors(d) == []
 
 

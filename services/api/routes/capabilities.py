@@ -49,11 +49,21 @@ def _field_help(cls) -> dict[str, str]:
         m = re.match(r"\s+(\w+)\s*:\s*[^=#]+(?:=[^#]*)?(?:#\s*(.*))?$", line)
         if not m or m.group(1) in found:
             continue
-        doc = re.match(r'\s+"""(.*?)(?:"""|$)', lines[i + 1]) if i + 1 < len(lines) else None
-        text = (doc.group(1) if doc else None) or m.group(2)
+        text = _docstring_at(lines, i + 1) or m.group(2)
         if text:
             found[m.group(1)] = text.strip()
     return found
+
+
+def _docstring_at(lines: list[str], i: int) -> str | None:
+    """The attribute docstring starting at line ``i`` (one line or several), joined; else None."""
+    if i >= len(lines) or not lines[i].strip().startswith('"""'):
+        return None
+    text = lines[i].strip()[3:]
+    while '"""' not in text and i + 1 < len(lines):
+        i += 1
+        text += " " + lines[i].strip()
+    return " ".join(text.split('"""', 1)[0].split()) or None
 
 
 def _json_default(value):
