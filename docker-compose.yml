@@ -44,7 +44,7 @@ services:
     <<: *settings
     build: {context: ., dockerfile: docker/api.Dockerfile}
     image: splatscan/api:latest
-    command: ["uvicorn", "services.api.app:app", "--host", "0.0.0.0", "--port", "8000", "--workers", "2"]
+    command: ["python", "-m", "services.api", "--host", "0.0.0.0", "--port", "8000", "--workers", "2"]
     ports: ["${SPLATSCAN_API_PUBLISH:-8000}:8000"]
     depends_on:
       migrate: {condition: service_completed_successfully}

@@ -21,7 +21,7 @@ spec:
       containers:
         - name: api
           image: splatscan/api:latest
-          command: ["uvicorn", "services.api.app:app", "--host", "0.0.0.0", "--port", "8000", "--workers", "1",
+          command: ["python", "-m", "services.api", "--host", "0.0.0.0", "--port", "8000", "--workers", "1",
                     "--timeout-graceful-shutdown", "280"]
           ports: [{containerPort: 8000, name: http}]
           envFrom: [{configMapRef: {name: splatscan-config}}, {secretRef: {name: splatscan-secrets}}]

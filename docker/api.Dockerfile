@@ -29,4 +29,4 @@ RUN --mount=type=secret,id=pip.conf,target=/etc/pip.conf --mount=type=secret,id=
     pip install "/tmp/src[api]" && python -c "import services.api.app, splatscan.infra.migrate, flower"
 USER splatscan
 EXPOSE 8000
-CMD ["uvicorn", "services.api.app:app", "--host", "0.0.0.0", "--port", "8000", "--workers", "2"]
+CMD ["python", "-m", "services.api", "--host", "0.0.0.0", "--port", "8000", "--workers", "2"]

@@ -1,1 +1,1 @@
-"""The REST API service (FastAPI): `uvicorn services.api.app:app` or `splatscan serve`."""
+"""The REST API service (FastAPI): `python -m services.api` (the deployments) or `splatscan serve`."""

@@ -1,8 +1,8 @@
 """uvicorn's HTTP protocol with one change: a request its parser refuses (``Content-Length:
 abc``, a malformed request line) is answered 400 as problem details like every other error
-of the API, instead of uvicorn's plain text. ``splatscan serve`` runs it (``protocol()``);
-uvicorn's command line takes only its own protocol names, so the deployments' ``uvicorn …``
-commands keep uvicorn's answer."""
+of the API, instead of uvicorn's plain text. ``splatscan serve`` runs it (``protocol()``), and
+so does ``python -m services.api``, the deployments' command (uvicorn's own command line takes
+only its own protocol names)."""
 
 from __future__ import annotations
 
@@ -50,3 +50,8 @@ def _h11():
             self.transport.close()
 
     return ProblemH11Protocol
+
+
+# ``services.api.http_protocol:Protocol``: the import string uvicorn's config takes, so that
+# every worker process of ``python -m services.api --workers N`` runs it too
+Protocol = protocol()
