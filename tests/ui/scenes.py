@@ -228,3 +228,30 @@ def failed_scan(client, app, auth) -> str:
 def empty_scan(client, auth, name: str = "Annex (new)") -> str:
     """A scan with nothing yet: no video, no job."""
     return client.post("/v1/scans", json={"name": name, "classes": DAY_CLASSES}, headers=auth).json()["id"]
+
+
+U_ROOM = ((0.0, 0.0), (9.0, 0.0), (9.0, 6.0), (6.0, 6.0), (6.0, 2.0), (3.0, 2.0), (3.0, 6.0), (0.0, 6.0))
+
+
+def u_room_scan(client, app, auth) -> str:
+    """A registered scan whose reception is U-shaped (9 m x 6 m less a 3 m x 4 m courtyard, 42 m²:
+    its centroid and its box's centre lie in the courtyard) beside a 4 m x 6 m office."""
+    sid = client.post("/v1/scans", json={"name": "Reception wing", "classes": ["door", "window"]},
+                      headers=auth).json()["id"]
+    office = ((9.0, 0.0), (13.0, 0.0), (13.0, 6.0), (9.0, 6.0))
+    rooms = (rm.Room("L0-R01", "L0", "Reception", U_ROOM, 42.0, 2.8), rm.Room("L0-R02", "L0", "Office", office, 24.0, 2.8))
+    recs, placed = [], []
+    for i, (label, (x, y), room) in enumerate([("door", (1.5, 1.0), "L0-R01"), ("window", (11.0, 3.0), "L0-R02")], 1):
+        recs.append(AssetRecord(i, label, 1.2, {label: 1.2}, 3, 50, (x, y, 1.0), (x - .3, y - .3, 0.7), (x + .3, y + .3, 1.3)))
+        placed.append(rm.RegisteredAsset(i, label, 1.2, "L0", room, (x, y, 1.0), (x, y, 1.0),
+                                         rm.OrientedBox((x, y, 1.0), (0.6, 0.6, 0.6), 0.0), uuid.uuid4().hex[:22], None))
+    frame = rm.Frame(((1.0, 0, 0, 0), (0, 1.0, 0, 0), (0, 0, 1.0, 0), (0, 0, 0, 1.0)), 1.0, "synthetic-metres",
+                     (0.0, 0.0, 1.0), 100, 0.004)
+    register = rm.Register("wing", frame, (rm.Storey("L0", 0, 0.0, 2.8),), rooms, tuple(placed))
+    with app.state.sessions.begin() as s:
+        job = Job(scan_id=sid, stages=["codebook"], params={}, status="succeeded")
+        s.add(job)
+        s.flush()
+        records.replace_inventory(s, sid, job.id, recs, {})
+        records.replace_register(s, sid, job.id, register, {}, register_job_id=job.id, token=uuid.uuid4().hex)
+    return sid

@@ -11,7 +11,7 @@ import uuid
 import pytest
 
 from fixtures import import_fabricated, new_key
-from scenes import N_SIGHTINGS, day_scan, empty_scan, failed_scan
+from scenes import N_SIGHTINGS, U_ROOM, day_scan, empty_scan, failed_scan, u_room_scan
 from test_browser import CHROMIUM, DRIVER, browser, by, console_errors, resources, server, shot, wait  # noqa: F401
 
 pytestmark = pytest.mark.skipif(not (CHROMIUM and DRIVER), reason="chromium and chromium-driver are not installed "
@@ -29,7 +29,8 @@ def day(server, sessions):
     return {"token": auth["Authorization"].split(" ", 1)[1], "auth": auth, "client": client, "day": sid, "cb": cb,
             "failed": failed_scan(client, app, auth), "empty": empty_scan(client, auth),
             "upload": empty_scan(client, auth, name="Upload target"),
-            "imported": import_fabricated(client, auth, tmp / "imported", name="Plant room (imported with masks)")}
+            "imported": import_fabricated(client, auth, tmp / "imported", name="Plant room (imported with masks)"),
+            "wing": u_room_scan(client, app, auth)}
 
 
 def sign_in(d, base: str, token: str, path: str = "/") -> None:
@@ -280,4 +281,31 @@ def test_job_started_and_resumed_from_the_page(browser, server, day):
     assert second["id"] != first["id"] and second["stages"][0] == "codebook", second["stages"]
     assert second["params"]["codebook"] == first["params"]["codebook"]
     assert second["params"]["detection"] == first["params"]["detection"]
+    assert console_errors(d) == []
+
+
+def test_plan_labels_inside_rooms_with_areas_and_a_scale(browser, server, day):
+    """A U-shaped room's label lies inside the room (not in its courtyard), each label names the
+    room and its area, and the plan has a scale bar of a round length."""
+    d, base = browser, server[0]
+    sign_in(d, base, day["token"], f"/scans/{day['wing']}")
+    wait(d, lambda d: d.find_elements("css selector", '[data-testid="floor-plan"] text.room-label'), 15, "room labels")
+    labels = d.execute_script("""return [...document.querySelectorAll('#plan text.room-label')].map(t =>
+        [t.dataset.room, +t.getAttribute('x'), -t.getAttribute('y'), t.textContent]);""")
+    by_room = {r: (x, y, text) for r, x, y, text in labels}
+    x, y, text = by_room["L0-R01"]
+
+    def inside(px, py, poly):
+        hit = False
+        for (xi, yi), (xj, yj) in zip(poly, poly[-1:] + poly[:-1]):
+            if (yi > py) != (yj > py) and px < (xj - xi) * (py - yi) / (yj - yi) + xi:
+                hit = not hit
+        return hit
+
+    assert inside(x, y, list(U_ROOM)), (x, y)
+    assert text == "Reception42.0 m²" and by_room["L0-R02"][2] == "Office24.0 m²", labels
+    bar = d.find_element("css selector", "#plan .scalebar")
+    assert bar.get_attribute("data-metres") in {"1", "2", "5", "10"} and bar.text.endswith(" m")
+    assert "Reception (L0-R01), 42.0 m²" in d.find_element("css selector", ".counts").text
+    shot(d, "18-plan-u-room")
     assert console_errors(d) == []

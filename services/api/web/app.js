@@ -442,6 +442,49 @@ function shapePath(shape, x, y, r) {
 }
 const symbol = (st, label) => `<svg class="sym" viewBox="-1.5 -1.5 3 3" aria-hidden="true">${shapePath(st.shape, 0, 0, 1)} fill="${st.color}" stroke="#111" stroke-width=".15"/></svg>`;
 
+// -- the plan's geometry: a room label's anchor inside its room, a scale bar ------------------------------------
+const insidePolygon = ([x, y], poly) => {
+  let inside = false;
+  for (let i = 0, j = poly.length - 1; i < poly.length; j = i++) {
+    const [xi, yi] = poly[i], [xj, yj] = poly[j];
+    if ((yi > y) !== (yj > y) && x < (xj - xi) * (y - yi) / (yj - yi) + xi) inside = !inside;
+  }
+  return inside;
+};
+
+// The area centroid where it lies inside the room (a rectangle, an L seen square-on); else the
+// middle of the widest inside stretch of the horizontal lines through the room (a U's label
+// sits in one of its arms, not in the courtyard between them).
+function labelPoint(poly) {
+  let a = 0, cx = 0, cy = 0;
+  for (let i = 0, j = poly.length - 1; i < poly.length; j = i++) {
+    const f = poly[j][0] * poly[i][1] - poly[i][0] * poly[j][1];
+    a += f; cx += (poly[j][0] + poly[i][0]) * f; cy += (poly[j][1] + poly[i][1]) * f;
+  }
+  if (Math.abs(a) > 1e-9 && insidePolygon([cx / (3 * a), cy / (3 * a)], poly)) return [cx / (3 * a), cy / (3 * a)];
+  const ys = poly.map((p) => p[1]), y0 = Math.min(...ys), y1 = Math.max(...ys);
+  let best = [poly[0][0], poly[0][1]], width = -1;
+  for (let k = 1; k < 20; k++) {
+    const y = y0 + (y1 - y0) * k / 20, xs = [];
+    for (let i = 0, j = poly.length - 1; i < poly.length; j = i++) {
+      const [xi, yi] = poly[i], [xj, yj] = poly[j];
+      if ((yi > y) !== (yj > y)) xs.push(xi + (y - yi) * (xj - xi) / (yj - yi));
+    }
+    xs.sort((p, q) => p - q);
+    for (let i = 0; i + 1 < xs.length; i += 2) if (xs[i + 1] - xs[i] > width) { width = xs[i + 1] - xs[i]; best = [(xs[i] + xs[i + 1]) / 2, y]; }
+  }
+  return best;
+}
+
+const roomTitle = (r) => `${r.name}${r.name !== r.id ? ` (${r.id})` : ""}${r.area_m2 != null ? `, ${(+r.area_m2).toFixed(1)} m²` : ""}`;
+
+// A scale bar of a round length (1, 2 or 5 × 10^n m) about a fifth of the plan, at its lower left.
+function scaleBar(left, bottom, span, k) {
+  const raw = span / 5, p = 10 ** Math.floor(Math.log10(raw)), len = [1, 2, 5, 10].map((m) => m * p).filter((v) => v <= raw).pop() || p;
+  const x = left + span * .03, y = bottom - span * .03, h = .12 * k;
+  return `<g class="scalebar" data-metres="${len}"><rect x="${x}" y="${y - h}" width="${len}" height="${h}"/><text x="${x + len / 2}" y="${y - h * 1.6}" text-anchor="middle" style="font-size:${.35 * k}px">${len} m</text></g>`;
+}
+
 async function renderScan(scanId, params) {
   const t0 = performance.now();
   const main = $main();
@@ -488,7 +531,7 @@ async function renderScan(scanId, params) {
   </div>
   <section class="card" aria-labelledby="counts-h"><h2 id="counts-h">Counts</h2><div class="counts">
     <table><caption>Per class</caption><thead><tr><th scope="col">Class</th><th scope="col">Assets</th></tr></thead><tbody>${labels.map((l) => `<tr data-class="${esc(l)}" data-count="${count(l)}"${count(l) ? "" : ' class="zero"'}><td>${symbol(style(l), l)} ${esc(l)}</td><td>${count(l)}</td></tr>`).join("")}</tbody></table>
-    ${ov.register ? `<table><caption>Per room</caption><thead><tr><th scope="col">Room</th><th scope="col">Assets</th></tr></thead><tbody>${ov.rooms.map((r) => `<tr><td>${esc(r.name)}</td><td>${ov.by_room[r.id] || 0}</td></tr>`).join("")}<tr><td>No room</td><td>${ov.unassigned}</td></tr></tbody></table>` : `<p class="muted">No rooms: the register stage has not run on this inventory.</p>`}
+    ${ov.register ? `<table><caption>Per room</caption><thead><tr><th scope="col">Room</th><th scope="col">Assets</th></tr></thead><tbody>${ov.rooms.map((r) => `<tr><td>${esc(roomTitle(r))}</td><td>${ov.by_room[r.id] || 0}</td></tr>`).join("")}<tr><td>No room</td><td>${ov.unassigned}</td></tr></tbody></table>` : `<p class="muted">No rooms: the register stage has not run on this inventory.</p>`}
   </div></section>
   <section class="card" id="checks-card" data-testid="scan-checks" aria-labelledby="chk-h" hidden><h2 id="chk-h">Inspection checks</h2><div id="checks-body"></div></section>
   <section class="card" aria-labelledby="dl-h"><h2 id="dl-h">Downloads</h2><div class="downloads">${exportButtons(ov)}</div><p id="dl-msg" role="status" aria-live="polite"></p></section>`;
@@ -519,8 +562,9 @@ async function renderScan(scanId, params) {
     svg.setAttribute("viewBox", `${x0 - pad} ${-y1 - pad} ${x1 - x0 + 2 * pad} ${y1 - y0 + 2 * pad}`);
     const k = span / 20; // label and stroke scale
     let s = `<g style="--k:${k}">`;
-    s += rms.map((r) => { const cx = r.polygon.reduce((t, p) => t + p[0], 0) / r.polygon.length, cy = r.polygon.reduce((t, p) => t + p[1], 0) / r.polygon.length;
-      return `<polygon class="room" style="stroke-width:${.04 * k}" points="${r.polygon.map(([x, y]) => `${x},${-y}`).join(" ")}"><title>${esc(r.name)}</title></polygon><text class="room-label" style="font-size:${.4 * k}px" x="${cx}" y="${-cy}" text-anchor="middle">${esc(r.name)}</text>`; }).join("");
+    s += rms.map((r) => { const [cx, cy] = labelPoint(r.polygon), title = roomTitle(r);
+      return `<polygon class="room" style="stroke-width:${.04 * k}" points="${r.polygon.map(([x, y]) => `${x},${-y}`).join(" ")}"><title>${esc(title)}</title></polygon><text class="room-label" data-room="${esc(r.id)}" style="font-size:${.4 * k}px" x="${cx}" y="${-cy}" text-anchor="middle"><tspan x="${cx}">${esc(r.name)}</tspan>${r.area_m2 != null ? `<tspan x="${cx}" dy="1.15em">${(+r.area_m2).toFixed(1)} m²</tspan>` : ""}</text>`; }).join("");
+    s += scaleBar(x0 - pad, -y0 + pad, span, k);
     if (path && path.plan.length > 1) s += `<polyline class="path" style="stroke-width:${.05 * k};stroke-dasharray:${.15 * k} ${.1 * k}" points="${path.plan.map(([x, y]) => `${x},${-y}`).join(" ")}"><title>camera path</title></polyline>`;
     s += pts.map((a) => `${shapePath(style(a.label).shape, a.plan[0], -a.plan[1], r)} class="marker${a.id === selected ? " selected" : ""}" data-id="${a.id}" fill="${style(a.label).color}" style="stroke-width:${(a.id === selected ? .09 : .02) * k}"><title>#${a.id} ${esc(a.label)} ${a.confidence.toFixed(2)}</title></${style(a.label).shape === "circle" ? "circle" : style(a.label).shape === "square" || style(a.label).shape === "bar" ? "rect" : "polygon"}>`).join("");
     const sa = selected != null ? assetsById.get(selected) : null;
