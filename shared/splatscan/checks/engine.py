@@ -99,8 +99,8 @@ def stray_problem(s: Subject, subjects: list[Subject]) -> str | None:
         return (f"a stray piece: its box ({length:.2f} m long, {h:.2f} m high) is under half the size of any "
                 f"{s.label} ({lim['length'][0]:g} m long, {lim['height'][0]:g} m high at least)")
     vol = _volume(s)
-    if vol <= 0:
-        return f"a stray piece: its box is flat ({length:.2f} x {s.obox.size[1]:.2f} x {h:.2f} m)"
+    if vol <= 0:  # a flat box (a door panel's coplanar Gaussians) holds no share of another
+        return None
     for o in subjects:
         if o.id == s.id or o.label != s.label or o.storey != s.storey or (_volume(o), o.id) <= (vol, s.id) \
                 or shape_problem(o) is not None:
