@@ -20,6 +20,7 @@ from services.api.routes import events as event_routes, webhooks as webhook_rout
 from services.api.routes import keys as keys_routes
 from services.api.routes import web as web_routes
 from services.api.routes import capabilities as capability_routes, sightings as sighting_routes
+from services.api.routes import video_uploads as video_upload_routes
 from splatscan.infra.db import make_engine, make_session_factory
 from splatscan.infra.queue import CeleryEnqueuer, Enqueuer, make_celery
 from splatscan.infra.settings import Settings, get_settings
@@ -61,6 +62,7 @@ def create_app(settings: Settings | None = None, *, enqueuer: Enqueuer | None = 
     v1.include_router(web_routes.router)  # the web app's read-only helpers (overview, camera path, points)
     v1.include_router(sighting_routes.router)
     v1.include_router(capability_routes.router)
+    v1.include_router(video_upload_routes.router)  # resumable multipart video uploads
     app.include_router(v1)
     install_guards(app, settings)  # body size limits, per-key rate limits, secret-free logs
 

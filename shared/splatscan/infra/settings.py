@@ -75,6 +75,7 @@ class Settings(BaseSettings):
     max_archive_members: int = 500_000       # …in at most this many members (decompression bombs: 413)
     presign_expiry_s: int = Field(3600, ge=1, le=7 * 24 * 3600)  # S3 caps pre-signed URLs at 7 days
     max_request_bytes: int = 1024 * 1024     # non-upload (JSON) request bodies
+    upload_expiry_s: int = Field(7 * 24 * 3600, ge=60)  # a resumable upload not completed this long after its start is aborted
     rate_limit_per_s: float = 20.0           # per API key: sustained requests per second…
     rate_limit_burst: int = 60               # …and the burst above it
     watchdog_stale_s: float = 600.0          # a running stage without a heartbeat this long is lost

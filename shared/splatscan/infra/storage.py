@@ -61,8 +61,12 @@ class LocalStorage:
         path = self._path(key)
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_name(f".{path.name}.{os.getpid()}.part")
-        with open(tmp, "wb") as f:
-            shutil.copyfileobj(stream, f, CHUNK)
+        try:
+            with open(tmp, "wb") as f:
+                shutil.copyfileobj(stream, f, CHUNK)
+        except BaseException:  # a stream that failed half-way leaves no temporary file
+            tmp.unlink(missing_ok=True)
+            raise
         tmp.replace(path)  # readers never see a half-written object
 
     def put_file(self, key: str, path: Path) -> None:
