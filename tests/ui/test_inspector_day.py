@@ -309,3 +309,17 @@ def test_plan_labels_inside_rooms_with_areas_and_a_scale(browser, server, day):
     assert "Reception (L0-R01), 42.0 m²" in d.find_element("css selector", ".counts").text
     shot(d, "18-plan-u-room")
     assert console_errors(d) == []
+
+
+def test_toasts_stay_on_their_page(browser, server, day):
+    """A message shown on one page (a scan created) is gone once the user opens another."""
+    d, base = browser, server[0]
+    sign_in(d, base, day["token"], "/")
+    wait(d, lambda d: d.find_elements(*by("scan-row")), 15, "scan rows")
+    d.find_element("id", "new-name").send_keys("Toast check")
+    d.find_element("css selector", "#new-scan button[type=submit]").click()
+    wait(d, lambda d: "Scan created" in d.find_element("id", "toast").text, 10, "the toast")
+    d.execute_script("location.hash = arguments[0]", f"#/scans/{day['day']}")
+    wait(d, lambda d: d.find_elements(*by("asset-row")), 15, "the scan page")
+    assert d.find_element("id", "toast").text == ""
+    assert console_errors(d) == []

@@ -108,6 +108,7 @@ function renderSignIn(message = "") {
 // -- routing ----------------------------------------------------------------------------------------------------
 function route() {
   streams.forEach((s) => s.abort()); streams = [];
+  document.getElementById("toast").replaceChildren(); // a message belongs to the page it was about
   if (!sessionStorage.getItem(KEY)) return renderSignIn();
   document.getElementById("sign-out").hidden = false;
   document.getElementById("who").textContent = "signed in";
