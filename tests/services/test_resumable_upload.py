@@ -4,6 +4,7 @@ the same command and sends only what the store lacks; the stored video is byte-i
 
 from __future__ import annotations
 
+import base64
 import hashlib
 import os
 import re
@@ -131,8 +132,12 @@ def test_upload_protocol_limits_repeats_isolation_and_abort(small_api, sessions,
     # the part URLs carry their own signature: no API key, and a forged one is refused
     assert client.put(re.sub("signature=[0-9a-f]+", "signature=" + "0" * 64, urls[1]), content=body[:5 * MiB]).status_code == 403
     assert client.put(urls[1], content=body[:4 * MiB]).status_code == 422  # a part of the wrong length
+    damaged = client.put(urls[1], content=body[:5 * MiB], headers={"Content-MD5": base64.b64encode(
+        hashlib.md5(b"other bytes").digest()).decode()})
+    assert damaged.status_code == 422 and "Content-MD5" in damaged.json()["detail"]
     for _ in range(2):  # a part sent twice is harmless
-        assert client.put(urls[1], content=body[:5 * MiB]).status_code == 200
+        sent = client.put(urls[1], content=body[:5 * MiB])
+        assert sent.status_code == 200 and sent.headers["etag"] == f'"{hashlib.md5(body[:5 * MiB]).hexdigest()}"'
     early = client.post(f"{base}/{uid}/complete", headers=auth)
     assert early.status_code == 409 and "2, 3" in early.json()["detail"]
 
@@ -167,3 +172,14 @@ def test_expired_uploads_are_swept(small_api, auth):
     later = time.time() + app.state.settings.upload_expiry_s + 1
     assert multipart.sweep_expired(app.state.storage, now=later) == [up["upload_id"]]
     assert not list(app.state.storage.list(f"uploads/{sid}"))
+
+
+def test_the_client_checks_each_part_against_the_stores_etag():
+    import httpx
+
+    from splatscan.cli.upload import _etag_matches
+
+    md5 = base64.b64encode(hashlib.md5(b"part").digest()).decode()
+    assert _etag_matches(httpx.Response(200, headers={"ETag": f'"{hashlib.md5(b"part").hexdigest()}"'}), md5)
+    assert not _etag_matches(httpx.Response(200, headers={"ETag": f'"{hashlib.md5(b"other").hexdigest()}"'}), md5)
+    assert _etag_matches(httpx.Response(200, headers={"ETag": '"abc-2"'}), md5)  # not an MD5: Content-MD5 decides

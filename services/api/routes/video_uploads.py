@@ -17,6 +17,7 @@ from typing import Annotated
 
 from fastapi import APIRouter, HTTPException, Query, Request, Response, status
 from fastapi.concurrency import run_in_threadpool
+from fastapi.responses import JSONResponse
 from pydantic import BaseModel, Field
 from starlette.requests import ClientDisconnect
 
@@ -172,12 +173,14 @@ async def put_upload_part(scan_id: str, upload_id: str, number: int, request: Re
         raise HTTPException(422, f"part {number}: the upload has parts 1–{record.part_count}")
     reader = _BodyReader(request)
     try:
-        part = await run_in_threadpool(multipart.put_local_part, storage, record, number, reader)
+        part = await run_in_threadpool(multipart.put_local_part, storage, record, number, reader,
+                                       request.headers.get("content-md5"))
     except InputError as exc:
         raise HTTPException(422, str(exc)) from None
     except ClientDisconnect:  # the client went away mid-part: nothing was stored, it sends the part again
         raise HTTPException(400, f"part {number}: the connection closed before the part's end") from None
-    return {"number": part.number, "size": part.size, "etag": part.etag}
+    return JSONResponse({"number": part.number, "size": part.size, "etag": part.etag},
+                        headers={"ETag": f'"{part.etag}"'})  # as S3 answers a part
 
 
 class _BodyReader:

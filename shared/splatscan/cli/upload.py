@@ -114,22 +114,42 @@ class _Sender:
                     self.sent += len(chunk)
                 yield chunk
 
+    def _md5(self, offset: int, length: int) -> str:
+        """The part's Content-MD5: the store refuses a part damaged on the way (400 BadDigest)."""
+        import base64
+
+        digest = hashlib.md5(usedforsecurity=False)
+        with open(self.video, "rb") as f:
+            f.seek(offset)
+            left = length
+            while left > 0 and (chunk := f.read(min(CHUNK, left))):
+                digest.update(chunk)
+                left -= len(chunk)
+        return base64.b64encode(digest.digest()).decode()
+
     def send(self, part: dict, part_size: int) -> None:
         import httpx
 
         offset, length = (part["number"] - 1) * part_size, part["size"]
+        md5 = self._md5(offset, length)
+        headers = {"Content-Length": str(length), "Content-MD5": md5}
         for attempt in range(self.retries + 1):
             try:
                 r = self.http.request(part.get("method", "PUT"), part["url"], content=self._chunks(offset, length),
-                                      headers={"Content-Length": str(length)})
+                                      headers=headers)
             except httpx.HTTPError as exc:
                 if attempt == self.retries:
                     raise UploadFailed(f"part {part['number']}: the network failed ({type(exc).__name__}); run the "
                                        "same command again to resume", EXIT_RETRY) from None
                 time.sleep(min(2 ** attempt, 10))
                 continue
-            if r.status_code < 300:
+            if r.status_code < 300 and _etag_matches(r, md5):
                 break
+            if r.status_code < 300:  # stored, but not the bytes that were sent: send it again
+                if attempt == self.retries:
+                    raise UploadFailed(f"part {part['number']}: the store's ETag does not match the part's MD5 "
+                                       f"after {self.retries + 1} tries", EXIT_RETRY)
+                continue
             if r.status_code == 403:
                 raise _StaleUrl()
             if r.status_code >= 500 and attempt < self.retries:
@@ -142,6 +162,17 @@ class _Sender:
             self.parts_sent += 1
             done = self.done
         self.progress(done, self.total)
+
+
+def _etag_matches(response, content_md5: str) -> bool:
+    """The store's ETag of a single part is its MD5 (S3, MinIO, the local store); a store that
+    answers another form (encrypted buckets) or none is trusted with Content-MD5 alone."""
+    import base64
+
+    etag = response.headers.get("etag", "").strip('"').lower()
+    if len(etag) != 32 or any(c not in "0123456789abcdef" for c in etag):
+        return True
+    return etag == base64.b64decode(content_md5).hex()
 
 
 class _StaleUrl(Exception):

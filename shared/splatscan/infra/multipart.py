@@ -170,9 +170,12 @@ def _local_etag(storage: Storage, record: UploadRecord, number: int) -> str:
         return ""
 
 
-def put_local_part(storage: LocalStorage, record: UploadRecord, number: int, stream: BinaryIO) -> PartInfo:
+def put_local_part(storage: LocalStorage, record: UploadRecord, number: int, stream: BinaryIO,
+                   content_md5: str | None = None) -> PartInfo:
     """Store one part received by the API (local store). Sending a part again replaces it
-    atomically. Raises InputError when the bytes are not the part's exact length."""
+    atomically. Raises InputError when the bytes are not the part's exact length, or do not
+    match ``content_md5`` (base64, as the Content-MD5 header and S3 have it)."""
+    import base64
     import io
 
     expected = record.part_length(number)
@@ -187,6 +190,10 @@ def put_local_part(storage: LocalStorage, record: UploadRecord, number: int, str
     if counted.n != expected:
         storage.delete(incoming)
         raise InputError(f"part {number}: {counted.n} bytes received, expected exactly {expected}")
+    if content_md5 is not None and base64.b64encode(digest.digest()).decode() != content_md5.strip():
+        storage.delete(incoming)
+        raise InputError(f"part {number}: its bytes do not match the Content-MD5 header (damaged on the way); "
+                         "send the part again")
     storage._path(incoming).replace(storage._path(_part_key(record, number)))
     etag = digest.hexdigest()
     storage.put_stream(_part_key(record, number) + ".md5", io.BytesIO(etag.encode()))
