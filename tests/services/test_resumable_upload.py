@@ -98,6 +98,12 @@ def test_interrupted_upload_resumes_with_the_same_command(live_api, sessions, tm
     assert list(state_dir.iterdir()) == []  # finished: nothing left to resume
     assert not list(app.state.storage.list(f"uploads/{sid}"))  # no parts or record left behind
 
+    # the documented exit codes: refused by the server 3, no such file 2, no server 1
+    assert CliRunner().invoke(cli, [*args[:5], "ssk_wrong", *args[6:]]).exit_code == 3
+    assert CliRunner().invoke(cli, ["upload", str(tmp_path / "none.mp4"), *args[2:]]).exit_code == 2
+    dead = [args[0], args[1], "--server", f"http://127.0.0.1:{free_port()}", *args[4:]]
+    assert CliRunner().invoke(cli, dead).exit_code == 1
+
 
 @pytest.fixture
 def small_api(settings, sessions):
