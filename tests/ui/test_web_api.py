@@ -25,6 +25,8 @@ def test_index_and_static_files_hold_no_data_and_shadow_nothing(api):
     assert client.get("/docs").status_code == 200 and client.get("/openapi.json").status_code == 200
     assert client.get("/v1/scans").status_code == 401  # the API still answers (and still wants a key)
     assert client.get("/web/../app.py").status_code == 404
+    # a browser on /health or /docs asks for /favicon.ico: no 404 in its console (a flaky console check)
+    assert client.get("/favicon.ico").status_code == 204
     for path in ("/web/app.js", "/web/view3d.js", "/"):  # offline: nothing from another host
         body = client.get(path).text
         assert "http://" not in body and "https://" not in body, path

@@ -270,4 +270,9 @@ def install(app: FastAPI) -> None:
                                        "script-src 'self' 'wasm-unsafe-eval' blob:; connect-src 'self' blob: data:",
             "X-Content-Type-Options": "nosniff"})
 
+    @app.get("/favicon.ico", include_in_schema=False, status_code=204)
+    def favicon() -> Response:
+        # browsers ask for it on pages without an icon of their own (/health, /docs): no 404 in their console
+        return Response(status_code=204, headers={"Cache-Control": "max-age=86400"})
+
     app.mount("/web", StaticFiles(directory=WEB_DIR), name="web")
