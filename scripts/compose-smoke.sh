@@ -589,13 +589,14 @@ finally:
         "machine": {"cores": os.cpu_count(), "kernel": platform.release(),
                     "docker": DOCKER_VERSION, "storage_driver": driver[0] if driver else None,
                     "compose": f"{' '.join(COMPOSE)} {COMPOSE_VERSION}"},
+        "commit": sh(["git", "rev-parse", "--short", "HEAD"], check_rc=False).stdout.strip() or None,
         "images_built": BUILD,
         "swapped_services": SWAPPED,
         "passed": all(c["pass"] for c in checks) and bool(checks),
         "checks": checks,
         "phases_s": phases,
         "total_s": total,
-    }, indent=1) + "\n")
+    }, indent=1).replace(str(WORK), "$SMOKE_WORK") + "\n")  # no machine paths
     n_fail = sum(not c["pass"] for c in checks)
     print(f"{len(checks) - n_fail}/{len(checks)} checks passed in {total / 60:.1f} min; {OUT.relative_to(ROOT)}", flush=True)
     sys.exit(1 if n_fail else 0)
