@@ -63,7 +63,7 @@ def seed_database(schema: str, n_assets: int) -> tuple[str, str]:
                      confidence=float(rng.uniform(0, 3)), label_scores={}, n_masks=3, n_gaussians=500,
                      cx=c[0], cy=c[1], cz=c[2], min_x=c[0] - h[0], min_y=c[1] - h[1], min_z=c[2] - h[2],
                      max_x=c[0] + h[0], max_y=c[1] + h[1], max_z=c[2] + h[2])
-                for i, (c, h) in enumerate(zip(centre.tolist(), half.tolist()))]
+                for i, (c, h) in enumerate(zip(centre.tolist(), half.tolist(), strict=False))]
         s.execute(insert(Asset), rows)
         ids = [r[0] for r in s.execute(Asset.__table__.select().with_only_columns(Asset.id)
                                        .where(Asset.scan_id == scan.id))]

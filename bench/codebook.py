@@ -25,9 +25,10 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "shared"))
 
+from _scan_args import add_scan_arguments, scan_from_arguments  # noqa: E402
+
 from splatscan.codebook.build import CodebookParams, build_objects, collect_masks, run_codebook  # noqa: E402
 from splatscan.scene import ScanDir  # noqa: E402
-from _scan_args import add_scan_arguments, scan_from_arguments  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results" / "codebook.json"
 

@@ -57,7 +57,7 @@ def main() -> None:
         keep, _ = surface_gaussians(scene, CleanParams())
         scene = scene.subset(keep)
     tiles = [mask_tiles([m.bbox for m in scan.read_masks(v).masks], c.width, c.height, args.window // 2)
-             for v, c in zip(views, cams)]
+             for v, c in zip(views, cams, strict=False)]
     # the baseline: the same kernel compositing every pixel to T_min (asking for alpha too
     # turns off the median-only early stop), the depth pass as it ran before that stop
     passes = {"full_composite": (("median_depth", "alpha"), None), "full": (("median_depth",), None),

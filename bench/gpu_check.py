@@ -196,7 +196,7 @@ def _agreement(cpu: list[np.ndarray], gpu: list[np.ndarray]) -> dict:
     """Means over views of: the share of pixels within 1 cm, the median and p99 absolute
     difference (pixels with a depth in both), the share of pixels with a depth in one only."""
     rows = []
-    for a, b in zip(cpu, gpu):
+    for a, b in zip(cpu, gpu, strict=False):
         both = np.isfinite(a) & np.isfinite(b)
         if not both.any():
             continue

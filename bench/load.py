@@ -74,7 +74,7 @@ class Prober:
                     self.errors += r.status_code >= 500
                 i += self.clients
 
-    def run_for(self, seconds: float | None = None) -> "Prober":
+    def run_for(self, seconds: float | None = None) -> Prober:
         threads = [threading.Thread(target=self._loop, args=(k,), daemon=True) for k in range(self.clients)]
         for t in threads:
             t.start()
@@ -107,6 +107,7 @@ def main() -> None:
 
     import stack as st
     from fabricate import OBJECTS
+
     from services.api.app import create_app
     from splatscan.infra.db import drop_schema, make_engine, make_session_factory, migrate
     from splatscan.infra.keys import create_key
@@ -169,7 +170,7 @@ def main() -> None:
         submit_ms = [ms for ms, _ in submits]
         jobs = [r.json()["id"] for _, r in submits]
         assert all(r.status_code == 202 for _, r in submits), [r.text for _, r in submits if r.status_code != 202]
-        loaded = Prober(base, auth, list(zip(sids, jobs)), args.probe_clients).run_for()
+        loaded = Prober(base, auth, list(zip(sids, jobs, strict=False)), args.probe_clients).run_for()
         done: dict[str, dict] = {}
         while len(done) < len(jobs) and time.monotonic() - t0 < args.timeout:
             for j in jobs:
@@ -182,7 +183,7 @@ def main() -> None:
         loaded.finish()
 
         correct = 0
-        for sid, j in zip(sids, jobs):
+        for sid, j in zip(sids, jobs, strict=False):
             if done.get(j, {}).get("status") != "succeeded":
                 continue
             items = client.get(f"/v1/scans/{sid}/assets", params={"sort": "id", "limit": 100}).json()["items"]

@@ -16,8 +16,6 @@ from pathlib import Path
 
 from splatscan.evaluate.paper import PaperBenchParams, parse_seeds, run_paper_bench
 from splatscan.evaluate.tables import ABLATION_STEPS
-
-
 from splatscan.synthetic.scenes import PRESETS  # noqa: E402
 
 

@@ -51,7 +51,7 @@ def room_scene(n: int, seed: int = 0):
     areas = np.array([np.linalg.norm(np.cross(u, v)) for _, u, v in planes])
     counts = rng.multinomial(n, areas / areas.sum())
     means, quats, scales = [], [], []
-    for (o, u, v), k in zip(planes, counts):
+    for (o, u, v), k in zip(planes, counts, strict=False):
         o, u, v = map(np.asarray, (o, u, v))
         a, b = rng.random((2, k))
         means.append(o + a[:, None] * u + b[:, None] * v)
@@ -180,7 +180,7 @@ def depth_agreement(scan_dir: Path, backend: str = "cpu", max_views: int = 12) -
     within2 = within10 = both = gt_px = 0
     errs = []
     t = time.perf_counter()
-    for v, out in zip(views, rasterize_batch(scene, [scan.cameras[v] for v in views], ("median_depth",), backend)):
+    for v, out in zip(views, rasterize_batch(scene, [scan.cameras[v] for v in views], ("median_depth",), backend), strict=False):
         gt = scan.gt.depth(v)
         if gt is None:
             raise SystemExit(f"{scan_dir}: no gt/depth/{v}.npy")

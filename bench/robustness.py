@@ -36,13 +36,14 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "shared"))
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # _scan_args, also when imported by a test
 
+from _scan_args import synthesis_complete  # noqa: E402
+
 from splatscan.codebook.build import CodebookParams, run_codebook  # noqa: E402
 from splatscan.errors import InputError  # noqa: E402
 from splatscan.evaluate.run import run_evaluation, run_per_view_evaluation  # noqa: E402
 from splatscan.scene import GaussianScene, ScanDir  # noqa: E402
 from splatscan.scene.gaussians import write_ply  # noqa: E402
 from splatscan.synthetic.artifacts import add_artifacts, artifact_spec  # noqa: E402
-from _scan_args import synthesis_complete  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results" / "robustness.json"
 SHARED_PARTS = ("scan.json", "sparse", "masks", "images", "gt")

@@ -147,7 +147,7 @@ def plot(doc: dict, path: Path) -> None:
             axes[row, 1].plot(x, [p.get("n_machines_wall_s", p["wall_s"]) for p in pts], "o-", label=label)
             axes[row, 2].plot(x, [p.get("max_shard_peak_rss_gib", p["peak_rss_gib"]) for p in pts], "o-", label=label)
         for ax, title in zip(axes[row], ("CPU s (all processes)", "wall s (K machines: slowest shard + merge)",
-                                         "peak RSS GiB (largest shard)")):
+                                         "peak RSS GiB (largest shard)"), strict=False):
             ax.set_xlabel(xlabel)
             ax.set_title(title, fontsize=10)
             ax.grid(alpha=0.3)

@@ -22,8 +22,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "shared"))
 
-from splatscan.codebook.build import (CodebookParams, build_objects, collect_masks, ensure_depth,  # noqa: E402
-                                      ensure_tile_depth)
+from splatscan.codebook.build import CodebookParams, build_objects, collect_masks, ensure_depth, ensure_tile_depth  # noqa: E402
 from splatscan.codebook.result import compute_detections, write_result  # noqa: E402
 from splatscan.evaluate.run import run_evaluation  # noqa: E402
 from splatscan.scene import ScanDir  # noqa: E402

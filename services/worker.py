@@ -10,8 +10,7 @@ from celery import Task
 
 from splatscan.infra.queue import CeleryEnqueuer, celery_app, queue_name, task_name
 from splatscan.infra.settings import get_settings
-from splatscan.infra.worker import (TRANSIENT_ERRORS, StageBusy, WorkerContext, fail_stage, make_context,
-                                    process_stage)
+from splatscan.infra.worker import TRANSIENT_ERRORS, StageBusy, WorkerContext, fail_stage, make_context, process_stage
 
 log = logging.getLogger(__name__)
 

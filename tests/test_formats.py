@@ -83,6 +83,7 @@ def _ingest_a_video(root: Path) -> None:
     """A 360° video of four frames ingested with a drone mask: scan.json's capture and rig."""
     import numpy as np
     from PIL import Image
+
     from splatscan.capture.ingest import IngestParams, run_ingestion
     from splatscan.capture.synthetic_video import write_video
 
@@ -99,6 +100,7 @@ def _ingest_a_video(root: Path) -> None:
 def _write_small_records(root: Path) -> None:
     """The writers whose files live outside a scan: a shard's result and a manifest."""
     import numpy as np
+
     from splatscan.codebook.shards import write_partial
     from splatscan.infra.scanstore import stage_files, switch
     from splatscan.infra.storage import LocalStorage

@@ -13,14 +13,16 @@ from services.api.inventory_cache import InventoryCache
 from services.api.middleware import install as install_guards
 from services.api.reads import AsyncReads, ThreadReads
 from services.api.routes import assets, evaluations, jobs, scans
-from services.api.routes import register as register_routes
+from services.api.routes import capabilities as capability_routes
 from services.api.routes import checks as checks_routes
 from services.api.routes import comparisons as comparison_routes
-from services.api.routes import events as event_routes, webhooks as webhook_routes
+from services.api.routes import events as event_routes
 from services.api.routes import keys as keys_routes
-from services.api.routes import web as web_routes
-from services.api.routes import capabilities as capability_routes, sightings as sighting_routes
+from services.api.routes import register as register_routes
+from services.api.routes import sightings as sighting_routes
 from services.api.routes import video_uploads as video_upload_routes
+from services.api.routes import web as web_routes
+from services.api.routes import webhooks as webhook_routes
 from splatscan.infra.db import make_engine, make_session_factory
 from splatscan.infra.queue import CeleryEnqueuer, Enqueuer, make_celery
 from splatscan.infra.settings import Settings, get_settings

@@ -62,7 +62,7 @@ class InventoryIndex:
         return len(self.object_id) + sum(len(v) for v in self.sightings.values())
 
     @classmethod
-    def load(cls, job_id: str, rows, sights) -> "InventoryIndex":
+    def load(cls, job_id: str, rows, sights) -> InventoryIndex:
         rows = list(rows)
         oid = np.array([r[1] for r in rows], np.int64)
         label = np.array([r[2] for r in rows], dtype=object)

@@ -19,8 +19,14 @@ log = logging.getLogger(__name__)
 from fastapi import HTTPException  # noqa: E402
 
 from services.api.problems import MEDIA_TYPE, problem  # noqa: E402
-from splatscan.infra.log_redaction import (REDACTED, RedactingFilter, SecretRedactor,  # noqa: F401 (re-exported)
-                                           install_log_redaction, redact_record, settings_secrets)
+from splatscan.infra.log_redaction import (  # noqa: F401 (re-exported)
+    REDACTED,
+    RedactingFilter,
+    SecretRedactor,
+    install_log_redaction,
+    redact_record,
+    settings_secrets,
+)
 
 
 @dataclass(frozen=True)
@@ -38,7 +44,7 @@ class GuardConfig:
     max_tracked_clients: int = 100_000
 
     @classmethod
-    def from_settings(cls, settings) -> "GuardConfig":
+    def from_settings(cls, settings) -> GuardConfig:
         return cls(max_body_bytes=getattr(settings, "max_request_bytes", cls.max_body_bytes),
                    max_upload_bytes=settings.max_upload_bytes,
                    rate_per_s=getattr(settings, "rate_limit_per_s", cls.rate_per_s),

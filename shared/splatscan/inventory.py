@@ -182,7 +182,7 @@ CSV_COLUMNS = ["asset_id", "label", "confidence", "x", "y", "z", "size_x", "size
 
 def asset_row(a: AssetRecord) -> dict:
     """The CSV row: centre X, Y, Z and box size in metres (the layout FM tools import)."""
-    size = [hi - lo for lo, hi in zip(a.bbox_min, a.bbox_max)]
+    size = [hi - lo for lo, hi in zip(a.bbox_min, a.bbox_max, strict=False)]
     return {"asset_id": a.object_id, "label": a.label, "confidence": round(a.confidence, 6),
             "x": a.center[0], "y": a.center[1], "z": a.center[2],
             "size_x": size[0], "size_y": size[1], "size_z": size[2],

@@ -13,9 +13,9 @@ import importlib
 import json
 import time
 import typing
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
 
 from splatscan.errors import InputError
 from splatscan.progress import ProgressFn, no_progress

@@ -3,7 +3,8 @@ to the database. A stage calls ``progress(fraction, message)`` with fraction in 
 
 from __future__ import annotations
 
-from typing import Callable, Protocol
+from collections.abc import Callable
+from typing import Protocol
 
 
 class ProgressFn(Protocol):

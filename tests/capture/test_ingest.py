@@ -1,6 +1,5 @@
 """Ingestion: refusals, timestamp sampling, rig and drone mask written into the scan."""
 
-import json
 
 import cv2
 import numpy as np
@@ -82,7 +81,7 @@ def test_video_frames_chosen_by_timestamp_with_rig_and_drone_mask(tmp_path):
         assert abs(np.median(img) - (10 * 4 * k + 20)) <= 3
     rig = Rig.from_json(scan.meta.extra["rig"])
     assert len(rig.views) == 8 and rig.size == 32
-    assert steps[-1] == 1.0 and all(a <= b for a, b in zip(steps, steps[1:]))
+    assert steps[-1] == 1.0 and all(a <= b for a, b in zip(steps, steps[1:], strict=False))
     # the mask lands in the downward views (pitch -35) and not in the upward ones
     from splatscan.detect.drone import DroneMasks
 

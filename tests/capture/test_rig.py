@@ -41,7 +41,7 @@ def test_rig_json_roundtrip_and_refusal():
     rig = Rig.default(8, 96, 90.0)
     back = Rig.from_json(rig.to_json())
     assert back.size == 96 and len(back.views) == 8
-    assert all(np.allclose(a.cam_from_pano, b.cam_from_pano) for a, b in zip(rig.views, back.views))
+    assert all(np.allclose(a.cam_from_pano, b.cam_from_pano) for a, b in zip(rig.views, back.views, strict=False))
     assert rig.to_json()["fx"] == pytest.approx(48.0)
     with pytest.raises(FormatError, match="rig"):
         Rig.from_json({"width": 96, "views": [{"index": 0}]})
@@ -67,7 +67,7 @@ def test_known_world_point_lands_where_the_panorama_says_in_every_view():
         point = position + rng.normal(size=3) * 2.0
         d_pano = pano_from_world @ (point - position)
         pano = _blob_panorama(equirect_from_dirs(d_pano, pano_w, pano_h), pano_w, pano_h)
-        for view, img in zip(rig.views, splitter.split(pano)):
+        for view, img in zip(rig.views, splitter.split(pano), strict=False):
             R = view.cam_from_pano @ pano_from_world  # the view's world-to-camera rotation
             cam = Camera("v", size, size, f, f, cx, cy, R, -R @ position)
             (u, v), z = cam.project(point[None])[0][0], cam.project(point[None])[1][0]

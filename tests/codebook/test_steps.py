@@ -8,8 +8,12 @@ import pytest
 from splatscan.codebook.bank import SetBank
 from splatscan.codebook.gaga import gaga_associate
 from splatscan.codebook.inliers import depth_adaptive_inliers, front_percentage_inliers
-from splatscan.codebook.object_filter import (drop_single_mask_objects, filter_objects, object_confidence,
-                                               object_filter_rule)
+from splatscan.codebook.object_filter import (
+    drop_single_mask_objects,
+    filter_objects,
+    object_confidence,
+    object_filter_rule,
+)
 from splatscan.codebook.objects import CodebookObject, MaskEntry
 from splatscan.codebook.outliers import OutlierParams, elbow_epsilon, inlier_mask
 from splatscan.codebook.projection import project_centres
@@ -133,7 +137,7 @@ def test_inlier_arrays_do_not_pin_the_views_buffers():
 def test_set_bank_overlaps_and_growth():
     b = SetBank(20, width=1)
     a = b.new(np.arange(0, 10))
-    c = b.new(np.arange(5, 15))
+    b.new(np.arange(5, 15))
     b.add(a, np.arange(8, 12))
     assert b.overlaps(np.arange(0, 20)).tolist() == [12, 10]
     assert b.sizes == [12, 10]
@@ -394,15 +398,16 @@ def test_block_culling_keeps_every_centre_of_the_region():
     pts = (rng.random((20000, 3)) * [8, 4, 12] - [4, 2, -0.5]).astype(np.float32)
     pts[:50] = [0, 0, -3]  # behind the camera
     idx = GaussianIndex(pts, points_per_block=64)
-    for k, c in enumerate([look_camera("a", (0, 0, 0), 0.0, 64), look_camera("b", (0.5, 0.2, 1.0), 25.0, 64)]):
+    for _k, c in enumerate([look_camera("a", (0, 0, 0), 0.0, 64), look_camera("b", (0.5, 0.2, 1.0), 25.0, 64)]):
         full = project_centres(pts, c)
         region = (10, 30, 20, 50)
         part = project_centres(idx, c, region=region)
         assert part.order.size < full.order.size
         for p in (full, part):
             assert np.all(np.diff(p.start) >= 0)
-        inside = lambda p: sorted(g for g, f in zip(p.gid.tolist(), p.flat.tolist())
-                                  if 10 <= f // 64 < 30 and 20 <= f % 64 < 50)
+        def inside(p):
+            return sorted(g for g, f in zip(p.gid.tolist(), p.flat.tolist(), strict=False)
+                                          if 10 <= f // 64 < 30 and 20 <= f % 64 < 50)
         assert inside(part) == inside(full) and len(inside(full)) > 0
         whole = project_centres(idx, c)  # no region: the whole image
         assert sorted(whole.gid.tolist()) == sorted(full.gid.tolist())

@@ -217,7 +217,7 @@ def test_a_rescans_exports_carry_the_baselines_ids(pair, tmp_path):
 
     nids, bids = sorted(own_gid), sorted(base_gid, reverse=True)
     recs = [{"class": "moved" if k % 2 else "unchanged", "base_id": b, "new_id": n, "asset_id": b, "label": "x"}
-            for k, (n, b) in enumerate(zip(nids[:-1], bids))]
+            for k, (n, b) in enumerate(zip(nids[:-1], bids, strict=False))]
     recs.append({"class": "added", "base_id": None, "new_id": nids[-1], "asset_id": max(bids) + 1, "label": "x"})
     (nres / "comparisons" / "c1").mkdir(parents=True)
     (nres / "comparisons" / "c1" / "changes.json").write_text(json.dumps({

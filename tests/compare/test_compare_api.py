@@ -15,6 +15,7 @@ sys.path.insert(0, str(Path(__file__).parents[1] / "services"))
 import fabricate  # noqa: E402
 from fixtures import *  # noqa: E402,F401,F403
 from fixtures import RecordingEnqueuer, import_fabricated  # noqa: E402
+
 from services.api.inventory_cache import InventoryCache  # noqa: E402
 from splatscan import inventory  # noqa: E402
 from splatscan.infra import layout, records  # noqa: E402
@@ -158,9 +159,9 @@ def test_a_rooms_assets_carry_the_change_the_list_gives(api, auth, settings, tmp
     asset list and details do: (None, None) before one ran. (The compared scan is given a
     register first, test_register_api's fabricated one through the real worker: a scan runs one
     job at a time.)"""
-    import splatscan.register.run as register_run
     import test_register_api as reg
 
+    import splatscan.register.run as register_run
     from services.api import schemas
 
     client, app = api

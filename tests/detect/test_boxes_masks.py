@@ -29,7 +29,7 @@ def detector(loaded, thresholds=None, config=KEEP_ALL, default=0.0):
 
 
 def as_set(b):
-    return sorted(tuple(np.round(np.r_[row, s, l], 3)) for row, s, l in zip(b.xyxy, b.scores, b.labels))
+    return sorted(tuple(np.round(np.r_[row, s, l], 3)) for row, s, l in zip(b.xyxy, b.scores, b.labels, strict=False))
 
 
 def test_non_square_boxes_are_in_the_view_frame(loaded):
@@ -65,7 +65,7 @@ def test_per_class_thresholds(loaded):
     tuned = detector(loaded, thr, default=0.2).boxes([img])[0]
     assert hi not in tuned.labels  # raised out of reach
     names = [CLASSES[i] for i in tuned.labels]
-    assert all(s > thr.get(n, 0.2) for s, n in zip(tuned.scores, names))
+    assert all(s > thr.get(n, 0.2) for s, n in zip(tuned.scores, names, strict=False))
     for k in set(range(len(CLASSES))) - {hi, mid}:  # the untouched classes keep exactly their boxes
         assert as_set_label(base, k) == as_set_label(tuned, k)
     assert 0 < (tuned.labels == mid).sum() == (base.scores[base.labels == mid] > mid_thr).sum()
@@ -101,11 +101,11 @@ def test_nms_is_per_class(loaded):
     assert cross > 0, "boxes of different classes overlapping beyond nms_iou must survive"
     # every suppressed box overlaps a kept, better box of its class
     kept_rows = {tuple(np.round(r, 4)) for r in kept.xyxy}
-    for r, s, lab in zip(every.xyxy, every.scores, every.labels):
+    for r, s, lab in zip(every.xyxy, every.scores, every.labels, strict=False):
         if tuple(np.round(r, 4)) in kept_rows:
             continue
         same = kept.labels == lab
-        assert any(_iou(r, k) > 0.3 and ks >= s for k, ks in zip(kept.xyxy[same], kept.scores[same]))
+        assert any(_iou(r, k) > 0.3 and ks >= s for k, ks in zip(kept.xyxy[same], kept.scores[same], strict=False))
     capped = detector(loaded, default=0.0, config=Owlv2SamConfig(nms_iou=0.3, max_boxes=3)).boxes([img])[0]
     assert np.allclose(capped.scores, kept.scores[:3])
 
@@ -117,7 +117,7 @@ def test_batch_equals_single_views(loaded):
     assert isinstance(det, Detector)
     imgs = [_image(96, 96, 1), _image(96, 96, 2)]
     both = det.detect_batch(["a", "b"], imgs)
-    for vm, img, name in zip(both, imgs, ["a", "b"]):
+    for vm, img, name in zip(both, imgs, ["a", "b"], strict=False):
         one = det.detect(name, img, CLASSES)
         assert [m.label for m in one.masks] == [m.label for m in vm.masks]
         assert np.allclose([m.score for m in one.masks], [m.score for m in vm.masks], atol=1e-4)
@@ -157,7 +157,7 @@ def test_drone_region_is_removed(scan, models):
     expect = [m.decode() & ~drone for m in plain[view].masks]
     expect = [e for e in expect if e.any()]
     got = [m.decode() for m in cut.masks]
-    assert len(got) == len(expect) and all((g == e).all() for g, e in zip(got, expect))
+    assert len(got) == len(expect) and all((g == e).all() for g, e in zip(got, expect, strict=False))
     assert not any((g & drone).any() for g in got)
     for v, _, _ in VIEWS[1:]:  # views without a drone file are untouched
         assert [m.rle for m in s.read_masks(v).masks] == [m.rle for m in plain[v].masks]

@@ -10,7 +10,7 @@ from .helpers import rect, view_masks
 
 def overlaps_of(gt_views, pred_views):
     return [view_overlap(view_masks(f"v{k}", g, scores=False), view_masks(f"v{k}", p))
-            for k, (g, p) in enumerate(zip(gt_views, pred_views))]
+            for k, (g, p) in enumerate(zip(gt_views, pred_views, strict=False))]
 
 
 A, B = rect(0, 0, 8, 8), rect(16, 0, 8, 8)
@@ -57,15 +57,15 @@ def test_pooled_matches_dense_brute_force_with_overlapping_masks():
     iou = np.zeros((3, 4))
     for gi in range(3):
         for pi in range(4):
-            inter = sum(np.sum(gv[gi][2] & pv[pi][2]) for gv, pv in zip(gt_views, pred_views))
-            union = sum(np.sum(gv[gi][2] | pv[pi][2]) for gv, pv in zip(gt_views, pred_views))
+            inter = sum(np.sum(gv[gi][2] & pv[pi][2]) for gv, pv in zip(gt_views, pred_views, strict=False))
+            union = sum(np.sum(gv[gi][2] | pv[pi][2]) for gv, pv in zip(gt_views, pred_views, strict=False))
             iou[gi, pi] = inter / union
     from scipy.optimize import linear_sum_assignment
 
     r, c = linear_sum_assignment(iou, maximize=True)
     assert s.miou == pytest.approx(iou[r, c].sum() / 3)
     got = {(g, p): v for g, p, v in s.matches}
-    for gi, pi in zip(r, c):
+    for gi, pi in zip(r, c, strict=False):
         assert got[(gi + 1, pi + 1)] == pytest.approx(iou[gi, pi])
 
 

@@ -10,7 +10,7 @@ NOWHERE = rect(10, 18, 4, 4)
 
 def breakdown(gt, pred):
     overlaps = [view_overlap(view_masks(f"v{k}", g, scores=False), view_masks(f"v{k}", p))
-                for k, (g, p) in enumerate(zip(gt, pred))]
+                for k, (g, p) in enumerate(zip(gt, pred, strict=False))]
     return error_breakdown(overlaps, association_scores(overlaps)["pooled"])
 
 

@@ -2,8 +2,14 @@ import numpy as np
 import pytest
 
 from splatscan.errors import FormatError
-from splatscan.evaluate.detection import (Box, average_precision, boxes_from_json, detection_scores,
-                                          log_average_miss_rate, match_view)
+from splatscan.evaluate.detection import (
+    Box,
+    average_precision,
+    boxes_from_json,
+    detection_scores,
+    log_average_miss_rate,
+    match_view,
+)
 
 
 def test_ap_known_value():

@@ -1,6 +1,6 @@
 from sqlalchemy import inspect, select
 
-from splatscan.infra.db import Base, Organisation, Scan, make_engine, make_session_factory, migrate
+from splatscan.infra.db import Base, Organisation, Scan, make_engine, migrate
 
 
 def test_sqlite_migration_matches_the_models_and_downgrades(tmp_path):

@@ -2,9 +2,9 @@ import csv
 import io
 import json
 
+import fabricate
 import pytest
 
-import fabricate
 from splatscan import inventory
 from splatscan.errors import FormatError
 
@@ -22,7 +22,7 @@ def test_inventory_equals_codebook_with_sightings(result):
     recs = inventory.read_inventory(out)
     assert [(r.object_id, r.label, r.confidence) for r in recs] == \
         [(o["id"], o["label"], o["confidence"]) for o in doc["objects"]]
-    for r, o in zip(recs, doc["objects"]):
+    for r, o in zip(recs, doc["objects"], strict=False):
         assert r.center == tuple(o["center"]) and r.bbox_max == tuple(o["bbox_max"])
         assert {s.source for s in r.sightings} == {"mask", "render"}
         assert len({s.view for s in r.sightings}) == len(scan.view_names)

@@ -1,6 +1,7 @@
 import re
 
 import fabricate
+
 from splatscan.report import build_report, metrics_summary
 
 

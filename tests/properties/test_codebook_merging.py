@@ -70,7 +70,7 @@ def separated_objects(draw):
     size = N_GAUSSIANS // n_obj
     labels = [draw(st.sampled_from(LABELS)) for _ in range(n_obj)]
     views = []
-    for v in range(draw(st.integers(2, 6))):
+    for _v in range(draw(st.integers(2, 6))):
         masks = []
         for k in draw(st.lists(st.integers(0, n_obj - 1), min_size=1, max_size=n_obj, unique=True)):
             block = np.arange(k * size, (k + 1) * size)

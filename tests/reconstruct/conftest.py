@@ -14,7 +14,7 @@ N_FRAMES = 5
 def room_video(tmp_path_factory):
     """A 5-frame equirect MP4 of the analytic textured room, with its true poses."""
     root = tmp_path_factory.mktemp("room")
-    info = make_synthetic_video(TexturedRoom(n_frames=N_FRAMES, seed=1), root / "room.mp4", width=512, fps=3.0)
+    make_synthetic_video(TexturedRoom(n_frames=N_FRAMES, seed=1), root / "room.mp4", width=512, fps=3.0)
     return root / "room.mp4", json.loads((root / "room.mp4.poses.json").read_text())
 
 

@@ -12,9 +12,8 @@ import pytest
 sys.path.insert(0, str(Path(__file__).parent))
 sys.path.insert(0, str(Path(__file__).parents[1] / "services"))
 
-from fixtures import *  # noqa: E402,F401,F403
-
 import stack as stack_mod  # noqa: E402
+from fixtures import *  # noqa: E402,F401,F403
 
 
 @pytest.fixture(scope="session")

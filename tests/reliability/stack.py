@@ -5,6 +5,7 @@ the API in-process (TestClient, the real Celery enqueuer). Plus tiny fabricated 
 
 from __future__ import annotations
 
+import io
 import json
 import os
 import shutil
@@ -12,7 +13,6 @@ import signal
 import subprocess
 import sys
 import tarfile
-import io
 import time
 import uuid
 from contextlib import contextmanager

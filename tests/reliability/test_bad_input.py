@@ -13,7 +13,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 from fastapi.testclient import TestClient
-
 from fixtures import RecordingEnqueuer
 from stack import tar_gz
 

@@ -9,9 +9,9 @@ import uuid
 
 import pytest
 from fastapi.testclient import TestClient
+from fixtures import RecordingEnqueuer, import_fabricated, new_key
 from sqlalchemy import select
 
-from fixtures import RecordingEnqueuer, import_fabricated, new_key
 from splatscan.infra import jobs as job_ops
 from splatscan.infra import worker
 from splatscan.infra.db import Job, JobEvent, Scan, Webhook, WebhookDelivery

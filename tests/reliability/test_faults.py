@@ -9,7 +9,6 @@ from __future__ import annotations
 import time
 
 import pytest
-
 from stack import VISIBILITY_S, assert_one_complete_inventory, fabricated_archive, new_scan, restart_redis
 
 pytestmark = pytest.mark.timeout(600)

@@ -11,9 +11,9 @@ import uuid
 
 import pytest
 import schemathesis
-from hypothesis import HealthCheck, settings as hsettings
-
 from fixtures import RecordingEnqueuer, new_key
+from hypothesis import HealthCheck
+from hypothesis import settings as hsettings
 from stack import fabricated_archive, new_scan
 
 MAX_EXAMPLES = 6
@@ -33,12 +33,11 @@ def _is_problem(response) -> bool:
 @pytest.fixture(scope="module")
 def fuzz_world(pg_schema, tmp_path_factory):
     from fastapi.testclient import TestClient
+    from fixtures import PG_URL
 
     from services.api.app import create_app
     from splatscan.infra.db import make_session_factory
     from splatscan.infra.settings import Settings, StorageSettings
-
-    from fixtures import PG_URL
 
     tmp = tmp_path_factory.mktemp("fuzz")
     sessions = make_session_factory(pg_schema[0])

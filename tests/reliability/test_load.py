@@ -22,7 +22,7 @@ def test_scans_submitted_at_once_all_complete_with_correct_inventories(live_stac
 
     with ThreadPoolExecutor(N_SCANS) as pool:
         jobs = list(pool.map(submit, sids))
-    for sid, job_id in zip(sids, jobs):
+    for sid, job_id in zip(sids, jobs, strict=False):
         job = live_stack.wait_job(client, job_id, live_auth, timeout=120)
         assert job["status"] == "succeeded", (job["error"], job["stage_runs"])
         items = assert_one_complete_inventory(live_stack, client, sid, job_id, live_auth)

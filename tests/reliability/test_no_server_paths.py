@@ -11,9 +11,9 @@ import re
 import tarfile
 from pathlib import Path
 
+import fabricate
 import pytest
 
-import fabricate
 import splatscan
 from services.api.inprocess import InProcessEnqueuer
 from splatscan.infra.worker import WorkerContext
@@ -135,6 +135,7 @@ def test_checks_name_their_rule_sets_not_the_servers_files(api, auth, settings, 
 def _inventory_scan(api, auth, tmp_path) -> str:
     """A scan with a fabricated codebook result (no register needed: the checks are faked)."""
     from fixtures import import_fabricated
+
     from splatscan import inventory
     from splatscan.infra import layout, records
     from splatscan.infra.db import Job

@@ -8,14 +8,12 @@ import hashlib
 import hmac
 import logging
 import re
-import time
 import uuid
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 
 import pytest
 from fastapi.routing import APIRoute
 from fastapi.testclient import TestClient
-
 from fixtures import RecordingEnqueuer, new_key
 from stack import fabricated_archive, new_scan
 
@@ -197,8 +195,8 @@ def test_presigned_uploads_expire_and_are_capped_in_size(settings, sessions, s3_
     body = client.post(f"/v1/scans/{sid}/video/upload-url", headers=auth).json()
     fields = body["fields"]
     policy = json.loads(base64.b64decode(fields["policy"]))
-    expires = datetime.strptime(policy["expiration"], "%Y-%m-%dT%H:%M:%S.%fZ").replace(tzinfo=timezone.utc)
-    assert body["expires_s"] == 120 and 100 < (expires - datetime.now(timezone.utc)).total_seconds() <= 120
+    expires = datetime.strptime(policy["expiration"], "%Y-%m-%dT%H:%M:%S.%fZ").replace(tzinfo=UTC)
+    assert body["expires_s"] == 120 and 100 < (expires - datetime.now(UTC)).total_seconds() <= 120
     assert ["content-length-range", 1, 5 * 1024**3] in policy["conditions"]
     assert ["eq", "$key", body["key"]] in policy["conditions"] and body["key"] == f"scans/{sid}/source/video.mp4"
     # the signature is SigV4 over the policy with the storage's secret: recomputed here it

@@ -10,9 +10,8 @@ import subprocess
 import sys
 import time
 
-import httpx
-
 import fabricate
+import httpx
 from archives import tar_gz
 from fixtures import free_port
 

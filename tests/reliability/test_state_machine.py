@@ -13,13 +13,13 @@ import threading
 import time
 from datetime import timedelta
 
-import pytest
-from sqlalchemy import select, text
-
 import fabricate
+import pytest
 from archives import tar_gz
 from fixtures import PG_URL, RecordingEnqueuer, import_fabricated
+from sqlalchemy import select, text
 from stack import fabricated_archive
+
 from services.api.inprocess import InProcessEnqueuer
 from splatscan.infra import worker
 from splatscan.infra.db import Asset, Job, StageRun, utcnow

@@ -10,7 +10,6 @@ from datetime import timedelta
 
 import pytest
 from fastapi.testclient import TestClient
-
 from fixtures import PG_URL, RecordingEnqueuer, new_key
 
 
@@ -53,8 +52,8 @@ def _job(sessions, stages=("detection", "codebook"), running: str | None = "dete
 
 
 def _get(sessions, job_id):
-    from sqlalchemy.orm import selectinload
     from sqlalchemy import select
+    from sqlalchemy.orm import selectinload
 
     from splatscan.infra.db import Job
 

@@ -4,8 +4,6 @@ benchmark compare every backend against it."""
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from scipy.spatial.transform import Rotation
 

@@ -102,7 +102,7 @@ def test_batch_equals_single_views(random_cases):
     for backend in BACKENDS:
         outs = list(rasterize_batch(scene, cams, outputs=ALL, backend=backend))
         assert len(outs) == 2
-        for c, o in zip(cams, outs):
+        for c, o in zip(cams, outs, strict=False):
             single = rasterize(scene, c, outputs=ALL, backend=backend)
             for k in ALL:
                 np.testing.assert_array_equal(o[k], single[k])

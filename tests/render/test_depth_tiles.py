@@ -39,7 +39,7 @@ def test_rendered_tiles_are_bit_identical_to_the_full_render(tiny, cull, monkeyp
     outputs = ("median_depth", "median_index", "alpha", "expected_depth")
     full = list(rasterize_batch(g, cams, outputs=outputs, backend="cpu"))
     part = list(rasterize_batch(g, cams, outputs=outputs, backend="cpu", tiles=tiles))
-    for f, p, t in zip(full, part, tiles):
+    for f, p, t in zip(full, part, tiles, strict=False):
         keep = _pixels(t, f["median_depth"].shape)
         for name in outputs:
             assert np.array_equal(f[name][keep], p[name][keep], equal_nan=True), name
@@ -65,7 +65,7 @@ def test_a_median_only_render_stops_early_and_gives_the_same_median(tiny, with_t
                                     tiles=tiles))
         median = list(rasterize_batch(scene, cams, outputs=("median_depth", "median_index"), backend="cpu",
                                       tiles=tiles))
-        for f, m in zip(full, median):
+        for f, m in zip(full, median, strict=False):
             assert np.array_equal(f["median_depth"], m["median_depth"], equal_nan=True)
             assert np.array_equal(f["median_index"], m["median_index"])
         assert any(np.isfinite(f["median_depth"]).any() for f in full)

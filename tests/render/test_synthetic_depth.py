@@ -24,7 +24,7 @@ def test_median_depth_matches_ground_truth_primitives():
     gaussians, _ = sample_gaussians(scene, gcfg, np.random.default_rng([0, 5]))
     cams = [_half(scene.cameras[i]) for i in (3, 41, 90)]
     errors, covered = [], []
-    for cam, out in zip(cams, rasterize_batch(gaussians, cams, outputs=("median_depth",), backend="cpu")):
+    for cam, out in zip(cams, rasterize_batch(gaussians, cams, outputs=("median_depth",), backend="cpu"), strict=False):
         _, gt, _ = render_view(scene, cam)
         ok = np.isfinite(gt)
         md = out["median_depth"]

@@ -61,9 +61,9 @@ def test_rendering_on_threads_gives_the_serial_outputs(tiny, monkeypatch):
         monkeypatch.setenv(THREADS_ENV, n)
         runs[n] = (list(rasterize_batch(g, cams, outputs=("median_depth", "alpha"), backend="cpu")),
                    list(rasterize_batch(g, cams, outputs=("median_depth",), backend="cpu", tiles=tiles)))
-    for serial, threaded in zip(runs["1"], runs["2"]):
+    for serial, threaded in zip(runs["1"], runs["2"], strict=False):
         assert len(serial) == len(threaded) == len(cams)
-        for a, b in zip(serial, threaded):
+        for a, b in zip(serial, threaded, strict=False):
             for key in a:
                 assert np.array_equal(a[key], b[key], equal_nan=True), key
 
@@ -79,7 +79,7 @@ def test_2a_on_threads_gives_the_serial_entries(tiny, monkeypatch):
         monkeypatch.setenv(THREADS_ENV, n)
         got[n] = collect_masks(tiny, means, params)
     assert len(got["1"]) == len(got["2"]) > 10
-    for a, b in zip(got["1"], got["2"]):
+    for a, b in zip(got["1"], got["2"], strict=False):
         assert (a.view, a.mask_id, a.label) == (b.view, b.mask_id, b.label)
         assert np.array_equal(a.gaussians, b.gaussians)
         assert (a.rim is None and b.rim is None) or np.array_equal(a.rim, b.rim)

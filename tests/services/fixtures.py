@@ -51,9 +51,9 @@ def sessions(pg_schema):
 @pytest.fixture(scope="session")
 def s3_endpoint():
     """moto in server mode on a free loopback port: a real HTTP S3 endpoint."""
-    from moto.server import ThreadedMotoServer
-
     import logging
+
+    from moto.server import ThreadedMotoServer
 
     logging.getLogger("werkzeug").setLevel(logging.WARNING)
     port = free_port()

@@ -3,9 +3,9 @@ import io
 import json
 import tarfile
 
+import fabricate
 import pytest
 
-import fabricate
 from services.api import schemas
 from splatscan import inventory
 from splatscan.infra import layout, records
@@ -174,8 +174,8 @@ def test_the_in_process_inventory_answers_exactly_as_the_database(api, auth, pub
     """The held inventory (services/api/inventory_index.py) and the SQL path give the same
     pages for every sort, filter and cursor (ties in confidence included)."""
     from fastapi.testclient import TestClient
-
     from fixtures import RecordingEnqueuer
+
     from services.api.app import create_app
     from services.api.inventory_cache import InventoryCache
 
@@ -191,8 +191,8 @@ def test_the_in_process_inventory_answers_exactly_as_the_database_with_a_registe
     """The same, with the register's placement filters (storey, room, room=unassigned) and
     the detail's placement fields, after a register placed the assets."""
     from fastapi.testclient import TestClient
-
     from fixtures import RecordingEnqueuer
+
     from services.api.app import create_app
     from services.api.inventory_cache import InventoryCache
     from splatscan.register import model as rm

@@ -2,9 +2,8 @@ import hashlib
 import io
 import tarfile
 
-import pytest
-
 import fabricate
+import pytest
 from archives import tar_gz
 
 
@@ -70,8 +69,8 @@ def test_streamed_video_upload_with_checksum_and_limit(api, auth, scan_id, setti
 
 def test_presigned_upload_through_s3(settings, sessions, s3_settings, auth):
     from fastapi.testclient import TestClient
-
     from fixtures import RecordingEnqueuer
+
     from services.api.app import create_app
 
     app = create_app(settings.model_copy(update={"storage": s3_settings}), enqueuer=RecordingEnqueuer(),

@@ -1,6 +1,7 @@
 import uuid
 
 from fixtures import new_key
+
 from splatscan.infra.db import ApiKey
 from splatscan.infra.keys import authenticate, create_key, hash_key
 

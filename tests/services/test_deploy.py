@@ -65,7 +65,7 @@ def test_compose_services_commands_and_gpus():
     services = doc["services"]
     assert set(STAGES) | {"api", "redis", "postgres", "minio", "minio-init", "flower", "watchdog"} <= set(services)
     assert services["watchdog"]["command"][-1] == "watchdog"
-    for name, svc in services.items():
+    for _name, svc in services.items():
         if "command" in svc and svc.get("image", "").startswith("splatscan/"):
             _check_command(svc["command"])
     for stage in STAGES:

@@ -16,7 +16,6 @@ from pathlib import Path
 
 import pytest
 import redis
-
 from archives import tar_gz
 
 STAGES_RUN = ("detection", "codebook", "register", "checks", "evaluation")

@@ -7,8 +7,8 @@ import threading
 import time
 
 import pytest
-
 from fixtures import free_port
+
 from services.api import http_protocol
 
 

@@ -8,9 +8,9 @@ import tarfile
 import time
 from urllib.parse import unquote
 
+import fabricate
 import pytest
 
-import fabricate
 from splatscan.infra import records
 from splatscan.infra.db import Job
 from splatscan.inventory import AssetRecord

@@ -10,10 +10,10 @@ import typing
 import uuid
 from pathlib import Path
 
-import pytest
-
 import fabricate
+import pytest
 from fixtures import import_fabricated, new_key
+
 from splatscan import inventory, pipeline
 from splatscan.infra import job_params, layout, records
 from splatscan.infra.db import Job
@@ -192,8 +192,8 @@ def test_built_in_rule_sets_are_accepted(two_orgs):
 def _stored_job(app, scan_id: str, stage: str, params: dict) -> str:
     """A job written straight into the database, as if the API had accepted these params."""
     with app.state.sessions.begin() as s:
-        from splatscan.infra.jobs import create_job
         from splatscan.infra.db import Scan
+        from splatscan.infra.jobs import create_job
 
         job = create_job(s, s.get(Scan, scan_id), [stage], {stage: params})
         return job.id

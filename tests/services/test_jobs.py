@@ -1,13 +1,12 @@
+import fabricate
 import pytest
+from archives import tar_gz
+from fixtures import import_fabricated
 from sqlalchemy import select
 
-import fabricate
-from fixtures import import_fabricated
-from archives import tar_gz
 from services.api.inprocess import InProcessEnqueuer
 from splatscan import inventory
 from splatscan.infra.db import Asset
-from splatscan.infra.storage import make_storage
 from splatscan.infra.worker import WorkerContext
 
 

@@ -9,9 +9,9 @@ from urllib.parse import urlsplit
 
 import pytest
 import yaml
+from test_deploy import _check_command
 
 from splatscan.infra.queue import STAGES, queue_name
-from test_deploy import _check_command
 
 ROOT = Path(__file__).parents[2]
 DEPLOY = ROOT / "deploy"

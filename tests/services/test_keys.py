@@ -9,7 +9,6 @@ import uuid
 from pathlib import Path
 
 import httpx
-
 from fixtures import PG_URL, free_port, new_key
 
 ROOT = Path(__file__).parents[2]

@@ -12,9 +12,8 @@ import textwrap
 import uuid
 from pathlib import Path
 
-import pytest
-
 import fabricate
+import pytest
 from archives import tar_gz
 from fixtures import RecordingEnqueuer, new_key
 
@@ -275,7 +274,7 @@ def test_jobs_show_no_server_paths_or_host_names(api, auth, scan_id, settings, t
         run.error = (f"codebook failed: OperationalError: connection to server at \"db-primary.internal\" "
                      f"(10.1.2.3), port 5432 failed; retry at redis://cache.internal:6379/0; "
                      f"see /opt/venv/lib/python3.11/site-packages/x.py; resume with POST /v1/scans/{scan_id}/jobs")
-        job.error = f"FileNotFoundError: '/models/owlv2/config.json' on host db-primary.internal"
+        job.error = "FileNotFoundError: '/models/owlv2/config.json' on host db-primary.internal"
         job.reproducibility = {**job.reproducibility, "stages": {"detection": {"params": {
             "owlv2": "/models/owlv2", "sam": "/models/sam_vit_h_4b8939.pth", "batch": 2}}}}
     for shown in (client.get(f"/v1/jobs/{job_id}", headers=auth).json(),

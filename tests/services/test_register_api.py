@@ -6,13 +6,13 @@ import csv
 import io
 import zipfile
 
+import fabricate
 import numpy as np
 import pytest
+from fixtures import import_fabricated
 from PIL import Image
 from sqlalchemy import func, select
 
-import fabricate
-from fixtures import import_fabricated
 from splatscan import inventory
 from splatscan.infra import jobs as job_ops
 from splatscan.infra import layout, records
@@ -33,7 +33,7 @@ def fabricated_register(rooms=("L0-R01", "L0-R02"), crop_ids=(1, 2)) -> rm.Regis
     assets = []
     for oid, label, lo, hi, conf in fabricate.OBJECTS:
         room = {1: rooms[0], 2: rooms[-1]}.get(oid)
-        c = tuple(float((a + b) / 2) for a, b in zip(lo, hi))
+        c = tuple(float((a + b) / 2) for a, b in zip(lo, hi, strict=False))
         sightings = (rm.Sighting("v00", 1, (1.0, 2.0, 30.0, 20.0), 0.9), rm.Sighting("v01", 2, (3.0, 4.0, 20.0, 10.0), 0.7))
         best = rm.BestView("v00", 1, (1.0, 2.0, 30.0, 20.0), 0.9, f"evidence/{oid}.jpg" if oid in crop_ids else None)
         source = rm.SourceFrame("f0000", 0, 0.0, (100.0, 50.0), (2048, 1024)) if oid == 1 else None
@@ -309,8 +309,8 @@ def test_job_plans_chain_register_and_evaluation_alone_still_plans():
 
 def test_codebook_then_register_chain_in_one_job(api, auth, settings, tmp_path, monkeypatch):
     """The real codebook stage, then the register (fabricated) on that job's own result."""
-    from services.api.inprocess import InProcessEnqueuer
     import splatscan.register.run as run
+    from services.api.inprocess import InProcessEnqueuer
 
     def run_register(scan_root, out_root, params, progress):
         ids = [r.object_id for r in inventory.read_inventory(out_root)]

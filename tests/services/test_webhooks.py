@@ -12,11 +12,11 @@ import threading
 import time
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 
-import pytest
-
 import fabricate
+import pytest
 from archives import tar_gz
 from fixtures import RecordingEnqueuer, free_port, new_key
+
 from services.api.inprocess import InProcessEnqueuer
 from splatscan.infra import webhooks
 from splatscan.infra.worker import WorkerContext

@@ -5,16 +5,15 @@ API, its codebook result and a register with rooms, evidence crops and sightings
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import random
 import uuid
-
-import pytest
-from sqlalchemy import select
+from pathlib import Path
 
 import fabricate
+import pytest
 from fixtures import import_fabricated
+from sqlalchemy import select
+
 from splatscan import inventory
 from splatscan.infra import layout, records
 from splatscan.infra.db import Comparison, Job
@@ -26,6 +25,7 @@ from splatscan.register import model as rm
 def small_scan(client, app, settings, auth, tmp: Path) -> tuple[str, str]:
     """(scan id, codebook job id): 3 assets, 2 rooms, evidence crops, a camera path, Gaussians."""
     import test_register_api as reg
+
     import splatscan.register.run as run
 
     sid = import_fabricated(client, auth, tmp / "scan", name="Lobby (fabricated)")
@@ -181,6 +181,7 @@ def day_scan(client, app, auth, tmp: Path) -> tuple[str, str]:
     through the API; asset 1 (a door) is seen in every view, asset 2 (a window) in three; no fire
     extinguisher nor exit sign, and a failing extinguisher check (``DAY_CHECKS_DOC``)."""
     from archives import tar_gz
+
     from splatscan.inventory import Sighting
 
     sid = client.post("/v1/scans", json={"name": "Depot (many sightings)", "classes": DAY_CLASSES},

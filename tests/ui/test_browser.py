@@ -15,10 +15,10 @@ import uuid
 from pathlib import Path
 
 import pytest
-
 from fixtures import PG_URL, RecordingEnqueuer, free_port, new_key
 from machine import core_share, scaled_budget_ms
 from scenes import checks_and_change, large_scan, small_scan
+
 from splatscan.infra.settings import Settings, StorageSettings
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
@@ -91,9 +91,8 @@ def browser(tmp_path_factory):
 
 
 def wait(driver, cond, timeout=10.0, what="condition"):
-    from selenium.webdriver.support.ui import WebDriverWait
-
     from selenium.common.exceptions import TimeoutException
+    from selenium.webdriver.support.ui import WebDriverWait
 
     try:
         return WebDriverWait(driver, timeout, poll_frequency=0.05).until(lambda d: cond(d), message=what)
@@ -148,7 +147,7 @@ def tab_reaches(driver, selectors: list[str], presses: int = 60) -> dict[str, bo
 def test_inspector_workflow(browser, server, data):
     from selenium.webdriver.support.ui import Select
 
-    d, (base, app, _, _) = browser, server
+    d, (base, _app, _, _) = browser, server
     d.get(base + "/")
     # -- sign-in: a wrong key says so; the right one lists the organisation's scans
     wait(d, lambda d: d.find_elements(*by("key-input")), what="sign-in form")

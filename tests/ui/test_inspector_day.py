@@ -9,7 +9,6 @@ from __future__ import annotations
 import uuid
 
 import pytest
-
 from fixtures import import_fabricated, new_key
 from scenes import N_SIGHTINGS, U_ROOM, day_scan, empty_scan, failed_scan, u_room_scan
 from test_browser import CHROMIUM, DRIVER, browser, by, console_errors, resources, server, shot, wait  # noqa: F401
@@ -237,7 +236,7 @@ def test_job_started_and_resumed_from_the_page(browser, server, day):
     d, (base, app, _, _) = browser, server
     sid, client, auth = day["imported"], day["client"], day["auth"]
     sign_in(d, base, day["token"], "/")
-    row = wait(d, lambda d: scan_row(d, sid), 15, "the imported scan's row")
+    wait(d, lambda d: scan_row(d, sid), 15, "the imported scan's row")
     wait(d, lambda d: "…" not in scan_row(d, sid).find_element("css selector", "td.job").text, 15, "job cell")
     scan_row(d, sid).find_element("css selector", "[data-start]").click()
     dlg = wait(d, lambda d: d.find_elements("id", "jd-from") and d.find_element(*by("job-dialog")), 15, "job dialog")
@@ -297,7 +296,7 @@ def test_plan_labels_inside_rooms_with_areas_and_a_scale(browser, server, day):
 
     def inside(px, py, poly):
         hit = False
-        for (xi, yi), (xj, yj) in zip(poly, poly[-1:] + poly[:-1]):
+        for (xi, yi), (xj, yj) in zip(poly, poly[-1:] + poly[:-1], strict=False):
             if (yi > py) != (yj > py) and px < (xj - xi) * (py - yi) / (yj - yi) + xi:
                 hit = not hit
         return hit

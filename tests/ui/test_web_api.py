@@ -3,7 +3,6 @@ read-only helpers under /v1 (overview, camera path, points, Gaussians, view imag
 same key and ownership checks as the rest of the API."""
 
 import pytest
-
 from scenes import checks_and_change, large_scan, small_scan
 
 
@@ -110,9 +109,8 @@ def test_sightings_in_pages_of_crops(api, sessions, auth, tmp_path):
     import base64
     import io
 
-    from PIL import Image
-
     from fixtures import new_key
+    from PIL import Image
     from scenes import N_SIGHTINGS, day_scan
 
     client, app = api

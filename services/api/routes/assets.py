@@ -4,8 +4,8 @@ thumbnail, exports (CSV, JSON, COCO) and the result archive."""
 from __future__ import annotations
 
 import base64
-import math
 import json
+import math
 from typing import Annotated, Literal
 
 import orjson
@@ -22,8 +22,8 @@ from services.api.inventory_cache import MISSING
 from services.api.routes import register as register_routes
 from splatscan import inventory
 from splatscan.infra import layout
-from splatscan.register.exports import EXPORT_FORMATS
 from splatscan.infra.db import View
+from splatscan.register.exports import EXPORT_FORMATS
 
 router = APIRouter(prefix="/scans/{scan_id}", tags=["assets"])
 Sort = Literal["-confidence", "confidence", "id", "-id", "label", "-label"]

@@ -11,14 +11,14 @@ from typing import Annotated, Any, Literal
 from fastapi import APIRouter, HTTPException, Query, Request
 from fastapi.responses import Response
 from pydantic import BaseModel, field_validator
-from splatscan.infra import layout
-from splatscan.infra.db import CheckRun
 from sqlalchemy import select
 
 from services.api.deps import ScanDep, SessionDep, StorageDep
 from services.api.downloads import etag_of
-from services.api.scrub import scrub_paths
 from services.api.routes.register import JOB_ID, _job_id, _stream
+from services.api.scrub import scrub_paths
+from splatscan.infra import layout
+from splatscan.infra.db import CheckRun
 
 router = APIRouter(prefix="/scans/{scan_id}", tags=["checks"])
 JobQuery = Annotated[str | None, Query(description="an inventory job of the scan (GET …/inventories); default: "

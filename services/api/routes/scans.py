@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import json
 import shutil
-from functools import partial
 import tempfile
+from functools import partial
 from pathlib import Path
 from typing import Annotated
 
@@ -17,13 +17,13 @@ from sqlalchemy import func, select
 from services.api import pages, schemas
 from services.api.deps import CurrentOrg, ScanDep, SessionDep, SettingsDep, StorageDep
 from services.api.idempotency import Idempotent, KeyHeader
-from splatscan.infra.jobs import active_job, lock_scan
-from splatscan.infra.keys import announce_inventory_change
 from services.api.uploads import check_checksum, extract_archive, receive_to_file, remove
 from splatscan.errors import SplatScanError
 from splatscan.infra import layout, scanstore
-from splatscan.infra.layout import local_scan_dir
 from splatscan.infra.db import Job, Scan
+from splatscan.infra.jobs import active_job, lock_scan
+from splatscan.infra.keys import announce_inventory_change
+from splatscan.infra.layout import local_scan_dir
 from splatscan.scene.gaussians import validate_ply
 from splatscan.scene.scandir import SCAN_FORMAT, ScanDir
 

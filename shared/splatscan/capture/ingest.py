@@ -27,7 +27,7 @@ import numpy as np
 from splatscan.capture.classes import DEFAULT_CLASSES
 from splatscan.capture.rig import Rig, view_name
 from splatscan.capture.sources import ImageFolderSource, VideoSource, folder_kind, is_equirect, read_rgb
-from splatscan.errors import FormatError, InputError
+from splatscan.errors import InputError
 from splatscan.progress import ProgressFn, no_progress
 from splatscan.scene.scandir import ScanDir
 

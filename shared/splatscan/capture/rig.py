@@ -82,7 +82,7 @@ class Rig:
     fov_deg: float = 90.0
 
     @classmethod
-    def default(cls, num_views: int = 8, size: int = 768, fov_deg: float = 90.0) -> "Rig":
+    def default(cls, num_views: int = 8, size: int = 768, fov_deg: float = 90.0) -> Rig:
         """8 views: COLMAP's 4 yaws x pitch (-35, +35); 4 views: 4 yaws at pitch 0;
         12 views: COLMAP 4.x's 'overlapping' preset (4 yaws x pitch -35, 0, +35)."""
         presets = {4: (0.0,), 8: (-35.0, 35.0), 12: (-35.0, 0.0, 35.0)}
@@ -134,7 +134,7 @@ class Rig:
                           for v in self.views]}
 
     @classmethod
-    def from_json(cls, doc: dict, *, where: str = "scan.json rig") -> "Rig":
+    def from_json(cls, doc: dict, *, where: str = "scan.json rig") -> Rig:
         from splatscan.errors import FormatError
         try:
             views = tuple(VirtualView(int(v["index"]), float(v["yaw_deg"]), float(v["pitch_deg"]),

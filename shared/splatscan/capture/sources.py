@@ -4,9 +4,9 @@ perspective images. Every source streams one frame at a time (memory stays bound
 from __future__ import annotations
 
 import re
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterator
 
 import numpy as np
 
@@ -170,7 +170,7 @@ class ImageFolderSource:
         return len(self.files)
 
     def __iter__(self) -> Iterator[SourceFrame]:
-        for path, name in zip(self.files, self.names):
+        for path, name in zip(self.files, self.names, strict=False):
             rgb = read_rgb(path)
             h, w = rgb.shape[:2]
             if self.kind == "equirect" and not is_equirect(w, h):

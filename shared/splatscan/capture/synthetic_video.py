@@ -132,8 +132,9 @@ def poses_json(frames) -> dict:
 
 def write_video(frames_rgb, path: str | Path, fps: float = 3.0, codec: str = "libx264", crf: int = 12) -> Path:
     """Encode an iterable of [H, W, 3] uint8 frames as an MP4 with PyAV (one frame every 1/fps s)."""
-    import av
     from fractions import Fraction
+
+    import av
 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

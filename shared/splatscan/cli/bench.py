@@ -36,7 +36,6 @@ def paper(
     from splatscan.errors import InputError
     from splatscan.evaluate.paper import PaperBenchParams, parse_seeds, parse_variant, run_paper_bench
     from splatscan.evaluate.tables import ABLATION_STEPS
-
     from splatscan.synthetic.scenes import PRESETS
 
     if preset not in PRESETS:

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import List, Optional
 
 import typer
 
@@ -14,9 +13,9 @@ from splatscan.cli.app import app
 def check(
     scan: Path = typer.Argument(..., help="Scan directory (gaussians.ply: the floor and wall evidence)."),
     result: Path = typer.Argument(..., help="Its registered result directory (register/register.json)."),
-    rules: Optional[List[Path]] = typer.Option(None, "--rules", help="A rule file (YAML; repeat for several). "
+    rules: list[Path] | None = typer.Option(None, "--rules", help="A rule file (YAML; repeat for several). "
                                                "Default: the built-in nfpa10 and osha-exit-signs rule sets."),
-    out: Optional[Path] = typer.Option(None, "--out", help="Where checks.json and checks/ go (default: RESULT)."),
+    out: Path | None = typer.Option(None, "--out", help="Where checks.json and checks/ go (default: RESULT)."),
     cell: float = typer.Option(0.1, "--cell", help="Walkable grid resolution, metres."),
 ) -> None:
     """Fire-safety checks (extinguisher travel distance, mounting height, obstruction; exit

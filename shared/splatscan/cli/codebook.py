@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import List, Optional
 
 import typer
 
@@ -13,20 +12,20 @@ from splatscan.cli.app import app
 
 @app.command()
 def codebook(
-    scan: Optional[Path] = typer.Argument(None, help="Scan directory (gaussians.ply, sparse/0, masks/, "
+    scan: Path | None = typer.Argument(None, help="Scan directory (gaussians.ply, sparse/0, masks/, "
                                           "optional depth/)."),
-    out: Optional[Path] = typer.Option(None, "--out", help="Result directory to write (codebook.json, masks/, ...)."),
+    out: Path | None = typer.Option(None, "--out", help="Result directory to write (codebook.json, masks/, ...)."),
     method: str = typer.Option("ours", "--method", help="ours | gaga (the GAGA association baseline)."),
     preset: str = typer.Option("default", "--preset", help="default (the best measured: the splat cleaned of "
                                "haze and floaters, ...) | paper (the paper's method exactly)."),
-    without: Optional[List[str]] = typer.Option(None, "--without", help="Ablation: skip or replace a step "
+    without: list[str] | None = typer.Option(None, "--without", help="Ablation: skip or replace a step "
                                                 "(depth | semantic | filter1 | spatial | filter2 | "
                                                 "object_filter | outliers); repeatable."),
-    set_: Optional[List[str]] = typer.Option(None, "--set", help="Override a parameter, e.g. "
+    set_: list[str] | None = typer.Option(None, "--set", help="Override a parameter, e.g. "
                                              "--set tau_overlap=0.25; repeatable (--params lists them)."),
     list_params: bool = typer.Option(False, "--params", help="List every parameter: its value in each preset "
                                      "and what it does; then exit."),
-    shards: Optional[str] = typer.Option(None, "--shards", help="K | auto: cut the views into K spatially "
+    shards: str | None = typer.Option(None, "--shards", help="K | auto: cut the views into K spatially "
                                          "coherent shards run in parallel and merged (docs/shards.md); "
                                          "= --set shards=K."),
 ) -> None:

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import List, Optional
 
 import typer
 
@@ -17,7 +16,7 @@ def compare(
     new_scan: Path = typer.Argument(..., help="The re-scan's scan directory."),
     new_result: Path = typer.Argument(..., help="The re-scan's codebook result."),
     out: Path = typer.Option(..., "--out", help="Folder for changes.json, changes.csv and changes_floorplan.png."),
-    set_: Optional[List[str]] = typer.Option(None, "--set", help="Override a parameter, e.g. --set moved_min_m=0.5; "
+    set_: list[str] | None = typer.Option(None, "--set", help="Override a parameter, e.g. --set moved_min_m=0.5; "
                                              "repeatable (splatscan.compare.params.CompareParams)."),
 ) -> None:
     """Align the re-scan to the baseline (7-DoF similarity), match assets, list what is new, missing,

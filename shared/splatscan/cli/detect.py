@@ -5,7 +5,6 @@ from __future__ import annotations
 import json
 import re
 from pathlib import Path
-from typing import Optional
 
 import typer
 
@@ -18,12 +17,12 @@ D = DetectParams()  # the option defaults are the stage's own, so the two cannot
 @app.command()
 def detect(
     scan: Path = typer.Argument(..., help="Scan directory (scan.json, images/, sparse/0)."),
-    classes: Optional[Path] = typer.Option(None, "--classes", help="Class file (YAML/JSON/txt) with optional "
+    classes: Path | None = typer.Option(None, "--classes", help="Class file (YAML/JSON/txt) with optional "
                                            "per-class thresholds and prompts; default: scan.json's classes."),
     detector: str = typer.Option(D.detector, "--detector", help="owlv2-sam | simulated (synthetic scans)."),
-    owlv2: Optional[Path] = typer.Option(None, "--owlv2", help="OWLv2 model folder "
+    owlv2: Path | None = typer.Option(None, "--owlv2", help="OWLv2 model folder "
                                          "(google/owlv2-large-patch14-ensemble, transformers layout)."),
-    sam: Optional[Path] = typer.Option(None, "--sam", help="SAM checkpoint, e.g. sam_vit_h_4b8939.pth."),
+    sam: Path | None = typer.Option(None, "--sam", help="SAM checkpoint, e.g. sam_vit_h_4b8939.pth."),
     sam_type: str = typer.Option(D.sam_type, "--sam-type", help="vit_h | vit_l | vit_b | auto (from the weights, "
                                  "or a <checkpoint>.json config beside the checkpoint)."),
     device: str = typer.Option(D.device, "--device", help="auto (CUDA when present) | cpu | cuda | cuda:N."),
@@ -38,7 +37,14 @@ def detect(
     overwrite: bool = typer.Option(D.overwrite, "--overwrite", help="Redo views that already have masks."),
 ) -> None:
     """Detect the scan's classes in every view and write masks/<view>.json (views done are skipped)."""
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+        TimeRemainingColumn,
+    )
 
     from splatscan.detect.run import run_detection
 

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Optional
 
 import typer
 
@@ -115,8 +114,8 @@ def print_change_metrics(metrics: dict) -> None:
 @app.command()
 def evaluate(
     scan: Path = typer.Argument(..., help="scan directory with gt/"),
-    out: Optional[Path] = typer.Argument(None, help="result directory of `splatscan codebook` (omit with --per-view)"),
-    json_path: Optional[Path] = typer.Option(None, "--json", help="also write the metrics to this file"),
+    out: Path | None = typer.Argument(None, help="result directory of `splatscan codebook` (omit with --per-view)"),
+    json_path: Path | None = typer.Option(None, "--json", help="also write the metrics to this file"),
     per_view: bool = typer.Option(False, "--per-view", help="score the per-view detector baseline: the input "
                                   "masks' own boxes and scores (masks/<view>.json) on the test views"),
     plot: bool = typer.Option(True, help="write OUT/temporal_f1.png"),

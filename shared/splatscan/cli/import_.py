@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Optional
 
 import typer
 
@@ -18,9 +17,9 @@ def import_(
     ply: Path = typer.Option(..., "--ply", help="3DGS PLY in the INRIA layout, in the model's world frame."),
     out: Path = typer.Option(..., "--out", help="New scan directory."),
     name: str = typer.Option(..., "--name", help="Scan name."),
-    classes: Optional[Path] = typer.Option(None, "--classes", help="Target classes: JSON list or one per line "
+    classes: Path | None = typer.Option(None, "--classes", help="Target classes: JSON list or one per line "
                                            "(default: the paper's 8 Cory 3rd Floor classes)."),
-    images: Optional[Path] = typer.Option(None, "--images", help="Folder with the model's images (copied)."),
+    images: Path | None = typer.Option(None, "--images", help="Folder with the model's images (copied)."),
     frame_check: bool = typer.Option(True, "--frame-check/--no-frame-check",
                                      help="Refuse a PLY that is not in the COLMAP world frame."),
 ) -> None:

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Optional
 
 import typer
 
@@ -36,11 +35,11 @@ def ingest(
                               "COLMAP's default), 4 (pitch 0) or 12 (pitch -35/0/+35)."),
     drone_mask: str = typer.Option("none", "--drone-mask", help="'none' or an equirectangular PNG, non-zero on "
                                    "the drone body (fixed in the panorama frame)."),
-    name: Optional[str] = typer.Option(None, "--name", help="Scan name (default: the source's name)."),
-    classes: Optional[Path] = typer.Option(None, "--classes", help="Target classes: JSON list or one per line "
+    name: str | None = typer.Option(None, "--name", help="Scan name (default: the source's name)."),
+    classes: Path | None = typer.Option(None, "--classes", help="Target classes: JSON list or one per line "
                                            "(default: the paper's 8 Cory 3rd Floor classes)."),
     image_format: str = typer.Option("png", "--format", help="png | jpg."),
-    max_frames: Optional[int] = typer.Option(None, "--max-frames", help="Stop after this many frames."),
+    max_frames: int | None = typer.Option(None, "--max-frames", help="Stop after this many frames."),
 ) -> None:
     """Sample the video at --fps and cut every panorama into the rig's pinhole views."""
     from splatscan.capture.classes import DEFAULT_CLASSES, read_classes_file

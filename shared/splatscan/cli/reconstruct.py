@@ -5,8 +5,6 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from typing import Optional
-
 import typer
 
 from splatscan.cli.app import app
@@ -25,14 +23,14 @@ def reconstruct(
     features: int = typer.Option(8192, "--features", help="SIFT features per view, at most."),
     peak_threshold: float = typer.Option(0.0067, "--peak-threshold", help="SIFT peak threshold (COLMAP's "
                                          "default); lower, e.g. 0.002, for low-contrast scenes."),
-    iterations: Optional[int] = typer.Option(None, "--iterations", help="3DGS training steps (default: 30000 on "
+    iterations: int | None = typer.Option(None, "--iterations", help="3DGS training steps (default: 30000 on "
                                              "CUDA; on the CPU as many as fit --cpu-budget, stated when it starts)."),
     cpu_budget: float = typer.Option(D.cpu_budget_s / 60, "--cpu-budget", help="CPU training minutes to aim for "
                                      "when --iterations is not given."),
     device: str = typer.Option(D.device, "--device", help="auto (CUDA when present) | cpu (torch rasterizer, "
                                "small scenes) | cuda (gsplat)."),
     stage: str = typer.Option("all", "--stage", help="sfm | train | all."),
-    downscale: Optional[int] = typer.Option(None, "--downscale", help="Train 3DGS on images downscaled by this "
+    downscale: int | None = typer.Option(None, "--downscale", help="Train 3DGS on images downscaled by this "
                                             "factor (default: 1 on CUDA; on the CPU down to a 640-pixel side)."),
     max_gaussians: int = typer.Option(200_000, "--max-gaussians", help="CPU densification budget."),
     seed: int = typer.Option(0, "--seed"),

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Optional
 
 import typer
 
@@ -28,9 +27,9 @@ def _floats(text: str | None, n: int, what: str) -> tuple[float, ...] | None:
 def register(
     scan: Path = typer.Argument(..., help="Scan directory (gaussians.ply, sparse/0, images/)."),
     result: Path = typer.Argument(..., help="Its codebook result directory; register/ and labels.npy are added."),
-    reference: Optional[str] = typer.Option(None, "--reference", help="Scale from a known distance: "
+    reference: str | None = typer.Option(None, "--reference", help="Scale from a known distance: "
                                             "AX,AY,AZ,BX,BY,BZ,METRES (two world points and their true distance)."),
-    capture_height: Optional[float] = typer.Option(None, "--capture-height", help="Scale from the drone's mean "
+    capture_height: float | None = typer.Option(None, "--capture-height", help="Scale from the drone's mean "
                                                    "height above the floor, metres."),
     doorway: float = typer.Option(1.3, "--doorway", help="The widest opening that still separates two rooms, m."),
 ) -> None:

@@ -4,7 +4,6 @@ the median depth of every view (depth/<view>.npy) for the codebook stage."""
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Optional
 
 import typer
 
@@ -14,8 +13,8 @@ from splatscan.cli.app import app
 @app.command()
 def render(
     scan: Path = typer.Argument(..., help="Scan directory (sparse/0, gaussians.ply)."),
-    view: Optional[str] = typer.Option(None, "--view", help="Render this view to --out."),
-    out: Optional[Path] = typer.Option(None, "--out", help="PNG path for --view: colour | depth | alpha."),
+    view: str | None = typer.Option(None, "--view", help="Render this view to --out."),
+    out: Path | None = typer.Option(None, "--out", help="PNG path for --view: colour | depth | alpha."),
     depth: bool = typer.Option(False, "--depth", help="Write depth/<view>.npy (median depth) for every view."),
     backend: str = typer.Option("auto", "--backend", help="auto | cpu | torch | gsplat."),
     resume: bool = typer.Option(True, "--resume/--no-resume", help="--depth: skip views whose file exists."),
@@ -73,7 +72,14 @@ def render(
 
 
 def _render_depth(sd, backend: str, resume: bool, min_opacity: float | str, clean: bool) -> None:
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+        TimeRemainingColumn,
+    )
 
     from splatscan.render import render_depth_files
     from splatscan.scene.cleaning import CleanParams

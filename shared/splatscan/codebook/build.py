@@ -30,9 +30,15 @@ import numpy as np
 
 from splatscan.codebook import gaga as gaga_mod
 from splatscan.codebook.inliers import depth_adaptive_inliers, front_percentage_inliers, mask_mean_depth
-from splatscan.codebook.object_filter import (MODES as OBJECT_FILTER_MODES, drop_single_mask_objects,
-                                               filter_objects, median_masks, object_filter_rule, with_confidence)
 from splatscan.codebook.mask_core import depth_support, mask_core
+from splatscan.codebook.object_filter import MODES as OBJECT_FILTER_MODES
+from splatscan.codebook.object_filter import (
+    drop_single_mask_objects,
+    filter_objects,
+    median_masks,
+    object_filter_rule,
+    with_confidence,
+)
 from splatscan.codebook.objects import CodebookObject, MaskEntry
 from splatscan.codebook.outliers import OutlierParams, remove_spatial_outliers
 from splatscan.codebook.projection import GaussianIndex, project_centres
@@ -293,20 +299,20 @@ class CodebookParams:
         tree = ast.parse(textwrap.dedent(inspect.getsource(cls)))
         body = tree.body[0].body
         docs = {}
-        for node, nxt in zip(body, body[1:]):
+        for node, nxt in zip(body, body[1:], strict=False):
             if isinstance(node, ast.AnnAssign) and isinstance(nxt, ast.Expr) and isinstance(nxt.value, ast.Constant):
                 docs[node.target.id] = " ".join(str(nxt.value.value).split())
         return docs
 
     @classmethod
-    def from_preset(cls, preset: str = "default", **fields) -> "CodebookParams":
+    def from_preset(cls, preset: str = "default", **fields) -> CodebookParams:
         """The ``preset``'s parameters (PRESETS) with ``fields`` on top (e.g. method, without)."""
         if preset not in PRESETS:
             raise InputError(f"codebook preset {preset!r} is unknown; choose one of {list(PRESETS)}")
         return cls(**{**PRESETS[preset], **fields, "preset": preset})
 
     @classmethod
-    def from_overrides(cls, base: "CodebookParams | None" = None, **overrides: str) -> "CodebookParams":
+    def from_overrides(cls, base: CodebookParams | None = None, **overrides: str) -> CodebookParams:
         """Parameters with ``--set key=value`` strings converted to the fields' types."""
         base = base or cls()
         fields = {f.name: f for f in dataclasses.fields(cls)}
@@ -352,7 +358,7 @@ def ensure_depth(scan: ScanDir, views: list[str], progress: ProgressFn = no_prog
     return len(missing)
 
 
-def ensure_tile_depth(scan: ScanDir, views: list[str], params: "CodebookParams", progress: ProgressFn = no_progress,
+def ensure_tile_depth(scan: ScanDir, views: list[str], params: CodebookParams, progress: ProgressFn = no_progress,
                       *, clean: CleanParams | None = None, keep: np.ndarray | None = None,
                       opacities: np.ndarray | None = None,
                       wanted_tiles: Callable[[str, int], np.ndarray] | None = None) -> tuple[dict | None, dict]:
@@ -432,7 +438,7 @@ def collect_masks(scan: ScanDir, means: np.ndarray, params: CodebookParams,
         if not gaga_style and params.core_jump > 0 and params.core_support:
             support = depth_support(proj, depth, params.core_jump, region)
         out = []
-        for m, mask in zip(records, decoded):
+        for m, mask in zip(records, decoded, strict=False):
             rim = None
             if gaga_style:
                 g = front_percentage_inliers(proj, mask, n_patch=params.gaga_patches, fraction=params.gaga_front)
@@ -509,7 +515,7 @@ def associate(entries: list[MaskEntry], n_gaussians: int, params: CodebookParams
             joined = [k for k, o in enumerate(objs) if o.masks and masks_of.get(min(o.masks)) != len(o.masks)]
             weighed = _timed(timings, "filter2", filter_low_weight, [objs[k] for k in joined], entries,
                              tau=params.tau_filter2)
-            for k, o in zip(joined, weighed):
+            for k, o in zip(joined, weighed, strict=False):
                 objs[k] = o
     objs = _timed(timings, "voting", vote_labels, objs, entries)
     objs = _timed(timings, "rims", restore_rims, objs, entries, tau=params.tau_filter2)

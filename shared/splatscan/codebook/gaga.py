@@ -25,7 +25,6 @@ from splatscan.codebook.bank import SetBank
 from splatscan.codebook.objects import CodebookObject, MaskEntry
 from splatscan.codebook.semantic_merge import gaga_overlap
 
-
 # GAGA's near plane (the 3DGS projection's znear). Its other settings (-np, -fp, -ot) are the
 # codebook parameters gaga_patches, gaga_front and gaga_tau.
 ZNEAR = 0.01
@@ -61,4 +60,4 @@ def gaga_associate(masks: Sequence[MaskEntry], n_gaussians: int, *, tau: float =
                 members[best].append(mi)
             assigned[g] = True
         i = j
-    return [CodebookObject(masks[mem[0]].label, mem, gs) for mem, gs in zip(members, bank.sets())]
+    return [CodebookObject(masks[mem[0]].label, mem, gs) for mem, gs in zip(members, bank.sets(), strict=False)]

@@ -92,7 +92,7 @@ def semantic_merge(masks: Sequence[MaskEntry], n_gaussians: int, *, tau_overlap:
                 bank.add(best, g)
                 members[best].append(mi)
             owner[mi] = best
-    return [CodebookObject(lab, sorted(mem), gs) for lab, mem, gs in zip(labels, members, bank.sets())]
+    return [CodebookObject(lab, sorted(mem), gs) for lab, mem, gs in zip(labels, members, bank.sets(), strict=False)]
 
 
 def _view_batches(masks: Sequence[MaskEntry]) -> list[list[int]]:

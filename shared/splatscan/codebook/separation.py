@@ -58,7 +58,7 @@ def separate_masks(entries: Sequence[MaskEntry], *, max_iou: float = 0.5,
 def same_label_only(apart: Sequence[np.ndarray], entries: Sequence[MaskEntry]) -> list[np.ndarray]:
     """``separate_masks(..., same_label=False)`` cut down to what ``same_label=True`` gives."""
     labels = np.array([e.label for e in entries], dtype=object)
-    return [a[labels[a] == e.label] if a.size else a for a, e in zip(apart, entries)]
+    return [a[labels[a] == e.label] if a.size else a for a, e in zip(apart, entries, strict=False)]
 
 
 def conflicting_objects(object_masks: Sequence[Sequence[int]], separate: Sequence[np.ndarray]) -> set[tuple[int, int]]:

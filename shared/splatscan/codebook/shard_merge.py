@@ -25,8 +25,16 @@ from pathlib import Path
 import numpy as np
 
 from splatscan.codebook.objects import MaskEntry
-from splatscan.codebook.shards import (Partial, ShardLayout, max_worker_memory_gib, plan_shards,
-                                       read_cleaning_picture, read_partial, resolve_k, run_shard)
+from splatscan.codebook.shards import (
+    Partial,
+    ShardLayout,
+    max_worker_memory_gib,
+    plan_shards,
+    read_cleaning_picture,
+    read_partial,
+    resolve_k,
+    run_shard,
+)
 from splatscan.errors import InputError
 from splatscan.progress import ProgressFn, no_progress, scaled
 from splatscan.scene import ScanDir

@@ -364,7 +364,7 @@ def _shard_depth(scan: ScanDir, scene: GaussianScene, rows: np.ndarray, opacitie
         write_depth_record(scan, min_opacity, backend, clean_doc, None)
         cams = scan.cameras
         for view, out in zip(full, rasterize_batch(scene, (cams[v] for v in full), outputs=("median_depth",),
-                                                   backend=backend)):
+                                                   backend=backend), strict=False):
             scan.write_depth(view, out["median_depth"])
             written.append(scan.depth_path(view).relative_to(scan.root).as_posix())
     settings, summary = None, {"views": 0, "full_views": len(full)}

@@ -158,7 +158,7 @@ def absorb_subsumed(objects: Sequence[CodebookObject], n_gaussians: int, apart: 
     n_masks = np.array([len(o.masks) for o in objects], np.int64)
     conflicts = conflicting_objects([o.masks for o in objects], apart)
     best: dict[int, tuple[float, int, int]] = {}  # inner -> (share, container's masks, -container)
-    for a, b, i in zip(inter.row.tolist(), inter.col.tolist(), inter.data.tolist()):  # b inside a
+    for a, b, i in zip(inter.row.tolist(), inter.col.tolist(), inter.data.tolist(), strict=False):  # b inside a
         if a == b or sizes[b] == 0 or n_masks[b] < 2:
             continue
         s = i / sizes[b]

@@ -44,7 +44,7 @@ class Similarity:
         return m
 
     @classmethod
-    def from_matrix(cls, m: np.ndarray) -> "Similarity":
+    def from_matrix(cls, m: np.ndarray) -> Similarity:
         a = np.asarray(m, np.float64)[:3, :3]
         s = float(np.cbrt(np.linalg.det(a)))
         u, _, vt = np.linalg.svd(a / s)
@@ -55,7 +55,7 @@ class Similarity:
         return cls(s, r, np.asarray(m, np.float64)[:3, 3].copy())
 
     @classmethod
-    def identity(cls) -> "Similarity":
+    def identity(cls) -> Similarity:
         return cls(1.0, np.eye(3), np.zeros(3))
 
 

@@ -90,7 +90,7 @@ def _hungarian(cost: np.ndarray) -> list[tuple[int, int]]:
     if cost.size == 0:
         return []
     rows, cols = linear_sum_assignment(cost)
-    return [(int(r), int(c)) for r, c in zip(rows, cols) if cost[r, c] < _BIG]
+    return [(int(r), int(c)) for r, c in zip(rows, cols, strict=False) if cost[r, c] < _BIG]
 
 
 def _assign(cost: np.ndarray, unmatched: float) -> list[tuple[int, int]]:
@@ -105,7 +105,7 @@ def _assign(cost: np.ndarray, unmatched: float) -> list[tuple[int, int]]:
     full[nb:, :nn][np.diag_indices(nn)] = unmatched
     full[nb:, nn:] = 0.0
     rows, cols = linear_sum_assignment(full)
-    return sorted((int(r), int(c)) for r, c in zip(rows, cols) if r < nb and c < nn and cost[r, c] < _BIG)
+    return sorted((int(r), int(c)) for r, c in zip(rows, cols, strict=False) if r < nb and c < nn and cost[r, c] < _BIG)
 
 
 def _mixed(bh, nb) -> bool:

@@ -87,7 +87,7 @@ class CompareParams:
         return asdict(self)
 
     @classmethod
-    def from_dict(cls, d: dict | None) -> "CompareParams":
+    def from_dict(cls, d: dict | None) -> CompareParams:
         d = dict(d or {})
         names = {f.name: f for f in fields(cls)}
         unknown = sorted(set(d) - set(names))

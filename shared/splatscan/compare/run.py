@@ -55,7 +55,7 @@ def _register(result: Path):
     return read_register(result) if has_register(result) else None
 
 
-def _scan(root) -> "object":
+def _scan(root) -> object:
     from splatscan.scene import ScanDir
 
     root = Path(root)
@@ -233,7 +233,7 @@ def _give_ids(records: list[dict], base_codebook: dict, asset_ids: dict[str, int
     index = record_index(records)
     hosts = [index.get((r["follows"]["side"], r["follows"]["id"])) if r.get("follows") else None
              for r in records]
-    for r, host in zip(records, hosts):
+    for r, host in zip(records, hosts, strict=False):
         if host is None:
             r["follows"], r["part_of"] = None, None
         else:
@@ -278,7 +278,7 @@ class _Presence:
         return self._n[oid]
 
 
-def _verify(records, presence: "_Presence", params, bscan, nscan) -> dict:
+def _verify(records, presence: _Presence, params, bscan, nscan) -> dict:
     """compare.surfaces.verify with the cached presences, then the views check; returns what the
     views check did."""
     from splatscan.compare.surfaces import verify

@@ -126,7 +126,7 @@ def read_class_file(path: str | Path, scan_classes: list[str], default_threshold
     specs = [ClassSpec(e["name"], (e.get("prompt") or e["name"]).strip(),
                        default if e["threshold"] is None else e["threshold"]) for e in entries]
     prompts = [s.prompt.lower() for s in specs]
-    dup = next((s for s, p in zip(specs, prompts) if prompts.count(p) > 1), None)
+    dup = next((s for s, p in zip(specs, prompts, strict=False) if prompts.count(p) > 1), None)
     if dup is not None:
         raise FormatError(path, f"prompt '{dup.prompt}' is used by two classes", field="classes",
                           expected="one text query per class")

@@ -58,7 +58,7 @@ class Owlv2SamDetector:
     @classmethod
     def from_files(cls, owlv2_dir: str | Path, sam_checkpoint: str | Path, classes: list[ClassSpec], *,
                    sam_type: str = "auto", device: str = "cpu",
-                   config: Owlv2SamConfig = Owlv2SamConfig()) -> "Owlv2SamDetector":
+                   config: Owlv2SamConfig = Owlv2SamConfig()) -> Owlv2SamDetector:
         from splatscan.detect.loading import load_owlv2, load_sam
 
         processor, owlv2 = load_owlv2(owlv2_dir, device)
@@ -97,7 +97,7 @@ class Owlv2SamDetector:
             out, threshold=float(self.thresholds.min()), target_sizes=None)
         thr = torch.as_tensor(self.thresholds, device=self.device)
         found = []
-        for img, res in zip(images, results):
+        for img, res in zip(images, results, strict=False):
             h, w = img.shape[:2]
             xyxy = res["boxes"].float() * float(max(h, w))
             xyxy[:, 0::2] = xyxy[:, 0::2].clamp(0, w)
@@ -153,7 +153,7 @@ class Owlv2SamDetector:
         boxes = self.boxes(images)
         features, sizes = self.embed(images)
         out = []
-        for i, (view, img, det) in enumerate(zip(views, images, boxes)):
+        for i, (view, img, det) in enumerate(zip(views, images, boxes, strict=False)):
             h, w = img.shape[:2]
             sel = np.isin(det.labels, wanted)
             det = Boxes(det.xyxy[sel], det.scores[sel], det.labels[sel])

@@ -191,7 +191,7 @@ def run_detection(scan_root: str | Path, params: DetectParams = DetectParams(),
         else:
             images = [read_view_image(scan, v) for v in chunk]
             results = detector.detect_batch(chunk, images, names)
-        for view, vm in zip(chunk, results):
+        for view, vm in zip(chunk, results, strict=False):
             cam = scan.cameras[view]
             if (vm.width, vm.height) != (cam.width, cam.height):
                 raise FormatError(scan.mask_path(view), f"detector returned {vm.width}x{vm.height} masks",

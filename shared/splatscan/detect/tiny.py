@@ -29,7 +29,7 @@ def _bytes_to_unicode() -> dict[int, str]:
             bs.append(b)
             cs.append(256 + n)
             n += 1
-    return dict(zip(bs, [chr(c) for c in cs]))
+    return dict(zip(bs, [chr(c) for c in cs], strict=False))
 
 
 def tiny_clip_tokenizer(words: tuple[str, ...] = DEFAULT_WORDS):
@@ -111,7 +111,7 @@ def make_tiny_sam(checkpoint: str | Path, arch: SamArch = TINY_SAM, *, seed: int
     return checkpoint
 
 
-def blob_image(width: int, height: int, seed: int) -> "np.ndarray":
+def blob_image(width: int, height: int, seed: int) -> np.ndarray:
     """uint8 [height, width, 3]: a colour gradient with a few random discs (structured enough
     for random-weight models to vary over it)."""
     import numpy as np

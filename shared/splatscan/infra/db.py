@@ -6,12 +6,26 @@ PostgreSQL in deployment, SQLite in the embedded mode. The schema is created by 
 from __future__ import annotations
 
 import uuid
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
-from sqlalchemy import (JSON, BigInteger, Boolean, DateTime, Float, ForeignKey, Index, Integer, String, Text,
-                        UniqueConstraint, create_engine, event, text)
+from sqlalchemy import (
+    JSON,
+    BigInteger,
+    Boolean,
+    DateTime,
+    Float,
+    ForeignKey,
+    Index,
+    Integer,
+    String,
+    Text,
+    UniqueConstraint,
+    create_engine,
+    event,
+    text,
+)
 from sqlalchemy.engine import Engine
 from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, relationship, sessionmaker
 
@@ -22,7 +36,7 @@ ACTIVE_JOB = "status IN ('queued', 'running')"
 
 
 def utcnow() -> datetime:
-    return datetime.now(timezone.utc)
+    return datetime.now(UTC)
 
 
 def new_id() -> str:
@@ -87,7 +101,7 @@ class Job(Base):
     created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
     started_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True))
     finished_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True))
-    stage_runs: Mapped[list["StageRun"]] = relationship(order_by="StageRun.position",
+    stage_runs: Mapped[list[StageRun]] = relationship(order_by="StageRun.position",
                                                         cascade="all, delete-orphan")
     # one queued or running job per scan, held by the database (the API's check alone races)
     __table_args__ = (Index("uq_jobs_one_active_per_scan", "scan_id", unique=True,
@@ -165,7 +179,7 @@ class Asset(Base):
     # a comparison with a baseline scan (docs/rescans.md), null until one ran on this job's result
     change: Mapped[str | None] = mapped_column(String(16))  # unchanged | moved | added | relabelled
     baseline_asset_id: Mapped[int | None] = mapped_column(Integer)  # the baseline's asset id (matched)
-    observations: Mapped[list["Observation"]] = relationship(cascade="all, delete-orphan",
+    observations: Mapped[list[Observation]] = relationship(cascade="all, delete-orphan",
                                                              order_by="Observation.id")
     __table_args__ = (
         UniqueConstraint("job_id", "object_id", name="uq_assets_job_object"),
@@ -389,7 +403,7 @@ class WebhookDelivery(Base):
     created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
     last_attempt_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True))
     delivered_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True))
-    attempt_log: Mapped[list["WebhookAttempt"]] = relationship(cascade="all, delete-orphan",
+    attempt_log: Mapped[list[WebhookAttempt]] = relationship(cascade="all, delete-orphan",
                                                                order_by="WebhookAttempt.id")
     __table_args__ = (
         Index("ix_webhook_deliveries_due", "next_attempt_at",

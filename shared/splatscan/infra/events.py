@@ -15,7 +15,7 @@ commit in ``seq`` order and a reader asking for ``seq > n`` never skips one (GET
 from __future__ import annotations
 
 import json
-from datetime import timezone
+from datetime import UTC
 
 from sqlalchemy import func, select
 from sqlalchemy.orm import Session, sessionmaker
@@ -106,4 +106,4 @@ def read_after(sessions: sessionmaker, job_id: str, after: int, limit: int = 200
                            .order_by(JobEvent.seq).limit(limit)).all()
     return row.status, row.error, [{"seq": e.seq, "kind": e.kind, "data": e.data,
                                     "created_at": e.created_at if e.created_at.tzinfo else  # SQLite: naive UTC
-                                    e.created_at.replace(tzinfo=timezone.utc)} for e in events]
+                                    e.created_at.replace(tzinfo=UTC)} for e in events]

@@ -16,9 +16,10 @@ import json
 import math
 import time
 import uuid
+from collections.abc import Iterator
 from dataclasses import asdict, dataclass
 from datetime import timedelta
-from typing import BinaryIO, Iterator
+from typing import BinaryIO
 
 from splatscan.errors import InputError
 from splatscan.infra.storage import CHUNK, LocalStorage, S3Storage, Storage, check_key

@@ -26,7 +26,7 @@ import os
 import threading
 import time
 from dataclasses import dataclass, field
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 
 from sqlalchemy import select, update
 from sqlalchemy.orm import object_session, selectinload, sessionmaker
@@ -47,7 +47,7 @@ class WatchdogConfig:
     interval_s: float = 60.0
 
     @classmethod
-    def from_settings(cls, settings) -> "WatchdogConfig":
+    def from_settings(cls, settings) -> WatchdogConfig:
         stale = float(getattr(settings, "watchdog_stale_s", cls.stale_after_s))
         return cls(stale_after_s=stale, queued_after_s=max(stale, cls.queued_after_s * stale / cls.stale_after_s),
                    interval_s=max(1.0, min(cls.interval_s, stale / 4)))
@@ -62,7 +62,7 @@ class SweepReport:
 
 def as_utc(t: datetime | None) -> datetime | None:
     """A stored time as timezone-aware UTC (SQLite hands back naive datetimes)."""
-    return t.replace(tzinfo=timezone.utc) if t is not None and t.tzinfo is None else t
+    return t.replace(tzinfo=UTC) if t is not None and t.tzinfo is None else t
 
 
 def resume_hint(job: Job, stage: str) -> str:
@@ -267,7 +267,7 @@ class Heartbeat:
             if self._stop.wait(self.poll_s):
                 return
 
-    def start(self) -> "Heartbeat":
+    def start(self) -> Heartbeat:
         self._thread.start()
         return self
 
@@ -275,7 +275,7 @@ class Heartbeat:
         self._stop.set()
         self._thread.join(timeout=max(5.0, self.poll_s))
 
-    def __enter__(self) -> "Heartbeat":
+    def __enter__(self) -> Heartbeat:
         return self.start()
 
     def __exit__(self, *exc) -> None:

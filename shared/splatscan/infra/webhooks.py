@@ -66,7 +66,7 @@ class WebhookConfig:
         return 3 * self.timeout_s + 30.0
 
     @classmethod
-    def from_settings(cls, settings) -> "WebhookConfig":
+    def from_settings(cls, settings) -> WebhookConfig:
         return cls(retry_delays_s=tuple(settings.webhook_retry_delays_s), timeout_s=settings.webhook_timeout_s,
                    allow_loopback=allow_loopback(settings), poll_s=settings.webhook_poll_s)
 
@@ -329,7 +329,7 @@ def deliver_due(sessions: sessionmaker, config: WebhookConfig = WebhookConfig())
         return report
     with ThreadPoolExecutor(min(config.concurrency, len(claims)), thread_name_prefix="webhook") as pool:
         results = list(pool.map(lambda c: _send(c, config), claims))
-    for claim, (status, error, duration_ms) in zip(claims, results):
+    for claim, (status, error, duration_ms) in zip(claims, results, strict=False):
         _record(sessions, claim, config, status, error, duration_ms, report)
     return report
 

@@ -37,8 +37,8 @@ from splatscan import inventory, pipeline, stages
 from splatscan.errors import InputError
 from splatscan.infra import events, job_params, layout, records, scanstore
 from splatscan.infra.db import Job, Scan, StageRun, utcnow
-from splatscan.infra.storage import Storage, TransientStorageError, get_tree, put_tree
 from splatscan.infra.jobs import ACTIVE, lock_job
+from splatscan.infra.storage import Storage, TransientStorageError, get_tree, put_tree
 from splatscan.infra.watchdog import Heartbeat, as_utc, fail_run, resume_hint
 
 log = logging.getLogger(__name__)

@@ -20,10 +20,10 @@ from pathlib import Path
 
 import numpy as np
 
+from splatscan.devices import resolve_device
 from splatscan.errors import InputError
 from splatscan.progress import ProgressFn, no_progress
 from splatscan.scene import SH_C0, Camera, GaussianScene
-from splatscan.devices import resolve_device
 from splatscan.scene.scandir import ScanDir
 
 log = logging.getLogger(__name__)

@@ -14,15 +14,26 @@ import math
 import numba as nb
 import numpy as np
 
-from splatscan.render._tiles import (CA as _CA, CB as _CB, CC as _CC, CDET as _CDET, INVCA as _INVCA, LIM as _LIM,
-                                     MX as _MX, MY as _MY, OP as _OP, REC as _REC, X0 as _X0, X1 as _X1, Y0 as _Y0,
-                                     Y1 as _Y1, Z as _Z, pixel_alpha, row_pixels, tile_bounds, transmit, unpack)
+from splatscan.render._tiles import CA as _CA
+from splatscan.render._tiles import CB as _CB
+from splatscan.render._tiles import CC as _CC
+from splatscan.render._tiles import CDET as _CDET
+from splatscan.render._tiles import INVCA as _INVCA
+from splatscan.render._tiles import LIM as _LIM
+from splatscan.render._tiles import MX as _MX
+from splatscan.render._tiles import MY as _MY
+from splatscan.render._tiles import OP as _OP
+from splatscan.render._tiles import REC as _REC
+from splatscan.render._tiles import X0 as _X0
+from splatscan.render._tiles import X1 as _X1
+from splatscan.render._tiles import Y0 as _Y0
+from splatscan.render._tiles import Y1 as _Y1
+from splatscan.render._tiles import Z as _Z
+from splatscan.render._tiles import pixel_alpha, row_pixels, tile_bounds, transmit, unpack
 from splatscan.render.config import DEFAULT_CONFIG, RasterConfig
 from splatscan.render.prepare import CULL_MIN_GAUSSIANS, PreparedScene
 from splatscan.render.sh import sh_to_rgb
 from splatscan.scene import Camera
-
-
 
 
 @nb.njit(parallel=True, cache=True, nogil=True)

@@ -22,8 +22,13 @@ from splatscan.render.config import DEFAULT_CONFIG, RasterConfig
 from splatscan.render.rasterize import rasterize_batch, resolve_backend
 from splatscan.scene import ScanDir
 from splatscan.scene.cleaning import CleanParams, surface_gaussians
-from splatscan.scene.depth_record import (AUTO, depth_opacity_to_render, haze_threshold, parse_min_opacity,
-                                          write_depth_record)
+from splatscan.scene.depth_record import (
+    AUTO,
+    depth_opacity_to_render,
+    haze_threshold,
+    parse_min_opacity,
+    write_depth_record,
+)
 
 MIN_KEPT_SHARE = 0.5  # min_opacity is for haze: refuse a value that removes most of the scene
 
@@ -76,7 +81,7 @@ def render_depth_files(scan: ScanDir, *, backend: str = "auto", resume: bool = T
         write_depth_record(scan, min_opacity, backend, clean_doc, report)
         batches = rasterize_batch(scene, (cams[v] for v in todo), outputs=("median_depth",),
                                   backend=backend, config=config)
-        for i, (view, out) in enumerate(zip(todo, batches), start=1):
+        for i, (view, out) in enumerate(zip(todo, batches, strict=False), start=1):
             scan.write_depth(view, out["median_depth"])
             progress(i / len(todo), f"depth {view}")
     seconds = time.perf_counter() - t0

@@ -87,7 +87,7 @@ def render_depth_tiles(scan: ScanDir, scene, wanted: dict[str, np.ndarray], sett
     if todo:
         batches = rasterize_batch(scene, (cams[v] for v, _ in todo), outputs=("median_depth",), backend=backend,
                                   config=config, tiles=(m for _, m in todo))
-        for i, ((view, missing), out) in enumerate(zip(todo, batches), start=1):
+        for i, ((view, missing), out) in enumerate(zip(todo, batches, strict=False), start=1):
             old_depth, old_tiles = have[view]
             depth = out["median_depth"]
             if old_depth is not None:

@@ -16,8 +16,8 @@ import numba as nb
 import numpy as np
 import torch
 
-from splatscan.render.config import RasterConfig
 from splatscan.render._tiles import pixel_alpha, row_pixels, tile_bounds, unpack
+from splatscan.render.config import RasterConfig
 
 
 @nb.njit(parallel=True, cache=True)

@@ -24,7 +24,7 @@ class PreparedScene:
         return int(self.means.shape[0])
 
     @cached_property
-    def cells(self) -> "CellIndex":
+    def cells(self) -> CellIndex:
         """The Gaussians binned in a coarse grid, for culling whole cells per view."""
         return CellIndex.build(self.means, self.cov3d)
 
@@ -45,7 +45,7 @@ class CellIndex:
     counts: np.ndarray  # [C] int64
 
     @classmethod
-    def build(cls, means: np.ndarray, cov3d: np.ndarray) -> "CellIndex":
+    def build(cls, means: np.ndarray, cov3d: np.ndarray) -> CellIndex:
         lo, hi = means.min(axis=0).astype(np.float64), means.max(axis=0).astype(np.float64)
         size = max(float((hi - lo).max()) / 48.0, 1e-6)
         ijk = np.floor((means - lo) / size).astype(np.int64)

@@ -27,7 +27,7 @@ agree with the float64 reference in tests/render to 1e-4 on all but 0.2% of pixe
 
 from __future__ import annotations
 
-from typing import Iterable, Iterator
+from collections.abc import Iterable, Iterator
 
 import numpy as np
 

@@ -37,7 +37,7 @@ class SceneTensors:
     sh: torch.Tensor  # [N, K, 3]
 
     @classmethod
-    def from_scene(cls, scene: GaussianScene, device=None) -> "SceneTensors":
+    def from_scene(cls, scene: GaussianScene, device=None) -> SceneTensors:
         dev = torch.device(device or "cpu")
         return cls(*(torch.as_tensor(a, dtype=torch.float32).to(dev) for a in
                      (scene.means, scene.quats, scene.log_scales, scene.opacity_logits, scene.sh)))

@@ -78,7 +78,7 @@ def _asset_table(assets, thumbs: dict[int, Path], colors, placed: dict | None = 
     for a in sorted(assets, key=lambda a: -a.confidence):
         t = thumbs.get(a.object_id)
         img = f"<img class=thumb src='{png_data_uri(t.read_bytes(), 'image/jpeg')}'>" if t else ""
-        size = [hi - lo for lo, hi in zip(a.bbox_min, a.bbox_max)]
+        size = [hi - lo for lo, hi in zip(a.bbox_min, a.bbox_max, strict=False)]
         centre = a.center
         where = ""
         if placed:

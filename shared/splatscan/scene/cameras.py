@@ -66,7 +66,7 @@ class Camera:
         d /= np.linalg.norm(d, axis=-1, keepdims=True)
         return self.center, d
 
-    def with_pose(self, R: np.ndarray, t: np.ndarray) -> "Camera":
+    def with_pose(self, R: np.ndarray, t: np.ndarray) -> Camera:
         return Camera(self.name, self.width, self.height, self.fx, self.fy, self.cx, self.cy,
                       np.asarray(R, np.float64), np.asarray(t, np.float64), self.image_name)
 
@@ -147,7 +147,7 @@ def write_colmap_model(cameras: list[Camera], model_dir: str | Path, *, points: 
             rec.add_image(image)
     if points is not None:
         cols = np.full((len(points), 3), 128, np.uint8) if colors is None else np.asarray(colors, np.uint8)
-        for p, c in zip(np.asarray(points, np.float64), cols):
+        for p, c in zip(np.asarray(points, np.float64), cols, strict=False):
             rec.add_point3D(p, pycolmap.Track(), c)
     if binary:
         rec.write_binary(str(model_dir))

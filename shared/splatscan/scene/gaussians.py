@@ -74,13 +74,13 @@ class GaussianScene:
     def base_colors(self) -> np.ndarray:  # [N, 3] view-independent colour in [0, 1]
         return np.clip(SH_C0 * self.sh[:, 0] + 0.5, 0.0, 1.0)
 
-    def subset(self, index: np.ndarray) -> "GaussianScene":
+    def subset(self, index: np.ndarray) -> GaussianScene:
         """The Gaussians at ``index`` (int rows or a boolean mask), extras kept."""
         return GaussianScene(self.means[index], self.quats[index], self.log_scales[index],
                              self.opacity_logits[index], self.sh[index],
                              {k: v[index] for k, v in self.extra.items()})
 
-    def concatenated(self, other: "GaussianScene") -> "GaussianScene":
+    def concatenated(self, other: GaussianScene) -> GaussianScene:
         """These Gaussians followed by ``other``'s (same SH degree); an extra property only one
         side has is 0 for the other side's rows."""
         if other.sh.shape[1] != self.sh.shape[1]:
@@ -97,7 +97,7 @@ class GaussianScene:
 
     @classmethod
     def from_activated(cls, means, scales, rotations, opacities, colors, sh_degree: int = 0,
-                       ) -> "GaussianScene":
+                       ) -> GaussianScene:
         """Build from activated values: scales [N,3] > 0, opacities [N] in (0,1), colors [N,3]."""
         opac = np.clip(np.asarray(opacities, np.float64), 1e-6, 1 - 1e-6)
         n = len(opac)
@@ -171,7 +171,7 @@ def _open_ply(path: Path, mmap: bool = False):
     expected = inria_property_names(degree, normals="nx" in props[3:6])
     head = props[: len(expected)]
     if head != expected:
-        bad = next(i for i, (a, b) in enumerate(zip(head + [None] * len(expected), expected)) if a != b)
+        bad = next(i for i, (a, b) in enumerate(zip(head + [None] * len(expected), expected, strict=False)) if a != b)
         got = head[bad] if bad < len(head) else "<missing>"
         raise FormatError(path, f"property {bad} is '{got}'", field=expected[bad],
                           expected=f"the INRIA order {' '.join(expected[:9])} f_rest_* opacity "

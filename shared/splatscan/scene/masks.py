@@ -56,7 +56,7 @@ class MaskRecord:
     extra: dict = field(default_factory=dict)  # other keys found in the file, kept on round trip
 
     @classmethod
-    def from_mask(cls, id: int, label: str, mask: np.ndarray, score: float | None = None) -> "MaskRecord":
+    def from_mask(cls, id: int, label: str, mask: np.ndarray, score: float | None = None) -> MaskRecord:
         return cls(int(id), label, encode_rle(mask), None if score is None else float(score))
 
     def decode(self) -> np.ndarray:  # [H, W] bool
@@ -102,7 +102,7 @@ class ViewMasks:
     @classmethod
     def read(cls, path: str | Path, *, classes: list[str] | None = None, need_score: bool = True,
              expect_view: str | None = None, expect_size: tuple[int, int] | None = None,
-             unique_ids: bool = True) -> "ViewMasks":
+             unique_ids: bool = True) -> ViewMasks:
         """Read and validate a mask file. ``expect_size`` is (width, height). ``unique_ids=False``
         accepts an id on several masks (relabelled files: two input masks of one object)."""
         path = Path(path)

@@ -92,7 +92,7 @@ class ScanDir:
     # -- creation -------------------------------------------------------------------------
     @classmethod
     def create(cls, root: str | Path, name: str, classes: list[str], *, view_order: list[str] | None = None,
-               extra: dict | None = None, exist_ok: bool = False) -> "ScanDir":
+               extra: dict | None = None, exist_ok: bool = False) -> ScanDir:
         root = Path(root)
         if (root / "scan.json").exists() and not exist_ok:
             raise InputError(f"{root}: already holds a scan (scan.json exists); choose another folder")
@@ -300,7 +300,7 @@ class ScanDir:
         return (self.root / "gt" / "objects.json").is_file()
 
     @cached_property
-    def gt(self) -> "GroundTruth":
+    def gt(self) -> GroundTruth:
         if not self.has_gt:
             raise InputError(f"{self.root}: no ground truth (gt/objects.json is missing)")
         return GroundTruth(self)
