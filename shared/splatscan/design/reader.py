@@ -74,8 +74,8 @@ def open_ifc(path: str | Path, max_bytes: int):
         raise InputError(f"{path}: design model not found")
     size = path.stat().st_size
     if size > max_bytes:
-        raise InputError(f"{path}: the design model is {size / 1e6:.1f} MB, over the limit of "
-                         f"{max_bytes / 1e6:.1f} MB (DesignParams.max_ifc_mb / --max-mb)")
+        raise InputError(f"{path}: the design model is {size / 1e6:.3g} MB, over the limit of "
+                         f"{max_bytes / 1e6:g} MB (DesignParams.max_ifc_mb / --max-mb)")
     with path.open("rb") as fh:
         head = fh.read(64)
     if head.startswith(b"PK"):
