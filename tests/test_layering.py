@@ -19,3 +19,39 @@ def test_api_imports_no_torch():
     code = "import sys, services.api.app; print('torch' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip()
     assert out == "False"
+
+
+SERVICE_PACKAGES = ("fastapi", "starlette", "uvicorn", "celery", "kombu", "redis", "sqlalchemy", "alembic", "minio",
+                    "psycopg")
+# the one composition root: `splatscan serve` starts the API with its embedded worker
+MAY_IMPORT_SERVICES = {"splatscan/cli/serve.py"}
+
+
+def _imports(path):
+    import ast
+
+    tree = ast.parse(path.read_text(), str(path))
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            yield from (a.name for a in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            yield node.module
+
+
+def test_every_library_module_points_down():
+    """Every module of the library, read statically (lazy imports inside functions too): nothing
+    imports `services`, and only `splatscan.infra` imports the web, queue, database and
+    object-store packages."""
+    from pathlib import Path
+
+    lib = Path(__file__).parents[1] / "shared"
+    wrong = []
+    for path in sorted((lib / "splatscan").rglob("*.py")):
+        rel = path.relative_to(lib).as_posix()
+        for name in _imports(path):
+            top = name.split(".")[0]
+            if top == "services" and rel not in MAY_IMPORT_SERVICES:
+                wrong.append(f"{rel} imports {name}")
+            elif top in SERVICE_PACKAGES and not rel.startswith("splatscan/infra/") and rel not in MAY_IMPORT_SERVICES:
+                wrong.append(f"{rel} imports {name} (only splatscan/infra may)")
+    assert not wrong, "\n".join(wrong)

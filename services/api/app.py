@@ -7,7 +7,7 @@ from contextlib import asynccontextmanager
 
 from fastapi import APIRouter, FastAPI
 
-from services.api import openapi, problems, scrub
+from services.api import openapi, problems
 from services.api.deps import _KeyCache
 from services.api.inventory_cache import InventoryCache
 from services.api.middleware import install as install_guards
@@ -23,6 +23,7 @@ from services.api.routes import sightings as sighting_routes
 from services.api.routes import video_uploads as video_upload_routes
 from services.api.routes import web as web_routes
 from services.api.routes import webhooks as webhook_routes
+from splatscan.infra import scrub
 from splatscan.infra.db import make_engine, make_session_factory
 from splatscan.infra.queue import CeleryEnqueuer, Enqueuer, make_celery
 from splatscan.infra.settings import Settings, get_settings
@@ -76,7 +77,7 @@ def create_app(settings: Settings | None = None, *, enqueuer: Enqueuer | None = 
 
     problems.install(app)  # every error as RFC 9457 problem details
     openapi.install(app)  # problem responses and upload bodies declared for every route
-    # what jobs show clients names none of the server's hosts (services/api/scrub.py)
+    # what jobs show clients names none of the server's hosts (splatscan/infra/scrub.py)
     scrub.register_hosts(settings.database_url, settings.broker_url, settings.storage.endpoint)
     return app
 

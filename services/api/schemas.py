@@ -8,8 +8,8 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
-from services.api.scrub import scrub, scrub_paths
 from splatscan.errors import InputError
+from splatscan.infra.scrub import scrub, scrub_paths
 from splatscan.scene.scandir import validate_classes
 from splatscan.stages import STAGES
 
@@ -104,7 +104,7 @@ class StageRunPublic(BaseModel):
     error: str | None
 
     # written by workers for the server's own files and logs: no server paths or host names
-    # reach clients (services/api/scrub.py)
+    # reach clients (splatscan/infra/scrub.py)
     _public = field_validator("message", "summary", "error", mode="after")(lambda v: scrub(v))
 
 

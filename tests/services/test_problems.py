@@ -255,8 +255,8 @@ def test_params_are_checked_without_torch(tmp_path):
 
 
 def test_jobs_show_no_server_paths_or_host_names(api, auth, scan_id, settings, tmp_path):
-    from services.api.scrub import register_hosts
     from splatscan.infra.db import Job
+    from splatscan.infra.scrub import register_hosts
 
     client, app = api
     archive = tar_gz(fabricate.make_scan(tmp_path / "fab").root)

@@ -16,9 +16,9 @@ from sqlalchemy import select
 from services.api.deps import ScanDep, SessionDep, StorageDep
 from services.api.downloads import etag_of
 from services.api.routes.register import JOB_ID, _job_id, _stream
-from services.api.scrub import scrub_paths
 from splatscan.infra import layout
 from splatscan.infra.db import CheckRun
+from splatscan.infra.scrub import scrub_paths
 
 router = APIRouter(prefix="/scans/{scan_id}", tags=["checks"])
 JobQuery = Annotated[str | None, Query(description="an inventory job of the scan (GET …/inventories); default: "

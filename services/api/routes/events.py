@@ -17,8 +17,8 @@ from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import StreamingResponse
 
 from services.api.deps import CurrentOrg, OrgRef, org_job
-from services.api.scrub import scrub
 from splatscan.infra import events
+from splatscan.infra.scrub import scrub
 
 router = APIRouter(tags=["jobs"])
 

@@ -51,14 +51,12 @@ def create(org: str = typer.Option(..., "--org", help="the organisation the key 
 def list_(org: str = typer.Option(..., "--org", help="the organisation"),
           home: Path = typer.Option(None, help=HOME_HELP)) -> None:
     """The organisation's keys: id, name, created, revoked (never a secret)."""
-    from sqlalchemy import select
-
-    from splatscan.infra.db import Organisation, make_session_factory
-    from splatscan.infra.keys import list_keys
+    from splatscan.infra.db import make_session_factory
+    from splatscan.infra.keys import find_org, list_keys
 
     _, engine = _database(home)
     with make_session_factory(engine)() as session:
-        row = session.scalar(select(Organisation).where(Organisation.name == org))
+        row = find_org(session, org)
         if row is None:
             raise typer.BadParameter(f"no organisation named {org!r}", param_hint="--org")
         for k in list_keys(session, row.id):

@@ -79,7 +79,7 @@ def _outbox(session: Session, job_id: str, event: JobEvent, etype: str) -> None:
     hooks = [h for h in session.scalars(select(Webhook).where(Webhook.org_id == org_id)).all() if etype in h.events]
     if not hooks:
         return
-    from services.api.scrub import scrub  # what clients see names no server path or host (as the API does)
+    from splatscan.infra.scrub import scrub  # what clients see names no server path or host (as the API does)
 
     event_id = f"evt_{event.id}"
     body = json.dumps({"id": event_id, "type": etype, "created_at": event.created_at.isoformat(),

@@ -52,6 +52,10 @@ def authenticate(session: Session, token: str, pepper: str) -> ApiKey | None:
     return row
 
 
+def find_org(session: Session, name: str) -> Organisation | None:
+    return session.scalar(select(Organisation).where(Organisation.name == name))
+
+
 def list_keys(session: Session, org_id: int) -> list[ApiKey]:
     """The organisation's keys, newest first (ids, names and dates; never a secret)."""
     return list(session.scalars(select(ApiKey).where(ApiKey.org_id == org_id).order_by(ApiKey.created_at.desc(),

@@ -302,9 +302,9 @@ def _clear_for_rerun(stage: str, scan_root: Path, out_root: Path) -> None:
 def _make_portable(out_root: Path) -> None:
     """The result's documents name the worker's copies (``"result": "/var/lib/…/results/<job>"``)
     and installed files (a built-in rule set): rewritten in place before the upload as names
-    relative to the scan or the result (``services/api/scrub.py``), so that no server path
+    relative to the scan or the result (``splatscan/infra/scrub.py``), so that no server path
     reaches the result archive or a response built from them."""
-    from services.api.scrub import scrub_paths
+    from splatscan.infra.scrub import scrub_paths
 
     for name in PORTABLE_DOCUMENTS:
         for path in sorted(out_root.rglob(name)) if out_root.is_dir() else []:
@@ -357,7 +357,7 @@ def _stage_outputs(ctx: WorkerContext, begun: Begun, job_id: str, stage: str, sc
         put_tree(ctx.storage, layout.result_prefix(scan_id, job_id), out_root)
 
         def record(s: Session) -> None:
-            from services.api.scrub import scrub_paths
+            from splatscan.infra.scrub import scrub_paths
 
             records.record_evaluation(s, scan_id, job_id, scrub_paths(summary))
     elif declared.publish == "scan_flags":

@@ -1,7 +1,7 @@
 """What jobs show clients carries no server paths or host names: stage summaries, progress
 messages, errors and the reproducibility record are written by workers for the server's own
 logs and files (``{"scan": "/var/lib/splatscan/work/scans/<id>/scan"}``, a model folder, a
-database host in a transient error), so the API rewrites them at its boundary:
+database host in a transient error), so the API (and the events and result files workers publish) rewrite them at the boundary:
 
 - a path inside a worker's copy of a scan becomes scan-relative (``images/f0_c1.png``, ``.``
   for the scan itself); one inside a job's result directory ``result/…`` (the names of the
@@ -46,9 +46,8 @@ def _path(match: re.Match) -> str:
     tail = match.group(0)[len(p):]
     if _API_ROUTE.match(p):
         return match.group(0)
-    m = None
-    for m in _WORK_COPY.finditer(p):
-        pass
+    matches = list(_WORK_COPY.finditer(p))
+    m = matches[-1] if matches else None
     if m is not None:
         rest = p[m.end():].lstrip("/")
         if "/results/" in m.group(0):
