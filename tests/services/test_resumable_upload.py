@@ -13,7 +13,6 @@ import time
 import uuid
 
 import pytest
-
 from fixtures import RecordingEnqueuer, free_port, new_key
 
 MiB = 1024 * 1024
@@ -136,7 +135,8 @@ def test_upload_protocol_limits_repeats_isolation_and_abort(small_api, sessions,
                                                                               (3, MiB, "PUT")]
     uid, urls = state["upload_id"], {p["number"]: p["url"] for p in state["parts"]}
     # the part URLs carry their own signature: no API key, and a forged one is refused
-    assert client.put(re.sub("signature=[0-9a-f]+", "signature=" + "0" * 64, urls[1]), content=body[:5 * MiB]).status_code == 403
+    forged = re.sub("signature=[0-9a-f]+", "signature=" + "0" * 64, urls[1])
+    assert client.put(forged, content=body[:5 * MiB]).status_code == 403
     assert client.put(urls[1], content=body[:4 * MiB]).status_code == 422  # a part of the wrong length
     damaged = client.put(urls[1], content=body[:5 * MiB], headers={"Content-MD5": base64.b64encode(
         hashlib.md5(b"other bytes").digest()).decode()})
@@ -178,6 +178,12 @@ def test_expired_uploads_are_swept(small_api, auth):
     later = time.time() + app.state.settings.upload_expiry_s + 1
     assert multipart.sweep_expired(app.state.storage, now=later) == [up["upload_id"]]
     assert not list(app.state.storage.list(f"uploads/{sid}"))
+    # an upload left expired (of a scan deleted since, say) is aborted when any upload starts
+    stale = multipart.create(app.state.storage, "gone-scan", "scans/gone-scan/source/video.mp4", "v.mp4", MiB, MiB,
+                             None, expiry_s=-1)
+    assert multipart.read_record(app.state.storage, "gone-scan", stale.upload_id) is not None
+    client.post(f"/v1/scans/{sid}/video/uploads", json={"filename": "v.mp4", "size": MiB}, headers=auth)
+    assert multipart.read_record(app.state.storage, "gone-scan", stale.upload_id) is None
 
 
 def test_the_client_checks_each_part_against_the_stores_etag():

@@ -5,8 +5,8 @@ bytes never pass through the API); on the local folder store (``splatscan serve`
 URLs point at this router's part route, authorised by a signature in the URL as a
 pre-signed URL is, so one client serves both. The GET says which parts the store holds, so a
 client resumes from the store's own state. Uploads past ``upload_expiry_s`` are aborted by
-``multipart.sweep_expired`` whenever the scan starts a new one; on S3 the bucket's lifecycle
-rule (docs/service.md) frees the parts of any left behind."""
+``multipart.sweep_expired`` whenever any upload starts; on S3 the bucket's lifecycle rule
+(docs/service.md) frees the parts of any left behind."""
 
 from __future__ import annotations
 
@@ -123,7 +123,7 @@ def create_upload(scan: ScanDep, body: UploadCreate, request: Request, storage: 
         part_size = multipart.choose_part_size(body.size, body.part_size)
     except InputError as exc:
         raise HTTPException(422, str(exc)) from None
-    multipart.sweep_expired(storage, scan_id=scan.id)
+    multipart.sweep_expired(storage)  # every scan's, deleted ones' too (uploads are rare; the records few)
     record = multipart.create(storage, scan.id, key, body.filename, body.size, part_size,
                               body.sha256.lower() if body.sha256 else None, settings.upload_expiry_s)
     return _state(request, storage, settings, record)
@@ -171,35 +171,12 @@ async def put_upload_part(scan_id: str, upload_id: str, number: int, request: Re
     record = await run_in_threadpool(_record_or_404, storage, scan_id, upload_id)
     if not 1 <= number <= record.part_count:
         raise HTTPException(422, f"part {number}: the upload has parts 1–{record.part_count}")
-    reader = _BodyReader(request)
     try:
-        part = await run_in_threadpool(multipart.put_local_part, storage, record, number, reader,
-                                       request.headers.get("content-md5"))
+        part = await multipart.receive_local_part(storage, record, number, request.stream(),
+                                                  request.headers.get("content-md5"))
     except InputError as exc:
         raise HTTPException(422, str(exc)) from None
     except ClientDisconnect:  # the client went away mid-part: nothing was stored, it sends the part again
         raise HTTPException(400, f"part {number}: the connection closed before the part's end") from None
     return JSONResponse({"number": part.number, "size": part.size, "etag": part.etag},
                         headers={"ETag": f'"{part.etag}"'})  # as S3 answers a part
-
-
-class _BodyReader:
-    """The request body as a blocking file-like object, read on a worker thread while the event
-    loop receives it (a part is never held in memory whole)."""
-
-    def __init__(self, request: Request):
-        import asyncio
-
-        self.loop, self.stream, self.buffer = asyncio.get_running_loop(), request.stream(), b""
-
-    def read(self, size: int = -1) -> bytes:
-        import asyncio
-
-        while not self.buffer:
-            try:
-                self.buffer = asyncio.run_coroutine_threadsafe(self.stream.__anext__(), self.loop).result()
-            except StopAsyncIteration:
-                return b""
-        size = len(self.buffer) if size is None or size < 0 else size
-        out, self.buffer = self.buffer[:size], self.buffer[size:]
-        return out

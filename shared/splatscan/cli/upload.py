@@ -9,10 +9,10 @@ import hashlib
 import json
 import threading
 import time
+from collections.abc import Callable
 from concurrent.futures import FIRST_EXCEPTION, ThreadPoolExecutor, wait
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
 
 import typer
 
@@ -266,8 +266,7 @@ def upload(video: Path = typer.Argument(..., help="the 360° video file"),
     1 network or server failure (run it again to resume); 2 bad input (no such file);
     3 refused by the server (key, scan, size limit, file type: running it again will not help);
     130 interrupted (run it again to resume)."""
-    from rich.progress import (BarColumn, DownloadColumn, Progress, TextColumn, TimeRemainingColumn,
-                               TransferSpeedColumn)
+    from rich.progress import BarColumn, DownloadColumn, Progress, TextColumn, TimeRemainingColumn, TransferSpeedColumn
 
     columns = (TextColumn("[bold]{task.description}"), BarColumn(), DownloadColumn(), TransferSpeedColumn(),
                TimeRemainingColumn())

@@ -16,10 +16,9 @@ import json
 import math
 import time
 import uuid
-from collections.abc import Iterator
+from collections.abc import AsyncIterator, Iterator
 from dataclasses import asdict, dataclass
 from datetime import timedelta
-from typing import BinaryIO
 
 from splatscan.errors import InputError
 from splatscan.infra.storage import CHUNK, LocalStorage, S3Storage, Storage, check_key
@@ -171,50 +170,40 @@ def _local_etag(storage: Storage, record: UploadRecord, number: int) -> str:
         return ""
 
 
-def put_local_part(storage: LocalStorage, record: UploadRecord, number: int, stream: BinaryIO,
-                   content_md5: str | None = None) -> PartInfo:
-    """Store one part received by the API (local store). Sending a part again replaces it
-    atomically. Raises InputError when the bytes are not the part's exact length, or do not
-    match ``content_md5`` (base64, as the Content-MD5 header and S3 have it)."""
+async def receive_local_part(storage: LocalStorage, record: UploadRecord, number: int,
+                             chunks: AsyncIterator[bytes], content_md5: str | None = None) -> PartInfo:
+    """Store one part received by the API (local store), written as its chunks arrive (as the
+    streamed video PUT is). Sending a part again replaces it atomically. Raises InputError when
+    the bytes are not the part's exact length, or do not match ``content_md5`` (base64, as the
+    Content-MD5 header and S3 have it); nothing is stored then."""
     import base64
     import io
 
-    expected = record.part_length(number)
-    digest, counted = hashlib.md5(usedforsecurity=False), _Counting(stream, expected)
-    counted.digest = digest
-    incoming = f"{_part_key(record, number)}.incoming-{uuid.uuid4().hex}"  # two senders of one part never clash
+    expected, n = record.part_length(number), 0
+    digest = hashlib.md5(usedforsecurity=False)
+    incoming = storage._path(f"{_part_key(record, number)}.incoming-{uuid.uuid4().hex}")  # senders never clash
+    incoming.parent.mkdir(parents=True, exist_ok=True)
     try:
-        storage.put_stream(incoming, counted)
+        with open(incoming, "wb") as f:
+            async for chunk in chunks:
+                n += len(chunk)
+                if n > expected:
+                    break
+                digest.update(chunk)
+                f.write(chunk)
+        if n != expected:
+            raise InputError(f"part {number}: {n if n <= expected else 'more than ' + str(expected)} bytes "
+                             f"received, expected exactly {expected}")
+        if content_md5 is not None and base64.b64encode(digest.digest()).decode() != content_md5.strip():
+            raise InputError(f"part {number}: its bytes do not match the Content-MD5 header (damaged on the way); "
+                             "send the part again")
     except BaseException:
-        storage.delete(incoming)
+        incoming.unlink(missing_ok=True)
         raise
-    if counted.n != expected:
-        storage.delete(incoming)
-        raise InputError(f"part {number}: {counted.n} bytes received, expected exactly {expected}")
-    if content_md5 is not None and base64.b64encode(digest.digest()).decode() != content_md5.strip():
-        storage.delete(incoming)
-        raise InputError(f"part {number}: its bytes do not match the Content-MD5 header (damaged on the way); "
-                         "send the part again")
-    storage._path(incoming).replace(storage._path(_part_key(record, number)))
+    incoming.replace(storage._path(_part_key(record, number)))
     etag = digest.hexdigest()
     storage.put_stream(_part_key(record, number) + ".md5", io.BytesIO(etag.encode()))
     return PartInfo(number, expected, etag)
-
-
-class _Counting:
-    """A reader that counts and MD5s what passes, stopping one byte past ``limit``."""
-
-    def __init__(self, stream: BinaryIO, limit: int):
-        self.stream, self.limit, self.n, self.digest = stream, limit, 0, None
-
-    def read(self, size: int = -1) -> bytes:
-        if self.n > self.limit:
-            return b""
-        want = self.limit + 1 - self.n
-        chunk = self.stream.read(min(size, want) if size and size > 0 else want)
-        self.n += len(chunk)
-        self.digest.update(chunk)
-        return chunk
 
 
 class MissingParts(InputError):
