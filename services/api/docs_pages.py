@@ -48,7 +48,8 @@ def install(app: FastAPI) -> None:
                                    swagger_favicon_url=f"{ASSETS_URL}/favicon.png")
 
     async def redoc_page(request):
-        return get_redoc_html(openapi_url=spec, title=f"{title} — API", redoc_js_url=f"{ASSETS_URL}/redoc.standalone.js",
+        return get_redoc_html(openapi_url=spec, title=f"{title} — API",
+                              redoc_js_url=f"{ASSETS_URL}/redoc.standalone.js",
                               redoc_favicon_url=f"{ASSETS_URL}/favicon.png", with_google_fonts=False)
 
     app.add_route(docs, swagger_ui, include_in_schema=False)

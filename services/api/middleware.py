@@ -14,11 +14,9 @@ import time
 from collections import OrderedDict
 from dataclasses import dataclass
 
-log = logging.getLogger(__name__)
+from fastapi import HTTPException
 
-from fastapi import HTTPException  # noqa: E402
-
-from services.api.problems import MEDIA_TYPE, problem  # noqa: E402
+from services.api.problems import MEDIA_TYPE, problem
 from splatscan.infra.log_redaction import (  # noqa: F401 (re-exported)
     REDACTED,
     RedactingFilter,
@@ -27,6 +25,8 @@ from splatscan.infra.log_redaction import (  # noqa: F401 (re-exported)
     redact_record,
     settings_secrets,
 )
+
+log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)

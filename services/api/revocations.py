@@ -1,10 +1,10 @@
-"""The API processes' broker listener. Revoked keys are refused by every API process at once: ``splatscan keys revoke`` and
-``DELETE /v1/keys/{id}`` publish the key id on the broker (``keys.announce_revocation``), and
-each API process listens here and forgets the key's cache entries. After a lost connection the
-listener clears the whole key cache before it listens again (an announcement may have been
-missed); without a broker the cache's time limit (``api_key_cache_s``) still applies. The same listener
-drops a scan's cached inventory when a codebook, register or comparison job publishes or the
-scan is deleted (``inventory_cache.py``)."""
+"""The API processes' broker listener. Revoked keys are refused by every API process at once:
+``splatscan keys revoke`` and ``DELETE /v1/keys/{id}`` publish the key id on the broker
+(``keys.announce_revocation``), and each API process listens here and forgets the key's cache
+entries. After a lost connection the listener clears the whole key cache before it listens
+again (an announcement may have been missed); without a broker the cache's time limit
+(``api_key_cache_s``) still applies. The same listener drops a scan's cached inventory when a
+codebook, register or comparison job publishes or the scan is deleted (``inventory_cache.py``)."""
 
 from __future__ import annotations
 

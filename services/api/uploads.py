@@ -23,7 +23,8 @@ async def receive_to_file(request: Request, limit: int, tmp_dir: Path | None = N
     deletes the file."""
     declared = request.headers.get("content-length")
     if declared is not None and declared.isdigit() and int(declared) > limit:
-        raise HTTPException(status.HTTP_413_CONTENT_TOO_LARGE, f"body of {declared} bytes exceeds the {limit}-byte limit")
+        raise HTTPException(status.HTTP_413_CONTENT_TOO_LARGE,
+                            f"body of {declared} bytes exceeds the {limit}-byte limit")
     if tmp_dir is not None:
         tmp_dir.mkdir(parents=True, exist_ok=True)
     fd, name = tempfile.mkstemp(prefix="upload-", dir=tmp_dir)

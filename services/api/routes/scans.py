@@ -152,7 +152,8 @@ def _probe_video(path: Path, filename: str) -> None:
     except StopIteration:
         raise HTTPException(422, f"video '{filename}': no decodable frame") from None
     except SplatScanError as exc:
-        raise HTTPException(422, f"video '{filename}': {str(exc).replace(f'{path}: ', '').replace(str(path), filename)}") from None
+        problem = str(exc).replace(f"{path}: ", "").replace(str(path), filename)
+        raise HTTPException(422, f"video '{filename}': {problem}") from None
 
 
 @router.put("/{scan_id}/video", response_model=schemas.UploadPublic,

@@ -217,7 +217,8 @@ def _ingest(src, kind: str, rig: Rig | None, splitter, scan: ScanDir, source: Pa
     scan.save_meta()
     progress(1.0, f"{len(frames)} frames, {n_views} views")
     return {"kind": kind, "frames": len(frames), "views": n_views,
-            "scan": str(scan.root), "seconds": round(elapsed, 3), "frames_per_s": round(len(frames) / max(elapsed, 1e-9), 3),
+            "scan": str(scan.root), "seconds": round(elapsed, 3),
+            "frames_per_s": round(len(frames) / max(elapsed, 1e-9), 3),
             "drone_mask": DRONE_MASK_KEY in extra}
 
 

@@ -43,9 +43,9 @@ def compare(
     doc = read_changes(out)
     console = Console()
     q = doc["transform"]
-    console.print(f"registration: scale {q['s']:.5f}, fitness {q['fitness']:.3f} (base overlap {q['overlap_base']:.3f}), "
-                  f"inlier rmse {q['inlier_rmse']:.4f}, {q['trials']} RANSAC run(s), "
-                  f"{len(q.get('hypotheses') or [1])} distinct pose(s) scored")
+    console.print(f"registration: scale {q['s']:.5f}, fitness {q['fitness']:.3f} "
+                  f"(base overlap {q['overlap_base']:.3f}), inlier rmse {q['inlier_rmse']:.4f}, "
+                  f"{q['trials']} RANSAC run(s), {len(q.get('hypotheses') or [1])} distinct pose(s) scored")
     t = Table(title=f"{doc['new']['name']} vs {doc['base']['name']}: "
                     + ", ".join(f"{k} {v}" for k, v in doc["summary"].items()))
     for col in ("asset", "change", "label", "base id", "new id", "moved m", "room"):

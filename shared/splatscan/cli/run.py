@@ -52,11 +52,14 @@ def _print_inventory(console, assets, classes: list[str], limit: int = 25) -> No
 
 @app.command()
 def run(source: Path = typer.Argument(None, help="a 360° video, a folder of frames, or a scan directory"),
-        demo: bool = typer.Option(False, "--demo", help="generate a small synthetic scan and use the simulated detector"),
-        out: Path = typer.Option(None, "--out", "-o", help="work folder (default: ./splatscan-run or ./splatscan-demo)"),
+        demo: bool = typer.Option(False, "--demo",
+                                  help="generate a small synthetic scan and use the simulated detector"),
+        out: Path = typer.Option(None, "--out", "-o",
+                                 help="work folder (default: ./splatscan-run or ./splatscan-demo)"),
         first: str = typer.Option(None, "--from", help="first stage (default: the first one not yet done)"),
         last: str = typer.Option("evaluation", "--to", help="last stage"),
-        detector: str = typer.Option(None, "--detector", help="owlv2-sam or simulated (default: simulated with --demo)"),
+        detector: str = typer.Option(None, "--detector",
+                                     help="owlv2-sam or simulated (default: simulated with --demo)"),
         param: list[str] = typer.Option([], "--param", "-p", help="STAGE.NAME=VALUE, e.g. codebook.tau_object=0.7"),
         preset: str = typer.Option("corridor", help="--demo: synthetic scene preset"),
         size: str = typer.Option("small", help="--demo: synthetic scene size (tiny, small, …)"),

@@ -638,7 +638,8 @@ def run_codebook(scan_root: str | Path, out_root: str | Path, params: CodebookPa
     timings["total"] = time.perf_counter() - t_start
     update_timings(out_root, timings)
     n_views = sum(1 for v in views if scan.has_masks(v))
-    steps_2a_2f = sum(timings.get(k, 0.0) for k in ("inliers", "merge", "filter1", "spatial", "filter2", "absorb", "voting"))
+    steps_2a_2f = sum(timings.get(k, 0.0)
+                      for k in ("inliers", "merge", "filter1", "spatial", "filter2", "absorb", "voting"))
     progress(1.0, f"{len(objects)} objects")
     return {
         "method": params.method_name,

@@ -12,8 +12,9 @@ tau_object would drop them. The measure is mask-weighted (the median, over masks
 count of the object holding it), so that fragments, which artifacts in the splat multiply,
 barely move it: corridor small 26, medium 63-68 with or without artifacts (the plain median
 of objects fell from 36 to 16 on a heavy-artifact splat). Measured: corridor small, mAP 0.88
--> 0.68 with tau_object; medium F1 +2.6 clean and +8.6 on a heavy-artifact splat. Mode "paper" keeps the paper's rule exactly (nothing removed below
-the class threshold), "on" applies tau_object always, "off" never."""
+-> 0.68 with tau_object; medium F1 +2.6 clean and +8.6 on a heavy-artifact splat. Mode "paper"
+keeps the paper's rule exactly (nothing removed below the class threshold), "on" applies
+tau_object always, "off" never."""
 
 from __future__ import annotations
 

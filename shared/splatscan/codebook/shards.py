@@ -410,7 +410,8 @@ def write_partial(path: Path, summary: dict, views: tuple[str, ...], entries: li
              e_label=np.array([code[e.label] for e in entries], np.int32),
              e_score=np.array([e.score for e in entries], np.float64),
              e_mean_depth=np.array([e.mean_depth for e in entries], np.float64),
-             e_off=e_off, e_g=e_g, rim_off=rim_off, rim_g=rim_g, has_rim=has_rim, r_off=r_off, r_blob=np.frombuffer(b"".join(rle), np.uint8))
+             e_off=e_off, e_g=e_g, rim_off=rim_off, rim_g=rim_g, has_rim=has_rim, r_off=r_off,
+             r_blob=np.frombuffer(b"".join(rle), np.uint8))
     tmp.replace(path)
 
 

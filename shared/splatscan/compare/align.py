@@ -162,20 +162,22 @@ def _angle_deg(a: np.ndarray, b: np.ndarray) -> float:
 
 
 def register_similarity(base_pts: np.ndarray, new_pts: np.ndarray, scale_prior: float,
-                        params: CompareParams = CompareParams()) -> tuple[Similarity, dict]:
+                        params: CompareParams | None = None) -> tuple[Similarity, dict]:
     """The similarity x_base = s·R·x_new + t and its quality figures. ``base_pts``/``new_pts``:
     the static structure's centres; ``scale_prior``: BASE units per NEW unit, roughly.
 
     Coarse to fine, each level on a voxel grid of the one below it:
     1. hypotheses: RANSAC runs on the FPFH features of the coarse grid (``voxel``), each followed
        by a scaled ICP on that grid; runs that land on the same pose count once; at least
-       ``ransac_trials`` runs, and on (at most twice as many) until the best pose was reached twice. Buildings are often nearly symmetric (a corridor turned end for end fits its
-       own walls at the coarse grid almost as well), so no run is trusted on its own;
+       ``ransac_trials`` runs, and on (at most twice as many) until the best pose was reached
+       twice. Buildings are often nearly symmetric (a corridor turned end for end fits its own
+       walls at the coarse grid almost as well), so no run is trusted on its own;
     2. each distinct hypothesis: a scaled ICP on the middle grid (2 x icp_voxel), scored by the
        share of a sample of NEW's fine grid within 3 fine voxels of BASE's (where the symmetric
        impostors fall apart);
     3. the best one: a robust point-to-plane ICP and a last scaled pass with at most
        ``icp_points`` of NEW's fine grid against all of BASE's."""
+    params = params or CompareParams()
     o3d = _open3d()
     from scipy.spatial import cKDTree
 

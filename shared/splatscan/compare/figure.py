@@ -56,7 +56,8 @@ def plot_changes(doc: dict, base_pts: np.ndarray, base_result, path: Path) -> Pa
             ax.annotate("", xy=n, xytext=b, arrowprops={"arrowstyle": "->", "color": col, "lw": 1.5})
         if cls != "unchanged" and not r.get("part_of"):
             at = n if n is not None else b
-            text = f"{r['asset_id']} {r['label']}" if cls != "relabelled" else f"{r['asset_id']} {r['base_label']}→{r['label']}"
+            label = r["label"] if cls != "relabelled" else f"{r['base_label']}→{r['label']}"
+            text = f"{r['asset_id']} {label}"
             ax.annotate(text, at, fontsize=6, color=col, xytext=(3, 3), textcoords="offset points")
     for cls, col in COLOURS.items():
         ax.plot([], [], "s", color=col, label=f"{cls} ({doc['summary'].get(cls, 0)})")

@@ -113,7 +113,7 @@ def _mixed(bh, nb) -> bool:
     return bh is not None and nb is not None and bh != nb
 
 
-def match_assets(base: list[Asset], new: list[Asset], params: CompareParams = CompareParams(),
+def match_assets(base: list[Asset], new: list[Asset], params: CompareParams | None = None,
                  base_here: dict | None = None, new_before: dict | None = None) -> list[dict]:
     """One record per asset: {class, base_id, new_id, label, base_label, displacement_m, distance_m,
     cost}; base and new ids are each result's codebook ids.
@@ -124,6 +124,7 @@ def match_assets(base: list[Asset], new: list[Asset], params: CompareParams = Co
     (it would pair an object that did not change with one that did), and a pair whose both sides
     changed — gone from one place, new at another — may be as far apart as ``max_move_distance``
     (a move to another room); without them every pair is gated by ``max_match_distance``."""
+    params = params or CompareParams()
     base_here, new_before = base_here or {}, new_before or {}
     base_parts = split_parts(base, {a.id: base_here.get(a.id) is False for a in base}, params.fragment_gap)
     new_parts = split_parts(new, {a.id: new_before.get(a.id) is False for a in new}, params.fragment_gap)

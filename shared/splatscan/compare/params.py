@@ -25,7 +25,8 @@ class CompareParams:
     by two runs. Each distinct pose is scored at the fine grid and the best one refined (a nearly
     symmetric building gives some runs its mirror pose)."""
     icp_voxel: float = 0.05
-    """Voxel (at most a third of ``voxel``) of the refinement on the static structure (walls, floor, ceiling: Gaussians in no object)."""
+    """Voxel (at most a third of ``voxel``) of the refinement on the static structure (walls, floor,
+    ceiling: Gaussians in no object)."""
     icp_points: int = 20000
     """NEW's points in the finest ICP passes (a fixed random subset of its icp_voxel grid; BASE's whole grid)."""
     min_overlap: float = 0.65

@@ -65,12 +65,13 @@ def _scan(root) -> object:
 
 
 def run_comparison(base_scan: str | Path, base_result: str | Path, new_scan: str | Path, new_result: str | Path,
-                   out_root: str | Path, params: CompareParams = CompareParams(),
+                   out_root: str | Path, params: CompareParams | None = None,
                    progress: ProgressFn = no_progress) -> dict:
     """Compare NEW (a re-scan) with BASE; writes OUT/changes.json and returns a summary."""
     from splatscan.compare.align import median_size, register_similarity, static_points
     from splatscan.compare.match import assets_of, fold_fragments, match_assets
 
+    params = params or CompareParams()
     t0 = time.perf_counter()
     timings: dict[str, float] = {}
     base_scan, new_scan = Path(base_scan), Path(new_scan)

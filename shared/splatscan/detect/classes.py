@@ -133,7 +133,8 @@ def read_class_file(path: str | Path, scan_classes: list[str], default_threshold
     return specs
 
 
-def class_specs(scan_classes: list[str], default_threshold: float, class_file: str | Path | None = None) -> list[ClassSpec]:
+def class_specs(scan_classes: list[str], default_threshold: float,
+                class_file: str | Path | None = None) -> list[ClassSpec]:
     """The classes to detect: the class file's when given, else all of the scan's."""
     if not 0.0 <= default_threshold <= 1.0:
         raise InputError(f"--box-threshold {default_threshold}: expected a number in [0, 1]")

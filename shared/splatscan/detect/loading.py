@@ -214,5 +214,6 @@ def load_owlv2(folder: str | Path, device: str = "cpu"):
                           f"{len(unexpected)} unexpected {unexpected[:3]}",
                           hint="config.json and the weights must come from the same checkpoint")
     if unexpected:
-        warnings.warn(f"{folder / weights[0]}: {len(unexpected)} unexpected key(s) ignored, e.g. {unexpected[:3]}", stacklevel=2)
+        warnings.warn(f"{folder / weights[0]}: {len(unexpected)} unexpected key(s) ignored, e.g. {unexpected[:3]}",
+                      stacklevel=2)
     return processor, model.to(device).eval()

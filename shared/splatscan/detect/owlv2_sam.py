@@ -4,7 +4,8 @@ Per view: OWLv2 scores every patch box against the class prompts (the top class 
 OWLv2's post-processing does); boxes are mapped from OWLv2's padded square to the view's pixel
 frame, thresholded per class, de-duplicated by per-class NMS and capped; SAM embeds the view
 once (SamPredictor's resize and normalisation, batched over views) and decodes all its boxes
-in one batch, keeping per box the mask with the best predicted IoU. A mask's confidence is the OWLv2 score times SAM's predicted IoU (clipped to [0, 1]).
+in one batch, keeping per box the mask with the best predicted IoU. A mask's confidence is the
+OWLv2 score times SAM's predicted IoU (clipped to [0, 1]).
 """
 
 from __future__ import annotations
@@ -147,7 +148,8 @@ class Owlv2SamDetector:
             return (masks > sam.mask_threshold).cpu().numpy(), iou[rows, best].float().cpu().numpy()
 
     # -- the Detector protocol ------------------------------------------------------------------
-    def detect_batch(self, views: list[str], images: list[np.ndarray], classes: list[str] | None = None) -> list[ViewMasks]:
+    def detect_batch(self, views: list[str], images: list[np.ndarray],
+                     classes: list[str] | None = None) -> list[ViewMasks]:
         """Masks of several views (one OWLv2 forward and one SAM image-encoder pass for all)."""
         wanted = self._wanted(classes)
         boxes = self.boxes(images)

@@ -13,6 +13,8 @@ import json
 from dataclasses import asdict
 from pathlib import Path
 
+import numpy as np
+
 from splatscan.detect.loading import SAM_CONFIG_FORMAT, SamArch
 
 DEFAULT_WORDS = ("door", "window", "exit", "sign", "fire", "extinguisher", "alarm", "lamp", "chair",
@@ -114,8 +116,6 @@ def make_tiny_sam(checkpoint: str | Path, arch: SamArch = TINY_SAM, *, seed: int
 def blob_image(width: int, height: int, seed: int) -> np.ndarray:
     """uint8 [height, width, 3]: a colour gradient with a few random discs (structured enough
     for random-weight models to vary over it)."""
-    import numpy as np
-
     rng = np.random.default_rng(seed)
     yy, xx = np.mgrid[0:height, 0:width]
     img = np.stack([xx / width, yy / height, np.full((height, width), 0.5)], -1) * 120
@@ -129,7 +129,6 @@ def make_tiny_scan(root: str | Path, views: list[tuple[str, int, int]], classes:
                    extra: dict | None = None):
     """A scan directory with ``views`` = [(name, width, height)] blob images and pinhole cameras
     (identity rotation, one metre apart): enough for the detection stage."""
-    import numpy as np
     from PIL import Image
 
     from splatscan.scene.cameras import Camera

@@ -1,7 +1,8 @@
 """What jobs show clients carries no server paths or host names: stage summaries, progress
 messages, errors and the reproducibility record are written by workers for the server's own
 logs and files (``{"scan": "/var/lib/splatscan/work/scans/<id>/scan"}``, a model folder, a
-database host in a transient error), so the API (and the events and result files workers publish) rewrite them at the boundary:
+database host in a transient error), so the API (and the events and result files workers
+publish) rewrite them at the boundary:
 
 - a path inside a worker's copy of a scan becomes scan-relative (``images/f0_c1.png``, ``.``
   for the scan itself); one inside a job's result directory ``result/…`` (the names of the

@@ -251,8 +251,8 @@ def run_sfm(scan: ScanDir, params: SfmParams = SfmParams(), progress: ProgressFn
                          "texture and overlap, or try --matcher exhaustive)")
     rec = max(recs.values(), key=lambda r: r.num_reg_images())
     summary = write_model(scan, rec, names)
-    summary.update({"models": len(recs), "views_total": len(names), "timings_s": {k: round(v, 2) for k, v in timings.items()},
-                    "params": params.to_dict()})
+    summary.update({"models": len(recs), "views_total": len(names),
+                    "timings_s": {k: round(v, 2) for k, v in timings.items()}, "params": params.to_dict()})
     summary["registered_fraction"] = round(summary["registered_views"] / max(len(names), 1), 4)
     progress(1.0, f"{summary['registered_views']}/{len(names)} views registered")
     return summary

@@ -361,8 +361,9 @@ def train_gaussians(scan: ScanDir, params: TrainParams = TrainParams(), progress
 
     scene = params_to_scene(p)
     scan.write_gaussians(scene)
-    summary = {"renderer": renderer.name, "device": device, "downscale": f, "iterations": total, "n_gaussians": len(scene),
-               "n_init": int(len(xyz)), "train_views": len(train_names), "test_views": len(test_names),
+    summary = {"renderer": renderer.name, "device": device, "downscale": f, "iterations": total,
+               "n_gaussians": len(scene), "n_init": int(len(xyz)), "train_views": len(train_names),
+               "test_views": len(test_names),
                "seconds": round(train_s, 2), "s_per_step": round(train_s / total, 4),
                "final_loss": round(float(np.mean(losses[-20:])), 5), "scene_scale": scene_scale,
                "params": params.to_dict()}

@@ -301,7 +301,8 @@ def rasterize_cpu(prep: PreparedScene, camera: Camera, outputs, background=None,
         rect = None
         if tiles is not None and tiles.any():  # only the rendered tiles' rectangle needs its Gaussians
             ty, tx = np.flatnonzero(tiles.any(axis=1)), np.flatnonzero(tiles.any(axis=0))
-            rect = (int(tx[0]) * ts, min(W, (int(tx[-1]) + 1) * ts) - 1, int(ty[0]) * ts, min(H, (int(ty[-1]) + 1) * ts) - 1)
+            rect = (int(tx[0]) * ts, min(W, (int(tx[-1]) + 1) * ts) - 1,
+                    int(ty[0]) * ts, min(H, (int(ty[-1]) + 1) * ts) - 1)
         rows = prep.cells.rows_in_view(camera.R, camera.t, camera.fx, camera.fy, camera.cx, camera.cy, W, H,
                                        config.near, config.jacobian_clamp, rect)
     else:
@@ -343,7 +344,8 @@ def rasterize_cpu(prep: PreparedScene, camera: Camera, outputs, background=None,
         out_mi = np.full((H, W), -1, np.int32)
     with nb.parallel_chunksize(1):
         _composite(offsets, ids, tile_order, rec, colors, want_rgb, W, H, ts, ntx,
-                   f32(config.alpha_min), f32(config.alpha_max), f32(config.transmittance_min), f32(config.median_transmittance),
+                   f32(config.alpha_min), f32(config.alpha_max), f32(config.transmittance_min),
+                   f32(config.median_transmittance),
                    out_t, out_rgb, out_wz, out_md, out_mi, False, np.empty((1, 1), np.int64), median_only)
     if "median_index" in outputs and len(order):  # record rows -> the Gaussians' rows in the scene
         out_mi = np.where(out_mi >= 0, order[np.maximum(out_mi, 0)], -1).astype(np.int32)

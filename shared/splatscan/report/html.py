@@ -131,8 +131,9 @@ def _checks_section(result_dir: Path) -> str:
     rows, findings = [], []
     for r in doc["rules"]:
         c = r["counts"]
-        rows.append(f"<tr class=rule><td>{_e(r['id'])}</td><td>{_e(r['source']['standard'])}, {_e(r['source']['clause'])}"
-                    f"</td><td>{_e(r['severity'])}</td><td style='color:{colour[r['status']]}'>"
+        rows.append(f"<tr class=rule><td>{_e(r['id'])}</td>"
+                    f"<td>{_e(r['source']['standard'])}, {_e(r['source']['clause'])}</td><td>{_e(r['severity'])}</td>"
+                    f"<td style='color:{colour[r['status']]}'>"
                     f"{_e(r['status'].replace('_', ' '))}</td><td class=n>{c['pass']}</td><td class=n>{c['fail']}</td>"
                     f"<td class=n>{c['cannot_decide']}</td></tr>")
         for st in r.get("storeys", []):
@@ -148,7 +149,8 @@ def _checks_section(result_dir: Path) -> str:
             measured = ", ".join(f"{k} {v}" for k, v in it["measured"].items() if not isinstance(v, (list, dict)))
             findings.append(f"<tr class=finding><td>{_e(r['id'])}</td><td style='color:{colour[it['status']]}'>"
                             f"{_e(it['status'].replace('_', ' '))}</td><td>{_e(', '.join(map(str, it['assets'])))}</td>"
-                            f"<td>{_e(', '.join(it['rooms']))}</td><td>{_e(it['reason'])}</td><td>{_e(measured)}</td></tr>")
+                            f"<td>{_e(', '.join(it['rooms']))}</td><td>{_e(it['reason'])}</td>"
+                            f"<td>{_e(measured)}</td></tr>")
     figs = "".join(f for f in findings if f.startswith("<figure"))
     table = "".join(f for f in findings if f.startswith("<tr"))
     s = doc["summary"]["items"]
@@ -188,8 +190,11 @@ def _changes_section(comparison: Path) -> str:
                     f"<td class=n>{'' if r['new_id'] is None else r['new_id']}</td>"
                     f"<td class=n>{_metres(r.get('distance_m'))}</td>"
                     f"<td>{_e(rooms)}</td></tr>")
-    ignored = f"<p class=sub>Not compared: {len(doc['ignored'])} assets of classes only one scan has " \
-              f"({_e(', '.join(doc['classes']['base_only'] + doc['classes']['new_only']))}).</p>" if doc["ignored"] else ""
+    ignored = ""
+    if doc["ignored"]:
+        one_sided = doc["classes"]["base_only"] + doc["classes"]["new_only"]
+        ignored = f"<p class=sub>Not compared: {len(doc['ignored'])} assets of classes only one scan has " \
+                  f"({_e(', '.join(one_sided))}).</p>"
     return (f"<h2>Changes since {_e(doc['base']['name'])}</h2><p class=sub>"
             + ", ".join(f"{v} {k}" for k, v in n.items())
             + f" · registration: scale {t['s']:.4f}, fitness {t['fitness']:.3f}, inlier RMSE {t['inlier_rmse']:.3f}"

@@ -195,11 +195,12 @@ def validate_ply(path: str | Path, chunk: int = 65_536) -> int:
               "f_dc_*/f_rest_*": [n for n in expected if n.startswith(("f_dc_", "f_rest_"))]}
     for start in range(0, len(data), chunk):
         block = data[start:start + chunk]
-        for field, names in groups.items():
+        for group, names in groups.items():
             bad = ~np.all([np.isfinite(np.asarray(block[n], np.float32)) for n in names], axis=0)
             if bad.any():
-                raise FormatError(path, f"Gaussian(s) with NaN/Inf values, first at row {start + np.flatnonzero(bad)[0]}",
-                                  field=field, expected="finite float32 values")
+                first = start + np.flatnonzero(bad)[0]
+                raise FormatError(path, f"Gaussian(s) with NaN/Inf values, first at row {first}",
+                                  field=group, expected="finite float32 values")
         q = np.stack([np.asarray(block[f"rot_{i}"], np.float32) for i in range(4)], axis=1)
         zero = np.linalg.norm(q, axis=1) == 0
         if zero.any():
