@@ -83,7 +83,8 @@ def time_association(scan: ScanDir, means: np.ndarray, params: CodebookParams) -
 
 def quality(scan_root: Path, out: Path, params: CodebookParams) -> dict:
     summary = run_codebook(scan_root, out, params, detection_views=ScanDir(scan_root).detection_views())
-    row = {"method": summary["method"], "objects": summary["n_objects"], "total_s": round(summary["timings_s"]["total"], 2)}
+    row = {"method": summary["method"], "objects": summary["n_objects"],
+           "total_s": round(summary["timings_s"]["total"], 2)}
     try:
         from splatscan.evaluate.run import run_evaluation
         m = run_evaluation(scan_root, out)
@@ -138,8 +139,9 @@ def main() -> None:
     rows = []
     if args.floors:
         for f in [float(x) for x in args.floors.split(",")]:
-            rows.append({"variant": f"depth_floor={f}", **quality(args.scan, args.work / f"out-floor-{f}",
-                                                                     CodebookParams.from_overrides(base, depth_floor=str(f)))})
+            floor_params = CodebookParams.from_overrides(base, depth_floor=str(f))
+            rows.append({"variant": f"depth_floor={f}",
+                         **quality(args.scan, args.work / f"out-floor-{f}", floor_params)})
     if args.ablations:
         variants = [("ours", base), ("gaga", CodebookParams(method="gaga"))]
         for step in ("depth", "semantic", "filter1", "spatial", "filter2", "object_filter", "outliers"):
@@ -166,7 +168,8 @@ def main() -> None:
     RESULTS.write_text(json.dumps(doc, indent=1, default=str))
     print(f"scan {report['scan']}: {report['gaussians']} Gaussians, {report['views']} views, depth: {depth_source}")
     if "speed" in report:
-        print(f"{'method':<10}{'views/s 2A-2F':>16}{'views/s +load':>16}{'views/cpu-s +load':>19}{'2A-2F s':>10}{'objects':>9}")
+        print(f"{'method':<10}{'views/s 2A-2F':>16}{'views/s +load':>16}{'views/cpu-s +load':>19}"
+              f"{'2A-2F s':>10}{'objects':>9}")
         for k in ("ours", "gaga"):
             s = report["speed"][k]
             print(f"{k:<10}{s['views_per_s_2a_2f']:>16}{s['views_per_s_with_loading']:>16}"
@@ -183,8 +186,9 @@ def main() -> None:
             d = pick(m, "detection", default={})
             def f(v):
                 return f"{100 * v:.1f}" if isinstance(v, (int, float)) else "-"
-            print(f"{r['variant']:<24}{r['objects']:>8}{f(a.get('f1')):>8}{f(a.get('precision')):>8}{f(a.get('recall')):>8}"
-                  f"{str(a.get('n_pred', '-')):>7}{str(a.get('n_gt', '-')):>6}{f(d.get('map50')):>8}{f(d.get('mlamr')):>8}")
+            print(f"{r['variant']:<24}{r['objects']:>8}{f(a.get('f1')):>8}{f(a.get('precision')):>8}"
+                  f"{f(a.get('recall')):>8}{str(a.get('n_pred', '-')):>7}{str(a.get('n_gt', '-')):>6}"
+                  f"{f(d.get('map50')):>8}{f(d.get('mlamr')):>8}")
 
 
 if __name__ == "__main__":

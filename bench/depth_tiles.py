@@ -66,8 +66,8 @@ def main() -> None:
         list(rasterize_batch(scene, cams[:2], outputs=outputs, backend="cpu", tiles=None if t is None else t[:2]))
     results, timing = {}, {}
     for name, (outputs, t) in passes.items():
-        results[name], wall, cpu = timed(lambda: list(rasterize_batch(scene, cams, outputs=outputs, backend="cpu",
-                                                                      tiles=t)))
+        results[name], wall, cpu = timed(lambda outputs=outputs, t=t: list(
+            rasterize_batch(scene, cams, outputs=outputs, backend="cpu", tiles=t)))
         timing[name] = {"wall_s": round(wall, 2), "cpu_s": round(cpu, 2)}
         print(f"{name}: {wall:.1f} s wall", flush=True)
     same = True

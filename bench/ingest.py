@@ -61,7 +61,8 @@ def main() -> None:
     res.write_text(json.dumps(out, indent=1))
     print(f"{'case':34s} {'frames':>6s} {'s':>8s} {'frames/s':>9s} {'x decode':>9s}")
     for r in rows:
-        print(f"{r['case']:34s} {r['frames']:6d} {r['seconds']:8.2f} {r['frames_per_s']:9.2f} {r['ratio_vs_decode']:9.3f}")
+        print(f"{r['case']:34s} {r['frames']:6d} {r['seconds']:8.2f} {r['frames_per_s']:9.2f} "
+              f"{r['ratio_vs_decode']:9.3f}")
 
 
 if __name__ == "__main__":

@@ -32,7 +32,8 @@ def main() -> None:
     results = Path(__file__).resolve().parent / "results"
     out = args.out or results / f"paper_{args.preset}_{args.size}"
     params = PaperBenchParams(preset=args.preset, size=args.size, seeds=parse_seeds(args.seeds),
-                              ablations=tuple(s for s in args.ablations.split(",") if s), with_gaga=not args.no_gaga, noise=args.noise)
+                              ablations=tuple(s for s in args.ablations.split(",") if s), with_gaga=not args.no_gaga,
+                              noise=args.noise)
     doc = run_paper_bench(out, params)
     results.mkdir(parents=True, exist_ok=True)
     (results / "paper.json").write_text(json.dumps(doc, indent=1))

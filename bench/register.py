@@ -113,10 +113,11 @@ def main() -> None:
             _write(args, runs)
             r = runs[-1]
             print(f"  rooms {r['rooms_predicted']}/{r['rooms_true']} IoU {r['room_iou_mean']:.3f}, right room "
-                  f"{r['right_room']:.3f}, storey {r['right_storey']:.3f}, box centre {r['obox_center_error_median_m']:.3f} m, "
-                  f"F1 {r['f1']:.3f}", flush=True)
+                  f"{r['right_room']:.3f}, storey {r['right_storey']:.3f}, "
+                  f"box centre {r['obox_center_error_median_m']:.3f} m, F1 {r['f1']:.3f}", flush=True)
     summary, criteria = _write(args, runs)
-    print(f"\n{'preset':<10} {'seeds':<8} {'room IoU':>9} {'right room':>11} {'right storey':>13} {'box ctr m':>10} {'F1':>6}")
+    print(f"\n{'preset':<10} {'seeds':<8} {'room IoU':>9} {'right room':>11} {'right storey':>13} {'box ctr m':>10} "
+          f"{'F1':>6}")
     for preset, s in summary.items():
         print(f"{preset:<10} {','.join(map(str, s['seeds'])):<8} {s['room_iou_mean']['mean']:>9.3f} "
               f"{s['right_room']['mean']:>11.3f} {s['right_storey']['mean']:>13.3f} "

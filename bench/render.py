@@ -141,11 +141,12 @@ def worker(backend: str, scene_path: str, n_views: int, crop: int, ref_pixels: i
         for out in it:  # the first view also pays the per-scene preprocessing
             wall.append(time.perf_counter() - t)
             cpu.append(time.process_time() - c)
+            last = out
             t, c = time.perf_counter(), time.process_time()
         steady = slice(1, None) if len(wall) > 1 else slice(None)
         res.update(s_per_view=float(np.mean(wall[steady])) * scale, cpu_s_per_view=float(np.mean(cpu[steady])) * scale,
                    first_view_s=wall[0] * scale, views=len(wall), total_s=round(time.perf_counter() - t0, 3),
-                   median_valid_fraction=float(np.isfinite(out["median_depth"]).mean()))
+                   median_valid_fraction=float(np.isfinite(last["median_depth"]).mean()))
         if backend == "cpu":
             import numba
             res["numba_threads"] = numba.get_num_threads()
@@ -180,7 +181,8 @@ def depth_agreement(scan_dir: Path, backend: str = "cpu", max_views: int = 12) -
     within2 = within10 = both = gt_px = 0
     errs = []
     t = time.perf_counter()
-    for v, out in zip(views, rasterize_batch(scene, [scan.cameras[v] for v in views], ("median_depth",), backend), strict=False):
+    rendered = rasterize_batch(scene, [scan.cameras[v] for v in views], ("median_depth",), backend)
+    for v, out in zip(views, rendered, strict=False):
         gt = scan.gt.depth(v)
         if gt is None:
             raise SystemExit(f"{scan_dir}: no gt/depth/{v}.npy")
@@ -251,8 +253,8 @@ def main() -> None:
         scan_dir = args.scan
         if scan_dir is None:
             scan_dir = Path(tempfile.mkdtemp(prefix="render_bench_")) / "corridor"
-            subprocess.run([sys.executable, "-m", "splatscan", "synth", "--preset", "corridor", "--size", "small", "--out", str(scan_dir)],
-                           check=True)
+            subprocess.run([sys.executable, "-m", "splatscan", "synth", "--preset", "corridor", "--size", "small",
+                            "--out", str(scan_dir)], check=True)
         results["depth_agreement"] = depth_agreement(scan_dir, max_views=16)
     out = ROOT / "bench" / "results" / "render.json"
     out.parent.mkdir(parents=True, exist_ok=True)

@@ -4,8 +4,8 @@
     python bench/rescan.py --presets corridor office --seeds 0 1 2 --size medium --work /tmp/rsb
 
 Each pair: the base scan (preset, size, seed, paper noise), a re-scan of it (seed + 100) with
-10 % of its objects changed (at least one of each kind: moved, removed, added, swapped; one move in three to another room
-where the building has several), the
+10 % of its objects changed (at least one of each kind: moved, removed, added, swapped; one move
+in three to another room where the building has several), the
 default codebook on both, then the comparison (registration included, timed) and its scoring
 (splatscan.evaluate.changes). Scans and results already under --work are reused.
 Criteria: registration <= 5 cm and <= 0.5°; change precision and recall >= 0.90 per
@@ -143,7 +143,8 @@ def main() -> None:
     for seed in args.seeds:
         for preset in args.presets:
             tag = f"{preset}-s{seed}" if args.size == "medium" else f"{preset}-{args.size}-s{seed}"
-            need = [args.work / f"{tag}{x}" / f for x, f in (("-out", "codebook.json"), ("-rescan-out", "codebook.json"))]
+            need = [args.work / f"{tag}{x}" / f
+                    for x, f in (("-out", "codebook.json"), ("-rescan-out", "codebook.json"))]
             if args.only_ready and not all(p.is_file() for p in need):
                 skipped.append({"preset": preset, "seed": seed, "reason": "scans or results not ready in time"})
                 continue
@@ -163,9 +164,10 @@ def main() -> None:
                 t = reused["transform"]
                 real = align.register_similarity
 
-                def fixed(*a, **k):
-                    q = {k2: v for k2, v in t.items() if k2 not in ("R", "t", "s", "convention")}
-                    return align.Similarity(t["s"], np.asarray(t["R"]), np.asarray(t["t"])), q
+                def fixed(*a, _transform=t, **k):
+                    q = {k2: v for k2, v in _transform.items() if k2 not in ("R", "t", "s", "convention")}
+                    sim = align.Similarity(_transform["s"], np.asarray(_transform["R"]), np.asarray(_transform["t"]))
+                    return sim, q
                 crun_align = align
                 crun_align.register_similarity = fixed
                 summary = run_comparison(base, bres, new, nres, out, CompareParams())
@@ -273,7 +275,8 @@ def main() -> None:
               f"{v['support']} |")
     for m in missed:
         ev = {k: m[k] for k in ("base_detector", "new_detector") if k in m}
-        print(f"missed: {m['preset']} s{m['seed']} {m['class']} base {m['base_id']} new {m['new_id']}: {json.dumps(ev)}")
+        print(f"missed: {m['preset']} s{m['seed']} {m['class']} base {m['base_id']} new {m['new_id']}: "
+              f"{json.dumps(ev)}")
 
 
 if __name__ == "__main__":

@@ -68,7 +68,8 @@ def parse_perturbation(text: str) -> dict[str, float]:
     for part in filter(None, text.split("+")):
         name, _, value = part.partition("=")
         if name not in ("thickness", "scale", "opacity", "floaters") or not value:
-            raise SystemExit(f"--perturb {text!r}: expected thickness=S, scale=K, opacity=K or floaters=F joined by '+'")
+            raise SystemExit(f"--perturb {text!r}: expected thickness=S, scale=K, opacity=K or floaters=F "
+                             "joined by '+'")
         out[name] = float(value)
     return out
 
@@ -209,7 +210,7 @@ def summarise(runs: dict[str, list[dict]]) -> list[dict]:
                 groups.setdefault((preset, r["artifacts"], r["variant"]), []).append(r)
     out = []
     for (preset, level, variant), rows in sorted(groups.items()):
-        def stat(key):
+        def stat(key, rows=rows):
             v = np.array([r[key] for r in rows], float)
             return round(float(v.mean()), 4), round(float(v.std()), 4)
         out.append({"preset": preset, "artifacts": level, "variant": variant, "scans": len(rows),
@@ -306,12 +307,14 @@ def main() -> None:
         if not scan.has_gt:
             raise SystemExit(f"{scan.root}: no gt/ folder; this bench needs ground truth to score")
         if args.perturb:
-            levels = {p: (lambda p=p, k=k: linked_copy(scan, args.work / f"{scan.root.name}+{p}",
-                          lambda: perturb(scan.gaussians(), np.array([c.center for c in scan.cameras.values()]),
-                                          parse_perturbation(p), 1000 + k)))
+            levels = {p: (lambda p=p, k=k, scan=scan: linked_copy(
+                              scan, args.work / f"{scan.root.name}+{p}",
+                              lambda: perturb(scan.gaussians(), np.array([c.center for c in scan.cameras.values()]),
+                                              parse_perturbation(p), 1000 + k)))
                       for k, p in enumerate(args.perturb)}
         else:
-            levels = {lv: (lambda lv=lv: with_artifacts(scan, args.work, lv)) for lv in args.artifacts.split(",")}
+            levels = {lv: (lambda lv=lv, scan=scan: with_artifacts(scan, args.work, lv))
+                      for lv in args.artifacts.split(",")}
         rows = run_scan(scan, args.work, levels, variants)
         key = "runs" if args.perturb else "artifact_runs"
         # read again: another run of this bench (another preset or size) may have written since

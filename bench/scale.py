@@ -132,7 +132,8 @@ def plot(doc: dict, path: Path) -> None:
                 series.setdefault(r["k"], []).append({**r, "gaussians": r.get("gaussians", block.get("gaussians"))})
             plain = doc.get(key[: -len("_shards")], {})
             if all(r["k"] != 1 for r in block["rows"]) and {"views", "cpu_s", "wall_s", "peak_rss_gib"} <= set(plain):
-                series.setdefault(1, []).append({**plain, "gaussians": block.get("gaussians")})  # an earlier unsharded run
+                # an earlier unsharded run
+                series.setdefault(1, []).append({**plain, "gaussians": block.get("gaussians")})
     if not series:
         return
     # one row against the views, one against the Gaussians: a building's cost follows both

@@ -113,15 +113,18 @@ def main() -> None:
         done = {(r["preset"], r["size"]) for r in results}
         kept = [r for r in json.loads(out.read_text()).get("runs", []) if (r["preset"], r["size"]) not in done]
     out.write_text(json.dumps({"runs": kept + results}, indent=1))
-    hdr = f"{'preset':9} {'size':7} {'views':>6} {'px':>4} {'objects':>7} {'gaussians':>10} {'time s':>8} {'x small':>8} {'peak GiB':>8} {'disk GiB':>8}"
+    hdr = (f"{'preset':9} {'size':7} {'views':>6} {'px':>4} {'objects':>7} {'gaussians':>10} {'time s':>8} "
+           f"{'x small':>8} {'peak GiB':>8} {'disk GiB':>8}")
     print(hdr)
     for r in results:
-        print(f"{r['preset']:9} {r['size']:7} {r['views']:6d} {r['image_size']:4d} {r['objects']:7d} {r['gaussians']:10,d} "
-              f"{r['wall_s']:8.1f} {r['time_ratio_vs_small']:8.2f} {r['peak_rss_gib']:8.2f} {r['disk_gib']:8.2f}")
+        print(f"{r['preset']:9} {r['size']:7} {r['views']:6d} {r['image_size']:4d} {r['objects']:7d} "
+              f"{r['gaussians']:10,d} {r['wall_s']:8.1f} {r['time_ratio_vs_small']:8.2f} {r['peak_rss_gib']:8.2f} "
+              f"{r['disk_gib']:8.2f}")
     print("\nsimulated detector (mAP@0.5 all views / test views, miss rate, false-positive share)")
     for r in results:
         for level, q in r.get("detector", {}).items():
-            print(f"{r['preset']:9} {r['size']:7} {level:6} mAP {q['map50_all_views']:.3f} / {q['map50_test_views']:.3f}"
+            print(f"{r['preset']:9} {r['size']:7} {level:6} "
+                  f"mAP {q['map50_all_views']:.3f} / {q['map50_test_views']:.3f}"
                   f"  miss {q['miss_rate']:.2f}  fp {q['false_positive_share']:.2f}")
     if args.keep is None:
         shutil.rmtree(work, ignore_errors=True)

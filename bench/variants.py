@@ -82,8 +82,8 @@ def print_table(doc: dict, names: list[str]) -> None:
     for scan, rows in doc["runs"].items():
         groups.setdefault(scan.rsplit("-s", 1)[0], []).append(rows)
         cells = [rows.get(n) for n in names]
-        print(f"{scan:<24}" + "".join(f"{c['f1']:>8.3f} {c['ids']:>4}/{c['gt_ids']:<3} {c['map50']:>5.3f}" if c else f"{'':>22}"
-                                      for c in cells))
+        print(f"{scan:<24}" + "".join(f"{c['f1']:>8.3f} {c['ids']:>4}/{c['gt_ids']:<3} {c['map50']:>5.3f}"
+                                      if c else f"{'':>22}" for c in cells))
     for group, runs in groups.items():
         means = []
         for n in names:
