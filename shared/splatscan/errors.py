@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 
 class SplatScanError(Exception):
@@ -35,7 +36,7 @@ class InputError(SplatScanError, ValueError):
     """A bad argument or missing input (not a malformed file)."""
 
 
-def read_format_json(path: str | Path, fmt: str, *, missing_hint: str | None = None) -> dict:
+def read_format_json(path: str | Path, fmt: str, *, missing_hint: str | None = None) -> dict[str, Any]:
     """A JSON document whose ``format`` must be ``fmt``: read, or refused naming the file (not
     found, with ``missing_hint``; not JSON; another format)."""
     import json

@@ -9,9 +9,12 @@ from __future__ import annotations
 import os
 from collections import deque
 from collections.abc import Callable, Iterable, Iterator
-from typing import TypeVar
+from typing import TYPE_CHECKING, TypeVar
 
 from splatscan.errors import InputError
+
+if TYPE_CHECKING:
+    from concurrent.futures import Future
 
 THREADS_ENV = "SPLATSCAN_THREADS"
 T = TypeVar("T")
@@ -24,7 +27,7 @@ def worker_threads() -> int:
     if not raw:
         import numba
 
-        return max(1, int(numba.config.NUMBA_NUM_THREADS))
+        return max(1, int(numba.config.NUMBA_NUM_THREADS))  # type: ignore[attr-defined]  # set at import
     try:
         n = int(raw)
     except ValueError:
@@ -45,7 +48,7 @@ def ordered_map(fn: Callable[[T], R], items: Iterable[T], threads: int) -> Itera
     from concurrent.futures import ThreadPoolExecutor
 
     with ThreadPoolExecutor(threads, thread_name_prefix="splatscan-view") as pool:
-        pending: deque = deque()
+        pending: deque[Future[R]] = deque()
         for item in items:
             pending.append(pool.submit(fn, item))
             if len(pending) >= 2 * threads:
