@@ -20,7 +20,7 @@ from splatscan.cli.app import app
 
 EXIT_OK, EXIT_RETRY, EXIT_INPUT, EXIT_REFUSED, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
 CHUNK = 1024 * 1024
-ProgressHook = Callable[[int, int], None]  # (bytes the store holds or that were sent, file size)
+ProgressHook = Callable[[int, int], None]  # (bytes stored + bytes of parts on the way, file size)
 
 
 class UploadFailed(Exception):
@@ -98,8 +98,10 @@ class _Sender:
         self.http, self.video, self.progress, self.total, self.retries = http, video, progress, total, retries
         self.lock, self.stop = threading.Lock(), threading.Event()
         self.sent, self.done, self.parts_sent = 0, start, 0
+        self.in_flight = 0  # bytes of parts being sent (shown, not yet stored)
 
-    def _chunks(self, offset: int, length: int):
+    def _chunks(self, offset: int, length: int, counted: list[int]):
+        """The part's bytes from the file; ``counted[0]`` says how many went out (this attempt)."""
         with open(self.video, "rb") as f:
             f.seek(offset)
             left = length
@@ -110,9 +112,24 @@ class _Sender:
                 if not chunk:
                     raise UploadFailed(f"{self.video} got shorter while it was uploaded", EXIT_INPUT)
                 left -= len(chunk)
+                counted[0] += len(chunk)
                 with self.lock:
                     self.sent += len(chunk)
+                    self.in_flight += len(chunk)
+                    shown = self.done + self.in_flight
+                self.progress(shown, self.total)
                 yield chunk
+
+    def _settle(self, counted: list[int], stored: int) -> None:
+        """An attempt ended: its bytes leave ``in_flight``; ``stored`` of them now count as done."""
+        with self.lock:
+            self.in_flight -= counted[0]
+            self.done += stored
+            self.parts_sent += 1 if stored else 0
+            shown = self.done + self.in_flight
+        counted[0] = 0
+        if stored:
+            self.progress(shown, self.total)
 
     def _md5(self, offset: int, length: int) -> str:
         """The part's Content-MD5: the store refuses a part damaged on the way (400 BadDigest)."""
@@ -133,18 +150,22 @@ class _Sender:
         offset, length = (part["number"] - 1) * part_size, part["size"]
         md5 = self._md5(offset, length)
         headers = {"Content-Length": str(length), "Content-MD5": md5}
+        counted = [0]
         for attempt in range(self.retries + 1):
             try:
-                r = self.http.request(part.get("method", "PUT"), part["url"], content=self._chunks(offset, length),
-                                      headers=headers)
+                r = self.http.request(part.get("method", "PUT"), part["url"],
+                                      content=self._chunks(offset, length, counted), headers=headers)
             except httpx.HTTPError as exc:
+                self._settle(counted, 0)
                 if attempt == self.retries:
                     raise UploadFailed(f"part {part['number']}: the network failed ({type(exc).__name__}); run the "
                                        "same command again to resume", EXIT_RETRY) from None
                 time.sleep(min(2 ** attempt, 10))
                 continue
-            if r.status_code < 300 and _etag_matches(r, md5):
-                break
+            ok = r.status_code < 300 and _etag_matches(r, md5)
+            self._settle(counted, length if ok else 0)
+            if ok:
+                return
             if r.status_code < 300:  # stored, but not the bytes that were sent: send it again
                 if attempt == self.retries:
                     raise UploadFailed(f"part {part['number']}: the store's ETag does not match the part's MD5 "
@@ -157,11 +178,6 @@ class _Sender:
                 continue
             raise UploadFailed(f"part {part['number']}: the store refused it ({r.status_code}): {r.text[:300]}",
                                EXIT_RETRY if r.status_code >= 500 else EXIT_REFUSED)
-        with self.lock:
-            self.done += length
-            self.parts_sent += 1
-            done = self.done
-        self.progress(done, self.total)
 
 
 def _etag_matches(response, content_md5: str) -> bool:
