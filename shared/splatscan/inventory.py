@@ -180,14 +180,19 @@ CSV_COLUMNS = ["asset_id", "label", "confidence", "x", "y", "z", "size_x", "size
                "min_x", "min_y", "min_z", "max_x", "max_y", "max_z", "n_views", "n_gaussians"]
 
 
+def mm(value: float) -> float:
+    """A length in metres as a person reads it: to the millimetre (0.403, not 0.40296999999999994)."""
+    return round(float(value), 3)
+
+
 def asset_row(a: AssetRecord) -> dict:
-    """The CSV row: centre X, Y, Z and box size in metres (the layout FM tools import)."""
-    size = [hi - lo for lo, hi in zip(a.bbox_min, a.bbox_max, strict=False)]
+    """The CSV row: centre X, Y, Z and box size in metres, to the millimetre (the layout FM tools import)."""
+    size = [hi - lo for lo, hi in zip(a.bbox_min, a.bbox_max, strict=True)]
     return {"asset_id": a.object_id, "label": a.label, "confidence": round(a.confidence, 6),
-            "x": a.center[0], "y": a.center[1], "z": a.center[2],
-            "size_x": size[0], "size_y": size[1], "size_z": size[2],
-            "min_x": a.bbox_min[0], "min_y": a.bbox_min[1], "min_z": a.bbox_min[2],
-            "max_x": a.bbox_max[0], "max_y": a.bbox_max[1], "max_z": a.bbox_max[2],
+            "x": mm(a.center[0]), "y": mm(a.center[1]), "z": mm(a.center[2]),
+            "size_x": mm(size[0]), "size_y": mm(size[1]), "size_z": mm(size[2]),
+            "min_x": mm(a.bbox_min[0]), "min_y": mm(a.bbox_min[1]), "min_z": mm(a.bbox_min[2]),
+            "max_x": mm(a.bbox_max[0]), "max_y": mm(a.bbox_max[1]), "max_z": mm(a.bbox_max[2]),
             "n_views": len({s.view for s in a.sightings}), "n_gaussians": a.n_gaussians}
 
 

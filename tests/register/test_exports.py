@@ -304,8 +304,12 @@ def test_csv(result, tmp_path):
     assert [int(r["asset_id"]) for r in rows] == [a.id for a in reg.assets]
     for r, a in zip(rows, reg.assets):
         assert r["room"] == (a.room or UNASSIGNED) and r["storey"] == (a.storey or UNASSIGNED)
-        assert float(r["x_b"]) == pytest.approx(a.center[0]) and float(r["obox_yaw_deg"]) == a.obox.yaw_deg
-        assert float(r["obox_length"]) == pytest.approx(a.obox.size[0]) and r["global_id"] == a.global_id
+        assert float(r["x_b"]) == pytest.approx(a.center[0], abs=5e-4)
+        assert float(r["obox_yaw_deg"]) == pytest.approx(a.obox.yaw_deg, abs=5e-3)
+        assert float(r["obox_length"]) == pytest.approx(a.obox.size[0], abs=5e-4) and r["global_id"] == a.global_id
+        # lengths to the millimetre, as a person reads them (never 0.40296999999999994)
+        for col in ("x", "y", "z", "size_x", "size_y", "size_z", "x_b", "y_b", "z_b", "obox_length"):
+            assert len(r[col].partition(".")[2]) <= 3, (col, r[col])
         assert int(r["n_gaussians"]) == N_GAUSSIANS[a.id]
 
 

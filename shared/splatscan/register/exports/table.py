@@ -3,7 +3,7 @@
 Columns: ``inventory.CSV_COLUMNS`` as ``inventory.asset_row`` fills them from codebook.json
 (the scan's world frame), then ``REGISTER_COLUMNS``: storey, room ("unassigned" for none),
 the centre in the building frame (x_b, y_b, z_b), the oriented box (length, width, height,
-yaw) and the IFC GlobalId. One row per register asset, in register order.
+yaw) and the IFC GlobalId. Lengths are in metres to the millimetre, the yaw in degrees to 0.01. One row per register asset, in register order.
 
 A re-scan's export (a comparison applies: ``changes`` from ``compare.ids.carry_forward_changes``)
 appends ``CHANGE_COLUMNS`` at the end: the change class, the baseline's asset id (empty for
@@ -17,7 +17,7 @@ import csv
 from pathlib import Path
 
 from splatscan.errors import FormatError
-from splatscan.inventory import CSV_COLUMNS, asset_row, read_inventory
+from splatscan.inventory import CSV_COLUMNS, asset_row, mm, read_inventory
 from splatscan.register.model import UNASSIGNED, Register
 
 REGISTER_COLUMNS = ["storey", "room", "x_b", "y_b", "z_b", "obox_length", "obox_width", "obox_height",
@@ -32,8 +32,8 @@ def change_values(c) -> dict:
     d = c.displacement_m if c is not None else None
     return {"change": c.change if c is not None else None,
             "baseline_asset_id": c.baseline_asset_id if c is not None else None,
-            "displacement_m": c.distance_m if c is not None else None,
-            **{f"displacement_d{k}": (d[i] if d is not None else None) for i, k in enumerate("xyz")}}
+            "displacement_m": mm(c.distance_m) if c is not None and c.distance_m is not None else None,
+            **{f"displacement_d{k}": (mm(d[i]) if d is not None else None) for i, k in enumerate("xyz")}}
 
 
 def register_rows(register: Register, result_dir: str | Path, changes: dict | None = None) -> list[dict]:
@@ -47,8 +47,9 @@ def register_rows(register: Register, result_dir: str | Path, changes: dict | No
                               "`splatscan register`")
         length, width, height = a.obox.size
         rows.append({**asset_row(rec), "storey": a.storey or UNASSIGNED, "room": a.room or UNASSIGNED,
-                     "x_b": a.center[0], "y_b": a.center[1], "z_b": a.center[2], "obox_length": length,
-                     "obox_width": width, "obox_height": height, "obox_yaw_deg": a.obox.yaw_deg,
+                     "x_b": mm(a.center[0]), "y_b": mm(a.center[1]), "z_b": mm(a.center[2]),
+                     "obox_length": mm(length), "obox_width": mm(width), "obox_height": mm(height),
+                     "obox_yaw_deg": round(float(a.obox.yaw_deg), 2),
                      "global_id": a.global_id})
         if changes is not None:
             rows[-1].update(change_values(changes.get(a.id)))
