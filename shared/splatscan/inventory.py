@@ -1,7 +1,7 @@
 """The asset inventory of a result directory: codebook objects as asset records with the
 views that see them, thumbnails, and CSV / JSON / COCO exports.
 
-Reads the result directory of FORMATS.md (codebook.json, masks/, detections.json)."""
+Reads the result directory of docs/formats.md (codebook.json, masks/, detections.json)."""
 
 from __future__ import annotations
 
