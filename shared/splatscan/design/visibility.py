@@ -8,7 +8,7 @@ it is clear up to the place (half the element's thickness plus 0.15 m before the
 a slant to the wall a thin element hangs on, at most 0.8 m; a view grazing that wall at under
 17 degrees does not count) while a surface lies at or behind it:
 
-- with the scan's ``depth/<view>.npy`` (FORMATS.md median depth): the depth at that pixel is
+- with the scan's ``depth/<view>.npy`` (the median depth of docs/formats.md): the depth at that pixel is
   no nearer than the point less a margin (``depth`` in the record);
 - otherwise against the splat (``splat-rays``): no opaque Gaussians crowd the segment from the
   camera to just before the point, and some lie within 1.5 m beyond it along the same ray (the
