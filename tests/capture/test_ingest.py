@@ -66,9 +66,8 @@ def test_video_frames_chosen_by_timestamp_with_rig_and_drone_mask(tmp_path):
     mask[56:] = 255  # the drone hangs below the camera: the bottom rows of the panorama
     cv2.imwrite(str(tmp_path / "drone.png"), mask)
     steps = []
-    summary = run_ingestion(video, tmp_path / "scan", IngestParams(fps=2.5, size=32, drone_mask=str(tmp_path / "drone.png"),
-                                                                   name="t", classes=("door",)),
-                            lambda f, m="": steps.append(f))
+    params = IngestParams(fps=2.5, size=32, drone_mask=str(tmp_path / "drone.png"), name="t", classes=("door",))
+    summary = run_ingestion(video, tmp_path / "scan", params, lambda f, m="": steps.append(f))
     assert summary["frames"] == 5 and summary["views"] == 40 and summary["drone_mask"]
     scan = ScanDir(tmp_path / "scan")
     cap = scan.meta.extra["capture"]

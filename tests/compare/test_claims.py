@@ -133,7 +133,8 @@ def test_matching_uses_what_the_splats_say():
     baseline's codebook missed): it is free to pair with the trash can that replaced it. A door
     gone from one room and one new in another, 5 m away, is a move."""
     base = [_asset(1, "lamp", (10.0, 3.4, 0), (10.4, 3.8, 1.75)), _asset(2, "door", (1.3, 5.1, 0), (2.2, 5.2, 2.1))]
-    new = [_asset(11, "lamp", (11.0, 3.4, 0), (11.4, 3.8, 1.75)), _asset(12, "trash can", (10.0, 3.4, 0), (10.3, 3.7, 0.4)),
+    new = [_asset(11, "lamp", (11.0, 3.4, 0), (11.4, 3.8, 1.75)),
+           _asset(12, "trash can", (10.0, 3.4, 0), (10.3, 3.7, 0.4)),
            _asset(13, "door", (6.3, 5.1, 0), (7.2, 5.2, 2.1))]
     blind = {(r["base_id"], r["new_id"]): r["class"] for r in match_assets(base, new, CompareParams())}
     assert blind[(1, 11)] == "moved" and blind[(2, None)] == "removed" and blind[(None, 13)] == "added"
@@ -153,7 +154,8 @@ def test_what_a_moved_asset_carries_moves_with_it():
     door = ((6.4, 1.7, 0.0), (7.3, 1.8, 2.1))
     base = [_asset(22, "door", *door), _asset(20, "window", (6.7, 1.7, 1.4), (7.0, 1.8, 1.9)),
             _asset(16, "exit sign", (6.7, 1.75, 2.2), (7.0, 1.8, 2.36))]
-    new = [_asset(10, "door", (5.7, 1.7, 0.0), (6.6, 1.8, 2.1)), _asset(16, "fire alarm", (6.8, 1.75, 1.2), (6.9, 1.8, 1.33))]
+    new = [_asset(10, "door", (5.7, 1.7, 0.0), (6.6, 1.8, 2.1)),
+           _asset(16, "fire alarm", (6.8, 1.75, 1.2), (6.9, 1.8, 1.33))]
     here = {22: False, 20: False, 16: False}
     before = {10: False, 16: False}
     recs = {(r["base_id"], r["new_id"]): r for r in match_assets(base, new, CompareParams(), here, before)}
@@ -170,7 +172,8 @@ def test_a_swap_at_a_place_is_not_given_up_for_a_move_beside_it():
     """A chair (1) swapped for a trash can (12) at its place, and another chair (2) taken 13 m to
     another room, to 1.9 m from the first one's place: one assignment pairs the chair with the
     trash can beside the move, rather than the two chairs as a 1.9 m move and the rest left over."""
-    base = [_asset(1, "chair", (2.0, 1.1, 0.0), (2.5, 1.6, 0.97)), _asset(2, "chair", (13.8, 1.2, 0.0), (14.3, 1.8, 1.0))]
+    base = [_asset(1, "chair", (2.0, 1.1, 0.0), (2.5, 1.6, 0.97)),
+            _asset(2, "chair", (13.8, 1.2, 0.0), (14.3, 1.8, 1.0))]
     new = [_asset(12, "trash can", (2.05, 1.25, 0.0), (2.35, 1.55, 0.42)),
            _asset(13, "chair", (0.46, 2.37, 0.0), (1.1, 2.9, 0.98))]
     here, before = {1: False, 2: False}, {12: False, 13: False}
@@ -186,7 +189,8 @@ def test_a_swap_at_a_place_is_not_given_up_for_a_move_beside_it():
 def test_pieces_of_a_changed_object_are_matched_as_one():
     """The re-scan's codebook made a moved chair of two touching assets (10 and its piece 37): the
     piece does not pair with a chair removed 9 m away; it follows its host's move."""
-    base = [_asset(32, "chair", (1.75, 1.1, 0.43), (2.23, 1.58, 1.0)), _asset(80, "chair", (12.7, 1.3, 0.0), (13.2, 1.8, 0.97))]
+    base = [_asset(32, "chair", (1.75, 1.1, 0.43), (2.23, 1.58, 1.0)),
+            _asset(80, "chair", (12.7, 1.3, 0.0), (13.2, 1.8, 0.97))]
     new = [_asset(10, "chair", (11.27, 0.37, 0.02), (11.79, 0.91, 1.0)),
            _asset(37, "chair", (10.8, 0.0, 0.69), (11.74, 0.42, 1.09))]
     here, before = {32: False, 80: False}, {10: False, 37: False}

@@ -231,7 +231,7 @@ def test_a_rescans_exports_carry_the_baselines_ids(pair, tmp_path):
     paths = export("cobie-csv", new, nres, tmp_path / "cobie")
     rows = list(csv.DictReader(open(next(p for p in paths if p.name.startswith("Component")))))
     by_gid = {row["ExtIdentifier"]: row for row in rows}
-    for nid, r in matched.items():
+    for _nid, r in matched.items():
         row = by_gid[base_gid[r["base_id"]]]
         assert row["TagNumber"] == str(r["asset_id"]) == str(r["base_id"])
     for nid, r in added.items():

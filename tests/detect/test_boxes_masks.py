@@ -29,7 +29,8 @@ def detector(loaded, thresholds=None, config=KEEP_ALL, default=0.0):
 
 
 def as_set(b):
-    return sorted(tuple(np.round(np.r_[row, s, l], 3)) for row, s, l in zip(b.xyxy, b.scores, b.labels, strict=False))
+    return sorted(tuple(np.round(np.r_[row, s, label], 3))
+                  for row, s, label in zip(b.xyxy, b.scores, b.labels, strict=False))
 
 
 def test_non_square_boxes_are_in_the_view_frame(loaded):

@@ -29,7 +29,8 @@ def test_each_kind_of_error_is_named():
     kinds = {r["id"]: r["kind"] for r in e["unmatched_gt"]}
     assert kinds == {1: "merged", 2: "merged", 3: "split", 5: "missed"}
     rows = {r["id"]: r for r in e["unmatched_predicted"]}
-    assert rows[10]["kind"] == "merge" and rows[10]["holds_gt"] == [1, 2] and rows[14]["kind"] == "off_gt" and rows[14]["best_gt"] is None
+    assert rows[10]["kind"] == "merge" and rows[10]["holds_gt"] == [1, 2]
+    assert rows[14]["kind"] == "off_gt" and rows[14]["best_gt"] is None
     assert rows[11]["best_gt"] == 3 and rows[11]["share_in_best_gt"] == 1.0
 
 

@@ -118,7 +118,8 @@ def test_lamr_on_a_hand_computed_curve():
     # TP, FP, TP, FP over 2 images with 4 objects: FPPI 0, 0.5, 0.5, 1 at recall 1/4, 1/4, 2/4, 2/4.
     # Of the 9 reference FPPI points (1e-2 .. 1), the seven below 0.5 see recall 1/4 (miss rate
     # 0.75), 0.562 and 1 see 2/4 (0.5): LAMR = 0.75^(7/9) * 0.5^(2/9) = 0.68539.
-    assert log_average_miss_rate(np.array([1, 0, 1, 0]), 4, 2) == pytest.approx(0.75 ** (7 / 9) * 0.5 ** (2 / 9), rel=1e-12)
+    assert log_average_miss_rate(np.array([1, 0, 1, 0]), 4, 2) == pytest.approx(0.75 ** (7 / 9) * 0.5 ** (2 / 9),
+                                                                              rel=1e-12)
     # all four found before any false positive: miss rate 0 everywhere, clamped to 1e-10
     assert log_average_miss_rate(np.array([1, 1, 1, 1, 0]), 4, 2) == pytest.approx(1e-10)
     # one object of two found at FPPI 1 only (after two false positives in 2 images)

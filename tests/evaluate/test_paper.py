@@ -57,7 +57,8 @@ def test_paper_bench_tables_and_figures(tmp_path, monkeypatch):
                                     variants=(paper.parse_variant("loose:tau_overlap=0"),))
     doc = paper.run_paper_bench(tmp_path / "bench", params, log=lambda m: None)
     t4 = doc["tables"]["table4_association"]
-    assert t4["ours"]["f1"]["mean"] == 1.0 and t4["gaga"]["f1"]["mean"] == pytest.approx(0.8)  # door 3 (126 px) + window (36 px): IoU 0.78
+    # gaga: door 3 (126 px) + window (36 px): IoU 0.78
+    assert t4["ours"]["f1"]["mean"] == 1.0 and t4["gaga"]["f1"]["mean"] == pytest.approx(0.8)
     assert doc["tables"]["table5_unique_ids"]["gaga"]["mean"] == 2.0
     assert t4["loose"]["f1"]["mean"] < 1.0 and doc["tables"]["table5_unique_ids"]["loose"]["mean"] == 2.0
     assert doc["params"]["variants"] == {"loose": {"tau_overlap": "0"}}

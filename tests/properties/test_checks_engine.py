@@ -86,5 +86,6 @@ def test_every_rule_on_a_random_inventory(site, rules):
             if item.assets:
                 assert item.assets[0] not in unconfirmed, f"{res.rule.id}: a finding of an unconfirmed detection"
             if item.status == FAIL:
-                assert not set(item.assets) & unconfirmed, f"{res.rule.id}: a failure resting on an unconfirmed detection"
+                assert not set(item.assets) & unconfirmed, \
+                    f"{res.rule.id}: a failure resting on an unconfirmed detection"
             item.to_json()

@@ -36,7 +36,8 @@ def incidences(draw) -> list[MaskEntry]:
         for m in range(draw(st.integers(0, 6))):
             rows = draw(st.lists(st.integers(0, N_GAUSSIANS - 1), max_size=30))
             entries.append(_entry(f"f{v:04d}_c0", m + 1, draw(st.sampled_from(LABELS)), rows,
-                                  draw(st.floats(0.05, 1.0)), draw(st.sampled_from((float("nan"), 0.0, 0.5, 2.0, 7.5)))))
+                                  draw(st.floats(0.05, 1.0)),
+                                  draw(st.sampled_from((float("nan"), 0.0, 0.5, 2.0, 7.5)))))
     return entries
 
 

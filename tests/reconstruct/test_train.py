@@ -38,7 +38,8 @@ def test_cpu_training_improves_heldout_psnr_and_writes_inria_ply(room_sfm, tmp_p
 
 def test_simple_strategy_clones_splits_and_prunes():
     n = 6
-    params = {"means": torch.nn.Parameter(torch.zeros(n, 3) + torch.arange(n)[:, None] * 0.1 + torch.tensor([0, 0, 2.0])),
+    means = torch.zeros(n, 3) + torch.arange(n)[:, None] * 0.1 + torch.tensor([0, 0, 2.0])
+    params = {"means": torch.nn.Parameter(means),
               "scales": torch.nn.Parameter(torch.log(torch.tensor([[0.001] * 3] * 3 + [[0.5] * 3] * 3))),
               "quats": torch.nn.Parameter(torch.tensor([[1.0, 0, 0, 0]] * n)),
               "opacities": torch.nn.Parameter(torch.tensor([0.0, 0, -10, 0, 0, 0])),

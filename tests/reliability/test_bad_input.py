@@ -131,7 +131,8 @@ def _unknown_label(doc):
 ARCHIVE_CASES = {
     "PLY with NaN": (lambda r: _ply_rewrite(r / "gaussians.ply", edit=_nan), ["gaussians.ply", "NaN"]),
     "PLY with Inf": (lambda r: _ply_rewrite(r / "gaussians.ply", edit=_inf), ["gaussians.ply", "NaN/Inf"]),
-    "PLY missing a property": (lambda r: _ply_rewrite(r / "gaussians.ply", drop="opacity"), ["gaussians.ply", "opacity"]),
+    "PLY missing a property": (lambda r: _ply_rewrite(r / "gaussians.ply", drop="opacity"),
+                               ["gaussians.ply", "opacity"]),
     "PLY big-endian": (lambda r: _ply_rewrite(r / "gaussians.ply", byte_order=">"), ["gaussians.ply", "big-endian"]),
     "PLY not a PLY": (lambda r: (r / "gaussians.ply").write_bytes(b"ply\nformat garbage\n"), ["gaussians.ply"]),
     "COLMAP model missing images": (lambda r: (r / "sparse" / "0" / "images.bin").unlink(), ["sparse", "images"]),
@@ -293,7 +294,8 @@ def test_the_import_checks_a_ply_without_loading_it(tmp_path):
 
     n = 400_000
     rng = np.random.default_rng(0)
-    scene = GaussianScene(means=rng.normal(size=(n, 3)).astype(np.float32), quats=np.tile([1, 0, 0, 0], (n, 1)).astype(np.float32),
+    scene = GaussianScene(means=rng.normal(size=(n, 3)).astype(np.float32),
+                          quats=np.tile([1, 0, 0, 0], (n, 1)).astype(np.float32),
                           log_scales=np.full((n, 3), -3, np.float32), opacity_logits=np.zeros(n, np.float32),
                           sh=np.zeros((n, 1, 3), np.float32))
     path = tmp_path / "g.ply"

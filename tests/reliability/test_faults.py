@@ -42,7 +42,8 @@ def test_worker_killed_mid_stage_is_redelivered_and_completes_once(stage, live_s
     sid = new_scan(client, live_auth, fabricated_archive(tmp_path, with_masks=with_masks, with_gt=not with_masks))
     live_stack.arm(stage)
     body = {"to_stage": "codebook"} if with_masks else {
-        "from_stage": "detection", "to_stage": "codebook", "params": {"detection": {"detector": "simulated", "seed": 1}}}
+        "from_stage": "detection", "to_stage": "codebook",
+        "params": {"detection": {"detector": "simulated", "seed": 1}}}
     job_id = _start(client, live_auth, sid, **body)
     live_stack.wait_paused(stage)
     paused_at = time.monotonic()

@@ -69,24 +69,24 @@ def test_no_generated_request_makes_the_api_fail(fuzz_world):
         @given(case=op.as_strategy())
         @hsettings(max_examples=MAX_EXAMPLES, deadline=None, derandomize=True, database=None,
                    suppress_health_check=list(HealthCheck))
-        def run(case):
+        def run(operation, case):  # the operation is passed in: the loop moves on
             if time.monotonic() - started > BUDGET_S:
                 return
             if case.path_parameters and "scan_id" in case.path_parameters and sent[0] % 2 == 0:
                 case.path_parameters["scan_id"] = fuzz_world["scan"]
             sent[0] += 1
-            if op.method.upper() == "PUT" and case.body is not None:
-                uploads[op.path] += 1
+            if operation.method.upper() == "PUT" and case.body is not None:
+                uploads[operation.path] += 1
             response = case.call(headers=fuzz_world["auth"])
             if response.status_code >= 400 and not _is_problem(response):
                 not_problems.append((case.method, case.formatted_path, response.status_code, response.text[:200]))
             # 501 is the local store's deliberate answer to "give me a pre-signed URL"
-            deliberate = response.status_code == 501 and op.path.endswith("/upload-url")
+            deliberate = response.status_code == 501 and operation.path.endswith("/upload-url")
             if response.status_code >= 500 and not deliberate:
                 failures.append((case.method, case.formatted_path, case.query, response.status_code,
                                  response.text[:300]))
 
-        run()
+        run(op)
     assert len(operations) >= 15, operations
     assert sent[0] >= len(operations), f"only {sent[0]} requests were sent in {BUDGET_S} s"
     assert not failures, failures[:5]

@@ -422,7 +422,8 @@ def test_a_replaced_video_is_downloaded_again(tmp_path):
         storage.put_stream("scans/s/source/video.mp4", __import__("io").BytesIO(content), len(content))
         import hashlib
 
-        scan = SimpleNamespace(id="s", video_key="scans/s/source/video.mp4", video_sha256=hashlib.sha256(content).hexdigest())
+        scan = SimpleNamespace(id="s", video_key="scans/s/source/video.mp4",
+                               video_sha256=hashlib.sha256(content).hexdigest())
         assert worker._fetch_video(ctx, scan, scan_root).read_bytes() == content
 
 

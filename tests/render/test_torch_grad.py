@@ -58,7 +58,8 @@ def test_numba_compositor_matches_torch_compositor_values_and_gradients():
         grads[comp] = [p.grad for p in params]
     for k in ("rgb", "alpha", "median_depth"):
         torch.testing.assert_close(outs["numba"][k], outs["torch"][k], atol=2e-5, rtol=0, equal_nan=True)
-    for name, a, b in zip(("means", "quats", "log_scales", "opacity", "sh"), grads["numba"], grads["torch"], strict=False):
+    names = ("means", "quats", "log_scales", "opacity", "sh")
+    for name, a, b in zip(names, grads["numba"], grads["torch"], strict=False):
         scale = b.abs().max().item()
         assert scale > 0, name
-        torch.testing.assert_close(a, b, atol=2e-4 * scale, rtol=1e-3, msg=lambda m: f"{name}: {m}")
+        torch.testing.assert_close(a, b, atol=2e-4 * scale, rtol=1e-3, msg=lambda m, name=name: f"{name}: {m}")

@@ -35,7 +35,7 @@ def test_view_order_naming_a_missing_image(tmp_path):
     scan.meta.view_order = ["f0000_c0", "f0009_c0"]
     scan.save_meta()
     with pytest.raises(FormatError, match="not in the COLMAP model.*f0009_c0"):
-        ScanDir(tmp_path / "s").cameras
+        _ = ScanDir(tmp_path / "s").cameras
 
 
 def test_masks_for_a_view_missing_from_the_model(tmp_path):

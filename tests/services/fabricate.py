@@ -81,7 +81,8 @@ def make_result(scan: ScanDir, out: Path) -> dict:
         groups[str(oid)] = idx
         objects.append({"id": oid, "label": label, "label_scores": {label: conf * 2, "door": 0.1} if label != "door"
                         else {"door": conf * 2}, "confidence": conf, "n_masks": 0, "n_gaussians": len(idx),
-                        "center": [(a + b) / 2 for a, b in zip(lo, hi, strict=False)], "bbox_min": list(lo), "bbox_max": list(hi)})
+                        "center": [(a + b) / 2 for a, b in zip(lo, hi, strict=False)],
+                        "bbox_min": list(lo), "bbox_max": list(hi)})
     detections = {}
     for view in scan.view_names:
         vm = scan.read_masks(view)

@@ -1,6 +1,6 @@
-"""Fixtures of the service and infra tests (tests/infra imports them too): a PostgreSQL schema of their own (migrated with Alembic,
-dropped at the end), an S3 endpoint (moto's server over HTTP, reached through minio), a
-local object store, an API client with an API key."""
+"""Fixtures of the service and infra tests (tests/infra imports them too): a PostgreSQL schema
+of their own (migrated with Alembic, dropped at the end), an S3 endpoint (moto's server over
+HTTP, reached through minio), a local object store, an API client with an API key."""
 
 from __future__ import annotations
 

@@ -138,10 +138,12 @@ def test_reimport_replaces_the_files_and_leaves_no_old_objects(api, auth, scan_i
 
     client, app = api
     first = fabricate.make_scan(tmp_path / "a")
-    assert client.put(f"/v1/scans/{scan_id}/reconstruction", content=tar_gz(first.root), headers=auth).status_code == 200
+    reply = client.put(f"/v1/scans/{scan_id}/reconstruction", content=tar_gz(first.root), headers=auth)
+    assert reply.status_code == 200
     second = fabricate.make_scan(tmp_path / "b")
     shutil.rmtree(second.root / "masks")
-    assert client.put(f"/v1/scans/{scan_id}/reconstruction", content=tar_gz(second.root), headers=auth).status_code == 200
+    reply = client.put(f"/v1/scans/{scan_id}/reconstruction", content=tar_gz(second.root), headers=auth)
+    assert reply.status_code == 200
     files = scanstore.read_manifest(app.state.storage, scan_id)
     assert not [k for k in files if k.startswith("masks/")]
     stored = {o.key for o in app.state.storage.list(f"scans/{scan_id}")}

@@ -143,7 +143,8 @@ def test_a_finished_shard_is_reused_for_the_same_inputs(tmp_path):
     assert finished_shard(storage, prefix, inputs) is None  # its files, but not finished
     record_finished_shard(storage, prefix, inputs, summary)
     assert finished_shard(storage, prefix, inputs) == summary
-    assert finished_shard(storage, prefix, shard_inputs("s1", "j1", 0, 2, CodebookParams(shards=2, tau_overlap=0.3))) is None
+    other_params = CodebookParams(shards=2, tau_overlap=0.3)
+    assert finished_shard(storage, prefix, shard_inputs("s1", "j1", 0, 2, other_params)) is None
     assert finished_shard(storage, prefix, shard_inputs("s1", "j1", 0, 4, CodebookParams(shards=4))) is None
     storage.delete(f"{prefix}/scan/depth/v0.npy")
     assert finished_shard(storage, prefix, inputs) is None  # a file it names is gone

@@ -143,8 +143,8 @@ def test_requirements_helper_matches_pyproject():
     import tomllib
 
     def reqs(*args):
-        out = subprocess.run([sys.executable, str(ROOT / "docker/requirements.py"), str(ROOT / "pyproject.toml"), *args],
-                             capture_output=True, text=True, check=True).stdout
+        out = subprocess.run([sys.executable, str(ROOT / "docker/requirements.py"), str(ROOT / "pyproject.toml"),
+                              *args], capture_output=True, text=True, check=True).stdout
         return set(out.split())
 
     project = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
@@ -157,7 +157,8 @@ def test_requirements_helper_matches_pyproject():
 def test_smoke_override_swaps_only_the_object_store_and_the_gpu_workers():
     shipped = _compose()["services"]
     override = _compose("docker/compose.smoke.yml")["services"]
-    assert set(override) == {"minio", "minio-init", "reconstruction", "detection", "reconstruction-cpu", "detection-cpu"}
+    assert set(override) == {"minio", "minio-init", "reconstruction", "detection", "reconstruction-cpu",
+                             "detection-cpu"}
     # the object store: moto's S3 server, and the bucket made on it
     assert override["minio"]["image"] == override["minio-init"]["image"] == "splatscan/s3-moto:latest"
     assert override["minio"]["command"][:3] == ["python", "-m", "moto.server"]

@@ -97,7 +97,8 @@ def test_a_job_run_streams_stage_progress_and_end_in_order_then_replays_and_resu
     # throttled by the worker: at most one a second, except the end of the stage (1.0)
     from datetime import datetime
     at = [datetime.fromisoformat(p["created_at"]) for p in progress]
-    assert all((b - a).total_seconds() >= 0.9 for a, b, p in zip(at, at[1:], progress[1:], strict=False) if p["progress"] < 1.0)
+    assert all((b - a).total_seconds() >= 0.9
+               for a, b, p in zip(at, at[1:], progress[1:], strict=False) if p["progress"] < 1.0)
     assert progress[-1] == {**progress[-1], "progress": 1.0, "message": "publishing"}
     ids = [int(e["id"]) for e in live]
     assert ids == list(range(1, len(live) + 1))  # per job, from 1, no gaps

@@ -19,7 +19,8 @@ def test_creating_a_scan_twice_with_one_key_creates_one_scan(api, auth, sessions
     assert other.status_code == 422 and "another request body" in other.json()["detail"]
     # another organisation's identical key is its own
     b = new_key(sessions, "idem-org-b")
-    assert client.post("/v1/scans", json=body, headers={**b, "Idempotency-Key": "k-1"}).json()["id"] != first.json()["id"]
+    other_org = client.post("/v1/scans", json=body, headers={**b, "Idempotency-Key": "k-1"})
+    assert other_org.json()["id"] != first.json()["id"]
     # without a key every POST creates
     assert client.post("/v1/scans", json=body, headers=auth).json()["id"] != first.json()["id"]
 
@@ -39,4 +40,5 @@ def test_starting_a_job_twice_with_one_key_enqueues_once(api, auth, tmp_path):
     r = client.post(f"/v1/scans/{sid}/jobs", json={}, headers={**auth, "Idempotency-Key": "job-2"})
     assert r.status_code == 409  # one active job per scan
     client.post(f"/v1/jobs/{first.json()['id']}/cancel", headers=auth)
-    assert client.post(f"/v1/scans/{sid}/jobs", json={}, headers={**auth, "Idempotency-Key": "job-2"}).status_code == 202
+    reply = client.post(f"/v1/scans/{sid}/jobs", json={}, headers={**auth, "Idempotency-Key": "job-2"})
+    assert reply.status_code == 202

@@ -17,7 +17,8 @@ from splatscan.inventory import AssetRecord
 
 
 def _publish(app, sid, n, label="door"):
-    recs = [AssetRecord(i + 1, label, 0.5 + i / 100, {}, 1, 10, (i, 0.0, 1.0), (i - 0.1, -0.1, 0.9), (i + 0.1, 0.1, 1.1))
+    recs = [AssetRecord(i + 1, label, 0.5 + i / 100, {}, 1, 10, (i, 0.0, 1.0), (i - 0.1, -0.1, 0.9),
+                        (i + 0.1, 0.1, 1.1))
             for i in range(n)]
     with app.state.sessions.begin() as s:
         job = Job(scan_id=sid, stages=["codebook"], params={}, status="succeeded")

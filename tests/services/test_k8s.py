@@ -238,7 +238,8 @@ def test_k8s_ingress_routes_to_the_api(docs):
     assert all(_pod_labels(api).get(k) == v for k, v in service["spec"]["selector"].items())
     (container,) = api["spec"]["template"]["spec"]["containers"]
     port_names = {p["name"] for p in container["ports"]}
-    assert {p["targetPort"] for p in service["spec"]["ports"]} <= port_names | {p["containerPort"] for p in container["ports"]}
+    port_numbers = {p["containerPort"] for p in container["ports"]}
+    assert {p["targetPort"] for p in service["spec"]["ports"]} <= port_names | port_numbers
     backends = [p["backend"]["service"] for rule in ingress["spec"]["rules"] for p in rule["http"]["paths"]]
     assert backends
     for backend in backends:

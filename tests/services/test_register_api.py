@@ -34,7 +34,8 @@ def fabricated_register(rooms=("L0-R01", "L0-R02"), crop_ids=(1, 2)) -> rm.Regis
     for oid, label, lo, hi, conf in fabricate.OBJECTS:
         room = {1: rooms[0], 2: rooms[-1]}.get(oid)
         c = tuple(float((a + b) / 2) for a, b in zip(lo, hi, strict=False))
-        sightings = (rm.Sighting("v00", 1, (1.0, 2.0, 30.0, 20.0), 0.9), rm.Sighting("v01", 2, (3.0, 4.0, 20.0, 10.0), 0.7))
+        sightings = (rm.Sighting("v00", 1, (1.0, 2.0, 30.0, 20.0), 0.9),
+                     rm.Sighting("v01", 2, (3.0, 4.0, 20.0, 10.0), 0.7))
         best = rm.BestView("v00", 1, (1.0, 2.0, 30.0, 20.0), 0.9, f"evidence/{oid}.jpg" if oid in crop_ids else None)
         source = rm.SourceFrame("f0000", 0, 0.0, (100.0, 50.0), (2048, 1024)) if oid == 1 else None
         assets.append(rm.RegisteredAsset(

@@ -62,16 +62,20 @@ def large_scan(client, app, auth, n: int = 1000, seed: int = 0) -> tuple[str, st
     rooms = []
     for k, name in enumerate(ROOM_NAMES):
         x0, y0 = 6.0 * (k % 4), 5.0 * (k // 4)
-        rooms.append(rm.Room(f"L0-R{k + 1:02d}", "L0", name, ((x0, y0), (x0 + 6, y0), (x0 + 6, y0 + 5), (x0, y0 + 5)), 30.0, 2.8))
+        corners = ((x0, y0), (x0 + 6, y0), (x0 + 6, y0 + 5), (x0, y0 + 5))
+        rooms.append(rm.Room(f"L0-R{k + 1:02d}", "L0", name, corners, 30.0, 2.8))
     for i in range(1, n + 1):
         label = LABELS[min(int(rng.expovariate(0.6)), len(LABELS) - 1)]
         x, y, z = rng.uniform(0.2, 23.8), rng.uniform(0.2, 9.8), rng.uniform(0.2, 2.6)
         h = 0.15 + rng.random() * 0.5
         conf = round(0.3 + 2.2 * rng.random(), 3)
-        recs.append(AssetRecord(i, label, conf, {label: conf}, 3, 50, (x, y, z), (x - h, y - h, z - h), (x + h, y + h, z + h)))
-        room = next((r.id for r in rooms if r.polygon[0][0] <= x < r.polygon[1][0] and r.polygon[0][1] <= y < r.polygon[2][1]), None)
+        recs.append(AssetRecord(i, label, conf, {label: conf}, 3, 50, (x, y, z), (x - h, y - h, z - h),
+                                (x + h, y + h, z + h)))
+        room = next((r.id for r in rooms
+                     if r.polygon[0][0] <= x < r.polygon[1][0] and r.polygon[0][1] <= y < r.polygon[2][1]), None)
         placed.append(rm.RegisteredAsset(i, label, conf, "L0", room, (x, y, z), (x, y, z) if room else None,
-                                         rm.OrientedBox((x, y, z), (2 * h, 2 * h, 2 * h), 0.0), uuid.uuid4().hex[:22], None))
+                                         rm.OrientedBox((x, y, z), (2 * h, 2 * h, 2 * h), 0.0), uuid.uuid4().hex[:22],
+                                         None))
     frame = rm.Frame(((1.0, 0, 0, 0), (0, 1.0, 0, 0), (0, 0, 1.0, 0), (0, 0, 0, 1.0)), 1.0, "synthetic-metres",
                      (0.0, 0.0, 1.0), 100, 0.004)
     register = rm.Register("office", frame, (rm.Storey("L0", 0, 0.0, 2.8),), tuple(rooms), tuple(placed))
@@ -92,7 +96,8 @@ CHECKS_DOC = {
     "ruleset": {"files": [{"path": "nfpa10.yaml", "ruleset": "nfpa10", "title": "NFPA 10", "sha256": "0" * 64}],
                 "rules": ["extinguisher-mounting-height", "extinguisher-obstruction", "exit-sign-visible"]},
     "params": {}, "summary": {"rules": 3, "failed_rules": ["extinguisher-mounting-height"],
-                              "undecided_rules": ["exit-sign-visible"], "items": {"pass": 1, "fail": 1, "cannot_decide": 1}},
+                              "undecided_rules": ["exit-sign-visible"],
+                              "items": {"pass": 1, "fail": 1, "cannot_decide": 1}},
     "rules": [
         {"id": "extinguisher-mounting-height", "check": "mounting_height", "severity": "major", "status": "fail",
          "description": "Extinguisher top at most 1.53 m above the floor", "applies_to": ["fire extinguisher"],
@@ -240,12 +245,15 @@ def u_room_scan(client, app, auth) -> str:
     sid = client.post("/v1/scans", json={"name": "Reception wing", "classes": ["door", "window"]},
                       headers=auth).json()["id"]
     office = ((9.0, 0.0), (13.0, 0.0), (13.0, 6.0), (9.0, 6.0))
-    rooms = (rm.Room("L0-R01", "L0", "Reception", U_ROOM, 42.0, 2.8), rm.Room("L0-R02", "L0", "Office", office, 24.0, 2.8))
+    rooms = (rm.Room("L0-R01", "L0", "Reception", U_ROOM, 42.0, 2.8),
+             rm.Room("L0-R02", "L0", "Office", office, 24.0, 2.8))
     recs, placed = [], []
     for i, (label, (x, y), room) in enumerate([("door", (1.5, 1.0), "L0-R01"), ("window", (11.0, 3.0), "L0-R02")], 1):
-        recs.append(AssetRecord(i, label, 1.2, {label: 1.2}, 3, 50, (x, y, 1.0), (x - .3, y - .3, 0.7), (x + .3, y + .3, 1.3)))
+        recs.append(AssetRecord(i, label, 1.2, {label: 1.2}, 3, 50, (x, y, 1.0), (x - .3, y - .3, 0.7),
+                                (x + .3, y + .3, 1.3)))
         placed.append(rm.RegisteredAsset(i, label, 1.2, "L0", room, (x, y, 1.0), (x, y, 1.0),
-                                         rm.OrientedBox((x, y, 1.0), (0.6, 0.6, 0.6), 0.0), uuid.uuid4().hex[:22], None))
+                                         rm.OrientedBox((x, y, 1.0), (0.6, 0.6, 0.6), 0.0), uuid.uuid4().hex[:22],
+                                         None))
     frame = rm.Frame(((1.0, 0, 0, 0), (0, 1.0, 0, 0), (0, 0, 1.0, 0), (0, 0, 0, 1.0)), 1.0, "synthetic-metres",
                      (0.0, 0.0, 1.0), 100, 0.004)
     register = rm.Register("wing", frame, (rm.Storey("L0", 0, 0.0, 2.8),), rooms, tuple(placed))

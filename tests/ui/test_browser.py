@@ -134,9 +134,10 @@ def tab_reaches(driver, selectors: list[str], presses: int = 60) -> dict[str, bo
     body = driver.find_element("css selector", "body")
     body.send_keys(Keys.TAB)
     found = {s: False for s in selectors}
+    focused = "return document.activeElement && document.activeElement.matches(arguments[0])"
     for _ in range(presses):
         for s in selectors:
-            if driver.execute_script("return document.activeElement && document.activeElement.matches(arguments[0])", s):
+            if driver.execute_script(focused, s):
                 found[s] = True
         if all(found.values()):
             break
@@ -194,7 +195,8 @@ def test_inspector_workflow(browser, server, data):
                             '[data-testid="asset-row"]'], 40)
     assert all(reach.values()), reach
     # colour is never the only carrier of class: text in the table, a distinct shape per class
-    shapes = d.execute_script("""return [...document.querySelectorAll('.legend li')].filter(li => li.querySelector('svg [fill]'))
+    shapes = d.execute_script("""return [...document.querySelectorAll('.legend li')]
+        .filter(li => li.querySelector('svg [fill]'))
         .map(li => [li.textContent.trim(), li.querySelector('svg [fill]').outerHTML.replace(/fill="[^"]*"/, '')]);""")
     assert len(shapes) == 6 and len({s for _, s in shapes}) == 6, shapes
     assert all(r.text.split()[1] for r in d.find_elements(*by("asset-row"))[:20])
@@ -209,7 +211,8 @@ def test_inspector_workflow(browser, server, data):
     Select(d.find_element("id", "f-room")).select_by_value("L0-R05")
     shown = d.execute_script(shown_rows)
     assert shown and all(r[4] == "Meeting room" and r[2] == "door" for r in shown), shown[:5]
-    d.execute_script("const e = document.getElementById('f-conf'); e.value = '1.5'; e.dispatchEvent(new Event('input'))")
+    d.execute_script("const e = document.getElementById('f-conf'); "
+                     "e.value = '1.5'; e.dispatchEvent(new Event('input'))")
     shown = d.execute_script(shown_rows)
     assert shown and all(float(r[3]) >= 1.5 for r in shown), shown[:5]
     first = shown[0][0]
@@ -249,8 +252,8 @@ def test_inspector_workflow(browser, server, data):
     d.get(f"{base}/#/scans/{small}")
     wait(d, lambda d: len(d.find_elements(*by("asset-row"))) == 3, what="3 asset rows")
     wait(d, lambda d: d.find_elements("css selector", '[data-testid="floor-plan"] polyline.path'), what="camera path")
-    summary = wait(d, lambda d: d.find_element(*by("scan-checks")).is_displayed() and d.find_element(*by("scan-checks")),
-                   what="checks summary")
+    summary = wait(d, lambda d: d.find_element(*by("scan-checks")).is_displayed()
+                   and d.find_element(*by("scan-checks")), what="checks summary")
     rules = {tr.get_attribute("data-rule"): tr.text for tr in summary.find_elements("css selector", "tr[data-rule]")}
     assert set(rules) == {"extinguisher-mounting-height", "extinguisher-obstruction", "exit-sign-visible"}, rules
     assert "1 of 3 rules fail" in summary.text
@@ -266,9 +269,11 @@ def test_inspector_workflow(browser, server, data):
         assert part in text, part
     assert d.find_element(*by("asset-checks")).text.endswith("No inspection checks involve this asset.")
     assert "/checks" in {n[-7:] for n in resources(d)}  # the result has checks: asked for
-    wait(d, lambda d: d.execute_script("const i = document.getElementById('crop'); return i && i.complete && i.naturalWidth > 0"),
+    wait(d, lambda d: d.execute_script("const i = document.getElementById('crop'); "
+                                       "return i && i.complete && i.naturalWidth > 0"),
          what="evidence crop")
-    wait(d, lambda d: d.execute_script("return [...document.querySelectorAll('#sightings canvas')].every(c => c.dataset.drawn === '1')"),
+    wait(d, lambda d: d.execute_script("return [...document.querySelectorAll('#sightings canvas')]"
+                                       ".every(c => c.dataset.drawn === '1')"),
          what="sightings drawn")
     assert d.execute_script(UNLABELLED) == []
     shot(d, "06-asset")

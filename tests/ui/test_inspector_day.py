@@ -70,7 +70,8 @@ def test_every_sighting_drawn_first_screen_fast(browser, server, day):
             break
         wait(d, lambda d: True)
     wait(d, lambda d: d.execute_script(drawn) == N_SIGHTINGS, 10, f"all {N_SIGHTINGS} sightings drawn")
-    captions = d.execute_script("return [...document.querySelectorAll('#sightings figcaption')].map(f => f.textContent)")
+    captions = d.execute_script("return [...document.querySelectorAll('#sightings figcaption')]"
+                                ".map(f => f.textContent)")
     assert len(captions) == N_SIGHTINGS and "score 0.97" in captions[-1], captions[-3:]
     calls = [n for n in resources(d) if n.endswith("/assets/1/sightings")]
     assert 1 <= len(calls) <= 3, calls  # pages of crops, not one request per view image
@@ -167,8 +168,8 @@ def test_layout_at_800_px(browser, server, day):
         d.get(f"{base}/#/scans/{day['day']}/assets/1")
         checks = wait(d, lambda d: d.find_elements("css selector", '[data-testid="asset-checks"] td')
                       and d.find_element(*by("asset-checks")), 15, "asset checks")
-        widths = d.execute_script("return [...arguments[0].querySelectorAll('td')].map(c => c.getBoundingClientRect().width)",
-                                  checks)
+        widths = d.execute_script("return [...arguments[0].querySelectorAll('td')]"
+                                  ".map(c => c.getBoundingClientRect().width)", checks)
         assert min(widths) >= 200, widths
         assert d.execute_script("return document.documentElement.scrollWidth") <= width
         shot(d, "14-asset-800px")
@@ -207,7 +208,8 @@ def test_confidence_scale_explained(browser, server, day):
     text = d.find_element("id", help_id).text
     assert "not a probability" in text and "ln(number of masks)" in text, text
     d.get(f"{base}/#/scans/{day['day']}/assets/1")
-    detail = wait(d, lambda d: d.find_elements(*by("asset-detail")) and d.find_element(*by("asset-detail")), 15, "asset")
+    detail = wait(d, lambda d: d.find_elements(*by("asset-detail")) and d.find_element(*by("asset-detail")),
+                  15, "asset")
     text = detail.find_element(*by("confidence-help")).text
     assert "not a probability" in text and "votes" in text.lower(), text
     assert console_errors(d) == []

@@ -150,9 +150,10 @@ def test_capabilities_job_params_and_job_options(api, auth, tmp_path):
     assert det["owlv2-sam"]["available"] is False and "SPLATSCAN_DETECTION__OWLV2" in det["owlv2-sam"]["why"]
     assert det["simulated"]["available"] is True
     assert caps["workers"]["known"] is False and caps["workers"]["gpu"] is None  # stages run in-process here
-    stages = {s["name"]: {p["name"]: p for p in s["params"]} for s in client.get("/v1/job-params", headers=auth).json()["stages"]}
-    assert stages["codebook"]["seed"] == {"name": "seed", "type": "int", "default": 0, "help": stages["codebook"]["seed"]["help"],
-                                          "submittable": True}
+    listed = client.get("/v1/job-params", headers=auth).json()["stages"]
+    stages = {s["name"]: {p["name"]: p for p in s["params"]} for s in listed}
+    assert stages["codebook"]["seed"] == {"name": "seed", "type": "int", "default": 0,
+                                          "help": stages["codebook"]["seed"]["help"], "submittable": True}
     assert stages["reconstruction"]["matcher"]["help"] == "sequential | exhaustive"
     assert stages["codebook"]["preset"]["type"] == "choice" and "paper" in stages["codebook"]["preset"]["choices"]
     assert stages["detection"]["owlv2"]["submittable"] is False and stages["evaluation"] == {}
