@@ -69,7 +69,7 @@ def test_no_generated_request_makes_the_api_fail(fuzz_world):
         @given(case=op.as_strategy())
         @hsettings(max_examples=MAX_EXAMPLES, deadline=None, derandomize=True, database=None,
                    suppress_health_check=list(HealthCheck))
-        def run(operation, case):  # the operation is passed in: the loop moves on
+        def run(operation, case):  # this iteration's operation as an argument (@given refuses defaults)
             if time.monotonic() - started > BUDGET_S:
                 return
             if case.path_parameters and "scan_id" in case.path_parameters and sent[0] % 2 == 0:
