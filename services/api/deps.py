@@ -8,7 +8,7 @@ from collections.abc import Generator
 from dataclasses import dataclass
 from typing import Annotated
 
-from fastapi import Depends, HTTPException, Request, status
+from fastapi import Depends, HTTPException, Path, Request, status
 from fastapi.concurrency import run_in_threadpool
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 from sqlalchemy import select
@@ -29,6 +29,8 @@ def get_session(request: Request) -> Generator[Session]:
 
 
 SessionDep = Annotated[Session, Depends(get_session)]
+# an asset's id in a path: the database's integer range, so that a larger number is a 422, never a 500
+AssetId = Annotated[int, Path(ge=0, le=2**31 - 1, description="the asset's id (its codebook object id)")]
 
 
 def get_settings(request: Request) -> Settings:

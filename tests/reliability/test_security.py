@@ -18,12 +18,15 @@ from fixtures import RecordingEnqueuer, new_key
 from stack import fabricated_archive, new_scan
 
 PUBLIC_ROUTES = {("GET", "/health")}  # the only routes that need no key
-WEB_PAGE = {("GET", "/")}  # the web app's page: static, no data (tests/ui/test_web_api.py), not an API route
+WEB_PAGE = {("GET", "/"), ("GET", "/favicon.ico")}  # the web app's page and an empty icon: static, no data, not API routes
 # how the isolation test fills each path parameter; a route with a parameter not listed
 # here fails the test until it is added (so no new route escapes the check)
 PATH_PARAMS = {"scan_id": "scan", "job_id": "job", "object_id": "object", "fmt": "csv", "key_id": "key",
                "webhook_id": "webhook", "name": "checks_file", "room_id": "room", "comparison_id": "comparison",
-               "view": "view"}
+               "view": "view", "upload_id": "upload", "number": "part"}
+# routes a signature in the URL authorises, not a key (the local store's part uploads, as S3's
+# pre-signed URLs): without a valid signature they answer 403 whoever asks
+SIGNED_ROUTES = {("PUT", "/v1/scans/{scan_id}/video/uploads/{upload_id}/parts/{number}")}
 JSON_BODIES = {("POST", "/v1/scans"): {"name": "b-scan", "classes": ["door"]},
                ("POST", "/v1/scans/{scan_id}/jobs"): {"to_stage": "codebook"},
                ("POST", "/v1/scans/{scan_id}/video/complete"): {}}
@@ -98,7 +101,11 @@ def org_a_world(settings, sessions, tmp_path):
                                                                "summary": {"unchanged": 0}})
         comparison_id = comparison.id
     view = ScanDir(root).view_names[0]
+    upload = client.post(f"/v1/scans/{sid}/video/uploads", json={"filename": "site.mp4", "size": 1024**2},
+                         headers=auth_a)
+    assert upload.status_code == 201, upload.text
     return {"app": app, "client": client, "auth_a": auth_a, "scan": sid, "job": job, "object": 1, "csv": "csv",
+            "upload": upload.json()["upload_id"], "part": 1,
             "comparison": comparison_id, "view": view, "checks_file": "floorplan.png", "room": "L0-R01",
             "key": auth_a["Authorization"].split("_")[1], "webhook": _webhook(client, auth_a)}
 
@@ -151,6 +158,11 @@ def test_every_route_is_isolated_between_organisations(org_a_world, sessions):
     checked = []
     for method, template in routes:
         if (method, template) in PUBLIC_ROUTES:
+            continue
+        if (method, template) in SIGNED_ROUTES:  # no signature: refused with a key of either org or none
+            for headers in ({}, auth_b, world["auth_a"]):
+                assert _call(client, method, template, world, headers).status_code in (403, 422), (method, template)
+            checked.append((method, template))
             continue
         # no key, and a key of another organisation
         assert _call(client, method, template, world, {}).status_code == 401, (method, template)

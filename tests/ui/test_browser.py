@@ -39,7 +39,10 @@ def server(pg_schema, sessions, tmp_path_factory):
     tmp = tmp_path_factory.mktemp("web")
     settings = Settings(environment="test", database_url=PG_URL, database_schema=pg_schema[1],
                         storage=StorageSettings(backend="local", root=tmp / "objects"), work_dir=tmp / "work",
-                        api_key_pepper="test-pepper", max_upload_bytes=4 * 1024 * 1024)
+                        api_key_pepper="test-pepper", max_upload_bytes=4 * 1024 * 1024,
+                        # one key drives a module's every page load within seconds, more than a person
+                        # does (the limit itself: tests/reliability/test_security.py)
+                        rate_limit_per_s=200.0, rate_limit_burst=600)
     app = create_app(settings, enqueuer=RecordingEnqueuer(), sessions=sessions)
     port = free_port()
     srv = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning", lifespan="on"))

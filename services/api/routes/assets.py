@@ -16,7 +16,7 @@ from pydantic import BaseModel, Field
 from sqlalchemy import select
 
 from services.api import inventory_index, queries, schemas
-from services.api.deps import OwnedScanId, ScanDep, SessionDep, StorageDep
+from services.api.deps import AssetId, OwnedScanId, ScanDep, SessionDep, StorageDep
 from services.api.downloads import IMMUTABLE, REVALIDATE, cached, content_disposition, etag_of, stream_tar_gz
 from services.api.inventory_cache import MISSING
 from services.api.routes import register as register_routes
@@ -242,7 +242,7 @@ def _placement_body(request: Request, scan_id: str, object_id: int, job_id: str,
 
 
 @router.get("/assets/{object_id}", response_model=schemas.AssetDetail)
-async def get_asset(scan_id: OwnedScanId, object_id: int, request: Request, job: JobQuery = None):
+async def get_asset(scan_id: OwnedScanId, object_id: AssetId, request: Request, job: JobQuery = None):
     await _check_job_async(request, scan_id, job)
     current, token = await _current(request, scan_id)
     job_id = job if job is not None else current
@@ -286,7 +286,7 @@ async def _change_of(request: Request, scan_id: str, job_id: str, object_id: int
 
 @router.get("/assets/{object_id}/thumbnail", name="asset_thumbnail",
             responses={200: {"content": {"image/jpeg": {}}}}, response_class=Response)
-def asset_thumbnail(scan: ScanDep, object_id: int, session: SessionDep, storage: StorageDep, request: Request,
+def asset_thumbnail(scan: ScanDep, object_id: AssetId, session: SessionDep, storage: StorageDep, request: Request,
                     job: JobQuery = None):
     _check_job(request, session, scan.id, job)
     key = queries.asset_thumbnail_key(session, scan_id=scan.id, object_id=object_id, job_id=job)

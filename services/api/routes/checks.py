@@ -13,7 +13,7 @@ from fastapi.responses import Response
 from pydantic import BaseModel, field_validator
 from sqlalchemy import select
 
-from services.api.deps import ScanDep, SessionDep, StorageDep
+from services.api.deps import AssetId, ScanDep, SessionDep, StorageDep
 from services.api.downloads import etag_of
 from services.api.routes.register import JOB_ID, _job_id, _stream
 from splatscan.infra import layout
@@ -94,7 +94,7 @@ def checks_file(scan: ScanDep, name: str, session: SessionDep, storage: StorageD
 @router.get("/checks/evidence/{object_id}/crop.jpg", name="checks_evidence", response_class=Response,
             responses={200: {"content": {"image/jpeg": {}}}},
             summary="The evidence crop of an asset named in a finding (items' evidence)")
-def checks_evidence(scan: ScanDep, object_id: int, session: SessionDep, storage: StorageDep, request: Request,
+def checks_evidence(scan: ScanDep, object_id: AssetId, session: SessionDep, storage: StorageDep, request: Request,
                     job: JobQuery = None):
     return _file(scan, session, storage, request, job, f"evidence/{object_id}.jpg", "image/jpeg",
                  f"asset {object_id} has no evidence crop in the checks")

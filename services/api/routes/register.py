@@ -20,7 +20,7 @@ from fastapi.responses import Response, StreamingResponse
 from sqlalchemy import func, select
 
 from services.api import queries, schemas
-from services.api.deps import ScanDep, SessionDep, StorageDep
+from services.api.deps import AssetId, ScanDep, SessionDep, StorageDep
 from services.api.downloads import REVALIDATE, cached, content_disposition, etag_of
 from splatscan.infra import layout, scanstore
 from splatscan.infra.db import Asset
@@ -137,7 +137,7 @@ def get_room(scan: ScanDep, room_id: str, session: SessionDep, request: Request,
 
 @router.get("/assets/{object_id}/evidence", name="asset_evidence", response_model=schemas.EvidencePublic,
             summary="The register's proof of an asset: its best view (with a crop), every sighting, the source frame")
-def asset_evidence(scan: ScanDep, object_id: int, session: SessionDep, request: Request, job: JobQuery = None):
+def asset_evidence(scan: ScanDep, object_id: AssetId, session: SessionDep, request: Request, job: JobQuery = None):
     job_id = _job_id(request, scan, session, job)
     _register(session, scan.id, job_id)
     found = queries.asset_evidence(session, scan_id=scan.id, job_id=job_id, object_id=object_id)
@@ -159,7 +159,7 @@ def asset_evidence(scan: ScanDep, object_id: int, session: SessionDep, request: 
 @router.get("/assets/{object_id}/evidence/crop.jpg", name="asset_evidence_crop", response_class=Response,
             responses={200: {"content": {"image/jpeg": {}}}, 304: {"description": "the client's copy is current"}},
             summary="The asset's evidence crop: its best view around the mask's box")
-def asset_evidence_crop(scan: ScanDep, object_id: int, session: SessionDep, storage: StorageDep, request: Request,
+def asset_evidence_crop(scan: ScanDep, object_id: AssetId, session: SessionDep, storage: StorageDep, request: Request,
                         job: JobQuery = None):
     job_id = _job_id(request, scan, session, job)
     reg = _register(session, scan.id, job_id)

@@ -15,7 +15,7 @@ from PIL import Image
 from sqlalchemy import select
 
 from services.api import queries
-from services.api.deps import ScanDep, SessionDep, StorageDep
+from services.api.deps import AssetId, ScanDep, SessionDep, StorageDep
 from services.api.routes.assets import JobQuery, _job_of
 from splatscan.infra import scanstore
 from splatscan.infra.db import View
@@ -94,7 +94,7 @@ def _sightings_of(session, scan_id: str, job_id: str, object_id: int) -> list[tu
 @router.get("/assets/{object_id}/sightings",
             summary="An asset's sightings, a page at a time, each as a small crop of its view with the box "
                     "in the crop's pixels (the web app's asset page)")
-def asset_sightings(scan: ScanDep, object_id: int, session: SessionDep, storage: StorageDep, request: Request,
+def asset_sightings(scan: ScanDep, object_id: AssetId, session: SessionDep, storage: StorageDep, request: Request,
                     job: JobQuery = None, offset: Annotated[int, Query(ge=0)] = 0,
                     limit: Annotated[int, Query(ge=1, le=48)] = 12,
                     size: Annotated[int, Query(ge=64, le=640, description="the crops' longer side, px")] = 320):

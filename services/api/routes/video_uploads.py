@@ -164,7 +164,8 @@ async def put_upload_part(scan_id: str, upload_id: str, number: int, request: Re
                           settings: SettingsDep, expires: Annotated[int, Query()],
                           signature: Annotated[str, Query(max_length=64)]):
     expected = _part_signature(settings.api_key_pepper, scan_id, upload_id, number, expires)
-    if not hmac.compare_digest(expected, signature) or expires < time.time():
+    # as bytes: a signature with non-ASCII characters is simply wrong (compare_digest refuses such str)
+    if not hmac.compare_digest(expected.encode(), signature.encode()) or expires < time.time():
         raise HTTPException(403, "the part URL's signature is wrong or expired: GET the upload for a fresh URL")
     if not isinstance(storage, LocalStorage):
         raise HTTPException(409, "this server's store takes parts directly: PUT to the URL the upload gave")

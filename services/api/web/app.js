@@ -26,11 +26,17 @@ let streams = []; // live job streams of the current page (aborted on navigation
 // -- the API ----------------------------------------------------------------------------------------------------
 class ApiError extends Error { constructor(status, detail) { super(detail); this.status = status; } }
 
-async function api(path, opts = {}) {
+const RATE_LIMIT_TRIES = 5;  // a page that asks for many images at once may meet the key's rate limit
+async function api(path, opts = {}, attempt = 0) {
   const key = sessionStorage.getItem(KEY);
   const headers = { ...(opts.headers || {}), Authorization: `Bearer ${key}` };
   if (opts.json !== undefined) { headers["Content-Type"] = "application/json"; opts.body = JSON.stringify(opts.json); }
   const r = await fetch(path, { ...opts, headers });
+  if (r.status === 429 && attempt < RATE_LIMIT_TRIES) {  // wait as the server says, then ask again
+    const seconds = Math.min(10, Number(r.headers.get("Retry-After")) || 1);
+    await new Promise((resolve) => setTimeout(resolve, seconds * 1000));
+    return api(path, opts, attempt + 1);
+  }
   if (r.status === 401 && !opts.probe) { signOut("The server refused the key (it is wrong, or was revoked). Sign in again."); throw new ApiError(401, "unauthorised"); }
   if (!r.ok) {
     let detail = `${r.status} ${r.statusText}`;
