@@ -24,26 +24,14 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "shared"))
 from splatscan.register.frame import SurfaceSamples, find_frame  # noqa: E402
 from splatscan.register.params import RegisterParams  # noqa: E402
 from splatscan.register.rooms import find_storeys, storey_at  # noqa: E402
+from splatscan.synthetic.artifacts import floor_mostly_hidden  # noqa: E402
 from splatscan.synthetic.gaussians import GaussianConfig, sample_gaussians  # noqa: E402
 from splatscan.synthetic.scenes import build_scene  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results" / "floor.json"
-FURNITURE_TOPS = ("desk", "table", "bench", "cupboard", "file cabinet")
 MAX_ERROR_M = 0.05
 
 
-def hide_floor(scene, gaussians, g_obj, keep: float = 0.1, seed: int = 0):
-    """No floor Gaussians under the furniture, ``keep`` of the rest."""
-    m = gaussians.means
-    floor = (g_obj == -1) & (np.abs(m[:, 2]) < 0.01)
-    under = np.zeros(len(m), bool)
-    for o in scene.objects:
-        if o.label in FURNITURE_TOPS:
-            p = scene.caster.prims[o.prims]
-            lo, hi = p[:, 1:4].min(axis=0), p[:, 4:7].max(axis=0)
-            under |= (m[:, 0] > lo[0]) & (m[:, 0] < hi[0]) & (m[:, 1] > lo[1]) & (m[:, 1] < hi[1])
-    thin = np.random.default_rng(seed).random(len(m)) > keep
-    return gaussians.subset(~(floor & (under | thin)))
 
 
 def run_one(preset: str, size: str, seed: int, hidden: bool) -> dict:
@@ -54,7 +42,7 @@ def run_one(preset: str, size: str, seed: int, hidden: bool) -> dict:
                                                       floater_fraction=spec.floater_fraction),
                                 np.random.default_rng([seed, 5]))
     if hidden:
-        g = hide_floor(scene, g, g_obj)
+        g = floor_mostly_hidden(scene, g, g_obj)
     t1 = time.perf_counter()
     frame, samples, centres = find_frame(g, {c.name: c for c in scene.cameras}, RegisterParams(), synthetic=True)
     samples_b = SurfaceSamples(samples.rows, frame.to_building(samples.means),

@@ -11,10 +11,9 @@ from splatscan.register.floor import CEILING, FLOOR, FURNITURE, choose_floors
 from splatscan.register.frame import SurfaceSamples, find_frame
 from splatscan.register.params import RegisterParams
 from splatscan.register.rooms import find_storeys, storey_at
+from splatscan.synthetic.artifacts import floor_mostly_hidden
 from splatscan.synthetic.gaussians import GaussianConfig, sample_gaussians
 from splatscan.synthetic.scenes import build_scene
-
-FURNITURE_TOPS = ("desk", "table", "bench", "cupboard", "file cabinet")
 
 
 def splat_of(scene, seed: int):
@@ -23,19 +22,6 @@ def splat_of(scene, seed: int):
                             np.random.default_rng([seed, 5]))
 
 
-def floor_mostly_hidden(scene, gaussians, g_obj, keep: float = 0.1):
-    """What a trained splat of a working office holds: no floor under the furniture, and of the
-    floor between it only a sparse share (seen at grazing angles); the desk tops outnumber it."""
-    m = gaussians.means
-    floor = (g_obj == -1) & (np.abs(m[:, 2]) < 0.01)
-    under = np.zeros(len(m), bool)
-    for o in scene.objects:
-        if o.label in FURNITURE_TOPS:
-            p = scene.caster.prims[o.prims]
-            lo, hi = p[:, 1:4].min(axis=0), p[:, 4:7].max(axis=0)
-            under |= (m[:, 0] > lo[0]) & (m[:, 0] < hi[0]) & (m[:, 1] > lo[1]) & (m[:, 1] < hi[1])
-    thin = np.random.default_rng(0).random(len(m)) > keep
-    return gaussians.subset(~(floor & (under | thin)))
 
 
 def register_storeys(gaussians, cameras):

@@ -246,3 +246,23 @@ def _isotropic(pts, sigma, opacity, colors, sh_degree) -> GaussianScene:
     n = len(pts)
     return GaussianScene.from_activated(pts, np.repeat(np.asarray(sigma)[:, None], 3, axis=1),
                                         np.tile([1.0, 0.0, 0.0, 0.0], (n, 1)), opacity, colors, sh_degree=sh_degree)
+
+
+FURNITURE_TOPS = ("desk", "table", "bench", "cupboard", "file cabinet")
+
+
+def floor_mostly_hidden(scene, gaussians: GaussianScene, g_obj: np.ndarray, keep: float = 0.1,
+                        seed: int = 0) -> GaussianScene:
+    """What a trained splat of a working office holds of its floor: nothing under the furniture,
+    and of the floor between it only a ``keep`` share (seen at grazing angles), so that the desk
+    tops outnumber it. ``g_obj``: each Gaussian's object id, -1 for structure."""
+    m = gaussians.means
+    floor = (g_obj == -1) & (np.abs(m[:, 2]) < 0.01)
+    under = np.zeros(len(m), bool)
+    for o in scene.objects:
+        if o.label in FURNITURE_TOPS:
+            p = scene.caster.prims[o.prims]
+            lo, hi = p[:, 1:4].min(axis=0), p[:, 4:7].max(axis=0)
+            under |= (m[:, 0] > lo[0]) & (m[:, 0] < hi[0]) & (m[:, 1] > lo[1]) & (m[:, 1] < hi[1])
+    thin = np.random.default_rng(seed).random(len(m)) > keep
+    return gaussians.subset(~(floor & (under | thin)))
