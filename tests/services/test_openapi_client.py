@@ -17,7 +17,6 @@ import importlib
 import io
 import json
 import sys
-import threading
 import time
 import uuid
 
@@ -29,7 +28,7 @@ pytest.importorskip(
 
 import fabricate  # noqa: E402
 from archives import tar_gz  # noqa: E402
-from fixtures import RecordingEnqueuer, free_port, new_key  # noqa: E402
+from fixtures import RecordingEnqueuer, new_key, served  # noqa: E402
 
 PACKAGE = "splatscan_client"
 JOB_S = 120
@@ -67,8 +66,6 @@ def _tiny_video(path) -> bytes:
 def live_api(settings, sessions):
     """The app on a real uvicorn server (127.0.0.1, a free port), its stages run by the
     in-process worker thread."""
-    import uvicorn
-
     from services.api.app import create_app
     from services.api.inprocess import InProcessEnqueuer
     from splatscan.infra.worker import WorkerContext
@@ -76,19 +73,8 @@ def live_api(settings, sessions):
     app = create_app(settings, enqueuer=RecordingEnqueuer(), sessions=sessions)
     app.state.enqueuer = InProcessEnqueuer(WorkerContext(app.state.sessions, app.state.storage, settings.work_dir),
                                            backoff_s=0.01)
-    port = free_port()
-    server = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning", lifespan="on"))
-    thread = threading.Thread(target=server.run, daemon=True)
-    thread.start()
-    deadline = time.monotonic() + 30
-    while not server.started:
-        assert thread.is_alive() and time.monotonic() < deadline, "uvicorn did not start"
-        time.sleep(0.05)
-    try:
-        yield app, f"http://127.0.0.1:{port}"
-    finally:
-        server.should_exit = True
-        thread.join(30)
+    with served(app) as base:
+        yield app, base
 
 
 @pytest.fixture

@@ -8,12 +8,11 @@ import base64
 import hashlib
 import os
 import re
-import threading
 import time
 import uuid
 
 import pytest
-from fixtures import RecordingEnqueuer, free_port, new_key
+from fixtures import RecordingEnqueuer, free_port, new_key, served
 
 MiB = 1024 * 1024
 SIZE, PART = 64 * MiB, 8 * MiB
@@ -26,27 +25,14 @@ class Interrupted(Exception):
 @pytest.fixture(params=["local", "s3"])
 def live_api(request, settings, sessions):
     """The API on a real loopback port (part URLs must be reachable over HTTP), on either store."""
-    import uvicorn
-
     from services.api.app import create_app
 
     update = {"max_upload_bytes": 1024 * MiB}
     if request.param == "s3":
         update["storage"] = request.getfixturevalue("s3_settings")
     app = create_app(settings.model_copy(update=update), enqueuer=RecordingEnqueuer(), sessions=sessions)
-    port = free_port()
-    server = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning", lifespan="on"))
-    thread = threading.Thread(target=server.run, daemon=True)
-    thread.start()
-    deadline = time.monotonic() + 30
-    while not server.started:
-        assert thread.is_alive() and time.monotonic() < deadline, "uvicorn did not start"
-        time.sleep(0.05)
-    try:
-        yield app, f"http://127.0.0.1:{port}"
-    finally:
-        server.should_exit = True
-        thread.join(30)
+    with served(app) as base:
+        yield app, base
 
 
 def _object_sha256(storage, key: str) -> str:
