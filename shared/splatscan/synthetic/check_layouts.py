@@ -124,21 +124,29 @@ def place_in_front(b, s, front, depth: float, kind: str, site, cams, rng, skip=(
     return b.objects[-1].id
 
 
-def plant_obstacles(b, scene, site, n: int, taken: set, cams, rng, candidates) -> list[dict]:
+def _units_facing_a_wall(site, ids, taken: set):
+    """(id, subject, front) of the units among ``ids`` not yet taken whose front is one of the
+    building's axes (a unit on a wall the grid sees)."""
     from splatscan.checks.engine import facing
-    from splatscan.synthetic.violations import RULE_OF_KIND
 
-    out = []
     by_id = {s.id: s for s in site.subjects}
-    for oid in candidates("fire extinguisher") + candidates("fire alarm"):
-        if len(out) >= n:
-            break
+    for oid in ids:
         s = by_id.get(oid)
         if s is None or oid in taken:
             continue
         front = facing(site.grids.get(s.storey), s)
-        if front is None or abs(front[0]) + abs(front[1]) < 0.99:
-            continue
+        if front is not None and abs(front[0]) + abs(front[1]) >= 0.99:
+            yield oid, s, front
+
+
+def plant_obstacles(b, scene, site, n: int, taken: set, cams, rng, candidates) -> list[dict]:
+    from splatscan.synthetic.violations import RULE_OF_KIND
+
+    out: list[dict] = []
+    for oid, s, front in _units_facing_a_wall(site, candidates("fire extinguisher") + candidates("fire alarm"),
+                                              taken):
+        if len(out) >= n:
+            break
         k = len(out)
         kinds = obstacle_kinds(scene.classes)
         kind, depth = kinds[k % len(kinds)], OBSTACLE_DEPTHS_M[k % 4]
@@ -207,16 +215,9 @@ def plant_beside(b, scene, site, n: int, taken: set, cams, rng, candidates) -> l
         from splatscan.synthetic.violations import _rebuilt, truth_site
 
         site = truth_site(_rebuilt(scene, b))
-    by_id = {s.id: s for s in site.subjects}
-    for oid in candidates("fire extinguisher"):
+    for oid, s, front in _units_facing_a_wall(site, candidates("fire extinguisher"), taken):
         if len(out) >= n:
             break
-        s = by_id.get(oid)
-        if s is None or oid in taken:
-            continue
-        front = facing(site.grids.get(s.storey), s)
-        if front is None or abs(front[0]) + abs(front[1]) < 0.99:
-            continue
         kinds = [k for k in ("trash can", "drinking fountain") if k in scene.classes] or ["lamp"]
         kind = kinds[len(out) % len(kinds)]
         got = _place_beside(b, s, front, kind, site, cams, rng, 0.25 + 0.15 * rng.random())
