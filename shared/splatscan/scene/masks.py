@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from splatscan.errors import FormatError
+from splatscan.errors import FormatError, read_json
 
 
 def encode_rle(mask: np.ndarray) -> dict:
@@ -106,12 +106,7 @@ class ViewMasks:
         """Read and validate a mask file. ``expect_size`` is (width, height). ``unique_ids=False``
         accepts an id on several masks (relabelled files: two input masks of one object)."""
         path = Path(path)
-        try:
-            doc = json.loads(path.read_text())
-        except FileNotFoundError as exc:
-            raise FormatError(path, "file not found") from exc
-        except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-            raise FormatError(path, f"not valid JSON ({exc})") from exc
+        doc = read_json(path)
         if not isinstance(doc, dict):
             raise FormatError(path, "top level is not an object", expected='{"view", "width", "height", "masks"}')
         for key, typ in (("view", str), ("width", int), ("height", int), ("masks", list)):

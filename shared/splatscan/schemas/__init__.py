@@ -13,7 +13,7 @@ from functools import cache
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from splatscan.errors import FormatError, InputError
+from splatscan.errors import FormatError, InputError, read_json
 
 if TYPE_CHECKING:
     from jsonschema.exceptions import ValidationError
@@ -125,12 +125,7 @@ def validate(doc: object, kind: str, *, path: str | Path | None = None) -> None:
 def validate_file(path: str | Path, kind: str | None = None) -> Any:
     """Read a JSON file and validate it; ``kind`` defaults to the one its ``format`` names."""
     path = Path(path)
-    try:
-        doc = json.loads(path.read_text())
-    except FileNotFoundError as exc:
-        raise FormatError(path, "file not found") from exc
-    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise FormatError(path, f"not valid JSON ({exc})") from exc
+    doc = read_json(path)
     if kind is None:
         fmt = doc.get("format") if isinstance(doc, dict) else None
         if not isinstance(fmt, str):
