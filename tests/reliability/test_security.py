@@ -18,7 +18,8 @@ from fixtures import RecordingEnqueuer, new_key
 from stack import fabricated_archive, new_scan
 
 PUBLIC_ROUTES = {("GET", "/health")}  # the only routes that need no key
-WEB_PAGE = {("GET", "/"), ("GET", "/favicon.ico")}  # the web app's page and an empty icon: static, no data, not API routes
+# the web app's page and an empty icon: static, no data, not API routes
+WEB_PAGE = {("GET", "/"), ("GET", "/favicon.ico")}
 # how the isolation test fills each path parameter; a route with a parameter not listed
 # here fails the test until it is added (so no new route escapes the check)
 PATH_PARAMS = {"scan_id": "scan", "job_id": "job", "object_id": "object", "fmt": "csv", "key_id": "key",
