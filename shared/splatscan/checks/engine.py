@@ -326,7 +326,8 @@ def mounting_height(rule: Rule, site: Site) -> RuleResult:
         st = site.storey(s.storey)
         rooms = [s.room] if s.room else []
         if st is None:
-            res.items.append(Item(UNDECIDED, [s.id], rooms, None, {}, "the asset is in no storey: no floor to measure from"))
+            res.items.append(Item(UNDECIDED, [s.id], rooms, None, {},
+                                  "the asset is in no storey: no floor to measure from"))
             continue
         h = s.obox.size[2]
         top, bottom = s.top - st.elevation, s.bottom - st.elevation
@@ -540,7 +541,8 @@ def exit_sign_at_door(rule: Rule, site: Site) -> RuleResult:
         maybe = _sign_for(d, weak, above, beside, off_wall)
         if maybe is not None:
             s = maybe[1]
-            res.items.append(Item(UNDECIDED, [d.id, s.id], rooms, d.storey, {"sign": s.id, "confidence": _r(s.confidence)},
+            res.items.append(Item(UNDECIDED, [d.id, s.id], rooms, d.storey,
+                                  {"sign": s.id, "confidence": _r(s.confidence)},
                                   f"the only sign at it ({s.id}) is an unconfirmed or not sign-shaped detection",
                                   limit, where))
             continue
@@ -657,7 +659,8 @@ def exit_sign_visible(rule: Rule, site: Site) -> RuleResult:
         where = list(s.obox.center)
         limit = {"max_hidden_share": max_hidden, "view_distance_m": view}
         if grid is None or st is None:
-            res.items.append(Item(UNDECIDED, [s.id], rooms, s.storey, {}, "no walkable floor of its storey", limit, where))
+            res.items.append(Item(UNDECIDED, [s.id], rooms, s.storey, {}, "no walkable floor of its storey",
+                                  limit, where))
             continue
         step = max(1, int(round(spacing / grid.cell)))
         ij = np.argwhere(grid.walkable)

@@ -35,7 +35,7 @@ class WallSamples:
     area: np.ndarray  # [M]
 
     @classmethod
-    def from_samples(cls, samples_b) -> "WallSamples":
+    def from_samples(cls, samples_b) -> WallSamples:
         from splatscan.register.frame import vertical
 
         vt = vertical(samples_b, np.array([0.0, 0.0, 1.0]))
@@ -43,7 +43,7 @@ class WallSamples:
         n = n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-9)
         return cls(samples_b.means[vt], n, samples_b.areas[vt])
 
-    def near(self, center: np.ndarray, radius: float) -> "WallSamples":
+    def near(self, center: np.ndarray, radius: float) -> WallSamples:
         keep = np.all(np.abs(self.xyz[:, :2] - center[:2]) <= radius, axis=1)
         return WallSamples(self.xyz[keep], self.normal_xy[keep], self.area[keep])
 

@@ -65,7 +65,7 @@ def draw_failures(results, site, scan_name: str, path: Path) -> Path:
     storeys = list(site.storeys) or [None]
     fig, axes = plt.subplots(1, len(storeys), figsize=(8 * len(storeys), 7), squeeze=False)
     by_id = {s.id: s for s in site.subjects}
-    for ax, st in zip(axes[0], storeys):
+    for ax, st in zip(axes[0], storeys, strict=False):
         sid = st.id if st is not None else None
         grid = site.grids.get(sid)
         if grid is not None:

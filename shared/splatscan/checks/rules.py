@@ -146,7 +146,8 @@ def _rule(path: Path, i: int, raw) -> Rule:
                           expected="{standard: '...', clause: '...'}")
     applies = raw["applies_to"]
     if not isinstance(applies, list) or not applies or not all(isinstance(c, str) and c for c in applies):
-        raise FormatError(path, f"applies_to {applies!r}", field=f"{where}.applies_to", expected="a list of class names")
+        raise FormatError(path, f"applies_to {applies!r}", field=f"{where}.applies_to",
+                          expected="a list of class names")
     if raw["severity"] not in SEVERITIES:
         raise FormatError(path, f"severity {raw['severity']!r}", field=f"{where}.severity",
                           expected=f"one of {list(SEVERITIES)}")
@@ -188,7 +189,8 @@ def read_rule_file(path: str | Path) -> tuple[list[Rule], dict]:
         text = path.read_text()
     except FileNotFoundError as exc:
         raise FormatError(path, "file not found",
-                          hint=f"built-in rule sets: {', '.join(DEFAULT_RULESETS)} (splatscan/checks/rulesets)") from exc
+                          hint=f"built-in rule sets: {', '.join(DEFAULT_RULESETS)} "
+                               "(splatscan/checks/rulesets)") from exc
     except UnicodeDecodeError as exc:
         raise FormatError(path, f"not UTF-8 text ({exc})", expected="a YAML rule file") from exc
     try:

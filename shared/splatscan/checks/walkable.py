@@ -48,7 +48,8 @@ class WalkGrid:
 
     def inside(self, ij: np.ndarray) -> np.ndarray:
         ij = np.atleast_2d(ij)
-        return (ij[:, 0] >= 0) & (ij[:, 1] >= 0) & (ij[:, 0] < self.walkable.shape[0]) & (ij[:, 1] < self.walkable.shape[1])
+        rows, cols = self.walkable.shape
+        return (ij[:, 0] >= 0) & (ij[:, 1] >= 0) & (ij[:, 0] < rows) & (ij[:, 1] < cols)
 
     @property
     def cell_area(self) -> float:

@@ -15,7 +15,8 @@ def synth(
     preset: str = typer.Option("corridor", help="corridor (Cory 3rd Floor, 8 classes), office (Cory 307, 29 classes), "
                                "offices (a corridor with 3-6 enclosed offices, 29 classes) or storeys (two storeys "
                                "joined by a stairwell, 2-3 rooms each, 29 classes)."),
-    size: str = typer.Option("small", help="tiny | small (~160 views, 192 px) | medium (~800, 384 px) | full (paper scale, 768 px)."),
+    size: str = typer.Option("small", help="tiny | small (~160 views, 192 px) | medium (~800, 384 px) | "
+                             "full (paper scale, 768 px)."),
     seed: int = typer.Option(0, help="Seed of the layout, trajectory, Gaussians and detector noise."),
     noise: str = typer.Option("paper", help="Simulated detector strength: clean | paper | harsh."),
     artifacts: str = typer.Option("none", help="Artifacts of a trained 3DGS in the Gaussians: none | trained "
@@ -29,7 +30,8 @@ def synth(
     rescan_of: Path = typer.Option(None, "--rescan-of", help="A synthetic scan to capture again: the same building "
                                    "(its preset and size; --preset/--size are ignored), a new flight, a random "
                                    "similarity frame and the --changes, listed in gt/changes.json (docs/rescans.md)."),
-    changes: str = typer.Option("", "--changes", help="With --rescan-of: moved=N,moved_room=N,removed=N,added=N,swapped=N (moved_room: to another room)."),
+    changes: str = typer.Option("", "--changes", help="With --rescan-of: "
+                                "moved=N,moved_room=N,removed=N,added=N,swapped=N (moved_room: to another room)."),
     violations: str = typer.Option("", "--violations", help="Plant inspection-check violations: "
                                    "mounting=N,travel=N,sign=N,obstruction=N (travel: corridor preset, 0 or 1); "
                                    "writes gt/violations.json (docs/checks.md)."),
@@ -82,7 +84,8 @@ def synth(
     t.add_row("objects", f"{summary['objects']} ({summary['objects_seen']} seen)")
     t.add_row("gaussians", f"{summary['gaussians']:,} ({summary['floaters']:,} floaters)")
     if summary["artifacts_added"]:
-        t.add_row("artifacts", f"'{artifacts}': " + ", ".join(f"{v:,} {k}" for k, v in summary["artifacts_added"].items()))
+        added = ", ".join(f"{v:,} {k}" for k, v in summary["artifacts_added"].items())
+        t.add_row("artifacts", f"'{artifacts}': {added}")
     t.add_row("masks", f"{summary['masks']} noisy masks for {summary['gt_instances']} true instances "
                        f"(noise '{summary['noise']}')")
     t.add_row("miss rate", f"{summary['miss_rate']:.1%}")

@@ -91,8 +91,8 @@ def view_overlap(gt: ViewMasks, pred: ViewMasks) -> ViewOverlap:
     garea = np.asarray(mask_utils.area(grles), np.int64) if grles else np.zeros(0, np.int64)
     parea = np.asarray(mask_utils.area(prles), np.int64) if prles else np.zeros(0, np.int64)
     gkeep, pkeep = garea > 0, parea > 0  # an empty mask is no id
-    gids, garea, grles = gids[gkeep], garea[gkeep], [r for r, k in zip(grles, gkeep) if k]
-    pids, parea, prles = pids[pkeep], parea[pkeep], [r for r, k in zip(prles, pkeep) if k]
+    gids, garea, grles = gids[gkeep], garea[gkeep], [r for r, k in zip(grles, gkeep, strict=False) if k]
+    pids, parea, prles = pids[pkeep], parea[pkeep], [r for r, k in zip(prles, pkeep, strict=False) if k]
     if len(grles) and len(prles):
         iou = np.asarray(mask_utils.iou(prles, grles, [0] * len(grles)), np.float64).reshape(len(prles), len(grles))
         pi, gi = np.nonzero(iou > 0)
@@ -169,7 +169,7 @@ def _match(iou: np.ndarray, gt_ids: np.ndarray, pred_ids: np.ndarray, n_pred: in
     matched = np.zeros(nG)
     if iou.shape[1]:
         rows, cols = linear_sum_assignment(iou, maximize=True)
-        for r, c in zip(rows, cols):
+        for r, c in zip(rows, cols, strict=False):
             if c < len(pred_ids) and iou[r, c] > 0:
                 matched[r] = iou[r, c]
                 matches.append((int(gt_ids[r]), int(pred_ids[c]), float(iou[r, c])))

@@ -24,10 +24,11 @@ ids: what a comparison of these codebooks can find at all). ``unchanged_as_moved
 moves whose objects did not move / predicted pairs of unmoved objects. A gt swap whose base (new) object no
 base (new) codebook holds is, to the two inventories, an addition (a removal) of its other side:
 a predicted ``added`` (``removed``) on that side is set aside (``half_swaps_set_aside``), neither
-counted right nor wrong. ``moved_by_kind``: the moves found per kind (``along`` a wall / floor / ceiling, to another ``room``); ``unverified``: the
-claims the comparison could not check, and how many of them were true changes. ``missed``: each
-gt change no prediction found, with what the detector gave of its object on each side
-(``detector_evidence``: the views holding it, the masks over it with IoU > 0.5, their labels).
+counted right nor wrong. ``moved_by_kind``: the moves found per kind (``along`` a wall / floor /
+ceiling, to another ``room``); ``unverified``: the claims the comparison could not check, and
+how many of them were true changes. ``missed``: each gt change no prediction found, with what
+the detector gave of its object on each side (``detector_evidence``: the views holding it, the
+masks over it with IoU > 0.5, their labels).
 """
 
 from __future__ import annotations
@@ -143,7 +144,8 @@ def registration_errors(doc: dict, gt: dict, new_scan: Path) -> dict:
 
 
 def change_metrics(doc: dict, gt: dict, base_map: dict, new_map: dict) -> dict:
-    gts = {c: [r for r in gt["changes"] if r["class"] == c] for c in ("moved", "removed", "added", "swapped", "unchanged")}
+    gts = {c: [r for r in gt["changes"] if r["class"] == c]
+           for c in ("moved", "removed", "added", "swapped", "unchanged")}
     base_objs = {g for g in base_map.values() if g is not None}
     new_objs = {g for g in new_map.values() if g is not None}
     out = {}
@@ -236,7 +238,8 @@ def run_change_evaluation(new_scan: str | Path, out_root: str | Path, progress=N
         raise FormatError(gt_path, f"not valid JSON ({exc})") from exc
     if Path(doc["new"]["scan"]).resolve() != new_scan.resolve():
         raise InputError(f"{out_root} compares {doc['new']['scan']}, not {new_scan}")
-    base_scan, base_result, new_result = Path(doc["base"]["scan"]), Path(doc["base"]["result"]), Path(doc["new"]["result"])
+    base_scan, base_result = Path(doc["base"]["scan"]), Path(doc["base"]["result"])
+    new_result = Path(doc["new"]["result"])
     if gt.get("base_scan") and gt["base_scan"] != doc["base"]["name"]:
         raise InputError(f"{new_scan} is a re-scan of {gt['base_scan']}, but {out_root} compares it with "
                          f"{doc['base']['name']}")

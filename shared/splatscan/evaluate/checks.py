@@ -5,12 +5,13 @@
   when it is under max(0.3 m, half the true box's largest side); the checks are about where
   things are, and most objects are seen in no test view of the association evaluation.
 - per-asset rules (mounting height, obstruction, exit sign at a door, exit sign visible): a
-  true violation is found when the asset matched to its object fails the rule; it is missed when that asset passes, has no item of the
-  rule (e.g. detected as another class) or no asset is matched to the object; "cannot decide"
-  on it is counted apart (cannot_decide.on_violations), neither found nor missed. A failure of
-  an asset whose object complies (or that matches no object) is a false failure;
-  "cannot decide" on a compliant object is counted apart (cannot_decide.on_compliant).
-  Violations the truth itself leaves ambiguous (gt ``ambiguous``) are not scored.
+  true violation is found when the asset matched to its object fails the rule; it is missed when
+  that asset passes, has no item of the rule (e.g. detected as another class) or no asset is
+  matched to the object; "cannot decide" on it is counted apart (cannot_decide.on_violations),
+  neither found nor missed. A failure of an asset whose object complies (or that matches no
+  object) is a false failure; "cannot decide" on a compliant object is counted apart
+  (cannot_decide.on_compliant). Violations the truth itself leaves ambiguous (gt ``ambiguous``)
+  are not scored.
 - travel distance: true uncovered regions (world frame) against the failing regions of
   checks.json mapped through the register's frame: a true region is found when failing regions
   cover at least half of it (or it lies at least half inside one); a failing region is a
@@ -131,7 +132,7 @@ def match_3d(scan_root: Path, register) -> dict[int, int]:
         d = np.linalg.norm(tc[:, None, :] - pc[None, :, :], axis=2) / register.frame.scale
         reach = np.array([max(0.3, 0.5 * max(o["obox"]["size"])) for o in true])
         rows, cols = linear_sum_assignment(np.where(d <= reach[:, None], d, 1e6))
-        for i, j in zip(rows, cols):
+        for i, j in zip(rows, cols, strict=False):
             if d[i, j] <= reach[i]:
                 out[int(true[i]["id"])] = int(pred[j].id)
     return out
@@ -172,6 +173,7 @@ def checks_metrics(scan_root: str | Path, out_root: str | Path, matches: list | 
     planted = {"n": sum(r["planted"]["n"] for r in per_rule.values()),
                "found": sum(r["planted"]["found"] for r in per_rule.values())}
     planted["recall"] = _ratio(planted["found"], planted["n"])
-    return {"rule": RULE, "matched_objects": len(match), "precision": _ratio(tot["found"], tot["found"] + tot["false_failures"]),
+    return {"rule": RULE, "matched_objects": len(match),
+            "precision": _ratio(tot["found"], tot["found"] + tot["false_failures"]),
             "recall": _ratio(tot["found"], tot["found"] + tot["missed"]), **tot, "cannot_decide": cd,
             "planted": planted, "per_rule": per_rule}

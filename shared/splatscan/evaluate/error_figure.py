@@ -54,7 +54,7 @@ def plot_association_errors(scan: ScanDir, overlaps: list[ViewOverlap], errors: 
     (``read_view(v)`` gives its ground truth and prediction); None when no predicted pixel is
     wrong."""
     kinds = pred_kinds(errors, {int(p) for o in overlaps for p in o.pred_ids})
-    wrong = {o.view: int(sum(a for p, a in zip(o.pred_ids, o.pred_area) if kinds[int(p)] != "matched"))
+    wrong = {o.view: int(sum(a for p, a in zip(o.pred_ids, o.pred_area, strict=False) if kinds[int(p)] != "matched"))
              for o in overlaps if len(o.pred_ids)}
     views = [v for v in sorted(wrong, key=lambda v: -wrong[v])[:n_views] if wrong[v] > 0]
     if not views:

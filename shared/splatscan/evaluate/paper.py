@@ -5,8 +5,8 @@ baseline, and write Tables 4-7 (markdown + JSON), the temporal F1 plot and quali
 from __future__ import annotations
 
 import json
-import time
 import threading
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -113,7 +113,7 @@ class PeakRSS:
             if r is not None:
                 self.peak_mib = max(self.peak_mib or 0.0, r)
 
-    def __enter__(self) -> "PeakRSS":
+    def __enter__(self) -> PeakRSS:
         self.peak_mib = self._rss_mib()
         self._thread = threading.Thread(target=self._watch, daemon=True)
         self._thread.start()
@@ -280,11 +280,11 @@ def render_markdown(tables: dict, params: PaperBenchParams, ratios: dict, runs: 
              "## Table 6 — object detection", "", tables["table6_detection"]["markdown"], "",
              "## Table 7 — pipeline ablation", "", tables["table7_ablation"]["markdown"], "",
              "## Ratios against the baselines (same run)", ""]
-    for seed, r in zip(params.seeds, ratios["per_seed"]):
+    for seed, r in zip(params.seeds, ratios["per_seed"], strict=False):
         parts.append(f"- seed {seed}: " + ", ".join(f"{k} = {v:.2f}" if isinstance(v, float) else f"{k} = {v}"
                                                      for k, v in r.items()))
     parts += ["", "## Figures", ""]
-    for seed, r in zip(params.seeds, runs):
+    for seed, r in zip(params.seeds, runs, strict=False):
         for name, path in (r.get("figures") or {}).items():
             parts.append(f"- seed {seed}, {name}: `{path}`")
     return "\n".join(parts) + "\n"

@@ -110,7 +110,7 @@ def save_panels(panels: list[tuple[str, np.ndarray]], path: str | Path, *, ncols
     fig, axes = plt.subplots(nrows, ncols, figsize=(3.2 * ncols, 3.2 * nrows), squeeze=False)
     for ax in axes.ravel():
         ax.axis("off")
-    for ax, (title, img) in zip(axes.ravel(), panels):
+    for ax, (title, img) in zip(axes.ravel(), panels, strict=False):
         ax.imshow(img)
         ax.set_title(title, fontsize=8)
     return _save(fig, path, dpi=100)

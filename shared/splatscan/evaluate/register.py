@@ -80,7 +80,7 @@ def register_metrics(scan_root: str | Path, out_root: str | Path, matches: list)
         best = {}
         if iou.size:
             rows, cols = linear_sum_assignment(-iou)
-            best = {int(i): int(j) for i, j in zip(rows, cols) if iou[i, j] > 0}
+            best = {int(i): int(j) for i, j in zip(rows, cols, strict=False) if iou[i, j] > 0}
         for i, r in enumerate(true):
             j = best.get(i)
             room_map[r["id"]] = pred[j].id if j is not None else None

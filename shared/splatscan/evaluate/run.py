@@ -7,8 +7,7 @@ import time
 from pathlib import Path
 
 from splatscan.errors import FormatError, InputError
-from splatscan.evaluate.association import (ViewOverlap, association_scores, error_breakdown, unique_ids,
-                                            view_overlap)
+from splatscan.evaluate.association import ViewOverlap, association_scores, error_breakdown, unique_ids, view_overlap
 from splatscan.evaluate.association_errors import RULE as ASSOCIATION_ERROR_RULE
 from splatscan.evaluate.detection import Box, boxes_from_json, detection_scores
 from splatscan.evaluate.temporal import PARTIAL_WINDOW_RULE, WINDOW_SIZES, temporal_f1
@@ -175,7 +174,8 @@ def error_figure(scan: ScanDir, out_root: Path, errors: dict, path: Path,
     def read_view(v: str) -> tuple[ViewMasks, ViewMasks]:
         gt = scan.gt.association(v)
         path = out_root / "masks" / f"{v}.json"
-        pred = _read_relabelled(scan, path, v, what="masks/") if path.is_file() else ViewMasks(v, gt.width, gt.height, [])
+        pred = (_read_relabelled(scan, path, v, what="masks/") if path.is_file()
+                else ViewMasks(v, gt.width, gt.height, []))
         return gt, pred
 
     return plot_association_errors(scan, overlaps, errors, read_view, path)

@@ -75,7 +75,8 @@ class Settings(BaseSettings):
     max_archive_members: int = 500_000       # …in at most this many members (decompression bombs: 413)
     presign_expiry_s: int = Field(3600, ge=1, le=7 * 24 * 3600)  # S3 caps pre-signed URLs at 7 days
     max_request_bytes: int = 1024 * 1024     # non-upload (JSON) request bodies
-    upload_expiry_s: int = Field(7 * 24 * 3600, ge=60)  # a resumable upload not completed this long after its start is aborted
+    # a resumable upload not completed this long after its start is aborted
+    upload_expiry_s: int = Field(7 * 24 * 3600, ge=60)
     rate_limit_per_s: float = 20.0           # per API key: sustained requests per second…
     rate_limit_burst: int = 60               # …and the burst above it
     watchdog_stale_s: float = 600.0          # a running stage without a heartbeat this long is lost
@@ -92,7 +93,7 @@ class Settings(BaseSettings):
     webhook_poll_s: float = Field(1.0, gt=0.0)      # the sender looks for due deliveries this often
 
     @model_validator(mode="after")
-    def _no_dev_secrets_in_production(self) -> "Settings":
+    def _no_dev_secrets_in_production(self) -> Settings:
         if self.environment == "production":
             bad = default_secrets(self)
             if bad:
@@ -110,7 +111,7 @@ def _placeholder(value: str | None) -> bool:
     return value is not None and (value in KNOWN_DEFAULTS or "change-me" in value or "changeme" in value)
 
 
-def default_secrets(settings: "Settings") -> list[str]:
+def default_secrets(settings: Settings) -> list[str]:
     """The settings that hold a default or placeholder secret (what production refuses)."""
     from sqlalchemy.engine import make_url
 

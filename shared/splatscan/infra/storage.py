@@ -7,10 +7,11 @@ from __future__ import annotations
 
 import os
 import shutil
+from collections.abc import Iterator
 from dataclasses import dataclass
-from datetime import timedelta
+from datetime import UTC, timedelta
 from pathlib import Path
-from typing import BinaryIO, Iterator, Protocol
+from typing import BinaryIO, Protocol
 
 from splatscan.errors import InputError
 
@@ -200,11 +201,11 @@ class S3Storage:
         store refuses a larger body (the size range is signed into the policy, which a
         pre-signed PUT cannot carry). Returns {"url", "fields"}: POST the fields and then the
         file as multipart/form-data."""
-        from datetime import datetime, timezone
+        from datetime import datetime
 
         from minio.datatypes import PostPolicy
 
-        policy = PostPolicy(self.bucket, datetime.now(timezone.utc) + timedelta(seconds=expires_s))
+        policy = PostPolicy(self.bucket, datetime.now(UTC) + timedelta(seconds=expires_s))
         policy.add_equals_condition("key", check_key(key))
         policy.add_content_length_range_condition(1, max_bytes)
         fields = self._call(self.public.presigned_post_policy, policy)

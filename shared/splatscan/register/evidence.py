@@ -87,8 +87,8 @@ class SourceFrames:
         u, v = equirect_from_dirs(d / np.linalg.norm(d), *self.pano_size)
         i = self.index[frame]
         t = self.times[i] if i < len(self.times) else None
-        return SourceFrame(frame, i, None if t is None else round(float(t), 4), (round(float(u), 1), round(float(v), 1)),
-                           (int(self.pano_size[0]), int(self.pano_size[1])))
+        return SourceFrame(frame, i, None if t is None else round(float(t), 4),
+                           (round(float(u), 1), round(float(v), 1)), (int(self.pano_size[0]), int(self.pano_size[1])))
 
 
 def best_view(s: Sighting, crop: str | None) -> BestView:

@@ -21,7 +21,7 @@ def draw_floorplan(register, grids: dict, centres_b: np.ndarray, path: Path) -> 
     cmap = plt.get_cmap("tab20")
     colour = {lab: cmap(i % 20) for i, lab in enumerate(labels)}
     room_cmap = plt.get_cmap("Pastel1")
-    for ax, s in zip(axes[0], storeys):
+    for ax, s in zip(axes[0], storeys, strict=False):
         sid = s.id if s is not None else None
         grid = grids.get(sid)
         if grid is not None and grid.wall.any():

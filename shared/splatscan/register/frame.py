@@ -173,7 +173,8 @@ def metric_scale(params, centres: np.ndarray, camera_heights: np.ndarray, synthe
     return 1.0, "sfm"
 
 
-def find_frame(gaussians, cameras, params, *, synthetic: bool, seed: int = 0) -> tuple[Frame, SurfaceSamples, np.ndarray]:
+def find_frame(gaussians, cameras, params, *, synthetic: bool,
+               seed: int = 0) -> tuple[Frame, SurfaceSamples, np.ndarray]:
     """The building frame; also the surface samples and camera centres it was found from."""
     samples = surface_samples(gaussians)
     cams = list(cameras.values())

@@ -117,7 +117,7 @@ def _merge_small(labels: np.ndarray, min_cells: float) -> np.ndarray:
     labels = labels.copy()
     while True:
         ids, counts = np.unique(labels[labels > 0], return_counts=True)
-        small = [(c, i) for i, c in zip(ids, counts) if c < min_cells]
+        small = [(c, i) for i, c in zip(ids, counts, strict=False) if c < min_cells]
         if not small:
             return labels
         _, sid = min(small)

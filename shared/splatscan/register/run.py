@@ -12,7 +12,7 @@ from splatscan.progress import ProgressFn, no_progress
 from splatscan.register.params import RegisterParams
 
 
-def run_register(scan_root: str | Path, out_root: str | Path, params: RegisterParams = RegisterParams(),
+def run_register(scan_root: str | Path, out_root: str | Path, params: RegisterParams | None = None,
                  progress: ProgressFn = no_progress) -> dict:
     from splatscan.inventory import read_inventory
     from splatscan.register import evidence as ev
@@ -23,6 +23,7 @@ def run_register(scan_root: str | Path, out_root: str | Path, params: RegisterPa
     from splatscan.register.rooms import find_storeys, locate, partition, room_polygons, storey_grid
     from splatscan.scene import ScanDir
 
+    params = params or RegisterParams()
     params.check()
     scan, out = ScanDir(scan_root), Path(out_root)
     records = read_inventory(out)  # the codebook objects with their relabelled masks; refused early
@@ -36,7 +37,8 @@ def run_register(scan_root: str | Path, out_root: str | Path, params: RegisterPa
     progress(0.05, "finding the floor and up")
     frame, samples, centres = find_frame(gaussians, cameras, params, synthetic="synthetic" in (scan.meta.extra or {}))
     samples_b = SurfaceSamples(samples.rows, frame.to_building(samples.means),
-                               samples.normals @ (frame.matrix[:3, :3] / frame.scale).T, samples.areas * frame.scale ** 2)
+                               samples.normals @ (frame.matrix[:3, :3] / frame.scale).T,
+                               samples.areas * frame.scale ** 2)
     centres_b = frame.to_building(centres)
     timings["frame"] = time.perf_counter() - t0
 
@@ -82,7 +84,8 @@ def run_register(scan_root: str | Path, out_root: str | Path, params: RegisterPa
             r = next(r for r in rooms if r.id == room_id)
             elev = next(s.elevation for s in storeys if s.id == storey_id)
             ox, oy = r.origin
-            room_pos = (round(float(center[0] - ox), 4), round(float(center[1] - oy), 4), round(float(center[2] - elev), 4))
+            room_pos = (round(float(center[0] - ox), 4), round(float(center[1] - oy), 4),
+                        round(float(center[2] - elev), 4))
         mine, best = sightings[oid], best_of[oid]
         bv = src = None
         if best is not None:

@@ -36,7 +36,7 @@ class Style:
     accent: Material
 
     @classmethod
-    def sample(cls, rng: np.random.Generator) -> "Style":
+    def sample(cls, rng: np.random.Generator) -> Style:
         woods = [(0.55, 0.36, 0.2), (0.68, 0.5, 0.32), (0.42, 0.27, 0.16), (0.75, 0.62, 0.45)]
         paints = [(0.35, 0.42, 0.55), (0.5, 0.5, 0.5), (0.72, 0.7, 0.62), (0.3, 0.45, 0.38)]
         greys = [(0.3, 0.3, 0.32), (0.55, 0.56, 0.58), (0.2, 0.22, 0.3)]

@@ -16,7 +16,7 @@ import numpy as np
 
 from splatscan.synthetic import assets as A
 from splatscan.synthetic.builder import Material, Placement, SceneBuilder
-from splatscan.synthetic.layouts import Layout, _desk, _kitchen, _local, _structure_materials, _wall_items_open
+from splatscan.synthetic.layouts import Layout, _desk, _kitchen, _structure_materials, _wall_items_open
 from splatscan.synthetic.rooms import StoreyInfo
 from splatscan.synthetic.structure import RES, Building, FloorPlan, WallSegment
 
@@ -161,7 +161,7 @@ def offices_layout(rng: np.random.Generator) -> Layout:
     counts: dict = {"pane": False}
     kit = _kit(rng)
     meeting = int(rng.integers(n)) if n >= 4 else -1
-    for k, ((_, side, _, gx, g), rect) in enumerate(zip(offices, office_r)):
+    for k, ((_, side, _, gx, g), rect) in enumerate(zip(offices, office_r, strict=False)):
         wall_y = rect[1] if side == "n" else rect[3]
         leaf = (np.array([gx, wall_y]) if rng.random() < 0.5 else np.array([gx + g, wall_y]),
                 float(min(g - 0.05, 1.0)), bool(rng.random() < 0.5))
@@ -214,6 +214,7 @@ def _chain(x_start: float, y_lo: float, y_hi: float, n: int, t: float, rng: np.r
     rooms, doors = [], []
     x = x_start
     for k in range(n):
+        prev = rooms[-1] if rooms else None  # the room before this one, whose doorway band it overlaps
         w, d = _q(rng.uniform(3.5, 5.0)), _q(rng.uniform(4.0, 5.5))
         y0 = _q(rng.uniform(y_hi - d, y_lo)) if k == 0 else _q(rng.uniform(prev[1] - 1.0, prev[1] + 1.0))
         if k > 0:
@@ -226,7 +227,6 @@ def _chain(x_start: float, y_lo: float, y_hi: float, n: int, t: float, rng: np.r
             gy = _q(rng.uniform(lo, max(lo, hi - g)))
             doors.append(((prev[2] - 0.05, gy, rect[0] + 0.05, gy + g), gy + g / 2, gy, g))
         rooms.append(rect)
-        prev = rect
         x = _q(x + w + t)
     return rooms, doors
 
@@ -273,7 +273,7 @@ def storeys_layout(rng: np.random.Generator) -> Layout:
     kit = _kit(rng)
     spacing = float(rng.uniform(2.2, 3.0))
     storey_rooms = []
-    for plan, segs, hall, rooms, doors, hd, z, h in ((plan0, segs0, hall0, rooms0, doors0, hd0, 0.0, h0),
+    for plan, segs, _hall, rooms, doors, hd, z, h in ((plan0, segs0, hall0, rooms0, doors0, hd0, 0.0, h0),
                                                       (plan1, segs1, hall1, rooms1, doors1, hd1, z1, h1)):
         rr = plan.rects
         hall_r, room_r = rr[0], rr[1:1 + len(rooms)]

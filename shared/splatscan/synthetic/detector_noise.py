@@ -256,7 +256,7 @@ def noisy_masks(view: str, instances: list[Instance], depth: np.ndarray, classes
     ids = rng.permutation(len(dets)) + 1
     out = ViewMasks(view, w, h)
     assoc = ViewMasks(view, w, h)
-    for new_id, (true_id, label, score, mask) in sorted(zip(ids.tolist(), dets), key=lambda x: x[0]):
+    for new_id, (true_id, label, score, mask) in sorted(zip(ids.tolist(), dets, strict=False), key=lambda x: x[0]):
         rec = MaskRecord.from_mask(new_id, label, mask, round(score, 4))
         out.masks.append(rec)
         if true_id is not None:

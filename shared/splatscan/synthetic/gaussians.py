@@ -135,7 +135,7 @@ def _floaters(scene, count: int, cfg: GaussianConfig, rng: np.random.Generator):
         pts.append(cand)
         need -= len(cand)
     prims = scene.caster.prims
-    for k in range(n_win):
+    for _k in range(n_win):
         w = windows[rng.integers(len(windows))]
         box = prims[w.prims]
         wlo, whi = box[:, 1:4].min(axis=0), box[:, 4:7].max(axis=0)

@@ -237,7 +237,7 @@ def _render_views(scene: SyntheticScene, scan: ScanDir, cfg, meta: dict, seed: i
     # views side by side (splatscan.threads): each view's draws are its own, so the files are
     # those of one view after another; about half of a view's time is outside the ray caster
     with open(root / JOURNAL, "a") as journal:
-        for (k, cam), record in zip(pending, ordered_map(render, pending, worker_threads())):
+        for (k, cam), record in zip(pending, ordered_map(render, pending, worker_threads()), strict=False):
             records[cam.name] = record
             journal.write(json.dumps({"view": cam.name, **record}) + "\n")
             journal.flush()
@@ -301,7 +301,8 @@ def _render_one(scene: SyntheticScene, scan: ScanDir, cfg, seed: int, rescan, k:
                         "confused": res.n_confused, "masks": len(res.masks.masks)}}
     if is_test:
         res.association.write(gt / "association" / f"{cam.name}.json")
-        record["boxes"] = [{"label": i.label, "bbox": r.bbox, "object": i.id} for i, r in zip(insts, gt_masks.masks)]
+        record["boxes"] = [{"label": i.label, "bbox": r.bbox, "object": i.id}
+                           for i, r in zip(insts, gt_masks.masks, strict=False)]
     return record
 
 

@@ -219,9 +219,10 @@ def _desk(b: SceneBuilder, at: Placement, st: A.Style, dw: float, rng: np.random
     for name, p in (("telephone", 0.3), ("mug", 0.35), ("bottle", 0.25), ("headphones", 0.15)):
         if spots and rng.random() < p:
             x, y = spots.pop()
-            {"telephone": lambda: A.telephone(b, at, x, y, h), "mug": lambda: A.mug(b, at, x, y, h, rng),
-             "bottle": lambda: A.bottle(b, at, x, y, h, rng),
-             "headphones": lambda: A.headphones(b, at, x, y, h)}[name]()
+            {"telephone": lambda x=x, y=y: A.telephone(b, at, x, y, h),
+             "mug": lambda x=x, y=y: A.mug(b, at, x, y, h, rng),
+             "bottle": lambda x=x, y=y: A.bottle(b, at, x, y, h, rng),
+             "headphones": lambda x=x, y=y: A.headphones(b, at, x, y, h)}[name]()
     if rng.random() < kit["chair"]:
         A.chair(b, _local(at, dw / 2 + rng.uniform(-0.25, 0.25), -0.3 - rng.uniform(0.0, 0.25)), st)
     if rng.random() < 0.3:
@@ -413,8 +414,8 @@ def office_layout(path_length: float, rng: np.random.Generator) -> Layout:
         nx_, ny_ = max(1, int((x1 - x0) / spacing)), max(1, int((y1 - y0) / spacing))
         for i in range(nx_):
             for j in range(ny_):
-                A.ceiling_lamp(b, Placement((x0 + (i + 0.5) * (x1 - x0) / nx_, y0 + (j + 0.5) * (y1 - y0) / ny_, 0.0), 0),
-                               height, size=(0.6, 0.6))
+                at = Placement((x0 + (i + 0.5) * (x1 - x0) / nx_, y0 + (j + 0.5) * (y1 - y0) / ny_, 0.0), 0)
+                A.ceiling_lamp(b, at, height, size=(0.6, 0.6))
     for gx, gy in ((gab[0] + 0.15, yab), (gbc[0] + 0.15, ybc)):
         if rng.random() < 0.7:
             A.exit_sign(b, Placement((gx - 0.6, gy, 0.0), 1), height)
@@ -436,5 +437,6 @@ def office_layout(path_length: float, rng: np.random.Generator) -> Layout:
     wp += serpentine(xc + EDGE, xc + wc - EDGE, aisles_c)
     if rng.random() < 0.5:  # start in either open-plan room
         wp = wp[::-1]
-    rooms = [("L0", name, [r]) for name, r in zip(("open-plan A", "breakroom", "open-plan C"), plan.rects[:3])]
+    names = ("open-plan A", "breakroom", "open-plan C")
+    rooms = [("L0", name, [r]) for name, r in zip(names, plan.rects[:3], strict=False)]
     return Layout(b, plan, np.asarray(wp, np.float64), rooms=rooms, storeys=[StoreyInfo("L0", 0, 0.0, plan.height)])

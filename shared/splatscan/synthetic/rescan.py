@@ -282,7 +282,7 @@ def _try_shift(w: _World, oid: int, rng, cameras, lo_m: float, hi_m: float, skip
     return None
 
 
-def _room_index(rooms) -> "callable":
+def _room_index(rooms) -> callable:
     """``room_of(xyz)``: the name of the gt room whose free rectangles hold the point, else None."""
     def room_of(p):
         for _, name, rects in rooms:
@@ -419,7 +419,6 @@ def plan_rescan(base_scan, changes: dict[str, int], seed: int) -> RescanPlan:
 
     w = _World(layout.builder, plan)
     records: list[dict] = []
-    base_centres = {oid: w.centre(oid) for oid in w.objects}
     base_labels = {oid: o["label"] for oid, o in w.objects.items()}
     changed: set[int] = set()
 
@@ -528,7 +527,7 @@ def plan_rescan(base_scan, changes: dict[str, int], seed: int) -> RescanPlan:
         if d is None:
             continue
         mapping = w.copy(src, d)
-        for o_old, o_new in mapping.items():
+        for _o_old, o_new in mapping.items():
             changed.add(o_new)
             records.append({"class": "added", "base_id": None, "new_id": o_new, "label": w.objects[o_new]["label"],
                             "displacement_m": None})

@@ -34,9 +34,12 @@ class SizeSpec:
 
 SIZES = {
     "tiny": SizeSpec("tiny", {"corridor": 6, "office": 6, "offices": 24, "storeys": 24, "dense-office": 24}, 96, 0.05),
-    "small": SizeSpec("small", {"corridor": 20, "office": 20, "offices": 48, "storeys": 48, "dense-office": 48}, 192, 0.03),
-    "medium": SizeSpec("medium", {"corridor": 100, "office": 100, "offices": 200, "storeys": 160, "dense-office": 160}, 384, 0.022),
-    "full": SizeSpec("full", {"corridor": 279, "office": 817, "offices": 600, "storeys": 480, "dense-office": 480}, 768, 0.017),
+    "small": SizeSpec("small", {"corridor": 20, "office": 20, "offices": 48, "storeys": 48, "dense-office": 48},
+                      192, 0.03),
+    "medium": SizeSpec("medium", {"corridor": 100, "office": 100, "offices": 200, "storeys": 160, "dense-office": 160},
+                       384, 0.022),
+    "full": SizeSpec("full", {"corridor": 279, "office": 817, "offices": 600, "storeys": 480, "dense-office": 480},
+                     768, 0.017),
 }
 
 
@@ -71,7 +74,8 @@ class SyntheticScene:
 
 
 def build_scene(preset: str = "corridor", size: str = "small", seed: int = 0,
-                traj: TrajectoryConfig = TrajectoryConfig()) -> SyntheticScene:
+                traj: TrajectoryConfig | None = None) -> SyntheticScene:
+    traj = traj or TrajectoryConfig()
     if preset not in PRESETS:
         raise InputError(f"preset '{preset}' is not one of {list(PRESETS)}")
     if size not in SIZES:

@@ -136,7 +136,7 @@ def _storey_plans(scene):
 
     plan = scene.plan
     plans = plan.storeys if isinstance(plan, Building) else [plan]
-    return {s.id: p for s, p in zip(scene.storeys, plans)}
+    return {s.id: p for s, p in zip(scene.storeys, plans, strict=False)}
 
 
 def truth_site(scene, cell: float = GT_CELL_M):
@@ -153,7 +153,8 @@ def truth_site(scene, cell: float = GT_CELL_M):
     for o in scene.objects:
         g = placed[o.id]
         box = OrientedBox(tuple(g["obox"]["center"]), tuple(g["obox"]["size"]), float(g["obox"]["yaw_deg"]))
-        subjects.append(Subject(o.id, o.label, g["storey"], names.get(g["room"]) if g["room"] is not None else None, box))
+        room = names.get(g["room"]) if g["room"] is not None else None
+        subjects.append(Subject(o.id, o.label, g["storey"], room, box))
     grids = {}
     for st in scene.storeys:
         p = _storey_plans(scene)[st.id]
@@ -324,8 +325,8 @@ def plant(preset: str, size: str, seed: int, counts: dict[str, int]):
                     at = seg.placement(float(t))
                     spots.append((float(np.hypot(at.origin[0] - far_xy[0], at.origin[1] - far_xy[1])), float(t), at))
             spots.sort(key=lambda x: (x[0], x[1]))
-            best = next((at for _, _, at in spots if not _overlaps(b, *at.box((-0.05, 0, 0.3), (0.21, 0.2, 0.95)), set())),
-                        None)
+            best = next((at for _, _, at in spots
+                         if not _overlaps(b, *at.box((-0.05, 0, 0.3), (0.21, 0.2, 0.95)), set())), None)
             if best is not None:
                 A.fire_extinguisher(b, best)
                 planted[0]["added_extinguisher"] = b.objects[-1].id  # the only one left: at the far end
@@ -383,7 +384,8 @@ def plant(preset: str, size: str, seed: int, counts: dict[str, int]):
             near_cam = np.all((cams > lo - 0.3) & (cams < hi + 0.3), axis=1).any()
             grid = site.grids[s.storey]
             ij = grid.index(np.array([[lo[0], lo[1]], [hi[0], hi[1]]]))
-            if near_cam or not grid.inside(ij).all() or not grid.walkable[ij[0, 0]:ij[1, 0] + 1, ij[0, 1]:ij[1, 1] + 1].all():
+            footprint = grid.walkable[ij[0, 0]:ij[1, 0] + 1, ij[0, 1]:ij[1, 1] + 1]
+            if near_cam or not grid.inside(ij).all() or not footprint.all():
                 continue
             at = Placement((float(centre[0]), float(centre[1]), float(st.elevation)), 0)
             if use_can:

@@ -16,7 +16,7 @@ meters. Without a comparison there are no such rows."""
 from __future__ import annotations
 
 import csv
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
 
 from splatscan.register.ids import stable_global_id
@@ -73,7 +73,8 @@ def change_attributes(c) -> list[tuple[str, object, str, str, str]]:
     if c is not None and c.displacement_m is not None:
         desc = "displacement since the baseline capture, building frame"
         rows.append(("DisplacementSinceBaseline", c.distance_m, "meters", "length of the " + desc, NA))
-        rows += [(f"DisplacementSinceBaseline{k}", v, "meters", desc, NA) for k, v in zip("XYZ", c.displacement_m)]
+        rows += [(f"DisplacementSinceBaseline{k}", v, "meters", desc, NA)
+                 for k, v in zip("XYZ", c.displacement_m, strict=False)]
     return rows
 
 
@@ -136,7 +137,7 @@ def cobie_sheets(register: Register, created_on: str, changes: dict | None = Non
                   ("CentreZ", a.center[2], "meters", "centre, building frame")]
         if a.room_position is not None:
             desc = "centre from the room's lowest x, lowest y corner and the storey floor"
-            values += [(f"RoomPosition{k}", v, "meters", desc) for k, v in zip("XYZ", a.room_position)]
+            values += [(f"RoomPosition{k}", v, "meters", desc) for k, v in zip("XYZ", a.room_position, strict=False)]
         values += [("BoxLength", length, "meters", "oriented box"), ("BoxWidth", width, "meters", "oriented box"),
                    ("BoxHeight", height, "meters", "oriented box"),
                    ("BoxYaw", a.obox.yaw_deg, "degrees", "length axis from building x")]
@@ -156,7 +157,7 @@ def cobie_sheets(register: Register, created_on: str, changes: dict | None = Non
 
 def _created_on(result_dir: str | Path) -> str:
     mtime = register_path(result_dir).stat().st_mtime
-    return datetime.fromtimestamp(int(mtime), timezone.utc).strftime("%Y-%m-%dT%H:%M:%S")
+    return datetime.fromtimestamp(int(mtime), UTC).strftime("%Y-%m-%dT%H:%M:%S")
 
 
 def write_cobie_xlsx(sheets: dict[str, list[dict]], path: str | Path) -> Path:

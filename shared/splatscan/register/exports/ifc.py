@@ -73,7 +73,7 @@ def change_properties(f, c) -> dict:
         props["BaselineAssetId"] = int(c.baseline_asset_id)
     if c.displacement_m is not None:
         props["Displacement"] = f.createIfcLengthMeasure(float(c.distance_m))
-        for k, v in zip("XYZ", c.displacement_m):
+        for k, v in zip("XYZ", c.displacement_m, strict=False):
             props[f"Displacement{k}"] = f.createIfcLengthMeasure(float(v))
     return props
 
@@ -186,7 +186,7 @@ def build_ifc(register: Register, *, source: Path | None = None, changes: dict |
                                                           name=label, classification=classification)
 
     if changes is not None:  # last, so the entities above keep the ids of the plain export
-        for a, el in zip(register.assets, elements):
+        for a, el in zip(register.assets, elements, strict=False):
             props = change_properties(f, changes.get(a.id))
             if props:
                 pset = ifcopenshell.api.pset.add_pset(f, product=el, name=CHANGE_PSET)

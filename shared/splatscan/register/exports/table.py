@@ -3,7 +3,8 @@
 Columns: ``inventory.CSV_COLUMNS`` as ``inventory.asset_row`` fills them from codebook.json
 (the scan's world frame), then ``REGISTER_COLUMNS``: storey, room ("unassigned" for none),
 the centre in the building frame (x_b, y_b, z_b), the oriented box (length, width, height,
-yaw) and the IFC GlobalId. Lengths are in metres to the millimetre, the yaw in degrees to 0.01. One row per register asset, in register order.
+yaw) and the IFC GlobalId. Lengths are in metres to the millimetre, the yaw in degrees to 0.01.
+One row per register asset, in register order.
 
 A re-scan's export (a comparison applies: ``changes`` from ``compare.ids.carry_forward_changes``)
 appends ``CHANGE_COLUMNS`` at the end: the change class, the baseline's asset id (empty for
