@@ -58,7 +58,8 @@ def run_one(work: Path, preset: str, size: str, seed: int, violations: str) -> d
     views = json.loads((scan / "synth_summary.json").read_text())["views"]
     per_rule = {k: {f: v[f] for f in ("n_true", "n_failing", "found", "missed", "false_failures", "cannot_decide",
                                       "planted", "precision", "recall")} | {
-                    "missed_objects": v.get("missed_objects", []), "false_failure_assets": v.get("false_failure_assets", [])}
+                    "missed_objects": v.get("missed_objects", []),
+                    "false_failure_assets": v.get("false_failure_assets", [])}
                 for k, v in c["per_rule"].items()}
     return {"scan": scan.name, "preset": preset, "size": size, "seed": seed, "views": views,
             "obstruction": obstruction_evidence(out),
@@ -112,10 +113,12 @@ def pooled(runs: list[dict]) -> dict:
                        "recall": round(a / (a + b), 4) if a + b else None,
                        "cannot_decide_on_violations": sum(x["cannot_decide"]["on_violations"] for x in rs),
                        "cannot_decide_on_compliant": sum(x["cannot_decide"]["on_compliant"] for x in rs),
-                       "planted": {"n": sum(x["planted"]["n"] for x in rs), "found": sum(x["planted"]["found"] for x in rs)}}
+                       "planted": {"n": sum(x["planted"]["n"] for x in rs),
+                                   "found": sum(x["planted"]["found"] for x in rs)}}
     units = sum(r["obstruction"].get("units", 0) for r in runs)
     no_front = sum(r["obstruction"].get("no_front", 0) for r in runs)
-    obstruction = {"units": units, "no_front": no_front, "no_front_share": round(no_front / units, 4) if units else None,
+    obstruction = {"units": units, "no_front": no_front,
+                   "no_front_share": round(no_front / units, 4) if units else None,
                    "flush_neighbours_blamed": sum(r["obstruction"].get("flush_neighbours_blamed", 0) for r in runs)}
     return {"obstruction": obstruction,
             "found": f, "missed": m, "false_failures": fp, "precision": round(f / (f + fp), 4) if f + fp else None,
@@ -157,8 +160,8 @@ def main() -> None:
                                        "met": v[k] is None or v[k] >= target}
     share = p["obstruction"]["no_front_share"]
     criteria["obstruction.no_front_share"] = {"target": "<= 0.1", "value": share, "met": share is None or share <= 0.1}
-    criteria["obstruction.flush_neighbours_blamed"] = {"target": "== 0", "value": p["obstruction"]["flush_neighbours_blamed"],
-                                                       "met": p["obstruction"]["flush_neighbours_blamed"] == 0}
+    blamed = p["obstruction"]["flush_neighbours_blamed"]
+    criteria["obstruction.flush_neighbours_blamed"] = {"target": "== 0", "value": blamed, "met": blamed == 0}
     doc = {"bench": "checks", "preset": args.preset, "size": args.size, "seeds": args.seeds, "noise": "paper",
            "codebook": "default", "violations": args.violations, "note": args.note,
            "criteria": criteria, "pooled": p, "runs": runs}

@@ -52,7 +52,7 @@ def run_one(preset: str, size: str, seed: int, hidden: bool) -> dict:
     t2 = time.perf_counter()
     true = [float(s.elevation) for s in scene.storeys]
     found = [float(s.elevation) for s in storeys]
-    errors = [abs(a - b) for a, b in zip(found, true)] if len(found) == len(true) else None
+    errors = [abs(a - b) for a, b in zip(found, true, strict=False)] if len(found) == len(true) else None
     z = [0.5 * (scene.caster.prims[o.prims][:, 3].min() + scene.caster.prims[o.prims][:, 6].max())
          for o in scene.objects if o.prims]
     without = sum(1 for v in z if storey_at(float(v), storeys) is None)
@@ -78,9 +78,10 @@ def main() -> None:
                 for hidden in ((False, True) if preset == "dense-office" else (False,)):
                     r = run_one(preset, size, seed, hidden)
                     runs.append(r)
-                    print(f"{preset:<13} {size:<6} s{seed} {'hidden floor' if hidden else '':<12} true {r['true_floors']} "
-                          f"found {r['found_floors']} err {r['max_error_m']} without storey {r['objects_without_storey']}"
-                          f" [{sum(r['timings_s'].values()):.1f} s]", flush=True)
+                    print(f"{preset:<13} {size:<6} s{seed} {'hidden floor' if hidden else '':<12} "
+                          f"true {r['true_floors']} found {r['found_floors']} err {r['max_error_m']} "
+                          f"without storey {r['objects_without_storey']} [{sum(r['timings_s'].values()):.1f} s]",
+                          flush=True)
     ok_floor = all(r["max_error_m"] is not None and r["max_error_m"] <= MAX_ERROR_M for r in runs)
     ok_storey = all(r["objects_without_storey"] == 0 for r in runs if len(r["true_floors"]) == 1)
     criteria = [{"metric": "every storey's floor within 5 cm of the true floor", "met": ok_floor,

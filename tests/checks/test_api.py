@@ -10,11 +10,12 @@ import numpy as np
 import pytest
 from fixtures import *  # noqa: F401,F403  (api, auth, settings, ...)
 from PIL import Image
+from sqlalchemy import func, select
+
 from splatscan.infra import jobs as job_ops
 from splatscan.infra import layout
 from splatscan.infra.db import CheckRun, Job, Scan
 from splatscan.infra.worker import WorkerContext, process_stage
-from sqlalchemy import func, select
 
 DOC = {"format": "splatscan-checks/1", "scan": "fabricated", "result": "x", "ruleset": {"files": [], "rules": ["r1"]},
        "params": {}, "summary": {"rules": 2, "failed_rules": ["r1"], "undecided_rules": [],
@@ -51,6 +52,7 @@ def fake_checks(monkeypatch):
 def inventory_scan(api, auth, tmp_path):
     import fabricate
     from fixtures import import_fabricated
+
     from splatscan import inventory
     from splatscan.infra import records
     from splatscan.infra.storage import put_tree

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from splatscan.checks.engine import (
     FAIL,
     PASS,
@@ -147,6 +148,7 @@ def test_exit_sign_above_or_beside_each_door():
 
 def test_an_exempt_door_is_not_checked(tmp_path):
     import yaml
+
     from splatscan.checks.rules import builtin_path
 
     doc = yaml.safe_load(builtin_path("osha-exit-signs").read_text())

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from splatscan.checks.engine import FAIL, PASS, UNDECIDED, Site, Subject
 from splatscan.checks.front import CAMERAS, ROOM_OUTLINE, WALL_PLANE, WallSamples, front_of
 from splatscan.register.model import OrientedBox, Storey

@@ -7,6 +7,7 @@ import itertools
 
 import numpy as np
 import pytest
+
 from splatscan.checks.walkable import _MOVES, geodesic
 
 

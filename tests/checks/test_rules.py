@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import pytest
 import yaml
+
 from splatscan.checks.rules import DEFAULT_RULESETS, builtin_path, load_rules
 from splatscan.errors import FormatError
 
@@ -59,7 +60,8 @@ def test_a_builtin_name_or_a_path_selects_one_rule_set():
      "rules[0] (extinguisher-travel-distance).params.max_travel.extra", "unknown key 'extra'"),
     (lambda d: d["rules"][0].pop("severity"), "rules[0] (extinguisher-travel-distance).severity", "missing 'severity'"),
     (lambda d: d["rules"][0].update(severity="fatal"), "rules[0] (extinguisher-travel-distance).severity", "fatal"),
-    (lambda d: d["rules"][0].update(check="teleport"), "rules[0] (extinguisher-travel-distance).check", "unknown check"),
+    (lambda d: d["rules"][0].update(check="teleport"), "rules[0] (extinguisher-travel-distance).check",
+     "unknown check"),
     (lambda d: d["rules"][2]["params"]["clear_depth"].update(unit="m2"),
      "rules[2] (extinguisher-obstruction).params.clear_depth.unit", "wrong for a length"),
     (lambda d: d.update(version=2), "version", "unknown key 'version'"),

@@ -7,8 +7,9 @@ from __future__ import annotations
 import json
 
 import pytest
-from splatscan.errors import InputError
 from typer.testing import CliRunner
+
+from splatscan.errors import InputError
 
 VIOLATIONS = "mounting=1,travel=1,sign=1,obstruction=1"
 

@@ -80,7 +80,7 @@ def test_carry_forward_changes_follow_the_renamed_assets(rescan):
     for tags in (False, True):
         new, changes = carry_forward_changes(reg, out, cmp_dir, tags=tags)
         assert set(changes) == {a.id for a in new.assets}
-        for old, a in zip(reg.assets, new.assets):
+        for old, a in zip(reg.assets, new.assets, strict=False):
             c = changes[a.id]
             if old.id not in RECORDS:
                 assert c == NOT_COMPARED and a.id == (SPARE if tags else old.id)
@@ -185,7 +185,7 @@ def test_geojson_carries_the_changes(rescan, tmp_path):
 
 def _sheet_rows(ws) -> list[dict]:
     rows = list(ws.iter_rows(values_only=True))
-    return [dict(zip(rows[0], r)) for r in rows[1:]]
+    return [dict(zip(rows[0], r, strict=False)) for r in rows[1:]]
 
 
 def _component_changes(components: list[dict], attributes: list[dict]) -> dict[str, dict]:

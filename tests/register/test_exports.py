@@ -14,8 +14,17 @@ from splatscan.errors import FormatError, InputError
 from splatscan.register.exports import EXPORT_FORMATS, MEDIA_TYPES, export
 from splatscan.register.ids import is_global_id, stable_global_id
 from splatscan.register.ifc_classes import ifc_class_of
-from splatscan.register.model import (UNASSIGNED, BestView, Frame, OrientedBox, Register, RegisteredAsset, Room,
-                                      Storey, read_register)
+from splatscan.register.model import (
+    UNASSIGNED,
+    BestView,
+    Frame,
+    OrientedBox,
+    Register,
+    RegisteredAsset,
+    Room,
+    Storey,
+    read_register,
+)
 from splatscan.scene import GaussianScene, ScanDir, read_ply
 
 SCAN = "fabricated-register"
@@ -196,7 +205,7 @@ def test_ifc_ids_are_stable(result, ifc_file, tmp_path):
 
 def _sheet_rows(ws) -> list[dict]:
     rows = list(ws.iter_rows(values_only=True))
-    return [dict(zip(rows[0], r)) for r in rows[1:]]
+    return [dict(zip(rows[0], r, strict=False)) for r in rows[1:]]
 
 
 def test_cobie_xlsx(result, ifc_file, tmp_path):
@@ -278,10 +287,10 @@ def test_geojson(result, tmp_path):
         want_assets = [a for a in reg.assets if (a.storey or "unassigned") == storey]
         assert [x["properties"]["id"] for x in rooms] == [r.id for r in want_rooms]
         assert [x["properties"]["id"] for x in assets] == [a.id for a in want_assets]
-        for x, r in zip(rooms, want_rooms):
+        for x, r in zip(rooms, want_rooms, strict=False):
             assert shape(x["geometry"]).area == pytest.approx(r.area_m2)
             assert x["properties"]["height"] == r.height and x["properties"]["name"] == r.name
-        for x, a in zip(assets, want_assets):
+        for x, a in zip(assets, want_assets, strict=False):
             props = x["properties"]
             assert props["label"] == a.label and props["room"] == a.room
             assert props["z"] == pytest.approx(a.obox.center[2]) and props["height"] == pytest.approx(a.obox.size[2])
@@ -302,7 +311,7 @@ def test_csv(result, tmp_path):
             "obox_yaw_deg", "global_id"} <= set(cols)
     reg = make_register()
     assert [int(r["asset_id"]) for r in rows] == [a.id for a in reg.assets]
-    for r, a in zip(rows, reg.assets):
+    for r, a in zip(rows, reg.assets, strict=False):
         assert r["room"] == (a.room or UNASSIGNED) and r["storey"] == (a.storey or UNASSIGNED)
         assert float(r["x_b"]) == pytest.approx(a.center[0], abs=5e-4)
         assert float(r["obox_yaw_deg"]) == pytest.approx(a.obox.yaw_deg, abs=5e-3)

@@ -18,8 +18,8 @@ from splatscan.synthetic.scenes import build_scene
 
 def splat_of(scene, seed: int):
     spec = scene.size
-    return sample_gaussians(scene, GaussianConfig(spacing=spec.gaussian_spacing, floater_fraction=spec.floater_fraction),
-                            np.random.default_rng([seed, 5]))
+    config = GaussianConfig(spacing=spec.gaussian_spacing, floater_fraction=spec.floater_fraction)
+    return sample_gaussians(scene, config, np.random.default_rng([seed, 5]))
 
 
 
@@ -43,7 +43,7 @@ def test_the_floor_of_every_storey_of_every_preset(preset):
     gaussians, _ = splat_of(scene, 1)
     frame, storeys = register_storeys(gaussians, scene.cameras)
     assert [s.id for s in storeys] == [s.id for s in scene.storeys]
-    for got, true in zip(storeys, scene.storeys):
+    for got, true in zip(storeys, scene.storeys, strict=False):
         assert abs(got.elevation - true.elevation) < 0.05, (preset, got, true)
         assert got.floor["chosen"]["kind"] == FLOOR and got.floor["chosen"]["cameras_above"] > 0
     assert abs(frame.matrix[2, 3]) < 0.05  # the world's floor z = 0 is the building's z = 0

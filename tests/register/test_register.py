@@ -109,7 +109,8 @@ def test_another_frame_and_scale_gives_the_same_building(office, tmp_path):
     assert np.median(np.abs(d1 - d0)) < 0.02
     area = {r.id: r.area_m2 for r in before.rooms}
     area1 = {r.id: r.area_m2 for r in after.rooms}
-    same = [abs(area.get(x.room, 0) - area1.get(y.room, 0)) < 2.0 for x, y in zip(before.assets, after.assets)]
+    same = [abs(area.get(x.room, 0) - area1.get(y.room, 0)) < 2.0
+            for x, y in zip(before.assets, after.assets, strict=False)]
     assert np.mean(same) >= 0.9
 
 

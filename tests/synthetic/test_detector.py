@@ -74,7 +74,7 @@ def test_scores_fall_with_distance_and_area(office_scan):
     det = SimulatedDetector(root, "paper", 0)
     area, score, depth = [], [], []
     for v in scan.view_names:
-        m = det.detect(v, None, scan.classes)
+        det.detect(v, None, scan.classes)
         d = scan.gt.depth(v)
         for a in det.last_association.masks:
             mk = a.decode()

@@ -1,8 +1,8 @@
 """Room ground truth (gt/rooms.json, objects' storey/room/obox) and the multi-room presets."""
 
 import hashlib
-import re
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -35,7 +35,9 @@ def _q(a) -> bytes:
     numeric libraries' builds (this file's digests changed once with a fresh environment while
     the scenes did not), a change to what the generator decides cannot hide below 1e-6."""
     a = np.asarray(a)
-    return (np.round(a.astype(np.float64), 6) + 0.0).tobytes() if a.dtype.kind == "f" else np.ascontiguousarray(a).tobytes()
+    if a.dtype.kind == "f":
+        return (np.round(a.astype(np.float64), 6) + 0.0).tobytes()
+    return np.ascontiguousarray(a).tobytes()
 
 
 def scene_digest(scene) -> str:
@@ -246,7 +248,7 @@ def test_trajectory_follows_the_storey():
     wp2 = np.array([[0.0, 0.0], [5.0, 0.0], [5.0, 4.0]])
     a = make_trajectory(wp2, 30, np.random.default_rng(4))
     b = make_trajectory(np.c_[wp2, np.zeros(3)], 30, np.random.default_rng(4))
-    for fa, fb in zip(a, b):
+    for fa, fb in zip(a, b, strict=False):
         np.testing.assert_allclose(fa.position, fb.position, atol=1e-12)
     c = make_trajectory(np.array([[0.0, 0.0, 0.0], [5.0, 0.0, 3.0]]), 20, np.random.default_rng(4))
     z = np.array([f.position[2] for f in c])

@@ -55,7 +55,7 @@ def test_loads_back_without_loss(corridor_scan):
     insts = instances_of(scene, obj_map, min_instance_pixels(cam.width, cam.height))
     gt = scan.gt.instances(view)
     assert [m.id for m in gt.masks] == [i.id for i in insts]
-    for m, i in zip(gt.masks, insts):
+    for m, i in zip(gt.masks, insts, strict=False):
         np.testing.assert_array_equal(m.decode(), i.mask)
     np.testing.assert_array_equal(scan.gt.depth(view), depth)
     np.testing.assert_array_equal(np.asarray(Image.open(scan.image_path(view))), img)  # PNG is lossless
