@@ -1,4 +1,4 @@
-"""The inspection checks against planted violations (issue #17's targets): precision and
+"""The inspection checks against planted violations (the targets below): precision and
 recall of the failures over every true violation, the planted ones' recall, "cannot decide"
 counted apart.
 

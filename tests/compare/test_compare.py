@@ -1,4 +1,4 @@
-"""Re-scans (issue #16): synthetic re-scans with ground truth, the 7-DoF registration, asset
+"""Re-scans: synthetic re-scans with ground truth, the 7-DoF registration, asset
 matching and change classes, the evaluation, and the bad inputs (docs/rescans.md). Tiny scans."""
 
 import json

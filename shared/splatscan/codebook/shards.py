@@ -1,4 +1,4 @@
-"""Sharding the codebook (issue #22, docs/shards.md): the views cut into K spatially coherent
+"""Sharding the codebook (docs/shards.md): the views cut into K spatially coherent
 shards, each running the depth pass and 2A on its own views and on the Gaussians inside its
 views' frustums only; the merge (``shard_merge``) runs 2B-3B once on every shard's masks.
 
