@@ -4,7 +4,7 @@ import { View3D } from "/web/view3d.js";
 
 const KEY = "splatscan.key";
 const $main = () => document.getElementById("main");
-const esc = (s) => String(s ?? "").replace(/[&<>"']/g, (c) => ({ "&": "&amp;", "<": "&lt;", ">": "&gt;", '"': "&quot;", "'": "&#39;" })[c]);
+const esc = (s) => String(s ?? "").replace(/[&<>"']/g, (c) => ({ "&": "&amp;", "<": "&lt;", ">": "&gt;", '"': "&quot;", "'": "&#x27;" })[c]);
 const PALETTE = ["#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#17becf", "#bcbd22", "#7f7f7f"];
 const SHAPES = ["circle", "square", "triangle", "diamond", "cross", "star", "pentagon", "hexagon", "triangle-down", "bar"];
 const EXPORTS = [["json", "JSON"], ["csv", "CSV"], ["coco", "COCO"], ["ifc", "IFC4"], ["cobie", "COBie (.xlsx)"],
