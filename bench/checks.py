@@ -20,11 +20,12 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "shared"))
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # _registered
+
+from _registered import ensure_registered  # noqa: E402
 
 from splatscan.checks.run import CheckParams, run_checks  # noqa: E402
-from splatscan.codebook.build import CodebookParams, run_codebook  # noqa: E402
 from splatscan.evaluate.run import run_evaluation  # noqa: E402
-from splatscan.register.run import run_register  # noqa: E402
 from splatscan.synthetic.generate import generate_scan  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results" / "checks.json"
@@ -41,14 +42,7 @@ def run_one(work: Path, preset: str, size: str, seed: int, violations: str) -> d
         t0 = time.perf_counter()
         generate_scan(scan, preset, size, seed, "paper", contact_sheet=False, overwrite=True, violations=violations)
         t["synth_s"] = time.perf_counter() - t0
-    if not (out / "codebook.json").is_file():
-        t0 = time.perf_counter()
-        run_codebook(scan, out, CodebookParams.from_preset("default"))
-        t["codebook_s"] = time.perf_counter() - t0
-    if not (out / "register" / "register.json").is_file():
-        t0 = time.perf_counter()
-        run_register(scan, out)
-        t["register_s"] = time.perf_counter() - t0
+    ensure_registered(scan, out, t)
     t0 = time.perf_counter()
     summary = run_checks(scan, out, CheckParams())
     t["checks_s"] = time.perf_counter() - t0

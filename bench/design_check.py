@@ -21,12 +21,13 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "shared"))
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # _registered
 
-from splatscan.codebook.build import CodebookParams, run_codebook  # noqa: E402
+from _registered import ensure_registered  # noqa: E402
+
 from splatscan.design.run import run_design_check  # noqa: E402
 from splatscan.design.truth import parse_design_spec, write_design_truth  # noqa: E402
 from splatscan.evaluate.run import run_evaluation  # noqa: E402
-from splatscan.register.run import run_register  # noqa: E402
 from splatscan.synthetic.generate import generate_scan  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results" / "design_check.json"
@@ -45,14 +46,7 @@ def run_one(work: Path, preset: str, size: str, seed: int, spec: dict) -> dict:
         t["synth_s"] = time.perf_counter() - t0
     if not (scan / "gt" / "design_deviations.json").is_file():
         write_design_truth(scan, spec, seed)
-    if not (out / "codebook.json").is_file():
-        t0 = time.perf_counter()
-        run_codebook(scan, out, CodebookParams.from_preset("default"))
-        t["codebook_s"] = time.perf_counter() - t0
-    if not (out / "register" / "register.json").is_file():
-        t0 = time.perf_counter()
-        run_register(scan, out)
-        t["register_s"] = time.perf_counter() - t0
+    ensure_registered(scan, out, t)
     t0 = time.perf_counter()
     run_design_check(scan, out, scan / "gt" / "design.ifc")
     t["design_check_s"] = time.perf_counter() - t0
