@@ -76,17 +76,22 @@ def large_scan(client, app, auth, n: int = 1000, seed: int = 0) -> tuple[str, st
         placed.append(rm.RegisteredAsset(i, label, conf, "L0", room, (x, y, z), (x, y, z) if room else None,
                                          rm.OrientedBox((x, y, z), (2 * h, 2 * h, 2 * h), 0.0), uuid.uuid4().hex[:22],
                                          None))
+    return sid, publish_registered(app, sid, "office", rooms, recs, placed)
+
+
+def publish_registered(app, sid: str, building: str, rooms, recs, placed) -> str:
+    """A succeeded codebook job holding ``recs`` and a one-storey register of ``rooms`` and
+    ``placed`` assets (identity building frame, metres); its id."""
     frame = rm.Frame(((1.0, 0, 0, 0), (0, 1.0, 0, 0), (0, 0, 1.0, 0), (0, 0, 0, 1.0)), 1.0, "synthetic-metres",
                      (0.0, 0.0, 1.0), 100, 0.004)
-    register = rm.Register("office", frame, (rm.Storey("L0", 0, 0.0, 2.8),), tuple(rooms), tuple(placed))
+    register = rm.Register(building, frame, (rm.Storey("L0", 0, 0.0, 2.8),), tuple(rooms), tuple(placed))
     with app.state.sessions.begin() as s:
         job = Job(scan_id=sid, stages=["codebook"], params={}, status="succeeded")
         s.add(job)
         s.flush()
         records.replace_inventory(s, sid, job.id, recs, {})
         records.replace_register(s, sid, job.id, register, {}, register_job_id=job.id, token=uuid.uuid4().hex)
-        cb = job.id
-    return sid, cb
+        return job.id
 
 
 # a checks document (docs/checks.md) naming asset 3 in two rules (a failure with a measured value,
@@ -254,13 +259,5 @@ def u_room_scan(client, app, auth) -> str:
         placed.append(rm.RegisteredAsset(i, label, 1.2, "L0", room, (x, y, 1.0), (x, y, 1.0),
                                          rm.OrientedBox((x, y, 1.0), (0.6, 0.6, 0.6), 0.0), uuid.uuid4().hex[:22],
                                          None))
-    frame = rm.Frame(((1.0, 0, 0, 0), (0, 1.0, 0, 0), (0, 0, 1.0, 0), (0, 0, 0, 1.0)), 1.0, "synthetic-metres",
-                     (0.0, 0.0, 1.0), 100, 0.004)
-    register = rm.Register("wing", frame, (rm.Storey("L0", 0, 0.0, 2.8),), rooms, tuple(placed))
-    with app.state.sessions.begin() as s:
-        job = Job(scan_id=sid, stages=["codebook"], params={}, status="succeeded")
-        s.add(job)
-        s.flush()
-        records.replace_inventory(s, sid, job.id, recs, {})
-        records.replace_register(s, sid, job.id, register, {}, register_job_id=job.id, token=uuid.uuid4().hex)
+    publish_registered(app, sid, "wing", rooms, recs, placed)
     return sid
