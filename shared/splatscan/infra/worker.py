@@ -38,6 +38,7 @@ from splatscan.errors import InputError
 from splatscan.infra import events, job_params, layout, records, scanstore
 from splatscan.infra.db import Job, Scan, StageRun, utcnow
 from splatscan.infra.jobs import ACTIVE, lock_job
+from splatscan.infra.scrub import scrub_paths
 from splatscan.infra.storage import Storage, TransientStorageError, get_tree, put_tree
 from splatscan.infra.watchdog import Heartbeat, as_utc, fail_run, resume_hint
 
@@ -304,10 +305,8 @@ def _make_portable(out_root: Path) -> None:
     and installed files (a built-in rule set): rewritten in place before the upload as names
     relative to the scan or the result (``splatscan/infra/scrub.py``), so that no server path
     reaches the result archive or a response built from them."""
-    from splatscan.infra.scrub import scrub_paths
-
-    for name in PORTABLE_DOCUMENTS:
-        for path in sorted(out_root.rglob(name)) if out_root.is_dir() else []:
+    for path in sorted(out_root.rglob("*.json")) if out_root.is_dir() else []:
+        if path.name in PORTABLE_DOCUMENTS:
             doc = json.loads(path.read_text())
             portable = scrub_paths(doc)
             if portable != doc:
@@ -321,8 +320,7 @@ def _stage_outputs(ctx: WorkerContext, begun: Begun, job_id: str, stage: str, sc
     """Upload what the stage made (invisible until the switch) and return the step that makes
     it visible, run inside the transaction that ends the stage."""
     scan_id = begun.scan_id
-    if stages.spec(stage).publish in ("inventory", "register", "checks", "evaluation", "comparison"):
-        _make_portable(out_root)
+    _make_portable(out_root)
     now = _snapshot(scan_root)
     changed = {k for k, v in now.items() if before.get(k) != v}
     removed = set(before) - set(now)
@@ -357,8 +355,6 @@ def _stage_outputs(ctx: WorkerContext, begun: Begun, job_id: str, stage: str, sc
         put_tree(ctx.storage, layout.result_prefix(scan_id, job_id), out_root)
 
         def record(s: Session) -> None:
-            from splatscan.infra.scrub import scrub_paths
-
             records.record_evaluation(s, scan_id, job_id, scrub_paths(summary))
     elif declared.publish == "scan_flags":
         def record(s: Session) -> None:
