@@ -9,13 +9,11 @@ from __future__ import annotations
 
 import json
 import shutil
-import threading
-import time
 import uuid
 from pathlib import Path
 
 import pytest
-from fixtures import PG_URL, RecordingEnqueuer, free_port, new_key
+from fixtures import PG_URL, RecordingEnqueuer, new_key, served
 from machine import core_share, scaled_budget_ms
 from scenes import checks_and_change, large_scan, small_scan
 
@@ -32,8 +30,6 @@ SHOTS = Path(__file__).parent / "screenshots"
 @pytest.fixture(scope="module")
 def server(pg_schema, sessions, tmp_path_factory):
     """(base URL, app, settings): the API with the web app, served by uvicorn in a thread."""
-    import uvicorn
-
     from services.api.app import create_app
 
     tmp = tmp_path_factory.mktemp("web")
@@ -44,17 +40,8 @@ def server(pg_schema, sessions, tmp_path_factory):
                         # does (the limit itself: tests/reliability/test_security.py)
                         rate_limit_per_s=200.0, rate_limit_burst=600)
     app = create_app(settings, enqueuer=RecordingEnqueuer(), sessions=sessions)
-    port = free_port()
-    srv = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning", lifespan="on"))
-    thread = threading.Thread(target=srv.run, daemon=True)
-    thread.start()
-    deadline = time.monotonic() + 20
-    while not srv.started and time.monotonic() < deadline:
-        time.sleep(0.05)
-    assert srv.started, "uvicorn did not start"
-    yield f"http://127.0.0.1:{port}", app, settings, tmp
-    srv.should_exit = True
-    thread.join(10)
+    with served(app) as base:
+        yield base, app, settings, tmp
 
 
 @pytest.fixture(scope="module")
