@@ -33,6 +33,7 @@ from pathlib import Path
 from urllib.parse import urlencode
 
 import numpy as np
+from _results import write_json  # noqa: E402
 
 ROOT = Path(__file__).parents[1]
 PG_URL = "postgresql+psycopg://postgres@127.0.0.1:5432/test"
@@ -253,7 +254,7 @@ def main() -> None:
               "targets": {"p99_ms": 100, "rps": 300}}
     out = args.out
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(result, indent=1))
+    write_json(out, result, indent=1)
     print(f"{'workers':>7} {'query':<20}{'req/s':>8}{'p50 ms':>8}{'p90 ms':>8}{'p99 ms':>8}{'max ms':>8}"
           f"{'per-conn req':>14}{'errors':>7}")
     for run in runs:

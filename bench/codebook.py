@@ -25,6 +25,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "shared"))
 
+from _results import write_json  # noqa: E402
 from _scan_args import add_scan_arguments, scan_from_arguments  # noqa: E402
 
 from splatscan.codebook.build import CodebookParams, build_objects, collect_masks, run_codebook  # noqa: E402
@@ -165,7 +166,7 @@ def main() -> None:
         doc = {"runs": {}}
     doc["runs"][scan.name] = report
     doc["latest"] = scan.name
-    RESULTS.write_text(json.dumps(doc, indent=1, default=str))
+    write_json(RESULTS, doc, indent=1)
     print(f"scan {report['scan']}: {report['gaussians']} Gaussians, {report['views']} views, depth: {depth_source}")
     if "speed" in report:
         print(f"{'method':<10}{'views/s 2A-2F':>16}{'views/s +load':>16}{'views/cpu-s +load':>19}"

@@ -15,7 +15,6 @@ the rendering alone.
 from __future__ import annotations
 
 import argparse
-import json
 import resource
 import sys
 import time
@@ -24,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "shared"))
+from _results import write_json  # noqa: E402
 
 from splatscan.render import rasterize_batch  # noqa: E402
 from splatscan.render.depth_tiles import mask_tiles  # noqa: E402
@@ -92,7 +92,7 @@ def main() -> None:
            "bit_identical_on_tiles": same,
            "peak_rss_gib": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2 ** 20, 3)}
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(doc, indent=1))
+    write_json(args.out, doc, indent=1)
     print(f"{'pass':<16} {'wall s':>8} {'cpu s':>8} {'vs full_composite':>18}")
     for name, t in timing.items():
         print(f"{name:<16} {t['wall_s']:>8.1f} {t['cpu_s']:>8.1f} {ratio('full_composite', name, 'wall_s'):>17.2f}x")

@@ -18,7 +18,6 @@ against batch 1 measured in the same run. Writes bench/results/detect.json.
 from __future__ import annotations
 
 import argparse
-import json
 import multiprocessing as mp
 import resource
 import sys
@@ -26,6 +25,8 @@ import tempfile
 import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
+
+from _results import write_json  # noqa: E402
 
 CLASSES = ["door", "drinking fountain", "exit sign", "fire alarm", "fire extinguisher", "lamp", "television",
            "window"]  # the paper's Cory 3rd floor list
@@ -178,7 +179,7 @@ def main() -> None:
     out = Path(__file__).resolve().parent / "results"
     out.mkdir(parents=True, exist_ok=True)
     doc = {"bench": "detect", "torch": torch.__version__, "cpu_threads": torch.get_num_threads(), "rows": rows}
-    (out / "detect.json").write_text(json.dumps(doc, indent=1))
+    write_json(out / "detect.json", doc, indent=1)
     print(_table(rows))
 
 

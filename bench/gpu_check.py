@@ -43,6 +43,7 @@ import traceback
 from pathlib import Path
 
 import numpy as np
+from _results import write_json  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path[:0] = [str(ROOT), str(ROOT / "shared")]
@@ -368,7 +369,7 @@ def child(name: str, args) -> None:
     if doc.get("error") and doc["status"] == "ok":
         doc["status"] = "failed"
     doc["seconds"] = round(time.perf_counter() - t0, 2)
-    (args.work / f"{name}.json").write_text(json.dumps(doc, indent=1, default=str))
+    write_json(args.work / f"{name}.json", doc, indent=1)
 
 
 # -- driver ---------------------------------------------------------------------------------
@@ -473,7 +474,7 @@ def drive(args) -> dict:
     doc["total_seconds"] = round(time.perf_counter() - t_start + doc["environment"]["setup_seconds"], 2)
     doc["counts"] = {s: sum(p["status"] == s for p in parts.values()) for s in ("ok", "failed", "skipped")}
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(doc, indent=1, default=str))
+    write_json(args.out, doc, indent=1)
     return doc
 
 

@@ -12,7 +12,6 @@ bench/results/load.json and prints a table."""
 from __future__ import annotations
 
 import argparse
-import json
 import socket
 import statistics
 import sys
@@ -26,6 +25,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tests" / "reliability"))
 sys.path.insert(0, str(ROOT / "tests" / "services"))
+from _results import write_json  # noqa: E402
 
 PG_URL = "postgresql+psycopg://postgres@127.0.0.1:5432/test"
 REDIS_DB = 12
@@ -217,7 +217,7 @@ def main() -> None:
 
     out = ROOT / "bench" / "results" / "load.json"
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(result, indent=2))
+    write_json(out, result, indent=2)
     li, ll = result["latency_idle"], result["latency_under_load"]
     print(f"\n{result['n_scans']} scans, {args.workers} codebook worker(s): {result['succeeded']} succeeded, "
           f"{result['correct_inventories']} correct inventories, {result['wall_s']:.1f} s "

@@ -10,9 +10,10 @@ and the per-view baseline, measured in the same process).
 from __future__ import annotations
 
 import argparse
-import json
 import shutil
 from pathlib import Path
+
+from _results import write_json  # noqa: E402
 
 from splatscan.evaluate.paper import PaperBenchParams, parse_seeds, run_paper_bench
 from splatscan.evaluate.tables import ABLATION_STEPS
@@ -36,7 +37,7 @@ def main() -> None:
                               noise=args.noise)
     doc = run_paper_bench(out, params)
     results.mkdir(parents=True, exist_ok=True)
-    (results / "paper.json").write_text(json.dumps(doc, indent=1))
+    write_json(results / "paper.json", doc, indent=1)
     if (out / "paper.md").is_file():
         shutil.copyfile(out / "paper.md", results / "paper.md")
     print((out / "paper.md").read_text())

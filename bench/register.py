@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "shared"))
+from _results import write_json  # noqa: E402
 
 from splatscan.codebook.build import CodebookParams, run_codebook  # noqa: E402
 from splatscan.evaluate.run import run_evaluation  # noqa: E402
@@ -91,7 +92,7 @@ def _write(args, runs: list[dict]) -> tuple[dict, list[dict]]:
     doc = {"size": args.size, "noise": "paper", "artifacts": args.artifacts, "planned": planned,
            "complete": len(runs) == len(planned), "runs": runs, "summary": summary, "criteria": criteria}
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(doc, indent=1))
+    write_json(args.out, doc, indent=1)
     return summary, criteria
 
 

@@ -25,6 +25,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+from _results import write_json  # noqa: E402
 
 SIZE = (8.0, 6.0, 3.0)  # room length, width, height (m)
 
@@ -258,7 +259,7 @@ def main() -> None:
         results["depth_agreement"] = depth_agreement(scan_dir, max_views=16)
     out = ROOT / "bench" / "results" / "render.json"
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(results, indent=2))
+    write_json(out, results, indent=2)
 
     print(f"\n{args.gaussians:,} Gaussians, 768x768, alpha + median depth, {os.cpu_count()} CPUs "
           f"(load {results['machine']['load_avg'][0]:.1f})")

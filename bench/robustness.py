@@ -36,6 +36,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "shared"))
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # _scan_args, also when imported by a test
 
+from _results import write_json  # noqa: E402
 from _scan_args import synthesis_complete  # noqa: E402
 
 from splatscan.codebook.build import CodebookParams, run_codebook  # noqa: E402
@@ -329,7 +330,7 @@ def main() -> None:
         doc["summary"] = summarise({k: v["rows"] for k, v in doc["artifact_runs"].items()})
         doc["criteria"] = criteria(doc["summary"])
         args.results.parent.mkdir(parents=True, exist_ok=True)
-        args.results.write_text(json.dumps(doc, indent=1))  # after every scan: a long run loses nothing
+        write_json(args.results, doc, indent=1)  # after every scan: a long run loses nothing
     print_table(doc.get("summary", []), doc.get("criteria", []))
 
 

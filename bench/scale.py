@@ -28,6 +28,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+from _results import write_json  # noqa: E402
+
 RESULTS = Path(__file__).resolve().parent / "results" / "scale.json"
 
 # a shard's peak RSS is its own VmHWM (shards._peak_rss_gib): ru_maxrss of a spawned process
@@ -194,7 +196,7 @@ def main() -> None:
         if (args.preset, args.size) == ("corridor", "full"):
             doc["full_corridor_shards"] = block["k4_against_unsharded"]
         args.out.parent.mkdir(parents=True, exist_ok=True)
-        args.out.write_text(json.dumps(doc, indent=1))
+        write_json(args.out, doc, indent=1)
     plot(doc, args.out.with_suffix(".png"))
     print(f"\n{name}, {gaussians} Gaussians")
     print(f"{'K':>3} {'views':>6} {'wall s':>8} {'K-mach s':>9} {'CPU s':>8} {'shard CPU':>10} {'RSS GiB':>8} "

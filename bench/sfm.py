@@ -22,6 +22,7 @@ from pathlib import Path
 ROOT = Path(__file__).parents[1]
 sys.path.insert(0, str(ROOT / "shared"))
 sys.path.insert(0, str(ROOT / "bench"))
+from _results import write_json  # noqa: E402
 
 
 def main() -> None:
@@ -68,7 +69,7 @@ def main() -> None:
         out["train"] = tr
     res = ROOT / "bench" / "results" / "sfm.json"
     res.parent.mkdir(parents=True, exist_ok=True)
-    res.write_text(json.dumps(out, indent=1, default=str))
+    write_json(res, out, indent=1)
     tm = sfm["timings_s"]
     base = tm["features_s"]
     print(f"{'step':28s} {'s':>9s} {'x features':>11s}")

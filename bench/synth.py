@@ -18,6 +18,8 @@ import sys
 import tempfile
 from pathlib import Path
 
+from _results import write_json  # noqa: E402
+
 CHILD = r"""
 import json, resource, sys, time
 from splatscan.synthetic import generate_scan
@@ -112,7 +114,7 @@ def main() -> None:
     if out.is_file():
         done = {(r["preset"], r["size"]) for r in results}
         kept = [r for r in json.loads(out.read_text()).get("runs", []) if (r["preset"], r["size"]) not in done]
-    out.write_text(json.dumps({"runs": kept + results}, indent=1))
+    write_json(out, {"runs": kept + results}, indent=1)
     hdr = (f"{'preset':9} {'size':7} {'views':>6} {'px':>4} {'objects':>7} {'gaussians':>10} {'time s':>8} "
            f"{'x small':>8} {'peak GiB':>8} {'disk GiB':>8}")
     print(hdr)

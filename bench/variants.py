@@ -21,6 +21,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "shared"))
+from _results import write_json  # noqa: E402
 
 from splatscan.codebook.build import CodebookParams, build_objects, collect_masks, ensure_depth, ensure_tile_depth  # noqa: E402
 from splatscan.codebook.result import compute_detections, write_result  # noqa: E402
@@ -118,7 +119,7 @@ def main() -> None:
             print(f"{scan.root.name} {name}: F1 {rows[name]['f1']:.3f}, ids {rows[name]['ids']} for "
                   f"{rows[name]['gt_ids']}, mAP@0.5 {rows[name]['map50']:.3f}", flush=True)
         args.results.parent.mkdir(parents=True, exist_ok=True)
-        args.results.write_text(json.dumps(doc, indent=1))  # after every scan: a long run loses nothing
+        write_json(args.results, doc, indent=1)  # after every scan: a long run loses nothing
     print_table(doc, list(variants))
 
 
