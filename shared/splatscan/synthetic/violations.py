@@ -247,16 +247,14 @@ def _travel_scene(preset: str, size: str, seed: int, limit: float):
 
 def plant(preset: str, size: str, seed: int, counts: dict[str, int]):
     """(scene with the violations, [planted records]) for ``counts`` ({kind: N})."""
-    from splatscan.checks.engine import _sources, facing
     from splatscan.checks.rules import load_rules
-    from splatscan.synthetic import assets as A
-    from splatscan.synthetic.builder import Placement
     from splatscan.synthetic.scenes import build_scene
 
     rules = {r.id: r for r in load_rules().rules}
     limit = rules["extinguisher-travel-distance"].value("max_travel")
     rng = np.random.default_rng([int(seed), 4242])
     planted: list[dict] = []
+    dist_a = None
     if counts.get("travel"):
         scene, end_ij, dist_a = _travel_scene(preset, size, seed, limit)
     else:
@@ -264,73 +262,17 @@ def plant(preset: str, size: str, seed: int, counts: dict[str, int]):
     b = _builder_of(scene)
     remove: set[int] = set()
     if counts.get("travel"):
-        site = truth_site(scene)
-        grid = site.grids["L0"]
-        gone = []
-        for s in site.subjects:
-            if s.label != "fire extinguisher":
-                continue
-            src = _sources(grid, s)
-            d = float(dist_a[src[:, 0], src[:, 1]].min()) if len(src) else np.inf
-            if d < limit + TRAVEL_MARGIN_M:
-                gone.append(s.id)
-        remove |= set(gone)
-        end_xy = grid.centres(end_ij[None])[0]
-        planted.append({"kind": "travel", "rule": RULE_OF_KIND["travel"], "storey": "L0",
-                        "near": [round(float(v), 3) for v in end_xy], "removed_extinguishers": len(gone)})
+        remove |= _travel_removals(scene, end_ij, dist_a, limit, planted)
     if counts.get("sign"):
-        site = truth_site(scene)
-        signs = [s for s in site.subjects if s.label == "exit sign"]
-        doors = [s for s in site.subjects if s.label == "door"]
-        pairs = []
-        for d in doors:
-            for s in signs:
-                c, p = np.asarray(d.obox.center), np.asarray(s.obox.center)
-                if np.linalg.norm(c[:2] - p[:2]) < max(d.obox.size[0], 0.5) and 0 <= s.bottom - d.top <= 0.5:
-                    pairs.append((d.id, s.id))
-        rng.shuffle(pairs)
-        used = set()
-        for did, sid in pairs:
-            if len([x for x in planted if x["kind"] == "sign"]) >= counts["sign"]:
-                break
-            if sid in used:
-                continue
-            # the sign must not also serve another door
-            others = [p for p in pairs if p[1] == sid and p[0] != did]
-            if others:
-                continue
-            used.add(sid)
-            remove.add(sid)
-            planted.append({"kind": "sign", "rule": RULE_OF_KIND["sign"], "door_old": did, "sign_removed_old": sid})
+        remove |= _sign_removals(scene, counts["sign"], rng, planted)
     remap = _remove(b, remove) if remove else {o.id: o.id for o in b.objects}
     for p in planted:
         if p["kind"] == "sign":
             p["object"] = remap[p.pop("door_old")]
             p.pop("sign_removed_old")
     scene = _rebuilt(scene, b)
-    if counts.get("travel"):  # an extinguisher must remain, at the far end, for the section to be a section
-        site = truth_site(scene)
-        grid = site.grids["L0"]
-        left = []
-        for s_ in site.subjects:
-            if s_.label == "fire extinguisher":
-                src = _sources(grid, s_)
-                left.append(float(dist_a[src[:, 0], src[:, 1]].min()) if len(src) else np.inf)
-        if not any(np.isfinite(d) and d >= limit + TRAVEL_MARGIN_M for d in left):
-            far = np.unravel_index(np.argmax(np.where(np.isfinite(dist_a), dist_a, -1)), dist_a.shape)
-            far_xy = grid.centres(np.array(far)[None])[0]
-            spots = []
-            for seg in _storey_plans(scene)["L0"].wall_segments():
-                for t in np.arange(0.2, seg.length - 0.35, 0.1):
-                    at = seg.placement(float(t))
-                    spots.append((float(np.hypot(at.origin[0] - far_xy[0], at.origin[1] - far_xy[1])), float(t), at))
-            spots.sort(key=lambda x: (x[0], x[1]))
-            best = next((at for _, _, at in spots
-                         if not _overlaps(b, *at.box((-0.05, 0, 0.3), (0.21, 0.2, 0.95)), set())), None)
-            if best is not None:
-                A.fire_extinguisher(b, best)
-                planted[0]["added_extinguisher"] = b.objects[-1].id  # the only one left: at the far end
-                scene = _rebuilt(scene, b)
+    if dist_a is not None:
+        scene = _keep_far_extinguisher(scene, b, dist_a, limit, planted)
     cams = np.array([c.center for c in scene.cameras])
 
     def candidates(label):
@@ -340,62 +282,9 @@ def plant(preset: str, size: str, seed: int, counts: dict[str, int]):
 
     taken: set[int] = set()
     if counts.get("mounting"):
-        n = 0
-        for oid in candidates("fire extinguisher"):
-            if n >= counts["mounting"]:
-                break
-            o = b.objects[oid - 1]
-            lo, hi = _obj_box(b, o)
-            st = next(s for s in scene.storeys if s.elevation - 0.2 <= lo[2] <= s.elevation + s.height)
-            dz = RAISED_TOP_M - (hi[2] - st.elevation)
-            if dz <= 0 or _overlaps(b, lo + [0, 0, dz], hi + [0, 0, dz], {oid}):
-                continue
-            for k in o.prims:
-                b.prims[k][3] += dz
-                b.prims[k][6] += dz
-            taken.add(oid)
-            n += 1
-            planted.append({"kind": "mounting", "rule": RULE_OF_KIND["mounting"], "object": oid,
-                            "top_m": round(float(hi[2] + dz - st.elevation), 3)})
+        _plant_mounting(scene, b, counts["mounting"], candidates, taken, planted)
     if counts.get("obstruction"):
-        scene = _rebuilt(scene, b)
-        site = truth_site(scene)
-        by_id = {s.id: s for s in site.subjects}
-        n = 0
-        use_can = "trash can" in scene.classes
-        for oid in candidates("fire extinguisher") + candidates("fire alarm"):
-            if n >= counts["obstruction"]:
-                break
-            if oid in taken:
-                continue
-            s = by_id[oid]
-            front = facing(site.grids.get(s.storey), s)
-            if front is None or abs(front[0]) + abs(front[1]) < 0.99:
-                continue
-            st = site.storey(s.storey)
-            c = np.asarray(s.obox.center[:2])
-            reach = float(np.abs((s.obox.footprint() - c) @ front).max())
-            centre = c + front * (reach + 0.3)
-            half = 0.16 if use_can else 0.2
-            lo = np.array([centre[0] - half, centre[1] - half, st.elevation])
-            hi = np.array([centre[0] + half, centre[1] + half, st.elevation + (0.42 if use_can else LOW_LAMP_M)])
-            if _overlaps(b, lo, hi, set(), pad=0.05):
-                continue
-            near_cam = np.all((cams > lo - 0.3) & (cams < hi + 0.3), axis=1).any()
-            grid = site.grids[s.storey]
-            ij = grid.index(np.array([[lo[0], lo[1]], [hi[0], hi[1]]]))
-            footprint = grid.walkable[ij[0, 0]:ij[1, 0] + 1, ij[0, 1]:ij[1, 1] + 1]
-            if near_cam or not grid.inside(ij).all() or not footprint.all():
-                continue
-            at = Placement((float(centre[0]), float(centre[1]), float(st.elevation)), 0)
-            if use_can:
-                A.trash_can(b, at, (0.0, 0.0))
-            else:
-                _low_lamp(b, at)
-            taken.add(oid)
-            n += 1
-            planted.append({"kind": "obstruction", "rule": RULE_OF_KIND["obstruction"], "object": oid,
-                            "obstacle": b.objects[-1].id, "obstacle_label": b.objects[-1].label})
+        scene = _plant_obstruction(scene, b, counts["obstruction"], candidates, taken, cams, planted)
     if any(counts.get(k) for k in LAYOUT_KINDS):
         scene = _plant_layouts(scene, b, counts, taken, cams, rng, candidates, planted)
     scene = _rebuilt(scene, b)
@@ -405,6 +294,156 @@ def plant(preset: str, size: str, seed: int, counts: dict[str, int]):
             planted.append({"kind": k, "shortfall": counts[k] - got,
                             "reason": f"the layout offers only {got} place(s) for a {k} violation"})
     return scene, planted
+
+
+def _travel_removals(scene, end_ij, dist_a, limit: float, planted: list[dict]) -> set[int]:
+    """The extinguishers within the travel distance + margin of the corridor's far end (to be
+    taken away); records the travel violation in ``planted``."""
+    from splatscan.checks.engine import _sources
+
+    site = truth_site(scene)
+    grid = site.grids["L0"]
+    gone = []
+    for s in site.subjects:
+        if s.label != "fire extinguisher":
+            continue
+        src = _sources(grid, s)
+        d = float(dist_a[src[:, 0], src[:, 1]].min()) if len(src) else np.inf
+        if d < limit + TRAVEL_MARGIN_M:
+            gone.append(s.id)
+    end_xy = grid.centres(end_ij[None])[0]
+    planted.append({"kind": "travel", "rule": RULE_OF_KIND["travel"], "storey": "L0",
+                    "near": [round(float(v), 3) for v in end_xy], "removed_extinguishers": len(gone)})
+    return set(gone)
+
+
+def _sign_removals(scene, n: int, rng, planted: list[dict]) -> set[int]:
+    """The exit signs of ``n`` doors (each sign serving that door only), to be taken away;
+    records each in ``planted`` by its door's id before the removal (``door_old``)."""
+    site = truth_site(scene)
+    signs = [s for s in site.subjects if s.label == "exit sign"]
+    doors = [s for s in site.subjects if s.label == "door"]
+    pairs = []
+    for d in doors:
+        for s in signs:
+            c, p = np.asarray(d.obox.center), np.asarray(s.obox.center)
+            if np.linalg.norm(c[:2] - p[:2]) < max(d.obox.size[0], 0.5) and 0 <= s.bottom - d.top <= 0.5:
+                pairs.append((d.id, s.id))
+    rng.shuffle(pairs)
+    used: set[int] = set()
+    for did, sid in pairs:
+        if len([x for x in planted if x["kind"] == "sign"]) >= n:
+            break
+        if sid in used:
+            continue
+        # the sign must not also serve another door
+        others = [p for p in pairs if p[1] == sid and p[0] != did]
+        if others:
+            continue
+        used.add(sid)
+        planted.append({"kind": "sign", "rule": RULE_OF_KIND["sign"], "door_old": did, "sign_removed_old": sid})
+    return used
+
+
+def _keep_far_extinguisher(scene, b, dist_a, limit: float, planted: list[dict]):
+    """An extinguisher must remain, at the far end, for the uncovered stretch to be a section:
+    one is hung on the wall nearest the far end when none is left beyond the margin."""
+    from splatscan.checks.engine import _sources
+    from splatscan.synthetic import assets as A
+
+    site = truth_site(scene)
+    grid = site.grids["L0"]
+    left = []
+    for s_ in site.subjects:
+        if s_.label == "fire extinguisher":
+            src = _sources(grid, s_)
+            left.append(float(dist_a[src[:, 0], src[:, 1]].min()) if len(src) else np.inf)
+    if any(np.isfinite(d) and d >= limit + TRAVEL_MARGIN_M for d in left):
+        return scene
+    far = np.unravel_index(np.argmax(np.where(np.isfinite(dist_a), dist_a, -1)), dist_a.shape)
+    far_xy = grid.centres(np.array(far)[None])[0]
+    spots = []
+    for seg in _storey_plans(scene)["L0"].wall_segments():
+        for t in np.arange(0.2, seg.length - 0.35, 0.1):
+            at = seg.placement(float(t))
+            spots.append((float(np.hypot(at.origin[0] - far_xy[0], at.origin[1] - far_xy[1])), float(t), at))
+    spots.sort(key=lambda x: (x[0], x[1]))
+    best = next((at for _, _, at in spots
+                 if not _overlaps(b, *at.box((-0.05, 0, 0.3), (0.21, 0.2, 0.95)), set())), None)
+    if best is None:
+        return scene
+    A.fire_extinguisher(b, best)
+    planted[0]["added_extinguisher"] = b.objects[-1].id  # the only one left: at the far end
+    return _rebuilt(scene, b)
+
+
+def _plant_mounting(scene, b, n_wanted: int, candidates, taken: set[int], planted: list[dict]) -> None:
+    """Raise ``n_wanted`` extinguishers so that their top is ``RAISED_TOP_M`` above their floor."""
+    n = 0
+    for oid in candidates("fire extinguisher"):
+        if n >= n_wanted:
+            break
+        o = b.objects[oid - 1]
+        lo, hi = _obj_box(b, o)
+        st = next(s for s in scene.storeys if s.elevation - 0.2 <= lo[2] <= s.elevation + s.height)
+        dz = RAISED_TOP_M - (hi[2] - st.elevation)
+        if dz <= 0 or _overlaps(b, lo + [0, 0, dz], hi + [0, 0, dz], {oid}):
+            continue
+        for k in o.prims:
+            b.prims[k][3] += dz
+            b.prims[k][6] += dz
+        taken.add(oid)
+        n += 1
+        planted.append({"kind": "mounting", "rule": RULE_OF_KIND["mounting"], "object": oid,
+                        "top_m": round(float(hi[2] + dz - st.elevation), 3)})
+
+
+def _plant_obstruction(scene, b, n_wanted: int, candidates, taken: set[int], cams, planted: list[dict]):
+    """Stand a trash can (or a low floor lamp) on the floor right in front of ``n_wanted``
+    extinguishers (fire alarms when there are too few), on walkable floor away from the cameras."""
+    from splatscan.checks.engine import facing
+    from splatscan.synthetic import assets as A
+    from splatscan.synthetic.builder import Placement
+
+    scene = _rebuilt(scene, b)
+    site = truth_site(scene)
+    by_id = {s.id: s for s in site.subjects}
+    n = 0
+    use_can = "trash can" in scene.classes
+    for oid in candidates("fire extinguisher") + candidates("fire alarm"):
+        if n >= n_wanted:
+            break
+        if oid in taken:
+            continue
+        s = by_id[oid]
+        front = facing(site.grids.get(s.storey), s)
+        if front is None or abs(front[0]) + abs(front[1]) < 0.99:
+            continue
+        st = site.storey(s.storey)
+        c = np.asarray(s.obox.center[:2])
+        reach = float(np.abs((s.obox.footprint() - c) @ front).max())
+        centre = c + front * (reach + 0.3)
+        half = 0.16 if use_can else 0.2
+        lo = np.array([centre[0] - half, centre[1] - half, st.elevation])
+        hi = np.array([centre[0] + half, centre[1] + half, st.elevation + (0.42 if use_can else LOW_LAMP_M)])
+        if _overlaps(b, lo, hi, set(), pad=0.05):
+            continue
+        near_cam = np.all((cams > lo - 0.3) & (cams < hi + 0.3), axis=1).any()
+        grid = site.grids[s.storey]
+        ij = grid.index(np.array([[lo[0], lo[1]], [hi[0], hi[1]]]))
+        footprint = grid.walkable[ij[0, 0]:ij[1, 0] + 1, ij[0, 1]:ij[1, 1] + 1]
+        if near_cam or not grid.inside(ij).all() or not footprint.all():
+            continue
+        at = Placement((float(centre[0]), float(centre[1]), float(st.elevation)), 0)
+        if use_can:
+            A.trash_can(b, at, (0.0, 0.0))
+        else:
+            _low_lamp(b, at)
+        taken.add(oid)
+        n += 1
+        planted.append({"kind": "obstruction", "rule": RULE_OF_KIND["obstruction"], "object": oid,
+                        "obstacle": b.objects[-1].id, "obstacle_label": b.objects[-1].label})
+    return scene
 
 
 LAYOUT_KINDS = ("obstacles", "beside", "partition")  # splatscan.synthetic.check_layouts
