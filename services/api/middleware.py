@@ -25,6 +25,7 @@ from splatscan.infra.log_redaction import (  # noqa: F401 (re-exported)
     redact_record,
     settings_secrets,
 )
+from splatscan.infra.multipart import MAX_PART
 
 log = logging.getLogger(__name__)
 
@@ -77,7 +78,11 @@ class BodySizeLimit:
         self.app, self.config = app, config
 
     def limit_for(self, scope) -> int:
-        return self.config.max_upload_bytes if scope["method"] == "PUT" else self.config.max_body_bytes
+        if scope["method"] != "PUT":
+            return self.config.max_body_bytes
+        if "/video/uploads/" in scope.get("path", "") and "/parts/" in scope["path"]:
+            return MAX_PART  # one part of a resumable upload: its route holds it to the part's exact length
+        return self.config.max_upload_bytes
 
     async def __call__(self, scope, receive, send):
         if scope["type"] != "http":

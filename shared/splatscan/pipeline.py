@@ -17,6 +17,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+from splatscan.capture.sources import StreamedVideo, is_streamed
 from splatscan.errors import InputError
 from splatscan.progress import ProgressFn, no_progress
 from splatscan.scene.scandir import ScanDir
@@ -138,7 +139,7 @@ def params_dict(params) -> dict:
     return params.to_dict() if hasattr(params, "to_dict") else dataclasses.asdict(params)
 
 
-def run_stage(stage: str, *, scan_root: Path, out_root: Path, params=None, source: Path | None = None,
+def run_stage(stage: str, *, scan_root: Path, out_root: Path, params=None, source: Path | StreamedVideo | None = None,
               progress: ProgressFn = no_progress) -> dict:
     """Run one stage's entry function; returns its JSON-serialisable summary."""
     fn, _ = _entry(stage)
@@ -149,7 +150,7 @@ def run_stage(stage: str, *, scan_root: Path, out_root: Path, params=None, sourc
     if signature == "source":
         if source is None:
             raise InputError(f"{stage} needs a source (a 360° video or a folder of frames)")
-        result = fn(Path(source), scan_root, params, progress)
+        result = fn(source if is_streamed(source) else Path(source), scan_root, params, progress)
     elif signature == "scan":
         result = fn(scan_root, params, progress)
     elif signature == "scan_out":

@@ -410,7 +410,7 @@ def test_a_same_size_replacement_is_fetched_again(tmp_path):
     assert not (cache / "stray.npy").exists()
 
 
-def test_a_replaced_video_is_downloaded_again(tmp_path):
+def test_a_replaced_video_is_read_from_the_store_again(tmp_path):
     from types import SimpleNamespace
 
     from splatscan.infra.storage import LocalStorage
@@ -424,7 +424,8 @@ def test_a_replaced_video_is_downloaded_again(tmp_path):
 
         scan = SimpleNamespace(id="s", video_key="scans/s/source/video.mp4",
                                video_sha256=hashlib.sha256(content).hexdigest())
-        assert worker._fetch_video(ctx, scan, scan_root).read_bytes() == content
+        with worker._fetch_video(ctx, scan, scan_root).open() as f:  # read in ranges, no local copy
+            assert f.read() == content
 
 
 def test_a_video_uploaded_under_another_name_replaces_the_old_object(api, auth, imported, settings):
@@ -469,11 +470,12 @@ def test_a_presigned_uploads_checksum_is_checked_by_ingestion(api, auth, importe
             scan.video_key, scan.video_sha256, scan.video_verified = key, claimed, False
         with app.state.sessions() as s:
             scan = s.get(Scan, imported)
+        video = worker._fetch_video(ctx, scan, root)
         if claimed == "0" * 64:
             with pytest.raises(InputError, match="transfer was corrupted"):
-                worker._fetch_video(ctx, scan, root)
+                worker._verify_video(ctx, scan, video)
             continue
-        assert worker._fetch_video(ctx, scan, root).read_bytes() == body
+        worker._verify_video(ctx, scan, video)
         with app.state.sessions() as s:
             scan = s.get(Scan, imported)
             assert scan.video_verified and scan.video_sha256 == hashlib.sha256(body).hexdigest()

@@ -18,6 +18,18 @@ MiB = 1024 * 1024
 SIZE, PART = 64 * MiB, 8 * MiB
 
 
+def site_video(path, size: int, seed: int = 0):
+    """A real (tiny) 2:1 video grown to ``size`` bytes with an MP4 free box of random bytes:
+    the completion's probe decodes it, and parts swapped on the way change its SHA-256."""
+    import numpy as np
+
+    from splatscan.capture.synthetic_video import pad_mp4, write_video
+
+    rng = np.random.default_rng(seed)
+    write_video([rng.integers(0, 255, (64, 128, 3), dtype=np.uint8) for _ in range(6)], path, fps=3.0)
+    return pad_mp4(path, size, seed=seed)
+
+
 class Interrupted(Exception):
     """What the progress hook raises to cut the first run off, as a dropped link would."""
 
@@ -57,8 +69,7 @@ def test_interrupted_upload_resumes_with_the_same_command(live_api, sessions, tm
     auth = new_key(sessions, f"org-{uuid.uuid4().hex[:6]}")
     token = auth["Authorization"].split()[1]
     sid = httpx.post(f"{url}/v1/scans", json={"name": "site", "classes": ["door"]}, headers=auth).json()["id"]
-    video = tmp_path / "site.mp4"
-    video.write_bytes(os.urandom(SIZE))
+    video = site_video(tmp_path / "site.mp4", SIZE)
     sha = hashlib.sha256(video.read_bytes()).hexdigest()
     state_dir = tmp_path / "state"
 
@@ -76,7 +87,8 @@ def test_interrupted_upload_resumes_with_the_same_command(live_api, sessions, tm
     assert out.exit_code == 0, out.output
     sent = int(re.search(r"sent (\d+) bytes", out.output).group(1))
     assert 0 < sent <= 0.45 * SIZE + PART, out.output
-    key = f"scans/{sid}/source/video.mp4"
+    key = re.search(r"uploaded (\S+):", out.output).group(1)
+    assert key.startswith(f"scans/{sid}/source/video-") and key.endswith(".mp4")
     assert _object_sha256(app.state.storage, key) == sha
     scan = httpx.get(f"{url}/v1/scans/{sid}", headers=auth).json()
     assert scan["video_bytes"] == SIZE and scan["video_sha256"] == sha
@@ -103,7 +115,7 @@ def small_api(settings, sessions):
         yield client, app
 
 
-def test_upload_protocol_limits_repeats_isolation_and_abort(small_api, sessions, auth):
+def test_upload_protocol_limits_repeats_isolation_and_abort(small_api, sessions, auth, tmp_path):
     client, app = small_api
     sid = client.post("/v1/scans", json={"name": "p", "classes": ["door"]}, headers=auth).json()["id"]
     base = f"/v1/scans/{sid}/video/uploads"
@@ -113,7 +125,7 @@ def test_upload_protocol_limits_repeats_isolation_and_abort(small_api, sessions,
     small_part = client.post(base, json={"filename": "v.mp4", "size": 12 * MiB, "part_size": MiB}, headers=auth)
     assert small_part.status_code == 422 and "part_size" in small_part.json()["detail"]
 
-    body = os.urandom(11 * MiB)
+    body = site_video(tmp_path / "v.mp4", 11 * MiB).read_bytes()
     up = client.post(base, json={"filename": "v.mp4", "size": len(body), "part_size": 5 * MiB}, headers=auth)
     assert up.status_code == 201, up.text
     state = up.json()
@@ -181,3 +193,79 @@ def test_the_client_checks_each_part_against_the_stores_etag():
     assert _etag_matches(httpx.Response(200, headers={"ETag": f'"{hashlib.md5(b"part").hexdigest()}"'}), md5)
     assert not _etag_matches(httpx.Response(200, headers={"ETag": f'"{hashlib.md5(b"other").hexdigest()}"'}), md5)
     assert _etag_matches(httpx.Response(200, headers={"ETag": '"abc-2"'}), md5)  # not an MD5: Content-MD5 decides
+
+
+def _upload_all(client, auth: dict, sid: str, body: bytes, filename: str = "v.mp4"):
+    """Every part of ``body`` sent through the protocol; returns (upload id, the completion's answer)."""
+    base = f"/v1/scans/{sid}/video/uploads"
+    state = client.post(base, json={"filename": filename, "size": len(body), "part_size": 5 * MiB}, headers=auth)
+    assert state.status_code == 201, state.text
+    state = state.json()
+    for p in state["parts"]:
+        start = (p["number"] - 1) * state["part_size"]
+        assert client.put(p["url"], content=body[start:start + p["size"]]).status_code == 200
+    return state["upload_id"], client.post(f"{base}/{state['upload_id']}/complete", headers=auth)
+
+
+def test_a_completed_file_that_is_not_a_video_is_refused_and_deleted(small_api, auth, tmp_path):
+    """The completion probes the assembled file with the ingestion stage's reader (ranges of
+    the stored object): a non-video is refused with what to do, its bytes deleted, and the
+    scan keeps the video it had."""
+    client, app = small_api
+    sid = client.post("/v1/scans", json={"name": "p", "classes": ["door"]}, headers=auth).json()["id"]
+    good = site_video(tmp_path / "good.mp4", 6 * MiB).read_bytes()
+    _, done = _upload_all(client, auth, sid, good)
+    assert done.status_code == 200, done.text
+    kept = done.json()["key"]
+
+    _, refused = _upload_all(client, auth, sid, os.urandom(7 * MiB), filename="notes.mp4")
+    assert refused.status_code == 422, refused.text
+    detail = refused.json()["detail"]
+    assert "video 'notes.mp4'" in detail and "not a readable video" in detail and "was deleted" in detail
+    assert "scans/" not in detail  # the store's key is not the user's business
+    sources = {o.key for o in app.state.storage.list(f"scans/{sid}/source")}
+    assert sources == {kept}, "the refused file's bytes are deleted; the scan's video stays"
+    assert not list(app.state.storage.list(f"uploads/{sid}")), "no parts left behind"
+    scan = client.get(f"/v1/scans/{sid}", headers=auth).json()
+    assert scan["video_bytes"] == len(good)
+    with app.state.storage.open(kept) as f:
+        assert f.read() == good
+
+    # a 2:1 check too: a real video of the wrong shape is refused the same way
+    import numpy as np
+
+    from splatscan.capture.synthetic_video import write_video
+
+    square = write_video([np.zeros((64, 64, 3), np.uint8)] * 3, tmp_path / "square.mp4").read_bytes()
+    _, refused = _upload_all(client, auth, sid, square)
+    assert refused.status_code == 422 and "not a 2:1 equirectangular" in refused.json()["detail"]
+    assert {o.key for o in app.state.storage.list(f"scans/{sid}/source")} == {kept}
+
+
+def test_per_organisation_size_limits(settings, sessions):
+    """An organisation's own limit (org_max_upload_bytes, by name) replaces the server's for its
+    uploads, above or below it; the 413 comes at creation and names the limit and the setting
+    that raises it."""
+    from fastapi.testclient import TestClient
+
+    from services.api.app import create_app
+
+    small, big = f"small-{uuid.uuid4().hex[:6]}", f"big-{uuid.uuid4().hex[:6]}"
+    limits = {small: 6 * MiB, big: 64 * MiB}
+    app = create_app(settings.model_copy(update={"max_upload_bytes": 16 * MiB, "org_max_upload_bytes": limits}),
+                     enqueuer=RecordingEnqueuer(), sessions=sessions)
+    with TestClient(app) as client:
+        keys = {org: new_key(sessions, org) for org in (small, big, f"other-{uuid.uuid4().hex[:6]}")}
+        answers = {}
+        for org, auth in keys.items():
+            sid = client.post("/v1/scans", json={"name": "p", "classes": ["door"]}, headers=auth).json()["id"]
+            answers[org] = [client.post(f"/v1/scans/{sid}/video/uploads", json={"filename": "v.mp4", "size": n},
+                                        headers=auth) for n in (10 * MiB, 32 * MiB)]
+    other = next(o for o in keys if o.startswith("other-"))
+    assert [r.status_code for r in answers[small]] == [413, 413]
+    assert [r.status_code for r in answers[big]] == [201, 201]  # above the server's 16 MiB
+    assert [r.status_code for r in answers[other]] == [201, 413]  # the server's limit
+    detail = answers[small][0].json()["detail"]
+    assert f"organisation '{small}'" in detail and f"{6 * MiB} bytes" in detail
+    assert "SPLATSCAN_ORG_MAX_UPLOAD_BYTES" in detail
+    assert f'SPLATSCAN_ORG_MAX_UPLOAD_BYTES=\'{{"{other}": BYTES}}\'' in answers[other][1].json()["detail"]

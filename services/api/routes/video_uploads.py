@@ -13,6 +13,7 @@ from __future__ import annotations
 import hashlib
 import hmac
 import time
+from pathlib import PurePosixPath
 from typing import Annotated
 
 from fastapi import APIRouter, HTTPException, Query, Request, Response, status
@@ -22,13 +23,16 @@ from pydantic import BaseModel, Field
 from starlette.requests import ClientDisconnect
 
 from services.api.deps import ScanDep, SessionDep, SettingsDep, StorageDep
-from services.api.routes.scans import _end_transaction, _no_active_job, _replace_video, _video_name
+from services.api.routes.scans import _end_transaction, _no_active_job, _probe_video, _replace_video, _video_name
 from splatscan.errors import InputError
 from splatscan.infra import layout, multipart
+from splatscan.infra.db import Organisation
+from splatscan.infra.ranged import StoreVideo
 from splatscan.infra.storage import LocalStorage
 
 router = APIRouter(prefix="/scans", tags=["scans"])
 URLS_PER_RESPONSE = 1000  # the rest come from the next GET
+PROBE_BLOCK = 1024 * 1024  # the completion's probe reads the stored video in ranges this long
 
 
 class UploadCreate(BaseModel):
@@ -113,20 +117,40 @@ def _record_or_404(storage, scan_id: str, upload_id: str) -> multipart.UploadRec
 @router.post("/{scan_id}/video/uploads", status_code=status.HTTP_201_CREATED, response_model=UploadState,
              summary="Start a resumable upload of the video: PUT each part's bytes to its URL, then POST "
                      "…/complete (GET the upload for what the store holds and fresh URLs)")
-def create_upload(scan: ScanDep, body: UploadCreate, request: Request, storage: StorageDep, settings: SettingsDep):
-    if body.size > settings.max_upload_bytes:
-        raise HTTPException(status.HTTP_413_CONTENT_TOO_LARGE,
-                            f"size: {body.size} bytes exceeds this server's {settings.max_upload_bytes}-byte "
-                            "upload limit")
-    key = layout.source_key(scan.id, _video_name(body.filename))
+def create_upload(scan: ScanDep, body: UploadCreate, request: Request, session: SessionDep, storage: StorageDep,
+                  settings: SettingsDep):
+    _check_org_limit(session, settings, scan, body.size)
+    suffix = PurePosixPath(_video_name(body.filename)).suffix
+    upload_id = multipart.new_upload_id()
+    # a key of its own: the scan's current video stays until this one is complete and probed
+    key = layout.source_key(scan.id, f"video-{upload_id[:8]}{suffix}")
     try:
-        part_size = multipart.choose_part_size(body.size, body.part_size)
+        part_size = multipart.choose_part_size(body.size, body.part_size, settings.upload_part_bytes)
     except InputError as exc:
         raise HTTPException(422, str(exc)) from None
     multipart.sweep_expired(storage)  # every scan's, deleted ones' too (uploads are rare; the records few)
     record = multipart.create(storage, scan.id, key, body.filename, body.size, part_size,
-                              body.sha256.lower() if body.sha256 else None, settings.upload_expiry_s)
+                              body.sha256.lower() if body.sha256 else None, settings.upload_expiry_s, upload_id)
     return _state(request, storage, settings, record)
+
+
+def _gib(n: int) -> str:
+    return f"{n / 1024**3:.1f} GiB"
+
+
+def _check_org_limit(session, settings, scan, size: int) -> None:
+    """413 before any byte is sent when ``size`` is over the organisation's video limit
+    (``org_max_upload_bytes`` by organisation name, else ``max_upload_bytes``)."""
+    org = session.get(Organisation, scan.org_id)
+    name = org.name if org is not None else str(scan.org_id)
+    own = settings.org_max_upload_bytes.get(name)
+    limit = own if own is not None else settings.max_upload_bytes
+    if size > limit:
+        setting = "its entry in SPLATSCAN_ORG_MAX_UPLOAD_BYTES" if own is not None else \
+            f"SPLATSCAN_ORG_MAX_UPLOAD_BYTES='{{\"{name}\": BYTES}}' (or SPLATSCAN_MAX_UPLOAD_BYTES for everyone)"
+        raise HTTPException(status.HTTP_413_CONTENT_TOO_LARGE,
+                            f"size: {size} bytes ({_gib(size)}) is over organisation '{name}''s upload limit of "
+                            f"{limit} bytes ({_gib(limit)}); the server's administrator raises it with {setting}")
 
 
 @router.get("/{scan_id}/video/uploads/{upload_id}", response_model=UploadState,
@@ -146,8 +170,21 @@ def complete_upload(scan: ScanDep, upload_id: str, session: SessionDep, storage:
         size = multipart.complete(storage, record)
     except multipart.MissingParts as exc:
         raise HTTPException(409, str(exc)) from None
+    _probe_or_delete(storage, record, size)
     _replace_video(session, storage, scan.id, record.key, size, record.sha256, verified=False)
     return {"key": record.key, "bytes": size, "sha256": record.sha256, "verified": False}
+
+
+def _probe_or_delete(storage, record: multipart.UploadRecord, size: int) -> None:
+    """422 unless the assembled file opens as a 2:1 360° video whose first frame decodes (the
+    ingestion stage's reader, over ranges of the stored object); a refused file is deleted,
+    so its parts are freed and the scan keeps the video it had."""
+    try:
+        _probe_video(StoreVideo(storage, record.key, size, block=PROBE_BLOCK), record.filename)
+    except HTTPException as exc:
+        storage.delete(record.key)
+        raise HTTPException(422, f"{exc.detail}; the uploaded file was deleted: upload the stitched 360° "
+                                 "video (2:1 equirectangular, e.g. .mp4) instead") from None
 
 
 @router.delete("/{scan_id}/video/uploads/{upload_id}", status_code=status.HTTP_204_NO_CONTENT,

@@ -20,13 +20,21 @@ from __future__ import annotations
 import shutil
 import time
 from dataclasses import asdict, dataclass
-from pathlib import Path
+from pathlib import Path, PurePath
 
 import numpy as np
 
 from splatscan.capture.classes import DEFAULT_CLASSES
 from splatscan.capture.rig import Rig, view_name
-from splatscan.capture.sources import ImageFolderSource, VideoSource, folder_kind, is_equirect, read_rgb
+from splatscan.capture.sources import (
+    ImageFolderSource,
+    StreamedVideo,
+    VideoSource,
+    folder_kind,
+    is_equirect,
+    is_streamed,
+    read_rgb,
+)
 from splatscan.errors import InputError
 from splatscan.progress import ProgressFn, no_progress
 from splatscan.scene.scandir import ScanDir
@@ -115,7 +123,9 @@ def _drone_masks(path: str, splitter: PanoramaSplitter) -> list[np.ndarray]:
     return [m for m in splitter.split(body, nearest=True)]
 
 
-def _open_source(source: Path, params: IngestParams):
+def _open_source(source: Path | StreamedVideo, params: IngestParams):
+    if is_streamed(source):  # decoded as it is read from the store: no local copy
+        return VideoSource(source, params.fps), "video"
     if source.is_dir():
         kind = folder_kind(source)
         return ImageFolderSource(source, kind), f"{kind}_folder"
@@ -124,10 +134,11 @@ def _open_source(source: Path, params: IngestParams):
     return VideoSource(source, params.fps), "video"
 
 
-def run_ingestion(source: str | Path, scan_root: str | Path, params: IngestParams = IngestParams(),
+def run_ingestion(source: str | Path | StreamedVideo, scan_root: str | Path, params: IngestParams = IngestParams(),
                   progress: ProgressFn = no_progress) -> dict:
-    """Decode ``source`` and write a new scan at ``scan_root``. Returns a summary dict."""
-    source = Path(source)
+    """Decode ``source`` (a video file or folder, or a ``StreamedVideo`` read in ranges from
+    the object store) and write a new scan at ``scan_root``. Returns a summary dict."""
+    source = source if is_streamed(source) else Path(source)
     params.check()
     src, kind = _open_source(source, params)
     rig = Rig.default(params.views, params.size, params.fov_deg) if kind != "perspective_folder" else None
@@ -149,7 +160,7 @@ def run_ingestion(source: str | Path, scan_root: str | Path, params: IngestParam
     else:
         if scan_root.exists() and any(scan_root.iterdir()):
             raise InputError(f"{scan_root}: folder is not empty; choose a new or empty --out folder")
-        scan = ScanDir.create(scan_root, params.name or source.stem or "scan", list(params.classes))
+        scan = ScanDir.create(scan_root, params.name or PurePath(source.name).stem or "scan", list(params.classes))
     try:
         return _ingest(src, kind, rig, splitter, scan, source, params, progress)
     except BaseException:
@@ -163,8 +174,8 @@ def run_ingestion(source: str | Path, scan_root: str | Path, params: IngestParam
         raise
 
 
-def _ingest(src, kind: str, rig: Rig | None, splitter, scan: ScanDir, source: Path, params: IngestParams,
-            progress: ProgressFn) -> dict:
+def _ingest(src, kind: str, rig: Rig | None, splitter, scan: ScanDir, source: Path | StreamedVideo,
+            params: IngestParams, progress: ProgressFn) -> dict:
 
     extra: dict = {}
     if rig is not None and params.drone_mask:

@@ -7,6 +7,7 @@ import re
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
+from typing import BinaryIO, Protocol
 
 import numpy as np
 
@@ -32,23 +33,41 @@ def frame_name(index: int) -> str:
     return f"f{index:05d}"
 
 
+class StreamedVideo(Protocol):
+    """A video read without a local file (the object store's ranged reader): its ``name``
+    (e.g. ``video.mp4``), ``size`` in bytes and a seekable binary file object from ``open()``;
+    ``str()`` names it in messages."""
+
+    name: str
+    size: int
+
+    def open(self) -> BinaryIO: ...
+
+
+def is_streamed(source: object) -> bool:
+    return not isinstance(source, (str, Path)) and callable(getattr(source, "open", None))
+
+
 class VideoSource:
     """Equirectangular frames of a video, chosen by timestamp at ``fps`` (robust to variable
-    frame rate): the first decoded frame at or after each tick k / fps is kept."""
+    frame rate): the first decoded frame at or after each tick k / fps is kept. The video is a
+    file, or a ``StreamedVideo`` decoded as it is read (no local copy)."""
 
-    def __init__(self, path: str | Path, fps: float):
+    def __init__(self, path: str | Path | StreamedVideo, fps: float):
         import av
 
-        self.path = Path(path)
+        streamed = is_streamed(path)
+        self.path = Path(str(path))
         if fps <= 0:
             raise InputError(f"--fps must be positive, got {fps}")
         self.fps = float(fps)
-        if not self.path.is_file():
+        if not streamed and not self.path.is_file():
             raise InputError(f"{self.path}: video file not found")
-        if self.path.stat().st_size == 0:
+        if (path.size if streamed else self.path.stat().st_size) == 0:
             raise InputError(f"{self.path}: the file is empty (0 bytes)")
         try:
-            self._container = av.open(str(self.path))
+            self._file = path.open() if streamed else None  # closed with the container
+            self._container = av.open(self._file if streamed else str(self.path))
         except (av.FFmpegError, OSError, UnicodeDecodeError) as exc:
             raise InputError(f"{self.path}: not a readable video ({exc})") from exc
         if not self._container.streams.video:
@@ -99,6 +118,8 @@ class VideoSource:
             raise InputError(f"{self.path}: decoding failed after {decoded} frame(s) ({exc})") from exc
         finally:
             self._container.close()
+            if self._file is not None:
+                self._file.close()
         if index == 0:
             raise InputError(f"{self.path}: the video has no decodable frames")
 

@@ -9,6 +9,7 @@ analytic box room used by tests and benches). The true poses go to a JSON next t
 from __future__ import annotations
 
 import json
+import struct
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -174,3 +175,26 @@ def make_synthetic_video(scene, path: str | Path, width: int = 1024, fps: float 
     doc["fps"] = fps
     poses_path.write_text(json.dumps(doc))
     return {"video": str(path), "poses": str(poses_path), "frames": len(frames), "width": width}
+
+
+def pad_mp4(path: str | Path, total_bytes: int, seed: int = 0) -> Path:
+    """Grow an MP4 to ``total_bytes`` with a top-level ``free`` box (ISO/IEC 14496-12: free
+    space every reader skips), so a tiny synthetic video spans several 5 MiB upload parts and
+    still decodes exactly as before. The box holds seeded random bytes: parts swapped or lost
+    on the way change the file's checksum."""
+    path = Path(path)
+    pad = total_bytes - path.stat().st_size
+    if pad == 0:
+        return path
+    if pad < 8:
+        raise ValueError(f"{path}: cannot pad by {pad} bytes (a box takes at least 8)")
+    wide = pad > 0xFFFFFFFF
+    header = (struct.pack(">I4sQ", 1, b"free", pad) if wide else struct.pack(">I4s", pad, b"free"))
+    with open(path, "ab") as f:
+        f.write(header)
+        left, rng = pad - len(header), np.random.default_rng(seed)
+        while left > 0:
+            n = min(left, 8 << 20)
+            f.write(rng.bytes(n))
+            left -= n
+    return path

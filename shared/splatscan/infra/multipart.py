@@ -61,9 +61,9 @@ class PartInfo:
     etag: str
 
 
-def choose_part_size(size: int, requested: int | None) -> int:
+def choose_part_size(size: int, requested: int | None, default: int = DEFAULT_PART) -> int:
     """The part size for a ``size``-byte upload: ``requested`` if it is within S3's rules,
-    else the default, grown until the upload needs at most 10 000 parts."""
+    else ``default`` (the server's setting), grown until the upload needs at most 10 000 parts."""
     if size <= 0:
         raise InputError("size: must be at least 1 byte")
     if requested is not None:
@@ -74,7 +74,7 @@ def choose_part_size(size: int, requested: int | None) -> int:
             raise InputError(f"part_size: {requested} bytes makes {math.ceil(size / requested)} parts; the limit "
                              f"is {MAX_PARTS}: use at least {math.ceil(size / MAX_PARTS)} bytes")
         return requested
-    part = DEFAULT_PART
+    part = min(max(default, MIN_PART), MAX_PART)
     while math.ceil(size / part) > MAX_PARTS:
         part *= 2
     if part > MAX_PART:
@@ -110,14 +110,18 @@ def read_record(storage: Storage, scan_id: str, upload_id: str) -> UploadRecord 
         return None
 
 
+def new_upload_id() -> str:
+    return str(uuid.uuid4())
+
+
 def create(storage: Storage, scan_id: str, key: str, filename: str, size: int, part_size: int,
-           sha256: str | None, expiry_s: int) -> UploadRecord:
+           sha256: str | None, expiry_s: int, upload_id: str | None = None) -> UploadRecord:
     check_key(key)
     store_id = None
     if isinstance(storage, S3Storage):
         store_id = storage._call(storage.client._create_multipart_upload, storage.bucket, key, {})
     now = time.time()
-    record = UploadRecord(str(uuid.uuid4()), scan_id, key, filename, size, part_size, sha256, now,
+    record = UploadRecord(upload_id or new_upload_id(), scan_id, key, filename, size, part_size, sha256, now,
                           now + expiry_s, store_id)
     _write_record(storage, record)
     return record

@@ -70,6 +70,10 @@ class Settings(BaseSettings):
     api_async_reads: bool = True             # PostgreSQL: the inventory routes read through an async engine
     api_read_connections: int = Field(4, ge=1, le=64)  # …whose pool per API process has this many
     max_upload_bytes: int = 20 * 1024**3     # video / archive upload limit
+    # per organisation (by name) a video limit of its own for resumable uploads, above or below
+    # max_upload_bytes: SPLATSCAN_ORG_MAX_UPLOAD_BYTES='{"acme": 53687091200}'
+    org_max_upload_bytes: dict[str, int] = Field(default_factory=dict)
+    upload_part_bytes: int = Field(16 * 1024**2, ge=5 * 1024**2)  # resumable uploads' default part size
     upload_chunk_bytes: int = 1024 * 1024
     max_archive_bytes: int = 64 * 1024**3    # an imported archive unpacks to at most this…
     max_archive_members: int = 500_000       # …in at most this many members (decompression bombs: 413)

@@ -38,6 +38,7 @@ from splatscan.errors import InputError
 from splatscan.infra import events, job_params, layout, records, scanstore
 from splatscan.infra.db import Job, Scan, StageRun, utcnow
 from splatscan.infra.jobs import ACTIVE, lock_job
+from splatscan.infra.ranged import StoreVideo
 from splatscan.infra.scrub import scrub_paths
 from splatscan.infra.storage import Storage, TransientStorageError, get_tree, put_tree
 from splatscan.infra.watchdog import Heartbeat, as_utc, fail_run, resume_hint
@@ -225,49 +226,36 @@ def _snapshot(root: Path) -> dict[str, tuple[int, int]]:
             for p in root.rglob("*") if p.is_file() and p.name not in LOCAL_ONLY} if root.is_dir() else {}
 
 
-def _fetch_video(ctx: WorkerContext, scan: Scan, scan_root: Path) -> Path:
-    """The uploaded video, downloaded again when the scan's video changed (its object's size
-    and etag, or its checksum). A pre-signed upload's checksum is checked here, where the
-    video is read anyway: a mismatch fails the stage, no checksum claimed records the one
-    computed."""
+def _fetch_video(ctx: WorkerContext, scan: Scan, scan_root: Path) -> StoreVideo:
+    """The uploaded video as ingestion reads it: straight from the store, in ranges (no local
+    copy: a worker's disk holds the frames only, its memory a few blocks of the video). Copies
+    an older worker downloaded are removed."""
     if not scan.video_key:
         raise InputError(f"scan {scan.id} has no uploaded video to ingest")
-    source = scan_root.parent / "source" / Path(scan.video_key).name
-    stamp = source.with_name(source.name + ".sha256")
     info = ctx.storage.stat(scan.video_key)
     if info is None:
         raise InputError(f"scan {scan.id}: its video {scan.video_key} is not in the object store; upload it again")
-    identity = f"{info.size}:{info.etag or ''}"
-    cached, actual = stamp.read_text().split("\n") if stamp.is_file() and source.is_file() else ("", "")
-    # the object's size and etag, and the checksum the scan knows (the local store has no etag)
-    if cached != identity or (scan.video_sha256 and scan.video_sha256 != actual):
-        for old in source.parent.glob("*") if source.parent.is_dir() else []:
-            old.unlink()
-        ctx.storage.get_file(scan.video_key, source)
-        actual = _sha256(source)
-        stamp.write_text(f"{identity}\n{actual}")
-    if not getattr(scan, "video_verified", True):
-        if scan.video_sha256 and scan.video_sha256 != actual:
-            raise InputError(f"the uploaded video's SHA-256 is {actual}, the upload said {scan.video_sha256}: "
-                             "the transfer was corrupted; upload the video again")
-        with ctx.sessions.begin() as s:
-            row = s.get(Scan, scan.id)
-            row.video_sha256, row.video_verified = actual, True
-    return source
+    shutil.rmtree(scan_root.parent / "source", ignore_errors=True)
+    return StoreVideo(ctx.storage, scan.video_key, info.size)
 
 
-def _sha256(path: Path) -> str:
-    import hashlib
-
-    digest = hashlib.sha256()
-    with open(path, "rb") as f:
-        while chunk := f.read(1 << 20):
-            digest.update(chunk)
-    return digest.hexdigest()
+def _verify_video(ctx: WorkerContext, scan: Scan, video: StoreVideo) -> None:
+    """A checksum the upload claimed (a pre-signed or resumable upload) is checked against the
+    SHA-256 computed while ingestion read the video: a mismatch fails the stage before it
+    publishes; no claim records the one computed."""
+    if getattr(scan, "video_verified", True):
+        return
+    actual = video.sha256()
+    if scan.video_sha256 and scan.video_sha256 != actual:
+        raise InputError(f"the uploaded video's SHA-256 is {actual}, the upload said {scan.video_sha256}: "
+                         "the transfer was corrupted; upload the video again")
+    with ctx.sessions.begin() as s:
+        row = s.get(Scan, scan.id)
+        row.video_sha256, row.video_verified = actual, True
 
 
 def _fetch_inputs(ctx: WorkerContext, scan: Scan, begun: Begun, stage: str, scan_root: Path,
-                  out_root: Path) -> Path | None:
+                  out_root: Path) -> StoreVideo | None:
     """Download what the stage's declaration names; returns the video's local path for a
     stage that takes it."""
     inputs = stages.spec(stage).inputs
@@ -552,6 +540,8 @@ def process_stage(ctx: WorkerContext, job_id: str, stage: str, task_id: str | No
         progress = _ProgressWriter(ctx, begun, guard)
         summary = pipeline.run_stage(stage, scan_root=scan_root, out_root=out_root, params=params,
                                      source=source, progress=progress)
+        if source is not None:
+            _verify_video(ctx, scan, source)
         progress(1.0, "publishing")
         commit = _stage_outputs(ctx, begun, job_id, stage, scan_root, out_root, before, summary)
         nxt = _finish(ctx, job_id, stage, begun, status="succeeded", summary=summary,
