@@ -63,51 +63,61 @@ services:
     depends_on:
       postgres: {condition: service_healthy}
 
+  # BEGIN stage workers: written by `python -m splatscan.infra.deploy_files` from splatscan/stages.py
   ingestion:
+    # the 360° video → frames → 8 perspective views per frame
     <<: *worker
     build: {context: ., dockerfile: docker/worker-cpu.Dockerfile}
     image: splatscan/worker-cpu:latest
-    command: ["python", "-m", "services.ingestion"]
+    command: ["python", "-m", "splatscan", "worker", "--stage", "ingestion"]
 
   reconstruction:
+    # SfM + 3D Gaussian Splatting training, hours on a large building
     <<: [*worker, *gpu]
     build: {context: ., dockerfile: docker/worker-cuda.Dockerfile}
     image: splatscan/worker-cuda:latest
-    command: ["python", "-m", "services.reconstruction"]
+    command: ["python", "-m", "splatscan", "worker", "--stage", "reconstruction"]
 
   detection:
+    # OWLv2 + SAM masks for every view
     <<: [*worker, *gpu]
     image: splatscan/worker-cuda:latest
-    command: ["python", "-m", "services.detection"]
+    command: ["python", "-m", "splatscan", "worker", "--stage", "detection"]
     volumes:
       - work:/var/lib/splatscan/work
       - ${SPLATSCAN_MODELS_DIR:-./models}:/models:ro
 
   codebook:
+    # the 3D object codebook, tens of minutes
     <<: *worker
     image: splatscan/worker-cpu:latest
-    command: ["python", "-m", "services.codebook"]
+    command: ["python", "-m", "splatscan", "worker", "--stage", "codebook"]
 
   register:
+    # storeys, rooms, asset placements, evidence crops; minutes
     <<: *worker
     image: splatscan/worker-cpu:latest
-    command: ["python", "-m", "services.register"]
+    command: ["python", "-m", "splatscan", "worker", "--stage", "register"]
 
   checks:
+    # fire-safety rules on the register and the walkable floor; a minute or two
     <<: *worker
     image: splatscan/worker-cpu:latest
-    command: ["python", "-m", "services.checks"]
+    command: ["python", "-m", "splatscan", "worker", "--stage", "checks"]
 
   evaluation:
+    # metrics against ground truth
     <<: *worker
     image: splatscan/worker-cpu:latest
-    command: ["python", "-m", "services.evaluation"]
+    command: ["python", "-m", "splatscan", "worker", "--stage", "evaluation"]
 
   compare:
-    # re-scans compared with their baseline (docs/rescans.md): registration + matching, CPU
+    # a re-scan aligned to its baseline and its assets matched, docs/rescans.md; about a minute
     <<: *worker
     image: splatscan/worker-cpu:latest
-    command: ["python", "-m", "services.compare"]
+    command: ["python", "-m", "splatscan", "worker", "--stage", "compare"]
+
+  # END stage workers
 
   watchdog:
     # marks stage runs whose worker died as failed (resumable) and re-sends lost queue messages

@@ -1,3 +1,5 @@
+# Written by `python -m splatscan.infra.deploy_files` from splatscan/stages.py: edit the stage's
+# declaration there, not this file.
 # The checks stage (fire-safety rules on the register and the walkable floor; a minute or two):
 # a KEDA ScaledJob on the splatscan.checks queue. Each
 # queued message gets its own Job whose worker runs that one task and exits, so no scale-in ever
@@ -35,8 +37,8 @@ spec:
           - name: worker
             image: splatscan/worker-cpu:latest
             # --one-task: take one message, run it, exit 0; --idle-exit-s: exit 0 when no message
-            # came (another Job took it) — services/worker.py, see docs/kubernetes.md
-            command: ["python", "-m", "services.checks", "--one-task", "--idle-exit-s", "120"]
+            # came (another Job took it) — `splatscan worker`, see docs/kubernetes.md
+            command: ["python", "-m", "splatscan", "worker", "--stage", "checks", "--one-task", "--idle-exit-s", "120"]
             envFrom: [{configMapRef: {name: splatscan-config}}, {secretRef: {name: splatscan-secrets}}]
             resources:
               requests: {cpu: "1", memory: 4Gi}

@@ -1,3 +1,5 @@
+# Written by `python -m splatscan.infra.deploy_files` from splatscan/stages.py: edit the stage's
+# declaration there, not this file.
 # The detection stage (OWLv2 + SAM masks for every view):
 # a KEDA ScaledJob on the splatscan.detection queue. Each
 # queued message gets its own Job whose worker runs that one task and exits, so no scale-in ever
@@ -37,8 +39,8 @@ spec:
           - name: worker
             image: splatscan/worker-cuda:latest
             # --one-task: take one message, run it, exit 0; --idle-exit-s: exit 0 when no message
-            # came (another Job took it) — services/worker.py, see docs/kubernetes.md
-            command: ["python", "-m", "services.detection", "--one-task", "--idle-exit-s", "120"]
+            # came (another Job took it) — `splatscan worker`, see docs/kubernetes.md
+            command: ["python", "-m", "splatscan", "worker", "--stage", "detection", "--one-task", "--idle-exit-s", "120"]
             envFrom: [{configMapRef: {name: splatscan-config}}, {secretRef: {name: splatscan-secrets}}]
             resources:
               requests: {cpu: "4", memory: 24Gi, nvidia.com/gpu: 1}

@@ -1,3 +1,5 @@
+# Written by `python -m splatscan.infra.deploy_files` from splatscan/stages.py: edit the stage's
+# declaration there, not this file.
 # The ingestion stage (the 360° video → frames → 8 perspective views per frame):
 # a KEDA ScaledJob on the splatscan.ingestion queue. Each
 # queued message gets its own Job whose worker runs that one task and exits, so no scale-in ever
@@ -35,8 +37,8 @@ spec:
           - name: worker
             image: splatscan/worker-cpu:latest
             # --one-task: take one message, run it, exit 0; --idle-exit-s: exit 0 when no message
-            # came (another Job took it) — services/worker.py, see docs/kubernetes.md
-            command: ["python", "-m", "services.ingestion", "--one-task", "--idle-exit-s", "120"]
+            # came (another Job took it) — `splatscan worker`, see docs/kubernetes.md
+            command: ["python", "-m", "splatscan", "worker", "--stage", "ingestion", "--one-task", "--idle-exit-s", "120"]
             envFrom: [{configMapRef: {name: splatscan-config}}, {secretRef: {name: splatscan-secrets}}]
             resources:
               requests: {cpu: "2", memory: 4Gi}

@@ -49,11 +49,11 @@ services:
 
   reconstruction-cpu:
     <<: *cpu-worker
-    command: ["python", "-m", "services.reconstruction"]
+    command: ["python", "-m", "splatscan", "worker", "--stage", "reconstruction"]
 
   detection-cpu:
     <<: *cpu-worker
-    command: ["python", "-m", "services.detection"]
+    command: ["python", "-m", "splatscan", "worker", "--stage", "detection"]
     volumes:
       - work:/var/lib/splatscan/work
       - ${SPLATSCAN_MODELS_DIR:-./models}:/models:ro

@@ -31,7 +31,7 @@ RUN --mount=type=secret,id=pip.conf,target=/etc/pip.conf --mount=type=secret,id=
     && pip install -r /tmp/build/requirements.txt && rm -r /tmp/build
 RUN --mount=type=secret,id=pip.conf,target=/etc/pip.conf --mount=type=secret,id=pip-cert,target=/etc/pip-cert.pem --mount=type=bind,target=/tmp/src,rw \
     pip install "/tmp/src[workers]" \
-    && python -c "import torch, pycolmap, open3d, services.codebook.tasks, services.register.tasks, services.reconstruction.tasks, services.checks.tasks, services.compare.tasks"
+    && python -c "import torch, pycolmap, open3d, services.worker, services.codebook.tasks"
 USER splatscan
-# the stage is chosen by the command: python -m services.<stage>
-CMD ["python", "-m", "services.codebook"]
+# the stage is chosen by the command: splatscan worker --stage <stage> (docker-compose.yml, deploy/)
+CMD ["python", "-m", "splatscan", "worker", "--stage", "codebook"]

@@ -29,4 +29,5 @@ RUN --mount=type=secret,id=pip.conf,target=/etc/pip.conf --mount=type=secret,id=
 RUN --mount=type=secret,id=pip.conf,target=/etc/pip.conf --mount=type=secret,id=pip-cert,target=/etc/pip-cert.pem --mount=type=bind,target=/tmp/src,rw \
     pip install "/tmp/src[workers]"
 USER splatscan
-CMD ["python", "-m", "services.detection"]
+# the stage is chosen by the command: splatscan worker --stage <stage> (docker-compose.yml, deploy/)
+CMD ["python", "-m", "splatscan", "worker", "--stage", "detection"]

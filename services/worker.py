@@ -1,5 +1,7 @@
-"""What every stage's worker service shares: the Celery task around
-``splatscan.infra.worker.process_stage`` and the ``python -m services.<stage>`` entry."""
+"""The stage workers: the Celery task around ``splatscan.infra.worker.process_stage`` and the
+one entry every stage's worker runs, ``splatscan worker --stage NAME`` (``main``). A stage needs
+nothing here: its task is the generic one, unless it has a ``services/<stage>/tasks.py`` of its
+own (the sharded codebook: a chord of shard tasks instead of one)."""
 
 from __future__ import annotations
 
@@ -98,15 +100,29 @@ def _exit_after_one_task(idle_exit_s: float | None) -> list[str]:
     return ["--pool", "solo"]
 
 
+def load_stage_task(stage: str) -> Task:
+    """Register ``stage``'s Celery task and return it: ``services/<stage>/tasks.py``'s
+    ``run_<stage>`` where the stage has such a module, else the generic task."""
+    import importlib
+    import importlib.util
+
+    from splatscan.stages import spec
+
+    spec(stage)  # an unknown stage: refused with the list of stages
+    if task_name(stage) in celery_app.tasks:
+        return celery_app.tasks[task_name(stage)]
+    if importlib.util.find_spec(f"services.{stage}") is not None:
+        return getattr(importlib.import_module(f"services.{stage}.tasks"), f"run_{stage}")
+    return stage_task(stage)
+
+
 def main(stage: str, argv: list[str] | None = None) -> None:
     """Consume ``stage``'s queue, one task at a time per process. Own options (removed before
     Celery sees the rest): ``--one-task`` (run one task, then exit 0) and ``--idle-exit-s N``
     (with it: exit 0 when no task came within N seconds)."""
-    import importlib
-
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
     import_native_libraries()
-    importlib.import_module(f"services.{stage}.tasks")
+    load_stage_task(stage)
     argv = list(argv or [])
     one_task = _take_flag(argv, "--one-task")
     idle = _take_flag(argv, "--idle-exit-s", with_value=True)
@@ -120,3 +136,4 @@ def main(stage: str, argv: list[str] | None = None) -> None:
     celery_app.worker_main(["worker", "-Q", queue_name(stage, settings.queue_prefix), "-n",
                             f"{stage}.{settings.queue_prefix}@%h", "--concurrency", "1", "--loglevel", "INFO",
                             "--without-gossip", "--without-mingle", *extra, *argv])
+

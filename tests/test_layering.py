@@ -23,8 +23,9 @@ def test_api_imports_no_torch():
 
 SERVICE_PACKAGES = ("fastapi", "starlette", "uvicorn", "celery", "kombu", "redis", "sqlalchemy", "alembic", "minio",
                     "psycopg")
-# the one composition root: `splatscan serve` starts the API with its embedded worker
-MAY_IMPORT_SERVICES = {"splatscan/cli/serve.py"}
+# the composition roots: `splatscan serve` starts the API with its embedded worker, `splatscan
+# worker` the Celery tasks of a stage
+MAY_IMPORT_SERVICES = {"splatscan/cli/serve.py", "splatscan/cli/worker.py"}
 
 
 def _imports(path):

@@ -40,8 +40,8 @@ def shard_stack(tmp_path_factory):
     with stack_mod.own_stack(tmp_path_factory.mktemp("shard-stack"), "shard", visibility_timeout_s=VISIBILITY_S) as st:
         for name in WORKERS:
             st.start_worker("codebook", name=name, env={"SPLATSCAN_WORK_DIR": str(st.base / f"work-{name}")},
-                            command=[sys.executable, "-m", "services.codebook", "--pool", "solo",
-                                     "-n", f"{name}.{st.settings.queue_prefix}@%h"])
+                            command=[sys.executable, "-m", "splatscan", "worker", "--stage", "codebook",
+                                     "--pool", "solo", "-n", f"{name}.{st.settings.queue_prefix}@%h"])
         yield st
 
 

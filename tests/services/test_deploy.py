@@ -7,6 +7,9 @@ from pathlib import Path
 import pytest
 import yaml
 
+from services.worker import load_stage_task
+from splatscan.infra import deploy_files
+from splatscan.infra.deploy_files import worker_command
 from splatscan.infra.queue import STAGES, celery_app, queue_name, task_name
 
 ROOT = Path(__file__).parents[2]
@@ -69,7 +72,7 @@ def test_compose_services_commands_and_gpus():
         if "command" in svc and svc.get("image", "").startswith("splatscan/"):
             _check_command(svc["command"])
     for stage in STAGES:
-        assert services[stage]["command"] == ["python", "-m", f"services.{stage}"]
+        assert services[stage]["command"] == worker_command(stage)
         gpu = services[stage].get("deploy", {}).get("resources", {}).get("reservations", {}).get("devices")
         assert bool(gpu) == (stage in ("reconstruction", "detection")), stage
         assert "work:/var/lib/splatscan/work" in services[stage]["volumes"], stage
@@ -200,7 +203,7 @@ def test_manifests_one_scaledjob_per_worker_on_its_queue():
     for stage in STAGES:
         job = scaled[f"worker-{stage}"]["spec"]
         (container,) = job["jobTargetRef"]["template"]["spec"]["containers"]
-        assert container["command"][:3] == ["python", "-m", f"services.{stage}"]
+        assert container["command"][:6] == worker_command(stage)
         _check_command(container["command"])
         wants_gpu = "nvidia.com/gpu" in container["resources"]["limits"]
         assert wants_gpu == (stage in ("reconstruction", "detection"))
@@ -213,10 +216,42 @@ def test_manifests_one_scaledjob_per_worker_on_its_queue():
                 _check_command(c["command"])
 
 
+def test_deploy_files_are_the_ones_stages_py_writes(tmp_path):
+    """docker-compose.yml's worker services and deploy/worker-*.yaml are what
+    ``splatscan.infra.deploy_files`` writes from stages.py: a stage whose worker is missing or
+    differs, or a worker of a stage that does not exist, fails here."""
+    import shutil
+
+    assert deploy_files.stale(ROOT) == [], "run `python -m splatscan.infra.deploy_files`"
+    # the check sees each way the files can drift from the stages, in a copy of them
+    shutil.copy(ROOT / "docker-compose.yml", tmp_path / "docker-compose.yml")
+    shutil.copytree(ROOT / "deploy", tmp_path / "deploy")
+    assert deploy_files.stale(tmp_path) == []
+    (tmp_path / "deploy/worker-gone.yaml").write_text((tmp_path / "deploy/worker-checks.yaml").read_text())
+    compose = tmp_path / "docker-compose.yml"
+    compose.write_text(compose.read_text().replace('"--stage", "register"', '"--stage", "registers"'))
+    (tmp_path / "deploy/worker-compare.yaml").unlink()
+    assert {p.name for p in deploy_files.stale(tmp_path)} == {"worker-gone.yaml", "docker-compose.yml",
+                                                               "worker-compare.yaml"}
+    assert deploy_files.main([str(tmp_path)]) == 0 and deploy_files.stale(tmp_path) == []
+    assert not (tmp_path / "deploy/worker-gone.yaml").exists()
+
+
+def test_compose_and_k8s_workers_are_the_stages():
+    """Every stage has its worker on its queue, and every worker is a stage's (read from the
+    files, not from the generator)."""
+    services = _compose()["services"]
+    entry = ["python", "-m", "splatscan", "worker"]
+    workers = {n for n, svc in services.items() if svc.get("command", [])[:4] == entry}
+    assert workers == set(STAGES)
+    assert {services[s]["command"][-1] for s in STAGES} == set(STAGES)
+    scaled = {d["metadata"]["name"] for _, d in _manifests() if d["kind"] == "ScaledJob"}
+    assert scaled == {f"worker-{s}" for s in STAGES}
+
+
 @pytest.mark.parametrize("stage", STAGES)
 def test_worker_service_registers_its_task_on_its_queue(stage):
-    mod = importlib.import_module(f"services.{stage}.tasks")
-    task = getattr(mod, f"run_{stage}")
+    task = load_stage_task(stage)
     assert task.name == task_name(stage) and task.name in celery_app.tasks
     assert task.acks_late and task.max_retries >= 1
     conf = celery_app.conf

@@ -61,7 +61,7 @@ def workers(e2e_settings, tmp_path):
         log = open(tmp_path / f"{stage}.log", "w")
         logs.append(log)
         procs.append(subprocess.Popen(
-            [sys.executable, "-m", f"services.{stage}", "--pool", "solo"], cwd=ROOT,
+            [sys.executable, "-m", "splatscan", "worker", "--stage", stage, "--pool", "solo"], cwd=ROOT,
             env=_env(e2e_settings, tmp_path / f"work-{stage}"), stdout=log, stderr=subprocess.STDOUT))
     yield {s: tmp_path / f"{s}.log" for s in STAGES_RUN}
     for p in procs:

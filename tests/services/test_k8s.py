@@ -11,6 +11,7 @@ import pytest
 import yaml
 from test_deploy import _check_command
 
+from splatscan.infra.deploy_files import worker_command
 from splatscan.infra.queue import STAGES, queue_name
 
 ROOT = Path(__file__).parents[2]
@@ -141,7 +142,7 @@ def test_k8s_workers_run_one_task_and_exit(docs):
     for stage in STAGES:
         job, container = _worker(docs, stage)
         command = container["command"]
-        assert command[:3] == ["python", "-m", f"services.{stage}"], stage
+        assert command[:6] == worker_command(stage), stage
         _check_command(command)
         assert "--one-task" in command, f"{stage}: a Job's worker must exit after its task"
         idle = command[command.index("--idle-exit-s") + 1]
@@ -346,7 +347,8 @@ def test_a_one_task_worker_with_nothing_queued_exits_cleanly(tmp_path):
            "SPLATSCAN_QUEUE_PREFIX": f"idle-{uuid.uuid4().hex[:8]}", "SPLATSCAN_WORK_DIR": str(tmp_path),
            "SPLATSCAN_DATABASE_URL": f"sqlite:///{tmp_path / 'db.sqlite'}"}
     t0 = time.monotonic()
-    done = subprocess.run([sys.executable, "-m", "services.evaluation", "--one-task", "--idle-exit-s", "2"],
+    done = subprocess.run([sys.executable, "-m", "splatscan", "worker", "--stage", "evaluation", "--one-task",
+                           "--idle-exit-s", "2"],
                           env=env, cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr[-2000:]
     assert time.monotonic() - t0 < 100

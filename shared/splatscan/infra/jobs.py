@@ -8,7 +8,7 @@ from sqlalchemy.orm import Session
 from splatscan.errors import InputError
 from splatscan.infra import events
 from splatscan.infra.db import Job, Scan, StageRun, utcnow
-from splatscan.stages import STAGES
+from splatscan.stages import STAGES, spec
 
 ACTIVE = ("queued", "running")  # a job in these holds its scan (uq_jobs_one_active_per_scan)
 
@@ -36,17 +36,9 @@ def plan_stages(scan: Scan, first: str | None, last: str | None) -> list[str]:
         if len(stages) == 1:
             raise InputError("the scan has no ground truth: upload it first (PUT .../ground-truth)")
         stages.pop()
-    needs = {"ingestion": (scan.video_key, "an uploaded video"),
-             "reconstruction": (scan.video_key or scan.has_reconstruction, "a video or ingested images"),
-             "detection": (scan.has_reconstruction, "a reconstruction (import one or start from ingestion)"),
-             "codebook": (scan.has_masks or scan.has_reconstruction, "a reconstruction with masks"),
-             "register": (scan.inventory_job_id, "a codebook result"),
-             "checks": (scan.inventory_job_id, "a codebook result with a register"),
-             "evaluation": (scan.inventory_job_id, "a codebook result"),
-             "compare": (scan.inventory_job_id, "a codebook result (and a baseline: POST …/comparisons)")}
-    ok, what = needs[stages[0]]
-    if not ok:
-        raise InputError(f"cannot start at '{stages[0]}': the scan needs {what}")
+    needs = spec(stages[0]).needs
+    if not needs.met(scan):
+        raise InputError(f"cannot start at '{stages[0]}': the scan needs {needs.what}")
     return stages
 
 

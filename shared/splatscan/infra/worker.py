@@ -33,14 +33,15 @@ from sqlalchemy import select
 from sqlalchemy.exc import DBAPIError, InterfaceError, OperationalError
 from sqlalchemy.orm import Session, sessionmaker
 
-from splatscan import inventory, pipeline, stages
+from splatscan import pipeline, stages
 from splatscan.errors import InputError
-from splatscan.infra import events, job_params, layout, records, scanstore
+from splatscan.infra import events, job_params, layout, scanstore
 from splatscan.infra.db import Job, Scan, StageRun, utcnow
 from splatscan.infra.jobs import ACTIVE, lock_job
+from splatscan.infra.publish import Publication, publisher
 from splatscan.infra.ranged import StoreVideo
 from splatscan.infra.scrub import scrub_paths
-from splatscan.infra.storage import Storage, TransientStorageError, get_tree, put_tree
+from splatscan.infra.storage import Storage, TransientStorageError, get_tree
 from splatscan.infra.watchdog import Heartbeat, as_utc, fail_run, resume_hint
 
 log = logging.getLogger(__name__)
@@ -272,17 +273,15 @@ def _fetch_inputs(ctx: WorkerContext, scan: Scan, begun: Begun, stage: str, scan
 
 
 def _clear_for_rerun(stage: str, scan_root: Path, out_root: Path) -> None:
-    """A redelivered task starts from clean outputs (the declaration's ``clears``)."""
+    """A redelivered task starts from clean outputs (the declaration's ``clears``, and what its
+    publisher rewrites whole)."""
     declared = stages.spec(stage)
     clears = declared.clears
     if "results" in clears and out_root.exists():
         shutil.rmtree(out_root)
-    if declared.publish == "register":  # the register rewrites all it adds: none of an older run survives
-        shutil.rmtree(out_root / _register_dir(), ignore_errors=True)
-        (out_root / "labels.npy").unlink(missing_ok=True)
-    if declared.publish == "checks":  # likewise the checks: checks.json and checks/ are rewritten whole
-        shutil.rmtree(out_root / "checks", ignore_errors=True)
-        (out_root / "checks.json").unlink(missing_ok=True)
+    clear = publisher(declared).clear
+    if clear is not None:
+        clear(out_root)
     if "scan" in clears:
         for p in [p for p in scan_root.iterdir()] if scan_root.is_dir() else []:
             shutil.rmtree(p) if p.is_dir() else p.unlink()
@@ -304,7 +303,7 @@ def _make_portable(out_root: Path) -> None:
 
 
 def _stage_outputs(ctx: WorkerContext, begun: Begun, job_id: str, stage: str, scan_root: Path, out_root: Path,
-                   before: dict, summary: dict):
+                   before: dict, summary: dict) -> Callable[[Session], None]:
     """Upload what the stage made (invisible until the switch) and return the step that makes
     it visible, run inside the transaction that ends the stage."""
     scan_id = begun.scan_id
@@ -316,37 +315,8 @@ def _stage_outputs(ctx: WorkerContext, begun: Begun, job_id: str, stage: str, sc
     replace = "scan" in declared.clears
     staged = (scanstore.stage_files(ctx.storage, scan_id, scan_root, changed, removed=removed, replace=replace,
                                     token=begun.owner) if changed or removed or replace else None)
-    record = None
-    if declared.publish == "inventory":
-        from splatscan.scene import ScanDir
-
-        scan_dir = ScanDir(scan_root)
-        assets = inventory.read_inventory(out_root)
-        thumbs = inventory.write_thumbnails(scan_dir, out_root, assets)
-        prefix = layout.result_prefix(scan_id, job_id)
-        put_tree(ctx.storage, prefix, out_root)
-        files = staged.files if staged else scanstore.read_manifest(ctx.storage, scan_id)
-        views = [(v, c.width, c.height, files.get(f"images/{c.image_name}") if c.image_name else None)
-                 for v, c in scan_dir.cameras.items()]
-
-        def record(s: Session) -> None:
-            records.replace_views(s, scan_id, views)
-            records.replace_inventory(s, scan_id, job_id, assets,
-                                      {i: f"{prefix}/thumbnails/{p.name}" for i, p in thumbs.items()})
-    elif declared.publish == "register":
-        record = _publish_register(ctx, begun, job_id, out_root)
-    elif declared.publish == "checks":
-        record = _publish_checks(ctx, begun, job_id, out_root)
-    elif declared.publish == "comparison":
-        record = _publish_comparison(ctx, begun, out_root)
-    elif declared.publish == "evaluation":
-        put_tree(ctx.storage, layout.result_prefix(scan_id, job_id), out_root)
-
-        def record(s: Session) -> None:
-            records.record_evaluation(s, scan_id, job_id, scrub_paths(summary))
-    elif declared.publish == "scan_flags":
-        def record(s: Session) -> None:
-            setattr(s.get(Scan, scan_id), declared.scan_flag, True)
+    record = publisher(declared).publish(Publication(ctx.storage, begun, job_id, declared, scan_root, out_root,
+                                                     staged, summary))
 
     def commit(s: Session) -> None:
         if record is not None:
@@ -355,64 +325,6 @@ def _stage_outputs(ctx: WorkerContext, begun: Begun, job_id: str, stage: str, sc
         if staged is not None:
             scanstore.switch(ctx.storage, staged)
     return commit
-
-
-def _register_dir() -> str:
-    from splatscan.register.model import REGISTER_DIR
-
-    return REGISTER_DIR
-
-
-def _publish_register(ctx: WorkerContext, begun: Begun, job_id: str, out_root: Path):
-    """The register belongs with the codebook result it read: upload what it added
-    (``register/``, ``labels.npy``) under that result's prefix, and return the step recording
-    its storeys, rooms and the assets' placements on that result's job. Objects an older
-    register left there (crops of assets gone) and the exports the API built from it are
-    deleted in that step."""
-    from splatscan.register.model import read_register
-
-    register = read_register(out_root)
-    results_job, scan_id, reg_dir = begun.results_job, begun.scan_id, _register_dir()
-    prefix = layout.result_prefix(scan_id, results_job)
-    added = {p.relative_to(out_root).as_posix() for p in (out_root / reg_dir).rglob("*") if p.is_file()}
-    if (out_root / "labels.npy").is_file():
-        added.add("labels.npy")
-    put_tree(ctx.storage, prefix, out_root, only=added)
-    crops = {a.id: f"{prefix}/{reg_dir}/{a.best_view.crop}" for a in register.assets
-             if a.best_view is not None and a.best_view.crop and f"{reg_dir}/{a.best_view.crop}" in added}
-
-    def record(s: Session) -> None:
-        n = records.replace_register(s, scan_id, results_job, register, crops, register_job_id=job_id,
-                                     token=begun.owner[:32])
-        log.info("job %s: register of result %s: %d storeys, %d rooms, %d assets placed", job_id, results_job,
-                 len(register.storeys), len(register.rooms), n)
-        stale = [o.key for o in ctx.storage.list(f"{prefix}/{reg_dir}/") if o.key[len(prefix) + 1:] not in added]
-        stale += [o.key for o in ctx.storage.list(layout.export_prefix(scan_id, results_job) + "/")]
-        for key in stale:
-            ctx.storage.delete(key)
-    return record
-
-
-def _publish_checks(ctx: WorkerContext, begun: Begun, job_id: str, out_root: Path):
-    """The checks belong with the registered result they read, as the register does: upload
-    ``checks.json`` and ``checks/`` under that result's prefix and return the step recording
-    the document on that result's job (deleting what an older checks run left under checks/)."""
-    from splatscan.checks.run import CHECKS_DIR, CHECKS_FILE, read_checks
-
-    doc = read_checks(out_root)
-    results_job, scan_id = begun.results_job, begun.scan_id
-    prefix = layout.result_prefix(scan_id, results_job)
-    added = {p.relative_to(out_root).as_posix() for p in (out_root / CHECKS_DIR).rglob("*") if p.is_file()}
-    added.add(CHECKS_FILE)
-    put_tree(ctx.storage, prefix, out_root, only=added)
-
-    def record(s: Session) -> None:
-        records.replace_checks(s, scan_id, results_job, doc, checks_job_id=job_id)
-        log.info("job %s: checks of result %s: %s", job_id, results_job, doc.get("summary"))
-        stale = [o.key for o in ctx.storage.list(f"{prefix}/{CHECKS_DIR}/") if o.key[len(prefix) + 1:] not in added]
-        for key in stale:
-            ctx.storage.delete(key)
-    return record
 
 
 def _fetch_baseline(ctx: WorkerContext, params: dict) -> dict:
@@ -425,26 +337,6 @@ def _fetch_baseline(ctx: WorkerContext, params: dict) -> dict:
     scanstore.fetch(ctx.storage, base_id, base_scan)
     get_tree(ctx.storage, layout.result_prefix(base_id, base_job), base_result, skip=(layout.RESULT_EXPORTS + "/",))
     return {"base_scan": str(base_scan), "base_result": str(base_result)}
-
-
-def _publish_comparison(ctx: WorkerContext, begun: Begun, out_root: Path):
-    """Upload ``comparisons/<id>/`` under the compared result's prefix and return the step that
-    records the changes on the comparison and marks the result's assets (change, baseline id)."""
-    from splatscan.compare.run import comparison_dir, read_changes
-
-    cid = str(begun.params.get("comparison_id") or "")
-    out = comparison_dir(out_root, cid)
-    doc = read_changes(out)
-    doc["base"] = {"scan_id": begun.params.get("baseline_scan_id"), "job_id": begun.params.get("baseline_job_id"),
-                   "name": doc["base"].get("name")}  # the worker's local paths mean nothing elsewhere
-    doc["new"] = {"scan_id": begun.scan_id, "job_id": begun.results_job, "name": doc["new"].get("name")}
-    added = {p.relative_to(out_root).as_posix() for p in out.rglob("*") if p.is_file()}
-    put_tree(ctx.storage, layout.result_prefix(begun.scan_id, begun.results_job), out_root, only=added)
-
-    def record(s: Session) -> None:
-        n = records.record_comparison(s, cid, begun.scan_id, begun.results_job, doc, token=begun.owner[:32])
-        log.info("comparison %s of scan %s: %s (%d assets marked)", cid, begun.scan_id, doc.get("summary"), n)
-    return record
 
 
 def _finish(ctx: WorkerContext, job_id: str, stage: str, begun: Begun, *, status: str, summary: dict | None = None,
@@ -546,9 +438,8 @@ def process_stage(ctx: WorkerContext, job_id: str, stage: str, task_id: str | No
         commit = _stage_outputs(ctx, begun, job_id, stage, scan_root, out_root, before, summary)
         nxt = _finish(ctx, job_id, stage, begun, status="succeeded", summary=summary,
                       params=pipeline.params_dict(params), commit=commit)
-        if stages.spec(stage).publish in ("inventory", "register", "comparison") and ctx.announce_inventory is not None:
-            # the API processes drop their cached "latest" inventory (the register, the comparison: its held assets)
-            ctx.announce_inventory(begun.scan_id)
+        if publisher(stages.spec(stage)).changes_inventory and ctx.announce_inventory is not None:
+            ctx.announce_inventory(begun.scan_id)  # the API processes drop their cached "latest" inventory
         return nxt
     except JobCancelled as exc:
         return _finish(ctx, job_id, stage, begun, status="cancelled", error=str(exc) or "cancelled by the user")

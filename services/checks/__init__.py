@@ -1,1 +1,0 @@
-"""The checks worker service: consumes the checks queue (`python -m services.checks`)."""

@@ -1,1 +1,0 @@
-"""The comparison worker: re-scans compared with their baseline (docs/rescans.md)."""

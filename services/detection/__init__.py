@@ -1,1 +1,0 @@
-"""The detection worker service: consumes the detection queue (`python -m services.detection`)."""

@@ -1,1 +1,0 @@
-"""The evaluation worker service: consumes the evaluation queue (`python -m services.evaluation`)."""

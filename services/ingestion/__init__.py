@@ -1,1 +1,0 @@
-"""The ingestion worker service: consumes the ingestion queue (`python -m services.ingestion`)."""

@@ -1,1 +1,0 @@
-"""The reconstruction worker service: consumes the reconstruction queue (`python -m services.reconstruction`)."""

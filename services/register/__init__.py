@@ -1,1 +1,0 @@
-"""The register worker service: consumes the register queue (`python -m services.register`)."""
