@@ -6,10 +6,12 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import numpy.typing as npt
 
 from splatscan.errors import FormatError
 
 IMAGE_EXTENSIONS = (".png", ".jpg", ".jpeg")
+F64 = npt.NDArray[np.float64]
 
 
 @dataclass(frozen=True, eq=False)
@@ -25,30 +27,30 @@ class Camera:
     fy: float
     cx: float
     cy: float
-    R: np.ndarray  # [3, 3] world-to-camera rotation
-    t: np.ndarray  # [3] world-to-camera translation
+    R: F64  # [3, 3] world-to-camera rotation
+    t: F64  # [3] world-to-camera translation
     image_name: str | None = None  # file name inside images/, e.g. "f0012_c3.png"
 
     @property
-    def K(self) -> np.ndarray:  # [3, 3]
+    def K(self) -> F64:  # [3, 3]
         return np.array([[self.fx, 0, self.cx], [0, self.fy, self.cy], [0, 0, 1]], dtype=np.float64)
 
     @property
-    def world_to_camera(self) -> np.ndarray:  # [4, 4]
-        m = np.eye(4)
+    def world_to_camera(self) -> F64:  # [4, 4]
+        m = np.eye(4, dtype=np.float64)
         m[:3, :3] = self.R
         m[:3, 3] = self.t
         return m
 
     @property
-    def center(self) -> np.ndarray:  # [3] camera centre in world
-        return -np.asarray(self.R).T @ np.asarray(self.t)
+    def center(self) -> F64:  # [3] camera centre in world
+        return np.asarray(-np.asarray(self.R).T @ np.asarray(self.t), np.float64)
 
-    def to_camera(self, points: np.ndarray) -> np.ndarray:
+    def to_camera(self, points: npt.ArrayLike) -> F64:
         """World points [N, 3] to camera frame [N, 3]."""
         return np.asarray(points, np.float64) @ np.asarray(self.R, np.float64).T + np.asarray(self.t, np.float64)
 
-    def project(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def project(self, points: npt.ArrayLike) -> tuple[F64, F64]:
         """World points [N, 3] -> (pixel coords [N, 2] (continuous), view-space depth z [N]).
         Points with z <= 0 get NaN pixel coordinates."""
         pc = self.to_camera(points)
@@ -58,7 +60,7 @@ class Camera:
             v = np.where(z > 0, self.fy * pc[:, 1] / z + self.cy, np.nan)
         return np.stack([u, v], axis=1), z
 
-    def pixel_rays(self) -> tuple[np.ndarray, np.ndarray]:
+    def pixel_rays(self) -> tuple[F64, F64]:
         """(origin [3], unit directions [H, W, 3]) in world frame through pixel centres."""
         j, i = np.meshgrid(np.arange(self.height) + 0.5, np.arange(self.width) + 0.5, indexing="ij")
         d = np.stack([(i - self.cx) / self.fx, (j - self.cy) / self.fy, np.ones_like(i)], axis=-1)
@@ -66,7 +68,7 @@ class Camera:
         d /= np.linalg.norm(d, axis=-1, keepdims=True)
         return self.center, d
 
-    def with_pose(self, R: np.ndarray, t: np.ndarray) -> Camera:
+    def with_pose(self, R: npt.ArrayLike, t: npt.ArrayLike) -> Camera:
         return Camera(self.name, self.width, self.height, self.fx, self.fy, self.cx, self.cy,
                       np.asarray(R, np.float64), np.asarray(t, np.float64), self.image_name)
 
@@ -119,8 +121,8 @@ def read_colmap_model(model_dir: str | Path) -> list[Camera]:
     return cams
 
 
-def write_colmap_model(cameras: list[Camera], model_dir: str | Path, *, points: np.ndarray | None = None,
-                       colors: np.ndarray | None = None, binary: bool = True) -> None:
+def write_colmap_model(cameras: list[Camera], model_dir: str | Path, *, points: npt.ArrayLike | None = None,
+                       colors: npt.ArrayLike | None = None, binary: bool = True) -> None:
     """Write Cameras (and optional 3D points [P, 3] with uint8 colours) as a COLMAP model.
     Cameras with identical intrinsics share one COLMAP camera."""
     import pycolmap
@@ -128,26 +130,23 @@ def write_colmap_model(cameras: list[Camera], model_dir: str | Path, *, points: 
     model_dir = Path(model_dir)
     model_dir.mkdir(parents=True, exist_ok=True)
     rec = pycolmap.Reconstruction()
-    intr_ids: dict[tuple, int] = {}
+    intr_ids: dict[tuple[int, int, float, float, float, float], int] = {}
     for image_id, cam in enumerate(cameras, start=1):
         key = (cam.width, cam.height, cam.fx, cam.fy, cam.cx, cam.cy)
         if key not in intr_ids:
             cid = len(intr_ids) + 1
             pc = pycolmap.Camera(model="PINHOLE", width=cam.width, height=cam.height,
                                  params=[cam.fx, cam.fy, cam.cx, cam.cy], camera_id=cid)
-            rec.add_camera_with_trivial_rig(pc) if hasattr(rec, "add_camera_with_trivial_rig") else rec.add_camera(pc)
+            rec.add_camera_with_trivial_rig(pc)  # pycolmap >= 3.12: cameras and images sit in rigs and frames
             intr_ids[key] = cid
         pose = pycolmap.Rigid3d(pycolmap.Rotation3d(np.asarray(cam.R, np.float64)), np.asarray(cam.t, np.float64))
         name = cam.image_name or f"{cam.name}.png"
         image = pycolmap.Image(name=name, camera_id=intr_ids[key], image_id=image_id)
-        if hasattr(rec, "add_image_with_trivial_frame"):
-            rec.add_image_with_trivial_frame(image, pose)
-        else:
-            image.cam_from_world = pose
-            rec.add_image(image)
+        rec.add_image_with_trivial_frame(image, pose)
     if points is not None:
-        cols = np.full((len(points), 3), 128, np.uint8) if colors is None else np.asarray(colors, np.uint8)
-        for p, c in zip(np.asarray(points, np.float64), cols, strict=False):
+        xyz = np.asarray(points, np.float64)
+        cols = np.full((len(xyz), 3), 128, np.uint8) if colors is None else np.asarray(colors, np.uint8)
+        for p, c in zip(xyz, cols, strict=False):
             rec.add_point3D(p, pycolmap.Track(), c)
     if binary:
         rec.write_binary(str(model_dir))

@@ -39,8 +39,10 @@ The result is a boolean mask over the PLY's rows; nothing is written back to gau
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
+from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 from scipy.spatial import cKDTree
 
 from splatscan.errors import InputError
@@ -76,23 +78,26 @@ class CleanParams:
         if self.k < 1 or self.support_k < 1 or self.isolation <= 0 or self.overlap <= 0 or self.min_support < 0:
             raise InputError("clean k and support_k must be >= 1, isolation and overlap > 0, min_support >= 0")
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
         return asdict(self)
 
 
-def surface_gaussians(gs: GaussianScene, params: CleanParams = CleanParams()) -> tuple[np.ndarray, dict]:
+Mask = npt.NDArray[np.bool_]
+
+
+def surface_gaussians(gs: GaussianScene, params: CleanParams = CleanParams()) -> tuple[Mask, dict[str, Any]]:
     """(keep [N] bool, report) for the Gaussians of ``gs``; the report counts what each test
     removed and says whether the opacity test applied."""
     keep, _, report = classify_gaussians(gs, params)
     return keep, report
 
 
-def classify_gaussians(gs: GaussianScene, params: CleanParams = CleanParams()) -> tuple[np.ndarray, np.ndarray, dict]:
+def classify_gaussians(gs: GaussianScene, params: CleanParams = CleanParams()) -> tuple[Mask, Mask, dict[str, Any]]:
     """(keep [N] bool, isolated [N] bool, report): ``keep`` as ``surface_gaussians``; the ones
     left out and not isolated are the faint ones (for pictures of what the cleaning did)."""
     n = len(gs)
     keep = np.ones(n, bool)
-    report = {"gaussians": n, "params": params.to_dict()}
+    report: dict[str, Any] = {"gaussians": n, "params": params.to_dict()}
     if n == 0:
         return keep, np.zeros(0, bool), {**report, "faint": 0, "isolated": 0, "kept": 0, "opacity_test": False}
     opacity = gs.opacities
@@ -135,8 +140,9 @@ def classify_gaussians(gs: GaussianScene, params: CleanParams = CleanParams()) -
     return keep, isolated, report
 
 
-def _neighbours(tree: cKDTree, pts: np.ndarray, opacity: np.ndarray, k: int, support_k: int,
-                chunk: int = 200_000) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _neighbours(tree: cKDTree, pts: npt.NDArray[np.float64], opacity: npt.NDArray[np.float32], k: int,
+                support_k: int, chunk: int = 200_000,
+                ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float32]]:
     """One k-NN query for both tests, in chunks: ([N] mean distance to the ``k`` nearest others,
     [N, support_k] distances to the ``support_k`` nearest others and [N, support_k] their
     opacities; +inf and 0 where a point has fewer neighbours)."""

@@ -19,8 +19,11 @@ it under "clean", and depth cleaned one way is never completed or read as depth 
 from __future__ import annotations
 
 import json
+from pathlib import Path
+from typing import Any, SupportsFloat, SupportsIndex
 
 import numpy as np
+import numpy.typing as npt
 
 from splatscan.errors import FormatError, InputError
 from splatscan.scene.scandir import ScanDir
@@ -32,11 +35,13 @@ HAZE_OPACITY = 0.3
 HAZE_MAX_SHARE = 0.1
 
 
-def parse_min_opacity(value) -> float | str:
+def parse_min_opacity(value: object) -> float | str:
     """"auto" or a float in [0, 1); anything else is refused."""
     if isinstance(value, str) and value.strip().lower() == AUTO:
         return AUTO
     try:
+        if not isinstance(value, (str, SupportsFloat, SupportsIndex)):
+            raise TypeError(type(value).__name__)
         v = float(value)
     except (TypeError, ValueError):
         raise InputError(f"min_opacity = {value!r}: expected 'auto' or a number in [0, 1)") from None
@@ -45,22 +50,23 @@ def parse_min_opacity(value) -> float | str:
     return v
 
 
-def haze_threshold(opacities: np.ndarray) -> float:
+def haze_threshold(opacities: npt.ArrayLike) -> float:
     """The "auto" min_opacity for a scene with these Gaussian opacities."""
-    share = float(np.mean(np.asarray(opacities) < HAZE_OPACITY)) if len(opacities) else 0.0
+    values = np.asarray(opacities)
+    share = float(np.mean(values < HAZE_OPACITY)) if values.size else 0.0
     return HAZE_OPACITY if 0.0 < share <= HAZE_MAX_SHARE else 0.0
 
 
-def record_path(scan: ScanDir):
+def record_path(scan: ScanDir) -> Path:
     return scan.root / "depth" / RECORD_NAME
 
 
-def read_depth_record(scan: ScanDir) -> dict | None:
+def read_depth_record(scan: ScanDir) -> dict[str, Any] | None:
     path = record_path(scan)
     if not path.is_file():
         return None
     try:
-        doc = json.loads(path.read_text())
+        doc: object = json.loads(path.read_text())
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise FormatError(path, f"not readable JSON ({exc})", hint="delete it and render depth again") from exc
     if not isinstance(doc, dict) or doc.get("format") != RECORD_FORMAT or \
@@ -70,12 +76,12 @@ def read_depth_record(scan: ScanDir) -> dict | None:
     return doc
 
 
-def write_depth_record(scan: ScanDir, min_opacity: float, backend: str, clean: dict | None = None,
-                       clean_report: dict | None = None) -> None:
+def write_depth_record(scan: ScanDir, min_opacity: float, backend: str, clean: dict[str, Any] | None = None,
+                       clean_report: dict[str, Any] | None = None) -> None:
     path = record_path(scan)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(".json.part")
-    doc = {"format": RECORD_FORMAT, "depth": "median (transmittance crosses 0.5)",
+    doc: dict[str, Any] = {"format": RECORD_FORMAT, "depth": "median (transmittance crosses 0.5)",
            "min_opacity": float(min_opacity), "backend": backend, "clean": clean}
     if clean_report is not None:
         doc["clean_report"] = {k: v for k, v in clean_report.items() if k != "params"}
@@ -83,18 +89,19 @@ def write_depth_record(scan: ScanDir, min_opacity: float, backend: str, clean: d
     tmp.replace(path)
 
 
-def _clean_of(record: dict | None) -> dict | None:
-    return None if record is None else record.get("clean")
+def _clean_of(record: dict[str, Any] | None) -> dict[str, Any] | None:
+    clean = None if record is None else record.get("clean")
+    return clean if isinstance(clean, dict) else None
 
 
-def depth_opacity_to_render(scan: ScanDir, min_opacity, views: list[str],
-                            opacities: np.ndarray | None = None, clean: dict | None = None) -> float:
+def depth_opacity_to_render(scan: ScanDir, min_opacity: object, views: list[str],
+                            opacities: npt.ArrayLike | None = None, clean: dict[str, Any] | None = None) -> float:
     """The min_opacity to render the missing depth of ``views`` with: "auto" resolved from the
     scene's Gaussian ``opacities`` (read from gaussians.ply when not given; supplied depth
     without a record counts as Luiten's), after checking that the depth already there was made
     the same way."""
     requested = parse_min_opacity(min_opacity)
-    if requested != AUTO:
+    if not isinstance(requested, str):  # a number; the one string parse_min_opacity returns is AUTO
         check_depth_record(scan, requested, views, clean)
         return requested
     present = any(scan.depth_path(v).is_file() for v in views)
@@ -106,7 +113,8 @@ def depth_opacity_to_render(scan: ScanDir, min_opacity, views: list[str],
     return value
 
 
-def check_depth_record(scan: ScanDir, min_opacity: float, views: list[str], clean: dict | None = None) -> None:
+def check_depth_record(scan: ScanDir, min_opacity: float, views: list[str],
+                       clean: dict[str, Any] | None = None) -> None:
     """Refuse when depth/ already holds depth for ``views`` made with another min_opacity or
     another cleaning of the splat."""
     present = [v for v in views if scan.depth_path(v).is_file()]

@@ -4,13 +4,17 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from splatscan.errors import FormatError
 
 SH_C0 = 0.28209479177387814
 _BASE_HEAD = ["x", "y", "z", "nx", "ny", "nz", "f_dc_0", "f_dc_1", "f_dc_2"]
+# Stored parameters are float32 after __post_init__; the constructor takes any float array.
+FloatArray = npt.NDArray[np.floating[Any]]
 _BASE_TAIL = ["opacity", "scale_0", "scale_1", "scale_2", "rot_0", "rot_1", "rot_2", "rot_3"]
 
 
@@ -29,12 +33,12 @@ class GaussianScene:
     A Gaussian's index is its row; every other file refers to Gaussians by it.
     """
 
-    means: np.ndarray  # [N, 3] float32, world frame, metres
-    quats: np.ndarray  # [N, 4] float32, w x y z, unnormalised as stored
-    log_scales: np.ndarray  # [N, 3] float32, s = exp(log_scales)
-    opacity_logits: np.ndarray  # [N] float32, alpha = sigmoid(opacity_logits)
-    sh: np.ndarray  # [N, K, 3] float32, K = (D+1)^2; sh[:, 0] is f_dc
-    extra: dict[str, np.ndarray] = field(default_factory=dict)  # other PLY properties, [N] each
+    means: FloatArray  # [N, 3] float32, world frame, metres
+    quats: FloatArray  # [N, 4] float32, w x y z, unnormalised as stored
+    log_scales: FloatArray  # [N, 3] float32, s = exp(log_scales)
+    opacity_logits: FloatArray  # [N] float32, alpha = sigmoid(opacity_logits)
+    sh: FloatArray  # [N, K, 3] float32, K = (D+1)^2; sh[:, 0] is f_dc
+    extra: dict[str, npt.NDArray[Any]] = field(default_factory=dict)  # other PLY properties, [N] each
 
     def __post_init__(self) -> None:
         n = self.means.shape[0]
@@ -58,23 +62,23 @@ class GaussianScene:
         return int(round(np.sqrt(self.sh.shape[1]))) - 1
 
     @property
-    def opacities(self) -> np.ndarray:  # [N]
-        return 1.0 / (1.0 + np.exp(-self.opacity_logits))
+    def opacities(self) -> npt.NDArray[np.float32]:  # [N]
+        return np.asarray(1.0 / (1.0 + np.exp(-self.opacity_logits)), np.float32)
 
     @property
-    def scales(self) -> np.ndarray:  # [N, 3]
-        return np.exp(self.log_scales)
+    def scales(self) -> npt.NDArray[np.float32]:  # [N, 3]
+        return np.exp(self.log_scales, dtype=np.float32)
 
     @property
-    def rotations(self) -> np.ndarray:  # [N, 4] normalised wxyz
+    def rotations(self) -> npt.NDArray[np.float32]:  # [N, 4] normalised wxyz
         norm = np.linalg.norm(self.quats, axis=1, keepdims=True)
-        return self.quats / np.maximum(norm, 1e-12)
+        return np.asarray(self.quats / np.maximum(norm, 1e-12), np.float32)
 
     @property
-    def base_colors(self) -> np.ndarray:  # [N, 3] view-independent colour in [0, 1]
-        return np.clip(SH_C0 * self.sh[:, 0] + 0.5, 0.0, 1.0)
+    def base_colors(self) -> npt.NDArray[np.float32]:  # [N, 3] view-independent colour in [0, 1]
+        return np.asarray(np.clip(SH_C0 * self.sh[:, 0] + 0.5, 0.0, 1.0), np.float32)
 
-    def subset(self, index: np.ndarray) -> GaussianScene:
+    def subset(self, index: npt.NDArray[np.integer[Any]] | npt.NDArray[np.bool_]) -> GaussianScene:
         """The Gaussians at ``index`` (int rows or a boolean mask), extras kept."""
         return GaussianScene(self.means[index], self.quats[index], self.log_scales[index],
                              self.opacity_logits[index], self.sh[index],
@@ -85,9 +89,9 @@ class GaussianScene:
         side has is 0 for the other side's rows."""
         if other.sh.shape[1] != self.sh.shape[1]:
             raise ValueError(f"SH degree {other.sh_degree} cannot follow degree {self.sh_degree}")
-        extra = {}
+        extra: dict[str, npt.NDArray[Any]] = {}
         for k in list(self.extra) + [k for k in other.extra if k not in self.extra]:
-            dtype = (self.extra.get(k) if k in self.extra else other.extra[k]).dtype
+            dtype = (self.extra[k] if k in self.extra else other.extra[k]).dtype
             extra[k] = np.concatenate([self.extra.get(k, np.zeros(len(self), dtype)),
                                        other.extra.get(k, np.zeros(len(other), dtype))])
         return GaussianScene(np.concatenate([self.means, other.means]), np.concatenate([self.quats, other.quats]),
@@ -96,8 +100,8 @@ class GaussianScene:
                              np.concatenate([self.sh, other.sh]), extra)
 
     @classmethod
-    def from_activated(cls, means, scales, rotations, opacities, colors, sh_degree: int = 0,
-                       ) -> GaussianScene:
+    def from_activated(cls, means: npt.ArrayLike, scales: npt.ArrayLike, rotations: npt.ArrayLike,
+                       opacities: npt.ArrayLike, colors: npt.ArrayLike, sh_degree: int = 0) -> GaussianScene:
         """Build from activated values: scales [N,3] > 0, opacities [N] in (0,1), colors [N,3]."""
         opac = np.clip(np.asarray(opacities, np.float64), 1e-6, 1 - 1e-6)
         n = len(opac)
@@ -119,8 +123,8 @@ def write_ply(scene: GaussianScene, path: str | Path) -> None:
                                                    for k in extra_names]
     rows = np.empty(n, dtype=dtype)
     rows["x"], rows["y"], rows["z"] = scene.means.T
-    for c in ("nx", "ny", "nz"):
-        rows[c] = 0.0
+    for normal in ("nx", "ny", "nz"):
+        rows[normal] = 0.0
     for c in range(3):
         rows[f"f_dc_{c}"] = scene.sh[:, 0, c]
     k_rest = scene.sh.shape[1] - 1
@@ -142,7 +146,7 @@ def write_ply(scene: GaussianScene, path: str | Path) -> None:
     tmp.replace(path)
 
 
-def _open_ply(path: Path, mmap: bool = False):
+def _open_ply(path: Path, mmap: bool = False) -> tuple[Any, int, list[str], list[str]]:
     """The vertex element of an INRIA-layout PLY after the header checks of docs/formats.md:
     (vertex, SH degree, INRIA property names, every property name)."""
     from plyfile import PlyData
@@ -216,7 +220,7 @@ def read_ply(path: str | Path) -> GaussianScene:
     data = vertex.data
     n = len(data)
 
-    def column(name: str) -> np.ndarray:
+    def column(name: str) -> npt.NDArray[np.float32]:
         return np.asarray(data[name], dtype=np.float32)
 
     means = np.stack([column("x"), column("y"), column("z")], axis=1)

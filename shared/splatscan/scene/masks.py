@@ -5,13 +5,15 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from splatscan.errors import FormatError, read_json
 
 
-def encode_rle(mask: np.ndarray) -> dict:
+def encode_rle(mask: npt.NDArray[np.bool_]) -> dict[str, Any]:
     """COCO RLE of a boolean [H, W] mask, ``counts`` as a UTF-8 string."""
     from pycocotools import mask as mask_utils
 
@@ -19,26 +21,26 @@ def encode_rle(mask: np.ndarray) -> dict:
     return {"size": [int(rle["size"][0]), int(rle["size"][1])], "counts": rle["counts"].decode("utf-8")}
 
 
-def coco_rle(rle: dict) -> dict:
+def coco_rle(rle: dict[str, Any]) -> dict[str, Any]:
     """The RLE as pycocotools takes it (``counts`` as bytes)."""
     counts = rle["counts"]
     return {"size": list(rle["size"]), "counts": counts.encode("utf-8") if isinstance(counts, str) else counts}
 
 
-def decode_rle(rle: dict) -> np.ndarray:
+def decode_rle(rle: dict[str, Any]) -> npt.NDArray[np.bool_]:
     """Boolean [H, W] mask from a COCO RLE dict (string or bytes counts)."""
     from pycocotools import mask as mask_utils
 
-    return mask_utils.decode(coco_rle(rle)).astype(bool)
+    return np.asarray(mask_utils.decode(coco_rle(rle)), dtype=bool)
 
 
-def rle_area(rle: dict) -> int:
+def rle_area(rle: dict[str, Any]) -> int:
     from pycocotools import mask as mask_utils
 
     return int(mask_utils.area(coco_rle(rle)))
 
 
-def rle_bbox(rle: dict) -> list[float]:
+def rle_bbox(rle: dict[str, Any]) -> list[float]:
     """COCO [x, y, w, h] box of an RLE mask."""
     from pycocotools import mask as mask_utils
 
@@ -51,15 +53,15 @@ class MaskRecord:
 
     id: int
     label: str
-    rle: dict
+    rle: dict[str, Any]
     score: float | None = None
-    extra: dict = field(default_factory=dict)  # other keys found in the file, kept on round trip
+    extra: dict[str, Any] = field(default_factory=dict)  # other keys found in the file, kept on round trip
 
     @classmethod
-    def from_mask(cls, id: int, label: str, mask: np.ndarray, score: float | None = None) -> MaskRecord:
+    def from_mask(cls, id: int, label: str, mask: npt.NDArray[np.bool_], score: float | None = None) -> MaskRecord:
         return cls(int(id), label, encode_rle(mask), None if score is None else float(score))
 
-    def decode(self) -> np.ndarray:  # [H, W] bool
+    def decode(self) -> npt.NDArray[np.bool_]:  # [H, W]
         return decode_rle(self.rle)
 
     @property
@@ -70,8 +72,8 @@ class MaskRecord:
     def bbox(self) -> list[float]:
         return rle_bbox(self.rle)
 
-    def to_json(self) -> dict:
-        out = {"id": self.id, "label": self.label}
+    def to_json(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"id": self.id, "label": self.label}
         if self.score is not None:
             out["score"] = self.score
         out["rle"] = self.rle
@@ -88,7 +90,7 @@ class ViewMasks:
     height: int
     masks: list[MaskRecord] = field(default_factory=list)
 
-    def to_json(self) -> dict:
+    def to_json(self) -> dict[str, Any]:
         return {"view": self.view, "width": self.width, "height": self.height,
                 "masks": [m.to_json() for m in self.masks]}
 
@@ -166,7 +168,7 @@ class ViewMasks:
         return cls(doc["view"], width, height, masks)
 
 
-def _rle_is_consistent(rle: dict) -> bool:
+def _rle_is_consistent(rle: dict[str, Any]) -> bool:
     """True when the compressed counts' runs cover exactly H*W pixels."""
     counts = rle["counts"]
     total, i, n = 0, 0, len(counts)

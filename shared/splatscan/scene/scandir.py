@@ -7,10 +7,12 @@ import re
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
-from splatscan.errors import FormatError, InputError
+from splatscan.errors import FormatError, InputError, read_json
 from splatscan.scene.cameras import IMAGE_EXTENSIONS, Camera, read_colmap_model, write_colmap_model
 from splatscan.scene.gaussians import GaussianScene, read_ply, write_ply
 from splatscan.scene.masks import ViewMasks
@@ -54,26 +56,17 @@ class ScanMeta:
     name: str
     classes: list[str]
     view_order: list[str] | None = None
-    extra: dict | None = None
+    extra: dict[str, Any] | None = None
 
-    def to_json(self) -> dict:
-        doc = {"format": SCAN_FORMAT, "name": self.name, "classes": self.classes}
+    def to_json(self) -> dict[str, Any]:
+        doc: dict[str, Any] = {"format": SCAN_FORMAT, "name": self.name, "classes": self.classes}
         if self.view_order is not None:
             doc["view_order"] = self.view_order
         doc.update(self.extra or {})
         return doc
 
 
-def _read_json(path: Path):
-    try:
-        return json.loads(path.read_text())
-    except FileNotFoundError as exc:
-        raise FormatError(path, "file not found") from exc
-    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise FormatError(path, f"not valid JSON ({exc})") from exc
-
-
-def _write_json(path: Path, doc) -> None:
+def _write_json(path: Path, doc: object) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + ".tmp")
     tmp.write_text(json.dumps(doc, indent=1))
@@ -83,7 +76,7 @@ def _write_json(path: Path, doc) -> None:
 class ScanDir:
     """A scan directory. Open an existing one with ``ScanDir(path)`` or make one with ``create``."""
 
-    def __init__(self, root: str | Path):
+    def __init__(self, root: str | Path) -> None:
         self.root = Path(root)
         if not self.root.is_dir():
             raise FormatError(self.root, "scan directory not found")
@@ -92,7 +85,7 @@ class ScanDir:
     # -- creation -------------------------------------------------------------------------
     @classmethod
     def create(cls, root: str | Path, name: str, classes: list[str], *, view_order: list[str] | None = None,
-               extra: dict | None = None, exist_ok: bool = False) -> ScanDir:
+               extra: dict[str, Any] | None = None, exist_ok: bool = False) -> ScanDir:
         root = Path(root)
         if (root / "scan.json").exists() and not exist_ok:
             raise InputError(f"{root}: already holds a scan (scan.json exists); choose another folder")
@@ -135,7 +128,7 @@ class ScanDir:
                 return p
         return None
 
-    def image_rgb(self, view: str) -> np.ndarray | None:
+    def image_rgb(self, view: str) -> npt.NDArray[np.uint8] | None:
         """uint8 [H, W, 3] RGB of the view's image, or None when images/ has none for it (for
         pictures drawn over it; the detector checks sizes through detect.run.read_view_image)."""
         path = self.image_path(view)
@@ -144,12 +137,12 @@ class ScanDir:
         from PIL import Image
 
         with Image.open(path) as im:
-            return np.asarray(im.convert("RGB"))
+            return np.asarray(im.convert("RGB"), np.uint8)
 
     # -- metadata ---------------------------------------------------------------------------
     def _read_meta(self) -> ScanMeta:
         path = self.root / "scan.json"
-        doc = _read_json(path)
+        doc = read_json(path)
         if not isinstance(doc, dict):
             raise FormatError(path, "top level is not an object", expected='{"format", "name", "classes"}')
         if doc.get("format") != SCAN_FORMAT:
@@ -205,7 +198,8 @@ class ScanDir:
     def view_names(self) -> list[str]:
         return list(self.cameras)
 
-    def write_cameras(self, cameras: list[Camera], *, points=None, colors=None, binary: bool = True) -> None:
+    def write_cameras(self, cameras: list[Camera], *, points: npt.ArrayLike | None = None,
+                      colors: npt.ArrayLike | None = None, binary: bool = True) -> None:
         write_colmap_model(cameras, self.path_sparse, points=points, colors=colors, binary=binary)
         self.__dict__.pop("cameras", None)
 
@@ -235,13 +229,13 @@ class ScanDir:
         masks.write(self.mask_path(masks.view))
 
     # -- depth --------------------------------------------------------------------------------
-    def read_depth(self, view: str) -> np.ndarray | None:
+    def read_depth(self, view: str) -> npt.NDArray[np.float32] | None:
         """float32 [H, W] median depth, or None when depth/<view>.npy is absent."""
         path = self.depth_path(view)
         if not path.is_file():
             return None
         try:
-            depth = np.load(path, allow_pickle=False)
+            depth: npt.NDArray[Any] = np.load(path, allow_pickle=False)
         except Exception as exc:
             raise FormatError(path, f"not a readable .npy file ({exc})") from exc
         cam = self.cameras[view]
@@ -250,7 +244,7 @@ class ScanDir:
                               expected=f"float32 [{cam.height}, {cam.width}]")
         return depth
 
-    def write_depth(self, view: str, depth: np.ndarray) -> None:
+    def write_depth(self, view: str, depth: npt.ArrayLike) -> None:
         path = self.depth_path(view)
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_name(path.name + ".tmp.npy")
@@ -258,11 +252,11 @@ class ScanDir:
         tmp.replace(path)
 
     # -- whole-scan validation ------------------------------------------------------------------
-    def validate(self, *, gaussians: bool = True) -> dict:
+    def validate(self, *, gaussians: bool = True) -> dict[str, int | None]:
         """Read every file of the scan through its reader; raises FormatError on the first
         problem. Returns counts of what was found."""
         cams = self.cameras
-        report = {"views": len(cams), "masks": 0, "mask_files": 0, "depth_files": 0, "gaussians": None}
+        masks = mask_files = depth_files = 0
         mask_dir = self.root / "masks"
         if mask_dir.is_dir():
             for path in sorted(mask_dir.rglob("*.json")):
@@ -271,8 +265,8 @@ class ScanDir:
                     raise FormatError(path, f"masks for view '{view}', which is not in the COLMAP model "
                                       f"{self.path_sparse}", field="view",
                                       expected="one mask file per registered image")
-                report["masks"] += len(self.read_masks(view).masks)
-                report["mask_files"] += 1
+                masks += len(self.read_masks(view).masks)
+                mask_files += 1
         depth_dir = self.root / "depth"
         if depth_dir.is_dir():
             for path in sorted(depth_dir.rglob("*.npy")):
@@ -280,10 +274,9 @@ class ScanDir:
                 if view not in cams:
                     raise FormatError(path, f"depth for view '{view}', which is not in the COLMAP model")
                 self.read_depth(view)
-                report["depth_files"] += 1
-        if gaussians:
-            report["gaussians"] = len(self.gaussians())
-        return report
+                depth_files += 1
+        return {"views": len(cams), "masks": masks, "mask_files": mask_files, "depth_files": depth_files,
+                "gaussians": len(self.gaussians()) if gaussians else None}
 
     def detection_views(self) -> list[str]:
         """The views a result's detections.json covers (docs/formats.md): those of
@@ -321,7 +314,7 @@ class GroundTruth:
     @cached_property
     def objects(self) -> dict[int, str]:
         path = self.root / "objects.json"
-        doc = _read_json(path)
+        doc = read_json(path)
         if not isinstance(doc, list):
             raise FormatError(path, "not a list", expected='[{"id": int >= 1, "label": str}, ...]')
         out: dict[int, str] = {}
@@ -363,13 +356,18 @@ class GroundTruth:
                               expect_size=(cam.width, cam.height), unique_ids=False)
 
     @cached_property
-    def boxes(self) -> dict[str, list[dict]]:
+    def boxes(self) -> dict[str, list[dict[str, Any]]]:
         path = self.root / "boxes.json"
-        doc = _read_json(path)
+        doc = read_json(path)
         if not isinstance(doc, dict):
             raise FormatError(path, "not an object", expected='{"<view>": [{"label", "bbox", "object"}]}')
         for view, items in doc.items():
+            if not isinstance(items, list):
+                raise FormatError(path, f"has type {type(items).__name__}", field=view, expected="a list of boxes")
             for i, b in enumerate(items):
+                if not isinstance(b, dict):
+                    raise FormatError(path, "is not an object", field=f"{view}[{i}]",
+                                      expected='{"label", "bbox", "object"}')
                 bbox = b.get("bbox")
                 if (not isinstance(bbox, list) or len(bbox) != 4
                         or not all(isinstance(v, (int, float)) for v in bbox) or bbox[2] < 0 or bbox[3] < 0):
@@ -378,11 +376,16 @@ class GroundTruth:
                     raise FormatError(path, f"unknown label {b.get('label')!r}", field=f"{view}[{i}].label")
         return doc
 
-    def gaussian_objects(self) -> np.ndarray | None:
+    def gaussian_objects(self) -> npt.NDArray[np.integer[Any]] | None:
         """int [N] object id per Gaussian (-1: none), when the synthetic generator wrote it."""
         path = self.root / "gaussian_objects.npy"
-        return np.load(path) if path.is_file() else None
+        return _load_npy(path) if path.is_file() else None
 
-    def depth(self, view: str) -> np.ndarray | None:
+    def depth(self, view: str) -> npt.NDArray[np.floating[Any]] | None:
         path = self.root / "depth" / f"{validate_view_name(view)}.npy"
-        return np.load(path) if path.is_file() else None
+        return _load_npy(path) if path.is_file() else None
+
+
+def _load_npy(path: Path) -> npt.NDArray[Any]:
+    array: npt.NDArray[Any] = np.load(path, allow_pickle=False)
+    return array
