@@ -9,6 +9,8 @@ from pathlib import Path
 import pytest
 import torch
 
+from tests.timing import scaled
+
 ROOT = Path(__file__).resolve().parents[2]
 SCRIPT = ROOT / "bench" / "gpu_check.py"
 PARTS = ["gsplat_build", "prepare", "tests", "depth", "train", "detect"]
@@ -17,7 +19,7 @@ PARTS = ["gsplat_build", "prepare", "tests", "depth", "train", "detect"]
 def _run(tmp_path, *args) -> dict:
     out = tmp_path / "gpu.json"
     proc = subprocess.run([sys.executable, str(SCRIPT), "--out", str(out), "--work", str(tmp_path / "work"), *args],
-                          capture_output=True, text=True, timeout=300, cwd=ROOT)
+                          capture_output=True, text=True, timeout=scaled(300), cwd=ROOT)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     doc = json.loads(out.read_text())
     assert list(doc["parts"]) == PARTS

@@ -15,6 +15,7 @@ from splatscan.detect.loading import load_owlv2, load_sam
 from splatscan.detect.run import DetectParams, run_detection
 from splatscan.errors import FormatError, InputError
 from tests.detect.conftest import CLASSES
+from tests.timing import scaled
 
 
 def test_class_file_yaml_and_txt(tmp_path):
@@ -135,6 +136,6 @@ def test_unreadable_and_missing_views(scan, models):
 
 def test_cli_prints_errors_without_traceback(scan, tmp_path):
     res = subprocess.run([sys.executable, "-m", "splatscan", "detect", str(scan), "--owlv2", str(tmp_path / "none"),
-                          "--sam", str(tmp_path / "none.pth")], capture_output=True, text=True, timeout=120)
+                          "--sam", str(tmp_path / "none.pth")], capture_output=True, text=True, timeout=scaled(120))
     assert res.returncode == 2
     assert "Traceback" not in res.stderr and "none" in res.stderr

@@ -30,6 +30,8 @@ if str(SERVICES_TESTS) not in sys.path:
 from fabricate import make_scan  # noqa: E402
 from fixtures import PG_URL, drop_test_schema, free_port  # noqa: E402
 
+from tests.timing import scaled  # noqa: E402
+
 REDIS_DB = 11          # away from the default database other test runs use
 VISIBILITY_S = 6       # short, so a killed worker's task comes back within seconds
 REDIS_START = ["redis-server", "--daemonize", "yes", "--bind", "127.0.0.1", "--port", "6379",
@@ -241,6 +243,7 @@ class Stack:
 
     def wait_paused(self, stage: str, timeout: float = 90) -> int:
         path = self.control / f"paused-{stage}"
+        timeout = scaled(timeout)
         deadline = time.monotonic() + timeout
         while not path.exists():
             if time.monotonic() > deadline:
@@ -279,6 +282,7 @@ class Stack:
     # jobs
     def wait_job(self, client, job_id: str, auth: dict, timeout: float = 120, until=("succeeded", "failed",
                                                                                    "cancelled")) -> dict:
+        timeout = scaled(timeout)
         deadline = time.monotonic() + timeout
         job = None
         while time.monotonic() < deadline:
@@ -292,6 +296,7 @@ class Stack:
                              f"{job and job['stage_runs']}\n{self.log_tail()}")
 
     def wait_stage(self, client, job_id: str, auth: dict, stage: str, status: str, timeout: float = 90) -> dict:
+        timeout = scaled(timeout)
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
             job = client.get(f"/v1/jobs/{job_id}", headers=auth).json()

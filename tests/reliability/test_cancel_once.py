@@ -16,6 +16,7 @@ from splatscan.infra import jobs as job_ops
 from splatscan.infra import worker
 from splatscan.infra.db import Job, JobEvent, Scan, Webhook, WebhookDelivery
 from splatscan.infra.worker import WorkerContext, process_stage
+from tests.timing import scaled
 
 
 @pytest.fixture
@@ -68,7 +69,7 @@ def _cancel(sessions, job_id: str, barrier: threading.Barrier | None = None) -> 
         job = s.get(Job, job_id)
         _ = [r.status for r in job.stage_runs]  # loaded first, as the route's JobDep does
         if barrier is not None:
-            barrier.wait(timeout=30)
+            barrier.wait(timeout=scaled(30))
         job_ops.cancel_job(s, job)
 
 
@@ -83,7 +84,7 @@ def test_three_concurrent_cancels_give_one_end_and_one_webhook(embedded, tmp_pat
         for t in threads:
             t.start()
         for t in threads:
-            t.join(timeout=60)
+            t.join(timeout=scaled(60))
         assert _ends(sessions, job_id) == (["cancelled"], ["job.cancelled"])
         got = client.get(f"/v1/jobs/{job_id}", headers=auth).json()
         assert got["status"] == "cancelled" and got["stage_runs"][0]["status"] == "cancelled"

@@ -15,6 +15,8 @@ import httpx
 from archives import tar_gz
 from fixtures import free_port
 
+from tests.timing import scaled
+
 READY_S = 120  # the CLI imports torch and the pipeline before it listens: slow on a loaded machine
 HEARTBEAT_S, STALE_S = 1, 30
 END_MARGIN_S = 90  # the resumed stage's own run time on a loaded machine (2 cores, 4 agents)
@@ -33,7 +35,7 @@ class Serve:
 
     def client(self, token: str) -> httpx.Client:
         c = httpx.Client(base_url=f"http://127.0.0.1:{self.port}", headers={"Authorization": f"Bearer {token}"},
-                         timeout=30)
+                         timeout=scaled(30))
         deadline = time.monotonic() + READY_S
         while time.monotonic() < deadline:
             assert self.proc.poll() is None, f"serve exited {self.proc.returncode}:\n{_log_tail(self.log_path)}"
@@ -49,7 +51,7 @@ class Serve:
         if self.proc.poll() is None:
             self.proc.send_signal(sig)
             try:
-                self.proc.wait(timeout=60)
+                self.proc.wait(timeout=scaled(60))
             except subprocess.TimeoutExpired:
                 self.proc.kill()
                 self.proc.wait()
@@ -69,7 +71,7 @@ def test_a_job_left_running_by_a_killed_server_ends_after_the_restart(tmp_path):
     env.update(SPLATSCAN_DATABASE_URL=f"sqlite:///{home / 'splatscan.db'}", SPLATSCAN_API_KEY_PEPPER="serve-pepper",
                SPLATSCAN_HEARTBEAT_S=str(HEARTBEAT_S), SPLATSCAN_WATCHDOG_STALE_S=str(STALE_S))
     out = subprocess.run([sys.executable, "-m", "splatscan", "keys", "create", "--org", "acme"], env=env,
-                         capture_output=True, text=True, check=True, timeout=120).stdout
+                         capture_output=True, text=True, check=True, timeout=scaled(120)).stdout
     token = next(w for w in out.split() if w.startswith("ssk_"))
     first = Serve(tmp_path, home, env, "first")
     try:

@@ -24,6 +24,7 @@ from services.api.inprocess import InProcessEnqueuer
 from splatscan.infra import worker
 from splatscan.infra.db import Asset, Job, StageRun, utcnow
 from splatscan.infra.worker import StageBusy, WorkerContext, process_stage
+from tests.timing import scaled
 
 
 @pytest.fixture
@@ -172,7 +173,7 @@ def test_a_stage_ignoring_the_cancel_is_ended_with_its_process(api, auth, import
     assert child.stdout.readline().strip() == "running"
     t0 = time.monotonic()
     client.post(f"/v1/jobs/{job_id}/cancel", headers=auth)
-    rc = child.wait(timeout=30)
+    rc = child.wait(timeout=scaled(30))
     assert rc == 75 and time.monotonic() - t0 < 10
 
 

@@ -18,6 +18,8 @@ import pytest
 import redis
 from archives import tar_gz
 
+from tests.timing import scaled
+
 STAGES_RUN = ("detection", "codebook", "register", "checks", "evaluation")
 ROOT = Path(__file__).parents[2]
 
@@ -68,7 +70,7 @@ def workers(e2e_settings, tmp_path):
         p.terminate()
     for p in procs:
         try:
-            p.wait(timeout=15)
+            p.wait(timeout=scaled(15))
         except subprocess.TimeoutExpired:
             p.kill()
             p.wait()
@@ -80,6 +82,7 @@ def workers(e2e_settings, tmp_path):
 
 
 def _wait_job(client, job_id, auth, logs, timeout=240):
+    timeout = scaled(timeout)
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         job = client.get(f"/v1/jobs/{job_id}", headers=auth).json()

@@ -11,8 +11,9 @@ import pytest
 import yaml
 from test_deploy import _check_command
 
-from splatscan.infra.deploy_files import worker_command
+from splatscan.infra.deploy_files import k8s_name, worker_command
 from splatscan.infra.queue import STAGES, queue_name
+from tests.timing import scaled
 
 ROOT = Path(__file__).parents[2]
 DEPLOY = ROOT / "deploy"
@@ -43,7 +44,7 @@ def _kustomize_command() -> list[str] | None:
 
 
 def _render_kustomize() -> list[dict]:
-    out = subprocess.run(_kustomize_command(), check=True, capture_output=True, text=True, timeout=120).stdout
+    out = subprocess.run(_kustomize_command(), check=True, capture_output=True, text=True, timeout=scaled(120)).stdout
     return [d for d in yaml.safe_load_all(out) if d]
 
 
@@ -85,7 +86,7 @@ def _containers(doc: dict) -> list[dict]:
 
 
 def _worker(docs, stage: str) -> tuple[dict, dict]:
-    job = _by_kind(docs, "ScaledJob")[f"worker-{stage}"]
+    job = _by_kind(docs, "ScaledJob")[k8s_name(stage)]
     (container,) = _pod_spec(job)["containers"]
     return job, container
 
@@ -116,7 +117,7 @@ def test_k8s_every_stage_is_a_scaledjob_on_its_own_queue(docs):
     queues = set()
     for stage in STAGES:
         job, _ = _worker(docs, stage)
-        assert f"worker-{stage}" not in deployments and f"worker-{stage}" not in scaled_objects, stage
+        assert k8s_name(stage) not in deployments and k8s_name(stage) not in scaled_objects, stage
         spec = job["spec"]
         (trigger,) = spec["triggers"]
         meta = trigger["metadata"]
@@ -349,6 +350,6 @@ def test_a_one_task_worker_with_nothing_queued_exits_cleanly(tmp_path):
     t0 = time.monotonic()
     done = subprocess.run([sys.executable, "-m", "splatscan", "worker", "--stage", "evaluation", "--one-task",
                            "--idle-exit-s", "2"],
-                          env=env, cwd=ROOT, capture_output=True, text=True, timeout=120)
+                          env=env, cwd=ROOT, capture_output=True, text=True, timeout=scaled(120))
     assert done.returncode == 0, done.stderr[-2000:]
     assert time.monotonic() - t0 < 100

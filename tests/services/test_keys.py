@@ -11,6 +11,8 @@ from pathlib import Path
 import httpx
 from fixtures import PG_URL, free_port, new_key
 
+from tests.timing import scaled
+
 ROOT = Path(__file__).parents[2]
 CLI = [sys.executable, "-m", "splatscan"]
 
@@ -41,7 +43,7 @@ def test_a_revoked_key_is_refused_by_every_api_process_at_once(pg_schema, tmp_pa
            "SPLATSCAN_STORAGE__ROOT": str(tmp_path / "objects"), "SPLATSCAN_WORK_DIR": str(tmp_path / "work"),
            "SPLATSCAN_API_KEY_PEPPER": "test-pepper", "SPLATSCAN_API_KEY_CACHE_S": "600"}
     made = subprocess.run(CLI + ["keys", "create", "--org", f"kr-{uuid.uuid4().hex[:6]}"], env=env, cwd=ROOT,
-                          capture_output=True, text=True, timeout=120)
+                          capture_output=True, text=True, timeout=scaled(120))
     assert made.returncode == 0, made.stderr
     token = made.stdout.strip().splitlines()[-1]
     log = open(tmp_path / "uvicorn.log", "w")
@@ -65,7 +67,7 @@ def test_a_revoked_key_is_refused_by_every_api_process_at_once(pg_schema, tmp_pa
                     assert fresh.get("/v1/scans", headers=auth).status_code == 200
             time.sleep(1.0)  # both listeners subscribed
             revoked = subprocess.run(CLI + ["keys", "revoke", token.split("_")[1]], env=env, cwd=ROOT,
-                                     capture_output=True, text=True, timeout=60)
+                                     capture_output=True, text=True, timeout=scaled(60))
             assert revoked.returncode == 0 and "did not answer" not in revoked.stdout, revoked.stdout + revoked.stderr
             time.sleep(0.3)
             codes = []

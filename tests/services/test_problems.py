@@ -17,6 +17,8 @@ import pytest
 from archives import tar_gz
 from fixtures import RecordingEnqueuer, new_key
 
+from tests.timing import scaled
+
 PROBLEM_KEYS = {"type", "title", "status", "detail", "instance"}
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -241,7 +243,7 @@ def test_params_are_checked_without_torch(tmp_path):
     """The API image has no torch: the submit check imports each stage's params class from its
     entry module, so none of those may import torch at import time."""
     out = subprocess.run([sys.executable, "-c", _NO_TORCH, str(tmp_path), str(Path(__file__).parent)],
-                         capture_output=True, text=True, timeout=300, cwd=ROOT)
+                         capture_output=True, text=True, timeout=scaled(300), cwd=ROOT)
     assert out.returncode == 0, out.stderr[-4000:]
     res = json.loads(out.stdout.strip().splitlines()[-1])
     assert res["torch"] == []

@@ -11,6 +11,8 @@ import httpx
 from archives import tar_gz
 from fixtures import free_port
 
+from tests.timing import scaled
+
 READY_S = 120  # the CLI imports torch and the pipeline before it listens: slow on a loaded machine
 JOB_S = 300
 REQUEST_S = 30  # one request; the stages run in a worker child, so the API itself answers fast
@@ -41,7 +43,7 @@ def test_serve_embedded(tmp_path):
     port = free_port()
     cli = [sys.executable, "-m", "splatscan"]
     key_out = subprocess.run(cli + ["keys", "create", "--org", "acme"], env=env, capture_output=True, text=True,
-                             check=True, timeout=120).stdout
+                             check=True, timeout=scaled(120)).stdout
     token = next(w for w in key_out.split() if w.startswith("ssk_"))
     log_path = tmp_path / "serve.log"
     log = open(log_path, "w")  # a file, not a pipe nobody reads while it runs (a full pipe blocks the server)
@@ -68,7 +70,7 @@ def test_serve_embedded(tmp_path):
     finally:
         server.terminate()
         try:
-            server.wait(timeout=60)
+            server.wait(timeout=scaled(60))
         except subprocess.TimeoutExpired:
             server.kill()
             server.wait()
