@@ -19,6 +19,8 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
+
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "shared"))
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # _registered
 
@@ -56,13 +58,117 @@ def run_one(work: Path, preset: str, size: str, seed: int, violations: str) -> d
                     "false_failure_assets": v.get("false_failure_assets", [])}
                 for k, v in c["per_rule"].items()}
     return {"scan": scan.name, "preset": preset, "size": size, "seed": seed, "views": views,
-            "obstruction": obstruction_evidence(out),
+            "obstruction": obstruction_evidence(out), "by_showing": by_showing(scan, out, gt),
             "violations_requested": violations, "planted": gt["planted"],
             "association_f1": metrics["association"]["pooled"]["f1"], "matched_objects": c["matched_objects"],
             "precision": c["precision"], "recall": c["recall"], "found": c["found"], "missed": c["missed"],
             "false_failures": c["false_failures"], "cannot_decide": c["cannot_decide"], "planted_found": c["planted"],
             "per_rule": per_rule, "checks_summary": summary["items"],
             "timings_s": {**{k: round(v, 1) for k, v in t.items()}, **summary["timings_s"]}}
+
+
+MIN_VIEWS = 2  # the codebook keeps no object resting on a single mask (its object filter, 3A)
+
+
+def showing(scan: Path, objects: set[int]) -> dict[int, dict]:
+    """How the capture showed each true object of ``objects``: in how many views its true
+    instance mask (gt/instances: what the camera sees of it, occlusion included) has any pixel,
+    in how many it covers at least the paper detector's ``small_area`` of the image (the size at
+    which area alone halves its recall; ``fair_views``), its largest showing in pixels, the
+    detections the simulated detector would make of it on average (``expected_detections``:
+    its recall model, from distance, occlusion and area) and the detector's masks that cover it
+    (intersection over union >= 0.5 with the true mask, by label). ``seen``: fair in at least
+    ``MIN_VIEWS`` views (the codebook keeps no object seen by one mask)."""
+    from splatscan.scene import ScanDir
+    from splatscan.synthetic.detector_noise import _occlusion, noise_config
+
+    cfg = noise_config("paper")
+    sd = ScanDir(scan)
+    gt = sd.gt
+    out = {o: {"views": 0, "fair_views": 0, "max_px": 0, "expected_detections": 0.0, "masked_as": {}}
+           for o in objects}
+    for view in sd.view_names:
+        inst = gt.instances(view)
+        recs = [r for r in inst.masks if r.id in objects]
+        if not recs:
+            continue
+        depth = gt.depth(view)
+        dets = sd.read_masks(view).masks if sd.has_masks(view) else []
+        for r in recs:
+            m = r.decode()
+            px = int(m.sum())
+            if not px:
+                continue
+            o = out[r.id]
+            area = px / float(m.size)
+            o["views"] += 1
+            o["fair_views"] += area >= cfg.small_area
+            o["max_px"] = max(o["max_px"], px)
+            if depth is not None:
+                dv = depth[m]
+                dv = dv[np.isfinite(dv)]
+                d = float(np.median(dv)) if len(dv) else 1e3
+                occ = _occlusion(m, depth, d)
+                o["expected_detections"] += (cfg.recall / (1.0 + (d / cfg.miss_distance) ** 2)
+                                             * (1.0 - cfg.occlusion_miss * occ) * area / (area + cfg.small_area))
+            for det in dets:
+                dm = det.decode()
+                inter = int((dm & m).sum())
+                if inter and inter / float((dm | m).sum()) >= 0.5:
+                    o["masked_as"][det.label] = o["masked_as"].get(det.label, 0) + 1
+    for o in out.values():
+        o["expected_detections"] = round(o["expected_detections"], 2)
+        o["seen"] = o["fair_views"] >= MIN_VIEWS
+    return out
+
+
+def by_showing(scan: Path, out: Path, gt: dict) -> dict:
+    """Per asset rule: the true violations split by whether the capture saw the unit
+    (``showing``): found / missed / cannot decide over all of them and over the seen ones, each
+    miss with how the capture showed it; and, for the obstruction rule, "cannot decide" over
+    the units the capture saw (a wall-mounted unit shows only to cameras in front of its wall)."""
+    from splatscan.evaluate.checks import match_3d
+    from splatscan.register.model import read_register
+
+    doc = json.loads((out / "checks.json").read_text())
+    match = match_3d(scan, read_register(out))
+    status = {r["id"]: {it["assets"][0]: it["status"] for it in r["items"] if it["assets"]} for r in doc["rules"]}
+    rules = [g for g in gt["rules"] if g["check"] != "travel_distance"]
+    obstruction = next((g for g in rules if g["check"] == "obstruction"), None)
+    units = set()
+    if obstruction is not None:
+        units = ({v["object"] for v in obstruction["violations"]} | set(obstruction["compliant"])
+                 | {a["object"] for a in obstruction["ambiguous"]})
+    shown = showing(scan, units | {v["object"] for g in rules for v in g["violations"]})
+    planted = {(p["rule"], p["object"]): p for p in gt["planted"] if "rule" in p and "object" in p}
+    per_rule = {}
+    for g in rules:
+        tally = {w: {"found": 0, "missed": 0, "cannot_decide": 0} for w in ("all", "seen")}
+        misses = []
+        for v in g["violations"]:
+            a = match.get(v["object"])
+            st = status.get(g["rule"], {}).get(a) if a is not None else None
+            k = "found" if st == "fail" else "cannot_decide" if st == "cannot_decide" else "missed"
+            sh = shown[v["object"]]
+            for w in ("all", "seen") if sh["seen"] else ("all",):
+                tally[w][k] += 1
+            if k != "found":
+                misses.append({"object": v["object"], "asset": a, "status": st, "planted": v.get("planted", False),
+                               "layout": planted.get((g["rule"], v["object"]), {}).get("kind"),
+                               "obstacle": planted.get((g["rule"], v["object"]), {}).get("obstacle_label"),
+                               **sh})
+        for t in tally.values():
+            t["recall"] = round(t["found"] / (t["found"] + t["missed"]), 4) if t["found"] + t["missed"] else None
+        per_rule[g["rule"]] = {**tally, "not_found": misses}
+    cd = None
+    if obstruction is not None:
+        seen_units = [u for u in units if shown[u]["seen"]]
+        judged = [u for u in seen_units if match.get(u) in status.get(obstruction["rule"], {})]
+        undecided = [u for u in judged if status[obstruction["rule"]][match[u]] == "cannot_decide"]
+        cd = {"units": len(units), "seen": len(seen_units), "seen_judged": len(judged),
+              "cannot_decide": len(undecided), "objects": sorted(undecided),
+              "share": round(len(undecided) / len(judged), 4) if judged else None}
+    return {"per_rule": per_rule, "obstruction_cannot_decide_on_seen": cd}
 
 
 FLUSH_LABELS = ("door", "window", "exit sign", "fire alarm", "poster", "whiteboard", "television")

@@ -104,6 +104,37 @@ def test_a_broken_rule_file_fails_the_cli_naming_the_field(planted, tmp_path, mo
     assert "rules[0] (x).params.clear_depth.unit" in err and "unit 'ft' is wrong" in err
 
 
+def test_a_new_check_kind_runs_through_the_checks_stage_and_validates(planted, tmp_path):
+    """A check kind declared outside the package (tests/checks/test_kinds.py's toy), a rule file
+    using it, `splatscan check --rules` running it: checks.json holds its items and passes the
+    checks schema."""
+    import splatscan.cli
+    from splatscan.checks import kinds as K
+    from splatscan.cli.app import app
+    from splatscan.schemas import validate
+    from tests.checks.test_kinds import TOY, TOY_RULES, toy_max_top
+
+    splatscan.cli._load_commands()
+    scan, out, _ = planted
+    rules = tmp_path / "toy.yaml"
+    rules.write_text(TOY_RULES.replace("applies_to: [fire alarm]", "applies_to: [fire extinguisher]")
+                     .replace("value: 2.0, unit: m, original: 200 cm", "value: 1.5, unit: m, original: 150 cm"))
+    K.check_kind(TOY, max_top="length", exempt="ids")(toy_max_top)
+    try:
+        res = CliRunner().invoke(app, ["check", str(scan), str(out), "--out", str(tmp_path / "o"), "--rules",
+                                       str(rules)])
+    finally:
+        K.unregister(TOY)
+    assert res.exit_code == 0, res.output
+    doc = json.loads((tmp_path / "o" / "checks.json").read_text())
+    validate(doc, "checks")
+    (rule,) = doc["rules"]
+    assert rule["check"] == TOY and rule["items"] and rule["params"]["max_top"]["value"] == 1.5
+    for it in rule["items"]:  # the toy's verdicts, as its function gives them
+        assert it["status"] == ("fail" if it["measured"]["top_m"] > 1.5 else "pass"), it
+    assert any(it["status"] == "fail" for it in rule["items"])  # the raised one's top is at 1.85 m
+
+
 def test_without_a_register_the_checks_name_the_register_stage(planted, tmp_path):
     import shutil
 

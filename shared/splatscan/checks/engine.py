@@ -6,11 +6,17 @@ measured object is not shaped like what it is said to be)."""
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from splatscan.checks.kinds import check_kind, kinds
 from splatscan.checks.rules import Rule
 from splatscan.checks.walkable import WalkGrid, _box_mask, geodesic, mask_polygons
+
+if TYPE_CHECKING:
+    from splatscan.checks.front import WallSamples
+    from splatscan.register.model import OrientedBox
 
 PASS, FAIL, UNDECIDED = "pass", "fail", "cannot_decide"
 STATUSES = (PASS, FAIL, UNDECIDED)
@@ -25,7 +31,7 @@ class Subject:
     label: str
     storey: str | None
     room: str | None
-    obox: object  # splatscan.register.model.OrientedBox
+    obox: OrientedBox
     top_sigma: float = 0.0
     bottom_sigma: float = 0.0
     evidence: str | None = None  # the evidence crop, relative to the result directory
@@ -120,10 +126,14 @@ class Site:
     grids: dict[str, WalkGrid]
     floor_sigma: float = 0.0  # the floor plane's own uncertainty (register frame floor_rms_m)
     min_confidence: float = 0.0  # subjects below it are unconfirmed detections: no finding rests on them
-    walls: object = None  # splatscan.checks.front.WallSamples: the splat's vertical surfaces (None: none known)
+    walls: WallSamples | None = None  # the splat's vertical surfaces (None: none known)
 
     def storey(self, sid):
         return next((s for s in self.storeys if s.id == sid), None)
+
+    def grid(self, sid: str | None) -> WalkGrid | None:
+        """The walkable grid of storey ``sid`` (None: no such storey, or no storey)."""
+        return self.grids.get(sid) if sid is not None else None
 
     def strays(self, labels=None) -> dict[int, str]:
         """{asset id: why it is a stray piece} of the confirmed subjects (of ``labels``, if given)."""
@@ -156,9 +166,11 @@ class Item:
     limit: dict = field(default_factory=dict)
     where: list[float] | None = None  # building x, y (, z) of the finding
     polygons: list | None = None  # an area finding's outline(s), building x, y
+    cells: np.ndarray | None = field(default=None, repr=False, compare=False)
+    """[K, 2] an area finding's grid cells (for the pictures and the ground truth; not in json)."""
 
     def to_json(self) -> dict:
-        d = {"status": self.status, "assets": self.assets, "rooms": self.rooms, "storey": self.storey,
+        d: dict[str, Any] = {"status": self.status, "assets": self.assets, "rooms": self.rooms, "storey": self.storey,
              "measured": self.measured, "limit": self.limit, "reason": self.reason}
         if self.where is not None:
             d["where"] = [round(float(v), 3) for v in self.where]
@@ -241,6 +253,7 @@ def _gross_misfit(s: Subject) -> bool:
     return lim is not None and (s.obox.size[2] > 1.5 * lim["height"][1] or s.obox.size[0] > 3 * lim["length"][1])
 
 
+@check_kind("travel_distance", max_travel="length", min_region_area="area")
 def travel_distance(rule: Rule, site: Site) -> RuleResult:
     from scipy import ndimage
 
@@ -304,7 +317,7 @@ def travel_distance(rule: Rule, site: Site) -> RuleResult:
                               "unreachable_m2": _r(unreachable, 2), "max_distance_m": _r(dmax, 2),
                               "distance_uncertainty_m": _r(tol, 2)},
                         reason, {"max_travel_m": limit}, [float(c[0]), float(c[1])])
-            item.cells = ij  # for the pictures and the ground truth (not in json)
+            item.cells = ij
             item.polygons = mask_polygons(piece, grid.lo, grid.cell)
             regions.append(item)
         res.items += regions
@@ -318,6 +331,8 @@ def travel_distance(rule: Rule, site: Site) -> RuleResult:
 
 
 # ------------------------------------------------------------------------------------ mounting height
+@check_kind("mounting_height", max_top_light="length", max_top_heavy="length", light_mass_limit="mass",
+            min_bottom="length", heavy_if_taller_than="length")
 def mounting_height(rule: Rule, site: Site) -> RuleResult:
     res = RuleResult(rule, [])
     light_top, heavy_top = rule.value("max_top_light"), rule.value("max_top_heavy")
@@ -458,6 +473,7 @@ def _clear_volume(s: Subject, front: np.ndarray, depth: float, tol: float):
         c, reach, back
 
 
+@check_kind("obstruction", clear_depth="length", clear_height="length", tolerance="length")
 def obstruction(rule: Rule, site: Site) -> RuleResult:
     """The clear space in front of a unit: ``clear_depth`` deep from its front face, its width
     plus the tolerance either side, floor to ``clear_height``. An asset obstructs where it is
@@ -470,7 +486,7 @@ def obstruction(rule: Rule, site: Site) -> RuleResult:
     for s in _applies(rule, site, res):
         st = site.storey(s.storey)
         rooms = [s.room] if s.room else []
-        front, how = front_of(s, site.walls, site.grids.get(s.storey)) if st is not None else (None, {})
+        front, how = front_of(s, site.walls, site.grid(s.storey)) if st is not None else (None, {})
         if st is None or front is None:
             reason = ("no floor of its storey to measure from" if st is None else
                       "no wall found behind it, no camera side and no free floor in front: which side is its "
@@ -517,6 +533,8 @@ def obstruction(rule: Rule, site: Site) -> RuleResult:
 
 
 # ------------------------------------------------------------------------------------ exit signs
+@check_kind("exit_sign_at_door", sign_classes="classes", max_above="length", max_beside="length",
+            max_off_wall="length", exempt_doors="ids")
 def exit_sign_at_door(rule: Rule, site: Site) -> RuleResult:
     classes = rule.value("sign_classes")
     all_signs = [s for s in site.subjects if s.label in classes]
@@ -628,7 +646,7 @@ def _wall_free(grid: WalkGrid, starts: np.ndarray, end: np.ndarray, stop: float 
     ok = grid.inside(ij)
     solid = np.ones(len(ij), bool)
     solid[ok] = grid.solid[ij[ok, 0], ij[ok, 1]]
-    return ~solid.reshape(len(starts), n).any(axis=1)
+    return np.asarray(~solid.reshape(len(starts), n).any(axis=1))
 
 
 VOXEL_M = 0.1  # the occupancy voxels of the visibility test
@@ -647,6 +665,8 @@ def _keys(points: np.ndarray) -> np.ndarray:
     return (k[..., 0] << 42) | (k[..., 1] << 21) | k[..., 2]
 
 
+@check_kind("exit_sign_visible", view_distance="length", eye_height="length", max_hidden_share="ratio",
+            sample_spacing="length")
 def exit_sign_visible(rule: Rule, site: Site) -> RuleResult:
     view, eye = rule.value("view_distance"), rule.value("eye_height")
     max_hidden, spacing = rule.value("max_hidden_share"), rule.value("sample_spacing")
@@ -654,7 +674,7 @@ def exit_sign_visible(rule: Rule, site: Site) -> RuleResult:
     vox = {o.id: _voxels(o.points) for o in site.subjects if o.points is not None and len(o.points)}
     for s in _applies(rule, site, res):
         rooms = [s.room] if s.room else []
-        grid = site.grids.get(s.storey)
+        grid = site.grid(s.storey)
         st = site.storey(s.storey)
         where = list(s.obox.center)
         limit = {"max_hidden_share": max_hidden, "view_distance_m": view}
@@ -713,10 +733,7 @@ def exit_sign_visible(rule: Rule, site: Site) -> RuleResult:
     return res
 
 
-CHECK_FUNCTIONS = {"travel_distance": travel_distance, "mounting_height": mounting_height,
-                   "obstruction": obstruction, "exit_sign_at_door": exit_sign_at_door,
-                   "exit_sign_visible": exit_sign_visible}
-
-
 def evaluate_rules(rules, site: Site) -> list[RuleResult]:
-    return [CHECK_FUNCTIONS[r.check](r, site) for r in rules]
+    """Each rule's result: the function of its check kind (``splatscan.checks.kinds``) on the site."""
+    known = kinds()
+    return [known[r.check].function(r, site) for r in rules]

@@ -104,8 +104,8 @@ def front_of(s, walls: WallSamples | None, grid) -> tuple[np.ndarray | None, dic
             if side is not None:
                 info["cameras_in_front_share"] = round(side, 3)
             return cands[k], info
-    sides = [cameras_side(s, d) for d in cands]
-    if sides[0] is not None:
+    sides = [x for d in cands if (x := cameras_side(s, d)) is not None]
+    if len(sides) == len(cands):
         k = int(np.argmax(sides))
         # the cameras alone: all on one side of the unit, and that side free floor if the grid knows
         if sides[k] >= CAMERA_AGREE and sum(1 for x in sides if x >= CAMERA_AGREE) == 1:

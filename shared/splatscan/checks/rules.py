@@ -10,6 +10,7 @@ import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from splatscan.checks.kinds import kinds
 from splatscan.errors import FormatError
 
 RULESET_DIR = Path(__file__).parent / "rulesets"
@@ -28,18 +29,6 @@ ORIGINAL_UNITS = {
     "area": {"m2": 1.0, "ft2": 0.09290304, "in2": 0.00064516},
     "mass": {"kg": 1.0, "lb": 0.45359237},
     "ratio": {"1": 1.0, "%": 0.01},
-}
-# what each check takes: parameter -> dimension ("classes": a list of class names, "ids": a
-# list of asset ids)
-CHECKS: dict[str, dict[str, str]] = {
-    "travel_distance": {"max_travel": "length", "min_region_area": "area"},
-    "mounting_height": {"max_top_light": "length", "max_top_heavy": "length", "light_mass_limit": "mass",
-                        "min_bottom": "length", "heavy_if_taller_than": "length"},
-    "obstruction": {"clear_depth": "length", "clear_height": "length", "tolerance": "length"},
-    "exit_sign_at_door": {"sign_classes": "classes", "max_above": "length", "max_beside": "length",
-                          "max_off_wall": "length", "exempt_doors": "ids"},
-    "exit_sign_visible": {"view_distance": "length", "eye_height": "length", "max_hidden_share": "ratio",
-                          "sample_spacing": "length"},
 }
 ORIGINAL_TOLERANCE = 0.02  # the SI value and the original may differ by 2 % (rounding to centimetres)
 
@@ -137,8 +126,9 @@ def _rule(path: Path, i: int, raw) -> Rule:
     if not isinstance(rid, str) or not re.fullmatch(r"[a-z0-9][a-z0-9._-]*", rid):
         raise FormatError(path, f"id {rid!r} is not a lower-case identifier", field=f"{where}.id")
     check = raw["check"]
-    if check not in CHECKS:
-        raise FormatError(path, f"unknown check {check!r}", field=f"{where}.check", expected=f"one of {sorted(CHECKS)}")
+    known = kinds()
+    if check not in known:
+        raise FormatError(path, f"unknown check {check!r}", field=f"{where}.check", expected=f"one of {sorted(known)}")
     source = raw["source"]
     if not isinstance(source, dict) or set(source) != {"standard", "clause"} or not all(
             isinstance(v, str) and v for v in source.values()):
@@ -154,7 +144,7 @@ def _rule(path: Path, i: int, raw) -> Rule:
     params_raw = raw["params"]
     if not isinstance(params_raw, dict):
         raise FormatError(path, "params is not a mapping", field=f"{where}.params")
-    schema = CHECKS[check]
+    schema = known[check].params
     unknown = sorted(set(params_raw) - set(schema))
     if unknown:
         raise FormatError(path, f"unknown parameter {unknown[0]!r} of check {check!r}",
@@ -163,7 +153,7 @@ def _rule(path: Path, i: int, raw) -> Rule:
     if missing:
         raise FormatError(path, f"missing parameter {missing[0]!r} of check {check!r}",
                           field=f"{where}.params.{missing[0]}", expected=f"parameters {sorted(schema)}")
-    params = {}
+    params: dict[str, Quantity | list] = {}
     for name, dim in schema.items():
         v = params_raw[name]
         pw = f"{where}.params.{name}"
@@ -223,7 +213,9 @@ def load_rules(files: list[str | Path] | tuple | str | Path | None = None) -> Ru
         files = [builtin_path(n) for n in DEFAULT_RULESETS]
     elif isinstance(files, (str, Path)):
         files = [files]
-    rules, infos, seen = [], [], {}
+    rules: list[Rule] = []
+    infos: list[dict] = []
+    seen: dict[str, str] = {}
     for f in files:
         p = Path(f)
         if not p.suffix and builtin_path(str(f)).is_file():  # a built-in name never reads a local file

@@ -7,6 +7,7 @@ import shutil
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -82,11 +83,13 @@ def register_site(scan_root: Path, result_dir: Path, register, cell: float, min_
     gaussians = scan.gaussians()
     spreads, points = object_geometry(gaussians, result_dir, register)
     seen = sighting_cameras(scan, register)
-    subjects = [Subject(a.id, a.label, a.storey, a.room, a.obox, *spreads.get(a.id, (0.05, 0.05)),
-                        evidence=f"register/{a.best_view.crop}" if a.best_view and a.best_view.crop else None,
-                        confidence=float(a.confidence), points=points.get(a.id, np.zeros((0, 3))),
-                        seen_from=seen.get(a.id))
-                for a in register.assets]
+    subjects = []
+    for a in register.assets:
+        top_sigma, bottom_sigma = spreads.get(a.id, (0.05, 0.05))
+        subjects.append(Subject(a.id, a.label, a.storey, a.room, a.obox, top_sigma, bottom_sigma,
+                                evidence=f"register/{a.best_view.crop}" if a.best_view and a.best_view.crop else None,
+                                confidence=float(a.confidence), points=points.get(a.id, np.zeros((0, 3))),
+                                seen_from=seen.get(a.id)))
     grids = register_grids(gaussians, register, subjects, cell)
     rooms = [(r.id, r.storey, [list(p) for p in r.polygon]) for r in register.rooms]
     return Site(list(register.storeys), rooms, subjects, grids, float(register.frame.floor_rms_m), min_confidence,
@@ -188,7 +191,7 @@ def run_checks(scan_root: str | Path, out_root: str | Path, params: CheckParams 
                     crops.append(f"{CHECKS_DIR}/evidence/{aid}.jpg")
             item["evidence"] = crops
     counts = {s: sum(d["counts"][s] for d in rules_doc) for s in ("pass", "fail", "cannot_decide")}
-    doc = {"format": CHECKS_FORMAT, "scan": register.scan, "result": str(result),
+    doc: dict[str, Any] = {"format": CHECKS_FORMAT, "scan": register.scan, "result": str(result),
            "ruleset": ruleset.to_json(), "params": params.to_dict(),
            "summary": {"rules": len(rules_doc), "failed_rules": [d["id"] for d in rules_doc if d["status"] == "fail"],
                        "undecided_rules": [d["id"] for d in rules_doc if d["status"] == "cannot_decide"],
