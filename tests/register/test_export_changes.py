@@ -13,8 +13,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from splatscan.compare.exports import export
 from splatscan.compare.run import CHANGES_FORMAT
-from splatscan.register.exports import export
 from splatscan.register.ids import stable_global_id
 from tests.register.test_exports import SCAN, make_register, result  # noqa: F401  (result: the fixture)
 

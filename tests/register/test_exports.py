@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from splatscan.errors import FormatError, InputError
-from splatscan.register.exports import EXPORT_FORMATS, MEDIA_TYPES, export
+from splatscan.register.exports import FORMATS, export
 from splatscan.register.ids import is_global_id, stable_global_id
 from splatscan.register.ifc_classes import ifc_class_of
 from splatscan.register.model import (
@@ -101,9 +101,11 @@ def ifc_file(result, tmp_path_factory) -> Path:
 
 
 def test_formats_and_media_types():
-    assert set(MEDIA_TYPES) == set(EXPORT_FORMATS)
-    assert MEDIA_TYPES["ifc"][1] == ".ifc" and MEDIA_TYPES["cobie"][1] == ".xlsx" and MEDIA_TYPES["csv"][1] == ".csv"
-    assert all(MEDIA_TYPES[f][1] is None for f in ("cobie-csv", "geojson", "ply"))
+    assert list(FORMATS) == ["ifc", "cobie", "cobie-csv", "geojson", "csv", "ply"]
+    assert FORMATS["ifc"].suffix == ".ifc" and FORMATS["cobie"].suffix == ".xlsx" and FORMATS["csv"].suffix == ".csv"
+    assert all(FORMATS[f].folder and FORMATS[f].download_media_type == "application/zip"
+               for f in ("cobie-csv", "geojson", "ply"))
+    assert FORMATS["cobie"].file_name("office") == "office.xlsx" and FORMATS["ply"].file_name("a") == "a.ply.zip"
 
 
 def test_stable_global_id():

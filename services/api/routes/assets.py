@@ -9,7 +9,7 @@ import math
 from typing import Annotated, Literal
 
 import orjson
-from fastapi import APIRouter, HTTPException, Query, Request
+from fastapi import APIRouter, HTTPException, Path, Query, Request
 from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import Response, StreamingResponse
 from pydantic import BaseModel, Field
@@ -23,7 +23,7 @@ from services.api.routes import register as register_routes
 from splatscan import inventory
 from splatscan.infra import layout
 from splatscan.infra.db import View
-from splatscan.register.exports import EXPORT_FORMATS
+from splatscan.register import exports as register_exports
 
 router = APIRouter(prefix="/scans/{scan_id}", tags=["assets"])
 Sort = Literal["-confidence", "confidence", "id", "-id", "label", "-label"]
@@ -304,29 +304,46 @@ def _export_name(scan, job_id: str, suffix: str) -> str:
     return f"{scan.name or scan.id}-assets-{job_id[:8]}.{suffix}"
 
 
-ExportFormat = Literal[("json", "coco", *EXPORT_FORMATS)]
+# the inventory's own exports (any codebook result); the register's are splatscan.register.exports.FORMATS
+INVENTORY_FORMATS = {"json": ("JSON", "application/json"), "coco": ("COCO", "application/json")}
+
+
+def export_listing() -> list[dict]:
+    """Every format of GET …/exports/{fmt}, as GET /v1/export-formats lists them: the inventory's,
+    then the register's (the CSV answers from the inventory while a result has no register)."""
+    out = [{"name": n, "title": t, "media_type": m, "file_suffix": f"{n}.json" if n == "coco" else "json",
+            "folder": False, "carries_changes": False, "needs": "inventory"} for n, (t, m) in INVENTORY_FORMATS.items()]
+    for f in register_exports.FORMATS.values():
+        out.append({**f.to_dict(), "needs": "inventory" if f.name == "csv" else "register"})
+    return out
 
 
 @router.get("/exports/{fmt}", response_class=Response,
             summary="The inventory as JSON or COCO detections, or the register's exports (IFC4, COBie, GeoJSON, "
-                    "CSV, per-asset PLY)",
-            description="`json`, `coco`: the inventory. `ifc`, `cobie` (.xlsx), `cobie-csv`, `geojson`, `ply` "
-                        "(folders, as a .zip): the register's exports (docs/register.md), built on the first "
-                        "request and kept; a result without a register answers 409. `csv`: the register's CSV "
-                        "(storey, room and building-frame columns), or the inventory CSV while the result has "
-                        "no register.",
+                    "CSV, per-asset PLY, …: GET /v1/export-formats)",
+            description="`json`, `coco`: the inventory. The register's formats (GET /v1/export-formats lists "
+                        "them: `ifc`, `cobie` (.xlsx), `cobie-csv`, `geojson`, `ply`, the folders as a .zip; "
+                        "docs/register.md) are built on the first request and kept; a result without a register "
+                        "answers 409. `csv`: the register's CSV (storey, room and building-frame columns), or "
+                        "the inventory CSV while the result has no register. An unknown format answers 404 with "
+                        "the list.",
             responses={200: {"content": {"text/csv": {}, "application/json": {}, "application/zip": {},
                                          "application/x-step": {}}},
                        304: {"description": "the client's copy is current"},
+                       404: {"model": schemas.Problem, "description": "no such format, or no inventory yet"},
                        409: {"model": schemas.Problem, "description": "no register: run the register stage"}})
-def export_inventory(scan: ScanDep, fmt: ExportFormat, session: SessionDep, storage: StorageDep, request: Request,
-                     job: JobQuery = None):
-    if fmt in EXPORT_FORMATS:
+def export_inventory(scan: ScanDep, fmt: Annotated[str, Path(max_length=64)], session: SessionDep,
+                     storage: StorageDep, request: Request, job: JobQuery = None):
+    if fmt in register_exports.FORMATS:
         if _job_of(request, scan, session, job) is None and fmt == "csv":
             raise HTTPException(404, "the scan has no inventory yet: run a job through the codebook stage")
         fallback = (lambda job_id: _inventory_export(scan, "csv", session, request, job, job_id)) if fmt == "csv" \
             else None
         return register_routes.register_export(request, scan, fmt, session, storage, job, fallback=fallback)
+    if fmt not in INVENTORY_FORMATS:
+        names = [*INVENTORY_FORMATS, *register_exports.FORMATS]
+        raise HTTPException(404, f"no export format {fmt!r}: the formats are {', '.join(names)} "
+                                 "(GET /v1/export-formats)")
     job_id = _job_of(request, scan, session, job)
     if job_id is None:
         raise HTTPException(404, "the scan has no inventory yet: run a job through the codebook stage")

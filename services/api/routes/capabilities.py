@@ -6,7 +6,9 @@
 - ``GET /v1/job-params``: every stage's parameters (name, type, default, what it does), read
   from the stages' parameter classes, so a new parameter appears in the dialog by itself;
 - ``GET /v1/scans/{id}/job-options``: the stages a job on that scan can start at, given what the
-  scan holds, and where a job without ``from_stage`` would start.
+  scan holds, and where a job without ``from_stage`` would start;
+- ``GET /v1/export-formats``: the formats of ``GET /v1/scans/{id}/exports/{format}`` (the web app's
+  downloads), read from ``splatscan.register.exports.FORMATS``.
 """
 
 from __future__ import annotations
@@ -27,11 +29,11 @@ from splatscan.errors import InputError
 from splatscan.infra import jobs as job_ops
 from splatscan.infra.job_params import CHECKED_FIELDS
 from splatscan.infra.queue import CeleryEnqueuer, queue_name
-from splatscan.stages import STAGES
+from splatscan.stages import SPECS, STAGES
 
 router = APIRouter(tags=["jobs"])
 REFUSED_KINDS = ("server_setting", "server_file", "worker_filled")
-GPU_STAGES = ("reconstruction", "detection")  # the services that run on the CUDA image (docker-compose.yml)
+GPU_STAGES = tuple(s.name for s in SPECS if s.worker.gpu)  # their workers run on the CUDA image
 _WORKERS_TTL_S = 15.0
 _workers_lock = threading.Lock()
 _workers_seen: dict[str, tuple[float, dict]] = {}
@@ -125,6 +127,16 @@ def _listening_queues(enqueuer) -> dict | None:
     with _workers_lock:
         _workers_seen[enqueuer.prefix] = (now, queues)
     return queues
+
+
+@router.get("/export-formats", summary="The export formats of GET /v1/scans/{id}/exports/{format}")
+def export_formats(org: CurrentOrg):
+    """Each format: ``name`` (the path's ``{format}``), ``title``, the download's ``media_type`` and
+    ``file_suffix``, whether it is a ``folder`` (served as a .zip), whether it ``carries_changes``
+    of a re-scan, and what a result ``needs`` for it: an ``inventory`` or a ``register``."""
+    from services.api.routes.assets import export_listing
+
+    return {"formats": export_listing()}
 
 
 @router.get("/capabilities", summary="What this server can run: detectors with their weights, stage workers, "

@@ -22,28 +22,18 @@ from sqlalchemy import func, select
 from services.api import queries, schemas
 from services.api.deps import AssetId, ScanDep, SessionDep, StorageDep
 from services.api.downloads import REVALIDATE, cached, content_disposition, etag_of
+from splatscan.compare.exports import export
 from splatscan.infra import layout, scanstore
 from splatscan.infra.db import Asset
 from splatscan.infra.storage import get_tree
+from splatscan.register.exports import ExportFormat, export_format
 
 router = APIRouter(prefix="/scans/{scan_id}", tags=["register"])
 JOB_ID = "^[0-9a-f]{32}$"
 JobQuery = Annotated[str | None, Query(description="an inventory job of the scan (GET …/inventories); default: "
                                                    "the current inventory", pattern=JOB_ID)]
-FOLDER_FORMATS = ("cobie-csv", "geojson", "ply")  # served as a .zip
-SUFFIXES = {"ifc": "ifc", "cobie": "xlsx", "csv": "csv", "cobie-csv": "cobie-csv.zip", "geojson": "geojson.zip",
-            "ply": "ply.zip"}
-MEDIA = {"ifc": "application/x-step", "cobie": "application/vnd.openxmlformats-officedocument.spreadsheetml.sheet",
-         "csv": "text/csv; charset=utf-8"}
-SCAN_FILES = {None: ("scan.json",), "ply": ("scan.json", "gaussians.ply")}  # what an export reads of the scan
 _building: dict[str, threading.Lock] = {}  # one build per export object at a time in this process
 _building_guard = threading.Lock()
-
-
-def register_formats() -> tuple[str, ...]:
-    from splatscan.register.exports import EXPORT_FORMATS
-
-    return tuple(EXPORT_FORMATS)
 
 
 def _job_id(request: Request, scan, session, job: str | None) -> str:
@@ -190,15 +180,8 @@ def _stream(request: Request, storage, key: str, media_type: str, etag: str, fil
     return StreamingResponse(iter(stream), media_type=media_type, headers=headers)
 
 
-def media_type(fmt: str) -> str:
-    if fmt in FOLDER_FORMATS:
-        return "application/zip"
-    try:
-        from splatscan.register.exports import MEDIA_TYPES
-    except ImportError:
-        MEDIA_TYPES = {}
-    declared = MEDIA_TYPES.get(fmt)  # (media type, suffix)
-    media = (declared[0] if isinstance(declared, tuple) else declared) or MEDIA[fmt]
+def media_type(fmt: ExportFormat) -> str:
+    media = fmt.download_media_type
     return f"{media}; charset=utf-8" if media.startswith("text/") and "charset" not in media else media
 
 
@@ -208,6 +191,7 @@ def register_export(request: Request, scan, fmt: str, session, storage, job: str
     the object store into a temporary folder, the exporter run on this worker thread), kept
     under the result prefix (``exports/<register token>/``) so later requests stream it.
     ``fallback``: what answers when the result has no register (the inventory CSV), else 409."""
+    f = export_format(fmt)
     job_id = _job_id(request, scan, session, job)
     reg = queries.register_row(session, scan_id=scan.id, job_id=job_id)
     if reg is None:
@@ -216,7 +200,7 @@ def register_export(request: Request, scan, fmt: str, session, storage, job: str
         raise no_register(scan.id, job_id)
     token, scan_id, name = reg.token, scan.id, scan.name or scan.id
     session.close()  # no database connection is held while the export builds
-    key = f"{layout.export_prefix(scan_id, job_id)}/{token}/{fmt}.{SUFFIXES[fmt]}"
+    key = f"{layout.export_prefix(scan_id, job_id)}/{token}/{f.file_name(f.name)}"
     etag = etag_of(f"{job_id}:{token}:{fmt}".encode())
     inm = request.headers.get("if-none-match")
     if not (inm and etag in [t.strip().removeprefix("W/") for t in inm.split(",")]) and storage.stat(key) is None:
@@ -224,28 +208,25 @@ def register_export(request: Request, scan, fmt: str, session, storage, job: str
             lock = _building.setdefault(key, threading.Lock())
         with lock:
             if storage.stat(key) is None:
-                _build(storage, scan_id, job_id, fmt, key)
+                _build(storage, scan_id, job_id, f, key)
         _building.pop(key, None)
-    return _stream(request, storage, key, media_type(fmt), etag, f"{name}-register-{job_id[:8]}.{SUFFIXES[fmt]}",
+    return _stream(request, storage, key, media_type(f), etag, f.file_name(f"{name}-register-{job_id[:8]}"),
                    missing="the built export is missing from the object store; ask again")
 
 
-def _build(storage, scan_id: str, job_id: str, fmt: str, key: str) -> None:
-    try:
-        from splatscan.register.exports import export
-    except ImportError as exc:
-        raise HTTPException(501, f"this server's splatscan has no register exporter ({exc})") from None
+def _build(storage, scan_id: str, job_id: str, fmt: ExportFormat, key: str) -> None:
+    """Fetch what the export reads (its ``scan_files`` of the scan, the result without its built
+    exports), write it with the result's comparison applied, and store the file (a folder zipped)."""
     tmp = Path(tempfile.mkdtemp(prefix="splatscan-export-"))
     try:
         scan_root, result_dir = tmp / "scan", tmp / "result"
-        # the exporters read the result; of the scan, the PLY export reads the Gaussians
-        for part in SCAN_FILES.get(fmt, SCAN_FILES[None]):
+        for part in fmt.scan_files:
             scanstore.fetch(storage, scan_id, scan_root, under=part)
         get_tree(storage, layout.result_prefix(scan_id, job_id), result_dir, skip=(layout.RESULT_EXPORTS + "/",))
-        out = tmp / "out" / (fmt if fmt in FOLDER_FORMATS else f"{fmt}.{SUFFIXES[fmt]}")
+        out = tmp / "out" / (fmt.name if fmt.folder else fmt.file_name(fmt.name))
         out.parent.mkdir(parents=True)
-        written = [Path(p) for p in export(fmt, scan_root, result_dir, out)]
-        if fmt in FOLDER_FORMATS:
+        written = [Path(p) for p in export(fmt.name, scan_root, result_dir, out)]
+        if fmt.folder:
             files = sorted(p for p in out.rglob("*") if p.is_file()) if out.is_dir() else \
                 sorted(p for p in written if p.is_file())
             base = out if out.is_dir() else out.parent

@@ -141,12 +141,12 @@ def run(source: Path = typer.Argument(None, help="a 360° video, a folder of fra
     from splatscan.register.model import has_register
 
     if has_register(result):
-        from splatscan.register.exports import EXPORT_FORMATS, MEDIA_TYPES, export
+        from splatscan.compare.exports import export
+        from splatscan.register.exports import FORMATS
 
         exports = out / "exports"
-        for fmt in EXPORT_FORMATS:
-            suffix = MEDIA_TYPES[fmt][1]
-            export(fmt, scan_root, result, exports / (f"register{suffix}" if suffix else fmt))
-        console.print(f"exports ({', '.join(EXPORT_FORMATS)}): {exports.resolve()}")
+        for f in FORMATS.values():
+            export(f.name, scan_root, result, exports / (f"register{f.suffix}" if f.suffix else f.name))
+        console.print(f"exports ({', '.join(FORMATS)}): {exports.resolve()}")
     if not assets:
         raise InputError("the codebook found no assets")

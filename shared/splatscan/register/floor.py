@@ -16,8 +16,15 @@ slab's thickness under it."""
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import numpy.typing as npt
+
+if TYPE_CHECKING:
+    from splatscan.register.frame import SurfaceSamples
+
+F64 = npt.NDArray[np.float64]
 
 FLOOR, FURNITURE, CEILING, BARE, SMALL = "floor", "furniture", "ceiling", "no walls near it", "small"
 MIN_FLOOR_SHARE = 0.1  # a floor holds at least this share of the largest layer's area
@@ -45,8 +52,8 @@ class Layer:
         total = self.walls_above_m2 + self.walls_below_m2
         return self.walls_below_m2 / total if total > 0 else float("nan")
 
-    def to_json(self, cameras: int | None = None) -> dict:
-        d = {"height": round(self.height, 3), "area_m2": round(self.area_m2, 2), "kind": self.kind,
+    def to_json(self, cameras: int | None = None) -> dict[str, Any]:
+        d: dict[str, Any] = {"height": round(self.height, 3), "area_m2": round(self.area_m2, 2), "kind": self.kind,
              "walls_above_m2": round(self.walls_above_m2, 3), "walls_below_m2": round(self.walls_below_m2, 3),
              "walls_bottom": None if self.walls_bottom is None else round(self.walls_bottom, 3)}
         if cameras is not None:
@@ -54,13 +61,14 @@ class Layer:
         return d
 
 
-def _plane_coords(points: np.ndarray, up: np.ndarray) -> np.ndarray:
+def _plane_coords(points: F64, up: F64) -> F64:
     from splatscan.register.frame import _plane_basis
 
-    return points @ _plane_basis(up).T
+    coords: F64 = points @ _plane_basis(up).T
+    return coords
 
 
-def _peaks(h: np.ndarray, w: np.ndarray, bin_m: float, min_share: float) -> list[float]:
+def _peaks(h: F64, w: F64, bin_m: float, min_share: float) -> list[float]:
     """Heights of the local maxima of the area-by-height histogram holding at least
     ``min_share`` of the largest one (3 bins smoothed), highest area first."""
     edges = np.arange(h.min() - 2 * bin_m, h.max() + 3 * bin_m, bin_m)
@@ -73,7 +81,7 @@ def _peaks(h: np.ndarray, w: np.ndarray, bin_m: float, min_share: float) -> list
     return [float(0.5 * (edges[i] + edges[i + 1])) for i in order]
 
 
-def find_layers(samples, up: np.ndarray, centres: np.ndarray, *, bin_m: float = 0.02, min_share: float = 0.03,
+def find_layers(samples: SurfaceSamples, up: F64, centres: F64, *, bin_m: float = 0.02, min_share: float = 0.03,
                 cell_m: float = 0.25) -> list[Layer]:
     """The horizontal layers below the highest camera, bottom to top, each classified by its walls."""
     from scipy import ndimage
@@ -134,7 +142,8 @@ def _kind(above: float, below: float) -> str:
     return FURNITURE
 
 
-def cameras_over(samples, up: np.ndarray, centres: np.ndarray, layer: Layer, bin_m: float = 0.02) -> np.ndarray:
+def cameras_over(samples: SurfaceSamples, up: F64, centres: F64, layer: Layer,
+                 bin_m: float = 0.02) -> npt.NDArray[np.bool_]:
     """[C] bool: the cameras with the layer's surface under them (within ``CAMERA_RADIUS_M`` of
     their vertical line) at a capture height above it."""
     from scipy.spatial import cKDTree
@@ -147,7 +156,7 @@ def cameras_over(samples, up: np.ndarray, centres: np.ndarray, layer: Layer, bin
         return np.zeros(len(centres), bool)
     tree = cKDTree(_plane_coords(samples.means[mine], up))
     counts = np.array([len(n) for n in tree.query_ball_point(_plane_coords(centres, up), CAMERA_RADIUS_M)])
-    rise = centres @ up - layer.height
+    rise: F64 = centres @ up - layer.height
     return (counts >= 5) & (rise >= MIN_CAPTURE_M) & (rise <= MAX_CAPTURE_M)
 
 
@@ -156,15 +165,15 @@ class FloorChoice:
     """Per camera, the floor it flies over (index into ``floors``, -1 none), and what decided."""
 
     floors: list[Layer]
-    camera_floor: np.ndarray  # [C] int
+    camera_floor: npt.NDArray[np.intp]  # [C]
     layers: list[Layer]
 
-    def heights(self) -> np.ndarray:
+    def heights(self) -> F64:
         """[C] the height of each camera's floor (NaN where none)."""
-        hs = np.array([f.height for f in self.floors] + [np.nan])
+        hs = np.array([f.height for f in self.floors] + [np.nan], np.float64)
         return hs[self.camera_floor]
 
-    def evidence(self, floor: Layer) -> dict:
+    def evidence(self, floor: Layer) -> dict[str, Any]:
         """What decided ``floor``: the layers considered and why the others are not it."""
         k = self.floors.index(floor)
         return {"rule": "the lowest large horizontal layer under the cameras that the walls stand on "
@@ -174,7 +183,7 @@ class FloorChoice:
                 "layers_considered": [x.to_json() for x in self.layers]}
 
 
-def choose_floors(samples, up: np.ndarray, centres: np.ndarray) -> FloorChoice:
+def choose_floors(samples: SurfaceSamples, up: F64, centres: F64) -> FloorChoice:
     """The floor layers and, per camera, the highest of them that it flies over at a capture height."""
     layers = find_layers(samples, up, centres)
     floors = [x for x in layers if x.kind == FLOOR]

@@ -3,19 +3,28 @@ the flight path and every asset at its oriented box, coloured by class."""
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
+import numpy.typing as npt
+
+if TYPE_CHECKING:
+    from splatscan.register.model import Register, Storey
+    from splatscan.register.rooms import StoreyGrid
 
 
-def draw_floorplan(register, grids: dict, centres_b: np.ndarray, path: Path) -> Path:
+def draw_floorplan(register: Register, grids: Mapping[str, StoreyGrid], centres_b: npt.NDArray[np.float64],
+                   path: Path) -> Path:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.lines import Line2D
     from matplotlib.patches import Polygon as Patch
 
-    storeys = list(register.storeys) or [None]
+    storeys: list[Storey | None] = [*register.storeys] or [None]
     fig, axes = plt.subplots(1, len(storeys), figsize=(7.5 * len(storeys), 7), squeeze=False)
     labels = sorted({a.label for a in register.assets})
     cmap = plt.get_cmap("tab20")
@@ -23,7 +32,7 @@ def draw_floorplan(register, grids: dict, centres_b: np.ndarray, path: Path) -> 
     room_cmap = plt.get_cmap("Pastel1")
     for ax, s in zip(axes[0], storeys, strict=False):
         sid = s.id if s is not None else None
-        grid = grids.get(sid)
+        grid = grids.get(sid) if sid is not None else None
         if grid is not None and grid.wall.any():
             ij = np.argwhere(grid.wall)
             xy = grid.lo + (ij + 0.5) * grid.cell
@@ -46,7 +55,7 @@ def draw_floorplan(register, grids: dict, centres_b: np.ndarray, path: Path) -> 
         ax.autoscale_view()
         ax.set_xlabel("x (m)")
         ax.set_ylabel("y (m)")
-    handles = [plt.Line2D([], [], ls="", marker="s", color=colour[lab], label=lab) for lab in labels]
+    handles = [Line2D([], [], ls="", marker="s", color=colour[lab], label=lab) for lab in labels]
     if handles:
         fig.legend(handles=handles, loc="lower center", ncol=min(8, len(handles)), fontsize=7, frameon=False)
     fig.suptitle(f"{register.scan}: {len(register.rooms)} rooms, {len(register.assets)} assets "

@@ -8,14 +8,24 @@ the building is."""
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
+import numpy.typing as npt
 from scipy.spatial.transform import Rotation
 
 from splatscan.errors import InputError
 from splatscan.register.floor import choose_floors, explain_no_floor
 from splatscan.register.model import Frame
+from splatscan.scene.cameras import Camera
+from splatscan.scene.gaussians import GaussianScene
+
+if TYPE_CHECKING:
+    from splatscan.register.params import RegisterParams
+
+F64 = npt.NDArray[np.float64]
 
 FLAT_RATIO = 0.35  # a Gaussian is "flat" when its smallest scale is under this share of the middle one
 MIN_OPACITY = 0.3  # faint Gaussians (haze, floaters) say nothing about the structure
@@ -25,13 +35,13 @@ MIN_OPACITY = 0.3  # faint Gaussians (haze, floaters) say nothing about the stru
 class SurfaceSamples:
     """The splat's flat, opaque Gaussians: positions, unit normals and areas (world frame)."""
 
-    rows: np.ndarray  # indices into gaussians.ply
-    means: np.ndarray  # [M, 3]
-    normals: np.ndarray  # [M, 3], sign arbitrary
-    areas: np.ndarray  # [M]
+    rows: npt.NDArray[np.intp]  # indices into gaussians.ply
+    means: F64  # [M, 3]
+    normals: F64  # [M, 3], sign arbitrary
+    areas: F64  # [M]
 
 
-def surface_samples(gaussians) -> SurfaceSamples:
+def surface_samples(gaussians: GaussianScene) -> SurfaceSamples:
     scales = gaussians.scales
     order = np.argsort(scales, axis=1)
     s_sorted = np.take_along_axis(scales, order, axis=1)
@@ -42,23 +52,24 @@ def surface_samples(gaussians) -> SurfaceSamples:
     q = gaussians.rotations[rows]  # w x y z
     rot = Rotation.from_quat(q[:, [1, 2, 3, 0]]).as_matrix()  # [M, 3, 3], columns = local axes
     normals = np.take_along_axis(rot, order[rows, 0][:, None, None].repeat(3, axis=1), axis=2)[:, :, 0]
-    areas = s_sorted[rows, 1] * s_sorted[rows, 2]
-    return SurfaceSamples(rows, gaussians.means[rows].astype(np.float64), normals, areas)
+    areas = (s_sorted[rows, 1] * s_sorted[rows, 2]).astype(np.float64)
+    return SurfaceSamples(rows, gaussians.means[rows].astype(np.float64), np.asarray(normals, np.float64), areas)
 
 
-def camera_up(cameras) -> np.ndarray:
+def camera_up(cameras: Sequence[Camera]) -> F64:
     """The mean of the views' image-up axes in the world (−R's second row)."""
     ups = np.array([-np.asarray(c.R)[1] for c in cameras])
     m = ups.mean(axis=0)
     if np.linalg.norm(m) < 0.2:
         raise InputError("the views' orientations do not agree on an up direction (a capture tumbling "
                          "or looking straight up and down); give the floor plane another way")
-    return m / np.linalg.norm(m)
+    return np.asarray(m / np.linalg.norm(m), np.float64)
 
 
-def fit_plane(points: np.ndarray, rng: np.random.Generator, tol: float = 0.02, iters: int = 300):
+def fit_plane(points: F64, rng: np.random.Generator, tol: float = 0.02,
+              iters: int = 300) -> tuple[F64, float, npt.NDArray[np.bool_]]:
     """RANSAC plane: (unit normal, offset d with n·p = d, inlier mask)."""
-    best = None
+    best: npt.NDArray[np.bool_] | None = None
     n_pts = len(points)
     for _ in range(iters):
         a, b, c = points[rng.choice(n_pts, 3, replace=False)]
@@ -78,27 +89,29 @@ def fit_plane(points: np.ndarray, rng: np.random.Generator, tol: float = 0.02, i
     return n, float(n @ centroid), np.abs((points - centroid) @ n) < tol
 
 
-def horizontal_normal(samples: SurfaceSamples, hz: np.ndarray, up: np.ndarray) -> np.ndarray:
+def horizontal_normal(samples: SurfaceSamples, hz: npt.NDArray[np.bool_], up: F64) -> F64:
     """The common normal of the horizontal-looking surfaces (floors, ceilings, desk tops: all
     parallel), area-weighted: the cameras' up made exact enough to slice the surfaces into
     layers by height (a few degrees of tilt smear an 18 m floor over half a metre)."""
     n = samples.normals[hz]
     w = samples.areas[hz]
     vals, vecs = np.linalg.eigh((n * w[:, None]).T @ n)
-    v = vecs[:, -1]
+    v: F64 = vecs[:, -1]
     return v if v @ up > 0 else -v
 
 
-def horizontal(samples: SurfaceSamples, up: np.ndarray, max_deg: float = 15.0) -> np.ndarray:
-    return np.abs(samples.normals @ up) > np.cos(np.radians(max_deg))
+def horizontal(samples: SurfaceSamples, up: F64, max_deg: float = 15.0) -> npt.NDArray[np.bool_]:
+    along: F64 = np.abs(samples.normals @ up)
+    return along > float(np.cos(np.radians(max_deg)))
 
 
-def vertical(samples: SurfaceSamples, up: np.ndarray, max_deg: float = 15.0) -> np.ndarray:
-    return np.abs(samples.normals @ up) < np.sin(np.radians(max_deg))
+def vertical(samples: SurfaceSamples, up: F64, max_deg: float = 15.0) -> npt.NDArray[np.bool_]:
+    along: F64 = np.abs(samples.normals @ up)
+    return along < float(np.sin(np.radians(max_deg)))
 
 
-def floor_under_cameras(samples: SurfaceSamples, centres: np.ndarray, up: np.ndarray,
-                        radius: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+def floor_under_cameras(samples: SurfaceSamples, centres: F64, up: F64,
+                        radius: float = 1.0) -> tuple[F64, F64]:
     """Per camera, the height (along ``up``) of the highest horizontal surface below it and of
     the lowest above it, within ``radius`` of its vertical line (NaN where none)."""
     from scipy.spatial import cKDTree
@@ -123,7 +136,7 @@ def floor_under_cameras(samples: SurfaceSamples, centres: np.ndarray, up: np.nda
     return floors, ceilings
 
 
-def _densest(h: np.ndarray, *, top: bool, bin_m: float = 0.05) -> float:
+def _densest(h: F64, *, top: bool, bin_m: float = 0.05) -> float:
     """The height of the nearest well-populated layer (the floor under a camera, not a desk
     top: a layer counts when it holds at least a third of the best layer's samples)."""
     edges = np.arange(h.min() - bin_m, h.max() + 2 * bin_m, bin_m)
@@ -136,7 +149,7 @@ def _densest(h: np.ndarray, *, top: bool, bin_m: float = 0.05) -> float:
     return float(np.median(h[sel]))
 
 
-def _plane_basis(up: np.ndarray) -> np.ndarray:
+def _plane_basis(up: F64) -> F64:
     """[2, 3]: two unit vectors spanning the plane normal to ``up``."""
     a = np.array([1.0, 0, 0]) if abs(up[0]) < 0.9 else np.array([0, 1.0, 0])
     e1 = np.cross(up, a)
@@ -144,7 +157,7 @@ def _plane_basis(up: np.ndarray) -> np.ndarray:
     return np.stack([e1, np.cross(up, e1)])
 
 
-def wall_angle(samples: SurfaceSamples, up: np.ndarray, basis: np.ndarray) -> float:
+def wall_angle(samples: SurfaceSamples, up: F64, basis: F64) -> float:
     """The dominant wall direction in the plane's basis, folded to [-45°, 45°) (radians)."""
     vt = vertical(samples, up)
     if vt.sum() < 50:
@@ -158,7 +171,7 @@ def wall_angle(samples: SurfaceSamples, up: np.ndarray, basis: np.ndarray) -> fl
     return float((theta + np.pi / 4) % (np.pi / 2) - np.pi / 4)
 
 
-def metric_scale(params, centres: np.ndarray, camera_heights: np.ndarray, synthetic: bool) -> tuple[float, str]:
+def metric_scale(params: RegisterParams, centres: F64, camera_heights: F64, synthetic: bool) -> tuple[float, str]:
     """(scale, source) in the order of docs/register.md."""
     if params.reference is not None:
         a, b = np.asarray(params.reference[:3]), np.asarray(params.reference[3:6])
@@ -173,8 +186,8 @@ def metric_scale(params, centres: np.ndarray, camera_heights: np.ndarray, synthe
     return 1.0, "sfm"
 
 
-def find_frame(gaussians, cameras, params, *, synthetic: bool,
-               seed: int = 0) -> tuple[Frame, SurfaceSamples, np.ndarray]:
+def find_frame(gaussians: GaussianScene, cameras: Mapping[str, Camera], params: RegisterParams, *, synthetic: bool,
+               seed: int = 0) -> tuple[Frame, SurfaceSamples, F64]:
     """The building frame; also the surface samples and camera centres it was found from."""
     samples = surface_samples(gaussians)
     cams = list(cameras.values())
@@ -231,6 +244,7 @@ def find_frame(gaussians, cameras, params, *, synthetic: bool,
     mine = choice.camera_floor == choice.floors.index(floor)
     evidence["capture_height_median"] = round(float(np.median(centres[mine] @ up - d)), 3)
     evidence["plane_offset_from_layer"] = round(float(d - lowest), 3)
+    ux, uy, uz = (float(v) for v in up.round(9))
     frame = Frame(tuple(tuple(float(v) for v in row) for row in m.round(9)), float(scale), source,
-                  tuple(float(v) for v in up.round(9)), int((residual < 0.02).sum()), rms, evidence)
+                  (ux, uy, uz), int((residual < 0.02).sum()), rms, evidence)
     return frame, samples, centres

@@ -7,14 +7,16 @@ import zipfile
 from pathlib import Path
 
 import numpy as np
+import numpy.typing as npt
 
 from splatscan.errors import FormatError
 from splatscan.register.model import OrientedBox
 
+Rows = npt.NDArray[np.int64]
 TRIM = (2.0, 98.0)  # percentiles: a few stray Gaussians do not stretch the box
 
 
-def oriented_box(points_b: np.ndarray) -> OrientedBox:
+def oriented_box(points_b: npt.NDArray[np.float64]) -> OrientedBox:
     """Minimum-area rectangle of the footprint (x, y) with the trimmed height span."""
     import shapely
 
@@ -42,7 +44,7 @@ def oriented_box(points_b: np.ndarray) -> OrientedBox:
                        (round(length, 4), round(width, 4), round(z1 - z0, 4)), round(yaw, 3))
 
 
-def read_object_gaussians(result_dir: Path, n_gaussians: int | None = None) -> dict[int, np.ndarray]:
+def read_object_gaussians(result_dir: Path, n_gaussians: int | None = None) -> dict[int, Rows]:
     """OUT/object_gaussians.npz (docs/formats.md): {object id: int64 rows of gaussians.ply}; each
     entry must be a 1-D integer array, within ``n_gaussians`` rows when that is given."""
     path = Path(result_dir) / "object_gaussians.npz"
@@ -53,7 +55,7 @@ def read_object_gaussians(result_dir: Path, n_gaussians: int | None = None) -> d
         raise FormatError(path, "file not found", hint="run the codebook stage first") from exc
     except (ValueError, OSError, EOFError, zipfile.BadZipFile) as exc:  # truncated or damaged archives too
         raise FormatError(path, f"not a readable .npz ({exc})") from exc
-    sets = {}
+    sets: dict[int, Rows] = {}
     for key, rows in raw.items():
         if not key.isdigit():
             raise FormatError(path, f"entry {key!r} is not an object id", expected="str(object id) keys")
@@ -67,7 +69,7 @@ def read_object_gaussians(result_dir: Path, n_gaussians: int | None = None) -> d
     return sets
 
 
-def gaussian_labels(sets: dict[int, np.ndarray], n_gaussians: int) -> np.ndarray:
+def gaussian_labels(sets: dict[int, Rows], n_gaussians: int) -> npt.NDArray[np.int32]:
     """int32 [N]: each Gaussian's object id, 0 for none; the smallest object wins a Gaussian
     that several hold (a window inside its door)."""
     labels = np.zeros(n_gaussians, np.int32)

@@ -5,14 +5,17 @@ from __future__ import annotations
 import json
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from splatscan.errors import FormatError, read_format_json
 
 REGISTER_FORMAT = "splatscan-register/1"
 REGISTER_DIR = "register"
 UNASSIGNED = "unassigned"  # how exports and the API name "no room"
+F64 = npt.NDArray[np.float64]
 
 
 @dataclass(frozen=True)
@@ -21,7 +24,7 @@ class Storey:
     index: int
     elevation: float
     height: float
-    floor: dict = field(default_factory=dict, compare=False)
+    floor: dict[str, Any] = field(default_factory=dict, compare=False)
     """What decided the floor (``splatscan.register.floor``): the chosen layer, the layers
     considered and why, the capture height over it."""
 
@@ -47,22 +50,22 @@ class OrientedBox:
     size: tuple[float, float, float]  # length >= width, width, height
     yaw_deg: float  # length axis from building x, in [0, 180)
 
-    def corners(self) -> np.ndarray:
+    def corners(self) -> F64:
         """[8, 3]: the bottom four counter-clockwise, then the top four."""
         c = np.asarray(self.center)
         length, width, height = self.size
         a = np.radians(self.yaw_deg)
         u, v = np.array([np.cos(a), np.sin(a)]), np.array([-np.sin(a), np.cos(a)])
         foot = [c[:2] + su * length / 2 * u + sv * width / 2 * v for su, sv in ((-1, -1), (1, -1), (1, 1), (-1, 1))]
-        return np.array([[*p, c[2] + dz * height / 2] for dz in (-1, 1) for p in foot])
+        return np.array([[*p, c[2] + dz * height / 2] for dz in (-1, 1) for p in foot], np.float64)
 
-    def footprint(self) -> np.ndarray:
+    def footprint(self) -> F64:
         return self.corners()[:4, :2]
 
-    def matrix(self) -> np.ndarray:
+    def matrix(self) -> F64:
         """4x4 placement: the box's centre, x along its length, z up."""
         a = np.radians(self.yaw_deg)
-        m = np.eye(4)
+        m = np.eye(4, dtype=np.float64)
         m[:3, :3] = [[np.cos(a), -np.sin(a), 0], [np.sin(a), np.cos(a), 0], [0, 0, 1]]
         m[:3, 3] = self.center
         return m
@@ -96,6 +99,9 @@ class SourceFrame:
 
 @dataclass(frozen=True)
 class RegisteredAsset:
+    """``confidence``: the mean detector score of the asset's masks, in [0, 1];
+    ``score_aggregate``: the paper's c_O = ln(n_masks) x that mean (``inventory.AssetRecord``)."""
+
     id: int
     label: str
     confidence: float
@@ -108,6 +114,7 @@ class RegisteredAsset:
     best_view: BestView | None
     sightings: tuple[Sighting, ...] = ()
     source_frame: SourceFrame | None = None
+    score_aggregate: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -118,20 +125,22 @@ class Frame:
     up_world: tuple[float, float, float]
     floor_inliers: int
     floor_rms_m: float
-    floor_evidence: dict = field(default_factory=dict, compare=False)
+    floor_evidence: dict[str, Any] = field(default_factory=dict, compare=False)
     """What decided the lowest storey's floor, as ``Storey.floor``, and the plane fit's offset."""
 
     @property
-    def matrix(self) -> np.ndarray:
+    def matrix(self) -> F64:
         return np.asarray(self.building_from_world, np.float64)
 
-    def to_building(self, points_world: np.ndarray) -> np.ndarray:
+    def to_building(self, points_world: npt.ArrayLike) -> F64:
         m = self.matrix
-        return np.asarray(points_world, np.float64) @ m[:3, :3].T + m[:3, 3]
+        out: F64 = np.asarray(points_world, np.float64) @ m[:3, :3].T + m[:3, 3]
+        return out
 
-    def to_world(self, points_building: np.ndarray) -> np.ndarray:
-        m = np.linalg.inv(self.matrix)
-        return np.asarray(points_building, np.float64) @ m[:3, :3].T + m[:3, 3]
+    def to_world(self, points_building: npt.ArrayLike) -> F64:
+        m = np.asarray(np.linalg.inv(self.matrix), np.float64)
+        out: F64 = np.asarray(points_building, np.float64) @ m[:3, :3].T + m[:3, 3]
+        return out
 
 
 @dataclass(frozen=True)
@@ -141,7 +150,7 @@ class Register:
     storeys: tuple[Storey, ...]
     rooms: tuple[Room, ...]
     assets: tuple[RegisteredAsset, ...]
-    timings_s: dict = field(default_factory=dict)
+    timings_s: dict[str, float] = field(default_factory=dict)
 
     def room(self, room_id: str) -> Room | None:
         return next((r for r in self.rooms if r.id == room_id), None)
@@ -152,14 +161,15 @@ class Register:
     def assets_in(self, room_id: str | None) -> list[RegisteredAsset]:
         return [a for a in self.assets if a.room == room_id]
 
-    def to_json(self) -> dict:
+    def to_json(self) -> dict[str, Any]:
         doc = {"format": REGISTER_FORMAT, "scan": self.scan, "frame": asdict(self.frame),
                "storeys": [asdict(s) for s in self.storeys], "rooms": [asdict(r) for r in self.rooms],
                "assets": [asdict(a) for a in self.assets],
                "unassigned": {"assets": [a.id for a in self.assets if a.room is None],
                               "reason": "no room polygon contains the asset's footprint centre"},
                "timings_s": self.timings_s}
-        return json.loads(json.dumps(doc))  # tuples -> lists
+        out: dict[str, Any] = json.loads(json.dumps(doc))  # tuples -> lists
+        return out
 
     def write(self, result_dir: str | Path) -> Path:
         path = Path(result_dir) / REGISTER_DIR / "register.json"
@@ -168,6 +178,20 @@ class Register:
         tmp.write_text(json.dumps(self.to_json(), indent=1))
         tmp.replace(path)
         return path
+
+
+def _confidences(a: dict[str, Any]) -> dict[str, float]:
+    """``confidence`` and ``score_aggregate`` of a register.json asset. An older file has only
+    ``confidence``, which there is the paper's aggregate: it becomes ``score_aggregate``, and the
+    confidence is the mean score of the asset's sightings (its relabelled masks; 0 without any)."""
+    if "score_aggregate" in a:
+        conf = float(a["confidence"])
+        if not 0.0 <= conf <= 1.0:
+            raise ValueError(f"confidence {conf} is not in [0, 1]")
+        return {"confidence": conf, "score_aggregate": float(a["score_aggregate"])}
+    scores = [float(s["score"]) for s in a.get("sightings") or ()]
+    mean = min(max(sum(scores) / len(scores), 0.0), 1.0) if scores else 0.0
+    return {"confidence": round(mean, 6), "score_aggregate": float(a["confidence"])}
 
 
 def register_path(result_dir: str | Path) -> Path:
@@ -197,7 +221,7 @@ def read_register(result_dir: str | Path) -> Register:
         for i, a in enumerate(doc["assets"]):
             where = f"assets[{i}]"
             assets.append(RegisteredAsset(
-                **{**a, "obox": OrientedBox(**a["obox"]),
+                **{**a, **_confidences(a), "obox": OrientedBox(**a["obox"]),
                    "best_view": BestView(**a["best_view"]) if a.get("best_view") else None,
                    "sightings": tuple(Sighting(**s) for s in a.get("sightings", ())),
                    "source_frame": SourceFrame(**a["source_frame"]) if a.get("source_frame") else None,

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
+from typing import Any
 
 from splatscan.errors import InputError
 
@@ -44,7 +45,7 @@ class RegisterParams:
         if not 32 <= self.crop_px <= 2048:
             raise InputError(f"crop_px {self.crop_px}: expected 32..2048")
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
         d["reference"] = list(self.reference) if self.reference is not None else None
         return d

@@ -10,8 +10,10 @@ a watershed of the distance to the walls, and each basin, grown back to the wall
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from splatscan.register.floor import choose_floors
 from splatscan.register.frame import SurfaceSamples, floor_under_cameras, horizontal, vertical
@@ -24,14 +26,14 @@ UP = np.array([0.0, 0.0, 1.0])
 class StoreyGrid:
     """The occupancy grid of one storey: cell (i, j) covers x in lo[0] + i·cell, y likewise."""
 
-    lo: np.ndarray
+    lo: npt.NDArray[np.float64]
     cell: float
-    interior: np.ndarray  # [nx, ny] bool: a horizontal surface of the storey seen
-    wall: np.ndarray  # [nx, ny] bool: wall evidence in the band under the ceiling
-    labels: np.ndarray  # [nx, ny] int: room number (1..), 0 none
+    interior: npt.NDArray[np.bool_]  # [nx, ny]: a horizontal surface of the storey seen
+    wall: npt.NDArray[np.bool_]  # [nx, ny]: wall evidence in the band under the ceiling
+    labels: npt.NDArray[np.int32]  # [nx, ny]: room number (1..), 0 none
 
 
-def find_storeys(samples_b: SurfaceSamples, centres_b: np.ndarray, min_height: float) -> list[Storey]:
+def find_storeys(samples_b: SurfaceSamples, centres_b: npt.NDArray[np.float64], min_height: float) -> list[Storey]:
     """Storeys bottom to top, in the building frame (z up, metres): the floor layers
     (``splatscan.register.floor``) that many cameras fly over, two closer than ``min_height``
     being one storey (the one more cameras fly over)."""
@@ -77,7 +79,7 @@ def storey_grid(samples_b: SurfaceSamples, storey: Storey, cell: float) -> Store
     lo = xy_in.min(axis=0) - 4 * cell
     shape = tuple(np.ceil((xy_in.max(axis=0) + 4 * cell - lo) / cell).astype(int))
 
-    def raster(mask: np.ndarray) -> np.ndarray:
+    def raster(mask: npt.NDArray[np.bool_]) -> npt.NDArray[np.bool_]:
         ij = np.floor((samples_b.means[mask, :2] - lo) / cell).astype(np.int64)
         ok = (ij >= 0).all(axis=1) & (ij[:, 0] < shape[0]) & (ij[:, 1] < shape[1])
         g = np.zeros(shape, bool)
@@ -104,13 +106,13 @@ def partition(grid: StoreyGrid, doorway_m: float, min_room_m2: float) -> StoreyG
         sizes = ndimage.sum(np.ones_like(markers), markers, index=np.arange(1, n + 1)) * cell * cell
         keep = np.flatnonzero(sizes >= min(0.25, min_room_m2 / 4)) + 1
         markers = np.where(np.isin(markers, keep), markers, 0)
-    labels = watershed(-dist, markers, mask=free)
-    labels = expand_labels(labels, distance=2) * grid.interior
+    labels = watershed(-dist, markers, mask=free)  # type: ignore[no-untyped-call]  # scikit-image has no types
+    labels = expand_labels(labels, distance=2) * grid.interior  # type: ignore[no-untyped-call]
     labels = _merge_small(labels, min_room_m2 / (cell * cell))
     return StoreyGrid(grid.lo, cell, grid.interior, grid.wall, labels.astype(np.int32))
 
 
-def _merge_small(labels: np.ndarray, min_cells: float) -> np.ndarray:
+def _merge_small(labels: npt.NDArray[np.integer[Any]], min_cells: float) -> npt.NDArray[np.integer[Any]]:
     """Pieces under ``min_cells`` join the neighbour they touch most (or vanish if isolated)."""
     from scipy import ndimage
 
@@ -138,7 +140,7 @@ def room_polygons(grid: StoreyGrid, storey: Storey) -> list[Room]:
     for lab in np.unique(grid.labels[grid.labels > 0]):
         mask = np.pad(grid.labels == lab, 1)
         best = None
-        for c in find_contours(mask.astype(float), 0.5):
+        for c in find_contours(mask.astype(float), 0.5):  # type: ignore[no-untyped-call]  # scikit-image
             if len(c) < 4:
                 continue
             xy = (c - 1 + 0.5) * grid.cell + grid.lo  # contour vertices at cell centres' grid
@@ -178,13 +180,14 @@ def storey_at(z: float, storeys: list[Storey], tolerance_m: float = 0.3, above_t
     return top
 
 
-def locate(center: np.ndarray, storeys: list[Storey], rooms: list[Room],
+def locate(center: npt.ArrayLike, storeys: list[Storey], rooms: list[Room],
            wall_tolerance_m: float = 0.35) -> tuple[str | None, str | None]:
     """(storey, room) of a point in the building frame: the storey holding its height
     (``storey_at``), the nearest of that storey's rooms when it is inside or within
     ``wall_tolerance_m`` of it (wall-mounted assets sit on a room's boundary)."""
     from shapely.geometry import Point, Polygon
 
+    center = np.asarray(center, np.float64)
     storey = storey_at(float(center[2]), storeys)
     if storey is None:
         return None, None

@@ -4,16 +4,22 @@ from __future__ import annotations
 
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import numpy.typing as npt
 
 from splatscan.errors import InputError
 from splatscan.progress import ProgressFn, no_progress
 from splatscan.register.params import RegisterParams
 
+if TYPE_CHECKING:
+    from splatscan.register.model import RegisteredAsset, Room
+    from splatscan.register.rooms import StoreyGrid
+
 
 def run_register(scan_root: str | Path, out_root: str | Path, params: RegisterParams | None = None,
-                 progress: ProgressFn = no_progress) -> dict:
+                 progress: ProgressFn = no_progress) -> dict[str, Any]:
     from splatscan.inventory import read_inventory
     from splatscan.register import evidence as ev
     from splatscan.register.frame import SurfaceSamples, find_frame
@@ -47,7 +53,8 @@ def run_register(scan_root: str | Path, out_root: str | Path, params: RegisterPa
     storeys = find_storeys(samples_b, centres_b, params.min_storey_height_m)
     if not storeys:
         raise InputError("gaussians.ply: no storey found (no floor under the cameras)")
-    rooms, grids = [], {}
+    rooms: list[Room] = []
+    grids: dict[str, StoreyGrid] = {}
     for s in storeys:
         grid = storey_grid(samples_b, s, params.cell_m)
         if grid is None:
@@ -66,8 +73,8 @@ def run_register(scan_root: str | Path, out_root: str | Path, params: RegisterPa
     frames = ev.SourceFrames(scan)
     reg_dir = out / REGISTER_DIR
     (reg_dir / "evidence").mkdir(parents=True, exist_ok=True)
-    cache: dict = {}
-    assets = []
+    cache: dict[str, npt.NDArray[np.uint8] | None] = {}
+    assets: list[RegisteredAsset] = []
     view_pos = {v: i for i, v in enumerate(scan.view_names)}
     best_of = {o.object_id: ev.best_sighting(sightings[o.object_id], sizes) for o in records}
     # in the order of their best views, so each view's image is read once for its crops
@@ -93,8 +100,9 @@ def run_register(scan_root: str | Path, out_root: str | Path, params: RegisterPa
             bv = ev.best_view(best, crop if ev.write_crop(scan, best, reg_dir / crop, params.crop_px, cache) else None)
             src = frames.of(best.view, frame.to_world(center[None])[0])
         assets.append(RegisteredAsset(oid, o.label, round(float(o.confidence), 6), storey_id, room_id,
-                                      tuple(float(v) for v in center), room_pos, box,
-                                      stable_global_id(scan.name, "asset", oid), bv, tuple(mine), src))
+                                      (float(center[0]), float(center[1]), float(center[2])), room_pos, box,
+                                      stable_global_id(scan.name, "asset", oid), bv, tuple(mine), src,
+                                      o.score_aggregate))
         if k % 20 == 0:
             progress(0.4 + 0.5 * k / max(1, len(objects)), f"asset {k + 1}/{len(objects)}")
     assets.sort(key=lambda a: a.id)

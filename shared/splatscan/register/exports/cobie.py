@@ -18,7 +18,9 @@ from __future__ import annotations
 import csv
 from datetime import UTC, datetime
 from pathlib import Path
+from typing import Any
 
+from splatscan.register.exports.changes import AssetChange, Changes
 from splatscan.register.ids import stable_global_id
 from splatscan.register.ifc_classes import ifc_class_of
 from splatscan.register.model import UNASSIGNED, Register, RegisteredAsset, register_path
@@ -59,14 +61,17 @@ CHANGE_ATTRIBUTES = ("ChangeSinceBaseline", "BaselineAssetId", "DisplacementSinc
                      "DisplacementSinceBaselineX", "DisplacementSinceBaselineY", "DisplacementSinceBaselineZ")
 
 
-def change_attributes(c) -> list[tuple[str, object, str, str, str]]:
+AttributeRow = tuple[str, object, str, str, str]
+
+
+def change_attributes(c: AssetChange | None) -> list[AttributeRow]:
     """(Name, Value, Unit, Description, AllowedValues) of one asset's ``AssetChange`` rows (None:
     the comparison does not name the asset)."""
     from splatscan.compare.ids import ASSET_CLASSES
 
     change = c.change if c is not None else None
     base_id = c.baseline_asset_id if c is not None else None
-    rows = [("ChangeSinceBaseline", change or NA, NA,
+    rows: list[AttributeRow] = [("ChangeSinceBaseline", change or NA, NA,
              "change since the baseline capture (splatscan compare; n/a: not compared)", ",".join(ASSET_CLASSES)),
             ("BaselineAssetId", str(base_id) if base_id is not None else NA, NA,
              "the baseline's asset id this asset carries forward (n/a: added, or not compared)", NA)]
@@ -87,13 +92,16 @@ def _r(v: float, nd: int = 4) -> float:
     return round(float(v), nd)
 
 
-def cobie_sheets(register: Register, created_on: str, changes: dict | None = None) -> dict[str, list[dict]]:
+Sheets = dict[str, list[dict[str, Any]]]
+
+
+def cobie_sheets(register: Register, created_on: str, changes: Changes | None = None) -> Sheets:
     """Sheet name -> rows (dicts keyed by ``COBIE_COLUMNS``), in COBie's sheet order. ``changes``:
     {asset id: ``compare.ids.AssetChange``} of a re-scan, or None."""
     scan = register.scan or "scan"
     base = {"CreatedBy": CONTACT, "CreatedOn": created_on}
     ext = {"ExtSystem": EXT_SYSTEM}
-    sheets: dict[str, list[dict]] = {name: [] for name in COBIE_COLUMNS}
+    sheets: Sheets = {name: [] for name in COBIE_COLUMNS}
     sheets["Contact"].append({**base, "Email": CONTACT, "Category": NA, "Company": "SplatScan", "Phone": NA,
                               **ext, "ExtObject": "IfcPersonAndOrganization", "ExtIdentifier": NA})
     sheets["Facility"].append({
@@ -130,7 +138,8 @@ def cobie_sheets(register: Register, created_on: str, changes: dict | None = Non
             **ext, "ExtObject": cls.entity, "ExtIdentifier": a.global_id, "TagNumber": str(a.id),
             "AssetIdentifier": a.global_id})
         length, width, height = a.obox.size
-        values = [("Confidence", a.confidence, NA, "the codebook's class confidence"),
+        values: list[tuple[str, object, str, str]] = [
+                  ("Confidence", a.confidence, NA, "the codebook's class confidence"),
                   ("Storey", a.storey or UNASSIGNED, NA, "storey id"),
                   ("CentreX", a.center[0], "meters", "centre, building frame"),
                   ("CentreY", a.center[1], "meters", "centre, building frame"),
@@ -141,10 +150,10 @@ def cobie_sheets(register: Register, created_on: str, changes: dict | None = Non
         values += [("BoxLength", length, "meters", "oriented box"), ("BoxWidth", width, "meters", "oriented box"),
                    ("BoxHeight", height, "meters", "oriented box"),
                    ("BoxYaw", a.obox.yaw_deg, "degrees", "length axis from building x")]
-        rows = [(*v, NA) for v in values]
+        attributes: list[AttributeRow] = [(*v, NA) for v in values]
         if changes is not None:
-            rows += change_attributes(changes.get(a.id))
-        for key, value, unit, desc, allowed in rows:
+            attributes += change_attributes(changes.get(a.id))
+        for key, value, unit, desc, allowed in attributes:
             sheets["Attribute"].append({**base, "Name": key, "Category": "Submitted", "SheetName": "Component",
                                         "RowName": name,
                                         "Value": _r(value, 6) if isinstance(value, (int, float)) else value,
@@ -160,7 +169,7 @@ def _created_on(result_dir: str | Path) -> str:
     return datetime.fromtimestamp(int(mtime), UTC).strftime("%Y-%m-%dT%H:%M:%S")
 
 
-def write_cobie_xlsx(sheets: dict[str, list[dict]], path: str | Path) -> Path:
+def write_cobie_xlsx(sheets: Sheets, path: str | Path) -> Path:
     from openpyxl import Workbook
     from openpyxl.styles import Font
 
@@ -182,7 +191,7 @@ def write_cobie_xlsx(sheets: dict[str, list[dict]], path: str | Path) -> Path:
     return path
 
 
-def write_cobie_csv(sheets: dict[str, list[dict]], folder: str | Path) -> list[Path]:
+def write_cobie_csv(sheets: Sheets, folder: str | Path) -> list[Path]:
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     paths = []
@@ -199,10 +208,10 @@ def write_cobie_csv(sheets: dict[str, list[dict]], folder: str | Path) -> list[P
 
 
 def export_cobie(register: Register, result_dir: str | Path, out: str | Path,
-                 changes: dict | None = None) -> list[Path]:
+                 changes: Changes | None = None) -> list[Path]:
     return [write_cobie_xlsx(cobie_sheets(register, _created_on(result_dir), changes), out)]
 
 
 def export_cobie_csv(register: Register, result_dir: str | Path, out: str | Path,
-                     changes: dict | None = None) -> list[Path]:
+                     changes: Changes | None = None) -> list[Path]:
     return write_cobie_csv(cobie_sheets(register, _created_on(result_dir), changes), out)

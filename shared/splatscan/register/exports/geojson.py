@@ -13,17 +13,20 @@ feature the properties ``change`` (its class), ``baseline_asset_id`` (null for a
 from __future__ import annotations
 
 import json
+from collections.abc import Iterable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
+from splatscan.register.exports.changes import AssetChange, Changes
 from splatscan.register.model import UNASSIGNED, Register, RegisteredAsset, Room
 
 NOTE = ("coordinates are building-frame metres (x along the dominant wall, y left of it, z up from the lowest "
         "floor; docs/register.md), not WGS 84 longitude/latitude: there is no geographic CRS")
 
 
-def _ring(points) -> list[list[float]]:
+def _ring(points: Iterable[Iterable[float]]) -> list[list[float]]:
     """A closed counter-clockwise ring."""
     from shapely.geometry import Polygon
     from shapely.geometry.polygon import orient
@@ -32,14 +35,14 @@ def _ring(points) -> list[list[float]]:
     return [[round(x, 6), round(y, 6)] for x, y in poly.exterior.coords]
 
 
-def room_feature(r: Room) -> dict:
+def room_feature(r: Room) -> dict[str, Any]:
     return {"type": "Feature", "id": r.id,
             "geometry": {"type": "Polygon", "coordinates": [_ring(r.polygon)]},
             "properties": {"kind": "room", "id": r.id, "name": r.name, "storey": r.storey,
                            "area_m2": r.area_m2, "height": r.height}}
 
 
-def change_properties(c) -> dict:
+def change_properties(c: AssetChange | None) -> dict[str, Any]:
     """The change properties of one asset's ``AssetChange`` (None: the comparison does not name it)."""
     if c is None:
         return {"change": None, "baseline_asset_id": None, "displacement_m": None, "distance_m": None}
@@ -48,7 +51,7 @@ def change_properties(c) -> dict:
             "distance_m": c.distance_m}
 
 
-def asset_feature(a: RegisteredAsset, changes: dict | None = None) -> dict:
+def asset_feature(a: RegisteredAsset, changes: Changes | None = None) -> dict[str, Any]:
     length, width, height = a.obox.size
     extra = change_properties(changes.get(a.id)) if changes is not None else {}
     return {"type": "Feature", "id": a.id,
@@ -59,12 +62,12 @@ def asset_feature(a: RegisteredAsset, changes: dict | None = None) -> dict:
                            "global_id": a.global_id, **extra}}
 
 
-def geojson_collections(register: Register, changes: dict | None = None) -> dict[str, dict]:
+def geojson_collections(register: Register, changes: Changes | None = None) -> dict[str, dict[str, Any]]:
     """File stem (storey id, or "unassigned") -> FeatureCollection. ``changes``: {asset id:
     ``compare.ids.AssetChange``} of a re-scan, or None."""
-    out: dict[str, dict] = {}
-    groups = [(s.id, {"id": s.id, "index": s.index, "elevation": s.elevation, "height": s.height})
-              for s in register.storeys]
+    out: dict[str, dict[str, Any]] = {}
+    groups: list[tuple[str, dict[str, Any] | None]] = [
+        (s.id, {"id": s.id, "index": s.index, "elevation": s.elevation, "height": s.height}) for s in register.storeys]
     if any(a.storey is None for a in register.assets):
         groups.append((UNASSIGNED, None))
     for key, storey in groups:
@@ -77,7 +80,7 @@ def geojson_collections(register: Register, changes: dict | None = None) -> dict
 
 
 def export_geojson(register: Register, result_dir: str | Path, out: str | Path,
-                   changes: dict | None = None) -> list[Path]:
+                   changes: Changes | None = None) -> list[Path]:
     folder = Path(out)
     folder.mkdir(parents=True, exist_ok=True)
     paths = []

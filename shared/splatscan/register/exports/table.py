@@ -16,9 +16,11 @@ from __future__ import annotations
 
 import csv
 from pathlib import Path
+from typing import Any
 
 from splatscan.errors import FormatError
 from splatscan.inventory import CSV_COLUMNS, asset_row, mm, read_inventory
+from splatscan.register.exports.changes import AssetChange, Changes
 from splatscan.register.model import UNASSIGNED, Register
 
 REGISTER_COLUMNS = ["storey", "room", "x_b", "y_b", "z_b", "obox_length", "obox_width", "obox_height",
@@ -28,7 +30,7 @@ CHANGE_COLUMNS = ["change", "baseline_asset_id", "displacement_m", "displacement
                   "displacement_dz"]
 
 
-def change_values(c) -> dict:
+def change_values(c: AssetChange | None) -> dict[str, Any]:
     """The ``CHANGE_COLUMNS`` of one asset's ``AssetChange`` (None: the comparison does not name it)."""
     d = c.displacement_m if c is not None else None
     return {"change": c.change if c is not None else None,
@@ -37,9 +39,10 @@ def change_values(c) -> dict:
             **{f"displacement_d{k}": (mm(d[i]) if d is not None else None) for i, k in enumerate("xyz")}}
 
 
-def register_rows(register: Register, result_dir: str | Path, changes: dict | None = None) -> list[dict]:
+def register_rows(register: Register, result_dir: str | Path,
+                  changes: Changes | None = None) -> list[dict[str, Any]]:
     records = {r.object_id: r for r in read_inventory(result_dir)}
-    rows = []
+    rows: list[dict[str, Any]] = []
     for a in register.assets:
         rec = records.get(a.id)
         if rec is None:
@@ -57,7 +60,8 @@ def register_rows(register: Register, result_dir: str | Path, changes: dict | No
     return rows
 
 
-def export_csv(register: Register, result_dir: str | Path, out: str | Path, changes: dict | None = None) -> list[Path]:
+def export_csv(register: Register, result_dir: str | Path, out: str | Path,
+               changes: Changes | None = None) -> list[Path]:
     """``changes``: {asset id: ``compare.ids.AssetChange``} of a re-scan (adds ``CHANGE_COLUMNS``)."""
     path = Path(out)
     rows = register_rows(register, result_dir, changes)
