@@ -43,21 +43,35 @@ def change_counts(n_objects: int) -> dict[str, int]:
     return out
 
 
-def prepare(work: Path, preset: str, size: str, seed: int) -> tuple[Path, Path, Path, Path, dict]:
+def pair_tags(preset: str, size: str, seed: int, rescan_seed: int | None = None,
+              changes: str | None = None) -> tuple[str, str]:
+    """The work-folder names of a pair's base scan and re-scan (the default re-scan: seed + 100 with
+    ``change_counts``; another re-scan seed or explicit changes get their own folder)."""
+    tag = f"{preset}-s{seed}" if size == "medium" else f"{preset}-{size}-s{seed}"
+    if rescan_seed is None and not changes:
+        return tag, f"{tag}-rescan"
+    rs = seed + 100 if rescan_seed is None else rescan_seed
+    ch = "" if not changes else "-" + "-".join(p.strip().replace("=", "") for p in changes.split(",") if p.strip())
+    return tag, f"{tag}-rescan-s{rs}{ch}"
+
+
+def prepare(work: Path, preset: str, size: str, seed: int, rescan_seed: int | None = None,
+            changes_text: str | None = None) -> tuple[Path, Path, Path, Path, dict]:
     from splatscan.codebook.build import CodebookParams, run_codebook
     from splatscan.scene import ScanDir
     from splatscan.synthetic.generate import generate_scan
-    from splatscan.synthetic.rescan import plan_rescan
+    from splatscan.synthetic.rescan import parse_changes, plan_rescan
 
-    tag = f"{preset}-s{seed}" if size == "medium" else f"{preset}-{size}-s{seed}"
-    base, new = work / tag, work / f"{tag}-rescan"
+    tag, new_tag = pair_tags(preset, size, seed, rescan_seed, changes_text)
+    base, new = work / tag, work / new_tag
     if not (base / "synth_summary.json").is_file():
         generate_scan(base, preset=preset, size=size, seed=seed, noise="paper", contact_sheet=False, overwrite=True)
     n_objects = len(json.loads((base / "gt" / "objects.json").read_text()))
-    changes = change_counts(n_objects)
+    changes = parse_changes(changes_text) if changes_text else change_counts(n_objects)
+    rs = seed + 100 if rescan_seed is None else rescan_seed
     if not (new / "synth_summary.json").is_file():
-        plan = plan_rescan(base, changes, seed + 100)
-        generate_scan(new, preset=preset, size=size, seed=seed + 100, noise="paper", contact_sheet=False,
+        plan = plan_rescan(base, changes, rs)
+        generate_scan(new, preset=preset, size=size, seed=rs, noise="paper", contact_sheet=False,
                       overwrite=True, rescan=plan)
     outs = []
     for scan in (base, new):
@@ -65,7 +79,7 @@ def prepare(work: Path, preset: str, size: str, seed: int) -> tuple[Path, Path, 
         if not (out / "codebook.json").is_file():
             run_codebook(scan, out, CodebookParams(), detection_views=ScanDir(scan).detection_views())
         outs.append(out)
-    return base, outs[0], new, outs[1], {"objects": n_objects, "requested": changes}
+    return base, outs[0], new, outs[1], {"objects": n_objects, "requested": changes, "rescan_seed": rs}
 
 
 def registration_ab(before_file: Path, base: Path, bres: Path, new: Path, nres: Path) -> dict:

@@ -199,7 +199,7 @@ def test_a_rescans_exports_carry_the_baselines_ids(pair, tmp_path):
     as tag; an added one a GlobalId of its own; the per-asset PLYs keep the codebook ids."""
     import csv
 
-    from splatscan.register.exports import export
+    from splatscan.compare.exports import export
     from splatscan.register.model import read_register
     from splatscan.register.run import run_register
 

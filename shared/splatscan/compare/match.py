@@ -24,11 +24,14 @@ into ``{"asset_id", "reason"}`` once the stable ids are given (compare.run).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
+from splatscan.compare.descriptors import Descriptor, Tolerances, calibrate
+from splatscan.compare.descriptors import compare as compare_descriptors
 from splatscan.compare.params import CompareParams
 
 CLASSES = ("unchanged", "moved", "removed", "added", "relabelled")
@@ -45,6 +48,7 @@ class Asset:
     hi: np.ndarray
     n_masks: int
     confidence: float
+    descriptor: Descriptor | None = None  # its Gaussians' colours and sizes (compare.descriptors)
 
     @property
     def size(self) -> np.ndarray:
@@ -114,21 +118,29 @@ def _mixed(bh, nb) -> bool:
 
 
 def match_assets(base: list[Asset], new: list[Asset], params: CompareParams | None = None,
-                 base_here: dict | None = None, new_before: dict | None = None) -> list[dict]:
+                 base_here: Mapping[int, bool | None] | None = None,
+                 new_before: Mapping[int, bool | None] | None = None,
+                 tolerances: Tolerances | None = None) -> list[dict]:
     """One record per asset: {class, base_id, new_id, label, base_label, displacement_m, distance_m,
-    cost}; base and new ids are each result's codebook ids.
+    cost, pairing}; base and new ids are each result's codebook ids.
 
     ``base_here`` / ``new_before`` ({id: bool}, from the splats, compare.surfaces): whether a base
     asset is still at its place in the new splat, whether a new asset's place was occupied in the
     base splat. With them, a pair whose one side stayed and whose other side is new is no match
     (it would pair an object that did not change with one that did), and a pair whose both sides
     changed — gone from one place, new at another — may be as far apart as ``max_move_distance``
-    (a move to another room); without them every pair is gated by ``max_match_distance``."""
+    (a move to another room) when the two assets' descriptors are alike (compare.descriptors;
+    ``tolerances``: calibrated on these assets when not given); without them every pair is gated
+    by ``max_match_distance``. ``pairing`` says what decided each record (docs/rescans.md)."""
     params = params or CompareParams()
     base_here, new_before = base_here or {}, new_before or {}
     base_parts = split_parts(base, {a.id: base_here.get(a.id) is False for a in base}, params.fragment_gap)
     new_parts = split_parts(new, {a.id: new_before.get(a.id) is False for a in new}, params.fragment_gap)
-    records = _match_whole(base, new, params, base_here, new_before, set(base_parts), set(new_parts))
+    if params.describe_assets and tolerances is None:
+        tolerances = calibrate(base, new, base_here, new_before, params)
+    ev = _Evidence(with_parts(base, base_parts), with_parts(new, new_parts),
+                   tolerances if params.describe_assets else None)
+    records = _match_whole(base, new, params, base_here, new_before, set(base_parts), set(new_parts), ev)
     # every asset that is no piece has a record now (its own, or one carried by a move); a
     # piece's host is never a piece itself (split_parts), but it may be carried: the piece then
     # takes the class of the record at the end of its host's chain
@@ -141,6 +153,20 @@ def match_assets(base: list[Asset], new: list[Asset], params: CompareParams | No
                             "evidence": f"part: of {side} asset {host_id} ({a.label}), one object split by the "
                                         f"codebook (touching its box, both changed)"})
     return _sorted(records)
+
+
+def with_parts(assets: list[Asset], parts: dict[int, int]) -> list[Asset]:
+    """``assets`` with each host of pieces (``split_parts``) as the whole object: its box the union
+    of the pieces' boxes, its descriptor theirs merged (what a descriptor comparison sees)."""
+    out = list(assets)
+    for k, h in parts.items():
+        a, host = assets[k], out[h]
+        desc = host.descriptor
+        if desc is not None and a.descriptor is not None:
+            desc = desc.merged(a.descriptor)
+        lo, hi = np.minimum(host.lo, a.lo), np.maximum(host.hi, a.hi)
+        out[h] = replace(host, lo=lo, hi=hi, center=0.5 * (lo + hi), descriptor=desc)
+    return out
 
 
 def follows(side: str, asset_id: int, reason: str) -> dict:
@@ -184,7 +210,7 @@ def _follower_record(a: Asset, side: str, host: dict, follow: dict) -> dict:
             "base_label": a.label if side == "base" else None,
             "displacement_m": host["displacement_m"], "distance_m": host["distance_m"],
             "base_center": centre if side == "base" else None, "new_center": centre if side == "new" else None,
-            "cost": None, "follows": follow}
+            "cost": None, "follows": follow, "pairing": None}
 
 
 def split_parts(assets: list[Asset], changed: dict[int, bool], gap: float) -> dict[int, int]:
@@ -208,10 +234,53 @@ def split_parts(assets: list[Asset], changed: dict[int, bool], gap: float) -> di
     return host
 
 
-def _match_whole(base: list[Asset], new: list[Asset], params: CompareParams, base_here: dict, new_before: dict,
-                 skip_b: set[int], skip_n: set[int]) -> list[dict]:
-    """``match_assets`` on the assets that are no part of another (indices not in skip_b / skip_n)."""
-    records: list[dict] = []
+@dataclass
+class _Evidence:
+    """What the descriptors say about the pairs (``match_assets``): the assets as whole objects
+    (``with_parts``), the tolerances (None: descriptors not used), and per pair / leftover what
+    was measured."""
+
+    base: list[Asset]
+    new: list[Asset]
+    tolerances: Tolerances | None
+    pairs: dict[tuple[int, int], dict] = field(default_factory=dict)
+    rejected: dict[tuple[str, int], list[dict]] = field(default_factory=dict)
+
+    def move(self, i: int, j: int, cost: float, params: CompareParams) -> float:
+        """The cost of a move between base ``i`` and new ``j`` whose both places changed, after the
+        descriptors (_BIG when they differ); records the evidence."""
+        if self.tolerances is None or cost >= _BIG:
+            return cost
+        b, n = self.base[i], self.new[j]
+        dist = compare_descriptors(b, n)
+        if dist is None:
+            self.pairs[(i, j)] = {"by": "both_changed", "descriptor": None, "alike": None}
+            return cost
+        rounded = {k: round(v, 4) for k, v in dist.items()}
+        if not self.tolerances.alike(dist):
+            far = round(float(np.linalg.norm(n.center - b.center)), 3)
+            why = self.tolerances.beyond(dist)
+            self.rejected.setdefault(("base", i), []).append({"new_id": n.id, "distance_m": far, "beyond": why})
+            self.rejected.setdefault(("new", j), []).append({"base_id": b.id, "distance_m": far, "beyond": why})
+            return _BIG
+        score = self.tolerances.score(dist)
+        self.pairs[(i, j)] = {"by": "both_changed", "descriptor": rounded, "alike": True,
+                              "score": round(score, 4)}
+        return cost + params.descriptor_weight * score
+
+    def of_pair(self, i: int, j: int) -> dict:
+        """What decided a same-label pair (a relabelled one is ``same_place``, _pair_record)."""
+        return self.pairs.get((i, j), {"by": "near"})
+
+    def of_leftover(self, side: str, k: int) -> dict:
+        rej = sorted(self.rejected.get((side, k), []), key=lambda r: r["distance_m"])
+        return {"by": "unpaired", **({"rejected": rej[:3]} if rej else {})}
+
+
+def _costs(base: list[Asset], new: list[Asset], params: CompareParams, base_here: Mapping[int, bool | None],
+           new_before: Mapping[int, bool | None], skip_b: set[int], skip_n: set[int],
+           ev: _Evidence) -> tuple[np.ndarray, np.ndarray]:
+    """[B, N] costs of same-label pairs and of relabellings at one place (_BIG: no pair)."""
     far = max(params.max_move_distance, params.max_match_distance)  # the gate and scale of a move between rooms
     cost = np.full((len(base), len(new)), _BIG)  # same-label pairs
     swap = np.full((len(base), len(new)), _BIG)  # different labels at one place
@@ -227,10 +296,78 @@ def _match_whole(base: list[Asset], new: list[Asset], params: CompareParams, bas
                 if d <= params.relabel_max_distance and max(_inside(b, n), _inside(n, b)) >= 0.5:
                     swap[i, j] = params.relabel_cost + d / params.relabel_max_distance
                 continue
-            if bh is False and nb is False:  # both sides changed: a move, to another room too
-                cost[i, j] = _pair_cost(b, n, params, far, scale=far)
+            if bh is False and nb is False:  # both sides changed: a move, to another room too, if alike
+                cost[i, j] = ev.move(i, j, _pair_cost(b, n, params, far, scale=far), params)
             else:
                 cost[i, j] = _pair_cost(b, n, params)
+    return cost, swap
+
+
+def _carried(base: list[Asset], new: list[Asset], params: CompareParams, base_here: Mapping[int, bool | None],
+             new_before: Mapping[int, bool | None], pairs: list[tuple[int, int]], rest_b: list[int],
+             rest_n: list[int]) -> tuple[dict[int, tuple[int, int]], dict[int, tuple[int, int]]]:
+    """What a moved asset carries: an unmatched asset mostly inside its box on the same side (a
+    window in a door, or a piece of it the codebook labelled on its own) moved with it (only
+    moves the splats do not contradict: a carrier still at its place did not move). Carried on
+    both sides with one label: that pair moved too (appended to ``pairs``)."""
+    moved = [(i, j) for i, j in pairs if float(np.linalg.norm(new[j].center - base[i].center)) > params.moved_min_m
+             and base_here.get(base[i].id) is not True and new_before.get(new[j].id) is not True]
+    carried_b = {i: h for i in rest_b if base_here.get(base[i].id) is not True
+                 for h in moved[::-1] if _inside(base[i], base[h[0]]) >= 0.5}
+    carried_n = {j: h for j in rest_n if new_before.get(new[j].id) is not True
+                 for h in moved[::-1] if _inside(new[j], new[h[1]]) >= 0.5}
+    for i, h in list(carried_b.items()):
+        for j, h2 in list(carried_n.items()):
+            if h2 == h and new[j].label == base[i].label:
+                pairs.append((i, j))
+                del carried_b[i], carried_n[j]
+                break
+    return carried_b, carried_n
+
+
+def _relabel_leftovers(base: list[Asset], new: list[Asset], params: CompareParams,
+                       base_here: Mapping[int, bool | None], new_before: Mapping[int, bool | None],
+                       rest_b: list[int], rest_n: list[int]) -> list[tuple[int, int]]:
+    """Leftovers of different labels close together: one asset relabelled (a second Hungarian)."""
+    relabel = np.full((len(rest_b), len(rest_n)), _BIG)
+    for a, i in enumerate(rest_b):
+        for c, j in enumerate(rest_n):
+            d = float(np.linalg.norm(new[j].center - base[i].center))
+            if base[i].label != new[j].label and d <= params.relabel_max_distance \
+                    and not _mixed(base_here.get(base[i].id), new_before.get(new[j].id)):
+                relabel[a, c] = d
+    return [(rest_b[a], rest_n[c]) for a, c in _hungarian(relabel)]
+
+
+def _pair_record(b: Asset, n: Asset, params: CompareParams, cost: float, pairing: dict) -> dict:
+    disp = n.center - b.center
+    dist = float(np.linalg.norm(disp))
+    if b.label != n.label:
+        cls = "relabelled"
+    else:
+        cls = "moved" if dist > params.moved_min_m else "unchanged"
+    return {"class": cls, "base_id": b.id, "new_id": n.id, "label": n.label, "base_label": b.label,
+            "displacement_m": [round(float(v), 4) for v in disp], "distance_m": round(dist, 4),
+            "base_center": [round(float(v), 4) for v in b.center],
+            "new_center": [round(float(v), 4) for v in n.center],
+            "cost": round(float(cost), 4) if cls != "relabelled" else None, "follows": None,
+            "pairing": pairing if cls != "relabelled" else {"by": "same_place"}}
+
+
+def _leftover_record(a: Asset, side: str, pairing: dict) -> dict:
+    centre = [round(float(v), 4) for v in a.center]
+    base = side == "base"
+    return {"class": "removed" if base else "added", "base_id": a.id if base else None,
+            "new_id": None if base else a.id, "label": a.label, "base_label": a.label if base else None,
+            "displacement_m": None, "distance_m": None, "base_center": centre if base else None,
+            "new_center": None if base else centre, "cost": None, "follows": None, "pairing": pairing}
+
+
+def _match_whole(base: list[Asset], new: list[Asset], params: CompareParams, base_here: Mapping[int, bool | None],
+                 new_before: Mapping[int, bool | None], skip_b: set[int], skip_n: set[int],
+                 ev: _Evidence) -> list[dict]:
+    """``match_assets`` on the assets that are no part of another (indices not in skip_b / skip_n)."""
+    cost, swap = _costs(base, new, params, base_here, new_before, skip_b, skip_n, ev)
     # one assignment over both kinds of pair: a relabelling at a place competes with a move that
     # would take one of its assets (a chair swapped for a trash can is not the chair that moved
     # beside it); an asset left alone costs unmatched_cost
@@ -240,21 +377,7 @@ def _match_whole(base: list[Asset], new: list[Asset], params: CompareParams, bas
     used_b, used_n = {i for i, _ in pairs}, {j for _, j in pairs}
     rest_b = [i for i in range(len(base)) if i not in used_b and i not in skip_b]
     rest_n = [j for j in range(len(new)) if j not in used_n and j not in skip_n]
-    # what a moved asset carries: an unmatched asset mostly inside its box on the same side (a
-    # window in a door, or a piece of it the codebook labelled on its own) moved with it
-    # (only moves the splats do not contradict: a carrier still at its place did not move)
-    moved = [(i, j) for i, j in pairs if float(np.linalg.norm(new[j].center - base[i].center)) > params.moved_min_m
-             and base_here.get(base[i].id) is not True and new_before.get(new[j].id) is not True]
-    carried_b = {i: h for i in rest_b if base_here.get(base[i].id) is not True
-                 for h in moved[::-1] if _inside(base[i], base[h[0]]) >= 0.5}
-    carried_n = {j: h for j in rest_n if new_before.get(new[j].id) is not True
-                 for h in moved[::-1] if _inside(new[j], new[h[1]]) >= 0.5}
-    for i, h in list(carried_b.items()):  # carried on both sides: the pair moved too
-        for j, h2 in list(carried_n.items()):
-            if h2 == h and new[j].label == base[i].label:
-                pairs.append((i, j))
-                del carried_b[i], carried_n[j]
-                break
+    carried_b, carried_n = _carried(base, new, params, base_here, new_before, pairs, rest_b, rest_n)
     # a carried asset moved with its carrier: it is relabelled with nothing
     paired_b, paired_n = {a for a, _ in pairs}, {b for _, b in pairs}
     swapped_first = [(i, j) for i, j in swapped_first if i not in carried_b and j not in carried_n
@@ -263,28 +386,11 @@ def _match_whole(base: list[Asset], new: list[Asset], params: CompareParams, bas
     taken_n = paired_n | {b for _, b in swapped_first}
     rest_b = [i for i in rest_b if i not in carried_b and i not in taken_b]
     rest_n = [j for j in rest_n if j not in carried_n and j not in taken_n]
-    relabel = np.full((len(rest_b), len(rest_n)), _BIG)
-    for a, i in enumerate(rest_b):
-        for c, j in enumerate(rest_n):
-            d = float(np.linalg.norm(new[j].center - base[i].center))
-            if base[i].label != new[j].label and d <= params.relabel_max_distance \
-                    and not _mixed(base_here.get(base[i].id), new_before.get(new[j].id)):
-                relabel[a, c] = d
-    relabelled = swapped_first + [(rest_b[a], rest_n[c]) for a, c in _hungarian(relabel)]
+    relabelled = swapped_first + _relabel_leftovers(base, new, params, base_here, new_before, rest_b, rest_n)
+    records: list[dict] = []
     by_pair = {}
     for i, j in pairs + relabelled:
-        b, n = base[i], new[j]
-        disp = n.center - b.center
-        dist = float(np.linalg.norm(disp))
-        if b.label != n.label:
-            cls = "relabelled"
-        else:
-            cls = "moved" if dist > params.moved_min_m else "unchanged"
-        records.append({"class": cls, "base_id": b.id, "new_id": n.id, "label": n.label, "base_label": b.label,
-                        "displacement_m": [round(float(v), 4) for v in disp], "distance_m": round(dist, 4),
-                        "base_center": [round(float(v), 4) for v in b.center],
-                        "new_center": [round(float(v), 4) for v in n.center],
-                        "cost": round(float(cost[i, j]), 4) if cls != "relabelled" else None, "follows": None})
+        records.append(_pair_record(base[i], new[j], params, float(cost[i, j]), ev.of_pair(i, j)))
         by_pair[(i, j)] = records[-1]
     for side, carried, assets in (("base", carried_b, base), ("new", carried_n, new)):
         for k, h in carried.items():
@@ -294,18 +400,8 @@ def _match_whole(base: list[Asset], new: list[Asset], params: CompareParams, bas
                                         f"which {host['class']}"})
     done_b = {i for i, _ in pairs + relabelled} | set(carried_b) | skip_b
     done_n = {j for _, j in pairs + relabelled} | set(carried_n) | skip_n
-    for i, b in enumerate(base):
-        if i not in done_b:
-            records.append({"class": "removed", "base_id": b.id, "new_id": None, "label": b.label,
-                            "base_label": b.label, "displacement_m": None, "distance_m": None,
-                            "base_center": [round(float(v), 4) for v in b.center], "new_center": None, "cost": None,
-                            "follows": None})
-    for j, n in enumerate(new):
-        if j not in done_n:
-            records.append({"class": "added", "base_id": None, "new_id": n.id, "label": n.label, "base_label": None,
-                            "displacement_m": None, "distance_m": None, "base_center": None,
-                            "new_center": [round(float(v), 4) for v in n.center], "cost": None,
-                            "follows": None})
+    records += [_leftover_record(b, "base", ev.of_leftover("base", i)) for i, b in enumerate(base) if i not in done_b]
+    records += [_leftover_record(n, "new", ev.of_leftover("new", j)) for j, n in enumerate(new) if j not in done_n]
     return records
 
 

@@ -81,6 +81,27 @@ class CompareParams:
     fragment_gap: float = 0.1
     """A leftover removed / added asset whose box is this close to a same-label asset that changed
     the same way is a fragment of that object (``part_of``; compare.match.fold_fragments); 0: off."""
+    describe_assets: bool = True
+    """Pair a removal and an addition of one class as a move only when their shape and colour
+    descriptors agree (compare.descriptors: box extents, mean colour, colour histogram, Gaussian
+    size) as closely as those of the assets that stayed agree between the two captures."""
+    descriptor_quantile: float = 0.95
+    """The quantile of the stayed assets' descriptor distances that sets each part's tolerance ..."""
+    descriptor_margin: float = 1.5
+    """... times this margin (a moved object is seen from other places than one that stayed)."""
+    descriptor_min_pairs: int = 5
+    """Fewer stayed pairs than this: the tolerances are the floors below."""
+    extent_tolerance_min: float = 0.15
+    """Floor of the extent tolerance (mean |log ratio| of the sorted box extents: 0.15 ~ 16 %)."""
+    colour_tolerance_min: float = 0.05
+    """Floor of the mean-colour tolerance (RGB distance, 0..1 channels)."""
+    histogram_tolerance_min: float = 0.15
+    """Floor of the colour-histogram tolerance (1 - intersection of the 4x4x4 RGB histograms)."""
+    gaussian_size_tolerance_min: float = 0.15
+    """Floor of the Gaussian-size tolerance (|log ratio| of the median Gaussian sizes)."""
+    descriptor_weight: float = 0.5
+    """Weight of the descriptor score (mean distance over tolerance, at most 1 for a move) in a
+    move's cost: of two alike candidates the more alike is paired."""
     min_n_masks: int = 0
     """Assets seen in fewer masks are left out of the comparison (listed under 'ignored'); 0 keeps all."""
 

@@ -14,6 +14,7 @@ import json
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -64,106 +65,160 @@ def _scan(root) -> object:
     return ScanDir(root)
 
 
+@dataclass
+class _Side:
+    """One side of a comparison: its scan, result, codebook, splat and object groups."""
+
+    scan_root: Path
+    result: Path
+    scan: Any  # ScanDir
+    codebook: dict
+    gaussians: Any  # GaussianScene
+    groups: dict[int, np.ndarray] | None
+
+
+def _sides(base_scan: str | Path, base_result: str | Path, new_scan: str | Path, new_result: str | Path,
+           out_root: Path) -> tuple[_Side, _Side]:
+    """Both sides read and checked (clear errors for a missing result or a result as OUT)."""
+    broot, nroot = Path(base_scan), Path(new_scan)
+    bres = Path(base_result) if base_result is not None else None
+    nres = Path(new_result) if new_result is not None else None
+    bscan, nscan = _scan(broot), _scan(nroot)
+    bcb = _result(broot, bres, "baseline")
+    ncb = _result(nroot, nres, "new")
+    assert bres is not None and nres is not None  # _result refuses a missing one
+    for r in (bres, nres):
+        if out_root.resolve() == r.resolve():
+            raise InputError(f"--out {out_root} must not be a result directory (codebook.json stays as written)")
+    bg = bscan.gaussians()
+    ng = nscan.gaussians() if nroot.resolve() != broot.resolve() else bg
+    return (_Side(broot, bres, bscan, bcb, bg, _groups(bres)), _Side(nroot, nres, nscan, ncb, ng, _groups(nres)))
+
+
+def _excluded(groups: dict[int, np.ndarray] | None) -> np.ndarray | None:
+    """Every Gaussian of an object (left out of the registration's static structure)."""
+    if not groups:
+        return None
+    return int_sets.unique(np.concatenate(list(groups.values())))
+
+
+def _kept(assets: list, shared: list[str], side: str, params: CompareParams, ignored: list[dict]) -> list:
+    """The assets of the shared classes seen in enough masks; the others go to ``ignored``."""
+    out = []
+    for a in assets:
+        if a.label not in shared:
+            ignored.append({"side": side, "id": a.id, "label": a.label, "reason": "class not in both scans"})
+        elif a.n_masks < params.min_n_masks:
+            ignored.append({"side": side, "id": a.id, "label": a.label,
+                            "reason": f"seen in {a.n_masks} < {params.min_n_masks} masks"})
+        else:
+            out.append(a)
+    return out
+
+
+def _describe(assets: list, side: _Side, to_base_scale: float, params: CompareParams) -> None:
+    """Each asset's shape and colour descriptor from its opaque Gaussians (compare.descriptors)."""
+    from splatscan.compare.descriptors import describe_assets
+    from splatscan.compare.surfaces import asset_points
+
+    g = side.gaussians
+    opaque = g.opacities > 0.5
+    colors = np.asarray(g.base_colors, np.float64)
+    scales = np.asarray(g.scales, np.float64) * to_base_scale
+
+    def points(oid: int) -> tuple[np.ndarray, np.ndarray]:
+        # the scales ride along as the "means" of asset_points' subsample (the same fixed pick)
+        sizes, cols = asset_points(side.groups, oid, scales, colors, opaque, seed=params.seed)
+        return cols, sizes
+
+    describe_assets(assets, points)
+
+
 def run_comparison(base_scan: str | Path, base_result: str | Path, new_scan: str | Path, new_result: str | Path,
                    out_root: str | Path, params: CompareParams | None = None,
                    progress: ProgressFn = no_progress) -> dict:
     """Compare NEW (a re-scan) with BASE; writes OUT/changes.json and returns a summary."""
     from splatscan.compare.align import median_size, register_similarity, static_points
+    from splatscan.compare.descriptors import calibrate
     from splatscan.compare.match import assets_of, fold_fragments, match_assets
 
     params = params or CompareParams()
     t0 = time.perf_counter()
     timings: dict[str, float] = {}
-    base_scan, new_scan = Path(base_scan), Path(new_scan)
-    base_result = Path(base_result) if base_result is not None else None
-    new_result = Path(new_result) if new_result is not None else None
     out_root = Path(out_root)
-    bscan, nscan = _scan(base_scan), _scan(new_scan)
-    bcb = _result(base_scan, base_result, "baseline")
-    ncb = _result(new_scan, new_result, "new")
-    for r in (base_result, new_result):
-        if out_root.resolve() == r.resolve():
-            raise InputError(f"--out {out_root} must not be a result directory (codebook.json stays as written)")
     progress(0.02, "reading the splats")
-    bg, ng = bscan.gaussians(), (nscan.gaussians() if new_scan.resolve() != base_scan.resolve() else None)
-    ng = ng if ng is not None else bg
-    bgroups, ngroups = _groups(base_result), _groups(new_result)
+    b, n = _sides(base_scan, base_result, new_scan, new_result, out_root)
     timings["load"] = time.perf_counter() - t0
-
-    def excluded(groups):
-        if not groups:
-            return None
-        return int_sets.unique(np.concatenate([v for v in groups.values()])) if groups else None
 
     progress(0.15, "registering the new scan to the baseline")
     t1 = time.perf_counter()
-    bpts = static_points(bg, excluded(bgroups))
-    npts = static_points(ng, excluded(ngroups))
-    scale_prior = median_size(bg) / max(median_size(ng), 1e-12)
+    bpts = static_points(b.gaussians, _excluded(b.groups))
+    npts = static_points(n.gaussians, _excluded(n.groups))
+    scale_prior = median_size(b.gaussians) / max(median_size(n.gaussians), 1e-12)
     sim, quality = register_similarity(bpts, npts, scale_prior, params)
     timings["registration"] = time.perf_counter() - t1
     progress(0.8, "matching assets")
 
-    shared = [c for c in bscan.classes if c in set(nscan.classes)]
-    base_only = [c for c in bscan.classes if c not in set(nscan.classes)]
-    new_only = [c for c in nscan.classes if c not in set(bscan.classes)]
-    base_assets = assets_of(bcb, bgroups, bg.means, lambda p: np.asarray(p, np.float64))
-    new_assets = assets_of(ncb, ngroups, ng.means, sim.apply)
-    ignored = []
-
-    def keep(assets, side):
-        out = []
-        for a in assets:
-            if a.label not in shared:
-                ignored.append({"side": side, "id": a.id, "label": a.label, "reason": "class not in both scans"})
-            elif a.n_masks < params.min_n_masks:
-                ignored.append({"side": side, "id": a.id, "label": a.label,
-                                "reason": f"seen in {a.n_masks} < {params.min_n_masks} masks"})
-            else:
-                out.append(a)
-        return out
-
-    kept_base, kept_new = keep(base_assets, "base"), keep(new_assets, "new")
-    presence = None
+    shared = [c for c in b.scan.classes if c in set(n.scan.classes)]
+    ignored: list[dict] = []
+    kept_base = _kept(assets_of(b.codebook, b.groups, b.gaussians.means, lambda p: np.asarray(p, np.float64)),
+                      shared, "base", params, ignored)
+    kept_new = _kept(assets_of(n.codebook, n.groups, n.gaussians.means, sim.apply), shared, "new", params, ignored)
+    presence, here, before = None, None, None
     if params.verify_surfaces:
         progress(0.82, "checking the assets against the splats")
         t3 = time.perf_counter()
-        presence = _Presence(bg, ng, bgroups, ngroups, sim, params)
+        presence = _Presence(b.gaussians, n.gaussians, b.groups, n.groups, sim, params)
         here = {a.id: presence.base(a.id) >= params.presence_min for a in kept_base}
         before = {a.id: presence.new(a.id) >= params.presence_min for a in kept_new}
         timings["presence"] = time.perf_counter() - t3
     t4 = time.perf_counter()
-    records = match_assets(kept_base, kept_new, params, *((here, before) if presence else (None, None)))
+    tolerances = None
+    if params.describe_assets:
+        _describe(kept_base, b, 1.0, params)
+        _describe(kept_new, n, sim.s, params)
+        tolerances = calibrate(kept_base, kept_new, here or {}, before or {}, params)
+    records = match_assets(kept_base, kept_new, params, here, before, tolerances)
     timings["matching"] = time.perf_counter() - t4
     if presence is not None:
         progress(0.85, "checking the changes against the splats and the views")
         t3 = time.perf_counter()
-        views = _verify(records, presence, params, bscan, nscan)
         quality["presence_radius"] = round(presence.radius, 4)
-        quality["views_check"] = views
+        quality["views_check"] = _verify(records, presence, params, b.scan, n.scan)
         timings["verification"] = time.perf_counter() - t3
     _settle_followers(records)
     if params.fragment_gap > 0:
         fold_fragments(records, {a.id: a for a in kept_base}, {a.id: a for a in kept_new}, params.fragment_gap)
     asset_ids: dict[str, int] = {}
-    _give_ids(records, bcb, asset_ids)
-    _rooms(records, base_result, new_result)
+    _give_ids(records, b.codebook, asset_ids)
+    _rooms(records, b.result, n.result)
     counts = {c: sum(r["class"] == c and r["part_of"] is None for r in records) for c in CLASSES}
     counts["fragments"] = sum(r["part_of"] is not None for r in records)
     doc = {
         "format": CHANGES_FORMAT,
-        "base": {"scan": str(base_scan.resolve()), "name": bscan.name, "result": str(base_result.resolve())},
-        "new": {"scan": str(new_scan.resolve()), "name": nscan.name, "result": str(new_result.resolve())},
+        "base": {"scan": str(b.scan_root.resolve()), "name": b.scan.name, "result": str(b.result.resolve())},
+        "new": {"scan": str(n.scan_root.resolve()), "name": n.scan.name, "result": str(n.result.resolve())},
         "transform": {"R": sim.R.tolist(), "t": sim.t.tolist(), "s": sim.s,
                       "convention": "x_base = s·R·x_new + t (NEW's world frame to BASE's)", **quality},
         "params": params.to_dict(),
-        "classes": {"compared": shared, "base_only": base_only, "new_only": new_only},
+        "classes": {"compared": shared, "base_only": [c for c in b.scan.classes if c not in set(n.scan.classes)],
+                    "new_only": [c for c in n.scan.classes if c not in set(b.scan.classes)]},
         "ignored": ignored,
         "summary": counts,
         "changes": records,
         "asset_ids": asset_ids,
+        **({"descriptors": tolerances.to_dict()} if tolerances is not None else {}),
         "units": "base world units (metres for synthetic scans and scans scaled by the register)",
     }
+    _write(doc, out_root, bpts, b.result, timings, t0, progress)
+    return {"out": str(out_root), "summary": counts, "transform": {"s": sim.s, "fitness": quality["fitness"],
+                                                                   "inlier_rmse": quality["inlier_rmse"]},
+            "ignored": len(ignored), "timings_s": doc["timings_s"]}
+
+
+def _write(doc: dict, out_root: Path, bpts: np.ndarray, base_result: Path, timings: dict[str, float], t0: float,
+           progress: ProgressFn) -> None:
+    """The floor plan, the timings, changes.csv and changes.json (written last, atomically)."""
     out_root.mkdir(parents=True, exist_ok=True)
     progress(0.9, "floor plan")
     t2 = time.perf_counter()
@@ -177,14 +232,11 @@ def run_comparison(base_scan: str | Path, base_result: str | Path, new_scan: str
     timings["figure"] = time.perf_counter() - t2
     timings["total"] = time.perf_counter() - t0
     doc["timings_s"] = {k: round(v, 3) for k, v in timings.items()}
-    _write_csv(out_root / CSV_FILE, records)
+    _write_csv(out_root / CSV_FILE, doc["changes"])
     tmp = out_root / (CHANGES_FILE + ".tmp")
     tmp.write_text(json.dumps(doc, indent=1))
     tmp.replace(out_root / CHANGES_FILE)
     progress(1.0, "done")
-    return {"out": str(out_root), "summary": counts, "transform": {"s": sim.s, "fitness": quality["fitness"],
-                                                                   "inlier_rmse": quality["inlier_rmse"]},
-            "ignored": len(ignored), "timings_s": doc["timings_s"]}
 
 
 def _settle_followers(records: list[dict]) -> None:

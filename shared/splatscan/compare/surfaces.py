@@ -61,7 +61,8 @@ def asset_points(groups: dict[int, np.ndarray] | None, oid: int | None, means: n
 def _half(r: dict, side: str, cls: str, evidence: str) -> dict:
     """One side of a pair claim as its own record (``side``: "base" or "new")."""
     h = dict(r)
-    h.update({"class": cls, "displacement_m": None, "distance_m": None, "cost": None, "evidence": evidence})
+    h.update({"class": cls, "displacement_m": None, "distance_m": None, "cost": None, "evidence": evidence,
+              "pairing": {"by": "split", "pair": r.get("pairing")}})
     if side == "base":
         h.update({"new_id": None, "label": r["base_label"], "new_center": None, "new_present_before": None})
     else:
