@@ -8,6 +8,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import math
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -30,6 +31,10 @@ class Sighting:
 
 @dataclass(frozen=True)
 class AssetRecord:
+    """One asset. ``confidence``: the mean detector score of the masks that make it, in [0, 1]
+    (how sure the detector was, on average, each time it saw the asset); ``n_masks``: how many
+    masks that is; ``score_aggregate``: the paper's object score c_O = ln(n_masks) x confidence."""
+
     object_id: int
     label: str
     confidence: float
@@ -40,6 +45,12 @@ class AssetRecord:
     bbox_min: tuple[float, float, float]
     bbox_max: tuple[float, float, float]
     sightings: tuple[Sighting, ...] = field(default=())
+
+    @property
+    def score_aggregate(self) -> float:
+        """The paper's c_O = ln(n_masks) x the mean mask score (>= 0; 0 for an asset of one mask;
+        not a probability): what the codebook's object filter compares with tau_object."""
+        return round(math.log(self.n_masks) * self.confidence, 6) if self.n_masks > 1 else 0.0
 
     def best_sighting(self) -> Sighting | None:
         """The largest box among the masks' sightings (else the rendered ones)."""
@@ -121,14 +132,33 @@ def read_inventory(result_dir: str | Path) -> list[AssetRecord]:
         if not isinstance(o, dict) or not isinstance(o.get("id"), int) or not isinstance(o.get("label"), str):
             raise FormatError(path, f"entry {i} lacks an integer id or a string label", field=f"objects[{i}]")
         where = f"objects[{i}]"
+        n_masks = int(_number(o, "n_masks", path, where, 0, integer=True))
+        seen = tuple(sightings.get(o["id"], ()))
         records.append(AssetRecord(
-            object_id=o["id"], label=o["label"], confidence=_number(o, "confidence", path, where, 0.0),
+            object_id=o["id"], label=o["label"], confidence=_confidence(o, path, where, n_masks, seen),
             label_scores=_label_scores(o, path, i),
-            n_masks=_number(o, "n_masks", path, where, 0, integer=True),
+            n_masks=n_masks,
             n_gaussians=_number(o, "n_gaussians", path, where, 0, integer=True),
             center=_vec3(o, "center", path, i), bbox_min=_vec3(o, "bbox_min", path, i),
-            bbox_max=_vec3(o, "bbox_max", path, i), sightings=tuple(sightings.get(o["id"], ()))))
+            bbox_max=_vec3(o, "bbox_max", path, i), sightings=seen))
     return records
+
+
+def _confidence(o: dict, path: Path, where: str, n_masks: int, sightings: tuple[Sighting, ...]) -> float:
+    """The object's confidence in [0, 1]. A codebook.json with ``score_aggregate`` holds it as
+    ``confidence``; an older one holds only ``confidence``, which there is the paper's
+    c_O = ln(n_masks) x the mean mask score: the mean is c_O / ln(n_masks), and for an object of
+    one mask (c_O = 0) the score of its mask as masks/ records it (0 when there is none)."""
+    value = float(_number(o, "confidence", path, where, 0.0))
+    if "score_aggregate" in o:
+        _number(o, "score_aggregate", path, where, 0.0)  # type-checked; derived from confidence and n_masks
+        if not 0.0 <= value <= 1.0:
+            raise FormatError(path, f"{value!r}", field=f"{where}.confidence", expected="a number in [0, 1]")
+        return value
+    if n_masks > 1:
+        return min(max(value / math.log(n_masks), 0.0), 1.0)
+    scores = [s.score for s in sightings if s.source == "mask" and s.score is not None]
+    return min(max(float(max(scores)), 0.0), 1.0) if scores else 0.0
 
 
 # -- thumbnails --------------------------------------------------------------------------------
@@ -176,7 +206,7 @@ def write_thumbnails(scan, result_dir: str | Path, assets: list[AssetRecord], si
 
 # -- exports -------------------------------------------------------------------------------------
 
-CSV_COLUMNS = ["asset_id", "label", "confidence", "x", "y", "z", "size_x", "size_y", "size_z",
+CSV_COLUMNS = ["asset_id", "label", "confidence", "score_aggregate", "x", "y", "z", "size_x", "size_y", "size_z",
                "min_x", "min_y", "min_z", "max_x", "max_y", "max_z", "n_views", "n_gaussians"]
 
 
@@ -189,6 +219,7 @@ def asset_row(a: AssetRecord) -> dict:
     """The CSV row: centre X, Y, Z and box size in metres, to the millimetre (the layout FM tools import)."""
     size = [hi - lo for lo, hi in zip(a.bbox_min, a.bbox_max, strict=True)]
     return {"asset_id": a.object_id, "label": a.label, "confidence": round(a.confidence, 6),
+            "score_aggregate": a.score_aggregate,
             "x": mm(a.center[0]), "y": mm(a.center[1]), "z": mm(a.center[2]),
             "size_x": mm(size[0]), "size_y": mm(size[1]), "size_z": mm(size[2]),
             "min_x": mm(a.bbox_min[0]), "min_y": mm(a.bbox_min[1]), "min_z": mm(a.bbox_min[2]),
@@ -206,7 +237,7 @@ def to_csv(assets: list[AssetRecord]) -> str:
 
 
 def to_json(assets: list[AssetRecord]) -> list[dict]:
-    return [asdict(a) for a in assets]
+    return [{**asdict(a), "score_aggregate": a.score_aggregate} for a in assets]
 
 
 def to_coco(assets: list[AssetRecord], classes: list[str], image_sizes: dict[str, tuple[int, int]]) -> dict:

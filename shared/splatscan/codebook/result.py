@@ -94,14 +94,22 @@ def relabelled_masks(entries: Sequence[MaskEntry], objects: Sequence[CodebookObj
     return out
 
 
-def object_doc(k: int, o: CodebookObject, means: np.ndarray, n_masks: int) -> dict:
+def object_doc(k: int, o: CodebookObject, means: np.ndarray, n_masks: int, mean_score: float) -> dict:
+    """``confidence``: the mean detector score of the object's masks, in [0, 1]; ``score_aggregate``:
+    the paper's c_O = ln(n_masks) x that mean (``object_filter.object_confidence``)."""
     pts = means[o.gaussians].astype(np.float64)
     return {"id": k + 1, "label": o.label,
             "label_scores": {lab: round(v, 6) for lab, v in o.label_scores.items()},
-            "confidence": round(float(o.confidence), 6), "n_masks": n_masks, "n_gaussians": int(o.gaussians.size),
+            "confidence": round(min(max(float(mean_score), 0.0), 1.0), 6),
+            "score_aggregate": round(float(o.confidence), 6), "n_masks": n_masks, "n_gaussians": int(o.gaussians.size),
             "center": [round(float(v), 5) for v in pts.mean(axis=0)],
             "bbox_min": [round(float(v), 5) for v in pts.min(axis=0)],
             "bbox_max": [round(float(v), 5) for v in pts.max(axis=0)]}
+
+
+def _mean_score(o: CodebookObject, entries: Sequence[MaskEntry]) -> float:
+    """The mean score of the object's masks (0 for an object of none)."""
+    return float(np.mean([entries[i].score for i in o.masks])) if o.masks else 0.0
 
 
 def write_result(out_root: Path, scan: ScanDir, params, entries: Sequence[MaskEntry],
@@ -113,7 +121,7 @@ def write_result(out_root: Path, scan: ScanDir, params, entries: Sequence[MaskEn
     out_root.mkdir(parents=True, exist_ok=True)
     doc = {"format": CODEBOOK_FORMAT, "method": params.method_name, "params": params.to_dict(),
            "choices": choices or {},
-           "objects": [object_doc(k, o, means, len(o.masks)) for k, o in enumerate(objects)],
+           "objects": [object_doc(k, o, means, len(o.masks), _mean_score(o, entries)) for k, o in enumerate(objects)],
            "timings_s": {k: round(v, 4) for k, v in timings.items()}}
     _write_json(out_root / "codebook.json", doc)
     tmp = out_root / "object_gaussians.tmp.npz"

@@ -4,7 +4,7 @@ views) on a process pool or on Celery workers, then the rest of the codebook onc
 The merge, in shard order (so the result does not depend on the order the shards finish in):
 every mask once, from the shard that owns its view, in view then mask-id order (the order an
 unsharded run collects them in); then 2B-2F and c_O (``associate``), 3A-3B
-(``finish_objects``), the detections and the result directory, as ``run_codebook`` runs them.
+(``finish_objects``), the detections and the result directory (``run_end``), as ``run_codebook`` runs them.
 A shard's depth and inliers are those of an unsharded run (docs/shards.md), so the codebook is
 too. 2B-2F are about 1 % of an unsharded run's cost and depend on history (a mask joins the
 objects the views before it built), which is why they run here, on all the masks, rather than
@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from splatscan.codebook.objects import MaskEntry
+from splatscan.codebook.run_end import RunState, end_run
 from splatscan.codebook.shards import (
     Partial,
     ShardLayout,
@@ -35,6 +36,7 @@ from splatscan.codebook.shards import (
     resolve_k,
     run_shard,
 )
+from splatscan.codebook.steps import associate, finish_objects
 from splatscan.errors import InputError
 from splatscan.progress import ProgressFn, no_progress, scaled
 from splatscan.scene import ScanDir
@@ -158,9 +160,6 @@ def run_sharded(scan_root: str | Path, out_root: str | Path, params, progress: P
                 detection_views: Sequence[str] | None = None) -> dict:
     """``run_codebook`` for ``params.shards`` != 1: the shards, then the merge. Same result
     directory (codebook.json's choices.shards has the layout and each shard's figures)."""
-    from splatscan.codebook.build import associate, finish_objects
-    from splatscan.codebook.result import compute_detections, update_timings, write_result
-
     t_start = time.perf_counter()
     scan = ScanDir(scan_root)
     out_root = Path(out_root)
@@ -215,25 +214,11 @@ def run_sharded(scan_root: str | Path, out_root: str | Path, params, progress: P
         from splatscan.codebook.shards import read_geometry
         from splatscan.scene.cleaning import CleanParams, classify_gaussians
 
-        cleaning = classify_gaussians(read_geometry(scan), CleanParams())[:2]
-    keep = cleaning[0] if cleaning is not None and params.box_source == "index" else None
-    detections = compute_detections(scan, test_views, objects, means, params, keep)
-    timings["detections"] = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    write_result(out_root, scan, params, entries, objects, means, detections, timings, choices=choices)
-    if cleaning is not None:  # the picture an unsharded run draws: what the cleaning left out
-        from splatscan.report.figures import cleaning_plan
-
-        centres = np.array([c.center for c in scan.cameras.values()])
-        (out_root / "cleaning.png").write_bytes(cleaning_plan(means, *cleaning, centres))
-    timings["write"] = time.perf_counter() - t0
-    timings["total"] = time.perf_counter() - t_start
-    update_timings(out_root, timings)
-    progress(1.0, f"{len(objects)} objects from {layout.k} shards")
-    return {"method": params.method_name, "n_views": len(views),
-            "n_views_with_masks": sum(1 for v in views if scan.has_masks(v)), "n_masks": len(entries),
-            "n_masks_without_inliers": int(sum(1 for e in entries if e.gaussians.size == 0)),
-            "n_objects": len(objects), "object_filter_rule": choices.get("object_filter", {}).get("rule", "none"),
-            "shards": choices["shards"], "clean": choices["clean"], "n_detection_views": len(test_views),
-            "n_depth_files": len({f for s in summaries for f in s.get("depth_files", [])}),
-            "timings_s": timings, "out": str(out_root)}
+        keep, isolated, _ = classify_gaussians(read_geometry(scan), CleanParams())
+        cleaning = keep, isolated
+    timings["detections"] = time.perf_counter() - t0  # end_run adds the boxes themselves
+    run = RunState(scan, out_root, params, test_views, entries, objects, means, choices)
+    extra = {"shards": choices["shards"],
+             "n_depth_files": len({f for s in summaries for f in s.get("depth_files", [])})}
+    return end_run(run, timings, t_start, cleaning=cleaning, extra=extra, progress=progress,
+                   done=f" from {layout.k} shards")

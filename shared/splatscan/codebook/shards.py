@@ -230,7 +230,7 @@ def run_shard(scan_root: str | Path, work_dir: str | Path, params, k: int,
     ``cleaning``: the splat's cleaning (``write_cleaning``) when the caller computed it once
     for all shards (None: computed here). Returns its summary (views, Gaussians, seconds, CPU
     seconds, peak RSS of this process, the depth files it wrote, relative to the scan)."""
-    from splatscan.codebook.build import collect_masks
+    from splatscan.codebook.collect import collect_masks
     from splatscan.scene.cleaning import CleanParams, classify_gaussians
 
     w0, c0 = time.perf_counter(), time.process_time()
