@@ -152,8 +152,6 @@ def _frame_pairs(db_path: Path, overlap: int) -> list[tuple[str, str]]:
 
 def run_sfm(scan: ScanDir, params: SfmParams = SfmParams(), progress: ProgressFn = no_progress) -> dict:
     """SIFT -> matching -> mapping; writes sparse/0. Returns a summary dict."""
-    import pycolmap
-
     if params.matcher not in ("sequential", "exhaustive"):
         raise InputError(f"--matcher {params.matcher!r}: expected sequential or exhaustive")
     if params.mapper not in ("incremental", "global"):
@@ -165,6 +163,34 @@ def run_sfm(scan: ScanDir, params: SfmParams = SfmParams(), progress: ProgressFn
     db_path = ws / "database.db"
     image_dir = ws / "images"
     progress(0.02, "extracting SIFT features")
+    _extract_features(db_path, image_dir, names, mask_dir, rig, params)
+    timings["features_s"] = time.perf_counter() - t
+
+    t = time.perf_counter()
+    progress(0.3, f"{params.matcher} matching")
+    _match(ws, db_path, rig, params)
+    timings["matching_s"] = time.perf_counter() - t
+
+    t = time.perf_counter()
+    progress(0.6, f"{params.mapper} mapping")
+    recs = _map(ws, db_path, image_dir, rig, params)
+    timings["mapping_s"] = time.perf_counter() - t
+    if not recs:
+        raise InputError(f"{scan.root}: SfM registered no model (too few matches: check the images' "
+                         "texture and overlap, or try --matcher exhaustive)")
+    rec = max(recs.values(), key=lambda r: r.num_reg_images())
+    summary = write_model(scan, rec, names)
+    summary.update({"models": len(recs), "views_total": len(names),
+                    "timings_s": {k: round(v, 2) for k, v in timings.items()}, "params": params.to_dict()})
+    summary["registered_fraction"] = round(summary["registered_views"] / max(len(names), 1), 4)
+    progress(1.0, f"{summary['registered_views']}/{len(names)} views registered")
+    return summary
+
+
+def _extract_features(db_path: Path, image_dir: Path, names: dict[str, str], mask_dir: Path | None, rig: Rig | None,
+                      params: SfmParams) -> None:
+    """SIFT features of every workspace image into the database (the rig's views as its cameras)."""
+    import pycolmap
 
     reader = pycolmap.ImageReaderOptions()
     reader.camera_model = "PINHOLE"
@@ -187,10 +213,12 @@ def run_sfm(scan: ScanDir, params: SfmParams = SfmParams(), progress: ProgressFn
     if rig is not None:
         with pycolmap.Database.open(str(db_path)) as db:
             pycolmap.apply_rig_config([rig_config(rig)], db)
-    timings["features_s"] = time.perf_counter() - t
 
-    t = time.perf_counter()
-    progress(0.3, f"{params.matcher} matching")
+
+def _match(ws: Path, db_path: Path, rig: Rig | None, params: SfmParams) -> None:
+    """Exhaustive or sequential matching (a rig's sequence is one of frames, not images)."""
+    import pycolmap
+
     matching = pycolmap.FeatureMatchingOptions()
     matching.num_threads = params.num_threads
     if rig is not None:
@@ -207,15 +235,17 @@ def run_sfm(scan: ScanDir, params: SfmParams = SfmParams(), progress: ProgressFn
         pycolmap.match_image_pairs(str(db_path), matching_options=matching, pairing_options=pairing,
                                    device=pycolmap.Device.cpu)
     else:
-        pairing = pycolmap.SequentialPairingOptions()
-        pairing.overlap = params.overlap
-        pairing.loop_detection = False  # needs a vocabulary tree download
-        pycolmap.match_sequential(str(db_path), matching_options=matching, pairing_options=pairing,
+        sequential = pycolmap.SequentialPairingOptions()
+        sequential.overlap = params.overlap
+        sequential.loop_detection = False  # needs a vocabulary tree download
+        pycolmap.match_sequential(str(db_path), matching_options=matching, pairing_options=sequential,
                                   device=pycolmap.Device.cpu)
-    timings["matching_s"] = time.perf_counter() - t
 
-    t = time.perf_counter()
-    progress(0.6, f"{params.mapper} mapping")
+
+def _map(ws: Path, db_path: Path, image_dir: Path, rig: Rig | None, params: SfmParams) -> dict:
+    """Incremental or global mapping: {index: pycolmap.Reconstruction} (empty when none registered)."""
+    import pycolmap
+
     out = ws / "models"
     out.mkdir(exist_ok=True)
     if params.mapper == "incremental":
@@ -228,34 +258,22 @@ def run_sfm(scan: ScanDir, params: SfmParams = SfmParams(), progress: ProgressFn
             opts.ba_refine_focal_length = False
             opts.ba_refine_principal_point = False
             opts.ba_refine_extra_params = False
-        recs = pycolmap.incremental_mapping(str(db_path), str(image_dir), str(out), opts)
-    else:
-        opts = pycolmap.GlobalPipelineOptions()
-        opts.num_threads = params.num_threads
-        opts.random_seed = params.seed
-        opts.min_model_size = params.min_model_size
-        if rig is not None:  # the virtual rig and intrinsics are exact
-            m = opts.mapper
-            m.refine_sensor_from_rig = False
-            m.rotation_averaging.refine_sensor_from_rig = False
-            m.global_positioning.refine_sensor_from_rig = False
-            m.bundle_adjustment.refine_sensor_from_rig = False
-            m.bundle_adjustment.refine_focal_length = False
-            m.bundle_adjustment.refine_extra_params = False
-        opts.mapper.global_positioning.use_gpu = False  # CPU wheels: avoid the GPU-fallback warnings
-        opts.mapper.bundle_adjustment.ceres.use_gpu = False
-        recs = pycolmap.global_mapping(str(db_path), str(image_dir), str(out), opts)
-    timings["mapping_s"] = time.perf_counter() - t
-    if not recs:
-        raise InputError(f"{scan.root}: SfM registered no model (too few matches: check the images' "
-                         "texture and overlap, or try --matcher exhaustive)")
-    rec = max(recs.values(), key=lambda r: r.num_reg_images())
-    summary = write_model(scan, rec, names)
-    summary.update({"models": len(recs), "views_total": len(names),
-                    "timings_s": {k: round(v, 2) for k, v in timings.items()}, "params": params.to_dict()})
-    summary["registered_fraction"] = round(summary["registered_views"] / max(len(names), 1), 4)
-    progress(1.0, f"{summary['registered_views']}/{len(names)} views registered")
-    return summary
+        return pycolmap.incremental_mapping(str(db_path), str(image_dir), str(out), opts)
+    gopts = pycolmap.GlobalPipelineOptions()
+    gopts.num_threads = params.num_threads
+    gopts.random_seed = params.seed
+    gopts.min_model_size = params.min_model_size
+    if rig is not None:  # the virtual rig and intrinsics are exact
+        m = gopts.mapper
+        m.refine_sensor_from_rig = False
+        m.rotation_averaging.refine_sensor_from_rig = False
+        m.global_positioning.refine_sensor_from_rig = False
+        m.bundle_adjustment.refine_sensor_from_rig = False
+        m.bundle_adjustment.refine_focal_length = False
+        m.bundle_adjustment.refine_extra_params = False
+    gopts.mapper.global_positioning.use_gpu = False  # CPU wheels: avoid the GPU-fallback warnings
+    gopts.mapper.bundle_adjustment.ceres.use_gpu = False
+    return pycolmap.global_mapping(str(db_path), str(image_dir), str(out), gopts)
 
 
 def write_model(scan: ScanDir, rec, names: dict[str, str]) -> dict:

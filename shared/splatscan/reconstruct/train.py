@@ -275,17 +275,7 @@ def train_gaussians(scan: ScanDir, params: TrainParams = TrainParams(), progress
     """Train 3DGS on ``scan`` (sparse/0 + images/) and write gaussians.ply. Returns a summary."""
     import torch
 
-    from splatscan.reconstruct.metrics import ssim
-
-    device = resolve_device(params.device)
-    if device.startswith("cuda:"):
-        device = "cuda"  # gsplat renders on the current CUDA device
-    if params.iterations is not None and params.iterations < 1:
-        raise InputError(f"--iterations must be >= 1, got {params.iterations}")
-    if params.downscale is not None and params.downscale < 1:
-        raise InputError(f"--downscale must be >= 1, got {params.downscale}")
-    if params.cpu_budget_s <= 0:
-        raise InputError(f"cpu_budget_s must be > 0, got {params.cpu_budget_s}")
+    device = _checked_device(params)
     torch.manual_seed(params.seed)
     if params.threads:
         torch.set_num_threads(params.threads)
@@ -308,66 +298,23 @@ def train_gaussians(scan: ScanDir, params: TrainParams = TrainParams(), progress
     scene_scale = float(np.linalg.norm(centres - centres.mean(0), axis=1).max() * 1.1) or 1.0
     renderer = GsplatRenderer() if device == "cuda" else TorchRenderer(scene_scale)
     p = init_params(xyz, rgb, params, dev)
-    lrs = {"means": params.lr_means * scene_scale, "scales": params.lr_scales, "quats": params.lr_quats,
-           "opacities": params.lr_opacities, "sh0": params.lr_sh0, "shN": params.lr_shN}
-    optimizers = {k: torch.optim.Adam([{"params": [p[k]], "lr": lr, "name": k}], eps=1e-15)
-                  for k, lr in lrs.items()}
-    total = params.iterations or (FULL_ITERATIONS if device == "cuda" else None)  # None: chosen after calibration
-    strategy = make_strategy(params, renderer)
-    state = strategy.initialize_state(scene_scale=scene_scale)
     bg = torch.tensor(params.background, dtype=torch.float32, device=dev)
 
+    loop = _TrainLoop(p, renderer, params, scene_scale, bg, f, progress,
+                      total=params.iterations or (FULL_ITERATIONS if device == "cuda" else None))
     init_eval = evaluate(scan, p, renderer, test_cams, 0, bg, f) if test_cams else None
-    t0 = time.perf_counter()
-    losses = []
-    step = 0
-    while total is None or step < total:
-        cam, gt = train[int(rng.integers(len(train)))]
-        sh_degree = min(step // params.sh_degree_interval, params.sh_degree)
-        pred, info = renderer(p, cam, sh_degree, bg)
-        strategy.step_pre_backward(p, optimizers, state, step, info)
-        l1 = (pred - gt).abs().mean()
-        loss = (1 - params.ssim_lambda) * l1 + params.ssim_lambda * (1 - ssim(pred, gt))
-        loss.backward()
-        for opt in optimizers.values():
-            opt.step()
-        # after the step, as gsplat's simple_trainer; SimpleStrategy reads means.grad, so
-        # gradients are cleared only afterwards
-        strategy.step_post_backward(p, optimizers, state, step, info, packed=False)
-        for opt in optimizers.values():
-            opt.zero_grad(set_to_none=True)
-        horizon = total or FULL_ITERATIONS
-        for g in optimizers["means"].param_groups:  # decays to 1 % over the run
-            g["lr"] = lrs["means"] * 0.01 ** (min(step + 1, horizon) / horizon)
-        losses.append(loss.item())
-        if total is None and step + 1 == CALIBRATION_STEPS:
-            s_per_step = (time.perf_counter() - t0) / CALIBRATION_STEPS
-            total = int(min(FULL_ITERATIONS, max(CALIBRATION_STEPS, params.cpu_budget_s // s_per_step)))
-            plan = (f"CPU training: {total} iterations at 1/{f} resolution, about "
-                    f"{total * s_per_step / 60:.0f} min ({s_per_step:.2f} s/step measured; "
-                    f"budget {params.cpu_budget_s / 60:.0f} min, set iterations to choose)")
-            log.info(plan)
-            progress(step / total, plan)
-        # every step: the progress callback is where a cancelled job stops (the service's
-        # writer throttles what it stores)
-        left = ""
-        if total is not None:
-            left_s = (time.perf_counter() - t0) / (step + 1) * (total - step - 1)
-            left = f", about {left_s / 60:.0f} min left" if left_s >= 60 else f", {left_s:.0f} s left"
-        progress((step + 1) / (total or FULL_ITERATIONS), f"step {step + 1}/{total or '?'} loss {losses[-1]:.4f} "
-                 f"n={p['means'].shape[0]}{left}")
-        step += 1
-    train_s = time.perf_counter() - t0
+    loop.run(train, rng)
 
     scene = params_to_scene(p)
     scan.write_gaussians(scene)
-    summary = {"renderer": renderer.name, "device": device, "downscale": f, "iterations": total,
+    total = loop.total or FULL_ITERATIONS
+    summary = {"renderer": renderer.name, "device": device, "downscale": f, "iterations": loop.total,
                "n_gaussians": len(scene), "n_init": int(len(xyz)), "train_views": len(train_names),
                "test_views": len(test_names),
-               "seconds": round(train_s, 2), "s_per_step": round(train_s / total, 4),
-               "final_loss": round(float(np.mean(losses[-20:])), 5), "scene_scale": scene_scale,
+               "seconds": round(loop.train_s, 2), "s_per_step": round(loop.train_s / total, 4),
+               "final_loss": round(float(np.mean(loop.losses[-20:])), 5), "scene_scale": scene_scale,
                "params": params.to_dict()}
-    if test_cams:
+    if test_cams and init_eval is not None:
         final = evaluate(scan, p, renderer, test_cams, min(total // params.sh_degree_interval,
                                                            params.sh_degree), bg, f)
         summary.update({"psnr_init": round(float(np.mean(init_eval["psnr"])), 3),
@@ -380,3 +327,90 @@ def train_gaussians(scan: ScanDir, params: TrainParams = TrainParams(), progress
             write_side_by_side(path, final["renders"])
             summary["side_by_side"] = str(path)
     return summary
+
+
+def _checked_device(params: TrainParams) -> str:
+    """The device to train on, after refusing impossible settings."""
+    device = resolve_device(params.device)
+    if device.startswith("cuda:"):
+        device = "cuda"  # gsplat renders on the current CUDA device
+    if params.iterations is not None and params.iterations < 1:
+        raise InputError(f"--iterations must be >= 1, got {params.iterations}")
+    if params.downscale is not None and params.downscale < 1:
+        raise InputError(f"--downscale must be >= 1, got {params.downscale}")
+    if params.cpu_budget_s <= 0:
+        raise InputError(f"cpu_budget_s must be > 0, got {params.cpu_budget_s}")
+    return device
+
+
+class _TrainLoop:
+    """The optimisation: Adam per parameter group, the densification strategy, the means' learning
+    rate decay, and on CPU the number of steps chosen after ``CALIBRATION_STEPS`` timed ones."""
+
+    def __init__(self, p: dict, renderer, params: TrainParams, scene_scale: float, bg, f: int,
+                 progress: ProgressFn, *, total: int | None) -> None:
+        import torch
+
+        from splatscan.reconstruct.metrics import ssim
+
+        self.ssim = ssim
+        self.p, self.renderer, self.params, self.bg, self.f, self.progress = p, renderer, params, bg, f, progress
+        self.lrs = {"means": params.lr_means * scene_scale, "scales": params.lr_scales, "quats": params.lr_quats,
+                    "opacities": params.lr_opacities, "sh0": params.lr_sh0, "shN": params.lr_shN}
+        self.optimizers = {k: torch.optim.Adam([{"params": [p[k]], "lr": lr, "name": k}], eps=1e-15)
+                           for k, lr in self.lrs.items()}
+        self.total = total  # None: chosen after calibration
+        self.strategy = make_strategy(params, renderer)
+        self.state = self.strategy.initialize_state(scene_scale=scene_scale)
+        self.losses: list[float] = []
+        self.train_s = 0.0
+
+    def run(self, train: list, rng: np.random.Generator) -> None:
+        t0 = time.perf_counter()
+        step = 0
+        while self.total is None or step < self.total:
+            cam, gt = train[int(rng.integers(len(train)))]
+            self.losses.append(self.step(step, cam, gt))
+            if self.total is None and step + 1 == CALIBRATION_STEPS:
+                self.calibrate(step, (time.perf_counter() - t0) / CALIBRATION_STEPS)
+            # every step: the progress callback is where a cancelled job stops (the service's
+            # writer throttles what it stores)
+            left = ""
+            if self.total is not None:
+                left_s = (time.perf_counter() - t0) / (step + 1) * (self.total - step - 1)
+                left = f", about {left_s / 60:.0f} min left" if left_s >= 60 else f", {left_s:.0f} s left"
+            self.progress((step + 1) / (self.total or FULL_ITERATIONS),
+                          f"step {step + 1}/{self.total or '?'} loss {self.losses[-1]:.4f} "
+                          f"n={self.p['means'].shape[0]}{left}")
+            step += 1
+        self.train_s = time.perf_counter() - t0
+
+    def step(self, step: int, cam: Camera, gt) -> float:
+        params, p, optimizers = self.params, self.p, self.optimizers
+        sh_degree = min(step // params.sh_degree_interval, params.sh_degree)
+        pred, info = self.renderer(p, cam, sh_degree, self.bg)
+        self.strategy.step_pre_backward(p, optimizers, self.state, step, info)
+        l1 = (pred - gt).abs().mean()
+        loss = (1 - params.ssim_lambda) * l1 + params.ssim_lambda * (1 - self.ssim(pred, gt))
+        loss.backward()
+        for opt in optimizers.values():
+            opt.step()
+        # after the step, as gsplat's simple_trainer; SimpleStrategy reads means.grad, so
+        # gradients are cleared only afterwards
+        self.strategy.step_post_backward(p, optimizers, self.state, step, info, packed=False)
+        for opt in optimizers.values():
+            opt.zero_grad(set_to_none=True)
+        horizon = self.total or FULL_ITERATIONS
+        for g in optimizers["means"].param_groups:  # decays to 1 % over the run
+            g["lr"] = self.lrs["means"] * 0.01 ** (min(step + 1, horizon) / horizon)
+        return float(loss.item())
+
+    def calibrate(self, step: int, s_per_step: float) -> None:
+        params = self.params
+        total = int(min(FULL_ITERATIONS, max(CALIBRATION_STEPS, params.cpu_budget_s // s_per_step)))
+        self.total = total
+        plan = (f"CPU training: {total} iterations at 1/{self.f} resolution, about "
+                f"{total * s_per_step / 60:.0f} min ({s_per_step:.2f} s/step measured; "
+                f"budget {params.cpu_budget_s / 60:.0f} min, set iterations to choose)")
+        log.info(plan)
+        self.progress(step / total, plan)

@@ -141,94 +141,174 @@ def rasterize_torch(means, quats, log_scales, opacity_logits, sh, camera: Camera
     numba kernels with a hand-written backward, ``numba_autograd``; tens of times faster), or
     "auto" (numba for CPU float32 tensors, torch otherwise)."""
     dev, dt = means.device, means.dtype
-    W, H, ts = int(camera.width), int(camera.height), int(config.tile_size)
-    ntx, nty = (W + ts - 1) // ts, (H + ts - 1) // ts
     want_rgb = "rgb" in outputs
     depth, mean2d, conic, bbox, drawn = project_torch(means, quats, log_scales, camera, config)
     opac = torch.sigmoid(opacity_logits)
+    colors = None
     if want_rgb:
         campos = torch.as_tensor(camera.center, dtype=dt, device=dev)
         colors = sh_to_rgb(sh, means, campos, sh_degree, xp=torch)  # [N, 3]
     if compositor == "auto":
         compositor = "numba" if dev.type == "cpu" and dt == torch.float32 else "torch"
     if compositor == "numba":
-        return _numba_path(outputs, camera, config, background, depth, mean2d, conic, opac, bbox, drawn,
-                           colors if want_rgb else None)
+        return _numba_path(outputs, camera, config, background, depth, mean2d, conic, opac, bbox, drawn, colors)
     if compositor != "torch":
         raise ValueError(f"compositor must be auto, torch or numba, got {compositor!r}")
-    offsets, ids = bin_tiles_torch(depth.detach(), bbox, drawn, ts, ntx, nty)
+    grid = _TileGrid(int(camera.width), int(camera.height), int(config.tile_size))
+    offsets, ids = bin_tiles_torch(depth.detach(), bbox, drawn, grid.ts, grid.ntx, grid.nty)
+    splats = _Splats(depth.detach(), mean2d, conic, opac, bbox, colors, ids)
+    parts = _composite_tiles(splats, grid, offsets, config, chunk, pixels_per_step)
+    return _images(outputs, grid, _gather_tiles(parts, grid, dt, dev, want_rgb), background)
+
+
+@dataclass(frozen=True)
+class _TileGrid:
+    """The view cut into ``ts`` x ``ts`` tiles, ``ntx`` x ``nty`` of them."""
+
+    W: int
+    H: int
+    ts: int
+
+    @property
+    def ntx(self) -> int:
+        return (self.W + self.ts - 1) // self.ts
+
+    @property
+    def nty(self) -> int:
+        return (self.H + self.ts - 1) // self.ts
+
+    def to_image(self, x: torch.Tensor) -> torch.Tensor:  # [ntiles, P, ...] -> [H, W, ...]
+        x = x.reshape(self.nty, self.ntx, self.ts, self.ts, *x.shape[2:]).transpose(1, 2)
+        return x.reshape(self.nty * self.ts, self.ntx * self.ts, *x.shape[4:])[:self.H, :self.W]
+
+
+@dataclass(frozen=True)
+class _Splats:
+    """The projected Gaussians the compositor reads, and the tiles' depth-sorted lists (``ids``)."""
+
+    depth: torch.Tensor  # [N], detached
+    mean2d: torch.Tensor
+    conic: torch.Tensor
+    opac: torch.Tensor
+    bbox: torch.Tensor
+    colors: torch.Tensor | None  # [N, 3] when rgb is wanted
+    ids: torch.Tensor
+
+
+@dataclass
+class _Batch:
+    """Tiles being composited together: their ids, pixel-centre columns and rows, list starts and
+    lengths, and per pixel the transmittance, colour, sum of w z, median depth and index, done."""
+
+    tb: torch.Tensor
+    colc: torch.Tensor
+    rowc: torch.Tensor
+    start: torch.Tensor
+    cnt: torch.Tensor
+    T: torch.Tensor
+    rgb: torch.Tensor | None
+    wz: torch.Tensor
+    md: torch.Tensor
+    mi: torch.Tensor
+    done: torch.Tensor
+
+    def select(self, keep: torch.Tensor) -> _Batch:
+        return _Batch(self.tb[keep], self.colc[keep], self.rowc[keep], self.start[keep], self.cnt[keep],
+                      self.T[keep], self.rgb[keep] if self.rgb is not None else None, self.wz[keep],
+                      self.md[keep], self.mi[keep], self.done[keep])
+
+    def finished(self, fin: torch.Tensor) -> tuple:
+        return (self.tb[fin], self.T[fin], self.rgb[fin] if self.rgb is not None else None, self.wz[fin],
+                self.md[fin], self.mi[fin])
+
+
+def _composite_tiles(splats: _Splats, grid: _TileGrid, offsets: torch.Tensor, config: RasterConfig, chunk: int,
+                     pixels_per_step: int) -> list[tuple]:
+    """Every non-empty tile composited, batches of tiles of similar list length at a time:
+    (tile ids [b], T [b, P], rgb [b, P, 3], sum w z, median z, median index) per finished group."""
+    dev, dt = splats.mean2d.device, splats.mean2d.dtype
+    ts, n_pix = grid.ts, grid.ts * grid.ts
     counts = offsets[1:] - offsets[:-1]
     tile_order = torch.argsort(counts, descending=True, stable=True)
-    n_pix = ts * ts
     lc = torch.arange(ts, device=dev).to(dt) + 0.5  # pixel-centre offsets in a tile; p = row * ts + col
     per_batch = max(1, pixels_per_step // (n_pix * chunk))
-    n_tiles = ntx * nty
-    depth_d = depth.detach()
-    # finished tiles: (tile ids [b], T [b, P], rgb [b, P, 3], sum w z, median z, median index)
+    want_rgb = splats.colors is not None
     parts: list[tuple] = []
     n_nonempty = int((counts > 0).sum())
     for b0 in range(0, n_nonempty, per_batch):
         tb = tile_order[b0:b0 + per_batch]  # [B] tiles of similar list length
-        colc = ((tb % ntx) * ts).to(dt)[:, None] + lc  # [B, ts] pixel-centre x of each column
-        rowc = ((tb // ntx) * ts).to(dt)[:, None] + lc  # [B, ts] pixel-centre y of each row
         B = len(tb)
-        T = torch.ones(B, n_pix, dtype=dt, device=dev)
-        rgb = torch.zeros(B, n_pix, 3, dtype=dt, device=dev) if want_rgb else None
-        wz = torch.zeros(B, n_pix, dtype=dt, device=dev)
-        md = torch.full((B, n_pix), float("nan"), dtype=dt, device=dev)
-        mi = torch.full((B, n_pix), -1, dtype=torch.long, device=dev)
-        done = torch.zeros(B, n_pix, dtype=torch.bool, device=dev)
-        start, cnt = offsets[tb], counts[tb]
+        batch = _Batch(
+            tb, ((tb % grid.ntx) * ts).to(dt)[:, None] + lc,  # [B, ts] pixel-centre x of each column
+            ((tb // grid.ntx) * ts).to(dt)[:, None] + lc,  # [B, ts] pixel-centre y of each row
+            offsets[tb], counts[tb], torch.ones(B, n_pix, dtype=dt, device=dev),
+            torch.zeros(B, n_pix, 3, dtype=dt, device=dev) if want_rgb else None,
+            torch.zeros(B, n_pix, dtype=dt, device=dev), torch.full((B, n_pix), float("nan"), dtype=dt, device=dev),
+            torch.full((B, n_pix), -1, dtype=torch.long, device=dev),
+            torch.zeros(B, n_pix, dtype=torch.bool, device=dev))
         k0 = 0
         while True:
-            k = k0 + torch.arange(chunk, device=dev)
-            valid = k[None, :] < cnt[:, None]  # [B, K]
-            g = ids[(start[:, None] + k[None, :]).clamp_max(max(len(ids) - 1, 0))]  # [B, K]
-            bb = bbox[g].to(dt) + 0.5  # [B, K, 4] centres of the first/last pixel drawn
-            # x terms depend on the column only, y terms on the row only: [B, ts, K] each
-            dx = mean2d[g][:, None, :, 0] - colc[:, :, None]
-            dy = mean2d[g][:, None, :, 1] - rowc[:, :, None]
-            in_c = (colc[:, :, None] >= bb[:, None, :, 0]) & (colc[:, :, None] <= bb[:, None, :, 1])
-            in_r = (rowc[:, :, None] >= bb[:, None, :, 2]) & (rowc[:, :, None] <= bb[:, None, :, 3])
-            cg = conic[g]  # [B, K, 3]
-            px_term = -0.5 * cg[:, None, :, 0] * dx * dx
-            py_term = -0.5 * cg[:, None, :, 2] * dy * dy
-            power = (px_term[:, None] + py_term[:, :, None]
-                     - (cg[:, None, :, 1] * dy)[:, :, None] * dx[:, None]).reshape(len(tb), n_pix, -1)  # [B, P, K]
-            inside = (in_r[:, :, None] & in_c[:, None]).reshape(len(tb), n_pix, -1)
-            o = torch.where(valid, opac[g], torch.zeros_like(opac[g]))  # padding never draws
-            alpha = torch.clamp_max(o[:, None, :] * torch.exp(torch.clamp_max(power, 0.0)), config.alpha_max)
-            ok = inside & (power <= 0) & (alpha >= config.alpha_min)
-            alpha = torch.where(ok, alpha, torch.zeros_like(alpha))
-            om = 1.0 - alpha
-            t_incl = T[:, :, None] * torch.cumprod(om, -1)  # T after each Gaussian
-            t_excl = t_incl / om  # T before it (om >= 1 - alpha_max > 0)
-            # t_incl only falls along K, so the composited Gaussians are a prefix; the one that
-            # would take T below t_min and everything after it are not composited
-            incl = (t_incl >= config.transmittance_min) & ~done[:, :, None]
-            w = torch.where(incl, alpha * t_excl, torch.zeros_like(alpha))
-            zg = depth_d[g][:, None, :]
-            if want_rgb:
-                rgb = rgb + (w[..., None] * colors[g][:, None, :, :]).sum(2)
-            wz = wz + (w.detach() * zg).sum(-1)
-            med = incl & (t_excl > config.median_transmittance) & (t_incl < config.median_transmittance)
-            has = med.any(-1)
-            first = torch.argmax(med.to(torch.uint8), -1, keepdim=True)
-            md = torch.where(has, torch.gather(zg.expand_as(med), -1, first).squeeze(-1), md)
-            mi = torch.where(has, torch.gather(g[:, None, :].expand_as(med), -1, first).squeeze(-1), mi)
-            T = T * torch.where(incl, om, torch.ones_like(om)).prod(-1)
-            done = done | (t_incl[..., -1] < config.transmittance_min)
+            _composite_chunk(batch, splats, k0, chunk, n_pix, config)
             k0 += chunk
             # retire tiles whose pixels are all done or whose lists are exhausted
-            fin = done.all(-1) | (cnt <= k0)
+            fin = batch.done.all(-1) | (batch.cnt <= k0)
             if bool(fin.any()):
-                parts.append((tb[fin], T[fin], rgb[fin] if want_rgb else None, wz[fin], md[fin], mi[fin]))
+                parts.append(batch.finished(fin))
                 keep = ~fin
                 if not bool(keep.any()):
                     break
-                tb, colc, rowc, start, cnt = tb[keep], colc[keep], rowc[keep], start[keep], cnt[keep]
-                T, wz, md, mi, done = T[keep], wz[keep], md[keep], mi[keep], done[keep]
-                rgb = rgb[keep] if want_rgb else None
+                batch = batch.select(keep)
+    return parts
+
+
+def _composite_chunk(b: _Batch, splats: _Splats, k0: int, chunk: int, n_pix: int, config: RasterConfig) -> None:
+    """Composite the next ``chunk`` Gaussians of each tile's list (from ``k0``) into ``b``."""
+    dev = splats.mean2d.device
+    ids, colors = splats.ids, splats.colors
+    k = k0 + torch.arange(chunk, device=dev)
+    valid = k[None, :] < b.cnt[:, None]  # [B, K]
+    g = ids[(b.start[:, None] + k[None, :]).clamp_max(max(len(ids) - 1, 0))]  # [B, K]
+    bb = splats.bbox[g].to(b.colc.dtype) + 0.5  # [B, K, 4] centres of the first/last pixel drawn
+    # x terms depend on the column only, y terms on the row only: [B, ts, K] each
+    dx = splats.mean2d[g][:, None, :, 0] - b.colc[:, :, None]
+    dy = splats.mean2d[g][:, None, :, 1] - b.rowc[:, :, None]
+    in_c = (b.colc[:, :, None] >= bb[:, None, :, 0]) & (b.colc[:, :, None] <= bb[:, None, :, 1])
+    in_r = (b.rowc[:, :, None] >= bb[:, None, :, 2]) & (b.rowc[:, :, None] <= bb[:, None, :, 3])
+    cg = splats.conic[g]  # [B, K, 3]
+    px_term = -0.5 * cg[:, None, :, 0] * dx * dx
+    py_term = -0.5 * cg[:, None, :, 2] * dy * dy
+    power = (px_term[:, None] + py_term[:, :, None]
+             - (cg[:, None, :, 1] * dy)[:, :, None] * dx[:, None]).reshape(len(b.tb), n_pix, -1)  # [B, P, K]
+    inside = (in_r[:, :, None] & in_c[:, None]).reshape(len(b.tb), n_pix, -1)
+    opac = splats.opac
+    o = torch.where(valid, opac[g], torch.zeros_like(opac[g]))  # padding never draws
+    alpha = torch.clamp_max(o[:, None, :] * torch.exp(torch.clamp_max(power, 0.0)), config.alpha_max)
+    ok = inside & (power <= 0) & (alpha >= config.alpha_min)
+    alpha = torch.where(ok, alpha, torch.zeros_like(alpha))
+    om = 1.0 - alpha
+    t_incl = b.T[:, :, None] * torch.cumprod(om, -1)  # T after each Gaussian
+    t_excl = t_incl / om  # T before it (om >= 1 - alpha_max > 0)
+    # t_incl only falls along K, so the composited Gaussians are a prefix; the one that
+    # would take T below t_min and everything after it are not composited
+    incl = (t_incl >= config.transmittance_min) & ~b.done[:, :, None]
+    w = torch.where(incl, alpha * t_excl, torch.zeros_like(alpha))
+    zg = splats.depth[g][:, None, :]
+    if b.rgb is not None and colors is not None:
+        b.rgb = b.rgb + (w[..., None] * colors[g][:, None, :, :]).sum(2)
+    b.wz = b.wz + (w.detach() * zg).sum(-1)
+    med = incl & (t_excl > config.median_transmittance) & (t_incl < config.median_transmittance)
+    has = med.any(-1)
+    first = torch.argmax(med.to(torch.uint8), -1, keepdim=True)
+    b.md = torch.where(has, torch.gather(zg.expand_as(med), -1, first).squeeze(-1), b.md)
+    b.mi = torch.where(has, torch.gather(g[:, None, :].expand_as(med), -1, first).squeeze(-1), b.mi)
+    b.T = b.T * torch.where(incl, om, torch.ones_like(om)).prod(-1)
+    b.done = b.done | (t_incl[..., -1] < config.transmittance_min)
+
+
+def _gather_tiles(parts: list[tuple], grid: _TileGrid, dt: torch.dtype, dev: torch.device,
+                  want_rgb: bool) -> tuple[torch.Tensor, torch.Tensor | None, torch.Tensor, torch.Tensor, torch.Tensor]:
+    """(T, rgb, sum w z, median z, median index) of every tile, [n_tiles, P, ...], from the finished parts."""
+    n_tiles, n_pix = grid.ntx * grid.nty, grid.ts * grid.ts
     T_all = torch.ones(n_tiles, n_pix, dtype=dt, device=dev)
     rgb_all = torch.zeros(n_tiles, n_pix, 3, dtype=dt, device=dev) if want_rgb else None
     wz_all = torch.zeros(n_tiles, n_pix, dtype=dt, device=dev)
@@ -237,35 +317,38 @@ def rasterize_torch(means, quats, log_scales, opacity_logits, sh, camera: Camera
     if parts:  # index_put on fresh tensors keeps autograd through T and rgb
         idx = torch.cat([p[0] for p in parts])
         T_all = T_all.index_put((idx,), torch.cat([p[1] for p in parts]))
-        if want_rgb:
+        if rgb_all is not None:
             rgb_all = rgb_all.index_put((idx,), torch.cat([p[2] for p in parts]))
         with torch.no_grad():
             wz_all[idx] = torch.cat([p[3] for p in parts])
             md_all[idx] = torch.cat([p[4] for p in parts])
             mi_all[idx] = torch.cat([p[5] for p in parts])
+    return T_all, rgb_all, wz_all, md_all, mi_all
 
-    def to_image(x):  # [ntiles, P, ...] -> [H, W, ...]
-        x = x.reshape(nty, ntx, ts, ts, *x.shape[2:]).transpose(1, 2)
-        return x.reshape(nty * ts, ntx * ts, *x.shape[4:])[:H, :W]
 
-    T_img = to_image(T_all)
+def _images(outputs, grid: _TileGrid, tiles: tuple[torch.Tensor, torch.Tensor | None, torch.Tensor, torch.Tensor,
+                                                   torch.Tensor], background) -> dict[str, torch.Tensor]:
+    """The requested outputs as [H, W, ...] images."""
+    T_all, rgb_all, wz_all, md_all, mi_all = tiles
+    dt, dev = T_all.dtype, T_all.device
+    T_img = grid.to_image(T_all)
     alpha_img = 1.0 - T_img
     out: dict[str, torch.Tensor] = {}
     for name in outputs:
         if name == "alpha":
             out[name] = alpha_img
-        elif name == "rgb":
+        elif name == "rgb" and rgb_all is not None:
             bg = torch.zeros(3, dtype=dt, device=dev) if background is None else torch.as_tensor(
                 np.asarray(background, np.float64).reshape(3), dtype=dt, device=dev)
-            out[name] = to_image(rgb_all) + T_img[..., None] * bg
+            out[name] = grid.to_image(rgb_all) + T_img[..., None] * bg
         elif name == "expected_depth":
             a = alpha_img.detach()
-            out[name] = torch.where(a > 0, to_image(wz_all) / torch.where(a > 0, a, torch.ones_like(a)),
+            out[name] = torch.where(a > 0, grid.to_image(wz_all) / torch.where(a > 0, a, torch.ones_like(a)),
                                     torch.full_like(a, float("nan")))
         elif name == "median_depth":
-            out[name] = to_image(md_all)
+            out[name] = grid.to_image(md_all)
         elif name == "median_index":
-            out[name] = to_image(mi_all)
+            out[name] = grid.to_image(mi_all)
     return out
 
 
