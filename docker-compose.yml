@@ -117,6 +117,12 @@ services:
     image: splatscan/worker-cpu:latest
     command: ["python", "-m", "splatscan", "worker", "--stage", "compare"]
 
+  design_check:
+    # the scan against its IFC design model, docs/design-check.md; a minute or two
+    <<: *worker
+    image: splatscan/worker-cpu:latest
+    command: ["python", "-m", "splatscan", "worker", "--stage", "design_check"]
+
   # END stage workers
 
   watchdog:

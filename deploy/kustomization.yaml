@@ -17,4 +17,5 @@ resources:
   - worker-checks.yaml
   - worker-evaluation.yaml
   - worker-compare.yaml
+  - worker-design-check.yaml
   - watchdog.yaml

@@ -16,10 +16,12 @@ from services.api.routes import assets, evaluations, jobs, scans
 from services.api.routes import capabilities as capability_routes
 from services.api.routes import checks as checks_routes
 from services.api.routes import comparisons as comparison_routes
+from services.api.routes import design as design_routes
 from services.api.routes import events as event_routes
 from services.api.routes import keys as keys_routes
 from services.api.routes import register as register_routes
 from services.api.routes import sightings as sighting_routes
+from services.api.routes import splat as splat_routes
 from services.api.routes import video_uploads as video_upload_routes
 from services.api.routes import web as web_routes
 from services.api.routes import webhooks as webhook_routes
@@ -64,7 +66,9 @@ def create_app(settings: Settings | None = None, *, enqueuer: Enqueuer | None = 
     v1.include_router(keys_routes.router)
     v1.include_router(web_routes.router)  # the web app's read-only helpers (overview, camera path, points)
     v1.include_router(sighting_routes.router)
+    v1.include_router(splat_routes.router)  # the web viewer's splat: a decimated first pass, then all of it
     v1.include_router(capability_routes.router)
+    v1.include_router(design_routes.router)  # the design model and the design check
     v1.include_router(video_upload_routes.router)  # resumable multipart video uploads
     app.include_router(v1)
     install_guards(app, settings)  # body size limits, per-key rate limits, secret-free logs

@@ -31,6 +31,8 @@ UPLOAD_BODIES: dict[tuple[str, str], tuple[tuple[str, ...], str]] = {
                                                               "masks/ and gt/"),
     ("put", "/v1/scans/{scan_id}/ground-truth"): (_ARCHIVE, "a .tar, .tar.gz or .zip archive holding gt/ "
                                                             "(objects.json, test_views.txt, …)"),
+    ("put", "/v1/scans/{scan_id}/design"): (("application/x-step", "application/octet-stream"),
+                                            "the building's design model: an IFC STEP file (IFC2X3, IFC4 or IFC4X3)"),
     ("put", "/v1/scans/{scan_id}/video/uploads/{upload_id}/parts/{number}"): (
         ("application/octet-stream",), "one part of a resumable video upload: exactly the part's bytes"),
 }

@@ -21,9 +21,10 @@ from typing import Literal, Protocol
 from splatscan.errors import InputError
 
 Signature = Literal["source", "scan", "scan_out", "scan_out_no_params"]
-Input = Literal["video", "scan", "results", "baseline"]
+Input = Literal["video", "scan", "results", "baseline", "design"]
 Clear = Literal["scan", "results"]
-Publish = Literal["scan", "scan_flags", "inventory", "register", "checks", "evaluation", "comparison"]
+Publish = Literal["scan", "scan_flags", "inventory", "register", "checks", "evaluation", "comparison",
+                  "design_check"]
 """The publishers of ``splatscan.infra.publish`` (``PUBLISHERS``): one per kind."""
 
 
@@ -75,7 +76,8 @@ class StageSpec:
     inputs: tuple[Input, ...]
     """What a worker downloads before running it: the uploaded ``video``, the ``scan``
     directory, the job's ``results`` directory, the ``baseline`` scan and its current result
-    (the comparison stage: its params name the baseline scan)."""
+    (the comparison stage: its params name the baseline scan), the scan's uploaded ``design``
+    model (the design check: ``PUT /v1/scans/{id}/design``)."""
     clears: tuple[Clear, ...]
     """What a redelivered task removes from the worker's cache first: the whole ``scan`` (a
     fresh ingestion), the job's ``results``. (Files a killed attempt left in the scan copy,
@@ -88,7 +90,8 @@ class StageSpec:
     records rooms and asset placements; ``checks`` uploads checks.json and checks/ beside the
     register and records the rule outcomes; ``evaluation`` uploads the results and records metrics;
     ``comparison`` uploads ``comparisons/<id>/`` beside the compared result and records the changes
-    on the comparison and its assets (docs/rescans.md)."""
+    on the comparison and its assets (docs/rescans.md); ``design_check`` uploads ``design/`` beside
+    the register (docs/design-check.md)."""
     done: Callable[[Path], bool] | None
     """True when a scan directory already holds this stage's outputs (where ``splatscan run``
     resumes); None: the stage always runs."""
@@ -172,6 +175,12 @@ SPECS: tuple[StageSpec, ...] = (
               queue="compare", needs=Needs(_inventory, "a codebook result (and a baseline: POST …/comparisons)"),
               worker=Worker("a re-scan aligned to its baseline and its assets matched, docs/rescans.md; about a "
                             "minute")),
+    # after the comparison: a job runs it alone, once a design model is uploaded (PUT …/design)
+    StageSpec("design_check", "splatscan.design.stage:run_design_check_stage", "DesignStageParams", "scan_out",
+              inputs=("scan", "results", "design"), clears=(), publish="design_check", done=None,
+              queue="design_check", needs=Needs(_inventory, "a codebook result with a register"),
+              worker=Worker("the scan against its IFC design model, docs/design-check.md; a minute or two", cpu=1,
+                            memory_gib=4, max_replicas=2)),
 )
 STAGES: tuple[str, ...] = tuple(s.name for s in SPECS)
 _BY_NAME = {s.name: s for s in SPECS}

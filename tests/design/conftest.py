@@ -60,9 +60,8 @@ def _register(scan_name: str) -> Register:
     return Register(scan_name, frame, (Storey("L0", 0, 0.0, h),), (room,), assets)
 
 
-@pytest.fixture(scope="session")
-def hand_scan(tmp_path_factory):
-    root = tmp_path_factory.mktemp("design") / "scan"
+def make_hand_scan(root):
+    """(scan root, result dir): the hand-made room's scan at ``root`` and its register beside it."""
     scan = ScanDir.create(root, "hand-room", CLASSES)
     cams = [_camera(f"v{k:02d}_{int(yaw)}", (cx, 2.0, 1.5), yaw)
             for k, cx in enumerate((1.5, 3.0, 4.5)) for yaw in range(0, 360, 45)]
@@ -71,6 +70,11 @@ def hand_scan(tmp_path_factory):
     result = root.parent / "result"
     _register(scan.name).write(result)
     return root, result
+
+
+@pytest.fixture(scope="session")
+def hand_scan(tmp_path_factory):
+    return make_hand_scan(tmp_path_factory.mktemp("design") / "scan")
 
 
 def box_body(f, body, length, width, height):

@@ -9,7 +9,7 @@ import yaml
 
 from services.worker import load_stage_task
 from splatscan.infra import deploy_files
-from splatscan.infra.deploy_files import worker_command
+from splatscan.infra.deploy_files import k8s_name, worker_command
 from splatscan.infra.queue import STAGES, celery_app, queue_name, task_name
 
 ROOT = Path(__file__).parents[2]
@@ -201,7 +201,7 @@ def test_manifests_one_scaledjob_per_worker_on_its_queue():
     assert deployments["watchdog"]["spec"]["replicas"] == 1
     assert not deployments["api"]["spec"]["template"]["spec"].get("initContainers"), "migrations run as one Job"
     for stage in STAGES:
-        job = scaled[f"worker-{stage}"]["spec"]
+        job = scaled[k8s_name(stage)]["spec"]
         (container,) = job["jobTargetRef"]["template"]["spec"]["containers"]
         assert container["command"][:6] == worker_command(stage)
         _check_command(container["command"])
@@ -246,7 +246,7 @@ def test_compose_and_k8s_workers_are_the_stages():
     assert workers == set(STAGES)
     assert {services[s]["command"][-1] for s in STAGES} == set(STAGES)
     scaled = {d["metadata"]["name"] for _, d in _manifests() if d["kind"] == "ScaledJob"}
-    assert scaled == {f"worker-{s}" for s in STAGES}
+    assert scaled == {k8s_name(s) for s in STAGES}
 
 
 @pytest.mark.parametrize("stage", STAGES)

@@ -19,6 +19,7 @@ import numpy as np
 from splatscan.design.align import align
 from splatscan.design.bcf import DEVIATIONS, write_bcf
 from splatscan.design.compare import ASSET_STATUSES, STATUSES, Placed, compare
+from splatscan.design.describe import file_sha256
 from splatscan.design.mapping import check_rule_classes, load_rules
 from splatscan.design.output import BCF_NAME, FORMAT, write_csv, write_json
 from splatscan.design.params import DesignParams
@@ -141,7 +142,8 @@ def run_design_check(scan_root: str | Path, result_dir: str | Path, design: str 
     progress(0.85, "writing")
     counts = Counter(e["status"] for e in elements)
     doc = {"format": FORMAT, "scan": scan.name, "register_scan": register.scan,
-           "design": {"file": Path(design).name, "schema": model.schema, "elements_read": len(model.elements),
+           "design": {"file": Path(design).name, "sha256": file_sha256(Path(design)), "schema": model.schema,
+                      "elements_read": len(model.elements),
                       "storeys": [{"global_id": s.global_id, "name": s.name, "elevation": round(s.elevation, 4)}
                                   for s in model.storeys],
                       "ignored_by_ifc_class": dict(sorted(model.ignored.items())),

@@ -48,9 +48,14 @@ def _flow(items: list[str]) -> str:
     return "[" + ", ".join(f'"{i}"' for i in items) + "]"
 
 
+def k8s_name(stage: str) -> str:
+    """The stage's worker as Kubernetes names it (``worker-<stage>``, a DNS-1123 label: no ``_``)."""
+    return f"worker-{stage.replace('_', '-')}"
+
+
 def k8s_worker(s: StageSpec, prefix: str = DEFAULT_PREFIX) -> str:
     """``deploy/worker-<stage>.yaml``."""
-    w, name = s.worker, f"worker-{s.name}"
+    w, name = s.worker, k8s_name(s.name)
     labels = f"{{app.kubernetes.io/name: splatscan, app.kubernetes.io/component: {name}}}"
     gpu = ", nvidia.com/gpu: 1" if w.gpu else ""
     tolerations = ("        tolerations:\n          - {key: nvidia.com/gpu, operator: Exists, effect: NoSchedule}\n"
@@ -157,7 +162,8 @@ def compose_workers() -> str:
         out.append("    <<: [*worker, *gpu]\n" if w.gpu else "    <<: *worker\n")
         if image not in built:  # each image built once, by its first service
             built.add(image)
-            out.append(f"    build: {{context: ., dockerfile: docker/worker-{'cuda' if w.gpu else 'cpu'}.Dockerfile}}\n")
+            dockerfile = f"docker/worker-{'cuda' if w.gpu else 'cpu'}.Dockerfile"
+            out.append(f"    build: {{context: ., dockerfile: {dockerfile}}}\n")
         out.append(f"    image: {image}\n    command: {_flow(worker_command(s.name))}\n")
         if w.models:
             out.append("    volumes:\n      - work:/var/lib/splatscan/work\n"
@@ -181,13 +187,13 @@ def _with_kustomization_workers(text: str) -> str:
     first = next((i for i, line in enumerate(lines) if re.fullmatch(r"\s*- worker-[\w-]+\.yaml\s*", line)), None)
     kept = [line for line in lines if not re.fullmatch(r"\s*- worker-[\w-]+\.yaml\s*", line)]
     at = first if first is not None else len(kept)
-    return "".join(kept[:at] + [f"  - worker-{s.name}.yaml\n" for s in SPECS] + kept[at:])
+    return "".join(kept[:at] + [f"  - {k8s_name(s.name)}.yaml\n" for s in SPECS] + kept[at:])
 
 
 def expected(root: Path) -> dict[Path, str | None]:
     """Each file the stages decide and its content (None: a worker file of no stage, removed)."""
     deploy = root / "deploy"
-    files: dict[Path, str | None] = {deploy / f"worker-{s.name}.yaml": k8s_worker(s) for s in SPECS}
+    files: dict[Path, str | None] = {deploy / f"{k8s_name(s.name)}.yaml": k8s_worker(s) for s in SPECS}
     for old in deploy.glob("worker-*.yaml"):
         files.setdefault(old, None)
     kustomization, compose = deploy / "kustomization.yaml", root / "docker-compose.yml"
@@ -218,7 +224,8 @@ def write(root: Path) -> list[Path]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m splatscan.infra.deploy_files", description=__doc__.split("\n\n")[0])
+    parser = argparse.ArgumentParser(prog="python -m splatscan.infra.deploy_files",
+                                     description=(__doc__ or "").split("\n\n")[0])
     parser.add_argument("root", nargs="?", type=Path, default=Path.cwd(), help="the repository (default: here)")
     parser.add_argument("--check", action="store_true", help="change nothing; exit 1 when a file differs")
     args = parser.parse_args(argv)

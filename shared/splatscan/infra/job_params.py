@@ -42,6 +42,7 @@ CHECKED_FIELDS: dict[tuple[str, str], Kind] = {
     ("compare", "comparison_id"): "comparison",
     ("compare", "base_scan"): "worker_filled",
     ("compare", "base_result"): "worker_filled",
+    ("design_check", "design"): "worker_filled",
 }
 ECHO_MAX = 64  # characters of a refused value quoted back
 
@@ -95,7 +96,8 @@ def _ruleset_names(stage: str, name: str, value) -> None:
 def _refuse_named(stage: str, name: str, kind: Kind) -> None:
     why = {"server_setting": f"is one of the server settings (SPLATSCAN_{stage.upper()}__{name.upper()}, "
                              f"docs/detection.md), not a job parameter",
-           "worker_filled": "is filled in by the worker (its local copy of the baseline), not a job parameter",
+           "worker_filled": "is filled in by the worker (its local copy of the baseline or of the uploaded design "
+                            "model), not a job parameter",
            "server_file": "names a file on the server, which job parameters never do; run this step locally "
                           "(splatscan CLI) or leave it out"}[kind]
     raise ParamRefused(422, f"{stage}.{name}", why)

@@ -200,6 +200,32 @@ def _comparison(p: Publication) -> Record:
     return record
 
 
+def _clear_design_check(out_root: Path) -> None:
+    """The design check rewrites design/ whole."""
+    from splatscan.design.keys import RESULT_DIR
+
+    shutil.rmtree(out_root / RESULT_DIR, ignore_errors=True)
+
+
+def _design_check(p: Publication) -> Record:
+    """Upload ``design/`` (the check's JSON, CSV, plans and BCF) under the checked result's prefix
+    and return the step that deletes what an older check left there (a BCF of a check that is
+    no longer trusted, a plan of a storey no longer found)."""
+    from splatscan.design.keys import RESULT_DIR
+
+    results_job, scan_id, storage = _results_job(p), p.begun.scan_id, p.storage
+    prefix = layout.result_prefix(scan_id, results_job)
+    added = {f.relative_to(p.out_root).as_posix() for f in (p.out_root / RESULT_DIR).rglob("*") if f.is_file()}
+    put_tree(storage, prefix, p.out_root, only=added)
+
+    def record(s: Session) -> None:
+        log.info("job %s: design check of result %s: %s", p.job_id, results_job, p.summary.get("summary"))
+        stale = [o.key for o in storage.list(f"{prefix}/{RESULT_DIR}/") if o.key[len(prefix) + 1:] not in added]
+        for key in stale:
+            storage.delete(key)
+    return record
+
+
 PUBLISHERS: dict[str, Publisher] = {
     "scan": Publisher(_nothing),
     "scan_flags": Publisher(_scan_flags),
@@ -208,6 +234,7 @@ PUBLISHERS: dict[str, Publisher] = {
     "checks": Publisher(_checks, clear=_clear_checks),
     "evaluation": Publisher(_evaluation),
     "comparison": Publisher(_comparison, changes_inventory=True),  # the held assets' changes
+    "design_check": Publisher(_design_check, clear=_clear_design_check),
 }
 
 

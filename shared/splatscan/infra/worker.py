@@ -51,7 +51,8 @@ PACKAGES = ("splatscan", "numpy", "scipy", "torch", "torchvision", "pycolmap", "
             "segment-anything", "hdbscan", "numba", "pycocotools", "opencv-python-headless")
 LOCAL_ONLY = (scanstore.CACHE_INDEX,)  # a worker's bookkeeping in its scan copy, never published
 # the result documents that name files: written with the worker's local paths, published without
-PORTABLE_DOCUMENTS = ("codebook.json", "metrics.json", "checks.json", "changes.json", "register.json")
+PORTABLE_DOCUMENTS = ("codebook.json", "metrics.json", "checks.json", "changes.json", "register.json",
+                      "design_check.json")
 
 
 class JobCancelled(Exception):
@@ -339,6 +340,26 @@ def _fetch_baseline(ctx: WorkerContext, params: dict) -> dict:
     return {"base_scan": str(base_scan), "base_result": str(base_result)}
 
 
+def _fetch_design(ctx: WorkerContext, scan_id: str, folder: Path) -> str:
+    """Download the scan's design model (``PUT /v1/scans/{id}/design``) under its uploaded name;
+    its local path."""
+    from splatscan.design import keys
+
+    try:
+        with ctx.storage.open(keys.description_key(scan_id)) as f:
+            description = json.loads(f.read())
+    except KeyError:
+        raise InputError(f"scan {scan_id} has no design model: upload one with PUT /v1/scans/{scan_id}/design "
+                         "(an IFC STEP file), then run the design_check stage") from None
+    name = Path(str(description.get("filename") or keys.MODEL_NAME)).name
+    if Path(name).suffix.lower() != ".ifc":
+        name = keys.MODEL_NAME
+    folder.mkdir(parents=True, exist_ok=True)
+    local = folder / name
+    ctx.storage.get_file(keys.model_key(scan_id), local)
+    return str(local)
+
+
 def _finish(ctx: WorkerContext, job_id: str, stage: str, begun: Begun, *, status: str, summary: dict | None = None,
             error: str | None = None, params: dict | None = None, commit=None) -> str | None:
     """End the stage, if this attempt still holds it and the job is still active (else the
@@ -426,6 +447,8 @@ def process_stage(ctx: WorkerContext, job_id: str, stage: str, task_id: str | No
             overrides = {"name": scan.name, "classes": list(scan.classes), **overrides}
         if "baseline" in stages.spec(stage).inputs:  # the comparison: local copies of the baseline and its result
             overrides.update(_fetch_baseline(ctx, overrides))
+        if "design" in stages.spec(stage).inputs:  # the design check: the scan's uploaded design model
+            overrides["design"] = _fetch_design(ctx, begun.scan_id, out_root.parent / f"{job_id}.design")
         params = pipeline.make_params(stage, overrides)
         _clear_for_rerun(stage, scan_root, out_root)
         before = _snapshot(scan_root)
