@@ -46,7 +46,9 @@ def test_result_directory_matches_formats(scan_root, ours, scene):
         # nearly all of an object's Gaussians come from its box (no wall behind it)
         boxes = {"door": [1, 2], "window": [2], "chair": [3]}[o["label"]]  # the door mask covers its window
         assert np.mean(np.isin(scene.owner[g], boxes)) > 0.9, o
-        assert o["n_masks"] == 4 and o["confidence"] == pytest.approx(np.log(4) * 0.9, rel=1e-4)
+        # confidence: the mean mask score; the paper's aggregate c_O = ln(n_masks) x that mean beside it
+        assert o["n_masks"] == 4 and o["confidence"] == pytest.approx(0.9, rel=1e-4)
+        assert o["score_aggregate"] == pytest.approx(np.log(4) * 0.9, rel=1e-4)
     assert summary["n_objects"] == 3 and summary["n_masks"] == 12
 
 

@@ -148,9 +148,9 @@ def test_csv_without_a_comparison_is_unchanged(rescan, tmp_path):
     scan_root, out, _ = rescan
     plain = _plain(out, tmp_path)
     text = export("csv", scan_root, plain, tmp_path / "plain.csv")[0].read_text()
-    # the header before change columns existed, exactly
+    # the plain header, exactly: no change columns
     assert text.splitlines()[0] == (
-        "asset_id,label,confidence,x,y,z,size_x,size_y,size_z,min_x,min_y,min_z,max_x,max_y,max_z,n_views,"
+        "asset_id,label,confidence,score_aggregate,x,y,z,size_x,size_y,size_z,min_x,min_y,min_z,max_x,max_y,max_z,n_views,"
         "n_gaussians,storey,room,x_b,y_b,z_b,obox_length,obox_width,obox_height,obox_yaw_deg,global_id")
     assert "change" not in text and "baseline" not in text
     for fmt in ("geojson", "cobie-csv"):

@@ -13,7 +13,7 @@ from fixtures import RecordingEnqueuer, import_fabricated, new_key
 from sqlalchemy import select
 
 from splatscan.infra import jobs as job_ops
-from splatscan.infra import worker
+from splatscan.infra import publish
 from splatscan.infra.db import Job, JobEvent, Scan, Webhook, WebhookDelivery
 from splatscan.infra.worker import WorkerContext, process_stage
 from tests.timing import scaled
@@ -98,7 +98,7 @@ def test_a_cancel_racing_the_publish_leaves_the_job_succeeded(embedded, tmp_path
     _subscribe(sessions, sid)
     r = client.post(f"/v1/scans/{sid}/jobs", json={"from_stage": "codebook", "to_stage": "codebook"}, headers=auth)
     job_id = r.json()["id"]
-    real = worker.records.replace_views
+    real = publish.records.replace_views
     racer = {}
 
     def publish_with_a_cancel_racing(s, *args, **kw):
@@ -108,10 +108,10 @@ def test_a_cancel_racing_the_publish_leaves_the_job_succeeded(embedded, tmp_path
             racer["thread"].join(timeout=2)  # done at once when nothing holds the job
         return real(s, *args, **kw)
 
-    monkeypatch.setattr(worker.records, "replace_views", publish_with_a_cancel_racing)
+    monkeypatch.setattr(publish.records, "replace_views", publish_with_a_cancel_racing)
     ctx = WorkerContext(sessions, app.state.storage, settings.work_dir, heartbeat_s=1.0)
     process_stage(ctx, job_id, "codebook", f"{job_id}-codebook")
-    racer["thread"].join(timeout=60)
+    racer["thread"].join(timeout=scaled(60))
     got = client.get(f"/v1/jobs/{job_id}", headers=auth).json()
     assert (got["status"], got["stage_runs"][0]["status"]) == ("succeeded", "succeeded"), got
     assert client.get(f"/v1/scans/{sid}", headers=auth).json()["inventory_job_id"] == job_id

@@ -24,7 +24,7 @@ WEB_PAGE = {("GET", "/"), ("GET", "/favicon.ico")}
 # here fails the test until it is added (so no new route escapes the check)
 PATH_PARAMS = {"scan_id": "scan", "job_id": "job", "object_id": "object", "fmt": "csv", "key_id": "key",
                "webhook_id": "webhook", "name": "checks_file", "room_id": "room", "comparison_id": "comparison",
-               "view": "view", "upload_id": "upload", "number": "part"}
+               "view": "view", "upload_id": "upload", "number": "part", "storey": "storey"}
 # routes a signature in the URL authorises, not a key (the local store's part uploads, as S3's
 # pre-signed URLs): without a valid signature they answer 403 whoever asks
 SIGNED_ROUTES = {("PUT", "/v1/scans/{scan_id}/video/uploads/{upload_id}/parts/{number}")}
@@ -107,7 +107,7 @@ def org_a_world(settings, sessions, tmp_path):
     assert upload.status_code == 201, upload.text
     return {"app": app, "client": client, "auth_a": auth_a, "scan": sid, "job": job, "object": 1, "csv": "csv",
             "upload": upload.json()["upload_id"], "part": 1,
-            "comparison": comparison_id, "view": view, "checks_file": "floorplan.png", "room": "L0-R01",
+            "comparison": comparison_id, "view": view, "checks_file": "floorplan.png", "storey": "L0", "room": "L0-R01",
             "key": auth_a["Authorization"].split("_")[1], "webhook": _webhook(client, auth_a)}
 
 

@@ -4,6 +4,7 @@ pipeline's stages: a few pinhole views of box-shaped objects, their masks, a res
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import numpy as np
@@ -12,9 +13,9 @@ from PIL import Image
 from splatscan.scene import Camera, GaussianScene, MaskRecord, ScanDir, ViewMasks
 
 CLASSES = ["door", "window", "fire extinguisher"]
-OBJECTS = [  # id, label, box min, box max, confidence
-    (1, "door", (-1.0, -1.0, 4.0), (-0.4, 1.0, 4.3), 2.5),
-    (2, "window", (0.3, -0.8, 4.5), (1.1, 0.0, 4.6), 1.2),
+OBJECTS = [  # id, label, box min, box max, confidence (the mean mask score, in [0, 1])
+    (1, "door", (-1.0, -1.0, 4.0), (-0.4, 1.0, 4.3), 0.95),
+    (2, "window", (0.3, -0.8, 4.5), (1.1, 0.0, 4.6), 0.8),
     (3, "fire extinguisher", (-0.2, 0.4, 3.5), (0.1, 0.9, 3.7), 0.7),
 ]
 W, H = 96, 72
@@ -93,6 +94,8 @@ def make_result(scan: ScanDir, out: Path) -> dict:
             objects[oid - 1]["n_masks"] += 1
         ViewMasks(view, vm.width, vm.height, relabelled).write(out / "masks" / f"{view}.json")
         detections[view] = [{"label": m.label, "bbox": m.bbox, "score": m.score, "object": m.id} for m in relabelled]
+    for o in objects:  # the paper's c_O = ln(n_masks) x the mean mask score
+        o["score_aggregate"] = round(math.log(o["n_masks"]) * o["confidence"], 6) if o["n_masks"] > 1 else 0.0
     np.savez(out / "object_gaussians.npz", **groups)
     (out / "detections.json").write_text(json.dumps(detections))
     doc = {"format": "splatscan-codebook/1", "method": "ours", "params": {}, "objects": objects,

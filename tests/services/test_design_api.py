@@ -20,6 +20,7 @@ from splatscan.design.run import run_design_check
 from splatscan.infra import layout, records
 from splatscan.infra.db import Job
 from splatscan.infra.storage import put_tree
+from splatscan.schemas import validate
 from tests.design.conftest import make_hand_scan
 from tests.design.test_hand_design import write_design
 
@@ -63,7 +64,7 @@ def test_upload_is_read_as_the_check_reads_it_and_kept_beside_the_scan(api, auth
     client, app = api
     sid, _ = inventory_scan
     body, _, _ = hand_design
-    assert _problem(client.get(f"/v1/scans/{sid}/design", headers=auth), 404).endswith("(an IFC STEP file as the "
+    assert _problem(client.get(f"/v1/scans/{sid}/design", headers=auth), 409).endswith("(an IFC STEP file as the "
                                                                                        "request body)")
     r = client.put(f"/v1/scans/{sid}/design?filename=Level%201.ifc", content=body, headers=auth)
     assert r.status_code == 200, r.text
@@ -76,6 +77,8 @@ def test_upload_is_read_as_the_check_reads_it_and_kept_beside_the_scan(api, auth
     assert [s["name"] for s in d["storeys"]] == ["Level 1"] and "/" not in json.dumps(d).replace("Level 1", "")
     with app.state.storage.open(keys.model_key(sid)) as f:
         assert f.read() == body
+    with app.state.storage.open(keys.description_key(sid)) as f:
+        validate(json.loads(f.read()), "design-upload")
     assert client.get(f"/v1/scans/{sid}/design", headers=auth).json() == d
     other = new_key(app.state.sessions, "design-outsider")
     assert client.get(f"/v1/scans/{sid}/design", headers=other).status_code == 404
@@ -96,7 +99,7 @@ def test_a_broken_huge_or_empty_design_is_refused_clearly(api, auth, inventory_s
     assert "limit" in _problem(client.put(url, content=big, headers=auth), 413)
     walls = _walls_only()
     assert "holds no door, window" in _problem(client.put(url, content=walls, headers=auth), 422)
-    assert client.get(url, headers=auth).status_code == 404  # nothing refused was kept
+    assert client.get(url, headers=auth).status_code == 409  # nothing refused was kept
     assert app.state.storage.stat(keys.model_key(sid)) is None
 
 

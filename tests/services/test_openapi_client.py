@@ -36,8 +36,9 @@ JOB_S = 120
 # upload also declares application/octet-stream, which it uses), and the binary downloads
 # (thumbnail, result archive) it leaves to the raw response
 EXPECTED_WARNINGS = (*(f"Unsupported content type {t}" for t in ("video/mp4", "application/gzip", "application/x-tar",
-                                                                   "application/zip")),
-                     *(f"Unsupported content_type {t}" for t in ("image/jpeg", "image/png", "application/gzip")))
+                                                                   "application/zip", "application/x-step")),
+                     *(f"Unsupported content_type {t}" for t in ("image/jpeg", "image/png", "application/gzip",
+                                                                   "application/zip")))
 
 
 def _generate(spec: dict, out) -> list[str]:

@@ -115,6 +115,7 @@ def test_the_spec_declares_problems_for_every_operation_and_each_upload_body(api
     assert uploads == {"/v1/scans/{scan_id}/video": {"video/mp4", "application/octet-stream"},
                        "/v1/scans/{scan_id}/reconstruction": archive,
                        "/v1/scans/{scan_id}/ground-truth": archive,
+                       "/v1/scans/{scan_id}/design": {"application/x-step", "application/octet-stream"},
                        "/v1/scans/{scan_id}/video/uploads/{upload_id}/parts/{number}": {"application/octet-stream"}}
 
 

@@ -141,7 +141,7 @@ def _read_json(storage, key: str) -> dict | None:
 def get_design(scan: ScanDep, storage: StorageDep):
     description = _read_json(storage, keys.description_key(scan.id))
     if description is None:
-        raise HTTPException(404, f"scan {scan.id} has no design model: upload one with PUT /v1/scans/{scan.id}/design "
+        raise HTTPException(409, f"scan {scan.id} has no design model: upload one with PUT /v1/scans/{scan.id}/design "
                                  "(an IFC STEP file as the request body)")
     return _public(description)
 

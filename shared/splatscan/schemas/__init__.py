@@ -48,6 +48,7 @@ KINDS: dict[str, str | None] = {
     "manifest": "splatscan-manifest/1",
     "design-check": "splatscan-design-check/1",
     "design-deviations": "splatscan-design-deviations/1",
+    "design-upload": "splatscan-design-upload/1",
 }
 
 
