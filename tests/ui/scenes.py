@@ -261,3 +261,137 @@ def u_room_scan(client, app, auth) -> str:
                                          None))
     publish_registered(app, sid, "wing", rooms, recs, placed)
     return sid
+
+
+# -- the 3D view: a scene imported the way PUT …/reconstruction stores it (no upload-size limit), -----------------
+# -- its inventory recorded as a codebook job's ------------------------------------------------------------------
+
+def _import_scene(client, app, auth, root: Path, name: str, classes: list[str], recs) -> tuple[str, str]:
+    """(scan id, codebook job id): the scan directory at ``root`` stored through the import's
+    own step (services.api.routes.scans._import_tree) and ``recs`` as the scan's inventory."""
+    from services.api.routes.scans import _import_tree
+    from splatscan.infra.db import Scan
+
+    sid = client.post("/v1/scans", json={"name": name, "classes": classes}, headers=auth).json()["id"]
+    with app.state.sessions.begin() as s:
+        scan = s.get(Scan, sid)
+        _import_tree(scan, root, app.state.storage, want="reconstruction")
+        scan.has_reconstruction = True
+        job = Job(scan_id=sid, stages=["codebook"], params={}, status="succeeded")
+        s.add(job)
+        s.flush()
+        records.replace_inventory(s, sid, job.id, recs, {})
+        return sid, job.id
+
+
+def _facing_x(name: str, centre, size: int = 256):
+    """A camera at ``centre`` looking along +x, z up (x_cam = -y, y_cam = -z, z_cam = +x)."""
+    import numpy as np
+
+    from splatscan.scene import Camera
+
+    R = np.array([[0.0, -1.0, 0.0], [0.0, 0.0, -1.0], [1.0, 0.0, 0.0]])
+    return Camera(name, size, size, size * 0.8, size * 0.8, size / 2, size / 2, R, -R @ np.asarray(centre, float))
+
+
+def _cube_surface(centre, half: float, step: float):
+    import numpy as np
+
+    g = np.arange(-half, half + 1e-9, step)
+    u, v = (a.ravel() for a in np.meshgrid(g, g))
+    faces = []
+    for axis in range(3):
+        for sign in (-half, half):
+            p = np.zeros((len(u), 3))
+            p[:, axis] = sign
+            p[:, (axis + 1) % 3], p[:, (axis + 2) % 3] = u, v
+            faces.append(p)
+    return np.concatenate(faces) + np.asarray(centre)
+
+
+WALL_X = 3.0  # the wall between the capture and asset 2
+OCCLUDED_ASSETS = [  # id, label, centre, half size: 2 behind the wall, the others in front of it, 1 4 5 close together
+    (1, "door", (1.5, 0.55, 1.0), 0.25), (2, "window", (5.0, -0.3, 1.2), 0.3),
+    (3, "fire extinguisher", (1.6, -0.5, 0.8), 0.15), (4, "exit sign", (1.5, 0.55, 1.45), 0.12),
+    (5, "lamp", (1.7, 0.75, 1.15), 0.15)]
+
+
+def walled_scan(client, app, auth, tmp: Path) -> str:
+    """A grey wall at x = 3 between the capture (six cameras at x = 0 looking along +x) and asset 2
+    (a window); assets 1, 3, 4, 5 in front of it, 1, 4 and 5 close together on screen. Asset 1's
+    best sighting is the camera at y = 0.3."""
+    import numpy as np
+
+    from splatscan.inventory import Sighting
+    from splatscan.scene import GaussianScene, ScanDir
+
+    classes = ["door", "window", "fire extinguisher", "exit sign", "lamp"]
+    y, z = np.meshgrid(np.arange(-2.0, 2.0, 0.03), np.arange(0.0, 2.5, 0.03))
+    wall = np.stack([np.full(y.size, WALL_X), y.ravel(), z.ravel()], 1)
+    fx, fy = np.meshgrid(np.arange(-1.0, 6.0, 0.06), np.arange(-2.0, 2.0, 0.06))
+    floor = np.stack([fx.ravel(), fy.ravel(), np.zeros(fx.size)], 1)
+    parts, colours = [wall, floor], [np.full((len(wall), 3), 0.55), np.full((len(floor), 3), 0.35)]
+    cams = [_facing_x(f"view_{k:03d}", (0.0, yy, 1.2)) for k, yy in enumerate((-0.5, -0.3, -0.1, 0.1, 0.3, 0.5))]
+    recs = []
+    for oid, label, c, h in OCCLUDED_ASSETS:
+        pts = _cube_surface(c, h, 0.04)
+        parts.append(pts)
+        colours.append(np.tile([0.45, 0.4, 0.3], (len(pts), 1)))
+        sightings = tuple(Sighting(cam.name, (100.0, 100.0, 40.0, 40.0),
+                                   0.95 if cam.name == "view_004" and oid == 1 else 0.6, "mask") for cam in cams)
+        recs.append(AssetRecord(oid, label, 1.5, {label: 1.5}, len(cams), len(pts), c, tuple(v - h for v in c),
+                                tuple(v + h for v in c), sightings))
+    means = np.concatenate(parts)
+    n = len(means)
+    scene = GaussianScene.from_activated(means, np.full((n, 3), 0.02), np.tile([1.0, 0, 0, 0], (n, 1)),
+                                         np.full(n, 0.9), np.concatenate(colours))
+    sd = ScanDir.create(tmp / "walled", "walled", classes)
+    sd.write_gaussians(scene)
+    sd.write_cameras(cams)
+    return _import_scene(client, app, auth, sd.root, "Corridor wall (occlusion)", classes, recs)[0]
+
+
+def demo_splat_scan(client, app, auth, tmp: Path, preset: str = "corridor", size: str = "small",
+                    seed: int = 0) -> tuple[str, int]:
+    """(scan id, the door it looks at): the demo's scene (``splatscan run --demo``: corridor,
+    small, seed 0; 263 000 Gaussians, a 65 MB PLY) with its capture cameras, and each object as
+    an asset whose sightings are the cameras that see its centre unobstructed (nearest best).
+    Its views are not rendered (the 3D view needs none)."""
+    import numpy as np
+
+    from splatscan.inventory import Sighting
+    from splatscan.scene import ScanDir
+    from splatscan.synthetic.gaussians import GaussianConfig, sample_gaussians
+    from splatscan.synthetic.scenes import build_scene
+
+    scene = build_scene(preset, size, seed)
+    gcfg = GaussianConfig(spacing=scene.size.gaussian_spacing, floater_fraction=scene.size.floater_fraction)
+    gaussians, g_obj = sample_gaussians(scene, gcfg, np.random.default_rng([seed, 5]))
+    sd = ScanDir.create(tmp / "demo", f"synthetic-{preset}-{size}-s{seed}", scene.classes)
+    sd.write_gaussians(gaussians)
+    sd.write_cameras(scene.cameras)
+    centres = np.array([c.center for c in scene.cameras])
+    recs, door = [], None
+    for o in scene.objects:
+        pts = gaussians.means[g_obj == o.id]
+        if len(pts) < 30:
+            continue
+        lo, hi = pts.min(0), pts.max(0)
+        c = (lo + hi) / 2
+        d = c - centres
+        dist = np.linalg.norm(d, axis=1)
+        hit = scene.caster.cast(centres, d / dist[:, None])
+        seen = [k for k in np.argsort(dist) if (hit["object_id"][k] == o.id or hit["t"][k] >= dist[k] - 0.05)
+                and np.isfinite(scene.cameras[k].project(c[None])[0]).all()
+                and 0 <= scene.cameras[k].project(c[None])[0][0][0] < scene.cameras[k].width
+                and 0 <= scene.cameras[k].project(c[None])[0][0][1] < scene.cameras[k].height][:8]
+        if not seen:
+            continue
+        sightings = tuple(Sighting(scene.cameras[k].name, (10.0, 10.0, 20.0, 20.0), round(0.95 - 0.05 * i, 2), "mask")
+                          for i, k in enumerate(seen))
+        recs.append(AssetRecord(len(recs) + 1, o.label, 1.2, {o.label: 1.2}, len(seen), len(pts),
+                                tuple(c), tuple(lo), tuple(hi), sightings))
+        if door is None and o.label == "door":
+            door = len(recs)
+    sid, _ = _import_scene(client, app, auth, sd.root, "Demo corridor (splat)", scene.classes, recs)
+    return sid, door

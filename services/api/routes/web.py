@@ -255,6 +255,16 @@ def view_image(scan: ScanDep, view: str, session: SessionDep, storage: StorageDe
 
 # -- the static app ------------------------------------------------------------------------------------------------
 
+def _connect_src(settings) -> str:
+    """What the page may fetch from: this server, and on S3 the store's public endpoint (a
+    resumable upload PUTs the video's parts to its pre-signed URLs; the bucket's CORS rule
+    must allow the page's origin, docs/service.md)."""
+    store = settings.storage
+    if store.backend != "s3":
+        return "'self' blob: data:"
+    return f"'self' blob: data: {'https' if store.secure else 'http'}://{store.public_endpoint or store.endpoint}"
+
+
 def install(app: FastAPI) -> None:
     """``/``: the app's page; ``/web/…``: its scripts, styles and the vendored viewer. Neither
     shadows ``/v1``, ``/health`` or ``/docs`` (exact routes; the mount is under ``/web``)."""
@@ -267,7 +277,8 @@ def install(app: FastAPI) -> None:
             # nothing but this server: no CDN, no external fonts, no inline scripts
             "Content-Security-Policy": "default-src 'self'; img-src 'self' blob: data:; "
                                        "style-src 'self' 'unsafe-inline'; worker-src 'self' blob:; "
-                                       "script-src 'self' 'wasm-unsafe-eval' blob:; connect-src 'self' blob: data:",
+                                       "script-src 'self' 'wasm-unsafe-eval' blob:; "
+                                       f"connect-src {_connect_src(app.state.settings)}",
             "X-Content-Type-Options": "nosniff"})
 
     @app.get("/favicon.ico", include_in_schema=False, status_code=204)

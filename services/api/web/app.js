@@ -1,20 +1,21 @@
 // SplatScan web inventory (docs/web.md): plain ES module, no framework, no build step.
 // Every byte of data comes from the REST API with the signed-in key as the bearer token.
 import { View3D } from "/web/view3d.js";
+import { resumableUpload } from "/web/upload.js";
 
 const KEY = "splatscan.key";
 const $main = () => document.getElementById("main");
 const esc = (s) => String(s ?? "").replace(/[&<>"']/g, (c) => ({ "&": "&amp;", "<": "&lt;", ">": "&gt;", '"': "&quot;", "'": "&#x27;" })[c]);
 const PALETTE = ["#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#17becf", "#bcbd22", "#7f7f7f"];
 const SHAPES = ["circle", "square", "triangle", "diamond", "cross", "star", "pentagon", "hexagon", "triangle-down", "bar"];
-const EXPORTS = [["json", "JSON"], ["csv", "CSV"], ["coco", "COCO"], ["ifc", "IFC4"], ["cobie", "COBie (.xlsx)"],
-  ["cobie-csv", "COBie CSV (.zip)"], ["geojson", "GeoJSON (.zip)"], ["ply", "PLY per asset (.zip)"]];
-// what each export needs: an inventory (a codebook result) or a register on it
-const REGISTER_EXPORTS = new Set(["ifc", "cobie", "cobie-csv", "geojson", "ply"]);
-function exportButtons(ov) {
+// the export formats (GET /v1/export-formats): each one's name, title and what it needs (an inventory, a register)
+let exportList = null;
+const exportFormats = () => exportList || (exportList = api("/v1/export-formats").then((r) => r.formats)
+  .catch((e) => { exportList = null; throw e; }));
+function exportButtons(ov, formats) {
   if (!ov.job_id) return `<p class="muted" data-testid="no-exports">Nothing to download yet: the exports appear once a job has made an inventory (the codebook stage).</p>`;
-  const offered = EXPORTS.filter(([f]) => ov.register || !REGISTER_EXPORTS.has(f));
-  return `${offered.map(([f, n]) => `<button type="button" data-export="${f}" data-testid="export-${f}">${esc(n)}</button>`).join("")}
+  const offered = formats.filter((f) => ov.register || f.needs !== "register");
+  return `${offered.map((f) => `<button type="button" data-export="${esc(f.name)}" data-testid="export-${esc(f.name)}">${esc(f.title)}</button>`).join("")}
     <button type="button" data-export="result" data-testid="export-result">Result archive (.tar.gz)</button>
     ${ov.register ? "" : `<p class="muted">IFC4, COBie, GeoJSON and the per-asset PLY need the register stage: run it on this inventory to add them.</p>`}`;
 }
@@ -169,7 +170,8 @@ function scanActions(scan, job) {
     <label class="sr" for="file-${esc(scan.id)}">Video file for ${esc(scan.name)}</label>
     <input type="file" id="file-${esc(scan.id)}" accept="video/*,.insv,.360" data-upload="${esc(scan.id)}" ${active ? "disabled" : ""}>
     <span class="progress" role="progressbar" aria-label="upload progress for ${esc(scan.name)}" aria-valuemin="0" aria-valuemax="100" aria-valuenow="0" id="up-${esc(scan.id)}" hidden><span style="width:0%"></span></span>
-    <button type="button" data-retry="${esc(scan.id)}" hidden>Restart upload</button>
+    <span class="muted" id="upparts-${esc(scan.id)}" data-testid="upload-parts" hidden></span>
+    <button type="button" data-retry="${esc(scan.id)}" hidden>Resume upload</button>
     ${job && job.status === "failed" ? `<button type="button" data-start="${esc(scan.id)}">Resume job…</button>`
       : `<button type="button" data-start="${esc(scan.id)}" ${active ? "disabled" : ""}>Start job…</button>`}
   </div>`;
@@ -266,41 +268,46 @@ function follow(scan, job) {
 }
 
 // What an upload's failure means and what to do: a refused file (4xx) needs another file, a
-// dropped connection or a server error can be sent again ("Restart upload").
+// dropped connection or a server error continues from the parts the store holds ("Resume upload";
+// after a reload, the same file chosen again does the same).
 function uploadFailure(status, detail, name) {
-  if (!status) return { text: `The upload of ${name} stopped: the connection dropped. Check the network and use “Restart upload” to send it again.`, retry: true };
+  if (!status) return { text: `The upload of ${name} stopped: the connection dropped. Check the network and use “Resume upload” (or choose the same file again after a reload): only the parts not stored yet are sent.`, retry: true };
   if (status === 413) return { text: `${name} is larger than this server accepts (${detail}). Trim or re-encode the video, then choose it again.`, retry: false };
   if (status >= 400 && status < 500) return { text: `The server refused ${name}: ${detail}. Choose a 360° video (2:1 equirectangular, e.g. .mp4 or .insv) and upload it again.`, retry: false };
-  return { text: `The server failed while storing ${name} (${status}: ${detail}). Use “Restart upload” to send it again; if it fails again, tell your administrator.`, retry: true };
+  return { text: `The server failed while storing ${name} (${status}: ${detail}). Use “Resume upload” to go on; if it fails again, tell your administrator.`, retry: true };
 }
 
+// The video goes through the resumable protocol (web/upload.js): parts in parallel, the bar and
+// "N of M parts stored" as they land; the same file chosen again after a reload resumes.
 function upload(scan, file) {
   const bar = document.getElementById(`up-${scan.id}`), retry = document.querySelector(`[data-retry="${scan.id}"]`);
   const act = document.getElementById(`act-${scan.id}`), msg = document.getElementById(`upmsg-${scan.id}`);
+  const parts = document.getElementById(`upparts-${scan.id}`);
   act.dataset.busy = "1";
   bar.hidden = false; bar.classList.remove("failed"); retry.hidden = true; msg.textContent = ""; msg.className = "upmsg";
   bar.firstElementChild.style.width = "0%"; bar.setAttribute("aria-valuenow", 0);
-  const xhr = new XMLHttpRequest();
-  xhr.open("PUT", `/v1/scans/${scan.id}/video?filename=${encodeURIComponent(file.name)}`);
-  xhr.setRequestHeader("Authorization", `Bearer ${sessionStorage.getItem(KEY)}`);
-  xhr.upload.onprogress = (e) => { if (e.lengthComputable) { const p = Math.round(100 * e.loaded / e.total); bar.firstElementChild.style.width = `${p}%`; bar.setAttribute("aria-valuenow", p); } };
-  const fail = (status, detail) => {
-    delete act.dataset.busy;
-    const f = uploadFailure(status, detail, file.name);
-    bar.hidden = true; retry.hidden = !f.retry;
+  const show = ({ stored, inFlight, size, partsDone, partCount, resumed }) => {
+    const p = Math.min(100, Math.round(100 * (stored + inFlight) / size));
+    bar.firstElementChild.style.width = `${p}%`; bar.setAttribute("aria-valuenow", p);
+    const text = `${partsDone} of ${partCount} parts stored${resumed ? ` (${resumed} before this try)` : ""}`;
+    bar.setAttribute("aria-valuetext", `${p}%, ${text}`);
+    parts.hidden = false; parts.textContent = text;
+  };
+  const ended = () => { delete act.dataset.busy; bar.hidden = true; parts.hidden = true; };
+  resumableUpload({ scanId: scan.id, file, token: sessionStorage.getItem(KEY), onProgress: show }).then(async (r) => {
+    ended();
+    msg.className = "upmsg okay";
+    msg.textContent = `Uploaded ${file.name}${r.partsResumed ? ` (resumed: ${r.partsSent} of ${r.partCount} parts sent this time)` : ""}: start a job to process it.`;
+    const fresh = await api(`/v1/scans/${scan.id}`).catch(() => null);
+    if (fresh) { Object.assign(scan, fresh); document.getElementById(`vid-${scan.id}`).textContent = fmtBytes(fresh.video_bytes); }
+    refreshJob(scan);
+  }, (e) => {
+    if (e.status === 401) { signOut("The server refused the key (it is wrong, or was revoked). Sign in again."); return; }
+    ended();
+    const f = uploadFailure(e.status, e.message, file.name);
+    retry.hidden = !f.retry;
     msg.className = "upmsg error"; msg.textContent = f.text;
-  };
-  xhr.onerror = () => fail(0, "");
-  xhr.onload = async () => {
-    if (xhr.status >= 200 && xhr.status < 300) {
-      delete act.dataset.busy; bar.hidden = true;
-      msg.className = "upmsg okay"; msg.textContent = `Uploaded ${file.name}: start a job to process it.`;
-      const fresh = await api(`/v1/scans/${scan.id}`).catch(() => null);
-      if (fresh) { Object.assign(scan, fresh); document.getElementById(`vid-${scan.id}`).textContent = fmtBytes(fresh.video_bytes); }
-      refreshJob(scan);
-    } else { let d = xhr.statusText; try { const j = JSON.parse(xhr.responseText); d = typeof j.detail === "string" ? j.detail : j.title || d; } catch { /* */ } fail(xhr.status, d); }
-  };
-  xhr.send(file);
+  });
 }
 
 const submitJob = (scan, body) => api(`/v1/scans/${scan.id}/jobs`, { method: "POST", json: body, headers: { "Idempotency-Key": crypto.randomUUID ? crypto.randomUUID() : String(Date.now()) } });
@@ -497,7 +504,7 @@ async function renderScan(scanId, params) {
   const main = $main();
   main.innerHTML = `<p class="muted">Loading the inventory…</p>`;
   const latest = optional(api(`/v1/scans/${scanId}/jobs?limit=1`)).then((j) => j?.items?.[0] || null);
-  const [scan, ov] = await Promise.all([api(`/v1/scans/${scanId}`), api(`/v1/scans/${scanId}/overview`)]);
+  const [scan, ov, formats] = await Promise.all([api(`/v1/scans/${scanId}`), api(`/v1/scans/${scanId}/overview`), exportFormats()]);
   let job = null;
   const style = classStyle([...scan.classes, ...Object.keys(ov.by_label).filter((l) => !scan.classes.includes(l))]);
   const rooms = Object.fromEntries(ov.rooms.map((r) => [r.id, r]));
@@ -541,7 +548,7 @@ async function renderScan(scanId, params) {
     ${ov.register ? `<table><caption>Per room</caption><thead><tr><th scope="col">Room</th><th scope="col">Assets</th></tr></thead><tbody>${ov.rooms.map((r) => `<tr><td>${esc(roomTitle(r))}</td><td>${ov.by_room[r.id] || 0}</td></tr>`).join("")}<tr><td>No room</td><td>${ov.unassigned}</td></tr></tbody></table>` : `<p class="muted">No rooms: the register stage has not run on this inventory.</p>`}
   </div></section>
   <section class="card" id="checks-card" data-testid="scan-checks" aria-labelledby="chk-h" hidden><h2 id="chk-h">Inspection checks</h2><div id="checks-body"></div></section>
-  <section class="card" aria-labelledby="dl-h"><h2 id="dl-h">Downloads</h2><div class="downloads">${exportButtons(ov)}</div><p id="dl-msg" role="status" aria-live="polite"></p></section>`;
+  <section class="card" aria-labelledby="dl-h"><h2 id="dl-h">Downloads</h2><div class="downloads">${exportButtons(ov, formats)}</div><p id="dl-msg" role="status" aria-live="polite"></p></section>`;
 
   const rowsById = new Map([...main.querySelectorAll("tr[data-testid=asset-row]")].map((tr) => [+tr.dataset.id, tr]));
   const assetsById = new Map(ov.assets.map((a) => [a.id, a]));
@@ -620,7 +627,7 @@ async function renderScan(scanId, params) {
     const onScreen = () => document.getElementById("3d-pane").scrollIntoView({ block: "nearest" }); // the whole view
     if (on && view3d) onScreen();
     if (on && !view3d) {
-      view3d = new View3D(document.getElementById("view3d-host"), { api, blobUrl, scanId, assets: ov.assets, style, hasScene: scan.has_reconstruction, onSelect: (id) => select(id, true),
+      view3d = new View3D(document.getElementById("view3d-host"), { api, scanId, assets: ov.assets, style, hasScene: scan.has_reconstruction, onSelect: (id) => select(id, true), focus: selected,
         open: (id) => { location.hash = `#/scans/${scanId}/assets/${id}`; } });
       const started = view3d.start(); // lays out the view at once, then reads the points
       onScreen();
@@ -650,6 +657,8 @@ async function renderScan(scanId, params) {
   apply();
   performance.mark("scan-painted");
   document.body.dataset.scanPaintMs = String(Math.round(performance.now() - t0));
+  const asked = Number(params.get("asset")); // ?asset=N: that asset selected (the 3D view starts looking at it)
+  if (assetsById.has(asked)) select(asked, true);
   if (tab === "3d") show3d(true);
   if (ov.job_id) checksKnown.set(`${scanId}:${ov.job_id}`, !!ov.has_checks);
   if (ov.has_checks) checksOf(scanId, ov.job_id).then((c) => { if (c) { showScanChecks(c); markMissingClasses(c); } }).catch(() => {});
@@ -770,7 +779,7 @@ async function renderAsset(scanId, oid) {
     <h2>Sightings (${sightings.length})</h2>
     <div class="crops" id="sightings">${sightings.map((s, i) => `<figure data-page="${Math.floor(i / SIGHTING_PAGE)}"><canvas id="s-${i}" role="img" aria-label="View ${esc(s.view)} with the asset's box drawn"></canvas><figcaption>${esc(s.view)} · box ${s.bbox.map((v) => Math.round(v)).join(", ")}${s.score != null ? ` · score ${(+s.score).toFixed(2)}` : ""}</figcaption></figure>`).join("") || '<p class="muted">No sightings recorded.</p>'}</div>
     ${evidence?.source_frame ? `<p class="muted">Source 360° frame ${esc(evidence.source_frame.frame)}${evidence.source_frame.time_s != null ? ` at ${evidence.source_frame.time_s.toFixed(1)} s` : ""}.</p>` : ""}
-    <p><a href="#/scans/${esc(scanId)}">Back to the scan</a> · <a href="#/scans/${esc(scanId)}?view=3d">Show in 3D</a></p>
+    <p><a href="#/scans/${esc(scanId)}">Back to the scan</a> · <a href="#/scans/${esc(scanId)}?view=3d&amp;asset=${oid}">Show in 3D</a></p>
   </article>`;
   if (evidence?.best_view?.crop_url) { const u = new URL(evidence.best_view.crop_url); blobUrl(u.pathname + u.search).then((b) => { document.getElementById("crop").src = b; }).catch(() => {}); }
   if (a.thumbnail_url && !evidence?.best_view?.crop_url) { const u = new URL(a.thumbnail_url); blobUrl(u.pathname + u.search).then((b) => { document.getElementById("thumb").src = b; }).catch(() => {}); }

@@ -1,19 +1,31 @@
-// The scan in 3D: the Gaussian centres as a point cloud with the asset boxes (drawn with a 2D
-// canvas: works without WebGL; boxes clickable), or the splat itself through the vendored
-// gsplat.js viewer (WebGL2) where the browser has WebGL.
+// The scan in 3D (docs/web.md): the Gaussian centres as a point cloud with the asset boxes (a 2D
+// canvas: works without WebGL), or the splat itself through the vendored gsplat.js (WebGL2) under
+// the same boxes. One camera for both: it starts at the capture camera that saw the selected
+// asset best, looking at it, or fitted to the scan. Boxes are depth-tested against the Gaussian
+// centres (an edge behind a wall is not drawn) and labelled without overlaps. The splat loads
+// in two passes (GET …/splat?part=preview, a decimated first pass, then part=full) and is drawn
+// only when the camera or the data changed, so the page keeps answering while it loads.
 const GSPLAT = "/web/vendor/gsplat/gsplat-1.2.9.es.js";
+const EDGES = [[0, 1], [1, 3], [3, 2], [2, 0], [4, 5], [5, 7], [7, 6], [6, 4], [0, 4], [1, 5], [2, 6], [3, 7]];
+const CELL = 5; // px: the depth buffer's cell
+const MAX_LABELS = 60;
+const cross = (p, q) => [p[1] * q[2] - p[2] * q[1], p[2] * q[0] - p[0] * q[2], p[0] * q[1] - p[1] * q[0]];
+const norm = (p) => { const n = Math.hypot(...p) || 1; return p.map((v) => v / n); };
 
 export function hasWebGL2() {
   try { return !!document.createElement("canvas").getContext("webgl2"); } catch { return false; }
 }
 
+const corners = ([x0, y0, z0, x1, y1, z1]) => [[x0, y0, z0], [x1, y0, z0], [x0, y1, z0], [x1, y1, z0], [x0, y0, z1], [x1, y0, z1], [x0, y1, z1], [x1, y1, z1]];
+const overlaps = (a, b, m = 2) => a[0] < b[2] + m && b[0] < a[2] + m && a[1] < b[3] + m && b[1] < a[3] + m;
+
 export class View3D {
-  constructor(host, { api, blobUrl, scanId, assets, style, onSelect, open, hasScene }) {
-    Object.assign(this, { host, api, blobUrl, scanId, assets, style, onSelect, open, hasScene });
+  constructor(host, { api, scanId, assets, style, onSelect, open, hasScene, focus = null }) {
+    Object.assign(this, { host, api, scanId, assets, style, onSelect, open, hasScene });
     this.visible = new Set(assets.map((a) => a.id));
-    this.selected = null;
+    this.selected = focus;
     this.yaw = 0.6; this.pitch = 0.5; this.dist = 10; this.target = [0, 0, 0]; this.up = 2;
-    this.points = null; this.cams = null; this.mode = "points";
+    this.points = null; this.cams = null; this.mode = "points"; this.gs = null;
   }
 
   async start() {
@@ -22,16 +34,22 @@ export class View3D {
       <div class="row" role="group" aria-label="3D renderer">
         <button type="button" data-mode="points" aria-pressed="true">Points and boxes</button>
         <button type="button" data-mode="splat" aria-pressed="false" ${webgl ? "" : "disabled"}>Splat (WebGL)</button>
+        <button type="button" data-testid="view-focus" disabled>Look at the selected asset</button>
         <span class="muted">${webgl ? "" : "This browser has no WebGL: showing the Gaussian centres as points."}</span>
       </div>
       <div class="view3d" data-testid="view-3d" data-mode="points">
-        <canvas class="pts" tabindex="0" aria-label="3D point cloud with asset boxes: drag or arrow keys to orbit, wheel or +/- to zoom, click a box to select it, Enter opens the selected asset"></canvas>
+        <canvas class="pts" tabindex="0" aria-label="3D view with asset boxes: drag or arrow keys to orbit, wheel or +/- to zoom, click a box to select it, Enter opens the selected asset"></canvas>
         <div class="hud" aria-live="polite"></div>
       </div>`;
     this.box = this.host.querySelector(".view3d");
     this.canvas = this.host.querySelector("canvas.pts");
     this.hud = this.host.querySelector(".hud");
-    this.host.querySelector("[role=group]").addEventListener("click", (ev) => { const b = ev.target.closest("button[data-mode]"); if (b && !b.disabled) this.setMode(b.dataset.mode); });
+    this.focusButton = this.host.querySelector("[data-testid=view-focus]");
+    this.host.querySelector("[role=group]").addEventListener("click", (ev) => {
+      const b = ev.target.closest("button"); if (!b || b.disabled) return;
+      if (b.dataset.mode) this.setMode(b.dataset.mode);
+      else if (b === this.focusButton && this.selected != null) this.lookAt(this.selected).then(() => this.changed());
+    });
     this.bindControls();
     const [pts, cams] = this.hasScene ? await Promise.all([
       this.api(`/v1/scans/${this.scanId}/points?limit=40000`).catch(() => null),
@@ -39,12 +57,21 @@ export class View3D {
     if (!this.hasScene) this.host.querySelector("[data-mode=splat]").disabled = true;
     this.points = pts; this.cams = cams;
     if (cams && cams.frame && cams.frame.axes) this.up = [0, 1, 2].find((i) => !cams.frame.axes.includes(i));
+    else if (cams && cams.world.length > 1) this.up = this.leastVaryingAxis(cams.world);
     this.fit();
+    if (this.selected != null) await this.lookAt(this.selected);
     this.draw();
     this.box.dataset.ready = "1";
-    this.hud.textContent = `${pts ? `${pts.count.toLocaleString()} of ${pts.total.toLocaleString()} Gaussian centres` : "no Gaussians"} · ${this.assets.length} boxes`;
+    this.status = `${pts ? `${pts.count.toLocaleString()} of ${pts.total.toLocaleString()} Gaussian centres` : "no Gaussians"} · ${this.assets.length} boxes`;
+    this.hud.textContent = this.status;
   }
 
+  leastVaryingAxis(world) {
+    const span = [0, 1, 2].map((k) => Math.max(...world.map((c) => c[k])) - Math.min(...world.map((c) => c[k])));
+    return span.indexOf(Math.min(...span));
+  }
+
+  // the whole scan in view: the boxes of the assets and the capture (else the Gaussians), seen from above at an angle
   fit() {
     const lo = [Infinity, Infinity, Infinity], hi = [-Infinity, -Infinity, -Infinity];
     const add = (x, y, z) => { const p = [x, y, z]; for (let k = 0; k < 3; k++) { lo[k] = Math.min(lo[k], p[k]); hi[k] = Math.max(hi[k], p[k]); } };
@@ -53,7 +80,31 @@ export class View3D {
     if (this.cams) this.cams.world.forEach((c) => add(...c));
     if (!isFinite(lo[0])) { lo.fill(-1); hi.fill(1); }
     this.target = lo.map((v, k) => (v + hi[k]) / 2);
-    this.dist = 1.6 * Math.max(...hi.map((v, k) => v - lo[k]), 1);
+    const radius = Math.hypot(...hi.map((v, k) => v - lo[k])) / 2;
+    this.dist = Math.max(1, radius / Math.sin(Math.atan(1 / 1.8))); // the focal length is 0.9 × the shorter side
+    this.yaw = 0.6; this.pitch = 0.75;
+  }
+
+  // Start at the capture camera that saw asset `id` best (its highest-scored sighting), looking at
+  // the asset; without a sighting or a camera path, orbit the asset from a few box sizes away.
+  async lookAt(id) {
+    const a = this.assets.find((x) => x.id === id); if (!a) return;
+    const c = [0, 1, 2].map((k) => (a.box[k] + a.box[k + 3]) / 2);
+    const diag = Math.hypot(a.box[3] - a.box[0], a.box[4] - a.box[1], a.box[5] - a.box[2]);
+    let eye = null;
+    if (this.cams && this.cams.views) {
+      const detail = await this.api(`/v1/scans/${this.scanId}/assets/${id}`).catch(() => null);
+      const best = (detail?.views || []).slice().sort((p, q) => (q.score ?? 0) - (p.score ?? 0))[0];
+      const k = best ? this.cams.views.indexOf(best.view) : -1;
+      if (k >= 0) eye = this.cams.world[k];
+    }
+    this.target = c;
+    let d = eye ? eye.map((v, k) => v - c[k]) : null;
+    if (!d || Math.hypot(...d) < 1e-3) { this.yaw = 0.6; this.pitch = 0.5; this.dist = Math.max(1.5, 3 * diag); return; }
+    const u = this.up, A = (u + 1) % 3, B = (u + 2) % 3, n = Math.hypot(...d);
+    d = d.map((v) => v / n);
+    this.dist = Math.max(n, 1.2 * diag, 0.3);
+    this.pitch = Math.asin(Math.max(-1, Math.min(1, d[u]))); this.yaw = Math.atan2(d[B], d[A]);
   }
 
   // world → camera basis (orbit around target, `up` the world's up axis)
@@ -64,68 +115,148 @@ export class View3D {
     const eye = this.target.map((t, k) => t + this.dist * dir[k]);
     const f = dir.map((v) => -v);
     const worldUp = [0, 0, 0]; worldUp[u] = 1;
-    const cross = (p, q) => [p[1] * q[2] - p[2] * q[1], p[2] * q[0] - p[0] * q[2], p[0] * q[1] - p[1] * q[0]];
-    const norm = (p) => { const n = Math.hypot(...p) || 1; return p.map((v) => v / n); };
     const r = norm(cross(f, worldUp)), up = cross(r, f);
     return { eye, f, r, up };
   }
+
+  size() { const c = this.canvas; return [c.clientWidth || 600, c.clientHeight || 400]; }
+  focal(W, H) { return 0.9 * Math.min(W, H); }
 
   project(B, W, H, x, y, z) {
     const d = [x - B.eye[0], y - B.eye[1], z - B.eye[2]];
     const zc = d[0] * B.f[0] + d[1] * B.f[1] + d[2] * B.f[2];
     if (zc <= 0.05) return null;
-    const s = 0.9 * Math.min(W, H) / zc;
+    const s = this.focal(W, H) / zc;
     return [W / 2 + s * (d[0] * B.r[0] + d[1] * B.r[1] + d[2] * B.r[2]), H / 2 - s * (d[0] * B.up[0] + d[1] * B.up[1] + d[2] * B.up[2]), zc];
   }
 
-  draw() {
-    if (this.mode !== "points") return;
-    const c = this.canvas, W = c.clientWidth || 600, H = c.clientHeight || 400, dpr = window.devicePixelRatio || 1;
-    if (c.width !== W * dpr) { c.width = W * dpr; c.height = H * dpr; }
-    const g = c.getContext("2d"); g.setTransform(dpr, 0, 0, dpr, 0, 0);
-    g.fillStyle = "#15181c"; g.fillRect(0, 0, W, H);
-    const B = this.basis();
-    if (this.points) {
-      const p = this.points.positions, col = this.points.colors;
-      for (let i = 0, j = 0; i < p.length; i += 3, j += 3) {
-        const q = this.project(B, W, H, p[i], p[i + 1], p[i + 2]); if (!q) continue;
-        g.fillStyle = `rgb(${col[j]},${col[j + 1]},${col[j + 2]})`; g.fillRect(q[0], q[1], 1.6, 1.6);
-      }
+  // the nearest Gaussian centre per screen cell, closed over its neighbours (the points of a wall
+  // are a few pixels apart): what hides a box edge behind it
+  depthBuffer(B, W, H, g) {
+    const gw = Math.ceil(W / CELL), gh = Math.ceil(H / CELL), z = new Float32Array(gw * gh).fill(Infinity);
+    if (!this.points) return { gw, gh, z };
+    const p = this.points.positions, col = this.points.colors;
+    for (let i = 0; i < p.length; i += 3) {
+      const q = this.project(B, W, H, p[i], p[i + 1], p[i + 2]); if (!q) continue;
+      if (g) { g.fillStyle = `rgb(${col[i]},${col[i + 1]},${col[i + 2]})`; g.fillRect(q[0], q[1], 1.6, 1.6); }
+      const cx = Math.floor(q[0] / CELL), cy = Math.floor(q[1] / CELL);
+      if (cx < 0 || cy < 0 || cx >= gw || cy >= gh) continue;
+      const k = cy * gw + cx; if (q[2] < z[k]) z[k] = q[2];
     }
-    if (this.cams && this.cams.world.length > 1) {
+    const out = new Float32Array(z.length);
+    for (let y = 0; y < gh; y++) for (let x = 0; x < gw; x++) {
+      let m = z[y * gw + x];
+      if (m === Infinity) { // a hole between a wall's points: the farthest of its neighbours, if all sides have one
+        let n = 0, far = 0;
+        for (let dy = -1; dy <= 1; dy++) for (let dx = -1; dx <= 1; dx++) {
+          const xx = x + dx, yy = y + dy; if ((dx || dy) && xx >= 0 && yy >= 0 && xx < gw && yy < gh && z[yy * gw + xx] < Infinity) { n++; far = Math.max(far, z[yy * gw + xx]); }
+        }
+        if (n >= 6) m = far;
+      }
+      out[y * gw + x] = m;
+    }
+    return { gw, gh, z: out };
+  }
+
+  draw() {
+    const c = this.canvas, [W, H] = this.size(), dpr = window.devicePixelRatio || 1;
+    if (c.width !== W * dpr || c.height !== H * dpr) { c.width = W * dpr; c.height = H * dpr; }
+    const g = c.getContext("2d"); g.setTransform(dpr, 0, 0, dpr, 0, 0);
+    const splat = this.mode === "splat";
+    if (splat) g.clearRect(0, 0, W, H); else { g.fillStyle = "#15181c"; g.fillRect(0, 0, W, H); }
+    const B = this.basis();
+    const zb = this.depthBuffer(B, W, H, splat ? null : g);
+    if (!splat && this.cams && this.cams.world.length > 1) {
       g.strokeStyle = "#c39bd3"; g.setLineDash([5, 4]); g.lineWidth = 1.2; g.beginPath();
       let first = true;
       for (const w of this.cams.world) { const q = this.project(B, W, H, ...w); if (!q) { first = true; continue; } first ? g.moveTo(q[0], q[1]) : g.lineTo(q[0], q[1]); first = false; }
       g.stroke(); g.setLineDash([]);
     }
     this.screen = [];
-    const E = [[0, 1], [1, 3], [3, 2], [2, 0], [4, 5], [5, 7], [7, 6], [6, 4], [0, 4], [1, 5], [2, 6], [3, 7]];
+    let focusRect = null;
     for (const a of this.assets) {
       if (!this.visible.has(a.id)) continue;
-      const [x0, y0, z0, x1, y1, z1] = a.box;
-      const corners = [[x0, y0, z0], [x1, y0, z0], [x0, y1, z0], [x1, y1, z0], [x0, y0, z1], [x1, y0, z1], [x0, y1, z1], [x1, y1, z1]].map((p) => this.project(B, W, H, ...p));
-      if (corners.some((q) => !q)) continue;
-      const sel = a.id === this.selected, st = this.style(a.label);
-      g.strokeStyle = sel ? "#ffd54a" : st.color; g.lineWidth = sel ? 3 : 1.4; g.beginPath();
-      for (const [i, j] of E) { g.moveTo(corners[i][0], corners[i][1]); g.lineTo(corners[j][0], corners[j][1]); }
-      g.stroke();
-      const xs = corners.map((q) => q[0]), ys = corners.map((q) => q[1]);
+      const cs = corners(a.box), qs = cs.map((p) => this.project(B, W, H, ...p));
+      if (qs.some((q) => !q)) continue;
+      const xs = qs.map((q) => q[0]), ys = qs.map((q) => q[1]);
       const rect = [Math.min(...xs), Math.min(...ys), Math.max(...xs), Math.max(...ys)];
-      this.screen.push({ id: a.id, rect, depth: Math.min(...corners.map((q) => q[2])) });
-      if (sel) { g.fillStyle = "#ffd54a"; g.font = "13px system-ui, sans-serif"; g.fillText(`#${a.id} ${a.label} ${a.confidence.toFixed(2)}`, rect[0], rect[1] - 4); }
+      if (rect[2] < 0 || rect[3] < 0 || rect[0] > W || rect[1] > H) continue;
+      const sel = a.id === this.selected;
+      const shown = this.drawBox(g, B, W, H, zb, a, cs, sel);
+      if (sel) focusRect = rect.map((v) => Math.round(v));
+      if (shown > 0.2 || sel) this.screen.push({ id: a.id, rect, depth: Math.min(...qs.map((q) => q[2])), shown, label: a.label, conf: a.confidence });
     }
+    this.placeLabels(g, W, H);
     this.box.dataset.hits = JSON.stringify(this.hits().slice(0, 50));
+    this.box.dataset.camera = JSON.stringify({ eye: B.eye.map((v) => +v.toFixed(3)), target: this.target.map((v) => +v.toFixed(3)), f: B.f.map((v) => +v.toFixed(4)), focal: this.focal(W, H), width: W, height: H });
+    if (focusRect) this.box.dataset.focusRect = JSON.stringify(focusRect); else delete this.box.dataset.focusRect;
     if (this.selected != null) this.box.dataset.selected = String(this.selected); else delete this.box.dataset.selected;
+    if (this.focusButton) this.focusButton.disabled = this.selected == null;
+  }
+
+  // A box's edges, each sampled along its length: a sample behind the nearest Gaussian of its
+  // screen cell by more than the box's own size is hidden (the asset's own Gaussians never hide
+  // it). Hidden parts are left out, or dashed for the selected box. Returns the visible share.
+  drawBox(g, B, W, H, zb, a, cs, sel) {
+    const st = this.style(a.label), tol = Math.hypot(a.box[3] - a.box[0], a.box[4] - a.box[1], a.box[5] - a.box[2]) + 0.05;
+    let seen = 0, total = 0;
+    const hidden = [];
+    g.strokeStyle = sel ? "#ffd54a" : st.color; g.lineWidth = sel ? 3 : 1.6; g.beginPath();
+    for (const [i, j] of EDGES) {
+      const p = cs[i], q = cs[j], a0 = this.project(B, W, H, ...p), a1 = this.project(B, W, H, ...q);
+      const n = Math.max(2, Math.min(40, Math.ceil(Math.hypot(a1[0] - a0[0], a1[1] - a0[1]) / 6)));
+      let prev = null;
+      for (let s = 0; s <= n; s++) {
+        const t = s / n, w = [0, 1, 2].map((k) => p[k] + t * (q[k] - p[k])), r = this.project(B, W, H, ...w);
+        const cx = Math.floor(r[0] / CELL), cy = Math.floor(r[1] / CELL);
+        const inside = cx >= 0 && cy >= 0 && cx < zb.gw && cy < zb.gh;
+        const vis = !inside || r[2] <= zb.z[cy * zb.gw + cx] + tol;
+        total++; if (vis) seen++;
+        if (prev) { if (vis && prev.vis) { g.moveTo(prev.r[0], prev.r[1]); g.lineTo(r[0], r[1]); } else hidden.push([prev.r, r]); }
+        prev = { r, vis };
+      }
+    }
+    g.stroke();
+    if (sel && hidden.length) {
+      g.save(); g.setLineDash([4, 4]); g.lineWidth = 1.2; g.globalAlpha = 0.7; g.beginPath();
+      hidden.forEach(([u, v]) => { g.moveTo(u[0], u[1]); g.lineTo(v[0], v[1]); }); g.stroke(); g.restore();
+    }
+    return total ? seen / total : 0;
+  }
+
+  // "#id class" above each shown box, the selected first, then the nearer: a label that would
+  // overlap one already placed tries the box's other corners and is left out where none is free.
+  placeLabels(g, W, H) {
+    g.font = "12px system-ui, sans-serif"; g.textBaseline = "alphabetic";
+    const order = this.screen.slice().sort((p, q) => (q.id === this.selected) - (p.id === this.selected) || p.depth - q.depth);
+    const placed = [];
+    for (const s of order) {
+      if (placed.length >= MAX_LABELS) break;
+      const sel = s.id === this.selected;
+      const text = sel ? `#${s.id} ${s.label} ${s.conf.toFixed(2)}` : `#${s.id} ${s.label}`;
+      const w = g.measureText(text).width + 8, h = 16, [x0, y0, x1, y1] = s.rect;
+      const spots = [[x0, y0 - h - 2], [x0, y1 + 2], [x1 - w, y0 - h - 2], [x1 - w, y1 + 2], [x0 + 2, y0 + 2]];
+      const spot = spots.map(([x, y]) => [Math.max(0, Math.min(W - w, x)), Math.max(0, Math.min(H - h, y))])
+        .map(([x, y]) => [x, y, x + w, y + h]).find((r) => !placed.some((p) => overlaps(p.rect, r)));
+      if (!spot) continue;
+      placed.push({ id: s.id, rect: spot });
+      g.fillStyle = sel ? "rgba(255,213,74,.92)" : "rgba(16,20,26,.78)"; g.fillRect(spot[0], spot[1], w, h);
+      g.fillStyle = sel ? "#111" : "#f2f4f7"; g.fillText(text, spot[0] + 4, spot[1] + 12);
+    }
+    this.box.dataset.labels = JSON.stringify(placed.map((p) => ({ id: p.id, rect: p.rect.map((v) => Math.round(v)) })));
   }
 
   // the boxes' screen rectangles (CSS pixels), for picking and for the tests
-  hits() { return (this.screen || []).map((s) => ({ id: s.id, x: (s.rect[0] + s.rect[2]) / 2, y: (s.rect[1] + s.rect[3]) / 2 })); }
+  hits() { return (this.screen || []).map((s) => ({ id: s.id, x: (s.rect[0] + s.rect[2]) / 2, y: (s.rect[1] + s.rect[3]) / 2, shown: +s.shown.toFixed(2) })); }
 
   pick(x, y) {
     const hits = (this.screen || []).filter((s) => x >= s.rect[0] - 3 && x <= s.rect[2] + 3 && y >= s.rect[1] - 3 && y <= s.rect[3] + 3);
     hits.sort((p, q) => (p.rect[2] - p.rect[0]) * (p.rect[3] - p.rect[1]) - (q.rect[2] - q.rect[0]) * (q.rect[3] - q.rect[1]) || p.depth - q.depth);
     return hits.length ? hits[0].id : null;
   }
+
+  // the camera moved or the boxes changed: the overlay now, the splat at the next frame
+  changed() { this.draw(); if (this.gs) this.gs.pose++; this.schedule(); }
 
   bindControls() {
     const c = this.canvas;
@@ -135,7 +266,7 @@ export class View3D {
       if (!drag) return;
       const dx = e.clientX - drag[0], dy = e.clientY - drag[1];
       if (Math.abs(dx) + Math.abs(dy) > 2) moved = true;
-      this.yaw -= dx * 0.01; this.pitch = Math.max(-1.5, Math.min(1.5, this.pitch + dy * 0.01)); drag = [e.clientX, e.clientY]; this.draw();
+      this.yaw -= dx * 0.01; this.pitch = Math.max(-1.5, Math.min(1.5, this.pitch + dy * 0.01)); drag = [e.clientX, e.clientY]; this.changed();
     });
     c.addEventListener("pointerup", (e) => {
       drag = null;
@@ -144,14 +275,14 @@ export class View3D {
       if (id != null) { this.select(id); this.onSelect(id); }
     });
     c.addEventListener("dblclick", () => { if (this.selected != null) this.open(this.selected); });
-    c.addEventListener("wheel", (e) => { e.preventDefault(); this.dist *= Math.exp(e.deltaY * 0.001); this.draw(); }, { passive: false });
+    c.addEventListener("wheel", (e) => { e.preventDefault(); this.dist *= Math.exp(e.deltaY * 0.001); this.changed(); }, { passive: false });
     c.addEventListener("keydown", (e) => {
       const k = { ArrowLeft: () => { this.yaw += 0.1; }, ArrowRight: () => { this.yaw -= 0.1; }, ArrowUp: () => { this.pitch = Math.min(1.5, this.pitch + 0.1); },
         ArrowDown: () => { this.pitch = Math.max(-1.5, this.pitch - 0.1); }, "+": () => { this.dist *= 0.9; }, "=": () => { this.dist *= 0.9; }, "-": () => { this.dist *= 1.1; },
         Enter: () => { if (this.selected != null) this.open(this.selected); } }[e.key];
-      if (k) { e.preventDefault(); k(); this.draw(); }
+      if (k) { e.preventDefault(); k(); this.changed(); }
     });
-    new ResizeObserver(() => this.draw()).observe(c);
+    new ResizeObserver(() => this.changed()).observe(c);
   }
 
   setVisible(ids) { this.visible = ids; this.draw(); }
@@ -160,27 +291,89 @@ export class View3D {
   async setMode(mode) {
     this.mode = mode; this.box.dataset.mode = mode;
     this.host.querySelectorAll("button[data-mode]").forEach((b) => b.setAttribute("aria-pressed", String(b.dataset.mode === mode)));
-    this.canvas.hidden = mode !== "points";
-    if (mode === "points") { this.splat?.stop(); this.draw(); return; }
-    if (!this.splat) this.splat = await this.startSplat();
-    else this.splat.go();
+    if (this.gs) this.gs.canvas.hidden = mode !== "splat";
+    this.draw();
+    if (mode === "points") { this.hud.textContent = this.status || ""; return; }
+    if (!this.gs) await this.startSplat(); else this.changed();
+  }
+
+  // -- the splat -----------------------------------------------------------------------------------------------
+  async fetchSplat(part, onProgress) {
+    const r = await this.api(`/v1/scans/${this.scanId}/splat?part=${part}`, { raw: true });
+    const total = +r.headers.get("Content-Length") || 0;
+    let bytes;
+    if (r.body && total) { // read in chunks, saying how far it got
+      const out = new Uint8Array(total), reader = r.body.getReader();
+      let at = 0;
+      for (;;) { const { done, value } = await reader.read(); if (done) break; out.set(value, at); at += value.length; onProgress?.(at / total); }
+      bytes = out.subarray(0, at);
+    } else bytes = new Uint8Array(await r.arrayBuffer());
+    return { bytes, total: +r.headers.get("X-Splat-Total") || 0 };
   }
 
   async startSplat() {
+    const t0 = performance.now();
+    performance.mark("splat-start");
     const SPLAT = await import(GSPLAT);
     const canvas = document.createElement("canvas");
-    canvas.setAttribute("aria-label", "The Gaussian splat (drag to orbit); asset boxes and picking: the points view");
-    this.box.append(canvas);
-    const scene = new SPLAT.Scene(), camera = new SPLAT.Camera();
-    const renderer = new SPLAT.WebGLRenderer(canvas), controls = new SPLAT.OrbitControls(camera, canvas);
-    this.hud.textContent = "loading the splat…";
-    const url = await this.blobUrl(`/v1/scans/${this.scanId}/gaussians.ply`);
-    await SPLAT.PLYLoader.LoadAsync(url, scene, (p) => { this.hud.textContent = `loading the splat… ${Math.round(p * 100)}%`; });
-    URL.revokeObjectURL(url);
-    this.hud.textContent = "splat (gsplat.js 1.2.9)";
-    let on = true;
-    const frame = () => { if (!on) return; controls.update(); renderer.render(scene, camera); requestAnimationFrame(frame); };
-    requestAnimationFrame(frame);
-    return { stop: () => { on = false; canvas.hidden = true; }, go: () => { canvas.hidden = false; if (!on) { on = true; requestAnimationFrame(frame); } } };
+    canvas.className = "splat";
+    canvas.setAttribute("aria-hidden", "true"); // the boxes and the controls are on the canvas above it
+    this.box.prepend(canvas);
+    // no fade-in pass: a frame is drawn only when the camera or the data changed
+    const renderer = new SPLAT.WebGLRenderer(canvas, []);
+    this.gs = { SPLAT, canvas, renderer, scene: new SPLAT.Scene(), camera: new SPLAT.Camera(), pose: 0, drawn: -1, index: null, after: 0, t0, object: null, stage: null, measured: new Set() };
+    const say = (t) => { if (this.mode === "splat") this.hud.textContent = t; };
+    say("loading the splat: a first pass…");
+    const preview = await this.fetchSplat("preview");
+    this.show(SPLAT.SplatData.Deserialize(preview.bytes), "preview");
+    say(`first pass: ${(preview.bytes.length / 32).toLocaleString()} of ${preview.total.toLocaleString()} Gaussians; loading the rest…`);
+    const full = await this.fetchSplat("full", (p) => say(`first pass shown; loading the rest: ${Math.round(p * 100)}%`));
+    this.show(SPLAT.SplatData.Deserialize(full.bytes), "full");
+    say(`splat: ${full.total.toLocaleString()} Gaussians (gsplat.js 1.2.9) · boxes depth-tested against the Gaussian centres`);
+  }
+
+  show(data, stage) {
+    const gs = this.gs, obj = new gs.SPLAT.Splat(data);
+    if (gs.object) gs.scene.removeObject(gs.object);
+    gs.scene.addObject(obj);
+    gs.object = obj; gs.stage = stage; gs.count = data.vertexCount;
+    this.box.dataset.splatStage = stage; this.box.dataset.splatCount = String(data.vertexCount);
+    gs.pose++; this.schedule();
+  }
+
+  schedule() { if (this.gs && !this.gs.raf && this.mode === "splat") this.gs.raf = requestAnimationFrame(() => this.tick()); }
+
+  // One frame when the camera or the data changed; then one or two more once the sorter (a worker)
+  // has ordered the Gaussians for that view. Nothing is drawn while nothing changes.
+  tick() {
+    const gs = this.gs; gs.raf = 0;
+    if (this.mode !== "splat" || !gs.object) return;
+    const rp = gs.renderer.renderProgram;
+    if (gs.pose !== gs.drawn) { this.render(); gs.drawn = gs.pose; gs.index = rp.depthIndex; gs.after = 0; }
+    else if (gs.after < 2 && rp.depthIndex !== gs.index) { this.render(); gs.index = rp.depthIndex; gs.after++; }
+    if (gs.after < 2) this.schedule();
+  }
+
+  render() {
+    const gs = this.gs, { SPLAT, camera, renderer } = gs, [W, H] = [gs.canvas.clientWidth, gs.canvas.clientHeight];
+    renderer.resize();
+    const B = this.basis(), f = this.focal(W, H);
+    camera.data.fx = f; camera.data.fy = f; camera.data.far = Math.max(100, 4 * this.dist);
+    camera.position = new SPLAT.Vector3(...B.eye);
+    const down = B.up.map((v) => -v); // gsplat's camera: x right, y down, z forward (columns of its rotation)
+    camera.rotation = SPLAT.Quaternion.FromMatrix3(new SPLAT.Matrix3(B.r[0], down[0], B.f[0], B.r[1], down[1], B.f[1], B.r[2], down[2], B.f[2]));
+    renderer.render(gs.scene, camera);
+    const n = renderer.renderProgram.depthIndex.length;
+    if (n && !gs.measured.has(gs.stage)) { // the stage's first picture: when, and how much of the view it fills
+      gs.measured.add(gs.stage);
+      const gl = gs.canvas.getContext("webgl2"), w = gs.canvas.width, h = gs.canvas.height, px = new Uint8Array(w * h * 4);
+      gl.readPixels(0, 0, w, h, gl.RGBA, gl.UNSIGNED_BYTE, px);
+      let lit = 0, all = 0;
+      for (let i = 3; i < px.length; i += 16) { all++; if (px[i] > 8) lit++; }
+      const ms = Math.round(performance.now() - gs.t0);
+      this.box.dataset[gs.stage === "preview" ? "firstPictureMs" : "fullPictureMs"] = String(ms);
+      this.box.dataset[gs.stage === "preview" ? "firstCoverage" : "fullCoverage"] = (lit / Math.max(all, 1)).toFixed(3);
+      performance.mark(`splat-${gs.stage}-drawn`);
+    }
   }
 }
