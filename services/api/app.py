@@ -8,7 +8,7 @@ from contextlib import asynccontextmanager
 from fastapi import APIRouter, FastAPI
 
 from services.api import openapi, problems
-from services.api.deps import _KeyCache
+from services.api.deps import KeyCache
 from services.api.inventory_cache import InventoryCache
 from services.api.middleware import install as install_guards
 from services.api.reads import AsyncReads, ThreadReads
@@ -52,8 +52,8 @@ def create_app(settings: Settings | None = None, *, enqueuer: Enqueuer | None = 
     app.state.reads = ThreadReads(read_engine, READ_THREADS)
     app.state.storage = storage or make_storage(settings)
     app.state.enqueuer = enqueuer or CeleryEnqueuer(make_celery(settings), settings.queue_prefix)
-    app.state.key_cache = _KeyCache(ttl_s=settings.api_key_cache_s)
-    app.state.scan_cache = _KeyCache(ttl_s=settings.api_key_cache_s)
+    app.state.key_cache = KeyCache(ttl_s=settings.api_key_cache_s)
+    app.state.scan_cache = KeyCache(ttl_s=settings.api_key_cache_s)
     app.state.inventory_jobs = set()  # (scan, job) pairs known to have an inventory (it never goes away)
     app.state.inventory_cache = InventoryCache()
 

@@ -56,7 +56,7 @@ class OrgRef:
     id: int
 
 
-class _KeyCache:
+class KeyCache:
     """Recently verified tokens → organisation id, for ``ttl_s`` seconds (a revoked key is forgotten
     at once when the broker announces it, ``services/api/revocations.py``; else within that
     time). Keyed by the token's HMAC, never the token itself. (Also
@@ -95,7 +95,7 @@ async def current_org(request: Request,
     cache miss goes to the database (on a worker thread)."""
     if creds is not None:
         settings: Settings = request.app.state.settings
-        cache: _KeyCache = request.app.state.key_cache
+        cache: KeyCache = request.app.state.key_cache
         digest = hash_key(creds.credentials, settings.api_key_pepper)
         org_id = cache.get(digest)
         if org_id is None:
@@ -134,7 +134,7 @@ async def owned_scan_id(scan_id: str, request: Request, org: CurrentOrg) -> str:
     ``org_scan``, without loading the row). A scan never changes organisation, so a confirmed
     (scan, organisation) pair is remembered for the key cache's time; the hot routes then
     reach the database once per request."""
-    cache: _KeyCache = request.app.state.scan_cache
+    cache: KeyCache = request.app.state.scan_cache
     ref = f"{org.id}/{scan_id}"
     if cache.get(ref) is None:
         if not await run_in_threadpool(_owns_scan, request.app.state.sessions, scan_id, org.id):

@@ -54,7 +54,8 @@ def make_register() -> Register:
         st = next((s for s in storeys if s.id == storey), None)
         rp = (c[0] - r.origin[0], c[1] - r.origin[1], c[2] - st.elevation) if r else None
         assets.append(RegisteredAsset(
-            id=oid, label=label, confidence=round(0.3 + 0.08 * oid, 2), storey=storey, room=room, center=c, room_position=rp,
+            id=oid, label=label, confidence=round(0.3 + 0.08 * oid, 2), storey=storey, room=room, center=c,
+            room_position=rp,
             obox=OrientedBox(c, size, yaw), global_id=stable_global_id(SCAN, "asset", oid),
             best_view=BestView("v00", 1, (1.0, 2.0, 30.0, 20.0), 0.8, f"evidence/{oid}.jpg")))
     return Register(SCAN, frame, storeys, rooms, tuple(assets), {"total": 0.1})
@@ -82,7 +83,8 @@ def result(tmp_path_factory) -> tuple[Path, Path]:
         groups[str(oid)] = idx
         labels[idx] = oid
         half = np.asarray(size) / 2
-        objects.append({"id": oid, "label": label, "label_scores": {label: 1.0}, "confidence": round(0.3 + 0.08 * oid, 2),
+        objects.append({"id": oid, "label": label, "label_scores": {label: 1.0},
+                        "confidence": round(0.3 + 0.08 * oid, 2),
                         "n_masks": 2, "n_gaussians": len(idx), "center": list(c),
                         "bbox_min": list(np.asarray(c) - half), "bbox_max": list(np.asarray(c) + half)})
     np.savez(out / "object_gaussians.npz", **groups)

@@ -202,14 +202,14 @@ async def _current(request: Request, scan_id: str) -> tuple[str | None, str | No
     return found
 
 
-def _job_of(request: Request, scan, session, job: str | None) -> str | None:
+def job_of(request: Request, scan, session, job: str | None) -> str | None:
     _check_job(request, session, scan.id, job)
     return job or scan.inventory_job_id
 
 
 @router.get("/assets/summary", response_model=schemas.InventorySummary)
 def inventory_summary(scan: ScanDep, session: SessionDep, request: Request, job: JobQuery = None):
-    job_id = _job_of(request, scan, session, job)
+    job_id = job_of(request, scan, session, job)
     rows = queries.label_counts(session, scan_id=scan.id, job_id=job_id) if job_id else []
     return {"job_id": job_id, "total": sum(n for _, n in rows),
             "by_label": [{"label": lbl, "count": n} for lbl, n in rows]}
@@ -335,7 +335,7 @@ def export_listing() -> list[dict]:
 def export_inventory(scan: ScanDep, fmt: Annotated[str, Path(max_length=64)], session: SessionDep,
                      storage: StorageDep, request: Request, job: JobQuery = None):
     if fmt in register_exports.FORMATS:
-        if _job_of(request, scan, session, job) is None and fmt == "csv":
+        if job_of(request, scan, session, job) is None and fmt == "csv":
             raise HTTPException(404, "the scan has no inventory yet: run a job through the codebook stage")
         fallback = (lambda job_id: _inventory_export(scan, "csv", session, request, job, job_id)) if fmt == "csv" \
             else None
@@ -344,7 +344,7 @@ def export_inventory(scan: ScanDep, fmt: Annotated[str, Path(max_length=64)], se
         names = [*INVENTORY_FORMATS, *register_exports.FORMATS]
         raise HTTPException(404, f"no export format {fmt!r}: the formats are {', '.join(names)} "
                                  "(GET /v1/export-formats)")
-    job_id = _job_of(request, scan, session, job)
+    job_id = job_of(request, scan, session, job)
     if job_id is None:
         raise HTTPException(404, "the scan has no inventory yet: run a job through the codebook stage")
     return _inventory_export(scan, fmt, session, request, job, job_id)
@@ -367,7 +367,7 @@ def _inventory_export(scan, fmt: str, session, request: Request, job: str | None
 @router.get("/result", summary="The codebook result directory as a .tar.gz (streamed while it is built)",
             responses={200: {"content": {"application/gzip": {}}}}, response_class=Response)
 def result_archive(scan: ScanDep, storage: StorageDep, session: SessionDep, request: Request, job: JobQuery = None):
-    job_id = _job_of(request, scan, session, job)
+    job_id = job_of(request, scan, session, job)
     if not job_id:
         raise HTTPException(404, "the scan has no codebook result yet")
     prefix = layout.result_prefix(scan.id, job_id) + "/"

@@ -15,7 +15,7 @@ from sqlalchemy import select
 
 from services.api.deps import AssetId, ScanDep, SessionDep, StorageDep
 from services.api.downloads import etag_of
-from services.api.routes.register import JOB_ID, _job_id, _stream
+from services.api.routes.register import JOB_ID, resolve_job_id, stream_object
 from splatscan.infra import layout
 from splatscan.infra.db import CheckRun
 from splatscan.infra.scrub import scrub_paths
@@ -53,7 +53,7 @@ def _row(session, scan_id: str, job_id: str) -> CheckRun:
 def get_checks(scan: ScanDep, session: SessionDep, request: Request, job: JobQuery = None,
                rule: Annotated[str | None, Query(description="only this rule id", max_length=128)] = None,
                status: Annotated[Status | None, Query(description="only the items with this status")] = None):
-    job_id = _job_id(request, scan, session, job)
+    job_id = resolve_job_id(request, scan, session, job)
     row = _row(session, scan.id, job_id)
     doc = row.doc or {}
     rules = doc.get("rules") or []
@@ -71,10 +71,10 @@ def get_checks(scan: ScanDep, session: SessionDep, request: Request, job: JobQue
 
 
 def _file(scan, session, storage, request: Request, job, rel: str, media: str, missing: str):
-    job_id = _job_id(request, scan, session, job)
+    job_id = resolve_job_id(request, scan, session, job)
     row = _row(session, scan.id, job_id)
     key = f"{layout.result_prefix(scan.id, job_id)}/checks/{rel}"
-    return _stream(request, storage, key, media, etag_of(f"{row.id}:{row.created_at}:{key}".encode()), None,
+    return stream_object(request, storage, key, media, etag_of(f"{row.id}:{row.created_at}:{key}".encode()), None,
                    missing=missing)
 
 

@@ -20,8 +20,8 @@ from pydantic import BaseModel
 
 from services.api.deps import ScanDep, SessionDep, SettingsDep, StorageDep
 from services.api.downloads import etag_of
-from services.api.routes.register import JobQuery, _job_id, _stream
-from services.api.routes.scans import Sha256Header, _end_transaction, _no_active_job
+from services.api.routes.register import JobQuery, resolve_job_id, stream_object
+from services.api.routes.scans import Sha256Header, end_transaction, no_active_job
 from services.api.uploads import check_checksum, receive_to_file, remove
 from splatscan.design import keys
 from splatscan.design.output import BCF_NAME, CSV_NAME, JSON_NAME
@@ -115,8 +115,8 @@ async def upload_design(scan: ScanDep, request: Request, session: SessionDep, st
                                                        max_length=255)] = "design.ifc"):
     name = _filename(filename)
     classes = list(scan.classes)
-    _no_active_job(session, scan)
-    _end_transaction(session)
+    no_active_job(session, scan)
+    end_transaction(session)
     limit = _limit(settings)
     path, _, digest = await receive_to_file(request, limit, settings.work_dir / "uploads")
     try:
@@ -157,7 +157,7 @@ def _no_check(scan_id: str, job_id: str, storage) -> HTTPException:
 
 
 def _check_of(request: Request, scan, session, storage, job: str | None) -> tuple[str, dict]:
-    job_id = _job_id(request, scan, session, job)
+    job_id = resolve_job_id(request, scan, session, job)
     doc = _read_json(storage, keys.check_key(layout.result_prefix(scan.id, job_id), JSON_NAME))
     if doc is None:
         raise _no_check(scan.id, job_id, storage)
@@ -208,7 +208,8 @@ def _file(request: Request, scan, session, storage, job, name: str, media: str, 
                if name == BCF_NAME else f"{name} is not in the design check of job {job_id}")
         raise HTTPException(404, why)
     etag = etag_of(f"{key}:{info.size}:{info.etag}".encode())
-    return _stream(request, storage, key, media, etag, filename, missing=f"{name} is missing from the object store")
+    return stream_object(request, storage, key, media, etag, filename,
+                         missing=f"{name} is missing from the object store")
 
 
 @router.get("/design-check.bcf", name="design_check_bcf", response_class=Response,

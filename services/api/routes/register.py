@@ -36,11 +36,11 @@ _building: dict[str, threading.Lock] = {}  # one build per export object at a ti
 _building_guard = threading.Lock()
 
 
-def _job_id(request: Request, scan, session, job: str | None) -> str:
+def resolve_job_id(request: Request, scan, session, job: str | None) -> str:
     """The inventory job whose register is read; 409 when the scan has no codebook result."""
-    from services.api.routes.assets import _job_of
+    from services.api.routes.assets import job_of
 
-    job_id = _job_of(request, scan, session, job)
+    job_id = job_of(request, scan, session, job)
     if job_id is None:
         raise HTTPException(409, f"scan {scan.id} has no codebook result yet, so no register: run a job through "
                                  "the codebook and register stages (POST /v1/scans/{id}/jobs)".replace("{id}", scan.id))
@@ -93,7 +93,7 @@ def list_rooms(scan: ScanDep, session: SessionDep, request: Request, job: JobQue
                storey: Annotated[str | None, Query(max_length=32, description="only this storey's rooms")] = None,
                limit: Annotated[int, Query(ge=1, le=1000)] = 100,
                cursor: Annotated[str | None, Query(description="next_cursor of the previous page")] = None):
-    job_id = _job_id(request, scan, session, job)
+    job_id = resolve_job_id(request, scan, session, job)
     _register(session, scan.id, job_id)
     rows, total = queries.rooms_page(session, scan_id=scan.id, job_id=job_id, storey=storey,
                                      after=_decode(cursor) if cursor else None, limit=limit)
@@ -113,7 +113,7 @@ def list_rooms(scan: ScanDep, session: SessionDep, request: Request, job: JobQue
 
 @router.get("/rooms/{room_id}", response_model=schemas.RoomDetail, summary="One room and its assets")
 def get_room(scan: ScanDep, room_id: str, session: SessionDep, request: Request, job: JobQuery = None):
-    job_id = _job_id(request, scan, session, job)
+    job_id = resolve_job_id(request, scan, session, job)
     _register(session, scan.id, job_id)
     r = queries.room(session, scan_id=scan.id, job_id=job_id, room_id=room_id)
     if r is None:
@@ -128,7 +128,7 @@ def get_room(scan: ScanDep, room_id: str, session: SessionDep, request: Request,
 @router.get("/assets/{object_id}/evidence", name="asset_evidence", response_model=schemas.EvidencePublic,
             summary="The register's proof of an asset: its best view (with a crop), every sighting, the source frame")
 def asset_evidence(scan: ScanDep, object_id: AssetId, session: SessionDep, request: Request, job: JobQuery = None):
-    job_id = _job_id(request, scan, session, job)
+    job_id = resolve_job_id(request, scan, session, job)
     _register(session, scan.id, job_id)
     found = queries.asset_evidence(session, scan_id=scan.id, job_id=job_id, object_id=object_id)
     if found is None:
@@ -151,7 +151,7 @@ def asset_evidence(scan: ScanDep, object_id: AssetId, session: SessionDep, reque
             summary="The asset's evidence crop: its best view around the mask's box")
 def asset_evidence_crop(scan: ScanDep, object_id: AssetId, session: SessionDep, storage: StorageDep, request: Request,
                         job: JobQuery = None):
-    job_id = _job_id(request, scan, session, job)
+    job_id = resolve_job_id(request, scan, session, job)
     reg = _register(session, scan.id, job_id)
     found = queries.asset_evidence(session, scan_id=scan.id, job_id=job_id, object_id=object_id)
     if found is None:
@@ -159,11 +159,12 @@ def asset_evidence_crop(scan: ScanDep, object_id: AssetId, session: SessionDep, 
     key = found[2]
     if not key:
         raise HTTPException(404, f"asset {object_id} has no evidence crop (the register found no view of it)")
-    return _stream(request, storage, key, "image/jpeg", etag_of(f"{reg.token}:{key}".encode()), None,
+    return stream_object(request, storage, key, "image/jpeg", etag_of(f"{reg.token}:{key}".encode()), None,
                    missing="evidence crop missing from the object store")
 
 
-def _stream(request: Request, storage, key: str, media_type: str, etag: str, filename: str | None, *, missing: str):
+def stream_object(request: Request, storage, key: str, media_type: str, etag: str, filename: str | None, *,
+                  missing: str):
     headers = {"ETag": etag, "Cache-Control": REVALIDATE}
     inm = request.headers.get("if-none-match")
     if inm and (inm.strip() == "*" or etag in [t.strip().removeprefix("W/") for t in inm.split(",")]):
@@ -192,7 +193,7 @@ def register_export(request: Request, scan, fmt: str, session, storage, job: str
     under the result prefix (``exports/<register token>/``) so later requests stream it.
     ``fallback``: what answers when the result has no register (the inventory CSV), else 409."""
     f = export_format(fmt)
-    job_id = _job_id(request, scan, session, job)
+    job_id = resolve_job_id(request, scan, session, job)
     reg = queries.register_row(session, scan_id=scan.id, job_id=job_id)
     if reg is None:
         if fallback is not None:
@@ -210,7 +211,7 @@ def register_export(request: Request, scan, fmt: str, session, storage, job: str
             if storage.stat(key) is None:
                 _build(storage, scan_id, job_id, f, key)
         _building.pop(key, None)
-    return _stream(request, storage, key, media_type(f), etag, f.file_name(f"{name}-register-{job_id[:8]}"),
+    return stream_object(request, storage, key, media_type(f), etag, f.file_name(f"{name}-register-{job_id[:8]}"),
                    missing="the built export is missing from the object store; ask again")
 
 

@@ -82,7 +82,7 @@ def _delete_scan(session, storage, scan: Scan, work_dir: Path) -> None:
     then the local copy a worker sharing this server's work folder (``splatscan serve``) made."""
     if not lock_scan(session, scan.id):
         raise HTTPException(404, f"scan {scan.id} not found")
-    _no_active_job(session, scan)
+    no_active_job(session, scan)
     storage.delete_prefix(layout.scan_root(scan.id))
     _delete_rows(session, scan.id)
     shutil.rmtree(local_scan_dir(work_dir, scan.id), ignore_errors=True)
@@ -103,7 +103,7 @@ def _delete_rows(session, scan_id: str) -> None:
     session.commit()
 
 
-def _no_active_job(session, scan: Scan) -> None:
+def no_active_job(session, scan: Scan) -> None:
     """409 while a job runs on the scan: its stages read and replace the same files."""
     active = active_job(session, scan.id)
     if active is not None:
@@ -111,13 +111,13 @@ def _no_active_job(session, scan: Scan) -> None:
                                  "replacing its files")
 
 
-def _end_transaction(session) -> None:
+def end_transaction(session) -> None:
     """Release the request's database transaction before a long transfer (a transaction open
     through an upload holds its locks and a connection for minutes); the row stays loaded."""
     session.commit()
 
 
-def _replace_video(session, storage, scan_id: str, key: str, n: int, digest: str | None, *,
+def replace_video(session, storage, scan_id: str, key: str, n: int, digest: str | None, *,
                    verified: bool = True) -> None:
     """Point the scan at its new video (a fresh transaction) and delete a previous video
     stored under another name. ``verified``: ``digest`` was computed from the bytes (else it
@@ -131,14 +131,14 @@ def _replace_video(session, storage, scan_id: str, key: str, n: int, digest: str
         storage.delete(old)
 
 
-def _video_name(filename: str) -> str:
+def video_name(filename: str) -> str:
     suffix = Path(filename).suffix.lower()
     if suffix not in VIDEO_SUFFIXES:
         raise HTTPException(422, f"filename '{filename}': expected a video ({', '.join(VIDEO_SUFFIXES)})")
     return f"video{suffix}"
 
 
-def _probe_video(path: Path, filename: str) -> None:
+def probe_video(path: Path, filename: str) -> None:
     """422 unless the file opens as a 2:1 equirectangular video whose first frame decodes
     (the ingestion stage's own reader, so what passes here ingests)."""
     from splatscan.capture.sources import VideoSource
@@ -162,17 +162,17 @@ async def upload_video(scan: ScanDep, request: Request, session: SessionDep, sto
                        settings: SettingsDep, sha256: Sha256Header = None,
                        filename: Annotated[str, Query(description="original name; its suffix is kept",
                                                       max_length=255)] = "video.mp4"):
-    key = layout.source_key(scan.id, _video_name(filename))
-    _no_active_job(session, scan)
-    _end_transaction(session)
+    key = layout.source_key(scan.id, video_name(filename))
+    no_active_job(session, scan)
+    end_transaction(session)
     path, n, digest = await receive_to_file(request, settings.max_upload_bytes, settings.work_dir / "uploads")
     try:
         check_checksum(sha256, digest)
-        await run_in_threadpool(_probe_video, path, filename)  # refuse a broken video before storing it
+        await run_in_threadpool(probe_video, path, filename)  # refuse a broken video before storing it
         await run_in_threadpool(storage.put_file, key, path)
     finally:
         remove(path)
-    await run_in_threadpool(_replace_video, session, storage, scan.id, key, n, digest)
+    await run_in_threadpool(replace_video, session, storage, scan.id, key, n, digest)
     return {"key": key, "bytes": n, "sha256": digest, "verified": True}
 
 
@@ -181,7 +181,7 @@ async def upload_video(scan: ScanDep, request: Request, session: SessionDep, sto
                      "(multipart/form-data, the file last) to `url`; the store refuses more than `max_bytes`")
 def video_upload_url(scan: ScanDep, storage: StorageDep, settings: SettingsDep,
                      filename: Annotated[str, Query(max_length=255)] = "video.mp4"):
-    key = layout.source_key(scan.id, _video_name(filename))
+    key = layout.source_key(scan.id, video_name(filename))
     post = storage.presigned_post(key, settings.presign_expiry_s, settings.max_upload_bytes)
     if post is None:
         raise HTTPException(status.HTTP_501_NOT_IMPLEMENTED,
@@ -195,9 +195,9 @@ def video_upload_url(scan: ScanDep, storage: StorageDep, settings: SettingsDep,
                      "ingestion stage, which reads it anyway)")
 def video_upload_complete(scan: ScanDep, body: schemas.UploadComplete, session: SessionDep, storage: StorageDep,
                           settings: SettingsDep, filename: Annotated[str, Query(max_length=255)] = "video.mp4"):
-    key = layout.source_key(scan.id, _video_name(filename))
-    _no_active_job(session, scan)
-    _end_transaction(session)
+    key = layout.source_key(scan.id, video_name(filename))
+    no_active_job(session, scan)
+    end_transaction(session)
     info = storage.stat(key)
     if info is None:
         raise HTTPException(409, f"no object at {key}: upload to the pre-signed URL first")
@@ -207,7 +207,7 @@ def video_upload_complete(scan: ScanDep, body: schemas.UploadComplete, session: 
                                                                f"is {settings.max_upload_bytes}; it was deleted")
     # hashing a multi-gigabyte object here would hold the request for minutes: the claimed
     # checksum is kept and the ingestion stage checks it while it reads the video
-    _replace_video(session, storage, scan.id, key, info.size, body.sha256, verified=False)
+    replace_video(session, storage, scan.id, key, info.size, body.sha256, verified=False)
     return {"key": key, "bytes": info.size, "sha256": body.sha256, "verified": False}
 
 
@@ -244,8 +244,8 @@ def _import_tree(scan: Scan, root: Path, storage, *, want: str) -> dict:
                     "optionally images/, masks/ and gt/")
 async def import_reconstruction(scan: ScanDep, request: Request, session: SessionDep, storage: StorageDep,
                                 settings: SettingsDep, sha256: Sha256Header = None):
-    _no_active_job(session, scan)
-    _end_transaction(session)
+    no_active_job(session, scan)
+    end_transaction(session)
     path, _, digest = await receive_to_file(request, settings.max_upload_bytes, settings.work_dir / "uploads")
     tmp = Path(tempfile.mkdtemp(prefix="import-", dir=path.parent))
     try:
@@ -270,8 +270,8 @@ async def upload_ground_truth(scan: ScanDep, request: Request, session: SessionD
                               settings: SettingsDep):
     if not scan.has_reconstruction:
         raise HTTPException(409, "import or reconstruct the scan before uploading ground truth")
-    _no_active_job(session, scan)
-    _end_transaction(session)
+    no_active_job(session, scan)
+    end_transaction(session)
     path, _, _ = await receive_to_file(request, settings.max_upload_bytes, settings.work_dir / "uploads")
     tmp = Path(tempfile.mkdtemp(prefix="gt-", dir=path.parent))
     try:

@@ -16,7 +16,7 @@ from sqlalchemy import select
 
 from services.api import queries
 from services.api.deps import AssetId, ScanDep, SessionDep, StorageDep
-from services.api.routes.assets import JobQuery, _job_of
+from services.api.routes.assets import JobQuery, job_of
 from splatscan.infra import scanstore
 from splatscan.infra.db import View
 
@@ -98,7 +98,7 @@ def asset_sightings(scan: ScanDep, object_id: AssetId, session: SessionDep, stor
                     job: JobQuery = None, offset: Annotated[int, Query(ge=0)] = 0,
                     limit: Annotated[int, Query(ge=1, le=48)] = 12,
                     size: Annotated[int, Query(ge=64, le=640, description="the crops' longer side, px")] = 320):
-    job_id = _job_of(request, scan, session, job)
+    job_id = job_of(request, scan, session, job)
     if job_id is None:
         raise HTTPException(404, f"scan {scan.id} has no inventory yet: run a job through the codebook stage")
     rows = _sightings_of(session, scan.id, job_id, object_id)

@@ -23,7 +23,7 @@ from pydantic import BaseModel, Field
 from starlette.requests import ClientDisconnect
 
 from services.api.deps import ScanDep, SessionDep, SettingsDep, StorageDep
-from services.api.routes.scans import _end_transaction, _no_active_job, _probe_video, _replace_video, _video_name
+from services.api.routes.scans import end_transaction, no_active_job, probe_video, replace_video, video_name
 from splatscan.errors import InputError
 from splatscan.infra import layout, multipart
 from splatscan.infra.db import Organisation
@@ -120,7 +120,7 @@ def _record_or_404(storage, scan_id: str, upload_id: str) -> multipart.UploadRec
 def create_upload(scan: ScanDep, body: UploadCreate, request: Request, session: SessionDep, storage: StorageDep,
                   settings: SettingsDep):
     _check_org_limit(session, settings, scan, body.size)
-    suffix = PurePosixPath(_video_name(body.filename)).suffix
+    suffix = PurePosixPath(video_name(body.filename)).suffix
     upload_id = multipart.new_upload_id()
     # a key of its own: the scan's current video stays until this one is complete and probed
     key = layout.source_key(scan.id, f"video-{upload_id[:8]}{suffix}")
@@ -164,14 +164,14 @@ def get_upload(scan: ScanDep, upload_id: str, request: Request, storage: Storage
                      "checked by the ingestion stage, which reads it anyway)")
 def complete_upload(scan: ScanDep, upload_id: str, session: SessionDep, storage: StorageDep):
     record = _record_or_404(storage, scan.id, upload_id)
-    _no_active_job(session, scan)
-    _end_transaction(session)
+    no_active_job(session, scan)
+    end_transaction(session)
     try:
         size = multipart.complete(storage, record)
     except multipart.MissingParts as exc:
         raise HTTPException(409, str(exc)) from None
     _probe_or_delete(storage, record, size)
-    _replace_video(session, storage, scan.id, record.key, size, record.sha256, verified=False)
+    replace_video(session, storage, scan.id, record.key, size, record.sha256, verified=False)
     return {"key": record.key, "bytes": size, "sha256": record.sha256, "verified": False}
 
 
@@ -180,7 +180,7 @@ def _probe_or_delete(storage, record: multipart.UploadRecord, size: int) -> None
     ingestion stage's reader, over ranges of the stored object); a refused file is deleted,
     so its parts are freed and the scan keeps the video it had."""
     try:
-        _probe_video(StoreVideo(storage, record.key, size, block=PROBE_BLOCK), record.filename)
+        probe_video(StoreVideo(storage, record.key, size, block=PROBE_BLOCK), record.filename)
     except HTTPException as exc:
         storage.delete(record.key)
         raise HTTPException(422, f"{exc.detail}; the uploaded file was deleted: upload the stitched 360° "

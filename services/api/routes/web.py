@@ -61,9 +61,9 @@ def _held(key: tuple, build):
 
 
 def _job(request: Request, scan, session, job: str | None) -> str | None:
-    from services.api.routes.assets import _job_of
+    from services.api.routes.assets import job_of
 
-    return _job_of(request, scan, session, job)
+    return job_of(request, scan, session, job)
 
 
 def _plan_axes(points: np.ndarray) -> list[int]:

@@ -12,7 +12,7 @@ import numpy as np
 
 from splatscan.checks.kinds import check_kind, kinds
 from splatscan.checks.rules import Rule
-from splatscan.checks.walkable import WalkGrid, _box_mask, geodesic, mask_polygons
+from splatscan.checks.walkable import WalkGrid, box_mask, geodesic, mask_polygons
 
 if TYPE_CHECKING:
     from splatscan.checks.front import WallSamples
@@ -229,10 +229,10 @@ def _applies(rule: Rule, site: Site, res: RuleResult | None = None) -> list[Subj
 
 
 # ------------------------------------------------------------------------------------ travel distance
-def _sources(grid: WalkGrid, s: Subject, reach: float = 0.6) -> np.ndarray:
+def sources(grid: WalkGrid, s: Subject, reach: float = 0.6) -> np.ndarray:
     """The walkable cells from which one takes the extinguisher off its wall: within ``reach``
     of its footprint; else the nearest walkable cell within 1.5 m."""
-    near = _box_mask(grid.walkable.shape, grid.lo, grid.cell, s.obox.footprint(), grow=reach) & grid.walkable
+    near = box_mask(grid.walkable.shape, grid.lo, grid.cell, s.obox.footprint(), grow=reach) & grid.walkable
     ij = np.argwhere(near)
     if len(ij):  # on the extinguisher's side of its wall: a free line to it (but for its own wall)
         ij = ij[_wall_free(grid, grid.centres(ij), np.asarray(s.obox.center[:2], np.float64), stop=0.25)]
@@ -268,11 +268,11 @@ def travel_distance(rule: Rule, site: Site) -> RuleResult:
             and s.confidence >= site.min_confidence and not _gross_misfit(s)]
     for sid, grid in site.grids.items():
         ext = [s for s in confirmed if s.storey == sid]
-        src = [ij for s in ext if len(ij := _sources(grid, s))]
+        src = [ij for s in ext if len(ij := sources(grid, s))]
         none = np.zeros((0, 2), np.int64)
         dist = geodesic(grid.walkable, grid.cell, np.concatenate(src) if src else none)
         weak_here = [s for s in weak if s.storey == sid]
-        wsrc = [ij for s in weak_here if len(ij := _sources(grid, s))]
+        wsrc = [ij for s in weak_here if len(ij := sources(grid, s))]
         dist_any = (np.minimum(dist, geodesic(grid.walkable, grid.cell, np.concatenate(wsrc))) if wsrc else dist)
         # the distance's own uncertainty: two cells of position, and the 16-neighbour metric's
         # 2.7 % overestimate at worst

@@ -107,7 +107,7 @@ def geodesic(walkable: np.ndarray, cell: float, sources: np.ndarray) -> np.ndarr
     return out
 
 
-def _box_mask(shape, lo, cell, footprint: np.ndarray, grow: float = 0.0) -> np.ndarray:
+def box_mask(shape, lo, cell, footprint: np.ndarray, grow: float = 0.0) -> np.ndarray:
     """Cells whose centre lies in the (grown) convex footprint polygon [4, 2]."""
     from shapely import contains_xy
     from shapely.geometry import Polygon
@@ -152,7 +152,7 @@ def finish_grid(storey: str, elevation: float, height: float, lo: np.ndarray, ce
     for a in assets:
         if a.label == "door":  # a doorway is an opening: the door's footprint, across the wall
             fp = a.obox.footprint()
-            wall &= ~_box_mask(shape, lo, cell, fp, grow=cell * 2.5)
+            wall &= ~box_mask(shape, lo, cell, fp, grow=cell * 2.5)
     furniture = np.zeros(shape, bool)
     for a in assets:
         pts = getattr(a, "points", None)
@@ -170,7 +170,7 @@ def finish_grid(storey: str, elevation: float, height: float, lo: np.ndarray, ce
             occ = ndimage.binary_fill_holes(ndimage.binary_closing(cnt >= 2, structure=np.ones((3, 3))))
             furniture |= occ
         elif is_furniture(a, elevation):
-            furniture |= _box_mask(shape, lo, cell, a.obox.footprint())
+            furniture |= box_mask(shape, lo, cell, a.obox.footprint())
     walkable = floor & ~wall & ~furniture
     lab, n = ndimage.label(walkable, structure=np.ones((3, 3)))
     if n:

@@ -68,7 +68,7 @@ def _depth_inliers(mask, depth, start, order, z_sorted, half, cap, floor, y0, y1
     return out[:n].copy(), mean
 
 
-def _bbox(mask: np.ndarray) -> tuple[int, int, int, int]:
+def bbox(mask: np.ndarray) -> tuple[int, int, int, int]:
     """(y0, y1, x0, x1), half-open, of the mask's pixels; empty ranges for an empty mask."""
     rows = np.flatnonzero(mask.any(axis=1))
     if rows.size == 0:
@@ -97,7 +97,7 @@ def depth_adaptive_inliers(proj: ViewProjection, mask: np.ndarray, depth: np.nda
     if window < 1 or window % 2 == 0:
         raise ValueError(f"depth window must be an odd positive size, got {window}")
     mask = np.ascontiguousarray(mask, dtype=np.bool_)
-    y0, y1, x0, x1 = _bbox(mask)
+    y0, y1, x0, x1 = bbox(mask)
     ids, mean = _depth_inliers(mask, np.ascontiguousarray(depth, dtype=np.float32), proj.start, proj.order,
                                proj.z_sorted, window // 2, float(cap), float(floor), y0, y1, x0, x1)
     ids.sort()
@@ -144,7 +144,7 @@ def front_percentage_inliers(proj: ViewProjection, mask: np.ndarray, *, n_patch:
     if n_patch < 1 or not (0.0 < fraction <= 1.0):
         raise ValueError(f"need n_patch >= 1 and fraction in (0, 1], got {n_patch}, {fraction}")
     mask = np.ascontiguousarray(mask, dtype=np.bool_)
-    y0, y1, x0, x1 = _bbox(mask)
+    y0, y1, x0, x1 = bbox(mask)
     ids = _front_percentage(mask, proj.start, proj.order, proj.z_sorted, int(n_patch), float(fraction),
                             y0, y1, x0, x1)
     ids.sort()

@@ -43,7 +43,7 @@ import numba
 import numpy as np
 from scipy import ndimage
 
-from splatscan.codebook.inliers import _bbox
+from splatscan.codebook.inliers import bbox
 
 _NEIGHBOURS = ((np.s_[1:, :], np.s_[:-1, :]), (np.s_[:-1, :], np.s_[1:, :]),
                (np.s_[:, 1:], np.s_[:, :-1]), (np.s_[:, :-1], np.s_[:, 1:]))
@@ -105,7 +105,7 @@ def mask_core(mask: np.ndarray, depth: np.ndarray, *, jump: float = 0.05, keep_s
     support: [H, W] int or None, the Gaussian centres at each pixel's depth (``depth_support``):
     the main piece is then the widest of the pieces dense in them (see the module docstring).
     ``jump`` 0 / ``erode`` 0 switch either part off."""
-    y0, y1, x0, x1 = _bbox(mask)
+    y0, y1, x0, x1 = bbox(mask)
     if y1 == y0:
         return mask, mask
     m = mask[y0:y1, x0:x1]

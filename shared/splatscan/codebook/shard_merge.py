@@ -150,9 +150,9 @@ def global_entries(layout: ShardLayout, partials: Sequence[Partial], view_order:
 
 def read_means(scan: ScanDir) -> np.ndarray:
     """[N, 3] float32 Gaussian centres of gaussians.ply, through a memory map."""
-    from splatscan.scene.gaussians import _open_ply
+    from splatscan.scene.gaussians import open_ply
 
-    vertex, _, _, _ = _open_ply(scan.path_gaussians, mmap=True)
+    vertex, _, _, _ = open_ply(scan.path_gaussians, mmap=True)
     return np.stack([np.asarray(vertex.data[c], np.float32) for c in ("x", "y", "z")], axis=1)
 
 

@@ -167,10 +167,10 @@ def read_geometry(scan: ScanDir) -> GaussianScene:
     """gaussians.ply without its colours (f_dc/f_rest are read by no codebook step): positions,
     rotations, scales, opacities, through a memory map, so a shard's memory is not the whole
     file's. Checks the header and finite values as ``read_ply`` does."""
-    from splatscan.scene.gaussians import _open_ply
+    from splatscan.scene.gaussians import open_ply
 
     path = scan.path_gaussians
-    vertex, _, _, _ = _open_ply(path, mmap=True)
+    vertex, _, _, _ = open_ply(path, mmap=True)
     data = vertex.data
 
     def cols(names: list[str]) -> np.ndarray:
@@ -193,10 +193,10 @@ def frustum_rows(scene: GaussianScene, rows: np.ndarray, cameras) -> np.ndarray:
     of 2A's projection (every centre in front of a camera), so that the depth rendered and the
     inliers found from this subset are those of the whole splat."""
     from splatscan.render.config import DEFAULT_CONFIG
-    from splatscan.render.prepare import CellIndex, _cov3d
+    from splatscan.render.prepare import CellIndex, covariances_3d
 
     sub = scene.subset(rows)
-    cov, _ = _cov3d(sub.quats, sub.log_scales, sub.opacity_logits)
+    cov, _ = covariances_3d(sub.quats, sub.log_scales, sub.opacity_logits)
     cells = CellIndex.build(sub.means, cov)
     hit = np.zeros(len(rows), bool)
     for cam in cameras:

@@ -47,12 +47,12 @@ GT_TO_PRED = {"moved": "moved", "removed": "removed", "added": "added", "swapped
 
 def _id_map(scan_root: Path, result: Path) -> tuple[dict[int, int | None], dict]:
     """{predicted id: gt id or None} for every codebook object, and how each was mapped."""
-    from splatscan.evaluate.run import _ordered_test_views, association_metrics, association_overlaps
+    from splatscan.evaluate.run import association_metrics, association_overlaps, ordered_test_views
     from splatscan.inventory import read_codebook
     from splatscan.scene import ScanDir, ViewMasks
 
     scan = ScanDir(scan_root)
-    views = _ordered_test_views(scan)
+    views = ordered_test_views(scan)
     overlaps, _ = association_overlaps(scan, result, views)
     matches = association_metrics(overlaps)["matches"]
     by_assoc = {int(p): int(g) for g, p, v in matches if v > 0.5}

@@ -31,7 +31,7 @@ CONVENTIONS = {
 }
 
 
-def _ordered_test_views(scan: ScanDir) -> list[str]:
+def ordered_test_views(scan: ScanDir) -> list[str]:
     """Test views in the scan's view (capture) order, which the temporal windows follow."""
     views = scan.gt.test_views
     if not views:
@@ -106,7 +106,7 @@ def run_evaluation(scan_root: str | Path, out_root: str | Path, progress: Progre
     out_root = Path(out_root)
     if not out_root.is_dir():
         raise InputError(f"{out_root}: result directory not found")
-    views = _ordered_test_views(scan)
+    views = ordered_test_views(scan)
     overlaps, missing = association_overlaps(scan, out_root, views, lambda f, m="": progress(0.8 * f, m))
     assoc = association_metrics(overlaps)
     assoc["views_without_result_masks"] = missing
@@ -169,7 +169,7 @@ def error_figure(scan: ScanDir, out_root: Path, errors: dict, path: Path,
     from splatscan.evaluate.error_figure import plot_association_errors
 
     if overlaps is None:
-        overlaps, _ = association_overlaps(scan, out_root, _ordered_test_views(scan))
+        overlaps, _ = association_overlaps(scan, out_root, ordered_test_views(scan))
 
     def read_view(v: str) -> tuple[ViewMasks, ViewMasks]:
         gt = scan.gt.association(v)
@@ -194,7 +194,7 @@ def per_view_boxes(scan: ScanDir, views: list[str]) -> dict[str, list[Box]]:
 def run_per_view_evaluation(scan_root: str | Path, progress: ProgressFn = no_progress) -> dict:
     """Detection metrics of the per-view detector baseline (masks/<view>.json) on the test views."""
     scan = ScanDir(scan_root)
-    views = _ordered_test_views(scan)
+    views = ordered_test_views(scan)
     progress(0.1, "reading masks")
     dets = per_view_boxes(scan, views)
     progress(0.6, "detection")

@@ -62,9 +62,9 @@ class Layer:
 
 
 def _plane_coords(points: F64, up: F64) -> F64:
-    from splatscan.register.frame import _plane_basis
+    from splatscan.register.frame import plane_basis
 
-    coords: F64 = points @ _plane_basis(up).T
+    coords: F64 = points @ plane_basis(up).T
     return coords
 
 

@@ -119,7 +119,7 @@ def floor_under_cameras(samples: SurfaceSamples, centres: F64, up: F64,
     hz = horizontal(samples, up)
     pts = samples.means[hz]
     h = pts @ up
-    basis = _plane_basis(up)
+    basis = plane_basis(up)
     tree = cKDTree(pts @ basis.T)
     floors = np.full(len(centres), np.nan)
     ceilings = np.full(len(centres), np.nan)
@@ -149,7 +149,7 @@ def _densest(h: F64, *, top: bool, bin_m: float = 0.05) -> float:
     return float(np.median(h[sel]))
 
 
-def _plane_basis(up: F64) -> F64:
+def plane_basis(up: F64) -> F64:
     """[2, 3]: two unit vectors spanning the plane normal to ``up``."""
     a = np.array([1.0, 0, 0]) if abs(up[0]) < 0.9 else np.array([0, 1.0, 0])
     e1 = np.cross(up, a)
@@ -224,7 +224,7 @@ def find_frame(gaussians: GaussianScene, cameras: Mapping[str, Camera], params: 
                          "register needs a splat that includes the floor below the flight path")
     residual = np.abs(pts @ n - d)
     rms = float(np.sqrt(np.mean(residual[residual < 0.02] ** 2))) if (residual < 0.02).any() else float("nan")
-    basis = _plane_basis(up)
+    basis = plane_basis(up)
     theta = wall_angle(samples, up, basis)
     ex = np.cos(theta) * basis[0] + np.sin(theta) * basis[1]
     # keep the world's x where the world is already upright (synthetic scans: the identity)

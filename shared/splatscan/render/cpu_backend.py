@@ -129,7 +129,7 @@ def _project(means, cov3d, rows, R, t, fx, fy, cx, cy, width, height, tan_fovx, 
 
 
 @nb.njit(parallel=True, cache=True, nogil=True)
-def _pack(order, mean2d, conic, opac, depth, bbox, alpha_min):
+def pack(order, mean2d, conic, opac, depth, bbox, alpha_min):
     """-> rec [M, 16] float32, one row per Gaussian of ``order`` (depth-sorted visible ids)."""
     m = order.shape[0]
     rec = np.zeros((m, _REC), np.float32)
@@ -155,7 +155,7 @@ def _pack(order, mean2d, conic, opac, depth, bbox, alpha_min):
 
 
 @nb.njit(parallel=True, cache=True, nogil=True)
-def _bin_tiles(rec, tile, ntx, nty, n_chunks, wanted):
+def bin_tiles(rec, tile, ntx, nty, n_chunks, wanted):
     """Counting sort of (Gaussian, tile) pairs by tile, in parallel over ``n_chunks`` slices of
     the depth-sorted records; chunk-major offsets keep each tile's list depth-sorted. Only the
     tiles with ``wanted`` [ntiles] set get a list (a partial render leaves the others empty).
@@ -192,7 +192,7 @@ def _bin_tiles(rec, tile, ntx, nty, n_chunks, wanted):
 
 
 @nb.njit(parallel=True, cache=True, fastmath=True, nogil=True)
-def _composite(offsets, ids, tile_order, rec, colors, want_rgb,
+def composite(offsets, ids, tile_order, rec, colors, want_rgb,
                width, height, tile, ntx, alpha_min, alpha_max, t_min, t_med,
                out_t, out_rgb, out_wz, out_md, out_mi, want_last, out_last, stop_at_median):
     """Writes T [H, W], accumulated colour [H, W, 3] (if want_rgb; ``colors`` [M, 3] by record
@@ -315,10 +315,10 @@ def rasterize_cpu(prep: PreparedScene, camera: Camera, outputs, background=None,
     # rows ascend, so the stable depth sort orders ties as a full projection would
     local = visible[np.argsort(depth[visible], kind="stable")]
     order = rows[local]
-    rec = _pack(local, mean2d, conic, prep.opacities[rows], depth, bbox, f32(config.alpha_min))
+    rec = pack(local, mean2d, conic, prep.opacities[rows], depth, bbox, f32(config.alpha_min))
     n_chunks = max(1, min(4 * nb.get_num_threads(), len(order) // 4096 + 1))
     wanted = np.ones(ntx * nty, np.bool_) if tiles is None else tiles.ravel()
-    offsets, ids = _bin_tiles(rec, ts, ntx, nty, n_chunks, wanted)
+    offsets, ids = bin_tiles(rec, ts, ntx, nty, n_chunks, wanted)
     want_rgb = "rgb" in outputs
     # most pixels of a surface cross T = 0.5 within a few Gaussians but T = 1e-4 only after
     # many more: a median-only render stops each pixel there (the depth pass of 2A)
@@ -343,7 +343,7 @@ def rasterize_cpu(prep: PreparedScene, camera: Camera, outputs, background=None,
         out_md = np.full((H, W), np.nan, np.float32)
         out_mi = np.full((H, W), -1, np.int32)
     with nb.parallel_chunksize(1):
-        _composite(offsets, ids, tile_order, rec, colors, want_rgb, W, H, ts, ntx,
+        composite(offsets, ids, tile_order, rec, colors, want_rgb, W, H, ts, ntx,
                    f32(config.alpha_min), f32(config.alpha_max), f32(config.transmittance_min),
                    f32(config.median_transmittance),
                    out_t, out_rgb, out_wz, out_md, out_mi, False, np.empty((1, 1), np.int64), median_only)

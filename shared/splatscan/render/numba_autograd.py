@@ -96,7 +96,7 @@ class NumbaComposite(torch.autograd.Function):
 
     @staticmethod
     def forward(ctx, mean2d, conic, opac, colors, plan):
-        from splatscan.render.cpu_backend import _bin_tiles, _composite, _pack
+        from splatscan.render.cpu_backend import bin_tiles, composite, pack
 
         cfg: RasterConfig = plan["config"]
         W, H, ts = plan["width"], plan["height"], cfg.tile_size
@@ -106,8 +106,8 @@ class NumbaComposite(torch.autograd.Function):
         m2 = mean2d.detach().cpu().numpy().astype(f32)
         cn = conic.detach().cpu().numpy().astype(f32)
         op = opac.detach().cpu().numpy().astype(f32)
-        rec = _pack(order, m2, cn, op, plan["depth"], plan["bbox"], f32(cfg.alpha_min))
-        offsets, ids = _bin_tiles(rec, ts, ntx, nty, max(1, min(4 * nb.get_num_threads(), len(order) // 4096 + 1)),
+        rec = pack(order, m2, cn, op, plan["depth"], plan["bbox"], f32(cfg.alpha_min))
+        offsets, ids = bin_tiles(rec, ts, ntx, nty, max(1, min(4 * nb.get_num_threads(), len(order) // 4096 + 1)),
                                   np.ones(ntx * nty, np.bool_))
         col = np.ascontiguousarray(colors.detach().cpu().numpy()[order], f32)
         tile_order = np.argsort(-np.diff(offsets), kind="stable").astype(np.int32)
@@ -117,7 +117,7 @@ class NumbaComposite(torch.autograd.Function):
         out_last = np.empty((H, W), np.int64)
         scratch = [np.empty((H, W), f32), np.empty((H, W), f32), np.empty((H, W), np.int32)]  # depth outputs
         with nb.parallel_chunksize(1):  # the CPU backend's compositor, which also records each pixel's last
-            _composite(offsets, ids, tile_order, rec, col, True, W, H, ts, ntx, f32(cfg.alpha_min),
+            composite(offsets, ids, tile_order, rec, col, True, W, H, ts, ntx, f32(cfg.alpha_min),
                        f32(cfg.alpha_max), f32(cfg.transmittance_min), f32(cfg.median_transmittance),
                        out_t, out_rgb, *scratch, True, out_last, False)
         out_rgb += out_t[..., None] * bg[None, None, :]
@@ -153,22 +153,22 @@ def make_plan(depth, bbox, drawn, camera, config: RasterConfig, background) -> d
 
 def depth_outputs(plan: dict, mean2d, conic, opac, outputs) -> dict[str, torch.Tensor]:
     """median_depth, expected_depth, median_index (no gradient) through the cpu kernel."""
-    from splatscan.render.cpu_backend import _bin_tiles, _composite, _pack
+    from splatscan.render.cpu_backend import bin_tiles, composite, pack
 
     cfg = plan["config"]
     W, H, ts = plan["width"], plan["height"], cfg.tile_size
     ntx, nty = (W + ts - 1) // ts, (H + ts - 1) // ts
     f32 = np.float32
     order = plan["order"]
-    rec = _pack(order, mean2d.detach().cpu().numpy().astype(f32), conic.detach().cpu().numpy().astype(f32),
+    rec = pack(order, mean2d.detach().cpu().numpy().astype(f32), conic.detach().cpu().numpy().astype(f32),
                 opac.detach().cpu().numpy().astype(f32), plan["depth"], plan["bbox"], f32(cfg.alpha_min))
-    offsets, ids = _bin_tiles(rec, ts, ntx, nty, max(1, min(4 * nb.get_num_threads(), len(order) // 4096 + 1)),
+    offsets, ids = bin_tiles(rec, ts, ntx, nty, max(1, min(4 * nb.get_num_threads(), len(order) // 4096 + 1)),
                               np.ones(ntx * nty, np.bool_))
     tile_order = np.argsort(-np.diff(offsets), kind="stable").astype(np.int32)
     out_t, out_wz, out_md = (np.empty((H, W), f32) for _ in range(3))
     out_mi = np.empty((H, W), np.int32)
     with nb.parallel_chunksize(1):
-        _composite(offsets, ids, tile_order, rec, np.zeros((1, 3), f32), False, W, H, ts, ntx,
+        composite(offsets, ids, tile_order, rec, np.zeros((1, 3), f32), False, W, H, ts, ntx,
                    f32(cfg.alpha_min), f32(cfg.alpha_max), f32(cfg.transmittance_min),
                    f32(cfg.median_transmittance), out_t, np.empty((1, 1, 3), f32), out_wz, out_md, out_mi,
                    False, np.empty((1, 1), np.int64), False)

@@ -84,7 +84,7 @@ class CellIndex:
 
 
 @nb.njit(parallel=True, cache=True)
-def _cov3d(quats, log_scales, opacity_logits):
+def covariances_3d(quats, log_scales, opacity_logits):
     """-> cov3d [N, 6] float32 (from normalised w x y z quaternions), opacities [N] float32."""
     n = quats.shape[0]
     cov = np.empty((n, 6), np.float32)
@@ -117,5 +117,5 @@ def _cov3d(quats, log_scales, opacity_logits):
 
 
 def prepare_scene(scene: GaussianScene) -> PreparedScene:
-    cov, opac = _cov3d(scene.quats, scene.log_scales, scene.opacity_logits)
+    cov, opac = covariances_3d(scene.quats, scene.log_scales, scene.opacity_logits)
     return PreparedScene(scene.means, cov, opac, scene.sh, scene)

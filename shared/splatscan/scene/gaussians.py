@@ -146,7 +146,7 @@ def write_ply(scene: GaussianScene, path: str | Path) -> None:
     tmp.replace(path)
 
 
-def _open_ply(path: Path, mmap: bool = False) -> tuple[Any, int, list[str], list[str]]:
+def open_ply(path: Path, mmap: bool = False) -> tuple[Any, int, list[str], list[str]]:
     """The vertex element of an INRIA-layout PLY after the header checks of docs/formats.md:
     (vertex, SH degree, INRIA property names, every property name)."""
     from plyfile import PlyData
@@ -192,7 +192,7 @@ def validate_ply(path: str | Path, chunk: int = 65_536) -> int:
     and non-zero quaternions ``chunk`` rows at a time over a memory map. Returns the number
     of Gaussians (what the API's import checks a multi-gigabyte upload with)."""
     path = Path(path)
-    vertex, _, expected, _ = _open_ply(path, mmap=True)
+    vertex, _, expected, _ = open_ply(path, mmap=True)
     data = vertex.data
     groups = {"x/y/z": ["x", "y", "z"], "rot_*": [f"rot_{i}" for i in range(4)],
               "scale_*": [f"scale_{i}" for i in range(3)], "opacity": ["opacity"],
@@ -216,7 +216,7 @@ def validate_ply(path: str | Path, chunk: int = 65_536) -> int:
 def read_ply(path: str | Path) -> GaussianScene:
     """Read an INRIA-layout PLY, refusing anything that breaks docs/formats.md."""
     path = Path(path)
-    vertex, degree, expected, props = _open_ply(path)
+    vertex, degree, expected, props = open_ply(path)
     data = vertex.data
     n = len(data)
 

@@ -16,7 +16,7 @@ import numpy as np
 
 from splatscan.synthetic import assets as A
 from splatscan.synthetic.builder import Material, Placement, SceneBuilder
-from splatscan.synthetic.layouts import Layout, _desk, _kitchen, _structure_materials, _wall_items_open
+from splatscan.synthetic.layouts import Layout, place_desk, place_kitchen, structure_materials, wall_items_open
 from splatscan.synthetic.rooms import StoreyInfo
 from splatscan.synthetic.structure import RES, Building, FloorPlan, WallSegment
 
@@ -77,7 +77,7 @@ def _furnish_walls(b: SceneBuilder, segs: list[WallSegment], plan: FloorPlan, re
         behind = a + np.asarray(seg.along) * seg.length / 2 - np.asarray(seg.normal) * 0.4
         exterior = not bool(plan.free_xy(behind[None])[0])
         if hi - lo > 0.2:
-            _pack_range(b, seg, rng, _wall_items_open(b, st, height, exterior, counts), lo, hi)
+            _pack_range(b, seg, rng, wall_items_open(b, st, height, exterior, counts), lo, hi)
 
 
 def _lamps(b: SceneBuilder, rect, z: float, height: float, spacing: float) -> None:
@@ -98,9 +98,9 @@ def _office_room(b: SceneBuilder, rect, z: float, back_north: bool, st: A.Style,
     xs = 0.5 * (x0 + x1) - n * dw / 2
     for i in range(n):
         if back_north:
-            _desk(b, Placement((xs + i * dw, y1 - 0.9 - 0.7, z), 0), st, dw, rng, kit)
+            place_desk(b, Placement((xs + i * dw, y1 - 0.9 - 0.7, z), 0), st, dw, rng, kit)
         else:
-            _desk(b, Placement((xs + (i + 1) * dw, y0 + 0.9 + 0.7, z), 2), st, dw, rng, kit)
+            place_desk(b, Placement((xs + (i + 1) * dw, y0 + 0.9 + 0.7, z), 2), st, dw, rng, kit)
     if rng.random() < 0.4:
         A.trash_can(b, Placement((x0 + 0.3, (y1 - 0.3) if back_north else (y0 + 0.3), z), 0), (0.0, 0.0))
 
@@ -152,7 +152,7 @@ def offices_layout(rng: np.random.Generator) -> Layout:
     length = _q(max(cursor.values()) - t + rng.uniform(0.4, 1.0))
     corridor = (0.0, 0.0, length, cw)
     plan = FloorPlan([corridor] + [o[0] for o in offices] + [o[2] for o in offices], height)
-    wall, floor, ceiling = _structure_materials(rng)
+    wall, floor, ceiling = structure_materials(rng)
     segs = plan.build(b, wall, floor, ceiling)
     rects = plan.rects
     corridor_r = rects[0]
@@ -264,7 +264,7 @@ def storeys_layout(rng: np.random.Generator) -> Layout:
     plan1 = FloorPlan([hall1] + rooms1 + [hd1[0]] + [d[0] for d in doors1], h1, z0=z1)
     hole = (0.0, entrance, hw, entrance + run)
     building = Building([plan0, plan1], openings=[(0, hole)], slab=slab)
-    wall, floor, ceiling = _structure_materials(rng)
+    wall, floor, ceiling = structure_materials(rng)
     segs0, segs1 = building.build(b, wall, floor, ceiling)
     for k in range(n_steps):  # solid steps from the floor up, structure (no object)
         b.box((0.0, entrance + k * going, 0.0), (hw, entrance + (k + 1) * going, (k + 1) * rise), STAIR_MAT)
@@ -295,7 +295,7 @@ def storeys_layout(rng: np.random.Generator) -> Layout:
                 cand = [s for s in segs if _in_rect(s, rect) and abs(s.normal[0]) < 0.5 and s.length >= 2.0]
                 if cand:
                     kitchen_seg = max(cand, key=lambda s: s.length)
-                    _kitchen(b, kitchen_seg, st, rng)
+                    place_kitchen(b, kitchen_seg, st, rng)
                 A.table(b, Placement((0.5 * (rect[0] + rect[2]) - 0.4, 0.5 * (rect[1] + rect[3]) - 0.4, z), 0), st,
                         w=0.8, d=0.8, label="table")
             _furnish_walls(b, segs, plan, rect, [leaf], st, h, counts, rng,
@@ -350,9 +350,9 @@ def _desk_rows(b: SceneBuilder, x0: float, x1: float, rows: list[float], st: A.S
         for i in range(n):
             x = xs + i * dw
             if rng.random() < 0.92:
-                _desk(b, Placement((x, pc - 0.7, 0.0), 0), st, dw, rng, kit, top_m=0.76)
+                place_desk(b, Placement((x, pc - 0.7, 0.0), 0), st, dw, rng, kit, top_m=0.76)
             if rng.random() < 0.92:
-                _desk(b, Placement((x + dw, pc + 0.7, 0.0), 2), st, dw, rng, kit, top_m=0.76)
+                place_desk(b, Placement((x + dw, pc + 0.7, 0.0), 2), st, dw, rng, kit, top_m=0.76)
 
 
 def dense_office_layout(rng: np.random.Generator) -> Layout:
@@ -368,7 +368,7 @@ def dense_office_layout(rng: np.random.Generator) -> Layout:
     door_y = _q(rng.uniform(3.5, 5.5))
     gap = (13.85, door_y, 14.15, door_y + 1.2)
     plan = FloorPlan([open_r, break_r, gap], height)
-    wall, floor, ceiling = _structure_materials(rng)
+    wall, floor, ceiling = structure_materials(rng)
     segs = plan.build(b, wall, floor, ceiling)
     kit = _kit(rng)
     _desk_rows(b, 1.0, 12.9, [2.6, 5.6], st, rng, kit)
@@ -383,7 +383,7 @@ def dense_office_layout(rng: np.random.Generator) -> Layout:
     kitchen = max((s for s in segs if _in_rect(s, break_r) and abs(s.normal[0]) > 0.5 and s.start[0] > 17.0),
                   key=lambda s: s.length, default=None)
     if kitchen is not None:
-        _kitchen(b, kitchen, st, rng)
+        place_kitchen(b, kitchen, st, rng)
     _meeting_room(b, (break_r[0], 2.5, break_r[2] - 0.8, 7.5), 0.0, st, rng)
     A.bench(b, Placement((break_r[0] + 0.4, 0.05, 0.0), 0), st)
     A.trash_can(b, Placement((break_r[0] + 0.3, 9.5, 0.0), 0), (0.0, 0.0))

@@ -52,9 +52,9 @@ def build_obstacle(b, kind: str, at, rng):
     if kind == "chair":
         return A.chair(b, at, A.Style.sample(rng))
     if kind == "lamp":
-        from splatscan.synthetic.violations import _low_lamp
+        from splatscan.synthetic.violations import low_lamp
 
-        return _low_lamp(b, at)
+        return low_lamp(b, at)
     o = b.new_object(kind)
     if kind == "drinking fountain":  # a free-standing water cooler
         b.box((-0.22, -0.17, 0.0), (0.22, 0.17, 0.85), A.STEEL, o, at)
@@ -105,7 +105,7 @@ def place_in_front(b, s, front, depth: float, kind: str, site, cams, rng, skip=(
     """An obstacle ``depth`` in front of subject ``s``'s face; its object id, or None where it
     does not fit (another object, a camera, no walkable floor there)."""
     from splatscan.synthetic.builder import Placement
-    from splatscan.synthetic.violations import _overlaps
+    from splatscan.synthetic.violations import overlaps
 
     st = site.storey(s.storey)
     c = np.asarray(s.obox.center[:2])
@@ -116,7 +116,7 @@ def place_in_front(b, s, front, depth: float, kind: str, site, cams, rng, skip=(
     ext = np.array([hw, hd]) if q in (0, 2) else np.array([hd, hw])
     lo = np.array([centre[0] - ext[0], centre[1] - ext[1], st.elevation])
     hi = np.array([centre[0] + ext[0], centre[1] + ext[1], st.elevation + h])
-    if _overlaps(b, lo, hi, set(skip), pad=0.05) or not _clear_of_cameras(cams, lo, hi):
+    if overlaps(b, lo, hi, set(skip), pad=0.05) or not _clear_of_cameras(cams, lo, hi):
         return None
     if not _walkable(site.grids[s.storey], lo, hi):
         return None
@@ -162,7 +162,7 @@ def plant_obstacles(b, scene, site, n: int, taken: set, cams, rng, candidates) -
 def _wall_spot(b, site, wall_point: np.ndarray, front: np.ndarray, storey, size=(0.16, 0.16, 0.9)) -> bool:
     """Whether a unit of ``size`` (along, out, top) fits with its back at ``wall_point``: a
     wall behind, free floor in front, nothing in the way."""
-    from splatscan.synthetic.violations import _overlaps
+    from splatscan.synthetic.violations import overlaps
 
     grid = site.grids[storey.id]
     side = LOCAL_X[_quarter(front)]
@@ -170,7 +170,7 @@ def _wall_spot(b, site, wall_point: np.ndarray, front: np.ndarray, storey, size=
     bb = a + side * size[0] + front * size[1]
     lo = np.array([min(a[0], bb[0]), min(a[1], bb[1]), storey.elevation + 0.3])
     hi = np.array([max(a[0], bb[0]), max(a[1], bb[1]), storey.elevation + size[2]])
-    if _overlaps(b, lo, hi, set(), pad=0.04):
+    if overlaps(b, lo, hi, set(), pad=0.04):
         return False
     mid = a + side * size[0] / 2
     behind = grid.index((mid - front * 0.15)[None])
@@ -212,9 +212,9 @@ def plant_beside(b, scene, site, n: int, taken: set, cams, rng, candidates) -> l
                             "gap_m": gap})
                 break
     if out:  # the new units' clear space must stay clear of the neighbours placed next
-        from splatscan.synthetic.violations import _rebuilt, truth_site
+        from splatscan.synthetic.violations import rebuilt, truth_site
 
-        site = truth_site(_rebuilt(scene, b))
+        site = truth_site(rebuilt(scene, b))
     for oid, s, front in _units_facing_a_wall(site, candidates("fire extinguisher"), taken):
         if len(out) >= n:
             break
@@ -229,7 +229,7 @@ def plant_beside(b, scene, site, n: int, taken: set, cams, rng, candidates) -> l
 
 def _place_beside(b, s, front, kind, site, cams, rng, gap: float) -> int | None:
     from splatscan.synthetic.builder import Placement
-    from splatscan.synthetic.violations import _overlaps
+    from splatscan.synthetic.violations import overlaps
 
     st = site.storey(s.storey)
     c = np.asarray(s.obox.center[:2])
@@ -244,7 +244,7 @@ def _place_beside(b, s, front, kind, site, cams, rng, gap: float) -> int | None:
         ext = np.array([hw, hd]) if q in (0, 2) else np.array([hd, hw])
         lo = np.array([centre[0] - ext[0], centre[1] - ext[1], st.elevation])
         hi = np.array([centre[0] + ext[0], centre[1] + ext[1], st.elevation + h])
-        if _overlaps(b, lo, hi, set(), pad=0.03) or not _clear_of_cameras(cams, lo, hi, 0.25):
+        if overlaps(b, lo, hi, set(), pad=0.03) or not _clear_of_cameras(cams, lo, hi, 0.25):
             continue
         if _blocks(unit_zones(site), lo, hi):  # beside this unit, in front of no other
             continue
@@ -260,7 +260,7 @@ def plant_partitions(b, scene, site, n: int, cams, rng) -> list[dict]:
     obstructed by an obstacle in front."""
     from splatscan.synthetic import assets as A
     from splatscan.synthetic.builder import Placement
-    from splatscan.synthetic.violations import RULE_OF_KIND, _overlaps
+    from splatscan.synthetic.violations import RULE_OF_KIND, overlaps
 
     wall_mat = None
     for k, m in enumerate(b.materials):  # the building's own wall material (walls belong to no object)
@@ -295,10 +295,10 @@ def plant_partitions(b, scene, site, n: int, cams, rng) -> list[dict]:
             need_hi = hi[:2] + np.abs(front) * front_m + 0.2 * np.abs(along)
             if not _walkable(grid, np.append(need_lo, 0), np.append(need_hi, 0)):
                 continue
-            if _overlaps(b, np.append(need_lo, st.elevation), np.append(need_hi, st.elevation + h), set(), pad=0.05):
+            if overlaps(b, np.append(need_lo, st.elevation), np.append(need_hi, st.elevation + h), set(), pad=0.05):
                 continue
             if any(np.all(need_lo < p_hi) and np.all(need_hi > p_lo) for p_lo, p_hi in panels):
-                continue  # panels belong to no object: _overlaps does not see them
+                continue  # panels belong to no object: overlaps does not see them
             if _blocks(zones, np.append(need_lo, 0), np.append(need_hi, 0)):
                 continue  # in front of another unit
             if not _clear_of_cameras(cams, np.append(need_lo, st.elevation), np.append(need_hi, st.elevation + h), 0.3):

@@ -37,7 +37,7 @@ class Layout:
     storeys: list = field(default_factory=list)  # [StoreyInfo]
 
 
-def _structure_materials(rng: np.random.Generator) -> tuple[Material, Material, Material]:
+def structure_materials(rng: np.random.Generator) -> tuple[Material, Material, Material]:
     wall = Material(tuple((np.array([0.82, 0.8, 0.74]) * rng.uniform(0.85, 1.05)).clip(0, 1).round(3).tolist()),
                     0.22, 2.2, 0)
     floor = Material(tuple((np.array([0.45, 0.42, 0.38]) * rng.uniform(0.7, 1.2)).clip(0, 1).round(3).tolist()),
@@ -84,7 +84,7 @@ def corridor_layout(path_length: float, rng: np.random.Generator) -> Layout:
     rect_a = (0.0, -arm_a, w, 0.0) if sa < 0 else (0.0, w, w, w + arm_a)
     rect_b = (main - w, -arm_b, main, 0.0) if sb < 0 else (main - w, w, main, w + arm_b)
     plan = FloorPlan([main_rect, rect_a, rect_b], height)
-    wall, floor, ceiling = _structure_materials(rng)
+    wall, floor, ceiling = structure_materials(rng)
     segs = plan.build(b, wall, floor, ceiling)
 
     door_w = float(rng.choice([0.9, 1.0]))
@@ -193,7 +193,7 @@ def _room_dims(path: float, rng: np.random.Generator) -> tuple[float, float, int
     return float(np.round(width / 0.05) * 0.05), float(depth), n_a
 
 
-def _desk(b: SceneBuilder, at: Placement, st: A.Style, dw: float, rng: np.random.Generator, kit: dict,
+def place_desk(b: SceneBuilder, at: Placement, st: A.Style, dw: float, rng: np.random.Generator, kit: dict,
           top_m: float | None = None) -> None:
     """A desk with what sits on and around it (touching objects: monitor, keyboard, mouse);
     ``top_m``: its top's height (the table's default when None)."""
@@ -246,13 +246,13 @@ def _open_plan(b: SceneBuilder, rect, n_aisles: int, st: A.Style, rng: np.random
         for i in range(n_desks):
             x = xs + i * dw + (0.9 if 0 < gap_at <= i else 0.0)
             if rng.random() < 0.9:
-                _desk(b, Placement((x, pc - 0.7, 0.0), 0), st, dw, rng, kit)
+                place_desk(b, Placement((x, pc - 0.7, 0.0), 0), st, dw, rng, kit)
             if rng.random() < 0.9:
-                _desk(b, Placement((x + dw, pc + 0.7, 0.0), 2), st, dw, rng, kit)
+                place_desk(b, Placement((x + dw, pc + 0.7, 0.0), 2), st, dw, rng, kit)
     return aisles
 
 
-def _wall_items_open(b: SceneBuilder, st: A.Style, height: float, windows: bool, counts: dict):
+def wall_items_open(b: SceneBuilder, st: A.Style, height: float, windows: bool, counts: dict):
     def choose(rng, left):
         if left < 0.2:
             return None
@@ -313,7 +313,7 @@ def _wall_items_open(b: SceneBuilder, st: A.Style, height: float, windows: bool,
     return choose
 
 
-def _kitchen(b: SceneBuilder, seg: WallSegment, st: A.Style, rng: np.random.Generator) -> None:
+def place_kitchen(b: SceneBuilder, seg: WallSegment, st: A.Style, rng: np.random.Generator) -> None:
     """Lower cupboards under a counter (the counter belongs to no object), sink, oven,
     microwave on the counter, upper cupboards, and a refrigerator at the end."""
     length = seg.length - 0.9
@@ -376,7 +376,7 @@ def office_layout(path_length: float, rng: np.random.Generator) -> Layout:
     gab, yab = doorway(ra, rb)
     gbc, ybc = doorway(rb, rc)
     plan = FloorPlan([ra, rb, rc, gab, gbc], height)
-    wall, floor, ceiling = _structure_materials(rng)
+    wall, floor, ceiling = structure_materials(rng)
     segs = plan.build(b, wall, floor, ceiling)
 
     aisles_a = _open_plan(b, ra, na, st, rng)
@@ -386,7 +386,7 @@ def office_layout(path_length: float, rng: np.random.Generator) -> Layout:
             and abs(s.normal[0]) < 0.5]
     kitchen_seg = max(in_b, key=lambda s: s.length) if in_b else None
     if kitchen_seg is not None:
-        _kitchen(b, kitchen_seg, st, rng)
+        place_kitchen(b, kitchen_seg, st, rng)
     tw, td = float(rng.choice([1.2, 1.6])), 0.8
     cx, cy = 0.5 * (rb[0] + rb[2]), 0.5 * (rb[1] + rb[3])
     t_at = Placement((cx - tw / 2, cy - td / 2, 0.0), 0)
@@ -407,7 +407,7 @@ def office_layout(path_length: float, rng: np.random.Generator) -> Layout:
         inside_b = rb[0] - 0.01 <= seg.start[0] <= rb[2] + 0.01 and rb[1] - 0.01 <= seg.start[1] <= rb[3] + 0.01
         exterior = (seg.normal == (0.0, 1.0) and abs(seg.start[1]) < 0.01) if win_wall[0] else \
             (seg.normal == (0.0, -1.0) and not inside_b)
-        _pack_wall(b, seg, rng, _wall_items_open(b, st, height, bool(exterior), counts), margin=0.5)
+        _pack_wall(b, seg, rng, wall_items_open(b, st, height, bool(exterior), counts), margin=0.5)
 
     spacing = float(rng.uniform(2.2, 3.0))
     for x0, y0, x1, y1 in (ra, rb, rc):

@@ -341,14 +341,14 @@ def _build_layout(preset: str, size: str, seed: int):
     (positioned where build_scene makes its trajectory)."""
     from splatscan.synthetic.buildings import offices_layout, storeys_layout
     from splatscan.synthetic.layouts import CORRIDOR_CLASSES, OFFICE_CLASSES, corridor_layout, office_layout
-    from splatscan.synthetic.scenes import _PRESET_STREAM, PRESETS, SIZES
+    from splatscan.synthetic.scenes import PRESET_STREAM, PRESETS, SIZES
     from splatscan.synthetic.trajectory import TrajectoryConfig
 
     if preset not in PRESETS or size not in SIZES:
         raise InputError(f"base scan: preset '{preset}' / size '{size}' is not a synthetic preset")
     spec = SIZES[size]
     n_frames = spec.frames[preset]
-    rng = np.random.default_rng([int(seed), _PRESET_STREAM[preset]])
+    rng = np.random.default_rng([int(seed), PRESET_STREAM[preset]])
     length = TrajectoryConfig().step * (n_frames - 1)
     if preset == "corridor":
         layout, classes = corridor_layout(length, rng), CORRIDOR_CLASSES

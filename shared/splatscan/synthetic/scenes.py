@@ -20,7 +20,7 @@ from splatscan.synthetic.trajectory import Frame, TrajectoryConfig, make_traject
 PRESETS = ("corridor", "office", "offices", "storeys", "dense-office")
 # presets whose layout does not scale with the path: the step stretches so the tour fits
 TOUR_PRESETS = ("offices", "storeys", "dense-office")
-_PRESET_STREAM = {"corridor": 0, "office": 1, "offices": 2, "storeys": 3, "dense-office": 4}
+PRESET_STREAM = {"corridor": 0, "office": 1, "offices": 2, "storeys": 3, "dense-office": 4}
 
 
 @dataclass(frozen=True)
@@ -82,7 +82,7 @@ def build_scene(preset: str = "corridor", size: str = "small", seed: int = 0,
         raise InputError(f"size '{size}' is not one of {list(SIZES)}")
     spec = SIZES[size]
     n_frames = spec.frames[preset]
-    rng = np.random.default_rng([int(seed), _PRESET_STREAM[preset]])
+    rng = np.random.default_rng([int(seed), PRESET_STREAM[preset]])
     length = traj.step * (n_frames - 1)
     if preset == "corridor":
         layout, classes = corridor_layout(length, rng), CORRIDOR_CLASSES

@@ -108,7 +108,7 @@ def _remove(b, ids: set[int]) -> dict[int, int]:
     return remap
 
 
-def _rebuilt(scene, b):
+def rebuilt(scene, b):
     from splatscan.synthetic.raycast import RayCaster
 
     prims, prim_obj, prim_mat, mats = b.arrays()
@@ -120,7 +120,7 @@ def _obj_box(b, o) -> tuple[np.ndarray, np.ndarray]:
     return p[:, 1:4].min(axis=0), p[:, 4:7].max(axis=0)
 
 
-def _overlaps(b, lo, hi, skip: set[int], pad: float = 0.03) -> bool:
+def overlaps(b, lo, hi, skip: set[int], pad: float = 0.03) -> bool:
     for o in b.objects:
         if o.id in skip or not o.prims:
             continue
@@ -210,7 +210,7 @@ def structure_walls(scene, spacing: float = 0.1):
 LOW_LAMP_M = 1.1  # the planted floor lamp's height: under the alarm boxes (1.2 m), so it hides neither
 
 
-def _low_lamp(b, at):
+def low_lamp(b, at):
     """A short floor lamp ("lamp"): what blocks the clear space in front of an extinguisher or
     alarm without hiding it from the cameras (a 1.75 m lamp's shade would)."""
     from splatscan.synthetic.assets import DARK, STEEL, WHITE
@@ -270,7 +270,7 @@ def plant(preset: str, size: str, seed: int, counts: dict[str, int]):
         if p["kind"] == "sign":
             p["object"] = remap[p.pop("door_old")]
             p.pop("sign_removed_old")
-    scene = _rebuilt(scene, b)
+    scene = rebuilt(scene, b)
     if dist_a is not None:
         scene = _keep_far_extinguisher(scene, b, dist_a, limit, planted)
     cams = np.array([c.center for c in scene.cameras])
@@ -287,7 +287,7 @@ def plant(preset: str, size: str, seed: int, counts: dict[str, int]):
         scene = _plant_obstruction(scene, b, counts["obstruction"], candidates, taken, cams, planted)
     if any(counts.get(k) for k in LAYOUT_KINDS):
         scene = _plant_layouts(scene, b, counts, taken, cams, rng, candidates, planted)
-    scene = _rebuilt(scene, b)
+    scene = rebuilt(scene, b)
     for k in KINDS:
         got = sum(1 for p in planted if p["kind"] == k)
         if counts.get(k, 0) > got:
@@ -299,7 +299,7 @@ def plant(preset: str, size: str, seed: int, counts: dict[str, int]):
 def _travel_removals(scene, end_ij, dist_a, limit: float, planted: list[dict]) -> set[int]:
     """The extinguishers within the travel distance + margin of the corridor's far end (to be
     taken away); records the travel violation in ``planted``."""
-    from splatscan.checks.engine import _sources
+    from splatscan.checks.engine import sources
 
     site = truth_site(scene)
     grid = site.grids["L0"]
@@ -307,7 +307,7 @@ def _travel_removals(scene, end_ij, dist_a, limit: float, planted: list[dict]) -
     for s in site.subjects:
         if s.label != "fire extinguisher":
             continue
-        src = _sources(grid, s)
+        src = sources(grid, s)
         d = float(dist_a[src[:, 0], src[:, 1]].min()) if len(src) else np.inf
         if d < limit + TRAVEL_MARGIN_M:
             gone.append(s.id)
@@ -348,7 +348,7 @@ def _sign_removals(scene, n: int, rng, planted: list[dict]) -> set[int]:
 def _keep_far_extinguisher(scene, b, dist_a, limit: float, planted: list[dict]):
     """An extinguisher must remain, at the far end, for the uncovered stretch to be a section:
     one is hung on the wall nearest the far end when none is left beyond the margin."""
-    from splatscan.checks.engine import _sources
+    from splatscan.checks.engine import sources
     from splatscan.synthetic import assets as A
 
     site = truth_site(scene)
@@ -356,7 +356,7 @@ def _keep_far_extinguisher(scene, b, dist_a, limit: float, planted: list[dict]):
     left = []
     for s_ in site.subjects:
         if s_.label == "fire extinguisher":
-            src = _sources(grid, s_)
+            src = sources(grid, s_)
             left.append(float(dist_a[src[:, 0], src[:, 1]].min()) if len(src) else np.inf)
     if any(np.isfinite(d) and d >= limit + TRAVEL_MARGIN_M for d in left):
         return scene
@@ -369,12 +369,12 @@ def _keep_far_extinguisher(scene, b, dist_a, limit: float, planted: list[dict]):
             spots.append((float(np.hypot(at.origin[0] - far_xy[0], at.origin[1] - far_xy[1])), float(t), at))
     spots.sort(key=lambda x: (x[0], x[1]))
     best = next((at for _, _, at in spots
-                 if not _overlaps(b, *at.box((-0.05, 0, 0.3), (0.21, 0.2, 0.95)), set())), None)
+                 if not overlaps(b, *at.box((-0.05, 0, 0.3), (0.21, 0.2, 0.95)), set())), None)
     if best is None:
         return scene
     A.fire_extinguisher(b, best)
     planted[0]["added_extinguisher"] = b.objects[-1].id  # the only one left: at the far end
-    return _rebuilt(scene, b)
+    return rebuilt(scene, b)
 
 
 def _plant_mounting(scene, b, n_wanted: int, candidates, taken: set[int], planted: list[dict]) -> None:
@@ -387,7 +387,7 @@ def _plant_mounting(scene, b, n_wanted: int, candidates, taken: set[int], plante
         lo, hi = _obj_box(b, o)
         st = next(s for s in scene.storeys if s.elevation - 0.2 <= lo[2] <= s.elevation + s.height)
         dz = RAISED_TOP_M - (hi[2] - st.elevation)
-        if dz <= 0 or _overlaps(b, lo + [0, 0, dz], hi + [0, 0, dz], {oid}):
+        if dz <= 0 or overlaps(b, lo + [0, 0, dz], hi + [0, 0, dz], {oid}):
             continue
         for k in o.prims:
             b.prims[k][3] += dz
@@ -405,7 +405,7 @@ def _plant_obstruction(scene, b, n_wanted: int, candidates, taken: set[int], cam
     from splatscan.synthetic import assets as A
     from splatscan.synthetic.builder import Placement
 
-    scene = _rebuilt(scene, b)
+    scene = rebuilt(scene, b)
     site = truth_site(scene)
     by_id = {s.id: s for s in site.subjects}
     n = 0
@@ -426,7 +426,7 @@ def _plant_obstruction(scene, b, n_wanted: int, candidates, taken: set[int], cam
         half = 0.16 if use_can else 0.2
         lo = np.array([centre[0] - half, centre[1] - half, st.elevation])
         hi = np.array([centre[0] + half, centre[1] + half, st.elevation + (0.42 if use_can else LOW_LAMP_M)])
-        if _overlaps(b, lo, hi, set(), pad=0.05):
+        if overlaps(b, lo, hi, set(), pad=0.05):
             continue
         near_cam = np.all((cams > lo - 0.3) & (cams < hi + 0.3), axis=1).any()
         grid = site.grids[s.storey]
@@ -438,7 +438,7 @@ def _plant_obstruction(scene, b, n_wanted: int, candidates, taken: set[int], cam
         if use_can:
             A.trash_can(b, at, (0.0, 0.0))
         else:
-            _low_lamp(b, at)
+            low_lamp(b, at)
         taken.add(oid)
         n += 1
         planted.append({"kind": "obstruction", "rule": RULE_OF_KIND["obstruction"], "object": oid,
@@ -457,7 +457,7 @@ def _plant_layouts(scene, b, counts, taken, cams, rng, candidates, planted):
     for kind in ("partition", "beside", "obstacles"):
         if not counts.get(kind):
             continue
-        scene = _rebuilt(scene, b)
+        scene = rebuilt(scene, b)
         site = truth_site(scene)
         if kind == "partition":
             planted += L.plant_partitions(b, scene, site, counts[kind], cams, rng)
