@@ -485,6 +485,42 @@ def api_error() -> str:
             and "Internal Server Error" not in ln and "ERROR:" not in ln]
     return errs[-1] if errs else "no exception in the log"
 
+UPLOAD_BYTES = 200 * 1024 * 1024  # 40 parts of 5 MiB: time to interrupt the first run part-way
+
+
+def resumable_upload(scan_id: str, video: Path) -> bool:
+    """The video through the resumable path as a user sends it: `splatscan upload --parallel 2`
+    in 5 MiB parts straight to the store's pre-signed URLs, interrupted (SIGINT, as Ctrl-C) once
+    the store holds some parts, then the same command again, which sends only the rest. The
+    ingestion stage later checks the stored file's SHA-256 against the client's (video_verified)."""
+    import signal
+
+    state = WORK / "upload-state"
+    shutil.rmtree(state, ignore_errors=True)
+    cmd = [sys.executable, "-m", "splatscan", "upload", str(video), "--server", API, "--key", KEY, "--scan", scan_id,
+           "--parallel", "2", "--part-size-mib", "5", "--state-dir", str(state)]
+    first = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    stored, deadline = 0, time.monotonic() + 300
+    while first.poll() is None and time.monotonic() < deadline:
+        saved = next(state.glob("*.json"), None) if state.is_dir() else None
+        if saved is not None:
+            upload_id = json.loads(saved.read_text())["upload_id"]
+            status, up = http("GET", f"/v1/scans/{scan_id}/video/uploads/{upload_id}")
+            stored = len(up.get("parts_done", [])) if status == 200 else 0
+            if stored >= 2:
+                first.send_signal(signal.SIGINT)
+                break
+        time.sleep(0.1)
+    out, err = first.communicate(timeout=120)
+    interrupted = first.returncode == 130
+    if not check("upload_interrupted", interrupted, f"first run: exit {first.returncode} after {stored} of "
+                 f"{-(-UPLOAD_BYTES // (5 << 20))} parts stored; {err.strip()[-300:]}"):
+        return False
+    again = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=600)
+    line = again.stdout.strip().splitlines()[-1] if again.stdout.strip() else again.stderr.strip()[-300:]
+    return check("upload_resumed", again.returncode == 0 and "already stored" in line, f"second run: exit "
+                 f"{again.returncode}: {line}")
+
 
 def video_branch():
     """5: video -> ingestion -> reconstruction (SfM); returns (scan id, job params) or (None, None)."""
@@ -493,12 +529,14 @@ def video_branch():
         sh([sys.executable, "-c", "import sys; from splatscan.capture.synthetic_video import TexturedRoom, "
             "make_synthetic_video; make_synthetic_video(TexturedRoom(n_frames=5, seed=1), sys.argv[1], width=512, fps=3.0)",
             str(video)])
+        # many 5 MiB parts; the padding is a free box every reader skips
+        sh([sys.executable, "-c", "import sys; from splatscan.capture.synthetic_video import pad_mp4; "
+            "pad_mp4(sys.argv[1], int(sys.argv[2]))", str(video), str(UPLOAD_BYTES)])
         status, vscan = http("POST", "/v1/scans", {"name": "smoke-video", "classes": ["door"]})
         if status != 201:
             check("video_upload", False, f"POST /v1/scans: {status} {vscan}")
             return None, None
-        status, up = http("PUT", f"/v1/scans/{vscan['id']}/video?filename=room.mp4", raw=video.read_bytes())
-        if not check("video_upload", status == 200, f"PUT video ({video.stat().st_size} B): {status} {up}"):
+        if not resumable_upload(vscan["id"], video):
             return None, None
     with Phase("ingestion_reconstruction"):
         params = {"ingestion": {"fps": 3.0, "size": 160},
@@ -513,6 +551,10 @@ def video_branch():
         check("ingestion_reconstruction_job", ok,
               f"{job['status']}: {runs(job)}; SfM registered {sfm.get('registered_views')} views "
               f"({sfm.get('registered_fraction')})" + ("" if ok else f"; error {job.get('error')!r}; logs {save_logs('video')}"))
+        status, scan = http("GET", f"/v1/scans/{vscan['id']}")
+        check("upload_byte_identical", status == 200 and scan.get("video_verified") is True,
+              f"the ingestion worker's SHA-256 of the stored video matches the client's: {scan.get('video_verified')} "
+              f"({scan.get('video_bytes')} B)")
     return vscan["id"], params
 
 

@@ -37,6 +37,9 @@ class ScanPublic(BaseModel):
     classes: list[str]
     video_bytes: int | None
     video_sha256: str | None
+    video_verified: bool = Field(True, description="whether the stored video's SHA-256 was checked against "
+                                                   "video_sha256: at once for a streamed upload, by the "
+                                                   "ingestion stage for a resumable or pre-signed one")
     has_reconstruction: bool
     has_masks: bool
     has_gt: bool

@@ -92,6 +92,7 @@ def test_interrupted_upload_resumes_with_the_same_command(live_api, sessions, tm
     assert _object_sha256(app.state.storage, key) == sha
     scan = httpx.get(f"{url}/v1/scans/{sid}", headers=auth).json()
     assert scan["video_bytes"] == SIZE and scan["video_sha256"] == sha
+    assert scan["video_verified"] is False  # a resumable upload's file is checked by the ingestion stage
     assert list(state_dir.iterdir()) == []  # finished: nothing left to resume
     assert not list(app.state.storage.list(f"uploads/{sid}"))  # no parts or record left behind
 
