@@ -148,6 +148,9 @@ def main() -> None:
     ap.add_argument("--before", type=Path, default=None, help="an earlier compare/align.py to time against the "
                     "current registration (registration_ab), on the pairs of --before-pairs")
     ap.add_argument("--before-pairs", nargs="+", default=["corridor-s0"], help="PRESET-sSEED tags")
+    ap.add_argument("--rescan-seed", type=int, default=None, help="the re-scan's seed (default: each base seed + 100)")
+    ap.add_argument("--changes", default=None, help="the re-scan's changes, as splatscan synth --rescan takes them "
+                    "(e.g. moved=3,removed=2,added=2; default: 10 %% of the objects, every kind)")
     args = ap.parse_args()
     from splatscan.compare.params import CompareParams
     from splatscan.compare.run import run_comparison
@@ -156,14 +159,14 @@ def main() -> None:
     runs, skipped = [], []
     for seed in args.seeds:
         for preset in args.presets:
-            tag = f"{preset}-s{seed}" if args.size == "medium" else f"{preset}-{args.size}-s{seed}"
-            need = [args.work / f"{tag}{x}" / f
-                    for x, f in (("-out", "codebook.json"), ("-rescan-out", "codebook.json"))]
+            tag, new_tag = pair_tags(preset, args.size, seed, args.rescan_seed, args.changes)
+            need = [args.work / f"{t}-out" / "codebook.json" for t in (tag, new_tag)]
             if args.only_ready and not all(p.is_file() for p in need):
                 skipped.append({"preset": preset, "seed": seed, "reason": "scans or results not ready in time"})
                 continue
-            base, bres, new, nres, info = prepare(args.work, preset, args.size, seed)
-            out = args.work / f"cmp-{preset}-{args.size}-s{seed}"
+            base, bres, new, nres, info = prepare(args.work, preset, args.size, seed, args.rescan_seed, args.changes)
+            out = args.work / f"cmp-{preset}-{args.size}-s{seed}" if new_tag.endswith("-rescan") else \
+                args.work / f"cmp-{new_tag}"
             reused = ab = None
             if args.reuse_registration and (out / "changes.json").is_file():
                 reused = json.loads((out / "changes.json").read_text())
