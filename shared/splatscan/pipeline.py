@@ -150,7 +150,7 @@ def run_stage(stage: str, *, scan_root: Path, out_root: Path, params=None, sourc
     if signature == "source":
         if source is None:
             raise InputError(f"{stage} needs a source (a 360° video or a folder of frames)")
-        result = fn(source if is_streamed(source) else Path(source), scan_root, params, progress)
+        result = fn(source if is_streamed(source) else Path(typing.cast(Path, source)), scan_root, params, progress)
     elif signature == "scan":
         result = fn(scan_root, params, progress)
     elif signature == "scan_out":

@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+from typing import Any, cast
+
 from sqlalchemy import select, update
+from sqlalchemy.engine import CursorResult
 from sqlalchemy.orm import Session
 
 from splatscan.errors import InputError
@@ -79,8 +82,9 @@ def lock_job(session: Session, job_id: str) -> None:
 def lock_scan(session: Session, scan_id: str) -> bool:
     """Take the scan's row lock (as ``lock_job`` does for a job) so that starting a job and
     deleting the scan exclude each other; False when the scan no longer exists."""
-    done = session.execute(update(Scan).where(Scan.id == scan_id).values(name=Scan.name)
-                           .execution_options(synchronize_session=False))
+    statement = (update(Scan).where(Scan.id == scan_id).values(name=Scan.name)
+                 .execution_options(synchronize_session=False))
+    done = cast(CursorResult[Any], session.execute(statement))  # an UPDATE's result is a CursorResult
     return done.rowcount == 1
 
 

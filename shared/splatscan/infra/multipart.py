@@ -19,9 +19,10 @@ import uuid
 from collections.abc import AsyncIterator, Iterator
 from dataclasses import asdict, dataclass
 from datetime import timedelta
+from typing import BinaryIO
 
 from splatscan.errors import InputError
-from splatscan.infra.storage import CHUNK, LocalStorage, S3Storage, Storage, check_key
+from splatscan.infra.storage import CHUNK, LocalStorage, ObjectInfo, S3Storage, Storage, check_key
 
 MIN_PART = 5 * 1024 * 1024          # S3's smallest part (all but the last)
 MAX_PART = 5 * 1024**3              # S3's largest part
@@ -158,7 +159,7 @@ def _s3_parts(storage: S3Storage, record: UploadRecord) -> list[PartInfo]:
         marker = str(result.next_part_number_marker)
 
 
-def _local_parts(storage: Storage, record: UploadRecord) -> Iterator[tuple[int, object]]:
+def _local_parts(storage: Storage, record: UploadRecord) -> Iterator[tuple[int, ObjectInfo]]:
     prefix = f"{UPLOADS_PREFIX}/{record.scan_id}/{record.upload_id}/"
     for info in storage.list(prefix):
         name = info.key[len(prefix):]
@@ -242,7 +243,8 @@ class _Concatenated:
     """The parts read one after the other, as one stream."""
 
     def __init__(self, storage: Storage, keys: list[str]):
-        self.storage, self.keys, self.current = storage, list(keys), None
+        self.storage, self.keys = storage, list(keys)
+        self.current: BinaryIO | None = None
 
     def read(self, size: int = -1) -> bytes:
         size = size if size and size > 0 else CHUNK

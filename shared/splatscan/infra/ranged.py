@@ -13,6 +13,7 @@ import hashlib
 import io
 from collections import OrderedDict
 from pathlib import PurePosixPath
+from typing import BinaryIO, cast
 
 from splatscan.infra.storage import S3Storage, Storage
 
@@ -52,8 +53,9 @@ class StoreVideo:
     def __str__(self) -> str:
         return self.key
 
-    def open(self) -> RangedFile:
-        return RangedFile(self)
+    def open(self) -> BinaryIO:
+        # a RangedFile: a seekable io.RawIOBase, the binary file object StreamedVideo.open() promises
+        return cast(BinaryIO, RangedFile(self))
 
     def _fetch(self, index: int) -> bytes:
         start = index * self.block

@@ -39,8 +39,7 @@ def replace_inventory(session: Session, scan_id: str, job_id: str, assets: list[
         row.observations = [Observation(view=s.view, x=s.bbox[0], y=s.bbox[1], w=s.bbox[2], h=s.bbox[3],
                                         score=s.score, source=s.source) for s in a.sightings]
         session.add(row)
-    scan = session.get(Scan, scan_id)
-    scan.inventory_job_id = job_id
+    _scan(session, scan_id).inventory_job_id = job_id
     return len(assets)
 
 
@@ -81,7 +80,7 @@ def replace_register(session: Session, scan_id: str, job_id: str, register, crop
                                "source_frame": asdict(a.source_frame) if a.source_frame else None})
         row.evidence_key = crop_keys.get(a.id)
         placed += 1
-    session.get(Scan, scan_id).register_token = token
+    _scan(session, scan_id).register_token = token
     return placed
 
 
@@ -124,8 +123,15 @@ def record_comparison(session: Session, comparison_id: str, scan_id: str, result
         a.change = r["class"]
         a.baseline_asset_id = r.get("base_id")
         marked += 1
-    session.get(Scan, scan_id).register_token = token or new_id()
+    _scan(session, scan_id).register_token = token or new_id()
     return marked
+
+
+def _scan(session: Session, scan_id: str) -> Scan:
+    scan = session.get(Scan, scan_id)
+    if scan is None:
+        raise ValueError(f"scan {scan_id} does not exist")
+    return scan
 
 
 def _plain(doc):

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import json
 import uuid
+from collections.abc import Set as AbstractSet
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -51,8 +52,9 @@ class StagedSet:
     previous: dict[str, str] = field(default_factory=dict)
 
 
-def stage_files(storage: Storage, scan_id: str, root: Path, changed: set[str], *, removed: set[str] = frozenset(),
-                replace: bool = False, keep_prefixes: tuple[str, ...] = (), token: str | None = None) -> StagedSet:
+def stage_files(storage: Storage, scan_id: str, root: Path, changed: set[str], *,
+                removed: AbstractSet[str] = frozenset(), replace: bool = False, keep_prefixes: tuple[str, ...] = (),
+                token: str | None = None) -> StagedSet:
     """Upload ``changed`` (paths relative to ``root``) under a fresh prefix and return the set
     the scan will have: the current one with ``changed`` replaced and ``removed`` dropped, or,
     with ``replace``, only ``changed`` plus the current files under ``keep_prefixes``."""

@@ -48,7 +48,7 @@ class DetectionSettings(BaseModel):
 class CodebookSettings(BaseModel):
     """The codebook workers' sharding (docs/shards.md); the library reads the same variables."""
     max_worker_memory: str | None = None  # SPLATSCAN_CODEBOOK__MAX_WORKER_MEMORY, e.g. 4GiB: shards=auto keeps under it
-    shard_processes: int | None = Field(None, ge=1)  # SPLATSCAN_CODEBOOK__SHARD_PROCESSES: embedded pool size
+    shard_processes: int | None = Field(default=None, ge=1)  # SPLATSCAN_CODEBOOK__SHARD_PROCESSES: embedded pool size
 
 
 class Settings(BaseSettings):
@@ -68,33 +68,33 @@ class Settings(BaseSettings):
     api_key_pepper: str = DEV_PEPPER         # HMAC key for stored API-key hashes
     api_key_cache_s: float = 30.0            # a verified key is trusted this long without a lookup
     api_async_reads: bool = True             # PostgreSQL: the inventory routes read through an async engine
-    api_read_connections: int = Field(4, ge=1, le=64)  # …whose pool per API process has this many
+    api_read_connections: int = Field(default=4, ge=1, le=64)  # …whose pool per API process has this many
     max_upload_bytes: int = 20 * 1024**3     # video / archive upload limit
     # per organisation (by name) a video limit of its own for resumable uploads, above or below
     # max_upload_bytes: SPLATSCAN_ORG_MAX_UPLOAD_BYTES='{"acme": 53687091200}'
     org_max_upload_bytes: dict[str, int] = Field(default_factory=dict)
-    upload_part_bytes: int = Field(16 * 1024**2, ge=5 * 1024**2)  # resumable uploads' default part size
+    upload_part_bytes: int = Field(default=16 * 1024**2, ge=5 * 1024**2)  # resumable uploads' default part size
     upload_chunk_bytes: int = 1024 * 1024
     max_archive_bytes: int = 64 * 1024**3    # an imported archive unpacks to at most this…
     max_archive_members: int = 500_000       # …in at most this many members (decompression bombs: 413)
-    presign_expiry_s: int = Field(3600, ge=1, le=7 * 24 * 3600)  # S3 caps pre-signed URLs at 7 days
+    presign_expiry_s: int = Field(default=3600, ge=1, le=7 * 24 * 3600)  # S3 caps pre-signed URLs at 7 days
     max_request_bytes: int = 1024 * 1024     # non-upload (JSON) request bodies
     # a resumable upload not completed this long after its start is aborted
-    upload_expiry_s: int = Field(7 * 24 * 3600, ge=60)
+    upload_expiry_s: int = Field(default=7 * 24 * 3600, ge=60)
     rate_limit_per_s: float = 20.0           # per API key: sustained requests per second…
     rate_limit_burst: int = 60               # …and the burst above it
     watchdog_stale_s: float = 600.0          # a running stage without a heartbeat this long is lost
     heartbeat_s: float = 30.0                # how often a running stage proves it is alive
     task_max_retries: int = 5                # transient errors (store, database unreachable) per stage
-    stage_max_worker_losses: int = Field(3, ge=1)  # a stage whose worker died this often fails (resumably)
-    cancel_grace_s: float = Field(5.0, ge=0.0)     # a cancelled stage ignoring it is ended after this
+    stage_max_worker_losses: int = Field(default=3, ge=1)  # a stage whose worker died this often fails (resumably)
+    cancel_grace_s: float = Field(default=5.0, ge=0.0)  # a cancelled stage ignoring it is ended after this
     # job events and webhooks (docs/events.md)
-    events_poll_s: float = Field(0.5, gt=0.0)       # GET /v1/jobs/{id}/events looks for new events this often
-    events_keepalive_s: float = Field(15.0, gt=0.0)  # …and sends a ": keep-alive" comment when quiet this long
+    events_poll_s: float = Field(default=0.5, gt=0.0)  # GET /v1/jobs/{id}/events looks for new events this often
+    events_keepalive_s: float = Field(default=15.0, gt=0.0)  # …and a ": keep-alive" comment when quiet this long
     webhook_retry_delays_s: list[float] = Field(default_factory=lambda: [10.0, 30.0, 120.0, 600.0, 3600.0])
-    webhook_timeout_s: float = Field(10.0, gt=0.0)  # per attempt: connect, send, first byte of the answer
+    webhook_timeout_s: float = Field(default=10.0, gt=0.0)  # per attempt: connect, send, first byte of the answer
     webhook_allow_loopback: bool = False            # http:// to 127.0.0.1 / localhost (tests); never in production
-    webhook_poll_s: float = Field(1.0, gt=0.0)      # the sender looks for due deliveries this often
+    webhook_poll_s: float = Field(default=1.0, gt=0.0)  # the sender looks for due deliveries this often
 
     @model_validator(mode="after")
     def _no_dev_secrets_in_production(self) -> Settings:

@@ -11,7 +11,7 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 from datetime import UTC, timedelta
 from pathlib import Path
-from typing import BinaryIO, Protocol
+from typing import BinaryIO, Protocol, cast
 
 from splatscan.errors import InputError
 
@@ -36,8 +36,15 @@ def check_key(key: str) -> str:
     return key
 
 
+class ReadStream(Protocol):
+    """What ``put_stream`` reads from: any object with ``read(n) -> bytes`` (a file, a response, parts
+    read one after the other)."""
+
+    def read(self, size: int = -1, /) -> bytes: ...
+
+
 class Storage(Protocol):
-    def put_stream(self, key: str, stream: BinaryIO, length: int = -1) -> None: ...
+    def put_stream(self, key: str, stream: ReadStream, length: int = -1) -> None: ...
     def put_file(self, key: str, path: Path) -> None: ...
     def open(self, key: str) -> BinaryIO: ...
     def get_file(self, key: str, path: Path) -> None: ...
@@ -58,7 +65,7 @@ class LocalStorage:
     def _path(self, key: str) -> Path:
         return self.root / check_key(key)
 
-    def put_stream(self, key: str, stream: BinaryIO, length: int = -1) -> None:
+    def put_stream(self, key: str, stream: ReadStream, length: int = -1) -> None:
         path = self._path(key)
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_name(f".{path.name}.{os.getpid()}.part")
@@ -153,7 +160,7 @@ class S3Storage:
                 raise KeyError(exc.object_name) from None
             raise
 
-    def put_stream(self, key: str, stream: BinaryIO, length: int = -1) -> None:
+    def put_stream(self, key: str, stream: ReadStream, length: int = -1) -> None:
         self._call(self.client.put_object, self.bucket, check_key(key), stream, length,
                    part_size=self.PART if length < 0 else 0)
 
@@ -162,7 +169,8 @@ class S3Storage:
 
     def open(self, key: str) -> BinaryIO:
         resp = self._call(self.client.get_object, self.bucket, check_key(key))
-        return _ReleasingStream(resp)
+        # file-like enough for the callers (read, close, with, iteration), not an io class
+        return cast(BinaryIO, _ReleasingStream(resp))
 
     def get_file(self, key: str, path: Path) -> None:
         Path(path).parent.mkdir(parents=True, exist_ok=True)

@@ -27,6 +27,7 @@ import threading
 import time
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
+from typing import overload
 
 from sqlalchemy import select, update
 from sqlalchemy.orm import object_session, selectinload, sessionmaker
@@ -60,6 +61,14 @@ class SweepReport:
     waiting: list[tuple[str, str]] = field(default_factory=list)   # (job id, stage): still in its queue
 
 
+@overload
+def as_utc(t: datetime) -> datetime: ...
+
+
+@overload
+def as_utc(t: None) -> None: ...
+
+
 def as_utc(t: datetime | None) -> datetime | None:
     """A stored time as timezone-aware UTC (SQLite hands back naive datetimes)."""
     return t.replace(tzinfo=UTC) if t is not None and t.tzinfo is None else t
@@ -85,6 +94,8 @@ def fail_run(job: Job, run: StageRun, message: str, now: datetime | None = None)
         if r.status == "pending":
             r.status = "skipped"
     session = object_session(job)
+    if session is None:
+        raise RuntimeError(f"job {job.id} is not attached to a session: its events cannot be recorded")
     events.stage(session, job, run)
     events.end(session, job)
 

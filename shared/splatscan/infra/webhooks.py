@@ -116,7 +116,7 @@ def _resolve(host: str, port: int) -> list[str]:
         infos = socket.getaddrinfo(host, port, type=socket.SOCK_STREAM)
     except (OSError, UnicodeError, ValueError) as exc:
         raise UnsafeUrl(f"the webhook host {host!r} does not resolve: {exc}") from None
-    return list(dict.fromkeys(info[4][0] for info in infos))
+    return list(dict.fromkeys(str(info[4][0]) for info in infos))  # the address: a str for IPv4 and IPv6
 
 
 def checked_addresses(host: str, port: int, *, scheme: str, loopback_ok: bool) -> list[str]:
@@ -229,6 +229,7 @@ def post(url: str, body: bytes, headers: dict[str, str], *, timeout_s: float, lo
     scheme, host, port = _split(url)
     parts = urlsplit(url)
     target = (parts.path or "/") + (f"?{parts.query}" if parts.query else "")
+    conn: _GuardedHTTP | _GuardedHTTPS
     if scheme == "https":
         conn = _GuardedHTTPS(host, port, timeout=timeout_s, context=ssl.create_default_context())
     else:

@@ -77,7 +77,7 @@ class WorkerContext:
     cancel_grace_s: float = 5.0  # a cancelled stage that does not stop by itself is ended after this
     hard_stop: bool = False  # process workers: end the process when a cancelled stage ignores it
     server_params: dict = field(default_factory=dict)  # stage -> parameters only the server sets (weights)
-    announce_inventory: Callable[[str], None] | None = None  # a scan's current inventory changed
+    announce_inventory: Callable[[str], object] | None = None  # a scan's current inventory changed
 
     @property
     def takeover_after_s(self) -> float:
@@ -367,8 +367,9 @@ def _finish(ctx: WorkerContext, job_id: str, stage: str, begun: Begun, *, status
     enqueue (None at the end, on failure, or when dropped)."""
     with ctx.sessions.begin() as s:
         job, run = _lock(s, job_id, stage)
-        if run is None or run.owner != begun.owner or run.status != "running" or job.status not in ACTIVE:
-            if run is not None and job.status == "cancelled" and run.owner == begun.owner:
+        if (job is None or run is None or run.owner != begun.owner or run.status != "running"
+                or job.status not in ACTIVE):
+            if job is not None and run is not None and job.status == "cancelled" and run.owner == begun.owner:
                 run.status, run.owner, run.finished_at = "cancelled", None, utcnow()
                 run.error = "cancelled by the user"
             log.warning("job %s stage %s: attempt ended (%s) after the stage was %s / the job %s; dropped",
@@ -376,9 +377,10 @@ def _finish(ctx: WorkerContext, job_id: str, stage: str, begun: Begun, *, status
             return None
         if commit is not None:
             commit(s)
-        run.status, run.finished_at, run.owner = status, utcnow(), None
+        finished_at = utcnow()
+        run.status, run.finished_at, run.owner = status, finished_at, None
         if run.started_at is not None:
-            run.duration_s = (run.finished_at - as_utc(run.started_at)).total_seconds()
+            run.duration_s = (finished_at - as_utc(run.started_at)).total_seconds()
         run.error = error
         if summary is not None:
             run.summary, run.progress = summary, 1.0
@@ -421,7 +423,7 @@ def fail_stage(ctx: WorkerContext, job_id: str, stage: str, message: str) -> Non
     a job no longer active, is left as it is."""
     with ctx.sessions.begin() as s:
         job, run = _lock(s, job_id, stage)
-        if run is not None and job.status in ACTIVE and run.status in ("pending", "running"):
+        if job is not None and run is not None and job.status in ACTIVE and run.status in ("pending", "running"):
             fail_run(job, run, message)
 
 
