@@ -11,6 +11,7 @@ import json
 import math
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -97,7 +98,8 @@ def _sightings(result_dir: Path) -> dict[int, list[Sighting]]:
     for p in sorted(masks_dir.rglob("*.json")) if masks_dir.is_dir() else []:
         vm = ViewMasks.read(p, unique_ids=False)
         for m in vm.masks:
-            out.setdefault(m.id, []).append(Sighting(vm.view, tuple(m.bbox), m.score, "mask"))
+            x, y, w, h = m.bbox  # a mask's COCO box: always four numbers
+            out.setdefault(m.id, []).append(Sighting(vm.view, (x, y, w, h), m.score, "mask"))
     det_path = result_dir / "detections.json"
     if det_path.is_file():
         try:
@@ -116,8 +118,8 @@ def _sightings(result_dir: Path) -> dict[int, list[Sighting]]:
                         or not isinstance(d.get("score"), (int, float, type(None))):
                     raise FormatError(det_path, f"entry {d!r}", field=f"{view}[{i}]",
                                       expected='{"bbox": [x, y, w, h], "object": int, "score": number, ...}')
-                out.setdefault(obj, []).append(
-                    Sighting(view, tuple(float(v) for v in bbox), d.get("score"), "render"))
+                x, y, w, h = (float(v) for v in bbox)
+                out.setdefault(obj, []).append(Sighting(view, (x, y, w, h), d.get("score"), "render"))
     return out
 
 
@@ -175,7 +177,8 @@ def crop_thumbnail(image: np.ndarray, bbox, size: int = 160, margin: float = 0.1
     x1, y1 = int(min(w_img, np.ceil(x + w + pad))), int(min(h_img, np.ceil(y + h + pad)))
     crop = Image.fromarray(image[y0:max(y1, y0 + 1), x0:max(x1, x0 + 1)])
     scale = size / max(crop.size)  # small objects are enlarged too, so every thumbnail is legible
-    crop = crop.resize((max(1, round(crop.width * scale)), max(1, round(crop.height * scale))), Image.LANCZOS)
+    crop = crop.resize((max(1, round(crop.width * scale)), max(1, round(crop.height * scale))),
+                       Image.Resampling.LANCZOS)
     return np.asarray(crop)
 
 
@@ -246,7 +249,7 @@ def to_coco(assets: list[AssetRecord], classes: list[str], image_sizes: dict[str
     them, else the relabelled masks' boxes. ``image_sizes``: view → (width, height)."""
     cat = {c: i + 1 for i, c in enumerate(classes)}
     img = {v: i + 1 for i, v in enumerate(sorted(image_sizes))}
-    anns = []
+    anns: list[dict[str, Any]] = []
     for a in assets:
         rendered = [s for s in a.sightings if s.source == "render"]
         for s in rendered or [s for s in a.sightings if s.source == "mask"]:

@@ -51,11 +51,12 @@ def paper(
         raise InputError("--variant: each variant needs its own name")
     from splatscan.codebook.build import CodebookParams
 
-    sets = []
+    sets: list[tuple[str, str]] = []
     for item in set_:
         if "=" not in item:
             raise InputError(f"--set {item}: expected key=value")
-        sets.append(tuple(p.strip() for p in item.split("=", 1)))
+        key, value = item.split("=", 1)
+        sets.append((key.strip(), value.strip()))
     CodebookParams.from_overrides(CodebookParams.from_preset(codebook_preset), **dict(sets))  # fail before work
     params = PaperBenchParams(preset=preset, size=size, seeds=parse_seeds(seeds), ablations=steps, with_gaga=gaga,
                               noise=noise, variants=variants, codebook_preset=codebook_preset,

@@ -144,11 +144,12 @@ def evaluate(
     with Progress(transient=True) as bar:
         task = bar.add_task("evaluating", total=1.0)
 
-        def progress(f: float, msg: str = "") -> None:
-            bar.update(task, completed=f, description=msg or "evaluating")
+        def progress(fraction: float, message: str = "") -> None:
+            bar.update(task, completed=fraction, description=message or "evaluating")
 
-        metrics = run_per_view_evaluation(scan, progress) if per_view else run_evaluation(scan, out, progress,
-                                                                                          plot=plot)
+        # the checks above: OUT is given exactly when not --per-view
+        metrics = run_per_view_evaluation(scan, progress) if out is None else run_evaluation(scan, out, progress,
+                                                                                             plot=plot)
     print_metrics(metrics)
     if json_path is not None:
         json_path.parent.mkdir(parents=True, exist_ok=True)

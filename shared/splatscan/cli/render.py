@@ -87,7 +87,7 @@ def _render_depth(sd, backend: str, resume: bool, min_opacity: float | str, clea
     with Progress(TextColumn("[bold]depth[/]"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.description}"),
                   TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn()) as bar:
         task = bar.add_task("", total=None)
-        state = {"total": None}
+        state: dict[str, int | None] = {"total": None}
 
         def progress(fraction: float, message: str = "") -> None:
             if message.startswith("median depth:"):  # "median depth: N view(s) to render, ..."

@@ -203,7 +203,7 @@ def _send_batch(sender: _Sender, parts: list[dict], part_size: int, parallel: in
     futures = [pool.submit(sender.send, p, part_size) for p in parts]
     try:
         finished, _ = wait(futures, return_when=FIRST_EXCEPTION)
-        errors = [f.exception() for f in finished if f.exception() is not None]
+        errors = [e for e in (f.exception() for f in finished) if e is not None]
         if errors:
             raise next((e for e in errors if not isinstance(e, _StaleUrl)), errors[0])
     except BaseException:

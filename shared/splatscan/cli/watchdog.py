@@ -29,8 +29,9 @@ def watchdog(once: bool = typer.Option(False, "--once", help="one sweep, then ex
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
     settings = Settings()
     cfg = WatchdogConfig.from_settings(settings)
-    cfg = dataclasses.replace(cfg, **{k: v for k, v in {"stale_after_s": stale_after, "queued_after_s": queued_after,
-                                                         "interval_s": interval}.items() if v is not None})
+    cfg = dataclasses.replace(cfg, stale_after_s=cfg.stale_after_s if stale_after is None else stale_after,
+                              queued_after_s=cfg.queued_after_s if queued_after is None else queued_after,
+                              interval_s=cfg.interval_s if interval is None else interval)
     sessions = make_session_factory(make_engine(settings.database_url, settings.database_schema))
     enqueuer = CeleryEnqueuer(make_celery(settings), settings.queue_prefix)
     if once:

@@ -69,16 +69,19 @@ def render_depth_files(scan: ScanDir, *, backend: str = "auto", resume: bool = T
     scene = scan.gaussians() if todo else None  # read once: "auto" resolves from its opacities
     opacities = None if scene is None else scene.opacities
     clean_doc = None if clean is None else clean.to_dict()
+    threshold: float  # min_opacity resolved
     if resume or views is not None:  # only a full re-render may change how depth/ is made
-        min_opacity = depth_opacity_to_render(scan, min_opacity, list(cams), opacities, clean_doc)
-    elif (min_opacity := parse_min_opacity(min_opacity)) == AUTO:
-        min_opacity = haze_threshold(opacities) if opacities is not None else 0.0  # nothing to render
+        threshold = depth_opacity_to_render(scan, min_opacity, list(cams), opacities, clean_doc)
+    elif (parsed := parse_min_opacity(min_opacity)) == AUTO:
+        threshold = haze_threshold(opacities) if opacities is not None else 0.0  # nothing to render
+    else:
+        threshold = float(parsed)  # a float already: parse_min_opacity returns AUTO or a float
     skipped = len(names) - len(todo)
     progress(0.0, f"median depth: {len(todo)} view(s) to render, {skipped} already on disk")
     report = None
     if todo:
-        scene, report = depth_scene(scan, scene, min_opacity, clean, keep)
-        write_depth_record(scan, min_opacity, backend, clean_doc, report)
+        scene, report = depth_scene(scan, scene, threshold, clean, keep)
+        write_depth_record(scan, threshold, backend, clean_doc, report)
         batches = rasterize_batch(scene, (cams[v] for v in todo), outputs=("median_depth",),
                                   backend=backend, config=config)
         for i, (view, out) in enumerate(zip(todo, batches, strict=False), start=1):
@@ -87,5 +90,5 @@ def render_depth_files(scan: ScanDir, *, backend: str = "auto", resume: bool = T
     seconds = time.perf_counter() - t0
     progress(1.0, "median depth done")
     return {"views": len(names), "rendered": len(todo), "skipped": skipped, "backend": backend,
-            "min_opacity": float(min_opacity), "clean": clean_doc,
+            "min_opacity": float(threshold), "clean": clean_doc,
             "seconds": round(seconds, 3), "s_per_view": round(seconds / len(todo), 4) if todo else 0.0}

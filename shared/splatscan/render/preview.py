@@ -14,7 +14,8 @@ def depth_to_rgb(depth: np.ndarray, lo: float | None = None, hi: float | None = 
     if finite.any():
         lo = float(np.percentile(depth[finite], 1)) if lo is None else lo
         hi = float(np.percentile(depth[finite], 99)) if hi is None else hi
-    lo, hi = (0.0, 1.0) if lo is None else (lo, hi)
+    if lo is None or hi is None:  # no finite depth to take them from: every pixel is black below
+        lo, hi = 0.0, 1.0
     x = np.clip((np.nan_to_num(depth, nan=lo) - lo) / max(hi - lo, 1e-6), 0, 1)
     img = (colormaps[cmap](x)[..., :3] * 255).astype(np.uint8)
     img[~finite] = 0

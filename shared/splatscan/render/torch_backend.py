@@ -352,7 +352,8 @@ def _images(outputs, grid: _TileGrid, tiles: tuple[torch.Tensor, torch.Tensor | 
     return out
 
 
-def _numba_path(outputs, camera, config, background, depth, mean2d, conic, opac, bbox, drawn, colors):
+def _numba_path(outputs, camera, config, background, depth, mean2d, conic, opac, bbox, drawn,
+                colors) -> dict[str, torch.Tensor]:
     from splatscan.render.numba_autograd import NumbaComposite, depth_outputs, make_plan
 
     plan = make_plan(depth, bbox, drawn, camera, config, background)

@@ -76,7 +76,7 @@ def view_with_boxes(image: np.ndarray, boxes: list[tuple[list[float], str, int]]
     img = Image.fromarray(image)
     scale = max(1.0, min_width / img.width)
     if scale > 1:
-        img = img.resize((round(img.width * scale), round(img.height * scale)), Image.NEAREST)
+        img = img.resize((round(img.width * scale), round(img.height * scale)), Image.Resampling.NEAREST)
     draw = ImageDraw.Draw(img)
     for (x, y, w, h), label, oid in boxes:
         c = colors.get(label, "#ffffff")
