@@ -3,10 +3,16 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import typer
 
 from splatscan.cli.app import app
+
+if TYPE_CHECKING:
+    from rich.console import Console
+
+    from splatscan.synthetic.rescan import RescanPlan
 
 
 @app.command()
@@ -42,7 +48,6 @@ def synth(
     """Generate a synthetic scan: views, COLMAP model, Gaussians, noisy masks and gt/."""
     from rich.console import Console
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
-    from rich.table import Table
 
     from splatscan.synthetic import generate_scan
 
@@ -75,6 +80,15 @@ def synth(
 
             bar.update(task, description="writing the design model")
             summary["design"] = write_design_truth(out, design_spec, seed)
+    _print_summary(console, summary, artifacts, plan, contact_sheet)
+
+
+def _print_summary(console: Console, summary: dict, artifacts: str, plan: RescanPlan | None,
+                   contact_sheet: bool) -> None:
+    """What ``synth`` made: the scan's numbers, the design model and the re-scan's changes, the
+    objects per class."""
+    from rich.table import Table
+
     t = Table(title=f"{summary['name']} -> {summary['scan']}", show_header=False)
     t.add_column(style="bold")
     t.add_column()

@@ -14,7 +14,8 @@ from splatscan.progress import ProgressFn, no_progress
 from splatscan.register.params import RegisterParams
 
 if TYPE_CHECKING:
-    from splatscan.register.model import RegisteredAsset, Room
+    from splatscan.register.frame import SurfaceSamples
+    from splatscan.register.model import RegisteredAsset, Room, Storey
     from splatscan.register.rooms import StoreyGrid
 
 
@@ -26,7 +27,7 @@ def run_register(scan_root: str | Path, out_root: str | Path, params: RegisterPa
     from splatscan.register.geometry import gaussian_labels, oriented_box, read_object_gaussians
     from splatscan.register.ids import stable_global_id
     from splatscan.register.model import REGISTER_DIR, Register, RegisteredAsset
-    from splatscan.register.rooms import find_storeys, locate, partition, room_polygons, storey_grid
+    from splatscan.register.rooms import find_storeys, locate
     from splatscan.scene import ScanDir
 
     params = params or RegisterParams()
@@ -53,15 +54,7 @@ def run_register(scan_root: str | Path, out_root: str | Path, params: RegisterPa
     storeys = find_storeys(samples_b, centres_b, params.min_storey_height_m)
     if not storeys:
         raise InputError("gaussians.ply: no storey found (no floor under the cameras)")
-    rooms: list[Room] = []
-    grids: dict[str, StoreyGrid] = {}
-    for s in storeys:
-        grid = storey_grid(samples_b, s, params.cell_m)
-        if grid is None:
-            continue
-        grid = partition(grid, params.doorway_m, params.min_room_m2)
-        grids[s.id] = grid
-        rooms += room_polygons(grid, s)
+    rooms, grids = _rooms(samples_b, storeys, params)
     timings["rooms"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
@@ -120,3 +113,20 @@ def run_register(scan_root: str | Path, out_root: str | Path, params: RegisterPa
             "unassigned": sum(1 for a in assets if a.room is None), "scale_source": frame.scale_source,
             "timings_s": register.timings_s}
 
+
+def _rooms(samples_b: SurfaceSamples, storeys: list[Storey],
+           params: RegisterParams) -> tuple[list[Room], dict[str, StoreyGrid]]:
+    """The rooms of every storey and the partitioned grid they came from, by storey id (a
+    storey without a grid has neither)."""
+    from splatscan.register.rooms import partition, room_polygons, storey_grid
+
+    rooms: list[Room] = []
+    grids: dict[str, StoreyGrid] = {}
+    for s in storeys:
+        grid = storey_grid(samples_b, s, params.cell_m)
+        if grid is None:
+            continue
+        grid = partition(grid, params.doorway_m, params.min_room_m2)
+        grids[s.id] = grid
+        rooms += room_polygons(grid, s)
+    return rooms, grids

@@ -15,6 +15,18 @@ depends_on = None
 
 
 def upgrade() -> None:
+    _organisations()
+    _api_keys()
+    _scans()
+    _assets()
+    _evaluations()
+    _jobs()
+    _views()
+    _observations()
+    _stage_runs()
+
+
+def _organisations() -> None:
     op.create_table('organisations',
     sa.Column('id', sa.Integer(), nullable=False),
     sa.Column('name', sa.String(length=128), nullable=False),
@@ -22,6 +34,9 @@ def upgrade() -> None:
     sa.PrimaryKeyConstraint('id'),
     sa.UniqueConstraint('name')
     )
+
+
+def _api_keys() -> None:
     op.create_table('api_keys',
     sa.Column('id', sa.Integer(), nullable=False),
     sa.Column('org_id', sa.Integer(), nullable=False),
@@ -38,6 +53,8 @@ def upgrade() -> None:
     with op.batch_alter_table('api_keys', schema=None) as batch_op:
         batch_op.create_index(batch_op.f('ix_api_keys_org_id'), ['org_id'], unique=False)
 
+
+def _scans() -> None:
     op.create_table('scans',
     sa.Column('id', sa.String(length=32), nullable=False),
     sa.Column('org_id', sa.Integer(), nullable=False),
@@ -57,6 +74,8 @@ def upgrade() -> None:
     with op.batch_alter_table('scans', schema=None) as batch_op:
         batch_op.create_index('ix_scans_org_created', ['org_id', 'created_at'], unique=False)
 
+
+def _assets() -> None:
     op.create_table('assets',
     sa.Column('id', sa.Integer(), nullable=False),
     sa.Column('scan_id', sa.String(length=32), nullable=False),
@@ -86,6 +105,8 @@ def upgrade() -> None:
         batch_op.create_index('ix_assets_scan_conf', ['scan_id', 'confidence', 'object_id'], unique=False)
         batch_op.create_index('ix_assets_scan_label_conf', ['scan_id', 'label', 'confidence', 'object_id'], unique=False)
 
+
+def _evaluations() -> None:
     op.create_table('evaluations',
     sa.Column('id', sa.Integer(), nullable=False),
     sa.Column('scan_id', sa.String(length=32), nullable=False),
@@ -99,6 +120,8 @@ def upgrade() -> None:
     with op.batch_alter_table('evaluations', schema=None) as batch_op:
         batch_op.create_index(batch_op.f('ix_evaluations_scan_id'), ['scan_id'], unique=False)
 
+
+def _jobs() -> None:
     op.create_table('jobs',
     sa.Column('id', sa.String(length=32), nullable=False),
     sa.Column('scan_id', sa.String(length=32), nullable=False),
@@ -116,6 +139,8 @@ def upgrade() -> None:
     with op.batch_alter_table('jobs', schema=None) as batch_op:
         batch_op.create_index(batch_op.f('ix_jobs_scan_id'), ['scan_id'], unique=False)
 
+
+def _views() -> None:
     op.create_table('views',
     sa.Column('id', sa.Integer(), nullable=False),
     sa.Column('scan_id', sa.String(length=32), nullable=False),
@@ -127,6 +152,9 @@ def upgrade() -> None:
     sa.PrimaryKeyConstraint('id'),
     sa.UniqueConstraint('scan_id', 'name', name='uq_views_scan_name')
     )
+
+
+def _observations() -> None:
     op.create_table('observations',
     sa.Column('id', sa.Integer(), nullable=False),
     sa.Column('asset_id', sa.Integer(), nullable=False),
@@ -143,6 +171,8 @@ def upgrade() -> None:
     with op.batch_alter_table('observations', schema=None) as batch_op:
         batch_op.create_index(batch_op.f('ix_observations_asset_id'), ['asset_id'], unique=False)
 
+
+def _stage_runs() -> None:
     op.create_table('stage_runs',
     sa.Column('id', sa.Integer(), nullable=False),
     sa.Column('job_id', sa.String(length=32), nullable=False),
