@@ -20,31 +20,44 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from types import ModuleType
+from typing import TYPE_CHECKING, Any, TypedDict
 
 import numpy as np
+import numpy.typing as npt
 
 from splatscan.compare.params import CompareParams
 from splatscan.errors import InputError
+
+if TYPE_CHECKING:
+    from scipy.spatial import cKDTree
+
+    from splatscan.scene.gaussians import GaussianScene
+
+F64 = npt.NDArray[np.float64]
+PointCloud = Any  # open3d.geometry.PointCloud (open3d has no type information)
+Feature = Any  # open3d.pipelines.registration.Feature
 
 
 @dataclass
 class Similarity:
     s: float
-    R: np.ndarray  # [3, 3]
-    t: np.ndarray  # [3]
+    R: F64  # [3, 3]
+    t: F64  # [3]
 
-    def apply(self, p: np.ndarray) -> np.ndarray:
-        return np.asarray(p, np.float64) @ (self.s * self.R).T + self.t
+    def apply(self, p: npt.ArrayLike) -> F64:
+        out: F64 = np.asarray(p, np.float64) @ (self.s * self.R).T + self.t
+        return out
 
     @property
-    def matrix(self) -> np.ndarray:
+    def matrix(self) -> F64:
         m = np.eye(4)
         m[:3, :3] = self.s * self.R
         m[:3, 3] = self.t
         return m
 
     @classmethod
-    def from_matrix(cls, m: np.ndarray) -> Similarity:
+    def from_matrix(cls, m: npt.ArrayLike) -> Similarity:
         a = np.asarray(m, np.float64)[:3, :3]
         s = float(np.cbrt(np.linalg.det(a)))
         u, _, vt = np.linalg.svd(a / s)
@@ -59,7 +72,8 @@ class Similarity:
         return cls(1.0, np.eye(3), np.zeros(3))
 
 
-def static_points(gaussians, excluded: np.ndarray | None, min_opacity: float = 0.5) -> np.ndarray:
+def static_points(gaussians: GaussianScene, excluded: npt.NDArray[np.integer[Any]] | None,
+                  min_opacity: float = 0.5) -> F64:
     """Centres of the opaque Gaussians that belong to no object [M, 3]."""
     keep = gaussians.opacities > min_opacity
     if excluded is not None and len(excluded):
@@ -67,13 +81,13 @@ def static_points(gaussians, excluded: np.ndarray | None, min_opacity: float = 0
     return np.asarray(gaussians.means[keep], np.float64)
 
 
-def median_size(gaussians, min_opacity: float = 0.5) -> float:
+def median_size(gaussians: GaussianScene, min_opacity: float = 0.5) -> float:
     """Median of each opaque Gaussian's largest scale (a per-splat length unit)."""
     keep = gaussians.opacities > min_opacity
     return float(np.median(np.exp(gaussians.log_scales[keep]).max(axis=1)))
 
 
-def _open3d():
+def _open3d() -> ModuleType:
     """open3d, or a message saying what is missing (its CPU wheel loads libusb-1.0 at import)."""
     try:
         import open3d
@@ -84,7 +98,7 @@ def _open3d():
     return open3d
 
 
-def _cloud(points: np.ndarray):
+def _cloud(points: npt.ArrayLike) -> PointCloud:
     o3d = _open3d()
 
     pc = o3d.geometry.PointCloud()
@@ -92,7 +106,7 @@ def _cloud(points: np.ndarray):
     return pc
 
 
-def _fpfh(pc, voxel: float):
+def _fpfh(pc: PointCloud, voxel: float) -> tuple[PointCloud, Feature]:
     o3d = _open3d()
 
     down = pc.voxel_down_sample(voxel)
@@ -102,7 +116,7 @@ def _fpfh(pc, voxel: float):
     return down, feat
 
 
-def _icp_similarity(src, dst, init: np.ndarray, dists: list[float], iters: int = 30) -> np.ndarray:
+def _icp_similarity(src: PointCloud, dst: PointCloud, init: F64, dists: list[float], iters: int = 30) -> F64:
     o3d = _open3d()
 
     reg = o3d.pipelines.registration
@@ -115,7 +129,7 @@ def _icp_similarity(src, dst, init: np.ndarray, dists: list[float], iters: int =
     return m
 
 
-def _icp_plane(src, dst, init: np.ndarray, dist: float, iters: int = 30) -> np.ndarray:
+def _icp_plane(src: PointCloud, dst: PointCloud, init: F64, dist: float, iters: int = 30) -> F64:
     """Rigid point-to-plane ICP with a Tukey kernel, applied around the current scale (``dst``
     has normals)."""
     o3d = _open3d()
@@ -136,7 +150,7 @@ def _icp_plane(src, dst, init: np.ndarray, dist: float, iters: int = 30) -> np.n
     return out
 
 
-def _sample(pc, n: int, seed: int):
+def _sample(pc: PointCloud, n: int, seed: int) -> PointCloud:
     """At most ``n`` points of a cloud, a fixed random subset (the fine passes need no more)."""
     pts = np.asarray(pc.points)
     if len(pts) <= n:
@@ -145,7 +159,16 @@ def _sample(pc, n: int, seed: int):
     return _cloud(pts[pick])
 
 
-def _quality(src_pts: np.ndarray, dst_tree, dst_pts: np.ndarray, src_tree, sim: Similarity, radius: float) -> dict:
+class Quality(TypedDict):
+    """How well a similarity lays NEW's structure on BASE's (``_quality``)."""
+
+    fitness: float  # share of NEW's points within the radius of BASE's
+    inlier_rmse: float  # of those points' distances
+    overlap_base: float  # share of BASE's points within the radius of NEW's
+
+
+def _quality(src_pts: F64, dst_tree: cKDTree, dst_pts: F64, src_tree: cKDTree, sim: Similarity,
+             radius: float) -> Quality:
     moved = sim.apply(src_pts)
     d, _ = dst_tree.query(moved, k=1, distance_upper_bound=radius)
     inl = np.isfinite(d)
@@ -157,32 +180,53 @@ def _quality(src_pts: np.ndarray, dst_tree, dst_pts: np.ndarray, src_tree, sim: 
             "overlap_base": float(np.isfinite(d2).mean()) if len(d2) else 0.0}
 
 
-def _angle_deg(a: np.ndarray, b: np.ndarray) -> float:
+def _angle_deg(a: F64, b: F64) -> float:
     return float(np.degrees(np.arccos(np.clip((np.trace(a @ b.T) - 1) / 2, -1.0, 1.0))))
 
 
-def register_similarity(base_pts: np.ndarray, new_pts: np.ndarray, scale_prior: float,
-                        params: CompareParams | None = None) -> tuple[Similarity, dict]:
-    """The similarity x_base = s·R·x_new + t and its quality figures. ``base_pts``/``new_pts``:
-    the static structure's centres; ``scale_prior``: BASE units per NEW unit, roughly.
+@dataclass
+class _Grids:
+    """Both scans' static structure on the registration's grids (NEW brought to BASE's scale by
+    ``pre``): the coarse grid (``voxel``) with its FPFH features, the middle one (``mid``), the
+    fine one (``fine``; BASE's with normals) and what scores and measures a pose on it."""
 
-    Coarse to fine, each level on a voxel grid of the one below it:
-    1. hypotheses: RANSAC runs on the FPFH features of the coarse grid (``voxel``), each followed
-       by a scaled ICP on that grid; runs that land on the same pose count once; at least
-       ``ransac_trials`` runs, and on (at most twice as many) until the best pose was reached
-       twice. Buildings are often nearly symmetric (a corridor turned end for end fits its own
-       walls at the coarse grid almost as well), so no run is trusted on its own;
-    2. each distinct hypothesis: a scaled ICP on the middle grid (2 x icp_voxel), scored by the
-       share of a sample of NEW's fine grid within 3 fine voxels of BASE's (where the symmetric
-       impostors fall apart);
-    3. the best one: a robust point-to-plane ICP and a last scaled pass with at most
-       ``icp_points`` of NEW's fine grid against all of BASE's."""
-    params = params or CompareParams()
+    voxel: float
+    fine: float
+    mid: float
+    pre: Similarity  # NEW -> roughly BASE's scale
+    base_fine: PointCloud
+    new_fine: PointCloud
+    base_mid: PointCloud
+    new_mid: PointCloud
+    base_down: PointCloud  # the coarse grid
+    new_down: PointCloud
+    base_f: Feature
+    new_f: Feature
+    new_sample: PointCloud  # at most icp_points of NEW's fine grid
+    bf_pts: F64  # BASE's fine grid
+    nf_pts: F64  # NEW's fine grid
+    base_tree: cKDTree
+    new_tree: cKDTree
+    radius: float  # the inlier radius, 3 fine voxels
+    score_pts: F64  # the sample of NEW's fine grid that scores a hypothesis
+
+
+@dataclass
+class _Hypothesis:
+    """A distinct pose the RANSAC runs reached."""
+
+    score: float  # share of the score points within the inlier radius of BASE's fine grid
+    matrix: F64  # after the middle grid's ICP
+    ransac_fitness: float  # of the run that found it first
+    runs: int  # runs that reached it
+    coarse: F64  # after the coarse grid's ICP (what a later run is compared with)
+
+
+def _grids(base_pts: F64, new_pts: F64, scale_prior: float, params: CompareParams) -> _Grids:
+    """The grids of step 1 below (``register_similarity``); refuses too little structure."""
     o3d = _open3d()
     from scipy.spatial import cKDTree
 
-    reg = o3d.pipelines.registration
-    t0 = time.perf_counter()
     if len(base_pts) < 100 or len(new_pts) < 100:
         raise InputError(f"too little static structure to register (base {len(base_pts)}, new {len(new_pts)} "
                          "points in no object): are both results of a whole capture?")
@@ -204,66 +248,107 @@ def register_similarity(base_pts: np.ndarray, new_pts: np.ndarray, scale_prior: 
     base_tree, new_tree = cKDTree(bf_pts), cKDTree(nf_pts)
     radius = 3 * fine
     score_pts = np.asarray(_sample(new_fine, 5000, params.seed + 1).points)
-    timings = {"features": time.perf_counter() - t0}
+    return _Grids(voxel, fine, mid, pre, base_fine, new_fine, base_mid, new_mid, base_down, new_down, base_f, new_f,
+                  new_sample, bf_pts, nf_pts, base_tree, new_tree, radius, score_pts)
 
-    t1 = time.perf_counter()
+
+def _hypotheses(g: _Grids, params: CompareParams) -> tuple[list[_Hypothesis], list[float], float]:
+    """Step 1 and 2 below (``register_similarity``): the distinct poses, best first, each RANSAC
+    run's fitness, and the seconds spent scoring the poses."""
+    o3d = _open3d()
+
+    reg = o3d.pipelines.registration
+    voxel, mid = g.voxel, g.mid
     o3d.utility.random.seed(int(params.seed))
-    scored: list[list] = []  # [score, matrix, ransac fitness, runs that reached it]
-    runs = []
+    scored: list[_Hypothesis] = []
+    runs: list[float] = []
     t_score = 0.0
     for k in range(2 * max(1, params.ransac_trials)):
         ransac = reg.registration_ransac_based_on_feature_matching(
-            new_down, base_down, new_f, base_f, True, 1.5 * voxel,
+            g.new_down, g.base_down, g.new_f, g.base_f, True, 1.5 * voxel,
             reg.TransformationEstimationPointToPoint(False), 3,
             [reg.CorrespondenceCheckerBasedOnEdgeLength(0.9), reg.CorrespondenceCheckerBasedOnDistance(1.5 * voxel)],
             reg.RANSACConvergenceCriteria(int(params.ransac_iterations), float(params.ransac_confidence)))
-        m = _icp_similarity(new_down, base_down, ransac.transformation, [3 * voxel, 1.5 * voxel])
+        m = _icp_similarity(g.new_down, g.base_down, ransac.transformation, [3 * voxel, 1.5 * voxel])
         runs.append(round(float(ransac.fitness), 4))
         sim = Similarity.from_matrix(m)
-        same = [h for h in scored if _angle_deg(sim.R, Similarity.from_matrix(h[4]).R) < 5
-                and np.linalg.norm(sim.t - h[4][:3, 3]) < 2 * voxel]
+        same = [h for h in scored if _angle_deg(sim.R, Similarity.from_matrix(h.coarse).R) < 5
+                and np.linalg.norm(sim.t - h.coarse[:3, 3]) < 2 * voxel]
         if same:
-            same[0][3] += 1
+            same[0].runs += 1
         else:
             t4 = time.perf_counter()
-            mm = _icp_similarity(new_mid, base_mid, m, [3 * mid, 1.5 * mid])
-            d, _ = base_tree.query(Similarity.from_matrix(mm).apply(score_pts), k=1, distance_upper_bound=radius)
-            scored.append([float(np.isfinite(d).mean()), mm, float(ransac.fitness), 1, m])
+            mm = _icp_similarity(g.new_mid, g.base_mid, m, [3 * mid, 1.5 * mid])
+            d, _ = g.base_tree.query(Similarity.from_matrix(mm).apply(g.score_pts), k=1,
+                                     distance_upper_bound=g.radius)
+            scored.append(_Hypothesis(float(np.isfinite(d).mean()), mm, float(ransac.fitness), 1, m))
             t_score += time.perf_counter() - t4
-        best = max(scored, key=lambda h: h[0])
+        best = max(scored, key=lambda h: h.score)
         # converged: the trials are done and the best pose was reached twice (RANSAC is randomised
         # and multi-threaded: one run can miss the true pose of a nearly symmetric building)
-        if k + 1 >= params.ransac_trials and best[3] >= 2:
+        if k + 1 >= params.ransac_trials and best.runs >= 2:
             break
-    scored.sort(key=lambda x: -x[0])
+    scored.sort(key=lambda x: -x.score)
+    return scored, runs, t_score
+
+
+def _quality_doc(g: _Grids, q: Quality, best: _Hypothesis, scored: list[_Hypothesis], runs: list[float],
+                 scale_prior: float, base_pts: F64, new_pts: F64) -> dict[str, Any]:
+    """The registration's quality figures (the timings are added by ``register_similarity``)."""
+    return {"method": "fpfh-ransac hypotheses scored at a fine grid + coarse-to-fine scaled point-to-point / "
+                      "robust point-to-plane ICP (open3d)",
+            "fitness": round(q["fitness"], 4), "overlap_base": round(q["overlap_base"], 4),
+            "inlier_rmse": round(q["inlier_rmse"], 5), "inlier_radius": round(g.radius, 4),
+            "ransac_fitness": round(float(best.ransac_fitness), 4), "trials": len(runs),
+            "ransac_runs_fitness": runs, "hypotheses": [round(x.score, 4) for x in scored],
+            "hypothesis_runs": [int(x.runs) for x in scored],
+            "voxel": round(g.voxel, 4), "icp_voxel": round(g.fine, 4), "mid_voxel": round(g.mid, 4),
+            "scale_prior": round(float(scale_prior), 5),
+            "points": {"base": int(len(base_pts)), "new": int(len(new_pts)),
+                       "base_fine": int(len(g.bf_pts)), "new_fine": int(len(g.nf_pts)),
+                       "base_coarse": int(len(g.base_down.points)), "new_coarse": int(len(g.new_down.points)),
+                       "new_icp": int(len(g.new_sample.points))}}
+
+
+def register_similarity(base_pts: F64, new_pts: F64, scale_prior: float,
+                        params: CompareParams | None = None) -> tuple[Similarity, dict[str, Any]]:
+    """The similarity x_base = s·R·x_new + t and its quality figures. ``base_pts``/``new_pts``:
+    the static structure's centres; ``scale_prior``: BASE units per NEW unit, roughly.
+
+    Coarse to fine, each level on a voxel grid of the one below it:
+    1. hypotheses: RANSAC runs on the FPFH features of the coarse grid (``voxel``), each followed
+       by a scaled ICP on that grid; runs that land on the same pose count once; at least
+       ``ransac_trials`` runs, and on (at most twice as many) until the best pose was reached
+       twice. Buildings are often nearly symmetric (a corridor turned end for end fits its own
+       walls at the coarse grid almost as well), so no run is trusted on its own;
+    2. each distinct hypothesis: a scaled ICP on the middle grid (2 x icp_voxel), scored by the
+       share of a sample of NEW's fine grid within 3 fine voxels of BASE's (where the symmetric
+       impostors fall apart);
+    3. the best one: a robust point-to-plane ICP and a last scaled pass with at most
+       ``icp_points`` of NEW's fine grid against all of BASE's."""
+    params = params or CompareParams()
+    t0 = time.perf_counter()
+    g = _grids(base_pts, new_pts, scale_prior, params)
+    t_features = time.perf_counter() - t0
+
+    t1 = time.perf_counter()
+    scored, runs, t_score = _hypotheses(g, params)
     t2 = time.perf_counter() - t_score
     t3 = time.perf_counter()
-    score, m, ransac_fitness = scored[0][:3]
-    m = _icp_plane(new_sample, base_fine, m, 2 * fine)
-    m = _icp_similarity(new_sample, base_fine, m, [1.5 * fine])
+    best = scored[0]
+    m = _icp_plane(g.new_sample, g.base_fine, best.matrix, 2 * g.fine)
+    m = _icp_similarity(g.new_sample, g.base_fine, m, [1.5 * g.fine])
     sim = Similarity.from_matrix(m)
-    q = _quality(nf_pts, base_tree, bf_pts, new_tree, sim, radius)
-    total = Similarity.from_matrix(sim.matrix @ pre.matrix)
-    quality = {"method": "fpfh-ransac hypotheses scored at a fine grid + coarse-to-fine scaled point-to-point / "
-                         "robust point-to-plane ICP (open3d)",
-               "fitness": round(q["fitness"], 4), "overlap_base": round(q["overlap_base"], 4),
-               "inlier_rmse": round(q["inlier_rmse"], 5), "inlier_radius": round(radius, 4),
-               "ransac_fitness": round(float(ransac_fitness), 4), "trials": len(runs),
-               "ransac_runs_fitness": runs, "hypotheses": [round(x[0], 4) for x in scored],
-               "hypothesis_runs": [int(x[3]) for x in scored],
-               "voxel": round(voxel, 4), "icp_voxel": round(fine, 4), "mid_voxel": round(mid, 4),
-               "scale_prior": round(float(scale_prior), 5),
-               "points": {"base": int(len(base_pts)), "new": int(len(new_pts)),
-                          "base_fine": int(len(bf_pts)), "new_fine": int(len(nf_pts)),
-                          "base_coarse": int(len(base_down.points)), "new_coarse": int(len(new_down.points)),
-                          "new_icp": int(len(new_sample.points))},
-               "timings_s": {"features": round(timings["features"], 3), "ransac": round(t2 - t1, 3),
-                             "hypotheses": round(t_score, 3), "icp": round(time.perf_counter() - t3, 3),
-                             "total": round(time.perf_counter() - t0, 3)}}
+    q = _quality(g.nf_pts, g.base_tree, g.bf_pts, g.new_tree, sim, g.radius)
+    total = Similarity.from_matrix(sim.matrix @ g.pre.matrix)
+    quality = _quality_doc(g, q, best, scored, runs, scale_prior, base_pts, new_pts)
+    quality["timings_s"] = {"features": round(t_features, 3), "ransac": round(t2 - t1, 3),
+                            "hypotheses": round(t_score, 3), "icp": round(time.perf_counter() - t3, 3),
+                            "total": round(time.perf_counter() - t0, 3)}
     if q["fitness"] < params.min_overlap:
         raise InputError(
             f"the two scans do not overlap: after the best alignment only {q['fitness']:.0%} of the new scan's "
-            f"structure lies within {radius:.2f} of the baseline's (at least {params.min_overlap:.0%} needed; "
+            f"structure lies within {g.radius:.2f} of the baseline's (at least {params.min_overlap:.0%} needed; "
             f"{len(runs)} RANSAC runs, {len(scored)} distinct poses). Are they captures of the same building "
             "and floor?")
     return total, quality
