@@ -29,7 +29,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import numpy.typing as npt
@@ -80,7 +80,7 @@ def soft_histogram(colors: FloatArray) -> FloatArray:
     return out
 
 
-def describe(colors: FloatArray, scales: FloatArray) -> Descriptor | None:
+def describe(colors: npt.ArrayLike, scales: npt.ArrayLike) -> Descriptor | None:
     """The descriptor of an asset's opaque Gaussians (``colors`` [N, 3] in 0..1, ``scales`` [N, 3]
     in base units); None without Gaussians."""
     colors = np.asarray(colors, np.float64).reshape(-1, 3)
@@ -153,7 +153,7 @@ class Tolerances:
         """The parts over their tolerance, as text."""
         return [f"{k} {dist[k]:.3f} > {self.values[k]:.3f}" for k in PARTS if dist[k] > self.values[k]]
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
         return {"tolerance": {k: round(v, 4) for k, v in self.values.items()}, "stayed_pairs": self.pairs,
                 "source": self.source, "measured": {k: round(v, 4) for k, v in self.measured.items()}}
 
@@ -171,7 +171,7 @@ def calibrate(base: Sequence[Asset], new: Sequence[Asset], base_here: Mapping[in
     return Tolerances(values, len(dists), "stayed pairs", measured)
 
 
-def describe_assets(assets: Sequence[Asset], points: Callable[[int], tuple[FloatArray, FloatArray]]) -> None:
+def describe_assets(assets: Sequence[Asset], points: Callable[[int], tuple[npt.ArrayLike, npt.ArrayLike]]) -> None:
     """Give each asset its descriptor (in place); ``points(id)`` -> (colours [N, 3], scales [N, 3] in
     base units) of the asset's opaque Gaussians."""
     for a in assets:

@@ -4,34 +4,41 @@ widest principal axes)."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+import numpy.typing as npt
+
+F64 = npt.NDArray[np.float64]
+ToPlan = Callable[[npt.ArrayLike], F64]  # points [N, 3] (base world) -> [N, 2] plan coordinates
 
 COLOURS = {"unchanged": "#888888", "moved": "#1f77b4", "removed": "#d62728", "added": "#2ca02c",
            "relabelled": "#9467bd", "unverified": "#ff7f0e"}
 
 
-def _plane(base_pts: np.ndarray, base_result: Path):
+def _plane(base_pts: F64, base_result: Path | None) -> tuple[ToPlan, tuple[str, str]]:
     """points [N, 3] (base world) -> [N, 2] plan coordinates, and the axes' names."""
     from splatscan.register.model import has_register, read_register
 
     if base_result is not None and has_register(base_result):
         frame = read_register(base_result).frame
 
-        def to_plan(p):
+        def to_building_plan(p: npt.ArrayLike) -> F64:
             return frame.to_building(np.asarray(p, np.float64))[:, :2]
-        return to_plan, ("building x", "building y")
+        return to_building_plan, ("building x", "building y")
     c = base_pts.mean(axis=0)
     _, _, vt = np.linalg.svd(base_pts[:: max(1, len(base_pts) // 20000)] - c, full_matrices=False)
     axes = vt[:2]
 
-    def to_plan(p):
-        return (np.asarray(p, np.float64) - c) @ axes.T
-    return to_plan, ("principal axis 1", "principal axis 2")
+    def to_principal_plan(p: npt.ArrayLike) -> F64:
+        out: F64 = (np.asarray(p, np.float64) - c) @ axes.T
+        return out
+    return to_principal_plan, ("principal axis 1", "principal axis 2")
 
 
-def plot_changes(doc: dict, base_pts: np.ndarray, base_result, path: Path) -> Path:
+def plot_changes(doc: dict[str, Any], base_pts: F64, base_result: str | Path | None, path: Path) -> Path:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -56,6 +63,7 @@ def plot_changes(doc: dict, base_pts: np.ndarray, base_result, path: Path) -> Pa
             ax.annotate("", xy=n, xytext=b, arrowprops={"arrowstyle": "->", "color": col, "lw": 1.5})
         if cls != "unchanged" and not r.get("part_of"):
             at = n if n is not None else b
+            assert at is not None  # every record has a centre on one side at least
             label = r["label"] if cls != "relabelled" else f"{r['base_label']}→{r['label']}"
             text = f"{r['asset_id']} {label}"
             ax.annotate(text, at, fontsize=6, color=col, xytext=(3, 3), textcoords="offset points")

@@ -17,10 +17,17 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Mapping
 from pathlib import Path
+from typing import TYPE_CHECKING, Any, TypedDict
 
 from splatscan.compare.run import CLASSES as CHANGE_CLASSES
 from splatscan.errors import InputError
+
+if TYPE_CHECKING:
+    import numpy.typing as npt
+
+    from splatscan.register.model import Frame, Register, RegisteredAsset
 
 MAX_CHAIN = 8  # a re-scan of a re-scan of ...: how many baselines back the ids are followed
 
@@ -51,13 +58,19 @@ NOT_COMPARED = AssetChange(None, None)
 ASSET_CLASSES = tuple(c for c in CHANGE_CLASSES if c != "removed")
 
 
+StableId = TypedDict("StableId", {"asset_id": int, "base_id": int | None, "class": str,
+                                   "displacement_m": list[float] | None})
+"""A ``stable_ids`` entry: the stable asset id, the baseline's asset id (changes.json's value: an
+int, or None for an added asset), the change class and a move's displacement (base world)."""
+
+
 def latest_comparison(result_dir: str | Path) -> Path | None:
     """The newest ``result_dir/comparisons/*/`` holding a changes.json (the compare stage's), or None."""
     found = sorted((Path(result_dir) / "comparisons").glob("*/changes.json"), key=lambda p: p.stat().st_mtime)
     return found[-1].parent if found else None
 
 
-def stable_ids(comparison: str | Path) -> dict[int, dict]:
+def stable_ids(comparison: str | Path) -> dict[int, StableId]:
     """{new codebook id: {asset_id, base_id, class, displacement_m}} of a comparison's records with
     a new asset (``displacement_m``: the record's vector, or None)."""
     from splatscan.compare.run import read_changes
@@ -65,8 +78,8 @@ def stable_ids(comparison: str | Path) -> dict[int, dict]:
     return _stable_ids(read_changes(comparison))
 
 
-def _stable_ids(doc: dict) -> dict[int, dict]:
-    out = {}
+def _stable_ids(doc: Mapping[str, Any]) -> dict[int, StableId]:
+    out: dict[int, StableId] = {}
     for r in doc["changes"]:
         if r.get("new_id") is None:
             continue
@@ -76,7 +89,8 @@ def _stable_ids(doc: dict) -> dict[int, dict]:
     return out
 
 
-def building_displacement(disp_base, transform: dict, frame) -> tuple[float, float, float]:
+def building_displacement(disp_base: npt.ArrayLike, transform: Mapping[str, Any],
+                          frame: Frame) -> tuple[float, float, float]:
     """A displacement of changes.json (the baseline's world frame, ``x_base = s·R·x_new + t``)
     in the re-scan's building frame (``frame``: its register's ``Frame``; metres): ``M[:3, :3] @
     Rᵀ·d / s``. A transform without ``R`` and ``s`` (a hand-made changes.json) is taken as the
@@ -87,10 +101,11 @@ def building_displacement(disp_base, transform: dict, frame) -> tuple[float, flo
     if transform.get("R") is not None and transform.get("s"):
         d = np.asarray(transform["R"], np.float64).T @ d / float(transform["s"])
     d = frame.matrix[:3, :3] @ d
-    return tuple(round(float(v), 4) + 0.0 for v in d)  # + 0.0: no -0.0
+    x, y, z = (round(float(v), 4) + 0.0 for v in d)  # + 0.0: no -0.0
+    return x, y, z
 
 
-def _change_of(s: dict | None, transform: dict, frame) -> AssetChange:
+def _change_of(s: StableId | None, transform: Mapping[str, Any], frame: Frame) -> AssetChange:
     """The ``AssetChange`` of a ``stable_ids`` entry (None: the comparison does not name the asset)."""
     if s is None:
         return NOT_COMPARED
@@ -99,7 +114,7 @@ def _change_of(s: dict | None, transform: dict, frame) -> AssetChange:
                        building_displacement(disp, transform, frame) if disp is not None and len(disp) == 3 else None)
 
 
-def _base_global_ids(doc: dict, depth: int) -> tuple[dict[int, str], str]:
+def _base_global_ids(doc: Mapping[str, Any], depth: int) -> tuple[dict[int, str], str]:
     """{base codebook id: GlobalId} from the baseline's register (its own carried ids), else the
     ids the register would give them (``register.ids.stable_global_id`` of the base scan's name)."""
     from splatscan.register.ids import stable_global_id
@@ -114,16 +129,16 @@ def _base_global_ids(doc: dict, depth: int) -> tuple[dict[int, str], str]:
             for r in doc["changes"] if r.get("base_id") is not None}, "baseline scan name"
 
 
-def carry_forward(register, result_dir: str | Path, comparison: str | Path | None = None, *, tags: bool = False,
-                  depth: int = 0):
+def carry_forward(register: Register, result_dir: str | Path, comparison: str | Path | None = None, *,
+                  tags: bool = False, depth: int = 0) -> Register:
     """``register`` with the baseline's GlobalIds on matched assets (and, with ``tags``, the
     stable asset ids as asset ids). ``comparison``: a ``splatscan compare`` folder of this
     result; default the newest ``result_dir/comparisons/*/``; none: ``register`` unchanged."""
     return carry_forward_changes(register, result_dir, comparison, tags=tags, depth=depth)[0]
 
 
-def carry_forward_changes(register, result_dir: str | Path, comparison: str | Path | None = None, *,
-                          tags: bool = False, depth: int = 0) -> tuple[object, dict[int, AssetChange] | None]:
+def carry_forward_changes(register: Register, result_dir: str | Path, comparison: str | Path | None = None, *,
+                          tags: bool = False, depth: int = 0) -> tuple[Register, dict[int, AssetChange] | None]:
     """``(carry_forward(register, ...), changes)``: ``changes`` is {asset id in the returned
     register: ``AssetChange``} for every asset (``NOT_COMPARED`` for one the comparison does not
     name), or None when no comparison applies (``register`` unchanged)."""
@@ -139,7 +154,9 @@ def carry_forward_changes(register, result_dir: str | Path, comparison: str | Pa
         raise InputError(f"{comparison} compares the result {new_result}, not {result_dir}")
     ids = _stable_ids(doc)
     base_gids, _ = _base_global_ids(doc, depth)
-    assets, seen, changes = [], set(), {}
+    assets: list[RegisteredAsset] = []
+    seen: set[str] = set()
+    changes: dict[int, AssetChange] = {}
     # an asset the comparison does not name (a class only this scan lists) gets a tag no stable id uses
     spare = max([v["asset_id"] for v in ids.values()] + [a.id for a in register.assets] + [0]) + 1
     for a in register.assets:

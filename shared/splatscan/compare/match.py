@@ -24,10 +24,12 @@ into ``{"asset_id", "reason"}`` once the stable ids are given (compare.run).
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
+from typing import Any, TypedDict
 
 import numpy as np
+import numpy.typing as npt
 from scipy.optimize import linear_sum_assignment
 
 from splatscan.compare.descriptors import Descriptor, Tolerances, calibrate
@@ -37,25 +39,41 @@ from splatscan.compare.params import CompareParams
 CLASSES = ("unchanged", "moved", "removed", "added", "relabelled")
 FOLLOW_REASONS = ("piece_of", "carried", "fragment")
 _BIG = 1e9
+F64 = npt.NDArray[np.float64]
+Record = dict[str, Any]
+"""One asset's record (changes.json's ``changes``; JSON values, keys added as the comparison goes)."""
+Pairing = dict[str, Any]
+"""What decided a record (its ``pairing``: ``by`` and the evidence measured)."""
+
+
+class Follows(TypedDict):
+    """A record's ``follows`` before the stable ids are given (``follows``)."""
+
+    side: str
+    id: int
+    reason: str
 
 
 @dataclass
 class Asset:
     id: int
     label: str
-    center: np.ndarray  # base frame
-    lo: np.ndarray  # base frame, robust box
-    hi: np.ndarray
+    center: F64  # base frame
+    lo: F64  # base frame, robust box
+    hi: F64
     n_masks: int
     confidence: float
     descriptor: Descriptor | None = None  # its Gaussians' colours and sizes (compare.descriptors)
 
     @property
-    def size(self) -> np.ndarray:
-        return np.maximum(self.hi - self.lo, 1e-3)
+    def size(self) -> F64:
+        out: F64 = np.maximum(self.hi - self.lo, 1e-3)
+        return out
 
 
-def assets_of(codebook: dict, groups: dict[int, np.ndarray] | None, means: np.ndarray | None, to_base) -> list[Asset]:
+def assets_of(codebook: Mapping[str, Any], groups: Mapping[int, npt.NDArray[np.integer[Any]]] | None,
+              means: npt.NDArray[np.floating[Any]] | None,
+              to_base: Callable[[npt.NDArray[np.floating[Any]]], F64]) -> list[Asset]:
     """Assets in the base frame; ``to_base`` maps this result's world points to the base's."""
     out = []
     for o in codebook["objects"]:
@@ -90,14 +108,14 @@ def _pair_cost(b: Asset, n: Asset, params: CompareParams, gate: float | None = N
     return d / (params.max_match_distance if scale is None else scale) + params.size_weight * ratio
 
 
-def _hungarian(cost: np.ndarray) -> list[tuple[int, int]]:
+def _hungarian(cost: F64) -> list[tuple[int, int]]:
     if cost.size == 0:
         return []
     rows, cols = linear_sum_assignment(cost)
     return [(int(r), int(c)) for r, c in zip(rows, cols, strict=False) if cost[r, c] < _BIG]
 
 
-def _assign(cost: np.ndarray, unmatched: float) -> list[tuple[int, int]]:
+def _assign(cost: F64, unmatched: float) -> list[tuple[int, int]]:
     """Minimum-cost pairs of ``cost`` [B, N] (_BIG: no pair), each asset left alone costing
     ``unmatched``: the square problem with one dummy partner per asset."""
     nb, nn = cost.shape
@@ -112,7 +130,7 @@ def _assign(cost: np.ndarray, unmatched: float) -> list[tuple[int, int]]:
     return sorted((int(r), int(c)) for r, c in zip(rows, cols, strict=False) if r < nb and c < nn and cost[r, c] < _BIG)
 
 
-def _mixed(bh, nb) -> bool:
+def _mixed(bh: bool | None, nb: bool | None) -> bool:
     """One side still where it was, the other new where it is: not one object."""
     return bh is not None and nb is not None and bh != nb
 
@@ -120,7 +138,7 @@ def _mixed(bh, nb) -> bool:
 def match_assets(base: list[Asset], new: list[Asset], params: CompareParams | None = None,
                  base_here: Mapping[int, bool | None] | None = None,
                  new_before: Mapping[int, bool | None] | None = None,
-                 tolerances: Tolerances | None = None) -> list[dict]:
+                 tolerances: Tolerances | None = None) -> list[Record]:
     """One record per asset: {class, base_id, new_id, label, base_label, displacement_m, distance_m,
     cost, pairing}; base and new ids are each result's codebook ids.
 
@@ -169,16 +187,16 @@ def with_parts(assets: list[Asset], parts: dict[int, int]) -> list[Asset]:
     return out
 
 
-def follows(side: str, asset_id: int, reason: str) -> dict:
+def follows(side: str, asset_id: int, reason: str) -> Follows:
     """A record's ``follows``: the asset (codebook id on ``side``) whose record it follows, and why."""
     if reason not in FOLLOW_REASONS:
         raise ValueError(f"follows: reason {reason!r} is none of {FOLLOW_REASONS}")
     return {"side": side, "id": int(asset_id), "reason": reason}
 
 
-def record_index(records: list[dict]) -> dict[tuple[str, int], dict]:
+def record_index(records: list[Record]) -> dict[tuple[str, int], Record]:
     """{(side, codebook id): the record of that asset} over ``records``."""
-    index: dict[tuple[str, int], dict] = {}
+    index: dict[tuple[str, int], Record] = {}
     for r in records:
         for side in ("base", "new"):
             if r.get(f"{side}_id") is not None:
@@ -186,13 +204,13 @@ def record_index(records: list[dict]) -> dict[tuple[str, int], dict]:
     return index
 
 
-def followed(index: dict[tuple[str, int], dict], r: dict) -> dict | None:
+def followed(index: Mapping[tuple[str, int], Record], r: Record) -> Record | None:
     """The record ``r`` follows (None for a record of its own, or when that record is gone)."""
     f = r.get("follows")
     return None if f is None else index.get((f["side"], f["id"]))
 
 
-def root_record(index: dict[tuple[str, int], dict], r: dict) -> dict:
+def root_record(index: Mapping[tuple[str, int], Record], r: Record) -> Record:
     """The end of ``r``'s ``follows`` chain: the record whose class it takes (``r`` itself for a
     record of its own)."""
     seen = {id(r)}
@@ -202,7 +220,7 @@ def root_record(index: dict[tuple[str, int], dict], r: dict) -> dict:
     return r
 
 
-def _follower_record(a: Asset, side: str, host: dict, follow: dict) -> dict:
+def _follower_record(a: Asset, side: str, host: Record, follow: Follows) -> Record:
     """The record of asset ``a`` (on ``side``) that follows ``host``'s record: its class and move."""
     centre = [round(float(v), 4) for v in a.center]
     return {"class": host["class"], "base_id": a.id if side == "base" else None,
@@ -243,8 +261,8 @@ class _Evidence:
     base: list[Asset]
     new: list[Asset]
     tolerances: Tolerances | None
-    pairs: dict[tuple[int, int], dict] = field(default_factory=dict)
-    rejected: dict[tuple[str, int], list[dict]] = field(default_factory=dict)
+    pairs: dict[tuple[int, int], Pairing] = field(default_factory=dict)
+    rejected: dict[tuple[str, int], list[dict[str, Any]]] = field(default_factory=dict)
 
     def move(self, i: int, j: int, cost: float, params: CompareParams) -> float:
         """The cost of a move between base ``i`` and new ``j`` whose both places changed, after the
@@ -268,18 +286,18 @@ class _Evidence:
                               "score": round(score, 4)}
         return cost + params.descriptor_weight * score
 
-    def of_pair(self, i: int, j: int) -> dict:
+    def of_pair(self, i: int, j: int) -> Pairing:
         """What decided a same-label pair (a relabelled one is ``same_place``, _pair_record)."""
         return self.pairs.get((i, j), {"by": "near"})
 
-    def of_leftover(self, side: str, k: int) -> dict:
+    def of_leftover(self, side: str, k: int) -> Pairing:
         rej = sorted(self.rejected.get((side, k), []), key=lambda r: r["distance_m"])
         return {"by": "unpaired", **({"rejected": rej[:3]} if rej else {})}
 
 
 def _costs(base: list[Asset], new: list[Asset], params: CompareParams, base_here: Mapping[int, bool | None],
            new_before: Mapping[int, bool | None], skip_b: set[int], skip_n: set[int],
-           ev: _Evidence) -> tuple[np.ndarray, np.ndarray]:
+           ev: _Evidence) -> tuple[F64, F64]:
     """[B, N] costs of same-label pairs and of relabellings at one place (_BIG: no pair)."""
     far = max(params.max_move_distance, params.max_match_distance)  # the gate and scale of a move between rooms
     cost = np.full((len(base), len(new)), _BIG)  # same-label pairs
@@ -339,7 +357,7 @@ def _relabel_leftovers(base: list[Asset], new: list[Asset], params: CompareParam
     return [(rest_b[a], rest_n[c]) for a, c in _hungarian(relabel)]
 
 
-def _pair_record(b: Asset, n: Asset, params: CompareParams, cost: float, pairing: dict) -> dict:
+def _pair_record(b: Asset, n: Asset, params: CompareParams, cost: float, pairing: Pairing) -> Record:
     disp = n.center - b.center
     dist = float(np.linalg.norm(disp))
     if b.label != n.label:
@@ -354,7 +372,7 @@ def _pair_record(b: Asset, n: Asset, params: CompareParams, cost: float, pairing
             "pairing": pairing if cls != "relabelled" else {"by": "same_place"}}
 
 
-def _leftover_record(a: Asset, side: str, pairing: dict) -> dict:
+def _leftover_record(a: Asset, side: str, pairing: Pairing) -> Record:
     centre = [round(float(v), 4) for v in a.center]
     base = side == "base"
     return {"class": "removed" if base else "added", "base_id": a.id if base else None,
@@ -365,7 +383,7 @@ def _leftover_record(a: Asset, side: str, pairing: dict) -> dict:
 
 def _match_whole(base: list[Asset], new: list[Asset], params: CompareParams, base_here: Mapping[int, bool | None],
                  new_before: Mapping[int, bool | None], skip_b: set[int], skip_n: set[int],
-                 ev: _Evidence) -> list[dict]:
+                 ev: _Evidence) -> list[Record]:
     """``match_assets`` on the assets that are no part of another (indices not in skip_b / skip_n)."""
     cost, swap = _costs(base, new, params, base_here, new_before, skip_b, skip_n, ev)
     # one assignment over both kinds of pair: a relabelling at a place competes with a move that
@@ -387,7 +405,7 @@ def _match_whole(base: list[Asset], new: list[Asset], params: CompareParams, bas
     rest_b = [i for i in rest_b if i not in carried_b and i not in taken_b]
     rest_n = [j for j in rest_n if j not in carried_n and j not in taken_n]
     relabelled = swapped_first + _relabel_leftovers(base, new, params, base_here, new_before, rest_b, rest_n)
-    records: list[dict] = []
+    records: list[Record] = []
     by_pair = {}
     for i, j in pairs + relabelled:
         records.append(_pair_record(base[i], new[j], params, float(cost[i, j]), ev.of_pair(i, j)))
@@ -405,7 +423,7 @@ def _match_whole(base: list[Asset], new: list[Asset], params: CompareParams, bas
     return records
 
 
-def _sorted(records: list[dict]) -> list[dict]:
+def _sorted(records: list[Record]) -> list[Record]:
     order = {c: k for k, c in enumerate(("moved", "removed", "added", "relabelled", "unchanged"))}
     return sorted(records, key=lambda r: (order[r["class"]], r["base_id"] if r["base_id"] is not None else 1 << 30,
                                           r["new_id"] if r["new_id"] is not None else 1 << 30))
@@ -423,7 +441,7 @@ def box_gap(a: Asset, b: Asset) -> float:
     return float(np.linalg.norm(d))
 
 
-def fold_fragments(records: list[dict], base: dict[int, Asset], new: dict[int, Asset], gap: float) -> int:
+def fold_fragments(records: list[Record], base: Mapping[int, Asset], new: Mapping[int, Asset], gap: float) -> int:
     """Mark the records of object fragments (in place); returns how many.
 
     A codebook sometimes splits one object into two assets of one label. When one of them is

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass, fields
+from typing import Any
 
 from splatscan.errors import InputError
 
@@ -105,17 +107,17 @@ class CompareParams:
     min_n_masks: int = 0
     """Assets seen in fewer masks are left out of the comparison (listed under 'ignored'); 0 keeps all."""
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
         return asdict(self)
 
     @classmethod
-    def from_dict(cls, d: dict | None) -> CompareParams:
+    def from_dict(cls, d: Mapping[str, Any] | None) -> CompareParams:
         d = dict(d or {})
         names = {f.name: f for f in fields(cls)}
         unknown = sorted(set(d) - set(names))
         if unknown:
             raise InputError(f"unknown comparison parameter(s) {unknown}; known: {sorted(names)}")
-        out = {}
+        out: dict[str, Any] = {}
         for k, v in d.items():
             typ = type(getattr(cls(), k))
             try:

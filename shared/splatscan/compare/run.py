@@ -12,25 +12,39 @@ from __future__ import annotations
 import csv
 import json
 import time
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import numpy.typing as npt
 
 from splatscan import int_sets
 from splatscan.compare.params import CompareParams
 from splatscan.errors import FormatError, InputError
 from splatscan.progress import ProgressFn, no_progress
 
+if TYPE_CHECKING:
+    from splatscan.compare.align import Similarity
+    from splatscan.compare.match import Asset, Record
+    from splatscan.compare.surfaces import Surfaces
+    from splatscan.compare.views import Look
+    from splatscan.register.model import Register
+    from splatscan.scene.gaussians import GaussianScene
+    from splatscan.scene.scandir import ScanDir
+
 CHANGES_FORMAT = "splatscan-changes/1"
 CLASSES = ("unchanged", "moved", "removed", "added", "relabelled", "unverified")
 CHANGES_FILE = "changes.json"
 FIGURE_FILE = "changes_floorplan.png"
 CSV_FILE = "changes.csv"
+F64 = npt.NDArray[np.float64]
+Bools = npt.NDArray[np.bool_]
+Groups = dict[int, npt.NDArray[np.int64]]  # object_gaussians.npz: {object id: its rows of gaussians.ply}
 
 
-def _result(scan_root: Path, result: Path, which: str) -> dict:
+def _result(scan_root: Path, result: Path | None, which: str) -> dict[str, Any]:
     from splatscan.inventory import read_codebook
 
     if result is None or not Path(result).is_dir():
@@ -42,7 +56,7 @@ def _result(scan_root: Path, result: Path, which: str) -> dict:
     return read_codebook(result)
 
 
-def _groups(result: Path) -> dict[int, np.ndarray] | None:
+def _groups(result: Path) -> Groups | None:
     from splatscan.register.geometry import read_object_gaussians
 
     if not (Path(result) / "object_gaussians.npz").is_file():
@@ -50,13 +64,13 @@ def _groups(result: Path) -> dict[int, np.ndarray] | None:
     return read_object_gaussians(result)
 
 
-def _register(result: Path):
+def _register(result: Path) -> Register | None:
     from splatscan.register.model import has_register, read_register
 
     return read_register(result) if has_register(result) else None
 
 
-def _scan(root) -> object:
+def _scan(root: str | Path) -> ScanDir:
     from splatscan.scene import ScanDir
 
     root = Path(root)
@@ -71,10 +85,10 @@ class _Side:
 
     scan_root: Path
     result: Path
-    scan: Any  # ScanDir
-    codebook: dict
-    gaussians: Any  # GaussianScene
-    groups: dict[int, np.ndarray] | None
+    scan: ScanDir
+    codebook: dict[str, Any]
+    gaussians: GaussianScene
+    groups: Groups | None
 
 
 def _sides(base_scan: str | Path, base_result: str | Path, new_scan: str | Path, new_result: str | Path,
@@ -95,14 +109,15 @@ def _sides(base_scan: str | Path, base_result: str | Path, new_scan: str | Path,
     return (_Side(broot, bres, bscan, bcb, bg, _groups(bres)), _Side(nroot, nres, nscan, ncb, ng, _groups(nres)))
 
 
-def _excluded(groups: dict[int, np.ndarray] | None) -> np.ndarray | None:
+def _excluded(groups: Groups | None) -> npt.NDArray[np.int64] | None:
     """Every Gaussian of an object (left out of the registration's static structure)."""
     if not groups:
         return None
     return int_sets.unique(np.concatenate(list(groups.values())))
 
 
-def _kept(assets: list, shared: list[str], side: str, params: CompareParams, ignored: list[dict]) -> list:
+def _kept(assets: list[Asset], shared: list[str], side: str, params: CompareParams,
+          ignored: list[dict[str, Any]]) -> list[Asset]:
     """The assets of the shared classes seen in enough masks; the others go to ``ignored``."""
     out = []
     for a in assets:
@@ -116,7 +131,7 @@ def _kept(assets: list, shared: list[str], side: str, params: CompareParams, ign
     return out
 
 
-def _describe(assets: list, side: _Side, to_base_scale: float, params: CompareParams) -> None:
+def _describe(assets: list[Asset], side: _Side, to_base_scale: float, params: CompareParams) -> None:
     """Each asset's shape and colour descriptor from its opaque Gaussians (compare.descriptors)."""
     from splatscan.compare.descriptors import describe_assets
     from splatscan.compare.surfaces import asset_points
@@ -126,7 +141,7 @@ def _describe(assets: list, side: _Side, to_base_scale: float, params: ComparePa
     colors = np.asarray(g.base_colors, np.float64)
     scales = np.asarray(g.scales, np.float64) * to_base_scale
 
-    def points(oid: int) -> tuple[np.ndarray, np.ndarray]:
+    def points(oid: int) -> tuple[npt.NDArray[np.floating[Any]], npt.NDArray[np.floating[Any]]]:
         # the scales ride along as the "means" of asset_points' subsample (the same fixed pick)
         sizes, cols = asset_points(side.groups, oid, scales, colors, opaque, seed=params.seed)
         return cols, sizes
@@ -136,7 +151,7 @@ def _describe(assets: list, side: _Side, to_base_scale: float, params: ComparePa
 
 def run_comparison(base_scan: str | Path, base_result: str | Path, new_scan: str | Path, new_result: str | Path,
                    out_root: str | Path, params: CompareParams | None = None,
-                   progress: ProgressFn = no_progress) -> dict:
+                   progress: ProgressFn = no_progress) -> dict[str, Any]:
     """Compare NEW (a re-scan) with BASE; writes OUT/changes.json and returns a summary."""
     from splatscan.compare.align import median_size, register_similarity, static_points
     from splatscan.compare.descriptors import calibrate
@@ -160,11 +175,13 @@ def run_comparison(base_scan: str | Path, base_result: str | Path, new_scan: str
     progress(0.8, "matching assets")
 
     shared = [c for c in b.scan.classes if c in set(n.scan.classes)]
-    ignored: list[dict] = []
+    ignored: list[dict[str, Any]] = []
     kept_base = _kept(assets_of(b.codebook, b.groups, b.gaussians.means, lambda p: np.asarray(p, np.float64)),
                       shared, "base", params, ignored)
     kept_new = _kept(assets_of(n.codebook, n.groups, n.gaussians.means, sim.apply), shared, "new", params, ignored)
-    presence, here, before = None, None, None
+    presence: _Presence | None = None
+    here: dict[int, bool] | None = None
+    before: dict[int, bool] | None = None
     if params.verify_surfaces:
         progress(0.82, "checking the assets against the splats")
         t3 = time.perf_counter()
@@ -216,8 +233,8 @@ def run_comparison(base_scan: str | Path, base_result: str | Path, new_scan: str
             "ignored": len(ignored), "timings_s": doc["timings_s"]}
 
 
-def _write(doc: dict, out_root: Path, bpts: np.ndarray, base_result: Path, timings: dict[str, float], t0: float,
-           progress: ProgressFn) -> None:
+def _write(doc: dict[str, Any], out_root: Path, bpts: F64, base_result: Path, timings: dict[str, float],
+           t0: float, progress: ProgressFn) -> None:
     """The floor plan, the timings, changes.csv and changes.json (written last, atomically)."""
     out_root.mkdir(parents=True, exist_ok=True)
     progress(0.9, "floor plan")
@@ -239,7 +256,7 @@ def _write(doc: dict, out_root: Path, bpts: np.ndarray, base_result: Path, timin
     progress(1.0, "done")
 
 
-def _settle_followers(records: list[dict]) -> None:
+def _settle_followers(records: list[Record]) -> None:
     """The records that follow another (``follows``) after the splats and the views had their say
     (in place): a carried asset moved with its carrier only while the carrier still moved (or was
     relabelled), else it is an inventory change of its own; a piece of an object then takes
@@ -268,7 +285,7 @@ def _settle_followers(records: list[dict]) -> None:
                       "distance_m": root["distance_m"]})
 
 
-def _give_ids(records: list[dict], base_codebook: dict, asset_ids: dict[str, int]) -> None:
+def _give_ids(records: list[Record], base_codebook: Mapping[str, Any], asset_ids: dict[str, int]) -> None:
     """Stable ids (in place): a matched or removed asset keeps the base's id, an added one gets
     the next free one (``asset_ids``: new codebook id -> stable id); ``follows`` then names the
     followed record's stable id (``{"asset_id", "reason"}``) and ``part_of`` repeats that id."""
@@ -298,7 +315,8 @@ class _Presence:
     """Both splats in the base frame; each asset's share of Gaussians still in the other splat
     (compare.surfaces), cached."""
 
-    def __init__(self, bg, ng, bgroups, ngroups, sim, params):
+    def __init__(self, bg: GaussianScene, ng: GaussianScene, bgroups: Groups | None, ngroups: Groups | None,
+                 sim: Similarity, params: CompareParams) -> None:
         from splatscan.compare.surfaces import Surfaces, median_spacing
 
         self.bg, self.ng, self.bgroups, self.ngroups, self.sim, self.params = bg, ng, bgroups, ngroups, sim, params
@@ -312,7 +330,7 @@ class _Presence:
         self._b: dict[int, float] = {}
         self._n: dict[int, float] = {}
 
-    def base(self, oid) -> float:
+    def base(self, oid: int) -> float:
         """Share of the base asset's Gaussians still in the new splat."""
         from splatscan.compare.surfaces import asset_points
 
@@ -321,7 +339,7 @@ class _Presence:
             self._b[oid] = self.new_surf.presence(pts, cols, self.radius, self.params.presence_colour)
         return self._b[oid]
 
-    def new(self, oid) -> float:
+    def new(self, oid: int) -> float:
         """Share of the new asset's Gaussians already in the base splat."""
         from splatscan.compare.surfaces import asset_points
 
@@ -331,7 +349,8 @@ class _Presence:
         return self._n[oid]
 
 
-def _verify(records, presence: _Presence, params, bscan, nscan) -> dict:
+def _verify(records: list[Record], presence: _Presence, params: CompareParams, bscan: ScanDir,
+            nscan: ScanDir) -> dict[str, Any]:
     """compare.surfaces.verify with the cached presences, then the views check; returns what the
     views check did."""
     from splatscan.compare.surfaces import verify
@@ -349,8 +368,9 @@ def _verify(records, presence: _Presence, params, bscan, nscan) -> dict:
     return views
 
 
-def _check_views(records, bscan, nscan, bgroups, ngroups, sim, params, bmeans, nmeans, bop, nop,
-                 base_surf, new_surf, radius) -> dict:
+def _check_views(records: list[Record], bscan: ScanDir, nscan: ScanDir, bgroups: Groups | None,
+                 ngroups: Groups | None, sim: Similarity, params: CompareParams, bmeans: F64, nmeans: F64,
+                 bop: Bools, nop: Bools, base_surf: Surfaces, new_surf: Surfaces, radius: float) -> dict[str, Any]:
     """compare.views: each removed claim looked up in NEW's views, each added one in BASE's
     (compare.surfaces.check_views decides); occlusion by each capture's own splat (both held in
     the base frame). Returns what was checked."""
@@ -359,10 +379,11 @@ def _check_views(records, bscan, nscan, bgroups, ngroups, sim, params, bmeans, n
 
     inv = np.linalg.inv(sim.matrix)
 
-    def occupied_in(surf, to_base):
-        def occupied(p):
+    def occupied_in(surf: Surfaces, to_base: Callable[[F64], F64]) -> Callable[[F64], Bools]:
+        def occupied(p: F64) -> Bools:
             d, _ = surf.tree.query(to_base(p), k=1, distance_upper_bound=radius)
-            return np.isfinite(d)
+            out: Bools = np.isfinite(d)
+            return out
         return occupied
 
     bev = ViewEvidence(bscan, occupied_in(base_surf, lambda p: p), radius, min_visible=params.view_visible_min)
@@ -370,11 +391,11 @@ def _check_views(records, bscan, nscan, bgroups, ngroups, sim, params, bmeans, n
                        min_visible=params.view_visible_min)
     nul_b, nul_n = np.zeros((len(bmeans), 3), np.float32), np.zeros((len(nmeans), 3), np.float32)
 
-    def removed_look(r):
+    def removed_look(r: Record) -> Look:
         pts, _ = asset_points(bgroups, r["base_id"], bmeans, nul_b, bop, seed=params.seed)
         return nev.look(pts @ inv[:3, :3].T + inv[:3, 3], r["base_label"], seed=params.seed)
 
-    def added_look(r):
+    def added_look(r: Record) -> Look:
         pts, _ = asset_points(ngroups, r["new_id"], nmeans, nul_n, nop, seed=params.seed)
         return bev.look(pts, r["label"], seed=params.seed)  # nmeans are in the base frame already
 
@@ -382,7 +403,7 @@ def _check_views(records, bscan, nscan, bgroups, ngroups, sim, params, bmeans, n
     return {"checked": True, "claims": n}
 
 
-def _rooms(records: list[dict], base_result: Path, new_result: Path) -> None:
+def _rooms(records: list[Record], base_result: Path, new_result: Path) -> None:
     """Each record's room in each scan's register (None when a result has none)."""
     try:
         breg, nreg = _register(base_result), _register(new_result)
@@ -395,7 +416,7 @@ def _rooms(records: list[dict], base_result: Path, new_result: Path) -> None:
         r["new_room"] = nroom.get(r["new_id"]) if r["new_id"] is not None else None
 
 
-def _write_csv(path: Path, records: list[dict]) -> None:
+def _write_csv(path: Path, records: list[Record]) -> None:
     cols = ["asset_id", "class", "label", "base_label", "base_id", "new_id", "distance_m", "dx", "dy", "dz",
             "base_room", "new_room", "part_of", "claim"]
     with path.open("w", newline="") as fh:
@@ -407,7 +428,7 @@ def _write_csv(path: Path, records: list[dict]) -> None:
                         r["distance_m"], *d, r.get("base_room"), r.get("new_room"), r.get("part_of"), r.get("claim")])
 
 
-def read_changes(out_root: str | Path) -> dict:
+def read_changes(out_root: str | Path) -> dict[str, Any]:
     """OUT/changes.json, checked for what readers use."""
     path = Path(out_root) / CHANGES_FILE
     if not path.is_file():
@@ -429,7 +450,7 @@ def is_comparison(out_root: str | Path) -> bool:
     if not path.is_file():
         return False
     try:
-        return json.loads(path.read_text()).get("format") == CHANGES_FORMAT
+        return bool(json.loads(path.read_text()).get("format") == CHANGES_FORMAT)
     except (OSError, ValueError, AttributeError):
         return False
 
@@ -465,7 +486,7 @@ def comparison_dir(out_root: str | Path, comparison_id: str) -> Path:
 
 
 def run_comparison_stage(scan_root: str | Path, out_root: str | Path, params: CompareStageParams,
-                         progress: ProgressFn = no_progress) -> dict:
+                         progress: ProgressFn = no_progress) -> dict[str, Any]:
     """The stage entry: compare the scan (``scan_root``, its result ``out_root``) with the
     baseline in ``params``; writes ``out_root/comparisons/<comparison_id>/``."""
     if not params.base_scan or not params.base_result:

@@ -13,19 +13,29 @@ removal or an addition the other codebook only failed to see.
 
 from __future__ import annotations
 
+from collections.abc import Callable, Mapping
+from typing import TYPE_CHECKING, Any
+
 import numpy as np
+import numpy.typing as npt
 from scipy.spatial import cKDTree
+
+if TYPE_CHECKING:
+    from splatscan.compare.match import Record
+    from splatscan.compare.views import Look
+
+Floats = npt.NDArray[np.floating[Any]]
 
 
 class Surfaces:
     """One splat's opaque Gaussians in the base frame, for presence queries."""
 
-    def __init__(self, means: np.ndarray, colors: np.ndarray):
+    def __init__(self, means: npt.ArrayLike, colors: npt.ArrayLike) -> None:
         self.means = np.asarray(means, np.float64)
         self.colors = np.asarray(colors, np.float64)
         self.tree = cKDTree(self.means)
 
-    def presence(self, points: np.ndarray, colors: np.ndarray, radius: float, colour_tol: float, k: int = 8) -> float:
+    def presence(self, points: Floats, colors: Floats, radius: float, colour_tol: float, k: int = 8) -> float:
         """Share of ``points`` with a Gaussian of this splat within ``radius`` of a similar colour."""
         if len(points) == 0:
             return 0.0
@@ -36,7 +46,7 @@ class Surfaces:
         return float(np.mean(np.any(ok & (cd < colour_tol), axis=1)))
 
 
-def median_spacing(means: np.ndarray, sample: int = 20000, seed: int = 0) -> float:
+def median_spacing(means: Floats, sample: int = 20000, seed: int = 0) -> float:
     """Median distance between a Gaussian and its nearest neighbour (a splat's sampling step)."""
     rng = np.random.default_rng(seed)
     pick = rng.choice(len(means), size=min(sample, len(means)), replace=False)
@@ -45,8 +55,9 @@ def median_spacing(means: np.ndarray, sample: int = 20000, seed: int = 0) -> flo
     return float(np.median(d[:, 1]))
 
 
-def asset_points(groups: dict[int, np.ndarray] | None, oid: int | None, means: np.ndarray, colors: np.ndarray,
-                 opaque: np.ndarray, limit: int = 3000, seed: int = 0):
+def asset_points(groups: Mapping[int, npt.NDArray[np.integer[Any]]] | None, oid: int | None, means: Floats,
+                 colors: Floats, opaque: npt.NDArray[np.bool_], limit: int = 3000,
+                 seed: int = 0) -> tuple[Floats, Floats]:
     """(points, colours) of an asset's opaque Gaussians, at most ``limit`` (a fixed subsample)."""
     if groups is None or oid is None or oid not in groups:
         return np.zeros((0, 3)), np.zeros((0, 3))
@@ -58,7 +69,7 @@ def asset_points(groups: dict[int, np.ndarray] | None, oid: int | None, means: n
     return means[idx], colors[idx]
 
 
-def _half(r: dict, side: str, cls: str, evidence: str) -> dict:
+def _half(r: Record, side: str, cls: str, evidence: str) -> Record:
     """One side of a pair claim as its own record (``side``: "base" or "new")."""
     h = dict(r)
     h.update({"class": cls, "displacement_m": None, "distance_m": None, "cost": None, "evidence": evidence,
@@ -76,7 +87,8 @@ GONE = "surfaces: gone from the new splat"
 NEW = "surfaces: not in the baseline splat"
 
 
-def verify(records: list[dict], base_presence, new_presence, presence_min: float) -> None:
+def verify(records: list[Record], base_presence: Callable[[int], float], new_presence: Callable[[int], float],
+           presence_min: float) -> None:
     """Rewrite claims the splats contradict (in place). ``base_presence(base_id)``: share of the
     base asset's Gaussians still in the new splat; ``new_presence(new_id)``: share of the new
     asset's Gaussians already in the base splat.
@@ -120,7 +132,8 @@ def verify(records: list[dict], base_presence, new_presence, presence_min: float
     records[:] = out
 
 
-def check_views(records: list[dict], removed_look, added_look, views_min: int, shown_min: float) -> int:
+def check_views(records: list[Record], removed_look: Callable[[Record], Look], added_look: Callable[[Record], Look],
+                views_min: int, shown_min: float) -> int:
     """Removed / added claims against the other capture's views (in place; returns how many were
     looked up). ``removed_look(record)`` / ``added_look(record)``: a ``compare.views.Look`` of the
     place in NEW's / BASE's views.

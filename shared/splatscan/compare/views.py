@@ -12,11 +12,21 @@ as ``unverified`` rather than as a change.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import numpy.typing as npt
 
 from splatscan.scene.masks import decode_rle
+
+if TYPE_CHECKING:
+    from splatscan.scene.scandir import ScanDir
+
+F64 = npt.NDArray[np.float64]
+Bools = npt.NDArray[np.bool_]
+LabelledRle = tuple[str, dict[str, Any]]  # (a mask's label, its COCO RLE)
 
 
 @dataclass
@@ -30,7 +40,7 @@ class Look:
     def share_shown(self) -> float:
         return self.shown / self.views if self.views else 0.0
 
-    def to_json(self) -> dict:
+    def to_json(self) -> dict[str, Any]:
         return {"views_seeing": self.views, "views_showing_label": self.shown, "views_checked": self.checked,
                 "views": self.names[:6]}
 
@@ -39,8 +49,9 @@ class ViewEvidence:
     """One scan's cameras and detector masks, asked about places in its own frame.
     ``occupied(points [N, 3]) -> bool [N]``: whether this scan's splat has a surface there."""
 
-    def __init__(self, scan, occupied, radius: float, max_views: int = 8, max_checked: int = 24,
-                 min_visible: float = 0.3, min_cover: float = 0.3, points: int = 24, max_range: float = 0.0):
+    def __init__(self, scan: ScanDir, occupied: Callable[[F64], Bools], radius: float, max_views: int = 8,
+                 max_checked: int = 24, min_visible: float = 0.3, min_cover: float = 0.3, points: int = 24,
+                 max_range: float = 0.0) -> None:
         self.scan = scan
         self.occupied, self.radius = occupied, float(radius)
         self.cams = list(scan.cameras.values())
@@ -48,14 +59,14 @@ class ViewEvidence:
         self.max_views, self.max_checked = max_views, max_checked
         self.min_visible, self.min_cover, self.points = min_visible, min_cover, points
         self.max_range = max_range
-        self._masks: dict[str, list] = {}
+        self._masks: dict[str, list[LabelledRle]] = {}
 
-    def _masks_of(self, view: str) -> list:
+    def _masks_of(self, view: str) -> list[LabelledRle]:
         if view not in self._masks:
             import json
 
             path = self.scan.mask_path(view)
-            out = []
+            out: list[LabelledRle] = []
             if path.is_file():
                 try:
                     doc = json.loads(path.read_text())
@@ -65,7 +76,7 @@ class ViewEvidence:
             self._masks[view] = out
         return self._masks[view]
 
-    def _clear(self, centre: np.ndarray, pts: np.ndarray) -> np.ndarray:
+    def _clear(self, centre: F64, pts: F64) -> Bools:
         """For each point, whether the segment from ``centre`` to it crosses no surface."""
         step = self.radius
         vec = pts - centre
@@ -79,9 +90,9 @@ class ViewEvidence:
         samples = centre + frac[..., None] * vec[:, None, :]
         hit = np.zeros(valid.shape, bool)
         hit[valid] = self.occupied(samples[valid])
-        return ~hit.any(axis=1)
+        return np.logical_not(hit.any(axis=1))
 
-    def look(self, points: np.ndarray, label: str, seed: int = 0) -> Look:
+    def look(self, points: npt.ArrayLike, label: str, seed: int = 0) -> Look:
         """Which of this scan's views see ``points`` (this scan's frame) and show ``label`` there."""
         pts = np.asarray(points, np.float64)
         if len(pts) == 0 or not len(self.cams):
