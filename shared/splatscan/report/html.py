@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from splatscan import inventory
+from splatscan.report.design_section import design_section
 from splatscan.report.figures import class_colors, floor_plan, png_data_uri, view_with_boxes
 from splatscan.scene import ScanDir
 
@@ -264,6 +265,9 @@ def build_report(scan_root: str | Path, result_dir: str | Path, out_html: str | 
         parts.append(f"<img src='{png_data_uri(plan)}' style='max-width:100%'>")
     if (result_dir / "checks.json").is_file():
         parts.append(_checks_section(result_dir))
+    from splatscan.design.keys import RESULT_DIR
+
+    parts.append(design_section(result_dir, result_dir / RESULT_DIR))  # "" without a design check
     if comparison is None:
         found = sorted((result_dir / "comparisons").glob("*/changes.json"), key=lambda p: p.stat().st_mtime)
         comparison = found[-1].parent if found else None
