@@ -56,3 +56,32 @@ def test_every_library_module_points_down():
             elif top in SERVICE_PACKAGES and not rel.startswith("splatscan/infra/") and rel not in MAY_IMPORT_SERVICES:
                 wrong.append(f"{rel} imports {name} (only splatscan/infra may)")
     assert not wrong, "\n".join(wrong)
+
+
+# package -> packages it must not import (statically, lazy imports inside functions too): the
+# arrows point down: the codebook's boxes live in codebook/, the register's exports get a
+# re-scan's changes as data (compare/exports.py reads the comparison and hands them over)
+MUST_NOT_IMPORT = {"splatscan/codebook/": ("splatscan.evaluate",), "splatscan/register/": ("splatscan.compare",),
+                   "splatscan/scene/": ("splatscan.codebook", "splatscan.register", "splatscan.compare",
+                                        "splatscan.evaluate", "splatscan.checks", "splatscan.design")}
+
+
+def test_packages_do_not_import_the_layers_above_them():
+    from pathlib import Path
+
+    lib = Path(__file__).parents[1] / "shared"
+    wrong = []
+    for path in sorted((lib / "splatscan").rglob("*.py")):
+        rel = path.relative_to(lib).as_posix()
+        for prefix, banned in MUST_NOT_IMPORT.items():
+            if rel.startswith(prefix):
+                wrong += [f"{rel} imports {name}" for name in _imports(path)
+                          if any(name == b or name.startswith(b + ".") for b in banned)]
+    assert not wrong, "\n".join(wrong)
+
+
+def test_the_exported_change_classes_are_the_comparisons():
+    from splatscan.compare.match import CLASSES
+    from splatscan.register.exports.changes import ASSET_CHANGE_CLASSES
+
+    assert ASSET_CHANGE_CLASSES == tuple(c for c in CLASSES if c != "removed")

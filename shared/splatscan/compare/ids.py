@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING, Any, TypedDict
 
 from splatscan.compare.run import CLASSES as CHANGE_CLASSES
 from splatscan.errors import InputError
+from splatscan.register.exports.changes import ASSET_CHANGE_CLASSES
 
 if TYPE_CHECKING:
     import numpy.typing as npt
@@ -55,7 +56,7 @@ class AssetChange:
 
 NOT_COMPARED = AssetChange(None, None)
 # the classes an asset of the re-scan can have (a removed asset is the baseline's: no export lists it)
-ASSET_CLASSES = tuple(c for c in CHANGE_CLASSES if c != "removed")
+ASSET_CLASSES = ASSET_CHANGE_CLASSES  # what the exports write: CHANGE_CLASSES but "removed" (test_layering)
 
 
 StableId = TypedDict("StableId", {"asset_id": int, "base_id": int | None, "class": str,

@@ -24,5 +24,8 @@ class AssetChange(Protocol):
     def distance_m(self) -> float | None: ...
 
 
+ASSET_CHANGE_CLASSES = ("unchanged", "moved", "added", "relabelled")
+"""The change classes an asset of the re-scan carries (a removed one is not in it)."""
+
 Changes = Mapping[int, AssetChange]
 """{asset id: its change} of a re-scan; None where no comparison applies."""

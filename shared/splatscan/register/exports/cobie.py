@@ -20,7 +20,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
-from splatscan.register.exports.changes import AssetChange, Changes
+from splatscan.register.exports.changes import ASSET_CHANGE_CLASSES, AssetChange, Changes
 from splatscan.register.ids import stable_global_id
 from splatscan.register.ifc_classes import ifc_class_of
 from splatscan.register.model import UNASSIGNED, Register, RegisteredAsset, register_path
@@ -67,12 +67,10 @@ AttributeRow = tuple[str, object, str, str, str]
 def change_attributes(c: AssetChange | None) -> list[AttributeRow]:
     """(Name, Value, Unit, Description, AllowedValues) of one asset's ``AssetChange`` rows (None:
     the comparison does not name the asset)."""
-    from splatscan.compare.ids import ASSET_CLASSES
-
     change = c.change if c is not None else None
     base_id = c.baseline_asset_id if c is not None else None
     rows: list[AttributeRow] = [("ChangeSinceBaseline", change or NA, NA,
-             "change since the baseline capture (splatscan compare; n/a: not compared)", ",".join(ASSET_CLASSES)),
+             "change since the baseline capture (splatscan compare; n/a: not compared)", ",".join(ASSET_CHANGE_CLASSES)),
             ("BaselineAssetId", str(base_id) if base_id is not None else NA, NA,
              "the baseline's asset id this asset carries forward (n/a: added, or not compared)", NA)]
     if c is not None and c.displacement_m is not None:
