@@ -21,7 +21,6 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, TypedDict
 
-from splatscan.compare.run import CLASSES as CHANGE_CLASSES
 from splatscan.errors import InputError
 from splatscan.register.exports.changes import ASSET_CHANGE_CLASSES
 
@@ -56,7 +55,7 @@ class AssetChange:
 
 NOT_COMPARED = AssetChange(None, None)
 # the classes an asset of the re-scan can have (a removed asset is the baseline's: no export lists it)
-ASSET_CLASSES = ASSET_CHANGE_CLASSES  # what the exports write: CHANGE_CLASSES but "removed" (test_layering)
+ASSET_CLASSES = ASSET_CHANGE_CLASSES  # what the exports write: the classes but "removed" (test_layering)
 
 
 StableId = TypedDict("StableId", {"asset_id": int, "base_id": int | None, "class": str,

@@ -70,7 +70,8 @@ def change_attributes(c: AssetChange | None) -> list[AttributeRow]:
     change = c.change if c is not None else None
     base_id = c.baseline_asset_id if c is not None else None
     rows: list[AttributeRow] = [("ChangeSinceBaseline", change or NA, NA,
-             "change since the baseline capture (splatscan compare; n/a: not compared)", ",".join(ASSET_CHANGE_CLASSES)),
+             "change since the baseline capture (splatscan compare; n/a: not compared)",
+             ",".join(ASSET_CHANGE_CLASSES)),
             ("BaselineAssetId", str(base_id) if base_id is not None else NA, NA,
              "the baseline's asset id this asset carries forward (n/a: added, or not compared)", NA)]
     if c is not None and c.displacement_m is not None:
