@@ -7,12 +7,19 @@ rows, O(|query| * memberships), independent of the number of objects.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numba
 import numpy as np
+import numpy.typing as npt
+
+I32 = npt.NDArray[np.int32]
+I64 = npt.NDArray[np.int64]
+Indices = npt.NDArray[np.integer[Any]]  # Gaussian indices (a mask's int32, an object's int64)
 
 
 @numba.njit(cache=True, nogil=True)
-def _overlaps(slots, fill, g, n_obj):  # pragma: no cover - jit
+def _overlaps(slots: I32, fill: I32, g: Indices, n_obj: int) -> I64:  # pragma: no cover - jit
     out = np.zeros(n_obj, np.int64)
     for i in range(g.shape[0]):
         r = g[i]
@@ -22,7 +29,7 @@ def _overlaps(slots, fill, g, n_obj):  # pragma: no cover - jit
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def _row_has(slots, fill, r, oid):  # pragma: no cover - jit
+def _row_has(slots: I32, fill: I32, r: int, oid: int) -> bool:  # pragma: no cover - jit
     for k in range(fill[r]):
         if slots[r, k] == oid:
             return True
@@ -30,7 +37,7 @@ def _row_has(slots, fill, r, oid):  # pragma: no cover - jit
 
 
 @numba.njit(cache=True, nogil=True)
-def _add(slots, fill, g, oid):  # pragma: no cover - jit
+def _add(slots: I32, fill: I32, g: Indices, oid: int) -> tuple[int, int]:  # pragma: no cover - jit
     """Add oid to the rows of g lacking it; returns (added, -1) or (0, row needing more width)."""
     width = slots.shape[1]
     for i in range(g.shape[0]):
@@ -48,7 +55,8 @@ def _add(slots, fill, g, oid):  # pragma: no cover - jit
 
 
 @numba.njit(cache=True, nogil=True)
-def _overlaps_supported(slots, fill, counts, g, n_obj, min_count):  # pragma: no cover - jit
+def _overlaps_supported(slots: I32, fill: I32, counts: I32, g: Indices, n_obj: int,  # pragma: no cover - jit
+                        min_count: I64) -> I64:
     out = np.zeros(n_obj, np.int64)
     for i in range(g.shape[0]):
         r = g[i]
@@ -60,7 +68,7 @@ def _overlaps_supported(slots, fill, counts, g, n_obj, min_count):  # pragma: no
 
 
 @numba.njit(cache=True, nogil=True)
-def _count(slots, fill, counts, g, oid):  # pragma: no cover - jit
+def _count(slots: I32, fill: I32, counts: I32, g: Indices, oid: int) -> None:  # pragma: no cover - jit
     """One more mask of set oid holds each row of g (after _add put oid on them)."""
     for i in range(g.shape[0]):
         r = g[i]
@@ -71,7 +79,7 @@ def _count(slots, fill, counts, g, oid):  # pragma: no cover - jit
 
 
 @numba.njit(cache=True, nogil=True)
-def _csr(slots, fill, n_obj):  # pragma: no cover - jit
+def _csr(slots: I32, fill: I32, n_obj: int) -> tuple[I64, I64]:  # pragma: no cover - jit
     counts = np.zeros(n_obj + 1, np.int64)
     for r in range(fill.shape[0]):
         for k in range(fill[r]):
@@ -130,7 +138,7 @@ class SetBank:
                 counts[:, : self.counts.shape[1]] = self.counts
                 self.counts = counts
 
-    def overlaps(self, gaussians: np.ndarray, min_count: np.ndarray | None = None) -> np.ndarray:
+    def overlaps(self, gaussians: np.ndarray, min_count: np.ndarray | None = None) -> I64:
         """[n_objects] int64: |gaussians ∩ set_i| for every set i; with ``min_count``
         ([n_objects], a counted bank) only the members that at least that many of set i's
         added arrays held count."""
@@ -144,7 +152,7 @@ class SetBank:
         return _overlaps_supported(self.slots, self.fill, self.counts, g, len(self.sizes),
                                    np.ascontiguousarray(min_count, np.int64))
 
-    def sets(self) -> list[np.ndarray]:
+    def sets(self) -> list[I64]:
         """Every set as a sorted int64 index array."""
         start, flat = _csr(self.slots, self.fill, len(self.sizes))
         return [flat[start[i]:start[i + 1]] for i in range(len(self.sizes))]

@@ -12,12 +12,16 @@ import math
 
 import numba
 import numpy as np
+import numpy.typing as npt
 
-from splatscan.codebook.projection import ViewProjection
+from splatscan.codebook.projection import F32, I32, I64, ViewProjection
+
+Mask = npt.NDArray[np.bool_]
 
 
 @numba.njit(cache=True, nogil=True)
-def _depth_inliers(mask, depth, start, order, z_sorted, half, cap, floor, y0, y1, x0, x1):  # pragma: no cover
+def _depth_inliers(mask: Mask, depth: F32, start: I64, order: I32, z_sorted: F32,  # pragma: no cover
+                   half: int, cap: float, floor: float, y0: int, y1: int, x0: int, x1: int) -> tuple[I32, float]:
     h, w = mask.shape
     out = np.empty(order.shape[0], np.int32)
     n = 0
@@ -79,7 +83,7 @@ def bbox(mask: np.ndarray) -> tuple[int, int, int, int]:
 
 def depth_adaptive_inliers(proj: ViewProjection, mask: np.ndarray, depth: np.ndarray, *,
                            window: int = 7, cap: float = 0.5, floor: float = 0.0,
-                           ) -> tuple[np.ndarray, float]:
+                           ) -> tuple[I32, float]:
     """The paper's step 2A for one mask.
 
     A Gaussian whose centre projects to pixel (x, y) inside ``mask`` (and lies in front of the
@@ -105,7 +109,8 @@ def depth_adaptive_inliers(proj: ViewProjection, mask: np.ndarray, depth: np.nda
 
 
 @numba.njit(cache=True, nogil=True)
-def _front_percentage(mask, start, order, z_sorted, n_patch, fraction, y0, y1, x0, x1):  # pragma: no cover
+def _front_percentage(mask: Mask, start: I64, order: I32, z_sorted: F32, n_patch: int,  # pragma: no cover
+                      fraction: float, y0: int, y1: int, x0: int, x1: int) -> I32:
     h, w = mask.shape
     ph = (h + n_patch - 1) // n_patch
     pw = (w + n_patch - 1) // n_patch
@@ -136,7 +141,7 @@ def _front_percentage(mask, start, order, z_sorted, n_patch, fraction, y0, y1, x
 
 
 def front_percentage_inliers(proj: ViewProjection, mask: np.ndarray, *, n_patch: int = 32,
-                             fraction: float = 0.2) -> np.ndarray:
+                             fraction: float = 0.2) -> I32:
     """GAGA's selection (reference/gaga.md §1): split the image into ``n_patch`` x ``n_patch``
     patches of ``ceil(W/n) x ceil(H/n)`` pixels; in each patch keep the
     ``max(floor(fraction * n), 1)`` nearest of the n centres that fall in mask ∩ patch.

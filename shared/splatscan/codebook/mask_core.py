@@ -43,7 +43,8 @@ import numba
 import numpy as np
 from scipy import ndimage
 
-from splatscan.codebook.inliers import bbox
+from splatscan.codebook.inliers import Mask, bbox
+from splatscan.codebook.projection import F32, I32, I64, ViewProjection
 
 _NEIGHBOURS = ((np.s_[1:, :], np.s_[:-1, :]), (np.s_[:-1, :], np.s_[1:, :]),
                (np.s_[:, 1:], np.s_[:, :-1]), (np.s_[:, :-1], np.s_[:, 1:]))
@@ -74,8 +75,8 @@ def _depth_pieces(depth: np.ndarray, valid: np.ndarray, jump: float) -> tuple[np
     return pieces, n
 
 
-def _without_background_spill(mask: np.ndarray, depth: np.ndarray, jump: float, keep_share: float,
-                              support: np.ndarray | None = None, min_density: float = 0.25) -> np.ndarray:
+def _without_background_spill(mask: Mask, depth: np.ndarray, jump: float, keep_share: float,
+                              support: np.ndarray | None = None, min_density: float = 0.25) -> Mask:
     valid = mask & np.isfinite(depth) & (depth > 0)
     pieces, n = _depth_pieces(depth, valid, jump)
     if n < 2:
@@ -125,7 +126,8 @@ def mask_core(mask: np.ndarray, depth: np.ndarray, *, jump: float = 0.05, keep_s
 
 
 @numba.njit(cache=True, nogil=True)
-def _support(depth, start, z_sorted, jump, y0, y1, x0, x1):  # pragma: no cover - jit
+def _support(depth: F32, start: I64, z_sorted: F32, jump: np.float32,  # pragma: no cover - jit
+             y0: int, y1: int, x0: int, x1: int) -> I32:
     h, w = depth.shape
     out = np.zeros((h, w), np.int32)
     for y in range(y0, y1):
@@ -140,7 +142,7 @@ def _support(depth, start, z_sorted, jump, y0, y1, x0, x1):  # pragma: no cover 
     return out
 
 
-def depth_support(proj, depth: np.ndarray, jump: float, region: tuple[int, int, int, int]) -> np.ndarray:
+def depth_support(proj: ViewProjection, depth: np.ndarray, jump: float, region: tuple[int, int, int, int]) -> I32:
     """[H, W] int32: per pixel of ``region`` (y0, y1, x0, x1), the Gaussian centres (``proj``:
     ``projection.ViewProjection``) within ``jump`` times the rendered depth of it."""
     y0, y1, x0, x1 = region

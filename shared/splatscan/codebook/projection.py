@@ -6,8 +6,14 @@ from dataclasses import dataclass
 
 import numba
 import numpy as np
+import numpy.typing as npt
 
 from splatscan.scene import Camera
+
+F32 = npt.NDArray[np.float32]
+F64 = npt.NDArray[np.float64]
+I32 = npt.NDArray[np.int32]
+I64 = npt.NDArray[np.int64]
 
 
 @dataclass(frozen=True)
@@ -20,28 +26,28 @@ class ViewProjection:
 
     width: int
     height: int
-    start: np.ndarray  # [H*W + 1] int64 CSR offsets into order
-    order: np.ndarray  # [V] int32 Gaussian indices sorted by flat pixel
-    z_sorted: np.ndarray  # [V] float32 depths in ``order``'s order
+    start: I64  # [H*W + 1] int64 CSR offsets into order
+    order: I32  # [V] int32 Gaussian indices sorted by flat pixel
+    z_sorted: F32  # [V] float32 depths in ``order``'s order
 
     @property
-    def gid(self) -> np.ndarray:  # [V] int32 Gaussian index of each in-image centre (pixel order)
+    def gid(self) -> I32:  # [V] int32 Gaussian index of each in-image centre (pixel order)
         return self.order
 
     @property
-    def z(self) -> np.ndarray:  # [V] float32 view-space depth, aligned with gid
+    def z(self) -> F32:  # [V] float32 view-space depth, aligned with gid
         return self.z_sorted
 
     @property
-    def flat(self) -> np.ndarray:  # [V] int64 flat pixel index, aligned with gid
+    def flat(self) -> I64:  # [V] int64 flat pixel index, aligned with gid
         return np.repeat(np.arange(self.width * self.height, dtype=np.int64), np.diff(self.start))
 
     @property
-    def px(self) -> np.ndarray:  # [V] pixel column
+    def px(self) -> I32:  # [V] pixel column
         return (self.flat % self.width).astype(np.int32)
 
     @property
-    def py(self) -> np.ndarray:  # [V] pixel row
+    def py(self) -> I32:  # [V] pixel row
         return (self.flat // self.width).astype(np.int32)
 
 
@@ -97,7 +103,9 @@ class GaussianIndex:
 
 
 @numba.njit(cache=True, nogil=True)
-def _project(means, ids, r_start, r_end, R, t, fx, fy, cx, cy, w, h, znear, gaga):  # pragma: no cover - jit
+def _project(means: F32, ids: I32, r_start: I64, r_end: I64, R: F64, t: F64,  # pragma: no cover - jit
+             fx: float, fy: float, cx: float, cy: float, w: int, h: int, znear: float,
+             gaga: bool) -> tuple[I64, I32, F32]:
     total = 0
     for r in range(r_start.shape[0]):
         total += r_end[r] - r_start[r]
