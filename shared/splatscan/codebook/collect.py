@@ -4,6 +4,8 @@ mask-id order (``collect_masks``); what an unsharded run and each shard run on t
 from __future__ import annotations
 
 import time
+from functools import partial
+from typing import Any, cast
 
 import numpy as np
 
@@ -33,8 +35,8 @@ def _union_bbox(masks: list[np.ndarray]) -> tuple[int, int, int, int]:
 
 
 def collect_masks(scan: ScanDir, means: np.ndarray, params: CodebookParams,
-                  progress: ProgressFn = no_progress, timings: dict | None = None,
-                  keep: np.ndarray | None = None, tile_settings: dict | None = None) -> list[MaskEntry]:
+                  progress: ProgressFn = no_progress, timings: dict[str, float] | None = None,
+                  keep: np.ndarray | None = None, tile_settings: dict[str, Any] | None = None) -> list[MaskEntry]:
     """Step 2A (or GAGA's selection) for every mask of every view, in view then mask-id order;
     with ``keep`` ([N] bool, the cleaning's result) only those Gaussians can be inliers."""
     from splatscan.render.depth_tiles import read_depth_for
@@ -43,7 +45,7 @@ def collect_masks(scan: ScanDir, means: np.ndarray, params: CodebookParams,
     gaga_style = params.method == "gaga" or "depth" in params.without
     znear = gaga_mod.ZNEAR if params.method == "gaga" else 1e-6
     rounding = "gaga" if params.method == "gaga" else "floor"
-    select = {"window": params.depth_window, "cap": params.depth_cap, "floor": params.depth_floor}
+    select = partial(depth_adaptive_inliers, window=params.depth_window, cap=params.depth_cap, floor=params.depth_floor)
     t0 = time.perf_counter()
     index = GaussianIndex(means, rows=None if keep is None else np.flatnonzero(keep))
     t_index = time.perf_counter() - t0
@@ -75,10 +77,11 @@ def collect_masks(scan: ScanDir, means: np.ndarray, params: CodebookParams,
                 if params.core_jump > 0 or params.core_erode > 0:
                     whole, core = mask_core(mask, depth, jump=params.core_jump, erode=params.core_erode,
                                             support=support)
-                g, mean_d = depth_adaptive_inliers(proj, core, depth, **select)
+                g, mean_d = select(proj, core, depth)
                 if core is not whole:
-                    rim = np.setdiff1d(depth_adaptive_inliers(proj, whole, depth, **select)[0], g, assume_unique=True)
-            out.append(MaskEntry(view, m.id, m.label, float(m.score), mean_d, g, m.rle, rim))
+                    rim = np.setdiff1d(select(proj, whole, depth)[0], g, assume_unique=True)
+            score = float(cast(float, m.score))  # read_masks requires every mask's score
+            out.append(MaskEntry(view, m.id, m.label, score, mean_d, g, m.rle, rim))
         return out, t1 - t0, time.perf_counter() - t1
 
     # views side by side (splatscan.threads): the kernels release the GIL; entries stay in view order

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -17,7 +18,7 @@ class MaskEntry:
     score: float  # mask confidence c_m
     mean_depth: float  # mean of the mask's depth pixels (NaN: no valid depth)
     gaussians: np.ndarray  # [k] int32 sorted unique Gaussian indices G(m)
-    rle: dict | None = None  # the input mask, kept to write the relabelled masks
+    rle: dict[str, Any] | None = None  # the input mask, kept to write the relabelled masks
     rim: np.ndarray | None = None  # [r] int32 inliers of the mask's boundary band, not in gaussians (mask_core)
 
     @property

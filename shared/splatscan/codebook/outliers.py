@@ -13,6 +13,7 @@ import warnings
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 from scipy.spatial import cKDTree
 
 from splatscan.codebook.objects import CodebookObject
@@ -54,7 +55,7 @@ def elbow_epsilon(points: np.ndarray, k: int, *, sensitivity: float = 1.0) -> fl
     return float(y[int(np.argmax(xn - yn))])
 
 
-def inlier_mask(points: np.ndarray, params: OutlierParams = OutlierParams()) -> np.ndarray:
+def inlier_mask(points: np.ndarray, params: OutlierParams = OutlierParams()) -> npt.NDArray[np.bool_]:
     """[n] bool: True for the points HDBSCAN(ε̂) keeps (not noise, membership >= min)."""
     import hdbscan
 
@@ -67,14 +68,15 @@ def inlier_mask(points: np.ndarray, params: OutlierParams = OutlierParams()) -> 
     eps = elbow_epsilon(fit, params.min_pts, sensitivity=params.knee_sensitivity)
     clusterer = hdbscan.HDBSCAN(min_cluster_size=params.min_pts, min_samples=params.min_pts,
                                 cluster_selection_epsilon=float(eps), allow_single_cluster=True)
-    labels = clusterer.fit_predict(fit)
-    keep_fit = (labels >= 0) & (clusterer.probabilities_ >= params.min_membership)
+    labels: npt.NDArray[np.intp] = clusterer.fit_predict(fit)
+    keep_fit: npt.NDArray[np.bool_] = (labels >= 0) & (clusterer.probabilities_ >= params.min_membership)
     if params.min_cluster_fraction > 0 and keep_fit.any():
         sizes = np.bincount(labels[keep_fit])
         small = np.flatnonzero(sizes < params.min_cluster_fraction * sizes.max())
         keep_fit &= ~np.isin(labels, small)
     if fit_idx.size == n:
         return keep_fit
+    nearest: npt.NDArray[np.intp]
     _, nearest = cKDTree(fit).query(points, k=1)
     return keep_fit[nearest]
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import asdict, dataclass
-from typing import Literal
+from typing import Any, Literal, cast
 
 from splatscan.codebook.object_filter import MODES as OBJECT_FILTER_MODES
 from splatscan.codebook.object_filter import object_filter_rule
@@ -19,7 +19,7 @@ METHODS = ("ours", "gaga")
 # measured, bench/results/robustness.json); "paper" is the paper's method exactly: Luiten's
 # depth, no cleaning, 3A only above 10 classes, 3B on all points without the cluster drop, no
 # in-view separation.
-PRESETS: dict[str, dict] = {
+PRESETS: dict[str, dict[str, Any]] = {
     "default": {},
     "paper": {"depth_min_opacity": 0.0, "clean": "off", "object_filter": "paper", "separate_in_view": False,
               "spatial_linkage": "single", "absorb_share": 0.0, "core_jump": 0.0, "core_erode": 0.0,
@@ -166,7 +166,7 @@ class CodebookParams:
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):  # strings from a command line or a job's JSON
-            v, default = getattr(self, f.name), f.default
+            v, default = getattr(self, f.name), cast(Any, f.default)  # every field has a default
             if isinstance(v, str) and not isinstance(default, str) and \
                     f.name not in ("without", "depth_min_opacity", "shards"):
                 try:
@@ -240,7 +240,7 @@ class CodebookParams:
         return object_filter_rule(self.object_filter, n_classes, self.object_filter_classes, masks_per_object,
                                   self.object_filter_min_masks)
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
         d["without"] = list(self.without)
         return d
@@ -253,15 +253,16 @@ class CodebookParams:
         import textwrap
 
         tree = ast.parse(textwrap.dedent(inspect.getsource(cls)))
-        body = tree.body[0].body
+        body = cast(ast.ClassDef, tree.body[0]).body
         docs = {}
         for node, nxt in zip(body, body[1:], strict=False):
-            if isinstance(node, ast.AnnAssign) and isinstance(nxt, ast.Expr) and isinstance(nxt.value, ast.Constant):
+            if isinstance(node, ast.AnnAssign) and isinstance(node.target, ast.Name) and isinstance(nxt, ast.Expr) \
+                    and isinstance(nxt.value, ast.Constant):
                 docs[node.target.id] = " ".join(str(nxt.value.value).split())
         return docs
 
     @classmethod
-    def from_preset(cls, preset: str = "default", **fields) -> CodebookParams:
+    def from_preset(cls, preset: str = "default", **fields: Any) -> CodebookParams:
         """The ``preset``'s parameters (PRESETS) with ``fields`` on top (e.g. method, without)."""
         if preset not in PRESETS:
             raise InputError(f"codebook preset {preset!r} is unknown; choose one of {list(PRESETS)}")
@@ -272,11 +273,11 @@ class CodebookParams:
         """Parameters with ``--set key=value`` strings converted to the fields' types."""
         base = base or cls()
         fields = {f.name: f for f in dataclasses.fields(cls)}
-        values = {}
+        values: dict[str, Any] = {}  # strings, converted by __post_init__
         for key, raw in overrides.items():
             if key not in fields or key in ("method", "without", "preset"):
                 raise InputError(f"--set {key}=...: unknown codebook parameter; known: "
                                  f"{sorted(k for k in fields if k not in ('method', 'without', 'preset'))}")
-            values[key] = raw  # converted by __post_init__
+            values[key] = raw
         return dataclasses.replace(base, **values)
 

@@ -23,7 +23,7 @@ from splatscan.codebook.objects import CodebookObject, MaskEntry
 def restore_rims(objects: Sequence[CodebookObject], masks: Sequence[MaskEntry], *, tau: float) -> list[CodebookObject]:
     out = []
     for o in objects:
-        rims = [masks[i].rim for i in o.masks if masks[i].rim is not None and masks[i].rim.size]
+        rims = [rim for i in o.masks if (rim := masks[i].rim) is not None and rim.size]
         if not rims:
             out.append(o)
             continue

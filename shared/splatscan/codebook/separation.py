@@ -20,6 +20,7 @@ Masks that overlap a lot (duplicate detections of one thing) are not separate ei
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -35,14 +36,15 @@ def separate_masks(entries: Sequence[MaskEntry], *, max_iou: float = 0.5,
     from pycocotools import mask as mask_utils
 
     out = [np.zeros(0, np.int64) for _ in entries]
-    by_view: dict[str, list[int]] = {}
+    by_view: dict[str, list[tuple[int, dict[str, Any]]]] = {}  # view -> (entry, its RLE)
     for i, e in enumerate(entries):
         if e.rle is not None:
-            by_view.setdefault(e.view, []).append(i)
-    for idx in by_view.values():
-        if len(idx) < 2:
+            by_view.setdefault(e.view, []).append((i, e.rle))
+    for group in by_view.values():
+        if len(group) < 2:
             continue
-        rles = [coco_rle(entries[i].rle) for i in idx]
+        idx = [i for i, _ in group]
+        rles = [coco_rle(rle) for _, rle in group]
         iou = np.asarray(mask_utils.iou(rles, rles, [0] * len(rles)), np.float64).reshape(len(idx), len(idx))
         apart = iou < max_iou
         if same_label:

@@ -5,7 +5,8 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
-from scipy.sparse import csr_matrix
+import numpy.typing as npt
+from scipy.sparse import coo_matrix, csr_matrix
 from scipy.sparse.csgraph import connected_components
 
 from splatscan import int_sets
@@ -15,7 +16,8 @@ from splatscan.codebook.separation import conflicting_objects
 LINKAGES = ("group", "single")
 
 
-def _intersections(objects: Sequence[CodebookObject], n_gaussians: int, cells: np.ndarray | None = None):
+def _intersections(objects: Sequence[CodebookObject], n_gaussians: int,
+                   cells: np.ndarray | None = None) -> tuple[npt.NDArray[np.int64], coo_matrix]:
     """([n] Gaussian counts, the [n, n] intersection sizes as COO) of the objects; with
     ``cells`` ([N] int64 cell of each Gaussian, ``gaussian_cells``) counts of the cells their
     Gaussians occupy instead."""
@@ -29,13 +31,14 @@ def _intersections(objects: Sequence[CodebookObject], n_gaussians: int, cells: n
     return sizes, (member @ member.T).tocoo()
 
 
-def gaussian_cells(means: np.ndarray, size: float) -> np.ndarray:
+def gaussian_cells(means: np.ndarray, size: float) -> npt.NDArray[np.int64]:
     """[N] int64: the cubic cell of edge ``size`` (metres) each Gaussian's centre lies in. Two
     views of one surface select different Gaussians of it (a doubled surface, densified
     copies) that share cells."""
-    q = np.floor((means - means.min(axis=0)) / size).astype(np.int64)
+    q: npt.NDArray[np.int64] = np.floor((means - means.min(axis=0)) / size).astype(np.int64)
     dims = q.max(axis=0) + 1
-    return (q[:, 0] * dims[1] + q[:, 1]) * dims[2] + q[:, 2]
+    cells: npt.NDArray[np.int64] = (q[:, 0] * dims[1] + q[:, 1]) * dims[2] + q[:, 2]
+    return cells
 
 
 def overlap_edges(objects: Sequence[CodebookObject], n_gaussians: int, *,

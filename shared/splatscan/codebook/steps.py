@@ -5,6 +5,8 @@ calls them as an unsharded run does."""
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
+from typing import Any, ParamSpec, TypeVar
 
 import numpy as np
 
@@ -27,7 +29,7 @@ from splatscan.codebook.weights import filter_low_weight
 
 
 def associate(entries: list[MaskEntry], n_gaussians: int, params: CodebookParams,
-              timings: dict, means: np.ndarray | None = None) -> list[CodebookObject]:
+              timings: dict[str, float], means: np.ndarray | None = None) -> list[CodebookObject]:
     """Steps 2B-2F (or GAGA's association + 2F) on the collected masks, with each object's
     confidence: the part of the codebook that works on one set of views (a shard's, or all)."""
     if params.method == "gaga":
@@ -79,7 +81,8 @@ def associate(entries: list[MaskEntry], n_gaussians: int, params: CodebookParams
 
 
 def finish_objects(objs: list[CodebookObject], entries: list[MaskEntry], means: np.ndarray, n_classes: int,
-                   params: CodebookParams, timings: dict, choices: dict | None = None) -> list[CodebookObject]:
+                   params: CodebookParams, timings: dict[str, float],
+                   choices: dict[str, Any] | None = None) -> list[CodebookObject]:
     """Steps 3A-3B on associated objects (once, on all of them); ``choices`` receives what the
     data-dependent settings resolved to ("object_filter")."""
     choices = choices if choices is not None else {}
@@ -103,13 +106,17 @@ def finish_objects(objs: list[CodebookObject], entries: list[MaskEntry], means: 
 
 
 def build_objects(entries: list[MaskEntry], means: np.ndarray, n_classes: int, params: CodebookParams,
-                  timings: dict, choices: dict | None = None) -> list[CodebookObject]:
+                  timings: dict[str, float], choices: dict[str, Any] | None = None) -> list[CodebookObject]:
     """Steps 2B-3B (or GAGA's association + 2F): ``associate`` then ``finish_objects``."""
     objs = associate(entries, means.shape[0], params, timings, means)
     return finish_objects(objs, entries, means, n_classes, params, timings, choices)
 
 
-def _timed(timings: dict, name: str, fn, *a, **kw):
+_P = ParamSpec("_P")
+_R = TypeVar("_R")
+
+
+def _timed(timings: dict[str, float], name: str, fn: Callable[_P, _R], *a: _P.args, **kw: _P.kwargs) -> _R:
     t0 = time.perf_counter()
     out = fn(*a, **kw)
     timings[name] = timings.get(name, 0.0) + time.perf_counter() - t0
