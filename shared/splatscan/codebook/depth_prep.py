@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -49,7 +50,8 @@ def ensure_depth(scan: ScanDir, views: list[str], progress: ProgressFn = no_prog
 def ensure_tile_depth(scan: ScanDir, views: list[str], params: CodebookParams, progress: ProgressFn = no_progress,
                       *, clean: CleanParams | None = None, keep: np.ndarray | None = None,
                       opacities: np.ndarray | None = None,
-                      wanted_tiles: Callable[[str, int], np.ndarray] | None = None) -> tuple[dict | None, dict]:
+                      wanted_tiles: Callable[[str, int], np.ndarray] | None = None,
+                      ) -> tuple[dict[str, Any] | None, dict[str, Any]]:
     """Depth where it is read: by default the tiles under each view's masks (2A;
     ``splatscan.render.depth_tiles``), or ``wanted_tiles(view, tile size)`` (the detection boxes: the tiles
     under the objects' centres), for the ``views`` without depth/<view>.npy. Returns (the

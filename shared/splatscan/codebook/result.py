@@ -5,17 +5,19 @@ from __future__ import annotations
 import json
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any, cast
 
 import numpy as np
 
 from splatscan.codebook.objects import CodebookObject, MaskEntry
+from splatscan.codebook.params import CodebookParams
 from splatscan.evaluate.boxes import BoxParams, boxes_from_depth, boxes_from_index, object_members
 from splatscan.scene import MaskRecord, ScanDir, ViewMasks
 
 CODEBOOK_FORMAT = "splatscan-codebook/1"
 
 
-def _write_json(path: Path, doc) -> None:
+def _write_json(path: Path, doc: object) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + ".tmp")
     tmp.write_text(json.dumps(doc, indent=1))
@@ -23,8 +25,9 @@ def _write_json(path: Path, doc) -> None:
 
 
 def compute_detections(scan: ScanDir, views: Sequence[str], objects: Sequence[CodebookObject],
-                       means: np.ndarray, params, keep: np.ndarray | None = None,
-                       depth_settings: dict | None = None, members: np.ndarray | None = None) -> dict[str, list[dict]]:
+                       means: np.ndarray, params: CodebookParams, keep: np.ndarray | None = None,
+                       depth_settings: dict[str, Any] | None = None,
+                       members: np.ndarray | None = None) -> dict[str, list[dict[str, Any]]]:
     """Each object rendered into each view: {view: [{label, bbox, score, object}]}, object ids
     being positions + 1 (the ids written to codebook.json). ``keep`` ([N] bool): the cleaned
     splat the codebook saw; box_source "index" renders only those Gaussians, as the depth was.
@@ -35,7 +38,7 @@ def compute_detections(scan: ScanDir, views: Sequence[str], objects: Sequence[Co
     bp = BoxParams(params.box_visibility_tol, params.box_min_pixels)
     sets = [o.gaussians for o in objects]
     members = object_members(sets) if members is None else members
-    out: dict[str, list[dict]] = {}
+    out: dict[str, list[dict[str, Any]]] = {}
     index_maps = None
     if getattr(params, "box_source", "depth") == "index":
         from splatscan.render import rasterize_batch
@@ -84,9 +87,9 @@ def relabelled_masks(entries: Sequence[MaskEntry], objects: Sequence[CodebookObj
         for oid, mis in sorted(groups.items()):
             best = max(mis, key=lambda i: entries[i].score)
             if len(mis) == 1:
-                rle = entries[best].rle
+                rle = _rle(entries[best])
             else:
-                rles = [{"size": entries[i].rle["size"], "counts": entries[i].rle["counts"].encode()} for i in mis]
+                rles = [{"size": _rle(entries[i])["size"], "counts": _rle(entries[i])["counts"].encode()} for i in mis]
                 merged = mask_utils.merge(rles, intersect=False)
                 rle = {"size": [int(v) for v in merged["size"]], "counts": merged["counts"].decode()}
             recs.append(MaskRecord(oid, entries[best].label, rle, float(entries[best].score)))
@@ -94,7 +97,12 @@ def relabelled_masks(entries: Sequence[MaskEntry], objects: Sequence[CodebookObj
     return out
 
 
-def object_doc(k: int, o: CodebookObject, means: np.ndarray, n_masks: int, mean_score: float) -> dict:
+def _rle(entry: MaskEntry) -> dict[str, Any]:
+    """The mask's RLE: the masks the codebook keeps were read from masks files, each with its RLE."""
+    return cast(dict[str, Any], entry.rle)
+
+
+def object_doc(k: int, o: CodebookObject, means: np.ndarray, n_masks: int, mean_score: float) -> dict[str, Any]:
     """``confidence``: the mean detector score of the object's masks, in [0, 1]; ``score_aggregate``:
     the paper's c_O = ln(n_masks) x that mean (``object_filter.object_confidence``)."""
     pts = means[o.gaussians].astype(np.float64)
@@ -112,9 +120,9 @@ def _mean_score(o: CodebookObject, entries: Sequence[MaskEntry]) -> float:
     return float(np.mean([entries[i].score for i in o.masks])) if o.masks else 0.0
 
 
-def write_result(out_root: Path, scan: ScanDir, params, entries: Sequence[MaskEntry],
-                 objects: Sequence[CodebookObject], means: np.ndarray, detections: dict, timings: dict,
-                 choices: dict | None = None) -> None:
+def write_result(out_root: Path, scan: ScanDir, params: CodebookParams, entries: Sequence[MaskEntry],
+                 objects: Sequence[CodebookObject], means: np.ndarray, detections: dict[str, list[dict[str, Any]]],
+                 timings: dict[str, float], choices: dict[str, Any] | None = None) -> None:
     """``choices``: what the parameters resolved to on this scan (e.g. the cleaning's report),
     written to codebook.json under "choices"."""
     out_root = Path(out_root)
@@ -125,7 +133,9 @@ def write_result(out_root: Path, scan: ScanDir, params, entries: Sequence[MaskEn
            "timings_s": {k: round(v, 4) for k, v in timings.items()}}
     _write_json(out_root / "codebook.json", doc)
     tmp = out_root / "object_gaussians.tmp.npz"
-    np.savez_compressed(tmp, **{str(k + 1): np.asarray(o.gaussians, np.int64) for k, o in enumerate(objects)})
+    # Any: savez checks a **dict of arrays against its allow_pickle flag too
+    arrays: dict[str, Any] = {str(k + 1): np.asarray(o.gaussians, np.int64) for k, o in enumerate(objects)}
+    np.savez_compressed(tmp, **arrays)
     tmp.replace(out_root / "object_gaussians.npz")
     sizes = {v: (c.width, c.height) for v, c in scan.cameras.items()}
     mask_dir = out_root / "masks"
@@ -138,7 +148,7 @@ def write_result(out_root: Path, scan: ScanDir, params, entries: Sequence[MaskEn
     _write_json(out_root / "detections.json", detections)
 
 
-def update_timings(out_root: Path, timings: dict) -> None:
+def update_timings(out_root: Path, timings: dict[str, float]) -> None:
     path = Path(out_root) / "codebook.json"
     doc = json.loads(path.read_text())
     doc["timings_s"] = {k: round(v, 4) for k, v in timings.items()}

@@ -19,12 +19,15 @@ import contextvars
 import os
 import tempfile
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from splatscan.codebook.objects import MaskEntry
+from splatscan.codebook.params import CodebookParams
 from splatscan.codebook.run_end import RunState, end_run
 from splatscan.codebook.shards import (
     Partial,
@@ -45,12 +48,12 @@ PROCESSES_ENV = "SPLATSCAN_CODEBOOK__SHARD_PROCESSES"
 
 # (scan_root, work_dir, params, n_shards, detection_views, progress) -> the shards' summaries,
 # each naming its partial file ("partial"); any order
-ShardRunner = Callable[[Path, Path, object, int, "Sequence[str] | None", ProgressFn], list[dict]]
+ShardRunner = Callable[[Path, Path, CodebookParams, int, "Sequence[str] | None", ProgressFn], list[dict[str, Any]]]
 _runner: contextvars.ContextVar[ShardRunner | None] = contextvars.ContextVar("shard_runner", default=None)
 
 
 @contextlib.contextmanager
-def use_runner(runner: ShardRunner):
+def use_runner(runner: ShardRunner) -> Iterator[None]:
     """Run the shards of ``run_sharded`` calls in this context with ``runner`` (the Celery
     codebook worker's: partials made by other workers) instead of the local process pool."""
     token = _runner.set(runner)
@@ -75,7 +78,7 @@ def shard_processes(n_shards: int) -> int:
     return max(1, min(n, n_shards))
 
 
-def clean_once(scan: ScanDir, params, work_dir: Path) -> Path | None:
+def clean_once(scan: ScanDir, params: CodebookParams, work_dir: Path) -> Path | None:
     """The splat's cleaning, computed once for every shard (the same as an unsharded run's:
     it needs every Gaussian's neighbours) into ``work_dir/clean.npz``; None when not cleaning."""
     if not params.cleans:
@@ -101,7 +104,8 @@ def _renderer_backend() -> str:
     return resolve_backend("auto")
 
 
-def pool_runner(scan_root: Path, work_dir: Path, params, n_shards: int, detection_views, progress: ProgressFn):
+def pool_runner(scan_root: Path, work_dir: Path, params: CodebookParams, n_shards: int,
+                detection_views: Sequence[str] | None, progress: ProgressFn) -> list[dict[str, Any]]:
     """The embedded mode: each shard in a fresh process (its memory is its own and freed after)."""
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -148,7 +152,7 @@ def global_entries(layout: ShardLayout, partials: Sequence[Partial], view_order:
     return [e for view in view_order for e in rows.get(view, ())]
 
 
-def read_means(scan: ScanDir) -> np.ndarray:
+def read_means(scan: ScanDir) -> npt.NDArray[np.float32]:
     """[N, 3] float32 Gaussian centres of gaussians.ply, through a memory map."""
     from splatscan.scene.gaussians import open_ply
 
@@ -156,8 +160,8 @@ def read_means(scan: ScanDir) -> np.ndarray:
     return np.stack([np.asarray(vertex.data[c], np.float32) for c in ("x", "y", "z")], axis=1)
 
 
-def run_sharded(scan_root: str | Path, out_root: str | Path, params, progress: ProgressFn = no_progress, *,
-                detection_views: Sequence[str] | None = None) -> dict:
+def run_sharded(scan_root: str | Path, out_root: str | Path, params: CodebookParams, progress: ProgressFn = no_progress,
+                *, detection_views: Sequence[str] | None = None) -> dict[str, Any]:
     """``run_codebook`` for ``params.shards`` != 1: the shards, then the merge. Same result
     directory (codebook.json's choices.shards has the layout and each shard's figures)."""
     t_start = time.perf_counter()
@@ -199,12 +203,13 @@ def run_sharded(scan_root: str | Path, out_root: str | Path, params, progress: P
     entries = global_entries(layout, partials, views)
     objects = associate(entries, means.shape[0], params, timings, means)
     timings["shard_merge"] = time.perf_counter() - t0  # reading the shards' masks, 2B-2F
-    choices: dict = {"clean": summaries[0].get("clean"),
-                     "shards": {**layout.to_dict(), "requested": params.shards,
-                                "per_shard": [{k: s[k] for k in ("views", "owned_views", "gaussians", "masks",
-                                                                 "wall_s", "cpu_s", "peak_rss_gib",
-                                                                 "depth_peak_rss_gib", "cpu_2a_s", "timings_s")}
-                                              for s in summaries]}}
+    choices: dict[str, Any] = {
+        "clean": summaries[0].get("clean"),
+        "shards": {**layout.to_dict(), "requested": params.shards,
+                   "per_shard": [{k: s[k] for k in ("views", "owned_views", "gaussians", "masks",
+                                                    "wall_s", "cpu_s", "peak_rss_gib",
+                                                    "depth_peak_rss_gib", "cpu_2a_s", "timings_s")}
+                                 for s in summaries]}}
     objects = finish_objects(objects, entries, means, len(scan.classes), params, timings, choices)
     progress(0.9, "rendering objects into the test views")
     t0 = time.perf_counter()

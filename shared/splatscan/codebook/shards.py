@@ -24,16 +24,22 @@ import math
 import os
 import resource
 import time
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
+import numpy.typing as npt
 
 from splatscan.codebook.objects import MaskEntry
 from splatscan.errors import FormatError, InputError
-from splatscan.scene import ScanDir
+from splatscan.scene import Camera, ScanDir
 from splatscan.scene.gaussians import GaussianScene
+
+if TYPE_CHECKING:
+    from splatscan.codebook.params import CodebookParams
+    from splatscan.scene.cleaning import CleanParams
 
 PARTIAL_FORMAT = "splatscan-codebook-shard/2"
 MARGIN_STATIONS = 0  # stations shared across each cut (none needed: the merge runs 2B on all the masks)
@@ -60,7 +66,7 @@ class ShardLayout:
     def owner(self) -> dict[str, int]:
         return {v: k for k, vs in enumerate(self.core) for v in vs}
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
         """What codebook.json records under choices.shards."""
         return {"k": self.k, "margin_stations": self.margin_stations,
                 "views_per_shard": [len(v) for v in self.views], "owned_views_per_shard": [len(c) for c in self.core],
@@ -68,7 +74,7 @@ class ShardLayout:
                 "first_view": [c[0] if c else None for c in self.core]}
 
 
-def parse_shards(value) -> int | str:
+def parse_shards(value: int | float | str) -> int | Literal["auto"]:
     """``shards`` as given (an int, "K" or "auto") -> a positive int or "auto"."""
     if isinstance(value, str) and value.strip().lower() == "auto":
         return "auto"
@@ -106,7 +112,7 @@ def max_worker_memory_gib() -> float | None:
     return parse_memory(raw) if raw else None
 
 
-def resolve_k(shards, n_views: int, max_memory_gib: float | None = None) -> int:
+def resolve_k(shards: int | float | str, n_views: int, max_memory_gib: float | None = None) -> int:
     """The number of shards: ``shards`` itself, or for "auto" the fewest that keep each shard under
     AUTO_VIEWS_PER_SHARD views and (with ``max_memory_gib``) under the worker's memory."""
     shards = parse_shards(shards)
@@ -187,7 +193,7 @@ def read_geometry(scan: ScanDir) -> GaussianScene:
                          sh=np.zeros((n, 1, 3), np.float32))
 
 
-def frustum_rows(scene: GaussianScene, rows: np.ndarray, cameras) -> np.ndarray:
+def frustum_rows(scene: GaussianScene, rows: np.ndarray, cameras: Iterable[Camera]) -> np.ndarray:
     """The subset of ``rows`` (ascending) whose Gaussians may show in any of ``cameras``: the
     renderer's own conservative cell culling (``CellIndex.rows_in_view``), with the near plane
     of 2A's projection (every centre in front of a camera), so that the depth rendered and the
@@ -219,9 +225,9 @@ class _ShardScan(ScanDir):
 
 # ---- one shard ---------------------------------------------------------------------------------
 
-def run_shard(scan_root: str | Path, work_dir: str | Path, params, k: int,
+def run_shard(scan_root: str | Path, work_dir: str | Path, params: CodebookParams, k: int,
               detection_views: Sequence[str] | None = None, *, n_shards: int | None = None,
-              backend: str | None = None, cleaning: str | Path | None = None) -> dict:
+              backend: str | None = None, cleaning: str | Path | None = None) -> dict[str, Any]:
     """Shard ``k`` of ``n_shards`` (None: ``params.shards`` resolved here): the depth pass and
     2A on its views, its masks with their inliers written to ``work_dir/shard-<k>.npz``.
     ``detection_views`` as for ``run_codebook`` (the views whose full depth the boxes read;
@@ -286,15 +292,17 @@ def run_shard(scan_root: str | Path, work_dir: str | Path, params, k: int,
     return summary
 
 
-def write_cleaning(path: str | Path, keep: np.ndarray, report: dict, isolated: np.ndarray | None = None) -> None:
+def write_cleaning(path: str | Path, keep: np.ndarray, report: dict[str, Any],
+                   isolated: np.ndarray | None = None) -> None:
     """The splat's cleaning (``classify_gaussians``' keep [N] bool, report and, for the merge's
     cleaning.png, isolated [N] bool), for the shards."""
-    extra = {} if isolated is None else {"isolated": np.packbits(isolated)}
+    # Any: savez checks a **dict of arrays against its allow_pickle flag too
+    extra: dict[str, Any] = {} if isolated is None else {"isolated": np.packbits(isolated)}
     np.savez(path, keep=np.packbits(keep), n=np.int64(keep.size),
              report=np.frombuffer(json.dumps(report).encode(), np.uint8), **extra)
 
 
-def read_cleaning(path: str | Path, n: int) -> tuple[np.ndarray, dict]:
+def read_cleaning(path: str | Path, n: int) -> tuple[npt.NDArray[np.bool_], dict[str, Any]]:
     try:
         z = np.load(path, allow_pickle=False)
         keep = np.unpackbits(z["keep"], count=int(z["n"])).astype(bool)
@@ -336,7 +344,8 @@ def _peak_rss_gib() -> float:
 
 
 def _shard_depth(scan: ScanDir, scene: GaussianScene, rows: np.ndarray, opacities: np.ndarray, layout: ShardLayout,
-                 k: int, params, clean, detect: set[str], backend: str | None) -> tuple[list[str], dict | None, dict]:
+                 k: int, params: CodebookParams, clean: CleanParams | None, detect: set[str],
+                 backend: str | None) -> tuple[list[str], dict[str, Any] | None, dict[str, Any]]:
     """The depth pass of ``run_codebook`` for this shard's views, rendered from ``rows`` only:
     full depth/<view>.npy for the detection views it owns (box_source "depth" or depth_pass
     "full"), depth tiles under the masks for the rest (the settings of ``ensure_tile_depth``, so
@@ -385,7 +394,7 @@ def _shard_depth(scan: ScanDir, scene: GaussianScene, rows: np.ndarray, opacitie
 
 # ---- a shard's result ------------------------------------------------------------------------
 
-def write_partial(path: Path, summary: dict, views: tuple[str, ...], entries: list[MaskEntry]) -> None:
+def write_partial(path: Path, summary: dict[str, Any], views: tuple[str, ...], entries: list[MaskEntry]) -> None:
     """One shard's masks after 2A, with their inliers, as an .npz (no pickles: it crosses machines)."""
     labels = sorted({e.label for e in entries})
     code = {lab: i for i, lab in enumerate(labels)}
@@ -393,7 +402,7 @@ def write_partial(path: Path, summary: dict, views: tuple[str, ...], entries: li
     rle = [json.dumps(e.rle, separators=(",", ":")).encode() if e.rle is not None else b"" for e in entries]
     meta = {"format": PARTIAL_FORMAT, "summary": summary, "views": list(views), "labels": labels}
 
-    def ragged(arrays, dtype):
+    def ragged(arrays: list[np.ndarray], dtype: npt.DTypeLike) -> tuple[npt.NDArray[np.int64], np.ndarray]:
         sizes = np.array([a.size for a in arrays], np.int64)
         flat = np.concatenate(arrays).astype(dtype) if arrays else np.zeros(0, dtype)
         return np.r_[0, np.cumsum(sizes)].astype(np.int64), flat
@@ -419,7 +428,7 @@ def write_partial(path: Path, summary: dict, views: tuple[str, ...], entries: li
 class Partial:
     """A shard's result as read back: its summary, views and masks after 2A."""
 
-    summary: dict
+    summary: dict[str, Any]
     views: list[str]
     entries: list[MaskEntry]
 
@@ -442,7 +451,7 @@ def read_partial(path: str | Path) -> Partial:
                           hint="run the shard again (its file may be from another version or damaged)") from exc
 
 
-def _partial_entries(z, meta: dict) -> Partial:
+def _partial_entries(z: np.lib.npyio.NpzFile, meta: dict[str, Any]) -> Partial:
     """The entries of a partial's arrays (``read_partial``)."""
     views, labels = meta["views"], meta["labels"]
     # each z[name] reads its array from the archive again: every array once, before the loop
