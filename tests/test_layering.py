@@ -81,7 +81,7 @@ def test_packages_do_not_import_the_layers_above_them():
 
 
 def test_the_exported_change_classes_are_the_comparisons():
-    from splatscan.compare.match import CLASSES
+    from splatscan.compare.run import CLASSES
     from splatscan.register.exports.changes import ASSET_CHANGE_CLASSES
 
     assert ASSET_CHANGE_CLASSES == tuple(c for c in CLASSES if c != "removed")

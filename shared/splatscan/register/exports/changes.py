@@ -24,7 +24,7 @@ class AssetChange(Protocol):
     def distance_m(self) -> float | None: ...
 
 
-ASSET_CHANGE_CLASSES = ("unchanged", "moved", "added", "relabelled")
+ASSET_CHANGE_CLASSES = ("unchanged", "moved", "added", "relabelled", "unverified")
 """The change classes an asset of the re-scan carries (a removed one is not in it)."""
 
 Changes = Mapping[int, AssetChange]
