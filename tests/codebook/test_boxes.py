@@ -1,8 +1,8 @@
-"""3D objects -> 2D boxes, occlusion-aware (splatscan.evaluate.boxes)."""
+"""3D objects -> 2D boxes, occlusion-aware (splatscan.codebook.boxes)."""
 
 import numpy as np
 
-from splatscan.evaluate.boxes import BoxParams, boxes_from_depth, boxes_from_index
+from splatscan.codebook.boxes import BoxParams, boxes_from_depth, boxes_from_index
 from tests.codebook.scenes import Box, look_camera, make_scene, raycast
 
 

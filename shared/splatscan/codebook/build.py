@@ -28,13 +28,13 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from splatscan.codebook.boxes import centre_tiles, object_members
 from splatscan.codebook.collect import collect_masks
 from splatscan.codebook.depth_prep import ensure_depth, ensure_tile_depth
 from splatscan.codebook.params import METHODS, PRESETS, STEPS, CodebookParams
 from splatscan.codebook.run_end import RunState, end_run
 from splatscan.codebook.steps import associate, build_objects, finish_objects
 from splatscan.errors import InputError
-from splatscan.evaluate.boxes import centre_tiles, object_members
 from splatscan.progress import ProgressFn, no_progress, scaled
 from splatscan.scene import ScanDir
 from splatscan.scene.cleaning import CleanParams, classify_gaussians

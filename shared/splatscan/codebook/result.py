@@ -9,9 +9,9 @@ from typing import Any, cast
 
 import numpy as np
 
+from splatscan.codebook.boxes import BoxParams, boxes_from_depth, boxes_from_index, object_members
 from splatscan.codebook.objects import CodebookObject, MaskEntry
 from splatscan.codebook.params import CodebookParams
-from splatscan.evaluate.boxes import BoxParams, boxes_from_depth, boxes_from_index, object_members
 from splatscan.scene import MaskRecord, ScanDir, ViewMasks
 
 CODEBOOK_FORMAT = "splatscan-codebook/1"

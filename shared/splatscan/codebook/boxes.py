@@ -97,7 +97,8 @@ def boxes_from_depth(camera: Camera, depth: np.ndarray, objects: Sequence[np.nda
     return _group_boxes(oid[ok], px[g[ok]], py[g[ok]], params.min_pixels)
 
 
-def _project_members(camera: Camera, means: np.ndarray, members: np.ndarray):
+def _project_members(camera: Camera, means: np.ndarray, members: np.ndarray
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(x, y, Gaussian id, z) of the ``members``' centres that land in the image; only they are
     projected (a box needs nothing else)."""
     from splatscan.codebook.projection import project_centres
