@@ -179,11 +179,12 @@ def test_a_swap_at_a_place_is_not_given_up_for_a_move_beside_it():
     here, before = {1: False, 2: False}, {12: False, 13: False}
     got = {(r["base_id"], r["new_id"]): r["class"] for r in match_assets(base, new, CompareParams(), here, before)}
     assert got == {(1, 12): "relabelled", (2, 13): "moved"}
-    # the long-range gate is a parameter: with 10 m the true move is out of reach, and the
-    # cheapest story left is the false one (the chairs as a 1.9 m move, a removal, an addition)
+    # the long-range gate is a parameter: with 10 m the true move is out of reach; the swap at the
+    # place still stands and the far chair is a removal and an addition (a 1.9 m move of the
+    # chairs costs the near pairs' distance term too, more than the swap beside it)
     got = {(r["base_id"], r["new_id"]): r["class"]
            for r in match_assets(base, new, CompareParams(max_move_distance=10.0), here, before)}
-    assert got == {(1, 13): "moved", (2, None): "removed", (None, 12): "added"}
+    assert got == {(1, 12): "relabelled", (2, None): "removed", (None, 13): "added"}
 
 
 def test_pieces_of_a_changed_object_are_matched_as_one():

@@ -108,6 +108,18 @@ def _pair_cost(b: Asset, n: Asset, params: CompareParams, gate: float | None = N
     return d / (params.max_match_distance if scale is None else scale) + params.size_weight * ratio
 
 
+def _move_cost(b: Asset, n: Asset, params: CompareParams, far: float) -> float:
+    """A pair whose both places changed: gated at ``far`` (a move to another room), costing the
+    near pairs' distance term up to ``max_match_distance`` plus the distance over ``far``, so that
+    it grows with the distance all the way and a far candidate never undercuts a nearer one
+    (under 2 x ``unmatched_cost`` up to ``far``); plus the size term."""
+    base = _pair_cost(b, n, params, far, scale=far)
+    if base >= _BIG:
+        return base
+    d = float(np.linalg.norm(n.center - b.center))
+    return base + min(d, params.max_match_distance) / params.max_match_distance
+
+
 def _hungarian(cost: F64) -> list[tuple[int, int]]:
     if cost.size == 0:
         return []
@@ -266,7 +278,10 @@ class _Evidence:
 
     def move(self, i: int, j: int, cost: float, params: CompareParams) -> float:
         """The cost of a move between base ``i`` and new ``j`` whose both places changed, after the
-        descriptors (_BIG when they differ); records the evidence."""
+        descriptors: farther than ``max_match_distance`` apart they must be alike (else _BIG); a
+        nearer pair's descriptors only add to its cost (a piece-split or half-seen object's
+        colours drift, and a near move needs no identity check beyond its place). Records the
+        evidence."""
         if self.tolerances is None or cost >= _BIG:
             return cost
         b, n = self.base[i], self.new[j]
@@ -275,13 +290,18 @@ class _Evidence:
             self.pairs[(i, j)] = {"by": "both_changed", "descriptor": None, "alike": None}
             return cost
         rounded = {k: round(v, 4) for k, v in dist.items()}
+        score = self.tolerances.score(dist)
+        apart = float(np.linalg.norm(n.center - b.center))
+        if not self.tolerances.alike(dist) and apart <= params.max_match_distance:
+            self.pairs[(i, j)] = {"by": "both_changed", "descriptor": rounded, "alike": False,
+                                  "score": round(score, 4), "near": True}
+            return cost + params.descriptor_weight * score
         if not self.tolerances.alike(dist):
-            far = round(float(np.linalg.norm(n.center - b.center)), 3)
+            far = round(apart, 3)
             why = self.tolerances.beyond(dist)
             self.rejected.setdefault(("base", i), []).append({"new_id": n.id, "distance_m": far, "beyond": why})
             self.rejected.setdefault(("new", j), []).append({"base_id": b.id, "distance_m": far, "beyond": why})
             return _BIG
-        score = self.tolerances.score(dist)
         self.pairs[(i, j)] = {"by": "both_changed", "descriptor": rounded, "alike": True,
                               "score": round(score, 4)}
         return cost + params.descriptor_weight * score
@@ -315,7 +335,7 @@ def _costs(base: list[Asset], new: list[Asset], params: CompareParams, base_here
                     swap[i, j] = params.relabel_cost + d / params.relabel_max_distance
                 continue
             if bh is False and nb is False:  # both sides changed: a move, to another room too, if alike
-                cost[i, j] = ev.move(i, j, _pair_cost(b, n, params, far, scale=far), params)
+                cost[i, j] = ev.move(i, j, _move_cost(b, n, params, far), params)
             else:
                 cost[i, j] = _pair_cost(b, n, params)
     return cost, swap
