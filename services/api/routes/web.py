@@ -87,7 +87,8 @@ def _frame_matrix(session, scan_id: str, job_id: str | None) -> np.ndarray | Non
 
 
 def _cameras(storage, scan_id: str):
-    """(view names, camera centres [N, 3] in the world) of the scan's model, or None."""
+    """(view names, camera centres [N, 3] in the world, the mean of the views' image-up axes in
+    the world: where an upright capture's up is) of the scan's model, or None."""
     manifest = scanstore.read_manifest(storage, scan_id)
     sparse = sorted(k for k in manifest if k.startswith("sparse/0/"))
     if not sparse or "scan.json" not in manifest:
@@ -103,7 +104,8 @@ def _cameras(storage, scan_id: str):
             cams = ScanDir(tmp).cameras
             names = list(cams)
             centres = np.array([cams[n].center for n in names], np.float64).reshape(-1, 3)
-            return names, centres
+            ups = np.array([-np.asarray(cams[n].R)[1] for n in names], np.float64).reshape(-1, 3)
+            return names, centres, ups.mean(axis=0) if len(ups) else np.zeros(3)
         finally:
             shutil.rmtree(tmp, ignore_errors=True)
 
@@ -160,12 +162,13 @@ def overview(scan: ScanDep, session: SessionDep, storage: StorageDep, request: R
 
 
 @router.get("/camera-path", summary="The capture's camera centres, in capture order: in the floor plan's frame "
-                                    "(the register's building frame, else two world axes) and in the world")
+                                    "(the register's building frame, else two world axes) and in the world; "
+                                    "up: the mean of the views' image-up axes in the world")
 def camera_path(scan: ScanDep, session: SessionDep, storage: StorageDep, request: Request, job: JobQuery = None):
     cams = _cameras(storage, scan.id)
     if cams is None:
         raise HTTPException(404, f"scan {scan.id} has no reconstruction yet, so no camera path")
-    names, world = cams
+    names, world, up = cams
     job_id = _job(request, scan, session, job)
     matrix = _frame_matrix(session, scan.id, job_id)
     if matrix is not None:
@@ -174,7 +177,8 @@ def camera_path(scan: ScanDep, session: SessionDep, storage: StorageDep, request
     else:
         axes = _plan_axes(world)
         plan, frame = world[:, axes], {"kind": "world", "axes": axes}
-    body = {"views": names, "frame": frame, "plan": np.round(plan, 4).tolist(), "world": np.round(world, 4).tolist()}
+    body = {"views": names, "frame": frame, "plan": np.round(plan, 4).tolist(), "world": np.round(world, 4).tolist(),
+            "up": np.round(up, 4).tolist()}
     return cached(request, orjson.dumps(body), "application/json", immutable=False)
 
 

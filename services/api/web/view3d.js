@@ -2,13 +2,17 @@
 // canvas: works without WebGL), or the splat itself through the vendored gsplat.js (WebGL2) under
 // the same boxes. One camera for both: it starts at the capture camera that saw the selected
 // asset best, looking at it, or fitted to the scan. Boxes are depth-tested against the Gaussian
-// centres (an edge behind a wall is not drawn) and labelled without overlaps. The splat loads
-// in two passes (GET …/splat?part=preview, a decimated first pass, then part=full) and is drawn
-// only when the camera or the data changed, so the page keeps answering while it loads.
+// centres (an edge behind a wall is not drawn) and labelled without overlaps. The world's up is
+// the axis the cameras vary least along, or where that is open the views' image-up (GET
+// …/camera-path). The splat loads in two passes (GET …/splat?part=preview, a decimated first
+// pass, then part=full) and is drawn by splat-painter.js, in a worker where the browser allows
+// (the page keeps answering however long a frame takes), only when the camera or the data changed.
 const GSPLAT = "/web/vendor/gsplat/gsplat-1.2.9.es.js";
 const EDGES = [[0, 1], [1, 3], [3, 2], [2, 0], [4, 5], [5, 7], [7, 6], [6, 4], [0, 4], [1, 5], [2, 6], [3, 7]];
 const CELL = 5; // px: the depth buffer's cell
 const MAX_LABELS = 60;
+const PAINTER = "/web/splat-painter.js";
+const PREVIEW_WAIT_MS = 30000; // the most the rest of the splat waits for the first pass's picture
 const cross = (p, q) => [p[1] * q[2] - p[2] * q[1], p[2] * q[0] - p[0] * q[2], p[0] * q[1] - p[1] * q[0]];
 const norm = (p) => { const n = Math.hypot(...p) || 1; return p.map((v) => v / n); };
 
@@ -24,7 +28,7 @@ export class View3D {
     Object.assign(this, { host, api, scanId, assets, style, onSelect, open, hasScene });
     this.visible = new Set(assets.map((a) => a.id));
     this.selected = focus;
-    this.yaw = 0.6; this.pitch = 0.5; this.dist = 10; this.target = [0, 0, 0]; this.up = 2;
+    this.yaw = 0.6; this.pitch = 0.5; this.dist = 10; this.target = [0, 0, 0]; this.up = 2; this.upSign = 1;
     this.points = null; this.cams = null; this.mode = "points"; this.gs = null;
   }
 
@@ -56,8 +60,8 @@ export class View3D {
       this.api(`/v1/scans/${this.scanId}/camera-path`).catch(() => null)]) : [null, null];
     if (!this.hasScene) this.host.querySelector("[data-mode=splat]").disabled = true;
     this.points = pts; this.cams = cams;
-    if (cams && cams.frame && cams.frame.axes) this.up = [0, 1, 2].find((i) => !cams.frame.axes.includes(i));
-    else if (cams && cams.world.length > 1) this.up = this.leastVaryingAxis(cams.world);
+    if (cams) this.up = this.upAxis(cams.world, cams.up);
+    if (Math.abs(cams?.up?.[this.up] ?? 0) > 0.5) this.upSign = Math.sign(cams.up[this.up]); // e.g. SfM's y down
     this.fit();
     if (this.selected != null) await this.lookAt(this.selected);
     this.draw();
@@ -66,9 +70,15 @@ export class View3D {
     this.hud.textContent = this.status;
   }
 
-  leastVaryingAxis(world) {
-    const span = [0, 1, 2].map((k) => Math.max(...world.map((c) => c[k])) - Math.min(...world.map((c) => c[k])));
-    return span.indexOf(Math.min(...span));
+  // The world's up axis: the one the capture's cameras vary least along (a walk or a flight keeps
+  // about one height); where their centres leave it open (they lie on a line, or there is one),
+  // of those axes the one the views' image-up axes point along (an upright capture).
+  upAxis(world, viewsUp) {
+    const span = [0, 1, 2].map((k) => (world.length ? Math.max(...world.map((c) => c[k])) - Math.min(...world.map((c) => c[k])) : 0));
+    const low = Math.min(...span), open = [0, 1, 2].filter((k) => span[k] <= low + 0.2 * Math.max(...span));
+    const along = (k) => Math.abs(viewsUp?.[k] ?? 0);
+    if (open.length > 1 && open.some((k) => along(k) > 0.5)) return open.reduce((p, q) => (along(q) > along(p) ? q : p));
+    return world.length > 1 ? span.indexOf(low) : this.up;
   }
 
   // the whole scan in view: the boxes of the assets and the capture (else the Gaussians), seen from above at an angle
@@ -104,17 +114,17 @@ export class View3D {
     const u = this.up, A = (u + 1) % 3, B = (u + 2) % 3, n = Math.hypot(...d);
     d = d.map((v) => v / n);
     this.dist = Math.max(n, 1.2 * diag, 0.3);
-    this.pitch = Math.asin(Math.max(-1, Math.min(1, d[u]))); this.yaw = Math.atan2(d[B], d[A]);
+    this.pitch = Math.asin(Math.max(-1, Math.min(1, this.upSign * d[u]))); this.yaw = Math.atan2(d[B], d[A]);
   }
 
-  // world → camera basis (orbit around target, `up` the world's up axis)
+  // world → camera basis (orbit around target; `up` the world's up axis, `upSign` which way along it is up)
   basis() {
     const u = this.up, a = (u + 1) % 3, b = (u + 2) % 3;
     const dir = [0, 0, 0];
-    dir[a] = Math.cos(this.pitch) * Math.cos(this.yaw); dir[b] = Math.cos(this.pitch) * Math.sin(this.yaw); dir[u] = Math.sin(this.pitch);
+    dir[a] = Math.cos(this.pitch) * Math.cos(this.yaw); dir[b] = Math.cos(this.pitch) * Math.sin(this.yaw); dir[u] = this.upSign * Math.sin(this.pitch);
     const eye = this.target.map((t, k) => t + this.dist * dir[k]);
     const f = dir.map((v) => -v);
-    const worldUp = [0, 0, 0]; worldUp[u] = 1;
+    const worldUp = [0, 0, 0]; worldUp[u] = this.upSign;
     const r = norm(cross(f, worldUp)), up = cross(r, f);
     return { eye, f, r, up };
   }
@@ -130,8 +140,11 @@ export class View3D {
     return [W / 2 + s * (d[0] * B.r[0] + d[1] * B.r[1] + d[2] * B.r[2]), H / 2 - s * (d[0] * B.up[0] + d[1] * B.up[1] + d[2] * B.up[2]), zc];
   }
 
-  // the nearest Gaussian centre per screen cell, closed over its neighbours (the points of a wall
-  // are a few pixels apart): what hides a box edge behind it
+  // The nearest Gaussian centre per screen cell, closed over its neighbours: what hides a box edge
+  // behind it. The points of a wall are a few pixels apart, so some of its cells hold none of
+  // them, or only something farther behind (the hidden box's own Gaussians): a cell farther than
+  // at least 5 of its 8 neighbours is a hole in a nearer surface and takes the depth of the fifth
+  // nearest of them. Three times, to close where a row and a column of holes cross.
   depthBuffer(B, W, H, g) {
     const gw = Math.ceil(W / CELL), gh = Math.ceil(H / CELL), z = new Float32Array(gw * gh).fill(Infinity);
     if (!this.points) return { gw, gh, z };
@@ -143,19 +156,24 @@ export class View3D {
       if (cx < 0 || cy < 0 || cx >= gw || cy >= gh) continue;
       const k = cy * gw + cx; if (q[2] < z[k]) z[k] = q[2];
     }
-    const out = new Float32Array(z.length);
-    for (let y = 0; y < gh; y++) for (let x = 0; x < gw; x++) {
-      let m = z[y * gw + x];
-      if (m === Infinity) { // a hole between a wall's points: the farthest of its neighbours, if all sides have one
-        let n = 0, far = 0;
+    const nb = new Float32Array(8);
+    const close = (src) => {
+      const out = new Float32Array(src.length);
+      for (let y = 0; y < gh; y++) for (let x = 0; x < gw; x++) {
+        let n = 0;
         for (let dy = -1; dy <= 1; dy++) for (let dx = -1; dx <= 1; dx++) {
-          const xx = x + dx, yy = y + dy; if ((dx || dy) && xx >= 0 && yy >= 0 && xx < gw && yy < gh && z[yy * gw + xx] < Infinity) { n++; far = Math.max(far, z[yy * gw + xx]); }
+          const xx = x + dx, yy = y + dy;
+          if (!(dx || dy) || xx < 0 || yy < 0 || xx >= gw || yy >= gh) continue;
+          let i = n++; const v = src[yy * gw + xx];
+          while (i > 0 && nb[i - 1] > v) { nb[i] = nb[i - 1]; i--; } // kept sorted
+          nb[i] = v;
         }
-        if (n >= 6) m = far;
+        const m = src[y * gw + x];
+        out[y * gw + x] = n >= 5 && nb[4] < m ? nb[4] : m;
       }
-      out[y * gw + x] = m;
-    }
-    return { gw, gh, z: out };
+      return out;
+    };
+    return { gw, gh, z: close(close(close(z))) };
   }
 
   draw() {
@@ -256,7 +274,7 @@ export class View3D {
   }
 
   // the camera moved or the boxes changed: the overlay now, the splat at the next frame
-  changed() { this.draw(); if (this.gs) this.gs.pose++; this.schedule(); }
+  changed() { this.draw(); if (this.gs) this.sendView(); }
 
   bindControls() {
     const c = this.canvas;
@@ -266,7 +284,7 @@ export class View3D {
       if (!drag) return;
       const dx = e.clientX - drag[0], dy = e.clientY - drag[1];
       if (Math.abs(dx) + Math.abs(dy) > 2) moved = true;
-      this.yaw -= dx * 0.01; this.pitch = Math.max(-1.5, Math.min(1.5, this.pitch + dy * 0.01)); drag = [e.clientX, e.clientY]; this.changed();
+      this.yaw -= this.upSign * dx * 0.01; this.pitch = Math.max(-1.5, Math.min(1.5, this.pitch + dy * 0.01)); drag = [e.clientX, e.clientY]; this.changed();
     });
     c.addEventListener("pointerup", (e) => {
       drag = null;
@@ -277,7 +295,7 @@ export class View3D {
     c.addEventListener("dblclick", () => { if (this.selected != null) this.open(this.selected); });
     c.addEventListener("wheel", (e) => { e.preventDefault(); this.dist *= Math.exp(e.deltaY * 0.001); this.changed(); }, { passive: false });
     c.addEventListener("keydown", (e) => {
-      const k = { ArrowLeft: () => { this.yaw += 0.1; }, ArrowRight: () => { this.yaw -= 0.1; }, ArrowUp: () => { this.pitch = Math.min(1.5, this.pitch + 0.1); },
+      const k = { ArrowLeft: () => { this.yaw += this.upSign * 0.1; }, ArrowRight: () => { this.yaw -= this.upSign * 0.1; }, ArrowUp: () => { this.pitch = Math.min(1.5, this.pitch + 0.1); },
         ArrowDown: () => { this.pitch = Math.max(-1.5, this.pitch - 0.1); }, "+": () => { this.dist *= 0.9; }, "=": () => { this.dist *= 0.9; }, "-": () => { this.dist *= 1.1; },
         Enter: () => { if (this.selected != null) this.open(this.selected); } }[e.key];
       if (k) { e.preventDefault(); k(); this.changed(); }
@@ -294,7 +312,7 @@ export class View3D {
     if (this.gs) this.gs.canvas.hidden = mode !== "splat";
     this.draw();
     if (mode === "points") { this.hud.textContent = this.status || ""; return; }
-    if (!this.gs) await this.startSplat(); else this.changed();
+    if (!this.gs) await this.startSplat(); else this.sendView();
   }
 
   // -- the splat -----------------------------------------------------------------------------------------------
@@ -311,69 +329,74 @@ export class View3D {
     return { bytes, total: +r.headers.get("X-Splat-Total") || 0 };
   }
 
+  // The splat: drawn by splat-painter.js, in a worker where the canvas can be handed over (the
+  // page keeps answering however long a frame takes), else here. The first pass stays until it
+  // has been on screen once (on a fast network the rest comes before that), then the rest.
   async startSplat() {
     const t0 = performance.now();
     performance.mark("splat-start");
-    const SPLAT = await import(GSPLAT);
     const canvas = document.createElement("canvas");
     canvas.className = "splat";
     canvas.setAttribute("aria-hidden", "true"); // the boxes and the controls are on the canvas above it
     this.box.prepend(canvas);
-    // no fade-in pass: a frame is drawn only when the camera or the data changed
-    const renderer = new SPLAT.WebGLRenderer(canvas, []);
-    this.gs = { SPLAT, canvas, renderer, scene: new SPLAT.Scene(), camera: new SPLAT.Camera(), pose: 0, drawn: -1, index: null, after: 0, t0, object: null, stage: null, measured: new Set() };
-    const say = (t) => { if (this.mode === "splat") this.hud.textContent = t; };
+    const gs = this.gs = { canvas, t0, send: null, pictured: {}, stage: null };
+    const heard = (m) => this.painted(m);
+    if (canvas.transferControlToOffscreen && typeof Worker === "function") {
+      const worker = new Worker(PAINTER, { type: "module" }), off = canvas.transferControlToOffscreen();
+      worker.onmessage = (e) => heard(e.data);
+      worker.onerror = (e) => heard({ error: e.message || "the splat's worker did not start" });
+      worker.postMessage({ canvas: off, gsplat: new URL(GSPLAT, location.href).href }, [off]);
+      gs.send = (m, transfer = []) => worker.postMessage(m, transfer);
+      const gone = new MutationObserver(() => { if (!this.box.isConnected) { worker.terminate(); gone.disconnect(); } });
+      gone.observe(document.body, { childList: true, subtree: true }); // the page moved on: the worker and its sorter go
+    } else {
+      const [{ SplatPainter }, SPLAT] = await Promise.all([import(PAINTER), import(GSPLAT)]);
+      const painter = new SplatPainter(SPLAT, canvas, heard);
+      gs.send = (m) => painter.handle(m);
+    }
+    this.sendView();
+    const say = (t) => { if (this.mode === "splat" && !gs.failed) this.hud.textContent = t; };
     say("loading the splat: a first pass…");
-    const preview = await this.fetchSplat("preview");
-    this.show(SPLAT.SplatData.Deserialize(preview.bytes), "preview");
+    const preview = await this.fetchSplat("preview"), shown = this.pictured("preview");
+    this.showPass("preview", preview.bytes);
     say(`first pass: ${(preview.bytes.length / 32).toLocaleString()} of ${preview.total.toLocaleString()} Gaussians; loading the rest…`);
-    const full = await this.fetchSplat("full", (p) => say(`first pass shown; loading the rest: ${Math.round(p * 100)}%`));
-    this.show(SPLAT.SplatData.Deserialize(full.bytes), "full");
+    const full = await this.fetchSplat("full", (p) => say(`first pass loaded; loading the rest: ${Math.round(p * 100)}%`));
+    await Promise.race([shown, new Promise((ok) => setTimeout(ok, PREVIEW_WAIT_MS))]);
+    this.showPass("full", full.bytes);
     say(`splat: ${full.total.toLocaleString()} Gaussians (gsplat.js 1.2.9) · boxes depth-tested against the Gaussian centres`);
   }
 
-  show(data, stage) {
-    const gs = this.gs, obj = new gs.SPLAT.Splat(data);
-    if (gs.object) gs.scene.removeObject(gs.object);
-    gs.scene.addObject(obj);
-    gs.object = obj; gs.stage = stage; gs.count = data.vertexCount;
-    this.box.dataset.splatStage = stage; this.box.dataset.splatCount = String(data.vertexCount);
-    gs.pose++; this.schedule();
+  showPass(stage, bytes) {
+    const gs = this.gs, buf = bytes.byteOffset === 0 && bytes.byteLength === bytes.buffer.byteLength ? bytes.buffer : bytes.slice().buffer;
+    gs.stage = stage;
+    this.box.dataset.splatStage = stage; this.box.dataset.splatCount = String(bytes.byteLength / 32);
+    gs.send({ stage, bytes: buf }, [buf]);
   }
 
-  schedule() { if (this.gs && !this.gs.raf && this.mode === "splat") this.gs.raf = requestAnimationFrame(() => this.tick()); }
-
-  // One frame when the camera or the data changed; then one or two more once the sorter (a worker)
-  // has ordered the Gaussians for that view. Nothing is drawn while nothing changes.
-  tick() {
-    const gs = this.gs; gs.raf = 0;
-    if (this.mode !== "splat" || !gs.object) return;
-    const rp = gs.renderer.renderProgram;
-    if (gs.pose !== gs.drawn) { this.render(); gs.drawn = gs.pose; gs.index = rp.depthIndex; gs.after = 0; }
-    else if (gs.after < 2 && rp.depthIndex !== gs.index) { this.render(); gs.index = rp.depthIndex; gs.after++; }
-    if (gs.after < 2) this.schedule();
+  // the camera and the size, for the painter (CSS pixels)
+  sendView() {
+    const gs = this.gs, c = gs.canvas, W = c.clientWidth, H = c.clientHeight;
+    if (!W || !H || this.mode !== "splat") return;
+    const B = this.basis();
+    gs.send({ view: { eye: B.eye, r: B.r, down: B.up.map((v) => -v), f: B.f, focal: this.focal(W, H), far: Math.max(100, 4 * this.dist), width: W, height: H } });
   }
 
-  render() {
-    const gs = this.gs, { SPLAT, camera, renderer } = gs, [W, H] = [gs.canvas.clientWidth, gs.canvas.clientHeight];
-    renderer.resize();
-    const B = this.basis(), f = this.focal(W, H);
-    camera.data.fx = f; camera.data.fy = f; camera.data.far = Math.max(100, 4 * this.dist);
-    camera.position = new SPLAT.Vector3(...B.eye);
-    const down = B.up.map((v) => -v); // gsplat's camera: x right, y down, z forward (columns of its rotation)
-    camera.rotation = SPLAT.Quaternion.FromMatrix3(new SPLAT.Matrix3(B.r[0], down[0], B.f[0], B.r[1], down[1], B.f[1], B.r[2], down[2], B.f[2]));
-    renderer.render(gs.scene, camera);
-    const n = renderer.renderProgram.depthIndex.length;
-    if (n && !gs.measured.has(gs.stage)) { // the stage's first picture: when, and how much of the view it fills
-      gs.measured.add(gs.stage);
-      const gl = gs.canvas.getContext("webgl2"), w = gs.canvas.width, h = gs.canvas.height, px = new Uint8Array(w * h * 4);
-      gl.readPixels(0, 0, w, h, gl.RGBA, gl.UNSIGNED_BYTE, px);
-      let lit = 0, all = 0;
-      for (let i = 3; i < px.length; i += 16) { all++; if (px[i] > 8) lit++; }
-      const ms = Math.round(performance.now() - gs.t0);
-      this.box.dataset[gs.stage === "preview" ? "firstPictureMs" : "fullPictureMs"] = String(ms);
-      this.box.dataset[gs.stage === "preview" ? "firstCoverage" : "fullCoverage"] = (lit / Math.max(all, 1)).toFixed(3);
-      performance.mark(`splat-${gs.stage}-drawn`);
-    }
+  // a promise of the pass's first picture
+  pictured(stage) {
+    const p = this.gs.pictured;
+    if (!p[stage]) { let done; p[stage] = { promise: new Promise((ok) => { done = ok; }), done }; }
+    return p[stage].promise;
+  }
+
+  // what the painter says: a pass first on screen (when, how much of the view it fills), or that it cannot draw
+  painted(m) {
+    const gs = this.gs;
+    if (m.error) { gs.failed = true; this.hud.textContent = `the splat cannot be drawn here (${m.error}); the points and boxes still can`; return; }
+    if (!m.picture) return;
+    const first = m.picture === "preview";
+    this.box.dataset[first ? "firstPictureMs" : "fullPictureMs"] = String(Math.round(m.at - (performance.timeOrigin + gs.t0)));
+    this.box.dataset[first ? "firstCoverage" : "fullCoverage"] = m.coverage.toFixed(3);
+    performance.mark(`splat-${m.picture}-drawn`);
+    this.pictured(m.picture); gs.pictured[m.picture].done();
   }
 }
