@@ -109,9 +109,10 @@ def association_errors(gt_ids: np.ndarray, pred_ids: np.ndarray, inter: np.ndarr
             kind = "mixed"
         pred_count[kind] += 1
         if kind != "matched" or merging[j]:
-            row = {"id": p, "label": pred_labels.get(p), "kind": kind,
-                   "best_gt": int(gt_ids[best]) if best >= 0 and p_in_g[best, j] > 0 else None,
-                   "share_in_best_gt": round(float(p_in_g[best, j]), 4) if best >= 0 else 0.0}
+            row: dict[str, object] = {
+                "id": p, "label": pred_labels.get(p), "kind": kind,
+                "best_gt": int(gt_ids[best]) if best >= 0 and p_in_g[best, j] > 0 else None,
+                "share_in_best_gt": round(float(p_in_g[best, j]), 4) if best >= 0 else 0.0}
             if merging[j]:
                 row["holds_gt"] = [int(g) for g in gt_ids[merged_into[:, j]]]
             pred_rows.append(row)

@@ -76,6 +76,7 @@ def _id_map(scan_root: Path, result: Path) -> tuple[dict[int, int | None], dict]
             g_obj = np.load(gpath) if gpath.is_file() else np.zeros(0, np.int64)
             npz = result / "object_gaussians.npz"
             groups = np.load(npz) if npz.is_file() else {}
+        assert groups is not None  # loaded with g_obj
         idx = np.asarray(groups[str(pid)]) if str(pid) in getattr(groups, "files", groups) else np.zeros(0, np.int64)
         idx = idx[idx < len(g_obj)]
         if len(idx):
@@ -148,7 +149,7 @@ def change_metrics(doc: dict, gt: dict, base_map: dict, new_map: dict) -> dict:
            for c in ("moved", "removed", "added", "swapped", "unchanged")}
     base_objs = {g for g in base_map.values() if g is not None}
     new_objs = {g for g in new_map.values() if g is not None}
-    out = {}
+    out: dict[str, object] = {}
     preds = doc["changes"]
     # a swap whose one side no codebook holds is, to the inventories, an addition (removal) of the
     # other side: a predicted added (removed) on it is set aside, neither right nor wrong
@@ -189,7 +190,7 @@ def change_metrics(doc: dict, gt: dict, base_map: dict, new_map: dict) -> dict:
         support = len(keys)
         missed.extend({"class": gcls, "base_id": k[0], "new_id": k[1]} for k in sorted(keys - found, key=str))
         if gcls == "moved":  # along a wall / floor / ceiling, or to another room
-            kinds = {}
+            kinds: dict[str, dict[str, int]] = {}
             for r in truth:
                 k = kinds.setdefault(r.get("move") or "along", {"support": 0, "found": 0})
                 k["support"] += 1

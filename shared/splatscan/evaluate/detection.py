@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import contextlib
 import io
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -32,6 +33,12 @@ class Box:
     label: str
     bbox: tuple[float, float, float, float]  # x, y, w, h in pixels
     score: float = 1.0
+
+
+def as_xywh(values: Sequence[float]) -> tuple[float, float, float, float]:
+    """Four numbers (x, y, w, h) -> a Box's bbox of floats."""
+    x, y, w, h = (float(t) for t in values)
+    return x, y, w, h
 
 
 def box_iou(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -182,7 +189,7 @@ def coco_scores(views: list[str], dets: dict[str, list[Box]], gts: dict[str, lis
 
     cat = {c: i + 1 for i, c in enumerate(classes)}
     img = {v: i + 1 for i, v in enumerate(views)}
-    anns = []
+    anns: list[dict[str, object]] = []
     for v in views:
         for b in gts.get(v, []):
             x, y, w, h = (float(t) for t in b.bbox)
@@ -241,6 +248,6 @@ def boxes_from_json(doc: object, path, *, classes: list[str] | None, need_score:
             if need_score:
                 if (not isinstance(score, (int, float)) or isinstance(score, bool) or not np.isfinite(score)):
                     raise FormatError(path, f"score is {score!r}", field=f"{where}.score", expected="a finite number")
-            boxes.append(Box(label, tuple(float(t) for t in bbox), float(score) if score is not None else 1.0))
+            boxes.append(Box(label, as_xywh(bbox), float(score) if score is not None else 1.0))
         out[view] = boxes
     return out

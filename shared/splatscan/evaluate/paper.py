@@ -82,7 +82,7 @@ def parse_variant(text: str) -> tuple[str, tuple[tuple[str, str], ...]]:
     if name in RESERVED_RUN_NAMES or name.startswith("ours-without-"):
         raise InputError(f"--variant '{text}': the name '{name}' is taken by a built-in run")
     kv = tuple((k.strip(), v.strip()) for k, v in (p.split("=", 1) for p in pairs))
-    CodebookParams.from_overrides(**dict(kv))  # refuse unknown keys and bad values before any work
+    CodebookParams.from_overrides(None, **dict(kv))  # refuse unknown keys and bad values before any work
     return name, kv
 
 
@@ -154,7 +154,9 @@ def run_paper_bench(out_dir: str | Path, params: PaperBenchParams = PaperBenchPa
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    methods = [("ours", "ours", (), {})] + ([("gaga", "gaga", (), {})] if params.with_gaga else [])
+    methods: list[tuple[str, str, tuple[str, ...], dict[str, str]]] = [("ours", "ours", (), {})]
+    if params.with_gaga:
+        methods.append(("gaga", "gaga", (), {}))
     methods += [(name, "ours", (), dict(kv)) for name, kv in params.variants]
     methods += [(ablation_key(s), "ours", (s,), {}) for s in params.ablations]
     runs: list[dict] = []
@@ -208,12 +210,13 @@ def run_paper_bench(out_dir: str | Path, params: PaperBenchParams = PaperBenchPa
                                for k, v in figures.items()}
     tables = paper_tables([{k: v for k, v in r.items() if k != "figures"} for r in runs],
                           variants=tuple(name for name, _ in params.variants))
+    ratios = _ratios(runs)
     doc = {"format": "splatscan-paper-bench/1", "params": params.to_dict(), "synthetic": synth_info,
            "tables": {k: v["json"] for k, v in tables.items()},
-           "ratios": _ratios(runs),
+           "ratios": ratios,
            "runs": [{k: _slim(v) for k, v in r.items()} for r in runs]}
     (out_dir / "paper.json").write_text(json.dumps(doc, indent=1))
-    (out_dir / "paper.md").write_text(render_markdown(tables, params, doc["ratios"], runs, synth_info))
+    (out_dir / "paper.md").write_text(render_markdown(tables, params, ratios, runs, synth_info))
     progress(1.0, "done")
     return doc
 

@@ -5,11 +5,12 @@ from __future__ import annotations
 import json
 import time
 from pathlib import Path
+from typing import Any
 
 from splatscan.errors import FormatError, InputError
 from splatscan.evaluate.association import ViewOverlap, association_scores, error_breakdown, unique_ids, view_overlap
 from splatscan.evaluate.association_errors import RULE as ASSOCIATION_ERROR_RULE
-from splatscan.evaluate.detection import Box, boxes_from_json, detection_scores
+from splatscan.evaluate.detection import Box, as_xywh, boxes_from_json, detection_scores
 from splatscan.evaluate.temporal import PARTIAL_WINDOW_RULE, WINDOW_SIZES, temporal_f1
 from splatscan.progress import ProgressFn, no_progress
 from splatscan.scene import ScanDir, ViewMasks
@@ -115,7 +116,7 @@ def run_evaluation(scan_root: str | Path, out_root: str | Path, progress: Progre
     dets = boxes_from_json(_read_json(det_path, "the codebook stage writes detections.json"), det_path,
                            classes=scan.classes, need_score=True)
     detection = detection_scores(views, dets, gt_boxes(scan))
-    codebook = {}
+    codebook: dict[str, Any] = {}
     cb_path = out_root / "codebook.json"
     if cb_path.is_file():
         doc = _read_json(cb_path, "")
@@ -187,7 +188,12 @@ def per_view_boxes(scan: ScanDir, views: list[str]) -> dict[str, list[Box]]:
     for v in views:
         if not scan.has_masks(v):
             raise FormatError(scan.mask_path(v), "file not found", hint="the per-view baseline scores the input masks")
-        out[v] = [Box(m.label, tuple(m.bbox), float(m.score)) for m in scan.read_masks(v).masks if m.area > 0]
+        boxes = []
+        for m in scan.read_masks(v).masks:
+            if m.area > 0:
+                assert m.score is not None  # read_masks needs every mask's score
+                boxes.append(Box(m.label, as_xywh(m.bbox), float(m.score)))
+        out[v] = boxes
     return out
 
 

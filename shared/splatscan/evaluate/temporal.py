@@ -33,14 +33,16 @@ def temporal_f1(overlaps: list[ViewOverlap], sizes: tuple[int, ...] = WINDOW_SIZ
     out: dict[str, dict] = {}
     for size in sizes:
         rows = []
+        vals: list[float] = []
         for start, stop, partial in windows(len(overlaps), size):
             chunk = overlaps[start:stop]
+            f1: float | None
             if not any(len(o.gt_ids) for o in chunk):
                 f1 = None  # no ground-truth object in the window: F1 undefined, left out of the mean
             else:
                 f1 = association_scores(chunk)["pooled"].f1
+                vals.append(f1)
             rows.append({"start": start, "stop": stop, "first_view": chunk[0].view, "last_view": chunk[-1].view,
                          "f1": f1, "partial": partial})
-        vals = [r["f1"] for r in rows if r["f1"] is not None]
         out[str(size)] = {"windows": rows, "mean_f1": (sum(vals) / len(vals)) if vals else None}
     return out
