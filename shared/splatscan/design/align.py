@@ -54,7 +54,7 @@ def storey_shift(design_z: list[float], register_z: list[float]) -> tuple[float,
     """(dz, residual): the shift of the design's storey elevations onto the register's."""
     if not design_z or not register_z:
         return 0.0, None
-    best = None
+    best: tuple[tuple[int, float], float, float] | None = None
     for d in design_z:
         for r in register_z:
             dz = r - d
@@ -63,6 +63,7 @@ def storey_shift(design_z: list[float], register_z: list[float]) -> tuple[float,
             key = (sum(g < 0.3 for g in gaps), -sum(gaps))
             if best is None or key > best[0]:
                 best = (key, dz, max(gaps))
+    assert best is not None  # both lists hold an elevation
     return float(best[1]), float(best[2])
 
 
@@ -84,7 +85,8 @@ def _pairs(angle, t, d_xy, a_xy, allowed, tol) -> list[tuple[int, int, float]]:
     """One-to-one nearest same-class pairs within ``tol`` after the transform."""
     dist = np.linalg.norm(_apply(angle, t, d_xy)[:, None, :] - a_xy[None], axis=2)
     dist = np.where(allowed, dist, np.inf)
-    out, used_a = [], set()
+    out: list[tuple[int, int, float]] = []
+    used_a = set()
     for i, j in sorted(np.argwhere(dist < tol).tolist(), key=lambda p: dist[p[0], p[1]]):
         if all(i != k for k, _, _ in out) and j not in used_a:
             out.append((i, j, float(dist[i, j])))
@@ -115,7 +117,7 @@ def _distinct(h1, h2, centroid) -> bool:
     (a1, t1), (a2, t2) = h1, h2
     turn = abs((np.degrees(a1 - a2) + 180) % 360 - 180)
     shift = np.linalg.norm(_apply(a1, t1, centroid[None])[0] - _apply(a2, t2, centroid[None])[0])
-    return turn > 15 or shift > 1.0
+    return bool(turn > 15 or shift > 1.0)
 
 
 def fit_2d(d_xy, d_cls, d_z, a_xy, a_cls, a_z, tol: float):

@@ -29,6 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from splatscan.design.params import DesignParams
+from splatscan.design.reader import DesignElement
 
 STOREY_HEIGHT_GAP_M = 1.5
 MASK_EVIDENCE_VIEWS_TRIED = 24
@@ -40,7 +41,7 @@ ASSET_STATUSES = ("not_in_design", "unconfirmed", "duplicate")
 @dataclass
 class Placed:
     """A design element in the building frame."""
-    element: object  # reader.DesignElement
+    element: DesignElement
     center: np.ndarray  # building frame
     yaw_deg: float
 

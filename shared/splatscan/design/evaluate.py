@@ -82,7 +82,7 @@ def score(check: dict, truth: dict, matches: list, extra_centers: dict | None = 
         counts["not_in_design"]["right"] = sum(object_of.get(int(a["asset_id"])) in extra for a in reported)
     per = {s: {**c, "precision": _ratio(c["right"], c["reported"]), "recall": _ratio(c["right"], c["true"])}
            for s, c in counts.items()}
-    pooled = {k: sum(per[s][k] for s in DEVIATIONS) for k in ("right", "reported", "true")}
+    pooled = {k: sum(counts[s][k] for s in DEVIATIONS) for k in ("right", "reported", "true")}
     return {"alignment": check["alignment"]["status"], "alignment_rms_m": check["alignment"].get("rms_m"),
             "precision": _ratio(pooled["right"], pooled["reported"]), "recall": _ratio(pooled["right"], pooled["true"]),
             "per_status": per, "unverified": sum(e["status"] == "unverified" for e in check["elements"]),

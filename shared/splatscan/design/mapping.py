@@ -175,7 +175,7 @@ def resolve(is_a, own_keys: list[tuple[str, str]], rules: list[MapRule], classes
     """``is_a(entity) -> bool`` of the element; ``own_keys``: (what, key) of its names in order
     (element first, then its type object). The first fitting rule, preferring one whose class
     the scan looks for (module docstring)."""
-    fitting: list[tuple[MapRule, str]] = []
+    fitting: list[tuple[MapRule, str | None]] = []
     for tier in (0, 1, 2):
         tier_rules = [r for r in rules if r.tier == tier]
         if tier == 2:

@@ -12,6 +12,7 @@ from __future__ import annotations
 from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -158,7 +159,7 @@ def _shape_vertices(settings, what) -> np.ndarray | None:
         shape = ifcopenshell.geom.create_shape(settings, what)
     except Exception:  # no or unsupported geometry: the caller falls back
         return None
-    geometry = getattr(shape, "geometry", shape)
+    geometry: Any = getattr(shape, "geometry", shape)  # the element shape's mesh, or the mesh itself
     verts = np.asarray(geometry.verts, np.float64).reshape(-1, 3)
     return verts if len(verts) else None
 
@@ -222,7 +223,8 @@ def read_design(path: str | Path, rules: list[MapRule], classes: list[str], *, m
     world, local = ifcopenshell.geom.settings(), ifcopenshell.geom.settings()
     world.set("use-world-coords", True)
     known = set(classes)
-    elements, ignored = [], Counter()
+    elements: list[DesignElement] = []
+    ignored: Counter[str] = Counter()
     for el in f.by_type("IfcElement"):
         if not _is_asset_candidate(el):
             ignored[el.is_a()] += 1

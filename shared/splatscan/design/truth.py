@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -75,7 +76,7 @@ def _depth_views(scan, point: np.ndarray, max_range: float = 8.0) -> int:
 
 
 class _Planter:
-    def __init__(self, scan, objects, rooms, rng):
+    def __init__(self, scan, objects, rooms, rng) -> None:
         from shapely.geometry import Point, Polygon
 
         self.scan, self.objects, self.rng = scan, objects, rng
@@ -155,7 +156,7 @@ def _plant(scan, objects, rooms, spec, rng) -> tuple[list[dict], list[dict], dic
     usable = [o for o in objects if o["id"] in seen and o.get("parent") is None]
     order = [usable[i] for i in rng.permutation(len(usable))]
     planter = _Planter(scan, objects, rooms, rng)
-    plan: dict[int, tuple[str, object]] = {}
+    plan: dict[int, tuple[str, Any]] = {}  # object id -> (what, its new centre / its other class / None)
     counts = dict.fromkeys(KINDS, 0)
     classes = sorted({o["label"] for o in objects})
     for kind in ("extra", "displaced", "other"):
@@ -176,6 +177,8 @@ def _plant(scan, objects, rooms, spec, rng) -> tuple[list[dict], list[dict], dic
                 plan[o["id"]] = ("extra", None)
             counts[kind] += 1
     entries, extra = [], []
+    what: str | None
+    value: Any
     for o in objects:
         what, value = plan.get(o["id"], (None, None))
         entry = {"label": o["label"], "obox": dict(o["obox"]), "storey": o.get("storey"), "room": o.get("room"),
@@ -217,6 +220,15 @@ def design_frame(rng) -> np.ndarray:
     return m
 
 
+def _xy(p: np.ndarray) -> tuple[float, float]:
+    return float(p[0]), float(p[1])
+
+
+def _xyz(p: np.ndarray) -> tuple[float, float, float]:
+    x, y, z = (float(v) for v in p)
+    return x, y, z
+
+
 def _register(scan_name: str, entries, rooms, m: np.ndarray):
     from shapely.geometry import Polygon
 
@@ -229,13 +241,14 @@ def _register(scan_name: str, entries, rooms, m: np.ndarray):
     height = {s.id: s.height for s in storeys}
     room_list = []
     for r in rooms["rooms"]:
-        poly = [tuple(float(v) for v in to_d([x, y, 0.0])[:2]) for x, y in r["polygon"]]
+        poly = [_xy(to_d([x, y, 0.0])) for x, y in r["polygon"]]
         room_list.append(Room(f"R{r['id']}", r["storey"], r.get("name") or f"R{r['id']}", tuple(poly),
                               float(Polygon(poly).area), height.get(r["storey"], 2.5)))
     assets = []
     for k, e in enumerate(entries, start=1):
-        c = tuple(float(v) for v in to_d(e["obox"]["center"]))
-        box = OrientedBox(c, tuple(e["obox"]["size"]), float((e["obox"]["yaw_deg"] + yaw) % 180.0))
+        c = _xyz(to_d(e["obox"]["center"]))
+        length, width, tall = e["obox"]["size"]
+        box = OrientedBox(c, (length, width, tall), float((e["obox"]["yaw_deg"] + yaw) % 180.0))
         e["global_id"] = stable_global_id(scan_name, "design-element", k)
         assets.append(RegisteredAsset(k, e["label"], 1.0, e.get("storey"), f"R{e['room']}" if e.get("room") else None,
                                       c, None, box, e["global_id"], None))

@@ -112,7 +112,7 @@ class MaskEvidence:
             self._masks[view] = self.scan.read_masks(view).masks if self.scan.has_masks(view) else []
         return self._masks[view]
 
-    def views(self, label: str, point_world: np.ndarray, views: list[str]) -> int:
+    def views(self, label: str | None, point_world: np.ndarray, views: list[str]) -> int:
         """How many of ``views`` (those that saw the place) have such a mask over it."""
         n = 0
         for cam in (self.scan.cameras[v] for v in views):
@@ -152,6 +152,7 @@ class Visibility:
         if cam.name not in self._depth:
             self._depth[cam.name] = self.scan.read_depth(cam.name)
         depth = self._depth[cam.name]
+        assert depth is not None  # the "depth" method: every view has its depth/<view>.npy
         (u, v), z = (a[0] for a in cam.project(pt[None]))
         d = depth[int(v), int(u)]
         return bool(np.isfinite(d) and d >= z - MARGIN_M)
