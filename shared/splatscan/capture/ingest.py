@@ -21,6 +21,7 @@ import shutil
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path, PurePath
+from typing import cast
 
 import numpy as np
 
@@ -30,9 +31,9 @@ from splatscan.capture.sources import (
     ImageFolderSource,
     StreamedVideo,
     VideoSource,
+    as_streamed,
     folder_kind,
     is_equirect,
-    is_streamed,
     read_rgb,
 )
 from splatscan.errors import InputError
@@ -124,7 +125,7 @@ def _drone_masks(path: str, splitter: PanoramaSplitter) -> list[np.ndarray]:
 
 
 def _open_source(source: Path | StreamedVideo, params: IngestParams):
-    if is_streamed(source):  # decoded as it is read from the store: no local copy
+    if not isinstance(source, Path):  # a StreamedVideo, decoded as it is read from the store: no local copy
         return VideoSource(source, params.fps), "video"
     if source.is_dir():
         kind = folder_kind(source)
@@ -138,9 +139,10 @@ def run_ingestion(source: str | Path | StreamedVideo, scan_root: str | Path, par
                   progress: ProgressFn = no_progress) -> dict:
     """Decode ``source`` (a video file or folder, or a ``StreamedVideo`` read in ranges from
     the object store) and write a new scan at ``scan_root``. Returns a summary dict."""
-    source = source if is_streamed(source) else Path(source)
+    video = as_streamed(source)
+    origin = video if video is not None else Path(cast("str | Path", source))
     params.check()
-    src, kind = _open_source(source, params)
+    src, kind = _open_source(origin, params)
     rig = Rig.default(params.views, params.size, params.fov_deg) if kind != "perspective_folder" else None
     splitter = PanoramaSplitter(rig) if rig else None
     if params.drone_mask and rig is None:
@@ -160,9 +162,9 @@ def run_ingestion(source: str | Path | StreamedVideo, scan_root: str | Path, par
     else:
         if scan_root.exists() and any(scan_root.iterdir()):
             raise InputError(f"{scan_root}: folder is not empty; choose a new or empty --out folder")
-        scan = ScanDir.create(scan_root, params.name or PurePath(source.name).stem or "scan", list(params.classes))
+        scan = ScanDir.create(scan_root, params.name or PurePath(origin.name).stem or "scan", list(params.classes))
     try:
-        return _ingest(src, kind, rig, splitter, scan, source, params, progress)
+        return _ingest(src, kind, rig, splitter, scan, origin, params, progress)
     except BaseException:
         # a refused or interrupted ingestion leaves no half-written scan behind
         for sub in ("images", DRONE_MASK_DIR):

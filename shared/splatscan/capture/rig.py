@@ -90,7 +90,7 @@ class Rig:
             from splatscan.errors import InputError
             raise InputError(f"--views {num_views}: supported rigs have 4, 8 or 12 views")
         if num_views == 12:  # COLMAP 4.x does not offset the yaws of its overlapping preset
-            views = []
+            views: list[VirtualView] = []
             for pitch in presets[12]:
                 for i in range(4):
                     R = Rotation.from_euler("XY", [-pitch, -i * 90.0], degrees=True).as_matrix()

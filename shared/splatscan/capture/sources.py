@@ -7,7 +7,7 @@ import re
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import BinaryIO, Protocol
+from typing import BinaryIO, Protocol, cast
 
 import numpy as np
 
@@ -48,6 +48,11 @@ def is_streamed(source: object) -> bool:
     return not isinstance(source, (str, Path)) and callable(getattr(source, "open", None))
 
 
+def as_streamed(source: object) -> StreamedVideo | None:
+    """``source`` when it is a ``StreamedVideo`` (``is_streamed``), else None."""
+    return cast(StreamedVideo, source) if is_streamed(source) else None
+
+
 class VideoSource:
     """Equirectangular frames of a video, chosen by timestamp at ``fps`` (robust to variable
     frame rate): the first decoded frame at or after each tick k / fps is kept. The video is a
@@ -56,18 +61,19 @@ class VideoSource:
     def __init__(self, path: str | Path | StreamedVideo, fps: float):
         import av
 
-        streamed = is_streamed(path)
+        video = as_streamed(path)
+        streamed = video is not None
         self.path = Path(str(path))
         if fps <= 0:
             raise InputError(f"--fps must be positive, got {fps}")
         self.fps = float(fps)
         if not streamed and not self.path.is_file():
             raise InputError(f"{self.path}: video file not found")
-        if (path.size if streamed else self.path.stat().st_size) == 0:
+        if (video.size if video is not None else self.path.stat().st_size) == 0:
             raise InputError(f"{self.path}: the file is empty (0 bytes)")
         try:
-            self._file = path.open() if streamed else None  # closed with the container
-            self._container = av.open(self._file if streamed else str(self.path))
+            self._file = video.open() if video is not None else None  # closed with the container
+            self._container = av.open(self._file if streamed else str(self.path), "r")
         except (av.FFmpegError, OSError, UnicodeDecodeError) as exc:
             raise InputError(f"{self.path}: not a readable video ({exc})") from exc
         if not self._container.streams.video:

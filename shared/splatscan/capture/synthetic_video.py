@@ -141,11 +141,13 @@ def write_video(frames_rgb, path: str | Path, fps: float = 3.0, codec: str = "li
     path.parent.mkdir(parents=True, exist_ok=True)
     with av.open(str(path), mode="w") as container:
         rate = Fraction(fps).limit_denominator(1000)
-        stream = None
+        stream: av.VideoStream | None = None
         for rgb in frames_rgb:
             if stream is None:
                 h, w = rgb.shape[:2]
-                stream = container.add_stream(codec, rate=rate)
+                added = container.add_stream(codec, rate=rate)
+                assert isinstance(added, av.VideoStream), f"{codec} is not a video codec"
+                stream = added
                 stream.width, stream.height, stream.pix_fmt = w, h, "yuv420p"
                 if codec == "libx264":
                     stream.options = {"crf": str(crf), "preset": "fast"}
