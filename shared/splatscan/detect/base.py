@@ -19,3 +19,13 @@ class Detector(Protocol):
         """``image``: uint8 [H, W, 3] RGB (None for detectors that need no pixels, e.g. the
         simulated one). Returns masks whose labels are all in ``classes``."""
         ...
+
+
+@runtime_checkable
+class BatchDetector(Detector, Protocol):
+    """A detector that also takes several views at once (one model pass for all of them)."""
+
+    def detect_batch(self, views: list[str], images: list[np.ndarray],
+                     classes: list[str] | None = None) -> list[ViewMasks]:
+        """The masks of each of ``views``, whose uint8 [H, W, 3] RGB ``images`` are given."""
+        ...

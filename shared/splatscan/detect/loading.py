@@ -12,9 +12,11 @@ from __future__ import annotations
 
 import json
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass, fields
 from functools import partial
 from pathlib import Path
+from typing import Any, cast
 
 from splatscan.errors import FormatError, InputError
 
@@ -112,7 +114,8 @@ def _read_state_dict(path: Path) -> dict:
     return sd
 
 
-def sam_arch_for(checkpoint: str | Path, sam_type: str = "auto", state_dict: dict | None = None) -> tuple[str, object]:
+def sam_arch_for(checkpoint: str | Path, sam_type: str = "auto",
+                 state_dict: dict | None = None) -> tuple[str, Callable[[], Any]]:
     """(description, builder) for the checkpoint: builder() returns an untrained Sam."""
     path = Path(checkpoint)
     if sam_type not in SAM_TYPES + ("auto",):
@@ -197,8 +200,9 @@ def load_owlv2(folder: str | Path, device: str = "cpu"):
     level = hf_logging.get_verbosity()
     hf_logging.set_verbosity_error()  # we report missing/mismatched keys ourselves, briefly
     try:
-        model, info = Owlv2ForObjectDetection.from_pretrained(folder, local_files_only=True, output_loading_info=True,
-                                                              ignore_mismatched_sizes=True)
+        # output_loading_info: (model, {"missing_keys": [...], "unexpected_keys": [...], "mismatched_keys": [...]})
+        model, info = cast("tuple[Owlv2ForObjectDetection, dict[str, list]]", Owlv2ForObjectDetection.from_pretrained(
+            folder, local_files_only=True, output_loading_info=True, ignore_mismatched_sizes=True))
     except Exception as exc:
         raise FormatError(folder / weights[0], f"cannot load the OWLv2 weights ({type(exc).__name__}: {exc})",
                           hint=OWLV2_HINT) from exc

@@ -161,7 +161,7 @@ class Owlv2SamDetector:
             det = Boxes(det.xyxy[sel], det.scores[sel], det.labels[sel])
             masks, iou = self.masks(features[i:i + 1], sizes[i], (h, w), det.xyxy)
             conf = det.scores * np.clip(iou, 0.0, 1.0)  # [N]
-            records = []
+            records: list[MaskRecord] = []
             for j in np.argsort(-conf, kind="stable"):
                 if conf[j] < self.config.min_confidence:
                     continue

@@ -11,10 +11,11 @@ import time
 from collections import Counter
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-from splatscan.detect.base import Detector
+from splatscan.detect.base import BatchDetector, Detector
 from splatscan.detect.classes import ClassSpec, class_specs
 from splatscan.detect.drone import DroneMasks
 from splatscan.detect.provenance import checkpoint_hashes
@@ -89,12 +90,18 @@ def _previous_settings(scan: ScanDir) -> dict | None:
     return None
 
 
-def _check_params(p: DetectParams) -> None:
-    p.check()
-    if p.detector == "owlv2-sam" and (not p.owlv2 or not p.sam):
+def _model_files(p: DetectParams) -> tuple[str, str]:
+    """(OWLv2 folder, SAM checkpoint) of the owlv2-sam detector; refused when one is not given."""
+    if not p.owlv2 or not p.sam:
         raise InputError("the owlv2-sam detector needs --owlv2 DIR (OWLv2 model folder) and --sam CHECKPOINT "
                          "(SAM weights); see docs/detection.md for where to get them")
+    return p.owlv2, p.sam
+
+
+def _check_params(p: DetectParams) -> None:
+    p.check()
     if p.detector == "owlv2-sam":
+        _model_files(p)
         resolve_device(p.device)
 
 
@@ -108,7 +115,8 @@ def make_detector(scan: ScanDir, params: DetectParams, specs: list[ClassSpec]) -
     from splatscan.detect.owlv2_sam import Owlv2SamConfig, Owlv2SamDetector
 
     cfg = Owlv2SamConfig(nms_iou=params.nms_iou, min_confidence=params.min_confidence, max_boxes=params.max_boxes)
-    return Owlv2SamDetector.from_files(params.owlv2, params.sam, specs, sam_type=params.sam_type,
+    owlv2, sam = _model_files(params)
+    return Owlv2SamDetector.from_files(owlv2, sam, specs, sam_type=params.sam_type,
                                        device=resolve_device(params.device), config=cfg)
 
 
@@ -162,13 +170,15 @@ def run_detection(scan_root: str | Path, params: DetectParams = DetectParams(),
             origin = "other settings" if previous is not None else "unknown settings (no 'detection' record)"
             raise InputError(f"{scan.root}: {len(views) - len(todo)} view(s) already have masks made with {origin} "
                              f"({scan.path_scan_json} '{RECORD_KEY}'); pass --overwrite to redo every view")
-    summary = {"detector": params.detector,
+    summary: dict[str, Any] = {"detector": params.detector,
                "device": resolve_device(params.device) if params.detector == "owlv2-sam" else "cpu",
                "views": len(views), "skipped": len(views) - len(todo),
                "processed": 0, "masks": 0, "per_class": {}, "seconds": 0.0, "views_per_s": None}
-    if params.detector == "owlv2-sam" and Path(params.owlv2).is_dir() and Path(params.sam).is_file():
-        # missing files are reported by the loaders, with the file named, when the models load
-        summary["checkpoints"] = checkpoint_hashes(params.owlv2, params.sam)
+    if params.detector == "owlv2-sam":
+        owlv2, sam = _model_files(params)
+        if Path(owlv2).is_dir() and Path(sam).is_file():
+            # missing files are reported by the loaders, with the file named, when the models load
+            summary["checkpoints"] = checkpoint_hashes(owlv2, sam)
     if not todo:
         progress(1.0, f"all {len(views)} views already have masks")
         summary["seconds"] = time.perf_counter() - t0
@@ -190,6 +200,7 @@ def run_detection(scan_root: str | Path, params: DetectParams = DetectParams(),
             results = [detector.detect(v, None, names) for v in chunk]
         else:
             images = [read_view_image(scan, v) for v in chunk]
+            assert isinstance(detector, BatchDetector)  # every detector but the simulated one
             results = detector.detect_batch(chunk, images, names)
         for view, vm in zip(chunk, results, strict=False):
             cam = scan.cameras[view]

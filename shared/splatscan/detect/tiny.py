@@ -54,7 +54,8 @@ def tiny_clip_tokenizer(words: tuple[str, ...] = DEFAULT_WORDS):
             parts = [a + b] + parts[2:]
     for special in ("<|startoftext|>", "<|endoftext|>"):
         vocab.setdefault(special, len(vocab))
-    return CLIPTokenizer(vocab=vocab, merges=merges, model_max_length=16)
+    # tokenizers' BPE takes the merges as (a, b) pairs; transformers annotates them as "a b" strings
+    return CLIPTokenizer(vocab=vocab, merges=merges, model_max_length=16)  # type: ignore[arg-type]
 
 
 def make_tiny_owlv2(out_dir: str | Path, *, image_size: int = 96, patch_size: int = 16, hidden: int = 32,
