@@ -57,9 +57,10 @@ def import_reconstruction(colmap: str | Path, ply: str | Path, out: str | Path, 
     rec = pycolmap.Reconstruction(str(model_dir))
     pts = np.array([p.xyz for p in rec.points3D.values()], np.float64).reshape(-1, 3)
     offset = check_same_frame(scene.means.astype(np.float64), pts, ply) if frame_check else None
+    files = [c.image_name for c in cams if c.image_name is not None]  # read_colmap_model names every image
     if images is not None:
         images = Path(images)
-        missing = [c.image_name for c in cams if not (images / c.image_name).is_file()]
+        missing = [f for f in files if not (images / f).is_file()]
         if missing:
             raise InputError(f"--images {images}: {len(missing)} of {len(cams)} registered images are missing, "
                              f"e.g. '{missing[0]}'")
@@ -72,10 +73,10 @@ def import_reconstruction(colmap: str | Path, ply: str | Path, out: str | Path, 
         rec.write_binary(str(scan.path_sparse))
         shutil.copyfile(ply, scan.path_gaussians)
         if images is not None:
-            for c in cams:
-                dst = scan.images_dir / c.image_name
+            for f in files:
+                dst = scan.images_dir / f
                 dst.parent.mkdir(parents=True, exist_ok=True)
-                shutil.copyfile(images / c.image_name, dst)
+                shutil.copyfile(images / f, dst)
         scan = ScanDir(out)
         views = scan.view_names  # validates view names through ScanDir
         n = len(scan.gaussians())

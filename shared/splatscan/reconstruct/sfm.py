@@ -93,7 +93,7 @@ def prepare_workspace(scan: ScanDir, rig: Rig | None) -> tuple[Path, dict[str, s
         _link(path, ws / "images" / ws_name)
         names[ws_name] = rel
         drone = drones.path(stem) if drones is not None else None
-        if drone is not None:
+        if drone is not None and mask_dir is not None:  # mask_dir is set when there are drone masks
             mask = cv2.imread(str(drone), cv2.IMREAD_GRAYSCALE)
             if mask is None:
                 raise InputError(f"{drone}: drone mask unreadable")
@@ -127,9 +127,9 @@ def rig_config(rig: Rig):
             rel = np.asarray(v.cam_from_pano) @ R0.T  # cam_k_from_cam_0 (pure rotation)
             cfg.cam_from_rig = pycolmap.Rigid3d(pycolmap.Rotation3d(rel), np.zeros(3))
         cams.append(cfg)
-    cfg = pycolmap.RigConfig()
-    cfg.cameras = cams
-    return cfg
+    config = pycolmap.RigConfig()
+    config.cameras = cams
+    return config
 
 
 def _frame_pairs(db_path: Path, overlap: int) -> list[tuple[str, str]]:
@@ -143,7 +143,7 @@ def _frame_pairs(db_path: Path, overlap: int) -> list[tuple[str, str]]:
     for n in names:
         by_frame.setdefault(n.split("/", 1)[-1], []).append(n)
     frames = sorted(by_frame)
-    pairs = []
+    pairs: list[tuple[str, str]] = []
     for i, fa in enumerate(frames):
         for fb in frames[i + 1:i + 1 + overlap]:
             pairs.extend((a, b) for a in by_frame[fa] for b in by_frame[fb])

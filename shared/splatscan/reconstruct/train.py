@@ -17,6 +17,7 @@ import math
 import time
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -212,10 +213,10 @@ class GsplatRenderer:
 
 
 def make_strategy(params: TrainParams, renderer):
-    common = dict(prune_opa=params.prune_opacity, grow_grad2d=params.grow_grad2d, grow_scale3d=params.grow_scale3d,
-                  prune_scale3d=params.prune_scale3d, refine_start_iter=params.refine_start,
-                  refine_stop_iter=params.refine_stop, reset_every=params.reset_every,
-                  refine_every=params.refine_every)
+    common: dict[str, Any] = dict(prune_opa=params.prune_opacity, grow_grad2d=params.grow_grad2d,
+                                  grow_scale3d=params.grow_scale3d, prune_scale3d=params.prune_scale3d,
+                                  refine_start_iter=params.refine_start, refine_stop_iter=params.refine_stop,
+                                  reset_every=params.reset_every, refine_every=params.refine_every)
     if renderer.name == "gsplat":
         from gsplat.strategy import DefaultStrategy
 
@@ -232,7 +233,7 @@ def evaluate(scan, p, renderer, views, sh_degree: int, background, factor: int) 
 
     from splatscan.reconstruct.metrics import psnr, ssim
 
-    out = {"psnr": [], "ssim": [], "renders": []}
+    out: dict[str, list] = {"psnr": [], "ssim": [], "renders": []}
     with torch.no_grad():
         for cam in views:
             gt = load_image(scan, cam, factor).to(background.device)
