@@ -160,7 +160,7 @@ def add_artifacts(gs: GaussianScene, camera_centres: np.ndarray, spec: ArtifactS
     out_obj = objects
     for extra, source in parts:
         out = out.concatenated(extra)
-        if out_obj is not None:
+        if out_obj is not None and objects is not None:  # out_obj is None exactly when objects is
             ids = np.where(source >= 0, objects[np.maximum(source, 0)], -1) if source.size else source
             out_obj = np.concatenate([out_obj, ids.astype(np.int32)])
     return out, out_obj, counts

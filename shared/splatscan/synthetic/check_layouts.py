@@ -186,7 +186,7 @@ def plant_beside(b, scene, site, n: int, taken: set, cams, rng, candidates) -> l
     from splatscan.synthetic import assets as A
     from splatscan.synthetic.builder import Placement
 
-    out = []
+    out: list[dict] = []
     doors = [s for s in site.subjects if s.label == "door"]
     rng.shuffle(doors)
     for d in doors:
@@ -268,7 +268,8 @@ def plant_partitions(b, scene, site, n: int, cams, rng) -> list[dict]:
             wall_mat = m
             break
     wall_mat = wall_mat or b.materials[0]
-    out, panels = [], []
+    out: list[dict] = []
+    panels: list[tuple[np.ndarray, np.ndarray]] = []
     zones = unit_zones(site)
     w, t, h = PARTITION_M
     for st in site.storeys:

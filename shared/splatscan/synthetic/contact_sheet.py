@@ -39,7 +39,7 @@ def write_contact_sheet(path: str | Path, panels: list[tuple[str, np.ndarray, li
             (f"noisy: {len(noisy.masks)} masks", nz_img, [(f"{m.label} {m.score:.2f}", d) for m, d in decoded]),
         ):
             scale = cell / arr.shape[1]
-            tile = Image.fromarray(arr).resize((cell, int(round(arr.shape[0] * scale))), Image.NEAREST)
+            tile = Image.fromarray(arr).resize((cell, int(round(arr.shape[0] * scale))), Image.Resampling.NEAREST)
             draw = ImageDraw.Draw(tile)
             for text, m in notes:
                 ys, xs = np.nonzero(m)

@@ -124,7 +124,7 @@ def _floaters(scene, count: int, cfg: GaussianConfig, rng: np.random.Generator):
     plan = scene.plan
     windows = [o for o in scene.objects if o.label == "window"]
     n_win = int(count * cfg.window_floater_share) if windows else 0
-    pts = []
+    parts: list[np.ndarray] = []
     r = np.asarray(plan.rects)
     lo = np.r_[r[:, :2].min(axis=0), 0.1]
     hi = np.r_[r[:, 2:].max(axis=0), plan.height - 0.1]
@@ -132,7 +132,7 @@ def _floaters(scene, count: int, cfg: GaussianConfig, rng: np.random.Generator):
     while need > 0:
         cand = rng.uniform(lo, hi, (need * 3 + 16, 3))
         cand = cand[plan.is_free(cand)][:need]
-        pts.append(cand)
+        parts.append(cand)
         need -= len(cand)
     prims = scene.caster.prims
     for _k in range(n_win):
@@ -140,8 +140,8 @@ def _floaters(scene, count: int, cfg: GaussianConfig, rng: np.random.Generator):
         box = prims[w.prims]
         wlo, whi = box[:, 1:4].min(axis=0), box[:, 4:7].max(axis=0)
         c = rng.uniform(wlo, whi)
-        pts.append((c + rng.normal(0, 0.35, 3))[None])
-    pts = np.concatenate(pts) if pts else np.zeros((0, 3))
+        parts.append((c + rng.normal(0, 0.35, 3))[None])
+    pts = np.concatenate(parts) if parts else np.zeros((0, 3))
     pts = pts[plan.is_free(pts)] if len(pts) else pts
     pts = pts[~scene.caster.inside(pts, np.full(len(pts), -1))] if len(pts) else pts
     m = len(pts)

@@ -18,7 +18,7 @@ import numpy as np
 from splatscan.synthetic import assets as A
 from splatscan.synthetic.builder import Material, Placement, SceneBuilder
 from splatscan.synthetic.rooms import StoreyInfo
-from splatscan.synthetic.structure import FloorPlan, WallSegment
+from splatscan.synthetic.structure import Building, FloorPlan, WallSegment
 
 CORRIDOR_CLASSES = ["door", "drinking fountain", "exit sign", "fire alarm", "fire extinguisher", "lamp",
                     "television", "window"]
@@ -31,7 +31,7 @@ OFFICE_CLASSES = ["bench", "bottle", "chair", "computer keyboard", "computer mon
 @dataclass
 class Layout:
     builder: SceneBuilder
-    plan: FloorPlan
+    plan: FloorPlan | Building
     waypoints: np.ndarray  # [K, 2] xy the drone flies through, in order ([K, 3]: + the floor's z there)
     rooms: list = field(default_factory=list)  # [(storey id, name, [free rects])] (gt/rooms.json)
     storeys: list = field(default_factory=list)  # [StoreyInfo]
@@ -181,7 +181,7 @@ EDGE = 1.1  # aisle distance from the walls
 
 def _room_dims(path: float, rng: np.random.Generator) -> tuple[float, float, int]:
     """(width, depth, aisles) of an open-plan room whose serpentine is about ``path`` long."""
-    best = None
+    best: tuple[float, float, float, int] | None = None
     for n_a in range(2, 12):
         depth = 2 * EDGE + (n_a - 1) * AISLE_PITCH
         width = (path - (n_a - 1) * AISLE_PITCH) / n_a + 2 * EDGE
@@ -189,6 +189,7 @@ def _room_dims(path: float, rng: np.random.Generator) -> tuple[float, float, int
         score = abs(width / depth - rng.uniform(1.2, 1.6))
         if best is None or score < best[0]:
             best = (score, width, depth, n_a)
+    assert best is not None  # the loop ran
     _, width, depth, n_a = best
     return float(np.round(width / 0.05) * 0.05), float(depth), n_a
 

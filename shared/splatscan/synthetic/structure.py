@@ -37,11 +37,17 @@ class WallSegment:
         return Placement((x, y, self.z), self.quarter)
 
 
+def _snapped(rect: tuple[float, float, float, float]) -> tuple[float, float, float, float]:
+    """A rectangle on the plan's raster."""
+    x0, y0, x1, y1 = (round(v / RES) * RES for v in rect)
+    return x0, y0, x1, y1
+
+
 class FloorPlan:
     """One storey: free space = the union of ``rects``, floor at ``z0``, ceiling at ``z0 + height``."""
 
     def __init__(self, rects: list[tuple[float, float, float, float]], height: float, z0: float = 0.0):
-        self.rects = [tuple(round(v / RES) * RES for v in r) for r in rects]
+        self.rects = [_snapped(r) for r in rects]
         self.height = float(height)
         self.z0 = float(z0)
         r = np.asarray(self.rects)

@@ -23,10 +23,15 @@ from __future__ import annotations
 
 import json
 from dataclasses import replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from splatscan.errors import InputError
+
+if TYPE_CHECKING:
+    from splatscan.synthetic.builder import SceneObject
+    from splatscan.synthetic.structure import FloorPlan
 
 VIOLATIONS_FORMAT = "splatscan-violations/1"
 KINDS = ("mounting", "travel", "sign", "obstruction", "obstacles", "beside", "partition")
@@ -91,7 +96,7 @@ def _remove(b, ids: set[int]) -> dict[int, int]:
     keep_prim = [k for k, o in enumerate(b.prim_obj) if o not in ids]
     new_index = {old: new for new, old in enumerate(keep_prim)}
     remap = {}
-    objs = []
+    objs: list[SceneObject] = []
     for o in b.objects:
         if o.id in ids:
             continue
@@ -131,7 +136,7 @@ def overlaps(b, lo, hi, skip: set[int], pad: float = 0.03) -> bool:
 
 
 # ----------------------------------------------------------------------------- ground truth site
-def _storey_plans(scene):
+def _storey_plans(scene) -> dict[str, FloorPlan]:
     from splatscan.synthetic.structure import Building
 
     plan = scene.plan
