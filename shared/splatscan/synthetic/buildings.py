@@ -211,22 +211,25 @@ def _chain(x_start: float, y_lo: float, y_hi: float, n: int, t: float, rng: np.r
     """n rooms in a row along +x from x_start, each overlapping [y_lo, y_hi] (the doorway band
     of the previous one), with doorways between neighbours: ([rects], [(doorway rect, y of its
     middle)])."""
-    rooms, doors = [], []
+    rooms: list[tuple[float, float, float, float]] = []
+    doors: list[tuple[tuple[float, float, float, float], float, float, float]] = []
     x = x_start
     for k in range(n):
-        prev = rooms[-1] if rooms else None  # the room before this one, whose doorway band it overlaps
         w, d = _q(rng.uniform(3.5, 5.0)), _q(rng.uniform(4.0, 5.5))
-        y0 = _q(rng.uniform(y_hi - d, y_lo)) if k == 0 else _q(rng.uniform(prev[1] - 1.0, prev[1] + 1.0))
-        if k > 0:
+        if k == 0:
+            y0 = _q(rng.uniform(y_hi - d, y_lo))
+            rooms.append((x, y0, x + w, y0 + d))
+        else:
+            prev = rooms[-1]  # the room before this one, whose doorway band it overlaps
+            y0 = _q(rng.uniform(prev[1] - 1.0, prev[1] + 1.0))
             y0 = min(max(y0, prev[1] - d + 2.2), prev[3] - 2.2)
-        rect = (x, y0, x + w, y0 + d)
-        if k > 0:
+            rect = (x, y0, x + w, y0 + d)
             lo = max(prev[1], rect[1]) + 0.4
             hi = min(prev[3], rect[3]) - 0.4
             g = _q(rng.uniform(0.9, 1.2))
             gy = _q(rng.uniform(lo, max(lo, hi - g)))
             doors.append(((prev[2] - 0.05, gy, rect[0] + 0.05, gy + g), gy + g / 2, gy, g))
-        rooms.append(rect)
+            rooms.append(rect)
         x = _q(x + w + t)
     return rooms, doors
 
@@ -313,7 +316,16 @@ def storeys_layout(rng: np.random.Generator) -> Layout:
         names = [("stairwell", [hall_r])] + [(f"room {k + 1}", [r]) for k, r in enumerate(room_r)]
         storey_rooms.append((names, hd, doors, room_r, hall_r))
 
-    # tour: L0's far room -> ... -> stairwell -> up the stairs -> L1's rooms to the far one
+    wp = _storeys_tour(storey_rooms, hw, t, entrance, run, z1)
+    rooms = [("L0", n_, r_) for n_, r_ in storey_rooms[0][0]] + [("L1", n_, r_) for n_, r_ in storey_rooms[1][0]]
+    storeys = [StoreyInfo("L0", 0, 0.0, h0), StoreyInfo("L1", 1, z1, h1)]
+    return Layout(b, building, np.asarray(wp, np.float64), rooms=rooms, storeys=storeys)
+
+
+def _storeys_tour(storey_rooms: list, hw: float, t: float, entrance: float, run: float,
+                  z1: float) -> list[tuple[float, float, float]]:
+    """The drone's waypoints: L0's far room -> ... -> stairwell -> up the stairs -> L1's rooms
+    to the far one. ``storey_rooms``: per storey (names, hall doorway, doorways, rooms, hall)."""
     (_, hd0_, doors0_, r0, _), (_, hd1_, doors1_, r1, _) = storey_rooms
     xm = hw / 2
     wp = []
@@ -334,9 +346,7 @@ def storeys_layout(rng: np.random.Generator) -> Layout:
         if k + 1 < len(r1):
             yn = doors1_[k][1]
             wp += [(rect[2] - 0.8, yn, z1)]
-    rooms = [("L0", n_, r_) for n_, r_ in storey_rooms[0][0]] + [("L1", n_, r_) for n_, r_ in storey_rooms[1][0]]
-    storeys = [StoreyInfo("L0", 0, 0.0, h0), StoreyInfo("L1", 1, z1, h1)]
-    return Layout(b, building, np.asarray(wp, np.float64), rooms=rooms, storeys=storeys)
+    return wp
 
 
 # --------------------------------------------------------------------------------------------- dense office

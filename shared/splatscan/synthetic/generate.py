@@ -108,7 +108,7 @@ def generate_scan(out_dir: str | Path, preset: str = "corridor", size: str = "sm
 
     ``resume``: continue the synthesis an earlier call with the same arguments left unfinished
     in ``out_dir`` (see the module's docstring); a finished one is returned as it is."""
-    from splatscan.synthetic.artifacts import add_artifacts, artifact_spec
+    from splatscan.synthetic.artifacts import artifact_spec
 
     progress = progress or no_progress
     cfg = noise_config(noise)
@@ -116,18 +116,7 @@ def generate_scan(out_dir: str | Path, preset: str = "corridor", size: str = "sm
     t_start = time.perf_counter()
     timings: dict[str, float] = {}
     progress(0.0, "building scene")
-    scene = build_scene(preset, size, seed) if rescan is None else rescan.scene
-    planted_counts, planted = {}, []
-    if violations:  # splatscan.synthetic.violations: only then is the scene changed
-        from splatscan.synthetic.violations import parse_violations, plant
-
-        planted_counts = parse_violations(violations)
-        if planted_counts:
-            if rescan is not None:
-                from splatscan.errors import InputError
-
-                raise InputError("--violations plants into a fresh scene, not a rescan")
-            scene, planted = plant(preset, size, seed, planted_counts)
+    scene, planted_counts, planted = _scene_to_scan(preset, size, seed, rescan, violations)
     timings["scene"] = time.perf_counter() - t_start
     meta = {"generator": GENERATOR, "preset": preset, "size": size, "seed": int(seed), "noise": cfg.name,
             "depth_no_surface": "inf", "artifacts": art.name}
@@ -149,7 +138,6 @@ def generate_scan(out_dir: str | Path, preset: str = "corridor", size: str = "sm
     else:
         scan = ScanDir(out_dir)
     root = scan.root
-    gt = root / "gt"
     for sub in ("images", "masks", "gt/instances", "gt/association", "gt/depth"):
         (root / sub).mkdir(parents=True, exist_ok=True)
     if journal is not None:
@@ -159,6 +147,37 @@ def generate_scan(out_dir: str | Path, preset: str = "corridor", size: str = "sm
                              progress, t_start, timings)
 
     progress(0.02, "sampling Gaussians")
+    splat = _write_splat(scene, scan, seed, rescan, art, timings)
+    _write_ground_truth(scene, scan, seed, rescan, planted, planted_counts)
+    with open(root / JOURNAL, "w") as f:
+        f.write(json.dumps({"meta": meta, "splat": splat}) + "\n")
+    return _render_views(scene, scan, cfg, meta, seed, rescan, splat, {}, contact_sheet, progress, t_start, timings)
+
+
+def _scene_to_scan(preset: str, size: str, seed: int, rescan, violations: str | dict | None):
+    """(scene, planted violation counts, planted violations): the preset's scene, the rescan
+    plan's, or the preset's with ``violations`` planted (splatscan.synthetic.violations)."""
+    scene = build_scene(preset, size, seed) if rescan is None else rescan.scene
+    planted_counts: dict[str, int] = {}
+    planted: list[dict] = []
+    if violations:  # splatscan.synthetic.violations: only then is the scene changed
+        from splatscan.synthetic.violations import parse_violations, plant
+
+        planted_counts = parse_violations(violations)
+        if planted_counts:
+            if rescan is not None:
+                from splatscan.errors import InputError
+
+                raise InputError("--violations plants into a fresh scene, not a rescan")
+            scene, planted = plant(preset, size, seed, planted_counts)
+    return scene, planted_counts, planted
+
+
+def _write_splat(scene: SyntheticScene, scan: ScanDir, seed: int, rescan, art, timings: dict[str, float]) -> dict:
+    """Sample the Gaussians (with the artifacts ``art`` adds), write them, the COLMAP model and
+    gt/gaussian_objects.npy; -> the journal's splat record."""
+    from splatscan.synthetic.artifacts import add_artifacts
+
     t0 = time.perf_counter()
     spec = scene.size
     gcfg = GaussianConfig(spacing=spec.gaussian_spacing, floater_fraction=spec.floater_fraction)
@@ -174,18 +193,26 @@ def generate_scan(out_dir: str | Path, preset: str = "corridor", size: str = "sm
         transform_camera(c, rescan.frame_scale, rescan.frame_R, rescan.frame_t) for c in scene.cameras]
     scan.write_cameras(written_cams, points=gaussians.means[pick],
                        colors=(gaussians.base_colors[pick] * 255).astype(np.uint8))
-    artifact_counts = {}
+    artifact_counts: dict[str, int] = {}
     if art.name != "none":  # from the files just written, as bench/robustness.py does on any scan
         centres = np.array([c.center for c in scan.cameras.values()])
-        gaussians, g_obj, artifact_counts = add_artifacts(scan.gaussians(), centres, art,
-                                                          np.random.default_rng([int(seed), 31]), g_obj)
+        gaussians, with_artifacts, artifact_counts = add_artifacts(scan.gaussians(), centres, art,
+                                                                   np.random.default_rng([int(seed), 31]), g_obj)
+        assert with_artifacts is not None  # given the object ids, add_artifacts extends them
+        g_obj = with_artifacts
         scan.write_gaussians(gaussians)
-    np.save(gt / "gaussian_objects.npy", g_obj.astype(np.int32))
+    np.save(scan.root / "gt" / "gaussian_objects.npy", g_obj.astype(np.int32))
     timings["gaussians"] = time.perf_counter() - t0
-    n_gaussians = len(gaussians)
     n_floaters = int(((g_obj == -1) & (gaussians.opacities < 0.5)).sum())
-    del gaussians
+    return {"gaussians": len(gaussians), "floaters": n_floaters, "artifacts_added": artifact_counts,
+            "seconds": round(timings["gaussians"], 3)}
 
+
+def _write_ground_truth(scene: SyntheticScene, scan: ScanDir, seed: int, rescan, planted: list[dict],
+                        planted_counts: dict[str, int]) -> None:
+    """gt/objects.json, the rooms (gt/rooms.json; a rescan's gt/rooms_base_frame.json and
+    gt/changes.json), gt/violations.json when violations were planted, gt/test_views.txt."""
+    gt = scan.root / "gt"
     objects_doc = []
     placed = object_ground_truth(scene.objects, scene.caster.prims, scene.storeys, scene.rooms)
     for o in scene.objects:
@@ -210,11 +237,6 @@ def generate_scan(out_dir: str | Path, preset: str = "corridor", size: str = "sm
     test_frames = _test_frames(len(scene.frames), seed)
     test_views = [c.name for i, c in enumerate(scene.cameras) if (i // 8) in test_frames]
     (gt / "test_views.txt").write_text("".join(v + "\n" for v in test_views))
-    splat = {"gaussians": n_gaussians, "floaters": n_floaters, "artifacts_added": artifact_counts,
-             "seconds": round(timings["gaussians"], 3)}
-    with open(root / JOURNAL, "w") as f:
-        f.write(json.dumps({"meta": meta, "splat": splat}) + "\n")
-    return _render_views(scene, scan, cfg, meta, seed, rescan, splat, {}, contact_sheet, progress, t_start, timings)
 
 
 def _render_views(scene: SyntheticScene, scan: ScanDir, cfg, meta: dict, seed: int, rescan, splat: dict,
@@ -245,7 +267,7 @@ def _render_views(scene: SyntheticScene, scan: ScanDir, cfg, meta: dict, seed: i
                 progress(0.05 + 0.9 * (k + 1) / n, f"rendered {k + 1}/{n} views")
     boxes = {v: r["boxes"] for v, r in records.items() if "boxes" in r}
     (gt / "boxes.json").write_text(json.dumps({c.name: boxes[c.name] for c in scene.cameras if c.name in boxes}))
-    stats = Counter()
+    stats: Counter[str] = Counter()
     seen_objects: set[int] = set()
     for r in records.values():
         stats.update(r["stats"])

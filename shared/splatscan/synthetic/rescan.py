@@ -31,6 +31,7 @@ above the base's largest.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -108,7 +109,7 @@ class RescanPlan:
 class _World:
     """The builder's primitives and objects, editable: remove, translate, copy groups."""
 
-    def __init__(self, builder, plan):
+    def __init__(self, builder, plan) -> None:
         self.b = builder
         self.plan = plan
         prims, prim_obj, prim_mat, mats = builder.arrays()
@@ -282,7 +283,7 @@ def _try_shift(w: _World, oid: int, rng, cameras, lo_m: float, hi_m: float, skip
     return None
 
 
-def _room_index(rooms) -> callable:
+def _room_index(rooms) -> Callable[[np.ndarray], str | None]:
     """``room_of(xyz)``: the name of the gt room whose free rectangles hold the point, else None."""
     def room_of(p):
         for _, name, rects in rooms:
@@ -382,17 +383,40 @@ def read_base_meta(base_scan) -> tuple[str, dict]:
 
 
 def plan_rescan(base_scan, changes: dict[str, int], seed: int) -> RescanPlan:
-    from splatscan.capture.rig import panorama_rotations, pinhole_intrinsics, view_name
-    from splatscan.scene import Camera
-    from splatscan.synthetic.raycast import RayCaster
-    from splatscan.synthetic.rooms import Room
-    from splatscan.synthetic.scenes import TOUR_PRESETS, SyntheticScene
-    from splatscan.synthetic.structure import Building
-    from splatscan.synthetic.trajectory import TrajectoryConfig, make_trajectory, path_length
-
     base_name, meta = read_base_meta(base_scan)
     preset, size, base_seed = meta["preset"], meta["size"], int(meta["seed"])
     layout, classes, spec, n_frames = _build_layout(preset, size, base_seed)
+    rng = np.random.default_rng([int(seed), 4242, base_seed])
+    frames, cfg, offset = _new_flight(layout, preset, n_frames, rng)
+    cam_pos = np.array([f.position for f in frames])
+
+    w = _World(layout.builder, layout.plan)
+    made = _Changes(w, rng, cam_pos)
+    shortfall = made.apply(changes, layout.rooms)
+    scene = _rescan_scene(w, layout, preset, spec, base_seed, classes, frames)
+    # the new reconstruction's frame: any rotation, a scale in [0.8, 1.25], a translation
+    frng = np.random.default_rng([int(seed), 4243, base_seed])
+    R = Rotation.random(random_state=frng).as_matrix()
+    s = float(np.exp(frng.uniform(np.log(0.8), np.log(1.25))))
+    t = frng.uniform(-10.0, 10.0, 3)
+    requested = {k: int(changes.get(k, 0)) for k in CHANGE_KINDS}
+    traj = {"height_m": round(cfg.height, 4), "step_m": round(float(cfg.step), 4), "start_offset_frames": offset,
+            "direction": "reversed"}
+    base_doc = {k: meta.get(k) for k in ("preset", "size", "seed", "noise", "artifacts")}
+    plan_out = RescanPlan(scene, s, R, t, base_name, base_doc, int(seed), requested, made.records, traj)
+    short = {k: v for k, v in shortfall.items() if v > 0}
+    if short:
+        plan_out.trajectory["changes_not_placed"] = short
+    return plan_out
+
+
+def _new_flight(layout, preset: str, n_frames: int, rng: np.random.Generator):
+    """A new flight through the base's building: the other direction, another start, another
+    height and speed. -> (frames named f0000.., the trajectory config, start offset in frames)."""
+    from splatscan.synthetic.scenes import TOUR_PRESETS
+    from splatscan.synthetic.structure import Building
+    from splatscan.synthetic.trajectory import Frame, TrajectoryConfig, make_trajectory, path_length
+
     plan = layout.plan
     if isinstance(plan, Building):
         def is_free(p):
@@ -401,8 +425,6 @@ def plan_rescan(base_scan, changes: dict[str, int], seed: int) -> RescanPlan:
         def is_free(p):
             return plan.is_free(p, 0.2) & (plan.clearance(p[:, :2]) > 0.4)
 
-    rng = np.random.default_rng([int(seed), 4242, base_seed])
-    # a new flight: the other direction, another start, another height and speed
     base_cfg = TrajectoryConfig()
     height = float(np.clip(base_cfg.height + rng.choice([-1, 1]) * rng.uniform(0.12, 0.3), 1.1, 1.9))
     step = float(base_cfg.step * rng.uniform(0.85, 1.15))
@@ -411,134 +433,18 @@ def plan_rescan(base_scan, changes: dict[str, int], seed: int) -> RescanPlan:
         cfg = replace(cfg, step=max(cfg.step, path_length(layout.waypoints) / max(1, n_frames - 1)))
     waypoints = np.asarray(layout.waypoints)[::-1].copy()
     offset = int(rng.integers(max(1, n_frames // 8), max(2, n_frames // 3)))
-    frames = make_trajectory(waypoints, n_frames + offset, rng, cfg=cfg, is_free=is_free)[offset:]
-    from splatscan.synthetic.trajectory import Frame
+    flown = make_trajectory(waypoints, n_frames + offset, rng, cfg=cfg, is_free=is_free)[offset:]
+    frames = [Frame(f"f{i:04d}", f.position, f.pano_from_world) for i, f in enumerate(flown)]
+    return frames, cfg, offset
 
-    frames = [Frame(f"f{i:04d}", f.position, f.pano_from_world) for i, f in enumerate(frames)]
-    cam_pos = np.array([f.position for f in frames])
 
-    w = _World(layout.builder, plan)
-    records: list[dict] = []
-    base_labels = {oid: o["label"] for oid, o in w.objects.items()}
-    changed: set[int] = set()
-
-    def candidates():
-        out = [o for o in w.top_level() if o not in changed and not w.touches_other(o)]
-        rng.shuffle(out)
-        return out
-
-    shortfall = {}
-    # moved
-    done = 0
-    for oid in candidates():
-        if done >= changes.get("moved", 0):
-            break
-        d = _try_shift(w, oid, rng, cam_pos, 0.6, 2.0)
-        if d is None:
-            continue
-        w.translate(oid, d)
-        for o in w.group(oid):
-            changed.add(o)
-            records.append({"class": "moved", "base_id": o, "new_id": o, "label": base_labels[o],
-                            "displacement_m": [round(float(v), 6) for v in d], "move": "along"})
-        done += 1
-    shortfall["moved"] = changes.get("moved", 0) - done
-    # moved to another room
-    done = 0
-    room_of = _room_index(layout.rooms)
-    if changes.get("moved_room", 0) and len({name for _, name, _ in layout.rooms}) > 1:
-        for oid in candidates():
-            if done >= changes["moved_room"]:
-                break
-            found = _try_relocate(w, oid, rng, cam_pos, room_of)
-            if found is None:
-                continue
-            d, home, room = found
-            w.translate(oid, d)
-            for o in w.group(oid):
-                changed.add(o)
-                records.append({"class": "moved", "base_id": o, "new_id": o, "label": base_labels[o],
-                                "displacement_m": [round(float(v), 6) for v in d], "move": "room",
-                                "from_room": home, "to_room": room})
-            done += 1
-    shortfall["moved_room"] = changes.get("moved_room", 0) - done
-    # swapped: a childless object replaced by a childless object of another class, same support
-    done = 0
-    for oid in candidates():
-        if done >= changes.get("swapped", 0):
-            break
-        if w.children.get(oid):
-            continue
-        idx = w.group_prims(oid)
-        lo, hi = w.box(idx)
-        sup = w.support(lo, hi)
-        if not sup:
-            continue
-        donors = [o for o in w.top_level() if w.objects[o]["label"] != w.objects[oid]["label"]
-                  and not w.children.get(o) and o != oid]
-        rng.shuffle(donors)
-        ok = False
-        for dn in donors[:40]:
-            dlo, dhi = w.box(w.group_prims(dn))
-            if w.support(dlo, dhi) != sup:
-                continue
-            d = np.zeros(3)
-            backed = dict(sup)
-            for k in range(3):
-                if k in backed:  # against the same wall / floor / ceiling
-                    d[k] = (lo[k] - dlo[k]) if backed[k] == 0 else (hi[k] - dhi[k])
-                elif k != 2:  # centred on the old one; a wall object keeps its own mounting height
-                    d[k] = 0.5 * (lo[k] + hi[k]) - 0.5 * (dlo[k] + dhi[k])
-            if w.valid_spot(dlo + d, dhi + d, sup, idx, cam_pos):
-                label_old = w.objects[oid]["label"]
-                w.remove(oid)
-                mapping = w.copy(dn, d)
-                nid = mapping[dn]
-                changed.update([oid, nid])
-                records.append({"class": "swapped", "base_id": oid, "new_id": nid, "label": w.objects[nid]["label"],
-                                "base_label": label_old, "displacement_m": None})
-                ok = True
-                break
-        done += int(ok)
-    shortfall["swapped"] = changes.get("swapped", 0) - done
-    # removed
-    done = 0
-    for oid in candidates():
-        if done >= changes.get("removed", 0):
-            break
-        for o in w.remove(oid):
-            changed.add(o)
-            records.append({"class": "removed", "base_id": o, "new_id": None, "label": base_labels[o],
-                            "displacement_m": None})
-        done += 1
-    shortfall["removed"] = changes.get("removed", 0) - done
-    # added: a class from the list, a copy of an existing object of that class somewhere free
-    done = 0
-    present = sorted({w.objects[o]["label"] for o in w.top_level()})
-    attempts = 0
-    while done < changes.get("added", 0) and attempts < 200 and present:
-        attempts += 1
-        label = present[int(rng.integers(len(present)))]
-        pool = [o for o in w.top_level() if w.objects[o]["label"] == label and o in base_labels]
-        if not pool:
-            continue
-        src = pool[int(rng.integers(len(pool)))]
-        d = _try_shift(w, src, rng, cam_pos, 1.0, 8.0, skip=np.zeros(0, np.int64), tries=25)
-        if d is None:
-            continue
-        mapping = w.copy(src, d)
-        for _o_old, o_new in mapping.items():
-            changed.add(o_new)
-            records.append({"class": "added", "base_id": None, "new_id": o_new, "label": w.objects[o_new]["label"],
-                            "displacement_m": None})
-        done += 1
-    shortfall["added"] = changes.get("added", 0) - done
-    for o in sorted(w.objects):
-        if o in base_labels and o not in changed:
-            records.append({"class": "unchanged", "base_id": o, "new_id": o, "label": base_labels[o],
-                            "displacement_m": [0.0, 0.0, 0.0]})
-    order = {"moved": 0, "swapped": 1, "removed": 2, "added": 3, "unchanged": 4}
-    records.sort(key=lambda r: (order[r["class"]], r["base_id"] or 0, r["new_id"] or 0))
+def _rescan_scene(w: _World, layout, preset: str, spec, base_seed: int, classes: list[str], frames):
+    """The changed building flown by ``frames``, as a SyntheticScene in the base's world frame."""
+    from splatscan.capture.rig import panorama_rotations, pinhole_intrinsics, view_name
+    from splatscan.scene import Camera
+    from splatscan.synthetic.raycast import RayCaster
+    from splatscan.synthetic.rooms import Room
+    from splatscan.synthetic.scenes import SyntheticScene
 
     prims, prim_obj, prim_mat, mats, objects = w.finish()
     caster = RayCaster(prims, prim_obj, prim_mat, mats, salt=base_seed)
@@ -552,19 +458,159 @@ def plan_rescan(base_scan, changes: dict[str, int], seed: int) -> RescanPlan:
                                f"{name}.png"))
     rooms = [Room(k + 1, sid, name, tuple(tuple(float(v) for v in r) for r in rects))
              for k, (sid, name, rects) in enumerate(layout.rooms)]
-    scene = SyntheticScene(preset, spec, base_seed, list(classes), objects, frames, cams, plan, caster,
-                           storeys=list(layout.storeys), rooms=rooms)
-    # the new reconstruction's frame: any rotation, a scale in [0.8, 1.25], a translation
-    frng = np.random.default_rng([int(seed), 4243, base_seed])
-    R = Rotation.random(random_state=frng).as_matrix()
-    s = float(np.exp(frng.uniform(np.log(0.8), np.log(1.25))))
-    t = frng.uniform(-10.0, 10.0, 3)
-    requested = {k: int(changes.get(k, 0)) for k in CHANGE_KINDS}
-    traj = {"height_m": round(height, 4), "step_m": round(float(cfg.step), 4), "start_offset_frames": offset,
-            "direction": "reversed"}
-    base_doc = {k: meta.get(k) for k in ("preset", "size", "seed", "noise", "artifacts")}
-    plan_out = RescanPlan(scene, s, R, t, base_name, base_doc, int(seed), requested, records, traj)
-    short = {k: v for k, v in shortfall.items() if v > 0}
-    if short:
-        plan_out.trajectory["changes_not_placed"] = short
-    return plan_out
+    return SyntheticScene(preset, spec, base_seed, list(classes), objects, frames, cams, layout.plan, caster,
+                          storeys=list(layout.storeys), rooms=rooms)
+
+
+class _Changes:
+    """The requested changes made to ``w``'s objects, each object changed at most once, in
+    order: moved, moved to another room, swapped, removed, added; ``records`` are
+    gt/changes.json's (with the unchanged objects, sorted)."""
+
+    def __init__(self, w: _World, rng: np.random.Generator, cam_pos: np.ndarray) -> None:
+        self.w, self.rng, self.cam_pos = w, rng, cam_pos
+        self.records: list[dict] = []
+        self.base_labels = {oid: o["label"] for oid, o in w.objects.items()}
+        self.changed: set[int] = set()
+
+    def apply(self, changes: dict[str, int], rooms) -> dict[str, int]:
+        """Make the changes; -> requested minus made, per kind."""
+        shortfall = {}
+        shortfall["moved"] = changes.get("moved", 0) - self.move(changes.get("moved", 0))
+        shortfall["moved_room"] = changes.get("moved_room", 0) - self.move_to_rooms(changes.get("moved_room", 0),
+                                                                                      rooms)
+        shortfall["swapped"] = changes.get("swapped", 0) - self.swap(changes.get("swapped", 0))
+        shortfall["removed"] = changes.get("removed", 0) - self.remove(changes.get("removed", 0))
+        shortfall["added"] = changes.get("added", 0) - self.add(changes.get("added", 0))
+        for o in sorted(self.w.objects):
+            if o in self.base_labels and o not in self.changed:
+                self.records.append({"class": "unchanged", "base_id": o, "new_id": o, "label": self.base_labels[o],
+                                     "displacement_m": [0.0, 0.0, 0.0]})
+        order = {"moved": 0, "swapped": 1, "removed": 2, "added": 3, "unchanged": 4}
+        self.records.sort(key=lambda r: (order[r["class"]], r["base_id"] or 0, r["new_id"] or 0))
+        return shortfall
+
+    def candidates(self) -> list[int]:
+        w = self.w
+        out = [o for o in w.top_level() if o not in self.changed and not w.touches_other(o)]
+        self.rng.shuffle(out)
+        return out
+
+    def _moved(self, oid: int, d: np.ndarray, **more) -> None:
+        for o in self.w.group(oid):
+            self.changed.add(o)
+            self.records.append({"class": "moved", "base_id": o, "new_id": o, "label": self.base_labels[o],
+                                 "displacement_m": [round(float(v), 6) for v in d], **more})
+
+    def move(self, n: int) -> int:
+        """Along a wall / the floor / the ceiling; -> how many moved."""
+        done = 0
+        for oid in self.candidates():
+            if done >= n:
+                break
+            d = _try_shift(self.w, oid, self.rng, self.cam_pos, 0.6, 2.0)
+            if d is None:
+                continue
+            self.w.translate(oid, d)
+            self._moved(oid, d, move="along")
+            done += 1
+        return done
+
+    def move_to_rooms(self, n: int, rooms) -> int:
+        """To another room (buildings of more than one room); -> how many moved."""
+        done = 0
+        room_of = _room_index(rooms)
+        if n and len({name for _, name, _ in rooms}) > 1:
+            for oid in self.candidates():
+                if done >= n:
+                    break
+                found = _try_relocate(self.w, oid, self.rng, self.cam_pos, room_of)
+                if found is None:
+                    continue
+                d, home, room = found
+                self.w.translate(oid, d)
+                self._moved(oid, d, move="room", from_room=home, to_room=room)
+                done += 1
+        return done
+
+    def swap(self, n: int) -> int:
+        """A childless object replaced by a childless object of another class, same support;
+        -> how many swapped."""
+        w, rng = self.w, self.rng
+        done = 0
+        for oid in self.candidates():
+            if done >= n:
+                break
+            if w.children.get(oid):
+                continue
+            idx = w.group_prims(oid)
+            lo, hi = w.box(idx)
+            sup = w.support(lo, hi)
+            if not sup:
+                continue
+            donors = [o for o in w.top_level() if w.objects[o]["label"] != w.objects[oid]["label"]
+                      and not w.children.get(o) and o != oid]
+            rng.shuffle(donors)
+            ok = False
+            for dn in donors[:40]:
+                dlo, dhi = w.box(w.group_prims(dn))
+                if w.support(dlo, dhi) != sup:
+                    continue
+                d = np.zeros(3)
+                backed = dict(sup)
+                for k in range(3):
+                    if k in backed:  # against the same wall / floor / ceiling
+                        d[k] = (lo[k] - dlo[k]) if backed[k] == 0 else (hi[k] - dhi[k])
+                    elif k != 2:  # centred on the old one; a wall object keeps its own mounting height
+                        d[k] = 0.5 * (lo[k] + hi[k]) - 0.5 * (dlo[k] + dhi[k])
+                if w.valid_spot(dlo + d, dhi + d, sup, idx, self.cam_pos):
+                    label_old = w.objects[oid]["label"]
+                    w.remove(oid)
+                    mapping = w.copy(dn, d)
+                    nid = mapping[dn]
+                    self.changed.update([oid, nid])
+                    self.records.append({"class": "swapped", "base_id": oid, "new_id": nid,
+                                         "label": w.objects[nid]["label"], "base_label": label_old,
+                                         "displacement_m": None})
+                    ok = True
+                    break
+            done += int(ok)
+        return done
+
+    def remove(self, n: int) -> int:
+        """The object and what is nested in it; -> how many removed."""
+        done = 0
+        for oid in self.candidates():
+            if done >= n:
+                break
+            for o in self.w.remove(oid):
+                self.changed.add(o)
+                self.records.append({"class": "removed", "base_id": o, "new_id": None, "label": self.base_labels[o],
+                                     "displacement_m": None})
+            done += 1
+        return done
+
+    def add(self, n: int) -> int:
+        """A class from the list, a copy of an existing object of that class somewhere free;
+        -> how many added."""
+        w, rng = self.w, self.rng
+        done = 0
+        present = sorted({w.objects[o]["label"] for o in w.top_level()})
+        attempts = 0
+        while done < n and attempts < 200 and present:
+            attempts += 1
+            label = present[int(rng.integers(len(present)))]
+            pool = [o for o in w.top_level() if w.objects[o]["label"] == label and o in self.base_labels]
+            if not pool:
+                continue
+            src = pool[int(rng.integers(len(pool)))]
+            d = _try_shift(w, src, rng, self.cam_pos, 1.0, 8.0, skip=np.zeros(0, np.int64), tries=25)
+            if d is None:
+                continue
+            mapping = w.copy(src, d)
+            for _o_old, o_new in mapping.items():
+                self.changed.add(o_new)
+                self.records.append({"class": "added", "base_id": None, "new_id": o_new,
+                                     "label": w.objects[o_new]["label"], "displacement_m": None})
+            done += 1
+        return done
