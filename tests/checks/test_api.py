@@ -50,26 +50,10 @@ def fake_checks(monkeypatch):
 
 @pytest.fixture
 def inventory_scan(api, auth, tmp_path):
-    import fabricate
-    from fixtures import import_fabricated
-
-    from splatscan import inventory
-    from splatscan.infra import records
-    from splatscan.infra.storage import put_tree
+    from fixtures import import_with_inventory
 
     client, app = api
-    sid = import_fabricated(client, auth, tmp_path / "scan")
-    scan = fabricate.make_scan(tmp_path / "scan2")
-    fabricate.make_result(scan, tmp_path / "out")
-    recs = inventory.read_inventory(tmp_path / "out")
-    with app.state.sessions.begin() as s:
-        job = Job(scan_id=sid, stages=["codebook"], params={}, status="succeeded")
-        s.add(job)
-        s.flush()
-        put_tree(app.state.storage, layout.result_prefix(sid, job.id), tmp_path / "out")
-        records.replace_inventory(s, sid, job.id, recs, {})
-        cb = job.id
-    return sid, cb
+    return import_with_inventory(client, app, auth, tmp_path)
 
 
 def run_checks_job(app, settings, sid) -> str:

@@ -134,21 +134,7 @@ def test_checks_name_their_rule_sets_not_the_servers_files(api, auth, settings, 
 
 def _inventory_scan(api, auth, tmp_path) -> str:
     """A scan with a fabricated codebook result (no register needed: the checks are faked)."""
-    from fixtures import import_fabricated
-
-    from splatscan import inventory
-    from splatscan.infra import layout, records
-    from splatscan.infra.db import Job
-    from splatscan.infra.storage import put_tree
+    from fixtures import import_with_inventory
 
     client, app = api
-    sid = import_fabricated(client, auth, tmp_path / "scan")
-    scan = fabricate.make_scan(tmp_path / "scan2")
-    fabricate.make_result(scan, tmp_path / "out")
-    with app.state.sessions.begin() as s:
-        job = Job(scan_id=sid, stages=["codebook"], params={}, status="succeeded")
-        s.add(job)
-        s.flush()
-        put_tree(app.state.storage, layout.result_prefix(sid, job.id), tmp_path / "out")
-        records.replace_inventory(s, sid, job.id, inventory.read_inventory(tmp_path / "out"), {})
-    return sid
+    return import_with_inventory(client, app, auth, tmp_path)[0]

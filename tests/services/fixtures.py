@@ -149,3 +149,27 @@ def import_fabricated(client, auth: dict, root, name: str = "fab") -> str:
     r = client.put(f"/v1/scans/{sid}/reconstruction", content=tar_gz(scan.root), headers=auth)
     assert r.status_code == 200, r.text
     return sid
+
+
+def import_with_inventory(client, app, auth: dict, root) -> tuple[str, str]:
+    """A fabricated scan imported through the API (``import_fabricated``) whose current
+    inventory is a fabricated codebook result of a succeeded codebook job: (scan id, job id)."""
+    import fabricate
+
+    from splatscan import inventory
+    from splatscan.infra import layout, records
+    from splatscan.infra.db import Job
+    from splatscan.infra.storage import put_tree
+
+    root = Path(root)
+    sid = import_fabricated(client, auth, root / "scan")
+    scan = fabricate.make_scan(root / "scan2")
+    fabricate.make_result(scan, root / "out")
+    with app.state.sessions.begin() as s:
+        job = Job(scan_id=sid, stages=["codebook"], params={}, status="succeeded")
+        s.add(job)
+        s.flush()
+        put_tree(app.state.storage, layout.result_prefix(sid, job.id), root / "out")
+        records.replace_inventory(s, sid, job.id, inventory.read_inventory(root / "out"), {})
+        job_id = job.id
+    return sid, job_id

@@ -9,15 +9,13 @@ import csv
 import io
 import json
 
-import fabricate
 import pytest
-from fixtures import import_fabricated, new_key
+from fixtures import import_with_inventory, new_key
 
-from splatscan import inventory
 from splatscan.design import keys
 from splatscan.design.bcf import read_bcf
 from splatscan.design.run import run_design_check
-from splatscan.infra import layout, records
+from splatscan.infra import layout
 from splatscan.infra.db import Job
 from splatscan.infra.storage import put_tree
 from splatscan.schemas import validate
@@ -29,19 +27,9 @@ PROBLEM = "application/problem+json"
 
 @pytest.fixture
 def inventory_scan(api, auth, tmp_path):
-    """A scan imported through the API whose current inventory is a codebook result of job ``cb``."""
+    """A scan imported through the API whose current inventory is a codebook result."""
     client, app = api
-    sid = import_fabricated(client, auth, tmp_path / "scan")
-    scan = fabricate.make_scan(tmp_path / "scan2")
-    fabricate.make_result(scan, tmp_path / "out")
-    with app.state.sessions.begin() as s:
-        job = Job(scan_id=sid, stages=["codebook"], params={}, status="succeeded")
-        s.add(job)
-        s.flush()
-        put_tree(app.state.storage, layout.result_prefix(sid, job.id), tmp_path / "out")
-        records.replace_inventory(s, sid, job.id, inventory.read_inventory(tmp_path / "out"), {})
-        cb = job.id
-    return sid, cb
+    return import_with_inventory(client, app, auth, tmp_path)
 
 
 @pytest.fixture(scope="module")

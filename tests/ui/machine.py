@@ -4,16 +4,9 @@ third of one (CI shares its cores with other jobs)."""
 
 from __future__ import annotations
 
-import time
+from tests.timing import core_share
 
-
-def core_share(seconds: float = 0.3) -> float:
-    """The share of one core a busy Python loop got over ``seconds`` of wall time (0..1]."""
-    t0, c0 = time.perf_counter(), time.process_time()
-    while time.perf_counter() - t0 < seconds:
-        sum(range(2000))
-    wall = time.perf_counter() - t0
-    return max(min((time.process_time() - c0) / wall, 1.0), 0.05)
+__all__ = ["core_share", "scaled_budget_ms"]
 
 
 def scaled_budget_ms(quiet_ms: float, shares: list[float]) -> float:
