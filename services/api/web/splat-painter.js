@@ -6,8 +6,9 @@
 //
 // Messages in: {canvas, gsplat} once (the canvas, the module's URL), {view: {eye, r, down, f, focal,
 // far, width, height}} when the camera or the size changed, {stage, bytes} for each pass of the
-// splat (32-byte rows, GET …/splat). Out: {picture: stage, at, coverage} when a pass is first on
-// screen in depth order (at: epoch ms; coverage: the share of the view it covers), {error}.
+// splat (32-byte rows, GET …/splat). Out: {ready} or {error} once the painter is made (in a
+// worker), {picture: stage, at, coverage} when a pass is first on screen in depth order (at:
+// epoch ms; coverage: the share of the view it covers).
 const FENCE_POLL_MS = 15; // while the GPU draws a frame: how often to look whether it is done
 const SORT_WAIT_MS = 1000; // after a move, how long at least to look for the sorter's answer
 
@@ -134,9 +135,10 @@ if (typeof WorkerGlobalScope !== "undefined" && self instanceof WorkerGlobalScop
     if (m.canvas) {
       try {
         painter = new SplatPainter(await import(m.gsplat), m.canvas, (r) => self.postMessage(r));
-      } catch (e) {
+      } catch (e) { // no WebGL2 here, say: the page draws instead
         self.postMessage({ error: String(e && e.message || e) }); return;
       }
+      self.postMessage({ ready: true });
       early.splice(0).forEach((x) => painter.handle(x));
     } else if (painter) painter.handle(m);
     else early.push(m);

@@ -309,7 +309,7 @@ export class View3D {
   async setMode(mode) {
     this.mode = mode; this.box.dataset.mode = mode;
     this.host.querySelectorAll("button[data-mode]").forEach((b) => b.setAttribute("aria-pressed", String(b.dataset.mode === mode)));
-    if (this.gs) this.gs.canvas.hidden = mode !== "splat";
+    if (this.gs?.canvas) this.gs.canvas.hidden = mode !== "splat";
     this.draw();
     if (mode === "points") { this.hud.textContent = this.status || ""; return; }
     if (!this.gs) await this.startSplat(); else this.sendView();
@@ -329,41 +329,59 @@ export class View3D {
     return { bytes, total: +r.headers.get("X-Splat-Total") || 0 };
   }
 
-  // The splat: drawn by splat-painter.js, in a worker where the canvas can be handed over (the
-  // page keeps answering however long a frame takes), else here. The first pass stays until it
-  // has been on screen once (on a fast network the rest comes before that), then the rest.
+  // The splat: drawn by splat-painter.js (openPainter). The first pass stays until it has been on
+  // screen once (on a fast network the rest comes before that), then the rest.
   async startSplat() {
     const t0 = performance.now();
     performance.mark("splat-start");
-    const canvas = document.createElement("canvas");
-    canvas.className = "splat";
-    canvas.setAttribute("aria-hidden", "true"); // the boxes and the controls are on the canvas above it
-    this.box.prepend(canvas);
-    const gs = this.gs = { canvas, t0, send: null, pictured: {}, stage: null };
-    const heard = (m) => this.painted(m);
-    if (canvas.transferControlToOffscreen && typeof Worker === "function") {
-      const worker = new Worker(PAINTER, { type: "module" }), off = canvas.transferControlToOffscreen();
-      worker.onmessage = (e) => heard(e.data);
-      worker.onerror = (e) => heard({ error: e.message || "the splat's worker did not start" });
-      worker.postMessage({ canvas: off, gsplat: new URL(GSPLAT, location.href).href }, [off]);
-      gs.send = (m, transfer = []) => worker.postMessage(m, transfer);
-      const gone = new MutationObserver(() => { if (!this.box.isConnected) { worker.terminate(); gone.disconnect(); } });
-      gone.observe(document.body, { childList: true, subtree: true }); // the page moved on: the worker and its sorter go
-    } else {
-      const [{ SplatPainter }, SPLAT] = await Promise.all([import(PAINTER), import(GSPLAT)]);
-      const painter = new SplatPainter(SPLAT, canvas, heard);
-      gs.send = (m) => painter.handle(m);
-    }
-    this.sendView();
+    const gs = this.gs = { canvas: null, t0, send: null, pictured: {}, stage: null };
     const say = (t) => { if (this.mode === "splat" && !gs.failed) this.hud.textContent = t; };
     say("loading the splat: a first pass…");
-    const preview = await this.fetchSplat("preview"), shown = this.pictured("preview");
+    const [send, preview] = await Promise.all([this.openPainter(), this.fetchSplat("preview")]), shown = this.pictured("preview");
+    gs.send = send;
+    this.sendView();
     this.showPass("preview", preview.bytes);
     say(`first pass: ${(preview.bytes.length / 32).toLocaleString()} of ${preview.total.toLocaleString()} Gaussians; loading the rest…`);
     const full = await this.fetchSplat("full", (p) => say(`first pass loaded; loading the rest: ${Math.round(p * 100)}%`));
     await Promise.race([shown, new Promise((ok) => setTimeout(ok, PREVIEW_WAIT_MS))]);
     this.showPass("full", full.bytes);
     say(`splat: ${full.total.toLocaleString()} Gaussians (gsplat.js 1.2.9) · boxes depth-tested against the Gaussian centres`);
+  }
+
+  splatCanvas() {
+    const canvas = document.createElement("canvas");
+    canvas.className = "splat";
+    canvas.setAttribute("aria-hidden", "true"); // the boxes and the controls are on the canvas above it
+    canvas.hidden = this.mode !== "splat";
+    this.box.prepend(canvas);
+    return (this.gs.canvas = canvas);
+  }
+
+  // The painter, and how to tell it things: in a worker where the browser hands the canvas over
+  // (the page keeps answering however long a frame takes), else (or where that worker cannot
+  // draw) on the page.
+  async openPainter() {
+    const heard = (m) => this.painted(m);
+    let canvas = this.splatCanvas();
+    if (canvas.transferControlToOffscreen && typeof Worker === "function") {
+      const worker = new Worker(PAINTER, { type: "module" }), off = canvas.transferControlToOffscreen();
+      const ready = await new Promise((done) => {
+        worker.onmessage = (e) => { if (e.data.ready || e.data.error) done(!!e.data.ready); };
+        worker.onerror = (e) => { e.preventDefault(); done(false); };
+        worker.postMessage({ canvas: off, gsplat: new URL(GSPLAT, location.href).href }, [off]);
+      });
+      if (ready) {
+        worker.onmessage = (e) => heard(e.data);
+        worker.onerror = (e) => heard({ error: e.message || "the splat's worker stopped" });
+        const gone = new MutationObserver(() => { if (!this.box.isConnected) { worker.terminate(); gone.disconnect(); } });
+        gone.observe(document.body, { childList: true, subtree: true }); // the page moved on: the worker and its sorter go
+        return (m, transfer = []) => worker.postMessage(m, transfer);
+      }
+      worker.terminate(); canvas.remove(); canvas = this.splatCanvas();
+    }
+    const [{ SplatPainter }, SPLAT] = await Promise.all([import(PAINTER), import(GSPLAT)]);
+    const painter = new SplatPainter(SPLAT, canvas, heard);
+    return (m) => painter.handle(m);
   }
 
   showPass(stage, bytes) {
@@ -375,8 +393,8 @@ export class View3D {
 
   // the camera and the size, for the painter (CSS pixels)
   sendView() {
-    const gs = this.gs, c = gs.canvas, W = c.clientWidth, H = c.clientHeight;
-    if (!W || !H || this.mode !== "splat") return;
+    const gs = this.gs, c = gs.canvas, W = c?.clientWidth, H = c?.clientHeight;
+    if (!gs.send || !W || !H || this.mode !== "splat") return;
     const B = this.basis();
     gs.send({ view: { eye: B.eye, r: B.r, down: B.up.map((v) => -v), f: B.f, focal: this.focal(W, H), far: Math.max(100, 4 * this.dist), width: W, height: H } });
   }
