@@ -144,7 +144,8 @@ class Box3D(BaseModel):
 class AssetPublic(BaseModel):
     id: int = Field(description="the codebook object id, stable within the scan's result")
     label: str
-    confidence: float
+    confidence: float = Field(description="the mean detector score of the masks that make the asset, 0 to 1 (how "
+                                          "sure the detector was, on average, each time it saw the asset)")
     center: tuple[float, float, float]
     box: Box3D
     n_gaussians: int
@@ -206,6 +207,9 @@ class Placement(BaseModel):
 class AssetDetail(AssetPublic, Placement, ChangeFields):
     label_scores: dict[str, float]
     n_masks: int
+    score_aggregate: float = Field(description="the paper's object score c_O = ln(n_masks) x the confidence "
+                                               "(0 for an asset of one mask; not a probability): what the "
+                                               "codebook's object filter compares with tau_object")
     job_id: str
     views: list[SightingPublic]
     thumbnail_url: str | None

@@ -263,6 +263,32 @@ def u_room_scan(client, app, auth) -> str:
     return sid
 
 
+CROWD_CLASSES = ["door", "window", "fire extinguisher", "exit sign", "fire alarm", "lamp", "chair", "table",
+                 "computer monitor", "poster", "sink", "trash can"]  # more classes than marker shapes
+CROWD = ((1, "fire extinguisher", (2.00, 2.00)), (2, "fire alarm", (2.08, 2.02)), (3, "exit sign", (2.03, 2.09)),
+         (4, "poster", (1.95, 2.06)), (5, "lamp", (2.05, 1.94)))  # five markers within 0.15 m
+
+
+def crowd_scan(client, app, auth) -> str:
+    """A registered 10 m x 6 m room with five assets of five classes within 0.15 m of one another
+    (a cabinet of safety items) and one asset of each other class spread out."""
+    sid = client.post("/v1/scans", json={"name": "Safety cabinet", "classes": CROWD_CLASSES},
+                      headers=auth).json()["id"]
+    rooms = (rm.Room("L0-R01", "L0", "Plant room", ((0.0, 0.0), (10.0, 0.0), (10.0, 6.0), (0.0, 6.0)), 60.0, 2.8),)
+    crowd_labels = {label for _, label, _ in CROWD}
+    spread = [(6 + i, label, (4.0 + 0.8 * i, 1.0 + 0.6 * (i % 5)))
+              for i, label in enumerate(c for c in CROWD_CLASSES if c not in crowd_labels)]
+    recs, placed = [], []
+    for oid, label, (x, y) in (*CROWD, *spread):
+        recs.append(AssetRecord(oid, label, 0.8, {label: 0.8}, 3, 50, (x, y, 1.0), (x - .05, y - .05, 0.95),
+                                (x + .05, y + .05, 1.05)))
+        placed.append(rm.RegisteredAsset(oid, label, 0.8, "L0", "L0-R01", (x, y, 1.0), (x, y, 1.0),
+                                         rm.OrientedBox((x, y, 1.0), (0.1, 0.1, 0.1), 0.0), uuid.uuid4().hex[:22],
+                                         None))
+    publish_registered(app, sid, "cabinet", rooms, recs, placed)
+    return sid
+
+
 # -- the 3D view: a scene imported the way PUT …/reconstruction stores it (no upload-size limit), -----------------
 # -- its inventory recorded as a codebook job's ------------------------------------------------------------------
 

@@ -10,7 +10,7 @@ import uuid
 
 import pytest
 from fixtures import import_fabricated, new_key
-from scenes import N_SIGHTINGS, U_ROOM, day_scan, empty_scan, failed_scan, u_room_scan
+from scenes import CROWD, CROWD_CLASSES, N_SIGHTINGS, U_ROOM, crowd_scan, day_scan, empty_scan, failed_scan, u_room_scan
 from test_browser import CHROMIUM, DRIVER, browser, by, console_errors, resources, server, shot, wait  # noqa: F401
 
 pytestmark = pytest.mark.skipif(not (CHROMIUM and DRIVER), reason="chromium and chromium-driver are not installed "
@@ -29,7 +29,7 @@ def day(server, sessions):
             "failed": failed_scan(client, app, auth), "empty": empty_scan(client, auth),
             "upload": empty_scan(client, auth, name="Upload target"),
             "imported": import_fabricated(client, auth, tmp / "imported", name="Plant room (imported with masks)"),
-            "wing": u_room_scan(client, app, auth)}
+            "wing": u_room_scan(client, app, auth), "crowd": crowd_scan(client, app, auth)}
 
 
 def sign_in(d, base: str, token: str, path: str = "/") -> None:
@@ -206,12 +206,13 @@ def test_confidence_scale_explained(browser, server, day):
     wait(d, lambda d: d.find_elements(*by("asset-row")), 15, "asset rows")
     help_id = d.find_element("id", "f-conf").get_attribute("aria-describedby")
     text = d.find_element("id", help_id).text
-    assert "not a probability" in text and "ln(number of masks)" in text, text
+    assert "mean detector score" in text and "from 0 to 1" in text and "ln(number of masks)" in text, text
     d.get(f"{base}/#/scans/{day['day']}/assets/1")
     detail = wait(d, lambda d: d.find_elements(*by("asset-detail")) and d.find_element(*by("asset-detail")),
                   15, "asset")
     text = detail.find_element(*by("confidence-help")).text
-    assert "not a probability" in text and "votes" in text.lower(), text
+    assert "from 0 to 1" in text and "votes" in text.lower(), text
+    assert "score aggregate" in detail.find_element(*by("score-aggregate")).text
     assert console_errors(d) == []
 
 
@@ -323,4 +324,45 @@ def test_toasts_stay_on_their_page(browser, server, day):
     d.execute_script("location.hash = arguments[0]", f"#/scans/{day['day']}")
     wait(d, lambda d: d.find_elements(*by("asset-row")), 15, "the scan page")
     assert d.find_element("id", "toast").text == ""
+    assert console_errors(d) == []
+
+
+def test_plan_markers_are_told_apart_and_a_crowd_is_spread(browser, server, day):
+    """Twelve classes (more than the ten marker shapes): every class has a glyph of its own, the
+    first ten differ pairwise in shape and in colour; five markers within 0.15 m of one another
+    are spread on a ring, none hiding another, each with a leader from where the asset is; a
+    spread marker selects its asset."""
+    d, base = browser, server[0]
+    sign_in(d, base, day["token"], f"/scans/{day['crowd']}")
+    n = len(CROWD) + len(CROWD_CLASSES) - len(CROWD)
+    wait(d, lambda d: len(d.find_elements("css selector", "#plan .marker")) == n, 15, "the plan's markers")
+    legend = d.execute_script("""return [...document.querySelectorAll('ul.legend li')]
+        .filter(li => li.querySelector('svg[data-glyph]'))
+        .map(li => [li.textContent.trim(), li.querySelector('svg').dataset.glyph]);""")
+    glyphs = dict(legend)
+    assert set(glyphs) == set(CROWD_CLASSES) and len(set(glyphs.values())) == len(CROWD_CLASSES), legend
+    first = [glyphs[c].split("/") for c in CROWD_CLASSES[:10]]
+    for i in range(10):
+        for j in range(i + 1, 10):
+            assert first[i][0] != first[j][0] and first[i][2] != first[j][2], (CROWD_CLASSES[i], CROWD_CLASSES[j])
+    markers = d.execute_script("""return [...document.querySelectorAll('#plan .marker')].map(m =>
+        [+m.dataset.id, +m.dataset.x, +m.dataset.y, m.dataset.spread === '1']);""")
+    r = float(d.find_element("css selector", "#plan .true-pos").get_attribute("r")) / 0.3
+    crowd = {oid: xy for oid, _, xy in CROWD}
+    spread = {m[0]: (m[1], m[2]) for m in markers if m[3]}
+    assert set(spread) == set(crowd), markers  # the crowd, and nothing else
+    pts = list(spread.values())
+    gaps = [((ax - bx) ** 2 + (ay - by) ** 2) ** 0.5 for i, (ax, ay) in enumerate(pts) for bx, by in pts[i + 1:]]
+    assert min(gaps) >= 2 * r, (min(gaps), r)  # markers of radius r: none covers another
+    leaders = d.execute_script("""return [...document.querySelectorAll('#plan line.leader')].map(l =>
+        [+l.getAttribute('x1'), -l.getAttribute('y1'), +l.getAttribute('x2'), -l.getAttribute('y2')]);""")
+    assert len(leaders) == len(CROWD)
+    for oid, (x, y) in crowd.items():  # each leader runs from the asset's place to its marker
+        sx, sy = spread[oid]
+        assert any(abs(a - x) < 1e-6 and abs(b - y) < 1e-6 and abs(c - sx) < 1e-3 and abs(e - sy) < 1e-3
+                   for a, b, c, e in leaders), (oid, leaders)
+    d.find_element("css selector", '#plan .marker[data-id="3"]').click()
+    wait(d, lambda d: d.find_element("css selector", '[data-testid="asset-row"][data-id="3"]')
+         .get_attribute("aria-selected") == "true", 10, "asset 3 selected from its spread marker")
+    shot(d, "19-plan-crowd")
     assert console_errors(d) == []

@@ -20,7 +20,7 @@ function exportButtons(ov, formats) {
     ${ov.register ? "" : `<p class="muted">IFC4, COBie, GeoJSON and the per-asset PLY need the register stage: run it on this inventory to add them.</p>`}`;
 }
 // what the API's "confidence" is (splatscan.codebook.object_filter.object_confidence)
-const CONFIDENCE_HELP = "Confidence is the codebook's object score: ln(number of masks) × their mean mask score. It grows with the number of views that saw the asset, so it is not a probability and can exceed 1 (a single mask gives 0).";
+const CONFIDENCE_HELP = "Confidence is the mean detector score of the masks that make the asset, from 0 to 1: how sure the detector was, on average, each time it saw it. (The paper's object score, ln(number of masks) × that mean, is the score aggregate on the asset's page.)";
 const VOTES_HELP = "Label votes are the sums of the masks' weights per class: the class with the most wins.";
 let streams = []; // live job streams of the current page (aborted on navigation)
 
@@ -432,12 +432,27 @@ async function openJobDialog(scan, last, onStarted) {
 }
 
 // -- a scan -----------------------------------------------------------------------------------------------------
+// One glyph per class: a shape and a colour (the first ten classes differ in both), then for the
+// next tens a fill (hollow, then a white dot) and a shifted colour, so no two classes look alike.
+const FILLS = ["solid", "hollow", "dot"];
+function glyphOf(i) {
+  const round = Math.floor(i / SHAPES.length);
+  return { color: PALETTE[(i + 3 * round) % PALETTE.length], shape: SHAPES[i % SHAPES.length], fill: FILLS[round % FILLS.length], index: i };
+}
 function classStyle(classes) {
   const m = {};
-  classes.forEach((c, i) => { m[c] = { color: PALETTE[i % PALETTE.length], shape: SHAPES[i % SHAPES.length], index: i }; });
-  return (label) => m[label] || (m[label] = { color: "#555", shape: SHAPES[Object.keys(m).length % SHAPES.length] });
+  classes.forEach((c, i) => { m[c] = glyphOf(i); });
+  return (label) => m[label] || (m[label] = { ...glyphOf(Object.keys(m).length), color: "#555" });
 }
-
+const glyphKey = (st) => `${st.shape}/${st.fill}/${st.color}`;
+const shapeTag = (shape) => (shape === "circle" ? "circle" : shape === "square" || shape === "bar" ? "rect" : "polygon");
+// A marker's opening tag: the shape filled with the class colour (solid, dot) or white with a colour
+// outline (hollow); ``attrs`` go on it. The dot of a "dot" glyph is drawn after the shape's element.
+function glyph(st, x, y, r, attrs, strokeWidth) {
+  const paint = st.fill === "hollow" ? `fill="#fff" stroke="${st.color}" style="stroke-width:${3 * strokeWidth}"`
+    : `fill="${st.color}" style="stroke-width:${strokeWidth}"`;
+  return `${shapePath(st.shape, x, y, r)} ${attrs} ${paint} data-glyph="${esc(glyphKey(st))}"`;
+}
 function shapePath(shape, x, y, r) {
   const poly = (n, rot = -Math.PI / 2, rr = r) => Array.from({ length: n }, (_, k) => {
     const a = rot + 2 * Math.PI * k / n; return `${(x + rr * Math.cos(a)).toFixed(3)},${(y + rr * Math.sin(a)).toFixed(3)}`; }).join(" ");
@@ -454,7 +469,38 @@ function shapePath(shape, x, y, r) {
     default: return `<rect x="${x - r * 1.2}" y="${y - r * .45}" width="${r * 2.4}" height="${r * .9}"`;
   }
 }
-const symbol = (st, label) => `<svg class="sym" viewBox="-1.5 -1.5 3 3" aria-hidden="true">${shapePath(st.shape, 0, 0, 1)} fill="${st.color}" stroke="#111" stroke-width=".15"/></svg>`;
+
+const symbol = (st) => `<svg class="sym" viewBox="-1.5 -1.5 3 3" aria-hidden="true" data-glyph="${esc(glyphKey(st))}">${shapePath(st.shape, 0, 0, 1)} ${st.fill === "hollow" ? `fill="#fff" stroke="${st.color}" stroke-width=".35"` : `fill="${st.color}" stroke="#111" stroke-width=".15"`}/>${st.fill === "dot" ? `<circle cx="0" cy="0" r=".38" fill="#fff"/>` : ""}</svg>`;
+
+// Markers closer than ``gap`` (plan units) are spread on a ring around their mean, each with a leader
+// to where it is and a dot there: every one stays visible and clickable. [{a, x, y, moved}]
+function spreadMarkers(pts, r) {
+  const gap = 1.8 * r, cell = new Map(), parent = pts.map((_, i) => i);
+  const find = (i) => (parent[i] === i ? i : (parent[i] = find(parent[i])));
+  pts.forEach((a, i) => {
+    const cx = Math.floor(a.plan[0] / gap), cy = Math.floor(a.plan[1] / gap);
+    for (let dx = -1; dx <= 1; dx++) for (let dy = -1; dy <= 1; dy++) {
+      for (const j of cell.get(`${cx + dx},${cy + dy}`) || []) {
+        if (Math.hypot(a.plan[0] - pts[j].plan[0], a.plan[1] - pts[j].plan[1]) < gap) parent[find(i)] = find(j);
+      }
+    }
+    const key = `${cx},${cy}`; cell.set(key, [...(cell.get(key) || []), i]);
+  });
+  const groups = new Map();
+  pts.forEach((_, i) => { const g = find(i); groups.set(g, [...(groups.get(g) || []), i]); });
+  const out = pts.map((a) => ({ a, x: a.plan[0], y: a.plan[1], moved: false }));
+  for (const members of groups.values()) {
+    if (members.length < 2) continue;
+    const mx = members.reduce((t, i) => t + pts[i].plan[0], 0) / members.length;
+    const my = members.reduce((t, i) => t + pts[i].plan[1], 0) / members.length;
+    const ring = Math.max(2.4 * r, members.length * 2.4 * r / (2 * Math.PI));
+    members.sort((i, j) => pts[i].id - pts[j].id).forEach((i, k) => {
+      const t = -Math.PI / 2 + 2 * Math.PI * k / members.length;
+      out[i] = { a: pts[i], x: mx + ring * Math.cos(t), y: my + ring * Math.sin(t), moved: true };
+    });
+  }
+  return out;
+}
 
 // -- the plan's geometry: a room label's anchor inside its room, a scale bar ------------------------------------
 const insidePolygon = ([x, y], poly) => {
@@ -522,7 +568,7 @@ async function renderScan(scanId, params) {
   <section class="card" aria-label="Filters"><div class="filters" role="search">
     <div><label for="f-class">Class</label><select id="f-class" data-testid="class-filter"><option value="">All classes</option>${labels.map((l) => `<option value="${esc(l)}">${esc(l)} (${count(l)})</option>`).join("")}</select></div>
     <div><label for="f-room">Room</label><select id="f-room"><option value="">All rooms</option>${ov.rooms.map((r) => `<option value="${esc(r.id)}">${esc(r.name)}${r.name !== r.id ? ` (${esc(r.id)})` : ""}</option>`).join("")}${ov.register ? `<option value="__none">No room</option>` : ""}</select></div>
-    <div><label for="f-conf">Min. confidence <output id="f-conf-v" for="f-conf">0.00</output> <span class="help" title="${esc(CONFIDENCE_HELP)}" aria-hidden="true">?</span></label><input id="f-conf" type="range" min="0" max="${Math.max(1, ...ov.assets.map((a) => a.confidence)).toFixed(2)}" step="0.01" value="0" aria-describedby="conf-help"></div>
+    <div><label for="f-conf">Min. confidence <output id="f-conf-v" for="f-conf">0.00</output> <span class="help" title="${esc(CONFIDENCE_HELP)}" aria-hidden="true">?</span></label><input id="f-conf" type="range" min="0" max="1" step="0.01" value="0" aria-describedby="conf-help"></div>
     <div><label for="f-text">Search</label><input id="f-text" type="search" placeholder="id, class, room…"></div>
     <div><span id="f-count" class="muted" role="status" aria-live="polite"></span></div>
   </div><p id="conf-help" class="muted hint" data-testid="confidence-help">${esc(CONFIDENCE_HELP)}</p></section>
@@ -533,18 +579,18 @@ async function renderScan(scanId, params) {
         <h2 id="map-h">Floor plan</h2>
         ${storeys.length > 1 ? `<div class="row"><label for="f-storey">Storey</label><select id="f-storey">${storeys.map((s) => `<option>${esc(s)}</option>`).join("")}</select></div>` : ""}
         <svg id="plan" class="plan" data-testid="floor-plan" role="img" aria-label="Floor plan: rooms, assets by class and the camera path"></svg>
-        <ul class="legend" aria-label="Legend">${labels.map((l) => `<li>${symbol(style(l), l)} ${esc(l)}</li>`).join("")}<li><svg class="sym" viewBox="0 0 3 3" aria-hidden="true"><path d="M0 1.5H3" stroke="#8e44ad" stroke-width=".4" stroke-dasharray=".6 .4"/></svg> camera path</li></ul>
+        <ul class="legend" aria-label="Legend">${labels.map((l) => `<li>${symbol(style(l))} ${esc(l)}</li>`).join("")}<li><svg class="sym" viewBox="0 0 3 3" aria-hidden="true"><path d="M0 1.5H3" stroke="#8e44ad" stroke-width=".4" stroke-dasharray=".6 .4"/></svg> camera path</li></ul>
       </div>
       <div id="3d-pane" ${tab === "3d" ? "" : "hidden"}><h2>3D view</h2><div id="view3d-host"></div></div>
     </section>
     <section class="card" aria-labelledby="tbl-h"><h2 id="tbl-h">Assets</h2>
       <div class="tablewrap"><table id="assets"><caption class="sr">Assets; select a row to highlight it on the map, Enter opens it</caption>
       <thead><tr><th scope="col">ID</th><th scope="col">Class</th><th scope="col" title="${esc(CONFIDENCE_HELP)}">Confidence</th><th scope="col">Room</th><th scope="col">Storey</th></tr></thead>
-      <tbody>${ov.assets.map((a) => `<tr data-testid="asset-row" data-id="${a.id}" tabindex="0" aria-selected="false"><td><a href="#/scans/${esc(scanId)}/assets/${a.id}">${a.id}</a></td><td>${symbol(style(a.label), a.label)} ${esc(a.label)}</td><td>${a.confidence.toFixed(2)}</td><td>${esc(roomName(a.room))}</td><td>${esc(a.storey || "—")}</td></tr>`).join("")}</tbody></table></div>
+      <tbody>${ov.assets.map((a) => `<tr data-testid="asset-row" data-id="${a.id}" tabindex="0" aria-selected="false"><td><a href="#/scans/${esc(scanId)}/assets/${a.id}">${a.id}</a></td><td>${symbol(style(a.label))} ${esc(a.label)}</td><td>${a.confidence.toFixed(2)}</td><td>${esc(roomName(a.room))}</td><td>${esc(a.storey || "—")}</td></tr>`).join("")}</tbody></table></div>
     </section>
   </div>
   <section class="card" aria-labelledby="counts-h"><h2 id="counts-h">Counts</h2><div class="counts">
-    <table><caption>Per class</caption><thead><tr><th scope="col">Class</th><th scope="col">Assets</th></tr></thead><tbody>${labels.map((l) => `<tr data-class="${esc(l)}" data-count="${count(l)}"${count(l) ? "" : ' class="zero"'}><td>${symbol(style(l), l)} ${esc(l)}</td><td>${count(l)}</td></tr>`).join("")}</tbody></table>
+    <table><caption>Per class</caption><thead><tr><th scope="col">Class</th><th scope="col">Assets</th></tr></thead><tbody>${labels.map((l) => `<tr data-class="${esc(l)}" data-count="${count(l)}"${count(l) ? "" : ' class="zero"'}><td>${symbol(style(l))} ${esc(l)}</td><td>${count(l)}</td></tr>`).join("")}</tbody></table>
     ${ov.register ? `<table><caption>Per room</caption><thead><tr><th scope="col">Room</th><th scope="col">Assets</th></tr></thead><tbody>${ov.rooms.map((r) => `<tr><td>${esc(roomTitle(r))}</td><td>${ov.by_room[r.id] || 0}</td></tr>`).join("")}<tr><td>No room</td><td>${ov.unassigned}</td></tr></tbody></table>` : `<p class="muted">No rooms: the register stage has not run on this inventory.</p>`}
   </div></section>
   <section class="card" id="checks-card" data-testid="scan-checks" aria-labelledby="chk-h" hidden><h2 id="chk-h">Inspection checks</h2><div id="checks-body"></div></section>
@@ -580,9 +626,13 @@ async function renderScan(scanId, params) {
       return `<polygon class="room" style="stroke-width:${.04 * k}" points="${r.polygon.map(([x, y]) => `${x},${-y}`).join(" ")}"><title>${esc(title)}</title></polygon><text class="room-label" data-room="${esc(r.id)}" style="font-size:${.4 * k}px" x="${cx}" y="${-cy}" text-anchor="middle"><tspan x="${cx}">${esc(r.name)}</tspan>${r.area_m2 != null ? `<tspan x="${cx}" dy="1.15em">${(+r.area_m2).toFixed(1)} m²</tspan>` : ""}</text>`; }).join("");
     s += scaleBar(x0 - pad, -y0 + pad, span, k);
     if (path && path.plan.length > 1) s += `<polyline class="path" style="stroke-width:${.05 * k};stroke-dasharray:${.15 * k} ${.1 * k}" points="${path.plan.map(([x, y]) => `${x},${-y}`).join(" ")}"><title>camera path</title></polyline>`;
-    s += pts.map((a) => `${shapePath(style(a.label).shape, a.plan[0], -a.plan[1], r)} class="marker${a.id === selected ? " selected" : ""}" data-id="${a.id}" fill="${style(a.label).color}" style="stroke-width:${(a.id === selected ? .09 : .02) * k}"><title>#${a.id} ${esc(a.label)} ${a.confidence.toFixed(2)}</title></${style(a.label).shape === "circle" ? "circle" : style(a.label).shape === "square" || style(a.label).shape === "bar" ? "rect" : "polygon"}>`).join("");
-    const sa = selected != null ? assetsById.get(selected) : null;
-    if (sa && onStorey(sa)) s += `<circle class="halo" cx="${sa.plan[0]}" cy="${-sa.plan[1]}" r="${r * 2.4}" style="stroke-width:${.08 * k}"/>`;
+    const placed = spreadMarkers(pts, r);
+    s += placed.filter((m) => m.moved).map((m) => `<line class="leader" x1="${m.a.plan[0]}" y1="${-m.a.plan[1]}" x2="${m.x}" y2="${-m.y}" style="stroke-width:${.02 * k}"/><circle class="true-pos" cx="${m.a.plan[0]}" cy="${-m.a.plan[1]}" r="${r * .3}"/>`).join("");
+    s += placed.map(({ a, x, y, moved }) => { const st = style(a.label);
+      const attrs = `class="marker${a.id === selected ? " selected" : ""}" data-id="${a.id}" data-x="${x.toFixed(3)}" data-y="${y.toFixed(3)}"${moved ? ' data-spread="1"' : ""}`;
+      return `${glyph(st, x, -y, r, attrs, (a.id === selected ? .09 : .02) * k)}><title>#${a.id} ${esc(a.label)} ${a.confidence.toFixed(2)}${moved ? " (spread from a crowd: the line leads to where it is)" : ""}</title></${shapeTag(st.shape)}>${st.fill === "dot" ? `<circle class="glyph-dot" cx="${x}" cy="${-y}" r="${r * .38}" fill="#fff" pointer-events="none"/>` : ""}`; }).join("");
+    const sp = selected != null ? placed.find((m) => m.a.id === selected) : null;
+    if (sp) s += `<circle class="halo" cx="${sp.x}" cy="${-sp.y}" r="${r * 2.4}" style="stroke-width:${.08 * k}"/>`;
     svg.innerHTML = s + "</g>";
   };
   const apply = () => {
@@ -760,7 +810,7 @@ async function renderAsset(scanId, oid) {
     <h1 id="asset-h">Asset ${oid}: ${esc(a.label)}</h1>
     <dl class="facts">
       <dt>Class</dt><dd>${esc(a.label)}</dd>
-      <dt>Confidence</dt><dd>${a.confidence.toFixed(3)}${scores.length > 1 ? ` <span class="muted" title="${esc(VOTES_HELP)}">(votes: ${scores.map(([l, s]) => `${esc(l)} ${(+s).toFixed(2)}`).join(", ")})</span>` : ""}
+      <dt>Confidence</dt><dd>${a.confidence.toFixed(3)} <span class="muted" data-testid="score-aggregate">(score aggregate ${(+(a.score_aggregate ?? 0)).toFixed(2)} over ${a.n_masks} masks)</span>${scores.length > 1 ? ` <span class="muted" title="${esc(VOTES_HELP)}">(votes: ${scores.map(([l, s]) => `${esc(l)} ${(+s).toFixed(2)}`).join(", ")})</span>` : ""}
         <div class="muted hint" data-testid="confidence-help">${esc(CONFIDENCE_HELP)}${scores.length > 1 ? ` ${esc(VOTES_HELP)}` : ""}</div></dd>
       <dt>Storey</dt><dd>${esc(a.storey || "—")}</dd>
       <dt>Room</dt><dd>${a.room ? `${esc(rooms?.name || a.room)} <span class="muted">(${esc(a.room)})</span>` : (a.obox ? "not in a room" : '<span class="muted">no register yet</span>')}</dd>
