@@ -12,7 +12,9 @@
 #     user submits it (`{}`: codebook -> register -> checks -> evaluation) on the worker containers;
 #     the inventory against `splatscan codebook` run locally on the same scan; a synthetic re-scan
 #     of it imported, its default job, and the re-scan comparison (POST …/comparisons);
-#  5. a tiny synthetic 360° video uploaded, ingestion -> reconstruction (SfM) on the workers;
+#  5. a tiny synthetic 360° video (padded to 200 MiB) uploaded through the resumable path as a user does
+#     (`splatscan upload --parallel 2`, interrupted once, run again), ingestion -> reconstruction (SfM)
+#     on the workers, the stored video's SHA-256 checked by the ingestion worker;
 #  6. the codebook worker killed (SIGKILL) mid-stage and restarted: the job must still end with
 #     exactly one inventory;
 #  7. `docker-compose down -v`.
