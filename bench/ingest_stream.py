@@ -62,7 +62,7 @@ def child(store: str, work: str, mode: str, view_size: int) -> None:
         local = work_dir / "video.mp4"
         storage.get_file(KEY, local)
         summary = run_ingestion(local, work_dir / "scan", params)
-        from splatscan.detect.provenance import file_sha256
+        from splatscan.hashing import file_sha256
 
         digest, read = file_sha256(local), size
     print(json.dumps({"seconds": round(time.perf_counter() - t0, 2), "frames": summary.get("frames"),
@@ -113,7 +113,7 @@ def main() -> None:
     from _results import write_json
 
     from splatscan.capture.synthetic_video import TexturedRoom, make_synthetic_video, pad_mp4
-    from splatscan.detect.provenance import file_sha256
+    from splatscan.hashing import file_sha256
     from splatscan.infra.storage import LocalStorage
 
     tmp = Path(tempfile.mkdtemp(prefix="ingest-stream-"))

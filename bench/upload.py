@@ -146,7 +146,7 @@ def _run_backend(backend: str, args, settings, sessions, video: Path, sha: str, 
     auth = new_key(sessions, f"bench-{uuid.uuid4().hex[:6]}", pepper=settings.api_key_pepper)
     token = auth["Authorization"].split()[1]
     part = args.part_mib * MiB
-    from splatscan.cli.upload import file_sha256
+    from splatscan.hashing import file_sha256
 
     start = time.monotonic()
     file_sha256(video)

@@ -31,7 +31,7 @@ for a in "$@"; do
     case "$a" in
         --keep) KEEP=1 ;;
         --no-build) BUILD=0 ;;
-        -h|--help) sed -n '2,23p' "$0"; exit 0 ;;
+        -h|--help) sed -n '2,25p' "$0"; exit 0 ;;
         *) echo "compose-smoke.sh: unknown option $a (see --help)" >&2; exit 2 ;;
     esac
 done

@@ -17,6 +17,7 @@ from pathlib import Path
 import typer
 
 from splatscan.cli.app import app
+from splatscan.hashing import file_sha256
 
 EXIT_OK, EXIT_RETRY, EXIT_INPUT, EXIT_REFUSED, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
 CHUNK = 1024 * 1024
@@ -41,14 +42,6 @@ class UploadResult:
     parts_sent: int
     parts_already: int    # parts the store held when this run started
     seconds: float
-
-
-def file_sha256(path: Path) -> str:
-    digest = hashlib.sha256()
-    with open(path, "rb") as f:
-        while chunk := f.read(8 * CHUNK):
-            digest.update(chunk)
-    return digest.hexdigest()
 
 
 def _state_path(state_dir: Path, server: str, scan_id: str, video: Path) -> Path:

@@ -8,7 +8,6 @@ no element of any asset class is refused: the check would compare nothing."""
 
 from __future__ import annotations
 
-import hashlib
 from collections import Counter
 from pathlib import Path
 
@@ -16,14 +15,7 @@ from splatscan.design.keys import DESCRIPTION_FORMAT
 from splatscan.design.mapping import default_rules
 from splatscan.design.reader import read_design
 from splatscan.errors import FormatError
-
-
-def file_sha256(path: Path) -> str:
-    digest = hashlib.sha256()
-    with path.open("rb") as fh:
-        for chunk in iter(lambda: fh.read(1 << 20), b""):
-            digest.update(chunk)
-    return digest.hexdigest()
+from splatscan.hashing import file_sha256
 
 
 def describe_design(path: str | Path, classes: list[str], *, max_bytes: int, filename: str | None = None) -> dict:

@@ -19,7 +19,6 @@ import numpy as np
 from splatscan.design.align import align
 from splatscan.design.bcf import DEVIATIONS, write_bcf
 from splatscan.design.compare import ASSET_STATUSES, STATUSES, Placed, compare
-from splatscan.design.describe import file_sha256
 from splatscan.design.mapping import check_rule_classes, load_rules
 from splatscan.design.output import BCF_NAME, FORMAT, write_csv, write_json
 from splatscan.design.params import DesignParams
@@ -27,6 +26,7 @@ from splatscan.design.plan import write_plans
 from splatscan.design.reader import read_design
 from splatscan.design.visibility import THIN_M, MaskEvidence, Occupancy, Visibility, sample_points
 from splatscan.errors import InputError
+from splatscan.hashing import file_sha256
 from splatscan.progress import ProgressFn, no_progress
 
 DESIGN_DIR = "design"

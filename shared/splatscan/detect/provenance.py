@@ -5,18 +5,11 @@ from __future__ import annotations
 import hashlib
 from pathlib import Path
 
-_CHUNK = 1 << 20
+from splatscan.hashing import file_sha256
+
 # the files of a transformers model folder that decide its outputs
 _OWLV2_FILES = ("config.json", "model.safetensors", "pytorch_model.bin", "preprocessor_config.json",
                 "tokenizer.json", "vocab.json", "merges.txt")
-
-
-def file_sha256(path: str | Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        while chunk := f.read(_CHUNK):
-            h.update(chunk)
-    return h.hexdigest()
 
 
 def checkpoint_hashes(owlv2_dir: str | Path, sam_checkpoint: str | Path) -> dict[str, str]:
