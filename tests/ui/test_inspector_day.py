@@ -309,6 +309,10 @@ def test_plan_labels_inside_rooms_with_areas_and_a_scale(browser, server, day):
     bar = d.find_element("css selector", "#plan .scalebar")
     assert bar.get_attribute("data-metres") in {"1", "2", "5", "10"} and bar.text.endswith(" m")
     assert "Reception (L0-R01), 42.0 m²" in d.find_element("css selector", ".counts").text
+    # the per-class and per-room tables keep their own width: their rows are not stretched across the page
+    widths = d.execute_script("""const c = document.querySelector('.counts');
+        return [c, ...c.querySelectorAll('table')].map(e => e.getBoundingClientRect().width);""")
+    assert len(widths) == 3 and all(w < 0.6 * widths[0] for w in widths[1:]), widths
     shot(d, "18-plan-u-room")
     assert console_errors(d) == []
 
