@@ -68,7 +68,7 @@ def large_scan(client, app, auth, n: int = 1000, seed: int = 0) -> tuple[str, st
         label = LABELS[min(int(rng.expovariate(0.6)), len(LABELS) - 1)]
         x, y, z = rng.uniform(0.2, 23.8), rng.uniform(0.2, 9.8), rng.uniform(0.2, 2.6)
         h = 0.15 + rng.random() * 0.5
-        conf = round(0.3 + 2.2 * rng.random(), 3)
+        conf = round(0.3 + 0.7 * rng.random(), 3)
         recs.append(AssetRecord(i, label, conf, {label: conf}, 3, 50, (x, y, z), (x - h, y - h, z - h),
                                 (x + h, y + h, z + h)))
         room = next((r.id for r in rooms
@@ -203,7 +203,7 @@ def day_scan(client, app, auth, tmp: Path) -> tuple[str, str]:
     door = tuple(Sighting(v, (20.0 + i % 5, 12.0, 30.0, 40.0), round(0.5 + 0.018 * i, 3), "mask")
                  for i, v in enumerate(views))
     window = tuple(Sighting(v, (50.0, 10.0, 20.0, 16.0), 0.7, "mask") for v in views[:3])
-    recs = [AssetRecord(1, "door", 2.4, {"door": 2.4, "window": 0.3}, N_SIGHTINGS, 40, (0.0, 0.0, 4.0),
+    recs = [AssetRecord(1, "door", 0.96, {"door": 2.4, "window": 0.3}, N_SIGHTINGS, 40, (0.0, 0.0, 4.0),
                         (-0.3, -1.0, 3.9), (0.3, 1.0, 4.1), door),
             AssetRecord(2, "window", 0.9, {"window": 0.9}, 3, 40, (1.0, 0.0, 4.0), (0.7, -0.4, 3.9), (1.3, 0.4, 4.1),
                         window)]
@@ -254,9 +254,9 @@ def u_room_scan(client, app, auth) -> str:
              rm.Room("L0-R02", "L0", "Office", office, 24.0, 2.8))
     recs, placed = [], []
     for i, (label, (x, y), room) in enumerate([("door", (1.5, 1.0), "L0-R01"), ("window", (11.0, 3.0), "L0-R02")], 1):
-        recs.append(AssetRecord(i, label, 1.2, {label: 1.2}, 3, 50, (x, y, 1.0), (x - .3, y - .3, 0.7),
+        recs.append(AssetRecord(i, label, 0.8, {label: 0.8}, 3, 50, (x, y, 1.0), (x - .3, y - .3, 0.7),
                                 (x + .3, y + .3, 1.3)))
-        placed.append(rm.RegisteredAsset(i, label, 1.2, "L0", room, (x, y, 1.0), (x, y, 1.0),
+        placed.append(rm.RegisteredAsset(i, label, 0.8, "L0", room, (x, y, 1.0), (x, y, 1.0),
                                          rm.OrientedBox((x, y, 1.0), (0.6, 0.6, 0.6), 0.0), uuid.uuid4().hex[:22],
                                          None))
     publish_registered(app, sid, "wing", rooms, recs, placed)
@@ -365,7 +365,7 @@ def walled_scan(client, app, auth, tmp: Path) -> str:
         colours.append(np.tile([0.45, 0.4, 0.3], (len(pts), 1)))
         sightings = tuple(Sighting(cam.name, (100.0, 100.0, 40.0, 40.0),
                                    0.95 if cam.name == "view_004" and oid == 1 else 0.6, "mask") for cam in cams)
-        recs.append(AssetRecord(oid, label, 1.5, {label: 1.5}, len(cams), len(pts), c, tuple(v - h for v in c),
+        recs.append(AssetRecord(oid, label, 0.9, {label: 0.9}, len(cams), len(pts), c, tuple(v - h for v in c),
                                 tuple(v + h for v in c), sightings))
     means = np.concatenate(parts)
     n = len(means)
@@ -415,7 +415,7 @@ def demo_splat_scan(client, app, auth, tmp: Path, preset: str = "corridor", size
             continue
         sightings = tuple(Sighting(scene.cameras[k].name, (10.0, 10.0, 20.0, 20.0), round(0.95 - 0.05 * i, 2), "mask")
                           for i, k in enumerate(seen))
-        recs.append(AssetRecord(len(recs) + 1, o.label, 1.2, {o.label: 1.2}, len(seen), len(pts),
+        recs.append(AssetRecord(len(recs) + 1, o.label, 0.8, {o.label: 0.8}, len(seen), len(pts),
                                 tuple(c), tuple(lo), tuple(hi), sightings))
         if door is None and o.label == "door":
             door = len(recs)

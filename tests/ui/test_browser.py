@@ -81,11 +81,17 @@ def browser(tmp_path_factory):
 
 
 def wait(driver, cond, timeout=10.0, what="condition"):
-    from selenium.common.exceptions import TimeoutException
+    """``cond`` true within ``timeout`` seconds of a quiet machine (scaled by the load now,
+    tests/timing); an element the page re-rendered meanwhile is looked for again."""
+    from selenium.common.exceptions import StaleElementReferenceException, TimeoutException
     from selenium.webdriver.support.ui import WebDriverWait
 
+    from tests.timing import scaled
+
     try:
-        return WebDriverWait(driver, timeout, poll_frequency=0.05).until(lambda d: cond(d), message=what)
+        waiter = WebDriverWait(driver, scaled(timeout), poll_frequency=0.05,
+                               ignored_exceptions=(StaleElementReferenceException,))
+        return waiter.until(lambda d: cond(d), message=what)
     except TimeoutException:
         main = driver.execute_script("return document.getElementById('main')?.innerText.slice(0, 600)")
         raise TimeoutException(f"{what}; page: {main!r}; console: {driver.get_log('browser')}") from None
@@ -202,9 +208,9 @@ def test_inspector_workflow(browser, server, data):
     shown = d.execute_script(shown_rows)
     assert shown and all(r[4] == "Meeting room" and r[2] == "door" for r in shown), shown[:5]
     d.execute_script("const e = document.getElementById('f-conf'); "
-                     "e.value = '1.5'; e.dispatchEvent(new Event('input'))")
+                     "e.value = '0.75'; e.dispatchEvent(new Event('input'))")
     shown = d.execute_script(shown_rows)
-    assert shown and all(float(r[3]) >= 1.5 for r in shown), shown[:5]
+    assert shown and all(float(r[3]) >= 0.75 for r in shown), shown[:5]
     first = shown[0][0]
     search = d.find_element("id", "f-text")
     search.send_keys(first)

@@ -126,25 +126,28 @@ def test_upload_states(browser, server, day, tmp_path):
 
     d, base = browser, server[0]
     sign_in(d, base, day["token"], "/")
-    row = wait(d, lambda d: scan_row(d, day["upload"]), 15, "the upload scan's row")
-    wait(d, lambda d: "…" not in row.find_element("css selector", "td.job").text, 15, "job cells")
+    wait(d, lambda d: scan_row(d, day["upload"]), 15, "the upload scan's row")
+
+    def row():  # found afresh each time: the list re-renders its rows as jobs progress
+        return scan_row(d, day["upload"])
+
+    wait(d, lambda d: "…" not in row().find_element("css selector", "td.job").text, 15, "job cells")
     bars = d.find_elements("css selector", '.actions .progress[aria-label^="upload progress"]')
     assert bars and not [b for b in bars if b.is_displayed()], "an empty upload bar shows in a row"
     bad = tmp_path / "notes.txt"
     bad.write_text("not a video")
-    row.find_element("css selector", "input[type=file]").send_keys(str(bad))
-    msg = wait(d, lambda d: row.find_element(*by("upload-msg")).text and row.find_element(*by("upload-msg")), 10,
-               "the refusal's message")
-    assert "The server refused notes.txt" in msg.text and "expected a video" in msg.text and "Choose" in msg.text
-    assert not row.find_element("css selector", '.progress[aria-label^="upload progress"]').is_displayed()
-    assert not row.find_element("css selector", "[data-retry]").is_displayed()
+    row().find_element("css selector", "input[type=file]").send_keys(str(bad))
+    text = wait(d, lambda d: row().find_element(*by("upload-msg")).text, 10, "the refusal's message")
+    assert "The server refused notes.txt" in text and "expected a video" in text and "Choose" in text
+    assert not row().find_element("css selector", '.progress[aria-label^="upload progress"]').is_displayed()
+    assert not row().find_element("css selector", "[data-retry]").is_displayed()
     shot(d, "12-upload-refused")
     d.get_log("browser")  # the refused PUT's 422 is the answer this step expects
     video = tmp_path / "walk.mp4"
     rng = np.random.default_rng(0)
     write_video([rng.integers(0, 255, (64, 128, 3), dtype=np.uint8) for _ in range(24)], video, fps=3.0)
-    assert row.find_element("css selector", f"#vid-{day['upload']}").text == "—"
-    row.find_element("css selector", "input[type=file]").send_keys(str(video))
+    assert row().find_element("css selector", f"#vid-{day['upload']}").text == "—"
+    row().find_element("css selector", "input[type=file]").send_keys(str(video))
     wait(d, lambda d: d.find_element("id", f"vid-{day['upload']}").text.endswith("kB"), 15, "the Video column")
     assert "Uploaded walk.mp4" in scan_row(d, day["upload"]).find_element(*by("upload-msg")).text
     assert console_errors(d) == []
