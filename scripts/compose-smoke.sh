@@ -626,8 +626,10 @@ finally:
         except subprocess.TimeoutExpired:
             dockerd.kill()
     total = round(time.time() - started, 1)
-    OUT.parent.mkdir(parents=True, exist_ok=True)
-    OUT.write_text(json.dumps({
+    sys.path.insert(0, str(ROOT / "bench"))
+    from _results import write_json  # machine and container paths made portable
+
+    write_json(OUT, {
         "format": "splatscan-compose-smoke/1",
         "started_at": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime(started)),
         "machine": {"cores": os.cpu_count(), "kernel": platform.release(),
@@ -640,7 +642,7 @@ finally:
         "checks": checks,
         "phases_s": phases,
         "total_s": total,
-    }, indent=1).replace(str(WORK), "$SMOKE_WORK") + "\n")  # no machine paths
+    })
     n_fail = sum(not c["pass"] for c in checks)
     print(f"{len(checks) - n_fail}/{len(checks)} checks passed in {total / 60:.1f} min; {OUT.relative_to(ROOT)}", flush=True)
     sys.exit(1 if n_fail else 0)
