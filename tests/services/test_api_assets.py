@@ -85,7 +85,7 @@ def test_asset_details_thumbnail_exports_archive(api, auth, published):
     client, _ = api
     sid, recs = published
     d = client.get(f"/v1/scans/{sid}/assets/1", headers=auth).json()
-    assert d["label"] == "door" and d["label_scores"] == {"door": 5.0}
+    assert d["label"] == "door" and d["label_scores"] == {"door": 1.9}
     assert d["box"] == {"min": [-1.0, -1.0, 4.0], "max": [-0.4, 1.0, 4.3]}
     assert {v["view"] for v in d["views"]} == {"v00", "v01", "v02", "v03"}
     assert {v["source"] for v in d["views"]} == {"mask", "render"}

@@ -288,8 +288,38 @@ def _hypotheses(g: _Grids, params: CompareParams) -> tuple[list[_Hypothesis], li
         # and multi-threaded: one run can miss the true pose of a nearly symmetric building)
         if k + 1 >= params.ransac_trials and best.runs >= 2:
             break
+    t4 = time.perf_counter()
+    scored += _half_turns(g, max(scored, key=lambda h: h.score), scored)
+    t_score += time.perf_counter() - t4
     scored.sort(key=lambda x: -x.score)
     return scored, runs, t_score
+
+
+def _half_turns(g: _Grids, best: _Hypothesis, scored: list[_Hypothesis]) -> list[_Hypothesis]:
+    """The best pose turned half a turn about each principal axis of NEW's coarse structure
+    (through its centre), each refined and scored like a RANSAC pose: a building that fits itself
+    turned end for end (a ring corridor) can send every RANSAC run to the turned pose, and only
+    the fine grid's score tells the two apart. Poses already among ``scored`` are left out;
+    ``runs`` 0 marks them in the quality figures."""
+    pts = np.asarray(g.new_down.points, np.float64)
+    if len(pts) < 3:
+        return []
+    centre = pts.mean(axis=0)
+    _, _, axes = np.linalg.svd(pts - centre, full_matrices=False)
+    out: list[_Hypothesis] = []
+    for axis in axes:
+        turn = np.eye(4)
+        turn[:3, :3] = 2.0 * np.outer(axis, axis) - np.eye(3)  # 180 degrees about ``axis``
+        turn[:3, 3] = centre - turn[:3, :3] @ centre
+        m = _icp_similarity(g.new_down, g.base_down, best.coarse @ turn, [3 * g.voxel, 1.5 * g.voxel])
+        sim = Similarity.from_matrix(m)
+        if any(_angle_deg(sim.R, Similarity.from_matrix(h.coarse).R) < 5
+               and np.linalg.norm(sim.t - h.coarse[:3, 3]) < 2 * g.voxel for h in [*scored, *out]):
+            continue
+        mm = _icp_similarity(g.new_mid, g.base_mid, m, [3 * g.mid, 1.5 * g.mid])
+        d, _ = g.base_tree.query(Similarity.from_matrix(mm).apply(g.score_pts), k=1, distance_upper_bound=g.radius)
+        out.append(_Hypothesis(float(np.isfinite(d).mean()), mm, best.ransac_fitness, 0, m))
+    return out
 
 
 def _quality_doc(g: _Grids, q: Quality, best: _Hypothesis, scored: list[_Hypothesis], runs: list[float],
@@ -320,7 +350,9 @@ def register_similarity(base_pts: F64, new_pts: F64, scale_prior: float,
        by a scaled ICP on that grid; runs that land on the same pose count once; at least
        ``ransac_trials`` runs, and on (at most twice as many) until the best pose was reached
        twice. Buildings are often nearly symmetric (a corridor turned end for end fits its own
-       walls at the coarse grid almost as well), so no run is trusted on its own;
+       walls at the coarse grid almost as well), so no run is trusted on its own; the best pose
+       turned half a turn about each principal axis of NEW's structure joins them (every run can
+       land on the turned pose of a ring corridor);
     2. each distinct hypothesis: a scaled ICP on the middle grid (2 x icp_voxel), scored by the
        share of a sample of NEW's fine grid within 3 fine voxels of BASE's (where the symmetric
        impostors fall apart);
