@@ -258,7 +258,7 @@ def _hypotheses(g: _Grids, params: CompareParams) -> tuple[list[_Hypothesis], li
     o3d = _open3d()
 
     reg = o3d.pipelines.registration
-    voxel, mid = g.voxel, g.mid
+    voxel = g.voxel
     o3d.utility.random.seed(int(params.seed))
     scored: list[_Hypothesis] = []
     runs: list[float] = []
@@ -271,17 +271,12 @@ def _hypotheses(g: _Grids, params: CompareParams) -> tuple[list[_Hypothesis], li
             reg.RANSACConvergenceCriteria(int(params.ransac_iterations), float(params.ransac_confidence)))
         m = _icp_similarity(g.new_down, g.base_down, ransac.transformation, [3 * voxel, 1.5 * voxel])
         runs.append(round(float(ransac.fitness), 4))
-        sim = Similarity.from_matrix(m)
-        same = [h for h in scored if _angle_deg(sim.R, Similarity.from_matrix(h.coarse).R) < 5
-                and np.linalg.norm(sim.t - h.coarse[:3, 3]) < 2 * voxel]
-        if same:
-            same[0].runs += 1
+        same = _same_pose(m, scored, voxel)
+        if same is not None:
+            same.runs += 1
         else:
             t4 = time.perf_counter()
-            mm = _icp_similarity(g.new_mid, g.base_mid, m, [3 * mid, 1.5 * mid])
-            d, _ = g.base_tree.query(Similarity.from_matrix(mm).apply(g.score_pts), k=1,
-                                     distance_upper_bound=g.radius)
-            scored.append(_Hypothesis(float(np.isfinite(d).mean()), mm, float(ransac.fitness), 1, m))
+            scored.append(_scored_pose(g, m, float(ransac.fitness), 1))
             t_score += time.perf_counter() - t4
         best = max(scored, key=lambda h: h.score)
         # converged: the trials are done and the best pose was reached twice (RANSAC is randomised
@@ -312,14 +307,25 @@ def _half_turns(g: _Grids, best: _Hypothesis, scored: list[_Hypothesis]) -> list
         turn[:3, :3] = 2.0 * np.outer(axis, axis) - np.eye(3)  # 180 degrees about ``axis``
         turn[:3, 3] = centre - turn[:3, :3] @ centre
         m = _icp_similarity(g.new_down, g.base_down, best.coarse @ turn, [3 * g.voxel, 1.5 * g.voxel])
-        sim = Similarity.from_matrix(m)
-        if any(_angle_deg(sim.R, Similarity.from_matrix(h.coarse).R) < 5
-               and np.linalg.norm(sim.t - h.coarse[:3, 3]) < 2 * g.voxel for h in [*scored, *out]):
-            continue
-        mm = _icp_similarity(g.new_mid, g.base_mid, m, [3 * g.mid, 1.5 * g.mid])
-        d, _ = g.base_tree.query(Similarity.from_matrix(mm).apply(g.score_pts), k=1, distance_upper_bound=g.radius)
-        out.append(_Hypothesis(float(np.isfinite(d).mean()), mm, best.ransac_fitness, 0, m))
+        if _same_pose(m, [*scored, *out], g.voxel) is None:
+            out.append(_scored_pose(g, m, best.ransac_fitness, 0))
     return out
+
+
+def _same_pose(coarse: F64, poses: list[_Hypothesis], voxel: float) -> _Hypothesis | None:
+    """The pose of ``poses`` that ``coarse`` (after the coarse grid's ICP) reached again: within
+    5 degrees and two coarse voxels; None when it is a new one."""
+    sim = Similarity.from_matrix(coarse)
+    return next((h for h in poses if _angle_deg(sim.R, Similarity.from_matrix(h.coarse).R) < 5
+                 and np.linalg.norm(sim.t - h.coarse[:3, 3]) < 2 * voxel), None)
+
+
+def _scored_pose(g: _Grids, coarse: F64, ransac_fitness: float, runs: int) -> _Hypothesis:
+    """A new pose refined on the middle grid and scored: the share of the score points within
+    the inlier radius of BASE's fine grid."""
+    mm = _icp_similarity(g.new_mid, g.base_mid, coarse, [3 * g.mid, 1.5 * g.mid])
+    d, _ = g.base_tree.query(Similarity.from_matrix(mm).apply(g.score_pts), k=1, distance_upper_bound=g.radius)
+    return _Hypothesis(float(np.isfinite(d).mean()), mm, ransac_fitness, runs, coarse)
 
 
 def _quality_doc(g: _Grids, q: Quality, best: _Hypothesis, scored: list[_Hypothesis], runs: list[float],
