@@ -30,6 +30,11 @@ class Sighting:
     source: str  # "mask" (an input mask relabelled to the object) or "render" (detections.json)
 
 
+def score_aggregate(n_masks: int, confidence: float) -> float:
+    """The paper's object score c_O = ln(n_masks) x the mean mask score (0 for one mask or none)."""
+    return round(math.log(n_masks) * confidence, 6) if n_masks > 1 else 0.0
+
+
 @dataclass(frozen=True)
 class AssetRecord:
     """One asset. ``confidence``: the mean detector score of the masks that make it, in [0, 1]
@@ -51,7 +56,7 @@ class AssetRecord:
     def score_aggregate(self) -> float:
         """The paper's c_O = ln(n_masks) x the mean mask score (>= 0; 0 for an asset of one mask;
         not a probability): what the codebook's object filter compares with tau_object."""
-        return round(math.log(self.n_masks) * self.confidence, 6) if self.n_masks > 1 else 0.0
+        return score_aggregate(self.n_masks, self.confidence)
 
     def best_sighting(self) -> Sighting | None:
         """The largest box among the masks' sightings (else the rendered ones)."""

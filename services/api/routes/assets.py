@@ -227,7 +227,7 @@ def _detail_body(listed, label_scores, n_masks: int, job_id: str, sightings) -> 
     (view, x, y, w, h, score, source) rows; from the SQL path or the held inventory alike."""
     return {**queries.asset_public(listed), "label_scores": {k: float(v) for k, v in (label_scores or {}).items()},
             "n_masks": n_masks, "job_id": job_id,
-            "score_aggregate": round(math.log(n_masks) * float(listed[2]), 6) if n_masks > 1 else 0.0,
+            "score_aggregate": inventory.score_aggregate(n_masks, float(listed[2])),
             "views": [{"view": v, "bbox": (x, y, w, h), "score": sc, "source": src}
                       for v, x, y, w, h, sc, src in sightings]}
 
