@@ -49,6 +49,7 @@ KINDS: dict[str, str | None] = {
     "design-check": "splatscan-design-check/1",
     "design-deviations": "splatscan-design-deviations/1",
     "design-upload": "splatscan-design-upload/1",
+    "edits": "splatscan-edits/1",
 }
 
 

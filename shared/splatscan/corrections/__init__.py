@@ -1,0 +1,39 @@
+"""Inspectors' corrections of an inventory: audited edit records (``splatscan-edits/1``), the
+corrected inventory of a job with re-anchoring of edits made on another job, and corrected
+result directories. See docs/corrections.md."""
+
+from splatscan.corrections.edits import (
+    EDIT_KINDS,
+    EDITS_FORMAT,
+    AssetState,
+    Edit,
+    EditRequest,
+    append_edit,
+    edits_from_json,
+    edits_to_json,
+    parse_add,
+    parse_merge,
+    parse_patch,
+    parse_revert,
+    parse_split,
+    read_edits,
+    write_edits,
+)
+
+__all__ = [
+    "EDITS_FORMAT",
+    "EDIT_KINDS",
+    "AssetState",
+    "Edit",
+    "EditRequest",
+    "append_edit",
+    "edits_from_json",
+    "edits_to_json",
+    "parse_add",
+    "parse_merge",
+    "parse_patch",
+    "parse_revert",
+    "parse_split",
+    "read_edits",
+    "write_edits",
+]
