@@ -85,6 +85,10 @@ class Scan(Base):
     # a fresh token at every register publish or recorded comparison on any of the scan's jobs:
     # what the API's held inventories and cached pages are keyed by (services/api/inventory_cache.py)
     register_token: Mapped[str | None] = mapped_column(String(32))
+    # the inspectors' corrections (docs/corrections.md): how many assets of the current inventory
+    # they changed (deleted, relabelled, added, …), and how many of their edits did not apply to it
+    corrected_assets: Mapped[int] = mapped_column(Integer, default=0, server_default=text("0"))
+    edit_conflicts: Mapped[int] = mapped_column(Integer, default=0, server_default=text("0"))
     created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
     __table_args__ = (Index("ix_scans_org_created", "org_id", "created_at"),)
 
@@ -179,6 +183,13 @@ class Asset(Base):
     # a comparison with a baseline scan (docs/rescans.md), null until one ran on this job's result
     change: Mapped[str | None] = mapped_column(String(16))  # unchanged | moved | added | relabelled
     baseline_asset_id: Mapped[int | None] = mapped_column(Integer)  # the baseline's asset id (matched)
+    # the inspectors' corrections (AssetEdit): the row holds the corrected asset; a deleted or
+    # merged one stays (hidden from the lists), a merged one names the asset it went into
+    edited: Mapped[bool] = mapped_column(Boolean, default=False, server_default=text("false"))
+    deleted: Mapped[bool] = mapped_column(Boolean, default=False, server_default=text("false"))
+    attributes: Mapped[dict[str, Any] | None] = mapped_column(JSON)  # the inspectors' fields (e.g. tag)
+    merged_into: Mapped[int | None] = mapped_column(Integer)
+    origin: Mapped[str | None] = mapped_column(String(16))  # null: detected; "added" | "split": by an edit
     observations: Mapped[list[Observation]] = relationship(cascade="all, delete-orphan",
                                                              order_by="Observation.id")
     __table_args__ = (
@@ -189,6 +200,48 @@ class Asset(Base):
         Index("ix_assets_scan_id", "scan_id"),
         Index("ix_assets_job_storey_room", "job_id", "storey", "room"),
     )
+
+
+class AssetEdit(Base):
+    """One correction of a scan's inventory by an inspector (docs/corrections.md), in the order
+    they apply (``id``). Edits belong to the scan: made on the inventory job ``job_id``, applied
+    again (re-anchored) to every later inventory job. ``edit`` is the library's audited record
+    (``splatscan.corrections.Edit.to_json()``: its payload and the asset states before and after).
+    A revert is an edit of its own (``reverts``); the reverted edit names it (``reverted_by``)."""
+    __tablename__ = "asset_edits"
+    id: Mapped[int] = mapped_column(primary_key=True)
+    edit_id: Mapped[str] = mapped_column(String(32), unique=True)  # the library's id ("e-…")
+    scan_id: Mapped[str] = mapped_column(ForeignKey("scans.id", ondelete="CASCADE"))
+    job_id: Mapped[str] = mapped_column(String(32))
+    object_id: Mapped[int | None] = mapped_column(Integer)  # the asset it names (a merge: the one kept)
+    asset_ids: Mapped[list[Any]] = mapped_column(JSON)
+    kind: Mapped[str] = mapped_column(String(16))
+    edit: Mapped[dict[str, Any]] = mapped_column(JSON)
+    comment: Mapped[str | None] = mapped_column(Text)
+    key_id: Mapped[str] = mapped_column(String(32))  # who: the API key's public id, name and organisation
+    key_name: Mapped[str] = mapped_column(String(128))
+    org_name: Mapped[str] = mapped_column(String(128))
+    reverts: Mapped[str | None] = mapped_column(String(32))
+    reverted_by: Mapped[str | None] = mapped_column(String(32))
+    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
+    __table_args__ = (Index("ix_asset_edits_scan", "scan_id", "id"),
+                      Index("ix_asset_edits_scan_object", "scan_id", "object_id", "id"))
+
+
+class EditConflict(Base):
+    """An edit that does not apply to an inventory job (re-anchoring onto a new codebook job found
+    no asset for it, or two, or it depends on a reverted edit): kept and listed, never dropped
+    silently. Rewritten for the job whenever its corrected inventory is computed again."""
+    __tablename__ = "edit_conflicts"
+    id: Mapped[int] = mapped_column(primary_key=True)
+    scan_id: Mapped[str] = mapped_column(ForeignKey("scans.id", ondelete="CASCADE"))
+    job_id: Mapped[str] = mapped_column(String(32))
+    edit_id: Mapped[str] = mapped_column(ForeignKey("asset_edits.edit_id", ondelete="CASCADE"))
+    reason: Mapped[str] = mapped_column(String(32))  # not_found | ambiguous | already | redirected | …
+    detail: Mapped[str] = mapped_column(Text)
+    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
+    __table_args__ = (UniqueConstraint("job_id", "edit_id", name="uq_edit_conflicts_job_edit"),
+                      Index("ix_edit_conflicts_scan_job", "scan_id", "job_id"))
 
 
 class Register(Base):
