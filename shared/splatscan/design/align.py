@@ -5,7 +5,8 @@ puts most design storeys nearest a register storey; the residual is the largest 
 gap). Horizontally, a rigid 2D transform (rotation and translation; both frames are metres) is
 fitted robustly to the positions of elements and assets of the same class: hypotheses from two
 same-class pairs whose distances agree, scored by how many design elements then have an asset
-of their class within ``align_inlier_m``, the best refined by least squares on its pairs.
+of their class within ``align_inlier_m``, the best refined by robust (Cauchy-weighted) least
+squares on its pairs.
 The fit is *trusted* only with enough agreeing pairs, a small residual, a register in metres
 and no second, different transform that explains about as many pairs (a symmetric building);
 otherwise the check says so and compares nothing."""
@@ -21,6 +22,9 @@ from splatscan.design.params import DesignParams
 MAX_HYPOTHESES = 4000
 Z_TOLERANCE_M = 0.6
 AMBIGUOUS_SHARE = 0.85  # a different transform with this share of the best's pairs: ambiguous
+REFINE_ROUNDS = 10
+REFINE_MIN_SCALE_M = 0.02  # centres of assets agree with the design to a few cm at best
+CAUCHY_C = 2.385
 
 
 @dataclass
@@ -67,11 +71,12 @@ def storey_shift(design_z: list[float], register_z: list[float]) -> tuple[float,
     return float(best[1]), float(best[2])
 
 
-def _rigid_2d(src: np.ndarray, dst: np.ndarray) -> tuple[float, np.ndarray]:
-    """Least-squares rotation angle and translation taking src [N, 2] onto dst [N, 2]."""
-    cs, cd = src.mean(0), dst.mean(0)
+def _rigid_2d(src: np.ndarray, dst: np.ndarray, weights: np.ndarray | None = None) -> tuple[float, np.ndarray]:
+    """(Weighted) least-squares rotation angle and translation taking src [N, 2] onto dst [N, 2]."""
+    w = np.full(len(src), 1.0 / len(src)) if weights is None else np.asarray(weights, float) / np.sum(weights)
+    cs, cd = w @ src, w @ dst
     a, b = src - cs, dst - cd
-    angle = np.arctan2((a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]).sum(), (a * b).sum())
+    angle = np.arctan2(w @ (a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]), w @ (a * b).sum(1))
     rot = np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]])
     return float(angle), cd - rot @ cs
 
@@ -120,6 +125,24 @@ def _distinct(h1, h2, centroid) -> bool:
     return bool(turn > 15 or shift > 1.0)
 
 
+def _refine(angle, t, d_xy, a_xy, allowed, tol: float) -> tuple[float, np.ndarray]:
+    """The hypothesis refined on its one-to-one pairs within ``tol``, re-paired each round, by
+    least squares that weighs a pair down as its residual grows past the pairs' typical one
+    (Cauchy weights, scale 1.4826 x the median residual, at least ``REFINE_MIN_SCALE_M``): a
+    large asset the detector saw in part, or a pair of neighbours swapped, sits 0.2-0.5 m off
+    and would turn a long building by a degree or two (office small seed 1: 1.7 degrees, 0.38 m
+    at the far end; robust: 0.003 m)."""
+    for _ in range(REFINE_ROUNDS):
+        pairs = _pairs(angle, t, d_xy, a_xy, allowed, tol)
+        if len(pairs) < 2:
+            break
+        r = np.array([d for _, _, d in pairs])
+        scale = max(REFINE_MIN_SCALE_M, 1.4826 * float(np.median(r)))
+        weights = 1.0 / (1.0 + (r / (CAUCHY_C * scale)) ** 2)
+        angle, t = _rigid_2d(d_xy[[i for i, _, _ in pairs]], a_xy[[j for _, j, _ in pairs]], weights)
+    return angle, t
+
+
 def fit_2d(d_xy, d_cls, d_z, a_xy, a_cls, a_z, tol: float):
     """(angle, t, pairs, candidates, runner_up_score, best_score) of the robust fit, or None."""
     allowed = (np.asarray(d_cls)[:, None] == np.asarray(a_cls)[None]) & \
@@ -131,11 +154,7 @@ def fit_2d(d_xy, d_cls, d_z, a_xy, a_cls, a_z, tol: float):
         return None
     scored.sort(key=lambda s: -s[0])
     best_score, angle, t = scored[0]
-    for _ in range(3):
-        pairs = _pairs(angle, t, d_xy, a_xy, allowed, tol)
-        if len(pairs) < 2:
-            break
-        angle, t = _rigid_2d(d_xy[[i for i, _, _ in pairs]], a_xy[[j for _, j, _ in pairs]])
+    angle, t = _refine(angle, t, d_xy, a_xy, allowed, tol)
     pairs = _pairs(angle, t, d_xy, a_xy, allowed, tol)
     centroid = d_xy.mean(0)
     runner_up = next((s for s, a2, t2 in scored[1:] if _distinct((angle, t), (a2, t2), centroid)), 0)
