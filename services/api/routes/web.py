@@ -5,7 +5,8 @@ of the API does not answer in one request:
 - ``overview``: the whole inventory in one compact answer (every asset with its storey, room
   and floor-plan position; counts per class and room; storeys and rooms; the plan's frame;
   ``has_checks``: whether ``GET …/checks`` has the inspection checks of that result, so the
-  app asks only then — it answers 409 otherwise);
+  app asks only then — it answers 409 otherwise); ``has_design_check``: the same for
+  ``GET …/design-check`` (the floor plan's design layer);
 - ``camera-path``: the capture's camera centres in the plan's frame and in the world;
 - ``points``: a subsample of the Gaussian centres with their colours (the 3D fallback);
 - ``gaussians.ply``: the splat itself (for the WebGL splat viewer);
@@ -33,7 +34,9 @@ from sqlalchemy import select
 from services.api import queries
 from services.api.deps import ScanDep, SessionDep, StorageDep
 from services.api.downloads import REVALIDATE, cached
-from splatscan.infra import scanstore
+from splatscan.design import keys as design_keys
+from splatscan.design.output import JSON_NAME as DESIGN_CHECK_JSON
+from splatscan.infra import layout, scanstore
 from splatscan.infra.db import Asset, CheckRun, RoomRow, View
 
 WEB_DIR = Path(__file__).resolve().parent.parent / "web"
@@ -118,7 +121,7 @@ def overview(scan: ScanDep, session: SessionDep, storage: StorageDep, request: R
     job_id = _job(request, scan, session, job)
     body: dict = {"scan_id": scan.id, "job_id": job_id, "classes": list(scan.classes), "register": False,
                   "frame": None, "storeys": [], "rooms": [], "assets": [], "by_label": {}, "by_room": {},
-                  "unassigned": 0, "has_checks": False}
+                  "unassigned": 0, "has_checks": False, "has_design_check": False}
     if job_id is None:
         return cached(request, orjson.dumps(body), "application/json", immutable=False)
     rows = session.execute(select(
@@ -128,6 +131,8 @@ def overview(scan: ScanDep, session: SessionDep, storage: StorageDep, request: R
     # the test routes/checks.py makes: a checks row for the (scan, result job) pair
     body["has_checks"] = session.scalar(select(CheckRun.id).where(
         CheckRun.scan_id == scan.id, CheckRun.job_id == job_id).limit(1)) is not None
+    body["has_design_check"] = storage.stat(design_keys.check_key(layout.result_prefix(scan.id, job_id),
+                                                                  DESIGN_CHECK_JSON)) is not None
     matrix = _frame_matrix(session, scan.id, job_id)
     if matrix is not None:
         body["register"] = True

@@ -2,6 +2,7 @@
 // Every byte of data comes from the REST API with the signed-in key as the bearer token.
 import { View3D } from "/web/view3d.js";
 import { resumableUpload } from "/web/upload.js";
+import { DesignLayer } from "/web/design-layer.js";
 
 const KEY = "splatscan.key";
 const $main = () => document.getElementById("main");
@@ -583,11 +584,12 @@ async function renderScan(scanId, params) {
       </div>
       <div id="3d-pane" ${tab === "3d" ? "" : "hidden"}><h2>3D view</h2><div id="view3d-host"></div></div>
     </section>
-    <section class="card" aria-labelledby="tbl-h"><h2 id="tbl-h">Assets</h2>
+    <div class="side"><section class="card" aria-labelledby="tbl-h"><h2 id="tbl-h">Assets</h2>
       <div class="tablewrap"><table id="assets"><caption class="sr">Assets; select a row to highlight it on the map, Enter opens it</caption>
       <thead><tr><th scope="col">ID</th><th scope="col">Class</th><th scope="col" title="${esc(CONFIDENCE_HELP)}">Confidence</th><th scope="col">Room</th><th scope="col">Storey</th></tr></thead>
       <tbody>${ov.assets.map((a) => `<tr data-testid="asset-row" data-id="${a.id}" tabindex="0" aria-selected="false"><td><a href="#/scans/${esc(scanId)}/assets/${a.id}">${a.id}</a></td><td>${symbol(style(a.label))} ${esc(a.label)}</td><td>${a.confidence.toFixed(2)}</td><td>${esc(roomName(a.room))}</td><td>${esc(a.storey || "—")}</td></tr>`).join("")}</tbody></table></div>
     </section>
+    <section id="design-host" class="card design" data-testid="design-layer" aria-labelledby="design-h" ${tab === "plan" ? "" : "hidden"}></section></div>
   </div>
   <section class="card" aria-labelledby="counts-h"><h2 id="counts-h">Counts</h2><div class="counts">
     <table><caption>Per class</caption><thead><tr><th scope="col">Class</th><th scope="col">Assets</th></tr></thead><tbody>${labels.map((l) => `<tr data-class="${esc(l)}" data-count="${count(l)}"${count(l) ? "" : ' class="zero"'}><td>${symbol(style(l))} ${esc(l)}</td><td>${count(l)}</td></tr>`).join("")}</tbody></table>
@@ -598,7 +600,7 @@ async function renderScan(scanId, params) {
 
   const rowsById = new Map([...main.querySelectorAll("tr[data-testid=asset-row]")].map((tr) => [+tr.dataset.id, tr]));
   const assetsById = new Map(ov.assets.map((a) => [a.id, a]));
-  let selected = null, view3d = null, path = null, storey = storeys[0] || null;
+  let selected = null, view3d = null, path = null, storey = storeys[0] || null, design = null;
   const search = ov.assets.map((a) => `${a.id} ${a.label} ${a.room || ""} ${roomName(a.room)} ${a.storey || ""} ${a.global_id || ""}`.toLowerCase());
 
   const visible = () => {
@@ -616,6 +618,7 @@ async function renderScan(scanId, params) {
     rms.forEach((r) => r.polygon.forEach(([x, y]) => { xs.push(x); ys.push(y); }));
     ov.assets.filter(onStorey).forEach((a) => { xs.push(a.plan[0]); ys.push(a.plan[1]); });
     if (path) path.plan.forEach(([x, y]) => { xs.push(x); ys.push(y); });
+    (design ? design.points(storey) : []).forEach(([x, y]) => { xs.push(x); ys.push(y); });
     if (!xs.length) { xs.push(0, 1); ys.push(0, 1); }
     const x0 = Math.min(...xs), x1 = Math.max(...xs), y0 = Math.min(...ys), y1 = Math.max(...ys);
     const span = Math.max(x1 - x0, y1 - y0, 1), pad = span * .06, r = Math.max(span / 90, 0.05);
@@ -626,6 +629,7 @@ async function renderScan(scanId, params) {
       return `<polygon class="room" style="stroke-width:${.04 * k}" points="${r.polygon.map(([x, y]) => `${x},${-y}`).join(" ")}"><title>${esc(title)}</title></polygon><text class="room-label" data-room="${esc(r.id)}" style="font-size:${.4 * k}px" x="${cx}" y="${-cy}" text-anchor="middle"><tspan x="${cx}">${esc(r.name)}</tspan>${r.area_m2 != null ? `<tspan x="${cx}" dy="1.15em">${(+r.area_m2).toFixed(1)} m²</tspan>` : ""}</text>`; }).join("");
     s += scaleBar(x0 - pad, -y0 + pad, span, k);
     if (path && path.plan.length > 1) s += `<polyline class="path" style="stroke-width:${.05 * k};stroke-dasharray:${.15 * k} ${.1 * k}" points="${path.plan.map(([x, y]) => `${x},${-y}`).join(" ")}"><title>camera path</title></polyline>`;
+    if (design) s += design.svg(storey, r, k); // under the asset markers
     const placed = spreadMarkers(pts, r);
     s += placed.filter((m) => m.moved).map((m) => `<line class="leader" x1="${m.a.plan[0]}" y1="${-m.a.plan[1]}" x2="${m.x}" y2="${-m.y}" style="stroke-width:${.02 * k}"/><circle class="true-pos" cx="${m.a.plan[0]}" cy="${-m.a.plan[1]}" r="${r * .3}"/>`).join("");
     s += placed.map(({ a, x, y, moved }) => { const st = style(a.label);
@@ -634,6 +638,7 @@ async function renderScan(scanId, params) {
     const sp = selected != null ? placed.find((m) => m.a.id === selected) : null;
     if (sp) s += `<circle class="halo" cx="${sp.x}" cy="${-sp.y}" r="${r * 2.4}" style="stroke-width:${.08 * k}"/>`;
     svg.innerHTML = s + "</g>";
+    svg.setAttribute("aria-label", `Floor plan: rooms, assets by class and the camera path${design ? design.summary(storey) : ""}`);
   };
   const apply = () => {
     const shown = visible(), ids = new Set(shown.map((a) => a.id));
@@ -655,7 +660,7 @@ async function renderScan(scanId, params) {
   };
   ["f-class", "f-room", "f-conf", "f-text"].forEach((id) => ["input", "change"].forEach((ev) => document.getElementById(id).addEventListener(ev, apply)));
   document.getElementById("f-storey")?.addEventListener("change", (e) => { storey = e.target.value; apply(); });
-  document.getElementById("plan").addEventListener("click", (ev) => { const m = ev.target.closest("[data-id]"); if (m) select(+m.dataset.id, true); });
+  document.getElementById("plan").addEventListener("click", (ev) => { if (design?.click(ev.target)) return; const m = ev.target.closest("[data-id]"); if (m) select(+m.dataset.id, true); });
   const tbody = document.querySelector("#assets tbody");
   tbody.addEventListener("click", (ev) => { if (ev.target.closest("a")) return; const tr = ev.target.closest("tr"); if (tr) select(+tr.dataset.id, false); });
   tbody.addEventListener("focusin", (ev) => { const tr = ev.target.closest("tr"); if (tr && +tr.dataset.id !== selected) select(+tr.dataset.id, false); });
@@ -673,6 +678,7 @@ async function renderScan(scanId, params) {
     document.getElementById("tab-plan").setAttribute("aria-pressed", String(!on));
     document.getElementById("tab-3d").setAttribute("aria-pressed", String(on));
     document.getElementById("plan-pane").hidden = on; document.getElementById("3d-pane").hidden = !on;
+    document.getElementById("design-host").hidden = on || !ov.job_id; // a layer of the floor plan
     history.replaceState(null, "", `#/scans/${scanId}${on ? "?view=3d" : ""}`);
     const onScreen = () => document.getElementById("3d-pane").scrollIntoView({ block: "nearest" }); // the whole view
     if (on && view3d) onScreen();
@@ -705,6 +711,10 @@ async function renderScan(scanId, params) {
     } catch (e) { msg.innerHTML = `<span class="error">${esc(b.textContent)}: ${esc(e.message)}</span>`; }
   });
   apply();
+  design = new DesignLayer(document.getElementById("design-host"), { api, scanId, jobId: ov.job_id, assets: ov.assets, storeys: ov.storeys,
+    onSelectAsset: (id) => select(id, true), redraw: () => drawPlan(visible()), storey: () => storey,
+    setStorey: (st) => { storey = st; const f = document.getElementById("f-storey"); if (f) f.value = st; drawPlan(visible()); } });
+  if (ov.job_id) design.start(!!ov.has_design_check); else document.getElementById("design-host").hidden = true;
   performance.mark("scan-painted");
   document.body.dataset.scanPaintMs = String(Math.round(performance.now() - t0));
   const asked = Number(params.get("asset")); // ?asset=N: that asset selected (the 3D view starts looking at it)
