@@ -80,7 +80,8 @@ def design(server, sessions):
     run_design_check(scan, result, tmp / "design.ifc", out_dir=tmp / "checked")
     run_design_check(scan, result, tmp / "few.ifc", out_dir=tmp / "few")
     out = {"token": auth["Authorization"].split(" ", 1)[1], "auth": auth, "client": client,
-           "doc": json.loads((tmp / "checked" / "design_check.json").read_text())}
+           "doc": json.loads((tmp / "checked" / "design_check.json").read_text()),
+           "few": json.loads((tmp / "few" / "design_check.json").read_text())}
     for key, folder in (("checked", "checked"), ("stale", "few"), ("plain", None)):
         sid, cb = _hand_room_scan(client, app, auth, f"Hand room ({key})")
         if folder:
@@ -190,7 +191,8 @@ def test_untrusted_stale_check_and_no_check_say_so(browser, server, design):
     sign_in(d, base, design["token"], f"/scans/{design['stale']}")
     note = wait(d, lambda d: d.find_elements(*by("design-untrusted")) and d.find_element(*by("design-untrusted")),
                 15, "untrusted note")
-    assert "could not be aligned" in note.text and "only 2 same-class pairs agree" in note.text
+    reasons = design["few"]["alignment"]["reasons"]
+    assert "could not be aligned" in note.text and reasons and all(r in note.text for r in reasons), note.text
     assert "replaced after this check ran" in d.find_element(*by("design-stale")).text
     assert not _drawn(d) and d.find_element(*by("design-toggle")).get_attribute("aria-pressed") == "false"
     assert "No BCF" in d.find_element(*by("design-no-bcf")).text and not d.find_elements(*by("design-bcf"))
