@@ -35,8 +35,9 @@ class DesignParams:
     at least this many views is installed (the detector saw it; the register has no asset of it);
     0: never."""
     occupied_std_m: float = 0.01
-    """A seen place with no asset whose Gaussians' smallest principal spread is at least this
-    (not one flat wall, floor or ceiling) is ``unverified``, not ``missing``."""
+    """A seen place with no asset where the Gaussians at one wall, floor or ceiling (or those
+    clear of them) have a smallest principal spread of at least this (not a flat surface) is
+    ``unverified``, not ``missing``."""
     min_confidence: float = 0.25
     """Assets the codebook is less sure of are ``unconfirmed``, never ``not_in_design`` (as in the checks)."""
     max_view_range_m: float = 10.0

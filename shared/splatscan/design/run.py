@@ -110,7 +110,7 @@ def _check(scan, register, design, params: DesignParams, progress: ProgressFn):
     def masks(p: Placed, views: list[str]) -> int:
         return evidence.views(p.element.scan_class, register.frame.to_world(np.asarray(p.center)[None])[0], views)
 
-    occupancy = Occupancy(scan, register.frame)
+    occupancy = Occupancy(scan, register.frame, register.rooms, register.storeys)
 
     def occupied(p: Placed) -> float | None:
         return occupancy.spread(p.center, p.element.size, p.yaw_deg)

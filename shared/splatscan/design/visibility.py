@@ -58,19 +58,30 @@ def place_reach(origin: np.ndarray, point: np.ndarray, thickness: float, normal:
 
 
 class Occupancy:
-    """Is something standing at a seen place? The opaque Gaussians inside the element's box (its length
-    and height shrunk to 80 % but at least 0.3 m, its width grown by 0.15 m on each side, so the
-    wall or ceiling it hangs on is inside) are one flat surface where nothing is installed: a
-    bare wall, floor or ceiling has a smallest principal spread of a few millimetres; an object
-    on it has the spread of its own body (1-10 cm). Occupied: at least ``MIN_POINTS`` Gaussians
-    there whose smallest principal standard deviation is at least ``OCCUPIED_STD_M``."""
+    """Is something standing at a seen place? The opaque Gaussians inside the element's box (its
+    length and height grown by 5 cm, at least 0.3 m, its width by 0.15 m on each side, so the wall or
+    ceiling it hangs on is inside) are split by the building's structure nearest them: each wall
+    of the register's rooms (a polygon edge), the storeys' floors and ceilings, and "none within
+    ``STRUCTURE_M``" (what stands clear of them). Where nothing is installed each part is one flat
+    surface (a bare wall, floor or ceiling has a smallest principal spread of a few millimetres);
+    an object has the spread of its own body (1-10 cm) in the part it lies in. The place's spread
+    is the largest such spread over the parts of at least ``MIN_PART_POINTS`` Gaussians: a bare
+    corner (two walls, or a wall and the floor) is two flat parts, not one thick cloud, and the
+    sides of a cabinet standing against the wall are a part of their own. Occupied: at least
+    ``MIN_POINTS`` Gaussians there and a spread of at least ``occupied_std_m``."""
 
     MIN_POINTS = 20  # fewer: the splat cannot tell the place is bare
+    MIN_PART_POINTS = 10
+    STRUCTURE_M = 0.3
+    EDGE_M = 0.05  # the box's length and height grown by this: an object's own sides lie on its box's faces
     OCCUPIED_STD_M = 0.01
 
-    def __init__(self, scan, frame):
+    def __init__(self, scan, frame, rooms=(), storeys=()):
         self.scan, self.frame = scan, frame
         self._tree = None
+        self._walls = [(np.asarray(r.polygon[i], float), np.asarray(r.polygon[(i + 1) % len(r.polygon)], float))
+                       for r in rooms for i in range(len(r.polygon))]
+        self._planes = sorted({float(s.elevation) for s in storeys} | {float(s.elevation + s.height) for s in storeys})
 
     def _points(self):
         if self._tree is None:
@@ -81,21 +92,44 @@ class Occupancy:
             self._tree = cKDTree(self._pts)
         return self._tree, self._pts
 
+    def _parts(self, q: np.ndarray) -> np.ndarray:
+        """Per point, the index of the nearest structure (walls, then floor and ceiling planes);
+        -1: none within ``STRUCTURE_M``."""
+        dist = [_segment_distance(q[:, :2], a, b) for a, b in self._walls] + [np.abs(q[:, 2] - z) for z in self._planes]
+        if not dist:
+            return np.full(len(q), -1)
+        d = np.array(dist)
+        return np.where(d.min(0) <= self.STRUCTURE_M, d.argmin(0), -1)
+
     def spread(self, center, size, yaw_deg) -> float | None:
-        """The smallest principal std (metres) of the Gaussians at the place; None: too few."""
+        """The largest smallest principal std (metres) over the parts of the place; None: too few."""
         tree, pts = self._points()
         c = np.asarray(center, np.float64)
         length, width, height = size
-        q = pts[tree.query_ball_point(c, 0.5 * float(np.linalg.norm(size)) + 0.2)] - c
+        q = pts[tree.query_ball_point(c, 0.5 * float(np.linalg.norm(size)) + 0.3)]
+        d = q - c
         a = np.radians(yaw_deg)
-        pu = q[:, :2] @ [np.cos(a), np.sin(a)]
-        pv = q[:, :2] @ [-np.sin(a), np.cos(a)]
-        inside = ((np.abs(pu) < max(0.4 * length, MIN_HALF_M)) & (np.abs(pv) < 0.5 * width + 0.15)
-                  & (np.abs(q[:, 2]) < max(0.4 * height, MIN_HALF_M)))
+        pu = d[:, :2] @ [np.cos(a), np.sin(a)]
+        pv = d[:, :2] @ [-np.sin(a), np.cos(a)]
+        inside = ((np.abs(pu) < max(0.5 * length + self.EDGE_M, MIN_HALF_M)) & (np.abs(pv) < 0.5 * width + 0.15)
+                  & (np.abs(d[:, 2]) < max(0.5 * height + self.EDGE_M, MIN_HALF_M)))
         q = q[inside]
         if len(q) < self.MIN_POINTS:
             return None
-        return float(np.sqrt(max(np.linalg.eigvalsh(np.cov(q.T))[0], 0.0)))
+        parts = self._parts(q)
+        spreads = [_smallest_std(q[parts == k]) for k in np.unique(parts) if (parts == k).sum() >= self.MIN_PART_POINTS]
+        return max(spreads, default=0.0)
+
+
+def _smallest_std(q: np.ndarray) -> float:
+    return float(np.sqrt(max(np.linalg.eigvalsh(np.cov(q.T))[0], 0.0)))
+
+
+def _segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Distances of points p [N, 2] to the segment a-b."""
+    ab = b - a
+    t = np.clip(((p - a) @ ab) / max(float(ab @ ab), 1e-12), 0.0, 1.0)
+    return np.linalg.norm(p - (a + t[:, None] * ab), axis=1)
 
 
 class MaskEvidence:
