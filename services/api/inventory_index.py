@@ -19,14 +19,17 @@ UNASSIGNED = "unassigned"  # queries.UNASSIGNED
 # positions in a held row (_ROWS' columns): the row id first, then queries._DETAIL_COLUMNS' order
 STOREY, ROOM, GLOBAL_ID = 17, 18, 20
 REGISTER = slice(17, 26)  # queries.REGISTER_COLUMNS
-CHANGE = 26  # then queries.CHANGE_COLUMNS, last
+CORRECTION = slice(26, 28)  # merged_into, origin (the rest of queries.DETAIL_CORRECTION_COLUMNS is in the tail)
+MERGED_INTO = 26
+CHANGE = 28  # then queries.LISTED_TAIL, last: change, baseline_asset_id, edited, deleted, attributes
+EDITED, DELETED, ATTRIBUTES = 30, 31, 32
 
 _A, _O = Asset.__table__, Observation.__table__
 _ROWS = select(_A.c.id, _A.c.object_id, _A.c.label, _A.c.confidence, _A.c.cx, _A.c.cy, _A.c.cz, _A.c.min_x,
                _A.c.min_y, _A.c.min_z, _A.c.max_x, _A.c.max_y, _A.c.max_z, _A.c.n_gaussians, _A.c.label_scores,
                _A.c.n_masks, _A.c.thumbnail_key, _A.c.storey, _A.c.room, _A.c.obox, _A.c.global_id,
-               _A.c.room_position, _A.c.bx, _A.c.by, _A.c.bz, _A.c.evidence_key, _A.c.change,
-               _A.c.baseline_asset_id).where(
+               _A.c.room_position, _A.c.bx, _A.c.by, _A.c.bz, _A.c.evidence_key, _A.c.merged_into, _A.c.origin,
+               _A.c.change, _A.c.baseline_asset_id, _A.c.edited, _A.c.deleted, _A.c.attributes).where(
     _A.c.job_id == bindparam("job_id"), _A.c.scan_id == bindparam("scan_id")).order_by(_A.c.object_id)
 _SIGHTS = (select(_O.c.asset_id, _O.c.view, _O.c.x, _O.c.y, _O.c.w, _O.c.h, _O.c.score, _O.c.source)
            .join(_A, _A.c.id == _O.c.asset_id)
@@ -54,6 +57,8 @@ class InventoryIndex:
     room: np.ndarray = None    # object array: each row's room (None: none)
     registered: np.ndarray = None  # bool: the register placed the asset
     change: np.ndarray = None  # str: each row's change class ('': none)
+    hidden: np.ndarray = None  # bool: merged into another asset (never listed)
+    deleted: np.ndarray = None  # bool: deleted by an inspector (listed only with include_deleted)
     token: str | None = None   # the scan's register token when loaded (a register publish or a comparison
                                # changes it)
 
@@ -83,15 +88,19 @@ class InventoryIndex:
         room = np.array([r[ROOM] for r in rows], dtype=object)
         registered = np.array([r[GLOBAL_ID] is not None for r in rows], bool)
         change = np.array([r[CHANGE] or "" for r in rows], dtype=str)
+        hidden = np.array([r[MERGED_INTO] is not None for r in rows], bool)
+        deleted = np.array([bool(r[DELETED]) for r in rows], bool)
         return cls(job_id, oid, label, conf, centre, rows, by_asset, orders, labels, rank, storey, room, registered,
-                   change)
+                   change, hidden=hidden, deleted=deleted)
 
     def page(self, *, labels, min_confidence, box, sort: str, limit: int, cursor, storey: str | None = None,
-             room: str | None = None, changes=None) -> tuple[list, bool, int]:
+             room: str | None = None, changes=None, include_deleted: bool = False) -> tuple[list, bool, int]:
         """(the page's rows, whether there is a next page, how many match the filters): the
         SQL path's answer."""
         key, desc = sort.lstrip("-"), sort.startswith("-")
-        matching = self._matching(labels, min_confidence, box)
+        matching = self._matching(labels, min_confidence, box) & ~self.hidden
+        if not include_deleted:
+            matching &= ~self.deleted
         if changes:
             matching &= np.isin(self.change, list(changes))
         for values, wanted in ((self.storey, storey), (self.room, room)):

@@ -33,8 +33,19 @@ def job_params(scan_id: str, job_id: str | None) -> dict:
 _LIST_COLUMNS = (_A.c.object_id, _A.c.label, _A.c.confidence, _A.c.cx, _A.c.cy, _A.c.cz, _A.c.min_x,
                  _A.c.min_y, _A.c.min_z, _A.c.max_x, _A.c.max_y, _A.c.max_z, _A.c.n_gaussians)
 _SORT_KEYS = {"confidence": _A.c.confidence, "id": _A.c.object_id, "label": _A.c.label}
-# the latest comparison's columns, at the end of a listed row (SQL and held alike)
+# the latest comparison's columns, then the inspectors' corrections, at the end of a listed row (SQL and
+# held alike)
 CHANGE_COLUMNS = (_A.c.change, _A.c.baseline_asset_id)
+CORRECTION_COLUMNS = (_A.c.edited, _A.c.deleted, _A.c.attributes)
+LISTED_TAIL = (*CHANGE_COLUMNS, *CORRECTION_COLUMNS)
+
+
+def visible(include_deleted: bool = False):
+    """The WHERE clause of the corrected inventory's assets: never one merged into another (it
+    answers 410), a deleted one only with ``include_deleted``."""
+    if include_deleted:
+        return _A.c.merged_into.is_(None)
+    return and_(_A.c.merged_into.is_(None), _A.c.deleted.is_(False))
 
 
 def asset_public(row) -> dict:
@@ -47,9 +58,10 @@ def asset_public(row) -> dict:
 
 
 def asset_listed(row) -> dict:
-    """A row starting with _LIST_COLUMNS and ending with CHANGE_COLUMNS as AssetListed's dict."""
-    change, baseline_asset_id = row[-2:]
-    return {**asset_public(row), "change": change, "baseline_asset_id": baseline_asset_id}
+    """A row starting with _LIST_COLUMNS and ending with LISTED_TAIL as AssetListed's dict."""
+    change, baseline_asset_id, edited, deleted, attributes = row[-len(LISTED_TAIL):]
+    return {**asset_public(row), "change": change, "baseline_asset_id": baseline_asset_id, "edited": bool(edited),
+            "deleted": bool(deleted), "attributes": attributes or {}}
 
 
 UNASSIGNED = "unassigned"  # ?room= / ?storey= of the assets the register placed in none
@@ -65,14 +77,15 @@ def place_filter(column, value_param: str, unassigned: bool):
 
 @functools.lru_cache(maxsize=256)
 def _inventory_statement(n_labels: int, min_confidence: bool, box: bool, sort: str, cursor: bool, job: bool,
-                         storey: str | None = None, room: str | None = None, n_changes: int = 0):
+                         storey: str | None = None, room: str | None = None, n_changes: int = 0,
+                         include_deleted: bool = False):
     """The keyset-paginated statement of one query shape, built once (values are bound
     parameters: scan_id, job_id, labels, min_confidence, box_*, storey, room, changes,
     cursor_value, cursor_id, limit). It is served by the indexes ix_assets_job_*.
     ``storey``/``room``: None (no filter), "named" or "unassigned"."""
     key = sort.lstrip("-")
     col, desc = _SORT_KEYS[key], sort.startswith("-")
-    q = select(*_LIST_COLUMNS, *CHANGE_COLUMNS).where(_of_job(job))
+    q = select(*_LIST_COLUMNS, *LISTED_TAIL).where(_of_job(job), visible(include_deleted))
     if storey:
         q = q.where(place_filter(_A.c.storey, "storey", storey == UNASSIGNED))
     if room:
@@ -114,7 +127,8 @@ def _place_kind(value: str | None) -> str | None:
 
 
 def inventory_page(*, scan_id: str, job_id: str | None = None, labels, min_confidence, box, sort: str, limit: int,
-                   cursor, storey: str | None = None, room: str | None = None, changes=None):
+                   cursor, storey: str | None = None, room: str | None = None, changes=None,
+                   include_deleted: bool = False):
     """(statement, parameters) of one inventory page (``limit + 1`` rows: one tells whether
     there is a next page) of job ``job_id`` (default: the scan's current inventory)."""
     params = {**job_params(scan_id, job_id), "limit": limit + 1}
@@ -136,15 +150,17 @@ def inventory_page(*, scan_id: str, job_id: str | None = None, labels, min_confi
         params["room"] = room
     stmt = _inventory_statement(len(labels or ()), min_confidence is not None, box is not None, sort,
                                 cursor is not None, job_id is not None, _place_kind(storey), _place_kind(room),
-                                len(changes or ()))
+                                len(changes or ()), include_deleted)
     return stmt, params
 
 
 # the register's columns of an asset, in this order at the end of a detail row (SQL and held alike)
 REGISTER_COLUMNS = (_A.c.storey, _A.c.room, _A.c.obox, _A.c.global_id, _A.c.room_position, _A.c.bx, _A.c.by,
                     _A.c.bz, _A.c.evidence_key)
+# the corrected state of an asset in its detail (merged_into: answered 410)
+DETAIL_CORRECTION_COLUMNS = (_A.c.edited, _A.c.deleted, _A.c.attributes, _A.c.merged_into, _A.c.origin)
 _DETAIL_COLUMNS = (*_LIST_COLUMNS, _A.c.id, _A.c.label_scores, _A.c.n_masks, _A.c.job_id, _A.c.thumbnail_key,
-                   *REGISTER_COLUMNS)
+                   *DETAIL_CORRECTION_COLUMNS, *REGISTER_COLUMNS)
 _DETAIL = {job: select(*_DETAIL_COLUMNS).where(_of_job(job), _A.c.object_id == bindparam("object_id"))
            for job in (False, True)}
 # the asset's sightings, found by the same parameters (both statements go out together)
@@ -173,15 +189,25 @@ def asset_thumbnail_key(session, *, scan_id: str, object_id: int, job_id: str | 
 
 def label_counts(session, *, scan_id: str, job_id: str) -> list[tuple[str, int]]:
     """(label, number of assets) of job ``job_id``'s inventory, by label."""
-    return session.execute(select(Asset.label, func.count()).where(Asset.job_id == job_id, Asset.scan_id == scan_id)
+    return session.execute(select(Asset.label, func.count()).where(Asset.job_id == job_id, Asset.scan_id == scan_id,
+                                                                   visible())
                            .group_by(Asset.label).order_by(Asset.label)).all()
 
 
 def all_records(session, *, scan_id: str, job_id: str) -> list[inventory.AssetRecord]:
-    """Every asset of job ``job_id``'s inventory with its sightings, as inventory records."""
+    """Every asset of job ``job_id``'s corrected inventory (no deleted or merged-away one) with its
+    sightings, as inventory records."""
     rows = session.scalars(select(Asset).options(selectinload(Asset.observations))
-                           .where(Asset.job_id == job_id, Asset.scan_id == scan_id).order_by(Asset.object_id)).all()
+                           .where(Asset.job_id == job_id, Asset.scan_id == scan_id, visible())
+                           .order_by(Asset.object_id)).all()
     return [asset_record(r) for r in rows]
+
+
+def corrected_count(session, *, scan_id: str, job_id: str) -> int:
+    """How many assets of job ``job_id``'s corrected inventory an inspector's edit changed (the
+    deleted ones included, the merged-away ones counted in the asset they went into)."""
+    return int(session.scalar(select(func.count()).select_from(Asset).where(
+        Asset.job_id == job_id, Asset.scan_id == scan_id, Asset.edited.is_(True), Asset.merged_into.is_(None))) or 0)
 
 
 def inventory_jobs(session, *, scan_id: str) -> list[tuple[str, object]]:
@@ -232,7 +258,7 @@ def rooms_page(session, *, scan_id: str, job_id: str, storey: str | None, after:
     from splatscan.infra.db import RoomRow
 
     counts = (select(Asset.room, func.count().label("n")).where(Asset.job_id == job_id, Asset.scan_id == scan_id,
-                                                               Asset.room.is_not(None))
+                                                               Asset.room.is_not(None), visible())
               .group_by(Asset.room).subquery())
     where = [RoomRow.job_id == job_id, RoomRow.scan_id == scan_id]
     if storey is not None:
@@ -253,10 +279,11 @@ def room(session, *, scan_id: str, job_id: str, room_id: str):
 
 
 def room_assets(session, *, scan_id: str, job_id: str, room_id: str) -> list:
-    """The assets of a room, rows of _LIST_COLUMNS + REGISTER_COLUMNS + CHANGE_COLUMNS (the
-    latest comparison's, last, as in a listed row), by object id."""
-    return session.execute(select(*_LIST_COLUMNS, *REGISTER_COLUMNS, *CHANGE_COLUMNS).where(
-        _A.c.job_id == job_id, _A.c.scan_id == scan_id, _A.c.room == room_id).order_by(_A.c.object_id)).all()
+    """The assets of a room (of the corrected inventory), rows of _LIST_COLUMNS + REGISTER_COLUMNS +
+    LISTED_TAIL (the latest comparison's and the corrections, last, as in a listed row), by object id."""
+    return session.execute(select(*_LIST_COLUMNS, *REGISTER_COLUMNS, *LISTED_TAIL).where(
+        _A.c.job_id == job_id, _A.c.scan_id == scan_id, _A.c.room == room_id, visible())
+        .order_by(_A.c.object_id)).all()
 
 
 def asset_evidence(session, *, scan_id: str, job_id: str, object_id: int):

@@ -44,6 +44,10 @@ class ScanPublic(BaseModel):
     has_masks: bool
     has_gt: bool
     inventory_job_id: str | None
+    corrected_assets: int = Field(0, description="how many assets of the current inventory inspectors corrected "
+                                                 "(docs/corrections.md)")
+    edit_conflicts: int = Field(0, description="how many of the scan's edits did not apply to the current "
+                                               "inventory (GET …/edits/conflicts)")
     created_at: datetime
 
 
@@ -164,7 +168,16 @@ class ChangeFields(BaseModel):
                                                             "(null: added, or no comparison)")
 
 
-class AssetListed(AssetPublic, ChangeFields):
+class CorrectionFields(BaseModel):
+    """What inspectors changed on the asset (docs/corrections.md)."""
+    edited: bool = Field(False, description="an inspector's edit changed the asset (GET …/edits?asset=ID)")
+    deleted: bool = Field(False, description="deleted by an inspector (listed only with ?include_deleted=true; "
+                                             "PATCH {\"deleted\": false} restores it)")
+    attributes: dict[str, str | float | int | bool] = Field(default_factory=dict,
+                                                           description="the inspectors' fields (e.g. tag)")
+
+
+class AssetListed(AssetPublic, ChangeFields, CorrectionFields):
     pass
 
 
@@ -181,7 +194,8 @@ class SightingPublic(BaseModel):
     view: str
     bbox: tuple[float, float, float, float] = Field(description="[x, y, w, h] in pixels")
     score: float | None
-    source: Literal["mask", "render"]
+    source: str = Field(description="mask (an input mask relabelled to the asset), render (the codebook's rendered "
+                                    "box) or an inspector's box (an added or split asset)")
 
 
 class OrientedBoxPublic(BaseModel):
@@ -204,7 +218,8 @@ class Placement(BaseModel):
                                                                                  "frame (metres, z up)")
 
 
-class AssetDetail(AssetPublic, Placement, ChangeFields):
+class AssetDetail(AssetPublic, Placement, ChangeFields, CorrectionFields):
+    origin: Literal["added", "split"] | None = Field(None, description="null: detected; else made by an edit")
     label_scores: dict[str, float]
     n_masks: int
     score_aggregate: float = Field(description="the paper's object score c_O = ln(n_masks) x the confidence "
@@ -244,7 +259,7 @@ class RoomsPublic(BaseModel):
     total: int = Field(description="how many rooms match, over all pages")
 
 
-class RoomAsset(AssetPublic, Placement, ChangeFields):
+class RoomAsset(AssetPublic, Placement, ChangeFields, CorrectionFields):
     pass
 
 
@@ -327,3 +342,106 @@ class Problem(BaseModel):
     detail: str = Field(description="what went wrong, for a person")
     instance: str | None = Field(default=None, description="the request path")
     errors: list[FieldProblem] | None = Field(default=None, description="with 422: each invalid field")
+
+
+# -- the inspectors' corrections (docs/corrections.md) ---------------------------------------------
+
+class Box3DEdit(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    bbox_min: tuple[float, float, float] | None = None
+    bbox_max: tuple[float, float, float] | None = None
+    center: tuple[float, float, float] | None = Field(None, description="alone: moves the box")
+
+
+Attributes = dict[str, str | float | int | bool | None]
+
+
+class AssetPatch(BaseModel):
+    """Any of label, deleted, box, attributes (applied in that order, one edit each)."""
+    model_config = ConfigDict(extra="forbid")
+    label: str | None = Field(None, description="one of the scan's classes")
+    deleted: bool | None = Field(None, description="true deletes the asset, false restores it")
+    box: Box3DEdit | None = Field(None, description="the asset's 3D box (scan frame, metres)")
+    attributes: Attributes | None = Field(None, description="fields to set; null removes one")
+    comment: str | None = Field(None, max_length=2000, description="why (kept in the edit log)")
+
+
+PixelBox = tuple[float, float, float, float]
+
+
+class AssetAdd(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    label: str = Field(description="one of the scan's classes")
+    view: str = Field(description="the view the box is drawn on (GET …/views)")
+    box: PixelBox = Field(description="[x, y, w, h] in that view's pixels")
+    comment: str | None = Field(None, max_length=2000)
+
+
+class AssetMerge(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    asset_ids: list[int] = Field(description="two or more assets; the smallest id is kept, the others answer 410")
+    comment: str | None = Field(None, max_length=2000)
+
+
+class AssetSplit(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    view: str = Field(description="the view the box is drawn on")
+    box: PixelBox = Field(description="[x, y, w, h] in that view's pixels: the part of the asset under it becomes "
+                                      "an asset of its own")
+    comment: str | None = Field(None, max_length=2000)
+
+
+class EditRevert(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    comment: str | None = Field(None, max_length=2000)
+
+
+class AssetStatePublic(BaseModel):
+    id: int
+    label: str
+    deleted: bool
+    bbox_min: tuple[float, float, float]
+    bbox_max: tuple[float, float, float]
+    center: tuple[float, float, float]
+    attributes: dict[str, Any]
+
+
+class EditAuthor(BaseModel):
+    key_id: str = Field(description="the API key's public id")
+    key_name: str
+    org: str
+
+
+class EditPublic(BaseModel):
+    id: str = Field(description="the edit's id (POST …/edits/{id}/revert)")
+    kind: Literal["relabel", "delete", "restore", "box", "attributes", "merge", "split", "add", "revert"]
+    asset_ids: list[int] = Field(description="the assets it names, as ids of the job it was made on")
+    job_id: str = Field(description="the inventory job it was made on")
+    payload: dict[str, Any] = Field(description="what was asked (e.g. {\"label\": \"door\"})")
+    before: list[AssetStatePublic]
+    after: list[AssetStatePublic]
+    comment: str | None
+    author: EditAuthor
+    created_at: datetime
+    reverts: str | None = Field(None, description="the edit this one undoes")
+    reverted_by: str | None = Field(None, description="the edit that undid this one")
+
+
+class EditsPublic(BaseModel):
+    items: list[EditPublic]
+    next_cursor: str | None = Field(description="pass as ?cursor= for the next page; null on the last")
+    next: str | None = Field(None, description="the next page's URL (also in the Link header); null on the last")
+    total: int = Field(description="how many edits match, over all pages")
+    conflicts: int = Field(description="how many of the scan's edits did not apply to the current inventory")
+
+
+class ConflictPublic(BaseModel):
+    edit: EditPublic
+    job_id: str = Field(description="the inventory job the edit did not apply to")
+    reason: str = Field(description="not_found | ambiguous | already | redirected | reverted_target | invalid")
+    detail: str
+
+
+class ConflictsPublic(BaseModel):
+    job_id: str | None
+    items: list[ConflictPublic]

@@ -117,13 +117,15 @@ class InventoryQuery(BaseModel):
     change: list[schemas.AssetChange] | None = Field(None, description="keep the assets the latest comparison "
                                                                       "gave these change classes (repeatable; "
                                                                       "docs/rescans.md)")
+    include_deleted: bool = Field(False, description="also list the assets inspectors deleted (each with "
+                                                     "deleted: true; docs/corrections.md)")
 
 
 @router.get("/assets", response_model=schemas.AssetsPublic)
 async def list_assets(scan_id: OwnedScanId, request: Request, q: Annotated[InventoryQuery, Query()]):
     label, min_confidence, box, sort, limit, cursor, job = (q.label, q.min_confidence, q.box, q.sort, q.limit,
                                                             q.cursor, q.job)
-    storey, room, changes = q.storey, q.room, q.change
+    storey, room, changes, include_deleted = q.storey, q.room, q.change, q.include_deleted
     # the API's busiest route: async, the key and the scan's owner cached; the inventory held
     # in the process (else one statement through app.state.reads)
     await _check_job_async(request, scan_id, job)
@@ -137,7 +139,7 @@ async def list_assets(scan_id: OwnedScanId, request: Request, q: Annotated[Inven
     # comparison (change classes), which change the token: rendered once per process, query and
     # token, and revalidated (a named job's too)
     key = (scan_id, job_id, tuple(label or ()), min_confidence, box, sort, limit, cursor, storey, room,
-           tuple(changes or ()), token, str(request.base_url))
+           tuple(changes or ()), include_deleted, token, str(request.base_url))
     hit = cache.page(key)
     if hit is None:
         index = await _index(request, scan_id, job_id, token)
@@ -146,12 +148,13 @@ async def list_assets(scan_id: OwnedScanId, request: Request, q: Annotated[Inven
                 queries.check_cursor(sort, parsed_cursor)
             rows, more, total = index.page(labels=label, min_confidence=min_confidence, box=parsed_box, sort=sort,
                                            limit=limit, cursor=parsed_cursor, storey=storey, room=room,
-                                           changes=changes)
+                                           changes=changes, include_deleted=include_deleted)
             rows = [r[1:] for r in rows]  # the held rows start with the row id
         else:
             q, params = queries.inventory_page(scan_id=scan_id, job_id=job_id, labels=label,
                                                min_confidence=min_confidence, box=parsed_box, sort=sort, limit=limit,
-                                               cursor=parsed_cursor, storey=storey, room=room, changes=changes)
+                                               cursor=parsed_cursor, storey=storey, room=room, changes=changes,
+                                               include_deleted=include_deleted)
             [rows] = await request.app.state.reads.fetch((q, params))
             rows, more, total = rows[:limit], len(rows) > limit, None
         page = {**_page_body(rows, more, sort), "total": total}
@@ -222,14 +225,17 @@ def list_inventories(scan: ScanDep, session: SessionDep):
                       for j, t in queries.inventory_jobs(session, scan_id=scan.id)]}
 
 
-def _detail_body(listed, label_scores, n_masks: int, job_id: str, sightings) -> dict:
+def _detail_body(listed, label_scores, n_masks: int, job_id: str, sightings, corrected) -> dict:
     """An asset's details: ``listed`` starting in ``queries._LIST_COLUMNS`` order, ``sightings`` as
-    (view, x, y, w, h, score, source) rows; from the SQL path or the held inventory alike."""
+    (view, x, y, w, h, score, source) rows, ``corrected`` in queries.DETAIL_CORRECTION_COLUMNS'
+    order; from the SQL path or the held inventory alike."""
+    edited, deleted, attributes, _, origin = corrected
     return {**queries.asset_public(listed), "label_scores": {k: float(v) for k, v in (label_scores or {}).items()},
             "n_masks": n_masks, "job_id": job_id,
             "score_aggregate": inventory.score_aggregate(n_masks, float(listed[2])),
             "views": [{"view": v, "bbox": (x, y, w, h), "score": sc, "source": src}
-                      for v, x, y, w, h, sc, src in sightings]}
+                      for v, x, y, w, h, sc, src in sightings],
+            "edited": bool(edited), "deleted": bool(deleted), "attributes": attributes or {}, "origin": origin}
 
 
 def _placement_body(request: Request, scan_id: str, object_id: int, job_id: str, placed) -> dict:
@@ -242,7 +248,55 @@ def _placement_body(request: Request, scan_id: str, object_id: int, job_id: str,
             "evidence_url": str(url) if global_id is not None else None}
 
 
-@router.get("/assets/{object_id}", response_model=schemas.AssetDetail)
+def asset_etag(body: dict) -> str:
+    """An asset's ETag (what PATCH …/assets/{id} takes as If-Match): its representation, less the
+    URLs (which name the host the client asked)."""
+    return etag_of(orjson.dumps({k: v for k, v in body.items() if not k.endswith("_url")},
+                                option=orjson.OPT_SORT_KEYS | orjson.OPT_NON_STR_KEYS))
+
+
+def merged_away(scan_id: str, object_id: int, into: int) -> HTTPException:
+    """410 for an asset an inspector merged into another (docs/corrections.md)."""
+    return HTTPException(410, f"asset {object_id} of scan {scan_id} was merged into asset {into} "
+                              f"(GET /v1/scans/{scan_id}/assets/{into})", headers={"X-Merged-Into": str(into)})
+
+
+def _change_statement(scan_id: str, job_id: str, object_id: int):
+    from splatscan.infra.db import Asset
+
+    return select(Asset.change, Asset.baseline_asset_id).where(
+        Asset.scan_id == scan_id, Asset.job_id == job_id, Asset.object_id == object_id)
+
+
+def _sql_detail(request: Request, scan_id: str, object_id: int, rows, sightings, change) -> dict:
+    """The asset's details from queries.asset_detail's rows (404 without one, 410 merged away)."""
+    if not rows:
+        raise HTTPException(404, f"asset {object_id} not found in scan {scan_id}")
+    a = rows[0]
+    if a.merged_into is not None:
+        raise merged_away(scan_id, object_id, a.merged_into)
+    body = _detail_body(a, a.label_scores, a.n_masks, a.job_id, sightings,
+                        (a.edited, a.deleted, a.attributes, a.merged_into, a.origin))
+    body.update(_placement_body(request, scan_id, object_id, body["job_id"], tuple(a)[-len(queries.REGISTER_COLUMNS):]))
+    body.update(change)
+    url = request.url_for("asset_thumbnail", scan_id=scan_id, object_id=object_id)
+    body["thumbnail_url"] = str(url.include_query_params(job=body["job_id"])) if a.thumbnail_key else None
+    return body
+
+
+def asset_body(request: Request, session, scan_id: str, object_id: int, job_id: str | None) -> dict:
+    """GET …/assets/{id}'s body through ``session`` (what an edit compares If-Match with, inside
+    its transaction)."""
+    (q1, p1), (q2, p2) = queries.asset_detail(scan_id=scan_id, object_id=object_id, job_id=job_id)
+    rows, sightings = session.execute(q1, p1).all(), session.execute(q2, p2).all()
+    change = session.execute(_change_statement(scan_id, rows[0].job_id, object_id)).first() if rows else None
+    return _sql_detail(request, scan_id, object_id, rows, sightings,
+                       {"change": change[0] if change else None, "baseline_asset_id": change[1] if change else None})
+
+
+@router.get("/assets/{object_id}", response_model=schemas.AssetDetail,
+            responses={410: {"model": schemas.Problem, "description": "merged into another asset (the detail and "
+                                                                      "X-Merged-Into name it)"}})
 async def get_asset(scan_id: OwnedScanId, object_id: AssetId, request: Request, job: JobQuery = None):
     await _check_job_async(request, scan_id, job)
     current, token = await _current(request, scan_id)
@@ -253,34 +307,28 @@ async def get_asset(scan_id: OwnedScanId, object_id: AssetId, request: Request, 
         if found is None:
             raise HTTPException(404, f"asset {object_id} not found in scan {scan_id}")
         row, sightings = found
+        if row[inventory_index.MERGED_INTO] is not None:
+            raise merged_away(scan_id, object_id, row[inventory_index.MERGED_INTO])
         listed, (label_scores, n_masks, thumbnail_key) = row[1:14], row[14:17]
-        body = _detail_body(listed, label_scores, n_masks, job_id, sightings)
-        placed = row[inventory_index.REGISTER]
+        corrected = (row[inventory_index.EDITED], row[inventory_index.DELETED], row[inventory_index.ATTRIBUTES],
+                     *row[inventory_index.CORRECTION])
+        body = _detail_body(listed, label_scores, n_masks, job_id, sightings, corrected)
+        body.update(_placement_body(request, scan_id, object_id, job_id, row[inventory_index.REGISTER]))
+        body.update(await _change_of(request, scan_id, job_id, object_id))
+        url = request.url_for("asset_thumbnail", scan_id=scan_id, object_id=object_id)
+        body["thumbnail_url"] = str(url.include_query_params(job=job_id)) if thumbnail_key else None
     else:
         rows, sightings = await request.app.state.reads.fetch(*queries.asset_detail(
             scan_id=scan_id, object_id=object_id, job_id=job_id))
-        if not rows:
-            raise HTTPException(404, f"asset {object_id} not found in scan {scan_id}")
-        a = rows[0]
-        thumbnail_key = a.thumbnail_key
-        body = _detail_body(a, a.label_scores, a.n_masks, a.job_id, sightings)
-        placed = tuple(a)[-len(queries.REGISTER_COLUMNS):]
-    body.update(_placement_body(request, scan_id, object_id, body["job_id"], placed))
-    body.update(await _change_of(request, scan_id, body["job_id"], object_id))
-    url = request.url_for("asset_thumbnail", scan_id=scan_id, object_id=object_id)
-    body["thumbnail_url"] = str(url.include_query_params(job=body["job_id"])) if thumbnail_key else None
-    return _json(request, body, None)  # a register publish changes the placement: revalidate
+        change = await _change_of(request, scan_id, rows[0].job_id, object_id) if rows else {}
+        body = _sql_detail(request, scan_id, object_id, rows, sightings, change)
+    # a register publish changes the placement, an edit the asset: revalidate
+    return cached(request, orjson.dumps(body), "application/json", immutable=False, etag=asset_etag(body))
 
 
 async def _change_of(request: Request, scan_id: str, job_id: str, object_id: int) -> dict:
     """The asset's change class and baseline asset id from the latest comparison (docs/rescans.md)."""
-    from sqlalchemy import select as _select
-
-    from splatscan.infra.db import Asset
-
-    stmt = _select(Asset.change, Asset.baseline_asset_id).where(
-        Asset.scan_id == scan_id, Asset.job_id == job_id, Asset.object_id == object_id)
-    rows = (await request.app.state.reads.fetch((stmt, {})))[0]
+    rows = (await request.app.state.reads.fetch((_change_statement(scan_id, job_id, object_id), {})))[0]
     change, base_id = (rows[0][0], rows[0][1]) if rows else (None, None)
     return {"change": change, "baseline_asset_id": base_id}
 
@@ -351,18 +399,26 @@ def export_inventory(scan: ScanDep, fmt: Annotated[str, Path(max_length=64)], se
     return _inventory_export(scan, fmt, session, request, job, job_id)
 
 
+CORRECTED_HEADER = "X-Corrected-Assets"  # how many assets of the exported inventory inspectors corrected
+
+
 def _inventory_export(scan, fmt: str, session, request: Request, job: str | None, job_id: str) -> Response:
     recs = queries.all_records(session, scan_id=scan.id, job_id=job_id)
+    n_corrected = queries.corrected_count(session, scan_id=scan.id, job_id=job_id)
     if fmt == "csv":
         body, media = inventory.to_csv(recs).encode(), "text/csv; charset=utf-8"
     elif fmt == "json":
         body, media = orjson.dumps(inventory.to_json(recs)), "application/json"
     else:
         sizes = {v.name: (v.width, v.height) for v in session.scalars(select(View).where(View.scan_id == scan.id))}
-        body, media = orjson.dumps(inventory.to_coco(recs, list(scan.classes), sizes)), "application/json"
+        coco = inventory.to_coco(recs, list(scan.classes), sizes)
+        coco["info"] = {**coco.get("info", {}), "corrected_assets": n_corrected}
+        body, media = orjson.dumps(coco), "application/json"
     name = _export_name(scan, job_id, "csv" if fmt == "csv" else f"{fmt}.json" if fmt == "coco" else "json")
-    return cached(request, body, media, immutable=job is not None,
-                  headers={"Content-Disposition": content_disposition(name)})
+    # the corrected inventory (docs/corrections.md): an edit changes a named job's export too
+    return cached(request, body, media, immutable=False,
+                  headers={"Content-Disposition": content_disposition(name),
+                           CORRECTED_HEADER: str(n_corrected)})
 
 
 @router.get("/result", summary="The codebook result directory as a .tar.gz (streamed while it is built)",

@@ -80,7 +80,7 @@ def _room_body(r, n_assets: int) -> dict:
 
 
 def placed_asset(row) -> dict:
-    """A row of queries._LIST_COLUMNS + queries.REGISTER_COLUMNS + queries.CHANGE_COLUMNS as
+    """A row of queries._LIST_COLUMNS + queries.REGISTER_COLUMNS + queries.LISTED_TAIL as
     RoomAsset's dict (the change fields exactly as the asset list's, queries.asset_listed)."""
     n = len(queries._LIST_COLUMNS)
     storey, room, obox, global_id, room_position, bx, by, bz, _ = row[n:n + len(queries.REGISTER_COLUMNS)]
@@ -99,7 +99,8 @@ def list_rooms(scan: ScanDep, session: SessionDep, request: Request, job: JobQue
                                      after=_decode(cursor) if cursor else None, limit=limit)
     more, rows = len(rows) > limit, rows[:limit]
     n_unassigned = session.scalar(select(func.count()).select_from(Asset).where(
-        Asset.job_id == job_id, Asset.scan_id == scan.id, queries.place_filter(Asset.room, "room", True)))
+        Asset.job_id == job_id, Asset.scan_id == scan.id, queries.place_filter(Asset.room, "room", True),
+        queries.visible()))
     next_cursor = _encode(rows[-1][0].room_id) if more else None
     next_url = str(request.url.include_query_params(cursor=next_cursor)) if next_cursor else None
     body = {"job_id": job_id,

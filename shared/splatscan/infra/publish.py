@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING, Any
 from sqlalchemy.orm import Session
 
 from splatscan import inventory
-from splatscan.infra import layout, records, scanstore
+from splatscan.infra import edits, layout, records, scanstore
 from splatscan.infra.db import Scan
 from splatscan.infra.scrub import scrub_paths
 from splatscan.infra.storage import Storage, put_tree
@@ -87,6 +87,10 @@ def _inventory(p: Publication) -> Record:
         records.replace_views(s, scan_id, views)
         records.replace_inventory(s, scan_id, p.job_id, assets,
                                   {i: f"{prefix}/thumbnails/{t.name}" for i, t in thumbs.items()})
+        # the inspectors' corrections last: the scan's edits re-anchored onto the new job's assets
+        changed = edits.correct_job(s, scan_id, p.job_id, p.out_root)
+        if changed is not None:
+            log.info("job %s: the scan's edits re-applied to its inventory (%d assets changed)", p.job_id, changed)
     return record
 
 

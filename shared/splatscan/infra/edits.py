@@ -1,0 +1,160 @@
+"""The inspectors' corrections in the service's database (docs/corrections.md): the scan's edit
+log (``asset_edits``, the library's audited ``splatscan.corrections.Edit`` records in the order
+they apply), and the corrected inventory written onto an inventory job's asset rows.
+
+The rows of a job hold its corrected assets: ``sync_inventory`` makes them what
+``splatscan.corrections.apply_edits`` says (labels, boxes, deletions, attributes; a merged-away
+asset keeps its row and names the asset it went into; an added or split-off asset gets a row of its
+own), records the edits that did not apply to the job (``edit_conflicts``) and the scan's counts.
+``correct_job`` does it for a newly published job (the edits made on older jobs re-anchored onto
+its assets); the API does it after every edit. Either changes the scan's ``register_token``, which
+the API's held inventories and cached pages are keyed by."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from sqlalchemy import delete, func, select
+from sqlalchemy.orm import Session, selectinload
+
+from splatscan.infra.db import Asset, AssetEdit, EditConflict, Observation, Scan, new_id
+
+# what an asset row's corrected state is compared on (the rest follows the record)
+_RECORD_FIELDS = ("label", "confidence", "n_masks", "n_gaussians")
+
+
+@dataclass(frozen=True)
+class Actor:
+    """Who makes an edit: the API key's public id and name, and its organisation's name."""
+    key_id: str
+    key_name: str
+    org_name: str
+
+    @property
+    def author(self) -> str:
+        return f"{self.key_name or self.key_id}@{self.org_name}"
+
+
+def scan_edits(session: Session, scan_id: str) -> list[Any]:
+    """Every edit of the scan as the library's records, in the order they apply."""
+    from splatscan.corrections import Edit
+
+    rows = session.scalars(select(AssetEdit.edit).where(AssetEdit.scan_id == scan_id).order_by(AssetEdit.id))
+    return [Edit.from_json(doc, f"asset_edits[{i}]") for i, doc in enumerate(rows)]
+
+
+def has_edits(session: Session, scan_id: str) -> bool:
+    return session.scalar(select(AssetEdit.id).where(AssetEdit.scan_id == scan_id).limit(1)) is not None
+
+
+def record_edit(session: Session, scan_id: str, job_id: str, edit, actor: Actor) -> AssetEdit:
+    """Append ``edit`` (a ``splatscan.corrections.Edit``) to the scan's log; a revert also marks
+    the edit it undoes."""
+    reverts = str(edit.payload.get("edit")) if edit.kind == "revert" else None
+    ids = list(edit.asset_ids) or [s.id for s in edit.after[-1:]]
+    row = AssetEdit(edit_id=edit.id, scan_id=scan_id, job_id=job_id, object_id=ids[0] if ids else None,
+                    asset_ids=ids, kind=edit.kind, edit=edit.to_json(), comment=edit.comment, key_id=actor.key_id,
+                    key_name=actor.key_name, org_name=actor.org_name, reverts=reverts)
+    session.add(row)
+    if reverts is not None:
+        target = session.scalar(select(AssetEdit).where(AssetEdit.scan_id == scan_id, AssetEdit.edit_id == reverts))
+        if target is not None:
+            target.reverted_by = edit.id
+    session.flush()
+    return row
+
+
+def _values(c) -> dict[str, Any]:
+    """The asset row's columns of a ``splatscan.corrections.CorrectedAsset``."""
+    origin = "added" if getattr(c, "added", False) else "split" if getattr(c, "split_from", None) else None
+    return {"label": c.label, "confidence": float(c.confidence), "label_scores": dict(c.label_scores or {}),
+            "n_masks": int(c.n_masks), "n_gaussians": int(c.n_gaussians),
+            "cx": float(c.center[0]), "cy": float(c.center[1]), "cz": float(c.center[2]),
+            "min_x": float(c.bbox_min[0]), "min_y": float(c.bbox_min[1]), "min_z": float(c.bbox_min[2]),
+            "max_x": float(c.bbox_max[0]), "max_y": float(c.bbox_max[1]), "max_z": float(c.bbox_max[2]),
+            "deleted": bool(c.deleted), "edited": bool(c.edited), "attributes": dict(c.attributes or {}) or None,
+            "merged_into": None, "origin": origin}
+
+
+def _sightings(row: Asset) -> tuple:
+    return tuple((o.view, (o.x, o.y, o.w, o.h), o.score, o.source) for o in row.observations)
+
+
+def _set_row(row: Asset, c) -> bool:
+    """Give ``row`` the corrected asset's state; whether anything changed."""
+    changed = False
+    for name, value in _values(c).items():
+        if getattr(row, name) != value:
+            setattr(row, name, value)
+            changed = True
+    wanted = tuple((s.view, tuple(float(v) for v in s.bbox), s.score, s.source) for s in c.sightings)
+    if _sightings(row) != wanted:
+        row.observations = [Observation(view=v, x=b[0], y=b[1], w=b[2], h=b[3], score=sc, source=src)
+                            for v, b, sc, src in wanted]
+        changed = True
+    return changed
+
+
+def sync_inventory(session: Session, scan_id: str, job_id: str, corrected) -> int:
+    """Make job ``job_id``'s asset rows the corrected inventory ``corrected`` (a
+    ``splatscan.corrections.Corrected``), record its conflicts on the job and the scan's counts,
+    and give the scan a new ``register_token``. Returns the number of rows changed."""
+    rows = {a.object_id: a for a in session.scalars(
+        select(Asset).options(selectinload(Asset.observations)).where(Asset.job_id == job_id,
+                                                                       Asset.scan_id == scan_id))}
+    changed, seen = 0, set()
+    for c in corrected.assets:
+        seen.add(c.object_id)
+        row = rows.get(c.object_id)
+        if row is None:
+            row = Asset(scan_id=scan_id, job_id=job_id, object_id=c.object_id)
+            session.add(row)
+        changed += _set_row(row, c)
+    for oid, row in rows.items():
+        if oid in seen:
+            continue
+        into = corrected.redirects.get(oid)
+        if into is not None:  # merged away: answers 410 naming the asset it went into
+            if row.merged_into != into:
+                row.merged_into, row.edited = into, True
+                changed += 1
+        else:  # an asset an edit added, that edit since reverted
+            session.delete(row)
+            changed += 1
+    record_conflicts(session, scan_id, job_id, corrected.conflicts)
+    scan = session.get(Scan, scan_id)
+    if scan is not None and scan.inventory_job_id == job_id:
+        scan.corrected_assets = int(corrected.assets_corrected)
+        scan.edit_conflicts = len(corrected.conflicts)
+    if scan is not None:
+        scan.register_token = new_id()
+    session.flush()
+    return changed
+
+
+def record_conflicts(session: Session, scan_id: str, job_id: str, conflicts: Sequence[Any]) -> None:
+    """The edits that did not apply to job ``job_id`` (replacing what was recorded for it)."""
+    session.execute(delete(EditConflict).where(EditConflict.scan_id == scan_id, EditConflict.job_id == job_id))
+    session.flush()
+    known = set(session.scalars(select(AssetEdit.edit_id).where(AssetEdit.scan_id == scan_id)))
+    session.add_all(EditConflict(scan_id=scan_id, job_id=job_id, edit_id=c.edit_id, reason=str(c.reason)[:32],
+                                 detail=str(c.detail or c.reason)) for c in conflicts if c.edit_id in known)
+
+
+def correct_job(session: Session, scan_id: str, job_id: str, result_dir: Path) -> int | None:
+    """A newly published inventory job gets the scan's edits, re-anchored onto its assets (the
+    conflicts recorded, none dropped). None when the scan has no edits."""
+    if not has_edits(session, scan_id):
+        return None
+    from splatscan.corrections import apply_edits, load_base
+
+    corrected = apply_edits(load_base(result_dir, job=job_id), scan_edits(session, scan_id))
+    return sync_inventory(session, scan_id, job_id, corrected)
+
+
+def conflict_counts(session: Session, scan_id: str, job_id: str) -> int:
+    return int(session.scalar(select(func.count()).select_from(EditConflict).where(
+        EditConflict.scan_id == scan_id, EditConflict.job_id == job_id)) or 0)
