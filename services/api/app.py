@@ -17,6 +17,7 @@ from services.api.routes import capabilities as capability_routes
 from services.api.routes import checks as checks_routes
 from services.api.routes import comparisons as comparison_routes
 from services.api.routes import design as design_routes
+from services.api.routes import edits as edit_routes
 from services.api.routes import events as event_routes
 from services.api.routes import keys as keys_routes
 from services.api.routes import register as register_routes
@@ -69,6 +70,7 @@ def create_app(settings: Settings | None = None, *, enqueuer: Enqueuer | None = 
     v1.include_router(splat_routes.router)  # the web viewer's splat: a decimated first pass, then all of it
     v1.include_router(capability_routes.router)
     v1.include_router(design_routes.router)  # the design model and the design check
+    v1.include_router(edit_routes.router)  # the inspectors' corrections (docs/corrections.md)
     v1.include_router(video_upload_routes.router)  # resumable multipart video uploads
     app.include_router(v1)
     install_guards(app, settings)  # body size limits, per-key rate limits, secret-free logs

@@ -1,0 +1,275 @@
+"""Inspectors' corrections through the REST API (docs/corrections.md): each edit kind on a scan
+with an inventory, conditional edits (If-Match), organisation isolation, merged assets' 410,
+reverts, the edit log's pages, the corrected inventory in the lists and the exports, and the
+edits re-anchored onto a newer codebook job (each applied or listed as a conflict)."""
+
+import csv
+import io
+import json
+import uuid
+
+import fabricate
+import pytest
+from fixtures import import_with_inventory, new_key
+
+from services.api import schemas
+
+
+@pytest.fixture
+def inv(api, auth, tmp_path):
+    client, app = api
+    sid, job_id = import_with_inventory(client, app, auth, tmp_path)
+    return client, app, sid, job_id
+
+
+def _asset(client, auth, sid, oid):
+    r = client.get(f"/v1/scans/{sid}/assets/{oid}", headers=auth)
+    assert r.status_code == 200, r.text
+    return r
+
+
+def _listed(client, auth, sid, **params):
+    r = client.get(f"/v1/scans/{sid}/assets", params={"limit": 1000, **params}, headers=auth)
+    assert r.status_code == 200, r.text
+    schemas.AssetsPublic.model_validate(r.json())
+    return {a["id"]: a for a in r.json()["items"]}
+
+
+def test_relabel_delete_restore_box_attributes(inv, auth):
+    client, _, sid, _ = inv
+    url = f"/v1/scans/{sid}/assets/1"
+    assert _listed(client, auth, sid)[1]["edited"] is False
+    etag = _asset(client, auth, sid, 1).headers["ETag"]
+    r = client.patch(url, json={"label": "window", "comment": "it is glazed"}, headers={**auth, "If-Match": etag})
+    assert r.status_code == 200, r.text
+    body = schemas.AssetDetail.model_validate(r.json())
+    assert body.label == "window" and body.edited and r.headers["ETag"] != etag and r.headers["X-Edit-Ids"]
+    assert _asset(client, auth, sid, 1).headers["ETag"] == r.headers["ETag"]  # GET and PATCH agree
+    listed = _listed(client, auth, sid)
+    assert listed[1]["label"] == "window" and listed[1]["edited"] and not listed[2]["edited"]
+
+    box = {"bbox_min": [-1.1, -1.0, 4.0], "bbox_max": [-0.4, 1.2, 4.4]}
+    r = client.patch(url, json={"box": box, "attributes": {"tag": "FE-12"}}, headers=auth)
+    assert r.status_code == 200, r.text
+    assert r.json()["box"] == {"min": box["bbox_min"], "max": box["bbox_max"]}
+    assert r.json()["attributes"] == {"tag": "FE-12"} and len(r.headers["X-Edit-Ids"].split(",")) == 2
+
+    r = client.patch(url, json={"deleted": True}, headers=auth)
+    assert r.status_code == 200 and r.json()["deleted"] is True
+    assert 1 not in _listed(client, auth, sid)
+    assert _listed(client, auth, sid, include_deleted="true")[1]["deleted"] is True
+    assert client.get(f"/v1/scans/{sid}/assets/summary", headers=auth).json()["total"] == 2
+    assert client.patch(url, json={"deleted": True}, headers=auth).status_code == 409  # already deleted
+    r = client.patch(url, json={"deleted": False}, headers=auth)
+    assert r.status_code == 200 and r.json()["deleted"] is False and 1 in _listed(client, auth, sid)
+    assert client.get(f"/v1/scans/{sid}", headers=auth).json()["corrected_assets"] == 1
+
+    log = client.get(f"/v1/scans/{sid}/edits", headers=auth).json()
+    assert [e["kind"] for e in log["items"]] == ["restore", "delete", "attributes", "box", "relabel"]
+    first = log["items"][-1]
+    assert first["before"][0]["label"] == "door" and first["after"][0]["label"] == "window"
+    assert first["comment"] == "it is glazed" and first["author"]["org"].startswith("org-")
+
+
+def test_invalid_bodies_name_the_field(inv, auth):
+    client, _, sid, _ = inv
+    url = f"/v1/scans/{sid}/assets/1"
+    for body, field in (({"label": "sofa"}, "label"), ({"box": {"bbox_min": [0, 0, 0]}}, "box"),
+                        ({"colour": "red"}, "colour"), ({"box": {"bbox_min": [1, 1, 1], "bbox_max": [0, 0, 0]}},
+                                                        "box")):
+        r = client.patch(url, json=body, headers=auth)
+        assert r.status_code == 422, (body, r.text)
+        assert r.headers["content-type"].startswith("application/problem+json")
+        assert any(field in e["name"] for e in r.json()["errors"]), (body, r.json())
+    assert client.patch(f"/v1/scans/{sid}/assets/99", json={"label": "door"}, headers=auth).status_code == 404
+
+
+def test_a_stale_if_match_is_412(inv, auth):
+    client, _, sid, _ = inv
+    url = f"/v1/scans/{sid}/assets/2"
+    etag = _asset(client, auth, sid, 2).headers["ETag"]
+    assert client.patch(url, json={"label": "door"}, headers={**auth, "If-Match": etag}).status_code == 200
+    r = client.patch(url, json={"label": "fire extinguisher"}, headers={**auth, "If-Match": etag})
+    assert r.status_code == 412 and r.headers["content-type"].startswith("application/problem+json")
+    assert _asset(client, auth, sid, 2).json()["label"] == "door"
+    # an edit of another asset leaves this one's ETag as it was
+    fresh = _asset(client, auth, sid, 2).headers["ETag"]
+    assert client.patch(f"/v1/scans/{sid}/assets/3", json={"label": "door"}, headers=auth).status_code == 200
+    assert client.patch(url, json={"label": "window"}, headers={**auth, "If-Match": fresh}).status_code == 200
+
+
+def test_another_organisation_sees_nothing(inv, auth, sessions):
+    client, _, sid, _ = inv
+    other = new_key(sessions, f"org-{uuid.uuid4().hex[:6]}")
+    r = client.patch(f"/v1/scans/{sid}/assets/1", json={"label": "window"}, headers=auth)
+    edit_id = r.headers["X-Edit-Ids"]
+    for method, url, body in (("patch", f"/v1/scans/{sid}/assets/1", {"label": "door"}),
+                              ("post", f"/v1/scans/{sid}/assets/merge", {"asset_ids": [1, 2]}),
+                              ("get", f"/v1/scans/{sid}/edits", None),
+                              ("get", f"/v1/scans/{sid}/edits/conflicts", None),
+                              ("post", f"/v1/scans/{sid}/edits/{edit_id}/revert", None)):
+        r = client.request(method, url, json=body, headers=other)
+        assert r.status_code == 404, (method, url, r.text)
+    assert _asset(client, auth, sid, 1).json()["label"] == "window"
+
+
+def test_merge_keeps_the_smallest_id_and_the_others_answer_410(inv, auth):
+    client, _, sid, _ = inv
+    r = client.post(f"/v1/scans/{sid}/assets/merge", json={"asset_ids": [3, 1]}, headers=auth)
+    assert r.status_code == 200, r.text
+    merged = r.json()
+    assert merged["id"] == 1 and merged["edited"]
+    assert merged["box"]["min"][2] <= 3.5 and merged["box"]["max"][2] >= 4.3  # spans both
+    r = client.get(f"/v1/scans/{sid}/assets/3", headers=auth)
+    assert r.status_code == 410 and r.headers["X-Merged-Into"] == "1" and "asset 1" in r.json()["detail"]
+    assert client.patch(f"/v1/scans/{sid}/assets/3", json={"label": "door"}, headers=auth).status_code == 410
+    assert set(_listed(client, auth, sid)) == {1, 2}
+    assert set(_listed(client, auth, sid, include_deleted="true")) == {1, 2}
+    # the merge undone: both back as they were
+    edit_id = r = client.get(f"/v1/scans/{sid}/edits", headers=auth).json()["items"][0]["id"]
+    assert client.post(f"/v1/scans/{sid}/edits/{edit_id}/revert", headers=auth).status_code == 201
+    assert set(_listed(client, auth, sid)) == {1, 2, 3}
+    assert _asset(client, auth, sid, 3).json()["label"] == "fire extinguisher"
+
+
+def test_revert_undoes_once_then_409(inv, auth):
+    client, _, sid, _ = inv
+    r = client.patch(f"/v1/scans/{sid}/assets/2", json={"label": "door"}, headers=auth)
+    edit_id = r.headers["X-Edit-Ids"]
+    r = client.post(f"/v1/scans/{sid}/edits/{edit_id}/revert", json={"comment": "wrong asset"}, headers=auth)
+    assert r.status_code == 201, r.text
+    revert = schemas.EditPublic.model_validate(r.json())
+    assert revert.kind == "revert" and revert.reverts == edit_id and revert.comment == "wrong asset"
+    assert _asset(client, auth, sid, 2).json()["label"] == "window"
+    assert _asset(client, auth, sid, 2).json()["edited"] is False
+    assert client.get(f"/v1/scans/{sid}/edits/{edit_id}", headers=auth).json()["reverted_by"] == revert.id
+    again = client.post(f"/v1/scans/{sid}/edits/{edit_id}/revert", headers=auth)
+    assert again.status_code == 409 and again.headers["content-type"].startswith("application/problem+json")
+    assert client.post(f"/v1/scans/{sid}/edits/e-000000000000/revert", headers=auth).status_code == 404
+
+
+def test_the_edit_log_pages_and_filters(inv, auth):
+    client, _, sid, _ = inv
+    for label in ("window", "fire extinguisher", "door", "window", "door"):
+        assert client.patch(f"/v1/scans/{sid}/assets/1", json={"label": label}, headers=auth).status_code in (200, 409)
+    assert client.patch(f"/v1/scans/{sid}/assets/2", json={"attributes": {"tag": "W-1"}}, headers=auth).status_code \
+        == 200
+    seen, cursor, pages = [], None, 0
+    while True:
+        r = client.get(f"/v1/scans/{sid}/edits", params={"limit": 2, **({"cursor": cursor} if cursor else {})},
+                       headers=auth)
+        assert r.status_code == 200, r.text
+        page = schemas.EditsPublic.model_validate(r.json())
+        assert page.total == 6 and page.conflicts == 0
+        seen += [e.id for e in page.items]
+        pages += 1
+        cursor = page.next_cursor
+        if cursor is None:
+            break
+        assert r.headers["Link"].endswith('rel="next"')
+    assert pages == 3 and len(set(seen)) == 6
+    only = client.get(f"/v1/scans/{sid}/edits", params={"asset": 2}, headers=auth).json()
+    assert only["total"] == 1 and only["items"][0]["kind"] == "attributes"
+    assert client.get(f"/v1/scans/{sid}/edits", params={"cursor": "junk"}, headers=auth).status_code == 422
+
+
+def test_exports_carry_the_corrections(inv, auth):
+    client, _, sid, _ = inv
+    client.patch(f"/v1/scans/{sid}/assets/1", json={"label": "window"}, headers=auth)
+    client.patch(f"/v1/scans/{sid}/assets/3", json={"deleted": True}, headers=auth)
+    r = client.get(f"/v1/scans/{sid}/exports/csv", headers=auth)
+    assert r.status_code == 200 and r.headers["X-Corrected-Assets"] == "2"
+    rows = list(csv.DictReader(io.StringIO(r.text)))
+    assert {int(row["asset_id"]): row["label"] for row in rows} == {1: "window", 2: "window"}
+    r = client.get(f"/v1/scans/{sid}/exports/json", headers=auth)
+    assert {a["object_id"]: a["label"] for a in r.json()} == {1: "window", 2: "window"}
+    coco = client.get(f"/v1/scans/{sid}/exports/coco", headers=auth).json()
+    assert coco["info"]["corrected_assets"] == 2
+    assert {a["asset_id"] for a in coco["annotations"]} <= {1, 2}
+
+
+def test_a_new_job_takes_the_edits_or_lists_them_as_conflicts(inv, auth, tmp_path):
+    """A codebook re-run with other parameters: other object ids, slightly other boxes, one
+    object gone. Each edit is applied to the asset that is the same object, or listed as a
+    conflict; none is lost."""
+    from splatscan import inventory
+    from splatscan.infra import edits, layout, records
+    from splatscan.infra.db import Job
+    from splatscan.infra.storage import put_tree
+
+    client, app, sid, _ = inv
+    client.patch(f"/v1/scans/{sid}/assets/1", json={"label": "window", "attributes": {"tag": "D-1"}}, headers=auth)
+    client.patch(f"/v1/scans/{sid}/assets/2", json={"deleted": True}, headers=auth)
+    client.patch(f"/v1/scans/{sid}/assets/3", json={"attributes": {"tag": "FE-12"}}, headers=auth)
+    out = _rerun_result(tmp_path)
+    with app.state.sessions.begin() as s:
+        job = Job(scan_id=sid, stages=["codebook"], params={"codebook": {"tau_object": 0.5}}, status="succeeded")
+        s.add(job)
+        s.flush()
+        put_tree(app.state.storage, layout.result_prefix(sid, job.id), out)
+        records.replace_inventory(s, sid, job.id, inventory.read_inventory(out), {})
+        edits.correct_job(s, sid, job.id, out)  # what the inventory publisher does
+        new_job = job.id
+    app.state.inventory_cache.drop_scan(sid)
+    listed = _listed(client, auth, sid, include_deleted="true")
+    assert {a["id"] for a in listed.values()} == {11, 12}
+    assert listed[12]["label"] == "window" and listed[12]["attributes"] == {"tag": "D-1"}  # was asset 1
+    assert listed[11]["deleted"] is True  # was asset 2
+    conflicts = client.get(f"/v1/scans/{sid}/edits/conflicts", headers=auth).json()
+    assert conflicts["job_id"] == new_job
+    assert [(c["edit"]["kind"], c["edit"]["asset_ids"]) for c in conflicts["items"]] == [("attributes", [3])]
+    assert conflicts["items"][0]["reason"] == "not_found"
+    scan = client.get(f"/v1/scans/{sid}", headers=auth).json()
+    assert scan["edit_conflicts"] == 1 and scan["corrected_assets"] == 2
+    assert client.get(f"/v1/scans/{sid}/edits", headers=auth).json()["conflicts"] == 1
+
+
+def _rerun_result(tmp_path):
+    """The fabricated result as another codebook run would give it: ids 12 (the door), 11 (the
+    window), boxes a few centimetres off, the fire extinguisher not found."""
+    scan = fabricate.make_scan(tmp_path / "scan3")
+    out = tmp_path / "rerun"
+    fabricate.make_result(scan, out)
+    doc = json.loads((out / "codebook.json").read_text())
+    ids = {1: 12, 2: 11}
+    objects = []
+    for o in doc["objects"]:
+        if o["id"] in ids:
+            o["id"] = ids[o["id"]]
+            o["bbox_min"] = [v - 0.02 for v in o["bbox_min"]]
+            o["bbox_max"] = [v + 0.03 for v in o["bbox_max"]]
+            objects.append(o)
+    doc["objects"] = objects
+    (out / "codebook.json").write_text(json.dumps(doc))
+    import numpy as np
+
+    groups = dict(np.load(out / "object_gaussians.npz"))
+    np.savez(out / "object_gaussians.npz", **{str(ids[int(k)]): v for k, v in groups.items() if int(k) in ids})
+    _renumber_masks(out, ids)
+    return out
+
+
+def _renumber_masks(out, ids):
+    from splatscan.scene import MaskRecord, ViewMasks
+
+    for p in sorted((out / "masks").glob("*.json")):
+        vm = ViewMasks.read(p, unique_ids=False)
+        keep = [MaskRecord(ids[m.id], m.label, m.rle, m.score) for m in vm.masks if m.id in ids]
+        ViewMasks(vm.view, vm.width, vm.height, keep).write(p)
+    dets = json.loads((out / "detections.json").read_text())
+    (out / "detections.json").write_text(json.dumps({v: [{**d, "object": ids[d["object"]]} for d in items
+                                                         if d["object"] in ids] for v, items in dets.items()}))
+
+
+def test_openapi_documents_the_corrections(api):
+    client, _ = api
+    doc = client.get("/openapi.json").json()
+    paths = doc["paths"]
+    assert "patch" in paths["/v1/scans/{scan_id}/assets/{object_id}"]
+    for path in ("/v1/scans/{scan_id}/assets", "/v1/scans/{scan_id}/assets/merge",
+                 "/v1/scans/{scan_id}/assets/{object_id}/split", "/v1/scans/{scan_id}/edits/{edit_id}/revert"):
+        assert "post" in paths[path], path
+    patch = paths["/v1/scans/{scan_id}/assets/{object_id}"]["patch"]
+    assert {"200", "409", "410", "412", "422", "404"} <= set(patch["responses"])
+    assert any(p["name"] == "If-Match" for p in patch["parameters"])
+    assert "get" in paths["/v1/scans/{scan_id}/edits"] and "get" in paths["/v1/scans/{scan_id}/edits/conflicts"]
