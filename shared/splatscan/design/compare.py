@@ -5,7 +5,9 @@ elements and assets the earlier steps left:
 
 1. ``installed``: an asset of the element's class within ``installed_m`` + ``installed_share`` x
    the element's length;
-2. ``other_type``: an asset of another class within the same distance (the record names it);
+2. ``other_type``: an asset of another class within the same distance whose centre lies in the
+   element's box grown by ``OTHER_TYPE_MARGIN_M`` (it stands at the designed place, not beside
+   it: a desk next to a designed file cabinet is not one; the record names it);
 3. ``displaced``: an asset of the element's class within ``displaced_m`` and 1.5 m of height
    (the same storey); the distance is given;
 4. no asset, the capture saw the place (``visibility``) and the detector's masks of the
@@ -20,11 +22,15 @@ elements and assets the earlier steps left:
 Every asset no element took is ``not_in_design``, except one the codebook is unsure of
 (confidence under ``min_confidence``: ``unconfirmed``) and one whose box holds the centre of a
 surer asset of its class, or whose centre that asset's box holds, grown by 0.1 m (``duplicate``,
-a piece of that detection, ``of`` naming it; two extinguishers side by side are two assets)."""
+a piece of that detection, ``of`` naming it; two extinguishers side by side are two assets), and
+one at the same place as an asset of another class that an element took or that is surer (each
+centre in the other's box, grown by 0.1 m: one thing the detector gave two classes;
+``duplicate``, ``of`` naming that asset)."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -32,8 +38,9 @@ from splatscan.design.params import DesignParams
 from splatscan.design.reader import DesignElement
 
 STOREY_HEIGHT_GAP_M = 1.5
-MASK_EVIDENCE_VIEWS_TRIED = 24
-DUPLICATE_MARGIN_M = 0.1  # views that saw a place, looked at for the detector's masks
+MASK_EVIDENCE_VIEWS_TRIED = 24  # views that saw a place, looked at for the detector's masks
+DUPLICATE_MARGIN_M = 0.1
+OTHER_TYPE_MARGIN_M = 0.25  # an other_type asset's centre lies in the element's box grown by this
 STATUSES = ("installed", "displaced", "other_type", "missing", "not_seen", "unverified")
 ASSET_STATUSES = ("not_in_design", "unconfirmed", "duplicate")
 
@@ -82,7 +89,18 @@ def _inside(point, box, margin: float = DUPLICATE_MARGIN_M) -> bool:
     return abs(du) <= length / 2 + margin and abs(dv) <= width / 2 + margin and abs(d[2]) <= height / 2 + margin
 
 
-def _asset_record(asset, assets, params: DesignParams) -> dict:
+def _in_place(point, p: Placed, margin: float) -> bool:
+    """Is ``point`` in the placed element's box grown by ``margin``?"""
+    box = SimpleNamespace(center=p.center, size=p.element.size, yaw_deg=p.yaw_deg)
+    return _inside(point, box, margin)
+
+
+def _same_place(a, b, margin: float = DUPLICATE_MARGIN_M) -> bool:
+    """Each asset's centre in the other's box (grown by ``margin``): one thing."""
+    return _inside(a.center, b.obox, margin) and _inside(b.center, a.obox, margin)
+
+
+def _asset_record(asset, assets, params: DesignParams, taken: set[int] | frozenset[int] = frozenset()) -> dict:
     rec = {"asset_id": asset.id, "class": asset.label, "status": "not_in_design",
            "confidence": round(asset.confidence, 3), "storey": asset.storey, "room": asset.room,
            "center": [round(float(v), 3) for v in asset.center]}
@@ -93,6 +111,11 @@ def _asset_record(asset, assets, params: DesignParams) -> dict:
              and (_inside(asset.center, a.obox) or _inside(a.center, asset.obox))]
     if surer:
         rec["status"], rec["of"] = "duplicate", max(surer, key=lambda a: a.confidence).id
+        return rec
+    other = [a for a in assets if a is not asset and a.label != asset.label and _same_place(asset, a)
+             and (a.id in taken or a.confidence > asset.confidence)]
+    if other:
+        rec["status"], rec["of"] = "duplicate", max(other, key=lambda a: (a.id in taken, a.confidence)).id
     return rec
 
 
@@ -118,12 +141,14 @@ def compare(placed: list[Placed], assets, params: DesignParams, seen_views, mask
 
     same_storey = lambda p, a: abs(p.center[2] - a.center[2]) < STOREY_HEIGHT_GAP_M  # noqa: E731
     take(_step(placed, assets, free_e, free_a, True, near), "installed")
-    take(_step(placed, assets, free_e, free_a, False, near), "other_type")
+    in_place = lambda p, a: _in_place(a.center, p, OTHER_TYPE_MARGIN_M)  # noqa: E731
+    take(_step(placed, assets, free_e, free_a, False, near, in_place), "other_type")
     take(_step(placed, assets, free_e, free_a, True, lambda p: params.displaced_m, same_storey), "displaced")
     for i in sorted(free_e):
         records[i] = _no_asset(placed[i], params, seen_views, mask_views, occupied)
     elements = [_element_record(p, records[i]) for i, p in enumerate(placed)]
-    extra = [_asset_record(assets[j], assets, params) for j in sorted(free_a)]
+    taken = {assets[j].id for j in range(len(assets)) if j not in free_a}
+    extra = [_asset_record(assets[j], assets, params, taken) for j in sorted(free_a)]
     return elements, extra
 
 
