@@ -20,8 +20,9 @@ elements and assets the earlier steps left:
    see it: ``not_seen``.
 
 Every asset no element took is ``not_in_design``, except one the codebook is unsure of
-(confidence under ``min_confidence``: ``unconfirmed``) and one whose box holds the centre of a
-surer asset of its class, or whose centre that asset's box holds, grown by 0.1 m (``duplicate``,
+(confidence under ``min_confidence``: ``unconfirmed``) and one whose box holds the centre of an
+asset of its class that is surer or that an element took, or whose centre that asset's box
+holds, grown by 0.1 m (``duplicate``,
 a piece of that detection, ``of`` naming it; two extinguishers side by side are two assets), and
 one at the same place as an asset of another class that an element took or that is surer (each
 centre in the other's box, grown by 0.1 m: one thing the detector gave two classes;
@@ -107,10 +108,11 @@ def _asset_record(asset, assets, params: DesignParams, taken: set[int] | frozens
     if asset.confidence < params.min_confidence:
         rec["status"] = "unconfirmed"
         return rec
-    surer = [a for a in assets if a is not asset and a.label == asset.label and a.confidence > asset.confidence
+    surer = [a for a in assets if a is not asset and a.label == asset.label
+             and (a.id in taken or a.confidence > asset.confidence)
              and (_inside(asset.center, a.obox) or _inside(a.center, asset.obox))]
     if surer:
-        rec["status"], rec["of"] = "duplicate", max(surer, key=lambda a: a.confidence).id
+        rec["status"], rec["of"] = "duplicate", max(surer, key=lambda a: (a.id in taken, a.confidence)).id
         return rec
     other = [a for a in assets if a is not asset and a.label != asset.label and _same_place(asset, a)
              and (a.id in taken or a.confidence > asset.confidence)]
