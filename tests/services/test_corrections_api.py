@@ -119,7 +119,8 @@ def test_merge_keeps_the_smallest_id_and_the_others_answer_410(inv, auth):
     assert r.status_code == 200, r.text
     merged = r.json()
     assert merged["id"] == 1 and merged["edited"]
-    assert merged["box"]["min"][2] <= 3.5 and merged["box"]["max"][2] >= 4.3  # spans both
+    # refitted to both assets' Gaussians (fabricate.OBJECTS: z 3.5-3.7 and 4.0-4.3)
+    assert merged["box"]["min"][2] < 3.6 and merged["box"]["max"][2] > 4.2 and merged["n_gaussians"] == 80
     r = client.get(f"/v1/scans/{sid}/assets/3", headers=auth)
     assert r.status_code == 410 and r.headers["X-Merged-Into"] == "1" and "asset 1" in r.json()["detail"]
     assert client.patch(f"/v1/scans/{sid}/assets/3", json={"label": "door"}, headers=auth).status_code == 410
@@ -208,7 +209,7 @@ def test_a_new_job_takes_the_edits_or_lists_them_as_conflicts(inv, auth, tmp_pat
         s.flush()
         put_tree(app.state.storage, layout.result_prefix(sid, job.id), out)
         records.replace_inventory(s, sid, job.id, inventory.read_inventory(out), {})
-        edits.correct_job(s, sid, job.id, out)  # what the inventory publisher does
+        edits.correct_job(s, sid, job.id, out, tmp_path / "scan3")  # what the inventory publisher does
         new_job = job.id
     app.state.inventory_cache.drop_scan(sid)
     listed = _listed(client, auth, sid, include_deleted="true")
@@ -273,3 +274,35 @@ def test_openapi_documents_the_corrections(api):
     assert {"200", "409", "410", "412", "422", "404"} <= set(patch["responses"])
     assert any(p["name"] == "If-Match" for p in patch["parameters"])
     assert "get" in paths["/v1/scans/{scan_id}/edits"] and "get" in paths["/v1/scans/{scan_id}/edits/conflicts"]
+
+
+def test_add_and_split_from_boxes_on_a_view(inv, auth):
+    client, _, sid, _ = inv
+    r = client.post(f"/v1/scans/{sid}/assets", json={"label": "door", "view": "v01", "box": [58, 40, 12, 14]},
+                    headers={**auth, "Idempotency-Key": "add-1"})
+    assert r.status_code == 201, r.text
+    added = schemas.AssetDetail.model_validate(r.json())
+    assert added.origin == "added" and added.label == "door" and added.edited and added.id > 3
+    assert r.headers["Location"].endswith(f"/v1/scans/{sid}/assets/{added.id}")
+    assert added.box.min[2] >= 5.5  # the background the box sees, beyond every object
+    again = client.post(f"/v1/scans/{sid}/assets", json={"label": "door", "view": "v01", "box": [58, 40, 12, 14]},
+                        headers={**auth, "Idempotency-Key": "add-1"})
+    assert again.status_code == 201 and again.json()["id"] == added.id  # replayed, not added twice
+    assert len(_listed(client, auth, sid)) == 4
+    bad = client.post(f"/v1/scans/{sid}/assets", json={"label": "door", "view": "nope", "box": [1, 1, 5, 5]},
+                      headers=auth)
+    assert bad.status_code == 422, bad.text
+
+    r = client.post(f"/v1/scans/{sid}/assets/1/split", json={"view": "v01", "box": [36, 21, 10, 15]}, headers=auth)
+    assert r.status_code == 201, r.text
+    piece = schemas.AssetDetail.model_validate(r.json())
+    assert piece.origin == "split" and piece.label == "door" and piece.id not in (1, 2, 3, added.id)
+    rest = _asset(client, auth, sid, 1).json()
+    assert rest["n_gaussians"] + piece.n_gaussians == 40 and 0 < piece.n_gaussians < 40
+    assert all(lo < hi for lo, hi in zip(piece.box.min, piece.box.max, strict=True))
+    door_lo, door_hi = (-1.0, -1.0, 4.0), (-0.4, 1.0, 4.3)  # fabricate.OBJECTS: the piece is inside the door
+    assert all(a >= b - 1e-6 for a, b in zip(piece.box.min, door_lo, strict=True))
+    assert all(a <= b + 1e-6 for a, b in zip(piece.box.max, door_hi, strict=True))
+    assert len(_listed(client, auth, sid)) == 5
+    kinds = [e["kind"] for e in client.get(f"/v1/scans/{sid}/edits", headers=auth).json()["items"]]
+    assert kinds == ["split", "add"]

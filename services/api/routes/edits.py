@@ -27,12 +27,13 @@ from services.api.deps import AssetId, CurrentOrg, ScanDep, SessionDep
 from services.api.idempotency import Idempotent, KeyHeader
 from services.api.problems import ProblemError, field_error
 from services.api.routes.assets import asset_body, asset_etag
-from splatscan.errors import InputError
+from splatscan.errors import InputError, SplatScanError
 from splatscan.infra import layout, scanstore
 from splatscan.infra.db import ApiKey, AssetEdit, EditConflict, Organisation, Scan
 from splatscan.infra.edits import Actor, record_edit, scan_edits, sync_inventory
 from splatscan.infra.jobs import lock_scan
 from splatscan.infra.keys import announce_inventory_change
+from splatscan.infra.scrub import scrub_text
 from splatscan.infra.storage import get_tree
 
 router = APIRouter(prefix="/scans/{scan_id}", tags=["corrections"])
@@ -44,7 +45,7 @@ _ERRORS = {404: "no such asset (or edit) in the scan", 409: "the edit does not a
            "current ETag: read it again", 422: "invalid request: errors names the field"}
 # the result folders an edit reads (load_base): not the thumbnails, register, checks, comparisons, exports
 _RESULT_SKIP = ("thumbnails/", "register/", "checks/", "comparisons/", "design/", layout.RESULT_EXPORTS + "/")
-_SCAN_PARTS = ("sparse/", "gaussians.ply", "depth/")  # what add and split project into a view
+_SCAN_PARTS = ("scan.json", "sparse/", "gaussians.ply", "depth/")  # what add and split project into a view
 
 
 def _responses(*codes: int) -> dict:
@@ -62,10 +63,12 @@ def _work(request: Request, scan_id: str) -> FsPath:
 
 
 def _base(request: Request, scan_id: str, job_id: str):
-    """The job's ``splatscan.corrections.Base``: its result fetched once into this process's work
-    folder and read once."""
+    """The job's ``splatscan.corrections.Base`` with the splat's centres (merges and splits refit
+    boxes to them): its result and the scan's splat fetched once into this process's work folder,
+    read once."""
     from splatscan.corrections import load_base
 
+    scan = _scan_dir(request, scan_id)
     with _local_lock:
         hit = _bases.get((scan_id, job_id))
         if hit is not None:
@@ -73,7 +76,8 @@ def _base(request: Request, scan_id: str, job_id: str):
             return hit
         root = _work(request, scan_id) / "results" / job_id
         get_tree(request.app.state.storage, layout.result_prefix(scan_id, job_id), root, skip=_RESULT_SKIP)
-        base = load_base(root, job=job_id)
+        means = scan.gaussians().means if scan.path_gaussians.is_file() else None
+        base = load_base(root, job=job_id, means=means)
         _bases[(scan_id, job_id)] = base
         while len(_bases) > 8:
             _bases.popitem(last=False)
@@ -149,7 +153,7 @@ def _apply(request: Request, scan_id: str, org_id: int, parse, comment: str | No
                                              f"changed since): GET /v1/scans/{scan_id}/assets/{target} again")
             actor = _actor(s, request, org_id)
             base = _base(request, scan_id, job_id)
-            scan_dir = _scan_dir(request, scan_id) if needs_scan else None
+            scan_dir = _scan_dir(request, scan_id) if needs_scan else None  # mirrored by _base already
             edits, made = scan_edits(s, scan_id), []
             for r in requests:
                 e = new_edit(r, base, edits, scan=scan_dir, author=actor.author, comment=comment, job=job_id)
@@ -159,6 +163,8 @@ def _apply(request: Request, scan_id: str, org_id: int, parse, comment: str | No
             corrected = apply_edits(base, edits)
         except InputError as exc:
             raise _problem(exc) from None
+        except SplatScanError as exc:  # the stored scan or result is not what a job wrote: no server path
+            raise HTTPException(500, f"the scan's stored files could not be read: {scrub_text(str(exc))}") from None
         sync_inventory(s, scan_id, job_id, corrected)
     _changed(request, scan_id)
     return made, corrected, job_id
@@ -214,11 +220,20 @@ async def patch_asset(scan: ScanDep, object_id: AssetId, body: schemas.AssetPatc
 def _post(request: Request, scan, org_id: int, route: str, key: str | None, body, produce) -> Response:
     """An edit POST: 201 and the asset it made (Location), replayed for the same Idempotency-Key."""
     out = Idempotent(request.app.state.sessions, org_id, f"{route} {scan.id}", key, body).respond(201, produce)
-    if isinstance(out, Response):
-        return out
-    return JSONResponse(out["body"], status_code=201, headers={
-        "Location": str(request.url_for("get_asset", scan_id=scan.id, object_id=out["body"]["id"])),
-        "ETag": out["etag"], "X-Edit-Ids": out["edits"]})
+    return _made_response(request, scan.id, out, 201, location=True)
+
+
+def _made_response(request: Request, scan_id: str, out, status_code: int, *, location: bool) -> Response:
+    """``_made``'s answer as the response (a replayed one as it was first answered)."""
+    replayed = isinstance(out, Response)
+    if replayed:
+        out = json.loads(bytes(out.body))
+    headers = {"ETag": out["etag"], "X-Edit-Ids": out["edits"]}
+    if location:
+        headers["Location"] = str(request.url_for("get_asset", scan_id=scan_id, object_id=out["body"]["id"]))
+    if replayed:
+        headers["Idempotent-Replayed"] = "true"
+    return JSONResponse(out["body"], status_code=status_code, headers=headers)
 
 
 def _made(request: Request, scan_id: str, object_id: int, made: list) -> dict:
@@ -265,9 +280,7 @@ def merge_assets(scan: ScanDep, body: schemas.AssetMerge, org: CurrentOrg, reque
 
     out = Idempotent(request.app.state.sessions, org.id, f"POST /v1/scans/assets/merge {scan_id}", idempotency_key,
                      body).respond(200, produce)
-    if isinstance(out, Response):
-        return out
-    return JSONResponse(out["body"], headers={"ETag": out["etag"], "X-Edit-Ids": out["edits"]})
+    return _made_response(request, scan_id, out, 200, location=False)
 
 
 @router.post("/assets/{object_id}/split", status_code=status.HTTP_201_CREATED, response_model=schemas.AssetDetail,

@@ -144,14 +144,19 @@ def record_conflicts(session: Session, scan_id: str, job_id: str, conflicts: Seq
                                  detail=str(c.detail or c.reason)) for c in conflicts if c.edit_id in known)
 
 
-def correct_job(session: Session, scan_id: str, job_id: str, result_dir: Path) -> int | None:
+def correct_job(session: Session, scan_id: str, job_id: str, result_dir: Path,
+                scan_root: Path | None = None) -> int | None:
     """A newly published inventory job gets the scan's edits, re-anchored onto its assets (the
-    conflicts recorded, none dropped). None when the scan has no edits."""
+    conflicts recorded, none dropped); ``scan_root``: the scan, whose splat's centres the boxes
+    of merged and split assets are refitted to. None when the scan has no edits."""
     if not has_edits(session, scan_id):
         return None
     from splatscan.corrections import apply_edits, load_base
+    from splatscan.scene import ScanDir
 
-    corrected = apply_edits(load_base(result_dir, job=job_id), scan_edits(session, scan_id))
+    scan = ScanDir(scan_root) if scan_root is not None else None
+    means = scan.gaussians().means if scan is not None and scan.path_gaussians.is_file() else None
+    corrected = apply_edits(load_base(result_dir, job=job_id, means=means), scan_edits(session, scan_id))
     return sync_inventory(session, scan_id, job_id, corrected)
 
 

@@ -88,7 +88,7 @@ def _inventory(p: Publication) -> Record:
         records.replace_inventory(s, scan_id, p.job_id, assets,
                                   {i: f"{prefix}/thumbnails/{t.name}" for i, t in thumbs.items()})
         # the inspectors' corrections last: the scan's edits re-anchored onto the new job's assets
-        changed = edits.correct_job(s, scan_id, p.job_id, p.out_root)
+        changed = edits.correct_job(s, scan_id, p.job_id, p.out_root, p.scan_root)
         if changed is not None:
             log.info("job %s: the scan's edits re-applied to its inventory (%d assets changed)", p.job_id, changed)
     return record
