@@ -15,6 +15,7 @@ STRICT=(
   shared/splatscan/codebook
   shared/splatscan/register
   shared/splatscan/compare
+  shared/splatscan/corrections
   shared/splatscan/errors.py
   shared/splatscan/int_sets.py
   shared/splatscan/progress.py

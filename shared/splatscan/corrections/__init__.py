@@ -2,6 +2,7 @@
 corrected inventory of a job with re-anchoring of edits made on another job, and corrected
 result directories. See docs/corrections.md."""
 
+from splatscan.corrections.apply import apply_edits
 from splatscan.corrections.edits import (
     EDIT_KINDS,
     EDITS_FORMAT,
@@ -19,16 +20,39 @@ from splatscan.corrections.edits import (
     read_edits,
     write_edits,
 )
+from splatscan.corrections.make import new_edit
+from splatscan.corrections.materialise import materialise
+from splatscan.corrections.state import (
+    AssetNotFound,
+    AssetRedirected,
+    Base,
+    Conflict,
+    Corrected,
+    CorrectedAsset,
+    EditRejected,
+    load_base,
+)
 
 __all__ = [
     "EDITS_FORMAT",
     "EDIT_KINDS",
+    "AssetNotFound",
+    "AssetRedirected",
     "AssetState",
+    "Base",
+    "Conflict",
+    "Corrected",
+    "CorrectedAsset",
     "Edit",
+    "EditRejected",
     "EditRequest",
     "append_edit",
+    "apply_edits",
     "edits_from_json",
     "edits_to_json",
+    "load_base",
+    "materialise",
+    "new_edit",
     "parse_add",
     "parse_merge",
     "parse_patch",
