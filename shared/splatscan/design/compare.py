@@ -41,6 +41,7 @@ from splatscan.design.reader import DesignElement
 STOREY_HEIGHT_GAP_M = 1.5
 MASK_EVIDENCE_VIEWS_TRIED = 24  # views that saw a place, looked at for the detector's masks
 DUPLICATE_MARGIN_M = 0.1
+FLAT_M = 0.02  # an element thinner than this is as flat as the wall it hangs on
 OTHER_TYPE_MARGIN_M = 0.25  # an other_type asset's centre lies in the element's box grown by this
 STATUSES = ("installed", "displaced", "other_type", "missing", "not_seen", "unverified")
 ASSET_STATUSES = ("not_in_design", "unconfirmed", "duplicate")
@@ -165,7 +166,10 @@ def _no_asset(p: Placed, params: DesignParams, seen_views, mask_views, occupied)
         return {"status": "installed", "seen_views": n, "mask_views": shown,
                 "evidence": "the detector's masks show it; the register has no asset of it"}
     record = {"status": "missing", "seen_views": n, "mask_views": shown}
-    if occupied is not None:
+    if occupied is not None and min(float(v) for v in p.element.size) < FLAT_M:
+        record["status"] = "unverified"
+        record["evidence"] = "too thin (a poster, a flat sign) for the splat to tell it from a bare wall"
+    elif occupied is not None:
         spread = occupied(p)
         record["place_spread_m"] = None if spread is None else round(spread, 4)
         if spread is None:

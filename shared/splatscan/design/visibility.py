@@ -28,7 +28,7 @@ CROWD = 3  # Gaussians within RADIUS_M that block a line of sight (a lone floate
 BEHIND_M = 1.5
 MIN_OPACITY = 0.3
 MAX_VIEWS_TRIED = 48
-MIN_INCIDENCE = 0.3  # a line of sight under ~17 degrees off the wall a thin element hangs on grazes it
+MIN_INCIDENCE = 0.3  # under ~17 degrees off the wall a thin element hangs on, a line of sight grazes it
 MAX_REACH_M = 0.8
 MIN_HALF_M = 0.15
 THIN_M = 0.3  # an element thinner than this (its box width) hangs on a wall
@@ -45,15 +45,16 @@ def sample_points(center, size, yaw_deg) -> np.ndarray:
 
 def place_reach(origin: np.ndarray, point: np.ndarray, thickness: float, normal: np.ndarray | None) -> float | None:
     """How far before the point a line of sight may meet surfaces of the place itself (its own
-    body, or the wall a thin element hangs on); None: the view grazes that wall (under
-    ``MIN_INCIDENCE`` off it) and does not count."""
+    body, or the wall a thin element hangs on); a view grazing that wall (under ``MIN_INCIDENCE``
+    off it) gets ``MAX_REACH_M``: the line must be clear of the wall up to 0.8 m before the place,
+    so a view along a corridor's wall counts and one nearly in the wall's plane does not."""
     base = 0.5 * thickness + 0.15
     if normal is None:
         return max(MARGIN_M, base)
     ray = point - origin
     incidence = abs(float(ray @ normal)) / max(float(np.linalg.norm(ray)), 1e-9)
     if incidence < MIN_INCIDENCE:
-        return None
+        return MAX_REACH_M
     return max(MARGIN_M, min(MAX_REACH_M, base / incidence))
 
 
