@@ -306,3 +306,42 @@ def test_add_and_split_from_boxes_on_a_view(inv, auth):
     assert len(_listed(client, auth, sid)) == 5
     kinds = [e["kind"] for e in client.get(f"/v1/scans/{sid}/edits", headers=auth).json()["items"]]
     assert kinds == ["split", "add"]
+
+
+def test_the_register_reads_the_corrected_inventory_and_its_exports_follow(inv, auth, settings, monkeypatch):
+    """The worker's register stage runs on the corrected result (the real worker path, a
+    fabricated register that keeps what it read); its exports then show the edits, and an edit
+    after the register makes them answer 409 until the register runs again."""
+    import dataclasses
+
+    from test_register_api import fabricated_register, run_register_job, write_register
+
+    import splatscan.register.run as run
+    from splatscan import inventory
+
+    client, app, sid, _ = inv
+    read = {}
+
+    def run_register(scan_root, out_root, params, progress):
+        read.update({a.object_id: a.label for a in inventory.read_inventory(out_root)})
+        reg = fabricated_register()
+        assets = tuple(dataclasses.replace(a, label=read[a.id]) for a in reg.assets if a.id in read)
+        write_register(out_root, dataclasses.replace(reg, assets=assets))
+        return {"n_rooms": len(reg.rooms)}
+
+    monkeypatch.setattr(run, "run_register", run_register)
+    client.patch(f"/v1/scans/{sid}/assets/1", json={"label": "window"}, headers=auth)
+    client.patch(f"/v1/scans/{sid}/assets/3", json={"deleted": True}, headers=auth)
+    run_register_job(app, settings, sid)
+    assert read == {1: "window", 2: "window"}
+    r = client.get(f"/v1/scans/{sid}/exports/geojson", headers=auth)
+    assert r.status_code == 200, r.text
+    assert r.headers["X-Corrected-Assets"] == "2"
+    assert "fire extinguisher" not in r.text and "door" not in r.text
+    listed = _listed(client, auth, sid)
+    assert listed[1]["label"] == "window" and set(listed) == {1, 2}  # the register publish kept the corrections
+    client.patch(f"/v1/scans/{sid}/assets/2", json={"label": "door"}, headers=auth)
+    stale = client.get(f"/v1/scans/{sid}/exports/geojson", headers=auth)
+    assert stale.status_code == 409 and "register stage" in stale.json()["detail"]
+    run_register_job(app, settings, sid)
+    assert client.get(f"/v1/scans/{sid}/exports/geojson", headers=auth).status_code == 200

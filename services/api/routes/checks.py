@@ -10,9 +10,10 @@ from typing import Annotated, Any, Literal
 
 from fastapi import APIRouter, HTTPException, Query, Request
 from fastapi.responses import Response
-from pydantic import BaseModel, field_validator
+from pydantic import BaseModel, Field, field_validator
 from sqlalchemy import select
 
+from services.api import queries
 from services.api.deps import AssetId, ScanDep, SessionDep, StorageDep
 from services.api.downloads import etag_of
 from services.api.routes.register import JOB_ID, resolve_job_id, stream_object
@@ -34,6 +35,10 @@ class ChecksPublic(BaseModel):
     ruleset: dict[str, Any]
     rules: list[dict[str, Any]]
     floorplan_url: str | None = None
+    corrected_assets: int = Field(0, description="how many assets of the checked inventory inspectors corrected "
+                                                 "(the checks read the corrected inventory, docs/corrections.md)")
+    edited_since: bool = Field(False, description="the inventory was edited after these checks ran: run the "
+                                                  "register and checks stages again to check the edits")
 
     # a rule set's file is the server's (``ruleset.files[].path``): only its name is shown
     _public = field_validator("ruleset", "rules", mode="after")(lambda v: scrub_paths(v))
@@ -67,7 +72,16 @@ def get_checks(scan: ScanDep, session: SessionDep, request: Request, job: JobQue
     base = str(request.url_for("checks_file", scan_id=scan.id, name="floorplan.png"))
     return {"job_id": job_id, "checks_job_id": row.checks_job_id, "created_at": row.created_at,
             "summary": row.summary or {}, "ruleset": doc.get("ruleset") or {}, "rules": rules,
-            "floorplan_url": base + (f"?job={job}" if job else "")}
+            "floorplan_url": base + (f"?job={job}" if job else ""), **_corrections(session, scan.id, job_id, row)}
+
+
+def _corrections(session, scan_id: str, job_id: str, row: CheckRun) -> dict:
+    from splatscan.infra.edits import last_edit
+    from splatscan.infra.watchdog import as_utc
+
+    edit = last_edit(session, scan_id)
+    return {"corrected_assets": queries.corrected_count(session, scan_id=scan_id, job_id=job_id),
+            "edited_since": edit is not None and as_utc(edit.created_at) >= as_utc(row.created_at)}
 
 
 def _file(scan, session, storage, request: Request, job, rel: str, media: str, missing: str):

@@ -200,6 +200,9 @@ def register_export(request: Request, scan, fmt: str, session, storage, job: str
         if fallback is not None:
             return fallback(job_id)
         raise no_register(scan.id, job_id)
+    if job_id == scan.inventory_job_id:
+        stale_register(session, scan.id, job_id, reg)
+    n_corrected = queries.corrected_count(session, scan_id=scan.id, job_id=job_id)
     token, scan_id, name = reg.token, scan.id, scan.name or scan.id
     session.close()  # no database connection is held while the export builds
     key = f"{layout.export_prefix(scan_id, job_id)}/{token}/{f.file_name(f.name)}"
@@ -212,8 +215,26 @@ def register_export(request: Request, scan, fmt: str, session, storage, job: str
             if storage.stat(key) is None:
                 _build(storage, scan_id, job_id, f, key)
         _building.pop(key, None)
-    return stream_object(request, storage, key, media_type(f), etag, f.file_name(f"{name}-register-{job_id[:8]}"),
-                   missing="the built export is missing from the object store; ask again")
+    response = stream_object(request, storage, key, media_type(f), etag,
+                             f.file_name(f"{name}-register-{job_id[:8]}"),
+                             missing="the built export is missing from the object store; ask again")
+    response.headers["X-Corrected-Assets"] = str(n_corrected)
+    return response
+
+
+def stale_register(session, scan_id: str, job_id: str, reg) -> None:
+    """409 when inspectors edited the inventory after the register was made: the register's
+    exports list its assets, so they would not show the edits until the register stage runs
+    again (on the corrected inventory, docs/corrections.md)."""
+    from splatscan.infra.edits import last_edit
+    from splatscan.infra.watchdog import as_utc
+
+    edit = last_edit(session, scan_id)
+    if edit is not None and as_utc(edit.created_at) >= as_utc(reg.created_at):
+        raise HTTPException(409, f"the register of job {job_id} predates the inventory's latest edit ({edit.edit_id}): "
+                                 f"run the register stage again so that its exports show the corrections (POST "
+                                 f"/v1/scans/{scan_id}/jobs with {{\"from_stage\": \"register\", \"to_stage\": "
+                                 f"\"checks\"}})")
 
 
 def _build(storage, scan_id: str, job_id: str, fmt: ExportFormat, key: str) -> None:

@@ -163,3 +163,51 @@ def correct_job(session: Session, scan_id: str, job_id: str, result_dir: Path,
 def conflict_counts(session: Session, scan_id: str, job_id: str) -> int:
     return int(session.scalar(select(func.count()).select_from(EditConflict).where(
         EditConflict.scan_id == scan_id, EditConflict.job_id == job_id)) or 0)
+
+
+# the stages that read the corrected inventory of the result they take (the evaluation measures
+# the codebook itself against the ground truth, so it reads the result as the codebook wrote it)
+READS_CORRECTED = frozenset({"register", "checks", "comparison", "design_check"})
+_MATERIALISED = ("codebook.json", "object_gaussians.npz", "masks", "detections.json", "edits.json")
+
+
+def last_edit(session: Session, scan_id: str) -> AssetEdit | None:
+    return session.scalar(select(AssetEdit).where(AssetEdit.scan_id == scan_id).order_by(AssetEdit.id.desc())
+                          .limit(1))
+
+
+def corrected_results(sessions, scan_id: str, job_id: str, scan_root: Path | None, result_dir: Path) -> Path:
+    """``result_dir`` (job ``job_id``'s result), or, when the scan has edits, its corrected copy
+    beside it (``splatscan.corrections.materialise``: codebook.json, object_gaussians.npz,
+    masks/, detections.json with the edits applied; the rest of the result, the register and the
+    checks, linked in unchanged), which a stage then reads and writes as its result folder."""
+    import os
+    import shutil
+
+    with sessions() as s:
+        edits = scan_edits(s, scan_id)
+    if not edits:
+        return result_dir
+    from splatscan.corrections import materialise
+
+    corrected = result_dir.with_name(result_dir.name + ".corrected")
+    tmp = result_dir.with_name(result_dir.name + ".corrected-tmp")
+    shutil.rmtree(tmp, ignore_errors=True)
+    scan = scan_root if scan_root is not None and (scan_root / "scan.json").is_file() else None
+    materialise(scan, result_dir, edits, tmp, job=job_id)
+    for p in result_dir.iterdir():
+        if p.name in _MATERIALISED:
+            continue
+
+        def link(src, dst):
+            try:
+                os.link(src, dst)
+            except OSError:
+                shutil.copy2(src, dst)
+        if p.is_dir():
+            shutil.copytree(p, tmp / p.name, copy_function=link)
+        else:
+            link(p, tmp / p.name)
+    shutil.rmtree(corrected, ignore_errors=True)
+    tmp.rename(corrected)
+    return corrected

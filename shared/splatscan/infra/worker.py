@@ -35,7 +35,7 @@ from sqlalchemy.orm import Session, sessionmaker
 
 from splatscan import pipeline, stages
 from splatscan.errors import InputError
-from splatscan.infra import events, job_params, layout, scanstore
+from splatscan.infra import edits, events, job_params, layout, scanstore
 from splatscan.infra.db import Job, Scan, StageRun, utcnow
 from splatscan.infra.jobs import ACTIVE, lock_job
 from splatscan.infra.publish import Publication, publisher
@@ -337,6 +337,8 @@ def _fetch_baseline(ctx: WorkerContext, params: dict) -> dict:
     base_scan, base_result = _local_dirs(ctx, base_id, base_job)
     scanstore.fetch(ctx.storage, base_id, base_scan)
     get_tree(ctx.storage, layout.result_prefix(base_id, base_job), base_result, skip=(layout.RESULT_EXPORTS + "/",))
+    # the baseline as its inspectors corrected it: their labels, deletions and added assets carry forward
+    base_result = edits.corrected_results(ctx.sessions, base_id, base_job, base_scan, base_result)
     return {"base_scan": str(base_scan), "base_result": str(base_result)}
 
 
@@ -444,6 +446,8 @@ def process_stage(ctx: WorkerContext, job_id: str, stage: str, task_id: str | No
             job_params.check_in_worker(s, scan, stage, begun.params)  # the job's params are not trusted either
         scan_root, out_root = _local_dirs(ctx, begun.scan_id, job_id)
         source = _fetch_inputs(ctx, scan, begun, stage, scan_root, out_root)
+        if stage in edits.READS_CORRECTED and begun.results_job is not None:  # the inspectors' corrections
+            out_root = edits.corrected_results(ctx.sessions, begun.scan_id, begun.results_job, scan_root, out_root)
         overrides = {**begun.params, **ctx.server_params.get(stage, {})}
         if "video" in stages.spec(stage).inputs:  # ingestion: the scan record names the scan and its classes
             overrides = {"name": scan.name, "classes": list(scan.classes), **overrides}
