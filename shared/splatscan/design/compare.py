@@ -4,7 +4,9 @@ In this order, each step a one-to-one assignment (Hungarian, on 3D centre distan
 elements and assets the earlier steps left:
 
 1. ``installed``: an asset of the element's class within ``installed_m`` + ``installed_share`` x
-   the element's length;
+   the element's length, or one whose box holds the element's centre or whose centre the
+   element's box holds (grown by 0.1 m: a detection of two neighbours as one, or of part of a
+   tall thing, has its centre farther off);
 2. ``other_type``: an asset of another class within the same distance whose centre lies in the
    element's box grown by ``OTHER_TYPE_MARGIN_M`` (it stands at the designed place, not beside
    it: a desk next to a designed file cabinet is not one; the record names it);
@@ -61,13 +63,14 @@ def _assign(cost: np.ndarray, limit: np.ndarray) -> list[tuple[int, int]]:
     if cost.size == 0:
         return []
     big = 1e6
-    c = np.where(cost <= limit[:, None], cost, big)
+    c = np.where(cost <= (limit[:, None] if limit.ndim == 1 else limit), cost, big)
     rows, cols = linear_sum_assignment(c)
     return [(int(r), int(k)) for r, k in zip(rows, cols, strict=False) if c[r, k] < big]
 
 
-def _step(placed, assets, free_e, free_a, same_class: bool, limit_of, extra_ok=None):
-    """Assign free elements to free assets; -> [(element index, asset index, distance)]."""
+def _step(placed, assets, free_e, free_a, same_class: bool, limit_of, extra_ok=None, or_ok=None):
+    """Assign free elements to free assets; -> [(element index, asset index, distance)].
+    ``or_ok(placed, asset)``: such a pair is allowed whatever its distance."""
     fe, fa = sorted(free_e), sorted(free_a)
     if not fe or not fa:
         return []
@@ -79,6 +82,9 @@ def _step(placed, assets, free_e, free_a, same_class: bool, limit_of, extra_ok=N
         ok &= np.array([[extra_ok(placed[i], assets[j]) for j in fa] for i in fe])
     cost = np.where(ok, d, np.inf)
     limit = np.array([limit_of(placed[i]) for i in fe])
+    if or_ok is not None:
+        overlap = np.array([[or_ok(placed[i], assets[j]) for j in fa] for i in fe])
+        limit = np.where(overlap, np.inf, limit[:, None])
     return [(fe[r], fa[k], float(d[r, k])) for r, k in _assign(cost, limit)]
 
 
@@ -143,7 +149,9 @@ def compare(placed: list[Placed], assets, params: DesignParams, seen_views, mask
             free_a.discard(j)
 
     same_storey = lambda p, a: abs(p.center[2] - a.center[2]) < STOREY_HEIGHT_GAP_M  # noqa: E731
-    take(_step(placed, assets, free_e, free_a, True, near), "installed")
+    overlap = lambda p, a: (_in_place(a.center, p, DUPLICATE_MARGIN_M)  # noqa: E731
+                            or _inside(p.center, a.obox, DUPLICATE_MARGIN_M))
+    take(_step(placed, assets, free_e, free_a, True, near, or_ok=overlap), "installed")
     in_place = lambda p, a: _in_place(a.center, p, OTHER_TYPE_MARGIN_M)  # noqa: E731
     take(_step(placed, assets, free_e, free_a, False, near, in_place), "other_type")
     take(_step(placed, assets, free_e, free_a, True, lambda p: params.displaced_m, same_storey), "displaced")
