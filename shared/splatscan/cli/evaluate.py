@@ -84,6 +84,11 @@ def print_metrics(metrics: dict) -> None:
         console.print(f"where ids go wrong: {metrics['association_errors_plot']}")
     if det.get("ignored_classes"):
         console.print(f"[yellow]not scored (no ground truth in the test views):[/] {det['ignored_classes']}")
+    fix = metrics.get("edits_to_correct")
+    if fix:
+        console.print(f"edits to a correct inventory: {fix['total']} ({fix['relabel']} relabels, {fix['delete']} "
+                      f"deletions, {fix['merge']} merges of {fix['assets_merged']} assets, {fix['split']} splits, "
+                      f"{fix['add']} additions) for {fix['n_true_objects']} true objects", highlight=False)
 
 
 def print_change_metrics(metrics: dict) -> None:

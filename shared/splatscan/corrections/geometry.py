@@ -80,9 +80,9 @@ def under_box(cam: Camera, points: F64, box: Box2) -> tuple[npt.NDArray[np.bool_
     return inside, uv, z
 
 
-def box_band(cam: Camera, depth: F64, box: Box2) -> tuple[float, float]:
-    """(median front-surface depth inside ``box``, the band's half-width) or an InputError when
-    the box covers no surface."""
+def box_band(cam: Camera, depth: F64, box: Box2, *, side: str = "shorter") -> tuple[float, float]:
+    """(median front-surface depth inside ``box``, the band's half-width: half the box's
+    ``side``, shorter or longer, at that depth) or an InputError when the box covers no surface."""
     x, y, w, h = box
     x0, y0 = max(int(np.floor(x)), 0), max(int(np.floor(y)), 0)
     x1, y1 = min(int(np.ceil(x + w)), cam.width), min(int(np.ceil(y + h)), cam.height)
@@ -93,7 +93,8 @@ def box_band(cam: Camera, depth: F64, box: Box2) -> tuple[float, float]:
     if not finite.size:
         raise InputError(f"box: {list(box)} in view {cam.name} covers no surface of the splat")
     d = float(np.median(finite))
-    lateral = min(w / cam.fx, h / cam.fy) * d
+    sides = (w / cam.fx, h / cam.fy)
+    lateral = (min(sides) if side == "shorter" else max(sides)) * d
     return d, max(0.5 * lateral, MIN_BAND)
 
 
@@ -115,10 +116,11 @@ def split_rows(
     scan: ScanDir, splat: Splat, rows: npt.NDArray[np.int64], view: str, box: Box2
 ) -> tuple[npt.NDArray[np.bool_], dict[str, Any]]:
     """Which of an asset's Gaussians ``rows`` the box in ``view`` takes: under the box and within
-    the band (twice the add's, the whole piece rather than its front) of the box's surface."""
+    the band (the box's longer side, twice: the whole piece rather than its front) of the box's
+    surface."""
     cam = camera(scan, view)
     depth = surface(scan, cam, splat)
-    d, band = box_band(cam, depth, box)
+    d, band = box_band(cam, depth, box, side="longer")
     inside, _, z = under_box(cam, splat.means[rows], box)
     keep = inside & (np.abs(z - d) <= 2.0 * band)
     return keep, {"depth": round(d, 4), "band": round(2.0 * band, 4), "depth_source": _source(scan, view)}

@@ -6,9 +6,8 @@ codebook.json keeps the run's ``params`` and ``choices`` and carries ``correctio
 summary of :class:`~splatscan.corrections.state.Corrected`: ``n_edits``, ``assets_corrected``,
 ``conflicts``, ...); each object an edit touched has ``edited``, ``edits`` and ``attributes``.
 Deleted assets are left out (their masks too), merged ones are one object whose masks are
-united per view, a split's masks go to the piece whose Gaussians they hold most of; an added
-asset takes the scan's input masks that match its sightings (box IoU >= 0.5) and no kept mask
-already covers."""
+united per view, a split asset's masks are cut between its pieces and an added asset gets masks
+where it is seen (:mod:`splatscan.corrections.pixels`)."""
 
 from __future__ import annotations
 
@@ -23,23 +22,13 @@ import numpy as np
 
 from splatscan.corrections.apply import apply_edits
 from splatscan.corrections.edits import Edit, write_edits
+from splatscan.corrections.geometry import Splat
+from splatscan.corrections.pixels import added_masks, split_masks
 from splatscan.corrections.state import Corrected, CorrectedAsset, load_base
 from splatscan.errors import InputError, read_format_json
 from splatscan.inventory import CODEBOOK_FORMAT, score_aggregate
 from splatscan.scene.masks import MaskRecord, ViewMasks, encode_rle
 from splatscan.scene.scandir import ScanDir
-
-MATCH_IOU = 0.5
-
-
-def box_iou(a: Sequence[float], b: Sequence[float]) -> float:
-    ax, ay, aw, ah = a
-    bx, by, bw, bh = b
-    iw = max(0.0, min(ax + aw, bx + bw) - max(ax, bx))
-    ih = max(0.0, min(ay + ah, by + bh) - max(ay, by))
-    inter = iw * ih
-    union = aw * ah + bw * bh - inter
-    return inter / union if union > 0 else 0.0
 
 
 def object_doc(a: CorrectedAsset, original: dict[str, Any] | None) -> dict[str, Any]:
@@ -106,26 +95,6 @@ def corrected_masks(result_dir: Path, c: Corrected) -> dict[str, ViewMasks]:
     return out
 
 
-def claim_input_masks(scan: ScanDir, masks: dict[str, ViewMasks], a: CorrectedAsset) -> list[float]:
-    """Give an added asset the scan's input masks that match its sightings and that no kept mask
-    already covers; returns their scores."""
-    scores = []
-    for s in a.sightings:
-        if not scan.has_masks(s.view):
-            continue
-        inputs = scan.read_masks(s.view)
-        vm = masks.setdefault(s.view, ViewMasks(s.view, inputs.width, inputs.height, []))
-        taken = [m.bbox for m in vm.masks]
-        best = max(inputs.masks, key=lambda m: box_iou(m.bbox, s.bbox), default=None)
-        if best is None or box_iou(best.bbox, s.bbox) < MATCH_IOU:
-            continue
-        if any(box_iou(best.bbox, t) >= MATCH_IOU for t in taken):
-            continue
-        vm.masks.append(MaskRecord(a.object_id, a.label, best.rle, best.score, {}))
-        scores.append(float(best.score or 0.0))
-    return scores
-
-
 def detections(result_dir: Path, c: Corrected) -> dict[str, list[dict[str, Any]]]:
     """detections.json: every visible asset's rendered boxes (an asset with two in a view, after a
     merge, gets their union), labelled with its corrected label."""
@@ -168,15 +137,16 @@ def materialise(
     if out.exists() and any(out.iterdir()) and not (out / "edits.json").is_file():
         raise InputError(f"--out: {out} is a non-empty folder that is not a corrected result; give a new folder")
     sd = ScanDir(scan) if isinstance(scan, (str, Path)) else scan
-    means = sd.gaussians().means if sd is not None and sd.path_gaussians.is_file() else None
-    base = load_base(result_dir, job=job, means=means)
+    splat = Splat.of(sd) if sd is not None and sd.path_gaussians.is_file() else None
+    base = load_base(result_dir, job=job, means=None if splat is None else splat.means)
     c = apply_edits(base, edits)
     masks = corrected_masks(result_dir, c)
     assets = list(c.visible())
-    if sd is not None:
+    if sd is not None and splat is not None:
+        split_masks(sd, splat.means, c, masks)
         for k, a in enumerate(assets):
             if a.added:
-                scores = claim_input_masks(sd, masks, a)
+                scores = added_masks(sd, splat, c, masks, a)
                 if scores:
                     assets[k] = a.touched(a.edits[0], n_masks=len(scores), confidence=float(np.mean(scores)))
     _write(out, result_dir, c, assets, masks, edits)

@@ -18,6 +18,8 @@ from splatscan.scene.scandir import validate_view_name
 
 METRICS_FORMAT = "splatscan-metrics/1"
 CONVENTIONS = {
+    "edits_to_correct": "the fewest relabels, deletions, merges, splits and additions that make every true object "
+                        "of the test views one asset with its label and leave no other asset (evaluate/edits.py)",
     "association": "gt/association vs OUT/masks on gt/test_views.txt; IoU pooled over all test views' pixels, "
                    "one global Hungarian matching, match when IoU > 0.5; background is no id; "
                    "F1 = 2TP/(|P|+|G|). 'gaga' = GAGA eval.py's per-view-mean IoU (background excluded). "
@@ -123,9 +125,16 @@ def run_evaluation(scan_root: str | Path, out_root: str | Path, progress: Progre
         if isinstance(doc, dict):
             codebook = {"method": doc.get("method"), "n_objects": len(doc.get("objects") or []),
                         "timings_s": doc.get("timings_s") or {}}
+            if isinstance(doc.get("corrections"), dict):  # a corrected result (splatscan edit ... apply)
+                codebook["corrections"] = {k: doc["corrections"].get(k) for k in ("n_edits", "assets_corrected")}
     metrics = {"format": METRICS_FORMAT, "scan": str(scan.root), "result": str(out_root),
                "method": codebook.get("method"), "n_test_views": len(views), "conventions": CONVENTIONS,
                "association": assoc, "detection": detection, "codebook": codebook}
+    from splatscan.evaluate.edits import edits_to_correct
+    from splatscan.inventory import read_inventory
+
+    labels = {a.object_id: a.label for a in read_inventory(out_root)} if cb_path.is_file() else {}
+    metrics["edits_to_correct"] = edits_to_correct(overlaps, labels, scan.gt.boxes, views)[0]
     from splatscan.evaluate.register import register_metrics
 
     register = register_metrics(scan.root, out_root, assoc["matches"])

@@ -1,0 +1,150 @@
+"""Masks of corrected assets that no input mask gives whole: a split asset's masks cut between
+its pieces, and an added asset's masks where the detector had none.
+
+A split piece and the rest of its asset often share one input mask (the detector saw them as
+one). In each view where they do, every pixel of the mask goes to the piece whose Gaussian
+centres project nearest to it. An added asset takes the scan's input mask that matches its
+sighting (box IoU >= 0.5) when one is free, else the mask its visible Gaussian centres cover
+(each centre a disc of ``DISC_PX``, holes filled), marked ``"source": "inspector"``."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import numpy.typing as npt
+
+from splatscan.corrections.geometry import Splat, surface
+from splatscan.corrections.state import Corrected, CorrectedAsset
+from splatscan.scene.cameras import Camera
+from splatscan.scene.masks import MaskRecord, ViewMasks, encode_rle
+from splatscan.scene.scandir import ScanDir
+
+F64 = npt.NDArray[np.float64]
+DISC_PX = 2
+MIN_PART_PX = 4
+MATCH_IOU = 0.5
+
+
+def box_iou(a: Sequence[float], b: Sequence[float]) -> float:
+    ax, ay, aw, ah = a
+    bx, by, bw, bh = b
+    iw = max(0.0, min(ax + aw, bx + bw) - max(ax, bx))
+    ih = max(0.0, min(ay + ah, by + bh) - max(ay, by))
+    inter = iw * ih
+    union = aw * ah + bw * bh - inter
+    return inter / union if union > 0 else 0.0
+
+
+def projected(cam: Camera, points: F64) -> F64:
+    uv, z = cam.project(points)
+    ok = np.isfinite(uv).all(axis=1) & (z > 0)
+    return np.asarray(uv[ok], np.float64)
+
+
+def families(c: Corrected) -> list[list[int]]:
+    """Groups of visible assets that were one before a split: the asset and its pieces."""
+    root: dict[int, int] = {}
+    by_id = {a.object_id: a for a in c.assets}
+    for a in c.visible():
+        r = a.object_id
+        while by_id.get(r) is not None and by_id[r].split_from is not None:
+            r = int(by_id[r].split_from)  # type: ignore[arg-type]
+        root[a.object_id] = r
+    groups: dict[int, list[int]] = {}
+    for aid, r in root.items():
+        groups.setdefault(r, []).append(aid)
+    return [sorted(g) for g in groups.values() if len(g) > 1]
+
+
+def cut(mask: npt.NDArray[np.bool_], sides: list[F64]) -> list[npt.NDArray[np.bool_]]:
+    """The mask's pixels, each given to the side whose projected centres are nearest."""
+    from scipy.spatial import cKDTree
+
+    ys, xs = np.nonzero(mask)
+    pix = np.stack([xs + 0.5, ys + 0.5], axis=1)
+    dist = np.full((len(sides), len(pix)), np.inf)
+    for k, pts in enumerate(sides):
+        if len(pts):
+            dist[k] = cKDTree(pts).query(pix, k=1)[0]
+    owner = dist.argmin(axis=0)
+    out = []
+    for k in range(len(sides)):
+        part = np.zeros_like(mask)
+        part[ys[owner == k], xs[owner == k]] = True
+        out.append(part)
+    return out
+
+
+def split_masks(scan: ScanDir, means: F64, c: Corrected, masks: dict[str, ViewMasks]) -> None:
+    """Cut the masks the pieces of one split asset share between them (in place)."""
+    cams = scan.cameras
+    labels = {a.object_id: a.label for a in c.visible()}
+    for fam in families(c):
+        for view, vm in masks.items():
+            mine = [m for m in vm.masks if m.id in fam]
+            if not mine or view not in cams:
+                continue
+            whole = np.zeros((vm.height, vm.width), bool)
+            for m in mine:
+                whole |= m.decode()
+            sides = [projected(cams[view], means[c.rows(i)]) for i in fam]
+            best = max(mine, key=lambda m: m.score or 0.0)
+            keep = [m for m in vm.masks if m.id not in fam]
+            for aid, part in zip(fam, cut(whole, sides), strict=True):
+                if part.sum() >= MIN_PART_PX:
+                    keep.append(MaskRecord(aid, labels[aid], encode_rle(part), best.score, dict(best.extra)))
+            vm.masks = sorted(keep, key=lambda m: m.id)
+
+
+def rendered_mask(cam: Camera, points: F64, box: Sequence[float], depth: F64) -> npt.NDArray[np.bool_]:
+    """The pixels the visible centres (not behind the surface ``depth``) cover inside the
+    sighting's box (discs, holes filled)."""
+    from scipy.ndimage import binary_dilation, binary_fill_holes
+
+    from splatscan.corrections.geometry import MIN_BAND
+
+    uv, z = cam.project(points)
+    x, y, w, h = box
+    with np.errstate(invalid="ignore"):
+        inside = (z > 0) & (uv[:, 0] >= x) & (uv[:, 0] < x + w) & (uv[:, 1] >= y) & (uv[:, 1] < y + h)
+        inside &= (uv[:, 0] >= 0) & (uv[:, 0] < cam.width) & (uv[:, 1] >= 0) & (uv[:, 1] < cam.height)
+    px0 = np.clip(np.nan_to_num(uv).astype(np.int64), 0, [cam.width - 1, cam.height - 1])
+    inside &= z <= depth[px0[:, 1], px0[:, 0]] * 1.05 + MIN_BAND
+    mask = np.zeros((cam.height, cam.width), bool)
+    px = np.clip(uv[inside].astype(np.int64), 0, [cam.width - 1, cam.height - 1])
+    mask[px[:, 1], px[:, 0]] = True
+    mask = binary_dilation(mask, iterations=DISC_PX)
+    return np.asarray(binary_fill_holes(mask), bool)
+
+
+def added_masks(
+    scan: ScanDir, splat: Splat, c: Corrected, masks: dict[str, ViewMasks], a: CorrectedAsset
+) -> list[float]:
+    """Masks for an added asset in the views that see it; returns the scores of the input masks taken."""
+    scores = []
+    cams = scan.cameras
+    for s in a.sightings:
+        cam = cams.get(s.view)
+        if cam is None:
+            continue
+        vm = masks.setdefault(s.view, ViewMasks(s.view, cam.width, cam.height, []))
+        taken = [m.bbox for m in vm.masks]
+        inputs = scan.read_masks(s.view).masks if scan.has_masks(s.view) else []
+        best = max(inputs, key=lambda m: box_iou(m.bbox, s.bbox), default=None)
+        if (
+            best is not None
+            and box_iou(best.bbox, s.bbox) >= MATCH_IOU
+            and all(box_iou(best.bbox, t) < MATCH_IOU for t in taken)
+        ):
+            vm.masks.append(MaskRecord(a.object_id, a.label, best.rle, best.score, {}))
+            scores.append(float(best.score or 0.0))
+            continue
+        drawn = rendered_mask(cam, splat.means[c.rows(a.object_id)], s.bbox, surface(scan, cam, splat))
+        occupied = np.zeros_like(drawn)
+        for m in vm.masks:
+            occupied |= m.decode()
+        drawn &= ~occupied
+        if drawn.sum() >= MIN_PART_PX:
+            vm.masks.append(MaskRecord(a.object_id, a.label, encode_rle(drawn), 1.0, {"source": "inspector"}))
+    return scores

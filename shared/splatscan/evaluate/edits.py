@@ -1,0 +1,264 @@
+"""Edits to a correct inventory: how many corrections an inspector needs to turn the predicted
+inventory into the truth on the test views, and which.
+
+The truth: every true object seen in the test views is one asset with its label, and there is
+no other asset. From the association's pixel overlaps pooled over the test views (the same as
+``association.errors``), a predicted id *holds* a true object when it covers most of the
+object (|g ∩ p| > 50 % of g) or lies mostly inside it (> 50 % of p). Then, in this order:
+
+- **delete** every predicted id that holds no true object (a false positive);
+- **split** an id that holds k >= 2 objects k - 1 times (it keeps the one it overlaps most);
+- **merge** the ids (and split pieces) holding one object into one asset, one merge per
+  object held by two or more (``assets_merged`` counts the ids merged away);
+- **relabel** the asset of an object when its label (the smallest id's, which a merge keeps)
+  is not the object's;
+- **add** every true object no id holds.
+
+This is the least number of edits of these kinds when an asset is judged by the objects it
+holds: each false positive needs a delete, each extra object in an asset a split, each object
+held more than once a merge, a wrong label a relabel, a missing object an add.
+``plan`` returns the same edits as corrections a simulated inspector can apply
+(``simulate_inspector``); a split or an add needs a view and a box: the true object's gt box
+in the test view where it is largest, among the views the id overlaps it in for a split, among
+all test views for an add."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from splatscan.corrections.edits import Edit, EditRequest
+from splatscan.evaluate.association import ViewOverlap
+
+MAJORITY = 0.5
+KINDS = ("relabel", "delete", "merge", "split", "add")
+RULE = (
+    "an id holds a true object when |g∩p| > 50% of g or of p (pooled over the test views); delete ids holding "
+    "none, split an id holding k objects k-1 times, merge the ids holding one object (one merge per object), "
+    "relabel the kept asset when its label is wrong, add objects no id holds"
+)
+
+
+@dataclass
+class Pooled:
+    """Pixel overlaps pooled over the test views; ``views_of[(g, p)]`` the views where they overlap."""
+
+    inter: dict[tuple[int, int], int] = field(default_factory=dict)
+    gt_area: dict[int, int] = field(default_factory=dict)
+    pred_area: dict[int, int] = field(default_factory=dict)
+    gt_labels: dict[int, str] = field(default_factory=dict)
+    pred_labels: dict[int, str] = field(default_factory=dict)
+    views_of: dict[tuple[int, int], list[str]] = field(default_factory=dict)
+
+
+def pool(overlaps: Sequence[ViewOverlap]) -> Pooled:
+    out = Pooled()
+    for o in overlaps:
+        for g, a in zip(o.gt_ids.tolist(), o.gt_area.tolist(), strict=True):
+            out.gt_area[g] = out.gt_area.get(g, 0) + a
+        for p, a in zip(o.pred_ids.tolist(), o.pred_area.tolist(), strict=True):
+            out.pred_area[p] = out.pred_area.get(p, 0) + a
+        for gi, pi, n in zip(o.pair_gt.tolist(), o.pair_pred.tolist(), o.pair_inter.tolist(), strict=True):
+            key = (int(o.gt_ids[gi]), int(o.pred_ids[pi]))
+            out.inter[key] = out.inter.get(key, 0) + int(n)
+            out.views_of.setdefault(key, []).append(o.view)
+        for k, v in o.gt_labels.items():
+            out.gt_labels.setdefault(k, v)
+        for k, v in o.pred_labels.items():
+            out.pred_labels.setdefault(k, v)
+    return out
+
+
+@dataclass(frozen=True)
+class Correction:
+    """One planned edit: ``kind``, the predicted ids it acts on, ``gt`` the true object it is for,
+    the label (relabel, add), and for a split or an add the view and the true object's box there.
+    ``pieces_from``: the predicted ids whose split-off pieces (for ``gt``) the edit also acts on."""
+
+    kind: str
+    asset_ids: tuple[int, ...]
+    gt: int | None
+    label: str | None = None
+    view: str | None = None
+    box: tuple[float, float, float, float] | None = None
+    pieces_from: tuple[int, ...] = ()
+
+
+def holdings(p: Pooled) -> dict[int, list[int]]:
+    """Predicted id → the true objects it holds, the one it overlaps most first."""
+    out: dict[int, list[int]] = {pid: [] for pid in p.pred_area}
+    for (g, pid), n in sorted(p.inter.items(), key=lambda kv: -kv[1]):
+        if n > MAJORITY * p.gt_area.get(g, 0) or n > MAJORITY * p.pred_area.get(pid, 0):
+            out[pid].append(g)
+    return out
+
+
+def plan(
+    p: Pooled, labels: dict[int, str], gt_boxes: dict[int, list[tuple[str, tuple[float, ...]]]]
+) -> list[Correction]:
+    """The corrections, in the order an inspector can apply them (deletes, splits, merges, relabels,
+    adds). ``labels``: predicted id → its asset's label; ``gt_boxes``: true id → (view, box) in
+    the test views."""
+    held = holdings(p)
+    out: list[Correction] = [Correction("delete", (pid,), None) for pid in sorted(held) if not held[pid]]
+    owners: dict[int, list[int]] = {}  # gt → predicted ids keeping it
+    pieces: dict[int, list[int]] = {}  # gt → predicted ids a piece of which is split off for it
+    for pid in sorted(held):
+        gs = held[pid]
+        if gs:
+            owners.setdefault(gs[0], []).append(pid)
+        for g in gs[1:]:
+            view, box = split_view(p, g, pid, gt_boxes)
+            out.append(Correction("split", (pid,), g, p.gt_labels.get(g), view, _box4(box)))
+            pieces.setdefault(g, []).append(pid)
+    for g in sorted(p.gt_area):
+        ids, from_ = sorted(owners.get(g, [])), tuple(pieces.get(g, []))
+        if len(ids) + len(from_) >= 2:
+            out.append(Correction("merge", tuple(ids), g, pieces_from=from_))
+    for g in sorted(p.gt_area):
+        ids, from_ = sorted(owners.get(g, [])), tuple(pieces.get(g, []))
+        truth = p.gt_labels.get(g)
+        kept = ids[0] if ids else (from_[0] if from_ else None)
+        if kept is None:
+            view, box = max(gt_boxes.get(g, []), key=lambda vb: vb[1][2] * vb[1][3], default=(None, None))
+            out.append(Correction("add", (), g, truth, view, _box4(box)))
+        elif labels.get(kept, p.pred_labels.get(kept)) != truth:  # a piece has the label of the id it came from
+            out.append(Correction("relabel", tuple(ids[:1]), g, truth, pieces_from=() if ids else from_[:1]))
+    return out
+
+
+def split_view(
+    p: Pooled, g: int, pid: int, gt_boxes: dict[int, list[tuple[str, tuple[float, ...]]]]
+) -> tuple[str | None, tuple[float, ...] | None]:
+    """The view to split ``g`` off ``pid`` in: of the test views where they overlap, the one where
+    ``g``'s box is largest."""
+    shared = set(p.views_of.get((g, pid), ()))
+    options = [(v, b) for v, b in gt_boxes.get(g, []) if v in shared]
+    best = max(options, key=lambda vb: vb[1][2] * vb[1][3], default=(None, None))
+    return best[0], best[1]
+
+
+def _box4(box: Sequence[float] | None) -> tuple[float, float, float, float] | None:
+    return None if box is None else (float(box[0]), float(box[1]), float(box[2]), float(box[3]))
+
+
+def edit_counts(corrections: Sequence[Correction], p: Pooled, labels: dict[int, str]) -> dict[str, Any]:
+    """``total``, per kind, and per class (the true object's; a deletion counts for the predicted
+    id's label), with ``assets_merged`` and the number of true objects and predicted ids."""
+    per_kind = dict.fromkeys(KINDS, 0)
+    per_class: dict[str, dict[str, int]] = {}
+    for c in corrections:
+        per_kind[c.kind] += 1
+        cls = (
+            labels.get(c.asset_ids[0], p.pred_labels.get(c.asset_ids[0], "?"))
+            if c.gt is None
+            else p.gt_labels.get(c.gt, "?")
+        )
+        row = per_class.setdefault(cls, {**dict.fromkeys(KINDS, 0), "total": 0})
+        row[c.kind] += 1
+        row["total"] += 1
+    merged = sum(len(c.asset_ids) + len(c.pieces_from) - 1 for c in corrections if c.kind == "merge")
+    return {
+        "total": sum(per_kind.values()),
+        **per_kind,
+        "assets_merged": merged,
+        "n_true_objects": len(p.gt_area),
+        "n_predicted": len(p.pred_area),
+        "per_class": dict(sorted(per_class.items())),
+        "rule": RULE,
+    }
+
+
+def gt_boxes_by_object(
+    boxes: dict[str, list[dict[str, Any]]], views: Sequence[str]
+) -> dict[int, list[tuple[str, tuple[float, ...]]]]:
+    out: dict[int, list[tuple[str, tuple[float, ...]]]] = {}
+    for v in views:
+        for b in boxes.get(v, []):
+            if isinstance(b.get("object"), int):
+                out.setdefault(int(b["object"]), []).append((v, tuple(float(x) for x in b["bbox"])))
+    return out
+
+
+def edits_to_correct(
+    overlaps: Sequence[ViewOverlap],
+    labels: dict[int, str],
+    boxes: dict[str, list[dict[str, Any]]],
+    views: Sequence[str],
+) -> tuple[dict[str, Any], list[Correction]]:
+    """(the ``edits_to_correct`` block of metrics.json, the planned corrections)."""
+    p = pool(overlaps)
+    corrections = plan(p, labels, gt_boxes_by_object(boxes, views))
+    return edit_counts(corrections, p, labels), corrections
+
+
+def planned_corrections(scan_root: str | Path, result_dir: str | Path) -> tuple[dict[str, Any], list[Correction]]:
+    """The ``edits_to_correct`` block and the planned corrections of a result, from its files."""
+    from splatscan.evaluate.run import association_overlaps, ordered_test_views
+    from splatscan.inventory import read_inventory
+    from splatscan.scene.scandir import ScanDir
+
+    scan = ScanDir(scan_root)
+    views = ordered_test_views(scan)
+    overlaps, _ = association_overlaps(scan, Path(result_dir), views)
+    labels = {a.object_id: a.label for a in read_inventory(result_dir)}
+    return edits_to_correct(overlaps, labels, scan.gt.boxes, views)
+
+
+def _request(c: Correction, pieces: dict[tuple[int, int], int]) -> EditRequest:
+    from splatscan.corrections import parse_add, parse_merge, parse_patch, parse_split
+
+    if c.kind == "delete":
+        return parse_patch(c.asset_ids[0], {"deleted": True})[0]
+    if c.kind == "split":
+        return parse_split(c.asset_ids[0], {"view": c.view, "box": list(c.box or ())})
+    if c.kind == "merge":
+        ids = [*c.asset_ids, *(pieces[(pid, c.gt or 0)] for pid in c.pieces_from if (pid, c.gt or 0) in pieces)]
+        return parse_merge({"asset_ids": ids})
+    if c.kind == "relabel":
+        target = c.asset_ids[0] if c.asset_ids else pieces[(c.pieces_from[0], c.gt or 0)]
+        return parse_patch(target, {"label": c.label})[0]
+    return parse_add({"label": c.label, "view": c.view, "box": list(c.box or ())})
+
+
+def simulate_inspector(
+    scan_root: str | Path,
+    result_dir: str | Path,
+    corrections: Sequence[Correction],
+    *,
+    author: str = "simulated inspector",
+) -> tuple[list[Edit], list[dict[str, Any]]]:
+    """The planned corrections made as edits, one after another on the result (as an inspector
+    would: a split's new id is what the split gave, a merge then names it); returns the edits and
+    the corrections that could not be made (with the reason: a box that takes none of the asset,
+    a merge whose piece did not come about, ...)."""
+    from splatscan.corrections import load_base, new_edit
+    from splatscan.errors import InputError
+    from splatscan.scene.scandir import ScanDir
+
+    scan = ScanDir(scan_root)
+    base = load_base(result_dir, means=scan.gaussians().means)
+    edits: list[Edit] = []
+    skipped: list[dict[str, Any]] = []
+    pieces: dict[tuple[int, int], int] = {}
+    redirects: dict[int, int] = {}
+    for c in corrections:
+        try:
+            req = _request(c, pieces)
+            req = EditRequest(req.kind, tuple(redirects.get(i, i) for i in req.asset_ids), req.payload)
+            if req.kind == "merge":
+                req = EditRequest("merge", tuple(sorted(set(req.asset_ids))), {"asset_ids": sorted(set(req.asset_ids))})
+                if len(req.asset_ids) < 2:
+                    raise InputError("merge: fewer than two assets left to merge")
+            e = new_edit(req, base, edits, scan=scan, author=author, comment=f"true object {c.gt}")
+        except (InputError, KeyError) as exc:
+            skipped.append({"kind": c.kind, "asset_ids": list(c.asset_ids), "gt": c.gt, "reason": str(exc)})
+            continue
+        edits.append(e)
+        if c.kind == "split":
+            pieces[(c.asset_ids[0], c.gt or 0)] = e.after[-1].id
+        if c.kind == "merge":
+            redirects.update({i: min(e.asset_ids) for i in e.asset_ids})
+    return edits, skipped

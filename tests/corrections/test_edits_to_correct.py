@@ -1,0 +1,78 @@
+"""The evaluation's "edits to a correct inventory": the count on hand-made overlaps, and a
+simulated inspector making those edits on a tiny corridor leaves fewer to make."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from splatscan.evaluate.association import ViewOverlap
+from splatscan.evaluate.edits import edits_to_correct, planned_corrections, simulate_inspector
+
+
+def _view(name, gt, pred, pairs):
+    """gt / pred: {id: (area, label)}; pairs: {(g, p): pixels}."""
+    gids, pids = sorted(gt), sorted(pred)
+    pg = [gids.index(g) for g, _ in pairs]
+    pp = [pids.index(p) for _, p in pairs]
+    return ViewOverlap(
+        name,
+        np.array(gids),
+        np.array([gt[g][0] for g in gids]),
+        np.array(pids),
+        np.array([pred[p][0] for p in pids]),
+        np.array(pg, np.int64),
+        np.array(pp, np.int64),
+        np.array(list(pairs.values()), np.int64),
+        None,
+        {g: gt[g][1] for g in gids},
+        {p: pred[p][1] for p in pids},
+    )
+
+
+def test_each_kind_of_error_costs_its_edit():
+    gt = {1: (100, "door"), 2: (100, "door"), 3: (100, "window"), 4: (100, "lamp"), 5: (100, "lamp")}
+    pred = {
+        10: (100, "door"),  # right
+        11: (200, "door"),  # holds 2 and 3: a split (and 3's piece is a door: a relabel)
+        12: (60, "lamp"),
+        13: (50, "lamp"),  # two halves of 4: a merge
+        14: (80, "window"),
+    }  # a false positive; 5 is missed: an addition
+    pairs = {(1, 10): 90, (2, 11): 95, (3, 11): 90, (4, 12): 55, (4, 13): 45}
+    boxes = {"v": [{"object": g, "label": gt[g][1], "bbox": [0, 0, 10 * g, 10]} for g in gt]}
+    counts, plan = edits_to_correct([_view("v", gt, pred, pairs)], {p: pred[p][1] for p in pred}, boxes, ["v"])
+    assert {k: counts[k] for k in ("total", "relabel", "delete", "merge", "split", "add")} == {
+        "total": 5,
+        "relabel": 1,
+        "delete": 1,
+        "merge": 1,
+        "split": 1,
+        "add": 1,
+    }
+    assert counts["per_class"]["lamp"]["total"] == 2 and counts["per_class"]["window"]["total"] == 3
+    assert [c.kind for c in plan] == ["delete", "split", "merge", "relabel", "add"]
+    split = plan[1]
+    assert split.asset_ids == (11,) and split.gt == 3 and split.view == "v" and split.box == (0.0, 0.0, 30.0, 10.0)
+    assert plan[2].asset_ids == (12, 13) and plan[3].pieces_from == (11,) and plan[4].box == (0.0, 0.0, 50.0, 10.0)
+
+
+def test_a_perfect_prediction_needs_no_edit():
+    gt = {1: (100, "door"), 2: (50, "lamp")}
+    pred = {7: (100, "door"), 9: (50, "lamp")}
+    counts, plan = edits_to_correct(
+        [_view("v", gt, pred, {(1, 7): 100, (2, 9): 50})], {7: "door", 9: "lamp"}, {}, ["v"]
+    )
+    assert counts["total"] == 0 and plan == []
+
+
+def test_the_simulated_inspector_leaves_fewer_edits(tiny, tmp_path):
+    from splatscan.corrections import materialise
+
+    scan, out = tiny
+    before, plan = planned_corrections(scan, out)
+    edits, skipped = simulate_inspector(scan, out, plan)
+    assert len(edits) + len(skipped) == len(plan) and edits
+    materialise(scan, out, edits, tmp_path / "corrected")
+    after, _ = planned_corrections(scan, tmp_path / "corrected")
+    assert after["total"] < before["total"]
+    assert after["relabel"] == 0 and after["delete"] == 0 and after["add"] <= before["add"]
