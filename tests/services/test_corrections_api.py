@@ -345,3 +345,65 @@ def test_the_register_reads_the_corrected_inventory_and_its_exports_follow(inv, 
     assert stale.status_code == 409 and "register stage" in stale.json()["detail"]
     run_register_job(app, settings, sid)
     assert client.get(f"/v1/scans/{sid}/exports/geojson", headers=auth).status_code == 200
+
+
+def test_deleting_the_scan_deletes_its_edits(inv, auth):
+    from sqlalchemy import func, select
+
+    from splatscan.infra.db import AssetEdit
+
+    client, app, sid, _ = inv
+    assert client.patch(f"/v1/scans/{sid}/assets/1", json={"label": "window"}, headers=auth).status_code == 200
+    assert client.delete(f"/v1/scans/{sid}", headers=auth).status_code == 204
+    with app.state.sessions() as s:
+        assert s.scalar(select(func.count()).select_from(AssetEdit).where(AssetEdit.scan_id == sid)) == 0
+
+
+def test_a_real_codebook_rerun_keeps_the_corrections(api, auth, settings, tmp_path):
+    """The codebook stage itself, twice, the second time with other parameters, through the worker and
+    the inventory publisher: the edits made on the first job's assets are on the second job's, or
+    listed as its conflicts; none is lost."""
+    from fixtures import import_fabricated
+
+    from services.api.inprocess import InProcessEnqueuer
+    from splatscan.infra.worker import WorkerContext
+    from tests.timing import scaled
+
+    client, app = api
+    sid = import_fabricated(client, auth, tmp_path / "scan")
+    runner = InProcessEnqueuer(WorkerContext(app.state.sessions, app.state.storage, settings.work_dir), backoff_s=0.01)
+    app.state.enqueuer = runner
+
+    def codebook(params):
+        job = client.post(f"/v1/scans/{sid}/jobs", json={"from_stage": "codebook", "to_stage": "codebook",
+                                                          "params": params}, headers=auth).json()
+        runner.join(scaled(120))
+        job = client.get(f"/v1/jobs/{job['id']}", headers=auth).json()
+        assert job["status"] == "succeeded", job
+        return job["id"]
+
+    first = codebook({})
+    assets = _listed(client, auth, sid)
+    assert len(assets) >= 2, assets
+    ids = sorted(assets)
+    relabel = next(i for i in ids if assets[i]["label"] != "window")
+    client.patch(f"/v1/scans/{sid}/assets/{relabel}", json={"label": "window"}, headers=auth).raise_for_status()
+    deleted = {"deleted": True, "attributes": {"tag": "X-1"}}
+    client.patch(f"/v1/scans/{sid}/assets/{ids[-1]}", json=deleted, headers=auth).raise_for_status()
+    n_edits = client.get(f"/v1/scans/{sid}/edits", headers=auth).json()["total"]
+    second = codebook({"codebook": {"tau_overlap": 0.25}})
+    assert second != first
+    after = _listed(client, auth, sid, include_deleted="true")
+    conflicts = client.get(f"/v1/scans/{sid}/edits/conflicts", headers=auth).json()
+    assert conflicts["job_id"] == second
+    kept = {e for e in ("relabel", "delete", "attributes")}
+    applied = set()
+    if any(a["label"] == "window" and a["edited"] for a in after.values()):
+        applied.add("relabel")
+    if any(a["deleted"] for a in after.values()):
+        applied.add("delete")
+    if any(a["attributes"].get("tag") == "X-1" for a in after.values()):
+        applied.add("attributes")
+    listed = {c["edit"]["kind"] for c in conflicts["items"]}
+    assert applied | listed == kept and n_edits == 3, (applied, conflicts)  # each edit kept or a conflict
+    assert client.get(f"/v1/scans/{sid}", headers=auth).json()["edit_conflicts"] == len(conflicts["items"])

@@ -91,12 +91,12 @@ def _delete_scan(session, storage, scan: Scan, work_dir: Path) -> None:
 def _delete_rows(session, scan_id: str) -> None:
     from sqlalchemy import delete
 
-    from splatscan.infra.db import Asset, Evaluation, StageRun, View
+    from splatscan.infra.db import Asset, AssetEdit, EditConflict, Evaluation, StageRun, View
 
     # explicit, so that SQLite (embedded mode) needs no ON DELETE CASCADE support to be complete
     jobs = select(Job.id).where(Job.scan_id == scan_id)
     session.execute(delete(StageRun).where(StageRun.job_id.in_(jobs)))
-    for model in (Asset, View, Evaluation):
+    for model in (Asset, View, Evaluation, EditConflict, AssetEdit):
         session.execute(delete(model).where(model.scan_id == scan_id))
     session.execute(delete(Job).where(Job.scan_id == scan_id))
     session.execute(delete(Scan).where(Scan.id == scan_id))
