@@ -97,6 +97,18 @@ def read_codebook(result_dir: str | Path) -> dict:
     return doc
 
 
+def corrections_of(result_dir: str | Path) -> dict[str, int] | None:
+    """A corrected result's counts (codebook.json ``corrections``: ``n_edits``, ``assets_corrected``,
+    ``conflicts``), or None for a result no inspector corrected (docs/corrections.md)."""
+    doc = read_codebook(result_dir)
+    block = doc.get("corrections")
+    if not isinstance(block, dict):
+        return None
+    conflicts = block.get("conflicts")
+    return {"n_edits": int(block.get("n_edits") or 0), "assets_corrected": int(block.get("assets_corrected") or 0),
+            "conflicts": len(conflicts) if isinstance(conflicts, list) else 0}
+
+
 def _sightings(result_dir: Path) -> dict[int, list[Sighting]]:
     out: dict[int, list[Sighting]] = {}
     masks_dir = result_dir / "masks"

@@ -199,3 +199,27 @@ def test_a_corrected_result_reads_as_any_result(world, tmp_path):
     materialise(scan, base.result_dir, edits, tmp_path / "corrected")  # a corrected result is replaced
     with pytest.raises(Exception, match="not a corrected result"):
         materialise(scan, base.result_dir, edits, scan.root)
+
+
+def test_the_register_checks_and_exports_say_how_many_assets_were_corrected(world, tmp_path):
+    import json
+
+    from splatscan.checks.run import run_checks
+    from splatscan.register.exports.geojson import export_geojson
+    from splatscan.register.model import read_register
+    from splatscan.register.run import run_register
+
+    scan, base = world
+    edits: list = []
+    _make(parse_patch(3, {"deleted": True})[0], base, edits, scan)
+    _make(parse_merge({"asset_ids": [4, 5]}), base, edits, scan)
+    corrected = tmp_path / "corrected"
+    materialise(scan, base.result_dir, edits, corrected)
+    summary = run_register(scan.root, corrected)
+    assert summary["assets_corrected"] == 2 and summary["assets"] == len(base.assets) - 2
+    register = read_register(corrected)
+    assert register.corrections == {"n_edits": 2, "assets_corrected": 2, "conflicts": 0}
+    run_checks(scan.root, corrected)
+    assert json.loads((corrected / "checks.json").read_text())["summary"]["assets_corrected"] == 2
+    for path in export_geojson(register, corrected, tmp_path / "geojson"):
+        assert json.loads(path.read_text())["corrections"]["assets_corrected"] == 2

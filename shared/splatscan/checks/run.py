@@ -195,7 +195,9 @@ def run_checks(scan_root: str | Path, out_root: str | Path, params: CheckParams 
            "ruleset": ruleset.to_json(), "params": params.to_dict(),
            "summary": {"rules": len(rules_doc), "failed_rules": [d["id"] for d in rules_doc if d["status"] == "fail"],
                        "undecided_rules": [d["id"] for d in rules_doc if d["status"] == "cannot_decide"],
-                       "items": counts},
+                       "items": counts,
+                       **({"assets_corrected": register.corrections["assets_corrected"]}
+                          if register.corrections else {})},
            "rules": rules_doc, "strays": strays_json(site),
            "floorplan": f"{CHECKS_DIR}/{plan.name}",
            "timings_s": {k: round(v, 3) for k, v in timings.items()}}

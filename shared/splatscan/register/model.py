@@ -151,6 +151,7 @@ class Register:
     rooms: tuple[Room, ...]
     assets: tuple[RegisteredAsset, ...]
     timings_s: dict[str, float] = field(default_factory=dict)
+    corrections: dict[str, int] | None = None  # a corrected result's counts (inventory.corrections_of)
 
     def room(self, room_id: str) -> Room | None:
         return next((r for r in self.rooms if r.id == room_id), None)
@@ -168,6 +169,8 @@ class Register:
                "unassigned": {"assets": [a.id for a in self.assets if a.room is None],
                               "reason": "no room polygon contains the asset's footprint centre"},
                "timings_s": self.timings_s}
+        if self.corrections is not None:
+            doc["corrections"] = self.corrections
         out: dict[str, Any] = json.loads(json.dumps(doc))  # tuples -> lists
         return out
 
@@ -237,4 +240,5 @@ def read_register(result_dir: str | Path) -> Register:
             raise FormatError(path, f"storey {a.storey!r} is not in storeys", field=f"assets[{i}].storey")
         if a.room is not None and a.room not in known_rooms:
             raise FormatError(path, f"room {a.room!r} is not in rooms", field=f"assets[{i}].room")
-    return Register(doc.get("scan", ""), frame, storeys, rooms, tuple(assets), doc.get("timings_s", {}))
+    corrections = doc.get("corrections") if isinstance(doc.get("corrections"), dict) else None
+    return Register(doc.get("scan", ""), frame, storeys, rooms, tuple(assets), doc.get("timings_s", {}), corrections)

@@ -21,7 +21,7 @@ if TYPE_CHECKING:
 
 def run_register(scan_root: str | Path, out_root: str | Path, params: RegisterParams | None = None,
                  progress: ProgressFn = no_progress) -> dict[str, Any]:
-    from splatscan.inventory import read_inventory
+    from splatscan.inventory import corrections_of, read_inventory
     from splatscan.register import evidence as ev
     from splatscan.register.frame import SurfaceSamples, find_frame
     from splatscan.register.geometry import gaussian_labels, oriented_box, read_object_gaussians
@@ -102,7 +102,7 @@ def run_register(scan_root: str | Path, out_root: str | Path, params: RegisterPa
     timings["assets"] = time.perf_counter() - t0
 
     register = Register(scan.name, frame, tuple(storeys), tuple(rooms), tuple(assets),
-                        {k: round(v, 3) for k, v in timings.items()})
+                        {k: round(v, 3) for k, v in timings.items()}, corrections_of(out))
     path = register.write(out)
     progress(0.95, "floor plan")
     from splatscan.register.floorplan import draw_floorplan
@@ -110,6 +110,7 @@ def run_register(scan_root: str | Path, out_root: str | Path, params: RegisterPa
     draw_floorplan(register, grids, centres_b, reg_dir / "floorplan.png")
     progress(1.0, "done")
     return {"register": str(path), "storeys": len(storeys), "rooms": len(rooms), "assets": len(assets),
+            **({"assets_corrected": register.corrections["assets_corrected"]} if register.corrections else {}),
             "unassigned": sum(1 for a in assets if a.room is None), "scale_source": frame.scale_source,
             "timings_s": register.timings_s}
 

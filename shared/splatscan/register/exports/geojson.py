@@ -76,6 +76,8 @@ def geojson_collections(register: Register, changes: Changes | None = None) -> d
         features += [asset_feature(a, changes) for a in register.assets if a.storey == sid]
         out[key] = {"type": "FeatureCollection", "name": key, "scan": register.scan, "storey": storey,
                     "note": NOTE, "features": features}
+        if register.corrections is not None:  # a corrected result: how many assets inspectors corrected
+            out[key]["corrections"] = register.corrections
     return out
 
 
