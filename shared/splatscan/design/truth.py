@@ -6,8 +6,12 @@ architect's project origin would be), written by the register's IFC writer, with
 deviations:
 
 - ``missing``: an element of a class the scene has, at a place the capture saw (gt depth: at
-  least 3 views reach it) 1.0 m or more from every true object and 3.5 m from any of its class
-  (farther than a displacement), where nothing was installed;
+  least 3 views reach it and meet a surface at most 0.3 m beyond its back, the wall or ceiling
+  it would be fixed to, not a doorway or the far side of a hall) 1.0 m or more from every true
+  object, where nothing was installed; 3.5 m (farther than a displacement) from the objects of
+  its class that no element takes at their place (the left-out and the displaced ones: their
+  assets are free, and the check would rightly call the element that asset displaced), 1.5 m
+  from the others (beyond the installed distance; their own elements take their assets);
 - ``displaced``: a true object's element moved 1.2-2.5 m along its wall (its length axis),
   within its room and 1.2 m clear of other objects of its class;
 - ``other``: a true object's element with another of the scene's classes;
@@ -33,6 +37,8 @@ KINDS = ("missing", "displaced", "other", "extra", "unseen")
 SEEN_VIEWS = 3
 CLEARANCE_M = 1.0
 SAME_CLASS_CLEARANCE_M = 3.5  # beyond the check's displaced_m: a missing element is not a displaced one
+INSTALLED_CLEARANCE_M = 1.5  # beyond the check's installed distance from an object its own element takes
+WALL_BEHIND_M = 0.3  # a planted missing place has a surface (its wall, ceiling) at most this far behind
 MISSING_CLASSES = ("fire extinguisher", "fire alarm", "exit sign", "lamp", "door")
 
 
@@ -63,7 +69,10 @@ def _object_views(scan) -> dict[int, int]:
     return views
 
 
-def _depth_views(scan, point: np.ndarray, max_range: float = 8.0) -> int:
+def _depth_views(scan, point: np.ndarray, max_range: float = 8.0, behind: float | None = None) -> int:
+    """Views whose true depth reaches ``point`` (nothing more than 0.15 m in front of it) and,
+    with ``behind``, meets a surface at most that far beyond it (the wall, floor or ceiling an
+    element there would be fixed to, not a doorway or the far side of a hall)."""
     n = 0
     for cam in scan.cameras.values():
         uv, z = cam.project(point[None])
@@ -71,7 +80,10 @@ def _depth_views(scan, point: np.ndarray, max_range: float = 8.0) -> int:
         if not (np.isfinite(u) and 0 <= u < cam.width and 0 <= v < cam.height and 0.2 < z[0] < max_range):
             continue
         depth = scan.gt.depth(cam.name)
-        n += bool(depth is not None and depth[int(v), int(u)] >= z[0] - 0.15)
+        if depth is None:
+            continue
+        d = depth[int(v), int(u)]
+        n += bool(d >= z[0] - 0.15 and (behind is None or d <= z[0] + behind))
     return n
 
 
@@ -83,6 +95,7 @@ class _Planter:
         self.point = Point
         self.rooms = {r["id"]: Polygon(r["polygon"]) for r in rooms["rooms"]}
         self.taken: list[np.ndarray] = []  # xyz of planted places
+        self.free_ids: set[int] = set()  # left out of the design, or displaced: no element at their place
 
     def clear_of_objects(self, xyz, clearance=CLEARANCE_M) -> bool:
         pts = [np.asarray(o["obox"]["center"]) for o in self.objects] + self.taken
@@ -92,9 +105,18 @@ class _Planter:
         poly = self.rooms.get(room)
         return poly is not None and poly.buffer(-0.05).contains(self.point(xyz[0], xyz[1]))
 
-    def same_class_clear(self, xyz, label: str, clearance: float, but=None) -> bool:
+    def same_class_clear(self, xyz, label: str, clearance: float, but=None, only=None) -> bool:
+        """No object of ``label`` (of the ids ``only``, when given) within ``clearance``."""
         return all(np.linalg.norm(xyz - np.asarray(o["obox"]["center"])) > clearance
-                   for o in self.objects if o["label"] == label and o is not but)
+                   for o in self.objects if o["label"] == label and o is not but and (only is None or o["id"] in only))
+
+    def missing_clear(self, xyz, label: str) -> bool:
+        """A planted missing place: ``SAME_CLASS_CLEARANCE_M`` from the objects of its class whose
+        asset no element takes at their place (the ones left out of the design, and the displaced
+        ones), else the check would rightly call it that asset, displaced; ``INSTALLED_CLEARANCE_M``
+        from the others (their own elements take their assets first)."""
+        return (self.same_class_clear(xyz, label, INSTALLED_CLEARANCE_M)
+                and self.same_class_clear(xyz, label, SAME_CLASS_CLEARANCE_M, only=self.free_ids))
 
     def displaced_place(self, obj) -> np.ndarray | None:
         """1.2-2.5 m along the object's own wall (its length axis), as built off the drawing."""
@@ -138,11 +160,15 @@ class _Planter:
                 p = c + self.rng.choice([-1, 1]) * self.rng.uniform(1.5, 6.0) * along
             else:
                 p = c + np.array([*self.rng.uniform(-8, 8, 2), 0.0])
-            if not self.clear_of_objects(p) or not self.same_class_clear(p, template["label"], SAME_CLASS_CLEARANCE_M):
+            if not self.clear_of_objects(p):
+                continue
+            if not (self.missing_clear(p, template["label"]) if want_seen
+                    else self.same_class_clear(p, template["label"], SAME_CLASS_CLEARANCE_M)):
                 continue
             if want_seen and not self.in_room(p, template.get("room")):
                 continue
-            seen = _depth_views(self.scan, p)
+            behind = 0.5 * float(template["obox"]["size"][1]) + WALL_BEHIND_M if want_seen else None
+            seen = _depth_views(self.scan, p, behind=behind)
             if (seen >= SEEN_VIEWS) if want_seen else seen == 0:
                 self.taken.append(p)
                 return p
@@ -170,11 +196,13 @@ def _plant(scan, objects, rooms, spec, rng) -> tuple[list[dict], list[dict], dic
                 if p is None:
                     continue
                 plan[o["id"]] = ("displaced", p)
+                planter.free_ids.add(o["id"])
             elif kind == "other":
                 others = [c for c in classes if c != o["label"] and c != "window"]
                 plan[o["id"]] = ("other_type", others[rng.integers(len(others))])
             else:
                 plan[o["id"]] = ("extra", None)
+                planter.free_ids.add(o["id"])
             counts[kind] += 1
     entries, extra = [], []
     what: str | None
