@@ -3,7 +3,9 @@ data in them), and the few read-only routes under ``/v1/scans/{id}/…`` it need
 of the API does not answer in one request:
 
 - ``overview``: the whole inventory in one compact answer (every asset with its storey, room
-  and floor-plan position; counts per class and room; storeys and rooms; the plan's frame;
+  and floor-plan position, whether an inspector edited it — the corrected inventory: no deleted
+  or merged-away asset, ``deleted`` counts the deleted; counts per class and room; storeys and
+  rooms; the plan's frame;
   ``has_checks``: whether ``GET …/checks`` has the inspection checks of that result, so the
   app asks only then — it answers 409 otherwise); ``has_design_check``: the same for
   ``GET …/design-check`` (the floor plan's design layer);
@@ -29,7 +31,7 @@ import orjson
 from fastapi import APIRouter, FastAPI, HTTPException, Query, Request
 from fastapi.responses import FileResponse, HTMLResponse, Response, StreamingResponse
 from fastapi.staticfiles import StaticFiles
-from sqlalchemy import select
+from sqlalchemy import func, select
 
 from services.api import queries
 from services.api.deps import ScanDep, SessionDep, StorageDep
@@ -121,13 +123,18 @@ def overview(scan: ScanDep, session: SessionDep, storage: StorageDep, request: R
     job_id = _job(request, scan, session, job)
     body: dict = {"scan_id": scan.id, "job_id": job_id, "classes": list(scan.classes), "register": False,
                   "frame": None, "storeys": [], "rooms": [], "assets": [], "by_label": {}, "by_room": {},
-                  "unassigned": 0, "has_checks": False, "has_design_check": False}
+                  "unassigned": 0, "has_checks": False, "has_design_check": False, "deleted": 0}
     if job_id is None:
         return cached(request, orjson.dumps(body), "application/json", immutable=False)
     rows = session.execute(select(
         Asset.object_id, Asset.label, Asset.confidence, Asset.cx, Asset.cy, Asset.cz, Asset.min_x, Asset.min_y,
         Asset.min_z, Asset.max_x, Asset.max_y, Asset.max_z, Asset.storey, Asset.room, Asset.bx, Asset.by,
-        Asset.global_id).where(Asset.scan_id == scan.id, Asset.job_id == job_id).order_by(Asset.object_id)).all()
+        Asset.global_id, Asset.edited).where(Asset.scan_id == scan.id, Asset.job_id == job_id,
+                                             Asset.merged_into.is_(None), Asset.deleted.is_(False))
+        .order_by(Asset.object_id)).all()
+    # the inspectors' corrections (docs/corrections.md): deleted and merged-away assets are not shown
+    body["deleted"] = session.scalar(select(func.count()).select_from(Asset).where(
+        Asset.scan_id == scan.id, Asset.job_id == job_id, Asset.merged_into.is_(None), Asset.deleted.is_(True))) or 0
     # the test routes/checks.py makes: a checks row for the (scan, result job) pair
     body["has_checks"] = session.scalar(select(CheckRun.id).where(
         CheckRun.scan_id == scan.id, CheckRun.job_id == job_id).limit(1)) is not None
@@ -150,13 +157,14 @@ def overview(scan: ScanDep, session: SessionDep, storage: StorageDep, request: R
     by_label: dict[str, int] = {}
     by_room: dict[str, int] = {}
     assets = []
-    for (oid, label, conf, cx, cy, cz, x0, y0, z0, x1, y1, z1, storey, room, bx, by, gid) in rows:
+    for (oid, label, conf, cx, cy, cz, x0, y0, z0, x1, y1, z1, storey, room, bx, by, gid, edited) in rows:
         centre = (cx, cy, cz)
         plan = [bx, by] if bx is not None and matrix is not None else [centre[axes[0]], centre[axes[1]]]
         assets.append({"id": oid, "label": label, "confidence": round(conf, 4),
                        "center": [round(v, 4) for v in centre],
                        "box": [round(v, 4) for v in (x0, y0, z0, x1, y1, z1)],
-                       "plan": [round(v, 4) for v in plan], "storey": storey, "room": room, "global_id": gid})
+                       "plan": [round(v, 4) for v in plan], "storey": storey, "room": room, "global_id": gid,
+                       "edited": bool(edited)})
         by_label[label] = by_label.get(label, 0) + 1
         if room is not None:
             by_room[room] = by_room.get(room, 0) + 1

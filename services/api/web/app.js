@@ -3,6 +3,7 @@
 import { View3D } from "/web/view3d.js";
 import { resumableUpload } from "/web/upload.js";
 import { DesignLayer } from "/web/design-layer.js";
+import { assetCorrections, offersCorrections, scanCorrections } from "/web/corrections.js";
 
 const KEY = "splatscan.key";
 const $main = () => document.getElementById("main");
@@ -122,7 +123,11 @@ function route() {
   document.getElementById("who").textContent = "signed in";
   const h = location.hash.replace(/^#/, "") || "/";
   let m;
-  const done = (p) => p.catch((e) => { if (e.status !== 401) $main().innerHTML = `<p class="error" role="alert">${esc(e.message)}</p>`; });
+  const done = (p) => p.catch((e) => {
+    if (e.status === 401) return;
+    const into = e.status === 410 && /merged into asset (\d+)/.exec(e.message), scan = h.match(/^\/scans\/([^/?]+)/);
+    $main().innerHTML = `<p class="error" role="alert">${esc(e.message)}</p>${into && scan ? `<p><a href="#/scans/${esc(scan[1])}/assets/${into[1]}" data-testid="merged-into">Open asset ${into[1]}</a></p>` : ""}`;
+  });
   if ((m = h.match(/^\/scans\/([^/]+)\/assets\/(\d+)$/))) return done(renderAsset(m[1], +m[2]));
   if ((m = h.match(/^\/scans\/([^/?]+)(?:\?(.*))?$/))) return done(renderScan(m[1], new URLSearchParams(m[2] || "")));
   return done(renderScans());
@@ -587,20 +592,22 @@ async function renderScan(scanId, params) {
     <div class="side"><section class="card" aria-labelledby="tbl-h"><h2 id="tbl-h">Assets</h2>
       <div class="tablewrap"><table id="assets"><caption class="sr">Assets; select a row to highlight it on the map, Enter opens it</caption>
       <thead><tr><th scope="col">ID</th><th scope="col">Class</th><th scope="col" title="${esc(CONFIDENCE_HELP)}">Confidence</th><th scope="col">Room</th><th scope="col">Storey</th></tr></thead>
-      <tbody>${ov.assets.map((a) => `<tr data-testid="asset-row" data-id="${a.id}" tabindex="0" aria-selected="false"><td><a href="#/scans/${esc(scanId)}/assets/${a.id}">${a.id}</a></td><td>${symbol(style(a.label))} ${esc(a.label)}</td><td>${a.confidence.toFixed(2)}</td><td>${esc(roomName(a.room))}</td><td>${esc(a.storey || "—")}</td></tr>`).join("")}</tbody></table></div>
+      <tbody>${ov.assets.map((a) => `<tr data-testid="asset-row" data-id="${a.id}" tabindex="0" aria-selected="false"><td><a href="#/scans/${esc(scanId)}/assets/${a.id}">${a.id}</a></td><td>${symbol(style(a.label))} ${esc(a.label)}${a.edited ? ' <span class="badge" title="changed by an inspector (see Edits)">edited</span>' : ""}</td><td>${a.confidence.toFixed(2)}</td><td>${esc(roomName(a.room))}</td><td>${esc(a.storey || "—")}</td></tr>`).join("")}</tbody></table></div>
     </section>
-    <section id="design-host" class="card design" data-testid="design-layer" aria-labelledby="design-h" ${tab === "plan" ? "" : "hidden"}></section></div>
+    <section id="design-host" class="card design" data-testid="design-layer" aria-labelledby="design-h" ${tab === "plan" ? "" : "hidden"}></section>
+    <section id="merge-card" class="card" data-testid="merge-card" aria-labelledby="merge-h" hidden></section></div>
   </div>
   <section class="card" aria-labelledby="counts-h"><h2 id="counts-h">Counts</h2><div class="counts">
     <table><caption>Per class</caption><thead><tr><th scope="col">Class</th><th scope="col">Assets</th></tr></thead><tbody>${labels.map((l) => `<tr data-class="${esc(l)}" data-count="${count(l)}"${count(l) ? "" : ' class="zero"'}><td>${symbol(style(l))} ${esc(l)}</td><td>${count(l)}</td></tr>`).join("")}</tbody></table>
     ${ov.register ? `<table><caption>Per room</caption><thead><tr><th scope="col">Room</th><th scope="col">Assets</th></tr></thead><tbody>${ov.rooms.map((r) => `<tr><td>${esc(roomTitle(r))}</td><td>${ov.by_room[r.id] || 0}</td></tr>`).join("")}<tr><td>No room</td><td>${ov.unassigned}</td></tr></tbody></table>` : `<p class="muted">No rooms: the register stage has not run on this inventory.</p>`}
   </div></section>
   <section class="card" id="checks-card" data-testid="scan-checks" aria-labelledby="chk-h" hidden><h2 id="chk-h">Inspection checks</h2><div id="checks-body"></div></section>
+  <section class="card" id="edits-card" data-testid="scan-edits" aria-labelledby="edits-h" hidden></section>
   <section class="card" aria-labelledby="dl-h"><h2 id="dl-h">Downloads</h2><div class="downloads">${exportButtons(ov, formats)}</div><p id="dl-msg" role="status" aria-live="polite"></p></section>`;
 
   const rowsById = new Map([...main.querySelectorAll("tr[data-testid=asset-row]")].map((tr) => [+tr.dataset.id, tr]));
   const assetsById = new Map(ov.assets.map((a) => [a.id, a]));
-  let selected = null, view3d = null, path = null, storey = storeys[0] || null, design = null;
+  let selected = null, view3d = null, path = null, storey = storeys[0] || null, design = null, corr = null;
   const search = ov.assets.map((a) => `${a.id} ${a.label} ${a.room || ""} ${roomName(a.room)} ${a.storey || ""} ${a.global_id || ""}`.toLowerCase());
 
   const visible = () => {
@@ -638,6 +645,7 @@ async function renderScan(scanId, params) {
     const sp = selected != null ? placed.find((m) => m.a.id === selected) : null;
     if (sp) s += `<circle class="halo" cx="${sp.x}" cy="${-sp.y}" r="${r * 2.4}" style="stroke-width:${.08 * k}"/>`;
     svg.innerHTML = s + "</g>";
+    if (corr) corr.decorate(svg); // the assets picked to merge
     svg.setAttribute("aria-label", `Floor plan: rooms, assets by class and the camera path${design ? design.summary(storey) : ""}`);
   };
   const apply = () => {
@@ -660,9 +668,12 @@ async function renderScan(scanId, params) {
   };
   ["f-class", "f-room", "f-conf", "f-text"].forEach((id) => ["input", "change"].forEach((ev) => document.getElementById(id).addEventListener(ev, apply)));
   document.getElementById("f-storey")?.addEventListener("change", (e) => { storey = e.target.value; apply(); });
-  document.getElementById("plan").addEventListener("click", (ev) => { if (design?.click(ev.target)) return; const m = ev.target.closest("[data-id]"); if (m) select(+m.dataset.id, true); });
+  document.getElementById("plan").addEventListener("click", (ev) => {
+    if (design?.click(ev.target)) return;
+    const m = ev.target.closest("[data-id]"); if (m && !corr?.pick(ev, +m.dataset.id)) select(+m.dataset.id, true);
+  });
   const tbody = document.querySelector("#assets tbody");
-  tbody.addEventListener("click", (ev) => { if (ev.target.closest("a")) return; const tr = ev.target.closest("tr"); if (tr) select(+tr.dataset.id, false); });
+  tbody.addEventListener("click", (ev) => { if (ev.target.closest("a")) return; const tr = ev.target.closest("tr"); if (tr && !corr?.pick(ev, +tr.dataset.id)) select(+tr.dataset.id, false); });
   tbody.addEventListener("focusin", (ev) => { const tr = ev.target.closest("tr"); if (tr && +tr.dataset.id !== selected) select(+tr.dataset.id, false); });
   tbody.addEventListener("keydown", (ev) => {
     const tr = ev.target.closest("tr"); if (!tr) return;
@@ -715,6 +726,10 @@ async function renderScan(scanId, params) {
     onSelectAsset: (id) => select(id, true), redraw: () => drawPlan(visible()), storey: () => storey,
     setStorey: (st) => { storey = st; const f = document.getElementById("f-storey"); if (f) f.value = st; drawPlan(visible()); } });
   if (ov.job_id) design.start(!!ov.has_design_check); else document.getElementById("design-host").hidden = true;
+  if (ov.job_id && offersCorrections(scan)) {
+    corr = scanCorrections({ api, scanId, ov, mergeHost: document.getElementById("merge-card"), editsHost: document.getElementById("edits-card"),
+      selected: () => selected, redraw: () => drawPlan(visible()), reload: route });
+  }
   performance.mark("scan-painted");
   document.body.dataset.scanPaintMs = String(Math.round(performance.now() - t0));
   const asked = Number(params.get("asset")); // ?asset=N: that asset selected (the 3D view starts looking at it)
@@ -817,7 +832,7 @@ async function renderAsset(scanId, oid) {
   main.innerHTML = `
   <nav aria-label="Breadcrumb"><a href="#/">Scans</a> › <a href="#/scans/${esc(scanId)}">${esc(scan.name)}</a> › asset ${oid}</nav>
   <article class="card" data-testid="asset-detail" aria-labelledby="asset-h">
-    <h1 id="asset-h">Asset ${oid}: ${esc(a.label)}</h1>
+    <h1 id="asset-h">Asset ${oid}: ${esc(a.label)}${a.deleted ? " (deleted)" : ""}${a.edited ? ' <span class="badge">edited</span>' : ""}</h1>
     <dl class="facts">
       <dt>Class</dt><dd>${esc(a.label)}</dd>
       <dt>Confidence</dt><dd>${a.confidence.toFixed(3)} <span class="muted" data-testid="score-aggregate">(score aggregate ${(+(a.score_aggregate ?? 0)).toFixed(2)} over ${a.n_masks} masks)</span>${scores.length > 1 ? ` <span class="muted" title="${esc(VOTES_HELP)}">(votes: ${scores.map(([l, s]) => `${esc(l)} ${(+s).toFixed(2)}`).join(", ")})</span>` : ""}
@@ -828,7 +843,9 @@ async function renderAsset(scanId, oid) {
       <dt>Centre</dt><dd>${(a.building_center || a.center).map((v) => v.toFixed(2)).join(", ")} <span class="muted">${a.building_center ? "(building frame, m)" : "(scan frame)"}</span></dd>
       <dt>Id across re-scans</dt><dd>${a.global_id ? `<code>${esc(a.global_id)}</code>` : '<span class="muted">none yet (the register gives one)</span>'}</dd>
       <dt>Masks, Gaussians</dt><dd>${a.n_masks}, ${a.n_gaussians}</dd>
+      ${Object.keys(a.attributes || {}).length ? `<dt>Attributes</dt><dd data-testid="asset-attributes">${Object.entries(a.attributes).map(([k, v]) => `${esc(k)}: ${esc(v)}`).join("; ")}</dd>` : ""}
     </dl>
+    <section id="corrections" data-testid="asset-edit" aria-labelledby="corr-h" hidden></section>
     <section data-testid="asset-change" aria-labelledby="change-h"><h2 id="change-h">Change since baseline</h2>
       <p>${changeText(a, moved)}</p></section>
     <section data-testid="asset-checks" aria-labelledby="checks-h"><h2 id="checks-h">Inspection checks</h2>
@@ -837,13 +854,14 @@ async function renderAsset(scanId, oid) {
     <div class="crops" id="crops">${evidence?.best_view?.crop_url ? `<figure><img id="crop" alt="Evidence crop of asset ${oid} (${esc(a.label)}) from view ${esc(evidence.best_view.view)}"><figcaption>best view ${esc(evidence.best_view.view)}, score ${evidence.best_view.score.toFixed(2)}</figcaption></figure>` : ""}
       ${a.thumbnail_url && !evidence?.best_view?.crop_url ? `<figure><img id="thumb" alt="Thumbnail of asset ${oid}"><figcaption>thumbnail</figcaption></figure>` : ""}</div>
     <h2>Sightings (${sightings.length})</h2>
-    <div class="crops" id="sightings">${sightings.map((s, i) => `<figure data-page="${Math.floor(i / SIGHTING_PAGE)}"><canvas id="s-${i}" role="img" aria-label="View ${esc(s.view)} with the asset's box drawn"></canvas><figcaption>${esc(s.view)} · box ${s.bbox.map((v) => Math.round(v)).join(", ")}${s.score != null ? ` · score ${(+s.score).toFixed(2)}` : ""}</figcaption></figure>`).join("") || '<p class="muted">No sightings recorded.</p>'}</div>
+    <div class="crops" id="sightings">${sightings.map((s, i) => `<figure data-page="${Math.floor(i / SIGHTING_PAGE)}" data-view="${esc(s.view)}" data-bbox="${esc(JSON.stringify(s.bbox))}"><canvas id="s-${i}" role="img" aria-label="View ${esc(s.view)} with the asset's box drawn"></canvas><figcaption>${esc(s.view)} · box ${s.bbox.map((v) => Math.round(v)).join(", ")}${s.score != null ? ` · score ${(+s.score).toFixed(2)}` : ""}</figcaption></figure>`).join("") || '<p class="muted">No sightings recorded.</p>'}</div>
     ${evidence?.source_frame ? `<p class="muted">Source 360° frame ${esc(evidence.source_frame.frame)}${evidence.source_frame.time_s != null ? ` at ${evidence.source_frame.time_s.toFixed(1)} s` : ""}.</p>` : ""}
     <p><a href="#/scans/${esc(scanId)}">Back to the scan</a> · <a href="#/scans/${esc(scanId)}?view=3d&amp;asset=${oid}">Show in 3D</a></p>
   </article>`;
   if (evidence?.best_view?.crop_url) { const u = new URL(evidence.best_view.crop_url); blobUrl(u.pathname + u.search).then((b) => { document.getElementById("crop").src = b; }).catch(() => {}); }
   if (a.thumbnail_url && !evidence?.best_view?.crop_url) { const u = new URL(a.thumbnail_url); blobUrl(u.pathname + u.search).then((b) => { document.getElementById("thumb").src = b; }).catch(() => {}); }
   if (sightings.length) drawSightings(scanId, a, oid, sightings.length, firstSightings);
+  if (offersCorrections(a)) assetCorrections(document.getElementById("corrections"), { api, scanId, oid, classes: scan.classes, reload: route, figures: [...document.querySelectorAll("#sightings figure[data-view]")] });
 }
 
 // Every sighting, a page of crops per request (GET …/assets/{oid}/sightings): the first page at
