@@ -407,3 +407,41 @@ def test_a_real_codebook_rerun_keeps_the_corrections(api, auth, settings, tmp_pa
     listed = {c["edit"]["kind"] for c in conflicts["items"]}
     assert applied | listed == kept and n_edits == 3, (applied, conflicts)  # each edit kept or a conflict
     assert client.get(f"/v1/scans/{sid}", headers=auth).json()["edit_conflicts"] == len(conflicts["items"])
+
+
+def test_a_rescan_is_compared_with_the_corrected_baseline(api, auth, settings, tmp_path, monkeypatch):
+    """The comparison stage (the worker's path; the comparison itself replaced by one that keeps
+    what it read) gets the baseline as its inspectors corrected it: their labels, deletions and
+    added assets."""
+    import splatscan.compare.run as run
+    from splatscan import inventory
+    from splatscan.infra.worker import WorkerContext, process_stage
+
+    client, app = api
+    base, _ = import_with_inventory(client, app, auth, tmp_path / "base")
+    sid, _ = import_with_inventory(client, app, auth, tmp_path / "new")
+    client.patch(f"/v1/scans/{base}/assets/2", json={"label": "door"}, headers=auth).raise_for_status()
+    client.patch(f"/v1/scans/{base}/assets/3", json={"deleted": True}, headers=auth).raise_for_status()
+    added = client.post(f"/v1/scans/{base}/assets", json={"label": "window", "view": "v01", "box": [58, 40, 12, 14]},
+                        headers=auth)
+    assert added.status_code == 201, added.text
+    read = {}
+
+    def stage(scan_root, out_root, params, progress):
+        read.update({a.object_id: a.label for a in inventory.read_inventory(params.base_result)})
+        out = run.comparison_dir(out_root, params.comparison_id)
+        out.mkdir(parents=True, exist_ok=True)
+        doc = {"format": run.CHANGES_FORMAT, "base": {"scan": params.base_scan, "name": "b", "result": "r"},
+               "new": {"scan": str(scan_root), "name": "n", "result": str(out_root)},
+               "transform": {"R": [[1, 0, 0], [0, 1, 0], [0, 0, 1]], "t": [0, 0, 0], "s": 1.0, "fitness": 1.0},
+               "classes": {"compared": ["door"], "base_only": [], "new_only": []},
+               "summary": {"unchanged": 0, "moved": 0, "removed": 0, "added": 0, "relabelled": 0}, "changes": []}
+        (out / run.CHANGES_FILE).write_text(json.dumps(doc))
+        return {"summary": doc["summary"]}
+
+    monkeypatch.setattr(run, "run_comparison_stage", stage)
+    r = client.post(f"/v1/scans/{sid}/comparisons", json={"baseline_scan_id": base}, headers=auth)
+    assert r.status_code == 202, r.text
+    ctx = WorkerContext(app.state.sessions, app.state.storage, settings.work_dir)
+    assert process_stage(ctx, r.json()["job_id"], "compare") is None
+    assert read == {1: "door", 2: "door", added.json()["id"]: "window"}
