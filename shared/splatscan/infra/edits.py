@@ -22,9 +22,6 @@ from sqlalchemy.orm import Session, selectinload
 
 from splatscan.infra.db import Asset, AssetEdit, EditConflict, Observation, Scan, new_id
 
-# what an asset row's corrected state is compared on (the rest follows the record)
-_RECORD_FIELDS = ("label", "confidence", "n_masks", "n_gaussians")
-
 
 @dataclass(frozen=True)
 class Actor:
@@ -79,6 +76,11 @@ def _values(c) -> dict[str, Any]:
             "merged_into": None, "origin": origin}
 
 
+def _row_of(c) -> tuple:
+    values = _values(c)
+    return tuple(values[n] for n in _COLUMNS)
+
+
 def _sightings(row: Asset) -> tuple:
     return tuple((o.view, (o.x, o.y, o.w, o.h), o.score, o.source) for o in row.observations)
 
@@ -98,25 +100,32 @@ def _set_row(row: Asset, c) -> bool:
     return changed
 
 
+_COLUMNS = ("label", "confidence", "label_scores", "n_masks", "n_gaussians", "cx", "cy", "cz", "min_x", "min_y",
+            "min_z", "max_x", "max_y", "max_z", "deleted", "edited", "attributes", "merged_into", "origin")
+
+
 def sync_inventory(session: Session, scan_id: str, job_id: str, corrected) -> int:
     """Make job ``job_id``'s asset rows the corrected inventory ``corrected`` (a
     ``splatscan.corrections.Corrected``), record its conflicts on the job and the scan's counts,
-    and give the scan a new ``register_token``. Returns the number of rows changed."""
-    rows = {a.object_id: a for a in session.scalars(
-        select(Asset).options(selectinload(Asset.observations)).where(Asset.job_id == job_id,
-                                                                       Asset.scan_id == scan_id))}
-    changed, seen = 0, set()
-    for c in corrected.assets:
-        seen.add(c.object_id)
-        row = rows.get(c.object_id)
+    and give the scan a new ``register_token``. Only the rows that differ are loaded and
+    written (their sightings with them). Returns the number of rows changed."""
+    of_job = (Asset.job_id == job_id, Asset.scan_id == scan_id)
+    current = {r[0]: tuple(r[1:]) for r in session.execute(
+        select(Asset.object_id, *(getattr(Asset, n) for n in _COLUMNS)).where(*of_job))}
+    wanted = {c.object_id: c for c in corrected.assets}
+    differ = [oid for oid, c in wanted.items() if oid not in current or _row_of(c) != current[oid]]
+    gone = [oid for oid in current if oid not in wanted]
+    rows = {a.object_id: a for a in session.scalars(select(Asset).options(selectinload(Asset.observations)).where(
+        *of_job, Asset.object_id.in_(differ + gone)))} if differ or gone else {}
+    changed = 0
+    for oid in differ:
+        row = rows.get(oid)
         if row is None:
-            row = Asset(scan_id=scan_id, job_id=job_id, object_id=c.object_id)
+            row = Asset(scan_id=scan_id, job_id=job_id, object_id=oid)
             session.add(row)
-        changed += _set_row(row, c)
-    for oid, row in rows.items():
-        if oid in seen:
-            continue
-        into = corrected.redirects.get(oid)
+        changed += _set_row(row, wanted[oid])
+    for oid in gone:
+        row, into = rows[oid], corrected.redirects.get(oid)
         if into is not None:  # merged away: answers 410 naming the asset it went into
             if row.merged_into != into:
                 row.merged_into, row.edited = into, True
