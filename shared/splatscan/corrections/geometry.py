@@ -135,7 +135,7 @@ def box_corners(lo: F64, hi: F64) -> F64:
 
 
 def sightings(
-    scan: ScanDir, splat: Splat, rows: npt.NDArray[np.int64], *, min_share: float = 0.2, min_points: int = 5
+    scan: ScanDir, splat: Splat, rows: npt.NDArray[np.int64], *, min_share: float = 0.1, min_points: int = 5
 ) -> list[dict[str, Any]]:
     """Every view that sees the asset: at least ``min_share`` of its Gaussians (and ``min_points``)
     project into the image in front of the surface; the box is the 3D box's corners projected

@@ -63,7 +63,9 @@ def _add_after(req: EditRequest, base: Base, cur: Corrected, scan: ScanDir | Non
     assert scan is not None
     rows, how = add_rows(scan, splat, str(req.payload["view"]), tuple(req.payload["box"]))
     lo, hi, c = fit_box(splat.means[rows])
-    req.payload.update(found=how, sightings=sightings(scan, splat, rows))
+    view, box = str(req.payload["view"]), [float(v) for v in req.payload["box"]]
+    seen = [s for s in sightings(scan, splat, rows) if s["view"] != view]
+    req.payload.update(found=how, sightings=[{"view": view, "bbox": box, "visible": 1.0}, *seen])  # drawn there
     return (
         AssetState(
             cur.max_id + 1,
