@@ -445,3 +445,26 @@ def test_a_rescan_is_compared_with_the_corrected_baseline(api, auth, settings, t
     ctx = WorkerContext(app.state.sessions, app.state.storage, settings.work_dir)
     assert process_stage(ctx, r.json()["job_id"], "compare") is None
     assert read == {1: "door", 2: "door", added.json()["id"]: "window"}
+
+
+def test_two_inspectors_with_the_same_etag_one_wins(inv, auth):
+    """Two PATCHes sent at once with the same If-Match: the scan's edits are made one at a time, so
+    exactly one applies and the other answers 412 (no lost update)."""
+    import threading
+
+    client, _, sid, _ = inv
+    etag = _asset(client, auth, sid, 2).headers["ETag"]
+    codes, start = [], threading.Barrier(2)
+
+    def send(label):
+        start.wait()
+        codes.append(client.patch(f"/v1/scans/{sid}/assets/2", json={"label": label},
+                                  headers={**auth, "If-Match": etag}).status_code)
+
+    threads = [threading.Thread(target=send, args=(label,)) for label in ("door", "fire extinguisher")]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert sorted(codes) == [200, 412]
+    assert client.get(f"/v1/scans/{sid}/edits", headers=auth).json()["total"] == 1

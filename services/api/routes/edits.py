@@ -79,7 +79,7 @@ def _base(request: Request, scan_id: str, job_id: str):
         means = scan.gaussians().means if scan.path_gaussians.is_file() else None
         base = load_base(root, job=job_id, means=means)
         _bases[(scan_id, job_id)] = base
-        while len(_bases) > 8:
+        while len(_bases) > 4:  # each holds the splat's centres (24 bytes a Gaussian)
             _bases.popitem(last=False)
         return base
 
