@@ -157,7 +157,12 @@ def correct_job(session: Session, scan_id: str, job_id: str, result_dir: Path,
                 scan_root: Path | None = None) -> int | None:
     """A newly published inventory job gets the scan's edits, re-anchored onto its assets (the
     conflicts recorded, none dropped); ``scan_root``: the scan, whose splat's centres the boxes
-    of merged and split assets are refitted to. None when the scan has no edits."""
+    of merged and split assets are refitted to. None when the scan has no edits. Under the scan's
+    row lock, as an edit is made: an edit is applied to the job it was made on and re-anchored
+    here, or made on this job, never neither."""
+    from splatscan.infra.jobs import lock_scan
+
+    lock_scan(session, scan_id)
     if not has_edits(session, scan_id):
         return None
     from splatscan.corrections import apply_edits, load_base
