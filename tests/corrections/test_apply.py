@@ -88,6 +88,24 @@ def test_each_kind_changes_what_it_says(world):
     assert edits[2].asset_ids == (4, 5) and [s.id for s in edits[2].before] == [4, 5]
 
 
+def test_a_split_by_a_mask_takes_the_gaussians_on_it(world):
+    from splatscan.scene.masks import encode_rle
+
+    scan, base = world
+    a = base.assets[0]
+    s = a.best_sighting()
+    cam = scan.cameras[s.view]
+    x, y, w, h = (int(v) for v in s.bbox)
+    pix = np.zeros((cam.height, cam.width), bool)
+    pix[y : y + h, x : x + max(w // 2, 1)] = True
+    by_mask = new_edit(parse_split(1, {"view": s.view, "mask": encode_rle(pix)}), base, [], scan=scan, author="ana")
+    by_box = new_edit(
+        parse_split(1, {"view": s.view, "box": [x, y, max(w // 2, 1), h]}), base, [], scan=scan, author="ana"
+    )
+    assert by_mask.after[-1].gaussians == by_box.after[-1].gaussians  # the same pixels either way
+    assert 0 < len(by_mask.after[-1].gaussians) < len(base.groups[1])
+
+
 def test_requests_that_do_not_apply_are_refused(world):
     scan, base = world
     edits: list = []

@@ -75,6 +75,21 @@ def test_add_merge_split_revert_bodies():
     assert parse_merge({"asset_ids": [7, 3]}).asset_ids == (3, 7)
     assert parse_split(4, {"view": "a/b", "box": [0, 0, 5, 5]}).asset_ids == (4,)
     assert parse_revert({"edit": "e-1"}).payload == {"edit": "e-1"}
+    import numpy as np
+
+    from splatscan.scene.masks import encode_rle
+
+    pix = np.zeros((6, 8), bool)
+    pix[1:3, 2:5] = True
+    assert parse_split(4, {"view": "v", "mask": encode_rle(pix)}).payload["mask"]["size"] == [6, 8]
+    for body in (
+        {"view": "v"},
+        {"view": "v", "box": [0, 0, 1, 1], "mask": encode_rle(pix)},
+        {"view": "v", "mask": encode_rle(np.zeros((6, 8), bool))},
+        {"view": "v", "mask": {"size": [2]}},
+    ):
+        with pytest.raises(InputError):
+            parse_split(4, body)
     for fn, body, field in [
         (parse_add, {"label": "door", "view": "v", "box": [0, 0, 0, 5]}, "box"),
         (parse_add, {"label": "door", "view": "../x", "box": [0, 0, 5, 5]}, "view"),

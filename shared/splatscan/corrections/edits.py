@@ -186,14 +186,40 @@ def parse_merge(body: object) -> EditRequest:
     return EditRequest("merge", ordered, {"asset_ids": list(ordered)})
 
 
+def mask_of(value: object, where: str) -> dict[str, Any]:
+    """A COCO compressed RLE ``{"size": [H, W], "counts": str}`` that decodes, or an InputError."""
+    from splatscan.scene.masks import decode_rle
+
+    if (
+        not isinstance(value, Mapping)
+        or not isinstance(value.get("counts"), str)
+        or not isinstance(value.get("size"), list)
+        or len(value["size"]) != 2
+    ):
+        raise InputError(f'{where}: expected a COCO compressed RLE {{"size": [H, W], "counts": "..."}}')
+    rle = {"size": [int(v) for v in value["size"]], "counts": value["counts"]}
+    try:
+        pixels = decode_rle(rle)
+    except Exception as exc:  # pycocotools raises plain errors on a malformed RLE
+        raise InputError(f"{where}: the RLE does not decode ({exc})") from exc
+    if not pixels.any():
+        raise InputError(f"{where}: the mask is empty")
+    return rle
+
+
 def parse_split(asset: int, body: object) -> EditRequest:
-    """``{"view", "box": [x, y, w, h]}``: the part of the asset under the box in that view
-    becomes an asset of its own."""
+    """``{"view", "box": [x, y, w, h]}`` (or ``"mask"``: a COCO RLE of the view's size instead of
+    the box): the part of the asset under it in that view becomes an asset of its own."""
     aid = asset_id(asset, "asset_id")
-    doc = expect_object(body, ("view", "box"))
-    return EditRequest(
-        "split", (aid,), {"view": view_of(doc["view"], "view"), "box": list(pixel_box(doc["box"], "box"))}
+    if not isinstance(body, Mapping) or "view" not in body or ("box" in body) == ("mask" in body):
+        raise InputError('body: expected {"view", "box": [x, y, w, h]} or {"view", "mask": {"size", "counts"}}')
+    unknown = sorted(set(body) - {"view", "box", "mask"})
+    if unknown:
+        raise InputError(f"{unknown[0]}: unknown field (expected view, and box or mask)")
+    region: Payload = (
+        {"box": list(pixel_box(body["box"], "box"))} if "box" in body else {"mask": mask_of(body["mask"], "mask")}
     )
+    return EditRequest("split", (aid,), {"view": view_of(body["view"], "view"), **region})
 
 
 def parse_revert(body: object) -> EditRequest:

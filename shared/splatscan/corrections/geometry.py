@@ -112,16 +112,41 @@ def add_rows(scan: ScanDir, splat: Splat, view: str, box: Box2) -> tuple[npt.NDA
     return rows, {"depth": round(d, 4), "band": round(band, 4), "depth_source": _source(scan, view)}
 
 
+def region_band(cam: Camera, depth: F64, region: npt.NDArray[np.bool_]) -> tuple[float, float]:
+    """(median front-surface depth over a mask's pixels, the band: its box's longer side there)."""
+    if region.shape != (cam.height, cam.width):
+        raise InputError(f"mask: size {list(region.shape)} is not view {cam.name}'s [{cam.height}, {cam.width}]")
+    finite = depth[region & np.isfinite(depth)]
+    if not finite.size:
+        raise InputError(f"mask: covers no surface of the splat in view {cam.name}")
+    d = float(np.median(finite))
+    ys, xs = np.nonzero(region)
+    lateral = max((xs.max() + 1 - xs.min()) / cam.fx, (ys.max() + 1 - ys.min()) / cam.fy) * d
+    return d, max(0.5 * lateral, MIN_BAND)
+
+
 def split_rows(
-    scan: ScanDir, splat: Splat, rows: npt.NDArray[np.int64], view: str, box: Box2
+    scan: ScanDir,
+    splat: Splat,
+    rows: npt.NDArray[np.int64],
+    view: str,
+    box: Box2 | None,
+    region: npt.NDArray[np.bool_] | None = None,
 ) -> tuple[npt.NDArray[np.bool_], dict[str, Any]]:
-    """Which of an asset's Gaussians ``rows`` the box in ``view`` takes: under the box and within
-    the band (the box's longer side, twice: the whole piece rather than its front) of the box's
-    surface."""
+    """Which of an asset's Gaussians ``rows`` the box (or the mask ``region``) in ``view`` takes:
+    those projecting inside it within the band (the box's longer side, twice: the whole piece
+    rather than its front) of its surface."""
     cam = camera(scan, view)
     depth = surface(scan, cam, splat)
-    d, band = box_band(cam, depth, box, side="longer")
-    inside, _, z = under_box(cam, splat.means[rows], box)
+    if region is None:
+        assert box is not None
+        d, band = box_band(cam, depth, box, side="longer")
+        inside, _, z = under_box(cam, splat.means[rows], box)
+    else:
+        d, band = region_band(cam, depth, region)
+        inside, uv, z = under_box(cam, splat.means[rows], (0.0, 0.0, float(cam.width), float(cam.height)))
+        px = np.clip(np.nan_to_num(uv).astype(np.int64), 0, [cam.width - 1, cam.height - 1])
+        inside &= region[px[:, 1], px[:, 0]]
     keep = inside & (np.abs(z - d) <= 2.0 * band)
     return keep, {"depth": round(d, 4), "band": round(2.0 * band, 4), "depth_source": _source(scan, view)}
 

@@ -28,6 +28,7 @@ def _split_after(req: EditRequest, base: Base, cur: Corrected, scan: ScanDir | N
     """The tentative after states of a split: the kept piece and the new one (its rows, and the
     views whose sighting holds more of it than of the rest)."""
     from splatscan.corrections.geometry import assign_views, split_rows
+    from splatscan.scene.masks import decode_rle
 
     splat = _splat_of(base, scan, "split")
     assert scan is not None
@@ -38,7 +39,9 @@ def _split_after(req: EditRequest, base: Base, cur: Corrected, scan: ScanDir | N
             f"view: asset {aid} has no sighting in view '{req.payload['view']}'; split it in one "
             f"of {sorted({s.view for s in a.sightings})}"
         )
-    keep, how = split_rows(scan, splat, rows, str(req.payload["view"]), tuple(req.payload["box"]))
+    region = decode_rle(req.payload["mask"]) if "mask" in req.payload else None
+    box = tuple(req.payload["box"]) if "box" in req.payload else None
+    keep, how = split_rows(scan, splat, rows, str(req.payload["view"]), box, region)
     if not keep.any() or keep.all():
         raise EditRejected(
             f"box: the box takes {'none' if not keep.any() else 'all'} of asset {aid}'s "

@@ -29,8 +29,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from splatscan.corrections.edits import Edit, EditRequest
 from splatscan.evaluate.association import ViewOverlap
+from splatscan.scene.scandir import ScanDir
 
 MAJORITY = 0.5
 KINDS = ("relabel", "delete", "merge", "split", "add")
@@ -207,13 +210,28 @@ def planned_corrections(scan_root: str | Path, result_dir: str | Path) -> tuple[
     return edits_to_correct(overlaps, labels, scan.gt.boxes, views)
 
 
-def _request(c: Correction, pieces: dict[tuple[int, int], int]) -> EditRequest:
+def gt_mask(scan: ScanDir, view: str | None, gt: int | None) -> dict[str, Any] | None:
+    """The true object's instance mask in ``view`` (gt/instances), as an RLE, when it has one."""
+    from splatscan.scene.masks import encode_rle
+
+    if view is None or gt is None or not (scan.gt.root / "instances" / f"{view}.json").is_file():
+        return None
+    mine = [m.decode() for m in scan.gt.instances(view).masks if m.id == gt]
+    if not mine:
+        return None
+    union = np.logical_or.reduce(mine)
+    return encode_rle(union) if union.any() else None
+
+
+def _request(c: Correction, pieces: dict[tuple[int, int], int], scan: ScanDir, masks: bool) -> EditRequest:
     from splatscan.corrections import parse_add, parse_merge, parse_patch, parse_split
 
     if c.kind == "delete":
         return parse_patch(c.asset_ids[0], {"deleted": True})[0]
     if c.kind == "split":
-        return parse_split(c.asset_ids[0], {"view": c.view, "box": list(c.box or ())})
+        rle = gt_mask(scan, c.view, c.gt) if masks else None
+        region = {"mask": rle} if rle is not None else {"box": list(c.box or ())}
+        return parse_split(c.asset_ids[0], {"view": c.view, **region})
     if c.kind == "merge":
         ids = [*c.asset_ids, *(pieces[(pid, c.gt or 0)] for pid in c.pieces_from if (pid, c.gt or 0) in pieces)]
         return parse_merge({"asset_ids": ids})
@@ -229,14 +247,15 @@ def simulate_inspector(
     corrections: Sequence[Correction],
     *,
     author: str = "simulated inspector",
+    masks: bool = True,
 ) -> tuple[list[Edit], list[dict[str, Any]]]:
     """The planned corrections made as edits, one after another on the result (as an inspector
     would: a split's new id is what the split gave, a merge then names it); returns the edits and
     the corrections that could not be made (with the reason: a box that takes none of the asset,
-    a merge whose piece did not come about, ...)."""
+    a merge whose piece did not come about, ...). ``masks``: a split outlines the true object by its
+    instance mask in that view (gt/instances) when there is one, else by its box."""
     from splatscan.corrections import load_base, new_edit
     from splatscan.errors import InputError
-    from splatscan.scene.scandir import ScanDir
 
     scan = ScanDir(scan_root)
     base = load_base(result_dir, means=scan.gaussians().means)
@@ -246,7 +265,7 @@ def simulate_inspector(
     redirects: dict[int, int] = {}
     for c in corrections:
         try:
-            req = _request(c, pieces)
+            req = _request(c, pieces, scan, masks)
             req = EditRequest(req.kind, tuple(redirects.get(i, i) for i in req.asset_ids), req.payload)
             if req.kind == "merge":
                 req = EditRequest("merge", tuple(sorted(set(req.asset_ids))), {"asset_ids": sorted(set(req.asset_ids))})
