@@ -468,3 +468,34 @@ def test_two_inspectors_with_the_same_etag_one_wins(inv, auth):
         t.join()
     assert sorted(codes) == [200, 412]
     assert client.get(f"/v1/scans/{sid}/edits", headers=auth).json()["total"] == 1
+
+
+def test_edits_the_library_cannot_apply_to_a_new_job_are_all_listed(inv, auth, tmp_path, monkeypatch):
+    import splatscan.corrections as corrections
+    from splatscan import inventory
+    from splatscan.errors import InputError
+    from splatscan.infra import edits, layout, records
+    from splatscan.infra.db import Job
+    from splatscan.infra.storage import put_tree
+
+    client, app, sid, _ = inv
+    client.patch(f"/v1/scans/{sid}/assets/1", json={"label": "window", "attributes": {"tag": "D-1"}}, headers=auth)
+    out = _rerun_result(tmp_path)
+
+    def refuse(base, edits):
+        raise InputError("object_gaussians.npz: rows past the splat's end")
+
+    monkeypatch.setattr(corrections, "apply_edits", refuse)
+    with app.state.sessions.begin() as s:
+        job = Job(scan_id=sid, stages=["codebook"], params={}, status="succeeded")
+        s.add(job)
+        s.flush()
+        put_tree(app.state.storage, layout.result_prefix(sid, job.id), out)
+        records.replace_inventory(s, sid, job.id, inventory.read_inventory(out), {})
+        assert edits.correct_job(s, sid, job.id, out) == 0
+    app.state.inventory_cache.drop_scan(sid)
+    conflicts = client.get(f"/v1/scans/{sid}/edits/conflicts", headers=auth).json()["items"]
+    assert [c["edit"]["kind"] for c in conflicts] == ["relabel", "attributes"]
+    assert all(c["reason"] == "invalid" and "rows past" in c["detail"] for c in conflicts)
+    assert client.get(f"/v1/scans/{sid}", headers=auth).json()["edit_conflicts"] == 2
+    assert {a["label"] for a in _listed(client, auth, sid).values()} == {"door", "window"}  # as the codebook found

@@ -12,6 +12,7 @@ the API's held inventories and cached pages are keyed by."""
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -20,7 +21,10 @@ from typing import Any
 from sqlalchemy import delete, func, select
 from sqlalchemy.orm import Session, selectinload
 
+from splatscan.errors import SplatScanError
 from splatscan.infra.db import Asset, AssetEdit, EditConflict, Observation, Scan, new_id
+
+log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -170,8 +174,24 @@ def correct_job(session: Session, scan_id: str, job_id: str, result_dir: Path,
 
     scan = ScanDir(scan_root) if scan_root is not None else None
     means = scan.gaussians().means if scan is not None and scan.path_gaussians.is_file() else None
-    corrected = apply_edits(load_base(result_dir, job=job_id, means=means), scan_edits(session, scan_id))
+    edits = scan_edits(session, scan_id)
+    try:
+        corrected = apply_edits(load_base(result_dir, job=job_id, means=means), edits)
+    except SplatScanError as exc:  # the library cannot apply them to this result at all: the inventory publishes
+        # as the codebook found it and every edit is listed as a conflict of the job, none dropped
+        log.error("scan %s: the edits could not be applied to job %s: %s", scan_id, job_id, exc)
+        _all_conflicts(session, scan_id, job_id, edits, str(exc))
+        return 0
     return sync_inventory(session, scan_id, job_id, corrected)
+
+
+def _all_conflicts(session: Session, scan_id: str, job_id: str, edits: Sequence[Any], why: str) -> None:
+    session.execute(delete(EditConflict).where(EditConflict.scan_id == scan_id, EditConflict.job_id == job_id))
+    session.add_all(EditConflict(scan_id=scan_id, job_id=job_id, edit_id=e.id, reason="invalid",
+                                 detail=f"the edits could not be applied to this job's result: {why}") for e in edits)
+    scan = session.get(Scan, scan_id)
+    if scan is not None:
+        scan.edit_conflicts, scan.corrected_assets = len(edits), 0
 
 
 def conflict_counts(session: Session, scan_id: str, job_id: str) -> int:
