@@ -13,7 +13,8 @@ elements and assets the earlier steps left:
 3. ``displaced``: an asset of the element's class within ``displaced_m`` and 1.5 m of height
    (the same storey); the distance is given;
 4. no asset, the capture saw the place (``visibility``) and the detector's masks of the
-   element's class cover it in at least ``mask_evidence_views`` of the views that saw it:
+   element's class cover it in at least ``mask_evidence_views`` of the views that saw it with
+   nothing in front of the element's box (``mask_views`` decides which count):
    ``installed`` with no ``asset_id`` (``evidence`` says so: the detector saw it, the register
    has no asset of it);
 5. otherwise, when the capture saw the place: ``unverified`` when the splat

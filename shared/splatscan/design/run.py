@@ -24,12 +24,21 @@ from splatscan.design.output import BCF_NAME, FORMAT, write_csv, write_json
 from splatscan.design.params import DesignParams
 from splatscan.design.plan import write_plans
 from splatscan.design.reader import read_design
-from splatscan.design.visibility import THIN_M, MaskEvidence, Occupancy, Visibility, sample_points
+from splatscan.design.visibility import (
+    THIN_M,
+    MaskEvidence,
+    Occupancy,
+    Visibility,
+    box_exit,
+    place_reach,
+    sample_points,
+)
 from splatscan.errors import InputError
 from splatscan.hashing import file_sha256
 from splatscan.progress import ProgressFn, no_progress
 
 DESIGN_DIR = "design"
+MASK_CLEAR_M = 0.15  # a mask counts when nothing stands this far or more in front of the element's box
 
 
 def _placed(elements, alignment) -> list[Placed]:
@@ -98,17 +107,35 @@ def _check(scan, register, design, params: DesignParams, progress: ProgressFn):
     vis = Visibility(scan, params.max_view_range_m, params.seen_views)
     evidence = MaskEvidence(scan, params.max_view_range_m)
 
+    def normal_of(p: Placed) -> np.ndarray | None:
+        if p.element.size[1] >= THIN_M:
+            return None
+        a = np.radians(p.yaw_deg)
+        ends = register.frame.to_world(np.array([p.center, p.center + [-np.sin(a), np.cos(a), 0.0]]))
+        return (ends[1] - ends[0]) / np.linalg.norm(ends[1] - ends[0])
+
     def seen(p: Placed, need: int | None = None) -> list[str]:
         pts = register.frame.to_world(sample_points(p.center, p.element.size, p.yaw_deg))
-        normal = None
-        if p.element.size[1] < THIN_M:
-            a = np.radians(p.yaw_deg)
-            ends = register.frame.to_world(np.array([p.center, p.center + [-np.sin(a), np.cos(a), 0.0]]))
-            normal = (ends[1] - ends[0]) / np.linalg.norm(ends[1] - ends[0])
-        return vis.seen_views(pts, float(p.element.size[1]), normal, need)
+        return vis.seen_views(pts, float(p.element.size[1]), normal_of(p), need)
 
     def masks(p: Placed, views: list[str]) -> int:
-        return evidence.views(p.element.scan_class, register.frame.to_world(np.asarray(p.center)[None])[0], views)
+        # only views whose line of sight to the centre is clear up to the element's box (plus
+        # 0.15 m): a mask over the centre from a view that saw another point of the place may be
+        # of a thing in front of it
+        # (and at least as far as the place's own reach: the wall a thin element hangs on, at a slant)
+        center = register.frame.to_world(np.asarray(p.center)[None])[0]
+        normal = normal_of(p)
+        clear = []
+        for v in views:
+            cam = scan.cameras[v]
+            eye = register.frame.to_building(cam.center[None])[0]
+            exit_b = box_exit(p.center, p.element.size, p.yaw_deg, eye) + MASK_CLEAR_M
+            toward = p.center + exit_b * (eye - p.center) / max(float(np.linalg.norm(eye - p.center)), 1e-9)
+            reach = float(np.linalg.norm(register.frame.to_world(toward[None])[0] - center))
+            reach = max(reach, place_reach(cam.center, center, float(p.element.size[1]), normal) or 0.0)
+            if vis.clear_to(v, center, reach):
+                clear.append(v)
+        return evidence.views(p.element.scan_class, center, clear)
 
     occupancy = Occupancy(scan, register.frame, register.rooms, register.storeys)
 

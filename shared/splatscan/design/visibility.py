@@ -230,3 +230,32 @@ class Visibility:
             if len(seen) >= need:
                 break
         return seen
+
+    def clear_to(self, view: str, point_world: np.ndarray, reach: float) -> bool:
+        """Is the line of sight from ``view`` to ``point_world`` clear up to ``reach`` (world
+        units) before it (no thing in front of the place, whatever another point of the place
+        showed)? With depth/ files: the depth there is no nearer than that."""
+        cam = self.scan.cameras[view]
+        if not self._in_view(cam, point_world[None])[0]:
+            return False
+        if self.method == "depth":
+            if cam.name not in self._depth:
+                self._depth[cam.name] = self.scan.read_depth(cam.name)
+            depth = self._depth[cam.name]
+            assert depth is not None
+            (u, v), z = (a[0] for a in cam.project(point_world[None]))
+            return bool(np.isfinite(depth[int(v), int(u)]) and depth[int(v), int(u)] >= z - reach)
+        ray = point_world - cam.center
+        length = float(np.linalg.norm(ray))
+        before = cam.center + ray / length * np.arange(0.3, max(length - reach, 0.3), STEP_M)[:, None]
+        return not (len(before) and (self.tree().query_ball_point(before, RADIUS_M, return_length=True) >= CROWD).any())
+
+
+def box_exit(center, size, yaw_deg, toward) -> float:
+    """How far from the box's centre a line towards ``toward`` leaves the box (building frame)."""
+    d = np.asarray(toward, np.float64) - np.asarray(center, np.float64)
+    d = d / max(float(np.linalg.norm(d)), 1e-9)
+    a = np.radians(yaw_deg)
+    axes = np.array([[np.cos(a), np.sin(a), 0.0], [-np.sin(a), np.cos(a), 0.0], [0.0, 0.0, 1.0]])
+    along = np.abs(axes @ d)
+    return float(min(0.5 * s / c for s, c in zip(size, along, strict=True) if c > 1e-9))
