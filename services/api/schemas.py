@@ -383,11 +383,17 @@ class AssetMerge(BaseModel):
     comment: str | None = Field(None, max_length=2000)
 
 
+class MaskRle(BaseModel):
+    size: tuple[int, int] = Field(description="[height, width] of the view")
+    counts: str = Field(description="COCO compressed run-length counts")
+
+
 class AssetSplit(BaseModel):
+    """``view`` and either ``box`` or ``mask``: the part of the asset under it becomes an asset of its own."""
     model_config = ConfigDict(extra="forbid")
-    view: str = Field(description="the view the box is drawn on")
-    box: PixelBox = Field(description="[x, y, w, h] in that view's pixels: the part of the asset under it becomes "
-                                      "an asset of its own")
+    view: str = Field(description="the view the region is drawn on")
+    box: PixelBox | None = Field(None, description="[x, y, w, h] in that view's pixels")
+    mask: MaskRle | None = Field(None, description="instead of box: a COCO RLE mask of the view's size")
     comment: str | None = Field(None, max_length=2000)
 
 

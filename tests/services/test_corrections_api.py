@@ -499,3 +499,19 @@ def test_edits_the_library_cannot_apply_to_a_new_job_are_all_listed(inv, auth, t
     assert all(c["reason"] == "invalid" and "rows past" in c["detail"] for c in conflicts)
     assert client.get(f"/v1/scans/{sid}", headers=auth).json()["edit_conflicts"] == 2
     assert {a["label"] for a in _listed(client, auth, sid).values()} == {"door", "window"}  # as the codebook found
+
+
+def test_split_by_a_mask_of_the_view(inv, auth):
+    import numpy as np
+
+    from splatscan.scene import encode_rle
+
+    client, _, sid, _ = inv
+    mask = np.zeros((fabricate.H, fabricate.W), bool)
+    mask[21:36, 36:46] = True  # the door's upper half in view v01
+    body = {"view": "v01", "mask": encode_rle(mask)}
+    r = client.post(f"/v1/scans/{sid}/assets/1/split", json=body, headers=auth)
+    assert r.status_code == 201, r.text
+    assert 0 < r.json()["n_gaussians"] < 40 and r.json()["origin"] == "split"
+    both = client.post(f"/v1/scans/{sid}/assets/1/split", json={**body, "box": [1, 1, 4, 4]}, headers=auth)
+    assert both.status_code == 422, both.text

@@ -284,15 +284,19 @@ def merge_assets(scan: ScanDep, body: schemas.AssetMerge, org: CurrentOrg, reque
 
 
 @router.post("/assets/{object_id}/split", status_code=status.HTTP_201_CREATED, response_model=schemas.AssetDetail,
-             summary="Split an asset: the part under a box drawn on one view becomes an asset of its own",
-             description="Answers 201 with the new asset (Location); the asset split keeps the rest.",
+             summary="Split an asset: the part under a box (or mask) drawn on one view becomes an asset of its own",
+             description="`view` and `box` [x, y, w, h] or `mask` (a COCO RLE of the view's size). Answers 201 "
+                         "with the new asset (Location); the asset split keeps the rest.",
              responses=_responses(409, 410))
 def split_asset(scan: ScanDep, object_id: AssetId, body: schemas.AssetSplit, org: CurrentOrg, request: Request,
                 idempotency_key: KeyHeader = None):
     from splatscan.corrections import parse_split
 
-    fields = body.model_dump(exclude={"comment"})
-    fields["box"] = list(fields["box"])
+    fields = body.model_dump(exclude={"comment"}, exclude_none=True)
+    if "box" in fields:
+        fields["box"] = list(fields["box"])
+    if "mask" in fields:
+        fields["mask"] = {"size": list(fields["mask"]["size"]), "counts": fields["mask"]["counts"]}
     scan_id = scan.id
 
     def produce() -> dict:
