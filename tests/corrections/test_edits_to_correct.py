@@ -76,3 +76,24 @@ def test_the_simulated_inspector_leaves_fewer_edits(tiny, tmp_path):
     after, _ = planned_corrections(scan, tmp_path / "corrected")
     assert after["total"] < before["total"]
     assert after["relabel"] == 0 and after["delete"] == 0 and after["add"] <= before["add"]
+
+
+def test_metrics_json_carries_the_count(tiny, tmp_path):
+    import shutil
+
+    import pytest
+
+    from splatscan.evaluate.run import run_evaluation
+
+    scan, out = tiny
+    result = tmp_path / "result"
+    shutil.copytree(out, result)
+    metrics = run_evaluation(scan, result, plot=False)
+    fix = metrics["edits_to_correct"]
+    assert fix["total"] == sum(fix[k] for k in ("relabel", "delete", "merge", "split", "add"))
+    assert sum(row["total"] for row in fix["per_class"].values()) == fix["total"]
+    assert fix["total"] == planned_corrections(scan, result)[0]["total"]
+    pytest.importorskip("jsonschema")
+    from splatscan import schemas
+
+    assert not schemas.errors(metrics, "metrics")
