@@ -63,10 +63,11 @@ def bounded(text: str, limit: int = MAX_TEXT) -> str:
 
 
 def problem(status: int, detail: str, *, instance: str | None = None,
-            errors: Sequence[dict] | None = None) -> dict[str, Any]:
-    """The problem document of one error (``errors`` only when given); every text bounded."""
-    body: dict[str, Any] = {"type": problem_type(status), "title": _phrase(status), "status": status,
-                            "detail": bounded(detail)}
+            errors: Sequence[dict] | None = None, extensions: dict[str, Any] | None = None) -> dict[str, Any]:
+    """The problem document of one error (``errors`` only when given; ``extensions``: members of
+    the problem's own, RFC 9457 §3.2, e.g. ``merged_into``); every text bounded."""
+    body: dict[str, Any] = {**(extensions or {}), "type": problem_type(status), "title": _phrase(status),
+                            "status": status, "detail": bounded(detail)}
     if instance is not None:
         body["instance"] = bounded(instance, 512)
     if errors is not None:
@@ -76,9 +77,9 @@ def problem(status: int, detail: str, *, instance: str | None = None,
 
 
 def problem_response(request: Request, status: int, detail: str, *, errors: Sequence[dict] | None = None,
-                     headers: dict[str, str] | None = None) -> JSONResponse:
-    return JSONResponse(problem(status, detail, instance=request.url.path, errors=errors), status_code=status,
-                        headers=headers, media_type=MEDIA_TYPE)
+                     headers: dict[str, str] | None = None, extensions: dict[str, Any] | None = None) -> JSONResponse:
+    return JSONResponse(problem(status, detail, instance=request.url.path, errors=errors, extensions=extensions),
+                        status_code=status, headers=headers, media_type=MEDIA_TYPE)
 
 
 def field_error(location: str, name: str, message: str) -> dict[str, str]:
@@ -88,12 +89,14 @@ def field_error(location: str, name: str, message: str) -> dict[str, str]:
 
 
 class ProblemError(StarletteHTTPException):
-    """An HTTPException that also names the invalid fields (the problem's ``errors``)."""
+    """An HTTPException that also names the invalid fields (the problem's ``errors``), or carries
+    members of its own (``extensions``)."""
 
     def __init__(self, status_code: int, detail: str, errors: Sequence[dict] = (),
-                 headers: dict[str, str] | None = None):
+                 headers: dict[str, str] | None = None, extensions: dict[str, Any] | None = None):
         super().__init__(status_code, detail, headers)
         self.errors = list(errors)
+        self.extensions = extensions
 
 
 def validation_errors(errors: Sequence[dict]) -> list[dict[str, str]]:
@@ -117,7 +120,7 @@ def summary(errors: Sequence[dict[str, str]], limit: int = 5) -> str:
 async def _http_error(request: Request, exc: StarletteHTTPException):
     detail = exc.detail if isinstance(exc.detail, str) else str(exc.detail)
     return problem_response(request, exc.status_code, detail, errors=getattr(exc, "errors", None),
-                            headers=getattr(exc, "headers", None))
+                            headers=getattr(exc, "headers", None), extensions=getattr(exc, "extensions", None))
 
 
 async def _validation_error(request: Request, exc: RequestValidationError):

@@ -342,6 +342,8 @@ class Problem(BaseModel):
     detail: str = Field(description="what went wrong, for a person")
     instance: str | None = Field(default=None, description="the request path")
     errors: list[FieldProblem] | None = Field(default=None, description="with 422: each invalid field")
+    merged_into: int | None = Field(default=None, description="with 410 for an asset: the asset it was merged into "
+                                                            "(docs/corrections.md)")
 
 
 # -- the inspectors' corrections (docs/corrections.md) ---------------------------------------------

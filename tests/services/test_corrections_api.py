@@ -123,7 +123,9 @@ def test_merge_keeps_the_smallest_id_and_the_others_answer_410(inv, auth):
     assert merged["box"]["min"][2] < 3.6 and merged["box"]["max"][2] > 4.2 and merged["n_gaussians"] == 80
     r = client.get(f"/v1/scans/{sid}/assets/3", headers=auth)
     assert r.status_code == 410 and r.headers["X-Merged-Into"] == "1" and "asset 1" in r.json()["detail"]
-    assert client.patch(f"/v1/scans/{sid}/assets/3", json={"label": "door"}, headers=auth).status_code == 410
+    assert r.json()["merged_into"] == 1 and r.headers["content-type"].startswith("application/problem+json")
+    patched = client.patch(f"/v1/scans/{sid}/assets/3", json={"label": "door"}, headers=auth)
+    assert patched.status_code == 410 and patched.json()["merged_into"] == 1
     assert set(_listed(client, auth, sid)) == {1, 2}
     assert set(_listed(client, auth, sid, include_deleted="true")) == {1, 2}
     # the merge undone: both back as they were

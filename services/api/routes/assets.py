@@ -256,9 +256,13 @@ def asset_etag(body: dict) -> str:
 
 
 def merged_away(scan_id: str, object_id: int, into: int) -> HTTPException:
-    """410 for an asset an inspector merged into another (docs/corrections.md)."""
-    return HTTPException(410, f"asset {object_id} of scan {scan_id} was merged into asset {into} "
-                              f"(GET /v1/scans/{scan_id}/assets/{into})", headers={"X-Merged-Into": str(into)})
+    """410 for an asset an inspector merged into another (docs/corrections.md): the problem's
+    ``merged_into`` and the X-Merged-Into header name it."""
+    from services.api.problems import ProblemError
+
+    return ProblemError(410, f"asset {object_id} of scan {scan_id} was merged into asset {into} "
+                             f"(GET /v1/scans/{scan_id}/assets/{into})", headers={"X-Merged-Into": str(into)},
+                        extensions={"merged_into": into})
 
 
 def _change_statement(scan_id: str, job_id: str, object_id: int):

@@ -113,7 +113,7 @@ def _problem(exc: InputError) -> HTTPException:
 
     text = str(exc)
     if isinstance(exc, AssetRedirected):
-        return HTTPException(410, text, headers={"X-Merged-Into": str(exc.into)})
+        return ProblemError(410, text, headers={"X-Merged-Into": str(exc.into)}, extensions={"merged_into": exc.into})
     if isinstance(exc, AssetNotFound):
         return HTTPException(404, text)
     if isinstance(exc, EditRejected):
