@@ -11,7 +11,7 @@ elements and assets the earlier steps left:
    element's box grown by ``OTHER_TYPE_MARGIN_M`` (it stands at the designed place, not beside
    it: a desk next to a designed file cabinet is not one; the record names it);
 3. ``displaced``: an asset of the element's class within ``displaced_m`` and 1.5 m of height
-   (the same storey); the distance is given;
+   (the same storey), not a piece of a detection an earlier step took; the distance is given;
 4. no asset, the capture saw the place (``visibility``) and the detector's masks of the
    element's class cover it in at least ``mask_evidence_views`` of the views that saw it with
    nothing in front of the element's box (``mask_views`` decides which count):
@@ -104,6 +104,11 @@ def _in_place(point, p: Placed, margin: float) -> bool:
     return _inside(point, box, margin)
 
 
+def _piece_of(a, b, margin: float = DUPLICATE_MARGIN_M) -> bool:
+    """Is ``a`` a piece of ``b``'s detection (same class, either box holding the other's centre)?"""
+    return a.label == b.label and (_inside(a.center, b.obox, margin) or _inside(b.center, a.obox, margin))
+
+
 def _same_place(a, b, margin: float = DUPLICATE_MARGIN_M) -> bool:
     """Each asset's centre in the other's box (grown by ``margin``): one thing."""
     return _inside(a.center, b.obox, margin) and _inside(b.center, a.obox, margin)
@@ -116,9 +121,8 @@ def _asset_record(asset, assets, params: DesignParams, taken: set[int] | frozens
     if asset.confidence < params.min_confidence:
         rec["status"] = "unconfirmed"
         return rec
-    surer = [a for a in assets if a is not asset and a.label == asset.label
-             and (a.id in taken or a.confidence > asset.confidence)
-             and (_inside(asset.center, a.obox) or _inside(a.center, asset.obox))]
+    surer = [a for a in assets if a is not asset and (a.id in taken or a.confidence > asset.confidence)
+             and _piece_of(asset, a)]
     if surer:
         rec["status"], rec["of"] = "duplicate", max(surer, key=lambda a: (a.id in taken, a.confidence)).id
         return rec
@@ -155,7 +159,10 @@ def compare(placed: list[Placed], assets, params: DesignParams, seen_views, mask
     take(_step(placed, assets, free_e, free_a, True, near, or_ok=overlap), "installed")
     in_place = lambda p, a: _in_place(a.center, p, OTHER_TYPE_MARGIN_M)  # noqa: E731
     take(_step(placed, assets, free_e, free_a, False, near, in_place), "other_type")
-    take(_step(placed, assets, free_e, free_a, True, lambda p: params.displaced_m, same_storey), "displaced")
+    # a piece of a detection an element took (its box holds that asset's centre, or the other way
+    # round) is no displaced element's asset: it is reported a duplicate
+    pieces = {j for j in free_a if any(_piece_of(assets[j], assets[k]) for k in range(len(assets)) if k not in free_a)}
+    take(_step(placed, assets, free_e, free_a - pieces, True, lambda p: params.displaced_m, same_storey), "displaced")
     for i in sorted(free_e):
         records[i] = _no_asset(placed[i], params, seen_views, mask_views, occupied)
     elements = [_element_record(p, records[i]) for i, p in enumerate(placed)]
