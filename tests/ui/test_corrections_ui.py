@@ -35,7 +35,7 @@ needs_browser = pytest.mark.skipif(not (CHROMIUM and DRIVER), reason="chromium a
 @pytest.fixture(scope="module")
 def edits_api(server):
     """The corrections' routes (services/api/routes/edits.py) on the server, else the browser tests skip."""
-    paths = {getattr(r, "path", "") for r in server[1].routes}
+    paths = set(server[1].openapi()["paths"])
     if not {"/v1/scans/{scan_id}/edits", "/v1/scans/{scan_id}/assets/merge"} <= paths:
         pytest.skip("this server has no corrections API (PATCH …/assets/{id}, POST …/assets/merge, GET …/edits)")
 
@@ -241,10 +241,16 @@ def test_scan_page_merge_log_undo_and_conflicts_after_a_rerun(browser, server, e
     assert d.find_elements("css selector", '.pick-ring[data-id="2"]')
     assert d.find_element("css selector", '[data-testid="asset-row"][data-id="2"]').get_attribute(
         "aria-selected") == "false"  # a pick is not a selection
-    d.find_element("css selector", '[data-testid="asset-row"][data-id="3"]').send_keys("")  # focus selects it
-    d.execute_script("document.querySelector('[data-testid=\"asset-row\"][data-id=\"3\"]').focus()")
+    d.execute_script("document.querySelector('[data-testid=\"asset-row\"][data-id=\"3\"]').focus()")  # selects it
     d.find_element(*by("merge-add-selected")).send_keys(Keys.ENTER)
     wait(d, lambda d: d.find_elements("css selector", '[data-testid="merge-picked"] li[data-id="3"]'), what="3 picked")
+    row = d.find_element("css selector", '[data-testid="asset-row"][data-id="1"]')
+    row.send_keys(Keys.SPACE)  # Space on a row picks it, again takes it out
+    wait(d, lambda d: d.find_elements("css selector", '[data-testid="merge-picked"] li[data-id="1"]'), what="1 picked")
+    assert "picked" in row.get_attribute("class")
+    d.find_element("css selector", '[data-testid="asset-row"][data-id="1"]').send_keys(Keys.SPACE)
+    wait(d, lambda d: not d.find_elements("css selector", '[data-testid="merge-picked"] li[data-id="1"]'),
+         what="1 no longer picked")
     ids = d.find_element(*by("merge-ids"))
     ids.send_keys("99")
     d.find_element(*by("merge-add-ids")).click()

@@ -678,6 +678,7 @@ async function renderScan(scanId, params) {
   tbody.addEventListener("keydown", (ev) => {
     const tr = ev.target.closest("tr"); if (!tr) return;
     if (ev.key === "Enter" && ev.target === tr) location.hash = `#/scans/${scanId}/assets/${tr.dataset.id}`;
+    if (ev.key === " " && ev.target === tr && corr) { ev.preventDefault(); corr.toggle(+tr.dataset.id); } // pick to merge
     if (ev.key === "ArrowDown" || ev.key === "ArrowUp") {
       ev.preventDefault();
       let n = ev.key === "ArrowDown" ? tr.nextElementSibling : tr.previousElementSibling;

@@ -260,7 +260,7 @@ function openBoxTool({ api, scanId, oid, label, classes, view, bbox, host, reloa
 export function scanCorrections({ api, scanId, ov, mergeHost, editsHost, selected, redraw, reload }) {
   const byId = new Map(ov.assets.map((a) => [a.id, a])), picked = [];
   mergeHost.innerHTML = `<h2 id="merge-h">Merge assets</h2>
-    <p class="muted hint">Pick two or more assets that are one thing (Ctrl- or Shift-click them on the plan or in the table, add the selected one, or type their ids): they become one asset, the smallest id kept.</p>
+    <p class="muted hint">Pick two or more assets that are one thing (Ctrl- or Shift-click them on the plan or in the table, press Space on a row, add the selected one, or type their ids): they become one asset, the smallest id kept.</p>
     <ul class="picked" data-testid="merge-picked" aria-label="Assets picked to merge"></ul>
     <div class="row"><button type="button" data-testid="merge-add-selected">Add the selected asset</button>
       <label for="merge-ids">Asset ids</label><input id="merge-ids" data-testid="merge-ids" size="10" placeholder="e.g. 3, 7"><button type="button" data-testid="merge-add-ids">Add</button></div>
@@ -298,6 +298,7 @@ export function scanCorrections({ api, scanId, ov, mergeHost, editsHost, selecte
   editLog(api, scanId, ov, editsHost, reload);
   return {
     pick(ev, id) { if (!(ev.ctrlKey || ev.metaKey || ev.shiftKey)) return false; toggle(id); return true; },
+    toggle,
     decorate(svg) {
       const g = svg.firstElementChild; if (!g) return;
       picked.forEach((id) => {
