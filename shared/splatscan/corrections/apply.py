@@ -155,9 +155,9 @@ def apply_edits(base: Base, edits: Sequence[Edit]) -> Corrected:
 
     w = Working(
         base,
-        {a.object_id: CorrectedAsset.of(a) for a in base.assets},
+        dict(base.initial),
         {a.object_id: base.groups.get(a.object_id, EMPTY_ROWS) for a in base.assets},
-        highest_id(base, edits) + 1 if edits else base.max_id + 1,
+        highest_id(base, edits) + 1,
     )
     effect = in_effect(edits)
     known: set[str] = set()

@@ -96,17 +96,18 @@ def _targets(req: EditRequest, cur: Corrected, edits: Sequence[Edit]) -> tuple[A
 
 def _changed(cur: Corrected, new: Corrected) -> tuple[tuple[AssetState, ...], tuple[AssetState, ...]]:
     """(states before, states after) of every asset a step changed, added or removed, by id."""
-    old = {a.object_id: a for a in cur.assets}
-    now = {a.object_id: a for a in new.assets}
+    old, now = cur.by_id, new.by_id
     before, after = [], []
     for i in sorted(set(old) | set(now)):
-        s0 = cur.state(i) if i in old else None
-        s1 = new.state(i) if i in now else None
-        if s0 != s1 or (i in old and not np.array_equal(cur.rows(i), new.rows(i))):
-            if s0 is not None:
-                before.append(s0)
-            if s1 is not None:
-                after.append(s1)
+        a, b = old.get(i), now.get(i)
+        if a is not None and b is not None and a == b:
+            r0, r1 = cur.rows(i), new.rows(i)
+            if r0 is r1 or np.array_equal(r0, r1):
+                continue
+        if a is not None:
+            before.append(cur.state(i))
+        if b is not None:
+            after.append(new.state(i))
     return tuple(before), tuple(after)
 
 

@@ -4,6 +4,7 @@ corrected assets, conflicts and redirects that applying a scan's edits gives."""
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field, replace
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
@@ -62,6 +63,11 @@ class Base:
     @property
     def max_id(self) -> int:
         return max((a.object_id for a in self.assets), default=0)
+
+    @cached_property
+    def initial(self) -> dict[int, CorrectedAsset]:
+        """The assets as corrected assets before any edit (made once per base: they are immutable)."""
+        return {a.object_id: CorrectedAsset.of(a) for a in self.assets}
 
 
 def load_base(result_dir: str | Path, *, job: str | None = None, means: npt.ArrayLike | None = None) -> Base:
@@ -211,10 +217,14 @@ class Corrected:
     def assets_corrected(self) -> int:
         return sum(1 for a in self.assets if a.edited)
 
+    @cached_property
+    def by_id(self) -> dict[int, CorrectedAsset]:
+        return {a.object_id: a for a in self.assets}
+
     def get(self, asset_id: int) -> CorrectedAsset:
-        for a in self.assets:
-            if a.object_id == asset_id:
-                return a
+        found = self.by_id.get(asset_id)
+        if found is not None:
+            return found
         if asset_id in self.redirects:
             raise AssetRedirected(asset_id, self.redirects[asset_id])
         raise AssetNotFound(asset_id, self.job)
