@@ -129,7 +129,8 @@ def test_merge_keeps_the_smallest_id_and_the_others_answer_410(inv, auth):
     assert set(_listed(client, auth, sid)) == {1, 2}
     assert set(_listed(client, auth, sid, include_deleted="true")) == {1, 2}
     # the merge undone: both back as they were
-    edit_id = r = client.get(f"/v1/scans/{sid}/edits", headers=auth).json()["items"][0]["id"]
+    assert client.get(f"/v1/scans/{sid}/edits", params={"asset": 3}, headers=auth).json()["total"] == 1  # merged in
+    edit_id = client.get(f"/v1/scans/{sid}/edits", headers=auth).json()["items"][0]["id"]
     assert client.post(f"/v1/scans/{sid}/edits/{edit_id}/revert", headers=auth).status_code == 201
     assert set(_listed(client, auth, sid)) == {1, 2, 3}
     assert _asset(client, auth, sid, 3).json()["label"] == "fire extinguisher"
@@ -149,6 +150,10 @@ def test_revert_undoes_once_then_409(inv, auth):
     again = client.post(f"/v1/scans/{sid}/edits/{edit_id}/revert", headers=auth)
     assert again.status_code == 409 and again.headers["content-type"].startswith("application/problem+json")
     assert client.post(f"/v1/scans/{sid}/edits/e-000000000000/revert", headers=auth).status_code == 404
+    again = client.post(f"/v1/scans/{sid}/edits/{revert.id}/revert", headers=auth)  # a revert of the revert
+    assert again.status_code == 201, again.text
+    assert _asset(client, auth, sid, 2).json()["label"] == "door"
+    assert client.get(f"/v1/scans/{sid}/edits", params={"asset": 2}, headers=auth).json()["total"] == 3
 
 
 def test_the_edit_log_pages_and_filters(inv, auth):

@@ -20,7 +20,7 @@ from typing import Annotated, Any
 from fastapi import APIRouter, Header, HTTPException, Path, Query, Request, status
 from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import JSONResponse, Response
-from sqlalchemy import func, select
+from sqlalchemy import func, or_, select
 
 from services.api import schemas
 from services.api.deps import AssetId, CurrentOrg, ScanDep, SessionDep
@@ -350,13 +350,16 @@ def _n_conflicts(session, scan) -> int:
 def list_edits(scan: ScanDep, session: SessionDep, request: Request,
                asset: Annotated[int | None, Query(ge=0, le=2**31 - 1, description="only the edits naming this asset "
                                                                                   "(ids of the job each was made "
-                                                                                  "on; a merge: the id kept)")] = None,
+                                                                                  "on)")] = None,
                kind: Annotated[str | None, Query(max_length=16, description="only edits of this kind")] = None,
                limit: Annotated[int, Query(ge=1, le=500)] = 100,
                cursor: Annotated[str | None, Query(description="next_cursor of the previous page")] = None):
     where = [AssetEdit.scan_id == scan.id]
-    if asset is not None:
-        where.append(AssetEdit.object_id == asset)
+    if asset is not None:  # the asset it names first, or one of the others (merged, split off, reverted)
+        also = [i for i, ids in session.execute(select(AssetEdit.id, AssetEdit.asset_ids).where(
+            AssetEdit.scan_id == scan.id, AssetEdit.kind.in_(("merge", "split", "add", "revert"))))
+            if asset in (ids or [])]
+        where.append(or_(AssetEdit.object_id == asset, AssetEdit.id.in_(also)))
     if kind is not None:
         where.append(AssetEdit.kind == kind)
     total = session.scalar(select(func.count()).select_from(AssetEdit).where(*where))

@@ -56,6 +56,7 @@ def record_edit(session: Session, scan_id: str, job_id: str, edit, actor: Actor)
     the edit it undoes."""
     reverts = str(edit.payload.get("edit")) if edit.kind == "revert" else None
     ids = list(edit.asset_ids) or [s.id for s in edit.after[-1:]]
+    ids += sorted({s.id for s in (*edit.before, *edit.after)} - set(ids))  # a split's piece, a revert's assets
     row = AssetEdit(edit_id=edit.id, scan_id=scan_id, job_id=job_id, object_id=ids[0] if ids else None,
                     asset_ids=ids, kind=edit.kind, edit=edit.to_json(), comment=edit.comment, key_id=actor.key_id,
                     key_name=actor.key_name, org_name=actor.org_name, reverts=reverts)
