@@ -46,3 +46,48 @@ def test_steps_and_asset_statuses():
     assert [(a["asset_id"], a["status"]) for a in extra] == [(4, "not_in_design"), (5, "duplicate"), (6, "unconfirmed"),
                                                              (7, "not_in_design"), (8, "not_in_design")]
     assert extra[1]["of"] == 4
+
+
+def _statuses(placed, assets, spread=None):
+    views = lambda p, need=None: ["v0", "v1", "v2"]  # noqa: E731
+    els, extra = compare(placed, assets, DesignParams(), views, lambda p, v: 0,
+                         lambda p: (spread or {}).get(p.element.global_id, 0.05))
+    return {e["global_id"]: e for e in els}, {a["asset_id"]: a for a in extra}
+
+
+def test_other_type_only_for_an_asset_standing_at_the_designed_place():
+    # a desk left out of the design 0.67 m beside a designed file cabinet the detector missed
+    # (within the installed distance, 0.69 m, but its centre outside the cabinet's box + 0.25 m)
+    placed = [_el("cabinet", "file cabinet", (0, 0, 0.36), size=(0.62, 0.42, 0.72)),
+              _el("alarm", "fire alarm", (5, 0, 1.2), size=(0.1, 0.05, 0.15))]
+    assets = [_asset(1, "desk", (0.6, 0.15, 0.37), size=(1.6, 0.7, 0.74)),
+              _asset(2, "exit sign", (5.05, 0, 1.25), size=(0.32, 0.05, 0.16))]  # an exit sign where the alarm is
+    by, extra = _statuses(placed, assets)
+    assert by["cabinet"]["status"] == "unverified" and extra[1]["status"] == "not_in_design"
+    assert by["alarm"]["status"] == "other_type" and by["alarm"]["asset_id"] == 2
+
+
+def test_one_box_over_the_designed_place_installs_it_however_far_its_centre():
+    # two doors detected as one 2.6 m box, and a floor lamp seen only at its top
+    placed = [_el("door", "door", (0, 0, 1.05), size=(0.9, 0.08, 2.1)),
+              _el("lamp", "lamp", (5, 0, 0.875), size=(0.4, 0.4, 1.75))]
+    assets = [_asset(1, "door", (0.87, 0, 1.0), size=(2.6, 0.05, 2.0)),
+              _asset(2, "lamp", (5, 0.1, 1.63), size=(0.4, 0.2, 0.25))]
+    by, extra = _statuses(placed, assets)
+    assert by["door"]["status"] == "installed" and by["door"]["asset_id"] == 1
+    assert by["lamp"]["status"] == "installed" and by["lamp"]["asset_id"] == 2 and not extra
+
+
+def test_pieces_of_a_taken_detection_are_duplicates_not_displaced_or_not_in_design():
+    placed = [_el("desk", "desk", (0, 0, 0.37), size=(1.6, 0.7, 0.74)),
+              _el("moved", "desk", (0, 2.6, 0.37), size=(1.6, 0.7, 0.74)),
+              _el("sign", "exit sign", (6, 0, 2.3), size=(0.32, 0.05, 0.16))]
+    assets = [_asset(1, "desk", (0.05, 0, 0.37), 0.6, size=(1.6, 0.7, 0.74)),
+              _asset(2, "desk", (0.6, 0.1, 0.4), 0.9, size=(0.5, 0.6, 0.7)),  # a surer piece of the same desk
+              _asset(3, "exit sign", (6, 0, 2.3), 0.6, size=(0.32, 0.05, 0.16)),
+              _asset(4, "fire alarm", (6.02, 0, 2.3), 0.5, size=(0.1, 0.05, 0.12))]  # the sign read as an alarm too
+    by, extra = _statuses(placed, assets, spread={"moved": 0.001})
+    assert by["desk"]["asset_id"] == 1 and by["sign"]["asset_id"] == 3
+    assert by["moved"]["status"] == "missing"  # the piece 2.5 m off is not the moved desk
+    assert (extra[2]["status"], extra[2]["of"]) == ("duplicate", 1)
+    assert (extra[4]["status"], extra[4]["of"]) == ("duplicate", 3)
