@@ -241,3 +241,28 @@ def test_the_register_checks_and_exports_say_how_many_assets_were_corrected(worl
     assert json.loads((corrected / "checks.json").read_text())["summary"]["assets_corrected"] == 2
     for path in export_geojson(register, corrected, tmp_path / "geojson"):
         assert json.loads(path.read_text())["corrections"]["assets_corrected"] == 2
+
+
+def test_the_register_with_the_corrections_without_a_rerun(world, tmp_path):
+    import shutil
+
+    from splatscan.corrections import correct_register
+    from splatscan.register.model import read_register
+    from splatscan.register.run import run_register
+
+    scan, base = world
+    result = tmp_path / "result"
+    shutil.copytree(base.result_dir, result, ignore=shutil.ignore_patterns("edits.json"))
+    run_register(scan.root, result)
+    register = read_register(result)
+    edits, other = _all_kinds(scan, base)
+    c = apply_edits(base, edits)
+    fixed = correct_register(register, c, base)
+    ids = {a.id: a for a in fixed.assets}
+    assert 3 not in ids and 5 not in ids and ids[2].label == other
+    assert base.max_id + 1 in ids and base.max_id + 2 in ids  # the split-off piece and the added asset
+    kept = next(a for a in register.assets if a.id == 6)  # only its attributes changed: the same place
+    assert ids[6].obox == kept.obox and ids[6].room == kept.room
+    moved = next(a for a in register.assets if a.id == 7)
+    assert ids[7].center != moved.center and ids[7].global_id == moved.global_id
+    assert fixed.corrections == {"n_edits": 7, "assets_corrected": 8, "conflicts": 0}

@@ -22,6 +22,7 @@ from splatscan.corrections.edits import (
 )
 from splatscan.corrections.make import new_edit
 from splatscan.corrections.materialise import materialise
+from splatscan.corrections.register import correct_register
 from splatscan.corrections.state import (
     AssetNotFound,
     AssetRedirected,
@@ -44,6 +45,7 @@ __all__ = [
     "Corrected",
     "CorrectedAsset",
     "Edit",
+    "correct_register",
     "EditRejected",
     "EditRequest",
     "append_edit",
