@@ -415,7 +415,7 @@ def write_edits(path: str | Path, edits: Sequence[Edit]) -> None:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(edits_to_json(edits), indent=1) + "\n")
+    tmp.write_text(json.dumps(edits_to_json(edits), separators=(",", ":")) + "\n")  # rows make it long: compact
     tmp.replace(path)
 
 
