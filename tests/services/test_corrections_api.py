@@ -182,7 +182,9 @@ def test_the_edit_log_pages_and_filters(inv, auth):
 
 
 def test_exports_carry_the_corrections(inv, auth):
-    client, _, sid, _ = inv
+    client, _, sid, job_id = inv
+    named = client.get(f"/v1/scans/{sid}/exports/csv", params={"job": job_id}, headers=auth)
+    assert "immutable" not in named.headers["cache-control"]  # the current job's: an edit changes it
     client.patch(f"/v1/scans/{sid}/assets/1", json={"label": "window"}, headers=auth)
     client.patch(f"/v1/scans/{sid}/assets/3", json={"deleted": True}, headers=auth)
     r = client.get(f"/v1/scans/{sid}/exports/csv", headers=auth)

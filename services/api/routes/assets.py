@@ -419,8 +419,8 @@ def _inventory_export(scan, fmt: str, session, request: Request, job: str | None
         coco["info"] = {**coco.get("info", {}), "corrected_assets": n_corrected}
         body, media = orjson.dumps(coco), "application/json"
     name = _export_name(scan, job_id, "csv" if fmt == "csv" else f"{fmt}.json" if fmt == "coco" else "json")
-    # the corrected inventory (docs/corrections.md): an edit changes a named job's export too
-    return cached(request, body, media, immutable=False,
+    # the corrected inventory (docs/corrections.md): an edit changes the current job's export, named or not
+    return cached(request, body, media, immutable=job is not None and job_id != scan.inventory_job_id,
                   headers={"Content-Disposition": content_disposition(name),
                            CORRECTED_HEADER: str(n_corrected)})
 
