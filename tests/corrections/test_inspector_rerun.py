@@ -1,0 +1,74 @@
+"""The simulated inspector on a tiny corridor, end to end: the evaluation's edits to a correct
+inventory made as edits, the corrected result evaluated again (metrics.json's edits_to_correct
+says exactly what is left, and what is left is only what a split in one view cannot separate),
+then a real re-run of the codebook with another tau_overlap: every edit is applied there, its
+effect found on the re-run's corrected inventory, or listed as a conflict; none is lost."""
+
+from __future__ import annotations
+
+from splatscan.codebook.build import CodebookParams, run_codebook
+from splatscan.corrections import apply_edits, load_base, materialise
+from splatscan.errors import InputError
+from splatscan.evaluate.edits import planned_corrections, simulate_inspector
+from splatscan.evaluate.run import run_evaluation
+from splatscan.scene import ScanDir
+
+COUNTED = ("total", "relabel", "delete", "merge", "split", "add")
+
+
+def _effect_found(c, e) -> bool:
+    """Whether applied edit ``e``'s effect is on the corrected inventory ``c`` (its assets found
+    through the edit's anchors and the merges' redirects)."""
+    anchors = c.anchors.get(e.id, {})
+
+    def asset(i):
+        j = anchors.get(i, i)
+        while j in c.redirects:
+            j = c.redirects[j]
+        return c.get(j)
+
+    try:
+        if e.kind == "relabel":
+            return asset(e.asset_ids[0]).label == e.payload["label"]
+        if e.kind == "delete":
+            return asset(e.asset_ids[0]).deleted
+        if e.kind == "merge":
+            return len({asset(i).object_id for i in e.asset_ids}) == 1
+        if e.kind in ("split", "add"):  # the new asset (or the one a later merge took it into)
+            return e.after[-1].id in anchors and asset(e.after[-1].id).edited
+        return any(e.id in a.edits for a in c.assets)
+    except InputError:
+        return False
+
+
+def test_the_inspectors_edits_give_the_truth_and_survive_a_codebook_rerun(tiny, tmp_path):
+    scan_root, out = tiny
+    before, plan = planned_corrections(scan_root, out)
+    edits, skipped = simulate_inspector(scan_root, out, plan)
+    assert skipped == [] and len(edits) == len(plan) == before["total"]
+
+    corrected = tmp_path / "corrected"
+    summary = materialise(scan_root, out, edits, corrected)
+    assert summary["applied"] == len(edits) and summary["conflicts"] == []
+    after, left = planned_corrections(scan_root, corrected)
+    metrics = run_evaluation(scan_root, corrected, plot=False)
+    assert {k: metrics["edits_to_correct"][k] for k in COUNTED} == {k: after[k] for k in COUNTED}
+    # every relabel, deletion and addition was made exactly; what is left comes from a split in one
+    # view, which takes what lies under the true object's outline along its rays: a nested or
+    # overlapping neighbour's Gaussians go with it, so the piece still holds part of two objects
+    # (another split) and the rest of the first one's masks want a merge (tiny corridor: 1 split
+    # planned, 1 split and 1 merge left)
+    assert after["relabel"] == after["delete"] == after["add"] == 0
+    assert after["total"] == len(left) and {c.kind for c in left} <= {"split", "merge"}
+    assert after["total"] <= 2 * before["split"] + before["merge"] and after["total"] < before["total"]
+
+    rerun = tmp_path / "rerun"
+    run_codebook(scan_root, rerun, CodebookParams(tau_overlap=0.25))
+    c = apply_edits(load_base(rerun, means=ScanDir(scan_root).gaussians().means), edits)
+    conflicts = {x.edit_id: x.reason for x in c.conflicts}
+    kept = [e.id for e in edits if e.id in c.applied and _effect_found(c, e)]
+    lost = [(e.kind, e.asset_ids) for e in edits if e.id not in conflicts and e.id not in kept]
+    assert lost == [], (lost, conflicts)
+    assert len(kept) + len(conflicts) == len(edits)
+    assert set(conflicts.values()) <= {"not_found", "ambiguous", "already", "redirected", "invalid"}
+    assert kept and c.n_edits == len(edits) and c.assets_corrected >= 1
