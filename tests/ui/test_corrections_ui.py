@@ -197,9 +197,10 @@ def test_a_box_on_a_view_splits_the_asset_or_adds_one(browser, server, edits_api
     shot(d, "31-box-dialog")
     dialog.find_element(*by("split-asset")).click()
     _wait_msg(d, "Asset 1 split: the part in the box is asset", "split")
-    new_id = int(d.find_element(*by("asset-edit")).find_element("css selector", ".corr-msg a").get_attribute(
-        "href").rsplit("/", 1)[1])
-    assert new_id > 3 and _history(d)[0] == "split"
+    new_id = int(d.execute_script("return document.querySelector('[data-testid=\"asset-edit\"] .corr-msg a')"
+                                  ".getAttribute('href')").rsplit("/", 1)[1])
+    assert new_id > 3
+    wait(d, lambda d: _history(d)[:1] == ["split"], what="history: the split")
     listed = corr["client"].get(f"/v1/scans/{sid}/assets", headers=corr["auth"]).json()["items"]
     assert {a["id"] for a in listed} >= {1, new_id}
 
@@ -260,11 +261,11 @@ def test_scan_page_merge_log_undo_and_conflicts_after_a_rerun(browser, server, e
     assert d.execute_script(UNLABELLED) == []
     shot(d, "32-merge-picked")
     merge.click()
-    log = wait(d, lambda d: "merged into asset 2" in d.find_element(*by("scan-edits")).text
-               and d.find_element(*by("scan-edits")), 15, "merged")
+    wait(d, lambda d: "merged into asset 2" in d.find_element(*by("scan-edits")).text, 15, "merged")
     wait(d, lambda d: 3 not in _rows(d), what="asset 3 gone from the table")
     assert not d.find_elements("css selector", '[data-testid="floor-plan"] .marker[data-id="3"]')
-    assert "merge" in [li.get_attribute("data-kind") for li in log.find_elements("css selector", "ol.edits li")]
+    log_kinds = "return [...document.querySelectorAll('[data-testid=\"edit-log\"] li')].map(li => li.dataset.kind)"
+    wait(d, lambda d: "merge" in d.execute_script(log_kinds), what="the merge in the log")
     # the merged-away asset's page leads to the kept one
     d.get(f"{base}/#/scans/{sid}/assets/3")
     link = wait(d, lambda d: d.find_elements(*by("merged-into")) and d.find_element(*by("merged-into")), 15,
