@@ -320,7 +320,7 @@ def test_add_and_split_from_boxes_on_a_view(inv, auth):
 def test_the_register_reads_the_corrected_inventory_and_its_exports_follow(inv, auth, settings, monkeypatch):
     """The worker's register stage runs on the corrected result (the real worker path, a
     fabricated register that keeps what it read); its exports then show the edits, and an edit
-    after the register makes them answer 409 until the register runs again."""
+    after the register shows in them at once (the register corrected for the export)."""
     import dataclasses
 
     from test_register_api import fabricated_register, run_register_job, write_register
@@ -343,17 +343,26 @@ def test_the_register_reads_the_corrected_inventory_and_its_exports_follow(inv, 
     client.patch(f"/v1/scans/{sid}/assets/3", json={"deleted": True}, headers=auth)
     run_register_job(app, settings, sid)
     assert read == {1: "window", 2: "window"}
-    r = client.get(f"/v1/scans/{sid}/exports/geojson", headers=auth)
-    assert r.status_code == 200, r.text
+    r = client.get(f"/v1/scans/{sid}/exports/csv", headers=auth)  # the register's CSV (storey, room columns)
+    assert r.status_code == 200 and "storey" in r.text.splitlines()[0], r.text
     assert r.headers["X-Corrected-Assets"] == "2"
-    assert "fire extinguisher" not in r.text and "door" not in r.text
+    assert {row["asset_id"]: row["label"] for row in csv.DictReader(io.StringIO(r.text))} == {"1": "window",
+                                                                                              "2": "window"}
     listed = _listed(client, auth, sid)
     assert listed[1]["label"] == "window" and set(listed) == {1, 2}  # the register publish kept the corrections
+    # an edit after the register: its exports show it at once (the register corrected, not run again)
     client.patch(f"/v1/scans/{sid}/assets/2", json={"label": "door"}, headers=auth)
-    stale = client.get(f"/v1/scans/{sid}/exports/geojson", headers=auth)
-    assert stale.status_code == 409 and "register stage" in stale.json()["detail"]
+    client.patch(f"/v1/scans/{sid}/assets/1", json={"deleted": True}, headers=auth)
+    r = client.get(f"/v1/scans/{sid}/exports/csv", headers=auth)
+    assert r.status_code == 200 and r.headers["X-Corrected-Assets"] == "3", r.text
+    rows = list(csv.DictReader(io.StringIO(r.text)))
+    assert {row["asset_id"]: row["label"] for row in rows} == {"2": "door"} and rows[0]["room"] == "L0-R02"
+    assert client.get(f"/v1/scans/{sid}/exports/ifc", headers=auth).status_code == 200
+    assert client.get(f"/v1/scans/{sid}/checks", headers=auth).status_code == 409  # no checks ran yet
+    read.clear()
     run_register_job(app, settings, sid)
-    assert client.get(f"/v1/scans/{sid}/exports/geojson", headers=auth).status_code == 200
+    assert read == {2: "door"}  # the register ran again on the corrected inventory
+    assert client.get(f"/v1/scans/{sid}/exports/csv", headers=auth).status_code == 200
 
 
 def test_deleting_the_scan_deletes_its_edits(inv, auth):

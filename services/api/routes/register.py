@@ -25,6 +25,7 @@ from services.api.downloads import REVALIDATE, cached, content_disposition, etag
 from splatscan.compare.exports import export
 from splatscan.infra import layout, scanstore
 from splatscan.infra.db import Asset
+from splatscan.infra.edits import last_edit
 from splatscan.infra.storage import get_tree
 from splatscan.register.exports import ExportFormat, export_format
 
@@ -182,6 +183,10 @@ def stream_object(request: Request, storage, key: str, media_type: str, etag: st
     return StreamingResponse(iter(stream), media_type=media_type, headers=headers)
 
 
+# what the corrections read of the scan (the splat's centres refit merged and split boxes)
+CORRECTION_SCAN_FILES = ("scan.json", "sparse/", "gaussians.ply")
+
+
 def media_type(fmt: ExportFormat) -> str:
     media = fmt.download_media_type
     return f"{media}; charset=utf-8" if media.startswith("text/") and "charset" not in media else media
@@ -200,10 +205,11 @@ def register_export(request: Request, scan, fmt: str, session, storage, job: str
         if fallback is not None:
             return fallback(job_id)
         raise no_register(scan.id, job_id)
-    if job_id == scan.inventory_job_id:
-        stale_register(session, scan.id, job_id, reg)
     n_corrected = queries.corrected_count(session, scan_id=scan.id, job_id=job_id)
     token, scan_id, name = reg.token, scan.id, scan.name or scan.id
+    edit = last_edit(session, scan_id) if job_id == scan.inventory_job_id else None
+    if edit is not None:  # the corrected inventory: built again after every edit
+        token = f"{token}-{edit.edit_id}"
     session.close()  # no database connection is held while the export builds
     key = f"{layout.export_prefix(scan_id, job_id)}/{token}/{f.file_name(f.name)}"
     etag = etag_of(f"{job_id}:{token}:{fmt}".encode())
@@ -213,7 +219,7 @@ def register_export(request: Request, scan, fmt: str, session, storage, job: str
             lock = _building.setdefault(key, threading.Lock())
         with lock:
             if storage.stat(key) is None:
-                _build(storage, scan_id, job_id, f, key)
+                _build(storage, scan_id, job_id, f, key, request.app.state.sessions if edit is not None else None)
         _building.pop(key, None)
     response = stream_object(request, storage, key, media_type(f), etag,
                              f.file_name(f"{name}-register-{job_id[:8]}"),
@@ -222,30 +228,21 @@ def register_export(request: Request, scan, fmt: str, session, storage, job: str
     return response
 
 
-def stale_register(session, scan_id: str, job_id: str, reg) -> None:
-    """409 when inspectors edited the inventory after the register was made: the register's
-    exports list its assets, so they would not show the edits until the register stage runs
-    again (on the corrected inventory, docs/corrections.md)."""
-    from splatscan.infra.edits import last_edit
-    from splatscan.infra.watchdog import as_utc
-
-    edit = last_edit(session, scan_id)
-    if edit is not None and as_utc(edit.created_at) >= as_utc(reg.created_at):
-        raise HTTPException(409, f"the register of job {job_id} predates the inventory's latest edit ({edit.edit_id}): "
-                                 f"run the register stage again so that its exports show the corrections (POST "
-                                 f"/v1/scans/{scan_id}/jobs with {{\"from_stage\": \"register\", \"to_stage\": "
-                                 f"\"checks\"}})")
-
-
-def _build(storage, scan_id: str, job_id: str, fmt: ExportFormat, key: str) -> None:
+def _build(storage, scan_id: str, job_id: str, fmt: ExportFormat, key: str, sessions=None) -> None:
     """Fetch what the export reads (its ``scan_files`` of the scan, the result without its built
-    exports), write it with the result's comparison applied, and store the file (a folder zipped)."""
+    exports), correct it with the scan's edits when ``sessions`` is given
+    (``splatscan.infra.edits.corrected_results``: the register too when it predates the latest
+    edit), write it with the result's comparison applied, and store the file (a folder zipped)."""
+    from splatscan.infra.edits import corrected_results
+
     tmp = Path(tempfile.mkdtemp(prefix="splatscan-export-"))
     try:
         scan_root, result_dir = tmp / "scan", tmp / "result"
-        for part in fmt.scan_files:
+        for part in dict.fromkeys((*fmt.scan_files, *(CORRECTION_SCAN_FILES if sessions is not None else ()))):
             scanstore.fetch(storage, scan_id, scan_root, under=part)
         get_tree(storage, layout.result_prefix(scan_id, job_id), result_dir, skip=(layout.RESULT_EXPORTS + "/",))
+        if sessions is not None:
+            result_dir = corrected_results(sessions, scan_id, job_id, scan_root, result_dir)
         out = tmp / "out" / (fmt.name if fmt.folder else fmt.file_name(fmt.name))
         out.parent.mkdir(parents=True)
         written = [Path(p) for p in export(fmt.name, scan_root, result_dir, out)]

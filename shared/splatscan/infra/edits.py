@@ -211,16 +211,29 @@ def last_edit(session: Session, scan_id: str) -> AssetEdit | None:
                           .limit(1))
 
 
+def register_stale(session: Session, scan_id: str, job_id: str) -> bool:
+    """Whether job ``job_id``'s register predates the scan's latest edit (it lists the assets as
+    they were then: ``corrected_results`` corrects it)."""
+    from splatscan.infra.db import Register
+    from splatscan.infra.watchdog import as_utc
+
+    reg = session.scalar(select(Register).where(Register.scan_id == scan_id, Register.job_id == job_id))
+    edit = last_edit(session, scan_id)
+    return reg is not None and edit is not None and as_utc(edit.created_at) >= as_utc(reg.created_at)
+
+
 def corrected_results(sessions, scan_id: str, job_id: str, scan_root: Path | None, result_dir: Path) -> Path:
     """``result_dir`` (job ``job_id``'s result), or, when the scan has edits, its corrected copy
     beside it (``splatscan.corrections.materialise``: codebook.json, object_gaussians.npz,
     masks/, detections.json with the edits applied; the rest of the result, the register and the
-    checks, linked in unchanged), which a stage then reads and writes as its result folder."""
-    import os
+    checks, linked in unchanged), which a stage or an export then reads as its result folder. A
+    register older than the latest edit is corrected there too (``correct_register``: deleted and
+    merged-away assets out, labels as edited, moved and new assets placed by their boxes)."""
     import shutil
 
     with sessions() as s:
         edits = scan_edits(s, scan_id)
+        stale = register_stale(s, scan_id, job_id)
     if not edits:
         return result_dir
     from splatscan.corrections import materialise
@@ -230,19 +243,43 @@ def corrected_results(sessions, scan_id: str, job_id: str, scan_root: Path | Non
     shutil.rmtree(tmp, ignore_errors=True)
     scan = scan_root if scan_root is not None and (scan_root / "scan.json").is_file() else None
     materialise(scan, result_dir, edits, tmp, job=job_id)
-    for p in result_dir.iterdir():
-        if p.name in _MATERIALISED:
-            continue
-
-        def link(src, dst):
-            try:
-                os.link(src, dst)
-            except OSError:
-                shutil.copy2(src, dst)
-        if p.is_dir():
-            shutil.copytree(p, tmp / p.name, copy_function=link)
-        else:
-            link(p, tmp / p.name)
+    _link_rest(result_dir, tmp)
+    if stale and (tmp / "register" / "register.json").is_file():
+        _correct_register(scan, result_dir, tmp, edits, job_id)
     shutil.rmtree(corrected, ignore_errors=True)
     tmp.rename(corrected)
     return corrected
+
+
+def _link_rest(result_dir: Path, out: Path) -> None:
+    """The result's files that materialise does not write, linked (else copied) into ``out``."""
+    import os
+    import shutil
+
+    def link(src, dst):
+        try:
+            os.link(src, dst)
+        except OSError:
+            shutil.copy2(src, dst)
+
+    for p in result_dir.iterdir():
+        if p.name in _MATERIALISED:
+            continue
+        if p.is_dir():
+            shutil.copytree(p, out / p.name, copy_function=link)
+        else:
+            link(p, out / p.name)
+
+
+def _correct_register(scan_root: Path | None, result_dir: Path, out: Path, edits: Sequence[Any], job_id: str) -> None:
+    from splatscan.corrections import apply_edits, correct_register, load_base
+    from splatscan.register.model import read_register
+    from splatscan.scene import ScanDir
+
+    scan = ScanDir(scan_root) if scan_root is not None else None
+    means = scan.gaussians().means if scan is not None and scan.path_gaussians.is_file() else None
+    base = load_base(result_dir, job=job_id, means=means)
+    path = out / "register" / "register.json"
+    register = read_register(out)
+    path.unlink()  # a link to the result's own file: written anew, not through the link
+    correct_register(register, apply_edits(base, edits), base).write(out)
