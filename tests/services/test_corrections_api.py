@@ -533,3 +533,19 @@ def test_split_by_a_mask_of_the_view(inv, auth):
     assert 0 < r.json()["n_gaussians"] < 40 and r.json()["origin"] == "split"
     both = client.post(f"/v1/scans/{sid}/assets/1/split", json={**body, "box": [1, 1, 4, 4]}, headers=auth)
     assert both.status_code == 422, both.text
+
+
+def test_an_edit_drops_what_the_process_held_of_the_inventory(inv, auth):
+    """A process that trusts its held inventory (it listens to the broker) serves the edit at
+    once: the edit drops the scan's pages and held inventory and changes the token they are keyed by."""
+    client, app, sid, _ = inv
+    app.state.inventory_cache.listening = True
+    try:
+        first = client.get(f"/v1/scans/{sid}/assets", headers=auth)
+        assert _asset(client, auth, sid, 2).json()["label"] == "window"
+        assert client.patch(f"/v1/scans/{sid}/assets/2", json={"label": "door"}, headers=auth).status_code == 200
+        again = client.get(f"/v1/scans/{sid}/assets", headers={**auth, "If-None-Match": first.headers["ETag"]})
+        assert again.status_code == 200 and {a["id"]: a["label"] for a in again.json()["items"]}[2] == "door"
+        assert _asset(client, auth, sid, 2).json()["label"] == "door"
+    finally:
+        app.state.inventory_cache.listening = False
