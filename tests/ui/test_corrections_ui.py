@@ -236,8 +236,9 @@ def test_scan_page_merge_log_undo_and_conflicts_after_a_rerun(browser, server, e
     before = _rows(d)
     assert 2 in before and 3 in before
     # pick: Ctrl-click on the plan (asset 2), the selected row (asset 3, by the keyboard), typed ids
-    marker = d.find_element("css selector", '[data-testid="floor-plan"] .marker[data-id="2"]')
-    d.execute_script("arguments[0].dispatchEvent(new MouseEvent('click', {bubbles: true, ctrlKey: true}))", marker)
+    # (one query and click: the plan is drawn again when the camera path arrives)
+    d.execute_script("document.querySelector('[data-testid=\"floor-plan\"] .marker[data-id=\"2\"]')"
+                     ".dispatchEvent(new MouseEvent('click', {bubbles: true, ctrlKey: true}))")
     wait(d, lambda d: d.find_elements("css selector", '[data-testid="merge-picked"] li[data-id="2"]'), what="2 picked")
     assert d.find_elements("css selector", '.pick-ring[data-id="2"]')
     assert d.find_element("css selector", '[data-testid="asset-row"][data-id="2"]').get_attribute(

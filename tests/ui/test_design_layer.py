@@ -165,8 +165,8 @@ def test_design_layer_draws_each_status_and_works_by_keyboard(browser, server, d
         "aria-selected") == "true", what="asset 6 selected")
     assert other.get_attribute("aria-pressed") == "true" and item.get_attribute("aria-pressed") == "false"
     # a click on the missing extinguisher's mark selects it in the list (no asset to select)
-    mark = d.find_element("css selector", '.design-el[data-status="missing"]')
-    d.execute_script("arguments[0].firstElementChild.dispatchEvent(new MouseEvent('click', {bubbles: true}))", mark)
+    d.execute_script("document.querySelector('.design-el[data-status=\"missing\"]').firstElementChild"
+                     ".dispatchEvent(new MouseEvent('click', {bubbles: true}))")  # one query and click: no stale mark
     wait(d, lambda d: d.find_element("css selector", '#design-list button.dev[data-status="missing"]')
          .get_attribute("aria-pressed") == "true", what="missing selected from the plan")
     assert "missing" in d.find_element(*by("design-detail")).text
