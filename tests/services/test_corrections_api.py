@@ -76,7 +76,8 @@ def test_invalid_bodies_name_the_field(inv, auth):
     url = f"/v1/scans/{sid}/assets/1"
     for body, field in (({"label": "sofa"}, "label"), ({"box": {"bbox_min": [0, 0, 0]}}, "box"),
                         ({"colour": "red"}, "colour"), ({"box": {"bbox_min": [1, 1, 1], "bbox_max": [0, 0, 0]}},
-                                                        "box")):
+                                                        "box"), ({"box": None}, "box"), ({"deleted": None}, "deleted"),
+                        ({"attributes": None}, "attributes"), ({"label": None}, "label")):
         r = client.patch(url, json=body, headers=auth)
         assert r.status_code == 422, (body, r.text)
         assert r.headers["content-type"].startswith("application/problem+json")

@@ -205,7 +205,7 @@ async def patch_asset(scan: ScanDep, object_id: AssetId, body: schemas.AssetPatc
     from splatscan.corrections import parse_patch
 
     fields = body.model_dump(exclude_unset=True, exclude={"comment"})
-    if "box" in fields:
+    if isinstance(fields.get("box"), dict):  # {"box": null} goes on to the library, which names the field
         fields["box"] = {k: list(v) for k, v in fields["box"].items() if v is not None}
     scan_id = scan.id
 
