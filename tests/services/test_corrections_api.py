@@ -550,3 +550,36 @@ def test_an_edit_drops_what_the_process_held_of_the_inventory(inv, auth):
         assert _asset(client, auth, sid, 2).json()["label"] == "door"
     finally:
         app.state.inventory_cache.listening = False
+
+
+def test_odd_requests_get_problems_never_a_500(inv, auth):
+    client, _, sid, _ = inv
+    u = f"/v1/scans/{sid}"
+    cases = [
+        ("post", f"{u}/assets", {"label": "door", "view": "v01", "box": [500, 500, 10, 10]}),  # outside the view
+        ("post", f"{u}/assets", {"label": "door", "view": "v01", "box": [10, 10, 0, 5]}),
+        ("post", f"{u}/assets", {"label": "door", "view": "v01", "box": [1e308, 1e308, 1e308, 1e308]}),
+        ("post", f"{u}/assets", {"label": "door", "view": "../v01", "box": [1, 1, 5, 5]}),
+        ("post", f"{u}/assets", {"label": "lamp", "view": "v01", "box": [1, 1, 5, 5]}),
+        ("post", f"{u}/assets/1/split", {"view": "v01", "box": [0, 0, 2, 2]}),  # none of the asset
+        ("post", f"{u}/assets/1/split", {"view": "v01", "box": [0, 0, 96, 72]}),  # all of it
+        ("post", f"{u}/assets/1/split", {"view": "v01", "mask": {"size": [3, 3], "counts": "xx"}}),
+        ("post", f"{u}/assets/1/split", {"view": "nope", "box": [1, 1, 5, 5]}),
+        ("post", f"{u}/assets/99/split", {"view": "v01", "box": [1, 1, 5, 5]}),
+        ("post", f"{u}/assets/merge", {"asset_ids": [1, 1]}),
+        ("post", f"{u}/assets/merge", {"asset_ids": [1]}),
+        ("post", f"{u}/assets/merge", {"asset_ids": [1, 2**40]}),
+        ("post", f"{u}/assets/merge", {"asset_ids": [0, -1]}),
+        ("patch", f"{u}/assets/1", {"box": {"bbox_min": [-1e308, 0, 0], "bbox_max": [1e308, 1, 1]}}),
+        ("patch", f"{u}/assets/1", {"box": {"center": [1e300, 1e300, 1e300]}}),
+        ("patch", f"{u}/assets/1", {"attributes": {"tag": {"nested": 1}}}),
+        ("patch", f"{u}/assets/1", {"attributes": {"": "x"}}),
+        ("patch", f"{u}/assets/1", {}),
+        ("patch", f"{u}/assets/1", {"comment": "only a comment"}),
+        ("post", f"{u}/edits/not-an-edit/revert", None),
+    ]
+    for method, url, body in cases:
+        r = client.request(method, url, json=body, headers=auth)
+        assert r.status_code < 500, (method, url, body, r.status_code, r.text)
+        if r.status_code >= 400:
+            assert r.headers["content-type"].startswith("application/problem+json"), (url, body, r.text)

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import base64
 import json
+import logging
 import threading
 from collections import OrderedDict
 from pathlib import Path as FsPath
@@ -37,6 +38,7 @@ from splatscan.infra.scrub import scrub_text
 from splatscan.infra.storage import get_tree
 
 router = APIRouter(prefix="/scans/{scan_id}", tags=["corrections"])
+log = logging.getLogger(__name__)
 IfMatch = Annotated[str | None, Header(alias="If-Match", description="the asset's ETag (GET …/assets/{id}): "
                                                                      "a stale one answers 412")]
 _ERRORS = {404: "no such asset (or edit) in the scan", 409: "the edit does not apply to the asset as it is now "
@@ -163,6 +165,10 @@ def _apply(request: Request, scan_id: str, org_id: int, parse, comment: str | No
             corrected = apply_edits(base, edits)
         except InputError as exc:
             raise _problem(exc) from None
+        except (ArithmeticError, ValueError) as exc:  # values the library could not compute with (logged)
+            log.exception("scan %s: an edit request the corrections library could not compute", scan_id)
+            raise ProblemError(422, f"invalid request: the edit could not be computed from these values ({exc})",
+                               [field_error("body", "body", str(exc))]) from None
         except SplatScanError as exc:  # the stored scan or result is not what a job wrote: no server path
             raise HTTPException(500, f"the scan's stored files could not be read: {scrub_text(str(exc))}") from None
         sync_inventory(s, scan_id, job_id, corrected)
