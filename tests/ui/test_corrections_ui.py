@@ -338,3 +338,34 @@ def _rerun_without(corr, gone: int) -> None:
         records.replace_inventory(s, sid, job.id, inventory.read_inventory(out), {})
         edits.correct_job(s, sid, job.id, out)
     app.state.inventory_cache.drop_scan(sid)
+
+
+@needs_browser
+def test_checks_older_than_an_edit_offer_a_rerun(browser, server, edits_api, corr):
+    """The small registered scan with inspection checks, then an edit: the checks' card says they
+    judge the assets as they were and starts the register and the checks again."""
+    from scenes import CHECKS_DOC, small_scan
+
+    from splatscan.infra import records
+    from splatscan.infra.db import Job
+
+    d, (base, app, settings, tmp) = browser, server
+    client, auth = corr["client"], corr["auth"]
+    sid, cb = small_scan(client, app, settings, auth, tmp / "corr-checks")
+    with app.state.sessions.begin() as s:
+        checks_job = Job(scan_id=sid, stages=["checks"], params={}, status="succeeded")
+        s.add(checks_job)
+        s.flush()
+        records.replace_checks(s, sid, cb, CHECKS_DOC, checks_job_id=checks_job.id)
+    r = client.patch(f"/v1/scans/{sid}/assets/2", json={"label": "door"}, headers=auth)
+    assert r.status_code == 200, r.text
+    sign_in(d, base, corr["token"], f"/scans/{sid}")
+    note = wait(d, lambda d: d.find_elements(*by("checks-edited")) and d.find_element(*by("checks-edited")), 15,
+                "checks older than the edit")
+    assert "edited after these checks ran (1 asset corrected)" in note.text
+    d.find_element(*by("rerun-checks")).click()
+    wait(d, lambda d: "Started" in d.find_element(*by("checks-edited")).text, 15, "job started")
+    stages = d.execute_script("return [...document.querySelectorAll('#job-body li[data-stage]')]"
+                              ".map(li => li.dataset.stage)")
+    assert stages[0] == "register" and stages[-1] == "checks", stages
+    assert console_errors(d) == []

@@ -3,7 +3,7 @@
 import { View3D } from "/web/view3d.js";
 import { resumableUpload } from "/web/upload.js";
 import { DesignLayer } from "/web/design-layer.js";
-import { assetCorrections, offersCorrections, scanCorrections } from "/web/corrections.js";
+import { assetCorrections, checksEdited, offersCorrections, scanCorrections } from "/web/corrections.js";
 
 const KEY = "splatscan.key";
 const $main = () => document.getElementById("main");
@@ -737,7 +737,8 @@ async function renderScan(scanId, params) {
   if (assetsById.has(asked)) select(asked, true);
   if (tab === "3d") show3d(true);
   if (ov.job_id) checksKnown.set(`${scanId}:${ov.job_id}`, !!ov.has_checks);
-  if (ov.has_checks) checksOf(scanId, ov.job_id).then((c) => { if (c) { showScanChecks(c); markMissingClasses(c); } }).catch(() => {});
+  const rerun = (body, what) => submitJob(scan, body).then((nj) => { job = nj; document.getElementById("job-body").innerHTML = jobCard(nj, scan); toast(`Job ${nj.id.slice(0, 8)} started: ${what}`); return nj; });
+  if (ov.has_checks) checksOf(scanId, ov.job_id).then((c) => { if (c) { showScanChecks(c); markMissingClasses(c); checksEdited(c, document.getElementById("checks-body"), rerun); } }).catch(() => {});
   if (scan.has_reconstruction) optional(api(`/v1/scans/${scanId}/camera-path`)).then((p) => { if (p) { path = p; drawPlan(visible()); } }).catch(() => {});
 }
 

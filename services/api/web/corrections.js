@@ -252,6 +252,19 @@ function openBoxTool({ api, scanId, oid, label, classes, view, bbox, host, reloa
   }).catch((e) => { msg.className = "error"; msg.textContent = `The view's image could not be read (${e.message}): type the box in its pixels.`; });
 }
 
+// The scan's checks ran before an edit of its inventory: said, with a button that runs the register and
+// the checks again (they read the corrected inventory). ``rerun(body, what)`` starts the job.
+export function checksEdited(c, host, rerun) {
+  if (!c.edited_since || !host) return;
+  host.insertAdjacentHTML("afterbegin", `<div class="error" data-testid="checks-edited" role="status"><p>The inventory was edited after these checks ran${c.corrected_assets ? ` (${c.corrected_assets} asset${c.corrected_assets === 1 ? "" : "s"} corrected)` : ""}: they judge the assets as they were. <button type="button" data-testid="rerun-checks">Run the register and the checks again</button></p></div>`);
+  const b = host.querySelector("[data-testid=rerun-checks]");
+  b.addEventListener("click", async () => {
+    b.disabled = true;
+    try { await rerun({ from_stage: "register", to_stage: "checks" }, "the register and the checks on the corrected inventory"); b.replaceWith(Object.assign(document.createElement("span"), { textContent: "Started: see Latest job." })); }
+    catch (e) { b.disabled = false; if (e.status !== 401) b.insertAdjacentText("afterend", ` The server refused the job: ${e.message}`); }
+  });
+}
+
 // -- the scan's page: merge, the edit log, conflicts ------------------------------------------------------------
 
 // ``mergeHost``, ``editsHost``: the two cards; ``selected()``: the asset selected on the page;
