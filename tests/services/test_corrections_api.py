@@ -373,7 +373,10 @@ def test_deleting_the_scan_deletes_its_edits(inv, auth):
 
     client, app, sid, _ = inv
     assert client.patch(f"/v1/scans/{sid}/assets/1", json={"label": "window"}, headers=auth).status_code == 200
+    mirror = app.state.settings.work_dir / "api-corrections" / sid
+    assert (mirror / "scan" / "gaussians.ply").is_file()
     assert client.delete(f"/v1/scans/{sid}", headers=auth).status_code == 204
+    assert not mirror.exists()
     with app.state.sessions() as s:
         assert s.scalar(select(func.count()).select_from(AssetEdit).where(AssetEdit.scan_id == sid)) == 0
 

@@ -86,6 +86,16 @@ def _base(request: Request, scan_id: str, job_id: str):
         return base
 
 
+def forget_scan(work_dir, scan_id: str) -> None:
+    """A deleted scan: what this process mirrored and held of it for edits goes too."""
+    import shutil
+
+    with _local_lock:
+        for key in [k for k in _bases if k[0] == scan_id]:
+            del _bases[key]
+        shutil.rmtree(FsPath(work_dir) / "api-corrections" / scan_id, ignore_errors=True)
+
+
 def _scan_dir(request: Request, scan_id: str):
     """The scan's cameras and splat (what add and split project into a view), mirrored into this
     process's work folder."""

@@ -17,6 +17,7 @@ from sqlalchemy import func, select
 from services.api import pages, schemas
 from services.api.deps import CurrentOrg, ScanDep, SessionDep, SettingsDep, StorageDep
 from services.api.idempotency import Idempotent, KeyHeader
+from services.api.routes.edits import forget_scan
 from services.api.uploads import check_checksum, extract_archive, receive_to_file, remove
 from splatscan.errors import SplatScanError
 from splatscan.infra import layout, scanstore
@@ -86,6 +87,7 @@ def _delete_scan(session, storage, scan: Scan, work_dir: Path) -> None:
     storage.delete_prefix(layout.scan_root(scan.id))
     _delete_rows(session, scan.id)
     shutil.rmtree(local_scan_dir(work_dir, scan.id), ignore_errors=True)
+    forget_scan(work_dir, scan.id)  # the corrections' mirror of its result and splat
 
 
 def _delete_rows(session, scan_id: str) -> None:
