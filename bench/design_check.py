@@ -56,7 +56,7 @@ def run_one(work: Path, preset: str, size: str, seed: int, spec: dict) -> dict:
             "alignment": d["alignment"], "alignment_rms_m": d["alignment_rms_m"],
             "per_status": {s: {k: d["per_status"][s][k] for k in ("right", "reported", "true", "precision", "recall")}
                            for s in COUNTED},
-            "unverified": d["unverified"], "not_seen_reported_missing": d["not_seen_reported_missing"],
+            "held": d.get("held"), "unverified": d["unverified"], "not_seen_reported_missing": d["not_seen_reported_missing"],
             "planted_not_seen_reported_missing": d["planted_not_seen_reported_missing"],
             "timings_s": {k: round(v, 1) for k, v in t.items()}}
 
@@ -68,6 +68,12 @@ def pooled(runs: list[dict]) -> dict:
         c["precision"] = round(c["right"] / c["reported"], 4) if c["reported"] else None
         c["recall"] = round(c["right"] / c["true"], 4) if c["true"] else None
         out[s] = c
+    held = [r["held"] for r in runs if r.get("held")]
+    if held:
+        out["held"] = {}
+        for s in ("displaced", "not_in_design"):
+            c = {k: sum(h[s][k] for h in held) for k in ("right", "true_held")}
+            out["held"][s] = {**c, "recall": round(c["right"] / c["true_held"], 4) if c["true_held"] else None}
     out["unverified"] = sum(r["unverified"] for r in runs)
     out["not_seen_reported_missing"] = sum(r["not_seen_reported_missing"] for r in runs)
     out["planted_not_seen_reported_missing"] = sum(r["planted_not_seen_reported_missing"] for r in runs)
@@ -109,6 +115,8 @@ def main() -> None:
     for s in COUNTED:
         c = pool[s]
         print(f"{s:<16}{c['right']:>7}{c['reported']:>10}{c['true']:>6}{str(c['precision']):>11}{str(c['recall']):>8}")
+    for s, c in pool.get("held", {}).items():
+        print(f"{s} recall over the true ones the inventory holds: {c['right']} of {c['true_held']} = {c['recall']}")
     print(f"unverified elements (something at the place, no asset): {pool['unverified']}")
     for r in doc["criteria"]:
         print(f"{'met' if r['met'] else 'NOT met':<8} {r['criterion']}: {r['value']}")

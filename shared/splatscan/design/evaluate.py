@@ -12,7 +12,9 @@ left-out object. Assets reported ``unconfirmed`` or ``duplicate`` and elements r
 not_in_design). ``not_seen_reported_missing`` counts true not_seen elements reported missing
 (the check must never claim an unseen place is empty), ``planted_not_seen_reported_missing``
 those of the planted ``unseen`` elements (a true object the capture barely saw, in fewer than 3
-views, is not_seen in the truth yet may be judged seen)."""
+views, is not_seen in the truth yet may be judged seen). ``held`` gives the recall of
+``displaced`` and ``not_in_design`` again over the true ones whose object the register holds
+as an asset of its class: what the check gets right of what detection gave it."""
 
 from __future__ import annotations
 
@@ -40,8 +42,8 @@ def _ratio(a: int, b: int) -> float | None:
     return round(a / b, 4) if b else None
 
 
-def _extra_right(check: dict, extra_centers: dict[int, tuple[str, list]]) -> int:
-    """Reported not_in_design assets that are a left-out object (class and place), one each."""
+def _extra_right(check: dict, extra_centers: dict[int, tuple[str, list]]) -> set[int]:
+    """The left-out objects that a reported not_in_design asset is (class and place), one each."""
     import numpy as np
 
     pairs = sorted((float(np.linalg.norm(np.subtract(a["center"], c))), a["asset_id"], oid)
@@ -52,10 +54,26 @@ def _extra_right(check: dict, extra_centers: dict[int, tuple[str, list]]) -> int
         if d <= EXTRA_MATCH_M and aid not in used_a and oid not in used_o:
             used_a.add(aid)
             used_o.add(oid)
-    return len(used_a)
+    return used_o
 
 
-def score(check: dict, truth: dict, matches: list, extra_centers: dict | None = None) -> dict:
+def held_recall(found: set[int], truth: dict, check: dict, held: set[int] | None) -> dict | None:
+    """Recall of ``displaced`` and ``not_in_design`` over the true ones whose object the
+    inventory holds as an asset (``held``: true object ids with an asset of their class): what
+    the design check gets right of what detection gave it, beside the recall over all of them."""
+    if held is None:
+        return None
+    status_of = {e["global_id"]: e["status"] for e in check["elements"]}
+    displaced = [e for e in truth["elements"] if e["status"] == "displaced" and e.get("object_id") in held]
+    extra = [o for o in truth["extra_objects"] if o["object_id"] in held]
+    right_d = sum(status_of.get(e["global_id"]) == "displaced" for e in displaced)
+    right_x = sum(o["object_id"] in found for o in extra)
+    return {"displaced": {"right": right_d, "true_held": len(displaced), "recall": _ratio(right_d, len(displaced))},
+            "not_in_design": {"right": right_x, "true_held": len(extra), "recall": _ratio(right_x, len(extra))}}
+
+
+def score(check: dict, truth: dict, matches: list, extra_centers: dict | None = None,
+          held: set[int] | None = None) -> dict:
     true_of = {e["global_id"]: e["status"] for e in truth["elements"]}
     extra = {o["object_id"] for o in truth["extra_objects"]}
     object_of = {int(p): int(g) for g, p, _ in matches}  # asset id -> gt object id
@@ -77,15 +95,16 @@ def score(check: dict, truth: dict, matches: list, extra_centers: dict | None = 
     reported = [a for a in check["assets"] if a["status"] == "not_in_design"]
     counts["not_in_design"]["reported"] = len(reported)
     if extra_centers is not None:
-        counts["not_in_design"]["right"] = _extra_right(check, extra_centers)
+        found = _extra_right(check, extra_centers)
     else:
-        counts["not_in_design"]["right"] = sum(object_of.get(int(a["asset_id"])) in extra for a in reported)
+        found = {object_of[int(a["asset_id"])] for a in reported if object_of.get(int(a["asset_id"])) in extra}
+    counts["not_in_design"]["right"] = len(found)
     per = {s: {**c, "precision": _ratio(c["right"], c["reported"]), "recall": _ratio(c["right"], c["true"])}
            for s, c in counts.items()}
     pooled = {k: sum(counts[s][k] for s in DEVIATIONS) for k in ("right", "reported", "true")}
     return {"alignment": check["alignment"]["status"], "alignment_rms_m": check["alignment"].get("rms_m"),
             "precision": _ratio(pooled["right"], pooled["reported"]), "recall": _ratio(pooled["right"], pooled["true"]),
-            "per_status": per, "unverified": sum(e["status"] == "unverified" for e in check["elements"]),
+            "per_status": per, "held": held_recall(found, truth, check, held), "unverified": sum(e["status"] == "unverified" for e in check["elements"]),
             "not_seen_reported_missing": unseen_as_missing,
             "planted_not_seen_reported_missing": planted_unseen_as_missing, "conventions": RULE}
 
@@ -104,7 +123,18 @@ def design_metrics(scan_root: str | Path, out_root: str | Path, matches: list) -
     if truth.get("format") != TRUTH_FORMAT:
         raise FormatError(truth_path, f"format is {truth.get('format')!r}", field="format",
                           expected=f"'{TRUTH_FORMAT}'")
-    return score(read_design_check(check_path), truth, matches, _extra_centers(scan_root, out_root, truth))
+    return score(read_design_check(check_path), truth, matches, _extra_centers(scan_root, out_root, truth),
+                 _held_objects(scan_root, out_root))
+
+
+def _held_objects(scan_root: Path, out_root: Path) -> set[int] | None:
+    """True object ids the register holds as an asset of their class (None without a register)."""
+    from splatscan.evaluate.checks import match_3d
+    from splatscan.register.model import has_register, read_register
+
+    if not has_register(out_root):
+        return None
+    return set(match_3d(scan_root, read_register(out_root)))
 
 
 def _extra_centers(scan_root: Path, out_root: Path, truth: dict) -> dict | None:
