@@ -586,3 +586,28 @@ def test_odd_requests_get_problems_never_a_500(inv, auth):
         assert r.status_code < 500, (method, url, body, r.status_code, r.text)
         if r.status_code >= 400:
             assert r.headers["content-type"].startswith("application/problem+json"), (url, body, r.text)
+
+
+def test_a_stage_after_an_edit_reads_the_corrected_register(inv, auth, settings, tmp_path, monkeypatch):
+    """What the worker gives the checks, comparison and design check stages when the register
+    predates the latest edit: the corrected result with the register corrected too."""
+    from test_register_api import fabricated_register, run_register_job, write_register
+
+    import splatscan.register.run as run
+    from splatscan.infra import layout
+    from splatscan.infra.edits import corrected_results
+    from splatscan.infra.storage import get_tree
+    from splatscan.register.model import read_register
+
+    client, app, sid, job_id = inv
+    monkeypatch.setattr(run, "run_register", lambda scan_root, out_root, params, progress: (
+        write_register(out_root, fabricated_register()), {})[1])
+    run_register_job(app, settings, sid)  # a register of the inventory as the codebook found it
+    client.patch(f"/v1/scans/{sid}/assets/1", json={"label": "window"}, headers=auth).raise_for_status()
+    client.patch(f"/v1/scans/{sid}/assets/3", json={"deleted": True}, headers=auth).raise_for_status()
+    result = tmp_path / "local" / job_id
+    get_tree(app.state.storage, layout.result_prefix(sid, job_id), result)
+    corrected = corrected_results(app.state.sessions, sid, job_id, None, result)
+    assert corrected != result
+    assert {a.id: a.label for a in read_register(corrected).assets} == {1: "window", 2: "window"}
+    assert {a.id for a in read_register(result).assets} == {1, 2, 3}  # the result's own file untouched
