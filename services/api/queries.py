@@ -210,6 +210,13 @@ def corrected_count(session, *, scan_id: str, job_id: str) -> int:
         Asset.job_id == job_id, Asset.scan_id == scan_id, Asset.edited.is_(True), Asset.merged_into.is_(None))) or 0)
 
 
+def correction_fields(session, *, scan_id: str, job_id: str) -> dict[int, dict]:
+    """object id -> {"edited", "attributes"} of job ``job_id``'s corrected inventory."""
+    rows = session.execute(select(Asset.object_id, Asset.edited, Asset.attributes).where(
+        Asset.job_id == job_id, Asset.scan_id == scan_id, visible()))
+    return {oid: {"edited": bool(edited), "attributes": attributes or {}} for oid, edited, attributes in rows}
+
+
 def inventory_jobs(session, *, scan_id: str) -> list[tuple[str, object]]:
     """(job id, finished_at) of every job of the scan that has an inventory, newest first."""
     return session.execute(select(Job.id, Job.finished_at).where(

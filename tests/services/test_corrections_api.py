@@ -192,10 +192,14 @@ def test_exports_carry_the_corrections(inv, auth):
     assert r.status_code == 200 and r.headers["X-Corrected-Assets"] == "2"
     rows = list(csv.DictReader(io.StringIO(r.text)))
     assert {int(row["asset_id"]): row["label"] for row in rows} == {1: "window", 2: "window"}
+    client.patch(f"/v1/scans/{sid}/assets/2", json={"attributes": {"tag": "W-7"}}, headers=auth)
     r = client.get(f"/v1/scans/{sid}/exports/json", headers=auth)
     assert {a["object_id"]: a["label"] for a in r.json()} == {1: "window", 2: "window"}
+    assert {a["object_id"]: (a["edited"], a["attributes"]) for a in r.json()} == {1: (True, {}),
+                                                                                2: (True, {"tag": "W-7"})}
+    assert r.headers["X-Corrected-Assets"] == "3"
     coco = client.get(f"/v1/scans/{sid}/exports/coco", headers=auth).json()
-    assert coco["info"]["corrected_assets"] == 2
+    assert coco["info"]["corrected_assets"] == 3
     assert {a["asset_id"] for a in coco["annotations"]} <= {1, 2}
 
 

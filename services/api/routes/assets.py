@@ -411,8 +411,10 @@ def _inventory_export(scan, fmt: str, session, request: Request, job: str | None
     n_corrected = queries.corrected_count(session, scan_id=scan.id, job_id=job_id)
     if fmt == "csv":
         body, media = inventory.to_csv(recs).encode(), "text/csv; charset=utf-8"
-    elif fmt == "json":
-        body, media = orjson.dumps(inventory.to_json(recs)), "application/json"
+    elif fmt == "json":  # each asset also says what inspectors changed (edited, attributes)
+        fields = queries.correction_fields(session, scan_id=scan.id, job_id=job_id)
+        body = orjson.dumps([{**d, **fields.get(d["object_id"], {})} for d in inventory.to_json(recs)])
+        media = "application/json"
     else:
         sizes = {v.name: (v.width, v.height) for v in session.scalars(select(View).where(View.scan_id == scan.id))}
         coco = inventory.to_coco(recs, list(scan.classes), sizes)
