@@ -3,7 +3,7 @@
 import { View3D } from "/web/view3d.js";
 import { resumableUpload } from "/web/upload.js";
 import { DesignLayer } from "/web/design-layer.js";
-import { assetCorrections, checksEdited, offersCorrections, scanCorrections } from "/web/corrections.js";
+import { assetCorrections, checksEdited, mergedInto, offersCorrections, scanCorrections } from "/web/corrections.js";
 
 const KEY = "splatscan.key";
 const $main = () => document.getElementById("main");
@@ -27,7 +27,7 @@ const VOTES_HELP = "Label votes are the sums of the masks' weights per class: th
 let streams = []; // live job streams of the current page (aborted on navigation)
 
 // -- the API ----------------------------------------------------------------------------------------------------
-class ApiError extends Error { constructor(status, detail) { super(detail); this.status = status; } }
+class ApiError extends Error { constructor(status, detail, problem = {}) { super(detail); this.status = status; this.problem = problem; } }
 
 const RATE_LIMIT_TRIES = 5;  // a page that asks for many images at once may meet the key's rate limit
 async function api(path, opts = {}, attempt = 0) {
@@ -42,9 +42,9 @@ async function api(path, opts = {}, attempt = 0) {
   }
   if (r.status === 401 && !opts.probe) { signOut("The server refused the key (it is wrong, or was revoked). Sign in again."); throw new ApiError(401, "unauthorised"); }
   if (!r.ok) {
-    let detail = `${r.status} ${r.statusText}`;
-    try { const p = await r.json(); detail = p.detail || detail; } catch { /* not JSON */ }
-    throw new ApiError(r.status, detail);
+    let detail = `${r.status} ${r.statusText}`, problem = {};
+    try { problem = await r.json(); detail = problem.detail || detail; } catch { /* not JSON */ }
+    throw new ApiError(r.status, detail, problem || {});
   }
   return opts.raw ? r : (r.status === 204 ? null : r.json());
 }
@@ -125,8 +125,8 @@ function route() {
   let m;
   const done = (p) => p.catch((e) => {
     if (e.status === 401) return;
-    const into = e.status === 410 && /merged into asset (\d+)/.exec(e.message), scan = h.match(/^\/scans\/([^/?]+)/);
-    $main().innerHTML = `<p class="error" role="alert">${esc(e.message)}</p>${into && scan ? `<p><a href="#/scans/${esc(scan[1])}/assets/${into[1]}" data-testid="merged-into">Open asset ${into[1]}</a></p>` : ""}`;
+    const into = mergedInto(e), scan = h.match(/^\/scans\/([^/?]+)/);
+    $main().innerHTML = `<p class="error" role="alert">${esc(e.message)}</p>${into && scan ? `<p><a href="#/scans/${esc(scan[1])}/assets/${into}" data-testid="merged-into">Open asset ${into}</a></p>` : ""}`;
   });
   if ((m = h.match(/^\/scans\/([^/]+)\/assets\/(\d+)$/))) return done(renderAsset(m[1], +m[2]));
   if ((m = h.match(/^\/scans\/([^/?]+)(?:\?(.*))?$/))) return done(renderScan(m[1], new URLSearchParams(m[2] || "")));

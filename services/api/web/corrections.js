@@ -7,6 +7,8 @@
 // it since) reloads the page and says so. Every POST carries an Idempotency-Key.
 
 const esc = (s) => String(s ?? "").replace(/[&<>"']/g, (c) => ({ "&": "&amp;", "<": "&lt;", ">": "&gt;", '"': "&quot;", "'": "&#x27;" })[c]);
+// the asset a 410 answer says an asset went into (the problem's merged_into member), or null
+export const mergedInto = (e) => (e.status === 410 && Number.isInteger(e.problem?.merged_into) ? e.problem.merged_into : null);
 const newKey = () => (crypto.randomUUID ? crypto.randomUUID() : `${Date.now()}-${Math.random()}`);
 export const ATTRIBUTES = [ // the attributes the asset page edits (any other an API client set is shown and kept)
   { name: "tag", title: "Tag", kind: "text", help: "the label on the asset, e.g. FE-12" },
@@ -33,8 +35,8 @@ const STALE = "This asset was changed (by someone else, or in another tab) after
 function failed(e, host, reload, scanId) {
   if (e.status === 401) return;
   if (e.status === 412) { notice = { text: STALE, error: true }; reload(); return; }
-  const into = e.status === 410 && /merged into asset (\d+)/.exec(e.message);
-  if (into) { notice = { text: `That asset was merged into asset ${into[1]} meanwhile: this is it now.`, error: true }; location.hash = `#/scans/${scanId}/assets/${into[1]}`; return; }
+  const into = mergedInto(e);
+  if (into) { notice = { text: `That asset was merged into asset ${into} meanwhile: this is it now.`, error: true }; location.hash = `#/scans/${scanId}/assets/${into}`; return; }
   say(host, { text: `The server refused the change: ${e.message}`, error: true });
 }
 
