@@ -160,16 +160,26 @@ def parse_patch(asset: int, body: object, *, classes: Sequence[str] | None = Non
 
 
 def parse_add(body: object, *, classes: Sequence[str] | None = None) -> EditRequest:
-    """``{"label", "view", "box": [x, y, w, h]}``: an asset the codebook missed."""
-    doc = expect_object(body, ("label", "view", "box"))
+    """``{"label", "view", "box": [x, y, w, h]}``: an asset the codebook missed; the object may
+    be outlined by ``"mask"`` (a COCO RLE of the view's size) instead of, or besides, the box
+    (the box is then the mask's)."""
+    if isinstance(body, Mapping) and "mask" in body:
+        doc = expect_object(body, ("label", "view", "mask", "box"), "patch")
+        for key in ("label", "view"):
+            if key not in doc:
+                raise InputError(f"{key}: missing")
+        from splatscan.scene.masks import rle_bbox
+
+        mask = mask_of(doc["mask"], "mask")
+        box = list(pixel_box(doc["box"], "box")) if "box" in doc else [float(v) for v in rle_bbox(mask)]
+        region: Payload = {"box": box, "mask": mask}
+    else:
+        doc = expect_object(body, ("label", "view", "box"))
+        region = {"box": list(pixel_box(doc["box"], "box"))}
     return EditRequest(
         "add",
         (),
-        {
-            "label": label_of(doc["label"], "label", classes),
-            "view": view_of(doc["view"], "view"),
-            "box": list(pixel_box(doc["box"], "box")),
-        },
+        {"label": label_of(doc["label"], "label", classes), "view": view_of(doc["view"], "view"), **region},
     )
 
 

@@ -1,13 +1,17 @@
-"""Where a box drawn in a view lands in the splat: the Gaussians under it near the front
-surface (an added asset, a split-off piece) and the views that see a new asset.
+"""Where a region drawn in a view lands in the splat: the Gaussians visible in it (an added
+asset, a split-off piece) and the views that see a new asset.
 
-The front surface is the scan's depth (``depth/<view>.npy``, view-space z) when it has it, else
-a z-buffer of the splat's opaque Gaussian centres. The depth band is scaled to the box: the
-lateral size the box covers at its median depth (an object is about as deep as it is wide)."""
+Visible means what the view shows there: the Gaussians the codebook's step 2A takes for a mask
+(``codebook.inliers.depth_adaptive_inliers``: a centre projecting into the region near the
+median depth of its pixel), the median depth being the scan's ``depth/<view>.npy`` when it has
+it, else the rasteriser's median depth of the splat (``render.rasterize``: front-most,
+transmittance-weighted; rendered once per view and kept). A split also gives the asset's
+Gaussians the view does not show (behind the drawn object, out of frame) to the piece whose
+shown Gaussians are nearest in 3D, so the door behind a sign stays with the door."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -15,27 +19,33 @@ import numpy.typing as npt
 
 from splatscan.errors import InputError
 from splatscan.scene.cameras import Camera
+from splatscan.scene.gaussians import GaussianScene
 from splatscan.scene.scandir import ScanDir
 
 F64 = npt.NDArray[np.float64]
 Box2 = tuple[float, float, float, float]
-CELL_PX = 2  # the splat z-buffer's cell, pixels
+Region = npt.NDArray[np.bool_]
 MIN_OPACITY = 0.3  # Gaussians more transparent than this do not make a surface
-MIN_BAND = 0.03  # the depth band's least half-width, scene units
+MIN_BAND = 0.03  # the depth tolerance of a sighting, scene units
+NEIGHBOURS = 8  # a split follows each Gaussian's this many nearest through the asset
+FOOTPRINT_PX = 1  # an asset's footprint in a view: its centres' pixels, dilated this much
 
 
 @dataclass(frozen=True)
 class Splat:
-    """The scene's Gaussian centres and which of them are opaque enough to make a surface."""
+    """The scene's Gaussians (centres, which are opaque enough to make a surface, the scene to
+    render) and the median depth of the views rendered so far."""
 
     means: F64
     opaque: npt.NDArray[np.bool_]
+    scene: GaussianScene | None = None
+    depths: dict[str, F64] = field(default_factory=dict, compare=False, repr=False)
 
     @classmethod
     def of(cls, scan: ScanDir) -> Splat:
         g = scan.gaussians()
         alpha = 1.0 / (1.0 + np.exp(-np.asarray(g.opacity_logits, np.float64)))
-        return cls(np.asarray(g.means, np.float64), alpha >= MIN_OPACITY)
+        return cls(np.asarray(g.means, np.float64), alpha >= MIN_OPACITY, g)
 
 
 def camera(scan: ScanDir, view: str) -> Camera:
@@ -45,30 +55,82 @@ def camera(scan: ScanDir, view: str) -> Camera:
     return cams[view]
 
 
-def zbuffer(cam: Camera, splat: Splat) -> F64:
-    """[H, W] the nearest opaque Gaussian centre's z per pixel (inf: none), from CELL_PX cells
-    with their neighbours' minimum filling the gaps between centres."""
-    from scipy.ndimage import minimum_filter
+def render_depths(scan: ScanDir, splat: Splat, views: list[str]) -> None:
+    """Render the median depth of the ``views`` without depth/ not rendered yet, in one batch."""
+    from splatscan.render import rasterize_batch
 
-    uv, z = cam.project(splat.means[splat.opaque])
-    hc, wc = -(-cam.height // CELL_PX), -(-cam.width // CELL_PX)
-    ok = np.isfinite(uv).all(axis=1) & (z > 0)
-    ok &= (uv[:, 0] >= 0) & (uv[:, 0] < cam.width) & (uv[:, 1] >= 0) & (uv[:, 1] < cam.height)
-    ci = (uv[ok, 1] // CELL_PX).astype(np.int64) * wc + (uv[ok, 0] // CELL_PX).astype(np.int64)
-    cells = np.full(hc * wc, np.inf)
-    np.minimum.at(cells, ci, z[ok])
-    grid = minimum_filter(cells.reshape(hc, wc), size=3, mode="nearest")
-    full = np.repeat(np.repeat(grid, CELL_PX, axis=0), CELL_PX, axis=1)[: cam.height, : cam.width]
-    return np.asarray(full, np.float64)
+    todo = [v for v in dict.fromkeys(views) if v not in splat.depths and not scan.depth_path(v).is_file()]
+    if not todo:
+        return
+    if splat.scene is None:
+        raise InputError(f"{scan.root}: depth/ is missing for view '{todo[0]}' and no splat was given to render it")
+    cams = [scan.cameras[v] for v in todo]
+    for v, out in zip(todo, rasterize_batch(splat.scene, cams, ("median_depth",), backend="cpu"), strict=True):
+        d = np.asarray(out["median_depth"], np.float64)
+        splat.depths[v] = np.where(np.isfinite(d), d, np.inf)
 
 
 def surface(scan: ScanDir, cam: Camera, splat: Splat) -> F64:
-    """[H, W] front-surface depth: the scan's depth/ when present (NaN → inf), else the z-buffer."""
+    """[H, W] the view's median depth: the scan's depth/ when present, else rendered (inf: no surface)."""
     d = scan.read_depth(cam.name)
-    if d is None:
-        return zbuffer(cam, splat)
-    out = np.asarray(d, np.float64)
-    return np.where(np.isfinite(out), out, np.inf)
+    if d is not None:
+        out = np.asarray(d, np.float64)
+        return np.where(np.isfinite(out), out, np.inf)
+    render_depths(scan, splat, [cam.name])
+    return splat.depths[cam.name]
+
+
+def box_region(cam: Camera, box: Box2) -> Region:
+    """The pixels of a box [x, y, w, h] in the view (an InputError when it lies outside)."""
+    x, y, w, h = box
+    x0, y0 = max(int(np.floor(x)), 0), max(int(np.floor(y)), 0)
+    x1, y1 = min(int(np.ceil(x + w)), cam.width), min(int(np.ceil(y + h)), cam.height)
+    if x1 <= x0 or y1 <= y0:
+        raise InputError(f"box: {list(box)} lies outside view {cam.name} ({cam.width}x{cam.height} pixels)")
+    out = np.zeros((cam.height, cam.width), bool)
+    out[y0:y1, x0:x1] = True
+    return out
+
+
+def check_region(cam: Camera, region: Region) -> None:
+    if region.shape != (cam.height, cam.width):
+        raise InputError(f"mask: size {list(region.shape)} is not view {cam.name}'s [{cam.height}, {cam.width}]")
+    if not region.any():
+        raise InputError(f"mask: has no pixel in view {cam.name}")
+
+
+def visible_in(
+    scan: ScanDir, splat: Splat, cam: Camera, region: Region, rows: npt.NDArray[np.int64] | None = None
+) -> npt.NDArray[np.int64]:
+    """The Gaussians (of ``rows``, or all) the view shows in ``region``: step 2A's inliers of it
+    as a mask (its core: without the spill behind depth edges and the boundary band,
+    ``codebook.mask_core``), with the codebook's default settings, on the view's median depth."""
+    from splatscan.codebook.inliers import depth_adaptive_inliers
+    from splatscan.codebook.mask_core import mask_core
+    from splatscan.codebook.params import CodebookParams
+    from splatscan.codebook.projection import project_centres
+
+    p = CodebookParams()
+    depth = surface(scan, cam, splat).astype(np.float32)
+    pts = splat.means if rows is None else splat.means[rows]
+    proj = project_centres(pts, cam)
+    _, core = mask_core(region, np.where(np.isfinite(depth), depth, np.nan), jump=p.core_jump, erode=p.core_erode)
+    ids, _ = depth_adaptive_inliers(proj, core, depth, window=p.depth_window, cap=p.depth_cap, floor=p.depth_floor)
+    local = np.asarray(ids, np.int64)
+    return local if rows is None else np.asarray(rows, np.int64)[local]
+
+
+def footprint(cam: Camera, points: F64) -> Region:
+    """The pixels the points' centres project to in the view, dilated by FOOTPRINT_PX."""
+    from scipy.ndimage import binary_dilation
+
+    uv, z = cam.project(points)
+    with np.errstate(invalid="ignore"):
+        on = (z > 0) & (uv[:, 0] >= 0) & (uv[:, 0] < cam.width) & (uv[:, 1] >= 0) & (uv[:, 1] < cam.height)
+    out = np.zeros((cam.height, cam.width), bool)
+    px = uv[on].astype(np.int64)
+    out[px[:, 1], px[:, 0]] = True
+    return np.asarray(binary_dilation(out, iterations=FOOTPRINT_PX), bool) if on.any() else out
 
 
 def under_box(cam: Camera, points: F64, box: Box2) -> tuple[npt.NDArray[np.bool_], F64, F64]:
@@ -80,49 +142,51 @@ def under_box(cam: Camera, points: F64, box: Box2) -> tuple[npt.NDArray[np.bool_
     return inside, uv, z
 
 
-def box_band(cam: Camera, depth: F64, box: Box2, *, side: str = "shorter") -> tuple[float, float]:
-    """(median front-surface depth inside ``box``, the band's half-width: half the box's
-    ``side``, shorter or longer, at that depth) or an InputError when the box covers no surface."""
-    x, y, w, h = box
-    x0, y0 = max(int(np.floor(x)), 0), max(int(np.floor(y)), 0)
-    x1, y1 = min(int(np.ceil(x + w)), cam.width), min(int(np.ceil(y + h)), cam.height)
-    if x1 <= x0 or y1 <= y0:
-        raise InputError(f"box: {list(box)} lies outside view {cam.name} ({cam.width}x{cam.height} pixels)")
-    patch = depth[y0:y1, x0:x1]
-    finite = patch[np.isfinite(patch)]
-    if not finite.size:
-        raise InputError(f"box: {list(box)} in view {cam.name} covers no surface of the splat")
-    d = float(np.median(finite))
-    sides = (w / cam.fx, h / cam.fy)
-    lateral = (min(sides) if side == "shorter" else max(sides)) * d
-    return d, max(0.5 * lateral, MIN_BAND)
+def region_of(cam: Camera, box: Box2 | None, region: Region | None) -> Region:
+    if region is None:
+        assert box is not None
+        return box_region(cam, box)
+    check_region(cam, region)
+    return region
 
 
-def add_rows(scan: ScanDir, splat: Splat, view: str, box: Box2) -> tuple[npt.NDArray[np.int64], dict[str, Any]]:
-    """The Gaussians an added asset is made of: those under ``box`` in ``view`` within the depth
-    band around the median depth of the box's front surface; and how they were found."""
+def add_rows(
+    scan: ScanDir, splat: Splat, view: str, box: Box2 | None, region: Region | None = None
+) -> tuple[npt.NDArray[np.int64], dict[str, Any]]:
+    """The Gaussians an added asset is made of: those the view shows in the drawn box (or mask
+    ``region``); and how they were found."""
     cam = camera(scan, view)
-    depth = surface(scan, cam, splat)
-    d, band = box_band(cam, depth, box)
-    inside, _, z = under_box(cam, splat.means, box)
-    keep = inside & (np.abs(z - d) <= band)
-    rows = np.flatnonzero(keep).astype(np.int64)
+    drawn = region_of(cam, box, region)
+    rows = visible_in(scan, splat, cam, drawn)
     if not len(rows):
-        raise InputError(f"box: no Gaussian of the splat lies under {list(box)} in view {view} near depth {d:.2f}")
-    return rows, {"depth": round(d, 4), "band": round(band, 4), "depth_source": _source(scan, view)}
+        where = list(box) if region is None and box is not None else "the mask"
+        raise InputError(f"box: view {view} shows no Gaussian of the splat in {where}; draw it over the object")
+    return rows, {"visible": int(len(rows)), "depth_source": _source(scan, view)}
 
 
-def region_band(cam: Camera, depth: F64, region: npt.NDArray[np.bool_]) -> tuple[float, float]:
-    """(median front-surface depth over a mask's pixels, the band: its box's longer side there)."""
-    if region.shape != (cam.height, cam.width):
-        raise InputError(f"mask: size {list(region.shape)} is not view {cam.name}'s [{cam.height}, {cam.width}]")
-    finite = depth[region & np.isfinite(depth)]
-    if not finite.size:
-        raise InputError(f"mask: covers no surface of the splat in view {cam.name}")
-    d = float(np.median(finite))
-    ys, xs = np.nonzero(region)
-    lateral = max((xs.max() + 1 - xs.min()) / cam.fx, (ys.max() + 1 - ys.min()) / cam.fy) * d
-    return d, max(0.5 * lateral, MIN_BAND)
+def nearest_side(points: F64, seeded: npt.NDArray[np.bool_], side: npt.NDArray[np.bool_]) -> npt.NDArray[np.bool_]:
+    """For every point, ``side`` of the seeded point nearest to it through the points themselves
+    (along the graph of each point's NEIGHBOURS nearest, so a door's Gaussians behind a sign reach
+    the door's, not the sign's a hand's breadth in front); straight-line nearest where no path leads."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import dijkstra
+    from scipy.spatial import cKDTree
+
+    n = len(points)
+    k = min(NEIGHBOURS + 1, n)
+    dist, nb = cKDTree(points).query(points, k=k)
+    src = np.repeat(np.arange(n), k - 1)
+    graph = coo_matrix((np.asarray(dist)[:, 1:].ravel() + 1e-9, (src, np.asarray(nb)[:, 1:].ravel())), (n, n)).tocsr()
+    seeds = np.flatnonzero(seeded)
+    d, _, sources = dijkstra(graph, directed=False, indices=seeds, min_only=True, return_predecessors=True)
+    out = side.copy()
+    reached = np.isfinite(d) & (sources >= 0)
+    out[reached] = side[sources[reached]]
+    lost = ~reached
+    if lost.any():
+        _, idx = cKDTree(points[seeds]).query(points[lost], k=1)
+        out[lost] = side[seeds[np.asarray(idx, np.int64)]]
+    return out
 
 
 def split_rows(
@@ -131,28 +195,38 @@ def split_rows(
     rows: npt.NDArray[np.int64],
     view: str,
     box: Box2 | None,
-    region: npt.NDArray[np.bool_] | None = None,
+    region: Region | None = None,
 ) -> tuple[npt.NDArray[np.bool_], dict[str, Any]]:
     """Which of an asset's Gaussians ``rows`` the box (or the mask ``region``) in ``view`` takes:
-    those projecting inside it within the band (the box's longer side, twice: the whole piece
-    rather than its front) of its surface."""
+    those the view shows in it; the asset's Gaussians the view does not show go to the piece
+    (taken or kept) whose shown Gaussians are nearest in 3D, all to the kept one when the view
+    shows none of the asset outside the drawn region."""
     cam = camera(scan, view)
-    depth = surface(scan, cam, splat)
-    if region is None:
-        assert box is not None
-        d, band = box_band(cam, depth, box, side="longer")
-        inside, _, z = under_box(cam, splat.means[rows], box)
-    else:
-        d, band = region_band(cam, depth, region)
-        inside, uv, z = under_box(cam, splat.means[rows], (0.0, 0.0, float(cam.width), float(cam.height)))
-        px = np.clip(np.nan_to_num(uv).astype(np.int64), 0, [cam.width - 1, cam.height - 1])
-        inside &= region[px[:, 1], px[:, 0]]
-    keep = inside & (np.abs(z - d) <= 2.0 * band)
-    return keep, {"depth": round(d, 4), "band": round(2.0 * band, 4), "depth_source": _source(scan, view)}
+    drawn = region_of(cam, box, region)
+    rows = np.asarray(rows, np.int64)
+    taken = np.isin(rows, visible_in(scan, splat, cam, drawn, rows))
+    uv, z = cam.project(splat.means[rows])
+    with np.errstate(invalid="ignore"):
+        on = (z > 0) & (uv[:, 0] >= 0) & (uv[:, 0] < cam.width) & (uv[:, 1] >= 0) & (uv[:, 1] < cam.height)
+    px = np.clip(np.nan_to_num(uv).astype(np.int64), 0, [cam.width - 1, cam.height - 1])
+    in_drawn = on & drawn[px[:, 1], px[:, 0]]
+    shown = np.isin(rows, visible_in(scan, splat, cam, footprint(cam, splat.means[rows]), rows))
+    kept = shown & ~in_drawn & ~taken
+    rest = ~taken & ~kept
+    keep = taken.copy()
+    if taken.any() and kept.any() and rest.any():
+        keep[rest] = nearest_side(splat.means[rows], taken | kept, taken)[rest]
+    how = {
+        "visible": int(taken.sum()),
+        "visible_kept": int(kept.sum()),
+        "nearest": int((keep & rest).sum()),
+        "depth_source": _source(scan, view),
+    }
+    return keep, how
 
 
 def _source(scan: ScanDir, view: str) -> str:
-    return "depth" if scan.depth_path(view).is_file() else "splat"
+    return "depth" if scan.depth_path(view).is_file() else "render"
 
 
 def box_corners(lo: F64, hi: F64) -> F64:
@@ -168,12 +242,15 @@ def sightings(
     pts = splat.means[rows]
     lo, hi = pts.min(axis=0), pts.max(axis=0)
     out = []
+    projected = {}
     for view, cam in scan.cameras.items():
         uv, z = cam.project(pts)
         with np.errstate(invalid="ignore"):
             on = (z > 0) & (uv[:, 0] >= 0) & (uv[:, 0] < cam.width) & (uv[:, 1] >= 0) & (uv[:, 1] < cam.height)
-        if on.sum() < max(min_points, min_share * len(pts)):
-            continue
+        if on.sum() >= max(min_points, min_share * len(pts)):
+            projected[view] = (cam, uv, z, on)
+    render_depths(scan, splat, list(projected))
+    for view, (cam, uv, z, on) in projected.items():
         depth = surface(scan, cam, splat)
         px = np.clip(uv[on].astype(np.int64), 0, [cam.width - 1, cam.height - 1])
         seen = z[on] <= depth[px[:, 1], px[:, 0]] * 1.05 + MIN_BAND

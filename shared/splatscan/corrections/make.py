@@ -64,7 +64,10 @@ def _add_after(req: EditRequest, base: Base, cur: Corrected, scan: ScanDir | Non
 
     splat = _splat_of(base, scan, "add")
     assert scan is not None
-    rows, how = add_rows(scan, splat, str(req.payload["view"]), tuple(req.payload["box"]))
+    from splatscan.scene.masks import decode_rle
+
+    region = decode_rle(req.payload["mask"]) if "mask" in req.payload else None
+    rows, how = add_rows(scan, splat, str(req.payload["view"]), tuple(req.payload["box"]), region)
     lo, hi, c = fit_box(splat.means[rows])
     view, box = str(req.payload["view"]), [float(v) for v in req.payload["box"]]
     seen = [s for s in sightings(scan, splat, rows) if s["view"] != view]

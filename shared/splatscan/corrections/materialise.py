@@ -120,6 +120,16 @@ def detections(result_dir: Path, c: Corrected) -> dict[str, list[dict[str, Any]]
     return out
 
 
+def drawn_masks(edits: Sequence[Edit], c: Corrected) -> dict[int, tuple[str, dict[str, Any]]]:
+    """Added asset (this job's id) → (view, RLE) of the mask the inspector outlined it with."""
+    out: dict[int, tuple[str, dict[str, Any]]] = {}
+    for e in edits:
+        if e.kind == "add" and "mask" in e.payload and e.after and e.id in c.applied:
+            new_id = c.anchors.get(e.id, {}).get(e.after[0].id, e.after[0].id)
+            out[new_id] = (str(e.payload["view"]), dict(e.payload["mask"]))
+    return out
+
+
 def materialise(
     scan: ScanDir | str | Path | None,
     result_dir: str | Path,
@@ -143,10 +153,11 @@ def materialise(
     masks = corrected_masks(result_dir, c)
     assets = list(c.visible())
     if sd is not None and splat is not None:
-        split_masks(sd, splat.means, c, masks)
+        split_masks(sd, splat, c, masks)
+        outlined = drawn_masks(edits, c)
         for k, a in enumerate(assets):
             if a.added:
-                scores = added_masks(sd, splat, c, masks, a)
+                scores = added_masks(sd, splat, c, masks, a, outlined.get(a.object_id))
                 if scores:
                     assets[k] = a.touched(a.edits[0], n_masks=len(scores), confidence=float(np.mean(scores)))
     _write(out, result_dir, c, assets, masks, edits)

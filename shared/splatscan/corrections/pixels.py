@@ -10,14 +10,15 @@ sighting (box IoU >= 0.5) when one is free, else the mask its visible Gaussian c
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
-from splatscan.corrections.geometry import Splat, surface
+from splatscan.corrections.geometry import Splat, render_depths, surface, visible_in
 from splatscan.corrections.state import Corrected, CorrectedAsset
 from splatscan.scene.cameras import Camera
-from splatscan.scene.masks import MaskRecord, ViewMasks, encode_rle
+from splatscan.scene.masks import MaskRecord, ViewMasks, encode_rle, rle_bbox
 from splatscan.scene.scandir import ScanDir
 
 F64 = npt.NDArray[np.float64]
@@ -76,25 +77,35 @@ def cut(mask: npt.NDArray[np.bool_], sides: list[F64]) -> list[npt.NDArray[np.bo
     return out
 
 
-def split_masks(scan: ScanDir, means: F64, c: Corrected, masks: dict[str, ViewMasks]) -> None:
-    """Cut the masks the pieces of one split asset share between them (in place)."""
+def split_masks(scan: ScanDir, splat: Splat, c: Corrected, masks: dict[str, ViewMasks]) -> None:
+    """Cut the masks the pieces of one split asset share between them (in place): each pixel
+    goes to the piece whose Gaussians the view shows there (``geometry.visible_in``) project
+    nearest, so a door's Gaussians hidden behind a sign split off it do not claim the sign."""
     cams = scan.cameras
     labels = {a.object_id: a.label for a in c.visible()}
-    for fam in families(c):
-        for view, vm in masks.items():
-            mine = [m for m in vm.masks if m.id in fam]
-            if not mine or view not in cams:
-                continue
-            whole = np.zeros((vm.height, vm.width), bool)
-            for m in mine:
-                whole |= m.decode()
-            sides = [projected(cams[view], means[c.rows(i)]) for i in fam]
-            best = max(mine, key=lambda m: m.score or 0.0)
-            keep = [m for m in vm.masks if m.id not in fam]
-            for aid, part in zip(fam, cut(whole, sides), strict=True):
-                if part.sum() >= MIN_PART_PX:
-                    keep.append(MaskRecord(aid, labels[aid], encode_rle(part), best.score, dict(best.extra)))
-            vm.masks = sorted(keep, key=lambda m: m.id)
+    todo = [
+        (fam, view)
+        for fam in families(c)
+        for view, vm in masks.items()
+        if view in cams and any(m.id in fam for m in vm.masks)
+    ]
+    render_depths(scan, splat, [view for _, view in todo])
+    for fam, view in todo:
+        vm = masks[view]
+        mine = [m for m in vm.masks if m.id in fam]
+        whole = np.zeros((vm.height, vm.width), bool)
+        for m in mine:
+            whole |= m.decode()
+        rows = [c.rows(i) for i in fam]
+        sides = [projected(cams[view], splat.means[visible_in(scan, splat, cams[view], whole, r)]) for r in rows]
+        if not any(len(sd) for sd in sides):
+            sides = [projected(cams[view], splat.means[r]) for r in rows]
+        best = max(mine, key=lambda m: m.score or 0.0)
+        keep = [m for m in vm.masks if m.id not in fam]
+        for aid, part in zip(fam, cut(whole, sides), strict=True):
+            if part.sum() >= MIN_PART_PX:
+                keep.append(MaskRecord(aid, labels[aid], encode_rle(part), best.score, dict(best.extra)))
+        vm.masks = sorted(keep, key=lambda m: m.id)
 
 
 def rendered_mask(cam: Camera, points: F64, box: Sequence[float], depth: F64) -> npt.NDArray[np.bool_]:
@@ -119,9 +130,17 @@ def rendered_mask(cam: Camera, points: F64, box: Sequence[float], depth: F64) ->
 
 
 def added_masks(
-    scan: ScanDir, splat: Splat, c: Corrected, masks: dict[str, ViewMasks], a: CorrectedAsset
+    scan: ScanDir,
+    splat: Splat,
+    c: Corrected,
+    masks: dict[str, ViewMasks],
+    a: CorrectedAsset,
+    outlined: tuple[str, dict[str, Any]] | None = None,
 ) -> list[float]:
-    """Masks for an added asset in the views that see it; returns the scores of the input masks taken."""
+    """Masks for an added asset in the views that see it: the input mask matching its sighting
+    (or the outline the inspector drew there, ``outlined``: view, RLE) when free, else that
+    outline, else the pixels its visible centres cover (overlapping other assets' masks where it lies in
+    front of them or inside them: a window in a door); returns the scores of the input masks taken."""
     scores = []
     cams = scan.cameras
     for s in a.sightings:
@@ -129,22 +148,23 @@ def added_masks(
         if cam is None:
             continue
         vm = masks.setdefault(s.view, ViewMasks(s.view, cam.width, cam.height, []))
+        drawn_here = outlined is not None and outlined[0] == s.view
+        box = rle_bbox(outlined[1]) if outlined is not None and drawn_here else s.bbox
         taken = [m.bbox for m in vm.masks]
         inputs = scan.read_masks(s.view).masks if scan.has_masks(s.view) else []
-        best = max(inputs, key=lambda m: box_iou(m.bbox, s.bbox), default=None)
+        best = max(inputs, key=lambda m: box_iou(m.bbox, box), default=None)
         if (
             best is not None
-            and box_iou(best.bbox, s.bbox) >= MATCH_IOU
+            and box_iou(best.bbox, box) >= MATCH_IOU
             and all(box_iou(best.bbox, t) < MATCH_IOU for t in taken)
         ):
             vm.masks.append(MaskRecord(a.object_id, a.label, best.rle, best.score, {}))
             scores.append(float(best.score or 0.0))
             continue
+        if outlined is not None and drawn_here:
+            vm.masks.append(MaskRecord(a.object_id, a.label, outlined[1], 1.0, {"source": "inspector"}))
+            continue
         drawn = rendered_mask(cam, splat.means[c.rows(a.object_id)], s.bbox, surface(scan, cam, splat))
-        occupied = np.zeros_like(drawn)
-        for m in vm.masks:
-            occupied |= m.decode()
-        drawn &= ~occupied
         if drawn.sum() >= MIN_PART_PX:
             vm.masks.append(MaskRecord(a.object_id, a.label, encode_rle(drawn), 1.0, {"source": "inspector"}))
     return scores
