@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from splatscan.evaluate.association import ViewOverlap
-from splatscan.evaluate.edits import edits_to_correct, planned_corrections, simulate_inspector
+from splatscan.evaluate.edits import edits_to_correct, nested_objects, planned_corrections, simulate_inspector
 
 
 def _view(name, gt, pred, pairs):
@@ -65,6 +65,25 @@ def test_a_perfect_prediction_needs_no_edit():
     assert counts["total"] == 0 and plan == []
 
 
+def test_a_perfect_prediction_of_nested_objects_needs_no_edit():
+    """A window in a door: the door's true mask holds the window's pixels too, and so does a right
+    door asset's; it holds the door, not the window, and the window's asset holds the window."""
+    gt = {1: (1000, "door"), 2: (100, "window")}
+    nested = nested_objects(
+        [_view("v", gt, {1: (1000, "door"), 2: (100, "window")}, {(1, 1): 1000, (2, 1): 100, (1, 2): 100, (2, 2): 100})]
+    )
+    assert nested == {2: {1}}
+    pred = {7: (1000, "door"), 9: (100, "window")}
+    overlaps = [_view("v", gt, pred, {(1, 7): 1000, (2, 7): 100, (1, 9): 100, (2, 9): 100})]
+    counts, plan = edits_to_correct(overlaps, {7: "door", 9: "window"}, {}, ["v"], nested)
+    assert counts["total"] == 0 and plan == []
+    counts, plan = edits_to_correct(overlaps, {7: "door", 9: "window"}, {}, ["v"])  # read without nesting
+    assert counts["split"] == 2
+    alone = [_view("v", gt, {7: (1000, "door")}, {(1, 7): 1000, (2, 7): 100})]  # the window missed
+    counts, plan = edits_to_correct(alone, {7: "door"}, {}, ["v"], nested)
+    assert counts["total"] == 1 and [c.kind for c in plan] == ["add"]
+
+
 def test_the_simulated_inspector_leaves_fewer_edits(tiny, tmp_path):
     from splatscan.corrections import materialise
 
@@ -97,3 +116,22 @@ def test_metrics_json_carries_the_count(tiny, tmp_path):
     from splatscan import schemas
 
     assert not schemas.errors(metrics, "metrics")
+
+
+def test_a_refused_split_leaves_out_the_merge_and_relabel_that_name_its_asset(tiny):
+    from splatscan.evaluate.edits import Correction
+    from splatscan.inventory import read_inventory
+
+    scan, out = tiny
+    (a, _), (b, label_b) = [(x.object_id, x.label) for x in read_inventory(out)][:2]
+    other = "lamp" if label_b != "lamp" else "door"
+    plan = [
+        Correction("split", (a,), 99, "door", "no-such-view", (0.0, 0.0, 5.0, 5.0)),
+        Correction("merge", (a, b), 98),
+        Correction("relabel", (a,), 98, "window"),
+        Correction("relabel", (b,), 97, other),
+    ]
+    edits, skipped = simulate_inspector(scan, out, plan, masks=False)
+    assert [s["kind"] for s in skipped] == ["split", "merge", "relabel"]
+    assert all(f"asset {a}'s planned split was refused" in s["reason"] for s in skipped[1:])
+    assert [e.kind for e in edits] == ["relabel"] and edits[0].asset_ids == (b,)

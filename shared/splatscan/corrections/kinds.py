@@ -180,7 +180,11 @@ def split(w: Working, e: Edit) -> None:
             "already" if other is not None else "invalid",
             f"asset {other} already holds the split-off piece"
             if other is not None
-            else f"asset {a.object_id} holds {'none' if not inside.any() else 'only'} of the piece's Gaussians",
+            else (
+                f"asset {a.object_id} holds none of the piece's Gaussians"
+                if not inside.any()
+                else f"asset {a.object_id} holds only the piece's Gaussians (nothing would be left)"
+            ),
         )
         return
     piece_rows, kept_rows = rows[inside], rows[~inside]

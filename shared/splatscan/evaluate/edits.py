@@ -4,7 +4,10 @@ inventory into the truth on the test views, and which.
 The truth: every true object seen in the test views is one asset with its label, and there is
 no other asset. From the association's pixel overlaps pooled over the test views (the same as
 ``association.errors``), a predicted id *holds* a true object when it covers most of the
-object (|g ∩ p| > 50 % of g) or lies mostly inside it (> 50 % of p). Then, in this order:
+object (|g ∩ p| > 50 % of g) or lies mostly inside it (> 50 % of p). True objects can nest (a
+window in a door, a sign on it: most of the inner object's pixels are in the outer one's mask):
+an id covering the outer object does not hold the inner one for covering its pixels too, and an
+id covering the inner object does not hold the outer one for lying inside it. Then, in this order:
 
 - **delete** every predicted id that holds no true object (a false positive);
 - **split** an id that holds k >= 2 objects k - 1 times (it keeps the one it overlaps most);
@@ -38,7 +41,9 @@ from splatscan.scene.scandir import ScanDir
 MAJORITY = 0.5
 KINDS = ("relabel", "delete", "merge", "split", "add")
 RULE = (
-    "an id holds a true object when |g∩p| > 50% of g or of p (pooled over the test views); delete ids holding "
+    "an id holds a true object when |g∩p| > 50% of g or of p (pooled over the test views), except an object "
+    "nested in one it covers (a door's window) and an object it lies in as the asset of one nested there; "
+    "delete ids holding "
     "none, split an id holding k objects k-1 times, merge the ids holding one object (one merge per object), "
     "relabel the kept asset when its label is wrong, add objects no id holds"
 )
@@ -89,22 +94,51 @@ class Correction:
     pieces_from: tuple[int, ...] = ()
 
 
-def holdings(p: Pooled) -> dict[int, list[int]]:
-    """Predicted id → the true objects it holds, the one it overlaps most first."""
+def nested_objects(self_overlaps: Sequence[ViewOverlap]) -> dict[int, set[int]]:
+    """True object → the true objects it is nested in (a window in a door, a sign on it): most of
+    its pixels lie in the other's mask, which is larger (``self_overlaps``: each test view's truth
+    against itself, ``association.view_overlap(gt, gt)``)."""
+    p = pool(self_overlaps)
+    out: dict[int, set[int]] = {}
+    for (g, h), n in p.inter.items():
+        if g != h and n > MAJORITY * p.gt_area.get(g, 0) and p.gt_area.get(g, 0) < p.gt_area.get(h, 0):
+            out.setdefault(g, set()).add(h)
+    return out
+
+
+def holdings(p: Pooled, nested: dict[int, set[int]] | None = None) -> dict[int, list[int]]:
+    """Predicted id → the true objects it holds, the one it overlaps most first. With nested
+    objects (``nested``: inner → outers) an id covering the outer object holds it, not the inner
+    one inside it (a door's mask covers its window), and an id covering the inner object does
+    not hold the outer one for lying inside it."""
+    nested = nested or {}
     out: dict[int, list[int]] = {pid: [] for pid in p.pred_area}
+    covers: dict[int, set[int]] = {pid: set() for pid in p.pred_area}
+    for (g, pid), n in p.inter.items():
+        if n > MAJORITY * p.gt_area.get(g, 0):
+            covers.setdefault(pid, set()).add(g)
     for (g, pid), n in sorted(p.inter.items(), key=lambda kv: -kv[1]):
-        if n > MAJORITY * p.gt_area.get(g, 0) or n > MAJORITY * p.pred_area.get(pid, 0):
-            out[pid].append(g)
+        if not (g in covers[pid] or n > MAJORITY * p.pred_area.get(pid, 0)):
+            continue
+        if g not in covers[pid] and any(g in nested.get(inner, ()) for inner in covers[pid]):
+            continue  # the id is the asset of an object nested in g
+        if any(outer in covers[pid] for outer in nested.get(g, ())):
+            continue  # g is nested in an object the id covers
+        out[pid].append(g)
     return out
 
 
 def plan(
-    p: Pooled, labels: dict[int, str], gt_boxes: dict[int, list[tuple[str, tuple[float, ...]]]]
+    p: Pooled,
+    labels: dict[int, str],
+    gt_boxes: dict[int, list[tuple[str, tuple[float, ...]]]],
+    nested: dict[int, set[int]] | None = None,
+    view_scores: dict[tuple[int, str], float] | None = None,
 ) -> list[Correction]:
     """The corrections, in the order an inspector can apply them (deletes, splits, merges, relabels,
     adds). ``labels``: predicted id → its asset's label; ``gt_boxes``: true id → (view, box) in
     the test views."""
-    held = holdings(p)
+    held = holdings(p, nested)
     out: list[Correction] = [Correction("delete", (pid,), None) for pid in sorted(held) if not held[pid]]
     owners: dict[int, list[int]] = {}  # gt → predicted ids keeping it
     pieces: dict[int, list[int]] = {}  # gt → predicted ids a piece of which is split off for it
@@ -113,7 +147,7 @@ def plan(
         if gs:
             owners.setdefault(gs[0], []).append(pid)
         for g in gs[1:]:
-            view, box = split_view(p, g, pid, gt_boxes)
+            view, box = split_view(p, g, pid, gt_boxes, view_scores)
             out.append(Correction("split", (pid,), g, p.gt_labels.get(g), view, _box4(box)))
             pieces.setdefault(g, []).append(pid)
     for g in sorted(p.gt_area):
@@ -125,7 +159,7 @@ def plan(
         truth = p.gt_labels.get(g)
         kept = ids[0] if ids else (from_[0] if from_ else None)
         if kept is None:
-            view, box = max(gt_boxes.get(g, []), key=lambda vb: vb[1][2] * vb[1][3], default=(None, None))
+            view, box = best_view(g, gt_boxes.get(g, []), view_scores)
             out.append(Correction("add", (), g, truth, view, _box4(box)))
         elif labels.get(kept, p.pred_labels.get(kept)) != truth:  # a piece has the label of the id it came from
             out.append(Correction("relabel", tuple(ids[:1]), g, truth, pieces_from=() if ids else from_[:1]))
@@ -133,14 +167,56 @@ def plan(
 
 
 def split_view(
-    p: Pooled, g: int, pid: int, gt_boxes: dict[int, list[tuple[str, tuple[float, ...]]]]
+    p: Pooled,
+    g: int,
+    pid: int,
+    gt_boxes: dict[int, list[tuple[str, tuple[float, ...]]]],
+    view_scores: dict[tuple[int, str], float] | None = None,
 ) -> tuple[str | None, tuple[float, ...] | None]:
-    """The view to split ``g`` off ``pid`` in: of the test views where they overlap, the one where
-    ``g``'s box is largest."""
+    """The view to split ``g`` off ``pid`` in: the best (``best_view``) of the test views where
+    they overlap."""
     shared = set(p.views_of.get((g, pid), ()))
-    options = [(v, b) for v, b in gt_boxes.get(g, []) if v in shared]
+    return best_view(g, [(v, b) for v, b in gt_boxes.get(g, []) if v in shared], view_scores)
+
+
+def best_view(
+    g: int, options: Sequence[tuple[str, tuple[float, ...]]], view_scores: dict[tuple[int, str], float] | None
+) -> tuple[str | None, tuple[float, ...] | None]:
+    """Of (view, box) ``options``, the view where ``g`` is most visible and least overlapped
+    (``view_scores``, see ``visibility_scores``), else where its box is largest."""
+    if view_scores:
+        scored = [vb for vb in options if (g, vb[0]) in view_scores]
+        if scored:
+            return max(scored, key=lambda vb: view_scores[(g, vb[0])])
     best = max(options, key=lambda vb: vb[1][2] * vb[1][3], default=(None, None))
     return best[0], best[1]
+
+
+def visibility_scores(scan: ScanDir, views: Sequence[str]) -> dict[tuple[int, str], float]:
+    """(true object, view) → how well the view shows it to outline: its visible pixels (its
+    instance mask, gt/instances) times the share of its box no other object's mask covers (a
+    view where it is whole and nothing stands over it beats one where it is larger but half
+    hidden). Empty when the scan has no instance masks."""
+    out: dict[tuple[int, str], float] = {}
+    for v in views:
+        if not (scan.gt.root / "instances" / f"{v}.json").is_file():
+            continue
+        decoded: dict[int, np.ndarray] = {}
+        for m in scan.gt.instances(v).masks:
+            mask = m.decode()
+            decoded[m.id] = decoded[m.id] | mask if m.id in decoded else mask
+        for g, mask in decoded.items():
+            ys, xs = np.nonzero(mask)
+            if not len(ys):
+                continue
+            box = np.zeros_like(mask)
+            box[ys.min() : ys.max() + 1, xs.min() : xs.max() + 1] = True
+            others = np.zeros_like(mask)
+            for h, m2 in decoded.items():
+                if h != g:
+                    others |= m2 & box
+            out[(g, v)] = float(len(ys)) * (1.0 - others.sum() / box.sum())
+    return out
 
 
 def _box4(box: Sequence[float] | None) -> tuple[float, float, float, float] | None:
@@ -190,10 +266,14 @@ def edits_to_correct(
     labels: dict[int, str],
     boxes: dict[str, list[dict[str, Any]]],
     views: Sequence[str],
+    nested: dict[int, set[int]] | None = None,
+    view_scores: dict[tuple[int, str], float] | None = None,
 ) -> tuple[dict[str, Any], list[Correction]]:
-    """(the ``edits_to_correct`` block of metrics.json, the planned corrections)."""
+    """(the ``edits_to_correct`` block of metrics.json, the planned corrections); ``nested``:
+    ``nested_objects`` of the test views (none nested when not given); ``view_scores``: where a
+    split or an add is outlined (``visibility_scores``; the largest box when not given)."""
     p = pool(overlaps)
-    corrections = plan(p, labels, gt_boxes_by_object(boxes, views))
+    corrections = plan(p, labels, gt_boxes_by_object(boxes, views), nested, view_scores)
     return edit_counts(corrections, p, labels), corrections
 
 
@@ -207,7 +287,15 @@ def planned_corrections(scan_root: str | Path, result_dir: str | Path) -> tuple[
     views = ordered_test_views(scan)
     overlaps, _ = association_overlaps(scan, Path(result_dir), views)
     labels = {a.object_id: a.label for a in read_inventory(result_dir)}
-    return edits_to_correct(overlaps, labels, scan.gt.boxes, views)
+    nesting, scores = truth_nesting(scan, views), visibility_scores(scan, views)
+    return edits_to_correct(overlaps, labels, scan.gt.boxes, views, nesting, scores)
+
+
+def truth_nesting(scan: ScanDir, views: Sequence[str]) -> dict[int, set[int]]:
+    """``nested_objects`` of the scan's true objects in ``views`` (gt/association)."""
+    from splatscan.evaluate.association import view_overlap
+
+    return nested_objects([view_overlap(scan.gt.association(v), scan.gt.association(v)) for v in views])
 
 
 def gt_mask(scan: ScanDir, view: str | None, gt: int | None) -> dict[str, Any] | None:
@@ -238,7 +326,64 @@ def _request(c: Correction, pieces: dict[tuple[int, int], int], scan: ScanDir, m
     if c.kind == "relabel":
         target = c.asset_ids[0] if c.asset_ids else pieces[(c.pieces_from[0], c.gt or 0)]
         return parse_patch(target, {"label": c.label})[0]
-    return parse_add({"label": c.label, "view": c.view, "box": list(c.box or ())})
+    rle = gt_mask(scan, c.view, c.gt) if masks else None
+    region = {"mask": rle} if rle is not None else {"box": list(c.box or ())}
+    return parse_add({"label": c.label, "view": c.view, **region})
+
+
+def holder_of_add(req: EditRequest, scan: ScanDir, base: Any, edits: Sequence[Edit]) -> int | None:
+    """The visible asset holding most of the Gaussians an add request would take (an add is
+    refused when one holds them already: the object is part of that asset, to split off)."""
+    from splatscan.corrections import apply_edits
+    from splatscan.corrections.geometry import Splat, add_rows
+    from splatscan.scene.masks import decode_rle
+
+    region = decode_rle(req.payload["mask"]) if "mask" in req.payload else None
+    rows, _ = add_rows(scan, Splat.of(scan), str(req.payload["view"]), tuple(req.payload["box"]), region)
+    cur = apply_edits(base, edits)
+    best, most = None, 0
+    for a in cur.visible():
+        n = int(np.isin(cur.rows(a.object_id), rows).sum())
+        if n > most:
+            best, most = a.object_id, n
+    return best
+
+
+def split_instead(req: EditRequest, scan: ScanDir, base: Any, edits: Sequence[Edit]) -> EditRequest | None:
+    """A refused add as the split of the asset holding its Gaussians, outlined the same way."""
+    from splatscan.corrections import parse_split
+
+    aid = holder_of_add(req, scan, base, edits)
+    if aid is None:
+        return None
+    region = {"mask": req.payload["mask"]} if "mask" in req.payload else {"box": req.payload["box"]}
+    return parse_split(aid, {"view": req.payload["view"], **region})
+
+
+def add_as_split(
+    c: Correction, refusal: Exception, scan: ScanDir, base: Any, edits: Sequence[Edit], author: str, masks: bool
+) -> list[Edit]:
+    """When an add is refused because an asset holds the object's Gaussians, the inspector
+    splits the object off that asset instead (and relabels the piece when it has another label);
+    the edits' comments say why. [] when that is refused too."""
+    from splatscan.corrections import new_edit, parse_patch
+    from splatscan.errors import InputError
+
+    try:
+        req = _request(c, {}, scan, masks)
+        split = split_instead(req, scan, base, edits)
+        if split is None:
+            return []
+        why = f"true object {c.gt}: its add was refused ({refusal}), so split off asset {split.asset_ids[0]}"
+        e = new_edit(split, base, edits, scan=scan, author=author, comment=why)
+        out = [e]
+        piece = e.after[-1]
+        if c.label is not None and piece.label != c.label:
+            relabel = parse_patch(piece.id, {"label": c.label})[0]
+            out.append(new_edit(relabel, base, [*edits, e], scan=scan, author=author, comment=why))
+        return out
+    except (InputError, KeyError):
+        return []
 
 
 def simulate_inspector(
@@ -252,8 +397,12 @@ def simulate_inspector(
     """The planned corrections made as edits, one after another on the result (as an inspector
     would: a split's new id is what the split gave, a merge then names it); returns the edits and
     the corrections that could not be made (with the reason: a box that takes none of the asset,
-    a merge whose piece did not come about, ...). ``masks``: a split outlines the true object by its
-    instance mask in that view (gt/instances) when there is one, else by its box."""
+    a merge whose piece did not come about, ...); one refused correction does not stop the rest,
+    but a merge or relabel naming an asset whose split was refused is left out (it would spread
+    the object the asset still holds). An add refused because an asset holds the object's
+    Gaussians is made as a split of that asset (``add_as_split``). ``masks``: a split or an add
+    outlines the true object by its instance mask in that view (gt/instances) when there is one,
+    else by its box; the view is where the object is most visible and least overlapped."""
     from splatscan.corrections import load_base, new_edit
     from splatscan.errors import InputError
 
@@ -263,7 +412,13 @@ def simulate_inspector(
     skipped: list[dict[str, Any]] = []
     pieces: dict[tuple[int, int], int] = {}
     redirects: dict[int, int] = {}
+    refused: dict[int, str] = {}  # predicted id → why its planned split was refused
     for c in corrections:
+        blocked = [i for i in (*c.asset_ids, *c.pieces_from) if i in refused] if c.kind != "split" else []
+        if blocked:  # the asset still holds the object it was to lose: merging or relabelling it would spread that
+            why = f"asset {blocked[0]}'s planned split was refused ({refused[blocked[0]]})"
+            skipped.append({"kind": c.kind, "asset_ids": list(c.asset_ids), "gt": c.gt, "reason": why})
+            continue
         try:
             req = _request(c, pieces, scan, masks)
             req = EditRequest(req.kind, tuple(redirects.get(i, i) for i in req.asset_ids), req.payload)
@@ -273,7 +428,12 @@ def simulate_inspector(
                     raise InputError("merge: fewer than two assets left to merge")
             e = new_edit(req, base, edits, scan=scan, author=author, comment=f"true object {c.gt}")
         except (InputError, KeyError) as exc:
-            skipped.append({"kind": c.kind, "asset_ids": list(c.asset_ids), "gt": c.gt, "reason": str(exc)})
+            made = add_as_split(c, exc, scan, base, edits, author, masks) if c.kind == "add" else []
+            if not made:
+                skipped.append({"kind": c.kind, "asset_ids": list(c.asset_ids), "gt": c.gt, "reason": str(exc)})
+            if c.kind == "split":
+                refused[c.asset_ids[0]] = str(exc)
+            edits.extend(made)
             continue
         edits.append(e)
         if c.kind == "split":

@@ -130,11 +130,12 @@ def run_evaluation(scan_root: str | Path, out_root: str | Path, progress: Progre
     metrics = {"format": METRICS_FORMAT, "scan": str(scan.root), "result": str(out_root),
                "method": codebook.get("method"), "n_test_views": len(views), "conventions": CONVENTIONS,
                "association": assoc, "detection": detection, "codebook": codebook}
-    from splatscan.evaluate.edits import edits_to_correct
+    from splatscan.evaluate.edits import edits_to_correct, truth_nesting
     from splatscan.inventory import read_inventory
 
     labels = {a.object_id: a.label for a in read_inventory(out_root)} if cb_path.is_file() else {}
-    metrics["edits_to_correct"] = edits_to_correct(overlaps, labels, scan.gt.boxes, views)[0]
+    nesting = truth_nesting(scan, views)
+    metrics["edits_to_correct"] = edits_to_correct(overlaps, labels, scan.gt.boxes, views, nesting)[0]
     from splatscan.evaluate.register import register_metrics
 
     register = register_metrics(scan.root, out_root, assoc["matches"])
