@@ -6,8 +6,8 @@ Visible means what the view shows there: the Gaussians the codebook's step 2A ta
 median depth of its pixel), the median depth being the scan's ``depth/<view>.npy`` when it has
 it, else the rasteriser's median depth of the splat (``render.rasterize``: front-most,
 transmittance-weighted; rendered once per view and kept). A split also gives the asset's
-Gaussians the view does not show (behind the drawn object, out of frame) to the piece whose
-shown Gaussians are nearest in 3D, so the door behind a sign stays with the door."""
+Gaussians the view does not show (behind the drawn object, out of frame) to the piece when the
+nearest shown one in 3D is the piece's and close by, so the door behind a sign stays with the door."""
 
 from __future__ import annotations
 
@@ -27,7 +27,7 @@ Box2 = tuple[float, float, float, float]
 Region = npt.NDArray[np.bool_]
 MIN_OPACITY = 0.3  # Gaussians more transparent than this do not make a surface
 MIN_BAND = 0.03  # the depth tolerance of a sighting, scene units
-NEIGHBOURS = 8  # a split follows each Gaussian's this many nearest through the asset
+ATTACH_SPACINGS = 4.0  # a hidden Gaussian this many neighbour spacings from a split's piece goes with it
 FOOTPRINT_PX = 1  # an asset's footprint in a view: its centres' pixels, dilated this much
 
 
@@ -164,29 +164,19 @@ def add_rows(
     return rows, {"visible": int(len(rows)), "depth_source": _source(scan, view)}
 
 
-def nearest_side(points: F64, seeded: npt.NDArray[np.bool_], side: npt.NDArray[np.bool_]) -> npt.NDArray[np.bool_]:
-    """For every point, ``side`` of the seeded point nearest to it through the points themselves
-    (along the graph of each point's NEIGHBOURS nearest, so a door's Gaussians behind a sign reach
-    the door's, not the sign's a hand's breadth in front); straight-line nearest where no path leads."""
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import dijkstra
+def attached_to_piece(
+    points: F64, seeded: npt.NDArray[np.bool_], piece: npt.NDArray[np.bool_]
+) -> npt.NDArray[np.bool_]:
+    """For every point, whether it goes with the piece: its nearest seeded point (in 3D) is the
+    piece's and lies within ATTACH_SPACINGS of the points' median neighbour spacing (the hidden
+    rim and back of the outlined object, not a door's Gaussians behind a sign or a window's
+    pane: those stay with the asset)."""
     from scipy.spatial import cKDTree
 
-    n = len(points)
-    k = min(NEIGHBOURS + 1, n)
-    dist, nb = cKDTree(points).query(points, k=k)
-    src = np.repeat(np.arange(n), k - 1)
-    graph = coo_matrix((np.asarray(dist)[:, 1:].ravel() + 1e-9, (src, np.asarray(nb)[:, 1:].ravel())), (n, n)).tocsr()
+    spacing = float(np.median(cKDTree(points).query(points, k=2)[0][:, 1])) if len(points) > 1 else 0.0
     seeds = np.flatnonzero(seeded)
-    d, _, sources = dijkstra(graph, directed=False, indices=seeds, min_only=True, return_predecessors=True)
-    out = side.copy()
-    reached = np.isfinite(d) & (sources >= 0)
-    out[reached] = side[sources[reached]]
-    lost = ~reached
-    if lost.any():
-        _, idx = cKDTree(points[seeds]).query(points[lost], k=1)
-        out[lost] = side[seeds[np.asarray(idx, np.int64)]]
-    return out
+    dist, idx = cKDTree(points[seeds]).query(points, k=1)
+    return np.asarray(piece[seeds[np.asarray(idx, np.int64)]] & (dist <= ATTACH_SPACINGS * spacing), bool)
 
 
 def split_rows(
@@ -198,9 +188,9 @@ def split_rows(
     region: Region | None = None,
 ) -> tuple[npt.NDArray[np.bool_], dict[str, Any]]:
     """Which of an asset's Gaussians ``rows`` the box (or the mask ``region``) in ``view`` takes:
-    those the view shows in it; the asset's Gaussians the view does not show go to the piece
-    (taken or kept) whose shown Gaussians are nearest in 3D, all to the kept one when the view
-    shows none of the asset outside the drawn region."""
+    those the view shows in it, and those of the asset's Gaussians the view does not show whose
+    nearest shown Gaussian in 3D is the piece's, close by (``attached_to_piece``); the others
+    stay with the asset, all of them when the view shows none of it outside the drawn region."""
     cam = camera(scan, view)
     drawn = region_of(cam, box, region)
     rows = np.asarray(rows, np.int64)
@@ -215,7 +205,7 @@ def split_rows(
     rest = ~taken & ~kept
     keep = taken.copy()
     if taken.any() and kept.any() and rest.any():
-        keep[rest] = nearest_side(splat.means[rows], taken | kept, taken)[rest]
+        keep[rest] = attached_to_piece(splat.means[rows], taken | kept, taken)[rest]
     how = {
         "visible": int(taken.sum()),
         "visible_kept": int(kept.sum()),

@@ -194,9 +194,9 @@ def best_view(
 
 def visibility_scores(scan: ScanDir, views: Sequence[str]) -> dict[tuple[int, str], float]:
     """(true object, view) → how well the view shows it to outline: its visible pixels (its
-    instance mask, gt/instances) times the share of its box no other object's mask covers (a
-    view where it is whole and nothing stands over it beats one where it is larger but half
-    hidden). Empty when the scan has no instance masks."""
+    instance mask, gt/instances) times the share of its box no other object's mask covers
+    outside its own pixels (a view where it is whole and nothing stands over it beats one where
+    it is larger but half hidden). Empty when the scan has no instance masks."""
     out: dict[tuple[int, str], float] = {}
     for v in views:
         if not (scan.gt.root / "instances" / f"{v}.json").is_file():
@@ -214,7 +214,7 @@ def visibility_scores(scan: ScanDir, views: Sequence[str]) -> dict[tuple[int, st
             others = np.zeros_like(mask)
             for h, m2 in decoded.items():
                 if h != g:
-                    others |= m2 & box
+                    others |= m2 & box & ~mask  # over its own pixels another mask only holds it (a door its window)
             out[(g, v)] = float(len(ys)) * (1.0 - others.sum() / box.sum())
     return out
 
