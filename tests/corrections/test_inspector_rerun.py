@@ -1,8 +1,8 @@
 """The simulated inspector on a tiny corridor, end to end: the evaluation's edits to a correct
 inventory made as edits, the corrected result evaluated again (metrics.json's edits_to_correct
-says exactly what is left, and what is left is only what a split in one view cannot separate),
-then a real re-run of the codebook with another tau_overlap: every edit is applied there, its
-effect found on the re-run's corrected inventory, or listed as a conflict; none is lost."""
+is 0: the inventory is the truth), then a real re-run of the codebook with another tau_overlap:
+every edit is applied there, its effect found on the re-run's corrected inventory, or listed as a
+conflict; none is lost."""
 
 from __future__ import annotations
 
@@ -45,7 +45,7 @@ def test_the_inspectors_edits_give_the_truth_and_survive_a_codebook_rerun(tiny, 
     scan_root, out = tiny
     before, plan = planned_corrections(scan_root, out)
     edits, skipped = simulate_inspector(scan_root, out, plan)
-    assert skipped == [] and len(edits) == len(plan) == before["total"]
+    assert skipped == [] and len(edits) >= len(plan) == before["total"]  # an add may be made as a split
 
     corrected = tmp_path / "corrected"
     summary = materialise(scan_root, out, edits, corrected)
@@ -53,14 +53,9 @@ def test_the_inspectors_edits_give_the_truth_and_survive_a_codebook_rerun(tiny, 
     after, left = planned_corrections(scan_root, corrected)
     metrics = run_evaluation(scan_root, corrected, plot=False)
     assert {k: metrics["edits_to_correct"][k] for k in COUNTED} == {k: after[k] for k in COUNTED}
-    # every relabel, deletion and addition was made exactly; what is left comes from a split in one
-    # view, which takes what lies under the true object's outline along its rays: a nested or
-    # overlapping neighbour's Gaussians go with it, so the piece still holds part of two objects
-    # (another split) and the rest of the first one's masks want a merge (tiny corridor: 1 split
-    # planned, 1 split and 1 merge left)
-    assert after["relabel"] == after["delete"] == after["add"] == 0
-    assert after["total"] == len(left) and {c.kind for c in left} <= {"split", "merge"}
-    assert after["total"] <= 2 * before["split"] + before["merge"] and after["total"] < before["total"]
+    # the tiny corridor's inventory is then correct: every true object of the test views one asset
+    # with its label, no other asset
+    assert after["total"] == 0 and left == [] and before["total"] > 0
 
     rerun = tmp_path / "rerun"
     run_codebook(scan_root, rerun, CodebookParams(tau_overlap=0.25))
