@@ -24,7 +24,8 @@ WEB_PAGE = {("GET", "/"), ("GET", "/favicon.ico")}
 # here fails the test until it is added (so no new route escapes the check)
 PATH_PARAMS = {"scan_id": "scan", "job_id": "job", "object_id": "object", "fmt": "csv", "key_id": "key",
                "webhook_id": "webhook", "name": "checks_file", "room_id": "room", "comparison_id": "comparison",
-               "view": "view", "upload_id": "upload", "number": "part", "storey": "storey"}
+               "view": "view", "upload_id": "upload", "number": "part", "storey": "storey",
+               "edit_id": "edit"}
 # routes a signature in the URL authorises, not a key (the local store's part uploads, as S3's
 # pre-signed URLs): without a valid signature they answer 403 whoever asks
 SIGNED_ROUTES = {("PUT", "/v1/scans/{scan_id}/video/uploads/{upload_id}/parts/{number}")}
@@ -67,7 +68,7 @@ def test_keys_are_stored_as_hmac_and_checked_in_constant_time(sessions, monkeypa
 @pytest.fixture
 def org_a_world(settings, sessions, tmp_path):
     """Org A with one of everything: a scan with an imported reconstruction, a job, an
-    inventory with a thumbnail, a result directory and an evaluation."""
+    inventory with a thumbnail, a result directory, an evaluation and an inspector's edit."""
     from fabricate import make_result
 
     from splatscan import inventory
@@ -105,7 +106,9 @@ def org_a_world(settings, sessions, tmp_path):
     upload = client.post(f"/v1/scans/{sid}/video/uploads", json={"filename": "site.mp4", "size": 1024**2},
                          headers=auth_a)
     assert upload.status_code == 201, upload.text
-    return {"app": app, "client": client, "auth_a": auth_a, "scan": sid, "job": job, "object": 1, "csv": "csv",
+    edited = client.patch(f"/v1/scans/{sid}/assets/1", json={"attributes": {"tag": "A-1"}}, headers=auth_a)
+    assert edited.status_code == 200, edited.text
+    return {"edit": edited.headers["X-Edit-Ids"].split(",")[0],"app": app, "client": client, "auth_a": auth_a, "scan": sid, "job": job, "object": 1, "csv": "csv",
             "upload": upload.json()["upload_id"], "part": 1,
             "comparison": comparison_id, "view": view, "checks_file": "floorplan.png", "storey": "L0", "room": "L0-R01",
             "key": auth_a["Authorization"].split("_")[1], "webhook": _webhook(client, auth_a)}
