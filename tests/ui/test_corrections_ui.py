@@ -2,7 +2,7 @@
 the server and the browser), on the fabricated scan of tests/services (a door, a window and a fire
 extinguisher seen in four 96 x 72 views): on an asset's page relabel it and Undo, set its
 attributes from the keyboard, a change made elsewhere meanwhile (412: the page reloads and says
-so), delete and restore it, draw a box on a view to split it and to add an asset; on the scan's
+so), delete and restore it, move and resize its 3D box and Undo that, draw a box on a view to split it and to add an asset; on the scan's
 page pick assets (Ctrl-click on the plan, the selected one, typed ids), merge them (the merged-away
 asset's page leads to the kept one), the edit log and Undo there; after a re-run that lost an
 asset, its edit listed as a conflict. The overview (the plan and table) leaves deleted and
@@ -164,6 +164,46 @@ def test_asset_page_relabel_undo_attributes_stale_delete_restore(browser, server
     wait(d, lambda d: _history(d) == ["restore", "delete", "attributes", "attributes", "revert", "relabel undone"],
          what="history: six edits, newest first")
     shot(d, "30-asset-corrections")
+    assert console_errors(d) == []
+
+
+@needs_browser
+def test_asset_page_moves_and_resizes_the_3d_box_then_undoes_it(browser, server, edits_api, corr):
+    from selenium.webdriver.common.keys import Keys
+
+    d, base, sid = browser, server[0], corr["sid"]
+    before = corr["client"].get(f"/v1/scans/{sid}/assets/1", headers=corr["auth"]).json()
+    sign_in(d, base, corr["token"], f"/scans/{sid}/assets/1")
+    wait(d, lambda d: d.find_elements(*by("box-form")) and d.find_element(*by("box-form")).is_displayed(), 15,
+         "the 3D box form")
+    shown = [float(d.find_element("id", f"box-max-{ax}").get_attribute("value")) for ax in "xyz"]
+    assert np.allclose(shown, before["box"]["max"], atol=1e-3)
+
+    # an impossible box (min above max) is refused in the page, nothing is sent
+    top = d.find_element("id", "box-min-z")
+    top.clear()
+    top.send_keys(str(before["box"]["max"][2] + 1.0))
+    d.find_element(*by("save-box")).click()
+    _wait_msg(d, "must be numbers no larger than its max", "refused box")
+    assert corr["client"].get(f"/v1/scans/{sid}/edits?asset=1&kind=box", headers=corr["auth"]).json()["items"] == []
+
+    # raise the top by 0.25 m from the keyboard (Enter submits)
+    top.clear()
+    top.send_keys(str(before["box"]["min"][2]))
+    z = d.find_element("id", "box-max-z")
+    z.clear()
+    z.send_keys(f"{before['box']['max'][2] + 0.25:.3f}", Keys.ENTER)
+    _wait_msg(d, "Asset 1's box saved", "box saved")
+    after = corr["client"].get(f"/v1/scans/{sid}/assets/1", headers=corr["auth"]).json()
+    assert after["box"]["max"][2] == pytest.approx(before["box"]["max"][2] + 0.25, abs=2e-3)
+    assert after["box"]["min"] == pytest.approx(before["box"]["min"], abs=2e-3) and after["edited"]
+    wait(d, lambda d: _history(d)[:1] == ["box"], what="history: the box edit")
+
+    # Undo puts the codebook's box back
+    d.find_element(*by("undo")).click()
+    _wait_msg(d, "Undone", "box undone")
+    back = corr["client"].get(f"/v1/scans/{sid}/assets/1", headers=corr["auth"]).json()
+    assert back["box"]["max"] == pytest.approx(before["box"]["max"], abs=1e-6)
     assert console_errors(d) == []
 
 

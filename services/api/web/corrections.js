@@ -101,6 +101,21 @@ function attributeField(f, value) {
   return `<div><label for="${id}">${esc(f.title)}</label><input id="${id}" data-attr="${f.name}" value="${esc(v)}" maxlength="200"${f.help ? ` placeholder="${esc(f.help)}"` : ""}></div>`;
 }
 
+const AXES = ["x", "y", "z"];
+// the asset's 3D box (world frame, metres) as two rows of numbers, to move or resize it
+function boxFields(a) {
+  const row = (end, values) => AXES.map((ax, i) => `<div><label for="box-${end}-${ax}">${end} ${ax} (m)</label><input id="box-${end}-${ax}" data-box="${end}" data-axis="${i}" type="number" step="0.01" required value="${Number(values[i]).toFixed(3)}"></div>`).join("");
+  return `<form id="corr-box" data-testid="box-form"><fieldset><legend>3D box (metres, the scan's frame): move or resize it</legend><div class="filters">${row("min", a.box.min)}</div><div class="filters">${row("max", a.box.max)}</div>
+    <div><button type="submit" data-testid="save-box">Save box</button></div></fieldset></form>`;
+}
+
+function readBox(host) {
+  const box = { bbox_min: [0, 0, 0], bbox_max: [0, 0, 0] };
+  host.querySelectorAll("[data-box]").forEach((el) => { box[`bbox_${el.dataset.box}`][+el.dataset.axis] = Number(el.value); });
+  const bad = AXES.filter((_, i) => !(Number.isFinite(box.bbox_min[i]) && Number.isFinite(box.bbox_max[i]) && box.bbox_min[i] <= box.bbox_max[i]));
+  return bad.length ? { error: `The box's min ${bad.join(", ")} must be numbers no larger than its max.` } : { box };
+}
+
 function assetForm(a, classes) {
   const labels = [...new Set([...classes, a.label])];
   const others = Object.entries(a.attributes || {}).filter(([k]) => !ATTRIBUTES.some((f) => f.name === k));
@@ -116,6 +131,7 @@ function assetForm(a, classes) {
     <form id="corr-attrs" data-testid="attributes-form"><fieldset><legend>Attributes</legend><div class="filters">${ATTRIBUTES.map((f) => attributeField(f, a.attributes?.[f.name])).join("")}
       <div><button type="submit" data-testid="save-attributes">Save attributes</button></div></div>
       ${others.length ? `<p class="muted">Also: ${others.map(([k, v]) => `${esc(k)}: ${esc(v)}`).join("; ")}</p>` : ""}</fieldset></form>
+    ${a.box && !a.deleted ? boxFields(a) : ""}
     <div class="undo-bar row"></div>
     <h3>This asset's edits</h3><div data-testid="asset-history" class="corr-history"><p class="muted">Reading the edit log…</p></div>`;
 }
@@ -154,6 +170,14 @@ export async function assetCorrections(host, { api, scanId, oid, classes, reload
     });
     if (!Object.keys(changed).length) { say(host, { text: "No attribute changed.", error: true }); return; }
     patch({ attributes: changed }, `Asset ${oid}'s attributes saved (${Object.keys(changed).join(", ")}).`);
+  });
+  host.querySelector("#corr-box")?.addEventListener("submit", (ev) => {
+    ev.preventDefault();
+    const { box, error } = readBox(host);
+    if (error) { say(host, { text: error, error: true }); return; }
+    const same = AXES.every((_, i) => Math.abs(box.bbox_min[i] - a.box.min[i]) < 5e-4 && Math.abs(box.bbox_max[i] - a.box.max[i]) < 5e-4);
+    if (same) { say(host, { text: "The box is unchanged.", error: true }); return; }
+    patch({ box }, `Asset ${oid}'s box saved (${box.bbox_min.map((v, i) => (box.bbox_max[i] - v).toFixed(2)).join(" × ")} m).`);
   });
   undoBar(api, scanId, host, reload);
   api(`/v1/scans/${scanId}/edits?asset=${oid}&limit=100`, { cache: "no-store" }).then((page) => {
