@@ -56,7 +56,8 @@ def run_one(work: Path, preset: str, size: str, seed: int, spec: dict) -> dict:
             "alignment": d["alignment"], "alignment_rms_m": d["alignment_rms_m"],
             "per_status": {s: {k: d["per_status"][s][k] for k in ("right", "reported", "true", "precision", "recall")}
                            for s in COUNTED},
-            "held": d.get("held"), "unverified": d["unverified"], "not_seen_reported_missing": d["not_seen_reported_missing"],
+            "held": d.get("held"), "unverified": d["unverified"],
+            "not_seen_reported_missing": d["not_seen_reported_missing"],
             "planted_not_seen_reported_missing": d["planted_not_seen_reported_missing"],
             "timings_s": {k: round(v, 1) for k, v in t.items()}}
 

@@ -108,7 +108,8 @@ def org_a_world(settings, sessions, tmp_path):
     assert upload.status_code == 201, upload.text
     edited = client.patch(f"/v1/scans/{sid}/assets/1", json={"attributes": {"tag": "A-1"}}, headers=auth_a)
     assert edited.status_code == 200, edited.text
-    return {"edit": edited.headers["X-Edit-Ids"].split(",")[0],"app": app, "client": client, "auth_a": auth_a, "scan": sid, "job": job, "object": 1, "csv": "csv",
+    return {"app": app, "client": client, "auth_a": auth_a, "scan": sid, "job": job, "object": 1, "csv": "csv",
+            "edit": edited.headers["X-Edit-Ids"].split(",")[0],
             "upload": upload.json()["upload_id"], "part": 1,
             "comparison": comparison_id, "view": view, "checks_file": "floorplan.png", "storey": "L0", "room": "L0-R01",
             "key": auth_a["Authorization"].split("_")[1], "webhook": _webhook(client, auth_a)}

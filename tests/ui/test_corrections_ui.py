@@ -2,11 +2,11 @@
 the server and the browser), on the fabricated scan of tests/services (a door, a window and a fire
 extinguisher seen in four 96 x 72 views): on an asset's page relabel it and Undo, set its
 attributes from the keyboard, a change made elsewhere meanwhile (412: the page reloads and says
-so), delete and restore it, move and resize its 3D box and Undo that, draw a box on a view to split it and to add an asset; on the scan's
-page pick assets (Ctrl-click on the plan, the selected one, typed ids), merge them (the merged-away
-asset's page leads to the kept one), the edit log and Undo there; after a re-run that lost an
-asset, its edit listed as a conflict. The overview (the plan and table) leaves deleted and
-merged-away assets out."""
+so), delete and restore it, move and resize its 3D box and Undo that, draw a box on a view to
+split it and to add an asset; on the scan's page pick assets (Ctrl-click on the plan, the
+selected one, typed ids), merge them (the merged-away asset's page leads to the kept one), the
+edit log and Undo there; after a re-run that lost an asset, its edit listed as a conflict. The
+overview (the plan and table) leaves deleted and merged-away assets out."""
 
 from __future__ import annotations
 

@@ -104,7 +104,8 @@ def score(check: dict, truth: dict, matches: list, extra_centers: dict | None = 
     pooled = {k: sum(counts[s][k] for s in DEVIATIONS) for k in ("right", "reported", "true")}
     return {"alignment": check["alignment"]["status"], "alignment_rms_m": check["alignment"].get("rms_m"),
             "precision": _ratio(pooled["right"], pooled["reported"]), "recall": _ratio(pooled["right"], pooled["true"]),
-            "per_status": per, "held": held_recall(found, truth, check, held), "unverified": sum(e["status"] == "unverified" for e in check["elements"]),
+            "per_status": per, "held": held_recall(found, truth, check, held),
+            "unverified": sum(e["status"] == "unverified" for e in check["elements"]),
             "not_seen_reported_missing": unseen_as_missing,
             "planted_not_seen_reported_missing": planted_unseen_as_missing, "conventions": RULE}
 
