@@ -307,37 +307,12 @@ def left_over(plan: list, labels: dict[int, str]) -> list[dict[str, Any]]:
     ]
 
 
-def effect_found(c: Any, e: Any) -> bool:
-    """Whether applied edit ``e``'s effect is on the corrected inventory ``c``."""
-    from splatscan.errors import InputError
-
-    anchors = c.anchors.get(e.id, {})
-
-    def asset(i: int) -> Any:
-        j = anchors.get(i, i)
-        while j in c.redirects:
-            j = c.redirects[j]
-        return c.get(j)
-
-    try:
-        if e.kind == "relabel":
-            return bool(asset(e.asset_ids[0]).label == e.payload["label"])
-        if e.kind == "delete":
-            return bool(asset(e.asset_ids[0]).deleted)
-        if e.kind == "merge":
-            return len({asset(i).object_id for i in e.asset_ids}) == 1
-        if e.kind in ("split", "add"):  # the new asset, or the one a later merge took it into
-            new = anchors.get(e.after[-1].id)
-            return asset(e.after[-1].id) is not None if new is not None else any(e.id in a.edits for a in c.assets)
-        return any(e.id in a.edits for a in c.assets)
-    except InputError:
-        return False
-
-
 def kept_conflicts_lost(c: Any, edits: list, made_on: Any) -> dict[str, Any]:
     """Each edit in effect on ``c``: kept (applied, and its effect found there, or, where a later
     edit undid it, as on ``made_on``, the inventory of the job it was made on: *superseded*), a
     conflict (with its reason) or lost."""
+    from splatscan.corrections import effect_found
+
     conflicts = {x.edit_id: x for x in c.conflicts}
     applied = set(c.applied)
     reverted = set(c.reverted)

@@ -7,38 +7,12 @@ conflict; none is lost."""
 from __future__ import annotations
 
 from splatscan.codebook.build import CodebookParams, run_codebook
-from splatscan.corrections import apply_edits, load_base, materialise
-from splatscan.errors import InputError
+from splatscan.corrections import apply_edits, effect_found, load_base, materialise
 from splatscan.evaluate.edits import planned_corrections, simulate_inspector
 from splatscan.evaluate.run import run_evaluation
 from splatscan.scene import ScanDir
 
 COUNTED = ("total", "relabel", "delete", "merge", "split", "add")
-
-
-def _effect_found(c, e) -> bool:
-    """Whether applied edit ``e``'s effect is on the corrected inventory ``c`` (its assets found
-    through the edit's anchors and the merges' redirects)."""
-    anchors = c.anchors.get(e.id, {})
-
-    def asset(i):
-        j = anchors.get(i, i)
-        while j in c.redirects:
-            j = c.redirects[j]
-        return c.get(j)
-
-    try:
-        if e.kind == "relabel":
-            return asset(e.asset_ids[0]).label == e.payload["label"]
-        if e.kind == "delete":
-            return asset(e.asset_ids[0]).deleted
-        if e.kind == "merge":
-            return len({asset(i).object_id for i in e.asset_ids}) == 1
-        if e.kind in ("split", "add"):  # the new asset (or the one a later merge took it into)
-            return e.after[-1].id in anchors and asset(e.after[-1].id).edited
-        return any(e.id in a.edits for a in c.assets)
-    except InputError:
-        return False
 
 
 def test_the_inspectors_edits_give_the_truth_and_survive_a_codebook_rerun(tiny, tmp_path):
@@ -61,7 +35,7 @@ def test_the_inspectors_edits_give_the_truth_and_survive_a_codebook_rerun(tiny, 
     run_codebook(scan_root, rerun, CodebookParams(tau_overlap=0.25))
     c = apply_edits(load_base(rerun, means=ScanDir(scan_root).gaussians().means), edits)
     conflicts = {x.edit_id: x.reason for x in c.conflicts}
-    kept = [e.id for e in edits if e.id in c.applied and _effect_found(c, e)]
+    kept = [e.id for e in edits if e.id in c.applied and effect_found(c, e)]
     lost = [(e.kind, e.asset_ids) for e in edits if e.id not in conflicts and e.id not in kept]
     assert lost == [], (lost, conflicts)
     assert len(kept) + len(conflicts) == len(edits)

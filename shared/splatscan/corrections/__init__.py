@@ -20,6 +20,7 @@ from splatscan.corrections.edits import (
     read_edits,
     write_edits,
 )
+from splatscan.corrections.effect import effect_found
 from splatscan.corrections.make import new_edit
 from splatscan.corrections.materialise import materialise
 from splatscan.corrections.register import correct_register
@@ -51,6 +52,7 @@ __all__ = [
     "append_edit",
     "apply_edits",
     "edits_from_json",
+    "effect_found",
     "edits_to_json",
     "load_base",
     "materialise",
