@@ -372,10 +372,13 @@ PixelBox = tuple[float, float, float, float]
 
 
 class AssetAdd(BaseModel):
+    """``label``, ``view`` and ``box`` or ``mask`` (with a mask and no box, the box is the mask's bounds)."""
     model_config = ConfigDict(extra="forbid")
     label: str = Field(description="one of the scan's classes")
     view: str = Field(description="the view the box is drawn on (GET …/views)")
-    box: PixelBox = Field(description="[x, y, w, h] in that view's pixels")
+    box: PixelBox | None = Field(None, description="[x, y, w, h] in that view's pixels")
+    mask: MaskRle | None = Field(None, description="instead of (or besides) box: the object's outline, a COCO RLE "
+                                                   "of the view's size")
     comment: str | None = Field(None, max_length=2000)
 
 

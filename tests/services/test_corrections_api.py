@@ -543,6 +543,25 @@ def test_split_by_a_mask_of_the_view(inv, auth):
     assert both.status_code == 422, both.text
 
 
+def test_add_by_a_mask_of_the_view(inv, auth):
+    import numpy as np
+
+    from splatscan.scene import encode_rle
+
+    client, _, sid, _ = inv
+    mask = np.zeros((fabricate.H, fabricate.W), bool)
+    mask[40:54, 58:70] = True  # the same region as the box of the add above: the background
+    r = client.post(f"/v1/scans/{sid}/assets", json={"label": "window", "view": "v01", "mask": encode_rle(mask)},
+                    headers=auth)
+    assert r.status_code == 201, r.text
+    added = schemas.AssetDetail.model_validate(r.json())
+    assert added.origin == "added" and added.label == "window" and added.box.min[2] >= 5.5
+    edit = client.get(f"/v1/scans/{sid}/edits?kind=add", headers=auth).json()["items"][0]
+    assert edit["payload"]["box"] == [58, 40, 12, 14]  # the mask's bounds
+    neither = client.post(f"/v1/scans/{sid}/assets", json={"label": "window", "view": "v01"}, headers=auth)
+    assert neither.status_code == 422 and "box or mask" in neither.text
+
+
 def test_an_edit_drops_what_the_process_held_of_the_inventory(inv, auth):
     """A process that trusts its held inventory (it listens to the broker) serves the edit at
     once: the edit drops the scan's pages and held inventory and changes the token they are keyed by."""

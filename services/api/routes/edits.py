@@ -258,17 +258,29 @@ def _made(request: Request, scan_id: str, object_id: int, made: list) -> dict:
     return {"body": body, "etag": asset_etag(body), "edits": ",".join(e.id for e in made)}
 
 
+def region_fields(body: schemas.AssetAdd | schemas.AssetSplit) -> dict:
+    """The request's fields for the library, with its box and mask as plain lists."""
+    fields = body.model_dump(exclude={"comment"}, exclude_none=True)
+    if "box" in fields:
+        fields["box"] = list(fields["box"])
+    if "mask" in fields:
+        fields["mask"] = {"size": list(fields["mask"]["size"]), "counts": fields["mask"]["counts"]}
+    return fields
+
+
 @router.post("/assets", status_code=status.HTTP_201_CREATED, response_model=schemas.AssetDetail,
-             summary="Add an asset the codebook missed, from a box drawn on one view",
-             description="The box (pixels of `view`) is lifted into the splat: the Gaussians it sees, nearest the "
-                         "camera, make the new asset's 3D box. Answers 201 with the asset (Location).",
+             summary="Add an asset the codebook missed, from a box (or mask) drawn on one view",
+             description="The box [x, y, w, h] or mask (a COCO RLE; pixels of `view`) is lifted into the splat: "
+                         "the Gaussians the view shows there make the new asset's 3D box. Answers 201 with the "
+                         "asset (Location).",
              responses=_responses(409))
 def add_asset(scan: ScanDep, body: schemas.AssetAdd, org: CurrentOrg, request: Request,
               idempotency_key: KeyHeader = None):
     from splatscan.corrections import parse_add
 
-    fields = body.model_dump(exclude={"comment"})
-    fields["box"] = list(fields["box"])
+    fields = region_fields(body)
+    if "box" not in fields and "mask" not in fields:
+        raise HTTPException(422, "box or mask: one is needed (the region of the view the new asset is in)")
     scan_id = scan.id
 
     def produce() -> dict:
@@ -308,11 +320,7 @@ def split_asset(scan: ScanDep, object_id: AssetId, body: schemas.AssetSplit, org
                 idempotency_key: KeyHeader = None):
     from splatscan.corrections import parse_split
 
-    fields = body.model_dump(exclude={"comment"}, exclude_none=True)
-    if "box" in fields:
-        fields["box"] = list(fields["box"])
-    if "mask" in fields:
-        fields["mask"] = {"size": list(fields["mask"]["size"]), "counts": fields["mask"]["counts"]}
+    fields = region_fields(body)
     scan_id = scan.id
 
     def produce() -> dict:
