@@ -1,12 +1,12 @@
 """Fuzzing: schemathesis generates requests from the API's OpenAPI spec, for every operation,
-bounded (a few examples each, no per-example deadline, a wall-clock cap on the whole run),
+bounded by the work (a few examples each, no per-example deadline and no wall-clock cap, so a
+slow machine sends the same requests, only later),
 authenticated with a real key and with paths that name a real scan half of the time. The raw
 uploads (video, reconstruction and ground-truth archives) get generated bodies of their
 declared media types too. No request may produce a 5xx, and every error is problem details."""
 
 from __future__ import annotations
 
-import time
 import uuid
 
 import pytest
@@ -17,7 +17,6 @@ from hypothesis import settings as hsettings
 from stack import fabricated_archive, new_scan
 
 MAX_EXAMPLES = 6
-BUDGET_S = 60.0   # the whole fuzzing run, all operations together
 # the uploads' media types: raw bytes, sent as they are (schemathesis knows octet-stream)
 schemathesis.serializer.alias(["video/mp4", "application/gzip", "application/x-tar", "application/zip"],
                               "application/octet-stream")
@@ -53,11 +52,11 @@ def fuzz_world(pg_schema, tmp_path_factory):
 
 def test_no_generated_request_makes_the_api_fail(fuzz_world):
     """Every operation of the spec, MAX_EXAMPLES generated requests each (schemathesis +
-    hypothesis, derandomized so a failure reproduces); stops sending when BUDGET_S is spent."""
+    hypothesis, derandomized so a failure reproduces), however long the machine takes."""
     from hypothesis import given
 
     schema = schemathesis.openapi.from_asgi("/openapi.json", fuzz_world["app"])
-    started, sent, failures, operations = time.monotonic(), [0], [], []
+    sent, failures, operations = [0], [], []
     uploads: dict[str, int] = {}  # PUT operation -> generated requests that carried a body
     not_problems = []
     for result in schema.get_all_operations():
@@ -70,8 +69,6 @@ def test_no_generated_request_makes_the_api_fail(fuzz_world):
         @hsettings(max_examples=MAX_EXAMPLES, deadline=None, derandomize=True, database=None,
                    suppress_health_check=list(HealthCheck))
         def run(operation, case):  # this iteration's operation as an argument (@given refuses defaults)
-            if time.monotonic() - started > BUDGET_S:
-                return
             if case.path_parameters and "scan_id" in case.path_parameters and sent[0] % 2 == 0:
                 case.path_parameters["scan_id"] = fuzz_world["scan"]
             sent[0] += 1
@@ -88,7 +85,7 @@ def test_no_generated_request_makes_the_api_fail(fuzz_world):
 
         run(op)
     assert len(operations) >= 15, operations
-    assert sent[0] >= len(operations), f"only {sent[0]} requests were sent in {BUDGET_S} s"
+    assert sent[0] >= len(operations), f"only {sent[0]} requests were sent for {len(operations)} operations"
     assert not failures, failures[:5]
     assert not not_problems, not_problems[:5]
     assert {"/v1/scans/{scan_id}/video", "/v1/scans/{scan_id}/reconstruction",
