@@ -156,20 +156,27 @@ def import_with_inventory(client, app, auth: dict, root) -> tuple[str, str]:
     inventory is a fabricated codebook result of a succeeded codebook job: (scan id, job id)."""
     import fabricate
 
-    from splatscan import inventory
-    from splatscan.infra import layout, records
-    from splatscan.infra.db import Job
-    from splatscan.infra.storage import put_tree
-
     root = Path(root)
     sid = import_fabricated(client, auth, root / "scan")
     scan = fabricate.make_scan(root / "scan2")
     fabricate.make_result(scan, root / "out")
     with app.state.sessions.begin() as s:
-        job = Job(scan_id=sid, stages=["codebook"], params={}, status="succeeded")
-        s.add(job)
-        s.flush()
-        put_tree(app.state.storage, layout.result_prefix(sid, job.id), root / "out")
-        records.replace_inventory(s, sid, job.id, inventory.read_inventory(root / "out"), {})
-        job_id = job.id
+        job_id = publish_codebook_result(s, app.state.storage, sid, root / "out")
     return sid, job_id
+
+
+def publish_codebook_result(s, storage, sid: str, out, params: dict | None = None) -> str:
+    """A succeeded codebook job of scan ``sid`` (``params`` its job parameters) whose result is
+    the directory ``out``: uploaded under the job's result prefix and recorded as its inventory,
+    in the open session ``s``, as the inventory publisher does; its job id."""
+    from splatscan import inventory
+    from splatscan.infra import layout, records
+    from splatscan.infra.db import Job
+    from splatscan.infra.storage import put_tree
+
+    job = Job(scan_id=sid, stages=["codebook"], params=params or {}, status="succeeded")
+    s.add(job)
+    s.flush()
+    put_tree(storage, layout.result_prefix(sid, job.id), Path(out))
+    records.replace_inventory(s, sid, job.id, inventory.read_inventory(out), {})
+    return job.id

@@ -10,7 +10,7 @@ import uuid
 
 import fabricate
 import pytest
-from fixtures import import_with_inventory, new_key
+from fixtures import import_with_inventory, new_key, publish_codebook_result
 
 from services.api import schemas
 
@@ -207,10 +207,7 @@ def test_a_new_job_takes_the_edits_or_lists_them_as_conflicts(inv, auth, tmp_pat
     """A codebook re-run with other parameters: other object ids, slightly other boxes, one
     object gone. Each edit is applied to the asset that is the same object, or listed as a
     conflict; none is lost."""
-    from splatscan import inventory
-    from splatscan.infra import edits, layout, records
-    from splatscan.infra.db import Job
-    from splatscan.infra.storage import put_tree
+    from splatscan.infra import edits
 
     client, app, sid, _ = inv
     client.patch(f"/v1/scans/{sid}/assets/1", json={"label": "window", "attributes": {"tag": "D-1"}}, headers=auth)
@@ -218,13 +215,8 @@ def test_a_new_job_takes_the_edits_or_lists_them_as_conflicts(inv, auth, tmp_pat
     client.patch(f"/v1/scans/{sid}/assets/3", json={"attributes": {"tag": "FE-12"}}, headers=auth)
     out = _rerun_result(tmp_path)
     with app.state.sessions.begin() as s:
-        job = Job(scan_id=sid, stages=["codebook"], params={"codebook": {"tau_object": 0.5}}, status="succeeded")
-        s.add(job)
-        s.flush()
-        put_tree(app.state.storage, layout.result_prefix(sid, job.id), out)
-        records.replace_inventory(s, sid, job.id, inventory.read_inventory(out), {})
-        edits.correct_job(s, sid, job.id, out, tmp_path / "scan3")  # what the inventory publisher does
-        new_job = job.id
+        new_job = publish_codebook_result(s, app.state.storage, sid, out, {"codebook": {"tau_object": 0.5}})
+        edits.correct_job(s, sid, new_job, out, tmp_path / "scan3")  # what the inventory publisher does
     app.state.inventory_cache.drop_scan(sid)
     listed = _listed(client, auth, sid, include_deleted="true")
     assert {a["id"] for a in listed.values()} == {11, 12}
@@ -498,11 +490,8 @@ def test_two_inspectors_with_the_same_etag_one_wins(inv, auth):
 
 def test_edits_the_library_cannot_apply_to_a_new_job_are_all_listed(inv, auth, tmp_path, monkeypatch):
     import splatscan.corrections as corrections
-    from splatscan import inventory
     from splatscan.errors import InputError
-    from splatscan.infra import edits, layout, records
-    from splatscan.infra.db import Job
-    from splatscan.infra.storage import put_tree
+    from splatscan.infra import edits
 
     client, app, sid, _ = inv
     client.patch(f"/v1/scans/{sid}/assets/1", json={"label": "window", "attributes": {"tag": "D-1"}}, headers=auth)
@@ -513,12 +502,8 @@ def test_edits_the_library_cannot_apply_to_a_new_job_are_all_listed(inv, auth, t
 
     monkeypatch.setattr(corrections, "apply_edits", refuse)
     with app.state.sessions.begin() as s:
-        job = Job(scan_id=sid, stages=["codebook"], params={}, status="succeeded")
-        s.add(job)
-        s.flush()
-        put_tree(app.state.storage, layout.result_prefix(sid, job.id), out)
-        records.replace_inventory(s, sid, job.id, inventory.read_inventory(out), {})
-        assert edits.correct_job(s, sid, job.id, out) == 0
+        job_id = publish_codebook_result(s, app.state.storage, sid, out)
+        assert edits.correct_job(s, sid, job_id, out) == 0
     app.state.inventory_cache.drop_scan(sid)
     conflicts = client.get(f"/v1/scans/{sid}/edits/conflicts", headers=auth).json()["items"]
     assert [c["edit"]["kind"] for c in conflicts] == ["relabel", "attributes"]

@@ -14,7 +14,7 @@ import uuid
 
 import numpy as np
 import pytest
-from fixtures import import_with_inventory, new_key
+from fixtures import import_with_inventory, new_key, publish_codebook_result
 from test_browser import (  # noqa: F401
     CHROMIUM,
     DRIVER,
@@ -347,10 +347,8 @@ def _rerun_without(corr, gone: int) -> None:
     import json
     import shutil
 
-    from splatscan import inventory
-    from splatscan.infra import edits, layout, records
-    from splatscan.infra.db import Job
-    from splatscan.infra.storage import get_tree, put_tree
+    from splatscan.infra import edits, layout
+    from splatscan.infra.storage import get_tree
 
     app, sid = corr["app"], corr["sid"]
     out = corr["tmp"] / "rerun"
@@ -371,12 +369,8 @@ def _rerun_without(corr, gone: int) -> None:
     (out / "detections.json").write_text(json.dumps({v: [x for x in items if x["object"] != gone]
                                                      for v, items in dets.items()}))
     with app.state.sessions.begin() as s:
-        job = Job(scan_id=sid, stages=["codebook"], params={"codebook": {"tau_object": 0.6}}, status="succeeded")
-        s.add(job)
-        s.flush()
-        put_tree(app.state.storage, layout.result_prefix(sid, job.id), out)
-        records.replace_inventory(s, sid, job.id, inventory.read_inventory(out), {})
-        edits.correct_job(s, sid, job.id, out)
+        job_id = publish_codebook_result(s, app.state.storage, sid, out, {"codebook": {"tau_object": 0.6}})
+        edits.correct_job(s, sid, job_id, out)
     app.state.inventory_cache.drop_scan(sid)
 
 
