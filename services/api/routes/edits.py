@@ -233,10 +233,13 @@ async def patch_asset(scan: ScanDep, object_id: AssetId, body: schemas.AssetPatc
     return await run_in_threadpool(_asset_response, request, scan_id, object_id, made)
 
 
-def _post(request: Request, scan, org_id: int, route: str, key: str | None, body, produce) -> Response:
-    """An edit POST: 201 and the asset it made (Location), replayed for the same Idempotency-Key."""
-    out = Idempotent(request.app.state.sessions, org_id, f"{route} {scan.id}", key, body).respond(201, produce)
-    return _made_response(request, scan.id, out, 201, location=True)
+def _post(request: Request, scan, org_id: int, route: str, key: str | None, body, produce, *,
+          status_code: int = 201, location: bool = True) -> Response:
+    """An edit POST: ``status_code`` and the asset it made or kept (with its Location where it is
+    new), replayed for the same Idempotency-Key."""
+    out = Idempotent(request.app.state.sessions, org_id, f"{route} {scan.id}", key, body).respond(status_code,
+                                                                                                  produce)
+    return _made_response(request, scan.id, out, status_code, location=location)
 
 
 def _made_response(request: Request, scan_id: str, out, status_code: int, *, location: bool) -> Response:
@@ -306,9 +309,8 @@ def merge_assets(scan: ScanDep, body: schemas.AssetMerge, org: CurrentOrg, reque
         made, _, _ = _apply(request, scan_id, org.id, lambda row: [parse_merge(fields)], body.comment)
         return _made(request, scan_id, min(body.asset_ids), made)
 
-    out = Idempotent(request.app.state.sessions, org.id, f"POST /v1/scans/assets/merge {scan_id}", idempotency_key,
-                     body).respond(200, produce)
-    return _made_response(request, scan_id, out, 200, location=False)
+    return _post(request, scan, org.id, "POST /v1/scans/assets/merge", idempotency_key, body, produce,
+                 status_code=200, location=False)
 
 
 @router.post("/assets/{object_id}/split", status_code=status.HTTP_201_CREATED, response_model=schemas.AssetDetail,
