@@ -30,7 +30,7 @@ def test_steps_and_asset_statuses():
               _asset(4, "window", (15, 0, 1.5), size=(1.0, 0.1, 1.0)), _asset(5, "window", (15.2, 0, 1.5), 0.5),
               _asset(6, "television", (17, 0, 1.5), 0.1),
               _asset(7, "fire extinguisher", (30, 0, 0.6)), _asset(8, "fire extinguisher", (30.45, 0, 0.6), 0.9)]
-    seen = {"gone": 3, "dark": 0, "stuff": 3}
+    seen = {"moved": 3, "gone": 3, "dark": 0, "stuff": 3}
     masks = {"masked": 2, "dark": 5}  # masks over a place no view saw unobstructed do not count
     spread = {"gone": 0.001, "stuff": 0.05}  # a flat wall where "gone" was designed; something at "stuff"
     seen["masked"] = 4
@@ -46,6 +46,33 @@ def test_steps_and_asset_statuses():
     assert [(a["asset_id"], a["status"]) for a in extra] == [(4, "not_in_design"), (5, "duplicate"), (6, "unconfirmed"),
                                                              (7, "not_in_design"), (8, "not_in_design")]
     assert extra[1]["of"] == 4
+
+
+def test_a_same_class_neighbour_does_not_install_an_element_where_another_class_stands():
+    # a designed chair where a desk stands (the desk's asset 0.02 m from the designed centre) and a
+    # chair pulled up to that desk 0.75 m off: other_type (the desk), the chair not_in_design
+    placed = [_el("seat", "chair", (0, 0, 0.37), size=(1.4, 0.7, 0.74))]
+    assets = [_asset(1, "chair", (0.2, -0.72, 0.5), size=(0.5, 0.5, 0.9)),
+              _asset(2, "desk", (0.02, 0, 0.4), size=(1.4, 0.7, 0.74))]
+    els, extra = _statuses(placed, assets)
+    assert (els["seat"]["status"], els["seat"]["asset_id"]) == ("other_type", 2)
+    assert extra[1]["status"] == "not_in_design"
+    # with no desk there the chair within the installed distance installs it, as before
+    els, _ = _statuses(placed, assets[:1])
+    assert (els["seat"]["status"], els["seat"]["asset_id"]) == ("installed", 1)
+
+
+def test_a_second_detection_inside_an_installed_element_is_a_piece_not_not_in_design():
+    # a chair's back detected apart from its seat, inside the designed chair's box though neither
+    # detection's box holds the other's centre; another chair 1.5 m off stays not_in_design
+    placed = [_el("chair", "chair", (0, 0, 0.5), size=(0.6, 0.6, 0.98))]
+    assets = [_asset(1, "chair", (0.1, 0, 0.3), size=(0.4, 0.4, 0.2)),
+              _asset(2, "chair", (-0.2, 0.2, 0.7), confidence=0.7, size=(0.3, 0.1, 0.3)),
+              _asset(3, "chair", (1.5, 0, 0.5), size=(0.6, 0.6, 0.98))]
+    els, extra = _statuses(placed, assets)
+    assert els["chair"]["asset_id"] == 1
+    assert (extra[2]["status"], extra[2]["of"]) == ("duplicate", 1)
+    assert extra[3]["status"] == "not_in_design"
 
 
 def _statuses(placed, assets, spread=None):

@@ -60,3 +60,27 @@ def test_an_open_cabinet_against_the_wall_is_not_a_bare_wall() -> None:
     assert spread is not None and spread > 0.01
     bare = _occupancy(_walls()).spread(center, size, yaw)
     assert bare is not None and bare < 0.002
+
+
+def test_mask_evidence_counts_the_mask_s_pixels_not_its_box() -> None:
+    # an L-shaped mask whose box spans the place while its pixels do not reach it
+    from splatscan.design.visibility import MaskEvidence
+    from splatscan.scene.masks import MaskRecord
+
+    ell = np.zeros((40, 40), bool)
+    ell[0:40, 0:5] = True
+    ell[35:40, 0:40] = True
+    solid = np.zeros((40, 40), bool)
+    solid[15:25, 15:25] = True
+
+    class Cam:
+        width = height = 40
+        name = "v0"
+
+        def project(self, pts):
+            return np.array([[20.0, 20.0]]), np.array([3.0])
+
+    for mask, expected in ((ell, 0), (solid, 1)):
+        masks = SimpleNamespace(masks=[MaskRecord.from_mask(1, "lamp", mask, 0.9)])
+        scan = SimpleNamespace(cameras={"v0": Cam()}, has_masks=lambda v: True, read_masks=lambda v, m=masks: m)
+        assert MaskEvidence(scan, 10.0).views("lamp", np.zeros(3), ["v0"]) == expected

@@ -6,7 +6,9 @@ elements and assets the earlier steps left:
 1. ``installed``: an asset of the element's class within ``installed_m`` + ``installed_share`` x
    the element's length, or one whose box holds the element's centre or whose centre the
    element's box holds (grown by 0.1 m: a detection of two neighbours as one, or of part of a
-   tall thing, has its centre farther off);
+   tall thing, has its centre farther off); not one beside the box when an asset of another
+   class fills the place (each centre in the other's box), twice as close to the designed
+   centre (that one is step 2's);
 2. ``other_type``: an asset of another class within the same distance whose centre lies in the
    element's box grown by ``OTHER_TYPE_MARGIN_M`` (it stands at the designed place, not beside
    it: a desk next to a designed file cabinet is not one; the record names it);
@@ -23,7 +25,9 @@ elements and assets the earlier steps left:
    see it: ``not_seen``.
 
 Every asset no element took is ``not_in_design``, except one the codebook is unsure of
-(confidence under ``min_confidence``: ``unconfirmed``) and one whose box holds the centre of an
+(confidence under ``min_confidence``: ``unconfirmed``), one whose centre lies in the box (grown
+by 0.1 m) of an element of its class that another asset is installed at (``duplicate``, a piece
+of that asset: the design has one thing there), one whose box holds the centre of an
 asset of its class that is surer or that an element took, or whose centre that asset's box
 holds, grown by 0.1 m (``duplicate``,
 a piece of that detection, ``of`` naming it; two extinguishers side by side are two assets), and
@@ -114,12 +118,45 @@ def _same_place(a, b, margin: float = DUPLICATE_MARGIN_M) -> bool:
     return _inside(a.center, b.obox, margin) and _inside(b.center, a.obox, margin)
 
 
-def _asset_record(asset, assets, params: DesignParams, taken: set[int] | frozenset[int] = frozenset()) -> dict:
+def _not_crowded_out(assets, free_a):
+    """``ok(placed, asset)`` for the installed step: a same-class asset whose centre lies outside
+    the element's box is not the element when an asset of another class stands at the place
+    (each centre in the other's box, grown by 0.1 m: it fills the place, unlike a door's window or
+    a sign above it) at most half as far from the designed centre: the thing at the designed place
+    is of another type, the one beside it a neighbour (a chair pulled up to the desk that stands
+    where the design puts a chair)."""
+    def ok(p: Placed, a) -> bool:
+        if _in_place(a.center, p, DUPLICATE_MARGIN_M):
+            return True
+        far = float(np.linalg.norm(np.subtract(a.center, p.center)))
+        return not any(assets[k].label != a.label and _in_place(assets[k].center, p, DUPLICATE_MARGIN_M)
+                       and _inside(p.center, assets[k].obox, DUPLICATE_MARGIN_M)
+                       and float(np.linalg.norm(np.subtract(assets[k].center, p.center))) <= 0.5 * far
+                       for k in free_a)
+    return ok
+
+
+def _in_a_taken_place(asset, placed: list[Placed], records: dict[int, dict]) -> int | None:
+    """The asset installed at a designed element of ``asset``'s class whose box (grown by 0.1 m)
+    holds ``asset``'s centre: the design puts one thing there and that asset is it, so this one is
+    a piece of the same thing (a chair's back detected apart from its seat)."""
+    for i, r in records.items():
+        if (r["status"] == "installed" and r.get("asset_id") is not None and r["asset_class"] == asset.label
+                and _in_place(asset.center, placed[i], DUPLICATE_MARGIN_M)):
+            return int(r["asset_id"])
+    return None
+
+
+def _asset_record(asset, assets, params: DesignParams, taken: set[int] | frozenset[int] = frozenset(),
+                  piece_of: int | None = None) -> dict:
     rec = {"asset_id": asset.id, "class": asset.label, "status": "not_in_design",
            "confidence": round(asset.confidence, 3), "storey": asset.storey, "room": asset.room,
            "center": [round(float(v), 3) for v in asset.center]}
     if asset.confidence < params.min_confidence:
         rec["status"] = "unconfirmed"
+        return rec
+    if piece_of is not None:
+        rec["status"], rec["of"] = "duplicate", piece_of
         return rec
     surer = [a for a in assets if a is not asset and (a.id in taken or a.confidence > asset.confidence)
              and _piece_of(asset, a)]
@@ -156,7 +193,7 @@ def compare(placed: list[Placed], assets, params: DesignParams, seen_views, mask
     same_storey = lambda p, a: abs(p.center[2] - a.center[2]) < STOREY_HEIGHT_GAP_M  # noqa: E731
     overlap = lambda p, a: (_in_place(a.center, p, DUPLICATE_MARGIN_M)  # noqa: E731
                             or _inside(p.center, a.obox, DUPLICATE_MARGIN_M))
-    take(_step(placed, assets, free_e, free_a, True, near, or_ok=overlap), "installed")
+    take(_step(placed, assets, free_e, free_a, True, near, _not_crowded_out(assets, free_a), overlap), "installed")
     in_place = lambda p, a: _in_place(a.center, p, OTHER_TYPE_MARGIN_M)  # noqa: E731
     take(_step(placed, assets, free_e, free_a, False, near, in_place), "other_type")
     # a piece of a detection an element took (its box holds that asset's centre, or the other way
@@ -167,7 +204,8 @@ def compare(placed: list[Placed], assets, params: DesignParams, seen_views, mask
         records[i] = _no_asset(placed[i], params, seen_views, mask_views, occupied)
     elements = [_element_record(p, records[i]) for i, p in enumerate(placed)]
     taken = {assets[j].id for j in range(len(assets)) if j not in free_a}
-    extra = [_asset_record(assets[j], assets, params, taken) for j in sorted(free_a)]
+    extra = [_asset_record(assets[j], assets, params, taken, _in_a_taken_place(assets[j], placed, records))
+             for j in sorted(free_a)]
     return elements, extra
 
 

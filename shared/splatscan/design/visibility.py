@@ -134,8 +134,9 @@ def _segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray
 
 
 class MaskEvidence:
-    """Views whose detector masks (SCAN/masks) of a class cover a place: the detector saw a
-    thing of that class there even though no register asset came of it."""
+    """Views whose detector masks (SCAN/masks) of a class cover a place (the projected centre is
+    one of the mask's pixels): the detector saw a thing of that class there even though no
+    register asset came of it."""
 
     def __init__(self, scan, max_range_m: float):
         self.scan = scan
@@ -155,8 +156,15 @@ class MaskEvidence:
             if not (np.isfinite(u) and 0 <= u < cam.width and 0 <= v < cam.height and 0.2 < z < self.max_range):
                 continue
             n += any(m.label == label and m.bbox[0] <= u <= m.bbox[0] + m.bbox[2]
-                     and m.bbox[1] <= v <= m.bbox[1] + m.bbox[3] for m in self._of(cam.name))
+                     and m.bbox[1] <= v <= m.bbox[1] + m.bbox[3] and _covers(m, u, v) for m in self._of(cam.name))
         return n
+
+
+def _covers(mask, u: float, v: float) -> bool:
+    """Is pixel (u, v) in the mask itself, not only in its box (the box of a long ceiling lamp's
+    mask, seen at a slant, spans the bare ceiling beside it)?"""
+    m = mask.decode()
+    return bool(m[min(int(v), m.shape[0] - 1), min(int(u), m.shape[1] - 1)])
 
 
 class Visibility:
