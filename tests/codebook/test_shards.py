@@ -4,6 +4,7 @@ the unsharded run, its independence of the order the shards finish in, and its e
 from __future__ import annotations
 
 import json
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -13,7 +14,7 @@ from splatscan.codebook import shard_merge, shards
 from splatscan.codebook.build import CodebookParams, run_codebook
 from splatscan.errors import FormatError, InputError
 from splatscan.scene import ScanDir
-from tests.codebook.scenes import default_cameras, make_scene, write_scan
+from tests.codebook.scenes import Box, default_cameras, look_camera, make_scene, write_scan
 
 N_VIEWS = 8
 
@@ -118,6 +119,41 @@ def test_the_merge_draws_cleaning_png_from_the_shards_cleaning_without_classifyi
     assert (tmp_path / "k2" / "cleaning.png").read_bytes().startswith(b"\x89PNG")
 
 
+def test_a_shard_renders_its_depth_from_what_its_views_reach_and_records_its_share(tmp_path):
+    """A wall filling the views, a door and a chair in front of it, a room behind it with a
+    chair of its own, the depth left to render (each run its own copy of the scan): every shard
+    reads fewer Gaussians than its views' frustums hold, never the room behind the wall, records
+    its share, and the codebook is still the unsharded one."""
+    boxes = [Box((-3.5, -2.2, 4.5), (3.5, 2.2, 4.6), None, 1500.0),
+             Box((-1.6, -1.0, 4.4), (-0.6, 1.5, 4.5), "door", 3000.0),
+             Box((-1.4, -0.8, 4.35), (-0.8, -0.2, 4.4), "window", 6000.0),
+             Box((0.5, 0.2, 2.5), (1.2, 1.2, 3.2), "chair", 2000.0),
+             Box((-1.0, -1.0, 7.0), (1.0, 1.0, 8.0), "chair", 1500.0)]  # behind the wall: never seen
+    cams = [look_camera(f"v{k:02d}", (x, 0.0, 0.0), yaw_deg=2.0 * (k - 4), f=80.0)
+            for k, x in enumerate(np.linspace(-0.6, 0.6, N_VIEWS))]
+    scene = make_scene(boxes)
+    runs = {}
+    for k in (1, 2):
+        root = tmp_path / f"scan{k}"
+        write_scan(root, scene, cams, test_views=["v00", "v03", "v07"])
+        shutil.rmtree(root / "depth")
+        runs[k] = _run(root, tmp_path / f"k{k}", shards=k)
+    assert _objects(runs[2]) == _objects(runs[1]) and runs[2]["masks"] == runs[1]["masks"]
+    for key, rows in runs[1]["sets"].items():
+        np.testing.assert_array_equal(runs[2]["sets"][key], rows)
+    scan = ScanDir(tmp_path / "scan2")
+    layout = shards.plan_shards(scan, 2)
+    splat = scan.gaussians()
+    for k, rec in enumerate(runs[2]["doc"]["choices"]["shards"]["per_shard"]):
+        cams = [scan.cameras[v] for v in layout.views[k]]
+        frustum = shards.frustum_rows(splat.means, splat.log_scales, np.arange(len(splat)), cams)
+        assert 0 < rec["gaussians"] < frustum.size
+        assert rec["gaussian_share"] == round(rec["gaussians"] / len(splat), 4) < frustum.size / len(splat)
+    behind = np.flatnonzero(scene.owner == 4)
+    assert np.isin(behind, frustum).all()  # in the frustums, and never read:
+    assert all(s["gaussians"] <= len(splat) - behind.size for s in runs[2]["doc"]["choices"]["shards"]["per_shard"])
+
+
 def test_the_merge_does_not_depend_on_the_order_the_shards_finish_in(scan_root, tmp_path):
     seen = []
 
@@ -142,7 +178,8 @@ def test_a_shards_result_round_trips_and_a_broken_one_is_named(scan_root, tmp_pa
     assert tuple(part.views) == layout.views[1] and part.summary["shard"] == 1
     assert part.entries and {e.view for e in part.entries} == set(layout.views[1])
     assert all(e.rle is not None and e.gaussians.dtype == np.int32 for e in part.entries)
-    assert summary["gaussians"] > 0 and summary["cpu_s"] > 0 and summary["peak_rss_gib"] > 0
+    assert summary["cpu_s"] > 0 and summary["peak_rss_gib"] > 0
+    assert summary["gaussians"] == 0 == summary["gaussian_share"]  # its views' depth is supplied: none to render
     again = tmp_path / "again.npz"
     shards.write_partial(again, part.summary, tuple(part.views), part.entries)
     back = shards.read_partial(again)

@@ -26,18 +26,21 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from splatscan.codebook.boxes import object_members
 from splatscan.codebook.objects import MaskEntry
 from splatscan.codebook.params import CodebookParams
 from splatscan.codebook.run_end import RunState, end_run
 from splatscan.codebook.shards import (
     Partial,
     ShardLayout,
+    detection_depth,
     max_worker_memory_gib,
     plan_shards,
     read_cleaning_picture,
     read_partial,
     resolve_k,
     run_shard,
+    shard_threads,
 )
 from splatscan.codebook.steps import associate, finish_objects
 from splatscan.errors import InputError
@@ -106,7 +109,7 @@ def _renderer_backend() -> str:
 
 def pool_runner(scan_root: Path, work_dir: Path, params: CodebookParams, n_shards: int,
                 detection_views: Sequence[str] | None, progress: ProgressFn) -> list[dict[str, Any]]:
-    """The embedded mode: each shard in a fresh process (its memory is its own and freed after)."""
+    """The embedded mode: the shards on a pool of ``shard_processes`` fresh processes."""
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
@@ -123,22 +126,20 @@ def pool_runner(scan_root: Path, work_dir: Path, params: CodebookParams, n_shard
         return out
     ctx = multiprocessing.get_context("spawn")
     n_proc = shard_processes(n_shards)
-    # each shard processes its views on threads (splatscan.threads): the cores shared out
-    threads = str(max(1, (os.cpu_count() or 1) // n_proc))
-    with ProcessPoolExecutor(n_proc, mp_context=ctx, max_tasks_per_child=1, initializer=_set_threads,
-                             initargs=(threads,)) as pool:
+    # each shard processes its views on threads (splatscan.threads) and runs numba's kernels on
+    # as many: the cores shared out. A shard process imports what a shard runs only (run_shard
+    # and its initializer live in ``shards``, which imports no 2B-3B step nor numba itself) and
+    # runs shards one after another: each process pays the imports and numba's start (about 2 s
+    # of CPU) once, not once per shard; a shard gives back what the one before it freed
+    # (``shards.fresh_peak``), and all of it goes when the pool ends
+    threads = max(1, (os.cpu_count() or 1) // n_proc)
+    with ProcessPoolExecutor(n_proc, mp_context=ctx, initializer=shard_threads, initargs=(threads,)) as pool:
         futures = [pool.submit(run_shard, str(scan_root), str(work_dir), params, k, views,
                                n_shards=n_shards, backend=backend, cleaning=cleaning) for k in range(n_shards)]
         for done, fut in enumerate(as_completed(futures), start=1):
             out.append(fut.result())
             progress(done / n_shards, f"shard {out[-1]['shard'] + 1}/{n_shards} done")
     return out
-
-
-def _set_threads(n: str) -> None:
-    from splatscan.threads import THREADS_ENV
-
-    os.environ.setdefault(THREADS_ENV, n)  # an explicit SPLATSCAN_THREADS is kept
 
 
 def global_entries(layout: ShardLayout, partials: Sequence[Partial], view_order: Sequence[str]) -> list[MaskEntry]:
@@ -206,7 +207,7 @@ def run_sharded(scan_root: str | Path, out_root: str | Path, params: CodebookPar
     choices: dict[str, Any] = {
         "clean": summaries[0].get("clean"),
         "shards": {**layout.to_dict(), "requested": params.shards,
-                   "per_shard": [{k: s[k] for k in ("views", "owned_views", "gaussians", "masks",
+                   "per_shard": [{k: s[k] for k in ("views", "owned_views", "gaussians", "gaussian_share", "masks",
                                                     "wall_s", "cpu_s", "peak_rss_gib",
                                                     "depth_peak_rss_gib", "cpu_2a_s", "timings_s")}
                                  for s in summaries]}}
@@ -221,9 +222,18 @@ def run_sharded(scan_root: str | Path, out_root: str | Path, params: CodebookPar
 
         keep, isolated, _ = classify_gaussians(read_geometry(scan), CleanParams())
         cleaning = keep, isolated
+    # the boxes' depth: the tiles under the objects' centres, rendered here as run_codebook does
+    # once it has the objects (a shard has none), from the Gaussians the detection views reach
+    members = object_members([o.gaussians for o in objects])
+    det_settings, det_summary = None, {"views": 0}
+    if params.box_source == "depth" and params.depth_pass == "tiles":
+        with tempfile.TemporaryDirectory(prefix="splatscan-detections-") as work:
+            det_settings, det_summary = detection_depth(scan, params, test_views, members, means,
+                                                        cleaning[0] if cleaning is not None else None, Path(work),
+                                                        _renderer_backend())
     timings["detections"] = time.perf_counter() - t0  # end_run adds the boxes themselves
     run = RunState(scan, out_root, params, test_views, entries, objects, means, choices)
-    extra = {"shards": choices["shards"],
+    extra = {"shards": choices["shards"], "depth_tiles_detections": det_summary,
              "n_depth_files": len({f for s in summaries for f in s.get("depth_files", [])})}
-    return end_run(run, timings, t_start, cleaning=cleaning, extra=extra, progress=progress,
-                   done=f" from {layout.k} shards")
+    return end_run(run, timings, t_start, cleaning=cleaning, depth_settings=det_settings, members=members,
+                   extra=extra, progress=progress, done=f" from {layout.k} shards")

@@ -1,6 +1,7 @@
 """Sharding the codebook (docs/shards.md): the views cut into K spatially coherent
-shards, each running the depth pass and 2A on its own views and on the Gaussians inside its
-views' frustums only; the merge (``shard_merge``) runs 2B-3B once on every shard's masks.
+shards, each running the depth pass and 2A on its own views, its depth rendered from the
+Gaussians its views reach only (``visible``: occlusion included, exact); the merge
+(``shard_merge``) runs 2B-3B once on every shard's masks.
 
 The layout follows the camera trajectory: the views are grouped into *stations* (the views of
 one rig position share a camera centre), and the stations are cut into K consecutive runs of
@@ -13,8 +14,8 @@ whose run holds the view, its *owner*); the default is none, since the merge doe
 codebook worker): it plans the layout again from the scan (the plan is a function of the
 scan's cameras and masks files, so every machine finds the same one), takes the splat's
 cleaning (computed once by the caller, or here), renders the depth its views need from the
-Gaussians in their frustums, runs 2A and writes its masks with their inliers
-(``write_partial``) for the merge.
+Gaussians they reach (read by rows through a memory map), runs 2A and writes its masks with
+their inliers (``write_partial``) for the merge.
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ import json
 import math
 import os
 import resource
+import shutil
 import time
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
@@ -39,6 +41,7 @@ from splatscan.scene.gaussians import GaussianScene
 
 if TYPE_CHECKING:
     from splatscan.codebook.params import CodebookParams
+    from splatscan.codebook.visible import SplatRows
     from splatscan.scene.cleaning import CleanParams
 
 PARTIAL_FORMAT = "splatscan-codebook-shard/2"
@@ -193,22 +196,28 @@ def read_geometry(scan: ScanDir) -> GaussianScene:
                          sh=np.zeros((n, 1, 3), np.float32))
 
 
-def frustum_rows(scene: GaussianScene, rows: np.ndarray, cameras: Iterable[Camera]) -> np.ndarray:
+def frustum_rows(means: np.ndarray, log_scales: np.ndarray, rows: np.ndarray, cameras: Iterable[Camera]) -> np.ndarray:
     """The subset of ``rows`` (ascending) whose Gaussians may show in any of ``cameras``: the
     renderer's own conservative cell culling (``CellIndex.rows_in_view``), with the near plane
     of 2A's projection (every centre in front of a camera), so that the depth rendered and the
-    inliers found from this subset are those of the whole splat."""
+    inliers found from this subset are those of the whole splat. ``means`` [N, 3] the splat's;
+    ``log_scales`` [len(rows), 3] those of ``rows`` (a cell's reach needs the trace of each
+    covariance only: the sum of the squared scales, whatever the rotation)."""
     from splatscan.render.config import DEFAULT_CONFIG
-    from splatscan.render.prepare import CellIndex, covariances_3d
+    from splatscan.render.prepare import CellIndex
 
-    sub = scene.subset(rows)
-    cov, _ = covariances_3d(sub.quats, sub.log_scales, sub.opacity_logits)
-    cells = CellIndex.build(sub.means, cov)
-    hit = np.zeros(len(rows), bool)
+    rows = np.asarray(rows)
+    if rows.size == 0:
+        return rows
+    diagonal = np.zeros((rows.size, 6), np.float32)  # xx xy xz yy yz zz: the trace's terms only
+    diagonal[:, [0, 3, 5]] = np.exp(2.0 * log_scales)
+    cells = CellIndex.build(means[rows], diagonal)
+    del diagonal
+    hit = np.zeros(rows.size, bool)
     for cam in cameras:
         hit[cells.rows_in_view(cam.R, cam.t, cam.fx, cam.fy, cam.cx, cam.cy, int(cam.width), int(cam.height),
                                1e-6, DEFAULT_CONFIG.jacobian_clamp)] = True
-    return np.asarray(rows)[hit]
+    return rows[hit]
 
 
 class _ShardScan(ScanDir):
@@ -225,6 +234,26 @@ class _ShardScan(ScanDir):
 
 # ---- one shard ---------------------------------------------------------------------------------
 
+def shard_threads(n: int) -> None:
+    """A shard process's share of the cores: ``n`` views at once (``SPLATSCAN_THREADS``) and
+    ``n`` threads for numba's parallel kernels (``NUMBA_NUM_THREADS``; explicit settings are
+    kept). Without the second, each process's kernels ran on every core's thread and, with one
+    process per core, the OpenMP threads waiting at the end of each short kernel spun on the cores
+    the other shards needed: corridor medium's four shards took 1.7x the CPU of one unsharded run."""
+    import sys
+
+    from splatscan.threads import THREADS_ENV
+
+    os.environ.setdefault(THREADS_ENV, str(n))
+    os.environ.setdefault("NUMBA_NUM_THREADS", str(n))
+    if "numba" in sys.modules:  # imported already: its pool is sized, the calling thread's share is not
+        import numba
+
+        pool = int(numba.config.NUMBA_NUM_THREADS)  # type: ignore[attr-defined]  # set at import
+        numba.set_num_threads(max(1, min(int(os.environ["NUMBA_NUM_THREADS"]), pool)))
+
+
+
 def run_shard(scan_root: str | Path, work_dir: str | Path, params: CodebookParams, k: int,
               detection_views: Sequence[str] | None = None, *, n_shards: int | None = None,
               backend: str | None = None, cleaning: str | Path | None = None) -> dict[str, Any]:
@@ -234,11 +263,13 @@ def run_shard(scan_root: str | Path, work_dir: str | Path, params: CodebookParam
     None: every view); ``backend``: the renderer's, resolved by the caller (None: "auto" here,
     which imports torch to look for a GPU: half a GiB of a small shard's memory);
     ``cleaning``: the splat's cleaning (``write_cleaning``) when the caller computed it once
-    for all shards (None: computed here). Returns its summary (views, Gaussians, seconds, CPU
-    seconds, peak RSS of this process, the depth files it wrote, relative to the scan)."""
+    for all shards (None: computed here). Returns its summary (views, the Gaussians whose
+    geometry its depth pass read and their share of the splat, seconds, CPU seconds, peak RSS
+    of this process, the depth files it wrote, relative to the scan)."""
     from splatscan.codebook.collect import collect_masks
-    from splatscan.scene.cleaning import CleanParams, classify_gaussians
+    from splatscan.codebook.visible import SplatRows
 
+    fresh_peak()  # a pool process runs shards one after another: this one's peak is its own
     w0, c0 = time.perf_counter(), time.process_time()
     timings: dict[str, float] = {}
     scan = ScanDir(scan_root)
@@ -248,41 +279,42 @@ def run_shard(scan_root: str | Path, work_dir: str | Path, params: CodebookParam
         raise InputError(f"shard {k} of a {layout.k}-shard layout does not exist")
     views = layout.views[k]
     t0 = time.perf_counter()
-    geometry = read_geometry(scan)
-    n = len(geometry)
+    splat = SplatRows(scan.path_gaussians)  # read by rows through a memory map: a shard holds its views' part
+    n = splat.n
+    means = splat.columns(["x", "y", "z"])  # [N, 3]: 2A projects the centres
+    logits = splat.columns(["opacity"])[:, 0]
+    opacities = np.asarray(1.0 / (1.0 + np.exp(-logits)), np.float32)  # as GaussianScene.opacities
+    del logits
     timings["read"] = time.perf_counter() - t0
     keep, clean, clean_report = np.ones(n, bool), None, None
     if params.cleans:
+        from splatscan.scene.cleaning import CleanParams, classify_gaussians
+
         t0 = time.perf_counter()
         clean = CleanParams()
         if cleaning is not None:
             keep, clean_report = read_cleaning(cleaning, n)
-        else:
-            keep, _, clean_report = classify_gaussians(geometry, clean)
+        else:  # it needs every Gaussian's neighbours: the whole splat
+            keep, _, clean_report = classify_gaussians(splat.scene(np.arange(n)), clean)
         timings["clean"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    cams = scan.cameras
-    rows = frustum_rows(geometry, np.flatnonzero(keep), [cams[v] for v in views])
-    timings["frustums"] = time.perf_counter() - t0
-    t0 = time.perf_counter()
     detect = set(scan.view_names if detection_views is None else detection_views)
-    means, opacities, scene = geometry.means, geometry.opacities, geometry.subset(rows)  # [N, 3], [N], the shard's
-    del geometry, keep  # a shard holds the whole splat's positions and opacities only
-    depth_files, tile_settings, depth_summary = _shard_depth(scan, scene, rows, opacities, layout, k, params, clean,
-                                                             detect, backend)
-    del scene
+    # the candidates are the cleaned splat: the depth pass reads only those its views reach
+    # (the renderer culls each view's frustum itself), 2A indexes their centres as an unsharded run
+    rows = np.flatnonzero(keep)
+    depth_files, tile_settings, depth_summary, read = _shard_depth(
+        scan, splat, means, rows, opacities, layout, k, params, clean, detect, backend, Path(work_dir))
     timings["depth"] = time.perf_counter() - t0
     depth_rss = _peak_rss_gib()
-    in_shard = np.zeros(n, bool)
-    in_shard[rows] = True
+    del rows, opacities
     c1 = time.process_time()
-    entries = collect_masks(_ShardScan(scan.root, views), means, params, timings=timings, keep=in_shard,
-                            tile_settings=tile_settings)
+    entries = collect_masks(_ShardScan(scan.root, views), means, params, timings=timings,
+                            keep=keep if params.cleans else None, tile_settings=tile_settings)
     cpu_2a = time.process_time() - c1
     path = Path(work_dir) / f"shard-{k}.npz"
     summary = {"shard": k, "n_shards": layout.k, "views": len(views), "owned_views": len(layout.core[k]),
-               "gaussians": int(rows.size), "masks": len(entries),
-               "depth": depth_summary, "depth_peak_rss_gib": round(depth_rss, 3),
+               "gaussians": int(read), "gaussian_share": round(read / n, 4) if n else 0.0,
+               "masks": len(entries), "depth": depth_summary, "depth_peak_rss_gib": round(depth_rss, 3),
                "cpu_2a_s": round(cpu_2a, 2), "timings_s": {k2: round(v, 3) for k2, v in timings.items()},
                "clean": clean_report, "depth_files": depth_files}
     summary.update({"wall_s": round(time.perf_counter() - w0, 2), "cpu_s": round(time.process_time() - c0, 2),
@@ -330,6 +362,26 @@ def read_cleaning_picture(path: str | Path) -> tuple[np.ndarray, np.ndarray] | N
         return None
 
 
+def fresh_peak() -> None:
+    """Give the memory freed by a previous shard in this process back to the system (the garbage
+    collector, then glibc's ``malloc_trim``) and restart the process's peak RSS (Linux's
+    ``clear_refs`` 5), so that ``_peak_rss_gib`` measures what follows. Best effort: elsewhere the
+    peak stays the process's."""
+    import ctypes
+    import gc
+
+    gc.collect()
+    try:
+        ctypes.CDLL("libc.so.6").malloc_trim(0)
+    except (OSError, AttributeError):
+        pass
+    try:
+        with open("/proc/self/clear_refs", "w") as f:
+            f.write("5")
+    except OSError:
+        pass
+
+
 def _peak_rss_gib() -> float:
     """This process's own peak RSS: Linux's VmHWM, since ru_maxrss carries a spawned child's
     parent's RSS at the fork across the exec."""
@@ -343,53 +395,119 @@ def _peak_rss_gib() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2 ** 20
 
 
-def _shard_depth(scan: ScanDir, scene: GaussianScene, rows: np.ndarray, opacities: np.ndarray, layout: ShardLayout,
-                 k: int, params: CodebookParams, clean: CleanParams | None, detect: set[str],
-                 backend: str | None) -> tuple[list[str], dict[str, Any] | None, dict[str, Any]]:
-    """The depth pass of ``run_codebook`` for this shard's views, rendered from ``rows`` only:
-    full depth/<view>.npy for the detection views it owns (box_source "depth" or depth_pass
-    "full"), depth tiles under the masks for the rest (the settings of ``ensure_tile_depth``, so
-    the cache is the one an unsharded run reads). -> (files written, tile settings, summary)."""
-    from splatscan.render.depth_tiles import cache_path, mask_tiles, render_depth_tiles
-    from splatscan.render.rasterize import rasterize_batch, resolve_backend
-    from splatscan.scene.depth_record import depth_opacity_to_render, write_depth_record
+def _shard_depth(scan: ScanDir, splat: SplatRows, means: np.ndarray, rows: np.ndarray, opacities: np.ndarray,
+                 layout: ShardLayout, k: int, params: CodebookParams, clean: CleanParams | None, detect: set[str],
+                 backend: str | None, work: Path) -> tuple[list[str], dict[str, Any] | None, dict[str, Any], int]:
+    """The depth pass of ``run_codebook`` for this shard's views, rendered from those of ``rows``
+    (the cleaned splat's) that its views reach (``visible.render_visible``): the depth tiles
+    under the masks (the settings of ``ensure_tile_depth``, so the cache is the one an unsharded
+    run reads), or with depth_pass "full" every view whole as ``run_codebook`` renders them
+    (those with masks, and the detection views it owns). The detection boxes' tiles are the
+    merge's (``detection_depth``: it has the objects). -> (files written, tile settings,
+    summary, how many Gaussians' geometry it read)."""
+    from splatscan.render.depth_tiles import TILE, cache_path, mask_tiles
+    from splatscan.render.rasterize import resolve_backend
+    from splatscan.scene.depth_record import depth_opacity_to_render
 
     clean_doc = None if clean is None else clean.to_dict()
     min_opacity = float(depth_opacity_to_render(scan, params.depth_min_opacity, list(scan.view_names),
                                                 opacities, clean_doc))
     views, owned = layout.views[k], set(layout.core[k])
-    need = [v for v in views if scan.has_masks(v) or (v in owned and v in detect)]
     if params.depth_pass == "full":  # as run_codebook: every view whole
-        full = need
-    else:  # full depth where the boxes read it (the owned detection views), tiles under the masks elsewhere
-        full = [v for v in need if v in owned and v in detect and params.box_source == "depth"]
+        full = [v for v in views if scan.has_masks(v) or (v in owned and v in detect)]
+    else:
+        full = []
     full = [v for v in full if not scan.depth_path(v).is_file()]
-    tiles = [v for v in need if v not in set(full) and not scan.depth_path(v).is_file() and scan.has_masks(v)]
-    if min_opacity > 0:  # as depth_scene: the cleaned splat, then without the faint Gaussians
-        scene = scene.subset(np.flatnonzero(opacities[rows] >= min_opacity))
+    tiles = [v for v in views if v not in set(full) and not scan.depth_path(v).is_file() and scan.has_masks(v)]
     backend = resolve_backend(backend or "auto")
-    written: list[str] = []
-    if full:
-        write_depth_record(scan, min_opacity, backend, clean_doc, None)
-        cams = scan.cameras
-        for view, out in zip(full, rasterize_batch(scene, (cams[v] for v in full), outputs=("median_depth",),
-                                                   backend=backend), strict=False):
-            scan.write_depth(view, out["median_depth"])
-            written.append(scan.depth_path(view).relative_to(scan.root).as_posix())
-    settings, summary = None, {"views": 0, "full_views": len(full)}
-    if tiles:
-        settings = {"min_opacity": min_opacity, "clean": clean_doc, "backend": backend, "tile": 16}
-        halo = params.depth_window // 2
-        wanted = {}
-        for v in tiles:
-            cam = scan.cameras[v]
-            wanted[v] = mask_tiles([m.bbox for m in scan.read_masks(v).masks], cam.width, cam.height, halo)
-        summary = {**render_depth_tiles(scan, scene, wanted, settings, backend=backend), "full_views": len(full)}
-        written += [cache_path(scan, v).relative_to(scan.root).as_posix() for v in tiles if v in owned
-                    and cache_path(scan, v).is_file()]
+    settings = {"min_opacity": min_opacity, "clean": clean_doc, "backend": backend, "tile": TILE}
+    cams = scan.cameras
+    halo = params.depth_window // 2
+    under_masks = {v: mask_tiles([m.bbox for m in scan.read_masks(v).masks], cams[v].width, cams[v].height, halo)
+                   for v in tiles}
+    if min_opacity > 0:  # as depth_scene: the cleaned splat, then without the faint Gaussians
+        rows = rows[opacities[rows] >= min_opacity]
+    centres = np.array([cams[v].center for v in views], np.float64)
+    written, summary, read = render_and_store(scan, splat, means, rows, under_masks, full, settings, centres,
+                                              work / f"depth-{k}")
+    written += [cache_path(scan, v).relative_to(scan.root).as_posix() for v in tiles if v in owned
+                and cache_path(scan, v).is_file()]
     if written:
         written.append((scan.root / "depth" / "render.json").relative_to(scan.root).as_posix())
-    return [p for p in written if (scan.root / p).is_file()], settings, summary
+    return [p for p in written if (scan.root / p).is_file()], settings if tiles else None, summary, read
+
+
+def render_and_store(scan: ScanDir, splat: SplatRows, means: np.ndarray, rows: np.ndarray,
+                     tiles: dict[str, np.ndarray], full: Sequence[str], settings: dict[str, Any], centres: np.ndarray,
+                     work: Path) -> tuple[list[str], dict[str, Any], int]:
+    """Median depth from the Gaussians of ``rows`` the views reach: each of ``tiles``' views
+    (view -> its tiles) completes its tile cache, each of ``full`` is written whole
+    (depth/<view>.npy, with depth/render.json). ``centres``: the cameras' centres, whose nearest
+    Gaussians are read first. -> (the depth/<view>.npy written, relative to the scan, a summary,
+    how many Gaussians' geometry was read)."""
+    from splatscan.codebook.visible import render_visible
+    from splatscan.render.depth_tiles import TILE, store_tiles, tile_summary, tiles_to_render
+    from splatscan.scene.depth_record import write_depth_record
+
+    t0 = time.perf_counter()
+    cams = scan.cameras
+    todo = tiles_to_render(scan, tiles, settings)  # view -> (tiles missing, cached depth, cached tiles)
+    wanted = {v: np.ones(((cams[v].height + TILE - 1) // TILE, (cams[v].width + TILE - 1) // TILE), bool)
+              for v in full}
+    wanted.update({v: missing for v, (missing, _, _) in todo.items()})
+    summary: dict[str, Any] = {"views": 0, "full_views": len(full)}
+    if not wanted:
+        return [], summary, 0
+    files, read, visible = render_visible(splat, means, rows, {v: cams[v] for v in wanted}, wanted,
+                                          np.unique(centres, axis=0), work, backend=str(settings["backend"]))
+    written: list[str] = []
+    if full:
+        write_depth_record(scan, float(settings["min_opacity"]), str(settings["backend"]), settings["clean"], None)
+        for view in full:
+            scan.write_depth(view, np.load(files[view]))
+            written.append(scan.depth_path(view).relative_to(scan.root).as_posix())
+    for view, (missing, old_depth, old_tiles) in todo.items():
+        store_tiles(scan, view, np.load(files[view]), missing, old_depth, old_tiles, settings)
+    shutil.rmtree(work, ignore_errors=True)
+    if tiles:
+        summary = {**tile_summary(tiles, todo, time.perf_counter() - t0), "full_views": len(full)}
+    summary["visible"] = visible
+    return written, summary, int(read.size)
+
+
+def detection_depth(scan: ScanDir, params: CodebookParams, test_views: Sequence[str], members: np.ndarray,
+                    means: np.ndarray, keep: np.ndarray | None, work: Path, backend: str
+                    ) -> tuple[dict[str, Any] | None, dict[str, Any]]:
+    """The detection boxes' depth, as ``run_codebook`` renders it once it has the objects: the
+    tiles under the objects' centres (``members``: ``object_members``) in each of ``test_views``
+    without depth/<view>.npy, rendered from the Gaussians those views reach (``keep``: the
+    cleaning's, None: every Gaussian). -> (the tile cache's settings, or None when every view has
+    its depth file; a summary)."""
+    from splatscan.codebook.boxes import centre_tiles
+    from splatscan.codebook.visible import SplatRows
+    from splatscan.render.depth_tiles import TILE
+    from splatscan.scene.cleaning import CleanParams
+    from splatscan.scene.depth_record import depth_opacity_to_render
+
+    views = [v for v in test_views if not scan.depth_path(v).is_file()]
+    if not views:
+        return None, {"views": 0}
+    splat = SplatRows(scan.path_gaussians)
+    logits = splat.columns(["opacity"])[:, 0]
+    opacities = np.asarray(1.0 / (1.0 + np.exp(-logits)), np.float32)  # as GaussianScene.opacities
+    clean_doc = CleanParams().to_dict() if params.cleans else None
+    min_opacity = float(depth_opacity_to_render(scan, params.depth_min_opacity, list(scan.view_names),
+                                                opacities, clean_doc))
+    settings = {"min_opacity": min_opacity, "clean": clean_doc, "backend": backend, "tile": TILE}
+    rows = np.arange(splat.n) if keep is None else np.flatnonzero(keep)
+    if min_opacity > 0:
+        rows = rows[opacities[rows] >= min_opacity]
+    del opacities, logits
+    cams = scan.cameras
+    wanted = {v: centre_tiles(cams[v], members, means, TILE) for v in views}
+    centres = np.array([cams[v].center for v in views], np.float64)
+    _, summary, read = render_and_store(scan, splat, means, rows, wanted, [], settings, centres, work)
+    return settings, {**summary, "gaussians": read}
 
 
 # ---- a shard's result ------------------------------------------------------------------------

@@ -37,7 +37,7 @@ from splatscan.scene import Camera
 
 
 @nb.njit(parallel=True, cache=True, nogil=True)
-def _project(means, cov3d, rows, R, t, fx, fy, cx, cy, width, height, tan_fovx, tan_fovy,
+def project_gaussians(means, cov3d, rows, R, t, fx, fy, cx, cy, width, height, tan_fovx, tan_fovy,
              near, clamp, lowpass, extent, sat, tile):
     """The Gaussians ``rows`` (ascending) -> depth [M], mean2d [M, 2], conic [M, 3], bbox [M, 4]
     int32 (pixel x0 x1 y0 y1, inclusive; x0 > x1 where the Gaussian is not drawn), M = len(rows).
@@ -307,7 +307,7 @@ def rasterize_cpu(prep: PreparedScene, camera: Camera, outputs, background=None,
                                        config.near, config.jacobian_clamp, rect)
     else:
         rows = np.arange(len(prep))
-    depth, mean2d, conic, bbox = _project(
+    depth, mean2d, conic, bbox = project_gaussians(
         prep.means, prep.cov3d, rows, R, t, f32(camera.fx), f32(camera.fy), f32(camera.cx), f32(camera.cy),
         W, H, f32(tan_fovx), f32(tan_fovy), f32(config.near), f32(config.jacobian_clamp),
         f32(config.lowpass), f32(config.sigma_extent), sat, ts)

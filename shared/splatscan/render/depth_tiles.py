@@ -64,6 +64,38 @@ def _write(path, depth: np.ndarray, tiles: np.ndarray, settings: dict) -> None:
     tmp.replace(path)
 
 
+def tiles_to_render(scan: ScanDir, wanted: dict[str, np.ndarray], settings: dict
+                    ) -> dict[str, tuple[np.ndarray, np.ndarray | None, np.ndarray]]:
+    """The views whose cache lacks some of their ``wanted`` tiles: view -> (the missing tiles,
+    the cached depth or None, the cached tiles)."""
+    todo = {}
+    for view, want in wanted.items():
+        cached = _read(cache_path(scan, view), settings)
+        old_depth, old_tiles = cached if cached is not None else (None, np.zeros_like(want))
+        missing = want & ~old_tiles
+        if missing.any():
+            todo[view] = (missing, old_depth, old_tiles)
+    return todo
+
+
+def store_tiles(scan: ScanDir, view: str, depth: np.ndarray, missing: np.ndarray, old_depth: np.ndarray | None,
+                old_tiles: np.ndarray, settings: dict) -> None:
+    """Write a view's cache: its ``missing`` tiles from ``depth`` (a render of them), the tiles
+    it had (``tiles_to_render``) kept (written into ``depth``)."""
+    if old_depth is not None:
+        keep = _pixels(old_tiles, depth.shape)
+        depth[keep] = old_depth[keep]
+    _write(cache_path(scan, view), depth, old_tiles | missing, settings)
+
+
+def tile_summary(wanted: dict[str, np.ndarray], todo: dict, seconds: float) -> dict:
+    total_tiles = sum(int(w.sum()) for w in wanted.values())
+    n_all = sum(w.size for w in wanted.values())
+    return {"views": len(wanted), "views_rendered": len(todo), "tiles_wanted": total_tiles,
+            "tiles_rendered": sum(int(m.sum()) for m, _, _ in todo.values()),
+            "tile_share": round(total_tiles / n_all, 4) if n_all else 0.0, "seconds": round(seconds, 3)}
+
+
 def render_depth_tiles(scan: ScanDir, scene, wanted: dict[str, np.ndarray], settings: dict, *,
                        backend: str = "cpu", config=None, progress: ProgressFn = no_progress) -> dict:
     """Complete each view's cache to cover its ``wanted`` tiles; ``scene`` is the splat the
@@ -73,34 +105,17 @@ def render_depth_tiles(scan: ScanDir, scene, wanted: dict[str, np.ndarray], sett
 
     config = config or DEFAULT_CONFIG
     t0 = time.perf_counter()
-    todo, have = [], {}
-    for view, want in wanted.items():
-        cached = _read(cache_path(scan, view), settings)
-        old_depth, old_tiles = cached if cached is not None else (None, np.zeros_like(want))
-        missing = want & ~old_tiles
-        if missing.any():
-            todo.append((view, missing))
-            have[view] = (old_depth, old_tiles)
+    todo = tiles_to_render(scan, wanted, settings)
     cams = scan.cameras
-    total_tiles = sum(int(w.sum()) for w in wanted.values())
-    rendered = 0
     if todo:
-        batches = rasterize_batch(scene, (cams[v] for v, _ in todo), outputs=("median_depth",), backend=backend,
-                                  config=config, tiles=(m for _, m in todo))
-        for i, ((view, missing), out) in enumerate(zip(todo, batches, strict=False), start=1):
-            old_depth, old_tiles = have[view]
-            depth = out["median_depth"]
-            if old_depth is not None:
-                keep = _pixels(old_tiles, depth.shape)
-                depth[keep] = old_depth[keep]
-            _write(cache_path(scan, view), depth, old_tiles | missing, settings)
-            rendered += int(missing.sum())
+        batches = rasterize_batch(scene, (cams[v] for v in todo), outputs=("median_depth",), backend=backend,
+                                  config=config, tiles=(m for m, _, _ in todo.values()))
+        for i, ((view, (missing, old_depth, old_tiles)), out) in enumerate(zip(todo.items(), batches, strict=False),
+                                                                          start=1):
+            store_tiles(scan, view, out["median_depth"], missing, old_depth, old_tiles, settings)
             if i % 8 == 0 or i == len(todo):
                 progress(i / len(todo), f"depth tiles {view}")
-    n_all = sum(w.size for w in wanted.values())
-    return {"views": len(wanted), "views_rendered": len(todo), "tiles_wanted": total_tiles,
-            "tiles_rendered": rendered, "tile_share": round(total_tiles / n_all, 4) if n_all else 0.0,
-            "seconds": round(time.perf_counter() - t0, 3)}
+    return tile_summary(wanted, todo, time.perf_counter() - t0)
 
 
 def _pixels(tiles: np.ndarray, shape) -> np.ndarray:
