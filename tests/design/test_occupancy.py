@@ -84,3 +84,16 @@ def test_mask_evidence_counts_the_mask_s_pixels_not_its_box() -> None:
         masks = SimpleNamespace(masks=[MaskRecord.from_mask(1, "lamp", mask, 0.9)])
         scan = SimpleNamespace(cameras={"v0": Cam()}, has_masks=lambda v: True, read_masks=lambda v, m=masks: m)
         assert MaskEvidence(scan, 10.0).views("lamp", np.zeros(3), ["v0"]) == expected
+        # a mask an asset holds (a sighting: the relabelled mask keeps the detector mask's box)
+        # is that asset's, no evidence of another thing at the place
+        held = [SimpleNamespace(view="v0", mask=7, bbox=tuple(b + 0.004 for b in masks.masks[0].bbox), score=0.9)]
+        assert MaskEvidence(scan, 10.0, held).views("lamp", np.zeros(3), ["v0"]) == 0
+
+
+def test_a_sliver_edge_of_the_room_outline_does_not_make_a_bare_corner_thick() -> None:
+    # the outline's corner at the origin cut by a 4 cm jog: the points of both walls beside it
+    # would be one part, two perpendicular planes; the jog is no wall, the corner stays bare
+    jog = SimpleNamespace(polygon=((0.04, 0.0), (4.0, 0.0), (4.0, 3.0), (0.0, 3.0), (0.0, 0.04)))
+    center, size, yaw = (0.12, 0.1, 0.6), (0.3, 0.2, 0.6), 0.0
+    bare = _occupancy(_walls(), rooms=(jog,)).spread(center, size, yaw)
+    assert bare is not None and bare < 0.002

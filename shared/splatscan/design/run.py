@@ -105,7 +105,7 @@ def _check(scan, register, design, params: DesignParams, progress: ProgressFn):
         reason = "the alignment is not trustworthy: " + "; ".join(alignment.reasons)
         return alignment, [_unchecked_record(e, reason) for e in checkable] + unchecked, [], None
     vis = Visibility(scan, params.max_view_range_m, params.seen_views)
-    evidence = MaskEvidence(scan, params.max_view_range_m)
+    evidence = MaskEvidence(scan, params.max_view_range_m, [s for a in register.assets for s in a.sightings])
 
     def normal_of(p: Placed) -> np.ndarray | None:
         if p.element.size[1] >= THIN_M:

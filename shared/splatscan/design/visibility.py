@@ -74,14 +74,18 @@ class Occupancy:
     MIN_POINTS = 20  # fewer: the splat cannot tell the place is bare
     MIN_PART_POINTS = 10
     STRUCTURE_M = 0.3
+    MIN_WALL_M = 0.25  # shorter edges of a room's outline are no walls of their own
     EDGE_M = 0.05  # the box's length and height grown by this: an object's own sides lie on its box's faces
     OCCUPIED_STD_M = 0.01
 
     def __init__(self, scan, frame, rooms=(), storeys=()):
         self.scan, self.frame = scan, frame
         self._tree = None
-        self._walls = [(np.asarray(r.polygon[i], float), np.asarray(r.polygon[(i + 1) % len(r.polygon)], float))
-                       for r in rooms for i in range(len(r.polygon))]
+        edges = [(np.asarray(r.polygon[i], float), np.asarray(r.polygon[(i + 1) % len(r.polygon)], float))
+                 for r in rooms for i in range(len(r.polygon))]
+        # a sliver edge of the room outline (a jog of a few centimetres where two walls meet) is
+        # no wall: the points of both walls beside it would make one thick "part" of a bare corner
+        self._walls = [(a, b) for a, b in edges if float(np.linalg.norm(b - a)) >= self.MIN_WALL_M]
         self._planes = sorted({float(s.elevation) for s in storeys} | {float(s.elevation + s.height) for s in storeys})
 
     def _points(self):
@@ -135,17 +139,22 @@ def _segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray
 
 class MaskEvidence:
     """Views whose detector masks (SCAN/masks) of a class cover a place (the projected centre is
-    one of the mask's pixels): the detector saw a thing of that class there even though no
-    register asset came of it."""
+    one of the mask's pixels) and that no asset holds (a mask among an asset's sightings shows
+    that asset, bloated or cut by the image's edge, not another one beside it): the detector saw
+    a thing of that class there even though no register asset came of it."""
 
-    def __init__(self, scan, max_range_m: float):
+    def __init__(self, scan, max_range_m: float, sightings=()):
         self.scan = scan
         self.max_range = max_range_m
+        # the register's sightings are the codebook's relabelled masks, which keep their
+        # detector mask's box: (view, box to the pixel) names the detector mask an asset holds
+        self._held = {(s.view, _pixel_box(s.bbox)) for s in sightings}
         self._masks: dict[str, list] = {}
 
     def _of(self, view: str) -> list:
         if view not in self._masks:
-            self._masks[view] = self.scan.read_masks(view).masks if self.scan.has_masks(view) else []
+            masks = self.scan.read_masks(view).masks if self.scan.has_masks(view) else []
+            self._masks[view] = [m for m in masks if (view, _pixel_box(m.bbox)) not in self._held]
         return self._masks[view]
 
     def views(self, label: str | None, point_world: np.ndarray, views: list[str]) -> int:
@@ -158,6 +167,10 @@ class MaskEvidence:
             n += any(m.label == label and m.bbox[0] <= u <= m.bbox[0] + m.bbox[2]
                      and m.bbox[1] <= v <= m.bbox[1] + m.bbox[3] and _covers(m, u, v) for m in self._of(cam.name))
         return n
+
+
+def _pixel_box(bbox) -> tuple[int, ...]:
+    return tuple(int(round(float(b))) for b in bbox)
 
 
 def _covers(mask, u: float, v: float) -> bool:
