@@ -202,6 +202,7 @@ def request_of(c: Any, pieces: dict, redirects: dict, region: dict | None) -> tu
 
 
 HOLDER = re.compile(r"asset (\d+) already holds the added asset's Gaussians")
+NOT_SEEN = re.compile(r"has no sighting in view '[^']*'; split it in one of \[([^\]]*)\]")
 
 
 def add_as_split(api: dict[str, Any], sid: str, c: Any, holder: int, region: dict, seconds: dict) -> list[str]:
@@ -231,7 +232,11 @@ def add_as_split(api: dict[str, Any], sid: str, c: Any, holder: int, region: dic
 def inspect_over_rest(api: dict[str, Any], sid: str, plan: list, scan_root: Path, api_mask: bool) -> dict[str, Any]:
     """The planned corrections made one after another over REST; what each answered. As
     ``simulate_inspector``: a merge or relabel naming an asset whose split was refused is left out,
-    and an add refused because an asset holds the object's Gaussians becomes a split of it."""
+    an add refused because an asset holds the object's Gaussians becomes a split of it, and a split
+    refused because the asset is not seen in its view (an earlier split took it) is drawn in the
+    best of its other views the refusal lists."""
+    from splatscan.evaluate.edits import drawn_in
+
     client, auth = api["client"], api["auth"]
     pieces: dict[tuple[int, int | None], int] = {}
     redirects: dict[int, int] = {}
@@ -257,6 +262,14 @@ def inspect_over_rest(api: dict[str, Any], sid: str, plan: list, scan_root: Path
         r = client.request(method, f"/v1/scans/{sid}/{path}", json=body, headers=auth)
         seconds[c.kind] += time.perf_counter() - t0
         counts[c.kind] += 1
+        seen = NOT_SEEN.search(str(r.json().get("detail", ""))) if c.kind == "split" and r.status_code == 409 else None
+        if seen is not None and (again := drawn_in(c, re.findall(r"'([^']+)'", seen.group(1)))) is not c:
+            c = again  # the asset is no longer seen in that view (an earlier split took it): draw it in another
+            body = {**body, "view": c.view, **split_region(api_mask, scan_root, c)}
+            t0 = time.perf_counter()
+            r = client.request(method, f"/v1/scans/{sid}/{path}", json=body, headers=auth)
+            seconds[c.kind] += time.perf_counter() - t0
+            counts[c.kind] += 1
         if r.status_code not in (200, 201):
             detail = r.json().get("detail", r.text) if r.headers.get("content-type", "").endswith("json") else r.text
             holder = HOLDER.search(str(detail)) if c.kind == "add" else None

@@ -135,3 +135,45 @@ def test_a_refused_split_leaves_out_the_merge_and_relabel_that_name_its_asset(ti
     assert [s["kind"] for s in skipped] == ["split", "merge", "relabel"]
     assert all(f"asset {a}'s planned split was refused" in s["reason"] for s in skipped[1:])
     assert [e.kind for e in edits] == ["relabel"] and edits[0].asset_ids == (b,)
+
+
+def test_an_asset_inside_two_overlapping_objects_holds_the_smaller():
+    """The headphones' asset lies inside the headphones' mask and the desk's mask over them: it is
+    the headphones' asset, not a desk to split off it."""
+    gt = {1: (1000, "desk"), 2: (100, "headphones")}
+    pred = {10: (950, "desk"), 11: (60, "headphones")}
+    pairs = {(1, 10): 900, (1, 11): 60, (2, 11): 45, (2, 10): 40}
+    counts, plan = edits_to_correct([_view("v", gt, pred, pairs)], {p: pred[p][1] for p in pred}, {}, ["v"])
+    assert counts["total"] == 0, plan
+
+
+def test_the_truth_is_the_objects_own_label_not_the_detectors():
+    """gt/association keeps the detector's label (a door called a whiteboard in the first view);
+    the true label is gt/boxes.json's."""
+    views = [
+        _view("a", {1: (100, "whiteboard")}, {10: (100, "door")}, {(1, 10): 95}),
+        _view("b", {1: (100, "door")}, {10: (100, "door")}, {(1, 10): 95}),
+    ]
+    boxes = {v: [{"object": 1, "label": "door", "bbox": [0, 0, 10, 10]}] for v in ("a", "b")}
+    counts, plan = edits_to_correct(views, {10: "door"}, boxes, ["a", "b"])
+    assert counts["total"] == 0, plan
+    counts, plan = edits_to_correct(views, {10: "whiteboard"}, boxes, ["a", "b"])
+    assert [(c.kind, c.label) for c in plan] == [("relabel", "door")]
+
+
+def test_a_split_is_drawn_in_the_best_view_where_the_asset_is_still_seen():
+    """The plan ranks the views a split can be drawn in; where an earlier split of the same asset
+    took the best one's sighting, the inspector draws it in the next."""
+    from splatscan.evaluate.edits import drawn_in
+
+    gt = {1: (100, "desk"), 2: (100, "desk")}
+    views = [_view(v, gt, {10: (200, "desk")}, {(1, 10): 95, (2, 10): 90}) for v in ("a", "b", "c")]
+    boxes = {
+        v: [{"object": g, "label": "desk", "bbox": [0, 0, 10 * g + k, 10]} for g in gt] for k, v in enumerate("abc")
+    }
+    scores = {(2, "a"): 5.0, (2, "b"): 50.0, (2, "c"): 20.0}
+    _, plan = edits_to_correct(views, {10: "desk"}, boxes, ["a", "b", "c"], None, scores)
+    split = next(c for c in plan if c.kind == "split")
+    assert split.view == "b" and [v for v, _ in split.alternatives] == ["c", "a"]
+    assert drawn_in(split, {"a", "c"}).view == "c" and drawn_in(split, {"a", "c"}).box == (0.0, 0.0, 22.0, 10.0)
+    assert drawn_in(split, {"x"}) is split

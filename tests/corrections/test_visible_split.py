@@ -84,3 +84,74 @@ def test_an_add_takes_only_what_the_view_shows_in_the_box(tmp_path: Path) -> Non
     rows, _ = add_rows(scan, splat, "v", box)  # type: ignore[arg-type]
     assert set(rows.tolist()) <= set(np.flatnonzero(is_sign).tolist())  # the sign's, not the door behind it
     assert len(rows) > 0.5 * is_sign.sum()
+
+
+def test_a_split_takes_a_flat_faces_gaussians_scattered_about_its_surface(tmp_path: Path) -> None:
+    """A window's Gaussians lie a centimetre or two off its surface, more than the surface's depth
+    varies: the split by its mask takes most of them, not only the few exactly on it."""
+    rng = np.random.default_rng(0)
+    scan, splat, _, _ = door_with_sign(tmp_path)
+    window = grid(-0.3, 0.3, -0.3, 0.3, DOOR_Z, 0.02)
+    window[:, 2] += rng.uniform(-0.02, 0.02, len(window))
+    door = splat.means[np.abs(splat.means[:, 2] - DOOR_Z) < 1e-9]
+    door = door[(np.abs(door[:, 0]) > 0.32) | (np.abs(door[:, 1]) > 0.32)]
+    means = np.concatenate([door, window])
+    is_window = np.r_[np.zeros(len(door), bool), np.ones(len(window), bool)]
+    flat = Splat(means, np.ones(len(means), bool))
+    flat.depths["v"] = np.full((H, W), DOOR_Z)
+    uv, _ = scan.cameras["v"].project(window)
+    mask = np.zeros((H, W), bool)
+    x0, y0 = np.floor(uv.min(axis=0)).astype(int)
+    x1, y1 = np.ceil(uv.max(axis=0)).astype(int)
+    mask[y0:y1, x0:x1] = True
+    taken, how = split_rows(scan, flat, np.arange(len(means), dtype=np.int64), "v", None, mask)  # type: ignore[arg-type]
+    assert taken[is_window].mean() > 0.9 and taken[~is_window].mean() < 0.05, how
+
+
+def test_the_surface_is_rendered_from_the_gaussians_that_make_one(tmp_path: Path) -> None:
+    """Haze in front of a wall (faint Gaussians, 0.15 opaque) does not pull the rendered surface
+    towards the camera, so what the view shows in a region is the wall's Gaussians."""
+    from splatscan.corrections.geometry import surface
+    from splatscan.scene.gaussians import GaussianScene
+
+    rng = np.random.default_rng(1)
+    wall = grid(-1.2, 1.2, -1.2, 1.2, DOOR_Z, 0.02)
+    haze = np.c_[rng.uniform(-1.2, 1.2, (3000, 2)), rng.uniform(1.0, 1.8, 3000)]
+    means = np.concatenate([wall, haze])
+    n = len(means)
+    quats = np.tile([1.0, 0.0, 0.0, 0.0], (n, 1))
+    scene = GaussianScene.from_activated(
+        means,
+        np.full((n, 3), 0.015),
+        quats,
+        np.r_[np.full(len(wall), 0.95), np.full(len(haze), 0.15)],
+        np.full((n, 3), 0.5),
+    )
+
+    class HazyScan(FakeScan):
+        def gaussians(self) -> GaussianScene:
+            return scene
+
+    scan = HazyScan(tmp_path)
+    splat = Splat.of(scan)  # type: ignore[arg-type]
+    depth = surface(scan, scan.cameras["v"], splat)  # type: ignore[arg-type]
+    middle = depth[16:48, 16:48]
+    assert np.all(np.abs(middle - DOOR_Z) < 0.03), float(np.median(middle))
+    rows, _ = add_rows(scan, splat, "v", (16.0, 16.0, 32.0, 32.0))  # type: ignore[arg-type]
+    assert len(rows) and (rows < len(wall)).mean() > 0.9
+
+
+def test_an_added_asset_takes_the_detectors_mask_of_its_label_that_holds_what_the_view_shows() -> None:
+    """One view shows a small object's top face: its sighting is a part of the detector's mask of
+    it. The mask of its label holding the sighting is the added asset's; one of another label, or
+    one only touching it, is not."""
+    from splatscan.corrections.pixels import MATCH_IOU, match
+    from splatscan.scene.masks import MaskRecord
+
+    whole = np.zeros((40, 60), bool)
+    whole[10:27, 20:47] = True  # the detector's mouse: 27 x 17 px
+    mouse = MaskRecord.from_mask(1, "computer mouse", whole)
+    sighting = (25.0, 19.0, 14.0, 8.0)  # the top face the outline showed
+    assert match(mouse, "computer mouse", sighting) >= MATCH_IOU
+    assert match(MaskRecord.from_mask(2, "desk", whole), "computer mouse", sighting) < MATCH_IOU
+    assert match(mouse, "computer mouse", (40.0, 20.0, 14.0, 8.0)) < MATCH_IOU  # half outside it

@@ -3,9 +3,12 @@ asset, a split-off piece) and the views that see a new asset.
 
 Visible means what the view shows there: the Gaussians the codebook's step 2A takes for a mask
 (``codebook.inliers.depth_adaptive_inliers``: a centre projecting into the region near the
-median depth of its pixel), the median depth being the scan's ``depth/<view>.npy`` when it has
-it, else the rasteriser's median depth of the splat (``render.rasterize``: front-most,
-transmittance-weighted; rendered once per view and kept). A split also gives the asset's
+median depth of its pixel, within the depth's local variation or MIN_BAND, whichever is more),
+the median depth being the scan's ``depth/<view>.npy`` when it has it, else the rasteriser's
+median depth of the Gaussians that make a surface (``render.rasterize``: front-most,
+transmittance-weighted, of those at least MIN_OPACITY opaque, so that haze and faint floaters
+in front of an object do not pull its surface towards the camera; rendered once per view and
+kept). A split also gives the asset's
 Gaussians the view does not show (behind the drawn object, out of frame) to the piece when the
 nearest shown one in 3D is the piece's and close by, so the door behind a sign stays with the door."""
 
@@ -26,7 +29,8 @@ F64 = npt.NDArray[np.float64]
 Box2 = tuple[float, float, float, float]
 Region = npt.NDArray[np.bool_]
 MIN_OPACITY = 0.3  # Gaussians more transparent than this do not make a surface
-MIN_BAND = 0.03  # the depth tolerance of a sighting, scene units
+MIN_SURFACE_SHARE = 0.5  # fewer of the Gaussians opaque: the scene's surfaces are translucent, all make them
+MIN_BAND = 0.03  # the depth tolerance of a sighting and of what a view shows, scene units
 ATTACH_SPACINGS = 4.0  # a hidden Gaussian this many neighbour spacings from a split's piece goes with it
 FOOTPRINT_PX = 1  # an asset's footprint in a view: its centres' pixels, dilated this much
 
@@ -34,7 +38,7 @@ FOOTPRINT_PX = 1  # an asset's footprint in a view: its centres' pixels, dilated
 @dataclass(frozen=True)
 class Splat:
     """The scene's Gaussians (centres, which are opaque enough to make a surface, the scene to
-    render) and the median depth of the views rendered so far."""
+    render: those that make a surface) and the median depth of the views rendered so far."""
 
     means: F64
     opaque: npt.NDArray[np.bool_]
@@ -45,7 +49,9 @@ class Splat:
     def of(cls, scan: ScanDir) -> Splat:
         g = scan.gaussians()
         alpha = 1.0 / (1.0 + np.exp(-np.asarray(g.opacity_logits, np.float64)))
-        return cls(np.asarray(g.means, np.float64), alpha >= MIN_OPACITY, g)
+        opaque = alpha >= MIN_OPACITY
+        surfaces = g.subset(opaque) if opaque.mean() >= MIN_SURFACE_SHARE else g
+        return cls(np.asarray(g.means, np.float64), opaque, surfaces)
 
 
 def camera(scan: ScanDir, view: str) -> Camera:
@@ -115,7 +121,9 @@ def visible_in(
     pts = splat.means if rows is None else splat.means[rows]
     proj = project_centres(pts, cam)
     _, core = mask_core(region, np.where(np.isfinite(depth), depth, np.nan), jump=p.core_jump, erode=p.core_erode)
-    ids, _ = depth_adaptive_inliers(proj, core, depth, window=p.depth_window, cap=p.depth_cap, floor=p.depth_floor)
+    # a flat face's Gaussians scatter about its surface by more than its depth varies
+    floor = max(p.depth_floor, MIN_BAND)
+    ids, _ = depth_adaptive_inliers(proj, core, depth, window=p.depth_window, cap=p.depth_cap, floor=floor)
     local = np.asarray(ids, np.int64)
     return local if rows is None else np.asarray(rows, np.int64)[local]
 

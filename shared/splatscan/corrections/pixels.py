@@ -4,7 +4,9 @@ its pieces, and an added asset's masks where the detector had none.
 A split piece and the rest of its asset often share one input mask (the detector saw them as
 one). In each view where they do, every pixel of the mask goes to the piece whose Gaussian
 centres project nearest to it. An added asset takes the scan's input mask that matches its
-sighting (box IoU >= 0.5) when one is free, else the mask its visible Gaussian centres cover
+sighting (box IoU >= 0.5, or a mask of its label whose box holds 80 % of the sighting's: one
+view shows a small object's top face, less than the detector outlined) when one is free, else
+the mask its visible Gaussian centres cover
 (each centre a disc of ``DISC_PX``, holes filled), marked ``"source": "inspector"``."""
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ F64 = npt.NDArray[np.float64]
 DISC_PX = 2
 MIN_PART_PX = 4
 MATCH_IOU = 0.5
+CONTAINED = 0.8  # a sighting this much inside an input mask of its label's box matches it
 
 
 def box_iou(a: Sequence[float], b: Sequence[float]) -> float:
@@ -129,6 +132,24 @@ def rendered_mask(cam: Camera, points: F64, box: Sequence[float], depth: F64) ->
     return np.asarray(binary_fill_holes(mask), bool)
 
 
+def inside_share(inner: Sequence[float], outer: Sequence[float]) -> float:
+    """The share of box ``inner`` that lies inside box ``outer``."""
+    ix, iy, iw, ih = inner
+    ox, oy, ow, oh = outer
+    w = max(0.0, min(ix + iw, ox + ow) - max(ix, ox))
+    h = max(0.0, min(iy + ih, oy + oh) - max(iy, oy))
+    return w * h / (iw * ih) if iw * ih > 0 else 0.0
+
+
+def match(m: MaskRecord, label: str, box: Sequence[float]) -> float:
+    """How well input mask ``m`` is the added asset's (label ``label``, sighting ``box``): the
+    boxes' IoU, or, for a mask of its label, the share of the sighting inside the mask's box
+    scaled to reach MATCH_IOU at CONTAINED (what one view shows of a small object, its top face,
+    is a part of what the detector outlined)."""
+    iou = box_iou(m.bbox, box)
+    return max(iou, MATCH_IOU * inside_share(box, m.bbox) / CONTAINED) if m.label == label else iou
+
+
 def added_masks(
     scan: ScanDir,
     splat: Splat,
@@ -138,7 +159,8 @@ def added_masks(
     outlined: tuple[str, dict[str, Any]] | None = None,
 ) -> list[float]:
     """Masks for an added asset in the views that see it: the input mask matching its sighting
-    (or the outline the inspector drew there, ``outlined``: view, RLE) when free, else that
+    (``match``: box IoU >= 0.5, or a mask of its label holding 80 % of the sighting's box; or of
+    the outline the inspector drew there, ``outlined``: view, RLE) when free, else that
     outline, else the pixels its visible centres cover (overlapping other assets' masks where it lies in
     front of them or inside them: a window in a door); returns the scores of the input masks taken."""
     scores = []
@@ -152,10 +174,10 @@ def added_masks(
         box = rle_bbox(outlined[1]) if outlined is not None and drawn_here else s.bbox
         taken = [m.bbox for m in vm.masks]
         inputs = scan.read_masks(s.view).masks if scan.has_masks(s.view) else []
-        best = max(inputs, key=lambda m: box_iou(m.bbox, box), default=None)
+        best = max(inputs, key=lambda m: match(m, a.label, box), default=None)
         if (
             best is not None
-            and box_iou(best.bbox, box) >= MATCH_IOU
+            and match(best, a.label, box) >= MATCH_IOU
             and all(box_iou(best.bbox, t) < MATCH_IOU for t in taken)
         ):
             vm.masks.append(MaskRecord(a.object_id, a.label, best.rle, best.score, {}))

@@ -5,9 +5,12 @@ The truth: every true object seen in the test views is one asset with its label,
 no other asset. From the association's pixel overlaps pooled over the test views (the same as
 ``association.errors``), a predicted id *holds* a true object when it covers most of the
 object (|g ∩ p| > 50 % of g) or lies mostly inside it (> 50 % of p). True objects can nest (a
-window in a door, a sign on it: most of the inner object's pixels are in the outer one's mask):
-an id covering the outer object does not hold the inner one for covering its pixels too, and an
-id covering the inner object does not hold the outer one for lying inside it. Then, in this order:
+window in a door, a sign on it: most of the inner object's pixels are in the outer one's mask,
+in gt/association or gt/instances): an id covering the outer object does not hold the inner one
+for covering its pixels too, and an id covering the inner object does not hold the outer one for
+lying inside it; an id lying inside two objects it does not cover holds the smaller one. The
+true label is the object's own (gt/boxes.json), not the detector's label its masks in
+gt/association keep. Then, in this order:
 
 - **delete** every predicted id that holds no true object (a false positive);
 - **split** an id that holds k >= 2 objects k - 1 times (it keeps the one it overlaps most);
@@ -27,8 +30,8 @@ all test views for an add."""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from dataclasses import dataclass, field
+from collections.abc import Collection, Sequence
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -39,11 +42,13 @@ from splatscan.evaluate.association import ViewOverlap
 from splatscan.scene.scandir import ScanDir
 
 MAJORITY = 0.5
+TRUNCATED = 1e-3  # the weight of a view that cuts the object off at the image's border, to outline it in
 KINDS = ("relabel", "delete", "merge", "split", "add")
 RULE = (
     "an id holds a true object when |g∩p| > 50% of g or of p (pooled over the test views), except an object "
-    "nested in one it covers (a door's window) and an object it lies in as the asset of one nested there; "
-    "delete ids holding "
+    "nested in one it covers (a door's window) and an object it lies in as the asset of one nested there "
+    "(nested: in gt/association or gt/instances), and of two it lies in only the smaller; true labels from "
+    "gt/boxes; delete ids holding "
     "none, split an id holding k objects k-1 times, merge the ids holding one object (one merge per object), "
     "relabel the kept asset when its label is wrong, add objects no id holds"
 )
@@ -83,7 +88,9 @@ def pool(overlaps: Sequence[ViewOverlap]) -> Pooled:
 class Correction:
     """One planned edit: ``kind``, the predicted ids it acts on, ``gt`` the true object it is for,
     the label (relabel, add), and for a split or an add the view and the true object's box there.
-    ``pieces_from``: the predicted ids whose split-off pieces (for ``gt``) the edit also acts on."""
+    ``pieces_from``: the predicted ids whose split-off pieces (for ``gt``) the edit also acts on;
+    ``alternatives``: for a split, the other views to draw it in, best first (where the asset is
+    no longer seen in ``view``: an earlier split of it took that view's sighting)."""
 
     kind: str
     asset_ids: tuple[int, ...]
@@ -92,6 +99,7 @@ class Correction:
     view: str | None = None
     box: tuple[float, float, float, float] | None = None
     pieces_from: tuple[int, ...] = ()
+    alternatives: tuple[tuple[str, tuple[float, float, float, float]], ...] = ()
 
 
 def nested_objects(self_overlaps: Sequence[ViewOverlap]) -> dict[int, set[int]]:
@@ -117,14 +125,28 @@ def holdings(p: Pooled, nested: dict[int, set[int]] | None = None) -> dict[int, 
     for (g, pid), n in p.inter.items():
         if n > MAJORITY * p.gt_area.get(g, 0):
             covers.setdefault(pid, set()).add(g)
-    for (g, pid), n in sorted(p.inter.items(), key=lambda kv: -kv[1]):
-        if not (g in covers[pid] or n > MAJORITY * p.pred_area.get(pid, 0)):
+    inside = lies_inside(p, covers)
+    for (g, pid), _ in sorted(p.inter.items(), key=lambda kv: -kv[1]):
+        if not (g in covers[pid] or inside.get(pid) == g):
             continue
         if g not in covers[pid] and any(g in nested.get(inner, ()) for inner in covers[pid]):
             continue  # the id is the asset of an object nested in g
         if any(outer in covers[pid] for outer in nested.get(g, ())):
             continue  # g is nested in an object the id covers
         out[pid].append(g)
+    return out
+
+
+def lies_inside(p: Pooled, covers: dict[int, set[int]]) -> dict[int, int]:
+    """Predicted id → the one true object it lies mostly inside (> 50 % of its pixels) without
+    covering it. True objects' masks can overlap (a desk's mask over the headphones on it): an id
+    lying inside two of them is the asset of the smaller one, not of both."""
+    out: dict[int, int] = {}
+    for (g, pid), n in p.inter.items():
+        if g in covers.get(pid, set()) or n <= MAJORITY * p.pred_area.get(pid, 0):
+            continue
+        if pid not in out or p.gt_area.get(g, 0) < p.gt_area.get(out[pid], 0):
+            out[pid] = g
     return out
 
 
@@ -147,8 +169,10 @@ def plan(
         if gs:
             owners.setdefault(gs[0], []).append(pid)
         for g in gs[1:]:
-            view, box = split_view(p, g, pid, gt_boxes, view_scores)
-            out.append(Correction("split", (pid,), g, p.gt_labels.get(g), view, _box4(box)))
+            ranked = split_views(p, g, pid, gt_boxes, view_scores)
+            view, box = ranked[0] if ranked else (None, None)
+            rest = tuple((v, b) for v, b4 in ranked[1:] if (b := _box4(b4)) is not None)
+            out.append(Correction("split", (pid,), g, p.gt_labels.get(g), view, _box4(box), alternatives=rest))
             pieces.setdefault(g, []).append(pid)
     for g in sorted(p.gt_area):
         ids, from_ = sorted(owners.get(g, [])), tuple(pieces.get(g, []))
@@ -166,17 +190,29 @@ def plan(
     return out
 
 
-def split_view(
+def split_views(
     p: Pooled,
     g: int,
     pid: int,
     gt_boxes: dict[int, list[tuple[str, tuple[float, ...]]]],
     view_scores: dict[tuple[int, str], float] | None = None,
-) -> tuple[str | None, tuple[float, ...] | None]:
-    """The view to split ``g`` off ``pid`` in: the best (``best_view``) of the test views where
-    they overlap."""
+) -> list[tuple[str, tuple[float, ...]]]:
+    """The views to split ``g`` off ``pid`` in, best first (``ranked_views``) of the test views
+    where they overlap."""
     shared = set(p.views_of.get((g, pid), ()))
-    return best_view(g, [(v, b) for v, b in gt_boxes.get(g, []) if v in shared], view_scores)
+    return ranked_views(g, [(v, b) for v, b in gt_boxes.get(g, []) if v in shared], view_scores)
+
+
+def ranked_views(
+    g: int, options: Sequence[tuple[str, tuple[float, ...]]], view_scores: dict[tuple[int, str], float] | None
+) -> list[tuple[str, tuple[float, ...]]]:
+    """(view, box) ``options`` from the view where ``g`` is most visible and least overlapped
+    (``view_scores``, see ``visibility_scores``; unscored ones after) to the least, else by the
+    box's size."""
+    by_size = sorted(options, key=lambda vb: -vb[1][2] * vb[1][3])
+    if not view_scores:
+        return by_size
+    return sorted(by_size, key=lambda vb: -view_scores.get((g, vb[0]), -1.0))
 
 
 def best_view(
@@ -196,7 +232,8 @@ def visibility_scores(scan: ScanDir, views: Sequence[str]) -> dict[tuple[int, st
     """(true object, view) → how well the view shows it to outline: its visible pixels (its
     instance mask, gt/instances) times the share of its box no other object's mask covers
     outside its own pixels (a view where it is whole and nothing stands over it beats one where
-    it is larger but half hidden). Empty when the scan has no instance masks."""
+    it is larger but half hidden), and by TRUNCATED when its mask touches the image's border (a
+    view that cuts it off is the last choice). Empty when the scan has no instance masks."""
     out: dict[tuple[int, str], float] = {}
     for v in views:
         if not (scan.gt.root / "instances" / f"{v}.json").is_file():
@@ -215,7 +252,8 @@ def visibility_scores(scan: ScanDir, views: Sequence[str]) -> dict[tuple[int, st
             for h, m2 in decoded.items():
                 if h != g:
                     others |= m2 & box & ~mask  # over its own pixels another mask only holds it (a door its window)
-            out[(g, v)] = float(len(ys)) * (1.0 - others.sum() / box.sum())
+            cut = ys.min() == 0 or xs.min() == 0 or ys.max() == mask.shape[0] - 1 or xs.max() == mask.shape[1] - 1
+            out[(g, v)] = float(len(ys)) * (1.0 - others.sum() / box.sum()) * (TRUNCATED if cut else 1.0)
     return out
 
 
@@ -261,6 +299,18 @@ def gt_boxes_by_object(
     return out
 
 
+def true_labels(boxes: dict[str, list[dict[str, Any]]], views: Sequence[str]) -> dict[int, str]:
+    """True object → its label in the test views' gt boxes (gt/boxes.json: the object's own
+    label; the association's masks, the detector's with their true ids, keep the detector's
+    labels, a door called a whiteboard in one view)."""
+    out: dict[int, str] = {}
+    for v in views:
+        for b in boxes.get(v, []):
+            if isinstance(b.get("object"), int) and isinstance(b.get("label"), str):
+                out.setdefault(int(b["object"]), b["label"])
+    return out
+
+
 def edits_to_correct(
     overlaps: Sequence[ViewOverlap],
     labels: dict[int, str],
@@ -273,6 +323,7 @@ def edits_to_correct(
     ``nested_objects`` of the test views (none nested when not given); ``view_scores``: where a
     split or an add is outlined (``visibility_scores``; the largest box when not given)."""
     p = pool(overlaps)
+    p.gt_labels.update({g: label for g, label in true_labels(boxes, views).items() if g in p.gt_area})
     corrections = plan(p, labels, gt_boxes_by_object(boxes, views), nested, view_scores)
     return edit_counts(corrections, p, labels), corrections
 
@@ -292,10 +343,19 @@ def planned_corrections(scan_root: str | Path, result_dir: str | Path) -> tuple[
 
 
 def truth_nesting(scan: ScanDir, views: Sequence[str]) -> dict[int, set[int]]:
-    """``nested_objects`` of the scan's true objects in ``views`` (gt/association)."""
+    """``nested_objects`` of the scan's true objects in ``views``: those nested in their masks in
+    gt/association (the detector's masks with their true ids: a desk's mask over the mouse on it)
+    and, where every view has them, in their instance masks (gt/instances: a parent's mask holds
+    its nested children's pixels, a door its window, where the detector seldom finds both in
+    one view)."""
     from splatscan.evaluate.association import view_overlap
 
-    return nested_objects([view_overlap(scan.gt.association(v), scan.gt.association(v)) for v in views])
+    out = nested_objects([view_overlap(scan.gt.association(v), scan.gt.association(v)) for v in views])
+    if views and all((scan.gt.root / "instances" / f"{v}.json").is_file() for v in views):
+        inst = nested_objects([view_overlap(scan.gt.instances(v), scan.gt.instances(v)) for v in views])
+        for g, outers in inst.items():
+            out.setdefault(g, set()).update(outers)
+    return out
 
 
 def gt_mask(scan: ScanDir, view: str | None, gt: int | None) -> dict[str, Any] | None:
@@ -309,6 +369,15 @@ def gt_mask(scan: ScanDir, view: str | None, gt: int | None) -> dict[str, Any] |
         return None
     union = np.logical_or.reduce(mine)
     return encode_rle(union) if union.any() else None
+
+
+def drawn_in(c: Correction, seen: Collection[str]) -> Correction:
+    """The split ``c`` drawn in the best of its views (``view``, then ``alternatives``) among
+    ``seen``, the views where the asset is seen now; ``c`` itself when none is."""
+    for view, box in ((c.view, c.box), *c.alternatives):
+        if view in seen:
+            return replace(c, view=view, box=box)
+    return c
 
 
 def _request(c: Correction, pieces: dict[tuple[int, int], int], scan: ScanDir, masks: bool) -> EditRequest:
@@ -403,7 +472,7 @@ def simulate_inspector(
     Gaussians is made as a split of that asset (``add_as_split``). ``masks``: a split or an add
     outlines the true object by its instance mask in that view (gt/instances) when there is one,
     else by its box; the view is where the object is most visible and least overlapped."""
-    from splatscan.corrections import load_base, new_edit
+    from splatscan.corrections import apply_edits, load_base, new_edit
     from splatscan.errors import InputError
 
     scan = ScanDir(scan_root)
@@ -420,6 +489,9 @@ def simulate_inspector(
             skipped.append({"kind": c.kind, "asset_ids": list(c.asset_ids), "gt": c.gt, "reason": why})
             continue
         try:
+            if c.kind == "split":  # drawn where the asset is still seen (an earlier split may have taken the view)
+                aid = redirects.get(c.asset_ids[0], c.asset_ids[0])
+                c = drawn_in(c, {s.view for s in apply_edits(base, edits).get(aid).sightings})
             req = _request(c, pieces, scan, masks)
             req = EditRequest(req.kind, tuple(redirects.get(i, i) for i in req.asset_ids), req.payload)
             if req.kind == "merge":
