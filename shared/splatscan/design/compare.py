@@ -13,7 +13,9 @@ elements and assets the earlier steps left:
    element's box grown by ``OTHER_TYPE_MARGIN_M`` (it stands at the designed place, not beside
    it: a desk next to a designed file cabinet is not one; the record names it);
 3. ``displaced``: an asset of the element's class within ``displaced_m`` and 1.5 m of height
-   (the same storey), not a piece of a detection an earlier step took; the distance is given;
+   (the same storey), not a piece of a detection an earlier step took, and not one that the
+   designed place holds a thing like, undetected (``likeness``: that asset is another of the
+   element's kind); the distance is given;
 4. no asset, the capture saw the place (``visibility``) and the detector's masks of the
    element's class cover it in at least ``mask_evidence_views`` of the views that saw it with
    nothing in front of the element's box (``mask_views`` decides which count):
@@ -171,12 +173,13 @@ def _asset_record(asset, assets, params: DesignParams, taken: set[int] | frozens
 
 
 def compare(placed: list[Placed], assets, params: DesignParams, seen_views, mask_views=None,
-            occupied=None) -> tuple[list[dict], list[dict]]:
+            occupied=None, alike=None) -> tuple[list[dict], list[dict]]:
     """(element records, asset records). ``seen_views(placed, need) -> [view]``: views that saw
     its place (at most ``need``; None: enough to tell); ``mask_views(placed, views) -> int``: of
     those views, the ones whose detector masks of its class cover it;
     ``occupied(placed) -> float | None``: the splat's spread at the place (None: too few
-    Gaussians there; the callables None: not used)."""
+    Gaussians there); ``alike(placed, asset) -> bool``: an undetected thing like that asset stands
+    at the designed place (``likeness``); the callables None: not used)."""
     free_e, free_a = set(range(len(placed))), set(range(len(assets)))
     records: dict[int, dict] = {}
 
@@ -199,7 +202,15 @@ def compare(placed: list[Placed], assets, params: DesignParams, seen_views, mask
     # a piece of a detection an element took (its box holds that asset's centre, or the other way
     # round) is no displaced element's asset: it is reported a duplicate
     pieces = {j for j in free_a if any(_piece_of(assets[j], assets[k]) for k in range(len(assets)) if k not in free_a)}
-    take(_step(placed, assets, free_e, free_a - pieces, True, lambda p: params.displaced_m, same_storey), "displaced")
+    # the designed object may stand there undetected, like the asset a few metres off: that asset
+    # is another of its kind (``alike``), not this element displaced
+    def movable(p: Placed, a) -> bool:
+        if not same_storey(p, a):
+            return False
+        near_enough = float(np.linalg.norm(np.subtract(a.center, p.center))) <= params.displaced_m
+        return alike is None or not near_enough or not alike(p, a)
+
+    take(_step(placed, assets, free_e, free_a - pieces, True, lambda p: params.displaced_m, movable), "displaced")
     for i in sorted(free_e):
         records[i] = _no_asset(placed[i], params, seen_views, mask_views, occupied)
     elements = [_element_record(p, records[i]) for i, p in enumerate(placed)]

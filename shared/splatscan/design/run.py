@@ -19,6 +19,7 @@ import numpy as np
 from splatscan.design.align import align
 from splatscan.design.bcf import DEVIATIONS, write_bcf
 from splatscan.design.compare import ASSET_STATUSES, STATUSES, Placed, compare
+from splatscan.design.likeness import Likeness
 from splatscan.design.mapping import check_rule_classes, load_rules
 from splatscan.design.output import BCF_NAME, FORMAT, write_csv, write_json
 from splatscan.design.params import DesignParams
@@ -94,7 +95,7 @@ def _topics(doc: dict, register, alignment, cameras_b: np.ndarray) -> list[dict]
     return topics
 
 
-def _check(scan, register, design, params: DesignParams, progress: ProgressFn):
+def _check(scan, register, design, params: DesignParams, progress: ProgressFn, result_dir: Path):
     classes = set(scan.classes)
     checkable = [e for e in design.elements if e.scan_class in classes]
     unchecked = [_unchecked_record(e, f"class {e.scan_class!r} is not one the scan's detector looks for")
@@ -142,7 +143,10 @@ def _check(scan, register, design, params: DesignParams, progress: ProgressFn):
     def occupied(p: Placed) -> float | None:
         return occupancy.spread(p.center, p.element.size, p.yaw_deg)
 
-    elements, assets = compare(_placed(checkable, alignment), list(register.assets), params, seen, masks, occupied)
+    likeness = Likeness(scan, register.frame, result_dir, register.assets, [s.elevation for s in register.storeys],
+                        params.occupied_std_m)
+    elements, assets = compare(_placed(checkable, alignment), list(register.assets), params, seen, masks, occupied,
+                               likeness.alike)
     return alignment, elements + unchecked, assets, vis.method
 
 
@@ -165,7 +169,8 @@ def run_design_check(scan_root: str | Path, result_dir: str | Path, design: str 
     progress(0.05, "reading the design")
     model = read_design(design, rules, scan.classes, max_bytes=params.max_ifc_bytes)
     t_read = time.perf_counter() - t0
-    alignment, elements, assets, method = _check(scan, register, model, params, lambda f, m="": progress(f, m))
+    alignment, elements, assets, method = _check(scan, register, model, params, lambda f, m="": progress(f, m),
+                                                 result_dir)
     progress(0.85, "writing")
     counts = Counter(e["status"] for e in elements)
     doc = {"format": FORMAT, "scan": scan.name, "register_scan": register.scan,
