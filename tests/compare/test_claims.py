@@ -4,7 +4,7 @@ cameras are made up here."""
 
 import numpy as np
 
-from splatscan.compare.match import Asset, box_gap, fold_fragments, match_assets, record_index, root_record
+from splatscan.compare.match import Asset, box_gap, fold_fragments, match_assets, record_index, root_record, same_place
 from splatscan.compare.params import CompareParams
 from splatscan.compare.surfaces import check_views
 from splatscan.compare.views import Look, ViewEvidence
@@ -185,6 +185,24 @@ def test_a_swap_at_a_place_is_not_given_up_for_a_move_beside_it():
     got = {(r["base_id"], r["new_id"]): r["class"]
            for r in match_assets(base, new, CompareParams(max_move_distance=10.0), here, before)}
     assert got == {(1, 12): "relabelled", (2, None): "removed", (None, 13): "added"}
+
+
+def test_a_swap_for_an_object_of_another_height_is_not_given_up_for_a_move_of_an_added_copy():
+    """A chair (its legs not in its box) replaced by a lower, deeper file cabinet, and a flat
+    ceiling lamp by an exit sign hung just below it: neither box is mostly inside the other,
+    yet each new object stands where the old one stood. A copy of the chair added 4.3 m away and
+    one of the lamp 2.5 m away are additions, not the old ones moved."""
+    base = [_asset(1, "chair", (12.65, 1.19, 0.44), (13.13, 1.68, 1.0)),
+            _asset(2, "lamp", (3.76, 0.97, 2.86), (4.42, 1.63, 2.90))]
+    new = [_asset(11, "file cabinet", (12.68, 1.19, 0.16), (13.10, 1.77, 0.74)),
+           _asset(12, "chair", (8.68, 2.82, 0.44), (9.16, 3.32, 1.0)),
+           _asset(13, "exit sign", (4.065, 1.145, 2.62), (4.115, 1.455, 2.76)),
+           _asset(14, "lamp", (5.18, 3.0, 2.86), (5.84, 3.65, 2.90))]
+    here, before = {1: False, 2: False}, {11: False, 12: False, 13: False, 14: False}
+    got = {(r["base_id"], r["new_id"]): r["class"] for r in match_assets(base, new, CompareParams(), here, before)}
+    assert got == {(1, 11): "relabelled", (2, 13): "relabelled", (None, 12): "added", (None, 14): "added"}
+    # neighbours side by side are no swap at one place
+    assert not same_place(base[0], _asset(15, "file cabinet", (13.2, 1.19, 0.16), (13.62, 1.77, 0.74)))
 
 
 def test_pieces_of_a_changed_object_are_matched_as_one():

@@ -328,10 +328,10 @@ def _costs(base: list[Asset], new: list[Asset], params: CompareParams, base_here
             if i in skip_b or j in skip_n or _mixed(bh, nb):
                 continue
             if b.label != n.label:
-                # at the very place (one box mostly inside the other): another object there now;
-                # relabellings between neighbours are for the leftovers (below)
+                # at the very place (same_place): another object there now; relabellings
+                # between neighbours are for the leftovers (below)
                 d = float(np.linalg.norm(n.center - b.center))
-                if d <= params.relabel_max_distance and max(_inside(b, n), _inside(n, b)) >= 0.5:
+                if d <= params.relabel_max_distance and same_place(b, n):
                     swap[i, j] = params.relabel_cost + d / params.relabel_max_distance
                 continue
             if bh is False and nb is False:  # both sides changed: a move, to another room too, if alike
@@ -447,6 +447,19 @@ def _sorted(records: list[Record]) -> list[Record]:
     order = {c: k for k, c in enumerate(("moved", "removed", "added", "relabelled", "unchanged"))}
     return sorted(records, key=lambda r: (order[r["class"]], r["base_id"] if r["base_id"] is not None else 1 << 30,
                                           r["new_id"] if r["new_id"] is not None else 1 << 30))
+
+
+def same_place(a: Asset, b: Asset) -> bool:
+    """Whether two assets stand at one place: on each horizontal axis their boxes overlap over at
+    least half of the shorter of the two extents; vertically they do too, or come within the
+    taller one's height of each other (z is up). One box nested in the other passes; so does an
+    object of another height or width put where the other stood: a file cabinet where a chair
+    was (the chair's seat and back over the cabinet's lower half, neither box mostly inside the
+    other), an exit sign hung below the ceiling where a flat ceiling lamp was (centred on it,
+    just below it). Neighbours side by side do not."""
+    overlap = np.minimum(a.hi, b.hi) - np.maximum(a.lo, b.lo)
+    short, tall = np.minimum(a.size, b.size), max(float(a.size[2]), float(b.size[2]))
+    return bool(np.all(overlap[:2] >= 0.5 * short[:2]) and (overlap[2] >= 0.5 * short[2] or -overlap[2] <= tall))
 
 
 def _inside(a: Asset, h: Asset) -> float:
