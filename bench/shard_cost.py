@@ -10,7 +10,8 @@ start-up, imports and compilation included (``RUSAGE_CHILDREN`` of this process 
 Per configuration: wall, CPU, the objects (they must be the unsharded run's), F1, and per shard
 its Gaussians' share of the splat (``choices.shards.per_shard``: held, and the frustum culling's
 for comparison). Writes bench/results/shard_cost.json under ``<preset>_<size>`` and the
-``--label`` (e.g. "before" / "after"), prints a table.
+``--label`` (e.g. "before" / "after"), prints a table. ``--repeat N`` runs each N times,
+alternating, and keeps each one's least CPU (every run is listed).
 """
 
 from __future__ import annotations
@@ -60,9 +61,42 @@ def measure(scan: Path, out: Path, k: int) -> dict:
            "f1": metrics["association"]["pooled"]["f1"], "objects": objects}
     rec = doc["choices"].get("shards")
     if rec:
-        row["per_shard"] = [{f: s.get(f) for f in ("views", "gaussians", "gaussian_share", "frustum_share",
-                                                    "cpu_s", "wall_s", "peak_rss_gib")} for s in rec["per_shard"]]
+        n = gaussian_count(scan)
+        row["per_shard"] = [{f: s.get(f) for f in ("views", "gaussians", "cpu_s", "wall_s", "peak_rss_gib")}
+                            for s in rec["per_shard"]]
+        frustum = frustum_shares(scan, k)
+        for i, s in enumerate(row["per_shard"]):
+            s["gaussian_share"] = round(s["gaussians"] / n, 4)  # what the shard read (before: its frustum)
+            if frustum is not None:
+                s["frustum_share"] = frustum[i]
     return row
+
+
+def gaussian_count(scan: Path) -> int:
+    from splatscan.scene.gaussians import open_ply
+
+    vertex, _, _, _ = open_ply(scan / "gaussians.ply", mmap=True)
+    return len(vertex.data)
+
+
+def frustum_shares(scan: Path, k: int) -> list[float] | None:
+    """Each shard's share of the splat by frustum culling alone (the renderer's conservative cell
+    culling), for comparison; None with code whose culling takes other arguments."""
+    import numpy as np
+
+    from splatscan.codebook import shards
+
+    dirs = shards.ScanDir(scan)
+    layout = shards.plan_shards(dirs, k)
+    g = dirs.gaussians()
+    out = []
+    for views in layout.views:
+        try:
+            rows = shards.frustum_rows(g.means, g.log_scales, np.arange(len(g)), [dirs.cameras[v] for v in views])
+        except (TypeError, AttributeError):
+            return None
+        out.append(round(rows.size / len(g), 4))
+    return out
 
 
 def main() -> None:
@@ -72,18 +106,27 @@ def main() -> None:
     ap.add_argument("--label", required=True, help="the code measured, e.g. before / after")
     ap.add_argument("--work", type=Path, default=Path("/tmp/shard_cost"))
     ap.add_argument("--out", type=Path, default=RESULTS)
+    ap.add_argument("--repeat", type=int, default=1,
+                    help="runs of each, alternating (the CPU of a loaded machine varies from run to run)")
     args = ap.parse_args()
     meta = json.loads((args.scan / "scan.json").read_text()).get("synthetic") or {}
     key = "_".join(str(meta[f]) for f in ("preset", "size", "seed") if f in meta) or args.scan.name
     scan = args.work / args.scan.name
     if not scan.is_dir():
         shutil.copytree(args.scan, scan, ignore=shutil.ignore_patterns("depth"))
-    base = measure(scan, args.work / "k1", 1)
-    sharded = measure(scan, args.work / f"k{args.shards}", args.shards)
-    same = sharded.pop("objects") == base.pop("objects")
+    bases, shardeds = [], []
+    for _ in range(args.repeat):
+        bases.append(measure(scan, args.work / "k1", 1))
+        shardeds.append(measure(scan, args.work / f"k{args.shards}", args.shards))
+    same = all([r.pop("objects") == bases[0]["objects"] for r in shardeds + bases[1:]])
+    for r in bases:
+        r.pop("objects", None)
+    base, sharded = (min(runs, key=lambda r: r["cpu_s"]) for runs in (bases, shardeds))  # the least disturbed
     entry = {"views": len(list((scan / "masks").glob("*.json"))), "cores": os.cpu_count(),
              "unsharded": base, "sharded": sharded, "same_objects": same,
-             "cpu_ratio": round(sharded["cpu_s"] / base["cpu_s"], 3)}
+             "cpu_ratio": round(sharded["cpu_s"] / base["cpu_s"], 3),
+             "runs_cpu_s": {"unsharded": [r["cpu_s"] for r in bases], "sharded": [r["cpu_s"] for r in shardeds]},
+             "cpu_ratio_per_pair": [round(s["cpu_s"] / b["cpu_s"], 3) for b, s in zip(bases, shardeds, strict=True)]}
     doc = json.loads(args.out.read_text()) if args.out.is_file() else {}
     doc.setdefault(key, {})[args.label] = entry
     write_json(args.out, doc, indent=1)
@@ -91,12 +134,14 @@ def main() -> None:
           "| Gaussian share per shard |")
     print("| --- | --- | --- | --- | --- | --- | --- | --- |")
     for row in (base, sharded):
-        shares = ", ".join(f"{s['gaussian_share']:.1%}" if s.get("gaussian_share") is not None
-                           else f"{s['gaussians']}" for s in row.get("per_shard", []))
+        shares = ", ".join(f"{s['gaussian_share']:.1%}" + (f" (frustum {s['frustum_share']:.1%})"
+                                                           if "frustum_share" in s else "")
+                           for s in row.get("per_shard", []))
         ratio = f"{row['cpu_s'] / base['cpu_s']:.2f}x" if row is sharded else ""
         print(f"| | {row['k']} | {row['wall_s']} | {row['cpu_s']} | {ratio} | {row['n_objects']} "
               f"| {row['f1']:.3f} | {shares} |")
-    print(f"same objects as unsharded: {same}")
+    print(f"same objects as unsharded: {same}; CPU s per run: {entry['runs_cpu_s']}, "
+          f"ratio per pair: {entry['cpu_ratio_per_pair']}")
 
 
 if __name__ == "__main__":

@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from splatscan.codebook.visible import SplatRows, render_visible, shells_by_distance, tile_bound
+from splatscan.codebook.visible import SplatRows, block_bound, render_visible, shells_by_distance
 from splatscan.render.rasterize import rasterize_batch
 from splatscan.scene import GaussianScene, ScanDir
 from tests.codebook.scenes import Box, look_camera, make_scene
@@ -73,13 +73,15 @@ def test_shells_grow_with_the_distance_to_the_cameras():
     assert shells_by_distance(means, np.zeros(0, np.int64), np.zeros((1, 3))) == []
 
 
-def test_a_tiles_bound_is_its_deepest_median_and_open_where_a_pixel_has_none():
+def test_a_blocks_bound_is_its_deepest_median_and_open_where_a_pixel_has_none():
     depth = np.full((20, 20), 2.0, np.float32)
     depth[3, 3] = 5.0
     depth[18, 2] = np.nan  # no median: anything may show there
     tiles = np.array([[True, False], [True, True]])
-    bound = tile_bound(depth, tiles, 16).reshape(2, 2)
-    assert bound[0, 0] == 5.0 and bound[0, 1] == -np.inf and bound[1, 0] == np.inf and bound[1, 1] == 2.0
+    bound = block_bound(depth, tiles, 16, 4).reshape(8, 8)
+    assert bound[0, 0] == 5.0 and bound[0, 1] == 2.0 and bound[4, 0] == np.inf and bound[4, 1] == 2.0
+    assert (bound[:4, 4:] == -np.inf).all()  # a tile not rendered
+    assert bound[4, 4] == 2.0 and (bound[5:, 5:] == -np.inf).all()  # outside the image
 
 
 def test_splat_rows_read_what_read_ply_reads(tmp_path):

@@ -11,10 +11,11 @@ stops a pixel once its transmittance is under 0.5, and nothing behind that point
   then up to a quarter, a half, all);
 - the nearest shell is read (through the memory map) and every wanted tile rendered from it;
 - each further shell is read in chunks and projected into every view (the renderer's own
-  projection): one of its Gaussians is kept when its footprint reaches a rendered tile whose
-  *bound*, the largest median depth over the tile's pixels (+inf where a pixel has not reached
-  its median), is at least its depth. The tiles a kept Gaussian reaches so are rendered again
-  from everything kept so far, which tightens their bound for the next shell.
+  projection): one of its Gaussians is kept when its footprint reaches a 4 x 4 pixel block of
+  a rendered tile whose *bound*, the largest median depth over the block's pixels (+inf where a
+  pixel has not reached its median), is at least its depth. The tiles a kept Gaussian reaches
+  so are rendered again from everything kept so far, which tightens their bounds for the next
+  shell.
 
 Exact: compositing a subset of the Gaussians leaves each pixel's transmittance at least as
 high, so the subset's median depth bounds the whole splat's from above, and a Gaussian deeper
@@ -41,7 +42,9 @@ from splatscan.scene import Camera
 from splatscan.scene.gaussians import GaussianScene
 
 SHELLS = (0.5, 1.0)  # cumulative shares of the candidate rows, nearest first
-CHUNK_ROWS = 1 << 20  # rows of a shell read, projected and tested at once
+READ_ROWS = 1 << 17  # rows of gaussians.ply mapped at once (32 MiB of an SH-3 file): its pages count in the RSS
+BLOCK = 4  # pixels on a side of the blocks whose deepest median bounds what may show through them
+TEST_ROWS = 1 << 19  # rows of a shell projected and tested at once (their covariances and cells: about 50 MiB)
 T = TypeVar("T")
 R = TypeVar("R")
 
@@ -68,8 +71,8 @@ class SplatRows:
         """float32 [M, len(names)] of ``rows`` (ascending; None: every row), finite-checked."""
         rows = None if rows is None else np.asarray(rows, np.int64)
         out = np.empty((self.n if rows is None else rows.size, len(names)), np.float32)
-        for a in range(0, self.n, CHUNK_ROWS):
-            b = min(self.n, a + CHUNK_ROWS)
+        for a in range(0, self.n, READ_ROWS):
+            b = min(self.n, a + READ_ROWS)
             i0, i1 = (a, b) if rows is None else np.searchsorted(rows, (a, b))
             if i1 <= i0:
                 continue
@@ -95,35 +98,35 @@ class SplatRows:
 
 
 @nb.njit(cache=True, nogil=True)
-def reach_test(rows: np.ndarray, bbox: np.ndarray, depth: np.ndarray, bound: np.ndarray, tile: int,  # pragma: no cover
-               ntx: int, passed: np.ndarray, hit: np.ndarray) -> None:
+def reach_test(rows: np.ndarray, bbox: np.ndarray, depth: np.ndarray, bound: np.ndarray, block: int,  # pragma: no cover
+               nbx: int, tile: int, ntx: int, passed: np.ndarray, hit: np.ndarray) -> None:
     """For each projected Gaussian (``rows`` [M] its row in ``passed``, ``bbox`` [M, 4] pixel
     x0 x1 y0 y1 inclusive, x0 > x1 where not drawn, ``depth`` [M]): passed[row] is set when
-    some tile of its footprint has ``depth <= bound[tile]`` (-inf for the tiles not rendered),
-    and hit[tile] for every such tile."""
+    some ``block`` x ``block`` pixel block of its footprint has ``depth <= bound[block]``
+    (``block_bound``: -inf outside the rendered tiles), and hit[tile] for the tiles of every such block."""
     for g in range(rows.shape[0]):
         x0, x1, y0, y1 = bbox[g, 0], bbox[g, 1], bbox[g, 2], bbox[g, 3]
         if x0 > x1 or y0 > y1:
             continue
         z = depth[g]
-        for ty in range(y0 // tile, y1 // tile + 1):
-            for tx in range(x0 // tile, x1 // tile + 1):
-                t = ty * ntx + tx
-                if z <= bound[t]:
+        for by in range(y0 // block, y1 // block + 1):
+            for bx in range(x0 // block, x1 // block + 1):
+                if z <= bound[by * nbx + bx]:
                     passed[rows[g]] = True
-                    hit[t] = True
+                    hit[(by * block // tile) * ntx + bx * block // tile] = True
 
 
-def tile_bound(depth: np.ndarray, tiles: np.ndarray, tile: int) -> npt.NDArray[np.float32]:
-    """[nty * ntx] float32: each rendered tile's largest median depth (+inf where one of its
-    pixels has none), -inf for the tiles not rendered."""
+def block_bound(depth: np.ndarray, tiles: np.ndarray, tile: int, block: int = BLOCK) -> npt.NDArray[np.float32]:
+    """[(nty * tile / block) * (ntx * tile / block)] float32: each ``block`` x ``block`` pixel
+    block's largest median depth (+inf where one of its pixels has none), -inf outside the
+    rendered ``tiles`` [nty, ntx]."""
     h, w = depth.shape
     nty, ntx = tiles.shape
     pad = np.full((nty * tile, ntx * tile), -np.inf, np.float32)
     pad[:h, :w] = np.where(np.isnan(depth), np.inf, depth)
-    bound = pad.reshape(nty, tile, ntx, tile).max(axis=(1, 3))
-    bound[~tiles] = -np.inf
-    out: npt.NDArray[np.float32] = bound.ravel().astype(np.float32)
+    pad[~tile_pixels(tiles, pad.shape, tile)] = -np.inf
+    nby, nbx = nty * tile // block, ntx * tile // block
+    out: npt.NDArray[np.float32] = pad.reshape(nby, block, nbx, block).max(axis=(1, 3)).ravel().astype(np.float32)
     return out
 
 
@@ -158,7 +161,7 @@ def _reach(prep: Any, cam: Camera, bound: np.ndarray, tiles: np.ndarray, config:
 
     f32 = np.float32
     w, h, ts = int(cam.width), int(cam.height), int(config.tile_size)
-    live = tiles & (bound.reshape(tiles.shape) > -np.inf)
+    live = tiles
     hit = np.zeros(tiles.size, bool)
     if not live.any():
         return hit
@@ -175,7 +178,8 @@ def _reach(prep: Any, cam: Camera, bound: np.ndarray, tiles: np.ndarray, config:
                                           f32(cam.cy), w, h, f32(tan_x), f32(tan_y), f32(config.near),
                                           f32(config.jacobian_clamp), f32(config.lowpass), f32(config.sigma_extent),
                                           tile_table(live), ts)
-    reach_test(rows.astype(np.int64), bbox, depth, bound, ts, tiles.shape[1], passed, hit)
+    reach_test(rows.astype(np.int64), bbox, depth, bound, BLOCK, tiles.shape[1] * ts // BLOCK, ts, tiles.shape[1],
+               passed, hit)
     return hit
 
 
@@ -252,15 +256,15 @@ def render_visible(splat: SplatRows, means: np.ndarray, rows: np.ndarray, camera
                 old[px] = depth[px]
                 depth = old
             store.save(view, depth)
-            bounds[view] = tile_bound(depth, wanted[view], ts)
+            bounds[view] = block_bound(depth, wanted[view], ts)
 
     render({v: wanted[v] for v in views})
     passes.append({"rows": int(held.size), "tiles": int(sum(wanted[v].sum() for v in views))})
     for shell in parts[1:]:
         passed = np.zeros(splat.n, bool)
         hits = {v: np.zeros(wanted[v].size, bool) for v in views}
-        for a in range(0, shell.size, CHUNK_ROWS):
-            chunk = shell[a:a + CHUNK_ROWS]
+        for a in range(0, shell.size, TEST_ROWS):
+            chunk = shell[a:a + TEST_ROWS]
             prep = prepare_scene(splat.scene(chunk))
             local = np.zeros(chunk.size, bool)
             test = partial(_reach_view, prep, cameras, bounds, wanted, config, local)
