@@ -6,8 +6,9 @@
 The scan is generated once under --work (in its own process, so its memory is not counted).
 Each configuration then runs in a fresh process from no depth (the depth pass is part of what
 is measured): the default codebook, unsharded (K = 1) or in K shards, then the evaluation.
-Shards run one at a time, each in a process of its own (SPLATSCAN_CODEBOOK__SHARD_PROCESSES=1),
-so that each one's CPU time and peak RSS are its own; what N machines would take is the
+Shards run one at a time in one pool process (SPLATSCAN_CODEBOOK__SHARD_PROCESSES=1), which
+takes them in turn: each one's CPU seconds (its own process time) and peak RSS (restarted for
+each shard, ``shards.fresh_peak``) are its own; what N machines would take is the
 slowest shard plus what runs after the shards.
 
 Per configuration: wall and CPU seconds (all processes), peak RSS (the largest process), the
