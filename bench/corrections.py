@@ -20,7 +20,8 @@ For each scan (``--plain``/<scan>, paper detector noise) and codebook preset (th
    corrected result (``splatscan.corrections.materialise``) and planned again: what is left, and
    the refused requests with the API's reasons; the inspector looks again (``--rounds``, while
    fewer are left), and the library's ``simulate_inspector`` makes the first round alone, to
-   compare (an add over REST is outlined by its box: ``POST …/assets`` takes no mask);
+   compare (a split or an add over REST is outlined as in the library: by the true object's
+   instance mask in the view);
 4. **the register and the exports**: ``GET …/exports/csv`` (rows, ``X-Corrected-Assets``) and
    the register stage on the corrected result with its GeoJSON and CSV exports (the corrections'
    counts and the assets they list);
@@ -160,8 +161,8 @@ def publish(api: dict[str, Any], sid: str, result: Path, params: dict, scan_root
 
 
 def split_region(api_mask: bool, scan_root: Path, c: Any) -> dict[str, Any]:
-    """A split's region: the true object's instance mask in the view when the API takes masks,
-    else its box."""
+    """A split's or an add's region: the true object's instance mask in the view when the API
+    takes masks, else its box."""
     from splatscan.evaluate.edits import gt_mask
     from splatscan.scene import ScanDir
 
@@ -198,7 +199,11 @@ def request_of(c: Any, pieces: dict, redirects: dict, region: dict | None) -> tu
         else:
             return f"the split piece of asset {c.pieces_from[0]} was not made"
         return "PATCH", f"assets/{now(target)}", {"label": c.label, "comment": comment}
-    return "POST", "assets", {"label": c.label, "view": c.view, "box": list(c.box or ()), "comment": comment}
+    return (
+        "POST",
+        "assets",
+        {"label": c.label, "view": c.view, **(region or {"box": list(c.box or ())}), "comment": comment},
+    )
 
 
 HOLDER = re.compile(r"asset (\d+) already holds the added asset's Gaussians")
@@ -246,7 +251,7 @@ def inspect_over_rest(api: dict[str, Any], sid: str, plan: list, scan_root: Path
     counts = {k: 0 for k in KINDS}
     for c in plan:
         blocked = [i for i in (*c.asset_ids, *c.pieces_from) if i in refused_split] if c.kind != "split" else []
-        region = split_region(api_mask, scan_root, c) if c.kind == "split" else None
+        region = split_region(api_mask, scan_root, c) if c.kind in ("split", "add") else None
         req = (
             f"asset {blocked[0]}'s planned split was refused ({refused_split[blocked[0]]})"
             if blocked
@@ -265,7 +270,7 @@ def inspect_over_rest(api: dict[str, Any], sid: str, plan: list, scan_root: Path
         seen = NOT_SEEN.search(str(r.json().get("detail", ""))) if c.kind == "split" and r.status_code == 409 else None
         if seen is not None and (again := drawn_in(c, re.findall(r"'([^']+)'", seen.group(1)))) is not c:
             c = again  # the asset is no longer seen in that view (an earlier split took it): draw it in another
-            body = {**body, "view": c.view, **split_region(api_mask, scan_root, c)}
+            body = {"view": c.view, **split_region(api_mask, scan_root, c), "comment": body["comment"]}
             t0 = time.perf_counter()
             r = client.request(method, f"/v1/scans/{sid}/{path}", json=body, headers=auth)
             seconds[c.kind] += time.perf_counter() - t0
@@ -296,7 +301,7 @@ def inspect_over_rest(api: dict[str, Any], sid: str, plan: list, scan_root: Path
         "refused": refused,
         "adds_made_as_splits": instead,
         "split_region": "gt instance mask" if api_mask else "gt box",
-        "add_region": "gt box (POST …/assets takes a box)",
+        "add_region": "gt instance mask" if api_mask else "gt box",
         "seconds_per_kind": {k: round(seconds[k], 2) for k in KINDS},
         "requests_per_kind": counts,
         "seconds": round(sum(seconds.values()), 2),
@@ -504,7 +509,7 @@ def run_one(
     rerun, rerun_s = rerun_codebook(plain, work, scan, preset, setting)
     if rerun_s is not None:
         t["rerun_codebook_s"] = rerun_s
-    api_mask = "mask" in schemas.AssetSplit.model_fields
+    api_mask = "mask" in schemas.AssetSplit.model_fields and "mask" in schemas.AssetAdd.model_fields
     with service(here / "service") as api:
         t0 = time.perf_counter()
         sid = import_scan(api, scan_root)
