@@ -4,7 +4,16 @@ cameras are made up here."""
 
 import numpy as np
 
-from splatscan.compare.match import Asset, box_gap, fold_fragments, match_assets, record_index, root_record, same_place
+from splatscan.compare.match import (
+    Asset,
+    box_gap,
+    fold_fragments,
+    match_assets,
+    record_index,
+    root_record,
+    same_place,
+    stacked,
+)
 from splatscan.compare.params import CompareParams
 from splatscan.compare.surfaces import check_views
 from splatscan.compare.views import Look, ViewEvidence
@@ -203,6 +212,29 @@ def test_a_swap_for_an_object_of_another_height_is_not_given_up_for_a_move_of_an
     assert got == {(1, 11): "relabelled", (2, 13): "relabelled", (None, 12): "added", (None, 14): "added"}
     # neighbours side by side are no swap at one place
     assert not same_place(base[0], _asset(15, "file cabinet", (13.2, 1.19, 0.16), (13.62, 1.77, 0.74)))
+
+
+def test_an_object_split_above_and_below_a_part_is_one_asset():
+    """A door moved 1.23 m, split by each codebook into a part below its window and one above
+    (0.13 m apart in the base, 0.28 m in the re-scan: not touching), and a floor lamp swapped
+    in for a bench, made of its base and its shade 1.2 m above: one move and one relabelling,
+    the other parts follow them."""
+    base = [_asset(70, "door", (3.43, 0.01, 0.0), (4.33, 0.06, 1.0)),
+            _asset(71, "door", (3.71, 0.01, 1.13), (4.33, 0.35, 2.1)),
+            _asset(8, "bench", (15.05, 0.79, 0.03), (15.45, 2.27, 0.47))]
+    new = [_asset(6, "door", (2.17, 0.0, 0.0), (3.11, 0.07, 1.41)),
+           _asset(55, "door", (2.21, 0.0, 1.69), (2.85, 0.1, 2.12)),
+           _asset(90, "lamp", (15.11, 1.38, 0.01), (15.39, 1.67, 0.17)),
+           _asset(78, "lamp", (15.05, 1.32, 1.38), (15.28, 1.72, 1.75))]
+    here, before = {70: False, 71: False, 8: False}, {6: False, 55: False, 90: False, 78: False}
+    recs = match_assets(base, new, CompareParams(), here, before)
+    own = sorted(r["class"] for r in recs if r["follows"] is None)
+    assert own == ["moved", "relabelled"]
+    index = record_index(recs)
+    follow = {(r["base_id"], r["new_id"]): (r["class"], r["follows"]["reason"], root_record(index, r)["label"])
+              for r in recs if r["follows"]}
+    assert sorted(follow.values()) == [("moved", "piece_of", "door")] * 2 + [("relabelled", "piece_of", "lamp")]
+    assert stacked(base[0], base[1]) and not stacked(base[0], _asset(72, "door", (4.4, 0.0, 0.0), (5.3, 0.05, 2.0)))
 
 
 def test_pieces_of_a_changed_object_are_matched_as_one():

@@ -248,8 +248,10 @@ def split_parts(assets: list[Asset], changed: dict[int, bool], gap: float) -> di
     or overlaps a larger one's, where both changed on their side (``changed``: gone from the base's
     place, new at the new one's), is a piece of that object the codebook made an asset of its own
     (one changed object, not two changed side by side). Matched as one asset, the host; the part
-    follows it. Assets still at their place are left as they are: an object the codebook merged
-    with its neighbours holds them in its box without being them."""
+    follows it. One stacked on the other (``stacked``: one footprint, any height apart) is a piece
+    too: the codebook split an object above and below a part it did not hold (a door above and
+    below its window, a floor lamp's base and shade). Assets still at their place are left as they
+    are: an object the codebook merged with its neighbours holds them in its box without being them."""
     order = sorted(range(len(assets)), key=lambda k: (-float(np.prod(assets[k].size)), assets[k].id))
     host: dict[int, int] = {}
     for pos, k in enumerate(order):
@@ -258,7 +260,7 @@ def split_parts(assets: list[Asset], changed: dict[int, bool], gap: float) -> di
             b = assets[h]
             if h in host or b.label != a.label:
                 continue
-            if gap > 0 and changed.get(a.id) and changed.get(b.id) and box_gap(a, b) <= gap:
+            if gap > 0 and changed.get(a.id) and changed.get(b.id) and (box_gap(a, b) <= gap or stacked(a, b)):
                 host[k] = h
                 break
     return host
@@ -447,6 +449,13 @@ def _sorted(records: list[Record]) -> list[Record]:
     order = {c: k for k, c in enumerate(("moved", "removed", "added", "relabelled", "unchanged"))}
     return sorted(records, key=lambda r: (order[r["class"]], r["base_id"] if r["base_id"] is not None else 1 << 30,
                                           r["new_id"] if r["new_id"] is not None else 1 << 30))
+
+
+def stacked(a: Asset, b: Asset) -> bool:
+    """Whether one box stands above the other on one footprint: on each horizontal axis they
+    overlap over at least half of the shorter extent (z is up)."""
+    overlap = np.minimum(a.hi[:2], b.hi[:2]) - np.maximum(a.lo[:2], b.lo[:2])
+    return bool(np.all(overlap >= 0.5 * np.minimum(a.size[:2], b.size[:2])))
 
 
 def same_place(a: Asset, b: Asset) -> bool:
