@@ -10,6 +10,7 @@ import numpy as np
 from splatscan.design.compare import Placed, compare
 from splatscan.design.likeness import SH_C0, Likeness
 from splatscan.design.params import DesignParams
+from splatscan.scene.gaussians import GaussianScene
 
 
 def _body(center, size, rgb, n=400, seed=0) -> tuple[np.ndarray, np.ndarray]:
@@ -22,7 +23,9 @@ def _likeness(tmp_path, bodies, asset_rows):
     pts = np.vstack([b[0] for b in bodies])
     rgb = np.vstack([b[1] for b in bodies])
     sh = ((rgb - 0.5) / SH_C0)[:, None, :]
-    g = SimpleNamespace(means=pts, opacity_logits=np.full(len(pts), 4.0), sh=sh)
+    n = len(pts)
+    g = GaussianScene(means=pts, quats=np.tile([1.0, 0.0, 0.0, 0.0], (n, 1)), log_scales=np.full((n, 3), -4.0),
+                      opacity_logits=np.full(n, 4.0), sh=sh)
     scan = SimpleNamespace(gaussians=lambda: g)
     frame = SimpleNamespace(to_building=lambda x: np.asarray(x, float))
     np.savez(tmp_path / "object_gaussians.npz", **{str(k): np.asarray(v, np.int64) for k, v in asset_rows.items()})

@@ -282,9 +282,7 @@ def run_shard(scan_root: str | Path, work_dir: str | Path, params: CodebookParam
     splat = SplatRows(scan.path_gaussians)  # read by rows through a memory map: a shard holds its views' part
     n = splat.n
     means = splat.columns(["x", "y", "z"])  # [N, 3]: 2A projects the centres
-    logits = splat.columns(["opacity"])[:, 0]
-    opacities = np.asarray(1.0 / (1.0 + np.exp(-logits)), np.float32)  # as GaussianScene.opacities
-    del logits
+    opacities = splat.opacities()
     timings["read"] = time.perf_counter() - t0
     keep, clean, clean_report = np.ones(n, bool), None, None
     if params.cleans:
@@ -493,8 +491,7 @@ def detection_depth(scan: ScanDir, params: CodebookParams, test_views: Sequence[
     if not views:
         return None, {"views": 0}
     splat = SplatRows(scan.path_gaussians)
-    logits = splat.columns(["opacity"])[:, 0]
-    opacities = np.asarray(1.0 / (1.0 + np.exp(-logits)), np.float32)  # as GaussianScene.opacities
+    opacities = splat.opacities()
     clean_doc = CleanParams().to_dict() if params.cleans else None
     min_opacity = float(depth_opacity_to_render(scan, params.depth_min_opacity, list(scan.view_names),
                                                 opacities, clean_doc))
@@ -502,7 +499,7 @@ def detection_depth(scan: ScanDir, params: CodebookParams, test_views: Sequence[
     rows = np.arange(splat.n) if keep is None else np.flatnonzero(keep)
     if min_opacity > 0:
         rows = rows[opacities[rows] >= min_opacity]
-    del opacities, logits
+    del opacities
     cams = scan.cameras
     wanted = {v: centre_tiles(cams[v], members, means, TILE) for v in views}
     centres = np.array([cams[v].center for v in views], np.float64)

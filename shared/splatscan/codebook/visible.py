@@ -7,8 +7,8 @@ stops a pixel once its transmittance is under 0.5, and nothing behind that point
 ``render_visible`` finds those Gaussians without reading the others' geometry:
 
 - the candidate rows (the frustums' Gaussians of the depth pass) are ordered by their distance
-  to the shard's nearest camera centre and cut into shells (``SHELLS``: the nearest eighth,
-  then up to a quarter, a half, all);
+  to the shard's nearest camera centre and cut into shells (``SHELLS``: the nearest half, then
+  the rest);
 - the nearest shell is read (through the memory map) and every wanted tile rendered from it;
 - each further shell is read in chunks and projected into every view (the renderer's own
   projection): one of its Gaussians is kept when its footprint reaches a 4 x 4 pixel block of
@@ -38,6 +38,7 @@ import numpy as np
 import numpy.typing as npt
 
 from splatscan.errors import FormatError
+from splatscan.render.depth_tiles import tile_pixels
 from splatscan.scene import Camera
 from splatscan.scene.gaussians import GaussianScene
 
@@ -88,6 +89,11 @@ class SplatRows:
                               field="/".join(names), expected="finite float32 values")
         return out
 
+    def opacities(self) -> npt.NDArray[np.float32]:
+        """[N] every Gaussian's opacity, as ``GaussianScene.opacities``."""
+        logits = self.columns(["opacity"])[:, 0]
+        return np.asarray(1.0 / (1.0 + np.exp(-logits)), np.float32)
+
     def scene(self, rows: npt.NDArray[np.int64]) -> GaussianScene:
         """The Gaussians ``rows`` (ascending) without colours."""
         names = ["x", "y", "z", *(f"rot_{i}" for i in range(4)), *(f"scale_{i}" for i in range(3)), "opacity"]
@@ -128,10 +134,6 @@ def block_bound(depth: np.ndarray, tiles: np.ndarray, tile: int, block: int = BL
     nby, nbx = nty * tile // block, ntx * tile // block
     out: npt.NDArray[np.float32] = pad.reshape(nby, block, nbx, block).max(axis=(1, 3)).ravel().astype(np.float32)
     return out
-
-
-def tile_pixels(tiles: np.ndarray, shape: tuple[int, ...], tile: int) -> npt.NDArray[np.bool_]:
-    return np.repeat(np.repeat(tiles, tile, axis=0), tile, axis=1)[:shape[0], :shape[1]]
 
 
 def _views_side_by_side(fn: Callable[[T], R], items: Iterable[T]) -> Iterator[R]:

@@ -77,7 +77,8 @@ def _assign(cost: np.ndarray, limit: np.ndarray) -> list[tuple[int, int]]:
 
 def _step(placed, assets, free_e, free_a, same_class: bool, limit_of, extra_ok=None, or_ok=None):
     """Assign free elements to free assets; -> [(element index, asset index, distance)].
-    ``or_ok(placed, asset)``: such a pair is allowed whatever its distance."""
+    ``or_ok(placed, asset)``: such a pair is allowed whatever its distance; ``extra_ok`` is asked
+    only of the pairs that could be assigned (class, distance or ``or_ok``)."""
     fe, fa = sorted(free_e), sorted(free_a)
     if not fe or not fa:
         return []
@@ -85,13 +86,14 @@ def _step(placed, assets, free_e, free_a, same_class: bool, limit_of, extra_ok=N
     d = np.linalg.norm(here[:, None] - np.array([assets[j].center for j in fa])[None], axis=2)
     same = np.array([[placed[i].element.scan_class == assets[j].label for j in fa] for i in fe])
     ok = same if same_class else ~same
-    if extra_ok is not None:
-        ok &= np.array([[extra_ok(placed[i], assets[j]) for j in fa] for i in fe])
-    cost = np.where(ok, d, np.inf)
     limit = np.array([limit_of(placed[i]) for i in fe])
     if or_ok is not None:
         overlap = np.array([[or_ok(placed[i], assets[j]) for j in fa] for i in fe])
         limit = np.where(overlap, np.inf, limit[:, None])
+    if extra_ok is not None:
+        for r, k in zip(*np.nonzero(ok & (d <= (limit[:, None] if limit.ndim == 1 else limit))), strict=True):
+            ok[r, k] = extra_ok(placed[fe[r]], assets[fa[k]])
+    cost = np.where(ok, d, np.inf)
     return [(fe[r], fa[k], float(d[r, k])) for r, k in _assign(cost, limit)]
 
 
@@ -205,10 +207,7 @@ def compare(placed: list[Placed], assets, params: DesignParams, seen_views, mask
     # the designed object may stand there undetected, like the asset a few metres off: that asset
     # is another of its kind (``alike``), not this element displaced
     def movable(p: Placed, a) -> bool:
-        if not same_storey(p, a):
-            return False
-        near_enough = float(np.linalg.norm(np.subtract(a.center, p.center))) <= params.displaced_m
-        return alike is None or not near_enough or not alike(p, a)
+        return same_storey(p, a) and (alike is None or not alike(p, a))
 
     take(_step(placed, assets, free_e, free_a - pieces, True, lambda p: params.displaced_m, movable), "displaced")
     for i in sorted(free_e):

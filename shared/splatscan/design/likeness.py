@@ -21,6 +21,8 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 
+from splatscan.design.visibility import smallest_std
+
 SH_C0 = 0.28209479177387814
 MIN_OPACITY = 0.5
 MIN_POINTS = 50
@@ -50,28 +52,26 @@ class Likeness:
     def __init__(self, scan, frame, result_dir: str | Path, assets, floors=(), min_spread_m: float = 0.01):
         self.scan, self.frame, self.result_dir = scan, frame, Path(result_dir)
         self.assets, self.floors, self.min_spread = list(assets), [float(z) for z in floors], min_spread_m
-        self._loaded = False
+        self._tree = None
         self._bodies: dict[tuple[float, ...], npt.NDArray[np.intp] | None] = {}
 
     def _load(self) -> None:
+        from scipy.spatial import cKDTree
+
         from splatscan.register.geometry import read_object_gaussians
 
         g = self.scan.gaussians()
-        opaque = 1.0 / (1.0 + np.exp(-np.asarray(g.opacity_logits, np.float64))) >= MIN_OPACITY
-        self._rows = np.flatnonzero(opaque)
-        self._pts = self.frame.to_building(np.asarray(g.means, np.float64)[self._rows])
+        rows = np.flatnonzero(g.opacities >= MIN_OPACITY)
+        self._pts = self.frame.to_building(np.asarray(g.means, np.float64)[rows])
+        self._tree = cKDTree(self._pts)
         self._rgb_all = np.clip(0.5 + SH_C0 * np.asarray(g.sh[:, 0], np.float64), 0.0, 1.0)
-        self._rgb = self._rgb_all[self._rows]
+        self._rgb = self._rgb_all[rows]
         # a result without it (a register made elsewhere) gives no likeness: every pairing stays allowed
         has_sets = (self.result_dir / "object_gaussians.npz").is_file()
         self._sets = read_object_gaussians(self.result_dir, len(self._rgb_all)) if has_sets else {}
-        self._loaded = True
 
     def _unexplained(self, center, size, yaw_deg: float) -> npt.NDArray[np.intp] | None:
-        from scipy.spatial import cKDTree
-
-        if not hasattr(self, "_tree"):
-            self._tree = cKDTree(self._pts)
+        assert self._tree is not None  # _load ran
         idx = np.asarray(self._tree.query_ball_point(np.asarray(center, np.float64),
                                                      0.5 * float(np.linalg.norm(size)) + BOX_MARGIN_M), int)
         pts = self._pts[idx]
@@ -82,14 +82,12 @@ class Likeness:
             keep &= np.abs(pts[:, 2] - z) > FLOOR_M
         if keep.sum() < MIN_POINTS:
             return None
-        body = pts[keep]
-        spread = float(np.sqrt(max(np.linalg.eigvalsh(np.cov(body.T))[0], 0.0)))
-        return idx[keep] if spread >= self.min_spread else None
+        return idx[keep] if smallest_std(pts[keep]) >= self.min_spread else None
 
     def share(self, p, asset) -> float | None:
         """Colour histogram intersection of the unexplained body at ``p``'s place with ``asset``'s
         Gaussians (None: no such body there, or the asset has no Gaussians)."""
-        if not self._loaded:
+        if self._tree is None:
             self._load()
         rows = self._sets.get(asset.id)
         if rows is None or len(rows) < MIN_POINTS:

@@ -122,11 +122,12 @@ class Occupancy:
         if len(q) < self.MIN_POINTS:
             return None
         parts = self._parts(q)
-        spreads = [_smallest_std(q[parts == k]) for k in np.unique(parts) if (parts == k).sum() >= self.MIN_PART_POINTS]
+        spreads = [smallest_std(q[parts == k]) for k in np.unique(parts) if (parts == k).sum() >= self.MIN_PART_POINTS]
         return max(spreads, default=0.0)
 
 
-def _smallest_std(q: np.ndarray) -> float:
+def smallest_std(q: np.ndarray) -> float:
+    """The smallest principal standard deviation of points ``q`` [N, 3]: how far they lie off one plane."""
     return float(np.sqrt(max(np.linalg.eigvalsh(np.cov(q.T))[0], 0.0)))
 
 

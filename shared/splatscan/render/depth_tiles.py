@@ -83,7 +83,7 @@ def store_tiles(scan: ScanDir, view: str, depth: np.ndarray, missing: np.ndarray
     """Write a view's cache: its ``missing`` tiles from ``depth`` (a render of them), the tiles
     it had (``tiles_to_render``) kept (written into ``depth``)."""
     if old_depth is not None:
-        keep = _pixels(old_tiles, depth.shape)
+        keep = tile_pixels(old_tiles, depth.shape)
         depth[keep] = old_depth[keep]
     _write(cache_path(scan, view), depth, old_tiles | missing, settings)
 
@@ -118,8 +118,9 @@ def render_depth_tiles(scan: ScanDir, scene, wanted: dict[str, np.ndarray], sett
     return tile_summary(wanted, todo, time.perf_counter() - t0)
 
 
-def _pixels(tiles: np.ndarray, shape) -> np.ndarray:
-    return np.repeat(np.repeat(tiles, TILE, axis=0), TILE, axis=1)[:shape[0], :shape[1]]
+def tile_pixels(tiles: np.ndarray, shape, tile: int = TILE) -> np.ndarray:
+    """The pixels [shape] of the ``tile`` x ``tile`` tiles marked in ``tiles`` [nty, ntx]."""
+    return np.repeat(np.repeat(tiles, tile, axis=0), tile, axis=1)[:shape[0], :shape[1]]
 
 
 def read_depth_for(scan: ScanDir, view: str, settings: dict | None) -> np.ndarray | None:
