@@ -5,6 +5,7 @@ presets) vs GAGA, on synthetic scans with their splat made messier.
         --artifacts none,trained,heavy --work /tmp/rob
     python bench/robustness.py --scan SCAN --artifacts trained        # an existing scan
     python bench/robustness.py --scan SCAN --perturb floaters=0.05   # the older perturbations
+    python bench/robustness.py --presets corridor --size medium --seeds 0 --sweep --work /tmp/rob
 
 ``--artifacts LEVEL`` adds to each scan's Gaussians exactly what ``splatscan synth --artifacts
 LEVEL`` adds (``splatscan.synthetic.artifacts``, docs/artifacts.md); images, masks and ground
@@ -12,6 +13,10 @@ truth stay as they are (they come from the true geometry), and each method rende
 median depth from the splat it is given, as the pipeline would. Variants (``--variant``,
 repeatable): ``default`` and ``paper`` (the codebook presets), ``gaga``, or
 ``NAME:preset=P,method=M,k=v,...`` for any other parameters.
+
+``--sweep`` runs the artifact model's parameters over a grid (``_artifact_sweep.CELLS``: floater
+placement, opacity, size and share; haze; the doubled layer; worst-case corners) and writes
+"sweep" ({scan: rows and the worst cell}).
 
 ``--perturb`` (``name=value`` joined by ``+``) is the earlier bench's set: ``thickness=S``
 (centres moved along the normal by N(0, S) m), ``scale=K``, ``opacity=K``, ``floaters=F``.
@@ -36,6 +41,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "shared"))
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # _scan_args, also when imported by a test
 
+from _artifact_sweep import CELLS, cell_spec, print_sweep, sweep_levels, worst_cell  # noqa: E402
 from _results import write_json  # noqa: E402
 from _scan_args import synthesis_complete  # noqa: E402
 
@@ -285,10 +291,14 @@ def main() -> None:
     ap.add_argument("--perturb", action="append", default=[], help="an earlier-bench perturbation instead (repeatable)")
     ap.add_argument("--variant", action="append", default=[], help="default | paper | gaga | NAME:k=v,... (repeatable; "
                     "default: default, paper, gaga)")
+    ap.add_argument("--sweep", action="store_true", help="the artifact model's parameters over a grid instead of "
+                    "--artifacts: one row per cell, the default codebook unless --variant is given")
+    ap.add_argument("--sweep-cells", default=",".join(CELLS), help="the cells to run, comma-separated")
     ap.add_argument("--results", type=Path, default=RESULTS)
     args = ap.parse_args()
 
-    variants = dict(parse_variant(v) for v in (args.variant or ["default", "paper", "gaga"]))
+    default_variants = ["default"] if args.sweep else ["default", "paper", "gaga"]
+    variants = dict(parse_variant(v) for v in (args.variant or default_variants))
     scans = [ScanDir(s) for s in args.scan]
     if not scans:
         from splatscan.synthetic.generate import generate_scan
@@ -307,6 +317,16 @@ def main() -> None:
     for scan in scans:
         if not scan.has_gt:
             raise SystemExit(f"{scan.root}: no gt/ folder; this bench needs ground truth to score")
+        if args.sweep:
+            rows = run_scan(scan, args.work, sweep_levels(scan, args.work, args.sweep_cells.split(","), linked_copy),
+                            variants)
+            doc = json.loads(args.results.read_text()) if args.results.is_file() else doc
+            worst = worst_cell(rows)
+            doc.setdefault("sweep", {})[scan.root.name] = {"scan": str(scan.root), "cells": {
+                c: cell_spec(c).to_dict() for c in args.sweep_cells.split(",")}, "rows": rows, "worst": worst}
+            write_json(args.results, doc, indent=1)
+            print_sweep(rows, worst)
+            continue
         if args.perturb:
             levels = {p: (lambda p=p, k=k, scan=scan: linked_copy(
                               scan, args.work / f"{scan.root.name}+{p}",

@@ -29,6 +29,7 @@ import json
 import os
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -110,6 +111,7 @@ def run_one(scan: ScanDir, meta: dict, params: TrainParams, variants: dict) -> d
     per_view = run_per_view_evaluation(scan.root)["detection"]["map50"]
     row = {**meta, "views": len(scan.view_names), "psnr": summary.get("psnr"), "ssim": summary.get("ssim"),
            "psnr_init": summary.get("psnr_init"), "train_s": summary.get("seconds"),
+           "train_wall_s": summary.get("wall_s"), "densify_stopped_at": summary.get("densify_stopped_at"),
            "iterations": summary.get("iterations"), "n_gaussians": summary.get("n_gaussians"),
            "n_init": summary.get("n_init"), "downscale": summary.get("downscale"), "device": summary.get("device"),
            "trained": brief(on_trained["default"]), "surface": brief(on_surface["default"]),
@@ -134,7 +136,8 @@ def criteria(runs: list[dict]) -> list[dict]:
             continue
         name = f"{r['preset']} medium s{r['seed']}"
         add(f"{name}: held-out PSNR", r["psnr"], f">= {MEDIUM_PSNR_DB} dB", (r["psnr"] or 0) >= MEDIUM_PSNR_DB)
-        add(f"{name}: training time", r["train_s"], f"<= {MEDIUM_BUDGET_S:.0f} s", (r["train_s"] or 1e9) <= MEDIUM_BUDGET_S)
+        wall = r.get("train_wall_s") or r["train_s"] or 1e9  # images loaded and held-out views rendered included
+        add(f"{name}: training time", wall, f"<= {MEDIUM_BUDGET_S:.0f} s", wall <= MEDIUM_BUDGET_S)
         t, s = r["trained"], r["surface"]
         add(f"{name}: trained F1", t["f1"], ">= 0.88", t["f1"] >= 0.88)
         add(f"{name}: F1 surface - trained", round(s["f1"] - t["f1"], 4), "<= 0.03", s["f1"] - t["f1"] <= 0.03)
@@ -155,6 +158,16 @@ def print_table(runs: list[dict], checks: list[dict]) -> None:
               f"{100 * r.get('gaga', {}).get('f1', float('nan')):5.1f} {100 * r['per_view']['map50']:8.1f}")
     for c in checks:
         print(f"{'met ' if c['met'] else 'MISS'} {c['criterion']:<40} {c['value']} (target {c['target']})")
+
+
+def budget_minutes(text: str) -> dict[str, float]:
+    """``"25"`` -> {"*": 25}; ``"small=7,medium=25"`` -> {"small": 7, "medium": 25}."""
+    try:
+        if "=" not in text:
+            return {"*": float(text)}
+        return {k.strip(): float(v) for k, v in (part.split("=", 1) for part in text.split(","))}
+    except ValueError:
+        raise SystemExit(f"--budget-min {text!r}: expected minutes, or size=minutes joined by commas") from None
 
 
 def scans_to_run(args) -> list[tuple[ScanDir, dict]]:
@@ -186,23 +199,35 @@ def main() -> None:
     ap.add_argument("--device", default="cpu", help="cpu | cuda | auto")
     ap.add_argument("--iterations", type=int, help="training steps (default: as many as fit --budget-min on "
                     "the CPU, 30000 on CUDA)")
-    ap.add_argument("--budget-min", type=float, default=60.0, help="CPU training minutes when --iterations is not given")
+    ap.add_argument("--budget-min", default="60", help="CPU training minutes when --iterations is not given: one "
+                    "figure, or per size (small=7,medium=25)")
     ap.add_argument("--max-gaussians", type=int, default=TrainParams.max_gaussians)
     ap.add_argument("--threads", type=int, help="torch CPU threads")
     ap.add_argument("--variant", action="append", default=[], help="default | paper | gaga | NAME:k=v,... "
                     "(repeatable; default: default, paper, gaga)")
     ap.add_argument("--results", type=Path, default=RESULTS)
+    ap.add_argument("--table", action="store_true", help="only the criteria and the table of the results file")
     args = ap.parse_args()
+    if args.table:
+        doc = json.loads(args.results.read_text())
+        doc["criteria"] = criteria(doc["runs"])
+        write_json(args.results, doc)
+        print_table(doc["runs"], doc["criteria"])
+        return
 
     variants = dict(parse_variant(v) for v in (args.variant or ["default", "paper", "gaga"]))
     if "default" not in variants:
         raise SystemExit("--variant: the default variant is the one this bench compares; include it")
-    params = TrainParams(iterations=args.iterations, device=args.device, cpu_budget_s=args.budget_min * 60,
-                         max_gaussians=args.max_gaussians, threads=args.threads)
+    budgets = budget_minutes(args.budget_min)
+    params = TrainParams(iterations=args.iterations, device=args.device, max_gaussians=args.max_gaussians,
+                         threads=args.threads)
     doc = json.loads(args.results.read_text()) if args.results.is_file() else {}
     runs = doc.get("runs", [])
     for scan, meta in scans_to_run(args):
-        row = run_one(scan, meta, params, variants)
+        budget = budgets.get(meta["size"], budgets.get("*"))
+        if budget is None and args.iterations is None:
+            raise SystemExit(f"--budget-min {args.budget_min!r}: no budget for size {meta['size']!r}")
+        row = run_one(scan, meta, replace(params, cpu_budget_s=60 * (budget or 60)), variants)
         runs = [r for r in runs if (r["preset"], r["size"], r["seed"]) != (meta["preset"], meta["size"], meta["seed"])]
         runs.append(row)
         doc.update({"benchmark": "trained_splat", "date_utc": time.strftime("%Y-%m-%d", time.gmtime()),

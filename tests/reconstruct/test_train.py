@@ -79,14 +79,25 @@ def test_cpu_training_without_an_iteration_count_fits_its_budget_and_says_so(roo
     wall = __import__("time").perf_counter() - t0
     assert summary["device"] == "cpu" and summary["downscale"] == cpu_downscale(scan.cameras) == 1
     assert CALIBRATION_STEPS <= summary["iterations"] < 30_000
-    plan = next(m for m in messages if m.startswith("CPU training:"))
-    assert f"{summary['iterations']} iterations" in plan and "s/step measured" in plan
+    plans = [m for m in messages if m.startswith("CPU training:")]
+    assert "s/step measured" in plans[0]
+    assert f"{summary['iterations']} iterations" in plans[-1]  # the last plan is the one carried out
     assert summary["seconds"] < 4 * 6.0 + 10, (summary, wall)  # the budget, not 30k steps
     assert any("left" in m for m in messages[-3:])
     # every step reports: the progress callback is where a cancelled job's training stops
     assert sum(m.startswith("step ") for m in messages) == summary["iterations"]
     with pytest.raises(InputError, match="auto, cpu, cuda"):
         train_gaussians(scan, TrainParams(device="gpu"))
+
+
+def test_a_slower_pace_shortens_the_plan_and_the_budget_bounds_it():
+    from splatscan.reconstruct.train import FULL_ITERATIONS, replanned_total
+
+    # 100 steps in 10 s of a 60 s budget: 500 more at 0.1 s/step, 250 more at 0.2
+    assert replanned_total(99, 10.0, 0.1, 60.0) == 600
+    assert replanned_total(99, 10.0, 0.2, 60.0) == 350
+    assert replanned_total(99, 70.0, 0.1, 60.0) == 101  # over budget: one more step ends it
+    assert replanned_total(99, 1.0, 1e-6, 3600.0) == FULL_ITERATIONS
 
 
 def test_the_cpu_downscale_brings_the_long_side_under_640():

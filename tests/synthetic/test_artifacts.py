@@ -118,3 +118,35 @@ def test_synth_artifacts_match_the_robustness_bench(tmp_path):
     assert np.allclose(made.means, synth.means, atol=1e-5) and np.array_equal(made.opacity_logits, synth.opacity_logits)
     objects = np.load(tmp_path / "trained" / "gt" / "gaussian_objects.npy")
     assert objects.shape == (len(synth),)
+
+
+def test_floater_placements_crowd_the_lens_as_named():
+    from splatscan.synthetic.artifacts import floater_distances
+
+    rng = np.random.default_rng(3)
+    medians = {p: float(np.median(floater_distances(p, 20_000, rng))) for p in ("volume", "distance", "lens")}
+    for d in (floater_distances(p, 1000, rng) for p in medians):
+        assert d.min() >= 0.2 and d.max() <= 1.6
+    # uniform in volume: median cbrt((0.2^3 + 1.6^3) / 2) = 1.27 m; in distance 0.9; log-uniform 0.57
+    assert abs(medians["volume"] - 1.27) < 0.02 and abs(medians["distance"] - 0.9) < 0.02
+    assert abs(medians["lens"] - 0.566) < 0.02
+
+
+def test_a_sweep_cell_sets_where_floaters_sit_and_how_opaque(room):
+    gs, cams = room
+    n = len(gs)
+    spec = ArtifactSpec("cell", floaters=0.05, floater_placement="lens", floater_opacity=(0.7, 0.8),
+                        floater_size=(0.02, 0.03))
+    out, _, counts = add_artifacts(gs, cams, spec, np.random.default_rng(2))
+    added = out.subset(np.arange(n, len(out)))
+    assert counts["floaters"] == len(added) == round(0.05 * n)
+    assert added.opacities.min() >= 0.7 - 1e-4 and added.opacities.max() <= 0.8 + 1e-4
+    near = np.linalg.norm(added.means[:, None, :] - cams[None], axis=2).min(axis=1)
+    assert np.median(near) < 0.8  # crowding the lens (uniform in volume would put the median near 1.2 m)
+
+
+@pytest.mark.parametrize("bad", [dict(floater_placement="fog"), dict(floater_opacity=(0.5, 0.2)),
+                                 dict(floaters=-0.1), dict(floater_opacity=(0.1, 1.0))])
+def test_an_impossible_sweep_cell_is_refused(bad):
+    with pytest.raises(InputError, match="artifacts 'x'"):
+        ArtifactSpec("x", **bad)

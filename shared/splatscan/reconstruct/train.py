@@ -33,6 +33,8 @@ log = logging.getLogger(__name__)
 FULL_ITERATIONS = 30_000  # the paper's vanilla 3DGS
 CALIBRATION_STEPS = 10    # CPU auto: steps timed before the iteration count is chosen
 CPU_MAX_SIDE = 640        # CPU auto: training images are downscaled (powers of 2) to at most this
+REPLAN_EVERY = 100        # CPU auto: steps between re-plans of the iteration count
+DENSIFY_SHARE = 0.5       # CPU auto: densification stops once this share of the budget is spent
 
 
 @dataclass(frozen=True)
@@ -314,6 +316,7 @@ def train_gaussians(scan: ScanDir, params: TrainParams = TrainParams(), progress
                "test_views": len(test_names),
                "seconds": round(loop.train_s, 2), "s_per_step": round(loop.train_s / total, 4),
                "final_loss": round(float(np.mean(loop.losses[-20:])), 5), "scene_scale": scene_scale,
+               "densify_stopped_at": loop.densify_stopped_at,
                "params": params.to_dict()}
     if test_cams and init_eval is not None:
         final = evaluate(scan, p, renderer, test_cams, min(total // params.sh_degree_interval,
@@ -344,6 +347,13 @@ def _checked_device(params: TrainParams) -> str:
     return device
 
 
+def replanned_total(step: int, elapsed_s: float, s_per_step: float, budget_s: float) -> int:
+    """The iteration count that ends the CPU budget at the latest pace, after ``step`` (0-based) ran."""
+    left = max(budget_s - elapsed_s, 0.0)
+    more = math.floor(left / max(s_per_step, 1e-9) + 1e-6)  # 50 s / 0.1 s is 500 steps, not 499.99
+    return int(min(FULL_ITERATIONS, max(step + 2, step + 1 + more)))
+
+
 class _TrainLoop:
     """The optimisation: Adam per parameter group, the densification strategy, the means' learning
     rate decay, and on CPU the number of steps chosen after ``CALIBRATION_STEPS`` timed ones."""
@@ -365,15 +375,22 @@ class _TrainLoop:
         self.state = self.strategy.initialize_state(scene_scale=scene_scale)
         self.losses: list[float] = []
         self.train_s = 0.0
+        self.densify_stopped_at: int | None = None  # CPU budget: the step densification stopped at
 
     def run(self, train: list, rng: np.random.Generator) -> None:
         t0 = time.perf_counter()
         step = 0
+        budgeted = self.total is None
+        lap = (0, t0)  # (step, time) at the start of the current re-planning window
         while self.total is None or step < self.total:
             cam, gt = train[int(rng.integers(len(train)))]
             self.losses.append(self.step(step, cam, gt))
             if self.total is None and step + 1 == CALIBRATION_STEPS:
                 self.calibrate(step, (time.perf_counter() - t0) / CALIBRATION_STEPS)
+            elif budgeted and (step + 1) % REPLAN_EVERY == 0:
+                now = time.perf_counter()
+                self.replan(step, now - t0, (now - lap[1]) / (step + 1 - lap[0]))
+                lap = (step + 1, now)
             # every step: the progress callback is where a cancelled job stops (the service's
             # writer throttles what it stores)
             left = ""
@@ -405,6 +422,20 @@ class _TrainLoop:
         for g in optimizers["means"].param_groups:  # decays to 1 % over the run
             g["lr"] = self.lrs["means"] * 0.01 ** (min(step + 1, horizon) / horizon)
         return float(loss.item())
+
+    def replan(self, step: int, elapsed_s: float, s_per_step: float) -> None:
+        """CPU budget: a step costs more as densification adds Gaussians, so the number of steps
+        is chosen again from the latest steps' pace; densification (and its opacity resets)
+        stops once half the budget is spent, after which the pace holds and the plan with it."""
+        budget = self.params.cpu_budget_s
+        if elapsed_s >= DENSIFY_SHARE * budget and self.strategy.refine_stop_iter > step + 1:
+            self.strategy.refine_stop_iter = step + 1
+            self.densify_stopped_at = step + 1
+        self.total = replanned_total(step, elapsed_s, s_per_step, budget)
+        self.progress((step + 1) / self.total,
+                      f"CPU training: {self.total} iterations (re-planned at step {step + 1}: {s_per_step:.2f} s/step "
+                      f"now, {elapsed_s / 60:.1f} of {budget / 60:.0f} min spent, "
+                      f"n={self.p['means'].shape[0]})")
 
     def calibrate(self, step: int, s_per_step: float) -> None:
         params = self.params

@@ -32,18 +32,45 @@ from splatscan.scene import GaussianScene
 SURFACE_OPACITY = 0.5  # Gaussians at least this opaque are "surface" ones the artifacts derive from
 
 
+FLOATER_PLACEMENTS = ("volume", "distance", "lens")
+
+
 @dataclass(frozen=True)
 class ArtifactSpec:
-    """Rates of each artifact; counts are fractions of the surface Gaussians."""
+    """Rates of each artifact; counts are fractions of the surface Gaussians. The ranges
+    (low, high) are drawn uniformly; sizes are a blob's visible extent (2 sigma) in metres."""
 
     name: str
-    floaters: float = 0.0  # near-camera floaters (1-8 cm across, opacity 0.05-0.6, 0.2-1.6 m from a camera)
+    floaters: float = 0.0  # near-camera floaters, 0.2-1.6 m from a camera
     glare_share: float = 0.4  # share of the floaters put in front of bright / low-texture surfaces
-    haze: float = 0.0  # faint large blobs (15-60 cm across, opacity 0.01-0.05) in open space
-    doubled: float = 0.0  # share of surface Gaussians copied 2-4 cm off the surface at half opacity
+    # where along its ray a floater sits: "volume" uniform in the volume around the camera,
+    # "distance" uniform in distance, "lens" log-uniform in distance (crowding the lens)
+    floater_placement: str = "volume"
+    floater_opacity: tuple[float, float] = (0.05, 0.6)
+    floater_size: tuple[float, float] = (0.01, 0.08)
+    haze: float = 0.0  # faint large blobs in the open space between cameras and surfaces
+    haze_opacity: tuple[float, float] = (0.01, 0.05)
+    haze_size: tuple[float, float] = (0.15, 0.6)
+    doubled: float = 0.0  # share of surface Gaussians copied off the surface
+    doubled_offset: tuple[float, float] = (0.02, 0.04)  # metres, either side
+    doubled_opacity: float = 0.5  # the copy's opacity, times its source's
     thickness: float = 0.0  # std (m) of the centres' spread along the surface normal
     oversized: float = 0.0  # share of low-texture surface Gaussians stretched 3-6x, opacity x0.6
     fringe: float = 0.0  # share of edge Gaussians given a faint copy 1-3 cm off the edge
+
+    def __post_init__(self) -> None:
+        if self.floater_placement not in FLOATER_PLACEMENTS:
+            raise InputError(f"artifacts {self.name!r}: floater_placement {self.floater_placement!r} is not one of "
+                             f"{', '.join(FLOATER_PLACEMENTS)}")
+        for key in ("floater_opacity", "floater_size", "haze_opacity", "haze_size", "doubled_offset"):
+            lo, hi = getattr(self, key)
+            if not 0 <= lo <= hi:
+                raise InputError(f"artifacts {self.name!r}: {key} ({lo}, {hi}) must satisfy 0 <= low <= high")
+        for key in ("floaters", "haze", "doubled", "oversized", "fringe", "thickness"):
+            if getattr(self, key) < 0:
+                raise InputError(f"artifacts {self.name!r}: {key} must be >= 0, got {getattr(self, key)}")
+        if not 0 < self.floater_opacity[1] < 1 or not 0 < self.doubled_opacity <= 1:
+            raise InputError(f"artifacts {self.name!r}: opacities must lie in (0, 1)")
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -66,6 +93,30 @@ def artifact_spec(level: str) -> ArtifactSpec:
     return LEVELS[level]
 
 
+class _Surface:
+    """What every artifact derives from: the surface Gaussians, their normals, texture and
+    brightness, and a tree over them for the camera rays."""
+
+    def __init__(self, gs: GaussianScene, camera_centres: np.ndarray) -> None:
+        self.gs = gs
+        self.index = np.flatnonzero(gs.opacities >= SURFACE_OPACITY)
+        if self.index.size < 16:
+            raise InputError(f"only {self.index.size} Gaussians are at least {SURFACE_OPACITY} opaque: "
+                             f"artifacts derive from a scene's surfaces and this one has too few")
+        self.centres = np.asarray(camera_centres, np.float64).reshape(-1, 3)
+        self.means = gs.means.astype(np.float64)
+        self.normals = _normals(gs)
+        self.texture, self.brightness = _local_texture(gs, self.index)
+        self.n = self.index.size
+        self._tree: cKDTree | None = None
+
+    @property
+    def tree(self) -> cKDTree:
+        if self._tree is None:
+            self._tree = cKDTree(self.means[self.index])
+        return self._tree
+
+
 def add_artifacts(gs: GaussianScene, camera_centres: np.ndarray, spec: ArtifactSpec, rng: np.random.Generator,
                   objects: np.ndarray | None = None) -> tuple[GaussianScene, np.ndarray | None, dict]:
     """``gs`` with the artifacts of ``spec`` added (and its surface thickened in place).
@@ -78,84 +129,13 @@ def add_artifacts(gs: GaussianScene, camera_centres: np.ndarray, spec: ArtifactS
     if spec.name == "none" or len(gs) == 0:
         return gs, objects, counts
     objects = None if objects is None else np.asarray(objects, np.int32)
-    surface = np.flatnonzero(gs.opacities >= SURFACE_OPACITY)
-    if surface.size < 16:
-        raise InputError(f"only {surface.size} Gaussians are at least {SURFACE_OPACITY} opaque: "
-                         f"artifacts derive from a scene's surfaces and this one has too few")
-    centres = np.asarray(camera_centres, np.float64).reshape(-1, 3)
-    means = gs.means.astype(np.float64)
-    normals = _normals(gs)
-    texture, brightness = _local_texture(gs, surface)
-    n_surf = surface.size
+    surf = _Surface(gs, camera_centres)
+    base = _reshaped_surface(surf, spec, rng, counts)
     parts: list[tuple[GaussianScene, np.ndarray]] = []
-    base_means = means.copy()
-    log_scales = gs.log_scales.copy()
-    logits = gs.opacity_logits.copy()
-
-    if spec.thickness > 0:
-        base_means[surface] += normals[surface] * rng.normal(0.0, spec.thickness, (n_surf, 1))
-
-    flat_walls = surface[texture <= np.quantile(texture, 0.3)]
-    if spec.oversized > 0 and flat_walls.size:
-        pick = rng.choice(flat_walls, size=min(flat_walls.size, int(round(spec.oversized * n_surf))), replace=False)
-        axis = np.argmin(gs.log_scales[pick], axis=1)
-        grow = np.log(rng.uniform(3.0, 6.0, (pick.size, 1))).astype(np.float32) * np.ones((1, 3), np.float32)
-        grow[np.arange(pick.size), axis] = 0.0  # stretched along the surface, not off it
-        log_scales[pick] += grow
-        logits[pick] = _logit(gs.opacities[pick] * 0.6)
-        counts["oversized"] = int(pick.size)
-
-    base = GaussianScene(base_means, gs.quats, log_scales, logits, gs.sh, extra=dict(gs.extra))
-
-    if spec.doubled > 0:
-        pick = rng.choice(surface, size=int(round(spec.doubled * n_surf)), replace=False)
-        offset = rng.uniform(0.02, 0.04, (pick.size, 1)) * rng.choice([-1.0, 1.0], (pick.size, 1))
-        copy = base.subset(pick)
-        copy.means = (copy.means + normals[pick] * offset).astype(np.float32)
-        copy.opacity_logits = _logit(gs.opacities[pick] * 0.5)
-        parts.append((copy, pick))
-        counts["doubled"] = int(pick.size)
-
-    edges = surface[texture >= np.quantile(texture, 0.9)]
-    if spec.fringe > 0 and edges.size:
-        pick = rng.choice(edges, size=min(edges.size, int(round(spec.fringe * n_surf))), replace=False)
-        rot = Rotation.from_quat(gs.rotations[pick][:, [1, 2, 3, 0]]).as_matrix()
-        tangent = rot[:, :, 0] * rng.normal(size=(pick.size, 1)) + rot[:, :, 1] * rng.normal(size=(pick.size, 1))
-        tangent /= np.maximum(np.linalg.norm(tangent, axis=1, keepdims=True), 1e-9)
-        copy = base.subset(pick)
-        copy.means = (copy.means + tangent * rng.uniform(0.01, 0.03, (pick.size, 1))).astype(np.float32)
-        copy.opacity_logits = _logit(rng.uniform(0.05, 0.2, pick.size))
-        parts.append((copy, np.full(pick.size, -1)))
-        counts["fringe"] = int(pick.size)
-
-    tree = cKDTree(means[surface])
-    n_float = int(round(spec.floaters * n_surf))
-    if n_float:
-        n_glare = int(round(spec.glare_share * n_float))
-        glare = np.zeros(len(gs), bool)
-        glare[surface[(brightness >= np.quantile(brightness, 0.7)) | (texture <= np.quantile(texture, 0.2))]] = True
-        origin, direction, hit_dist, hit = _camera_rays(centres, tree, surface, n_float, rng,
-                                                        prefer=glare, n_prefer=n_glare)
-        # uniform in the volume 0.2-1.6 m around the camera (not in distance: that would make a
-        # fog at the lens no trained 3DGS keeps, since it would spoil every training view)
-        dist = np.minimum(np.cbrt(rng.uniform(0.2 ** 3, 1.6 ** 3, n_float)), 0.9 * hit_dist)
-        pts = origin + direction * dist[:, None]
-        on_glare = glare[hit]  # floaters before bright walls carry that wall's colour (glare)
-        cols = np.where(on_glare[:, None], gs.base_colors[hit] * rng.uniform(0.9, 1.2, (n_float, 1)),
-                        rng.uniform(0.3, 0.95, (n_float, 1)) * np.ones((1, 3)))
-        parts.append((_isotropic(pts, rng.uniform(0.01, 0.08, n_float) / 2, rng.uniform(0.05, 0.6, n_float),
-                                 np.clip(cols, 0, 1), gs.sh_degree), np.full(n_float, -1)))
-        counts["floaters"] = n_float
-
-    n_haze = int(round(spec.haze * n_surf))
-    if n_haze:
-        origin, direction, hit_dist, _ = _camera_rays(centres, tree, surface, n_haze, rng)
-        pts = origin + direction * (hit_dist * rng.uniform(0.15, 0.85, n_haze))[:, None]
-        parts.append((_isotropic(pts, rng.uniform(0.15, 0.6, n_haze) / 2, rng.uniform(0.01, 0.05, n_haze),
-                                 rng.uniform(0.5, 0.9, (n_haze, 1)) * np.ones((1, 3)), gs.sh_degree),
-                      np.full(n_haze, -1)))
-        counts["haze"] = n_haze
-
+    for make in (_doubled_layer, _edge_fringes, _floaters, _haze):
+        part = make(surf, base, spec, rng, counts)
+        if part is not None:
+            parts.append(part)
     out = base
     out_obj = objects
     for extra, source in parts:
@@ -164,6 +144,102 @@ def add_artifacts(gs: GaussianScene, camera_centres: np.ndarray, spec: ArtifactS
             ids = np.where(source >= 0, objects[np.maximum(source, 0)], -1) if source.size else source
             out_obj = np.concatenate([out_obj, ids.astype(np.int32)])
     return out, out_obj, counts
+
+
+def _reshaped_surface(surf: _Surface, spec: ArtifactSpec, rng: np.random.Generator, counts: dict) -> GaussianScene:
+    """The splat itself, its surface thickened and its plain walls' Gaussians oversized."""
+    gs, surface = surf.gs, surf.index
+    base_means = surf.means.copy()
+    log_scales = gs.log_scales.copy()
+    logits = gs.opacity_logits.copy()
+    if spec.thickness > 0:
+        base_means[surface] += surf.normals[surface] * rng.normal(0.0, spec.thickness, (surf.n, 1))
+    flat_walls = surface[surf.texture <= np.quantile(surf.texture, 0.3)]
+    if spec.oversized > 0 and flat_walls.size:
+        pick = rng.choice(flat_walls, size=min(flat_walls.size, int(round(spec.oversized * surf.n))), replace=False)
+        axis = np.argmin(gs.log_scales[pick], axis=1)
+        grow = np.log(rng.uniform(3.0, 6.0, (pick.size, 1))).astype(np.float32) * np.ones((1, 3), np.float32)
+        grow[np.arange(pick.size), axis] = 0.0  # stretched along the surface, not off it
+        log_scales[pick] += grow
+        logits[pick] = _logit(gs.opacities[pick] * 0.6)
+        counts["oversized"] = int(pick.size)
+    return GaussianScene(base_means, gs.quats, log_scales, logits, gs.sh, extra=dict(gs.extra))
+
+
+def _doubled_layer(surf: _Surface, base: GaussianScene, spec: ArtifactSpec, rng: np.random.Generator,
+                   counts: dict) -> tuple[GaussianScene, np.ndarray] | None:
+    if spec.doubled <= 0:
+        return None
+    pick = rng.choice(surf.index, size=int(round(spec.doubled * surf.n)), replace=False)
+    offset = rng.uniform(*spec.doubled_offset, (pick.size, 1)) * rng.choice([-1.0, 1.0], (pick.size, 1))
+    copy = base.subset(pick)
+    copy.means = (copy.means + surf.normals[pick] * offset).astype(np.float32)
+    copy.opacity_logits = _logit(surf.gs.opacities[pick] * spec.doubled_opacity)
+    counts["doubled"] = int(pick.size)
+    return copy, pick
+
+
+def _edge_fringes(surf: _Surface, base: GaussianScene, spec: ArtifactSpec, rng: np.random.Generator,
+                  counts: dict) -> tuple[GaussianScene, np.ndarray] | None:
+    edges = surf.index[surf.texture >= np.quantile(surf.texture, 0.9)]
+    if spec.fringe <= 0 or not edges.size:
+        return None
+    pick = rng.choice(edges, size=min(edges.size, int(round(spec.fringe * surf.n))), replace=False)
+    rot = Rotation.from_quat(surf.gs.rotations[pick][:, [1, 2, 3, 0]]).as_matrix()
+    tangent = rot[:, :, 0] * rng.normal(size=(pick.size, 1)) + rot[:, :, 1] * rng.normal(size=(pick.size, 1))
+    tangent /= np.maximum(np.linalg.norm(tangent, axis=1, keepdims=True), 1e-9)
+    copy = base.subset(pick)
+    copy.means = (copy.means + tangent * rng.uniform(0.01, 0.03, (pick.size, 1))).astype(np.float32)
+    copy.opacity_logits = _logit(rng.uniform(0.05, 0.2, pick.size))
+    counts["fringe"] = int(pick.size)
+    return copy, np.full(pick.size, -1)
+
+
+def floater_distances(placement: str, count: int, rng: np.random.Generator, near: float = 0.2,
+                      far: float = 1.6) -> np.ndarray:
+    """Distances from the camera of ``count`` floaters between ``near`` and ``far`` metres."""
+    if placement == "volume":  # uniform in the volume around the camera
+        return np.cbrt(rng.uniform(near ** 3, far ** 3, count))
+    if placement == "distance":
+        return rng.uniform(near, far, count)
+    return near * (far / near) ** rng.uniform(0.0, 1.0, count)  # "lens": log-uniform, crowding the lens
+
+
+def _floaters(surf: _Surface, base: GaussianScene, spec: ArtifactSpec, rng: np.random.Generator,
+              counts: dict) -> tuple[GaussianScene, np.ndarray] | None:
+    n_float = int(round(spec.floaters * surf.n))
+    if not n_float:
+        return None
+    gs, surface = surf.gs, surf.index
+    n_glare = int(round(spec.glare_share * n_float))
+    glare = np.zeros(len(gs), bool)
+    glare[surface[(surf.brightness >= np.quantile(surf.brightness, 0.7))
+                  | (surf.texture <= np.quantile(surf.texture, 0.2))]] = True
+    origin, direction, hit_dist, hit = _camera_rays(surf.centres, surf.tree, surface, n_float, rng,
+                                                    prefer=glare, n_prefer=n_glare)
+    # the default, uniform in the volume: a fog at the lens would spoil every training view,
+    # which an optimiser converging to a good PSNR does not leave (docs/artifacts.md)
+    dist = np.minimum(floater_distances(spec.floater_placement, n_float, rng), 0.9 * hit_dist)
+    pts = origin + direction * dist[:, None]
+    on_glare = glare[hit]  # floaters before bright walls carry that wall's colour (glare)
+    cols = np.where(on_glare[:, None], gs.base_colors[hit] * rng.uniform(0.9, 1.2, (n_float, 1)),
+                    rng.uniform(0.3, 0.95, (n_float, 1)) * np.ones((1, 3)))
+    counts["floaters"] = n_float
+    return (_isotropic(pts, rng.uniform(*spec.floater_size, n_float) / 2, rng.uniform(*spec.floater_opacity, n_float),
+                       np.clip(cols, 0, 1), gs.sh_degree), np.full(n_float, -1))
+
+
+def _haze(surf: _Surface, base: GaussianScene, spec: ArtifactSpec, rng: np.random.Generator,
+          counts: dict) -> tuple[GaussianScene, np.ndarray] | None:
+    n_haze = int(round(spec.haze * surf.n))
+    if not n_haze:
+        return None
+    origin, direction, hit_dist, _ = _camera_rays(surf.centres, surf.tree, surf.index, n_haze, rng)
+    pts = origin + direction * (hit_dist * rng.uniform(0.15, 0.85, n_haze))[:, None]
+    counts["haze"] = n_haze
+    return (_isotropic(pts, rng.uniform(*spec.haze_size, n_haze) / 2, rng.uniform(*spec.haze_opacity, n_haze),
+                       rng.uniform(0.5, 0.9, (n_haze, 1)) * np.ones((1, 3)), surf.gs.sh_degree),
+            np.full(n_haze, -1))
 
 
 def _logit(alpha: np.ndarray) -> np.ndarray:

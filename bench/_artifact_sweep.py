@@ -1,0 +1,81 @@
+"""``bench/robustness.py --sweep``: the artifact model's parameters over a grid, one row per cell.
+
+Each cell is the ``trained`` level with some parameters changed (``CELLS``): where floaters sit
+(uniform in volume, uniform in distance, crowding the lens), their opacity (up to 0.8), size and
+share, haze opacity and share, the doubled layer's offset and share, and corners that combine the
+worst of each. The default codebook runs on every cell's splat (its own depth), the per-view
+detector once per scan; the worst cell is the one with the lowest F1.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+
+import numpy as np
+
+from splatscan.synthetic.artifacts import LEVELS, ArtifactSpec, add_artifacts
+
+_LENS_OPAQUE = dict(floater_placement="lens", floater_opacity=(0.05, 0.8), floaters=0.08)
+CELLS: dict[str, dict] = {
+    "trained": {},
+    "floaters-distance": dict(floater_placement="distance"),
+    "floaters-lens": dict(floater_placement="lens"),
+    "floaters-opacity-0.8": dict(floater_opacity=(0.05, 0.8)),
+    "floaters-opaque-0.4-0.8": dict(floater_opacity=(0.4, 0.8)),
+    "floaters-large-4-16cm": dict(floater_size=(0.04, 0.16)),
+    "floaters-8pct": dict(floaters=0.08),
+    "floaters-15pct": dict(floaters=0.15),
+    "haze-2pct": dict(haze=0.02),
+    "haze-opaque-0.05-0.15": dict(haze=0.02, haze_opacity=(0.05, 0.15)),
+    "doubled-far-4-8cm": dict(doubled_offset=(0.04, 0.08)),
+    "doubled-30pct": dict(doubled=0.30),
+    "lens-opaque-8pct": _LENS_OPAQUE,
+    "worst-corner": dict(**_LENS_OPAQUE, floater_size=(0.04, 0.16), haze=0.02, haze_opacity=(0.05, 0.15),
+                         doubled=0.30, doubled_offset=(0.04, 0.08)),
+}
+
+
+def cell_spec(name: str) -> ArtifactSpec:
+    if name not in CELLS:
+        raise SystemExit(f"--sweep-cells: unknown cell {name!r}; cells: {', '.join(CELLS)}")
+    return replace(LEVELS["trained"], name=f"sweep-{name}", **CELLS[name])
+
+
+def sweep_levels(scan, work, cells: list[str], linked_copy) -> dict:
+    """{cell: a function giving the scan with that cell's artifacts} (robustness.run_scan's levels)."""
+    seed = int(json.loads((scan.root / "scan.json").read_text()).get("synthetic", {}).get("seed", 0))
+
+    def level(name: str):
+        spec = cell_spec(name)
+
+        def make():
+            centres = np.array([c.center for c in scan.cameras.values()])
+            gs, _, counts = add_artifacts(scan.gaussians(), centres, spec, np.random.default_rng([seed, 31]))
+            print(f"{scan.root.name} + {spec.name}: {counts}", flush=True)
+            return gs
+        return lambda: linked_copy(scan, work / f"{scan.root.name}+{spec.name}", make)
+    return {name: level(name) for name in cells}
+
+
+def worst_cell(rows: list[dict]) -> dict | None:
+    """The cell of lowest F1, with its margin over the per-view detector's mAP."""
+    scored = [r for r in rows if "f1" in r]
+    if not scored:
+        return None
+    w = min(scored, key=lambda r: r["f1"])
+    return {"cell": w["artifacts"], "f1": w["f1"], "map50": w["map50"], "per_view_map50": w["per_view_map50"],
+            "map50_over_per_view": round(w["map50"] - w["per_view_map50"], 4),
+            "met": {"f1_at_least_0.80": w["f1"] >= 0.80,
+                    "map50_at_least_per_view_plus_0.10": w["map50"] >= w["per_view_map50"] + 0.10}}
+
+
+def print_sweep(rows: list[dict], worst: dict | None) -> None:
+    print(f"\n{'cell':<26} {'F1':>6} {'ids':>9} {'mAP50':>6} {'per-view':>8}")
+    for r in rows:
+        if "f1" in r:
+            print(f"{r['artifacts']:<26} {100 * r['f1']:6.1f} {r['ids_predicted']:>4}/{r['ids_ground_truth']:<4} "
+                  f"{100 * r['map50']:6.1f} {100 * r['per_view_map50']:8.1f}")
+    if worst:
+        print(f"worst cell: {worst['cell']} (F1 {100 * worst['f1']:.1f}, mAP {100 * worst['map50']:.1f}, "
+              f"per-view {100 * worst['per_view_map50']:.1f}); met: {worst['met']}")

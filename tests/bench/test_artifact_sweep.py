@@ -1,0 +1,32 @@
+"""bench/robustness.py --sweep's grid: every cell is a valid artifact model, and the worst cell
+is the one of lowest F1, judged against the per-view detector."""
+
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "bench"))
+
+from _artifact_sweep import CELLS, cell_spec, worst_cell  # noqa: E402
+
+from splatscan.synthetic.artifacts import LEVELS  # noqa: E402
+
+
+def test_every_cell_is_the_trained_level_with_its_changes():
+    base = LEVELS["trained"].to_dict()
+    placements = set()
+    for name, changes in CELLS.items():
+        spec = cell_spec(name).to_dict()
+        assert {k for k in spec if spec[k] != base[k]} - {"name"} == set(changes)
+        placements.add(spec["floater_placement"])
+    assert placements == {"volume", "distance", "lens"}
+    assert max(cell_spec(c).floater_opacity[1] for c in CELLS) == 0.8
+
+
+def test_the_worst_cell_is_the_lowest_f1_and_says_what_it_misses():
+    rows = [{"artifacts": "a", "f1": 0.9, "map50": 0.7, "per_view_map50": 0.4},
+            {"artifacts": "b", "f1": 0.78, "map50": 0.45, "per_view_map50": 0.4},
+            {"artifacts": "c", "refused": "no depth"}]
+    w = worst_cell(rows)
+    assert w["cell"] == "b" and w["map50_over_per_view"] == 0.05
+    assert w["met"] == {"f1_at_least_0.80": False, "map50_at_least_per_view_plus_0.10": False}
+    assert worst_cell([{"artifacts": "c", "refused": "x"}]) is None
