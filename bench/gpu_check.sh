@@ -2,7 +2,9 @@
 # The GPU path in one run (bench/gpu_check.py): finds a Python with torch, adds what
 # the parts import and it lacks, runs every part and writes bench/results/gpu.json.
 #
-#   bash bench/gpu_check.sh [--cpu-smoke] [gpu_check.py options]
+#   bash bench/gpu_check.sh [--cpu-smoke] [--trained-splat] [gpu_check.py options]
+#     --trained-splat: afterwards, bench/trained_splat.py with gsplat on corridor and office medium
+#     (30k iterations each; about 10 more minutes) -> bench/results/trained_splat_cuda.json
 #   bash bench/gpu_check.sh --fetch-wheels   # where PyPI is reachable: the wheels a bare GPU machine lacks, into .whl/
 #
 # Python, first found: $SPLATSCAN_PY; the project's venv (scripts/venv.sh's, $SPLATSCAN_VENV or
@@ -76,4 +78,14 @@ fi
 setup=$(( $(date +%s) - t0 ))
 echo "[gpu_check] python: $how (${setup} s)" >&2
 export SPLATSCAN_GPU_ENV="$how" SPLATSCAN_GPU_SETUP_S="$setup"
-exec "$py" bench/gpu_check.py --budget "$(( setup < 330 ? 450 - setup : 120 ))" "$@"
+args=(); trained=0
+for a in "$@"; do [ "$a" = "--trained-splat" ] && trained=1 || args+=("$a"); done
+"$py" bench/gpu_check.py --budget "$(( setup < 330 ? 450 - setup : 120 ))" "${args[@]}"
+rc=$?
+if [ "$trained" = 1 ] && [ "$cuda" = 1 ]; then
+  # the codebook on splats gsplat trained (30k iterations) against the same scans' surface splats
+  "$py" bench/trained_splat.py --device cuda --iterations 30000 --presets corridor,office --sizes medium \
+    --variant default --variant gaga --work "${SPLATSCAN_GPU_WORK:-/tmp/splatscan-gpu-trained}" \
+    --results bench/results/trained_splat_cuda.json || rc=$?
+fi
+exit $rc

@@ -34,3 +34,36 @@ def test_index_boxes_from_median_index_map():
     assert got[1] == [3.0, 2.0, 8.0, 6.0]
     assert 2 not in got
     assert boxes_from_index(idx, [np.array([2])], 6, BoxParams(min_pixels=2)) == {}
+
+
+def test_a_few_large_gaussians_box_their_footprint_not_their_centres():
+    """A trained splat covers a 20 cm sign 3 m away with four Gaussians of sigma 4 cm whose centres
+    span 10 cm: the centre box is half the sign; with each one's half-opaque reach it is the sign."""
+    from splatscan.codebook.boxes import half_opaque_radius
+    from splatscan.scene import Camera
+
+    cam = Camera("v", 100, 100, 100.0, 100.0, 50.0, 50.0, np.eye(3), np.zeros(3))
+    means = np.array([[-0.05, -0.05, 3.0], [0.05, -0.05, 3.0], [-0.05, 0.05, 3.0], [0.05, 0.05, 3.0],
+                      [0.5, 0.5, 3.0]])  # the last: not the sign's
+    depth = np.full((100, 100), 3.0)
+    radius = half_opaque_radius(np.full(5, 0.04), np.full(5, 0.95))
+    assert np.allclose(radius, 0.04 * np.sqrt(2 * np.log(1.9)))  # 4.5 cm
+    assert half_opaque_radius(np.array([0.04]), np.array([0.4]))[0] == 0.0  # never half opaque alone
+    sign = [np.arange(4)]
+    centres = boxes_from_depth(cam, depth, sign, means)[0]
+    footprint = boxes_from_depth(cam, depth, sign, means, radius=radius)[0]
+    assert centres[2] == 4.0  # pixels 48..51: 10 cm at 3 m is 3.3 px
+    # 4.5 cm at 3 m: 1.5 px each side -> 1 whole pixel more each side
+    assert footprint == [centres[0] - 1, centres[1] - 1, centres[2] + 2, centres[3] + 2]
+    edge = boxes_from_depth(cam, depth, [np.array([0])], means - [0.45, 0, 0], radius=np.full(5, 1.0))[0]
+    assert edge[0] == 0.0  # clipped to the image
+
+
+def test_box_extent_is_checked():
+    import pytest
+
+    from splatscan.codebook.params import CodebookParams
+    from splatscan.errors import InputError
+
+    with pytest.raises(InputError, match="box_extent"):
+        CodebookParams(box_extent="halo")

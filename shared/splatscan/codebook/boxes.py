@@ -27,20 +27,39 @@ class BoxParams:
     min_pixels: int = 1  # fewer visible pixels than this: no box
 
 
-def _group_boxes(obj: np.ndarray, x: np.ndarray, y: np.ndarray, min_pixels: int) -> dict[int, list[float]]:
+def _group_boxes(obj: np.ndarray, x: np.ndarray, y: np.ndarray, min_pixels: int,
+                 reach: np.ndarray | None = None, size: tuple[int, int] | None = None) -> dict[int, list[float]]:
+    """Per object, the box of its pixels (x, y); ``reach`` [M]: pixels each point also covers
+    around itself (boxes then clipped to ``size`` = (width, height))."""
     if obj.size == 0:
         return {}
     order = np.argsort(obj, kind="stable")
     obj, x, y = obj[order], x[order], y[order]
     starts = np.flatnonzero(np.r_[True, obj[1:] != obj[:-1]])
     counts = np.diff(np.r_[starts, obj.size])
-    x0, x1 = np.minimum.reduceat(x, starts), np.maximum.reduceat(x, starts)
-    y0, y1 = np.minimum.reduceat(y, starts), np.maximum.reduceat(y, starts)
+    if reach is None:
+        x0, x1 = np.minimum.reduceat(x, starts), np.maximum.reduceat(x, starts)
+        y0, y1 = np.minimum.reduceat(y, starts), np.maximum.reduceat(y, starts)
+    else:
+        r = np.floor(reach[order]).astype(np.int64)
+        w, h = size if size is not None else (np.iinfo(np.int64).max, np.iinfo(np.int64).max)
+        x0 = np.maximum(np.minimum.reduceat(x - r, starts), 0)
+        x1 = np.minimum(np.maximum.reduceat(x + r, starts), w - 1)
+        y0 = np.maximum(np.minimum.reduceat(y - r, starts), 0)
+        y1 = np.minimum(np.maximum.reduceat(y + r, starts), h - 1)
     out = {}
     for k, s in enumerate(starts):
         if counts[k] >= min_pixels:
             out[int(obj[s])] = [float(x0[k]), float(y0[k]), float(x1[k] - x0[k] + 1), float(y1[k] - y0[k] + 1)]
     return out
+
+
+def half_opaque_radius(max_scales: np.ndarray, opacities: np.ndarray) -> np.ndarray:
+    """[N] metres: how far from its centre a Gaussian alone is at least half opaque
+    (o exp(-d^2 / 2 sigma^2) >= 0.5 -> d <= sigma sqrt(2 ln 2o); 0 where o <= 0.5). The largest
+    axis stands for sigma: a disc seen face-on, which over-reaches one seen edge-on."""
+    o = np.asarray(opacities, np.float64)
+    return (np.asarray(max_scales, np.float64) * np.sqrt(2.0 * np.log(np.maximum(2.0 * o, 1.0)))).astype(np.float32)
 
 
 def _membership(objects: Sequence[np.ndarray], n_gaussians: int) -> tuple[np.ndarray, np.ndarray]:
@@ -77,10 +96,13 @@ def object_members(objects: Sequence[np.ndarray]) -> np.ndarray:
 
 
 def boxes_from_depth(camera: Camera, depth: np.ndarray, objects: Sequence[np.ndarray], means: np.ndarray,
-                     params: BoxParams = BoxParams(), members: np.ndarray | None = None) -> dict[int, list[float]]:
+                     params: BoxParams = BoxParams(), members: np.ndarray | None = None,
+                     radius: np.ndarray | None = None) -> dict[int, list[float]]:
     """Object position in ``objects`` -> box, from projected centres and median depth [H, W]
     (read only at the pixels of the objects' centres: ``centre_tiles`` says which tiles);
-    ``members``: ``object_members(objects)``, when the caller has it for many views."""
+    ``members``: ``object_members(objects)``, when the caller has it for many views;
+    ``radius`` ([N] metres, ``half_opaque_radius``): each visible Gaussian's own reach, added
+    around its centre at its depth."""
     sizes = np.array([len(o) for o in objects], np.int64)
     g = np.concatenate([np.asarray(o, np.int64) for o in objects]) if objects else np.zeros(0, np.int64)
     oid = np.repeat(np.arange(len(objects)), sizes)
@@ -94,7 +116,12 @@ def boxes_from_depth(camera: Camera, depth: np.ndarray, objects: Sequence[np.nda
     px[gid[vis]] = gx[vis]
     py[gid[vis]] = gy[vis]
     ok = px[g] >= 0
-    return _group_boxes(oid[ok], px[g[ok]], py[g[ok]], params.min_pixels)
+    if radius is None:
+        return _group_boxes(oid[ok], px[g[ok]], py[g[ok]], params.min_pixels)
+    reach = np.zeros(n, np.float32)
+    reach[gid[vis]] = radius[gid[vis]] * float(camera.fx) / np.maximum(z[vis], 1e-6)
+    return _group_boxes(oid[ok], px[g[ok]], py[g[ok]], params.min_pixels, reach[g[ok]],
+                        (int(camera.width), int(camera.height)))
 
 
 def _project_members(camera: Camera, means: np.ndarray, members: np.ndarray

@@ -24,7 +24,7 @@ PRESETS: dict[str, dict[str, Any]] = {
     "paper": {"depth_min_opacity": 0.0, "clean": "off", "object_filter": "paper", "separate_in_view": False,
               "spatial_linkage": "single", "absorb_share": 0.0, "core_jump": 0.0, "core_erode": 0.0,
               "nested_ratio": 0.0, "support_share": 0.0, "absorb_same_label": 0.0, "fold_cell": 0.0,
-              "outlier_min_cluster_fraction": 0.0, "outlier_max_points": 0},
+              "outlier_min_cluster_fraction": 0.0, "outlier_max_points": 0, "box_extent": "centre"},
 }
 
 
@@ -163,6 +163,10 @@ class CodebookParams:
     """Visible centres an object needs in a view to get a box there."""
     box_source: Literal["depth", "index"] = "depth"
     """"depth": centres against the median depth; "index": the rendered median_index."""
+    box_extent: Literal["centre", "footprint"] = "footprint"
+    """"depth" boxes: "centre" spans the visible centres; "footprint" also each visible
+    Gaussian's own reach, the radius within which it alone is over half opaque (a trained splat
+    covers a small object with a few large Gaussians, whose centres span a fraction of it)."""
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):  # strings from a command line or a job's JSON
@@ -214,6 +218,8 @@ class CodebookParams:
             raise InputError(f"spatial_linkage = {self.spatial_linkage!r}: choose 'group' or 'single'")
         if self.box_source not in ("depth", "index"):
             raise InputError(f"box_source = {self.box_source!r}: choose 'depth' or 'index'")
+        if self.box_extent not in ("centre", "footprint"):
+            raise InputError(f"box_extent = {self.box_extent!r}: choose 'centre' or 'footprint'")
         if self.min_pts < 1 or self.gaga_patches < 1 or self.object_filter_min_masks < 1:
             raise InputError("min_pts and gaga_patches must be >= 1")
         from splatscan.codebook.shards import parse_shards

@@ -40,6 +40,9 @@ def compute_detections(scan: ScanDir, views: Sequence[str], objects: Sequence[Co
     members = object_members(sets) if members is None else members
     out: dict[str, list[dict[str, Any]]] = {}
     index_maps = None
+    radius = None
+    if getattr(params, "box_extent", "centre") == "footprint" and getattr(params, "box_source", "depth") == "depth":
+        radius = member_radius(scan, members, means.shape[0])
     if getattr(params, "box_source", "depth") == "index":
         from splatscan.render import rasterize_batch
 
@@ -58,10 +61,22 @@ def compute_detections(scan: ScanDir, views: Sequence[str], objects: Sequence[Co
             if depth is None:
                 out[view] = []
                 continue
-            boxes = boxes_from_depth(scan.cameras[view], depth, sets, means, bp, members)
+            boxes = boxes_from_depth(scan.cameras[view], depth, sets, means, bp, members, radius)
         out[view] = [{"label": objects[k].label, "bbox": [round(v, 2) for v in box],
                       "score": round(float(objects[k].confidence), 6), "object": k + 1}
                      for k, box in sorted(boxes.items())]
+    return out
+
+
+def member_radius(scan: ScanDir, members: np.ndarray, n: int) -> np.ndarray:
+    """[n] float32: ``half_opaque_radius`` of the ``members`` (0 elsewhere), read from
+    gaussians.ply through a memory map."""
+    from splatscan.codebook.boxes import half_opaque_radius
+    from splatscan.codebook.visible import SplatRows
+
+    cols = SplatRows(scan.path_gaussians).columns(["scale_0", "scale_1", "scale_2", "opacity"], members)
+    out = np.zeros(n, np.float32)
+    out[members] = half_opaque_radius(np.exp(cols[:, :3].max(axis=1)), 1.0 / (1.0 + np.exp(-cols[:, 3])))
     return out
 
 
