@@ -37,25 +37,34 @@ def test_index_boxes_from_median_index_map():
 
 
 def test_a_few_large_gaussians_box_their_footprint_not_their_centres():
-    """A trained splat covers a 20 cm sign 3 m away with four Gaussians of sigma 4 cm whose centres
-    span 10 cm: the centre box is half the sign; with each one's half-opaque reach it is the sign."""
-    from splatscan.codebook.boxes import half_opaque_radius
+    """A trained splat covers a 20 cm sign 3 m away with four round Gaussians of sigma 4 cm
+    whose centres span 10 cm: the centre box is half the sign; with each one's half-opaque
+    ellipse it is the sign. A needle seen end-on reaches no farther than its thin axes."""
+    from splatscan.codebook.boxes import Footprints, half_opaque_scale, projected_reach
     from splatscan.scene import Camera
 
     cam = Camera("v", 100, 100, 100.0, 100.0, 50.0, 50.0, np.eye(3), np.zeros(3))
     means = np.array([[-0.05, -0.05, 3.0], [0.05, -0.05, 3.0], [-0.05, 0.05, 3.0], [0.05, 0.05, 3.0],
                       [0.5, 0.5, 3.0]])  # the last: not the sign's
     depth = np.full((100, 100), 3.0)
-    radius = half_opaque_radius(np.full(5, 0.04), np.full(5, 0.95))
-    assert np.allclose(radius, 0.04 * np.sqrt(2 * np.log(1.9)))  # 4.5 cm
-    assert half_opaque_radius(np.array([0.04]), np.array([0.4]))[0] == 0.0  # never half opaque alone
+    k = half_opaque_scale(np.full(5, 0.95))
+    assert np.allclose(k, np.sqrt(2 * np.log(1.9)))  # 1.13 sigma
+    assert half_opaque_scale(np.array([0.4]))[0] == 0.0  # never half opaque alone
+    round_cov = np.tile([0.04 ** 2, 0, 0, 0.04 ** 2, 0, 0.04 ** 2], (5, 1))
     sign = [np.arange(4)]
     centres = boxes_from_depth(cam, depth, sign, means)[0]
-    footprint = boxes_from_depth(cam, depth, sign, means, radius=radius)[0]
+    footprint = boxes_from_depth(cam, depth, sign, means, footprints=Footprints(np.arange(5), round_cov, k))[0]
     assert centres[2] == 4.0  # pixels 48..51: 10 cm at 3 m is 3.3 px
-    # 4.5 cm at 3 m: 1.5 px each side -> 1 whole pixel more each side
+    # 1.13 x 4 cm at 3 m: 1.5 px each side -> 1 whole pixel more each side
     assert footprint == [centres[0] - 1, centres[1] - 1, centres[2] + 2, centres[3] + 2]
-    edge = boxes_from_depth(cam, depth, [np.array([0])], means - [0.45, 0, 0], radius=np.full(5, 1.0))[0]
+    needle = np.array([[0.01 ** 2, 0, 0, 0.01 ** 2, 0, 0.5 ** 2]])  # 50 cm along the view axis
+    rx, ry = projected_reach(cam, np.array([[0.0, 0.0, 3.0]]), needle, np.array([1.0]))
+    assert rx[0] < 1 and ry[0] < 1  # 1 cm at 3 m (a third of a pixel) and the renderer's low-pass: no pixel more
+    lying = np.array([[0.5 ** 2, 0, 0, 0.01 ** 2, 0, 0.01 ** 2]])  # the same needle across the view
+    rx, ry = projected_reach(cam, np.array([[0.0, 0.0, 3.0]]), lying, np.array([1.0]))
+    assert 16 < rx[0] < 17 and ry[0] < 1  # 50 cm at 3 m: 16.7 px
+    far = Footprints(np.arange(5), np.tile([1.0, 0, 0, 1.0, 0, 1.0], (5, 1)), k)
+    edge = boxes_from_depth(cam, depth, [np.array([0])], means - [0.45, 0, 0], footprints=far)[0]
     assert edge[0] == 0.0  # clipped to the image
 
 

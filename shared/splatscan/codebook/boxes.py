@@ -28,9 +28,10 @@ class BoxParams:
 
 
 def _group_boxes(obj: np.ndarray, x: np.ndarray, y: np.ndarray, min_pixels: int,
-                 reach: np.ndarray | None = None, size: tuple[int, int] | None = None) -> dict[int, list[float]]:
-    """Per object, the box of its pixels (x, y); ``reach`` [M]: pixels each point also covers
-    around itself (boxes then clipped to ``size`` = (width, height))."""
+                 reach: tuple[np.ndarray, np.ndarray] | None = None,
+                 size: tuple[int, int] | None = None) -> dict[int, list[float]]:
+    """Per object, the box of its pixels (x, y); ``reach`` ([M] x, [M] y): pixels each point
+    also covers on either side (boxes then clipped to ``size`` = (width, height))."""
     if obj.size == 0:
         return {}
     order = np.argsort(obj, kind="stable")
@@ -41,12 +42,12 @@ def _group_boxes(obj: np.ndarray, x: np.ndarray, y: np.ndarray, min_pixels: int,
         x0, x1 = np.minimum.reduceat(x, starts), np.maximum.reduceat(x, starts)
         y0, y1 = np.minimum.reduceat(y, starts), np.maximum.reduceat(y, starts)
     else:
-        r = np.floor(reach[order]).astype(np.int64)
+        rx, ry = (np.floor(r[order]).astype(np.int64) for r in reach)
         w, h = size if size is not None else (np.iinfo(np.int64).max, np.iinfo(np.int64).max)
-        x0 = np.maximum(np.minimum.reduceat(x - r, starts), 0)
-        x1 = np.minimum(np.maximum.reduceat(x + r, starts), w - 1)
-        y0 = np.maximum(np.minimum.reduceat(y - r, starts), 0)
-        y1 = np.minimum(np.maximum.reduceat(y + r, starts), h - 1)
+        x0 = np.maximum(np.minimum.reduceat(x - rx, starts), 0)
+        x1 = np.minimum(np.maximum.reduceat(x + rx, starts), w - 1)
+        y0 = np.maximum(np.minimum.reduceat(y - ry, starts), 0)
+        y1 = np.minimum(np.maximum.reduceat(y + ry, starts), h - 1)
     out = {}
     for k, s in enumerate(starts):
         if counts[k] >= min_pixels:
@@ -54,12 +55,39 @@ def _group_boxes(obj: np.ndarray, x: np.ndarray, y: np.ndarray, min_pixels: int,
     return out
 
 
-def half_opaque_radius(max_scales: np.ndarray, opacities: np.ndarray) -> np.ndarray:
-    """[N] metres: how far from its centre a Gaussian alone is at least half opaque
-    (o exp(-d^2 / 2 sigma^2) >= 0.5 -> d <= sigma sqrt(2 ln 2o); 0 where o <= 0.5). The largest
-    axis stands for sigma: a disc seen face-on, which over-reaches one seen edge-on."""
+def half_opaque_scale(opacities: np.ndarray) -> np.ndarray:
+    """[N]: how many standard deviations from its centre a Gaussian alone is at least half
+    opaque (o exp(-d^2 / 2) >= 0.5 -> d <= sqrt(2 ln 2o); 0 where o <= 0.5)."""
     o = np.asarray(opacities, np.float64)
-    return (np.asarray(max_scales, np.float64) * np.sqrt(2.0 * np.log(np.maximum(2.0 * o, 1.0)))).astype(np.float32)
+    return np.sqrt(2.0 * np.log(np.maximum(2.0 * o, 1.0))).astype(np.float32)
+
+
+@dataclass(frozen=True)
+class Footprints:
+    """What a box needs to span its Gaussians' own extent: the members' (ascending ids) 3D
+    covariances [M, 6] (xx xy xz yy yz zz) and ``half_opaque_scale`` [M]."""
+
+    members: np.ndarray
+    cov3d: np.ndarray
+    k: np.ndarray
+
+
+def projected_reach(camera: Camera, means: np.ndarray, cov3d: np.ndarray, k: np.ndarray
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """(x, y) pixels each Gaussian's half-opaque ellipse reaches from its centre in ``camera``:
+    k times the standard deviations of its projected covariance J W Sigma W^T J^T (plus the
+    renderer's 0.3 px^2 low-pass)."""
+    R = np.asarray(camera.R, np.float64)
+    pc = np.asarray(means, np.float64) @ R.T + np.asarray(camera.t, np.float64)
+    z = np.maximum(pc[:, 2], 1e-6)
+    c = np.asarray(cov3d, np.float64)
+    sigma = np.stack([c[:, [0, 1, 2]], c[:, [1, 3, 4]], c[:, [2, 4, 5]]], axis=1)  # [M, 3, 3]
+    sc = np.einsum("ij,njk,lk->nil", R, sigma, R)
+    jx = np.stack([camera.fx / z, np.zeros_like(z), -camera.fx * pc[:, 0] / z ** 2], 1)
+    jy = np.stack([np.zeros_like(z), camera.fy / z, -camera.fy * pc[:, 1] / z ** 2], 1)
+    vx = np.einsum("ni,nij,nj->n", jx, sc, jx) + 0.3
+    vy = np.einsum("ni,nij,nj->n", jy, sc, jy) + 0.3
+    return k * np.sqrt(np.maximum(vx, 0)), k * np.sqrt(np.maximum(vy, 0))
 
 
 def _membership(objects: Sequence[np.ndarray], n_gaussians: int) -> tuple[np.ndarray, np.ndarray]:
@@ -97,12 +125,11 @@ def object_members(objects: Sequence[np.ndarray]) -> np.ndarray:
 
 def boxes_from_depth(camera: Camera, depth: np.ndarray, objects: Sequence[np.ndarray], means: np.ndarray,
                      params: BoxParams = BoxParams(), members: np.ndarray | None = None,
-                     radius: np.ndarray | None = None) -> dict[int, list[float]]:
+                     footprints: Footprints | None = None) -> dict[int, list[float]]:
     """Object position in ``objects`` -> box, from projected centres and median depth [H, W]
     (read only at the pixels of the objects' centres: ``centre_tiles`` says which tiles);
     ``members``: ``object_members(objects)``, when the caller has it for many views;
-    ``radius`` ([N] metres, ``half_opaque_radius``): each visible Gaussian's own reach, added
-    around its centre at its depth."""
+    ``footprints``: each visible Gaussian's half-opaque ellipse is spanned, not only its centre."""
     sizes = np.array([len(o) for o in objects], np.int64)
     g = np.concatenate([np.asarray(o, np.int64) for o in objects]) if objects else np.zeros(0, np.int64)
     oid = np.repeat(np.arange(len(objects)), sizes)
@@ -116,11 +143,13 @@ def boxes_from_depth(camera: Camera, depth: np.ndarray, objects: Sequence[np.nda
     px[gid[vis]] = gx[vis]
     py[gid[vis]] = gy[vis]
     ok = px[g] >= 0
-    if radius is None:
+    if footprints is None:
         return _group_boxes(oid[ok], px[g[ok]], py[g[ok]], params.min_pixels)
-    reach = np.zeros(n, np.float32)
-    reach[gid[vis]] = radius[gid[vis]] * float(camera.fx) / np.maximum(z[vis], 1e-6)
-    return _group_boxes(oid[ok], px[g[ok]], py[g[ok]], params.min_pixels, reach[g[ok]],
+    seen = gid[vis]
+    at = np.searchsorted(footprints.members, seen)
+    rx, ry = np.zeros(n, np.float32), np.zeros(n, np.float32)
+    rx[seen], ry[seen] = projected_reach(camera, means[seen], footprints.cov3d[at], footprints.k[at])
+    return _group_boxes(oid[ok], px[g[ok]], py[g[ok]], params.min_pixels, (rx[g[ok]], ry[g[ok]]),
                         (int(camera.width), int(camera.height)))
 
 

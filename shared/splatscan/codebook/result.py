@@ -9,7 +9,14 @@ from typing import Any, cast
 
 import numpy as np
 
-from splatscan.codebook.boxes import BoxParams, boxes_from_depth, boxes_from_index, object_members
+from splatscan.codebook.boxes import (
+    BoxParams,
+    Footprints,
+    boxes_from_depth,
+    boxes_from_index,
+    half_opaque_scale,
+    object_members,
+)
 from splatscan.codebook.objects import CodebookObject, MaskEntry
 from splatscan.codebook.params import CodebookParams
 from splatscan.scene import MaskRecord, ScanDir, ViewMasks
@@ -40,9 +47,9 @@ def compute_detections(scan: ScanDir, views: Sequence[str], objects: Sequence[Co
     members = object_members(sets) if members is None else members
     out: dict[str, list[dict[str, Any]]] = {}
     index_maps = None
-    radius = None
+    footprints = None
     if getattr(params, "box_extent", "centre") == "footprint" and getattr(params, "box_source", "depth") == "depth":
-        radius = member_radius(scan, members, means.shape[0])
+        footprints = member_footprints(scan, members)
     if getattr(params, "box_source", "depth") == "index":
         from splatscan.render import rasterize_batch
 
@@ -61,23 +68,24 @@ def compute_detections(scan: ScanDir, views: Sequence[str], objects: Sequence[Co
             if depth is None:
                 out[view] = []
                 continue
-            boxes = boxes_from_depth(scan.cameras[view], depth, sets, means, bp, members, radius)
+            boxes = boxes_from_depth(scan.cameras[view], depth, sets, means, bp, members, footprints)
         out[view] = [{"label": objects[k].label, "bbox": [round(v, 2) for v in box],
                       "score": round(float(objects[k].confidence), 6), "object": k + 1}
                      for k, box in sorted(boxes.items())]
     return out
 
 
-def member_radius(scan: ScanDir, members: np.ndarray, n: int) -> np.ndarray:
-    """[n] float32: ``half_opaque_radius`` of the ``members`` (0 elsewhere), read from
-    gaussians.ply through a memory map."""
-    from splatscan.codebook.boxes import half_opaque_radius
+def member_footprints(scan: ScanDir, members: np.ndarray) -> Footprints:
+    """The ``members``' covariances and half-opaque scales, read from gaussians.ply through a
+    memory map."""
     from splatscan.codebook.visible import SplatRows
+    from splatscan.render.prepare import covariances_3d
 
-    cols = SplatRows(scan.path_gaussians).columns(["scale_0", "scale_1", "scale_2", "opacity"], members)
-    out = np.zeros(n, np.float32)
-    out[members] = half_opaque_radius(np.exp(cols[:, :3].max(axis=1)), 1.0 / (1.0 + np.exp(-cols[:, 3])))
-    return out
+    names = [*(f"rot_{i}" for i in range(4)), *(f"scale_{i}" for i in range(3)), "opacity"]
+    cols = SplatRows(scan.path_gaussians).columns(names, members)
+    cov, opacity = covariances_3d(np.ascontiguousarray(cols[:, :4]), np.ascontiguousarray(cols[:, 4:7]),
+                                  np.ascontiguousarray(cols[:, 7]))
+    return Footprints(members, cov, half_opaque_scale(opacity))
 
 
 def relabelled_masks(entries: Sequence[MaskEntry], objects: Sequence[CodebookObject],
