@@ -3,18 +3,16 @@
 Each cell is the ``trained`` level with some parameters changed (``CELLS``): where floaters sit
 (uniform in volume, uniform in distance, crowding the lens), their opacity (up to 0.8), size and
 share, haze opacity and share, the doubled layer's offset and share, and corners that combine the
-worst of each. The default codebook runs on every cell's splat (its own depth), the per-view
-detector once per scan; the worst cell is the one with the lowest F1.
+worst of each. ``bench/robustness.py`` adds each cell's artifacts as it adds a level's
+(``with_artifacts``) and runs the default codebook on every cell's splat (its own depth), the
+per-view detector once per scan; the worst cell is the one with the lowest F1.
 """
 
 from __future__ import annotations
 
-import json
 from dataclasses import replace
 
-import numpy as np
-
-from splatscan.synthetic.artifacts import LEVELS, ArtifactSpec, add_artifacts
+from splatscan.synthetic.artifacts import LEVELS, ArtifactSpec
 
 _LENS_OPAQUE = dict(floater_placement="lens", floater_opacity=(0.05, 0.8), floaters=0.08)
 CELLS: dict[str, dict] = {
@@ -40,22 +38,6 @@ def cell_spec(name: str) -> ArtifactSpec:
     if name not in CELLS:
         raise SystemExit(f"--sweep-cells: unknown cell {name!r}; cells: {', '.join(CELLS)}")
     return replace(LEVELS["trained"], name=f"sweep-{name}", **CELLS[name])
-
-
-def sweep_levels(scan, work, cells: list[str], linked_copy) -> dict:
-    """{cell: a function giving the scan with that cell's artifacts} (robustness.run_scan's levels)."""
-    seed = int(json.loads((scan.root / "scan.json").read_text()).get("synthetic", {}).get("seed", 0))
-
-    def level(name: str):
-        spec = cell_spec(name)
-
-        def make():
-            centres = np.array([c.center for c in scan.cameras.values()])
-            gs, _, counts = add_artifacts(scan.gaussians(), centres, spec, np.random.default_rng([seed, 31]))
-            print(f"{scan.root.name} + {spec.name}: {counts}", flush=True)
-            return gs
-        return lambda: linked_copy(scan, work / f"{scan.root.name}+{spec.name}", make)
-    return {name: level(name) for name in cells}
 
 
 def worst_cell(rows: list[dict]) -> dict | None:

@@ -41,7 +41,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "shared"))
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # _scan_args, also when imported by a test
 
-from _artifact_sweep import CELLS, cell_spec, print_sweep, sweep_levels, worst_cell  # noqa: E402
+from _artifact_sweep import CELLS, cell_spec, print_sweep, worst_cell  # noqa: E402
 from _results import write_json  # noqa: E402
 from _scan_args import synthesis_complete  # noqa: E402
 
@@ -50,7 +50,7 @@ from splatscan.errors import InputError  # noqa: E402
 from splatscan.evaluate.run import run_evaluation, run_per_view_evaluation  # noqa: E402
 from splatscan.scene import GaussianScene, ScanDir  # noqa: E402
 from splatscan.scene.gaussians import write_ply  # noqa: E402
-from splatscan.synthetic.artifacts import add_artifacts, artifact_spec  # noqa: E402
+from splatscan.synthetic.artifacts import ArtifactSpec, add_artifacts, artifact_spec  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results" / "robustness.json"
 SHARED_PARTS = ("scan.json", "sparse", "masks", "images", "gt")
@@ -111,33 +111,39 @@ def perturb(gs: GaussianScene, cam_centres: np.ndarray, spec: dict[str, float], 
     return out
 
 
+def link_parts(scan: ScanDir, root: Path, parts=SHARED_PARTS) -> None:
+    """ROOT (made if missing) gets a link to each of the scan's ``parts`` it lacks."""
+    root.mkdir(parents=True, exist_ok=True)
+    for part in parts:
+        src = scan.root / part
+        if src.exists() and not (root / part).exists():
+            os.symlink(src.resolve(), root / part)
+
+
 def linked_copy(scan: ScanDir, root: Path, make_splat) -> ScanDir:
     """ROOT: links to the scan's 2D side and ground truth, ``make_splat()``'s gaussians.ply, no depth/."""
     if (root / "gaussians.ply").is_file():
         return ScanDir(root)
-    root.mkdir(parents=True, exist_ok=True)
-    for part in SHARED_PARTS:
-        src = scan.root / part
-        if src.exists() and not (root / part).exists():
-            os.symlink(src.resolve(), root / part)
+    link_parts(scan, root)
     tmp = root / "gaussians.ply.part"
     write_ply(make_splat(), tmp)
     tmp.replace(root / "gaussians.ply")
     return ScanDir(root)
 
 
-def with_artifacts(scan: ScanDir, work: Path, level: str) -> ScanDir:
-    if level == "none":
+def with_artifacts(scan: ScanDir, work: Path, level: str | ArtifactSpec) -> ScanDir:
+    """The scan with an artifact level's (or any spec's) Gaussians added, in WORK/NAME+LEVEL."""
+    spec = artifact_spec(level) if isinstance(level, str) else level
+    if spec.name == "none":
         return scan
-    spec = artifact_spec(level)
     seed = int(json.loads((scan.root / "scan.json").read_text()).get("synthetic", {}).get("seed", 0))
 
     def make():
         centres = np.array([c.center for c in scan.cameras.values()])
         gs, _, counts = add_artifacts(scan.gaussians(), centres, spec, np.random.default_rng([seed, 31]))
-        print(f"{scan.root.name} + {level}: {counts}", flush=True)
+        print(f"{scan.root.name} + {spec.name}: {counts}", flush=True)
         return gs
-    return linked_copy(scan, work / f"{scan.root.name}+{level}", make)
+    return linked_copy(scan, work / f"{scan.root.name}+{spec.name}", make)
 
 
 def variant_scan(scan: ScanDir, params: CodebookParams) -> ScanDir:
@@ -145,10 +151,7 @@ def variant_scan(scan: ScanDir, params: CodebookParams) -> ScanDir:
     opacity): variants that render the same depth share it."""
     recipe = f"{'clean' if params.cleans else 'raw'}-op{params.depth_min_opacity}"
     root = scan.root.parent / f"{scan.root.name}.depth-{recipe}"
-    root.mkdir(exist_ok=True)
-    for part in (*SHARED_PARTS, "gaussians.ply"):
-        if (scan.root / part).exists() and not (root / part).exists():
-            os.symlink((scan.root / part).resolve(), root / part)
+    link_parts(scan, root, (*SHARED_PARTS, "gaussians.ply"))
     return ScanDir(root)
 
 
@@ -318,8 +321,9 @@ def main() -> None:
         if not scan.has_gt:
             raise SystemExit(f"{scan.root}: no gt/ folder; this bench needs ground truth to score")
         if args.sweep:
-            rows = run_scan(scan, args.work, sweep_levels(scan, args.work, args.sweep_cells.split(","), linked_copy),
-                            variants)
+            cells = {c: (lambda c=c, scan=scan: with_artifacts(scan, args.work, cell_spec(c)))
+                     for c in args.sweep_cells.split(",")}
+            rows = run_scan(scan, args.work, cells, variants)
             doc = json.loads(args.results.read_text()) if args.results.is_file() else doc
             worst = worst_cell(rows)
             doc.setdefault("sweep", {})[scan.root.name] = {"scan": str(scan.root), "cells": {

@@ -39,7 +39,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from _results import write_json  # noqa: E402
 from _scan_args import synthesis_complete  # noqa: E402
-from robustness import SHARED_PARTS, parse_variant, score, variant_scan  # noqa: E402
+from robustness import link_parts, parse_variant, score, variant_scan  # noqa: E402
 
 from splatscan.evaluate.run import run_per_view_evaluation  # noqa: E402
 from splatscan.evaluate.splat_artifacts import splat_artifact_stats  # noqa: E402
@@ -59,10 +59,7 @@ def trained_copy(scan: ScanDir, params: TrainParams) -> tuple[ScanDir, dict]:
     if summary_path.is_file() and (root / "gaussians.ply").is_file():
         print(f"{root.name}: reusing the trained splat", flush=True)
         return ScanDir(root), json.loads(summary_path.read_text())
-    root.mkdir(parents=True, exist_ok=True)
-    for part in SHARED_PARTS:
-        if (scan.root / part).exists() and not (root / part).exists():
-            os.symlink((scan.root / part).resolve(), root / part)
+    link_parts(scan, root)
     last = [0.0]
 
     def progress(frac: float, msg: str) -> None:

@@ -38,16 +38,12 @@ def _group_boxes(obj: np.ndarray, x: np.ndarray, y: np.ndarray, min_pixels: int,
     obj, x, y = obj[order], x[order], y[order]
     starts = np.flatnonzero(np.r_[True, obj[1:] != obj[:-1]])
     counts = np.diff(np.r_[starts, obj.size])
-    if reach is None:
-        x0, x1 = np.minimum.reduceat(x, starts), np.maximum.reduceat(x, starts)
-        y0, y1 = np.minimum.reduceat(y, starts), np.maximum.reduceat(y, starts)
-    else:
-        rx, ry = (np.floor(r[order]).astype(np.int64) for r in reach)
-        w, h = size if size is not None else (np.iinfo(np.int64).max, np.iinfo(np.int64).max)
-        x0 = np.maximum(np.minimum.reduceat(x - rx, starts), 0)
-        x1 = np.minimum(np.maximum.reduceat(x + rx, starts), w - 1)
-        y0 = np.maximum(np.minimum.reduceat(y - ry, starts), 0)
-        y1 = np.minimum(np.maximum.reduceat(y + ry, starts), h - 1)
+    rx, ry = (0, 0) if reach is None else (np.floor(r[order]).astype(np.int64) for r in reach)
+    x0, x1 = np.minimum.reduceat(x - rx, starts), np.maximum.reduceat(x + rx, starts)
+    y0, y1 = np.minimum.reduceat(y - ry, starts), np.maximum.reduceat(y + ry, starts)
+    if size is not None:
+        x0, x1 = np.maximum(x0, 0), np.minimum(x1, size[0] - 1)
+        y0, y1 = np.maximum(y0, 0), np.minimum(y1, size[1] - 1)
     out = {}
     for k, s in enumerate(starts):
         if counts[k] >= min_pixels:
