@@ -28,7 +28,7 @@ from _results import write_json  # noqa: E402
 from splatscan.render import rasterize_batch  # noqa: E402
 from splatscan.render.depth_tiles import mask_tiles  # noqa: E402
 from splatscan.scene import ScanDir  # noqa: E402
-from splatscan.scene.cleaning import CleanParams, surface_gaussians  # noqa: E402
+from splatscan.scene.cleaning import CleanParams, flight_path, surface_gaussians  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results" / "depth_tiles.json"
 
@@ -54,7 +54,7 @@ def main() -> None:
     cams = [scan.cameras[v] for v in views]
     scene = scan.gaussians()
     if args.clean == "on":
-        keep, _ = surface_gaussians(scene, CleanParams())
+        keep, _ = surface_gaussians(scene, CleanParams(), flight_path(scan.cameras))
         scene = scene.subset(keep)
     tiles = [mask_tiles([m.bbox for m in scan.read_masks(v).masks], c.width, c.height, args.window // 2)
              for v, c in zip(views, cams, strict=False)]

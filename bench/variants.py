@@ -27,7 +27,7 @@ from splatscan.codebook.build import CodebookParams, build_objects, collect_mask
 from splatscan.codebook.result import compute_detections, write_result  # noqa: E402
 from splatscan.evaluate.run import run_evaluation  # noqa: E402
 from splatscan.scene import ScanDir  # noqa: E402
-from splatscan.scene.cleaning import CleanParams, classify_gaussians  # noqa: E402
+from splatscan.scene.cleaning import CleanParams, classify_gaussians, flight_path  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results" / "variants.json"
 # what the depth pass and 2A read: variants equal on these share one 2A pass
@@ -49,7 +49,7 @@ def first_pass(scan: ScanDir, params: CodebookParams):
     keep, clean = None, None
     if params.cleans:
         clean = CleanParams()
-        keep, _, _ = classify_gaussians(gs, clean)
+        keep, _, _ = classify_gaussians(gs, clean, flight_path(scan.cameras))
     views = scan.view_names
     test_views = list(scan.detection_views())
     need = sorted(set(v for v in views if scan.has_masks(v)) | set(test_views))

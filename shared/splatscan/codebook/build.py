@@ -37,7 +37,7 @@ from splatscan.codebook.steps import associate, build_objects, finish_objects
 from splatscan.errors import InputError
 from splatscan.progress import ProgressFn, no_progress, scaled
 from splatscan.scene import ScanDir
-from splatscan.scene.cleaning import CleanParams, classify_gaussians
+from splatscan.scene.cleaning import CleanParams, classify_gaussians, flight_path
 from splatscan.scene.depth_record import read_depth_record
 
 __all__ = ["METHODS", "PRESETS", "STEPS", "CodebookParams", "associate", "build_objects", "collect_masks",
@@ -73,7 +73,7 @@ def run_codebook(scan_root: str | Path, out_root: str | Path, params: CodebookPa
     if params.cleans:
         t0 = time.perf_counter()
         clean = CleanParams()
-        keep, isolated, clean_report = classify_gaussians(gaussians, clean)
+        keep, isolated, clean_report = classify_gaussians(gaussians, clean, flight_path(scan.cameras))
         timings["clean"] = time.perf_counter() - t0
         clean_picture = (keep, isolated)
         progress(0.01, f"cleaning: {clean_report['faint']} faint and {clean_report['isolated']} isolated "

@@ -87,9 +87,9 @@ def clean_once(scan: ScanDir, params: CodebookParams, work_dir: Path) -> Path | 
     if not params.cleans:
         return None
     from splatscan.codebook.shards import read_geometry, write_cleaning
-    from splatscan.scene.cleaning import CleanParams, classify_gaussians
+    from splatscan.scene.cleaning import CleanParams, classify_gaussians, flight_path
 
-    keep, isolated, report = classify_gaussians(read_geometry(scan), CleanParams())
+    keep, isolated, report = classify_gaussians(read_geometry(scan), CleanParams(), flight_path(scan.cameras))
     path = work_dir / "clean.npz"
     write_cleaning(path, keep, report, isolated)
     return path
@@ -218,9 +218,9 @@ def run_sharded(scan_root: str | Path, out_root: str | Path, params: CodebookPar
     cleaning = picture if picture is not None and picture[0].size == means.shape[0] else None
     if params.cleans and cleaning is None:
         from splatscan.codebook.shards import read_geometry
-        from splatscan.scene.cleaning import CleanParams, classify_gaussians
+        from splatscan.scene.cleaning import CleanParams, classify_gaussians, flight_path
 
-        keep, isolated, _ = classify_gaussians(read_geometry(scan), CleanParams())
+        keep, isolated, _ = classify_gaussians(read_geometry(scan), CleanParams(), flight_path(scan.cameras))
         cleaning = keep, isolated
     # the boxes' depth: the tiles under the objects' centres, rendered here as run_codebook does
     # once it has the objects (a shard has none), from the Gaussians the detection views reach

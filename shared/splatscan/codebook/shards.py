@@ -286,14 +286,14 @@ def run_shard(scan_root: str | Path, work_dir: str | Path, params: CodebookParam
     timings["read"] = time.perf_counter() - t0
     keep, clean, clean_report = np.ones(n, bool), None, None
     if params.cleans:
-        from splatscan.scene.cleaning import CleanParams, classify_gaussians
+        from splatscan.scene.cleaning import CleanParams, classify_gaussians, flight_path
 
         t0 = time.perf_counter()
         clean = CleanParams()
         if cleaning is not None:
             keep, clean_report = read_cleaning(cleaning, n)
         else:  # it needs every Gaussian's neighbours: the whole splat
-            keep, _, clean_report = classify_gaussians(splat.scene(np.arange(n)), clean)
+            keep, _, clean_report = classify_gaussians(splat.scene(np.arange(n)), clean, flight_path(scan.cameras))
         timings["clean"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     detect = set(scan.view_names if detection_views is None else detection_views)

@@ -21,7 +21,7 @@ from splatscan.progress import ProgressFn, no_progress
 from splatscan.render.config import DEFAULT_CONFIG, RasterConfig
 from splatscan.render.rasterize import rasterize_batch, resolve_backend
 from splatscan.scene import ScanDir
-from splatscan.scene.cleaning import CleanParams, surface_gaussians
+from splatscan.scene.cleaning import CleanParams, flight_path, surface_gaussians
 from splatscan.scene.depth_record import (
     AUTO,
     depth_opacity_to_render,
@@ -39,7 +39,7 @@ def depth_scene(scan: ScanDir, scene, min_opacity: float, clean: CleanParams | N
     report = None
     if clean is not None:
         if keep is None:
-            keep, report = surface_gaussians(scene, clean)
+            keep, report = surface_gaussians(scene, clean, flight_path(scan.cameras))
         scene = scene.subset(keep)
     if min_opacity > 0:
         keep = scene.opacities >= min_opacity

@@ -10,6 +10,11 @@ the two tests 3DGS cleaning tools use:
   0.005 and resets opacities to suppress floaters). Applied only while the faint ones are a
   minority (``max_faint_share``): a splat whose surfaces are themselves translucent stacks
   keeps them all, since removing most of a scene is not cleaning it;
+- **volume**: a Gaussian at least ``fog_thickness`` thick along its thinnest axis (2 sigma)
+  and under ``fog_max_opacity`` fills a volume, not a surface (a surface's Gaussians flatten
+  onto it): fog. Faint fog of opacity 0.05-0.15 (corridor medium: 2 % of the surface count, 15-60
+  cm across) stacks along every ray until the median depth lands in it; above the opacity
+  test's 0.1 half of it stayed, and the default codebook found no object at all (F1 0);
 - **isolation** (statistical outlier removal on the centres, scale-aware): a surface Gaussian
   overlaps its neighbours, since together they tile the surface; a floater stands alone in
   free space. A Gaussian is isolated when the mean distance to its ``k`` nearest neighbours
@@ -33,13 +38,22 @@ the two tests 3DGS cleaning tools use:
   Found here: 0.05-0.1 % on clean splats, 0.16-0.25 % with `trained` artifacts, 0.6-0.9 %
   with `heavy` ones; the threshold sits in the gap.
 
+- **the flight path** (given the camera centres): the aircraft flew there, so nothing solid
+  stands within ``path_clearance`` of the path (the polyline through consecutive centres, and
+  the centres themselves where consecutive ones lie far apart). Floaters that crowd the lens
+  (log-uniform in distance, corridor medium: 8 % of the splat, opacity up to 0.8) lie along the
+  path and hold each other up, so the isolation and support tests keep half of those within
+  0.3 m of a camera, and a 6 cm blob 0.25 m before a 384 px view covers 45 px of it: with them
+  the default codebook's F1 was 0.61 and its mAP@0.5 0.25, without them 0.97 and 0.83.
+
 The result is a boolean mask over the PLY's rows; nothing is written back to gaussians.ply.
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import numpy.typing as npt
@@ -47,6 +61,9 @@ from scipy.spatial import cKDTree
 
 from splatscan.errors import InputError
 from splatscan.scene.gaussians import GaussianScene
+
+if TYPE_CHECKING:
+    from splatscan.scene.cameras import Camera
 
 
 @dataclass(frozen=True)
@@ -70,11 +87,26 @@ class CleanParams:
     """The support test removes its finds only when they are at least this share of the splat."""
     max_removed_share: float = 0.5
     """Refuse a cleaning that would remove more than this share of the splat."""
+    fog_thickness: float = 0.15
+    """Metres (2 sigma of the thinnest axis): a translucent Gaussian this thick in every
+    direction is fog (0: off)..."""
+    fog_max_opacity: float = 0.5
+    """... when its opacity is below this."""
+    path_clearance: float = 0.3
+    """Metres around the flight path in which nothing solid stands (an indoor inspection drone
+    with its guard is 0.3-0.5 m across; 0: off)."""
+    path_max_gap: float = 1.0
+    """Consecutive camera centres farther apart than this (m) are not joined by the path (a
+    second flight, or views not in capture order): the clearance then holds around the centres."""
 
     def __post_init__(self) -> None:
         for name in ("min_opacity", "max_faint_share", "max_removed_share", "min_support", "min_unsupported_share"):
             if not 0.0 <= getattr(self, name) < 1.0:
                 raise InputError(f"clean {name} = {getattr(self, name)}: must be in [0, 1)")
+        if not 0.0 <= self.fog_max_opacity <= 1.0 or self.fog_thickness < 0:
+            raise InputError("clean fog_max_opacity must be in [0, 1] and fog_thickness >= 0 (metres)")
+        if self.path_clearance < 0 or self.path_max_gap < 0:
+            raise InputError("clean path_clearance and path_max_gap must be >= 0 (metres)")
         if self.k < 1 or self.support_k < 1 or self.isolation <= 0 or self.overlap <= 0 or self.min_support < 0:
             raise InputError("clean k and support_k must be >= 1, isolation and overlap > 0, min_support >= 0")
 
@@ -85,21 +117,61 @@ class CleanParams:
 Mask = npt.NDArray[np.bool_]
 
 
-def surface_gaussians(gs: GaussianScene, params: CleanParams = CleanParams()) -> tuple[Mask, dict[str, Any]]:
+def flight_path(cameras: Mapping[str, Camera]) -> npt.NDArray[np.float64]:
+    """[P, 3] the camera centres in the scan's view order, each repeated centre once (the views
+    of one 360-degree frame share theirs)."""
+    centres = np.array([c.center for c in cameras.values()], np.float64).reshape(-1, 3)
+    if len(centres) < 2:
+        return centres
+    moved = np.r_[True, np.linalg.norm(np.diff(centres, axis=0), axis=1) > 1e-6]
+    return centres[moved]
+
+
+def near_flight_path(points: npt.NDArray[np.floating], path: npt.NDArray[np.float64], clearance: float,
+                     max_gap: float) -> Mask:
+    """[N] bool: ``points`` within ``clearance`` of the polyline through ``path`` (segments
+    longer than ``max_gap`` left out; their ends still count)."""
+    if clearance <= 0 or len(path) == 0 or len(points) == 0:
+        return np.zeros(len(points), bool)
+    step = clearance / 4.0  # samples this close: a point's distance to them exceeds its distance to
+    samples = [path]        # the path by under 1 %
+    if len(path) > 1:
+        a, b = path[:-1], path[1:]
+        length = np.linalg.norm(b - a, axis=1)
+        joined = (length <= max_gap) & (length > step)
+        for k in np.flatnonzero(joined):
+            t = np.arange(step, length[k], step) / length[k]
+            samples.append(a[k] + t[:, None] * (b[k] - a[k]))
+    d = cKDTree(np.concatenate(samples)).query(np.asarray(points, np.float64), k=1,
+                                               distance_upper_bound=clearance, workers=-1)[0]
+    near: Mask = d < clearance
+    return near
+
+
+def surface_gaussians(gs: GaussianScene, params: CleanParams = CleanParams(),
+                      path: npt.NDArray[np.float64] | None = None) -> tuple[Mask, dict[str, Any]]:
     """(keep [N] bool, report) for the Gaussians of ``gs``; the report counts what each test
-    removed and says whether the opacity test applied."""
-    keep, _, report = classify_gaussians(gs, params)
+    removed and says whether the opacity test applied. ``path``: ``flight_path`` of the scan's
+    cameras (without it the flight-path test does not run)."""
+    keep, _, report = classify_gaussians(gs, params, path)
     return keep, report
 
 
-def classify_gaussians(gs: GaussianScene, params: CleanParams = CleanParams()) -> tuple[Mask, Mask, dict[str, Any]]:
+def classify_gaussians(gs: GaussianScene, params: CleanParams = CleanParams(),
+                       path: npt.NDArray[np.float64] | None = None) -> tuple[Mask, Mask, dict[str, Any]]:
     """(keep [N] bool, isolated [N] bool, report): ``keep`` as ``surface_gaussians``; the ones
-    left out and not isolated are the faint ones (for pictures of what the cleaning did)."""
+    left out and not isolated are the faint ones (for pictures of what the cleaning did; those
+    on the flight path count as isolated)."""
     n = len(gs)
     keep = np.ones(n, bool)
     report: dict[str, Any] = {"gaussians": n, "params": params.to_dict()}
     if n == 0:
-        return keep, np.zeros(0, bool), {**report, "faint": 0, "isolated": 0, "kept": 0, "opacity_test": False}
+        return keep, np.zeros(0, bool), {**report, "faint": 0, "isolated": 0, "kept": 0, "opacity_test": False,
+                                         "on_flight_path": 0, "fog": 0}
+    on_path = near_flight_path(gs.means, path, params.path_clearance, params.path_max_gap) \
+        if path is not None else np.zeros(n, bool)
+    report["on_flight_path"] = int(on_path.sum())
+    report["flight_path_test"] = path is not None and params.path_clearance > 0
     opacity = gs.opacities
     faint = opacity < params.min_opacity
     share = float(faint.mean())
@@ -108,7 +180,12 @@ def classify_gaussians(gs: GaussianScene, params: CleanParams = CleanParams()) -
     if report["opacity_test"]:
         keep &= ~faint
     report["faint"] = int(n - keep.sum())
-    isolated = np.zeros(n, bool)
+    fog = (2.0 * gs.scales.min(axis=1) >= params.fog_thickness) & (opacity < params.fog_max_opacity) & keep \
+        if params.fog_thickness > 0 else np.zeros(n, bool)
+    report["fog"] = int(fog.sum())
+    keep &= ~fog
+    keep &= ~on_path
+    isolated = on_path.copy()
     rows = np.flatnonzero(keep)
     unsupported = 0
     report["support_test"] = False
@@ -130,13 +207,14 @@ def classify_gaussians(gs: GaussianScene, params: CleanParams = CleanParams()) -
         isolated[rows[iso]] = True
         report["median_knn_m"] = round(median, 5)
     keep &= ~isolated
-    report["isolated"] = int(isolated.sum())
+    report["isolated"] = int((isolated & ~on_path).sum())
     report["unsupported"] = unsupported  # found by the support test alone (removed if support_test)
     report["kept"] = int(keep.sum())
     if n - report["kept"] > params.max_removed_share * n:
         raise InputError(f"cleaning the splat would remove {1 - report['kept'] / n:.0%} of its {n} Gaussians "
-                         f"(faint {report['faint']}, isolated {report['isolated']}): this is not a splat with "
-                         f"artifacts but one whose surfaces look like them; run the codebook with clean=off")
+                         f"(faint {report['faint']}, fog {report['fog']}, isolated {report['isolated']}, on the "
+                         f"flight path {report['on_flight_path']}): this is not a splat with artifacts but one "
+                         f"whose surfaces look like them; run the codebook with clean=off")
     return keep, isolated, report
 
 
