@@ -41,7 +41,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "shared"))
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # _scan_args, also when imported by a test
 
-from _artifact_sweep import CELLS, cell_spec, print_sweep, worst_cell  # noqa: E402
+from _artifact_sweep import CELLS, PLAUSIBLE_PSNR_DROP_DB, cell_spec, print_sweep, render_psnr, worst_cell  # noqa: E402
 from _results import write_json  # noqa: E402
 from _scan_args import synthesis_complete  # noqa: E402
 
@@ -324,12 +324,21 @@ def main() -> None:
             cells = {c: (lambda c=c, scan=scan: with_artifacts(scan, args.work, cell_spec(c)))
                      for c in args.sweep_cells.split(",")}
             rows = run_scan(scan, args.work, cells, variants)
+            base_psnr = render_psnr(scan)
+            for r in rows:
+                cell_scan = args.work / f"{scan.root.name}+{cell_spec(r['artifacts']).name}"
+                r["render_psnr"] = render_psnr(ScanDir(cell_scan))
+                r["render_psnr_drop"] = round(base_psnr - r["render_psnr"], 3)
+                r["plausible"] = bool(r["render_psnr_drop"] <= PLAUSIBLE_PSNR_DROP_DB)
             doc = json.loads(args.results.read_text()) if args.results.is_file() else doc
-            worst = worst_cell(rows)
-            doc.setdefault("sweep", {})[scan.root.name] = {"scan": str(scan.root), "cells": {
-                c: cell_spec(c).to_dict() for c in args.sweep_cells.split(",")}, "rows": rows, "worst": worst}
+            earlier = doc.setdefault("sweep", {}).get(scan.root.name, {})
+            rows = [r for r in earlier.get("rows", []) if r["artifacts"] not in cells] + rows  # a subset of cells
+            specs = {**earlier.get("cells", {}), **{c: cell_spec(c).to_dict() for c in cells}}
+            worst, plausible = worst_cell(rows), worst_cell(rows, plausible_only=True)
+            doc["sweep"][scan.root.name] = {"scan": str(scan.root), "surface_render_psnr": base_psnr, "cells": specs,
+                                            "rows": rows, "worst": worst, "worst_plausible": plausible}
             write_json(args.results, doc, indent=1)
-            print_sweep(rows, worst)
+            print_sweep(rows, worst, plausible)
             continue
         if args.perturb:
             levels = {p: (lambda p=p, k=k, scan=scan: linked_copy(
@@ -355,7 +364,8 @@ def main() -> None:
         doc["criteria"] = criteria(doc["summary"])
         args.results.parent.mkdir(parents=True, exist_ok=True)
         write_json(args.results, doc, indent=1)  # after every scan: a long run loses nothing
-    print_table(doc.get("summary", []), doc.get("criteria", []))
+    if not args.sweep:
+        print_table(doc.get("summary", []), doc.get("criteria", []))
 
 
 if __name__ == "__main__":

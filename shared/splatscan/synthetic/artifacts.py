@@ -10,7 +10,9 @@ frames does not (see docs/artifacts.md for the sources behind each kind and its 
 - **doubled / thickened surfaces**: a second, half-opaque layer a few centimetres off a
   surface, and centres spread along the normal;
 - **oversized flat blobs** on textureless walls (few large Gaussians instead of many small);
-- **low-opacity fringes** around edges, where colour changes sharply.
+- **low-opacity fringes** around edges, where colour changes sharply;
+- **a coarse surface**: an optimiser that stops densifying covers a surface with a fraction of
+  the Gaussians, each grown along the surface to cover what the dropped ones did.
 
 Everything is computed from the Gaussians and the camera centres only, so an existing scan
 (``bench/robustness.py --artifacts``) gets exactly what ``splatscan synth --artifacts`` gives.
@@ -57,6 +59,8 @@ class ArtifactSpec:
     thickness: float = 0.0  # std (m) of the centres' spread along the surface normal
     oversized: float = 0.0  # share of low-texture surface Gaussians stretched 3-6x, opacity x0.6
     fringe: float = 0.0  # share of edge Gaussians given a faint copy 1-3 cm off the edge
+    coarsen: float = 1.0  # share of the Gaussians kept, the surface ones grown along it by 1/sqrt(share)
+    coarse_scale: float = 1.0  # the kept ones grown that much more (an optimiser's blobs overlap)
 
     def __post_init__(self) -> None:
         if self.floater_placement not in FLOATER_PLACEMENTS:
@@ -66,6 +70,9 @@ class ArtifactSpec:
             lo, hi = getattr(self, key)
             if not 0 <= lo <= hi:
                 raise InputError(f"artifacts {self.name!r}: {key} ({lo}, {hi}) must satisfy 0 <= low <= high")
+        if not 0 < self.coarsen <= 1 or self.coarse_scale <= 0:
+            raise InputError(f"artifacts {self.name!r}: coarsen must lie in (0, 1] and coarse_scale be > 0, got "
+                             f"{self.coarsen}, {self.coarse_scale}")
         for key in ("floaters", "haze", "doubled", "oversized", "fringe", "thickness"):
             if getattr(self, key) < 0:
                 raise InputError(f"artifacts {self.name!r}: {key} must be >= 0, got {getattr(self, key)}")
@@ -122,13 +129,16 @@ def add_artifacts(gs: GaussianScene, camera_centres: np.ndarray, spec: ArtifactS
     """``gs`` with the artifacts of ``spec`` added (and its surface thickened in place).
 
     camera_centres: [C, 3]; objects: optional [N] int32 object id per Gaussian (-1 none),
-    extended for the added Gaussians (a doubled copy or an oversized blob keeps its source's id;
-    floaters, haze and fringes get -1). Returns (scene, objects, counts of what was added).
+    thinned with the splat when ``spec.coarsen`` < 1 and extended for the added Gaussians (a
+    doubled copy or an oversized blob keeps its source's id; floaters, haze and fringes get -1).
+    Returns (scene, objects, counts of what was added).
     """
     counts = {"floaters": 0, "haze": 0, "doubled": 0, "oversized": 0, "fringe": 0}
     if spec.name == "none" or len(gs) == 0:
         return gs, objects, counts
     objects = None if objects is None else np.asarray(objects, np.int32)
+    if spec.coarsen < 1 or spec.coarse_scale != 1:
+        gs, objects, counts["coarsened_away"] = _coarsened(gs, objects, spec.coarsen, spec.coarse_scale, rng)
     surf = _Surface(gs, camera_centres)
     base = _reshaped_surface(surf, spec, rng, counts)
     parts: list[tuple[GaussianScene, np.ndarray]] = []
@@ -144,6 +154,23 @@ def add_artifacts(gs: GaussianScene, camera_centres: np.ndarray, spec: ArtifactS
             ids = np.where(source >= 0, objects[np.maximum(source, 0)], -1) if source.size else source
             out_obj = np.concatenate([out_obj, ids.astype(np.int32)])
     return out, out_obj, counts
+
+
+def _coarsened(gs: GaussianScene, objects: np.ndarray | None, share: float, scale: float,
+               rng: np.random.Generator) -> tuple[GaussianScene, np.ndarray | None, int]:
+    """A random ``share`` of the Gaussians (so the faint ones keep their share of the splat), the
+    surface ones grown by ``scale``/sqrt(share) along their two longer axes so that the surface
+    stays covered."""
+    surface = gs.opacities >= SURFACE_OPACITY
+    keep = rng.random(len(gs)) < share
+    grown = gs.log_scales.copy()
+    axis = np.argmin(gs.log_scales, axis=1)
+    grow = np.full(grown.shape, np.log(scale) - 0.5 * np.log(share), np.float32)
+    grow[np.arange(len(gs)), axis] = 0.0
+    grown[surface] += grow[surface]
+    out = GaussianScene(gs.means, gs.quats, grown, gs.opacity_logits, gs.sh, extra=dict(gs.extra)).subset(
+        np.flatnonzero(keep))
+    return out, None if objects is None else objects[keep], int((~keep).sum())
 
 
 def _reshaped_surface(surf: _Surface, spec: ArtifactSpec, rng: np.random.Generator, counts: dict) -> GaussianScene:
