@@ -92,6 +92,13 @@ class CleanParams:
     direction is fog (0: off)..."""
     fog_max_opacity: float = 0.5
     """... when its opacity is below this."""
+    detach_floor: float = 0.1
+    """Metres: a Gaussian with no surface element (a flat, opaque Gaussian) within the larger of
+    this and twice its own size stands in mid-air, detached from every surface (0: off)."""
+    flat_ratio: float = 0.3
+    """A surface element's thinnest axis is under this share of its largest."""
+    min_flat_share: float = 0.2
+    """The detachment test runs only when surface elements are at least this share of the splat."""
     path_clearance: float = 0.3
     """Metres around the flight path in which nothing solid stands (an indoor inspection drone
     with its guard is 0.3-0.5 m across; 0: off)."""
@@ -183,9 +190,10 @@ def classify_gaussians(gs: GaussianScene, params: CleanParams = CleanParams(),
     fog = (2.0 * gs.scales.min(axis=1) >= params.fog_thickness) & (opacity < params.fog_max_opacity) & keep \
         if params.fog_thickness > 0 else np.zeros(n, bool)
     report["fog"] = int(fog.sum())
-    keep &= ~fog
-    keep &= ~on_path
-    isolated = on_path.copy()
+    keep &= ~fog & ~on_path
+    detached = _detached(gs, params, keep, report)
+    keep &= ~detached
+    isolated = on_path | detached
     rows = np.flatnonzero(keep)
     unsupported = 0
     report["support_test"] = False
@@ -207,7 +215,7 @@ def classify_gaussians(gs: GaussianScene, params: CleanParams = CleanParams(),
         isolated[rows[iso]] = True
         report["median_knn_m"] = round(median, 5)
     keep &= ~isolated
-    report["isolated"] = int((isolated & ~on_path).sum())
+    report["isolated"] = int((isolated & ~on_path & ~detached).sum())
     report["unsupported"] = unsupported  # found by the support test alone (removed if support_test)
     report["kept"] = int(keep.sum())
     if n - report["kept"] > params.max_removed_share * n:
@@ -216,6 +224,31 @@ def classify_gaussians(gs: GaussianScene, params: CleanParams = CleanParams(),
                          f"flight path {report['on_flight_path']}): this is not a splat with artifacts but one "
                          f"whose surfaces look like them; run the codebook with clean=off")
     return keep, isolated, report
+
+
+def _detached(gs: GaussianScene, params: CleanParams, keep: Mask, report: dict[str, Any]) -> Mask:
+    """[N] bool: the ``keep`` Gaussians with no surface element (flat: thinnest axis under
+    ``flat_ratio`` of the largest, at least 0.5 opaque) within max(``detach_floor``, twice their
+    own size); off (none, ``detach_test`` false) when surface elements are under
+    ``min_flat_share`` of the kept ones, as in a splat of round Gaussians."""
+    out = np.zeros(len(gs), bool)
+    report["detach_test"], report["detached"] = False, 0
+    if params.detach_floor <= 0 or not keep.any():
+        return out
+    scales = gs.scales
+    largest = scales.max(axis=1)
+    flat = keep & (scales.min(axis=1) < params.flat_ratio * largest) & (gs.opacities >= 0.5)
+    report["flat_share"] = round(float(flat.sum() / keep.sum()), 4)
+    if flat.sum() < max(params.min_flat_share * keep.sum(), 2):
+        return out
+    rows = np.flatnonzero(keep)
+    radius = np.maximum(params.detach_floor, 4.0 * largest[rows])  # twice the 2-sigma size
+    d, nn = cKDTree(gs.means[flat]).query(gs.means[rows], k=2, workers=-1)
+    flat_rows = np.flatnonzero(flat)
+    nearest = np.where(flat_rows[np.minimum(nn[:, 0], len(flat_rows) - 1)] == rows, d[:, 1], d[:, 0])  # not itself
+    out[rows[nearest > radius]] = True
+    report["detach_test"], report["detached"] = True, int(out.sum())
+    return out
 
 
 def _neighbours(tree: cKDTree, pts: npt.NDArray[np.float64], opacity: npt.NDArray[np.float32], k: int,
