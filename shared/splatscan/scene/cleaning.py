@@ -95,6 +95,8 @@ class CleanParams:
     detach_floor: float = 0.1
     """Metres: a Gaussian with no surface element (a flat, opaque Gaussian) within the larger of
     this and twice its own size stands in mid-air, detached from every surface (0: off)."""
+    detach_min_opacity: float = 0.3
+    """... when at least this opaque: fainter ones do not hold the median depth."""
     flat_ratio: float = 0.3
     """A surface element's thinnest axis is under this share of its largest."""
     min_flat_share: float = 0.2
@@ -241,7 +243,7 @@ def _detached(gs: GaussianScene, params: CleanParams, keep: Mask, report: dict[s
     report["flat_share"] = round(float(flat.sum() / keep.sum()), 4)
     if flat.sum() < max(params.min_flat_share * keep.sum(), 2):
         return out
-    rows = np.flatnonzero(keep)
+    rows = np.flatnonzero(keep & (gs.opacities >= params.detach_min_opacity))
     radius = np.maximum(params.detach_floor, 4.0 * largest[rows])  # twice the 2-sigma size
     d, nn = cKDTree(gs.means[flat]).query(gs.means[rows], k=2, workers=-1)
     flat_rows = np.flatnonzero(flat)
