@@ -1,6 +1,6 @@
 """``bench/robustness.py --sweep``: the artifact model's parameters over a grid, one row per cell.
 
-Each cell is the ``trained`` level with some parameters changed (``CELLS``): where floaters sit
+Each cell is the ``trained`` level (or the one it names) with some parameters changed (``CELLS``): where floaters sit
 (uniform in volume, uniform in distance, crowding the lens), their opacity (up to 0.8), size and
 share, haze opacity and share, the doubled layer's offset and share, and corners that combine the
 worst of each. ``bench/robustness.py`` adds each cell's artifacts as it adds a level's
@@ -35,6 +35,7 @@ CELLS: dict[str, dict] = {
     "doubled-far-4-8cm": dict(doubled_offset=(0.04, 0.08)),
     "doubled-30pct": dict(doubled=0.30),
     "lens-opaque-8pct": _LENS_OPAQUE,
+    "fitted": dict(level="fitted"),  # the level refitted to a trained splat (bench/fit_artifacts.py)
     "worst-corner": dict(**_LENS_OPAQUE, floater_size=(0.04, 0.16), haze=0.02, haze_opacity=(0.05, 0.15),
                          doubled=0.30, doubled_offset=(0.04, 0.08)),
 }
@@ -68,7 +69,8 @@ def render_psnr(scan, n_views: int = 24, background=(0.0, 0.0, 0.0)) -> float:
 def cell_spec(name: str) -> ArtifactSpec:
     if name not in CELLS:
         raise SystemExit(f"--sweep-cells: unknown cell {name!r}; cells: {', '.join(CELLS)}")
-    return replace(LEVELS["trained"], name=f"sweep-{name}", **CELLS[name])
+    changes = dict(CELLS[name])
+    return replace(LEVELS[changes.pop("level", "trained")], name=f"sweep-{name}", **changes)
 
 
 def worst_cell(rows: list[dict], plausible_only: bool = False) -> dict | None:

@@ -65,3 +65,15 @@ def test_the_fit_recovers_a_known_model(room):
     assert abs(fit.stats["gaussians"] - measured["gaussians"]) < 0.05 * measured["gaussians"]
     assert fit.evaluations <= 60 and fit.residual < 0.05
     assert replace(fit.spec, name="x").coarsen < 0.7
+
+
+def test_the_fitted_level_is_a_coarse_surface_under_a_thick_shell(room):
+    gs, cams = room
+    from splatscan.synthetic.artifacts import LEVELS
+
+    out = add_artifacts(gs, cams, LEVELS["fitted"], np.random.default_rng(4))[0]
+    stats, clean = splat_artifact_stats(out, gs.means, cams), splat_artifact_stats(gs, gs.means, cams)
+    assert len(out) < 0.3 * len(gs)  # a fifth of the Gaussians, each grown to cover the others' share
+    shell = stats["by_distance"]["3-10cm"] + stats["by_distance"]["10-30cm"]
+    assert shell > 0.25 and clean["by_distance"]["3-10cm"] + clean["by_distance"]["10-30cm"] == 0
+    assert stats["free_space_near_camera"]["<1m"] < 0.01  # no lens floaters

@@ -84,7 +84,7 @@ def test_artifacts_are_seeded(room):
 
 def test_unknown_level_and_a_scene_without_surfaces_are_refused(room):
     gs, cams = room
-    with pytest.raises(InputError, match="choose one of none, trained, heavy"):
+    with pytest.raises(InputError, match="choose one of none, trained, fitted, heavy"):
         artifact_spec("medium")
     faint = GaussianScene.from_activated(gs.means[:100], gs.scales[:100], gs.rotations[:100], np.full(100, 0.1),
                                          np.full((100, 3), 0.5))

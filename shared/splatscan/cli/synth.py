@@ -27,7 +27,8 @@ def synth(
     noise: str = typer.Option("paper", help="Simulated detector strength: clean | paper | harsh."),
     artifacts: str = typer.Option("none", help="Artifacts of a trained 3DGS in the Gaussians: none | trained "
                                   "(floaters, haze, doubled surfaces, oversized blobs, fringes at realistic rates) | "
-                                  "heavy (a stress level); docs/artifacts.md."),
+                                  "fitted (refitted to a splat the project's trainer made: a coarse surface under "
+                                  "a thick shell) | heavy (a stress level); docs/artifacts.md."),
     overwrite: bool = typer.Option(False, help="Write into a folder that already holds a scan."),
     resume: bool = typer.Option(False, help="Continue an interrupted synthesis in --out (the same arguments): the "
                                 "splat and the views already written are kept, the rest rendered; a finished "

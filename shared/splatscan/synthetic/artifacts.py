@@ -88,6 +88,10 @@ LEVELS: dict[str, ArtifactSpec] = {
     # the realistic default for benchmarks: what a converged 3DGS of an indoor flight holds
     "trained": ArtifactSpec("trained", floaters=0.03, haze=0.002, doubled=0.10, thickness=0.005,
                             oversized=0.02, fringe=0.03),
+    # refitted to a splat the project's trainer made (corridor medium s0, 107k Gaussians, 31.5 dB;
+    # bench/fit_artifacts.py, docs/artifacts.md): a coarse surface under a thick shell, no lens floaters
+    "fitted": ArtifactSpec("fitted", floater_placement="distance", doubled=0.26, doubled_offset=(0.02, 0.18),
+                           doubled_opacity=0.6, thickness=0.03, coarsen=0.175, coarse_scale=1.7),
     # a stress level: an under-trained or badly lit capture
     "heavy": ArtifactSpec("heavy", floaters=0.08, haze=0.02, doubled=0.15, thickness=0.01,
                           oversized=0.05, fringe=0.06),
