@@ -76,3 +76,18 @@ def test_box_extent_is_checked():
 
     with pytest.raises(InputError, match="box_extent"):
         CodebookParams(box_extent="halo")
+
+
+def test_the_reach_alpha_sets_how_far_a_gaussian_alone_reaches():
+    import pytest
+
+    from splatscan.codebook.boxes import half_opaque_scale
+    from splatscan.codebook.params import CodebookParams
+    from splatscan.errors import InputError
+
+    o = np.array([0.2, 0.4, 0.9])
+    half, quarter = half_opaque_scale(o), half_opaque_scale(o, 0.25)
+    np.testing.assert_allclose(half, [0.0, 0.0, np.sqrt(2 * np.log(1.8))], rtol=1e-6)
+    np.testing.assert_allclose(quarter, [0.0, np.sqrt(2 * np.log(1.6)), np.sqrt(2 * np.log(3.6))], rtol=1e-6)
+    with pytest.raises(InputError, match="box_reach_alpha"):
+        CodebookParams(box_reach_alpha=1.0)

@@ -51,11 +51,11 @@ def _group_boxes(obj: np.ndarray, x: np.ndarray, y: np.ndarray, min_pixels: int,
     return out
 
 
-def half_opaque_scale(opacities: np.ndarray) -> np.ndarray:
-    """[N]: how many standard deviations from its centre a Gaussian alone is at least half
-    opaque (o exp(-d^2 / 2) >= 0.5 -> d <= sqrt(2 ln 2o); 0 where o <= 0.5)."""
+def half_opaque_scale(opacities: np.ndarray, alpha: float = 0.5) -> np.ndarray:
+    """[N]: how many standard deviations from its centre a Gaussian alone is at least ``alpha``
+    opaque (o exp(-d^2 / 2) >= alpha -> d <= sqrt(2 ln(o / alpha)); 0 where o <= alpha)."""
     o = np.asarray(opacities, np.float64)
-    return np.sqrt(2.0 * np.log(np.maximum(2.0 * o, 1.0))).astype(np.float32)
+    return np.sqrt(2.0 * np.log(np.maximum(o / alpha, 1.0))).astype(np.float32)
 
 
 @dataclass(frozen=True)

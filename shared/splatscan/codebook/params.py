@@ -167,6 +167,10 @@ class CodebookParams:
     """"depth" boxes: "centre" spans the visible centres; "footprint" also each visible
     Gaussian's own reach, the radius within which it alone is over half opaque (a trained splat
     covers a small object with a few large Gaussians, whose centres span a fraction of it)."""
+    box_reach_alpha: float = 0.25
+    """"footprint": a Gaussian reaches as far as it alone is at least this opaque. A surface is
+    covered by overlapping Gaussians, two or three at a pixel, so their union is half opaque
+    about where each alone is a quarter opaque (1 - 0.75^2 = 0.44, 1 - 0.75^3 = 0.58)."""
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):  # strings from a command line or a job's JSON
@@ -218,6 +222,8 @@ class CodebookParams:
             raise InputError(f"spatial_linkage = {self.spatial_linkage!r}: choose 'group' or 'single'")
         if self.box_source not in ("depth", "index"):
             raise InputError(f"box_source = {self.box_source!r}: choose 'depth' or 'index'")
+        if not 0.0 < self.box_reach_alpha < 1.0:
+            raise InputError(f"box_reach_alpha = {self.box_reach_alpha}: must lie in (0, 1)")
         if self.box_extent not in ("centre", "footprint"):
             raise InputError(f"box_extent = {self.box_extent!r}: choose 'centre' or 'footprint'")
         if self.min_pts < 1 or self.gaga_patches < 1 or self.object_filter_min_masks < 1:

@@ -49,7 +49,7 @@ def compute_detections(scan: ScanDir, views: Sequence[str], objects: Sequence[Co
     index_maps = None
     footprints = None
     if getattr(params, "box_extent", "centre") == "footprint" and getattr(params, "box_source", "depth") == "depth":
-        footprints = member_footprints(scan, members)
+        footprints = member_footprints(scan, members, getattr(params, "box_reach_alpha", 0.5))
     if getattr(params, "box_source", "depth") == "index":
         from splatscan.render import rasterize_batch
 
@@ -75,9 +75,9 @@ def compute_detections(scan: ScanDir, views: Sequence[str], objects: Sequence[Co
     return out
 
 
-def member_footprints(scan: ScanDir, members: np.ndarray) -> Footprints:
-    """The ``members``' covariances and half-opaque scales, read from gaussians.ply through a
-    memory map."""
+def member_footprints(scan: ScanDir, members: np.ndarray, alpha: float = 0.5) -> Footprints:
+    """The ``members``' covariances and reach (``half_opaque_scale`` at ``alpha``), read from
+    gaussians.ply through a memory map."""
     from splatscan.codebook.visible import SplatRows
     from splatscan.render.prepare import covariances_3d
 
@@ -85,7 +85,7 @@ def member_footprints(scan: ScanDir, members: np.ndarray) -> Footprints:
     cols = SplatRows(scan.path_gaussians).columns(names, members)
     cov, opacity = covariances_3d(np.ascontiguousarray(cols[:, :4]), np.ascontiguousarray(cols[:, 4:7]),
                                   np.ascontiguousarray(cols[:, 7]))
-    return Footprints(members, cov, half_opaque_scale(opacity))
+    return Footprints(members, cov, half_opaque_scale(opacity, alpha))
 
 
 def relabelled_masks(entries: Sequence[MaskEntry], objects: Sequence[CodebookObject],
