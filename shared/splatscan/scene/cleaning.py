@@ -44,7 +44,17 @@ the two tests 3DGS cleaning tools use:
   (log-uniform in distance, corridor medium: 8 % of the splat, opacity up to 0.8) lie along the
   path and hold each other up, so the isolation and support tests keep half of those within
   0.3 m of a camera, and a 6 cm blob 0.25 m before a 384 px view covers 45 px of it: with them
-  the default codebook's F1 was 0.61 and its mAP@0.5 0.25, without them 0.97 and 0.83.
+  the default codebook's F1 was 0.611 and its mAP@0.5 0.248, with this test 0.971 and 0.861.
+
+- **detached** (after the others): nothing stands in mid-air. A Gaussian at least
+  ``detach_min_opacity`` opaque with no surface element (flat, at least 0.5 opaque) within the
+  larger of ``detach_floor`` and twice its own size is left out; packed large floaters (4-16 cm)
+  overlap, so isolation and support keep them (the sweep's worst cell: 9,864 of 38,380 kept by
+  them, 2,272 after this test). On a splat the trainer made it takes 1.2 % of the splat, 0.28 %
+  of the Gaussians on true surfaces. Off when surface elements are under ``min_flat_share``.
+
+The order matters: the support test acts only on a population, so the new tests, run first,
+can switch it off (office medium with `heavy` artifacts: F1 0.843 -> 0.818; docs/artifacts.md).
 
 The result is a boolean mask over the PLY's rows; nothing is written back to gaussians.ply.
 """
