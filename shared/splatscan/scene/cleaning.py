@@ -46,7 +46,7 @@ the two tests 3DGS cleaning tools use:
   0.3 m of a camera, and a 6 cm blob 0.25 m before a 384 px view covers 45 px of it: with them
   the default codebook's F1 was 0.611 and its mAP@0.5 0.248, with this test 0.971 and 0.861.
 
-- **detached** (after the others): nothing stands in mid-air. A Gaussian at least
+- **detached** (with fog and the flight path, before isolation): nothing stands in mid-air. A Gaussian at least
   ``detach_min_opacity`` opaque with no surface element (flat, at least 0.5 opaque) within the
   larger of ``detach_floor`` and twice its own size is left out; packed large floaters (4-16 cm)
   overlap, so isolation and support keep them (the sweep's worst cell: 9,864 of 38,380 kept by
