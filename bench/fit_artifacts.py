@@ -29,8 +29,8 @@ from _results import write_json  # noqa: E402
 
 from splatscan.evaluate.splat_artifacts import splat_artifact_stats  # noqa: E402
 from splatscan.scene import ScanDir  # noqa: E402
-from splatscan.synthetic.artifact_fit import fit_artifacts, target_vector, with_count  # noqa: E402
-from splatscan.synthetic.artifacts import SURFACE_OPACITY, ArtifactSpec, add_artifacts, artifact_spec  # noqa: E402
+from splatscan.synthetic.artifact_fit import fit_artifacts, modelled_stats, residual, with_count  # noqa: E402
+from splatscan.synthetic.artifacts import SURFACE_OPACITY, ArtifactSpec, artifact_spec  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results" / "artifact_fit.json"
 
@@ -45,16 +45,15 @@ class Pair:
         if not trained.is_file():
             raise SystemExit(f"{trained}: no trained splat; run bench/trained_splat.py on {name} first")
         self.surface = self.scan.gaussians()
-        self.points = self.surface.means[self.surface.opacities >= SURFACE_OPACITY]
+        points = self.surface.means[self.surface.opacities >= SURFACE_OPACITY]
         self.centres = np.array([c.center for c in self.scan.cameras.values()])
-        self.measured = splat_artifact_stats(ScanDir(trained.parent).gaussians(), self.points, self.centres)
+        self.measured = splat_artifact_stats(ScanDir(trained.parent).gaussians(), points, self.centres)
 
-    def model(self, spec: ArtifactSpec, seed: int = 0) -> dict:
-        gs = add_artifacts(self.surface, self.centres, spec, np.random.default_rng(seed))[0]
-        return splat_artifact_stats(gs, self.points, self.centres)
+    def model(self, spec: ArtifactSpec) -> dict:
+        return modelled_stats(self.surface, self.centres, spec)
 
     def residual(self, stats: dict) -> float:
-        return float(np.sqrt(np.mean((target_vector(stats) - target_vector(self.measured)) ** 2)))
+        return residual(stats, self.measured)
 
 
 def band_row(stats: dict) -> str:

@@ -326,8 +326,7 @@ def main() -> None:
             rows = run_scan(scan, args.work, cells, variants)
             base_psnr = render_psnr(scan)
             for r in rows:
-                cell_scan = args.work / f"{scan.root.name}+{cell_spec(r['artifacts']).name}"
-                r["render_psnr"] = render_psnr(ScanDir(cell_scan))
+                r["render_psnr"] = render_psnr(with_artifacts(scan, args.work, cell_spec(r["artifacts"])))  # made above
                 r["render_psnr_drop"] = round(base_psnr - r["render_psnr"], 3)
                 r["plausible"] = bool(r["render_psnr_drop"] <= PLAUSIBLE_PSNR_DROP_DB)
             doc = json.loads(args.results.read_text()) if args.results.is_file() else doc

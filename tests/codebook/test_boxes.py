@@ -40,16 +40,16 @@ def test_a_few_large_gaussians_box_their_footprint_not_their_centres():
     """A trained splat covers a 20 cm sign 3 m away with four round Gaussians of sigma 4 cm
     whose centres span 10 cm: the centre box is half the sign; with each one's half-opaque
     ellipse it is the sign. A needle seen end-on reaches no farther than its thin axes."""
-    from splatscan.codebook.boxes import Footprints, half_opaque_scale, projected_reach
+    from splatscan.codebook.boxes import Footprints, opaque_scale, projected_reach
     from splatscan.scene import Camera
 
     cam = Camera("v", 100, 100, 100.0, 100.0, 50.0, 50.0, np.eye(3), np.zeros(3))
     means = np.array([[-0.05, -0.05, 3.0], [0.05, -0.05, 3.0], [-0.05, 0.05, 3.0], [0.05, 0.05, 3.0],
                       [0.5, 0.5, 3.0]])  # the last: not the sign's
     depth = np.full((100, 100), 3.0)
-    k = half_opaque_scale(np.full(5, 0.95))
+    k = opaque_scale(np.full(5, 0.95))
     assert np.allclose(k, np.sqrt(2 * np.log(1.9)))  # 1.13 sigma
-    assert half_opaque_scale(np.array([0.4]))[0] == 0.0  # never half opaque alone
+    assert opaque_scale(np.array([0.4]))[0] == 0.0  # never half opaque alone
     round_cov = np.tile([0.04 ** 2, 0, 0, 0.04 ** 2, 0, 0.04 ** 2], (5, 1))
     sign = [np.arange(4)]
     centres = boxes_from_depth(cam, depth, sign, means)[0]
@@ -81,12 +81,12 @@ def test_box_extent_is_checked():
 def test_the_reach_alpha_sets_how_far_a_gaussian_alone_reaches():
     import pytest
 
-    from splatscan.codebook.boxes import half_opaque_scale
+    from splatscan.codebook.boxes import opaque_scale
     from splatscan.codebook.params import CodebookParams
     from splatscan.errors import InputError
 
     o = np.array([0.2, 0.4, 0.9])
-    half, quarter = half_opaque_scale(o), half_opaque_scale(o, 0.25)
+    half, quarter = opaque_scale(o), opaque_scale(o, 0.25)
     np.testing.assert_allclose(half, [0.0, 0.0, np.sqrt(2 * np.log(1.8))], rtol=1e-6)
     np.testing.assert_allclose(quarter, [0.0, np.sqrt(2 * np.log(1.6)), np.sqrt(2 * np.log(3.6))], rtol=1e-6)
     with pytest.raises(InputError, match="box_reach_alpha"):

@@ -51,7 +51,7 @@ def _group_boxes(obj: np.ndarray, x: np.ndarray, y: np.ndarray, min_pixels: int,
     return out
 
 
-def half_opaque_scale(opacities: np.ndarray, alpha: float = 0.5) -> np.ndarray:
+def opaque_scale(opacities: np.ndarray, alpha: float = 0.5) -> np.ndarray:
     """[N]: how many standard deviations from its centre a Gaussian alone is at least ``alpha``
     opaque (o exp(-d^2 / 2) >= alpha -> d <= sqrt(2 ln(o / alpha)); 0 where o <= alpha)."""
     o = np.asarray(opacities, np.float64)
@@ -61,7 +61,7 @@ def half_opaque_scale(opacities: np.ndarray, alpha: float = 0.5) -> np.ndarray:
 @dataclass(frozen=True)
 class Footprints:
     """What a box needs to span its Gaussians' own extent: the members' (ascending ids) 3D
-    covariances [M, 6] (xx xy xz yy yz zz) and ``half_opaque_scale`` [M]."""
+    covariances [M, 6] (xx xy xz yy yz zz) and their reach ``opaque_scale`` [M]."""
 
     members: np.ndarray
     cov3d: np.ndarray

@@ -14,8 +14,8 @@ from splatscan.codebook.boxes import (
     Footprints,
     boxes_from_depth,
     boxes_from_index,
-    half_opaque_scale,
     object_members,
+    opaque_scale,
 )
 from splatscan.codebook.objects import CodebookObject, MaskEntry
 from splatscan.codebook.params import CodebookParams
@@ -76,7 +76,7 @@ def compute_detections(scan: ScanDir, views: Sequence[str], objects: Sequence[Co
 
 
 def member_footprints(scan: ScanDir, members: np.ndarray, alpha: float = 0.5) -> Footprints:
-    """The ``members``' covariances and reach (``half_opaque_scale`` at ``alpha``), read from
+    """The ``members``' covariances and reach (``opaque_scale`` at ``alpha``), read from
     gaussians.ply through a memory map."""
     from splatscan.codebook.visible import SplatRows
     from splatscan.render.prepare import covariances_3d
@@ -85,7 +85,7 @@ def member_footprints(scan: ScanDir, members: np.ndarray, alpha: float = 0.5) ->
     cols = SplatRows(scan.path_gaussians).columns(names, members)
     cov, opacity = covariances_3d(np.ascontiguousarray(cols[:, :4]), np.ascontiguousarray(cols[:, 4:7]),
                                   np.ascontiguousarray(cols[:, 7]))
-    return Footprints(members, cov, half_opaque_scale(opacity, alpha))
+    return Footprints(members, cov, opaque_scale(opacity, alpha))
 
 
 def relabelled_masks(entries: Sequence[MaskEntry], objects: Sequence[CodebookObject],

@@ -257,7 +257,7 @@ def _detached(gs: GaussianScene, params: CleanParams, keep: Mask, report: dict[s
     radius = np.maximum(params.detach_floor, 4.0 * largest[rows])  # twice the 2-sigma size
     d, nn = cKDTree(gs.means[flat]).query(gs.means[rows], k=2, workers=-1)
     flat_rows = np.flatnonzero(flat)
-    nearest = np.where(flat_rows[np.minimum(nn[:, 0], len(flat_rows) - 1)] == rows, d[:, 1], d[:, 0])  # not itself
+    nearest = np.where(flat_rows[nn[:, 0]] == rows, d[:, 1], d[:, 0])  # not itself (at least 2 flat ones)
     out[rows[nearest > radius]] = True
     report["detach_test"], report["detached"] = True, int(out.sum())
     return out

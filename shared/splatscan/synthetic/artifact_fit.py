@@ -19,7 +19,7 @@ from scipy.optimize import minimize
 
 from splatscan.evaluate.splat_artifacts import splat_artifact_stats
 from splatscan.scene import GaussianScene
-from splatscan.synthetic.artifacts import SURFACE_OPACITY, ArtifactSpec
+from splatscan.synthetic.artifacts import SURFACE_OPACITY, ArtifactSpec, add_artifacts
 
 # the fitted rates, their bounds, and the spec field each one sets
 FITTED = {
@@ -31,6 +31,19 @@ FITTED = {
     "coarse_scale": (0.5, 3.0),
 }
 BAND_WEIGHT, CAMERA_WEIGHT, HAZE_WEIGHT, SIZE_WEIGHT = 1.0, 4.0, 4.0, 0.3
+
+
+def modelled_stats(surface: GaussianScene, camera_centres: np.ndarray, spec: ArtifactSpec, seed: int = 0) -> dict:
+    """``splat_artifact_stats`` of ``surface`` with ``spec``'s artifacts (random stream ``seed``),
+    against ``surface``'s opaque Gaussians."""
+    centres = np.asarray(camera_centres, np.float64)
+    gs = add_artifacts(surface, centres, spec, np.random.default_rng(seed))[0]
+    return splat_artifact_stats(gs, surface.means[surface.opacities >= SURFACE_OPACITY], centres)
+
+
+def residual(stats: dict, measured: dict) -> float:
+    """Root-mean-square difference of the two figures' ``target_vector``."""
+    return float(np.sqrt(np.mean((target_vector(stats) - target_vector(measured)) ** 2)))
 
 
 def target_vector(stats: dict) -> np.ndarray:
@@ -81,23 +94,13 @@ def fit_artifacts(surface: GaussianScene, camera_centres: np.ndarray, measured: 
                   progress: Callable[[int, float], None] | None = None) -> ArtifactFit:
     """Fit FITTED's rates (and ``coarsen``) of ``base`` to ``measured`` (``splat_artifact_stats``
     of a trained splat against ``surface``'s opaque Gaussians)."""
-    from splatscan.synthetic.artifacts import add_artifacts
-
-    base = base or ArtifactSpec(name, floater_placement="distance", doubled_opacity=0.6)
-    base = replace(base, name=name)
-    points = surface.means[surface.opacities >= SURFACE_OPACITY]
-    centres = np.asarray(camera_centres, np.float64)
-    want = target_vector(measured)
+    base = replace(base or ArtifactSpec(name, floater_placement="distance", doubled_opacity=0.6), name=name)
     seen: list[tuple[float, ArtifactSpec, dict]] = []
-
-    def model_stats(spec: ArtifactSpec) -> dict:
-        gs = add_artifacts(surface, centres, spec, np.random.default_rng(seed))[0]
-        return splat_artifact_stats(gs, points, centres)
 
     def objective(x: np.ndarray) -> float:
         spec = spec_from(x, base, surface, int(measured["gaussians"]))
-        stats = model_stats(spec)
-        err = float(np.sqrt(np.mean((target_vector(stats) - want) ** 2)))
+        stats = modelled_stats(surface, camera_centres, spec, seed)
+        err = residual(stats, measured)
         seen.append((err, spec, stats))
         if progress is not None:
             progress(len(seen), err)
