@@ -118,3 +118,24 @@ def test_pieces_of_a_taken_detection_are_duplicates_not_displaced_or_not_in_desi
     assert by["moved"]["status"] == "missing"  # the piece 2.5 m off is not the moved desk
     assert (extra[2]["status"], extra[2]["of"]) == ("duplicate", 1)
     assert (extra[4]["status"], extra[4]["of"]) == ("duplicate", 3)
+
+
+def test_a_box_far_larger_than_its_class_is_misshapen_not_a_displacement_nor_not_in_design():
+    # a planted missing exit sign (0.32 m) and an "exit sign" asset 4 m long across the ceiling
+    # 2.8 m off: the sign is missing, the asset misshapen; a sign of the designed size there is
+    # the element displaced, and a detection of two signs as one (twice as long) still is
+    placed = [_el("sign", "exit sign", (0, 0, 2.5), size=(0.32, 0.05, 0.3)),
+              _el("lamp", "lamp", (10, 0, 2.6), size=(0.6, 0.6, 0.1))]
+    ceiling = _asset(1, "exit sign", (2.8, 0, 2.65), size=(3.96, 1.0, 0.06))
+    lamps = [_asset(2, "lamp", (10, 0, 2.6), size=(0.6, 0.6, 0.1)),
+             _asset(3, "lamp", (13, 0, 2.6), size=(2.4, 0.6, 0.1))]
+    els, extra = _statuses(placed, [ceiling, *lamps], spread={"sign": 0.001})
+    assert els["sign"]["status"] == "missing"
+    assert {i: a["status"] for i, a in extra.items()} == {1: "misshapen", 3: "misshapen"}
+    assert "3.96 m long" in extra[1]["reason"] and "0.32 m long" in extra[1]["reason"]
+    for size in ((0.32, 0.05, 0.3), (0.7, 0.05, 0.3)):
+        els, extra = _statuses(placed, [_asset(1, "exit sign", (2.8, 0, 2.5), size=size), lamps[0]])
+        assert (els["sign"]["status"], els["sign"]["asset_id"]) == ("displaced", 1)
+    # a class the design has no element of is not judged: a long bench is not_in_design
+    _, extra = _statuses(placed, [_asset(4, "bench", (20, 0, 0.4), size=(6.0, 0.5, 0.5))])
+    assert extra[4]["status"] == "not_in_design"

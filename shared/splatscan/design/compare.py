@@ -35,7 +35,9 @@ holds, grown by 0.1 m (``duplicate``,
 a piece of that detection, ``of`` naming it; two extinguishers side by side are two assets), and
 one at the same place as an asset of another class that an element took or that is surer (each
 centre in the other's box, grown by 0.1 m: one thing the detector gave two classes;
-``duplicate``, ``of`` naming that asset)."""
+``duplicate``, ``of`` naming that asset), and one whose box is over ``shape_ratio`` times the
+largest designed element of its class (``shapes``: ``misshapen``, joined to something else).
+Such a box is no displaced element either: a displaced thing keeps the element's size."""
 
 from __future__ import annotations
 
@@ -46,6 +48,7 @@ import numpy as np
 
 from splatscan.design.params import DesignParams
 from splatscan.design.reader import DesignElement
+from splatscan.design.shapes import class_extents, fits, shape_problem
 
 STOREY_HEIGHT_GAP_M = 1.5
 MASK_EVIDENCE_VIEWS_TRIED = 24  # views that saw a place, looked at for the detector's masks
@@ -53,7 +56,7 @@ DUPLICATE_MARGIN_M = 0.1
 FLAT_M = 0.02  # an element thinner than this is as flat as the wall it hangs on
 OTHER_TYPE_MARGIN_M = 0.25  # an other_type asset's centre lies in the element's box grown by this
 STATUSES = ("installed", "displaced", "other_type", "missing", "not_seen", "unverified")
-ASSET_STATUSES = ("not_in_design", "unconfirmed", "duplicate")
+ASSET_STATUSES = ("not_in_design", "unconfirmed", "duplicate", "misshapen")
 
 
 @dataclass
@@ -152,7 +155,7 @@ def _in_a_taken_place(asset, placed: list[Placed], records: dict[int, dict]) -> 
 
 
 def _asset_record(asset, assets, params: DesignParams, taken: set[int] | frozenset[int] = frozenset(),
-                  piece_of: int | None = None) -> dict:
+                  piece_of: int | None = None, extents: dict[str, tuple[float, float]] | None = None) -> dict:
     rec = {"asset_id": asset.id, "class": asset.label, "status": "not_in_design",
            "confidence": round(asset.confidence, 3), "storey": asset.storey, "room": asset.room,
            "center": [round(float(v), 3) for v in asset.center]}
@@ -161,6 +164,10 @@ def _asset_record(asset, assets, params: DesignParams, taken: set[int] | frozens
         return rec
     if piece_of is not None:
         rec["status"], rec["of"] = "duplicate", piece_of
+        return rec
+    problem = shape_problem(asset.label, asset.obox.size, extents or {}, params)
+    if problem is not None:
+        rec["status"], rec["reason"] = "misshapen", problem
         return rec
     surer = [a for a in assets if a is not asset and (a.id in taken or a.confidence > asset.confidence)
              and _piece_of(asset, a)]
@@ -206,15 +213,19 @@ def compare(placed: list[Placed], assets, params: DesignParams, seen_views, mask
     pieces = {j for j in free_a if any(_piece_of(assets[j], assets[k]) for k in range(len(assets)) if k not in free_a)}
     # the designed object may stand there undetected, like the asset a few metres off: that asset
     # is another of its kind (``alike``), not this element displaced
-    def movable(p: Placed, a) -> bool:
-        return same_storey(p, a) and (alike is None or not alike(p, a))
+    extents = class_extents(p.element for p in placed)
+
+    def movable(p: Placed, a) -> bool:  # a displaced thing keeps its size
+        own = (float(p.element.size[0]), float(p.element.size[2]))
+        return (same_storey(p, a) and fits(a.obox.size, own, params)
+                and (alike is None or not alike(p, a)))
 
     take(_step(placed, assets, free_e, free_a - pieces, True, lambda p: params.displaced_m, movable), "displaced")
     for i in sorted(free_e):
         records[i] = _no_asset(placed[i], params, seen_views, mask_views, occupied)
     elements = [_element_record(p, records[i]) for i, p in enumerate(placed)]
     taken = {assets[j].id for j in range(len(assets)) if j not in free_a}
-    extra = [_asset_record(assets[j], assets, params, taken, _in_a_taken_place(assets[j], placed, records))
+    extra = [_asset_record(assets[j], assets, params, taken, _in_a_taken_place(assets[j], placed, records), extents)
              for j in sorted(free_a)]
     return elements, extra
 

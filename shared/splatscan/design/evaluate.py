@@ -6,7 +6,7 @@ true status (elements by GlobalId). An asset reported ``not_in_design`` is right
 the class of a true object the design left out (``extra_objects``) and its centre lies within
 ``EXTRA_MATCH_M`` of that object's (building frame; one asset per object), or, without the
 register, when the association evaluation matched it to such an object; recall counts every
-left-out object. Assets reported ``unconfirmed`` or ``duplicate`` and elements reported
+left-out object. Assets reported ``unconfirmed``, ``duplicate`` or ``misshapen`` and elements reported
 ``unverified`` or ``not_checked`` count for no status (``unverified`` gives their number).
 ``precision`` and ``recall`` pool the four deviations (displaced, other_type, missing,
 not_in_design). ``not_seen_reported_missing`` counts true not_seen elements reported missing

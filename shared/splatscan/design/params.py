@@ -20,6 +20,12 @@ class DesignParams:
     """Share of the element's box length added to ``installed_m`` (a 2 m counter may sit 0.8 m off)."""
     displaced_m: float = 3.0
     """An unmatched asset of the element's class on its storey at most this far is the element, displaced."""
+    shape_ratio: float = 2.5
+    """An asset whose box is more than this many times the largest designed element of its class
+    in length or height (plus ``shape_margin_m``) is ``misshapen``: joined to something else, no
+    displaced element's and not reported ``not_in_design`` (a merge of two neighbours is twice one)."""
+    shape_margin_m: float = 0.2
+    """Added to ``shape_ratio`` times the designed size (a 0.3 m sign may read 0.95 m long)."""
     align_inlier_m: float = 0.4
     """A same-class position pair within this distance after the fit counts for it."""
     align_max_rms_m: float = 0.25

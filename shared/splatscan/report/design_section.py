@@ -14,7 +14,8 @@ from splatscan.report.figures import png_data_uri
 DEVIATION_ORDER = ("missing", "displaced", "other_type", "unverified", "not_seen")
 STATUS_COLOURS = {"installed": "#2ca02c", "displaced": "#ff7f0e", "other_type": "#9467bd", "missing": "#d62728",
                   "not_seen": "#7f7f7f", "unverified": "#bcbd22", "not_checked": "#7f7f7f",
-                  "not_in_design": "#1f77b4", "unconfirmed": "#7f7f7f", "duplicate": "#7f7f7f"}
+                  "not_in_design": "#1f77b4", "unconfirmed": "#7f7f7f", "duplicate": "#7f7f7f",
+                  "misshapen": "#7f7f7f"}
 
 
 def _e(x: Any) -> str:
