@@ -139,3 +139,25 @@ def test_a_box_far_larger_than_its_class_is_misshapen_not_a_displacement_nor_not
     # a class the design has no element of is not judged: a long bench is not_in_design
     _, extra = _statuses(placed, [_asset(4, "bench", (20, 0, 0.4), size=(6.0, 0.5, 0.5))])
     assert extra[4]["status"] == "not_in_design"
+
+
+def test_a_wall_element_is_displaced_along_its_wall_before_across_the_room():
+    # a designed door moved 2.4 m along its wall; a door left out of the design on the wall across
+    # the corridor stands nearer (2.0 m): the moved one is the element, the other not_in_design
+    placed = [_el("door", "door", (0, 0, 1.05), size=(1.0, 0.075, 2.1))]
+    door = (1.0, 0.03, 2.05)
+    across, along = _asset(1, "door", (0.55, 1.93, 1.05), size=door), _asset(2, "door", (2.44, 0.0, 1.05), size=door)
+    els, extra = _statuses(placed, [across, along])
+    assert (els["door"]["status"], els["door"]["asset_id"], els["door"]["distance_m"]) == ("displaced", 2, 2.44)
+    assert extra[1]["status"] == "not_in_design"
+    # a free-standing element (a desk) takes the nearer one, whichever side it is on
+    placed = [_el("desk", "desk", (0, 0, 0.37), size=(1.4, 0.7, 0.74))]
+    desk = (1.4, 0.7, 0.74)
+    els, _ = _statuses(placed, [_asset(1, "desk", (0.55, 1.93, 0.37), size=desk),
+                                _asset(2, "desk", (2.44, 0.0, 0.37), size=desk)])
+    assert els["desk"]["asset_id"] == 1
+    # with the plain distance (weight 1) the door takes the nearer one too
+    views = lambda p, need=None: ["v0", "v1", "v2"]  # noqa: E731
+    els, _ = compare([_el("door", "door", (0, 0, 1.05), size=(1.0, 0.075, 2.1))], [across, along],
+                     DesignParams(displaced_across_weight=1.0), views, lambda p, v: 0, lambda p: 0.05)
+    assert els[0]["asset_id"] == 1

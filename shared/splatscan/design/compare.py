@@ -12,7 +12,9 @@ elements and assets the earlier steps left:
 2. ``other_type``: an asset of another class within the same distance whose centre lies in the
    element's box grown by ``OTHER_TYPE_MARGIN_M`` (it stands at the designed place, not beside
    it: a desk next to a designed file cabinet is not one; the record names it);
-3. ``displaced``: an asset of the element's class within ``displaced_m`` and 1.5 m of height
+3. ``displaced``: an asset of the element's class within ``displaced_m`` (for an element
+   that hangs on a wall, the part of the way off its wall counted ``displaced_across_weight``
+   times: ``wall_plane_distance``) and 1.5 m of height
    (the same storey), not a piece of a detection an earlier step took, and not one that the
    designed place holds a thing like, undetected (``likeness``: that asset is another of the
    element's kind); the distance is given;
@@ -54,6 +56,7 @@ STOREY_HEIGHT_GAP_M = 1.5
 MASK_EVIDENCE_VIEWS_TRIED = 24  # views that saw a place, looked at for the detector's masks
 DUPLICATE_MARGIN_M = 0.1
 FLAT_M = 0.02  # an element thinner than this is as flat as the wall it hangs on
+THIN_M = 0.3  # an element thinner than this (its box width) hangs on a wall (as in ``visibility``)
 OTHER_TYPE_MARGIN_M = 0.25  # an other_type asset's centre lies in the element's box grown by this
 STATUSES = ("installed", "displaced", "other_type", "missing", "not_seen", "unverified")
 ASSET_STATUSES = ("not_in_design", "unconfirmed", "duplicate", "misshapen")
@@ -78,15 +81,19 @@ def _assign(cost: np.ndarray, limit: np.ndarray) -> list[tuple[int, int]]:
     return [(int(r), int(k)) for r, k in zip(rows, cols, strict=False) if c[r, k] < big]
 
 
-def _step(placed, assets, free_e, free_a, same_class: bool, limit_of, extra_ok=None, or_ok=None):
+def _step(placed, assets, free_e, free_a, same_class: bool, limit_of, extra_ok=None, or_ok=None, metric=None):
     """Assign free elements to free assets; -> [(element index, asset index, distance)].
     ``or_ok(placed, asset)``: such a pair is allowed whatever its distance; ``extra_ok`` is asked
-    only of the pairs that could be assigned (class, distance or ``or_ok``)."""
+    only of the pairs that could be assigned (class, distance or ``or_ok``); ``metric(placed,
+    centres) -> [M]``: the cost the assignment and the limit read instead of the distance (the
+    distance is still what is reported)."""
     fe, fa = sorted(free_e), sorted(free_a)
     if not fe or not fa:
         return []
     here = np.array([placed[i].center for i in fe])
-    d = np.linalg.norm(here[:, None] - np.array([assets[j].center for j in fa])[None], axis=2)
+    there = np.array([assets[j].center for j in fa], np.float64)
+    euclid = np.linalg.norm(here[:, None] - there[None], axis=2)
+    d = euclid if metric is None else np.array([metric(placed[i], there) for i in fe])
     same = np.array([[placed[i].element.scan_class == assets[j].label for j in fa] for i in fe])
     ok = same if same_class else ~same
     limit = np.array([limit_of(placed[i]) for i in fe])
@@ -97,7 +104,21 @@ def _step(placed, assets, free_e, free_a, same_class: bool, limit_of, extra_ok=N
         for r, k in zip(*np.nonzero(ok & (d <= (limit[:, None] if limit.ndim == 1 else limit))), strict=True):
             ok[r, k] = extra_ok(placed[fe[r]], assets[fa[k]])
     cost = np.where(ok, d, np.inf)
-    return [(fe[r], fa[k], float(d[r, k])) for r, k in _assign(cost, limit)]
+    return [(fe[r], fa[k], float(euclid[r, k])) for r, k in _assign(cost, limit)]
+
+
+def wall_plane_distance(p: Placed, centres: np.ndarray, across_weight: float) -> np.ndarray:
+    """[M] distance from the placed element to each centre, the part off its wall counted
+    ``across_weight`` times for an element that hangs on a wall (box width under ``THIN_M``):
+    a door, sign or extinguisher put elsewhere is moved along its wall far more often than
+    onto the wall across the room; a free-standing element's plain distance."""
+    off = np.asarray(centres, np.float64) - p.center
+    if float(p.element.size[1]) >= THIN_M or across_weight == 1.0:
+        return np.asarray(np.linalg.norm(off, axis=1))
+    a = np.radians(p.yaw_deg)
+    across = -off[:, 0] * np.sin(a) + off[:, 1] * np.cos(a)
+    along = off[:, 0] * np.cos(a) + off[:, 1] * np.sin(a)
+    return np.asarray(np.sqrt(along ** 2 + (across_weight * across) ** 2 + off[:, 2] ** 2))
 
 
 def _inside(point, box, margin: float = DUPLICATE_MARGIN_M) -> bool:
@@ -220,7 +241,8 @@ def compare(placed: list[Placed], assets, params: DesignParams, seen_views, mask
         return (same_storey(p, a) and fits(a.obox.size, own, params)
                 and (alike is None or not alike(p, a)))
 
-    take(_step(placed, assets, free_e, free_a - pieces, True, lambda p: params.displaced_m, movable), "displaced")
+    take(_step(placed, assets, free_e, free_a - pieces, True, lambda p: params.displaced_m, movable,
+               metric=lambda p, c: wall_plane_distance(p, c, params.displaced_across_weight)), "displaced")
     for i in sorted(free_e):
         records[i] = _no_asset(placed[i], params, seen_views, mask_views, occupied)
     elements = [_element_record(p, records[i]) for i, p in enumerate(placed)]

@@ -20,6 +20,10 @@ class DesignParams:
     """Share of the element's box length added to ``installed_m`` (a 2 m counter may sit 0.8 m off)."""
     displaced_m: float = 3.0
     """An unmatched asset of the element's class on its storey at most this far is the element, displaced."""
+    displaced_across_weight: float = 2.0
+    """For an element that hangs on a wall (box width under 0.3 m), the way from the designed
+    place to a displaced asset counts its part off the wall this many times (a door moved along
+    its wall before one on the wall across the corridor); 1: the plain distance."""
     shape_ratio: float = 2.5
     """An asset whose box is more than this many times the largest designed element of its class
     in length or height (plus ``shape_margin_m``) is ``misshapen``: joined to something else, no
