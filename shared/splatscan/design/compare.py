@@ -10,8 +10,9 @@ elements and assets the earlier steps left:
    class fills the place (each centre in the other's box), twice as close to the designed
    centre (that one is step 2's);
 2. ``other_type``: an asset of another class within the same distance whose centre lies in the
-   element's box grown by ``OTHER_TYPE_MARGIN_M`` (it stands at the designed place, not beside
-   it: a desk next to a designed file cabinet is not one; the record names it);
+   element's box grown by ``OTHER_TYPE_MARGIN_M``, or by the element's length when smaller (it
+   stands at the designed place, not beside it: a desk next to a designed file cabinet is not
+   one, nor a bottle 0.3 m from a designed mug; the record names it);
 3. ``displaced``: an asset of the element's class within ``displaced_m`` (for an element
    that hangs on a wall, the part of the way off its wall counted ``displaced_across_weight``
    times: ``wall_plane_distance``) and 1.5 m of height
@@ -57,6 +58,7 @@ MASK_EVIDENCE_VIEWS_TRIED = 24  # views that saw a place, looked at for the dete
 DUPLICATE_MARGIN_M = 0.1
 FLAT_M = 0.02  # an element thinner than this is as flat as the wall it hangs on
 THIN_M = 0.3  # an element thinner than this (its box width) hangs on a wall (as in ``visibility``)
+ELONGATED = 1.5  # a box this many times longer than wide lies along its wall (a door, a sign)
 OTHER_TYPE_MARGIN_M = 0.25  # an other_type asset's centre lies in the element's box grown by this
 STATUSES = ("installed", "displaced", "other_type", "missing", "not_seen", "unverified")
 ASSET_STATUSES = ("not_in_design", "unconfirmed", "duplicate", "misshapen")
@@ -109,11 +111,13 @@ def _step(placed, assets, free_e, free_a, same_class: bool, limit_of, extra_ok=N
 
 def wall_plane_distance(p: Placed, centres: np.ndarray, across_weight: float) -> np.ndarray:
     """[M] distance from the placed element to each centre, the part off its wall counted
-    ``across_weight`` times for an element that hangs on a wall (box width under ``THIN_M``):
+    ``across_weight`` times for an element that hangs on a wall (box width under ``THIN_M``,
+    length at least ``ELONGATED`` times it, so that its length runs along the wall):
     a door, sign or extinguisher put elsewhere is moved along its wall far more often than
     onto the wall across the room; a free-standing element's plain distance."""
     off = np.asarray(centres, np.float64) - p.center
-    if float(p.element.size[1]) >= THIN_M or across_weight == 1.0:
+    length, width = float(p.element.size[0]), float(p.element.size[1])
+    if width >= THIN_M or length < ELONGATED * width or across_weight == 1.0:  # a square box: which wall?
         return np.asarray(np.linalg.norm(off, axis=1))
     a = np.radians(p.yaw_deg)
     across = -off[:, 0] * np.sin(a) + off[:, 1] * np.cos(a)
@@ -227,7 +231,9 @@ def compare(placed: list[Placed], assets, params: DesignParams, seen_views, mask
     overlap = lambda p, a: (_in_place(a.center, p, DUPLICATE_MARGIN_M)  # noqa: E731
                             or _inside(p.center, a.obox, DUPLICATE_MARGIN_M))
     take(_step(placed, assets, free_e, free_a, True, near, _not_crowded_out(assets, free_a), overlap), "installed")
-    in_place = lambda p, a: _in_place(a.center, p, OTHER_TYPE_MARGIN_M)  # noqa: E731
+    # at the designed place: within the element's box grown by 0.25 m, or by its own length when
+    # smaller (a bottle 0.3 m from a designed mug stands beside it)
+    in_place = lambda p, a: _in_place(a.center, p, min(OTHER_TYPE_MARGIN_M, float(p.element.size[0])))  # noqa: E731
     take(_step(placed, assets, free_e, free_a, False, near, in_place), "other_type")
     # a piece of a detection an element took (its box holds that asset's centre, or the other way
     # round) is no displaced element's asset: it is reported a duplicate

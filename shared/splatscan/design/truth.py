@@ -12,9 +12,12 @@ deviations:
   its class that no element takes at their place (the left-out and the displaced ones: their
   assets are free, and the check would rightly call the element that asset displaced), 1.5 m
   from the others (beyond the installed distance; their own elements take their assets);
+  The surface goes on 0.3 m past the element's ends along both sides (not by a doorway);
 - ``displaced``: a true object's element moved 1.2-2.5 m along its wall (its length axis),
-  within its room and 1.2 m clear of other objects of its class;
-- ``other``: a true object's element with another of the scene's classes;
+  within its room, 1.2 m clear of other objects of its class, its box (grown by 0.1 m) clear of
+  every other true object's (a design draws no desk on a table);
+- ``other``: a true object's element with another of the scene's classes, one whose objects are
+  about as long (within 2.5 times either way);
 - ``extra``: a true object left out of the design (its asset is ``not_in_design``);
 - ``unseen`` (optional): an element at a place no view reaches (``not_seen``).
 
@@ -38,7 +41,10 @@ SEEN_VIEWS = 3
 CLEARANCE_M = 1.0
 SAME_CLASS_CLEARANCE_M = 3.5  # beyond the check's displaced_m: a missing element is not a displaced one
 INSTALLED_CLEARANCE_M = 1.5  # beyond the check's installed distance from an object its own element takes
+OTHER_SIZE_RATIO = 2.5  # an ``other`` element's class is one whose objects are about as long as the object's
+BOX_CLEARANCE_M = 0.1  # a displaced element's designed box, grown by this, overlaps no other true object
 WALL_BEHIND_M = 0.3  # a planted missing place has a surface (its wall, ceiling) at most this far behind
+END_CLEARANCE_M = 0.3  # ... and that surface goes on this far past the element's ends
 MISSING_CLASSES = ("fire extinguisher", "fire alarm", "exit sign", "lamp", "door")
 
 
@@ -118,15 +124,62 @@ class _Planter:
         return (self.same_class_clear(xyz, label, INSTALLED_CLEARANCE_M)
                 and self.same_class_clear(xyz, label, SAME_CLASS_CLEARANCE_M, only=self.free_ids))
 
+    @staticmethod
+    def _footprint(center, size, yaw, grow):
+        from shapely.geometry import Polygon
+
+        a = np.radians(yaw)
+        u, v = np.array([np.cos(a), np.sin(a)]), np.array([-np.sin(a), np.cos(a)])
+        hl, hw = size[0] / 2 + grow, size[1] / 2 + grow
+        c = np.asarray(center[:2], float)
+        return Polygon([c + sx * hl * u + sy * hw * v for sx, sy in ((-1, -1), (1, -1), (1, 1), (-1, 1))])
+
+    def box_clear(self, obox: dict, xyz, but=None, margin: float = BOX_CLEARANCE_M) -> bool:
+        """An element of ``obox``'s size and yaw at ``xyz``, grown by ``margin``, overlaps no other
+        true object's box (footprints intersecting where their heights overlap): a design does not
+        draw a desk on a table, or a chair into a cupboard."""
+        footprint = self._footprint
+        size, z = obox["size"], float(xyz[2])
+        mine = footprint(xyz, size, obox["yaw_deg"], margin)
+        for o in self.objects:
+            if o is but:
+                continue
+            b = o["obox"]
+            if abs(z - b["center"][2]) >= (size[2] + b["size"][2]) / 2:
+                continue
+            if mine.intersects(footprint(b["center"], b["size"], b["yaw_deg"], 0.0)):
+                return False
+        return True
+
+    def resting_on(self, obj) -> dict | None:
+        """The object ``obj`` stands on (a desk under a mug: its top at ``obj``'s bottom, its
+        footprint holding ``obj``'s centre), or None (on the floor, or fixed to a wall)."""
+        return self.support_at(np.asarray(obj["obox"]["center"], float), obj)
+
+    def support_at(self, xyz, obj) -> dict | None:
+        bottom = float(xyz[2]) - 0.5 * float(obj["obox"]["size"][2])
+        for o in self.objects:
+            b = o["obox"]
+            top = b["center"][2] + 0.5 * b["size"][2]
+            if o is obj or abs(top - bottom) > 0.03:
+                continue
+            if self._footprint(b["center"], b["size"], b["yaw_deg"], 0.0).contains(self.point(xyz[0], xyz[1])):
+                return o
+        return None
+
     def displaced_place(self, obj) -> np.ndarray | None:
-        """1.2-2.5 m along the object's own wall (its length axis), as built off the drawing."""
+        """1.2-2.5 m along the object's own wall (its length axis), as built off the drawing, at a
+        place no other object stands in (``box_clear``); a thing standing on furniture (a mug on
+        a desk) onto furniture of the same height, not into mid-air."""
         c = np.asarray(obj["obox"]["center"], float)
         a = np.radians(obj["obox"]["yaw_deg"])
         along = np.array([np.cos(a), np.sin(a), 0.0])
         for _ in range(40):
             p = c + self.rng.choice([-1, 1]) * self.rng.uniform(1.2, 2.5) * along
             if (self.in_room(p, obj.get("room")) and self.same_class_clear(p, obj["label"], 1.2, but=obj)
-                    and all(np.linalg.norm(p - q) > 1.2 for q in self.taken)):
+                    and all(np.linalg.norm(p - q) > 1.2 for q in self.taken)
+                    and self.box_clear(obj["obox"], p, but=obj)
+                    and (self.resting_on(obj) is None or self.support_at(p, obj) is not None)):
                 self.taken.append(p)
                 return p
         return None
@@ -169,6 +222,16 @@ class _Planter:
                 continue
             behind = 0.5 * float(template["obox"]["size"][1]) + WALL_BEHIND_M if want_seen else None
             seen = _depth_views(self.scan, p, behind=behind)
+            if want_seen and seen >= SEEN_VIEWS:
+                # the surface goes on past the element's ends, along either side: not by a doorway
+                # or a wall's end, whose reveal makes the place no one bare surface (the check
+                # rightly reads such a place unverified: docs/design-check.md, Limits)
+                # along one of its sides at least (the other may run into the wall it hangs on)
+                size = template["obox"]["size"]
+                across = np.array([-along[1], along[0], 0.0])
+                reach = [(0.5 * float(size[k]) + END_CLEARANCE_M) * axis for k, axis in ((0, along), (1, across))]
+                seen = min(seen, max(min(_depth_views(self.scan, p + s * r, behind=behind) for s in (-1, 1))
+                                     for r in reach))
             if (seen >= SEEN_VIEWS) if want_seen else seen == 0:
                 self.taken.append(p)
                 return p
@@ -185,6 +248,7 @@ def _plant(scan, objects, rooms, spec, rng) -> tuple[list[dict], list[dict], dic
     plan: dict[int, tuple[str, Any]] = {}  # object id -> (what, its new centre / its other class / None)
     counts = dict.fromkeys(KINDS, 0)
     classes = sorted({o["label"] for o in objects})
+    lengths = {c: float(np.median([o["obox"]["size"][0] for o in objects if o["label"] == c])) for c in classes}
     for kind in ("extra", "displaced", "other"):
         for o in order:
             if counts[kind] >= spec[kind]:
@@ -198,7 +262,10 @@ def _plant(scan, objects, rooms, spec, rng) -> tuple[list[dict], list[dict], dic
                 plan[o["id"]] = ("displaced", p)
                 planter.free_ids.add(o["id"])
             elif kind == "other":
-                others = [c for c in classes if c != o["label"] and c != "window"]
+                others = [c for c in classes if c != o["label"] and c != "window"
+                          and _similar_size(o, lengths.get(c, 0.0))]
+                if not others:
+                    continue
                 plan[o["id"]] = ("other_type", others[rng.integers(len(others))])
             else:
                 plan[o["id"]] = ("extra", None)
@@ -237,6 +304,13 @@ def _plant(scan, objects, rooms, spec, rng) -> tuple[list[dict], list[dict], dic
                             "object_id": None, "truth": truth, "planted": True})
             counts[kind] += 1
     return entries, extra, counts
+
+
+def _similar_size(obj: dict, class_length: float) -> bool:
+    """A class whose objects are about as long as ``obj`` (within ``OTHER_SIZE_RATIO`` either way):
+    a design may give a place the wrong type, not a desk the size of a keyboard."""
+    length = float(obj["obox"]["size"][0])
+    return class_length > 0 and max(length, class_length) <= OTHER_SIZE_RATIO * min(length, class_length)
 
 
 def design_frame(rng) -> np.ndarray:
