@@ -273,3 +273,16 @@ def test_every_parameter_is_documented_and_listed_with_both_presets():
     assert "paper" in res.output and "default" in res.output
     res = CliRunner().invoke(app, ["codebook"])
     assert res.exit_code != 0
+
+
+def test_depth_window_spans_one_angle_of_the_view_at_any_image_size(scan_root, ours):
+    p = CodebookParams()
+    # 7 px at 384 px (focal 192), 13 px at 768 px; never under depth_window; the paper's is fixed
+    assert [p.depth_window_for(f) for f in (48, 96, 192, 384, 768)] == [7, 7, 7, 13, 27]
+    assert all(p.depth_window_for(f) % 2 == 1 for f in np.linspace(50, 2000, 40))
+    paper = CodebookParams.from_preset("paper")
+    assert paper.depth_window_rad == 0 and paper.depth_window_for(768) == 7
+    out, _ = ours
+    focals = {c.fx for c in ScanDir(scan_root).cameras.values()}
+    choice = json.loads((out / "codebook.json").read_text())["choices"]["depth_window"]
+    assert choice == {"rad": p.depth_window_rad, "min_px": 7, "px": sorted({p.depth_window_for(f) for f in focals})}

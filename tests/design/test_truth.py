@@ -77,3 +77,29 @@ def test_score_per_status():
     assert s["per_status"]["not_in_design"]["precision"] == 0.5 and s["per_status"]["not_in_design"]["recall"] == 0.5
     assert s["not_seen_reported_missing"] == 1 and s["planted_not_seen_reported_missing"] == 1
     assert s["precision"] == pytest.approx(3 / 5) and s["recall"] == pytest.approx(3 / 4)
+
+
+def test_planted_places_are_ones_a_designer_could_draw():
+    from splatscan.design.truth import _Planter, _similar_size
+
+    def obj(i, label, center, size, yaw=0.0):
+        return {"id": i, "label": label, "room": 1,
+                "obox": {"center": list(center), "size": list(size), "yaw_deg": yaw}}
+
+    desk = obj(1, "desk", (0, 0, 0.37), (1.4, 0.7, 0.74))
+    table = obj(2, "table", (3, 0, 0.37), (1.2, 0.8, 0.74))
+    mug = obj(3, "mug", (0.3, 0.1, 0.79), (0.1, 0.1, 0.1))
+    rooms = {"rooms": [{"id": 1, "polygon": [[-5, -5], [5, -5], [5, 5], [-5, 5]]}]}
+    planter = _Planter(None, [desk, table, mug], rooms, np.random.default_rng(0))
+    # a desk's designed box may not overlap the table, and may touch nothing within 0.1 m
+    assert not planter.box_clear(desk["obox"], np.array([2.2, 0, 0.37]), but=desk)
+    assert planter.box_clear(desk["obox"], np.array([-2.0, 0, 0.37]), but=desk)
+    # the mug stands on the desk (top 0.74 = its bottom): a displaced mug goes onto furniture too
+    assert planter.resting_on(mug) is desk and planter.resting_on(desk) is None
+    assert planter.support_at(np.array([3.1, 0.2, 0.79]), mug) is table
+    assert planter.support_at(np.array([1.5, 0.2, 0.79]), mug) is None  # between the two: mid-air
+    for _ in range(5):
+        p = planter.displaced_place(mug)
+        assert p is None or planter.support_at(p, mug) is not None
+    # an other_type's class is about as long as the object: a desk is no keyboard
+    assert _similar_size(desk, 1.2) and not _similar_size(mug, 1.4) and not _similar_size(desk, 0.0)

@@ -92,7 +92,8 @@ def run_codebook(scan_root: str | Path, out_root: str | Path, params: CodebookPa
     depth_record = read_depth_record(scan)  # None: supplied depth, used as is
     entries = collect_masks(scan, means, params, scaled(progress, 0.3, 0.7), timings, keep=keep,
                             tile_settings=tile_settings)
-    choices: dict[str, Any] = {"clean": clean_report}
+    choices: dict[str, Any] = {"clean": clean_report,
+                               "depth_window": params.depth_window_choice(c.fx for c in scan.cameras.values())}
     objects = build_objects(entries, means, len(scan.classes), params, timings, choices)
     timings["association"] = timings.get("inliers", 0.0) + timings.get("merge", 0.0)
     progress(0.85, "rendering objects into the test views")

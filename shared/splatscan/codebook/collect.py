@@ -45,7 +45,8 @@ def collect_masks(scan: ScanDir, means: np.ndarray, params: CodebookParams,
     gaga_style = params.method == "gaga" or "depth" in params.without
     znear = gaga_mod.ZNEAR if params.method == "gaga" else 1e-6
     rounding = "gaga" if params.method == "gaga" else "floor"
-    select = partial(depth_adaptive_inliers, window=params.depth_window, cap=params.depth_cap, floor=params.depth_floor)
+    select_in = {w: partial(depth_adaptive_inliers, window=w, cap=params.depth_cap, floor=params.depth_floor)
+                 for w in {params.depth_window_for(c.fx) for c in scan.cameras.values()}}
     t0 = time.perf_counter()
     index = GaussianIndex(means, rows=None if keep is None else np.flatnonzero(keep))
     t_index = time.perf_counter() - t0
@@ -62,7 +63,9 @@ def collect_masks(scan: ScanDir, means: np.ndarray, params: CodebookParams,
         decoded = [m.decode() for m in records]
         t1 = time.perf_counter()
         region = _union_bbox(decoded)
-        proj = project_centres(index, scan.cameras[view], znear=znear, rounding=rounding, region=region)
+        cam = scan.cameras[view]
+        select = select_in[params.depth_window_for(cam.fx)]
+        proj = project_centres(index, cam, znear=znear, rounding=rounding, region=region)
         support = None
         if not gaga_style and params.core_jump > 0 and params.core_support:
             support = depth_support(proj, depth, params.core_jump, region)

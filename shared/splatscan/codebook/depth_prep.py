@@ -68,7 +68,6 @@ def ensure_tile_depth(scan: ScanDir, views: list[str], params: CodebookParams, p
 
     backend = resolve_backend("auto")
     settings = {"min_opacity": float(min_opacity), "clean": clean_doc, "backend": backend, "tile": TILE}
-    halo = params.depth_window // 2
     wanted = {}
     for v in todo:
         if wanted_tiles is not None:
@@ -76,7 +75,7 @@ def ensure_tile_depth(scan: ScanDir, views: list[str], params: CodebookParams, p
             continue
         cam = scan.cameras[v]
         boxes = [m.bbox for m in scan.read_masks(v).masks] if scan.has_masks(v) else []
-        wanted[v] = mask_tiles(boxes, cam.width, cam.height, halo)
+        wanted[v] = mask_tiles(boxes, cam.width, cam.height, params.depth_window_for(cam.fx) // 2)
     scene, _ = depth_scene(scan, scan.gaussians(), float(min_opacity), clean, keep)
     summary = render_depth_tiles(scan, scene, wanted, settings, backend=backend, progress=progress)
     return settings, summary

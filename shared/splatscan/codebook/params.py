@@ -4,6 +4,7 @@ may skip: what a run is asked to do, checked and converted from command-line or 
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Iterable
 from dataclasses import asdict, dataclass
 from typing import Any, Literal, cast
 
@@ -24,6 +25,7 @@ PRESETS: dict[str, dict[str, Any]] = {
     "paper": {"depth_min_opacity": 0.0, "clean": "off", "object_filter": "paper", "separate_in_view": False,
               "spatial_linkage": "single", "absorb_share": 0.0, "core_jump": 0.0, "core_erode": 0.0,
               "nested_ratio": 0.0, "support_share": 0.0, "absorb_same_label": 0.0, "fold_cell": 0.0,
+              "depth_window_rad": 0.0,
               "outlier_min_cluster_fraction": 0.0, "outlier_max_points": 0, "box_extent": "centre"},
 }
 
@@ -72,7 +74,14 @@ class CodebookParams:
     every view whole into depth/<view>.npy."""
     # -- 2A: depth-adaptive inliers (the paper's eqs. 1-4) -------------------------------------
     depth_window: int = 7
-    """2A neighbourhood window (odd, pixels)."""
+    """2A neighbourhood window (odd, pixels); with ``depth_window_rad`` the least it is."""
+    depth_window_rad: float = 0.035
+    """2A (ours; 0 = off, the paper's fixed ``depth_window``): the window spans at least this much
+    of the view (radians; 7 px at 384 px and 90°), so it covers the same neighbourhood of the
+    surface at any image size: a 7 px window of a 768 px view reads half as far, the inlier
+    bands grow thin and views of one object select different Gaussians (office medium s0 at 768
+    px, 0.017 m spacing: F1 0.860 at 7 px, 0.903 at 13 px). ``depth_window_for`` resolves it per
+    view; codebook.json records it in ``choices.depth_window``."""
     depth_cap: float = 0.5
     """2A: T, the largest depth difference a neighbour contributes to delta (metres)."""
     depth_floor: float = 0.0
@@ -242,6 +251,18 @@ class CodebookParams:
     def cleans(self) -> bool:
         """Whether the splat is cleaned before 2A (``clean``, "auto" resolved)."""
         return self.clean == "on" or (self.clean == "auto" and self.method == "ours")
+
+    def depth_window_for(self, focal_px: float) -> int:
+        """2A's window (odd, pixels) in a view of this focal length (pixels)."""
+        if self.depth_window_rad <= 0:
+            return self.depth_window
+        return max(self.depth_window, 2 * int(round((self.depth_window_rad * focal_px - 1) / 2)) + 1)
+
+    def depth_window_choice(self, focals_px: Iterable[float]) -> dict[str, Any]:
+        """What the 2A window resolved to over views of these focal lengths (codebook.json's
+        ``choices.depth_window``)."""
+        return {"rad": self.depth_window_rad, "min_px": self.depth_window,
+                "px": sorted({self.depth_window_for(f) for f in focals_px})}
 
     def object_filter_rule(self, n_classes: int, masks_per_object: float | None = None) -> str:
         """The 3A filter these parameters apply to a scan of ``n_classes`` classes whose objects

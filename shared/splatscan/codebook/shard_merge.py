@@ -206,6 +206,7 @@ def run_sharded(scan_root: str | Path, out_root: str | Path, params: CodebookPar
     timings["shard_merge"] = time.perf_counter() - t0  # reading the shards' masks, 2B-2F
     choices: dict[str, Any] = {
         "clean": summaries[0].get("clean"),
+        "depth_window": params.depth_window_choice(c.fx for c in scan.cameras.values()),
         "shards": {**layout.to_dict(), "requested": params.shards,
                    "per_shard": [{k: s[k] for k in ("views", "owned_views", "gaussians", "gaussian_share", "masks",
                                                     "wall_s", "cpu_s", "peak_rss_gib",

@@ -420,9 +420,8 @@ def _shard_depth(scan: ScanDir, splat: SplatRows, means: np.ndarray, rows: np.nd
     backend = resolve_backend(backend or "auto")
     settings = {"min_opacity": min_opacity, "clean": clean_doc, "backend": backend, "tile": TILE}
     cams = scan.cameras
-    halo = params.depth_window // 2
-    under_masks = {v: mask_tiles([m.bbox for m in scan.read_masks(v).masks], cams[v].width, cams[v].height, halo)
-                   for v in tiles}
+    under_masks = {v: mask_tiles([m.bbox for m in scan.read_masks(v).masks], cams[v].width, cams[v].height,
+                                 params.depth_window_for(cams[v].fx) // 2) for v in tiles}
     if min_opacity > 0:  # as depth_scene: the cleaned splat, then without the faint Gaussians
         rows = rows[opacities[rows] >= min_opacity]
     centres = np.array([cams[v].center for v in views], np.float64)

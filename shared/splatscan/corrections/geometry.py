@@ -123,7 +123,8 @@ def visible_in(
     _, core = mask_core(region, np.where(np.isfinite(depth), depth, np.nan), jump=p.core_jump, erode=p.core_erode)
     # a flat face's Gaussians scatter about its surface by more than its depth varies
     floor = max(p.depth_floor, MIN_BAND)
-    ids, _ = depth_adaptive_inliers(proj, core, depth, window=p.depth_window, cap=p.depth_cap, floor=floor)
+    ids, _ = depth_adaptive_inliers(proj, core, depth, window=p.depth_window_for(cam.fx), cap=p.depth_cap,
+                                    floor=floor)
     local = np.asarray(ids, np.int64)
     return local if rows is None else np.asarray(rows, np.int64)[local]
 
