@@ -426,3 +426,32 @@ def test_auto_object_filter_applies_tau_object_when_a_typical_mask_has_many_comp
     assert object_filter_rule("auto", 8, masks_per_object=26.0) == "single_mask"  # a short capture
     assert object_filter_rule("paper", 8, masks_per_object=500.0) == "none"  # the paper's rule exactly
     assert median_masks([obj(1)]) == 0.0
+
+
+def test_min_mask_share_drops_the_few_mask_fragments_of_a_long_capture_and_spares_a_short_one():
+    from splatscan.codebook.params import CodebookParams
+    from splatscan.codebook.steps import finish_objects
+
+    def scene(n_big):
+        # two objects of n_big masks each and a fragment of 5, far apart (3B keeps each whole)
+        entries, objs = [], []
+        for k, n in enumerate((n_big, n_big, 5)):
+            first = len(entries)
+            entries += [entry(f"v{i}", k, "chair", range(k * 50, k * 50 + 50)) for i in range(n)]
+            objs.append(CodebookObject("chair", list(range(first, len(entries))),
+                                       np.arange(k * 50, k * 50 + 50, dtype=np.int64)))
+        means = np.concatenate([np.random.default_rng(k).normal((x, 0, 0), 0.05, (50, 3))
+                                for k, x in enumerate((0.0, 10.0, 20.0))]).astype(np.float32)
+        return entries, objs, means
+
+    params = CodebookParams(min_mask_share=0.1, object_filter="off")
+    for n_big, kept, least in ((100, 2, 10), (20, 3, 2)):  # a long capture, then a short one
+        entries, objs, means = scene(n_big)
+        choices = {}
+        out = finish_objects(objs, entries, means, 3, params, {}, choices)
+        assert len(out) == kept and choices["object_filter"]["min_masks"] == least
+    # off (the paper's 3A): the fragment stays
+    entries, objs, means = scene(100)
+    off = CodebookParams(object_filter="off", min_mask_share=0.0)
+    assert len(finish_objects(objs, entries, means, 3, off, {}, {})) == 3
+    assert CodebookParams.from_preset("paper").min_mask_share == 0.0

@@ -25,7 +25,7 @@ PRESETS: dict[str, dict[str, Any]] = {
     "paper": {"depth_min_opacity": 0.0, "clean": "off", "object_filter": "paper", "separate_in_view": False,
               "spatial_linkage": "single", "absorb_share": 0.0, "core_jump": 0.0, "core_erode": 0.0,
               "nested_ratio": 0.0, "support_share": 0.0, "absorb_same_label": 0.0, "fold_cell": 0.0,
-              "depth_window_rad": 0.0,
+              "depth_window_rad": 0.0, "min_mask_share": 0.0,
               "outlier_min_cluster_fraction": 0.0, "outlier_max_points": 0, "box_extent": "centre"},
 }
 
@@ -147,6 +147,13 @@ class CodebookParams:
     """3A applies tau_object to scans of more classes than this (the paper's rule)."""
     object_filter_min_masks: int = 40
     """"auto": tau_object when the mask-weighted median of masks per object reaches this."""
+    min_mask_share: float = 0.1
+    """3A (ours; 0 = off, the paper's): objects holding fewer masks than this share of a typical
+    object's (``median_masks``, mask-weighted; rounded down) are dropped: on a long capture, where
+    a real object gathers a hundred masks, an object of five is a fragment or a stray (office of
+    2400 views F1 0.788 -> 0.812, seed 1 0.773 -> 0.784; full corridor 0.891 -> 0.914; medium and
+    small scans, whose typical object has 20-60 masks, unchanged). codebook.json's
+    ``choices.object_filter`` records the least count it resolved to (``min_masks``)."""
     # -- 3B: spatial outliers ------------------------------------------------------------------
     min_pts: int = 6
     """3B: HDBSCAN's minPts (and the k of the k-dist elbow)."""

@@ -4,6 +4,7 @@ calls them as an unsharded run does."""
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 from typing import Any, ParamSpec, TypeVar
@@ -97,6 +98,12 @@ def finish_objects(objs: list[CodebookObject], entries: list[MaskEntry], means: 
         objs = _timed(timings, "object_filter", filter_objects, objs, entries, tau_object=params.tau_object)
     elif rule == "single_mask":
         objs = _timed(timings, "object_filter", drop_single_mask_objects, objs)
+    if params.min_mask_share > 0 and per_object > 0:
+        # a fragment of a long capture: a few masks where a typical object has a hundred
+        least = math.floor(params.min_mask_share * per_object)
+        before = len(objs)
+        objs = [o for o in objs if len(o.masks) >= least]
+        choices["object_filter"].update(min_masks=least, dropped_few_masks=before - len(objs))
     if "outliers" not in skip:
         op = OutlierParams(min_pts=params.min_pts, min_membership=params.min_membership,
                            knee_sensitivity=params.knee_sensitivity, max_points=params.outlier_max_points,
