@@ -151,7 +151,7 @@ class CodebookParams:
     """3A (ours; 0 = off, the paper's): objects holding fewer masks than this share of a typical
     object's (``median_masks``, mask-weighted; rounded down) are dropped: on a long capture, where
     a real object gathers a hundred masks, an object of five is a fragment or a stray (office of
-    2400 views F1 0.788 -> 0.812, seed 1 0.773 -> 0.784; full corridor 0.891 -> 0.914; medium and
+    2400 views F1 0.788 -> 0.807, seed 1 0.773 -> 0.780; full corridor 0.891 -> 0.914; medium and
     small scans, whose typical object has 20-60 masks, unchanged). codebook.json's
     ``choices.object_filter`` records the least count it resolved to (``min_masks``)."""
     # -- 3B: spatial outliers ------------------------------------------------------------------
