@@ -455,3 +455,17 @@ def test_min_mask_share_drops_the_few_mask_fragments_of_a_long_capture_and_spare
     off = CodebookParams(object_filter="off", min_mask_share=0.0)
     assert len(finish_objects(objs, entries, means, 3, off, {}, {})) == 3
     assert CodebookParams.from_preset("paper").min_mask_share == 0.0
+
+
+def test_withhold_bridged_keeps_a_mask_spanning_two_desks_from_carrying_one_into_the_other():
+    desk_a, desk_b = list(range(0, 40)), list(range(40, 80))
+    masks = [entry(v, k, "desk", g) for v in "ab" for k, g in ((1, desk_a), (2, desk_b))]
+    masks.append(entry("c", 1, "desk", desk_a + desk_b[:20]))  # bleeds over half of the next desk
+    paper = semantic_merge(masks, 100, tau_overlap=0.2)
+    assert [o.gaussians.size for o in paper] == [60, 40]  # desk A now holds half of desk B
+    ours = semantic_merge(masks, 100, tau_overlap=0.2, withhold_bridged=True)
+    assert [o.masks for o in ours] == [[0, 2, 4], [1, 3]] and [o.gaussians.size for o in ours] == [40, 40]
+    # a mask that joins one object only keeps all of its Gaussians
+    lone = semantic_merge([entry("a", 1, "desk", desk_a), entry("b", 1, "desk", desk_a + [90, 91])], 100,
+                          tau_overlap=0.2, withhold_bridged=True)
+    assert lone[0].gaussians.size == 42

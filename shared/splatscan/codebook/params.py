@@ -107,6 +107,11 @@ class CodebookParams:
     support_share: float = 0.0
     """2B (ours; 0 = off, the paper's): the overlap I counts only an object's Gaussians that at
     least this share of its masks selected (not the spill a few masks brought in)."""
+    withhold_bridged: bool = False
+    """2B (ours, an option; off = the paper's): a mask that would join two objects of its label
+    joins the better one without the other's Gaussians (a desk's mask bleeding onto the next desk
+    would carry that desk into it). Office of 2400 views F1 0.807 -> 0.820 (merged true objects 32
+    -> 26), but office medium s0 0.911 -> 0.885 (fragments 2 -> 6): off in both presets."""
     tau_filter1: float = 0.4
     """2C: Gaussians under this fraction of their object's largest weight are dropped."""
     tau_spatial: float = 0.3

@@ -18,7 +18,8 @@ def gaga_overlap(intersection: np.ndarray, query_size: int) -> np.ndarray:
 
 def semantic_merge(masks: Sequence[MaskEntry], n_gaussians: int, *, tau_overlap: float = 0.2,
                    semantic: bool = True, separate: Sequence[np.ndarray] | None = None,
-                   nested_ratio: float = 0.0, support_share: float = 0.0) -> list[CodebookObject]:
+                   nested_ratio: float = 0.0, support_share: float = 0.0,
+                   withhold_bridged: bool = False) -> list[CodebookObject]:
     """Build the codebook from masks given in processing order (view order, then mask id).
 
     For mask m, G(m) is compared with every object of the same label (every object when
@@ -89,10 +90,29 @@ def semantic_merge(masks: Sequence[MaskEntry], n_gaussians: int, *, tau_overlap:
                 labels.append(m.label)
                 members.append([mi])
             else:
+                if withhold_bridged:
+                    g = _without_the_other(bank, inter, best, g, tau_overlap)
                 bank.add(best, g)
                 members[best].append(mi)
             owner[mi] = best
     return [CodebookObject(lab, sorted(mem), gs) for lab, mem, gs in zip(labels, members, bank.sets(), strict=False)]
+
+
+def _without_the_other(bank: SetBank, inter: np.ndarray, best: int, g: np.ndarray, tau: float) -> np.ndarray:
+    """``g`` less the Gaussians of a second object the mask would also join (a mask bridging two
+    neighbours of its label: a desk's mask bleeding onto the next desk) that ``best`` does not
+    hold yet: the mask joins its best object without carrying the other's surface into it."""
+    other = inter.copy()
+    other[best] = 0
+    second = int(np.argmax(other))
+    if other[second] == 0 or gaga_overlap(other[second], g.size) <= tau:
+        return g
+    used = np.arange(bank.slots.shape[1])[None, :] < bank.fill[g][:, None]
+    rows = bank.slots[g]
+    in_second = ((rows == second) & used).any(axis=1)
+    in_best = ((rows == best) & used).any(axis=1)
+    kept: np.ndarray = g[~in_second | in_best]
+    return kept
 
 
 def _view_batches(masks: Sequence[MaskEntry]) -> list[list[int]]:

@@ -49,7 +49,7 @@ def associate(entries: list[MaskEntry], n_gaussians: int, params: CodebookParams
         separate = _timed(timings, "separation", separate_masks, entries, max_iou=params.separate_max_iou)
     objs = _timed(timings, "merge", semantic_merge, entries, n_gaussians, tau_overlap=params.tau_overlap,
                   semantic="semantic" not in skip, separate=separate, nested_ratio=params.nested_ratio,
-                  support_share=params.support_share)
+                  support_share=params.support_share, withhold_bridged=params.withhold_bridged)
     if "filter1" not in skip:
         objs = _timed(timings, "filter1", filter_low_weight, objs, entries, tau=params.tau_filter1)
     if "spatial" not in skip:
