@@ -463,8 +463,13 @@ def test_withhold_bridged_keeps_a_mask_spanning_two_desks_from_carrying_one_into
     masks.append(entry("c", 1, "desk", desk_a + desk_b[:20]))  # bleeds over half of the next desk
     paper = semantic_merge(masks, 100, tau_overlap=0.2)
     assert [o.gaussians.size for o in paper] == [60, 40]  # desk A now holds half of desk B
-    ours = semantic_merge(masks, 100, tau_overlap=0.2, withhold_bridged=True)
+    # views a and b detected the two desks side by side (separate masks): two things
+    apart = [np.array([1]), np.array([0]), np.array([3]), np.array([2]), np.zeros(0, np.int64)]
+    ours = semantic_merge(masks, 100, tau_overlap=0.2, withhold_bridged=True, separate=apart)
     assert [o.masks for o in ours] == [[0, 2, 4], [1, 3]] and [o.gaussians.size for o in ours] == [40, 40]
+    # never seen apart (two pieces of one thing, perhaps): the bridge is kept, for 2D to join them
+    kept = semantic_merge(masks, 100, tau_overlap=0.2, withhold_bridged=True)
+    assert [o.gaussians.size for o in kept] == [60, 40]
     # a mask that joins one object only keeps all of its Gaussians
     lone = semantic_merge([entry("a", 1, "desk", desk_a), entry("b", 1, "desk", desk_a + [90, 91])], 100,
                           tau_overlap=0.2, withhold_bridged=True)

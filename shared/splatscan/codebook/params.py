@@ -26,6 +26,7 @@ PRESETS: dict[str, dict[str, Any]] = {
               "spatial_linkage": "single", "absorb_share": 0.0, "core_jump": 0.0, "core_erode": 0.0,
               "nested_ratio": 0.0, "support_share": 0.0, "absorb_same_label": 0.0, "fold_cell": 0.0,
               "depth_window_rad": 0.0, "min_mask_share": 0.0,
+              "withhold_bridged": False,
               "outlier_min_cluster_fraction": 0.0, "outlier_max_points": 0, "box_extent": "centre"},
 }
 
@@ -107,11 +108,13 @@ class CodebookParams:
     support_share: float = 0.0
     """2B (ours; 0 = off, the paper's): the overlap I counts only an object's Gaussians that at
     least this share of its masks selected (not the spill a few masks brought in)."""
-    withhold_bridged: bool = False
-    """2B (ours, an option; off = the paper's): a mask that would join two objects of its label
-    joins the better one without the other's Gaussians (a desk's mask bleeding onto the next desk
-    would carry that desk into it). Office of 2400 views F1 0.807 -> 0.820 (merged true objects 32
-    -> 26), but office medium s0 0.911 -> 0.885 (fragments 2 -> 6): off in both presets."""
+    withhold_bridged: bool = True
+    """2B (ours; off = the paper's): a mask that would join two objects of its label that a view
+    detected side by side joins the better one without the other's Gaussians (a desk's mask
+    bleeding onto the next desk would carry that desk into it; two pieces of one thing, never
+    apart in a view, keep what bridges them for 2D). Office of 2400 views F1 0.807 -> 0.829, its
+    seed 1 0.780 -> 0.818, full corridor 0.914 -> 0.918; office medium s0 / s2 0.911 / 0.935 ->
+    0.901 / 0.929, corridor medium 1.000 either way."""
     tau_filter1: float = 0.4
     """2C: Gaussians under this fraction of their object's largest weight are dropped."""
     tau_spatial: float = 0.3

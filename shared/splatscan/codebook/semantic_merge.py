@@ -47,6 +47,7 @@ def semantic_merge(masks: Sequence[MaskEntry], n_gaussians: int, *, tau_overlap:
     owner = np.full(len(masks), -1, np.int64)  # object of each mask
 
     sizes = np.array([m.gaussians.size for m in masks], np.int64)
+    apart: set[tuple[int, int]] = set()  # objects holding separate masks of one view
 
     def candidates(m: MaskEntry, mi: int) -> np.ndarray:
         if support_share > 0:
@@ -91,21 +92,31 @@ def semantic_merge(masks: Sequence[MaskEntry], n_gaussians: int, *, tau_overlap:
                 members.append([mi])
             else:
                 if withhold_bridged:
-                    g = _without_the_other(bank, inter, best, g, tau_overlap)
+                    g = _without_the_other(bank, inter, best, g, tau_overlap, apart)
                 bank.add(best, g)
                 members[best].append(mi)
             owner[mi] = best
+            if separate is not None:  # objects a view detected side by side are two things
+                for n in separate[mi]:
+                    o = int(owner[n])
+                    if o >= 0 and o != best:
+                        apart.add((min(o, best), max(o, best)))
     return [CodebookObject(lab, sorted(mem), gs) for lab, mem, gs in zip(labels, members, bank.sets(), strict=False)]
 
 
-def _without_the_other(bank: SetBank, inter: np.ndarray, best: int, g: np.ndarray, tau: float) -> np.ndarray:
+def _without_the_other(bank: SetBank, inter: np.ndarray, best: int, g: np.ndarray, tau: float,
+                       apart: set[tuple[int, int]]) -> np.ndarray:
     """``g`` less the Gaussians of a second object the mask would also join (a mask bridging two
     neighbours of its label: a desk's mask bleeding onto the next desk) that ``best`` does not
-    hold yet: the mask joins its best object without carrying the other's surface into it."""
+    hold yet, when some view detected the two side by side (``apart``): the mask joins its best
+    object without carrying the other's surface into it. Two pieces of one thing (never apart)
+    keep what bridges them, which 2D needs to join them."""
     other = inter.copy()
     other[best] = 0
     second = int(np.argmax(other))
     if other[second] == 0 or gaga_overlap(other[second], g.size) <= tau:
+        return g
+    if (min(best, second), max(best, second)) not in apart:
         return g
     used = np.arange(bank.slots.shape[1])[None, :] < bank.fill[g][:, None]
     rows = bank.slots[g]
