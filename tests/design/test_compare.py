@@ -161,3 +161,18 @@ def test_a_wall_element_is_displaced_along_its_wall_before_across_the_room():
     els, _ = compare([_el("door", "door", (0, 0, 1.05), size=(1.0, 0.075, 2.1))], [across, along],
                      DesignParams(displaced_across_weight=1.0), views, lambda p, v: 0, lambda p: 0.05)
     assert els[0]["asset_id"] == 1
+
+
+def test_a_box_far_larger_than_the_element_does_not_install_it_by_covering_its_place():
+    # a row of chairs detected as one 3.8 m "chair" covers a designed chair's place 1.2 m from its
+    # centre: that box installs nothing; the chair moved 1.5 m along the row is displaced
+    placed = [_el("chair", "chair", (11.2, 1.5, 0.51), size=(0.6, 0.6, 0.98))]
+    row = _asset(1, "chair", (12.4, 1.45, 0.5), size=(3.8, 0.98, 1.0))
+    moved = _asset(2, "chair", (12.7, 1.45, 0.53), size=(0.5, 0.48, 0.94))
+    els, extra = _statuses(placed, [row, moved])
+    assert (els["chair"]["status"], els["chair"]["asset_id"]) == ("displaced", 2)
+    assert extra[1]["status"] == "misshapen"
+    # a box of two chairs (twice the element) still installs it
+    pair = _asset(3, "chair", (11.5, 1.5, 0.5), size=(1.2, 0.6, 0.98))
+    els, _ = _statuses(placed, [pair])
+    assert (els["chair"]["status"], els["chair"]["asset_id"]) == ("installed", 3)

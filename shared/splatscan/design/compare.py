@@ -228,8 +228,12 @@ def compare(placed: list[Placed], assets, params: DesignParams, seen_views, mask
             free_a.discard(j)
 
     same_storey = lambda p, a: abs(p.center[2] - a.center[2]) < STOREY_HEIGHT_GAP_M  # noqa: E731
-    overlap = lambda p, a: (_in_place(a.center, p, DUPLICATE_MARGIN_M)  # noqa: E731
-                            or _inside(p.center, a.obox, DUPLICATE_MARGIN_M))
+    # a box over the designed place installs it at any distance (two doors detected as one), unless
+    # it is over twice the shape limit (a row of chairs detected as one 3.8 m "chair" is none of them)
+    overlap = lambda p, a: ((_in_place(a.center, p, DUPLICATE_MARGIN_M)  # noqa: E731
+                             or _inside(p.center, a.obox, DUPLICATE_MARGIN_M))
+                            and fits(a.obox.size, (float(p.element.size[0]), float(p.element.size[2])), params,
+                                     scale=2.0))
     take(_step(placed, assets, free_e, free_a, True, near, _not_crowded_out(assets, free_a), overlap), "installed")
     # at the designed place: within the element's box grown by 0.25 m, or by its own length when
     # smaller (a bottle 0.3 m from a designed mug stands beside it)

@@ -30,12 +30,14 @@ def class_extents(elements: Iterable[Any]) -> dict[str, tuple[float, float]]:
     return out
 
 
-def fits(size: Iterable[float], reference: tuple[float, float], params: DesignParams) -> bool:
-    """Is a box of ``size`` ([length, width, height]) within the shape limit of ``reference``?"""
+def fits(size: Iterable[float], reference: tuple[float, float], params: DesignParams, scale: float = 1.0) -> bool:
+    """Is a box of ``size`` ([length, width, height]) within ``scale`` times the shape limit of
+    ``reference``?"""
     length, _, height = (float(v) for v in size)
     ref_length, ref_height = reference
-    return (length <= params.shape_ratio * ref_length + params.shape_margin_m
-            and height <= params.shape_ratio * ref_height + params.shape_margin_m)
+    ratio = scale * params.shape_ratio
+    return (length <= ratio * ref_length + params.shape_margin_m
+            and height <= ratio * ref_height + params.shape_margin_m)
 
 
 def shape_problem(label: str, size: Iterable[float], extents: dict[str, tuple[float, float]],
