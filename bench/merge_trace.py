@@ -71,15 +71,12 @@ def mixed_by_gaussians(objs, gaussian_truth: np.ndarray) -> set:
     return mixed
 
 
-def read_step(objs, entries, truth: dict) -> tuple[set, set, dict]:
-    """(mixed pairs, split true objects, per-object true-id counts) of one step's objects, by
-    their masks."""
+def read_step(objs, entries, truth: dict) -> tuple[set, set]:
+    """(mixed pairs, split true objects) of one step's objects, by their masks."""
     mixed, per_true = set(), defaultdict(Counter)
-    counts = {}
     for k, o in enumerate(objs):
         c = Counter(truth[(entries[i].view, entries[i].mask_id)] for i in o.masks
                     if (entries[i].view, entries[i].mask_id) in truth)
-        counts[k] = c
         total = sum(c.values())
         top = c.most_common()
         for tid, n in top:
@@ -93,7 +90,7 @@ def read_step(objs, entries, truth: dict) -> tuple[set, set, dict]:
         parts = [k for k, n in c.items() if n >= 2 and n >= MIX_SHARE * total]
         if len(parts) > 1:
             split.add(tid)
-    return mixed, split, counts
+    return mixed, split
 
 
 def trace(scan_root: Path, out: Path, params: CodebookParams) -> dict:
@@ -114,7 +111,7 @@ def trace(scan_root: Path, out: Path, params: CodebookParams) -> dict:
         full = name in TRACED and isinstance(result, list) and (not state["objects"] or len(given) >= state["objects"])
         if full and state["entries"] is not None:
             state["objects"] = len(result)
-            mixed, split, _ = read_step(result, state["entries"], truth)  # an object's masks index entries
+            mixed, split = read_step(result, state["entries"], truth)  # an object's masks index entries
             seen[f"{len(seen):02d} {name}"] = (mixed, split, mixed_by_gaussians(result, gaussian_truth))
         return result
 

@@ -96,7 +96,7 @@ def semantic_merge(masks: Sequence[MaskEntry], n_gaussians: int, *, tau_overlap:
                 bank.add(best, g)
                 members[best].append(mi)
             owner[mi] = best
-            if separate is not None:  # objects a view detected side by side are two things
+            if withhold_bridged and separate is not None:  # objects a view detected side by side are two things
                 for n in separate[mi]:
                     o = int(owner[n])
                     if o >= 0 and o != best:

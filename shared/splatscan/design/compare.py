@@ -52,12 +52,12 @@ import numpy as np
 from splatscan.design.params import DesignParams
 from splatscan.design.reader import DesignElement
 from splatscan.design.shapes import class_extents, fits, shape_problem
+from splatscan.design.visibility import THIN_M
 
 STOREY_HEIGHT_GAP_M = 1.5
 MASK_EVIDENCE_VIEWS_TRIED = 24  # views that saw a place, looked at for the detector's masks
 DUPLICATE_MARGIN_M = 0.1
 FLAT_M = 0.02  # an element thinner than this is as flat as the wall it hangs on
-THIN_M = 0.3  # an element thinner than this (its box width) hangs on a wall (as in ``visibility``)
 ELONGATED = 1.5  # a box this many times longer than wide lies along its wall (a door, a sign)
 OTHER_TYPE_MARGIN_M = 0.25  # an other_type asset's centre lies in the element's box grown by this
 STATUSES = ("installed", "displaced", "other_type", "missing", "not_seen", "unverified")
@@ -123,6 +123,11 @@ def wall_plane_distance(p: Placed, centres: np.ndarray, across_weight: float) ->
     across = -off[:, 0] * np.sin(a) + off[:, 1] * np.cos(a)
     along = off[:, 0] * np.cos(a) + off[:, 1] * np.sin(a)
     return np.asarray(np.sqrt(along ** 2 + (across_weight * across) ** 2 + off[:, 2] ** 2))
+
+
+def _own_size(p: Placed) -> tuple[float, float]:
+    """The placed element's (length, height): what ``shapes.fits`` compares an asset with."""
+    return float(p.element.size[0]), float(p.element.size[2])
 
 
 def _inside(point, box, margin: float = DUPLICATE_MARGIN_M) -> bool:
@@ -232,8 +237,7 @@ def compare(placed: list[Placed], assets, params: DesignParams, seen_views, mask
     # it is over twice the shape limit (a row of chairs detected as one 3.8 m "chair" is none of them)
     overlap = lambda p, a: ((_in_place(a.center, p, DUPLICATE_MARGIN_M)  # noqa: E731
                              or _inside(p.center, a.obox, DUPLICATE_MARGIN_M))
-                            and fits(a.obox.size, (float(p.element.size[0]), float(p.element.size[2])), params,
-                                     scale=2.0))
+                            and fits(a.obox.size, _own_size(p), params, scale=2.0))
     take(_step(placed, assets, free_e, free_a, True, near, _not_crowded_out(assets, free_a), overlap), "installed")
     # at the designed place: within the element's box grown by 0.25 m, or by its own length when
     # smaller (a bottle 0.3 m from a designed mug stands beside it)
@@ -247,9 +251,7 @@ def compare(placed: list[Placed], assets, params: DesignParams, seen_views, mask
     extents = class_extents(p.element for p in placed)
 
     def movable(p: Placed, a) -> bool:  # a displaced thing keeps its size
-        own = (float(p.element.size[0]), float(p.element.size[2]))
-        return (same_storey(p, a) and fits(a.obox.size, own, params)
-                and (alike is None or not alike(p, a)))
+        return same_storey(p, a) and fits(a.obox.size, _own_size(p), params) and (alike is None or not alike(p, a))
 
     take(_step(placed, assets, free_e, free_a - pieces, True, lambda p: params.displaced_m, movable,
                metric=lambda p, c: wall_plane_distance(p, c, params.displaced_across_weight)), "displaced")

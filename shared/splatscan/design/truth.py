@@ -12,7 +12,7 @@ deviations:
   its class that no element takes at their place (the left-out and the displaced ones: their
   assets are free, and the check would rightly call the element that asset displaced), 1.5 m
   from the others (beyond the installed distance; their own elements take their assets);
-  The surface goes on 0.3 m past the element's ends along both sides (not by a doorway);
+  the surface goes on 0.3 m past the element's ends along one of its sides (not by a doorway);
 - ``displaced``: a true object's element moved 1.2-2.5 m along its wall (its length axis),
   within its room, 1.2 m clear of other objects of its class, its box (grown by 0.1 m) clear of
   every other true object's (a design draws no desk on a table);
@@ -126,28 +126,27 @@ class _Planter:
 
     @staticmethod
     def _footprint(center, size, yaw, grow):
+        """The box's footprint, each side pushed out by ``grow``, as a shapely polygon."""
         from shapely.geometry import Polygon
 
-        a = np.radians(yaw)
-        u, v = np.array([np.cos(a), np.sin(a)]), np.array([-np.sin(a), np.cos(a)])
-        hl, hw = size[0] / 2 + grow, size[1] / 2 + grow
-        c = np.asarray(center[:2], float)
-        return Polygon([c + sx * hl * u + sy * hw * v for sx, sy in ((-1, -1), (1, -1), (1, 1), (-1, 1))])
+        from splatscan.register.model import OrientedBox
+
+        grown = (float(size[0]) + 2 * grow, float(size[1]) + 2 * grow, float(size[2]))
+        return Polygon(OrientedBox(tuple(center), grown, yaw).footprint())
 
     def box_clear(self, obox: dict, xyz, but=None, margin: float = BOX_CLEARANCE_M) -> bool:
         """An element of ``obox``'s size and yaw at ``xyz``, grown by ``margin``, overlaps no other
         true object's box (footprints intersecting where their heights overlap): a design does not
         draw a desk on a table, or a chair into a cupboard."""
-        footprint = self._footprint
         size, z = obox["size"], float(xyz[2])
-        mine = footprint(xyz, size, obox["yaw_deg"], margin)
+        mine = self._footprint(xyz, size, obox["yaw_deg"], margin)
         for o in self.objects:
             if o is but:
                 continue
             b = o["obox"]
             if abs(z - b["center"][2]) >= (size[2] + b["size"][2]) / 2:
                 continue
-            if mine.intersects(footprint(b["center"], b["size"], b["yaw_deg"], 0.0)):
+            if mine.intersects(self._footprint(b["center"], b["size"], b["yaw_deg"], 0.0)):
                 return False
         return True
 
@@ -223,10 +222,10 @@ class _Planter:
             behind = 0.5 * float(template["obox"]["size"][1]) + WALL_BEHIND_M if want_seen else None
             seen = _depth_views(self.scan, p, behind=behind)
             if want_seen and seen >= SEEN_VIEWS:
-                # the surface goes on past the element's ends, along either side: not by a doorway
-                # or a wall's end, whose reveal makes the place no one bare surface (the check
-                # rightly reads such a place unverified: docs/design-check.md, Limits)
-                # along one of its sides at least (the other may run into the wall it hangs on)
+                # the surface goes on past the element's ends along one of its sides at least (the
+                # other may run into the wall it hangs on): not by a doorway or a wall's end, whose
+                # reveal makes the place no one bare surface (the check rightly reads such a place
+                # unverified: docs/design-check.md, Limits)
                 size = template["obox"]["size"]
                 across = np.array([-along[1], along[0], 0.0])
                 reach = [(0.5 * float(size[k]) + END_CLEARANCE_M) * axis for k, axis in ((0, along), (1, across))]
